@@ -1,0 +1,3 @@
+"""rigid.diagnose"""
+
+__all__: list[str] = []

@@ -1,0 +1,3 @@
+"""rigid.estimate"""
+
+__all__: list[str] = []

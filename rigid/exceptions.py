@@ -1,0 +1,186 @@
+"""Errors and warnings of rigid.
+
+One root, :class:`RigidError`; every error also inherits the matching builtin so that
+``except ValueError`` keeps working for callers who do not know rigid.  Each error builds
+its message from structured arguments so that the command line can print it as one line
+naming the file, channel or row and what to do.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "RigidError",
+    "ParameterError",
+    "SweepFormatError",
+    "MissingChannelError",
+    "UnitError",
+    "RigFileError",
+    "DataQualityError",
+    "OptionalDependencyError",
+    "IdentificationError",
+    "RigidWarning",
+    "DataQualityWarning",
+    "IdentifiabilityWarning",
+    "ConvergenceWarning",
+]
+
+
+class RigidError(Exception):
+    """Root of all errors raised by rigid on bad input or an impossible request."""
+
+
+class ParameterError(RigidError, ValueError):
+    """A physical parameter is invalid (negative mass, V0 below the swept volume, ...).
+
+    Parameters
+    ----------
+    name : str
+        Parameter name, e.g. ``"mass_kg"``.
+    value : object
+        The offending value.
+    expected : str
+        What a valid value looks like, in words.
+    where : str, optional
+        The object or file the parameter belongs to.
+    """
+
+    def __init__(self, name: str, value: object, expected: str, where: str = "") -> None:
+        self.name = name
+        self.value = value
+        self.expected = expected
+        self.where = where
+        loc = f"{where}: " if where else ""
+        super().__init__(f"{loc}parameter {name} = {value!r} is invalid; expected {expected}")
+
+
+class SweepFormatError(RigidError, ValueError):
+    """A log file cannot be read or is malformed.
+
+    Parameters
+    ----------
+    path : str
+        The file.
+    problem : str
+        What was found.
+    fix : str, optional
+        What the user can do.
+    row : int, optional
+        1-based data row where the problem is (header excluded).
+    channel : str, optional
+        The column/channel concerned.
+    """
+
+    def __init__(
+        self,
+        path: str,
+        problem: str,
+        fix: str = "",
+        *,
+        row: int | None = None,
+        channel: str | None = None,
+    ) -> None:
+        self.path = str(path)
+        self.problem = problem
+        self.fix = fix
+        self.row = row
+        self.channel = channel
+        parts = [self.path]
+        if channel is not None:
+            parts.append(f"channel {channel}")
+        if row is not None:
+            parts.append(f"row {row}")
+        msg = ", ".join(parts) + f": {problem}"
+        if fix:
+            msg += f"; {fix}"
+        super().__init__(msg)
+
+
+class MissingChannelError(RigidError, KeyError):
+    """Required channels are missing from a log."""
+
+    def __init__(self, path: str, missing: list[str], found: list[str], fix: str = "") -> None:
+        self.path = str(path)
+        self.missing = list(missing)
+        self.found = list(found)
+        fix = fix or "map it under [channels] in the rig file"
+        self.msg = (
+            f"{', '.join(self.missing)} missing in {self.path}; found: "
+            f"{', '.join(self.found) if self.found else '(no channels)'}; {fix}"
+        )
+        super().__init__(self.msg)
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return self.msg
+
+
+class UnitError(RigidError, ValueError):
+    """A unit is unknown or does not fit the channel's quantity."""
+
+    def __init__(self, unit: str, problem: str, *, path: str = "", channel: str = "") -> None:
+        self.unit = unit
+        self.path = path
+        self.channel = channel
+        loc = ", ".join(p for p in (path, f"channel {channel}" if channel else "") if p)
+        super().__init__(f"{loc + ': ' if loc else ''}unit [{unit}] {problem}")
+
+
+class RigFileError(RigidError, ValueError):
+    """A rig description (TOML) or parameter file is malformed."""
+
+    def __init__(self, path: str, problem: str, fix: str = "") -> None:
+        self.path = str(path)
+        self.problem = problem
+        msg = f"{self.path}: {problem}"
+        if fix:
+            msg += f"; {fix}"
+        super().__init__(msg)
+
+
+class DataQualityError(RigidError, ValueError):
+    """A log is readable but cannot be analysed (too short, large gaps, irregular time...)."""
+
+    def __init__(self, path: str, problem: str, fix: str = "", *, row: int | None = None,
+                 channel: str | None = None) -> None:
+        self.path = str(path)
+        self.problem = problem
+        self.row = row
+        self.channel = channel
+        parts = [self.path]
+        if channel is not None:
+            parts.append(f"channel {channel}")
+        if row is not None:
+            parts.append(f"row {row}")
+        msg = ", ".join(parts) + f": {problem}"
+        if fix:
+            msg += f"; {fix}"
+        super().__init__(msg)
+
+
+class OptionalDependencyError(RigidError, ImportError):
+    """An optional format needs an extra that is not installed."""
+
+    def __init__(self, what: str, extra: str, package: str) -> None:
+        self.extra = extra
+        super().__init__(
+            f"{what} needs the optional package {package}; install it with: pip install 'rigid[{extra}]'"
+        )
+
+
+class IdentificationError(RigidError, RuntimeError):
+    """Identification cannot proceed on this log (e.g. no motion at all)."""
+
+
+class RigidWarning(UserWarning):
+    """Root of rigid's warnings."""
+
+
+class DataQualityWarning(RigidWarning):
+    """Something in the data was repaired or looks suspicious (gaps, clipping, units)."""
+
+
+class IdentifiabilityWarning(RigidWarning):
+    """A parameter is poorly determined by the log (collinear regressors, no excitation)."""
+
+
+class ConvergenceWarning(RigidWarning):
+    """An iterative estimate did not converge as well as hoped."""

@@ -1,0 +1,3 @@
+"""rigid.identify"""
+
+__all__: list[str] = []

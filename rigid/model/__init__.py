@@ -1,0 +1,3 @@
+"""rigid.model"""
+
+__all__: list[str] = []

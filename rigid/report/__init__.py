@@ -1,0 +1,3 @@
+"""rigid.report"""
+
+__all__: list[str] = []
