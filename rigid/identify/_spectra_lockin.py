@@ -1,0 +1,151 @@
+"""Private numerics behind :mod:`rigid.identify.spectra`: analytic phase, lock-in fits.
+
+Everything here is a pure function on arrays.  The public wrappers (with checks and result
+objects) live in :mod:`rigid.identify.spectra`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+from scipy import fft as sp_fft
+from scipy import signal as sp_signal
+
+__all__ = [
+    "analytic_phase",
+    "phase_frequency",
+    "moving_sine_fit",
+    "harmonic_fit",
+]
+
+FloatArray = npt.NDArray[np.float64]
+ComplexArray = npt.NDArray[np.complex128]
+
+
+def analytic_phase(x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Unwrapped phase [rad] and magnitude of the analytic signal of ``x`` (mean removed).
+
+    The FFT length is padded to a fast size (zero padding, then truncated).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    xc = x - np.mean(x)
+    n = xc.size
+    z = sp_signal.hilbert(xc, N=sp_fft.next_fast_len(n))[:n]
+    return np.unwrap(np.angle(z)), np.abs(z)
+
+
+def phase_frequency(phase_rad: FloatArray, rate_hz: float, half_window: npt.NDArray[np.int64]
+                    ) -> FloatArray:
+    """Frequency [Hz] as the phase advance over a centred window of ``2*half_window`` samples.
+
+    ``half_window`` may vary per sample (one local period, for instance): the result is the
+    mean of the phase derivative over that window, computed from two phase samples.
+    """
+    n = phase_rad.size
+    idx = np.arange(n)
+    h = np.clip(half_window, 1, max(n // 2, 1))
+    lo = np.clip(idx - h, 0, n - 1)
+    hi = np.clip(idx + h, 0, n - 1)
+    span = np.maximum(hi - lo, 1)
+    return (phase_rad[hi] - phase_rad[lo]) * rate_hz / (2.0 * np.pi * span)
+
+
+def _window_sums(v: FloatArray, h: int) -> FloatArray:
+    """Sum of ``v`` over the centred window ``[i-h, i+h]`` for each valid ``i`` (h <= i < n-h)."""
+    c = np.concatenate(([0.0], np.cumsum(v)))
+    n = v.size
+    i = np.arange(h, n - h)
+    return c[i + h + 1] - c[i - h]
+
+
+def moving_sine_fit(y: FloatArray, phase_rad: FloatArray, window: int) -> tuple[ComplexArray, FloatArray]:
+    """Sliding least-squares fit ``y ≈ c + Re(Y e^{iφ})`` over a centred window.
+
+    Parameters
+    ----------
+    y : ndarray, shape (n,)
+        Signal.
+    phase_rad : ndarray, shape (n,)
+        Reference phase φ(t) [rad] (the command's analytic phase).
+    window : int
+        Window length in samples (made odd).
+
+    Returns
+    -------
+    Y : ndarray of complex, shape (n,)
+        Complex amplitude at each sample (NaN where the window does not fit); ``|Y|`` is the
+        amplitude, ``angle(Y)`` the phase against the reference [rad].
+    offset : ndarray, shape (n,)
+        The fitted constant.
+
+    Notes
+    -----
+    The 3x3 normal equations are formed from moving sums (cumulative sums), so the cost is
+    O(n) whatever the window; the fit is exact for windows that are not whole periods.
+    """
+    y = np.asarray(y, dtype=np.float64)
+    n = y.size
+    h = max(int(window) // 2, 1)
+    Y = np.full(n, np.nan + 1j * np.nan, dtype=np.complex128)
+    off = np.full(n, np.nan)
+    if n < 2 * h + 1:
+        return Y, off
+    # centre y on its mean so the moving sums stay well conditioned
+    ym = float(np.mean(y))
+    yc = y - ym
+    c = np.cos(phase_rad)
+    s = np.sin(phase_rad)
+    N = float(2 * h + 1)
+    Scc = _window_sums(c * c, h)
+    Sss = _window_sums(s * s, h)
+    Scs = _window_sums(c * s, h)
+    Sc = _window_sums(c, h)
+    Ss = _window_sums(s, h)
+    Syc = _window_sums(yc * c, h)
+    Sys = _window_sums(yc * s, h)
+    Sy = _window_sums(yc, h)
+    m = Scc.size
+    A = np.empty((m, 3, 3))
+    A[:, 0, 0], A[:, 0, 1], A[:, 0, 2] = Scc, Scs, Sc
+    A[:, 1, 0], A[:, 1, 1], A[:, 1, 2] = Scs, Sss, Ss
+    A[:, 2, 0], A[:, 2, 1], A[:, 2, 2] = Sc, Ss, N
+    b = np.stack([Syc, Sys, Sy], axis=1)[:, :, None]
+    sol = np.linalg.solve(A, b)[:, :, 0]
+    # y ≈ a cos φ + b sin φ = Re((a - i b) e^{iφ})
+    Y[h:n - h] = sol[:, 0] - 1j * sol[:, 1]
+    off[h:n - h] = sol[:, 2] + ym
+    return Y, off
+
+
+def harmonic_fit(y: FloatArray, phase_rad: FloatArray, t_s: FloatArray, n_harmonics: int
+                 ) -> tuple[ComplexArray, FloatArray, float]:
+    """Least-squares fit of harmonics of the reference phase plus a linear trend.
+
+    ``y ≈ c0 + c1 (t - t_mid) + Σ_k Re(Y_k e^{i k φ})``, k = 1..n_harmonics.
+
+    Returns
+    -------
+    Y : ndarray of complex, shape (n_harmonics,)
+        Complex amplitudes of harmonics 1..K (same units as ``y``).
+    Y_std : ndarray, shape (n_harmonics,)
+        Standard error of ``|Y_k|`` (residual std · sqrt(2/n), white-residual approximation).
+    resid_std : float
+        Standard deviation of the residual.
+    """
+    y = np.asarray(y, dtype=np.float64)
+    n = y.size
+    tau = t_s - 0.5 * (t_s[0] + t_s[-1])
+    cols = [np.ones(n), tau]
+    for k in range(1, n_harmonics + 1):
+        cols.append(np.cos(k * phase_rad))
+        cols.append(np.sin(k * phase_rad))
+    X = np.stack(cols, axis=1)
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    resid = y - X @ coef
+    dof = max(n - X.shape[1], 1)
+    resid_std = float(np.sqrt(np.sum(resid**2) / dof))
+    a = coef[2::2]
+    b = coef[3::2]
+    Y = a - 1j * b
+    Y_std = np.full(n_harmonics, resid_std * np.sqrt(2.0 / max(n, 1)))
+    return Y.astype(np.complex128), Y_std, resid_std

@@ -1,0 +1,307 @@
+"""Spectral peaks that are not excitation harmonics, and their drift along a sweep.
+
+Re-exported by :mod:`rigid.identify.spectra`.  The paper's section 4.4 (Fig. 15) shows extra
+peaks at 49 → 43 Hz while the excitation goes 1 → 7 Hz: the integrated (oil column) mode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import pandas as pd
+from scipy import signal as sp_signal
+
+from rigid.exceptions import ParameterError
+
+__all__ = ["Peak", "spectral_peaks", "PeakDrift", "peak_drift"]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Peak:
+    """One spectral peak.
+
+    Attributes
+    ----------
+    freq_hz : float
+        Peak frequency [Hz] (parabolic interpolation of the log-PSD around the maximum bin).
+    freq_std_hz : float
+        Uncertainty [Hz]: ``sqrt(Δf²/12 + (w/2)²/n_eff)`` with Δf the bin width, w the half-power
+        width and n_eff the equivalent number of averages (a heuristic: the peak of an averaged
+        PSD wanders by about a half-width over sqrt(n_eff); the bin width bounds it below).
+    psd : float
+        PSD at the peak [unit²/Hz].
+    prominence_db : float
+        Prominence of the peak above the surrounding floor [dB] (harmonics masked out).
+    width_hz : float
+        Full width where the (smoothed) PSD falls to half way between the peak and the median
+        floor of the search range [Hz] (≈ half-power bandwidth of a resonance).
+    damping_ratio : float or None
+        ``width_hz / (2 freq_hz)`` when the width spans at least 3 bins, else None (unresolved).
+    """
+
+    freq_hz: float
+    freq_std_hz: float
+    psd: float
+    prominence_db: float
+    width_hz: float
+    damping_ratio: float | None
+
+
+def _excluded(f: FloatArray, f_exc_hz: float | tuple[float, float], n_harmonics: int, tol_hz: float
+              ) -> npt.NDArray[np.bool_]:
+    lo, hi = (f_exc_hz, f_exc_hz) if np.isscalar(f_exc_hz) else (float(f_exc_hz[0]), float(f_exc_hz[1]))
+    mask = np.zeros(f.size, dtype=bool)
+    for k in range(1, n_harmonics + 1):
+        mask |= (f >= k * lo - tol_hz) & (f <= k * hi + tol_hz)
+    return mask
+
+
+def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[float, float] | None = None,
+                   n_harmonics: int = 10, harmonic_tol_hz: float | None = None,
+                   f_min_hz: float | None = None, f_max_hz: float | None = None,
+                   nperseg: int | None = None, min_prominence_db: float = 6.0,
+                   max_peaks: int = 5, smooth_bins: int = 5) -> list[Peak]:
+    """Spectral peaks of ``y`` that are not harmonics of the excitation.
+
+    Parameters
+    ----------
+    y : array_like, shape (n,)
+        Signal (displacement [m] or pressure [Pa]).
+    rate_hz : float
+        Sample rate [Hz].
+    f_exc_hz : float or (float, float), optional
+        Excitation frequency [Hz], or its range within the segment (a band of a sweep).  Bins
+        within ``harmonic_tol_hz`` of ``k f_exc`` (k = 1..n_harmonics; of ``[k lo, k hi]`` for a
+        range) are masked (interpolated over in dB) before peak finding.  None: the strongest
+        PSD line is taken as the excitation.
+    n_harmonics : int
+        Harmonics to mask.
+    harmonic_tol_hz : float, optional
+        Half-width of each mask [Hz]; default 3 bins.
+    f_min_hz, f_max_hz : float, optional
+        Search range [Hz]; default from 1.5 × the (highest) excitation frequency to 0.45 × rate.
+    nperseg : int, optional
+        Welch segment length; default ``min(n // 2, 4 s)``.
+    min_prominence_db : float
+        Minimum prominence [dB].
+    max_peaks : int
+        At most this many peaks, most prominent first.
+    smooth_bins : int
+        Moving-average length applied to the PSD before peak finding [bins].
+
+    Returns
+    -------
+    list of Peak
+        Most prominent first (may be empty).
+    """
+    yy = np.asarray(y, dtype=np.float64)
+    if yy.ndim != 1 or yy.size < 64:
+        raise ParameterError("y", f"shape {yy.shape}", "a 1-D signal of at least 64 samples", "spectral_peaks")
+    n = yy.size
+    if nperseg is None:
+        nperseg = int(min(n // 2, round(4.0 * rate_hz)))
+    nperseg = int(min(max(nperseg, 32), n))
+    noverlap = nperseg // 2
+    f, P = sp_signal.welch(yy, fs=rate_hz, window="hann", nperseg=nperseg, noverlap=noverlap)
+    df = float(f[1] - f[0])
+    n_seg = 1 + (n - nperseg) // (nperseg - noverlap)
+    n_eff = 0.95 * n_seg  # Hann, 50 % overlap (see rigid.identify.spectra.frf)
+    if f_exc_hz is None:
+        lo_bin = max(int(np.ceil(0.5 / df)), 1)
+        f_exc_hz = float(f[lo_bin + int(np.argmax(P[lo_bin:]))])
+    tol = 3.0 * df if harmonic_tol_hz is None else float(harmonic_tol_hz)
+    f_top = f_exc_hz if np.isscalar(f_exc_hz) else float(f_exc_hz[1])
+    f_lo = 1.5 * float(f_top) if f_min_hz is None else float(f_min_hz)
+    f_hi = 0.45 * rate_hz if f_max_hz is None else float(f_max_hz)
+    mask = _excluded(f, f_exc_hz, n_harmonics, tol)
+    mask[0] = True
+    keep = ~mask
+    if keep.sum() < 3:
+        return []
+    # harmonics are interpolated over (in dB), then the PSD is smoothed over `smooth_bins` bins
+    # so that the chi-square scatter of a few averages does not make peaks of its own
+    tiny = np.finfo(float).tiny
+    L = 10.0 * np.log10(np.maximum(P, tiny))
+    L[mask] = np.interp(f[mask], f[keep], L[keep])
+    Plin = 10.0 ** (L / 10.0)
+    if smooth_bins > 1:
+        Plin = np.convolve(Plin, np.ones(smooth_bins) / smooth_bins, mode="same")
+    L = 10.0 * np.log10(np.maximum(Plin, tiny))
+    idx, props = sp_signal.find_peaks(L, prominence=min_prominence_db)
+    inside = (f[idx] >= f_lo) & (f[idx] <= f_hi) & ~mask[idx]
+    idx = idx[inside]
+    prom = props["prominences"][inside]
+    if idx.size == 0:
+        return []
+    rng_sel = (f >= f_lo) & (f <= f_hi) & keep
+    floor = float(np.median(Plin[rng_sel])) if rng_sel.any() else 0.0
+    peaks: list[Peak] = []
+    for i, p in zip(idx, prom):
+        fi = float(f[i])
+        if 0 < i < f.size - 1:
+            a, b, c = L[i - 1], L[i], L[i + 1]
+            den = a - 2.0 * b + c
+            if den < 0:
+                fi += 0.5 * (a - c) / den * df
+        w = _half_power_width(f, Plin, int(i), floor)
+        std = float(np.sqrt(df**2 / 12.0 + (0.5 * w) ** 2 / max(n_eff, 1.0)))
+        zeta = float(w / (2.0 * fi)) if w >= 3.0 * df and fi > 0 else None
+        peaks.append(Peak(freq_hz=fi, freq_std_hz=std, psd=float(Plin[i]), prominence_db=float(p),
+                          width_hz=float(w), damping_ratio=zeta))
+    peaks.sort(key=lambda pk: -pk.prominence_db)
+    return peaks[:max_peaks]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PeakDrift:
+    """The most prominent non-harmonic peak per excitation band of a sweep.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per band with a peak: ``f_exc_lo_hz``, ``f_exc_hi_hz``, ``f_exc_hz`` (mean in the
+        band) [Hz], ``freq_hz``, ``freq_std_hz``, ``width_hz`` [Hz], ``prominence_db`` [dB].
+    slope_hz_per_hz : float or None
+        Slope of the peak frequency against the excitation frequency (weighted least squares),
+        None with fewer than 3 bands.
+    slope_std : float or None
+        Its standard error.
+    notes : tuple of str
+    """
+
+    table: pd.DataFrame
+    slope_hz_per_hz: float | None
+    slope_std: float | None
+    notes: tuple[str, ...] = field(default=())
+
+
+def peak_drift(y: npt.ArrayLike, rate_hz: float, f_exc_hz: npt.ArrayLike, *, band_width_hz: float = 1.0,
+               phase_rad: npt.ArrayLike | None = None, valid: npt.ArrayLike | None = None, f_min_hz: float | None = None,
+               f_max_hz: float | None = None, n_harmonics: int = 10,
+               min_prominence_db: float = 6.0, nperseg_s: float = 4.0) -> PeakDrift:
+    """Track the strongest non-harmonic peak band by band along a sweep.
+
+    Parameters
+    ----------
+    y : array_like, shape (n,)
+        Signal.
+    rate_hz : float
+        Sample rate [Hz].
+    f_exc_hz : array_like, shape (n,)
+        Instantaneous excitation frequency per sample [Hz] (see
+        :func:`rigid.identify.spectra.instantaneous_frequency`).
+    band_width_hz : float
+        Width of the excitation bands [Hz].
+    phase_rad : array_like, shape (n,), optional
+        The excitation's analytic phase [rad].  When given, harmonics 1..n_harmonics are removed
+        in the time domain (sliding least-squares fit of ``Re(Y_k e^{ikφ})`` over two local
+        periods, i.e. order tracking) before the PSD, instead of masking the bands
+        ``[k f_lo, k f_hi]``, which at high k would hide a mode lying among them (the 7th
+        harmonic of a 6–7 Hz band covers 42–49 Hz).
+    valid : array_like of bool, optional
+        Samples to use.
+    f_min_hz, f_max_hz : float, optional
+        Peak search range [Hz] (see :func:`spectral_peaks`).
+    n_harmonics, min_prominence_db : see :func:`spectral_peaks`.
+    nperseg_s : float
+        Welch segment length [s] (capped at half the band's samples).
+
+    Returns
+    -------
+    PeakDrift
+    """
+    yy = np.asarray(y, dtype=np.float64)
+    fe = np.asarray(f_exc_hz, dtype=np.float64)
+    ok = np.ones(yy.size, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+    ok = ok & np.isfinite(fe)
+    ph = None if phase_rad is None else np.asarray(phase_rad, dtype=np.float64)
+    if not ok.any():
+        return PeakDrift(table=pd.DataFrame(), slope_hz_per_hz=None, slope_std=None,
+                         notes=("no valid excitation frequency",))
+    edges = np.arange(np.floor(fe[ok].min() / band_width_hz) * band_width_hz,
+                      fe[ok].max() + band_width_hz, band_width_hz)
+    rows = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        sel = ok & (fe >= lo) & (fe < hi)
+        run = _longest_run(sel)
+        if run is None or run[1] - run[0] < 4 * 64:
+            continue
+        seg = yy[run[0]:run[1]]
+        n_mask = n_harmonics
+        if ph is not None:
+            seg = _remove_harmonics(seg, ph[run[0]:run[1]], int(round(2.0 * rate_hz / lo if lo > 0 else 2.0 * rate_hz / hi)), n_harmonics)
+            n_mask = 1
+        nps = int(min(round(nperseg_s * rate_hz), seg.size // 2))
+        if nps < 64:
+            continue
+        pk = spectral_peaks(seg, rate_hz, f_exc_hz=(float(lo), float(hi)), n_harmonics=n_mask,
+                            f_min_hz=f_min_hz, f_max_hz=f_max_hz, nperseg=nps,
+                            min_prominence_db=min_prominence_db, max_peaks=1)
+        if pk:
+            rows.append({"f_exc_lo_hz": float(lo), "f_exc_hi_hz": float(hi),
+                         "f_exc_hz": float(np.mean(fe[run[0]:run[1]])), "freq_hz": pk[0].freq_hz,
+                         "freq_std_hz": pk[0].freq_std_hz, "width_hz": pk[0].width_hz,
+                         "prominence_db": pk[0].prominence_db})
+    table = pd.DataFrame(rows, columns=["f_exc_lo_hz", "f_exc_hi_hz", "f_exc_hz", "freq_hz",
+                                        "freq_std_hz", "width_hz", "prominence_db"])
+    if len(table) < 3:
+        return PeakDrift(table=table, slope_hz_per_hz=None, slope_std=None,
+                         notes=("fewer than 3 bands with a peak: no drift estimate",))
+    x = table["f_exc_hz"].to_numpy()
+    yv = table["freq_hz"].to_numpy()
+    w = 1.0 / np.maximum(table["freq_std_hz"].to_numpy(), 1e-9) ** 2
+    X = np.stack([np.ones_like(x), x], axis=1)
+    cov = np.linalg.inv(X.T @ (w[:, None] * X))
+    beta = cov @ X.T @ (w * yv)
+    resid = yv - X @ beta
+    s2 = float(np.sum(w * resid**2) / max(len(x) - 2, 1))
+    return PeakDrift(table=table, slope_hz_per_hz=float(beta[1]),
+                     slope_std=float(np.sqrt(cov[1, 1] * max(s2, 1.0))), notes=())
+
+
+def _half_power_width(f: FloatArray, P: FloatArray, i: int, floor: float) -> float:
+    """Full width [Hz] where ``P`` falls below ``floor + (P[i] - floor)/2`` on both sides of ``i``."""
+    level = floor + 0.5 * (P[i] - floor)
+    j = i
+    while j > 0 and P[j] > level:
+        j -= 1
+    k = i
+    while k < P.size - 1 and P[k] > level:
+        k += 1
+
+    def cross(a: int, b: int) -> float:  # linear interpolation of the level crossing
+        if P[a] == P[b]:
+            return float(f[a])
+        return float(f[a] + (level - P[a]) * (f[b] - f[a]) / (P[b] - P[a]))
+
+    left = cross(j, j + 1) if j < i else float(f[i])
+    right = cross(k - 1, k) if k > i else float(f[i])
+    return max(right - left, float(f[1] - f[0]))
+
+
+def _remove_harmonics(y: FloatArray, phase_rad: FloatArray, window: int, n_harmonics: int) -> FloatArray:
+    """``y`` minus its sliding-fit harmonics 1..K of ``phase_rad`` (edges of half a window trimmed)."""
+    from rigid.identify._spectra_lockin import moving_sine_fit
+
+    r = y - np.mean(y)
+    for k in range(1, n_harmonics + 1):
+        Y, _ = moving_sine_fit(r, k * phase_rad, window)
+        fit = np.real(Y * np.exp(1j * k * phase_rad))
+        r = r - np.where(np.isfinite(fit), fit, 0.0)
+    h = window // 2
+    return r[h:r.size - h] if r.size > 2 * h + 64 else r
+
+
+def _longest_run(sel: npt.NDArray[np.bool_]) -> tuple[int, int] | None:
+    """(start, stop) of the longest run of True in ``sel``, or None."""
+    if not sel.any():
+        return None
+    d = np.diff(np.concatenate(([0], sel.astype(np.int8), [0])))
+    starts = np.flatnonzero(d == 1)
+    stops = np.flatnonzero(d == -1)
+    k = int(np.argmax(stops - starts))
+    return int(starts[k]), int(stops[k])
