@@ -1,0 +1,241 @@
+"""MCAP logs with JSON messages (package ``mcap``).
+
+Reading
+    Every channel with ``message_encoding == "json"`` is read.  A message is either one sample
+    (``{"t": 0.001, "z_left": 1.2, ...}``) or a block of samples (``{"t": [...], "z_left":
+    [...]}``).  Time is the ``t`` field when present, else the message log time (ns, shifted
+    so that the first sample is at ``t = 0``; within a block without ``t`` the samples are
+    spaced by the median block period / block length).  Units come from the channel metadata
+    entry ``units`` (JSON text, ``{"z_left": "mm"}``) or from bracketed field names.  The rig
+    description is the TOML text of the metadata record named ``rig`` (key ``toml``).
+    Messages are taken in log-time order (stable).  Several JSON topics are merged when they
+    share the same time stamps.
+
+Writing
+    One topic (``/sweep``), blocks of ``block_size`` samples per message (``t`` included, so the
+    round trip is bit-exact: JSON floats use Python's shortest round-trip ``repr``), or one
+    message per sample with ``block_size=1``.  NaN is written as ``null``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+import zlib
+
+import numpy as np
+
+from rigid.exceptions import SweepFormatError
+from rigid.io._table import RawTable, Selector
+from rigid.units import split_unit
+
+__all__ = ["read_mcap", "write_mcap", "TOPIC"]
+
+TOPIC = "/sweep"
+
+try:  # optional accelerator: about 4x faster than json for long float arrays
+    import orjson as _orjson
+
+    _loads = _orjson.loads
+    _JSONError: tuple[type[Exception], ...] = (ValueError, _orjson.JSONDecodeError)
+except ImportError:  # pragma: no cover - depends on the environment
+    _loads = json.loads
+    _JSONError = (ValueError,)
+
+
+def _mcap_errors() -> tuple[type[Exception], ...]:
+    from mcap.exceptions import McapError
+
+    errs: list[type[Exception]] = [McapError, EOFError, OSError, struct.error, zlib.error, KeyError]
+    try:
+        import zstandard
+
+        errs.append(zstandard.ZstdError)
+    except ImportError:  # pragma: no cover
+        pass
+    return tuple(errs)
+
+
+def _to_array(values: object) -> np.ndarray:
+    try:
+        return np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError):
+        if isinstance(values, list):
+            return np.array([np.nan if v is None else v for v in values], dtype=object)
+        return np.array(np.nan if values is None else values, dtype=object)
+
+
+def _decode_topic(path: str, topic: str, payloads: list[bytes], log_times: np.ndarray) -> dict[str, np.ndarray]:
+    """Decode the JSON payloads of one topic into columns (field name -> array)."""
+    try:
+        first = _loads(payloads[0])
+    except _JSONError as e:
+        raise SweepFormatError(path, f"topic {topic}, message 1 is not JSON ({e})") from None
+    if not isinstance(first, dict):
+        raise SweepFormatError(path, f"topic {topic}: messages must be JSON objects of channel values")
+    block = any(isinstance(v, list) for v in first.values())
+    parts: dict[str, list] = {k: [] for k in first}
+    lengths = np.ones(len(payloads), dtype=np.int64)
+    keys = first.keys()
+    for i, p in enumerate(payloads):
+        try:
+            d = first if i == 0 else _loads(p)
+        except _JSONError as e:
+            raise SweepFormatError(path, f"topic {topic}, message {i + 1} is not JSON ({e})") from None
+        if not isinstance(d, dict) or d.keys() != keys:
+            raise SweepFormatError(path, f"topic {topic}, message {i + 1} has other fields than message 1",
+                                   "every message must carry the same channels")
+        if not block:
+            for k, v in d.items():
+                parts[k].append(v)
+            continue
+        n = -1
+        for k, v in d.items():
+            a = _to_array(v)
+            if a.ndim != 1 or (n >= 0 and a.size != n):
+                raise SweepFormatError(path, f"topic {topic}, message {i + 1}: field {k!r} has "
+                                       "another length or shape than the others")
+            n = a.size
+            parts[k].append(a)
+        lengths[i] = n
+    cols: dict[str, np.ndarray] = {}
+    for k in list(parts):
+        chunks = parts.pop(k)
+        if block:
+            cols[k] = np.concatenate(chunks) if chunks else np.empty(0)
+        else:
+            cols[k] = _to_array(chunks)
+            if cols[k].ndim != 1:
+                raise SweepFormatError(path, f"topic {topic}: field {k!r} mixes arrays and numbers")
+        del chunks
+    has_t = any(split_unit(k)[0] == "t" for k in cols)
+    if not has_t:
+        t_ns = log_times - log_times[0]
+        if block:
+            if len(payloads) < 2:
+                raise SweepFormatError(path, f"topic {topic}: one block without a t field; cannot tell the sample times",
+                                       "add a t field to the messages")
+            dt = float(np.median(np.diff(t_ns) / lengths[:-1]))
+            t = np.repeat(t_ns.astype(np.float64), lengths) + dt * (
+                np.arange(int(lengths.sum())) - np.repeat(np.cumsum(lengths) - lengths, lengths))
+            cols = {"t [ns]": t, **cols}
+        else:
+            cols = {"t [ns]": t_ns.astype(np.float64), **cols}
+    return cols
+
+
+def read_mcap(path: str, select: Selector | None = None) -> RawTable:
+    """Read an MCAP log (see the module docstring for the layout)."""
+    from mcap.reader import make_reader
+
+    if os.path.getsize(path) == 0:
+        raise SweepFormatError(path, "file is empty")
+    errors = _mcap_errors()
+    topics: dict[str, tuple[list[bytes], list[int]]] = {}
+    units: dict[str, str] = {}
+    rig_text = None
+    try:
+        with open(path, "rb") as f:
+            reader = make_reader(f, validate_crcs=True)
+            for schema, channel, message in reader.iter_messages(log_time_order=False):
+                if channel.message_encoding.lower() != "json":
+                    continue
+                if channel.topic not in topics:
+                    topics[channel.topic] = ([], [])
+                    if "units" in channel.metadata:
+                        try:
+                            units.update(json.loads(channel.metadata["units"]))
+                        except ValueError:
+                            raise SweepFormatError(path, f"topic {channel.topic}: the 'units' channel metadata is not JSON") from None
+                pl, lt = topics[channel.topic]
+                pl.append(message.data)
+                lt.append(message.log_time)
+            for md in reader.iter_metadata():
+                if md.name == "rig":
+                    rig_text = md.metadata.get("toml", next(iter(md.metadata.values()), None))
+    except SweepFormatError:
+        raise
+    except errors as e:
+        raise SweepFormatError(path, f"corrupt or truncated MCAP file ({type(e).__name__}: {e})",
+                               "re-export the log") from None
+    if not topics:
+        raise SweepFormatError(path, "no JSON messages found", "rigid reads MCAP channels with JSON encoding")
+    merged: dict[str, np.ndarray] = {}
+    t_ref = None
+    for topic, (pl, lt) in topics.items():
+        lt_arr = np.asarray(lt, dtype=np.int64)
+        if lt_arr.size > 1 and np.any(np.diff(lt_arr) < 0):
+            order = np.argsort(lt_arr, kind="stable")
+            pl = [pl[i] for i in order]
+            lt_arr = lt_arr[order]
+        cols = _decode_topic(path, topic, pl, lt_arr)
+        del pl
+        tkey = next(k for k in cols if split_unit(k)[0] == "t")
+        if t_ref is not None:
+            if cols[tkey].shape != t_ref.shape or not np.array_equal(cols[tkey], t_ref):
+                raise SweepFormatError(path, f"topic {topic} has other time stamps than the first topic",
+                                       "write all channels of a sweep on one topic")
+            cols.pop(tkey)
+        else:
+            t_ref = cols[tkey]
+        for k, v in cols.items():
+            if k in merged:
+                raise SweepFormatError(path, f"field {k!r} appears on several topics")
+            merged[k] = v
+    out = RawTable(rig_text=rig_text)
+    for header, arr in merged.items():
+        name, unit = split_unit(header)
+        if select is not None and not select(name):
+            continue
+        if name in out.columns:
+            raise SweepFormatError(path, f"field {name!r} appears twice")
+        out.columns[name] = arr
+        out.units[name] = unit or units.get(name) or units.get(header)
+        out.headers[name] = header
+    return out
+
+
+def _jsonable(a: np.ndarray) -> list:
+    lst = a.tolist()
+    if np.isnan(a).any():
+        lst = [None if v != v else v for v in lst]
+    return lst
+
+
+def write_mcap(path: str, columns: dict[str, np.ndarray], units: dict[str, str | None],
+               rig_text: str | None, *, block_size: int = 1000) -> None:
+    """Write columns (file units) as JSON messages; ``columns`` must contain ``t``."""
+    from mcap.writer import Writer
+
+    t_si = columns["t"] * _time_factor(units.get("t"))
+    t0 = min(float(t_si[0]), 0.0) if t_si.size else 0.0
+    log_ns = np.round((t_si - t0) * 1e9).astype(np.int64)
+    n = t_si.size
+    names = list(columns)
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="rigid")
+        meta = {"units": json.dumps({k: u for k, u in units.items() if u})}
+        ch = w.register_channel(topic=TOPIC, message_encoding="json", schema_id=0, metadata=meta)
+        if block_size <= 1:
+            lists = {k: _jsonable(columns[k]) for k in names}
+            for i in range(n):
+                msg = {k: lists[k][i] for k in names}
+                w.add_message(ch, log_time=int(log_ns[i]), publish_time=int(log_ns[i]),
+                              data=json.dumps(msg, separators=(",", ":")).encode(), sequence=i)
+        else:
+            for seq, i0 in enumerate(range(0, n, block_size)):
+                i1 = min(i0 + block_size, n)
+                msg = {k: _jsonable(columns[k][i0:i1]) for k in names}
+                w.add_message(ch, log_time=int(log_ns[i0]), publish_time=int(log_ns[i0]),
+                              data=json.dumps(msg, separators=(",", ":")).encode(), sequence=seq)
+        if rig_text is not None:
+            w.add_metadata("rig", {"toml": rig_text})
+        w.finish()
+
+
+def _time_factor(unit: str | None) -> float:
+    from rigid.units import unit_factor
+
+    return unit_factor(unit, quantity="time")

@@ -1,0 +1,259 @@
+"""Validation of a sweep log: :func:`check_sweep`.
+
+Each case has one documented behaviour (see ``docs/formats.md``):
+
+==========================================  ==============================================
+case                                        behaviour
+==========================================  ==============================================
+non-numeric cell                            SweepFormatError naming channel and 1-based row
+required channel missing                    MissingChannelError listing missing and found
+fewer than 100 samples (0, 1, ...)          DataQualityError saying how many
+NaN in ``t``                                DataQualityError naming the row
+duplicated time stamp                       DataQualityError naming the first such row
+time going backwards                        DataQualityError naming the first such row
+jitter <= 1e-6 of dt                        accepted as uniform
+jitter < 10 % of the median dt              resampled (linear) onto a uniform grid, warning
+jitter >= 10 %                              DataQualityError naming the rows
+NaN gap <= 5 samples                        interpolated linearly (edges: nearest), warning
+NaN gap > 5 samples                         DataQualityError naming channel and rows
+optional channel entirely empty             dropped, warning
+>= 20 equal samples at the channel's        warning (sensor saturation / clipping)
+maximum or minimum
+magnitude betraying a wrong unit            warning with the likely fix
+==========================================  ==============================================
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Iterable, Mapping
+
+import numpy as np
+import pandas as pd
+
+from rigid.exceptions import DataQualityError, DataQualityWarning, MissingChannelError, SweepFormatError
+from rigid.io.sweeplog import CHANNEL_QUANTITY, REQUIRED_1DOF, REQUIRED_2DOF, Source, SweepLog
+
+__all__ = ["check_sweep", "MIN_SAMPLES", "MAX_GAP", "MAX_JITTER", "CLIP_RUN", "required_channels"]
+
+MIN_SAMPLES = 100  #: shortest analysable log
+MAX_GAP = 5  #: longest NaN run [samples] that is interpolated
+MAX_JITTER = 0.10  #: largest |dt - median(dt)| / median(dt) that is resampled
+UNIFORM_JITTER = 1e-6  #: below this the sampling counts as uniform
+CLIP_RUN = 20  #: run of equal extreme samples flagged as clipping
+
+
+def required_channels(dof: int) -> tuple[str, ...]:
+    """The channels a ``dof``-degree-of-freedom log must have."""
+    return REQUIRED_2DOF if dof == 2 else REQUIRED_1DOF
+
+
+def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Start indices and lengths of the True runs of a boolean array."""
+    d = np.diff(np.concatenate(([0], mask.view(np.int8), [0])).astype(np.int8))
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1)
+    return starts, ends - starts
+
+
+def _rows(idx: Iterable[int], limit: int = 5) -> str:
+    idx = list(idx)
+    s = ", ".join(str(i + 1) for i in idx[:limit])
+    return s + (f" (+{len(idx) - limit} more)" if len(idx) > limit else "")
+
+
+def _numeric(path: str, name: str, col: np.ndarray, header: str) -> np.ndarray:
+    if col.dtype.kind == "f":
+        return col.astype(np.float64, copy=False)
+    if col.dtype.kind in "iub":
+        return col.astype(np.float64)
+    coerced = pd.to_numeric(pd.Series(col), errors="coerce").to_numpy(dtype=np.float64)
+    bad = np.isnan(coerced) & ~pd.isna(pd.Series(col)).to_numpy()
+    if bad.any():
+        r = int(np.flatnonzero(bad)[0])
+        where = f" (column {header!r})" if header != name else ""
+        raise SweepFormatError(path, f"non-numeric value {col[r]!r}{where}",
+                               "every cell must be a number; leave it empty for a missing sample",
+                               row=r + 1, channel=name)
+    return coerced
+
+
+def _fill_gaps(path: str, name: str, t: np.ndarray, x: np.ndarray, notes: list[str]) -> np.ndarray:
+    nan = np.isnan(x)
+    if not nan.any():
+        return x
+    starts, lengths = _runs(nan)
+    long_ = lengths > MAX_GAP
+    if long_.any():
+        i = int(np.flatnonzero(long_)[0])
+        a, n = int(starts[i]), int(lengths[i])
+        raise DataQualityError(path, f"gap of {n} missing samples (rows {a + 1}-{a + n}); at most {MAX_GAP} are interpolated",
+                               "cut the log or re-record it", channel=name)
+    good = ~nan
+    filled = x.copy()
+    filled[nan] = np.interp(t[nan], t[good], x[good])  # edges: nearest value
+    notes.append(f"{path}: channel {name}: {int(nan.sum())} missing samples in {len(starts)} gap(s) of "
+                 f"<= {int(lengths.max())} samples interpolated linearly (first at row {int(starts[0]) + 1})")
+    return filled
+
+
+def _check_time(path: str, t: np.ndarray, notes: list[str]) -> tuple[bool, float]:
+    """Check ``t``; returns (needs resampling, median dt)."""
+    nan = np.flatnonzero(np.isnan(t))
+    if nan.size:
+        raise DataQualityError(path, "time stamp missing", "every row needs a time stamp", row=int(nan[0]) + 1, channel="t")
+    dt = np.diff(t)
+    bad = np.flatnonzero(dt <= 0)
+    if bad.size:
+        r = int(bad[0]) + 1  # 0-based index of the offending sample
+        if dt[bad[0]] == 0:
+            raise DataQualityError(path, f"duplicated time stamp t = {t[r]!r} s (same as the row before)",
+                                   "remove the duplicated rows", row=r + 1, channel="t")
+        raise DataQualityError(path, f"time goes backwards (t = {t[r]!r} s after {t[r - 1]!r} s)",
+                               "sort the log by time or fix the time column", row=r + 1, channel="t")
+    med = float(np.median(dt))
+    dev = np.abs(dt - med)
+    worst = float(dev.max()) / med
+    if worst <= UNIFORM_JITTER:
+        return False, med
+    if worst >= MAX_JITTER:
+        rows = np.flatnonzero(dev >= MAX_JITTER * med) + 1
+        raise DataQualityError(path, f"irregular sampling: time steps deviate from the median dt = {med:.6g} s by up to "
+                               f"{100 * worst:.0f}% at rows {_rows(rows)}; at most {100 * MAX_JITTER:.0f}% is resampled",
+                               "split the log at the gaps or re-record it with a fixed rate", channel="t")
+    notes.append(f"{path}: irregular sampling (time steps deviate up to {100 * worst:.2g}% from dt = {med:.6g} s); "
+                 "resampled onto a uniform grid by linear interpolation")
+    return True, med
+
+
+def _plausibility(path: str, name: str, x: np.ndarray, unit: str | None, notes: list[str]) -> None:
+    q = CHANNEL_QUANTITY.get(name)
+    if q is None or x.size == 0:
+        return
+    peak = float(np.max(np.abs(x)))
+    label = f"[{unit}]" if unit else "without a unit (SI)"
+    if q == "pressure" and 0 < peak < 1000.0:
+        notes.append(f"{path}: channel {name}: max |p| = {peak:.3g} Pa labelled {label} is implausibly small for "
+                     f"a hydraulic pressure; looks like bar or MPa; write the unit as {name} [bar]")
+    elif q == "pressure" and peak > 1e9:
+        notes.append(f"{path}: channel {name}: max |p| = {peak:.3g} Pa labelled {label} is implausibly large; "
+                     f"looks like Pa labelled as a larger unit; write the unit as {name} [Pa]")
+    elif q == "length" and peak > 1.0:
+        notes.append(f"{path}: channel {name}: max |z| = {peak:.3g} m labelled {label} is implausibly large for a "
+                     f"cylinder stroke; looks like mm; write the unit as {name} [mm]")
+    elif q == "flow" and peak > 1.0:
+        notes.append(f"{path}: channel {name}: max |q| = {peak:.3g} m3/s labelled {label} is implausibly large; "
+                     f"looks like l/min; write the unit as {name} [l/min]")
+
+
+def _clipping(path: str, name: str, x: np.ndarray, notes: list[str]) -> None:
+    if x.size < CLIP_RUN:
+        return
+    hi, lo = float(x.max()), float(x.min())
+    if hi == lo:
+        notes.append(f"{path}: channel {name} is constant ({hi!r}); sensor disconnected or saturated?")
+        return
+    for what, v in (("maximum", hi), ("minimum", lo)):
+        starts, lengths = _runs(x == v)
+        if lengths.size and lengths.max() >= CLIP_RUN:
+            i = int(np.argmax(lengths))
+            notes.append(f"{path}: channel {name}: {int(lengths[i])} equal samples at its {what} {v!r} "
+                         f"from row {int(starts[i]) + 1}; the sensor looks saturated (clipped)")
+
+
+def _check(data: pd.DataFrame, *, rig=None, source: Source | None = None, units: Mapping[str, str | None] | None = None,
+           headers: Mapping[str, str] | None = None, required: Iterable[str] | None = None,
+           prior: Iterable[str] = (), stacklevel: int = 3) -> SweepLog:
+    source = source or Source()
+    path = source.path
+    units = dict(units or {})
+    headers = dict(headers or {})
+    notes: list[str] = list(prior)
+    n_prior = len(notes)
+    names = [str(c) for c in data.columns]
+    cols = {n: _numeric(path, n, data[n].to_numpy(), headers.get(n, n)) for n in names}
+    if required is None:
+        dof = rig.dof if rig is not None else (2 if ("z_left" in cols or "z_right" in cols) else 1)
+        required = required_channels(dof)
+    required = list(dict.fromkeys(["t", *required]))
+    missing = [c for c in required if c not in cols]
+    if missing:
+        raise MissingChannelError(path, missing, names)
+    n = len(cols["t"])
+    if n < MIN_SAMPLES:
+        what = "no data rows" if n == 0 else ("only one data row" if n == 1 else f"only {n} samples")
+        raise DataQualityError(path, f"{what}; at least {MIN_SAMPLES} samples are needed", "record a longer sweep")
+    t = cols["t"]
+    resample, dt = _check_time(path, t, notes)
+    for name in names:
+        if name == "t":
+            continue
+        x = cols[name]
+        if name not in required and np.isnan(x).all():
+            notes.append(f"{path}: channel {name} is entirely empty; dropped")
+            del cols[name]
+            continue
+        cols[name] = _fill_gaps(path, name, t, x, notes)
+    if resample:
+        grid = t[0] + dt * np.arange(int(round((t[-1] - t[0]) / dt)) + 1)
+        grid = grid[grid <= t[-1] + 0.5 * dt]
+        for name in list(cols):
+            if name != "t":
+                cols[name] = np.interp(grid, t, cols[name])
+        cols["t"] = grid
+    for name, x in cols.items():
+        if name != "t":
+            _plausibility(path, name, x, units.get(name), notes)
+            _clipping(path, name, x, notes)
+    if "t" in cols and names[0] != "t":
+        cols = {"t": cols.pop("t"), **cols}
+    df = pd.DataFrame(cols, copy=False)
+    for m in notes[n_prior:]:
+        warnings.warn(m, DataQualityWarning, stacklevel=stacklevel)
+    return SweepLog(data=df, rig=rig, source=source, warnings=tuple(notes))
+
+
+def check_sweep(data_or_log: SweepLog | pd.DataFrame, *, rig=None, path: str | None = None,
+                units: Mapping[str, str | None] | None = None, required: Iterable[str] | None = None) -> SweepLog:
+    """Validate (and where documented, repair) a sweep log.
+
+    Parameters
+    ----------
+    data_or_log : SweepLog or pandas.DataFrame
+        Canonical channel names, SI units.
+    rig : RigDescription, optional
+        Decides the degrees of freedom (else the channels do); defaults to the log's rig.
+    path : str, optional
+        Name used in messages (defaults to the log's source path or ``"<memory>"``).
+    units : Mapping, optional
+        Units the channels were labelled with in the file, for the wrong-unit hints.
+    required : iterable of str, optional
+        Channels that must be present (default: the set for the log's degrees of freedom).
+
+    Returns
+    -------
+    SweepLog
+        A new log: gaps interpolated, resampled if needed, warnings recorded in ``warnings``.
+
+    Raises
+    ------
+    SweepFormatError, MissingChannelError, DataQualityError
+        See the module docstring for which case raises which.
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> t = np.arange(1000) / 1000.0
+    >>> df = pd.DataFrame({"t": t, "z": 0.01 * np.sin(2 * np.pi * 3 * t),
+    ...                    "p_a": 5e6 + 1e5 * np.sin(6 * t), "p_b": 5e6 - 1e5 * np.sin(6 * t)})
+    >>> check_sweep(df).n_samples
+    1000
+    """
+    if isinstance(data_or_log, SweepLog):
+        log = data_or_log
+        source = log.source if path is None else Source(path=path, sha256=log.source.sha256, format=log.source.format)
+        return _check(log.data, rig=rig if rig is not None else log.rig, source=source, units=units,
+                      required=required, prior=log.warnings)
+    if not isinstance(data_or_log, pd.DataFrame):
+        raise TypeError(f"check_sweep needs a SweepLog or a pandas.DataFrame, not {type(data_or_log).__name__}")
+    return _check(data_or_log, rig=rig, source=Source(path=path or "<memory>"), units=units, required=required)

@@ -1,0 +1,276 @@
+"""One entry point for every log format: :func:`load_sweep` and :func:`save_sweep`."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from typing import Callable, Iterable, Mapping
+
+import numpy as np
+import pandas as pd
+
+from rigid.exceptions import MissingChannelError, RigFileError, SweepFormatError
+from rigid.io._table import RawTable, Selector
+from rigid.io.check import _check, _numeric
+from rigid.io.rig import RigDescription, read_rig, rig_from_toml, rig_to_toml
+from rigid.io.sweeplog import CHANNEL_QUANTITY, Source, SweepLog
+from rigid.units import UNITS, from_si, join_unit, unit_factor
+
+__all__ = ["load_sweep", "save_sweep", "FORMATS", "format_of", "log_stem", "sidecar_rig_path"]
+
+#: format name -> file suffixes
+FORMATS: dict[str, tuple[str, ...]] = {
+    "csv.gz": (".csv.gz",),
+    "csv": (".csv",),
+    "parquet": (".parquet", ".pq"),
+    "mcap": (".mcap",),
+    "mdf": (".mf4", ".mdf"),
+    "tdms": (".tdms",),
+}
+
+
+def format_of(path: str | os.PathLike) -> str:
+    """The format of ``path`` from its suffix; SweepFormatError for an unknown suffix."""
+    low = os.fspath(path).lower()
+    for fmt, suffixes in FORMATS.items():
+        if low.endswith(suffixes):
+            return fmt
+    allowed = ", ".join(s for v in FORMATS.values() for s in v)
+    raise SweepFormatError(os.fspath(path), "unknown log format", f"use one of the suffixes {allowed}")
+
+
+def log_stem(path: str | os.PathLike) -> str:
+    """File name without the format suffix (``a.csv.gz`` -> ``a``)."""
+    name = os.path.basename(os.fspath(path))
+    low = name.lower()
+    for suffixes in FORMATS.values():
+        for s in suffixes:
+            if low.endswith(s):
+                return name[: -len(s)]
+    return os.path.splitext(name)[0]
+
+
+def sidecar_rig_path(path: str | os.PathLike) -> str:
+    """``<log stem>.rig.toml`` beside the log."""
+    p = os.fspath(path)
+    return os.path.join(os.path.dirname(p), log_stem(p) + ".rig.toml")
+
+
+def _reader(fmt: str) -> Callable[[str, Selector | None], RawTable]:
+    if fmt in ("csv", "csv.gz"):
+        from rigid.io._csv import read_csv
+
+        return read_csv
+    if fmt == "parquet":
+        from rigid.io._parquet import read_parquet
+
+        return read_parquet
+    if fmt == "mcap":
+        from rigid.io._mcap import read_mcap
+
+        return read_mcap
+    if fmt == "mdf":
+        from rigid.io._mdf import read_mdf
+
+        return read_mdf
+    from rigid.io._tdms import read_tdms
+
+    return read_tdms
+
+
+def _embedded_rig_text(fmt: str, path: str) -> str | None:
+    """A rig description stored inside the file (cheap: metadata only)."""
+    if fmt == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        from rigid.io._parquet import RIG_KEY
+
+        try:
+            meta = pq.read_schema(path).metadata or {}
+        except (pa.ArrowException, OSError) as e:
+            raise SweepFormatError(path, f"corrupt or truncated Parquet file ({e})", "re-export the log") from None
+        return meta[RIG_KEY].decode("utf-8") if RIG_KEY in meta else None
+    return None  # MCAP/MDF/TDMS: found while reading
+
+
+def _sha256(path: str) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 22):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription | None = None, *,
+               channels: Iterable[str] | None = None) -> SweepLog:
+    """Load a sweep log in any supported format, in SI, validated.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        ``.csv``, ``.csv.gz``, ``.parquet``, ``.mcap``, ``.mf4`` or ``.tdms``.
+    rig : str, PathLike, RigDescription or None
+        The rig description.  None: ``<log stem>.rig.toml`` beside the log if it exists, else
+        a rig embedded in the file (Parquet metadata, MCAP metadata record ``rig``), else none.
+    channels : iterable of str, optional
+        Canonical names of the channels to read (``t`` is always read); only these columns are
+        read from column formats, and only these are required.  Default: all columns, with the
+        required set of the rig's degrees of freedom.
+
+    Returns
+    -------
+    SweepLog
+        Canonical names (after the rig's ``[channels]`` mapping), SI units, checked by
+        :func:`~rigid.io.check_sweep`.
+
+    Raises
+    ------
+    SweepFormatError, MissingChannelError, UnitError, DataQualityError, RigFileError
+        See ``docs/formats.md``; every message names the file.
+
+    Examples
+    --------
+    >>> log = load_sweep("sweep_heave.csv")  # doctest: +SKIP
+    >>> log.channel("z_left")[:3]  # doctest: +SKIP
+    """
+    p = os.fspath(path)
+    if not os.path.isfile(p):
+        raise SweepFormatError(p, "file not found")
+    fmt = format_of(p)
+    if isinstance(rig, (str, os.PathLike)):
+        rig_obj: RigDescription | None = read_rig(rig)
+    elif rig is None or isinstance(rig, RigDescription):
+        rig_obj = rig
+        if rig is None and os.path.isfile(sidecar_rig_path(p)):
+            rig_obj = read_rig(sidecar_rig_path(p))
+    else:
+        raise TypeError(f"rig must be a path, a RigDescription or None, not {type(rig).__name__}")
+    embedded_used = False
+    if rig_obj is None:
+        text = _embedded_rig_text(fmt, p)
+        if text is not None:
+            rig_obj = rig_from_toml(text, f"{p} (embedded rig)")
+            embedded_used = True
+    mapping = dict(rig_obj.channels) if rig_obj is not None else {}
+    wanted = None if channels is None else {"t", *channels}
+
+    def canonical(name: str) -> str:
+        return mapping.get(name, name)
+
+    # a rig embedded in MCAP/MDF/TDMS is only known after reading: select afterwards then
+    late = rig_obj is None and fmt in ("mcap", "mdf", "tdms")
+    select = None if wanted is None or late else (lambda name: canonical(name) in wanted)
+    raw = _reader(fmt)(p, select)
+    if rig_obj is None and raw.rig_text is not None and not embedded_used:
+        rig_obj = rig_from_toml(raw.rig_text, f"{p} (embedded rig)")
+        mapping.update(rig_obj.channels)
+    if wanted is not None and select is None:
+        raw.columns = {k: v for k, v in raw.columns.items() if canonical(k) in wanted}
+    cols, units, headers = _to_si(p, raw, canonical)
+    if wanted is not None:
+        missing = sorted(wanted - set(cols))
+        if missing:
+            raise MissingChannelError(p, missing, list(cols))
+    df = pd.DataFrame(cols, copy=False)
+    del cols
+    source = Source(path=p, sha256=_sha256(p), format=fmt)
+    return _check(df, rig=rig_obj, source=source, units=units, headers=headers,
+                  required=None if wanted is None else sorted(wanted), stacklevel=3)
+
+
+def _to_si(path: str, raw: RawTable, canonical: Callable[[str], str]):
+    cols: dict[str, np.ndarray] = {}
+    units: dict[str, str | None] = {}
+    headers: dict[str, str] = {}
+    for name in list(raw.columns):
+        arr = raw.columns.pop(name)
+        cname = canonical(name)
+        unit = raw.units.get(name)
+        header = raw.headers.get(name, name)
+        label = name if cname == name else f"{name} ({cname})"
+        quantity = CHANNEL_QUANTITY.get(cname)
+        if quantity is None and unit is not None and unit not in UNITS:
+            cname = join_unit(cname, unit)  # unknown unit on a pass-through channel: keep as is
+            unit = None
+        if cname in cols:
+            raise SweepFormatError(path, f"channel {cname} appears twice (column {header!r})",
+                                   "drop one of the columns or fix the [channels] table of the rig file")
+        factor = unit_factor(unit, quantity=quantity, path=path, channel=label)
+        arr = _numeric(path, cname, arr, header)
+        cols[cname] = arr * factor if factor != 1.0 else arr
+        units[cname] = unit
+        headers[cname] = header
+        del arr
+    return cols, units, headers
+
+
+_SAVE_FORMATS = ("csv", "csv.gz", "parquet", "mcap", "mdf", "tdms")
+
+
+def save_sweep(log: SweepLog, path: str | os.PathLike, *, format: str | None = None,
+               units: Mapping[str, str] | None = None, block_size: int = 1000) -> None:
+    """Write a sweep log.
+
+    Parameters
+    ----------
+    log : SweepLog
+        The log (SI inside).
+    path : str or PathLike
+        Destination; its suffix gives the format unless ``format`` is given.
+    format : {"csv", "csv.gz", "parquet", "mcap", "mdf", "tdms"}, optional
+        Format to write.
+    units : Mapping[str, str], optional
+        Channel -> unit to write it in (e.g. ``{"z_left": "mm", "p_left_a": "bar"}``); others SI.
+    block_size : int, optional
+        MCAP only: samples per message (default 1000; 1 writes one message per sample).
+
+    Notes
+    -----
+    CSV floats are written with the shortest representation that reads back to the same
+    float64 (like ``repr``/``%.17g``), so CSV round trips are bit-exact in the written unit;
+    converting to a non-SI unit and back costs at most a few ulp.  The rig is embedded in
+    Parquet/MCAP/MDF/TDMS files and written beside CSV files as ``<stem>.rig.toml``.
+    """
+    p = os.fspath(path)
+    if format is None:
+        format = format_of(p)
+    if format not in _SAVE_FORMATS:
+        raise ValueError(f"`format` must be one of {', '.join(map(repr, _SAVE_FORMATS))}, not {format!r}")
+    if not isinstance(block_size, int) or block_size < 1:
+        raise ValueError(f"`block_size` must be a positive integer, not {block_size!r}")
+    units = dict(units or {})
+    for k in units:
+        if k not in log.data.columns:
+            raise ValueError(f"units given for {k!r}, which is not a channel of the log")
+    cols: dict[str, np.ndarray] = {}
+    headers: dict[str, str] = {}
+    for name in log.channels:
+        u = units.get(name)
+        x = log.data[name].to_numpy(dtype=np.float64)
+        cols[name] = from_si(x, u, quantity=CHANNEL_QUANTITY.get(name), channel=name)
+        headers[name] = join_unit(name, u)
+    rig_text = rig_to_toml(log.rig) if log.rig is not None else None
+    if format in ("csv", "csv.gz"):
+        from rigid.io._csv import write_csv
+
+        write_csv(p, cols, headers)
+        if rig_text is not None:
+            with open(sidecar_rig_path(p), "w", encoding="utf-8") as f:
+                f.write(rig_text)
+    elif format == "parquet":
+        from rigid.io._parquet import write_parquet
+
+        write_parquet(p, cols, headers, units, rig_text)
+    elif format == "mcap":
+        from rigid.io._mcap import write_mcap
+
+        write_mcap(p, cols, units, rig_text, block_size=block_size)
+    elif format == "mdf":
+        from rigid.io._mdf import write_mdf
+
+        write_mdf(p, cols, units, rig_text)
+    else:
+        from rigid.io._tdms import write_tdms
+
+        write_tdms(p, cols, units, rig_text)

@@ -1,0 +1,382 @@
+"""The rig description (CONTRACT.md section 2): TOML in, frozen dataclasses out, and back.
+
+A rig file says what the log cannot: the rig's name and number of degrees of freedom, the
+cylinder geometry, the lever arms of a 2-DoF rig, values not to identify (``[known]``) and how
+file columns map to canonical channel names (``[channels]``)::
+
+    [rig]
+    name = "caster 2 oscillator"
+    dof = 2
+
+    [cylinder]                   # shared; [cylinder.left] / [cylinder.right] override
+    piston_area_m2 = 0.016       # or bore_m + rod_m
+    chamber_volume_m3 = 1.15e-3
+
+    [geometry]
+    l_h_left_m = 1.25
+    l_h_right_m = 1.15
+    l_s_left_m = 1.0             # extension: spring lever arms
+    l_s_right_m = 1.0
+
+    [known]
+    mass_kg = 12000.0
+
+    [channels]
+    "LVDT_L" = "z_left"
+
+Any other top-level table is kept verbatim in :attr:`RigDescription.extra` and written back.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from rigid.exceptions import RigFileError
+
+__all__ = [
+    "CylinderSpec",
+    "RigDescription",
+    "read_rig",
+    "rig_from_dict",
+    "rig_to_dict",
+    "write_rig",
+    "rig_to_toml",
+    "rig_from_toml",
+]
+
+_HERE = "<RigDescription>"
+_CYL_KEYS = ("piston_area_m2", "chamber_volume_m3", "bore_m", "rod_m")
+_GEOM_KEYS = ("l_h_left_m", "l_h_right_m", "l_s_left_m", "l_s_right_m")
+_KNOWN_TABLES = ("rig", "cylinder", "geometry", "known", "channels")
+
+
+def _positive(key: str, value: object, *, allow_none: bool = True, allow_zero: bool = False) -> None:
+    if value is None and allow_none:
+        return
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = ok and (value >= 0 if allow_zero else value > 0)
+    if not ok:
+        what = "a finite number >= 0" if allow_zero else "a positive finite number"
+        raise RigFileError(_HERE, f"{key} = {value!r} must be {what}")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CylinderSpec:
+    """Geometry of one hydraulic cylinder.
+
+    Attributes
+    ----------
+    piston_area_m2 : float or None
+        Effective piston area A [m^2] (both chambers alike), None if unknown.
+    chamber_volume_m3 : float or None
+        V0, each chamber's volume at mid-stroke including lines [m^3], None if unknown.
+    """
+
+    piston_area_m2: float | None = None
+    chamber_volume_m3: float | None = None
+
+    def __post_init__(self) -> None:
+        _positive("piston_area_m2", self.piston_area_m2)
+        _positive("chamber_volume_m3", self.chamber_volume_m3)
+
+    @classmethod
+    def from_bore(cls, bore_m: float, rod_m: float = 0.0, *, chamber_volume_m3: float | None = None) -> "CylinderSpec":
+        """Cylinder from bore and rod diameters: ``A = pi/4 (bore^2 - rod^2)``."""
+        _positive("bore_m", bore_m, allow_none=False)
+        _positive("rod_m", rod_m, allow_none=False, allow_zero=True)
+        if rod_m >= bore_m:
+            raise RigFileError(_HERE, f"rod_m = {rod_m!r} must be smaller than bore_m = {bore_m!r}")
+        return cls(piston_area_m2=math.pi / 4.0 * (bore_m**2 - rod_m**2), chamber_volume_m3=chamber_volume_m3)
+
+
+def _frozen(d: Mapping | None) -> MappingProxyType:
+    return MappingProxyType(dict(d or {}))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RigDescription:
+    """A test rig (CONTRACT.md section 2).
+
+    Attributes
+    ----------
+    name : str
+        Free text.
+    dof : int
+        1 (single cylinder) or 2 (left/right cylinders: heave and pitch).
+    cylinder_left, cylinder_right : CylinderSpec
+        The two cylinders; for ``dof == 1`` the single cylinder is ``cylinder_left`` (see
+        :attr:`cylinder`) and ``cylinder_right`` equals it.
+    l_h_left_m, l_h_right_m : float or None
+        Distances of the cylinders from the centre of gravity [m] (2-DoF).
+    l_s_left_m, l_s_right_m : float or None
+        Lever arms of the springs [m] (extension; None if not given).
+    known : Mapping[str, float]
+        Values not to identify, by parameter name (CONTRACT.md section 4), SI.
+    channels : Mapping[str, str]
+        File column -> canonical channel name.
+    extra : Mapping
+        Other tables of the rig file, kept verbatim.
+    """
+
+    name: str = ""
+    dof: int = 2
+    cylinder_left: CylinderSpec = field(default_factory=CylinderSpec)
+    cylinder_right: CylinderSpec = field(default_factory=CylinderSpec)
+    l_h_left_m: float | None = None
+    l_h_right_m: float | None = None
+    l_s_left_m: float | None = None
+    l_s_right_m: float | None = None
+    known: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    channels: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    extra: Mapping = field(default_factory=lambda: MappingProxyType({}))
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise RigFileError(_HERE, f"[rig] name = {self.name!r} must be a string")
+        if self.dof not in (1, 2) or isinstance(self.dof, bool):
+            raise RigFileError(_HERE, f"[rig] dof = {self.dof!r} must be 1 or 2")
+        for side in ("cylinder_left", "cylinder_right"):
+            if not isinstance(getattr(self, side), CylinderSpec):
+                raise RigFileError(_HERE, f"{side} must be a CylinderSpec")
+        for key in _GEOM_KEYS:
+            try:
+                _positive(key, getattr(self, key))
+            except RigFileError as e:
+                raise RigFileError(_HERE, f"[geometry] {e.problem}") from None
+        known = {}
+        for k, v in dict(self.known).items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise RigFileError(_HERE, f"[known] {k} = {v!r} must be a finite number")
+            known[str(k)] = float(v)
+        channels = {}
+        for k, v in dict(self.channels).items():
+            if not isinstance(v, str) or not v:
+                raise RigFileError(_HERE, f"[channels] {k!r} = {v!r} must be a channel name (string)")
+            channels[str(k)] = v
+        targets = list(channels.values())
+        dup = sorted({v for v in targets if targets.count(v) > 1})
+        if dup:
+            raise RigFileError(_HERE, f"[channels] several columns map to {', '.join(dup)}")
+        object.__setattr__(self, "known", _frozen(known))
+        object.__setattr__(self, "channels", _frozen(channels))
+        object.__setattr__(self, "extra", _frozen(self.extra))
+
+    @property
+    def cylinder(self) -> CylinderSpec:
+        """The single cylinder of a 1-DoF rig (``cylinder_left``)."""
+        return self.cylinder_left
+
+
+# -- dict <-> dataclass --------------------------------------------------------------------
+def _table(d: Mapping, key: str, path: str) -> dict:
+    v = d.get(key, {})
+    if not isinstance(v, Mapping):
+        raise RigFileError(path, f"[{key}] must be a table, found {type(v).__name__}")
+    return dict(v)
+
+
+def _cylinder(tab: Mapping, where: str, path: str) -> dict:
+    for k in tab:
+        if k not in _CYL_KEYS:
+            raise RigFileError(path, f"{where} unknown key {k!r}", f"expected one of: {', '.join(_CYL_KEYS)}")
+    out: dict[str, Any] = {}
+    if "chamber_volume_m3" in tab:
+        out["chamber_volume_m3"] = tab["chamber_volume_m3"]
+    if "bore_m" in tab or "rod_m" in tab:
+        if "piston_area_m2" in tab:
+            raise RigFileError(path, f"{where} give either piston_area_m2 or bore_m + rod_m, not both")
+        if "bore_m" not in tab:
+            raise RigFileError(path, f"{where} rod_m given without bore_m")
+        try:
+            spec = CylinderSpec.from_bore(tab["bore_m"], tab.get("rod_m", 0.0))
+        except RigFileError as e:
+            raise RigFileError(path, f"{where} {e.problem}") from None
+        out["piston_area_m2"] = spec.piston_area_m2
+    elif "piston_area_m2" in tab:
+        out["piston_area_m2"] = tab["piston_area_m2"]
+    return out
+
+
+def rig_from_dict(d: Mapping[str, Any], path: str | os.PathLike = "<dict>") -> RigDescription:
+    """Build a :class:`RigDescription` from the parsed TOML tables.
+
+    Parameters
+    ----------
+    d : Mapping
+        Top-level tables as :func:`tomllib.loads` returns them.
+    path : str, optional
+        The file, for error messages.
+
+    Raises
+    ------
+    RigFileError
+        A key is unknown (in ``[cylinder]``, ``[geometry]``) or a value is invalid; the message
+        names the file, the table and the key.
+    """
+    path = str(path)
+    if not isinstance(d, Mapping):
+        raise RigFileError(path, "rig description must be a table")
+    rig = _table(d, "rig", path)
+    cyl = _table(d, "cylinder", path)
+    geom = _table(d, "geometry", path)
+    shared = {k: v for k, v in cyl.items() if k not in ("left", "right")}
+    base = _cylinder(shared, "[cylinder]", path)
+    sides = {}
+    for side in ("left", "right"):
+        sub = cyl.get(side, {})
+        if not isinstance(sub, Mapping):
+            raise RigFileError(path, f"[cylinder.{side}] must be a table")
+        spec = dict(base)
+        spec.update(_cylinder(sub, f"[cylinder.{side}]", path))
+        try:
+            sides[side] = CylinderSpec(**spec)
+        except RigFileError as e:
+            where = f"[cylinder.{side}]" if sub else "[cylinder]"
+            raise RigFileError(path, f"{where} {e.problem}") from None
+    for k in geom:
+        if k not in _GEOM_KEYS:
+            raise RigFileError(path, f"[geometry] unknown key {k!r}", f"expected one of: {', '.join(_GEOM_KEYS)}")
+    extra = {k: v for k, v in d.items() if k not in _KNOWN_TABLES}
+    rig_extra = {k: v for k, v in rig.items() if k not in ("name", "dof")}
+    if rig_extra:
+        extra["rig"] = rig_extra
+    try:
+        return RigDescription(
+            name=rig.get("name", ""),
+            dof=rig.get("dof", 2),
+            cylinder_left=sides["left"],
+            cylinder_right=sides["right"],
+            known=_table(d, "known", path),
+            channels=_table(d, "channels", path),
+            extra=extra,
+            **{k: geom.get(k) for k in _GEOM_KEYS},
+        )
+    except RigFileError as e:
+        raise RigFileError(path, e.problem) from None
+
+
+def rig_to_dict(rig: RigDescription) -> dict[str, Any]:
+    """The tables of ``rig`` as plain dicts; ``rig_from_dict(rig_to_dict(r)) == r``."""
+    extra = {k: dict(v) if isinstance(v, Mapping) else v for k, v in rig.extra.items()}
+    out: dict[str, Any] = {"rig": {"name": rig.name, "dof": rig.dof, **extra.pop("rig", {})}}
+
+    def cyl(c: CylinderSpec) -> dict:
+        return {k: getattr(c, k) for k in ("piston_area_m2", "chamber_volume_m3") if getattr(c, k) is not None}
+
+    left, right = cyl(rig.cylinder_left), cyl(rig.cylinder_right)
+    if left == right:
+        out["cylinder"] = left
+    else:
+        out["cylinder"] = {"left": left, "right": right}
+    geom = {k: getattr(rig, k) for k in _GEOM_KEYS if getattr(rig, k) is not None}
+    if geom:
+        out["geometry"] = geom
+    if rig.known:
+        out["known"] = dict(rig.known)
+    if rig.channels:
+        out["channels"] = dict(rig.channels)
+    out.update(extra)
+    return out
+
+
+# -- TOML ------------------------------------------------------------------------------------
+def _toml_key(k: str) -> str:
+    if k and all(c.isascii() and (c.isalnum() or c in "_-") for c in k):
+        return k
+    return json.dumps(k, ensure_ascii=False)
+
+
+def _toml_value(v: Any, where: str) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)  # shortest repr: exact round trip
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x, where) for x in v) + "]"
+    raise RigFileError(where, f"cannot write {type(v).__name__} value {v!r} to TOML (simple tables only)")
+
+
+def _emit(lines: list[str], name: str, tab: Mapping, where: str) -> None:
+    scalars = {k: v for k, v in tab.items() if not isinstance(v, Mapping)}
+    subs = {k: v for k, v in tab.items() if isinstance(v, Mapping)}
+    if scalars or not subs:
+        lines.append(f"[{name}]")
+        lines.extend(f"{_toml_key(k)} = {_toml_value(v, where)}" for k, v in scalars.items())
+        lines.append("")
+    for k, sub in subs.items():
+        _emit(lines, f"{name}.{_toml_key(k)}", sub, where)
+
+
+def rig_to_toml(rig: RigDescription) -> str:
+    """The rig as TOML text (written by hand: tables, scalars and flat arrays only)."""
+    lines: list[str] = []
+    for name, tab in rig_to_dict(rig).items():
+        if not isinstance(tab, Mapping):
+            raise RigFileError(_HERE, f"top-level key {name!r} must be a table to be written")
+        _emit(lines, _toml_key(name), tab, _HERE)
+    return "\n".join(lines)
+
+
+def rig_from_toml(text: str, path: str | os.PathLike = "<string>") -> RigDescription:
+    """Parse TOML text into a :class:`RigDescription` (RigFileError on bad TOML)."""
+    try:
+        d = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise RigFileError(str(path), f"not valid TOML ({e})", "fix the rig file syntax") from None
+    return rig_from_dict(d, path)
+
+
+def read_rig(path: str | os.PathLike) -> RigDescription:
+    """Read a rig file.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The ``.rig.toml`` file.
+
+    Returns
+    -------
+    RigDescription
+
+    Raises
+    ------
+    RigFileError
+        The file is missing, not UTF-8, not TOML, or holds an invalid value.
+
+    Examples
+    --------
+    >>> rig = read_rig("sweep.rig.toml")  # doctest: +SKIP
+    >>> rig.cylinder_left.piston_area_m2  # doctest: +SKIP
+    0.016
+    """
+    try:
+        with open(path, "rb") as f:
+            raw = f.read()
+    except OSError as e:
+        raise RigFileError(str(path), f"cannot be read ({e.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise RigFileError(str(path), f"is not UTF-8 text (byte {e.start})") from None
+    return rig_from_toml(text, path)
+
+
+def write_rig(rig: RigDescription, path: str | os.PathLike) -> None:
+    """Write ``rig`` as TOML to ``path``; ``read_rig(path) == rig`` exactly."""
+    text = rig_to_toml(rig)
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(text)
