@@ -1,0 +1,74 @@
+"""Private: envelope modulation (beating) of a displacement at the excitation frequency."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from rigid.identify._spectra_lockin import moving_sine_fit
+
+__all__ = ["envelope_modulation"]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def envelope_modulation(y: FloatArray, phase_rad: FloatArray, t_s: FloatArray, f_exc_hz: float,
+                        rate_hz: float, *, periods: float = 1.0, min_beat_cycles: float = 1.5,
+                        max_beat_hz: float = 10.0) -> tuple[float, float]:
+    """Modulation depth and beat frequency [Hz] of ``y``'s envelope at the excitation.
+
+    The envelope is ``|Y(t)|``, ``Y`` the complex amplitude of ``y`` against the excitation phase
+    from a sliding least-squares fit over ``periods`` periods (this removes the noise, the
+    harmonics and everything that is not near the excitation frequency).  A quadratic trend
+    (the FRF slope across a chirp band) is removed; the beat frequency is the highest peak of
+    the envelope's zero-padded spectrum in ``[min_beat_cycles / T, min(f_exc / 2, max_beat_hz)]``;
+    the depth is the amplitude of a sinusoid at that frequency fitted to the envelope (with the
+    trend) over the envelope's mean, corrected for the fit window's boxcar response
+    ``sinc(f_b T_w)``.  For ``A (1 + m cos 2π f_b t) cos ωt`` the depth is m; for a forced
+    response A plus a free mode B, ``B/A`` at ``|f_n - f_exc|``.
+
+    Returns
+    -------
+    depth, beat_hz : float
+        NaN when the run is too short to see ``min_beat_cycles`` of the slowest beat.
+    """
+    win = max(int(round(periods * rate_hz / f_exc_hz)) | 1, 3)
+    Y, _ = moving_sine_fit(y, phase_rad, win)
+    ok = np.isfinite(Y)
+    stride = max(int(round(rate_hz / (40.0 * min(f_exc_hz / 2.0, max_beat_hz)))), 1)
+    E = np.abs(Y[ok])[::stride]
+    tt = t_s[ok][::stride]
+    if E.size < 16:
+        return float("nan"), float("nan")
+    T = float(tt[-1] - tt[0])
+    f_lo = min_beat_cycles / T if T > 0 else np.inf
+    f_hi = min(0.5 * f_exc_hz, max_beat_hz)
+    if not f_lo < f_hi:
+        return float("nan"), float("nan")
+    tau = (tt - 0.5 * (tt[0] + tt[-1])) / max(T, 1e-12)
+    P = np.stack([np.ones_like(tau), tau, tau**2], axis=1)
+    coef, *_ = np.linalg.lstsq(P, E, rcond=None)
+    r = E - P @ coef
+    mean_E = float(np.mean(E))
+    if not mean_E > 0:
+        return float("nan"), float("nan")
+    dt = float(np.median(np.diff(tt)))
+    nfft = 16 * int(2 ** np.ceil(np.log2(r.size)))
+    spec = np.abs(np.fft.rfft(r * np.hanning(r.size), nfft))
+    fr = np.fft.rfftfreq(nfft, dt)
+    sel = np.flatnonzero((fr >= f_lo) & (fr <= f_hi))
+    if sel.size < 3:
+        return float("nan"), float("nan")
+    i = int(sel[np.argmax(spec[sel])])
+    fb = float(fr[i])
+    if 0 < i < spec.size - 1:
+        a, b, c = spec[i - 1], spec[i], spec[i + 1]
+        den = a - 2.0 * b + c
+        if den < 0:
+            fb += 0.5 * (a - c) / den * (fr[1] - fr[0])
+    X = np.concatenate([P, np.stack([np.cos(2 * np.pi * fb * tt), np.sin(2 * np.pi * fb * tt)], axis=1)], axis=1)
+    c2, *_ = np.linalg.lstsq(X, E, rcond=None)
+    amp = float(np.hypot(c2[3], c2[4]))
+    x = fb * win / rate_hz
+    corr = float(np.sinc(x)) if x < 0.9 else 1.0
+    return amp / mean_E / max(corr, 0.1), fb
