@@ -107,8 +107,10 @@ def read_csv(path: str, select: Selector | None = None) -> RawTable:
 def _read_pandas(path: str, delim: str, keep: list[int], names: list[str], out: RawTable) -> None:
     """Slow path that tolerates text cells (so validation can say where they are)."""
     try:
-        df = pd.read_csv(path, sep=delim, usecols=keep, float_precision="round_trip",
-                         encoding="utf-8-sig", low_memory=False)
+        # no usecols: pandas then rejects rows with too many fields instead of ignoring them
+        df = pd.read_csv(path, sep=delim, encoding="utf-8-sig",
+                         low_memory=False, header=0, names=None)
+        df = df.iloc[:, keep]
     except (pd.errors.ParserError, UnicodeDecodeError) as e:
         raise SweepFormatError(path, f"malformed CSV ({str(e).strip()})", "check the row lengths and the delimiter") from None
     except (OSError, EOFError, zlib.error) as e:
