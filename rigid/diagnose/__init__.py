@@ -1,3 +1,17 @@
-"""rigid.diagnose"""
+"""rigid.diagnose: sweep segmentation into bands, band metrics, flags, operating window."""
 
-__all__: list[str] = []
+from rigid.diagnose.diagnosis import Diagnosis, diagnose
+from rigid.diagnose.flags import BandFlag, Thresholds
+from rigid.diagnose.metrics import BandMetrics, band_metrics
+from rigid.diagnose.segment import Segmentation, segment_sweep
+
+__all__ = [
+    "diagnose",
+    "Diagnosis",
+    "Thresholds",
+    "BandFlag",
+    "segment_sweep",
+    "Segmentation",
+    "band_metrics",
+    "BandMetrics",
+]

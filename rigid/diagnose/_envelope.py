@@ -65,7 +65,8 @@ def envelope_modulation(y: FloatArray, phase_rad: FloatArray, t_s: FloatArray, f
         a, b, c = spec[i - 1], spec[i], spec[i + 1]
         den = a - 2.0 * b + c
         if den < 0:
-            fb += 0.5 * (a - c) / den * (fr[1] - fr[0])
+            fb += float(np.clip(0.5 * (a - c) / den, -0.5, 0.5)) * (fr[1] - fr[0])
+    fb = float(np.clip(fb, f_lo, f_hi))
     X = np.concatenate([P, np.stack([np.cos(2 * np.pi * fb * tt), np.sin(2 * np.pi * fb * tt)], axis=1)], axis=1)
     c2, *_ = np.linalg.lstsq(X, E, rcond=None)
     amp = float(np.hypot(c2[3], c2[4]))

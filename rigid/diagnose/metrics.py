@@ -137,6 +137,20 @@ def band_metrics(log: "SweepLog", segmentation: Segmentation | None = None, *, n
         ph, tt = seg.phase_rad[idx], t[idx]
         row: dict[str, object] = {c: b[c] for c in ("band", "f_lo_hz", "f_hi_hz", "f_center_hz", "duration_s")}
         Y1: dict[str, complex] = {}
+        # one least-squares fit per band for all channels (one design matrix)
+        series: dict[str, FloatArray] = {}
+        for s in sides:
+            nm = _names(log, s)
+            for key in ("z", "cmd", "pa", "pb"):
+                arr = ch(nm[key])
+                if arr is not None:
+                    series[nm[key]] = arr[idx]
+            pa_, pb_ = ch(nm["pa"]), ch(nm["pb"])
+            if pa_ is not None and pb_ is not None:
+                series[f"dp_{s}"] = pb_[idx] - pa_[idx]
+        names = list(series)
+        Yall = harmonic_fit(np.stack([series[c] for c in names], axis=1), ph, tt, n_harmonics)[0] if names else None
+        fit = {c: Yall[:, j] for j, c in enumerate(names)} if Yall is not None else {}
         for s in sides:
             nm = _names(log, s)
             z = ch(nm["z"])
@@ -145,13 +159,13 @@ def band_metrics(log: "SweepLog", segmentation: Segmentation | None = None, *, n
                 row.update({f"stroke_{s}_m": nan, f"thd_{s}": nan, f"mod_depth_{s}": nan,
                             f"beat_freq_{s}_hz": nan})
                 continue
-            Yz, _, _ = harmonic_fit(z[idx], ph, tt, n_harmonics)
+            Yz = fit[nm["z"]]
             stroke = float(abs(Yz[0]))
             row[f"stroke_{s}_m"] = stroke
             with np.errstate(divide="ignore", invalid="ignore"):
                 row[f"thd_{s}"] = float(np.sqrt(np.sum(np.abs(Yz[1:]) ** 2)) / stroke) if stroke > 0 else nan
             if cmd is not None:
-                Yc, _, _ = harmonic_fit(cmd[idx], ph, tt, n_harmonics)
+                Yc = fit[nm["cmd"]]
                 ac = float(abs(Yc[0]))
                 row[f"command_{s}_m"] = ac
                 ok = ac > 0
@@ -165,9 +179,9 @@ def band_metrics(log: "SweepLog", segmentation: Segmentation | None = None, *, n
                 Y1[s] = complex(Yz[0])
             pa, pb = ch(nm["pa"]), ch(nm["pb"])
             for key, p in (("pa", pa), ("pb", pb)):
-                row[f"{key}_{s}_Pa"] = float(abs(harmonic_fit(p[idx], ph, tt, 1)[0][0])) if p is not None else nan
+                row[f"{key}_{s}_Pa"] = float(abs(fit[nm[key]][0])) if p is not None else nan
             if pa is not None and pb is not None:
-                dp = float(abs(harmonic_fit(pb[idx] - pa[idx], ph, tt, 1)[0][0]))
+                dp = float(abs(fit[f"dp_{s}"][0]))
                 row[f"dp_{s}_Pa"] = dp
                 row[f"dp_per_stroke_{s}_Pa_per_m"] = dp / stroke if stroke > 0 else nan
             else:

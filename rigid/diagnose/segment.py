@@ -48,7 +48,7 @@ class Segmentation:
         Band of each sample, -1 for none.
     bands : pandas.DataFrame
         One row per band: ``band`` (int), ``f_lo_hz``, ``f_hi_hz``, ``f_center_hz`` [Hz] (for a
-        dwell: min, max and mean of the measured frequency), ``t_start_s``, ``t_stop_s`` [s],
+        dwell: 5th and 95th percentiles and mean of the measured frequency), ``t_start_s``, ``t_stop_s`` [s],
         ``n_samples``, ``duration_s`` [s] (steady samples used).
     rate_hz : float
     notes : tuple of str
@@ -202,7 +202,7 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
                 continue
             k = len(rows)
             band_index[m] = k
-            rows.append((k, float(np.min(f[m])), float(np.max(f[m])), float(np.mean(f[m])),
+            rows.append((k, float(np.percentile(f[m], 5)), float(np.percentile(f[m], 95)), float(np.mean(f[m])),
                          float(t[a2]), float(t[b - 1]), int(m.sum())))
         if covered < 0.6:
             notes.append(f"dwells cover only {100 * covered:.0f} % of the log")

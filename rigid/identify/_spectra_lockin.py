@@ -118,34 +118,38 @@ def moving_sine_fit(y: FloatArray, phase_rad: FloatArray, window: int) -> tuple[
 
 
 def harmonic_fit(y: FloatArray, phase_rad: FloatArray, t_s: FloatArray, n_harmonics: int
-                 ) -> tuple[ComplexArray, FloatArray, float]:
+                 ) -> tuple[ComplexArray, FloatArray, FloatArray]:
     """Least-squares fit of harmonics of the reference phase plus a linear trend.
 
     ``y ≈ c0 + c1 (t - t_mid) + Σ_k Re(Y_k e^{i k φ})``, k = 1..n_harmonics.
 
+    Parameters
+    ----------
+    y : ndarray, shape (n,) or (n, m)
+        One signal, or m signals fitted at once (one design matrix).
+
     Returns
     -------
-    Y : ndarray of complex, shape (n_harmonics,)
+    Y : ndarray of complex, shape (n_harmonics,) or (n_harmonics, m)
         Complex amplitudes of harmonics 1..K (same units as ``y``).
-    Y_std : ndarray, shape (n_harmonics,)
+    Y_std : ndarray, shape like ``Y``
         Standard error of ``|Y_k|`` (residual std · sqrt(2/n), white-residual approximation).
-    resid_std : float
+    resid_std : ndarray, shape () or (m,)
         Standard deviation of the residual.
     """
     y = np.asarray(y, dtype=np.float64)
-    n = y.size
+    n = y.shape[0]
     tau = t_s - 0.5 * (t_s[0] + t_s[-1])
     cols = [np.ones(n), tau]
     for k in range(1, n_harmonics + 1):
         cols.append(np.cos(k * phase_rad))
         cols.append(np.sin(k * phase_rad))
     X = np.stack(cols, axis=1)
-    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    Q, R = np.linalg.qr(X)
+    coef = np.linalg.solve(R, Q.T @ y)
     resid = y - X @ coef
     dof = max(n - X.shape[1], 1)
-    resid_std = float(np.sqrt(np.sum(resid**2) / dof))
-    a = coef[2::2]
-    b = coef[3::2]
-    Y = a - 1j * b
-    Y_std = np.full(n_harmonics, resid_std * np.sqrt(2.0 / max(n, 1)))
+    resid_std = np.sqrt(np.sum(resid**2, axis=0) / dof)
+    Y = coef[2::2] - 1j * coef[3::2]
+    Y_std = np.broadcast_to(resid_std * np.sqrt(2.0 / max(n, 1)), Y.shape).copy()
     return Y.astype(np.complex128), Y_std, resid_std

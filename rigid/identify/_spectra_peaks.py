@@ -146,7 +146,7 @@ def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[
             a, b, c = L[i - 1], L[i], L[i + 1]
             den = a - 2.0 * b + c
             if den < 0:
-                fi += 0.5 * (a - c) / den * df
+                fi += float(np.clip(0.5 * (a - c) / den, -0.5, 0.5)) * df
         w = _half_power_width(f, Plin, int(i), floor)
         std = float(np.sqrt(df**2 / 12.0 + (0.5 * w) ** 2 / max(n_eff, 1.0)))
         zeta = float(w / (2.0 * fi)) if w >= 3.0 * df and fi > 0 else None
