@@ -34,8 +34,10 @@ class Thresholds:
     Attributes
     ----------
     gap_warning, gap_danger : float
-        Left/right stroke gap over the mean stroke [-] (default 2 %, 5 %): a few percent is
-        already a tilting mold (paper section 4.4: "the left cylinder was always displaced less").
+        Left/right stroke gap over the mean stroke [-] (default 1.5 %, 5 %): a few percent is
+        already a tilting mold (paper section 4.4: "the left cylinder was always displaced less";
+        the ``plant`` preset reproduces it with a 1.9–2.0 % gap, which 1.5 % flags with margin,
+        while sensor noise on a healthy rig gives < 0.1 %).
     phase_warning_deg, phase_danger_deg : float
         Left/right phase gap, each side against its own command [deg] (3°, 10°).
     beating_warning, beating_danger : float
@@ -53,7 +55,7 @@ class Thresholds:
         frequency (10 %).
     """
 
-    gap_warning: float = 0.02
+    gap_warning: float = 0.015
     gap_danger: float = 0.05
     phase_warning_deg: float = 3.0
     phase_danger_deg: float = 10.0
