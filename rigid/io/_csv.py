@@ -89,6 +89,8 @@ def read_csv(path: str, select: Selector | None = None) -> RawTable:
             convert_options=pacsv.ConvertOptions(
                 include_columns=include, column_types={h: pa.float64() for h in include}
             ),
+            # the system allocator hands freed blocks back at once: lower peak memory
+            memory_pool=pa.system_memory_pool(),
         )
     except pa.ArrowInvalid:
         _read_pandas(path, delim, keep, names, out)

@@ -126,11 +126,10 @@ def _check_time(path: str, t: np.ndarray, notes: list[str]) -> tuple[bool, float
     return True, med
 
 
-def _plausibility(path: str, name: str, x: np.ndarray, unit: str | None, notes: list[str]) -> None:
+def _plausibility(path: str, name: str, peak: float, unit: str | None, notes: list[str]) -> None:
     q = CHANNEL_QUANTITY.get(name)
-    if q is None or x.size == 0:
+    if q is None:
         return
-    peak = float(np.max(np.abs(x)))
     label = f"[{unit}]" if unit else "without a unit (SI)"
     if q == "pressure" and 0 < peak < 1000.0:
         notes.append(f"{path}: channel {name}: max |p| = {peak:.3g} Pa labelled {label} is implausibly small for "
@@ -146,15 +145,17 @@ def _plausibility(path: str, name: str, x: np.ndarray, unit: str | None, notes: 
                      f"looks like l/min; write the unit as {name} [l/min]")
 
 
-def _clipping(path: str, name: str, x: np.ndarray, notes: list[str]) -> None:
+def _clipping(path: str, name: str, x: np.ndarray, hi: float, lo: float, notes: list[str]) -> None:
     if x.size < CLIP_RUN:
         return
-    hi, lo = float(x.max()), float(x.min())
     if hi == lo:
         notes.append(f"{path}: channel {name} is constant ({hi!r}); sensor disconnected or saturated?")
         return
     for what, v in (("maximum", hi), ("minimum", lo)):
-        starts, lengths = _runs(x == v)
+        eq = x == v
+        if np.count_nonzero(eq) < CLIP_RUN:  # cheap test first: usually the extreme is unique
+            continue
+        starts, lengths = _runs(eq)
         if lengths.size and lengths.max() >= CLIP_RUN:
             i = int(np.argmax(lengths))
             notes.append(f"{path}: channel {name}: {int(lengths[i])} equal samples at its {what} {v!r} "
@@ -189,6 +190,8 @@ def _check(data: pd.DataFrame, *, rig=None, source: Source | None = None, units:
         if name == "t":
             continue
         x = cols[name]
+        if not np.isnan(x.max()):  # max propagates NaN: one pass tells whether there are gaps
+            continue
         if name not in required and np.isnan(x).all():
             notes.append(f"{path}: channel {name} is entirely empty; dropped")
             del cols[name]
@@ -203,8 +206,9 @@ def _check(data: pd.DataFrame, *, rig=None, source: Source | None = None, units:
         cols["t"] = grid
     for name, x in cols.items():
         if name != "t":
-            _plausibility(path, name, x, units.get(name), notes)
-            _clipping(path, name, x, notes)
+            hi, lo = float(x.max()), float(x.min())
+            _plausibility(path, name, max(abs(hi), abs(lo)), units.get(name), notes)
+            _clipping(path, name, x, hi, lo, notes)
     if "t" in cols and names[0] != "t":
         cols = {"t": cols.pop("t"), **cols}
     df = pd.DataFrame(cols, copy=False)

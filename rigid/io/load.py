@@ -161,7 +161,12 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
     # a rig embedded in MCAP/MDF/TDMS is only known after reading: select afterwards then
     late = rig_obj is None and fmt in ("mcap", "mdf", "tdms")
     select = None if wanted is None or late else (lambda name: canonical(name) in wanted)
-    raw = _reader(fmt)(p, select)
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=1) as pool:  # hashlib releases the GIL: hash while parsing
+        digest = pool.submit(_sha256, p)
+        raw = _reader(fmt)(p, select)
+        sha = digest.result()
     if rig_obj is None and raw.rig_text is not None and not embedded_used:
         rig_obj = rig_from_toml(raw.rig_text, f"{p} (embedded rig)")
         mapping.update(rig_obj.channels)
@@ -174,7 +179,7 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
             raise MissingChannelError(p, missing, list(cols))
     df = pd.DataFrame(cols, copy=False)
     del cols
-    source = Source(path=p, sha256=_sha256(p), format=fmt)
+    source = Source(path=p, sha256=sha, format=fmt)
     return _check(df, rig=rig_obj, source=source, units=units, headers=headers,
                   required=None if wanted is None else sorted(wanted), stacklevel=3)
 

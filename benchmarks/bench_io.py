@@ -1,0 +1,133 @@
+"""Load throughput and peak memory of rigid.io per format, beside plain pandas/pyarrow.
+
+Usage::
+
+    python benchmarks/bench_io.py [--rows N] [--dir DIR]
+
+Writes a synthetic 2-DoF log (12 channels, 2 kHz) as CSV, Parquet and MCAP (1000-sample blocks),
+then loads each in a fresh subprocess and prints MB/s of float64 channel data (rows x 12 x 8
+bytes), the ratio to the plain baseline (``pandas.read_csv``, ``pyarrow.parquet.read_table``) and
+the peak memory growth of the load (max RSS minus RSS before the load) relative to the channel
+data size.  A script, not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+__all__ = ["main"]
+
+CHANNELS = 12
+
+
+def _make(rows: int, d: str) -> dict[str, str]:
+    import numpy as np
+    import pandas as pd
+
+    from rigid.io import check_sweep, save_sweep
+
+    rng = np.random.default_rng(0)
+    t = np.arange(rows) / 2000.0
+    ph = 2 * np.pi * (1.0 * t + 3.0 * t**2 / t[-1])
+    cols = {"t": t, "z_ref": 0.005 * np.sin(ph)}
+    for s in ("left", "right"):
+        cols[f"z_{s}"] = np.round(0.005 * np.sin(ph - 0.1) + 1e-6 * rng.standard_normal(rows), 7)
+        for c in ("a", "b"):
+            sign = 1 if c == "a" else -1
+            cols[f"p_{s}_{c}"] = np.round(6e6 + sign * 4e5 * np.sin(ph) + 2e3 * rng.standard_normal(rows), 0)
+            cols[f"q_{s}_{c}"] = np.round(sign * 1e-4 * np.cos(ph) + 1e-7 * rng.standard_normal(rows), 10)
+    log = check_sweep(pd.DataFrame(cols))
+    paths = {f: os.path.join(d, f"bench.{f}") for f in ("csv", "parquet", "mcap")}
+    for p in paths.values():
+        save_sweep(log, p)
+    return paths
+
+
+def _rss_kb(field: str) -> int:
+    """Current (VmRSS) or peak (VmHWM) resident memory [kB] from /proc (Linux)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def _child(kind: str, path: str) -> None:
+    import numpy as np  # noqa: F401  (imports before the baseline RSS)
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    import rigid.io
+    import rigid.io._csv  # noqa: F401
+    import rigid.io._mcap  # noqa: F401
+    import rigid.io._parquet  # noqa: F401
+
+    best, peak = float("inf"), 0
+    for _ in range(2):  # the first run also pays one-off costs (lazy imports, page cache)
+        rss0 = _rss_kb("VmRSS")
+        try:  # reset the high-water mark so that earlier peaks do not hide this one
+            with open("/proc/self/clear_refs", "w") as fh:
+                fh.write("5")
+        except OSError:
+            pass
+        t0 = time.perf_counter()
+        if kind == "pandas.read_csv":
+            n = len(pd.read_csv(path))
+        elif kind == "pyarrow.read_table":
+            n = pq.read_table(path).num_rows
+        else:
+            n = rigid.io.load_sweep(path).n_samples
+        best = min(best, time.perf_counter() - t0)
+        rss1 = _rss_kb("VmHWM") or resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        peak = max(peak, rss1 - rss0)
+    print(json.dumps({"seconds": best, "rows": n, "peak_kb": peak}))
+
+
+def _run(kind: str, path: str) -> dict:
+    out = subprocess.run([sys.executable, __file__, "--child", kind, path], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rows", type=int, default=1_000_000)
+    ap.add_argument("--dir", default=None)
+    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.child:
+        _child(*a.child)
+        return
+    with tempfile.TemporaryDirectory(dir=a.dir) as d:
+        t0 = time.perf_counter()
+        paths = _make(a.rows, d)
+        mb = a.rows * CHANNELS * 8 / 1e6
+        print(f"{a.rows} rows x {CHANNELS} channels = {mb:.0f} MB of float64 channel data "
+              f"(files written in {time.perf_counter() - t0:.0f} s)")
+        for f, p in paths.items():
+            print(f"  {f:8s} file {os.path.getsize(p) / 1e6:8.0f} MB")
+        print(f"{'format':9s} {'reader':22s} {'s':>7s} {'MB/s':>7s} {'ratio':>6s} {'peak/data':>9s}")
+        for fmt, base in (("csv", "pandas.read_csv"), ("parquet", "pyarrow.read_table"), ("mcap", None)):
+            rows = []
+            if base:
+                rows.append((base, _run(base, paths[fmt])))
+            rows.append(("rigid.load_sweep", _run("rigid", paths[fmt])))
+            base_rate = None
+            for name, r in rows:
+                rate = mb / r["seconds"]
+                base_rate = base_rate or rate
+                ratio = f"{rate / base_rate:6.2f}" if base else "   -  "
+                print(f"{fmt:9s} {name:22s} {r['seconds']:7.2f} {rate:7.0f} {ratio} {r['peak_kb'] * 1024 / 1e6 / mb:9.2f}")
+
+
+if __name__ == "__main__":
+    main()
