@@ -1,3 +1,19 @@
-"""rigid.model"""
+"""The physics: parameters, presets, natural modes, entrance-flow predictor, simulation."""
 
-__all__: list[str] = []
+from rigid.model.excitation import Excitation, FixedSine, LinearChirp, LogChirp, SteppedSine
+from rigid.model.modes import (
+    Mode, ModeSet, hydraulic_stiffness_matrix, integrated_modes, linearize, mechanical_modes, modes,
+    natural_frequencies_1dof,
+)
+from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack
+from rigid.model.presets import PRESETS, get_preset, list_presets
+from rigid.model.simulate import LeakageStep, SensorNoise, SimResult, SimulationDiverged, simulate, simulate_reference
+
+__all__ = [
+    "Cylinder", "Friction", "SpringPack", "Servo", "Oscillator1DoF", "Oscillator2DoF",
+    "Excitation", "FixedSine", "LinearChirp", "LogChirp", "SteppedSine",
+    "Mode", "ModeSet", "modes", "mechanical_modes", "integrated_modes", "hydraulic_stiffness_matrix",
+    "natural_frequencies_1dof", "linearize",
+    "PRESETS", "get_preset", "list_presets",
+    "SensorNoise", "LeakageStep", "SimResult", "SimulationDiverged", "simulate", "simulate_reference",
+]
