@@ -1,3 +1,29 @@
-"""rigid.estimate"""
+"""rigid.estimate: Kalman filtering and RTS smoothing of sweep-log channels into states.
 
-__all__: list[str] = []
+Identification needs velocities, accelerations and pressure rates that no sensor measures.
+:func:`estimate_states` gives them, with covariances, from a kinematic-chain model per
+channel whose noise levels are learned from the data (:func:`estimate_noise`).
+:func:`track_leakage` follows internal leakage and bulk modulus of a cylinder along a log
+with logged entrance flows, and :func:`detect_leakage_change` finds a step in the leakage.
+"""
+
+from rigid.estimate.errors import FlowsMissingError, WhitenessWarning
+from rigid.estimate.noise import NoiseParameters, estimate_noise
+from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate
+from rigid.estimate.states import default_channels, estimate_states, smooth_channel
+from rigid.estimate.whiteness import Whiteness, check_whiteness
+
+__all__ = [
+    "estimate_states",
+    "smooth_channel",
+    "default_channels",
+    "estimate_noise",
+    "check_whiteness",
+    "StateEstimate",
+    "ChannelEstimate",
+    "DerivedEstimate",
+    "NoiseParameters",
+    "Whiteness",
+    "WhitenessWarning",
+    "FlowsMissingError",
+]

@@ -1,0 +1,316 @@
+"""Maximum-likelihood noise levels of a kinematic-chain channel.
+
+Measurement-noise variance ``r`` and process intensity ``q`` of the model in
+:mod:`rigid.estimate._kinematic` are estimated per channel from the innovations of the
+steady-state Kalman filter.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import minimize_scalar
+from scipy.signal import lfilter
+
+from rigid.estimate._fast import smooth_fast
+from rigid.estimate._kinematic import (
+    _PRIOR_WINDOW_TAU, MODELS, make_model, prior_mean_batch, process_noise, steady_prediction_sda,
+    transition,
+)
+from rigid.exceptions import ConvergenceWarning, DataQualityError, ParameterError
+
+__all__ = ["NoiseParameters", "estimate_noise", "NOISE_METHODS"]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: allowed values of ``method``
+NOISE_METHODS = ("steady", "exact")
+_LOG10_BOUNDS = (-30.0, 8.0)
+#: longest stretch of samples used by the steady-state likelihood (blocks beyond)
+MAX_SAMPLES = 1 << 16
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class NoiseParameters:
+    """Noise levels of one channel's kinematic model.
+
+    Attributes
+    ----------
+    channel : str
+        Channel name.
+    model : str
+        ``"constant_acceleration"`` or ``"constant_jerk"``.
+    r : float
+        Measurement-noise variance [unit²] (e.g. m² for a displacement).
+    q : float
+        Process intensity: two-sided PSD of the white ``m``-th derivative driving the chain
+        (jerk for 3 states, snap for 4) [unit² s^(1-2m)].
+    source : str
+        ``"mle"`` (estimated) or ``"user"`` (given through ``noise=``).
+    log_r_std, log_q_std : float
+        Standard errors of ``ln r`` and ``ln q`` from the curvature of the likelihood
+        (NaN for user values).  Relative standard errors of ``r`` and ``q``, to first order.
+    corr_log_rq : float
+        Correlation of the two log estimates.
+    log_likelihood : float
+        Maximised Gaussian log-likelihood of the innovations (NaN for user values).
+    n_samples : int
+        Samples used.
+    success : bool
+        Whether the optimiser converged inside its bounds.
+    message : str
+        Optimiser / bounds diagnostics.
+    """
+
+    channel: str
+    model: str
+    r: float
+    q: float
+    source: str = "mle"
+    log_r_std: float = float("nan")
+    log_q_std: float = float("nan")
+    corr_log_rq: float = float("nan")
+    log_likelihood: float = float("nan")
+    n_samples: int = 0
+    success: bool = True
+    message: str = ""
+
+    @property
+    def sigma(self) -> float:
+        """Measurement-noise standard deviation ``sqrt(r)`` [unit]."""
+        return float(np.sqrt(self.r))
+
+    def r_conf_int(self, alpha: float = 0.05) -> FloatArray:
+        """Confidence interval ``[lo, hi]`` of ``r`` (log-normal approximation)."""
+        from scipy.stats import norm
+
+        z = norm.ppf(1 - alpha / 2)
+        return np.array([self.r * np.exp(-z * self.log_r_std), self.r * np.exp(z * self.log_r_std)])
+
+    def summary(self) -> str:
+        """One line: channel, sigma and q with relative standard errors."""
+        return (f"{self.channel}: sigma = {self.sigma:.4g} (+-{100 * self.log_r_std / 2:.2g} %), "
+                f"q = {self.q:.4g} (+-{100 * self.log_q_std:.2g} %), {self.source}")
+
+
+class _Objective:
+    """Innovation variance of the steady-state filter as a function of ``lam = q/r``.
+
+    The steady-state filter's innovations obey ``den(z^-1) e = (1 - z^-1)^m y`` exactly for
+    ``k >= m`` (matrix determinant lemma: ``1 - H (zI - A_p)^-1 F K = det(zI - F) /
+    det(zI - A_p)``), whatever the initial state.  So ``e`` is one all-pole
+    :func:`scipy.signal.lfilter` pass over the differenced samples, started from the first
+    ``m`` innovations of the state-space filter initialised with the same polynomial prior
+    mean as the smoother (a zero start would add a transient of order ``1/(1-rho)^m`` that
+    measurably moves the optimum by decades).  Long logs are evaluated on ``n_blocks``
+    evenly spread blocks run as one 2-D ``lfilter`` call.  The gain depends on ``lam`` only;
+    with ``r`` profiled out, ``-2 log L / n = log(mean e²) + const``.
+    """
+
+    def __init__(self, y: FloatArray, m: int, method: str, max_samples: int) -> None:
+        self.m = m
+        self.method = method
+        self.y = y
+        self.F = transition(m)
+        self.Q1 = process_noise(m, 1.0)
+        n = y.size
+        if method == "steady":
+            if n <= max_samples:
+                blocks = y[None, :]
+            else:
+                nb = 8
+                L = max_samples // nb
+                starts = np.linspace(0, n - L, nb).astype(int)
+                blocks = np.stack([y[s0:s0 + L] for s0 in starts])
+            self.blocks = blocks
+            self.d = np.diff(blocks, n=m, axis=1)
+        self.n = int(self.blocks.size) if method == "steady" else int(n)
+        self._cache: dict[float, tuple[float, float]] = {}
+
+    def gain(self, lam: float) -> tuple[FloatArray, float] | None:
+        try:
+            Pp = steady_prediction_sda(self.F, lam * self.Q1, 1.0)
+        except (np.linalg.LinAlgError, ValueError):
+            return None
+        if not np.all(np.isfinite(Pp)):
+            return None
+        S = Pp[0, 0] + 1.0
+        return Pp[:, 0] / S, float(S)
+
+    def _mse_steady(self, lam: float, K: FloatArray) -> float:
+        m, F = self.m, self.F
+        A = (np.eye(m) - np.outer(K, np.eye(m)[0])) @ F
+        poles = np.linalg.eigvals(A)
+        rho = float(np.max(np.abs(poles)))
+        if rho >= 1.0:
+            return np.inf
+        den = np.poly(poles).real
+        # polynomial prior mean per block (as the smoother's), then m state-space steps
+        n_fit = int(np.clip(round(_PRIOR_WINDOW_TAU / max(1.0 - rho, 1e-12)), 2 * m + 2,
+                            self.blocks.shape[1]))
+        x = prior_mean_batch(self.blocks[:, :n_fit], m)
+        e0 = np.empty((self.blocks.shape[0], m))
+        for k in range(m):
+            e0[:, k] = self.blocks[:, k] - x[:, 0]
+            x = (x + np.outer(e0[:, k], K)) @ F.T
+        # DF2T state for b = [1], a = den, from past outputs e_{m-1}, ..., e_0
+        zi = np.zeros((self.blocks.shape[0], m))
+        for i in range(m):
+            for j in range(i + 1, m + 1):
+                zi[:, i] -= den[j] * e0[:, m + i - j]
+        e, _ = lfilter([1.0], den, self.d, axis=1, zi=zi)
+        return float((np.sum(e0**2) + np.sum(e**2)) / self.n)
+
+    def _mse_exact(self, lam: float) -> float:
+        raw = smooth_fast(self.y, make_model(self.m, 1.0, lam, self.y))
+        Ssteady = raw.S[-1]
+        return float(np.mean(raw.innov**2 / raw.S) * Ssteady)
+
+    def eval(self, lam: float) -> tuple[float, float]:
+        """``(mean e², S)`` at ``lam``, cached; ``(inf, nan)`` where the DARE fails."""
+        if lam in self._cache:
+            return self._cache[lam]
+        g = self.gain(lam)
+        if g is None:
+            out = (np.inf, np.nan)
+        else:
+            K, S = g
+            mse = self._mse_steady(lam, K) if self.method == "steady" else self._mse_exact(lam)
+            out = (mse, S)
+        self._cache[lam] = out
+        return out
+
+    def __call__(self, log10_lam: float) -> float:
+        v = self.eval(10.0**log10_lam)[0]
+        return float(np.log(v)) if np.isfinite(v) and v > 0 else 1e300
+
+
+def estimate_noise(
+    y: FloatArray,
+    dt_s: float,
+    *,
+    model: str = "constant_jerk",
+    method: str = "steady",
+    channel: str = "",
+    max_samples: int = MAX_SAMPLES,
+) -> NoiseParameters:
+    """Estimate measurement variance ``r`` and process intensity ``q`` by maximum likelihood.
+
+    Parameters
+    ----------
+    y : (n,) array
+        Channel samples [unit], uniformly sampled.
+    dt_s : float
+        Sample interval [s].
+    model : {"constant_jerk", "constant_acceleration"}
+        Kinematic chain (4 or 3 states).
+    method : {"steady", "exact"}
+        ``"steady"``: likelihood of the steady-state filter's innovations (one all-pole
+        ``lfilter`` pass per evaluation; logs longer than ``max_samples`` are evaluated on
+        eight evenly spread blocks of ``max_samples / 8`` samples).  ``"exact"``: innovations of the
+        exact time-varying filter over the whole log (slower; for validation).
+    channel : str
+        Name, for messages and the result.
+    max_samples : int
+        Sample budget of the ``"steady"`` likelihood.
+
+    Returns
+    -------
+    NoiseParameters
+
+    Notes
+    -----
+    The innovations ``e_k`` have variance ``r S(q/r)``; the gain and the innovation sequence
+    depend on the ratio ``q/r`` only, so ``r`` is profiled out in closed form,
+    ``r = mean(e²) / S``, and the remaining 1-D search is over ``log10(q/r)`` (a grid, then
+    bounded Brent, :func:`scipy.optimize.minimize_scalar`).  This is the same optimum as
+    maximising over ``(log r, log q)`` jointly; the standard errors of ``ln r`` and ``ln q``
+    come from a finite-difference Hessian of the 2-D negative log-likelihood.  They assume
+    white innovations; check :attr:`ChannelEstimate.whiteness`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> t = np.arange(20000) / 1000.0
+    >>> y = 1e-3 * np.sin(2 * np.pi * 3 * t) + 2e-6 * rng.standard_normal(t.size)
+    >>> est = estimate_noise(y, 1e-3, channel="z")
+    >>> bool(abs(est.sigma / 2e-6 - 1) < 0.1)
+    True
+    """
+    if model not in MODELS:
+        raise ParameterError("model", model, "'constant_jerk' or 'constant_acceleration'")
+    if method not in NOISE_METHODS:
+        raise ParameterError("method", method, "'steady' or 'exact'")
+    y = np.asarray(y, dtype=np.float64)
+    m = MODELS[model]
+    where = channel or "<array>"
+    if y.size < 20 * m or not np.all(np.isfinite(y)):
+        raise DataQualityError(where, f"needs >= {20 * m} finite samples for noise estimation, "
+                               f"got {y.size}", "check the channel", channel=channel or None)
+    s = float(np.std(y))
+    if s == 0.0:
+        raise DataQualityError(where, "channel is constant; noise cannot be estimated",
+                               channel=channel or None)
+    yn = (y - np.mean(y)) / s
+    obj = _Objective(yn, m, method, int(max_samples))
+    grid = np.arange(_LOG10_BOUNDS[0], _LOG10_BOUNDS[1] + 0.5, 2.0)
+    vals = np.array([obj(g) for g in grid])
+    i = int(np.argmin(vals))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
+    res = minimize_scalar(obj, bounds=(lo, hi), method="bounded", options={"xatol": 1e-4})
+    u = float(res.x)
+    success = bool(res.success)
+    message = str(getattr(res, "message", ""))
+    if u - _LOG10_BOUNDS[0] < 0.5 or _LOG10_BOUNDS[1] - u < 0.5:
+        success = False
+        message = (f"q/r = 1e{u:.1f} per sample^(2m-1) is at the search bound; the channel may be "
+                   "pure noise or noise-free")
+        warnings.warn(f"{where}: noise estimation hit a bound ({message})", ConvergenceWarning,
+                      stacklevel=2)
+    lam = 10.0**u
+    mse, S = obj.eval(lam)
+    r_n = mse / S
+    n = obj.n
+
+    def nll(log_r: float, log_q: float) -> float:
+        rr = np.exp(log_r)
+        v, Sl = obj.eval(float(np.exp(log_q - log_r)))
+        var = rr * Sl
+        return 0.5 * n * (np.log(2 * np.pi * var) + v / var)
+
+    x0 = np.array([np.log(r_n), np.log(lam * r_n)])
+    h = 0.02
+    Hm = np.empty((2, 2))
+    eye = np.eye(2)
+    for a in range(2):
+        for b in range(2):
+            ea, eb = eye[a] * h, eye[b] * h
+            Hm[a, b] = (nll(*(x0 + ea + eb)) - nll(*(x0 + ea - eb)) - nll(*(x0 - ea + eb))
+                        + nll(*(x0 - ea - eb))) / (4 * h * h)
+    sd, corr = np.array([np.nan, np.nan]), float("nan")
+    if np.all(np.isfinite(Hm)):
+        try:
+            C = np.linalg.inv(0.5 * (Hm + Hm.T))
+            if np.all(np.diag(C) > 0):
+                sd = np.sqrt(np.diag(C))
+                corr = float(C[0, 1] / (sd[0] * sd[1]))
+        except np.linalg.LinAlgError:
+            pass
+    return NoiseParameters(
+        channel=channel,
+        model=model,
+        r=float(r_n * s**2),
+        q=float(lam * r_n * s**2 / dt_s ** (2 * m - 1)),
+        source="mle",
+        log_r_std=float(sd[0]),
+        log_q_std=float(sd[1]),
+        corr_log_rq=corr,
+        log_likelihood=float(-nll(*x0) - 0.5 * n * np.log(s**2)),
+        n_samples=n,
+        success=success,
+        message=message,
+    )

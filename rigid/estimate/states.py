@@ -1,0 +1,251 @@
+"""Kalman filter + Rauch-Tung-Striebel smoother on the channels of a sweep log."""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from rigid.estimate._fast import smooth_fast
+from rigid.estimate._kinematic import MODELS, make_model
+from rigid.estimate._reference import smooth_reference
+from rigid.estimate.errors import WhitenessWarning
+from rigid.estimate.noise import NoiseParameters, estimate_noise
+from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate
+from rigid.estimate.whiteness import check_whiteness
+from rigid.exceptions import DataQualityError, MissingChannelError, ParameterError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.io.sweeplog import SweepLog
+
+__all__ = ["estimate_states", "default_channels", "smooth_channel"]
+
+FloatArray = npt.NDArray[np.float64]
+
+_UNITS = {"length": "m", "pressure": "Pa", "flow": "m3/s"}
+_CH_2DOF = ("z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b",
+            "q_left_a", "q_left_b", "q_right_a", "q_right_b")
+_CH_1DOF = ("z", "p_a", "p_b", "q_a", "q_b")
+
+
+def _quantity(name: str) -> str:
+    if name.startswith("z"):
+        return "length"
+    if name.startswith("p"):
+        return "pressure"
+    if name.startswith("q"):
+        return "flow"
+    return ""
+
+
+def default_channels(log: "SweepLog") -> tuple[str, ...]:
+    """Displacement, pressure and (when logged) flow channels of ``log``, canonical order."""
+    names = _CH_2DOF if log.dof == 2 else _CH_1DOF
+    return tuple(n for n in names if log.has(n))
+
+
+def smooth_channel(
+    y: FloatArray,
+    dt_s: float,
+    *,
+    name: str = "y",
+    unit: str = "",
+    model: str = "constant_jerk",
+    noise: tuple[float, float] | NoiseParameters | None = None,
+    fast: bool = True,
+    whiteness_tol: float = 0.1,
+) -> ChannelEstimate:
+    """Filter and smooth one uniformly sampled signal.
+
+    Parameters
+    ----------
+    y : (n,) array
+        Samples [unit].
+    dt_s : float
+        Sample interval [s].
+    name, unit : str
+        For the result and messages.
+    model, noise, fast, whiteness_tol
+        As in :func:`estimate_states`; ``noise`` is ``(r, q)`` or None (estimated).
+
+    Returns
+    -------
+    ChannelEstimate
+    """
+    if model not in MODELS:
+        raise ParameterError("model", model, "'constant_jerk' or 'constant_acceleration'")
+    m = MODELS[model]
+    y = np.asarray(y, dtype=np.float64)
+    if not np.all(np.isfinite(y)):
+        bad = int(np.flatnonzero(~np.isfinite(y))[0])
+        raise DataQualityError(name, "non-finite sample", "repair or drop it before estimation",
+                               row=bad + 1, channel=name)
+    if y.size < 20 * m:
+        raise DataQualityError(name, f"only {y.size} samples; estimation needs >= {20 * m}",
+                               channel=name)
+    if noise is None:
+        npar = estimate_noise(y, dt_s, model=model, method="steady", channel=name)
+    elif isinstance(noise, NoiseParameters):
+        npar = noise
+    else:
+        try:
+            r, q = (float(v) for v in noise)
+        except (TypeError, ValueError):
+            raise ParameterError(f"noise[{name!r}]", noise, "a pair (r, q) of positive floats") from None
+        if not (np.isfinite(r) and np.isfinite(q) and r > 0 and q > 0):
+            raise ParameterError(f"noise[{name!r}]", noise, "a pair (r, q) of positive floats")
+        npar = NoiseParameters(channel=name, model=model, r=r, q=q, source="user",
+                               n_samples=int(y.size))
+    s = float(np.std(y))
+    s = s if s > 0 else 1.0
+    mu = float(np.mean(y))
+    yn = (y - mu) / s
+    r_n = npar.r / s**2
+    q_n = npar.q * dt_s ** (2 * m - 1) / s**2
+    cm = make_model(m, r_n, q_n, yn)
+    raw = smooth_fast(yn, cm) if fast else smooth_reference(yn, cm)
+    scale = s / dt_s ** np.arange(m)
+    x = raw.xs * scale
+    x[:, 0] += mu
+    nu = raw.innov[m:] / np.sqrt(raw.S[m:])
+    wh = check_whiteness(nu, tol=whiteness_tol)
+    return ChannelEstimate(
+        name=name, unit=unit, model=model, dt_s=float(dt_s), noise=npar, whiteness=wh,
+        path="fast" if fast else "reference", n_transient=raw.n_transient, n_tail=raw.n_tail,
+        _x=x, _scale=scale, _Ps=raw.Ps, _Pf=raw.Pf, _innov=raw.innov, _S=raw.S,
+    )
+
+
+def estimate_states(
+    log: "SweepLog",
+    *,
+    model: str = "constant_jerk",
+    noise: Mapping[str, tuple[float, float]] | None = None,
+    fast: bool = True,
+    channels: Sequence[str] | None = None,
+    whiteness_tol: float = 0.1,
+) -> StateEstimate:
+    """Smoothed values, derivatives and their uncertainties for every channel of a log.
+
+    Each channel is filtered independently with a Kalman filter on a kinematic chain and
+    smoothed with the Rauch-Tung-Striebel smoother; noise levels are learned from the data
+    by maximum likelihood unless given.
+
+    Parameters
+    ----------
+    log : SweepLog
+        The log (uniform time base).
+    model : {"constant_jerk", "constant_acceleration"}
+        ``"constant_jerk"`` (default): 4 states ``[y, y', y'', y''']`` driven by white snap.
+        ``"constant_acceleration"``: 3 states driven by white jerk.  Identification needs a
+        good second derivative of displacement: with white jerk the acceleration is a random
+        walk, its smoothed estimate is only once-integrated noise and comes out ragged, and
+        its frequency response falls off earlier (the smoother is a lower-order low-pass);
+        with white snap the acceleration is itself integrated twice, so at the same noise it
+        is smoother and less attenuated in the excitation band.  3-state remains available
+        for channels whose second derivative is not needed.
+    noise : mapping, optional
+        ``{channel: (r, q)}`` overriding the estimate: measurement variance ``r``
+        [unit²] and process intensity ``q`` (PSD of the white driving derivative) [unit²
+        s^(1-2m)].  Channels not listed are estimated.
+    fast : bool
+        ``True``: exact time-varying start, steady-state middle through ``lfilter``, exact
+        end (fast path).  ``False``: filterpy ``KalmanFilter.batch_filter`` +
+        ``rts_smoother`` (reference, about 1000x slower).  Both give the same states to
+        ~1e-11 relative (tested to 1e-9).  The noise likelihood uses the steady-state filter
+        in both cases.
+    channels : sequence of str, optional
+        Channels to filter; default :func:`default_channels` (displacements, pressures and
+        flows present).
+    whiteness_tol : float
+        Largest innovation autocorrelation (lags 1..20) accepted as white; beyond it a
+        :class:`~rigid.estimate.WhitenessWarning` is issued.
+
+    Returns
+    -------
+    StateEstimate
+        Per channel a :class:`ChannelEstimate`; for a 2-DoF log with both displacements also
+        ``"heave"`` [m] and ``"pitch"`` [rad] as :class:`DerivedEstimate`.
+
+    Notes
+    -----
+    Heave and pitch (DESIGN.md section 2.3, ``z_hL = z - l_h1 theta``, ``z_hR = z + l_h2
+    theta``): ``z = (l_h2 z_L + l_h1 z_R) / (l_h1 + l_h2)``, ``theta = (z_R - z_L) /
+    (l_h1 + l_h2)``, for every derivative; the two displacement channels are filtered
+    independently (independent sensors), so the variances add with squared weights.
+    Without a rig description ``l_h1 = l_h2 = 1 m`` is used and a note says so.
+
+    Examples
+    --------
+    >>> import numpy as np, pandas as pd
+    >>> from rigid.io import SweepLog
+    >>> t = np.arange(5000) / 1000.0
+    >>> rng = np.random.default_rng(0)
+    >>> z = 1e-3 * np.sin(2 * np.pi * 2 * t) + 2e-6 * rng.standard_normal(t.size)
+    >>> est = estimate_states(SweepLog(data=pd.DataFrame({"t": t, "z": z})))
+    >>> v = est["z"].d1   # smoothed velocity [m/s]
+    >>> bool(np.max(np.abs(v[500:-500] - 2e-3 * np.pi * 2 * np.cos(2 * np.pi * 2 * t[500:-500]))) < 5e-4)
+    True
+    """
+    if model not in MODELS:
+        raise ParameterError("model", model, "'constant_jerk' or 'constant_acceleration'")
+    names = tuple(channels) if channels is not None else default_channels(log)
+    if not names:
+        raise MissingChannelError(log.source.path, ["z_left/z_right or z"], list(log.channels))
+    missing = [n for n in names if not log.has(n)]
+    if missing:
+        raise MissingChannelError(log.source.path, missing, list(log.channels))
+    noise = dict(noise or {})
+    unknown = sorted(set(noise) - set(names))
+    if unknown:
+        raise ParameterError("noise", unknown, f"keys among the filtered channels {list(names)}")
+    dt = log.dt_s
+    notes: list[str] = []
+    out: dict[str, ChannelEstimate | DerivedEstimate] = {}
+    for name in names:
+        unit = _UNITS.get(_quantity(name), "")
+        est = smooth_channel(log.channel(name), dt, name=name, unit=unit, model=model,
+                             noise=noise.get(name), fast=fast, whiteness_tol=whiteness_tol)
+        if not est.whiteness.white:
+            msg = (f"{name}: innovations far from white ({est.whiteness.summary()}); the "
+                   f"kinematic model or noise levels do not fit, uncertainties may be optimistic")
+            warnings.warn(msg, WhitenessWarning, stacklevel=2)
+            notes.append(msg)
+        if not est.noise.success:
+            notes.append(f"{name}: noise estimation: {est.noise.message}")
+        out[name] = est
+    l1 = l2 = None
+    if log.dof == 2 and "z_left" in out and "z_right" in out:
+        rig = log.rig
+        l1 = getattr(rig, "l_h_left_m", None) if rig is not None else None
+        l2 = getattr(rig, "l_h_right_m", None) if rig is not None else None
+        if l1 is None or l2 is None:
+            l1 = l2 = 1.0
+            notes.append("no rig geometry (l_h_left_m, l_h_right_m): heave and pitch use "
+                         "l_h1 = l_h2 = 1 m; heave is then the mean of left and right and "
+                         "pitch is scaled by 1/(2 m)")
+        out.update(_heave_pitch(out["z_left"], out["z_right"], float(l1), float(l2)))
+    return StateEstimate(t=log.t, estimates=MappingProxyType(out), model=model, fast=fast,
+                         l_h_left_m=l1, l_h_right_m=l2, notes=tuple(notes))
+
+
+def _heave_pitch(zl: ChannelEstimate | DerivedEstimate, zr: ChannelEstimate | DerivedEstimate,
+                 l1: float, l2: float) -> dict[str, DerivedEstimate]:
+    L = l1 + l2
+    m = zl.n_states
+    vl = np.column_stack([zl.std(i) ** 2 for i in range(m)])
+    vr = np.column_stack([zr.std(i) ** 2 for i in range(m)])
+    wl_h, wr_h = l2 / L, l1 / L
+    heave = DerivedEstimate(
+        name="heave", unit="m", definition="(l_h2 z_left + l_h1 z_right) / (l_h1 + l_h2)",
+        weights=MappingProxyType({"z_left": wl_h, "z_right": wr_h}),
+        _x=wl_h * zl.states + wr_h * zr.states, _var=wl_h**2 * vl + wr_h**2 * vr)
+    pitch = DerivedEstimate(
+        name="pitch", unit="rad", definition="(z_right - z_left) / (l_h1 + l_h2)",
+        weights=MappingProxyType({"z_left": -1.0 / L, "z_right": 1.0 / L}),
+        _x=(zr.states - zl.states) / L, _var=(vl + vr) / L**2)
+    return {"heave": heave, "pitch": pitch}
