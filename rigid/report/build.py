@@ -1,0 +1,279 @@
+"""``build_report``: the JSON report ``rigid.report/1`` (CONTRACT.md section 4).
+
+The report is assembled from plain dicts (identification) and the :class:`Diagnosis`; every
+number is made strict JSON (no NaN/Infinity, numpy scalars turned into Python numbers).  A value
+that is not finite becomes ``null`` and gets a ``reason``.  Everything except ``generated`` is a
+deterministic function of the inputs: entries are emitted in a fixed order (contract order for
+parameters, ascending frequency for modes, sorted channels for ``fit``).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pandas as pd
+
+from rigid.report._names import PARAMETER_ORDER, unit_of
+from rigid.report._sanitize import finite_or_none, jsonable
+from rigid.report.errors import ReportError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.diagnose import Diagnosis
+    from rigid.io.sweeplog import SweepLog
+
+__all__ = ["build_report", "SCHEMA_ID", "CONTRACT_KEYS", "NOW"]
+
+SCHEMA_ID = "rigid.report/1"
+#: top-level keys of CONTRACT.md section 4 (``extra`` may not override them)
+CONTRACT_KEYS = ("schema", "source", "modes", "parameters", "fit", "bands", "operating_window_hz",
+                 "health", "warnings")
+#: default of ``generated``: the current UTC time
+NOW = "now"
+_RESERVED = (*CONTRACT_KEYS, "generated", "generator", "operating_window_reason", "band_summary")
+
+
+def _source_entry(log: "SweepLog") -> dict[str, Any]:
+    return {"path": str(log.source.path), "sha256": str(log.source.sha256), "samples": int(log.n_samples),
+            "rate_hz": finite_or_none(round(log.rate_hz, 9)), "duration_s": finite_or_none(round(log.duration_s, 9)),
+            "channels": [str(c) for c in log.channels]}
+
+
+def _source(logs: Sequence["SweepLog"]) -> dict[str, Any]:
+    src = _source_entry(logs[0])
+    if len(logs) > 1:
+        src["logs"] = [_source_entry(lg) for lg in logs]
+    return src
+
+
+def _mode(entry: Mapping[str, Any], default_excited: list[str], family: str, i: int) -> dict[str, Any]:
+    f = finite_or_none(entry.get("freq_hz"))
+    shape_in = entry.get("shape") or {}
+    shape = {k: finite_or_none(shape_in.get(k)) for k in ("z", "theta") if k in shape_in or k == "z"}
+    excited = entry.get("excited_by")
+    out: dict[str, Any] = {
+        "freq_hz": f,
+        "freq_std_hz": finite_or_none(entry.get("freq_std_hz")) if f is not None else None,
+        "damping_ratio": finite_or_none(entry.get("damping_ratio")) if f is not None else None,
+        "dof": str(entry.get("dof") or "heave"),
+        "shape": shape,
+        "excited_by": [str(x) for x in excited] if excited is not None else (list(default_excited) if f is not None else []),
+    }
+    if f is None:
+        out["reason"] = str(entry.get("reason") or f"{family} mode {i} was not determined by the log(s)")
+    elif entry.get("reason"):
+        out["reason"] = str(entry["reason"])
+    for k, v in entry.items():  # pass extensions through (e.g. damping_std, method)
+        if k not in out and k not in ("freq_hz", "freq_std_hz", "damping_ratio", "dof", "shape", "excited_by"):
+            out[k] = jsonable(v)
+    return out
+
+
+def _modes(modes: Mapping[str, Any], logs: Sequence["SweepLog"]) -> dict[str, list[dict[str, Any]]]:
+    if "modes" in modes and isinstance(modes["modes"], Mapping):  # rigid.model ModeSet.to_json() form
+        modes = modes["modes"]
+    default = [logs[0].name] if len(logs) == 1 else []
+    out: dict[str, list[dict[str, Any]]] = {}
+    for family in ("mechanical", "integrated"):
+        entries = [_mode(m, default, family, i + 1) for i, m in enumerate(modes.get(family) or [])]
+        # ascending; undetermined modes keep their place relative to each other, at the end
+        out[family] = sorted(entries, key=lambda m: (m["freq_hz"] is None, m["freq_hz"] or 0.0))
+    return out
+
+
+def _parameter(name: str, p: Any) -> dict[str, Any]:
+    if not isinstance(p, Mapping):
+        p = {"value": p}
+    unit = str(p.get("unit") or unit_of(name))
+    v, s = finite_or_none(p.get("value")), finite_or_none(p.get("std"))
+    out: dict[str, Any] = {"value": v, "std": s if v is not None else None, "unit": unit}
+    if v is None:
+        raw = p.get("value")
+        out["reason"] = str(p.get("reason") or (f"estimate was not finite ({raw!r})" if raw is not None
+                                                 else "not determined by the log(s)"))
+    elif s is None:
+        out["reason"] = str(p.get("reason") or "standard error not available")
+    elif p.get("reason"):
+        out["reason"] = str(p["reason"])
+    for k, val in p.items():
+        if k not in ("value", "std", "unit", "reason"):
+            out[k] = jsonable(val)
+    return out
+
+
+def _parameters(parameters: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    known = [n for n in PARAMETER_ORDER if n in parameters]
+    oned = [n for n in (x.replace("_left", "").replace("_right", "") for x in PARAMETER_ORDER)
+            if n in parameters and n not in known]
+    order = list(dict.fromkeys(known + oned)) + sorted(n for n in parameters if n not in known and n not in oned)
+    return {str(n): _parameter(str(n), parameters[n]) for n in order}
+
+
+def _fit(fit: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    out: dict[str, dict[str, Any]] = {}
+    for ch in sorted(fit, key=str):
+        e = fit[ch] if isinstance(fit[ch], Mapping) else {"nrmse": fit[ch]}
+        v = finite_or_none(e.get("nrmse"))
+        d: dict[str, Any] = {"nrmse": v}
+        if v is None:
+            d["reason"] = str(e.get("reason") or "no finite fit error for this channel")
+        for k, val in e.items():
+            if k not in d:
+                d[k] = jsonable(val)
+        out[str(ch)] = d
+    return out
+
+
+def band_summary(diagnosis: "Diagnosis | None") -> dict[str, Any] | None:
+    """Sweep-wide worst/median band metrics (the report's ``band_summary`` extension).
+
+    Used by :func:`rigid.report.compare_health` to say "was 0.4 %" for a metric that did not
+    raise a flag in the baseline.
+    """
+    if diagnosis is None or diagnosis.table.empty:
+        return None
+    tab = diagnosis.table
+    sides = list(diagnosis.metrics.sides)
+
+    def stat(col: str, how: str, scale: float = 1.0) -> float | None:
+        if col not in tab:
+            return None
+        v = pd.to_numeric(tab[col], errors="coerce").to_numpy(dtype=float)
+        v = np.abs(v[np.isfinite(v)])
+        if v.size == 0:
+            return None
+        return finite_or_none((np.max(v) if how == "max" else np.median(v)) * scale)
+
+    def most(col: str) -> str | None:
+        if col not in tab or tab[col].dropna().empty:
+            return None
+        counts = tab[col].dropna().astype(str).value_counts()
+        return str(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))[0][0])
+
+    out: dict[str, Any] = {"sides": sides, "n_bands": int(len(tab)),
+                           "f_lo_hz": finite_or_none(tab["f_lo_hz"].min()),
+                           "f_hi_hz": finite_or_none(tab["f_hi_hz"].max()), "segmentation": str(diagnosis.segmentation.kind)}
+    if sides == ["left", "right"]:
+        out["stroke_gap_pct"] = {"median": stat("stroke_gap_pct", "median"), "max": stat("stroke_gap_pct", "max"),
+                                 "short_side": most("short_side")}
+        out["phase_gap_deg"] = {"median": stat("phase_gap_deg", "median"), "max": stat("phase_gap_deg", "max"),
+                                "lag_side": most("lag_side")}
+    for key, col, scale in (("mod_depth_pct", "mod_depth_{s}", 100.0), ("thd_pct", "thd_{s}", 100.0),
+                            ("gain", "gain_{s}", 1.0)):
+        out[key] = {s: stat(col.format(s=s), "max", scale) for s in sides}
+    return out
+
+
+def _generated(generated: Any) -> str | None:
+    if generated is None:
+        return None
+    if generated == NOW:
+        generated = _dt.datetime.now(_dt.timezone.utc)
+    if isinstance(generated, _dt.datetime):
+        if generated.tzinfo is None:
+            generated = generated.replace(tzinfo=_dt.timezone.utc)
+        return generated.astimezone(_dt.timezone.utc).replace(microsecond=0).isoformat().replace("+00:00", "Z")
+    return str(generated)
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("rigid")
+    except Exception:  # noqa: BLE001 - not installed as a distribution
+        import rigid
+
+        return str(getattr(rigid, "__version__", "unknown"))
+
+
+def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, Any], parameters: Mapping[str, Any],
+                 fit: Mapping[str, Any], diagnosis: "Diagnosis | None", baseline: Mapping[str, Any] | None = None,
+                 baseline_path: str | None = None, warnings: Sequence[str] = (),
+                 extra: Mapping[str, Any] | None = None, generated: Any = NOW) -> dict[str, Any]:
+    """Assemble the ``rigid.report/1`` document (CONTRACT.md section 4).
+
+    Parameters
+    ----------
+    logs : SweepLog or sequence of SweepLog
+        The analysed log(s); the first one is ``source``, several add ``source.logs``.
+    modes : mapping
+        ``{"mechanical": [mode, ...], "integrated": [...]}`` (or the ``{"modes": {...}}`` form of
+        :meth:`rigid.model.ModeSet.to_json`); a mode is ``{freq_hz, freq_std_hz, damping_ratio,
+        dof, shape: {z, theta}, excited_by, [reason]}``.  Missing ``excited_by`` defaults to the
+        log's name for a single log.
+    parameters : mapping
+        ``{name: {"value", "std", "unit", ["reason"]}}`` in SI (or ``{name: value}``); a missing unit
+        is read from the name's suffix.
+    fit : mapping
+        ``{channel: {"nrmse": float}}`` or ``{channel: float}``.
+    diagnosis : Diagnosis or None
+        Source of ``bands``, ``operating_window_hz`` and ``operating_window_reason``.
+    baseline : mapping, optional
+        An earlier report; fills ``health`` through :func:`rigid.report.compare_health`.
+    baseline_path : str, optional
+        Where the baseline came from (the ``health.baseline`` field).
+    warnings : sequence of str
+        Added to the logs' own validation warnings.
+    extra : mapping, optional
+        Further top-level extension fields; may not replace a contract field.
+    generated : datetime, str, None or "now"
+        The ``generated`` timestamp (ISO-8601 UTC); None writes ``null`` for reproducible output.
+
+    Returns
+    -------
+    dict
+        Strict-JSON-ready (``json.dumps(report, allow_nan=False)`` succeeds).
+
+    Examples
+    --------
+    >>> rep = build_report(log, modes={"mechanical": [], "integrated": []}, parameters={},
+    ...                    fit={}, diagnosis=None, generated=None)  # doctest: +SKIP
+    >>> rep["schema"]                                               # doctest: +SKIP
+    'rigid.report/1'
+    """
+    logs = [logs] if not isinstance(logs, Sequence) else list(logs)
+    if not logs:
+        raise ReportError("<report>", "build_report needs at least one log")
+    if extra:
+        clash = sorted(set(map(str, extra)) & set(_RESERVED))
+        if clash:
+            raise ReportError("<report>", f"extra fields {', '.join(clash)} would replace report fields",
+                              "rename them")
+    warn = [str(w) for w in warnings]
+    for lg in logs:
+        warn += [f"{lg.name}: {w}" for w in lg.warnings]
+    if diagnosis is not None:
+        dj = diagnosis.to_json()
+        bands, window, reason = dj["bands"], dj["operating_window_hz"], dj["operating_window_reason"]
+    else:
+        bands, window, reason = [], None, "no diagnosis was run"
+    nulled: list[str] = []
+    report: dict[str, Any] = {
+        "schema": SCHEMA_ID,
+        "generated": _generated(generated),
+        "generator": {"name": "rigid", "version": _version()},
+        "source": _source(logs),
+        "modes": _modes(modes, logs),
+        "parameters": _parameters(parameters),
+        "fit": _fit(fit),
+        "bands": jsonable(bands, nulled, "/bands"),
+        "operating_window_hz": jsonable(window, nulled, "/operating_window_hz"),
+        "operating_window_reason": str(reason),
+        "band_summary": band_summary(diagnosis),
+        "health": None,
+        "warnings": warn,
+    }
+    if report["operating_window_hz"] is not None and None in report["operating_window_hz"]:
+        report["operating_window_hz"] = None
+        report["operating_window_reason"] = f"window edges were not finite ({reason})"
+    for k, v in (extra or {}).items():
+        report[str(k)] = jsonable(v, nulled, f"/{k}")
+    warn += [f"{p}: not a finite number, reported null" for p in nulled]
+    if baseline is not None:
+        from rigid.report.health import compare_health
+
+        report["health"] = compare_health(report, baseline, baseline_path=baseline_path or "<baseline>")
+    return report

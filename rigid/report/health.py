@@ -1,0 +1,218 @@
+"""Health against a baseline: what changed since an earlier report (CONTRACT.md section 4 ``health``).
+
+Every parameter and every mode frequency present in both reports is compared: ratio, the
+difference over the combined standard error (``z``) and whether the change is *significant*:
+statistically (``|z| > 3``) and in size (``|ratio - 1|`` above a per-quantity relevance threshold,
+:data:`rigid.report._names.RELEVANCE`).  Flagged bands of the two reports are compared too.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from rigid.report._names import label_of, relevance_of
+from rigid.report._sanitize import finite_or_none
+from rigid.report.build import SCHEMA_ID
+from rigid.report.errors import ReportError
+from rigid.report.validate import validate_report
+
+__all__ = ["compare_health", "load_report", "Z_SIGNIFICANT"]
+
+#: |z| above which a change is statistically significant
+Z_SIGNIFICANT = 3.0
+_GROWS = ("leakage", "friction", "damping")  # quantities whose growth is wear
+
+
+def load_report(path: str | Path) -> dict[str, Any]:
+    """Read and validate a ``rigid.report/1`` JSON file (e.g. a baseline).
+
+    Raises
+    ------
+    ReportError
+        Naming the file when it cannot be read, is not JSON, or is not a rigid report.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ReportError(str(p), f"cannot read the report ({exc.__class__.__name__}: {exc})",
+                          "pass a JSON report written by rigid analyze --json") from None
+    try:
+        doc = json.loads(text, parse_constant=lambda c: float(c))
+    except json.JSONDecodeError as exc:
+        raise ReportError(str(p), f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})",
+                          "pass a JSON report written by rigid analyze --json") from None
+    _check_is_report(doc, str(p))
+    return doc
+
+
+def _check_is_report(doc: Any, path: str) -> None:
+    if not isinstance(doc, Mapping):
+        raise ReportError(path, f"not a rigid report (a JSON {type(doc).__name__}, not an object)",
+                          "pass a JSON report written by rigid analyze --json")
+    if doc.get("schema") != SCHEMA_ID:
+        raise ReportError(path, f"not a rigid report (schema is {doc.get('schema')!r}, expected {SCHEMA_ID!r})",
+                          "pass a JSON report written by rigid analyze --json")
+    validate_report(doc, path=path)
+
+
+def _quantities(rep: Mapping[str, Any]) -> dict[str, tuple[float | None, float | None, str]]:
+    out: dict[str, tuple[float | None, float | None, str]] = {}
+    for family in ("mechanical", "integrated"):
+        for i, m in enumerate((rep.get("modes") or {}).get(family) or [], 1):
+            out[f"{family}_{i}_hz"] = (finite_or_none(m.get("freq_hz")), finite_or_none(m.get("freq_std_hz")), "Hz")
+    for name, p in (rep.get("parameters") or {}).items():
+        if isinstance(p, Mapping):
+            out[str(name)] = (finite_or_none(p.get("value")), finite_or_none(p.get("std")), str(p.get("unit", "")))
+    return out
+
+
+def _change(name: str, a: float, sa: float | None, b: float, sb: float | None, unit: str) -> dict[str, Any]:
+    ratio = b / a if a != 0 else None
+    se = math.hypot(sa, sb) if sa is not None and sb is not None else None
+    z = (b - a) / se if se else None
+    thr = relevance_of(name)
+    relevant = abs(ratio - 1.0) > thr if ratio is not None else b != a
+    stat = abs(z) > Z_SIGNIFICANT if z is not None else True
+    return {"from": a, "to": b, "ratio": ratio, "unit": unit, "std_from": sa, "std_to": sb,
+            "z": z, "significant": bool(relevant and stat), "threshold": thr,
+            "basis": "z and size" if z is not None else "size only (no standard error in both reports)"}
+
+
+def _words(name: str, c: Mapping[str, Any]) -> str:
+    label, ratio, a, b, unit = label_of(name), c["ratio"], c["from"], c["to"], c["unit"]
+    zs = f"z = {c['z']:.1f}" if c["z"] is not None else "no standard error"
+    if name.startswith(("mechanical_", "integrated_")):
+        return f"{label} moved {100 * (ratio - 1):+.1f} % ({a:.3f} -> {b:.3f} Hz, {zs})"
+    if ratio is None:
+        return f"{label} changed from {a:.4g} to {b:.4g} {unit} ({zs})"
+    if name.startswith(_GROWS):
+        if ratio >= 1.5:
+            what = f"grew {ratio:.1f}x"
+        elif ratio <= 1 / 1.5:
+            what = f"fell to {ratio:.2f}x"
+        else:
+            what = f"{'grew' if ratio > 1 else 'fell'} {100 * (ratio - 1):+.0f} %"
+        return f"{label} {what} ({a:.3g} -> {b:.3g} {unit}, {zs})"
+    return f"{label} changed {100 * (ratio - 1):+.1f} % ({a:.4g} -> {b:.4g} {unit}, {zs})"
+
+
+def _band_key(b: Mapping[str, Any]) -> tuple[str, str, str]:
+    return str(b.get("kind")), str((b.get("metric") or {}).get("name")), str(b.get("side"))
+
+
+def _band_words(b: Mapping[str, Any]) -> str:
+    v = finite_or_none((b.get("metric") or {}).get("value"))
+    name = (b.get("metric") or {}).get("name")
+    if name == "stroke_gap_pct":
+        return f"{b['side']} strokes {v:.1f} % short"
+    if name == "phase_gap_deg":
+        return f"{b['side']} lags {v:.1f}°"
+    unit = {"mod_depth_pct": " % modulation", "thd_pct": " % THD", "gain_vs_command": "x the command"}.get(name, "")
+    return f"{b['side']}: {v:.3g}{unit}" if v is not None else f"{b['side']}"
+
+
+def _was(base: Mapping[str, Any], b: Mapping[str, Any]) -> str:
+    summ = base.get("band_summary") or {}
+    name = (b.get("metric") or {}).get("name")
+    if name == "stroke_gap_pct" and isinstance(summ.get("stroke_gap_pct"), Mapping):
+        s = summ["stroke_gap_pct"]
+        if s.get("max") is not None:
+            return f"was {s['max']:.1f} %" + (f", {s['short_side']} short" if s.get("short_side") != b["side"] else "")
+    if name == "phase_gap_deg" and isinstance(summ.get("phase_gap_deg"), Mapping):
+        s = summ["phase_gap_deg"]
+        if s.get("max") is not None:
+            return f"was {s['max']:.1f}°"
+    return "not flagged in the baseline"
+
+
+def _band_flags(rep: Mapping[str, Any], base: Mapping[str, Any]) -> list[str]:
+    def worst(r: Mapping[str, Any]) -> dict[tuple[str, str, str], Mapping[str, Any]]:
+        out: dict[tuple[str, str, str], Mapping[str, Any]] = {}
+        for b in r.get("bands") or []:
+            if b.get("severity") in ("warning", "danger"):
+                k = _band_key(b)
+                v = finite_or_none((b.get("metric") or {}).get("value")) or 0.0
+                if k not in out or v > (finite_or_none(out[k]["metric"].get("value")) or 0.0):
+                    out[k] = b
+        return out
+
+    now, then = worst(rep), worst(base)
+    flags = []
+    for k, b in now.items():
+        rng = f"{b['f_lo_hz']:.1f}-{b['f_hi_hz']:.1f} Hz"
+        if k not in then:
+            flags.append(f"new {b['kind']} ({b['severity']}, {rng}): {_band_words(b)} ({_was(base, b)})")
+        else:
+            v0 = finite_or_none(then[k]["metric"].get("value"))
+            v1 = finite_or_none(b["metric"].get("value"))
+            if v0 and v1 and v1 / v0 > 1.25:
+                flags.append(f"{b['kind']} worse ({b['severity']}, {rng}): {_band_words(b)} "
+                             f"(was {_band_words(then[k]).split(' ', 1)[1]})")
+    for k, b in then.items():
+        if k not in now:
+            flags.append(f"{b['kind']} cleared: baseline had {_band_words(b)} "
+                         f"({b['f_lo_hz']:.1f}-{b['f_hi_hz']:.1f} Hz), now below the warning level")
+    return flags
+
+
+def compare_health(report: Mapping[str, Any], baseline: Mapping[str, Any], *, baseline_path: str) -> dict[str, Any]:
+    """The ``health`` object of ``report`` against an earlier ``baseline`` report.
+
+    Parameters
+    ----------
+    report : mapping
+        The current report (as from :func:`build_report`; ``health`` itself is ignored).
+    baseline : mapping
+        The earlier report (e.g. from :func:`load_report`).
+    baseline_path : str
+        Where the baseline came from; the ``health.baseline`` field and named in errors.
+
+    Returns
+    -------
+    dict
+        ``{"baseline": path, "changes": {name: change}, "flags": [str, ...], "not_compared": {name: why}}``;
+        a change is ``{"from", "to", "ratio", "unit", "std_from", "std_to", "z", "significant",
+        "threshold", "basis"}``.  Modes are named by family and order: ``mechanical_1_hz``, ...
+
+    Raises
+    ------
+    ReportError
+        When ``baseline`` is not a ``rigid.report/1`` document (the message names ``baseline_path``).
+
+    Notes
+    -----
+    ``z = (to - from) / sqrt(std_from² + std_to²)``.  A change is significant when ``|z| > 3``
+    and ``|ratio - 1|`` exceeds the quantity's relevance threshold (leakage 25 %, friction 20 %,
+    damping 25 %, modes 2 %, mass/inertia/stiffness 5 %, bulk modulus 10 %, others 10 %).
+    Without standard errors in both reports, size alone decides (``basis`` says so).
+    """
+    _check_is_report(baseline, baseline_path)
+    q_now, q_then = _quantities(report), _quantities(baseline)
+    changes: dict[str, dict[str, Any]] = {}
+    not_compared: dict[str, str] = {}
+    flags: list[str] = []
+    for name in [*q_now, *(n for n in q_then if n not in q_now)]:
+        a, sa, _ = q_then.get(name, (None, None, ""))
+        b, sb, unit = q_now.get(name, (None, None, ""))
+        if name not in q_then or name not in q_now:
+            not_compared[name] = "only in the baseline" if name in q_then else "not in the baseline"
+        elif a is None or b is None:
+            not_compared[name] = ("not determined in the baseline" if a is None else "") + \
+                                 (" and " if a is None and b is None else "") + \
+                                 ("not determined now" if b is None else "")
+        else:
+            c = _change(name, a, sa, b, sb, unit)
+            changes[name] = c
+            if c["significant"]:
+                flags.append(_words(name, c))
+    flags += _band_flags(report, baseline)
+    w0, w1 = baseline.get("operating_window_hz"), report.get("operating_window_hz")
+    if (w0 is None) != (w1 is None) or (w0 is not None and max(abs(w0[0] - w1[0]), abs(w0[1] - w1[1])) > 0.1):
+        fmt = lambda w: "none" if w is None else f"{w[0]:.2f}-{w[1]:.2f} Hz"  # noqa: E731
+        flags.append(f"operating window moved from {fmt(w0)} to {fmt(w1)}")
+    return {"baseline": str(baseline_path), "changes": changes, "flags": flags, "not_compared": not_compared}
