@@ -8,6 +8,7 @@ with logged entrance flows, and :func:`detect_leakage_change` finds a step in th
 """
 
 from rigid.estimate.errors import FlowsMissingError, WhitenessWarning
+from rigid.estimate.leakage import LeakageChange, LeakageTrack, detect_leakage_change, track_leakage
 from rigid.estimate.noise import NoiseParameters, estimate_noise
 from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate
 from rigid.estimate.states import default_channels, estimate_states, smooth_channel
@@ -19,6 +20,10 @@ __all__ = [
     "default_channels",
     "estimate_noise",
     "check_whiteness",
+    "track_leakage",
+    "detect_leakage_change",
+    "LeakageTrack",
+    "LeakageChange",
     "StateEstimate",
     "ChannelEstimate",
     "DerivedEstimate",
