@@ -105,38 +105,29 @@ def _modal(A: FloatArray, d: FloatArray) -> tuple[npt.NDArray[np.complex128], np
     return lam, V, Vinv
 
 
-def _run_modes(lam, V, Vinv, u: FloatArray, x_prev: FloatArray) -> FloatArray:
-    """``X[j] = A X[j-1] + u[j]`` for ``j = 0..N-1`` with ``X[-1] = x_prev``; ``u`` (N, m)."""
-    w0 = Vinv @ x_prev
-    out = np.zeros((u.shape[0], V.shape[0]))
-    for i, li in enumerate(lam):
-        if li.imag < 0.0:
-            continue  # the conjugate partner carries it
-        drive = u @ Vinv[i]
-        if abs(li.imag) == 0.0:
-            mode, _ = lfilter([1.0], [1.0, -li.real], drive.real, zi=[li.real * w0[i].real])
-            out += np.outer(mode, V[:, i].real)
-        else:
-            mode, _ = lfilter([1.0 + 0j], [1.0 + 0j, -li], drive, zi=[li * w0[i]])
-            out += 2.0 * (mode[:, None] * V[:, i][None, :]).real
-    return out
+def _combine(modes: npt.NDArray[np.complex128], coef: npt.NDArray[np.complex128]) -> FloatArray:
+    """``Re(coef @ modes)`` as two contiguous real matrix products, shape (m, N)."""
+    return coef.real @ np.ascontiguousarray(modes.real) - coef.imag @ np.ascontiguousarray(modes.imag)
 
 
-def _run_modes_scalar(lam, V, Vinv, b: FloatArray, y: FloatArray, x_prev: FloatArray) -> FloatArray:
-    """As :func:`_run_modes` with rank-one drive ``u[j] = b y[j]``."""
+def _run_modes(lam, V, Vinv, drive_full: npt.NDArray[np.complex128], x_prev: FloatArray,
+               reverse: bool) -> FloatArray:
+    """Modal recursion ``X[j] = A X[j-1] + u[j]`` with modal drive ``Vinv @ u`` given as
+    ``drive_full`` (all modes, (m, N)); ``reverse`` runs it from the last column backward.
+    Returns ``X`` as (m, N) in the original column order.  Conjugate pairs run once and
+    count twice.
+    """
     w0 = Vinv @ x_prev
-    bm = Vinv @ b
-    out = np.zeros((y.size, V.shape[0]))
-    for i, li in enumerate(lam):
-        if li.imag < 0.0:
-            continue
-        if abs(li.imag) == 0.0:
-            mode, _ = lfilter([bm[i].real], [1.0, -li.real], y, zi=[li.real * w0[i].real])
-            out += np.outer(mode, V[:, i].real)
-        else:
-            mode, _ = lfilter([bm[i]], [1.0 + 0j, -li], y.astype(complex), zi=[li * w0[i]])
-            out += 2.0 * (mode[:, None] * V[:, i][None, :]).real
-    return out
+    sel = [i for i, li in enumerate(lam) if li.imag >= 0.0]
+    N = drive_full.shape[1]
+    modes = np.empty((len(sel), N), dtype=complex)
+    for c, i in enumerate(sel):
+        li = lam[i]
+        d = drive_full[i, ::-1] if reverse else drive_full[i]
+        out, _ = lfilter([1.0 + 0j], [1.0 + 0j, -li], d, zi=[li * w0[i]])
+        modes[c] = out[::-1] if reverse else out
+    coef = np.column_stack([(1.0 if lam[i].imag == 0.0 else 2.0) * V[:, i] for i in sel])
+    return _combine(modes, coef)
 
 
 def _gain(Pf: FloatArray, Pp_next: FloatArray, F: FloatArray) -> FloatArray:
@@ -200,16 +191,21 @@ def smooth_fast(y: FloatArray, model: ChainModel, *, tol: float = DEFAULT_TOL) -
     if not fast_ok:
         return _finish_exact(y, model, tr, xf, innov, nc)
     # steady forward
+    # states are held as (m, n) (one contiguous row per derivative) for the long passes
     lam, V, Vinv = modesA
-    xf[nc:] = _run_modes_scalar(lam, V, Vinv, K_ss, y[nc:], xf[nc - 1])
-    xpred0 = xf[nc - 1:-1] @ F[0]  # H F x_{k-1|k-1}
-    innov[nc:] = y[nc:] - xpred0
+    xfT = np.empty((m, n))
+    xfT[:, :nc] = xf[:nc].T
+    drive = np.outer(Vinv @ K_ss, y[nc:])
+    xfT[:, nc:] = _run_modes(lam, V, Vinv, drive, xf[nc - 1], reverse=False)
+    innov[nc:] = y[nc:] - F[0] @ xfT[:, nc - 1:-1]  # y_k - H F x_{k-1|k-1}
     # steady backward: x_s[k] = G x_s[k+1] + (I - G F) x_f[k], k = n-2 .. nc
-    xs = np.empty((n, m))
-    xs[n - 1] = xf[n - 1]
+    xsT = np.empty((m, n))
+    xsT[:, n - 1] = xfT[:, n - 1]
     lamG, W, Winv = modesG
-    drive = xf[nc:n - 1][::-1] @ (eye - G_ss @ F).T
-    xs[nc:n - 1] = _run_modes(lamG, W, Winv, drive, xs[n - 1])[::-1]
+    drive = (Winv @ (eye - G_ss @ F)) @ xfT[:, nc:n - 1]
+    xsT[:, nc:n - 1] = _run_modes(lamG, W, Winv, drive, xsT[:, n - 1], reverse=True)
+    xs = xsT.T
+    xf = xfT.T
     # exact backward start
     for k in range(nc - 1, -1, -1):
         G = _gain(tr.Pf[k], tr.Pp_next[k], F)
