@@ -1,0 +1,239 @@
+"""The HTML report's figures, each a function ``(log, diagnosis, modes) -> (png bytes, caption)``.
+
+Engineering units on the axes (mm, bar, Hz); SI inside.  A figure that the log cannot support
+(no command, no pressure, no band) raises :class:`FigureSkipped` with the reason in words.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy import signal as sp_signal
+
+from rigid.report._plot import SIDE_COLOR, envelope, mode_lines, new_figure, off_plot, shade, style, to_png
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.diagnose import Diagnosis
+    from rigid.io.sweeplog import SweepLog
+
+__all__ = ["FigureSkipped", "FIGURES", "sides_of", "heave_and_command"]
+
+MM, BAR = 1e3, 1e-5
+Modes = list[tuple[str, float]]
+
+
+class FigureSkipped(Exception):
+    """A figure cannot be drawn from this log (message: why, in words)."""
+
+
+def sides_of(log: "SweepLog") -> list[tuple[str, str, str, str]]:
+    """``[(side, z, p_a, p_b), ...]`` for the channels present: left/right, or the single cylinder."""
+    cand = [("left", "z_left", "p_left_a", "p_left_b"), ("right", "z_right", "p_right_a", "p_right_b")]
+    out = [c for c in cand if log.has(c[1])]
+    if not out and log.has("z"):
+        out = [("single", "z", "p_a", "p_b")]
+    return out
+
+
+def heave_and_command(log: "SweepLog") -> tuple[np.ndarray, np.ndarray] | None:
+    """Mean displacement (heave) [m] and mean command [m], or None without a command."""
+    sides = sides_of(log)
+    if not sides:
+        return None
+    z = np.mean([log.channel(s[1]) for s in sides], axis=0)
+    cmds = [log.command(s[0] if s[0] != "single" else None) for s in sides]
+    if any(c is None for c in cmds):
+        return None
+    return z, np.mean(cmds, axis=0)
+
+
+def _flag_spans_time(d: "Diagnosis | None") -> list[tuple[float, float, str]]:
+    if d is None:
+        return []
+    bands = d.segmentation.bands.set_index("band")
+    spans = []
+    for f in d.flags:
+        rows = bands.loc[[b for b in f.bands if b in bands.index]]
+        if len(rows):
+            spans.append((float(rows["t_start_s"].min()), float(rows["t_stop_s"].max()), f.severity))
+    return spans
+
+
+def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
+    sides = sides_of(log)
+    if not sides:
+        raise FigureSkipped("no displacement channel")
+    has_p = all(log.has(s[2]) and log.has(s[3]) for s in sides)
+    n = 2 + has_p if d is not None else 1 + has_p
+    fig, ax = new_figure(n, 2.3 * n + 0.6)
+    t = log.t
+    spans = _flag_spans_time(d)
+    for s, z, pa, pb in sides:
+        tb, lo, hi = envelope(t, log.channel(z) * MM)
+        ax[0].fill_between(tb, lo, hi, color=SIDE_COLOR[s], alpha=0.5, lw=0.6, label=f"{z}")
+        if has_p:
+            tb, lo, hi = envelope(t, (log.channel(pb) - log.channel(pa)) * BAR)
+            ax[1].fill_between(tb, lo, hi, color=SIDE_COLOR[s], alpha=0.5, lw=0.6, label=f"{pb} − {pa}")
+    style(ax[0], ylabel="displacement [mm]", legend=True,
+          title="Time history (shaded: flagged bands — orange warning, red danger, green info)")
+    if has_p:
+        style(ax[1], ylabel="load pressure [bar]", legend=True)
+    if d is not None:
+        seg = d.segmentation
+        idx = np.unique(np.linspace(0, t.size - 1, 2000).astype(int))
+        ax[-1].plot(t[idx], np.where(seg.valid[idx], seg.f_exc_hz[idx], np.nan), color="#444444", lw=1.5)
+        style(ax[-1], ylabel="excitation [Hz]")
+    ax[-1].set_xlabel("time [s]", fontsize=12)
+    for a in ax:
+        shade(a, spans)
+    return to_png(fig), ("Measured displacement and load pressure (min/max envelope) against time; the bottom "
+                         "panel maps time to the excitation frequency. Shaded spans are flagged bands.")
+
+
+def _table(d: "Diagnosis | None") -> Any:
+    if d is None or d.table.empty:
+        raise FigureSkipped("no diagnosed band")
+    return d.table.sort_values("f_center_hz")
+
+
+def fig_stroke(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
+    tab = _table(d)
+    sides = list(d.metrics.sides)
+    two = sides == ["left", "right"] and "stroke_gap_pct" in tab
+    fig, ax = new_figure(2, 5.4)
+    f = tab["f_center_hz"].to_numpy(float)
+    for s in sides:
+        ax[0].plot(f, tab[f"stroke_{s}_m"] * MM, "o-", color=SIDE_COLOR[s], label=f"stroke {s}")
+        if f"command_{s}_m" in tab and tab[f"command_{s}_m"].notna().any():
+            ax[0].plot(f, tab[f"command_{s}_m"] * MM, ":", color=SIDE_COLOR[s], label=f"command {s}")
+    lo, hi = float(tab["f_lo_hz"].min()), float(tab["f_hi_hz"].max())
+    out = mode_lines(ax[0], modes, lo, hi)
+    off_plot(ax[0], out)
+    style(ax[0], ylabel="stroke amplitude [mm]", legend=True, title="Stroke against excitation frequency"
+          )
+    if two:
+        gap = tab["stroke_gap_pct"].to_numpy(float) * np.where(tab["short_side"] == "left", -1.0, 1.0)
+        ax[1].plot(f, gap, "s-", color="#444444", label="gap (left − right) / mean")
+        w = 100 * d.thresholds.gap_warning
+        for y in (w, -w):
+            ax[1].axhline(y, color="#ff9f1c", lw=1.2, ls="-.", label="warning level" if y > 0 else None)
+        style(ax[1], xlabel="excitation frequency [Hz]", ylabel="stroke gap L−R [%]", legend=True)
+    else:
+        for s in sides:
+            ax[1].plot(f, tab[f"gain_{s}"], "o-", color=SIDE_COLOR[s], label=f"gain {s}")
+        ax[1].axhline(1.0, color="#888888", lw=1)
+        style(ax[1], xlabel="excitation frequency [Hz]", ylabel="stroke / command [-]", legend=True)
+    mode_lines(ax[1], modes, lo, hi, label=False)
+    if two:
+        return to_png(fig), ("Stroke of each cylinder per band (dotted: the command) and the left−right stroke "
+                             "gap; negative means the left strokes less. Dash-dotted: the warning level.")
+    return to_png(fig), "Stroke per band (dotted: the command) and the gain stroke / command (1 = as commanded)."
+
+
+def fig_pressure(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
+    tab = _table(d)
+    sides = list(d.metrics.sides)
+    if not any(f"dp_{s}_Pa" in tab and tab[f"dp_{s}_Pa"].notna().any() for s in sides):
+        raise FigureSkipped("no chamber pressures")
+    fig, ax = new_figure(2, 5.4)
+    f = tab["f_center_hz"].to_numpy(float)
+    for s in sides:
+        ax[0].plot(f, tab[f"dp_{s}_Pa"] * BAR, "o-", color=SIDE_COLOR[s], label=f"Δp {s}")
+        ax[1].plot(f, tab[f"dp_per_stroke_{s}_Pa_per_m"] * BAR / MM, "o-", color=SIDE_COLOR[s], label=s)
+    lo, hi = float(tab["f_lo_hz"].min()), float(tab["f_hi_hz"].max())
+    out = mode_lines(ax[0], modes, lo, hi)
+    mode_lines(ax[1], modes, lo, hi, label=False)
+    off_plot(ax[0], out)
+    style(ax[0], ylabel="pressure variation [bar]", legend=True, title="Pressure variation against frequency"
+          )
+    style(ax[1], xlabel="excitation frequency [Hz]", ylabel="per stroke [bar/mm]", legend=True)
+    return to_png(fig), ("Amplitude of the load-pressure variation p_b − p_a per cylinder, and per mm of stroke. "
+                         "Its minimum marks the 1st mechanical mode, the paper's safe operating region.")
+
+
+def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
+    from rigid.identify.spectra import frf
+
+    zc = heave_and_command(log)
+    if zc is None:
+        raise FigureSkipped("no command channel (z_ref): no FRF")
+    z, c = zc
+    r = frf(c, z, log.rate_hz, nperseg=int(min(log.n_samples // 4, round(4 * log.rate_hz))))
+    ok = (r.coherence >= 0.8) & (r.freq_hz >= 0.5)
+    if not ok.any():
+        raise FigureSkipped("the displacement is not coherent with the command at any frequency")
+    # the command has no energy beyond the sweep: show up to twice the last coherent bin
+    hi = min(0.5 * log.rate_hz, max(2.0 * float(r.freq_hz[ok].max()), 10.0))
+    sel = (r.freq_hz >= 0.5) & (r.freq_hz <= hi)
+    fq, mag, ph, coh = r.freq_hz[sel], r.mag[sel], np.degrees(np.unwrap(r.phase_rad[sel])), r.coherence[sel]
+    good = coh >= 0.8
+    m_good = mag[good]
+    fig, ax = new_figure(3, 7.2)
+    ax[0].plot(fq, mag, color="#cccccc", lw=1)
+    ax[0].plot(np.where(good, fq, np.nan), np.where(good, mag, np.nan), color="#1f77b4", lw=1.6,
+                   label="|z / z_ref| (coherence ≥ 0.8)")
+    ax[1].plot(fq, np.where(good, ph, np.nan), color="#1f77b4", lw=1.6)
+    ax[2].plot(fq, coh, color="#444444", lw=1.2)
+    lo_m, hi_m = float(m_good.min()), float(m_good.max())
+    if hi_m > 20 * lo_m:
+        ax[0].set_yscale("log")
+        ax[0].set_ylim(lo_m / 3.0, hi_m * 3.0)
+    else:
+        ax[0].set_ylim(max(0.0, lo_m - 0.5 * (hi_m - lo_m) - 0.05 * hi_m), hi_m + 0.5 * (hi_m - lo_m) + 0.05 * hi_m)
+    for a in ax:
+        a.set_xscale("log")
+    out = mode_lines(ax[0], modes, 0.5, hi)
+    for a in ax[1:]:
+        mode_lines(a, modes, 0.5, hi, label=False)
+    off_plot(ax[0], out)
+    style(ax[0], ylabel="|H| [mm/mm]", legend=True, title="Frequency response of the displacement to the command"
+          )
+    style(ax[1], ylabel="phase [deg]")
+    ax[2].set_ylim(0, 1.05)
+    style(ax[2], xlabel="frequency [Hz]", ylabel="coherence [-]")
+    return to_png(fig), ("H1 estimate of the (mean) displacement against the command, with coherence; only bins "
+                         "with coherence ≥ 0.8 are drawn in colour — outside the swept range the FRF is not reliable.")
+
+
+def fig_spectrogram(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
+    sides = sides_of(log)
+    s = next((x for x in sides if log.has(x[2]) and log.has(x[3])), None)
+    if s is None:
+        raise FigureSkipped("no chamber pressures")
+    y = (log.channel(s[3]) - log.channel(s[2])) * BAR
+    fs = log.rate_hz
+    nper = int(min(2 ** int(np.round(np.log2(fs))), max(64, log.n_samples // 8)))
+    f, t, S = sp_signal.spectrogram(y, fs=fs, nperseg=nper, noverlap=nper // 2, detrend="linear",
+                                    scaling="spectrum")
+    hi = min(0.5 * fs, 120.0)
+    k = f <= hi
+    # at most ~1200 time columns drawn
+    step = max(1, t.size // 1200)
+    db = 10 * np.log10(np.maximum(S[k][:, ::step], 1e-30))
+    top = float(np.nanmax(db))
+    fig, ax = new_figure(1, 4.6)
+    im = ax[0].pcolormesh(t[::step] + log.t[0], f[k], db, shading="nearest", cmap="viridis",
+                          vmin=top - 70, vmax=top, rasterized=True)
+    cb = fig.colorbar(im, ax=ax[0], pad=0.01)
+    cb.set_label("power [dB re 1 bar²]", fontsize=12)
+    cb.ax.tick_params(labelsize=11)
+    integ = [(n, fm) for n, fm in modes if "integrated" in n]
+    mode_lines(ax[0], integ, 0.0, hi, horizontal=True)
+    style(ax[0], xlabel="time [s]", ylabel="frequency [Hz]", legend=True,
+          title=f"Spectrogram of the {s[0]} load pressure {s[3]} − {s[2]}")
+    return to_png(fig), ("Power of the load pressure over time and frequency. The sweep is the rising line and its "
+                         "harmonics; a horizontal band that does not follow the sweep (the paper's 43–49 Hz peak) "
+                         "is the integrated (oil-column) mode being excited.")
+
+
+#: id, title, alt text, function — in report order
+FIGURES: tuple[tuple[str, str, str, Any], ...] = (
+    ("fig-time", "Time history", "displacement and load pressure against time with flagged bands shaded", fig_time),
+    ("fig-stroke", "Stroke and left/right gap", "stroke per cylinder against frequency, with the left/right difference",
+     fig_stroke),
+    ("fig-pressure", "Pressure variation", "pressure variation per cylinder against frequency, modes marked",
+     fig_pressure),
+    ("fig-frf", "Frequency response", "FRF magnitude, phase and coherence of displacement against command", fig_frf),
+    ("fig-spectrogram", "Spectrogram", "spectrogram of the load pressure, integrated modes marked", fig_spectrogram),
+)

@@ -1,0 +1,94 @@
+"""Plot helpers: object-oriented matplotlib (``Figure`` + ``FigureCanvasAgg``, no pyplot and no
+global rc changes, so rendering is thread-safe), PNG output, min/max decimation, styling."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+__all__ = ["new_figure", "to_png", "envelope", "style", "shade", "mode_lines", "SEVERITY_COLOR",
+           "SIDE_COLOR", "FONT", "off_plot"]
+
+FONT = {"label": 12, "tick": 11, "legend": 10, "title": 13}
+SEVERITY_COLOR = {"info": "#2ca02c", "warning": "#ff9f1c", "danger": "#d62728"}
+SIDE_COLOR = {"left": "#1f77b4", "right": "#d62728", "single": "#1f77b4", "both": "#444444"}
+WIDTH_IN, DPI = 11.0, 100  # 1100 px: legible at laptop width
+
+
+def new_figure(n_rows: int, height_in: float, *, sharex: bool = True) -> tuple[Figure, Any]:
+    """A figure 1100 px wide with ``n_rows`` stacked axes (an array of axes)."""
+    fig = Figure(figsize=(WIDTH_IN, height_in), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(n_rows, 1, sharex=sharex, squeeze=False)[:, 0]
+    return fig, axes
+
+
+def to_png(fig: Figure) -> bytes:
+    """Render ``fig`` as PNG bytes."""
+    buf = io.BytesIO()
+    fig.canvas.print_png(buf)
+    return buf.getvalue()
+
+
+def envelope(t: npt.ArrayLike, y: npt.ArrayLike, n_bins: int = 1500) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Min/max envelope of ``y`` in ``n_bins`` time bins: ``(t_bin, y_min, y_max)``.
+
+    Short signals (fewer than ``2 n_bins`` samples) come back unchanged (min = max = y).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if y.size < 2 * n_bins:
+        return t, y, y
+    k = y.size // n_bins
+    m = k * n_bins
+    yy = y[:m].reshape(n_bins, k)
+    return t[:m].reshape(n_bins, k)[:, k // 2], np.nanmin(yy, axis=1), np.nanmax(yy, axis=1)
+
+
+def style(ax: Any, *, xlabel: str | None = None, ylabel: str | None = None, title: str | None = None,
+          legend: bool = False) -> None:
+    """Readable fonts (>= 10 pt), grid, labels with units."""
+    ax.tick_params(labelsize=FONT["tick"])
+    ax.grid(True, alpha=0.3)
+    if xlabel:
+        ax.set_xlabel(xlabel, fontsize=FONT["label"])
+    if ylabel:
+        ax.set_ylabel(ylabel, fontsize=FONT["label"])
+    if title:
+        ax.set_title(title, fontsize=FONT["title"], loc="left")
+    if legend and ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=FONT["legend"], loc="best", framealpha=0.85)
+
+
+def shade(ax: Any, spans: Sequence[tuple[float, float, str]]) -> None:
+    """Shade ``(x0, x1, severity)`` spans."""
+    for x0, x1, sev in spans:
+        ax.axvspan(x0, x1, color=SEVERITY_COLOR.get(sev, "#999999"), alpha=0.15, lw=0)
+
+
+def mode_lines(ax: Any, modes: Sequence[tuple[str, float]], lo: float, hi: float, *, label: bool = True,
+               horizontal: bool = False) -> list[str]:
+    """Dashed lines at the modes inside ``[lo, hi]``; returns the names of those outside."""
+    outside = []
+    for name, f in modes:
+        if not lo <= f <= hi:
+            outside.append(f"{name} {f:.2f} Hz")
+            continue
+        color = "#7b2cbf" if "mechanical" in name else "#008080"
+        kw = dict(color=color, ls="--" if name.startswith("1st") else (0, (1, 1.5)), lw=1.5, label=f"{name} {f:.2f} Hz" if label else None)
+        (ax.axhline if horizontal else ax.axvline)(f, **kw)
+    return outside
+
+
+def off_plot(ax: Any, names: Sequence[str]) -> None:
+    """Note the modes outside the plotted range in the axes' lower right corner."""
+    if names:
+        ax.text(0.995, 0.03, "off the plot: " + ", ".join(names), transform=ax.transAxes, ha="right",
+                va="bottom", fontsize=FONT["legend"], color="#555555",
+                bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})

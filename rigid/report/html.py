@@ -1,0 +1,218 @@
+"""``render_html``: one self-contained HTML file a maintenance engineer can read on their own.
+
+Figures are PNG images embedded as base64 ``data:`` URIs; the style sheet is inline; there is
+no script and no external resource.  Order: verdict and operating window, modes, figures,
+parameters (with the change against the baseline), health, bands, fit, warnings, provenance.
+"""
+
+from __future__ import annotations
+
+import base64
+import html as _html
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from rigid._atomic import write_text_atomic
+from rigid.exceptions import RigidError
+from rigid.report import _figures
+from rigid.report._names import label_of
+from rigid.report._verdict import verdict
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.diagnose import Diagnosis
+    from rigid.io.sweeplog import SweepLog
+
+__all__ = ["render_html", "html_document"]
+
+_CSS = """
+body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,Arial,sans-serif;max-width:1180px;margin:0 auto;
+padding:1em 1.5em;color:#222;line-height:1.45;font-size:16px}
+h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;margin-top:1.6em;border-bottom:1px solid #ddd}
+.meta{color:#666;font-size:.9em}.verdict{padding:.8em 1.1em;border-radius:6px;margin:1em 0;border-left:8px solid}
+.healthy{background:#eef8ee;border-color:#2ca02c}.warning{background:#fff6e6;border-color:#ff9f1c}
+.danger{background:#fdecec;border-color:#d62728}.headline{font-size:1.2em;font-weight:600}
+.window{font-size:1.15em;font-weight:600;margin-top:.6em}.reason{color:#555;font-size:.92em}
+table{border-collapse:collapse;margin:.6em 0;font-size:.93em}th,td{border:1px solid #ccc;padding:.25em .6em;
+text-align:left;vertical-align:top}th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
+tr.sig td{background:#fff0d9}figure{margin:1em 0}figure img{width:100%;height:auto;border:1px solid #eee}
+figcaption{color:#555;font-size:.92em}.sev-warning{color:#b36b00;font-weight:600}.sev-danger{color:#b00;font-weight:600}
+.skipped{color:#777;font-style:italic}
+"""
+
+
+def _e(x: Any) -> str:
+    return _html.escape(str(x), quote=True)
+
+
+def _num(v: Any, fmt: str = ".4g") -> str:
+    return "—" if v is None else format(v, fmt)
+
+
+def _table(head: Sequence[str], rows: Sequence[Sequence[Any]], *, num_cols: Sequence[int] = (),
+           row_class: Sequence[str] | None = None) -> str:
+    out = ["<table><thead><tr>" + "".join(f"<th>{_e(h)}</th>" for h in head) + "</tr></thead><tbody>"]
+    for i, r in enumerate(rows):
+        cls = f' class="{row_class[i]}"' if row_class and row_class[i] else ""
+        out.append(f"<tr{cls}>" + "".join(f'<td class="num">{_e(c)}</td>' if j in num_cols else f"<td>{_e(c)}</td>"
+                                          for j, c in enumerate(r)) + "</tr>")
+    return "\n".join(out) + "</tbody></table>"
+
+
+def _verdict_html(report: Mapping[str, Any]) -> str:
+    v = verdict(report)
+    pts = "".join(f"<li>{_e(p)}</li>" for p in v["points"])
+    return (f'<section id="verdict" class="verdict {v["status"]}"><div class="headline">{_e(v["headline"])}</div>'
+            + (f"<ul>{pts}</ul>" if pts else "")
+            + f'<div class="window" id="operating-window">{_e(v["window"])}</div>'
+            + f'<div class="reason">{_e(v["window_reason"])}</div></section>')
+
+
+def _modes_html(report: Mapping[str, Any]) -> str:
+    rows = []
+    for fam in ("mechanical", "integrated"):
+        for i, m in enumerate(report["modes"].get(fam) or [], 1):
+            f = m.get("freq_hz")
+            rows.append([f"{label_of(f'{fam}_{i}_hz')}", "—" if f is None else
+                         f"{f:.3f} ± {_num(m.get('freq_std_hz'), '.3f')}", _num(m.get("damping_ratio"), ".3f"),
+                         m.get("dof", ""), ", ".join(m.get("excited_by") or []) or "—", m.get("reason", "")])
+    if not rows:
+        return '<section id="modes"><h2>Natural frequencies</h2><p>No mode identified.</p></section>'
+    return ('<section id="modes"><h2>Natural frequencies</h2>'
+            + _table(["mode", "frequency [Hz]", "damping ratio [-]", "dominant", "excited by", "note"], rows,
+                     num_cols=(1, 2)) + "</section>")
+
+
+def _parameters_html(report: Mapping[str, Any]) -> str:
+    params = report.get("parameters") or {}
+    h = report.get("health") or {}
+    ch = h.get("changes") or {}
+    head = ["parameter", "value", "std", "rel. std", "unit", "note"]
+    if h:
+        head += ["baseline", "change", "z", "significant"]
+    rows, cls = [], []
+    for n, p in params.items():
+        v, s = p.get("value"), p.get("std")
+        rel = f"{100 * s / abs(v):.1f} %" if v and s is not None else "—"
+        r = [f"{label_of(n)} ({n})", _num(v), _num(s, ".2g"), rel, p.get("unit", ""), p.get("reason", "")]
+        c = ch.get(n)
+        if h:
+            r += ["—", "—", "—", ""] if c is None else [
+                _num(c["from"]), "—" if c["ratio"] is None else f"{100 * (c['ratio'] - 1):+.1f} %",
+                _num(c.get("z"), ".1f"), "yes" if c.get("significant") else "no"]
+        rows.append(r)
+        cls.append("sig" if c is not None and c.get("significant") else "")
+    body = _table(head, rows, num_cols=(1, 2, 3, 6, 7, 8), row_class=cls) if rows else "<p>No parameter.</p>"
+    return f'<section id="parameters"><h2>Parameters (SI, ± one standard error)</h2>{body}</section>'
+
+
+def _health_html(report: Mapping[str, Any]) -> str:
+    h = report.get("health")
+    if not h:
+        return ""
+    flags = "".join(f"<li>{_e(f)}</li>" for f in h.get("flags") or []) or "<li>No significant change.</li>"
+    mode_rows = [[label_of(n), _num(c["from"], ".3f"), _num(c["to"], ".3f"),
+                  "—" if c["ratio"] is None else f"{100 * (c['ratio'] - 1):+.2f} %", _num(c.get("z"), ".1f"),
+                  "yes" if c.get("significant") else "no"]
+                 for n, c in (h.get("changes") or {}).items() if n.endswith("_hz")]
+    modes = _table(["mode", "baseline [Hz]", "now [Hz]", "change", "z", "significant"], mode_rows,
+                   num_cols=(1, 2, 3, 4)) if mode_rows else ""
+    return (f'<section id="health"><h2>Health against the baseline</h2><p class="meta">baseline: {_e(h["baseline"])}'
+            f"</p><ul>{flags}</ul>{modes}</section>")
+
+
+def _bands_html(report: Mapping[str, Any]) -> str:
+    rows = [[b["kind"], f"{b['f_lo_hz']:.2f}–{b['f_hi_hz']:.2f}", b["severity"], b["side"],
+             f"{b['metric']['name']} = {_num(b['metric']['value'], '.3g')}", b["note"]]
+            for b in report.get("bands") or []]
+    body = _table(["kind", "band [Hz]", "severity", "side", "metric", "note"], rows) if rows else \
+        "<p>No flagged band.</p>"
+    return f'<section id="bands"><h2>Flagged bands</h2>{body}</section>'
+
+
+def _fit_html(report: Mapping[str, Any]) -> str:
+    rows = [[ch, _num(e.get("nrmse"), ".3f"), e.get("reason", "")] for ch, e in (report.get("fit") or {}).items()]
+    if not rows:
+        return ""
+    return ('<section id="fit"><h2>Model fit</h2>' + _table(["channel", "NRMSE [-]", "note"], rows, num_cols=(1,))
+            + '<p class="meta">NRMSE: RMS of (measured − simulated) over the RMS of the measured variation; '
+              "below 0.05 is a good fit, above 0.10 the model misses something.</p></section>")
+
+
+def _figures_html(log: "SweepLog", diagnosis: "Diagnosis | None", report: Mapping[str, Any]) -> str:
+    from rigid.diagnose.flags import mode_list
+
+    modes = mode_list(report.get("modes"))
+    out = []
+    for fid, title, alt, fn in _figures.FIGURES:
+        try:
+            png, caption = fn(log, diagnosis, modes)
+        except (_figures.FigureSkipped, RigidError) as exc:
+            out.append(f'<section id="{fid}-section"><h2>{_e(title)}</h2><p class="skipped">Not shown: {_e(exc)}.</p>'
+                       "</section>")
+            continue
+        b64 = base64.b64encode(png).decode("ascii")
+        out.append(f'<section id="{fid}-section"><h2>{_e(title)}</h2><figure><img id="{fid}" alt="{_e(alt)}" '
+                   f'src="data:image/png;base64,{b64}"><figcaption>{_e(caption)}</figcaption></figure></section>')
+    return "\n".join(out)
+
+
+def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
+                  diagnosis: "Diagnosis | None", *, title: str | None = None) -> str:
+    """The HTML text of :func:`render_html` (nothing written)."""
+    logs = [logs] if not isinstance(logs, Sequence) else list(logs)
+    src = report["source"]
+    name = Path(src["path"]).name
+    title = title or f"rigid report — {name}"
+    n_logs = len(src.get("logs") or [src])
+    meta = (f"{_e(src['path'])} · {src['samples']} samples at {_num(src['rate_hz'], '.0f')} Hz, "
+            f"{_num(src['duration_s'], '.1f')} s · sha256 {_e(src['sha256'][:12]) or '—'}"
+            + (f" · {n_logs} logs analysed jointly; figures show the first" if n_logs > 1 else "")
+            + (f" · generated {_e(report['generated'])}" if report.get("generated") else ""))
+    warn = "".join(f"<li>{_e(w)}</li>" for w in report.get("warnings") or [])
+    parts = [
+        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
+        f"<h1>{_e(title)}</h1><p class=\"meta\">{meta}</p>",
+        _verdict_html(report), _modes_html(report),
+        _figures_html(logs[0], diagnosis, report),
+        _parameters_html(report), _health_html(report), _bands_html(report), _fit_html(report),
+        f'<section id="warnings"><h2>Warnings</h2>{f"<ul>{warn}</ul>" if warn else "<p>None.</p>"}</section>',
+        f'<footer class="meta"><p>{_e(report.get("schema"))} · {_e((report.get("generator") or {}).get("name", "rigid"))} '
+        f'{_e((report.get("generator") or {}).get("version", ""))} · how to read this report: docs/report.md</p></footer>',
+        "</body></html>",
+    ]
+    return "\n".join(parts) + "\n"
+
+
+def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]", diagnosis: "Diagnosis | None",
+                *, path: str | Path, title: str | None = None) -> Path:
+    """Write the self-contained HTML report to ``path`` (atomically).
+
+    Parameters
+    ----------
+    report : mapping
+        From :func:`build_report`.
+    logs : SweepLog or sequence of SweepLog
+        The analysed log(s); the figures are drawn from the first.
+    diagnosis : Diagnosis or None
+        The first log's diagnosis (band figures and shading); None draws the time history,
+        FRF and spectrogram only.
+    path : str or Path
+    title : str, optional
+
+    Returns
+    -------
+    Path
+
+    Notes
+    -----
+    The whole document is rendered in memory before anything is written: an error in a figure
+    leaves no partial file and an existing file untouched.  A figure that the log cannot
+    support (no command, no pressure) is replaced by a sentence saying why.
+    """
+    text = html_document(report, logs, diagnosis, title=title)
+    path = Path(path)
+    write_text_atomic(path, text)
+    return path
