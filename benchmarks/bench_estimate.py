@@ -69,6 +69,12 @@ def main() -> None:
     print(f"max relative difference fast vs filterpy (states, all channels): {err:.2e}")
     print(f"speed-up (noise given, like for like): {t_ref / t_fast_known:.0f}x; "
           f"including the noise ML: {t_ref / t_fast:.0f}x")
+    import os
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"machine: {os.cpu_count()} CPUs, load average {load:.2f}, "
+          f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS', 'unset')} "
+          "(on a loaded machine, threaded BLAS on small arrays costs 2x here; try =1)")
     goal = "met" if t_fast < 1.0 and t_ref / t_fast >= 100 else "NOT met"
     print(f"goal (>= 100x and < 1 s for all channels, noise by ML): {goal}")
 

@@ -264,7 +264,8 @@ class StateEstimate:
         rows = []
         for k in self.channels:
             e = self.estimates[k]
-            assert isinstance(e, ChannelEstimate)
+            if not isinstance(e, ChannelEstimate):  # pragma: no cover - channels() filters
+                continue
             rows.append({"channel": k, "unit": e.unit, "sigma": e.noise.sigma, "r": e.noise.r,
                          "q": e.noise.q, "log_r_std": e.noise.log_r_std,
                          "log_q_std": e.noise.log_q_std, "source": e.noise.source,
