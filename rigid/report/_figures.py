@@ -213,13 +213,16 @@ def fig_spectrogram(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tup
     db = 10 * np.log10(np.maximum(S[k][:, ::step], 1e-30))
     top = float(np.nanmax(db))
     fig, ax = new_figure(1, 4.6)
-    im = ax[0].pcolormesh(t[::step] + log.t[0], f[k], db, shading="nearest", cmap="viridis",
-                          vmin=top - 70, vmax=top, rasterized=True)
+    tt, ff = t[::step] + log.t[0], f[k]
+    dt, dfq = (tt[1] - tt[0]) if tt.size > 1 else 1.0, ff[1] - ff[0]
+    im = ax[0].imshow(db, aspect="auto", origin="lower", cmap="viridis", vmin=top - 70, vmax=top,
+                      interpolation="nearest",
+                      extent=(tt[0] - dt / 2, tt[-1] + dt / 2, ff[0] - dfq / 2, ff[-1] + dfq / 2))
     cb = fig.colorbar(im, ax=ax[0], pad=0.01)
     cb.set_label("power [dB re 1 bar²]", fontsize=12)
     cb.ax.tick_params(labelsize=11)
     integ = [(n, fm) for n, fm in modes if "integrated" in n]
-    mode_lines(ax[0], integ, 0.0, hi, horizontal=True)
+    mode_lines(ax[0], integ, 0.0, hi, horizontal=True, color="#ff4d6d")
     style(ax[0], xlabel="time [s]", ylabel="frequency [Hz]", legend=True,
           title=f"Spectrogram of the {s[0]} load pressure {s[3]} − {s[2]}")
     return to_png(fig), ("Power of the load pressure over time and frequency. The sweep is the rising line and its "

@@ -73,15 +73,15 @@ def shade(ax: Any, spans: Sequence[tuple[float, float, str]]) -> None:
 
 
 def mode_lines(ax: Any, modes: Sequence[tuple[str, float]], lo: float, hi: float, *, label: bool = True,
-               horizontal: bool = False) -> list[str]:
+               horizontal: bool = False, color: str | None = None) -> list[str]:
     """Dashed lines at the modes inside ``[lo, hi]``; returns the names of those outside."""
     outside = []
     for name, f in modes:
         if not lo <= f <= hi:
             outside.append(f"{name} {f:.2f} Hz")
             continue
-        color = "#7b2cbf" if "mechanical" in name else "#008080"
-        kw = dict(color=color, ls="--" if name.startswith("1st") else (0, (1, 1.5)), lw=1.5, label=f"{name} {f:.2f} Hz" if label else None)
+        c = color or ("#7b2cbf" if "mechanical" in name else "#008080")
+        kw = dict(color=c, ls="--" if name.startswith("1st") else (0, (1, 1.5)), lw=1.5, label=f"{name} {f:.2f} Hz" if label else None)
         (ax.axhline if horizontal else ax.axvline)(f, **kw)
     return outside
 
