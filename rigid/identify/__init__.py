@@ -1,3 +1,15 @@
-"""rigid.identify"""
+"""rigid.identify: modes and parameters from sweep logs (least squares, spectra, output error)."""
 
-__all__: list[str] = []
+from rigid.identify.identify import Identification, IntegratedPeak, identify
+from rigid.identify.modal import IdentifiedMode
+from rigid.identify.params import ParameterEstimate
+from rigid.identify.spectra import (
+    FRF, FRFPoint, InstantaneousFrequency, Peak, PeakDrift, SweepAmplitudes, frf, instantaneous_frequency,
+    peak_drift, spectral_peaks, sweep_amplitudes,
+)
+
+__all__ = [
+    "identify", "Identification", "IdentifiedMode", "ParameterEstimate", "IntegratedPeak",
+    "frf", "FRF", "FRFPoint", "instantaneous_frequency", "InstantaneousFrequency", "sweep_amplitudes",
+    "SweepAmplitudes", "spectral_peaks", "Peak", "peak_drift", "PeakDrift",
+]

@@ -31,6 +31,7 @@ __all__ = [
     "hydraulic_stiffness_matrix",
     "natural_frequencies_1dof",
     "linearize",
+    "hydraulic_state_matrices",
 ]
 
 Oscillator = Oscillator1DoF | Oscillator2DoF
@@ -178,6 +179,41 @@ def modes(osc: Oscillator) -> ModeSet:
     return ModeSet(mechanical=mechanical_modes(osc), integrated=integrated_modes(osc))
 
 
+def hydraulic_state_matrices(M: np.ndarray, K: np.ndarray, C: np.ndarray, Bq: np.ndarray,
+                             cylinders: list[tuple[float, float, float, float, float]]
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """State matrices (A, B) of mechanics + oil columns linearised at mid-stroke.
+
+    States (q, q', P_A1, P_B1, P_A2, P_B2, ...), inputs (Q_A1, Q_B1, ...).  ``cylinders`` holds
+    (A, V0, beta, C_int, C_ext) per cylinder, in the columns' order of ``Bq``.
+    """
+    n = M.shape[0]
+    nc = Bq.shape[1]
+    Minv = np.linalg.inv(M)
+    ns = 2 * n + 2 * nc
+    A = np.zeros((ns, ns))
+    B = np.zeros((ns, 2 * nc))
+    A[:n, n:2 * n] = np.eye(n)
+    A[n:2 * n, :n] = -Minv @ K
+    A[n:2 * n, n:2 * n] = -Minv @ C
+    for j, (a, v0, beta, ci, ce) in enumerate(cylinders):
+        ia, ib = 2 * n + 2 * j, 2 * n + 2 * j + 1
+        # force of cylinder j: a (P_B - P_A), mapped by column j of Bq
+        A[n:2 * n, ia] = -Minv @ Bq[:, j] * a
+        A[n:2 * n, ib] = Minv @ Bq[:, j] * a
+        g = beta / v0
+        # piston velocity of cylinder j = Bq[:, j] . q'
+        A[ia, n:2 * n] = g * a * Bq[:, j]
+        A[ib, n:2 * n] = -g * a * Bq[:, j]
+        A[ia, ia] = -g * (ci + ce)
+        A[ia, ib] = g * ci
+        A[ib, ib] = -g * (ci + ce)
+        A[ib, ia] = g * ci
+        B[ia, 2 * j] = g
+        B[ib, 2 * j + 1] = g
+    return A, B
+
+
 def linearize(osc: Oscillator, *, kind: Literal["integrated", "mechanical"] = "integrated",
               as_arrays: bool = False):  # noqa: ANN201 - control.StateSpace or tuple
     """The model linearised about mid-stroke, as a :class:`control.StateSpace`.
@@ -204,29 +240,10 @@ def linearize(osc: Oscillator, *, kind: Literal["integrated", "mechanical"] = "i
         Cm = np.hstack([Bq.T, np.zeros((nc, n))])
         D = np.zeros((nc, nc))
     else:
-        ns = 2 * n + 2 * nc
-        A = np.zeros((ns, ns))
-        B = np.zeros((ns, 2 * nc))
-        A[:n, n:2 * n] = np.eye(n)
-        A[n:2 * n, :n] = -Minv @ K
-        A[n:2 * n, n:2 * n] = -Minv @ C
-        for j, cyl in enumerate(osc.cylinders):
-            a, v0, beta = cyl.area_m2, cyl.chamber_volume_m3, cyl.bulk_modulus_Pa
-            ci, ce = cyl.leakage_internal_m5_per_Ns, cyl.leakage_external_m5_per_Ns
-            ia, ib = 2 * n + 2 * j, 2 * n + 2 * j + 1
-            # force of cylinder j: a (P_B - P_A), mapped by column j of Bq
-            A[n:2 * n, ia] = -Minv @ Bq[:, j] * a
-            A[n:2 * n, ib] = Minv @ Bq[:, j] * a
-            g = beta / v0
-            # piston velocity of cylinder j = Bq[:, j] . q'
-            A[ia, n:2 * n] = g * a * Bq[:, j]
-            A[ib, n:2 * n] = -g * a * Bq[:, j]
-            A[ia, ia] = -g * (ci + ce)
-            A[ia, ib] = g * ci
-            A[ib, ib] = -g * (ci + ce)
-            A[ib, ia] = g * ci
-            B[ia, 2 * j] = g
-            B[ib, 2 * j + 1] = g
+        cyl = [(c.area_m2, c.chamber_volume_m3, c.bulk_modulus_Pa, c.leakage_internal_m5_per_Ns,
+                c.leakage_external_m5_per_Ns) for c in osc.cylinders]
+        A, B = hydraulic_state_matrices(M, K, C, Bq, cyl)
+        ns = A.shape[0]
         Cm = np.zeros((nc + 2 * nc, ns))
         Cm[:nc, :n] = Bq.T
         Cm[nc:, 2 * n:] = np.eye(2 * nc)

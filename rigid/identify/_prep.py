@@ -1,0 +1,126 @@
+"""Per-log preparation for the regressions: kinematics, forces, excitation range, filtering."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from rigid.exceptions import IdentificationError
+
+__all__ = ["Geometry", "geometry_of", "excitation_range_hz", "LogData", "prepare"]
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Geometry:
+    """What the rig file tells: arms, piston areas, chamber volumes (None where unknown)."""
+
+    dof: int
+    arm_left_m: float
+    arm_right_m: float
+    area_left_m2: float | None
+    area_right_m2: float | None
+    volume_left_m3: float | None
+    volume_right_m3: float | None
+    arms_given: bool
+
+    @property
+    def l_ref_m(self) -> float:
+        return 0.5 * (self.arm_left_m + self.arm_right_m)
+
+
+def geometry_of(log) -> Geometry:  # noqa: ANN001 - SweepLog
+    rig = log.rig
+    dof = log.dof
+    if rig is None:
+        raise IdentificationError(
+            f"{log.source.path}: no rig description; the piston areas (and for 2-DoF the cylinder arms) are needed "
+            "to turn pressures into forces: pass --rig FILE or put <log stem>.rig.toml beside the log")
+    cl, cr = rig.cylinder_left, rig.cylinder_right
+    if cl.piston_area_m2 is None or (dof == 2 and cr.piston_area_m2 is None):
+        raise IdentificationError(f"{log.source.path}: the rig file gives no piston area; add piston_area_m2 "
+                                  "(or bore_m and rod_m) under [cylinder]")
+    arms = rig.l_h_left_m is not None and rig.l_h_right_m is not None
+    if dof == 2 and not arms:
+        raise IdentificationError(f"{log.source.path}: the rig file gives no cylinder arms; add l_h_left_m and "
+                                  "l_h_right_m under [geometry]")
+    return Geometry(dof=dof, arm_left_m=float(rig.l_h_left_m or 1.0), arm_right_m=float(rig.l_h_right_m or 1.0),
+                    area_left_m2=cl.piston_area_m2, area_right_m2=cr.piston_area_m2 if dof == 2 else None,
+                    volume_left_m3=cl.chamber_volume_m3, volume_right_m3=cr.chamber_volume_m3 if dof == 2 else None,
+                    arms_given=arms)
+
+
+def excitation_range_hz(x: FloatArray, rate_hz: float, *, level_db: float = -20.0) -> tuple[float, float]:
+    """Band where the PSD of ``x`` is within ``level_db`` of its peak (the swept range)."""
+    from scipy.signal import welch
+
+    nper = int(min(x.size, max(256, 8 * rate_hz)))
+    f, p = welch(x - np.mean(x), fs=rate_hz, nperseg=nper)
+    f, p = f[1:], p[1:]
+    if not np.any(p > 0):
+        raise IdentificationError("the log shows no motion (flat command and displacement)")
+    keep = p >= p.max() * 10 ** (level_db / 10)
+    return float(f[keep].min()), float(f[keep].max())
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LogData:
+    """Filtered, decimated signals of one log (SI)."""
+
+    name: str
+    rate_hz: float
+    cutoff_hz: float
+    f_exc_hz: tuple[float, float]
+    cols: dict
+    dof: int
+
+
+def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float,  # noqa: ANN001
+            include_flows: bool) -> LogData:
+    """Smoothed kinematics + raw forces (and flows), one common low-pass, decimated."""
+    from rigid.identify._regress import lowpass_decimate
+
+    rate = log.rate_hz
+    cmd = log.command("left") if log.dof == 2 else log.command()
+    zsig = (states["z_left"].value if log.dof == 2 else states["z"].value)
+    f_lo, f_hi = excitation_range_hz(cmd if cmd is not None and np.ptp(cmd) > 0 else zsig, rate)
+    fc = cutoff_hz or min(max(3.0 * f_hi, 5.0), 0.4 * rate)
+    cols: dict[str, FloatArray] = {}
+    if log.dof == 2:
+        l1, l2 = geo.arm_left_m, geo.arm_right_m
+        L = l1 + l2
+        sl, sr = states["z_left"], states["z_right"]
+        for k, (a, b) in {"z": (sl.value, sr.value), "v": (sl.d1, sr.d1), "a": (sl.d2, sr.d2)}.items():
+            cols[k] = (l2 * a + l1 * b) / L
+            cols[{"z": "th", "v": "om", "a": "al"}[k]] = (b - a) / L
+        cols["sL"] = np.tanh(sl.d1 / v_s)
+        cols["sR"] = np.tanh(sr.d1 / v_s)
+        cols["FL"] = geo.area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
+        cols["FR"] = geo.area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
+        if include_flows:
+            for side, st in (("left", sl), ("right", sr)):
+                cols[f"zp_{side}"] = st.value
+                cols[f"vp_{side}"] = st.d1
+                for ch in ("a", "b"):
+                    cols[f"p_{side}_{ch}"] = log.channel(f"p_{side}_{ch}")
+                    cols[f"dp_{side}_{ch}"] = states[f"p_{side}_{ch}"].d1
+                    cols[f"q_{side}_{ch}"] = log.channel(f"q_{side}_{ch}")
+    else:
+        s = states["z"]
+        cols["z"], cols["v"], cols["a"] = s.value, s.d1, s.d2
+        cols["s"] = np.tanh(s.d1 / v_s)
+        if log.has("force"):
+            cols["F"] = log.channel("force")
+        else:
+            cols["F"] = geo.area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
+        if include_flows:
+            cols["zp_left"], cols["vp_left"] = s.value, s.d1
+            for ch in ("a", "b"):
+                cols[f"p_left_{ch}"] = log.channel(f"p_{ch}")
+                cols[f"dp_left_{ch}"] = states[f"p_{ch}"].d1
+                cols[f"q_left_{ch}"] = log.channel(f"q_{ch}")
+    filt, rate_d, _ = lowpass_decimate(cols, rate, fc)
+    return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof)

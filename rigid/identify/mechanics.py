@@ -1,0 +1,194 @@
+"""Equation-of-motion least squares: mass, inertia, stiffness, damping, Coulomb friction.
+
+2-DoF (DESIGN.md section 2.3), q = (z, theta), per log i:
+
+    m z''  + k_zz z + k_zt th + c_zz z' + c_zt th' + F_cL sL + F_cR sR + F0_i = F_L + F_R
+    J th'' + k_zt z + k_tt th + c_zt z' + c_tt th' - l1 F_cL sL + l2 F_cR sR + M0_i = -l1 F_L + l2 F_R
+
+with s = tanh(v_piston / v_s) and F = A (P_B - P_A).  The constant offsets F0_i, M0_i carry
+weight minus spring preload (unknown on real rigs).  Viscous friction and spring-pack damping
+are both forces proportional to velocity: the equation sees only their sum, the damping
+matrix C.  Both sides of the equations pass through the same low-pass (see
+:func:`rigid.identify._regress.lowpass_decimate`).
+
+1-DoF: m z'' + k z + c z' + F_c s + F0_i = A (P_B - P_A) (or the logged ``force``).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from rigid.exceptions import IdentifiabilityWarning, IdentificationError
+from rigid.identify._prep import Geometry, LogData
+from rigid.identify._regress import LSFit, fit_wls
+
+__all__ = ["MechanicsFit", "fit_mechanics", "EXCITATION_THRESHOLD"]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: a direction (heave or pitch) counts as excited when its motion is at least this fraction of
+#: the other's (pitch measured as l_ref * theta, in metres at the cylinders)
+EXCITATION_THRESHOLD = 0.05
+
+#: contract parameter name -> regression column (2-DoF, 1-DoF)
+COLUMN_OF = {
+    2: {"mass_kg": "m", "inertia_kgm2": "J", "stiffness_heave_N_per_m": "kzz", "stiffness_pitch_Nm_per_rad": "ktt",
+        "stiffness_coupling_N_per_rad": "kzt", "damping_heave_Ns_per_m": "czz", "damping_pitch_Nms_per_rad": "ctt",
+        "damping_coupling_Ns_per_rad": "czt", "friction_coulomb_left_N": "FcL", "friction_coulomb_right_N": "FcR"},
+    1: {"mass_kg": "m", "stiffness_N_per_m": "k", "damping_Ns_per_m": "c", "friction_coulomb_N": "Fc"},
+}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class MechanicsFit:
+    """Result of the equation-of-motion regression.
+
+    Attributes
+    ----------
+    dof : int
+    fit : LSFit
+        Values and Newey-West covariance of the free columns.
+    known : dict
+        Columns held at given values (from the rig's ``[known]``).
+    undetermined : dict
+        Column -> reason, for directions the logs do not excite.
+    excitation : dict
+        Per log: ``{"pitch_over_heave": ..., "heave_over_pitch": ...}``.
+    excited_by : dict
+        ``{"heave": [log names], "pitch": [log names]}``.
+    notes : tuple of str
+    """
+
+    dof: int
+    fit: LSFit
+    known: dict
+    undetermined: dict
+    excitation: dict
+    excited_by: dict
+    smoothing_m_s: float
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def value(self, col: str) -> tuple[float | None, float | None]:
+        """(value, std) of a column; (value, 0.0) if known; (None, None) if undetermined."""
+        if col in self.known:
+            return float(self.known[col]), 0.0
+        if col in self.undetermined:
+            return None, None
+        if col in self.fit.names:
+            return self.fit.get(col)
+        return None, None
+
+    def matrices(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """M, K, C with undetermined entries set to NaN."""
+        def g(c: str) -> float:
+            v = self.value(c)[0]
+            return float("nan") if v is None else v
+        if self.dof == 1:
+            return np.array([[g("m")]]), np.array([[g("k")]]), np.array([[g("c")]])
+        M = np.diag([g("m"), g("J")])
+        K = np.array([[g("kzz"), g("kzt")], [g("kzt"), g("ktt")]])
+        C = np.array([[g("czz"), g("czt")], [g("czt"), g("ctt")]])
+        return M, K, C
+
+
+def _lag(data: list[LogData]) -> int:
+    lags = [int(math.ceil(d.rate_hz / max(d.f_exc_hz[0], 0.2))) for d in data]
+    return int(np.clip(max(lags), 5, 400))
+
+
+def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float], smoothing_m_s: float
+                  ) -> MechanicsFit:
+    """Stack every log's equations and solve them jointly (shared physics, per-log offsets)."""
+    dof = geo.dof
+    notes: list[str] = []
+    excitation: dict[str, dict[str, float]] = {}
+    excited_by: dict[str, list[str]] = {"heave": [], "pitch": []}
+    if dof == 2:
+        for d in data:
+            rz = float(np.sqrt(np.mean(d.cols["z"] ** 2)))
+            rt = float(np.sqrt(np.mean((geo.l_ref_m * d.cols["th"]) ** 2)))
+            po = rt / rz if rz > 0 else float("inf")
+            ho = rz / rt if rt > 0 else float("inf")
+            excitation[d.name] = {"pitch_over_heave": po, "heave_over_pitch": ho}
+            if po >= EXCITATION_THRESHOLD:
+                excited_by["pitch"].append(d.name)
+            if ho >= EXCITATION_THRESHOLD:
+                excited_by["heave"].append(d.name)
+    else:
+        excited_by["heave"] = [d.name for d in data]
+    undetermined: dict[str, str] = {}
+    if dof == 2:
+        if not excited_by["pitch"]:
+            worst = max(v["pitch_over_heave"] for v in excitation.values())
+            reason = (f"not excited: pitch motion is {100 * worst:.2g} % of heave in these logs (heave sweep); "
+                      "run a pitch sweep (cylinders in anti-phase) and analyse both logs together")
+            for c in ("J", "ktt", "ctt"):
+                undetermined[c] = reason
+        if not excited_by["heave"]:
+            worst = max(v["heave_over_pitch"] for v in excitation.values())
+            reason = (f"not excited: heave motion is {100 * worst:.2g} % of pitch in these logs (pitch sweep); "
+                      "run a heave sweep and analyse both logs together")
+            for c in ("m", "kzz", "czz"):
+                undetermined[c] = reason
+    cols = ["m", "J", "kzz", "kzt", "ktt", "czz", "czt", "ctt", "FcL", "FcR"] if dof == 2 else ["m", "k", "c", "Fc"]
+    known_cols = {COLUMN_OF[dof][k]: v for k, v in known.items() if k in COLUMN_OF[dof]}
+    # undetermined columns stay in the regression as nuisance terms (dropping them would push
+    # their small but real contribution into the coupling terms); they are reported as null
+    free = [c for c in cols if c not in known_cols]
+    nlog = len(data)
+    offs = [f"F0_{i}" for i in range(nlog)] + ([f"M0_{i}" for i in range(nlog)] if dof == 2 else [])
+    names = free + offs
+    X_rows, y_rows, groups = [], [], []
+    for i, d in enumerate(data):
+        c = d.cols
+        n = c["z"].size
+        if dof == 2:
+            l1, l2 = geo.arm_left_m, geo.arm_right_m
+            heave = {"m": c["a"], "kzz": c["z"], "kzt": c["th"], "czz": c["v"], "czt": c["om"],
+                     "FcL": c["sL"], "FcR": c["sR"], f"F0_{i}": np.ones(n)}
+            pitch = {"J": c["al"], "kzt": c["z"], "ktt": c["th"], "czt": c["v"], "ctt": c["om"],
+                     "FcL": -l1 * c["sL"], "FcR": l2 * c["sR"], f"M0_{i}": np.ones(n)}
+            eqs = ((heave, c["FL"] + c["FR"]), (pitch, -l1 * c["FL"] + l2 * c["FR"]))
+        else:
+            eqs = (({"m": c["a"], "k": c["z"], "c": c["v"], "Fc": c["s"], f"F0_{i}": np.ones(n)}, c["F"]),)
+        for j, (terms, target) in enumerate(eqs):
+            X = np.zeros((n, len(names)))
+            y = target.copy()
+            for col, x in terms.items():
+                if col in known_cols:
+                    y = y - known_cols[col] * x
+                elif col in names:
+                    X[:, names.index(col)] = x
+            X_rows.append(X)
+            y_rows.append(y)
+            groups.append(np.full(n, 2 * i + j))
+    X = np.vstack(X_rows)
+    y = np.concatenate(y_rows)
+    g = np.concatenate(groups)
+    lag = _lag(data)
+    first = fit_wls(X, y, names, lag=lag, groups=g)
+    e = y - X @ first.values
+    w = np.ones_like(y)
+    for gid in np.unique(g):
+        m_ = g == gid
+        s = float(np.sqrt(np.mean(e[m_] ** 2)))
+        w[m_] = 1.0 / s if s > 0 else 1.0
+    fit = fit_wls(X, y, names, weights=w, lag=lag, groups=g)
+    if fit.cond > 1e8:
+        notes.append(f"The condition number is large ({fit.cond:.2g}): the regressors are nearly collinear.")
+    for a, b, r in fit.collinear:
+        if a.startswith(("F0_", "M0_")) or b.startswith(("F0_", "M0_")) or a in undetermined or b in undetermined:
+            continue
+        notes.append(f"{a} and {b} are strongly correlated (r = {r:+.2f}); their split is uncertain.")
+    if notes:
+        for n_ in notes:
+            warnings.warn(n_, IdentifiabilityWarning, stacklevel=3)
+    if not np.all(np.isfinite(fit.values)):
+        raise IdentificationError("the equation-of-motion regression failed (non-finite result)")
+    return MechanicsFit(dof=dof, fit=fit, known=known_cols, undetermined=undetermined, excitation=excitation,
+                        excited_by=excited_by, smoothing_m_s=smoothing_m_s, notes=tuple(notes))

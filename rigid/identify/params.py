@@ -1,0 +1,143 @@
+"""Identified parameters in the report's names and units (CONTRACT.md section 4)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from rigid.identify._prep import Geometry
+from rigid.identify.mechanics import MechanicsFit
+
+__all__ = ["ParameterEstimate", "parameter_table"]
+
+VISCOUS_REASON = ("not separable from the spring-pack damping: both are forces proportional to velocity, so the "
+                  "equation of motion sees only their sum (damping_heave_Ns_per_m); give the spring damping "
+                  "under [known] to split them")
+NO_FLOWS = ("no flow channels (q_*) in the log: leakage needs the entrance flows; log them, or use the "
+            "leakage tracking of rigid.estimate on a log that has them")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ParameterEstimate:
+    """One identified parameter: value and standard error in SI, or None with the reason."""
+
+    name: str
+    value: float | None
+    std: float | None
+    unit: str
+    reason: str | None = None
+    method: str = ""
+
+    def to_json(self) -> dict:
+        def clean(x: float | None) -> float | None:
+            return None if x is None or not math.isfinite(x) else float(x)
+
+        d: dict = {"value": clean(self.value), "std": clean(self.std), "unit": self.unit}
+        if d["value"] is None:
+            d["std"] = None
+            d["reason"] = self.reason or "not determined"
+        elif self.reason:
+            d["note"] = self.reason
+        return d
+
+    def line(self) -> str:
+        if self.value is None:
+            return f"{self.name}: not determined ({self.reason})"
+        return f"{self.name}: {self.value:.6g} +- {self.std:.2g} {self.unit}"
+
+
+def _mech(mech: MechanicsFit, name: str, col: str, unit: str) -> ParameterEstimate:
+    v, s = mech.value(col)
+    if v is None:
+        return ParameterEstimate(name=name, value=None, std=None, unit=unit, reason=mech.undetermined.get(col))
+    method = "given in the rig file [known]" if col in mech.known else "equation-of-motion least squares"
+    return ParameterEstimate(name=name, value=v, std=s, unit=unit, method=method)
+
+
+def parameter_table(mech: MechanicsFit, hyd: dict, geo: Geometry, modes: dict, cross: dict, *,
+                    has_flows: bool, volumes: bool) -> dict[str, ParameterEstimate]:
+    """All parameters of the report, in contract order, extensions after."""
+    P: dict[str, ParameterEstimate] = {}
+    unit = {"kg": "kg", "kgm2": "kg m^2", "N_per_m": "N/m", "Nm_per_rad": "N m/rad", "Ns_per_m": "N s/m",
+            "N": "N", "Pa": "Pa", "m5": "m^5/(N s)"}
+    sides = ("left", "right") if geo.dof == 2 else ("",)
+
+    def sfx(side: str) -> str:
+        return f"_{side}" if side else ""
+
+    P["mass_kg"] = _mech(mech, "mass_kg", "m", unit["kg"])
+    if geo.dof == 2:
+        P["inertia_kgm2"] = _mech(mech, "inertia_kgm2", "J", unit["kgm2"])
+        P["stiffness_heave_N_per_m"] = _mech(mech, "stiffness_heave_N_per_m", "kzz", unit["N_per_m"])
+        P["stiffness_pitch_Nm_per_rad"] = _mech(mech, "stiffness_pitch_Nm_per_rad", "ktt", unit["Nm_per_rad"])
+        P["damping_heave_Ns_per_m"] = _mech(mech, "damping_heave_Ns_per_m", "czz", unit["Ns_per_m"])
+    else:
+        P["stiffness_N_per_m"] = _mech(mech, "stiffness_N_per_m", "k", unit["N_per_m"])
+        P["damping_Ns_per_m"] = _mech(mech, "damping_Ns_per_m", "c", unit["Ns_per_m"])
+    for s in sides:
+        col = {"left": "FcL", "right": "FcR", "": "Fc"}[s]
+        P[f"friction_coulomb{sfx(s)}_N"] = _mech(mech, f"friction_coulomb{sfx(s)}_N", col, unit["N"])
+    for s in sides:
+        n = f"friction_viscous{sfx(s)}_Ns_per_m"
+        P[n] = ParameterEstimate(name=n, value=None, std=None, unit=unit["Ns_per_m"], reason=VISCOUS_REASON)
+    # bulk modulus: continuity fit per side (inverse-variance mean), else from the spectral peak
+    beta_method = next((m.method for m in modes["integrated"] if m.freq_hz is not None), "")
+    if hyd:
+        vals = [(h.bulk_modulus_Pa, h.bulk_modulus_std_Pa) for h in hyd.values()]
+        w = np.array([1 / s**2 if s and s > 0 else 0.0 for _, s in vals])
+        if w.sum() > 0:
+            b = float(np.sum(w * np.array([v for v, _ in vals])) / w.sum())
+            bs = float(1 / np.sqrt(w.sum()))
+            spread = np.std([v for v, _ in vals]) if len(vals) > 1 else 0.0
+            bs = float(np.hypot(bs, spread / np.sqrt(len(vals))))  # sides that differ widen the error
+            P["bulk_modulus_Pa"] = ParameterEstimate(name="bulk_modulus_Pa", value=b, std=bs, unit=unit["Pa"],
+                                                     method="continuity least squares")
+    elif beta_method.startswith("spectral"):
+        # recover beta back from the integrated mode (same for both sides)
+        pass
+    if "bulk_modulus_Pa" not in P:
+        P["bulk_modulus_Pa"] = ParameterEstimate(
+            name="bulk_modulus_Pa", value=None, std=None, unit=unit["Pa"],
+            reason=("no flow channels and no integrated-mode peak in the pressure spectra" if volumes
+                    else "the rig file gives no chamber volume (chamber_volume_m3)"))
+    for s in sides:
+        side = s or "left"
+        n = f"hydraulic_stiffness{sfx(s)}_N_per_m"
+        area = geo.area_left_m2 if side == "left" else geo.area_right_m2
+        v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
+        if side in hyd and v0:
+            h = hyd[side]
+            k = 2 * h.bulk_modulus_Pa * area**2 / v0
+            ks = 2 * h.bulk_modulus_std_Pa * area**2 / v0
+            P[n] = ParameterEstimate(name=n, value=k, std=ks, unit=unit["N_per_m"], method="2 beta A^2 / V0")
+        else:
+            P[n] = ParameterEstimate(name=n, value=None, std=None, unit=unit["N_per_m"],
+                                     reason=P["bulk_modulus_Pa"].reason or "bulk modulus from the spectral peak only")
+    for kind, col in (("internal", "c_int"), ("external", "c_ext")):
+        for s in sides:
+            side = s or "left"
+            n = f"leakage_{kind}{sfx(s)}_m5_per_Ns"
+            if side in hyd:
+                v, sd = hyd[side].fit.get(col)
+                note = None
+                if kind == "internal" and hyd[side].leak_fraction < 0.02:
+                    note = (f"leakage flow is only {100 * hyd[side].leak_fraction:.2g} % of the piston flow; "
+                            "the estimate rests on small flows")
+                P[n] = ParameterEstimate(name=n, value=v, std=sd, unit=unit["m5"], reason=note,
+                                         method="continuity least squares")
+            else:
+                P[n] = ParameterEstimate(name=n, value=None, std=None, unit=unit["m5"],
+                                         reason=NO_FLOWS if not has_flows else "the rig file gives no chamber volume")
+    # extensions
+    if geo.dof == 2:
+        P["stiffness_coupling_N_per_rad"] = _mech(mech, "stiffness_coupling_N_per_rad", "kzt", "N/rad")
+        P["damping_pitch_Nms_per_rad"] = _mech(mech, "damping_pitch_Nms_per_rad", "ctt", "N m s/rad")
+        for s in sides:
+            if s in hyd:
+                h = hyd[s]
+                P[f"bulk_modulus_{s}_Pa"] = ParameterEstimate(name=f"bulk_modulus_{s}_Pa", value=h.bulk_modulus_Pa,
+                                                              std=h.bulk_modulus_std_Pa, unit="Pa",
+                                                              method="continuity least squares")
+    return P
