@@ -1,13 +1,14 @@
 """Atomic file output: write to a temporary file beside the target, then rename.
 
 A crash or an error never leaves a partial file, and an existing file is replaced only
-once the new one is complete.
+once the new one is complete.  The temporary file is created with mode 0666 filtered by the
+process umask (as ``open`` does), so the result has the usual permissions.
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
+import secrets
 from collections.abc import Callable
 from pathlib import Path
 
@@ -18,13 +19,18 @@ def write_atomic(path: Path, writer: Callable[[Path], None]) -> None:
     """Call ``writer(tmp_path)`` then rename the temporary file onto ``path``."""
     path = Path(path)
     directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    for _ in range(100):
+        tmp = directory / f".tmp-{secrets.token_hex(4)}-{path.name}"  # keeps the suffix (format)
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            break
+        except FileExistsError:
+            continue
+    else:  # pragma: no cover
+        raise FileExistsError(f"cannot create a temporary file beside {path}")
     os.close(fd)
     try:
-        writer(Path(tmp))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual permissions
+        writer(tmp)
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import os
+from pathlib import Path
 from typing import Callable, Iterable, Mapping
 
 import numpy as np
 import pandas as pd
 
+from rigid._atomic import write_atomic, write_text_atomic
 from rigid.exceptions import MissingChannelError, RigFileError, SweepFormatError
 from rigid.io._table import RawTable, Selector
 from rigid.io.check import _check, _numeric
@@ -259,23 +261,22 @@ def save_sweep(log: SweepLog, path: str | os.PathLike, *, format: str | None = N
     if format in ("csv", "csv.gz"):
         from rigid.io._csv import write_csv
 
-        write_csv(p, cols, headers)
+        write_atomic(Path(p), lambda tmp: write_csv(str(tmp), cols, headers))
         if rig_text is not None:
-            with open(sidecar_rig_path(p), "w", encoding="utf-8") as f:
-                f.write(rig_text)
+            write_text_atomic(Path(sidecar_rig_path(p)), rig_text)
     elif format == "parquet":
         from rigid.io._parquet import write_parquet
 
-        write_parquet(p, cols, headers, units, rig_text)
+        write_atomic(Path(p), lambda tmp: write_parquet(str(tmp), cols, headers, units, rig_text))
     elif format == "mcap":
         from rigid.io._mcap import write_mcap
 
-        write_mcap(p, cols, units, rig_text, block_size=block_size)
+        write_atomic(Path(p), lambda tmp: write_mcap(str(tmp), cols, units, rig_text, block_size=block_size))
     elif format == "mdf":
         from rigid.io._mdf import write_mdf
 
-        write_mdf(p, cols, units, rig_text)
+        write_atomic(Path(p), lambda tmp: write_mdf(str(tmp), cols, units, rig_text))
     else:
         from rigid.io._tdms import write_tdms
 
-        write_tdms(p, cols, units, rig_text)
+        write_atomic(Path(p), lambda tmp: write_tdms(str(tmp), cols, units, rig_text))

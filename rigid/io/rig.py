@@ -377,6 +377,8 @@ def read_rig(path: str | os.PathLike) -> RigDescription:
 
 def write_rig(rig: RigDescription, path: str | os.PathLike) -> None:
     """Write ``rig`` as TOML to ``path``; ``read_rig(path) == rig`` exactly."""
-    text = rig_to_toml(rig)
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(text)
+    from pathlib import Path
+
+    from rigid._atomic import write_text_atomic
+
+    write_text_atomic(Path(path), rig_to_toml(rig))

@@ -9,7 +9,9 @@ from hypothesis.extra.numpy import arrays
 from rigid.io import check_sweep, load_sweep, save_sweep
 from rigid.units import UNITS, from_si, to_si
 
-finite = st.floats(min_value=-1e12, max_value=1e12, allow_nan=False, allow_infinity=False, allow_subnormal=False)
+# values whose conversion to any unit stays a normal float (x 1e-6 of the smallest normal would not)
+finite = st.floats(min_value=-1e12, max_value=1e12, allow_nan=False, allow_infinity=False,
+                   allow_subnormal=False).filter(lambda v: v == 0.0 or abs(v) > 1e-290)
 
 
 @settings(max_examples=200, deadline=None)
