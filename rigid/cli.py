@@ -12,6 +12,7 @@ import math
 import os
 import re
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -190,6 +191,89 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _progress(enabled: bool):  # noqa: ANN202
+    t0 = time.perf_counter()
+
+    def say(msg: str) -> None:
+        if enabled:
+            print(f"  [{time.perf_counter() - t0:6.1f} s] {msg} ...", file=sys.stderr, flush=True)
+    return say
+
+
+def _default_outputs(first_log: Path, args: argparse.Namespace) -> tuple[Path | None, Path | None]:
+    from rigid.io import log_stem
+
+    if args.json or args.html:
+        return (Path(args.json) if args.json else None), (Path(args.html) if args.html else None)
+    stem = log_stem(first_log)
+    return Path(f"{stem}.report.json"), Path(f"{stem}.report.html")
+
+
+def _check_outputs(outputs: list[Path | None], inputs: list[Path]) -> None:
+    ins = {p.resolve() for p in inputs}
+    for o in outputs:
+        if o is None:
+            continue
+        if o.resolve() in ins:
+            raise UsageError(f"{o} is an input log; choose another output file")
+        if o.suffix.lower() in (".csv", ".gz", ".parquet", ".mcap", ".mf4", ".tdms"):
+            raise UsageError(f"{o}: a report is JSON or HTML, not a log; choose a .json / .html name")
+        parent = o.parent if str(o.parent) else Path(".")
+        if not parent.is_dir():
+            raise UsageError(f"{o}: the folder {parent} does not exist")
+
+
+def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, html_out: Path | None,
+                  baseline: str | None, quiet: bool = False) -> int:
+    from rigid.pipeline import analyze
+    from rigid.report import render_html, summary_text, write_json
+
+    _check_outputs([json_out, html_out], logs)
+    for p in logs:
+        if not p.exists():
+            from rigid.exceptions import SweepFormatError
+
+            raise SweepFormatError(str(p), "no such file", "check the path")
+    show = sys.stderr.isatty() and not quiet
+    say = _progress(show)
+    res = analyze([str(p) for p in logs], rig=rig, baseline=baseline, progress=say)
+    if json_out is not None:
+        say(f"writing {json_out}")
+        write_json(res.report, json_out)
+    if html_out is not None:
+        say(f"writing {html_out}")
+        render_html(res.report, list(res.logs), res.diagnoses[0], path=html_out)
+    print(summary_text(res.report))
+    times = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
+    print(f"stage times: {times}")
+    written = [str(p) for p in (json_out, html_out) if p is not None]
+    if written:
+        print("wrote " + ", ".join(written))
+    return 0
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    logs = [Path(p) for p in args.logs]
+    json_out, html_out = _default_outputs(logs[0], args)
+    return _run_analysis(logs, rig=args.rig, json_out=json_out, html_out=html_out, baseline=args.baseline)
+
+
+def demo_sample() -> Path:
+    """The bundled sample sweep (a synthetic plant heave sweep, see data_samples/README.md)."""
+    from importlib.resources import files
+
+    return Path(str(files("rigid") / "data" / "demo_heave_6mm.csv.gz"))
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    sample = demo_sample()
+    print(f"rigid demo: analysing the bundled sample {sample.name} (synthetic plant heave sweep, S = 6 mm, 1-7 Hz)")
+    return _run_analysis([sample], rig=None, json_out=out / "report.json", html_out=out / "report.html",
+                         baseline=None)
+
+
 # -- parser ---------------------------------------------------------------------------------
 def _add_model_args(p: argparse.ArgumentParser, *, report: bool = False) -> None:
     from rigid.model import PRESETS
@@ -205,6 +289,18 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="rigid", description="Hydraulic test-rig sweep logs to engineering answers.")
     ap.add_argument("--version", action="version", version=f"rigid {__import__('rigid').__version__}")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("analyze", help="the main job: load, estimate, identify, diagnose, report")
+    p.add_argument("logs", nargs="+", metavar="LOG", help="sweep logs of one rig (identified jointly)")
+    p.add_argument("--rig", metavar="RIG", help="rig file (default: <log stem>.rig.toml beside each log)")
+    p.add_argument("--json", metavar="OUT.json", help="write the JSON report here")
+    p.add_argument("--html", metavar="OUT.html", help="write the HTML report here")
+    p.add_argument("--baseline", metavar="OLD.json", help="an earlier report to compare against (health)")
+    p.set_defaults(func=cmd_analyze)
+
+    p = sub.add_parser("demo", help="analyse the bundled sample sweep and write ./rigid-demo/")
+    p.add_argument("-o", "--output", default="rigid-demo", help=argparse.SUPPRESS)
+    p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("presets", help="list the named models")
     p.set_defaults(func=cmd_presets)

@@ -1,0 +1,161 @@
+"""The whole job in one call: load -> estimate -> identify -> diagnose -> report.
+
+:func:`analyze` is what ``rigid analyze`` runs; notebooks and scripts call it too.  It keeps
+every stage's result so that a user can look inside.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from rigid.exceptions import RigidWarning
+
+__all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS"]
+
+
+def ESTIMATE_CHANNELS(log) -> list[str]:  # noqa: ANN001, N802 - a table of names
+    """Channels whose smoothed derivatives identification needs (flows are used raw)."""
+    if log.dof == 2:
+        names = ["z_left", "z_right"]
+        if log.has_flows:
+            names += ["p_left_a", "p_left_b", "p_right_a", "p_right_b"]
+    else:
+        names = ["z"]
+        if log.has_flows:
+            names += ["p_a", "p_b"]
+    return [n for n in names if log.has(n)]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Analysis:
+    """Everything :func:`analyze` produced.
+
+    Attributes
+    ----------
+    logs : tuple of SweepLog
+    states : tuple of StateEstimate
+    identification : Identification
+    diagnoses : tuple of Diagnosis
+        One per log (bands are a property of a sweep).
+    report : dict
+        The ``rigid.report/1`` document.
+    timings : dict
+        Wall time of each stage [s].
+    """
+
+    logs: tuple
+    states: tuple
+    identification: Any
+    diagnoses: tuple
+    report: dict
+    timings: dict = field(default_factory=dict)
+    output_error: Any = None
+
+    def summary(self) -> str:
+        from rigid.report import summary_text
+
+        return summary_text(self.report)
+
+
+def _bands_of_all(diagnoses: Sequence[Any], names: Sequence[str]) -> list[dict]:
+    out = []
+    for d, n in zip(diagnoses, names):
+        for b in d.bands_json():
+            b = dict(b)
+            if len(diagnoses) > 1:
+                b["log"] = n
+            out.append(b)
+    return out
+
+
+def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN001
+            output_error: bool = True, progress: Callable[[str], None] | None = None,
+            generated: Any = "now") -> Analysis:
+    """Analyse one or several sweep logs of one rig.
+
+    Parameters
+    ----------
+    logs : path, SweepLog or a sequence of them
+        Several logs of one rig are identified jointly (a heave and a pitch sweep, several
+        strokes); bands are diagnosed per log.
+    rig : path or RigDescription, optional
+        Rig file for every log (default: ``<log stem>.rig.toml`` beside each log).
+    baseline : path, optional
+        An earlier report (JSON) to compare against (``health``).
+    output_error : bool
+        Run the output-error refinement for the fit quality (``fit``).
+    progress : callable, optional
+        Called with a short message as each stage starts.
+    """
+    from rigid.diagnose import diagnose
+    from rigid.estimate import estimate_states
+    from rigid.identify import identify
+    from rigid.io import SweepLog, load_sweep
+    from rigid.report import build_report, load_report
+
+    say = progress or (lambda _m: None)
+    timings: dict[str, float] = {}
+    items = list(logs) if isinstance(logs, (list, tuple)) else [logs]
+    t0 = time.perf_counter()
+    loaded = []
+    for it in items:
+        if isinstance(it, SweepLog):
+            loaded.append(it)
+        else:
+            say(f"loading {it}")
+            loaded.append(load_sweep(it, rig=rig))
+    timings["load"] = time.perf_counter() - t0
+    base = None
+    if baseline is not None:
+        base = load_report(baseline)
+    caught_all: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RigidWarning)
+        t0 = time.perf_counter()
+        say("estimating states (Kalman/RTS)")
+        states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg)) for lg in loaded]
+        timings["estimate"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        say("identifying modes and parameters")
+        idn = identify(loaded, states=states)
+        timings["identify"] = time.perf_counter() - t0
+        fit: dict = {}
+        oe = None
+        if output_error:
+            t0 = time.perf_counter()
+            say("output-error refinement")
+            oe, fit = _output_error(loaded, states, idn)
+            timings["output_error"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        say("diagnosing bands")
+        modes_json = idn.modes_json()
+        diags = [diagnose(lg, modes=modes_json) for lg in loaded]
+        timings["diagnose"] = time.perf_counter() - t0
+    for w in caught:
+        msg = str(w.message)
+        if msg not in caught_all:
+            caught_all.append(msg)
+    t0 = time.perf_counter()
+    report = build_report(loaded, modes=modes_json, parameters=idn.parameters_json(), fit=fit,
+                          diagnosis=diags[0], baseline=base, baseline_path=str(baseline) if baseline else None,
+                          warnings=caught_all, generated=generated)
+    if len(diags) > 1:
+        report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
+    timings["report"] = time.perf_counter() - t0
+    return Analysis(logs=tuple(loaded), states=tuple(states), identification=idn, diagnoses=tuple(diags),
+                    report=report, timings=timings, output_error=oe)
+
+
+def _output_error(logs, states, idn):  # noqa: ANN001, ANN202
+    """Fit quality from the output-error stage when it is available (NRMSE per channel)."""
+    try:
+        from rigid.identify.output_error import refine_from_identification
+    except ImportError:
+        return None, {}
+    res = refine_from_identification(logs[0], states[0], idn)
+    return res, res.fit_json() if res is not None else {}
