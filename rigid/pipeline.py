@@ -143,7 +143,7 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
     t0 = time.perf_counter()
     report = build_report(loaded, modes=modes_json, parameters=idn.parameters_json(), fit=fit,
                           diagnosis=diags[0], baseline=base, baseline_path=str(baseline) if baseline else None,
-                          warnings=caught_all, generated=generated)
+                          warnings=caught_all, generated=generated, extra=_oe_extra(oe))
     if len(diags) > 1:
         report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
     timings["report"] = time.perf_counter() - t0
@@ -151,11 +151,20 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
                     report=report, timings=timings, output_error=oe)
 
 
+def _oe_extra(oe) -> dict | None:  # noqa: ANN001
+    """Report extension ``output_error``: the refined values beside the least-squares ones."""
+    if oe is None:
+        return None
+    return {"output_error": {
+        "drive": oe.drive, "success": bool(oe.success), "segments": int(oe.starts.size),
+        "parameters": {n: {"value": float(v), "std": float(s)} for n, v, s in zip(oe.names, oe.values, oe.std)},
+        "nrmse_initial": {k: float(v) for k, v in oe.nrmse_initial.items()},
+    }}
+
+
 def _output_error(logs, states, idn):  # noqa: ANN001, ANN202
     """Fit quality from the output-error stage when it is available (NRMSE per channel)."""
-    try:
-        from rigid.identify.output_error import refine_from_identification
-    except ImportError:
-        return None, {}
+    from rigid.identify.refine import refine_from_identification
+
     res = refine_from_identification(logs[0], states[0], idn)
     return res, res.fit_json() if res is not None else {}
