@@ -16,6 +16,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 from rigid.exceptions import RigidError
 
 __all__ = ["main", "build_parser"]
@@ -274,6 +276,94 @@ def cmd_demo(args: argparse.Namespace) -> int:
                          baseline=None)
 
 
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from rigid.calibrate import calibrate
+    from rigid.model import modes
+
+    out = Path(args.output)
+    logs = [Path(p) for p in args.logs]
+    if out.resolve() in {p.resolve() for p in logs}:
+        raise UsageError(f"{out} is an input log; choose another output file")
+    for p in logs:
+        if not p.exists():
+            from rigid.exceptions import SweepFormatError
+
+            raise SweepFormatError(str(p), "no such file", "check the path")
+    with _quiet_warnings():
+        cal = calibrate([str(p) for p in logs], rig=args.rig)
+    cal.write(out)
+    print(f"calibrated model of {', '.join(p.name for p in logs)}")
+    print(modes(cal.model).summary())
+    for a in cal.provenance["assumptions"]:
+        print(f"  assumption: {a}")
+    print(f"wrote {out}")
+    return 0
+
+
+def _setting(text: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise UsageError(f"{text!r}: expected NAME=VALUE, e.g. spring.left.stiffness_N_per_m=1.6e6")
+    k, v = text.split("=", 1)
+    return k.strip(), v.strip()
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise UsageError(f"{what}: {text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise UsageError(f"{what}: {text!r} is not finite")
+    return v
+
+
+def cmd_whatif(args: argparse.Namespace) -> int:
+    from rigid.calibrate import whatif
+    from rigid.model.paramfile import read_params
+
+    osc = read_params(args.model)
+    changes = {}
+    for item in args.set or []:
+        k, v = _setting(item)
+        changes[k] = _number(v, f"--set {k}")
+    sweep = _range_hz(args.sweep) if args.sweep else (1.0, 7.0)
+    res = whatif(osc, changes, sweep_hz=sweep)
+    print(res.summary())
+    rows = []
+    if args.vary:
+        k, spec = _setting(args.vary)
+        try:
+            a, b, n = spec.split(":")
+            values = np.linspace(_number(a, "--vary"), _number(b, "--vary"), int(n))
+        except ValueError:
+            raise UsageError(f"--vary {args.vary!r}: expected NAME=A:B:N") from None
+        print(f"  {k:>34}  " + "  ".join(f"{kind[:4]} {i}" for kind in ("mechanical", "integrated") for i in (1, 2))
+              + "  window [Hz]")
+        for v in values:
+            r = whatif(res.model_after, {k: float(v)}, sweep_hz=sweep)
+            fs = [m.freq_hz for m in r.after.mechanical] + [m.freq_hz for m in r.after.integrated]
+            rows.append((float(v), fs, r.window_after))
+            print(f"  {v:>34.6g}  " + "  ".join(f"{f:6.3f}" for f in fs) + f"  {r.window_after}")
+    if args.html:
+        from rigid.report.whatif_html import render_whatif_html
+
+        render_whatif_html(res, rows, args.vary.split("=")[0] if args.vary else None, path=Path(args.html))
+        print(f"wrote {args.html}")
+    return 0
+
+
+class _quiet_warnings:
+    def __enter__(self):  # noqa: ANN204
+        import warnings
+
+        self._cm = warnings.catch_warnings()
+        self._cm.__enter__()
+        warnings.simplefilter("ignore")
+
+    def __exit__(self, *exc):  # noqa: ANN002, ANN204
+        return self._cm.__exit__(*exc)
+
+
 # -- parser ---------------------------------------------------------------------------------
 def _add_model_args(p: argparse.ArgumentParser, *, report: bool = False) -> None:
     from rigid.model import PRESETS
@@ -301,6 +391,21 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="analyse the bundled sample sweep and write ./rigid-demo/")
     p.add_argument("-o", "--output", default="rigid-demo", help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("calibrate", help="write the calibrated model of one or several logs (parameter file)")
+    p.add_argument("logs", nargs="+", metavar="LOG")
+    p.add_argument("--rig", metavar="RIG", help="rig file (default: <log stem>.rig.toml beside each log)")
+    p.add_argument("-o", "--output", required=True, metavar="MODEL.toml")
+    p.set_defaults(func=cmd_calibrate)
+
+    p = sub.add_parser("whatif", help="modes and operating window before and after a design change")
+    p.add_argument("model", metavar="MODEL.toml", help="a parameter file (rigid calibrate, rigid simulate's truth)")
+    p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="change a parameter, e.g. spring.left.arm_m=1.5 or cylinder.chamber_volume_m3=1.4e-3")
+    p.add_argument("--vary", metavar="NAME=A:B:N", help="tabulate the modes over N values of one parameter")
+    p.add_argument("--sweep", metavar="F0:F1", help="the operating range to place the window in [Hz] (default 1:7)")
+    p.add_argument("--html", metavar="OUT.html", help="write a page with the table and a figure")
+    p.set_defaults(func=cmd_whatif)
 
     p = sub.add_parser("presets", help="list the named models")
     p.set_defaults(func=cmd_presets)

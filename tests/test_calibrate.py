@@ -1,0 +1,93 @@
+"""rigid.calibrate: calibrated model from logs; what-if studies; the CLI commands."""
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rigid.calibrate import calibrate, set_parameter, whatif, window_from_modes
+from rigid.cli import main
+from rigid.exceptions import ParameterError
+from rigid.model import get_preset, modes
+from rigid.model.paramfile import read_params
+
+SAMPLES = Path(__file__).resolve().parents[1] / "data_samples"
+JOINT = [SAMPLES / "plant_heave_6mm.csv.gz", SAMPLES / "plant_pitch_4mm.csv.gz"]
+
+
+@pytest.fixture(scope="module")
+def cal():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return calibrate([str(p) for p in JOINT])
+
+
+def test_calibrated_model_has_the_truths_modes(cal):
+    truth = modes(read_params(SAMPLES / "plant_heave_6mm.truth.toml"))
+    got = modes(cal.model)
+    np.testing.assert_allclose([m.freq_hz for m in got.mechanical], [m.freq_hz for m in truth.mechanical], rtol=0.01)
+    np.testing.assert_allclose([m.freq_hz for m in got.integrated], [m.freq_hz for m in truth.integrated], rtol=0.02)
+    np.testing.assert_allclose(cal.model.mass_kg, 12000.0, rtol=0.02)
+    # spring arms from the rig file: the preloads (weight carried by the springs) come back
+    np.testing.assert_allclose([cal.model.spring_left.preload_N, cal.model.spring_right.preload_N], 47000.0, rtol=0.02)
+    assert cal.stderr["model.mass_kg"] > 0
+
+
+def test_calibration_file_round_trip(cal, tmp_path):
+    out = tmp_path / "model.toml"
+    cal.write(out)
+    assert read_params(out) == cal.model
+    text = out.read_text()
+    assert "[stderr]" in text and "[provenance]" in text and "plant_pitch_4mm" in text
+
+
+def test_whatif_line_volume_closed_form():
+    """Integrated modes scale as 1/sqrt(V0) when the oil column dominates (k_h >> springs)."""
+    osc = get_preset("plant")
+    v0 = osc.cylinder_left.chamber_volume_m3
+    res = whatif(osc, {"cylinder.left.chamber_volume_m3": 2 * v0, "cylinder.right.chamber_volume_m3":
+                       2 * osc.cylinder_right.chamber_volume_m3})
+    ratio = res.after.integrated[0].freq_hz / res.before.integrated[0].freq_hz
+    np.testing.assert_allclose(ratio, 1 / math.sqrt(2), rtol=0.01)
+    np.testing.assert_allclose(res.after.mechanical[0].freq_hz, res.before.mechanical[0].freq_hz, rtol=1e-12)
+
+
+def test_whatif_spring_stiffness_moves_the_mechanical_modes_and_window():
+    osc = get_preset("plant")
+    res = whatif(osc, {"spring.stiffness_N_per_m": 4 * osc.spring_left.stiffness_N_per_m})
+    # both packs x4 (asymmetric packs: not exactly x2 in frequency, but close)
+    np.testing.assert_allclose(res.after.mechanical[0].freq_hz / res.before.mechanical[0].freq_hz, 2.0, rtol=0.03)
+    lo, hi = res.window_after
+    assert lo <= res.after.mechanical[0].freq_hz <= hi
+    assert hi <= 0.9 * res.after.mechanical[1].freq_hz + 1e-9 or hi == 7.0
+
+
+def test_window_rule_avoids_the_other_modes():
+    w, why = window_from_modes(modes(get_preset("plant")), (1.0, 7.0))
+    assert w == [1.0, round(0.9 * 5.446, 3)]
+    assert "1st mechanical" in why
+
+
+def test_set_parameter_errors():
+    with pytest.raises(ParameterError, match="parameter-file path"):
+        set_parameter(get_preset("plant"), "bogus.x", 1.0)
+    with pytest.raises(ParameterError):
+        set_parameter(get_preset("plant"), "model.mass_kg", -5.0)
+
+
+def test_cli_calibrate_and_whatif(tmp_path, capsys):
+    out = tmp_path / "cal.toml"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert main(["calibrate", *map(str, JOINT), "-o", str(out)]) == 0
+    assert read_params(out).dof == 2
+    html = tmp_path / "w.html"
+    assert main(["whatif", str(out), "--set", "spring.left.arm_m=1.6", "--vary",
+                 "cylinder.chamber_volume_m3=0.8e-3:2e-3:3", "--html", str(html)]) == 0
+    text = capsys.readouterr().out
+    assert "operating window" in text
+    assert "data:image/png;base64," in html.read_text()
+    assert main(["whatif", str(out), "--set", "nope"]) == 2
+    assert main(["whatif", str(out), "--set", "model.mass_kg=-1"]) == 1
