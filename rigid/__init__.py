@@ -1,11 +1,59 @@
 """rigid: hydraulic test-rig sweep logs to engineering answers.
 
 Pipeline: ``rigid.io -> rigid.estimate -> rigid.identify -> rigid.diagnose -> rigid.report``,
-with ``rigid.model`` (the physics of Park, Lee & Kim 2019) beside them.
+with ``rigid.model`` (the physics of Park, Lee & Kim 2019) beside them; :func:`analyze` runs
+them all, :func:`calibrate` and :func:`whatif` serve a redesign.
+
+Examples
+--------
+>>> import rigid
+>>> osc = rigid.get_preset("plant")
+>>> [round(m.freq_hz, 3) for m in rigid.modes(osc).mechanical]
+[2.499, 5.446]
 """
 
-from rigid.exceptions import RigidError, RigidWarning
+from rigid.exceptions import (
+    ConvergenceWarning, DataQualityError, DataQualityWarning, IdentifiabilityWarning, IdentificationError,
+    MissingChannelError, OptionalDependencyError, ParameterError, RigFileError, RigidError, RigidWarning,
+    SweepFormatError, UnitError,
+)
 
 __version__ = "0.1.0"
 
-__all__ = ["RigidError", "RigidWarning", "__version__"]
+# the stages are imported on first use (PEP 562), so `import rigid` and the command line stay quick
+_LAZY = {
+    "calibrate": "rigid.calibrate", "whatif": "rigid.calibrate",
+    "diagnose": "rigid.diagnose", "estimate_states": "rigid.estimate", "identify": "rigid.identify",
+    "SweepLog": "rigid.io", "check_sweep": "rigid.io", "load_sweep": "rigid.io", "save_sweep": "rigid.io",
+    "get_preset": "rigid.model", "list_presets": "rigid.model", "modes": "rigid.model", "simulate": "rigid.model",
+    "Analysis": "rigid.pipeline", "analyze": "rigid.pipeline",
+    "build_report": "rigid.report", "render_html": "rigid.report", "summary_text": "rigid.report",
+    "write_json": "rigid.report",
+}
+
+
+def __getattr__(name: str):  # noqa: ANN202
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'rigid' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
+
+__all__ = [
+    "__version__",
+    "analyze", "Analysis", "calibrate", "whatif",
+    "load_sweep", "save_sweep", "check_sweep", "SweepLog",
+    "estimate_states", "identify", "diagnose",
+    "build_report", "write_json", "render_html", "summary_text",
+    "get_preset", "list_presets", "modes", "simulate",
+    "RigidError", "ParameterError", "SweepFormatError", "MissingChannelError", "UnitError", "RigFileError",
+    "DataQualityError", "OptionalDependencyError", "IdentificationError",
+    "RigidWarning", "DataQualityWarning", "IdentifiabilityWarning", "ConvergenceWarning",
+]
