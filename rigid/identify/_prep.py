@@ -9,7 +9,7 @@ import numpy.typing as npt
 
 from rigid.exceptions import IdentificationError
 
-__all__ = ["Geometry", "geometry_of", "excitation_range_hz", "LogData", "prepare"]
+__all__ = ["Geometry", "geometry_of", "excitation_range_hz", "LogData", "prepare", "V_S_GRID_M_S"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -66,9 +66,19 @@ def excitation_range_hz(x: FloatArray, rate_hz: float, *, level_db: float = -20.
     return float(f[keep].min()), float(f[keep].max())
 
 
+#: grid of Coulomb-regressor velocity scales v_s [m/s] profiled when none is given: the
+#: tanh(v / v_s) shape of a real seal is unknown, and sensor noise on the smoothed velocity
+#: widens the apparent v_s near reversals; steps of a factor 2 (see fit_mechanics)
+V_S_GRID_M_S = (0.5e-3, 1e-3, 2e-3, 4e-3, 8e-3)
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class LogData:
-    """Filtered, decimated signals of one log (SI)."""
+    """Filtered, decimated signals of one log (SI).
+
+    ``v_grid`` lists the Coulomb velocity scales whose regressors are in ``cols`` as
+    ``sL0, sR0, sL1, ...`` (2-DoF) or ``s0, s1, ...`` (1-DoF).
+    """
 
     name: str
     rate_hz: float
@@ -76,11 +86,15 @@ class LogData:
     f_exc_hz: tuple[float, float]
     cols: dict
     dof: int
+    v_grid: tuple[float, ...] = ()
 
 
-def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float,  # noqa: ANN001
+def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float | None,  # noqa: ANN001
             include_flows: bool) -> LogData:
-    """Smoothed kinematics + raw forces (and flows), one common low-pass, decimated."""
+    """Smoothed kinematics + raw forces (and flows), one common low-pass, decimated.
+
+    ``v_s`` None: Coulomb regressors for every value of :data:`V_S_GRID_M_S`.
+    """
     from rigid.identify._regress import lowpass_decimate
 
     rate = log.rate_hz
@@ -89,6 +103,7 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float, 
     f_lo, f_hi = excitation_range_hz(cmd if cmd is not None and np.ptp(cmd) > 0 else zsig, rate)
     fc = cutoff_hz or min(max(3.0 * f_hi, 5.0), 0.4 * rate)
     cols: dict[str, FloatArray] = {}
+    grid = V_S_GRID_M_S if v_s is None else (float(v_s),)
     if log.dof == 2:
         l1, l2 = geo.arm_left_m, geo.arm_right_m
         L = l1 + l2
@@ -96,8 +111,9 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float, 
         for k, (a, b) in {"z": (sl.value, sr.value), "v": (sl.d1, sr.d1), "a": (sl.d2, sr.d2)}.items():
             cols[k] = (l2 * a + l1 * b) / L
             cols[{"z": "th", "v": "om", "a": "al"}[k]] = (b - a) / L
-        cols["sL"] = np.tanh(sl.d1 / v_s)
-        cols["sR"] = np.tanh(sr.d1 / v_s)
+        for i, vs in enumerate(grid):
+            cols[f"sL{i}"] = np.tanh(sl.d1 / vs)
+            cols[f"sR{i}"] = np.tanh(sr.d1 / vs)
         cols["FL"] = geo.area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
         cols["FR"] = geo.area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
         if include_flows:
@@ -111,7 +127,8 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float, 
     else:
         s = states["z"]
         cols["z"], cols["v"], cols["a"] = s.value, s.d1, s.d2
-        cols["s"] = np.tanh(s.d1 / v_s)
+        for i, vs in enumerate(grid):
+            cols[f"s{i}"] = np.tanh(s.d1 / vs)
         if log.has("force"):
             cols["F"] = log.channel("force")
         else:
@@ -123,4 +140,5 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float, 
                 cols[f"dp_left_{ch}"] = states[f"p_{ch}"].d1
                 cols[f"q_left_{ch}"] = log.channel(f"q_{ch}")
     filt, rate_d, _ = lowpass_decimate(cols, rate, fc)
-    return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof)
+    return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof,
+                   v_grid=tuple(grid))

@@ -64,24 +64,66 @@ class LSFit:
         return np.nan_to_num(c)
 
 
-def _newey_west(Xw: FloatArray, e: FloatArray, lag: int, groups: npt.NDArray[np.intp] | None) -> FloatArray:
-    """Sum of Bartlett-weighted autocovariances of the score x_t e_t (within groups)."""
+def _stack_scores(g: FloatArray, groups: npt.NDArray[np.intp], time_index: npt.NDArray[np.intp]
+                  ) -> tuple[FloatArray, npt.NDArray[np.intp]]:
+    """Sum the scores of the rows that share (group, time): equations stacked at one instant.
+
+    Returns the per-instant scores, ordered by group then time, and their group ids.
+    """
+    ug, ginv = np.unique(groups, return_inverse=True)
+    offs = np.zeros(ug.size + 1, dtype=np.intp)
+    tmax = np.zeros(ug.size, dtype=np.intp)
+    np.maximum.at(tmax, ginv, time_index)
+    offs[1:] = np.cumsum(tmax + 1)
+    key = offs[ginv] + time_index
+    out = np.zeros((int(offs[-1]), g.shape[1]))
+    np.add.at(out, key, g)
+    gid = np.repeat(np.arange(ug.size), tmax + 1)
+    return out, gid
+
+
+def _newey_west(Xw: FloatArray, e: FloatArray, lag: int, groups: npt.NDArray[np.intp] | None,
+                time_index: npt.NDArray[np.intp] | None = None) -> FloatArray:
+    """Sum of Bartlett-weighted autocovariances of the score x_t e_t (within groups).
+
+    With ``time_index``, the scores of rows sharing a group and a time index (several
+    equations of one log at one instant) are summed first, so that their cross-correlation
+    (the same sensor noise enters the heave and the pitch equation, the A and the B chamber)
+    is counted.
+    """
     g = Xw * e[:, None]
-    S = g.T @ g
-    n = g.shape[0]
-    for l_ in range(1, min(lag, n - 1) + 1):
-        w = 1.0 - l_ / (lag + 1.0)
-        a, b = g[l_:], g[:-l_]
-        if groups is not None:
-            same = groups[l_:] == groups[:-l_]
-            a, b = a[same], b[same]
-        G = a.T @ b
-        S += w * (G + G.T)
+    if time_index is not None:
+        g, groups = _stack_scores(g, np.zeros(e.size, dtype=np.intp) if groups is None else groups, time_index)
+    if groups is None:
+        return _bartlett(g, lag)
+    S = np.zeros((g.shape[1], g.shape[1]))
+    # groups are contiguous runs of rows (stacked one after the other)
+    cut = np.flatnonzero(np.diff(groups)) + 1
+    for blk in np.split(g, cut):
+        S += _bartlett(blk, lag)
     return S
 
 
+def _bartlett(g: FloatArray, lag: int) -> FloatArray:
+    """sum_{|l| <= L} (1 - |l| / (L + 1)) Gamma_l, computed in one pass.
+
+    With h_t = sum_{s=t}^{t+L} g_s over the zero-padded scores (partial windows at both ends
+    included), sum_t h_t h_t^T = sum_{s,s'} (L + 1 - |s - s'|)_+ g_s g_s'^T exactly, so the
+    Bartlett sum is that divided by L + 1: O(n p^2) instead of O(n p^2 L).
+    """
+    L = int(max(0, min(lag, g.shape[0] - 1)))
+    if L == 0:
+        return g.T @ g
+    c = np.zeros((g.shape[0] + 2 * L + 1, g.shape[1]))
+    c[L + 1: L + 1 + g.shape[0]] = g
+    np.cumsum(c, axis=0, out=c)
+    h = c[L + 1:] - c[: -L - 1]
+    return (h.T @ h) / (L + 1.0)
+
+
 def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *, weights: FloatArray | None = None,
-            lag: int = 10, groups: npt.NDArray[np.intp] | None = None) -> LSFit:
+            lag: int = 10, groups: npt.NDArray[np.intp] | None = None,
+            time_index: npt.NDArray[np.intp] | None = None) -> LSFit:
     """Solve min || w (X b - y) ||^2 with a Newey-West covariance.
 
     Parameters
@@ -99,6 +141,10 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
     groups : (n,) int array, optional
         Rows with different group ids (different equations or logs stacked one after the
         other) are not treated as neighbours in the autocovariance.
+    time_index : (n,) int array, optional
+        Sample index of each row within its group.  Rows with equal ``groups`` and
+        ``time_index`` are one instant: their scores are summed before the autocovariance
+        (``groups`` then names the log, not the equation).
     """
     w = np.ones(y.size) if weights is None else weights
     Xw = X * w[:, None]
@@ -113,7 +159,7 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
     b = bs / scale
     e = yw - Xw @ b
     XtX_inv_s = (Vt.T * sinv**2) @ Vt          # (Xs^T Xs)^-1
-    Sg = _newey_west(Xs, e, lag, groups)
+    Sg = _newey_west(Xs, e, lag, groups, time_index)
     cov_s = XtX_inv_s @ Sg @ XtX_inv_s
     cov = cov_s / np.outer(scale, scale)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")

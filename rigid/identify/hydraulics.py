@@ -49,7 +49,7 @@ def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraul
         area, v0, side_key = geo.area_left_m2, geo.volume_left_m3, "left"
     else:
         side_key = side
-    Xs, ys, gs = [], [], []
+    Xs, ys, gs, ts = [], [], [], []
     piston, leak_reg = [], []
     for i, d in enumerate(data):
         c = d.cols
@@ -61,12 +61,14 @@ def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraul
         XB = np.column_stack([(v0 + area * z) * dpb, pb - pa, pb])
         Xs += [XA, XB]
         ys += [qa + area * v, qb - area * v]
-        gs += [np.full(z.size, 2 * i), np.full(z.size, 2 * i + 1)]
+        gs += [np.full(z.size, i), np.full(z.size, i)]
+        ts += [np.arange(z.size), np.arange(z.size)]
         piston.append(area * v)
         leak_reg.append(pa - pb)
     X, y, g = np.vstack(Xs), np.concatenate(ys), np.concatenate(gs)
     lag = int(np.clip(max(int(np.ceil(d.rate_hz / max(d.f_exc_hz[0], 0.2))) for d in data), 5, 400))
-    fit = fit_wls(X, y, ["inv_beta", "c_int", "c_ext"], lag=lag, groups=g)
+    # both chambers' equations at one instant share the pressure noise: their scores are summed
+    fit = fit_wls(X, y, ["inv_beta", "c_int", "c_ext"], lag=lag, groups=g, time_index=np.concatenate(ts))
     inv_b, inv_b_std = fit.get("inv_beta")
     beta = 1.0 / inv_b if inv_b > 0 else float("nan")
     beta_std = inv_b_std * beta**2 if inv_b > 0 else float("nan")

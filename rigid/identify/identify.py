@@ -10,6 +10,7 @@ is reported as None with the reason and the remedy.
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -57,6 +58,9 @@ class Identification:
         Integrated frequency from the continuity fit against the spectral peak.
     notes : tuple of str
         Diagnostics in words (identifiability, collinearity, agreement).
+    timings_s : dict
+        Wall time of each stage [s]: ``states``, ``prepare``, ``mechanics``, ``hydraulics``,
+        ``peaks``, ``modes``.
     """
 
     dof: int
@@ -69,6 +73,7 @@ class Identification:
     cross_check: dict
     geometry: Geometry
     notes: tuple[str, ...] = field(default_factory=tuple)
+    timings_s: dict = field(default_factory=dict)
 
     def modes_json(self) -> dict:
         return {k: [m.to_json() for m in v] for k, v in self.modes.items()}
@@ -120,7 +125,7 @@ def _peak(log, f_exc: tuple[float, float]) -> IntegratedPeak | None:  # noqa: AN
     return IntegratedPeak(log=log.name, freq_hz=p.freq_hz, freq_std_hz=p.freq_std_hz, prominence_db=p.prominence_db)
 
 
-def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s: float = 1e-3  # noqa: ANN001
+def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s: float | None = None  # noqa: ANN001
              ) -> Identification:
     """Identify modes and parameters from one or several logs of one rig.
 
@@ -133,8 +138,10 @@ def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s
         Precomputed :func:`rigid.estimate.estimate_states` results (same order).
     cutoff_hz : float, optional
         The common low-pass; default 3x the highest excitation frequency.
-    smoothing_m_s : float
-        Velocity scale v_s of the Coulomb regressor tanh(v / v_s) [m/s].
+    smoothing_m_s : float, optional
+        Velocity scale v_s of the Coulomb regressor tanh(v / v_s) [m/s].  Default: profiled
+        over :data:`rigid.identify._prep.V_S_GRID_M_S` (best weighted residual), the grid's
+        resolution propagated into the standard errors.
 
     Returns
     -------
@@ -148,14 +155,18 @@ def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s
     dofs = {lg.dof for lg in logs}
     if len(dofs) > 1:
         raise IdentificationError("the logs mix 1-DoF and 2-DoF rigs; analyse them separately")
-    if states is None:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            states = [estimate_states(lg) for lg in logs]
-    states = _as_list(states)
     geo = geometry_of(logs[0])
     known = dict(logs[0].rig.known) if logs[0].rig is not None else {}
     volumes = geo.volume_left_m3 is not None and (geo.dof == 1 or geo.volume_right_m3 is not None)
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    if states is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            states = [estimate_states(lg, channels=state_channels(lg, flows=lg.has_flows and volumes))
+                      for lg in logs]
+    states = _as_list(states)
+    t0 = _lap(timings, "states", t0)
     data: list[LogData] = []
     flows: list[LogData] = []
     for lg, st in zip(logs, states):
@@ -164,25 +175,49 @@ def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s
         data.append(d)
         if use_flows:
             flows.append(d)
+    t0 = _lap(timings, "prepare", t0)
     notes: list[str] = []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", IdentifiabilityWarning)
         mech = fit_mechanics(data, geo, known=known, smoothing_m_s=smoothing_m_s)
     notes += [str(w.message) for w in caught]
+    t0 = _lap(timings, "mechanics", t0)
     hyd: dict[str, SideHydraulics] = {}
     sides = ("left", "right") if geo.dof == 2 else ("left",)
     if flows:
         for side in sides:
             hyd[side] = fit_hydraulics(flows, geo, side)
+    t0 = _lap(timings, "hydraulics", t0)
     peaks = tuple(p for p in (_peak(lg, d.f_exc_hz) for lg, d in zip(logs, data)) if p is not None)
+    t0 = _lap(timings, "peaks", t0)
     modes, cross, more = _modes(mech, hyd, peaks, geo, logs)
     notes += more
     params = parameter_table(mech, hyd, geo, modes, cross, has_flows=bool(flows), volumes=volumes)
+    _lap(timings, "modes", t0)
     for n_ in notes:
         warnings.warn(n_, IdentifiabilityWarning, stacklevel=2)
     return Identification(dof=geo.dof, logs=tuple(lg.name for lg in logs), modes=modes, parameters=params,
                           mechanics=mech, hydraulics=hyd, peaks=peaks, cross_check=cross, geometry=geo,
-                          notes=tuple(notes))
+                          notes=tuple(notes), timings_s=timings)
+
+
+def _lap(timings: dict[str, float], name: str, t0: float) -> float:
+    t = time.perf_counter()
+    timings[name] = t - t0
+    return t
+
+
+def state_channels(log, *, flows: bool) -> list[str]:  # noqa: ANN001 - SweepLog
+    """The channels identification needs smoothed: displacements (velocity, acceleration) and,
+    for the continuity fit, the pressures (their rates).  Forces, pressures in the equation of
+    motion and flows are used raw (through the common low-pass only)."""
+    if log.dof == 2:
+        ch = ["z_left", "z_right"]
+        if flows:
+            ch += ["p_left_a", "p_left_b", "p_right_a", "p_right_b"]
+    else:
+        ch = ["z"] + (["p_a", "p_b"] if flows else [])
+    return [c for c in ch if log.has(c)]
 
 
 def _kh(beta: float, area: float, v0: float) -> float:
@@ -281,6 +316,7 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
                               geo.arm_left_m, geo.arm_right_m)
         return M, K + reduce(Kh)
 
+    beta_peak: dict | None = None
     if not betas and peak is not None and have_v and sel and (dof == 1 or heave_ok):
         # bulk modulus from the peak: the beta whose 1st integrated (heave) frequency is the peak's
         from scipy.optimize import brentq
@@ -300,6 +336,7 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
             bstd = abs(peak.freq_std_hz / dfdb) if dfdb != 0 else float("inf")
             betas = {s: (b0, bstd) for s in sides}
             method = f"spectral peak at {peak.freq_hz:.2f} Hz in the pressures of {peak.log}"
+            beta_peak = {"value": b0, "std": bstd, "method": method + " (one beta for both sides)"}
         except ValueError:
             notes.append(f"the pressure peak at {peak.freq_hz:.2f} Hz cannot be an integrated mode of the "
                          "identified mechanics; bulk modulus not determined")
@@ -338,6 +375,10 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
     key = {"heave": 0, "pitch": 1}
     mech_modes.sort(key=lambda m: (m.freq_hz is None, m.freq_hz or 0.0, key[m.dof]))
     int_modes.sort(key=lambda m: (m.freq_hz is None, m.freq_hz or 0.0, key[m.dof]))
+    if beta_peak is not None:
+        cross["bulk_modulus_from_peak_Pa"] = beta_peak["value"]
+        cross["bulk_modulus_from_peak_std_Pa"] = beta_peak["std"]
+        cross["bulk_modulus_from_peak_method"] = beta_peak["method"]
     return {"mechanical": mech_modes, "integrated": int_modes}, cross, notes
 
 

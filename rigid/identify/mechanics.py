@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
@@ -61,7 +61,11 @@ class MechanicsFit:
         Per log: ``{"pitch_over_heave": ..., "heave_over_pitch": ...}``.
     excited_by : dict
         ``{"heave": [log names], "pitch": [log names]}``.
+    smoothing_m_s : float
+        Coulomb velocity scale v_s used [m/s] (the profile's best grid value, or the given one).
     notes : tuple of str
+    smoothing_profile : tuple of (v_s, weighted RSS)
+        The v_s profile (empty when v_s was given).
     """
 
     dof: int
@@ -72,6 +76,7 @@ class MechanicsFit:
     excited_by: dict
     smoothing_m_s: float
     notes: tuple[str, ...] = field(default_factory=tuple)
+    smoothing_profile: tuple[tuple[float, float], ...] = ()
 
     def value(self, col: str) -> tuple[float | None, float | None]:
         """(value, std) of a column; (value, 0.0) if known; (None, None) if undetermined."""
@@ -101,7 +106,7 @@ def _lag(data: list[LogData]) -> int:
     return int(np.clip(max(lags), 5, 400))
 
 
-def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float], smoothing_m_s: float
+def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float], smoothing_m_s: float | None
                   ) -> MechanicsFit:
     """Stack every log's equations and solve them jointly (shared physics, per-log offsets)."""
     dof = geo.dof
@@ -143,42 +148,79 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
     nlog = len(data)
     offs = [f"F0_{i}" for i in range(nlog)] + ([f"M0_{i}" for i in range(nlog)] if dof == 2 else [])
     names = free + offs
-    X_rows, y_rows, groups = [], [], []
-    for i, d in enumerate(data):
-        c = d.cols
-        n = c["z"].size
-        if dof == 2:
-            l1, l2 = geo.arm_left_m, geo.arm_right_m
-            heave = {"m": c["a"], "kzz": c["z"], "kzt": c["th"], "czz": c["v"], "czt": c["om"],
-                     "FcL": c["sL"], "FcR": c["sR"], f"F0_{i}": np.ones(n)}
-            pitch = {"J": c["al"], "kzt": c["z"], "ktt": c["th"], "czt": c["v"], "ctt": c["om"],
-                     "FcL": -l1 * c["sL"], "FcR": l2 * c["sR"], f"M0_{i}": np.ones(n)}
-            eqs = ((heave, c["FL"] + c["FR"]), (pitch, -l1 * c["FL"] + l2 * c["FR"]))
-        else:
-            eqs = (({"m": c["a"], "k": c["z"], "c": c["v"], "Fc": c["s"], f"F0_{i}": np.ones(n)}, c["F"]),)
-        for j, (terms, target) in enumerate(eqs):
-            X = np.zeros((n, len(names)))
-            y = target.copy()
-            for col, x in terms.items():
-                if col in known_cols:
-                    y = y - known_cols[col] * x
-                elif col in names:
-                    X[:, names.index(col)] = x
-            X_rows.append(X)
-            y_rows.append(y)
-            groups.append(np.full(n, 2 * i + j))
-    X = np.vstack(X_rows)
-    y = np.concatenate(y_rows)
-    g = np.concatenate(groups)
+    grid = data[0].v_grid or (smoothing_m_s,)
+
+    def system(k: int):  # noqa: ANN202 - the stacked equations with the k-th Coulomb regressor
+        X_rows, y_rows, groups, logs_of, tidx = [], [], [], [], []
+        for i, d in enumerate(data):
+            c = d.cols
+            n = c["z"].size
+            if dof == 2:
+                l1, l2 = geo.arm_left_m, geo.arm_right_m
+                sL, sR = c[f"sL{k}"], c[f"sR{k}"]
+                heave = {"m": c["a"], "kzz": c["z"], "kzt": c["th"], "czz": c["v"], "czt": c["om"],
+                         "FcL": sL, "FcR": sR, f"F0_{i}": np.ones(n)}
+                pitch = {"J": c["al"], "kzt": c["z"], "ktt": c["th"], "czt": c["v"], "ctt": c["om"],
+                         "FcL": -l1 * sL, "FcR": l2 * sR, f"M0_{i}": np.ones(n)}
+                eqs = ((heave, c["FL"] + c["FR"]), (pitch, -l1 * c["FL"] + l2 * c["FR"]))
+            else:
+                eqs = (({"m": c["a"], "k": c["z"], "c": c["v"], "Fc": c[f"s{k}"], f"F0_{i}": np.ones(n)}, c["F"]),)
+            for j, (terms, target) in enumerate(eqs):
+                X = np.zeros((n, len(names)))
+                y = target.copy()
+                for col, x in terms.items():
+                    if col in known_cols:
+                        y = y - known_cols[col] * x
+                    elif col in names:
+                        X[:, names.index(col)] = x
+                X_rows.append(X)
+                y_rows.append(y)
+                groups.append(np.full(n, 2 * i + j))
+                logs_of.append(np.full(n, i))
+                tidx.append(np.arange(n))
+        return (np.vstack(X_rows), np.concatenate(y_rows), np.concatenate(groups), np.concatenate(logs_of),
+                np.concatenate(tidx))
+
     lag = _lag(data)
-    first = fit_wls(X, y, names, lag=lag, groups=g)
+    k0 = int(np.argmin(np.abs(np.log(np.asarray(grid) / 1e-3))))
+    X, y, g, lg_, ti = system(k0)
+    first = fit_wls(X, y, names, lag=0, groups=g)
     e = y - X @ first.values
     w = np.ones_like(y)
     for gid in np.unique(g):
         m_ = g == gid
         s = float(np.sqrt(np.mean(e[m_] ** 2)))
         w[m_] = 1.0 / s if s > 0 else 1.0
-    fit = fit_wls(X, y, names, weights=w, lag=lag, groups=g)
+    # profile the Coulomb velocity scale v_s: weighted residual sum of squares per grid value
+    profile: list[tuple[float, float]] = []
+    sols: list[FloatArray] = []
+    for k in range(len(grid)):
+        Xk = X if k == k0 else system(k)[0]
+        Xw = Xk * w[:, None]
+        sc = np.sqrt(np.sum(Xw**2, axis=0))
+        sc[sc == 0] = 1.0
+        b = np.linalg.lstsq(Xw / sc, y * w, rcond=None)[0] / sc
+        sols.append(b)
+        profile.append((float(grid[k]), float(np.sum((w * (y - Xk @ b)) ** 2))))
+    kbest = int(np.argmin([r for _, r in profile]))
+    if kbest != k0:
+        X = system(kbest)[0]
+    # covariance: scores of the heave and pitch equations at one instant summed (one log = one group)
+    fit = fit_wls(X, y, names, weights=w, lag=lag, groups=lg_, time_index=ti)
+    if len(grid) > 1:
+        # the grid resolves v_s to half a step (a factor sqrt 2): add, as a correlated error,
+        # half of each neighbour's parameter shift (the estimate's sensitivity to the shape of
+        # the Coulomb regressor, which is not known on a real rig)
+        extra = np.zeros_like(fit.cov)
+        nb = [k for k in (kbest - 1, kbest + 1) if 0 <= k < len(grid)]
+        for k in nb:
+            d = 0.5 * (sols[k] - sols[kbest])
+            extra += np.outer(d, d) / len(nb)
+        fit = replace(fit, cov=fit.cov + extra)
+        smoothing_m_s = float(grid[kbest])
+        if kbest in (0, len(grid) - 1):
+            notes.append(f"the Coulomb velocity scale v_s sits at the edge of the profiled grid "
+                         f"({smoothing_m_s * 1e3:.2g} mm/s); friction may be poorly described by tanh(v / v_s)")
     if fit.cond > 1e8:
         notes.append(f"The condition number is large ({fit.cond:.2g}): the regressors are nearly collinear.")
     for a, b, r in fit.collinear:
@@ -191,4 +233,5 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
     if not np.all(np.isfinite(fit.values)):
         raise IdentificationError("the equation-of-motion regression failed (non-finite result)")
     return MechanicsFit(dof=dof, fit=fit, known=known_cols, undetermined=undetermined, excitation=excitation,
-                        excited_by=excited_by, smoothing_m_s=smoothing_m_s, notes=tuple(notes))
+                        excited_by=excited_by, smoothing_m_s=smoothing_m_s, notes=tuple(notes),
+                        smoothing_profile=tuple(profile))

@@ -94,9 +94,13 @@ def parameter_table(mech: MechanicsFit, hyd: dict, geo: Geometry, modes: dict, c
             bs = float(np.hypot(bs, spread / np.sqrt(len(vals))))  # sides that differ widen the error
             P["bulk_modulus_Pa"] = ParameterEstimate(name="bulk_modulus_Pa", value=b, std=bs, unit=unit["Pa"],
                                                      method="continuity least squares")
-    elif beta_method.startswith("spectral"):
-        # recover beta back from the integrated mode (same for both sides)
-        pass
+    elif "bulk_modulus_from_peak_Pa" in cross:
+        # the beta whose 1st integrated (heave) frequency, with the identified mechanics, is the
+        # pressure-spectrum peak (identify._modes); one beta for both sides
+        P["bulk_modulus_Pa"] = ParameterEstimate(
+            name="bulk_modulus_Pa", value=float(cross["bulk_modulus_from_peak_Pa"]),
+            std=float(cross["bulk_modulus_from_peak_std_Pa"]), unit=unit["Pa"],
+            method=str(cross.get("bulk_modulus_from_peak_method", beta_method)))
     if "bulk_modulus_Pa" not in P:
         P["bulk_modulus_Pa"] = ParameterEstimate(
             name="bulk_modulus_Pa", value=None, std=None, unit=unit["Pa"],
@@ -112,6 +116,11 @@ def parameter_table(mech: MechanicsFit, hyd: dict, geo: Geometry, modes: dict, c
             k = 2 * h.bulk_modulus_Pa * area**2 / v0
             ks = 2 * h.bulk_modulus_std_Pa * area**2 / v0
             P[n] = ParameterEstimate(name=n, value=k, std=ks, unit=unit["N_per_m"], method="2 beta A^2 / V0")
+        elif v0 and area and P["bulk_modulus_Pa"].value is not None:
+            b, bs = P["bulk_modulus_Pa"].value, P["bulk_modulus_Pa"].std or 0.0
+            P[n] = ParameterEstimate(name=n, value=2 * b * area**2 / v0, std=2 * bs * area**2 / v0,
+                                     unit=unit["N_per_m"],
+                                     method="2 beta A^2 / V0, beta from the integrated-mode peak")
         else:
             P[n] = ParameterEstimate(name=n, value=None, std=None, unit=unit["N_per_m"],
                                      reason=P["bulk_modulus_Pa"].reason or "bulk modulus from the spectral peak only")
