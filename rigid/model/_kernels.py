@@ -185,14 +185,20 @@ def _mul_k(k, W, ra, rb):
 
 
 @njit(cache=True, fastmath=_FM)
-def predictor_jets(kind, ep, t, sp, n, W, b):
+def predictor_jets(kind, ep, t, sp, n, W, b, share=-1):
     """Pre-defined displacement and pressure, and the entrance flows Q_A, Q_B (orders 0..n-1).
 
     Rows of ``W`` from ``b``: z_pre (R_ZP), Q_A (R_QA), Q_B (R_QB), P_A,pre (R_PA), ...
     """
     N = n + 2
-    _phase_jet(kind, ep, t, W, b + R_PH, N)
-    _sincos_jet(W, b + R_PH, b + R_S, b + R_C, N)
+    if share >= 0:  # same excitation as the other side: reuse its phase, sine and cosine
+        for k in range(N + 1):
+            W[b + R_PH, k] = W[share + R_PH, k]
+            W[b + R_S, k] = W[share + R_S, k]
+            W[b + R_C, k] = W[share + R_C, k]
+    else:
+        _phase_jet(kind, ep, t, W, b + R_PH, N)
+        _sincos_jet(W, b + R_PH, b + R_S, b + R_C, N)
     S = sp[P_S]
     zp, zd, zdd, dP = b + R_ZP, b + R_ZD, b + R_ZDD, b + R_DP
     PA, PB, PAd, PBd, VA, VB = b + R_PA, b + R_PB, b + R_PAD, b + R_PBD, b + R_VA, b + R_VB
@@ -203,9 +209,13 @@ def predictor_jets(kind, ep, t, sp, n, W, b):
     for k in range(N - 1):
         W[zdd, k] = (k + 1) * (k + 2) * W[zp, k + 2]
     A = sp[S_A]
+    fric = sp[P_FC] != 0.0 or sp[P_FS] != 0.0 or sp[P_CV] != 0.0
     for k in range(n + 1):
-        _fric_k(k, W, zd, W, b + R_FY, sp[P_FC], sp[P_FS], sp[P_VST], sp[P_VS], sp[P_CV])
-        W[dP, k] = (sp[P_M] * W[zdd, k] + sp[P_C] * W[zd, k] + sp[P_K] * W[zp, k] + W[b + R_FF, k]) / A
+        f = 0.0
+        if fric:
+            _fric_k(k, W, zd, W, b + R_FY, sp[P_FC], sp[P_FS], sp[P_VST], sp[P_VS], sp[P_CV])
+            f = W[b + R_FF, k]
+        W[dP, k] = (sp[P_M] * W[zdd, k] + sp[P_C] * W[zd, k] + sp[P_K] * W[zp, k] + f) / A
     dP0 = sp[P_F0] / A
     W[dP, 0] += dP0
     split = sp[P_SPLIT]
@@ -276,7 +286,12 @@ def jets2(t, x, n, spL, spR, gp, kindL, epL, kindR, epR, W, X):
     x = (z, theta, z', theta', P_LA, P_LB, P_RA, P_RB).
     """
     predictor_jets(kindL, epL, t, spL, n, W, W_PRED_L)
-    predictor_jets(kindR, epR, t, spR, n, W, W_PRED_R)
+    same = kindL == kindR and epL.shape[0] == epR.shape[0]
+    if same:
+        for i in range(epL.shape[0]):
+            if epL[i] != epR[i]:
+                same = False
+    predictor_jets(kindR, epR, t, spR, n, W, W_PRED_R, W_PRED_L if same else -1)
     for i in range(8):
         X[i, 0] = x[i]
     l1 = gp[G_L1]
@@ -414,6 +429,63 @@ def run(dof, x0, t0, dt, n_steps, sub, order, method, spL, spR, gp, kindL, epL, 
         if not finite:
             break
     return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_adaptive(dof, x0, t0, out_dt, n_out, dt_max, order, tol, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Taylor series of order ``order`` with the step chosen from the series' last term.
+
+    Each step h keeps max_j |x_j^(n)| h^n / n! / tol_j <= 1 (the truncated tail, an
+    over-estimate of the local error), at most ``dt_max``, and lands exactly on the output
+    times.  Steps shrink where the solution changes fast (friction reversals) and stay long
+    elsewhere.  Returns (rows written, steps taken).
+    """
+    ns = x0.shape[0]
+    W = np.zeros((NW, NJ))
+    X = np.zeros((ns, NJ))
+    x = x0.copy()
+    rows = 0
+    steps = 0
+    t = t0
+    inv_order = 1.0 / order
+    h_min = 1e-4 * dt_max
+    for r in range(n_out):
+        t_target = t0 + r * out_dt
+        while t < t_target - 1e-9 * out_dt:
+            _jets(dof, t, x, order, spL, spR, gp, kindL, epL, kindR, epR, W, X)
+            e = 0.0
+            for j in range(ns):
+                v = abs(X[j, order]) / tol[j]
+                if v > e:
+                    e = v
+            h = dt_max
+            if e > 0.0:
+                hh = 0.9 * e ** (-inv_order)
+                if hh < h:
+                    h = hh
+            if h < h_min:
+                h = h_min
+            rem = t_target - t
+            if h >= rem:
+                h = rem
+            elif h > 0.5 * rem:
+                h = 0.5 * rem  # two even steps rather than one long and one sliver
+            for j in range(ns):
+                acc = X[j, order]
+                for k in range(order - 1, -1, -1):
+                    acc = acc * h + X[j, k]
+                x[j] = acc
+            t += h
+            steps += 1
+        finite = True
+        for j in range(ns):
+            if not math.isfinite(x[j]):
+                finite = False
+        if not finite:
+            break
+        _record(dof, t_target, x, spL, spR, gp, kindL, epL, kindR, epR, W, X, rows, out)
+        rows += 1
+    return rows, steps
 
 
 @njit(cache=True, fastmath=_FM)
