@@ -6,6 +6,7 @@ from rigid.model.modes import (
     natural_frequencies_1dof,
 )
 from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack
+from rigid.model.predictor import predict_flows
 from rigid.model.presets import PRESETS, get_preset, list_presets
 from rigid.model.simulate import LeakageStep, SensorNoise, SimResult, SimulationDiverged, simulate, simulate_reference
 
@@ -14,6 +15,6 @@ __all__ = [
     "Excitation", "FixedSine", "LinearChirp", "LogChirp", "SteppedSine",
     "Mode", "ModeSet", "modes", "mechanical_modes", "integrated_modes", "hydraulic_stiffness_matrix",
     "natural_frequencies_1dof", "linearize",
-    "PRESETS", "get_preset", "list_presets",
+    "PRESETS", "get_preset", "list_presets", "predict_flows",
     "SensorNoise", "LeakageStep", "SimResult", "SimulationDiverged", "simulate", "simulate_reference",
 ]

@@ -498,3 +498,22 @@ def predictor_state(kind, ep, t, sp, W):
     out[2] = W[W_PRED_L + R_PA, 0]
     out[3] = W[W_PRED_L + R_PB, 0]
     return out
+
+
+@njit(cache=True, fastmath=_FM)
+def predictor_table(kind, ep, t, sp, n, out):
+    """Predictor jets at every time of ``t``: out[i, :] = (z, P_A, P_B, Q_A, Q_B) coefficients.
+
+    Columns: for each of the 5 signals, Taylor coefficients 0..n-1 (derivatives k! c_k).
+    """
+    W = np.zeros((NW, NJ))
+    for i in range(t.shape[0]):
+        predictor_jets(kind, ep, t[i], sp, n, W, W_PRED_L)
+        c = 0
+        for r in (R_ZP, R_PA, R_PB, R_QA, R_QB):
+            fact = 1.0
+            for k in range(n):
+                if k > 0:
+                    fact *= k
+                out[i, c] = W[W_PRED_L + r, k] * fact
+                c += 1
