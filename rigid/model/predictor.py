@@ -53,8 +53,8 @@ def predict_flows(osc, excitation: Excitation | tuple[Excitation, Excitation],  
     >>> from rigid.model import get_preset, FixedSine
     >>> from rigid.model.predictor import predict_flows
     >>> df = predict_flows(get_preset("paper-1dof"), FixedSine(freq_hz=5, stroke_m=0.1, duration_s=1), [0.0])
-    >>> round(float(df["q_b"][0]), 4)   # A z' at t = 0: pi (1 - 0.2^2) x 0.1 x 2 pi 5
-    9.4748
+    >>> round(float(df["d1_z_pre"][0]), 4)   # z_pre' at t = 0: S 2 pi f = 0.1 x 2 pi x 5
+    3.1416
     """
     from rigid.model.simulate import pack
 

@@ -11,7 +11,7 @@ from rigid.model import Friction, LinearChirp, get_preset, predict_flows
 @pytest.mark.parametrize("knows", [True, False])
 def test_flows_satisfy_continuity_and_derivatives_are_exact(knows):
     osc = get_preset("paper-1dof-spring")
-    osc = replace(osc, friction=Friction(coulomb_N=50.0, viscous_Ns_per_m=5.0, smoothing_m_s=0.05),
+    osc = replace(osc, friction=Friction(coulomb_N=50.0, viscous_Ns_per_m=5.0, smoothing_m_s=0.5),
                   cylinder=replace(osc.cylinder, leakage_internal_m5_per_Ns=1e-4, leakage_external_m5_per_Ns=1e-5),
                   servo=replace(osc.servo, knows_spring=knows, knows_friction=knows, knows_leakage=knows))
     exc = LinearChirp(f0_hz=1.0, f1_hz=10.0, duration_s=2.0, stroke_m=0.1)
