@@ -12,6 +12,39 @@ __all__ = ["envelope_modulation"]
 FloatArray = npt.NDArray[np.float64]
 
 
+def _strided_envelope(y: FloatArray, phase_rad: FloatArray, t_s: FloatArray, window: int,
+                      stride: int) -> tuple[FloatArray, FloatArray]:
+    """``|Y|`` of :func:`moving_sine_fit` at every ``stride``-th valid sample, and its times.
+
+    The same moving sums and 3x3 solves as ``moving_sine_fit`` (so the same numbers), but the
+    solves are done only where the envelope is sampled: ``stride`` times fewer.
+    """
+    y = np.asarray(y, dtype=np.float64)
+    n = y.size
+    h = max(int(window) // 2, 1)
+    if n < 2 * h + 1:
+        return np.empty(0), np.empty(0)
+    yc = y - float(np.mean(y))
+    c = np.cos(phase_rad)
+    s = np.sin(phase_rad)
+    i = np.arange(h, n - h)[::stride]
+
+    def wsum(v: FloatArray) -> FloatArray:
+        cs = np.concatenate(([0.0], np.cumsum(v)))
+        return cs[i + h + 1] - cs[i - h]
+
+    Scc, Sss, Scs, Sc, Ss = wsum(c * c), wsum(s * s), wsum(c * s), wsum(c), wsum(s)
+    Syc, Sys, Sy = wsum(yc * c), wsum(yc * s), wsum(yc)
+    N = float(2 * h + 1)
+    A = np.empty((i.size, 3, 3))
+    A[:, 0, 0], A[:, 0, 1], A[:, 0, 2] = Scc, Scs, Sc
+    A[:, 1, 0], A[:, 1, 1], A[:, 1, 2] = Scs, Sss, Ss
+    A[:, 2, 0], A[:, 2, 1], A[:, 2, 2] = Sc, Ss, N
+    b = np.stack([Syc, Sys, Sy], axis=1)[:, :, None]
+    sol = np.linalg.solve(A, b)[:, :, 0]
+    return np.abs(sol[:, 0] - 1j * sol[:, 1]), np.asarray(t_s)[i]
+
+
 def envelope_modulation(y: FloatArray, phase_rad: FloatArray, t_s: FloatArray, f_exc_hz: float,
                         rate_hz: float, *, periods: float = 1.0, min_beat_cycles: float = 1.5,
                         max_beat_hz: float = 10.0) -> tuple[float, float]:
@@ -33,11 +66,14 @@ def envelope_modulation(y: FloatArray, phase_rad: FloatArray, t_s: FloatArray, f
         NaN when the run is too short to see ``min_beat_cycles`` of the slowest beat.
     """
     win = max(int(round(periods * rate_hz / f_exc_hz)) | 1, 3)
-    Y, _ = moving_sine_fit(y, phase_rad, win)
-    ok = np.isfinite(Y)
     stride = max(int(round(rate_hz / (40.0 * min(f_exc_hz / 2.0, max_beat_hz)))), 1)
-    E = np.abs(Y[ok])[::stride]
-    tt = t_s[ok][::stride]
+    if np.all(np.isfinite(y)) and np.all(np.isfinite(phase_rad)):
+        E, tt = _strided_envelope(y, phase_rad, t_s, win, stride)
+    else:
+        Y, _ = moving_sine_fit(y, phase_rad, win)
+        ok = np.isfinite(Y)
+        E = np.abs(Y[ok])[::stride]
+        tt = t_s[ok][::stride]
     if E.size < 16:
         return float("nan"), float("nan")
     T = float(tt[-1] - tt[0])

@@ -15,8 +15,8 @@ import numpy.typing as npt
 import pandas as pd
 
 from rigid.diagnose._envelope import envelope_modulation
+from rigid.diagnose._fastfit import BandLookup, harmonic_amplitudes
 from rigid.diagnose.segment import Segmentation, segment_sweep
-from rigid.identify._spectra_lockin import harmonic_fit
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.io.sweeplog import SweepLog
@@ -130,10 +130,11 @@ def band_metrics(log: "SweepLog", segmentation: Segmentation | None = None, *, n
 
     rows = []
     nan = float("nan")
+    lookup = BandLookup(seg.band_index)
     for _, b in seg.bands.iterrows():
         k = int(b["band"])
-        idx = seg.band_samples(k)
-        run = seg.band_run(k)
+        idx = lookup.samples(k)
+        run = lookup.run(k)
         ph, tt = seg.phase_rad[idx], t[idx]
         row: dict[str, object] = {c: b[c] for c in ("band", "f_lo_hz", "f_hi_hz", "f_center_hz", "duration_s")}
         Y1: dict[str, complex] = {}
@@ -149,7 +150,7 @@ def band_metrics(log: "SweepLog", segmentation: Segmentation | None = None, *, n
             if pa_ is not None and pb_ is not None:
                 series[f"dp_{s}"] = pb_[idx] - pa_[idx]
         names = list(series)
-        Yall = harmonic_fit(np.stack([series[c] for c in names], axis=1), ph, tt, n_harmonics)[0] if names else None
+        Yall = harmonic_amplitudes(np.stack([series[c] for c in names], axis=1), ph, tt, n_harmonics) if names else None
         fit = {c: Yall[:, j] for j, c in enumerate(names)} if Yall is not None else {}
         for s in sides:
             nm = _names(log, s)
