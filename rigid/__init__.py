@@ -2,7 +2,9 @@
 
 Pipeline: ``rigid.io -> rigid.estimate -> rigid.identify -> rigid.diagnose -> rigid.report``,
 with ``rigid.model`` (the physics of Park, Lee & Kim 2019) beside them; :func:`analyze` runs
-them all, :func:`calibrate` and :func:`whatif` serve a redesign.
+them all; ``rigid.calibrate.calibrate`` and :func:`whatif` serve a redesign.  The stage
+functions whose names are their packages' (``identify``, ``diagnose``, ``calibrate``) are
+imported from the package: ``from rigid.identify import identify``.
 
 Examples
 --------
@@ -22,8 +24,7 @@ __version__ = "0.1.0"
 
 # the stages are imported on first use (PEP 562), so `import rigid` and the command line stay quick
 _LAZY = {
-    "calibrate": "rigid.calibrate", "whatif": "rigid.calibrate",
-    "diagnose": "rigid.diagnose", "estimate_states": "rigid.estimate", "identify": "rigid.identify",
+    "whatif": "rigid.calibrate", "estimate_states": "rigid.estimate",
     "SweepLog": "rigid.io", "check_sweep": "rigid.io", "load_sweep": "rigid.io", "save_sweep": "rigid.io",
     "get_preset": "rigid.model", "list_presets": "rigid.model", "modes": "rigid.model", "simulate": "rigid.model",
     "Analysis": "rigid.pipeline", "analyze": "rigid.pipeline",
@@ -48,9 +49,9 @@ def __dir__() -> list[str]:
 
 __all__ = [
     "__version__",
-    "analyze", "Analysis", "calibrate", "whatif",
+    "analyze", "Analysis", "whatif",
     "load_sweep", "save_sweep", "check_sweep", "SweepLog",
-    "estimate_states", "identify", "diagnose",
+    "estimate_states",
     "build_report", "write_json", "render_html", "summary_text",
     "get_preset", "list_presets", "modes", "simulate",
     "RigidError", "ParameterError", "SweepFormatError", "MissingChannelError", "UnitError", "RigFileError",

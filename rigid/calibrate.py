@@ -49,14 +49,22 @@ class Calibration:
                      header="calibrated by rigid calibrate: values SI; [stderr] standard errors; [provenance]")
 
 
-def _split_springs(K: np.ndarray, arms: tuple[float | None, float | None]) -> tuple[float, float, float, float]:
-    """Spring packs (k1 at -a1, k2 at +a2) reproducing a 2x2 stiffness matrix."""
+def _split_springs(K: np.ndarray, arms: tuple[float | None, float | None], l_ref: float
+                   ) -> tuple[float, float, float, float]:
+    """Spring packs (k1 at -a1, k2 at +a2) reproducing a 2x2 stiffness matrix.
+
+    With the rig's arms, k1 + k2 = k_zz holds exactly (the heave mode depends on it most) and
+    the coupling and pitch terms are matched in least squares (3 equations, 2 unknowns).
+    Without arms, symmetric packs at a = sqrt(k_tt / k_zz) reproduce all three exactly.
+    """
     kzz, kzt, ktt = K[0, 0], K[0, 1], K[1, 1]
     a1, a2 = arms
     if a1 is not None and a2 is not None:
-        A = np.array([[1.0, 1.0], [-a1, a2], [a1**2, a2**2]])
-        k, *_ = np.linalg.lstsq(A, np.array([kzz, kzt, ktt]), rcond=None)
-        return float(max(k[0], 0.0)), float(max(k[1], 0.0)), a1, a2
+        # k2 = kzz - k1; residuals of the coupling (scaled by l_ref) and pitch (by l_ref^2) terms
+        A = np.array([(-a1 - a2) / l_ref, (a1**2 - a2**2) / l_ref**2])
+        b = np.array([(kzt - a2 * kzz) / l_ref, (ktt - a2**2 * kzz) / l_ref**2])
+        k1 = float(np.clip(A @ b / (A @ A), 0.0, kzz))
+        return k1, float(kzz - k1), a1, a2
     if kzz <= 0 or ktt <= 0:
         return max(kzz, 0.0) / 2, max(kzz, 0.0) / 2, 1.0, 1.0
     a = math.sqrt(ktt / kzz)           # symmetric arms: k1 + k2 = kzz, a (k2 - k1) = kzt
@@ -82,7 +90,7 @@ def model_from_identification(idn, *, servo=None):  # noqa: ANN001, ANN201
         if p is None or p.value is None:
             assumptions.append(f"{name} not determined by the logs: stand-in value {fallback:.6g}")
             return float(fallback)
-        if p.std is not None:
+        if p.std is not None and path:
             stderr[path] = float(p.std)
         return float(p.value)
 
@@ -90,7 +98,8 @@ def model_from_identification(idn, *, servo=None):  # noqa: ANN001, ANN201
     if beta is None:
         raise IdentificationError("the logs do not determine the bulk modulus (no flows and no integrated-mode "
                                   "peak): a model cannot be calibrated; log the entrance flows")
-    stderr["cylinder.bulk_modulus_Pa"] = float(P["bulk_modulus_Pa"].std or 0.0)
+    if idn.dof == 1:
+        stderr["cylinder.bulk_modulus_Pa"] = float(P["bulk_modulus_Pa"].std or 0.0)
     g = 9.81
     if servo is None:
         servo = Servo(knows_spring=True, knows_friction=False, knows_leakage=False, p_a_fix_Pa=7e6,
@@ -115,7 +124,7 @@ def model_from_identification(idn, *, servo=None):  # noqa: ANN001, ANN201
     C = np.array([[rp.C[0], rp.C[1]], [rp.C[1], rp.C[2]]])
     rig = idn.geometry
     arms = getattr(idn, "spring_arms", (None, None))
-    k1, k2, a1, a2 = _split_springs(K, arms)
+    k1, k2, a1, a2 = _split_springs(K, arms, geo.l_ref_m)
     if arms == (None, None):
         assumptions.append(f"spring arms not in the rig file: symmetric packs at {a1:.3f} m reproduce the "
                            "identified stiffness matrix")
@@ -139,11 +148,9 @@ def model_from_identification(idn, *, servo=None):  # noqa: ANN001, ANN201
         fc = P[f"friction_coulomb_{s}_N"]
         if fc.std is not None:
             stderr[f"friction.{s}.coulomb_N"] = float(fc.std)
-    for path, name in (("spring.heave_stiffness_N_per_m", "stiffness_heave_N_per_m"),
-                       ("spring.pitch_stiffness_Nm_per_rad", "stiffness_pitch_Nm_per_rad")):
-        p = P.get(name)
-        if p is not None and p.std is not None:
-            stderr[path] = float(p.std)
+        pb = P.get(f"bulk_modulus_{s}_Pa") or P["bulk_modulus_Pa"]
+        if pb.std is not None:
+            stderr[f"cylinder.{s}.bulk_modulus_Pa"] = float(pb.std)
     osc = Oscillator2DoF(
         name="calibrated", mass_kg=m, inertia_kgm2=J, cylinder_left=cyls["left"], cylinder_right=cyls["right"],
         arm_left_m=geo.arm_left_m, arm_right_m=geo.arm_right_m,
@@ -157,8 +164,15 @@ def model_from_identification(idn, *, servo=None):  # noqa: ANN001, ANN201
     return osc, stderr, assumptions
 
 
-def calibrate(logs, *, rig=None) -> Calibration:  # noqa: ANN001
-    """Identify ``logs`` (paths or SweepLogs of one rig) and build the calibrated model."""
+def calibrate(logs, *, rig=None, identification=None) -> Calibration:  # noqa: ANN001
+    """Identify ``logs`` (paths or SweepLogs of one rig) and build the calibrated model.
+
+    ``identification`` (e.g. ``rigid.analyze(...).identification``) skips the identification
+    of logs that were analysed already.  The parameter file's ``[stderr]`` table holds the
+    standard errors of the values the logs determine directly, by parameter-file path; the
+    identified quantities themselves (stiffness matrix terms, modes) are listed with their
+    standard errors under ``[provenance.identified]``.
+    """
     import rigid
     from rigid.estimate import estimate_states
     from rigid.identify import identify
@@ -167,14 +181,21 @@ def calibrate(logs, *, rig=None) -> Calibration:  # noqa: ANN001
 
     items = list(logs) if isinstance(logs, (list, tuple)) else [logs]
     loaded = [x if isinstance(x, SweepLog) else load_sweep(x, rig=rig) for x in items]
-    states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg)) for lg in loaded]
-    idn = identify(loaded, states=states)
+    if identification is None:
+        from rigid.pipeline import WHITENESS_TOL
+
+        states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in loaded]
+        idn = identify(loaded, states=states)
+    else:
+        idn = identification
     osc, stderr, assumptions = model_from_identification(_with_arms(idn, loaded[0].rig))
     prov = {"logs": [lg.source.path for lg in loaded], "sha256": [lg.source.sha256 for lg in loaded],
             "date": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
             "rigid_version": rigid.__version__, "assumptions": assumptions,
             "modes_identified_hz": [m.freq_hz for k in ("mechanical", "integrated") for m in idn.modes[k]
-                                    if m.freq_hz is not None]}
+                                    if m.freq_hz is not None],
+            "identified": {k: {"value": p.value, "std": p.std, "unit": p.unit}
+                           for k, p in idn.parameters.items() if p.value is not None and p.std is not None}}
     return Calibration(model=osc, stderr=stderr, provenance=prov, identification=idn)
 
 

@@ -15,7 +15,12 @@ from typing import Any
 
 from rigid.exceptions import RigidWarning
 
-__all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS"]
+__all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS", "WHITENESS_TOL"]
+
+#: innovation autocorrelation (lags 1-20) above which a channel is reported as non-white.
+#: A constant-jerk chain tracking a chirp leaves ~0.1 of colour in healthy, quantised
+#: channels (measured on the bundled samples); 0.2 flags real misfits, not that.
+WHITENESS_TOL = 0.2
 
 
 def ESTIMATE_CHANNELS(log) -> list[str]:  # noqa: ANN001, N802 - a table of names
@@ -118,7 +123,7 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
         warnings.simplefilter("always", RigidWarning)
         t0 = time.perf_counter()
         say("estimating states (Kalman/RTS)")
-        states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg)) for lg in loaded]
+        states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in loaded]
         timings["estimate"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         say("identifying modes and parameters")

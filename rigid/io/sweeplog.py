@@ -142,8 +142,8 @@ class SweepLog:
 
     @property
     def rate_hz(self) -> float:
-        """Sample rate [Hz]."""
-        return 1.0 / self.dt_s
+        """Sample rate [Hz] (1 / dt_s to 12 significant digits: 1000.0, not 1000.000000001)."""
+        return float(f"{1.0 / self.dt_s:.12g}")
 
     @property
     def duration_s(self) -> float:
