@@ -101,33 +101,21 @@ def steady_prediction(F: FloatArray, Q: FloatArray, r: float) -> FloatArray:
 
 
 def steady_prediction_sda(F: FloatArray, Q: FloatArray, r: float, *, max_iter: int = 80) -> FloatArray:
-    """The same solution by the structured doubling algorithm (small, pure numpy).
+    """The same solution by the structured doubling algorithm (small, compiled).
 
     Used inside the likelihood search, where :func:`scipy.linalg.solve_discrete_are` costs
-    0.4-5 ms per call (measured, erratic with multi-threaded BLAS on tiny matrices) and
-    this ~0.2 ms.  Writing the filter Riccati equation as ``P = A' P (I + G P)^-1 A + Q``
+    0.4-5 ms per call (measured, erratic with multi-threaded BLAS on tiny matrices), the
+    same iteration in numpy 0.2-1.7 ms and compiled (:func:`rigid.estimate._kernels.sda`)
+    ~10 us.  Writing the filter Riccati equation as ``P = A' P (I + G P)^-1 A + Q``
     with ``A = F'`` and ``G = H'H / r``, the doubling iteration (Chu, Fan, Lin 2005)
     ``W = (I + G_k H_k)^-1``, ``A_{k+1} = A_k W A_k``, ``G_{k+1} = G_k + A_k W G_k A_k'``,
     ``H_{k+1} = H_k + A_k' H_k W A_k`` converges quadratically to ``H_k -> P``.
     Tested against :func:`steady_prediction`.
     """
-    m = F.shape[0]
-    A = F.T.copy()
-    G = np.zeros((m, m))
-    G[0, 0] = 1.0 / r
-    Hk = Q.copy()
-    eye = np.eye(m)
-    for _ in range(max_iter):
-        W = np.linalg.inv(eye + G @ Hk)
-        AW = A @ W
-        H_new = Hk + A.T @ Hk @ W @ A
-        G = G + AW @ G @ A.T
-        A = AW @ A
-        done = np.max(np.abs(H_new - Hk)) <= 1e-15 * np.max(np.abs(H_new))
-        Hk = H_new
-        if done:
-            break
-    return 0.5 * (Hk + Hk.T)
+    from rigid.estimate._kernels import sda  # compiled (numba); ~10 us per call
+
+    return sda(np.ascontiguousarray(F, dtype=np.float64), np.ascontiguousarray(Q, dtype=np.float64),
+               float(r), int(max_iter))
 
 
 def prior_mean_batch(Y: FloatArray, m: int) -> FloatArray:

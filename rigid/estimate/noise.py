@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize_scalar
-from scipy.signal import lfilter
 
+from rigid.estimate import _kernels as _k
 from rigid.estimate._fast import smooth_fast
 from rigid.estimate._kinematic import (
     _PRIOR_WINDOW_TAU, MODELS, make_model, prior_mean_batch, process_noise, steady_prediction_sda,
@@ -126,7 +126,7 @@ class _Objective:
                 starts = np.linspace(0, n - L, nb).astype(int)
                 blocks = np.stack([y[s0:s0 + L] for s0 in starts])
             self.blocks = blocks
-            self.d = np.diff(blocks, n=m, axis=1)
+            self.d = np.ascontiguousarray(np.diff(blocks, n=m, axis=1))
         self.n = int(self.blocks.size) if method == "steady" else int(n)
         self._cache: dict[float, tuple[float, float]] = {}
 
@@ -161,8 +161,8 @@ class _Objective:
         for i in range(m):
             for j in range(i + 1, m + 1):
                 zi[:, i] -= den[j] * e0[:, m + i - j]
-        e, _ = lfilter([1.0], den, self.d, axis=1, zi=zi)
-        return float((np.sum(e0**2) + np.sum(e**2)) / self.n)
+        sse = _k.allpole_sse(self.d, np.ascontiguousarray(den), zi)
+        return float((np.sum(e0**2) + sse) / self.n)
 
     def _mse_exact(self, lam: float) -> float:
         raw = smooth_fast(self.y, make_model(self.m, 1.0, lam, self.y))
