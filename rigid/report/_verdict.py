@@ -74,8 +74,15 @@ def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
     undetermined += [(f"{fam} mode {i}", m.get("reason", "")) for fam in ("mechanical", "integrated")
                      for i, m in enumerate((report.get("modes") or {}).get(fam) or [], 1) if m.get("freq_hz") is None]
     if undetermined:
-        points.append("Not determined from this log: " + "; ".join(
-            f"{label_of(n) if '_' in n else n} ({r})" if r else label_of(n) for n, r in undetermined) + ".")
+        # one sentence per reason: "pitch inertia, pitch stiffness and 2nd mechanical mode (why)"
+        by_reason: dict[str, list[str]] = {}
+        for n, r in undetermined:
+            by_reason.setdefault(r, []).append(label_of(n) if "_" in n else n)
+        parts = []
+        for r, names in by_reason.items():
+            listed = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+            parts.append(f"{listed} ({r})" if r else listed)
+        points.append("Not determined from this log: " + "; ".join(parts) + ".")
     s = report.get("band_summary") or {}
     swept = (f" in the swept range {s['f_lo_hz']:.1f}–{s['f_hi_hz']:.1f} Hz"
              if s.get("f_lo_hz") is not None else "")
