@@ -49,6 +49,18 @@ def _num(v: Any, fmt: str = ".4g") -> str:
     return "—" if v is None else format(v, fmt)
 
 
+def _num_std(v: Any, s: Any) -> str:
+    """A value with as many significant digits as its standard error supports (+1)."""
+    import math
+
+    if v is None:
+        return "—"
+    if s is None or not s or not math.isfinite(s) or v == 0:
+        return format(v, ".4g")
+    sig = int(math.floor(math.log10(abs(v))) - math.floor(math.log10(abs(s)))) + 2
+    return format(v, f".{min(max(sig, 2), 10)}g")
+
+
 def _table(head: Sequence[str], rows: Sequence[Sequence[Any]], *, num_cols: Sequence[int] = (),
            row_class: Sequence[str] | None = None) -> str:
     out = ["<table><thead><tr>" + "".join(f"<th>{_e(h)}</th>" for h in head) + "</tr></thead><tbody>"]
@@ -94,7 +106,7 @@ def _parameters_html(report: Mapping[str, Any]) -> str:
     for n, p in params.items():
         v, s = p.get("value"), p.get("std")
         rel = f"{100 * s / abs(v):.1f} %" if v and s is not None else "—"
-        r = [f"{label_of(n)} ({n})", _num(v), _num(s, ".2g"), rel, p.get("unit", ""), p.get("reason", "")]
+        r = [f"{label_of(n)} ({n})", _num_std(v, s), _num(s, ".2g"), rel, p.get("unit", ""), p.get("reason", "")]
         c = ch.get(n)
         if h:
             r += ["—", "—", "—", ""] if c is None else [
