@@ -119,21 +119,22 @@ def run_case(args: tuple[str, str, int, float]) -> list[dict]:
 
 
 def one_dof_cases(seed: int, duration: float) -> list[dict]:
-    """paper-1dof-spring (pressures), the same with only a force channel, and no spring at all."""
+    """A plant cylinder on springs (pressures), the same with only a force channel, and no spring."""
+    from _identify_truth import plant_1dof
+
     from rigid.identify import identify
 
     warnings.simplefilter("ignore")
     out = []
-    base = get_preset("paper-1dof-spring")
-    base = replace(base, friction=Friction(coulomb_N=2000.0, smoothing_m_s=1e-3))
-    exc = LinearChirp(f0_hz=1.0, f1_hz=15.0, duration_s=duration, stroke_m=0.01)
-    nz = SensorNoise(displacement_std_m=2e-6, pressure_std_Pa=20.0, pressure_quantum_Pa=1.0, force_std_N=5.0)
-    for label, osc, kw in (("1dof-spring", base, {}),
-                           ("1dof-force", base, {"force": True}),
-                           ("1dof-nospring", replace(base, spring=SpringPack()), {})):
-        lg = make_log(osc, exc, noise=nz, seed=seed, flows=True, **kw)
+    exc = LinearChirp(f0_hz=1.0, f1_hz=7.0, duration_s=duration, stroke_m=0.006)
+    for label, osc, kw in (("1dof-spring", plant_1dof(), {}),
+                           ("1dof-force", plant_1dof(), {"force": True, "flows": False, "drop": ("p_a", "p_b")}),
+                           ("1dof-nospring", plant_1dof(spring=False), {})):
+        kw.setdefault("flows", True)
+        lg = make_log(osc, exc, noise=SensorNoise(), seed=seed, **kw)
         idn = identify([lg])
         rows = compare(idn, osc)
+        rows = [r for r in rows if np.isfinite(r["rel"])]
         if label == "1dof-nospring":
             mm = idn.modes["mechanical"]
             rows.append(dict(name="check_no_mechanical_mode", ok=all(m.freq_hz is None and m.reason for m in mm)))

@@ -89,6 +89,22 @@ class LogData:
     v_grid: tuple[float, ...] = ()
 
 
+def _sign_velocity(v: FloatArray, rate_hz: float, cutoff_hz: float) -> FloatArray:
+    """The velocity fed to the Coulomb regressor tanh(v / v_s): the smoothed velocity through
+    the common (zero-phase) low-pass first.
+
+    Near a reversal the smoothed velocity's noise (~1 mm/s for 2 um LVDT noise) is as large as
+    v_s, so tanh of it is a noisy regressor with a large coefficient; its errors are correlated
+    with the displacement (reversals happen at the stroke ends) and biased the stiffnesses and
+    mechanical frequencies by 0.03-0.1 %.  The low-pass removes the noise above the excitation
+    band and does not move the reversals (zero phase).
+    """
+    from scipy.signal import butter, sosfiltfilt
+
+    sos = butter(4, min(cutoff_hz / (0.5 * rate_hz), 0.95), output="sos")
+    return sosfiltfilt(sos, v)
+
+
 def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float | None,  # noqa: ANN001
             include_flows: bool) -> LogData:
     """Smoothed kinematics + raw forces (and flows), one common low-pass, decimated.
@@ -111,9 +127,10 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
         for k, (a, b) in {"z": (sl.value, sr.value), "v": (sl.d1, sr.d1), "a": (sl.d2, sr.d2)}.items():
             cols[k] = (l2 * a + l1 * b) / L
             cols[{"z": "th", "v": "om", "a": "al"}[k]] = (b - a) / L
+        vl, vr = _sign_velocity(sl.d1, rate, fc), _sign_velocity(sr.d1, rate, fc)
         for i, vs in enumerate(grid):
-            cols[f"sL{i}"] = np.tanh(sl.d1 / vs)
-            cols[f"sR{i}"] = np.tanh(sr.d1 / vs)
+            cols[f"sL{i}"] = np.tanh(vl / vs)
+            cols[f"sR{i}"] = np.tanh(vr / vs)
         cols["FL"] = geo.area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
         cols["FR"] = geo.area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
         if include_flows:
@@ -127,8 +144,9 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
     else:
         s = states["z"]
         cols["z"], cols["v"], cols["a"] = s.value, s.d1, s.d2
+        v1 = _sign_velocity(s.d1, rate, fc)
         for i, vs in enumerate(grid):
-            cols[f"s{i}"] = np.tanh(s.d1 / vs)
+            cols[f"s{i}"] = np.tanh(v1 / vs)
         if log.has("force"):
             cols["F"] = log.channel("force")
         else:

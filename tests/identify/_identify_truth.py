@@ -9,7 +9,7 @@ import numpy as np
 
 from rigid.model import modes as model_modes
 
-__all__ = ["truth_parameters", "truth_modes", "compare", "make_log", "rig_dict"]
+__all__ = ["truth_parameters", "truth_modes", "compare", "make_log", "rig_dict", "plant_1dof"]
 
 
 def truth_parameters(osc) -> dict[str, float]:  # noqa: ANN001
@@ -96,3 +96,19 @@ def compare(idn, osc, *, kinds=("mechanical", "integrated")) -> list[dict]:  # n
                              rel=(m.freq_hz - t) / t,
                              z=(m.freq_hz - t) / m.freq_std_hz if m.freq_std_hz else float("inf")))
     return rows
+
+
+def plant_1dof(*, spring: bool = True):  # noqa: ANN201
+    """A single plant cylinder carrying half the mold (6 t) on leaf springs (2.5 Hz), or without springs."""
+    import math
+    from dataclasses import replace
+
+    from rigid.model import Friction, Oscillator1DoF, SpringPack, get_preset
+
+    p = get_preset("plant")
+    m = 6000.0
+    sp = (SpringPack(stiffness_N_per_m=m * (2 * math.pi * 2.5) ** 2, damping_Ns_per_m=2000.0, preload_N=0.8 * m * 9.81)
+          if spring else SpringPack())
+    return Oscillator1DoF(name="plant-1dof" if spring else "plant-1dof-nospring", mass_kg=m,
+                          cylinder=replace(p.cylinder_left, valve_gain=1.0, leakage_internal_m5_per_Ns=3e-11),
+                          friction=Friction(coulomb_N=1600.0, viscous_Ns_per_m=3000.0), spring=sp, servo=p.servo)
