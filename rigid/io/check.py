@@ -78,6 +78,19 @@ def _numeric(path: str, name: str, col: np.ndarray, header: str) -> np.ndarray:
     return coerced
 
 
+def channel_stats(x: np.ndarray) -> tuple[bool, float, float, int, int]:
+    """``(has_nan, max, min, count == max, count == min)`` of a non-empty float64 channel.
+
+    What validation needs of a channel, in four vectorised passes (max propagates NaN, so the
+    first one also tells whether there are gaps; then the other entries are meaningless).
+    """
+    hi = float(x.max())
+    if hi != hi:
+        return True, hi, hi, 0, 0
+    lo = float(x.min())
+    return False, hi, lo, int(np.count_nonzero(x == hi)), int(np.count_nonzero(x == lo))
+
+
 def _fill_gaps(path: str, name: str, t: np.ndarray, x: np.ndarray, notes: list[str]) -> np.ndarray:
     nan = np.isnan(x)
     if not nan.any():
@@ -98,11 +111,17 @@ def _fill_gaps(path: str, name: str, t: np.ndarray, x: np.ndarray, notes: list[s
 
 
 def _check_time(path: str, t: np.ndarray, notes: list[str]) -> tuple[bool, float]:
-    """Check ``t``; returns (needs resampling, median dt)."""
+    """Check ``t``; returns (needs resampling, dt: the median step, which the resampling uses)."""
+    dt = np.diff(t)
+    if dt.size:
+        # exact-spacing test first: NaN or a step <= 0 make dmin NaN or <= 0 (then the full checks
+        # below name the row); steps within 0.5e-6 of each other are uniform whatever the median
+        dmin, dmax = float(dt.min()), float(dt.max())
+        if dmin > 0 and dmax - dmin <= 0.5 * UNIFORM_JITTER * dmin:
+            return False, 0.5 * (dmin + dmax)  # within 0.5e-6 of the median; not used
     nan = np.flatnonzero(np.isnan(t))
     if nan.size:
         raise DataQualityError(path, "time stamp missing", "every row needs a time stamp", row=int(nan[0]) + 1, channel="t")
-    dt = np.diff(t)
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
         r = int(bad[0]) + 1  # 0-based index of the offending sample
@@ -145,17 +164,18 @@ def _plausibility(path: str, name: str, peak: float, unit: str | None, notes: li
                      f"looks like l/min; write the unit as {name} [l/min]")
 
 
-def _clipping(path: str, name: str, x: np.ndarray, hi: float, lo: float, notes: list[str]) -> None:
+def _clipping(path: str, name: str, x: np.ndarray, hi: float, lo: float, notes: list[str],
+              n_hi: int, n_lo: int) -> None:
+    """Clipping warnings; ``n_hi``/``n_lo``: how many samples equal ``hi``/``lo``."""
     if x.size < CLIP_RUN:
         return
     if hi == lo:
         notes.append(f"{path}: channel {name} is constant ({hi!r}); sensor disconnected or saturated?")
         return
-    for what, v in (("maximum", hi), ("minimum", lo)):
-        eq = x == v
-        if np.count_nonzero(eq) < CLIP_RUN:  # cheap test first: usually the extreme is unique
+    for what, v, count in (("maximum", hi, n_hi), ("minimum", lo, n_lo)):
+        if count < CLIP_RUN:  # cheap test first: usually the extreme is unique
             continue
-        starts, lengths = _runs(eq)
+        starts, lengths = _runs(x == v)
         if lengths.size and lengths.max() >= CLIP_RUN:
             i = int(np.argmax(lengths))
             notes.append(f"{path}: channel {name}: {int(lengths[i])} equal samples at its {what} {v!r} "
@@ -186,11 +206,15 @@ def _check(data: pd.DataFrame, *, rig=None, source: Source | None = None, units:
         raise DataQualityError(path, f"{what}; at least {MIN_SAMPLES} samples are needed", "record a longer sweep")
     t = cols["t"]
     resample, dt = _check_time(path, t, notes)
+    # one fused pass per channel: NaN?, max, min and how often each extreme occurs
+    stats: dict[str, tuple] = {}
     for name in names:
         if name == "t":
             continue
         x = cols[name]
-        if not np.isnan(x.max()):  # max propagates NaN: one pass tells whether there are gaps
+        st = channel_stats(x)
+        if not st[0]:
+            stats[name] = st
             continue
         if name not in required and np.isnan(x).all():
             notes.append(f"{path}: channel {name} is entirely empty; dropped")
@@ -204,11 +228,13 @@ def _check(data: pd.DataFrame, *, rig=None, source: Source | None = None, units:
             if name != "t":
                 cols[name] = np.interp(grid, t, cols[name])
         cols["t"] = grid
+        stats.clear()
     for name, x in cols.items():
         if name != "t":
-            hi, lo = float(x.max()), float(x.min())
+            st = stats.get(name) or channel_stats(x)
+            _, hi, lo, n_hi, n_lo = st
             _plausibility(path, name, max(abs(hi), abs(lo)), units.get(name), notes)
-            _clipping(path, name, x, hi, lo, notes)
+            _clipping(path, name, x, hi, lo, notes, n_hi, n_lo)
     if "t" in cols and names[0] != "t":
         cols = {"t": cols.pop("t"), **cols}
     df = pd.DataFrame(cols, copy=False)
