@@ -15,8 +15,8 @@ Real-arithmetic, per-sample recursions that replace the Python loops and the com
 * :func:`sda` - the structured doubling algorithm for the steady-state Riccati equation;
 * :func:`allpole_sse` - the innovations of the steady filter as an all-pole recursion over
   the differenced samples (same direct-form-II-transposed arithmetic as ``lfilter``), summed
-  squares only;
-* :func:`acf` - autocorrelations of the standardised innovations in one pass.
+  squares only, independent blocks interleaved;
+* :func:`heave_pitch` - the derived heave and pitch states and variances in one pass.
 
 The recursions are the textbook (filterpy) forms, not a re-parameterisation, so they agree
 with the reference to rounding; they are latency bound (4 states, ~30 flops per sample), so
@@ -144,6 +144,68 @@ def riccati_transient(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
 
 
 @njit(**_OPTS)
+def _filter_mean4(y, F, x0, K_head, K_ss, xf, innov):
+    """:func:`filter_mean` for 4 states, unrolled, pairwise sums (shorter dependency chain)."""
+    n = y.shape[0]
+    nh = K_head.shape[0]
+    f01, f02, f03 = F[0, 1], F[0, 2], F[0, 3]
+    f12, f13, f23 = F[1, 2], F[1, 3], F[2, 3]
+    f00, f11, f22, f33 = F[0, 0], F[1, 1], F[2, 2], F[3, 3]
+    a0, a1, a2, a3 = x0[0], x0[1], x0[2], x0[3]
+    k0, k1, k2, k3 = K_ss[0], K_ss[1], K_ss[2], K_ss[3]
+    for k in range(n):
+        e = y[k] - a0
+        innov[k] = e
+        if k < nh:
+            a0 += K_head[k, 0] * e
+            a1 += K_head[k, 1] * e
+            a2 += K_head[k, 2] * e
+            a3 += K_head[k, 3] * e
+        else:
+            a0 += k0 * e
+            a1 += k1 * e
+            a2 += k2 * e
+            a3 += k3 * e
+        xf[k, 0] = a0
+        xf[k, 1] = a1
+        xf[k, 2] = a2
+        xf[k, 3] = a3
+        p0 = (f00 * a0 + f01 * a1) + (f02 * a2 + f03 * a3)
+        p1 = f11 * a1 + (f12 * a2 + f13 * a3)
+        p2 = f22 * a2 + f23 * a3
+        a3 = f33 * a3
+        a0, a1, a2 = p0, p1, p2
+
+
+@njit(**_OPTS)
+def _smooth_mean4(xf, F, G_head, G_ss):
+    """:func:`smooth_mean` for 4 states, unrolled, pairwise sums."""
+    n = xf.shape[0]
+    nh = G_head.shape[0]
+    f01, f02, f03 = F[0, 1], F[0, 2], F[0, 3]
+    f12, f13, f23 = F[1, 2], F[1, 3], F[2, 3]
+    f00, f11, f22, f33 = F[0, 0], F[1, 1], F[2, 2], F[3, 3]
+    G = G_ss
+    s0, s1, s2, s3 = xf[n - 1, 0], xf[n - 1, 1], xf[n - 1, 2], xf[n - 1, 3]
+    for k in range(n - 2, -1, -1):
+        if k < nh:
+            G = G_head[k]
+        b0, b1, b2, b3 = xf[k, 0], xf[k, 1], xf[k, 2], xf[k, 3]
+        d0 = s0 - ((f00 * b0 + f01 * b1) + (f02 * b2 + f03 * b3))
+        d1 = s1 - (f11 * b1 + (f12 * b2 + f13 * b3))
+        d2 = s2 - (f22 * b2 + f23 * b3)
+        d3 = s3 - f33 * b3
+        s0 = b0 + ((G[0, 0] * d0 + G[0, 1] * d1) + (G[0, 2] * d2 + G[0, 3] * d3))
+        s1 = b1 + ((G[1, 0] * d0 + G[1, 1] * d1) + (G[1, 2] * d2 + G[1, 3] * d3))
+        s2 = b2 + ((G[2, 0] * d0 + G[2, 1] * d1) + (G[2, 2] * d2 + G[2, 3] * d3))
+        s3 = b3 + ((G[3, 0] * d0 + G[3, 1] * d1) + (G[3, 2] * d2 + G[3, 3] * d3))
+        xf[k, 0] = s0
+        xf[k, 1] = s1
+        xf[k, 2] = s2
+        xf[k, 3] = s3
+
+
+@njit(**_OPTS)
 def filter_mean(y, F, x0, K_head, K_ss, xf, innov):
     """Filter mean over the whole log into ``xf`` (n, m) and ``innov`` (n,).
 
@@ -151,6 +213,9 @@ def filter_mean(y, F, x0, K_head, K_ss, xf, innov):
     with ``K_k = K_head[k]`` for the first ``len(K_head)`` samples and ``K_ss`` after.
     ``F`` is upper triangular (Pascal).
     """
+    if F.shape[0] == 4:
+        _filter_mean4(y, F, x0, K_head, K_ss, xf, innov)
+        return
     n = y.shape[0]
     m = F.shape[0]
     nh = K_head.shape[0]
@@ -183,6 +248,9 @@ def smooth_mean(xf, F, G_head, G_ss):
     ``x_s[k] = x_f[k] + G_k (x_s[k+1] - F x_f[k])`` for ``k = n-2 .. 0``, ``G_k = G_head[k]``
     for the first ``len(G_head)`` samples and ``G_ss`` after; ``x_s[n-1] = x_f[n-1]``.
     """
+    if xf.shape[1] == 4:
+        _smooth_mean4(xf, F, G_head, G_ss)
+        return
     n, m = xf.shape
     nh = G_head.shape[0]
     d = np.empty(m)
@@ -295,28 +363,103 @@ def sda(F, Q, r, max_iter):
 @njit(**_OPTS)
 def allpole_sse(d, den, zi):
     """Sum of squares of ``e`` with ``den(z^-1) e = d`` per row (``den[0] = 1``), started
-    from the direct-form-II-transposed state ``zi`` (as ``lfilter([1], den, d, axis=1, zi=zi)``)."""
+    from the direct-form-II-transposed state ``zi`` (as ``lfilter([1], den, d, axis=1, zi=zi)``).
+
+    The rows (independent blocks) advance together, so their recursions overlap in the
+    pipeline instead of waiting on each other's latency.
+    """
+    if den.shape[0] == 5:
+        return _allpole_sse4(d, den, zi)
     b, L = d.shape
     m = den.shape[0] - 1
-    z = np.empty(m)
-    total = 0.0
-    for r_ in range(b):
-        for i in range(m):
-            z[i] = zi[r_, i]
-        for k in range(L):
-            e = d[r_, k] + z[0]
+    z = zi.copy()
+    acc = np.zeros(b)
+    for k in range(L):
+        for r_ in range(b):
+            e = d[r_, k] + z[r_, 0]
             for i in range(m - 1):
-                z[i] = z[i + 1] - den[i + 1] * e
-            z[m - 1] = -den[m] * e
-            total += e * e
-    return total
+                z[r_, i] = z[r_, i + 1] - den[i + 1] * e
+            z[r_, m - 1] = -den[m] * e
+            acc[r_] += e * e
+    return acc.sum()
 
 
 @njit(**_OPTS)
-def standardise(innov, S, start):
-    """``innov[start:] / sqrt(S[start:])`` in one pass."""
-    n = innov.shape[0] - start
-    out = np.empty(max(n, 0))
+def heave_pitch(xl, xr, vl, vr, wl, wr, wl2, wr2, L, L2):
+    """Heave and pitch states and variances from the two displacement channels, one pass:
+    ``wl xl + wr xr``, ``wl2 vl + wr2 vr``, ``(xr - xl) / L``, ``(vl + vr) / L2``."""
+    n, m = xl.shape
+    xh = np.empty((n, m))
+    vh = np.empty((n, m))
+    xp = np.empty((n, m))
+    vp = np.empty((n, m))
     for k in range(n):
-        out[k] = innov[start + k] / np.sqrt(S[start + k])
-    return out
+        for i in range(m):
+            a = xl[k, i]
+            b = xr[k, i]
+            u = vl[k, i]
+            v = vr[k, i]
+            xh[k, i] = wl * a + wr * b
+            vh[k, i] = wl2 * u + wr2 * v
+            xp[k, i] = (b - a) / L
+            vp[k, i] = (u + v) / L2
+    return xh, vh, xp, vp
+
+
+@njit(**_OPTS)
+def _allpole_sse4(d, den, zi):
+    """:func:`allpole_sse` for 4 poles: rows in groups of four, states in registers, so four
+    independent recursions overlap."""
+    b, L = d.shape
+    a1, a2, a3, a4 = den[1], den[2], den[3], den[4]
+    total = 0.0
+    r_ = 0
+    while r_ + 4 <= b:
+        p0, p1, p2, p3 = zi[r_, 0], zi[r_, 1], zi[r_, 2], zi[r_, 3]
+        q0, q1, q2, q3 = zi[r_ + 1, 0], zi[r_ + 1, 1], zi[r_ + 1, 2], zi[r_ + 1, 3]
+        u0, u1, u2, u3 = zi[r_ + 2, 0], zi[r_ + 2, 1], zi[r_ + 2, 2], zi[r_ + 2, 3]
+        w0, w1, w2, w3 = zi[r_ + 3, 0], zi[r_ + 3, 1], zi[r_ + 3, 2], zi[r_ + 3, 3]
+        sp = 0.0
+        sq = 0.0
+        su = 0.0
+        sw = 0.0
+        for k in range(L):
+            ep = d[r_, k] + p0
+            eq = d[r_ + 1, k] + q0
+            eu = d[r_ + 2, k] + u0
+            ew = d[r_ + 3, k] + w0
+            p0 = p1 - a1 * ep
+            p1 = p2 - a2 * ep
+            p2 = p3 - a3 * ep
+            p3 = -a4 * ep
+            q0 = q1 - a1 * eq
+            q1 = q2 - a2 * eq
+            q2 = q3 - a3 * eq
+            q3 = -a4 * eq
+            u0 = u1 - a1 * eu
+            u1 = u2 - a2 * eu
+            u2 = u3 - a3 * eu
+            u3 = -a4 * eu
+            w0 = w1 - a1 * ew
+            w1 = w2 - a2 * ew
+            w2 = w3 - a3 * ew
+            w3 = -a4 * ew
+            sp += ep * ep
+            sq += eq * eq
+            su += eu * eu
+            sw += ew * ew
+        total += sp + sq + su + sw
+        r_ += 4
+    while r_ < b:
+        p0, p1, p2, p3 = zi[r_, 0], zi[r_, 1], zi[r_, 2], zi[r_, 3]
+        sp = 0.0
+        for k in range(L):
+            ep = d[r_, k] + p0
+            p0 = p1 - a1 * ep
+            p1 = p2 - a2 * ep
+            p2 = p3 - a3 * ep
+            p3 = -a4 * ep
+            sp += ep * ep
+        total += sp
+        r_ += 1
+    return total

@@ -129,6 +129,7 @@ class _Objective:
             self.d = np.ascontiguousarray(np.diff(blocks, n=m, axis=1))
         self.n = int(self.blocks.size) if method == "steady" else int(n)
         self._cache: dict[float, tuple[float, float]] = {}
+        self._prior: dict[int, FloatArray] = {}
 
     def gain(self, lam: float) -> tuple[FloatArray, float] | None:
         try:
@@ -151,7 +152,9 @@ class _Objective:
         # polynomial prior mean per block (as the smoother's), then m state-space steps
         n_fit = int(np.clip(round(_PRIOR_WINDOW_TAU / max(1.0 - rho, 1e-12)), 2 * m + 2,
                             self.blocks.shape[1]))
-        x = prior_mean_batch(self.blocks[:, :n_fit], m)
+        x = self._prior.get(n_fit)
+        if x is None:  # depends on the window only: shared by the evaluations near the optimum
+            x = self._prior[n_fit] = prior_mean_batch(self.blocks[:, :n_fit], m)
         e0 = np.empty((self.blocks.shape[0], m))
         for k in range(m):
             e0[:, k] = self.blocks[:, k] - x[:, 0]
@@ -256,6 +259,15 @@ def estimate_noise(
         raise DataQualityError(where, "channel is constant; noise cannot be estimated",
                                channel=channel or None)
     yn = (y - np.mean(y)) / s
+    return _noise_normalised(yn, s, dt_s, m=m, model=model, method=method, channel=channel,
+                             max_samples=max_samples, stacklevel=3)
+
+
+def _noise_normalised(yn: FloatArray, s: float, dt_s: float, *, m: int, model: str, method: str,
+                      channel: str, max_samples: int, stacklevel: int = 2) -> NoiseParameters:
+    """:func:`estimate_noise` on samples already normalised, ``yn = (y - mean(y)) / s`` with
+    ``s = std(y) > 0`` (checked by the caller): :func:`rigid.estimate.smooth_channel` has them."""
+    where = channel or "<array>"
     obj = _Objective(yn, m, method, int(max_samples))
     grid = np.arange(_LOG10_BOUNDS[0], _LOG10_BOUNDS[1] + 0.5, 2.0)
     vals = np.array([obj(g) for g in grid])
@@ -270,7 +282,7 @@ def estimate_noise(
         message = (f"q/r = 1e{u:.1f} per sample^(2m-1) is at the search bound; the channel may be "
                    "pure noise or noise-free")
         warnings.warn(f"{where}: noise estimation hit a bound ({message})", ConvergenceWarning,
-                      stacklevel=2)
+                      stacklevel=stacklevel)
     lam = 10.0**u
     mse, S = obj.eval(lam)
     r_n = mse / S

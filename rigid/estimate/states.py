@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import warnings
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
@@ -14,7 +16,8 @@ from rigid.estimate._fast import smooth_fast
 from rigid.estimate._kinematic import MODELS, make_model
 from rigid.estimate._reference import smooth_reference
 from rigid.estimate.errors import WhitenessWarning
-from rigid.estimate.noise import NoiseParameters, estimate_noise
+from rigid.estimate import _kernels as _k
+from rigid.estimate.noise import MAX_SAMPLES, NoiseParameters, _noise_normalised
 from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate
 from rigid.estimate.whiteness import check_whiteness
 from rigid.exceptions import DataQualityError, MissingChannelError, ParameterError
@@ -40,6 +43,16 @@ def _quantity(name: str) -> str:
     if name.startswith("q"):
         return "flow"
     return ""
+
+
+def _n_workers(n_channels: int) -> int:
+    """Threads for the channels: ``RIGID_ESTIMATE_THREADS`` if set, else the CPU count (<= 8)."""
+    env = os.environ.get("RIGID_ESTIMATE_THREADS", "").strip()
+    try:
+        want = int(env) if env else min(os.cpu_count() or 1, 8)
+    except ValueError:
+        want = 1
+    return max(1, min(want, n_channels))
 
 
 def default_channels(log: "SweepLog") -> tuple[str, ...]:
@@ -87,29 +100,37 @@ def smooth_channel(
     if y.size < 20 * m:
         raise DataQualityError(name, f"only {y.size} samples; estimation needs >= {20 * m}",
                                channel=name)
-    if noise is None:
-        npar = estimate_noise(y, dt_s, model=model, method="steady", channel=name)
-    elif isinstance(noise, NoiseParameters):
-        npar = noise
-    else:
-        try:
-            r, q = (float(v) for v in noise)
-        except (TypeError, ValueError):
-            raise ParameterError(f"noise[{name!r}]", noise, "a pair (r, q) of positive floats") from None
-        if not (np.isfinite(r) and np.isfinite(q) and r > 0 and q > 0):
-            raise ParameterError(f"noise[{name!r}]", noise, "a pair (r, q) of positive floats")
-        npar = NoiseParameters(channel=name, model=model, r=r, q=q, source="user",
-                               n_samples=int(y.size))
     s = float(np.std(y))
-    s = s if s > 0 else 1.0
     mu = float(np.mean(y))
-    yn = (y - mu) / s
+    if noise is None:
+        if s == 0.0:  # the message of estimate_noise
+            raise DataQualityError(name or "<array>", "channel is constant; noise cannot be "
+                                   "estimated", channel=name or None)
+        yn = (y - mu) / s
+        npar = _noise_normalised(yn, s, dt_s, m=m, model=model, method="steady", channel=name,
+                                 max_samples=MAX_SAMPLES, stacklevel=2)
+    else:
+        if isinstance(noise, NoiseParameters):
+            npar = noise
+        else:
+            try:
+                r, q = (float(v) for v in noise)
+            except (TypeError, ValueError):
+                raise ParameterError(f"noise[{name!r}]", noise, "a pair (r, q) of positive floats") from None
+            if not (np.isfinite(r) and np.isfinite(q) and r > 0 and q > 0):
+                raise ParameterError(f"noise[{name!r}]", noise, "a pair (r, q) of positive floats")
+            npar = NoiseParameters(channel=name, model=model, r=r, q=q, source="user",
+                                   n_samples=int(y.size))
+        s = s if s > 0 else 1.0
+        yn = (y - mu) / s
     r_n = npar.r / s**2
     q_n = npar.q * dt_s ** (2 * m - 1) / s**2
     cm = make_model(m, r_n, q_n, yn)
     raw = smooth_fast(yn, cm) if fast else smooth_reference(yn, cm)
+    del yn
     scale = s / dt_s ** np.arange(m)
-    x = raw.xs * scale
+    x = raw.xs  # private to this call: scaled in place (saves an (n, m) copy)
+    x *= scale
     x[:, 0] += mu
     nu = raw.innov[m:] / np.sqrt(raw.S[m:])
     wh = check_whiteness(nu, tol=whiteness_tol)
@@ -206,10 +227,24 @@ def estimate_states(
     dt = log.dt_s
     notes: list[str] = []
     out: dict[str, ChannelEstimate | DerivedEstimate] = {}
-    for name in names:
-        unit = _UNITS.get(_quantity(name), "")
-        est = smooth_channel(log.channel(name), dt, name=name, unit=unit, model=model,
-                             noise=noise.get(name), fast=fast, whiteness_tol=whiteness_tol)
+    # columns are read here, in this thread (pandas access is not guaranteed thread-safe)
+    columns = {name: log.channel(name) for name in names}
+
+    def run(name: str) -> ChannelEstimate:
+        return smooth_channel(columns[name], dt, name=name, unit=_UNITS.get(_quantity(name), ""),
+                              model=model, noise=noise.get(name), fast=fast,
+                              whiteness_tol=whiteness_tol)
+
+    workers = _n_workers(len(names)) if fast else 1
+    if workers > 1:
+        # channels are independent; the compiled recursions and large numpy operations
+        # release the GIL.  Results (and the first error, in channel order) as serially.
+        with ThreadPoolExecutor(max_workers=workers) as ex:
+            futures = [ex.submit(run, name) for name in names]
+            results = [f.result() for f in futures]
+    else:
+        results = [run(name) for name in names]
+    for name, est in zip(names, results):
         if not est.whiteness.white:
             msg = (f"{name}: innovations far from white ({est.whiteness.summary()}); the "
                    f"kinematic model or noise levels do not fit, uncertainties may be optimistic")
@@ -233,19 +268,31 @@ def estimate_states(
                          l_h_left_m=l1, l_h_right_m=l2, notes=tuple(notes))
 
 
+def _variances(e: ChannelEstimate | DerivedEstimate) -> FloatArray:
+    """Per-sample variances of all states, (n, m): ``std(i)**2`` column by column (for a
+    measured channel straight from the compact covariance sequence, no sqrt and square)."""
+    if isinstance(e, ChannelEstimate):
+        v = e._Ps.diagonal()
+        np.clip(v, 0.0, None, out=v)
+        v *= e._scale**2
+        return v
+    return np.ascontiguousarray(np.column_stack([e.std(i) ** 2 for i in range(e.n_states)]))
+
+
 def _heave_pitch(zl: ChannelEstimate | DerivedEstimate, zr: ChannelEstimate | DerivedEstimate,
                  l1: float, l2: float) -> dict[str, DerivedEstimate]:
     L = l1 + l2
     m = zl.n_states
-    vl = np.column_stack([zl.std(i) ** 2 for i in range(m)])
-    vr = np.column_stack([zr.std(i) ** 2 for i in range(m)])
+    vl, vr = _variances(zl), _variances(zr)
     wl_h, wr_h = l2 / L, l1 / L
+    # one fused pass: x_h = wl x_L + wr x_R, var_h = wl² v_L + wr² v_R, x_p = (x_R - x_L) / L,
+    # var_p = (v_L + v_R) / L²
+    xh, vh, xp, vp = _k.heave_pitch(np.ascontiguousarray(zl.states), np.ascontiguousarray(zr.states),
+                                    vl, vr, wl_h, wr_h, wl_h**2, wr_h**2, L, L**2)
     heave = DerivedEstimate(
         name="heave", unit="m", definition="(l_h2 z_left + l_h1 z_right) / (l_h1 + l_h2)",
-        weights=MappingProxyType({"z_left": wl_h, "z_right": wr_h}),
-        _x=wl_h * zl.states + wr_h * zr.states, _var=wl_h**2 * vl + wr_h**2 * vr)
+        weights=MappingProxyType({"z_left": wl_h, "z_right": wr_h}), _x=xh, _var=vh)
     pitch = DerivedEstimate(
         name="pitch", unit="rad", definition="(z_right - z_left) / (l_h1 + l_h2)",
-        weights=MappingProxyType({"z_left": -1.0 / L, "z_right": 1.0 / L}),
-        _x=(zr.states - zl.states) / L, _var=(vl + vr) / L**2)
+        weights=MappingProxyType({"z_left": -1.0 / L, "z_right": 1.0 / L}), _x=xp, _var=vp)
     return {"heave": heave, "pitch": pitch}
