@@ -109,11 +109,17 @@ def _decode_topic(path: str, topic: str, payloads: list[bytes], log_times: np.nd
             if cols[k].ndim != 1:
                 raise SweepFormatError(path, f"topic {topic}: field {k!r} mixes arrays and numbers")
         del chunks
+    return _with_time(path, topic, cols, block, lengths, log_times)
+
+
+def _with_time(path: str, topic: str, cols: dict[str, np.ndarray], block: bool, lengths: np.ndarray,
+               log_times: np.ndarray) -> dict[str, np.ndarray]:
+    """Add ``t [ns]`` from the log times when the messages carry no ``t`` field."""
     has_t = any(split_unit(k)[0] == "t" for k in cols)
     if not has_t:
         t_ns = log_times - log_times[0]
         if block:
-            if len(payloads) < 2:
+            if len(lengths) < 2:
                 raise SweepFormatError(path, f"topic {topic}: one block without a t field; cannot tell the sample times",
                                        "add a t field to the messages")
             dt = float(np.median(np.diff(t_ns) / lengths[:-1]))
@@ -125,32 +131,143 @@ def _decode_topic(path: str, topic: str, payloads: list[bytes], log_times: np.nd
     return cols
 
 
-def read_mcap(path: str, select: Selector | None = None) -> RawTable:
-    """Read an MCAP log (see the module docstring for the layout)."""
+class _Stream:
+    """Decodes one topic's messages as they are read (no list of payloads): block fields go
+    straight into preallocated float64 arrays (sized from the file's message count), per-sample
+    fields into lists of numbers.  Anything out of the plain layouts (a message that is not a
+    JSON object, other fields, unequal lengths, text or nested values, messages out of log-time
+    order) marks the stream ``ok = False``; the caller then decodes the topic the exact old way,
+    which raises the documented errors.
+    """
+
+    __slots__ = ("ok", "keys", "block", "cols", "lists", "n", "cap", "lengths", "log_times", "expect")
+
+    def __init__(self, expect: int) -> None:
+        self.ok = True
+        self.keys = None
+        self.block = False
+        self.cols: dict[str, np.ndarray] = {}
+        self.lists: dict[str, list] = {}
+        self.n = 0
+        self.cap = 0
+        self.lengths: list[int] = []
+        self.log_times: list[int] = []
+        self.expect = max(int(expect), 1)
+
+    def _grow(self, need: int) -> None:
+        cap = max(need, 2 * self.cap)
+        for k, a in self.cols.items():
+            b = np.empty(cap)
+            b[: self.n] = a[: self.n]
+            self.cols[k] = b
+        self.cap = cap
+
+    def add(self, data: bytes, log_time: int) -> None:
+        if not self.ok:
+            return
+        if self.log_times and log_time < self.log_times[-1]:
+            self.ok = False
+            return
+        try:
+            d = _loads(data)
+        except Exception:  # noqa: BLE001 - the exact decoder reports it
+            self.ok = False
+            return
+        if self.keys is None:
+            if not isinstance(d, dict) or not d:
+                self.ok = False
+                return
+            self.keys = d.keys()
+            self.block = any(isinstance(v, list) for v in d.values())
+            if not self.block:
+                self.lists = {k: [] for k in d}
+        elif not isinstance(d, dict) or d.keys() != self.keys:
+            self.ok = False
+            return
+        self.log_times.append(log_time)
+        if not self.block:
+            for k, v in d.items():
+                self.lists[k].append(v)
+            self.lengths.append(1)
+            return
+        m = -1
+        arrays = []
+        for k, v in d.items():
+            if not isinstance(v, list):
+                self.ok = False
+                return
+            try:
+                a = np.asarray(v, dtype=np.float64)
+            except Exception:  # noqa: BLE001 - text, nested or huge values: the exact decoder
+                self.ok = False
+                return
+            if a.ndim != 1 or (m >= 0 and a.size != m):
+                self.ok = False
+                return
+            m = a.size
+            arrays.append((k, a))
+        if not self.cols:
+            self.cap = m * self.expect
+            self.cols = {k: np.empty(self.cap) for k in self.keys}
+        if self.n + m > self.cap:
+            self._grow(self.n + m)
+        for k, a in arrays:
+            self.cols[k][self.n : self.n + m] = a
+        self.n += m
+        self.lengths.append(m)
+
+    def finish(self, path: str, topic: str) -> dict[str, np.ndarray] | None:
+        lengths = np.asarray(self.lengths, dtype=np.int64)
+        log_times = np.asarray(self.log_times, dtype=np.int64)
+        cols: dict[str, np.ndarray] = {}
+        if self.block:
+            for k in list(self.cols):
+                a = self.cols.pop(k)
+                if a.size != self.n:
+                    a.resize(self.n, refcheck=False)  # in place: no second copy
+                cols[k] = a
+        else:
+            for k in list(self.lists):
+                a = _to_array(self.lists.pop(k))
+                if a.ndim != 1 or a.dtype != np.float64:
+                    return None
+                cols[k] = a
+        return _with_time(path, topic, cols, self.block, lengths, log_times)
+
+
+def _scan(path: str, sink, errors: tuple[type[Exception], ...]) -> tuple[list[str], dict[str, str], str | None]:
+    """Read every JSON message in file order into ``sink(topic, data, log_time, expected count)``;
+    returns the topics (first-seen order), the units and the embedded rig text."""
     from mcap.reader import make_reader
 
-    if os.path.getsize(path) == 0:
-        raise SweepFormatError(path, "file is empty")
-    errors = _mcap_errors()
-    topics: dict[str, tuple[list[bytes], list[int]]] = {}
+    seen: list[str] = []
     units: dict[str, str] = {}
     rig_text = None
     try:
         with open(path, "rb") as f:
             reader = make_reader(f, validate_crcs=True)
+            counts: dict[str, int] = {}
+            try:  # message counts from the summary, to preallocate (optional in MCAP)
+                summary = reader.get_summary()
+                if summary is not None and summary.statistics is not None:
+                    for cid, c in summary.statistics.channel_message_counts.items():
+                        ch = summary.channels.get(cid)
+                        if ch is not None:
+                            counts[ch.topic] = counts.get(ch.topic, 0) + c
+            except errors:
+                counts = {}
             for schema, channel, message in reader.iter_messages(log_time_order=False):
                 if channel.message_encoding.lower() != "json":
                     continue
-                if channel.topic not in topics:
-                    topics[channel.topic] = ([], [])
+                topic = channel.topic
+                if topic not in seen:
+                    seen.append(topic)
                     if "units" in channel.metadata:
                         try:
                             units.update(json.loads(channel.metadata["units"]))
                         except ValueError:
                             raise SweepFormatError(path, f"topic {channel.topic}: the 'units' channel metadata is not JSON") from None
-                pl, lt = topics[channel.topic]
-                pl.append(message.data)
-                lt.append(message.log_time)
+                sink(topic, message.data, message.log_time, counts.get(topic, 1))
             for md in reader.iter_metadata():
                 if md.name == "rig":
                     rig_text = md.metadata.get("toml", next(iter(md.metadata.values()), None))
@@ -159,18 +276,64 @@ def read_mcap(path: str, select: Selector | None = None) -> RawTable:
     except errors as e:
         raise SweepFormatError(path, f"corrupt or truncated MCAP file ({type(e).__name__}: {e})",
                                "re-export the log") from None
-    if not topics:
+    return seen, units, rig_text
+
+
+def _decoded_topics(path: str, errors: tuple[type[Exception], ...]):
+    """Yield ``(topic, columns)``; columns decoded while reading, or by the exact decoder."""
+    streams: dict[str, _Stream] = {}
+
+    def stream_sink(topic: str, data: bytes, log_time: int, expect: int) -> None:
+        st = streams.get(topic)
+        if st is None:
+            st = streams[topic] = _Stream(expect)
+        st.add(data, log_time)
+
+    seen, units, rig_text = _scan(path, stream_sink, errors)
+    done: dict[str, dict[str, np.ndarray]] = {}
+    if all(st.ok for st in streams.values()):
+        for topic in seen:
+            cols = streams.pop(topic).finish(path, topic)
+            if cols is None:
+                break
+            done[topic] = cols
+    streams.clear()
+    if len(done) != len(seen):  # the exact (slow) way: all payloads, sorted, then decoded
+        done.clear()
+        collected: dict[str, tuple[list[bytes], list[int]]] = {}
+
+        def list_sink(topic: str, data: bytes, log_time: int, expect: int) -> None:
+            pl, lt = collected.setdefault(topic, ([], []))
+            pl.append(data)
+            lt.append(log_time)
+
+        seen, units, rig_text = _scan(path, list_sink, errors)
+
+        def slow():
+            for topic in seen:
+                pl, lt = collected.pop(topic)
+                lt_arr = np.asarray(lt, dtype=np.int64)
+                if lt_arr.size > 1 and np.any(np.diff(lt_arr) < 0):
+                    order = np.argsort(lt_arr, kind="stable")
+                    pl = [pl[i] for i in order]
+                    lt_arr = lt_arr[order]
+                yield topic, _decode_topic(path, topic, pl, lt_arr)
+
+        return seen, units, rig_text, slow()
+    return seen, units, rig_text, ((topic, done.pop(topic)) for topic in seen)
+
+
+def read_mcap(path: str, select: Selector | None = None) -> RawTable:
+    """Read an MCAP log (see the module docstring for the layout)."""
+    if os.path.getsize(path) == 0:
+        raise SweepFormatError(path, "file is empty")
+    errors = _mcap_errors()
+    seen, units, rig_text, decoded = _decoded_topics(path, errors)
+    if not seen:
         raise SweepFormatError(path, "no JSON messages found", "rigid reads MCAP channels with JSON encoding")
     merged: dict[str, np.ndarray] = {}
     t_ref = None
-    for topic, (pl, lt) in topics.items():
-        lt_arr = np.asarray(lt, dtype=np.int64)
-        if lt_arr.size > 1 and np.any(np.diff(lt_arr) < 0):
-            order = np.argsort(lt_arr, kind="stable")
-            pl = [pl[i] for i in order]
-            lt_arr = lt_arr[order]
-        cols = _decode_topic(path, topic, pl, lt_arr)
-        del pl
+    for topic, cols in decoded:
         tkey = next(k for k in cols if split_unit(k)[0] == "t")
         if t_ref is not None:
             if cols[tkey].shape != t_ref.shape or not np.array_equal(cols[tkey], t_ref):
