@@ -16,6 +16,7 @@ Real-arithmetic, per-sample recursions that replace the Python loops and the com
 * :func:`allpole_sse` - the innovations of the steady filter as an all-pole recursion over
   the differenced samples (same direct-form-II-transposed arithmetic as ``lfilter``), summed
   squares only, independent blocks interleaved;
+* :func:`steady_mse` - one likelihood evaluation (start of each block + :func:`allpole_sse`);
 * :func:`heave_pitch` - the derived heave and pitch states and variances in one pass.
 
 The recursions are the textbook (filterpy) forms, not a re-parameterisation, so they agree
@@ -385,9 +386,62 @@ def allpole_sse(d, den, zi):
 
 
 @njit(**_OPTS)
-def heave_pitch(xl, xr, vl, vr, wl, wr, wl2, wr2, L, L2):
+def steady_mse(blocks, d, x_prior, K, F, den, n_total):
+    """Mean squared innovation of the steady filter over independent blocks.
+
+    Per block: ``m`` state-space steps from the prior mean ``x_prior`` (innovations ``e0``),
+    the direct-form-II-transposed state of ``den(z^-1) e = d`` from those past outputs, then
+    :func:`allpole_sse` over the differenced samples ``d``.  Returns ``(sum e0² + sum e²) /
+    n_total``.
+    """
+    b = blocks.shape[0]
+    m = F.shape[0]
+    e0 = np.empty((b, m))
+    x = x_prior.copy()
+    xn = np.empty(m)
+    for r_ in range(b):
+        for k in range(m):
+            e = blocks[r_, k] - x[r_, 0]
+            e0[r_, k] = e
+            for i in range(m):
+                s = 0.0
+                for j in range(m):
+                    s += (x[r_, j] + e * K[j]) * F[i, j]
+                xn[i] = s
+            for i in range(m):
+                x[r_, i] = xn[i]
+    zi = np.zeros((b, m))
+    for i in range(m):
+        for j in range(i + 1, m + 1):
+            for r_ in range(b):
+                zi[r_, i] -= den[j] * e0[r_, m + i - j]
+    s0 = 0.0
+    for r_ in range(b):
+        for k in range(m):
+            s0 += e0[r_, k] * e0[r_, k]
+    return (s0 + allpole_sse(d, den, zi)) / n_total
+
+
+@njit(**_OPTS)
+def _var_at(k, n, head, steady, tail, s2, i):
+    """Variance of state ``i`` at sample ``k`` from a compact covariance diagonal, clipped at
+    zero and scaled by ``s2[i]``."""
+    nh, nt = head.shape[0], tail.shape[0]
+    if k < nh:
+        v = head[k, i]
+    elif k >= n - nt:
+        v = tail[k - (n - nt), i]
+    else:
+        v = steady[i]
+    return (v if v > 0.0 else 0.0) * s2[i]
+
+
+@njit(**_OPTS)
+def heave_pitch(xl, xr, hl, sl, tl, s2l, hr, sr, tr, s2r, wl, wr, wl2, wr2, L, L2):
     """Heave and pitch states and variances from the two displacement channels, one pass:
-    ``wl xl + wr xr``, ``wl2 vl + wr2 vr``, ``(xr - xl) / L``, ``(vl + vr) / L2``."""
+    ``wl xl + wr xr``, ``wl2 vl + wr2 vr``, ``(xr - xl) / L``, ``(vl + vr) / L2``, with the
+    channel variances ``v`` read from their compact smoothed-covariance diagonals (head rows,
+    steady, tail rows; clipped at 0, times the squared scales ``s2``)."""
     n, m = xl.shape
     xh = np.empty((n, m))
     vh = np.empty((n, m))
@@ -397,8 +451,8 @@ def heave_pitch(xl, xr, vl, vr, wl, wr, wl2, wr2, L, L2):
         for i in range(m):
             a = xl[k, i]
             b = xr[k, i]
-            u = vl[k, i]
-            v = vr[k, i]
+            u = _var_at(k, n, hl, sl, tl, s2l, i)
+            v = _var_at(k, n, hr, sr, tr, s2r, i)
             xh[k, i] = wl * a + wr * b
             vh[k, i] = wl2 * u + wr2 * v
             xp[k, i] = (b - a) / L

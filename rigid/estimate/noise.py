@@ -155,17 +155,10 @@ class _Objective:
         x = self._prior.get(n_fit)
         if x is None:  # depends on the window only: shared by the evaluations near the optimum
             x = self._prior[n_fit] = prior_mean_batch(self.blocks[:, :n_fit], m)
-        e0 = np.empty((self.blocks.shape[0], m))
-        for k in range(m):
-            e0[:, k] = self.blocks[:, k] - x[:, 0]
-            x = (x + np.outer(e0[:, k], K)) @ F.T
-        # DF2T state for b = [1], a = den, from past outputs e_{m-1}, ..., e_0
-        zi = np.zeros((self.blocks.shape[0], m))
-        for i in range(m):
-            for j in range(i + 1, m + 1):
-                zi[:, i] -= den[j] * e0[:, m + i - j]
-        sse = _k.allpole_sse(self.d, np.ascontiguousarray(den), zi)
-        return float((np.sum(e0**2) + sse) / self.n)
+        # the first m innovations from the state-space steps, the DF2T state of the all-pole
+        # filter from them, then the recursion over the differenced samples: one compiled call
+        return _k.steady_mse(self.blocks, self.d, x, np.ascontiguousarray(K), F,
+                             np.ascontiguousarray(den), self.n)
 
     def _mse_exact(self, lam: float) -> float:
         raw = smooth_fast(self.y, make_model(self.m, 1.0, lam, self.y))

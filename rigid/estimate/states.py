@@ -268,27 +268,28 @@ def estimate_states(
                          l_h_left_m=l1, l_h_right_m=l2, notes=tuple(notes))
 
 
-def _variances(e: ChannelEstimate | DerivedEstimate) -> FloatArray:
-    """Per-sample variances of all states, (n, m): ``std(i)**2`` column by column (for a
-    measured channel straight from the compact covariance sequence, no sqrt and square)."""
+def _cov_diag(e: ChannelEstimate | DerivedEstimate) -> tuple[FloatArray, ...]:
+    """Compact per-sample variances ``(head, steady, tail, scale²)``: for a measured channel
+    straight from its covariance sequence (no (n, m) diagonal, no sqrt and square), else the
+    (n, m) ``std(i)**2`` as head."""
     if isinstance(e, ChannelEstimate):
-        v = e._Ps.diagonal()
-        np.clip(v, 0.0, None, out=v)
-        v *= e._scale**2
-        return v
-    return np.ascontiguousarray(np.column_stack([e.std(i) ** 2 for i in range(e.n_states)]))
+        P = e._Ps
+        return (np.ascontiguousarray(np.diagonal(P.head, axis1=1, axis2=2)), np.diag(P.steady).copy(),
+                np.ascontiguousarray(np.diagonal(P.tail, axis1=1, axis2=2)),
+                np.ascontiguousarray(e._scale**2))
+    m = e.n_states
+    v = np.ascontiguousarray(np.column_stack([e.std(i) ** 2 for i in range(m)]))
+    return v, np.zeros(m), np.zeros((0, m)), np.ones(m)
 
 
 def _heave_pitch(zl: ChannelEstimate | DerivedEstimate, zr: ChannelEstimate | DerivedEstimate,
                  l1: float, l2: float) -> dict[str, DerivedEstimate]:
     L = l1 + l2
-    m = zl.n_states
-    vl, vr = _variances(zl), _variances(zr)
     wl_h, wr_h = l2 / L, l1 / L
     # one fused pass: x_h = wl x_L + wr x_R, var_h = wl² v_L + wr² v_R, x_p = (x_R - x_L) / L,
     # var_p = (v_L + v_R) / L²
     xh, vh, xp, vp = _k.heave_pitch(np.ascontiguousarray(zl.states), np.ascontiguousarray(zr.states),
-                                    vl, vr, wl_h, wr_h, wl_h**2, wr_h**2, L, L**2)
+                                    *_cov_diag(zl), *_cov_diag(zr), wl_h, wr_h, wl_h**2, wr_h**2, L, L**2)
     heave = DerivedEstimate(
         name="heave", unit="m", definition="(l_h2 z_left + l_h1 z_right) / (l_h1 + l_h2)",
         weights=MappingProxyType({"z_left": wl_h, "z_right": wr_h}), _x=xh, _var=vh)
