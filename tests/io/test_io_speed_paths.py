@@ -1,0 +1,194 @@
+"""The fast paths of rigid.io give exactly what the exact (previous) paths give.
+
+Correctness only, no timing: the streaming MCAP decoder against the decoder that collects all
+payloads first, its fallbacks (text cells, out-of-order messages, ragged blocks, per-sample
+messages) and the exact-spacing test of the time column.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import rigid.io._mcap as M
+from rigid.exceptions import DataQualityError, SweepFormatError
+from rigid.io import check_sweep, load_sweep, save_sweep
+from rigid.io.check import _check_time, channel_stats
+
+from conftest import synthetic_frame
+
+
+def _write(path, msgs, *, log_times=None, units=None, topic="/sweep"):
+    from mcap.writer import Writer
+
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="test")
+        meta = {"units": json.dumps(units)} if units else {}
+        ch = w.register_channel(topic=topic, message_encoding="json", schema_id=0, metadata=meta)
+        for i, m in enumerate(msgs):
+            lt = i * 1000 if log_times is None else log_times[i]
+            w.add_message(ch, log_time=lt, publish_time=lt, data=m if isinstance(m, bytes) else json.dumps(m).encode(),
+                          sequence=i)
+        w.finish()
+
+
+def _exact(path):
+    """Columns from the previous decoder only (all payloads, sorted, decoded)."""
+    seen = {}
+
+    def sink(topic, data, lt, expect):
+        pl, l = seen.setdefault(topic, ([], []))
+        pl.append(data)
+        l.append(lt)
+
+    M._scan(str(path), sink, M._mcap_errors())
+    out = {}
+    for topic, (pl, lt) in seen.items():
+        lt = np.asarray(lt, dtype=np.int64)
+        order = np.argsort(lt, kind="stable")
+        out.update(M._decode_topic(str(path), topic, [pl[i] for i in order], lt[order]))
+    return out
+
+
+def _same(a: dict, b: dict):
+    assert list(a) == list(b)
+    for k in a:
+        assert a[k].dtype == b[k].dtype and a[k].shape == b[k].shape
+        assert a[k].tobytes() == b[k].tobytes(), k
+
+
+@pytest.mark.parametrize("block", [1, 7, 1000])
+def test_stream_equals_exact_decoder(tmp_path, rng, block):
+    df = synthetic_frame(rng, n=2500)
+    df.loc[17, "z_left"] = np.nan  # a null in the JSON
+    df.loc[40, "p_left_a"] = -0.0
+    p = tmp_path / "s.mcap"
+    M.write_mcap(str(p), {k: df[k].to_numpy() for k in df}, {"z_left": "mm"}, None, block_size=block)
+    raw = M.read_mcap(str(p))
+    _same(raw.columns, {k.split(" [")[0]: v for k, v in _exact(p).items()})
+    assert raw.units["z_left"] == "mm"
+    assert np.isnan(raw.columns["z_left"][17]) and np.signbit(raw.columns["p_left_a"][40])
+
+
+def test_blocks_without_t_and_ragged_last_block(tmp_path, rng):
+    n = 2050
+    msgs, lts = [], []
+    for i0 in range(0, n, 100):
+        i1 = min(i0 + 100, n)
+        msgs.append({"z": list(np.sin(np.arange(i0, i1) * 0.01)), "p_a": [5e6] * (i1 - i0),
+                     "p_b": list(5e6 + np.arange(i0, i1, dtype=float))})
+        lts.append(i0 * 1_000_000)
+    p = tmp_path / "not.mcap"
+    _write(p, msgs, log_times=lts)
+    raw = M.read_mcap(str(p))
+    _same(raw.columns, {k.split(" [")[0]: v for k, v in _exact(p).items()})
+    assert raw.columns["t"].size == n
+
+
+def test_out_of_order_messages_fall_back(tmp_path):
+    msgs = [{"t": [float(i), i + 0.5], "z": [0.1 * i, 0.2]} for i in range(5)]
+    lts = [0, 2000, 1000, 4000, 3000]
+    p = tmp_path / "ooo.mcap"
+    _write(p, msgs, log_times=lts)
+    raw = M.read_mcap(str(p))
+    _same(raw.columns, _exact(p))
+    assert list(raw.columns["t"]) == [0.0, 0.5, 2.0, 2.5, 1.0, 1.5, 4.0, 4.5, 3.0, 3.5]
+
+
+def test_text_cell_still_names_the_row(tmp_path):
+    t = np.arange(300) / 1000.0
+    msgs = [{"t": list(t[:150]), "z": [0.0] * 150, "p_a": [1e6] * 150, "p_b": [1e6] * 150},
+            {"t": list(t[150:]), "z": [0.0] * 149 + ["oops"], "p_a": [1e6] * 150, "p_b": [1e6] * 150}]
+    p = tmp_path / "text.mcap"
+    _write(p, msgs)
+    with pytest.raises(SweepFormatError, match=r"non-numeric value 'oops'") as e:
+        load_sweep(p)
+    assert "300" in str(e.value)
+
+
+@pytest.mark.parametrize("bad, pattern", [
+    ([{"t": [0.0], "z": [1.0]}, {"t": [1.0], "z": [1.0, 2.0]}], "another length"),
+    ([{"t": [0.0], "z": [1.0]}, {"t": [1.0]}], "other fields than message 1"),
+    ([{"t": [0.0], "z": [1.0]}, b"{not json"], "message 2 is not JSON"),
+])
+def test_errors_unchanged(tmp_path, bad, pattern):
+    p = tmp_path / "bad.mcap"
+    _write(p, bad)
+    with pytest.raises(SweepFormatError, match=pattern):
+        M.read_mcap(str(p))
+
+
+def test_scalar_then_array_message_unchanged(tmp_path):
+    p = tmp_path / "mix.mcap"
+    _write(p, [{"t": 0.0, "z": 1.0}, {"t": [1.0], "z": 2.0}])
+    raw = M.read_mcap(str(p))
+    exact = _exact(p)
+    assert list(raw.columns) == list(exact)
+    for k in exact:
+        assert raw.columns[k].dtype == exact[k].dtype and list(raw.columns[k]) == list(exact[k])
+
+
+def test_summary_count_too_small_grows(tmp_path):
+    msgs = [{"t": list(np.arange(i * 10, i * 10 + 10) / 100.0), "z": [float(i)] * 10} for i in range(30)]
+    p = tmp_path / "grow.mcap"
+    _write(p, msgs)
+    st = M._Stream(1)  # as if the file had no summary: the arrays grow
+    for i, m in enumerate(msgs):
+        st.add(json.dumps(m).encode(), i)
+    cols = st.finish(str(p), "/sweep")
+    _same(cols, _exact(p))
+
+
+def test_channel_stats_match_numpy(rng):
+    x = np.round(rng.standard_normal(5000), 1)
+    x[100:130] = x.max()
+    has_nan, hi, lo, n_hi, n_lo = channel_stats(x)
+    assert not has_nan and hi == x.max() and lo == x.min()
+    assert n_hi == np.count_nonzero(x == x.max()) and n_lo == np.count_nonzero(x == x.min())
+    x[7] = np.nan
+    assert channel_stats(x)[0]
+
+
+@pytest.mark.parametrize("t, resample", [
+    (np.arange(5000) / 2000.0, False),  # float steps differ by ulps: uniform
+    (np.arange(5000) * 0.001 + 1e9 * 0, False),
+    (np.cumsum(0.001 * (1 + 2e-7 * np.sin(np.arange(5000)))), False),  # within the shortcut
+    (np.cumsum(0.001 * (1 + 8e-7 * np.sin(np.arange(5000)))), False),  # median path, still uniform
+])
+def test_exact_spacing_shortcut(t, resample):
+    notes: list[str] = []
+    assert _check_time("x", t, notes)[0] is resample and not notes
+
+
+def test_jitter_and_errors_still_reported(rng):
+    t = np.arange(3000) / 1000.0
+    jit = t + 2e-5 * rng.uniform(-1, 1, t.size)
+    notes: list[str] = []
+    assert _check_time("x", jit, notes)[0] and "irregular sampling" in notes[0]
+    bad = t.copy()
+    bad[10] = np.nan
+    with pytest.raises(DataQualityError, match="time stamp missing"):
+        _check_time("x", bad, [])
+    dup = t.copy()
+    dup[20] = dup[19]
+    with pytest.raises(DataQualityError, match="duplicated time stamp"):
+        _check_time("x", dup, [])
+    hole = np.concatenate([t[:1000], t[1000:] + 0.5])
+    with pytest.raises(DataQualityError, match="irregular sampling"):
+        _check_time("x", hole, [])
+
+
+def test_loaded_log_round_trips_in_every_fast_format(tmp_path, rng):
+    log = check_sweep(synthetic_frame(rng, n=3000))
+    for suffix in ("csv", "parquet", "mcap"):
+        p = tmp_path / f"r.{suffix}"
+        save_sweep(log, p)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            back = load_sweep(p)
+        pd.testing.assert_frame_equal(back.data, log.data, check_exact=True)
