@@ -8,7 +8,8 @@ Writes a synthetic 2-DoF log (12 channels, 2 kHz) as CSV, Parquet and MCAP (1000
 then loads each in a fresh subprocess and prints MB/s of float64 channel data (rows x 12 x 8
 bytes), the ratio to the plain baseline (``pandas.read_csv``, ``pyarrow.parquet.read_table``) and
 the peak memory growth of the load (max RSS minus RSS before the load) relative to the channel
-data size.  A script, not a test.
+data size.  Each reader runs 3 times in a subprocess; baseline and rigid subprocesses alternate
+``--rounds`` times and the fastest time (and the highest peak) is reported.  A script, not a test.
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ def _child(kind: str, path: str) -> None:
     import rigid.io._parquet  # noqa: F401
 
     best, peak = float("inf"), 0
-    for _ in range(2):  # the first run also pays one-off costs (lazy imports, page cache)
+    for _ in range(3):  # best of 3; the first run also pays one-off costs (lazy imports, page cache)
         rss0 = _rss_kb("VmRSS")
         try:  # reset the high-water mark so that earlier peaks do not hide this one
             with open("/proc/self/clear_refs", "w") as fh:
@@ -102,6 +103,8 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rows", type=int, default=1_000_000)
     ap.add_argument("--dir", default=None)
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="alternate baseline and rigid subprocesses this often, keep the best (noisy machines)")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
@@ -117,10 +120,14 @@ def main(argv: list[str] | None = None) -> None:
             print(f"  {f:8s} file {os.path.getsize(p) / 1e6:8.0f} MB")
         print(f"{'format':9s} {'reader':22s} {'s':>7s} {'MB/s':>7s} {'ratio':>6s} {'peak/data':>9s}")
         for fmt, base in (("csv", "pandas.read_csv"), ("parquet", "pyarrow.read_table"), ("mcap", None)):
-            rows = []
-            if base:
-                rows.append((base, _run(base, paths[fmt])))
-            rows.append(("rigid.load_sweep", _run("rigid", paths[fmt])))
+            kinds = ([base] if base else []) + ["rigid"]
+            best: dict[str, dict] = {}
+            for _ in range(max(a.rounds, 1)):  # interleaved: both see the same load drift
+                for k in kinds:
+                    r = _run(k, paths[fmt])
+                    if k not in best or r["seconds"] < best[k]["seconds"]:
+                        best[k] = {**r, "peak_kb": max(r["peak_kb"], best.get(k, r)["peak_kb"])}
+            rows = [(k if k != "rigid" else "rigid.load_sweep", best[k]) for k in kinds]
             base_rate = None
             for name, r in rows:
                 rate = mb / r["seconds"]
