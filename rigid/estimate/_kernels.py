@@ -17,7 +17,11 @@ Real-arithmetic, per-sample recursions that replace the Python loops and the com
   the differenced samples (same direct-form-II-transposed arithmetic as ``lfilter``), summed
   squares only, independent blocks interleaved;
 * :func:`steady_mse` - one likelihood evaluation (start of each block + :func:`allpole_sse`);
-* :func:`heave_pitch` - the derived heave and pitch states and variances in one pass.
+* :func:`heave_pitch` - the derived heave and pitch states and variances in one pass;
+* :func:`lag_products`, :func:`lstsq_householder` - the innovation autocorrelation sums and
+  the prior's polynomial least squares without BLAS: OpenBLAS threads woken by a 600k-sample
+  ``dot`` or a tall ``lstsq`` spin on this 2-core machine and slowed every other step by up
+  to 6x (measured).
 
 The recursions are the textbook (filterpy) forms, not a re-parameterisation, so they agree
 with the reference to rounding; they are latency bound (4 states, ~30 flops per sample), so
@@ -517,3 +521,64 @@ def _allpole_sse4(d, den, zi):
         total += sp
         r_ += 1
     return total
+
+
+@njit(**_OPTS)
+def lag_products(c, n_lags):
+    """``[c @ c, c[:-1] @ c[1:], ..., c[:-L] @ c[L:]]`` in one pass (no threaded BLAS)."""
+    n = c.shape[0]
+    out = np.zeros(n_lags + 1)
+    for i in range(n):
+        ci = c[i]
+        top = min(n_lags, n - 1 - i)
+        for k in range(top + 1):
+            out[k] += ci * c[i + k]
+    return out
+
+
+@njit(**_OPTS)
+def lstsq_householder(V, Y):
+    """Least-squares ``coef`` (p, b) of ``V coef ~ Y`` for a full-column-rank ``V`` (L, p) by
+    Householder QR (backward stable, as LAPACK; no threaded BLAS)."""
+    L, p = V.shape
+    b = Y.shape[1]
+    R = V.copy()
+    Z = Y.copy()
+    for j in range(p):
+        s = 0.0
+        for i in range(j, L):
+            s += R[i, j] * R[i, j]
+        nrm = np.sqrt(s)
+        if nrm == 0.0:
+            continue
+        alpha = -nrm if R[j, j] >= 0.0 else nrm
+        v0 = R[j, j] - alpha
+        # v = [v0, R[j+1:, j]], H = I - 2 v v' / (v' v)
+        vtv = v0 * v0 + (s - R[j, j] * R[j, j])
+        if vtv == 0.0:
+            continue
+        for c in range(j + 1, p):
+            t = v0 * R[j, c]
+            for i in range(j + 1, L):
+                t += R[i, j] * R[i, c]
+            t *= 2.0 / vtv
+            R[j, c] -= t * v0
+            for i in range(j + 1, L):
+                R[i, c] -= t * R[i, j]
+        for c in range(b):
+            t = v0 * Z[j, c]
+            for i in range(j + 1, L):
+                t += R[i, j] * Z[i, c]
+            t *= 2.0 / vtv
+            Z[j, c] -= t * v0
+            for i in range(j + 1, L):
+                Z[i, c] -= t * R[i, j]
+        R[j, j] = alpha
+    coef = np.empty((p, b))
+    for c in range(b):
+        for j in range(p - 1, -1, -1):
+            t = Z[j, c]
+            for k in range(j + 1, p):
+                t -= R[j, k] * coef[k, c]
+            coef[j, c] = t / R[j, j]
+    return coef

@@ -140,7 +140,9 @@ def prior_mean_batch(Y: FloatArray, m: int) -> FloatArray:
         return out
     u = np.arange(L) / L  # time in units of the window, for conditioning
     V = np.vander(u, m, increasing=True)
-    coef = np.linalg.lstsq(V, Y.T, rcond=None)[0]  # (m, b)
+    from rigid.estimate._kernels import lstsq_householder  # compiled; no threaded BLAS
+
+    coef = lstsq_householder(V, np.ascontiguousarray(Y.T, dtype=np.float64))  # (m, b)
     scale = np.array([factorial(i) / L**i for i in range(m)])
     return (coef * scale[:, None]).T
 
@@ -162,7 +164,11 @@ def make_model(m: int, r_n: float, q_n: float, y: FloatArray) -> ChainModel:
     """
     F = transition(m)
     Q = process_noise(m, q_n)
-    Pp = steady_prediction(F, Q, r_n)
+    # compiled doubling, not scipy's Schur solver: same solution (Riccati residual as small or
+    # smaller, measured over q/r 1e-24..1e-2), and no threaded-BLAS call (scipy's triangular
+    # solves woke OpenBLAS threads: ~6 ms each on the loaded 2-core machine, and their spinning
+    # slowed the compiled passes after them)
+    Pp = steady_prediction_sda(F, Q, r_n)
     S = Pp[0, 0] + r_n
     K = Pp[:, 0] / S
     A = (np.eye(m) - np.outer(K, np.eye(m)[0])) @ F

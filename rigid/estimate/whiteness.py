@@ -8,6 +8,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.stats import chi2
 
+from rigid.estimate._kernels import lag_products as _lag_products
+
 __all__ = ["Whiteness", "check_whiteness"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -88,12 +90,15 @@ def check_whiteness(nu: FloatArray, *, n_lags: int = 20, tol: float = 0.1) -> Wh
     n = int(nu.size)
     L = int(min(n_lags, max(n - 2, 1)))
     c = nu - nu.mean()
-    c0 = float(c @ c)
+    # c @ c and c[:-k] @ c[k:] for k = 1..L in one compiled pass (a threaded BLAS dot per lag
+    # was the slowest step of a long log on a loaded 2-core machine)
+    sums = _lag_products(np.ascontiguousarray(c), L) if n else np.zeros(L + 1)
+    c0 = float(sums[0])
     lags = np.arange(1, L + 1)
     if c0 == 0.0 or n < 3:
         acf = np.zeros(L)
     else:
-        acf = np.array([float(c[:-k] @ c[k:]) / c0 for k in lags])
+        acf = sums[1:] / c0
     Q = float(n * (n + 2) * np.sum(acf**2 / (n - lags)))
     return Whiteness(lags=lags, acf=acf, ljung_box=Q, p_value=float(chi2.sf(Q, L)), n=n,
                      normalised_variance=float(np.mean(nu**2)) if n else float("nan"), tol=float(tol))
