@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,45 +119,47 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
     zsig = (states["z_left"].value if log.dof == 2 else states["z"].value)
     f_lo, f_hi = excitation_range_hz(cmd if cmd is not None and np.ptp(cmd) > 0 else zsig, rate)
     fc = cutoff_hz or min(max(3.0 * f_hi, 5.0), 0.4 * rate)
-    cols: dict[str, FloatArray] = {}
+    # columns are built lazily (one zero-argument function each) and filtered one at a time, so
+    # a long log never holds more than a couple of full-rate temporaries (1 h at 2 kHz: 7.2 M rows)
+    cols: dict[str, Callable[[], FloatArray]] = {}
     grid = V_S_GRID_M_S if v_s is None else (float(v_s),)
     if log.dof == 2:
         l1, l2 = geo.arm_left_m, geo.arm_right_m
         L = l1 + l2
         sl, sr = states["z_left"], states["z_right"]
         for k, (a, b) in {"z": (sl.value, sr.value), "v": (sl.d1, sr.d1), "a": (sl.d2, sr.d2)}.items():
-            cols[k] = (l2 * a + l1 * b) / L
-            cols[{"z": "th", "v": "om", "a": "al"}[k]] = (b - a) / L
+            cols[k] = (lambda a=a, b=b: (l2 * a + l1 * b) / L)
+            cols[{"z": "th", "v": "om", "a": "al"}[k]] = (lambda a=a, b=b: (b - a) / L)
         vl, vr = _sign_velocity(sl.d1, rate, fc), _sign_velocity(sr.d1, rate, fc)
         for i, vs in enumerate(grid):
-            cols[f"sL{i}"] = np.tanh(vl / vs)
-            cols[f"sR{i}"] = np.tanh(vr / vs)
-        cols["FL"] = geo.area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
-        cols["FR"] = geo.area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
+            cols[f"sL{i}"] = (lambda vs=vs: np.tanh(vl / vs))
+            cols[f"sR{i}"] = (lambda vs=vs: np.tanh(vr / vs))
+        cols["FL"] = lambda: geo.area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
+        cols["FR"] = lambda: geo.area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
         if include_flows:
             for side, st in (("left", sl), ("right", sr)):
-                cols[f"zp_{side}"] = st.value
-                cols[f"vp_{side}"] = st.d1
+                cols[f"zp_{side}"] = (lambda st=st: st.value)
+                cols[f"vp_{side}"] = (lambda st=st: st.d1)
                 for ch in ("a", "b"):
-                    cols[f"p_{side}_{ch}"] = log.channel(f"p_{side}_{ch}")
-                    cols[f"dp_{side}_{ch}"] = states[f"p_{side}_{ch}"].d1
-                    cols[f"q_{side}_{ch}"] = log.channel(f"q_{side}_{ch}")
+                    cols[f"p_{side}_{ch}"] = (lambda n=f"p_{side}_{ch}": log.channel(n))
+                    cols[f"dp_{side}_{ch}"] = (lambda n=f"p_{side}_{ch}": states[n].d1)
+                    cols[f"q_{side}_{ch}"] = (lambda n=f"q_{side}_{ch}": log.channel(n))
     else:
         s = states["z"]
-        cols["z"], cols["v"], cols["a"] = s.value, s.d1, s.d2
+        cols["z"], cols["v"], cols["a"] = (lambda: s.value), (lambda: s.d1), (lambda: s.d2)
         v1 = _sign_velocity(s.d1, rate, fc)
         for i, vs in enumerate(grid):
-            cols[f"s{i}"] = np.tanh(v1 / vs)
+            cols[f"s{i}"] = (lambda vs=vs: np.tanh(v1 / vs))
         if log.has("force"):
-            cols["F"] = log.channel("force")
+            cols["F"] = lambda: log.channel("force")
         else:
-            cols["F"] = geo.area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
+            cols["F"] = lambda: geo.area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
         if include_flows:
-            cols["zp_left"], cols["vp_left"] = s.value, s.d1
+            cols["zp_left"], cols["vp_left"] = (lambda: s.value), (lambda: s.d1)
             for ch in ("a", "b"):
-                cols[f"p_left_{ch}"] = log.channel(f"p_{ch}")
-                cols[f"dp_left_{ch}"] = states[f"p_{ch}"].d1
-                cols[f"q_left_{ch}"] = log.channel(f"q_{ch}")
+                cols[f"p_left_{ch}"] = (lambda n=f"p_{ch}": log.channel(n))
+                cols[f"dp_left_{ch}"] = (lambda n=f"p_{ch}": states[n].d1)
+                cols[f"q_left_{ch}"] = (lambda n=f"q_{ch}": log.channel(n))
     filt, rate_d, _ = lowpass_decimate(cols, rate, fc)
     return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof,
                    v_grid=tuple(grid))

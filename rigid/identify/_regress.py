@@ -175,9 +175,12 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
                  n_rows=int(y.size), lag=int(lag), collinear=tuple(pairs))
 
 
-def lowpass_decimate(columns: dict[str, FloatArray], rate_hz: float, cutoff_hz: float, *, trim_s: float = 0.5
+def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s: float = 0.5
                      ) -> tuple[dict[str, FloatArray], float, np.ndarray]:
     """Apply one zero-phase low-pass to every column, trim the ends, decimate.
+
+    A column may be an array or a zero-argument function returning it: functions are called
+    one at a time, so only one full-rate column (and the filter's temporaries) is alive at once.
 
     The same linear filter on both sides of a linear-in-parameters equation keeps it exact
     (L[sum b_i x_i] = sum b_i L[x_i]) while removing the noise above ``cutoff_hz``; this is
@@ -191,10 +194,16 @@ def lowpass_decimate(columns: dict[str, FloatArray], rate_hz: float, cutoff_hz: 
     wn = min(cutoff_hz / nyq, 0.95)
     sos = butter(4, wn, output="sos")
     q = max(1, int(np.floor(rate_hz / (4.0 * cutoff_hz))))
-    n = next(iter(columns.values())).size
-    trim = int(round(trim_s * rate_hz))
-    if n - 2 * trim < 50 * q:
-        trim = 0
-    idx = np.arange(trim, n - trim, q)
-    out = {k: sosfiltfilt(sos, v)[idx] for k, v in columns.items()}
+    out: dict[str, FloatArray] = {}
+    idx = None
+    for k, v in columns.items():
+        x = v() if callable(v) else v
+        if idx is None:
+            n = x.size
+            trim = int(round(trim_s * rate_hz))
+            if n - 2 * trim < 50 * q:
+                trim = 0
+            idx = np.arange(trim, n - trim, q)
+        out[k] = np.ascontiguousarray(sosfiltfilt(sos, x)[idx])
+        del x
     return out, rate_hz / q, idx
