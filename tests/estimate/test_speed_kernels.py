@@ -95,8 +95,8 @@ def test_filter_and_smoother_kernels_match_numpy_loops(rng, m):
 @pytest.mark.parametrize("log10_lam", [-16.0, -8.0, 0.0])
 def test_transient_kernel_matches_numpy_joseph_recursion(m, log10_lam):
     F, Q = transition(m), process_noise(m, 10.0**log10_lam)
-    Pp = 100.0 * steady_prediction(F, Q, 1.0)
     model = make_model(m, 1.0, 10.0**log10_lam, np.zeros(50))
+    Pp = model.P0.copy()
     tr = _Transient(model, 400, -1.0)  # fixed length
     eye = np.eye(m)
     for k in range(400):
@@ -154,7 +154,10 @@ def test_likelihood_kernel_matches_lfilter_formulation(rng, m, n):
         g = obj.gain(10.0**log10_lam)
         assert g is not None
         mse = obj.eval(10.0**log10_lam)[0]
-        assert abs(mse / _mse_lfilter(obj, g[0]) - 1) < 1e-10
+        # far below the optimum (lam <= 1e-16, 4 poles within ~1e-2 of 1) the recursion
+        # amplifies rounding of its start by ~tau^3: 6e-9 between two equally valid roundings
+        tol = 1e-10 if log10_lam > -14.0 else 1e-7
+        assert abs(mse / _mse_lfilter(obj, g[0]) - 1) < tol
 
 
 @pytest.mark.parametrize("m", [3, 4])
