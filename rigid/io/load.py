@@ -80,6 +80,33 @@ def _reader(fmt: str) -> Callable[[str, Selector | None], RawTable]:
     return read_tdms
 
 
+_NAMES = {"csv": "CSV", "csv.gz": "gzip-compressed CSV", "parquet": "Parquet", "mcap": "MCAP", "mdf": "MDF4",
+          "tdms": "TDMS"}
+
+
+def _guard(fmt: str, path: str, fn):  # noqa: ANN001, ANN202
+    """Run a decoder; anything it raises that is not already a RigidError means the file is
+    damaged or not of its format (the decoders' own errors - pyarrow, csv, gzip, mcap, unicode,
+    a damaged length field's MemoryError - differ by library and version)."""
+    from rigid.exceptions import RigidError
+
+    try:
+        return fn()
+    except RigidError:
+        raise
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except Exception as e:  # noqa: BLE001 - the file-format boundary: every decoder error is "damaged file"
+        detail = str(e).splitlines()[0][:120] if str(e) else ""
+        raise SweepFormatError(path, f"damaged or not a {_NAMES.get(fmt, fmt)} file ({type(e).__name__}"
+                               + (f": {detail}" if detail else "") + ")",
+                               "re-export the log from the acquisition system") from None
+
+
+def _read_guarded(fmt: str, path: str, select):  # noqa: ANN001, ANN202
+    return _guard(fmt, path, lambda: _reader(fmt)(path, select))
+
+
 def _embedded_rig_text(fmt: str, path: str) -> str | None:
     """A rig description stored inside the file (cheap: metadata only)."""
     if fmt == "parquet":
@@ -150,7 +177,7 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
         raise TypeError(f"rig must be a path, a RigDescription or None, not {type(rig).__name__}")
     embedded_used = False
     if rig_obj is None:
-        text = _embedded_rig_text(fmt, p)
+        text = _guard(fmt, p, lambda: _embedded_rig_text(fmt, p))
         if text is not None:
             rig_obj = rig_from_toml(text, f"{p} (embedded rig)")
             embedded_used = True
@@ -167,7 +194,7 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
 
     with ThreadPoolExecutor(max_workers=1) as pool:  # hashlib releases the GIL: hash while parsing
         digest = pool.submit(_sha256, p)
-        raw = _reader(fmt)(p, select)
+        raw = _read_guarded(fmt, p, select)
         sha = digest.result()
     if rig_obj is None and raw.rig_text is not None and not embedded_used:
         rig_obj = rig_from_toml(raw.rig_text, f"{p} (embedded rig)")

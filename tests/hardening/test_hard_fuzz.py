@@ -42,24 +42,9 @@ N_SAMPLES = 160
 #: bugs found by this fuzzer and reported to the lead, tolerated (so that CI stays green) until
 #: fixed: (target, exception type, last rigid frame substring).  Remove an entry once fixed; the
 #: test then fails again on the same input if the fix is incomplete.
-KNOWN_BUGS: tuple[tuple[str, str, str], ...] = (
-    # header decoded/split by Python (latin-1 fallback, csv module quoting) differs from pyarrow's
-    # parse: pyarrow's ArrowKeyError for include_columns escapes read_csv
-    ("csv", "ArrowKeyError", "rigid/io/_csv.py"),
-    # a lone '\r' inside the header line: csv.reader raises _csv.Error
-    ("csv", "_csv.Error", "rigid/io/_csv.py"),
-    # a non-UTF-8 'rig' entry in the Parquet key-value metadata: UnicodeDecodeError
-    ("parquet", "UnicodeDecodeError", "rigid/io/"),
-    # mcap's CRCValidationError (not an McapError) and UnicodeDecodeError in a damaged record
-    ("mcap", "CRCValidationError", "rigid/io/_mcap.py"),
-    ("mcap", "UnicodeDecodeError", "rigid/io/_mcap.py"),
-    # 'units' metadata that is JSON but not an object ('[1, 2]', '"mm"', '5')
-    ("parquet", "AttributeError", "rigid/io/_parquet.py"),
-    ("mcap", "TypeError", "rigid/io/_mcap.py"),
-    ("mcap", "ValueError", "rigid/io/_mcap.py"),
-    # a damaged record length: mcap allocates it, MemoryError escapes
-    ("mcap", "MemoryError", "rigid/io/_mcap.py"),
-)
+# loader bugs the fuzzer found are fixed at the format boundary (rigid.io.load._guard turns any
+# decoder error into SweepFormatError); keep this empty - a new finding is a failing test
+KNOWN_BUGS: tuple[tuple[str, str, str], ...] = ()
 
 _TARGETS = ("csv", "csv.gz", "parquet", "mcap", "mcap-raw", "rig")
 
