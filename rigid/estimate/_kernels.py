@@ -17,7 +17,7 @@ Real-arithmetic, per-sample recursions that replace the Python loops and the com
   the differenced samples (same direct-form-II-transposed arithmetic as ``lfilter``), summed
   squares only, independent blocks interleaved;
 * :func:`steady_mse` - one likelihood evaluation (start of each block + :func:`allpole_sse`);
-* :func:`heave_pitch` - the derived heave and pitch states and variances in one pass;
+* :func:`heave_pitch` - the derived heave and pitch states in one pass;
 * :func:`lag_products`, :func:`lstsq_householder` - the innovation autocorrelation sums and
   the prior's polynomial least squares without BLAS: OpenBLAS threads woken by a 600k-sample
   ``dot`` or a tall ``lstsq`` spin on this 2-core machine and slowed every other step by up
@@ -427,41 +427,19 @@ def steady_mse(blocks, d, x_prior, K, F, den, n_total):
 
 
 @njit(**_OPTS)
-def _var_at(k, n, head, steady, tail, s2, i):
-    """Variance of state ``i`` at sample ``k`` from a compact covariance diagonal, clipped at
-    zero and scaled by ``s2[i]``."""
-    nh, nt = head.shape[0], tail.shape[0]
-    if k < nh:
-        v = head[k, i]
-    elif k >= n - nt:
-        v = tail[k - (n - nt), i]
-    else:
-        v = steady[i]
-    return (v if v > 0.0 else 0.0) * s2[i]
-
-
-@njit(**_OPTS)
-def heave_pitch(xl, xr, hl, sl, tl, s2l, hr, sr, tr, s2r, wl, wr, wl2, wr2, L, L2):
-    """Heave and pitch states and variances from the two displacement channels, one pass:
-    ``wl xl + wr xr``, ``wl2 vl + wr2 vr``, ``(xr - xl) / L``, ``(vl + vr) / L2``, with the
-    channel variances ``v`` read from their compact smoothed-covariance diagonals (head rows,
-    steady, tail rows; clipped at 0, times the squared scales ``s2``)."""
+def heave_pitch(xl, xr, wl, wr, L):
+    """Heave and pitch states from the two displacement channels, one pass:
+    ``wl xl + wr xr`` and ``(xr - xl) / L``."""
     n, m = xl.shape
     xh = np.empty((n, m))
-    vh = np.empty((n, m))
     xp = np.empty((n, m))
-    vp = np.empty((n, m))
     for k in range(n):
         for i in range(m):
             a = xl[k, i]
             b = xr[k, i]
-            u = _var_at(k, n, hl, sl, tl, s2l, i)
-            v = _var_at(k, n, hr, sr, tr, s2r, i)
             xh[k, i] = wl * a + wr * b
-            vh[k, i] = wl2 * u + wr2 * v
             xp[k, i] = (b - a) / L
-            vp[k, i] = (u + v) / L2
-    return xh, vh, xp, vp
+    return xh, xp
 
 
 @njit(**_OPTS)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["CovSequence", "RawSmooth"]
+__all__ = ["CovSequence", "RawSmooth", "CombinedVariance"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -103,3 +103,41 @@ class RawSmooth:
     S: FloatArray
     n_transient: int
     n_tail: int
+
+
+@dataclass(frozen=True, slots=True)
+class CombinedVariance:
+    """Per-sample variances ``(a v_1 + b v_2) / d`` of a linear combination of two
+    independently filtered channels, ``v_j = max(diag Ps_j, 0) * scale2_j``, kept compact.
+
+    Indexing ``[:, i]`` evaluates column ``i`` on demand (as ``ChannelEstimate.std`` does from
+    its :class:`CovSequence`); ``np.asarray`` gives the full ``(n, m)`` array.  Heave and
+    pitch use it so that no (n, m) variance arrays are allocated up front.
+    """
+
+    cov1: CovSequence
+    scale2_1: FloatArray
+    cov2: CovSequence
+    scale2_2: FloatArray
+    a: float
+    b: float
+    d: float
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.cov1.n, self.cov1.m)
+
+    def column(self, i: int) -> FloatArray:
+        u = np.clip(self.cov1.element(i, i), 0.0, None) * self.scale2_1[i]
+        v = np.clip(self.cov2.element(i, i), 0.0, None) * self.scale2_2[i]
+        return (self.a * u + self.b * v) / self.d
+
+    def __getitem__(self, key):  # noqa: ANN001 - numpy-style index
+        if isinstance(key, tuple) and len(key) == 2 and isinstance(key[0], slice) \
+                and key[0] == slice(None) and isinstance(key[1], (int, np.integer)):
+            return self.column(int(key[1]))
+        return np.asarray(self)[key]
+
+    def __array__(self, dtype=None, copy=None):  # noqa: ANN001
+        out = np.column_stack([self.column(i) for i in range(self.shape[1])])
+        return out if dtype is None else out.astype(dtype)

@@ -10,7 +10,7 @@ import numpy.typing as npt
 import pandas as pd
 from scipy.stats import norm
 
-from rigid.estimate._raw import CovSequence
+from rigid.estimate._raw import CombinedVariance, CovSequence
 from rigid.estimate.noise import NoiseParameters
 from rigid.estimate.whiteness import Whiteness
 from rigid.exceptions import MissingChannelError, ParameterError
@@ -190,7 +190,8 @@ class DerivedEstimate(_Accessors):
     definition: str
     weights: Mapping[str, float]
     _x: FloatArray = field(repr=False)
-    _var: FloatArray = field(repr=False)
+    #: (n, m) variances, or a compact CombinedVariance evaluated per derivative on demand
+    _var: FloatArray | CombinedVariance = field(repr=False)
 
     def _std(self, order: int) -> FloatArray:
         return np.sqrt(np.clip(self._var[:, order], 0.0, None))

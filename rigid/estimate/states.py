@@ -14,6 +14,7 @@ import numpy.typing as npt
 
 from rigid.estimate._fast import smooth_fast
 from rigid.estimate._kinematic import MODELS, make_model
+from rigid.estimate._raw import CombinedVariance, CovSequence
 from rigid.estimate._reference import smooth_reference
 from rigid.estimate.errors import WhitenessWarning
 from rigid.estimate import _kernels as _k
@@ -268,28 +269,30 @@ def estimate_states(
                          l_h_left_m=l1, l_h_right_m=l2, notes=tuple(notes))
 
 
-def _cov_diag(e: ChannelEstimate | DerivedEstimate) -> tuple[FloatArray, ...]:
-    """Compact per-sample variances ``(head, steady, tail, scale²)``: for a measured channel
-    straight from its covariance sequence (no (n, m) diagonal, no sqrt and square), else the
-    (n, m) ``std(i)**2`` as head."""
+def _variance_parts(e: ChannelEstimate | DerivedEstimate) -> tuple[CovSequence, FloatArray]:
+    """Compact smoothed covariances and squared state scales of a channel (for a derived one,
+    its variances wrapped as a covariance sequence with unit scales)."""
     if isinstance(e, ChannelEstimate):
-        P = e._Ps
-        return (np.ascontiguousarray(np.diagonal(P.head, axis1=1, axis2=2)), np.diag(P.steady).copy(),
-                np.ascontiguousarray(np.diagonal(P.tail, axis1=1, axis2=2)),
-                np.ascontiguousarray(e._scale**2))
+        return e._Ps, e._scale**2
     m = e.n_states
-    v = np.ascontiguousarray(np.column_stack([e.std(i) ** 2 for i in range(m)]))
-    return v, np.zeros(m), np.zeros((0, m)), np.ones(m)
+    v = np.column_stack([e.std(i) ** 2 for i in range(m)])
+    n = v.shape[0]
+    head = np.zeros((n, m, m))
+    head[:, np.arange(m), np.arange(m)] = v
+    return CovSequence(head=head, steady=head[-1], tail=np.zeros((0, m, m)), n=n), np.ones(m)
 
 
 def _heave_pitch(zl: ChannelEstimate | DerivedEstimate, zr: ChannelEstimate | DerivedEstimate,
                  l1: float, l2: float) -> dict[str, DerivedEstimate]:
     L = l1 + l2
     wl_h, wr_h = l2 / L, l1 / L
-    # one fused pass: x_h = wl x_L + wr x_R, var_h = wl² v_L + wr² v_R, x_p = (x_R - x_L) / L,
-    # var_p = (v_L + v_R) / L²
-    xh, vh, xp, vp = _k.heave_pitch(np.ascontiguousarray(zl.states), np.ascontiguousarray(zr.states),
-                                    *_cov_diag(zl), *_cov_diag(zr), wl_h, wr_h, wl_h**2, wr_h**2, L, L**2)
+    # states in one fused pass; variances wl² v_L + wr² v_R and (v_L + v_R) / L² kept compact
+    # (evaluated per derivative on demand, like ChannelEstimate.std)
+    xh, xp = _k.heave_pitch(np.ascontiguousarray(zl.states), np.ascontiguousarray(zr.states),
+                            wl_h, wr_h, L)
+    (Pl, s2l), (Pr, s2r) = _variance_parts(zl), _variance_parts(zr)
+    vh = CombinedVariance(Pl, s2l, Pr, s2r, wl_h**2, wr_h**2, 1.0)
+    vp = CombinedVariance(Pl, s2l, Pr, s2r, 1.0, 1.0, L**2)
     heave = DerivedEstimate(
         name="heave", unit="m", definition="(l_h2 z_left + l_h1 z_right) / (l_h1 + l_h2)",
         weights=MappingProxyType({"z_left": wl_h, "z_right": wr_h}), _x=xh, _var=vh)
