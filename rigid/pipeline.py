@@ -106,21 +106,24 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
     say = progress or (lambda _m: None)
     timings: dict[str, float] = {}
     items = list(logs) if isinstance(logs, (list, tuple)) else [logs]
-    t0 = time.perf_counter()
-    loaded = []
-    for it in items:
-        if isinstance(it, SweepLog):
-            loaded.append(it)
-        else:
-            say(f"loading {it}")
-            loaded.append(load_sweep(it, rig=rig))
-    timings["load"] = time.perf_counter() - t0
-    base = None
-    if baseline is not None:
-        base = load_report(baseline)
     caught_all: list[str] = []
     with warnings.catch_warnings(record=True) as caught:
+        # every rigid warning goes into the report (the logs' own validation notes are in
+        # SweepLog.warnings and reach the report that way)
         warnings.simplefilter("always", RigidWarning)
+        t0 = time.perf_counter()
+        loaded = []
+        for it in items:
+            if isinstance(it, SweepLog):
+                loaded.append(it)
+            else:
+                say(f"loading {it}")
+                loaded.append(load_sweep(it, rig=rig))
+        timings["load"] = time.perf_counter() - t0
+        n_load_warnings = len(caught)
+        base = None
+        if baseline is not None:
+            base = load_report(baseline)
         t0 = time.perf_counter()
         say("estimating states (Kalman/RTS)")
         states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in loaded]
@@ -141,7 +144,7 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
         modes_json = idn.modes_json()
         diags = [diagnose(lg, modes=modes_json) for lg in loaded]
         timings["diagnose"] = time.perf_counter() - t0
-    for w in caught:
+    for w in caught[n_load_warnings:]:
         msg = str(w.message)
         if msg not in caught_all:
             caught_all.append(msg)

@@ -44,7 +44,8 @@ CLIP_RUN = 20  #: run of equal extreme samples flagged as clipping
 
 
 def required_channels(dof: int) -> tuple[str, ...]:
-    """The channels a ``dof``-degree-of-freedom log must have."""
+    """The channels a ``dof``-degree-of-freedom log must have (a 1-DoF log with a ``force``
+    channel needs no pressures)."""
     return REQUIRED_2DOF if dof == 2 else REQUIRED_1DOF
 
 
@@ -196,6 +197,9 @@ def _check(data: pd.DataFrame, *, rig=None, source: Source | None = None, units:
     if required is None:
         dof = rig.dof if rig is not None else (2 if ("z_left" in cols or "z_right" in cols) else 1)
         required = required_channels(dof)
+        if dof == 1 and "force" in cols:
+            # a 1-DoF rig with a load cell: the force replaces the two chamber pressures
+            required = [c for c in required if c not in ("p_a", "p_b")]
     required = list(dict.fromkeys(["t", *required]))
     missing = [c for c in required if c not in cols]
     if missing:

@@ -244,7 +244,7 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
                               "rename them")
     warn = [str(w) for w in warnings]
     for lg in logs:
-        warn += [f"{lg.name}: {w}" for w in lg.warnings]
+        warn += [str(w) if str(w).startswith((lg.name, lg.source.path)) else f"{lg.name}: {w}" for w in lg.warnings]
     if diagnosis is not None:
         dj = diagnosis.to_json()
         bands, window, reason = dj["bands"], dj["operating_window_hz"], dj["operating_window_reason"]

@@ -116,3 +116,24 @@ def test_gap_limit_is_five(rng):
     f.loc[200:205, "p_b"] = np.nan
     with pytest.raises(DataQualityError, match=r"channel p_b: gap of 6 missing samples \(rows 201-206\)"):
         check_sweep(f, path="six.csv")
+
+
+def test_one_dof_force_only_log_loads(tmp_path):
+    """A 1-DoF rig with a load cell: `force` replaces p_a/p_b; without either it is refused."""
+    import numpy as np
+    import pandas as pd
+    import pytest
+
+    from rigid.exceptions import MissingChannelError
+    from rigid.io import load_sweep
+
+    t = np.arange(500) / 500.0
+    df = pd.DataFrame({"t": t, "z_ref": 1e-3 * np.sin(2 * np.pi * 3 * t), "z": 1e-3 * np.sin(2 * np.pi * 3 * t),
+                       "force": 100 * np.sin(2 * np.pi * 3 * t)})
+    p = tmp_path / "force.csv"
+    df.to_csv(p, index=False)
+    log = load_sweep(p)
+    assert log.dof == 1 and log.has("force") and not log.has("p_a")
+    df.drop(columns="force").to_csv(p, index=False)
+    with pytest.raises(MissingChannelError, match="p_a"):
+        load_sweep(p)
