@@ -101,12 +101,13 @@ class _Objective:
 
     The steady-state filter's innovations obey ``den(z^-1) e = (1 - z^-1)^m y`` exactly for
     ``k >= m`` (matrix determinant lemma: ``1 - H (zI - A_p)^-1 F K = det(zI - F) /
-    det(zI - A_p)``), whatever the initial state.  So ``e`` is one all-pole
-    :func:`scipy.signal.lfilter` pass over the differenced samples, started from the first
-    ``m`` innovations of the state-space filter initialised with the same polynomial prior
-    mean as the smoother (a zero start would add a transient of order ``1/(1-rho)^m`` that
-    measurably moves the optimum by decades).  Long logs are evaluated on ``n_blocks``
-    evenly spread blocks run as one 2-D ``lfilter`` call.  The gain depends on ``lam`` only;
+    det(zI - A_p)``), whatever the initial state.  So ``e`` is one all-pole recursion
+    (compiled, the arithmetic of :func:`scipy.signal.lfilter`) over the differenced samples,
+    started from the first ``m`` innovations of the state-space filter initialised with the
+    same polynomial prior mean as the smoother (a zero start would add a transient of order
+    ``1/(1-rho)^m`` that measurably moves the optimum by decades).  Long logs are evaluated on
+    ``n_blocks`` evenly spread blocks, all in one compiled call
+    (:func:`rigid.estimate._kernels.steady_mse`).  The gain depends on ``lam`` only;
     with ``r`` profiled out, ``-2 log L / n = log(mean e²) + const``.
     """
 
@@ -204,8 +205,8 @@ def estimate_noise(
     model : {"constant_jerk", "constant_acceleration"}
         Kinematic chain (4 or 3 states).
     method : {"steady", "exact"}
-        ``"steady"``: likelihood of the steady-state filter's innovations (one all-pole
-        ``lfilter`` pass per evaluation; logs longer than ``max_samples`` are evaluated on
+        ``"steady"``: likelihood of the steady-state filter's innovations (one compiled all-pole
+        recursion per evaluation; logs longer than ``max_samples`` are evaluated on
         eight evenly spread blocks of ``max_samples / 8`` samples).  ``"exact"``: innovations of the
         exact time-varying filter over the whole log (slower; for validation).
     channel : str

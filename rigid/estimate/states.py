@@ -175,8 +175,8 @@ def estimate_states(
         [unit²] and process intensity ``q`` (PSD of the white driving derivative) [unit²
         s^(1-2m)].  Channels not listed are estimated.
     fast : bool
-        ``True``: exact time-varying start, steady-state middle through ``lfilter``, exact
-        end (fast path).  ``False``: filterpy ``KalmanFilter.batch_filter`` +
+        ``True``: exact time-varying start, steady-state middle as compiled recursions,
+        exact end (fast path).  ``False``: filterpy ``KalmanFilter.batch_filter`` +
         ``rts_smoother`` (reference, about 1000x slower).  Both give the same states to
         ~1e-11 relative (tested to 1e-9).  The noise likelihood uses the steady-state filter
         in both cases.
