@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -88,6 +88,8 @@ class LogData:
     cols: dict
     dof: int
     v_grid: tuple[float, ...] = ()
+    #: variance of the regressor noise of columns that carry differentiated sensor noise
+    noise_var: dict = field(default_factory=dict)
 
 
 def _sign_velocity(v: FloatArray, rate_hz: float, cutoff_hz: float) -> FloatArray:
@@ -106,13 +108,41 @@ def _sign_velocity(v: FloatArray, rate_hz: float, cutoff_hz: float) -> FloatArra
     return sosfiltfilt(sos, v)
 
 
+def _white_floor_var(x: FloatArray, rate_hz: float) -> float:
+    """Variance of the white sensor noise in ``x`` from the floor of its spectrum.
+
+    The median PSD over the top 40 % of the band (above any excitation and, usually, the
+    integrated modes' strongest lines) times the bandwidth.  The Kalman smoother's own noise
+    estimate is not used here: at low sample rates it absorbs the oil column's ringing.
+    """
+    from scipy.signal import welch
+
+    nper = int(min(x.size, 1024))
+    f, p = welch(x - np.mean(x), fs=rate_hz, nperseg=nper)
+    band = f > 0.6 * 0.5 * rate_hz
+    return float(np.median(p[band]) * 0.5 * rate_hz) if np.any(band) else 0.0
+
+
+def _volume_rate(log, geo: Geometry, side: str, chamber: str, zname: str, pname: str):  # noqa: ANN001, ANN202
+    """(V0 -+ A z) dP/dt at full rate (chamber A: minus), as a lazy column."""
+    from rigid.identify._regress import _derivative
+
+    area = geo.area_left_m2 if side == "left" else geo.area_right_m2
+    v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
+    sign = -1.0 if chamber == "a" else 1.0
+
+    def col() -> FloatArray:
+        return (v0 + sign * area * log.channel(zname)) * _derivative(log.channel(pname), log.rate_hz)
+    return col
+
+
 def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float | None,  # noqa: ANN001
             include_flows: bool) -> LogData:
     """Smoothed kinematics + raw forces (and flows), one common low-pass, decimated.
 
     ``v_s`` None: Coulomb regressors for every value of :data:`V_S_GRID_M_S`.
     """
-    from rigid.identify._regress import lowpass_decimate
+    from rigid.identify._regress import Derivative, lowpass_decimate
 
     rate = log.rate_hz
     cmd = log.command("left") if log.dof == 2 else log.command()
@@ -139,10 +169,11 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
         if include_flows:
             for side, st in (("left", sl), ("right", sr)):
                 cols[f"zp_{side}"] = (lambda st=st: st.value)
-                cols[f"vp_{side}"] = (lambda st=st: st.d1)
+                cols[f"vp_{side}"] = Derivative(lambda n=f"z_{side}": log.channel(n))
                 for ch in ("a", "b"):
                     cols[f"p_{side}_{ch}"] = (lambda n=f"p_{side}_{ch}": log.channel(n))
-                    cols[f"dp_{side}_{ch}"] = (lambda n=f"p_{side}_{ch}": states[n].d1)
+                    cols[f"dp_{side}_{ch}"] = Derivative(lambda n=f"p_{side}_{ch}": log.channel(n))
+                    cols[f"vdp_{side}_{ch}"] = _volume_rate(log, geo, side, ch, f"z_{side}", f"p_{side}_{ch}")
                     cols[f"q_{side}_{ch}"] = (lambda n=f"q_{side}_{ch}": log.channel(n))
     else:
         s = states["z"]
@@ -155,11 +186,23 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
         else:
             cols["F"] = lambda: geo.area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
         if include_flows:
-            cols["zp_left"], cols["vp_left"] = (lambda: s.value), (lambda: s.d1)
+            cols["zp_left"], cols["vp_left"] = (lambda: s.value), Derivative(lambda: log.channel("z"))
             for ch in ("a", "b"):
                 cols[f"p_left_{ch}"] = (lambda n=f"p_{ch}": log.channel(n))
-                cols[f"dp_left_{ch}"] = (lambda n=f"p_{ch}": states[n].d1)
+                cols[f"dp_left_{ch}"] = Derivative(lambda n=f"p_{ch}": log.channel(n))
+                cols[f"vdp_left_{ch}"] = _volume_rate(log, geo, "left", ch, "z", f"p_{ch}")
                 cols[f"q_left_{ch}"] = (lambda n=f"q_{ch}": log.channel(n))
     filt, rate_d, _ = lowpass_decimate(cols, rate, fc)
+    noise_var: dict[str, float] = {}
+    if include_flows:
+        from rigid.identify._regress import derivative_noise_gain
+
+        gain = derivative_noise_gain(rate, fc)
+        for side in (("left", "right") if log.dof == 2 else ("left",)):
+            v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
+            for ch in ("a", "b"):
+                pname = f"p_{side}_{ch}" if log.dof == 2 else f"p_{ch}"
+                r = _white_floor_var(log.channel(pname), rate)
+                noise_var[f"vdp_{side}_{ch}"] = v0**2 * r * gain
     return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof,
-                   v_grid=tuple(grid))
+                   v_grid=tuple(grid), noise_var=noise_var)

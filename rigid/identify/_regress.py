@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["LSFit", "fit_wls", "lowpass_decimate"]
+__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -123,7 +123,7 @@ def _bartlett(g: FloatArray, lag: int) -> FloatArray:
 
 def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *, weights: FloatArray | None = None,
             lag: int = 10, groups: npt.NDArray[np.intp] | None = None,
-            time_index: npt.NDArray[np.intp] | None = None) -> LSFit:
+            time_index: npt.NDArray[np.intp] | None = None, noise_xtx: FloatArray | None = None) -> LSFit:
     """Solve min || w (X b - y) ||^2 with a Newey-West covariance.
 
     Parameters
@@ -145,6 +145,11 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
         Sample index of each row within its group.  Rows with equal ``groups`` and
         ``time_index`` are one instant: their scores are summed before the autocovariance
         (``groups`` then names the log, not the equation).
+    noise_xtx : (p, p) array, optional
+        Errors-in-variables correction: the expected contribution of regressor noise to the
+        weighted X^T X (e.g. n sigma^2 for a column carrying white noise of known variance
+        sigma^2), subtracted before solving.  Noise in a regressor otherwise biases its
+        coefficient towards zero (attenuation).
     """
     w = np.ones(y.size) if weights is None else weights
     Xw = X * w[:, None]
@@ -156,9 +161,16 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
     tol = s[0] * max(Xs.shape) * np.finfo(float).eps
     sinv = np.where(s > tol, 1.0 / np.where(s > tol, s, 1.0), 0.0)
     bs = Vt.T @ (sinv * (U.T @ yw))
+    XtX_inv_s = (Vt.T * sinv**2) @ Vt          # (Xs^T Xs)^-1
+    if noise_xtx is not None:
+        A = Xs.T @ Xs - noise_xtx / np.outer(scale, scale)
+        try:
+            XtX_inv_s = np.linalg.inv(A)
+            bs = XtX_inv_s @ (Xs.T @ yw)
+        except np.linalg.LinAlgError:
+            pass  # keep the uncorrected solution
     b = bs / scale
     e = yw - Xw @ b
-    XtX_inv_s = (Vt.T * sinv**2) @ Vt          # (Xs^T Xs)^-1
     Sg = _newey_west(Xs, e, lag, groups, time_index)
     cov_s = XtX_inv_s @ Sg @ XtX_inv_s
     cov = cov_s / np.outer(scale, scale)
@@ -197,13 +209,50 @@ def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s:
     out: dict[str, FloatArray] = {}
     idx = None
     for k, v in columns.items():
-        x = v() if callable(v) else v
+        deriv = isinstance(v, Derivative)
+        x = v.of() if deriv else (v() if callable(v) else v)
         if idx is None:
             n = x.size
             trim = int(round(trim_s * rate_hz))
             if n - 2 * trim < 50 * q:
                 trim = 0
             idx = np.arange(trim, n - trim, q)
-        out[k] = np.ascontiguousarray(sosfiltfilt(sos, x)[idx])
-        del x
+        y = sosfiltfilt(sos, x)
+        if deriv:
+            y = _derivative(y, rate_hz)
+        out[k] = np.ascontiguousarray(y[idx])
+        del x, y
     return out, rate_hz / q, idx
+
+
+class Derivative:
+    """A column given as the time derivative of a signal: d/dt L[x] = L[dx/dt] for the linear,
+    time-invariant low-pass L, so the derivative of the filtered raw signal is exactly the
+    filtered derivative - no smoother with its own bandwidth in between."""
+
+    __slots__ = ("of",)
+
+    def __init__(self, of) -> None:  # noqa: ANN001 - a zero-argument function returning the signal
+        self.of = of
+
+
+def derivative_noise_gain(rate_hz: float, cutoff_hz: float) -> float:
+    """Variance of L[d/dt n] per unit variance of white sample noise n (same filter as
+    :func:`lowpass_decimate`, same derivative as :class:`Derivative`)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    sos = butter(4, min(cutoff_hz / (0.5 * rate_hz), 0.95), output="sos")
+    n = int(max(64, 40 * rate_hz / cutoff_hz))
+    imp = np.zeros(2 * n + 1)
+    imp[n] = 1.0
+    g = _derivative(sosfiltfilt(sos, imp), rate_hz)
+    return float(np.sum(g[5:-5] ** 2))
+
+
+def _derivative(y: FloatArray, rate_hz: float) -> FloatArray:
+    """Fourth-order central difference (error ~ (w h)^4 / 30: 1e-6 at 21 Hz, 1 kHz)."""
+    d = np.empty_like(y)
+    d[2:-2] = (y[:-4] - 8 * y[1:-3] + 8 * y[3:-1] - y[4:]) * (rate_hz / 12.0)
+    d[:2] = (y[1:3] - y[0:2]) * rate_hz
+    d[-2:] = (y[-2:] - y[-3:-1]) * rate_hz
+    return d

@@ -9,14 +9,18 @@ the smoother).  Both sides pass through the same low-pass as the equation of mot
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from rigid.identify._prep import Geometry, LogData
 from rigid.identify._regress import LSFit, fit_wls
 
-__all__ = ["SideHydraulics", "fit_hydraulics"]
+__all__ = ["SideHydraulics", "fit_hydraulics", "EIV_MAX_SHARE"]
+
+#: largest share of the 1/beta column's energy that regressor noise may have for the
+#: errors-in-variables correction to be applied
+EIV_MAX_SHARE = 0.25
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -51,14 +55,21 @@ def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraul
         side_key = side
     Xs, ys, gs, ts = [], [], [], []
     piston, leak_reg = [], []
+    eiv = 0.0  # expected regressor-noise energy of the 1/beta column (errors in variables)
     for i, d in enumerate(data):
         c = d.cols
         z, v = c[f"zp_{side_key}"], c[f"vp_{side_key}"]
         pa, pb = c[f"p_{side_key}_a"], c[f"p_{side_key}_b"]
         dpa, dpb = c[f"dp_{side_key}_a"], c[f"dp_{side_key}_b"]
         qa, qb = c[f"q_{side_key}_a"], c[f"q_{side_key}_b"]
-        XA = np.column_stack([(v0 - area * z) * dpa, pa - pb, pa])
-        XB = np.column_stack([(v0 + area * z) * dpb, pb - pa, pb])
+        # the chamber-volume products are formed at full rate, then filtered (L[V dP/dt], not
+        # L[V] L[dP/dt]: the pitch mode's ringing is in both factors and their product would
+        # otherwise bias beta by ~1 % on pitch sweeps)
+        vdpa = c.get(f"vdp_{side_key}_a", (v0 - area * z) * dpa)
+        vdpb = c.get(f"vdp_{side_key}_b", (v0 + area * z) * dpb)
+        XA = np.column_stack([vdpa, pa - pb, pa])
+        XB = np.column_stack([vdpb, pb - pa, pb])
+        eiv += z.size * (d.noise_var.get(f"vdp_{side_key}_a", 0.0) + d.noise_var.get(f"vdp_{side_key}_b", 0.0))
         Xs += [XA, XB]
         ys += [qa + area * v, qb - area * v]
         gs += [np.full(z.size, i), np.full(z.size, i)]
@@ -68,7 +79,19 @@ def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraul
     X, y, g = np.vstack(Xs), np.concatenate(ys), np.concatenate(gs)
     lag = int(np.clip(max(int(np.ceil(d.rate_hz / max(d.f_exc_hz[0], 0.2))) for d in data), 5, 400))
     # both chambers' equations at one instant share the pressure noise: their scores are summed
-    fit = fit_wls(X, y, ["inv_beta", "c_int", "c_ext"], lag=lag, groups=g, time_index=np.concatenate(ts))
+    # errors in variables: the differentiated pressure noise in the 1/beta column attenuates it
+    # (beta comes out high, ~1 % on pitch sweeps).  Correct for the known noise energy when it is
+    # a modest share of the column's energy; when it is not (the correction would rest on the
+    # noise estimate itself), leave the estimate and widen its error by the possible bias.
+    share = eiv / float(X[:, 0] @ X[:, 0]) if eiv > 0 else 0.0
+    noise_xtx = np.zeros((3, 3))
+    noise_xtx[0, 0] = eiv
+    fit = fit_wls(X, y, ["inv_beta", "c_int", "c_ext"], lag=lag, groups=g, time_index=np.concatenate(ts),
+                  noise_xtx=noise_xtx if 0 < share <= EIV_MAX_SHARE else None)
+    if share > EIV_MAX_SHARE:
+        cov = fit.cov.copy()
+        cov[0, 0] += (share * fit.values[0]) ** 2
+        fit = replace(fit, cov=cov)
     inv_b, inv_b_std = fit.get("inv_beta")
     beta = 1.0 / inv_b if inv_b > 0 else float("nan")
     beta_std = inv_b_std * beta**2 if inv_b > 0 else float("nan")

@@ -276,7 +276,8 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
     # mechanical modes
     mech_modes: list[IdentifiedMode] = []
     if sel:
-        for m in solve_modes(p, cov, mk, kind="mechanical", l_ref=l_ref, excited_by=excited, C=C):
+        single = "pitch" if sel == [1] else "heave"
+        for m in solve_modes(p, cov, mk, kind="mechanical", l_ref=l_ref, excited_by=excited, C=C, single=single):
             kcol = "k" if dof == 1 else ("kzz" if m.dof == "heave" else "ktt")
             kv, ks = mech.value(kcol)
             if kv is None or kv <= 3.0 * (ks or 0.0) or m.freq_hz < 0.05:
@@ -347,7 +348,8 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
         for j, s in enumerate(sides):
             cb[p.size + j, p.size + j] = betas[s][1] ** 2
         Mi, Ki = mk_int(pb)
-        int_modes = solve_modes(pb, cb, mk_int, kind="integrated", l_ref=l_ref, excited_by=excited, C=C)
+        int_modes = solve_modes(pb, cb, mk_int, kind="integrated", l_ref=l_ref, excited_by=excited, C=C,
+                                single="pitch" if sel == [1] else "heave")
         zetas = _integrated_damping(Mi, Ki - reduce(K_) if dof == 2 else Ki - K_, C, geo, sel, hyd, betas,
                                     [m.freq_hz for m in int_modes], mk(p)[1])
         int_modes = [_with(m, method=method, damping_ratio=z) for m, z in zip(int_modes, zetas)]
@@ -361,8 +363,9 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
         why = ("no flow channels and no clear integrated-mode peak in the pressure spectra" if not betas
                else "the rig file gives no chamber volume (chamber_volume_m3)")
         int_modes = [null_mode("integrated", d, why) for d in (("heave", "pitch") if dof == 2 else ("heave",))]
-    if peak is not None and int_modes and int_modes[0].freq_hz is not None and hyd:
-        f_c, s_c = int_modes[0].freq_hz, int_modes[0].freq_std_hz or 0.0
+    heave_int = [m for m in int_modes if m.dof == "heave" and m.freq_hz is not None]
+    if peak is not None and heave_int and hyd:  # the peak is the 1st integrated (heave) mode
+        f_c, s_c = heave_int[0].freq_hz, heave_int[0].freq_std_hz or 0.0
         z = (peak.freq_hz - f_c) / math.hypot(peak.freq_std_hz, s_c) if (peak.freq_std_hz or s_c) else 0.0
         cross = {"integrated_from_continuity_hz": f_c, "integrated_from_continuity_std_hz": s_c,
                  "integrated_peak_hz": peak.freq_hz, "integrated_peak_std_hz": peak.freq_std_hz,

@@ -33,7 +33,7 @@ FloatArray = npt.NDArray[np.float64]
 
 #: a direction (heave or pitch) counts as excited when its motion is at least this fraction of
 #: the other's (pitch measured as l_ref * theta, in metres at the cylinders)
-EXCITATION_THRESHOLD = 0.05
+EXCITATION_THRESHOLD = 0.10
 
 #: contract parameter name -> regression column (2-DoF, 1-DoF)
 COLUMN_OF = {

@@ -71,7 +71,7 @@ def _damping(M: FloatArray, C: FloatArray, K: FloatArray, freqs: FloatArray) -> 
     return out
 
 
-def solve_modes(p: FloatArray, cov: FloatArray, build, *, kind: str, l_ref: float,  # noqa: ANN001
+def solve_modes(p: FloatArray, cov: FloatArray, build, *, kind: str, l_ref: float, single: str = "heave",  # noqa: ANN001
                 excited_by: dict[str, tuple[str, ...]], C: FloatArray | None = None) -> list[IdentifiedMode]:
     """Modes of M(p), K(p) = build(p) with frequency stds from the parameter covariance.
 
@@ -96,8 +96,8 @@ def solve_modes(p: FloatArray, cov: FloatArray, build, *, kind: str, l_ref: floa
     modes = []
     for i in range(n):
         v = V[:, i]
-        if n == 1:
-            dof, shape = "heave", {"z": 1.0}
+        if n == 1:  # one coordinate only: a 1-DoF rig, or one direction of a 2-DoF rig
+            dof, shape = single, ({"z": 1.0} if single == "heave" else {"theta": 1.0})
         elif abs(v[0]) >= abs(v[1]) * l_ref:
             dof, shape = "heave", {"z": 1.0, "theta": float(v[1] / v[0])}
         else:
