@@ -7,6 +7,7 @@ bit-exact.
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from collections.abc import Mapping
@@ -22,8 +23,7 @@ def _key(k: str) -> str:
 
 
 def _string(s: str) -> str:
-    out = s.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\t", "\\t")
-    return f'"{out}"'
+    return json.dumps(s, ensure_ascii=False)  # JSON's escapes are valid in TOML basic strings
 
 
 def _value(v: Any) -> str:

@@ -25,6 +25,16 @@ __all__ = [
 ]
 
 
+def _located(path: str, problem: str, fix: str, *, row: int | None, channel: str | None) -> str:
+    """"file, channel c, row r: problem; fix" - the one-line form of every located error."""
+    parts = [path]
+    if channel is not None:
+        parts.append(f"channel {channel}")
+    if row is not None:
+        parts.append(f"row {row}")
+    return ", ".join(parts) + f": {problem}" + (f"; {fix}" if fix else "")
+
+
 class RigidError(Exception):
     """Root of all errors raised by rigid on bad input or an impossible request."""
 
@@ -84,15 +94,7 @@ class SweepFormatError(RigidError, ValueError):
         self.fix = fix
         self.row = row
         self.channel = channel
-        parts = [self.path]
-        if channel is not None:
-            parts.append(f"channel {channel}")
-        if row is not None:
-            parts.append(f"row {row}")
-        msg = ", ".join(parts) + f": {problem}"
-        if fix:
-            msg += f"; {fix}"
-        super().__init__(msg)
+        super().__init__(_located(self.path, problem, fix, row=row, channel=channel))
 
 
 class MissingChannelError(RigidError, KeyError):
@@ -143,17 +145,10 @@ class DataQualityError(RigidError, ValueError):
                  channel: str | None = None) -> None:
         self.path = str(path)
         self.problem = problem
+        self.fix = fix
         self.row = row
         self.channel = channel
-        parts = [self.path]
-        if channel is not None:
-            parts.append(f"channel {channel}")
-        if row is not None:
-            parts.append(f"row {row}")
-        msg = ", ".join(parts) + f": {problem}"
-        if fix:
-            msg += f"; {fix}"
-        super().__init__(msg)
+        super().__init__(_located(self.path, problem, fix, row=row, channel=channel))
 
 
 class OptionalDependencyError(RigidError, ImportError):

@@ -29,7 +29,6 @@ Any other top-level table is kept verbatim in :attr:`RigDescription.extra` and w
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import tomllib
@@ -286,49 +285,18 @@ def rig_to_dict(rig: RigDescription) -> dict[str, Any]:
 
 
 # -- TOML ------------------------------------------------------------------------------------
-def _toml_key(k: str) -> str:
-    if k and all(c.isascii() and (c.isalnum() or c in "_-") for c in k):
-        return k
-    return json.dumps(k, ensure_ascii=False)
-
-
-def _toml_value(v: Any, where: str) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)  # shortest repr: exact round trip
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x, where) for x in v) + "]"
-    raise RigFileError(where, f"cannot write {type(v).__name__} value {v!r} to TOML (simple tables only)")
-
-
-def _emit(lines: list[str], name: str, tab: Mapping, where: str) -> None:
-    scalars = {k: v for k, v in tab.items() if not isinstance(v, Mapping)}
-    subs = {k: v for k, v in tab.items() if isinstance(v, Mapping)}
-    if scalars or not subs:
-        lines.append(f"[{name}]")
-        lines.extend(f"{_toml_key(k)} = {_toml_value(v, where)}" for k, v in scalars.items())
-        lines.append("")
-    for k, sub in subs.items():
-        _emit(lines, f"{name}.{_toml_key(k)}", sub, where)
-
-
 def rig_to_toml(rig: RigDescription) -> str:
-    """The rig as TOML text (written by hand: tables, scalars and flat arrays only)."""
-    lines: list[str] = []
-    for name, tab in rig_to_dict(rig).items():
+    """The rig as TOML text (tables, scalars and flat arrays; floats exact via ``repr``)."""
+    from rigid._toml import dumps_toml
+
+    d = rig_to_dict(rig)
+    for name, tab in d.items():
         if not isinstance(tab, Mapping):
             raise RigFileError(_HERE, f"top-level key {name!r} must be a table to be written")
-        _emit(lines, _toml_key(name), tab, _HERE)
-    return "\n".join(lines)
+    try:
+        return dumps_toml(d)
+    except TypeError as e:
+        raise RigFileError(_HERE, f"{e} (simple tables only)") from None
 
 
 def rig_from_toml(text: str, path: str | os.PathLike = "<string>") -> RigDescription:
