@@ -379,6 +379,19 @@ def _record(dof, t, x, spL, spR, gp, kindL, epL, kindR, epR, W, X, row, out):
 
 
 @njit(cache=True, fastmath=_FM)
+def _inside(dof, x, spL, spR, gp):
+    """False once a piston has left its chamber (V_A or V_B <= 0) or the state is not finite."""
+    for j in range(x.shape[0]):
+        if not math.isfinite(x[j]):
+            return False
+    if dof == 2:
+        zl = x[0] - gp[G_L1] * x[1]
+        zr = x[0] + gp[G_L2] * x[1]
+        return abs(zl) * spL[S_A] < spL[S_V0] and abs(zr) * spR[S_A] < spR[S_V0]
+    return abs(x[0]) * spL[S_A] < spL[S_V0]
+
+
+@njit(cache=True, fastmath=_FM)
 def run(dof, x0, t0, dt, n_steps, sub, order, method, spL, spR, gp, kindL, epL, kindR, epR, out):
     """Advance from t0 for n_steps steps of dt, recording every ``sub`` steps into ``out``.
 
@@ -422,11 +435,7 @@ def run(dof, x0, t0, dt, n_steps, sub, order, method, spL, spR, gp, kindL, epL, 
             rhs(dof, t + dt, xt, spL, spR, gp, kindL, epL, kindR, epR, W, X, k4)
             for j in range(ns):
                 x[j] = x[j] + dt / 6.0 * (k1[j] + 2 * k2[j] + 2 * k3[j] + k4[j])
-        finite = True
-        for j in range(ns):
-            if not math.isfinite(x[j]):
-                finite = False
-        if not finite:
+        if not _inside(dof, x, spL, spR, gp):
             break
     return rows
 
@@ -477,11 +486,7 @@ def run_adaptive(dof, x0, t0, out_dt, n_out, dt_max, order, tol, spL, spR, gp, k
                 x[j] = acc
             t += h
             steps += 1
-        finite = True
-        for j in range(ns):
-            if not math.isfinite(x[j]):
-                finite = False
-        if not finite:
+        if not _inside(dof, x, spL, spR, gp):
             break
         _record(dof, t_target, x, spL, spR, gp, kindL, epL, kindR, epR, W, X, rows, out)
         rows += 1

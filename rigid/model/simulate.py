@@ -387,8 +387,10 @@ def simulate(
     wall = time.perf_counter() - t0
     if rows < n_out:
         raise SimulationDiverged(
-            f"simulation of {osc.name} diverged at t = {rows / rate_hz:.4g} s (order {order}, dt = {dt:.3g} s); "
-            "use a higher order or a smaller dt_s")
+            f"simulation of {osc.name} diverged at t = {rows / rate_hz:.4g} s (order {order}, dt = {dt:.3g} s): "
+            "the state became non-finite or a piston left its chamber; use a higher order or a smaller dt_s, "
+            "or the model is unstable (e.g. the servo's position trim without leakage or damping to "
+            "damp the oil-column mode)")
     t = np.arange(n_out) / rate_hz
     clean, truth = _tables(p, out, t, osc, flows, force)
     table = _add_noise(clean, noise, np.random.default_rng(seed)) if noise is not None else clean

@@ -74,12 +74,16 @@ def _plant_with(**changes):
 
 
 def _zero_leakage():
+    """No leakage at all.  The servo's position trim is switched off (the paper's open-loop
+    predictor): with it, nothing would damp the oil-column mode and the simulation diverges
+    (tests/model/test_simulate.py::test_position_trim_without_leakage_is_unstable)."""
     osc = get_preset("plant")
     return dataclasses.replace(
         osc, cylinder_left=dataclasses.replace(osc.cylinder_left, leakage_internal_m5_per_Ns=0.0,
                                                leakage_external_m5_per_Ns=0.0),
         cylinder_right=dataclasses.replace(osc.cylinder_right, leakage_internal_m5_per_Ns=0.0,
-                                           leakage_external_m5_per_Ns=0.0))
+                                           leakage_external_m5_per_Ns=0.0),
+        servo=dataclasses.replace(osc.servo, feedback_gain_m2_s=0.0))
 
 
 CASES = {

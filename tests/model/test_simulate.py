@@ -274,3 +274,23 @@ def test_bad_simulation_requests():
         simulate(osc, FixedSine(freq_hz=2.0, stroke_m=0.05, duration_s=1.0))
     with pytest.raises(ParameterError, match="freq_hz"):
         FixedSine(freq_hz=-1.0, stroke_m=0.002, duration_s=1.0)
+
+
+def test_position_trim_without_leakage_is_unstable():
+    """A flow-proportional position trim acts on the oil column like a negative damper (flow
+    ~ -z makes the force ~ -integral of z, which leads z' by 90 degrees).  Leakage and damping
+    normally outweigh it; with neither, the 45 Hz mode grows until a piston leaves its
+    chamber - reported as SimulationDiverged, not as a log of kilometre strokes."""
+    from rigid.model import SimulationDiverged
+
+    osc = get_preset("plant")
+    no_damp = replace(
+        osc, friction_left=Friction(), friction_right=Friction(),
+        cylinder_left=replace(osc.cylinder_left, leakage_internal_m5_per_Ns=0.0, leakage_external_m5_per_Ns=0.0),
+        cylinder_right=replace(osc.cylinder_right, leakage_internal_m5_per_Ns=0.0, leakage_external_m5_per_Ns=0.0))
+    exc = FixedSine(freq_hz=3.0, stroke_m=0.004, duration_s=20.0)
+    with pytest.raises(SimulationDiverged, match="piston left its chamber"):
+        simulate(no_damp, exc, rate_hz=500)
+    open_loop = replace(no_damp, servo=replace(no_damp.servo, feedback_gain_m2_s=0.0))
+    res = simulate(open_loop, exc, rate_hz=500)
+    assert res.table["z_left"].abs().max() < 0.005
