@@ -110,8 +110,8 @@ def model_from_identification(idn, *, servo=None):  # noqa: ANN001, ANN201
         cyl = Cylinder(area_m2=geo.area_left_m2, chamber_volume_m3=geo.volume_left_m3, bulk_modulus_Pa=beta,
                        leakage_internal_m5_per_Ns=max(P["leakage_internal_m5_per_Ns"].value or 0.0, 0.0),
                        leakage_external_m5_per_Ns=max(P["leakage_external_m5_per_Ns"].value or 0.0, 0.0))
-        k = max(v("stiffness_N_per_m", rp.K[0], "spring.stiffness_N_per_m"), 0.0)
-        c = max(v("damping_Ns_per_m", rp.C[0], "spring.damping_Ns_per_m"), 0.0)
+        k = max(v("stiffness_heave_N_per_m", rp.K[0], "spring.stiffness_N_per_m"), 0.0)
+        c = max(v("damping_heave_Ns_per_m", rp.C[0], "spring.damping_Ns_per_m"), 0.0)
         preload = m * g + rp.offset_force_N
         osc = Oscillator1DoF(name="calibrated", mass_kg=m, cylinder=cyl,
                              friction=Friction(coulomb_N=max(rp.coulomb_left_N, 0.0)),

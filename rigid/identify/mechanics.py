@@ -40,7 +40,9 @@ COLUMN_OF = {
     2: {"mass_kg": "m", "inertia_kgm2": "J", "stiffness_heave_N_per_m": "kzz", "stiffness_pitch_Nm_per_rad": "ktt",
         "stiffness_coupling_N_per_rad": "kzt", "damping_heave_Ns_per_m": "czz", "damping_pitch_Nms_per_rad": "ctt",
         "damping_coupling_Ns_per_rad": "czt", "friction_coulomb_left_N": "FcL", "friction_coulomb_right_N": "FcR"},
-    1: {"mass_kg": "m", "stiffness_N_per_m": "k", "damping_Ns_per_m": "c", "friction_coulomb_N": "Fc"},
+    1: {"mass_kg": "m", "stiffness_heave_N_per_m": "k", "damping_heave_Ns_per_m": "c", "friction_coulomb_N": "Fc",
+        # accepted in [known] too
+        "stiffness_N_per_m": "k", "damping_Ns_per_m": "c"},
 }
 
 

@@ -16,8 +16,8 @@ def truth_parameters(osc) -> dict[str, float]:  # noqa: ANN001
     """Contract name -> true value (SI)."""
     if osc.dof == 1:
         c, f, s = osc.cylinder, osc.friction, osc.spring
-        return {"mass_kg": osc.mass_kg, "stiffness_N_per_m": s.stiffness_N_per_m,
-                "damping_Ns_per_m": s.damping_Ns_per_m + f.viscous_Ns_per_m, "friction_coulomb_N": f.coulomb_N,
+        return {"mass_kg": osc.mass_kg, "stiffness_heave_N_per_m": s.stiffness_N_per_m,
+                "damping_heave_Ns_per_m": s.damping_Ns_per_m + f.viscous_Ns_per_m, "friction_coulomb_N": f.coulomb_N,
                 "bulk_modulus_Pa": c.bulk_modulus_Pa, "hydraulic_stiffness_N_per_m": c.hydraulic_stiffness_N_per_m,
                 "leakage_internal_m5_per_Ns": c.leakage_internal_m5_per_Ns,
                 "leakage_external_m5_per_Ns": c.leakage_external_m5_per_Ns}
