@@ -168,11 +168,9 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
         cols["FR"] = lambda: geo.area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
         if include_flows:
             for side, st in (("left", sl), ("right", sr)):
-                cols[f"zp_{side}"] = (lambda st=st: st.value)
                 cols[f"vp_{side}"] = Derivative(lambda n=f"z_{side}": log.channel(n))
                 for ch in ("a", "b"):
                     cols[f"p_{side}_{ch}"] = (lambda n=f"p_{side}_{ch}": log.channel(n))
-                    cols[f"dp_{side}_{ch}"] = Derivative(lambda n=f"p_{side}_{ch}": log.channel(n))
                     cols[f"vdp_{side}_{ch}"] = _volume_rate(log, geo, side, ch, f"z_{side}", f"p_{side}_{ch}")
                     cols[f"q_{side}_{ch}"] = (lambda n=f"q_{side}_{ch}": log.channel(n))
     else:
@@ -186,10 +184,9 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
         else:
             cols["F"] = lambda: geo.area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
         if include_flows:
-            cols["zp_left"], cols["vp_left"] = (lambda: s.value), Derivative(lambda: log.channel("z"))
+            cols["vp_left"] = Derivative(lambda: log.channel("z"))
             for ch in ("a", "b"):
                 cols[f"p_left_{ch}"] = (lambda n=f"p_{ch}": log.channel(n))
-                cols[f"dp_left_{ch}"] = Derivative(lambda n=f"p_{ch}": log.channel(n))
                 cols[f"vdp_left_{ch}"] = _volume_rate(log, geo, "left", ch, "z", f"p_{ch}")
                 cols[f"q_left_{ch}"] = (lambda n=f"q_{ch}": log.channel(n))
     filt, rate_d, _ = lowpass_decimate(cols, rate, fc)

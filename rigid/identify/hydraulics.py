@@ -3,8 +3,10 @@
     Q_A + A z' = (V0 - A z) dP_A/dt * (1/beta) + (P_A - P_B) C_int + P_A C_ext
     Q_B - A z' = (V0 + A z) dP_B/dt * (1/beta) + (P_B - P_A) C_int + P_B C_ext
 
-linear in (1/beta, C_int, C_ext) once the piston velocity and pressure rates are known (from
-the smoother).  Both sides pass through the same low-pass as the equation of motion.
+linear in (1/beta, C_int, C_ext) once the piston velocity and pressure rates are known.  They
+are the derivatives of the raw signals formed at full rate (d/dt commutes with the low-pass),
+then every column passes the same low-pass as the equation of motion; the differentiated
+pressure noise in the 1/beta column is corrected for (errors in variables).
 """
 
 from __future__ import annotations
@@ -58,22 +60,21 @@ def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraul
     eiv = 0.0  # expected regressor-noise energy of the 1/beta column (errors in variables)
     for i, d in enumerate(data):
         c = d.cols
-        z, v = c[f"zp_{side_key}"], c[f"vp_{side_key}"]
+        v = c[f"vp_{side_key}"]
         pa, pb = c[f"p_{side_key}_a"], c[f"p_{side_key}_b"]
-        dpa, dpb = c[f"dp_{side_key}_a"], c[f"dp_{side_key}_b"]
         qa, qb = c[f"q_{side_key}_a"], c[f"q_{side_key}_b"]
-        # the chamber-volume products are formed at full rate, then filtered (L[V dP/dt], not
-        # L[V] L[dP/dt]: the pitch mode's ringing is in both factors and their product would
-        # otherwise bias beta by ~1 % on pitch sweeps)
-        vdpa = c.get(f"vdp_{side_key}_a", (v0 - area * z) * dpa)
-        vdpb = c.get(f"vdp_{side_key}_b", (v0 + area * z) * dpb)
+        # the chamber-volume products (V0 -+ A z) dP/dt are formed at full rate, then filtered
+        # (L[V dP/dt], not L[V] L[dP/dt]: the pitch mode's ringing is in both factors and their
+        # product would otherwise bias beta by ~1 % on pitch sweeps); see _prep._volume_rate
+        vdpa, vdpb = c[f"vdp_{side_key}_a"], c[f"vdp_{side_key}_b"]
         XA = np.column_stack([vdpa, pa - pb, pa])
         XB = np.column_stack([vdpb, pb - pa, pb])
-        eiv += z.size * (d.noise_var.get(f"vdp_{side_key}_a", 0.0) + d.noise_var.get(f"vdp_{side_key}_b", 0.0))
+        n = v.size
+        eiv += n * (d.noise_var.get(f"vdp_{side_key}_a", 0.0) + d.noise_var.get(f"vdp_{side_key}_b", 0.0))
         Xs += [XA, XB]
         ys += [qa + area * v, qb - area * v]
-        gs += [np.full(z.size, i), np.full(z.size, i)]
-        ts += [np.arange(z.size), np.arange(z.size)]
+        gs += [np.full(n, i), np.full(n, i)]
+        ts += [np.arange(n), np.arange(n)]
         piston.append(area * v)
         leak_reg.append(pa - pb)
     X, y, g = np.vstack(Xs), np.concatenate(ys), np.concatenate(gs)

@@ -441,59 +441,6 @@ def run(dof, x0, t0, dt, n_steps, sub, order, method, spL, spR, gp, kindL, epL, 
 
 
 @njit(cache=True, fastmath=_FM)
-def run_adaptive(dof, x0, t0, out_dt, n_out, dt_max, order, tol, spL, spR, gp, kindL, epL, kindR, epR, out):
-    """Taylor series of order ``order`` with the step chosen from the series' last term.
-
-    Each step h keeps max_j |x_j^(n)| h^n / n! / tol_j <= 1 (the truncated tail, an
-    over-estimate of the local error), at most ``dt_max``, and lands exactly on the output
-    times.  Steps shrink where the solution changes fast (friction reversals) and stay long
-    elsewhere.  Returns (rows written, steps taken).
-    """
-    ns = x0.shape[0]
-    W = np.zeros((NW, NJ))
-    X = np.zeros((ns, NJ))
-    x = x0.copy()
-    rows = 0
-    steps = 0
-    t = t0
-    inv_order = 1.0 / order
-    h_min = 1e-4 * dt_max
-    for r in range(n_out):
-        t_target = t0 + r * out_dt
-        while t < t_target - 1e-9 * out_dt:
-            _jets(dof, t, x, order, spL, spR, gp, kindL, epL, kindR, epR, W, X)
-            e = 0.0
-            for j in range(ns):
-                v = abs(X[j, order]) / tol[j]
-                if v > e:
-                    e = v
-            h = dt_max
-            if e > 0.0:
-                hh = 0.9 * e ** (-inv_order)
-                if hh < h:
-                    h = hh
-            if h < h_min:
-                h = h_min
-            rem = t_target - t
-            if h >= rem:
-                h = rem
-            elif h > 0.5 * rem:
-                h = 0.5 * rem  # two even steps rather than one long and one sliver
-            for j in range(ns):
-                acc = X[j, order]
-                for k in range(order - 1, -1, -1):
-                    acc = acc * h + X[j, k]
-                x[j] = acc
-            t += h
-            steps += 1
-        if not _inside(dof, x, spL, spR, gp):
-            break
-        _record(dof, t_target, x, spL, spR, gp, kindL, epL, kindR, epR, W, X, rows, out)
-        rows += 1
-    return rows, steps
-
-
-@njit(cache=True, fastmath=_FM)
 def predictor_state(kind, ep, t, sp, W):
     """Pre-defined (z, z', P_A, P_B) at t for one side (initial conditions)."""
     predictor_jets(kind, ep, t, sp, 1, W, W_PRED_L)
