@@ -72,8 +72,13 @@ def _split_springs(K: np.ndarray, arms: tuple[float | None, float | None], l_ref
     return float(max((kzz - d) / 2, 0.0)), float(max((kzz + d) / 2, 0.0)), a, a
 
 
-def model_from_identification(idn, *, servo=None):  # noqa: ANN001, ANN201
-    """A simulator model from an identification; returns (model, stderr, assumptions)."""
+def model_from_identification(idn, *, servo=None,  # noqa: ANN001, ANN201
+                              spring_arms: tuple[float | None, float | None] = (None, None)):
+    """A simulator model from an identification; returns (model, stderr, assumptions).
+
+    ``spring_arms`` (l_s1, l_s2) from the rig file place the spring packs; without them
+    symmetric packs reproduce the identified stiffness matrix.
+    """
     from rigid.identify.refine import replay_params_from_identification
     from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack
 
@@ -123,7 +128,7 @@ def model_from_identification(idn, *, servo=None):  # noqa: ANN001, ANN201
     K = np.array([[rp.K[0], rp.K[1]], [rp.K[1], rp.K[2]]])
     C = np.array([[rp.C[0], rp.C[1]], [rp.C[1], rp.C[2]]])
     rig = idn.geometry
-    arms = getattr(idn, "spring_arms", (None, None))
+    arms = spring_arms
     k1, k2, a1, a2 = _split_springs(K, arms, geo.l_ref_m)
     if arms == (None, None):
         assumptions.append(f"spring arms not in the rig file: symmetric packs at {a1:.3f} m reproduce the "
@@ -188,7 +193,10 @@ def calibrate(logs, *, rig=None, identification=None) -> Calibration:  # noqa: A
         idn = identify(loaded, states=states)
     else:
         idn = identification
-    osc, stderr, assumptions = model_from_identification(_with_arms(idn, loaded[0].rig))
+    rig0 = loaded[0].rig
+    arms = ((float(rig0.l_s_left_m), float(rig0.l_s_right_m))
+            if rig0 is not None and rig0.l_s_left_m is not None and rig0.l_s_right_m is not None else (None, None))
+    osc, stderr, assumptions = model_from_identification(idn, spring_arms=arms)
     prov = {"logs": [lg.source.path for lg in loaded], "sha256": [lg.source.sha256 for lg in loaded],
             "date": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
             "rigid_version": rigid.__version__, "assumptions": assumptions,
@@ -197,24 +205,6 @@ def calibrate(logs, *, rig=None, identification=None) -> Calibration:  # noqa: A
             "identified": {k: {"value": p.value, "std": p.std, "unit": p.unit}
                            for k, p in idn.parameters.items() if p.value is not None and p.std is not None}}
     return Calibration(model=osc, stderr=stderr, provenance=prov, identification=idn)
-
-
-class _WithArms:
-    """An identification seen with the rig's spring arms (a thin view, no copy)."""
-
-    def __init__(self, idn, arms) -> None:  # noqa: ANN001
-        self._idn = idn
-        self.spring_arms = arms
-
-    def __getattr__(self, name: str):  # noqa: ANN204
-        return getattr(self._idn, name)
-
-
-def _with_arms(idn, rig):  # noqa: ANN001, ANN202
-    arms = (None, None)
-    if rig is not None and rig.l_s_left_m is not None and rig.l_s_right_m is not None:
-        arms = (float(rig.l_s_left_m), float(rig.l_s_right_m))
-    return _WithArms(idn, arms)
 
 
 # ------------------------------------------------------------------------------ what-if

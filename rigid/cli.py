@@ -13,6 +13,7 @@ import os
 import re
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -289,7 +290,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             from rigid.exceptions import SweepFormatError
 
             raise SweepFormatError(str(p), "no such file", "check the path")
-    with _quiet_warnings():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # calibrate prints its assumptions; details are in the file
         cal = calibrate([str(p) for p in logs], rig=args.rig)
     cal.write(out)
     print(f"calibrated model of {', '.join(p.name for p in logs)}")
@@ -350,18 +352,6 @@ def cmd_whatif(args: argparse.Namespace) -> int:
         render_whatif_html(res, rows, args.vary.split("=")[0] if args.vary else None, path=Path(args.html))
         print(f"wrote {args.html}")
     return 0
-
-
-class _quiet_warnings:
-    def __enter__(self):  # noqa: ANN204
-        import warnings
-
-        self._cm = warnings.catch_warnings()
-        self._cm.__enter__()
-        warnings.simplefilter("ignore")
-
-    def __exit__(self, *exc):  # noqa: ANN002, ANN204
-        return self._cm.__exit__(*exc)
 
 
 # -- parser ---------------------------------------------------------------------------------
