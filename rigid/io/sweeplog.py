@@ -74,11 +74,18 @@ class Source:
         Hex digest of the file's bytes ("" for an in-memory log).
     format : str
         ``"csv"``, ``"csv.gz"``, ``"parquet"``, ``"mcap"``, ``"mdf"``, ``"tdms"`` or ``"memory"``.
+    start_time : str
+        ISO 8601 time of the log's first sample, with its UTC offset ("" when unknown).
+    start_time_from : str
+        Where ``start_time`` came from: ``"metadata"`` (a field of the file), ``"column"`` (a
+        datetime time column or index), ``"mtime"`` (the file's modification time) or ``""``.
     """
 
     path: str = "<memory>"
     sha256: str = ""
     format: str = "memory"
+    start_time: str = ""
+    start_time_from: str = ""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
