@@ -3,7 +3,7 @@
 A 10-min, 1 kHz, 2-DoF plant heave sweep with flow channels is simulated (not timed), then
 identified; the time of each stage is printed (state estimation, prepare, mechanics,
 hydraulics, peaks, modes) as ``identify`` records it in ``Identification.timings_s``.
-Goal (issue 5): <= 5 s wall on a 2-core machine including the output-error refinement
+Goal: <= 5 s wall on a 2-core machine including the output-error refinement
 (not part of this benchmark; leave about 1.5 s for it), so <= 3.5 s here.
 
 Run:  python benchmarks/bench_identify.py [--duration 600] [--rate 1000] [--repeat 2]

@@ -1,4 +1,4 @@
-"""Validation of ``rigid.identify`` on synthetic truth (issue 5's acceptance study).
+"""Validation of ``rigid.identify`` on synthetic truth (the acceptance study of docs/identify.md).
 
 Simulates plant-like and 1-DoF logs under varied conditions (seeds, sensor noise 0.5-3x,
 left/right asymmetry, friction level and shape, leakage, stroke, sample rate, with and

@@ -1,4 +1,4 @@
-"""The ``rigid`` command line (CONTRACT.md section 3).  Thin: it parses arguments, calls the
+"""The ``rigid`` command line (docs/contract.md section 3).  Thin: it parses arguments, calls the
 stages and turns every :class:`~rigid.exceptions.RigidError` into one line on stderr.
 
 Exit status: 0 success, 1 an input that cannot be analysed, 2 bad usage.
@@ -128,7 +128,7 @@ def _modes_from_report(args: argparse.Namespace) -> int:
 
 
 def rig_for(osc) -> dict:  # noqa: ANN001
-    """The rig file (CONTRACT.md section 2) describing a model's test rig."""
+    """The rig file (docs/contract.md section 2) describing a model's test rig."""
     if osc.dof == 1:
         c = osc.cylinder
         return {"rig": {"name": osc.name, "dof": 1},

@@ -1,5 +1,6 @@
 """The generated API reference (docs/api.md) is in step with the docstrings."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -11,3 +12,38 @@ def test_api_reference_is_up_to_date():
     r = subprocess.run([sys.executable, str(ROOT / "tools" / "make_api_docs.py"), "--check"], capture_output=True,
                        text=True, cwd=ROOT, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr + " - run python tools/make_api_docs.py"
+
+
+# the design lives in docs/design.md: nothing may point outside the repository or to a tracker
+_CITATION = re.compile("|".join([
+    r"DESIGN\.md", r"CONTRACT\.md", r"STYLE\.md", r"\.\./shared", r"\bissues?\s+#?[0-9]", r"issues/[0-9]",
+    r"(?<![\w&])#[0-9]{2}\b",
+]))
+_SCANNED = ("rigid", "tests", "docs", "benchmarks", "notebooks", "tools", "data_samples", "README.md")
+
+
+def _text_files():
+    for top in _SCANNED:
+        p = ROOT / top
+        for f in ([p] if p.is_file() else sorted(p.rglob("*"))):
+            if f.is_file() and "__pycache__" not in f.parts:
+                raw = f.read_bytes()
+                if b"\0" in raw[:8192] or f.suffix in (".gz", ".mcap", ".parquet", ".png"):
+                    continue  # binary (compressed samples, images)
+                yield f, raw.decode("utf-8", errors="replace")
+
+
+def test_no_citation_outside_the_repository():
+    hits = [f"{f.relative_to(ROOT)}:{i}: {line.strip()[:90]}"
+            for f, text in _text_files() for i, line in enumerate(text.splitlines(), 1)
+            if _CITATION.search(line)]
+    assert not hits, "cite docs/design.md (or another page of docs/) instead:\n" + "\n".join(hits)
+
+
+def test_the_citation_rule_catches_what_it_must():
+    md, hash_, issue = ".md", "#", "issue"  # spelled apart so that this file passes the scan
+    for bad in (f"see DESIGN{md} section 2", f"CONTRACT{md} section 4", f"({issue} 6, item 3)", f"fixes {hash_}16",
+                "../" "shared/x", f"STYLE{md}"):
+        assert _CITATION.search(bad), bad
+    for ok in ("docs/design.md section 2.3", "color #fff", "&#39;", "item 3", "issues a warning"):
+        assert not _CITATION.search(ok), ok

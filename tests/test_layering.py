@@ -1,4 +1,4 @@
-"""A stage imports only earlier stages and rigid.model, never a later one (STYLE.md)."""
+"""A stage imports only earlier stages and rigid.model, never a later one (docs/design.md section 4.1)."""
 
 import ast
 from pathlib import Path

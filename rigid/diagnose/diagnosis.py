@@ -1,6 +1,6 @@
 """``diagnose``: from a sweep log to flagged bands and a recommended operating window.
 
-DESIGN.md section 4 item 5; CONTRACT.md section 4 (``bands``, ``operating_window_hz``).
+docs/design.md section 3, step 5; docs/contract.md section 4 (``bands``, ``operating_window_hz``).
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ class Diagnosis:
         return self.metrics.table
 
     def bands_json(self) -> list[dict[str, Any]]:
-        """The report's ``bands`` list, exactly in the CONTRACT.md section 4 form."""
+        """The report's ``bands`` list, exactly in the docs/contract.md section 4 form."""
         return [f.to_json() for f in self.flags]
 
     def to_json(self) -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""Band flags (CONTRACT.md section 4 ``bands``), their thresholds, and mode regions.
+"""Band flags (docs/contract.md section 4 ``bands``), their thresholds, and mode regions.
 
 Issue 6, item 3.  A flag is raised per band from the band metrics, then neighbouring bands with
 the same kind, side and severity are merged into one flag over their joint frequency range.
@@ -122,7 +122,7 @@ class BandFlag:
     details: Mapping[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
-        """The CONTRACT.md section 4 form: kind, f_lo_hz, f_hi_hz, severity, side, metric, note."""
+        """The docs/contract.md section 4 form: kind, f_lo_hz, f_hi_hz, severity, side, metric, note."""
         v = self.metric_value
         return {"kind": self.kind, "f_lo_hz": _num(self.f_lo_hz), "f_hi_hz": _num(self.f_hi_hz),
                 "severity": self.severity, "side": self.side,

@@ -1,6 +1,6 @@
 """Band metrics: stroke, left/right gap and phase, pressure variation, beating, distortion.
 
-DESIGN.md section 4 item 5 (issue 6, item 2); the quantities of the paper's Tables 5–6 and
+docs/design.md section 3, step 5; the quantities of the paper's Tables 5–6 and
 section 4.4.  Everything is measured at the excitation frequency by least squares against the
 excitation phase of :func:`rigid.diagnose.segment.segment_sweep`.
 """

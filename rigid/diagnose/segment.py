@@ -1,6 +1,6 @@
 """Sweep segmentation: instantaneous excitation frequency, dwells, steady-state bands.
 
-DESIGN.md section 4 item 5 (issue 6, item 1).  The excitation phase comes from the command
+docs/design.md section 3, step 5.  The excitation phase comes from the command
 (``z_ref_left`` or ``z_ref``) through its Hilbert transform, or from the mean displacement when
 the log has no command channel.
 """

@@ -1,7 +1,7 @@
 """Tracking internal leakage and bulk modulus of a cylinder from logged entrance flows.
 
 The paper's first guideline is to "check the entrance flow in the left and right hydraulic
-cylinder".  With the flows logged, the continuity equation (paper eq. 1, DESIGN.md 2.1)
+cylinder".  With the flows logged, the continuity equation (paper eq. 1, docs/design.md section 2.1)
 
     Q_A + A z' = (V0 - A z) P_A' (1/beta) + (P_A - P_B) C_int + P_A C_ext
     Q_B - A z' = (V0 + A z) P_B' (1/beta) + (P_B - P_A) C_int + P_B C_ext

@@ -195,7 +195,7 @@ def estimate_states(
 
     Notes
     -----
-    Heave and pitch (DESIGN.md section 2.3, ``z_hL = z - l_h1 theta``, ``z_hR = z + l_h2
+    Heave and pitch (docs/design.md section 2.3, ``z_hL = z - l_h1 theta``, ``z_hR = z + l_h2
     theta``): ``z = (l_h2 z_L + l_h1 z_R) / (l_h1 + l_h2)``, ``theta = (z_R - z_L) /
     (l_h1 + l_h2)``, for every derivative; the two displacement channels are filtered
     independently (independent sensors), so the variances add with squared weights.

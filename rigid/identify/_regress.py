@@ -196,7 +196,7 @@ def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s:
 
     The same linear filter on both sides of a linear-in-parameters equation keeps it exact
     (L[sum b_i x_i] = sum b_i L[x_i]) while removing the noise above ``cutoff_hz``; this is
-    how derivative noise stops biasing the regression (DESIGN.md section 4, pitfalls).
+    how derivative noise stops biasing the regression (docs/design.md section 3, pitfalls).
 
     Returns the filtered columns, the decimated rate and the kept sample indices.
     """

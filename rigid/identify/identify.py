@@ -1,6 +1,6 @@
 """``identify``: from one or several sweep logs of one rig to modes and parameters.
 
-Steps (DESIGN.md section 4): Kalman/RTS states per log -> one low-pass on both sides ->
+Steps (docs/design.md section 3): Kalman/RTS states per log -> one low-pass on both sides ->
 equation-of-motion least squares (all logs jointly, per-log offsets) -> continuity least
 squares per cylinder where flows are logged -> spectral peaks of the pressures (the
 integrated mode) -> modes with delta-method standard errors.  What the logs cannot determine
@@ -49,7 +49,7 @@ class Identification:
     modes : dict
         ``{"mechanical": [IdentifiedMode, ...], "integrated": [...]}``, ascending.
     parameters : dict
-        CONTRACT.md section 4 name -> :class:`ParameterEstimate`.
+        docs/contract.md section 4 name -> :class:`ParameterEstimate`.
     mechanics : MechanicsFit
     hydraulics : dict
         side -> :class:`SideHydraulics` (empty without flow channels).

@@ -1,6 +1,6 @@
 """Equation-of-motion least squares: mass, inertia, stiffness, damping, Coulomb friction.
 
-2-DoF (DESIGN.md section 2.3), q = (z, theta), per log i:
+2-DoF (docs/design.md section 2.3), q = (z, theta), per log i:
 
     m z''  + k_zz z + k_zt th + c_zz z' + c_zt th' + F_cL sL + F_cR sR + F0_i = F_L + F_R
     J th'' + k_zt z + k_tt th + c_zt z' + c_tt th' - l1 F_cL sL + l2 F_cR sR + M0_i = -l1 F_L + l2 F_R

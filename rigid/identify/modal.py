@@ -18,7 +18,7 @@ TWO_PI = 2 * math.pi
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class IdentifiedMode:
-    """One identified mode (CONTRACT.md section 4 ``modes`` entry).
+    """One identified mode (docs/contract.md section 4 ``modes`` entry).
 
     ``freq_hz`` is None when the logs cannot determine it; ``reason`` then says why and what
     to do.

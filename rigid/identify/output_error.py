@@ -1,4 +1,4 @@
-"""Output-error refinement of plant parameters against a sweep log (DESIGN.md section 4, item 4).
+"""Output-error refinement of plant parameters against a sweep log (docs/design.md section 3, step 4).
 
 The plant is replayed (:func:`rigid.model.replay.replay_segments`) on a few short segments of
 the log, each started from the smoothed states, driven by the logged entrance flows (full

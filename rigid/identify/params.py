@@ -1,4 +1,4 @@
-"""Identified parameters in the report's names and units (CONTRACT.md section 4)."""
+"""Identified parameters in the report's names and units (docs/contract.md section 4)."""
 
 from __future__ import annotations
 
@@ -74,7 +74,7 @@ def parameter_table(mech: MechanicsFit, hyd: dict, geo: Geometry, modes: dict, c
         P["stiffness_pitch_Nm_per_rad"] = _mech(mech, "stiffness_pitch_Nm_per_rad", "ktt", unit["Nm_per_rad"])
         P["damping_heave_Ns_per_m"] = _mech(mech, "damping_heave_Ns_per_m", "czz", unit["Ns_per_m"])
     else:
-        # CONTRACT.md section 4: a 1-DoF report drops only the side suffix
+        # docs/contract.md section 4: a 1-DoF report drops only the side suffix
         P["stiffness_heave_N_per_m"] = _mech(mech, "stiffness_heave_N_per_m", "k", unit["N_per_m"])
         P["damping_heave_Ns_per_m"] = _mech(mech, "damping_heave_Ns_per_m", "c", unit["Ns_per_m"])
     for s in sides:

@@ -1,4 +1,4 @@
-"""From the linear least squares to the output-error refinement (DESIGN.md section 4 item 4).
+"""From the linear least squares to the output-error refinement (docs/design.md section 3, step 4).
 
 :func:`refine_from_identification` turns an :class:`~rigid.identify.Identification` into a
 :class:`~rigid.model.replay.ReplayParams`, replays short segments of the log with it and

@@ -1,6 +1,6 @@
 """Spectral identification: FRF (H1 + coherence), sweep amplitudes, spectral peaks.
 
-DESIGN.md section 4 item 3.  The FRF uses Welch-averaged cross and auto spectra
+docs/design.md section 3, step 3.  The FRF uses Welch-averaged cross and auto spectra
 (:func:`scipy.signal.csd`, :func:`scipy.signal.welch`); the sweep amplitudes use the
 command's analytic phase (Hilbert transform) as a lock-in reference; the peak finder lives in
 :mod:`rigid.identify._spectra_peaks` and is re-exported here.

@@ -1,4 +1,4 @@
-"""The rig description (CONTRACT.md section 2): TOML in, frozen dataclasses out, and back.
+"""The rig description (docs/contract.md section 2): TOML in, frozen dataclasses out, and back.
 
 A rig file says what the log cannot: the rig's name and number of degrees of freedom, the
 cylinder geometry, the lever arms of a 2-DoF rig, values not to identify (``[known]``) and how
@@ -100,7 +100,7 @@ def _frozen(d: Mapping | None) -> MappingProxyType:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class RigDescription:
-    """A test rig (CONTRACT.md section 2).
+    """A test rig (docs/contract.md section 2).
 
     Attributes
     ----------
@@ -116,7 +116,7 @@ class RigDescription:
     l_s_left_m, l_s_right_m : float or None
         Lever arms of the springs [m] (extension; None if not given).
     known : Mapping[str, float]
-        Values not to identify, by parameter name (CONTRACT.md section 4), SI.
+        Values not to identify, by parameter name (docs/contract.md section 4), SI.
     channels : Mapping[str, str]
         File column -> canonical channel name.
     extra : Mapping

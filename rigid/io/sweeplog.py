@@ -26,7 +26,7 @@ __all__ = [
     "CHANNEL_QUANTITY",
 ]
 
-#: canonical channel names and the physical quantity each carries (CONTRACT.md section 1)
+#: canonical channel names and the physical quantity each carries (docs/contract.md section 1)
 CHANNEL_QUANTITY: dict[str, str] = {
     "t": "time",
     "z_ref": "length",
@@ -95,11 +95,11 @@ class SweepLog:
     Attributes
     ----------
     data : pandas.DataFrame
-        One column per channel, canonical names (CONTRACT.md section 1), SI units, a strictly
+        One column per channel, canonical names (docs/contract.md section 1), SI units, a strictly
         increasing, uniformly sampled ``t`` column in seconds.  Extra channels pass through.
         Treat as read-only.
     rig : RigDescription or None
-        The rig description (CONTRACT.md section 2), if one was found or given.
+        The rig description (docs/contract.md section 2), if one was found or given.
     source : Source
         Path, hash and format of the file.
     warnings : tuple of str

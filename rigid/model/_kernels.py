@@ -4,7 +4,7 @@ Every quantity is carried as a truncated Taylor series ("jet") in normalised coe
 x[k] = x^(k)(t) / k!.  The pre-defined displacement's phase is a jet, so z_pre and all its
 derivatives are exact; the predictor's flows Q_A, Q_B and their derivatives follow by jet
 arithmetic on the continuity equation (paper eq. 1) with the pre-defined pressures
-(DESIGN.md section 2.2).  The plant's state jets are built order by order from the ODE
+(docs/design.md section 2.2).  The plant's state jets are built order by order from the ODE
 x' = f(x, t) (for the pressures this is the paper's differentiated continuity equation,
 eqs. 3-4), and the state is advanced by the truncated series of order n.  Order 1 is the
 explicit Euler method; the same code with n = 1 is the right-hand side used by the RK4

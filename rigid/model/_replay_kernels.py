@@ -3,7 +3,7 @@
 Classical RK4 with a fixed step on the plant's ODE (the right-hand side of
 :func:`rigid.model._kernels.jets2` / ``jets1`` at order 1, without the predictor): the
 chamber pressures follow the continuity equation (paper eq. 1) with the *logged* entrance
-flows, the mold follows the equation of motion (paper eq. 2, DESIGN.md section 2.3).  The
+flows, the mold follows the equation of motion (paper eq. 2, docs/design.md section 2.3).  The
 logged inputs are interpolated linearly between samples.  All segments of one call are
 integrated in one parallel loop.
 

@@ -3,7 +3,7 @@
 1-DoF (paper eqs. 6-7): omega_mech = sqrt(k/m), omega_hyd = sqrt(k_h/m),
 omega_int = sqrt((k_h + k)/m), k_h = 2 beta A^2 / V0.
 
-2-DoF (DESIGN.md section 2.3): mechanical modes from eig(M^-1 K); integrated modes from
+2-DoF (docs/design.md section 2.3): mechanical modes from eig(M^-1 K); integrated modes from
 eig(M^-1 (K + K_h)), K_h = B diag(k_hL, k_hR) B^T, B = [[1, 1], [-l_h1, l_h2]].  Mode shapes
 say whether a mode is heave (z) or pitch (theta) dominated: theta is compared after scaling by
 the mean cylinder arm, so both are piston displacements in metres.

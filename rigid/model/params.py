@@ -1,7 +1,7 @@
 """Physical parameter objects: cylinder, friction, spring pack, servo predictor, oscillators.
 
 All values SI.  Objects are frozen and checked on construction; make variants with
-:func:`dataclasses.replace`.  See ../shared/DESIGN.md section 2 and Park, Lee & Kim (2019)
+:func:`dataclasses.replace`.  See docs/design.md section 2 and Park, Lee & Kim (2019)
 eqs. (1)-(2) and the 2-DoF equation of section 2.3.
 """
 
@@ -197,7 +197,7 @@ class Servo:
     """What the flow predictor (the servo's feed-forward) knows, and its position trim.
 
     The predictor computes the entrance flows Q_A, Q_B from a pre-defined displacement and
-    pressure (DESIGN.md section 2.2, paper Table 2).  It may know less than the plant: that
+    pressure (docs/design.md section 2.2, paper Table 2).  It may know less than the plant: that
     mismatch is what the paper's case studies vary.
 
     Attributes
@@ -206,7 +206,7 @@ class Servo:
         Whether the predictor includes the spring/damper packs, the friction and the leakage.
     knows_geometry : bool
         2-DoF: each side's 1-DoF predictor carries its lever-rule share of mass, springs and
-        static load (True, DESIGN.md's decision) or an equal half of each (False: a servo
+        static load (True, the choice of docs/design.md section 2.3) or an equal half of each (False: a servo
         "designed for one-directional motion" that cannot see the arms, paper section 2.3).
     p_a_fix_Pa : float
         P_A,fix [Pa], the pre-defined mean pressure of chamber A.
@@ -289,7 +289,7 @@ class Oscillator2DoF:
 
     M q'' + C q' + K q = B [F_L, F_R]^T + static terms, q = (z, theta), B = [[1, 1], [-l_h1, l_h2]],
     F_side = A (P_B - P_A) - F_fric(piston velocity); piston displacements
-    z_L = z - l_h1 theta, z_R = z + l_h2 theta (DESIGN.md section 2.3).
+    z_L = z - l_h1 theta, z_R = z + l_h2 theta (docs/design.md section 2.3).
     Spring packs at -l_s1 (left) and +l_s2 (right).
     """
 

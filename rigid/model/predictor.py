@@ -1,4 +1,4 @@
-"""The entrance-flow predictor (DESIGN.md section 2.2, paper Table 2) as a table.
+"""The entrance-flow predictor (docs/design.md section 2.2, paper Table 2) as a table.
 
 The servo's feed-forward: from the pre-defined displacement z_pre = S sin(phi(t)) and chamber-A
 pressure P_A,pre, the pressure difference the predictor believes the motion needs,

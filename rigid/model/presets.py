@@ -65,7 +65,7 @@ def paper_2dof() -> Oscillator2DoF:
     correlation" (paper section 2.3): it assumes an equal half of the mass
     (``knows_geometry=False``).  This is what reproduces Table 5 (right pressure above left
     below the 2nd integrated mode, left above right beyond it): with lever-rule shares
-    (``knows_geometry=True``, DESIGN.md's default decision) a heave command is predicted
+    (``knows_geometry=True``, the default choice of docs/design.md section 2.3) a heave command is predicted
     exactly, pitch is never excited and the right side stays higher at every frequency.
     """
     cyl = _paper_cylinder()

@@ -1,4 +1,4 @@
-"""Replay: the plant driven by logged inputs on short segments (DESIGN.md section 4, item 4).
+"""Replay: the plant driven by logged inputs on short segments (docs/design.md section 3, step 4).
 
 :func:`rigid.model.simulate` runs the plant under its own predictor; an output-error fit
 needs the plant driven by what was *measured*: the logged entrance flows (``drive="flows"``,

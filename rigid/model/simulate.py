@@ -1,4 +1,4 @@
-"""Time simulation of the 1-DoF and 2-DoF oscillators (paper section 2, DESIGN.md section 2).
+"""Time simulation of the 1-DoF and 2-DoF oscillators (paper section 2, docs/design.md section 2).
 
 The predictor computes the entrance flows from the pre-defined displacement and pressure;
 the plant integrates the chamber pressures with the paper's Taylor series of order n and
@@ -94,7 +94,7 @@ class SimResult:
     Attributes
     ----------
     table : pandas.DataFrame
-        Canonical channels (CONTRACT.md section 1), SI, with sensor noise if it was asked for.
+        Canonical channels (docs/contract.md section 1), SI, with sensor noise if it was asked for.
     truth_table : pandas.DataFrame
         The same channels without noise, plus true derivatives: ``v_*`` [m/s], ``a_*``
         [m/s^2], ``dp_*`` [Pa/s], and for 2-DoF heave ``z_heave``, pitch ``theta`` [rad].

@@ -1,4 +1,4 @@
-"""Parameter names of CONTRACT.md section 4: order, units, words, relevance thresholds."""
+"""Parameter names of docs/contract.md section 4: order, units, words, relevance thresholds."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``build_report``: the JSON report ``rigid.report/1`` (CONTRACT.md section 4).
+"""``build_report``: the JSON report ``rigid.report/1`` (docs/contract.md section 4).
 
 The report is assembled from plain dicts (identification) and the :class:`Diagnosis`; every
 number is made strict JSON (no NaN/Infinity, numpy scalars turned into Python numbers).  A value
@@ -27,7 +27,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["build_report", "SCHEMA_ID", "CONTRACT_KEYS", "NOW"]
 
 SCHEMA_ID = "rigid.report/1"
-#: top-level keys of CONTRACT.md section 4 (``extra`` may not override them)
+#: top-level keys of docs/contract.md section 4 (``extra`` may not override them)
 CONTRACT_KEYS = ("schema", "source", "modes", "parameters", "fit", "bands", "operating_window_hz",
                  "health", "warnings")
 #: default of ``generated``: the current UTC time
@@ -193,7 +193,7 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
                  fit: Mapping[str, Any], diagnosis: "Diagnosis | None", baseline: Mapping[str, Any] | None = None,
                  baseline_path: str | None = None, warnings: Sequence[str] = (),
                  extra: Mapping[str, Any] | None = None, generated: Any = NOW) -> dict[str, Any]:
-    """Assemble the ``rigid.report/1`` document (CONTRACT.md section 4).
+    """Assemble the ``rigid.report/1`` document (docs/contract.md section 4).
 
     Parameters
     ----------

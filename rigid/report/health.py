@@ -1,4 +1,4 @@
-"""Health against a baseline: what changed since an earlier report (CONTRACT.md section 4 ``health``).
+"""Health against a baseline: what changed since an earlier report (docs/contract.md section 4 ``health``).
 
 Every parameter and every mode frequency present in both reports is compared: ratio, the
 difference over the combined standard error (``z``) and whether the change is *significant*:

@@ -1,4 +1,4 @@
-"""`rigid analyze` and `rigid demo` end to end (CONTRACT.md section 3-4)."""
+"""`rigid analyze` and `rigid demo` end to end (docs/contract.md sections 3-4)."""
 
 import json
 import subprocess

@@ -1,4 +1,4 @@
-"""`rigid presets`, `rigid modes`, `rigid simulate` (CONTRACT.md section 3)."""
+"""`rigid presets`, `rigid modes`, `rigid simulate` (docs/contract.md section 3)."""
 
 import json
 import subprocess

@@ -1,4 +1,4 @@
-"""The HTML report in a real browser: headless Chromium (issue 8).
+"""The HTML report in a real browser: headless Chromium.
 
 ``rigid analyze --html`` on a short simulated log; the report opens in headless Chromium with no
 console errors and no network request, every figure has a non-zero natural and rendered size,

@@ -1,4 +1,4 @@
-"""Determinism (issue 8): the same logs analysed twice give byte-identical JSON (joint analysis
+"""Determinism: the same logs analysed twice give byte-identical JSON (joint analysis
 with ``--baseline``) and byte-identical HTML, apart from the ``generated`` timestamp."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Fuzzing every reader through ``rigid.io.load_sweep`` (issue 8).
+"""Fuzzing every reader through ``rigid.io.load_sweep``.
 
 Small valid logs (CSV, CSV.gz, Parquet, MCAP compressed and uncompressed, and the rig TOML
 beside a CSV) are mutated by hypothesis: random byte changes, insertions, truncations, header

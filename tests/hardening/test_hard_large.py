@@ -1,4 +1,4 @@
-"""Large logs end to end (issue 8): ``rigid analyze`` on a 10-min 1 kHz and a 1-h 2 kHz plant log.
+"""Large logs end to end: ``rigid analyze`` on a 10-min 1 kHz and a 1-h 2 kHz plant log.
 
 The logs are simulated by the test (Parquet in a temporary folder, nothing committed).  The
 analysis runs in a child process whose peak resident memory is measured

@@ -1,4 +1,4 @@
-"""Numerical robustness of ``rigid.pipeline.analyze`` on degenerate logs (issue 8).
+"""Numerical robustness of ``rigid.pipeline.analyze`` on degenerate logs.
 
 Every case either raises a clear :class:`~rigid.exceptions.RigidError` or returns a report that is
 strict JSON and valid against the schema, with ``null`` + ``reason`` where a value cannot be

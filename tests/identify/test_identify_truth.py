@@ -1,6 +1,6 @@
 """identify() on synthetic truth: plant heave/pitch sweeps, 1-DoF rigs, rates, no flows, calibration.
 
-Every check asserts the truth within the acceptance tolerance (issue 5) and within K_STD
+Every check asserts the truth within the acceptance tolerance (docs/identify.md) and within K_STD
 reported standard errors.  Logs are 30-40 s so the file runs in about a minute; the 20-seed
 study over all conditions is benchmarks/validate_identify.py (numbers in docs/identify.md).
 """

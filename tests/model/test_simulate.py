@@ -161,7 +161,7 @@ def test_paper_2dof_table5_pressure_sides():
 
 
 def test_paper_2dof_lever_rule_predictor_keeps_right_higher():
-    """With DESIGN.md's lever-rule predictor (knows_geometry=True) a heave command is predicted
+    """With the lever-rule predictor of docs/design.md section 2.3 (knows_geometry=True) a heave command is predicted
     exactly, pitch is not excited and the right side (55 % of the mass) stays higher at every
     frequency: Table 5's reversal above 62.6 Hz is then not reproduced (see the preset's notes)."""
     osc = get_preset("paper-2dof")

@@ -1,7 +1,7 @@
 """Reference numbers of Park, Lee & Kim (2019), with where they come from.
 
-DESIGN.md section 3 restates them; tolerances are the acceptance criteria of the
-foundation issue.
+Each number says where in the paper it comes from; the tolerances are the ones the tests
+accept (docs/model.md compares model and paper).
 """
 
 # section 4.1: omega_h,theory for m = 10 kg, r_i/r_o = 0.2/1 m, beta = 1.7237e9 Pa, L = 5e4 m
