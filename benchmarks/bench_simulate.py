@@ -45,7 +45,7 @@ def run(duration_s: float = 60.0, *, quiet: bool = False) -> dict:
     rk = simulate(osc, exc, method="rk4", dt_s=2e-4)
     out["rk4_wall_s"] = rk.settings["wall_s"]
     t0 = time.perf_counter()
-    iv = simulate_reference(osc, exc, rtol=1e-6)
+    simulate_reference(osc, exc, rtol=1e-6)
     out["solve_ivp_wall_s"] = time.perf_counter() - t0
     out["solve_ivp_accuracy"] = _rel(simulate_reference(osc, short, rtol=1e-6).table, ref, chs)
     out["duration_s"] = duration_s

@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "identify
 
 from _identify_truth import compare, make_log  # noqa: E402
 
-from rigid.model import Friction, LinearChirp, SensorNoise, SpringPack, get_preset  # noqa: E402
+from rigid.model import Friction, LinearChirp, SensorNoise, get_preset  # noqa: E402
 
 #: acceptance tolerances (relative) per quantity; None = reported but not in the acceptance
 TOL = {

@@ -11,9 +11,14 @@ import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rigid.exceptions import RigidWarning
+
+if TYPE_CHECKING:  # pragma: no cover
+    import os
+
+    from rigid.io import RigDescription, SweepLog
 
 __all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS", "WHITENESS_TOL"]
 
@@ -78,7 +83,8 @@ def _bands_of_all(diagnoses: Sequence[Any], names: Sequence[str]) -> list[dict]:
     return out
 
 
-def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN001
+def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | SweepLog], *,
+            rig: str | os.PathLike | RigDescription | None = None, baseline: str | Path | None = None,
             output_error: bool = True, progress: Callable[[str], None] | None = None,
             generated: Any = "now") -> Analysis:
     """Analyse one or several sweep logs of one rig.
@@ -105,7 +111,7 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
 
     say = progress or (lambda _m: None)
     timings: dict[str, float] = {}
-    items = list(logs) if isinstance(logs, (list, tuple)) else [logs]
+    items: list[Any] = list(logs) if isinstance(logs, (list, tuple)) else [logs]
     caught_all: list[str] = []
     with warnings.catch_warnings(record=True) as caught:
         # every rigid warning goes into the report (the logs' own validation notes are in

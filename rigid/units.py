@@ -200,7 +200,8 @@ def to_si(value, unit, *, quantity=None, path="", channel=""):
     return value * f
 
 
-def from_si(value, unit, *, quantity=None, path="", channel=""):
+def from_si(value: float | npt.NDArray[np.float64], unit: str | None, *, quantity: str | None = None,
+            path: str = "", channel: str = "") -> float | npt.NDArray[np.float64]:
     """Convert SI ``value`` to ``unit`` (inverse of :func:`to_si`).
 
     Round trips ``to_si(from_si(x, u), u)`` agree with ``x`` to a few ulp (one multiply and

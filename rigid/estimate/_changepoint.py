@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +29,7 @@ class SplitFit:
 
 
 def two_segment_fit(N_blocks: FloatArray, b_blocks: FloatArray, yy: float, n_rows: int,
-                    split: int, min_blocks: int, resid_fn) -> SplitFit:
+                    split: int, min_blocks: int, resid_fn: Callable[[FloatArray, int], FloatArray]) -> SplitFit:
     """Best split of coefficient ``split`` into before/after values, by weighted least squares.
 
     Parameters

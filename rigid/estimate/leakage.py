@@ -182,7 +182,8 @@ def _geometry(log: "SweepLog", side: str | None, area: float | None, vol: float 
     return float(area), float(vol)
 
 
-def _regression(log, states, side, area, vol, update_rate_hz):
+def _regression(log: SweepLog, states: StateEstimate, side: str, area: float, vol: float, update_rate_hz: float
+                ) -> tuple:
     nm = _names(log, side)
     missing = [nm[k] for k in ("qa", "qb") if not log.has(nm[k])]
     if missing:
@@ -204,7 +205,7 @@ def _regression(log, states, side, area, vol, update_rate_hz):
     nb = n // stride
     cut = nb * stride
 
-    def blockmean(x):
+    def blockmean(x: FloatArray) -> FloatArray:
         return x[:cut].reshape(nb, stride, *x.shape[1:]).mean(axis=1)
 
     # first pass: ordinary LS on all samples for the nominal 1/beta (error-variance weights)
@@ -306,13 +307,14 @@ def track_leakage(
                         notes=(f"rows averaged over {stride} samples ({1 / dt_b:.4g} Hz updates)",))
 
 
-def _detect(t, HA, HB, yA, yB, vA, vB, threshold, min_blocks: int = 20) -> LeakageChange:
+def _detect(t: FloatArray, HA: FloatArray, HB: FloatArray, yA: FloatArray, yB: FloatArray,
+            vA: FloatArray, vB: FloatArray, threshold: float, min_blocks: int = 20) -> LeakageChange:
     wA, wB = 1.0 / vA, 1.0 / vB
     N = np.einsum("k,ki,kj->kij", wA, HA, HA) + np.einsum("k,ki,kj->kij", wB, HB, HB)
     b = (wA * yA)[:, None] * HA + (wB * yB)[:, None] * HB
     yy = float(np.sum(wA * yA**2 + wB * yB**2))
 
-    def resid(theta, j):
+    def resid(theta: FloatArray, j: int) -> FloatArray:
         # theta layout: [1/beta, C_ext, C_int before, C_int after] (kept first, split last)
         c = np.where(np.arange(t.size) < j, theta[2], theta[3])
         rA = (yA - HA[:, 0] * theta[0] - HA[:, 2] * theta[1] - HA[:, 1] * c) * np.sqrt(wA)

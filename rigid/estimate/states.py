@@ -129,7 +129,7 @@ def smooth_channel(
     cm = make_model(m, r_n, q_n, yn)
     raw = smooth_fast(yn, cm) if fast else smooth_reference(yn, cm)
     del yn
-    scale = s / dt_s ** np.arange(m)
+    scale: FloatArray = np.asarray(s / dt_s ** np.arange(m), dtype=np.float64)
     x = raw.xs  # private to this call: scaled in place (saves an (n, m) copy)
     x *= scale
     x[:, 0] += mu

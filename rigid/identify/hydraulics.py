@@ -50,9 +50,8 @@ class SideHydraulics:
 def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraulics:
     """Fit 1/beta, C_int, C_ext of one side jointly over all logs."""
     area = geo.area_left_m2 if side == "left" else geo.area_right_m2
-    v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
     if geo.dof == 1:
-        area, v0, side_key = geo.area_left_m2, geo.volume_left_m3, "left"
+        area, side_key = geo.area_left_m2, "left"
     else:
         side_key = side
     Xs, ys, gs, ts = [], [], [], []

@@ -14,6 +14,7 @@ import time
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,7 +23,11 @@ from rigid.identify._prep import Geometry, LogData, geometry_of, prepare
 from rigid.identify.hydraulics import SideHydraulics, fit_hydraulics
 from rigid.identify.mechanics import MechanicsFit, fit_mechanics
 from rigid.identify.modal import IdentifiedMode, hydraulic_matrix, solve_modes
-from rigid.identify.params import ParameterEstimate, parameter_table
+from rigid.identify.params import parameter_table
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.estimate.result import StateEstimate
+    from rigid.io import SweepLog
 
 __all__ = ["Identification", "identify", "IntegratedPeak"]
 
@@ -103,7 +108,7 @@ class Identification:
         return "\n".join(lines)
 
 
-def _as_list(x):  # noqa: ANN001, ANN202
+def _as_list(x: Any) -> list[Any]:
     return list(x) if isinstance(x, (list, tuple)) else [x]
 
 
@@ -125,8 +130,8 @@ def _peak(log, f_exc: tuple[float, float]) -> IntegratedPeak | None:  # noqa: AN
     return IntegratedPeak(log=log.name, freq_hz=p.freq_hz, freq_std_hz=p.freq_std_hz, prominence_db=p.prominence_db)
 
 
-def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s: float | None = None  # noqa: ANN001
-             ) -> Identification:
+def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Sequence[StateEstimate] | None = None,
+             cutoff_hz: float | None = None, smoothing_m_s: float | None = None) -> Identification:
     """Identify modes and parameters from one or several logs of one rig.
 
     Parameters

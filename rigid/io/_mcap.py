@@ -23,6 +23,8 @@ import json
 import os
 import struct
 import zlib
+from collections.abc import Callable, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -235,7 +237,7 @@ class _Stream:
         return _with_time(path, topic, cols, self.block, lengths, log_times)
 
 
-def _scan(path: str, sink, errors: tuple[type[Exception], ...]) -> tuple[list[str], dict[str, str], str | None]:
+def _scan(path: str, sink: Callable[[str, Any, int, int], None], errors: tuple[type[Exception], ...]) -> tuple[list[str], dict[str, str], str | None]:
     """Read every JSON message in file order into ``sink(topic, data, log_time, expected count)``;
     returns the topics (first-seen order), the units and the embedded rig text."""
     from mcap.reader import make_reader
@@ -279,7 +281,8 @@ def _scan(path: str, sink, errors: tuple[type[Exception], ...]) -> tuple[list[st
     return seen, units, rig_text
 
 
-def _decoded_topics(path: str, errors: tuple[type[Exception], ...]):
+def _decoded_topics(path: str, errors: tuple[type[Exception], ...]
+                    ) -> tuple[list[str], dict[str, str], str | None, Iterator[tuple[str, dict]]]:
     """Yield ``(topic, columns)``; columns decoded while reading, or by the exact decoder."""
     streams: dict[str, _Stream] = {}
 
@@ -309,7 +312,7 @@ def _decoded_topics(path: str, errors: tuple[type[Exception], ...]):
 
         seen, units, rig_text = _scan(path, list_sink, errors)
 
-        def slow():
+        def slow() -> Iterator[tuple[str, dict]]:
             for topic in seen:
                 pl, lt = collected.pop(topic)
                 lt_arr = np.asarray(lt, dtype=np.int64)

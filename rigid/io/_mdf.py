@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import struct
 import zlib
+from types import ModuleType
 
 import numpy as np
 
@@ -23,7 +24,7 @@ __all__ = ["read_mdf", "write_mdf"]
 RIG_ATTACHMENT = "rig.toml"
 
 
-def _asammdf():
+def _asammdf() -> ModuleType:
     try:
         import asammdf
     except ImportError:
@@ -31,7 +32,7 @@ def _asammdf():
     return asammdf
 
 
-def _errors(asammdf) -> tuple[type[Exception], ...]:
+def _errors(asammdf: ModuleType) -> tuple[type[Exception], ...]:
     from asammdf.blocks.utils import MdfException
 
     return (MdfException, OSError, ValueError, KeyError, IndexError, struct.error, zlib.error)

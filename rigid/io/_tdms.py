@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import struct
+from types import ModuleType
 
 import numpy as np
 
@@ -23,7 +24,7 @@ GROUP = "sweep"
 _ERRORS = (OSError, ValueError, KeyError, IndexError, struct.error, EOFError)
 
 
-def _nptdms():
+def _nptdms() -> ModuleType:
     try:
         import nptdms
     except ImportError:

@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from rigid.exceptions import DataQualityError, DataQualityWarning, MissingChannelError, SweepFormatError
+from rigid.io.rig import RigDescription
 from rigid.io.sweeplog import CHANNEL_QUANTITY, REQUIRED_1DOF, REQUIRED_2DOF, Source, SweepLog
 
 __all__ = ["check_sweep", "MIN_SAMPLES", "MAX_GAP", "MAX_JITTER", "CLIP_RUN", "required_channels"]
@@ -183,7 +184,7 @@ def _clipping(path: str, name: str, x: np.ndarray, hi: float, lo: float, notes: 
                          f"from row {int(starts[i]) + 1}; the sensor looks saturated (clipped)")
 
 
-def _check(data: pd.DataFrame, *, rig=None, source: Source | None = None, units: Mapping[str, str | None] | None = None,
+def _check(data: pd.DataFrame, *, rig: RigDescription | None = None, source: Source | None = None, units: Mapping[str, str | None] | None = None,
            headers: Mapping[str, str] | None = None, required: Iterable[str] | None = None,
            prior: Iterable[str] = (), stacklevel: int = 3) -> SweepLog:
     source = source or Source()
@@ -247,7 +248,7 @@ def _check(data: pd.DataFrame, *, rig=None, source: Source | None = None, units:
     return SweepLog(data=df, rig=rig, source=source, warnings=tuple(notes))
 
 
-def check_sweep(data_or_log: SweepLog | pd.DataFrame, *, rig=None, path: str | None = None,
+def check_sweep(data_or_log: SweepLog | pd.DataFrame, *, rig: RigDescription | None = None, path: str | None = None,
                 units: Mapping[str, str | None] | None = None, required: Iterable[str] | None = None) -> SweepLog:
     """Validate (and where documented, repair) a sweep log.
 

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from rigid._atomic import write_atomic, write_text_atomic
-from rigid.exceptions import MissingChannelError, RigFileError, SweepFormatError
+from rigid.exceptions import MissingChannelError, SweepFormatError
 from rigid.io._table import RawTable, Selector
 from rigid.io.check import _check, _numeric
 from rigid.io.rig import RigDescription, read_rig, rig_from_toml, rig_to_toml
@@ -213,7 +213,8 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
                   required=None if wanted is None else sorted(wanted), stacklevel=3)
 
 
-def _to_si(path: str, raw: RawTable, canonical: Callable[[str], str]):
+def _to_si(path: str, raw: RawTable, canonical: Callable[[str], str]
+           ) -> tuple[dict[str, np.ndarray], dict[str, str | None], dict[str, str]]:
     cols: dict[str, np.ndarray] = {}
     units: dict[str, str | None] = {}
     headers: dict[str, str] = {}
@@ -273,16 +274,16 @@ def save_sweep(log: SweepLog, path: str | os.PathLike, *, format: str | None = N
         raise ValueError(f"`format` must be one of {', '.join(map(repr, _SAVE_FORMATS))}, not {format!r}")
     if not isinstance(block_size, int) or block_size < 1:
         raise ValueError(f"`block_size` must be a positive integer, not {block_size!r}")
-    units = dict(units or {})
-    for k in units:
+    file_units: dict[str, str | None] = dict(units or {})
+    for k in file_units:
         if k not in log.data.columns:
             raise ValueError(f"units given for {k!r}, which is not a channel of the log")
     cols: dict[str, np.ndarray] = {}
     headers: dict[str, str] = {}
     for name in log.channels:
-        u = units.get(name)
+        u = file_units.get(name)
         x = log.data[name].to_numpy(dtype=np.float64)
-        cols[name] = from_si(x, u, quantity=CHANNEL_QUANTITY.get(name), channel=name)
+        cols[name] = np.asarray(from_si(x, u, quantity=CHANNEL_QUANTITY.get(name), channel=name))
         headers[name] = join_unit(name, u)
     rig_text = rig_to_toml(log.rig) if log.rig is not None else None
     if format in ("csv", "csv.gz"):
@@ -294,16 +295,16 @@ def save_sweep(log: SweepLog, path: str | os.PathLike, *, format: str | None = N
     elif format == "parquet":
         from rigid.io._parquet import write_parquet
 
-        write_atomic(Path(p), lambda tmp: write_parquet(str(tmp), cols, headers, units, rig_text))
+        write_atomic(Path(p), lambda tmp: write_parquet(str(tmp), cols, headers, file_units, rig_text))
     elif format == "mcap":
         from rigid.io._mcap import write_mcap
 
-        write_atomic(Path(p), lambda tmp: write_mcap(str(tmp), cols, units, rig_text, block_size=block_size))
+        write_atomic(Path(p), lambda tmp: write_mcap(str(tmp), cols, file_units, rig_text, block_size=block_size))
     elif format == "mdf":
         from rigid.io._mdf import write_mdf
 
-        write_atomic(Path(p), lambda tmp: write_mdf(str(tmp), cols, units, rig_text))
+        write_atomic(Path(p), lambda tmp: write_mdf(str(tmp), cols, file_units, rig_text))
     else:
         from rigid.io._tdms import write_tdms
 
-        write_atomic(Path(p), lambda tmp: write_tdms(str(tmp), cols, units, rig_text))
+        write_atomic(Path(p), lambda tmp: write_tdms(str(tmp), cols, file_units, rig_text))

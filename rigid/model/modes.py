@@ -214,8 +214,8 @@ def hydraulic_state_matrices(M: np.ndarray, K: np.ndarray, C: np.ndarray, Bq: np
     return A, B
 
 
-def linearize(osc: Oscillator, *, kind: Literal["integrated", "mechanical"] = "integrated",
-              as_arrays: bool = False):  # noqa: ANN201 - control.StateSpace or tuple
+def linearize(osc: Oscillator, *, kind: Literal["integrated", "mechanical"] = "integrated",  # noqa: ANN201
+              as_arrays: bool = False):  # control.StateSpace, or a tuple of arrays
     """The model linearised about mid-stroke, as a :class:`control.StateSpace`.
 
     ``kind="integrated"``: states (q, q', chamber pressures), inputs the entrance flows

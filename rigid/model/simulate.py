@@ -255,11 +255,11 @@ def _tables(p: _Packed, out: np.ndarray, t: np.ndarray, osc: Oscillator, flows: 
         cols["p_a"], cols["p_b"] = out[:, 2], out[:, 3]
         if flows:
             cols["q_a"], cols["q_b"] = out[:, c + 1], out[:, c + 2]
-        if force:
+        if force and isinstance(osc, Oscillator1DoF):
             cols["force"] = osc.cylinder.area_m2 * (out[:, 3] - out[:, 2])
         truth.update(v=out[:, 1], a=out[:, ns + 1], dp_a=out[:, ns + 2], dp_b=out[:, ns + 3],
                      q_a=out[:, c + 1], q_b=out[:, c + 2])
-    else:
+    elif isinstance(osc, Oscillator2DoF):
         l1, l2 = osc.arm_left_m, osc.arm_right_m
         if p.command_channels == ("z_ref",):
             cols["z_ref"] = out[:, c]

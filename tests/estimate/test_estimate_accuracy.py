@@ -9,7 +9,7 @@ import pytest
 
 from rigid.estimate import estimate_noise, estimate_states
 from _estimate_helpers import (
-    P_NOISE_PA, P_QUANTUM_PA, Z_NOISE_M, Z_QUANTUM_M, chirp_log, make_chirp, noisy, plant_rig,
+    P_NOISE_PA, Z_NOISE_M, Z_QUANTUM_M, chirp_log, make_chirp, noisy, plant_rig,
 )
 
 VEL_TOL = 0.02      # RMS error / RMS of the truth

@@ -20,7 +20,6 @@ import os
 import subprocess
 import sys
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +31,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from _hard_worker import load_outcome
-from rigid.io import CylinderSpec, RigDescription, SweepLog, check_sweep, save_sweep
+from rigid.io import CylinderSpec, RigDescription, check_sweep, save_sweep
 
 EXAMPLES = int(os.environ.get("RIGID_FUZZ_EXAMPLES", "400"))
 #: a tiny log loads in milliseconds; anything near this is a hang

@@ -11,7 +11,6 @@ import dataclasses
 import json
 import warnings
 
-import numpy as np
 import pytest
 
 from rigid.cli import rig_for

@@ -5,10 +5,9 @@ import os
 import re
 
 import numpy as np
-import pandas as pd
 import pytest
 
-from conftest import synthetic_frame, synthetic_rig
+from conftest import synthetic_frame
 from rigid.exceptions import (
     DataQualityError,
     MissingChannelError,

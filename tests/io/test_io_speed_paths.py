@@ -42,9 +42,9 @@ def _exact(path):
     seen = {}
 
     def sink(topic, data, lt, expect):
-        pl, l = seen.setdefault(topic, ([], []))
+        pl, lts = seen.setdefault(topic, ([], []))
         pl.append(data)
-        l.append(lt)
+        lts.append(lt)
 
     M._scan(str(path), sink, M._mcap_errors())
     out = {}

@@ -5,7 +5,7 @@ import pytest
 
 from conftest import synthetic_frame, synthetic_rig
 from rigid.exceptions import DataQualityError, DataQualityWarning, MissingChannelError, SweepFormatError
-from rigid.io import check_sweep, load_sweep, save_sweep
+from rigid.io import check_sweep, load_sweep
 
 
 def test_short_gap_interpolated_with_warning(rng):
