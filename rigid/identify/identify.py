@@ -24,6 +24,7 @@ from rigid.identify.hydraulics import SideHydraulics, fit_hydraulics
 from rigid.identify.mechanics import MechanicsFit, fit_mechanics
 from rigid.identify.modal import IdentifiedMode, hydraulic_matrix, solve_modes
 from rigid.identify.params import parameter_table
+from rigid.model import hydraulic_stiffness
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.estimate.result import StateEstimate
@@ -226,7 +227,7 @@ def state_channels(log, *, flows: bool) -> list[str]:  # noqa: ANN001 - SweepLog
 
 
 def _kh(beta: float, area: float, v0: float) -> float:
-    return 2.0 * beta * area**2 / v0
+    return hydraulic_stiffness(beta, area, v0)
 
 
 def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo: Geometry, logs  # noqa: ANN001

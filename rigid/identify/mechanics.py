@@ -26,6 +26,7 @@ import numpy.typing as npt
 from rigid.exceptions import IdentifiabilityWarning, IdentificationError
 from rigid.identify._prep import Geometry, LogData
 from rigid.identify._regress import LSFit, fit_wls
+from rigid.parameters import known_columns
 
 __all__ = ["MechanicsFit", "fit_mechanics", "EXCITATION_THRESHOLD"]
 
@@ -35,15 +36,9 @@ FloatArray = npt.NDArray[np.float64]
 #: the other's (pitch measured as l_ref * theta, in metres at the cylinders)
 EXCITATION_THRESHOLD = 0.10
 
-#: contract parameter name -> regression column (2-DoF, 1-DoF)
-COLUMN_OF = {
-    2: {"mass_kg": "m", "inertia_kgm2": "J", "stiffness_heave_N_per_m": "kzz", "stiffness_pitch_Nm_per_rad": "ktt",
-        "stiffness_coupling_N_per_rad": "kzt", "damping_heave_Ns_per_m": "czz", "damping_pitch_Nms_per_rad": "ctt",
-        "damping_coupling_Ns_per_rad": "czt", "friction_coulomb_left_N": "FcL", "friction_coulomb_right_N": "FcR"},
-    1: {"mass_kg": "m", "stiffness_heave_N_per_m": "k", "damping_heave_Ns_per_m": "c", "friction_coulomb_N": "Fc",
-        # accepted in [known] too
-        "stiffness_N_per_m": "k", "damping_Ns_per_m": "c"},
-}
+#: report parameter name -> regression column (2-DoF, 1-DoF), from the registry; these names
+#: (and the older 1-DoF ones, rigid.parameters.ALIASES) are the ones accepted under [known]
+COLUMN_OF = {2: known_columns(2), 1: known_columns(1)}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

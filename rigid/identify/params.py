@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from rigid.identify._prep import Geometry
 from rigid.identify.mechanics import MechanicsFit
+from rigid.model import hydraulic_stiffness
+from rigid.parameters import PARAMETERS, ParameterSpec, report_name
 
 __all__ = ["ParameterEstimate", "parameter_table"]
 
@@ -56,98 +59,111 @@ def _mech(mech: MechanicsFit, name: str, col: str, unit: str) -> ParameterEstima
     return ParameterEstimate(name=name, value=v, std=s, unit=unit, method=method)
 
 
-def parameter_table(mech: MechanicsFit, hyd: dict, geo: Geometry, modes: dict, cross: dict, *,
-                    has_flows: bool, volumes: bool) -> dict[str, ParameterEstimate]:
-    """All parameters of the report, in contract order, extensions after."""
-    P: dict[str, ParameterEstimate] = {}
-    unit = {"kg": "kg", "kgm2": "kg m^2", "N_per_m": "N/m", "Nm_per_rad": "N m/rad", "Ns_per_m": "N s/m",
-            "N": "N", "Pa": "Pa", "m5": "m^5/(N s)"}
-    sides = ("left", "right") if geo.dof == 2 else ("",)
+@dataclass(frozen=True, slots=True)
+class _Inputs:
+    """What the parameters are computed from (one identification)."""
 
-    def sfx(side: str) -> str:
-        return f"_{side}" if side else ""
+    mech: MechanicsFit
+    hyd: dict
+    geo: Geometry
+    modes: dict
+    cross: dict
+    has_flows: bool
+    volumes: bool
 
-    P["mass_kg"] = _mech(mech, "mass_kg", "m", unit["kg"])
-    if geo.dof == 2:
-        P["inertia_kgm2"] = _mech(mech, "inertia_kgm2", "J", unit["kgm2"])
-        P["stiffness_heave_N_per_m"] = _mech(mech, "stiffness_heave_N_per_m", "kzz", unit["N_per_m"])
-        P["stiffness_pitch_Nm_per_rad"] = _mech(mech, "stiffness_pitch_Nm_per_rad", "ktt", unit["Nm_per_rad"])
-        P["damping_heave_Ns_per_m"] = _mech(mech, "damping_heave_Ns_per_m", "czz", unit["Ns_per_m"])
-    else:
-        # docs/contract.md section 4: a 1-DoF report drops only the side suffix
-        P["stiffness_heave_N_per_m"] = _mech(mech, "stiffness_heave_N_per_m", "k", unit["N_per_m"])
-        P["damping_heave_Ns_per_m"] = _mech(mech, "damping_heave_Ns_per_m", "c", unit["Ns_per_m"])
-    for s in sides:
-        col = {"left": "FcL", "right": "FcR", "": "Fc"}[s]
-        P[f"friction_coulomb{sfx(s)}_N"] = _mech(mech, f"friction_coulomb{sfx(s)}_N", col, unit["N"])
-    for s in sides:
-        n = f"friction_viscous{sfx(s)}_Ns_per_m"
-        P[n] = ParameterEstimate(name=n, value=None, std=None, unit=unit["Ns_per_m"], reason=VISCOUS_REASON)
-    # bulk modulus: continuity fit per side (inverse-variance mean), else from the spectral peak
-    beta_method = next((m.method for m in modes["integrated"] if m.freq_hz is not None), "")
-    if hyd:
-        vals = [(h.bulk_modulus_Pa, h.bulk_modulus_std_Pa) for h in hyd.values()]
+
+def _viscous(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> ParameterEstimate:
+    return ParameterEstimate(name=name, value=None, std=None, unit=spec.unit, reason=VISCOUS_REASON)
+
+
+def _bulk_modulus(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> ParameterEstimate:
+    """Continuity fit per side (inverse-variance mean), else from the spectral peak."""
+    beta_method = next((m.method for m in x.modes["integrated"] if m.freq_hz is not None), "")
+    if x.hyd:
+        vals = [(h.bulk_modulus_Pa, h.bulk_modulus_std_Pa) for h in x.hyd.values()]
         w = np.array([1 / s**2 if s and s > 0 else 0.0 for _, s in vals])
         if w.sum() > 0:
             b = float(np.sum(w * np.array([v for v, _ in vals])) / w.sum())
             bs = float(1 / np.sqrt(w.sum()))
             spread = np.std([v for v, _ in vals]) if len(vals) > 1 else 0.0
             bs = float(np.hypot(bs, spread / np.sqrt(len(vals))))  # sides that differ widen the error
-            P["bulk_modulus_Pa"] = ParameterEstimate(name="bulk_modulus_Pa", value=b, std=bs, unit=unit["Pa"],
-                                                     method="continuity least squares")
-    elif "bulk_modulus_from_peak_Pa" in cross:
+            return ParameterEstimate(name=name, value=b, std=bs, unit=spec.unit, method="continuity least squares")
+    elif "bulk_modulus_from_peak_Pa" in x.cross:
         # the beta whose 1st integrated (heave) frequency, with the identified mechanics, is the
         # pressure-spectrum peak (identify._modes); one beta for both sides
-        P["bulk_modulus_Pa"] = ParameterEstimate(
-            name="bulk_modulus_Pa", value=float(cross["bulk_modulus_from_peak_Pa"]),
-            std=float(cross["bulk_modulus_from_peak_std_Pa"]), unit=unit["Pa"],
-            method=str(cross.get("bulk_modulus_from_peak_method", beta_method)))
-    if "bulk_modulus_Pa" not in P:
-        P["bulk_modulus_Pa"] = ParameterEstimate(
-            name="bulk_modulus_Pa", value=None, std=None, unit=unit["Pa"],
-            reason=("no flow channels and no integrated-mode peak in the pressure spectra" if volumes
-                    else "the rig file gives no chamber volume (chamber_volume_m3)"))
-    for s in sides:
-        side = s or "left"
-        n = f"hydraulic_stiffness{sfx(s)}_N_per_m"
-        area = geo.area_left_m2 if side == "left" else geo.area_right_m2
-        v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
-        if side in hyd and v0:
-            h = hyd[side]
-            k = 2 * h.bulk_modulus_Pa * area**2 / v0
-            ks = 2 * h.bulk_modulus_std_Pa * area**2 / v0
-            P[n] = ParameterEstimate(name=n, value=k, std=ks, unit=unit["N_per_m"], method="2 beta A^2 / V0")
-        elif v0 and area and P["bulk_modulus_Pa"].value is not None:
-            b, bs = P["bulk_modulus_Pa"].value, P["bulk_modulus_Pa"].std or 0.0
-            P[n] = ParameterEstimate(name=n, value=2 * b * area**2 / v0, std=2 * bs * area**2 / v0,
-                                     unit=unit["N_per_m"],
-                                     method="2 beta A^2 / V0, beta from the integrated-mode peak")
-        else:
-            P[n] = ParameterEstimate(name=n, value=None, std=None, unit=unit["N_per_m"],
-                                     reason=P["bulk_modulus_Pa"].reason or "bulk modulus from the spectral peak only")
-    for kind, col in (("internal", "c_int"), ("external", "c_ext")):
-        for s in sides:
-            side = s or "left"
-            n = f"leakage_{kind}{sfx(s)}_m5_per_Ns"
-            if side in hyd:
-                v, sd = hyd[side].fit.get(col)
-                note = None
-                if kind == "internal" and hyd[side].leak_fraction < 0.02:
-                    note = (f"leakage flow is only {100 * hyd[side].leak_fraction:.2g} % of the piston flow; "
-                            "the estimate rests on small flows")
-                P[n] = ParameterEstimate(name=n, value=v, std=sd, unit=unit["m5"], reason=note,
-                                         method="continuity least squares")
-            else:
-                P[n] = ParameterEstimate(name=n, value=None, std=None, unit=unit["m5"],
-                                         reason=NO_FLOWS if not has_flows else "the rig file gives no chamber volume")
-    # extensions
-    if geo.dof == 2:
-        P["stiffness_coupling_N_per_rad"] = _mech(mech, "stiffness_coupling_N_per_rad", "kzt", "N/rad")
-        P["damping_pitch_Nms_per_rad"] = _mech(mech, "damping_pitch_Nms_per_rad", "ctt", "N m s/rad")
-        for s in sides:
-            if s in hyd:
-                h = hyd[s]
-                P[f"bulk_modulus_{s}_Pa"] = ParameterEstimate(name=f"bulk_modulus_{s}_Pa", value=h.bulk_modulus_Pa,
-                                                              std=h.bulk_modulus_std_Pa, unit="Pa",
-                                                              method="continuity least squares")
+        return ParameterEstimate(
+            name=name, value=float(x.cross["bulk_modulus_from_peak_Pa"]),
+            std=float(x.cross["bulk_modulus_from_peak_std_Pa"]), unit=spec.unit,
+            method=str(x.cross.get("bulk_modulus_from_peak_method", beta_method)))
+    return ParameterEstimate(
+        name=name, value=None, std=None, unit=spec.unit,
+        reason=("no flow channels and no integrated-mode peak in the pressure spectra" if x.volumes
+                else "the rig file gives no chamber volume (chamber_volume_m3)"))
+
+
+def _hydraulic_stiffness(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> ParameterEstimate:
+    """k_h = 2 beta A^2 / V0 of one side, beta from that side's continuity fit or the common one."""
+    geo = x.geo
+    area = geo.area_left_m2 if side == "left" else geo.area_right_m2
+    v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
+    beta = P["bulk_modulus_Pa"]
+    if side in x.hyd and v0:
+        h = x.hyd[side]
+        k, ks = hydraulic_stiffness(h.bulk_modulus_Pa, area, v0), hydraulic_stiffness(h.bulk_modulus_std_Pa, area, v0)
+        return ParameterEstimate(name=name, value=k, std=ks, unit=spec.unit, method="2 beta A^2 / V0")
+    if v0 and area and beta.value is not None:
+        return ParameterEstimate(name=name, value=hydraulic_stiffness(beta.value, area, v0),
+                                 std=hydraulic_stiffness(beta.std or 0.0, area, v0), unit=spec.unit,
+                                 method="2 beta A^2 / V0, beta from the integrated-mode peak")
+    return ParameterEstimate(name=name, value=None, std=None, unit=spec.unit,
+                             reason=beta.reason or "bulk modulus from the spectral peak only")
+
+
+def _leakage(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> ParameterEstimate:
+    col = {"leakage_internal": "c_int", "leakage_external": "c_ext"}[spec.quantity]
+    if side not in x.hyd:
+        return ParameterEstimate(name=name, value=None, std=None, unit=spec.unit,
+                                 reason=NO_FLOWS if not x.has_flows else "the rig file gives no chamber volume")
+    h = x.hyd[side]
+    v, sd = h.fit.get(col)
+    note = None
+    if spec.quantity == "leakage_internal" and h.leak_fraction < 0.02:
+        note = (f"leakage flow is only {100 * h.leak_fraction:.2g} % of the piston flow; "
+                "the estimate rests on small flows")
+    return ParameterEstimate(name=name, value=v, std=sd, unit=spec.unit, reason=note, method="continuity least squares")
+
+
+def _bulk_modulus_side(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> ParameterEstimate | None:
+    if side not in x.hyd:
+        return None  # an extension: absent rather than null
+    h = x.hyd[side]
+    return ParameterEstimate(name=name, value=h.bulk_modulus_Pa, std=h.bulk_modulus_std_Pa, unit=spec.unit,
+                             method="continuity least squares")
+
+
+#: quantity -> how a parameter without a regression column is computed
+_COMPUTED: dict[str, Callable[[ParameterSpec, str, str, _Inputs, dict], ParameterEstimate | None]] = {
+    "friction_viscous": _viscous, "bulk_modulus": _bulk_modulus, "hydraulic_stiffness": _hydraulic_stiffness,
+    "leakage_internal": _leakage, "leakage_external": _leakage, "bulk_modulus_side": _bulk_modulus_side,
+}
+
+
+def parameter_table(mech: MechanicsFit, hyd: dict, geo: Geometry, modes: dict, cross: dict, *,
+                    has_flows: bool, volumes: bool) -> dict[str, ParameterEstimate]:
+    """All parameters of the report, in the registry's order (:data:`rigid.parameters.PARAMETERS`:
+    the contract's first, extensions after).  A parameter with a regression column is read from
+    the equation-of-motion fit; the others are computed by the function of their quantity."""
+    x = _Inputs(mech, hyd, geo, modes, cross, has_flows, volumes)
+    P: dict[str, ParameterEstimate] = {}
+    for spec in PARAMETERS.values():
+        if geo.dof not in spec.dof or not spec.reported:
+            continue
+        name = report_name(spec, geo.dof)  # a 1-DoF report drops only the side suffix
+        side = spec.side or "left"
+        if geo.dof in spec.regression_column:
+            P[name] = _mech(mech, name, spec.regression_column[geo.dof], spec.unit)
+            continue
+        est = _COMPUTED[spec.quantity](spec, name, side, x, P)
+        if est is not None:
+            P[name] = est
     return P

@@ -5,13 +5,15 @@ from rigid.model.modes import (
     Mode, ModeSet, hydraulic_stiffness_matrix, integrated_modes, linearize, mechanical_modes, modes,
     natural_frequencies_1dof,
 )
-from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack
+from rigid.model.params import (
+    Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack, hydraulic_stiffness,
+)
 from rigid.model.predictor import predict_flows
 from rigid.model.presets import PRESETS, get_preset, list_presets
 from rigid.model.simulate import LeakageStep, SensorNoise, SimResult, SimulationDiverged, simulate, simulate_reference
 
 __all__ = [
-    "Cylinder", "Friction", "SpringPack", "Servo", "Oscillator1DoF", "Oscillator2DoF",
+    "Cylinder", "Friction", "SpringPack", "Servo", "Oscillator1DoF", "Oscillator2DoF", "hydraulic_stiffness",
     "Excitation", "FixedSine", "LinearChirp", "LogChirp", "SteppedSine",
     "Mode", "ModeSet", "modes", "mechanical_modes", "integrated_modes", "hydraulic_stiffness_matrix",
     "natural_frequencies_1dof", "linearize",

@@ -20,9 +20,22 @@ __all__ = [
     "Oscillator1DoF",
     "Oscillator2DoF",
     "GRAVITY_M_S2",
+    "hydraulic_stiffness",
 ]
 
 GRAVITY_M_S2 = 9.81
+
+
+def hydraulic_stiffness(bulk_modulus_Pa: float, area_m2: float, chamber_volume_m3: float) -> float:
+    """Hydraulic stiffness of one cylinder at mid-stroke, k_h = 2 beta A^2 / V0 [N/m].
+
+    The two oil columns (each V0 at mid-stroke) act as springs in parallel:
+    beta A^2 (1/V_A + 1/V_B) at V_A = V_B = V0 (paper eq. 6; docs/design.md section 2.1).  The one
+    place this formula is written: the model, the identified parameters and the bulk modulus
+    found from an integrated-mode peak all call it.  Linear in beta, so it also maps a standard
+    error of beta to one of k_h.
+    """
+    return 2.0 * bulk_modulus_Pa * area_m2**2 / chamber_volume_m3
 
 
 def _finite(obj: object, name: str, value: float) -> None:
@@ -112,7 +125,7 @@ class Cylinder:
     @property
     def hydraulic_stiffness_N_per_m(self) -> float:
         """k_h = 2 beta A^2 / V0 [N/m] at mid-stroke (paper eq. 6)."""
-        return 2.0 * self.bulk_modulus_Pa * self.area_m2**2 / self.chamber_volume_m3
+        return hydraulic_stiffness(self.bulk_modulus_Pa, self.area_m2, self.chamber_volume_m3)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -33,6 +33,7 @@ import numpy.typing as npt
 from rigid.exceptions import MissingChannelError, ParameterError
 from rigid.model import _replay_kernels as RK
 from rigid.model.params import Oscillator1DoF, Oscillator2DoF
+from rigid.parameters import PARAMETERS, report_name, spec_of
 
 __all__ = ["ReplayParams", "replay_segments", "replay_outputs", "replay_inputs", "replay_states",
            "MAX_STEP_S"]
@@ -197,6 +198,9 @@ class ReplayParams:
         return self.coulomb_left_N
 
     def _resolve(self, name: str) -> str:
+        spec = spec_of(name)  # a report name (rigid.parameters) -> its replay slot
+        if spec is not None and spec.replay_slot is not None and self.dof in spec.dof:
+            name = spec.replay_slot
         if self.dof == 1:
             name = _ALIASES_1DOF.get(name, name)
         if name in _MATRIX_NAMES:
@@ -209,8 +213,14 @@ class ReplayParams:
                                  + ", ".join(sorted([*_MATRIX_NAMES, *scalar])), "ReplayParams")
         return name
 
+    def report_values(self) -> dict[str, float]:
+        """The values under their report names (every registry parameter with a replay slot)."""
+        return {report_name(s, self.dof): float(self.to_vector([s.replay_slot])[0])
+                for s in PARAMETERS.values() if s.replay_slot is not None and self.dof in s.dof}
+
     def to_vector(self, names: Sequence[str]) -> FloatArray:
-        """Values of the parameters ``names`` (fields, ``k_zz``..``c_tt``, 1-DoF aliases)."""
+        """Values of the parameters ``names`` (fields, ``k_zz``..``c_tt``, 1-DoF aliases, and the
+        report names of :data:`rigid.parameters.PARAMETERS`, e.g. ``stiffness_heave_N_per_m``)."""
         out = np.empty(len(names))
         for i, n in enumerate(names):
             r = self._resolve(n)

@@ -1,36 +1,45 @@
-"""Parameter names of docs/contract.md section 4: order, units, words, relevance thresholds."""
+"""Parameter names of docs/contract.md section 4: order, units, words, relevance thresholds.
+
+Every registry name (:mod:`rigid.parameters`) is read from the registry, none parsed from its
+suffix; handled here are only mode-frequency names (``mechanical_1_hz``) and a caller's own
+extension names outside the registry.
+"""
 
 from __future__ import annotations
+
+from rigid.parameters import PARAMETERS, report_names, spec_of
 
 __all__ = ["PARAMETER_ORDER", "unit_of", "label_of", "relevance_of", "RELEVANCE", "ordinal"]
 
 #: contract order (2-DoF names; a 1-DoF report drops the ``_left``/``_right`` suffix)
-PARAMETER_ORDER: tuple[str, ...] = (
-    "mass_kg", "inertia_kgm2", "stiffness_heave_N_per_m", "stiffness_pitch_Nm_per_rad",
-    "damping_heave_Ns_per_m", "friction_coulomb_left_N", "friction_coulomb_right_N",
-    "friction_viscous_left_Ns_per_m", "friction_viscous_right_Ns_per_m", "bulk_modulus_Pa",
-    "hydraulic_stiffness_left_N_per_m", "hydraulic_stiffness_right_N_per_m",
-    "leakage_internal_left_m5_per_Ns", "leakage_internal_right_m5_per_Ns",
-    "leakage_external_left_m5_per_Ns", "leakage_external_right_m5_per_Ns",
-)
+PARAMETER_ORDER: tuple[str, ...] = report_names(2, contract_only=True)
 
-# name suffix -> unit, longest first
+#: relative change |ratio - 1| above which a natural frequency's change is relevant: a frequency
+#: moves with sqrt(k/m), so 2 % is a 4 % change of stiffness or mass
+MODE_RELEVANCE = 0.02
+#: relevance of a name the registry does not know
+OTHER_RELEVANCE = 0.10
+
+#: relevance thresholds by kind of quantity (docs/report.md section 5), read from the registry
+RELEVANCE: dict[str, float] = {
+    "leakage": PARAMETERS["leakage_internal_left_m5_per_Ns"].relevance,
+    "friction": PARAMETERS["friction_coulomb_left_N"].relevance,
+    "mode": MODE_RELEVANCE,
+    "mass": PARAMETERS["mass_kg"].relevance, "inertia": PARAMETERS["inertia_kgm2"].relevance,
+    "stiffness": PARAMETERS["stiffness_heave_N_per_m"].relevance,
+    "hydraulic_stiffness": PARAMETERS["hydraulic_stiffness_left_N_per_m"].relevance,
+    "bulk_modulus": PARAMETERS["bulk_modulus_Pa"].relevance,
+    "damping": PARAMETERS["damping_heave_Ns_per_m"].relevance,
+    "other": OTHER_RELEVANCE,
+}
+
+# a caller's own extension parameter (not in the registry) may still carry its unit in its name
+# (``zz_custom_N``); name suffix -> unit, longest first.  Registry names never use this.
 _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
     ("_m5_per_Ns", "m^5/(N s)"), ("_Nm_per_rad", "N m/rad"), ("_Nms_per_rad", "N m s/rad"),
     ("_N_per_m", "N/m"), ("_Ns_per_m", "N s/m"), ("_kgm2", "kg m^2"), ("_kg", "kg"), ("_Pa", "Pa"),
     ("_hz", "Hz"), ("_N", "N"), ("_m", "m"), ("_s", "s"),
 )
-
-#: relevance thresholds |ratio - 1| for a health change to count (docs/report.md section 5)
-RELEVANCE: dict[str, float] = {
-    "leakage": 0.25,     # leakage grows over months; +25 % is the first step worth a look
-    "friction": 0.20,    # seal wear / guide binding
-    "mode": 0.02,        # a natural frequency moves little: 2 % is a real change of k/m
-    "mass": 0.05, "inertia": 0.05, "stiffness": 0.05, "hydraulic_stiffness": 0.05,
-    "bulk_modulus": 0.10,  # entrained air lowers it; 10 % is beyond temperature effects
-    "damping": 0.25,
-    "other": 0.10,
-}
 
 _ORD = ("1st", "2nd", "3rd", "4th", "5th", "6th")
 
@@ -40,53 +49,43 @@ def ordinal(i: int) -> str:
     return _ORD[i - 1] if 1 <= i <= len(_ORD) else f"{i}th"
 
 
+def _mode_index(name: str) -> int | None:
+    """``mechanical_1_hz`` -> 1; None for anything that is not a mode-frequency name."""
+    parts = name.split("_")
+    if len(parts) == 3 and parts[0] in ("mechanical", "integrated") and parts[1].isdigit() and parts[2] == "hz":
+        return int(parts[1])
+    return None
+
+
 def unit_of(name: str) -> str:
-    """The SI unit a parameter name carries, "" when the name does not say."""
-    for suffix, unit in _SUFFIX_UNITS:
-        if name.endswith(suffix):
-            return unit
-    return ""
-
-
-def _category(name: str) -> str:
-    if name.startswith(("mechanical_", "integrated_")) and name.endswith("_hz"):
-        return "mode"
-    for cat in ("leakage", "friction", "hydraulic_stiffness", "bulk_modulus", "stiffness", "damping",
-                "inertia", "mass"):
-        if name.startswith(cat):
-            return cat
-    return "other"
+    """The SI unit of a parameter (registry) or mode-frequency name; for a name outside the
+    registry the unit its suffix says, "" when it says none."""
+    if _mode_index(name) is not None:
+        return "Hz"
+    spec = spec_of(name)
+    if spec is not None:
+        return spec.unit
+    return next((unit for suffix, unit in _SUFFIX_UNITS if name.endswith(suffix)), "")
 
 
 def relevance_of(name: str) -> float:
     """Relative change ``|ratio - 1|`` above which a change of ``name`` is relevant."""
-    return RELEVANCE[_category(name)]
+    if _mode_index(name) is not None:
+        return MODE_RELEVANCE
+    spec = spec_of(name)
+    return spec.relevance if spec is not None else OTHER_RELEVANCE
 
 
 def label_of(name: str) -> str:
     """Words for a parameter or mode-frequency name: ``leakage_internal_left_m5_per_Ns`` ->
     "internal leakage left", ``mechanical_1_hz`` -> "1st mechanical mode"."""
-    parts = name.split("_")
-    if _category(name) == "mode" and len(parts) == 3 and parts[1].isdigit():
-        return f"{ordinal(int(parts[1]))} {parts[0]} mode"
-    side = next((s for s in ("left", "right") if s in parts), "")
-    sfx = f" {side}" if side else ""
-    table = {
-        "mass": "mass", "inertia": "pitch inertia", "bulk_modulus": "bulk modulus",
-        "stiffness_heave": "spring stiffness (heave)", "stiffness_pitch": "spring stiffness (pitch)",
-        "damping_heave": "spring damping (heave)", "friction_coulomb": "Coulomb friction",
-        "friction_viscous": "viscous friction", "hydraulic_stiffness": "hydraulic stiffness",
-        "leakage_internal": "internal leakage", "leakage_external": "external leakage",
-    }
-    for key, words in sorted(table.items(), key=lambda kv: -len(kv[0])):
-        if name.startswith(key):
-            return words + sfx
-    suffix = _suffix(name)
-    return (name[: -len(suffix)] if suffix else name).replace("_", " ")
-
-
-def _suffix(name: str) -> str:
-    for suffix, _ in _SUFFIX_UNITS:
-        if name.endswith(suffix):
-            return suffix
-    return ""
+    i = _mode_index(name)
+    if i is not None:
+        return f"{ordinal(i)} {name.split('_')[0]} mode"
+    spec = spec_of(name)
+    if spec is None:
+        suffix = next((sfx for sfx, _ in _SUFFIX_UNITS if name.endswith(sfx)), "")
+        return (name[: -len(suffix)] if suffix else name).replace("_", " ")
+    if spec.side and f"_{spec.side}" not in name:  # the 1-DoF form: no side
+        return spec.label.replace(f" {spec.side}", "")
+    return spec.label
