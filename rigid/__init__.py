@@ -3,8 +3,10 @@
 Pipeline: ``rigid.io -> rigid.estimate -> rigid.identify -> rigid.diagnose -> rigid.report``,
 with ``rigid.model`` (the physics of Park, Lee & Kim 2019) beside them; :func:`analyze` runs
 them all; ``rigid.calibrate.calibrate`` and :func:`whatif` serve a redesign.  The stage
-functions whose names are their packages' (``identify``, ``diagnose``, ``calibrate``) are
-imported from the package: ``from rigid.identify import identify``.
+functions whose names are their packages' are exported under names that do not collide:
+:func:`identify_log` (``rigid.identify.identify``), :func:`diagnose_log`
+(``rigid.diagnose.diagnose``) and :func:`calibrate_model` (``rigid.calibrate.calibrate``);
+``rigid.identify(...)`` itself says so.
 
 Examples
 --------
@@ -30,6 +32,9 @@ _LAZY = {
     "Analysis": "rigid.pipeline", "analyze": "rigid.pipeline",
     "build_report": "rigid.report", "render_html": "rigid.report", "summary_text": "rigid.report",
     "write_json": "rigid.report",
+    # the verbs whose names are their packages': exported under names that do not collide
+    "identify_log": "rigid.identify:identify", "diagnose_log": "rigid.diagnose:diagnose",
+    "calibrate_model": "rigid.calibrate:calibrate",
 }
 
 
@@ -37,7 +42,8 @@ def __getattr__(name: str):  # noqa: ANN202
     if name in _LAZY:
         import importlib
 
-        value = getattr(importlib.import_module(_LAZY[name]), name)
+        module, _, attr = _LAZY[name].partition(":")
+        value = getattr(importlib.import_module(module), attr or name)
         globals()[name] = value
         return value
     raise AttributeError(f"module 'rigid' has no attribute {name!r}")
@@ -51,7 +57,7 @@ __all__ = [
     "__version__",
     "analyze", "Analysis", "whatif",
     "load_sweep", "save_sweep", "check_sweep", "SweepLog",
-    "estimate_states",
+    "estimate_states", "identify_log", "diagnose_log", "calibrate_model",
     "build_report", "write_json", "render_html", "summary_text",
     "get_preset", "list_presets", "modes", "simulate",
     "RigidError", "ParameterError", "SweepFormatError", "MissingChannelError", "UnitError", "RigFileError",

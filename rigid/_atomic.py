@@ -12,7 +12,7 @@ import secrets
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["write_text_atomic", "write_bytes_atomic", "write_atomic"]
+__all__ = ["write_text_atomic", "write_atomic"]
 
 
 def write_atomic(path: Path, writer: Callable[[Path], None]) -> None:
@@ -43,6 +43,3 @@ def write_atomic(path: Path, writer: Callable[[Path], None]) -> None:
 def write_text_atomic(path: Path, text: str) -> None:
     write_atomic(path, lambda p: p.write_text(text, encoding="utf-8"))
 
-
-def write_bytes_atomic(path: Path, data: bytes) -> None:
-    write_atomic(path, lambda p: p.write_bytes(data))

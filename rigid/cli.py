@@ -16,10 +16,14 @@ import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rigid.exceptions import RigidError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.model import Oscillator1DoF, Oscillator2DoF
 
 __all__ = ["main", "build_parser"]
 
@@ -127,24 +131,12 @@ def _modes_from_report(args: argparse.Namespace) -> int:
     return 0
 
 
-def rig_for(osc) -> dict:  # noqa: ANN001
-    """The rig file (docs/contract.md section 2) describing a model's test rig."""
-    if osc.dof == 1:
-        c = osc.cylinder
-        return {"rig": {"name": osc.name, "dof": 1},
-                "cylinder": {"piston_area_m2": c.area_m2, "chamber_volume_m3": c.chamber_volume_m3}}
-    return {
-        "rig": {"name": osc.name, "dof": 2},
-        "cylinder": {
-            "left": {"piston_area_m2": osc.cylinder_left.area_m2,
-                     "chamber_volume_m3": osc.cylinder_left.chamber_volume_m3},
-            "right": {"piston_area_m2": osc.cylinder_right.area_m2,
-                      "chamber_volume_m3": osc.cylinder_right.chamber_volume_m3},
-        },
-        "geometry": {"l_h_left_m": osc.arm_left_m, "l_h_right_m": osc.arm_right_m,
-                     **({"l_s_left_m": osc.spring_left.arm_m} if osc.spring_left.arm_m > 0 else {}),
-                     **({"l_s_right_m": osc.spring_right.arm_m} if osc.spring_right.arm_m > 0 else {})},
-    }
+def rig_for(osc: Oscillator1DoF | Oscillator2DoF) -> dict:
+    """The rig file (docs/contract.md section 2) describing a model's test rig
+    (:func:`rigid.model.testrig.rig_tables`)."""
+    from rigid.model.testrig import rig_tables
+
+    return rig_tables(osc)
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:

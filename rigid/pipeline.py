@@ -28,17 +28,12 @@ __all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS", "WHITENESS_TOL"]
 WHITENESS_TOL = 0.2
 
 
-def ESTIMATE_CHANNELS(log) -> list[str]:  # noqa: ANN001, N802 - a table of names
-    """Channels whose smoothed derivatives identification needs (flows are used raw)."""
-    if log.dof == 2:
-        names = ["z_left", "z_right"]
-        if log.has_flows:
-            names += ["p_left_a", "p_left_b", "p_right_a", "p_right_b"]
-    else:
-        names = ["z"]
-        if log.has_flows:
-            names += ["p_a", "p_b"]
-    return [n for n in names if log.has(n)]
+def ESTIMATE_CHANNELS(log: SweepLog) -> list[str]:  # noqa: N802 - a table of names
+    """Channels whose smoothed derivatives identification needs (flows are used raw):
+    :func:`rigid.estimate.analysis_channels`, the rule ``identify`` and ``calibrate`` use too."""
+    from rigid.estimate import analysis_channels
+
+    return analysis_channels(log)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

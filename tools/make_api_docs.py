@@ -79,7 +79,9 @@ def render() -> str:
             home = getattr(obj, "__module__", None)
             if modname == "rigid" and home and home != "rigid" and (inspect.isclass(obj) or callable(obj)):
                 pkg = ".".join(home.split(".")[:2])  # re-export: point at the package entry
-                body += [f"- `rigid.{name}`: re-exported from [`{pkg}`](#{pkg.replace('.', '')})"]
+                real = getattr(obj, "__name__", name)
+                what = f"`{pkg}.{real}`, " if real != name else ""  # a verb under a non-colliding name
+                body += [f"- `rigid.{name}`: {what}re-exported from [`{pkg}`](#{pkg.replace('.', '')})"]
                 continue
             body += entry(modname, name, obj)
         if modname == "rigid":

@@ -15,3 +15,7 @@ __all__ = [
     "band_metrics",
     "BandMetrics",
 ]
+
+from rigid._verbs import callable_stage  # noqa: E402 - after the package's names
+
+callable_stage(__name__, verb="diagnose_log", func="diagnose")

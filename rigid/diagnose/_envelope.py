@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from rigid.identify._spectra_lockin import moving_sine_fit
+from rigid.identify.lockin import moving_sine_fit
 
 __all__ = ["envelope_modulation"]
 

@@ -1,7 +1,7 @@
 """Private: the per-band least-squares harmonic fit and band lookups, fast on long logs.
 
 :func:`harmonic_amplitudes` gives the same complex amplitudes as
-:func:`rigid.identify._spectra_lockin.harmonic_fit` (to rounding) but solves the normal equations
+:func:`rigid.identify.lockin.harmonic_fit` (to rounding) but solves the normal equations
 of the small design matrix instead of a QR factorisation of the tall one: over a band of many
 excitation periods the columns (1, t, cos kφ, sin kφ) are nearly orthogonal once the trend is
 scaled to [-1/2, 1/2], so the Gram matrix is well conditioned (checked: a condition number above
@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from rigid.identify._spectra_lockin import harmonic_fit
+from rigid.identify.lockin import harmonic_fit
 
 __all__ = ["harmonic_amplitudes", "BandLookup"]
 
@@ -66,7 +66,8 @@ def harmonic_amplitudes(y: FloatArray, phase_rad: FloatArray, t_s: FloatArray, n
 class BandLookup:
     """Samples and longest contiguous run of every band of a band index, computed once.
 
-    Equivalent to :meth:`Segmentation.band_samples` / :meth:`Segmentation.band_run`.
+    ``samples(b)`` equals ``np.flatnonzero(band_index == b)`` and ``run(b)`` equals
+    :meth:`Segmentation.band_run` (``tests/diagnose/test_fastfit.py``).
     """
 
     def __init__(self, band_index: npt.NDArray[np.int64]) -> None:

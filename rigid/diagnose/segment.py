@@ -65,10 +65,6 @@ class Segmentation:
     rate_hz: float
     notes: tuple[str, ...] = field(default=())
 
-    def band_samples(self, band: int) -> npt.NDArray[np.int64]:
-        """Sample indices of ``band``."""
-        return np.flatnonzero(self.band_index == band)
-
     def band_run(self, band: int) -> tuple[int, int] | None:
         """(start, stop) of the longest contiguous run of ``band``'s samples, or None."""
         sel = self.band_index == band

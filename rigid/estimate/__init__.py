@@ -11,13 +11,14 @@ from rigid.estimate.errors import FlowsMissingError, WhitenessWarning
 from rigid.estimate.leakage import LeakageChange, LeakageTrack, detect_leakage_change, track_leakage
 from rigid.estimate.noise import NoiseParameters, estimate_noise
 from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate
-from rigid.estimate.states import default_channels, estimate_states, smooth_channel
+from rigid.estimate.states import analysis_channels, default_channels, estimate_states, smooth_channel
 from rigid.estimate.whiteness import Whiteness, check_whiteness
 
 __all__ = [
     "estimate_states",
     "smooth_channel",
     "default_channels",
+    "analysis_channels",
     "estimate_noise",
     "check_whiteness",
     "track_leakage",

@@ -22,7 +22,7 @@ import numpy.typing as npt
 from scipy.linalg import solve_discrete_are
 
 __all__ = [
-    "MODELS", "PRIOR_INFLATION", "ChainModel", "chain_order", "make_model", "process_noise",
+    "MODELS", "PRIOR_INFLATION", "ChainModel", "make_model", "process_noise",
     "prior_mean_batch", "steady_prediction", "steady_prediction_sda", "transition",
 ]
 
@@ -35,11 +35,6 @@ MODELS: dict[str, int] = {"constant_acceleration": 3, "constant_jerk": 4}
 PRIOR_INFLATION = 100.0
 #: the polynomial prior mean is fitted over this many steady-state time constants
 _PRIOR_WINDOW_TAU = 3.0
-
-
-def chain_order(model: str) -> int:
-    """Number of states of ``model`` (checked by the caller)."""
-    return MODELS[model]
 
 
 def transition(m: int) -> FloatArray:

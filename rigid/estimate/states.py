@@ -22,18 +22,18 @@ from rigid.estimate.noise import MAX_SAMPLES, NoiseParameters, _noise_normalised
 from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate
 from rigid.estimate.whiteness import check_whiteness
 from rigid.exceptions import DataQualityError, MissingChannelError, ParameterError
+from rigid.io.sweeplog import PRESSURES_1DOF, PRESSURES_2DOF, pressure_channels
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["estimate_states", "default_channels", "smooth_channel"]
+__all__ = ["estimate_states", "default_channels", "analysis_channels", "smooth_channel"]
 
 FloatArray = npt.NDArray[np.float64]
 
 _UNITS = {"length": "m", "pressure": "Pa", "flow": "m3/s"}
-_CH_2DOF = ("z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b",
-            "q_left_a", "q_left_b", "q_right_a", "q_right_b")
-_CH_1DOF = ("z", "p_a", "p_b", "q_a", "q_b")
+_CH_2DOF = ("z_left", "z_right", *PRESSURES_2DOF, "q_left_a", "q_left_b", "q_right_a", "q_right_b")
+_CH_1DOF = ("z", *PRESSURES_1DOF, "q_a", "q_b")
 
 
 def _quantity(name: str) -> str:
@@ -57,9 +57,38 @@ def _n_workers(n_channels: int) -> int:
 
 
 def default_channels(log: "SweepLog") -> tuple[str, ...]:
-    """Displacement, pressure and (when logged) flow channels of ``log``, canonical order."""
+    """Displacement, pressure and (when logged) flow channels of ``log``, canonical order: what
+    :func:`estimate_states` smooths when not told (for the channels the analysis needs, see
+    :func:`analysis_channels`)."""
     names = _CH_2DOF if log.dof == 2 else _CH_1DOF
     return tuple(n for n in names if log.has(n))
+
+
+def analysis_channels(log: "SweepLog", *, flows: bool | None = None) -> list[str]:
+    """The channels identification needs smoothed: the one rule ``analyze``, ``identify`` and
+    ``calibrate`` share (docs/design.md section 4.3).
+
+    The displacements (their velocity and acceleration) and, for the continuity fit, the chamber
+    pressures (their rates); forces, the pressures of the equation of motion and the flows are
+    used raw (through the common low-pass only).
+
+    Parameters
+    ----------
+    log : SweepLog
+    flows : bool, optional
+        Whether the continuity fit will run (default: the log has flow channels).  ``identify``
+        passes False when the rig file gives no chamber volume.
+
+    Returns
+    -------
+    list of str
+        Canonical names present in ``log``.
+    """
+    use_flows = log.has_flows if flows is None else flows
+    names = ["z_left", "z_right"] if log.dof == 2 else ["z"]
+    if use_flows:
+        names += list(pressure_channels(log.dof))
+    return [n for n in names if log.has(n)]
 
 
 def smooth_channel(

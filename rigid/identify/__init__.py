@@ -13,3 +13,7 @@ __all__ = [
     "frf", "FRF", "FRFPoint", "instantaneous_frequency", "InstantaneousFrequency", "sweep_amplitudes",
     "SweepAmplitudes", "spectral_peaks", "Peak", "peak_drift", "PeakDrift",
 ]
+
+from rigid._verbs import callable_stage  # noqa: E402 - after the package's names
+
+callable_stage(__name__, verb="identify_log", func="identify")

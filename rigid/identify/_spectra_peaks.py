@@ -285,7 +285,7 @@ def _half_power_width(f: FloatArray, P: FloatArray, i: int, floor: float) -> flo
 
 def _remove_harmonics(y: FloatArray, phase_rad: FloatArray, window: int, n_harmonics: int) -> FloatArray:
     """``y`` minus its sliding-fit harmonics 1..K of ``phase_rad`` (edges of half a window trimmed)."""
-    from rigid.identify._spectra_lockin import moving_sine_fit
+    from rigid.identify.lockin import moving_sine_fit
 
     r = y - np.mean(y)
     for k in range(1, n_harmonics + 1):

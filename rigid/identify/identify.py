@@ -216,14 +216,11 @@ def _lap(timings: dict[str, float], name: str, t0: float) -> float:
 def state_channels(log, *, flows: bool) -> list[str]:  # noqa: ANN001 - SweepLog
     """The channels identification needs smoothed: displacements (velocity, acceleration) and,
     for the continuity fit, the pressures (their rates).  Forces, pressures in the equation of
-    motion and flows are used raw (through the common low-pass only)."""
-    if log.dof == 2:
-        ch = ["z_left", "z_right"]
-        if flows:
-            ch += ["p_left_a", "p_left_b", "p_right_a", "p_right_b"]
-    else:
-        ch = ["z"] + (["p_a", "p_b"] if flows else [])
-    return [c for c in ch if log.has(c)]
+    motion and flows are used raw (through the common low-pass only).  The shared rule
+    :func:`rigid.estimate.analysis_channels`."""
+    from rigid.estimate import analysis_channels
+
+    return analysis_channels(log, flows=flows)
 
 
 def _kh(beta: float, area: float, v0: float) -> float:

@@ -22,6 +22,7 @@ from scipy.optimize import least_squares
 from scipy.stats import norm
 
 from rigid.exceptions import DataQualityError, MissingChannelError, ParameterError
+from rigid.io.sweeplog import PRESSURES_2DOF, pressure_channels
 from rigid.model.replay import ReplayParams, replay_inputs, replay_outputs, replay_segments
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -181,7 +182,7 @@ def _initial_states(states: "StateEstimate", p: ReplayParams, drive: str, starts
         zl, zr, vl, vr = val("z_left"), val("z_right"), val("z_left", 1), val("z_right", 1)
         cols = [(l2 * zl + l1 * zr) / L, (zr - zl) / L, (l2 * vl + l1 * vr) / L, (vr - vl) / L]
         if drive == "flows":
-            cols += [val(c) for c in ("p_left_a", "p_left_b", "p_right_a", "p_right_b")]
+            cols += [val(c) for c in PRESSURES_2DOF]
     else:
         cols = [val("z"), val("z", 1)]
         if drive == "flows":
@@ -203,7 +204,7 @@ def _drive_inputs(log: "SweepLog", states: "StateEstimate", p: ReplayParams, dri
         if missing:
             raise MissingChannelError(log.source.path, missing, list(log.channels), fix="the flows drive needs it")
         return {n: log.channel(n) for n in names}
-    names = ("p_left_a", "p_left_b", "p_right_a", "p_right_b") if p.dof == 2 else ("p_a", "p_b")
+    names = pressure_channels(p.dof)
     out = {}
     for n in names:
         if n in states:

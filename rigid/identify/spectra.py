@@ -18,7 +18,7 @@ import pandas as pd
 from scipy import signal as sp_signal
 
 from rigid.exceptions import DataQualityError, ParameterError
-from rigid.identify._spectra_lockin import analytic_phase, moving_sine_fit, phase_frequency
+from rigid.identify.lockin import analytic_phase, moving_sine_fit, phase_frequency
 from rigid.identify._spectra_peaks import Peak, PeakDrift, peak_drift, spectral_peaks
 
 if TYPE_CHECKING:  # pragma: no cover

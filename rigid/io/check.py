@@ -33,7 +33,7 @@ import pandas as pd
 
 from rigid.exceptions import DataQualityError, DataQualityWarning, MissingChannelError, SweepFormatError
 from rigid.io.rig import RigDescription
-from rigid.io.sweeplog import CHANNEL_QUANTITY, REQUIRED_1DOF, REQUIRED_2DOF, Source, SweepLog
+from rigid.io.sweeplog import CHANNEL_QUANTITY, PRESSURES_1DOF, REQUIRED_1DOF, REQUIRED_2DOF, Source, SweepLog
 
 __all__ = ["check_sweep", "MIN_SAMPLES", "MAX_GAP", "MAX_JITTER", "CLIP_RUN", "required_channels"]
 
@@ -200,7 +200,7 @@ def _check(data: pd.DataFrame, *, rig: RigDescription | None = None, source: Sou
         required = required_channels(dof)
         if dof == 1 and "force" in cols:
             # a 1-DoF rig with a load cell: the force replaces the two chamber pressures
-            required = [c for c in required if c not in ("p_a", "p_b")]
+            required = [c for c in required if c not in PRESSURES_1DOF]
     required = list(dict.fromkeys(["t", *required]))
     missing = [c for c in required if c not in cols]
     if missing:

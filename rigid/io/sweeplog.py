@@ -24,6 +24,9 @@ __all__ = [
     "REQUIRED_2DOF",
     "REQUIRED_1DOF",
     "CHANNEL_QUANTITY",
+    "PRESSURES_2DOF",
+    "PRESSURES_1DOF",
+    "pressure_channels",
 ]
 
 #: canonical channel names and the physical quantity each carries (docs/contract.md section 1)
@@ -57,9 +60,18 @@ CHANNELS_2DOF = (
 )
 CHANNELS_1DOF = ("t", "z_ref", "z", "p_a", "p_b", "q_a", "q_b", "force")
 
+#: the chamber pressures, left A, left B, right A, right B (2-DoF) and A, B (1-DoF)
+PRESSURES_2DOF: tuple[str, ...] = ("p_left_a", "p_left_b", "p_right_a", "p_right_b")
+PRESSURES_1DOF: tuple[str, ...] = ("p_a", "p_b")
+
 #: channels without which a log cannot be analysed (a command: z_ref, or z_ref_left + z_ref_right)
-REQUIRED_2DOF = ("t", "z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b")
-REQUIRED_1DOF = ("t", "z", "p_a", "p_b")
+REQUIRED_2DOF = ("t", "z_left", "z_right", *PRESSURES_2DOF)
+REQUIRED_1DOF = ("t", "z", *PRESSURES_1DOF)
+
+
+def pressure_channels(dof: int) -> tuple[str, ...]:
+    """The chamber-pressure channels of a ``dof`` rig, in canonical order."""
+    return PRESSURES_2DOF if dof == 2 else PRESSURES_1DOF
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -8,7 +8,7 @@ eqs. (1)-(2) and the 2-DoF equation of section 2.3.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 from rigid.exceptions import ParameterError
 
@@ -290,11 +290,6 @@ class Oscillator1DoF:
     def cylinders(self) -> tuple[Cylinder]:
         return (self.cylinder,)
 
-    def with_changes(self, **changes: object) -> "Oscillator1DoF":
-        from dataclasses import replace
-
-        return replace(self, **changes)
-
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Oscillator2DoF:
@@ -375,13 +370,3 @@ class Oscillator2DoF:
         m0 = self.spring_left.arm_m * self.spring_left.preload_N - self.spring_right.arm_m * self.spring_right.preload_N
         fl, fr = np.linalg.solve(self.B, np.array([w, m0]))
         return float(fl), float(fr)
-
-    def with_changes(self, **changes: object) -> "Oscillator2DoF":
-        from dataclasses import replace
-
-        return replace(self, **changes)
-
-
-def parameter_names(obj: object) -> list[str]:
-    """Field names of a parameter dataclass (for documentation and parameter files)."""
-    return [f.name for f in fields(obj)]  # type: ignore[arg-type]

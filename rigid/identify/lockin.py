@@ -1,7 +1,9 @@
-"""Private numerics behind :mod:`rigid.identify.spectra`: analytic phase, lock-in fits.
+"""Lock-in numerics: analytic phase, instantaneous frequency, moving and per-band harmonic fits.
 
-Everything here is a pure function on arrays.  The public wrappers (with checks and result
-objects) live in :mod:`rigid.identify.spectra`.
+Pure functions on arrays, public: :mod:`rigid.identify.spectra` wraps them with checks and
+result objects, and the band metrics of :mod:`rigid.diagnose` measure amplitudes with them
+(``rigid/diagnose/_fastfit.py`` has a faster :func:`harmonic_fit` for many bands, checked
+against this one in ``tests/diagnose/test_fastfit.py``).
 """
 
 from __future__ import annotations

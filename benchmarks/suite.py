@@ -1,4 +1,6 @@
-"""Each pipeline stage timed beside a plain baseline, in one run.
+"""The benchmark suite: each pipeline stage timed beside a plain baseline, in one run.
+
+Run:  python benchmarks/suite.py [--quick] [--duration S]   (benchmarks/README.md)
 
 | stage | rigid | baseline |
 |---|---|---|
@@ -25,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from rigid.bench._machine import machine_line, peak_mib, reset_peak, rss_mib
+from _machine import machine_line, peak_mib, reset_peak, rss_mib  # beside this file
 
 __all__ = ["run_suite"]
 
@@ -81,13 +83,13 @@ def run_suite(*, duration_s: float = 600.0, quick: bool = False, rate_hz: float 
     import pandas as pd
     import pyarrow.parquet as pq
 
-    from rigid.cli import rig_for
     from rigid.diagnose import diagnose
     from rigid.estimate import estimate_states
     from rigid.identify import identify
     from rigid.identify.refine import refine_from_identification
     from rigid.io import SweepLog, load_sweep, rig_from_dict, save_sweep
     from rigid.model import LinearChirp, SensorNoise, get_preset, simulate, simulate_reference
+    from rigid.model.testrig import rig_tables
     from rigid.pipeline import ESTIMATE_CHANNELS
     from rigid.report import build_report, render_html
 
@@ -112,7 +114,7 @@ def run_suite(*, duration_s: float = 600.0, quick: bool = False, rate_hz: float 
     data_mib = res.table.shape[0] * res.table.shape[1] * 8 / 2**20
 
     with tempfile.TemporaryDirectory(prefix="rigid-bench-") as d:
-        rig = rig_from_dict(rig_for(osc))
+        rig = rig_from_dict(rig_tables(osc))
         paths = {}
         for fmt in ("csv", "parquet", "mcap"):
             p = os.path.join(d, f"bench.{fmt}")
@@ -162,3 +164,22 @@ def run_suite(*, duration_s: float = 600.0, quick: bool = False, rate_hz: float 
     oe_s = next(r["rigid_s"] for r in rows if r["stage"] == "output-error")
     print(f"identify + output-error: {ident + oe_s:.2f} s (goal <= 5 s on a 10-min 1 kHz log)")
     return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python benchmarks/suite.py [--quick] [--duration S]``."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python benchmarks/suite.py", description="rigid stage benchmarks beside baselines")
+    ap.add_argument("--quick", action="store_true", help="a 60-s log instead of 10 minutes (about a minute in all)")
+    ap.add_argument("--duration", type=float, default=None, help="log length [s] (default 600, --quick 60)")
+    args = ap.parse_args(argv)
+    duration = args.duration or (60.0 if args.quick else 600.0)
+    run_suite(duration_s=duration, quick=args.quick)
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())
