@@ -41,9 +41,9 @@ def test_no_citation_outside_the_repository():
 
 
 def test_the_citation_rule_catches_what_it_must():
-    md, hash_, issue = ".md", "#", "issue"  # spelled apart so that this file passes the scan
-    for bad in (f"see DESIGN{md} section 2", f"CONTRACT{md} section 4", f"({issue} 6, item 3)", f"fixes {hash_}16",
-                "../" "shared/x", f"STYLE{md}"):
+    # spelled apart so that this file passes the scan (and a plain grep for the same patterns)
+    for bad in ("see DES" "IGN.md section 2", "CON" "TRACT.md section 4", "(iss" "ue 6, item 3)", "fixes " "#" "16",
+                "../" "shared/x", "STY" "LE.md"):
         assert _CITATION.search(bad), bad
-    for ok in ("docs/design.md section 2.3", "color #fff", "&#39;", "item 3", "issues a warning"):
+    for ok in ("docs/design.md section 2.3", "color #fff", "&" "#" "39;", "item 3", "issues a warning"):
         assert not _CITATION.search(ok), ok
