@@ -112,7 +112,7 @@ def _modes_from_report(args: argparse.Namespace) -> int:
         modes_json = report["modes"]
     except OSError as e:
         raise UsageError(f"{path}: cannot read ({e.strerror or e})") from None
-    except (ValueError, KeyError, TypeError):
+    except (ValueError, KeyError, TypeError, RecursionError):
         from rigid.exceptions import SweepFormatError
 
         raise SweepFormatError(path, "not a rigid report (no \"modes\")", "pass a report written by rigid analyze") from None
@@ -157,6 +157,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         fmt = format_of(out)
     except RigidError:
         raise UsageError(f"-o {out}: unknown log format; use .csv, .csv.gz, .parquet, .mcap, .mf4 or .tdms") from None
+    stem = log_stem(out)
+    rig_path = out.with_name(stem + ".rig.toml")
+    truth_path = out.with_name(stem + ".truth.toml")
+    _refuse_clobber({"-o": out, "the rig file written beside it": rig_path, "the truth file": truth_path},
+                    {"the parameter file (--params)": args.params})
     osc = _model(args)
     f0, f1 = _range_hz(args.sweep)
     stroke = _length(args.stroke)
@@ -176,9 +181,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     res = simulate(osc, exc, mode=args.excitation, rate_hz=rate, order=args.order, noise=noise,
                    seed=args.seed, flows=not args.no_flows, force=args.force)
     rig = rig_from_dict(rig_for(osc))
-    stem = log_stem(out)
-    rig_path = out.with_name(stem + ".rig.toml")
-    truth_path = out.with_name(stem + ".truth.toml")
     save_sweep(SweepLog(data=res.table, rig=rig), out, format=fmt)
     if not rig_path.exists() or fmt not in ("csv", "csv.gz"):
         write_rig(rig, rig_path)
@@ -212,26 +214,57 @@ def _default_outputs(first_log: Path, args: argparse.Namespace) -> tuple[Path | 
     return Path(f"{stem}.report.json"), Path(f"{stem}.report.html")
 
 
+def _inputs_of(logs: Sequence[Path], rig: str | None, **others: str | None) -> dict[str, str | None]:
+    """Every file a command reads, by what it is (for the clobber check): the logs, the rig
+    file (given, or ``<log stem>.rig.toml`` beside each log) and ``others``."""
+    from rigid.io import sidecar_rig_path
+
+    ins: dict[str, str | None] = {f"the input log {p}": str(p) for p in logs}
+    if rig is not None:
+        ins["the rig file (--rig)"] = rig
+    else:
+        for p in logs:
+            side = sidecar_rig_path(p)
+            if os.path.exists(side):
+                ins[f"the rig file of {p.name}"] = side
+    ins.update(others)
+    return ins
+
+
+def _refuse_clobber(outputs: dict[str, Path | str | None], inputs: dict[str, str | None]) -> None:
+    """UsageError (exit 2) before any work when an output would overwrite an input or another
+    output, or is a directory / socket / block device (see rigid/_atomic.py)."""
+    from rigid._atomic import output_conflict
+
+    problem = output_conflict(outputs, inputs)
+    if problem:
+        raise UsageError(problem)
+    for label, o in outputs.items():
+        if o is None:
+            continue
+        parent = Path(o).parent if str(Path(o).parent) else Path(".")
+        if not parent.is_dir():
+            raise UsageError(f"{label} {o}: the folder {parent} does not exist")
+
+
 def _check_outputs(outputs: list[Path | None], inputs: list[Path]) -> None:
-    ins = {p.resolve() for p in inputs}
     for o in outputs:
         if o is None:
             continue
-        if o.resolve() in ins:
-            raise UsageError(f"{o} is an input log; choose another output file")
         if o.suffix.lower() in (".csv", ".gz", ".parquet", ".mcap", ".mf4", ".tdms"):
             raise UsageError(f"{o}: a report is JSON or HTML, not a log; choose a .json / .html name")
-        parent = o.parent if str(o.parent) else Path(".")
-        if not parent.is_dir():
-            raise UsageError(f"{o}: the folder {parent} does not exist")
 
 
 def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, html_out: Path | None,
                   baseline: str | None, quiet: bool = False) -> int:
+    from rigid._atomic import output_lock
+
+    _check_outputs([json_out, html_out], logs)
+    _refuse_clobber({"--json": json_out, "--html": html_out},
+                    _inputs_of(logs, rig, **{"the baseline (--baseline)": baseline}))
     from rigid.pipeline import analyze
     from rigid.report import render_html, summary_text, write_json
 
-    _check_outputs([json_out, html_out], logs)
     for p in logs:
         if not p.exists():
             from rigid.exceptions import SweepFormatError
@@ -240,12 +273,13 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
     show = sys.stderr.isatty() and not quiet
     say = _progress(show)
     res = analyze([str(p) for p in logs], rig=rig, baseline=baseline, progress=say)
-    if json_out is not None:
-        say(f"writing {json_out}")
-        write_json(res.report, json_out)
-    if html_out is not None:
-        say(f"writing {html_out}")
-        render_html(res.report, list(res.logs), res.diagnoses[0], path=html_out)
+    with output_lock([json_out, html_out]):  # the pair comes from one run, even with two at once
+        if json_out is not None:
+            say(f"writing {json_out}")
+            write_json(res.report, json_out)
+        if html_out is not None:
+            say(f"writing {html_out}")
+            render_html(res.report, list(res.logs), res.diagnoses[0], path=html_out)
     print(summary_text(res.report))
     times = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
     print(f"stage times: {times}")
@@ -270,6 +304,8 @@ def demo_sample() -> Path:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{out} exists and is not a folder; rigid demo writes report.json and report.html into a folder")
     out.mkdir(parents=True, exist_ok=True)
     sample = demo_sample()
     print(f"rigid demo: analysing the bundled sample {sample.name} (synthetic plant heave sweep, S = 6 mm, 1-7 Hz)")
@@ -283,8 +319,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
     out = Path(args.output)
     logs = [Path(p) for p in args.logs]
-    if out.resolve() in {p.resolve() for p in logs}:
-        raise UsageError(f"{out} is an input log; choose another output file")
+    _refuse_clobber({"-o": out}, _inputs_of(logs, args.rig))
     for p in logs:
         if not p.exists():
             from rigid.exceptions import SweepFormatError
@@ -323,6 +358,8 @@ def cmd_whatif(args: argparse.Namespace) -> int:
     from rigid.calibrate import whatif
     from rigid.model.paramfile import read_params
 
+    if args.html:
+        _refuse_clobber({"--html": args.html}, {"the model file": args.model})
     osc = read_params(args.model)
     changes = {}
     for item in args.set or []:
@@ -426,7 +463,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``rigid`` console script."""
+    """Entry point of the ``rigid`` console script.
+
+    Everything it prints goes through :class:`rigid._terminal.EscapingStream`: control
+    characters in file and channel names are shown escaped (``\\x1b``), never sent raw to the
+    terminal.
+    """
+    from rigid._terminal import EscapingStream
+
+    out, err = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = EscapingStream(out), EscapingStream(err)  # type: ignore[assignment]
+    try:
+        return _main(argv)
+    finally:
+        sys.stdout, sys.stderr = out, err
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -444,7 +497,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"rigid {args.command}: {e}", file=sys.stderr)
         return 1
     except OSError as e:
-        print(f"rigid {args.command}: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"rigid {args.command}: {where}{e.strerror or e}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print(f"rigid {args.command}: interrupted", file=sys.stderr)

@@ -47,6 +47,7 @@ __all__ = [
     "write_rig",
     "rig_to_toml",
     "rig_from_toml",
+    "valid_known_names",
 ]
 
 _HERE = "<RigDescription>"
@@ -54,15 +55,66 @@ _CYL_KEYS = ("piston_area_m2", "chamber_volume_m3", "bore_m", "rod_m")
 _GEOM_KEYS = ("l_h_left_m", "l_h_right_m", "l_s_left_m", "l_s_right_m")
 _KNOWN_TABLES = ("rig", "cylinder", "geometry", "known", "channels")
 
+# The [known] names the identification consumes today, by degrees of freedom: the keys of
+# ``rigid.identify.mechanics.COLUMN_OF`` (io may not import identify, so the list is repeated
+# here; tests/hostile/test_hostile_rig.py keeps the two in step).  Each maps to the sign its
+# value must have: "+" positive, "0+" zero or positive, "" any finite number.  The parameter
+# registry (rigid/parameters.py) is meant to become the single source of these names.
+_KNOWN_NAMES: dict[int, dict[str, str]] = {
+    2: {"mass_kg": "+", "inertia_kgm2": "+", "stiffness_heave_N_per_m": "+", "stiffness_pitch_Nm_per_rad": "+",
+        "stiffness_coupling_N_per_rad": "", "damping_heave_Ns_per_m": "0+", "damping_pitch_Nms_per_rad": "0+",
+        "damping_coupling_Ns_per_rad": "", "friction_coulomb_left_N": "0+", "friction_coulomb_right_N": "0+"},
+    1: {"mass_kg": "+", "stiffness_heave_N_per_m": "+", "damping_heave_Ns_per_m": "0+", "friction_coulomb_N": "0+",
+        "stiffness_N_per_m": "+", "damping_Ns_per_m": "0+"},  # the last two: older 1-DoF names
+}
+
+
+def valid_known_names(dof: int | None = None) -> tuple[str, ...]:
+    """The parameter names a rig file may give under ``[known]`` (all when ``dof`` is None).
+
+    Only these are held at their given value by the identification; any other name would be
+    silently ignored, so :func:`rig_from_dict` refuses it.
+    """
+    if dof in _KNOWN_NAMES:
+        return tuple(_KNOWN_NAMES[dof])
+    return tuple(dict.fromkeys(k for d in _KNOWN_NAMES.values() for k in d))
+
+
+def _check_known(known: Mapping[str, float], dof: int) -> None:
+    """Refuse a [known] name the identification of a ``dof``-DoF rig does not use, or a value of
+    the wrong sign."""
+    names = _KNOWN_NAMES.get(dof, {})
+    for k, v in known.items():
+        if k not in names:
+            raise RigFileError(_HERE, f"[known] unknown parameter {k!r} for a {dof}-DoF rig",
+                               f"valid names: {', '.join(names)}")
+        sign = names[k]
+        if (sign == "+" and not v > 0) or (sign == "0+" and not v >= 0):
+            raise RigFileError(_HERE, f"[known] {k} = {v!r} must be {'positive' if sign == '+' else '>= 0'}")
+
+
+def _finite(value: int | float) -> bool:
+    """True for a finite float or an int that converts to one (a huge TOML integer does not)."""
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
+def _short(value: object) -> str:
+    """``repr`` of a value, cut for messages (a rig file may hold a 4000-digit integer)."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
 
 def _positive(key: str, value: object, *, allow_none: bool = True, allow_zero: bool = False) -> None:
     if value is None and allow_none:
         return
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and _finite(value)
     ok = ok and (value >= 0 if allow_zero else value > 0)
     if not ok:
         what = "a finite number >= 0" if allow_zero else "a positive finite number"
-        raise RigFileError(_HERE, f"{key} = {value!r} must be {what}")
+        raise RigFileError(_HERE, f"{key} = {_short(value)} must be {what}")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -150,9 +202,10 @@ class RigDescription:
                 raise RigFileError(_HERE, f"[geometry] {e.problem}") from None
         known = {}
         for k, v in dict(self.known).items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise RigFileError(_HERE, f"[known] {k} = {v!r} must be a finite number")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
+                raise RigFileError(_HERE, f"[known] {k} = {_short(v)} must be a finite number")
             known[str(k)] = float(v)
+        _check_known(known, self.dof)
         channels = {}
         for k, v in dict(self.channels).items():
             if not isinstance(v, str) or not v:
@@ -305,6 +358,11 @@ def rig_from_toml(text: str, path: str | os.PathLike = "<string>") -> RigDescrip
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise RigFileError(str(path), f"not valid TOML ({e})", "fix the rig file syntax") from None
+    except RecursionError:
+        raise RigFileError(str(path), "not a rig file (tables or arrays nested too deeply)",
+                           "fix the rig file syntax") from None
+    except ValueError as e:  # an integer of more digits than Python converts (int_max_str_digits)
+        raise RigFileError(str(path), f"not a rig file ({str(e).split(':')[0]})", "fix the rig file") from None
     return rig_from_dict(d, path)
 
 

@@ -125,6 +125,10 @@ def read_params(path: str | Path) -> Oscillator:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise RigFileError(str(p), f"bad TOML: {e}") from None
+    except RecursionError:
+        raise RigFileError(str(p), "not a parameter file (tables or arrays nested too deeply)") from None
+    except ValueError as e:  # an integer of more digits than Python converts
+        raise RigFileError(str(p), f"not a parameter file ({str(e).split(':')[0]})") from None
     return params_from_dict(d, path=str(p))
 
 

@@ -46,7 +46,15 @@ def load_report(path: str | Path) -> dict[str, Any]:
     except json.JSONDecodeError as exc:
         raise ReportError(str(p), f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})",
                           "pass a JSON report written by rigid analyze --json") from None
-    _check_is_report(doc, str(p))
+    except (RecursionError, ValueError) as exc:  # nested too deeply; an integer of > 4300 digits
+        what = "nested too deeply" if isinstance(exc, RecursionError) else str(exc).split(":")[0]
+        raise ReportError(str(p), f"not a rigid report ({what})",
+                          "pass a JSON report written by rigid analyze --json") from None
+    try:
+        _check_is_report(doc, str(p))
+    except RecursionError:
+        raise ReportError(str(p), "not a rigid report (nested too deeply)",
+                          "pass a JSON report written by rigid analyze --json") from None
     return doc
 
 
