@@ -14,7 +14,50 @@ Examples
 [2.499, 5.446]
 """
 
-from rigid.exceptions import (
+import os as _os
+
+
+def _numba_cache_dir() -> None:
+    """Point numba's cache (``cache=True`` kernels) to a writable folder when the package's own
+    ``__pycache__`` is not writable (a read-only install, a service account without a home).
+
+    Runs on ``import rigid``, before numba is imported; an explicit ``NUMBA_CACHE_DIR`` wins.
+    The fallback is ``<temp>/rigid-numba-cache-<uid>`` (created 0700); where no folder is
+    writable numba is told to use a fresh temporary one, so compiled kernels are then not kept.
+    """
+    if _os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    import tempfile
+
+    def writable(folder: str) -> bool:
+        try:
+            _os.makedirs(folder, exist_ok=True)
+            with tempfile.TemporaryFile(dir=folder):
+                return True
+        except OSError:
+            return False
+
+    here = _os.path.dirname(_os.path.abspath(__file__))
+    if writable(_os.path.join(here, "__pycache__")):
+        return
+    uid = _os.getuid() if hasattr(_os, "getuid") else 0
+    fallback = _os.path.join(tempfile.gettempdir(), f"rigid-numba-cache-{uid}")
+    try:
+        _os.makedirs(fallback, mode=0o700, exist_ok=True)
+        ok = writable(fallback) and _os.stat(fallback).st_uid == uid
+    except OSError:
+        ok = False
+    if not ok:
+        try:
+            fallback = tempfile.mkdtemp(prefix="rigid-numba-cache-")
+        except OSError:
+            return  # nothing writable at all: numba reports it
+    _os.environ["NUMBA_CACHE_DIR"] = fallback
+
+
+_numba_cache_dir()
+
+from rigid.exceptions import (  # noqa: E402 - after the cache folder is chosen
     ConvergenceWarning, DataQualityError, DataQualityWarning, IdentifiabilityWarning, IdentificationError,
     MissingChannelError, OptionalDependencyError, ParameterError, RigFileError, RigidError, RigidWarning,
     SweepFormatError, UnitError,

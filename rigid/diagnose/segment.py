@@ -24,6 +24,9 @@ __all__ = ["Segmentation", "segment_sweep", "excitation_reference"]
 
 FloatArray = npt.NDArray[np.float64]
 _KINDS = ("auto", "chirp", "stepped")
+#: most bands a chirp is cut into (500 bands of 0.5 Hz: a 250 Hz wide sweep); more means the
+#: time or frequency scale is wrong, and the work must stay bounded by the data, not a label
+MAX_BANDS = 500
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -214,6 +217,11 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
         steady = valid.copy()
         steady[: first + skip] = False
         lo0 = np.floor(fv.min() / band_width_hz) * band_width_hz
+        n_bands = int(np.ceil((fv.max() - lo0) / band_width_hz))
+        if n_bands > MAX_BANDS:
+            raise DataQualityError(log.source.path, f"the excitation frequency spans {fv.min():.4g}-{fv.max():.4g} Hz: "
+                                   f"{n_bands} bands of {band_width_hz:g} Hz, at most {MAX_BANDS} are analysed",
+                                   "check the unit of the time column (t [s]) and the sample rate", channel=ref_name)
         edges = np.arange(lo0, fv.max() + band_width_hz, band_width_hz)
         for lo, hi in zip(edges[:-1], edges[1:]):
             m = steady & (f >= lo) & (f < hi)

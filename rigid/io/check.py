@@ -20,6 +20,7 @@ optional channel entirely empty             dropped, warning
 >= 20 equal samples at the channel's        warning (sensor saturation / clipping)
 maximum or minimum
 magnitude betraying a wrong unit            warning with the likely fix
+sample rate outside 10 Hz - 100 kHz         DataQualityError (a wrong time unit)
 ==========================================  ==============================================
 """
 
@@ -34,13 +35,16 @@ import pandas as pd
 from rigid.exceptions import DataQualityError, DataQualityWarning, MissingChannelError, SweepFormatError
 from rigid.io.sweeplog import CHANNEL_QUANTITY, REQUIRED_1DOF, REQUIRED_2DOF, Source, SweepLog
 
-__all__ = ["check_sweep", "MIN_SAMPLES", "MAX_GAP", "MAX_JITTER", "CLIP_RUN", "required_channels"]
+__all__ = ["check_sweep", "MIN_SAMPLES", "MAX_GAP", "MAX_JITTER", "CLIP_RUN", "MIN_RATE_HZ", "MAX_RATE_HZ",
+           "required_channels"]
 
 MIN_SAMPLES = 100  #: shortest analysable log
 MAX_GAP = 5  #: longest NaN run [samples] that is interpolated
 MAX_JITTER = 0.10  #: largest |dt - median(dt)| / median(dt) that is resampled
 UNIFORM_JITTER = 1e-6  #: below this the sampling counts as uniform
 CLIP_RUN = 20  #: run of equal extreme samples flagged as clipping
+MIN_RATE_HZ = 10.0  #: slowest plausible sample rate of a test-rig log [Hz]
+MAX_RATE_HZ = 100_000.0  #: fastest plausible sample rate of a test-rig log [Hz]
 
 
 def required_channels(dof: int) -> tuple[str, ...]:
@@ -146,6 +150,21 @@ def _check_time(path: str, t: np.ndarray, notes: list[str]) -> tuple[bool, float
     return True, med
 
 
+def _check_rate(path: str, dt: float, unit: str | None) -> None:
+    """DataQualityError when ``1/dt`` is outside [MIN_RATE_HZ, MAX_RATE_HZ]: a wrong time unit
+    (seconds labelled ``t [us]`` gives 1 GHz) would otherwise make the analysis work on
+    millions of frequency bands."""
+    rate = 1.0 / dt if dt > 0 else float("inf")
+    if MIN_RATE_HZ <= rate <= MAX_RATE_HZ:
+        return
+    label = f"t [{unit}]" if unit else "t (no unit: seconds)"
+    what = "fast" if rate > MAX_RATE_HZ else "slow"
+    raise DataQualityError(path, f"sample rate {rate:.3g} Hz (time step {dt:.3g} s read from {label}) is implausibly "
+                           f"{what} for a test-rig log (expected {MIN_RATE_HZ:g} Hz to {MAX_RATE_HZ:g} Hz)",
+                           "check the unit of the time column: write t [s], t [ms] or t [us] as the values are",
+                           channel="t")
+
+
 def _plausibility(path: str, name: str, peak: float, unit: str | None, notes: list[str]) -> None:
     q = CHANNEL_QUANTITY.get(name)
     if q is None:
@@ -210,6 +229,7 @@ def _check(data: pd.DataFrame, *, rig=None, source: Source | None = None, units:
         raise DataQualityError(path, f"{what}; at least {MIN_SAMPLES} samples are needed", "record a longer sweep")
     t = cols["t"]
     resample, dt = _check_time(path, t, notes)
+    _check_rate(path, dt, units.get("t"))
     # one fused pass per channel: NaN?, max, min and how often each extreme occurs
     stats: dict[str, tuple] = {}
     for name in names:

@@ -192,6 +192,9 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
     select = None if wanted is None or late else (lambda name: canonical(name) in wanted)
     from concurrent.futures import ThreadPoolExecutor
 
+    from rigid.io._budget import check_log_budget
+
+    check_log_budget(fmt, p, select)  # declared size against the memory budget, before reading
     with ThreadPoolExecutor(max_workers=1) as pool:  # hashlib releases the GIL: hash while parsing
         digest = pool.submit(_sha256, p)
         raw = _read_guarded(fmt, p, select)

@@ -86,7 +86,7 @@ def _check_known(known: Mapping[str, float], dof: int) -> None:
     names = _KNOWN_NAMES.get(dof, {})
     for k, v in known.items():
         if k not in names:
-            raise RigFileError(_HERE, f"[known] unknown parameter {k!r} for a {dof}-DoF rig",
+            raise RigFileError(_HERE, f"[known] unknown parameter {_short(k)} for a {dof}-DoF rig; "
                                f"valid names: {', '.join(names)}")
         sign = names[k]
         if (sign == "+" and not v > 0) or (sign == "0+" and not v >= 0):

@@ -25,6 +25,10 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["render_html", "html_document"]
 
+#: the page loads nothing: no script, no request; only its inline style and ``data:`` images
+CONTENT_SECURITY_POLICY = "default-src 'none'; img-src data:; style-src 'unsafe-inline'; base-uri 'none'; form-action 'none'"
+CSP_META = f'<meta http-equiv="Content-Security-Policy" content="{CONTENT_SECURITY_POLICY}">'
+
 _CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,Arial,sans-serif;max-width:1180px;margin:0 auto;
 padding:1em 1.5em;color:#222;line-height:1.45;font-size:16px}
@@ -183,7 +187,7 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
             + (f" · generated {_e(report['generated'])}" if report.get("generated") else ""))
     warn = "".join(f"<li>{_e(w)}</li>" for w in report.get("warnings") or [])
     parts = [
-        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+        "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">', CSP_META,
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
         f"<h1>{_e(title)}</h1><p class=\"meta\">{meta}</p>",

@@ -17,7 +17,9 @@ def render_whatif_html(res, rows, varied: str | None, *, path: Path) -> Path:  #
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>rigid what-if</title>",
+    from rigid.report.html import CSP_META
+
+    parts = ["<!doctype html><html><head><meta charset='utf-8'>", CSP_META, "<title>rigid what-if</title>",
              "<style>body{font:15px/1.4 sans-serif;max-width:1100px;margin:2em auto}"
              "td,th{padding:3px 10px;border-bottom:1px solid #ddd}</style></head><body>",
              f"<h1>What if: {html.escape(', '.join(f'{k} = {v:g}' for k, v in res.changes.items()) or 'no change')}</h1>",

@@ -1,0 +1,229 @@
+"""Memory budget: a log's declared size is checked before it is read.
+
+An analysis holds each channel as float64 several times over (raw, smoothed, states,
+regressors, residuals): about :data:`ANALYSIS_FACTOR` times the log's float64 size at its peak.
+Before a log is read, its size is taken from what the file declares, cheaply:
+
+=============  ===================================================================
+format         declared size
+=============  ===================================================================
+CSV            file size / length of the first rows x columns read
+.csv.gz        decompressed bytes counted by streaming the file (constant memory;
+               stops as soon as the budget is exceeded: a "gzip bomb" fails at once)
+Parquet        row count of the footer x columns read
+MCAP           uncompressed bytes of the chunks (summary), else the file size
+TDMS           channel lengths of the segment index x channels read
+MDF4           not checked (the reader needs the whole file)
+=============  ===================================================================
+
+The budget is :envvar:`RIGID_MEMORY_LIMIT` when set (bytes, or with a unit: ``8G``, ``512MB``;
+``0``, ``none`` or ``off`` turns the check off), else half of the memory available now
+(``MemAvailable`` of ``/proc/meminfo``, capped by a cgroup limit; without either: no check).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import zlib
+
+from rigid.exceptions import DataQualityError
+
+__all__ = ["memory_limit_bytes", "check_budget", "check_log_budget", "ANALYSIS_FACTOR", "ENV_VAR",
+           "gzip_text_stats"]
+
+ENV_VAR = "RIGID_MEMORY_LIMIT"
+#: peak memory of an analysis / float64 size of the channels it reads (measured: 7.45 on a
+#: 1-h, 2 kHz, 2-DoF log; rounded up)
+ANALYSIS_FACTOR = 8.0
+#: fraction of the available memory an analysis may use when RIGID_MEMORY_LIMIT is not set
+DEFAULT_FRACTION = 0.5
+
+_UNITS = {"": 1, "b": 1, "k": 1 << 10, "kb": 1 << 10, "m": 1 << 20, "mb": 1 << 20, "g": 1 << 30, "gb": 1 << 30,
+          "t": 1 << 40, "tb": 1 << 40, "kib": 1 << 10, "mib": 1 << 20, "gib": 1 << 30, "tib": 1 << 40}
+
+
+def _parse_limit(text: str) -> float | None:
+    t = text.strip().lower()
+    if t in ("0", "none", "off", "no", "unlimited"):
+        return None
+    m = re.fullmatch(r"([0-9]*\.?[0-9]+(?:e[0-9]+)?)\s*([a-z]*)", t)
+    if not m or m.group(2) not in _UNITS:
+        raise DataQualityError(f"${ENV_VAR}", f"cannot read the memory limit {text!r}",
+                               "write bytes or a size such as 8G or 512MB (0 turns the check off)")
+    return float(m.group(1)) * _UNITS[m.group(2)]
+
+
+def _available_bytes() -> float | None:
+    avail: float | None = None
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    avail = float(line.split()[1]) * 1024
+                    break
+    except OSError:
+        return None
+    for cg in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            with open(cg, encoding="ascii") as f:
+                raw = f.read().strip()
+        except OSError:
+            continue
+        if raw.isdigit() and int(raw) < (1 << 60):
+            avail = min(avail, float(raw)) if avail is not None else float(raw)
+    return avail
+
+
+def memory_limit_bytes() -> float | None:
+    """The memory an analysis may use [bytes], or None for no limit (see the module docstring)."""
+    env = os.environ.get(ENV_VAR)
+    if env is not None and env.strip():
+        return _parse_limit(env)
+    avail = _available_bytes()
+    return None if avail is None else DEFAULT_FRACTION * avail
+
+
+def _gb(x: float) -> str:
+    return f"{x / 1e9:.3g} GB"
+
+
+def check_budget(path: str, n_values: float, *, extra_bytes: float = 0.0, what: str = "") -> None:
+    """DataQualityError when ``n_values`` float64 values (plus ``extra_bytes`` held while
+    reading) would need more memory than the budget.
+
+    Parameters
+    ----------
+    path : str
+        The log, for the message.
+    n_values : float
+        Samples x channels to be read (declared by the file).
+    extra_bytes : float
+        Memory the reader needs besides the values (e.g. the decoded text of an MCAP file).
+    what : str
+        Where the size came from, for the message (e.g. ``"Parquet footer: 7.2e6 rows x 11"``).
+    """
+    limit = memory_limit_bytes()
+    if limit is None:
+        return
+    need = n_values * 8.0 * ANALYSIS_FACTOR + extra_bytes
+    if need > limit:
+        src = f" ({what})" if what else ""
+        raise DataQualityError(path, f"this log would need {_gb(need)} to analyse{src} (limit {_gb(limit)})",
+                               f"set {ENV_VAR} (e.g. {ENV_VAR}=32G) on a machine with more memory, "
+                               "or split the log into shorter tests")
+
+
+def gzip_text_stats(path: str, stop_at_lines: float | None, *, chunk: int = 1 << 20) -> tuple[int, int, bool]:
+    """Stream-decompress a gzip file: (bytes, newlines, complete).
+
+    Stops early (``complete`` False) once more than ``stop_at_lines`` lines are decompressed;
+    handles multi-member files.  Memory stays at a few chunks whatever the file expands to.
+    A damaged stream ends the count (the reader then reports the damage).
+    """
+    try:
+        return _gzip_count(path, stop_at_lines, chunk)
+    except (zlib.error, OSError, EOFError):
+        return 0, 0, True
+
+
+def _gzip_count(path: str, stop_at_lines: float | None, chunk: int) -> tuple[int, int, bool]:
+    total = lines = 0
+    with open(path, "rb") as f:
+        d = zlib.decompressobj(wbits=47)  # gzip or zlib header, auto-detected
+        while True:
+            raw = f.read(chunk)
+            if not raw:
+                break
+            while raw:
+                out = d.decompress(raw, chunk)
+                total += len(out)
+                lines += out.count(b"\n")
+                if stop_at_lines is not None and lines > stop_at_lines:
+                    return total, lines, False
+                if d.eof:  # next gzip member
+                    raw = d.unused_data
+                    d = zlib.decompressobj(wbits=47)
+                else:
+                    raw = d.unconsumed_tail
+    return total, lines, True
+
+
+def _csv_columns(path: str, select) -> int:  # noqa: ANN001
+    import csv
+
+    from rigid.io._csv import _first_line
+    from rigid.units import split_unit
+
+    line = _first_line(path)
+    delim = "," if "," in line else (";" if ";" in line else ("\t" if "\t" in line else ","))
+    names = [split_unit(h)[0] for h in next(csv.reader([line], delimiter=delim), [])]
+    return max(sum(1 for n in names if select is None or select(n)), 1)
+
+
+def _csv_rows(path: str, n_cols: int, limit: float) -> tuple[float, str]:
+    if path.lower().endswith(".gz"):
+        max_lines = limit / (n_cols * 8.0 * ANALYSIS_FACTOR)
+        size, lines, complete = gzip_text_stats(path, max_lines)
+        return float(lines), ("decompressed: " + ("more than " if not complete else "") + f"{_gb(size)}")
+    with open(path, "rb") as f:
+        head = f.read(1 << 16)
+    size = os.path.getsize(path)
+    per_row = max(len(head) / max(head.count(b"\n"), 1), 1.0)
+    return size / per_row, f"{_gb(size)} of text"
+
+
+def _declared(fmt: str, path: str, select, limit: float) -> tuple[float, str] | None:  # noqa: ANN001
+    """(values to read, where the count came from), or None when the file declares nothing cheap."""
+    if fmt in ("csv", "csv.gz"):
+        n_cols = _csv_columns(path, select)
+        rows, what = _csv_rows(path, n_cols, limit)
+        return rows * n_cols, f"{what}, about {rows:.3g} rows x {n_cols} columns"
+    if fmt == "parquet":
+        import pyarrow.parquet as pq
+
+        from rigid.units import split_unit
+
+        meta = pq.read_metadata(path)
+        names = [split_unit(n)[0] for n in meta.schema.names]
+        n_cols = max(sum(1 for n in names if select is None or select(n)), 1)
+        return float(meta.num_rows) * n_cols, f"Parquet footer: {meta.num_rows} rows x {n_cols} columns"
+    if fmt == "mcap":
+        from mcap.reader import make_reader
+
+        with open(path, "rb") as f:
+            summary = make_reader(f).get_summary()
+        if summary is None or not summary.chunk_indexes:
+            return None
+        text = float(sum(c.uncompressed_size for c in summary.chunk_indexes))
+        return text / 20.0, f"MCAP summary: {_gb(text)} of messages"  # a JSON number: ~20 characters
+    if fmt == "tdms":
+        import nptdms
+
+        with nptdms.TdmsFile.open(path) as f:
+            groups = f.groups()
+            chans = [c for c in groups[0].channels()] if groups else []
+            n = float(sum(len(c) for c in chans))
+        return n, f"TDMS index: {n:.3g} values in {len(chans)} channels"
+    return None
+
+
+def check_log_budget(fmt: str, path: str, select=None) -> None:  # noqa: ANN001
+    """Check a log's declared size against the memory budget before reading it.
+
+    Raises
+    ------
+    DataQualityError
+        "<file>: this log would need N GB to analyse (...) (limit M GB); set RIGID_MEMORY_LIMIT ...".
+    """
+    limit = memory_limit_bytes()
+    if limit is None:
+        return
+    try:
+        found = _declared(fmt, path, select, limit)
+    except DataQualityError:
+        raise
+    except Exception:  # noqa: BLE001 - a damaged header: the reader reports it in its own words
+        return
+    if found is not None:
+        check_budget(path, found[0], what=found[1])
