@@ -85,7 +85,11 @@ def memory_limit_bytes() -> float | None:
 
 
 def _gb(x: float) -> str:
-    return f"{x / 1e9:.3g} GB"
+    """A size in GB (MB, kB below 1 GB, 1 MB)."""
+    for unit, scale in (("GB", 1e9), ("MB", 1e6)):
+        if x >= scale:
+            return f"{x / scale:.3g} {unit}"
+    return f"{x / 1e3:.3g} kB"
 
 
 def check_budget(path: str, n_values: float, *, extra_bytes: float = 0.0, what: str = "") -> None:
