@@ -55,7 +55,27 @@ def _numba_cache_dir() -> None:
     _os.environ["NUMBA_CACHE_DIR"] = fallback
 
 
+def _matplotlib_config_dir() -> None:
+    """Give matplotlib (the report's figures) a temporary config folder when the user's own
+    (``$XDG_CONFIG_HOME`` or ``~/.config``) cannot be created: without it matplotlib prints a
+    two-line complaint on every run of a service account without a home.  Nothing is created
+    here; an explicit ``MPLCONFIGDIR`` wins."""
+    if _os.environ.get("MPLCONFIGDIR"):
+        return
+    base = _os.environ.get("XDG_CONFIG_HOME") or _os.path.join(_os.path.expanduser("~"), ".config")
+    probe = _os.path.join(base, "matplotlib")
+    while not _os.path.exists(probe) and _os.path.dirname(probe) != probe:
+        probe = _os.path.dirname(probe)
+    if _os.path.isdir(probe) and _os.access(probe, _os.W_OK | _os.X_OK):
+        return
+    import tempfile
+
+    uid = _os.getuid() if hasattr(_os, "getuid") else 0
+    _os.environ["MPLCONFIGDIR"] = _os.path.join(tempfile.gettempdir(), f"rigid-matplotlib-{uid}")
+
+
 _numba_cache_dir()
+_matplotlib_config_dir()
 
 from rigid.exceptions import (  # noqa: E402 - after the cache folder is chosen
     ConvergenceWarning, DataQualityError, DataQualityWarning, IdentifiabilityWarning, IdentificationError,
