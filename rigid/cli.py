@@ -469,14 +469,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     characters in file and channel names are shown escaped (``\\x1b``), never sent raw to the
     terminal.
     """
+    import signal
+    import threading
+
     from rigid._terminal import EscapingStream
 
+    def terminate(signum: int, frame: object) -> None:  # SIGTERM unwinds: temporary files are removed
+        raise SystemExit(128 + signum)
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    old_term = signal.signal(signal.SIGTERM, terminate) if main_thread else None
     out, err = sys.stdout, sys.stderr
     sys.stdout, sys.stderr = EscapingStream(out), EscapingStream(err)  # type: ignore[assignment]
     try:
         return _main(argv)
     finally:
         sys.stdout, sys.stderr = out, err
+        if main_thread:
+            signal.signal(signal.SIGTERM, old_term)
 
 
 def _main(argv: Sequence[str] | None) -> int:

@@ -130,3 +130,24 @@ def test_segmentation_caps_the_number_of_bands():
                        "p_a": 5e6 + 0 * t, "p_b": 5e6 + 0 * t})
     with pytest.raises(DataQualityError, match=f"at most {MAX_BANDS}"):
         segment_sweep(SweepLog(data=df))
+
+
+@pytest.mark.parametrize("suffix, declared", [(".mcap", "MCAP summary"), (".tdms", "TDMS index"),
+                                              (".csv.gz", "decompressed")])
+def test_declared_sizes_of_other_formats_are_checked(tmp_path, monkeypatch, suffix, declared):
+    import pandas as pd
+
+    from rigid.exceptions import DataQualityError
+    from rigid.io import SweepLog, load_sweep, save_sweep
+
+    if suffix == ".tdms":
+        pytest.importorskip("nptdms")
+    t = np.arange(20_000) / 1000.0
+    df = pd.DataFrame({"t": t, "z": 1e-3 * np.sin(t), "p_a": 5e6 + t, "p_b": 5e6 - t})
+    p = tmp_path / f"s{suffix}"
+    save_sweep(SweepLog(data=df), p)
+    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "1M")  # 20000 x 4 x 64 B = 5.1 MB
+    with pytest.raises(DataQualityError, match=declared):
+        load_sweep(p)
+    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "none")
+    assert load_sweep(p).n_samples == 20_000
