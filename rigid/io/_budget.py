@@ -39,6 +39,9 @@ ANALYSIS_FACTOR = 8.0
 #: fraction of the available memory an analysis may use when RIGID_MEMORY_LIMIT is not set
 DEFAULT_FRACTION = 0.5
 
+#: deflate expands at most ~1032:1, and a CSV value takes at least 2 characters ("0,")
+_DEFLATE_MAX_RATIO = 1032.0
+
 _UNITS = {"": 1, "b": 1, "k": 1 << 10, "kb": 1 << 10, "m": 1 << 20, "mb": 1 << 20, "g": 1 << 30, "gb": 1 << 30,
           "t": 1 << 40, "tb": 1 << 40, "kib": 1 << 10, "mib": 1 << 20, "gib": 1 << 30, "tib": 1 << 40}
 
@@ -167,6 +170,9 @@ def _csv_columns(path: str, select) -> int:  # noqa: ANN001
 
 def _csv_rows(path: str, n_cols: int, limit: float) -> tuple[float, str]:
     if path.lower().endswith(".gz"):
+        size = os.path.getsize(path)
+        if size * _DEFLATE_MAX_RATIO / 2.0 * 8.0 * ANALYSIS_FACTOR <= limit:  # cannot exceed it: no pass
+            return size * _DEFLATE_MAX_RATIO / 2.0 / n_cols, f"at most {_gb(size * _DEFLATE_MAX_RATIO)} decompressed"
         max_lines = limit / (n_cols * 8.0 * ANALYSIS_FACTOR)
         size, lines, complete = gzip_text_stats(path, max_lines)
         return float(lines), ("decompressed: " + ("more than " if not complete else "") + f"{_gb(size)}")

@@ -151,3 +151,14 @@ def test_declared_sizes_of_other_formats_are_checked(tmp_path, monkeypatch, suff
         load_sweep(p)
     monkeypatch.setenv("RIGID_MEMORY_LIMIT", "none")
     assert load_sweep(p).n_samples == 20_000
+
+
+def test_gzip_count_is_exact_over_members_and_stops_early(tmp_path):
+    from rigid.io._budget import gzip_text_stats
+
+    p = tmp_path / "m.csv.gz"
+    rows = [b"1,2,3\n" * 1000, b"4,5,6\n" * 2500]
+    p.write_bytes(b"".join(_gzip_member(r) for r in rows))
+    assert gzip_text_stats(str(p), None, chunk=4096) == (6 * 3500, 3500, True)
+    size, lines, complete = gzip_text_stats(str(p), 1500, chunk=4096)
+    assert not complete and 1500 < lines < 3500
