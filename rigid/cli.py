@@ -247,7 +247,7 @@ def _refuse_clobber(outputs: dict[str, Path | str | None], inputs: dict[str, str
             raise UsageError(f"{label} {o}: the folder {parent} does not exist")
 
 
-def _check_outputs(outputs: list[Path | None], inputs: list[Path]) -> None:
+def _check_outputs(outputs: list[Path | None]) -> None:
     for o in outputs:
         if o is None:
             continue
@@ -259,7 +259,7 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
                   baseline: str | None, quiet: bool = False) -> int:
     from rigid._atomic import output_lock
 
-    _check_outputs([json_out, html_out], logs)
+    _check_outputs([json_out, html_out])
     _refuse_clobber({"--json": json_out, "--html": html_out},
                     _inputs_of(logs, rig, **{"the baseline (--baseline)": baseline}))
     from rigid.pipeline import analyze

@@ -75,8 +75,6 @@ def test_calibrate_onto_the_rig_file_is_refused(plant_log, capsys):
 
 def test_simulate_truth_file_onto_its_own_params_is_refused(plant_log, capsys):
     truth = plant_log.with_name("sweep.truth.toml")  # sweep.csv's truth: -o sweep.csv would rewrite it
-    other = plant_log.with_name("other")
-    other.mkdir()
     _refused(["simulate", "--params", str(truth), "--duration", "2", "-o", str(plant_log)], truth, capsys)
 
 
