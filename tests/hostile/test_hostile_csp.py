@@ -14,7 +14,6 @@ import subprocess
 import pytest
 
 from rigid.cli import main
-from rigid.report.html import CONTENT_SECURITY_POLICY
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
@@ -27,6 +26,8 @@ def report_page(plant_log, tmp_path):
 
 
 def test_csp_meta_is_first_in_head(report_page):
+    from rigid.report.html import CONTENT_SECURITY_POLICY
+
     page = report_page.read_text()
     head = page[: page.index("</head>")]
     meta = f'<meta http-equiv="Content-Security-Policy" content="{CONTENT_SECURITY_POLICY}">'

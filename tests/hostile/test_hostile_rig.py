@@ -8,7 +8,7 @@ import json
 import pytest
 
 from rigid.exceptions import RigFileError
-from rigid.io.rig import read_rig, rig_from_toml, valid_known_names
+from rigid.io.rig import read_rig, rig_from_toml
 from rigid.report.errors import ReportError
 
 RIG = """[rig]
@@ -27,6 +27,7 @@ l_h_right_m = 1.15
 
 def test_valid_known_names_are_the_names_the_identification_consumes():
     from rigid.identify.mechanics import COLUMN_OF
+    from rigid.io.rig import valid_known_names
 
     for dof in (1, 2):
         assert set(valid_known_names(dof)) == set(COLUMN_OF[dof])

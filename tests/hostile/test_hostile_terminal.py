@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import shutil
 
-from rigid._terminal import escape_controls
 from rigid.cli import main
 
 ESC_NAME = "evil\x1b[2J\x1b]0;owned\x07\r"  # a file name
@@ -13,6 +12,8 @@ ESC_CHANNEL = "evil\x1b[2J\x1b]0;owned\x07"  # a column name (CSV keeps no bare 
 
 
 def test_escape_controls_keeps_text_and_newlines():
+    from rigid._terminal import escape_controls
+
     assert escape_controls("a\x1b[31mb\n\tc\x9b\u202e") == "a\\x1b[31mb\n\tc\\x9b\\u202e"
     assert escape_controls("z_left [mm] µm ü") == "z_left [mm] µm ü"
 
