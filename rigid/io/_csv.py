@@ -9,7 +9,9 @@ from __future__ import annotations
 import csv
 import gzip
 import os
+import re
 import zlib
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -26,20 +28,46 @@ def _is_gz(path: str) -> bool:
     return path.lower().endswith(".gz")
 
 
-def _first_line(path: str) -> str:
+#: header names (case-insensitive, unit stripped) taken as the time column when there is no ``t``
+TIME_NAMES = ("t", "time", "timestamp", "zeit")
+#: lines read to find the preamble, the header and the units row
+_SNIFF_LINES = 200
+
+
+@dataclass(frozen=True, slots=True)
+class _Layout:
+    """Where the table starts and how its cells are written."""
+
+    delim: str
+    skip: int                      # raw lines before the header (``#`` preamble, blank lines)
+    headers: list[str]
+    units_row: list[str] | None    # the row under the header, when it holds units
+    decimal: str                   # "." or ","
+
+
+def _head_lines(path: str) -> list[str]:
     opener = gzip.open if _is_gz(path) else open
+    out: list[str] = []
     try:
         with opener(path, "rb") as f:
-            raw = f.readline(1 << 20)
+            for _ in range(_SNIFF_LINES):
+                raw = f.readline(1 << 20)
+                if not raw:
+                    break
+                try:
+                    text = raw.decode("utf-8-sig" if not out else "utf-8")
+                except UnicodeDecodeError:
+                    text = raw.decode("latin-1")
+                out.append(text.rstrip("\r\n"))
     except (OSError, EOFError, zlib.error) as e:
         raise SweepFormatError(path, f"corrupt or truncated file ({e})", "re-export the log") from None
-    try:
-        return raw.decode("utf-8-sig").rstrip("\r\n")
-    except UnicodeDecodeError:
-        return raw.decode("latin-1").rstrip("\r\n")
+    return out
 
 
-def _looks_numeric(s: str) -> bool:
+def _looks_numeric(s: str, decimal: str = ".") -> bool:
+    s = s.strip()
+    if decimal == ",":
+        s = s.replace(",", ".")
     try:
         float(s)
     except ValueError:
@@ -47,8 +75,85 @@ def _looks_numeric(s: str) -> bool:
     return True
 
 
+def _delimiter(line: str) -> str:
+    """``,`` unless the header has none; then ``;`` or tab."""
+    if "," in line and line.count(",") >= line.count(";"):
+        return ","
+    return ";" if ";" in line else ("\t" if "\t" in line else ",")
+
+
+def _split(line: str, delim: str) -> list[str]:
+    return next(csv.reader([line], delimiter=delim)) if line else []
+
+
+def _is_units_row(cells: list[str], n: int) -> bool:
+    """A row of unit names (``s;mm;bar`` or ``[s];[mm];[bar]``): no number, at least one word."""
+    if len(cells) != n:
+        return False
+    words = [c.strip() for c in cells if c.strip()]
+    return bool(words) and not any(_looks_numeric(c) or _looks_numeric(c, ",") for c in words) \
+        and all(len(c) <= 16 for c in words)
+
+
+def _layout(path: str) -> _Layout:
+    lines = _head_lines(path)
+    skip = 0
+    while skip < len(lines) and (not lines[skip].strip() or lines[skip].lstrip().startswith("#")):
+        skip += 1
+    if skip >= len(lines):
+        raise SweepFormatError(path, "no header row (only comment or blank lines)",
+                               "expected a header row such as t,z_left [mm],...")
+    header = lines[skip]
+    if skip == 0 and not header.strip():
+        raise SweepFormatError(path, "first line is empty; expected a header row such as t,z_left [mm],...")
+    delim = _delimiter(header)
+    headers = _split(header, delim)
+    if all(_looks_numeric(h) or not h.strip() for h in headers):
+        raise SweepFormatError(path, f"line {skip + 1} has no column names ({header[:60]!r})",
+                               "the first row (after any # comment lines) must be a header such as "
+                               "t,z_left [mm],...")
+    rest = lines[skip + 1:]
+    units_row = None
+    if rest and _is_units_row(_split(rest[0], delim), len(headers)):
+        units_row = _split(rest[0], delim)
+        rest = rest[1:]
+    decimal = "."
+    if delim != "," and rest:
+        cells = [c.strip() for c in _split(rest[0], delim)]
+        if any(re.fullmatch(r"[-+]?\d*,\d+([eE][-+]?\d+)?", c) for c in cells):
+            decimal = ","
+    return _Layout(delim=delim, skip=skip, headers=headers, units_row=units_row, decimal=decimal)
+
+
+def _names_and_units(path: str, lay: _Layout) -> tuple[list[str], dict[str, str | None]]:
+    """Names (time column renamed ``t``) and units (brackets, else the units row)."""
+    names, units = parse_headers(path, lay.headers)
+    if lay.units_row is not None:
+        for i, (n, cell) in enumerate(zip(names, lay.units_row)):
+            u = cell.strip().strip("[]").strip() or None
+            if u is None:
+                continue
+            if units[n] is not None and units[n] != u:
+                raise SweepFormatError(path, f"column {lay.headers[i]!r}: the header says [{units[n]}] but the "
+                                       f"units row says {cell.strip()!r}", "keep one of the two")
+            units[n] = u
+    if "t" not in units:
+        for i, n in enumerate(names):
+            if n.lower() in TIME_NAMES:
+                units["t"] = units.pop(n)
+                names[i] = "t"
+                break
+    return names, units
+
+
 def read_csv(path: str, select: Selector | None = None) -> RawTable:
     """Read a CSV (or ``.csv.gz``) log; only the selected columns are parsed.
+
+    Real-world shapes are recognised: ``#`` comment lines (and blank lines) before the header,
+    a units row under the header (``s;mm;bar``), ``;`` or tab separators with a decimal comma,
+    a time column named ``t``, ``time``, ``Time`` or ``TIME [s]``, and a time column of date-time
+    text (ISO 8601 or ``dd.mm.yyyy hh:mm:ss``), which comes back as ``datetime64[ns]`` (UTC
+    when the text carries an offset).
 
     Parameters
     ----------
@@ -61,39 +166,34 @@ def read_csv(path: str, select: Selector | None = None) -> RawTable:
     -------
     RawTable
         Float64 columns; a column with a non-numeric cell comes back as an object column so
-        that validation can name the row.
+        that validation can name the row; a date-time time column as ``datetime64[ns]``.
     """
     if os.path.getsize(path) == 0:
         raise SweepFormatError(path, "file is empty", "expected a header row such as t,z_left [mm],...")
-    line = _first_line(path)
-    if not line.strip():
-        raise SweepFormatError(path, "first line is empty; expected a header row such as t,z_left [mm],...")
-    delim = ","
-    if "," not in line:
-        delim = ";" if ";" in line else ("\t" if "\t" in line else ",")
-    headers = next(csv.reader([line], delimiter=delim))
-    if all(_looks_numeric(h) for h in headers):
-        raise SweepFormatError(path, f"the first line has no column names ({line[:60]!r})",
-                               "the first row must be a header such as t,z_left [mm],...")
-    names, units = parse_headers(path, headers)
+    lay = _layout(path)
+    headers = lay.headers
+    names, units = _names_and_units(path, lay)
     keep = [i for i, n in enumerate(names) if select is None or select(n)]
     include = [headers[i] for i in keep]
     out = RawTable(units={names[i]: units[names[i]] for i in keep},
                    headers={names[i]: headers[i].strip() for i in keep})
     if not include:
         return out
+    time_header = headers[names.index("t")] if "t" in names and names.index("t") in keep else None
+    types = {h: pa.float64() for h in include if h != time_header}
     try:
         table = pacsv.read_csv(
             path,
-            parse_options=pacsv.ParseOptions(delimiter=delim),
-            convert_options=pacsv.ConvertOptions(
-                include_columns=include, column_types={h: pa.float64() for h in include}
-            ),
+            read_options=pacsv.ReadOptions(skip_rows=lay.skip,
+                                           skip_rows_after_names=1 if lay.units_row is not None else 0),
+            parse_options=pacsv.ParseOptions(delimiter=lay.delim),
+            convert_options=pacsv.ConvertOptions(include_columns=include, column_types=types,
+                                                 decimal_point=lay.decimal),
             # the system allocator hands freed blocks back at once: lower peak memory
             memory_pool=pa.system_memory_pool(),
         )
     except pa.ArrowInvalid:
-        _read_pandas(path, delim, keep, names, out)
+        _read_pandas(path, lay, keep, names, out)
         return out
     except OSError as e:
         raise SweepFormatError(path, f"corrupt or truncated file ({e})", "re-export the log") from None
@@ -101,17 +201,54 @@ def read_csv(path: str, select: Selector | None = None) -> RawTable:
     del table
     for i in keep:
         arr = cols.pop(headers[i])
+        if headers[i] == time_header and not pa.types.is_floating(arr.type):
+            out.columns[names[i]] = _time_column(arr.to_pandas(), lay.decimal)
+            continue
         out.columns[names[i]] = arr.to_numpy() if arr.num_chunks != 1 else arr.chunk(0).to_numpy(zero_copy_only=False)
         del arr
     return out
 
 
-def _read_pandas(path: str, delim: str, keep: list[int], names: list[str], out: RawTable) -> None:
+def _time_column(col: pd.Series, decimal: str) -> np.ndarray:
+    """A time column that is not plain floats: numbers -> float64, date-time text ->
+    datetime64[ns] (UTC when offsets are given), anything else -> object (validation names the row)."""
+    if col.dtype.kind in "iuf":
+        return col.to_numpy(dtype=np.float64)
+    if col.dtype.kind == "M" or isinstance(col.dtype, pd.DatetimeTZDtype):
+        return _naive_utc(col)
+    text = col.astype(str).str.strip()
+    num = pd.to_numeric(text.str.replace(",", ".", regex=False) if decimal == "," else text, errors="coerce")
+    if num.notna().all():
+        return num.to_numpy(dtype=np.float64)
+    first = text.iloc[0] if len(text) else ""
+    try:
+        if re.match(r"\d{1,2}\.\d{1,2}\.\d{4}", first):      # 01.03.2024 12:00:00,001 (day first)
+            dt = pd.to_datetime(text.str.replace(",", ".", regex=False), format="%d.%m.%Y %H:%M:%S.%f",
+                                errors="coerce")
+            if dt.isna().any():
+                dt = pd.to_datetime(text.str.replace(",", ".", regex=False), format="%d.%m.%Y %H:%M:%S")
+        else:
+            dt = pd.to_datetime(text, format="ISO8601", utc=bool(re.search(r"(Z|[+-]\d\d:?\d\d)$", first)))
+    except (ValueError, TypeError):
+        return col.to_numpy(dtype=object)
+    if dt.isna().any():
+        return col.to_numpy(dtype=object)
+    return _naive_utc(dt)
+
+
+def _naive_utc(col: pd.Series) -> np.ndarray:
+    if isinstance(col.dtype, pd.DatetimeTZDtype):
+        col = col.dt.tz_convert("UTC").dt.tz_localize(None)
+    return col.to_numpy(dtype="datetime64[ns]")
+
+
+def _read_pandas(path: str, lay: _Layout, keep: list[int], names: list[str], out: RawTable) -> None:
     """Slow path that tolerates text cells (so validation can say where they are)."""
+    skip = list(range(lay.skip)) + ([lay.skip + 1] if lay.units_row is not None else [])
     try:
         # no usecols: pandas then rejects rows with too many fields instead of ignoring them
-        df = pd.read_csv(path, sep=delim, encoding="utf-8-sig",
-                         low_memory=False, header=0, names=None)
+        df = pd.read_csv(path, sep=lay.delim, encoding="utf-8-sig", low_memory=False, header=0, names=None,
+                         skiprows=skip, decimal=lay.decimal, skip_blank_lines=False)
         df = df.iloc[:, keep]
     except (pd.errors.ParserError, UnicodeDecodeError) as e:
         raise SweepFormatError(path, f"malformed CSV ({str(e).strip()})", "check the row lengths and the delimiter") from None
@@ -119,7 +256,17 @@ def _read_pandas(path: str, delim: str, keep: list[int], names: list[str], out: 
         raise SweepFormatError(path, f"corrupt or truncated file ({e})", "re-export the log") from None
     for j, i in enumerate(keep):
         col = df.iloc[:, j]
-        out.columns[names[i]] = col.to_numpy(dtype=np.float64) if col.dtype.kind == "f" else col.to_numpy(dtype=object)
+        if names[i] == "t" and col.dtype.kind != "f":
+            out.columns["t"] = _time_column(col, lay.decimal)
+            continue
+        if col.dtype.kind == "f":
+            out.columns[names[i]] = col.to_numpy(dtype=np.float64)
+        elif lay.decimal == "," and col.dtype.kind in "OU":
+            # pandas converts a decimal comma only in all-numeric columns: do the cells here
+            out.columns[names[i]] = col.map(lambda c: c.replace(",", ".") if isinstance(c, str) else c
+                                            ).to_numpy(dtype=object)
+        else:
+            out.columns[names[i]] = col.to_numpy(dtype=object)
 
 
 def write_csv(path: str, columns: dict[str, np.ndarray], headers: dict[str, str]) -> None:
