@@ -19,7 +19,7 @@ import numpy as np
 from rigid.exceptions import IdentificationError, ParameterError, RigFileError
 
 __all__ = ["Calibration", "calibrate", "model_from_identification", "WhatIf", "whatif", "window_from_modes",
-           "set_parameter"]
+           "set_parameter", "mode_provenance", "IDENTIFIED", "KNOWN", "STAND_IN"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -42,45 +42,186 @@ class Calibration:
     identification: Any = field(repr=False)
 
     def write(self, path: str | Path) -> None:
-        """Write the parameter file (TOML) with ``[stderr]`` and ``[provenance]`` tables."""
+        """Write the parameter file (TOML) with ``[stderr]`` and ``[provenance]`` tables
+        (``[provenance.source]``: identified / known / stand-in per value, ``[provenance.reason]``)."""
         from rigid.model.paramfile import write_params
 
         write_params(self.model, path, extra={"stderr": dict(self.stderr), "provenance": dict(self.provenance)},
                      header="calibrated by rigid calibrate: values SI; [stderr] standard errors; [provenance]")
 
 
-def _split_springs(K: np.ndarray, arms: tuple[float | None, float | None], l_ref: float
-                   ) -> tuple[float, float, float, float]:
-    """Spring packs (k1 at -a1, k2 at +a2) reproducing a 2x2 stiffness matrix.
+#: provenance of a parameter-file value
+IDENTIFIED, KNOWN, STAND_IN = "identified", "known", "stand-in"
 
-    With the rig's arms, k1 + k2 = k_zz holds exactly (the heave mode depends on it most) and
-    the coupling and pitch terms are matched in least squares (3 equations, 2 unknowns).
-    Without arms, symmetric packs at a = sqrt(k_tt / k_zz) reproduce all three exactly.
+
+def _rows(a1: float, a2: float) -> np.ndarray:
+    """(z z, z theta, theta theta) entries of a pair of elements at -a1 and +a2 (per unit value)."""
+    return np.array([[1.0, 1.0], [-a1, a2], [a1**2, a2**2]])
+
+
+def _nnls_rows(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Non-negative least squares with each equation scaled by its own size."""
+    from scipy.optimize import nnls
+
+    w = 1.0 / np.maximum(np.abs(b), 1e-12 * max(float(np.abs(b).max()), 1.0))
+    return nnls(A * w[:, None], b * w)[0]
+
+
+def _split_springs(K3: np.ndarray, ok: tuple[bool, bool, bool], arms: tuple[float | None, float | None]
+                   ) -> tuple[float, float, float, float, list[str]]:
+    """Spring packs (k1 at -a1, k2 at +a2) reproducing the identified stiffness entries.
+
+    ``K3`` = (k_zz, k_zt, k_tt), ``ok`` which of them the logs determine (the others are
+    stand-ins).  With the rig's arms, k1 and k2 follow from k_zz and k_zt exactly; when k_tt is
+    identified too, both arms are scaled by one factor so that it is reproduced as well (a
+    model that reproduces the identified modes).  Without arms, symmetric packs at
+    a = sqrt(k_tt / k_zz) reproduce all three.
     """
-    kzz, kzt, ktt = K[0, 0], K[0, 1], K[1, 1]
-    a1, a2 = arms
-    if a1 is not None and a2 is not None:
-        # k2 = kzz - k1; residuals of the coupling (scaled by l_ref) and pitch (by l_ref^2) terms
-        A = np.array([(-a1 - a2) / l_ref, (a1**2 - a2**2) / l_ref**2])
-        b = np.array([(kzt - a2 * kzz) / l_ref, (ktt - a2**2 * kzz) / l_ref**2])
-        k1 = float(np.clip(A @ b / (A @ A), 0.0, kzz))
-        return k1, float(kzz - k1), a1, a2
-    if kzz <= 0 or ktt <= 0:
-        return max(kzz, 0.0) / 2, max(kzz, 0.0) / 2, 1.0, 1.0
-    a = math.sqrt(ktt / kzz)           # symmetric arms: k1 + k2 = kzz, a (k2 - k1) = kzt
-    d = kzt / a
-    return float(max((kzz - d) / 2, 0.0)), float(max((kzz + d) / 2, 0.0)), a, a
+    from scipy.optimize import brentq
+
+    kzz, kzt, ktt = (float(x) for x in K3)
+    notes: list[str] = []
+    l1, l2 = arms
+    if l1 is None or l2 is None:
+        if kzz <= 0 or ktt <= 0:
+            return max(kzz, 0.0) / 2, max(kzz, 0.0) / 2, 1.0, 1.0, ["no positive stiffness: packs at 1 m"]
+        a = math.sqrt(ktt / kzz)            # symmetric arms: k1 + k2 = kzz, a (k2 - k1) = kzt
+        d = kzt / a
+        notes.append(f"spring arms not in the rig file: symmetric packs at {a:.4g} m reproduce the stiffness matrix"
+                     + ("" if ok[2] else " (its pitch entry is a stand-in)"))
+        return float(max((kzz - d) / 2, 0.0)), float(max((kzz + d) / 2, 0.0)), a, a, notes
+    used = [i for i in range(3) if ok[i]]
+
+    def two(s: float, rows: list[int]) -> np.ndarray:
+        return np.linalg.solve(_rows(s * l1, s * l2)[rows], K3[rows])
+
+    if len(used) == 3:
+        try:
+            s = brentq(lambda s: float(_rows(s * l1, s * l2)[2] @ two(s, [0, 1])) - ktt, 0.5, 2.0, xtol=1e-14)
+            k = two(s, [0, 1])
+            if k.min() >= 0:
+                if abs(s - 1) > 1e-9:
+                    notes.append(f"spring arms {l1:g} / {l2:g} m from the rig file scaled by {s:.6f} to "
+                                 f"{s * l1:.6g} / {s * l2:.6g} m so that the model reproduces the identified pitch "
+                                 "stiffness (and so the pitch mode)")
+                return float(k[0]), float(k[1]), s * l1, s * l2, notes
+        except (ValueError, np.linalg.LinAlgError):
+            pass
+        used = [0, 1]
+    if len(used) == 2:
+        k = two(1.0, used)
+        if k.min() >= 0:
+            return float(k[0]), float(k[1]), l1, l2, notes
+    if used == [0]:
+        return kzz * l2 / (l1 + l2), kzz * l1 / (l1 + l2), l1, l2, notes  # no coupling (stand-in)
+    k = _nnls_rows(_rows(l1, l2)[used or [0, 1, 2]], K3[used or [0, 1, 2]])
+    notes.append("the identified stiffness matrix cannot be reproduced by two packs of non-negative stiffness at "
+                 "the rig's spring arms: closest fit used; check l_s_left_m / l_s_right_m")
+    return float(k[0]), float(k[1]), l1, l2, notes
+
+
+def _split_damping(C3: np.ndarray, ok: tuple[bool, bool, bool], arms: tuple[float, float],
+                   cyl_arms: tuple[float, float], k: tuple[float, float]
+                   ) -> tuple[tuple[float, float], tuple[float, float], list[str]]:
+    """Spring-pack damping (c1, c2) and viscous friction (v1, v2) reproducing the identified
+    damping entries (c_zz, c_zt, c_tt) that the logs determine.
+
+    Both are velocity-proportional and act at different arms (packs at the spring arms,
+    friction at the cylinders); only their sum is identified, so the split is a choice: packs
+    first, a common viscous friction where the three entries need it.  Entries that are
+    stand-ins are not imposed (a heave sweep alone fixes c_zz: the packs share it in
+    proportion to their stiffness).
+    """
+    S, V = _rows(*arms), _rows(*cyl_arms)
+    used = [i for i in range(3) if ok[i]]
+    zero = (0.0, 0.0)
+    if len(used) == 3:
+        x = np.linalg.solve(np.column_stack([S, V.sum(axis=1)]), C3)
+        if x.min() >= 0:
+            return (float(x[0]), float(x[1])), (float(x[2]), float(x[2])), []
+    elif len(used) == 2:
+        x = np.linalg.solve(S[used], C3[used])
+        if x.min() >= 0:
+            return (float(x[0]), float(x[1])), zero, []
+    elif used == [0] and C3[0] >= 0:
+        ks = k[0] + k[1]
+        w = (k[0] / ks, k[1] / ks) if ks > 0 else (0.5, 0.5)
+        return (float(C3[0] * w[0]), float(C3[0] * w[1])), zero, []
+    if not used:
+        return zero, zero, ["no damping determined: packs without damping"]
+    x = _nnls_rows(np.column_stack([S, V])[used], C3[used])
+    return (float(x[0]), float(x[1])), (float(x[2]), float(x[3])), [
+        "the identified damping matrix cannot be reproduced with non-negative spring and viscous damping: closest fit"]
+
+
+def _value_sources(idn, stand_ins: dict[str, str]) -> dict[str, tuple[str, str]]:  # noqa: ANN001
+    """Parameter-file path -> (identified | known | stand-in, how)."""
+    mech, P = idn.mechanics, idn.parameters
+    out: dict[str, tuple[str, str]] = {}
+
+    def col(path: str, c: str, what: str) -> None:
+        if c in mech.known:
+            out[path] = (KNOWN, "given in the rig file [known]")
+        elif c in mech.undetermined:
+            out[path] = (STAND_IN, f"{what}: {mech.undetermined[c]}")
+        else:
+            out[path] = (IDENTIFIED, f"{what}: equation-of-motion least squares")
+
+    sides = ("left", "right") if idn.dof == 2 else ("",)
+    col("model.mass_kg", "m", "mass")
+    if idn.dof == 2:
+        col("model.inertia_kgm2", "J", "pitch inertia")
+        for s in sides:
+            out[f"model.arm_{s}_m"] = (KNOWN, "rig file [geometry]")
+    for s in sides:
+        cyl = f"cylinder.{s}" if s else "cylinder"
+        out[f"{cyl}.area_m2"] = (KNOWN, "rig file [cylinder]")
+        out[f"{cyl}.chamber_volume_m3"] = (KNOWN, "rig file [cylinder]")
+        b = P["bulk_modulus_Pa"]
+        out[f"{cyl}.bulk_modulus_Pa"] = (IDENTIFIED, b.method or "identified")
+        for kind in ("internal", "external"):
+            p = P[f"leakage_{kind}{'_' + s if s else ''}_m5_per_Ns"]
+            out[f"{cyl}.leakage_{kind}_m5_per_Ns"] = ((IDENTIFIED, p.method) if p.value is not None
+                                                      else (STAND_IN, f"0 assumed: {p.reason}"))
+        out[f"{cyl}.valve_gain"] = (STAND_IN, "1 assumed: the logged flow is what the valve delivered")
+        fr = f"friction.{s}" if s else "friction"
+        col(f"{fr}.coulomb_N", {"left": "FcL", "right": "FcR", "": "Fc"}[s], "Coulomb friction")
+        out[f"{fr}.viscous_Ns_per_m"] = (STAND_IN, "viscous friction and spring damping are identified as one sum: "
+                                         "the split between them is a choice")
+    out.update(stand_ins)
+    out["servo"] = (STAND_IN, "the servo (predictor knowledge, position and mean-pressure trims) is assumed, "
+                    "not identified; it does not enter the modes")
+    return out
+
+
+def _spring_sources(idn, ok_k: tuple[bool, bool, bool], ok_c: tuple[bool, bool, bool],  # noqa: ANN001
+                    arm_note: str | None) -> dict[str, tuple[str, str]]:
+    mech = idn.mechanics
+    why = next((mech.undetermined[c] for c in ("kzz", "kzt", "ktt") if c in mech.undetermined), "")
+    why_c = next((mech.undetermined[c] for c in ("czz", "czt", "ctt") if c in mech.undetermined), "")
+    out: dict[str, tuple[str, str]] = {}
+    for s in ("left", "right"):
+        out[f"spring.{s}.stiffness_N_per_m"] = ((IDENTIFIED, "from k_zz, k_zt (and k_tt) of the equation of motion")
+                                                if all(ok_k[:2]) else (STAND_IN, f"split rests on a stand-in: {why}"))
+        out[f"spring.{s}.damping_Ns_per_m"] = ((IDENTIFIED, "from the identified damping matrix")
+                                               if all(ok_c) else (STAND_IN, "only the heave damping is identified "
+                                                                  f"({why_c}); the split between packs is a choice"))
+        out[f"spring.{s}.arm_m"] = ((KNOWN, "rig file [geometry]") if arm_note is None
+                                    else (STAND_IN if "not in the rig file" in arm_note else KNOWN, arm_note))
+        out[f"spring.{s}.preload_N"] = (IDENTIFIED, "from the static offsets of the equation of motion")
+    return out
 
 
 def model_from_identification(idn, *, servo=None,  # noqa: ANN001, ANN201
                               spring_arms: tuple[float | None, float | None] = (None, None)):
-    """A simulator model from an identification; returns (model, stderr, assumptions).
+    """A simulator model from an identification; returns (model, stderr, assumptions, sources).
 
     ``spring_arms`` (l_s1, l_s2) from the rig file place the spring packs; without them
-    symmetric packs reproduce the identified stiffness matrix.
+    symmetric packs reproduce the identified stiffness matrix.  ``sources`` maps each
+    parameter-file path to (``identified`` | ``known`` | ``stand-in``, how).
     """
     from rigid.identify.refine import replay_params_from_identification
-    from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack
+    from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Servo, SpringPack
 
     P = idn.parameters
     geo = idn.geometry
@@ -89,12 +230,16 @@ def model_from_identification(idn, *, servo=None,  # noqa: ANN001, ANN201
                    "servo (predictor knowledge, position trim, mean-pressure trim) assumed, not identified",
                    "valve gain 1 (the logged flow is what the valve delivered)"]
     stderr: dict[str, float] = {}
+    mech = idn.mechanics
+    for c, what in (("m", "mass"), ("J", "pitch inertia"), ("ktt", "pitch stiffness"), ("kzz", "heave stiffness")):
+        if c in mech.undetermined and (idn.dof == 2 or c in ("m", "kzz")):
+            assumptions.append(f"{what} not determined by the logs: a stand-in value is used "
+                               "(modes that rest on it are marked by rigid whatif)")
 
-    def v(name: str, fallback: float, path: str) -> float:
+    def v(name: str, path: str) -> float | None:
         p = P.get(name)
         if p is None or p.value is None:
-            assumptions.append(f"{name} not determined by the logs: stand-in value {fallback:.6g}")
-            return float(fallback)
+            return None
         if p.std is not None and path:
             stderr[path] = float(p.std)
         return float(p.value)
@@ -103,47 +248,65 @@ def model_from_identification(idn, *, servo=None,  # noqa: ANN001, ANN201
     if beta is None:
         raise IdentificationError("the logs do not determine the bulk modulus (no flows and no integrated-mode "
                                   "peak): a model cannot be calibrated; log the entrance flows")
-    if idn.dof == 1:
-        stderr["cylinder.bulk_modulus_Pa"] = float(P["bulk_modulus_Pa"].std or 0.0)
     g = 9.81
     if servo is None:
         servo = Servo(knows_spring=True, knows_friction=False, knows_leakage=False, p_a_fix_Pa=7e6,
                       pressure_split=0.5, feedback_gain_m2_s=2 * math.pi * 0.5 * geo.area_left_m2,
                       mean_pressure_time_s=1.0)
+    m = v("mass_kg", "model.mass_kg") or rp.mass_kg
     if idn.dof == 1:
-        m = v("mass_kg", rp.mass_kg, "model.mass_kg")
+        stderr["cylinder.bulk_modulus_Pa"] = float(P["bulk_modulus_Pa"].std or 0.0)
         cyl = Cylinder(area_m2=geo.area_left_m2, chamber_volume_m3=geo.volume_left_m3, bulk_modulus_Pa=beta,
                        leakage_internal_m5_per_Ns=max(P["leakage_internal_m5_per_Ns"].value or 0.0, 0.0),
                        leakage_external_m5_per_Ns=max(P["leakage_external_m5_per_Ns"].value or 0.0, 0.0))
-        k = max(v("stiffness_heave_N_per_m", rp.K[0], "spring.stiffness_N_per_m"), 0.0)
-        c = max(v("damping_heave_Ns_per_m", rp.C[0], "spring.damping_Ns_per_m"), 0.0)
-        preload = m * g + rp.offset_force_N
+        k = max(v("stiffness_heave_N_per_m", "spring.stiffness_N_per_m") or rp.K[0], 0.0)
+        c = max(v("damping_heave_Ns_per_m", "spring.damping_Ns_per_m") or rp.C[0], 0.0)
         osc = Oscillator1DoF(name="calibrated", mass_kg=m, cylinder=cyl,
                              friction=Friction(coulomb_N=max(rp.coulomb_left_N, 0.0)),
-                             spring=SpringPack(stiffness_N_per_m=k, damping_Ns_per_m=c, preload_N=preload),
+                             spring=SpringPack(stiffness_N_per_m=k, damping_Ns_per_m=c,
+                                               preload_N=m * g + rp.offset_force_N),
                              servo=servo, gravity_m_s2=g)
-        return osc, stderr, assumptions
-    m = v("mass_kg", rp.mass_kg, "model.mass_kg")
-    J = v("inertia_kgm2", rp.inertia_kgm2, "model.inertia_kgm2")
-    K = np.array([[rp.K[0], rp.K[1]], [rp.K[1], rp.K[2]]])
-    C = np.array([[rp.C[0], rp.C[1]], [rp.C[1], rp.C[2]]])
-    rig = idn.geometry
-    arms = spring_arms
-    k1, k2, a1, a2 = _split_springs(K, arms, geo.l_ref_m)
-    if arms == (None, None):
-        assumptions.append(f"spring arms not in the rig file: symmetric packs at {a1:.3f} m reproduce the "
-                           "identified stiffness matrix")
-    A = np.array([[1.0, 1.0], [-a1, a2], [a1**2, a2**2]])
-    cs, *_ = np.linalg.lstsq(A, np.array([C[0, 0], C[0, 1], C[1, 1]]), rcond=None)
+        src = _value_sources(idn, {})
+        for key, c_ in (("stiffness_N_per_m", "k"), ("damping_Ns_per_m", "c")):
+            src[f"spring.{key}"] = ((KNOWN, "rig file [known]") if c_ in mech.known else
+                                    (IDENTIFIED, "equation-of-motion least squares") if c_ not in mech.undetermined
+                                    else (STAND_IN, mech.undetermined[c_]))
+        src["spring.preload_N"] = (IDENTIFIED, "from the static offset of the equation of motion")
+        return osc, stderr, assumptions, src
+    return _model_2dof(idn, rp, m, servo, spring_arms, stderr, assumptions)
+
+
+def _model_2dof(idn, rp, m, servo, spring_arms, stderr, assumptions):  # noqa: ANN001, ANN202, PLR0913
+    from rigid.model.params import Cylinder, Friction, Oscillator2DoF, SpringPack
+
+    P, geo, mech = idn.parameters, idn.geometry, idn.mechanics
+    g = 9.81
+    J = float(P["inertia_kgm2"].value) if P["inertia_kgm2"].value is not None else rp.inertia_kgm2
+    if P["inertia_kgm2"].std is not None:
+        stderr["model.inertia_kgm2"] = float(P["inertia_kgm2"].std)
+    ok_k = tuple(c not in mech.undetermined for c in ("kzz", "kzt", "ktt"))
+    ok_c = tuple(c not in mech.undetermined for c in ("czz", "czt", "ctt"))
+    k1, k2, a1, a2, notes = _split_springs(np.array(rp.K, dtype=float), ok_k, spring_arms)
+    (c1, c2), (v1, v2), cnotes = _split_damping(np.array(rp.C, dtype=float), ok_c, (a1, a2),
+                                                (geo.arm_left_m, geo.arm_right_m), (k1, k2))
+    assumptions += notes + cnotes
+    if v1 or v2:
+        assumptions[0] = ("viscous friction and spring damping are one identified sum: a common viscous friction "
+                          f"of {v1:.4g} N s/m per cylinder completes the spring damping so that the damping matrix "
+                          "is reproduced")
+    for s in ("left", "right"):
+        p = P.get(f"stiffness_spring_{s}_N_per_m")
+        if p is not None and p.std is not None:
+            stderr[f"spring.{s}.stiffness_N_per_m"] = float(p.std)
     # preloads from the offsets: F_s1 + F_s2 = m g + offset_force; -a1 F_s1 + a2 F_s2 = offset_moment
     Fs = np.linalg.solve(np.array([[1.0, 1.0], [-a1, a2]]), np.array([m * g + rp.offset_force_N, rp.offset_moment_Nm]))
-    betas = {s: (P.get(f"bulk_modulus_{s}_Pa").value if P.get(f"bulk_modulus_{s}_Pa") is not None else beta)
-             for s in ("left", "right")}
+    beta = P["bulk_modulus_Pa"].value
     cyls = {}
     for s in ("left", "right"):
-        cyls[s] = Cylinder(area_m2=rig.area_left_m2 if s == "left" else rig.area_right_m2,
-                           chamber_volume_m3=rig.volume_left_m3 if s == "left" else rig.volume_right_m3,
-                           bulk_modulus_Pa=float(betas[s]),
+        pb = P.get(f"bulk_modulus_{s}_Pa") or P["bulk_modulus_Pa"]
+        cyls[s] = Cylinder(area_m2=geo.area_left_m2 if s == "left" else geo.area_right_m2,
+                           chamber_volume_m3=geo.volume_left_m3 if s == "left" else geo.volume_right_m3,
+                           bulk_modulus_Pa=float(pb.value if pb.value is not None else beta),
                            leakage_internal_m5_per_Ns=max(P[f"leakage_internal_{s}_m5_per_Ns"].value or 0.0, 0.0),
                            leakage_external_m5_per_Ns=max(P[f"leakage_external_{s}_m5_per_Ns"].value or 0.0, 0.0))
         for kind in ("internal", "external"):
@@ -153,58 +316,75 @@ def model_from_identification(idn, *, servo=None,  # noqa: ANN001, ANN201
         fc = P[f"friction_coulomb_{s}_N"]
         if fc.std is not None:
             stderr[f"friction.{s}.coulomb_N"] = float(fc.std)
-        pb = P.get(f"bulk_modulus_{s}_Pa") or P["bulk_modulus_Pa"]
         if pb.std is not None:
             stderr[f"cylinder.{s}.bulk_modulus_Pa"] = float(pb.std)
     osc = Oscillator2DoF(
         name="calibrated", mass_kg=m, inertia_kgm2=J, cylinder_left=cyls["left"], cylinder_right=cyls["right"],
         arm_left_m=geo.arm_left_m, arm_right_m=geo.arm_right_m,
-        friction_left=Friction(coulomb_N=max(rp.coulomb_left_N, 0.0)),
-        friction_right=Friction(coulomb_N=max(rp.coulomb_right_N, 0.0)),
-        spring_left=SpringPack(stiffness_N_per_m=k1, damping_Ns_per_m=max(float(cs[0]), 0.0), arm_m=a1,
-                               preload_N=float(Fs[0])),
-        spring_right=SpringPack(stiffness_N_per_m=k2, damping_Ns_per_m=max(float(cs[1]), 0.0), arm_m=a2,
-                                preload_N=float(Fs[1])),
+        friction_left=Friction(coulomb_N=max(rp.coulomb_left_N, 0.0), viscous_Ns_per_m=v1),
+        friction_right=Friction(coulomb_N=max(rp.coulomb_right_N, 0.0), viscous_Ns_per_m=v2),
+        spring_left=SpringPack(stiffness_N_per_m=k1, damping_Ns_per_m=c1, arm_m=a1, preload_N=float(Fs[0])),
+        spring_right=SpringPack(stiffness_N_per_m=k2, damping_Ns_per_m=c2, arm_m=a2, preload_N=float(Fs[1])),
         servo=servo, gravity_m_s2=g)
-    return osc, stderr, assumptions
+    arm_note = next((n for n in notes if "arms" in n), None)
+    src = _value_sources(idn, _spring_sources(idn, ok_k, ok_c, arm_note))
+    return osc, stderr, assumptions, src
 
 
-def calibrate(logs, *, rig=None, identification=None) -> Calibration:  # noqa: ANN001
-    """Identify ``logs`` (paths or SweepLogs of one rig) and build the calibrated model.
+def calibrate(logs, *, rig=None, identification=None, analysis=None) -> Calibration:  # noqa: ANN001
+    """Analyse ``logs`` (paths or SweepLogs of one rig) as ``rigid analyze`` does and build the
+    calibrated model.
 
-    ``identification`` (e.g. ``rigid.analyze(...).identification``) skips the identification
-    of logs that were analysed already.  The parameter file's ``[stderr]`` table holds the
-    standard errors of the values the logs determine directly, by parameter-file path; the
-    identified quantities themselves (stiffness matrix terms, modes) are listed with their
-    standard errors under ``[provenance.identified]``.
+    The identification is :func:`rigid.pipeline.analyze`'s (same stages, same checks of a joint
+    run), so the calibrated model reproduces the analysis's modes.  ``analysis`` (a
+    :class:`~rigid.pipeline.Analysis`) or ``identification`` skips the analysis of logs that
+    were analysed already.  The parameter file's ``[stderr]`` table holds the standard errors of
+    the values the logs determine directly, by parameter-file path; ``[provenance.source]``
+    says of every value whether it is identified, known (rig file) or a stand-in, and
+    ``[provenance.reason]`` why.
     """
     import rigid
-    from rigid.estimate import estimate_states
-    from rigid.identify import identify
     from rigid.io import SweepLog, load_sweep
-    from rigid.pipeline import ESTIMATE_CHANNELS
 
     items = list(logs) if isinstance(logs, (list, tuple)) else [logs]
-    loaded = [x if isinstance(x, SweepLog) else load_sweep(x, rig=rig) for x in items]
-    if identification is None:
-        from rigid.pipeline import WHITENESS_TOL
+    if analysis is None and identification is None:
+        from rigid.pipeline import analyze
 
-        states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in loaded]
-        idn = identify(loaded, states=states)
+        analysis = analyze(items, rig=rig, output_error=False)
+    if analysis is not None:
+        loaded, idn = list(analysis.logs), analysis.identification
     else:
+        loaded = [x if isinstance(x, SweepLog) else load_sweep(x, rig=rig) for x in items]
         idn = identification
     rig0 = loaded[0].rig
     arms = ((float(rig0.l_s_left_m), float(rig0.l_s_right_m))
             if rig0 is not None and rig0.l_s_left_m is not None and rig0.l_s_right_m is not None else (None, None))
-    osc, stderr, assumptions = model_from_identification(idn, spring_arms=arms)
+    osc, stderr, assumptions, sources = model_from_identification(idn, spring_arms=arms)
     prov = {"logs": [lg.source.path for lg in loaded], "sha256": [lg.source.sha256 for lg in loaded],
             "date": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
             "rigid_version": rigid.__version__, "assumptions": assumptions,
             "modes_identified_hz": [m.freq_hz for k in ("mechanical", "integrated") for m in idn.modes[k]
                                     if m.freq_hz is not None],
+            "modes_identified": _identified_modes(idn),
+            "source": {k: s for k, (s, _) in sources.items()},
+            "reason": {k: r for k, (_, r) in sources.items() if r},
             "identified": {k: {"value": p.value, "std": p.std, "unit": p.unit}
                            for k, p in idn.parameters.items() if p.value is not None and p.std is not None}}
     return Calibration(model=osc, stderr=stderr, provenance=prov, identification=idn)
+
+
+def _identified_modes(idn) -> dict:  # noqa: ANN001
+    """The analysis's modes as ``{"mechanical_1": {freq_hz, std_hz, damping_ratio, dof}, ...}``."""
+    out = {}
+    for kind in ("mechanical", "integrated"):
+        for i, m in enumerate(idn.modes[kind], 1):
+            if m.freq_hz is None:
+                continue
+            d = {"freq_hz": float(m.freq_hz), "std_hz": float(m.freq_std_hz or 0.0), "dof": m.dof}
+            if m.damping_ratio is not None:
+                d["damping_ratio"] = float(m.damping_ratio)
+            out[f"{kind}_{i}"] = d
+    return out
 
 
 # ------------------------------------------------------------------------------ what-if
@@ -273,9 +453,56 @@ def set_parameter(osc, name: str, value: float):  # noqa: ANN001, ANN201
         raise ParameterError(name, value, str(e.problem), "whatif") from None
 
 
+def _numeric_paths(d: dict, prefix: str = "") -> dict[str, float]:
+    out: dict[str, float] = {}
+    for k, v in d.items():
+        path = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_numeric_paths(v, path + "."))
+        elif isinstance(v, float) or (isinstance(v, int) and not isinstance(v, bool)):
+            out[path] = float(v)
+    return out
+
+
+def mode_provenance(osc, source: dict, reason: dict | None = None, *, threshold: float = 0.02  # noqa: ANN001
+                    ) -> dict[str, str]:
+    """The modes of ``osc`` that rest on stand-in values: ``{"mechanical_2": "model.inertia_kgm2 (why)"}``.
+
+    A mode rests on a value when a 1 % change of the value moves its frequency by more than
+    ``threshold`` % (a relative sensitivity above 0.02: the pitch mode on the pitch inertia,
+    not the heave mode on it).  ``source`` maps parameter-file paths to ``identified`` /
+    ``known`` / ``stand-in`` (``[provenance.source]`` of a calibrated model).
+    """
+    from rigid.model import modes
+    from rigid.model.paramfile import params_to_dict
+
+    reason = reason or {}
+    values = _numeric_paths(params_to_dict(osc))
+    stand = [p for p, v in values.items() if source.get(p) == STAND_IN and v != 0.0]
+    if not stand:
+        return {}
+    base = modes(osc)
+    out: dict[str, list[str]] = {}
+    for path in stand:
+        try:
+            ms = modes(set_parameter(osc, path, values[path] * 1.01))
+        except (ParameterError, RigFileError, ValueError):
+            continue
+        for kind in ("mechanical", "integrated"):
+            for i, (b, a) in enumerate(zip(getattr(base, kind), getattr(ms, kind)), 1):
+                if abs(math.log(a.freq_hz / b.freq_hz)) / math.log(1.01) > threshold:
+                    why = reason.get(path, "")
+                    out.setdefault(f"{kind}_{i}", []).append(path + (f" ({why})" if why else ""))
+    return {k: "; ".join(v) for k, v in out.items()}
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class WhatIf:
-    """Modes and operating window before and after a change."""
+    """Modes and operating window before and after a change.
+
+    ``stand_in_before`` / ``stand_in_after`` name, per mode (``"mechanical_2"``), the stand-in
+    values it rests on (empty for a model without provenance, e.g. a preset or a truth file).
+    """
 
     changes: dict
     before: Any
@@ -284,34 +511,66 @@ class WhatIf:
     window_after: list | None
     reason_after: str
     model_after: Any = field(repr=False)
+    stand_in_before: dict = field(default_factory=dict)
+    stand_in_after: dict = field(default_factory=dict)
+    source: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
-        return {"changes": self.changes, "before": self.before.to_json()["modes"],
-                "after": self.after.to_json()["modes"], "operating_window_before_hz": self.window_before,
-                "operating_window_after_hz": self.window_after, "operating_window_reason": self.reason_after}
+        def modes_json(ms: Any, marks: dict) -> dict:
+            d = ms.to_json()["modes"]
+            for kind in ("mechanical", "integrated"):
+                for i, m in enumerate(d[kind], 1):
+                    m["provenance"] = STAND_IN if marks.get(f"{kind}_{i}") else "from the model's values"
+                    if marks.get(f"{kind}_{i}"):
+                        m["rests_on"] = marks[f"{kind}_{i}"]
+            return d
+
+        return {"changes": self.changes, "before": modes_json(self.before, self.stand_in_before),
+                "after": modes_json(self.after, self.stand_in_after), "operating_window_before_hz": self.window_before,
+                "operating_window_after_hz": self.window_after, "operating_window_reason": self.reason_after,
+                "changed_values_provenance": {k: self.source.get(k, "") for k in self.changes}}
 
     def summary(self) -> str:
-        lines = ["what if " + ", ".join(f"{k} = {v:g}" for k, v in self.changes.items())]
+        lines = ["what if " + (", ".join(f"{k} = {v:g}" for k, v in self.changes.items()) or "nothing changes")]
+        for k in self.changes:
+            if self.source.get(k) == STAND_IN:
+                lines.append(f"  note: {k} was a stand-in in the model; now set to the given value")
         for kind in ("mechanical", "integrated"):
             b, a = getattr(self.before, kind), getattr(self.after, kind)
             for i in range(max(len(a), len(b))):
                 fb = f"{b[i].freq_hz:8.3f}" if i < len(b) else "     -  "
                 fa = f"{a[i].freq_hz:8.3f}" if i < len(a) else "     -  "
                 dof = (a[i] if i < len(a) else b[i]).dof
-                lines.append(f"  {kind:>10} {i + 1} ({dof}): {fb} -> {fa} Hz")
+                mark = self.stand_in_after.get(f"{kind}_{i + 1}")
+                lines.append(f"  {kind:>10} {i + 1} ({dof}): {fb} -> {fa} Hz"
+                             + (f"  [STAND-IN: rests on {mark}; not a measured number]" if mark else ""))
         lines.append(f"  operating window: {self.window_before} -> {self.window_after} Hz ({self.reason_after})")
         return "\n".join(lines)
 
 
-def whatif(osc, changes: dict[str, float], *, sweep_hz: tuple[float, float] = (1.0, 7.0)) -> WhatIf:  # noqa: ANN001
-    """Modes and operating window of ``osc`` before and after ``changes`` (see :func:`set_parameter`)."""
+def whatif(osc, changes: dict[str, float], *, sweep_hz: tuple[float, float] = (1.0, 7.0),  # noqa: ANN001
+           source: dict | None = None, reason: dict | None = None) -> WhatIf:
+    """Modes and operating window of ``osc`` before and after ``changes`` (see :func:`set_parameter`).
+
+    ``source`` / ``reason`` (the ``[provenance]`` tables of a calibrated parameter file, see
+    :func:`rigid.model.paramfile.read_provenance`) mark the modes that rest on stand-in
+    values; a value given in ``changes`` is the user's and no longer a stand-in.
+    """
     from rigid.model import modes
 
     after = osc
     for k, v in changes.items():
         after = set_parameter(after, k, v)
+    src = dict(source or {})
+    src_after = dict(src)
+    for k in changes:
+        for key in list(src_after):
+            if key == k or (key.startswith(k.split(".")[0] + ".") and key.endswith("." + k.split(".")[-1])
+                            and len(k.split(".")) == 2):
+                src_after[key] = "set"
     mb, ma = modes(osc), modes(after)
     wb, _ = window_from_modes(mb, sweep_hz)
     wa, why = window_from_modes(ma, sweep_hz)
     return WhatIf(changes=dict(changes), before=mb, after=ma, window_before=wb, window_after=wa, reason_after=why,
-                  model_after=after)
+                  model_after=after, stand_in_before=mode_provenance(osc, src, reason) if src else {},
+                  stand_in_after=mode_provenance(after, src_after, reason) if src else {}, source=src)

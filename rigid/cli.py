@@ -279,7 +279,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from rigid.calibrate import calibrate
-    from rigid.model import modes
 
     out = Path(args.output)
     logs = [Path(p) for p in args.logs]
@@ -295,11 +294,33 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         cal = calibrate([str(p) for p in logs], rig=args.rig)
     cal.write(out)
     print(f"calibrated model of {', '.join(p.name for p in logs)}")
-    print(modes(cal.model).summary())
+    print(_calibrated_modes(cal))
     for a in cal.provenance["assumptions"]:
         print(f"  assumption: {a}")
     print(f"wrote {out}")
     return 0
+
+
+def _calibrated_modes(cal) -> str:  # noqa: ANN001
+    """The model's modes beside the analysis's (value +- std), stand-in modes marked."""
+    from rigid.calibrate import mode_provenance
+    from rigid.model import modes
+
+    ms = modes(cal.model)
+    marks = mode_provenance(cal.model, cal.provenance.get("source", {}), cal.provenance.get("reason", {}))
+    ident = cal.provenance.get("modes_identified", {})
+    lines = []
+    for kind in ("mechanical", "integrated"):
+        for i, m in enumerate(getattr(ms, kind), 1):
+            key = f"{kind}_{i}"
+            idm = next((v for k, v in ident.items() if k.startswith(kind) and v.get("dof") == m.dof), None)
+            txt = f"{kind:>10} {i}: {m.freq_hz:9.4f} Hz  zeta = {m.damping_ratio:.4f}  ({m.dof})"
+            if idm is not None:
+                txt += f"  analysis {idm['freq_hz']:.4f} +- {idm['std_hz']:.2g} Hz"
+            if marks.get(key):
+                txt += f"  [stand-in: rests on {marks[key]}]"
+            lines.append(txt)
+    return "\n".join(lines)
 
 
 def _setting(text: str) -> tuple[str, str]:
@@ -321,37 +342,68 @@ def _number(text: str, what: str) -> float:
 
 def cmd_whatif(args: argparse.Namespace) -> int:
     from rigid.calibrate import whatif
-    from rigid.model.paramfile import read_params
+    from rigid.model.paramfile import read_params, read_provenance
 
     osc = read_params(args.model)
+    source, reason = read_provenance(args.model)
     changes = {}
     for item in args.set or []:
         k, v = _setting(item)
         changes[k] = _number(v, f"--set {k}")
     sweep = _range_hz(args.sweep) if args.sweep else (1.0, 7.0)
-    res = whatif(osc, changes, sweep_hz=sweep)
+    res = whatif(osc, changes, sweep_hz=sweep, source=source, reason=reason)
     print(res.summary())
-    rows = []
-    if args.vary:
-        k, spec = _setting(args.vary)
-        try:
-            a, b, n = spec.split(":")
-            values = np.linspace(_number(a, "--vary"), _number(b, "--vary"), int(n))
-        except ValueError:
-            raise UsageError(f"--vary {args.vary!r}: expected NAME=A:B:N") from None
-        print(f"  {k:>34}  " + "  ".join(f"{kind[:4]} {i}" for kind in ("mechanical", "integrated") for i in (1, 2))
-              + "  window [Hz]")
-        for v in values:
-            r = whatif(res.model_after, {k: float(v)}, sweep_hz=sweep)
-            fs = [m.freq_hz for m in r.after.mechanical] + [m.freq_hz for m in r.after.integrated]
-            rows.append((float(v), fs, r.window_after))
-            print(f"  {v:>34.6g}  " + "  ".join(f"{f:6.3f}" for f in fs) + f"  {r.window_after}")
+    vary = _vary(args, res, sweep, source, reason) if args.vary else None
     if args.html:
         from rigid.report.whatif_html import render_whatif_html
 
-        render_whatif_html(res, rows, args.vary.split("=")[0] if args.vary else None, path=Path(args.html))
+        render_whatif_html(res, vary["rows"] if vary else [], vary["name"] if vary else None, path=Path(args.html),
+                           current=vary["current"] if vary else None, source=source, reason=reason,
+                           model_path=str(args.model))
         print(f"wrote {args.html}")
     return 0
+
+
+def _vary(args: argparse.Namespace, res, sweep, source: dict, reason: dict) -> dict:  # noqa: ANN001
+    """The ``--vary`` table (printed); the row of the model's current value marked."""
+    from rigid.calibrate import STAND_IN, whatif
+    from rigid.model.paramfile import params_to_dict
+
+    k, spec = _setting(args.vary)
+    try:
+        a, b, n = spec.split(":")
+        values = np.linspace(_number(a, "--vary"), _number(b, "--vary"), int(n))
+    except ValueError:
+        raise UsageError(f"--vary {args.vary!r}: expected NAME=A:B:N") from None
+    node = params_to_dict(res.model_after)
+    parts = k.split(".")
+    if res.model_after.dof == 2 and parts[0] in ("cylinder", "spring", "friction") and len(parts) == 2:
+        parts = [parts[0], "left", parts[1]]
+    for p_ in parts:
+        node = node.get(p_, {}) if isinstance(node, dict) else {}
+    current = float(node) if isinstance(node, (int, float)) and not isinstance(node, bool) else None
+    if current is not None and not any(abs(v - current) <= 1e-9 * max(abs(current), 1e-300) for v in values):
+        values = np.sort(np.append(values, current))
+    rows = []
+    print(f"  {k:>34}  " + "  ".join(f"{kind[:4]} {i}" for kind in ("mechanical", "integrated") for i in (1, 2))
+          + "  window [Hz]")
+    for v in values:
+        r = whatif(res.model_after, {k: float(v)}, sweep_hz=sweep, source=source, reason=reason)
+        fs = [m.freq_hz for m in r.after.mechanical] + [m.freq_hz for m in r.after.integrated]
+        is_current = current is not None and abs(v - current) <= 1e-9 * max(abs(current), 1e-300)
+        marks = [f"{kind}_{i}" for kind in ("mechanical", "integrated") for i in (1, 2)
+                 if r.stand_in_after.get(f"{kind}_{i}")]
+        rows.append((float(v), fs, r.window_after, is_current, marks))
+        print(f"  {v:>34.6g}  " + "  ".join(f"{f:6.3f}" + ("*" if f"{kind}_{i}" in marks else " ")
+                                           for f, (kind, i) in zip(fs, [(kd, j) for kd in ("mechanical", "integrated")
+                                                                       for j in (1, 2)]))
+              + f"  {r.window_after}" + ("  <- current value" if is_current else ""))
+    if any(r[4] for r in rows):
+        print("  * rests on a stand-in value (see the model's [provenance.reason]): not a measured number")
+    if source.get(k) == STAND_IN or any(source.get(x) == STAND_IN for x in source if x.endswith("." + parts[-1])
+                                        and x.startswith(parts[0] + ".")):
+        print(f"  note: {k} itself is a stand-in in this model ({reason.get(k) or reason.get('.'.join(parts), '')})")
+    return {"rows": rows, "name": k, "current": current}
 
 
 # -- parser ---------------------------------------------------------------------------------

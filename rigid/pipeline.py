@@ -120,6 +120,9 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
                 say(f"loading {it}")
                 loaded.append(load_sweep(it, rig=rig))
         timings["load"] = time.perf_counter() - t0
+        from rigid.joint import refuse_duplicates
+
+        refuse_duplicates(loaded)
         n_load_warnings = len(caught)
         base = None
         if baseline is not None:
@@ -131,6 +134,11 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
         t0 = time.perf_counter()
         say("identifying modes and parameters")
         idn = identify(loaded, states=states)
+        from rigid.identify.params import with_spring_sides
+        from rigid.joint import check_consistency
+
+        idn = with_spring_sides(idn, loaded[0].rig)
+        joint = check_consistency(loaded, states, idn)
         timings["identify"] = time.perf_counter() - t0
         fit: dict = {}
         oe = None
@@ -151,12 +159,20 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
     t0 = time.perf_counter()
     report = build_report(loaded, modes=modes_json, parameters=idn.parameters_json(), fit=fit,
                           diagnosis=diags[0], baseline=base, baseline_path=str(baseline) if baseline else None,
-                          warnings=caught_all, generated=generated, extra=_oe_extra(oe))
+                          warnings=caught_all, generated=generated, extra={**(_oe_extra(oe) or {}), **joint, **_rig_extra(loaded, rig)})
     if len(diags) > 1:
         report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
     timings["report"] = time.perf_counter() - t0
     return Analysis(logs=tuple(loaded), states=tuple(states), identification=idn, diagnoses=tuple(diags),
                     report=report, timings=timings, output_error=oe)
+
+
+def _rig_extra(loaded, rig) -> dict:  # noqa: ANN001
+    """Report extension ``rig``: the rig description used (values and hash)."""
+    from rigid.joint import rig_record
+
+    rec = rig_record(loaded, rig)
+    return {"rig": rec} if rec is not None else {}
 
 
 def _oe_extra(oe) -> dict | None:  # noqa: ANN001

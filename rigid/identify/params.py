@@ -10,7 +10,7 @@ import numpy as np
 from rigid.identify._prep import Geometry
 from rigid.identify.mechanics import MechanicsFit
 
-__all__ = ["ParameterEstimate", "parameter_table"]
+__all__ = ["ParameterEstimate", "parameter_table", "spring_side_table", "with_spring_sides", "SPRING_SIDE_NAMES"]
 
 VISCOUS_REASON = ("not separable from the spring-pack damping: both are forces proportional to velocity, so the "
                   "equation of motion sees only their sum (damping_heave_Ns_per_m); give the spring damping "
@@ -151,3 +151,65 @@ def parameter_table(mech: MechanicsFit, hyd: dict, geo: Geometry, modes: dict, c
                                                               std=h.bulk_modulus_std_Pa, unit="Pa",
                                                               method="continuity least squares")
     return P
+
+
+#: per-side spring-pack stiffness (2-DoF rigs whose rig file gives the spring arms)
+SPRING_SIDE_NAMES = ("stiffness_spring_left_N_per_m", "stiffness_spring_right_N_per_m")
+
+
+def spring_side_table(mech: MechanicsFit, arms: tuple[float | None, float | None]
+                      ) -> dict[str, ParameterEstimate]:
+    """Per-side spring-pack stiffness from the heave and coupling stiffness and the spring arms.
+
+    With packs k_s1 at -l_s1 and k_s2 at +l_s2: ``k_s1 + k_s2 = k_zz`` and
+    ``-k_s1 l_s1 + k_s2 l_s2 = k_zt``, so ``k_s1 = (l_s2 k_zz - k_zt) / (l_s1 + l_s2)`` and
+    ``k_s2 = (l_s1 k_zz + k_zt) / (l_s1 + l_s2)``; the covariance of (k_zz, k_zt) is propagated.
+    A pack that lost 8 % of its stiffness shows as an 8 % lower value on its side.
+
+    Parameters
+    ----------
+    mech : MechanicsFit
+        A 2-DoF equation-of-motion fit.
+    arms : (l_s1, l_s2)
+        Spring arms from the rig file [m] (None where not given).
+
+    Returns
+    -------
+    dict
+        ``stiffness_spring_left_N_per_m`` and ``..._right_...`` (None with the reason where the
+        logs or the rig file do not determine them); empty for a 1-DoF fit.
+    """
+    if mech.dof != 2:
+        return {}
+    unit = "N/m"
+    l1, l2 = arms
+
+    def null(reason: str) -> dict[str, ParameterEstimate]:
+        return {n: ParameterEstimate(name=n, value=None, std=None, unit=unit, reason=reason) for n in SPRING_SIDE_NAMES}
+
+    if l1 is None or l2 is None or not l1 > 0 or not l2 > 0:
+        return null("the rig file gives no spring arms: add l_s_left_m and l_s_right_m under [geometry]")
+    (kzz, _), (kzt, _) = mech.value("kzz"), mech.value("kzt")
+    if kzz is None or kzt is None:
+        return null(mech.undetermined.get("kzz") or mech.undetermined.get("kzt") or "stiffness not determined")
+    free = [c for c in ("kzz", "kzt") if c not in mech.known and c in mech.fit.names]
+    cov = np.zeros((2, 2))
+    pos = {"kzz": 0, "kzt": 1}
+    idx = [mech.fit.names.index(c) for c in free]
+    cov[np.ix_([pos[c] for c in free], [pos[c] for c in free])] = mech.fit.cov[np.ix_(idx, idx)]
+    jac = np.array([[l2, -1.0], [l1, 1.0]]) / (l1 + l2)
+    k = jac @ np.array([kzz, kzt])
+    std = np.sqrt(np.maximum(np.diag(jac @ cov @ jac.T), 0.0))
+    method = "k_zz and k_zt with the rig's spring arms l_s_left_m, l_s_right_m"
+    return {n: ParameterEstimate(name=n, value=float(v), std=float(s), unit=unit, method=method)
+            for n, v, s in zip(SPRING_SIDE_NAMES, k, std)}
+
+
+def with_spring_sides(idn, rig):  # noqa: ANN001, ANN201 - Identification, RigDescription
+    """``idn`` with :func:`spring_side_table` added to its parameters (2-DoF only)."""
+    from dataclasses import replace
+
+    if idn.dof != 2:
+        return idn
+    arms = (getattr(rig, "l_s_left_m", None), getattr(rig, "l_s_right_m", None)) if rig is not None else (None, None)
+    return replace(idn, parameters={**idn.parameters, **spring_side_table(idn.mechanics, arms)})

@@ -13,6 +13,10 @@ Layout (SI units, names as the dataclass fields of :mod:`rigid.model.params`)::
     [servo]
 
 Other top-level tables (``[modes]``, ``[simulation]`` in a truth file) are ignored on reading.
+A calibrated file (``rigid calibrate``) adds ``[stderr]`` (standard errors by path) and
+``[provenance]`` with ``[provenance.source]`` (path -> ``identified`` | ``known`` | ``stand-in``)
+and ``[provenance.reason]`` (path -> how the value was obtained, or why it is a stand-in);
+:func:`read_provenance` reads those two.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from rigid._toml import dumps_toml
 from rigid.exceptions import ParameterError, RigFileError
 from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack
 
-__all__ = ["params_to_dict", "params_from_dict", "params_text", "read_params", "write_params"]
+__all__ = ["params_to_dict", "params_from_dict", "params_text", "read_params", "write_params", "read_provenance"]
 
 Oscillator = Oscillator1DoF | Oscillator2DoF
 _MODEL_KEYS_1 = ("name", "mass_kg", "gravity_m_s2")
@@ -126,6 +130,22 @@ def read_params(path: str | Path) -> Oscillator:
     except tomllib.TOMLDecodeError as e:
         raise RigFileError(str(p), f"bad TOML: {e}") from None
     return params_from_dict(d, path=str(p))
+
+
+def read_provenance(path: str | Path) -> tuple[dict[str, str], dict[str, str]]:
+    """``(source, reason)`` of a calibrated parameter file: parameter-file path ->
+    ``identified`` / ``known`` / ``stand-in`` and -> how it was obtained (``[provenance.source]``
+    and ``[provenance.reason]``); two empty dicts for a file without them (a truth file)."""
+    p = Path(path)
+    try:
+        d = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return {}, {}
+    prov = d.get("provenance") if isinstance(d.get("provenance"), dict) else {}
+    src, why = prov.get("source", {}), prov.get("reason", {})
+    if not isinstance(src, dict) or not isinstance(why, dict):
+        raise RigFileError(str(p), "[provenance.source] and [provenance.reason] must be tables")
+    return {str(k): str(v) for k, v in src.items()}, {str(k): str(v) for k, v in why.items()}
 
 
 def params_text(osc: Oscillator, *, extra: dict[str, Any] | None = None, header: str = "") -> str:

@@ -74,6 +74,7 @@ def label_of(name: str) -> str:
     table = {
         "mass": "mass", "inertia": "pitch inertia", "bulk_modulus": "bulk modulus",
         "stiffness_heave": "spring stiffness (heave)", "stiffness_pitch": "spring stiffness (pitch)",
+        "stiffness_spring": "spring pack stiffness",
         "damping_heave": "spring damping (heave)", "friction_coulomb": "Coulomb friction",
         "friction_viscous": "viscous friction", "hydraulic_stiffness": "hydraulic stiffness",
         "leakage_internal": "internal leakage", "leakage_external": "external leakage",
