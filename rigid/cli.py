@@ -227,7 +227,7 @@ def _check_outputs(outputs: list[Path | None], inputs: list[Path]) -> None:
 
 
 def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, html_out: Path | None,
-                  baseline: str | None, quiet: bool = False) -> int:
+                  baseline: str | None, quiet: bool = False, figures_log: str | None = None) -> int:
     from rigid.pipeline import analyze
     from rigid.report import render_html, summary_text, write_json
 
@@ -245,7 +245,8 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
         write_json(res.report, json_out)
     if html_out is not None:
         say(f"writing {html_out}")
-        render_html(res.report, list(res.logs), res.diagnoses[0], path=html_out)
+        render_html(res.report, list(res.logs), list(res.diagnoses), path=html_out, states=list(res.states),
+                    figures_log=figures_log)
     print(summary_text(res.report))
     times = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
     print(f"stage times: {times}")
@@ -258,7 +259,11 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
 def cmd_analyze(args: argparse.Namespace) -> int:
     logs = [Path(p) for p in args.logs]
     json_out, html_out = _default_outputs(logs[0], args)
-    return _run_analysis(logs, rig=args.rig, json_out=json_out, html_out=html_out, baseline=args.baseline)
+    if args.figures_log is not None and args.figures_log not in [p.name for p in logs]:
+        raise UsageError(f"--figures-log {args.figures_log!r}: not one of the logs "
+                         f"({', '.join(p.name for p in logs)}); give a log's file name")
+    return _run_analysis(logs, rig=args.rig, json_out=json_out, html_out=html_out, baseline=args.baseline,
+                         figures_log=args.figures_log)
 
 
 def demo_sample() -> Path:
@@ -428,6 +433,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="OUT.json", help="write the JSON report here")
     p.add_argument("--html", metavar="OUT.html", help="write the HTML report here")
     p.add_argument("--baseline", metavar="OLD.json", help="an earlier report to compare against (health)")
+    p.add_argument("--figures-log", metavar="NAME", help="HTML: figures of this log only (default: every log)")
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("demo", help="analyse the bundled sample sweep and write ./rigid-demo/")

@@ -11,13 +11,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy import signal as sp_signal
 
-from rigid.report._plot import SIDE_COLOR, envelope, mode_lines, new_figure, off_plot, shade, style, to_png
+from rigid.report._plot import SIDE_COLOR, mode_lines, new_figure, off_plot, shade, style, to_png
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["FigureSkipped", "FIGURES", "sides_of", "heave_and_command"]
+__all__ = ["FigureSkipped", "FIGURES", "sides_of", "heave_and_command", "swept_coordinate", "demodulated",
+           "fig_residual_acf"]
 
 MM, BAR = 1e3, 1e-5
 Modes = list[tuple[str, float]]
@@ -48,6 +49,53 @@ def heave_and_command(log: "SweepLog") -> tuple[np.ndarray, np.ndarray] | None:
     return z, np.mean(cmds, axis=0)
 
 
+def swept_coordinate(log: "SweepLog") -> tuple[np.ndarray, np.ndarray, str] | None:
+    """The coordinate the sweep drives, its command and its name: heave (the mean of both
+    cylinders) for a heave sweep, pitch (half the right-minus-left difference, in metres at the
+    cylinders) when the cylinders were driven in anti-phase; None without a command."""
+    sides = sides_of(log)
+    zc = heave_and_command(log)
+    if zc is None:
+        return None
+    if [s[0] for s in sides] == ["left", "right"]:
+        cl, cr = log.command("left"), log.command("right")
+        anti = 0.5 * (cr - cl)
+        if float(np.var(anti)) > float(np.var(zc[1])):
+            z = 0.5 * (log.channel("z_right") - log.channel("z_left"))
+            return z, anti, "pitch (z_right − z_left) / 2"
+    return zc[0], zc[1], "heave (mean of the cylinders)" if len(sides) == 2 else "displacement"
+
+
+def demodulated(t: np.ndarray, y: np.ndarray, rate_hz: float, *, f_cut_hz: float = 20.0
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Cycle-by-cycle envelope of an oscillating signal: ``(t, centre, lower, upper)``.
+
+    The signal is low-passed at ``f_cut_hz`` (above the sweep, below the oil-column modes),
+    cut into cycles at its upward crossings of a 2 s moving mean, and each cycle gives one
+    point: its maximum, minimum and their mean, at the cycle's middle.  Unlike a min/max band
+    of the samples this draws no moiré (the drawn waveform aliasing against the pixels, which
+    looks like beating), and unlike a Hilbert magnitude it does not ripple with an offset; a
+    real beating shows as a wavy envelope.
+    """
+    from scipy.ndimage import uniform_filter1d
+
+    y = np.asarray(y, dtype=float)
+    t = np.asarray(t, dtype=float)
+    if y.size < 64 or not np.all(np.isfinite(y)):
+        return t, y, y, y
+    m = float(np.mean(y))
+    sos = sp_signal.butter(2, min(f_cut_hz / (0.5 * rate_hz), 0.9), output="sos")
+    yf = sp_signal.sosfiltfilt(sos, y - m)
+    x = yf - uniform_filter1d(yf, size=min(y.size, max(3, int(2 * rate_hz))), mode="nearest")
+    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0)) + 1
+    if up.size < 3:
+        return t, y, y, y
+    hi = np.maximum.reduceat(yf, up)[:-1] + m
+    lo = np.minimum.reduceat(yf, up)[:-1] + m
+    tc = 0.5 * (t[up[:-1]] + t[up[1:] - 1])
+    return tc, 0.5 * (hi + lo), lo, hi
+
+
 def _flag_spans_time(d: "Diagnosis | None") -> list[tuple[float, float, str]]:
     if d is None:
         return []
@@ -70,11 +118,13 @@ def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[byte
     t = log.t
     spans = _flag_spans_time(d)
     for s, z, pa, pb in sides:
-        tb, lo, hi = envelope(t, log.channel(z) * MM)
-        ax[0].fill_between(tb, lo, hi, color=SIDE_COLOR[s], alpha=0.5, lw=0.6, label=f"{z}")
+        tb, _, lo, hi = demodulated(t, log.channel(z) * MM, log.rate_hz)
+        ax[0].plot(tb, hi, color=SIDE_COLOR[s], lw=1.4, label=f"{z} (envelope)")
+        ax[0].plot(tb, lo, color=SIDE_COLOR[s], lw=1.4)
         if has_p:
-            tb, lo, hi = envelope(t, (log.channel(pb) - log.channel(pa)) * BAR)
-            ax[1].fill_between(tb, lo, hi, color=SIDE_COLOR[s], alpha=0.5, lw=0.6, label=f"{pb} − {pa}")
+            tb, _, lo, hi = demodulated(t, (log.channel(pb) - log.channel(pa)) * BAR, log.rate_hz)
+            ax[1].plot(tb, hi, color=SIDE_COLOR[s], lw=1.4, label=f"{pb} − {pa} (envelope)")
+            ax[1].plot(tb, lo, color=SIDE_COLOR[s], lw=1.4)
     style(ax[0], ylabel="displacement [mm]", legend=True,
           title="Time history (shaded: flagged bands — orange warning, red danger, green info)")
     if has_p:
@@ -87,8 +137,9 @@ def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[byte
     ax[-1].set_xlabel("time [s]", fontsize=12)
     for a in ax:
         shade(a, spans)
-    return to_png(fig), ("Measured displacement and load pressure (min/max envelope) against time; the bottom "
-                         "panel maps time to the excitation frequency. Shaded spans are flagged bands.")
+    return to_png(fig), ("Envelope of the measured displacement and load pressure (the maximum and minimum of "
+                         "each cycle) against time: a real beating shows as a wavy envelope; the bottom panel maps "
+                         "time to the excitation frequency. Shaded spans are flagged bands.")
 
 
 def _table(d: "Diagnosis | None") -> Any:
@@ -155,24 +206,30 @@ def fig_pressure(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[
 def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
     from rigid.identify.spectra import frf
 
-    zc = heave_and_command(log)
+    zc = swept_coordinate(log)
     if zc is None:
         raise FigureSkipped("no command channel (z_ref): no FRF")
-    z, c = zc
+    z, c, coord = zc
     r = frf(c, z, log.rate_hz, nperseg=int(min(log.n_samples // 4, round(4 * log.rate_hz))))
     ok = (r.coherence >= 0.8) & (r.freq_hz >= 0.5)
     if not ok.any():
-        raise FigureSkipped("the displacement is not coherent with the command at any frequency")
+        raise FigureSkipped(f"the {coord.split(' ')[0]} displacement is not coherent with its command at any "
+                            "frequency")
     # the command has no energy beyond the sweep: show up to twice the last coherent bin
     hi = min(0.5 * log.rate_hz, max(2.0 * float(r.freq_hz[ok].max()), 10.0))
     sel = (r.freq_hz >= 0.5) & (r.freq_hz <= hi)
     fq, mag, ph, coh = r.freq_hz[sel], r.mag[sel], np.degrees(np.unwrap(r.phase_rad[sel])), r.coherence[sel]
+    ms, ps = r.mag_std[sel], np.degrees(r.phase_std_rad[sel])
     good = coh >= 0.8
     m_good = mag[good]
     fig, ax = new_figure(3, 7.2)
     ax[0].plot(fq, mag, color="#cccccc", lw=1)
+    ax[0].fill_between(fq, np.where(good, np.maximum(mag - 2 * ms, 1e-12), np.nan), np.where(good, mag + 2 * ms, np.nan),
+                       color="#1f77b4", alpha=0.25, lw=0, label="95 % band (from the coherence)")
     ax[0].plot(np.where(good, fq, np.nan), np.where(good, mag, np.nan), color="#1f77b4", lw=1.6,
-                   label="|z / z_ref| (coherence ≥ 0.8)")
+                   label=f"|H| of the {coord.split(' ')[0]} (coherence ≥ 0.8)")
+    ax[1].fill_between(fq, np.where(good, ph - 2 * ps, np.nan), np.where(good, ph + 2 * ps, np.nan),
+                       color="#1f77b4", alpha=0.25, lw=0)
     ax[1].plot(fq, np.where(good, ph, np.nan), color="#1f77b4", lw=1.6)
     ax[2].plot(fq, coh, color="#444444", lw=1.2)
     lo_m, hi_m = float(m_good.min()), float(m_good.max())
@@ -187,13 +244,13 @@ def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes
     for a in ax[1:]:
         mode_lines(a, modes, 0.5, hi, label=False)
     off_plot(ax[0], out)
-    style(ax[0], ylabel="|H| [mm/mm]", legend=True, title="Frequency response of the displacement to the command"
-          )
+    style(ax[0], ylabel="|H| [mm/mm]", legend=True, title=f"Frequency response of the {coord} to its command")
     style(ax[1], ylabel="phase [deg]")
     ax[2].set_ylim(0, 1.05)
     style(ax[2], xlabel="frequency [Hz]", ylabel="coherence [-]")
-    return to_png(fig), ("H1 estimate of the (mean) displacement against the command, with coherence; only bins "
-                         "with coherence ≥ 0.8 are drawn in colour — outside the swept range the FRF is not reliable.")
+    return to_png(fig), (f"H1 estimate of the {coord} against its command, with coherence; only bins with "
+                         "coherence ≥ 0.8 are drawn in colour, with their 95 % band (random error from the coherence "
+                         "and the number of averages) — outside the swept range the FRF is not reliable.")
 
 
 def fig_spectrogram(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
@@ -240,3 +297,32 @@ FIGURES: tuple[tuple[str, str, str, Any], ...] = (
     ("fig-frf", "Frequency response", "FRF magnitude, phase and coherence of displacement against command", fig_frf),
     ("fig-spectrogram", "Spectrogram", "spectrogram of the load pressure, integrated modes marked", fig_spectrogram),
 )
+
+
+def fig_residual_acf(state: Any) -> tuple[bytes, str]:
+    """Autocorrelation of the smoother's residuals (innovations) per channel with the band
+    white noise would stay in (95 %), and the level above which rigid calls them coloured."""
+    ests = {n: e for n, e in getattr(state, "estimates", {}).items() if getattr(e, "whiteness", None) is not None}
+    if not ests:
+        raise FigureSkipped("no smoothed channel")
+    fig, ax = new_figure(1, 4.2)
+    n_min = min(e.whiteness.n for e in ests.values())
+    tol = max(e.whiteness.tol for e in ests.values())
+    k = len(ests)
+    for j, (name, e) in enumerate(ests.items()):
+        w = e.whiteness
+        ax[0].bar(w.lags + (j - (k - 1) / 2) * 0.8 / k, w.acf, width=0.8 / k, label=name)
+    band = 1.96 / np.sqrt(max(n_min, 1))
+    ax[0].axhspan(-band, band, color="#2ca02c", alpha=0.25, lw=0, label="white-noise 95 % band")
+    for y in (tol, -tol):
+        ax[0].axhline(y, color="#ff9f1c", ls="-.", lw=1.2, label="rigid's tolerance" if y > 0 else None)
+    style(ax[0], xlabel="lag [samples]", ylabel="autocorrelation [-]", legend=True,
+          title="Autocorrelation of the smoother's residuals")
+    worst = max(ests.items(), key=lambda kv: kv[1].whiteness.max_abs_acf)
+    return to_png(fig), (
+        "How much each residual of the state smoother (measurement minus prediction) resembles the previous ones. "
+        "Bars inside the green band: noise-like residuals. Taller bars (here up to "
+        f"{worst[1].whiteness.max_abs_acf:.2f} on {worst[0]}) mean the smoother's simple motion model lags a fast "
+        "sweep: the smoothed signals are still used, but the smoother's own error bars are too small. The "
+        "identified values and their standard errors do not rest on them (they come from the regression "
+        "residuals); act only if the model fit of that channel is poor too.")

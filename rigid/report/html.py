@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["render_html", "html_document"]
+__all__ = ["render_html", "html_document", "eng_value", "ENG_UNITS"]
 
 _CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,Arial,sans-serif;max-width:1180px;margin:0 auto;
@@ -95,18 +95,43 @@ def _modes_html(report: Mapping[str, Any]) -> str:
                      num_cols=(1, 2)) + "</section>")
 
 
+#: SI unit -> (engineering unit, factor): what the plant reads beside the SI value
+ENG_UNITS: dict[str, tuple[str, float]] = {
+    "m^5/(N s)": ("l/min/bar", 1e3 * 60.0 * 1e5),
+    "Pa": ("bar", 1e-5),
+    "N/m": ("kN/mm", 1e-6),
+    "N": ("kN", 1e-3),
+    "N s/m": ("kN s/m", 1e-3),
+    "m^3": ("l", 1e3),
+    "m^2": ("cm²", 1e4),
+}
+
+
+def eng_value(v: Any, s: Any, unit: str) -> str:
+    """The value (± std) in the engineering unit of ``unit``; bulk moduli also in MPa; "" when
+    the SI unit is the engineering one."""
+    if v is None or unit not in ENG_UNITS:
+        return ""
+    eu, f = ENG_UNITS[unit]
+    txt = f"{_num_std(v * f, None if s is None else s * f)}" + (f" ± {_num(s * f, '.2g')}" if s else "") + f" {eu}"
+    if unit == "Pa":
+        txt += f" ({_num_std(v * 1e-6, None if s is None else s * 1e-6)} MPa)"
+    return txt
+
+
 def _parameters_html(report: Mapping[str, Any]) -> str:
     params = report.get("parameters") or {}
     h = report.get("health") or {}
     ch = h.get("changes") or {}
-    head = ["parameter", "value", "std", "rel. std", "unit", "note"]
+    head = ["parameter", "value", "std", "rel. std", "unit", "engineering units", "note"]
     if h:
         head += ["baseline", "change", "z", "significant"]
     rows, cls = [], []
     for n, p in params.items():
         v, s = p.get("value"), p.get("std")
         rel = f"{100 * s / abs(v):.1f} %" if v and s is not None else "—"
-        r = [f"{label_of(n)} ({n})", _num_std(v, s), _num(s, ".2g"), rel, p.get("unit", ""), p.get("reason", "")]
+        r = [f"{label_of(n)} ({n})", _num_std(v, s), _num(s, ".2g"), rel, p.get("unit", ""),
+             eng_value(v, s, p.get("unit", "")), p.get("reason", "")]
         c = ch.get(n)
         if h:
             r += ["—", "—", "—", ""] if c is None else [
@@ -114,7 +139,7 @@ def _parameters_html(report: Mapping[str, Any]) -> str:
                 _num(c.get("z"), ".1f"), "yes" if c.get("significant") else "no"]
         rows.append(r)
         cls.append("sig" if c is not None and c.get("significant") else "")
-    body = _table(head, rows, num_cols=(1, 2, 3, 6, 7, 8), row_class=cls) if rows else "<p>No parameter.</p>"
+    body = _table(head, rows, num_cols=(1, 2, 3, 7, 8, 9), row_class=cls) if rows else "<p>No parameter.</p>"
     return f'<section id="parameters"><h2>Parameters (SI, ± one standard error)</h2>{body}</section>'
 
 
@@ -151,35 +176,98 @@ def _fit_html(report: Mapping[str, Any]) -> str:
               "below 0.05 is a good fit, above 0.10 the model misses something.</p></section>")
 
 
-def _figures_html(log: "SweepLog", diagnosis: "Diagnosis | None", report: Mapping[str, Any]) -> str:
+def _figure_section(fid: str, title: str, alt: str, draw: Any) -> str:
+    try:
+        png, caption = draw()
+    except (_figures.FigureSkipped, RigidError) as exc:
+        return f'<section id="{fid}-section"><h2>{_e(title)}</h2><p class="skipped">Not shown: {_e(exc)}.</p></section>'
+    b64 = base64.b64encode(png).decode("ascii")
+    return (f'<section id="{fid}-section"><h2>{_e(title)}</h2><figure><img id="{fid}" alt="{_e(alt)}" '
+            f'src="data:image/png;base64,{b64}"><figcaption>{_e(caption)}</figcaption></figure></section>')
+
+
+def _figures_html(log: "SweepLog", diagnosis: "Diagnosis | None", report: Mapping[str, Any], *,
+                  suffix: str = "", label: str = "", state: Any = None) -> str:
     from rigid.diagnose.flags import mode_list
 
     modes = mode_list(report.get("modes"))
-    out = []
-    for fid, title, alt, fn in _figures.FIGURES:
-        try:
-            png, caption = fn(log, diagnosis, modes)
-        except (_figures.FigureSkipped, RigidError) as exc:
-            out.append(f'<section id="{fid}-section"><h2>{_e(title)}</h2><p class="skipped">Not shown: {_e(exc)}.</p>'
-                       "</section>")
-            continue
-        b64 = base64.b64encode(png).decode("ascii")
-        out.append(f'<section id="{fid}-section"><h2>{_e(title)}</h2><figure><img id="{fid}" alt="{_e(alt)}" '
-                   f'src="data:image/png;base64,{b64}"><figcaption>{_e(caption)}</figcaption></figure></section>')
+    tag = f" — {label}" if label else ""
+    out = [_figure_section(f"{fid}{suffix}", title + tag, alt + tag, lambda fn=fn: fn(log, diagnosis, modes))
+           for fid, title, alt, fn in _figures.FIGURES]
+    if state is not None:
+        out.append(_figure_section(f"fig-residual-acf{suffix}", "Smoother residuals" + tag,
+                                   "autocorrelation of the smoother residuals with the white-noise band" + tag,
+                                   lambda: _figures.fig_residual_acf(state)))
     return "\n".join(out)
 
 
+def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, states: list,
+                      figures_log: str | None) -> str:
+    """Figures of every log (or of ``figures_log`` only), each section labelled with its log."""
+    from rigid.exceptions import ParameterError
+
+    names = [lg.name for lg in logs]
+    pick = list(range(len(logs)))
+    if figures_log is not None:
+        if figures_log not in names:
+            raise ParameterError("figures_log", figures_log, f"one of the analysed logs: {', '.join(names)}",
+                                 "render_html")
+        pick = [names.index(figures_log)]
+    several = len(logs) > 1
+    out = []
+    for i in pick:
+        d = diagnoses[i] if i < len(diagnoses) else None
+        st = states[i] if i < len(states) else None
+        if several:
+            out.append(f'<h2 class="log-heading" id="figures-{i + 1}">Figures — {_e(names[i])}</h2>')
+        out.append(_figures_html(logs[i], d, report, suffix="" if i == pick[0] else f"-{i + 1}",
+                                 label=names[i] if several else "", state=st))
+    return "\n".join(out)
+
+
+def _rig_html(report: Mapping[str, Any]) -> str:
+    rig = report.get("rig")
+    if not rig:
+        return ""
+    rows = []
+    for table, vals in (rig.get("values") or {}).items():
+        items = vals.items() if isinstance(vals, Mapping) else [("", vals)]
+        for k, v in items:
+            if isinstance(v, Mapping):
+                for k2, v2 in v.items():
+                    rows.append([f"[{table}.{k}] {k2}", v2, _rig_eng(k2, v2)])
+            else:
+                rows.append([f"[{table}] {k}", v, _rig_eng(k, v)])
+    return ('<section id="rig"><h2>Rig file used</h2>'
+            f'<p class="meta">{_e(rig.get("path", ""))} · sha256 {_e(rig.get("sha256") or "—")} · values sha256 '
+            f'{_e((rig.get("values_sha256") or "")[:12])}</p>'
+            + _table(["entry", "value (SI)", "engineering units"], rows) + "</section>")
+
+
+def _rig_eng(key: str, v: Any) -> str:
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        return ""
+    for sfx, unit in (("_m3", "m^3"), ("_m2", "m^2"), ("_Pa", "Pa"), ("_N_per_m", "N/m")):
+        if key.endswith(sfx):
+            return eng_value(float(v), None, unit)
+    if key.endswith("_m") and not key.endswith("_kgm2"):
+        return f"{v * 1e3:.6g} mm"
+    return ""
+
+
 def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
-                  diagnosis: "Diagnosis | None", *, title: str | None = None) -> str:
+                  diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, title: str | None = None,
+                  states: Sequence[Any] | None = None, figures_log: str | None = None) -> str:
     """The HTML text of :func:`render_html` (nothing written)."""
     logs = [logs] if not isinstance(logs, Sequence) else list(logs)
+    diagnoses = list(diagnosis) if isinstance(diagnosis, Sequence) else [diagnosis]
     src = report["source"]
     name = Path(src["path"]).name
     title = title or f"rigid report — {name}"
     n_logs = len(src.get("logs") or [src])
     meta = (f"{_e(src['path'])} · {src['samples']} samples at {_num(src['rate_hz'], '.0f')} Hz, "
             f"{_num(src['duration_s'], '.1f')} s · sha256 {_e(src['sha256'][:12]) or '—'}"
-            + (f" · {n_logs} logs analysed jointly; figures show the first" if n_logs > 1 else "")
+            + (f" · {n_logs} logs analysed jointly; figures for each log below" if n_logs > 1 else "")
             + (f" · generated {_e(report['generated'])}" if report.get("generated") else ""))
     warn = "".join(f"<li>{_e(w)}</li>" for w in report.get("warnings") or [])
     parts = [
@@ -188,8 +276,8 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
         f"<h1>{_e(title)}</h1><p class=\"meta\">{meta}</p>",
         _verdict_html(report), _modes_html(report),
-        _figures_html(logs[0], diagnosis, report),
-        _parameters_html(report), _health_html(report), _bands_html(report), _fit_html(report),
+        _all_figures_html(report, logs, diagnoses, list(states or []), figures_log),
+        _parameters_html(report), _health_html(report), _bands_html(report), _fit_html(report), _rig_html(report),
         f'<section id="warnings"><h2>Warnings</h2>{f"<ul>{warn}</ul>" if warn else "<p>None.</p>"}</section>',
         f'<footer class="meta"><p>{_e(report.get("schema"))} · {_e((report.get("generator") or {}).get("name", "rigid"))} '
         f'{_e((report.get("generator") or {}).get("version", ""))} · how to read this report: docs/report.md</p></footer>',
@@ -198,8 +286,9 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
     return "\n".join(parts) + "\n"
 
 
-def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]", diagnosis: "Diagnosis | None",
-                *, path: str | Path, title: str | None = None) -> Path:
+def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
+                diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, path: str | Path, title: str | None = None,
+                states: Sequence[Any] | None = None, figures_log: str | None = None) -> Path:
     """Write the self-contained HTML report to ``path`` (atomically).
 
     Parameters
@@ -207,10 +296,14 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
     report : mapping
         From :func:`build_report`.
     logs : SweepLog or sequence of SweepLog
-        The analysed log(s); the figures are drawn from the first.
-    diagnosis : Diagnosis or None
-        The first log's diagnosis (band figures and shading); None draws the time history,
-        FRF and spectrogram only.
+        The analysed log(s); figures are drawn for each, labelled with its name.
+    diagnosis : Diagnosis, sequence of Diagnosis, or None
+        The diagnoses of the logs, in order (band figures and shading); a log without one
+        gets the time history, FRF and spectrogram only.
+    states : sequence of StateEstimate, optional
+        The logs' state estimates: adds the smoother-residual autocorrelation figure.
+    figures_log : str, optional
+        Draw the figures of this log only (its file name).
     path : str or Path
     title : str, optional
 
@@ -224,7 +317,7 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
     leaves no partial file and an existing file untouched.  A figure that the log cannot
     support (no command, no pressure) is replaced by a sentence saying why.
     """
-    text = html_document(report, logs, diagnosis, title=title)
+    text = html_document(report, logs, diagnosis, title=title, states=states, figures_log=figures_log)
     path = Path(path)
     write_text_atomic(path, text)
     return path
