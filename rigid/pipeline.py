@@ -152,7 +152,14 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
         modes_json = idn.modes_json()
         diags = [diagnose(lg, modes=modes_json) for lg in loaded]
         timings["diagnose"] = time.perf_counter() - t0
+    from rigid.estimate import WhitenessWarning
+
     for w in caught[n_load_warnings:]:
+        if issubclass(w.category, WhitenessWarning):
+            # about the smoother's own error bars, which no reported number uses (identified
+            # standard errors come from the regression residuals): the HTML shows the residual
+            # autocorrelation figure instead of a warning nobody can act on
+            continue
         msg = str(w.message)
         if msg not in caught_all:
             caught_all.append(msg)

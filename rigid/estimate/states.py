@@ -247,8 +247,7 @@ def estimate_states(
         results = [run(name) for name in names]
     for name, est in zip(names, results):
         if not est.whiteness.white:
-            msg = (f"{name}: innovations far from white ({est.whiteness.summary()}); the "
-                   f"kinematic model or noise levels do not fit, uncertainties may be optimistic")
+            msg = est.whiteness.plain_words(name)
             warnings.warn(msg, WhitenessWarning, stacklevel=2)
             notes.append(msg)
         if not est.noise.success:

@@ -1,4 +1,8 @@
-"""Whiteness of Kalman innovations: normalised autocorrelation and the Ljung-Box test."""
+"""Whiteness of Kalman innovations: normalised autocorrelation and the Ljung-Box test.
+
+:meth:`Whiteness.summary` gives the statistics; :meth:`Whiteness.plain_words` what they mean
+for an engineer (the warning text of :func:`rigid.estimate.estimate_states`).
+"""
 
 from __future__ import annotations
 
@@ -55,6 +59,15 @@ class Whiteness:
     def white(self) -> bool:
         """``max |acf| <= tol``: white enough for the reported covariances to be trusted."""
         return self.max_abs_acf <= self.tol
+
+    def plain_words(self, channel: str) -> str:
+        """What a coloured residual means for an engineer, in one sentence (no test statistics)."""
+        lag1 = float(self.acf[0]) if self.acf.size else 0.0
+        return (f"{channel}: the state smoother's residuals are not noise-like (correlation {lag1:.2f} between "
+                f"neighbouring samples, up to {self.max_abs_acf:.2f}; white noise stays below {self.tol:g}): its "
+                "simple motion model lags the sweep, so the error bars of the smoothed position, velocity and "
+                "acceleration are too small; values identified from them carry their own, regression-based "
+                "standard errors. Check the channel for steps or dropped samples only if its model fit is poor too")
 
     def summary(self) -> str:
         """One line."""

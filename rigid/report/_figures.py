@@ -66,7 +66,7 @@ def swept_coordinate(log: "SweepLog") -> tuple[np.ndarray, np.ndarray, str] | No
     return zc[0], zc[1], "heave (mean of the cylinders)" if len(sides) == 2 else "displacement"
 
 
-def demodulated(t: np.ndarray, y: np.ndarray, rate_hz: float, *, f_cut_hz: float = 20.0
+def demodulated(t: np.ndarray, y: np.ndarray, rate_hz: float, *, f_cut_hz: float = 25.0
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Cycle-by-cycle envelope of an oscillating signal: ``(t, centre, lower, upper)``.
 
@@ -84,7 +84,7 @@ def demodulated(t: np.ndarray, y: np.ndarray, rate_hz: float, *, f_cut_hz: float
     if y.size < 64 or not np.all(np.isfinite(y)):
         return t, y, y, y
     m = float(np.mean(y))
-    sos = sp_signal.butter(2, min(f_cut_hz / (0.5 * rate_hz), 0.9), output="sos")
+    sos = sp_signal.butter(4, min(f_cut_hz / (0.5 * rate_hz), 0.9), output="sos")
     yf = sp_signal.sosfiltfilt(sos, y - m)
     x = yf - uniform_filter1d(yf, size=min(y.size, max(3, int(2 * rate_hz))), mode="nearest")
     up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0)) + 1

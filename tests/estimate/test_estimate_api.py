@@ -83,7 +83,7 @@ def test_wrong_noise_gives_whiteness_warning(small_log):
     with pytest.warns(WhitenessWarning, match="z"):
         est = estimate_states(small_log, noise={"z": (1e-6, 1e-2)}, channels=["z"])
     assert not est["z"].whiteness.white
-    assert any("far from white" in n for n in est.notes)
+    assert any("not noise-like" in n and "Ljung" not in n for n in est.notes)
 
 
 def test_fast_and_reference_paths_agree_through_public_api(small_log):
