@@ -106,7 +106,9 @@ def check_consistency(logs: Sequence[Any], states: Sequence[Any], idn: Any = Non
             for k in sorted(set(per[i]) & set(per[j])):
                 (a, sa), (b, sb) = per[i][k], per[j][k]
                 z = (b - a) / math.hypot(sa, sb)
-                ratio = b / a if a else float("inf")
+                if a == 0:
+                    continue
+                ratio = b / a
                 if abs(z) > Z_INCONSISTENT and abs(ratio - 1) > relevance_of(k):
                     bad.append({"parameter": k, "logs": [names[i], names[j]], "values": [a, b], "stds": [sa, sb],
                                 "z": float(z), "ratio": float(ratio)})
