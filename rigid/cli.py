@@ -246,7 +246,7 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
     if html_out is not None:
         say(f"writing {html_out}")
         render_html(res.report, list(res.logs), list(res.diagnoses), path=html_out, states=list(res.states),
-                    figures_log=figures_log)
+                    figures_log=figures_log, comparisons=list(res.comparisons))
     print(summary_text(res.report))
     times = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
     print(f"stage times: {times}")

@@ -60,6 +60,7 @@ class Analysis:
     report: dict
     timings: dict = field(default_factory=dict)
     output_error: Any = None
+    comparisons: tuple = ()
 
     def summary(self) -> str:
         from rigid.report import summary_text
@@ -142,10 +143,12 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
         timings["identify"] = time.perf_counter() - t0
         fit: dict = {}
         oe = None
+        comparisons: list = []
         if output_error:
             t0 = time.perf_counter()
             say("output-error refinement")
             oe, fit = _output_error(loaded, states, idn)
+            comparisons = _comparisons(loaded, states, oe)
             timings["output_error"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         say("diagnosing bands")
@@ -166,12 +169,35 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
     t0 = time.perf_counter()
     report = build_report(loaded, modes=modes_json, parameters=idn.parameters_json(), fit=fit,
                           diagnosis=diags[0], baseline=base, baseline_path=str(baseline) if baseline else None,
-                          warnings=caught_all, generated=generated, extra={**(_oe_extra(oe) or {}), **joint, **_rig_extra(loaded, rig)})
+                          warnings=caught_all, generated=generated, extra={**(_oe_extra(oe) or {}), **joint, **_rig_extra(loaded, rig),
+                                                         **_fit_by_log(comparisons)})
     if len(diags) > 1:
         report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
     timings["report"] = time.perf_counter() - t0
     return Analysis(logs=tuple(loaded), states=tuple(states), identification=idn, diagnoses=tuple(diags),
-                    report=report, timings=timings, output_error=oe)
+                    report=report, timings=timings, output_error=oe, comparisons=tuple(comparisons))
+
+
+def _comparisons(logs, states, oe) -> list:  # noqa: ANN001
+    """Measured against the refined model on every log (``rigid.report._compare``)."""
+    from rigid.report._compare import compare_log
+
+    if oe is None:
+        return []
+    out = []
+    for lg, st in zip(logs, states):
+        try:
+            out.append(compare_log(lg, st, oe))
+        except Exception as e:  # noqa: BLE001 - a log the replay cannot drive has no comparison, said why
+            warnings.warn(f"{lg.name}: no measured-against-model comparison ({e})", RigidWarning, stacklevel=2)
+    return out
+
+
+def _fit_by_log(comparisons) -> dict:  # noqa: ANN001
+    """Report extension ``fit_by_log``: NRMSE and fit % per channel of every log."""
+    from rigid.report._compare import fit_json
+
+    return {"fit_by_log": {c.log: fit_json(c) for c in comparisons}} if comparisons else {}
 
 
 def _rig_extra(loaded, rig) -> dict:  # noqa: ANN001

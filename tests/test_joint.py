@@ -89,7 +89,16 @@ def test_the_rig_file_used_is_in_the_report(three_logs):
     assert rig["sha256"][:12] in page and "1.2 l" in page         # HTML: hash and volumes in litres
 
 
-def test_figures_for_every_log_each_labelled(three_logs):
-    _, page, _ = three_logs
-    for name in ("a.csv.gz", "b.csv.gz", "c.csv.gz"):
-        assert f"id=\"fig-time-{name}\"" in page or f"fig-time ({name})" in page or f"— {name}" in page
+def test_figures_and_fit_for_every_log_each_labelled(three_logs):
+    report, page, _ = three_logs
+    for i, name in enumerate(("a.csv.gz", "b.csv.gz", "c.csv.gz")):
+        sfx = f"-{i + 1}" if i else ""
+        assert f"Figures — {name}" in page
+        assert f'id="fig-time{sfx}"' in page and f'id="fig-compare{sfx}"' in page
+        assert f"Measured against model — {name}" in page
+        fit = report["fit_by_log"][name]
+        # simulated truth: displacements replayed within noise, pressures close to what noise leaves
+        assert fit["z_left"]["fit_pct"] > 99.0
+        assert all(f["fit_pct"] > f["fit_noise_only_pct"] - 10 for f in fit.values())
+    # the bundled-samples complaint: no statistician's sentence among the warnings
+    assert not any("Ljung" in w or "innovations" in w for w in report["warnings"])

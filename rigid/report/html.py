@@ -202,7 +202,7 @@ def _figures_html(log: "SweepLog", diagnosis: "Diagnosis | None", report: Mappin
 
 
 def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, states: list,
-                      figures_log: str | None) -> str:
+                      figures_log: str | None, comparisons: Sequence[Any] = ()) -> str:
     """Figures of every log (or of ``figures_log`` only), each section labelled with its log."""
     from rigid.exceptions import ParameterError
 
@@ -220,8 +220,16 @@ def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, st
         st = states[i] if i < len(states) else None
         if several:
             out.append(f'<h2 class="log-heading" id="figures-{i + 1}">Figures — {_e(names[i])}</h2>')
-        out.append(_figures_html(logs[i], d, report, suffix="" if i == pick[0] else f"-{i + 1}",
-                                 label=names[i] if several else "", state=st))
+        sfx = "" if i == pick[0] else f"-{i + 1}"
+        out.append(_figures_html(logs[i], d, report, suffix=sfx, label=names[i] if several else "", state=st))
+        comp = next((c for c in comparisons if c.log == names[i]), None)
+        if comp is not None:
+            from rigid.report._compare import fig_compare
+
+            out.append(_figure_section(f"fig-compare{sfx}", "Measured against model" + (f" — {names[i]}" if several
+                                                                                        else ""),
+                                       "measured and model traces of replayed segments with the fit percentage",
+                                       lambda comp=comp: fig_compare(comp)))
     return "\n".join(out)
 
 
@@ -257,7 +265,8 @@ def _rig_eng(key: str, v: Any) -> str:
 
 def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
                   diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, title: str | None = None,
-                  states: Sequence[Any] | None = None, figures_log: str | None = None) -> str:
+                  states: Sequence[Any] | None = None, figures_log: str | None = None,
+                  comparisons: Sequence[Any] = ()) -> str:
     """The HTML text of :func:`render_html` (nothing written)."""
     logs = [logs] if not isinstance(logs, Sequence) else list(logs)
     diagnoses = list(diagnosis) if isinstance(diagnosis, Sequence) else [diagnosis]
@@ -276,7 +285,7 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
         f"<h1>{_e(title)}</h1><p class=\"meta\">{meta}</p>",
         _verdict_html(report), _modes_html(report),
-        _all_figures_html(report, logs, diagnoses, list(states or []), figures_log),
+        _all_figures_html(report, logs, diagnoses, list(states or []), figures_log, comparisons),
         _parameters_html(report), _health_html(report), _bands_html(report), _fit_html(report), _rig_html(report),
         f'<section id="warnings"><h2>Warnings</h2>{f"<ul>{warn}</ul>" if warn else "<p>None.</p>"}</section>',
         f'<footer class="meta"><p>{_e(report.get("schema"))} · {_e((report.get("generator") or {}).get("name", "rigid"))} '
@@ -288,7 +297,8 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
 
 def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
                 diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, path: str | Path, title: str | None = None,
-                states: Sequence[Any] | None = None, figures_log: str | None = None) -> Path:
+                states: Sequence[Any] | None = None, figures_log: str | None = None,
+                comparisons: Sequence[Any] = ()) -> Path:
     """Write the self-contained HTML report to ``path`` (atomically).
 
     Parameters
@@ -304,6 +314,8 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
         The logs' state estimates: adds the smoother-residual autocorrelation figure.
     figures_log : str, optional
         Draw the figures of this log only (its file name).
+    comparisons : sequence of Comparison, optional
+        ``Analysis.comparisons``: the measured-against-model figure (fit %) of each log.
     path : str or Path
     title : str, optional
 
@@ -317,7 +329,8 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
     leaves no partial file and an existing file untouched.  A figure that the log cannot
     support (no command, no pressure) is replaced by a sentence saying why.
     """
-    text = html_document(report, logs, diagnosis, title=title, states=states, figures_log=figures_log)
+    text = html_document(report, logs, diagnosis, title=title, states=states, figures_log=figures_log,
+                         comparisons=comparisons)
     path = Path(path)
     write_text_atomic(path, text)
     return path

@@ -1,0 +1,105 @@
+"""Measured against model, as MATLAB's ``compare``: the refined plant replayed on short segments
+of a log (from the smoothed state at each segment's start, driven by the logged flows or
+forces) beside the measurement, with the fit percentage per channel
+
+    fit = 100 (1 - ||y - y_model|| / ||y - mean(y)||)
+
+(100 % a perfect match, 0 % no better than the mean).  Works on any log of the rig, so every
+log of a joint analysis gets its own fit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rigid.report._plot import new_figure, style, to_png
+
+__all__ = ["Comparison", "compare_log", "fig_compare", "fit_json"]
+
+MM, BAR = 1e3, 1e-5
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Comparison:
+    """Replayed segments of one log: ``t`` (n_seg, length) [s], ``measured`` and ``model``
+    (n_seg, length, n_channels) in SI, ``channels`` and ``fit_pct`` / ``nrmse`` per channel."""
+
+    log: str
+    channels: tuple[str, ...]
+    t: np.ndarray
+    measured: np.ndarray
+    model: np.ndarray
+    fit_pct: dict
+    nrmse: dict
+    fit_noise_pct: dict
+
+
+def compare_log(log: Any, states: Any, oe: Any, *, n_segments: int = 12, segment_s: float | None = None
+                ) -> Comparison:
+    """Replay the refined plant of ``oe`` (an ``OutputErrorResult``) on ``log``'s segments."""
+    from rigid.identify import output_error as O
+    from rigid.model.replay import replay_outputs, replay_segments
+
+    p, drive = oe.params, oe.drive
+    length = oe.segment_samples if segment_s is None else max(2, int(round(segment_s * log.rate_hz)))
+    starts = O._segment_starts(log.n_samples, log.rate_hz, length, n_segments, log.source.path)
+    x0s = O._initial_states(states, p, drive, starts)
+    inputs, seg_starts = O._compact(O._drive_inputs(log, states, p, drive), starts, length)
+    t_seg = np.arange(starts.size * length) * log.dt_s
+    sim = replay_segments(p, t_seg, inputs, x0s, seg_starts, length, drive=drive, dt_s=5e-4)
+    channels = tuple(replay_outputs(p.dof, drive))
+    idx = starts[:, None] + np.arange(length)[None, :]
+    meas = np.stack([log.channel(c)[idx] for c in channels], axis=-1)
+    fit, nrmse, limit = {}, {}, {}
+    for i, ch in enumerate(channels):
+        e = sim[:, :, i] - meas[:, :, i]
+        ref = meas[:, :, i] - meas[:, :, i].mean(axis=1, keepdims=True)
+        ne = float(np.sqrt(np.nansum(e * e)) / max(float(np.sqrt(np.sum(ref * ref))), 1e-300))
+        nrmse[ch] = ne
+        fit[ch] = 100.0 * (1.0 - ne)
+        sigma = getattr(getattr(states[ch], "noise", None), "sigma", None) if ch in states else None
+        rms = float(np.sqrt(np.mean(ref * ref)))
+        limit[ch] = 100.0 * (1.0 - float(sigma) / rms) if sigma and rms > 0 else float("nan")
+    return Comparison(log=log.name, channels=channels, t=log.t[idx], measured=meas, model=sim, fit_pct=fit,
+                      nrmse=nrmse, fit_noise_pct=limit)
+
+
+def fit_json(c: Comparison) -> dict:
+    """``{channel: {"nrmse", "fit_pct"}}`` of a comparison (finite values only)."""
+    out = {}
+    for ch in c.channels:
+        if np.isfinite(c.nrmse[ch]):
+            out[ch] = {"nrmse": float(c.nrmse[ch]), "fit_pct": float(c.fit_pct[ch])}
+            if np.isfinite(c.fit_noise_pct[ch]):
+                out[ch]["fit_noise_only_pct"] = float(c.fit_noise_pct[ch])
+    return out
+
+
+def fig_compare(c: Comparison, *, n_show: int = 3) -> tuple[bytes, str]:
+    """Measured and model traces of a few segments, one panel per channel, fit % in the legend."""
+    k = min(n_show, c.t.shape[0])
+    pick = np.unique(np.linspace(0, c.t.shape[0] - 1, k).round().astype(int))
+    fig, ax = new_figure(len(c.channels), 1.9 * len(c.channels) + 0.8, sharex=False)
+    for i, ch in enumerate(c.channels):
+        scale, unit = (MM, "mm") if ch.startswith("z") else (BAR, "bar")
+        for j, s in enumerate(pick):
+            ax[i].plot(c.t[s], c.measured[s, :, i] * scale, color="#444444", lw=1.4,
+                       label="measured" if j == 0 else None)
+            ax[i].plot(c.t[s], c.model[s, :, i] * scale, color="#d62728", lw=1.2, ls="--",
+                       label=f"model (fit {c.fit_pct[ch]:.1f} %)" if j == 0 else None)
+        style(ax[i], ylabel=f"{ch} [{unit}]", legend=True,
+              title=f"Measured against model — {c.log}" if i == 0 else None)
+    ax[-1].set_xlabel("time [s] (segments of the log)", fontsize=12)
+    worst = min(c.fit_pct, key=lambda ch: c.fit_pct[ch] - np.nan_to_num(c.fit_noise_pct[ch], nan=100.0))
+    lim = c.fit_noise_pct[worst]
+    lim_txt = f" (sensor noise alone would leave about {lim:.1f} %)" if np.isfinite(lim) else ""
+    return to_png(fig), (
+        "The refined model replayed from the measured state at the start of short segments, driven by the "
+        "logged " + ("flows" if any(ch.startswith("p") for ch in c.channels) else "cylinder forces")
+        + ", against the measurement (as MATLAB's compare). Fit = 100 (1 − |measured − model| / |measured − mean|): "
+        f"100 % is a perfect match; sensor noise alone leaves less. Furthest below what noise alone would leave: "
+        f"{worst} at {c.fit_pct[worst]:.1f} %{lim_txt}. A fit well below that value means the model misses "
+        "something on that channel: read the parameters it drives with care.")
