@@ -98,7 +98,12 @@ def test_figures_and_fit_for_every_log_each_labelled(three_logs):
         assert f"Measured against model — {name}" in page
         fit = report["fit_by_log"][name]
         # simulated truth: displacements replayed within noise, pressures close to what noise leaves
-        assert fit["z_left"]["fit_pct"] > 99.0
         assert all(f["fit_pct"] > f["fit_noise_only_pct"] - 10 for f in fit.values())
+    fits = report["fit_by_log"]
+    # the model refined on the first log replays the logs of the same state within noise ...
+    assert fits["a.csv.gz"]["z_left"]["fit_pct"] > 99.5 and fits["b.csv.gz"]["z_left"]["fit_pct"] > 99.5
+    # ... and shows that the worn log's left cylinder (leakage x2) does not fit it as well
+    assert fits["c.csv.gz"]["z_left"]["fit_pct"] < fits["a.csv.gz"]["z_left"]["fit_pct"] - 0.5
+    assert abs(fits["c.csv.gz"]["z_right"]["fit_pct"] - fits["a.csv.gz"]["z_right"]["fit_pct"]) < 0.1
     # the bundled-samples complaint: no statistician's sentence among the warnings
     assert not any("Ljung" in w or "innovations" in w for w in report["warnings"])
