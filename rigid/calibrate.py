@@ -34,12 +34,15 @@ class Calibration:
     provenance : dict
         Logs (path, sha256), date, rigid version, assumptions.
     identification : Identification
+    warnings : tuple of str
+        The analysis's report warnings (e.g. logs that disagree), for the caller to show.
     """
 
     model: Any
     stderr: dict
     provenance: dict
     identification: Any = field(repr=False)
+    warnings: tuple = ()
 
     def write(self, path: str | Path) -> None:
         """Write the parameter file (TOML) with ``[stderr]`` and ``[provenance]`` tables
@@ -370,7 +373,8 @@ def calibrate(logs, *, rig=None, identification=None, analysis=None) -> Calibrat
             "reason": {k: r for k, (_, r) in sources.items() if r},
             "identified": {k: {"value": p.value, "std": p.std, "unit": p.unit}
                            for k, p in idn.parameters.items() if p.value is not None and p.std is not None}}
-    return Calibration(model=osc, stderr=stderr, provenance=prov, identification=idn)
+    warns = tuple(analysis.report.get("warnings") or ()) if analysis is not None else ()
+    return Calibration(model=osc, stderr=stderr, provenance=prov, identification=idn, warnings=warns)
 
 
 def _identified_modes(idn) -> dict:  # noqa: ANN001

@@ -302,6 +302,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     print(_calibrated_modes(cal))
     for a in cal.provenance["assumptions"]:
         print(f"  assumption: {a}")
+    for w in cal.warnings:
+        print(f"  warning: {w}")
     print(f"wrote {out}")
     return 0
 
