@@ -107,3 +107,9 @@ def test_figures_and_fit_for_every_log_each_labelled(three_logs):
     assert abs(fits["c.csv.gz"]["z_right"]["fit_pct"] - fits["a.csv.gz"]["z_right"]["fit_pct"]) < 0.1
     # the bundled-samples complaint: no statistician's sentence among the warnings
     assert not any("Ljung" in w or "innovations" in w for w in report["warnings"])
+
+
+def test_figures_log_must_name_an_analysed_log(tmp_path):
+    r = _rigid("analyze", HEAVE, "--figures-log", "other.csv", "--json", tmp_path / "r.json", cwd=tmp_path)
+    assert r.returncode == 2 and "--figures-log" in r.stderr and "plant_heave_6mm.csv.gz" in r.stderr
+    assert not list(tmp_path.iterdir())
