@@ -322,7 +322,23 @@ def fig_residual_acf(state: Any) -> tuple[bytes, str]:
     return to_png(fig), (
         "How much each residual of the state smoother (measurement minus prediction) resembles the previous ones. "
         "Bars inside the green band: noise-like residuals. Taller bars (here up to "
-        f"{worst[1].whiteness.max_abs_acf:.2f} on {worst[0]}) mean the smoother's simple motion model lags a fast "
-        "sweep: the smoothed signals are still used, but the smoother's own error bars are too small. The "
-        "identified values and their standard errors do not rest on them (they come from the regression "
-        "residuals); act only if the model fit of that channel is poor too.")
+        f"{worst[1].whiteness.max_abs_acf:.2f} on {worst[0]}) mean the smoother's simple motion model does not "
+        "follow part of the motion" + _period_words(ests, state) + ": the smoothed signals are still used, but "
+        "the smoother's own error bars are too small. The identified values and their standard errors do not "
+        "rest on them (they come from the regression residuals); act only if the model fit of that channel is "
+        "poor too.")
+
+
+def _period_words(ests: dict, state: Any) -> str:
+    """", which repeats every 11.5 samples (about 43 Hz)" when the mean autocorrelation peaks
+    again beyond lag 2 (a periodic component the smoother misses, e.g. the oil-column mode)."""
+    acf = np.mean([e.whiteness.acf for e in ests.values()], axis=0)
+    t = np.asarray(getattr(state, "t", []), dtype=float)
+    if acf.size < 4 or t.size < 2:
+        return ""
+    k = int(np.argmax(acf[2:])) + 3            # lags start at 1
+    n = min(e.whiteness.n for e in ests.values())
+    if acf[k - 1] < 4.0 / np.sqrt(max(n, 1)) or k >= acf.size:
+        return ""
+    rate = 1.0 / float(np.median(np.diff(t)))
+    return f", which repeats about every {k} samples (about {rate / k:.0f} Hz)"
