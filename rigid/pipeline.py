@@ -169,8 +169,8 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
     t0 = time.perf_counter()
     report = build_report(loaded, modes=modes_json, parameters=idn.parameters_json(), fit=fit,
                           diagnosis=diags[0], baseline=base, baseline_path=str(baseline) if baseline else None,
-                          warnings=caught_all, generated=generated, extra={**(_oe_extra(oe) or {}), **joint, **_rig_extra(loaded, rig),
-                                                         **_fit_by_log(comparisons)})
+                          warnings=caught_all, generated=generated,
+                          extra={**(_oe_extra(oe) or {}), **joint, **_rig_extra(loaded, rig), **_fit_by_log(comparisons)})
     if len(diags) > 1:
         report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
     timings["report"] = time.perf_counter() - t0
