@@ -158,6 +158,12 @@ _SPECS: tuple[ParameterSpec, ...] = (
        dof=(2,), paramfile={2: "cylinder.left.bulk_modulus_Pa"}, contract=False),
     _p("bulk_modulus_right_Pa", "Pa", "bulk modulus right", ("MPa", 1e-6), _BETA, "bulk_modulus_side", side="right",
        dof=(2,), paramfile={2: "cylinder.right.bulk_modulus_Pa"}, contract=False),
+    # per-side spring packs: not from the parameter table but from the stiffness matrix and the
+    # spring arms of the rig file (rigid.identify.params.with_spring_sides)
+    _p("stiffness_spring_left_N_per_m", "N/m", "spring pack stiffness left", ("kN/mm", 1e-6), _STIFF,
+       "stiffness_spring", side="left", dof=(2,), contract=False, reported=False),
+    _p("stiffness_spring_right_N_per_m", "N/m", "spring pack stiffness right", ("kN/mm", 1e-6), _STIFF,
+       "stiffness_spring", side="right", dof=(2,), contract=False, reported=False),
 )
 
 #: report name (2-DoF form) -> spec, in report order
