@@ -157,14 +157,10 @@ def _gzip_count(path: str, stop_at_lines: float | None, chunk: int) -> tuple[int
 
 
 def _csv_columns(path: str, select) -> int:  # noqa: ANN001
-    import csv
-
-    from rigid.io._csv import _first_line
+    from rigid.io._csv import _layout
     from rigid.units import split_unit
 
-    line = _first_line(path)
-    delim = "," if "," in line else (";" if ";" in line else ("\t" if "\t" in line else ","))
-    names = [split_unit(h)[0] for h in next(csv.reader([line], delimiter=delim), [])]
+    names = [split_unit(h)[0] for h in _layout(path).headers]  # the reader's own header rule
     return max(sum(1 for n in names if select is None or select(n)), 1)
 
 
@@ -233,6 +229,8 @@ def check_log_budget(fmt: str, path: str, select=None) -> None:  # noqa: ANN001
         found = _declared(fmt, path, select, limit)
     except DataQualityError:
         raise
+    except (ImportError, AttributeError, NameError):
+        raise  # a programming error, not a damaged file: never skip the budget silently
     except Exception:  # noqa: BLE001 - a damaged header: the reader reports it in its own words
         return
     if found is not None:
