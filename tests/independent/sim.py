@@ -1,0 +1,444 @@
+"""An independent simulator of hydraulic oscillator test rigs, written from the physics.
+
+It shares no code with :mod:`rigid.model` (rigid's own simulator): logs made here test rigid on
+data it did not make.  Only :mod:`rigid.io` is used, to wrap the result as a ``SweepLog`` or
+write a log file with its rig file.
+
+Effects that rigid's simulator lacks:
+
+- 4-way underlapped servo valves with first-order spool dynamics and the orifice law
+  (flow ~ spool x sqrt(pressure drop)) between a supply and a tank pressure; the mean chamber
+  pressure is whatever the valve holds, not a prescribed value;
+- a digital position loop (PI + velocity feed-forward, zero-order hold at 4x the log rate)
+  closed around each cylinder's *measured* position;
+- sensor zero offsets and gain errors (displacement, pressure, flow, force), white noise,
+  quantisation; the logged command is the digital set point;
+- Coulomb + Stribeck + viscous friction per cylinder (algebraic regularisation, not tanh);
+- internal and external leakage; optional flow meters;
+- an anti-alias chain (boxcar over a controller tick, then a zero-phase polyphase FIR) from
+  the RK4 step (20 kHz at a 1 kHz log) down to the log rate.
+
+Rigs
+----
+``"plant"``: the slab-caster mold oscillator (heave + pitch, two cylinders, spring packs at
+their arms), with the mechanical numbers of rigid's ``plant`` preset written out as plain
+numbers (:data:`PLANT`); bulk modulus 1.2 GPa.  ``"1dof"``: a mass on a spring driven by a
+force actuator (a positioning drive) with a load cell (``force`` channel), no pressures
+(:data:`ONE_DOF`); a PID position loop with mass feed-forward, or an open-loop force.
+
+Public API
+----------
+``simulate_log(rig="plant", excitation="linear_chirp", fs_hz=1000.0, duration_s=30.0,
+flows=True, seed=0, mode="heave", noise=True, sensor_errors=True, name=None, **overrides)``
+returns ``(log, truth)``: a :class:`rigid.io.SweepLog` and a dict
+
+- ``truth["parameters"]``: true values under rigid's report names (``mass_kg``,
+  ``inertia_kgm2``, ``stiffness_heave_N_per_m``, ``damping_heave_Ns_per_m``,
+  ``friction_coulomb_left_N``, ``bulk_modulus_Pa``, ``hydraulic_stiffness_left_N_per_m``,
+  ``leakage_internal_left_m5_per_Ns``, ... ; a 1-DoF rig drops ``_left``/``_right``);
+- ``truth["modes"]``: ``{"mechanical": {"heave": f, "pitch": f}, "integrated": {...}}`` [Hz]
+  (mechanical from M, K; integrated from M, K + K_h, K_h from the linearised oil columns at
+  the static position), and ``truth["mode_names"]``: ``{"mechanical_1_hz": f, ...}`` in
+  ascending order;
+- ``truth["rig"]``: the rig file as a dict; ``truth["clean"]``: the noise-free, offset-free
+  channels at the log rate plus true velocities (``v_left``, ``v_right``, ``v_heave``,
+  ``omega_pitch``, ``z_heave``, ``theta``, 1-DoF ``v``, ``a``); ``truth["settings"]``: the
+  excitation and options; for a multisine on a stiffening spring ``truth["bla"]``: the best
+  linear approximation's stiffness and mode.
+
+``excitation`` is a name of :data:`independent.excitations.KINDS` (parameters such as
+``f0_hz``, ``f1_hz``, ``stroke_m``, ``freq_hz``, ``step_hz``, ``dwell_s`` go in
+``excitation_params``) or a list of ``(kind, duration_s, params)`` segments (several tests in
+one log, e.g. an idle head, a sweep, then a hold).  ``mode="pitch"`` commands the cylinders
+in anti-phase.  ``overrides`` replace entries of :data:`PLANT` / :data:`ONE_DOF` (e.g.
+``bulk_modulus_Pa=1.5e9``, ``coulomb_left_N=0``).
+
+``write_log(path, ...)`` writes the log (any rigid format, by suffix) and its rig file
+beside it and returns the truth.
+
+Example
+-------
+>>> log, truth = simulate_log("plant", "stepped", fs_hz=500, duration_s=20, flows=False)  # doctest: +SKIP
+>>> truth["modes"]["integrated"]["heave"]                                                 # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.signal import resample_poly
+
+from independent import _kernels as K
+from independent.excitations import composite, signal
+
+__all__ = ["PLANT", "ONE_DOF", "simulate_log", "write_log", "plant_truth", "one_dof_truth"]
+
+_AREA = math.pi / 4 * (0.18**2 - 0.11**2)
+
+#: the 2-DoF plant (SI); mechanics as rigid's ``plant`` preset, hydraulics and servo our own
+PLANT: dict[str, float] = {
+    "mass_kg": 12000.0, "inertia_kgm2": 5000.0, "arm_left_m": 1.25, "arm_right_m": 1.15,
+    "spring_arm_left_m": 1.45, "spring_arm_right_m": 1.35,
+    "spring_left_N_per_m": 1528981.3236878314, "spring_right_N_per_m": 1444908.2367848202,
+    "spring_damping_left_Ns_per_m": 2000.0, "spring_damping_right_Ns_per_m": 2000.0,
+    "preload_left_N": 47000.0, "preload_right_N": 47000.0, "gravity_m_s2": 9.81,
+    "area_left_m2": _AREA, "area_right_m2": _AREA,
+    "volume_left_m3": 1.20e-3, "volume_right_m3": 1.15e-3, "bulk_modulus_Pa": 1.2e9,
+    "leakage_internal_left_m5_per_Ns": 3e-12, "leakage_internal_right_m5_per_Ns": 2e-12,
+    "leakage_external_left_m5_per_Ns": 1e-13, "leakage_external_right_m5_per_Ns": 1e-13,
+    "coulomb_left_N": 1600.0, "coulomb_right_N": 1300.0, "stribeck_left_N": 300.0, "stribeck_right_N": 250.0,
+    "stribeck_velocity_m_s": 5e-3, "friction_smoothing_m_s": 1e-4,
+    "viscous_left_Ns_per_m": 3000.0, "viscous_right_Ns_per_m": 3000.0,
+    # valves: 600 l/min at 3.5 MPa per land and full spool; the left one delivers 2 % short
+    "valve_flow_left": 0.98 * 1e-2 / math.sqrt(3.5e6), "valve_flow_right": 1e-2 / math.sqrt(3.5e6),
+    "valve_underlap": 0.005, "supply_Pa": 14e6, "tank_Pa": 0.2e6, "orifice_smoothing_Pa": 2e5,
+    "spool_time_s": 1.0 / (2 * math.pi * 60.0),
+    # position loop: crossover 1.5 Hz, integral corner 0.2 Hz, velocity feed-forward
+    "loop_crossover_hz": 1.5, "loop_integral_hz": 0.2, "feedforward": 1.0, "spool_max": 1.0,
+    # sensors: zero offsets, gain errors (1 = exact), noise, quantisation
+    "z_offset_left_m": 2e-4, "z_offset_right_m": -1.5e-4, "z_gain_left": 1.0, "z_gain_right": 1.0,
+    "p_offset_left_a_Pa": 3e4, "p_offset_left_b_Pa": -2e4, "p_offset_right_a_Pa": 1.5e4,
+    "p_offset_right_b_Pa": -2.5e4, "p_gain": 1.0, "q_offset_m3_s": 0.0, "q_gain": 1.0,
+    "z_noise_m": 2e-6, "z_quantum_m": 0.5e-6, "p_noise_Pa": 2e4, "p_quantum_Pa": 1e3,
+    "q_noise_m3_s": 2e-6, "q_quantum_m3_s": 1e-7,
+}
+
+#: the 1-DoF positioning drive (SI)
+ONE_DOF: dict[str, float] = {
+    "mass_kg": 25.0, "stiffness_N_per_m": 1.5e5, "stiffness_cubic_N_per_m3": 0.0,
+    "spring_damping_Ns_per_m": 30.0, "viscous_Ns_per_m": 20.0,
+    "coulomb_N": 25.0, "stribeck_N": 5.0, "stribeck_velocity_m_s": 1e-2, "friction_smoothing_m_s": 1e-4,
+    "static_force_N": 0.0, "actuator_time_s": 1e-3, "force_max_N": 5000.0,
+    # PID position loop (crossover ~20 Hz) with 90 % of the mass as acceleration feed-forward
+    "loop_crossover_hz": 20.0, "loop_damping": 0.7, "loop_integral_hz": 2.0, "mass_feedforward": 0.9,
+    "closed_loop": 1.0, "force_amplitude_N": 100.0,
+    "z_offset_m": 1e-4, "z_gain": 1.0, "force_offset_N": 0.8, "force_gain": 1.0,
+    "z_noise_m": 1e-6, "z_quantum_m": 0.1e-6, "force_noise_N": 0.2, "force_quantum_N": 0.05,
+}
+
+
+def _check_overrides(base: dict[str, float], overrides: dict[str, Any]) -> dict[str, float]:
+    bad = sorted(set(overrides) - set(base))
+    if bad:
+        raise ValueError(f"unknown rig parameter(s) {bad}; known: {sorted(base)}")
+    return {**base, **{k: float(v) for k, v in overrides.items()}}
+
+
+# --------------------------------------------------------------------------------------------
+# truth
+# --------------------------------------------------------------------------------------------
+def _mk(r: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Mass and spring stiffness matrices in (heave z, pitch theta)."""
+    k1, k2 = r["spring_left_N_per_m"], r["spring_right_N_per_m"]
+    s1, s2 = r["spring_arm_left_m"], r["spring_arm_right_m"]
+    Mm = np.diag([r["mass_kg"], r["inertia_kgm2"]])
+    Km = np.array([[k1 + k2, -s1 * k1 + s2 * k2], [-s1 * k1 + s2 * k2, k1 * s1**2 + k2 * s2**2]])
+    return Mm, Km
+
+
+def static_state(r: dict[str, float]) -> dict[str, float]:
+    """Cylinder forces that hold the rig at z = theta = 0 (lever rule) and the equilibrium."""
+    l1, l2 = r["arm_left_m"], r["arm_right_m"]
+    s1, s2 = r["spring_arm_left_m"], r["spring_arm_right_m"]
+    f1, f2 = r["preload_left_N"], r["preload_right_N"]
+    w = r["mass_kg"] * r["gravity_m_s2"]
+    # F_L + F_R = W - f1 - f2 ;  -l1 F_L + l2 F_R = s1 f1 - s2 f2
+    A = np.array([[1.0, 1.0], [-l1, l2]])
+    fl, fr = np.linalg.solve(A, [w - f1 - f2, s1 * f1 - s2 * f2])
+    return {"force_left_N": float(fl), "force_right_N": float(fr)}
+
+
+def _hydraulic_k(r: dict[str, float], side: str, z_side: float = 0.0) -> float:
+    a, v0 = r[f"area_{side}_m2"], r[f"volume_{side}_m3"]
+    return r["bulk_modulus_Pa"] * a**2 * (1.0 / (v0 - a * z_side) + 1.0 / (v0 + a * z_side))
+
+
+def _classify(Mm: np.ndarray, Km: np.ndarray) -> dict[str, float]:
+    from scipy.linalg import eigh
+
+    w2, vec = eigh(Km, Mm)
+    out: dict[str, float] = {}
+    for i in range(w2.size):
+        e = Mm.diagonal() * vec[:, i] ** 2
+        dof = "heave" if e[0] >= e[1] else "pitch"
+        if dof in out:  # both alike: name by order
+            dof = "pitch" if dof == "heave" else "heave"
+        out[dof] = float(math.sqrt(max(w2[i], 0.0)) / (2 * math.pi))
+    return out
+
+
+def plant_truth(r: dict[str, float]) -> dict[str, Any]:
+    """True parameters (rigid's report names) and modes of the 2-DoF plant ``r``."""
+    Mm, Km = _mk(r)
+    l1, l2 = r["arm_left_m"], r["arm_right_m"]
+    s1, s2 = r["spring_arm_left_m"], r["spring_arm_right_m"]
+    khl, khr = _hydraulic_k(r, "left"), _hydraulic_k(r, "right")
+    B = np.array([[1.0, 1.0], [-l1, l2]])
+    Kh = B @ np.diag([khl, khr]) @ B.T
+    cvl, cvr = r["viscous_left_Ns_per_m"], r["viscous_right_Ns_per_m"]
+    c1, c2 = r["spring_damping_left_Ns_per_m"], r["spring_damping_right_Ns_per_m"]
+    p = {
+        "mass_kg": r["mass_kg"], "inertia_kgm2": r["inertia_kgm2"],
+        "stiffness_heave_N_per_m": Km[0, 0], "stiffness_pitch_Nm_per_rad": Km[1, 1],
+        "stiffness_coupling_N_per_rad": Km[0, 1],
+        "damping_heave_Ns_per_m": c1 + c2 + cvl + cvr,
+        "damping_pitch_Nms_per_rad": c1 * s1**2 + c2 * s2**2 + cvl * l1**2 + cvr * l2**2,
+        "friction_coulomb_left_N": r["coulomb_left_N"], "friction_coulomb_right_N": r["coulomb_right_N"],
+        "friction_viscous_left_Ns_per_m": cvl, "friction_viscous_right_Ns_per_m": cvr,
+        "bulk_modulus_Pa": r["bulk_modulus_Pa"],
+        "hydraulic_stiffness_left_N_per_m": khl, "hydraulic_stiffness_right_N_per_m": khr,
+    }
+    for side in ("left", "right"):
+        for kind in ("internal", "external"):
+            p[f"leakage_{kind}_{side}_m5_per_Ns"] = r[f"leakage_{kind}_{side}_m5_per_Ns"]
+    modes = {"mechanical": _classify(Mm, Km), "integrated": _classify(Mm, Km + Kh)}
+    return {"parameters": {k: float(v) for k, v in p.items()}, "modes": modes, "mode_names": _mode_names(modes),
+            "static": static_state(r)}
+
+
+def _mode_names(modes: dict[str, dict[str, float]]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for kind, by in modes.items():
+        for i, f in enumerate(sorted(by.values()), start=1):
+            out[f"{kind}_{i}_hz"] = f
+    return out
+
+
+def one_dof_truth(r: dict[str, float]) -> dict[str, Any]:
+    """True parameters and mode of the 1-DoF force drive ``r`` (no oil: no hydraulic values)."""
+    p = {"mass_kg": r["mass_kg"], "stiffness_heave_N_per_m": r["stiffness_N_per_m"],
+         "damping_heave_Ns_per_m": r["spring_damping_Ns_per_m"] + r["viscous_Ns_per_m"],
+         "friction_coulomb_N": r["coulomb_N"]}
+    f = math.sqrt(r["stiffness_N_per_m"] / r["mass_kg"]) / (2 * math.pi)
+    modes: dict[str, dict[str, float]] = {"mechanical": {"heave": f} if r["stiffness_N_per_m"] > 0 else {},
+                                          "integrated": {}}
+    return {"parameters": p, "modes": modes, "mode_names": _mode_names(modes)}
+
+
+# --------------------------------------------------------------------------------------------
+# simulation
+# --------------------------------------------------------------------------------------------
+def _plant_vector(r: dict[str, float]) -> np.ndarray:
+    p = np.zeros(K.NP2)
+    p[K.M], p[K.J], p[K.L1], p[K.L2] = r["mass_kg"], r["inertia_kgm2"], r["arm_left_m"], r["arm_right_m"]
+    p[K.LS1], p[K.LS2] = r["spring_arm_left_m"], r["spring_arm_right_m"]
+    p[K.K1], p[K.K2] = r["spring_left_N_per_m"], r["spring_right_N_per_m"]
+    p[K.C1], p[K.C2] = r["spring_damping_left_Ns_per_m"], r["spring_damping_right_Ns_per_m"]
+    p[K.FS1], p[K.FS2], p[K.G] = r["preload_left_N"], r["preload_right_N"], r["gravity_m_s2"]
+    for i, s in enumerate(("left", "right")):
+        p[K.A_L + i], p[K.V0_L + i] = r[f"area_{s}_m2"], r[f"volume_{s}_m3"]
+        p[K.BETA_L + i] = r["bulk_modulus_Pa"]
+        p[K.CI_L + i] = r[f"leakage_internal_{s}_m5_per_Ns"]
+        p[K.CE_L + i] = r[f"leakage_external_{s}_m5_per_Ns"]
+        p[K.FC_L + i], p[K.FST_L + i] = r[f"coulomb_{s}_N"], r[f"stribeck_{s}_N"]
+        p[K.CV_L + i], p[K.KV_L + i] = r[f"viscous_{s}_Ns_per_m"], r[f"valve_flow_{s}"]
+        p[K.ZOFF_L + i], p[K.ZGAIN_L + i] = r[f"z_offset_{s}_m"], r[f"z_gain_{s}"]
+    p[K.VST], p[K.VEPS] = r["stribeck_velocity_m_s"], r["friction_smoothing_m_s"]
+    p[K.U0], p[K.PS], p[K.PT], p[K.DP0] = r["valve_underlap"], r["supply_Pa"], r["tank_Pa"], r["orifice_smoothing_Pa"]
+    p[K.TAU_V], p[K.UMAX], p[K.KFF] = r["spool_time_s"], r["spool_max"], r["feedforward"]
+    kq0 = r["valve_flow_right"] * math.sqrt(0.5 * (r["supply_Pa"] - r["tank_Pa"]))
+    p[K.KP] = 2 * math.pi * r["loop_crossover_hz"] * r["area_right_m2"] / kq0
+    p[K.KI] = p[K.KP] * 2 * math.pi * r["loop_integral_hz"]
+    return p
+
+
+def _command(excitation: str | Sequence[tuple[str, float, dict]], t: np.ndarray, params: dict[str, Any]
+             ) -> tuple[np.ndarray, np.ndarray]:
+    if isinstance(excitation, str):
+        return signal(excitation, t, **params)
+    return composite([(k, d, {**params, **pp}) for k, d, pp in excitation], t)
+
+
+def _duration(excitation: str | Sequence[tuple[str, float, dict]], duration_s: float) -> float:
+    return duration_s if isinstance(excitation, str) else float(sum(d for _, d, _ in excitation))
+
+
+def _run_plant(r: dict[str, float], refL: np.ndarray, drefL: np.ndarray, refR: np.ndarray, drefR: np.ndarray,
+               dt_ctrl: float, nsub: int, preroll: int) -> np.ndarray:
+    p = _plant_vector(r)
+    st = static_state(r)
+    pm = 0.5 * (r["supply_Pa"] + r["tank_Pa"])
+    x = np.zeros(10)
+    for i, s in enumerate(("left", "right")):
+        dp = st[f"force_{s}_N"] / r[f"area_{s}_m2"]
+        x[4 + 2 * i], x[5 + 2 * i] = pm - 0.5 * dp, pm + 0.5 * dp
+    kq0L = r["valve_flow_left"] * math.sqrt(0.5 * (r["supply_Pa"] - r["tank_Pa"]))
+    kq0R = r["valve_flow_right"] * math.sqrt(0.5 * (r["supply_Pa"] - r["tank_Pa"]))
+    integ = np.zeros(2)
+    zpad = np.zeros(preroll)
+    rl, dl = np.concatenate((zpad, refL)), np.concatenate((zpad, drefL))
+    rr, dr = np.concatenate((zpad, refR)), np.concatenate((zpad, drefR))
+    out = np.empty((rl.size, K.NREC2))
+    done = K.run2(x, p, rl, dl, rr, dr, kq0L, kq0R, dt_ctrl, nsub, integ, out)
+    if done < rl.size:
+        raise ArithmeticError(f"independent simulation diverged at tick {done - preroll}")
+    return out[preroll:]
+
+
+def _decimate(x: np.ndarray, q: int) -> np.ndarray:
+    return resample_poly(x, 1, q, padtype="line")
+
+
+def _sensor(x: np.ndarray, gain: float, offset: float, std: float, quantum: float, rng: np.random.Generator,
+            errors: bool, noise: bool) -> np.ndarray:
+    y = gain * x + offset if errors else x.copy()
+    if noise:
+        y = y + std * rng.standard_normal(y.size)
+        if quantum > 0:
+            y = np.round(y / quantum) * quantum
+    return y
+
+
+def _rates(fs_hz: float) -> tuple[int, float, int]:
+    q = 4
+    dt_ctrl = 1.0 / (q * fs_hz)
+    nsub = max(1, int(math.ceil(dt_ctrl / 5e-5 - 1e-9)))
+    return q, dt_ctrl, nsub
+
+
+def _plant_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_hz: float, duration_s: float,
+               flows: bool, mode: str, rng: np.random.Generator, noise: bool, errors: bool
+               ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    q, dt_ctrl, nsub = _rates(fs_hz)
+    n_out = int(round(duration_s * fs_hz)) + 1
+    tc = np.arange(n_out * q) * dt_ctrl
+    ref, dref = _command(excitation, tc, params)
+    sgn = -1.0 if mode == "pitch" else 1.0
+    out = _run_plant(r, sgn * ref, sgn * dref, ref, dref, dt_ctrl, nsub, preroll=int(round(2.0 / dt_ctrl)))
+    dec = {i: _decimate(out[:, i], q)[:n_out] for i in range(K.NREC2)}
+    t = np.arange(n_out) / fs_hz
+    names = ["z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b",
+             "q_left_a", "q_left_b", "q_right_a", "q_right_b"]
+    clean = pd.DataFrame({"t": t, **{n: dec[i] for i, n in enumerate(names)},
+                          "z_heave": dec[10], "theta": dec[11], "v_heave": dec[12], "omega_pitch": dec[13],
+                          "spool_left": dec[14], "spool_right": dec[15], "v_left": dec[16], "v_right": dec[17]})
+    cols: dict[str, np.ndarray] = {"t": t}
+    if mode == "pitch":
+        cols["z_ref_left"], cols["z_ref_right"] = -ref[::q][:n_out], ref[::q][:n_out]
+    else:
+        cols["z_ref"] = ref[::q][:n_out]
+    for s in ("left", "right"):
+        cols[f"z_{s}"] = _sensor(clean[f"z_{s}"].to_numpy(), r[f"z_gain_{s}"], r[f"z_offset_{s}_m"], r["z_noise_m"],
+                                 r["z_quantum_m"], rng, errors, noise)
+    for s in ("left", "right"):
+        for c in ("a", "b"):
+            cols[f"p_{s}_{c}"] = _sensor(clean[f"p_{s}_{c}"].to_numpy(), r["p_gain"], r[f"p_offset_{s}_{c}_Pa"],
+                                         r["p_noise_Pa"], r["p_quantum_Pa"], rng, errors, noise)
+    if flows:
+        for s in ("left", "right"):
+            for c in ("a", "b"):
+                cols[f"q_{s}_{c}"] = _sensor(clean[f"q_{s}_{c}"].to_numpy(), r["q_gain"], r["q_offset_m3_s"],
+                                             r["q_noise_m3_s"], r["q_quantum_m3_s"], rng, errors, noise)
+    return pd.DataFrame(cols), clean
+
+
+def _one_dof_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_hz: float, duration_s: float,
+                 rng: np.random.Generator, noise: bool, errors: bool) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+    q, dt_ctrl, nsub = _rates(fs_hz)
+    n_out = int(round(duration_s * fs_hz)) + 1
+    tc = np.arange(n_out * q) * dt_ctrl
+    closed = r["closed_loop"] > 0
+    p = np.zeros(K.NP1)
+    m = r["mass_kg"]
+    p[K.M1], p[K.K1_1], p[K.K3_1], p[K.C_1] = m, r["stiffness_N_per_m"], r["stiffness_cubic_N_per_m3"], \
+        r["spring_damping_Ns_per_m"]
+    p[K.FC_1], p[K.FST_1], p[K.VST_1] = r["coulomb_N"], r["stribeck_N"], r["stribeck_velocity_m_s"]
+    p[K.VEPS_1], p[K.CV_1], p[K.F0_1] = r["friction_smoothing_m_s"], r["viscous_Ns_per_m"], r["static_force_N"]
+    p[K.TAU_F], p[K.FMAX_1], p[K.XGAIN_1], p[K.XOFF_1] = r["actuator_time_s"], r["force_max_N"], r["z_gain"], \
+        r["z_offset_m"]
+    preroll = int(round(1.0 / dt_ctrl))
+    if closed:
+        ref, dref = _command(excitation, tc, params)
+        ddref = np.gradient(dref, dt_ctrl)
+        wc = 2 * math.pi * r["loop_crossover_hz"]
+        p[K.KP_1] = m * wc**2
+        p[K.KD_1] = 2 * r["loop_damping"] * m * wc
+        p[K.KI_1] = p[K.KP_1] * 2 * math.pi * r["loop_integral_hz"]
+        p[K.MFF_1] = r["mass_feedforward"] * m
+        fff = np.zeros_like(ref)
+    else:
+        fcmd, _ = _command(excitation, tc, {**params, "stroke_m": r["force_amplitude_N"]})
+        ref = dref = ddref = np.zeros_like(fcmd)
+        fff = fcmd
+    pad = np.zeros(preroll)
+    arrs = [np.concatenate((pad, a)) for a in (ref, dref, ddref, fff)]
+    out = np.empty((arrs[0].size, K.NREC1))
+    x = np.array([r["static_force_N"] / max(r["stiffness_N_per_m"], 1e-300) if r["stiffness_N_per_m"] > 0 else 0.0,
+                  0.0, 0.0])
+    done = K.run1(x, p, *arrs, dt_ctrl, nsub, np.zeros(1), out)
+    if done < arrs[0].size:
+        raise ArithmeticError(f"independent 1-DoF simulation diverged at tick {done - preroll}")
+    out = out[preroll:]
+    dec = [_decimate(out[:, i], q)[:n_out] for i in range(K.NREC1)]
+    t = np.arange(n_out) / fs_hz
+    clean = pd.DataFrame({"t": t, "z": dec[0], "v": dec[1], "force": dec[2], "a": dec[3]})
+    cols: dict[str, np.ndarray] = {"t": t}
+    if closed:
+        cols["z_ref"] = ref[::q][:n_out]
+    cols["z"] = _sensor(dec[0], r["z_gain"], r["z_offset_m"], r["z_noise_m"], r["z_quantum_m"], rng, errors, noise)
+    cols["force"] = _sensor(dec[2], r["force_gain"], r["force_offset_N"], r["force_noise_N"], r["force_quantum_N"],
+                            rng, errors, noise)
+    extra: dict[str, Any] = {}
+    if r["stiffness_cubic_N_per_m3"] != 0:
+        # best linear approximation (Gaussian equivalent linearisation): k + 3 k3 E[x^2]
+        x0 = dec[0] - np.mean(dec[0])
+        k_bla = r["stiffness_N_per_m"] + 3 * r["stiffness_cubic_N_per_m3"] * float(np.mean(x0**2))
+        extra["bla"] = {"stiffness_N_per_m": k_bla, "mode_hz": math.sqrt(k_bla / m) / (2 * math.pi)}
+    return pd.DataFrame(cols), clean, extra
+
+
+def plant_rig_dict(r: dict[str, float]) -> dict[str, Any]:
+    """The rig file of the plant: areas, chamber volumes, arms (what a user knows)."""
+    return {"rig": {"name": "independent-plant", "dof": 2},
+            "cylinder": {s: {"piston_area_m2": r[f"area_{s}_m2"], "chamber_volume_m3": r[f"volume_{s}_m3"]}
+                         for s in ("left", "right")},
+            "geometry": {"l_h_left_m": r["arm_left_m"], "l_h_right_m": r["arm_right_m"],
+                         "l_s_left_m": r["spring_arm_left_m"], "l_s_right_m": r["spring_arm_right_m"]}}
+
+
+def simulate_log(rig: str = "plant", excitation: str | Sequence[tuple[str, float, dict]] = "linear_chirp", *,
+                 fs_hz: float = 1000.0, duration_s: float = 30.0, flows: bool = True, seed: int = 0,
+                 mode: str = "heave", noise: bool = True, sensor_errors: bool = True,
+                 excitation_params: dict[str, Any] | None = None, name: str | None = None,
+                 **overrides: float) -> tuple[Any, dict[str, Any]]:
+    """Simulate one log of ``rig``; see the module docstring.  Returns ``(SweepLog, truth)``."""
+    from rigid.io import Source, SweepLog, rig_from_dict
+
+    if rig not in ("plant", "1dof"):
+        raise ValueError(f"rig must be 'plant' or '1dof', not {rig!r}")
+    if mode not in ("heave", "pitch"):
+        raise ValueError(f"mode must be 'heave' or 'pitch', not {mode!r}")
+    params = {"seed": seed, **(excitation_params or {})}
+    dur = _duration(excitation, duration_s)
+    rng = np.random.default_rng(10_000 + seed)
+    if rig == "plant":
+        r = _check_overrides(PLANT, overrides)
+        table, clean = _plant_log(r, excitation, params, fs_hz, dur, flows, mode, rng, noise, sensor_errors)
+        truth = plant_truth(r)
+        rig_d = plant_rig_dict(r)
+    else:
+        r = _check_overrides(ONE_DOF, overrides)
+        table, clean, extra = _one_dof_log(r, excitation, params, fs_hz, dur, rng, noise, sensor_errors)
+        truth = {**one_dof_truth(r), **extra}
+        rig_d = {"rig": {"name": "independent-1dof", "dof": 1}}
+    truth.update(rig=rig_d, clean=clean, values=r,
+                 settings={"rig": rig, "excitation": excitation, "fs_hz": fs_hz, "duration_s": dur, "flows": flows,
+                           "seed": seed, "mode": mode, "noise": noise, "sensor_errors": sensor_errors, **params})
+    src = name or f"independent-{rig}-{mode}-{excitation if isinstance(excitation, str) else 'multi'}-{seed}.csv"
+    log = SweepLog(data=table, rig=rig_from_dict(rig_d), source=Source(path=src))
+    return log, truth
+
+
+def write_log(path: str | os.PathLike, rig: str = "plant", excitation: Any = "linear_chirp",
+              **kw: Any) -> dict[str, Any]:
+    """Simulate and write the log to ``path`` (format by suffix) with its rig file; returns the truth."""
+    from rigid.io import save_sweep
+
+    log, truth = simulate_log(rig, excitation, name=os.fspath(path), **kw)
+    save_sweep(log, path)
+    return truth
