@@ -1,14 +1,20 @@
-"""Sweep segmentation: instantaneous excitation frequency, dwells, steady-state bands.
+"""Sweep segmentation: which tests a log holds, instantaneous excitation frequency, bands.
 
-DESIGN.md section 4 item 5 (issue 6, item 1).  The excitation phase comes from the command
-(``z_ref_left`` or ``z_ref``) through its Hilbert transform, or from the mean displacement when
-the log has no command channel.
+The excitation phase comes from the command (``z_ref_left`` or ``z_ref``) through its Hilbert
+transform, or from the mean displacement when the log has no command channel.
+
+Bands are a property of a sweep.  A log is first cut into *tests* (:func:`split_tests`): short
+windows of the reference are called idle, tonal (one sine: a sweep or a hold) or broadband
+(multisine, random, PRBS, pulses); idle stretches, frequency resets (a second sweep) and long
+constant-frequency holds before or after a sweep separate tests.  Only sweep tests are cut into
+bands; a fixed-frequency test gives one band that is measured but never flagged; a log without
+a sweep gets no band and says why (:attr:`Segmentation.bands_reason`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -20,10 +26,58 @@ from rigid.identify.spectra import instantaneous_frequency
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["Segmentation", "segment_sweep", "excitation_reference"]
+__all__ = ["Segmentation", "TestSpan", "segment_sweep", "excitation_reference", "split_tests"]
 
 FloatArray = npt.NDArray[np.float64]
 _KINDS = ("auto", "chirp", "stepped")
+_SWEEP_KINDS = ("linear_chirp", "log_chirp", "chirp", "stepped")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TestSpan:
+    """One test of a log (a sweep, a hold at one frequency, a broadband excitation).
+
+    Attributes
+    ----------
+    index : int
+        Position in :attr:`Segmentation.tests`.
+    kind : str
+        ``"linear_chirp"``, ``"log_chirp"``, ``"chirp"``, ``"stepped"`` (sweeps), ``"fixed"``
+        (one excitation frequency), ``"broadband"`` (multisine, random, PRBS) or ``"pulses"``
+        (steps or moves of a piecewise-constant command).
+    start, stop : int
+        Sample range ``[start, stop)``.
+    t_start_s, t_stop_s : float
+        Its time span [s].
+    f_lo_hz, f_hi_hz : float or None
+        Excitation frequency range (5th-95th percentile of the windows' peak frequency) [Hz];
+        None for broadband and pulse tests.
+    reason : str
+        Why the test has no bands ("" for a sweep).
+    """
+
+    index: int
+    kind: str
+    start: int
+    stop: int
+    t_start_s: float
+    t_stop_s: float
+    f_lo_hz: float | None = None
+    f_hi_hz: float | None = None
+    reason: str = ""
+
+    @property
+    def is_sweep(self) -> bool:
+        """Whether bands are cut from this test."""
+        return self.kind in _SWEEP_KINDS
+
+    def to_json(self, n_bands: int = 0) -> dict[str, Any]:
+        """``{"index", "kind", "t_start_s", "t_stop_s", "f_lo_hz", "f_hi_hz", "sweep", "n_bands", "reason"}``."""
+        def r(v: float | None) -> float | None:
+            return None if v is None or not np.isfinite(v) else round(float(v), 6)
+        return {"index": self.index, "kind": self.kind, "t_start_s": r(self.t_start_s), "t_stop_s": r(self.t_stop_s),
+                "f_lo_hz": r(self.f_lo_hz), "f_hi_hz": r(self.f_hi_hz), "sweep": self.is_sweep,
+                "n_bands": int(n_bands), "reason": self.reason}
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -49,9 +103,15 @@ class Segmentation:
     bands : pandas.DataFrame
         One row per band: ``band`` (int), ``f_lo_hz``, ``f_hi_hz``, ``f_center_hz`` [Hz] (for a
         dwell: 5th and 95th percentiles and mean of the measured frequency), ``t_start_s``, ``t_stop_s`` [s],
-        ``n_samples``, ``duration_s`` [s] (steady samples used).
+        ``n_samples``, ``duration_s`` [s] (steady samples used), ``test`` (index into
+        :attr:`tests`) and ``sweep`` (False for the one band of a fixed-frequency test: measured,
+        never flagged).
     rate_hz : float
     notes : tuple of str
+    tests : tuple of TestSpan
+        The tests the log holds, in time order (idle stretches are not tests).
+    bands_reason : str
+        Why the log has no sweep band ("" when a sweep was found).
     """
 
     kind: str
@@ -64,6 +124,24 @@ class Segmentation:
     bands: pd.DataFrame
     rate_hz: float
     notes: tuple[str, ...] = field(default=())
+    tests: tuple["TestSpan", ...] = field(default=())
+    bands_reason: str = ""
+
+    @property
+    def sweep_tests(self) -> tuple["TestSpan", ...]:
+        """The tests that are sweeps (chirps or stepped sines)."""
+        return tuple(x for x in self.tests if x.is_sweep)
+
+    def for_test(self, index: int) -> "Segmentation":
+        """The same segmentation restricted to the bands of test ``index``."""
+        keep = self.bands["test"] == index if "test" in self.bands else np.zeros(len(self.bands), dtype=bool)
+        bands = self.bands[keep].reset_index(drop=True)
+        bi = np.where(np.isin(self.band_index, bands["band"].to_numpy()), self.band_index, -1)
+        test = self.tests[index]
+        return Segmentation(kind=test.kind, reference=self.reference, f_exc_hz=self.f_exc_hz,
+                            phase_rad=self.phase_rad, valid=self.valid, steady=self.steady, band_index=bi,
+                            bands=bands, rate_hz=self.rate_hz, notes=self.notes, tests=(test,),
+                            bands_reason=test.reason)
 
     def band_samples(self, band: int) -> npt.NDArray[np.int64]:
         """Sample indices of ``band``."""
@@ -136,22 +214,224 @@ def _chirp_kind(t: FloatArray, f: FloatArray) -> str:
     return "linear_chirp" if lin >= log else "log_chirp"
 
 
+# ------------------------------------------------------------------------------- tests
+#: window length and hop of the test classification [s]
+_WIN_S, _HOP_S = 2.0, 1.0
+#: share of a window's power within +-2 bins of its peak above which the window is one sine
+_TONAL = 0.75
+#: window RMS below this fraction of the log's 90th-percentile window RMS is idle
+_IDLE = 0.05
+
+
+def _window_features(x: FloatArray, fs: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int, int]:
+    """Per window: RMS, peak concentration, peak frequency [Hz] and flatness of the command."""
+    n = x.size
+    w = min(max(int(round(_WIN_S * fs)), 16), n)
+    h = max(int(round(_HOP_S * fs)), 1)
+    starts = np.arange(0, max(n - w, 0) + 1, h)
+    hann = np.hanning(w)
+    rms, conc, fpk, flat = (np.zeros(starts.size) for _ in range(4))
+    tt = np.arange(w) - 0.5 * (w - 1)
+    for c0 in range(0, starts.size, 256):  # chunks keep memory bounded on long logs
+        idx = starts[c0:c0 + 256, None] + np.arange(w)[None, :]
+        seg = x[idx]
+        seg = seg - seg.mean(axis=1, keepdims=True)
+        slope = (seg * tt).sum(axis=1, keepdims=True) / float((tt**2).sum())
+        seg = seg - slope * tt
+        rms[c0:c0 + 256] = seg.std(axis=1)
+        d = np.abs(np.diff(x[idx], axis=1))
+        dmax = d.max(axis=1, keepdims=True)
+        flat[c0:c0 + 256] = np.mean(d <= 1e-3 * np.maximum(dmax, 1e-300), axis=1)
+        P = np.abs(np.fft.rfft(seg * hann, axis=1)) ** 2
+        P[:, 0] = 0.0
+        k = np.argmax(P, axis=1)
+        tot = np.maximum(P.sum(axis=1), 1e-300)
+        near = np.zeros(k.size)
+        for j in range(-2, 3):
+            kk = np.clip(k + j, 1, P.shape[1] - 1)
+            near += np.where((k + j >= 1) & (k + j < P.shape[1]), P[np.arange(k.size), kk], 0.0)
+        conc[c0:c0 + 256] = near / tot
+        # parabolic interpolation of the peak on the log power
+        km, kp = np.clip(k - 1, 0, P.shape[1] - 1), np.clip(k + 1, 0, P.shape[1] - 1)
+        a, b, c = (np.log(np.maximum(P[np.arange(k.size), q], 1e-300)) for q in (km, k, kp))
+        den = a - 2 * b + c
+        delta = np.where(np.abs(den) > 1e-12, 0.5 * (a - c) / np.where(den == 0, 1.0, den), 0.0)
+        fpk[c0:c0 + 256] = (k + np.clip(delta, -0.5, 0.5)) * fs / w
+    return rms, conc, fpk, flat, w, h
+
+
+def _runs(labels: list[str]) -> list[tuple[str, int, int]]:
+    out: list[tuple[str, int, int]] = []
+    for i, lab in enumerate(labels):
+        if out and out[-1][0] == lab:
+            out[-1] = (lab, out[-1][1], i + 1)
+        else:
+            out.append((lab, i, i + 1))
+    return out
+
+
+def _smooth_labels(labels: list[str]) -> list[str]:
+    """A single window between two runs of the same label takes that label."""
+    lab = list(labels)
+    for i in range(1, len(lab) - 1):
+        if lab[i - 1] == lab[i + 1] != lab[i]:
+            lab[i] = lab[i - 1]
+    return lab
+
+
+def _split_tonal(f: FloatArray, a: int, b: int) -> list[tuple[int, int, str]]:
+    """Cut a tonal run of windows [a, b) at frequency resets and long holds; (a, b, "sweep"|"fixed")."""
+    fr = f[a:b]
+    span = float(np.percentile(fr, 95) - np.percentile(fr, 5)) if fr.size else 0.0
+    tol = lambda x: max(0.01 * abs(x), 0.04)  # noqa: E731 - a frequency's "same" tolerance [Hz]
+    if fr.size < 2 or span <= tol(float(np.median(fr))):
+        return [(a, b, "fixed")]
+    d = np.diff(fr)
+    direction = np.sign(np.median(d[np.abs(d) > 1e-9])) if np.any(np.abs(d) > 1e-9) else 1.0
+    cuts = [a + i + 1 for i in np.flatnonzero((np.sign(d) == -direction) & (np.abs(d) > 0.3 * span))]
+    pieces, lo = [], a
+    for c in [*cuts, b]:
+        if c - lo >= 1:
+            pieces.append((lo, c))
+        lo = c
+    out: list[tuple[int, int, str]] = []
+    for pa, pb in pieces:
+        out += _split_holds(f, pa, pb, tol)
+    return out
+
+
+def _stretches(fr: FloatArray, tol) -> list[int]:  # noqa: ANN001
+    """Lengths (in windows) of the runs whose frequency stays within ``tol`` of their span."""
+    out: list[int] = []
+    i = 0
+    while i < fr.size:
+        j = i + 1
+        lo = hi = fr[i]
+        while j < fr.size:
+            lo2, hi2 = min(lo, fr[j]), max(hi, fr[j])
+            if hi2 - lo2 > tol(0.5 * (lo2 + hi2)):
+                break
+            lo, hi = lo2, hi2
+            j += 1
+        out.append(j - i)
+        i = j
+    return out
+
+
+def _split_holds(f: FloatArray, a: int, b: int, tol) -> list[tuple[int, int, str]]:  # noqa: ANN001
+    """A constant-frequency stretch at the start or the end of a sweep, much longer than its dwells."""
+    fr = f[a:b]
+    st = _stretches(fr, tol)
+    if len(st) == 1:
+        return [(a, b, "fixed")]
+    need = max(8.0 / _HOP_S, 2.5 * float(np.median(st)))
+    lo, hi = a, b
+    head: list[tuple[int, int, str]] = []
+    tail: list[tuple[int, int, str]] = []
+    if st[0] >= need:
+        head.append((a, a + st[0], "fixed"))
+        lo = a + st[0]
+    if st[-1] >= need and b - st[-1] > lo:
+        tail.append((b - st[-1], b, "fixed"))
+        hi = b - st[-1]
+    return [*head, (lo, hi, "sweep"), *tail]
+
+
+def _tidy(pieces: list[tuple[str, int, int]]) -> list[tuple[str, int, int]]:
+    """Short idle gaps and short tonal pieces inside a broadband or pulse test belong to it."""
+    out = list(pieces)
+    changed = True
+    while changed:
+        changed = False
+        for i, (k, a, b) in enumerate(out):
+            prev = out[i - 1][0] if i > 0 else None
+            nxt = out[i + 1][0] if i + 1 < len(out) else None
+            short = b - a < (3 if k == "idle" else 4)
+            if k == "idle" and short and prev not in (None, "idle") and (nxt in (None, prev)):
+                out[i] = (prev, a, b)
+                changed = True
+            elif k in ("sweep", "fixed") and b - a < 6 and {prev, nxt} & {"broadband", "pulses"}:
+                out[i] = (prev if prev in ("broadband", "pulses") else nxt, a, b)
+                changed = True
+            elif k in ("broadband", "pulses") and b - a < 3 and "idle" in (prev, nxt):
+                out[i] = ("idle", a, b)  # a window half idle, half moving: the edge of a test
+                changed = True
+        merged: list[tuple[str, int, int]] = []
+        for k, a, b in out:
+            if merged and merged[-1][0] == k and k not in ("sweep", "fixed") or (
+                    merged and k == "idle" == merged[-1][0]):
+                merged[-1] = (k, merged[-1][1], b)
+            else:
+                merged.append((k, a, b))
+        out = merged
+    return out
+
+
+def split_tests(ref: npt.ArrayLike, rate_hz: float) -> list[tuple[str, int, int, float | None, float | None]]:
+    """Cut a log into tests from its excitation reference.
+
+    Returns ``[(kind, start, stop, f_lo_hz, f_hi_hz), ...]`` with kind ``"sweep"``, ``"fixed"``,
+    ``"broadband"`` or ``"pulses"`` (idle stretches are left out; sample ranges ``[start, stop)``).
+    """
+    x = np.asarray(ref, dtype=np.float64)
+    n = x.size
+    if n < 16:
+        return []
+    rms, conc, fpk, flat, w, h = _window_features(x, rate_hz)
+    top = float(np.percentile(rms, 90)) if rms.size else 0.0
+    if not top > 0:
+        return []
+    labels = ["idle" if r < _IDLE * top else "pulses" if fl >= 0.3 else "tonal" if c >= _TONAL else "broadband"
+              for r, c, fl in zip(rms, conc, flat)]
+    labels = _smooth_labels(labels)
+    pieces: list[tuple[str, int, int]] = []
+    for lab, a, b in _runs(labels):
+        if lab == "tonal":
+            pieces += [(k, pa, pb) for pa, pb, k in _split_tonal(fpk, a, b)]
+        else:
+            pieces.append((lab, a, b))
+    pieces = _tidy(pieces)
+    centres = np.arange(rms.size) * h + 0.5 * w
+    bounds = [0] + [int(round(0.5 * (centres[pa - 1] + centres[pa]))) for _, pa, _ in pieces[1:]] + [n]
+    out = []
+    for (kind, pa, pb), s0, s1 in zip(pieces, bounds[:-1], bounds[1:]):
+        if kind == "idle" or s1 - s0 < 16:
+            continue
+        fr = fpk[pa:pb]
+        tonal = kind in ("sweep", "fixed")
+        out.append((kind, int(s0), int(s1), float(np.percentile(fr, 5)) if tonal else None,
+                    float(np.percentile(fr, 95)) if tonal else None))
+    return out
+
+
+def _no_band_reason(kind: str, f_lo: float | None, f_hi: float | None) -> str:
+    if kind == "fixed":
+        fm = 0.5 * ((f_lo or 0.0) + (f_hi or 0.0))
+        return (f"a single excitation frequency ({fm:.2f} Hz), not a sweep: it is measured as one band "
+                "(stroke gap, phase gap, THD in band_summary) but flags and an operating window need a sweep")
+    if kind == "pulses":
+        return ("pulses/steps (a piecewise-constant command), not a sweep: bands, band flags and an operating "
+                "window need a sine sweep")
+    return ("broadband excitation (multisine, random or PRBS), not a sweep: there is no single excitation "
+            "frequency to cut bands at; bands, band flags and an operating window need a sine sweep")
+
+
 def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "auto",
                   settle_periods: float = 3.0, min_dwell_s: float = 2.0, step_tol_rel: float = 0.01,
                   step_tol_hz: float = 0.02, min_band_periods: float = 4.0) -> Segmentation:
-    """Cut a sweep log into excitation bands of steady-state samples.
+    """Cut a log into its tests and each sweep test into excitation bands of steady-state samples.
 
     Parameters
     ----------
     log : SweepLog
-        The sweep.
+        The log.
     band_width_hz : float
         Width of the bands of a chirp [Hz]; band edges are multiples of it.
     kind : {"auto", "chirp", "stepped"}
         Force the sweep type; ``"auto"`` calls it stepped when dwells cover at least 60 % of the
-        valid samples.
+        valid samples.  A forced type also treats the whole log as one sweep (no test split).
     settle_periods : float
-        Transient skipped after the start of the log and after each frequency step [periods].
+        Transient skipped after the start of each test and after each frequency step [periods].
     min_dwell_s : float
         Shortest dwell of a stepped sine [s].
     step_tol_rel, step_tol_hz : float
@@ -163,6 +443,8 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
     Returns
     -------
     Segmentation
+        With no band (and :attr:`Segmentation.bands_reason` saying why) for a log that holds
+        no sweep: pulses, steps, random, multisine, one fixed frequency, or no motion.
     """
     if kind not in _KINDS:
         raise ParameterError("kind", kind, "'auto', 'chirp' or 'stepped'", "segment_sweep")
@@ -171,65 +453,126 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
     ref, ref_name = excitation_reference(log)
     fs = float(log.rate_hz)
     t = np.asarray(log.t)
+    n = t.size
     notes: list[str] = []
     if ref_name == "displacement":
         notes.append("no command channel: the excitation frequency is taken from the displacement phase")
-    inst = instantaneous_frequency(ref, fs)
-    f, valid = inst.f_hz, inst.valid
-    if valid.sum() < 2 * fs / max(np.median(f[valid]) if valid.any() else 1.0, 1e-3):
-        raise DataQualityError(log.source.path, "too few samples with a measurable excitation frequency",
-                               "log at least a few periods of the sweep")
-    n = f.size
-    dwells = _dwells(f, valid, fs, step_tol_rel, step_tol_hz, min_dwell_s)
-    covered = sum(b - a for a, b in dwells) / max(int(valid.sum()), 1)
-    is_stepped = kind == "stepped" or (kind == "auto" and covered >= 0.6)
+    if kind == "auto":
+        spans = split_tests(ref, fs)
+    else:
+        spans = [("sweep", 0, n, None, None)]
+    opts = dict(band_width_hz=band_width_hz, kind=kind, settle_periods=settle_periods, min_dwell_s=min_dwell_s,
+                step_tol_rel=step_tol_rel, step_tol_hz=step_tol_hz, min_band_periods=min_band_periods)
+    f = np.zeros(n)
+    phase = np.zeros(n)
+    valid = np.zeros(n, dtype=bool)
     steady = np.zeros(n, dtype=bool)
     band_index = np.full(n, -1, dtype=np.int64)
-    rows = []
+    rows: list[tuple] = []
+    tests: list[TestSpan] = []
+    whole = len(spans) == 1 and spans[0][0] == "sweep"
+    for j, (sk, a, b, flo, fhi) in enumerate(spans):
+        if whole:
+            a, b = 0, n
+        test_kind, reason = sk, ""
+        if sk in ("sweep", "fixed"):
+            got = _span_bands(log, ref, t, fs, a, b, j, len(rows), opts, fixed=sk == "fixed")
+            if got is None:
+                test_kind = "fixed" if sk == "fixed" else "broadband"
+                reason = "too few samples with a measurable excitation frequency in this test"
+            else:
+                test_kind, sl_f, sl_ph, sl_valid, sl_steady, sl_bi, new_rows, span_notes = got
+                f[a:b], phase[a:b], valid[a:b], steady[a:b] = sl_f, sl_ph, sl_valid, sl_steady
+                band_index[a:b] = sl_bi
+                rows += new_rows
+                notes += span_notes
+                if sk == "sweep" and not new_rows:
+                    reason = "no band has enough steady samples"
+        if test_kind not in _SWEEP_KINDS and not reason:
+            reason = _no_band_reason(test_kind, flo, fhi)
+        tests.append(TestSpan(index=j, kind=test_kind, start=int(a), stop=int(b), t_start_s=float(t[a]),
+                              t_stop_s=float(t[b - 1]), f_lo_hz=flo, f_hi_hz=fhi, reason=reason))
+    bands = pd.DataFrame(rows, columns=["band", "f_lo_hz", "f_hi_hz", "f_center_hz", "t_start_s",
+                                        "t_stop_s", "n_samples", "test", "sweep"])
+    bands["duration_s"] = bands["n_samples"] / fs
+    sweeps = [x for x in tests if x.is_sweep]
+    bands_reason = ""
+    if not sweeps:
+        bands_reason = tests[0].reason if len(tests) == 1 else (
+            "no sweep in the log: " + "; ".join(f"test {x.index + 1}: {x.reason}" for x in tests) if tests
+            else "no excitation: the reference does not move")
+    if bands.empty:
+        notes.append("no band has enough steady samples" if sweeps else bands_reason)
+    if len(tests) > 1:
+        notes.append(f"the log holds {len(tests)} tests: " + ", ".join(
+            f"{x.kind} {x.t_start_s:.1f}-{x.t_stop_s:.1f} s" for x in tests))
+    seg_kind = sweeps[0].kind if len(sweeps) == 1 and len(tests) == 1 else (
+        "multi" if len(tests) > 1 else (tests[0].kind if tests else "idle"))
+    return Segmentation(kind=seg_kind, reference=ref_name, f_exc_hz=f, phase_rad=phase, valid=valid,
+                        steady=steady, band_index=band_index, bands=bands, rate_hz=fs, notes=tuple(notes),
+                        tests=tuple(tests), bands_reason=bands_reason)
+
+
+def _span_bands(log: "SweepLog", ref: FloatArray, t: FloatArray, fs: float, a: int, b: int, test: int, band0: int,
+                opts: dict[str, Any], *, fixed: bool):  # noqa: ANN202 - tuple of arrays or None
+    """Bands of one test: the instantaneous frequency of ``ref[a:b]`` and its dwells or chirp bands."""
+    x = ref[a:b]
+    try:
+        inst = instantaneous_frequency(x, fs)
+    except (DataQualityError, ParameterError):
+        return None
+    f, valid = inst.f_hz, inst.valid
+    if valid.sum() < 2 * fs / max(np.median(f[valid]) if valid.any() else 1.0, 1e-3):
+        return None
+    tt = t[a:b]
+    m = f.size
+    steady = np.zeros(m, dtype=bool)
+    band_index = np.full(m, -1, dtype=np.int64)
+    rows: list[tuple] = []
+    notes: list[str] = []
+    dwells = _dwells(f, valid, fs, opts["step_tol_rel"], opts["step_tol_hz"], opts["min_dwell_s"])
+    covered = sum(q - p for p, q in dwells) / max(int(valid.sum()), 1)
+    if fixed:
+        dwells = [(int(np.flatnonzero(valid)[0]), int(np.flatnonzero(valid)[-1]) + 1)]
+    is_stepped = fixed or opts["kind"] == "stepped" or (opts["kind"] == "auto" and covered >= 0.6)
     if is_stepped:
-        sweep_kind = "stepped"
+        sweep_kind = "fixed" if fixed else "stepped"
         if not dwells:
-            raise DataQualityError(log.source.path, "no dwell found in a stepped sweep",
-                                   f"dwells must last at least {min_dwell_s} s")
-        for a, b in dwells:
-            fc = float(np.mean(f[a:b]))
-            a2 = min(a + int(round(settle_periods * fs / fc)), b)
-            m = np.zeros(n, dtype=bool)
-            m[a2:b] = True
-            m &= valid
-            steady |= m
-            if m.sum() * fc / fs < min_band_periods:
+            return None
+        for p, q in dwells:
+            fc = float(np.mean(f[p:q]))
+            p2 = min(p + int(round(opts["settle_periods"] * fs / fc)), q)
+            msk = np.zeros(m, dtype=bool)
+            msk[p2:q] = True
+            msk &= valid
+            steady |= msk
+            if msk.sum() * fc / fs < opts["min_band_periods"]:
                 continue
-            k = len(rows)
-            band_index[m] = k
-            rows.append((k, float(np.percentile(f[m], 5)), float(np.percentile(f[m], 95)), float(np.mean(f[m])),
-                         float(t[a2]), float(t[b - 1]), int(m.sum())))
-        if covered < 0.6:
+            k = band0 + len(rows)
+            band_index[msk] = k
+            rows.append((k, float(np.percentile(f[msk], 5)), float(np.percentile(f[msk], 95)), float(np.mean(f[msk])),
+                         float(tt[p2]), float(tt[q - 1]), int(msk.sum()), test, not fixed))
+        if covered < 0.6 and not fixed:
             notes.append(f"dwells cover only {100 * covered:.0f} % of the log")
     else:
-        fv, tv = f[valid], t[valid]
+        fv, tv = f[valid], tt[valid]
         sweep_kind = _chirp_kind(tv, fv)
         first = int(np.flatnonzero(valid)[0])
-        skip = int(round(settle_periods * fs / max(float(f[first]), 1e-3)))
+        skip = int(round(opts["settle_periods"] * fs / max(float(f[first]), 1e-3)))
         steady = valid.copy()
         steady[: first + skip] = False
-        lo0 = np.floor(fv.min() / band_width_hz) * band_width_hz
-        edges = np.arange(lo0, fv.max() + band_width_hz, band_width_hz)
+        bw = opts["band_width_hz"]
+        lo0 = np.floor(fv.min() / bw) * bw
+        edges = np.arange(lo0, fv.max() + bw, bw)
         for lo, hi in zip(edges[:-1], edges[1:]):
-            m = steady & (f >= lo) & (f < hi)
-            cnt = int(m.sum())
+            msk = steady & (f >= lo) & (f < hi)
+            cnt = int(msk.sum())
             fc = 0.5 * (lo + hi)
-            if cnt * fc / fs < min_band_periods:
+            if cnt * fc / fs < opts["min_band_periods"]:
                 continue
-            k = len(rows)
-            band_index[m] = k
-            w = np.flatnonzero(m)
-            rows.append((k, float(lo), float(hi), float(np.mean(f[m])), float(t[w[0]]), float(t[w[-1]]), cnt))
-    bands = pd.DataFrame(rows, columns=["band", "f_lo_hz", "f_hi_hz", "f_center_hz", "t_start_s",
-                                        "t_stop_s", "n_samples"])
-    bands["duration_s"] = bands["n_samples"] / fs
-    if bands.empty:
-        notes.append("no band has enough steady samples")
-    return Segmentation(kind=sweep_kind, reference=ref_name, f_exc_hz=f, phase_rad=inst.phase_rad,
-                        valid=valid, steady=steady, band_index=band_index, bands=bands, rate_hz=fs,
-                        notes=tuple(notes))
+            k = band0 + len(rows)
+            band_index[msk] = k
+            wv = np.flatnonzero(msk)
+            rows.append((k, float(lo), float(hi), float(np.mean(f[msk])), float(tt[wv[0]]), float(tt[wv[-1]]), cnt,
+                         test, True))
+    return sweep_kind, f, inst.phase_rad, valid, steady, band_index, rows, notes

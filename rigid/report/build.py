@@ -32,7 +32,8 @@ CONTRACT_KEYS = ("schema", "source", "modes", "parameters", "fit", "bands", "ope
                  "health", "warnings")
 #: default of ``generated``: the current UTC time
 NOW = "now"
-_RESERVED = (*CONTRACT_KEYS, "generated", "generator", "operating_window_reason", "band_summary")
+_RESERVED = (*CONTRACT_KEYS, "generated", "generator", "operating_window_reason", "operating_window_caveat",
+             "bands_reason", "tests", "band_summary")
 
 
 def _source_entry(log: "SweepLog") -> dict[str, Any]:
@@ -248,8 +249,10 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
     if diagnosis is not None:
         dj = diagnosis.to_json()
         bands, window, reason = dj["bands"], dj["operating_window_hz"], dj["operating_window_reason"]
+        caveat, bands_reason, tests = dj.get("operating_window_caveat"), dj.get("bands_reason"), dj.get("tests", [])
     else:
         bands, window, reason = [], None, "no diagnosis was run"
+        caveat, bands_reason, tests = None, "no diagnosis was run", []
     nulled: list[str] = []
     report: dict[str, Any] = {
         "schema": SCHEMA_ID,
@@ -262,6 +265,9 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
         "bands": jsonable(bands, nulled, "/bands"),
         "operating_window_hz": jsonable(window, nulled, "/operating_window_hz"),
         "operating_window_reason": str(reason),
+        "operating_window_caveat": caveat,
+        "bands_reason": bands_reason,
+        "tests": jsonable(tests, nulled, "/tests"),
         "band_summary": band_summary(diagnosis),
         "health": None,
         "warnings": warn,
