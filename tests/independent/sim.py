@@ -46,6 +46,9 @@ returns ``(log, truth)``: a :class:`rigid.io.SweepLog` and a dict
   excitation and options; for a multisine on a stiffening spring ``truth["bla"]``: the best
   linear approximation's stiffness and mode.
 
+``noise=False`` leaves out white noise and quantisation; ``sensor_errors=False`` removes the
+zero offsets and gain errors, from the log and from the sensors the position loop reads.
+
 ``excitation`` is a name of :data:`independent.excitations.KINDS` (parameters such as
 ``f0_hz``, ``f1_hz``, ``stroke_m``, ``freq_hz``, ``step_hz``, ``dwell_s`` go in
 ``excitation_params``) or a list of ``(kind, duration_s, params)`` segments (several tests in
@@ -305,6 +308,8 @@ def _plant_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_
                flows: bool, mode: str, rng: np.random.Generator, noise: bool, errors: bool
                ) -> tuple[pd.DataFrame, pd.DataFrame]:
     q, dt_ctrl, nsub = _rates(fs_hz)
+    if not errors:  # the loop sees the same exact sensors as the log
+        r = {**r, "z_offset_left_m": 0.0, "z_offset_right_m": 0.0, "z_gain_left": 1.0, "z_gain_right": 1.0}
     n_out = int(round(duration_s * fs_hz)) + 1
     tc = np.arange(n_out * q) * dt_ctrl
     ref, dref = _command(excitation, tc, params)
@@ -340,6 +345,8 @@ def _plant_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_
 def _one_dof_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_hz: float, duration_s: float,
                  rng: np.random.Generator, noise: bool, errors: bool) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     q, dt_ctrl, nsub = _rates(fs_hz)
+    if not errors:  # the loop sees the same exact sensor as the log
+        r = {**r, "z_offset_m": 0.0, "z_gain": 1.0}
     n_out = int(round(duration_s * fs_hz)) + 1
     tc = np.arange(n_out * q) * dt_ctrl
     closed = r["closed_loop"] > 0

@@ -82,6 +82,12 @@ def test_static_equilibrium_under_the_position_loop() -> None:
     assert spring_share == pytest.approx(0.8, abs=0.01)
 
 
+def test_exact_sensors_hold_the_true_position_at_the_set_point() -> None:
+    _, tr = simulate_log("plant", "idle", fs_hz=500.0, duration_s=6.0, noise=False, sensor_errors=False)
+    c = tr["clean"].iloc[-500:]
+    assert abs(c["z_left"].mean()) < 2e-6 and abs(c["z_right"].mean()) < 2e-6
+
+
 def test_flow_balance_of_every_chamber() -> None:
     """Continuity: q + A v - C_int (pa - pb) - C_ext p = V / beta dp/dt, on the noise-free channels."""
     log, tr = simulate_log("plant", "linear_chirp", fs_hz=1000.0, duration_s=8.0, noise=False,
