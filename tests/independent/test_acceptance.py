@@ -139,8 +139,8 @@ def test_stepped_heave_sweep_without_flows(logs, tmp_path: Path) -> None:
     assert not misses(rep, truth)
 
 
-@pytest.mark.xfail(strict=True, reason="needs the identify-side change: the no-flow bulk modulus of a short "
-                                       "500 Hz chirp under a position loop is -7.9 %")
+@pytest.mark.xfail(strict=True, reason="needs the identify-side change: without flows the bulk modulus of "
+                                       "this 30-s 500 Hz chirp comes out -5.4 % (tolerance 5 %)")
 def test_chirp_heave_sweep_without_flows(logs, tmp_path: Path) -> None:
     path, truth = logs["chirp"]
     _, rep = analyze(tmp_path, path)
@@ -207,7 +207,7 @@ def test_fixed_frequency_production_log(logs, tmp_path: Path) -> None:
 
 
 @pytest.mark.xfail(strict=True, reason="needs the identify-side change: one frequency cannot separate stiffness "
-                                       "from mass; today mass is -2.7 % at 4 std instead of null with the reason")
+                                       "from mass; today mass is -2.8 % at 4 std instead of null with the reason")
 def test_fixed_frequency_stiffness_and_mass_within_tolerance_or_null(logs, tmp_path: Path) -> None:
     path, truth = logs["fixed"]
     _, rep = analyze(tmp_path, path)
