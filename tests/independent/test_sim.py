@@ -90,8 +90,8 @@ def test_exact_sensors_hold_the_true_position_at_the_set_point() -> None:
 
 def test_flow_balance_of_every_chamber() -> None:
     """Continuity: q + A v - C_int (pa - pb) - C_ext p = V / beta dp/dt, on the noise-free channels."""
-    log, tr = simulate_log("plant", "linear_chirp", fs_hz=1000.0, duration_s=8.0, noise=False,
-                           excitation_params={"f0_hz": 1.0, "f1_hz": 4.0})
+    _, tr = simulate_log("plant", "linear_chirp", fs_hz=1000.0, duration_s=8.0, noise=False,
+                         excitation_params={"f0_hz": 1.0, "f1_hz": 4.0})
     c = tr["clean"]
     dt = 1e-3
     sl = slice(500, -500)
@@ -113,8 +113,8 @@ def test_flow_balance_of_every_chamber() -> None:
 def test_energy_balance_of_the_mechanics() -> None:
     """Work of the cylinders = change of kinetic + potential energy + dissipation."""
     r = PLANT
-    log, tr = simulate_log("plant", "linear_chirp", fs_hz=1000.0, duration_s=8.0, noise=False,
-                           excitation_params={"f0_hz": 1.0, "f1_hz": 3.0})
+    _, tr = simulate_log("plant", "linear_chirp", fs_hz=1000.0, duration_s=8.0, noise=False,
+                         excitation_params={"f0_hz": 1.0, "f1_hz": 3.0})
     c = tr["clean"].iloc[500:-500]
     dt = 1e-3
     z, th, v, w = (c[k].to_numpy() for k in ("z_heave", "theta", "v_heave", "omega_pitch"))
@@ -142,9 +142,9 @@ def test_energy_balance_of_the_mechanics() -> None:
 def test_one_dof_forced_response_closed_form() -> None:
     """Open-loop sine force on the linear 1-DoF drive: |X| = |F / (1 + i w tau)| / |k - m w^2 + i c w|."""
     f = 8.0
-    log, tr = simulate_log("1dof", "fixed", fs_hz=1000.0, duration_s=6.0, noise=False, sensor_errors=False,
-                           closed_loop=0.0, coulomb_N=0.0, stribeck_N=0.0,
-                           excitation_params={"freq_hz": f, "ramp_s": 0.5})
+    log, _ = simulate_log("1dof", "fixed", fs_hz=1000.0, duration_s=6.0, noise=False, sensor_errors=False,
+                          closed_loop=0.0, coulomb_N=0.0, stribeck_N=0.0,
+                          excitation_params={"freq_hz": f, "ramp_s": 0.5})
     r = ONE_DOF
     d = log.data.iloc[3000:5400]  # steady state, before the command ramps out
     t = d["t"].to_numpy()
