@@ -132,17 +132,6 @@ class Segmentation:
         """The tests that are sweeps (chirps or stepped sines)."""
         return tuple(x for x in self.tests if x.is_sweep)
 
-    def for_test(self, index: int) -> "Segmentation":
-        """The same segmentation restricted to the bands of test ``index``."""
-        keep = self.bands["test"] == index if "test" in self.bands else np.zeros(len(self.bands), dtype=bool)
-        bands = self.bands[keep].reset_index(drop=True)
-        bi = np.where(np.isin(self.band_index, bands["band"].to_numpy()), self.band_index, -1)
-        test = self.tests[index]
-        return Segmentation(kind=test.kind, reference=self.reference, f_exc_hz=self.f_exc_hz,
-                            phase_rad=self.phase_rad, valid=self.valid, steady=self.steady, band_index=bi,
-                            bands=bands, rate_hz=self.rate_hz, notes=self.notes, tests=(test,),
-                            bands_reason=test.reason)
-
     def band_samples(self, band: int) -> npt.NDArray[np.int64]:
         """Sample indices of ``band``."""
         return np.flatnonzero(self.band_index == band)
