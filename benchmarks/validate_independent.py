@@ -215,6 +215,8 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="500 Hz only, fewer excitations")
     ap.add_argument("--json", default=None, help="write every row here")
     ap.add_argument("--markdown", default=None, help="write the table here")
+    ap.add_argument("--write-docs", action="store_true",
+                    help="replace the table of docs/identify.md (between its validate_independent markers)")
     a = ap.parse_args()
     cases = [(c, s, a.duration) for c in conditions(a.quick) for s in range(a.seeds)]
     t0 = time.perf_counter()
@@ -237,7 +239,22 @@ def main() -> int:
         Path(a.json).write_text(json.dumps(results, indent=1, default=float))
     if a.markdown:
         Path(a.markdown).write_text("\n".join(lines) + "\n")
+    if a.write_docs:
+        write_docs(lines)
     return 0
+
+
+def write_docs(lines: Sequence[str], path: Path = ROOT / "docs" / "identify.md") -> None:
+    """Replace the table between the ``validate_independent`` markers of ``path``."""
+    begin, end = "<!-- validate_independent:begin -->", "<!-- validate_independent:end -->"
+    text = path.read_text(encoding="utf-8")
+    if begin not in text or end not in text:
+        raise SystemExit(f"{path}: markers {begin} ... {end} not found")
+    rows = "\n".join(x for x in lines if x.startswith("|"))
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    path.write_text(f"{head}{begin}\n{rows}\n{end}{tail}", encoding="utf-8")
+    print(f"wrote the table into {path}; update its date and the coverage sentence below it", file=sys.stderr)
 
 
 if __name__ == "__main__":
