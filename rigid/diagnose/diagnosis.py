@@ -92,9 +92,11 @@ class Diagnosis:
 
     def summary(self) -> str:
         seg = self.segmentation
-        lines = [f"Diagnosis: {seg.kind} sweep, {len(seg.bands)} bands "
+        what = f"{seg.kind} sweep" if seg.sweep_tests and len(seg.tests) == 1 else (
+            f"{len(seg.tests)} tests" if len(seg.tests) > 1 else f"{seg.kind} (not a sweep)")
+        lines = [f"Diagnosis: {what}, {len(seg.bands)} bands "
                  f"({self.table['f_lo_hz'].min():.2f}–{self.table['f_hi_hz'].max():.2f} Hz)"
-                 if len(seg.bands) else "Diagnosis: no usable band"]
+                 if len(seg.bands) else f"Diagnosis: {what}, no usable band"]
         for f in self.flags:
             lines.append(f"  [{f.severity:7s}] {f.kind:16s} {f.f_lo_hz:5.2f}–{f.f_hi_hz:5.2f} Hz  {f.side:5s}  {f.note}")
         w = self.operating_window_hz

@@ -490,8 +490,8 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
         bands_reason = tests[0].reason if len(tests) == 1 else (
             "no sweep in the log: " + "; ".join(f"test {x.index + 1}: {x.reason}" for x in tests) if tests
             else "no excitation: the reference does not move")
-    if bands.empty:
-        notes.append("no band has enough steady samples" if sweeps else bands_reason)
+    if bands.empty and sweeps:
+        notes.append("no band has enough steady samples")
     if len(tests) > 1:
         notes.append(f"the log holds {len(tests)} tests: " + ", ".join(
             f"{x.kind} {x.t_start_s:.1f}-{x.t_stop_s:.1f} s" for x in tests))
