@@ -449,7 +449,8 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
         spans = split_tests(ref, fs)
     else:
         spans = [("sweep", 0, n, None, None)]
-    opts = dict(band_width_hz=band_width_hz, kind=kind, ref_name=ref_name, settle_periods=settle_periods, min_dwell_s=min_dwell_s,
+    opts = dict(band_width_hz=band_width_hz, kind=kind, ref_name=ref_name, settle_periods=settle_periods,
+                min_dwell_s=min_dwell_s,
                 step_tol_rel=step_tol_rel, step_tol_hz=step_tol_hz, min_band_periods=min_band_periods)
     f = np.zeros(n)
     phase = np.zeros(n)
@@ -502,7 +503,7 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
 
 
 def _span_bands(log: "SweepLog", ref: FloatArray, t: FloatArray, fs: float, a: int, b: int, test: int, band0: int,
-                opts: dict[str, Any], *, fixed: bool):  # noqa: ANN202 - tuple of arrays or None
+                opts: dict[str, Any], *, fixed: bool) -> tuple | None:
     """Bands of one test: the instantaneous frequency of ``ref[a:b]`` and its dwells or chirp bands."""
     x = ref[a:b]
     try:

@@ -128,8 +128,10 @@ def test_segmentation_caps_the_number_of_bands():
     phase = 2 * np.pi * (100.0 * t + 0.5 * (10_000 / 0.4) * t**2)
     df = pd.DataFrame({"t": t, "z_ref": 1e-3 * np.cos(phase), "z": 1e-3 * np.cos(phase),
                        "p_a": 5e6 + 0 * t, "p_b": 5e6 + 0 * t})
+    # kind="chirp": the test split alone may already call so fast a sweep broadband (no bands);
+    # the cap must hold on the chirp path itself
     with pytest.raises(DataQualityError, match=f"at most {MAX_BANDS}"):
-        segment_sweep(SweepLog(data=df))
+        segment_sweep(SweepLog(data=df), kind="chirp")
 
 
 @pytest.mark.parametrize("suffix, declared", [(".mcap", "MCAP summary"), (".tdms", "TDMS index"),
