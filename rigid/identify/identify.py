@@ -411,7 +411,7 @@ def _integrated_damping(M, Kh_red, C, geo, sel, hyd, betas, freqs, K_red):  # no
     (leakage included where it was identified)."""
     from rigid.model.modes import hydraulic_state_matrices
 
-    if not np.all(np.isfinite(C)):
+    if not (np.all(np.isfinite(C)) and np.all(np.isfinite(M)) and np.all(np.isfinite(K_red))) or None in freqs:
         return [None] * len(freqs)
     sides = ("left", "right") if geo.dof == 2 else ("left",)
     Bq = np.array([[1.0, 1.0], [-geo.arm_left_m, geo.arm_right_m]])[sel, :] if geo.dof == 2 else np.array([[1.0]])

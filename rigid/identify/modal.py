@@ -54,6 +54,15 @@ def _eig(M: FloatArray, K: FloatArray) -> tuple[FloatArray, FloatArray]:
     return w2, V
 
 
+def _not_solvable(M: FloatArray, K: FloatArray) -> str:
+    """Why the eigenproblem of ``(M, K)`` has no meaningful solution ("" when it has one)."""
+    if not (np.all(np.isfinite(M)) and np.all(np.isfinite(K))):
+        return "a mass or stiffness it needs was not determined"
+    if np.any(np.linalg.eigvalsh(0.5 * (M + M.T)) <= 0):
+        return "the identified mass matrix is not positive definite (mass or inertia <= 0)"
+    return ""
+
+
 def _damping(M: FloatArray, C: FloatArray, K: FloatArray, freqs: FloatArray) -> list[float | None]:
     n = M.shape[0]
     if not np.all(np.isfinite(C)):
@@ -78,8 +87,13 @@ def solve_modes(p: FloatArray, cov: FloatArray, build, *, kind: str, l_ref: floa
     ``build(p) -> (M, K)``; ``cov`` is the covariance of ``p``.
     """
     M, K = build(p)
-    w2, V = _eig(M, K)
     n = M.shape[0]
+    why = _not_solvable(M, K)
+    if why:
+        names = [single] if n == 1 else ["heave", "pitch"]
+        return [IdentifiedMode(kind=kind, dof=d, freq_hz=None, freq_std_hz=None, damping_ratio=None,
+                               excited_by=excited_by.get(d, ()), reason=why) for d in names]
+    w2, V = _eig(M, K)
     freqs = np.sqrt(np.clip(w2, 0, None)) / TWO_PI
     # delta method: df_i/dp_j by central differences
     G = np.zeros((n, p.size))
