@@ -39,6 +39,9 @@ def read_parquet(path: str, select: Selector | None = None) -> RawTable:
         raise _bad(path, e) from None
     meta = schema.metadata or {}
     headers = list(schema.names)
+    if "__index_level_0__" in headers and "t" not in headers:
+        # a pandas DataFrame whose (unnamed) index is the time: that index is t
+        headers[headers.index("__index_level_0__")] = "t"
     names, units = parse_headers(path, headers)
     if UNITS_KEY in meta:
         try:
@@ -54,8 +57,9 @@ def read_parquet(path: str, select: Selector | None = None) -> RawTable:
                    rig_text=meta[RIG_KEY].decode("utf-8") if RIG_KEY in meta else None)
     if not keep:
         return out
+    columns = [schema.names[i] for i in keep]
     try:
-        table = pq.read_table(path, columns=[headers[i] for i in keep])
+        table = pq.read_table(path, columns=columns)
     except (pa.ArrowException, OSError) as e:
         raise _bad(path, e) from None
     cols = [table.column(j) for j in range(table.num_columns)]
@@ -66,6 +70,8 @@ def read_parquet(path: str, select: Selector | None = None) -> RawTable:
         if pa.types.is_floating(arr.type) or pa.types.is_integer(arr.type):
             arr = arr.cast(pa.float64()) if arr.type != pa.float64() else arr
             np_arr = arr.chunk(0).to_numpy(zero_copy_only=False) if arr.num_chunks == 1 else arr.to_numpy()
+        elif pa.types.is_timestamp(arr.type):  # Timestamp objects keep the time zone and the nanoseconds
+            np_arr = np.asarray(arr.to_pandas().array, dtype=object)
         else:
             np_arr = arr.to_numpy().astype(object)
         out.columns[names[i]] = np_arr

@@ -12,7 +12,7 @@ import pandas as pd
 
 from rigid._atomic import write_atomic, write_text_atomic
 from rigid.exceptions import MissingChannelError, RigFileError, SweepFormatError
-from rigid.io._table import RawTable, Selector
+from rigid.io._table import RawTable, Selector, datetimes_to_seconds
 from rigid.io.check import _check, _numeric
 from rigid.io.rig import RigDescription, read_rig, rig_from_toml, rig_to_toml
 from rigid.io.sweeplog import CHANNEL_QUANTITY, Source, SweepLog
@@ -201,6 +201,8 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
         mapping.update(rig_obj.channels)
     if wanted is not None and select is None:
         raw.columns = {k: v for k, v in raw.columns.items() if canonical(k) in wanted}
+    start_time = datetimes_to_seconds(raw, lambda name: canonical(name) == "t")
+    _apply_declared_units(p, raw, rig_obj, canonical)
     cols, units, headers = _to_si(p, raw, canonical)
     if wanted is not None:
         missing = sorted(wanted - set(cols))
@@ -208,9 +210,35 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
             raise MissingChannelError(p, missing, list(cols))
     df = pd.DataFrame(cols, copy=False)
     del cols
-    source = Source(path=p, sha256=sha, format=fmt)
+    source = Source(path=p, sha256=sha, format=fmt, start_time=start_time,
+                    start_time_from="column" if start_time else "")
     return _check(df, rig=rig_obj, source=source, units=units, headers=headers,
                   required=None if wanted is None else sorted(wanted), stacklevel=3)
+
+
+def _apply_declared_units(path: str, raw: RawTable, rig: RigDescription | None,
+                          canonical: Callable[[str], str]) -> None:
+    """Units of the rig file's ``[units]`` table (file column or channel name -> unit) for the
+    columns whose file says none; a unit that contradicts the file's is a RigFileError."""
+    table = (rig.extra.get("units") if rig is not None else None) or {}
+    if not isinstance(table, Mapping):
+        raise RigFileError(path, "[units] must be a table of channel = \"unit\"", 'e.g. z_left = "mm"')
+    present = {n: canonical(n) for n in raw.columns}
+    for key, unit in table.items():
+        if not isinstance(unit, str) or unit not in UNITS:
+            raise RigFileError(path, f"[units] {key} = {unit!r} is not a unit rigid knows",
+                               f"use one of: {', '.join(UNITS)}")
+        cols = [n for n, c in present.items() if key in (n, c)]
+        if not cols and key not in CHANNEL_QUANTITY:
+            raise RigFileError(path, f"[units] {key!r} is neither a column of the log nor a channel name",
+                               f"columns: {', '.join(present) or 'none'}")
+        for n in cols:
+            have = raw.units.get(n)
+            if have is None:
+                raw.units[n] = unit
+            elif have != unit:
+                raise RigFileError(path, f"[units] {key} = {unit!r} contradicts the file, which says {have!r}",
+                                   "remove the [units] entry or fix the file's header")
 
 
 def _to_si(path: str, raw: RawTable, canonical: Callable[[str], str]):

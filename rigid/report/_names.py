@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["PARAMETER_ORDER", "unit_of", "label_of", "relevance_of", "RELEVANCE", "ordinal"]
+__all__ = ["PARAMETER_ORDER", "unit_of", "label_of", "relevance_of", "RELEVANCE", "ordinal", "mode_names", "mode_label"]
 
 #: contract order (2-DoF names; a 1-DoF report drops the ``_left``/``_right`` suffix)
 PARAMETER_ORDER: tuple[str, ...] = (
@@ -40,6 +40,23 @@ def ordinal(i: int) -> str:
     return _ORD[i - 1] if 1 <= i <= len(_ORD) else f"{i}th"
 
 
+def mode_names(family: str, modes: list) -> list[str]:
+    """Report names of a family's modes by degree of freedom, never by order:
+    ``mechanical_heave_hz``, ``mechanical_pitch_hz`` (a second heave mode: ``mechanical_heave_2_hz``)."""
+    seen: dict[str, int] = {}
+    out = []
+    for m in modes:
+        dof = str((m or {}).get("dof") or "heave")
+        seen[dof] = seen.get(dof, 0) + 1
+        out.append(f"{family}_{dof}_hz" if seen[dof] == 1 else f"{family}_{dof}_{seen[dof]}_hz")
+    return out
+
+
+def mode_label(family: str, mode: dict) -> str:
+    """Words for one mode: "mechanical heave mode", "integrated pitch mode"."""
+    return f"{family} {(mode or {}).get('dof') or 'heave'} mode"
+
+
 def unit_of(name: str) -> str:
     """The SI unit a parameter name carries, "" when the name does not say."""
     for suffix, unit in _SUFFIX_UNITS:
@@ -69,6 +86,8 @@ def label_of(name: str) -> str:
     parts = name.split("_")
     if _category(name) == "mode" and len(parts) == 3 and parts[1].isdigit():
         return f"{ordinal(int(parts[1]))} {parts[0]} mode"
+    if _category(name) == "mode" and len(parts) in (3, 4) and parts[1] in ("heave", "pitch"):
+        return f"{parts[0]} {parts[1]} mode" + (f" {parts[2]}" if len(parts) == 4 else "")
     side = next((s for s in ("left", "right") if s in parts), "")
     sfx = f" {side}" if side else ""
     table = {

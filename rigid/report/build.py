@@ -16,23 +16,43 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pandas as pd
 
+from rigid.report._ids import SCHEMA_ID
 from rigid.report._names import PARAMETER_ORDER, unit_of
 from rigid.report._sanitize import finite_or_none, jsonable
 from rigid.report.errors import ReportError
+from rigid.report.health import compare_health, refused_health
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["build_report", "SCHEMA_ID", "CONTRACT_KEYS", "NOW"]
+__all__ = ["build_report", "withhold_results", "rig_identity", "SCHEMA_ID", "CONTRACT_KEYS", "NOW"]
 
-SCHEMA_ID = "rigid.report/1"
 #: top-level keys of CONTRACT.md section 4 (``extra`` may not override them)
 CONTRACT_KEYS = ("schema", "source", "modes", "parameters", "fit", "bands", "operating_window_hz",
                  "health", "warnings")
 #: default of ``generated``: the current UTC time
 NOW = "now"
-_RESERVED = (*CONTRACT_KEYS, "generated", "generator", "operating_window_reason", "band_summary")
+_RESERVED = (*CONTRACT_KEYS, "generated", "generator", "operating_window_reason", "band_summary", "status",
+             "data_problems")
+#: the reason of every number a data problem withholds
+WITHHELD = "withheld: the data have a problem (see data_problems)"
+
+
+def rig_identity(rig: Any) -> dict[str, Any] | None:
+    """What makes two reports the same rig: name, degrees of freedom, piston areas, arms.
+
+    ``None`` for a log without a rig description.
+    """
+    if rig is None:
+        return None
+    geo = {k: getattr(rig, k) for k in ("l_h_left_m", "l_h_right_m", "l_s_left_m", "l_s_right_m")
+           if getattr(rig, k, None) is not None}
+    for side in ("left", "right") if rig.dof == 2 else ("left",):
+        a = getattr(getattr(rig, f"cylinder_{side}"), "piston_area_m2", None)
+        if a is not None:
+            geo["piston_area_m2" if rig.dof == 1 else f"piston_area_{side}_m2"] = a
+    return {"name": str(rig.name), "dof": int(rig.dof), "geometry": {k: float(v) for k, v in geo.items()}}
 
 
 def _source_entry(log: "SweepLog") -> dict[str, Any]:
@@ -43,6 +63,9 @@ def _source_entry(log: "SweepLog") -> dict[str, Any]:
 
 def _source(logs: Sequence["SweepLog"]) -> dict[str, Any]:
     src = _source_entry(logs[0])
+    ident = rig_identity(logs[0].rig)
+    if ident is not None:
+        src["rig"] = ident
     if len(logs) > 1:
         src["logs"] = [_source_entry(lg) for lg in logs]
     return src
@@ -192,7 +215,8 @@ def _version() -> str:
 def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, Any], parameters: Mapping[str, Any],
                  fit: Mapping[str, Any], diagnosis: "Diagnosis | None", baseline: Mapping[str, Any] | None = None,
                  baseline_path: str | None = None, warnings: Sequence[str] = (),
-                 extra: Mapping[str, Any] | None = None, generated: Any = NOW) -> dict[str, Any]:
+                 extra: Mapping[str, Any] | None = None, generated: Any = NOW,
+                 data_problems: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:
     """Assemble the ``rigid.report/1`` document (CONTRACT.md section 4).
 
     Parameters
@@ -272,8 +296,29 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
     for k, v in (extra or {}).items():
         report[str(k)] = jsonable(v, nulled, f"/{k}")
     warn += [f"{p}: not a finite number, reported null" for p in nulled]
+    report["status"] = "ok"
+    report["data_problems"] = []
+    if data_problems:
+        withhold_results(report, data_problems)
     if baseline is not None:
-        from rigid.report.health import compare_health
-
-        report["health"] = compare_health(report, baseline, baseline_path=baseline_path or "<baseline>")
+        path = baseline_path or "<baseline>"
+        report["health"] = (refused_health(baseline, path, "this report has a data problem; nothing compared")
+                            if data_problems else compare_health(report, baseline, baseline_path=path))
     return report
+
+
+def withhold_results(report: dict[str, Any], problems: Sequence[Mapping[str, Any]]) -> None:
+    """Mark ``report`` as a data problem (in place): ``status``, ``data_problems``, and every mode,
+    parameter, band and the operating window withheld (``null`` with the reason)."""
+    report["status"] = "data_problem"
+    report["data_problems"] = [jsonable(dict(p)) for p in problems]
+    for fam in ("mechanical", "integrated"):
+        for m in report["modes"].get(fam) or []:
+            m.update(freq_hz=None, freq_std_hz=None, damping_ratio=None, reason=WITHHELD)
+    for p in report["parameters"].values():
+        p.update(value=None, std=None, reason=WITHHELD)
+    report["fit"] = {}
+    report["bands"] = []
+    report["band_summary"] = None
+    report["operating_window_hz"] = None
+    report["operating_window_reason"] = WITHHELD

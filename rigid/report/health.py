@@ -14,13 +14,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from rigid.report._names import label_of, relevance_of
+from rigid.report._ids import SCHEMA_ID
+from rigid.report._names import label_of, mode_names, relevance_of
 from rigid.report._sanitize import finite_or_none
-from rigid.report.build import SCHEMA_ID
 from rigid.report.errors import ReportError
 from rigid.report.validate import validate_report
 
-__all__ = ["compare_health", "load_report", "Z_SIGNIFICANT"]
+__all__ = ["compare_health", "load_report", "refused_health", "same_rig", "drift_action", "Z_SIGNIFICANT"]
 
 #: |z| above which a change is statistically significant
 Z_SIGNIFICANT = 3.0
@@ -63,8 +63,9 @@ def _check_is_report(doc: Any, path: str) -> None:
 def _quantities(rep: Mapping[str, Any]) -> dict[str, tuple[float | None, float | None, str]]:
     out: dict[str, tuple[float | None, float | None, str]] = {}
     for family in ("mechanical", "integrated"):
-        for i, m in enumerate((rep.get("modes") or {}).get(family) or [], 1):
-            out[f"{family}_{i}_hz"] = (finite_or_none(m.get("freq_hz")), finite_or_none(m.get("freq_std_hz")), "Hz")
+        ms = (rep.get("modes") or {}).get(family) or []
+        for name, m in zip(mode_names(family, ms), ms):  # by degree of freedom, never by order
+            out[name] = (finite_or_none(m.get("freq_hz")), finite_or_none(m.get("freq_std_hz")), "Hz")
     for name, p in (rep.get("parameters") or {}).items():
         if isinstance(p, Mapping):
             out[str(name)] = (finite_or_none(p.get("value")), finite_or_none(p.get("std")), str(p.get("unit", "")))
@@ -160,6 +161,81 @@ def _band_flags(rep: Mapping[str, Any], base: Mapping[str, Any]) -> list[str]:
     return flags
 
 
+def drift_action(name: str) -> str:
+    """What to check when ``name`` (a parameter or mode name of the report) drifted."""
+    side = next((f" of the {x} cylinder" for x in ("left", "right") if f"_{x}" in name), "")
+    if name.startswith("leakage_internal"):
+        return f"check the piston seal{side}; internal leakage softens the oil column and lowers the integrated mode"
+    if name.startswith("leakage_external"):
+        return f"look for oil escaping at the rod seal and the lines{side}"
+    if name.startswith("friction"):
+        return f"check the guides, seals and lubrication{side}"
+    if name.startswith(("mechanical_", "stiffness", "mass", "inertia")):
+        return ("check the spring pack (broken leaf, loose bolt) and the mold table for build-up (added mass)")
+    if name.startswith(("integrated_", "bulk_modulus", "hydraulic_stiffness")):
+        return "look for air in the oil (bleed the cylinders), the oil temperature and any changed hose"
+    if name.startswith("damping"):
+        return "check the spring-pack damping and the guides"
+    return "compare with the rig's maintenance log"
+
+
+def _band_action(text: str) -> str:
+    side = next((s for s in ("left", "right") if f": {s} " in text or text.startswith(f"{s} ")), "")
+    if "imbalance" in text:
+        return (f"check the {side} servo valve (spool, gain) and its entrance flow" if side
+                else "check both servo valves (spool, gain) and their entrance flows")
+    if "beating" in text or "resonance" in text:
+        return "a lightly damped mode rings near the excitation: keep out of this band"
+    if "distortion" in text:
+        return "friction at velocity reversal: check guides, seals and lubrication"
+    if "window" in text:
+        return "plan the casting frequencies inside the new window"
+    return "compare with the rig's maintenance log"
+
+
+def _geometry_diff(a: Mapping[str, Any], b: Mapping[str, Any]) -> str:
+    for k in sorted(set(a) & set(b)):
+        x, y = finite_or_none(a[k]), finite_or_none(b[k])
+        if x is not None and y is not None and abs(x - y) > 1e-6 * max(abs(x), abs(y)):
+            return f"{k} is {x:.6g} in the baseline and {y:.6g} now"
+    return ""
+
+
+def _dof_of(rep: Mapping[str, Any]) -> int:
+    rig = (rep.get("source") or {}).get("rig") or {}
+    if rig.get("dof") in (1, 2):
+        return int(rig["dof"])
+    return 2 if any(c in ("z_left", "z_right") for c in (rep.get("source") or {}).get("channels") or []) else 1
+
+
+def same_rig(report: Mapping[str, Any], baseline: Mapping[str, Any]) -> str:
+    """Why ``baseline`` is not a report of the same rig as ``report`` ("" when it is).
+
+    The same rig has the same name, the same degrees of freedom and the same geometry (piston
+    areas, lever arms) wherever both reports give them.
+    """
+    now, then = (report.get("source") or {}).get("rig") or {}, (baseline.get("source") or {}).get("rig") or {}
+    d0, d1 = _dof_of(baseline), _dof_of(report)
+    if d0 != d1:
+        return f"the baseline is a {d0}-DoF rig and this log a {d1}-DoF rig"
+    if then.get("name") and now.get("name") and then["name"] != now["name"]:
+        return f"the baseline is rig {then['name']!r} and this log rig {now['name']!r}"
+    diff = _geometry_diff(then.get("geometry") or {}, now.get("geometry") or {})
+    return f"another geometry: {diff}" if diff else ""
+
+
+def refused_health(baseline: Mapping[str, Any], baseline_path: str, reason: str) -> dict[str, Any]:
+    """The ``health`` object of a comparison that was not made, with why."""
+    return {"baseline": str(baseline_path), "refused": reason, "changes": {}, "flags": [], "drifts": [],
+            "not_compared": {}}
+
+
+def _rank(c: Mapping[str, Any]) -> float:
+    """How far a change is beyond its relevance threshold (ranks the drifts)."""
+    r = c.get("ratio")
+    return abs(r - 1.0) / c["threshold"] if r is not None and c.get("threshold") else float("inf")
+
+
 def compare_health(report: Mapping[str, Any], baseline: Mapping[str, Any], *, baseline_path: str) -> dict[str, Any]:
     """The ``health`` object of ``report`` against an earlier ``baseline`` report.
 
@@ -177,7 +253,12 @@ def compare_health(report: Mapping[str, Any], baseline: Mapping[str, Any], *, ba
     dict
         ``{"baseline": path, "changes": {name: change}, "flags": [str, ...], "not_compared": {name: why}}``;
         a change is ``{"from", "to", "ratio", "unit", "std_from", "std_to", "z", "significant",
-        "threshold", "basis"}``.  Modes are named by family and order: ``mechanical_1_hz``, ...
+        "threshold", "basis"}``.  Modes are matched and named by family and degree of freedom:
+        ``mechanical_heave_hz``, ``mechanical_pitch_hz``, ``integrated_heave_hz``, ...  ``drifts``
+        lists the significant changes (ranked by how far they pass their threshold), then the band
+        and window changes, each ``{"name", "kind", "words", "action"}``; ``flags`` are their words.
+        A baseline of another rig (name, degrees of freedom, geometry) is refused: ``refused``
+        says why and nothing is compared.
 
     Raises
     ------
@@ -192,6 +273,9 @@ def compare_health(report: Mapping[str, Any], baseline: Mapping[str, Any], *, ba
     Without standard errors in both reports, size alone decides (``basis`` says so).
     """
     _check_is_report(baseline, baseline_path)
+    why = same_rig(report, baseline)
+    if why:
+        return refused_health(baseline, baseline_path, f"not the same rig: {why}; pass a baseline of this rig")
     q_now, q_then = _quantities(report), _quantities(baseline)
     changes: dict[str, dict[str, Any]] = {}
     not_compared: dict[str, str] = {}
@@ -208,11 +292,21 @@ def compare_health(report: Mapping[str, Any], baseline: Mapping[str, Any], *, ba
         else:
             c = _change(name, a, sa, b, sb, unit)
             changes[name] = c
-            if c["significant"]:
-                flags.append(_words(name, c))
-    flags += _band_flags(report, baseline)
+    drifts = [{"name": n, "kind": "parameter" if not n.endswith("_hz") else "mode", "words": _words(n, c),
+               "action": drift_action(n)}
+              for n, c in sorted(changes.items(), key=lambda kv: -_rank(kv[1])) if c["significant"]]
+    flags += [d["words"] for d in drifts]
+    for f in _band_flags(report, baseline):
+        flags.append(f)
+        drifts.append({"name": f.split(" ", 1)[0], "kind": "band", "words": f, "action": _band_action(f)})
     w0, w1 = baseline.get("operating_window_hz"), report.get("operating_window_hz")
     if (w0 is None) != (w1 is None) or (w0 is not None and max(abs(w0[0] - w1[0]), abs(w0[1] - w1[1])) > 0.1):
         fmt = lambda w: "none" if w is None else f"{w[0]:.2f}-{w[1]:.2f} Hz"  # noqa: E731
         flags.append(f"operating window moved from {fmt(w0)} to {fmt(w1)}")
-    return {"baseline": str(baseline_path), "changes": changes, "flags": flags, "not_compared": not_compared}
+        drifts.append({"name": "operating_window", "kind": "window", "words": flags[-1],
+                       "action": _band_action("window")})
+    out = {"baseline": str(baseline_path), "changes": changes, "flags": flags, "drifts": drifts,
+           "not_compared": not_compared}
+    if not (baseline.get("source") or {}).get("rig"):
+        out["rig_check"] = "the baseline names no rig: the same rig is assumed (degrees of freedom checked)"
+    return out
