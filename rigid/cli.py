@@ -1,7 +1,8 @@
 """The ``rigid`` command line (CONTRACT.md section 3).  Thin: it parses arguments, calls the
 stages and turns every :class:`~rigid.exceptions.RigidError` into one line on stderr.
 
-Exit status: 0 success, 1 an input that cannot be analysed, 2 bad usage.
+Exit status: 0 success, 1 an input that cannot be analysed (or a data problem), 2 bad usage,
+3 an internal error (a bug in rigid: please report it).
 """
 
 from __future__ import annotations
@@ -15,13 +16,17 @@ import sys
 import time
 import warnings
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from rigid.exceptions import RigidError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "EXIT_OK", "EXIT_INPUT", "EXIT_USAGE", "EXIT_INTERNAL"]
+
+#: exit status: success; input that cannot be analysed or a data problem; bad usage; internal error
+EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
 
 
 class UsageError(RigidError):
@@ -207,7 +212,8 @@ def _default_outputs(first_log: Path, args: argparse.Namespace) -> tuple[Path | 
     from rigid.io import log_stem
 
     if args.json or args.html:
-        return (Path(args.json) if args.json else None), (Path(args.html) if args.html else None)
+        json_out = Path(args.json) if args.json and args.json != "-" else None
+        return json_out, (Path(args.html) if args.html else None)
     stem = log_stem(first_log)
     return Path(f"{stem}.report.json"), Path(f"{stem}.report.html")
 
@@ -226,12 +232,63 @@ def _check_outputs(outputs: list[Path | None], inputs: list[Path]) -> None:
             raise UsageError(f"{o}: the folder {parent} does not exist")
 
 
-def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, html_out: Path | None,
-                  baseline: str | None, quiet: bool = False) -> int:
-    from rigid.pipeline import analyze
-    from rigid.report import render_html, summary_text, write_json
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Outputs:
+    """Where ``rigid analyze`` writes (None: not written)."""
 
+    json: Path | None = None
+    html: Path | None = None
+    json_stdout: bool = False
+    csv_dir: Path | None = None
+    xlsx: Path | None = None
+    figures_dir: Path | None = None
+    figure_format: str = "png"
+
+
+def _check_table_outputs(out: "Outputs", inputs: list[Path]) -> None:
+    ins = {p.resolve() for p in inputs}
+    if out.xlsx is not None:
+        if out.xlsx.suffix.lower() != ".xlsx":
+            raise UsageError(f"--xlsx {out.xlsx}: the workbook's name must end in .xlsx")
+        _check_outputs([out.xlsx], inputs)
+    for d in (out.csv_dir, out.figures_dir):
+        if d is not None and (d.resolve() in ins or (d.exists() and not d.is_dir())):
+            raise UsageError(f"{d} is a file, not a folder; choose a folder name")
+
+
+def _write_tables(res, out: "Outputs", say) -> list[str]:  # noqa: ANN001
+    from rigid.report.tables import write_csv_tables, write_figures, write_xlsx
+
+    written: list[str] = []
+    if out.csv_dir is not None:
+        say(f"writing tables to {out.csv_dir}")
+        written += [str(p) for p in write_csv_tables(res.report, out.csv_dir)]
+    if out.xlsx is not None:
+        written.append(str(write_xlsx(res.report, out.xlsx)))
+    if out.figures_dir is not None and res.report.get("status") != "data_problem":
+        say(f"drawing figures into {out.figures_dir}")
+        files, _skipped = write_figures(res.report, res.logs[0], res.diagnoses[0] if res.diagnoses else None,
+                                        out.figures_dir, fmt=out.figure_format)
+        written += [str(p) for p in files]
+    return written
+
+
+def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, html_out: Path | None,
+                  baseline: str | None, quiet: bool = False, verbose: bool = False,
+                  outputs: "Outputs | None" = None) -> int:
+    from rigid.pipeline import analyze
+    from rigid.report import dumps_report, render_html, summary_text, validate_report, write_json
+
+    out = outputs or Outputs()
     _check_outputs([json_out, html_out], logs)
+    _check_table_outputs(out, logs)
+    if out.xlsx is not None:
+        import importlib.util
+
+        if importlib.util.find_spec("openpyxl") is None:  # say so before the analysis, not after
+            from rigid.report.tables import write_xlsx
+
+            write_xlsx({}, out.xlsx)
     for p in logs:
         if not p.exists():
             from rigid.exceptions import SweepFormatError
@@ -245,20 +302,30 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
         write_json(res.report, json_out)
     if html_out is not None:
         say(f"writing {html_out}")
-        render_html(res.report, list(res.logs), res.diagnoses[0], path=html_out)
-    print(summary_text(res.report))
-    times = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
-    print(f"stage times: {times}")
-    written = [str(p) for p in (json_out, html_out) if p is not None]
-    if written:
-        print("wrote " + ", ".join(written))
-    return 0
+        render_html(res.report, list(res.logs), res.diagnoses[0] if res.diagnoses else None, path=html_out)
+    written = [str(p) for p in (json_out, html_out) if p is not None] + _write_tables(res, out, say)
+    text = sys.stderr if out.json_stdout else sys.stdout  # --json -: stdout carries the JSON only
+    if out.json_stdout:
+        validate_report(res.report)
+        sys.stdout.write(dumps_report(res.report))
+        sys.stdout.flush()
+    print(summary_text(res.report, quiet=quiet, verbose=verbose), file=text)
+    if verbose:
+        times = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
+        print(f"stage times: {times}", file=text)
+    if written and not quiet:
+        print("wrote " + ", ".join(written), file=text)
+    return EXIT_INPUT if res.report.get("status") == "data_problem" else EXIT_OK
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     logs = [Path(p) for p in args.logs]
     json_out, html_out = _default_outputs(logs[0], args)
-    return _run_analysis(logs, rig=args.rig, json_out=json_out, html_out=html_out, baseline=args.baseline)
+    out = Outputs(json=json_out, html=html_out, json_stdout=args.json == "-",
+                  csv_dir=Path(args.csv) if args.csv else None, xlsx=Path(args.xlsx) if args.xlsx else None,
+                  figures_dir=Path(args.figures) if args.figures else None, figure_format=args.figure_format)
+    return _run_analysis(logs, rig=args.rig, json_out=json_out, html_out=html_out, baseline=args.baseline,
+                         quiet=args.quiet, verbose=args.verbose, outputs=out)
 
 
 def demo_sample() -> Path:
@@ -373,9 +440,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("analyze", help="the main job: load, estimate, identify, diagnose, report")
     p.add_argument("logs", nargs="+", metavar="LOG", help="sweep logs of one rig (identified jointly)")
     p.add_argument("--rig", metavar="RIG", help="rig file (default: <log stem>.rig.toml beside each log)")
-    p.add_argument("--json", metavar="OUT.json", help="write the JSON report here")
+    p.add_argument("--json", metavar="OUT.json", help="write the JSON report here ('-': to stdout, the summary "
+                   "then goes to stderr)")
     p.add_argument("--html", metavar="OUT.html", help="write the HTML report here")
-    p.add_argument("--baseline", metavar="OLD.json", help="an earlier report to compare against (health)")
+    p.add_argument("--baseline", metavar="OLD.json", help="an earlier report of the same rig to compare against (health)")
+    p.add_argument("--csv", metavar="DIR", help="also write parameters, modes, bands and health as CSV files into DIR")
+    p.add_argument("--xlsx", metavar="FILE.xlsx", help="also write those tables as one workbook (needs rigid[xlsx])")
+    p.add_argument("--figures", metavar="DIR", help="also write the report's figures as files into DIR")
+    p.add_argument("--figure-format", choices=("png", "svg"), default="png", help="format of --figures (default png)")
+    v = p.add_mutually_exclusive_group()
+    v.add_argument("-q", "--quiet", action="store_true", help="print only the verdict, its flags and drifts")
+    v.add_argument("-v", "--verbose", action="store_true", help="print every parameter, note and stage time")
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("demo", help="analyse the bundled sample sweep and write ./rigid-demo/")
@@ -436,7 +511,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args))
+        rc = int(args.func(args))
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's final flush
+        return rc
+    except BrokenPipeError:  # `rigid analyze ... | head -1`: the reader has gone; say nothing more
+        _silence_stdout()
+        return EXIT_OK
     except UsageError as e:
         print(f"rigid {args.command}: {e}", file=sys.stderr)
         return 2
@@ -454,7 +534,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         print(f"rigid {args.command}: internal error ({type(e).__name__}: {e}); "
               "please report it (RIGID_DEBUG=1 shows the traceback)", file=sys.stderr)
-        return 1
+        return EXIT_INTERNAL
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that the interpreter's final flush does not fail again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -98,16 +98,18 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
         Called with a short message as each stage starts.
     """
     from rigid.diagnose import diagnose
+    from rigid.diagnose.flags import thresholds_from_rig
     from rigid.estimate import estimate_states
     from rigid.identify import identify
     from rigid.io import SweepLog, load_sweep
     from rigid.report import build_report, load_report
+    from rigid.report.build import withhold_results
+    from rigid.report.problems import log_problems, result_problems
 
     say = progress or (lambda _m: None)
     timings: dict[str, float] = {}
     items = list(logs) if isinstance(logs, (list, tuple)) else [logs]
-    caught_all: list[str] = []
-    with warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings(record=True) as caught0:
         # every rigid warning goes into the report (the logs' own validation notes are in
         # SweepLog.warnings and reach the report that way)
         warnings.simplefilter("always", RigidWarning)
@@ -120,10 +122,21 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
                 say(f"loading {it}")
                 loaded.append(load_sweep(it, rig=rig))
         timings["load"] = time.perf_counter() - t0
-        n_load_warnings = len(caught)
+        n_load_warnings = len(caught0)
         base = None
         if baseline is not None:
             base = load_report(baseline)
+        ths = [thresholds_from_rig(lg.rig, lg.source.path) for lg in loaded]
+        problems = [p for lg in loaded for p in log_problems(lg)]
+    if problems:  # implausible units or sampling: nothing to estimate, the problem is the verdict
+        report = build_report(loaded, modes={}, parameters={}, fit={}, diagnosis=None, baseline=base,
+                              baseline_path=str(baseline) if baseline else None,
+                              warnings=_messages(caught0[n_load_warnings:]),
+                              generated=generated, data_problems=problems, extra=_thresholds_extra(ths[0]))
+        return Analysis(logs=tuple(loaded), states=(), identification=None, diagnoses=(), report=report,
+                        timings=timings)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RigidWarning)
         t0 = time.perf_counter()
         say("estimating states (Kalman/RTS)")
         states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in loaded]
@@ -142,21 +155,39 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
         t0 = time.perf_counter()
         say("diagnosing bands")
         modes_json = idn.modes_json()
-        diags = [diagnose(lg, modes=modes_json) for lg in loaded]
+        diags = [diagnose(lg, modes=modes_json, thresholds=th) for lg, (th, _) in zip(loaded, ths)]
         timings["diagnose"] = time.perf_counter() - t0
-    for w in caught[n_load_warnings:]:
-        msg = str(w.message)
-        if msg not in caught_all:
-            caught_all.append(msg)
+    caught_all = _messages([*caught0[n_load_warnings:], *caught])
     t0 = time.perf_counter()
     report = build_report(loaded, modes=modes_json, parameters=idn.parameters_json(), fit=fit,
                           diagnosis=diags[0], baseline=base, baseline_path=str(baseline) if baseline else None,
-                          warnings=caught_all, generated=generated, extra=_oe_extra(oe))
+                          warnings=caught_all, generated=generated,
+                          extra={**(_oe_extra(oe) or {}), **_thresholds_extra(ths[0])})
     if len(diags) > 1:
         report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
+    problems = result_problems(loaded, report["parameters"], report["modes"])
+    if problems:  # implausible physics: the numbers are withheld, the problem is the verdict
+        withhold_results(report, problems)
+        if base is not None:
+            from rigid.report.health import refused_health
+
+            report["health"] = refused_health(base, str(baseline), "this report has a data problem; nothing compared")
     timings["report"] = time.perf_counter() - t0
     return Analysis(logs=tuple(loaded), states=tuple(states), identification=idn, diagnoses=tuple(diags),
                     report=report, timings=timings, output_error=oe)
+
+
+def _messages(caught: Sequence[Any]) -> list[str]:
+    """The distinct messages of caught warnings, in order."""
+    return list(dict.fromkeys(str(w.message) for w in caught))
+
+
+def _thresholds_extra(th: tuple[Any, tuple[str, ...]]) -> dict:
+    """Report extension ``thresholds``: the flag thresholds used and which the rig file set."""
+    from dataclasses import asdict
+
+    values, from_rig = th
+    return {"thresholds": {"values": asdict(values), "from_rig_file": sorted(from_rig)}}
 
 
 def _oe_extra(oe) -> dict | None:  # noqa: ANN001

@@ -15,7 +15,7 @@ import pandas as pd
 
 from rigid.exceptions import ParameterError
 
-__all__ = ["Thresholds", "BandFlag", "flag_bands", "mode_list", "classify_region", "SEVERITIES", "KINDS"]
+__all__ = ["Thresholds", "thresholds_from_rig", "BandFlag", "flag_bands", "mode_list", "classify_region", "SEVERITIES", "KINDS"]
 
 SEVERITIES = ("info", "warning", "danger")
 KINDS = ("pressure_minimum", "beating", "imbalance", "resonance", "distortion")
@@ -80,6 +80,49 @@ class Thresholds:
         for name in ("pressure_min_rel", "near_mode_rel"):
             if not 0 < getattr(self, name) < 1:
                 raise ParameterError(name, getattr(self, name), "a fraction in (0, 1)", "Thresholds")
+
+
+def thresholds_from_rig(rig: Any, path: str = "<rig>") -> tuple[Thresholds, tuple[str, ...]]:
+    """The :class:`Thresholds` of a rig file's ``[thresholds]`` table (defaults for the rest).
+
+    Parameters
+    ----------
+    rig : RigDescription or None
+        Its ``extra["thresholds"]`` table, e.g. ``{gap_warning = 0.02, beating_danger = 0.25}``.
+    path : str
+        The rig file or log, for messages.
+
+    Returns
+    -------
+    (Thresholds, tuple of str)
+        The thresholds and the names the rig file set.
+
+    Raises
+    ------
+    RigFileError
+        An unknown name (the message lists the valid ones), a value that is not a number, or
+        values out of range (warning <= danger, fractions in (0, 1), resonance gain > 1).
+    """
+    from dataclasses import fields
+
+    from rigid.exceptions import RigFileError
+
+    table = (getattr(rig, "extra", None) or {}).get("thresholds") if rig is not None else None
+    if not table:
+        return Thresholds(), ()
+    if not isinstance(table, Mapping):
+        raise RigFileError(path, "[thresholds] must be a table of name = number", "e.g. gap_warning = 0.02")
+    valid = [f.name for f in fields(Thresholds)]
+    for k, v in table.items():
+        if k not in valid:
+            raise RigFileError(path, f"[thresholds] unknown name {k!r}", f"valid names: {', '.join(valid)}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+            raise RigFileError(path, f"[thresholds] {k} = {v!r} must be a finite number")
+    try:
+        return Thresholds(**{k: float(v) for k, v in table.items()}), tuple(table)
+    except ParameterError as e:
+        raise RigFileError(path, f"[thresholds] {e.name} = {e.value!r} is out of range: {e.expected}",
+                           "fix the [thresholds] table of the rig file") from None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -7,7 +7,7 @@ from typing import Any
 
 from rigid.report._names import label_of
 
-__all__ = ["verdict", "status_of", "FIT_POOR"]
+__all__ = ["verdict", "verdict_items", "status_of", "FIT_POOR"]
 
 #: NRMSE above which a channel is "not well explained by the model"
 FIT_POOR = 0.10
@@ -15,7 +15,10 @@ _RANK = {"info": 0, "warning": 1, "danger": 2}
 
 
 def status_of(report: Mapping[str, Any]) -> str:
-    """``"danger"``, ``"warning"`` or ``"healthy"``: the worst band severity (and health drift)."""
+    """``"data_problem"``, ``"danger"``, ``"warning"`` or ``"healthy"``: a data problem first, else
+    the worst band severity (and health drift)."""
+    if report.get("status") == "data_problem":
+        return "data_problem"
     worst = max((_RANK.get(b.get("severity"), 0) for b in report.get("bands") or []), default=0)
     h = report.get("health") or {}
     if worst < 1 and any(c.get("significant") for c in (h.get("changes") or {}).values()):
@@ -30,71 +33,153 @@ def _where(b: Mapping[str, Any], report: Mapping[str, Any]) -> str:
     return f"between {b['f_lo_hz']:.1f} and {b['f_hi_hz']:.1f} Hz"
 
 
-def _advice(b: Mapping[str, Any], report: Mapping[str, Any]) -> str:
+def _advice(b: Mapping[str, Any], report: Mapping[str, Any]) -> tuple[str, str]:
+    """``(what the band says, what to do)`` for a warning/danger band."""
     v = (b.get("metric") or {}).get("value")
     name = (b.get("metric") or {}).get("name")
     side, where = b.get("side"), _where(b, report)
     who = "both cylinders" if side == "both" else f"the {side} cylinder"
-    sev = b.get("severity", "warning").upper()
     vs = "?" if v is None else None
     if name == "stroke_gap_pct":
-        return (f"{sev}: {side} cylinder strokes {vs or f'{v:.1f}'} % short {where}: check the {side} servo valve "
-                f"(spool, gain) and its entrance flow; a tilting mold wears the guides.")
+        return (f"{side} cylinder strokes {vs or f'{v:.1f}'} % short {where}",
+                f"check the {side} servo valve (spool, gain) and its entrance flow; a tilting mold wears the guides")
     if name == "phase_gap_deg":
-        return (f"{sev}: {side} cylinder lags the other by {vs or f'{v:.1f}'}° {where}: check the {side} servo "
-                "valve response and look for air in its oil column.")
+        return (f"{side} cylinder lags the other by {vs or f'{v:.1f}'}° {where}",
+                f"check the {side} servo valve response and look for air in its oil column")
     if b.get("kind") == "beating":
-        return (f"{sev}: the stroke beats ({vs or f'{v:.0f}'} % envelope modulation) {where}: a lightly damped "
-                "mode rings close to the excitation; do not operate in this band.")
+        return (f"the stroke beats ({vs or f'{v:.0f}'} % envelope modulation) {where}",
+                "a lightly damped mode rings close to the excitation; do not operate in this band")
     if b.get("kind") == "distortion":
-        return (f"{sev}: the stroke of {who} is distorted (THD {vs or f'{v:.1f}'} %) {where}: friction at "
-                "velocity reversal; check guides, seals and lubrication.")
+        return (f"the stroke of {who} is distorted (THD {vs or f'{v:.1f}'} %) {where}",
+                "friction at velocity reversal; check guides, seals and lubrication")
     if b.get("kind") == "resonance":
-        return (f"{sev}: {who} overshoot the command ({vs or f'{v:.2f}'}×) {where}: a natural frequency is "
-                "close; do not operate in this band.")
-    return f"{sev}: {b.get('kind')} {where}: {b.get('note', '')}"
+        return (f"{who} overshoot the command ({vs or f'{v:.2f}'}×) {where}",
+                "a natural frequency is close; do not operate in this band")
+    return f"{b.get('kind')} {where}", str(b.get("note", ""))
 
 
-def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
-    """``{"status", "headline", "points": [str], "window": str, "window_reason": str}``."""
-    status = status_of(report)
-    bands = sorted((b for b in report.get("bands") or [] if b.get("severity") in ("warning", "danger")),
-                   key=lambda b: (-_RANK[b["severity"]], b["f_lo_hz"]))
-    points = [_advice(b, report) for b in bands]
-    h = report.get("health")
-    if h:
-        points += [f"SINCE THE BASELINE: {f}." for f in h.get("flags") or []]
+def _merged_bands(report: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Warning/danger bands, one item per (severity, kind, metric, side, range), with the logs that raised it."""
+    groups: dict[tuple[str, ...], list[Mapping[str, Any]]] = {}
+    for b in report.get("bands") or []:
+        if b.get("severity") in ("warning", "danger"):
+            k = (b["severity"], str(b.get("kind")), str((b.get("metric") or {}).get("name")), str(b.get("side")),
+                 _where(b, report))
+            groups.setdefault(k, []).append(b)
+    items = []
+    for (sev, *_), bs in groups.items():
+        worst = max(bs, key=lambda b: abs((b.get("metric") or {}).get("value") or 0.0))
+        text, action = _advice(worst, report)
+        logs = list(dict.fromkeys(str(b["log"]) for b in bs if b.get("log")))
+        items.append({"severity": sev, "text": text, "action": action, "logs": logs,
+                      "order": (-_RANK[sev], min(b["f_lo_hz"] for b in bs))})
+    items.sort(key=lambda it: it.pop("order"))
+    return items
+
+
+def _undetermined(report: Mapping[str, Any]) -> str | None:
+    undetermined = [(n, p.get("reason", "")) for n, p in (report.get("parameters") or {}).items()
+                    if p.get("value") is None]
+    undetermined += [(f"{fam} {m.get('dof', '')} mode", m.get("reason", "")) for fam in ("mechanical", "integrated")
+                     for m in (report.get("modes") or {}).get(fam) or [] if m.get("freq_hz") is None]
+    if not undetermined:
+        return None
+    # one sentence per reason: "pitch inertia, pitch stiffness and mechanical pitch mode (why)"
+    by_reason: dict[str, list[str]] = {}
+    for n, r in undetermined:
+        by_reason.setdefault(r, []).append(label_of(n) if "_" in n else n)
+    parts = []
+    for r, names in by_reason.items():
+        listed = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+        parts.append(f"{listed} ({r})" if r else listed)
+    return "Not determined from this log: " + "; ".join(parts) + "."
+
+
+def _problem_items(problems: list, line: Any) -> list[dict[str, Any]]:
+    """One item per data problem; the same problem on several channels of a log is one item."""
+    groups: dict[tuple[str, str, str], list[Mapping[str, Any]]] = {}
+    for p in problems:
+        ch = p.get("channel") or ""
+        key = (str(p.get("log")), str(p.get("kind")), str(p.get("fix", "")).replace(ch, "{ch}") if ch else str(p))
+        groups.setdefault(key, []).append(p)
+    items = []
+    for ps in groups.values():
+        text = line({**ps[0], "fix": ""})
+        if len(ps) > 1:
+            chans = ", ".join(str(p["channel"]) for p in ps)
+            text = text.replace(f"channel {ps[0]['channel']}:", f"channels {chans}:", 1)
+        items.append({"severity": "data_problem", "text": text, "action": ps[0].get("fix", ""), "logs": []})
+    return items
+
+
+def verdict_items(report: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Everything the verdict says, ranked: data problems, danger and warning flags (merged over
+    logs), drifts since the baseline, a refused baseline, poorly fitted channels, what was not
+    determined.  Each item is ``{"severity", "text", "action", "logs"}``; ``severity`` is one of
+    ``"data_problem"``, ``"danger"``, ``"warning"``, ``"drift"``, ``"baseline"``, ``"note"``."""
+    from rigid.report.problems import problem_line
+
+    if report.get("status") == "data_problem":
+        return _problem_items(report.get("data_problems") or [], problem_line)
+    items = _merged_bands(report)
+    h = report.get("health") or {}
+    if h.get("refused"):
+        items.append({"severity": "baseline", "text": f"Not compared with the baseline {h['baseline']}: {h['refused']}",
+                      "action": "", "logs": []})
+    drifts = h.get("drifts")
+    if drifts is None:  # a health object without drifts (older report): its flags, without actions
+        drifts = [{"words": f, "action": ""} for f in h.get("flags") or []]
+    items += [{"severity": "drift", "text": f"since the baseline: {d['words']}", "action": d.get("action", ""),
+               "logs": []} for d in drifts]
     poor = [(ch, e["nrmse"]) for ch, e in (report.get("fit") or {}).items()
             if e.get("nrmse") is not None and e["nrmse"] > FIT_POOR]
     if poor:
-        points.append("The model does not explain " + ", ".join(f"{ch} (NRMSE {v:.2f})" for ch, v in poor)
-                      + " well: read the parameters with care.")
-    undetermined = [(n, p.get("reason", "")) for n, p in (report.get("parameters") or {}).items()
-                    if p.get("value") is None]
-    undetermined += [(f"{fam} mode {i}", m.get("reason", "")) for fam in ("mechanical", "integrated")
-                     for i, m in enumerate((report.get("modes") or {}).get(fam) or [], 1) if m.get("freq_hz") is None]
-    if undetermined:
-        # one sentence per reason: "pitch inertia, pitch stiffness and 2nd mechanical mode (why)"
-        by_reason: dict[str, list[str]] = {}
-        for n, r in undetermined:
-            by_reason.setdefault(r, []).append(label_of(n) if "_" in n else n)
-        parts = []
-        for r, names in by_reason.items():
-            listed = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
-            parts.append(f"{listed} ({r})" if r else listed)
-        points.append("Not determined from this log: " + "; ".join(parts) + ".")
+        items.append({"severity": "note", "text": "The model does not explain " + ", ".join(
+            f"{ch} (NRMSE {v:.2f})" for ch, v in poor) + " well", "action": "read the parameters with care",
+            "logs": []})
+    und = _undetermined(report)
+    if und:
+        items.append({"severity": "note", "text": und, "action": "", "logs": []})
+    return items
+
+
+def _point(it: Mapping[str, Any]) -> str:
+    tag = {"danger": "DANGER: ", "warning": "WARNING: ", "drift": "DRIFT ", "data_problem": "DATA PROBLEM: ",
+           "baseline": "BASELINE: "}.get(it["severity"], "")
+    text = it["text"]
+    logs = f" [{', '.join(it['logs'])}]" if it.get("logs") and it["severity"] in ("danger", "warning") else ""
+    act = f": {it['action']}" if it.get("action") else ""
+    return f"{tag}{text}{logs}{act}".rstrip(".") + "."
+
+
+def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
+    """``{"status", "headline", "points": [str], "items": [item], "window", "window_reason"}``
+    (items: :func:`verdict_items`; points: the same in one sentence each)."""
+    status = status_of(report)
+    items = verdict_items(report)
+    points = [_point(it) for it in items]
     s = report.get("band_summary") or {}
     swept = (f" in the swept range {s['f_lo_hz']:.1f}–{s['f_hi_hz']:.1f} Hz"
              if s.get("f_lo_hz") is not None else "")
-    if status == "healthy":
-        headline = f"Healthy: no warning or danger{swept}" + (", and no significant drift since the baseline."
-                                                             if h else ".")
+    h = report.get("health") or {}
+    n_drift = sum(it["severity"] == "drift" for it in items)
+    n_warn = sum(it["severity"] == "warning" for it in items)
+    n_danger = sum(it["severity"] == "danger" for it in items)
+    drift = f"{n_drift} drift(s) since the baseline" if n_drift else ""
+    if status == "data_problem":
+        headline = f"Data problem: {items[0]['text']}" if items else "Data problem"
+    elif status == "healthy":
+        headline = f"Healthy: no warning or danger{swept}" + (
+            "; the baseline was not compared." if h.get("refused") else
+            ", and no significant drift since the baseline." if h else ".")
     elif status == "warning":
-        headline = f"Look at: {len(bands)} warning(s){swept}" if bands else "Look at: significant drift since the baseline"
+        parts = [x for x in (f"{n_warn} warning(s){swept}" if n_warn else "", drift) if x]
+        headline = "Look at: " + " and ".join(parts)
     else:
-        headline = f"Action needed: {sum(b['severity'] == 'danger' for b in bands)} danger flag(s){swept}"
+        headline = f"Action needed: {n_danger} danger flag(s){swept}" + (f", {n_warn} warning(s)" if n_warn else "") \
+            + (f" and {drift}" if drift else "")
     w = report.get("operating_window_hz")
     window = (f"Recommended operating window: {w[0]:.1f}–{w[1]:.1f} Hz" if w
               else "No recommended operating window")
-    return {"status": status, "headline": headline, "points": points, "window": window,
+    return {"status": status, "headline": headline, "points": points, "items": items, "window": window,
             "window_reason": str(report.get("operating_window_reason", ""))}

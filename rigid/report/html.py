@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 from rigid._atomic import write_text_atomic
 from rigid.exceptions import RigidError
 from rigid.report import _figures
-from rigid.report._names import label_of
+from rigid.report._names import label_of, mode_names
+from rigid.report._format import std_text, value_std_text
 from rigid.report._verdict import verdict
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -31,7 +32,7 @@ padding:1em 1.5em;color:#222;line-height:1.45;font-size:16px}
 h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;margin-top:1.6em;border-bottom:1px solid #ddd}
 .meta{color:#666;font-size:.9em}.verdict{padding:.8em 1.1em;border-radius:6px;margin:1em 0;border-left:8px solid}
 .healthy{background:#eef8ee;border-color:#2ca02c}.warning{background:#fff6e6;border-color:#ff9f1c}
-.danger{background:#fdecec;border-color:#d62728}.headline{font-size:1.2em;font-weight:600}
+.danger,.data_problem{background:#fdecec;border-color:#d62728}.headline{font-size:1.2em;font-weight:600}
 .window{font-size:1.15em;font-weight:600;margin-top:.6em}.reason{color:#555;font-size:.92em}
 table{border-collapse:collapse;margin:.6em 0;font-size:.93em}th,td{border:1px solid #ccc;padding:.25em .6em;
 text-align:left;vertical-align:top}th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
@@ -83,10 +84,11 @@ def _verdict_html(report: Mapping[str, Any]) -> str:
 def _modes_html(report: Mapping[str, Any]) -> str:
     rows = []
     for fam in ("mechanical", "integrated"):
-        for i, m in enumerate(report["modes"].get(fam) or [], 1):
+        ms = report["modes"].get(fam) or []
+        for name, m in zip(mode_names(fam, ms), ms):
             f = m.get("freq_hz")
-            rows.append([f"{label_of(f'{fam}_{i}_hz')}", "—" if f is None else
-                         f"{f:.3f} ± {_num(m.get('freq_std_hz'), '.3f')}", _num(m.get("damping_ratio"), ".3f"),
+            rows.append([label_of(name), "—" if f is None else value_std_text(f, m.get("freq_std_hz")),
+                         _num(m.get("damping_ratio"), ".3f"),
                          m.get("dof", ""), ", ".join(m.get("excited_by") or []) or "—", m.get("reason", "")])
     if not rows:
         return '<section id="modes"><h2>Natural frequencies</h2><p>No mode identified.</p></section>'
@@ -106,7 +108,7 @@ def _parameters_html(report: Mapping[str, Any]) -> str:
     for n, p in params.items():
         v, s = p.get("value"), p.get("std")
         rel = f"{100 * s / abs(v):.1f} %" if v and s is not None else "—"
-        r = [f"{label_of(n)} ({n})", _num_std(v, s), _num(s, ".2g"), rel, p.get("unit", ""), p.get("reason", "")]
+        r = [f"{label_of(n)} ({n})", _num_std(v, s), "—" if s is None else std_text(s), rel, p.get("unit", ""), p.get("reason", "")]
         c = ch.get(n)
         if h:
             r += ["—", "—", "—", ""] if c is None else [
@@ -169,6 +171,25 @@ def _figures_html(log: "SweepLog", diagnosis: "Diagnosis | None", report: Mappin
     return "\n".join(out)
 
 
+def _problems_html(report: Mapping[str, Any]) -> str:
+    """A data problem: what is wrong and what to do; no mode, parameter or figure is shown."""
+    rows = [[p.get("log", ""), p.get("channel") or "—", p.get("message", ""), p.get("fix", "")]
+            for p in report.get("data_problems") or []]
+    return ('<section id="data-problems"><h2>Data problems</h2><p>The modes and parameters are withheld: '
+            "they would be computed from implausible data. Fix the data, then analyse again.</p>"
+            + _table(["log", "channel", "problem", "what to do"], rows) + "</section>")
+
+
+def _thresholds_html(report: Mapping[str, Any]) -> str:
+    th = report.get("thresholds") or {}
+    if not th.get("values"):
+        return ""
+    mine = set(th.get("from_rig_file") or [])
+    rows = [[k, _num(v, ".4g"), "rig file" if k in mine else "default"] for k, v in th["values"].items()]
+    return ('<section id="thresholds"><h2>Flag thresholds</h2>'
+            + _table(["threshold", "value", "from"], rows, num_cols=(1,)) + "</section>")
+
+
 def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
                   diagnosis: "Diagnosis | None", *, title: str | None = None) -> str:
     """The HTML text of :func:`render_html` (nothing written)."""
@@ -187,9 +208,10 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
         f"<h1>{_e(title)}</h1><p class=\"meta\">{meta}</p>",
-        _verdict_html(report), _modes_html(report),
-        _figures_html(logs[0], diagnosis, report),
-        _parameters_html(report), _health_html(report), _bands_html(report), _fit_html(report),
+        *((_verdict_html(report), _problems_html(report)) if report.get("status") == "data_problem" else
+          (_verdict_html(report), _modes_html(report), _figures_html(logs[0], diagnosis, report),
+           _parameters_html(report), _health_html(report), _bands_html(report), _fit_html(report))),
+        _thresholds_html(report),
         f'<section id="warnings"><h2>Warnings</h2>{f"<ul>{warn}</ul>" if warn else "<p>None.</p>"}</section>',
         f'<footer class="meta"><p>{_e(report.get("schema"))} · {_e((report.get("generator") or {}).get("name", "rigid"))} '
         f'{_e((report.get("generator") or {}).get("version", ""))} · how to read this report: docs/report.md</p></footer>',

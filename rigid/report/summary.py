@@ -1,53 +1,64 @@
-"""``summary_text``: the report in 10–20 terminal lines (the CLI adds where the files went)."""
+"""``summary_text``: the report in terminal lines (the CLI adds where the files went).
+
+Complete: every flag and drift of the verdict is printed, ranked, each with its action; lines
+are wrapped (never cut) to the terminal width.
+"""
 
 from __future__ import annotations
 
+import shutil
 import textwrap
 from collections.abc import Mapping
 from typing import Any
 
-from rigid.report._names import label_of, ordinal
-from rigid.report._verdict import verdict
+from rigid.report._format import value_std_text
+from rigid.report._names import label_of, mode_names
+from rigid.report._verdict import _point, verdict
 
-__all__ = ["summary_text", "KEY_PARAMETERS"]
+__all__ = ["summary_text", "KEY_PARAMETERS", "terminal_width"]
 
-#: parameters shown in the summary when present (the rest are in the JSON/HTML)
+#: parameters shown in the summary when present (``verbose`` shows them all)
 KEY_PARAMETERS = ("mass_kg", "stiffness_heave_N_per_m", "bulk_modulus_Pa", "friction_coulomb_left_N",
                   "friction_coulomb_right_N", "friction_coulomb_N", "leakage_internal_left_m5_per_Ns",
                   "leakage_internal_right_m5_per_Ns", "leakage_internal_m5_per_Ns")
 
 
-def _g(v: float) -> str:
-    return f"{v:.5g}" if 1e-3 <= abs(v) < 1e6 else f"{v:.4g}"
+def terminal_width(default: int = 100) -> int:
+    """The terminal's width in characters (``default`` when not a terminal), at least 40."""
+    return max(40, shutil.get_terminal_size((default, 24)).columns)
 
 
-def summary_text(report: Mapping[str, Any], *, width: int = 100) -> str:
-    """A short plain-text summary of ``report``.
+def _wrap(text: str, width: int, first: str, rest: str) -> list[str]:
+    return textwrap.wrap(text, width, initial_indent=first, subsequent_indent=rest, break_on_hyphens=False) or [first]
 
-    Lines: source; verdict; modes with standard errors; key parameters; flag counts by
-    severity; operating window; fit quality; health drifts (when a baseline was given).
-    """
+
+def _source_line(report: Mapping[str, Any]) -> str:
     src = report["source"]
     n_logs = len(src.get("logs") or [src])
-    lines = [f"rigid report: {src['path']}" + (f" (+{n_logs - 1} more logs)" if n_logs > 1 else "")
-             + f"  [{src['samples']} samples, {src['rate_hz'] or 0:.0f} Hz, {src['duration_s'] or 0:.1f} s]"]
-    v = verdict(report)
-    lines.append(f"  verdict: {v['headline']}")
+    return (f"rigid report: {src['path']}" + (f" (+{n_logs - 1} more logs)" if n_logs > 1 else "")
+            + f"  [{src['samples']} samples, {src['rate_hz'] or 0:.0f} Hz, {src['duration_s'] or 0:.1f} s]")
+
+
+def _mode_lines(report: Mapping[str, Any]) -> list[str]:
+    out = []
     for fam in ("mechanical", "integrated"):
         ms = (report.get("modes") or {}).get(fam) or []
         if ms:
-            parts = [f"{ordinal(i)} " + ("n/d" if m["freq_hz"] is None else
-                     f"{m['freq_hz']:.3f}" + (f" ± {m['freq_std_hz']:.3f}" if m.get("freq_std_hz") is not None else ""))
-                     for i, m in enumerate(ms, 1)]
-            lines.append(f"  {fam} modes [Hz]: " + ", ".join(parts))
+            names = mode_names(fam, ms)
+            parts = [label_of(n).replace(f"{fam} ", "").replace(" mode", "") + " "
+                     + value_std_text(m["freq_hz"], m.get("freq_std_hz")) for n, m in zip(names, ms)]
+            out.append(f"  {fam} modes [Hz]: " + ", ".join(parts))
+    return out
+
+
+def _parameter_lines(report: Mapping[str, Any], verbose: bool) -> list[str]:
     params = report.get("parameters") or {}
-    shown = [n for n in KEY_PARAMETERS if n in params]
+    shown = list(params) if verbose else [n for n in KEY_PARAMETERS if n in params]
     done: set[str] = set()
+    lines = []
 
     def val(p: Mapping[str, Any]) -> str:
-        if p["value"] is None:
-            return "n/d"
-        return _g(p["value"]) + (f" ± {p['std']:.2g}" if p.get("std") is not None else "")
+        return value_std_text(p["value"], p.get("std"))
 
     for n in shown:
         if n in done:
@@ -62,21 +73,70 @@ def summary_text(report: Mapping[str, Any], *, width: int = 100) -> str:
             unit = "" if params[n]["value"] is None else f" {params[n]['unit']}"
             lines.append(f"  {label_of(n):30s} {val(params[n])}{unit}")
     if len(params) > len(shown):
-        lines.append(f"  ({len(params) - len(shown)} more parameters in the report)")
-    counts = {s: sum(b.get("severity") == s for b in report.get("bands") or []) for s in ("danger", "warning", "info")}
-    lines.append("  flags: " + ", ".join(f"{c} {s}" for s, c in counts.items()))
-    for p in v["points"][:3]:
-        lines += textwrap.wrap(p, width, initial_indent="    - ", subsequent_indent="      ", max_lines=2,
-                               placeholder=" …")
-    lines.append(f"  {v['window']}")
+        lines.append(f"  ({len(params) - len(shown)} more parameters in the report; -v shows them)")
+    return lines
+
+
+def _tail_lines(report: Mapping[str, Any], v: Mapping[str, Any], verbose: bool, width: int) -> list[str]:
+    lines = [f"  {v['window']}"]
     fit = [(ch, e.get("nrmse")) for ch, e in (report.get("fit") or {}).items()]
     if fit:
         worst = max((x for x in fit if x[1] is not None), key=lambda x: x[1], default=None)
         lines.append(f"  fit: {len(fit)} channels" + (f", worst NRMSE {worst[1]:.3f} ({worst[0]})" if worst else ""))
     h = report.get("health")
-    if h:
+    if h and not h.get("refused"):
         sig = sum(bool(c.get("significant")) for c in (h.get("changes") or {}).values())
-        lines.append(f"  health vs {h['baseline']}: {sig} significant change(s), {len(h.get('flags') or [])} drift flag(s)")
-    if report.get("warnings"):
-        lines.append(f"  warnings: {len(report['warnings'])} (see the report)")
+        lines.append(f"  health vs {h['baseline']}: {sig} significant change(s) of {len(h.get('changes') or {})} "
+                     "compared")
+    warns = report.get("warnings") or []
+    if verbose:
+        for w in warns:
+            lines += _wrap(w, width, "  warning: ", "    ")
+    elif warns:
+        lines.append(f"  notes from validation: {len(warns)} (in the report; -v prints them)")
+    return lines
+
+
+def summary_text(report: Mapping[str, Any], *, width: int | None = None, quiet: bool = False,
+                 verbose: bool = False) -> str:
+    """A plain-text summary of ``report``.
+
+    Parameters
+    ----------
+    report : mapping
+        A ``rigid.report/1`` document.
+    width : int, optional
+        Wrap lines to this many characters (default: the terminal's width).
+    quiet : bool
+        Only the verdict: headline, every flag and drift with its action, the window.
+    verbose : bool
+        Also every parameter and every validation note.
+
+    Notes
+    -----
+    A data problem puts ``Data problem: ...`` on the first line and prints no mode or parameter.
+    Otherwise: source; verdict headline; modes with standard errors (named by degree of freedom);
+    key parameters; flag counts; every verdict item, ranked, each with its action; operating
+    window; fit; health; validation notes.
+    """
+    width = width or terminal_width()
+    v = verdict(report)
+    points = [_point(it) for it in v["items"]]
+    if v["status"] == "data_problem":
+        lines = _wrap(v["headline"], width, "", "  ")
+        lines += [_source_line(report)] if not quiet else []
+        for i, p in enumerate(points, 1):
+            lines += _wrap(p, width, f"  {i}. ", "     ")
+        lines.append("  The modes and parameters are withheld: fix the data, then analyse again.")
+        return "\n".join(lines)
+    lines = [] if quiet else [_source_line(report)]
+    lines += _wrap(f"verdict: {v['headline']}", width, "  ", "    ")
+    if not quiet:
+        lines += _mode_lines(report) + _parameter_lines(report, verbose)
+        counts = {s: sum(b.get("severity") == s for b in report.get("bands") or []) for s in ("danger", "warning",
+                                                                                              "info")}
+        lines.append("  flags: " + ", ".join(f"{c} {s}" for s, c in counts.items()))
+    for i, p in enumerate(points, 1):
+        lines += _wrap(p, width, f"    {i}. ", "       ")
+    lines += [f"  {v['window']}"] if quiet else _tail_lines(report, v, verbose, width)
     return "\n".join(lines)
