@@ -204,9 +204,12 @@ def mode_list(modes: Mapping[str, Sequence[Mapping[str, Any]]] | None) -> list[t
     out: list[tuple[str, float]] = []
     for family in ("mechanical", "integrated"):
         entries = (modes or {}).get(family) or []
-        freqs = sorted(float(m["freq_hz"]) for m in entries
-                       if m.get("freq_hz") is not None and np.isfinite(float(m["freq_hz"])))
-        out += [(f"{_ORD[min(i, 3)]} {family}", f) for i, f in enumerate(freqs)]
+        # mechanical modes: heave before pitch (the 1st mechanical mode, the safe region, is the
+        # heave mode even when a pitch-only log found the pitch mode alone)
+        found = sorted(((0 if family == "integrated" or m.get("dof", "heave") == "heave" else 1), float(m["freq_hz"]))
+                       for m in entries if m.get("freq_hz") is not None and np.isfinite(float(m["freq_hz"])))
+        first = 1 if family == "mechanical" and found and found[0][0] == 1 else 0  # pitch alone: the 2nd
+        out += [(f"{_ORD[min(i + first, 3)]} {family}", f) for i, (_, f) in enumerate(found)]
     return sorted(out, key=lambda x: x[1])
 
 
