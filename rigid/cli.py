@@ -283,12 +283,9 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
     _check_outputs([json_out, html_out], logs)
     _check_table_outputs(out, logs)
     if out.xlsx is not None:
-        import importlib.util
+        from rigid.report.tables import require_openpyxl
 
-        if importlib.util.find_spec("openpyxl") is None:  # say so before the analysis, not after
-            from rigid.report.tables import write_xlsx
-
-            write_xlsx({}, out.xlsx)
+        require_openpyxl()  # say so before the analysis, not after
     for p in logs:
         if not p.exists():
             from rigid.exceptions import SweepFormatError

@@ -138,6 +138,7 @@ def _beyond_below(p: Mapping[str, Any], limit: float) -> bool:
 
 
 def _param_problems(params: Mapping[str, Mapping[str, Any]], name: str) -> list[dict[str, Any]]:
+    from rigid.report._format import value_std_text
     from rigid.report._names import label_of
 
     out = []
@@ -145,8 +146,7 @@ def _param_problems(params: Mapping[str, Mapping[str, Any]], name: str) -> list[
         v, s = p.get("value"), p.get("std")
         if v is None:
             continue
-        err = f" ± {s:.2g}" if s is not None else ""
-        shown = f"{label_of(n)} = {v:.3g}{err} {p.get('unit', '')}".rstrip()
+        shown = f"{label_of(n)} = {value_std_text(v, s)} {p.get('unit', '')}".rstrip()
         if n.startswith(("mass", "inertia")) and v <= 0:
             out.append(_problem("physics", name, None, f"{shown}: the mass matrix is not positive definite",
                                 "check the sign of the pressures (chambers A and B swapped?) and the piston areas"))

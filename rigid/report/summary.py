@@ -128,7 +128,7 @@ def summary_text(report: Mapping[str, Any], *, width: int | None = None, quiet: 
         for i, p in enumerate(points, 1):
             lines += _wrap(p, width, f"  {i}. ", "     ")
         lines.append("  The modes and parameters are withheld: fix the data, then analyse again.")
-        return "\n".join(lines)
+        return "\n".join(_fit_width(lines, width))
     lines = [] if quiet else [_source_line(report)]
     lines += _wrap(f"verdict: {v['headline']}", width, "  ", "    ")
     if not quiet:
@@ -139,4 +139,16 @@ def summary_text(report: Mapping[str, Any], *, width: int | None = None, quiet: 
     for i, p in enumerate(points, 1):
         lines += _wrap(p, width, f"    {i}. ", "       ")
     lines += [f"  {v['window']}"] if quiet else _tail_lines(report, v, verbose, width)
-    return "\n".join(lines)
+    return "\n".join(_fit_width(lines, width))
+
+
+def _fit_width(lines: list[str], width: int) -> list[str]:
+    """Wrap any line still wider than ``width`` under its own indentation (never cut)."""
+    out = []
+    for line in lines:
+        if len(line) <= width:
+            out.append(line)
+            continue
+        indent = " " * (len(line) - len(line.lstrip()))
+        out += _wrap(line.strip(), width, indent, indent + "    ")
+    return out

@@ -24,7 +24,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["report_tables", "write_csv_tables", "write_xlsx", "write_figures", "MissingExtraError", "TABLES"]
+__all__ = ["report_tables", "write_csv_tables", "write_xlsx", "write_figures", "require_openpyxl", "MissingExtraError",
+           "TABLES"]
 
 #: table names, in file/sheet order
 TABLES = ("parameters", "modes", "bands", "health")
@@ -110,14 +111,19 @@ def write_csv_tables(report: Mapping[str, Any], folder: str | Path) -> list[Path
     return out
 
 
-def write_xlsx(report: Mapping[str, Any], path: str | Path) -> Path:
-    """One workbook, one sheet per table (needs openpyxl: ``pip install rigid[xlsx]``)."""
+def require_openpyxl() -> Any:
+    """The ``openpyxl`` module, or MissingExtraError saying how to install it."""
     try:
-        from openpyxl import Workbook
+        import openpyxl
     except ImportError:
         raise MissingExtraError("--xlsx needs openpyxl, which is not installed; pip install 'rigid[xlsx]' "
                                 "(or pip install openpyxl)") from None
-    wb = Workbook()
+    return openpyxl
+
+
+def write_xlsx(report: Mapping[str, Any], path: str | Path) -> Path:
+    """One workbook, one sheet per table (needs openpyxl: ``pip install rigid[xlsx]``)."""
+    wb = require_openpyxl().Workbook()
     wb.remove(wb.active)
     for name, (head, rows) in report_tables(report).items():
         ws = wb.create_sheet(name)
