@@ -124,11 +124,14 @@ def _modes_from_report(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"modes": modes_json}, indent=2))
     else:
+        from rigid.report._format import std_text
+
         for kind in ("mechanical", "integrated"):
-            for i, m in enumerate(modes_json.get(kind, []), 1):
-                f = m.get("freq_hz")
-                txt = f"{f:9.4f} Hz" if f is not None else f"   (none)   {m.get('reason', '')}"
-                print(f"{kind:>10} {i}: {txt}  ({m.get('dof', '?')})")
+            for m in modes_json.get(kind, []):
+                f, s = m.get("freq_hz"), m.get("freq_std_hz")
+                txt = (f"{f:9.4f} Hz" + (f" ± {std_text(s)}" if s is not None else "") if f is not None
+                       else f"   (none)   {m.get('reason', '')}")
+                print(f"{kind:>10} {m.get('dof', '?'):<5}: {txt}")
     return 0
 
 

@@ -124,6 +124,9 @@ def _health_html(report: Mapping[str, Any]) -> str:
     h = report.get("health")
     if not h:
         return ""
+    if h.get("refused"):
+        return (f'<section id="health"><h2>Health against the baseline</h2><p class="meta">baseline: {_e(h["baseline"])}'
+                f"</p><p>Not compared: {_e(h['refused'])}.</p></section>")
     flags = "".join(f"<li>{_e(f)}</li>" for f in h.get("flags") or []) or "<li>No significant change.</li>"
     mode_rows = [[label_of(n), _num(c["from"], ".3f"), _num(c["to"], ".3f"),
                   "—" if c["ratio"] is None else f"{100 * (c['ratio'] - 1):+.2f} %", _num(c.get("z"), ".1f"),

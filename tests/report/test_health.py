@@ -55,9 +55,9 @@ def test_mode_shift_and_new_imbalance(baseline):
     f0 = now["modes"]["mechanical"][0]["freq_hz"]
     now["modes"]["mechanical"][0]["freq_hz"] = f0 * 0.969
     h = compare_health(now, base, baseline_path="b.json")
-    c = h["changes"]["mechanical_1_hz"]
+    c = h["changes"]["mechanical_heave_hz"]  # matched by degree of freedom
     assert c["significant"] and c["threshold"] == 0.02
-    assert any(f.startswith("1st mechanical mode moved -3.1 %") for f in h["flags"]), h["flags"]
+    assert any(f.startswith("mechanical heave mode moved -3.1 %") for f in h["flags"]), h["flags"]
     assert any(f.startswith("new imbalance") and "left strokes 2.0 % short (was 0.4 %)" in f for f in h["flags"]), h["flags"]
     back = compare_health(base, now, baseline_path="b.json")
     assert any(f.startswith("imbalance cleared") for f in back["flags"])

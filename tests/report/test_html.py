@@ -99,7 +99,7 @@ def test_summary_text(rendered):
     lines = s.splitlines()
     assert 10 <= len(lines) <= 20, s
     assert lines[0].startswith("rigid report: sweep_heave.csv")
-    assert "1st 2.499 ± 0.005" in s
+    assert "heave 2.4990 ± 0.0050" in s  # named by dof; the std with 2 significant digits
     assert "flags: 0 danger, 1 warning" in s
     assert "Recommended operating window" in s and "worst NRMSE 0.040 (p_left_a)" in s
     assert "health vs baseline.json: 1 significant change(s)" in s
