@@ -80,7 +80,7 @@ def test_parquet_in_mm_and_bar_without_units_is_a_data_problem(logs, tmp_path):
     (tmp_path / "mmbar.rig.toml").write_text(RIG)
     r = _run("analyze", p, "--json", tmp_path / "r.json", "--html", tmp_path / "r.html")
     assert r.returncode == 1, r.stdout + r.stderr
-    first = r.stdout.splitlines()[0]
+    first = " ".join(r.stdout.split()).split("rigid report:")[0]  # the headline, unwrapped
     assert first.startswith("Data problem:") and "z_left" in first and "mm" in first
     assert "bar" in r.stdout and "[units]" in r.stdout
     assert "mass" not in r.stdout and "modes [Hz]" not in r.stdout  # nothing that looks like a result
@@ -126,8 +126,9 @@ def test_chambers_swapped_is_a_data_problem_negative_mass_and_leakage(logs, tmp_
     (tmp_path / "swap.rig.toml").write_text(swap)
     r = _run("analyze", logs["heave"], "--rig", tmp_path / "swap.rig.toml", "--json", tmp_path / "r.json")
     assert r.returncode == 1
-    assert r.stdout.startswith("Data problem:") and "not positive definite" in r.stdout.splitlines()[0]
-    assert "internal leakage left" in r.stdout and "negative beyond its standard error" in r.stdout
+    flat = " ".join(r.stdout.split())  # unwrapped
+    assert flat.startswith("Data problem:") and "not positive definite" in flat.split("rigid report:")[0]
+    assert "internal leakage left" in flat and "negative beyond its standard error" in flat
     rep = json.loads((tmp_path / "r.json").read_text())
     assert rep["status"] == "data_problem" and rep["operating_window_hz"] is None
     assert all(m["freq_hz"] is None for fam in rep["modes"].values() for m in fam)
@@ -137,7 +138,7 @@ def test_sample_rate_far_too_low_is_a_data_problem(tmp_path):
     p = tmp_path / "slow.csv.gz"
     assert main(["simulate", "--preset", "plant", "--duration", "12", "--rate", "20", "-o", str(p)]) == 0
     r = _run("analyze", p, "--json", tmp_path / "r.json")
-    assert r.returncode == 1 and r.stdout.startswith("Data problem:") and "sample rate" in r.stdout
+    assert r.returncode == 1 and r.stdout.startswith("Data problem:") and "sample rate" in " ".join(r.stdout.split())
     assert json.loads((tmp_path / "r.json").read_text())["data_problems"][0]["kind"] == "sampling"
 
 
