@@ -95,7 +95,7 @@ class Identification:
                 if m.freq_hz is None:
                     lines.append(f"  {kind} {i} ({m.dof}): not determined - {m.reason}")
                 else:
-                    lines.append(f"  {kind} {i} ({m.dof}): {m.freq_hz:.3f} +- {m.freq_std_hz:.3f} Hz"
+                    lines.append(f"  {kind} {i} ({m.dof}): {m.freq_hz:.3f} +- {m.freq_std_hz:.2g} Hz"
                                  + (f", zeta {m.damping_ratio:.3f}" if m.damping_ratio is not None else ""))
         for k, p in self.parameters.items():
             lines.append("  " + p.line())

@@ -276,6 +276,9 @@ def compare_health(report: Mapping[str, Any], baseline: Mapping[str, Any], *, ba
     why = same_rig(report, baseline)
     if why:
         return refused_health(baseline, baseline_path, f"not the same rig: {why}; pass a baseline of this rig")
+    if baseline.get("status") == "data_problem":
+        return refused_health(baseline, baseline_path, "the baseline has a data problem and holds no result; "
+                              "pass a baseline analysed without one")
     q_now, q_then = _quantities(report), _quantities(baseline)
     changes: dict[str, dict[str, Any]] = {}
     not_compared: dict[str, str] = {}
