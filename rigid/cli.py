@@ -314,7 +314,10 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
         times = ", ".join(f"{k} {v:.2f} s" for k, v in res.timings.items())
         print(f"stage times: {times}", file=text)
     if written and not quiet:
-        print("wrote " + ", ".join(written), file=text)
+        from rigid.report.summary import terminal_width
+
+        one = "wrote " + ", ".join(written)
+        print(one if len(one) <= terminal_width() else "wrote:\n" + "\n".join(f"  {w}" for w in written), file=text)
     return EXIT_INPUT if res.report.get("status") == "data_problem" else EXIT_OK
 
 

@@ -29,7 +29,8 @@ def terminal_width(default: int = 100) -> int:
 
 
 def _wrap(text: str, width: int, first: str, rest: str) -> list[str]:
-    return textwrap.wrap(text, width, initial_indent=first, subsequent_indent=rest, break_on_hyphens=False) or [first]
+    return textwrap.wrap(text, width, initial_indent=first, subsequent_indent=rest, break_on_hyphens=False,
+                         break_long_words=False) or [first]
 
 
 def _source_line(report: Mapping[str, Any]) -> str:
