@@ -129,7 +129,7 @@ def verdict_items(report: Mapping[str, Any]) -> list[dict[str, Any]]:
     drifts = h.get("drifts")
     if drifts is None:  # a health object without drifts (older report): its flags, without actions
         drifts = [{"words": f, "action": ""} for f in h.get("flags") or []]
-    items += [{"severity": "drift", "text": f"since the baseline: {d['words']}", "action": d.get("action", ""),
+    items += [{"severity": "drift", "text": d["words"], "action": d.get("action", ""),
                "logs": []} for d in drifts]
     poor = [(ch, e["nrmse"]) for ch, e in (report.get("fit") or {}).items()
             if e.get("nrmse") is not None and e["nrmse"] > FIT_POOR]
@@ -144,7 +144,7 @@ def verdict_items(report: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 
 def _point(it: Mapping[str, Any]) -> str:
-    tag = {"danger": "DANGER: ", "warning": "WARNING: ", "drift": "DRIFT ", "data_problem": "DATA PROBLEM: ",
+    tag = {"danger": "DANGER: ", "warning": "WARNING: ", "drift": "SINCE THE BASELINE: ", "data_problem": "DATA PROBLEM: ",
            "baseline": "BASELINE: "}.get(it["severity"], "")
     text = it["text"]
     logs = f" [{', '.join(it['logs'])}]" if it.get("logs") and it["severity"] in ("danger", "warning") else ""

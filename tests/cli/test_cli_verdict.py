@@ -209,7 +209,7 @@ def test_every_drift_is_in_the_summary_with_its_action_and_counted(logs, heave_r
     assert r.returncode == 0, r.stderr
     out = " ".join(r.stdout.split())  # unwrapped
     assert "4 drift(s) since the baseline" in out.split("mechanical modes")[0]  # in the headline
-    assert out.count("DRIFT since the baseline") == 4
+    assert out.count("SINCE THE BASELINE:") == 4
     assert "internal leakage left grew 2.5x" in out and "internal leakage right grew 2.0x" in out
     assert "check the piston seal of the left cylinder" in out
     assert "Coulomb friction left grew +38 %" in out and "check the guides, seals and lubrication of the left" in out

@@ -97,7 +97,8 @@ def test_summary_text(rendered):
     rep, _ = rendered
     s = summary_text(rep)
     lines = s.splitlines()
-    assert 10 <= len(lines) <= 20, s
+    assert 10 <= len(lines) <= 25, s  # complete: every flag and drift with its action
+    assert "check the piston seal of the left cylinder" in " ".join(s.split())
     assert lines[0].startswith("rigid report: sweep_heave.csv")
     assert "heave 2.4990 ± 0.0050" in s  # named by dof; the std with 2 significant digits
     assert "flags: 0 danger, 1 warning" in s
