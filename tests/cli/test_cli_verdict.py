@@ -236,8 +236,10 @@ def test_json_to_stdout_and_thresholds_from_the_rig_file(logs, tmp_path):
     p = tmp_path / "t.csv.gz"
     p.write_bytes(logs["heave"].read_bytes())
     (tmp_path / "t.rig.toml").write_text(RIG + "[thresholds]\ngap_warning = 0.04\ngap_danger = 0.08\n")
-    r = _run("analyze", p, "--json", "-", "-q")
+    r = _run("analyze", p, "--json", "-", "-q", "--html", tmp_path / "t.html")
     assert r.returncode == 0, r.stderr
+    html = (tmp_path / "t.html").read_text()
+    assert 'id="thresholds"' in html and "gap_warning" in html
     rep = json.loads(r.stdout)  # stdout is the JSON and nothing else
     assert rep["thresholds"]["values"]["gap_warning"] == 0.04
     assert rep["thresholds"]["from_rig_file"] == ["gap_danger", "gap_warning"]

@@ -86,3 +86,16 @@ def test_load_report_round_trip(tmp_path, baseline):
     p = write_json(baseline, tmp_path / "r.json")
     assert load_report(p) == json.loads(p.read_text())
     assert load_report(p) == baseline
+
+
+def test_health_and_build_do_not_import_each_other():
+    """build.py calls compare_health; health.py must not import build.py back (an import cycle)."""
+    import ast
+    from pathlib import Path
+
+    import rigid.report.health as health
+
+    tree = ast.parse(Path(health.__file__).read_text(encoding="utf-8"))
+    imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert "rigid.report.build" not in imported and "rigid.report" not in imported
