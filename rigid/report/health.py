@@ -181,6 +181,8 @@ def drift_action(name: str) -> str:
 
 def _band_action(text: str) -> str:
     side = next((s for s in ("left", "right") if f": {s} " in text or text.startswith(f"{s} ")), "")
+    if " cleared" in text:
+        return "nothing to do: better than the baseline (note what was repaired)"
     if "imbalance" in text:
         return (f"check the {side} servo valve (spool, gain) and its entrance flow" if side
                 else "check both servo valves (spool, gain) and their entrance flows")
