@@ -446,7 +446,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="OUT.json", help="write the JSON report here ('-': to stdout, the summary "
                    "then goes to stderr)")
     p.add_argument("--html", metavar="OUT.html", help="write the HTML report here")
-    p.add_argument("--baseline", metavar="OLD.json", help="an earlier report of the same rig to compare against (health)")
+    p.add_argument("--baseline", metavar="OLD.json",
+                   help="an earlier report of the same rig to compare against (health)")
     p.add_argument("--csv", metavar="DIR", help="also write parameters, modes, bands and health as CSV files into DIR")
     p.add_argument("--xlsx", metavar="FILE.xlsx", help="also write those tables as one workbook (needs rigid[xlsx])")
     p.add_argument("--figures", metavar="DIR", help="also write the report's figures as files into DIR")

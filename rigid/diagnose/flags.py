@@ -15,7 +15,8 @@ import pandas as pd
 
 from rigid.exceptions import ParameterError
 
-__all__ = ["Thresholds", "thresholds_from_rig", "BandFlag", "flag_bands", "mode_list", "classify_region", "SEVERITIES", "KINDS"]
+__all__ = ["Thresholds", "thresholds_from_rig", "BandFlag", "flag_bands", "mode_list", "classify_region", "SEVERITIES",
+           "KINDS"]
 
 SEVERITIES = ("info", "warning", "danger")
 KINDS = ("pressure_minimum", "beating", "imbalance", "resonance", "distortion")

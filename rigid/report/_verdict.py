@@ -144,7 +144,8 @@ def verdict_items(report: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 
 def _point(it: Mapping[str, Any]) -> str:
-    tag = {"danger": "DANGER: ", "warning": "WARNING: ", "drift": "SINCE THE BASELINE: ", "data_problem": "DATA PROBLEM: ",
+    tag = {"danger": "DANGER: ", "warning": "WARNING: ", "drift": "SINCE THE BASELINE: ",
+           "data_problem": "DATA PROBLEM: ",
            "baseline": "BASELINE: "}.get(it["severity"], "")
     text = it["text"]
     logs = f" [{', '.join(it['logs'])}]" if it.get("logs") and it["severity"] in ("danger", "warning") else ""

@@ -48,6 +48,8 @@ MODE_RATE_FRACTION_MAX = 0.25
 #: "beyond its error": this many standard errors
 Z_BEYOND = 3.0
 
+#: identified quantities that cannot be negative (the coupling stiffness can)
+_NON_NEGATIVE = ("leakage", "friction_coulomb", "stiffness_heave", "stiffness_pitch")
 _UNIT_FIX = "declare the channel's unit in the file's header (e.g. {ch} [{u}]) or in the rig file's [units] table"
 
 
@@ -157,7 +159,7 @@ def _param_problems(params: Mapping[str, Mapping[str, Any]], name: str) -> list[
                                                or v - Z_BEYOND * (s or 0.0) > BULK_MODULUS_RANGE_PA[1]):
             out.append(_problem("physics", name, None, f"{shown}: no hydraulic oil has this bulk modulus "
                                 "(0.1 kbar to 100 kbar)", "check the pressure and flow units and the chamber volumes"))
-        elif n.startswith(("leakage", "friction_coulomb", "stiffness_heave", "stiffness_pitch")) and _beyond_below(p, 0.0):
+        elif n.startswith(_NON_NEGATIVE) and _beyond_below(p, 0.0):
             out.append(_problem("physics", name, None, f"{shown}: negative beyond its standard error",
                                 "check the chamber assignment (A/B), the sign of the flows and the piston areas"))
     return out
