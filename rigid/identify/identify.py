@@ -101,7 +101,7 @@ class Identification:
                 if m.freq_hz is None:
                     lines.append(f"  {kind} {i} ({m.dof}): not determined - {m.reason}")
                 else:
-                    lines.append(f"  {kind} {i} ({m.dof}): {m.freq_hz:.3f} +- {m.freq_std_hz:.3f} Hz"
+                    lines.append(f"  {kind} {i} ({m.dof}): {m.freq_hz:.3f} +- {m.freq_std_hz:.2g} Hz"
                                  + (f", zeta {m.damping_ratio:.3f}" if m.damping_ratio is not None else ""))
         for k, p in self.parameters.items():
             lines.append("  " + p.line())
@@ -414,7 +414,7 @@ def _integrated_damping(M, Kh_red, C, geo, sel, hyd, betas, freqs, K_red):  # no
     (leakage included where it was identified)."""
     from rigid.model.modes import hydraulic_state_matrices
 
-    if not np.all(np.isfinite(C)):
+    if not (np.all(np.isfinite(C)) and np.all(np.isfinite(M)) and np.all(np.isfinite(K_red))) or None in freqs:
         return [None] * len(freqs)
     sides = ("left", "right") if geo.dof == 2 else ("left",)
     Bq = np.array([[1.0, 1.0], [-geo.arm_left_m, geo.arm_right_m]])[sel, :] if geo.dof == 2 else np.array([[1.0]])

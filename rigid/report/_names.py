@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from rigid.parameters import PARAMETERS, report_names, spec_of
 
-__all__ = ["PARAMETER_ORDER", "unit_of", "label_of", "relevance_of", "RELEVANCE", "ordinal"]
+__all__ = ["PARAMETER_ORDER", "unit_of", "label_of", "relevance_of", "RELEVANCE", "ordinal", "mode_names",
+           "mode_label"]
 
 #: contract order (2-DoF names; a 1-DoF report drops the ``_left``/``_right`` suffix)
 PARAMETER_ORDER: tuple[str, ...] = report_names(2, contract_only=True)
@@ -57,10 +58,34 @@ def _mode_index(name: str) -> int | None:
     return None
 
 
+def _is_mode(name: str) -> bool:
+    """A mode-frequency name: by order (``mechanical_1_hz``) or by degree of freedom
+    (``mechanical_heave_hz``, ``integrated_pitch_2_hz``)."""
+    parts = name.split("_")
+    return len(parts) in (3, 4) and parts[0] in ("mechanical", "integrated") and parts[-1] == "hz"
+
+
+def mode_names(family: str, modes: list) -> list[str]:
+    """Report names of a family's modes by degree of freedom, never by order:
+    ``mechanical_heave_hz``, ``mechanical_pitch_hz`` (a second heave mode: ``mechanical_heave_2_hz``)."""
+    seen: dict[str, int] = {}
+    out = []
+    for m in modes:
+        dof = str((m or {}).get("dof") or "heave")
+        seen[dof] = seen.get(dof, 0) + 1
+        out.append(f"{family}_{dof}_hz" if seen[dof] == 1 else f"{family}_{dof}_{seen[dof]}_hz")
+    return out
+
+
+def mode_label(family: str, mode: dict) -> str:
+    """Words for one mode: "mechanical heave mode", "integrated pitch mode"."""
+    return f"{family} {(mode or {}).get('dof') or 'heave'} mode"
+
+
 def unit_of(name: str) -> str:
     """The SI unit of a parameter (registry) or mode-frequency name; for a name outside the
     registry the unit its suffix says, "" when it says none."""
-    if _mode_index(name) is not None:
+    if _is_mode(name):
         return "Hz"
     spec = spec_of(name)
     if spec is not None:
@@ -70,7 +95,7 @@ def unit_of(name: str) -> str:
 
 def relevance_of(name: str) -> float:
     """Relative change ``|ratio - 1|`` above which a change of ``name`` is relevant."""
-    if _mode_index(name) is not None:
+    if _is_mode(name):
         return MODE_RELEVANCE
     spec = spec_of(name)
     return spec.relevance if spec is not None else OTHER_RELEVANCE
@@ -82,6 +107,10 @@ def label_of(name: str) -> str:
     i = _mode_index(name)
     if i is not None:
         return f"{ordinal(i)} {name.split('_')[0]} mode"
+    parts = name.split("_")
+    if parts[0] in ("mechanical", "integrated") and parts[-1] == "hz" and len(parts) in (3, 4) \
+            and parts[1] in ("heave", "pitch"):
+        return f"{parts[0]} {parts[1]} mode" + (f" {parts[2]}" if len(parts) == 4 else "")
     spec = spec_of(name)
     if spec is None:
         suffix = next((sfx for sfx, _ in _SUFFIX_UNITS if name.endswith(sfx)), "")

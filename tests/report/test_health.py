@@ -55,9 +55,9 @@ def test_mode_shift_and_new_imbalance(baseline):
     f0 = now["modes"]["mechanical"][0]["freq_hz"]
     now["modes"]["mechanical"][0]["freq_hz"] = f0 * 0.969
     h = compare_health(now, base, baseline_path="b.json")
-    c = h["changes"]["mechanical_1_hz"]
+    c = h["changes"]["mechanical_heave_hz"]  # matched by degree of freedom
     assert c["significant"] and c["threshold"] == 0.02
-    assert any(f.startswith("1st mechanical mode moved -3.1 %") for f in h["flags"]), h["flags"]
+    assert any(f.startswith("mechanical heave mode moved -3.1 %") for f in h["flags"]), h["flags"]
     assert any(f.startswith("new imbalance") and "left strokes 2.0 % short (was 0.4 %)" in f for f in h["flags"]), h["flags"]
     back = compare_health(base, now, baseline_path="b.json")
     assert any(f.startswith("imbalance cleared") for f in back["flags"])
@@ -86,3 +86,16 @@ def test_load_report_round_trip(tmp_path, baseline):
     p = write_json(baseline, tmp_path / "r.json")
     assert load_report(p) == json.loads(p.read_text())
     assert load_report(p) == baseline
+
+
+def test_health_and_build_do_not_import_each_other():
+    """build.py calls compare_health; health.py must not import build.py back (an import cycle)."""
+    import ast
+    from pathlib import Path
+
+    import rigid.report.health as health
+
+    tree = ast.parse(Path(health.__file__).read_text(encoding="utf-8"))
+    imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+    imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert "rigid.report.build" not in imported and "rigid.report" not in imported
