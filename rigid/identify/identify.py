@@ -12,19 +12,20 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from rigid.exceptions import IdentifiabilityWarning, IdentificationError
 from rigid.identify._prep import Geometry, LogData, geometry_of, prepare
+from rigid.identify.containers import Modes, ReadOnlyMap
 from rigid.identify.hydraulics import SideHydraulics, fit_hydraulics
 from rigid.identify.mechanics import MechanicsFit, fit_mechanics
 from rigid.identify.modal import IdentifiedMode, hydraulic_matrix, solve_modes
 from rigid.identify.params import ParameterEstimate, parameter_table
 
-__all__ = ["Identification", "identify", "IntegratedPeak"]
+__all__ = ["Identification", "identify", "IntegratedPeak", "Modes"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -46,16 +47,17 @@ class Identification:
     dof : int
     logs : tuple of str
         Names of the logs analysed jointly.
-    modes : dict
-        ``{"mechanical": [IdentifiedMode, ...], "integrated": [...]}``, ascending.
-    parameters : dict
-        CONTRACT.md section 4 name -> :class:`ParameterEstimate`.
+    modes : Modes
+        ``modes.mechanical``, ``modes.integrated``: tuples of :class:`IdentifiedMode`,
+        ascending (also readable as ``modes["mechanical"]``).
+    parameters : Mapping[str, ParameterEstimate]
+        Report name -> :class:`ParameterEstimate` (read-only, report order).
     mechanics : MechanicsFit
-    hydraulics : dict
-        side -> :class:`SideHydraulics` (empty without flow channels).
+    hydraulics : Mapping[str, SideHydraulics]
+        side -> :class:`SideHydraulics` (empty without flow channels; read-only).
     peaks : tuple of IntegratedPeak
-    cross_check : dict
-        Integrated frequency from the continuity fit against the spectral peak.
+    cross_check : Mapping
+        Integrated frequency from the continuity fit against the spectral peak (read-only).
     notes : tuple of str
         Diagnostics in words (identifiability, collinearity, agreement).
     timings_s : dict
@@ -65,18 +67,18 @@ class Identification:
 
     dof: int
     logs: tuple[str, ...]
-    modes: dict
-    parameters: dict
+    modes: Modes
+    parameters: Mapping[str, ParameterEstimate]
     mechanics: MechanicsFit
-    hydraulics: dict
+    hydraulics: Mapping[str, SideHydraulics]
     peaks: tuple[IntegratedPeak, ...]
-    cross_check: dict
+    cross_check: Mapping[str, object]
     geometry: Geometry
     notes: tuple[str, ...] = field(default_factory=tuple)
     timings_s: dict = field(default_factory=dict)
 
     def modes_json(self) -> dict:
-        return {k: [m.to_json() for m in v] for k, v in self.modes.items()}
+        return self.modes.to_json()
 
     def parameters_json(self) -> dict:
         return {k: p.to_json() for k, p in self.parameters.items()}
@@ -190,14 +192,15 @@ def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s
     t0 = _lap(timings, "hydraulics", t0)
     peaks = tuple(p for p in (_peak(lg, d.f_exc_hz) for lg, d in zip(logs, data)) if p is not None)
     t0 = _lap(timings, "peaks", t0)
-    modes, cross, more = _modes(mech, hyd, peaks, geo, logs)
+    modes, cross, more = _modes(mech, hyd, peaks, geo)
     notes += more
     params = parameter_table(mech, hyd, geo, modes, cross, has_flows=bool(flows), volumes=volumes)
     _lap(timings, "modes", t0)
     for n_ in notes:
         warnings.warn(n_, IdentifiabilityWarning, stacklevel=2)
-    return Identification(dof=geo.dof, logs=tuple(lg.name for lg in logs), modes=modes, parameters=params,
-                          mechanics=mech, hydraulics=hyd, peaks=peaks, cross_check=cross, geometry=geo,
+    return Identification(dof=geo.dof, logs=tuple(lg.name for lg in logs), modes=modes,
+                          parameters=ReadOnlyMap(params), mechanics=mech, hydraulics=ReadOnlyMap(hyd), peaks=peaks,
+                          cross_check=ReadOnlyMap(cross), geometry=geo,
                           notes=tuple(notes), timings_s=timings)
 
 
@@ -224,9 +227,70 @@ def _kh(beta: float, area: float, v0: float) -> float:
     return 2.0 * beta * area**2 / v0
 
 
-def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo: Geometry, logs  # noqa: ANN001
-           ) -> tuple[dict, dict, list[str]]:
-    notes: list[str] = []
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _ModalModel:
+    """How the identified parameter vector becomes (M, K) on the coordinates the logs excite.
+
+    ``p`` is ``(m, J, k_zz, k_zt, k_tt)`` (2-DoF) or ``(m, k)`` (1-DoF), optionally followed by
+    one bulk modulus per side (integrated modes); ``sel`` lists the coordinates kept (0 heave,
+    1 pitch).
+    """
+
+    geo: Geometry
+    sel: tuple[int, ...]
+    n_mech: int
+
+    def reduce(self, A: np.ndarray) -> np.ndarray:
+        return A[np.ix_(self.sel, self.sel)]
+
+    def mechanical(self, pv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self.geo.dof == 1:
+            return np.array([[pv[0]]]), np.array([[pv[1]]])
+        M = np.diag([pv[0], pv[1] if pv[1] > 0 else 1.0])
+        K = np.array([[pv[2], pv[3]], [pv[3], pv[4]]])
+        return self.reduce(M), self.reduce(K)
+
+    def hydraulic(self, beta_left: float, beta_right: float) -> np.ndarray:
+        """The oil columns' stiffness on the full coordinates (1x1 or 2x2)."""
+        g = self.geo
+        kl = _kh(beta_left, g.area_left_m2, g.volume_left_m3)
+        if g.dof == 1:
+            return np.array([[kl]])
+        return hydraulic_matrix(kl, _kh(beta_right, g.area_right_m2, g.volume_right_m3), g.arm_left_m, g.arm_right_m)
+
+    def integrated(self, pv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        M, K = self.mechanical(pv[: self.n_mech])
+        bl = pv[self.n_mech]
+        if self.geo.dof == 1:
+            return M, K + _kh(bl, self.geo.area_left_m2, self.geo.volume_left_m3)
+        return M, K + self.reduce(self.hydraulic(bl, pv[self.n_mech + 1]))
+
+    def first_integrated_hz(self, p: np.ndarray, beta: float) -> float:
+        """The lowest integrated frequency with one bulk modulus on every side [Hz]."""
+        import scipy.linalg
+
+        n_sides = 2 if self.geo.dof == 2 else 1
+        M, K = self.integrated(np.concatenate([p, [beta] * n_sides]))
+        w2 = scipy.linalg.eigh(K, M, eigvals_only=True)
+        return float(np.sqrt(max(float(np.min(w2)), 0.0)) / (2 * math.pi))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _MechVector:
+    """The mechanics' parameter vector for the modes, its covariance and what is excited."""
+
+    p: np.ndarray
+    cov: np.ndarray
+    heave_ok: bool
+    pitch_ok: bool
+    model: _ModalModel
+    C: np.ndarray
+    K_full: np.ndarray
+    excited: dict[str, tuple[str, ...]]
+
+
+def _mech_vector(mech: MechanicsFit, geo: Geometry) -> _MechVector:
+    """Values (known or fitted) and covariance of the mass and stiffness columns."""
     dof = geo.dof
     fit = mech.fit
     names = ["m", "J", "kzz", "kzt", "ktt"] if dof == 2 else ["m", "k"]
@@ -242,127 +306,98 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
     cov[np.ix_(free, free)] = fit.cov[np.ix_(idx, idx)]
     heave_ok = "m" not in mech.undetermined
     pitch_ok = dof == 2 and "J" not in mech.undetermined
-    excited = {k: tuple(v) for k, v in mech.excited_by.items()}
-    M_, K_, C_ = mech.matrices()
-    l_ref = geo.l_ref_m
+    sel = (0,) if dof == 1 else tuple(c for c, ok in ((0, heave_ok), (1, pitch_ok)) if ok)
+    model = _ModalModel(geo=geo, sel=sel, n_mech=len(names))
+    _, K_, C_ = mech.matrices()
+    return _MechVector(p=p, cov=cov, heave_ok=heave_ok, pitch_ok=pitch_ok, model=model,
+                       C=model.reduce(C_) if dof == 2 else C_, K_full=K_,
+                       excited={k: tuple(v) for k, v in mech.excited_by.items()})
 
-    # which coordinates the eigen-problem can use
-    if dof == 1:
-        sel = [0]
-    else:
-        sel = [c for c, ok in ((0, heave_ok), (1, pitch_ok)) if ok]
 
-    def reduce(A):  # noqa: ANN001, ANN202
-        return A[np.ix_(sel, sel)]
+def _null_mode(kind: str, dof: str, reason: str, excited: dict[str, tuple[str, ...]]) -> IdentifiedMode:
+    return IdentifiedMode(kind=kind, dof=dof, freq_hz=None, freq_std_hz=None, damping_ratio=None,
+                          shape={}, excited_by=excited.get(dof, ()), reason=reason)
 
-    def mk(pv):  # noqa: ANN001, ANN202
-        if dof == 1:
-            return np.array([[pv[0]]]), np.array([[pv[1]]])
-        M = np.diag([pv[0], pv[1] if pv[1] > 0 else 1.0])
-        K = np.array([[pv[2], pv[3]], [pv[3], pv[4]]])
-        return reduce(M), reduce(K)
 
-    C = reduce(C_) if dof == 2 else C_
+def _missing_directions(mech: MechanicsFit, mv: _MechVector, dof: int) -> list[tuple[str, str]]:
+    """(direction, reason) for the directions of a 2-DoF rig that the logs do not excite."""
     missing = []
-    if dof == 2 and not heave_ok:
+    if dof == 2 and not mv.heave_ok:
         missing.append(("heave", mech.undetermined["m"]))
-    if dof == 2 and not pitch_ok:
+    if dof == 2 and not mv.pitch_ok:
         missing.append(("pitch", mech.undetermined["J"]))
+    return missing
 
-    def null_mode(kind: str, dof_: str, reason: str) -> IdentifiedMode:
-        return IdentifiedMode(kind=kind, dof=dof_, freq_hz=None, freq_std_hz=None, damping_ratio=None,
-                              shape={}, excited_by=excited.get(dof_, ()), reason=reason)
 
-    # mechanical modes
-    mech_modes: list[IdentifiedMode] = []
-    if sel:
-        single = "pitch" if sel == [1] else "heave"
-        for m in solve_modes(p, cov, mk, kind="mechanical", l_ref=l_ref, excited_by=excited, C=C, single=single):
+def _single(mv: _MechVector) -> str:
+    return "pitch" if mv.model.sel == (1,) else "heave"
+
+
+def _mechanical_modes(mech: MechanicsFit, mv: _MechVector, geo: Geometry) -> list[IdentifiedMode]:
+    """Eigen-solutions of the identified M, K; null where there is no spring (or no excitation)."""
+    out: list[IdentifiedMode] = []
+    dof = geo.dof
+    if mv.model.sel:
+        for m in solve_modes(mv.p, mv.cov, mv.model.mechanical, kind="mechanical", l_ref=geo.l_ref_m,
+                             excited_by=mv.excited, C=mv.C, single=_single(mv)):
             kcol = "k" if dof == 1 else ("kzz" if m.dof == "heave" else "ktt")
             kv, ks = mech.value(kcol)
             if kv is None or kv <= 3.0 * (ks or 0.0) or m.freq_hz < 0.05:
-                mech_modes.append(null_mode("mechanical", m.dof, (
+                out.append(_null_mode("mechanical", m.dof, (
                     f"no spring stiffness detected ({kcol} = {kv:.4g} +- {ks:.2g}): a rig without springs has no "
-                    "mechanical mode" if kv is not None else "stiffness not determined")))
+                    "mechanical mode" if kv is not None else "stiffness not determined"), mv.excited))
             else:
-                if len(sel) == 1 and dof == 2:
-                    m = _reduced(m, K_, l_ref)
-                mech_modes.append(m)
-    mech_modes += [null_mode("mechanical", d, r) for d, r in missing]
+                if len(mv.model.sel) == 1 and dof == 2:
+                    m = _reduced(m, mv.K_full, geo.l_ref_m)
+                out.append(m)
+    out += [_null_mode("mechanical", d, r, mv.excited) for d, r in _missing_directions(mech, mv, dof)]
+    return out
 
-    # integrated modes: need beta per side (continuity fit, else the spectral peak)
-    cross: dict = {}
-    betas: dict[str, tuple[float, float]] = {}
-    method = ""
-    areas = {"left": geo.area_left_m2, "right": geo.area_right_m2}
-    vols = {"left": geo.volume_left_m3, "right": geo.volume_right_m3}
-    sides = ("left", "right") if dof == 2 else ("left",)
-    peak = None
-    if peaks:
-        peak = min(peaks, key=lambda pk: pk.freq_std_hz)
-    if hyd:
-        for s in sides:
-            betas[s] = (hyd[s].bulk_modulus_Pa, hyd[s].bulk_modulus_std_Pa)
-        method = "continuity least squares (logged flows)"
-    int_modes: list[IdentifiedMode] = []
-    have_v = all(vols[s] is not None for s in sides)
 
-    def mk_int(pv):  # noqa: ANN001, ANN202
-        M, K = mk(pv[: len(names)])
-        bl = pv[len(names)]
-        br = pv[len(names) + 1] if dof == 2 else bl
-        if dof == 1:
-            return M, K + _kh(bl, areas["left"], vols["left"])
-        Kh = hydraulic_matrix(_kh(bl, areas["left"], vols["left"]), _kh(br, areas["right"], vols["right"]),
-                              geo.arm_left_m, geo.arm_right_m)
-        return M, K + reduce(Kh)
+def _beta_from_peak(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float] | None:
+    """The bulk modulus whose 1st integrated (heave) frequency, with the identified mechanics,
+    is the peak's; its error from the peak's by the slope df/dbeta.  None if there is none."""
+    from scipy.optimize import brentq
 
-    beta_peak: dict | None = None
-    if not betas and peak is not None and have_v and sel and (dof == 1 or heave_ok):
-        # bulk modulus from the peak: the beta whose 1st integrated (heave) frequency is the peak's
-        from scipy.optimize import brentq
+    def gap(beta: float) -> float:
+        return mv.model.first_integrated_hz(mv.p, beta) - peak.freq_hz
 
-        def f1(beta: float) -> float:
-            pv = np.concatenate([p, [beta] * len(sides)])
-            import scipy.linalg
+    try:
+        b0 = brentq(gap, 1e6, 1e12, xtol=1.0, rtol=1e-10)
+    except ValueError:
+        return None
+    h = 1e-4 * b0
+    dfdb = (mv.model.first_integrated_hz(mv.p, b0 + h) - mv.model.first_integrated_hz(mv.p, b0 - h)) / (2 * h)
+    bstd = abs(peak.freq_std_hz / dfdb) if dfdb != 0 else float("inf")
+    return float(b0), float(bstd)
 
-            M, K = mk_int(pv)
-            w2 = scipy.linalg.eigh(K, M, eigvals_only=True)
-            return float(np.sqrt(max(float(np.min(w2)), 0.0)) / (2 * math.pi))
 
-        try:
-            b0 = brentq(lambda b: f1(b) - peak.freq_hz, 1e6, 1e12, xtol=1.0, rtol=1e-10)
-            h = 1e-4 * b0
-            dfdb = (f1(b0 + h) - f1(b0 - h)) / (2 * h)
-            bstd = abs(peak.freq_std_hz / dfdb) if dfdb != 0 else float("inf")
-            betas = {s: (b0, bstd) for s in sides}
-            method = f"spectral peak at {peak.freq_hz:.2f} Hz in the pressures of {peak.log}"
-            beta_peak = {"value": b0, "std": bstd, "method": method + " (one beta for both sides)"}
-        except ValueError:
-            notes.append(f"the pressure peak at {peak.freq_hz:.2f} Hz cannot be an integrated mode of the "
-                         "identified mechanics; bulk modulus not determined")
-    if betas and have_v and sel:
-        pb = np.concatenate([p, [betas[s][0] for s in sides]])
-        cb = np.zeros((pb.size, pb.size))
-        cb[: p.size, : p.size] = cov
-        for j, s in enumerate(sides):
-            cb[p.size + j, p.size + j] = betas[s][1] ** 2
-        Mi, Ki = mk_int(pb)
-        int_modes = solve_modes(pb, cb, mk_int, kind="integrated", l_ref=l_ref, excited_by=excited, C=C,
-                                single="pitch" if sel == [1] else "heave")
-        zetas = _integrated_damping(Mi, Ki - reduce(K_) if dof == 2 else Ki - K_, C, geo, sel, hyd, betas,
-                                    [m.freq_hz for m in int_modes], mk(p)[1])
-        int_modes = [_with(m, method=method, damping_ratio=z) for m, z in zip(int_modes, zetas)]
-        if len(sel) == 1 and dof == 2:
-            Kh_full = hydraulic_matrix(_kh(betas["left"][0], areas["left"], vols["left"]),
-                                       _kh(betas["right"][0], areas["right"], vols["right"]),
-                                       geo.arm_left_m, geo.arm_right_m)
-            int_modes = [_reduced(m, K_ + Kh_full, l_ref) for m in int_modes]
-        int_modes += [null_mode("integrated", d, r) for d, r in missing]
-    else:
-        why = ("no flow channels and no clear integrated-mode peak in the pressure spectra" if not betas
-               else "the rig file gives no chamber volume (chamber_volume_m3)")
-        int_modes = [null_mode("integrated", d, why) for d in (("heave", "pitch") if dof == 2 else ("heave",))]
+def _integrated_modes(mv: _MechVector, geo: Geometry, hyd: Mapping[str, SideHydraulics],
+                      betas: dict[str, tuple[float, float]], method: str) -> list[IdentifiedMode]:
+    """Eigen-solutions of M, K + K_h with the bulk modulus of each side and its error."""
+    sides = ("left", "right") if geo.dof == 2 else ("left",)
+    p, model = mv.p, mv.model
+    pb = np.concatenate([p, [betas[s][0] for s in sides]])
+    cb = np.zeros((pb.size, pb.size))
+    cb[: p.size, : p.size] = mv.cov
+    for j, s in enumerate(sides):
+        cb[p.size + j, p.size + j] = betas[s][1] ** 2
+    Mi, _ = model.integrated(pb)
+    modes = solve_modes(pb, cb, model.integrated, kind="integrated", l_ref=geo.l_ref_m, excited_by=mv.excited,
+                        C=mv.C, single=_single(mv))
+    zetas = _integrated_damping(Mi, mv.C, geo, list(model.sel), hyd, betas, [m.freq_hz for m in modes],
+                                model.mechanical(p)[1])
+    modes = [_with(m, method=method, damping_ratio=z) for m, z in zip(modes, zetas)]
+    if len(model.sel) == 1 and geo.dof == 2:
+        Kh_full = model.hydraulic(betas["left"][0], betas["right"][0])
+        modes = [_reduced(m, mv.K_full + Kh_full, geo.l_ref_m) for m in modes]
+    return modes
+
+
+def _cross_check(peak: IntegratedPeak | None, int_modes: list[IdentifiedMode], hyd: Mapping[str, SideHydraulics]
+                 ) -> tuple[dict, list[str]]:
+    """The 1st integrated (heave) mode from the continuity fit against the pressure peak."""
+    notes: list[str] = []
     heave_int = [m for m in int_modes if m.dof == "heave" and m.freq_hz is not None]
     if peak is not None and heave_int and hyd:  # the peak is the 1st integrated (heave) mode
         f_c, s_c = heave_int[0].freq_hz, heave_int[0].freq_std_hz or 0.0
@@ -373,16 +408,60 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
         if abs(z) >= 3:
             notes.append(f"the 1st integrated mode from the continuity fit ({f_c:.2f} Hz) and the pressure peak "
                          f"({peak.freq_hz:.2f} Hz) disagree (z = {z:.1f}); check chamber_volume_m3 in the rig file")
-    elif peak is not None:
-        cross = {"integrated_peak_hz": peak.freq_hz, "integrated_peak_std_hz": peak.freq_std_hz, "peak_log": peak.log}
+        return cross, notes
+    if peak is not None:
+        return {"integrated_peak_hz": peak.freq_hz, "integrated_peak_std_hz": peak.freq_std_hz,
+                "peak_log": peak.log}, notes
+    return {}, notes
+
+
+def _sorted(modes: list[IdentifiedMode]) -> tuple[IdentifiedMode, ...]:
     key = {"heave": 0, "pitch": 1}
-    mech_modes.sort(key=lambda m: (m.freq_hz is None, m.freq_hz or 0.0, key[m.dof]))
-    int_modes.sort(key=lambda m: (m.freq_hz is None, m.freq_hz or 0.0, key[m.dof]))
+    return tuple(sorted(modes, key=lambda m: (m.freq_hz is None, m.freq_hz or 0.0, key[m.dof])))
+
+
+def _modes(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], peaks: tuple[IntegratedPeak, ...],
+           geo: Geometry) -> tuple[Modes, dict, list[str]]:
+    """Mechanical and integrated modes, the bulk modulus from a peak where no flows are logged,
+    and the cross-check of the two routes to the integrated mode."""
+    notes: list[str] = []
+    dof = geo.dof
+    mv = _mech_vector(mech, geo)
+    mech_modes = _mechanical_modes(mech, mv, geo)
+    sides = ("left", "right") if dof == 2 else ("left",)
+    vols = {"left": geo.volume_left_m3, "right": geo.volume_right_m3}
+    have_v = all(vols[s] is not None for s in sides)
+    peak = min(peaks, key=lambda pk: pk.freq_std_hz) if peaks else None
+    betas: dict[str, tuple[float, float]] = {}
+    method = ""
+    if hyd:
+        betas = {s: (hyd[s].bulk_modulus_Pa, hyd[s].bulk_modulus_std_Pa) for s in sides}
+        method = "continuity least squares (logged flows)"
+    beta_peak: dict | None = None
+    if not betas and peak is not None and have_v and mv.model.sel and (dof == 1 or mv.heave_ok):
+        bp = _beta_from_peak(mv, peak)
+        if bp is None:
+            notes.append(f"the pressure peak at {peak.freq_hz:.2f} Hz cannot be an integrated mode of the "
+                         "identified mechanics; bulk modulus not determined")
+        else:
+            betas = {s: bp for s in sides}
+            method = f"spectral peak at {peak.freq_hz:.2f} Hz in the pressures of {peak.log}"
+            beta_peak = {"value": bp[0], "std": bp[1], "method": method + " (one beta for both sides)"}
+    if betas and have_v and mv.model.sel:
+        int_modes = _integrated_modes(mv, geo, hyd, betas, method)
+        int_modes += [_null_mode("integrated", d, r, mv.excited) for d, r in _missing_directions(mech, mv, dof)]
+    else:
+        why = ("no flow channels and no clear integrated-mode peak in the pressure spectra" if not betas
+               else "the rig file gives no chamber volume (chamber_volume_m3)")
+        int_modes = [_null_mode("integrated", d, why, mv.excited) for d in (("heave", "pitch") if dof == 2
+                                                                            else ("heave",))]
+    cross, more = _cross_check(peak, int_modes, hyd)
+    notes += more
     if beta_peak is not None:
         cross["bulk_modulus_from_peak_Pa"] = beta_peak["value"]
         cross["bulk_modulus_from_peak_std_Pa"] = beta_peak["std"]
         cross["bulk_modulus_from_peak_method"] = beta_peak["method"]
-    return {"mechanical": mech_modes, "integrated": int_modes}, cross, notes
+    return Modes(mechanical=_sorted(mech_modes), integrated=_sorted(int_modes)), cross, notes
 
 
 def _reduced(m: IdentifiedMode, K: np.ndarray, l_ref: float) -> IdentifiedMode:
@@ -406,7 +485,9 @@ def _reduced(m: IdentifiedMode, K: np.ndarray, l_ref: float) -> IdentifiedMode:
                  + f"{m.dof} alone ({other} not determined; the coupling widens the error)")
 
 
-def _integrated_damping(M, Kh_red, C, geo, sel, hyd, betas, freqs, K_red):  # noqa: ANN001, ANN202
+def _integrated_damping(M: np.ndarray, C: np.ndarray, geo: Geometry, sel: list[int],
+                        hyd: Mapping[str, SideHydraulics], betas: dict[str, tuple[float, float]],
+                        freqs: list[float | None], K_red: np.ndarray) -> list[float | None]:
     """Damping ratios of the integrated modes from the linearised mechanics + oil columns
     (leakage included where it was identified)."""
     from rigid.model.modes import hydraulic_state_matrices

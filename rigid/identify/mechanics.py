@@ -108,40 +108,153 @@ def _lag(data: list[LogData]) -> int:
     return int(np.clip(max(lags), 5, 400))
 
 
+def _excitation(data: list[LogData], geo: Geometry) -> tuple[dict[str, dict[str, float]], dict[str, list[str]]]:
+    """Per log, pitch motion over heave motion (and back); which logs excite which direction."""
+    excitation: dict[str, dict[str, float]] = {}
+    excited_by: dict[str, list[str]] = {"heave": [], "pitch": []}
+    if geo.dof != 2:
+        excited_by["heave"] = [d.name for d in data]
+        return excitation, excited_by
+    for d in data:
+        rz = float(np.sqrt(np.mean(d.cols["z"] ** 2)))
+        rt = float(np.sqrt(np.mean((geo.l_ref_m * d.cols["th"]) ** 2)))
+        po = rt / rz if rz > 0 else float("inf")
+        ho = rz / rt if rt > 0 else float("inf")
+        excitation[d.name] = {"pitch_over_heave": po, "heave_over_pitch": ho}
+        if po >= EXCITATION_THRESHOLD:
+            excited_by["pitch"].append(d.name)
+        if ho >= EXCITATION_THRESHOLD:
+            excited_by["heave"].append(d.name)
+    return excitation, excited_by
+
+
+def _undetermined(excitation: dict[str, dict[str, float]], excited_by: dict[str, list[str]], dof: int
+                  ) -> dict[str, str]:
+    """Column -> reason for the columns of a direction no log excites."""
+    undetermined: dict[str, str] = {}
+    if dof != 2:
+        return undetermined
+    if not excited_by["pitch"]:
+        worst = max(v["pitch_over_heave"] for v in excitation.values())
+        reason = (f"not excited: pitch motion is {100 * worst:.2g} % of heave in these logs (heave sweep); "
+                  "run a pitch sweep (cylinders in anti-phase) and analyse both logs together")
+        for c in ("J", "ktt", "ctt"):
+            undetermined[c] = reason
+    if not excited_by["heave"]:
+        worst = max(v["heave_over_pitch"] for v in excitation.values())
+        reason = (f"not excited: heave motion is {100 * worst:.2g} % of pitch in these logs (pitch sweep); "
+                  "run a heave sweep and analyse both logs together")
+        for c in ("m", "kzz", "czz"):
+            undetermined[c] = reason
+    return undetermined
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _System:
+    """The stacked equations of motion of all logs, one Coulomb regressor shape at a time."""
+
+    data: list[LogData]
+    geo: Geometry
+    names: list[str]
+    known_cols: dict[str, float]
+
+    def equations(self, i: int, k: int) -> tuple[tuple[dict[str, FloatArray], FloatArray], ...]:
+        """The terms (column -> regressor) and target of each equation of log i, v_s index k."""
+        c = self.data[i].cols
+        n = c["z"].size
+        if self.geo.dof == 1:
+            return (({"m": c["a"], "k": c["z"], "c": c["v"], "Fc": c[f"s{k}"], f"F0_{i}": np.ones(n)}, c["F"]),)
+        l1, l2 = self.geo.arm_left_m, self.geo.arm_right_m
+        sL, sR = c[f"sL{k}"], c[f"sR{k}"]
+        heave = {"m": c["a"], "kzz": c["z"], "kzt": c["th"], "czz": c["v"], "czt": c["om"],
+                 "FcL": sL, "FcR": sR, f"F0_{i}": np.ones(n)}
+        pitch = {"J": c["al"], "kzt": c["z"], "ktt": c["th"], "czt": c["v"], "ctt": c["om"],
+                 "FcL": -l1 * sL, "FcR": l2 * sR, f"M0_{i}": np.ones(n)}
+        return (heave, c["FL"] + c["FR"]), (pitch, -l1 * c["FL"] + l2 * c["FR"])
+
+    def build(self, k: int) -> tuple[FloatArray, FloatArray, np.ndarray, np.ndarray, np.ndarray]:
+        """X, y, equation group, log index and time index of every row (v_s index k)."""
+        X_rows, y_rows, groups, logs_of, tidx = [], [], [], [], []
+        for i, d in enumerate(self.data):
+            n = d.cols["z"].size
+            for j, (terms, target) in enumerate(self.equations(i, k)):
+                X = np.zeros((n, len(self.names)))
+                y = target.copy()
+                for col, x in terms.items():
+                    if col in self.known_cols:
+                        y = y - self.known_cols[col] * x
+                    elif col in self.names:
+                        X[:, self.names.index(col)] = x
+                X_rows.append(X)
+                y_rows.append(y)
+                groups.append(np.full(n, 2 * i + j))
+                logs_of.append(np.full(n, i))
+                tidx.append(np.arange(n))
+        return (np.vstack(X_rows), np.concatenate(y_rows), np.concatenate(groups), np.concatenate(logs_of),
+                np.concatenate(tidx))
+
+
+def _equation_weights(X: FloatArray, y: FloatArray, g: np.ndarray, names: list[str]) -> FloatArray:
+    """Row weights 1 / (residual RMS of the row's equation) from an unweighted first fit."""
+    first = fit_wls(X, y, names, lag=0, groups=g)
+    e = y - X @ first.values
+    w = np.ones_like(y)
+    for gid in np.unique(g):
+        m_ = g == gid
+        s = float(np.sqrt(np.mean(e[m_] ** 2)))
+        w[m_] = 1.0 / s if s > 0 else 1.0
+    return w
+
+
+def _profile_vs(system: _System, X0: FloatArray, k0: int, y: FloatArray, w: FloatArray, grid: tuple
+                ) -> tuple[list[tuple[float, float]], list[FloatArray]]:
+    """Weighted residual sum of squares (and solution) for each Coulomb velocity scale."""
+    profile: list[tuple[float, float]] = []
+    sols: list[FloatArray] = []
+    for k in range(len(grid)):
+        Xk = X0 if k == k0 else system.build(k)[0]
+        Xw = Xk * w[:, None]
+        sc = np.sqrt(np.sum(Xw**2, axis=0))
+        sc[sc == 0] = 1.0
+        b = np.linalg.lstsq(Xw / sc, y * w, rcond=None)[0] / sc
+        sols.append(b)
+        profile.append((float(grid[k]), float(np.sum((w * (y - Xk @ b)) ** 2))))
+    return profile, sols
+
+
+def _grid_cov(fit: LSFit, sols: list[FloatArray], kbest: int) -> LSFit:
+    """Widen the covariance by the v_s grid's resolution.
+
+    The grid resolves v_s to half a step (a factor sqrt 2): add, as a correlated error, half of
+    each neighbour's parameter shift (the estimate's sensitivity to the shape of the Coulomb
+    regressor, which is not known on a real rig).
+    """
+    extra = np.zeros_like(fit.cov)
+    nb = [k for k in (kbest - 1, kbest + 1) if 0 <= k < len(sols)]
+    for k in nb:
+        d = 0.5 * (sols[k] - sols[kbest])
+        extra += np.outer(d, d) / len(nb)
+    return replace(fit, cov=fit.cov + extra)
+
+
+def _fit_notes(fit: LSFit, undetermined: dict[str, str]) -> list[str]:
+    notes: list[str] = []
+    if fit.cond > 1e8:
+        notes.append(f"The condition number is large ({fit.cond:.2g}): the regressors are nearly collinear.")
+    for a, b, r in fit.collinear:
+        if a.startswith(("F0_", "M0_")) or b.startswith(("F0_", "M0_")) or a in undetermined or b in undetermined:
+            continue
+        notes.append(f"{a} and {b} are strongly correlated (r = {r:+.2f}); their split is uncertain.")
+    return notes
+
+
 def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float], smoothing_m_s: float | None
                   ) -> MechanicsFit:
     """Stack every log's equations and solve them jointly (shared physics, per-log offsets)."""
     dof = geo.dof
     notes: list[str] = []
-    excitation: dict[str, dict[str, float]] = {}
-    excited_by: dict[str, list[str]] = {"heave": [], "pitch": []}
-    if dof == 2:
-        for d in data:
-            rz = float(np.sqrt(np.mean(d.cols["z"] ** 2)))
-            rt = float(np.sqrt(np.mean((geo.l_ref_m * d.cols["th"]) ** 2)))
-            po = rt / rz if rz > 0 else float("inf")
-            ho = rz / rt if rt > 0 else float("inf")
-            excitation[d.name] = {"pitch_over_heave": po, "heave_over_pitch": ho}
-            if po >= EXCITATION_THRESHOLD:
-                excited_by["pitch"].append(d.name)
-            if ho >= EXCITATION_THRESHOLD:
-                excited_by["heave"].append(d.name)
-    else:
-        excited_by["heave"] = [d.name for d in data]
-    undetermined: dict[str, str] = {}
-    if dof == 2:
-        if not excited_by["pitch"]:
-            worst = max(v["pitch_over_heave"] for v in excitation.values())
-            reason = (f"not excited: pitch motion is {100 * worst:.2g} % of heave in these logs (heave sweep); "
-                      "run a pitch sweep (cylinders in anti-phase) and analyse both logs together")
-            for c in ("J", "ktt", "ctt"):
-                undetermined[c] = reason
-        if not excited_by["heave"]:
-            worst = max(v["heave_over_pitch"] for v in excitation.values())
-            reason = (f"not excited: heave motion is {100 * worst:.2g} % of pitch in these logs (pitch sweep); "
-                      "run a heave sweep and analyse both logs together")
-            for c in ("m", "kzz", "czz"):
-                undetermined[c] = reason
+    excitation, excited_by = _excitation(data, geo)
+    undetermined = _undetermined(excitation, excited_by, dof)
     cols = ["m", "J", "kzz", "kzt", "ktt", "czz", "czt", "ctt", "FcL", "FcR"] if dof == 2 else ["m", "k", "c", "Fc"]
     known_cols = {COLUMN_OF[dof][k]: v for k, v in known.items() if k in COLUMN_OF[dof]}
     # undetermined columns stay in the regression as nuisance terms (dropping them would push
@@ -151,87 +264,27 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
     offs = [f"F0_{i}" for i in range(nlog)] + ([f"M0_{i}" for i in range(nlog)] if dof == 2 else [])
     names = free + offs
     grid = data[0].v_grid or (smoothing_m_s,)
-
-    def system(k: int):  # noqa: ANN202 - the stacked equations with the k-th Coulomb regressor
-        X_rows, y_rows, groups, logs_of, tidx = [], [], [], [], []
-        for i, d in enumerate(data):
-            c = d.cols
-            n = c["z"].size
-            if dof == 2:
-                l1, l2 = geo.arm_left_m, geo.arm_right_m
-                sL, sR = c[f"sL{k}"], c[f"sR{k}"]
-                heave = {"m": c["a"], "kzz": c["z"], "kzt": c["th"], "czz": c["v"], "czt": c["om"],
-                         "FcL": sL, "FcR": sR, f"F0_{i}": np.ones(n)}
-                pitch = {"J": c["al"], "kzt": c["z"], "ktt": c["th"], "czt": c["v"], "ctt": c["om"],
-                         "FcL": -l1 * sL, "FcR": l2 * sR, f"M0_{i}": np.ones(n)}
-                eqs = ((heave, c["FL"] + c["FR"]), (pitch, -l1 * c["FL"] + l2 * c["FR"]))
-            else:
-                eqs = (({"m": c["a"], "k": c["z"], "c": c["v"], "Fc": c[f"s{k}"], f"F0_{i}": np.ones(n)}, c["F"]),)
-            for j, (terms, target) in enumerate(eqs):
-                X = np.zeros((n, len(names)))
-                y = target.copy()
-                for col, x in terms.items():
-                    if col in known_cols:
-                        y = y - known_cols[col] * x
-                    elif col in names:
-                        X[:, names.index(col)] = x
-                X_rows.append(X)
-                y_rows.append(y)
-                groups.append(np.full(n, 2 * i + j))
-                logs_of.append(np.full(n, i))
-                tidx.append(np.arange(n))
-        return (np.vstack(X_rows), np.concatenate(y_rows), np.concatenate(groups), np.concatenate(logs_of),
-                np.concatenate(tidx))
-
+    system = _System(data=data, geo=geo, names=names, known_cols=known_cols)
     lag = _lag(data)
     k0 = int(np.argmin(np.abs(np.log(np.asarray(grid) / 1e-3))))
-    X, y, g, lg_, ti = system(k0)
-    first = fit_wls(X, y, names, lag=0, groups=g)
-    e = y - X @ first.values
-    w = np.ones_like(y)
-    for gid in np.unique(g):
-        m_ = g == gid
-        s = float(np.sqrt(np.mean(e[m_] ** 2)))
-        w[m_] = 1.0 / s if s > 0 else 1.0
+    X, y, g, lg_, ti = system.build(k0)
+    w = _equation_weights(X, y, g, names)
     # profile the Coulomb velocity scale v_s: weighted residual sum of squares per grid value
-    profile: list[tuple[float, float]] = []
-    sols: list[FloatArray] = []
-    for k in range(len(grid)):
-        Xk = X if k == k0 else system(k)[0]
-        Xw = Xk * w[:, None]
-        sc = np.sqrt(np.sum(Xw**2, axis=0))
-        sc[sc == 0] = 1.0
-        b = np.linalg.lstsq(Xw / sc, y * w, rcond=None)[0] / sc
-        sols.append(b)
-        profile.append((float(grid[k]), float(np.sum((w * (y - Xk @ b)) ** 2))))
+    profile, sols = _profile_vs(system, X, k0, y, w, grid)
     kbest = int(np.argmin([r for _, r in profile]))
     if kbest != k0:
-        X = system(kbest)[0]
+        X = system.build(kbest)[0]
     # covariance: scores of the heave and pitch equations at one instant summed (one log = one group)
     fit = fit_wls(X, y, names, weights=w, lag=lag, groups=lg_, time_index=ti)
     if len(grid) > 1:
-        # the grid resolves v_s to half a step (a factor sqrt 2): add, as a correlated error,
-        # half of each neighbour's parameter shift (the estimate's sensitivity to the shape of
-        # the Coulomb regressor, which is not known on a real rig)
-        extra = np.zeros_like(fit.cov)
-        nb = [k for k in (kbest - 1, kbest + 1) if 0 <= k < len(grid)]
-        for k in nb:
-            d = 0.5 * (sols[k] - sols[kbest])
-            extra += np.outer(d, d) / len(nb)
-        fit = replace(fit, cov=fit.cov + extra)
+        fit = _grid_cov(fit, sols, kbest)
         smoothing_m_s = float(grid[kbest])
         if kbest in (0, len(grid) - 1):
             notes.append(f"the Coulomb velocity scale v_s sits at the edge of the profiled grid "
                          f"({smoothing_m_s * 1e3:.2g} mm/s); friction may be poorly described by tanh(v / v_s)")
-    if fit.cond > 1e8:
-        notes.append(f"The condition number is large ({fit.cond:.2g}): the regressors are nearly collinear.")
-    for a, b, r in fit.collinear:
-        if a.startswith(("F0_", "M0_")) or b.startswith(("F0_", "M0_")) or a in undetermined or b in undetermined:
-            continue
-        notes.append(f"{a} and {b} are strongly correlated (r = {r:+.2f}); their split is uncertain.")
-    if notes:
-        for n_ in notes:
-            warnings.warn(n_, IdentifiabilityWarning, stacklevel=3)
+    notes += _fit_notes(fit, undetermined)
+    for n_ in notes:
+        warnings.warn(n_, IdentifiabilityWarning, stacklevel=3)
     if not np.all(np.isfinite(fit.values)):
         raise IdentificationError("the equation-of-motion regression failed (non-finite result)")
     return MechanicsFit(dof=dof, fit=fit, known=known_cols, undetermined=undetermined, excitation=excitation,

@@ -253,6 +253,99 @@ def _nrmse(sim: FloatArray, meas: FloatArray, channels: Sequence[str]) -> dict[s
     return out
 
 
+def _checked_arguments(log: "SweepLog", states: "StateEstimate", initial: ReplayParams, free: Sequence[str],
+                       drive: str, segment_s: float, n_segments: int, weights: Mapping[str, float] | None
+                       ) -> tuple[str, tuple[str, ...], FloatArray, tuple[str, ...], dict[str, float]]:
+    """Validate the arguments of :func:`refine_output_error`; (drive, free, p0, channels, weights)."""
+    if drive not in ("auto", "flows", "forces"):
+        raise ParameterError("drive", drive, "'auto', 'flows' or 'forces'", "refine_output_error")
+    if log.dof != initial.dof:
+        raise ParameterError("initial", f"dof={initial.dof}", f"a {log.dof}-DoF model like the log",
+                             "refine_output_error")
+    if drive == "auto":
+        drive = "flows" if log.has_flows else "forces"
+    free = tuple(free)
+    if not free or len(set(free)) != len(free):
+        raise ParameterError("free", free, "a non-empty list of distinct parameter names", "refine_output_error")
+    p0 = initial.to_vector(free)  # checks the names
+    if not (math.isfinite(segment_s) and segment_s > 0):
+        raise ParameterError("segment_s", segment_s, "a positive length [s]", "refine_output_error")
+    if not (isinstance(n_segments, (int, np.integer)) and n_segments >= 1):
+        raise ParameterError("n_segments", n_segments, "an integer >= 1", "refine_output_error")
+    channels = replay_outputs(initial.dof, drive)
+    weights = dict(weights or {})
+    unknown = sorted(set(weights) - set(channels))
+    if unknown:
+        raise ParameterError("weights", unknown, f"keys among the fitted channels {list(channels)}",
+                             "refine_output_error")
+    missing = [c for c in channels if c not in states or not log.has(c)]
+    if missing:
+        raise MissingChannelError(log.source.path, missing, list(log.channels),
+                                  fix="estimate_states must include every fitted channel")
+
+    return drive, free, p0, tuple(channels), weights
+
+
+def _covariance(J: FloatArray, r1: FloatArray, p_hat: FloatArray, logv: npt.NDArray[np.bool_],
+                lin_scale: FloatArray, n_seg: int) -> tuple[FloatArray, FloatArray, FloatArray, float, list[str]]:
+    """(cov, cov_white, inflation, condition number, notes) of the refined parameters.
+
+    ``s^2 (J^T J)^-1`` in the optimiser's variables, chain rule to the parameters, each variance
+    inflated by the segment-clustered sandwich where that is larger (residuals correlated within
+    a segment).
+    """
+    n_res, n_par = J.shape
+    s2 = float(r1 @ r1) / max(n_res - n_par, 1)
+    notes: list[str] = []
+    JtJ = J.T @ J
+    try:
+        cov_u = s2 * np.linalg.inv(JtJ)
+    except np.linalg.LinAlgError:
+        cov_u = s2 * np.linalg.pinv(JtJ)
+        notes.append("J^T J is singular; a pseudo-inverse was used and the stds are not meaningful")
+    sv = np.linalg.svd(J, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    D = np.where(logv, p_hat, lin_scale)
+    cov_white = cov_u * np.outer(D, D)
+    cov_cl = _cluster_cov(J, r1, n_seg)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.diag(cov_cl) / np.diag(cov_u)
+    inflation = np.where(np.isfinite(ratio), np.maximum(ratio, 1.0), 1.0)
+    f = np.sqrt(inflation)
+    return cov_white * np.outer(f, f), cov_white, inflation, cond, notes
+
+
+def _measured(log: "SweepLog", states: "StateEstimate", channels: Sequence[str], weights: Mapping[str, float],
+              starts: npt.NDArray[np.int64], length: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The measured outputs on the segments (n_seg, length, n_out), their noise stds and the
+    residual scale (weight / noise std) of each channel."""
+    idx = starts[:, None] + np.arange(length)[None, :]
+    meas = np.stack([log.channel(c)[idx] for c in channels], axis=-1)
+    sigma = np.array([states[c].noise.sigma for c in channels])
+    w = np.array([weights.get(c, 1.0) for c in channels])
+    if not np.all(np.isfinite(sigma) & (sigma > 0)):
+        raise DataQualityError(log.source.path, f"noise std of the fitted channels is {sigma.tolist()}",
+                               "a channel without noise cannot weight residuals; give noise= to estimate_states")
+    return meas, sigma, w / sigma
+
+
+def _outcome_notes(sol, sim1: FloatArray, n_seg: int, free: Sequence[str], u_hat: FloatArray,  # noqa: ANN001
+                   lb: FloatArray) -> list[str]:
+    """What the user should know about the refinement's outcome."""
+    notes: list[str] = []
+    if n_seg < 10:
+        notes.append(f"only {n_seg} segments: the clustered variance behind the stds is itself "
+                     "uncertain (use more segments)")
+    if np.any(~np.isfinite(sim1)):
+        notes.append("some replayed segments blew up at the refined parameters")
+    if not sol.success:
+        notes.append(f"least_squares stopped: {sol.message}")
+    bound_hit = [n for n, a, b in zip(free, u_hat, lb) if np.isfinite(b) and a <= b + 1e-9]
+    if bound_hit:
+        notes.append(f"at the lower bound 0: {', '.join(bound_hit)}")
+    return notes
+
+
 # -- the refinement -----------------------------------------------------------------------
 def refine_output_error(
     log: "SweepLog",
@@ -332,31 +425,8 @@ def refine_output_error(
     >>> res.value("mass_kg"), res.stderr("mass_kg")                    # doctest: +SKIP
     """
     t_start = time.perf_counter()
-    if drive not in ("auto", "flows", "forces"):
-        raise ParameterError("drive", drive, "'auto', 'flows' or 'forces'", "refine_output_error")
-    if log.dof != initial.dof:
-        raise ParameterError("initial", f"dof={initial.dof}", f"a {log.dof}-DoF model like the log",
-                             "refine_output_error")
-    if drive == "auto":
-        drive = "flows" if log.has_flows else "forces"
-    free = tuple(free)
-    if not free or len(set(free)) != len(free):
-        raise ParameterError("free", free, "a non-empty list of distinct parameter names", "refine_output_error")
-    p0 = initial.to_vector(free)  # checks the names
-    if not (math.isfinite(segment_s) and segment_s > 0):
-        raise ParameterError("segment_s", segment_s, "a positive length [s]", "refine_output_error")
-    if not (isinstance(n_segments, (int, np.integer)) and n_segments >= 1):
-        raise ParameterError("n_segments", n_segments, "an integer >= 1", "refine_output_error")
-    channels = replay_outputs(initial.dof, drive)
-    weights = dict(weights or {})
-    unknown = sorted(set(weights) - set(channels))
-    if unknown:
-        raise ParameterError("weights", unknown, f"keys among the fitted channels {list(channels)}",
-                             "refine_output_error")
-    missing = [c for c in channels if c not in states or not log.has(c)]
-    if missing:
-        raise MissingChannelError(log.source.path, missing, list(log.channels),
-                                  fix="estimate_states must include every fitted channel")
+    drive, free, p0, channels, weights = _checked_arguments(log, states, initial, free, drive, segment_s,
+                                                            n_segments, weights)
 
     t = log.t
     length = max(2, int(round(segment_s * log.rate_hz)))
@@ -364,14 +434,7 @@ def refine_output_error(
     x0s = _initial_states(states, initial, drive, starts)
     inputs, seg_starts = _compact(_drive_inputs(log, states, initial, drive), starts, length)
     t_seg = np.arange(starts.size * length) * log.dt_s
-    idx = starts[:, None] + np.arange(length)[None, :]
-    meas = np.stack([log.channel(c)[idx] for c in channels], axis=-1)
-    sigma = np.array([states[c].noise.sigma for c in channels])
-    w = np.array([weights.get(c, 1.0) for c in channels])
-    if not np.all(np.isfinite(sigma) & (sigma > 0)):
-        raise DataQualityError(log.source.path, f"noise std of the fitted channels is {sigma.tolist()}",
-                               "a channel without noise cannot weight residuals; give noise= to estimate_states")
-    scale_res = w / sigma
+    meas, sigma, scale_res = _measured(log, states, channels, weights, starts, length)
 
     # variable transform: u = ln(p / p0) for positive p0 (not signed), else (p - p0) / s
     logv = np.array([(n not in _SIGNED) and v > 0 for n, v in zip(free, p0)])
@@ -407,38 +470,10 @@ def refine_output_error(
 
     # covariance: s^2 (J^T J)^-1 in u, chain rule to p, inflated by the segment-clustered
     # sandwich where that is larger (residuals correlated within a segment)
-    J = sol.jac
-    n_res, n_par = J.shape
-    s2 = float(r1 @ r1) / max(n_res - n_par, 1)
-    notes: list[str] = []
-    JtJ = J.T @ J
-    try:
-        cov_u = s2 * np.linalg.inv(JtJ)
-    except np.linalg.LinAlgError:
-        cov_u = s2 * np.linalg.pinv(JtJ)
-        notes.append("J^T J is singular; a pseudo-inverse was used and the stds are not meaningful")
-    sv = np.linalg.svd(J, compute_uv=False)
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    D = np.where(logv, p_hat, lin_scale)
-    cov_white = cov_u * np.outer(D, D)
-    cov_cl = _cluster_cov(J, r1, starts.size)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.diag(cov_cl) / np.diag(cov_u)
-    inflation = np.where(np.isfinite(ratio), np.maximum(ratio, 1.0), 1.0)
-    f = np.sqrt(inflation)
-    cov = cov_white * np.outer(f, f)
+    cov, cov_white, inflation, cond, notes = _covariance(sol.jac, r1, p_hat, logv, lin_scale, starts.size)
     rho = _lag1((sim1 - meas) * scale_res)
-    if starts.size < 10:
-        notes.append(f"only {starts.size} segments: the clustered variance behind the stds is itself "
-                     "uncertain (use more segments)")
+    notes += _outcome_notes(sol, sim1, starts.size, free, u_hat, lb)
     std = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    if np.any(~np.isfinite(sim1)):
-        notes.append("some replayed segments blew up at the refined parameters")
-    if not sol.success:
-        notes.append(f"least_squares stopped: {sol.message}")
-    bound_hit = [n for n, a, b in zip(free, u_hat, lb) if np.isfinite(b) and a <= b + 1e-9]
-    if bound_hit:
-        notes.append(f"at the lower bound 0: {', '.join(bound_hit)}")
     return OutputErrorResult(
         names=free, values=p_hat, std=std, cov=cov, cov_white=cov_white, inflation=inflation,
         residual_lag1=float(rho), params=refined, initial=initial, drive=drive, channels=channels,
