@@ -109,22 +109,79 @@ def _as_list(x):  # noqa: ANN001, ANN202
     return list(x) if isinstance(x, (list, tuple)) else [x]
 
 
-def _peak(log, f_exc: tuple[float, float]) -> IntegratedPeak | None:  # noqa: ANN001
-    from rigid.identify.spectra import spectral_peaks
+#: chamber pressure channels of a 2-DoF and of a 1-DoF log
+PRESSURES = {2: ("p_left_a", "p_left_b", "p_right_a", "p_right_b"), 1: ("p_a", "p_b")}
+NO_PRESSURES = ("no chamber pressures in the log ({}): without them there is no oil column to identify "
+                "(no bulk modulus, no hydraulic stiffness, no integrated mode)")
+#: a bulk modulus from a spectral peak outside this range [Pa] is not an oil column's: the peak
+#: is then not taken for the integrated mode (mineral oils 1.4-1.8 GPa; hoses, entrained air and
+#: soft seals bring the effective value down, rarely below a tenth of that)
+BETA_PLAUSIBLE_PA = (1.0e8, 3.0e9)
 
+
+def has_pressures(log) -> bool:  # noqa: ANN001 - SweepLog
+    """Whether every chamber pressure of the log's kind is present."""
+    return all(log.has(n) for n in PRESSURES[log.dof])
+
+
+def _pressure_sum(log) -> np.ndarray:  # noqa: ANN001 - SweepLog
+    """The summed pressure differences P_B - P_A of the cylinders (the oil columns' signal)."""
     if log.dof == 2:
-        y = (log.channel("p_left_b") - log.channel("p_left_a") + log.channel("p_right_b") - log.channel("p_right_a"))
-    else:
-        y = log.channel("p_b") - log.channel("p_a") if log.has("p_b") else log.channel("force")
-    if y.size < 4 * log.rate_hz:
-        return None
-    lo, hi = f_exc
-    peaks = spectral_peaks(y, log.rate_hz, f_exc_hz=(lo, hi), n_harmonics=3, f_min_hz=max(3.2 * hi, 10.0),
-                           f_max_hz=0.45 * log.rate_hz)
-    if not peaks:
-        return None
+        return (log.channel("p_left_b") - log.channel("p_left_a") + log.channel("p_right_b")
+                - log.channel("p_right_a"))
+    return log.channel("p_b") - log.channel("p_a")
+
+
+def _to_peak(log, peaks: list) -> IntegratedPeak:  # noqa: ANN001
     p = min(peaks[:3], key=lambda p: p.freq_hz)  # the lowest prominent peak: the 1st integrated mode
     return IntegratedPeak(log=log.name, freq_hz=p.freq_hz, freq_std_hz=p.freq_std_hz, prominence_db=p.prominence_db)
+
+
+def _peak_of_steps(log, y: np.ndarray, steps: list, phase: np.ndarray, f_exc: tuple[float, float],  # noqa: ANN001
+                   f_min: float, f_max: float) -> tuple[IntegratedPeak | None, str | None]:
+    """The resonance peak of a stepped-sine (or fixed-frequency) log: every harmonic of each
+    step removed first, so that no forced line can be taken for it."""
+    from rigid.identify._forced import STEP_TRIM_S, harmonic_free
+    from rigid.identify.spectra import spectral_peaks
+
+    rate = log.rate_hz
+    r = harmonic_free(y, phase, steps, rate, f_max)
+    kept = [s.stop - s.start - 2 * int(round(STEP_TRIM_S * rate)) for s in steps]
+    nps = int(min(2.0 * rate, max(min(k for k in kept if k > 0) if any(k > 0 for k in kept) else 0, 0.5 * rate)))
+    freqs = sorted({round(s.freq_hz, 3) for s in steps})
+    what = (f"{len(freqs)} step frequencies ({freqs[0]:g}-{freqs[-1]:g} Hz)" if len(freqs) > 1
+            else f"the excitation frequency {freqs[0]:g} Hz")
+    why = (f"the lines of the pressure spectrum above {f_min:.3g} Hz are harmonics of {what} (forced lines); "
+           "once they are removed no resonance remains: log the entrance flows (continuity fit) or sweep "
+           "as a chirp")
+    if r.size < 4 * nps:
+        return None, why
+    peaks = spectral_peaks(r, rate, f_exc_hz=f_exc, n_harmonics=1, f_min_hz=f_min, f_max_hz=f_max, nperseg=nps)
+    if not peaks:
+        return None, why
+    return _to_peak(log, peaks), None
+
+
+def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str | None]:  # noqa: ANN001
+    """The 1st integrated mode as a pressure-spectrum peak that is not a forced line, or the reason."""
+    from rigid.identify._forced import excitation_steps
+    from rigid.identify.spectra import spectral_peaks
+
+    if not has_pressures(log):
+        return None, NO_PRESSURES.format(", ".join(PRESSURES[log.dof]))
+    y = _pressure_sum(log)
+    if y.size < 4 * log.rate_hz:
+        return None, "the log is shorter than 4 s: too short for a pressure spectrum"
+    lo, hi = f_exc
+    f_min, f_max = max(3.2 * hi, 10.0), 0.45 * log.rate_hz
+    cmd = log.command("left") if log.dof == 2 else log.command()
+    steps, phase = excitation_steps(cmd, log.rate_hz) if cmd is not None else ([], None)
+    if steps:
+        return _peak_of_steps(log, y, steps, phase, (lo, hi), f_min, f_max)
+    peaks = spectral_peaks(y, log.rate_hz, f_exc_hz=(lo, hi), n_harmonics=3, f_min_hz=f_min, f_max_hz=f_max)
+    if not peaks:
+        return None, "no clear integrated-mode peak in the pressure spectra"
+    return _to_peak(log, peaks), None
 
 
 def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s: float | None = None  # noqa: ANN001
@@ -160,19 +217,20 @@ def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s
     geo = geometry_of(logs[0])
     known = dict(logs[0].rig.known) if logs[0].rig is not None else {}
     volumes = geo.volume_left_m3 is not None and (geo.dof == 1 or geo.volume_right_m3 is not None)
+    pressures = all(has_pressures(lg) for lg in logs)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     if states is None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            states = [estimate_states(lg, channels=state_channels(lg, flows=lg.has_flows and volumes))
+            states = [estimate_states(lg, channels=state_channels(lg, flows=lg.has_flows and volumes and pressures))
                       for lg in logs]
     states = _as_list(states)
     t0 = _lap(timings, "states", t0)
     data: list[LogData] = []
     flows: list[LogData] = []
     for lg, st in zip(logs, states):
-        use_flows = lg.has_flows and volumes
+        use_flows = lg.has_flows and volumes and pressures
         d = prepare(lg, st, geo, cutoff_hz=cutoff_hz, v_s=smoothing_m_s, include_flows=use_flows)
         data.append(d)
         if use_flows:
@@ -190,11 +248,15 @@ def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s
         for side in sides:
             hyd[side] = fit_hydraulics(flows, geo, side)
     t0 = _lap(timings, "hydraulics", t0)
-    peaks = tuple(p for p in (_peak(lg, d.f_exc_hz) for lg, d in zip(logs, data)) if p is not None)
+    found = [_peak(lg, d.f_exc_hz) for lg, d in zip(logs, data)]
+    peaks = tuple(p for p, _ in found if p is not None)
+    peak_why = next((w for p, w in found if w is not None), None) if not peaks else None
     t0 = _lap(timings, "peaks", t0)
-    modes, cross, more = _modes(mech, hyd, peaks, geo)
+    modes, cross, more, beta_why = _modes(mech, hyd, peaks, geo, peak_why=peak_why)
     notes += more
     params = parameter_table(mech, hyd, geo, modes, cross, has_flows=bool(flows), volumes=volumes)
+    if beta_why is not None and volumes:
+        params = _null_hydraulics(params, beta_why)
     _lap(timings, "modes", t0)
     for n_ in notes:
         warnings.warn(n_, IdentifiabilityWarning, stacklevel=2)
@@ -420,11 +482,44 @@ def _sorted(modes: list[IdentifiedMode]) -> tuple[IdentifiedMode, ...]:
     return tuple(sorted(modes, key=lambda m: (m.freq_hz is None, m.freq_hz or 0.0, key[m.dof])))
 
 
+def _peak_beta(mv: _MechVector, peak: IntegratedPeak, sides: tuple[str, ...]
+               ) -> tuple[dict[str, tuple[float, float]], str, dict | None, str | None]:
+    """The bulk modulus from the pressure peak, if the model prior accepts it: (betas per side,
+    method, the cross-check entry, or the reason it is not determined)."""
+    bp = _beta_from_peak(mv, peak)
+    lo, hi = BETA_PLAUSIBLE_PA
+    if bp is None:
+        return {}, "", None, (f"the pressure peak at {peak.freq_hz:.2f} Hz cannot be an integrated mode of the "
+                              "identified mechanics; bulk modulus not determined")
+    if not lo <= bp[0] <= hi:
+        return {}, "", None, (
+            f"the pressure peak at {peak.freq_hz:.2f} Hz would need a bulk modulus of {bp[0]:.3g} Pa, outside the "
+            f"range of hydraulic oil columns ({lo:.0e}-{hi:.0e} Pa): it is not taken for the integrated mode; "
+            "check chamber_volume_m3 and piston_area_m2, or log the flows")
+    method = f"spectral peak at {peak.freq_hz:.2f} Hz in the pressures of {peak.log}"
+    return ({s: bp for s in sides}, method,
+            {"value": bp[0], "std": bp[1], "method": method + " (one beta for both sides)"}, None)
+
+
+def _integrated_why(have_v: bool, peak_why: str | None, beta_why: str | None) -> str:
+    """Why the integrated modes are not determined."""
+    if not have_v:
+        return "the rig file gives no chamber volume (chamber_volume_m3)"
+    if peak_why is not None and peak_why.startswith("no chamber pressures"):
+        return peak_why
+    return "no flow channels and " + (beta_why or peak_why or "no clear integrated-mode peak in the pressure spectra")
+
+
 def _modes(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], peaks: tuple[IntegratedPeak, ...],
-           geo: Geometry) -> tuple[Modes, dict, list[str]]:
+           geo: Geometry, *, peak_why: str | None = None) -> tuple[Modes, dict, list[str], str | None]:
     """Mechanical and integrated modes, the bulk modulus from a peak where no flows are logged,
-    and the cross-check of the two routes to the integrated mode."""
+    and the cross-check of the two routes to the integrated mode.
+
+    ``peak_why``: why no log gave a pressure peak.  Returns the modes, the cross-check, notes
+    and, when the bulk modulus is not determined, the reason (None otherwise).
+    """
     notes: list[str] = []
+    beta_why: str | None = None
     dof = geo.dof
     mv = _mech_vector(mech, geo)
     mech_modes = _mechanical_modes(mech, mv, geo)
@@ -439,29 +534,37 @@ def _modes(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], peaks: tuple[I
         method = "continuity least squares (logged flows)"
     beta_peak: dict | None = None
     if not betas and peak is not None and have_v and mv.model.sel and (dof == 1 or mv.heave_ok):
-        bp = _beta_from_peak(mv, peak)
-        if bp is None:
-            notes.append(f"the pressure peak at {peak.freq_hz:.2f} Hz cannot be an integrated mode of the "
-                         "identified mechanics; bulk modulus not determined")
-        else:
-            betas = {s: bp for s in sides}
-            method = f"spectral peak at {peak.freq_hz:.2f} Hz in the pressures of {peak.log}"
-            beta_peak = {"value": bp[0], "std": bp[1], "method": method + " (one beta for both sides)"}
+        betas, method, beta_peak, beta_why = _peak_beta(mv, peak, sides)
+        if beta_why is not None:
+            notes.append(beta_why)
     if betas and have_v and mv.model.sel:
         int_modes = _integrated_modes(mv, geo, hyd, betas, method)
         int_modes += [_null_mode("integrated", d, r, mv.excited) for d, r in _missing_directions(mech, mv, dof)]
     else:
-        why = ("no flow channels and no clear integrated-mode peak in the pressure spectra" if not betas
-               else "the rig file gives no chamber volume (chamber_volume_m3)")
-        int_modes = [_null_mode("integrated", d, why, mv.excited) for d in (("heave", "pitch") if dof == 2
-                                                                            else ("heave",))]
+        why = _integrated_why(have_v, peak_why, beta_why)
+        beta_why = why if not betas else beta_why
+        unexcited = dict(_missing_directions(mech, mv, dof))
+        int_modes = [_null_mode("integrated", d, unexcited.get(d, why), mv.excited)
+                     for d in (("heave", "pitch") if dof == 2 else ("heave",))]
     cross, more = _cross_check(peak, int_modes, hyd)
     notes += more
     if beta_peak is not None:
         cross["bulk_modulus_from_peak_Pa"] = beta_peak["value"]
         cross["bulk_modulus_from_peak_std_Pa"] = beta_peak["std"]
         cross["bulk_modulus_from_peak_method"] = beta_peak["method"]
-    return Modes(mechanical=_sorted(mech_modes), integrated=_sorted(int_modes)), cross, notes
+    return Modes(mechanical=_sorted(mech_modes), integrated=_sorted(int_modes)), cross, notes, beta_why
+
+
+def _null_hydraulics(params: dict[str, ParameterEstimate], reason: str) -> dict[str, ParameterEstimate]:
+    """The bulk modulus and the hydraulic stiffnesses as null with ``reason`` (where null or
+    without any pressure to rest on)."""
+    from dataclasses import replace
+
+    out = dict(params)
+    for name, p in params.items():
+        if name.startswith(("bulk_modulus", "hydraulic_stiffness")):
+            out[name] = replace(p, value=None, std=None, reason=reason, method="")
+    return out
 
 
 def _reduced(m: IdentifiedMode, K: np.ndarray, l_ref: float) -> IdentifiedMode:

@@ -1,0 +1,134 @@
+"""Forced lines: what in a pressure spectrum is the excitation's doing, not a resonance.
+
+A stepped-sine or fixed-frequency log holds each excitation frequency long enough for the
+response to become periodic: Coulomb friction, valve and orifice nonlinearities then put
+sharp lines at every harmonic k f_i of each step frequency f_i.  With steps on a 0.5 Hz grid
+those lines fill the spectrum every 0.5 Hz, and the strongest of them near the oil column's
+resonance (7 x 6.5 Hz, 9 x 5 Hz) is easily taken for it.  This module finds the steps
+(plateaus of the command's instantaneous frequency), removes every harmonic of each step
+frequency in the time domain (least squares on cos/sin of k times the command's analytic
+phase, one step at a time) and returns what is left: noise and, if anything excites it
+broadband, the resonance itself.  A peak of that residual is a resonance; no peak means the
+log cannot show one (the integrated mode is then not determined from the spectrum).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = ["Step", "excitation_steps", "harmonic_free", "is_harmonic", "MIN_STEP_S", "STEP_RTOL"]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: a plateau of the excitation frequency counts as a step when it lasts at least this long [s]
+MIN_STEP_S = 1.0
+#: ... and its frequency stays within this relative tolerance
+STEP_RTOL = 0.01
+#: the log is a stepped (or fixed-frequency) excitation when steps cover this share of it
+MIN_STEP_COVER = 0.6
+#: start and end of each step left out of the harmonic fit (transients of the step change) [s]
+STEP_TRIM_S = 0.25
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Step:
+    """One held excitation frequency: samples [start, stop) at ``freq_hz``."""
+
+    start: int
+    stop: int
+    freq_hz: float
+
+
+def _runs(f: FloatArray, block: int) -> list[tuple[int, int, float]]:
+    """Consecutive blocks whose median frequency stays within STEP_RTOL of the run's first."""
+    n = f.size
+    starts = list(range(0, n, block))
+    med = [float(np.median(f[a:min(a + block, n)])) for a in starts]
+    runs: list[tuple[int, int, float]] = []
+    a0, f0 = starts[0], med[0]
+    for a, m in zip(starts[1:], med[1:]):
+        if not (f0 > 0 and abs(m - f0) <= STEP_RTOL * f0):
+            runs.append((a0, a, f0))
+            a0, f0 = a, m
+    runs.append((a0, n, f0))
+    return runs
+
+
+def excitation_steps(x: FloatArray, rate_hz: float) -> tuple[list[Step], FloatArray | None]:
+    """The steps of a stepped-sine (or fixed-frequency) command, and its analytic phase.
+
+    Returns ``([], None)`` when the command is not held at discrete frequencies (a chirp, a
+    multisine, noise, pulses): steps must cover :data:`MIN_STEP_COVER` of the log and
+    neighbouring steps must differ by more than twice :data:`STEP_RTOL`.
+    """
+    from rigid.exceptions import RigidError
+    from rigid.identify.spectra import instantaneous_frequency
+
+    if x.size < 4 * rate_hz or not np.ptp(x) > 0:
+        return [], None
+    try:
+        inst = instantaneous_frequency(x, rate_hz)
+    except RigidError:
+        return [], None
+    f = np.where(inst.valid, inst.f_hz, np.nan)
+    f = np.where(np.isfinite(f), f, 0.0)
+    runs = [r for r in _runs(f, max(int(0.1 * rate_hz), 1)) if r[2] > 0 and r[1] - r[0] >= MIN_STEP_S * rate_hz]
+    if not runs or sum(b - a for a, b, _ in runs) < MIN_STEP_COVER * x.size:
+        return [], None
+    steps = [Step(start=a, stop=b, freq_hz=float(np.median(f[a:b]))) for a, b, _ in runs]
+    for s, t in zip(steps[:-1], steps[1:]):
+        if abs(t.freq_hz - s.freq_hz) <= 2 * STEP_RTOL * s.freq_hz:
+            return [], None  # a slow continuous sweep, not steps
+    return steps, inst.phase_rad
+
+
+def harmonic_free(y: FloatArray, phase_rad: FloatArray, steps: list[Step], rate_hz: float, f_max_hz: float
+                  ) -> FloatArray:
+    """``y`` without every harmonic (up to ``f_max_hz``) of each step, the steps back to back.
+
+    Within a step the excitation is one frequency, so its harmonics are exactly
+    ``Re(Y_k e^{i k phi})``: they are fitted by least squares (constant, cos and sin of
+    ``k phi`` for k = 1..f_max/f) and subtracted.  The step's first and last
+    :data:`STEP_TRIM_S` are left out.
+    """
+    trim = int(round(STEP_TRIM_S * rate_hz))
+    parts = []
+    for s in steps:
+        a, b = s.start + trim, s.stop - trim
+        if b - a < int(0.5 * rate_hz):
+            continue
+        ph = phase_rad[a:b]
+        seg = y[a:b] - np.mean(y[a:b])
+        k_max = max(int(f_max_hz / s.freq_hz), 1)
+        cols = [np.ones_like(ph)]
+        for k in range(1, k_max + 1):
+            cols += [np.cos(k * ph), np.sin(k * ph)]
+        X = np.column_stack(cols)
+        coef = np.linalg.lstsq(X, seg, rcond=None)[0]
+        parts.append(seg - X @ coef)
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def is_harmonic(freq_hz: float, step_freqs_hz: list[float], tol_hz: float, *, intermod: bool = True) -> bool:
+    """Whether ``freq_hz`` is within ``tol_hz`` of a harmonic k f_i of a step frequency, or of
+    a second-order intermodulation product k f_i +- l f_j of two of them."""
+    fs = np.asarray(step_freqs_hz, dtype=float)
+    fs = fs[fs > 0]
+    if fs.size == 0:
+        return False
+    k = np.round(freq_hz / fs)
+    if np.any((k >= 1) & (np.abs(freq_hz - k * fs) <= tol_hz)):
+        return True
+    if not intermod or fs.size < 2:
+        return False
+    for i, fi in enumerate(fs):
+        for fj in fs[i + 1:]:
+            for kk in range(1, int(freq_hz / fi) + 2):
+                rest = abs(freq_hz - kk * fi)
+                ll = round(rest / fj)
+                if ll >= 1 and abs(rest - ll * fj) <= tol_hz:
+                    return True
+    return False
