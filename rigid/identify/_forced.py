@@ -60,7 +60,7 @@ def _runs(f: FloatArray, block: int) -> list[tuple[int, int, float]]:
 def excitation_steps(x: FloatArray, rate_hz: float) -> tuple[list[Step], FloatArray | None]:
     """The steps of a stepped-sine (or fixed-frequency) command, and its analytic phase.
 
-    Returns ``([], None)`` when the command is not held at discrete frequencies (a chirp, a
+    The steps are plateaus of the instantaneous frequency.  Returns ``([], None)`` when the command is not held at discrete frequencies (a chirp, a
     multisine, noise, pulses): steps must cover :data:`MIN_STEP_COVER` of the log and
     neighbouring steps must differ by more than twice :data:`STEP_RTOL`.
     """
@@ -85,13 +85,37 @@ def excitation_steps(x: FloatArray, rate_hz: float) -> tuple[list[Step], FloatAr
     return steps, inst.phase_rad
 
 
-def harmonic_free(y: FloatArray, phase_rad: FloatArray, steps: list[Step], rate_hz: float, f_max_hz: float
+def _step_phase(x: FloatArray, rate_hz: float, f0_hz: float) -> FloatArray:
+    """The phase 2 pi f t + phi0 of the sine in ``x`` (one held frequency near ``f0_hz``):
+    frequency by a grid scan and a bounded 1-D search of the sine fit's residual, phase from the fit."""
+    from scipy.optimize import minimize_scalar
+
+    t = np.arange(x.size) / rate_hz
+    xx = x - np.mean(x)
+    xx = xx / max(float(np.std(xx)), np.finfo(float).tiny)
+
+    def fit(f: float) -> tuple[float, FloatArray]:
+        X = np.column_stack([np.cos(2 * np.pi * f * t), np.sin(2 * np.pi * f * t), np.ones_like(t)])
+        c = np.linalg.lstsq(X, xx, rcond=None)[0]
+        return float(np.sum((xx - X @ c) ** 2)), c
+
+    grid = f0_hz * (1 + np.linspace(-2 * STEP_RTOL, 2 * STEP_RTOL, 81))
+    best = int(np.argmin([fit(g)[0] for g in grid]))
+    lo, hi = grid[max(best - 1, 0)], grid[min(best + 1, grid.size - 1)]
+    res = minimize_scalar(lambda f: fit(f)[0], bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * f0_hz})
+    f = float(res.x)
+    c = fit(f)[1]
+    return 2 * np.pi * f * t - np.arctan2(c[1], c[0])
+
+
+def harmonic_free(y: FloatArray, reference: FloatArray, steps: list[Step], rate_hz: float, f_max_hz: float
                   ) -> FloatArray:
     """``y`` without every harmonic (up to ``f_max_hz``) of each step, the steps back to back.
 
     Within a step the excitation is one frequency, so its harmonics are exactly
-    ``Re(Y_k e^{i k phi})``: they are fitted by least squares (constant, cos and sin of
-    ``k phi`` for k = 1..f_max/f) and subtracted.  The step's first and last
+    ``Re(Y_k e^{i k phi})`` with phi the step's linear phase (from a sine fit of ``reference``,
+    the command, over the step): they are fitted by least squares
+    (constant, cos and sin of ``k phi`` for k = 1..f_max/f) and subtracted.  The step's first and last
     :data:`STEP_TRIM_S` are left out.
     """
     trim = int(round(STEP_TRIM_S * rate_hz))
@@ -100,7 +124,7 @@ def harmonic_free(y: FloatArray, phase_rad: FloatArray, steps: list[Step], rate_
         a, b = s.start + trim, s.stop - trim
         if b - a < int(0.5 * rate_hz):
             continue
-        ph = phase_rad[a:b]
+        ph = _step_phase(reference[a:b], rate_hz, s.freq_hz)
         seg = y[a:b] - np.mean(y[a:b])
         k_max = max(int(f_max_hz / s.freq_hz), 1)
         cols = [np.ones_like(ph)]

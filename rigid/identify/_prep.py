@@ -41,7 +41,9 @@ def geometry_of(log) -> Geometry:  # noqa: ANN001 - SweepLog
             f"{log.source.path}: no rig description; the piston areas (and for 2-DoF the cylinder arms) are needed "
             "to turn pressures into forces: pass --rig FILE or put <log stem>.rig.toml beside the log")
     cl, cr = rig.cylinder_left, rig.cylinder_right
-    if cl.piston_area_m2 is None or (dof == 2 and cr.piston_area_m2 is None):
+    # a 1-DoF log with a load cell (``force``) needs no piston area for the equation of motion
+    force_logged = dof == 1 and log.has("force")
+    if (cl.piston_area_m2 is None and not force_logged) or (dof == 2 and cr.piston_area_m2 is None):
         raise IdentificationError(f"{log.source.path}: the rig file gives no piston area; add piston_area_m2 "
                                   "(or bore_m and rod_m) under [cylinder]")
     arms = rig.l_h_left_m is not None and rig.l_h_right_m is not None
@@ -90,6 +92,9 @@ class LogData:
     v_grid: tuple[float, ...] = ()
     #: variance of the regressor noise of columns that carry differentiated sensor noise
     noise_var: dict = field(default_factory=dict)
+    #: the held excitation frequencies of a stepped-sine or fixed-frequency log [Hz] (empty for
+    #: chirps, multisines, noise, pulses: any excitation that is not held at discrete frequencies)
+    steps_hz: tuple[float, ...] = ()
 
 
 def _sign_velocity(v: FloatArray, rate_hz: float, cutoff_hz: float) -> FloatArray:
@@ -147,7 +152,9 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
     rate = log.rate_hz
     cmd = log.command("left") if log.dof == 2 else log.command()
     zsig = (states["z_left"].value if log.dof == 2 else states["z"].value)
-    f_lo, f_hi = excitation_range_hz(cmd if cmd is not None and np.ptp(cmd) > 0 else zsig, rate)
+    ref = cmd if cmd is not None and np.ptp(cmd) > 0 else zsig
+    f_lo, f_hi = excitation_range_hz(ref, rate)
+    steps_hz = _held_frequencies(ref, rate)
     fc = cutoff_hz or min(max(3.0 * f_hi, 5.0), 0.4 * rate)
     # columns are built lazily (one zero-argument function each) and filtered one at a time, so
     # a long log never holds more than a couple of full-rate temporaries (1 h at 2 kHz: 7.2 M rows)
@@ -202,4 +209,16 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
                 r = _white_floor_var(log.channel(pname), rate)
                 noise_var[f"vdp_{side}_{ch}"] = v0**2 * r * gain
     return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof,
-                   v_grid=tuple(grid), noise_var=noise_var)
+                   v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz)
+
+
+def _held_frequencies(x: FloatArray, rate_hz: float) -> tuple[float, ...]:
+    """The distinct held frequencies of a stepped-sine or fixed-frequency signal, else ()."""
+    from rigid.identify._forced import STEP_RTOL, excitation_steps
+
+    steps, _ = excitation_steps(np.asarray(x, dtype=np.float64), rate_hz)
+    out: list[float] = []
+    for f in sorted(s.freq_hz for s in steps):
+        if not out or f > out[-1] * (1 + 2 * STEP_RTOL):
+            out.append(f)
+    return tuple(out)

@@ -137,7 +137,7 @@ def _to_peak(log, peaks: list) -> IntegratedPeak:  # noqa: ANN001
     return IntegratedPeak(log=log.name, freq_hz=p.freq_hz, freq_std_hz=p.freq_std_hz, prominence_db=p.prominence_db)
 
 
-def _peak_of_steps(log, y: np.ndarray, steps: list, phase: np.ndarray, f_exc: tuple[float, float],  # noqa: ANN001
+def _peak_of_steps(log, y: np.ndarray, steps: list, reference: np.ndarray, f_exc: tuple[float, float],  # noqa: ANN001
                    f_min: float, f_max: float) -> tuple[IntegratedPeak | None, str | None]:
     """The resonance peak of a stepped-sine (or fixed-frequency) log: every harmonic of each
     step removed first, so that no forced line can be taken for it."""
@@ -145,7 +145,7 @@ def _peak_of_steps(log, y: np.ndarray, steps: list, phase: np.ndarray, f_exc: tu
     from rigid.identify.spectra import spectral_peaks
 
     rate = log.rate_hz
-    r = harmonic_free(y, phase, steps, rate, f_max)
+    r = harmonic_free(y, reference, steps, rate, f_max)
     kept = [s.stop - s.start - 2 * int(round(STEP_TRIM_S * rate)) for s in steps]
     nps = int(min(2.0 * rate, max(min(k for k in kept if k > 0) if any(k > 0 for k in kept) else 0, 0.5 * rate)))
     freqs = sorted({round(s.freq_hz, 3) for s in steps})
@@ -175,9 +175,9 @@ def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str |
     lo, hi = f_exc
     f_min, f_max = max(3.2 * hi, 10.0), 0.45 * log.rate_hz
     cmd = log.command("left") if log.dof == 2 else log.command()
-    steps, phase = excitation_steps(cmd, log.rate_hz) if cmd is not None else ([], None)
+    steps, _ = excitation_steps(cmd, log.rate_hz) if cmd is not None else ([], None)
     if steps:
-        return _peak_of_steps(log, y, steps, phase, (lo, hi), f_min, f_max)
+        return _peak_of_steps(log, y, steps, cmd, (lo, hi), f_min, f_max)
     peaks = spectral_peaks(y, log.rate_hz, f_exc_hz=(lo, hi), n_harmonics=3, f_min_hz=f_min, f_max_hz=f_max)
     if not peaks:
         return None, "no clear integrated-mode peak in the pressure spectra"
@@ -255,8 +255,10 @@ def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s
     modes, cross, more, beta_why = _modes(mech, hyd, peaks, geo, peak_why=peak_why)
     notes += more
     params = parameter_table(mech, hyd, geo, modes, cross, has_flows=bool(flows), volumes=volumes)
-    if beta_why is not None and volumes:
+    if beta_why is not None:
         params = _null_hydraulics(params, beta_why)
+    params, more = _physical_friction(params)
+    notes += more
     _lap(timings, "modes", t0)
     for n_ in notes:
         warnings.warn(n_, IdentifiabilityWarning, stacklevel=2)
@@ -368,7 +370,7 @@ def _mech_vector(mech: MechanicsFit, geo: Geometry) -> _MechVector:
     cov[np.ix_(free, free)] = fit.cov[np.ix_(idx, idx)]
     heave_ok = "m" not in mech.undetermined
     pitch_ok = dof == 2 and "J" not in mech.undetermined
-    sel = (0,) if dof == 1 else tuple(c for c, ok in ((0, heave_ok), (1, pitch_ok)) if ok)
+    sel = ((0,) if heave_ok else ()) if dof == 1 else tuple(c for c, ok in ((0, heave_ok), (1, pitch_ok)) if ok)
     model = _ModalModel(geo=geo, sel=sel, n_mech=len(names))
     _, K_, C_ = mech.matrices()
     return _MechVector(p=p, cov=cov, heave_ok=heave_ok, pitch_ok=pitch_ok, model=model,
@@ -384,6 +386,8 @@ def _null_mode(kind: str, dof: str, reason: str, excited: dict[str, tuple[str, .
 def _missing_directions(mech: MechanicsFit, mv: _MechVector, dof: int) -> list[tuple[str, str]]:
     """(direction, reason) for the directions of a 2-DoF rig that the logs do not excite."""
     missing = []
+    if dof == 1 and not mv.heave_ok:
+        missing.append(("heave", mech.undetermined["m"]))
     if dof == 2 and not mv.heave_ok:
         missing.append(("heave", mech.undetermined["m"]))
     if dof == 2 and not mv.pitch_ok:
@@ -501,12 +505,15 @@ def _peak_beta(mv: _MechVector, peak: IntegratedPeak, sides: tuple[str, ...]
             {"value": bp[0], "std": bp[1], "method": method + " (one beta for both sides)"}, None)
 
 
-def _integrated_why(have_v: bool, peak_why: str | None, beta_why: str | None) -> str:
+def _integrated_why(have_v: bool, peak_why: str | None, beta_why: str | None, mechanics_ok: bool) -> str:
     """Why the integrated modes are not determined."""
-    if not have_v:
-        return "the rig file gives no chamber volume (chamber_volume_m3)"
     if peak_why is not None and peak_why.startswith("no chamber pressures"):
         return peak_why
+    if not have_v:
+        return "the rig file gives no chamber volume (chamber_volume_m3)"
+    if not mechanics_ok:
+        return ("mass and stiffness are not determined, so neither a pressure peak nor the continuity fit can be "
+                "turned into an integrated mode")
     return "no flow channels and " + (beta_why or peak_why or "no clear integrated-mode peak in the pressure spectra")
 
 
@@ -541,9 +548,9 @@ def _modes(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], peaks: tuple[I
         int_modes = _integrated_modes(mv, geo, hyd, betas, method)
         int_modes += [_null_mode("integrated", d, r, mv.excited) for d, r in _missing_directions(mech, mv, dof)]
     else:
-        why = _integrated_why(have_v, peak_why, beta_why)
+        why = _integrated_why(have_v, peak_why, beta_why, bool(mv.model.sel))
         beta_why = why if not betas else beta_why
-        unexcited = dict(_missing_directions(mech, mv, dof))
+        unexcited = {} if why == peak_why else dict(_missing_directions(mech, mv, dof))
         int_modes = [_null_mode("integrated", d, unexcited.get(d, why), mv.excited)
                      for d in (("heave", "pitch") if dof == 2 else ("heave",))]
     cross, more = _cross_check(peak, int_modes, hyd)
@@ -553,6 +560,24 @@ def _modes(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], peaks: tuple[I
         cross["bulk_modulus_from_peak_std_Pa"] = beta_peak["std"]
         cross["bulk_modulus_from_peak_method"] = beta_peak["method"]
     return Modes(mechanical=_sorted(mech_modes), integrated=_sorted(int_modes)), cross, notes, beta_why
+
+
+def _physical_friction(params: dict[str, ParameterEstimate]) -> tuple[dict[str, ParameterEstimate], list[str]]:
+    """A Coulomb friction below zero by more than 3 standard errors is not a friction: null
+    with the reason (and a note), never a number."""
+    from dataclasses import replace
+
+    out, notes = dict(params), []
+    for name, p in params.items():
+        if not name.startswith("friction_coulomb") or p.value is None or p.std is None:
+            continue
+        if p.value + 3.0 * p.std < 0.0:
+            why = (f"the fit gives a negative Coulomb friction ({p.value:.3g} +- {p.std:.2g} N): the log shows no "
+                   "friction of the tanh(v / v_s) kind (none at all, or force errors such as a nonlinear spring "
+                   "or a load-cell offset that moves with the stroke); not reported")
+            out[name] = replace(p, value=None, std=None, reason=why, method="")
+            notes.append(f"{name}: {why}")
+    return out, notes
 
 
 def _null_hydraulics(params: dict[str, ParameterEstimate], reason: str) -> dict[str, ParameterEstimate]:

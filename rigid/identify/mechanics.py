@@ -149,6 +149,22 @@ def _undetermined(excitation: dict[str, dict[str, float]], excited_by: dict[str,
     return undetermined
 
 
+def _single_frequency(data: list[LogData], dof: int) -> dict[str, str]:
+    """Column -> reason for mass/inertia and stiffness when every log holds one and the same
+    excitation frequency: there k z and m z'' are the same signal up to a factor -w^2, so only
+    k - m w^2 is determined (damping, friction and the offsets still are)."""
+    if not data or not all(d.steps_hz for d in data):
+        return {}
+    freqs = sorted(f for d in data for f in d.steps_hz)
+    if freqs[-1] > 1.05 * freqs[0]:
+        return {}
+    reason = (f"one excitation frequency only ({freqs[0]:.3g} Hz): at a single frequency stiffness and mass act as "
+              "one term (k - m w^2) and cannot be separated; run a sweep, or a second frequency, and analyse "
+              "the logs together")
+    cols = ("m", "kzz", "J", "ktt") if dof == 2 else ("m", "k")
+    return {c: reason for c in cols}
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class _System:
     """The stacked equations of motion of all logs, one Coulomb regressor shape at a time."""
@@ -255,6 +271,8 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
     notes: list[str] = []
     excitation, excited_by = _excitation(data, geo)
     undetermined = _undetermined(excitation, excited_by, dof)
+    for c, why in _single_frequency(data, dof).items():
+        undetermined.setdefault(c, why)
     cols = ["m", "J", "kzz", "kzt", "ktt", "czz", "czt", "ctt", "FcL", "FcR"] if dof == 2 else ["m", "k", "c", "Fc"]
     known_cols = {COLUMN_OF[dof][k]: v for k, v in known.items() if k in COLUMN_OF[dof]}
     # undetermined columns stay in the regression as nuisance terms (dropping them would push
