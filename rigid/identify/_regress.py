@@ -13,7 +13,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative"]
+__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative", "N_BLOCKS"]
+
+#: contiguous blocks per log (group) of the block-jackknife spread that widens the Newey-West
+#: covariance where the model does not describe the log equally well throughout
+N_BLOCKS = 8
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -48,6 +52,9 @@ class LSFit:
     n_rows: int
     lag: int
     collinear: tuple[tuple[str, str, float], ...] = ()
+    #: variance factors >= 1 applied to the Newey-West covariance (block jackknife over the
+    #: Newey-West variance, where larger); None when not computed
+    inflation: FloatArray | None = field(default=None, repr=False)
 
     @property
     def std(self) -> FloatArray:
@@ -123,7 +130,8 @@ def _bartlett(g: FloatArray, lag: int) -> FloatArray:
 
 def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *, weights: FloatArray | None = None,
             lag: int = 10, groups: npt.NDArray[np.intp] | None = None,
-            time_index: npt.NDArray[np.intp] | None = None, noise_xtx: FloatArray | None = None) -> LSFit:
+            time_index: npt.NDArray[np.intp] | None = None, noise_xtx: FloatArray | None = None,
+            blocks: int = 0) -> LSFit:
     """Solve min || w (X b - y) ||^2 with a Newey-West covariance.
 
     Parameters
@@ -150,6 +158,15 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
         weighted X^T X (e.g. n sigma^2 for a column carrying white noise of known variance
         sigma^2), subtracted before solving.  Noise in a regressor otherwise biases its
         coefficient towards zero (attenuation).
+    blocks : int
+        With ``blocks >= 2``, each group's rows (in ``time_index`` order) are cut into that many
+        contiguous blocks and the delete-one-block jackknife variance of every parameter is
+        computed; the covariance becomes the Newey-West one plus the positive part of their
+        difference, so that no parameter and no combination of them (a modal frequency) has
+        less than its jackknife variance (the variance factors are in ``inflation``).  Noise alone
+        gives both the same size; model-structure error (a friction law, a valve or a sensor
+        the equations do not describe) moves the estimate from block to block as the
+        excitation changes, and only the jackknife sees that.
     """
     w = np.ones(y.size) if weights is None else weights
     Xw = X * w[:, None]
@@ -174,6 +191,10 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
     Sg = _newey_west(Xs, e, lag, groups, time_index)
     cov_s = XtX_inv_s @ Sg @ XtX_inv_s
     cov = cov_s / np.outer(scale, scale)
+    inflation = None
+    if blocks >= 2:
+        cov, inflation = _jackknife_widened(cov, Xw, yw, _block_ids(y.size, groups, time_index, blocks),
+                                            noise_xtx)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
     sd = np.sqrt(np.clip(np.diag(cov), 0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -184,7 +205,62 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
             if np.isfinite(corr[i, j]) and abs(corr[i, j]) > 0.95:
                 pairs.append((names[i], names[j], float(corr[i, j])))
     return LSFit(names=tuple(names), values=b, cov=cov, cond=cond, rms_residual=float(np.sqrt(np.mean(e**2))),
-                 n_rows=int(y.size), lag=int(lag), collinear=tuple(pairs))
+                 n_rows=int(y.size), lag=int(lag), collinear=tuple(pairs), inflation=inflation)
+
+
+def _block_ids(n: int, groups: npt.NDArray[np.intp] | None, time_index: npt.NDArray[np.intp] | None,
+               blocks: int) -> npt.NDArray[np.intp]:
+    """Block id of every row: contiguous time blocks, the same instants in every equation of a
+    log sharing a block (with ``time_index``), ``blocks`` per group."""
+    g = np.zeros(n, dtype=np.intp) if groups is None else np.asarray(groups)
+    ug, ginv = np.unique(g, return_inverse=True)
+    if time_index is None:  # the row's position within its group
+        t = np.empty(n, dtype=np.intp)
+        for i in range(ug.size):
+            m = ginv == i
+            t[m] = np.arange(int(m.sum()))
+    else:
+        t = np.asarray(time_index)
+    tmax = np.zeros(ug.size, dtype=np.intp)
+    np.maximum.at(tmax, ginv, t)
+    k = np.minimum((t * blocks) // (tmax[ginv] + 1), blocks - 1)
+    return (ginv * blocks + k).astype(np.intp)
+
+
+def _jackknife_widened(cov: FloatArray, Xw: FloatArray, yw: FloatArray, block: npt.NDArray[np.intp],
+                       noise_xtx: FloatArray | None
+                       ) -> tuple[FloatArray, FloatArray]:
+    """``cov`` widened by the delete-one-block jackknife covariance where that is larger (its
+    positive part over ``cov``), and the resulting variance factors."""
+    ids = np.unique(block)
+    G = ids.size
+    p = Xw.shape[1]
+    scale = np.sqrt(np.sum(Xw**2, axis=0))
+    scale[scale == 0] = 1.0
+    Xs = Xw / scale
+    A = Xs.T @ Xs
+    r = Xs.T @ yw
+    if noise_xtx is not None:
+        A = A - noise_xtx / np.outer(scale, scale)
+    n = yw.size
+    est = np.empty((G, p))
+    for j, bid in enumerate(ids):
+        m = block == bid
+        Xj = Xs[m]
+        Aj = A - Xj.T @ Xj
+        if noise_xtx is not None:  # the noise energy of the rows left out goes with them
+            Aj = Aj + (m.sum() / n) * noise_xtx / np.outer(scale, scale)
+        est[j] = np.linalg.lstsq(Aj, r - Xj.T @ yw[m], rcond=None)[0] / scale
+    d = est - est.mean(axis=0)
+    cov_jk = (G - 1) / G * (d.T @ d)
+    # cov + the positive part of (cov_jk - cov): every linear combination of the parameters (a
+    # modal frequency, a sum of frictions) gets at least its jackknife and its Newey-West variance
+    w, V = np.linalg.eigh(0.5 * ((cov_jk - cov) + (cov_jk - cov).T))
+    wider = cov + (V * np.clip(w, 0.0, None)) @ V.T
+    var = np.diag(cov)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        infl = np.where(var > 0, np.diag(wider) / var, 1.0)
+    return wider, np.where(np.isfinite(infl), np.maximum(infl, 1.0), 1.0)
 
 
 def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s: float = 0.5

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from rigid.identify._prep import Geometry, LogData
-from rigid.identify._regress import LSFit, fit_wls
+from rigid.identify._regress import N_BLOCKS, LSFit, fit_wls
 
 __all__ = ["SideHydraulics", "fit_hydraulics", "EIV_MAX_SHARE"]
 
@@ -88,7 +88,7 @@ def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraul
     noise_xtx = np.zeros((3, 3))
     noise_xtx[0, 0] = eiv
     fit = fit_wls(X, y, ["inv_beta", "c_int", "c_ext"], lag=lag, groups=g, time_index=np.concatenate(ts),
-                  noise_xtx=noise_xtx if 0 < share <= EIV_MAX_SHARE else None)
+                  noise_xtx=noise_xtx if 0 < share <= EIV_MAX_SHARE else None, blocks=N_BLOCKS)
     if share > EIV_MAX_SHARE:
         cov = fit.cov.copy()
         cov[0, 0] += (share * fit.values[0]) ** 2

@@ -533,7 +533,11 @@ def _modes(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], peaks: tuple[I
     sides = ("left", "right") if dof == 2 else ("left",)
     vols = {"left": geo.volume_left_m3, "right": geo.volume_right_m3}
     have_v = all(vols[s] is not None for s in sides)
-    peak = min(peaks, key=lambda pk: pk.freq_std_hz) if peaks else None
+    # the peak stands for the 1st integrated (heave) mode: only logs that excite heave count (a
+    # pitch sweep's summed pressure differences cancel the heave column and show other lines)
+    heave_logs = set(mech.excited_by.get("heave", ())) if dof == 2 else {pk.log for pk in peaks}
+    usable = [pk for pk in peaks if pk.log in heave_logs]
+    peak = min(usable, key=lambda pk: pk.freq_std_hz) if usable else None
     betas: dict[str, tuple[float, float]] = {}
     method = ""
     if hyd:

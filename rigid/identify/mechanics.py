@@ -25,7 +25,7 @@ import numpy.typing as npt
 
 from rigid.exceptions import IdentifiabilityWarning, IdentificationError
 from rigid.identify._prep import Geometry, LogData
-from rigid.identify._regress import LSFit, fit_wls
+from rigid.identify._regress import N_BLOCKS, LSFit, fit_wls
 
 __all__ = ["MechanicsFit", "fit_mechanics", "EXCITATION_THRESHOLD"]
 
@@ -253,6 +253,34 @@ def _grid_cov(fit: LSFit, sols: list[FloatArray], kbest: int) -> LSFit:
     return replace(fit, cov=fit.cov + extra)
 
 
+def _friction_law_cov(fit: LSFit, system: _System, X: FloatArray, y: FloatArray, w: FloatArray, kbest: int
+                      ) -> LSFit:
+    """Widen the covariance by the estimate's sensitivity to the friction law.
+
+    A real seal's friction is not tanh(v / v_s) times a constant: it changes with speed at low
+    speed (Stribeck).  The equations are solved once more with a second Coulomb regressor whose
+    velocity scale lies at the far end of the profiled grid (two tanh shapes together describe
+    friction that varies with speed); the shift of every parameter (friction: the sum of both shapes, the friction
+    at speed) is added as a correlated error.  With the right law the shift is at noise level.
+    """
+    n_grid = len(system.data[0].v_grid)
+    kx = kbest + 4 if kbest + 4 < n_grid else kbest - 4
+    if not 0 <= kx < n_grid or kx == kbest:
+        kx = 0 if kbest != 0 else n_grid - 1
+    fric = [i for i, n in enumerate(fit.names) if n in ("Fc", "FcL", "FcR")]
+    if not fric or kx == kbest:
+        return fit
+    Xx = system.build(kx)[0][:, fric]
+    Xa = np.hstack([X, Xx]) * w[:, None]
+    sc = np.sqrt(np.sum(Xa**2, axis=0))
+    sc[sc == 0] = 1.0
+    b = np.linalg.lstsq(Xa / sc, y * w, rcond=None)[0] / sc
+    p = len(fit.names)
+    d = b[:p] - fit.values
+    d[fric] += b[p:]
+    return replace(fit, cov=fit.cov + np.outer(d, d))
+
+
 def _fit_notes(fit: LSFit, undetermined: dict[str, str]) -> list[str]:
     notes: list[str] = []
     if fit.cond > 1e8:
@@ -293,9 +321,10 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
     if kbest != k0:
         X = system.build(kbest)[0]
     # covariance: scores of the heave and pitch equations at one instant summed (one log = one group)
-    fit = fit_wls(X, y, names, weights=w, lag=lag, groups=lg_, time_index=ti)
+    fit = fit_wls(X, y, names, weights=w, lag=lag, groups=lg_, time_index=ti, blocks=N_BLOCKS)
     if len(grid) > 1:
         fit = _grid_cov(fit, sols, kbest)
+        fit = _friction_law_cov(fit, system, X, y, w, kbest)
         smoothing_m_s = float(grid[kbest])
         if kbest in (0, len(grid) - 1):
             notes.append(f"the Coulomb velocity scale v_s sits at the edge of the profiled grid "
