@@ -1,5 +1,6 @@
 """rigid.identify: modes and parameters from sweep logs (least squares, spectra, output error)."""
 
+from rigid.identify.containers import Modes
 from rigid.identify.identify import Identification, IntegratedPeak, identify
 from rigid.identify.modal import IdentifiedMode
 from rigid.identify.params import ParameterEstimate
@@ -9,7 +10,7 @@ from rigid.identify.spectra import (
 )
 
 __all__ = [
-    "identify", "Identification", "IdentifiedMode", "ParameterEstimate", "IntegratedPeak",
+    "identify", "Identification", "IdentifiedMode", "Modes", "ParameterEstimate", "IntegratedPeak",
     "frf", "FRF", "FRFPoint", "instantaneous_frequency", "InstantaneousFrequency", "sweep_amplitudes",
     "SweepAmplitudes", "spectral_peaks", "Peak", "peak_drift", "PeakDrift",
 ]

@@ -25,7 +25,7 @@ from rigid.identify.mechanics import MechanicsFit, fit_mechanics
 from rigid.identify.modal import IdentifiedMode, hydraulic_matrix, solve_modes
 from rigid.identify.params import ParameterEstimate, parameter_table
 
-__all__ = ["Identification", "identify", "IntegratedPeak", "Modes"]
+__all__ = ["Identification", "identify", "IntegratedPeak"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -74,7 +74,7 @@ def _with_channels(log, **channels):  # noqa: ANN001, ANN003, ANN202
 
 @pytest.fixture(scope="module")
 def stepped():  # noqa: ANN201
-    """A stepped-sine heave sweep without flows, 500 Hz, 0.5 Hz steps, with strong forced lines
+    """A stepped-sine heave sweep without flows, 500 Hz, 0.5 Hz steps, with forced lines added
     at the odd harmonics of every step between 40 and 52 Hz (the resonance is at 46.9 Hz)."""
     osc = _plant_beta()
     log = make_log(osc, STEPS, rate_hz=500.0, noise=SensorNoise(), seed=5, flows=False, name="stepped.csv")
@@ -130,8 +130,9 @@ def test_steps_are_found_and_their_harmonics_removed() -> None:
 
 
 def test_forced_lines_are_not_the_integrated_mode(stepped) -> None:  # noqa: ANN001
-    """Odd harmonics of the steps (9 x 5 Hz, 7 x 6.5 Hz, ...) dominate the pressure spectrum near
-    the oil column's resonance: the integrated mode and beta still come out right."""
+    """Odd harmonics of the steps (9 x 5 Hz, 7 x 6.5 Hz, ...) crowd the pressure spectrum near
+    the oil column's resonance: the integrated mode and beta come out right, from the
+    harmonic-free residual."""
     osc, log = stepped
     idn = _identify(log)
     _check(idn, osc, ["integrated_heave_hz", "bulk_modulus_Pa", "mass_kg", "mechanical_heave_hz"])
@@ -140,7 +141,8 @@ def test_forced_lines_are_not_the_integrated_mode(stepped) -> None:  # noqa: ANN
 
 
 def test_only_forced_lines_give_no_integrated_mode(stepped) -> None:  # noqa: ANN001
-    """Pressures made of forced lines alone (no resonance at all): null with the reason."""
+    """Pressures made of forced lines alone (no resonance at all): null with the reason (the
+    spectral peak finder alone takes one of the lines, at 115.4 +- 0.16 Hz, for a resonance)."""
     _, log = stepped
     comb = _comb(log, STEPS, (22.0, 220.0), 3.0e4)
     rng = np.random.default_rng(0)
