@@ -241,6 +241,8 @@ def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s
         warnings.simplefilter("always", IdentifiabilityWarning)
         mech = fit_mechanics(data, geo, known=known, smoothing_m_s=smoothing_m_s)
     notes += [str(w.message) for w in caught]
+    if cutoff_hz is None:
+        mech = _cutoff_sensitivity(mech, logs, states, data, geo, known)
     t0 = _lap(timings, "mechanics", t0)
     hyd: dict[str, SideHydraulics] = {}
     sides = ("left", "right") if geo.dof == 2 else ("left",)
@@ -266,6 +268,32 @@ def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s
                           parameters=ReadOnlyMap(params), mechanics=mech, hydraulics=ReadOnlyMap(hyd), peaks=peaks,
                           cross_check=ReadOnlyMap(cross), geometry=geo,
                           notes=tuple(notes), timings_s=timings)
+
+
+def _cutoff_sensitivity(mech: MechanicsFit, logs: list, states: list, data: list[LogData], geo: Geometry,
+                        known: dict[str, float]) -> MechanicsFit:
+    """Widen the mechanics' covariance by the estimate's sensitivity to the common low-pass.
+
+    With the right model the equation of motion holds at every frequency and the cutoff only
+    trades noise for information; where the model misses something (valve or loop dynamics,
+    a friction law) the estimate moves with the band it is fitted on.  The equations are
+    solved once more with twice the cutoff and the shift is added as a correlated error.
+    """
+    from dataclasses import replace
+
+    wide = []
+    for lg, st, d in zip(logs, states, data):
+        fc2 = min(2.0 * d.cutoff_hz, 0.4 * lg.rate_hz)
+        if fc2 <= 1.2 * d.cutoff_hz:
+            return mech
+        wide.append(prepare(lg, st, geo, cutoff_hz=fc2, v_s=mech.smoothing_m_s, include_flows=False))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        other = fit_mechanics(wide, geo, known=known, smoothing_m_s=mech.smoothing_m_s)
+    if other.fit.names != mech.fit.names:
+        return mech
+    dv = other.fit.values - mech.fit.values
+    return replace(mech, fit=replace(mech.fit, cov=mech.fit.cov + np.outer(dv, dv)))
 
 
 def _lap(timings: dict[str, float], name: str, t0: float) -> float:
