@@ -422,6 +422,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="1-DoF: add the cylinder force channel")
     p.add_argument("-o", "--output", required=True, metavar="LOG", help="output log (.csv, .csv.gz, .parquet, .mcap, ...)")
     p.set_defaults(func=cmd_simulate)
+
+    from rigid.history.cli import add_commands  # batch, trend, fleet (rigid/history)
+
+    add_commands(sub)
     return ap
 
 

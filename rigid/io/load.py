@@ -12,6 +12,7 @@ import pandas as pd
 
 from rigid._atomic import write_atomic, write_text_atomic
 from rigid.exceptions import MissingChannelError, RigFileError, SweepFormatError
+from rigid.io._start_time import start_time_of
 from rigid.io._table import RawTable, Selector
 from rigid.io.check import _check, _numeric
 from rigid.io.rig import RigDescription, read_rig, rig_from_toml, rig_to_toml
@@ -208,7 +209,8 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
             raise MissingChannelError(p, missing, list(cols))
     df = pd.DataFrame(cols, copy=False)
     del cols
-    source = Source(path=p, sha256=sha, format=fmt)
+    start, start_from = start_time_of(p, fmt)
+    source = Source(path=p, sha256=sha, format=fmt, start_time=start, start_time_from=start_from)
     return _check(df, rig=rig_obj, source=source, units=units, headers=headers,
                   required=None if wanted is None else sorted(wanted), stacklevel=3)
 

@@ -38,7 +38,9 @@ _RESERVED = (*CONTRACT_KEYS, "generated", "generator", "operating_window_reason"
 def _source_entry(log: "SweepLog") -> dict[str, Any]:
     return {"path": str(log.source.path), "sha256": str(log.source.sha256), "samples": int(log.n_samples),
             "rate_hz": finite_or_none(round(log.rate_hz, 9)), "duration_s": finite_or_none(round(log.duration_s, 9)),
-            "channels": [str(c) for c in log.channels]}
+            "channels": [str(c) for c in log.channels],
+            **({"start_time": log.source.start_time, "start_time_from": log.source.start_time_from}
+               if getattr(log.source, "start_time", "") else {})}
 
 
 def _source(logs: Sequence["SweepLog"]) -> dict[str, Any]:

@@ -1,0 +1,38 @@
+"""Fleet health: a history database of analyses, batches, trends, forecasts and a fleet page.
+
+``rigid batch`` analyses every log under some folders into the database (in parallel
+processes or on a Dask cluster), ``rigid trend`` follows each parameter and mode of a rig over
+time (baseline, control limits, change detection, growth and a forecast of when a limit is
+crossed) and ``rigid fleet`` puts every rig on one page.  Guide: ``docs/history.md``.
+
+Examples
+--------
+>>> from rigid.history import open_history, run_batch, trend   # doctest: +SKIP
+>>> summary = run_batch(["logs/"], db="fleet.db", workers=2)   # doctest: +SKIP
+>>> t = trend(open_history("fleet.db"), "caster 2")            # doctest: +SKIP
+>>> print(t.summary())                                          # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from rigid.history.store import History, HistoryError, LogOutcome, open_history
+
+__all__ = ["History", "HistoryError", "LogOutcome", "open_history", "run_batch", "BatchSummary",
+           "analyse_log", "discover_logs", "trend", "RigTrend", "SeriesTrend", "fleet_status",
+           "render_trend_html", "render_fleet_html"]
+
+_LAZY = {"run_batch": "rigid.history.batch", "BatchSummary": "rigid.history.batch",
+         "discover_logs": "rigid.history.batch", "analyse_log": "rigid.history.worker",
+         "trend": "rigid.history.trend", "RigTrend": "rigid.history.trend", "SeriesTrend": "rigid.history.trend",
+         "fleet_status": "rigid.history.trend",
+         "render_trend_html": "rigid.history.html", "render_fleet_html": "rigid.history.html"}
+
+
+def __getattr__(name: str):  # noqa: ANN202
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'rigid.history' has no attribute {name!r}")

@@ -1,0 +1,153 @@
+"""The ``rigid batch``, ``rigid trend`` and ``rigid fleet`` commands (added to the parser by
+:func:`add_commands`; exit status 0, 1 data or database problem, 2 bad usage, 4 a rig turned
+worse / is not healthy)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["add_commands", "cmd_batch", "cmd_trend", "cmd_fleet"]
+
+
+def _usage(msg: str) -> Exception:
+    from rigid.cli import UsageError
+
+    return UsageError(msg)
+
+
+def _workers(text: str | None) -> int | None:
+    if text is None:
+        return None
+    try:
+        n = int(text)
+    except ValueError:
+        raise _usage(f"--workers {text!r}: expected a whole number of processes (0: in this process)") from None
+    if n < 0:
+        raise _usage(f"--workers {text!r} must be >= 0")
+    return n
+
+
+def _check_out(path: str | None, what: str) -> Path | None:
+    if path is None:
+        return None
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise _usage(f"{what} {p}: the folder {parent} does not exist")
+    if p.is_dir():
+        raise _usage(f"{what} {p} is a folder; give a file name")
+    return p
+
+
+def _sigterm_as_interrupt() -> None:
+    def handler(signum: int, frame: Any) -> None:  # noqa: ARG001
+        raise KeyboardInterrupt
+
+    try:
+        signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread (an embedding application): leave it alone
+        pass
+
+
+def cmd_batch(args: argparse.Namespace) -> int:
+    from rigid.history.batch import run_batch
+
+    workers = _workers(args.workers)
+    if args.reports is not None:
+        rep = Path(args.reports)
+        if rep.exists() and not rep.is_dir():
+            raise _usage(f"--reports {rep} is a file; give a folder")
+        rep.mkdir(parents=True, exist_ok=True)
+    _sigterm_as_interrupt()
+    try:
+        s = run_batch(args.paths, args.db, workers=workers, force=args.force, reports=args.reports,
+                      dask=args.dask, fit=args.fit, progress=None if not args.quiet else False)
+    except KeyboardInterrupt as e:
+        s = getattr(e, "summary", None)
+        if s is not None:
+            print(f"rigid batch: interrupted; recorded so far: {s.line()}", file=sys.stderr)
+        raise
+    for path, err in s.errors:
+        print(f"  failed: {err}" if err.startswith(path) else f"  failed: {path}: {err}")
+    print(s.line())
+    return s.exit_status
+
+
+def _open(db: str):  # noqa: ANN202
+    from rigid.history.store import open_history
+
+    return open_history(db, create=False)
+
+
+def cmd_trend(args: argparse.Namespace) -> int:
+    from rigid.history.html import render_trend_html
+    from rigid.history.trend import trend
+
+    html_out, json_out = _check_out(args.html, "--html"), _check_out(args.json, "--json")
+    n = None
+    if args.baseline_logs is not None:
+        n = _workers(args.baseline_logs)
+        if not n or n < 2:
+            raise _usage("--baseline-logs must be at least 2")
+    with _open(args.db) as h:
+        t = trend(h, args.rig, baseline_logs=n or None, baseline_until=args.baseline_until)
+    print(t.summary())
+    if json_out is not None:
+        from rigid._atomic import write_text_atomic
+
+        write_text_atomic(json_out, json.dumps(t.to_json(), indent=1, allow_nan=False) + "\n")
+        print(f"wrote {json_out}")
+    if html_out is not None:
+        render_trend_html(t, html_out)
+        print(f"wrote {html_out}")
+    return 4 if t.status != "healthy" else 0
+
+
+def cmd_fleet(args: argparse.Namespace) -> int:
+    from rigid.history.html import render_fleet_html
+    from rigid.history.trend import trend
+
+    out = _check_out(args.html, "--html")
+    with _open(args.db) as h:
+        trends = [trend(h, r) for r in h.rigs()]
+        latest = {r: h.logs(r) for r in h.rigs()}
+    render_fleet_html(trends, out, latest=latest, db=args.db)
+    for t in trends:
+        print(f"{t.rig}: {t.status}" + (f" - {t.flagged()[0].message}" if t.flagged() else ""))
+    print(f"wrote {out}")
+    return 4 if any(t.status != "healthy" for t in trends) else 0
+
+
+def add_commands(sub: Any) -> None:
+    """Add ``batch``, ``trend`` and ``fleet`` to the ``rigid`` sub-command parser."""
+    p = sub.add_parser("batch", help="analyse every log under some folders into a history database")
+    p.add_argument("paths", nargs="+", metavar="PATH", help="log files and folders (searched recursively)")
+    p.add_argument("--db", required=True, metavar="URL", help="history database: a SQLite file or a SQLAlchemy URL")
+    p.add_argument("--workers", metavar="N", help="worker processes (default: the CPU count; 0: in this process)")
+    p.add_argument("--force", action="store_true", help="re-analyse logs already in the database")
+    p.add_argument("--reports", metavar="DIR", help="write each log's JSON and HTML report under DIR")
+    p.add_argument("--dask", metavar="ADDRESS", help="run on a Dask cluster (scheduler address, or 'local')")
+    p.add_argument("--fit", action="store_true", help="also run the output-error refinement (slow; the report's fit)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_batch)
+
+    p = sub.add_parser("trend", help="a rig's parameters and modes against time, changes and forecasts")
+    p.add_argument("rig", metavar="RIG", help="the rig's name ([rig] name of its rig file)")
+    p.add_argument("--db", required=True, metavar="URL", help="history database (rigid batch --db)")
+    p.add_argument("--html", metavar="OUT.html", help="write the trend page here")
+    p.add_argument("--json", metavar="OUT.json", help="write the trend as JSON here")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--baseline-logs", metavar="N", help="the first N logs form the baseline (default 8)")
+    g.add_argument("--baseline-until", metavar="DATE", help="the logs up to DATE (ISO 8601) form the baseline")
+    p.set_defaults(func=cmd_trend)
+
+    p = sub.add_parser("fleet", help="one page with every rig: status, what changed, trends")
+    p.add_argument("--db", required=True, metavar="URL", help="history database (rigid batch --db)")
+    p.add_argument("--html", required=True, metavar="OUT.html", help="write the fleet page here")
+    p.set_defaults(func=cmd_fleet)
+

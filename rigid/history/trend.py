@@ -1,0 +1,563 @@
+"""Each parameter and mode of a rig against time: baseline, control limits, change
+detection, growth rate and a forecast of when a limit is crossed.
+
+Method (``docs/history.md`` has the derivations and the false-alarm rates):
+
+- **Baseline**: the first ``baseline_logs`` values (default 8) or those up to a date.  Its
+  level is the inverse-variance weighted mean of the values, with the reported standard
+  errors; scatter beyond those errors (a random-effects variance ``tau^2``,
+  DerSimonian-Laird) widens every later error: ``sigma_i^2 = std_i^2 + tau^2``.
+  Control limits: level +- 3 sigma (median sigma).
+- **Change detection**: a two-sided CUSUM of ``z_i = (x_i - level) / sigma_i`` with reference
+  ``k = 0.5`` and decision interval ``h = 8``: in-control average run length about 9 500 logs
+  per series (Siegmund's approximation, both sides).  The date of a step is the maximum
+  likelihood change point (a two-level fit) before the alarm.
+- **Growth**: weighted least squares of ``log(value)`` on time with the reported errors
+  (covariance scaled up by the Birge ratio when the residuals scatter more); significant when
+  ``|slope| / std > 4`` (two-sided 6e-5 per series).  A step and a growth are told apart by
+  the smaller chi-square of the two fits.
+- **Forecast**: where the fitted line reaches the limit, with the interval where its 95 %
+  confidence band does (the baseline's uncertainty included for an ``Nx baseline`` limit).
+- A change counts when it is also relevant (the thresholds of ``rigid.report``: 25 % for
+  leakage, 20 % for friction, 2 % for a mode, ...).  Status per series and rig: ``act`` (a
+  limit crossed, or forecast within 90 days), ``look at`` (a relevant change), ``healthy``.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from rigid.exceptions import RigidError
+
+__all__ = ["trend", "RigTrend", "SeriesTrend", "fleet_status", "parse_limit", "cusum", "STATUS_RANK",
+           "CUSUM_K", "CUSUM_H", "GROWTH_Z", "ACT_WITHIN_DAYS", "DEFAULT_BASELINE_LOGS"]
+
+CUSUM_K = 0.5
+CUSUM_H = 8.0
+GROWTH_Z = 4.0
+ACT_WITHIN_DAYS = 90.0
+DEFAULT_BASELINE_LOGS = 8
+MIN_BASELINE = 4
+DAYS_PER_MONTH = 30.436875
+Z95 = 1.959964
+STATUS_RANK = {"healthy": 0, "look at": 1, "act": 2}
+
+FArr = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SeriesTrend:
+    """The trend of one parameter or mode of one rig (see the module docstring).
+
+    Attributes
+    ----------
+    name, label, unit : str
+        Report name, words, SI unit.
+    times : tuple of str
+        ISO 8601 start time of each log with a value.
+    values, stds : tuple of float
+        The values and their reported standard errors (SI).
+    logs : tuple of str
+        The log files.
+    baseline : dict
+        ``n``, ``until``, ``level``, ``level_std``, ``tau`` (extra scatter), ``ucl``, ``lcl``.
+    change : dict or None
+        A detected step: ``date``, ``log``, ``index``, ``alarm_date``, ``ratio``, ``ratio_lo``, ``ratio_hi``.
+    growth : dict or None
+        ``rate_per_month`` (fraction), ``lo``, ``hi`` (95 %), ``z``, ``significant``, ``ratio_now``.
+    limit : dict or None
+        ``text`` (as in the rig file), ``value`` (SI), ``ratio`` (to the baseline level).
+    forecast : dict or None
+        ``date``, ``lo``, ``hi`` (ISO dates; ``hi`` may be None: not bounded) or ``crossed``.
+    status : str
+        ``healthy``, ``look at`` or ``act``.
+    message : str
+        One line in words ("" when healthy).
+    reason : str
+        Why there is no analysis (too few values), else "".
+    """
+
+    name: str
+    label: str
+    unit: str
+    times: tuple[str, ...] = ()
+    values: tuple[float, ...] = ()
+    stds: tuple[float, ...] = ()
+    logs: tuple[str, ...] = ()
+    baseline: Mapping[str, Any] = field(default_factory=dict)
+    change: Mapping[str, Any] | None = None
+    growth: Mapping[str, Any] | None = None
+    limit: Mapping[str, Any] | None = None
+    forecast: Mapping[str, Any] | None = None
+    status: str = "healthy"
+    message: str = ""
+    reason: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready dict (every number finite or None)."""
+        return _clean({
+            "name": self.name, "label": self.label, "unit": self.unit, "status": self.status,
+            "message": self.message, "reason": self.reason,
+            "points": [{"time": t, "value": v, "std": s, "log": lg}
+                       for t, v, s, lg in zip(self.times, self.values, self.stds, self.logs)],
+            "baseline": dict(self.baseline), "change": _opt(self.change), "growth": _opt(self.growth),
+            "limit": _opt(self.limit), "forecast": _opt(self.forecast)})
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class RigTrend:
+    """Every series of one rig.
+
+    Attributes
+    ----------
+    rig : str
+    series : tuple of SeriesTrend
+    status : str
+        The worst series status.
+    n_logs, n_failed : int
+        Logs recorded for the rig, and how many could not be analysed.
+    first, last : str
+        ISO times of the first and the last log.
+    """
+
+    rig: str
+    series: tuple[SeriesTrend, ...]
+    status: str
+    n_logs: int = 0
+    n_failed: int = 0
+    first: str = ""
+    last: str = ""
+    failed: tuple[tuple[str, str], ...] = ()
+
+    def flagged(self) -> list[SeriesTrend]:
+        """The series that are not healthy, worst first."""
+        return sorted((s for s in self.series if s.status != "healthy"), key=lambda s: -STATUS_RANK[s.status])
+
+    def get(self, name: str) -> SeriesTrend:
+        """The series named ``name`` (KeyError when absent)."""
+        for s in self.series:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+    def summary(self) -> str:
+        """A few lines in words: status and what changed."""
+        lines = [f"{self.rig}: {self.status.upper()} ({self.n_logs} logs {self.first[:10]} .. {self.last[:10]}"
+                 + (f", {self.n_failed} could not be analysed" if self.n_failed else "") + ")"]
+        lines += [f"  {s.status}: {s.message}" for s in self.flagged()]
+        if len(lines) == 1:
+            lines.append("  nothing changed beyond its errors")
+        return "\n".join(lines)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"rig": self.rig, "status": self.status, "n_logs": self.n_logs, "n_failed": self.n_failed,
+                "first": self.first, "last": self.last,
+                "failed": [{"log": p, "error": e} for p, e in self.failed],
+                "method": {"cusum_k": CUSUM_K, "cusum_h": CUSUM_H, "growth_z": GROWTH_Z,
+                           "act_within_days": ACT_WITHIN_DAYS},
+                "series": [s.to_json() for s in self.series]}
+
+
+def _opt(d: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    return None if d is None else dict(d)
+
+
+def _clean(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+# -- statistics ------------------------------------------------------------------------------
+def cusum(z: Sequence[float], k: float = CUSUM_K, h: float = CUSUM_H) -> tuple[int | None, int]:
+    """Two-sided CUSUM on standardised values.
+
+    Parameters
+    ----------
+    z : sequence of float
+        ``(x_i - level) / sigma_i``.
+    k, h : float
+        Reference value and decision interval (in sigma).
+
+    Returns
+    -------
+    (int or None, int)
+        Index of the first alarm (None: none) and the direction (+1 up, -1 down, 0).
+    """
+    hi = lo = 0.0
+    for i, zi in enumerate(z):
+        hi = max(0.0, hi + zi - k)
+        lo = max(0.0, lo - zi - k)
+        if hi > h:
+            return i, 1
+        if lo > h:
+            return i, -1
+    return None, 0
+
+
+def _wmean(x: FArr, s: FArr) -> tuple[float, float]:
+    w = 1.0 / s**2
+    return float(np.sum(w * x) / np.sum(w)), float(1.0 / math.sqrt(np.sum(w)))
+
+
+def _tau2(x: FArr, s: FArr) -> float:
+    """DerSimonian-Laird between-log variance beyond the reported errors."""
+    w = 1.0 / s**2
+    mu = np.sum(w * x) / np.sum(w)
+    q = float(np.sum(w * (x - mu) ** 2))
+    denom = float(np.sum(w) - np.sum(w**2) / np.sum(w))
+    return max(0.0, (q - (x.size - 1)) / denom) if denom > 0 else 0.0
+
+
+def _best_split(y: FArr, s: FArr, last: int) -> tuple[int, float]:
+    """Change point ``j`` (first index of the new level, 1 <= j <= last) of a two-level fit."""
+    w = 1.0 / s**2
+    best, best_chi = 1, math.inf
+    for j in range(1, max(2, last + 1)):
+        if j >= y.size:
+            break
+        chi = 0.0
+        for part in (slice(0, j), slice(j, None)):
+            m = np.sum(w[part] * y[part]) / np.sum(w[part])
+            chi += float(np.sum(w[part] * (y[part] - m) ** 2))
+        if chi < best_chi:
+            best, best_chi = j, chi
+    return best, best_chi
+
+
+def _wls_line(t: FArr, y: FArr, s: FArr) -> tuple[FArr, FArr, float]:
+    """Weighted line ``y = a + b t``: params, covariance (Birge-scaled when > 1), chi-square."""
+    A = np.column_stack([np.ones_like(t), t]) / s[:, None]
+    coef, *_ = np.linalg.lstsq(A, y / s, rcond=None)
+    chi2 = float(np.sum((A @ coef - y / s) ** 2))
+    cov = np.linalg.inv(A.T @ A)
+    dof = max(1, t.size - 2)
+    return coef, cov * max(1.0, chi2 / dof), chi2
+
+
+# -- limits ----------------------------------------------------------------------------------
+_X_BASELINE = re.compile(r"^\s*([0-9.eE+-]+)\s*(?:x|×|times)\s*(?:the\s+)?baseline\s*$", re.IGNORECASE)
+_PCT = re.compile(r"^\s*([+-][0-9.eE]+)\s*%\s*(?:baseline)?\s*$", re.IGNORECASE)
+
+
+def parse_limit(text: Any, level: float, *, where: str = "[limits]") -> float:
+    """A limit of the rig file as an absolute value (SI).
+
+    Parameters
+    ----------
+    text : str or float
+        ``"3x baseline"``, ``"+50 %"`` (relative to the baseline level) or a number in the
+        parameter's SI unit.
+    level : float
+        The baseline level.
+    where : str
+        Names the rig and key in the error.
+
+    Raises
+    ------
+    RigidError
+        The limit is not one of these forms.
+    """
+    if isinstance(text, (int, float)) and not isinstance(text, bool) and math.isfinite(text):
+        return float(text)
+    if isinstance(text, str):
+        m = _X_BASELINE.match(text)
+        if m:
+            try:
+                return float(m.group(1)) * level
+            except ValueError:
+                pass
+        m = _PCT.match(text)
+        if m:
+            try:
+                return (1.0 + float(m.group(1)) / 100.0) * level
+            except ValueError:
+                pass
+    raise RigidError(f"{where} = {text!r}: not a limit; write e.g. \"3x baseline\", \"+50 %\" or a number "
+                     "in the parameter's SI unit")
+
+
+def _limit_for(name: str, limits: Mapping[str, Any]) -> tuple[str, Any] | None:
+    from rigid.report._names import _suffix
+
+    short = name[: -len(_suffix(name))] if _suffix(name) else name
+    for key in (name, short):
+        if key in limits:
+            return key, limits[key]
+    return None
+
+
+def check_limit_keys(limits: Mapping[str, Any], names: Sequence[str], rig: str) -> None:
+    """Every ``[limits]`` key names a parameter or mode of the rig (RigidError otherwise)."""
+    from rigid.report._names import PARAMETER_ORDER, _suffix
+
+    known = set(names) | set(PARAMETER_ORDER)
+    short = {n[: -len(_suffix(n))] if _suffix(n) else n for n in known}
+    bad = sorted(k for k in limits if k not in known and k not in short)
+    if bad:
+        raise RigidError(f"rig {rig!r}: [limits] {', '.join(bad)}: not a parameter of this rig; use a report "
+                         "parameter name such as leakage_internal_left or friction_coulomb_right")
+
+
+# -- one series ------------------------------------------------------------------------------
+def _iso_date(epoch_s: float) -> str:
+    return _dt.datetime.fromtimestamp(epoch_s, tz=_dt.timezone.utc).date().isoformat()
+
+
+@dataclass(slots=True)
+class _Data:
+    t: FArr  # epoch seconds
+    x: FArr
+    s: FArr
+    times: list[str]
+    logs: list[str]
+
+
+def _baseline(d: _Data, nb: int) -> dict[str, Any]:
+    xb, sb = d.x[:nb], d.s[:nb]
+    tau2 = _tau2(xb, sb)
+    level, level_std = _wmean(xb, np.sqrt(sb**2 + tau2))
+    sig = float(np.median(np.sqrt(d.s**2 + tau2)))
+    return {"n": nb, "until": d.times[nb - 1], "level": level, "level_std": level_std, "tau": math.sqrt(tau2),
+            "ucl": level + 3 * sig, "lcl": level - 3 * sig}
+
+
+def _step(d: _Data, base: Mapping[str, Any], alarm: int, nb: int) -> dict[str, Any]:
+    seff = np.sqrt(d.s**2 + base["tau"] ** 2)
+    j, _ = _best_split(d.x, seff, alarm)
+    j = max(j, 1)
+    after, after_std = _wmean(d.x[j:], seff[j:])
+    level, level_std = base["level"], base["level_std"]
+    ratio = after / level if level != 0 else math.nan
+    r_std = abs(ratio) * math.hypot(after_std / after if after else math.inf, level_std / level if level else math.inf)
+    return {"index": j, "date": _iso_date(d.t[j]), "log": d.logs[j], "alarm_date": _iso_date(d.t[alarm]),
+            "level_after": after, "ratio": ratio, "ratio_lo": ratio - Z95 * r_std, "ratio_hi": ratio + Z95 * r_std}
+
+
+def _growth(d: _Data, base: Mapping[str, Any]) -> dict[str, Any] | None:
+    if np.any(d.x <= 0) or d.x.size < 4:
+        return None
+    days = (d.t - d.t[0]) / 86400.0
+    y, sy = np.log(d.x), d.s / d.x
+    coef, cov, chi2 = _wls_line(days, y, sy)
+    b, sb = float(coef[1]), math.sqrt(cov[1, 1])
+    per_month = lambda r: math.expm1(r * DAYS_PER_MONTH)  # noqa: E731
+    level = base["level"]
+    return {"rate_per_month": per_month(b), "lo": per_month(b - Z95 * sb), "hi": per_month(b + Z95 * sb),
+            "z": b / sb if sb > 0 else math.inf, "significant": bool(sb > 0 and abs(b) / sb > GROWTH_Z),
+            "ratio_now": math.exp(coef[0] + b * days[-1]) / level if level > 0 else math.nan,
+            "span_change": math.expm1(b * days[-1]), "chi2": chi2,
+            "_coef": coef, "_cov": cov}
+
+
+def _step_chi2(d: _Data, alarm: int) -> float:
+    if np.any(d.x <= 0):
+        return -math.inf  # no growth model: a step it is
+    return _best_split(np.log(d.x), d.s / d.x, alarm)[1]
+
+
+def _forecast(d: _Data, g: Mapping[str, Any], limit: float, base: Mapping[str, Any], relative: bool) -> dict | None:
+    coef, cov = g["_coef"], g["_cov"]
+    a, b = float(coef[0]), float(coef[1])
+    c = math.log(limit)
+    vl = (base["level_std"] / base["level"]) ** 2 if relative else 0.0
+    days_last = (d.t[-1] - d.t[0]) / 86400.0
+    now = a + b * days_last
+    up = limit > base["level"]
+    if (now >= c) if up else (now <= c):
+        return {"crossed": True, "date": _iso_date(d.t[0] + (c - a) / b * 86400.0) if b else d.times[-1][:10],
+                "lo": None, "hi": None}
+    if b == 0 or (b > 0) != up:
+        return None
+    tstar = (c - a) / b
+    z2 = Z95**2
+    qa, qb, qc = b * b - z2 * cov[1, 1], 2 * (b * (a - c) - z2 * cov[0, 1]), (a - c) ** 2 - z2 * (cov[0, 0] + vl)
+    lo = hi = None
+    disc = qb * qb - 4 * qa * qc
+    if qa > 0 and disc >= 0:
+        r1, r2 = sorted(((-qb - math.sqrt(disc)) / (2 * qa), (-qb + math.sqrt(disc)) / (2 * qa)))
+        lo, hi = r1, r2
+    elif disc >= 0 and qa < 0:  # the slope is not known well enough for an upper bound
+        lo = max((-qb - math.sqrt(disc)) / (2 * qa), (-qb + math.sqrt(disc)) / (2 * qa))
+    to_date = lambda days: _iso_date(d.t[0] + days * 86400.0)  # noqa: E731
+    return {"crossed": False, "date": to_date(tstar), "days_from_last": tstar - days_last,
+            "lo": to_date(lo) if lo is not None else None, "hi": to_date(hi) if hi is not None else None}
+
+
+def _analyse(d: _Data, nb: int, limit_spec: tuple[str, Any] | None, relevance: float, where: str
+             ) -> dict[str, Any]:
+    base = _baseline(d, nb)
+    seff = np.sqrt(d.s**2 + base["tau"] ** 2)
+    z = (d.x[nb:] - base["level"]) / seff[nb:]
+    alarm, _ = cusum(z)
+    g = _growth(d, base)
+    change = None
+    kind = ""
+    if alarm is not None:
+        alarm += nb
+        kind = "growth" if g is not None and g["chi2"] <= _step_chi2(d, alarm) else "step"
+        if kind == "step":
+            change = _step(d, base, alarm, nb)
+            if not abs(change["ratio"] - 1.0) > relevance:
+                change, kind = None, ""
+    if kind != "step" and g is not None and g["significant"] and abs(g["span_change"]) > relevance:
+        kind = "growth"
+    elif kind == "growth":
+        kind = ""
+    out: dict[str, Any] = {"baseline": base, "change": change, "growth": g, "kind": kind, "limit": None,
+                           "forecast": None}
+    if limit_spec is not None:
+        key, text = limit_spec
+        value = parse_limit(text, base["level"], where=f"{where} [limits] {key}")
+        out["limit"] = {"key": key, "text": str(text), "value": value,
+                        "ratio": value / base["level"] if base["level"] else None}
+        relative = isinstance(text, str)
+        if g is not None and kind == "growth" and value > 0:
+            out["forecast"] = _forecast(d, g, value, base, relative)
+    return out
+
+
+def _status_and_message(label: str, d: _Data, r: Mapping[str, Any]) -> tuple[str, str]:
+    lim, fc, g, ch = r["limit"], r["forecast"], r["growth"], r["change"]
+    level = r["baseline"]["level"]
+    last = float(d.x[-1])
+    beyond = lim is not None and ((last > lim["value"]) if lim["value"] > level else (last < lim["value"]))
+    parts: list[str] = []
+    if r["kind"] == "growth" and g is not None:
+        verb = "growing" if g["rate_per_month"] > 0 else "falling"
+        parts.append(f"{label}: {g['ratio_now']:.2g}x baseline, {verb} {abs(100 * g['rate_per_month']):.2g} %/month "
+                     f"({100 * g['lo']:.2g} to {100 * g['hi']:.2g})")
+    elif r["kind"] == "step" and ch is not None:
+        verb = "up" if ch["ratio"] > 1 else "down"
+        parts.append(f"{label}: stepped {verb} to {ch['ratio']:.3g}x baseline ({ch['ratio_lo']:.3g} to "
+                     f"{ch['ratio_hi']:.3g}) on {ch['date']} ({_base(ch['log'])})")
+    if lim is not None and fc is not None:
+        if fc.get("crossed"):
+            parts.append(f"crossed the {lim['text']} limit around {fc['date'][:7]}")
+        else:
+            span = f"{fc['lo'][:7] if fc['lo'] else '?'}...{fc['hi'][:7] if fc['hi'] else 'not bounded'}"
+            parts.append(f"reaches the {lim['text']} limit around {fc['date'][:7]} ({span})")
+    elif beyond:
+        parts.append(f"beyond the {lim['text']} limit")
+    soon = fc is not None and not fc.get("crossed") and fc.get("days_from_last", math.inf) <= ACT_WITHIN_DAYS
+    if beyond or (fc is not None and fc.get("crossed")) or soon:
+        status = "act"
+    elif r["kind"]:
+        status = "look at"
+    else:
+        status = "healthy"
+    if status != "healthy" and not parts:
+        parts.append(f"{label}: beyond the {lim['text']} limit")
+    return status, ", ".join(parts)
+
+
+def _base(path: str) -> str:
+    import os
+
+    return os.path.basename(path)
+
+
+def series_trend(name: str, df: Any, *, baseline_logs: int | None = DEFAULT_BASELINE_LOGS,
+                 baseline_until: str | None = None, limits: Mapping[str, Any] | None = None,
+                 rig: str = "") -> SeriesTrend:
+    """The trend of one series (a :meth:`History.series` frame); see the module docstring."""
+    from rigid.report._names import label_of, relevance_of, unit_of
+
+    ok = df["value"].notna() & df["std"].notna()
+    ok &= df["std"].astype(float).gt(0) if len(df) else ok
+    sub = df[ok]
+    unit = str(sub["unit"].iloc[0]) if len(sub) else (unit_of(name) or "")
+    label = label_of(name)
+    t = sub["time"].map(lambda ts: ts.timestamp()).to_numpy(dtype=float) if len(sub) else np.zeros(0)
+    d = _Data(t=t, x=sub["value"].to_numpy(dtype=float), s=sub["std"].to_numpy(dtype=float),
+              times=[ts.isoformat() for ts in sub["time"]], logs=[str(p) for p in sub["path"]])
+    common = dict(name=name, label=label, unit=unit, times=tuple(d.times), values=tuple(map(float, d.x)),
+                  stds=tuple(map(float, d.s)), logs=tuple(d.logs))
+    nb = _n_baseline(d, baseline_logs, baseline_until)
+    if nb < MIN_BASELINE or d.x.size < nb + 2:
+        why = (f"{d.x.size} values with a standard error: a trend needs a baseline of {MIN_BASELINE} and 2 more"
+               if d.x.size < MIN_BASELINE + 2 else f"the baseline holds {nb} values; it needs {MIN_BASELINE}")
+        return SeriesTrend(**common, reason=why)
+    spec = _limit_for(name, limits or {})
+    r = _analyse(d, nb, spec, relevance_of(name), f"rig {rig!r}")
+    status, message = _status_and_message(label, d, r)
+    g = None if r["growth"] is None else {k: v for k, v in r["growth"].items() if not k.startswith("_")}
+    return SeriesTrend(**common, baseline=r["baseline"], change=r["change"], growth=g, limit=r["limit"],
+                       forecast=r["forecast"], status=status, message=message)
+
+
+def _n_baseline(d: _Data, n: int | None, until: str | None) -> int:
+    if until:
+        try:
+            end = _dt.datetime.fromisoformat(until)
+        except ValueError:
+            raise RigidError(f"--baseline-until {until!r}: not a date; write e.g. 2026-03-31") from None
+        if end.tzinfo is None:
+            end = end.replace(tzinfo=_dt.timezone.utc)
+        if len(until) <= 10:  # a date: the whole day
+            end += _dt.timedelta(days=1)
+        return int(np.sum(d.t < end.timestamp()))
+    return min(int(n or DEFAULT_BASELINE_LOGS), d.x.size)
+
+
+def trend(history: Any, rig: str, *, baseline_logs: int | None = DEFAULT_BASELINE_LOGS,
+          baseline_until: str | None = None) -> RigTrend:
+    """Every parameter and mode of one rig against time.
+
+    Parameters
+    ----------
+    history : History
+        An open history database.
+    rig : str
+        The rig's name.
+    baseline_logs : int, optional
+        The first N logs with a value form the baseline (default 8).
+    baseline_until : str, optional
+        Instead: the logs up to this date (ISO 8601) form the baseline.
+
+    Returns
+    -------
+    RigTrend
+
+    Raises
+    ------
+    RigidError
+        Unknown rig, or a ``[limits]`` entry that is not a limit.
+    """
+    limits = history.limits(rig)
+    names = history.names(rig)
+    check_limit_keys(limits, names, rig)
+    series = tuple(series_trend(n, history.series(rig, n), baseline_logs=baseline_logs,
+                                baseline_until=baseline_until, limits=limits, rig=rig) for n in names)
+    logs = history.logs(rig)
+    failed = logs[logs["status"] == "error"]
+    status = max((s.status for s in series), key=STATUS_RANK.__getitem__, default="healthy")
+    return RigTrend(rig=rig, series=series, status=status, n_logs=int(len(logs)), n_failed=int(len(failed)),
+                    first=str(logs["start_time"].iloc[0]) if len(logs) else "",
+                    last=str(logs["start_time"].iloc[-1]) if len(logs) else "",
+                    failed=tuple(zip(failed["path"].astype(str), failed["error"].astype(str))))
+
+
+def fleet_status(history: Any, rigs: Sequence[str] | None = None, **kw: Any) -> dict[str, str]:
+    """Status of every rig (or of ``rigs``): ``{rig: "healthy" | "look at" | "act"}``."""
+    out = {}
+    for r in rigs if rigs is not None else history.rigs():
+        try:
+            out[r] = trend(history, r, **kw).status
+        except RigidError:
+            out[r] = "look at"  # a rig whose limits cannot be read needs a look
+    return out
