@@ -13,7 +13,7 @@ PYPROJECT = ROOT.parent / "pyproject.toml"
 #: import name -> distribution name where they differ
 DIST = {"control": "control", "pyarrow": "pyarrow", "mcap": "mcap", "jsonschema": "jsonschema"}
 #: optional at run time: imported lazily with a clear error (extras) or a fallback
-OPTIONAL = {"asammdf", "nptdms", "orjson", "zstandard"}
+OPTIONAL = {"asammdf", "nptdms", "orjson", "zstandard", "distributed", "dask"}
 
 
 def _third_party_imports() -> set[str]:

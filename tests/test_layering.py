@@ -5,7 +5,7 @@ from pathlib import Path
 
 import rigid
 
-ORDER = ["io", "estimate", "identify", "diagnose", "report"]
+ORDER = ["io", "estimate", "identify", "diagnose", "report", "history"]
 ROOT = Path(rigid.__file__).parent
 
 

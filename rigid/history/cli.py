@@ -115,8 +115,9 @@ def cmd_fleet(args: argparse.Namespace) -> int:
     out = _check_out(args.html, "--html")
     with _open(args.db) as h:
         trends = [trend(h, r) for r in h.rigs()]
-        latest = {r: h.logs(r) for r in h.rigs()}
-    render_fleet_html(trends, out, latest=latest, db=args.db)
+        latest = {r: df[df["status"] == "ok"] for r, df in ((r, h.logs(r)) for r in h.rigs())}
+        url = h.url
+    render_fleet_html(trends, out, latest=latest, db=url)
     for t in trends:
         print(f"{t.rig}: {t.status}" + (f" - {t.flagged()[0].message}" if t.flagged() else ""))
     print(f"wrote {out}")

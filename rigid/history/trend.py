@@ -439,8 +439,10 @@ def _status_and_message(label: str, d: _Data, r: Mapping[str, Any]) -> tuple[str
     parts: list[str] = []
     if r["kind"] == "growth" and g is not None:
         verb = "growing" if g["rate_per_month"] > 0 else "falling"
-        parts.append(f"{label}: {g['ratio_now']:.2g}x baseline, {verb} {abs(100 * g['rate_per_month']):.2g} %/month "
-                     f"({100 * g['lo']:.2g} to {100 * g['hi']:.2g})")
+        r, lo, hi = (100 * g[k] for k in ("rate_per_month", "lo", "hi"))
+        fmt = _digits(r, hi - lo)
+        parts.append(f"{label}: {g['ratio_now']:.2g}x baseline, {verb} {abs(r):{fmt}} %/month "
+                     f"({lo:{fmt}} to {hi:{fmt}})")
     elif r["kind"] == "step" and ch is not None:
         verb = "up" if ch["ratio"] > 1 else "down"
         parts.append(f"{label}: stepped {verb} to {ch['ratio']:.3g}x baseline ({ch['ratio_lo']:.3g} to "
@@ -463,6 +465,14 @@ def _status_and_message(label: str, d: _Data, r: Mapping[str, Any]) -> tuple[str
     if status != "healthy" and not parts:
         parts.append(f"{label}: beyond the {lim['text']} limit")
     return status, ", ".join(parts)
+
+
+def _digits(value: float, width: float) -> str:
+    """A format that shows ``value`` and an interval of ``width`` apart (2 significant digits
+    of the interval, at least 2 of the value)."""
+    if not (math.isfinite(value) and math.isfinite(width)) or width <= 0 or value == 0:
+        return ".2g"
+    return f".{max(2, min(6, int(math.floor(math.log10(abs(value) / width))) + 2))}g"
 
 
 def _base(path: str) -> str:
@@ -545,10 +555,11 @@ def trend(history: Any, rig: str, *, baseline_logs: int | None = DEFAULT_BASELIN
                                 baseline_until=baseline_until, limits=limits, rig=rig) for n in names)
     logs = history.logs(rig)
     failed = logs[logs["status"] == "error"]
+    ok = logs[logs["status"] == "ok"]
     status = max((s.status for s in series), key=STATUS_RANK.__getitem__, default="healthy")
-    return RigTrend(rig=rig, series=series, status=status, n_logs=int(len(logs)), n_failed=int(len(failed)),
-                    first=str(logs["start_time"].iloc[0]) if len(logs) else "",
-                    last=str(logs["start_time"].iloc[-1]) if len(logs) else "",
+    return RigTrend(rig=rig, series=series, status=status, n_logs=int(len(ok)), n_failed=int(len(failed)),
+                    first=str(ok["start_time"].iloc[0]) if len(ok) else "",
+                    last=str(ok["start_time"].iloc[-1]) if len(ok) else "",
                     failed=tuple(zip(failed["path"].astype(str), failed["error"].astype(str))))
 
 
