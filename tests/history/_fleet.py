@@ -1,6 +1,6 @@
 """A simulated fleet for the history tests: 3 rigs x N weekly logs + 2 corrupt files.
 
-- ``rig A``: healthy (the plant preset), CSV.gz logs dated by their modification time.
+- ``rig A``: healthy (the plant preset), CSV logs dated by their modification time.
 - ``rig B``: left internal leakage grows 8 %/week (x 1.08 per log), Parquet logs with a
   ``start_time`` metadata entry; limit ``leakage_internal_left = "10x baseline"``.
 - ``rig C``: left Coulomb friction steps up 1.5x from week ``STEP_WEEK`` on, Parquet.
@@ -87,7 +87,7 @@ def write_log(folder: Path, rig: str, week: int, *, seed: int) -> Path:
     when = START + week * WEEK
     folder.mkdir(parents=True, exist_ok=True)
     if rig == "rig A":
-        path = folder / f"week{week:02d}.csv.gz"
+        path = folder / f"week{week:02d}.csv"
         save_sweep(log, path)
         os.utime(path, (when.timestamp(), when.timestamp()))
     else:
