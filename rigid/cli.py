@@ -425,7 +425,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from rigid.history.cli import add_commands  # batch, trend, fleet (rigid/history)
 
-    add_commands(sub)
+    add_commands(sub, UsageError)
     return ap
 
 

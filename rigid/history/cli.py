@@ -14,7 +14,13 @@ from typing import Any
 __all__ = ["add_commands", "cmd_batch", "cmd_trend", "cmd_fleet"]
 
 
+#: the exception class the ``rigid`` entry point turns into exit status 2 (set by add_commands)
+_USAGE_ERROR: type[Exception] | None = None
+
+
 def _usage(msg: str) -> Exception:
+    if _USAGE_ERROR is not None:
+        return _USAGE_ERROR(msg)
     from rigid.cli import UsageError
 
     return UsageError(msg)
@@ -124,8 +130,19 @@ def cmd_fleet(args: argparse.Namespace) -> int:
     return 4 if any(t.status != "healthy" for t in trends) else 0
 
 
-def add_commands(sub: Any) -> None:
-    """Add ``batch``, ``trend`` and ``fleet`` to the ``rigid`` sub-command parser."""
+def add_commands(sub: Any, usage_error: type[Exception] | None = None) -> None:
+    """Add ``batch``, ``trend`` and ``fleet`` to the ``rigid`` sub-command parser.
+
+    Parameters
+    ----------
+    sub : argparse sub-parsers action
+        ``ArgumentParser.add_subparsers()`` of the ``rigid`` parser.
+    usage_error : exception class, optional
+        What the entry point reports as bad usage (exit status 2).
+    """
+    global _USAGE_ERROR
+    if usage_error is not None:
+        _USAGE_ERROR = usage_error
     p = sub.add_parser("batch", help="analyse every log under some folders into a history database")
     p.add_argument("paths", nargs="+", metavar="PATH", help="log files and folders (searched recursively)")
     p.add_argument("--db", required=True, metavar="URL", help="history database: a SQLite file or a SQLAlchemy URL")

@@ -1,0 +1,100 @@
+"""The trend statistics on series with a known truth (no simulation: fast)."""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from rigid.exceptions import RigidError
+from rigid.history.trend import CUSUM_H, CUSUM_K, cusum, parse_limit, series_trend
+
+T0 = dt.datetime(2026, 1, 5, tzinfo=dt.timezone.utc)
+
+
+def frame(values, stds, unit="N") -> pd.DataFrame:
+    n = len(values)
+    return pd.DataFrame({"time": [pd.Timestamp(T0 + dt.timedelta(days=7 * i)) for i in range(n)],
+                         "value": values, "std": stds, "unit": unit, "reason": "",
+                         "path": [f"w{i:02d}.csv" for i in range(n)], "sha256": "", "start_time_from": "metadata"})
+
+
+def test_cusum_in_control_false_alarm_rate_is_low():
+    # Siegmund: two-sided in-control ARL about 9 500 for k = 0.5, h = 8; 400 series x 100
+    # logs = 40 000 logs give about 4 alarms on average; more than 15 means the rate is wrong
+    rng = np.random.default_rng(1)
+    alarms = sum(cusum(rng.standard_normal(100))[0] is not None for _ in range(400))
+    assert (CUSUM_K, CUSUM_H) == (0.5, 8.0) and alarms <= 15
+
+
+def test_cusum_detects_a_two_sigma_shift_within_a_few_logs():
+    rng = np.random.default_rng(2)
+    z = np.r_[rng.standard_normal(20), 2.0 + rng.standard_normal(30)]
+    i, direction = cusum(z)
+    assert direction == 1 and 20 <= i <= 32
+
+
+def test_healthy_noisy_series_is_healthy_even_when_stds_are_understated():
+    rng = np.random.default_rng(3)
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        x = 1600 + 40 * rng.standard_normal(26)  # real scatter 40 N, reported 20 N
+        s = series_trend("friction_coulomb_left_N", frame(x, np.full(26, 20.0)))
+        assert s.status == "healthy", (seed, s.message)
+
+
+def test_step_is_dated_and_sized():
+    rng = np.random.default_rng(4)
+    truth = np.where(np.arange(26) >= 14, 2400.0, 1600.0)
+    s = series_trend("friction_coulomb_left_N", frame(truth + 20 * rng.standard_normal(26), np.full(26, 20.0)))
+    assert s.status == "look at" and s.change["log"] == "w14.csv"
+    assert s.change["ratio_lo"] < 1.5 < s.change["ratio_hi"]
+    assert "stepped up to 1.5" in s.message and s.growth is not None
+
+
+def test_a_small_step_below_relevance_is_not_flagged():
+    rng = np.random.default_rng(5)
+    truth = np.where(np.arange(26) >= 14, 1680.0, 1600.0)  # +5 %: significant, not relevant (20 %)
+    s = series_trend("friction_coulomb_left_N", frame(truth + 5 * rng.standard_normal(26), np.full(26, 5.0)))
+    assert s.status == "healthy"
+
+
+def test_growth_rate_interval_covers_the_truth_and_the_forecast_brackets_the_crossing():
+    covered = bracketed = 0
+    for seed in range(40):
+        rng = np.random.default_rng(100 + seed)
+        w = np.arange(26)
+        truth = 3e-12 * 1.05**w
+        sd = 0.03 * truth
+        s = series_trend("leakage_internal_left_m5_per_Ns", frame(truth + sd * rng.standard_normal(26), sd),
+                         limits={"leakage_internal_left": 1.5e-11})  # crossed near week 33
+        rate = 1.05 ** (30.436875 / 7) - 1
+        covered += s.growth["lo"] <= rate <= s.growth["hi"]
+        cross_week = math.log(s.limit["value"] / 3e-12) / math.log(1.05)
+        true_date = (T0 + dt.timedelta(days=7 * cross_week)).date().isoformat()
+        f = s.forecast
+        bracketed += f is not None and f["lo"] is not None and f["lo"] <= true_date <= f["hi"]
+    assert covered >= 34 and bracketed >= 34  # 95 % intervals: about 38 of 40
+
+
+def test_negative_values_get_no_growth_fit_but_a_step_still_shows():
+    x = np.r_[np.full(13, -250e3), np.full(13, -400e3)]
+    s = series_trend("stiffness_coupling_N_per_rad", frame(x, np.full(26, 10e3), unit="N/rad"))
+    assert s.growth is None and s.change is not None and s.change["log"] == "w13.csv"
+
+
+def test_too_few_values_say_why():
+    s = series_trend("mass_kg", frame([1.0, 1.0, 1.0], [0.1, 0.1, 0.1]))
+    assert s.status == "healthy" and "a trend needs a baseline" in s.reason
+
+
+def test_parse_limit():
+    assert parse_limit("3x baseline", 2.0) == 6.0
+    assert parse_limit("2.5 × baseline", 2.0) == 5.0
+    assert parse_limit("+50 %", 2.0) == 3.0
+    assert parse_limit(7.5, 2.0) == 7.5
+    with pytest.raises(RigidError, match="not a limit"):
+        parse_limit("a lot", 2.0, where="rig 'x' [limits] leakage_internal_left")
