@@ -27,9 +27,16 @@ LEAK = "leakage_internal_left_m5_per_Ns"
 FRICTION = "friction_coulomb_left_N"
 
 
-def _trends(db: str) -> dict:
-    with open_history(db) as h:
-        return {r: trend(h, r) for r in h.rigs()}
+_CACHE: dict = {}
+
+
+def _trends(db) -> dict:
+    """Every rig's trend (computed once per database: the tests only read them)."""
+    key = str(db)
+    if key not in _CACHE:
+        with open_history(db) as h:
+            _CACHE[key] = {r: trend(h, r) for r in h.rigs()}
+    return _CACHE[key]
 
 
 def test_batch_records_every_log_and_lists_the_corrupt_ones(sqlite_batch, fleet):
