@@ -196,6 +196,45 @@ def _plan(history: History, files: Sequence[str], force: bool) -> tuple[list[tup
     return todo, skipped
 
 
+def _consume(history: History, todo: Sequence[tuple[str, str]], kw: dict, summary: BatchSummary, *,
+             workers: int, dask: str | None, force: bool, show: bool,
+             on_outcome: Callable[[LogOutcome], None] | None, t0: float) -> set[str]:
+    """Run the analyses and record each outcome as it arrives; the rigs touched."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    touched: set[str] = set()
+    if not todo:
+        return touched
+    run, close = _executor(workers, dask)
+    bar = _progress(len(todo), show)
+    try:
+        for outcome in run(todo, kw):
+            history.record(outcome, force=force)
+            if outcome.rig:
+                touched.add(outcome.rig)
+            if outcome.status == "ok":
+                summary.analysed += 1
+            else:
+                summary.failed += 1
+                summary.errors.append((outcome.path, outcome.error))
+            bar.update(1)
+            if on_outcome is not None:
+                on_outcome(outcome)
+    except KeyboardInterrupt as e:
+        summary.interrupted = True
+        summary.not_run = len(todo) - summary.analysed - summary.failed
+        summary.seconds = time.perf_counter() - t0
+        e.summary = summary  # type: ignore[attr-defined]
+        raise
+    except BrokenProcessPool:
+        summary.not_run = len(todo) - summary.analysed - summary.failed
+        summary.errors.append(("<workers>", "a worker process died (out of memory?); re-run to complete"))
+    finally:
+        bar.close()
+        close()
+    return touched
+
+
 def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, workers: int | None = None,
               force: bool = False, reports: str | os.PathLike | None = None, html_reports: bool = True,
               dask: str | None = None, fit: bool = False, progress: bool | None = None,
@@ -245,39 +284,9 @@ def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, work
         workers = (os.cpu_count() or 1) if workers is None else int(workers)
         workers = min(workers, len(todo)) if not dask else workers
         kw = {"reports_dir": os.fspath(reports) if reports else None, "html": html_reports, "fit": fit}
-        touched: set[str] = set()
         show = sys.stderr.isatty() if progress is None else progress
-        run, close = _executor(workers if todo else 0, dask) if todo else ((lambda t, k: iter(())), lambda: None)
-        bar = _progress(len(todo), show)
-        try:
-            for outcome in run(todo, kw):
-                history.record(outcome, force=force)
-                if outcome.rig:
-                    touched.add(outcome.rig)
-                if outcome.status == "ok":
-                    summary.analysed += 1
-                else:
-                    summary.failed += 1
-                    summary.errors.append((outcome.path, outcome.error))
-                bar.update(1)
-                if on_outcome is not None:
-                    on_outcome(outcome)
-        except KeyboardInterrupt as e:
-            summary.interrupted = True
-            summary.not_run = len(todo) - summary.analysed - summary.failed
-            summary.seconds = time.perf_counter() - t0
-            e.summary = summary  # type: ignore[attr-defined]
-            raise
-        except Exception as e:
-            from concurrent.futures.process import BrokenProcessPool
-
-            if not isinstance(e, BrokenProcessPool):
-                raise
-            summary.not_run = len(todo) - summary.analysed - summary.failed
-            summary.errors.append(("<workers>", "a worker process died (out of memory?); re-run to complete"))
-        finally:
-            bar.close()
-            close()
+        touched = _consume(history, todo, kw, summary, workers=workers, dask=dask, force=force, show=show,
+                           on_outcome=on_outcome, t0=t0)
         summary.after = fleet_status(history, sorted(touched | set(summary.before)))
         summary.worse = sorted(r for r, s in summary.after.items()
                                if STATUS_RANK[s] > STATUS_RANK.get(summary.before.get(r, "healthy"), 0))

@@ -97,9 +97,12 @@ def cmd_trend(args: argparse.Namespace) -> int:
     html_out, json_out = _check_out(args.html, "--html"), _check_out(args.json, "--json")
     n = None
     if args.baseline_logs is not None:
-        n = _workers(args.baseline_logs)
-        if not n or n < 2:
-            raise _usage("--baseline-logs must be at least 2")
+        try:
+            n = int(args.baseline_logs)
+        except ValueError:
+            raise _usage(f"--baseline-logs {args.baseline_logs!r}: expected a whole number of logs") from None
+        if n < 4:
+            raise _usage("--baseline-logs must be at least 4 (a baseline needs 4 values)")
     with _open(args.db) as h:
         t = trend(h, args.rig, baseline_logs=n or None, baseline_until=args.baseline_until)
     print(t.summary())

@@ -251,7 +251,7 @@ class History:
                        S.rigs.c.name.label("rig"), a.c.verdict, a.c.seconds, a.c.report_json, a.c.report_html)
              .select_from(S.logs.outerjoin(S.rigs, S.rigs.c.id == S.logs.c.rig_id)
                           .outerjoin(a, (a.c.log_id == S.logs.c.id) & (a.c.rigid_version == self.version)))
-             .order_by(S.logs.c.start_epoch_s, S.logs.c.path))
+             .order_by(S.logs.c.start_epoch_s.nulls_last(), S.logs.c.path))
         if rig is not None:
             q = q.where(S.rigs.c.name == rig)
         with self.engine.connect() as conn:
@@ -310,7 +310,7 @@ class History:
             p = S.parameters
             q = (sa.select(base, p.c.value, p.c.std, p.c.unit, p.c.reason)
                  .join(p, p.c.analysis_id == base.c.aid).where(p.c.name == name))
-        q = q.order_by(base.c.start_epoch_s, base.c.path)
+        q = q.order_by(base.c.start_epoch_s.nulls_last(), base.c.path)
         with self.engine.connect() as conn:
             rows = [dict(r) for r in conn.execute(q).mappings()]
         cols = ["time", "value", "std", "unit", "reason", "path", "sha256", "start_time_from"]

@@ -454,7 +454,8 @@ def _status_and_message(label: str, d: _Data, r: Mapping[str, Any]) -> tuple[str
             span = f"{fc['lo'][:7] if fc['lo'] else '?'}...{fc['hi'][:7] if fc['hi'] else 'not bounded'}"
             parts.append(f"reaches the {lim['text']} limit around {fc['date'][:7]} ({span})")
     elif beyond:
-        parts.append(f"beyond the {lim['text']} limit")
+        parts.append(f"{label}: {last / level:.3g}x baseline, beyond the {lim['text']} limit" if level
+                     else f"{label}: beyond the {lim['text']} limit")
     soon = fc is not None and not fc.get("crossed") and fc.get("days_from_last", math.inf) <= ACT_WITHIN_DAYS
     if beyond or (fc is not None and fc.get("crossed")) or soon:
         status = "act"

@@ -122,7 +122,7 @@ def analyse_log(path: str, sha256: str = "", *, reports_dir: str | None = None, 
                           report_json=rj, report_html=rh)
     except (KeyboardInterrupt, SystemExit):
         raise
-    except BaseException as e:  # noqa: BLE001 - one bad log never stops the batch
+    except Exception as e:  # noqa: BLE001 - one bad log never stops the batch (MemoryError included)
         err = _one_line(e) if isinstance(e, (RigidError, OSError)) else f"internal error ({type(e).__name__}: {_one_line(e)})"
         try:
             sha = sha256 or sha256_of(path)

@@ -115,3 +115,30 @@ def test_fleet_page_escapes_every_string(tmp_path):
     render_fleet_html([RigTrend(rig=evil, series=(s,), status="look at")], out)
     text = out.read_text(encoding="utf-8")
     assert evil not in text and "&lt;script&gt;" in text and "Content-Security-Policy" in text
+
+
+def test_dask_missing_says_how_to_install(monkeypatch):
+    import sys
+
+    from rigid.exceptions import OptionalDependencyError
+    from rigid.history.batch import _executor
+
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    with pytest.raises(OptionalDependencyError, match=r"pip install 'rigid\[dask\]'"):
+        _executor(1, "local")
+
+
+def test_a_log_whose_rig_has_no_name_is_recorded_as_failed(tmp_path):
+    import numpy as np
+    import pandas as pd
+
+    from rigid.history.worker import analyse_log
+    from rigid.io import SweepLog, rig_from_dict, save_sweep
+
+    t = np.arange(100) * 0.002
+    log = SweepLog(data=pd.DataFrame({"t": t, "z": np.sin(t), "p_a": 7e6 + t, "p_b": 7e6 - t}),
+                   rig=rig_from_dict({"rig": {"dof": 1}}))
+    p = tmp_path / "a.parquet"
+    save_sweep(log, p)
+    o = analyse_log(str(p))
+    assert o.status == "error" and "[rig] name" in o.error and o.sha256 and o.start_time_from == "mtime"
