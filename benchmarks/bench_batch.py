@@ -33,6 +33,7 @@ def _write_logs(folder: Path, n: int, duration: float) -> list[Path]:
     rig = rig_for(osc)
     rig["rig"]["name"] = "bench rig"
     exc = LinearChirp(f0_hz=1.0, f1_hz=7.0, duration_s=duration, stroke_m=0.004)
+    folder.mkdir(parents=True, exist_ok=True)
     out = []
     for i in range(n):
         res = simulate(osc, exc, rate_hz=500.0, noise=SensorNoise(), seed=i)
