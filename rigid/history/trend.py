@@ -348,19 +348,31 @@ def _step(d: _Data, base: Mapping[str, Any], alarm: int, nb: int) -> dict[str, A
             "level_after": after, "ratio": ratio, "ratio_lo": ratio - Z95 * r_std, "ratio_hi": ratio + Z95 * r_std}
 
 
+#: a growth rate needs logs spread over at least this many days
+MIN_SPAN_DAYS = 7.0
+
+
+def _per_month(rate_per_day: float) -> float:
+    try:
+        return math.expm1(rate_per_day * DAYS_PER_MONTH)
+    except OverflowError:
+        return math.inf
+
+
 def _growth(d: _Data, base: Mapping[str, Any]) -> dict[str, Any] | None:
-    if np.any(d.x <= 0) or d.x.size < 4:
+    """The growth fit, or None: a value <= 0 (no logarithm) or logs within a week of each other."""
+    if np.any(d.x <= 0) or d.x.size < 4 or (d.t[-1] - d.t[0]) / 86400.0 < MIN_SPAN_DAYS:
         return None
     days = (d.t - d.t[0]) / 86400.0
     y, sy = np.log(d.x), d.s / d.x
     coef, cov, chi2 = _wls_line(days, y, sy)
     b, sb = float(coef[1]), math.sqrt(cov[1, 1])
-    per_month = lambda r: math.expm1(r * DAYS_PER_MONTH)  # noqa: E731
+    per_month = _per_month
     level = base["level"]
     return {"rate_per_month": per_month(b), "lo": per_month(b - Z95 * sb), "hi": per_month(b + Z95 * sb),
             "z": b / sb if sb > 0 else math.inf, "significant": bool(sb > 0 and abs(b) / sb > GROWTH_Z),
             "ratio_now": math.exp(coef[0] + b * days[-1]) / level if level > 0 else math.nan,
-            "span_change": math.expm1(b * days[-1]), "chi2": chi2,
+            "span_change": _per_month(b * days[-1] / DAYS_PER_MONTH), "chi2": chi2,
             "_coef": coef, "_cov": cov}
 
 

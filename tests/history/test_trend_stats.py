@@ -98,3 +98,12 @@ def test_parse_limit():
     assert parse_limit(7.5, 2.0) == 7.5
     with pytest.raises(RigidError, match="not a limit"):
         parse_limit("a lot", 2.0, where="rig 'x' [limits] leakage_internal_left")
+
+
+def test_logs_taken_within_minutes_get_no_growth_rate_but_steps_still_show():
+    df = frame(np.r_[np.full(10, 1600.0), np.full(6, 2400.0)], np.full(16, 20.0))
+    df["time"] = [pd.Timestamp(T0 + dt.timedelta(seconds=30 * i)) for i in range(16)]  # copied just now: mtimes
+    s = series_trend("friction_coulomb_left_N", df)
+    assert s.growth is None and s.change is not None and s.change["log"] == "w10.csv"
+    flat = series_trend("mass_kg", frame(np.full(16, 12000.0), np.full(16, 5.0)).assign(time=df["time"]))
+    assert flat.status == "healthy"
