@@ -74,9 +74,9 @@ def cmd_batch(args: argparse.Namespace) -> int:
         s = run_batch(args.paths, args.db, workers=workers, force=args.force, reports=args.reports,
                       dask=args.dask, fit=args.fit, progress=None if not args.quiet else False)
     except KeyboardInterrupt as e:
-        s = getattr(e, "summary", None)
-        if s is not None:
-            print(f"rigid batch: interrupted; recorded so far: {s.line()}", file=sys.stderr)
+        so_far = getattr(e, "summary", None)
+        if so_far is not None:
+            print(f"rigid batch: interrupted; recorded so far: {so_far.line()}", file=sys.stderr)
         raise
     for path, err in s.errors:
         print(f"  failed: {err}" if err.startswith(path) else f"  failed: {path}: {err}")
@@ -122,6 +122,7 @@ def cmd_fleet(args: argparse.Namespace) -> int:
     from rigid.history.trend import trend
 
     out = _check_out(args.html, "--html")
+    assert out is not None  # --html is required
     with _open(args.db) as h:
         trends = [trend(h, r) for r in h.rigs()]
         latest = {r: df[df["status"] == "ok"] for r, df in ((r, h.logs(r)) for r in h.rigs())}

@@ -451,9 +451,9 @@ def _status_and_message(label: str, d: _Data, r: Mapping[str, Any]) -> tuple[str
     parts: list[str] = []
     if r["kind"] == "growth" and g is not None:
         verb = "growing" if g["rate_per_month"] > 0 else "falling"
-        r, lo, hi = (100 * g[k] for k in ("rate_per_month", "lo", "hi"))
-        fmt = _digits(r, hi - lo)
-        parts.append(f"{label}: {g['ratio_now']:.2g}x baseline, {verb} {abs(r):{fmt}} %/month "
+        rate, lo, hi = (100.0 * float(g[k]) for k in ("rate_per_month", "lo", "hi"))
+        fmt = _digits(rate, hi - lo)
+        parts.append(f"{label}: {g['ratio_now']:.2g}x baseline, {verb} {abs(rate):{fmt}} %/month "
                      f"({lo:{fmt}} to {hi:{fmt}})")
     elif r["kind"] == "step" and ch is not None:
         verb = "up" if ch["ratio"] > 1 else "down"
@@ -508,8 +508,8 @@ def series_trend(name: str, df: Any, *, baseline_logs: int | None = DEFAULT_BASE
     t = sub["time"].map(lambda ts: ts.timestamp()).to_numpy(dtype=float) if len(sub) else np.zeros(0)
     d = _Data(t=t, x=sub["value"].to_numpy(dtype=float), s=sub["std"].to_numpy(dtype=float),
               times=[ts.isoformat() for ts in sub["time"]], logs=[str(p) for p in sub["path"]])
-    common = dict(name=name, label=label, unit=unit, times=tuple(d.times), values=tuple(map(float, d.x)),
-                  stds=tuple(map(float, d.s)), logs=tuple(d.logs))
+    common: dict[str, Any] = dict(name=name, label=label, unit=unit, times=tuple(d.times),
+                                  values=tuple(map(float, d.x)), stds=tuple(map(float, d.s)), logs=tuple(d.logs))
     nb = _n_baseline(d, baseline_logs, baseline_until)
     if nb < MIN_BASELINE or d.x.size < nb + 2:
         why = (f"{d.x.size} values with a standard error: a trend needs a baseline of {MIN_BASELINE} and 2 more"

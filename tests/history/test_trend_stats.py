@@ -107,3 +107,11 @@ def test_logs_taken_within_minutes_get_no_growth_rate_but_steps_still_show():
     assert s.growth is None and s.change is not None and s.change["log"] == "w10.csv"
     flat = series_trend("mass_kg", frame(np.full(16, 12000.0), np.full(16, 5.0)).assign(time=df["time"]))
     assert flat.status == "healthy"
+
+
+def test_growth_without_a_limit_is_look_at_with_its_rate():
+    w = np.arange(26)
+    truth = 3e-12 * 1.05**w
+    s = series_trend("leakage_internal_left_m5_per_Ns", frame(truth, 0.01 * truth))
+    assert s.status == "look at" and s.forecast is None and s.limit is None
+    assert "growing" in s.message and "%/month" in s.message
