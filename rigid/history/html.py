@@ -36,8 +36,16 @@ def _epoch(iso: str) -> float:
     return _dt.datetime.fromisoformat(iso).timestamp()
 
 
-def _fmt(v: float) -> str:
-    return f"{v:.3g}" if v is not None and math.isfinite(v) else "?"
+def _fmt(v: float, span: float = 0.0) -> str:
+    """``v`` with enough digits to tell the two ends of an axis of ``span`` apart."""
+    if v is None or not math.isfinite(v):
+        return "?"
+    digits = 3
+    if span > 0 and v != 0:
+        digits = max(3, min(8, int(math.floor(math.log10(abs(v) / span))) + 3))
+    if v != 0 and 1e-3 <= abs(v) < 1e6:
+        return f"{v:.{max(0, digits - 1 - int(math.floor(math.log10(abs(v)))))}f}"
+    return f"{v:.{digits}g}"
 
 
 def svg_plot(s: SeriesTrend, *, width: int = 320, height: int = 150) -> str:
@@ -76,7 +84,8 @@ def svg_plot(s: SeriesTrend, *, width: int = 320, height: int = 150) -> str:
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" '
            f'role="img"><title>{_e(s.label)} [{_e(s.unit)}]</title>',
            f'<text x="{L}" y="11">{_e(s.label)} [{_e(s.unit)}]</text>',
-           f'<text x="2" y="{T + 8}">{_e(_fmt(y1))}</text><text x="2" y="{height - B}">{_e(_fmt(y0))}</text>',
+           f'<text x="2" y="{T + 8}">{_e(_fmt(y1, y1 - y0))}</text>'
+           f'<text x="2" y="{height - B}">{_e(_fmt(y0, y1 - y0))}</text>',
            f'<text x="{L}" y="{height - 4}">{_e(s.times[0][:10])}</text>',
            f'<text x="{width - R}" y="{height - 4}" text-anchor="end">{_e(_dt.datetime.fromtimestamp(t1, _dt.timezone.utc).date())}</text>']
     if b.get("level") is not None:
