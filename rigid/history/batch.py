@@ -151,14 +151,17 @@ def _dask_executor(address: str, workers: int) -> tuple[Callable[..., Iterator[L
         raise OptionalDependencyError("rigid batch --dask", "dask", "dask[distributed]") from None
     cluster = None
     if address == "local":
+        import logging
+
         cluster = LocalCluster(n_workers=max(1, workers), threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
+                               host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
         client = Client(cluster)
     else:
         try:
             client = Client(address, timeout=30)
         except (OSError, TimeoutError) as e:
-            raise RigidError(f"--dask {address}: cannot reach the Dask scheduler ({e})",) from None
+            raise RigidError(f"--dask {address}: cannot reach the Dask scheduler ({e}); check the address, "
+                             "or use --dask local") from None
 
     def run(tasks: Sequence[tuple[str, str]], kw: dict) -> Iterator[LogOutcome]:
         futures = {client.submit(analyse_log, p, s, pure=False, **kw): (p, s) for p, s in tasks}
