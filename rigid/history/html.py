@@ -75,10 +75,10 @@ def svg_plot(s: SeriesTrend, *, width: int = 320, height: int = 150) -> str:
     y0, y1 = y0 - pad, y1 + pad
     L, R, T, B = 46, 6, 16, 18
 
-    def X(t: float) -> float:
+    def X(t: float) -> float:  # noqa: N802 - plot coordinates, as in the formulas
         return L + (width - L - R) * (t - t0) / (t1 - t0)
 
-    def Y(v: float) -> float:
+    def Y(v: float) -> float:  # noqa: N802 - plot coordinates, as in the formulas
         return T + (height - T - B) * (1 - (v - y0) / (y1 - y0))
 
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" '
