@@ -24,7 +24,7 @@ import stat
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 
-__all__ = ["write_text_atomic", "write_atomic", "OutputError", "output_conflict",
+__all__ = ["write_text_atomic", "write_bytes_atomic", "write_atomic", "OutputError", "output_conflict",
            "output_lock", "special_target"]
 
 
@@ -112,6 +112,11 @@ def write_atomic(path: Path, writer: Callable[[Path], None]) -> None:
 def write_text_atomic(path: Path, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` with :func:`write_atomic`."""
     write_atomic(path, lambda p: p.write_text(text, encoding="utf-8"))
+
+
+def write_bytes_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` with :func:`write_atomic`."""
+    write_atomic(path, lambda p: p.write_bytes(data))
 
 
 def _same(a: str, b: str) -> bool:
