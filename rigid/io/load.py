@@ -104,7 +104,10 @@ def _guard(fmt: str, path: str, fn):  # noqa: ANN001, ANN202
 
 
 def _read_guarded(fmt: str, path: str, select):  # noqa: ANN001, ANN202
-    return _guard(fmt, path, lambda: _reader(fmt)(path, select))
+    from rigid.io._quiet import quiet_decoders
+
+    with quiet_decoders():  # the decoders' own log lines stay off the terminal
+        return _guard(fmt, path, lambda: _reader(fmt)(path, select))
 
 
 def _embedded_rig_text(fmt: str, path: str) -> str | None:
@@ -194,7 +197,10 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
 
     from rigid.io._budget import check_log_budget
 
-    check_log_budget(fmt, p, select)  # declared size against the memory budget, before reading
+    from rigid.io._quiet import quiet_decoders
+
+    with quiet_decoders():
+        check_log_budget(fmt, p, select)  # declared size against the memory budget, before reading
     with ThreadPoolExecutor(max_workers=1) as pool:  # hashlib releases the GIL: hash while parsing
         digest = pool.submit(_sha256, p)
         raw = _read_guarded(fmt, p, select)
