@@ -35,3 +35,21 @@ def plant_log(plant_log_master, tmp_path) -> Path:
     for suffix in (".csv", ".rig.toml", ".truth.toml"):
         shutil.copy2(plant_log_master.with_name("sweep" + suffix), tmp_path / ("sweep" + suffix))
     return tmp_path / "sweep.csv"
+
+
+@pytest.fixture(scope="session")
+def plant_report_master(plant_log_master) -> Path:
+    """A real report of the master log (a baseline that an unguarded run would overwrite)."""
+    from rigid.cli import main
+
+    out = plant_log_master.with_name("baseline.json")
+    assert main(["analyze", str(plant_log_master), "--json", str(out)]) == 0
+    return out
+
+
+@pytest.fixture
+def plant_baseline(plant_report_master, plant_log) -> Path:
+    """A private copy of the real baseline report beside ``plant_log``."""
+    out = plant_log.with_name("old.json")
+    shutil.copy2(plant_report_master, out)
+    return out

@@ -40,9 +40,8 @@ def test_html_onto_the_sidecar_rig_file_is_refused(plant_log, capsys):
     _refused(["analyze", str(plant_log), "--html", str(rig)], rig, capsys)
 
 
-def test_json_onto_the_baseline_is_refused(plant_log, capsys):
-    base = plant_log.with_name("old.json")
-    base.write_text('{"schema": "rigid.report/1"}')
+def test_json_onto_the_baseline_is_refused(plant_log, plant_baseline, capsys):
+    base = plant_baseline
     err = _refused(["analyze", str(plant_log), "--baseline", str(base), "--json", str(base)], base, capsys)
     assert "baseline" in err
 
@@ -53,9 +52,8 @@ def test_json_onto_a_hard_link_of_the_log_is_refused(plant_log, capsys):
     _refused(["analyze", str(plant_log), "--json", str(link)], plant_log, capsys)
 
 
-def test_html_onto_a_symlink_to_the_baseline_is_refused(plant_log, capsys):
-    base = plant_log.with_name("old.json")
-    base.write_text('{"schema": "rigid.report/1"}')
+def test_html_onto_a_symlink_to_the_baseline_is_refused(plant_log, plant_baseline, capsys):
+    base = plant_baseline
     link = plant_log.with_name("new.html")
     link.symlink_to(base)
     _refused(["analyze", str(plant_log), "--baseline", str(base), "--html", str(link)], base, capsys)
