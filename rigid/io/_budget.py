@@ -95,7 +95,8 @@ def _gb(x: float) -> str:
     return f"{x / 1e3:.3g} kB"
 
 
-def check_budget(path: str, n_values: float, *, extra_bytes: float = 0.0, what: str = "") -> None:
+def check_budget(path: str, n_values: float, *, extra_bytes: float = 0.0, what: str = "",
+                 limit: float | None = None) -> None:
     """DataQualityError when ``n_values`` float64 values (plus ``extra_bytes`` held while
     reading) would need more memory than the budget.
 
@@ -109,14 +110,18 @@ def check_budget(path: str, n_values: float, *, extra_bytes: float = 0.0, what: 
         Memory the reader needs besides the values (e.g. the decoded text of an MCAP file).
     what : str
         Where the size came from, for the message (e.g. ``"Parquet footer: 7.2e6 rows x 11"``).
+    limit : float, optional
+        The budget [bytes] the size was measured against (default: :func:`memory_limit_bytes`
+        now; pass the one used for an early stop, as the available memory changes).
     """
-    limit = memory_limit_bytes()
+    limit = memory_limit_bytes() if limit is None else limit
     if limit is None:
         return
     need = n_values * 8.0 * ANALYSIS_FACTOR + extra_bytes
     if need > limit:
         src = f" ({what})" if what else ""
-        raise DataQualityError(path, f"this log would need {_gb(need)} to analyse{src} (limit {_gb(limit)})",
+        more = "more than " if "more than" in what else ""  # a count stopped at the budget
+        raise DataQualityError(path, f"this log would need {more}{_gb(need)} to analyse{src} (limit {_gb(limit)})",
                                f"set {ENV_VAR} (e.g. {ENV_VAR}=32G) on a machine with more memory, "
                                "or split the log into shorter tests")
 
@@ -236,4 +241,4 @@ def check_log_budget(fmt: str, path: str, select=None) -> None:  # noqa: ANN001
     except Exception:  # noqa: BLE001 - a damaged header: the reader reports it in its own words
         return
     if found is not None:
-        check_budget(path, found[0], what=found[1])
+        check_budget(path, found[0], what=found[1], limit=limit)  # the same limit as the early stop
