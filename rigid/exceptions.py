@@ -18,6 +18,8 @@ __all__ = [
     "DataQualityError",
     "OptionalDependencyError",
     "IdentificationError",
+    "ModalInputError",
+    "check_pencil",
     "RigidWarning",
     "DataQualityWarning",
     "IdentifiabilityWarning",
@@ -163,6 +165,46 @@ class OptionalDependencyError(RigidError, ImportError):
 
 class IdentificationError(RigidError, RuntimeError):
     """Identification cannot proceed on this log (e.g. no motion at all)."""
+
+
+class ModalInputError(RigidError, ValueError):
+    """The matrices of an eigen-problem cannot give modes: a non-finite entry, or a mass matrix
+    that is not symmetric positive-definite (from data, typically a swapped or sign-flipped
+    sensor channel).  Raised by :func:`check_pencil`; callers turn it into ``null`` + reason.
+
+    Parameters
+    ----------
+    what : str
+        Which eigen-problem (e.g. ``"mechanical modes"``).
+    problem : str
+        What is wrong, with the numbers.
+    """
+
+    def __init__(self, what: str, problem: str) -> None:
+        self.what = what
+        self.problem = problem
+        super().__init__(f"{what}: {problem}")
+
+
+def check_pencil(M: object, K: object, what: str) -> None:
+    """Raise :class:`ModalInputError` unless ``M`` is a finite, symmetric positive-definite square
+    matrix and ``K`` a finite matrix of the same shape (the pencil of ``eigh(K, M)``)."""
+    import numpy as np
+
+    M_ = np.asarray(M, dtype=np.float64)
+    K_ = np.asarray(K, dtype=np.float64)
+    if M_.ndim != 2 or M_.shape[0] != M_.shape[1] or K_.shape != M_.shape:
+        raise ModalInputError(what, f"mass {M_.shape} and stiffness {K_.shape} matrices are not square alike")
+    if not np.all(np.isfinite(M_)):
+        raise ModalInputError(what, f"the mass matrix is not finite ({M_.tolist()})")
+    if not np.all(np.isfinite(K_)):
+        raise ModalInputError(what, f"the stiffness matrix is not finite ({K_.tolist()})")
+    scale = float(np.max(np.abs(M_))) or 1.0
+    if float(np.max(np.abs(M_ - M_.T))) > 1e-9 * scale:
+        raise ModalInputError(what, "the mass matrix is not symmetric")
+    ev = np.linalg.eigvalsh(0.5 * (M_ + M_.T))
+    if not float(ev.min()) > 1e-12 * scale:
+        raise ModalInputError(what, f"the mass matrix is not positive definite (eigenvalues {ev.tolist()})")
 
 
 class RigidWarning(UserWarning):

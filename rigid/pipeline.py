@@ -67,15 +67,38 @@ class Analysis:
         return summary_text(self.report)
 
 
-def _bands_of_all(diagnoses: Sequence[Any], names: Sequence[str]) -> list[dict]:
+def _bands_of_all(groups: Sequence[Sequence[Any]], names: Sequence[str]) -> list[dict]:
+    """The bands of every log (``(start, diagnosis)`` of each clean piece of it, in time order),
+    named when several logs."""
     out = []
-    for d, n in zip(diagnoses, names):
-        for b in d.bands_json():
-            b = dict(b)
-            if len(diagnoses) > 1:
-                b["log"] = n
-            out.append(b)
+    for g, n in zip(groups, names):
+        for _start, d in sorted(g, key=lambda sd: sd[0]):
+            for b in d.bands_json():
+                b = dict(b)
+                if len(groups) > 1:
+                    b["log"] = n
+                out.append(b)
     return out
+
+
+def _sensor_faults(log):  # noqa: ANN001, ANN202 - SweepLog -> (findings, clean pieces)
+    """Sensor faults of one log (signal, then physics checks), the repaired log cut into its clean
+    pieces, longest first (see :mod:`rigid.io.faults`, :mod:`rigid.estimate.consistency`)."""
+    from rigid.estimate.consistency import find_consistency_faults
+    from rigid.exceptions import DataQualityError
+    from rigid.io.faults import MIN_PIECE_S, find_signal_faults, repair, split
+
+    found = find_signal_faults(log)
+    fixed = repair(log, found)
+    clean = split(fixed, found)
+    more = find_consistency_faults(max(clean, key=lambda p: p.n_samples)) if clean else []
+    found += more
+    pieces = split(repair(fixed, more), found)
+    if not pieces:
+        raise DataQualityError(log.source.path, f"no clean stretch of at least {MIN_PIECE_S:g} s is left once the "
+                               "sensor faults are left out (" + "; ".join(f"{f.kind} in {f.channel}" for f in found) + ")",
+                               "repair the sensors and re-record")
+    return found, sorted(pieces, key=lambda p: -p.n_samples)
 
 
 def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN001
@@ -98,6 +121,7 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
         Called with a short message as each stage starts.
     """
     from rigid.diagnose import diagnose
+    from rigid.diagnose.faults import check_results
     from rigid.estimate import estimate_states
     from rigid.identify import identify
     from rigid.io import SweepLog, load_sweep
@@ -125,35 +149,51 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
         if baseline is not None:
             base = load_report(baseline)
         t0 = time.perf_counter()
+        say("checking the sensors")
+        faults: list = []
+        groups = []
+        for lg in loaded:
+            found, pieces = _sensor_faults(lg)
+            faults += found
+            groups.append(pieces)
+        analysed = [p for g in groups for p in g]
+        timings["faults"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
         say("estimating states (Kalman/RTS)")
-        states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in loaded]
+        states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in analysed]
         timings["estimate"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         say("identifying modes and parameters")
-        idn = identify(loaded, states=states)
+        idn = identify(analysed, states=states)
         timings["identify"] = time.perf_counter() - t0
+        modes_json, params_json, more = check_results(
+            idn.modes_json(), idn.parameters_json(), rate_hz=min(lg.rate_hz for lg in loaded), dof=loaded[0].dof,
+            span=(float(loaded[0].t[0]), float(loaded[0].t[-1])), log=loaded[0].name, faults=faults)
+        faults += more
         fit: dict = {}
         oe = None
         if output_error:
             t0 = time.perf_counter()
             say("output-error refinement")
-            oe, fit = _output_error(loaded, states, idn)
+            oe, fit = _output_error(analysed, states, idn)
             timings["output_error"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         say("diagnosing bands")
-        modes_json = idn.modes_json()
-        diags = [diagnose(lg, modes=modes_json) for lg in loaded]
+        diag_groups = [[(float(p.t[0]), diagnose(p, modes=modes_json)) for p in g] for g in groups]
         timings["diagnose"] = time.perf_counter() - t0
     for w in caught[n_load_warnings:]:
         msg = str(w.message)
         if msg not in caught_all:
             caught_all.append(msg)
+    caught_all += [f"sensor fault: {f.log}: {f.kind} in {', '.join(f.channels)}: {f.detail}; {f.action}" for f in faults]
     t0 = time.perf_counter()
-    report = build_report(loaded, modes=modes_json, parameters=idn.parameters_json(), fit=fit,
+    diags = [g[0][1] for g in diag_groups]  # per log: the diagnosis of its longest clean piece
+    report = build_report(loaded, modes=modes_json, parameters=params_json, fit=fit,
                           diagnosis=diags[0], baseline=base, baseline_path=str(baseline) if baseline else None,
-                          warnings=caught_all, generated=generated, extra=_oe_extra(oe))
-    if len(diags) > 1:
-        report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
+                          warnings=caught_all, generated=generated, extra=_oe_extra(oe),
+                          data_faults=[f.to_json() for f in faults])
+    if len(loaded) > 1 or any(len(g) > 1 for g in diag_groups):
+        report["bands"] = _bands_of_all(diag_groups, [lg.name for lg in loaded])
     timings["report"] = time.perf_counter() - t0
     return Analysis(logs=tuple(loaded), states=tuple(states), identification=idn, diagnoses=tuple(diags),
                     report=report, timings=timings, output_error=oe)

@@ -277,7 +277,10 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
     mech_modes: list[IdentifiedMode] = []
     if sel:
         single = "pitch" if sel == [1] else "heave"
-        for m in solve_modes(p, cov, mk, kind="mechanical", l_ref=l_ref, excited_by=excited, C=C, single=single):
+        solved, why_not = _solve_or_reason(p, cov, mk, kind="mechanical", l_ref=l_ref, excited_by=excited, C=C,
+                                           single=single)
+        mech_modes += [null_mode("mechanical", d, why_not) for d in (_sel_dofs(sel, dof) if why_not else ())]
+        for m in solved:
             kcol = "k" if dof == 1 else ("kzz" if m.dof == "heave" else "ktt")
             kv, ks = mech.value(kcol)
             if kv is None or kv <= 3.0 * (ks or 0.0) or m.freq_hz < 0.05:
@@ -348,9 +351,9 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
         for j, s in enumerate(sides):
             cb[p.size + j, p.size + j] = betas[s][1] ** 2
         Mi, Ki = mk_int(pb)
-        int_modes = solve_modes(pb, cb, mk_int, kind="integrated", l_ref=l_ref, excited_by=excited, C=C,
-                                single="pitch" if sel == [1] else "heave")
-        zetas = _integrated_damping(Mi, Ki - reduce(K_) if dof == 2 else Ki - K_, C, geo, sel, hyd, betas,
+        int_modes, why_not = _solve_or_reason(pb, cb, mk_int, kind="integrated", l_ref=l_ref, excited_by=excited,
+                                              C=C, single="pitch" if sel == [1] else "heave")
+        zetas = [] if why_not else _integrated_damping(Mi, Ki - reduce(K_) if dof == 2 else Ki - K_, C, geo, sel, hyd, betas,
                                     [m.freq_hz for m in int_modes], mk(p)[1])
         int_modes = [_with(m, method=method, damping_ratio=z) for m, z in zip(int_modes, zetas)]
         if len(sel) == 1 and dof == 2:
@@ -358,6 +361,7 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
                                        _kh(betas["right"][0], areas["right"], vols["right"]),
                                        geo.arm_left_m, geo.arm_right_m)
             int_modes = [_reduced(m, K_ + Kh_full, l_ref) for m in int_modes]
+        int_modes += [null_mode("integrated", d, why_not) for d in (_sel_dofs(sel, dof) if why_not else ())]
         int_modes += [null_mode("integrated", d, r) for d, r in missing]
     else:
         why = ("no flow channels and no clear integrated-mode peak in the pressure spectra" if not betas
@@ -383,6 +387,22 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
         cross["bulk_modulus_from_peak_std_Pa"] = beta_peak["std"]
         cross["bulk_modulus_from_peak_method"] = beta_peak["method"]
     return {"mechanical": mech_modes, "integrated": int_modes}, cross, notes
+
+
+def _sel_dofs(sel: list[int], dof: int) -> tuple[str, ...]:
+    """The directions (``heave``/``pitch``) of the coordinates an eigen-problem used."""
+    return ("heave",) if dof == 1 else tuple(("heave", "pitch")[c] for c in sel)
+
+
+def _solve_or_reason(p, cov, build, **kw) -> tuple[list[IdentifiedMode], str]:  # noqa: ANN001, ANN003
+    """:func:`solve_modes`, or ``([], reason)`` when the identified matrices cannot give modes."""
+    from rigid.exceptions import ModalInputError
+
+    try:
+        return solve_modes(p, cov, build, **kw), ""
+    except ModalInputError as e:
+        return [], (f"not determined: {e}; a swapped or sign-flipped sensor channel is the likely cause "
+                    "(see data_faults), else the log does not determine the mass")
 
 
 def _reduced(m: IdentifiedMode, K: np.ndarray, l_ref: float) -> IdentifiedMode:

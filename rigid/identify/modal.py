@@ -10,6 +10,8 @@ import numpy as np
 import numpy.typing as npt
 import scipy.linalg
 
+from rigid.exceptions import ModalInputError, check_pencil
+
 __all__ = ["IdentifiedMode", "solve_modes", "hydraulic_matrix"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -54,6 +56,15 @@ def _eig(M: FloatArray, K: FloatArray) -> tuple[FloatArray, FloatArray]:
     return w2, V
 
 
+def _freqs_or_nan(M: FloatArray, K: FloatArray) -> FloatArray:
+    """Frequencies of a perturbed pencil (NaN where it has none: no usable standard error)."""
+    try:
+        check_pencil(M, K, "modes")
+    except ModalInputError:
+        return np.full(M.shape[0], np.nan)
+    return np.sqrt(np.clip(_eig(M, K)[0], 0, None)) / TWO_PI
+
+
 def _damping(M: FloatArray, C: FloatArray, K: FloatArray, freqs: FloatArray) -> list[float | None]:
     n = M.shape[0]
     if not np.all(np.isfinite(C)):
@@ -76,8 +87,17 @@ def solve_modes(p: FloatArray, cov: FloatArray, build, *, kind: str, l_ref: floa
     """Modes of M(p), K(p) = build(p) with frequency stds from the parameter covariance.
 
     ``build(p) -> (M, K)``; ``cov`` is the covariance of ``p``.
+
+    Raises
+    ------
+    ModalInputError
+        ``p`` is not finite, or ``M(p)``, ``K(p)`` are not a finite pencil with a symmetric
+        positive-definite mass matrix.
     """
+    if not np.all(np.isfinite(p)):
+        raise ModalInputError(f"{kind} modes", f"the identified parameters are not finite ({np.asarray(p).tolist()})")
     M, K = build(p)
+    check_pencil(M, K, f"{kind} modes")
     w2, V = _eig(M, K)
     n = M.shape[0]
     freqs = np.sqrt(np.clip(w2, 0, None)) / TWO_PI
@@ -88,8 +108,8 @@ def solve_modes(p: FloatArray, cov: FloatArray, build, *, kind: str, l_ref: floa
         pp, pm = p.copy(), p.copy()
         pp[j] += h
         pm[j] -= h
-        fp = np.sqrt(np.clip(_eig(*build(pp))[0], 0, None)) / TWO_PI
-        fm = np.sqrt(np.clip(_eig(*build(pm))[0], 0, None)) / TWO_PI
+        fp = _freqs_or_nan(*build(pp))
+        fm = _freqs_or_nan(*build(pm))
         G[:, j] = (fp - fm) / (2 * h)
     fstd = np.sqrt(np.clip(np.einsum("ij,jk,ik->i", G, cov, G), 0, None))
     zetas = _damping(M, C, K, freqs) if C is not None else [None] * n

@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.linalg
 
+from rigid.exceptions import check_pencil
 from rigid.model.params import Oscillator1DoF, Oscillator2DoF
 
 __all__ = [
@@ -145,6 +146,7 @@ def _damped_ratios(A: np.ndarray, freqs_hz: np.ndarray) -> np.ndarray:
 
 def _modes(osc: Oscillator, Ktot: np.ndarray, kind: str, A_damped: np.ndarray) -> tuple[Mode, ...]:
     M = _coupling(osc)[0]
+    check_pencil(M, Ktot, f"{kind} modes of {osc.name}")  # a clear error, never a NaN from eigh
     w2, vecs = scipy.linalg.eigh(Ktot, M)
     scale = max(float(np.max(np.abs(np.diag(Ktot)) / np.diag(M))), 1e-300)
     keep = w2 > 1e-10 * scale

@@ -32,7 +32,7 @@ CONTRACT_KEYS = ("schema", "source", "modes", "parameters", "fit", "bands", "ope
                  "health", "warnings")
 #: default of ``generated``: the current UTC time
 NOW = "now"
-_RESERVED = (*CONTRACT_KEYS, "generated", "generator", "operating_window_reason", "band_summary")
+_RESERVED = (*CONTRACT_KEYS, "generated", "generator", "operating_window_reason", "band_summary", "data_faults")
 
 
 def _source_entry(log: "SweepLog") -> dict[str, Any]:
@@ -192,7 +192,8 @@ def _version() -> str:
 def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, Any], parameters: Mapping[str, Any],
                  fit: Mapping[str, Any], diagnosis: "Diagnosis | None", baseline: Mapping[str, Any] | None = None,
                  baseline_path: str | None = None, warnings: Sequence[str] = (),
-                 extra: Mapping[str, Any] | None = None, generated: Any = NOW) -> dict[str, Any]:
+                 extra: Mapping[str, Any] | None = None, generated: Any = NOW,
+                 data_faults: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:
     """Assemble the ``rigid.report/1`` document (CONTRACT.md section 4).
 
     Parameters
@@ -221,6 +222,9 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
         Further top-level extension fields; may not replace a contract field.
     generated : datetime, str, None or "now"
         The ``generated`` timestamp (ISO-8601 UTC); None writes ``null`` for reproducible output.
+    data_faults : sequence of mapping
+        Sensor faults found in the logs (``DataFault.to_json()``: kind, channel, channels,
+        t_start_s, t_end_s, detail, action, log); the ``data_faults`` field (``[]`` when none).
 
     Returns
     -------
@@ -265,6 +269,7 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
         "band_summary": band_summary(diagnosis),
         "health": None,
         "warnings": warn,
+        "data_faults": [jsonable(dict(f), nulled, "/data_faults") for f in data_faults],
     }
     if report["operating_window_hz"] is not None and None in report["operating_window_hz"]:
         report["operating_window_hz"] = None

@@ -1,0 +1,82 @@
+"""Sensor faults injected into a clean simulated log (one function per probe).
+
+Each probe takes the clean table (canonical channels, SI) and returns a faulty copy plus what a
+correct analysis must find: the fault kind, the channel(s) and the time span.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["Probe", "PROBES", "STUCK_LONG", "STUCK_SHORT", "SPIKE_T", "STEP_T"]
+
+STUCK_LONG = (8.0, 11.0)  #: z_left stuck for 3 s [s]
+STUCK_SHORT = (12.0, 12.5)  #: z_left stuck for 0.5 s [s]
+SPIKE_T = 9.5  #: the one sample of z_left at 999 mm [s]
+STEP_T = 13.0  #: p_left_a steps +20 bar from here on [s]
+
+
+@dataclass(frozen=True)
+class Probe:
+    name: str
+    kind: str  #: the data_faults kind the analysis must report
+    channels: tuple[str, ...]  #: at least one of these must be named
+    span: tuple[float, float] | None  #: expected (t_start_s, t_end_s), None: the whole log
+
+
+def _stuck(df: pd.DataFrame, span: tuple[float, float]) -> pd.DataFrame:
+    out = df.copy()
+    t = out["t"].to_numpy()
+    sel = (t >= span[0]) & (t < span[1])
+    i0 = int(np.flatnonzero(sel)[0])
+    out.loc[sel, "z_left"] = out["z_left"].iloc[i0]
+    return out
+
+
+def _swap(df: pd.DataFrame, a: str, b: str) -> pd.DataFrame:
+    out = df.copy()
+    out[a], out[b] = df[b].to_numpy(), df[a].to_numpy()
+    return out
+
+
+def _neg(df: pd.DataFrame, *names: str) -> pd.DataFrame:
+    out = df.copy()
+    for n in names:
+        out[n] = -df[n].to_numpy()
+    return out
+
+
+def _spike(df: pd.DataFrame) -> pd.DataFrame:
+    out = df.copy()
+    i = int(np.searchsorted(out["t"].to_numpy(), SPIKE_T))
+    out.loc[i, "z_left"] = 0.999
+    return out
+
+
+def _step(df: pd.DataFrame) -> pd.DataFrame:
+    out = df.copy()
+    sel = out["t"].to_numpy() >= STEP_T
+    out.loc[sel, "p_left_a"] = out.loc[sel, "p_left_a"] + 20e5
+    return out
+
+
+def _decimate(df: pd.DataFrame) -> pd.DataFrame:
+    return df.iloc[::10].reset_index(drop=True)
+
+
+PROBES = {
+    "stuck_3s": (lambda df: _stuck(df, STUCK_LONG), Probe("stuck_3s", "stuck", ("z_left",), STUCK_LONG)),
+    "swap_z": (lambda df: _swap(df, "z_left", "z_right"), Probe("swap_z", "swapped", ("z_left", "z_right"), None)),
+    "flip_z": (lambda df: _neg(df, "z_left"), Probe("flip_z", "sign_flip", ("z_left",), None)),
+    "swap_p": (lambda df: _swap(df, "p_left_a", "p_left_b"),
+               Probe("swap_p", "swapped", ("p_left_a", "p_left_b"), None)),
+    "spike": (_spike, Probe("spike", "outlier", ("z_left",), (SPIKE_T, SPIKE_T))),
+    "stuck_05s": (lambda df: _stuck(df, STUCK_SHORT), Probe("stuck_05s", "stuck", ("z_left",), STUCK_SHORT)),
+    "step_p": (_step, Probe("step_p", "offset_step", ("p_left_a",), (STEP_T, STEP_T))),
+    "flip_q": (lambda df: _neg(df, "q_left_a", "q_left_b"),
+               Probe("flip_q", "sign_flip", ("q_left_a", "q_left_b"), None)),
+    "rate_100hz": (_decimate, Probe("rate_100hz", "low_rate", ("t",), None)),
+}
