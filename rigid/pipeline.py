@@ -43,14 +43,21 @@ class Analysis:
     Attributes
     ----------
     logs : tuple of SweepLog
+        The logs as analysed: each loaded log repaired and cut into its clean pieces (one piece
+        when it has no cut sensor fault), the longest piece of each log first.
     states : tuple of StateEstimate
+        One per entry of ``logs``.
     identification : Identification
     diagnoses : tuple of Diagnosis
-        One per log (bands are a property of a sweep).
+        One per entry of ``logs`` (bands are a property of a sweep).
     report : dict
         The ``rigid.report/1`` document.
     timings : dict
         Wall time of each stage [s].
+    loaded : tuple of SweepLog
+        The logs as loaded (validated, before the sensor-fault repairs and cuts).
+    faults : tuple of DataFault
+        The sensor faults found (the report's ``data_faults``).
     """
 
     logs: tuple
@@ -60,6 +67,8 @@ class Analysis:
     report: dict
     timings: dict = field(default_factory=dict)
     output_error: Any = None
+    loaded: tuple = ()
+    faults: tuple = ()
 
     def summary(self) -> str:
         from rigid.report import summary_text
@@ -195,8 +204,9 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
     if len(loaded) > 1 or any(len(g) > 1 for g in diag_groups):
         report["bands"] = _bands_of_all(diag_groups, [lg.name for lg in loaded])
     timings["report"] = time.perf_counter() - t0
-    return Analysis(logs=tuple(loaded), states=tuple(states), identification=idn, diagnoses=tuple(diags),
-                    report=report, timings=timings, output_error=oe)
+    return Analysis(logs=tuple(analysed), states=tuple(states), identification=idn,
+                    diagnoses=tuple(d for g in diag_groups for _s, d in g), report=report, timings=timings,
+                    output_error=oe, loaded=tuple(loaded), faults=tuple(faults))
 
 
 def _oe_extra(oe) -> dict | None:  # noqa: ANN001

@@ -8,8 +8,9 @@ kind                        found when                                  what the
 ==========================  ==========================================  =======================================
 ``stuck``                   >= :data:`STUCK_RUN` equal samples in a     the span is cut out of the analysis
                             measured channel (anywhere, not only at
-                            its extremes), and 5x the channel's
-                            longest run elsewhere
+                            its extremes), 5x the channel's longest
+                            run elsewhere, the signal moving at an
+                            edge (:data:`EDGE_SLOPE`)
 ``outlier``                 a sample (or up to :data:`OUTLIER_MAX`      the samples are replaced by linear
                             in a row) off its neighbours by more than   interpolation (like a short gap)
                             :data:`OUTLIER_K` robust (MAD) standard
@@ -39,7 +40,8 @@ import pandas as pd
 
 from rigid.io.sweeplog import CHANNEL_QUANTITY, SweepLog
 
-__all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "STUCK_RUN", "OUTLIER_K",
+__all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "STUCK_RUN", "OUTLIER_K", "REL_FLOOR",
+           "EDGE_SLOPE",
            "OUTLIER_MAX", "STEP_SETTLE", "CORR_MIN", "MIN_PIECE_S", "MARGIN_S", "KINDS"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -52,6 +54,8 @@ CORR_MIN = 0.5  #: |correlation| a sign test needs before it decides
 MIN_PIECE_S = 2.0  #: a clean piece shorter than this [s] is not analysed
 MARGIN_S = 0.02  #: added on each side of a cut span [s] (the smoother's reach)
 _WINDOW = 501  #: samples of the rolling robust scale
+REL_FLOOR = 1e-4  #: floor of the robust scale, relative to the channel's robust range
+EDGE_SLOPE = 0.25  #: a stuck run's edges move by at least this times the typical step
 KINDS = ("stuck", "outlier", "offset_step", "sign_flip", "swapped", "low_rate", "implausible_value")
 
 
@@ -120,6 +124,7 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
         return []
     lengths = lengths + 1
     order = np.sort(lengths)
+    typical = float(np.median(np.abs(np.diff(x))))
     out = []
     for s, n in zip(starts, lengths):
         if n < STUCK_RUN:
@@ -129,6 +134,12 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
         if n < 5 * longest_else:
             continue
         a, b = int(s), int(s + n - 1)
+        # a sensor that sticks cuts a moving signal: just before the run or just after it (a
+        # jump back) the channel moves by a typical step; a value held smoothly (a regulated
+        # pressure in a noise-free simulation) starts and ends without one
+        edge = max(abs(x[a] - x[a - 3]) / 3 if a >= 3 else 0.0, abs(x[b + 3] - x[b]) / 3 if b + 3 < x.size else 0.0)
+        if edge <= EDGE_SLOPE * typical or edge <= REL_FLOOR * _span(x):
+            continue
         where = (" at the channel's maximum (saturated)" if x[a] >= x.max() else
                  " at the channel's minimum (saturated)" if x[a] <= x.min() else "")
         out.append(DataFault(
@@ -139,10 +150,17 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
     return out
 
 
-def _robust_scale(r: FloatArray, skip: np.ndarray) -> FloatArray:
+def _span(x: FloatArray) -> float:
+    """Robust range of a channel (1st to 99th percentile): what a spike cannot move."""
+    lo, hi = np.percentile(x, [1.0, 99.0])
+    return max(float(hi - lo), 1e-5 * float(np.max(np.abs(x))))  # and above float rounding
+
+
+def _robust_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
     """Rolling robust standard deviation (1.4826 MAD about zero) of ``r`` over :data:`_WINDOW`
-    (samples in ``skip`` left out), floored by the global one / 10 and by the smallest nonzero
-    value (quantisation)."""
+    (samples in ``skip`` left out), floored by the global one / 10, by the smallest nonzero
+    value (quantisation) and by :data:`REL_FLOOR` of the channel's robust range (a noise-free
+    signal has no scatter to compare with)."""
     a = np.abs(r)
     a_in = np.where(skip, np.nan, a)
     w = min(_WINDOW, a.size) | 1
@@ -151,7 +169,7 @@ def _robust_scale(r: FloatArray, skip: np.ndarray) -> FloatArray:
     glob = float(np.median(good)) if good.size else 0.0
     loc = np.where(np.isnan(loc), glob, loc)
     nz = good[good > 0]
-    floor = max(0.1 * glob, float(nz.min()) if nz.size else 0.0, 1e-300)
+    floor = max(0.1 * glob, float(nz.min()) if nz.size else 0.0, REL_FLOOR * span, 1e-300)
     return 1.4826 * np.maximum(loc, floor)
 
 
@@ -165,7 +183,7 @@ def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
     # residual against the mean of the neighbours two samples away (robust to a pair of spikes)
     r = np.zeros(n)
     r[2:-2] = x[2:-2] - 0.5 * (x[:-4] + x[4:])
-    scale = _robust_scale(r, skip)
+    scale = _robust_scale(r, skip, _span(x))
     hit = (np.abs(r) > OUTLIER_K * scale) & ~skip
     if not hit.any():
         return [], bad
@@ -206,7 +224,7 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndar
     r = np.zeros_like(d)
     r[1:-1] = d[1:-1] - 0.5 * (d[:-2] + d[2:])  # the jump against the local slope
     sk = skip[1:] | skip[:-1]
-    scale = _robust_scale(r, sk)
+    scale = _robust_scale(r, sk, _span(x))
     hit = (np.abs(r) > OUTLIER_K * scale) & ~sk
     out = []
     for j in np.flatnonzero(hit):
@@ -270,8 +288,8 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
     out: list[DataFault] = []
     for name in _measured(log):
         x = log.channel(name)
-        if np.ptp(x) == 0:
-            continue  # a constant channel: validation already says so
+        if np.ptp(x) <= 1e-7 * np.max(np.abs(x)):
+            continue  # a constant channel (to float rounding): validation already says so
         stuck = _stuck(log, name, x, t)
         skip = np.zeros(x.size, bool)
         for f in stuck:
