@@ -9,8 +9,9 @@ an identified integrated mode above         ``low_rate`` finding on ``t``; the i
 rate / :data:`SAMPLES_PER_PERIOD`           modes, bulk modulus, hydraulic stiffness and
                                             leakage are ``null`` with the reason
 a parameter that is physically >= 0         ``implausible_value`` finding; the value is
-(mass, inertia, leakage, bulk modulus,      ``null`` with the reason (a sensor fault, a sign
-hydraulic stiffness, Coulomb friction)      or a channel map is the likely cause)
+(mass, inertia, heave/pitch stiffness,      ``null`` with the reason (a sensor fault, a sign
+leakage, bulk modulus, hydraulic            or a channel map is the likely cause)
+stiffness, Coulomb friction)
 negative by more than :data:`NEG_STD` std
 ==========================================  ==================================================
 """
@@ -29,7 +30,8 @@ NEG_STD = 2.0  #: a non-negative parameter below -NEG_STD std is a finding, not 
 #: parameters that come from the oil columns (widened to null at a too low sample rate)
 HYDRAULIC = ("bulk_modulus", "hydraulic_stiffness", "leakage_")
 #: parameters that cannot be negative, with the channels they are computed from
-NON_NEGATIVE = {"mass_kg": "z_left", "inertia_kgm2": "z_left", "bulk_modulus": "p_left_a",
+NON_NEGATIVE = {"mass_kg": "z_left", "inertia_kgm2": "z_left", "stiffness_heave": "z_left", "stiffness_pitch": "z_left",
+                "bulk_modulus": "p_left_a",
                 "hydraulic_stiffness": "p_left_a", "leakage_": "q_left_a", "friction_coulomb": "p_left_a"}
 
 

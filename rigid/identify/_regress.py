@@ -121,6 +121,19 @@ def _bartlett(g: FloatArray, lag: int) -> FloatArray:
     return (h.T @ h) / (L + 1.0)
 
 
+def _require_finite(X: FloatArray, y: FloatArray, w: FloatArray, names: list[str] | tuple[str, ...]) -> None:
+    """IdentificationError naming the non-finite regressors (an SVD of NaN fails obscurely)."""
+    from rigid.exceptions import IdentificationError
+
+    if np.all(np.isfinite(X)) and np.all(np.isfinite(y)) and np.all(np.isfinite(w)):
+        return
+    cols = [str(n) for n, ok in zip(names, np.all(np.isfinite(X), axis=0)) if not ok]
+    what = ", ".join(cols + (["the target"] if not np.all(np.isfinite(y)) else [])
+                     + (["the weights"] if not np.all(np.isfinite(w)) else []))
+    raise IdentificationError(f"regression refused: {what} not finite; a sensor channel carries NaN or infinite "
+                              "values: repair or cut that span of the log")
+
+
 def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *, weights: FloatArray | None = None,
             lag: int = 10, groups: npt.NDArray[np.intp] | None = None,
             time_index: npt.NDArray[np.intp] | None = None, noise_xtx: FloatArray | None = None) -> LSFit:
@@ -152,6 +165,7 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
         coefficient towards zero (attenuation).
     """
     w = np.ones(y.size) if weights is None else weights
+    _require_finite(X, y, w, names)
     Xw = X * w[:, None]
     yw = y * w
     scale = np.sqrt(np.sum(Xw**2, axis=0))

@@ -172,6 +172,7 @@ def identify(logs, *, states=None, cutoff_hz: float | None = None, smoothing_m_s
     for lg, st in zip(logs, states):
         use_flows = lg.has_flows and volumes
         d = prepare(lg, st, geo, cutoff_hz=cutoff_hz, v_s=smoothing_m_s, include_flows=use_flows)
+        _require_finite(d)
         data.append(d)
         if use_flows:
             flows.append(d)
@@ -387,6 +388,14 @@ def _modes(mech: MechanicsFit, hyd: dict, peaks: tuple[IntegratedPeak, ...], geo
         cross["bulk_modulus_from_peak_std_Pa"] = beta_peak["std"]
         cross["bulk_modulus_from_peak_method"] = beta_peak["method"]
     return {"mechanical": mech_modes, "integrated": int_modes}, cross, notes
+
+
+def _require_finite(d: LogData) -> None:
+    """Refuse a log whose regression columns are not finite (IdentificationError, not a NaN fit)."""
+    bad = [k for k, v in d.cols.items() if not np.all(np.isfinite(v))]
+    if bad:
+        raise IdentificationError(f"{d.name}: the regression columns {', '.join(bad)} are not finite; a sensor "
+                                  "channel carries NaN or infinite values: repair or cut that span of the log")
 
 
 def _sel_dofs(sel: list[int], dof: int) -> tuple[str, ...]:

@@ -36,7 +36,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-import pandas as pd
 
 from rigid.io.sweeplog import CHANNEL_QUANTITY, SweepLog
 
@@ -53,7 +52,7 @@ STEP_SETTLE = 10  #: samples within which a jump undone is a spike, not a step
 CORR_MIN = 0.5  #: |correlation| a sign test needs before it decides
 MIN_PIECE_S = 2.0  #: a clean piece shorter than this [s] is not analysed
 MARGIN_S = 0.02  #: added on each side of a cut span [s] (the smoother's reach)
-_WINDOW = 501  #: samples of the rolling robust scale
+_BLOCK = 250  #: samples per block of the local robust scale
 REL_FLOOR = 1e-4  #: floor of the robust scale, relative to the channel's robust range
 EDGE_SLOPE = 0.25  #: a stuck run's edges move by at least this times the typical step
 KINDS = ("stuck", "outlier", "offset_step", "sign_flip", "swapped", "low_rate", "implausible_value")
@@ -157,17 +156,28 @@ def _span(x: FloatArray) -> float:
 
 
 def _robust_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
-    """Rolling robust standard deviation (1.4826 MAD about zero) of ``r`` over :data:`_WINDOW`
-    (samples in ``skip`` left out), floored by the global one / 10, by the smallest nonzero
-    value (quantisation) and by :data:`REL_FLOOR` of the channel's robust range (a noise-free
-    signal has no scatter to compare with)."""
-    a = np.abs(r)
-    a_in = np.where(skip, np.nan, a)
-    w = min(_WINDOW, a.size) | 1
-    loc = pd.Series(a_in).rolling(w, center=True, min_periods=1).median().to_numpy()
-    good = a[~skip]
+    """Local robust standard deviation (1.4826 MAD about zero) of ``r``: the median of ``|r|``
+    in blocks of :data:`_BLOCK` samples (``skip`` left out), each sample taking the largest of
+    its own and the two neighbouring blocks' (a block never judges its own edge alone); floored
+    by the global one / 10, by the smallest nonzero value (quantisation) and by
+    :data:`REL_FLOOR` of the channel's robust range (a noise-free signal has no scatter)."""
+    a = np.where(skip, np.nan, np.abs(r))
+    n = a.size
+    nb = -(-n // _BLOCK)
+    pad = np.full(nb * _BLOCK, np.nan)
+    pad[:n] = a
+    blocks = pad.reshape(nb, _BLOCK)
+    with np.errstate(all="ignore"):
+        cnt = np.sum(~np.isnan(blocks), axis=1)
+        med = np.full(nb, np.nan)
+        ok = cnt > 0
+        if ok.any():
+            med[ok] = np.nanmedian(blocks[ok], axis=1)
+    good = np.abs(r)[~skip]
     glob = float(np.median(good)) if good.size else 0.0
-    loc = np.where(np.isnan(loc), glob, loc)
+    med = np.where(np.isnan(med), glob, med)
+    med = np.maximum(med, np.maximum(np.roll(med, 1), np.roll(med, -1))) if nb > 2 else med
+    loc = np.repeat(med, _BLOCK)[:n]
     nz = good[good > 0]
     floor = max(0.1 * glob, float(nz.min()) if nz.size else 0.0, REL_FLOOR * span, 1e-300)
     return 1.4826 * np.maximum(loc, floor)
