@@ -86,6 +86,7 @@ def test_probe(name: str, analysed, plant_truth) -> None:  # noqa: ANN001
     danger = [b for b in rep["bands"] if b["severity"] == "danger"]
     assert not danger, danger
     assert not [w for w in rep["warnings"] if "RuntimeWarning" in w or "invalid value" in w]
+    assert rep["fit"], "the output-error fit is empty without a word"
     must, may = EXPECT[name]
     for pname, attr, tol in must:
         p = _value(rep, pname)
