@@ -43,19 +43,23 @@ class Analysis:
     Attributes
     ----------
     logs : tuple of SweepLog
-        The logs as analysed: each loaded log repaired and cut into its clean pieces (one piece
-        when it has no cut sensor fault), the longest piece of each log first.
+        The logs as analysed: validated, and repaired where a sensor fault is certain (outliers
+        interpolated, swapped or sign-flipped channels put right; see ``faults``).
     states : tuple of StateEstimate
-        One per entry of ``logs``.
+        One per entry of ``pieces``.
     identification : Identification
     diagnoses : tuple of Diagnosis
-        One per entry of ``logs`` (bands are a property of a sweep).
+        One per log (bands are a property of a sweep); bands over a span cut out for a sensor
+        fault are left out.
     report : dict
         The ``rigid.report/1`` document.
     timings : dict
         Wall time of each stage [s].
     loaded : tuple of SweepLog
         The logs as loaded (validated, before the sensor-fault repairs and cuts).
+    pieces : tuple of SweepLog
+        What estimation and identification used: each log cut into its clean pieces (itself when
+        no span is cut), the longest piece of each log first.
     faults : tuple of DataFault
         The sensor faults found (the report's ``data_faults``).
     """
@@ -68,6 +72,7 @@ class Analysis:
     timings: dict = field(default_factory=dict)
     output_error: Any = None
     loaded: tuple = ()
+    pieces: tuple = ()
     faults: tuple = ()
 
     def summary(self) -> str:
@@ -76,22 +81,19 @@ class Analysis:
         return summary_text(self.report)
 
 
-def _bands_of_all(groups: Sequence[Sequence[Any]], names: Sequence[str]) -> list[dict]:
-    """The bands of every log (``(start, diagnosis)`` of each clean piece of it, in time order),
-    named when several logs."""
+def _bands_of_all(diagnoses: Sequence[Any], names: Sequence[str]) -> list[dict]:
     out = []
-    for g, n in zip(groups, names):
-        for _start, d in sorted(g, key=lambda sd: sd[0]):
-            for b in d.bands_json():
-                b = dict(b)
-                if len(groups) > 1:
-                    b["log"] = n
-                out.append(b)
+    for d, n in zip(diagnoses, names):
+        for b in d.bands_json():
+            b = dict(b)
+            if len(diagnoses) > 1:
+                b["log"] = n
+            out.append(b)
     return out
 
 
-def _sensor_faults(log):  # noqa: ANN001, ANN202 - SweepLog -> (findings, clean pieces)
-    """Sensor faults of one log (signal, then physics checks), the repaired log cut into its clean
+def _sensor_faults(log):  # noqa: ANN001, ANN202 - SweepLog -> (findings, repaired log, clean pieces)
+    """Sensor faults of one log (signal, then physics checks), the repaired log and its clean
     pieces, longest first (see :mod:`rigid.io.faults`, :mod:`rigid.estimate.consistency`)."""
     from rigid.estimate.consistency import find_consistency_faults
     from rigid.exceptions import DataQualityError
@@ -102,12 +104,13 @@ def _sensor_faults(log):  # noqa: ANN001, ANN202 - SweepLog -> (findings, clean 
     clean = split(fixed, found)
     more = find_consistency_faults(max(clean, key=lambda p: p.n_samples)) if clean else []
     found += more
-    pieces = split(repair(fixed, more), found)
+    fixed = repair(fixed, more)
+    pieces = split(fixed, found)
     if not pieces:
         raise DataQualityError(log.source.path, f"no clean stretch of at least {MIN_PIECE_S:g} s is left once the "
                                "sensor faults are left out (" + "; ".join(f"{f.kind} in {f.channel}" for f in found) + ")",
                                "repair the sensors and re-record")
-    return found, sorted(pieces, key=lambda p: -p.n_samples)
+    return found, fixed, sorted(pieces, key=lambda p: -p.n_samples)
 
 
 def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN001
@@ -131,6 +134,7 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
     """
     from rigid.diagnose import diagnose
     from rigid.diagnose.faults import check_results
+    from rigid.io.faults import masked_spans
     from rigid.estimate import estimate_states
     from rigid.identify import identify
     from rigid.io import SweepLog, load_sweep
@@ -160,12 +164,13 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
         t0 = time.perf_counter()
         say("checking the sensors")
         faults: list = []
-        groups = []
+        fixed: list = []
+        analysed: list = []
         for lg in loaded:
-            found, pieces = _sensor_faults(lg)
+            found, repaired, pieces = _sensor_faults(lg)
             faults += found
-            groups.append(pieces)
-        analysed = [p for g in groups for p in g]
+            fixed.append(repaired)
+            analysed += pieces
         timings["faults"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         say("estimating states (Kalman/RTS)")
@@ -188,7 +193,7 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
             timings["output_error"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         say("diagnosing bands")
-        diag_groups = [[(float(p.t[0]), diagnose(p, modes=modes_json)) for p in g] for g in groups]
+        diags = [diagnose(lg, modes=modes_json, exclude_s=masked_spans(faults, lg)) for lg in fixed]
         timings["diagnose"] = time.perf_counter() - t0
     for w in caught[n_load_warnings:]:
         msg = str(w.message)
@@ -196,17 +201,16 @@ def analyze(logs, *, rig=None, baseline: str | Path | None = None,  # noqa: ANN0
             caught_all.append(msg)
     caught_all += [f"sensor fault: {f.log}: {f.kind} in {', '.join(f.channels)}: {f.detail}; {f.action}" for f in faults]
     t0 = time.perf_counter()
-    diags = [g[0][1] for g in diag_groups]  # per log: the diagnosis of its longest clean piece
     report = build_report(loaded, modes=modes_json, parameters=params_json, fit=fit,
                           diagnosis=diags[0], baseline=base, baseline_path=str(baseline) if baseline else None,
                           warnings=caught_all, generated=generated, extra=_oe_extra(oe),
                           data_faults=[f.to_json() for f in faults])
-    if len(loaded) > 1 or any(len(g) > 1 for g in diag_groups):
-        report["bands"] = _bands_of_all(diag_groups, [lg.name for lg in loaded])
+    if len(diags) > 1:
+        report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
     timings["report"] = time.perf_counter() - t0
-    return Analysis(logs=tuple(analysed), states=tuple(states), identification=idn,
-                    diagnoses=tuple(d for g in diag_groups for _s, d in g), report=report, timings=timings,
-                    output_error=oe, loaded=tuple(loaded), faults=tuple(faults))
+    return Analysis(logs=tuple(fixed), states=tuple(states), identification=idn, diagnoses=tuple(diags),
+                    report=report, timings=timings, output_error=oe, loaded=tuple(loaded), pieces=tuple(analysed),
+                    faults=tuple(faults))
 
 
 def _oe_extra(oe) -> dict | None:  # noqa: ANN001

@@ -190,7 +190,7 @@ def _operating_window(table: pd.DataFrame, flags: Sequence[BandFlag], modes: lis
 
 def diagnose(log: "SweepLog", *, modes: Mapping[str, Sequence[Mapping[str, Any]]] | None = None,
              thresholds: Thresholds = Thresholds(), band_width_hz: float = 0.5, kind: str = "auto",
-             n_harmonics: int = 5) -> Diagnosis:
+             n_harmonics: int = 5, exclude_s: Sequence[tuple[float, float]] = ()) -> Diagnosis:
     """Segment a sweep, measure every band, raise flags and recommend an operating window.
 
     Parameters
@@ -209,6 +209,9 @@ def diagnose(log: "SweepLog", *, modes: Mapping[str, Sequence[Mapping[str, Any]]
     kind : {"auto", "chirp", "stepped"}
     n_harmonics : int
         Harmonics fitted per band (THD).
+    exclude_s : sequence of (float, float)
+        Time spans [s] a sensor fault corrupted (``rigid.io.faults.masked_spans``); the bands
+        overlapping them are left out (:func:`rigid.diagnose.faults.exclude_spans`).
 
     Returns
     -------
@@ -221,6 +224,10 @@ def diagnose(log: "SweepLog", *, modes: Mapping[str, Sequence[Mapping[str, Any]]
     ('pressure_minimum', (2.0, 4.5))
     """
     seg = segment_sweep(log, band_width_hz=band_width_hz, kind=kind)
+    if exclude_s:
+        from rigid.diagnose.faults import exclude_spans
+
+        seg = exclude_spans(seg, exclude_s)
     metrics = band_metrics(log, seg, n_harmonics=n_harmonics)
     ml = mode_list(modes)
     notes = list(metrics.notes)

@@ -19,11 +19,14 @@ negative by more than :data:`NEG_STD` std
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Sequence
+
+import numpy as np
 
 from rigid.io.faults import DataFault
 
-__all__ = ["check_results", "SAMPLES_PER_PERIOD", "NEG_STD", "HYDRAULIC", "NON_NEGATIVE"]
+__all__ = ["check_results", "exclude_spans", "SAMPLES_PER_PERIOD", "NEG_STD", "HYDRAULIC", "NON_NEGATIVE"]
 
 SAMPLES_PER_PERIOD = 5.0  #: fewest samples per period of an integrated mode for hydraulic numbers
 NEG_STD = 2.0  #: a non-negative parameter below -NEG_STD std is a finding, not a value
@@ -113,3 +116,26 @@ def check_results(modes: dict, params: dict, *, rate_hz: float, dof: int, span: 
     found = _rate(modes, params, rate_hz, span, log)
     found += _negatives(params, dof, span, log)
     return modes, params, found
+
+
+def exclude_spans(seg, spans: Sequence[tuple[float, float]]):  # noqa: ANN001, ANN201 - Segmentation
+    """The segmentation without the bands that overlap a span [s] cut out for a sensor fault.
+
+    Their samples get band ``-1`` (none) and are not steady, so no band metric, flag or operating
+    window is computed from data a faulty sensor corrupted.
+    """
+    if not spans or seg.bands.empty:
+        return seg
+    b = seg.bands
+    over = np.zeros(len(b), dtype=bool)
+    for lo, hi in spans:
+        over |= (b["t_start_s"].to_numpy() <= hi) & (b["t_stop_s"].to_numpy() >= lo)
+    if not over.any():
+        return seg
+    dropped = b["band"].to_numpy()[over]
+    bi = seg.band_index.copy()
+    bi[np.isin(bi, dropped)] = -1
+    note = (f"{int(over.sum())} band(s) between {float(b['f_lo_hz'][over].min()):.2f} and "
+            f"{float(b['f_hi_hz'][over].max()):.2f} Hz left out: a sensor fault (see data_faults)")
+    return dataclasses.replace(seg, bands=b[~over].reset_index(drop=True), band_index=bi,
+                               steady=seg.steady & (bi >= 0), notes=(*seg.notes, note))

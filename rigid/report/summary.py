@@ -77,6 +77,10 @@ def summary_text(report: Mapping[str, Any], *, width: int = 100) -> str:
     if h:
         sig = sum(bool(c.get("significant")) for c in (h.get("changes") or {}).values())
         lines.append(f"  health vs {h['baseline']}: {sig} significant change(s), {len(h.get('flags') or [])} drift flag(s)")
+    for f in report.get("data_faults") or []:  # a sensor fault, not the machine: what was done
+        span = "" if f.get("t_start_s") is None else f" {f['t_start_s']:.2f}-{f['t_end_s']:.2f} s"
+        lines.append(textwrap.fill(f"  SENSOR FAULT: {f['kind']} in {', '.join(f.get('channels') or [f['channel']])}"
+                                   f"{span}: {f['action']}", width=100, subsequent_indent="      "))
     if report.get("warnings"):
         lines.append(f"  warnings: {len(report['warnings'])} (see the report)")
     return "\n".join(lines)

@@ -120,7 +120,7 @@ def test_clean_log_has_no_findings(clean_table) -> None:  # noqa: ANN001
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         log = check_sweep(table, rig=read_rig(folder / "rig.toml"))
-        found, pieces = _sensor_faults(log)
+        found, _fixed, pieces = _sensor_faults(log)
     assert found == []
     assert len(pieces) == 1 and pieces[0].n_samples == log.n_samples
 
@@ -136,7 +136,7 @@ def test_each_probe_found_without_analysis(name: str, clean_table) -> None:  # n
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         log = check_sweep(inject(table), rig=read_rig(folder / "rig.toml"))
-        found, _pieces = _sensor_faults(log)
+        found, _fixed, _pieces = _sensor_faults(log)
     kinds = {(f.kind, c) for f in found for c in f.channels}
     assert any((probe.kind, c) in kinds for c in probe.channels), found
     assert len(found) == 1, found  # and nothing else
