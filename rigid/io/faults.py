@@ -269,8 +269,10 @@ def _sign_vs_command(log: SweepLog, t: FloatArray) -> list[DataFault]:
         cmd = log.command(side)
         if cmd is None or not log.has(name) or np.ptp(cmd) == 0:
             continue
-        x = log.channel(name)
-        c = float(np.corrcoef(x - x.mean(), cmd - cmd.mean())[0, 1])
+        x = log.channel(name) - np.mean(log.channel(name))
+        cm = cmd - np.mean(cmd)
+        den = float(np.sqrt((x @ x) * (cm @ cm)))
+        c = float(x @ cm) / den if den > 0 else 0.0  # a constant channel: no sign to tell
         if c < -CORR_MIN:
             out.append(DataFault(
                 kind="sign_flip", channel=name, channels=(name,), log=log.name,
