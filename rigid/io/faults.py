@@ -22,6 +22,9 @@ kind                        found when                                  what the
                             :data:`STEP_SETTLE` samples
 ``sign_flip`` (position)    a displacement anti-correlated with its     the channel is negated back and the
                             command (correlation < -:data:`CORR_MIN`)   finding says so
+``swapped`` (positions)     with a command per side: each displacement  swapped back
+                            against its own command and with the
+                            other's
 ==========================  ==========================================  =======================================
 
 Commands (``z_ref*``) and ``t`` are not examined: a digital command may be constant. The
@@ -262,25 +265,35 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndar
     return out
 
 
+def _corr(a: FloatArray, b: FloatArray) -> float:
+    a = a - np.mean(a)
+    b = b - np.mean(b)
+    den = float(np.sqrt((a @ a) * (b @ b)))
+    return float(a @ b) / den if den > 0 else 0.0  # a constant channel: no sign to tell
+
+
 def _sign_vs_command(log: SweepLog, t: FloatArray) -> list[DataFault]:
-    out = []
+    """Displacements against their commands: anti-correlated is a sign flip; with a command per
+    side (a pitch sweep), both sides against their own and with the other's is a swap."""
     sides = (("left", "z_left"), ("right", "z_right")) if log.dof == 2 else ((None, "z"),)
-    for side, name in sides:
-        cmd = log.command(side)
-        if cmd is None or not log.has(name) or np.ptp(cmd) == 0:
-            continue
-        x = log.channel(name) - np.mean(log.channel(name))
-        cm = cmd - np.mean(cmd)
-        den = float(np.sqrt((x @ x) * (cm @ cm)))
-        c = float(x @ cm) / den if den > 0 else 0.0  # a constant channel: no sign to tell
-        if c < -CORR_MIN:
-            out.append(DataFault(
-                kind="sign_flip", channel=name, channels=(name,), log=log.name,
-                t_start_s=float(t[0]), t_end_s=float(t[-1]),
-                detail=f"{name} is anti-correlated with its command (correlation {c:+.2f})",
-                action=f"{name} was negated back for the analysis; fix the sensor's sign in the logger",
-                fix="negate"))
-    return out
+    cmds = {name: log.command(side) for side, name in sides}
+    cmds = {n: c for n, c in cmds.items() if c is not None and log.has(n) and np.ptp(c) > 0}
+    c = {n: _corr(log.channel(n), cmd) for n, cmd in cmds.items()}
+    whole = {"log": log.name, "t_start_s": float(t[0]), "t_end_s": float(t[-1])}
+    if len(c) == 2 and all(v < -CORR_MIN for v in c.values()):
+        cross = (_corr(log.channel("z_left"), cmds["z_right"]), _corr(log.channel("z_right"), cmds["z_left"]))
+        if min(cross) > CORR_MIN:
+            return [DataFault(
+                kind="swapped", channel="z_left", channels=("z_left", "z_right"), **whole,
+                detail=f"z_left and z_right each follow the other side's command (correlations {cross[0]:+.2f}, "
+                       f"{cross[1]:+.2f}) and run against their own",
+                action="z_left and z_right were swapped back for the analysis; fix the channel map ([channels] in "
+                       "the rig file) or the wiring", fix="swap")]
+    return [DataFault(kind="sign_flip", channel=name, channels=(name,), **whole,
+                      detail=f"{name} is anti-correlated with its command (correlation {v:+.2f})",
+                      action=f"{name} was negated back for the analysis; fix the sensor's sign in the logger",
+                      fix="negate")
+            for name, v in c.items() if v < -CORR_MIN]
 
 
 def find_signal_faults(log: SweepLog) -> list[DataFault]:

@@ -136,3 +136,20 @@ def test_an_offset_step_cuts_the_shorter_side():
     found = find_signal_faults(SweepLog(data=df))
     assert [(f.kind, f.channel) for f in found] == [("offset_step", "p_a")]
     assert (found[0].t_start_s, found[0].t_end_s) == (pytest.approx(0.0), pytest.approx(1.0))
+
+
+def test_swapped_positions_of_a_pitch_sweep_are_a_swap_not_two_sign_flips():
+    rng = np.random.default_rng(1)
+    t = np.arange(6000) / 1000.0
+    s = np.sin(2 * np.pi * 3 * t)
+    df = pd.DataFrame({"t": t, "z_ref_left": -1e-3 * s, "z_ref_right": 1e-3 * s,
+                       "z_left": -1.1e-3 * s + 2e-6 * rng.standard_normal(t.size),
+                       "z_right": 0.9e-3 * s + 2e-6 * rng.standard_normal(t.size)})
+    for c in ("p_left_a", "p_left_b", "p_right_a", "p_right_b"):
+        df[c] = 5e6 + 1e5 * s + 2e4 * rng.standard_normal(t.size)
+    assert find_signal_faults(SweepLog(data=df)) == []
+    sw = df.rename(columns={"z_left": "z_right", "z_right": "z_left"})
+    found = find_signal_faults(SweepLog(data=sw))
+    assert [(f.kind, f.channels) for f in found] == [("swapped", ("z_left", "z_right"))]
+    back = repair(SweepLog(data=sw), found)
+    assert np.array_equal(back.channel("z_left"), df["z_left"].to_numpy())
