@@ -24,9 +24,12 @@ kind                                   found when                               
                                        above +:data:`COMP_MIN`
 =====================================  =================================================  ==========================
 
-Without flows none of these can be told from the data; the swap of the pressures of one side
-is then caught later, as a mass matrix that is not positive definite (the identified modes and
-parameters are ``null`` with the reason).
+Without flows none of these can be told from the data.  On every 2-DoF log (after the tests
+above) :func:`check_force_balance` compares the two cylinder forces with the two motions: forces
+anti-correlated while the motions agree (or the reverse) mean one cylinder's chamber pressures
+are swapped; without flows the side cannot be told, so the log is refused
+(:class:`~rigid.exceptions.DataQualityError`, exit status 1) rather than analysed into wrong
+numbers.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ import numpy.typing as npt
 from rigid.io.faults import CORR_MIN, DataFault
 from rigid.io.sweeplog import SweepLog
 
-__all__ = ["find_consistency_faults", "COMP_MIN"]
+__all__ = ["find_consistency_faults", "check_force_balance", "COMP_MIN"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -135,6 +138,29 @@ def _p_swap(log: SweepLog, sig: dict, vel: dict, area: dict) -> list[DataFault]:
     return out
 
 
+def check_force_balance(log: SweepLog) -> None:
+    """Refuse a 2-DoF log whose cylinder forces run against each other while the motions agree
+    (or the other way round): one cylinder's chamber pressures are swapped, or its force has the
+    wrong sign, and without flows the data cannot tell which (:class:`DataQualityError`)."""
+    from rigid.exceptions import DataQualityError
+
+    names = ("z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b")
+    if log.dof != 2 or not all(log.has(n) for n in names):
+        return
+    rate = log.rate_hz
+    fc = _band_hz(log, log.channel("z_left"))
+    sig = {n: _lowpass(log.channel(n), rate, fc) for n in names}
+    cz = _corr(sig["z_left"], sig["z_right"])
+    cf = _corr(sig["p_left_b"] - sig["p_left_a"], sig["p_right_b"] - sig["p_right_a"])
+    if abs(cz) > CORR_MIN and abs(cf) > CORR_MIN and np.sign(cz) != np.sign(cf):
+        raise DataQualityError(
+            log.source.path, f"the cylinder forces A (p_b - p_a) of the two sides are {'anti-' if cf < 0 else ''}"
+            f"correlated ({cf:+.2f}) while the displacements are {'anti-' if cz < 0 else ''}correlated ({cz:+.2f}): "
+            "the chamber pressures of one cylinder are swapped (p_<side>_a / p_<side>_b)",
+            "fix the channel map ([channels] in the rig file) or the wiring; with flow channels logged rigid can "
+            "tell which side", channel="p_left_a, p_left_b, p_right_a, p_right_b")
+
+
 def find_consistency_faults(log: SweepLog) -> list[DataFault]:
     """Sign flips and swaps of flows, displacements and chamber pressures (needs the flows).
 
@@ -151,6 +177,7 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
     """
     rig = log.rig
     if not log.has_flows or rig is None:
+        check_force_balance(log)
         return []
     area = {"left": rig.cylinder_left.piston_area_m2,
             "right": rig.cylinder_right.piston_area_m2 if log.dof == 2 else None}
@@ -169,4 +196,7 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
     found += _z_swap(log, sig, vel, area)
     if found:
         return found  # a pressure test on a log with another fault is not trusted
-    return _p_swap(log, sig, vel, area)
+    found = _p_swap(log, sig, vel, area)
+    if not found:
+        check_force_balance(log)
+    return found

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-__all__ = ["Probe", "PROBES", "STUCK_LONG", "STUCK_SHORT", "SPIKE_T", "STEP_T"]
+__all__ = ["Probe", "PROBES", "REFUSED", "STUCK_LONG", "STUCK_SHORT", "SPIKE_T", "STEP_T"]
 
 STUCK_LONG = (8.0, 11.0)  #: z_left stuck for 3 s [s]
 STUCK_SHORT = (12.0, 12.5)  #: z_left stuck for 0.5 s [s]
@@ -79,4 +79,15 @@ PROBES = {
     "flip_q": (lambda df: _neg(df, "q_left_a", "q_left_b"),
                Probe("flip_q", "sign_flip", ("q_left_a", "q_left_b"), None)),
     "rate_100hz": (_decimate, Probe("rate_100hz", "low_rate", ("t",), None)),
+}
+
+
+def _no_flows(df: pd.DataFrame) -> pd.DataFrame:
+    return df.drop(columns=[c for c in df.columns if c.startswith("q_")])
+
+
+#: probes that cannot be analysed: refused with one line naming the channels (exit status 1)
+REFUSED = {
+    "swap_p_noflows": (lambda df: _swap(_no_flows(df), "p_left_a", "p_left_b"),
+                       Probe("swap_p_noflows", "swapped", ("p_left_a", "p_left_b"), None)),
 }

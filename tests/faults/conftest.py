@@ -76,14 +76,14 @@ def run_analyze(log: Path, rig: Path, out: Path) -> Result:
 @pytest.fixture(scope="session")
 def analysed(clean_table):  # noqa: ANN001, ANN201
     """``analysed(name)``: the :class:`Result` of ``rigid analyze`` on probe ``name`` (cached)."""
-    from _inject import PROBES
+    from _inject import PROBES, REFUSED
 
     table, folder = clean_table
     cache: dict[str, Result] = {}
 
     def get(name: str) -> Result:
         if name not in cache:
-            inject, _probe = PROBES[name]
+            inject, _probe = {**PROBES, **REFUSED}[name]
             log = folder / f"{name}.csv"
             inject(table).to_csv(log, index=False)
             cache[name] = run_analyze(log, folder / "rig.toml", folder / f"{name}.json")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import warnings
 
 import pytest
-from _inject import PROBES, Probe
+from _inject import PROBES, REFUSED, Probe
 
 
 SPAN_TOL_S = 0.1  #: tolerance on a finding's span [s]
@@ -140,3 +140,14 @@ def test_each_probe_found_without_analysis(name: str, clean_table) -> None:  # n
     kinds = {(f.kind, c) for f in found for c in f.channels}
     assert any((probe.kind, c) in kinds for c in probe.channels), found
     assert len(found) == 1, found  # and nothing else
+
+
+@pytest.mark.parametrize("name", list(REFUSED))
+def test_refused_probe_gets_one_clear_line(name: str, analysed) -> None:  # noqa: ANN001
+    """Without flows a swap of one cylinder's pressures cannot be put right: refused (exit 1),
+    one line naming the pressures and what to do, no report, never an internal error."""
+    res = analysed(name)
+    assert res.rc == 1 and res.report is None, (res.rc, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "internal error" not in lines[0], res.stderr
+    assert "swapped" in lines[0] and "p_left_a" in lines[0] and "channel map" in lines[0]
