@@ -118,7 +118,7 @@ def check_results(modes: dict, params: dict, *, rate_hz: float, dof: int, span: 
     return modes, params, found
 
 
-def exclude_spans(seg, spans: Sequence[tuple[float, float]]):  # noqa: ANN001, ANN201 - Segmentation
+def exclude_spans(seg, spans: Sequence[tuple[float, float]]):
     """The segmentation without the bands that overlap a span [s] cut out for a sensor fault.
 
     Their samples get band ``-1`` (none) and are not steady, so no band metric, flag or operating

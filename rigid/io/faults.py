@@ -127,7 +127,7 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
     lengths = lengths + 1
     order = np.sort(lengths)
     typical = float(np.median(np.abs(np.diff(x))))
-    out = []
+    out: list[DataFault] = []
     for s, n in zip(starts, lengths):
         if n < STUCK_RUN:
             continue
@@ -239,7 +239,7 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndar
     sk = skip[1:] | skip[:-1]
     scale = _robust_scale(r, sk, _span(x))
     hit = (np.abs(r) > OUTLIER_K * scale) & ~sk
-    out = []
+    out: list[DataFault] = []
     for j in np.flatnonzero(hit):
         a, b = max(j - STEP_SETTLE, 0), min(j + 1 + STEP_SETTLE, n)
         before, after = float(np.median(x[a:j + 1])), float(np.median(x[j + 1:b]))
@@ -249,7 +249,7 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndar
         later = float(np.median(x[min(j + 1 + STEP_SETTLE, n - 1):min(j + 1 + 3 * STEP_SETTLE, n)])) - before
         if abs(level) < 0.5 * abs(jump) or np.sign(later) != np.sign(jump) or abs(later) < 0.5 * abs(jump):
             continue
-        if out and abs(out[-1].t_start_s - t[j + 1]) < STEP_SETTLE / log.rate_hz:
+        if out and abs(out[-1].extra["t_step_s"] - t[j + 1]) < STEP_SETTLE / log.rate_hz:
             continue  # the same step seen twice
         ts = float(t[j + 1])
         late = ts >= 0.5 * (t[0] + t[-1])
@@ -276,20 +276,24 @@ def _sign_vs_command(log: SweepLog, t: FloatArray) -> list[DataFault]:
     """Displacements against their commands: anti-correlated is a sign flip; with a command per
     side (a pitch sweep), both sides against their own and with the other's is a swap."""
     sides = (("left", "z_left"), ("right", "z_right")) if log.dof == 2 else ((None, "z"),)
-    cmds = {name: log.command(side) for side, name in sides}
-    cmds = {n: c for n, c in cmds.items() if c is not None and log.has(n) and np.ptp(c) > 0}
+    cmds: dict[str, FloatArray] = {}
+    for side, name in sides:
+        cmd = log.command(side)
+        if cmd is not None and log.has(name) and np.ptp(cmd) > 0:
+            cmds[name] = cmd
     c = {n: _corr(log.channel(n), cmd) for n, cmd in cmds.items()}
-    whole = {"log": log.name, "t_start_s": float(t[0]), "t_end_s": float(t[-1])}
+    t0, t1 = float(t[0]), float(t[-1])
     if len(c) == 2 and all(v < -CORR_MIN for v in c.values()):
         cross = (_corr(log.channel("z_left"), cmds["z_right"]), _corr(log.channel("z_right"), cmds["z_left"]))
         if min(cross) > CORR_MIN:
             return [DataFault(
-                kind="swapped", channel="z_left", channels=("z_left", "z_right"), **whole,
+                kind="swapped", channel="z_left", channels=("z_left", "z_right"), log=log.name, t_start_s=t0,
+                t_end_s=t1,
                 detail=f"z_left and z_right each follow the other side's command (correlations {cross[0]:+.2f}, "
                        f"{cross[1]:+.2f}) and run against their own",
                 action="z_left and z_right were swapped back for the analysis; fix the channel map ([channels] in "
                        "the rig file) or the wiring", fix="swap")]
-    return [DataFault(kind="sign_flip", channel=name, channels=(name,), **whole,
+    return [DataFault(kind="sign_flip", channel=name, channels=(name,), log=log.name, t_start_s=t0, t_end_s=t1,
                       detail=f"{name} is anti-correlated with its command (correlation {v:+.2f})",
                       action=f"{name} was negated back for the analysis; fix the sensor's sign in the logger",
                       fix="negate")
@@ -317,8 +321,8 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
             continue  # a constant channel (to float rounding): validation already says so
         stuck = _stuck(log, name, x, t)
         skip = np.zeros(x.size, bool)
-        for f in stuck:
-            skip[(t >= f.t_start_s - MARGIN_S) & (t <= f.t_end_s + MARGIN_S)] = True
+        for a, b in masked_spans(stuck, log):
+            skip[(t >= a) & (t <= b)] = True
         spikes, bad = _outliers(log, name, x, t, skip)
         y = x.copy()
         if bad.any():
@@ -354,7 +358,7 @@ def repair(log: SweepLog, faults: list[DataFault]) -> SweepLog:
 def masked_spans(faults: list[DataFault], log: SweepLog) -> list[tuple[float, float]]:
     """The merged spans [s] cut out of ``log`` (each widened by :data:`MARGIN_S`)."""
     spans = sorted((f.t_start_s - MARGIN_S, f.t_end_s + MARGIN_S) for f in faults
-                   if f.cut and f.log in ("", log.name) and f.t_start_s is not None)
+                   if f.cut and f.log in ("", log.name) and f.t_start_s is not None and f.t_end_s is not None)
     merged: list[tuple[float, float]] = []
     for a, b in spans:
         if merged and a <= merged[-1][1]:

@@ -14,7 +14,6 @@ import warnings
 import pytest
 from _inject import PROBES, REFUSED, Probe
 
-
 SPAN_TOL_S = 0.1  #: tolerance on a finding's span [s]
 
 #: (report name, Truth attribute, relative tolerance)
@@ -71,7 +70,7 @@ def _close(p: dict, truth: float, tol: float) -> bool:
 
 
 @pytest.mark.parametrize("name", list(PROBES))
-def test_probe(name: str, analysed, plant_truth) -> None:  # noqa: ANN001
+def test_probe(name: str, analysed, plant_truth) -> None:
     probe = PROBES[name][1]
     res = analysed(name)
     assert "internal error" not in res.stderr, res.stderr
@@ -111,7 +110,7 @@ def test_probe(name: str, analysed, plant_truth) -> None:  # noqa: ANN001
             assert p["value"] > -2 * (p["std"] or 0.0), (k, p)
 
 
-def test_clean_log_has_no_findings(clean_table) -> None:  # noqa: ANN001
+def test_clean_log_has_no_findings(clean_table) -> None:
     """No false alarm: the clean log (the probes' source) has no sensor fault."""
     from rigid.io import check_sweep, read_rig
     from rigid.pipeline import _sensor_faults
@@ -126,7 +125,7 @@ def test_clean_log_has_no_findings(clean_table) -> None:  # noqa: ANN001
 
 
 @pytest.mark.parametrize("name", [n for n in PROBES if n != "rate_100hz"])
-def test_each_probe_found_without_analysis(name: str, clean_table) -> None:  # noqa: ANN001
+def test_each_probe_found_without_analysis(name: str, clean_table) -> None:
     """The detection alone names the fault (fast; the analyses above check the consequences)."""
     from rigid.io import check_sweep, read_rig
     from rigid.pipeline import _sensor_faults
@@ -143,7 +142,7 @@ def test_each_probe_found_without_analysis(name: str, clean_table) -> None:  # n
 
 
 @pytest.mark.parametrize("name", list(REFUSED))
-def test_refused_probe_gets_one_clear_line(name: str, analysed) -> None:  # noqa: ANN001
+def test_refused_probe_gets_one_clear_line(name: str, analysed) -> None:
     """Without flows a swap of one cylinder's pressures cannot be put right: refused (exit 1),
     one line naming the pressures and what to do, no report, never an internal error."""
     res = analysed(name)

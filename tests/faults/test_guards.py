@@ -7,14 +7,19 @@ import pandas as pd
 import pytest
 
 from rigid.diagnose.faults import SAMPLES_PER_PERIOD, check_results
-from rigid.exceptions import IdentificationError, ModalInputError, RigidError, check_pencil
+from rigid.exceptions import (
+    IdentificationError,
+    ModalInputError,
+    RigidError,
+    check_pencil,
+)
 from rigid.identify._regress import fit_wls
 from rigid.identify.modal import solve_modes
 from rigid.io import SweepLog
 from rigid.io.faults import find_signal_faults, repair, split
 
 
-def _build(p):  # noqa: ANN001, ANN202 - M = diag(m, J), K = diag(k1, k2)
+def _build(p):
     return np.diag([p[0], p[1]]), np.diag([p[2], p[3]])
 
 
@@ -29,7 +34,7 @@ def test_solve_modes_gives_the_closed_form_on_a_good_pencil():
     (np.array([-100.0, 10.0, 1e4, 1e4]), "not positive definite"),
     (np.array([100.0, 10.0, np.inf, 1e4]), "not finite"),
 ])
-def test_solve_modes_refuses_a_bad_pencil(p, what):  # noqa: ANN001
+def test_solve_modes_refuses_a_bad_pencil(p, what):
     with pytest.raises(ModalInputError, match=what) as e:
         solve_modes(p, np.zeros((4, 4)), _build, kind="mechanical", l_ref=1.0, excited_by={})
     assert isinstance(e.value, RigidError) and isinstance(e.value, ValueError)
