@@ -43,14 +43,25 @@ class Analysis:
     Attributes
     ----------
     logs : tuple of SweepLog
+        The logs as analysed: validated, and repaired where a sensor fault is certain (outliers
+        interpolated, swapped or sign-flipped channels put right; see ``faults``).
     states : tuple of StateEstimate
+        One per entry of ``pieces``.
     identification : Identification
     diagnoses : tuple of Diagnosis
-        One per log (bands are a property of a sweep).
+        One per log (bands are a property of a sweep); bands over a span cut out for a sensor
+        fault are left out.
     report : dict
         The ``rigid.report/1`` document.
     timings : dict
         Wall time of each stage [s].
+    loaded : tuple of SweepLog
+        The logs as loaded (validated, before the sensor-fault repairs and cuts).
+    pieces : tuple of SweepLog
+        What estimation and identification used: each log cut into its clean pieces (itself when
+        no span is cut), the longest piece of each log first.
+    faults : tuple of DataFault
+        The sensor faults found (the report's ``data_faults``).
     """
 
     logs: tuple
@@ -61,6 +72,9 @@ class Analysis:
     timings: dict = field(default_factory=dict)
     output_error: Any = None
     comparisons: tuple = ()
+    loaded: tuple = ()
+    pieces: tuple = ()
+    faults: tuple = ()
 
     def summary(self) -> str:
         from rigid.report import summary_text
@@ -77,6 +91,27 @@ def _bands_of_all(diagnoses: Sequence[Any], names: Sequence[str]) -> list[dict]:
                 b["log"] = n
             out.append(b)
     return out
+
+
+def _sensor_faults(log):  # noqa: ANN001, ANN202 - SweepLog -> (findings, repaired log, clean pieces)
+    """Sensor faults of one log (signal, then physics checks), the repaired log and its clean
+    pieces, longest first (see :mod:`rigid.io.faults`, :mod:`rigid.estimate.consistency`)."""
+    from rigid.estimate.consistency import find_consistency_faults
+    from rigid.exceptions import DataQualityError
+    from rigid.io.faults import MIN_PIECE_S, find_signal_faults, repair, split
+
+    found = find_signal_faults(log)
+    fixed = repair(log, found)
+    clean = split(fixed, found)
+    more = find_consistency_faults(max(clean, key=lambda p: p.n_samples)) if clean else []
+    found += more
+    fixed = repair(fixed, more)
+    pieces = split(fixed, found)
+    if not pieces:
+        raise DataQualityError(log.source.path, f"no clean stretch of at least {MIN_PIECE_S:g} s is left once the "
+                               "sensor faults are left out (" + "; ".join(f"{f.kind} in {f.channel}" for f in found) + ")",
+                               "repair the sensors and re-record")
+    return found, fixed, sorted(pieces, key=lambda p: -p.n_samples)
 
 
 def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | SweepLog], *,
@@ -101,6 +136,8 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
     """
     from rigid.diagnose import diagnose
     from rigid.diagnose.flags import thresholds_from_rig
+    from rigid.diagnose.faults import check_results
+    from rigid.io.faults import masked_spans
     from rigid.estimate import estimate_states
     from rigid.identify import identify
     from rigid.io import SweepLog, load_sweep
@@ -143,31 +180,46 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RigidWarning)
         t0 = time.perf_counter()
+        say("checking the sensors")
+        faults: list = []
+        fixed: list = []
+        analysed: list = []
+        for lg in loaded:
+            found, repaired, pieces = _sensor_faults(lg)
+            faults += found
+            fixed.append(repaired)
+            analysed += pieces
+        timings["faults"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
         say("estimating states (Kalman/RTS)")
-        states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in loaded]
+        states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in analysed]
         timings["estimate"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         say("identifying modes and parameters")
-        idn = identify(loaded, states=states)
+        idn = identify(analysed, states=states)
         from rigid.identify.params import with_spring_sides
         from rigid.joint import check_consistency
 
         idn = with_spring_sides(idn, loaded[0].rig)
-        joint = check_consistency(loaded, states, idn)
+        joint = check_consistency(analysed, states, idn)
         timings["identify"] = time.perf_counter() - t0
+        modes_json, params_json, more = check_results(
+            idn.modes_json(), idn.parameters_json(), rate_hz=min(lg.rate_hz for lg in loaded), dof=loaded[0].dof,
+            span=(float(loaded[0].t[0]), float(loaded[0].t[-1])), log=loaded[0].name, faults=faults)
+        faults += more
         fit: dict = {}
         oe = None
         comparisons: list = []
         if output_error:
             t0 = time.perf_counter()
             say("output-error refinement")
-            oe, fit = _output_error(loaded, states, idn)
-            comparisons = _comparisons(loaded, states, oe)
+            oe, fit = _output_error(analysed, states, idn)
+            comparisons = _comparisons(analysed, states, oe)
             timings["output_error"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         say("diagnosing bands")
-        modes_json = idn.modes_json()
-        diags = [diagnose(lg, modes=modes_json, thresholds=th) for lg, (th, _) in zip(loaded, ths)]
+        diags = [diagnose(lg, modes=modes_json, thresholds=th, exclude_s=masked_spans(faults, lg))
+                 for lg, (th, _) in zip(fixed, ths)]
         timings["diagnose"] = time.perf_counter() - t0
     from rigid.estimate import WhitenessWarning
 
@@ -177,11 +229,12 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
     caught_all = _messages([w for w in (*caught0[n_load_warnings:], *caught)
                             if not issubclass(w.category, WhitenessWarning)])
     t0 = time.perf_counter()
-    report = build_report(loaded, modes=modes_json, parameters=idn.parameters_json(), fit=fit,
+    report = build_report(loaded, modes=modes_json, parameters=params_json, fit=fit,
                           diagnosis=diags[0], baseline=base, baseline_path=str(baseline) if baseline else None,
                           warnings=caught_all, generated=generated,
                           extra={**(_oe_extra(oe) or {}), **joint, **_rig_extra(loaded, rig),
-                                 **_fit_by_log(comparisons), **_thresholds_extra(ths[0])})
+                                 **_fit_by_log(comparisons), **_thresholds_extra(ths[0])},
+                          data_faults=[f.to_json() for f in faults])
     if len(diags) > 1:
         report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
     problems = result_problems(loaded, report["parameters"], report["modes"])
@@ -192,8 +245,9 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
 
             report["health"] = refused_health(base, str(baseline), "this report has a data problem; nothing compared")
     timings["report"] = time.perf_counter() - t0
-    return Analysis(logs=tuple(loaded), states=tuple(states), identification=idn, diagnoses=tuple(diags),
-                    report=report, timings=timings, output_error=oe, comparisons=tuple(comparisons))
+    return Analysis(logs=tuple(fixed), states=tuple(states), identification=idn, diagnoses=tuple(diags),
+                    report=report, timings=timings, output_error=oe, comparisons=tuple(comparisons),
+                    loaded=tuple(loaded), pieces=tuple(analysed), faults=tuple(faults))
 
 
 def _comparisons(logs, states, oe) -> list:  # noqa: ANN001

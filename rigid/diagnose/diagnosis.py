@@ -357,7 +357,7 @@ def _no_window_reason(seg: Segmentation) -> str:
 
 def diagnose(log: "SweepLog", *, modes: Mapping[str, Sequence[Mapping[str, Any]]] | None = None,
              thresholds: Thresholds = Thresholds(), band_width_hz: float = 0.5, kind: str = "auto",
-             n_harmonics: int = 5) -> Diagnosis:
+             n_harmonics: int = 5, exclude_s: Sequence[tuple[float, float]] = ()) -> Diagnosis:
     """Split a log into its tests, measure every band, raise flags and recommend an operating window.
 
     Parameters
@@ -378,6 +378,9 @@ def diagnose(log: "SweepLog", *, modes: Mapping[str, Sequence[Mapping[str, Any]]
         ``"auto"`` splits the log into tests; a forced kind treats it as one sweep.
     n_harmonics : int
         Harmonics fitted per band (THD).
+    exclude_s : sequence of (float, float)
+        Time spans [s] a sensor fault corrupted (``rigid.io.faults.masked_spans``); the bands
+        overlapping them are left out (:func:`rigid.diagnose.faults.exclude_spans`).
 
     Returns
     -------
@@ -393,6 +396,10 @@ def diagnose(log: "SweepLog", *, modes: Mapping[str, Sequence[Mapping[str, Any]]
     ('pressure_minimum', (2.0, 4.5))
     """
     seg = segment_sweep(log, band_width_hz=band_width_hz, kind=kind)
+    if exclude_s:
+        from rigid.diagnose.faults import exclude_spans
+
+        seg = exclude_spans(seg, exclude_s)
     metrics = band_metrics(log, seg, n_harmonics=n_harmonics)
     ml, unknown = named_modes(modes)
     notes = list(metrics.notes)

@@ -238,6 +238,7 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
     for lg, st in zip(logs, states):
         use_flows = lg.has_flows and volumes and pressures
         d = prepare(lg, st, geo, cutoff_hz=cutoff_hz, v_s=smoothing_m_s, include_flows=use_flows)
+        _require_finite(d)
         data.append(d)
         if use_flows:
             flows.append(d)
@@ -625,6 +626,30 @@ def _null_hydraulics(params: dict[str, ParameterEstimate], reason: str) -> dict[
         if name.startswith(("bulk_modulus", "hydraulic_stiffness")):
             out[name] = replace(p, value=None, std=None, reason=reason, method="")
     return out
+
+
+def _require_finite(d: LogData) -> None:
+    """Refuse a log whose regression columns are not finite (IdentificationError, not a NaN fit)."""
+    bad = [k for k, v in d.cols.items() if not np.all(np.isfinite(v))]
+    if bad:
+        raise IdentificationError(f"{d.name}: the regression columns {', '.join(bad)} are not finite; a sensor "
+                                  "channel carries NaN or infinite values: repair or cut that span of the log")
+
+
+def _sel_dofs(sel: list[int], dof: int) -> tuple[str, ...]:
+    """The directions (``heave``/``pitch``) of the coordinates an eigen-problem used."""
+    return ("heave",) if dof == 1 else tuple(("heave", "pitch")[c] for c in sel)
+
+
+def _solve_or_reason(p, cov, build, **kw) -> tuple[list[IdentifiedMode], str]:  # noqa: ANN001, ANN003
+    """:func:`solve_modes`, or ``([], reason)`` when the identified matrices cannot give modes."""
+    from rigid.exceptions import ModalInputError
+
+    try:
+        return solve_modes(p, cov, build, **kw), ""
+    except ModalInputError as e:
+        return [], (f"not determined: {e}; a swapped or sign-flipped sensor channel is the likely cause "
+                    "(see data_faults), else the log does not determine the mass")
 
 
 def _reduced(m: IdentifiedMode, K: np.ndarray, l_ref: float) -> IdentifiedMode:

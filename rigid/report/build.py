@@ -34,7 +34,8 @@ CONTRACT_KEYS = ("schema", "source", "modes", "parameters", "fit", "bands", "ope
 #: default of ``generated``: the current UTC time
 NOW = "now"
 _RESERVED = (*CONTRACT_KEYS, "generated", "generator", "operating_window_reason", "operating_window_caveat",
-             "bands_reason", "tests", "band_summary", "status", "data_problems")
+             "bands_reason", "tests", "band_summary", "status", "data_problems",
+             "data_faults")
 #: the reason of every number a data problem withholds
 WITHHELD = "withheld: the data have a problem (see data_problems)"
 
@@ -218,7 +219,8 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
                  fit: Mapping[str, Any], diagnosis: "Diagnosis | None", baseline: Mapping[str, Any] | None = None,
                  baseline_path: str | None = None, warnings: Sequence[str] = (),
                  extra: Mapping[str, Any] | None = None, generated: Any = NOW,
-                 data_problems: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:
+                 data_problems: Sequence[Mapping[str, Any]] = (),
+                 data_faults: Sequence[Mapping[str, Any]] = ()) -> dict[str, Any]:
     """Assemble the ``rigid.report/1`` document (docs/contract.md section 4).
 
     Parameters
@@ -247,6 +249,9 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
         Further top-level extension fields; may not replace a contract field.
     generated : datetime, str, None or "now"
         The ``generated`` timestamp (ISO-8601 UTC); None writes ``null`` for reproducible output.
+    data_faults : sequence of mapping
+        Sensor faults found in the logs (``DataFault.to_json()``: kind, channel, channels,
+        t_start_s, t_end_s, detail, action, log); the ``data_faults`` field (``[]`` when none).
 
     Returns
     -------
@@ -296,6 +301,7 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
         "band_summary": band_summary(diagnosis),
         "health": None,
         "warnings": warn,
+        "data_faults": [jsonable(dict(f), nulled, "/data_faults") for f in data_faults],
     }
     if report["operating_window_hz"] is not None and None in report["operating_window_hz"]:
         report["operating_window_hz"] = None

@@ -89,6 +89,10 @@ def _tail_lines(report: Mapping[str, Any], v: Mapping[str, Any], verbose: bool, 
         sig = sum(bool(c.get("significant")) for c in (h.get("changes") or {}).values())
         lines.append(f"  health vs {h['baseline']}: {sig} significant change(s) of {len(h.get('changes') or {})} "
                      "compared")
+    for f in report.get("data_faults") or []:  # a sensor fault, not the machine: what was done
+        span = "" if f.get("t_start_s") is None else f" {f['t_start_s']:.2f}-{f['t_end_s']:.2f} s"
+        chans = ", ".join(f.get("channels") or [f["channel"]])
+        lines += _wrap(f"SENSOR FAULT: {f['kind']} in {chans}{span}: {f['action']}", width, "  ", "      ")
     warns = report.get("warnings") or []
     if verbose:
         for w in warns:
