@@ -203,8 +203,9 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
         idn = with_spring_sides(idn, loaded[0].rig)
         joint = check_consistency(analysed, states, idn)
         timings["identify"] = time.perf_counter() - t0
+        raw_params = idn.parameters_json()  # before the fault checks null what is implausible
         modes_json, params_json, more = check_results(
-            idn.modes_json(), idn.parameters_json(), rate_hz=min(lg.rate_hz for lg in loaded), dof=loaded[0].dof,
+            idn.modes_json(), raw_params, rate_hz=min(lg.rate_hz for lg in loaded), dof=loaded[0].dof,
             span=(float(loaded[0].t[0]), float(loaded[0].t[-1])), log=loaded[0].name, faults=faults)
         faults += more
         fit: dict = {}
@@ -237,7 +238,9 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
                           data_faults=[f.to_json() for f in faults])
     if len(diags) > 1:
         report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
-    problems = result_problems(loaded, report["parameters"], report["modes"])
+    # implausible physics is judged on the identified values (a negative mass is a data problem,
+    # not only a null), the modes as reported (a mode above the rate is already null)
+    problems = result_problems(loaded, raw_params, report["modes"])
     if problems:  # implausible physics: the numbers are withheld, the problem is the verdict
         withhold_results(report, problems)
         if base is not None:
