@@ -169,16 +169,7 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
         if baseline is not None:
             base = load_report(baseline)
         ths = [thresholds_from_rig(lg.rig, lg.source.path) for lg in loaded]
-        problems = [p for lg in loaded for p in log_problems(lg)]
-    if problems:  # implausible units or sampling: nothing to estimate, the problem is the verdict
-        report = build_report(loaded, modes={}, parameters={}, fit={}, diagnosis=None, baseline=base,
-                              baseline_path=str(baseline) if baseline else None,
-                              warnings=_messages(caught0[n_load_warnings:]),
-                              generated=generated, data_problems=problems, extra=_thresholds_extra(ths[0]))
-        return Analysis(logs=tuple(loaded), states=(), identification=None, diagnoses=(), report=report,
-                        timings=timings)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", RigidWarning)
+        # sensor faults first: a single spike of 999 mm is an outlier to cut, not a stroke of metres
         t0 = time.perf_counter()
         say("checking the sensors")
         faults: list = []
@@ -190,6 +181,17 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
             fixed.append(repaired)
             analysed += pieces
         timings["faults"] = time.perf_counter() - t0
+        problems = [p for lg in fixed for p in log_problems(lg)]
+    if problems:  # implausible units or sampling: nothing to estimate, the problem is the verdict
+        report = build_report(loaded, modes={}, parameters={}, fit={}, diagnosis=None, baseline=base,
+                              baseline_path=str(baseline) if baseline else None,
+                              warnings=_messages(caught0[n_load_warnings:]),
+                              generated=generated, data_problems=problems, extra=_thresholds_extra(ths[0]),
+                              data_faults=[f.to_json() for f in faults])
+        return Analysis(logs=tuple(fixed), states=(), identification=None, diagnoses=(), report=report,
+                        timings=timings, loaded=tuple(loaded), faults=tuple(faults))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RigidWarning)
         t0 = time.perf_counter()
         say("estimating states (Kalman/RTS)")
         states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in analysed]

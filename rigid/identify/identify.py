@@ -636,22 +636,6 @@ def _require_finite(d: LogData) -> None:
                                   "channel carries NaN or infinite values: repair or cut that span of the log")
 
 
-def _sel_dofs(sel: list[int], dof: int) -> tuple[str, ...]:
-    """The directions (``heave``/``pitch``) of the coordinates an eigen-problem used."""
-    return ("heave",) if dof == 1 else tuple(("heave", "pitch")[c] for c in sel)
-
-
-def _solve_or_reason(p, cov, build, **kw) -> tuple[list[IdentifiedMode], str]:  # noqa: ANN001, ANN003
-    """:func:`solve_modes`, or ``([], reason)`` when the identified matrices cannot give modes."""
-    from rigid.exceptions import ModalInputError
-
-    try:
-        return solve_modes(p, cov, build, **kw), ""
-    except ModalInputError as e:
-        return [], (f"not determined: {e}; a swapped or sign-flipped sensor channel is the likely cause "
-                    "(see data_faults), else the log does not determine the mass")
-
-
 def _reduced(m: IdentifiedMode, K: np.ndarray, l_ref: float) -> IdentifiedMode:
     """A mode computed with one direction alone: widen its error by the coupling it ignores.
 

@@ -10,7 +10,6 @@ from rigid.diagnose.faults import SAMPLES_PER_PERIOD, check_results
 from rigid.exceptions import (
     IdentificationError,
     ModalInputError,
-    RigidError,
     check_pencil,
 )
 from rigid.identify._regress import fit_wls
@@ -30,27 +29,20 @@ def test_solve_modes_gives_the_closed_form_on_a_good_pencil():
 
 
 @pytest.mark.parametrize("p, what", [
-    (np.array([np.nan, 10.0, 1e4, 1e4]), "not finite"),
+    (np.array([np.nan, 10.0, 1e4, 1e4]), "not determined"),
     (np.array([-100.0, 10.0, 1e4, 1e4]), "not positive definite"),
-    (np.array([100.0, 10.0, np.inf, 1e4]), "not finite"),
+    (np.array([100.0, 10.0, np.inf, 1e4]), "not determined"),
 ])
-def test_solve_modes_refuses_a_bad_pencil(p, what):
-    with pytest.raises(ModalInputError, match=what) as e:
-        solve_modes(p, np.zeros((4, 4)), _build, kind="mechanical", l_ref=1.0, excited_by={})
-    assert isinstance(e.value, RigidError) and isinstance(e.value, ValueError)
+def test_solve_modes_gives_null_modes_with_the_reason_on_a_bad_pencil(p, what):
+    # data, not a bug: no exception (no "internal error"), every mode null and saying why
+    modes = solve_modes(p, np.zeros((4, 4)), _build, kind="mechanical", l_ref=1.0, excited_by={})
+    assert [m.dof for m in modes] == ["heave", "pitch"]
+    assert all(m.freq_hz is None and m.freq_std_hz is None and what in m.reason for m in modes)
 
 
 def test_check_pencil_refuses_an_asymmetric_mass():
     with pytest.raises(ModalInputError, match="symmetric"):
         check_pencil(np.array([[1.0, 0.5], [0.0, 1.0]]), np.eye(2), "test")
-
-
-def test_identify_turns_a_bad_pencil_into_null_modes_with_the_reason():
-    from rigid.identify.identify import _solve_or_reason
-
-    modes, why = _solve_or_reason(np.array([-1.0, 1.0, 1.0, 1.0]), np.zeros((4, 4)), _build, kind="mechanical",
-                                  l_ref=1.0, excited_by={})
-    assert modes == [] and "not positive definite" in why and "data_faults" in why
 
 
 def test_regression_refuses_non_finite_columns_by_name():
