@@ -49,7 +49,8 @@ def _model(rig: str, week: int):  # noqa: ANN202
 
     osc = get_preset("plant")
     t = truth(rig, week)
-    return osc.with_changes(
+    return dataclasses.replace(
+        osc,
         cylinder_left=dataclasses.replace(osc.cylinder_left, leakage_internal_m5_per_Ns=t["leakage_internal_left_m5_per_Ns"]),
         friction_left=dataclasses.replace(osc.friction_left, coulomb_N=t["friction_coulomb_left_N"]))
 
