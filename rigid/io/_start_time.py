@@ -97,7 +97,10 @@ def _mcap(path: str) -> str:
 def _mdf(path: str) -> str:
     import asammdf
 
-    mdf = asammdf.MDF(path)
+    from rigid.io._quiet import quiet_decoders
+
+    with quiet_decoders():  # a damaged header: the loader says so in one line, asammdf stays quiet
+        mdf = asammdf.MDF(path)
     try:
         return parse_start_time(mdf.header.start_time)
     finally:
@@ -107,7 +110,10 @@ def _mdf(path: str) -> str:
 def _tdms(path: str) -> str:
     import nptdms
 
-    f = nptdms.TdmsFile.read_metadata(path)
+    from rigid.io._quiet import quiet_decoders
+
+    with quiet_decoders():
+        f = nptdms.TdmsFile.read_metadata(path)
     if "start_time" in f.properties:
         return parse_start_time(f.properties["start_time"])
     for group in f.groups():

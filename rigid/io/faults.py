@@ -44,7 +44,7 @@ from rigid.io.sweeplog import CHANNEL_QUANTITY, SweepLog
 
 __all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "STUCK_RUN", "OUTLIER_K", "REL_FLOOR",
            "EDGE_SLOPE",
-           "OUTLIER_MAX", "STEP_SETTLE", "CORR_MIN", "MIN_PIECE_S", "MARGIN_S", "KINDS"]
+           "OUTLIER_MAX", "STEP_SETTLE", "STEPS_MAX", "CORR_MIN", "MIN_PIECE_S", "MARGIN_S", "KINDS"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -52,6 +52,9 @@ STUCK_RUN = 20  #: shortest run of equal samples reported as a stuck sensor
 OUTLIER_K = 12.0  #: robust standard deviations beyond which a sample (or a jump) is an outlier (a step)
 OUTLIER_MAX = 3  #: longest run of outlying samples treated as isolated outliers
 STEP_SETTLE = 10  #: samples within which a jump undone is a spike, not a step
+#: more "steps" than this in one channel are the signal's own dynamics (a servo valve's flow
+#: kinks at every reversal), not a sensor's zero jumping: a zero jump is a rare, single event
+STEPS_MAX = 2
 CORR_MIN = 0.5  #: |correlation| a sign test needs before it decides
 MIN_PIECE_S = 2.0  #: a clean piece shorter than this [s] is not analysed
 MARGIN_S = 0.02  #: added on each side of a cut span [s] (the smoother's reach)
@@ -262,7 +265,7 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndar
                     "the part before the step is left out of the analysis")
             + "; check the sensor's zero (an offset jump) and re-record",
             cut=True, extra={"t_step_s": ts, "jump": float(jump)}))
-    return out
+    return out if len(out) <= STEPS_MAX else []
 
 
 def _corr(a: FloatArray, b: FloatArray) -> float:

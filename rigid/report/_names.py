@@ -38,7 +38,7 @@ RELEVANCE: dict[str, float] = {
 # (``zz_custom_N``); name suffix -> unit, longest first.  Registry names never use this.
 _SUFFIX_UNITS: tuple[tuple[str, str], ...] = (
     ("_m5_per_Ns", "m^5/(N s)"), ("_Nm_per_rad", "N m/rad"), ("_Nms_per_rad", "N m s/rad"),
-    ("_N_per_m", "N/m"), ("_Ns_per_m", "N s/m"), ("_kgm2", "kg m^2"), ("_kg", "kg"), ("_Pa", "Pa"),
+    ("_N_per_m", "N/m"), ("_N_per_rad", "N/rad"), ("_Ns_per_rad", "N s/rad"), ("_Ns_per_m", "N s/m"), ("_kgm2", "kg m^2"), ("_kg", "kg"), ("_Pa", "Pa"),
     ("_hz", "Hz"), ("_N", "N"), ("_m", "m"), ("_s", "s"),
 )
 
@@ -56,6 +56,11 @@ def _mode_index(name: str) -> int | None:
     if len(parts) == 3 and parts[0] in ("mechanical", "integrated") and parts[1].isdigit() and parts[2] == "hz":
         return int(parts[1])
     return None
+
+
+def _suffix(name: str) -> str:
+    """The unit suffix a name ends in (``_m5_per_Ns``, ``_hz``...), "" when none."""
+    return next((sfx for sfx, _ in _SUFFIX_UNITS if name.endswith(sfx)), "")
 
 
 def _is_mode(name: str) -> bool:
@@ -113,7 +118,7 @@ def label_of(name: str) -> str:
         return f"{parts[0]} {parts[1]} mode" + (f" {parts[2]}" if len(parts) == 4 else "")
     spec = spec_of(name)
     if spec is None:
-        suffix = next((sfx for sfx, _ in _SUFFIX_UNITS if name.endswith(sfx)), "")
+        suffix = _suffix(name)
         return (name[: -len(suffix)] if suffix else name).replace("_", " ")
     if spec.side and f"_{spec.side}" not in name:  # the 1-DoF form: no side
         return spec.label.replace(f" {spec.side}", "")

@@ -206,8 +206,6 @@ def test_fixed_frequency_production_log(logs, tmp_path: Path) -> None:
     assert rep["bands"] == [] and "single excitation frequency" in rep["bands_reason"]
 
 
-@pytest.mark.xfail(strict=True, reason="needs the identify-side change: one frequency cannot separate stiffness "
-                                       "from mass; today mass is -2.8 % at 4 std instead of null with the reason")
 def test_fixed_frequency_stiffness_and_mass_within_tolerance_or_null(logs, tmp_path: Path) -> None:
     path, truth = logs["fixed"]
     _, rep = analyze(tmp_path, path)
@@ -257,8 +255,6 @@ def test_multisine_diagnosis_has_no_band_flags(logs) -> None:
     assert d["bands"] == [] and "broadband" in d["bands_reason"] and d["operating_window_hz"] is None
 
 
-@pytest.mark.xfail(strict=True, reason="needs the identify-side change: a force-driven 1-DoF rig without a "
-                                       "piston area (load cell, no pressures) is refused today")
 def test_multisine_log(logs, tmp_path: Path) -> None:
     path, truth = logs["multisine"]
     r, rep = analyze(tmp_path, path, check=False)
