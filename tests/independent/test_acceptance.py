@@ -3,7 +3,7 @@ independent simulator's logs, against its truth.
 
 Plant logs are short (30-40 s at 500 Hz) to keep the suite fast; each log is simulated once per
 module.  Tests that need the identification to handle these logs better than it does today are
-strict xfails naming what they need.
+strict xfails naming what is still short.
 """
 
 from __future__ import annotations
@@ -127,8 +127,8 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, dict
 
 
 # ------------------------------------------------------------------------ heave sweeps, no flows
-@pytest.mark.xfail(strict=True, reason="needs the identify-side change: forced-line rejection of the step "
-                                       "frequencies' harmonics (integrated mode -3.3 %, bulk modulus -6.5 % at 7 std)")
+@pytest.mark.xfail(strict=True, reason="the integrated mode and bulk modulus come out null (once the steps' "
+                                       "harmonics are removed no resonance is left), not within 2 % / 5 %")
 def test_stepped_heave_sweep_without_flows(logs, tmp_path: Path) -> None:
     path, truth = logs["stepped"]
     _, rep = analyze(tmp_path, path)
@@ -139,8 +139,8 @@ def test_stepped_heave_sweep_without_flows(logs, tmp_path: Path) -> None:
     assert not misses(rep, truth)
 
 
-@pytest.mark.xfail(strict=True, reason="needs the identify-side change: without flows the bulk modulus of "
-                                       "this 30-s 500 Hz chirp comes out -5.4 % (tolerance 5 %)")
+@pytest.mark.xfail(strict=True, reason="integrated heave mode 45.60 +- 1.15 Hz against 46.88 (-2.7 %) and "
+                                       "bulk modulus -5.4 % +- 6.8 %: right within their errors, not within 2 % / 5 %")
 def test_chirp_heave_sweep_without_flows(logs, tmp_path: Path) -> None:
     path, truth = logs["chirp"]
     _, rep = analyze(tmp_path, path)
@@ -229,8 +229,8 @@ def test_pulse_log_diagnosis_has_no_bands_with_the_reason(logs) -> None:
     assert [t["kind"] for t in d["tests"]] == ["pulses"]
 
 
-@pytest.mark.xfail(strict=True, reason="needs the identify-side change: a force-driven 1-DoF rig without a "
-                                       "piston area (load cell, no pressures) is refused today")
+@pytest.mark.xfail(strict=True, reason="the load-cell pulse log now analyses (no piston area needed), but the "
+                                       "viscous damping is 75 % off (tolerance 5 %)")
 def test_one_dof_load_cell_pulse_log(logs, tmp_path: Path) -> None:
     path, truth = logs["pulses"]
     r, rep = analyze(tmp_path, path, check=False)
