@@ -21,14 +21,11 @@ __all__ = ["analyse_log", "worker_init", "sha256_of"]
 
 
 def sha256_of(path: str) -> str:
-    """SHA-256 of the file's bytes (the log's identity in the history database)."""
-    import hashlib
+    """SHA-256 of the file's bytes (the log's identity in the history database): the same digest
+    as the log's ``Source.sha256``."""
+    from rigid.io.load import file_sha256
 
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        while chunk := f.read(1 << 22):
-            h.update(chunk)
-    return h.hexdigest()
+    return file_sha256(path)
 
 
 def _one_line(e: BaseException) -> str:

@@ -19,7 +19,7 @@ from rigid.io.rig import RigDescription, read_rig, rig_from_toml, rig_to_toml
 from rigid.io.sweeplog import CHANNEL_QUANTITY, Source, SweepLog
 from rigid.units import UNITS, from_si, join_unit, unit_factor
 
-__all__ = ["load_sweep", "save_sweep", "FORMATS", "format_of", "log_stem", "sidecar_rig_path"]
+__all__ = ["load_sweep", "save_sweep", "FORMATS", "format_of", "log_stem", "sidecar_rig_path", "file_sha256"]
 
 #: format name -> file suffixes
 FORMATS: dict[str, tuple[str, ...]] = {
@@ -127,7 +127,8 @@ def _embedded_rig_text(fmt: str, path: str) -> str | None:
     return None  # MCAP/MDF/TDMS: found while reading
 
 
-def _sha256(path: str) -> str:
+def file_sha256(path: str) -> str:
+    """SHA-256 of a file's bytes, read in 4 MiB blocks (a log's identity: ``Source.sha256``)."""
     h = hashlib.sha256()
     with open(path, "rb") as f:
         while chunk := f.read(1 << 22):
@@ -203,7 +204,7 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
     with quiet_decoders():
         check_log_budget(fmt, p, select)  # declared size against the memory budget, before reading
     with ThreadPoolExecutor(max_workers=1) as pool:  # hashlib releases the GIL: hash while parsing
-        digest = pool.submit(_sha256, p)
+        digest = pool.submit(file_sha256, p)
         raw = _read_guarded(fmt, p, select)
         sha = digest.result()
     if rig_obj is None and raw.rig_text is not None and not embedded_used:
