@@ -120,3 +120,10 @@ def make_fleet(root: Path, weeks: int = 26) -> dict[str, list[Path]]:
         out[rig] = [write_log(folder, rig, w, seed=1000 * k + w) for w in range(weeks)]
     out["corrupt"] = write_corrupt(root / "rig_a")
     return out
+
+
+def write_job(job: tuple) -> Path:
+    """``write_log`` of one ``(folder, rig, week, seed)`` job (for a process pool: it lives here,
+    not in a conftest, whose module name another test folder's conftest may hold)."""
+    folder, rig, week, seed = job
+    return write_log(folder, rig, week, seed=seed)

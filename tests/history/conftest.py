@@ -7,7 +7,6 @@ import os
 import subprocess
 import sys
 import uuid
-from pathlib import Path
 
 import pytest
 
@@ -31,17 +30,12 @@ def fleet(tmp_path_factory) -> dict:
     jobs = [(root / rig.replace(" ", "_").lower(), rig, w, 1000 * k + w)
             for k, rig in enumerate(("rig A", "rig B", "rig C")) for w in range(26)]
     with ProcessPoolExecutor(2, mp_context=mp.get_context("spawn")) as pool:
-        paths = list(pool.map(_write, jobs))
+        paths = list(pool.map(_fleet.write_job, jobs))  # a uniquely named module: picklable
     out: dict = {"root": root}
     for (_, rig, _, _), p in zip(jobs, paths):
         out.setdefault(rig, []).append(p)
     out["corrupt"] = _fleet.write_corrupt(root / "rig_a")
     return out
-
-
-def _write(job: tuple) -> Path:
-    folder, rig, week, seed = job
-    return _fleet.write_log(folder, rig, week, seed=seed)
 
 
 @pytest.fixture(scope="session")

@@ -41,7 +41,8 @@ def test_numeric_time_has_no_start_time(tmp_path):
     p = tmp_path / "plain.csv"
     _frame().to_csv(p, index=False)
     log = load_sweep(p)
-    assert log.source.start_time == "" and log.source.start_time_from == ""
+    # no datetime column: the start time is the file's modification time, and says so
+    assert log.source.start_time_from == "mtime" and log.source.start_time
 
 
 def test_units_table_converts_and_a_contradiction_is_refused(tmp_path):
