@@ -19,7 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Step", "excitation_steps", "harmonic_free", "is_harmonic", "MIN_STEP_S", "STEP_RTOL"]
+__all__ = ["Step", "excitation_steps", "harmonic_free", "is_harmonic", "forced_line", "MIN_STEP_S", "STEP_RTOL",
+           "N_SEGMENTS"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -29,6 +30,12 @@ MIN_STEP_S = 1.0
 STEP_RTOL = 0.01
 #: the log is a stepped (or fixed-frequency) excitation when steps cover this share of it
 MIN_STEP_COVER = 0.6
+#: a continuous sweep is cut into this many time segments to see whether a line moves with it
+N_SEGMENTS = 4
+#: a line "moves" when its frequency spreads by more than this share over the segments
+MOVE_RTOL = 0.04
+#: ... "with the excitation" when its ratio to the segment's excitation frequency stays within this
+RATIO_RTOL = 0.03
 #: start and end of each step left out of the harmonic fit (transients of the step change) [s]
 STEP_TRIM_S = 0.25
 
@@ -156,3 +163,62 @@ def is_harmonic(freq_hz: float, step_freqs_hz: list[float], tol_hz: float, *, in
                 if ll >= 1 and abs(rest - ll * fj) <= tol_hz:
                     return True
     return False
+
+
+def _segment_lines(y: FloatArray, f_inst: FloatArray, rate_hz: float, freq_hz: float
+                   ) -> list[tuple[float, float, float]]:
+    """Per time segment: (median excitation frequency, the strongest peak within +-25 % of
+    ``freq_hz``, its std); segments without one are left out."""
+    from rigid.identify._spectra_peaks import spectral_peaks
+
+    out = []
+    n = y.size // N_SEGMENTS
+    for i in range(N_SEGMENTS):
+        seg, fe = y[i * n:(i + 1) * n], f_inst[i * n:(i + 1) * n]
+        fe = fe[np.isfinite(fe) & (fe > 0)]
+        if fe.size < n // 2 or seg.size < 4 * rate_hz:
+            continue
+        f_e = float(np.median(fe))
+        pk = spectral_peaks(seg, rate_hz, f_exc_hz=(float(fe.min()), float(fe.max())), n_harmonics=1,
+                            f_min_hz=0.75 * freq_hz, f_max_hz=1.25 * freq_hz,
+                            nperseg=int(min(seg.size // 2, 4 * rate_hz)), max_peaks=1)
+        if pk:
+            out.append((f_e, pk[0].freq_hz, pk[0].freq_std_hz))
+    return out
+
+
+def forced_line(y: FloatArray, f_inst: FloatArray | None, rate_hz: float, freq_hz: float,
+                damping_ratio: float | None) -> str | None:
+    """Why a spectral line of a continuous sweep at ``freq_hz`` is a forced line, or None.
+
+    The log is cut into :data:`N_SEGMENTS` time segments and the line is looked for in each:
+
+    - it **moves with the excitation** when its frequency spreads by more than
+      :data:`MOVE_RTOL` while its ratio to the segment's excitation frequency stays within
+      :data:`RATIO_RTOL` and it is a harmonic (:func:`is_harmonic`) of it in every segment (a
+      harmonic k f(t) of a slow sweep);
+    - it **stays put while the excitation moves** and is narrower than a resonance (its width
+      unresolved: ``damping_ratio`` None) - a tone of a pump, a motor or the mains.  A
+      resonance stays put too, but it has a width.
+
+    ``f_inst``: the excitation's instantaneous frequency per sample [Hz] (None: no check).
+    """
+    if f_inst is None or y.size != f_inst.size:
+        return None
+    lines = _segment_lines(y, f_inst, rate_hz, freq_hz)
+    if len(lines) < 3:
+        return None
+    fe = np.array([a for a, _, _ in lines])
+    fp = np.array([b for _, b, _ in lines])
+    spread = float(np.ptp(fp) / np.mean(fp))
+    moving_exc = float(np.ptp(fe) / np.mean(fe)) > MOVE_RTOL
+    ratio = fp / fe
+    if spread > MOVE_RTOL and float(np.ptp(ratio) / np.mean(ratio)) <= RATIO_RTOL and all(
+            is_harmonic(b, [a], max(3.0 * s, RATIO_RTOL * b), intermod=False) for a, b, s in lines):
+        k = int(round(float(np.mean(ratio))))
+        return (f"the line near {freq_hz:.2f} Hz moves with the excitation ({fp.min():.2f}-{fp.max():.2f} Hz, "
+                f"{k} times the excitation frequency): a harmonic, not a resonance")
+    if moving_exc and spread <= MOVE_RTOL and damping_ratio is None:
+        return (f"the line at {freq_hz:.2f} Hz stays put while the excitation moves and is narrower than a resonance "
+                "(no resolved width): a tone of a pump, motor or the mains, not a resonance")
+    return None

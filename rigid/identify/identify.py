@@ -22,7 +22,7 @@ from rigid.exceptions import IdentifiabilityWarning, IdentificationError
 from rigid.identify._prep import Geometry, LogData, geometry_of, prepare
 from rigid.identify.containers import Modes, ReadOnlyMap
 from rigid.identify.hydraulics import SideHydraulics, fit_hydraulics
-from rigid.identify.mechanics import MechanicsFit, fit_mechanics
+from rigid.identify.mechanics import AT_SPEED_NOTE, MechanicsFit, fit_mechanics
 from rigid.identify.modal import IdentifiedMode, hydraulic_matrix, solve_modes
 from rigid.identify.params import ParameterEstimate, parameter_table
 from rigid.model import hydraulic_stiffness
@@ -170,7 +170,7 @@ def _peak_of_steps(log, y: np.ndarray, steps: list, reference: np.ndarray, f_exc
 
 def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str | None]:  # noqa: ANN001
     """The 1st integrated mode as a pressure-spectrum peak that is not a forced line, or the reason."""
-    from rigid.identify._forced import excitation_steps
+    from rigid.identify._forced import excitation_steps, forced_line
     from rigid.identify.spectra import spectral_peaks
 
     if not has_pressures(log):
@@ -187,7 +187,29 @@ def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str |
     peaks = spectral_peaks(y, log.rate_hz, f_exc_hz=(lo, hi), n_harmonics=3, f_min_hz=f_min, f_max_hz=f_max)
     if not peaks:
         return None, "no clear integrated-mode peak in the pressure spectra"
-    return _to_peak(log, peaks), None
+    f_inst = _excitation_frequency(cmd, log.rate_hz)
+    why = []
+    kept = []
+    for p in peaks[:3]:
+        w = forced_line(y, f_inst, log.rate_hz, p.freq_hz, p.damping_ratio)
+        (why if w else kept).append(w or p)
+    if not kept:
+        return None, "; ".join(why)
+    return _to_peak(log, kept), None
+
+
+def _excitation_frequency(cmd: np.ndarray | None, rate_hz: float) -> np.ndarray | None:
+    """The command's instantaneous frequency per sample [Hz] (NaN where invalid), or None."""
+    from rigid.exceptions import RigidError
+    from rigid.identify.spectra import instantaneous_frequency
+
+    if cmd is None or not np.ptp(cmd) > 0:
+        return None
+    try:
+        inst = instantaneous_frequency(cmd, rate_hz)
+    except RigidError:
+        return None
+    return np.where(inst.valid, inst.f_hz, np.nan)
 
 
 def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Sequence[StateEstimate] | None = None,
@@ -249,7 +271,11 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
         mech = fit_mechanics(data, geo, known=known, smoothing_m_s=smoothing_m_s)
     notes += [str(w.message) for w in caught]
     if cutoff_hz is None:
-        mech = _cutoff_sensitivity(mech, logs, states, data, geo, known)
+        first = mech
+        mech, wide_data = _split_at_speed(mech, logs, states, data, geo, known, smoothing_m_s)
+        if mech is not first:
+            notes = [n_ for n_ in notes if n_ not in first.notes] + list(mech.notes)
+        mech = _cutoff_sensitivity(mech, logs, states, wide_data, geo, known)
     t0 = _lap(timings, "mechanics", t0)
     hyd: dict[str, SideHydraulics] = {}
     sides = ("left", "right") if geo.dof == 2 else ("left",)
@@ -277,6 +303,38 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
                           notes=tuple(notes), timings_s=timings)
 
 
+#: common low-pass cutoffs tried, as multiples of the default, when the viscous/Coulomb split
+#: needs the instants at speed resolved (short moves of a pulse or step log)
+SPLIT_CUTOFF_FACTORS = (2.0, 4.0, 8.0)
+
+
+def _split_at_speed(mech: MechanicsFit, logs: list, states: list, data: list[LogData], geo: Geometry,
+                    known: dict[str, float], v_s: float | None) -> tuple[MechanicsFit, list[LogData]]:
+    """Where viscous damping and Coulomb friction are strongly correlated and the default
+    low-pass leaves too few instants at speed (the moves of a pulse log last a few samples of
+    the decimated log), solve the equations again with a wider common low-pass (2x, 4x, 8x,
+    up to 0.4x the sample rate) until the at-speed solution of :func:`fit_mechanics` applies.
+
+    Returns the mechanics and the prepared data they rest on (the input ones when unchanged).
+    """
+    from rigid.identify.mechanics import split_uncertain
+
+    if not split_uncertain(mech.fit) or any(n.startswith(AT_SPEED_NOTE) for n in mech.notes):
+        return mech, data
+    for factor in SPLIT_CUTOFF_FACTORS:
+        fcs = [min(factor * d.cutoff_hz, 0.4 * lg.rate_hz) for lg, d in zip(logs, data)]
+        if all(fc <= 1.2 * d.cutoff_hz for fc, d in zip(fcs, data)):
+            break
+        wide = [prepare(lg, st, geo, cutoff_hz=fc, v_s=v_s, include_flows=False)
+                for lg, st, fc in zip(logs, states, fcs)]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            other = fit_mechanics(wide, geo, known=known, smoothing_m_s=v_s)
+        if any(n.startswith(AT_SPEED_NOTE) for n in other.notes) and other.fit.names == mech.fit.names:
+            return other, wide
+    return mech, data
+
+
 def _cutoff_sensitivity(mech: MechanicsFit, logs: list, states: list, data: list[LogData], geo: Geometry,
                         known: dict[str, float]) -> MechanicsFit:
     """Widen the mechanics' covariance by the estimate's sensitivity to the common low-pass.
@@ -294,9 +352,10 @@ def _cutoff_sensitivity(mech: MechanicsFit, logs: list, states: list, data: list
         if fc2 <= 1.2 * d.cutoff_hz:
             return mech
         wide.append(prepare(lg, st, geo, cutoff_hz=fc2, v_s=mech.smoothing_m_s, include_flows=False))
+    at_speed = any(n.startswith(AT_SPEED_NOTE) for n in mech.notes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        other = fit_mechanics(wide, geo, known=known, smoothing_m_s=mech.smoothing_m_s)
+        other = fit_mechanics(wide, geo, known=known, smoothing_m_s=mech.smoothing_m_s, at_speed=at_speed or False)
     if other.fit.names != mech.fit.names:
         return mech
     dv = other.fit.values - mech.fit.values

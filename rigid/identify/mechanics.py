@@ -28,13 +28,26 @@ from rigid.identify._prep import Geometry, LogData
 from rigid.identify._regress import N_BLOCKS, LSFit, fit_wls
 from rigid.parameters import known_columns
 
-__all__ = ["MechanicsFit", "fit_mechanics", "EXCITATION_THRESHOLD"]
+__all__ = ["MechanicsFit", "fit_mechanics", "EXCITATION_THRESHOLD", "AT_SPEED_M_S", "AT_SPEED_NOTE",
+           "split_uncertain"]
 
 FloatArray = npt.NDArray[np.float64]
 
 #: a direction (heave or pitch) counts as excited when its motion is at least this fraction of
 #: the other's (pitch measured as l_ref * theta, in metres at the cylinders)
 EXCITATION_THRESHOLD = 0.10
+
+#: when the fit's viscous and Coulomb terms are this correlated, the split is re-solved on the
+#: instants where every cylinder moves faster than :data:`AT_SPEED_M_S`
+SPLIT_CORRELATION = 0.9
+#: "at speed": 4x the largest profiled Coulomb velocity scale; there the friction of a seal is
+#: its sliding value (tanh saturated, Stribeck rise gone) and c v + F_c sign(v) is exact [m/s]
+AT_SPEED_M_S = 0.032
+#: the at-speed rows must be at least this share of the log and span a factor of speeds
+AT_SPEED_MIN_SHARE = 0.05
+AT_SPEED_MIN_SPAN = 2.0
+#: the note that says the fit was taken from the instants at speed starts with this
+AT_SPEED_NOTE = "viscous damping and Coulomb friction were strongly correlated over the whole log"
 
 #: report parameter name -> regression column (2-DoF, 1-DoF), from the registry; these names
 #: (and the older 1-DoF ones, rigid.parameters.ALIASES) are the ones accepted under [known]
@@ -276,6 +289,63 @@ def _friction_law_cov(fit: LSFit, system: _System, X: FloatArray, y: FloatArray,
     return replace(fit, cov=fit.cov + np.outer(d, d))
 
 
+def _speeds(system: _System) -> FloatArray:
+    """Per row of :meth:`_System.build`: the slowest cylinder's |velocity| at that instant and
+    the instants around it within the common low-pass's response (one period of its cutoff on
+    each side: the filter smears the stick and reversal forces that far) [m/s]."""
+    from scipy.ndimage import minimum_filter1d
+
+    out = []
+    for i, d in enumerate(system.data):
+        c = d.cols
+        if system.geo.dof == 1:
+            sp = np.abs(c["v"])
+        else:
+            l1, l2 = system.geo.arm_left_m, system.geo.arm_right_m
+            sp = np.minimum(np.abs(c["v"] - l1 * c["om"]), np.abs(c["v"] + l2 * c["om"]))
+        guard = int(np.ceil(d.rate_hz / d.cutoff_hz))
+        sp = minimum_filter1d(sp, size=2 * guard + 1, mode="nearest")
+        out += [sp] * len(system.equations(i, 0))
+    return np.concatenate(out)
+
+
+def split_uncertain(fit: LSFit) -> bool:
+    """Whether a damping column and a Coulomb column of the fit are strongly correlated."""
+    r = fit.corr()
+    damp = [i for i, n in enumerate(fit.names) if n in ("c", "czz", "ctt")]
+    fric = [i for i, n in enumerate(fit.names) if n in ("Fc", "FcL", "FcR")]
+    return any(abs(r[i, j]) >= SPLIT_CORRELATION for i in damp for j in fric)
+
+
+def _at_speed(fit: LSFit, system: _System, X: FloatArray, y: FloatArray, w: FloatArray, lg_: np.ndarray,
+              ti: np.ndarray, lag: int, *, force: bool | None = None) -> tuple[LSFit, str | None]:
+    """Re-solve the equations on the instants at speed when the viscous/Coulomb split is uncertain.
+
+    Most of a pulse or step log is spent at low speed (holds, reversals), where a real seal's
+    friction is not ``F_c tanh(v / v_s)``: it rises towards standstill (Stribeck) and sticks.
+    The fit then trades viscous damping for Coulomb friction (both fit the low-speed force) and
+    the two come out strongly correlated, the damping off by tens of percent.  At speed (every
+    cylinder faster than :data:`AT_SPEED_M_S`) friction is its sliding value and the equation
+    is exact; if those instants are numerous enough and span a range of speeds, the whole fit is
+    taken from them (same weights and covariance).  ``force``: whatever the correlation.
+    Returns the fit and a note (None: unchanged).
+    """
+    if not (force or split_uncertain(fit)):
+        return fit, None
+    sp = _speeds(system)
+    keep = sp >= AT_SPEED_M_S
+    if keep.mean() < AT_SPEED_MIN_SHARE or np.percentile(sp[keep], 90) < AT_SPEED_MIN_SPAN * AT_SPEED_M_S:
+        return fit, None
+    if np.any(np.linalg.svd(X[keep] * w[keep, None], compute_uv=False)[-1:] <= 0):
+        return fit, None
+    fast = fit_wls(X[keep], y[keep], fit.names, weights=w[keep], lag=lag, groups=lg_[keep], time_index=ti[keep],
+                   blocks=N_BLOCKS)
+    if not np.all(np.isfinite(fast.values)):
+        return fit, None
+    return fast, (f"{AT_SPEED_NOTE}; the equations are solved on the {100 * keep.mean():.0f} % of instants with every cylinder faster than "
+                  f"{AT_SPEED_M_S * 1e3:.0f} mm/s, where friction is its sliding value")
+
+
 def _fit_notes(fit: LSFit, undetermined: dict[str, str]) -> list[str]:
     notes: list[str] = []
     if fit.cond > 1e8:
@@ -287,9 +357,13 @@ def _fit_notes(fit: LSFit, undetermined: dict[str, str]) -> list[str]:
     return notes
 
 
-def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float], smoothing_m_s: float | None
-                  ) -> MechanicsFit:
-    """Stack every log's equations and solve them jointly (shared physics, per-log offsets)."""
+def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float], smoothing_m_s: float | None,
+                  at_speed: bool | None = None) -> MechanicsFit:
+    """Stack every log's equations and solve them jointly (shared physics, per-log offsets).
+
+    ``at_speed``: solve on the instants at speed only (see :func:`_at_speed`): None when the
+    viscous/Coulomb split is uncertain, True whenever there are enough such instants, False never.
+    """
     dof = geo.dof
     notes: list[str] = []
     excitation, excited_by = _excitation(data, geo)
@@ -324,6 +398,10 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
         if kbest in (0, len(grid) - 1):
             notes.append(f"the Coulomb velocity scale v_s sits at the edge of the profiled grid "
                          f"({smoothing_m_s * 1e3:.2g} mm/s); friction may be poorly described by tanh(v / v_s)")
+    fast, why = _at_speed(fit, system, X, y, w, lg_, ti, lag, force=at_speed) if at_speed is not False else (fit, None)
+    if why is not None:
+        fit = fast
+        notes = [n for n in notes if not n.startswith("the Coulomb velocity scale")] + [why]
     notes += _fit_notes(fit, undetermined)
     for n_ in notes:
         warnings.warn(n_, IdentifiabilityWarning, stacklevel=3)

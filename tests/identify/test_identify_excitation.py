@@ -189,3 +189,39 @@ def test_friction_free_rig_reports_no_negative_friction() -> None:
     if p.value is not None:  # within its error of zero, or below 20 N (about 1 % of the plant's friction)
         assert abs(p.value) <= max(3 * p.std, 20.0)
     assert math.isfinite(idn.modes.mechanical[0].freq_hz)
+
+
+def _slow_sweep(rate: float, dur: float, f0: float, f1: float) -> tuple[np.ndarray, np.ndarray]:
+    """A slow linear sweep f0 -> f1: its phase and instantaneous frequency."""
+    t = np.arange(int(dur * rate)) / rate
+    f = f0 + (f1 - f0) * t / dur
+    return 2 * np.pi * np.cumsum(f) / rate, f
+
+
+def test_a_line_that_moves_with_a_sweep_is_a_harmonic() -> None:
+    from rigid.identify._forced import forced_line
+
+    rate = 500.0
+    ph, f = _slow_sweep(rate, 48.0, 4.0, 4.6)
+    rng = np.random.default_rng(3)
+    y = np.sin(10 * ph) + 0.05 * rng.standard_normal(ph.size)  # the 10th harmonic: 40 -> 46 Hz
+    why = forced_line(y, f, rate, 43.0, None)
+    assert why is not None and "moves with the excitation" in why and "10 times" in why
+
+
+def test_a_tone_that_stays_put_is_not_a_resonance_but_a_resonance_is() -> None:
+    from scipy.signal import lfilter
+
+    from rigid.identify._forced import forced_line
+
+    rate = 500.0
+    ph, f = _slow_sweep(rate, 48.0, 1.0, 7.0)
+    rng = np.random.default_rng(4)
+    tone = np.sin(2 * np.pi * 50.0 * np.arange(ph.size) / rate) + 0.05 * rng.standard_normal(ph.size)
+    why = forced_line(tone, f, rate, 50.0, None)
+    assert why is not None and "stays put" in why
+    # a resonance at 46 Hz (zeta 0.05) driven by noise: stays put, has a width, is kept
+    w, z = 2 * np.pi * 46.0 / rate, 0.05
+    r = np.exp(-z * w)
+    res = lfilter([1.0], [1.0, -2 * r * np.cos(w * np.sqrt(1 - z**2)), r**2], rng.standard_normal(ph.size))
+    assert forced_line(res, f, rate, 46.0, 0.05) is None

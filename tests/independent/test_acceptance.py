@@ -229,8 +229,6 @@ def test_pulse_log_diagnosis_has_no_bands_with_the_reason(logs) -> None:
     assert [t["kind"] for t in d["tests"]] == ["pulses"]
 
 
-@pytest.mark.xfail(strict=True, reason="the load-cell pulse log now analyses (no piston area needed), but the "
-                                       "viscous damping is 75 % off (tolerance 5 %)")
 def test_one_dof_load_cell_pulse_log(logs, tmp_path: Path) -> None:
     path, truth = logs["pulses"]
     r, rep = analyze(tmp_path, path, check=False)
