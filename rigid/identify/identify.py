@@ -42,6 +42,7 @@ class IntegratedPeak:
     freq_hz: float
     freq_std_hz: float
     prominence_db: float
+    damping_ratio: float | None = None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -140,7 +141,8 @@ def _pressure_sum(log) -> np.ndarray:  # noqa: ANN001 - SweepLog
 
 def _to_peak(log, peaks: list) -> IntegratedPeak:  # noqa: ANN001
     p = min(peaks[:3], key=lambda p: p.freq_hz)  # the lowest prominent peak: the 1st integrated mode
-    return IntegratedPeak(log=log.name, freq_hz=p.freq_hz, freq_std_hz=p.freq_std_hz, prominence_db=p.prominence_db)
+    return IntegratedPeak(log=log.name, freq_hz=p.freq_hz, freq_std_hz=p.freq_std_hz, prominence_db=p.prominence_db,
+                          damping_ratio=p.damping_ratio)
 
 
 def _peak_of_steps(log, y: np.ndarray, steps: list, reference: np.ndarray, f_exc: tuple[float, float],  # noqa: ANN001
@@ -511,13 +513,52 @@ def _mechanical_modes(mech: MechanicsFit, mv: _MechVector, geo: Geometry) -> lis
     return out
 
 
+def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float]:
+    """The frequency the peak's oil columns would give without the valve's leak, and its std.
+
+    A real valve's pressure-flow coefficient is a leak in series with the oil spring (a
+    Maxwell element: stiffness K_h, relaxation rate a = beta K_c / V): it damps the integrated
+    mode and softens it, and the pressure spectrum peaks below the damped mode's natural
+    frequency.  From the peak's frequency and its width (damping ratio zeta) the pole is
+    ``s = w_n (-zeta + i sqrt(1 - zeta^2))`` with ``w_n = w_peak / sqrt(1 - 2 zeta^2)``; the heave
+    characteristic equation ``(m s^2 + c s + k)(s + a) + K_h s = 0`` is linear in (a, K_h) and
+    gives the column's own stiffness K_h; the frequency returned is ``sqrt((k + K_h) / m)``
+    scaled onto the peak (so the full model's brentq sees it).  Half the correction is added to
+    the std (the one-element leak model is a simplification).  Without a resolved width, or
+    when the inversion is not physical, the peak frequency is returned as it is.
+    """
+    f_p, s_p = peak.freq_hz, peak.freq_std_hz
+    zeta = peak.damping_ratio
+    M, K = mv.model.mechanical(mv.p)
+    m, k = float(M[0, 0]), float(K[0, 0])
+    c = float(mv.C[0, 0]) if np.all(np.isfinite(mv.C)) else 0.0
+    if zeta is None or not 0.0 < zeta < 0.5 or not m > 0:
+        return f_p, s_p
+    wp = 2 * math.pi * f_p
+    wn = wp / math.sqrt(1 - 2 * zeta**2)
+    sp = complex(-zeta * wn, wn * math.sqrt(1 - zeta**2))
+    P = m * sp * sp + c * sp + k
+    try:
+        a, kh = np.linalg.solve(np.array([[P.real, sp.real], [P.imag, sp.imag]]), -np.array([(P * sp).real, (P * sp).imag]))
+    except np.linalg.LinAlgError:
+        return f_p, s_p
+    kh0 = m * wp**2 - k
+    if not (a >= 0 and kh > 0 and kh0 > 0):
+        return f_p, s_p
+    f_t = f_p * math.sqrt((k + kh) / (k + kh0))
+    return f_t, math.hypot(s_p * f_t / f_p, 0.5 * (f_t - f_p))
+
+
 def _beta_from_peak(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float] | None:
     """The bulk modulus whose 1st integrated (heave) frequency, with the identified mechanics,
-    is the peak's; its error from the peak's by the slope df/dbeta.  None if there is none."""
+    is the peak's (corrected for the valve's leak, :func:`_undamped_column_hz`); its error from
+    the frequency's by the slope df/dbeta.  None if there is none."""
     from scipy.optimize import brentq
 
+    f_t, f_std = _undamped_column_hz(mv, peak)
+
     def gap(beta: float) -> float:
-        return mv.model.first_integrated_hz(mv.p, beta) - peak.freq_hz
+        return mv.model.first_integrated_hz(mv.p, beta) - f_t
 
     try:
         b0 = brentq(gap, 1e6, 1e12, xtol=1.0, rtol=1e-10)
@@ -525,7 +566,7 @@ def _beta_from_peak(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float
         return None
     h = 1e-4 * b0
     dfdb = (mv.model.first_integrated_hz(mv.p, b0 + h) - mv.model.first_integrated_hz(mv.p, b0 - h)) / (2 * h)
-    bstd = abs(peak.freq_std_hz / dfdb) if dfdb != 0 else float("inf")
+    bstd = abs(f_std / dfdb) if dfdb != 0 else float("inf")
     return float(b0), float(bstd)
 
 

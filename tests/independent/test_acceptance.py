@@ -139,8 +139,6 @@ def test_stepped_heave_sweep_without_flows(logs, tmp_path: Path) -> None:
     assert not misses(rep, truth)
 
 
-@pytest.mark.xfail(strict=True, reason="integrated heave mode 45.60 +- 1.15 Hz against 46.88 (-2.7 %) and "
-                                       "bulk modulus -5.4 % +- 6.8 %: right within their errors, not within 2 % / 5 %")
 def test_chirp_heave_sweep_without_flows(logs, tmp_path: Path) -> None:
     path, truth = logs["chirp"]
     _, rep = analyze(tmp_path, path)
