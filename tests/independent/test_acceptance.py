@@ -127,8 +127,10 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, dict
 
 
 # ------------------------------------------------------------------------ heave sweeps, no flows
-@pytest.mark.xfail(strict=True, reason="the integrated mode and bulk modulus come out null (once the steps' "
-                                       "harmonics are removed no resonance is left), not within 2 % / 5 %")
+@pytest.mark.xfail(strict=True, reason="the integrated mode and bulk modulus come out null with the reason (once the "
+                                       "steps' harmonics are removed no resonance is left); the harmonics' envelope "
+                                       "over the friction regressor's peaks at 46.0-47.5 Hz (noise-free / noisy log, "
+                                       "truth 46.88), half-power 40-56 Hz: too wide and noise-dependent for 2 % / 5 %")
 def test_stepped_heave_sweep_without_flows(logs, tmp_path: Path) -> None:
     path, truth = logs["stepped"]
     _, rep = analyze(tmp_path, path)
