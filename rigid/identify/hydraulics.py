@@ -18,11 +18,49 @@ import numpy as np
 from rigid.identify._prep import Geometry, LogData
 from rigid.identify._regress import N_BLOCKS, LSFit, fit_wls
 
-__all__ = ["SideHydraulics", "fit_hydraulics", "EIV_MAX_SHARE"]
+__all__ = ["SideHydraulics", "fit_hydraulics", "EIV_MAX_SHARE", "OFFSET_CHI2_P"]
 
 #: largest share of the 1/beta column's energy that regressor noise may have for the
 #: errors-in-variables correction to be applied
 EIV_MAX_SHARE = 0.25
+#: constant flows per chamber and log count as present when their chi-square exceeds the
+#: quantile of this tail probability
+OFFSET_CHI2_P = 1e-3
+
+
+def _offset_sensitivity(fit: LSFit, X: np.ndarray, y: np.ndarray, g: np.ndarray, t: np.ndarray, lag: int,
+                        noise_xtx: np.ndarray | None, chamber: np.ndarray) -> LSFit:
+    """Widen the covariance by the estimate's sensitivity to constant flows (sensor offsets).
+
+    Zero offsets of the pressure sensors enter the leak terms as a constant flow (C_int
+    (off_A - off_B): 7 % of the internal leakage flow at a 50 kPa offset difference and a
+    0.75 MPa static load pressure), flow-meter offsets directly; the fit without constants
+    then absorbs them into C_int and C_ext.  The equations are solved once more with a constant
+    per chamber and log; when those constants are significant (chi-square beyond the
+    :data:`OFFSET_CHI2_P` quantile), the shift of every parameter is added as a correlated
+    error (the values stay those of the better determined fit without constants).
+    """
+    from scipy.stats import chi2
+
+    groups = [(gi, ch) for gi in np.unique(g) for ch in (0.0, 1.0)]
+    C = np.column_stack([((g == gi) & (chamber == ch)).astype(float) for gi, ch in groups])
+    p = X.shape[1]
+    nx = None
+    if noise_xtx is not None:
+        nx = np.zeros((p + C.shape[1], p + C.shape[1]))
+        nx[:p, :p] = noise_xtx
+    names = list(fit.names) + [f"q0_{k}" for k in range(C.shape[1])]
+    other = fit_wls(np.hstack([X, C]), y, names, lag=lag, groups=g, time_index=t, noise_xtx=nx)
+    q0 = other.values[p:]
+    cq = other.cov[p:, p:]
+    try:
+        stat = float(q0 @ np.linalg.solve(cq, q0))
+    except np.linalg.LinAlgError:
+        return fit
+    if not np.isfinite(stat) or stat <= chi2.isf(OFFSET_CHI2_P, q0.size):
+        return fit
+    d = other.values[:p] - fit.values
+    return replace(fit, cov=fit.cov + np.outer(d, d))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -92,6 +130,8 @@ def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraul
         cov = fit.cov.copy()
         cov[0, 0] += (share * fit.values[0]) ** 2
         fit = replace(fit, cov=cov)
+    fit = _offset_sensitivity(fit, X, y, g, np.concatenate(ts), lag, noise_xtx if 0 < share <= EIV_MAX_SHARE else None,
+                              np.concatenate([np.zeros(len(a)) if k % 2 == 0 else np.ones(len(a)) for k, a in enumerate(ys)]))
     inv_b, inv_b_std = fit.get("inv_beta")
     beta = 1.0 / inv_b if inv_b > 0 else float("nan")
     beta_std = inv_b_std * beta**2 if inv_b > 0 else float("nan")
