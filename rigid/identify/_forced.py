@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Step", "excitation_steps", "harmonic_free", "is_harmonic", "forced_line", "MIN_STEP_S", "STEP_RTOL",
-           "N_SEGMENTS"]
+__all__ = ["Step", "excitation_steps", "harmonic_free", "is_harmonic", "forced_line", "excitation_period",
+           "MIN_STEP_S", "STEP_RTOL", "N_SEGMENTS", "MIN_PERIODS"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -36,6 +36,11 @@ N_SEGMENTS = 4
 MOVE_RTOL = 0.04
 #: ... "with the excitation" when its ratio to the segment's excitation frequency stays within this
 RATIO_RTOL = 0.03
+#: a command counts as periodic (a multisine, a repeated pattern) when it correlates this well
+#: with itself one period later ...
+PERIOD_CORRELATION = 0.95
+#: ... and the log holds at least this many periods
+MIN_PERIODS = 3
 #: start and end of each step left out of the harmonic fit (transients of the step change) [s]
 STEP_TRIM_S = 0.25
 
@@ -222,3 +227,28 @@ def forced_line(y: FloatArray, f_inst: FloatArray | None, rate_hz: float, freq_h
         return (f"the line at {freq_hz:.2f} Hz stays put while the excitation moves and is narrower than a resonance "
                 "(no resolved width): a tone of a pump, motor or the mains, not a resonance")
     return None
+
+
+def excitation_period(x: FloatArray, rate_hz: float) -> float | None:
+    """The period [s] of a periodic command (a multisine repeated over the log), or None.
+
+    The lag of the highest normalised autocorrelation between 1 s and 1 / :data:`MIN_PERIODS`
+    of the log; the command is periodic when that correlation reaches
+    :data:`PERIOD_CORRELATION` (amplitude ramps at both ends keep it below 1: 0.979 for three
+    periods of a multisine with 1-s ramps).  A chirp, noise or irregular pulses are not
+    periodic; a held sine is (its steps are handled first).
+    """
+    n = x.size
+    lo, hi = int(rate_hz), n // MIN_PERIODS
+    if hi <= lo or not np.ptp(x) > 0:
+        return None
+    xx = x - np.mean(x)
+    nfft = 1 << int(np.ceil(np.log2(2 * n)))
+    X = np.fft.rfft(xx, nfft)
+    ac = np.fft.irfft(X * np.conj(X), nfft)[:hi + 1]
+    tail = np.cumsum(xx[::-1] ** 2)[::-1]  # energy of xx[L:]
+    head = np.cumsum(xx**2)  # energy of xx[:n - L] is head[n - 1 - L]
+    lags = np.arange(lo, hi + 1)
+    r = ac[lags] / np.maximum(np.sqrt(tail[lags] * head[n - 1 - lags]), np.finfo(float).tiny)
+    k = int(np.argmax(r))
+    return float(lags[k] / rate_hz) if r[k] >= PERIOD_CORRELATION else None

@@ -172,7 +172,7 @@ def _peak_of_steps(log, y: np.ndarray, steps: list, reference: np.ndarray, f_exc
 
 def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str | None]:  # noqa: ANN001
     """The 1st integrated mode as a pressure-spectrum peak that is not a forced line, or the reason."""
-    from rigid.identify._forced import excitation_steps, forced_line
+    from rigid.identify._forced import excitation_period, excitation_steps, forced_line
     from rigid.identify.spectra import spectral_peaks
 
     if not has_pressures(log):
@@ -186,6 +186,15 @@ def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str |
     steps, _ = excitation_steps(cmd, log.rate_hz) if cmd is not None else ([], None)
     if steps:
         return _peak_of_steps(log, y, steps, cmd, (lo, hi), f_min, f_max)
+    period = excitation_period(cmd, log.rate_hz) if cmd is not None else None
+    if period is not None:
+        # a periodic excitation's response is periodic: its spectrum is lines on the 1/T grid
+        # (harmonics and intermodulation of every frequency it holds), finer than the spectral
+        # resolution; no peak can be told apart from a forced line
+        return None, (f"the excitation repeats every {period:.3g} s (a multisine): its pressure spectrum consists of "
+                      f"forced lines on a {1 / period:.3g} Hz grid (harmonics and intermodulation of every frequency "
+                      "it holds), and no peak can be told apart from them: log the entrance flows (continuity fit) "
+                      "or sweep as a chirp")
     peaks = spectral_peaks(y, log.rate_hz, f_exc_hz=(lo, hi), n_harmonics=3, f_min_hz=f_min, f_max_hz=f_max)
     if not peaks:
         return None, "no clear integrated-mode peak in the pressure spectra"

@@ -225,3 +225,19 @@ def test_a_tone_that_stays_put_is_not_a_resonance_but_a_resonance_is() -> None:
     r = np.exp(-z * w)
     res = lfilter([1.0], [1.0, -2 * r * np.cos(w * np.sqrt(1 - z**2)), r**2], rng.standard_normal(ph.size))
     assert forced_line(res, f, rate, 46.0, 0.05) is None
+
+
+def test_a_repeated_multisine_is_periodic_a_chirp_is_not() -> None:
+    from rigid.identify._forced import excitation_period
+
+    rate = 500.0
+    t = np.arange(int(30 * rate) + 1) / rate
+    rng = np.random.default_rng(5)
+    freqs = np.arange(1.0, 7.01, 0.1)
+    ph = rng.uniform(0, 2 * np.pi, freqs.size)
+    env = np.clip(np.minimum(t, t[-1] - t), 0.0, 1.0)  # 1-s ramps in and out
+    ms = env * np.sum(np.sin(2 * np.pi * freqs[:, None] * t[None, :] + ph[:, None]), axis=0)
+    assert excitation_period(ms, rate) == pytest.approx(10.0, abs=2 / rate)
+    ph_c, _ = _slow_sweep(rate, 30.0, 1.0, 7.0)
+    assert excitation_period(np.sin(ph_c), rate) is None
+    assert excitation_period(rng.standard_normal(t.size), rate) is None
