@@ -20,8 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from rigid.exceptions import RigidError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -471,6 +469,8 @@ def cmd_whatif(args: argparse.Namespace) -> int:
 
 def _vary(args: argparse.Namespace, res, sweep, source: dict, reason: dict) -> dict:  # noqa: ANN001
     """The ``--vary`` table (printed); the row of the model's current value marked."""
+    import numpy as np
+
     from rigid.calibrate import STAND_IN, whatif
     from rigid.model.paramfile import params_to_dict
 

@@ -1,9 +1,13 @@
 """rigid.diagnose: sweep segmentation into bands, band metrics, flags, operating window."""
 
-from rigid.diagnose.diagnosis import Diagnosis, diagnose
-from rigid.diagnose.flags import BandFlag, Thresholds
-from rigid.diagnose.metrics import BandMetrics, band_metrics
-from rigid.diagnose.segment import Segmentation, segment_sweep
+from rigid._lazy import lazy_exports
+
+_EXPORTS = {
+    **dict.fromkeys(("Diagnosis", "diagnose"), "rigid.diagnose.diagnosis"),
+    **dict.fromkeys(("BandFlag", "Thresholds"), "rigid.diagnose.flags"),
+    **dict.fromkeys(("BandMetrics", "band_metrics"), "rigid.diagnose.metrics"),
+    **dict.fromkeys(("Segmentation", "segment_sweep"), "rigid.diagnose.segment"),
+}
 
 __all__ = [
     "diagnose",
@@ -19,3 +23,4 @@ __all__ = [
 from rigid._verbs import callable_stage  # noqa: E402 - after the package's names
 
 callable_stage(__name__, verb="diagnose_log", func="diagnose")
+lazy_exports(__name__, _EXPORTS)  # names imported on first use (rigid._lazy)

@@ -7,12 +7,18 @@ channel whose noise levels are learned from the data (:func:`estimate_noise`).
 with logged entrance flows, and :func:`detect_leakage_change` finds a step in the leakage.
 """
 
-from rigid.estimate.errors import FlowsMissingError, WhitenessWarning
-from rigid.estimate.leakage import LeakageChange, LeakageTrack, detect_leakage_change, track_leakage
-from rigid.estimate.noise import NoiseParameters, estimate_noise
-from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate
-from rigid.estimate.states import analysis_channels, default_channels, estimate_states, smooth_channel
-from rigid.estimate.whiteness import Whiteness, check_whiteness
+from rigid._lazy import lazy_exports
+
+_EXPORTS = {
+    **dict.fromkeys(("FlowsMissingError", "WhitenessWarning"), "rigid.estimate.errors"),
+    **dict.fromkeys(("LeakageChange", "LeakageTrack", "detect_leakage_change", "track_leakage"),
+                    "rigid.estimate.leakage"),
+    **dict.fromkeys(("NoiseParameters", "estimate_noise"), "rigid.estimate.noise"),
+    **dict.fromkeys(("ChannelEstimate", "DerivedEstimate", "StateEstimate"), "rigid.estimate.result"),
+    **dict.fromkeys(("analysis_channels", "default_channels", "estimate_states", "smooth_channel"),
+                    "rigid.estimate.states"),
+    **dict.fromkeys(("Whiteness", "check_whiteness"), "rigid.estimate.whiteness"),
+}
 
 __all__ = [
     "estimate_states",
@@ -33,3 +39,4 @@ __all__ = [
     "WhitenessWarning",
     "FlowsMissingError",
 ]
+lazy_exports(__name__, _EXPORTS)  # names imported on first use (rigid._lazy)

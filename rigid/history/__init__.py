@@ -15,24 +15,18 @@ Examples
 
 from __future__ import annotations
 
-from rigid.history.store import History, HistoryError, LogOutcome, open_history
-
 __all__ = ["History", "HistoryError", "LogOutcome", "open_history", "run_batch", "BatchSummary",
            "analyse_log", "discover_logs", "trend", "RigTrend", "SeriesTrend", "fleet_status",
            "render_trend_html", "render_fleet_html"]
 
-_LAZY = {"run_batch": "rigid.history.batch", "BatchSummary": "rigid.history.batch",
+_LAZY = {**dict.fromkeys(("History", "HistoryError", "LogOutcome", "open_history"), "rigid.history.store"),
+         "run_batch": "rigid.history.batch", "BatchSummary": "rigid.history.batch",
          "discover_logs": "rigid.history.batch", "analyse_log": "rigid.history.worker",
          "trend": "rigid.history.trend", "RigTrend": "rigid.history.trend", "SeriesTrend": "rigid.history.trend",
          "fleet_status": "rigid.history.trend",
          "render_trend_html": "rigid.history.html", "render_fleet_html": "rigid.history.html"}
 
 
-def __getattr__(name: str):  # noqa: ANN202
-    if name in _LAZY:
-        import importlib
+from rigid._lazy import lazy_exports  # noqa: E402 - names imported on first use
 
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'rigid.history' has no attribute {name!r}")
+lazy_exports(__name__, _LAZY)
