@@ -21,8 +21,13 @@ _LOGGERS = ("asammdf", "nptdms", "mcap", "canmatrix")
 
 
 @contextlib.contextmanager
-def quiet_decoders() -> Iterator[None]:
-    """Silence the decoders' loggers and finalizer errors while the block runs."""
+def quiet_decoders(*, collect: bool = True) -> Iterator[None]:
+    """Silence the decoders' loggers and finalizer errors while the block runs.
+
+    ``collect``: run the garbage collector at the end, so that half-built asammdf/npTDMS objects
+    are finalized under the hook (a full collection costs ~0.1-0.3 s in a process holding pandas
+    and pyarrow; the formats without such finalizers - CSV, Parquet, MCAP - pass False).
+    """
     names = [n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in _LOGGERS]
     loggers = [logging.getLogger(name) for name in dict.fromkeys([*_LOGGERS, *names])]
     levels = [lg.level for lg in loggers]
@@ -40,7 +45,8 @@ def quiet_decoders() -> Iterator[None]:
     try:
         yield
     finally:
-        gc.collect()  # finalize half-built reader objects now, under the hook
+        if collect:
+            gc.collect()  # finalize half-built reader objects now, under the hook
         sys.unraisablehook = hook
         for lg, level in zip(loggers, levels):
             lg.setLevel(level)

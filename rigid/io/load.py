@@ -104,10 +104,14 @@ def _guard(fmt: str, path: str, fn):  # noqa: ANN001, ANN202
                                "re-export the log from the acquisition system") from None
 
 
+#: formats whose decoders leave half-built objects with noisy finalizers (collected while quiet)
+_FINALIZERS = ("mdf", "tdms")
+
+
 def _read_guarded(fmt: str, path: str, select):  # noqa: ANN001, ANN202
     from rigid.io._quiet import quiet_decoders
 
-    with quiet_decoders():  # the decoders' own log lines stay off the terminal
+    with quiet_decoders(collect=fmt in _FINALIZERS):  # the decoders' own log lines stay off the terminal
         return _guard(fmt, path, lambda: _reader(fmt)(path, select))
 
 
@@ -201,7 +205,7 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
 
     from rigid.io._quiet import quiet_decoders
 
-    with quiet_decoders():
+    with quiet_decoders(collect=fmt in _FINALIZERS):
         check_log_budget(fmt, p, select)  # declared size against the memory budget, before reading
     with ThreadPoolExecutor(max_workers=1) as pool:  # hashlib releases the GIL: hash while parsing
         digest = pool.submit(file_sha256, p)
