@@ -207,6 +207,10 @@ def _declared(fmt: str, path: str, select, limit: float) -> tuple[float, str] | 
         if summary is None or not summary.chunk_indexes:
             return None
         text = float(sum(c.uncompressed_size for c in summary.chunk_indexes))
+        from rigid.io._mcap import BINARY_ENCODING
+
+        if any(c.message_encoding.lower() == BINARY_ENCODING for c in summary.channels.values()):
+            return text / 8.0, f"MCAP summary: {_gb(text)} of messages"  # binary float64 blocks
         return text / 20.0, f"MCAP summary: {_gb(text)} of messages"  # a JSON number: ~20 characters
     if fmt == "tdms":
         import nptdms

@@ -1,7 +1,7 @@
-"""MCAP logs with JSON messages (package ``mcap``).
+"""MCAP logs with JSON or binary float64 messages (package ``mcap``).
 
 Reading
-    Every channel with ``message_encoding == "json"`` is read.  A message is either one sample
+    Every channel with ``message_encoding == "json"`` or ``"rigid-f64le"`` is read.  A message is either one sample
     (``{"t": 0.001, "z_left": 1.2, ...}``) or a block of samples (``{"t": [...], "z_left":
     [...]}``).  Time is the ``t`` field when present, else the message log time (ns, shifted
     so that the first sample is at ``t = 0``; within a block without ``t`` the samples are
@@ -11,10 +11,22 @@ Reading
     Messages are taken in log-time order (stable).  Several JSON topics are merged when they
     share the same time stamps.
 
+Binary messages (``rigid-f64le``)
+    The channel metadata entry ``fields`` lists the field names (JSON text, ``["t", "z_left
+    [mm]", ...]``, bracket units allowed as in JSON messages); a message is a block of ``m``
+    samples: the ``m`` little-endian IEEE-754 float64 values of the first field, then those of
+    the second, and so on (``8 * m * len(fields)`` bytes, no header; ``m`` may differ from
+    message to message).  NaN marks a missing sample, as ``null`` in JSON.  A payload whose
+    length is not a whole number of samples is a SweepFormatError naming topic and message.
+    No schema record is used (``schema_id`` 0).  Decoding is a copy per message (written in
+    LZ4-compressed chunks): about the speed of reading Parquet, ten times that of JSON.
+
 Writing
     One topic (``/sweep``), blocks of ``block_size`` samples per message (``t`` included, so the
     round trip is bit-exact: JSON floats use Python's shortest round-trip ``repr``), or one
-    message per sample with ``block_size=1``.  NaN is written as ``null``.
+    message per sample with ``block_size=1``.  NaN is written as ``null``.  ``encoding="binary"``
+    writes ``rigid-f64le`` messages instead (what ``save_sweep`` writes unless told
+    ``mcap_encoding="json"``).
 """
 
 from __future__ import annotations
@@ -32,9 +44,14 @@ from rigid.exceptions import SweepFormatError
 from rigid.io._table import RawTable, Selector
 from rigid.units import split_unit
 
-__all__ = ["read_mcap", "write_mcap", "TOPIC"]
+__all__ = ["read_mcap", "write_mcap", "TOPIC", "BINARY_ENCODING", "ENCODINGS"]
 
 TOPIC = "/sweep"
+#: the message encoding of binary blocks (little-endian float64, field after field)
+BINARY_ENCODING = "rigid-f64le"
+#: ``write_mcap(encoding=...)`` -> MCAP message encoding
+ENCODINGS = {"json": "json", "binary": BINARY_ENCODING}
+_F64 = np.dtype("<f8")
 
 try:  # optional accelerator: about 4x faster than json for long float arrays
     import orjson as _orjson
@@ -237,9 +254,93 @@ class _Stream:
         return _with_time(path, topic, cols, self.block, lengths, log_times)
 
 
-def _scan(path: str, sink: Callable[[str, Any, int, int], None], errors: tuple[type[Exception], ...]) -> tuple[list[str], dict[str, str], str | None]:
-    """Read every JSON message in file order into ``sink(topic, data, log_time, expected count)``;
-    returns the topics (first-seen order), the units and the embedded rig text."""
+def binary_fields(path: str, topic: str, metadata: dict[str, str]) -> list[str]:
+    """The field names of a ``rigid-f64le`` channel (its ``fields`` metadata entry)."""
+    text = metadata.get("fields")
+    try:
+        fields = json.loads(text) if text is not None else None
+    except ValueError:
+        fields = None
+    if (not isinstance(fields, list) or not fields or not all(isinstance(f, str) and f for f in fields)
+            or len(set(fields)) != len(fields)):
+        raise SweepFormatError(path, f"topic {topic}: a {BINARY_ENCODING} channel needs the metadata entry 'fields' "
+                               "(JSON text: a list of distinct field names)", "re-export the log")
+    return fields
+
+
+class _Binary:
+    """Decodes one ``rigid-f64le`` topic as it is read: each message's values are copied straight
+    into preallocated float64 columns (sized from the file's message count, grown when short).
+    Messages out of log-time order are put in order (stable) at the end."""
+
+    __slots__ = ("path", "topic", "fields", "cols", "n", "cap", "lengths", "log_times", "expect")
+
+    def __init__(self, path: str, topic: str, fields: list[str], expect: int) -> None:
+        self.path, self.topic, self.fields = path, topic, fields
+        self.cols: dict[str, np.ndarray] = {}
+        self.n = 0
+        self.cap = 0
+        self.lengths: list[int] = []
+        self.log_times: list[int] = []
+        self.expect = max(int(expect), 1)
+
+    def add(self, data: bytes, log_time: int) -> None:
+        k = len(self.fields)
+        if len(data) % (8 * k):
+            raise SweepFormatError(self.path, f"topic {self.topic}, message {len(self.lengths) + 1}: {len(data)} bytes are "
+                                   f"not a whole number of samples of {k} float64 fields ({8 * k} bytes each)",
+                                   "re-export the log")
+        m = len(data) // (8 * k)
+        block = np.frombuffer(data, dtype=_F64).reshape(k, m)
+        if not self.cols:
+            self.cap = max(m, 1) * self.expect
+            self.cols = {f: np.empty(self.cap) for f in self.fields}
+        if self.n + m > self.cap:
+            cap = max(self.n + m, 2 * self.cap)
+            for f, a in self.cols.items():
+                b = np.empty(cap)
+                b[: self.n] = a[: self.n]
+                self.cols[f] = b
+            self.cap = cap
+        for j, f in enumerate(self.fields):
+            self.cols[f][self.n : self.n + m] = block[j]
+        self.n += m
+        self.lengths.append(m)
+        self.log_times.append(log_time)
+
+    def finish(self) -> dict[str, np.ndarray]:
+        lengths = np.asarray(self.lengths, dtype=np.int64)
+        log_times = np.asarray(self.log_times, dtype=np.int64)
+        order = None
+        if log_times.size > 1 and np.any(np.diff(log_times) < 0):
+            order = np.argsort(log_times, kind="stable")
+            starts = np.cumsum(lengths) - lengths
+            new_len = lengths[order]
+            # sample index of each output sample: its block's old start + its place in the block
+            idx = np.repeat(starts[order] - (np.cumsum(new_len) - new_len), new_len) + np.arange(int(new_len.sum()))
+            lengths, log_times = new_len, log_times[order]
+        cols: dict[str, np.ndarray] = {}
+        for f in self.fields:
+            a = self.cols.pop(f, None)
+            if a is None:
+                a = np.empty(0)
+            elif order is not None:
+                a = a[idx]
+            elif a.size != self.n:
+                a.resize(self.n, refcheck=False)  # in place: no second copy
+            cols[f] = a
+        if log_times.size == 0:
+            raise SweepFormatError(self.path, f"topic {self.topic} has no messages")
+        return _with_time(self.path, self.topic, cols, True, lengths, log_times)
+
+
+def _scan(path: str, sink: Callable[[str, Any, int, int], None], errors: tuple[type[Exception], ...],
+          binary: Callable[[str, dict[str, str], Any, int, int], None] | None = None
+          ) -> tuple[list[str], dict[str, str], str | None]:
+    """Read every JSON message in file order into ``sink(topic, data, log_time, expected count)``
+    (and, when ``binary`` is given, every ``rigid-f64le`` message into ``binary(topic, channel
+    metadata, data, log_time, expected count)``); returns the topics (first-seen order), the
+    units and the embedded rig text."""
     from mcap.reader import make_reader
 
     seen: list[str] = []
@@ -259,7 +360,9 @@ def _scan(path: str, sink: Callable[[str, Any, int, int], None], errors: tuple[t
             except errors:
                 counts = {}
             for schema, channel, message in reader.iter_messages(log_time_order=False):
-                if channel.message_encoding.lower() != "json":
+                encoding = channel.message_encoding.lower()
+                is_binary = encoding == BINARY_ENCODING and binary is not None
+                if encoding != "json" and not is_binary:
                     continue
                 topic = channel.topic
                 if topic not in seen:
@@ -269,7 +372,10 @@ def _scan(path: str, sink: Callable[[str, Any, int, int], None], errors: tuple[t
                             units.update(json.loads(channel.metadata["units"]))
                         except ValueError:
                             raise SweepFormatError(path, f"topic {channel.topic}: the 'units' channel metadata is not JSON") from None
-                sink(topic, message.data, message.log_time, counts.get(topic, 1))
+                if is_binary:
+                    binary(topic, channel.metadata, message.data, message.log_time, counts.get(topic, 1))
+                else:
+                    sink(topic, message.data, message.log_time, counts.get(topic, 1))
             for md in reader.iter_metadata():
                 if md.name == "rig":
                     rig_text = md.metadata.get("toml", next(iter(md.metadata.values()), None))
@@ -292,10 +398,23 @@ def _decoded_topics(path: str, errors: tuple[type[Exception], ...]
             st = streams[topic] = _Stream(expect)
         st.add(data, log_time)
 
-    seen, units, rig_text = _scan(path, stream_sink, errors)
+    binaries: dict[str, _Binary] = {}
+
+    def binary_sink(topic: str, metadata: dict[str, str], data: bytes, log_time: int, expect: int) -> None:
+        b = binaries.get(topic)
+        if b is None:
+            b = binaries[topic] = _Binary(path, topic, binary_fields(path, topic, metadata), expect)
+        b.add(data, log_time)
+
+    seen, units, rig_text = _scan(path, stream_sink, errors, binary_sink)
+    binary_cols = {topic: b.finish() for topic, b in binaries.items()}
+    binaries.clear()
     done: dict[str, dict[str, np.ndarray]] = {}
     if all(st.ok for st in streams.values()):
         for topic in seen:
+            if topic in binary_cols:
+                done[topic] = binary_cols[topic]
+                continue
             cols = streams.pop(topic).finish(path, topic)
             if cols is None:
                 break
@@ -310,10 +429,13 @@ def _decoded_topics(path: str, errors: tuple[type[Exception], ...]
             pl.append(data)
             lt.append(log_time)
 
-        seen, units, rig_text = _scan(path, list_sink, errors)
+        _scan(path, list_sink, errors)  # the JSON topics again (the binary ones are decoded)
 
         def slow() -> Iterator[tuple[str, dict]]:
             for topic in seen:
+                if topic in binary_cols:
+                    yield topic, binary_cols.pop(topic)
+                    continue
                 pl, lt = collected.pop(topic)
                 lt_arr = np.asarray(lt, dtype=np.int64)
                 if lt_arr.size > 1 and np.any(np.diff(lt_arr) < 0):
@@ -333,7 +455,8 @@ def read_mcap(path: str, select: Selector | None = None) -> RawTable:
     errors = _mcap_errors()
     seen, units, rig_text, decoded = _decoded_topics(path, errors)
     if not seen:
-        raise SweepFormatError(path, "no JSON messages found", "rigid reads MCAP channels with JSON encoding")
+        raise SweepFormatError(path, "no JSON messages found",
+                               f"rigid reads MCAP channels with JSON or {BINARY_ENCODING} encoding")
     merged: dict[str, np.ndarray] = {}
     t_ref = None
     for topic, cols in decoded:
@@ -370,21 +493,36 @@ def _jsonable(a: np.ndarray) -> list:
 
 
 def write_mcap(path: str, columns: dict[str, np.ndarray], units: dict[str, str | None],
-               rig_text: str | None, *, block_size: int = 1000) -> None:
-    """Write columns (file units) as JSON messages; ``columns`` must contain ``t``."""
-    from mcap.writer import Writer
+               rig_text: str | None, *, block_size: int = 1000, encoding: str = "json") -> None:
+    """Write columns (file units) as JSON or ``rigid-f64le`` messages (``encoding``: ``"json"`` or
+    ``"binary"``); ``columns`` must contain ``t``."""
+    from mcap.writer import CompressionType, Writer
 
+    if encoding not in ENCODINGS:
+        raise ValueError(f"`encoding` must be one of {', '.join(map(repr, ENCODINGS))}, not {encoding!r}")
     t_si = columns["t"] * _time_factor(units.get("t"))
     t0 = min(float(t_si[0]), 0.0) if t_si.size else 0.0
     log_ns = np.round((t_si - t0) * 1e9).astype(np.int64)
     n = t_si.size
     names = list(columns)
+    step = max(block_size, 1)
     with open(path, "wb") as f:
-        w = Writer(f)
+        # binary: LZ4 chunks (float64 samples barely shrink under zstd, which decodes ~2x slower)
+        w = Writer(f, compression=CompressionType.LZ4) if encoding == "binary" else Writer(f)
         w.start(profile="", library="rigid")
         meta = {"units": json.dumps({k: u for k, u in units.items() if u})}
-        ch = w.register_channel(topic=TOPIC, message_encoding="json", schema_id=0, metadata=meta)
-        if block_size <= 1:
+        if encoding == "binary":
+            meta["fields"] = json.dumps(names)
+        ch = w.register_channel(topic=TOPIC, message_encoding=ENCODINGS[encoding], schema_id=0, metadata=meta)
+        if encoding == "binary":
+            block = np.empty((len(names), step), dtype=_F64)
+            for seq, i0 in enumerate(range(0, n, step)):
+                i1 = min(i0 + step, n)
+                for j, k in enumerate(names):
+                    block[j, : i1 - i0] = columns[k][i0:i1]
+                w.add_message(ch, log_time=int(log_ns[i0]), publish_time=int(log_ns[i0]),
+                              data=block[:, : i1 - i0].tobytes(), sequence=seq)
+        elif block_size <= 1:
             lists = {k: _jsonable(columns[k]) for k in names}
             for i in range(n):
                 msg = {k: lists[k][i] for k in names}

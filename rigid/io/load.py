@@ -289,7 +289,8 @@ _SAVE_FORMATS = ("csv", "csv.gz", "parquet", "mcap", "mdf", "tdms")
 
 
 def save_sweep(log: SweepLog, path: str | os.PathLike, *, format: str | None = None,
-               units: Mapping[str, str] | None = None, block_size: int = 1000) -> None:
+               units: Mapping[str, str] | None = None, block_size: int = 1000,
+               mcap_encoding: str = "binary") -> None:
     """Write a sweep log.
 
     Parameters
@@ -304,6 +305,10 @@ def save_sweep(log: SweepLog, path: str | os.PathLike, *, format: str | None = N
         Channel -> unit to write it in (e.g. ``{"z_left": "mm", "p_left_a": "bar"}``); others SI.
     block_size : int, optional
         MCAP only: samples per message (default 1000; 1 writes one message per sample).
+    mcap_encoding : {"binary", "json"}, optional
+        MCAP only: ``"binary"`` (default) writes ``rigid-f64le`` messages (little-endian float64
+        blocks, decoded several times faster), ``"json"`` JSON objects any MCAP tool can show
+        (see ``docs/formats.md``).  Both round-trip bit-exactly.
 
     Notes
     -----
@@ -319,6 +324,8 @@ def save_sweep(log: SweepLog, path: str | os.PathLike, *, format: str | None = N
         raise ValueError(f"`format` must be one of {', '.join(map(repr, _SAVE_FORMATS))}, not {format!r}")
     if not isinstance(block_size, int) or block_size < 1:
         raise ValueError(f"`block_size` must be a positive integer, not {block_size!r}")
+    if mcap_encoding not in ("binary", "json"):
+        raise ValueError(f"`mcap_encoding` must be 'binary' or 'json', not {mcap_encoding!r}")
     file_units: dict[str, str | None] = dict(units or {})
     for k in file_units:
         if k not in log.data.columns:
@@ -344,7 +351,8 @@ def save_sweep(log: SweepLog, path: str | os.PathLike, *, format: str | None = N
     elif format == "mcap":
         from rigid.io._mcap import write_mcap
 
-        write_atomic(Path(p), lambda tmp: write_mcap(str(tmp), cols, file_units, rig_text, block_size=block_size))
+        write_atomic(Path(p), lambda tmp: write_mcap(str(tmp), cols, file_units, rig_text, block_size=block_size,
+                                                     encoding=mcap_encoding))
     elif format == "mdf":
         from rigid.io._mdf import write_mdf
 
