@@ -4,8 +4,8 @@ Usage::
 
     python benchmarks/bench_io.py [--rows N] [--dir DIR]
 
-Writes a synthetic 2-DoF log (12 channels, 2 kHz) as CSV, Parquet and MCAP (1000-sample blocks),
-then loads each in a fresh subprocess and prints MB/s of float64 channel data (rows x 12 x 8
+Writes a synthetic 2-DoF log (12 channels, 2 kHz) as CSV, Parquet and MCAP (1000-sample blocks,
+binary ``rigid-f64le`` as ``save_sweep`` writes them, and JSON), then loads each in a fresh subprocess and prints MB/s of float64 channel data (rows x 12 x 8
 bytes), the ratio to the plain baseline (``pandas.read_csv``, ``pyarrow.parquet.read_table``) and
 the peak memory growth of the load (max RSS minus RSS before the load) relative to the channel
 data size.  Each reader runs 3 times in a subprocess; baseline and rigid subprocesses alternate
@@ -48,6 +48,8 @@ def _make(rows: int, d: str) -> dict[str, str]:
     paths = {f: os.path.join(d, f"bench.{f}") for f in ("csv", "parquet", "mcap")}
     for p in paths.values():
         save_sweep(log, p)
+    paths["mcap-json"] = os.path.join(d, "bench-json.mcap")
+    save_sweep(log, paths["mcap-json"], mcap_encoding="json")
     return paths
 
 
@@ -119,7 +121,8 @@ def main(argv: list[str] | None = None) -> None:
         for f, p in paths.items():
             print(f"  {f:8s} file {os.path.getsize(p) / 1e6:8.0f} MB")
         print(f"{'format':9s} {'reader':22s} {'s':>7s} {'MB/s':>7s} {'ratio':>6s} {'peak/data':>9s}")
-        for fmt, base in (("csv", "pandas.read_csv"), ("parquet", "pyarrow.read_table"), ("mcap", None)):
+        for fmt, base in (("csv", "pandas.read_csv"), ("parquet", "pyarrow.read_table"), ("mcap", None),
+                          ("mcap-json", None)):
             kinds = ([base] if base else []) + ["rigid"]
             best: dict[str, dict] = {}
             for _ in range(max(a.rounds, 1)):  # interleaved: both see the same load drift

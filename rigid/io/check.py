@@ -84,17 +84,57 @@ def _numeric(path: str, name: str, col: np.ndarray, header: str) -> np.ndarray:
     return coerced
 
 
+#: samples per block of the cache-blocked passes (256 KiB of float64: the second pass over a
+#: block is served from the CPU cache, not from memory)
+_BLOCK = 1 << 15
+
+
+def _blocks(n: int, overlap: int = 0) -> range:
+    return range(0, max(n - overlap, 1), _BLOCK)
+
+
 def channel_stats(x: np.ndarray) -> tuple[bool, float, float, int, int]:
     """``(has_nan, max, min, count == max, count == min)`` of a non-empty float64 channel.
 
-    What validation needs of a channel, in four vectorised passes (max propagates NaN, so the
-    first one also tells whether there are gaps; then the other entries are meaningless).
+    What validation needs of a channel, in one pass over memory: block by block (cache-sized)
+    the maximum (which propagates NaN, so it also tells whether there are gaps; then the other
+    entries are meaningless) and the minimum; the extremes are then counted only in the blocks
+    that hold them.
     """
-    hi = float(x.max())
+    n = x.size
+    if n <= 2 * _BLOCK:
+        hi = float(x.max())
+        if hi != hi:
+            return True, hi, hi, 0, 0
+        lo = float(x.min())
+        return False, hi, lo, int(np.count_nonzero(x == hi)), int(np.count_nonzero(x == lo))
+    starts = _blocks(n)
+    bmax = np.empty(len(starts))
+    bmin = np.empty(len(starts))
+    for i, a in enumerate(starts):
+        blk = x[a : a + _BLOCK]
+        bmax[i] = blk.max()
+        bmin[i] = blk.min()
+    hi = float(bmax.max())
     if hi != hi:
         return True, hi, hi, 0, 0
-    lo = float(x.min())
-    return False, hi, lo, int(np.count_nonzero(x == hi)), int(np.count_nonzero(x == lo))
+    lo = float(bmin.min())
+    n_hi = sum(int(np.count_nonzero(x[starts[i] : starts[i] + _BLOCK] == hi)) for i in np.flatnonzero(bmax == hi))
+    n_lo = sum(int(np.count_nonzero(x[starts[i] : starts[i] + _BLOCK] == lo)) for i in np.flatnonzero(bmin == lo))
+    return False, hi, lo, n_hi, n_lo
+
+
+def _step_range(t: np.ndarray) -> tuple[float, float]:
+    """``(min, max)`` of ``np.diff(t)`` (NaN when ``t`` has one), block by block: no full-length
+    array of steps is made."""
+    lo, hi = np.inf, -np.inf
+    for a in _blocks(t.size, overlap=1):
+        d = np.diff(t[a : a + _BLOCK + 1])
+        dlo, dhi = float(d.min()), float(d.max())
+        if dlo != dlo or dhi != dhi:
+            return np.nan, np.nan
+        lo, hi = min(lo, dlo), max(hi, dhi)
+    return lo, hi
 
 
 def _fill_gaps(path: str, name: str, t: np.ndarray, x: np.ndarray, notes: list[str]) -> np.ndarray:
@@ -118,13 +158,13 @@ def _fill_gaps(path: str, name: str, t: np.ndarray, x: np.ndarray, notes: list[s
 
 def _check_time(path: str, t: np.ndarray, notes: list[str]) -> tuple[bool, float]:
     """Check ``t``; returns (needs resampling, dt: the median step, which the resampling uses)."""
-    dt = np.diff(t)
-    if dt.size:
+    if t.size > 1:
         # exact-spacing test first: NaN or a step <= 0 make dmin NaN or <= 0 (then the full checks
         # below name the row); steps within 0.5e-6 of each other are uniform whatever the median
-        dmin, dmax = float(dt.min()), float(dt.max())
+        dmin, dmax = _step_range(t)
         if dmin > 0 and dmax - dmin <= 0.5 * UNIFORM_JITTER * dmin:
             return False, 0.5 * (dmin + dmax)  # within 0.5e-6 of the median; not used
+    dt = np.diff(t)
     nan = np.flatnonzero(np.isnan(t))
     if nan.size:
         raise DataQualityError(path, "time stamp missing", "every row needs a time stamp", row=int(nan[0]) + 1, channel="t")
