@@ -8,7 +8,8 @@ Writes a synthetic 2-DoF log (12 channels, 2 kHz) as CSV, Parquet and MCAP (1000
 binary ``rigid-f64le`` as ``save_sweep`` writes them, and JSON), then loads each in a fresh subprocess and prints MB/s of float64 channel data (rows x 12 x 8
 bytes), the ratio to the plain baseline (``pandas.read_csv``, ``pyarrow.parquet.read_table``) and
 the peak memory growth of the load (max RSS minus RSS before the load) relative to the channel
-data size.  Each reader runs 3 times in a subprocess; baseline and rigid subprocesses alternate
+data size, and the CPU time of the load (all threads; less sensitive to a loaded machine than the
+wall time) with its ratio to the baseline's.  Each reader runs 3 times in a subprocess; baseline and rigid subprocesses alternate
 ``--rounds`` times and the fastest time (and the highest peak) is reported.  A script, not a test.
 """
 
@@ -75,7 +76,7 @@ def _child(kind: str, path: str) -> None:
     import rigid.io._mcap  # noqa: F401
     import rigid.io._parquet  # noqa: F401
 
-    best, peak = float("inf"), 0
+    best, best_cpu, peak = float("inf"), float("inf"), 0
     for _ in range(3):  # best of 3; the first run also pays one-off costs (lazy imports, page cache)
         rss0 = _rss_kb("VmRSS")
         try:  # reset the high-water mark so that earlier peaks do not hide this one
@@ -83,6 +84,7 @@ def _child(kind: str, path: str) -> None:
                 fh.write("5")
         except OSError:
             pass
+        ru0 = resource.getrusage(resource.RUSAGE_SELF)
         t0 = time.perf_counter()
         if kind == "pandas.read_csv":
             n = len(pd.read_csv(path))
@@ -91,9 +93,11 @@ def _child(kind: str, path: str) -> None:
         else:
             n = rigid.io.load_sweep(path).n_samples
         best = min(best, time.perf_counter() - t0)
+        ru1 = resource.getrusage(resource.RUSAGE_SELF)  # every thread's CPU time: robust to a loaded machine
+        best_cpu = min(best_cpu, ru1.ru_utime - ru0.ru_utime + ru1.ru_stime - ru0.ru_stime)
         rss1 = _rss_kb("VmHWM") or resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
         peak = max(peak, rss1 - rss0)
-    print(json.dumps({"seconds": best, "rows": n, "peak_kb": peak}))
+    print(json.dumps({"seconds": best, "cpu": best_cpu, "rows": n, "peak_kb": peak}))
 
 
 def _run(kind: str, path: str) -> dict:
@@ -120,7 +124,8 @@ def main(argv: list[str] | None = None) -> None:
               f"(files written in {time.perf_counter() - t0:.0f} s)")
         for f, p in paths.items():
             print(f"  {f:8s} file {os.path.getsize(p) / 1e6:8.0f} MB")
-        print(f"{'format':9s} {'reader':22s} {'s':>7s} {'MB/s':>7s} {'ratio':>6s} {'peak/data':>9s}")
+        print(f"{'format':9s} {'reader':22s} {'s':>7s} {'MB/s':>7s} {'ratio':>6s} {'cpu s':>7s} {'cpu ratio':>9s} "
+              f"{'peak/data':>9s}")
         for fmt, base in (("csv", "pandas.read_csv"), ("parquet", "pyarrow.read_table"), ("mcap", None),
                           ("mcap-json", None)):
             kinds = ([base] if base else []) + ["rigid"]
@@ -129,14 +134,20 @@ def main(argv: list[str] | None = None) -> None:
                 for k in kinds:
                     r = _run(k, paths[fmt])
                     if k not in best or r["seconds"] < best[k]["seconds"]:
-                        best[k] = {**r, "peak_kb": max(r["peak_kb"], best.get(k, r)["peak_kb"])}
+                        best[k] = {**r, "peak_kb": max(r["peak_kb"], best.get(k, r)["peak_kb"]),
+                                   "cpu": min(r["cpu"], best.get(k, r)["cpu"])}
+                    else:
+                        best[k]["cpu"] = min(best[k]["cpu"], r["cpu"])
             rows = [(k if k != "rigid" else "rigid.load_sweep", best[k]) for k in kinds]
-            base_rate = None
+            base_rate = base_cpu = None
             for name, r in rows:
                 rate = mb / r["seconds"]
                 base_rate = base_rate or rate
+                base_cpu = base_cpu or r["cpu"]
                 ratio = f"{rate / base_rate:6.2f}" if base else "   -  "
-                print(f"{fmt:9s} {name:22s} {r['seconds']:7.2f} {rate:7.0f} {ratio} {r['peak_kb'] * 1024 / 1e6 / mb:9.2f}")
+                cpu_ratio = f"{base_cpu / r['cpu']:9.2f}" if base else "      -  "
+                print(f"{fmt:9s} {name:22s} {r['seconds']:7.2f} {rate:7.0f} {ratio} {r['cpu']:7.2f} {cpu_ratio} "
+                      f"{r['peak_kb'] * 1024 / 1e6 / mb:9.2f}")
 
 
 if __name__ == "__main__":

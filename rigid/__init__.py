@@ -29,19 +29,21 @@ def _numba_cache_dir() -> None:
     """
     if _os.environ.get("NUMBA_CACHE_DIR"):
         return
-    import tempfile
 
-    def writable(folder: str) -> bool:
+    def writable(folder: str) -> bool:  # a real write (access() is fooled by read-only mounts and ACLs)
+        probe = _os.path.join(folder, f".rigid-probe-{_os.getpid()}")
         try:
             _os.makedirs(folder, exist_ok=True)
-            with tempfile.TemporaryFile(dir=folder):
-                return True
+            _os.close(_os.open(probe, _os.O_CREAT | _os.O_EXCL | _os.O_WRONLY, 0o600))
+            _os.unlink(probe)
+            return True
         except OSError:
             return False
 
     here = _os.path.dirname(_os.path.abspath(__file__))
     if writable(_os.path.join(here, "__pycache__")):
         return
+    import tempfile  # only on the fallback path: `import rigid` stays light
     uid = _os.getuid() if hasattr(_os, "getuid") else 0
     fallback = _os.path.join(tempfile.gettempdir(), f"rigid-numba-cache-{uid}")
     try:
