@@ -98,11 +98,20 @@ def _make_log(path: str, duration_s: float, rate_hz: float) -> None:
     save_sweep(SweepLog(data=res.table, rig=rig_from_dict(rig_tables(osc))), path)
 
 
+#: CPU seconds (all threads) of the last child process run by _wall
+_LAST_CPU = [0.0]
+
+
 def _wall(cmd: list[str], cwd: str) -> tuple[float, str]:
+    import resource
+
     env = dict(os.environ)
+    ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, env=env)
     wall = time.perf_counter() - t0
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    _LAST_CPU[0] = ru1.ru_utime - ru0.ru_utime + ru1.ru_stime - ru0.ru_stime
     if r.returncode != 0:
         raise SystemExit(f"{' '.join(cmd[:4])} ... failed ({r.returncode}):\n{r.stderr[-2000:]}")
     return wall, r.stdout + r.stderr
@@ -120,9 +129,12 @@ def _measure(log: str, d: str, json_only: bool) -> dict:
     out: dict = {}
     args = ["analyze", log, "-v"] + (["--json", os.path.join(d, "r.json")] if json_only else [])
     out["analyze"], _ = _wall([py, "-m", "rigid.cli", *args], d)
+    out["analyze_cpu"] = _LAST_CPU[0]
     out["floor"], text = _wall([py, "-c", _FLOOR, log], d)
+    out["floor_cpu"] = _LAST_CPU[0]
     out["floor_phases"] = json.loads(text.strip().splitlines()[-1])
     out["version"], _ = _wall([py, "-m", "rigid.cli", "--version"], d)
+    out["version_cpu"] = _LAST_CPU[0]
     out["python"], _ = _wall([py, "-c", "pass"], d)
     probe = os.path.join(d, "inside.json")
     out["wrapped"], text = _wall([py, "-c", _WRAP, json.dumps(_STAGE_IMPORTS), json.dumps(args), probe], d)
@@ -135,7 +147,7 @@ def _measure(log: str, d: str, json_only: bool) -> dict:
 def _best(runs: list[dict]) -> dict:
     """The fastest of each figure; the breakdown of the fastest wrapped run."""
     best = dict(min(runs, key=lambda r: r["wrapped"]))
-    for k in ("analyze", "floor", "version", "python"):
+    for k in ("analyze", "floor", "version", "python", "analyze_cpu", "floor_cpu", "version_cpu"):
         best[k] = min(r[k] for r in runs)
     best["floor_phases"] = min(runs, key=lambda r: r["floor"])["floor_phases"]
     return best
@@ -146,7 +158,9 @@ def _print(b: dict, duration_s: float, rate_hz: float, json_only: bool) -> None:
     ratio = b["analyze"] / b["floor"]
     print(f"rigid analyze LOG ({'JSON' if json_only else 'JSON + HTML'}): {b['analyze']:.2f} s; floor {b['floor']:.2f} s "
           f"-> {ratio:.2f}x the floor (goal <= 2x)")
-    print(f"rigid --version {b['version']:.2f} s (python -c pass {b['python']:.2f} s)")
+    print(f"CPU time (all threads; steadier on a loaded machine): analyze {b['analyze_cpu']:.2f} s, floor "
+          f"{b['floor_cpu']:.2f} s -> {b['analyze_cpu'] / b['floor_cpu']:.2f}x")
+    print(f"rigid --version {b['version']:.2f} s, {b['version_cpu']:.2f} s CPU (python -c pass {b['python']:.2f} s)")
     print(f"breakdown (one process importing the stages up front, then rigid.cli.main: {b['wrapped']:.2f} s):")
     print(f"  {'stage':24s} {'rigid [s]':>9s} {'floor [s]':>9s}  floor phase")
     rows = [("interpreter start + exit", b["wrapped"] - ins["inside"], b["python"], "python -c pass"),
