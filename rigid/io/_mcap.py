@@ -372,7 +372,7 @@ def _scan(path: str, sink: Callable[[str, Any, int, int], None], errors: tuple[t
                             units.update(json.loads(channel.metadata["units"]))
                         except ValueError:
                             raise SweepFormatError(path, f"topic {channel.topic}: the 'units' channel metadata is not JSON") from None
-                if is_binary:
+                if is_binary and binary is not None:
                     binary(topic, channel.metadata, message.data, message.log_time, counts.get(topic, 1))
                 else:
                     sink(topic, message.data, message.log_time, counts.get(topic, 1))
