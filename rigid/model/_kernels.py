@@ -469,3 +469,414 @@ def predictor_table(kind, ep, t, sp, n, out):
                     fact *= k
                 out[i, c] = W[W_PRED_L + r, k] * fact
                 c += 1
+
+
+# ===========================================================================================
+# Specialised kernel: the same Taylor scheme, fused for speed.
+#
+# Identical equations and order of operations as ``jets1``/``jets2`` above (the agreement
+# tests in tests/model/test_fast_kernel.py hold it to rounding level), arranged so the
+# compiler can keep the step in registers:
+#
+# - one flat scratch vector ``J`` holds every jet at a fixed offset (row r -> J[r*NJ + k]),
+#   the workspace rows of the generic path followed by the state rows, so every access has a
+#   known base and offset (no possible aliasing between work and state arrays);
+# - the helpers are inlined into the step (``inline="always"``) and the Cauchy products are
+#   called with literal orders 0..4, so their loops are unrolled by the compiler;
+# - what does not change within a run is decided once (same command on both sides: the
+#   phase, sine and cosine jets computed once; friction terms present; leakage step time);
+# - the record at an output sample reuses the step's own order-0/1 jets instead of a
+#   second evaluation, and the state lives in the scratch vector, not in per-step arrays.
+# ===========================================================================================
+
+_XR = NW            # first state row in J
+_NJROWS = NW + 8
+
+
+def scratch() -> np.ndarray:
+    """A flat scratch vector for the specialised kernel."""
+    return np.zeros(_NJROWS * NJ)
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_phase(kind, ep, t, J, o, N):
+    for k in range(N + 1):
+        J[o + k] = 0.0
+    twopi = 2.0 * math.pi
+    if kind == 0:
+        J[o] = twopi * ep[0] * t + ep[1]
+        J[o + 1] = twopi * ep[0]
+    elif kind == 1:
+        f0, f1, T = ep[0], ep[1], ep[2]
+        rate = (f1 - f0) / T
+        if t <= T:
+            J[o] = twopi * (f0 * t + 0.5 * rate * t * t)
+            J[o + 1] = twopi * (f0 + rate * t)
+            J[o + 2] = 0.5 * twopi * rate
+        else:
+            J[o] = twopi * (f0 * T + 0.5 * rate * T * T + f1 * (t - T))
+            J[o + 1] = twopi * f1
+    elif kind == 2:
+        f0, f1, T = ep[0], ep[1], ep[2]
+        b = math.log(f1 / f0) / T
+        if t <= T:
+            e = math.exp(b * t)
+            J[o] = twopi * f0 / b * (e - 1.0)
+            fact = 1.0
+            bk = 1.0
+            for k in range(1, N + 1):
+                fact *= k
+                bk *= b
+                J[o + k] = twopi * f0 / b * e * bk / fact
+        else:
+            J[o] = twopi * f0 / b * (math.exp(b * T) - 1.0) + twopi * f1 * (t - T)
+            J[o + 1] = twopi * f1
+    else:
+        dwell = ep[0]
+        n = int(ep[1])
+        i = int(t // dwell)
+        if i > n - 1:
+            i = n - 1
+        if i < 0:
+            i = 0
+        f = ep[2 + i]
+        J[o] = ep[2 + n + i] + twopi * f * (t - i * dwell)
+        J[o + 1] = twopi * f
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_sc(J, ph, s, c, k, jmax):
+    """Coefficient k >= 1 of sin/cos of the phase jet; phase terms above ``jmax`` are zero."""
+    acc_s = 0.0
+    acc_c = 0.0
+    top = k if k < jmax else jmax
+    for j in range(1, top + 1):
+        acc_s += j * J[ph + j] * J[c + k - j]
+        acc_c += j * J[ph + j] * J[s + k - j]
+    J[s + k] = acc_s / k
+    J[c + k] = -acc_c / k
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_fric(J, k, v, r0, Fc, Fs, vst, vs, cv):
+    """As ``_fric_k`` on the flat vector: v and r0 are offsets (row * NJ)."""
+    y, w, g, u, gy, F = r0, r0 + NJ, r0 + 2 * NJ, r0 + 3 * NJ, r0 + 4 * NJ, r0 + 5 * NJ
+    if k == 0:
+        yy = math.tanh(J[v] / vs)
+        J[y] = yy
+        J[w] = 1.0 - yy * yy
+    else:
+        acc = 0.0
+        for j in range(1, k + 1):
+            acc += j * J[v + j] * J[w + k - j]
+        J[y + k] = acc / (k * vs)
+        acc = 0.0
+        for j in range(0, k + 1):
+            acc += J[y + j] * J[y + k - j]
+        J[w + k] = -acc
+    if Fs != 0.0:
+        acc = 0.0
+        for j in range(0, k + 1):
+            acc += J[v + j] * J[v + k - j]
+        J[u + k] = -acc / (vst * vst)
+        if k == 0:
+            J[g] = math.exp(J[u])
+        else:
+            acc = 0.0
+            for j in range(1, k + 1):
+                acc += j * J[u + j] * J[g + k - j]
+            J[g + k] = acc / k
+        acc = 0.0
+        for j in range(0, k + 1):
+            acc += J[g + j] * J[y + k - j]
+        J[gy + k] = acc
+        J[F + k] = Fc * J[y + k] + Fs * J[gy + k] + cv * J[v + k]
+    else:
+        J[F + k] = Fc * J[y + k] + cv * J[v + k]
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_mul(J, k, a, b):
+    acc = 0.0
+    for j in range(0, k + 1):
+        acc += J[a + j] * J[b + k - j]
+    return acc
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_div(J, k, num, den, out):
+    acc = J[num + k]
+    for j in range(1, k + 1):
+        acc -= J[den + j] * J[out + k - j]
+    J[out + k] = acc / J[den]
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_pred_k(J, k, b, sp, fric):
+    """Predictor friction and pressure difference at order k (rows of the side block b)."""
+    o = b * NJ
+    if fric:
+        _f_fric(J, k, o + R_ZD * NJ, o + R_FY * NJ, sp[P_FC], sp[P_FS], sp[P_VST], sp[P_VS], sp[P_CV])
+        f = J[o + R_FF * NJ + k]
+    else:
+        f = 0.0
+    J[o + R_DP * NJ + k] = (sp[P_M] * J[o + R_ZDD * NJ + k] + sp[P_C] * J[o + R_ZD * NJ + k]
+                            + sp[P_K] * J[o + R_ZP * NJ + k] + f) / sp[S_A]
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_pred_q(J, k, b, A, beta, ci, ce):
+    o = b * NJ
+    PA, PB, zd = o + R_PA * NJ, o + R_PB * NJ, o + R_ZD * NJ
+    J[o + R_QA * NJ + k] = (-A * J[zd + k] + _f_mul(J, k, o + R_VA * NJ, o + R_PAD * NJ) / beta
+                            + ci * (J[PA + k] - J[PB + k]) + ce * J[PA + k])
+    J[o + R_QB * NJ + k] = (A * J[zd + k] + _f_mul(J, k, o + R_VB * NJ, o + R_PBD * NJ) / beta
+                            + ci * (J[PB + k] - J[PA + k]) + ce * J[PB + k])
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_predictor(kind, ep, t, sp, n, J, b, share, jmax, fric):
+    """As ``predictor_jets`` on the flat vector (b: first row of the side block)."""
+    N = n + 2
+    o = b * NJ
+    ph, s, c = o + R_PH * NJ, o + R_S * NJ, o + R_C * NJ
+    if share >= 0:
+        so = share * NJ
+        for k in range(N + 1):
+            J[ph + k] = J[so + R_PH * NJ + k]
+            J[s + k] = J[so + R_S * NJ + k]
+            J[c + k] = J[so + R_C * NJ + k]
+    else:
+        _f_phase(kind, ep, t, J, ph, N)
+        J[s] = math.sin(J[ph])
+        J[c] = math.cos(J[ph])
+        _f_sc(J, ph, s, c, 1, jmax)
+        _f_sc(J, ph, s, c, 2, jmax)
+        _f_sc(J, ph, s, c, 3, jmax)
+        if N >= 4:
+            _f_sc(J, ph, s, c, 4, jmax)
+        if N >= 5:
+            _f_sc(J, ph, s, c, 5, jmax)
+        if N >= 6:
+            _f_sc(J, ph, s, c, 6, jmax)
+    S = sp[P_S]
+    zp, zd, zdd = o + R_ZP * NJ, o + R_ZD * NJ, o + R_ZDD * NJ
+    for k in range(N + 1):
+        J[zp + k] = S * J[s + k]
+    for k in range(N):
+        J[zd + k] = (k + 1) * J[zp + k + 1]
+    for k in range(N - 1):
+        J[zdd + k] = (k + 1) * (k + 2) * J[zp + k + 2]
+    A = sp[S_A]
+    _f_pred_k(J, 0, b, sp, fric)
+    _f_pred_k(J, 1, b, sp, fric)
+    if n >= 2:
+        _f_pred_k(J, 2, b, sp, fric)
+    if n >= 3:
+        _f_pred_k(J, 3, b, sp, fric)
+    if n >= 4:
+        _f_pred_k(J, 4, b, sp, fric)
+    dP = o + R_DP * NJ
+    dP0 = sp[P_F0] / A
+    J[dP] += dP0
+    split = sp[P_SPLIT]
+    PA, PB, VA, VB = o + R_PA * NJ, o + R_PB * NJ, o + R_VA * NJ, o + R_VB * NJ
+    past = sp[P_PAST]
+    for k in range(n + 1):
+        J[PA + k] = past * J[s + k] - split * J[dP + k]
+        J[PB + k] = J[PA + k] + J[dP + k]
+        J[VA + k] = -A * J[zp + k]
+        J[VB + k] = A * J[zp + k]
+    J[PA] += sp[P_PAFIX] + split * dP0
+    J[PB] += sp[P_PAFIX] + split * dP0
+    J[VA] += sp[S_V0]
+    J[VB] += sp[S_V0]
+    for k in range(n):
+        J[o + R_PAD * NJ + k] = (k + 1) * J[PA + k + 1]
+        J[o + R_PBD * NJ + k] = (k + 1) * J[PB + k + 1]
+    beta, ci, ce = sp[S_BETA], sp[P_CI], sp[P_CE]
+    _f_pred_q(J, 0, b, A, beta, ci, ce)
+    if n >= 2:
+        _f_pred_q(J, 1, b, A, beta, ci, ce)
+    if n >= 3:
+        _f_pred_q(J, 2, b, A, beta, ci, ce)
+    if n >= 4:
+        _f_pred_q(J, 3, b, A, beta, ci, ce)
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_side_k(J, k, ci, sp, pb, b, ra, rb):
+    """As ``_side_k`` on the flat vector: pb, b predictor/plant first rows, ra, rb state rows."""
+    p, q = pb * NJ, b * NJ
+    _f_fric(J, k, q + Q_V * NJ, q + Q_FY * NJ, sp[S_FC], sp[S_FS], sp[S_VST], sp[S_VS], sp[S_CV])
+    A = sp[S_A]
+    zk = J[q + Q_Z * NJ + k]
+    J[q + Q_VA * NJ + k] = -A * zk
+    J[q + Q_VB * NJ + k] = A * zk
+    if k == 0:
+        J[q + Q_VA * NJ] += sp[S_V0]
+        J[q + Q_VB * NJ] += sp[S_V0]
+    e = J[p + R_ZP * NJ + k] - zk
+    pa = J[ra * NJ + k]
+    pbk = J[rb * NJ + k]
+    g = sp[S_GAIN]
+    kq = sp[P_KQ]
+    trim = 0.5 * sp[P_KP] * (J[p + R_PA * NJ + k] + J[p + R_PB * NJ + k] - pa - pbk)
+    qa = g * (J[p + R_QA * NJ + k] - kq * e) + trim
+    qb = g * (J[p + R_QB * NJ + k] + kq * e) + trim
+    J[q + Q_QA * NJ + k] = qa
+    J[q + Q_QB * NJ + k] = qb
+    ce = sp[S_CE]
+    beta = sp[S_BETA]
+    v = J[q + Q_V * NJ + k]
+    J[q + Q_NA * NJ + k] = beta * (qa + A * v - ci * (pa - pbk) - ce * pa)
+    J[q + Q_NB * NJ + k] = beta * (qb - A * v - ci * (pbk - pa) - ce * pbk)
+    _f_div(J, k, q + Q_NA * NJ, q + Q_VA * NJ, q + Q_DPA * NJ)
+    _f_div(J, k, q + Q_NB * NJ, q + Q_VB * NJ, q + Q_DPB * NJ)
+    J[q + Q_FS * NJ + k] = A * (pbk - pa) - J[q + Q_F * NJ + k]
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_plant2_k(J, k, ciL, ciR, spL, spR, gp):
+    """Order-k coefficients of the 2-DoF plant: fills the state rows at k + 1."""
+    X = _XR * NJ
+    l1 = gp[G_L1]
+    l2 = gp[G_L2]
+    x0, x1, x2, x3 = J[X + k], J[X + NJ + k], J[X + 2 * NJ + k], J[X + 3 * NJ + k]
+    J[(W_PLANT_L + Q_Z) * NJ + k] = x0 - l1 * x1
+    J[(W_PLANT_R + Q_Z) * NJ + k] = x0 + l2 * x1
+    J[(W_PLANT_L + Q_V) * NJ + k] = x2 - l1 * x3
+    J[(W_PLANT_R + Q_V) * NJ + k] = x2 + l2 * x3
+    _f_side_k(J, k, ciL, spL, W_PRED_L, W_PLANT_L, _XR + 4, _XR + 5)
+    _f_side_k(J, k, ciR, spR, W_PRED_R, W_PLANT_R, _XR + 6, _XR + 7)
+    fL = J[(W_PLANT_L + Q_FS) * NJ + k]
+    fR = J[(W_PLANT_R + Q_FS) * NJ + k]
+    fz = fL + fR - (gp[G_K00] * x0 + gp[G_K01] * x1) - (gp[G_C00] * x2 + gp[G_C01] * x3)
+    mt = -l1 * fL + l2 * fR - (gp[G_K01] * x0 + gp[G_K11] * x1) - (gp[G_C01] * x2 + gp[G_C11] * x3)
+    if k == 0:
+        fz += gp[G_F0Z]
+        mt += gp[G_M0]
+    kk = k + 1.0
+    J[X + k + 1] = x2 / kk
+    J[X + NJ + k + 1] = x3 / kk
+    J[X + 2 * NJ + k + 1] = fz / (gp[G_M] * kk)
+    J[X + 3 * NJ + k + 1] = mt / (gp[G_J] * kk)
+    J[X + 4 * NJ + k + 1] = J[(W_PLANT_L + Q_DPA) * NJ + k] / kk
+    J[X + 5 * NJ + k + 1] = J[(W_PLANT_L + Q_DPB) * NJ + k] / kk
+    J[X + 6 * NJ + k + 1] = J[(W_PLANT_R + Q_DPA) * NJ + k] / kk
+    J[X + 7 * NJ + k + 1] = J[(W_PLANT_R + Q_DPB) * NJ + k] / kk
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_plant1_k(J, k, ci, sp, gp):
+    """Order-k coefficients of the 1-DoF plant: fills the state rows at k + 1."""
+    X = _XR * NJ
+    J[(W_PLANT_L + Q_Z) * NJ + k] = J[X + k]
+    J[(W_PLANT_L + Q_V) * NJ + k] = J[X + NJ + k]
+    _f_side_k(J, k, ci, sp, W_PRED_L, W_PLANT_L, _XR + 2, _XR + 3)
+    fz = J[(W_PLANT_L + Q_FS) * NJ + k] - gp[G1_K] * J[X + k] - gp[G1_C] * J[X + NJ + k]
+    if k == 0:
+        fz += gp[G1_F0]
+    kk = k + 1.0
+    J[X + k + 1] = J[X + NJ + k] / kk
+    J[X + NJ + k + 1] = fz / (gp[G1_M] * kk)
+    J[X + 2 * NJ + k + 1] = J[(W_PLANT_L + Q_DPA) * NJ + k] / kk
+    J[X + 3 * NJ + k + 1] = J[(W_PLANT_L + Q_DPB) * NJ + k] / kk
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_jets(dof, t, n, spL, spR, gp, kindL, epL, kindR, epR, J, same, jmaxL, jmaxR, fricL, fricR):
+    """State jets at t up to order n from the state in J's order-0 state coefficients."""
+    _f_predictor(kindL, epL, t, spL, n, J, W_PRED_L, -1, jmaxL, fricL)
+    ciL = spL[S_CI] if t < spL[S_T_STEP] else spL[S_CI_AFTER]
+    if dof == 2:
+        _f_predictor(kindR, epR, t, spR, n, J, W_PRED_R, W_PRED_L if same else -1, jmaxR, fricR)
+        ciR = spR[S_CI] if t < spR[S_T_STEP] else spR[S_CI_AFTER]
+        _f_plant2_k(J, 0, ciL, ciR, spL, spR, gp)
+        if n >= 2:
+            _f_plant2_k(J, 1, ciL, ciR, spL, spR, gp)
+        if n >= 3:
+            _f_plant2_k(J, 2, ciL, ciR, spL, spR, gp)
+        if n >= 4:
+            _f_plant2_k(J, 3, ciL, ciR, spL, spR, gp)
+    else:
+        _f_plant1_k(J, 0, ciL, spL, gp)
+        if n >= 2:
+            _f_plant1_k(J, 1, ciL, spL, gp)
+        if n >= 3:
+            _f_plant1_k(J, 2, ciL, spL, gp)
+        if n >= 4:
+            _f_plant1_k(J, 3, ciL, spL, gp)
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _f_record(dof, ns, J, row, out):
+    X = _XR * NJ
+    for i in range(ns):
+        out[row, i] = J[X + i * NJ]
+        out[row, ns + i] = J[X + i * NJ + 1]
+    c = 2 * ns
+    out[row, c] = J[(W_PRED_L + R_ZP) * NJ]
+    out[row, c + 1] = J[(W_PLANT_L + Q_QA) * NJ]
+    out[row, c + 2] = J[(W_PLANT_L + Q_QB) * NJ]
+    if dof == 2:
+        out[row, c + 3] = J[(W_PRED_R + R_ZP) * NJ]
+        out[row, c + 4] = J[(W_PLANT_R + Q_QA) * NJ]
+        out[row, c + 5] = J[(W_PLANT_R + Q_QB) * NJ]
+
+
+@njit(cache=True, fastmath=_FM)
+def _f_inside(dof, J, spL, spR, gp):
+    X = _XR * NJ
+    ns = 8 if dof == 2 else 4
+    for j in range(ns):
+        if not math.isfinite(J[X + j * NJ]):
+            return False
+    if dof == 2:
+        zl = J[X] - gp[G_L1] * J[X + NJ]
+        zr = J[X] + gp[G_L2] * J[X + NJ]
+        return abs(zl) * spL[S_A] < spL[S_V0] and abs(zr) * spR[S_A] < spR[S_V0]
+    return abs(J[X]) * spL[S_A] < spL[S_V0]
+
+
+@njit(cache=True, fastmath=_FM)
+def _f_setup(kindL, epL, kindR, epR, spL, spR):
+    same = kindL == kindR and epL.shape[0] == epR.shape[0]
+    if same:
+        for i in range(epL.shape[0]):
+            if epL[i] != epR[i]:
+                same = False
+    jmaxL = NJ if kindL == 2 else 2
+    jmaxR = NJ if kindR == 2 else 2
+    fricL = spL[P_FC] != 0.0 or spL[P_FS] != 0.0 or spL[P_CV] != 0.0
+    fricR = spR[P_FC] != 0.0 or spR[P_FS] != 0.0 or spR[P_CV] != 0.0
+    return same, jmaxL, jmaxR, fricL, fricR
+
+
+@njit(cache=True, fastmath=_FM)
+def run_fast(dof, x0, t0, dt, n_steps, sub, order, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """The specialised Taylor kernel: same arguments and output as ``run`` with method 0."""
+    ns = x0.shape[0]
+    J = np.zeros(_NJROWS * NJ)
+    X = _XR * NJ
+    for j in range(ns):
+        J[X + j * NJ] = x0[j]
+    same, jmaxL, jmaxR, fricL, fricR = _f_setup(kindL, epL, kindR, epR, spL, spR)
+    rows = 0
+    for i in range(n_steps + 1):
+        t = t0 + i * dt
+        _f_jets(dof, t, order, spL, spR, gp, kindL, epL, kindR, epR, J, same, jmaxL, jmaxR, fricL, fricR)
+        if i % sub == 0:
+            _f_record(dof, ns, J, rows, out)
+            rows += 1
+            if rows >= out.shape[0]:
+                break
+        for j in range(ns):
+            o = X + j * NJ
+            acc = J[o + order]
+            for k in range(order - 1, -1, -1):
+                acc = acc * dt + J[o + k]
+            J[o] = acc
+        if not _f_inside(dof, J, spL, spR, gp):
+            break
+    return rows

@@ -313,6 +313,7 @@ def simulate(
     force: bool = False,
     leakage_step: LeakageStep | None = None,
     start: Literal["predicted", "rest"] = "predicted",
+    kernel: Literal["fast", "generic"] = "fast",
 ) -> SimResult:
     """Simulate a sweep and return the canonical channel table.
 
@@ -348,6 +349,9 @@ def simulate(
         Initial state: on the predictor's trajectory (no start-up transient when the
         predictor knows the plant), or at rest (velocities zero: the sudden start rings the
         integrated modes, which is how the paper's FFTs show them).
+    kernel : {"fast", "generic"}
+        Taylor method only: the specialised compiled step (default) or the generic jet
+        code it is tested against (the same scheme and numbers to rounding level, slower).
 
     Returns
     -------
@@ -370,6 +374,8 @@ def simulate(
         raise ParameterError("dt_s", dt_s, "a positive step", "simulate")
     if start not in ("predicted", "rest"):
         raise ParameterError("start", start, "'predicted' or 'rest'", "simulate")
+    if kernel not in ("fast", "generic"):
+        raise ParameterError("kernel", kernel, "'fast' or 'generic'", "simulate")
     p = pack(osc, excitation, mode=mode, leakage_step=leakage_step)
     if start == "rest":
         n = p.dof
@@ -382,8 +388,12 @@ def simulate(
     ns = p.x0.size
     out = np.full((n_out, 2 * ns + 6), np.nan)
     t0 = time.perf_counter()
-    rows = K.run(p.dof, p.x0, 0.0, dt, n_steps, sub, int(order), 0 if method == "taylor" else 1,
-                 p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
+    if method == "taylor" and kernel == "fast":
+        rows = K.run_fast(p.dof, p.x0, 0.0, dt, n_steps, sub, int(order),
+                          p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
+    else:
+        rows = K.run(p.dof, p.x0, 0.0, dt, n_steps, sub, int(order), 0 if method == "taylor" else 1,
+                     p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
     wall = time.perf_counter() - t0
     if rows < n_out:
         raise SimulationDiverged(
@@ -394,7 +404,8 @@ def simulate(
     t = np.arange(n_out) / rate_hz
     clean, truth = _tables(p, out, t, osc, flows, force)
     table = _add_noise(clean, noise, np.random.default_rng(seed)) if noise is not None else clean
-    settings = dict(order=int(order), method=method, dt_s=dt, rate_hz=float(rate_hz), mode=mode,
+    settings = dict(order=int(order), method=method, kernel=kernel if method == "taylor" else "generic",
+                    dt_s=dt, rate_hz=float(rate_hz), mode=mode,
                     seed=seed, noise=noise is not None, wall_s=wall)
     return SimResult(table=table, truth_table=truth, oscillator=osc, excitation=excitation, settings=settings)
 
