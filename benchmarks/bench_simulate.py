@@ -1,10 +1,13 @@
-"""Simulator speed: simulated seconds per wall second for 60 s of the 2-DoF plant sweep.
+"""Simulator speed at equal accuracy: 2-DoF plant sweep, specialised kernel vs generic vs solve_ivp.
 
-Runs the Taylor-series simulator (order 3) at the step that gives 1e-4 relative accuracy,
-measures that accuracy against solve_ivp (RK45, rtol 1e-10) on the first 10 s, and times
-scipy's solve_ivp (RK45, rtol 1e-6) on the same ODE in the same process.  Not a test.
+Accuracy is the largest relative RMS error over the displacement and pressure channels on a
+10-s window of the 1-7 Hz plant sweep, against a tight reference (``solve_ivp`` DOP853,
+rtol 1e-11).  The Taylor step (order 3, and order 4) is the largest that reaches 1e-4;
+``solve_ivp`` (RK45) gets the loosest rtol that reaches the same accuracy.  All three are timed
+in this process, side by side, best of N, CPU time (``time.process_time``): on a loaded
+machine compare the ratios, not the seconds.  Not a test.
 
-    python benchmarks/bench_simulate.py [--duration 60]
+    python benchmarks/bench_simulate.py [--duration 60] [--repeat 3]
 """
 
 from __future__ import annotations
@@ -14,57 +17,93 @@ import time
 
 import numpy as np
 
+CHANNELS = ["z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b"]
+GOAL = 1e-4
 
-def _rel(a, b, chs):  # noqa: ANN001, ANN202
-    return max(float(np.sqrt(np.mean((a[c] - b[c]) ** 2)) / np.std(b[c])) for c in chs)
+
+def _rel(a, b) -> float:  # noqa: ANN001
+    return max(float(np.sqrt(np.mean((a[c] - b[c]) ** 2)) / np.std(b[c])) for c in CHANNELS)
 
 
-def run(duration_s: float = 60.0, *, quiet: bool = False) -> dict:
+def _cpu(fn, repeat: int) -> float:  # noqa: ANN001
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
+def run(duration_s: float = 60.0, *, repeat: int = 3, quiet: bool = False) -> dict:
     from rigid.model import LinearChirp, get_preset, simulate, simulate_reference
 
     osc = get_preset("plant")
-    chs = ["z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b"]
-    out: dict = {}
+    out: dict = {"duration_s": duration_s}
     t0 = time.perf_counter()
-    simulate(osc, LinearChirp(f0_hz=1, f1_hz=7, duration_s=0.01, stroke_m=0.006))
+    for kernel in ("fast", "generic"):
+        simulate(osc, LinearChirp(f0_hz=1, f1_hz=7, duration_s=0.01, stroke_m=0.006), kernel=kernel)
+    simulate(osc, LinearChirp(f0_hz=1, f1_hz=7, duration_s=0.01, stroke_m=0.006), method="rk4")
     out["first_call_s"] = time.perf_counter() - t0  # compile, or load from numba's disk cache
     short = LinearChirp(f0_hz=1, f1_hz=7, duration_s=10.0, stroke_m=0.006)
-    ref = simulate_reference(osc, short, rtol=1e-10).table
-    acc = {}
-    for dt in (1e-4, 1.25e-4, 2e-4):
-        acc[dt] = _rel(simulate(osc, short, dt_s=dt).table, ref, chs)
-    dt = max([d for d, e in acc.items() if e <= 1e-4], default=1e-4)
-    out["accuracy_by_dt"] = acc
-    out["dt_s"] = dt
+    ref = simulate_reference(osc, short, rtol=1e-11, ivp_method="DOP853").table
+    steps = {}
+    for order, dts in ((3, (1e-4, 1.25e-4, 2e-4)), (4, (1.25e-4, 2e-4, 2.5e-4))):
+        acc = {dt: _rel(simulate(osc, short, order=order, dt_s=dt).table, ref) for dt in dts}
+        out[f"order{order}_accuracy"] = acc
+        steps[order] = max([d for d, e in acc.items() if e <= GOAL], default=min(dts))
+    rk_acc = {dt: _rel(simulate(osc, short, method="rk4", dt_s=dt).table, ref) for dt in (1e-4, 2e-4)}
+    out["rk4_accuracy"] = rk_acc
+    rk_dt = max([d for d, e in rk_acc.items() if e <= GOAL], default=1e-4)
+    ivp_acc = {r: _rel(simulate_reference(osc, short, rtol=r).table, ref) for r in (1e-6, 1e-7, 1e-8)}
+    out["solve_ivp_accuracy"] = ivp_acc
+    rtol = max([r for r, e in ivp_acc.items() if e <= GOAL], default=1e-8)
+    out.update(steps=steps, rk4_dt=rk_dt, solve_ivp_rtol=rtol)
+    # side by side on the 10-s window at equal accuracy ...
+    w = {}
+    for order, dt in steps.items():
+        for kernel in ("fast", "generic"):
+            w[(order, kernel)] = _cpu(lambda: simulate(osc, short, order=order, dt_s=dt, kernel=kernel), repeat)
+    w["rk4"] = _cpu(lambda: simulate(osc, short, method="rk4", dt_s=rk_dt), repeat)
+    w["ivp"] = _cpu(lambda: simulate_reference(osc, short, rtol=rtol), max(1, repeat - 1))
+    out["cpu_10s"] = w
+    # ... and the full sweep with the fastest Taylor setting
+    best = min(steps, key=lambda o: w[(o, "fast")])
     exc = LinearChirp(f0_hz=1, f1_hz=7, duration_s=duration_s, stroke_m=0.006)
-    walls = []
-    for _ in range(3):
-        res = simulate(osc, exc, dt_s=dt)
-        walls.append(res.settings["wall_s"])
-    out["taylor_wall_s"] = min(walls)
-    rk = simulate(osc, exc, method="rk4", dt_s=2e-4)
-    out["rk4_wall_s"] = rk.settings["wall_s"]
-    t0 = time.perf_counter()
-    simulate_reference(osc, exc, rtol=1e-6)
-    out["solve_ivp_wall_s"] = time.perf_counter() - t0
-    out["solve_ivp_accuracy"] = _rel(simulate_reference(osc, short, rtol=1e-6).table, ref, chs)
-    out["duration_s"] = duration_s
+    out["full_cpu_s"] = _cpu(lambda: simulate(osc, exc, order=best, dt_s=steps[best]), repeat)
+    out["full_order"] = best
     if not quiet:
-        print(f"first call (compile or cache load): {out['first_call_s']:.2f} s")
-        for d, e in acc.items():
-            print(f"  order 3, dt = {d * 1e3:.3g} ms: relative RMS error {e:.2e}")
-        print(f"step for 1e-4 relative accuracy: {dt * 1e3:.3g} ms")
-        rt = duration_s / out["taylor_wall_s"]
-        print(f"Taylor order 3: {duration_s:g} s simulated in {out['taylor_wall_s']:.3f} s -> {rt:.0f}x real time")
-        print(f"RK4 at 0.2 ms: {out['rk4_wall_s']:.3f} s ({duration_s / out['rk4_wall_s']:.0f}x real time)")
-        print(f"solve_ivp RK45 rtol 1e-6: {out['solve_ivp_wall_s']:.3f} s "
-              f"({duration_s / out['solve_ivp_wall_s']:.0f}x real time, error {out['solve_ivp_accuracy']:.1e}) -> "
-              f"Taylor is {out['solve_ivp_wall_s'] / out['taylor_wall_s']:.1f}x faster")
-        print("goal: >= 500x real time and >= 5x faster than solve_ivp")
+        _print(out, w, steps, rk_dt, rtol, best)
     return out
+
+
+def _print(out: dict, w: dict, steps: dict, rk_dt: float, rtol: float, best: int) -> None:
+    print(f"first calls (compile or cache load): {out['first_call_s']:.2f} s")
+    for order in steps:
+        for d, e in out[f"order{order}_accuracy"].items():
+            print(f"  Taylor order {order}, dt = {d * 1e3:.3g} ms: relative RMS error {e:.2e}")
+    for d, e in out["rk4_accuracy"].items():
+        print(f"  RK4, dt = {d * 1e3:.3g} ms: relative RMS error {e:.2e}")
+    for r, e in out["solve_ivp_accuracy"].items():
+        print(f"  solve_ivp RK45 rtol {r:.0e}: relative RMS error {e:.2e}")
+    print(f"equal accuracy (<= {GOAL:.0e} against DOP853 rtol 1e-11), CPU s for 10 s simulated (best of N):")
+    ivp = w["ivp"]
+    for order, dt in steps.items():
+        f, g = w[(order, "fast")], w[(order, "generic")]
+        print(f"  Taylor {order} dt {dt * 1e3:.3g} ms: fast {f:.3f} s ({10 / f:.0f}x real time, "
+              f"{f / (10 / dt) * 1e6:.3f} us/step), generic {g:.3f} s; fast/generic {g / f:.2f}x, "
+              f"vs solve_ivp {ivp / f:.1f}x")
+    print(f"  RK4 dt {rk_dt * 1e3:.3g} ms: {w['rk4']:.3f} s ({w['rk4'] / (10 / rk_dt) * 1e6:.3f} us/step), "
+          f"vs solve_ivp {ivp / w['rk4']:.1f}x")
+    print(f"  solve_ivp RK45 rtol {rtol:.0e}: {ivp:.3f} s ({10 / ivp:.0f}x real time)")
+    d = out["duration_s"]
+    print(f"full sweep, Taylor {best} dt {steps[best] * 1e3:.3g} ms: {d:g} s simulated in {out['full_cpu_s']:.3f} s "
+          f"CPU -> {d / out['full_cpu_s']:.0f}x real time")
+    print("goal: >= 500x real time and >= 5x solve_ivp at equal accuracy")
 
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=60.0)
-    run(ap.parse_args().duration)
+    ap.add_argument("--repeat", type=int, default=3)
+    a = ap.parse_args()
+    run(a.duration, repeat=a.repeat)

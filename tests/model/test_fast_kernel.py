@@ -13,6 +13,7 @@ import pytest
 
 from rigid.exceptions import ParameterError
 from rigid.model import FixedSine, Friction, LeakageStep, LinearChirp, LogChirp, SteppedSine, get_preset, simulate
+from tests.model._signal import amplitude
 
 # rounding-level agreement: the two kernels differ only in the order of floating-point
 # operations (fast-math reassociation), amplified a little by the dynamics over the run
@@ -98,3 +99,23 @@ def test_divergence_is_reported_by_both_kernels():
 def test_unknown_kernel_is_refused():
     with pytest.raises(ParameterError):
         simulate(get_preset("paper-1dof"), FixedSine(freq_hz=5.0, stroke_m=0.1, duration_s=0.1), kernel="jit")
+
+
+@pytest.mark.parametrize("kernel", ["fast", "generic"])
+def test_friction_reversal_harmonics_resolved_step(kernel):
+    """Paper Fig. 6 with a step that resolves the friction's smoothing (1 mm/s is crossed in
+    about 10 us at 3 kN on 10 kg): odd harmonics dominate and grow with friction, with either
+    kernel.  At the default 0.1 ms step the even harmonics there are rounding-sensitive (a
+    1e-14 change of the stroke moves them tenfold, with either kernel), so they are not
+    asserted at that step."""
+    base = get_preset("paper-1dof")
+    exc = FixedSine(freq_hz=3.0, stroke_m=0.1, duration_s=3.0)
+    third = {}
+    for fc in (1000.0, 3000.0):
+        osc = replace(base, friction=Friction(coulomb_N=fc), servo=replace(base.servo, knows_friction=False))
+        tab = simulate(osc, exc, rate_hz=1000, dt_s=1e-5, kernel=kernel).table
+        z, t = tab["z"].to_numpy(), tab["t"].to_numpy()
+        h = [amplitude(z, t, 3.0 * k, 1.0, 3.0) for k in (1, 2, 3, 4, 5)]
+        assert h[2] + h[4] > 50 * (h[1] + h[3]) and h[2] > 100 * h[1]
+        third[fc] = h[2]
+    assert third[3000.0] > 2.5 * third[1000.0]
