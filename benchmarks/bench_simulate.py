@@ -42,7 +42,7 @@ def run(duration_s: float = 60.0, *, repeat: int = 3, quiet: bool = False) -> di
     t0 = time.perf_counter()
     for kernel in ("fast", "generic"):
         simulate(osc, LinearChirp(f0_hz=1, f1_hz=7, duration_s=0.01, stroke_m=0.006), kernel=kernel)
-    simulate(osc, LinearChirp(f0_hz=1, f1_hz=7, duration_s=0.01, stroke_m=0.006), method="rk4")
+        simulate(osc, LinearChirp(f0_hz=1, f1_hz=7, duration_s=0.01, stroke_m=0.006), method="rk4", kernel=kernel)
     out["first_call_s"] = time.perf_counter() - t0  # compile, or load from numba's disk cache
     short = LinearChirp(f0_hz=1, f1_hz=7, duration_s=10.0, stroke_m=0.006)
     ref = simulate_reference(osc, short, rtol=1e-11, ivp_method="DOP853").table
@@ -63,13 +63,14 @@ def run(duration_s: float = 60.0, *, repeat: int = 3, quiet: bool = False) -> di
     for order, dt in steps.items():
         for kernel in ("fast", "generic"):
             w[(order, kernel)] = _cpu(lambda: simulate(osc, short, order=order, dt_s=dt, kernel=kernel), repeat)
-    w["rk4"] = _cpu(lambda: simulate(osc, short, method="rk4", dt_s=rk_dt), repeat)
+    for kernel in ("fast", "generic"):
+        w[("rk4", kernel)] = _cpu(lambda: simulate(osc, short, method="rk4", dt_s=rk_dt, kernel=kernel), repeat)
     w["ivp"] = _cpu(lambda: simulate_reference(osc, short, rtol=rtol), max(1, repeat - 1))
     out["cpu_10s"] = w
     # ... and the full sweep with the fastest Taylor setting
     best = min(steps, key=lambda o: w[(o, "fast")])
     exc = LinearChirp(f0_hz=1, f1_hz=7, duration_s=duration_s, stroke_m=0.006)
-    out["full_cpu_s"] = _cpu(lambda: simulate(osc, exc, order=best, dt_s=steps[best]), repeat)
+    out["full_cpu_s"] = _cpu(lambda: simulate(osc, exc, order=best, dt_s=steps[best], kernel="fast"), repeat)
     out["full_order"] = best
     if not quiet:
         _print(out, w, steps, rk_dt, rtol, best)
@@ -92,11 +93,12 @@ def _print(out: dict, w: dict, steps: dict, rk_dt: float, rtol: float, best: int
         print(f"  Taylor {order} dt {dt * 1e3:.3g} ms: fast {f:.3f} s ({10 / f:.0f}x real time, "
               f"{f / (10 / dt) * 1e6:.3f} us/step), generic {g:.3f} s; fast/generic {g / f:.2f}x, "
               f"vs solve_ivp {ivp / f:.1f}x")
-    print(f"  RK4 dt {rk_dt * 1e3:.3g} ms: {w['rk4']:.3f} s ({w['rk4'] / (10 / rk_dt) * 1e6:.3f} us/step), "
-          f"vs solve_ivp {ivp / w['rk4']:.1f}x")
+    f, g = w[("rk4", "fast")], w[("rk4", "generic")]
+    print(f"  RK4 dt {rk_dt * 1e3:.3g} ms: fast {f:.3f} s ({f / (10 / rk_dt) * 1e6:.3f} us/step), generic {g:.3f} s "
+          f"({g / (10 / rk_dt) * 1e6:.3f} us/step); fast/generic {g / f:.2f}x, vs solve_ivp {ivp / f:.1f}x")
     print(f"  solve_ivp RK45 rtol {rtol:.0e}: {ivp:.3f} s ({10 / ivp:.0f}x real time)")
     d = out["duration_s"]
-    print(f"full sweep, Taylor {best} dt {steps[best] * 1e3:.3g} ms: {d:g} s simulated in {out['full_cpu_s']:.3f} s "
+    print(f"full sweep, fast Taylor {best} dt {steps[best] * 1e3:.3g} ms: {d:g} s simulated in {out['full_cpu_s']:.3f} s "
           f"CPU -> {d / out['full_cpu_s']:.0f}x real time")
     print("goal: >= 500x real time and >= 5x solve_ivp at equal accuracy")
 

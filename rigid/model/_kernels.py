@@ -853,30 +853,89 @@ def _f_setup(kindL, epL, kindR, epR, spL, spR):
     return same, jmaxL, jmaxR, fricL, fricR
 
 
-@njit(cache=True, fastmath=_FM)
-def run_fast(dof, x0, t0, dt, n_steps, sub, order, spL, spR, gp, kindL, epL, kindR, epR, out):
+def _make_run_fast(order: int):  # noqa: ANN202 - returns a numba dispatcher
+    """The specialised loop for one Taylor order, a compile-time constant of the closure (its
+    loops over orders are then unrolled; numba caches one version per order)."""
+
+    @njit(cache=True, fastmath=_FM)
+    def _run_fast(dof, x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+        ns = x0.shape[0]
+        J = np.zeros(_NJROWS * NJ)
+        X = _XR * NJ
+        for j in range(ns):
+            J[X + j * NJ] = x0[j]
+        same, jmaxL, jmaxR, fricL, fricR = _f_setup(kindL, epL, kindR, epR, spL, spR)
+        rows = 0
+        for i in range(n_steps + 1):
+            t = t0 + i * dt
+            _f_jets(dof, t, order, spL, spR, gp, kindL, epL, kindR, epR, J, same, jmaxL, jmaxR, fricL, fricR)
+            if i % sub == 0:
+                _f_record(dof, ns, J, rows, out)
+                rows += 1
+                if rows >= out.shape[0]:
+                    break
+            for j in range(ns):
+                o = X + j * NJ
+                acc = J[o + order]
+                for k in range(order - 1, -1, -1):
+                    acc = acc * dt + J[o + k]
+                J[o] = acc
+            if not _f_inside(dof, J, spL, spR, gp):
+                break
+        return rows
+
+    return _run_fast
+
+
+#: one compiled loop per Taylor order (compiled on first use, then loaded from numba's cache)
+_RUN_FAST = {n: _make_run_fast(n) for n in (1, 2, 3, 4)}
+
+
+def run_fast(dof, x0, t0, dt, n_steps, sub, order, spL, spR, gp, kindL, epL, kindR, epR, out):  # noqa: ANN001, ANN201
     """The specialised Taylor kernel: same arguments and output as ``run`` with method 0."""
+    return _RUN_FAST[int(order)](dof, x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out)
+
+
+@njit(cache=True, fastmath=_FM)
+def run_fast_rk4(dof, x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Classical RK4 on the specialised right-hand side (the order-1 jets of ``_f_jets``):
+    same arguments (without ``order``) and output as ``run`` with method 1.  The record at an
+    output sample reuses the first stage, which is evaluated at that sample's (t, x)."""
     ns = x0.shape[0]
     J = np.zeros(_NJROWS * NJ)
     X = _XR * NJ
-    for j in range(ns):
-        J[X + j * NJ] = x0[j]
+    x = x0.copy()
+    k1 = np.empty(ns)
+    k2 = np.empty(ns)
+    k3 = np.empty(ns)
     same, jmaxL, jmaxR, fricL, fricR = _f_setup(kindL, epL, kindR, epR, spL, spR)
     rows = 0
+    h = 0.5 * dt
     for i in range(n_steps + 1):
         t = t0 + i * dt
-        _f_jets(dof, t, order, spL, spR, gp, kindL, epL, kindR, epR, J, same, jmaxL, jmaxR, fricL, fricR)
+        for j in range(ns):
+            J[X + j * NJ] = x[j]
+        _f_jets(dof, t, 1, spL, spR, gp, kindL, epL, kindR, epR, J, same, jmaxL, jmaxR, fricL, fricR)
         if i % sub == 0:
             _f_record(dof, ns, J, rows, out)
             rows += 1
             if rows >= out.shape[0]:
                 break
         for j in range(ns):
-            o = X + j * NJ
-            acc = J[o + order]
-            for k in range(order - 1, -1, -1):
-                acc = acc * dt + J[o + k]
-            J[o] = acc
+            k1[j] = J[X + j * NJ + 1]
+            J[X + j * NJ] = x[j] + h * k1[j]
+        _f_jets(dof, t + h, 1, spL, spR, gp, kindL, epL, kindR, epR, J, same, jmaxL, jmaxR, fricL, fricR)
+        for j in range(ns):
+            k2[j] = J[X + j * NJ + 1]
+            J[X + j * NJ] = x[j] + h * k2[j]
+        _f_jets(dof, t + h, 1, spL, spR, gp, kindL, epL, kindR, epR, J, same, jmaxL, jmaxR, fricL, fricR)
+        for j in range(ns):
+            k3[j] = J[X + j * NJ + 1]
+            J[X + j * NJ] = x[j] + dt * k3[j]
+        _f_jets(dof, t + dt, 1, spL, spR, gp, kindL, epL, kindR, epR, J, same, jmaxL, jmaxR, fricL, fricR)
+        for j in range(ns):
+            x[j] = x[j] + dt / 6.0 * (k1[j] + 2 * k2[j] + 2 * k3[j] + J[X + j * NJ + 1])
+            J[X + j * NJ] = x[j]
         if not _f_inside(dof, J, spL, spR, gp):
             break
     return rows

@@ -313,7 +313,7 @@ def simulate(
     force: bool = False,
     leakage_step: LeakageStep | None = None,
     start: Literal["predicted", "rest"] = "predicted",
-    kernel: Literal["fast", "generic"] = "fast",
+    kernel: Literal["fast", "generic"] = "generic",
 ) -> SimResult:
     """Simulate a sweep and return the canonical channel table.
 
@@ -350,8 +350,9 @@ def simulate(
         predictor knows the plant), or at rest (velocities zero: the sudden start rings the
         integrated modes, which is how the paper's FFTs show them).
     kernel : {"fast", "generic"}
-        Taylor method only: the specialised compiled step (default) or the generic jet
-        code it is tested against (the same scheme and numbers to rounding level, slower).
+        The generic jet code (default) or the specialised compiled loop tested against it
+        (the same scheme and numbers to rounding level, 1.5-2.5x faster per step, but its
+        first use compiles for minutes before numba's disk cache holds it); both methods.
 
     Returns
     -------
@@ -391,6 +392,9 @@ def simulate(
     if method == "taylor" and kernel == "fast":
         rows = K.run_fast(p.dof, p.x0, 0.0, dt, n_steps, sub, int(order),
                           p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
+    elif kernel == "fast":
+        rows = K.run_fast_rk4(p.dof, p.x0, 0.0, dt, n_steps, sub,
+                              p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
     else:
         rows = K.run(p.dof, p.x0, 0.0, dt, n_steps, sub, int(order), 0 if method == "taylor" else 1,
                      p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
@@ -404,7 +408,7 @@ def simulate(
     t = np.arange(n_out) / rate_hz
     clean, truth = _tables(p, out, t, osc, flows, force)
     table = _add_noise(clean, noise, np.random.default_rng(seed)) if noise is not None else clean
-    settings = dict(order=int(order), method=method, kernel=kernel if method == "taylor" else "generic",
+    settings = dict(order=int(order), method=method, kernel=kernel,
                     dt_s=dt, rate_hz=float(rate_hz), mode=mode,
                     seed=seed, noise=noise is not None, wall_s=wall)
     return SimResult(table=table, truth_table=truth, oscillator=osc, excitation=excitation, settings=settings)

@@ -119,3 +119,14 @@ def test_friction_reversal_harmonics_resolved_step(kernel):
         assert h[2] + h[4] > 50 * (h[1] + h[3]) and h[2] > 100 * h[1]
         third[fc] = h[2]
     assert third[3000.0] > 2.5 * third[1000.0]
+
+
+def test_rk4_fast_equals_generic_2dof_and_1dof():
+    """RK4 on the specialised right-hand side against the generic RK4, both DoF."""
+    exc = LinearChirp(f0_hz=1.0, f1_hz=7.0, duration_s=0.5, stroke_m=0.006)
+    _agree(_plant_with_stribeck(), exc, method="rk4", dt_s=1e-4, rate_hz=1000,
+           leakage_step=LeakageStep(t_s=0.25, side="left", internal_m5_per_Ns=3e-11))
+    _agree(get_preset("plant"), SteppedSine(freqs_hz=(2.0, 5.0), dwell_s=0.25, stroke_m=0.004), mode="pitch",
+           method="rk4", dt_s=1e-4, rate_hz=1000)
+    _agree(get_preset("paper-1dof-spring"), LogChirp(f0_hz=2.0, f1_hz=20.0, duration_s=0.5, stroke_m=0.05),
+           method="rk4", dt_s=2e-4, rate_hz=1000, start="rest")
