@@ -375,8 +375,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     sample = demo_sample()
     print(f"rigid demo: analysing the bundled sample {sample.name} (synthetic plant heave sweep, S = 6 mm, 1-7 Hz)")
-    return _run_analysis([sample], rig=None, json_out=out / "report.json", html_out=out / "report.html",
-                         baseline=None)
+    from rigid._jit_notice import announce_compilation
+
+    with announce_compilation():  # one stderr line when numba's cache is cold (first run)
+        return _run_analysis([sample], rig=None, json_out=out / "report.json", html_out=out / "report.html",
+                             baseline=None)
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:

@@ -1,0 +1,47 @@
+"""One line on the terminal when numba compiles a kernel instead of loading it from its cache.
+
+rigid's compiled kernels are cached on disk by numba after their first use; the first run
+in a new environment (or after an upgrade) compiles them, which takes seconds of CPU, and
+would otherwise look like a hang.  :func:`announce_compilation` says so once, on stderr,
+when the first compilation starts (numba's ``numba:compile`` event fires only on a cache
+miss, so a warm cache prints nothing).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import TextIO
+
+__all__ = ["MESSAGE", "announce_compilation"]
+
+MESSAGE = "compiling numerical kernels (first run only, cached afterwards)..."
+
+
+@contextmanager
+def announce_compilation(stream: TextIO | None = None) -> Iterator[None]:
+    """Within the block, print :data:`MESSAGE` once to ``stream`` (stderr) at the first compile.
+
+    Examples
+    --------
+    >>> with announce_compilation():
+    ...     pass
+    """
+    from numba.core import event
+
+    out = stream if stream is not None else sys.stderr
+
+    class _Once(event.Listener):
+        said = False
+
+        def on_start(self, ev: event.Event) -> None:
+            if not self.said:
+                self.said = True
+                print(MESSAGE, file=out, flush=True)
+
+        def on_end(self, ev: event.Event) -> None:
+            pass
+
+    with event.install_listener("numba:compile", _Once()):
+        yield
