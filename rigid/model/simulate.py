@@ -313,7 +313,7 @@ def simulate(
     force: bool = False,
     leakage_step: LeakageStep | None = None,
     start: Literal["predicted", "rest"] = "predicted",
-    kernel: Literal["fast", "generic"] = "generic",
+    kernel: Literal["fast", "generic"] = "fast",
 ) -> SimResult:
     """Simulate a sweep and return the canonical channel table.
 
@@ -350,9 +350,10 @@ def simulate(
         predictor knows the plant), or at rest (velocities zero: the sudden start rings the
         integrated modes, which is how the paper's FFTs show them).
     kernel : {"fast", "generic"}
-        The generic jet code (default) or the specialised compiled loop tested against it
-        (the same scheme and numbers to rounding level, 1.5-2.5x faster per step, but its
-        first use compiles for minutes before numba's disk cache holds it); both methods.
+        The specialised compiled loop of the model structure and order (default; both
+        methods) or the generic jet code of any order it is tested against (the same scheme
+        and numbers to rounding level, about 1e-12 of each channel's range; about ten times
+        slower per step).  Each loop compiles on first use, then loads from numba's cache.
 
     Returns
     -------

@@ -1,8 +1,8 @@
-"""The specialised Taylor kernel against the generic jet code it replaces by default.
+"""The specialised Taylor kernel (the default) against the generic jet code it is built from.
 
 Both integrate the same ODE with the same Taylor series; the specialised kernel only
-rearranges the arithmetic (flat scratch vector, unrolled products, the record reusing the
-step's jets), so on the same inputs the two agree to rounding level.  Every channel of the
+rearranges the arithmetic (one local variable per jet coefficient, unrolled products, the
+record reusing the step's jets), so on the same inputs the two agree to rounding level.  Every channel of the
 truth table (state, derivatives, flows, commands) is compared, relative to its own range.
 """
 
@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from rigid.exceptions import ParameterError
+from rigid.model import _fastgen
 from rigid.model import FixedSine, Friction, LeakageStep, LinearChirp, LogChirp, SteppedSine, get_preset, simulate
 from tests.model._signal import amplitude
 
@@ -130,3 +131,14 @@ def test_rk4_fast_equals_generic_2dof_and_1dof():
            method="rk4", dt_s=1e-4, rate_hz=1000)
     _agree(get_preset("paper-1dof-spring"), LogChirp(f0_hz=2.0, f1_hz=20.0, duration_s=0.5, stroke_m=0.05),
            method="rk4", dt_s=2e-4, rate_hz=1000, start="rest")
+
+
+def test_generated_kernels_are_up_to_date():
+    """The committed rigid/model/_fast_kernels.py is what the generator writes (regenerate with
+    ``python -m rigid.model._fastgen`` after changing the generator)."""
+    assert _fastgen.TARGET.read_text() == _fastgen.generate()
+
+
+def test_default_kernel_is_the_specialised_one():
+    res = simulate(get_preset("paper-1dof"), FixedSine(freq_hz=5.0, stroke_m=0.1, duration_s=0.05))
+    assert res.settings["kernel"] == "fast"
