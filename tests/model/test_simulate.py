@@ -95,14 +95,20 @@ def test_spring_sweep_as_a_linear_chirp():
 
 def test_friction_distorts_at_reversal_with_odd_harmonics():
     """Paper Fig. 6: friction unknown to the predictor distorts the displacement where the
-    velocity reverses; the spectrum shows the excitation's odd harmonics."""
+    velocity reverses; the spectrum shows the excitation's odd harmonics.
+
+    At this 0.1 ms step the 1 mm/s friction smoothing is crossed inside one (unstable) step,
+    so the even harmonics here are rounding-sensitive: a 1e-14 relative change of the stroke
+    fails this test with either kernel.  It therefore pins the generic kernel (the numbers it
+    was written against); tests/model/test_fast_kernel.py asserts the harmonic claim for both
+    kernels at a step that resolves the smoothing."""
     base = get_preset("paper-1dof")
     exc = FixedSine(freq_hz=3.0, stroke_m=0.1, duration_s=3.0)
     t = None
     h = {}
     for fc in (0.0, 1000.0, 3000.0):
         osc = replace(base, friction=Friction(coulomb_N=fc), servo=replace(base.servo, knows_friction=False))
-        res = simulate(osc, exc, rate_hz=1000)
+        res = simulate(osc, exc, rate_hz=1000, kernel="generic")
         z, t = res.table["z"].to_numpy(), res.table["t"].to_numpy()
         h[fc] = [amplitude(z, t, 3.0 * k, 1.0, 3.0) for k in (1, 2, 3, 4, 5)]
         if fc > 0:
