@@ -16,7 +16,7 @@ _FM = {"nsz", "arcp", "contract", "afn", "reassoc"}
 __all__: list[str] = []
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, inline="always")
 def _phase(kind, ep, t, e0, e1, e2, rate, lb, nst):
     twopi = 2.0 * math.pi
     p0 = 0.0
@@ -68,111 +68,63 @@ def _phase(kind, ep, t, e0, e1, e2, rate, lb, nst):
     return p0, p1, p2, p3, p4, p5, p6
 
 
-@njit(cache=True, fastmath=_FM)
-def _sin3(full, p0, p1, p2, p3):
-    if full:
-        s0 = math.sin(p0)
-        c0 = math.cos(p0)
-        s1 = (1.0 * p1 * c0) / 1.0
-        c1 = -(1.0 * p1 * s0) / 1.0
-        s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
-        c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
-        s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1 + 3.0 * p3 * c0) / 3.0
-    else:
-        s0 = math.sin(p0)
-        c0 = math.cos(p0)
-        s1 = (1.0 * p1 * c0) / 1.0
-        c1 = -(1.0 * p1 * s0) / 1.0
-        s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
-        c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
-        s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1) / 3.0
+@njit(cache=True, fastmath=_FM, inline="always")
+def _sin3(p0, p1, p2, p3):
+    s0 = math.sin(p0)
+    c0 = math.cos(p0)
+    s1 = (1.0 * p1 * c0) / 1.0
+    c1 = -(1.0 * p1 * s0) / 1.0
+    s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
+    c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
+    s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1 + 3.0 * p3 * c0) / 3.0
     return s0, s1, s2, s3
 
 
-@njit(cache=True, fastmath=_FM)
-def _sin4(full, p0, p1, p2, p3, p4):
-    if full:
-        s0 = math.sin(p0)
-        c0 = math.cos(p0)
-        s1 = (1.0 * p1 * c0) / 1.0
-        c1 = -(1.0 * p1 * s0) / 1.0
-        s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
-        c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
-        s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1 + 3.0 * p3 * c0) / 3.0
-        c3 = -(1.0 * p1 * s2 + 2.0 * p2 * s1 + 3.0 * p3 * s0) / 3.0
-        s4 = (1.0 * p1 * c3 + 2.0 * p2 * c2 + 3.0 * p3 * c1 + 4.0 * p4 * c0) / 4.0
-    else:
-        s0 = math.sin(p0)
-        c0 = math.cos(p0)
-        s1 = (1.0 * p1 * c0) / 1.0
-        c1 = -(1.0 * p1 * s0) / 1.0
-        s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
-        c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
-        s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1) / 3.0
-        c3 = -(1.0 * p1 * s2 + 2.0 * p2 * s1) / 3.0
-        s4 = (1.0 * p1 * c3 + 2.0 * p2 * c2) / 4.0
+@njit(cache=True, fastmath=_FM, inline="always")
+def _sin4(p0, p1, p2, p3, p4):
+    s0 = math.sin(p0)
+    c0 = math.cos(p0)
+    s1 = (1.0 * p1 * c0) / 1.0
+    c1 = -(1.0 * p1 * s0) / 1.0
+    s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
+    c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
+    s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1 + 3.0 * p3 * c0) / 3.0
+    c3 = -(1.0 * p1 * s2 + 2.0 * p2 * s1 + 3.0 * p3 * s0) / 3.0
+    s4 = (1.0 * p1 * c3 + 2.0 * p2 * c2 + 3.0 * p3 * c1 + 4.0 * p4 * c0) / 4.0
     return s0, s1, s2, s3, s4
 
 
-@njit(cache=True, fastmath=_FM)
-def _sin5(full, p0, p1, p2, p3, p4, p5):
-    if full:
-        s0 = math.sin(p0)
-        c0 = math.cos(p0)
-        s1 = (1.0 * p1 * c0) / 1.0
-        c1 = -(1.0 * p1 * s0) / 1.0
-        s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
-        c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
-        s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1 + 3.0 * p3 * c0) / 3.0
-        c3 = -(1.0 * p1 * s2 + 2.0 * p2 * s1 + 3.0 * p3 * s0) / 3.0
-        s4 = (1.0 * p1 * c3 + 2.0 * p2 * c2 + 3.0 * p3 * c1 + 4.0 * p4 * c0) / 4.0
-        c4 = -(1.0 * p1 * s3 + 2.0 * p2 * s2 + 3.0 * p3 * s1 + 4.0 * p4 * s0) / 4.0
-        s5 = (1.0 * p1 * c4 + 2.0 * p2 * c3 + 3.0 * p3 * c2 + 4.0 * p4 * c1 + 5.0 * p5 * c0) / 5.0
-    else:
-        s0 = math.sin(p0)
-        c0 = math.cos(p0)
-        s1 = (1.0 * p1 * c0) / 1.0
-        c1 = -(1.0 * p1 * s0) / 1.0
-        s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
-        c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
-        s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1) / 3.0
-        c3 = -(1.0 * p1 * s2 + 2.0 * p2 * s1) / 3.0
-        s4 = (1.0 * p1 * c3 + 2.0 * p2 * c2) / 4.0
-        c4 = -(1.0 * p1 * s3 + 2.0 * p2 * s2) / 4.0
-        s5 = (1.0 * p1 * c4 + 2.0 * p2 * c3) / 5.0
+@njit(cache=True, fastmath=_FM, inline="always")
+def _sin5(p0, p1, p2, p3, p4, p5):
+    s0 = math.sin(p0)
+    c0 = math.cos(p0)
+    s1 = (1.0 * p1 * c0) / 1.0
+    c1 = -(1.0 * p1 * s0) / 1.0
+    s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
+    c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
+    s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1 + 3.0 * p3 * c0) / 3.0
+    c3 = -(1.0 * p1 * s2 + 2.0 * p2 * s1 + 3.0 * p3 * s0) / 3.0
+    s4 = (1.0 * p1 * c3 + 2.0 * p2 * c2 + 3.0 * p3 * c1 + 4.0 * p4 * c0) / 4.0
+    c4 = -(1.0 * p1 * s3 + 2.0 * p2 * s2 + 3.0 * p3 * s1 + 4.0 * p4 * s0) / 4.0
+    s5 = (1.0 * p1 * c4 + 2.0 * p2 * c3 + 3.0 * p3 * c2 + 4.0 * p4 * c1 + 5.0 * p5 * c0) / 5.0
     return s0, s1, s2, s3, s4, s5
 
 
-@njit(cache=True, fastmath=_FM)
-def _sin6(full, p0, p1, p2, p3, p4, p5, p6):
-    if full:
-        s0 = math.sin(p0)
-        c0 = math.cos(p0)
-        s1 = (1.0 * p1 * c0) / 1.0
-        c1 = -(1.0 * p1 * s0) / 1.0
-        s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
-        c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
-        s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1 + 3.0 * p3 * c0) / 3.0
-        c3 = -(1.0 * p1 * s2 + 2.0 * p2 * s1 + 3.0 * p3 * s0) / 3.0
-        s4 = (1.0 * p1 * c3 + 2.0 * p2 * c2 + 3.0 * p3 * c1 + 4.0 * p4 * c0) / 4.0
-        c4 = -(1.0 * p1 * s3 + 2.0 * p2 * s2 + 3.0 * p3 * s1 + 4.0 * p4 * s0) / 4.0
-        s5 = (1.0 * p1 * c4 + 2.0 * p2 * c3 + 3.0 * p3 * c2 + 4.0 * p4 * c1 + 5.0 * p5 * c0) / 5.0
-        c5 = -(1.0 * p1 * s4 + 2.0 * p2 * s3 + 3.0 * p3 * s2 + 4.0 * p4 * s1 + 5.0 * p5 * s0) / 5.0
-        s6 = (1.0 * p1 * c5 + 2.0 * p2 * c4 + 3.0 * p3 * c3 + 4.0 * p4 * c2 + 5.0 * p5 * c1 + 6.0 * p6 * c0) / 6.0
-    else:
-        s0 = math.sin(p0)
-        c0 = math.cos(p0)
-        s1 = (1.0 * p1 * c0) / 1.0
-        c1 = -(1.0 * p1 * s0) / 1.0
-        s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
-        c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
-        s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1) / 3.0
-        c3 = -(1.0 * p1 * s2 + 2.0 * p2 * s1) / 3.0
-        s4 = (1.0 * p1 * c3 + 2.0 * p2 * c2) / 4.0
-        c4 = -(1.0 * p1 * s3 + 2.0 * p2 * s2) / 4.0
-        s5 = (1.0 * p1 * c4 + 2.0 * p2 * c3) / 5.0
-        c5 = -(1.0 * p1 * s4 + 2.0 * p2 * s3) / 5.0
-        s6 = (1.0 * p1 * c5 + 2.0 * p2 * c4) / 6.0
+@njit(cache=True, fastmath=_FM, inline="always")
+def _sin6(p0, p1, p2, p3, p4, p5, p6):
+    s0 = math.sin(p0)
+    c0 = math.cos(p0)
+    s1 = (1.0 * p1 * c0) / 1.0
+    c1 = -(1.0 * p1 * s0) / 1.0
+    s2 = (1.0 * p1 * c1 + 2.0 * p2 * c0) / 2.0
+    c2 = -(1.0 * p1 * s1 + 2.0 * p2 * s0) / 2.0
+    s3 = (1.0 * p1 * c2 + 2.0 * p2 * c1 + 3.0 * p3 * c0) / 3.0
+    c3 = -(1.0 * p1 * s2 + 2.0 * p2 * s1 + 3.0 * p3 * s0) / 3.0
+    s4 = (1.0 * p1 * c3 + 2.0 * p2 * c2 + 3.0 * p3 * c1 + 4.0 * p4 * c0) / 4.0
+    c4 = -(1.0 * p1 * s3 + 2.0 * p2 * s2 + 3.0 * p3 * s1 + 4.0 * p4 * s0) / 4.0
+    s5 = (1.0 * p1 * c4 + 2.0 * p2 * c3 + 3.0 * p3 * c2 + 4.0 * p4 * c1 + 5.0 * p5 * c0) / 5.0
+    c5 = -(1.0 * p1 * s4 + 2.0 * p2 * s3 + 3.0 * p3 * s2 + 4.0 * p4 * s1 + 5.0 * p5 * s0) / 5.0
+    s6 = (1.0 * p1 * c5 + 2.0 * p2 * c4 + 3.0 * p3 * c3 + 4.0 * p4 * c2 + 5.0 * p5 * c1 + 6.0 * p6 * c0) / 6.0
     return s0, s1, s2, s3, s4, s5, s6
 
 
@@ -256,7 +208,7 @@ def _fric4(v0, v1, v2, v3, v4, y0, y1, y2, y3, w0, w1, w2, w3, u0, u1, u2, u3, g
     return y4, w4, u4, g4, F
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, inline="always")
 def _pred1(s0, s1, s2, s3, S, A, V0, beta, pm, pc, pk, dPc, pFc, pFs, pvst, pvs, pcv, pstrib, pfric, pci, pce, pafix, past, split):
     zp0 = S * s0
     zp1 = S * s1
@@ -290,7 +242,7 @@ def _pred1(s0, s1, s2, s3, S, A, V0, beta, pm, pc, pk, dPc, pFc, pFs, pvst, pvs,
     return zp0, PA0, PB0, QA0, QB0
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, inline="always")
 def _pred2(s0, s1, s2, s3, s4, S, A, V0, beta, pm, pc, pk, dPc, pFc, pFs, pvst, pvs, pcv, pstrib, pfric, pci, pce, pafix, past, split):
     zp0 = S * s0
     zp1 = S * s1
@@ -338,7 +290,7 @@ def _pred2(s0, s1, s2, s3, s4, S, A, V0, beta, pm, pc, pk, dPc, pFc, pFs, pvst, 
     return zp0, zp1, PA0, PA1, PB0, PB1, QA0, QA1, QB0, QB1
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, inline="always")
 def _pred3(s0, s1, s2, s3, s4, s5, S, A, V0, beta, pm, pc, pk, dPc, pFc, pFs, pvst, pvs, pcv, pstrib, pfric, pci, pce, pafix, past, split):
     zp0 = S * s0
     zp1 = S * s1
@@ -400,7 +352,7 @@ def _pred3(s0, s1, s2, s3, s4, s5, S, A, V0, beta, pm, pc, pk, dPc, pFc, pFs, pv
     return zp0, zp1, zp2, PA0, PA1, PA2, PB0, PB1, PB2, QA0, QA1, QA2, QB0, QB1, QB2
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, inline="always")
 def _pred4(s0, s1, s2, s3, s4, s5, s6, S, A, V0, beta, pm, pc, pk, dPc, pFc, pFs, pvst, pvs, pcv, pstrib, pfric, pci, pce, pafix, past, split):
     zp0 = S * s0
     zp1 = S * s1
@@ -535,7 +487,7 @@ def run_taylor1_1(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR
     for i in range(n_steps + 1):
         t = t0 + i * dt
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_kind == 2, L_p0, L_p1, L_p2, L_p3)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
         L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         L_z0 = X0_0
@@ -642,7 +594,7 @@ def run_taylor2_1(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR
     for i in range(n_steps + 1):
         t = t0 + i * dt
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3, L_s4 = _sin4(L_kind == 2, L_p0, L_p1, L_p2, L_p3, L_p4)
+        L_s0, L_s1, L_s2, L_s3, L_s4 = _sin4(L_p0, L_p1, L_p2, L_p3, L_p4)
         L_zp0, L_zp1, L_PA0, L_PA1, L_PB0, L_PB1, L_QA0, L_QA1, L_QB0, L_QB1 = _pred2(L_s0, L_s1, L_s2, L_s3, L_s4, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         L_z0 = X0_0
@@ -768,7 +720,7 @@ def run_taylor3_1(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR
     for i in range(n_steps + 1):
         t = t0 + i * dt
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5 = _sin5(L_kind == 2, L_p0, L_p1, L_p2, L_p3, L_p4, L_p5)
+        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5 = _sin5(L_p0, L_p1, L_p2, L_p3, L_p4, L_p5)
         L_zp0, L_zp1, L_zp2, L_PA0, L_PA1, L_PA2, L_PB0, L_PB1, L_PB2, L_QA0, L_QA1, L_QA2, L_QB0, L_QB1, L_QB2 = _pred3(L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         L_z0 = X0_0
@@ -913,7 +865,7 @@ def run_taylor4_1(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR
     for i in range(n_steps + 1):
         t = t0 + i * dt
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6 = _sin6(L_kind == 2, L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6)
+        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6 = _sin6(L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6)
         L_zp0, L_zp1, L_zp2, L_zp3, L_PA0, L_PA1, L_PA2, L_PA3, L_PB0, L_PB1, L_PB2, L_PB3, L_QA0, L_QA1, L_QA2, L_QA3, L_QB0, L_QB1, L_QB2, L_QB3 = _pred4(L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         L_z0 = X0_0
@@ -1083,7 +1035,7 @@ def run_rk4_1(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         t0s = t0 + i * dt
         t = t0s
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_kind == 2, L_p0, L_p1, L_p2, L_p3)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
         L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         L_z0 = X0_0
@@ -1132,7 +1084,7 @@ def run_rk4_1(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         X2_0 = x2 + h * k1_2
         X3_0 = x3 + h * k1_3
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_kind == 2, L_p0, L_p1, L_p2, L_p3)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
         L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         L_z0 = X0_0
@@ -1164,7 +1116,7 @@ def run_rk4_1(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         X2_0 = x2 + h * k2_2
         X3_0 = x3 + h * k2_3
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_kind == 2, L_p0, L_p1, L_p2, L_p3)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
         L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         L_z0 = X0_0
@@ -1196,7 +1148,7 @@ def run_rk4_1(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         X2_0 = x2 + dt * k3_2
         X3_0 = x3 + dt * k3_3
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_kind == 2, L_p0, L_p1, L_p2, L_p3)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
         L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         L_z0 = X0_0
@@ -1352,14 +1304,14 @@ def run_taylor1_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR
     for i in range(n_steps + 1):
         t = t0 + i * dt
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_kind == 2, L_p0, L_p1, L_p2, L_p3)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
         L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         if same:
             R_s0, R_s1, R_s2, R_s3 = L_s0, L_s1, L_s2, L_s3
         else:
             R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
-            R_s0, R_s1, R_s2, R_s3 = _sin3(R_kind == 2, R_p0, R_p1, R_p2, R_p3)
+            R_s0, R_s1, R_s2, R_s3 = _sin3(R_p0, R_p1, R_p2, R_p3)
         R_zp0, R_PA0, R_PB0, R_QA0, R_QB0 = _pred1(R_s0, R_s1, R_s2, R_s3, R_S, R_A, R_V0, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
         R_ci = R_ci0 if t < R_tstep else R_ciaft
         L_z0 = X0_0 - l1 * X1_0
@@ -1560,14 +1512,14 @@ def run_taylor2_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR
     for i in range(n_steps + 1):
         t = t0 + i * dt
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3, L_s4 = _sin4(L_kind == 2, L_p0, L_p1, L_p2, L_p3, L_p4)
+        L_s0, L_s1, L_s2, L_s3, L_s4 = _sin4(L_p0, L_p1, L_p2, L_p3, L_p4)
         L_zp0, L_zp1, L_PA0, L_PA1, L_PB0, L_PB1, L_QA0, L_QA1, L_QB0, L_QB1 = _pred2(L_s0, L_s1, L_s2, L_s3, L_s4, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         if same:
             R_s0, R_s1, R_s2, R_s3, R_s4 = L_s0, L_s1, L_s2, L_s3, L_s4
         else:
             R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
-            R_s0, R_s1, R_s2, R_s3, R_s4 = _sin4(R_kind == 2, R_p0, R_p1, R_p2, R_p3, R_p4)
+            R_s0, R_s1, R_s2, R_s3, R_s4 = _sin4(R_p0, R_p1, R_p2, R_p3, R_p4)
         R_zp0, R_zp1, R_PA0, R_PA1, R_PB0, R_PB1, R_QA0, R_QA1, R_QB0, R_QB1 = _pred2(R_s0, R_s1, R_s2, R_s3, R_s4, R_S, R_A, R_V0, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
         R_ci = R_ci0 if t < R_tstep else R_ciaft
         L_z0 = X0_0 - l1 * X1_0
@@ -1806,14 +1758,14 @@ def run_taylor3_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR
     for i in range(n_steps + 1):
         t = t0 + i * dt
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5 = _sin5(L_kind == 2, L_p0, L_p1, L_p2, L_p3, L_p4, L_p5)
+        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5 = _sin5(L_p0, L_p1, L_p2, L_p3, L_p4, L_p5)
         L_zp0, L_zp1, L_zp2, L_PA0, L_PA1, L_PA2, L_PB0, L_PB1, L_PB2, L_QA0, L_QA1, L_QA2, L_QB0, L_QB1, L_QB2 = _pred3(L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         if same:
             R_s0, R_s1, R_s2, R_s3, R_s4, R_s5 = L_s0, L_s1, L_s2, L_s3, L_s4, L_s5
         else:
             R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
-            R_s0, R_s1, R_s2, R_s3, R_s4, R_s5 = _sin5(R_kind == 2, R_p0, R_p1, R_p2, R_p3, R_p4, R_p5)
+            R_s0, R_s1, R_s2, R_s3, R_s4, R_s5 = _sin5(R_p0, R_p1, R_p2, R_p3, R_p4, R_p5)
         R_zp0, R_zp1, R_zp2, R_PA0, R_PA1, R_PA2, R_PB0, R_PB1, R_PB2, R_QA0, R_QA1, R_QA2, R_QB0, R_QB1, R_QB2 = _pred3(R_s0, R_s1, R_s2, R_s3, R_s4, R_s5, R_S, R_A, R_V0, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
         R_ci = R_ci0 if t < R_tstep else R_ciaft
         L_z0 = X0_0 - l1 * X1_0
@@ -2090,14 +2042,14 @@ def run_taylor4_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR
     for i in range(n_steps + 1):
         t = t0 + i * dt
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6 = _sin6(L_kind == 2, L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6)
+        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6 = _sin6(L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6)
         L_zp0, L_zp1, L_zp2, L_zp3, L_PA0, L_PA1, L_PA2, L_PA3, L_PB0, L_PB1, L_PB2, L_PB3, L_QA0, L_QA1, L_QA2, L_QA3, L_QB0, L_QB1, L_QB2, L_QB3 = _pred4(L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         if same:
             R_s0, R_s1, R_s2, R_s3, R_s4, R_s5, R_s6 = L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6
         else:
             R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
-            R_s0, R_s1, R_s2, R_s3, R_s4, R_s5, R_s6 = _sin6(R_kind == 2, R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6)
+            R_s0, R_s1, R_s2, R_s3, R_s4, R_s5, R_s6 = _sin6(R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6)
         R_zp0, R_zp1, R_zp2, R_zp3, R_PA0, R_PA1, R_PA2, R_PA3, R_PB0, R_PB1, R_PB2, R_PB3, R_QA0, R_QA1, R_QA2, R_QA3, R_QB0, R_QB1, R_QB2, R_QB3 = _pred4(R_s0, R_s1, R_s2, R_s3, R_s4, R_s5, R_s6, R_S, R_A, R_V0, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
         R_ci = R_ci0 if t < R_tstep else R_ciaft
         L_z0 = X0_0 - l1 * X1_0
@@ -2422,14 +2374,14 @@ def run_rk4_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         t0s = t0 + i * dt
         t = t0s
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_kind == 2, L_p0, L_p1, L_p2, L_p3)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
         L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         if same:
             R_s0, R_s1, R_s2, R_s3 = L_s0, L_s1, L_s2, L_s3
         else:
             R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
-            R_s0, R_s1, R_s2, R_s3 = _sin3(R_kind == 2, R_p0, R_p1, R_p2, R_p3)
+            R_s0, R_s1, R_s2, R_s3 = _sin3(R_p0, R_p1, R_p2, R_p3)
         R_zp0, R_PA0, R_PB0, R_QA0, R_QB0 = _pred1(R_s0, R_s1, R_s2, R_s3, R_S, R_A, R_V0, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
         R_ci = R_ci0 if t < R_tstep else R_ciaft
         L_z0 = X0_0 - l1 * X1_0
@@ -2516,14 +2468,14 @@ def run_rk4_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         X6_0 = x6 + h * k1_6
         X7_0 = x7 + h * k1_7
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_kind == 2, L_p0, L_p1, L_p2, L_p3)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
         L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         if same:
             R_s0, R_s1, R_s2, R_s3 = L_s0, L_s1, L_s2, L_s3
         else:
             R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
-            R_s0, R_s1, R_s2, R_s3 = _sin3(R_kind == 2, R_p0, R_p1, R_p2, R_p3)
+            R_s0, R_s1, R_s2, R_s3 = _sin3(R_p0, R_p1, R_p2, R_p3)
         R_zp0, R_PA0, R_PB0, R_QA0, R_QB0 = _pred1(R_s0, R_s1, R_s2, R_s3, R_S, R_A, R_V0, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
         R_ci = R_ci0 if t < R_tstep else R_ciaft
         L_z0 = X0_0 - l1 * X1_0
@@ -2582,14 +2534,14 @@ def run_rk4_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         X6_0 = x6 + h * k2_6
         X7_0 = x7 + h * k2_7
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_kind == 2, L_p0, L_p1, L_p2, L_p3)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
         L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         if same:
             R_s0, R_s1, R_s2, R_s3 = L_s0, L_s1, L_s2, L_s3
         else:
             R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
-            R_s0, R_s1, R_s2, R_s3 = _sin3(R_kind == 2, R_p0, R_p1, R_p2, R_p3)
+            R_s0, R_s1, R_s2, R_s3 = _sin3(R_p0, R_p1, R_p2, R_p3)
         R_zp0, R_PA0, R_PB0, R_QA0, R_QB0 = _pred1(R_s0, R_s1, R_s2, R_s3, R_S, R_A, R_V0, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
         R_ci = R_ci0 if t < R_tstep else R_ciaft
         L_z0 = X0_0 - l1 * X1_0
@@ -2648,14 +2600,14 @@ def run_rk4_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         X6_0 = x6 + dt * k3_6
         X7_0 = x7 + dt * k3_7
         L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_kind == 2, L_p0, L_p1, L_p2, L_p3)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
         L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
         L_ci = L_ci0 if t < L_tstep else L_ciaft
         if same:
             R_s0, R_s1, R_s2, R_s3 = L_s0, L_s1, L_s2, L_s3
         else:
             R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
-            R_s0, R_s1, R_s2, R_s3 = _sin3(R_kind == 2, R_p0, R_p1, R_p2, R_p3)
+            R_s0, R_s1, R_s2, R_s3 = _sin3(R_p0, R_p1, R_p2, R_p3)
         R_zp0, R_PA0, R_PB0, R_QA0, R_QB0 = _pred1(R_s0, R_s1, R_s2, R_s3, R_S, R_A, R_V0, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
         R_ci = R_ci0 if t < R_tstep else R_ciaft
         L_z0 = X0_0 - l1 * X1_0

@@ -129,16 +129,11 @@ def _sincos_body(o: _Src, N: int, jmax: int) -> None:
 
 
 def _sincos_helper(N: int) -> list[str]:
-    """``_sin{N}``: sine coefficients s0..sN of the phase jet (as ``_sincos_jet``); phase
-    coefficients above 2 are zero unless ``full`` (only the log chirp has them)."""
+    """``_sin{N}``: sine coefficients s0..sN of the phase jet (as ``_sincos_jet``; the phase
+    coefficients above 2 are zero except for the log chirp, and cost a few multiply-adds)."""
     o = _Src()
-    o.block(f"def _sin{N}(full, {', '.join(f'p{k}' for k in range(N + 1))}):")
-    o.block("if full:")
+    o.block(f"def _sin{N}({', '.join(f'p{k}' for k in range(N + 1))}):")
     _sincos_body(o, N, N)
-    o.end()
-    o.block("else:")
-    _sincos_body(o, N, 2)
-    o.end()
     o(f"return {', '.join(f's{k}' for k in range(N + 1))}")
     o.end()
     return o.lines
@@ -250,7 +245,7 @@ def _predictor(o: _Src, s: str, n: int, share: str | None) -> None:
         o.block("else:")
     pa = ", ".join(f"{s}{q}" for q in _PHASE_ARGS.split(", ")[3:])
     o(f"{', '.join(f'{s}p{k}' for k in range(_NP + 1))} = _phase({s}kind, ep{s[0]}, t, {pa})")
-    o(f"{sv} = _sin{N}({s}kind == 2, {', '.join(f'{s}p{k}' for k in range(N + 1))})")
+    o(f"{sv} = _sin{N}({', '.join(f'{s}p{k}' for k in range(N + 1))})")
     if share is not None:
         o.end()
     outs = ", ".join(f"{s}{q}{k}" for q in ("zp", "PA", "PB", "QA", "QB") for k in range(n))
@@ -480,7 +475,11 @@ def generate() -> str:
     helpers = [_phase_helper()] + [_sincos_helper(N) for N in (3, 4, 5, 6)]
     helpers += [_fric_helper(k) for k in range(5)] + [_pred_helper(n) for n in (1, 2, 3, 4)]
     for lines in helpers:
-        parts.append("\n\n@njit(cache=True, fastmath=_FM)\n" + "\n".join(lines) + "\n")
+        # the predictor's helpers are too large for LLVM's inliner: a call with a 15-double
+        # struct return and array reference counts costs more than its arithmetic, so numba
+        # inlines them (each is called at most twice per loop); the friction ones LLVM inlines
+        inline = ", inline=\"always\"" if lines[0].startswith(("def _phase", "def _sin", "def _pred")) else ""
+        parts.append(f"\n\n@njit(cache=True, fastmath=_FM{inline})\n" + "\n".join(lines) + "\n")
     for dof in (1, 2):
         for n in (1, 2, 3, 4):
             parts.append(_taylor(dof, n))
