@@ -1110,15 +1110,10 @@ def run_rk4_1(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         k2_1 = X1_1
         k2_2 = X2_1
         k2_3 = X3_1
-        t = t0s + h
         X0_0 = x0 + h * k2_0
         X1_0 = x1 + h * k2_1
         X2_0 = x2 + h * k2_2
         X3_0 = x3 + h * k2_3
-        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
-        L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
-        L_ci = L_ci0 if t < L_tstep else L_ciaft
         L_z0 = X0_0
         L_v0 = X1_0
         L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
@@ -2524,7 +2519,6 @@ def run_rk4_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         k2_5 = X5_1
         k2_6 = X6_1
         k2_7 = X7_1
-        t = t0s + h
         X0_0 = x0 + h * k2_0
         X1_0 = x1 + h * k2_1
         X2_0 = x2 + h * k2_2
@@ -2533,17 +2527,6 @@ def run_rk4_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         X5_0 = x5 + h * k2_5
         X6_0 = x6 + h * k2_6
         X7_0 = x7 + h * k2_7
-        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
-        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
-        L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
-        L_ci = L_ci0 if t < L_tstep else L_ciaft
-        if same:
-            R_s0, R_s1, R_s2, R_s3 = L_s0, L_s1, L_s2, L_s3
-        else:
-            R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
-            R_s0, R_s1, R_s2, R_s3 = _sin3(R_p0, R_p1, R_p2, R_p3)
-        R_zp0, R_PA0, R_PB0, R_QA0, R_QB0 = _pred1(R_s0, R_s1, R_s2, R_s3, R_S, R_A, R_V0, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
-        R_ci = R_ci0 if t < R_tstep else R_ciaft
         L_z0 = X0_0 - l1 * X1_0
         R_z0 = X0_0 + l2 * X1_0
         L_v0 = X2_0 - l1 * X3_0

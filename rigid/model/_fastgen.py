@@ -271,13 +271,15 @@ def _side(o: _Src, s: str, k: int, ra: int, rb: int) -> None:
     o(f"{s}fs{k} = {s}A * (X{rb}_{k} - X{ra}_{k}) - {s}fF{k}")
 
 
-def _jets(o: _Src, dof: int, n: int) -> None:
-    """State jets X{i}_1..X{i}_n at t from X{i}_0 (as ``jets1``/``jets2``)."""
-    _predictor(o, "L_", n, None)
-    o("L_ci = L_ci0 if t < L_tstep else L_ciaft")
-    if dof == 2:
-        _predictor(o, "R_", n, "L_")
-        o("R_ci = R_ci0 if t < R_tstep else R_ciaft")
+def _jets(o: _Src, dof: int, n: int, predict: bool = True) -> None:
+    """State jets X{i}_1..X{i}_n at t from X{i}_0 (as ``jets1``/``jets2``); without
+    ``predict`` the predictor's values of the previous call are reused (same t)."""
+    if predict:
+        _predictor(o, "L_", n, None)
+        o("L_ci = L_ci0 if t < L_tstep else L_ciaft")
+        if dof == 2:
+            _predictor(o, "R_", n, "L_")
+            o("R_ci = R_ci0 if t < R_tstep else R_ciaft")
     for k in range(n):
         kk = f"{k + 1}.0"
         if dof == 2:
@@ -450,11 +452,12 @@ def _rk4(dof: int) -> str:
     o("t0s = t0 + i * dt")
     for st, (tt, mul, prev) in enumerate((("t0s", None, None), ("t0s + h", "h", "k1_"), ("t0s + h", "h", "k2_"),
                                           ("t0s + dt", "dt", "k3_"))):
-        o(f"t = {tt}")
+        if st != 2:
+            o(f"t = {tt}")
         if prev is not None:
             for i in range(ns):
                 o(f"X{i}_0 = x{i} + {mul} * {prev}{i}")
-        _jets(o, dof, 1)
+        _jets(o, dof, 1, predict=st != 2)  # stages 2 and 3 share t + h: one predictor
         if st == 0:
             _record(o, dof, ns)
         for i in range(ns):

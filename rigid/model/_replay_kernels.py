@@ -5,7 +5,7 @@ Classical RK4 with a fixed step on the plant's ODE (the right-hand side of
 chamber pressures follow the continuity equation (paper eq. 1) with the *logged* entrance
 flows, the mold follows the equation of motion (paper eq. 2, docs/design.md section 2.3).  The
 logged inputs are interpolated linearly between samples.  All segments of one call are
-integrated in one parallel loop.
+integrated in one parallel loop (in a plain loop when numba has one thread).
 
 Parameter vector ``rp`` (indices ``RP_*`` below), one layout for both DoF: the 1-DoF
 model uses the left-side slots and ``K00``, ``C00``, ``F0``.
@@ -154,14 +154,30 @@ def _one_segment(dof, drive, rp, u, sub, h, x0, start, length, out):
 
 
 @njit(cache=True, fastmath=_FM, parallel=True)
-def replay(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
+def _replay_parallel(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
+    h = dt_log / sub
+    for k in prange(x0s.shape[0]):
+        _one_segment(dof, drive, rp, u, sub, h, x0s[k], starts[k], length, out[k])
+
+
+@njit(cache=True, fastmath=_FM)
+def _replay_serial(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
+    h = dt_log / sub
+    for k in range(x0s.shape[0]):
+        _one_segment(dof, drive, rp, u, sub, h, x0s[k], starts[k], length, out[k])
+
+
+def replay(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):  # noqa: ANN001, ANN201
     """Integrate every segment ``k`` from ``x0s[k]`` at sample ``starts[k]`` for ``length`` samples.
 
     ``u`` (n_samples, n_inputs) are the logged inputs on the uniform time base of step
     ``dt_log``; each sample interval is split into ``sub`` RK4 steps.  ``out`` (n_seg,
     length, n_out) receives the outputs at the samples (row 0 from the initial state); a
-    segment that blows up is filled with NaN from there on.
+    segment that blows up is filled with NaN from there on.  The segments run in numba's
+    parallel loop when it has more than one thread and there is more than one segment, else
+    in a plain loop (the same numbers, and no parallel loop to compile on a cold cache).
     """
-    h = dt_log / sub
-    for k in prange(x0s.shape[0]):
-        _one_segment(dof, drive, rp, u, sub, h, x0s[k], starts[k], length, out[k])
+    import numba
+
+    fn = _replay_parallel if numba.get_num_threads() > 1 and x0s.shape[0] > 1 else _replay_serial
+    fn(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out)
