@@ -302,8 +302,8 @@ def _jets(o: _Src, dof: int, n: int, predict: bool = True) -> None:
             o(f"L_z{k} = X0_{k}")
             o(f"L_v{k} = X1_{k}")
             _side(o, "L_", k, 2, 3)
-            c0 = " + F0" if k == 0 else ""
-            o(f"fz = L_fs{k} - K1 * X0_{k} - C1 * X1_{k}{c0}")
+            f0 = " + F0" if k == 0 else ""
+            o(f"fz = L_fs{k} - K1 * X0_{k} - C1 * X1_{k}{f0}")
             o(f"X0_{k + 1} = X1_{k} / {kk}")
             o(f"X1_{k + 1} = fz / (m * {kk})")
             o(f"X2_{k + 1} = L_dpa{k} / {kk}")
