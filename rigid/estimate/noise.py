@@ -8,17 +8,17 @@ steady-state Kalman filter.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize_scalar
 
-from rigid.estimate import _kernels as _k
+from rigid.estimate import _noise_kernels as _nk
 from rigid.estimate._fast import smooth_fast
 from rigid.estimate._kinematic import (
-    _PRIOR_WINDOW_TAU, MODELS, make_model, prior_mean_batch, process_noise, steady_prediction_sda,
-    transition,
+    _PRIOR_WINDOW_TAU, MODELS, make_model, process_noise, steady_prediction_sda, transition,
 )
 from rigid.exceptions import ConvergenceWarning, DataQualityError, ParameterError
 
@@ -31,6 +31,10 @@ NOISE_METHODS = ("steady", "exact")
 _LOG10_BOUNDS = (-30.0, 8.0)
 #: longest stretch of samples used by the steady-state likelihood (blocks beyond)
 MAX_SAMPLES = 1 << 16
+#: samples of the scout likelihood that places the coarse grid's bracket on long series
+SCOUT_SAMPLES = 1 << 13
+#: series at least this long (samples of the likelihood) use the scout
+SCOUT_MIN_SAMPLES = 1 << 15
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -96,6 +100,39 @@ class NoiseParameters:
                 f"q = {self.q:.4g} (+-{100 * self.log_q_std:.2g} %), {self.source}")
 
 
+#: steady filters by (m, lam): they depend on the ratio only, and the coarse grid's are the
+#: same for every channel and log (bounded: cleared when full)
+_FILTERS: dict[tuple[int, float], tuple[FloatArray, float, FloatArray, float] | None] = {}
+_FILTERS_MAX = 4096
+
+
+def _steady_filter(m: int, lam: float) -> tuple[FloatArray, float, FloatArray, float] | None:
+    """``(K, S, den, rho)`` of the normalised chain's steady filter at ``q/r = lam`` (``r = 1``):
+    gain, innovation variance, all-pole polynomial ``np.poly(eigvals(A))`` of the innovations
+    and spectral radius of ``A = (I - K e_1') F``; None where the doubling fails.  Cached."""
+    key = (m, float(lam))
+    if key in _FILTERS:
+        return _FILTERS[key]
+    F = transition(m)
+    out = None
+    try:
+        Pp = steady_prediction_sda(F, lam * process_noise(m, 1.0), 1.0)
+    except (np.linalg.LinAlgError, ValueError):
+        Pp = None
+    if Pp is not None and np.all(np.isfinite(Pp)):
+        S = Pp[0, 0] + 1.0
+        K = np.ascontiguousarray(Pp[:, 0] / S)
+        A = (np.eye(m) - np.outer(K, np.eye(m)[0])) @ F
+        poles = np.linalg.eigvals(A)
+        rho = float(np.max(np.abs(poles)))
+        den = np.ascontiguousarray(np.poly(poles).real)
+        out = (K, float(S), den, rho)
+    if len(_FILTERS) >= _FILTERS_MAX:
+        _FILTERS.clear()
+    _FILTERS[key] = out
+    return out
+
+
 class _Objective:
     """Innovation variance of the steady-state filter as a function of ``lam = q/r``.
 
@@ -107,59 +144,46 @@ class _Objective:
     same polynomial prior mean as the smoother (a zero start would add a transient of order
     ``1/(1-rho)^m`` that measurably moves the optimum by decades).  Long logs are evaluated on
     ``n_blocks`` evenly spread blocks, all in one compiled call
-    (:func:`rigid.estimate._kernels.steady_mse`).  The gain depends on ``lam`` only;
+    (:func:`rigid.estimate._noise_kernels.prior_mse`).  The gain depends on ``lam`` only
+    (:func:`_steady_filter`, cached);
     with ``r`` profiled out, ``-2 log L / n = log(mean e²) + const``.
     """
 
-    def __init__(self, y: FloatArray, m: int, method: str, max_samples: int) -> None:
+    def __init__(self, y: FloatArray, m: int, method: str, max_samples: int, *,
+                 n_blocks: int = 8) -> None:
         self.m = m
         self.method = method
         self.y = y
         self.F = transition(m)
-        self.Q1 = process_noise(m, 1.0)
         n = y.size
         if method == "steady":
             if n <= max_samples:
                 blocks = y[None, :]
             else:
-                nb = 8
+                nb = n_blocks
                 L = max_samples // nb
                 starts = np.linspace(0, n - L, nb).astype(int)
                 blocks = np.stack([y[s0:s0 + L] for s0 in starts])
-            self.blocks = blocks
+            self.blocks = np.ascontiguousarray(blocks)
             self.d = np.ascontiguousarray(np.diff(blocks, n=m, axis=1))
         self.n = int(self.blocks.size) if method == "steady" else int(n)
         self._cache: dict[float, tuple[float, float]] = {}
-        self._prior: dict[int, FloatArray] = {}
 
     def gain(self, lam: float) -> tuple[FloatArray, float] | None:
-        try:
-            Pp = steady_prediction_sda(self.F, lam * self.Q1, 1.0)
-        except (np.linalg.LinAlgError, ValueError):
-            return None
-        if not np.all(np.isfinite(Pp)):
-            return None
-        S = Pp[0, 0] + 1.0
-        return Pp[:, 0] / S, float(S)
+        """Steady gain and innovation variance ``(K, S)`` at ``lam``, None where the DARE fails."""
+        f = _steady_filter(self.m, lam)
+        return None if f is None else (f[0], f[1])
 
-    def _mse_steady(self, lam: float, K: FloatArray) -> float:
-        m, F = self.m, self.F
-        A = (np.eye(m) - np.outer(K, np.eye(m)[0])) @ F
-        poles = np.linalg.eigvals(A)
-        rho = float(np.max(np.abs(poles)))
+    def _mse_steady(self, K: FloatArray, den: FloatArray, rho: float) -> float:
+        m = self.m
         if rho >= 1.0:
             return np.inf
-        den = np.poly(poles).real
-        # polynomial prior mean per block (as the smoother's), then m state-space steps
-        n_fit = int(np.clip(round(_PRIOR_WINDOW_TAU / max(1.0 - rho, 1e-12)), 2 * m + 2,
-                            self.blocks.shape[1]))
-        x = self._prior.get(n_fit)
-        if x is None:  # depends on the window only: shared by the evaluations near the optimum
-            x = self._prior[n_fit] = prior_mean_batch(self.blocks[:, :n_fit], m)
-        # the first m innovations from the state-space steps, the DF2T state of the all-pole
-        # filter from them, then the recursion over the differenced samples: one compiled call
-        return _k.steady_mse(self.blocks, self.d, x, np.ascontiguousarray(K), F,
-                             np.ascontiguousarray(den), self.n)
+        # polynomial prior mean per block (as the smoother's) over three time constants, the
+        # first m innovations from the state-space steps, the DF2T state of the all-pole filter
+        # from them, then the recursion over the differenced samples: one compiled call
+        n_fit = min(max(round(_PRIOR_WINDOW_TAU / max(1.0 - rho, 1e-12)), 2 * m + 2),
+                    self.blocks.shape[1])
+        return _nk.prior_mse(self.blocks, self.d, K, self.F, den, int(n_fit), self.n)
 
     def _mse_exact(self, lam: float) -> float:
         raw = smooth_fast(self.y, make_model(self.m, 1.0, lam, self.y))
@@ -170,12 +194,12 @@ class _Objective:
         """``(mean e², S)`` at ``lam``, cached; ``(inf, nan)`` where the DARE fails."""
         if lam in self._cache:
             return self._cache[lam]
-        g = self.gain(lam)
-        if g is None:
+        f = _steady_filter(self.m, lam)
+        if f is None:
             out = (np.inf, np.nan)
         else:
-            K, S = g
-            mse = self._mse_steady(lam, K) if self.method == "steady" else self._mse_exact(lam)
+            K, S, den, rho = f
+            mse = self._mse_steady(K, den, rho) if self.method == "steady" else self._mse_exact(lam)
             out = (mse, S)
         self._cache[lam] = out
         return out
@@ -183,6 +207,50 @@ class _Objective:
     def __call__(self, log10_lam: float) -> float:
         v = self.eval(10.0**log10_lam)[0]
         return float(np.log(v)) if np.isfinite(v) and v > 0 else 1e300
+
+
+def _grid_argmin(obj: _Objective, grid: FloatArray) -> int:
+    """Index of the grid point (log10 lam) with the smallest objective: the bracket of the
+    bounded search.
+
+    On a long series the coarse grid (two decades of ``q/r`` a step) is first scanned on a
+    *scout*, the same likelihood on :data:`SCOUT_SAMPLES` samples in four evenly spread
+    blocks, and the full likelihood then walks the grid downhill from the scout's point until
+    neither neighbour is lower: three to five evaluations of the full likelihood instead of
+    twenty.  The scout only has to land in the right valley: its short blocks move its optimum
+    by up to ~1.5 decades (measured on 1-7 Hz sweeps of 60 s and 10 min, where its grid
+    argmin was the full grid's on every channel), and the walk corrects a step or two.  The
+    full profile is unimodal except for shallow wiggles far below the optimum (``q/r`` below
+    ~1e-20, the filter a near-polynomial fit, log-variance ~0 against ~-13 at the optimum), so
+    the walk ends at the full grid's argmin.  Where it ends on a failed evaluation, the whole
+    grid is evaluated (the former scan).
+    """
+    if obj.method != "steady" or obj.n < SCOUT_MIN_SAMPLES:
+        return int(np.argmin([obj(g) for g in grid]))
+    scout = _Objective(obj.y, obj.m, "steady", SCOUT_SAMPLES, n_blocks=4)
+    vals: dict[int, float] = {}
+
+    def f(k: int) -> float:
+        if k not in vals:
+            vals[k] = obj(grid[k])
+        return vals[k]
+
+    j = _walk_down(f, int(np.argmin([scout(g) for g in grid])), grid.size)
+    if f(j) >= 1e300:  # no finite likelihood where the walk ended: scan the whole grid
+        return int(np.argmin([f(k) for k in range(grid.size)]))
+    return j
+
+
+def _walk_down(f: Callable[[int], float], j: int, size: int) -> int:
+    """From index ``j``, step to the lower neighbour of ``f`` on ``0 .. size-1`` until neither
+    neighbour is lower: a local minimum of the grid (the global one on a unimodal profile)."""
+    while True:
+        nb = [k for k in (j - 1, j + 1) if 0 <= k < size]
+        best = min(nb, key=f)
+        if f(best) < f(j):
+            j = best
+        else:
+            return j
 
 
 def estimate_noise(
@@ -264,8 +332,7 @@ def _noise_normalised(yn: FloatArray, s: float, dt_s: float, *, m: int, model: s
     where = channel or "<array>"
     obj = _Objective(yn, m, method, int(max_samples))
     grid = np.arange(_LOG10_BOUNDS[0], _LOG10_BOUNDS[1] + 0.5, 2.0)
-    vals = np.array([obj(g) for g in grid])
-    i = int(np.argmin(vals))
+    i = _grid_argmin(obj, grid)
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
     res = minimize_scalar(obj, bounds=(lo, hi), method="bounded", options={"xatol": 1e-4})
     u = float(res.x)
@@ -282,21 +349,29 @@ def _noise_normalised(yn: FloatArray, s: float, dt_s: float, *, m: int, model: s
     r_n = mse / S
     n = obj.n
 
-    def nll(log_r: float, log_q: float) -> float:
-        rr = np.exp(log_r)
-        v, Sl = obj.eval(float(np.exp(log_q - log_r)))
-        var = rr * Sl
-        return 0.5 * n * (np.log(2 * np.pi * var) + v / var)
-
     x0 = np.array([np.log(r_n), np.log(lam * r_n)])
     h = 0.02
+    # the likelihood depends on log q - log r only through lam: the 16 points of the
+    # finite-difference Hessian below need lam at three values (lam e^{-2h}, lam, lam e^{2h}),
+    # evaluated once each, not one likelihood evaluation per point
+    at_du: dict[int, tuple[float, float]] = {0: (mse, S)}
+
+    def nll(i_r: int, i_q: int) -> float:
+        """Negative log-likelihood at ``x0 + h (i_r, i_q)``."""
+        k = i_q - i_r
+        if k not in at_du:
+            at_du[k] = obj.eval(float(lam * np.exp(k * h)))
+        v, Sl = at_du[k]
+        var = float(np.exp(x0[0] + i_r * h)) * Sl
+        return 0.5 * n * (np.log(2 * np.pi * var) + v / var)
+
     Hm = np.empty((2, 2))
-    eye = np.eye(2)
+    eye = np.eye(2, dtype=int)
     for a in range(2):
         for b in range(2):
-            ea, eb = eye[a] * h, eye[b] * h
-            Hm[a, b] = (nll(*(x0 + ea + eb)) - nll(*(x0 + ea - eb)) - nll(*(x0 - ea + eb))
-                        + nll(*(x0 - ea - eb))) / (4 * h * h)
+            ea, eb = eye[a], eye[b]
+            Hm[a, b] = (nll(*(ea + eb)) - nll(*(ea - eb)) - nll(*(-ea + eb))
+                        + nll(*(-ea - eb))) / (4 * h * h)
     sd, corr = np.array([np.nan, np.nan]), float("nan")
     if np.all(np.isfinite(Hm)):
         try:
@@ -315,7 +390,7 @@ def _noise_normalised(yn: FloatArray, s: float, dt_s: float, *, m: int, model: s
         log_r_std=float(sd[0]),
         log_q_std=float(sd[1]),
         corr_log_rq=corr,
-        log_likelihood=float(-nll(*x0) - 0.5 * n * np.log(s**2)),
+        log_likelihood=float(-nll(0, 0) - 0.5 * n * np.log(s**2)),
         n_samples=n,
         success=success,
         message=message,
