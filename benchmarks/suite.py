@@ -5,7 +5,7 @@ Run:  python benchmarks/suite.py [--quick] [--duration S]   (benchmarks/README.m
 | stage | rigid | baseline |
 |---|---|---|
 | load csv / parquet / mcap | ``rigid.io.load_sweep`` (validated, SI) | ``pandas.read_csv`` / ``pyarrow.parquet.read_table`` (mcap: none) |
-| estimate | ``rigid.estimate.estimate_states`` (the analysis channels) | filterpy ``KalmanFilter.batch_filter`` + ``rts_smoother`` on a 20 000-sample subset, scaled to the log and channels |
+| estimate | ``rigid.estimate.estimate_states`` (the analysis channels; kernels loaded by a first call on the log's 5-s head, timed as its own row) | filterpy ``KalmanFilter.batch_filter`` + ``rts_smoother`` on a 20 000-sample subset, scaled to the log and channels |
 | identify | ``rigid.identify.identify`` | finite differences + one ``numpy.linalg.lstsq`` of the heave force balance |
 | output-error | ``refine_from_identification`` | none |
 | diagnose, report | ``diagnose``, ``build_report`` + ``render_html`` | none |
@@ -133,10 +133,15 @@ def run_suite(*, duration_s: float = 600.0, quick: bool = False, rate_hz: float 
             log = lg if fmt == "parquet" else (log or lg)
         assert log is not None
         chans = ESTIMATE_CHANNELS(log)
+        # the first call in a process loads numba's cached kernels: timed apart (once per
+        # process, like the simulator's warm-up above), on the first 5 s of the log
+        head = SweepLog(data=log.data.iloc[: int(5 * rate_hz)].reset_index(drop=True), rig=log.rig)
+        _, t_first, _ = _timed(lambda: estimate_states(head, channels=chans))
         st, t_est, pk = _timed(lambda: estimate_states(log, channels=chans))
         n_sub = 20_000
         t_fp = _filterpy_estimate_s(log.channel("z_left"), log.dt_s, n_sub) * log.n_samples / n_sub * len(chans)
         row("estimate", t_est, t_fp, pk, f"filterpy KF+RTS, {n_sub} samples x1 channel scaled to {len(chans)}")
+        row("estimate, first call", t_first, None, 0.0, "5-s head of the log, new process: loads the cached kernels")
         idn, t_id, pk = _timed(lambda: identify([log], states=[st]))
         _, t_naive, _ = _timed(lambda: _naive_identify(log))
         row("identify", t_id, t_naive, pk, "naive: finite differences + one lstsq (no errors, no modes)")

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy import signal as sp_signal
 
-from rigid.report._plot import SIDE_COLOR, mode_lines, new_figure, off_plot, shade, style, to_png
+from rigid.report._plot import SIDE_COLOR, log_axis, mode_lines, new_figure, off_plot, shade, style, to_png
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
@@ -234,12 +234,12 @@ def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes
     ax[2].plot(fq, coh, color="#444444", lw=1.2)
     lo_m, hi_m = float(m_good.min()), float(m_good.max())
     if hi_m > 20 * lo_m:
-        ax[0].set_yscale("log")
+        log_axis(ax[0], "y")
         ax[0].set_ylim(lo_m / 3.0, hi_m * 3.0)
     else:
         ax[0].set_ylim(max(0.0, lo_m - 0.5 * (hi_m - lo_m) - 0.05 * hi_m), hi_m + 0.5 * (hi_m - lo_m) + 0.05 * hi_m)
     for a in ax:
-        a.set_xscale("log")
+        log_axis(a, "x")
     out = mode_lines(ax[0], modes, 0.5, hi)
     for a in ax[1:]:
         mode_lines(a, modes, 0.5, hi, label=False)

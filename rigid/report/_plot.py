@@ -13,7 +13,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 __all__ = ["new_figure", "to_png", "envelope", "style", "shade", "mode_lines", "SEVERITY_COLOR",
-           "SIDE_COLOR", "FONT", "off_plot"]
+           "SIDE_COLOR", "FONT", "off_plot", "log_axis"]
 
 FONT = {"label": 12, "tick": 11, "legend": 10, "title": 13}
 SEVERITY_COLOR = {"info": "#2ca02c", "warning": "#ff9f1c", "danger": "#d62728"}
@@ -21,10 +21,26 @@ SIDE_COLOR = {"left": "#1f77b4", "right": "#d62728", "single": "#1f77b4", "both"
 WIDTH_IN, DPI = 11.0, 100  # 1100 px: legible at laptop width
 
 
+#: fixed margins [in]: left (tick labels + axis label), right, top (title), bottom (x label),
+#: and the gap between stacked axes (room for a title or x tick labels)
+MARGIN_IN = {"left": 1.0, "right": 0.25, "top": 0.42, "bottom": 0.62, "gap": 0.55}
+
+
 def new_figure(n_rows: int, height_in: float, *, sharex: bool = True) -> tuple[Figure, Any]:
-    """A figure 1100 px wide with ``n_rows`` stacked axes (an array of axes)."""
-    fig = Figure(figsize=(WIDTH_IN, height_in), dpi=DPI, layout="constrained")
+    """A figure 1100 px wide with ``n_rows`` stacked axes (an array of axes).
+
+    Fixed margins (:data:`MARGIN_IN`), not matplotlib's constrained layout: the layout solver
+    measured every tick label of every axes twice per figure and took about half of the
+    report's drawing time (profiled on a 60-s log); the labels here have known, short formats,
+    so fixed margins in inches fit them at any figure height.
+    """
+    fig = Figure(figsize=(WIDTH_IN, height_in), dpi=DPI)
     FigureCanvasAgg(fig)
+    m = MARGIN_IN
+    ax_h = max((height_in - m["top"] - m["bottom"] - (n_rows - 1) * m["gap"]) / n_rows, 0.3)
+    fig.subplots_adjust(left=m["left"] / WIDTH_IN, right=1.0 - m["right"] / WIDTH_IN,
+                        top=1.0 - m["top"] / height_in, bottom=m["bottom"] / height_in,
+                        hspace=m["gap"] / ax_h)
     axes = fig.subplots(n_rows, 1, sharex=sharex, squeeze=False)[:, 0]
     return fig, axes
 
@@ -60,8 +76,8 @@ def style(ax: Any, *, xlabel: str | None = None, ylabel: str | None = None, titl
         ax.set_xlabel(xlabel, fontsize=FONT["label"])
     if ylabel:
         ax.set_ylabel(ylabel, fontsize=FONT["label"])
-    if title:
-        ax.set_title(title, fontsize=FONT["title"], loc="left")
+    if title:  # y given: matplotlib then skips measuring the axes to place the title
+        ax.set_title(title, fontsize=FONT["title"], loc="left", y=1.0, pad=5.0)
     if legend and ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=FONT["legend"], loc="best", framealpha=0.85)
 
@@ -92,3 +108,19 @@ def off_plot(ax: Any, names: Sequence[str]) -> None:
         ax.text(0.995, 0.03, "off the plot: " + ", ".join(names), transform=ax.transAxes, ha="right",
                 va="bottom", fontsize=FONT["legend"], color="#555555",
                 bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
+
+
+def log_axis(ax: Any, which: str = "x") -> None:
+    """A logarithmic axis with labelled ticks at 1, 2 and 5 per decade and no minor ticks.
+
+    matplotlib's default log axis draws eight unlabelled minor ticks per decade; each tick is
+    a set of artists (two tick marks, a grid line, two labels) built anew for every figure,
+    and on the three-panel FRF they took a third of its drawing time (profiled).
+    """
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator
+
+    axis = ax.xaxis if which == "x" else ax.yaxis
+    (ax.set_xscale if which == "x" else ax.set_yscale)("log")
+    axis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0), numticks=12))
+    axis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    axis.set_minor_locator(NullLocator())
