@@ -329,7 +329,7 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
         if html_out is not None:
             say(f"writing {html_out}")
             render_html(res.report, list(res.logs), list(res.diagnoses), path=html_out, states=list(res.states),
-                        figures_log=figures_log, comparisons=list(res.comparisons))
+                        figures_log=figures_log, comparisons=list(res.comparisons), pieces=list(res.pieces))
     written = [str(p) for p in (json_out, html_out) if p is not None] + _write_tables(res, out, say)
     text = sys.stderr if out.json_stdout else sys.stdout  # --json -: stdout carries the JSON only
     if out.json_stdout:

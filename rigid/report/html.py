@@ -24,7 +24,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["render_html", "html_document", "eng_value", "ENG_UNITS"]
+__all__ = ["render_html", "html_document", "eng_value", "ENG_UNITS", "states_by_log"]
 
 #: the page loads nothing: no script, no request; only its inline style and ``data:`` images
 CONTENT_SECURITY_POLICY = "default-src 'none'; img-src data:; style-src 'unsafe-inline'; base-uri 'none'; form-action 'none'"
@@ -196,22 +196,81 @@ def _figure_section(fid: str, title: str, alt: str, draw: Any) -> str:
 
 
 def _figures_html(log: "SweepLog", diagnosis: "Diagnosis | None", report: Mapping[str, Any], *,
-                  suffix: str = "", label: str = "", state: Any = None) -> str:
+                  suffix: str = "", label: str = "", states: Sequence[tuple[Any, str]] = ()) -> str:
+    """The figures of one log; ``states``: ``(state, piece label)`` of the log's own clean pieces
+    (one smoother-residual figure each, labelled with the piece when the log was cut)."""
     from rigid.diagnose.flags import mode_list
 
     modes = mode_list(report.get("modes"))
     tag = f" — {label}" if label else ""
     out = [_figure_section(f"{fid}{suffix}", title + tag, alt + tag, lambda fn=fn: fn(log, diagnosis, modes))
            for fid, title, alt, fn in _figures.FIGURES]
-    if state is not None:
-        out.append(_figure_section(f"fig-residual-acf{suffix}", "Smoother residuals" + tag,
-                                   "autocorrelation of the smoother residuals with the white-noise band" + tag,
-                                   lambda: _figures.fig_residual_acf(state)))
+    for k, (state, piece) in enumerate(states):
+        ptag = ", ".join(x for x in (label, piece) if x)
+        ptag = f" — {ptag}" if ptag else ""
+        out.append(_figure_section(f"fig-residual-acf{suffix}" + (f"-piece{k + 1}" if k else ""),
+                                   "Smoother residuals" + ptag,
+                                   "autocorrelation of the smoother residuals with the white-noise band" + ptag,
+                                   lambda state=state: _figures.fig_residual_acf(state)))
     return "\n".join(out)
 
 
+def _same_samples(piece: "SweepLog", log: "SweepLog") -> bool:
+    """Whether ``piece`` is ``log`` or a stretch of it cut out unchanged (same source, same time
+    stamps and the same first and last rows)."""
+    import numpy as np
+
+    if piece is log:
+        return True
+    if piece.source.path != log.source.path or list(piece.data.columns) != list(log.data.columns):
+        return False
+    t, tp = log.t, piece.t
+    n = tp.size
+    k = int(np.searchsorted(t, tp[0]))
+    if n == 0 or k + n > t.size or t[k] != tp[0] or t[k + n - 1] != tp[-1]:
+        return False
+    ends = piece.data.iloc[[0, n - 1]].to_numpy(dtype=float)
+    return bool(np.array_equal(ends, log.data.iloc[[k, k + n - 1]].to_numpy(dtype=float), equal_nan=True))
+
+
+def states_by_log(logs: Sequence["SweepLog"], states: Sequence[Any], pieces: Sequence["SweepLog"] | None
+                  ) -> list[list[tuple[Any, str]]]:
+    """Each log's own state estimates, as ``(state, piece label)`` pairs.
+
+    ``states`` has one entry per clean piece (:attr:`rigid.pipeline.Analysis.states`), ``pieces``
+    the pieces themselves (:attr:`~rigid.pipeline.Analysis.pieces`, in the logs' order); a
+    piece belongs to the log it was cut from (the same source, time stamps and samples).
+    Without ``pieces`` the states must be one per log.  The label is empty for a piece that is
+    the whole log, else its time span.
+    """
+    from rigid.exceptions import ParameterError
+
+    out: list[list[tuple[Any, str]]] = [[] for _ in logs]
+    if not states:
+        return out
+    if pieces is None:
+        if len(states) != len(logs):
+            raise ParameterError("states", f"{len(states)} state estimates for {len(logs)} logs",
+                                 "one per log, or pass pieces= (Analysis.pieces) with the states of the "
+                                 "clean pieces", "render_html")
+        return [[(st, "")] for st in states]
+    if len(pieces) != len(states):
+        raise ParameterError("pieces", f"{len(pieces)} pieces for {len(states)} state estimates",
+                             "one piece per state estimate (Analysis.pieces)", "render_html")
+    i = 0
+    for st, pc in zip(states, pieces):
+        while i < len(logs) and not _same_samples(pc, logs[i]):
+            i += 1  # pieces come in the logs' order
+        if i == len(logs):
+            raise ParameterError("pieces", pc.name, "pieces cut from the given logs, in their order", "render_html")
+        whole = pc is logs[i] or pc.n_samples == logs[i].n_samples
+        out[i].append((st, "" if whole else f"piece {pc.t[0]:.1f}–{pc.t[-1]:.1f} s"))
+    return out
+
+
 def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, states: list,
-                      figures_log: str | None, comparisons: Sequence[Any] = ()) -> str:
+                      figures_log: str | None, comparisons: Sequence[Any] = (),
+                      pieces: Sequence[Any] | None = None) -> str:
     """Figures of every log (or of ``figures_log`` only), each section labelled with its log."""
     from rigid.exceptions import ParameterError
 
@@ -223,14 +282,14 @@ def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, st
                                  "render_html")
         pick = [names.index(figures_log)]
     several = len(logs) > 1
+    own = states_by_log(logs, states, pieces)
     out = []
     for i in pick:
         d = diagnoses[i] if i < len(diagnoses) else None
-        st = states[i] if i < len(states) else None
         if several:
             out.append(f'<h2 class="log-heading" id="figures-{i + 1}">Figures — {_e(names[i])}</h2>')
         sfx = "" if i == pick[0] else f"-{i + 1}"
-        out.append(_figures_html(logs[i], d, report, suffix=sfx, label=names[i] if several else "", state=st))
+        out.append(_figures_html(logs[i], d, report, suffix=sfx, label=names[i] if several else "", states=own[i]))
         comp = next((c for c in comparisons if c.log == names[i]), None)
         if comp is not None:
             from rigid.report._compare import fig_compare
@@ -294,7 +353,7 @@ def _thresholds_html(report: Mapping[str, Any]) -> str:
 def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
                   diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, title: str | None = None,
                   states: Sequence[Any] | None = None, figures_log: str | None = None,
-                  comparisons: Sequence[Any] = ()) -> str:
+                  comparisons: Sequence[Any] = (), pieces: Sequence[Any] | None = None) -> str:
     """The HTML text of :func:`render_html` (nothing written)."""
     logs = [logs] if not isinstance(logs, Sequence) else list(logs)
     diagnoses = list(diagnosis) if isinstance(diagnosis, Sequence) else [diagnosis]
@@ -314,7 +373,8 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
         f"<h1>{_e(title)}</h1><p class=\"meta\">{meta}</p>",
         *((_verdict_html(report), _problems_html(report)) if report.get("status") == "data_problem" else
           (_verdict_html(report), _modes_html(report),
-           _all_figures_html(report, logs, diagnoses, list(states or []), figures_log, comparisons),
+           _all_figures_html(report, logs, diagnoses, list(states or []), figures_log, comparisons,
+                             None if pieces is None else list(pieces)),
            _parameters_html(report), _health_html(report), _bands_html(report), _fit_html(report))),
         _rig_html(report), _thresholds_html(report),
         f'<section id="warnings"><h2>Warnings</h2>{f"<ul>{warn}</ul>" if warn else "<p>None.</p>"}</section>',
@@ -328,7 +388,7 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
 def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
                 diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, path: str | Path, title: str | None = None,
                 states: Sequence[Any] | None = None, figures_log: str | None = None,
-                comparisons: Sequence[Any] = ()) -> Path:
+                comparisons: Sequence[Any] = (), pieces: Sequence[Any] | None = None) -> Path:
     """Write the self-contained HTML report to ``path`` (atomically).
 
     Parameters
@@ -341,7 +401,11 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
         The diagnoses of the logs, in order (band figures and shading); a log without one
         gets the time history, FRF and spectrogram only.
     states : sequence of StateEstimate, optional
-        The logs' state estimates: adds the smoother-residual autocorrelation figure.
+        The state estimates: adds the smoother-residual autocorrelation figure of each, under
+        the log it belongs to.  One per log, or one per clean piece with ``pieces``.
+    pieces : sequence of SweepLog, optional
+        ``Analysis.pieces``: the clean piece each entry of ``states`` was estimated on (a log
+        cut by a sensor fault has several; each figure is labelled with its piece's span).
     figures_log : str, optional
         Draw the figures of this log only (its file name).
     comparisons : sequence of Comparison, optional
@@ -360,7 +424,7 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
     support (no command, no pressure) is replaced by a sentence saying why.
     """
     text = html_document(report, logs, diagnosis, title=title, states=states, figures_log=figures_log,
-                         comparisons=comparisons)
+                         comparisons=comparisons, pieces=pieces)
     path = Path(path)
     write_text_atomic(path, text)
     return path
