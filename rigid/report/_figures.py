@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy import signal as sp_signal
 
-from rigid.report._plot import SIDE_COLOR, log_axis, mode_lines, new_figure, off_plot, shade, style, to_png
+from rigid.report._plot import MARGIN_IN, SIDE_COLOR, WIDTH_IN, log_axis, mode_lines, new_figure, off_plot, shade, style, to_png
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
@@ -309,9 +309,14 @@ def fig_residual_acf(state: Any) -> tuple[bytes, str]:
     n_min = min(e.whiteness.n for e in ests.values())
     tol = max(e.whiteness.tol for e in ests.values())
     k = len(ests)
+    # one collection of vertical strokes per channel, as wide as a bar: the same picture as
+    # ax.bar, without a rectangle patch (and its limits update) per lag and channel
+    n_lags = max(len(e.whiteness.lags) for e in ests.values())
+    lw = 0.8 / k * (WIDTH_IN - MARGIN_IN["left"] - MARGIN_IN["right"]) * 72 / (n_lags + 0.6)  # [pt]
     for j, (name, e) in enumerate(ests.items()):
         w = e.whiteness
-        ax[0].bar(w.lags + (j - (k - 1) / 2) * 0.8 / k, w.acf, width=0.8 / k, label=name)
+        ax[0].vlines(w.lags + (j - (k - 1) / 2) * 0.8 / k, 0.0, w.acf, lw=lw, color=f"C{j % 10}", label=name)
+    ax[0].set_xlim(0.2, n_lags + 0.8)
     band = 1.96 / np.sqrt(max(n_min, 1))
     ax[0].axhspan(-band, band, color="#2ca02c", alpha=0.25, lw=0, label="white-noise 95 % band")
     for y in (tol, -tol):
