@@ -4,6 +4,7 @@ global rc changes, so rendering is thread-safe), PNG output, min/max decimation,
 from __future__ import annotations
 
 import io
+import threading
 from collections.abc import Sequence
 from typing import Any
 
@@ -26,6 +27,9 @@ WIDTH_IN, DPI = 11.0, 100  # 1100 px: legible at laptop width
 MARGIN_IN = {"left": 1.0, "right": 0.25, "top": 0.42, "bottom": 0.62, "gap": 0.55}
 
 
+_POOL = threading.local()  # per thread: {(n_rows, height, sharex): [figure, ...]} drawn and reusable
+
+
 def new_figure(n_rows: int, height_in: float, *, sharex: bool = True) -> tuple[Figure, Any]:
     """A figure 1100 px wide with ``n_rows`` stacked axes (an array of axes).
 
@@ -33,7 +37,20 @@ def new_figure(n_rows: int, height_in: float, *, sharex: bool = True) -> tuple[F
     measured every tick label of every axes twice per figure and took about half of the
     report's drawing time (profiled on a 60-s log); the labels here have known, short formats,
     so fixed margins in inches fit them at any figure height.
+
+    A figure rendered by :func:`to_png` is kept (per thread) and handed out again, emptied, for
+    the next figure of the same shape: building the axes and their tick artists was another
+    third of the drawing time, and a batch draws the same figures for every log.  The emptied
+    figure renders exactly as a new one (``tests/report/test_plot_reuse.py``).
     """
+    key = (int(n_rows), float(height_in), bool(sharex))
+    pool = getattr(_POOL, "figs", None)
+    if pool and pool.get(key):
+        fig = pool[key].pop()
+        axes = np.array(fig.axes)
+        for ax in axes:
+            _empty(ax)
+        return fig, axes
     fig = Figure(figsize=(WIDTH_IN, height_in), dpi=DPI)
     FigureCanvasAgg(fig)
     m = MARGIN_IN
@@ -42,13 +59,48 @@ def new_figure(n_rows: int, height_in: float, *, sharex: bool = True) -> tuple[F
                         top=1.0 - m["top"] / height_in, bottom=m["bottom"] / height_in,
                         hspace=m["gap"] / ax_h)
     axes = fig.subplots(n_rows, 1, sharex=sharex, squeeze=False)[:, 0]
+    fig._rigid_key = key  # type: ignore[attr-defined]
     return fig, axes
 
 
+def _empty(ax: Any) -> None:
+    """Remove what a figure function drew on ``ax`` and restore the axes' defaults."""
+    for art in (*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images, *ax.artists, *ax.tables):
+        art.remove()
+    if ax.legend_ is not None:
+        ax.legend_.remove()
+    for loc in ("left", "center", "right"):
+        ax.set_title("", loc=loc)
+    ax.set_xlabel("")
+    ax.set_ylabel("")
+    ax.set_xscale("linear")
+    ax.set_yscale("linear")
+    ax.grid(False)
+    ax.ignore_existing_data_limits = True
+    ax.relim()
+    ax.set_autoscalex_on(True)
+    ax.set_autoscaley_on(True)
+    ax.autoscale_view()
+
+
+def _release(fig: Figure) -> None:
+    """Keep a rendered figure for reuse (only as built: no colorbar or other extra axes)."""
+    key = getattr(fig, "_rigid_key", None)
+    if key is None or len(fig.axes) != key[0]:
+        return
+    pool = getattr(_POOL, "figs", None)
+    if pool is None:
+        pool = _POOL.figs = {}
+    lst = pool.setdefault(key, [])
+    if len(lst) < 2 and all(f is not fig for f in lst):
+        lst.append(fig)
+
+
 def to_png(fig: Figure) -> bytes:
-    """Render ``fig`` as PNG bytes."""
+    """Render ``fig`` as PNG bytes (the figure is then reused by :func:`new_figure`)."""
     buf = io.BytesIO()
     fig.canvas.print_png(buf)
+    _release(fig)
     return buf.getvalue()
 
 
