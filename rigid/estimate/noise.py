@@ -104,6 +104,7 @@ class NoiseParameters:
 #: same for every channel and log (bounded: cleared when full)
 _FILTERS: dict[tuple[int, float], tuple[FloatArray, float, FloatArray, float] | None] = {}
 _FILTERS_MAX = 4096
+_MISSING = object()
 
 
 def _steady_filter(m: int, lam: float) -> tuple[FloatArray, float, FloatArray, float] | None:
@@ -111,8 +112,9 @@ def _steady_filter(m: int, lam: float) -> tuple[FloatArray, float, FloatArray, f
     gain, innovation variance, all-pole polynomial ``np.poly(eigvals(A))`` of the innovations
     and spectral radius of ``A = (I - K e_1') F``; None where the doubling fails.  Cached."""
     key = (m, float(lam))
-    if key in _FILTERS:
-        return _FILTERS[key]
+    got = _FILTERS.get(key, _MISSING)  # one lookup: another channel's thread may clear the cache
+    if got is not _MISSING:
+        return got  # type: ignore[return-value]
     F = transition(m)
     out = None
     try:
