@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from rigid.exceptions import IdentificationError, ParameterError, RigFileError
+from rigid.exceptions import DataQualityError, IdentificationError, ParameterError, RigFileError
 
-__all__ = ["Calibration", "calibrate", "model_from_identification", "WhatIf", "whatif", "window_from_modes",
+__all__ = ["Calibration", "calibrate", "model_from_identification", "identified_values", "WhatIf", "whatif", "window_from_modes",
            "set_parameter", "mode_provenance", "IDENTIFIED", "KNOWN", "STAND_IN"]
 
 
@@ -157,7 +157,7 @@ def _split_damping(C3: np.ndarray, ok: tuple[bool, bool, bool], arms: tuple[floa
         "the identified damping matrix cannot be reproduced with non-negative spring and viscous damping: closest fit"]
 
 
-def _value_sources(idn, stand_ins: dict[str, str]) -> dict[str, tuple[str, str]]:  # noqa: ANN001
+def _value_sources(idn: Any, stand_ins: dict[str, tuple[str, str]]) -> dict[str, tuple[str, str]]:
     """Parameter-file path -> (identified | known | stand-in, how)."""
     mech, P = idn.mechanics, idn.parameters
     out: dict[str, tuple[str, str]] = {}
@@ -215,80 +215,126 @@ def _spring_sources(idn, ok_k: tuple[bool, bool, bool], ok_c: tuple[bool, bool, 
     return out
 
 
-def model_from_identification(idn, *, servo=None,  # noqa: ANN001, ANN201
-                              spring_arms: tuple[float | None, float | None] = (None, None)):
+def identified_values(idn: Any) -> dict[str, tuple[float, float | None]]:
+    """Parameter-file path -> (value, std) of the identified parameters the model has exactly.
+
+    Read through the parameter registry (:data:`rigid.parameters.PARAMETERS`,
+    ``ParameterSpec.paramfile_key``): a parameter without a key for the rig's degrees of freedom
+    (the 2-DoF heave stiffness, a matrix entry the spring packs share) or without a value is left
+    out.  The 2-DoF key ``cylinder.bulk_modulus_Pa`` (both sides) is kept: the sides fall back on it.
+    """
+    from rigid.parameters import PARAMETERS, report_name
+
+    out: dict[str, tuple[float, float | None]] = {}
+    for spec in PARAMETERS.values():
+        key = spec.paramfile_key.get(idn.dof)
+        p = idn.parameters.get(report_name(spec, idn.dof)) if key is not None else None
+        if key is None or p is None or p.value is None or not math.isfinite(float(p.value)):
+            continue
+        out[key] = (float(p.value), None if p.std is None else float(p.std))
+    return out
+
+
+def _stand_in_notes(idn: Any) -> list[str]:
+    mech = idn.mechanics
+    notes = ["viscous friction is folded into the spring-pack damping (not separable)",
+             "servo (predictor knowledge, position trim, mean-pressure trim) assumed, not identified",
+             "valve gain 1 (the logged flow is what the valve delivered)"]
+    for c, what in (("m", "mass"), ("J", "pitch inertia"), ("ktt", "pitch stiffness"), ("kzz", "heave stiffness")):
+        if c in mech.undetermined and (idn.dof == 2 or c in ("m", "kzz")):
+            notes.append(f"{what} not determined by the logs: a stand-in value is used "
+                         "(modes that rest on it are marked by rigid whatif)")
+    return notes
+
+
+def _cylinder(reg: dict[str, tuple[float, float | None]], side: str, area: float, volume: float | None) -> Any:
+    """The cylinder of one side (``side`` "" for a 1-DoF rig) from the registry's values."""
+    from rigid.model.params import Cylinder
+
+    pre = f"cylinder.{side}." if side else "cylinder."
+    if volume is None:
+        raise IdentificationError(f"the rig file gives no chamber volume{' ' + side if side else ''}: a model "
+                                  "cannot be calibrated; add chamber_volume_m3 under [cylinder]")
+    beta = reg.get(pre + "bulk_modulus_Pa") or reg["cylinder.bulk_modulus_Pa"]
+    leak = {k: max(reg.get(pre + k, (0.0, None))[0], 0.0)
+            for k in ("leakage_internal_m5_per_Ns", "leakage_external_m5_per_Ns")}
+    return Cylinder(area_m2=area, chamber_volume_m3=volume, bulk_modulus_Pa=beta[0], **leak)
+
+
+def _stderr(reg: dict[str, tuple[float, float | None]], dof: int) -> dict[str, float]:
+    """``[stderr]`` of the parameter file: the registry's stds under paths the model has."""
+    out = {k: s for k, (_, s) in reg.items() if s is not None}
+    if dof == 2 and "cylinder.bulk_modulus_Pa" in out:
+        common = out.pop("cylinder.bulk_modulus_Pa")
+        for side in ("left", "right"):
+            if f"cylinder.{side}.bulk_modulus_Pa" not in reg:
+                out[f"cylinder.{side}.bulk_modulus_Pa"] = common
+    return out
+
+
+def model_from_identification(idn: Any, *, servo: Any = None,
+                              spring_arms: tuple[float | None, float | None] = (None, None)
+                              ) -> tuple[Any, dict[str, float], list[str], dict[str, tuple[str, str]]]:
     """A simulator model from an identification; returns (model, stderr, assumptions, sources).
 
+    The identified values come through the parameter registry (:func:`identified_values`); the
+    replay model of the identification (:func:`rigid.identify.refine.replay_params_from_identification`)
+    supplies the stiffness and damping matrices with their stand-ins and the offsets.
     ``spring_arms`` (l_s1, l_s2) from the rig file place the spring packs; without them
     symmetric packs reproduce the identified stiffness matrix.  ``sources`` maps each
     parameter-file path to (``identified`` | ``known`` | ``stand-in``, how).
     """
     from rigid.identify.refine import replay_params_from_identification
-    from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Servo, SpringPack
+    from rigid.model.params import Friction, Oscillator1DoF, Servo, SpringPack
 
-    P = idn.parameters
-    geo = idn.geometry
-    rp = replay_params_from_identification(idn)  # physical stand-ins where a direction is not excited
-    assumptions = ["viscous friction is folded into the spring-pack damping (not separable)",
-                   "servo (predictor knowledge, position trim, mean-pressure trim) assumed, not identified",
-                   "valve gain 1 (the logged flow is what the valve delivered)"]
-    stderr: dict[str, float] = {}
-    mech = idn.mechanics
-    for c, what in (("m", "mass"), ("J", "pitch inertia"), ("ktt", "pitch stiffness"), ("kzz", "heave stiffness")):
-        if c in mech.undetermined and (idn.dof == 2 or c in ("m", "kzz")):
-            assumptions.append(f"{what} not determined by the logs: a stand-in value is used "
-                               "(modes that rest on it are marked by rigid whatif)")
-
-    def v(name: str, path: str) -> float | None:
-        p = P.get(name)
-        if p is None or p.value is None:
-            return None
-        if p.std is not None and path:
-            stderr[path] = float(p.std)
-        return float(p.value)
-
-    beta = P["bulk_modulus_Pa"].value
-    if beta is None:
+    reg = identified_values(idn)
+    if "cylinder.bulk_modulus_Pa" not in reg:
         raise IdentificationError("the logs do not determine the bulk modulus (no flows and no integrated-mode "
                                   "peak): a model cannot be calibrated; log the entrance flows")
-    g = 9.81
+    geo, mech = idn.geometry, idn.mechanics
+    rp = replay_params_from_identification(idn)  # physical stand-ins where a direction is not excited
+    assumptions = _stand_in_notes(idn)
+    stderr = _stderr(reg, idn.dof)
     if servo is None:
         servo = Servo(knows_spring=True, knows_friction=False, knows_leakage=False, p_a_fix_Pa=7e6,
                       pressure_split=0.5, feedback_gain_m2_s=2 * math.pi * 0.5 * geo.area_left_m2,
                       mean_pressure_time_s=1.0)
-    m = v("mass_kg", "model.mass_kg") or rp.mass_kg
-    if idn.dof == 1:
-        stderr["cylinder.bulk_modulus_Pa"] = float(P["bulk_modulus_Pa"].std or 0.0)
-        cyl = Cylinder(area_m2=geo.area_left_m2, chamber_volume_m3=geo.volume_left_m3, bulk_modulus_Pa=beta,
-                       leakage_internal_m5_per_Ns=max(P["leakage_internal_m5_per_Ns"].value or 0.0, 0.0),
-                       leakage_external_m5_per_Ns=max(P["leakage_external_m5_per_Ns"].value or 0.0, 0.0))
-        k = max(v("stiffness_heave_N_per_m", "spring.stiffness_N_per_m") or rp.K[0], 0.0)
-        c = max(v("damping_heave_Ns_per_m", "spring.damping_Ns_per_m") or rp.C[0], 0.0)
-        osc = Oscillator1DoF(name="calibrated", mass_kg=m, cylinder=cyl,
-                             friction=Friction(coulomb_N=max(rp.coulomb_left_N, 0.0)),
-                             spring=SpringPack(stiffness_N_per_m=k, damping_Ns_per_m=c,
-                                               preload_N=m * g + rp.offset_force_N),
-                             servo=servo, gravity_m_s2=g)
-        src = _value_sources(idn, {})
-        for key, c_ in (("stiffness_N_per_m", "k"), ("damping_Ns_per_m", "c")):
-            src[f"spring.{key}"] = ((KNOWN, "rig file [known]") if c_ in mech.known else
-                                    (IDENTIFIED, "equation-of-motion least squares") if c_ not in mech.undetermined
-                                    else (STAND_IN, mech.undetermined[c_]))
-        src["spring.preload_N"] = (IDENTIFIED, "from the static offset of the equation of motion")
-        return osc, stderr, assumptions, src
-    return _model_2dof(idn, rp, m, servo, spring_arms, stderr, assumptions)
+    m = reg.get("model.mass_kg", (rp.mass_kg, None))[0]
+    if idn.dof == 2:
+        return _model_2dof(idn, rp, reg, m, servo, spring_arms, stderr, assumptions)
+    k = max(reg.get("spring.stiffness_N_per_m", (rp.K[0], None))[0], 0.0)
+    c = max(reg.get("spring.damping_Ns_per_m", (rp.C[0], None))[0], 0.0)
+    fc = max(reg.get("friction.coulomb_N", (rp.coulomb_left_N, None))[0], 0.0)
+    osc = Oscillator1DoF(name="calibrated", mass_kg=m,
+                         cylinder=_cylinder(reg, "", geo.area_left_m2, geo.volume_left_m3),
+                         friction=Friction(coulomb_N=fc),
+                         spring=SpringPack(stiffness_N_per_m=k, damping_Ns_per_m=c,
+                                           preload_N=m * _G + rp.offset_force_N),
+                         servo=servo, gravity_m_s2=_G)
+    src = _value_sources(idn, {})
+    for key, col in (("stiffness_N_per_m", "k"), ("damping_Ns_per_m", "c")):
+        src[f"spring.{key}"] = ((KNOWN, "rig file [known]") if col in mech.known else
+                                (IDENTIFIED, "equation-of-motion least squares") if col not in mech.undetermined
+                                else (STAND_IN, mech.undetermined[col]))
+    src["spring.preload_N"] = (IDENTIFIED, "from the static offset of the equation of motion")
+    return osc, stderr, assumptions, src
 
 
-def _model_2dof(idn, rp, m, servo, spring_arms, stderr, assumptions):  # noqa: ANN001, ANN202, PLR0913
-    from rigid.model.params import Cylinder, Friction, Oscillator2DoF, SpringPack
+#: gravity of the calibrated models [m/s^2]
+_G = 9.81
 
-    P, geo, mech = idn.parameters, idn.geometry, idn.mechanics
-    g = 9.81
-    J = float(P["inertia_kgm2"].value) if P["inertia_kgm2"].value is not None else rp.inertia_kgm2
-    if P["inertia_kgm2"].std is not None:
-        stderr["model.inertia_kgm2"] = float(P["inertia_kgm2"].std)
-    ok_k = tuple(c not in mech.undetermined for c in ("kzz", "kzt", "ktt"))
-    ok_c = tuple(c not in mech.undetermined for c in ("czz", "czt", "ctt"))
+
+def _model_2dof(idn: Any, rp: Any, reg: dict[str, tuple[float, float | None]], m: float,  # noqa: PLR0913
+                servo: Any, spring_arms: tuple[float | None, float | None], stderr: dict[str, float],
+                assumptions: list[str]) -> tuple[Any, dict[str, float], list[str], dict[str, tuple[str, str]]]:
+    from rigid.model.params import Friction, Oscillator2DoF, SpringPack
+
+    geo, mech = idn.geometry, idn.mechanics
+    J = reg.get("model.inertia_kgm2", (rp.inertia_kgm2, None))[0]
+    ok_k = (bool("kzz" not in mech.undetermined), bool("kzt" not in mech.undetermined),
+            bool("ktt" not in mech.undetermined))
+    ok_c = (bool("czz" not in mech.undetermined), bool("czt" not in mech.undetermined),
+            bool("ctt" not in mech.undetermined))
     k1, k2, a1, a2, notes = _split_springs(np.array(rp.K, dtype=float), ok_k, spring_arms)
     (c1, c2), (v1, v2), cnotes = _split_damping(np.array(rp.C, dtype=float), ok_c, (a1, a2),
                                                 (geo.arm_left_m, geo.arm_right_m), (k1, k2))
@@ -297,38 +343,21 @@ def _model_2dof(idn, rp, m, servo, spring_arms, stderr, assumptions):  # noqa: A
         assumptions[0] = ("viscous friction and spring damping are one identified sum: a common viscous friction "
                           f"of {v1:.4g} N s/m per cylinder completes the spring damping so that the damping matrix "
                           "is reproduced")
-    for s in ("left", "right"):
-        p = P.get(f"stiffness_spring_{s}_N_per_m")
-        if p is not None and p.std is not None:
-            stderr[f"spring.{s}.stiffness_N_per_m"] = float(p.std)
     # preloads from the offsets: F_s1 + F_s2 = m g + offset_force; -a1 F_s1 + a2 F_s2 = offset_moment
-    Fs = np.linalg.solve(np.array([[1.0, 1.0], [-a1, a2]]), np.array([m * g + rp.offset_force_N, rp.offset_moment_Nm]))
-    beta = P["bulk_modulus_Pa"].value
-    cyls = {}
-    for s in ("left", "right"):
-        pb = P.get(f"bulk_modulus_{s}_Pa") or P["bulk_modulus_Pa"]
-        cyls[s] = Cylinder(area_m2=geo.area_left_m2 if s == "left" else geo.area_right_m2,
-                           chamber_volume_m3=geo.volume_left_m3 if s == "left" else geo.volume_right_m3,
-                           bulk_modulus_Pa=float(pb.value if pb.value is not None else beta),
-                           leakage_internal_m5_per_Ns=max(P[f"leakage_internal_{s}_m5_per_Ns"].value or 0.0, 0.0),
-                           leakage_external_m5_per_Ns=max(P[f"leakage_external_{s}_m5_per_Ns"].value or 0.0, 0.0))
-        for kind in ("internal", "external"):
-            p = P[f"leakage_{kind}_{s}_m5_per_Ns"]
-            if p.std is not None:
-                stderr[f"cylinder.{s}.leakage_{kind}_m5_per_Ns"] = float(p.std)
-        fc = P[f"friction_coulomb_{s}_N"]
-        if fc.std is not None:
-            stderr[f"friction.{s}.coulomb_N"] = float(fc.std)
-        if pb.std is not None:
-            stderr[f"cylinder.{s}.bulk_modulus_Pa"] = float(pb.std)
+    Fs = np.linalg.solve(np.array([[1.0, 1.0], [-a1, a2]]),
+                         np.array([m * _G + rp.offset_force_N, rp.offset_moment_Nm]))
+    fc = {s: max(reg.get(f"friction.{s}.coulomb_N", (getattr(rp, f"coulomb_{s}_N"), None))[0], 0.0)
+          for s in ("left", "right")}
     osc = Oscillator2DoF(
-        name="calibrated", mass_kg=m, inertia_kgm2=J, cylinder_left=cyls["left"], cylinder_right=cyls["right"],
+        name="calibrated", mass_kg=m, inertia_kgm2=J,
+        cylinder_left=_cylinder(reg, "left", geo.area_left_m2, geo.volume_left_m3),
+        cylinder_right=_cylinder(reg, "right", geo.area_right_m2, geo.volume_right_m3),
         arm_left_m=geo.arm_left_m, arm_right_m=geo.arm_right_m,
-        friction_left=Friction(coulomb_N=max(rp.coulomb_left_N, 0.0), viscous_Ns_per_m=v1),
-        friction_right=Friction(coulomb_N=max(rp.coulomb_right_N, 0.0), viscous_Ns_per_m=v2),
+        friction_left=Friction(coulomb_N=fc["left"], viscous_Ns_per_m=v1),
+        friction_right=Friction(coulomb_N=fc["right"], viscous_Ns_per_m=v2),
         spring_left=SpringPack(stiffness_N_per_m=k1, damping_Ns_per_m=c1, arm_m=a1, preload_N=float(Fs[0])),
         spring_right=SpringPack(stiffness_N_per_m=k2, damping_Ns_per_m=c2, arm_m=a2, preload_N=float(Fs[1])),
-        servo=servo, gravity_m_s2=g)
+        servo=servo, gravity_m_s2=_G)
     arm_note = next((n for n in notes if "arms" in n), None)
     src = _value_sources(idn, _spring_sources(idn, ok_k, ok_c, arm_note))
     return osc, stderr, assumptions, src
@@ -354,6 +383,11 @@ def calibrate(logs, *, rig=None, identification=None, analysis=None) -> Calibrat
         from rigid.pipeline import analyze
 
         analysis = analyze(items, rig=rig, output_error=False)
+    if analysis is not None and analysis.identification is None:
+        dp = (analysis.report.get("data_problems") or [{}])[0]
+        raise DataQualityError(str(dp.get("log", "the logs")), "data problem: " + str(dp.get("message", "see the report")),
+                               str(dp.get("fix", "")) + "; a model is calibrated only from logs rigid analyze accepts",
+                               channel=dp.get("channel"))
     if analysis is not None:
         loaded, idn = list(analysis.logs), analysis.identification
     else:

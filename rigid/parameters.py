@@ -161,9 +161,11 @@ _SPECS: tuple[ParameterSpec, ...] = (
     # per-side spring packs: not from the parameter table but from the stiffness matrix and the
     # spring arms of the rig file (rigid.identify.params.with_spring_sides)
     _p("stiffness_spring_left_N_per_m", "N/m", "spring pack stiffness left", ("kN/mm", 1e-6), _STIFF,
-       "stiffness_spring", side="left", dof=(2,), contract=False, reported=False),
+       "stiffness_spring", side="left", dof=(2,), paramfile={2: "spring.left.stiffness_N_per_m"}, contract=False,
+       reported=False),
     _p("stiffness_spring_right_N_per_m", "N/m", "spring pack stiffness right", ("kN/mm", 1e-6), _STIFF,
-       "stiffness_spring", side="right", dof=(2,), contract=False, reported=False),
+       "stiffness_spring", side="right", dof=(2,), paramfile={2: "spring.right.stiffness_N_per_m"}, contract=False,
+       reported=False),
 )
 
 #: report name (2-DoF form) -> spec, in report order

@@ -91,3 +91,50 @@ def test_cli_calibrate_and_whatif(tmp_path, capsys):
     assert "data:image/png;base64," in html.read_text()
     assert main(["whatif", str(out), "--set", "nope"]) == 2
     assert main(["whatif", str(out), "--set", "model.mass_kg=-1"]) == 1
+
+
+def test_model_values_come_through_the_parameter_registry(cal):
+    """Every identified value with a parameter-file key is the model's value at that key, and
+    its std is the file's ``[stderr]`` entry (the registry, not a list of report names)."""
+    from rigid.calibrate import identified_values
+    from rigid.model.paramfile import params_to_dict
+    from rigid.parameters import PARAMETERS
+
+    reg = identified_values(cal.identification)
+    assert {"model.mass_kg", "model.inertia_kgm2", "cylinder.left.bulk_modulus_Pa",
+            "friction.right.coulomb_N", "spring.left.stiffness_N_per_m"} <= set(reg)
+    assert set(reg) <= {k for s in PARAMETERS.values() for k in s.paramfile_key.values()}
+    d = params_to_dict(cal.model)
+    for key, (value, std) in reg.items():
+        if key == "cylinder.bulk_modulus_Pa" or key.startswith("spring."):
+            continue   # both sides' key; packs: split from the stiffness matrix at the (scaled) arms
+        node = d
+        for part in key.split("."):
+            node = node[part]
+        assert node == pytest.approx(max(value, 0.0), rel=1e-12), key
+        assert cal.stderr[key] == std, key
+
+
+def test_calibrate_on_a_data_problem_is_one_line_exit_1(tmp_path):
+    """A log rigid analyze refuses (flows in l/min read as m3/s) is refused by calibrate too."""
+    import subprocess
+    import sys
+
+    import gzip
+
+    src = SAMPLES / "plant_heave_2mm.csv.gz"
+    lines = gzip.decompress(src.read_bytes()).decode().splitlines()
+    qa = lines[0].split(",").index('"q_left_a"')
+    rows = [lines[0]]
+    for ln in lines[1:3000]:
+        v = ln.split(",")
+        v[qa] = repr(float(v[qa]) * 6e4)      # l/min, read as m3/s
+        rows.append(",".join(v))
+    log = tmp_path / "bad.csv"
+    log.write_text("\n".join(rows) + "\n")
+    (tmp_path / "bad.rig.toml").write_text((SAMPLES / "plant_heave_2mm.rig.toml").read_text())
+    r = subprocess.run([sys.executable, "-m", "rigid.cli", "calibrate", str(log), "-o", str(tmp_path / "m.toml")],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 1, (r.stdout, r.stderr)
+    assert len(r.stderr.strip().splitlines()) == 1 and "data problem" in r.stderr and "q_left_a" in r.stderr
+    assert "internal error" not in r.stderr and not (tmp_path / "m.toml").exists()

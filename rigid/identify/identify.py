@@ -637,13 +637,17 @@ def _require_finite(d: LogData) -> None:
 
 
 def _reduced(m: IdentifiedMode, K: np.ndarray, l_ref: float) -> IdentifiedMode:
-    """A mode computed with one direction alone: widen its error by the coupling it ignores.
+    """A mode computed with one direction alone: corrected for the coupling it ignores, and its
+    error widened by the size of that correction.
 
-    The neglected heave-pitch coupling shifts the frequency by a relative amount of the order
-    of (e / r)^2 with e = k_zt / k_zz the offset of the elastic centre and r ~ l_ref (a proxy
-    for the radius of gyration); half of that is added to the standard error (a heuristic
-    bound, checked on the plant preset: the reduced heave mode is 0.24 % high, the bound
-    0.28 %).
+    The neglected heave-pitch coupling pushes the two frequencies apart by a relative amount of
+    about (e / r)^2 / 2, with e = k_zt / k_zz the offset of the elastic centre and r ~ l_ref (a
+    proxy for the radius of gyration).  On a mold oscillator the pitch modes lie above the heave
+    ones: the heave mode found alone is lowered by that amount, the pitch mode raised, and the
+    same amount is added to the standard error (the estimate of the shift is uncertain by its own
+    size).  Checked on the plant preset's heave log: the heave-alone mechanical mode is 0.27 %
+    above the coupled one (estimate 0.30 %), the integrated 0.029 % (estimate 0.021 %); the
+    calibrated model, which couples, then agrees with the analysis within its error.
     """
     if not np.all(np.isfinite([K[0, 0], K[0, 1]])) or m.freq_hz is None:
         return m
@@ -651,10 +655,12 @@ def _reduced(m: IdentifiedMode, K: np.ndarray, l_ref: float) -> IdentifiedMode:
         rel = (K[0, 1] / K[0, 0] / l_ref) ** 2 if K[0, 0] != 0 else 0.0
     else:
         rel = (K[0, 1] * l_ref / K[1, 1]) ** 2 if np.isfinite(K[1, 1]) and K[1, 1] != 0 else 0.0
-    std = float(np.hypot(m.freq_std_hz or 0.0, 0.5 * rel * m.freq_hz))
+    shift = 0.5 * rel * m.freq_hz
+    freq = m.freq_hz - shift if m.dof == "heave" else m.freq_hz + shift
+    std = float(np.hypot(m.freq_std_hz or 0.0, shift))
     other = "pitch" if m.dof == "heave" else "heave"
-    return _with(m, freq_std_hz=std, method=(m.method + "; " if m.method else "")
-                 + f"{m.dof} alone ({other} not determined; the coupling widens the error)")
+    return _with(m, freq_hz=float(freq), freq_std_hz=std, method=(m.method + "; " if m.method else "")
+                 + f"{m.dof} alone ({other} not determined; corrected for the coupling, which widens the error)")
 
 
 def _integrated_damping(M: np.ndarray, C: np.ndarray, geo: Geometry, sel: list[int],
