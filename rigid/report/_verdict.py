@@ -7,7 +7,7 @@ from typing import Any
 
 from rigid.report._names import label_of
 
-__all__ = ["verdict", "verdict_items", "status_of", "FIT_POOR"]
+__all__ = ["verdict", "verdict_items", "status_of", "flag_counts", "FIT_POOR"]
 
 #: NRMSE above which a channel is "not well explained by the model"
 FIT_POOR = 0.10
@@ -58,14 +58,32 @@ def _advice(b: Mapping[str, Any], report: Mapping[str, Any]) -> tuple[str, str]:
     return f"{b.get('kind')} {where}", str(b.get("note", ""))
 
 
-def _merged_bands(report: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """Warning/danger bands, one item per (severity, kind, metric, side, range), with the logs that raised it."""
+def _flag_groups(report: Mapping[str, Any], severities: tuple[str, ...]
+                 ) -> dict[tuple[str, ...], list[Mapping[str, Any]]]:
+    """Bands of ``severities`` grouped into flags: one flag per (severity, kind, metric, side,
+    range), whichever logs of a joint run raised it."""
     groups: dict[tuple[str, ...], list[Mapping[str, Any]]] = {}
     for b in report.get("bands") or []:
-        if b.get("severity") in ("warning", "danger"):
-            k = (b["severity"], str(b.get("kind")), str((b.get("metric") or {}).get("name")), str(b.get("side")),
+        if b.get("severity") in severities:
+            k = (str(b["severity"]), str(b.get("kind")), str((b.get("metric") or {}).get("name")), str(b.get("side")),
                  _where(b, report))
             groups.setdefault(k, []).append(b)
+    return groups
+
+
+def flag_counts(report: Mapping[str, Any]) -> dict[str, int]:
+    """Flags by severity (``danger``, ``warning``, ``info``): bands merged as the verdict lines
+    are, so a band that several logs raised is one flag (the headline and the terminal's
+    ``flags:`` line both print these counts)."""
+    counts = dict.fromkeys(("danger", "warning", "info"), 0)
+    for sev, *_ in _flag_groups(report, tuple(counts)):
+        counts[sev] += 1
+    return counts
+
+
+def _merged_bands(report: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Warning/danger bands, one item per (severity, kind, metric, side, range), with the logs that raised it."""
+    groups = _flag_groups(report, ("warning", "danger"))
     items = []
     for (sev, *_), bs in groups.items():
         worst = max(bs, key=lambda b: abs((b.get("metric") or {}).get("value") or 0.0))
@@ -154,8 +172,9 @@ def _point(it: Mapping[str, Any]) -> str:
 
 
 def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
-    """``{"status", "headline", "points": [str], "items": [item], "window", "window_reason"}``
-    (items: :func:`verdict_items`; points: the same in one sentence each)."""
+    """``{"status", "headline", "points": [str], "items": [item], "window", "window_reason",
+    "flag_counts"}`` (items: :func:`verdict_items`; points: the same in one sentence each;
+    flag_counts: :func:`flag_counts`, which the headline counts)."""
     status = status_of(report)
     items = verdict_items(report)
     points = [_point(it) for it in items]
@@ -164,8 +183,8 @@ def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
              if s.get("f_lo_hz") is not None else "")
     h = report.get("health") or {}
     n_drift = sum(it["severity"] == "drift" for it in items)
-    n_warn = sum(it["severity"] == "warning" for it in items)
-    n_danger = sum(it["severity"] == "danger" for it in items)
+    counts = flag_counts(report)
+    n_warn, n_danger = counts["warning"], counts["danger"]
     drift = f"{n_drift} drift(s) since the baseline" if n_drift else ""
     if status == "data_problem":
         headline = f"Data problem: {items[0]['text']}" if items else "Data problem"
@@ -183,4 +202,4 @@ def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
     window = (f"Recommended operating window: {w[0]:.1f}–{w[1]:.1f} Hz" if w
               else "No recommended operating window")
     return {"status": status, "headline": headline, "points": points, "items": items, "window": window,
-            "window_reason": str(report.get("operating_window_reason", ""))}
+            "window_reason": str(report.get("operating_window_reason", "")), "flag_counts": counts}

@@ -138,9 +138,8 @@ def summary_text(report: Mapping[str, Any], *, width: int | None = None, quiet: 
     lines += _wrap(f"verdict: {v['headline']}", width, "  ", "    ")
     if not quiet:
         lines += _mode_lines(report) + _parameter_lines(report, verbose)
-        counts = {s: sum(b.get("severity") == s for b in report.get("bands") or []) for s in ("danger", "warning",
-                                                                                              "info")}
-        lines.append("  flags: " + ", ".join(f"{c} {s}" for s, c in counts.items()))
+        # the headline's counts: a band raised by several logs of a joint run is one flag
+        lines.append("  flags: " + ", ".join(f"{c} {s}" for s, c in v["flag_counts"].items()))
     for i, p in enumerate(points, 1):
         lines += _wrap(p, width, f"    {i}. ", "       ")
     lines += [f"  {v['window']}"] if quiet else _tail_lines(report, v, verbose, width)

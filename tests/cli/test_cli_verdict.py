@@ -300,3 +300,28 @@ def test_xlsx_without_openpyxl_is_one_line_before_any_work(logs, tmp_path):
     r = _run("analyze", logs["heave"], "--json", tmp_path / "r.json", "--xlsx", tmp_path / "t.xlsx", env=env)
     assert r.returncode == 1 and "pip install 'rigid[xlsx]'" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "r.json").exists()
+
+
+def test_headline_and_flags_line_count_the_same_merged_flags(logs, tmp_path):
+    """Two heave logs of one rig both raise the imbalance warning: one flag (one verdict line
+    naming both logs), counted once in the headline and once on the ``flags:`` line, while the
+    report's band table keeps a row per log."""
+    second = tmp_path / "h2.csv.gz"
+    assert main(["simulate", "--preset", "plant", "--stroke", "6mm", "--duration", "12", "--rate", "500",
+                 "--noise", "--seed", "7", "-o", str(second)]) == 0
+    first = tmp_path / "h1.csv.gz"
+    first.write_bytes(logs["heave"].read_bytes())
+    for p in (first, second):   # an imbalance of 0.5 % is a warning, nothing is a danger
+        (tmp_path / p.name.replace(".csv.gz", ".rig.toml")).write_text(
+            RIG + "[thresholds]\ngap_warning = 0.005\ngap_danger = 0.9\n")
+    r = _run("analyze", first, second, "--json", tmp_path / "r.json", env={"COLUMNS": "200"})
+    assert r.returncode == 0, r.stderr
+    rep = json.loads((tmp_path / "r.json").read_text())
+    raw = [b for b in rep["bands"] if b["severity"] == "warning"]
+    assert {b["log"] for b in raw} == {"h1.csv.gz", "h2.csv.gz"}
+    head = re.search(r"verdict: Look at: (\d+) warning\(s\)", r.stdout)
+    line = re.search(r"flags: (\d+) danger, (\d+) warning, (\d+) info", r.stdout)
+    assert head and line, r.stdout
+    tagged = [ln for ln in r.stdout.splitlines() if re.match(r"\s+\d+\. WARNING: ", ln)]
+    assert int(head.group(1)) == int(line.group(2)) == len(tagged) < len(raw), r.stdout
+    assert any("[h1.csv.gz, h2.csv.gz]" in ln for ln in tagged)     # merged: the line names both logs
