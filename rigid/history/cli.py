@@ -119,17 +119,20 @@ def cmd_trend(args: argparse.Namespace) -> int:
 
 def cmd_fleet(args: argparse.Namespace) -> int:
     from rigid.history.html import render_fleet_html
-    from rigid.history.trend import trend
+    from rigid.history.trend import fleet_trends
 
     out = _check_out(args.html, "--html")
     assert out is not None  # --html is required
     with _open(args.db) as h:
-        trends = [trend(h, r) for r in h.rigs()]
+        trends = fleet_trends(h)  # a rig with a bad [limits] entry is "look at", the others go on
         latest = {r: df[df["status"] == "ok"] for r, df in ((r, h.logs(r)) for r in h.rigs())}
         url = h.url
     render_fleet_html(trends, out, latest=latest, db=url)
     for t in trends:
-        print(f"{t.rig}: {t.status}" + (f" - {t.flagged()[0].message}" if t.flagged() else ""))
+        if t.problem:
+            print(f"{t.rig}: look at: {t.problem}")
+        else:
+            print(f"{t.rig}: {t.status}" + (f" - {t.flagged()[0].message}" if t.flagged() else ""))
     print(f"wrote {out}")
     return 4 if any(t.status != "healthy" for t in trends) else 0
 

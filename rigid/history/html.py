@@ -165,6 +165,8 @@ def render_fleet_html(trends: Sequence[RigTrend], path: str | os.PathLike, *,
     for t in order:
         flagged = t.flagged()
         what = "".join(f'<p class="msg">{_e(s.message)}</p>' for s in flagged) or '<p class="muted">nothing changed</p>'
+        if t.problem:  # the rig could not be assessed: the rig file entry and what to do
+            what = f'<p class="msg">look at: {_e(t.problem)}</p>'
         show = (flagged or [s for s in t.series if s.values])[:plots_per_rig]
         plots = '<div class="plots">' + "".join(svg_plot(s, width=260, height=120) for s in show) + "</div>"
         links = ""

@@ -37,7 +37,8 @@ import numpy.typing as npt
 
 from rigid.exceptions import RigidError
 
-__all__ = ["trend", "RigTrend", "SeriesTrend", "fleet_status", "parse_limit", "cusum", "STATUS_RANK",
+__all__ = ["trend", "RigTrend", "SeriesTrend", "fleet_status", "fleet_trends", "parse_limit", "check_limits",
+           "LimitsError", "rig_file_of", "cusum", "STATUS_RANK",
            "CUSUM_K", "CUSUM_H", "GROWTH_Z", "ACT_WITHIN_DAYS", "DEFAULT_BASELINE_LOGS"]
 
 CUSUM_K = 0.5
@@ -136,6 +137,8 @@ class RigTrend:
     first: str = ""
     last: str = ""
     failed: tuple[tuple[str, str], ...] = ()
+    #: why the rig could not be assessed (``"<rig file>: <entry>: <what to do>"``), else ""
+    problem: str = ""
 
     def flagged(self) -> list[SeriesTrend]:
         """The series that are not healthy, worst first."""
@@ -153,12 +156,15 @@ class RigTrend:
         lines = [f"{self.rig}: {self.status.upper()} ({self.n_logs} logs {self.first[:10]} .. {self.last[:10]}"
                  + (f", {self.n_failed} could not be analysed" if self.n_failed else "") + ")"]
         lines += [f"  {s.status}: {s.message}" for s in self.flagged()]
+        if self.problem:
+            lines.append(f"  look at: {self.problem}")
         if len(lines) == 1:
             lines.append("  nothing changed beyond its errors")
         return "\n".join(lines)
 
     def to_json(self) -> dict[str, Any]:
-        return {"rig": self.rig, "status": self.status, "n_logs": self.n_logs, "n_failed": self.n_failed,
+        return {"rig": self.rig, "status": self.status, "problem": self.problem, "n_logs": self.n_logs,
+                "n_failed": self.n_failed,
                 "first": self.first, "last": self.last,
                 "failed": [{"log": p, "error": e} for p, e in self.failed],
                 "method": {"cusum_k": CUSUM_K, "cusum_h": CUSUM_H, "growth_z": GROWTH_Z,
@@ -250,6 +256,20 @@ def _wls_line(t: FArr, y: FArr, s: FArr) -> tuple[FArr, FArr, float]:
 
 
 # -- limits ----------------------------------------------------------------------------------
+class LimitsError(RigidError):
+    """A ``[limits]`` entry of a rig file that is not a limit, or names no parameter of the rig.
+
+    Its text is ``"<rig file>: <entry>: <what to do>"``.
+    """
+
+    def __init__(self, file: str, entry: str, fix: str) -> None:
+        self.file, self.entry, self.fix = file, entry, fix
+        super().__init__(f"{file}: {entry}: {fix}")
+
+
+_LIMIT_FORMS = "write e.g. \"3x baseline\", \"+50 %\" or a number in the parameter's SI unit"
+
+
 _X_BASELINE = re.compile(r"^\s*([0-9.eE+-]+)\s*(?:x|×|times)\s*(?:the\s+)?baseline\s*$", re.IGNORECASE)
 _PCT = re.compile(r"^\s*([+-][0-9.eE]+)\s*%\s*(?:baseline)?\s*$", re.IGNORECASE)
 
@@ -287,8 +307,7 @@ def parse_limit(text: Any, level: float, *, where: str = "[limits]") -> float:
                 return (1.0 + float(m.group(1)) / 100.0) * level
             except ValueError:
                 pass
-    raise RigidError(f"{where} = {text!r}: not a limit; write e.g. \"3x baseline\", \"+50 %\" or a number "
-                     "in the parameter's SI unit")
+    raise RigidError(f"{where} = {text!r}: not a limit; {_LIMIT_FORMS}")
 
 
 def _limit_for(name: str, limits: Mapping[str, Any]) -> tuple[str, Any] | None:
@@ -301,16 +320,42 @@ def _limit_for(name: str, limits: Mapping[str, Any]) -> tuple[str, Any] | None:
     return None
 
 
-def check_limit_keys(limits: Mapping[str, Any], names: Sequence[str], rig: str) -> None:
-    """Every ``[limits]`` key names a parameter or mode of the rig (RigidError otherwise)."""
+def rig_file_of(history: Any, rig: str) -> str:
+    """The rig file of ``rig``'s latest recorded log (``<log stem>.rig.toml`` beside it), or
+    words naming the rig when that file is gone."""
+    import os
+
+    from rigid.io import sidecar_rig_path
+
+    logs = history.logs(rig)
+    for path in reversed([str(p) for p in logs["path"]] if len(logs) else []):
+        side = sidecar_rig_path(path)
+        if os.path.isfile(side):
+            return side
+    return f"the rig file of rig {rig!r}"
+
+
+def check_limits(limits: Mapping[str, Any], names: Sequence[str], file: str) -> None:
+    """Every ``[limits]`` entry names a parameter or mode of the rig and is a limit.
+
+    Raises
+    ------
+    LimitsError
+        The first bad entry, with the rig file ``file`` and what to write instead.
+    """
     from rigid.report._names import PARAMETER_ORDER, _suffix
 
     known = set(names) | set(PARAMETER_ORDER)
     short = {n[: -len(_suffix(n))] if _suffix(n) else n for n in known}
-    bad = sorted(k for k in limits if k not in known and k not in short)
-    if bad:
-        raise RigidError(f"rig {rig!r}: [limits] {', '.join(bad)}: not a parameter of this rig; use a report "
-                         "parameter name such as leakage_internal_left or friction_coulomb_right")
+    for key in sorted(limits):
+        text = limits[key]
+        if key not in known and key not in short:
+            raise LimitsError(file, f"[limits] {key}", "not a parameter of this rig; use a report parameter name "
+                              "such as leakage_internal_left or friction_coulomb_right")
+        try:
+            parse_limit(text, 1.0)
+        except RigidError:
+            raise LimitsError(file, f"[limits] {key} = {text!r}", f"not a limit; {_LIMIT_FORMS}") from None
 
 
 # -- one series ------------------------------------------------------------------------------
@@ -559,11 +604,12 @@ def trend(history: Any, rig: str, *, baseline_logs: int | None = DEFAULT_BASELIN
     Raises
     ------
     RigidError
-        Unknown rig, or a ``[limits]`` entry that is not a limit.
+        Unknown rig; :class:`LimitsError` for a ``[limits]`` entry that is not a limit.
     """
     limits = history.limits(rig)
     names = history.names(rig)
-    check_limit_keys(limits, names, rig)
+    if limits:
+        check_limits(limits, names, rig_file_of(history, rig))
     series = tuple(series_trend(n, history.series(rig, n), baseline_logs=baseline_logs,
                                 baseline_until=baseline_until, limits=limits, rig=rig) for n in names)
     logs = history.logs(rig)
@@ -576,12 +622,24 @@ def trend(history: Any, rig: str, *, baseline_logs: int | None = DEFAULT_BASELIN
                     failed=tuple(zip(failed["path"].astype(str), failed["error"].astype(str))))
 
 
-def fleet_status(history: Any, rigs: Sequence[str] | None = None, **kw: Any) -> dict[str, str]:
-    """Status of every rig (or of ``rigs``): ``{rig: "healthy" | "look at" | "act"}``."""
-    out = {}
+def fleet_trends(history: Any, rigs: Sequence[str] | None = None, **kw: Any) -> list[RigTrend]:
+    """The trend of every rig (or of ``rigs``); a rig whose rig file has a bad ``[limits]``
+    entry is ``look at`` with the entry and what to do (:attr:`RigTrend.problem`), and the
+    other rigs are assessed as usual."""
+    out = []
     for r in rigs if rigs is not None else history.rigs():
         try:
-            out[r] = trend(history, r, **kw).status
-        except RigidError:
-            out[r] = "look at"  # a rig whose limits cannot be read needs a look
+            out.append(trend(history, r, **kw))
+        except RigidError as e:  # a LimitsError: "<rig file>: <entry>: <what to do>"
+            logs = history.logs(r)
+            ok = logs[logs["status"] == "ok"]
+            out.append(RigTrend(rig=r, series=(), status="look at", n_logs=int(len(ok)),
+                                n_failed=int(len(logs) - len(ok)), problem=str(e),
+                                first=str(ok["start_time"].iloc[0]) if len(ok) else "",
+                                last=str(ok["start_time"].iloc[-1]) if len(ok) else ""))
     return out
+
+
+def fleet_status(history: Any, rigs: Sequence[str] | None = None, **kw: Any) -> dict[str, str]:
+    """Status of every rig (or of ``rigs``): ``{rig: "healthy" | "look at" | "act"}``."""
+    return {t.rig: t.status for t in fleet_trends(history, rigs, **kw)}
