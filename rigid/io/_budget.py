@@ -8,12 +8,18 @@ Before a log is read, its size is taken from what the file declares, cheaply:
 format         declared size
 =============  ===================================================================
 CSV            file size / length of the first rows x columns read
-.csv.gz        decompressed bytes counted by streaming the file (constant memory;
-               stops as soon as the budget is exceeded: a "gzip bomb" fails at once)
+.csv.gz        at most 1032 x the file size (deflate's largest ratio); when that could
+               exceed the budget (:func:`gzip_csv_source`): the size the gzip trailer
+               declares (refused at once when beyond the budget), then the lines are
+               counted *while the reader decompresses* (one decompression, not a counting
+               pass and a reading pass) and reading stops as soon as the budget is
+               exceeded; a file that decompresses more than 50:1 over its first 8 MB (a
+               "gzip bomb") is counted first, in constant memory, and fails at once
 Parquet        row count of the footer x columns read
 MCAP           uncompressed bytes of the chunks (summary), else the file size
 TDMS           channel lengths of the segment index x channels read
-MDF4           not checked (the reader needs the whole file)
+MDF4           record counts of the channel groups x channels read (block headers only:
+               :func:`rigid.io._mdf.read_mdf` checks them before it reads a sample)
 =============  ===================================================================
 
 The budget is :envvar:`RIGID_MEMORY_LIMIT` when set (bytes, or with a unit: ``8G``, ``512MB``;
@@ -23,6 +29,7 @@ The budget is :envvar:`RIGID_MEMORY_LIMIT` when set (bytes, or with a unit: ``8G
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import zlib
@@ -30,7 +37,7 @@ import zlib
 from rigid.exceptions import DataQualityError
 
 __all__ = ["memory_limit_bytes", "check_budget", "check_log_budget", "ANALYSIS_FACTOR", "ENV_VAR",
-           "gzip_text_stats"]
+           "gzip_text_stats", "gzip_csv_source", "CappedGzip"]
 
 ENV_VAR = "RIGID_MEMORY_LIMIT"
 #: peak memory of an analysis / float64 size of the channels it reads (measured: 7.45 on a
@@ -161,6 +168,149 @@ def _gzip_count(path: str, stop_at_lines: float | None, chunk: int) -> tuple[int
     return total, lines, True
 
 
+class CappedGzip(io.RawIOBase):
+    """A (multi-member) gzip file as a binary stream of its decompressed bytes that raises the
+    budget's :class:`~rigid.exceptions.DataQualityError` once more than ``max_lines`` lines
+    came out: the reader's own decompression counts the lines (constant extra memory).
+
+    A damaged or truncated stream raises OSError (the reader reports it as such).
+    """
+
+    def __init__(self, path: str, max_lines: float, n_cols: int, limit: float, *, chunk: int = 1 << 20) -> None:
+        super().__init__()
+        self.path, self.max_lines, self.n_cols, self.limit, self.chunk = path, max_lines, n_cols, limit, chunk
+        self._f = open(path, "rb")  # noqa: SIM115 - closed by close()
+        self._d = zlib.decompressobj(wbits=47)  # gzip or zlib header, auto-detected
+        self._raw = b""          # compressed bytes the current member has not consumed yet
+        self._fed = False        # the current member has had input
+        self._out = b""          # decompressed bytes not yet handed out
+        self.total = self.lines = 0
+
+    def readable(self) -> bool:
+        return True
+
+    def close(self) -> None:
+        if not self.closed:
+            self._f.close()
+        super().close()
+
+    def _fill(self) -> None:
+        while not self._out:
+            if not self._raw:
+                self._raw = self._f.read(self.chunk)
+                if not self._raw:
+                    if self._fed:
+                        raise OSError("truncated gzip stream (the file ends inside a member)")
+                    return  # the end
+            try:
+                out = self._d.decompress(self._raw, self.chunk)
+            except zlib.error as e:
+                raise OSError(f"damaged gzip stream ({e})") from None
+            self._fed = True
+            if self._d.eof:  # the next gzip member starts with what is left
+                self._raw, self._d, self._fed = self._d.unused_data, zlib.decompressobj(wbits=47), False
+            else:
+                self._raw = self._d.unconsumed_tail
+            self.total += len(out)
+            self.lines += out.count(b"\n")
+            if self.lines > self.max_lines:
+                check_budget(self.path, self.lines * self.n_cols, limit=self.limit,
+                             what=f"decompressed: more than {_gb(self.total)}, more than {self.lines:.3g} rows x "
+                                  f"{self.n_cols} columns")
+            self._out = out
+
+    def readinto(self, b) -> int:  # noqa: ANN001 - a writable buffer
+        self._fill()
+        n = min(len(b), len(self._out))
+        b[:n] = self._out[:n]
+        self._out = self._out[n:]
+        return n
+
+
+#: a log whose first 8 MB decompress at more than this ratio is counted before it is read (a
+#: CSV of measured values compresses 2-10:1; a "gzip bomb" of repeated rows about 1000:1)
+_BOMB_RATIO = 50.0
+_SAMPLE_OUT = 8 << 20
+
+
+def _gzip_trailer_size(path: str) -> int:
+    """ISIZE of the gzip trailer: the last member's decompressed size mod 2^32 (a lower bound of
+    the file's decompressed size); 0 when unreadable."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(-4, os.SEEK_END)
+            return int.from_bytes(f.read(4), "little")
+    except OSError:
+        return 0
+
+
+def _gzip_ratio(path: str, out_bytes: int = _SAMPLE_OUT) -> float:
+    """Decompressed / compressed bytes over the first ``out_bytes`` decompressed (constant memory)."""
+    total = used = 0
+    try:
+        with open(path, "rb") as f:
+            d = zlib.decompressobj(wbits=47)
+            while total < out_bytes:
+                raw = f.read(1 << 16)
+                if not raw:
+                    break
+                while raw and total < out_bytes:
+                    before = len(raw)
+                    total += len(d.decompress(raw, out_bytes - total))
+                    if d.eof:
+                        raw = d.unused_data
+                        d = zlib.decompressobj(wbits=47)
+                    else:
+                        raw = d.unconsumed_tail
+                    used += before - len(raw)
+    except (zlib.error, OSError):
+        return 0.0
+    return total / max(used, 1)
+
+
+def gzip_csv_source(path: str, n_cols: int) -> str | CappedGzip:
+    """What the CSV reader reads a ``.csv.gz`` log from, after the budget's cheap checks.
+
+    The path when even deflate's largest ratio keeps ``n_cols`` columns within the memory
+    budget (or there is no budget).  Else: refused at once when the gzip trailer already
+    declares more than the budget; a file that decompresses like a "gzip bomb" (more than
+    50:1 over its first 8 MB) is counted first in constant memory; otherwise a
+    :class:`CappedGzip` counts the lines while the reader decompresses (one decompression) and
+    stops at the budget.  The memory limit is read once, here.
+    """
+    limit = memory_limit_bytes()
+    if limit is None:
+        return path
+    size = os.path.getsize(path)
+    if size * _DEFLATE_MAX_RATIO / 2.0 * 8.0 * ANALYSIS_FACTOR <= limit:  # cannot exceed it
+        return path
+    n_cols = max(n_cols, 1)
+    per_row = _gzip_row_length(path)
+    declared = _gzip_trailer_size(path)
+    check_budget(path, declared / per_row * n_cols, limit=limit,
+                 what=f"the gzip trailer declares {_gb(declared)} decompressed, about {declared / per_row:.3g} rows "
+                      f"x {n_cols} columns")
+    max_lines = limit / (n_cols * 8.0 * ANALYSIS_FACTOR)
+    if _gzip_ratio(path) > _BOMB_RATIO:
+        total, lines, complete = gzip_text_stats(path, max_lines)
+        if not complete:
+            check_budget(path, lines * n_cols, limit=limit,
+                         what=f"decompressed: more than {_gb(total)}, more than {lines:.3g} rows x {n_cols} columns")
+    return CappedGzip(path, max_lines, n_cols, limit)
+
+
+def _gzip_row_length(path: str) -> float:
+    """Bytes per row over the first 64 kB decompressed (at least 2: ``"0\\n"``)."""
+    import gzip
+
+    try:
+        with gzip.open(path, "rb") as f:
+            head = f.read(1 << 16)
+    except (OSError, EOFError, zlib.error):
+        return 2.0
+    return max(len(head) / max(head.count(b"\n"), 1), 2.0)
+
+
 def _csv_columns(path: str, select) -> int:  # noqa: ANN001
     from rigid.io._csv import _layout
     from rigid.units import split_unit
@@ -169,14 +319,8 @@ def _csv_columns(path: str, select) -> int:  # noqa: ANN001
     return max(sum(1 for n in names if select is None or select(n)), 1)
 
 
-def _csv_rows(path: str, n_cols: int, limit: float) -> tuple[float, str]:
-    if path.lower().endswith(".gz"):
-        size = os.path.getsize(path)
-        if size * _DEFLATE_MAX_RATIO / 2.0 * 8.0 * ANALYSIS_FACTOR <= limit:  # cannot exceed it: no pass
-            return size * _DEFLATE_MAX_RATIO / 2.0 / n_cols, f"at most {_gb(size * _DEFLATE_MAX_RATIO)} decompressed"
-        max_lines = limit / (n_cols * 8.0 * ANALYSIS_FACTOR)
-        size, lines, complete = gzip_text_stats(path, max_lines)
-        return float(lines), ("decompressed: " + ("more than " if not complete else "") + f"{_gb(size)}")
+def _csv_rows(path: str) -> tuple[float, str]:
+    """Rows of a plain CSV file from its size and the length of its first rows."""
     with open(path, "rb") as f:
         head = f.read(1 << 16)
     size = os.path.getsize(path)
@@ -186,9 +330,9 @@ def _csv_rows(path: str, n_cols: int, limit: float) -> tuple[float, str]:
 
 def _declared(fmt: str, path: str, select, limit: float) -> tuple[float, str] | None:  # noqa: ANN001
     """(values to read, where the count came from), or None when the file declares nothing cheap."""
-    if fmt in ("csv", "csv.gz"):
+    if fmt == "csv":
         n_cols = _csv_columns(path, select)
-        rows, what = _csv_rows(path, n_cols, limit)
+        rows, what = _csv_rows(path)
         return rows * n_cols, f"{what}, about {rows:.3g} rows x {n_cols} columns"
     if fmt == "parquet":
         import pyarrow.parquet as pq
@@ -227,6 +371,8 @@ def check_log_budget(fmt: str, path: str, select=None) -> None:  # noqa: ANN001
     DataQualityError
         "<file>: this log would need N GB to analyse (...) (limit M GB); set RIGID_MEMORY_LIMIT ...".
     """
+    if fmt in ("csv.gz", "mdf"):  # checked by the reader: while decompressing / on opening
+        return
     limit = memory_limit_bytes()
     if limit is None:
         return

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import gzip
+import io
 import os
 import re
 import zlib
@@ -181,9 +182,14 @@ def read_csv(path: str, select: Selector | None = None) -> RawTable:
         return out
     time_header = headers[names.index("t")] if "t" in names and names.index("t") in keep else None
     types = {h: pa.float64() for h in include if h != time_header}
+    # a .csv.gz that could exceed the memory budget is read through a stream that counts its
+    # lines and stops at the budget (one decompression: no separate counting pass)
+    from rigid.io._budget import gzip_csv_source
+
+    source = gzip_csv_source(path, len(include)) if _is_gz(path) else path
     try:
         table = pacsv.read_csv(
-            path,
+            source,
             read_options=pacsv.ReadOptions(skip_rows=lay.skip,
                                            skip_rows_after_names=1 if lay.units_row is not None else 0),
             parse_options=pacsv.ParseOptions(delimiter=lay.delim),
@@ -193,10 +199,16 @@ def read_csv(path: str, select: Selector | None = None) -> RawTable:
             memory_pool=pa.system_memory_pool(),
         )
     except pa.ArrowInvalid:
-        _read_pandas(path, lay, keep, names, out)
+        if not isinstance(source, str):
+            source.close()
+            source = gzip_csv_source(path, len(include))
+        _read_pandas(path, lay, keep, names, out, source=source)
         return out
     except OSError as e:
         raise SweepFormatError(path, f"corrupt or truncated file ({e})", "re-export the log") from None
+    finally:
+        if not isinstance(source, str):
+            source.close()
     cols = {h: table.column(h) for h in include}
     del table
     for i in keep:
@@ -242,12 +254,15 @@ def _naive_utc(col: pd.Series) -> np.ndarray:
     return col.to_numpy(dtype="datetime64[ns]")
 
 
-def _read_pandas(path: str, lay: _Layout, keep: list[int], names: list[str], out: RawTable) -> None:
-    """Slow path that tolerates text cells (so validation can say where they are)."""
+def _read_pandas(path: str, lay: _Layout, keep: list[int], names: list[str], out: RawTable,
+                 source: object = None) -> None:
+    """Slow path that tolerates text cells (so validation can say where they are); ``source``:
+    the stream to read instead of ``path`` (a budget-capped .csv.gz)."""
     skip = list(range(lay.skip)) + ([lay.skip + 1] if lay.units_row is not None else [])
     try:
         # no usecols: pandas then rejects rows with too many fields instead of ignoring them
-        df = pd.read_csv(path, sep=lay.delim, encoding="utf-8-sig", low_memory=False, header=0, names=None,
+        src = path if source is None or isinstance(source, str) else io.BufferedReader(source, 1 << 20)  # type: ignore[arg-type]
+        df = pd.read_csv(src, sep=lay.delim, encoding="utf-8-sig", low_memory=False, header=0, names=None,
                          skiprows=skip, decimal=lay.decimal, skip_blank_lines=False)
         df = df.iloc[:, keep]
     except (pd.errors.ParserError, UnicodeDecodeError) as e:

@@ -3,7 +3,9 @@
 Layout written: one channel group; the master channel holds ``t`` in seconds; every other
 channel is a float64 signal with its unit in the channel's unit field; the rig description is an
 embedded attachment named ``rig.toml``.  Reading takes every non-master channel (only the
-selected ones are loaded); channels of several groups must share the same time stamps.
+selected ones are loaded); channels of several groups must share the same time stamps.  Before
+a sample is read, the record counts the channel groups declare are checked against the memory
+budget (:mod:`rigid.io._budget`).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from types import ModuleType
 
 import numpy as np
 
-from rigid.exceptions import OptionalDependencyError, SweepFormatError
+from rigid.exceptions import DataQualityError, OptionalDependencyError, SweepFormatError
 from rigid.io._table import RawTable, Selector
 from rigid.units import split_unit, unit_factor
 
@@ -49,6 +51,7 @@ def read_mdf(path: str, select: Selector | None = None) -> RawTable:
     except _errors(asammdf) as e:
         raise SweepFormatError(path, f"corrupt or truncated MDF file ({e})", "re-export the log") from None
     try:
+        _check_declared_size(path, mdf, select)
         masters = getattr(mdf._mdf, "masters_db", {})
         t_ref = None
         for header, entries in mdf.channels_db.items():
@@ -75,13 +78,30 @@ def read_mdf(path: str, select: Selector | None = None) -> RawTable:
             if os.path.basename(str(getattr(att, "file_name", ""))) == RIG_ATTACHMENT:
                 data = mdf.extract_attachment(k)[0]
                 out.rig_text = bytes(data).decode("utf-8") if isinstance(data, (bytes, bytearray, memoryview)) else str(data)
-    except SweepFormatError:
+    except (SweepFormatError, DataQualityError):  # DataQualityError: the memory budget
         raise
     except _errors(asammdf) as e:
         raise SweepFormatError(path, f"corrupt MDF file ({e})", "re-export the log") from None
     finally:
         mdf.close()
     return out
+
+
+def _check_declared_size(path: str, mdf: object, select: Selector | None) -> None:
+    """The memory budget against the record counts of the channel groups x the channels to be
+    read (block headers only: nothing is read yet); DataQualityError when beyond it."""
+    from rigid.io._budget import check_budget
+
+    n_values = 0.0
+    n_rows = 0
+    n_ch = 0
+    for group in getattr(mdf, "groups", []):
+        rows = int(getattr(group.channel_group, "cycles_nr", 0) or 0)
+        names = [split_unit(str(getattr(c, "name", "")))[0] for c in getattr(group, "channels", [])]
+        kept = sum(1 for n in names if select is None or select(n) or n in ("t", "time"))
+        n_values += float(rows) * kept
+        n_rows, n_ch = max(n_rows, rows), n_ch + kept
+    check_budget(path, n_values, what=f"MDF4 channel groups: {n_rows:.3g} records x {n_ch} channels")
 
 
 def write_mdf(path: str, columns: dict[str, np.ndarray], units: dict[str, str | None], rig_text: str | None) -> None:
