@@ -229,7 +229,8 @@ def test_summary_lines_are_wrapped_never_cut_and_stds_have_two_digits(heave_repo
     for s in stds:
         digits = re.sub(r"e.*", "", s).replace(".", "").lstrip("0")
         assert len(digits) == 2 or s == "0", s
-    assert "mechanical modes [Hz]: heave 2.5" in out
+    m = re.search(r"mechanical modes \[Hz\]: heave (\d\.\d+) ± (0\.\d+)", out)
+    assert m and abs(float(m.group(1)) - 2.499) <= 3 * float(m.group(2)), out   # the plant's 2.499 Hz, named
 
 
 def test_json_to_stdout_and_thresholds_from_the_rig_file(logs, tmp_path):
