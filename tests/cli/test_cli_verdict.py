@@ -128,7 +128,10 @@ def test_chambers_swapped_is_a_data_problem_negative_mass_and_leakage(logs, tmp_
     assert r.returncode == 1
     flat = " ".join(r.stdout.split())  # unwrapped
     assert flat.startswith("Data problem:") and "not positive definite" in flat.split("rigid report:")[0]
-    assert "internal leakage left" in flat and "negative beyond its standard error" in flat
+    # a second sign error is named beside the mass: the spring stiffness (the internal leakage, whose
+    # continuity-fit error now allows for sensor zero offsets, is no longer beyond its error here)
+    assert "negative beyond its standard error" in flat
+    assert "spring stiffness (heave)" in flat or "internal leakage left" in flat
     rep = json.loads((tmp_path / "r.json").read_text())
     assert rep["status"] == "data_problem" and rep["operating_window_hz"] is None
     assert all(m["freq_hz"] is None for fam in rep["modes"].values() for m in fam)
