@@ -45,6 +45,7 @@ __all__ = ["find_consistency_faults", "check_force_balance", "COMP_MIN"]
 FloatArray = npt.NDArray[np.float64]
 
 COMP_MIN = 0.25  #: |correlation| of a pressure rate with its compressibility flow that decides a swap
+_BALANCE = ("z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b")  #: the force-balance channels
 
 
 def _lowpass(x: FloatArray, rate: float, fc: float) -> FloatArray:
@@ -142,14 +143,17 @@ def check_force_balance(log: SweepLog) -> None:
     """Refuse a 2-DoF log whose cylinder forces run against each other while the motions agree
     (or the other way round): one cylinder's chamber pressures are swapped, or its force has the
     wrong sign, and without flows the data cannot tell which (:class:`DataQualityError`)."""
-    from rigid.exceptions import DataQualityError
-
-    names = ("z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b")
-    if log.dof != 2 or not all(log.has(n) for n in names):
+    if log.dof != 2 or not all(log.has(n) for n in _BALANCE):
         return
     rate = log.rate_hz
     fc = _band_hz(log, log.channel("z_left"))
-    sig = {n: _lowpass(log.channel(n), rate, fc) for n in names}
+    _force_balance(log, {n: _lowpass(log.channel(n), rate, fc) for n in _BALANCE})
+
+
+def _force_balance(log: SweepLog, sig: dict) -> None:
+    """:func:`check_force_balance` on the signals already low-passed (``sig`` holds :data:`_BALANCE`)."""
+    from rigid.exceptions import DataQualityError
+
     cz = _corr(sig["z_left"], sig["z_right"])
     cf = _corr(sig["p_left_b"] - sig["p_left_a"], sig["p_right_b"] - sig["p_right_a"])
     if abs(cz) > CORR_MIN and abs(cf) > CORR_MIN and np.sign(cz) != np.sign(cf):
@@ -197,6 +201,6 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
     if found:
         return found  # a pressure test on a log with another fault is not trusted
     found = _p_swap(log, sig, vel, area)
-    if not found:
-        check_force_balance(log)
+    if not found and log.dof == 2:
+        _force_balance(log, sig)  # the same low-pass of the same channels (none of them changed)
     return found

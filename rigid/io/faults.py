@@ -128,12 +128,13 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
     if not lengths.size:
         return []
     lengths = lengths + 1
+    long_ = lengths >= STUCK_RUN
+    if not long_.any():
+        return []  # the common case: only the runs of a quantised signal, none long
     order = np.sort(lengths)
     typical = float(np.median(np.abs(np.diff(x))))
     out: list[DataFault] = []
-    for s, n in zip(starts, lengths):
-        if n < STUCK_RUN:
-            continue
+    for s, n in zip(starts[long_], lengths[long_]):
         others = order[order != n] if np.count_nonzero(order == n) == 1 else order
         longest_else = int(others[-1]) if others.size else 1
         if n < 5 * longest_else:
@@ -161,25 +162,36 @@ def _span(x: FloatArray) -> float:
     return max(float(hi - lo), 1e-5 * float(np.max(np.abs(x))))  # and above float rounding
 
 
+def _block_medians(a: FloatArray, skip: np.ndarray) -> FloatArray:
+    """Median of ``a`` in consecutive blocks of :data:`_BLOCK` samples, ``skip`` (and NaN) left
+    out; NaN for a block with nothing left.  One sort of all the blocks (NaN sorts last), then
+    the middle of each block's ``k`` valid values: the values :func:`numpy.nanmedian` gives
+    per block, many times faster than it."""
+    n = a.size
+    nb = -(-n // _BLOCK)
+    pad = np.full(nb * _BLOCK, np.nan)
+    pad[:n] = np.where(skip, np.nan, a)
+    blocks = np.sort(pad.reshape(nb, _BLOCK), axis=1)
+    k = _BLOCK - np.count_nonzero(np.isnan(blocks), axis=1)
+    rows = np.arange(nb)
+    lo = blocks[rows, np.maximum((k - 1) // 2, 0)]
+    hi = blocks[rows, k // 2]
+    med = (lo + hi) / 2.0
+    med[k == 0] = np.nan
+    return med
+
+
 def _robust_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
     """Local robust standard deviation (1.4826 MAD about zero) of ``r``: the median of ``|r|``
     in blocks of :data:`_BLOCK` samples (``skip`` left out), each sample taking the largest of
     its own and the two neighbouring blocks' (a block never judges its own edge alone); floored
     by the global one / 10, by the smallest nonzero value (quantisation) and by
     :data:`REL_FLOOR` of the channel's robust range (a noise-free signal has no scatter)."""
-    a = np.where(skip, np.nan, np.abs(r))
-    n = a.size
+    ab = np.abs(r)
+    n = ab.size
     nb = -(-n // _BLOCK)
-    pad = np.full(nb * _BLOCK, np.nan)
-    pad[:n] = a
-    blocks = pad.reshape(nb, _BLOCK)
-    with np.errstate(all="ignore"):
-        cnt = np.sum(~np.isnan(blocks), axis=1)
-        med = np.full(nb, np.nan)
-        ok = cnt > 0
-        if ok.any():
-            med[ok] = np.nanmedian(blocks[ok], axis=1)
-    good = np.abs(r)[~skip]
+    med = _block_medians(ab, skip)
+    good = ab[~skip]
     glob = float(np.median(good)) if good.size else 0.0
     med = np.where(np.isnan(med), glob, med)
     med = np.maximum(med, np.maximum(np.roll(med, 1), np.roll(med, -1))) if nb > 2 else med
