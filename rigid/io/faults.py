@@ -162,6 +162,25 @@ def _span(x: FloatArray) -> float:
     return max(float(hi - lo), 1e-5 * float(np.max(np.abs(x))))  # and above float rounding
 
 
+def _median(v: FloatArray) -> float:
+    """``np.median(v)`` (the same value) of a long array without a full selection: the two
+    middle order statistics are bracketed from a strided sample's sorted values, counted, and
+    selected among the few values inside the bracket (the full selection when they miss it)."""
+    n = v.size
+    if n < 20_000 or np.isnan(v).any():
+        return float(np.median(v))
+    s = np.sort(v[::n // 4096])
+    m, w = s.size // 2, 4 * int(np.sqrt(s.size))
+    lo, hi = s[max(m - w, 0)], s[min(m + w, s.size - 1)]
+    below = int(np.count_nonzero(v < lo))
+    inner = v[(v >= lo) & (v <= hi)]
+    k1, k2 = (n - 1) // 2 - below, n // 2 - below
+    if k1 < 0 or k2 >= inner.size:
+        return float(np.median(v))
+    part = np.partition(inner, [k1, k2])
+    return float(np.mean(part[k1:k2 + 1]))
+
+
 def _block_medians(a: FloatArray, skip: np.ndarray) -> FloatArray:
     """Median of ``a`` in consecutive blocks of :data:`_BLOCK` samples, ``skip`` (and NaN) left
     out; NaN for a block with nothing left.  One sort of all the blocks (NaN sorts last), then
@@ -192,7 +211,7 @@ def _robust_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
     nb = -(-n // _BLOCK)
     med = _block_medians(ab, skip)
     good = ab[~skip]
-    glob = float(np.median(good)) if good.size else 0.0
+    glob = _median(good) if good.size else 0.0
     med = np.where(np.isnan(med), glob, med)
     med = np.maximum(med, np.maximum(np.roll(med, 1), np.roll(med, -1))) if nb > 2 else med
     loc = np.repeat(med, _BLOCK)[:n]
@@ -202,8 +221,9 @@ def _robust_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
 
 
 def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
-              skip: np.ndarray) -> tuple[list[DataFault], np.ndarray]:
-    """Samples far from the line through their neighbours; returns the findings and the mask."""
+              skip: np.ndarray, span: float | None = None) -> tuple[list[DataFault], np.ndarray]:
+    """Samples far from the line through their neighbours; returns the findings and the mask
+    (``span``: :func:`_span` of ``x`` when the caller has it)."""
     n = x.size
     bad = np.zeros(n, bool)
     if n < 8:
@@ -211,7 +231,7 @@ def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
     # residual against the mean of the neighbours two samples away (robust to a pair of spikes)
     r = np.zeros(n)
     r[2:-2] = x[2:-2] - 0.5 * (x[:-4] + x[4:])
-    scale = _robust_scale(r, skip, _span(x))
+    scale = _robust_scale(r, skip, _span(x) if span is None else span)
     hit = (np.abs(r) > OUTLIER_K * scale) & ~skip
     if not hit.any():
         return [], bad
@@ -243,8 +263,10 @@ def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
     return out, bad
 
 
-def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndarray) -> list[DataFault]:
-    """Single jumps of the level that stay (a spike comes back within :data:`STEP_SETTLE`)."""
+def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndarray,
+           span: float | None = None) -> list[DataFault]:
+    """Single jumps of the level that stay (a spike comes back within :data:`STEP_SETTLE`;
+    ``span``: :func:`_span` of ``x`` when the caller has it)."""
     n = x.size
     if n < 4 * STEP_SETTLE:
         return []
@@ -252,7 +274,7 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndar
     r = np.zeros_like(d)
     r[1:-1] = d[1:-1] - 0.5 * (d[:-2] + d[2:])  # the jump against the local slope
     sk = skip[1:] | skip[:-1]
-    scale = _robust_scale(r, sk, _span(x))
+    scale = _robust_scale(r, sk, _span(x) if span is None else span)
     hit = (np.abs(r) > OUTLIER_K * scale) & ~sk
     out: list[DataFault] = []
     for j in np.flatnonzero(hit):
@@ -338,11 +360,14 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
         skip = np.zeros(x.size, bool)
         for a, b in masked_spans(stuck, log):
             skip[(t >= a) & (t <= b)] = True
-        spikes, bad = _outliers(log, name, x, t, skip)
-        y = x.copy()
+        span = _span(x)
+        spikes, bad = _outliers(log, name, x, t, skip, span)
+        y = x
         if bad.any():
+            y = x.copy()
             y[bad] = np.interp(t[bad], t[~bad], x[~bad])
-        out += stuck + spikes + _steps(log, name, y, t, skip | bad)
+            span = None  # the repaired channel's own range
+        out += stuck + spikes + _steps(log, name, y, t, skip | bad, span)
     return out + _sign_vs_command(log, t)
 
 
