@@ -189,7 +189,7 @@ def _block_medians(a: FloatArray, skip: np.ndarray) -> FloatArray:
     n = a.size
     nb = -(-n // _BLOCK)
     pad = np.full(nb * _BLOCK, np.nan)
-    pad[:n] = np.where(skip, np.nan, a)
+    pad[:n] = np.where(skip, np.nan, a) if skip.any() else a
     blocks = np.sort(pad.reshape(nb, _BLOCK), axis=1)
     k = _BLOCK - np.count_nonzero(np.isnan(blocks), axis=1)
     rows = np.arange(nb)
@@ -210,14 +210,13 @@ def _robust_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
     n = ab.size
     nb = -(-n // _BLOCK)
     med = _block_medians(ab, skip)
-    good = ab[~skip]
+    good = ab[~skip] if skip.any() else ab
     glob = _median(good) if good.size else 0.0
     med = np.where(np.isnan(med), glob, med)
     med = np.maximum(med, np.maximum(np.roll(med, 1), np.roll(med, -1))) if nb > 2 else med
-    loc = np.repeat(med, _BLOCK)[:n]
-    nz = good[good > 0]
-    floor = max(0.1 * glob, float(nz.min()) if nz.size else 0.0, REL_FLOOR * span, 1e-300)
-    return 1.4826 * np.maximum(loc, floor)
+    nz_min = float(np.min(good, where=good > 0, initial=np.inf))  # the smallest nonzero value
+    floor = max(0.1 * glob, nz_min if np.isfinite(nz_min) else 0.0, REL_FLOOR * span, 1e-300)
+    return np.repeat(1.4826 * np.maximum(med, floor), _BLOCK)[:n]  # per block, then per sample
 
 
 def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
