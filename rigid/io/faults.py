@@ -220,9 +220,9 @@ def _robust_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
 
 
 def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
-              skip: np.ndarray, span: float | None = None) -> tuple[list[DataFault], np.ndarray]:
+              skip: np.ndarray, width: float | None = None) -> tuple[list[DataFault], np.ndarray]:
     """Samples far from the line through their neighbours; returns the findings and the mask
-    (``span``: :func:`_span` of ``x`` when the caller has it)."""
+    (``width``: :func:`_span` of ``x`` when the caller has it)."""
     n = x.size
     bad = np.zeros(n, bool)
     if n < 8:
@@ -230,7 +230,7 @@ def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
     # residual against the mean of the neighbours two samples away (robust to a pair of spikes)
     r = np.zeros(n)
     r[2:-2] = x[2:-2] - 0.5 * (x[:-4] + x[4:])
-    scale = _robust_scale(r, skip, _span(x) if span is None else span)
+    scale = _robust_scale(r, skip, _span(x) if width is None else width)
     hit = (np.abs(r) > OUTLIER_K * scale) & ~skip
     if not hit.any():
         return [], bad
@@ -263,9 +263,9 @@ def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
 
 
 def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndarray,
-           span: float | None = None) -> list[DataFault]:
+           width: float | None = None) -> list[DataFault]:
     """Single jumps of the level that stay (a spike comes back within :data:`STEP_SETTLE`;
-    ``span``: :func:`_span` of ``x`` when the caller has it)."""
+    ``width``: :func:`_span` of ``x`` when the caller has it)."""
     n = x.size
     if n < 4 * STEP_SETTLE:
         return []
@@ -273,7 +273,7 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndar
     r = np.zeros_like(d)
     r[1:-1] = d[1:-1] - 0.5 * (d[:-2] + d[2:])  # the jump against the local slope
     sk = skip[1:] | skip[:-1]
-    scale = _robust_scale(r, sk, _span(x) if span is None else span)
+    scale = _robust_scale(r, sk, _span(x) if width is None else width)
     hit = (np.abs(r) > OUTLIER_K * scale) & ~sk
     out: list[DataFault] = []
     for j in np.flatnonzero(hit):
@@ -359,14 +359,14 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
         skip = np.zeros(x.size, bool)
         for a, b in masked_spans(stuck, log):
             skip[(t >= a) & (t <= b)] = True
-        span = _span(x)
-        spikes, bad = _outliers(log, name, x, t, skip, span)
+        width: float | None = _span(x)
+        spikes, bad = _outliers(log, name, x, t, skip, width)
         y = x
         if bad.any():
             y = x.copy()
             y[bad] = np.interp(t[bad], t[~bad], x[~bad])
-            span = None  # the repaired channel's own range
-        out += stuck + spikes + _steps(log, name, y, t, skip | bad, span)
+            width = None  # the repaired channel's own range
+        out += stuck + spikes + _steps(log, name, y, t, skip | bad, width)
     return out + _sign_vs_command(log, t)
 
 
