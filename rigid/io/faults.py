@@ -128,12 +128,13 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
     if not lengths.size:
         return []
     lengths = lengths + 1
+    long_ = lengths >= STUCK_RUN
+    if not long_.any():
+        return []  # the common case: only the runs of a quantised signal, none long
     order = np.sort(lengths)
     typical = float(np.median(np.abs(np.diff(x))))
     out: list[DataFault] = []
-    for s, n in zip(starts, lengths):
-        if n < STUCK_RUN:
-            continue
+    for s, n in zip(starts[long_], lengths[long_]):
         others = order[order != n] if np.count_nonzero(order == n) == 1 else order
         longest_else = int(others[-1]) if others.size else 1
         if n < 5 * longest_else:
@@ -161,37 +162,67 @@ def _span(x: FloatArray) -> float:
     return max(float(hi - lo), 1e-5 * float(np.max(np.abs(x))))  # and above float rounding
 
 
+def _median(v: FloatArray) -> float:
+    """``np.median(v)`` (the same value) of a long array without a full selection: the two
+    middle order statistics are bracketed from a strided sample's sorted values, counted, and
+    selected among the few values inside the bracket (the full selection when they miss it)."""
+    n = v.size
+    if n < 20_000 or np.isnan(v).any():
+        return float(np.median(v))
+    s = np.sort(v[::n // 4096])
+    m, w = s.size // 2, 4 * int(np.sqrt(s.size))
+    lo, hi = s[max(m - w, 0)], s[min(m + w, s.size - 1)]
+    below = int(np.count_nonzero(v < lo))
+    inner = v[(v >= lo) & (v <= hi)]
+    k1, k2 = (n - 1) // 2 - below, n // 2 - below
+    if k1 < 0 or k2 >= inner.size:
+        return float(np.median(v))
+    part = np.partition(inner, [k1, k2])
+    return float(np.mean(part[k1:k2 + 1]))
+
+
+def _block_medians(a: FloatArray, skip: np.ndarray) -> FloatArray:
+    """Median of ``a`` in consecutive blocks of :data:`_BLOCK` samples, ``skip`` (and NaN) left
+    out; NaN for a block with nothing left.  One sort of all the blocks (NaN sorts last), then
+    the middle of each block's ``k`` valid values: the values :func:`numpy.nanmedian` gives
+    per block, many times faster than it."""
+    n = a.size
+    nb = -(-n // _BLOCK)
+    pad = np.full(nb * _BLOCK, np.nan)
+    pad[:n] = np.where(skip, np.nan, a) if skip.any() else a
+    blocks = np.sort(pad.reshape(nb, _BLOCK), axis=1)
+    k = _BLOCK - np.count_nonzero(np.isnan(blocks), axis=1)
+    rows = np.arange(nb)
+    lo = blocks[rows, np.maximum((k - 1) // 2, 0)]
+    hi = blocks[rows, k // 2]
+    med = (lo + hi) / 2.0
+    med[k == 0] = np.nan
+    return med
+
+
 def _robust_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
     """Local robust standard deviation (1.4826 MAD about zero) of ``r``: the median of ``|r|``
     in blocks of :data:`_BLOCK` samples (``skip`` left out), each sample taking the largest of
     its own and the two neighbouring blocks' (a block never judges its own edge alone); floored
     by the global one / 10, by the smallest nonzero value (quantisation) and by
     :data:`REL_FLOOR` of the channel's robust range (a noise-free signal has no scatter)."""
-    a = np.where(skip, np.nan, np.abs(r))
-    n = a.size
+    ab = np.abs(r)
+    n = ab.size
     nb = -(-n // _BLOCK)
-    pad = np.full(nb * _BLOCK, np.nan)
-    pad[:n] = a
-    blocks = pad.reshape(nb, _BLOCK)
-    with np.errstate(all="ignore"):
-        cnt = np.sum(~np.isnan(blocks), axis=1)
-        med = np.full(nb, np.nan)
-        ok = cnt > 0
-        if ok.any():
-            med[ok] = np.nanmedian(blocks[ok], axis=1)
-    good = np.abs(r)[~skip]
-    glob = float(np.median(good)) if good.size else 0.0
+    med = _block_medians(ab, skip)
+    good = ab[~skip] if skip.any() else ab
+    glob = _median(good) if good.size else 0.0
     med = np.where(np.isnan(med), glob, med)
     med = np.maximum(med, np.maximum(np.roll(med, 1), np.roll(med, -1))) if nb > 2 else med
-    loc = np.repeat(med, _BLOCK)[:n]
-    nz = good[good > 0]
-    floor = max(0.1 * glob, float(nz.min()) if nz.size else 0.0, REL_FLOOR * span, 1e-300)
-    return 1.4826 * np.maximum(loc, floor)
+    nz_min = float(np.min(good, where=good > 0, initial=np.inf))  # the smallest nonzero value
+    floor = max(0.1 * glob, nz_min if np.isfinite(nz_min) else 0.0, REL_FLOOR * span, 1e-300)
+    return np.repeat(1.4826 * np.maximum(med, floor), _BLOCK)[:n]  # per block, then per sample
 
 
 def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
-              skip: np.ndarray) -> tuple[list[DataFault], np.ndarray]:
-    """Samples far from the line through their neighbours; returns the findings and the mask."""
+              skip: np.ndarray, width: float | None = None) -> tuple[list[DataFault], np.ndarray]:
+    """Samples far from the line through their neighbours; returns the findings and the mask
+    (``width``: :func:`_span` of ``x`` when the caller has it)."""
     n = x.size
     bad = np.zeros(n, bool)
     if n < 8:
@@ -199,7 +230,7 @@ def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
     # residual against the mean of the neighbours two samples away (robust to a pair of spikes)
     r = np.zeros(n)
     r[2:-2] = x[2:-2] - 0.5 * (x[:-4] + x[4:])
-    scale = _robust_scale(r, skip, _span(x))
+    scale = _robust_scale(r, skip, _span(x) if width is None else width)
     hit = (np.abs(r) > OUTLIER_K * scale) & ~skip
     if not hit.any():
         return [], bad
@@ -231,8 +262,10 @@ def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
     return out, bad
 
 
-def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndarray) -> list[DataFault]:
-    """Single jumps of the level that stay (a spike comes back within :data:`STEP_SETTLE`)."""
+def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndarray,
+           width: float | None = None) -> list[DataFault]:
+    """Single jumps of the level that stay (a spike comes back within :data:`STEP_SETTLE`;
+    ``width``: :func:`_span` of ``x`` when the caller has it)."""
     n = x.size
     if n < 4 * STEP_SETTLE:
         return []
@@ -240,7 +273,7 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndar
     r = np.zeros_like(d)
     r[1:-1] = d[1:-1] - 0.5 * (d[:-2] + d[2:])  # the jump against the local slope
     sk = skip[1:] | skip[:-1]
-    scale = _robust_scale(r, sk, _span(x))
+    scale = _robust_scale(r, sk, _span(x) if width is None else width)
     hit = (np.abs(r) > OUTLIER_K * scale) & ~sk
     out: list[DataFault] = []
     for j in np.flatnonzero(hit):
@@ -326,11 +359,14 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
         skip = np.zeros(x.size, bool)
         for a, b in masked_spans(stuck, log):
             skip[(t >= a) & (t <= b)] = True
-        spikes, bad = _outliers(log, name, x, t, skip)
-        y = x.copy()
+        width: float | None = _span(x)
+        spikes, bad = _outliers(log, name, x, t, skip, width)
+        y = x
         if bad.any():
+            y = x.copy()
             y[bad] = np.interp(t[bad], t[~bad], x[~bad])
-        out += stuck + spikes + _steps(log, name, y, t, skip | bad)
+            width = None  # the repaired channel's own range
+        out += stuck + spikes + _steps(log, name, y, t, skip | bad, width)
     return out + _sign_vs_command(log, t)
 
 
