@@ -150,8 +150,13 @@ def test_paper_1dof_with_noise_is_analysed_without_internal_error(tmp_path):
     assert main(["simulate", "--preset", "paper-1dof", "--noise", "--duration", "10", "-o", str(p)]) == 0
     r = _run("analyze", p, "--json", tmp_path / "p1.json")
     assert "internal error" not in r.stderr
-    assert r.returncode in (0, 1), r.stderr
-    assert json.loads((tmp_path / "p1.json").read_text())["source"]["rig"]["dof"] == 1
+    # 10 kg on a 3 m^2 piston: the inertial force is far below what the pressures resolve, so the mass
+    # is not determined (null + reason), which is not a data problem (no sign error beyond its error)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rep = json.loads((tmp_path / "p1.json").read_text())
+    assert rep["source"]["rig"]["dof"] == 1 and not rep.get("data_problems")
+    assert rep["parameters"]["mass_kg"]["value"] is None
+    assert "cannot be told from zero" in rep["parameters"]["mass_kg"]["reason"]
 
 
 def test_an_internal_error_exits_3(monkeypatch, logs, capsys, tmp_path):
