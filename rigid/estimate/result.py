@@ -10,6 +10,7 @@ import numpy.typing as npt
 import pandas as pd
 from scipy.stats import norm
 
+from rigid.estimate._lazy import Lazy
 from rigid.estimate._raw import CombinedVariance, CovSequence
 from rigid.estimate.noise import NoiseParameters
 from rigid.estimate.whiteness import Whiteness
@@ -25,12 +26,19 @@ def _unit(base: str, order: int) -> str:
 
 
 class _Accessors:
-    """Accessors shared by measured and derived channels (needs ``_x``, ``_std``, ``unit``)."""
+    """Accessors shared by measured and derived channels (needs ``_xs``, ``_m``, ``_std``,
+    ``unit``)."""
 
     __slots__ = ()
 
+    def _xs(self) -> FloatArray:  # pragma: no cover - every subclass has its own
+        raise NotImplementedError
+
+    def _m(self) -> int:  # pragma: no cover - every subclass has its own
+        raise NotImplementedError
+
     def _check_order(self, order: int) -> int:
-        m = self._x.shape[1]  # type: ignore[attr-defined]
+        m = self._m()
         if not isinstance(order, (int, np.integer)) or not 0 <= order < m:
             raise ParameterError("order", order, f"an integer 0..{m - 1} (derivative order)")
         return int(order)
@@ -38,26 +46,26 @@ class _Accessors:
     @property
     def n_states(self) -> int:
         """Number of states (derivative orders 0..n_states-1)."""
-        return int(self._x.shape[1])  # type: ignore[attr-defined]
+        return self._m()
 
     @property
     def value(self) -> FloatArray:
         """Smoothed value [unit], shape (n,)."""
-        return self._x[:, 0]  # type: ignore[attr-defined]
+        return self._xs()[:, 0]
 
     @property
     def d1(self) -> FloatArray:
         """Smoothed first time derivative [unit/s]."""
-        return self._x[:, 1]  # type: ignore[attr-defined]
+        return self._xs()[:, 1]
 
     @property
     def d2(self) -> FloatArray:
         """Smoothed second time derivative [unit/s²]."""
-        return self._x[:, 2]  # type: ignore[attr-defined]
+        return self._xs()[:, 2]
 
     def derivative(self, order: int) -> FloatArray:
         """Smoothed derivative of ``order`` (0 = value) [unit/s^order]."""
-        return self._x[:, self._check_order(order)]  # type: ignore[attr-defined]
+        return self._xs()[:, self._check_order(order)]
 
     def std(self, order: int = 0) -> FloatArray:
         """Standard deviation of the smoothed derivative of ``order`` [unit/s^order]."""
@@ -98,6 +106,14 @@ class ChannelEstimate(_Accessors):
         Samples run with exact time-varying gains at the start (fast path).
     n_tail : int
         Samples at the end with exact time-varying smoothed covariance (fast path).
+
+    Notes
+    -----
+    For a long log (``estimate_states(lazy=...)``) the full-rate states, innovations and their
+    variances are not held: each access recomputes them from the channel's samples with the
+    same recursions (the same numbers, bit for bit), and an array is shared between accesses
+    as long as a caller holds it.  Hold ``est.states`` (or ``value``) while reading several
+    derivatives of a long log's channel.
     """
 
     name: str
@@ -109,20 +125,38 @@ class ChannelEstimate(_Accessors):
     path: str
     n_transient: int
     n_tail: int
-    _x: FloatArray = field(repr=False)
     _scale: FloatArray = field(repr=False)
     _Ps: CovSequence = field(repr=False)
     _Pf: CovSequence = field(repr=False)
-    _innov: FloatArray = field(repr=False)
-    _S: FloatArray = field(repr=False)
+    #: the full-rate arrays, or None when they are rebuilt on demand by ``_lazy``
+    _x: FloatArray | None = field(default=None, repr=False)
+    _innov: FloatArray | None = field(default=None, repr=False)
+    _S: FloatArray | None = field(default=None, repr=False)
+    _lazy: Lazy | None = field(default=None, repr=False, compare=False)
+
+    def _xs(self) -> FloatArray:
+        return self._x if self._x is not None else self._lazy.get(0)  # type: ignore[union-attr]
+
+    def _m(self) -> int:
+        return int(self._scale.size)
+
+    def _innovations(self) -> tuple[FloatArray, FloatArray]:
+        if self._innov is not None:
+            return self._innov, self._S  # type: ignore[return-value]
+        return self._lazy.get(1), self._lazy.get(2)  # type: ignore[union-attr]
 
     def _std(self, order: int) -> FloatArray:
         return np.sqrt(np.clip(self._Ps.element(order, order), 0.0, None)) * self._scale[order]
 
     @property
+    def lazy(self) -> bool:
+        """Whether the full-rate arrays are rebuilt on demand instead of held (long logs)."""
+        return self._x is None
+
+    @property
     def states(self) -> FloatArray:
         """All smoothed states ``(n, n_states)``: value and derivatives in SI."""
-        return self._x
+        return self._xs()
 
     def cov(self, k: int) -> FloatArray:
         """Smoothed state covariance at sample ``k``, ``(n_states, n_states)``, SI."""
@@ -140,21 +174,22 @@ class ChannelEstimate(_Accessors):
     @property
     def innovations(self) -> FloatArray:
         """Innovations ``y_k - y_hat_{k|k-1}`` [unit]."""
-        return self._innov * self._scale[0]
+        return self._innovations()[0] * self._scale[0]
 
     @property
     def innovation_std(self) -> FloatArray:
         """Predicted standard deviation of each innovation [unit]."""
-        return np.sqrt(self._S) * self._scale[0]
+        return np.sqrt(self._innovations()[1]) * self._scale[0]
 
     @property
     def standardized_innovations(self) -> FloatArray:
         """Innovations divided by their predicted standard deviation (N(0, 1) if the model fits)."""
-        return self._innov / np.sqrt(self._S)
+        innov, S = self._innovations()
+        return innov / np.sqrt(S)
 
     def summary(self) -> str:
         """Noise levels, whiteness and typical uncertainties, one paragraph."""
-        mid = self._x.shape[0] // 2
+        mid = self._Ps.n // 2
         stds = ", ".join(f"{self._std(i)[mid]:.3g} {self.unit_of(i)}" for i in range(self.n_states))
         lines = [
             f"{self.name} [{self.unit}] ({self.model}, {self.path} path, "
@@ -189,9 +224,18 @@ class DerivedEstimate(_Accessors):
     unit: str
     definition: str
     weights: Mapping[str, float]
-    _x: FloatArray = field(repr=False)
     #: (n, m) variances, or a compact CombinedVariance evaluated per derivative on demand
     _var: FloatArray | CombinedVariance = field(repr=False)
+    #: the (n, m) states, or None when ``_lazy.get(_index)`` rebuilds them on demand
+    _x: FloatArray | None = field(default=None, repr=False)
+    _lazy: Lazy | None = field(default=None, repr=False, compare=False)
+    _index: int = field(default=0, repr=False)
+
+    def _xs(self) -> FloatArray:
+        return self._x if self._x is not None else self._lazy.get(self._index)  # type: ignore[union-attr]
+
+    def _m(self) -> int:
+        return int(self._var.shape[1])
 
     def _std(self, order: int) -> FloatArray:
         return np.sqrt(np.clip(self._var[:, order], 0.0, None))
@@ -199,10 +243,10 @@ class DerivedEstimate(_Accessors):
     @property
     def states(self) -> FloatArray:
         """Value and derivatives ``(n, n_states)``."""
-        return self._x
+        return self._xs()
 
     def summary(self) -> str:
-        mid = self._x.shape[0] // 2
+        mid = self._var.shape[0] // 2
         stds = ", ".join(f"{self._std(i)[mid]:.3g} {self.unit_of(i)}" for i in range(self.n_states))
         return f"{self.name} [{self.unit}] = {self.definition}\n  std mid-log: {stds}"
 

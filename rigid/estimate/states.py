@@ -14,10 +14,10 @@ import numpy.typing as npt
 
 from rigid.estimate._fast import smooth_fast
 from rigid.estimate._kinematic import MODELS, make_model
-from rigid.estimate._raw import CombinedVariance, CovSequence
+from rigid.estimate._lazy import LAZY_MIN_SAMPLES, HeavePitch, Lazy, Resmooth
+from rigid.estimate._raw import CombinedVariance, CovSequence, RawSmooth
 from rigid.estimate._reference import smooth_reference
 from rigid.estimate.errors import WhitenessWarning
-from rigid.estimate import _kernels as _k
 from rigid.estimate.noise import MAX_SAMPLES, NoiseParameters, _noise_normalised
 from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate
 from rigid.estimate.whiteness import check_whiteness
@@ -101,6 +101,7 @@ def smooth_channel(
     noise: tuple[float, float] | NoiseParameters | None = None,
     fast: bool = True,
     whiteness_tol: float = 0.1,
+    lazy: bool = False,
 ) -> ChannelEstimate:
     """Filter and smooth one uniformly sampled signal.
 
@@ -112,8 +113,9 @@ def smooth_channel(
         Sample interval [s].
     name, unit : str
         For the result and messages.
-    model, noise, fast, whiteness_tol
-        As in :func:`estimate_states`; ``noise`` is ``(r, q)`` or None (estimated).
+    model, noise, fast, whiteness_tol, lazy
+        As in :func:`estimate_states`; ``noise`` is ``(r, q)`` or None (estimated); ``lazy``
+        True or False (no automatic choice here).
 
     Returns
     -------
@@ -139,6 +141,7 @@ def smooth_channel(
         yn = (y - mu) / s
         npar = _noise_normalised(yn, s, dt_s, m=m, model=model, method="steady", channel=name,
                                  max_samples=MAX_SAMPLES, stacklevel=2)
+        del yn
     else:
         if isinstance(noise, NoiseParameters):
             npar = noise
@@ -152,9 +155,28 @@ def smooth_channel(
             npar = NoiseParameters(channel=name, model=model, r=r, q=q, source="user",
                                    n_samples=int(y.size))
         s = s if s > 0 else 1.0
-        yn = (y - mu) / s
     r_n = npar.r / s**2
     q_n = npar.q * dt_s ** (2 * m - 1) / s**2
+    raw, x = _smooth_scaled(y, dt_s, mu, s, m, r_n, q_n, fast)
+    scale: FloatArray = np.asarray(s / dt_s ** np.arange(m), dtype=np.float64)
+    nu = raw.innov[m:] / np.sqrt(raw.S[m:])
+    wh = check_whiteness(nu, tol=whiteness_tol)
+    del nu
+    kept: dict = {"_x": x, "_innov": raw.innov, "_S": raw.S}
+    if lazy:  # rebuilt on demand from the samples (bit for bit the same): nothing full-rate is held
+        kept = {"_lazy": Lazy(Resmooth(y, dt_s, mu, s, m, r_n, q_n, fast))}
+    return ChannelEstimate(
+        name=name, unit=unit, model=model, dt_s=float(dt_s), noise=npar, whiteness=wh,
+        path="fast" if fast else "reference", n_transient=raw.n_transient, n_tail=raw.n_tail,
+        _scale=scale, _Ps=raw.Ps, _Pf=raw.Pf, **kept,
+    )
+
+
+def _smooth_scaled(y: FloatArray, dt_s: float, mu: float, s: float, m: int, r_n: float, q_n: float,
+                   fast: bool) -> tuple[RawSmooth, FloatArray]:
+    """Filter and smooth ``(y - mu) / s`` with normalised noise levels ``r_n``, ``q_n``; the raw
+    output and its states in SI units (the same computation for a first pass and a rebuild)."""
+    yn = (y - mu) / s
     cm = make_model(m, r_n, q_n, yn)
     raw = smooth_fast(yn, cm) if fast else smooth_reference(yn, cm)
     del yn
@@ -162,13 +184,7 @@ def smooth_channel(
     x = raw.xs  # private to this call: scaled in place (saves an (n, m) copy)
     x *= scale
     x[:, 0] += mu
-    nu = raw.innov[m:] / np.sqrt(raw.S[m:])
-    wh = check_whiteness(nu, tol=whiteness_tol)
-    return ChannelEstimate(
-        name=name, unit=unit, model=model, dt_s=float(dt_s), noise=npar, whiteness=wh,
-        path="fast" if fast else "reference", n_transient=raw.n_transient, n_tail=raw.n_tail,
-        _x=x, _scale=scale, _Ps=raw.Ps, _Pf=raw.Pf, _innov=raw.innov, _S=raw.S,
-    )
+    return raw, x
 
 
 def estimate_states(
@@ -179,6 +195,7 @@ def estimate_states(
     fast: bool = True,
     channels: Sequence[str] | None = None,
     whiteness_tol: float = 0.1,
+    lazy: bool | None = None,
 ) -> StateEstimate:
     """Smoothed values, derivatives and their uncertainties for every channel of a log.
 
@@ -215,6 +232,12 @@ def estimate_states(
     whiteness_tol : float
         Largest innovation autocorrelation (lags 1..20) accepted as white; beyond it a
         :class:`~rigid.estimate.WhitenessWarning` is issued.
+    lazy : bool, optional
+        True: the full-rate states, innovations and their variances are not held but rebuilt
+        from the log's samples on each access (the same numbers, bit for bit; an array is
+        shared between accesses while a caller holds it), so a long log's estimate takes
+        little memory beyond the log.  Default: True for logs of at least
+        ``LAZY_MIN_SAMPLES`` (2 M) samples.
 
     Returns
     -------
@@ -260,10 +283,12 @@ def estimate_states(
     # columns are read here, in this thread (pandas access is not guaranteed thread-safe)
     columns = {name: log.channel(name) for name in names}
 
+    lazy = log.n_samples >= LAZY_MIN_SAMPLES if lazy is None else bool(lazy)
+
     def run(name: str) -> ChannelEstimate:
         return smooth_channel(columns[name], dt, name=name, unit=_UNITS.get(_quantity(name), ""),
                               model=model, noise=noise.get(name), fast=fast,
-                              whiteness_tol=whiteness_tol)
+                              whiteness_tol=whiteness_tol, lazy=lazy)
 
     workers = _n_workers(len(names)) if fast else 1
     if workers > 1:
@@ -292,7 +317,7 @@ def estimate_states(
             notes.append("no rig geometry (l_h_left_m, l_h_right_m): heave and pitch use "
                          "l_h1 = l_h2 = 1 m; heave is then the mean of left and right and "
                          "pitch is scaled by 1/(2 m)")
-        out.update(_heave_pitch(out["z_left"], out["z_right"], float(l1), float(l2)))
+        out.update(_heave_pitch(out["z_left"], out["z_right"], float(l1), float(l2), lazy=lazy))
     return StateEstimate(t=log.t, estimates=MappingProxyType(out), model=model, fast=fast,
                          l_h_left_m=l1, l_h_right_m=l2, notes=tuple(notes))
 
@@ -311,20 +336,26 @@ def _variance_parts(e: ChannelEstimate | DerivedEstimate) -> tuple[CovSequence, 
 
 
 def _heave_pitch(zl: ChannelEstimate | DerivedEstimate, zr: ChannelEstimate | DerivedEstimate,
-                 l1: float, l2: float) -> dict[str, DerivedEstimate]:
+                 l1: float, l2: float, *, lazy: bool = False) -> dict[str, DerivedEstimate]:
     L = l1 + l2
     wl_h, wr_h = l2 / L, l1 / L
-    # states in one fused pass; variances wl² v_L + wr² v_R and (v_L + v_R) / L² kept compact
-    # (evaluated per derivative on demand, like ChannelEstimate.std)
-    xh, xp = _k.heave_pitch(np.ascontiguousarray(zl.states), np.ascontiguousarray(zr.states),
-                            wl_h, wr_h, L)
+    # states in one fused pass (or that pass on demand, when lazy); variances wl² v_L + wr² v_R
+    # and (v_L + v_R) / L² kept compact (evaluated per derivative on demand, like
+    # ChannelEstimate.std)
+    run = HeavePitch(zl, zr, wl_h, wr_h, L)
+    if lazy:
+        both = Lazy(run)
+        xs: list[dict] = [{"_lazy": both, "_index": 0}, {"_lazy": both, "_index": 1}]
+    else:
+        xh, xp = run()
+        xs = [{"_x": xh}, {"_x": xp}]
     (Pl, s2l), (Pr, s2r) = _variance_parts(zl), _variance_parts(zr)
     vh = CombinedVariance(Pl, s2l, Pr, s2r, wl_h**2, wr_h**2, 1.0)
     vp = CombinedVariance(Pl, s2l, Pr, s2r, 1.0, 1.0, L**2)
     heave = DerivedEstimate(
         name="heave", unit="m", definition="(l_h2 z_left + l_h1 z_right) / (l_h1 + l_h2)",
-        weights=MappingProxyType({"z_left": wl_h, "z_right": wr_h}), _x=xh, _var=vh)
+        weights=MappingProxyType({"z_left": wl_h, "z_right": wr_h}), _var=vh, **xs[0])
     pitch = DerivedEstimate(
         name="pitch", unit="rad", definition="(z_right - z_left) / (l_h1 + l_h2)",
-        weights=MappingProxyType({"z_left": -1.0 / L, "z_right": 1.0 / L}), _x=xp, _var=vp)
+        weights=MappingProxyType({"z_left": -1.0 / L, "z_right": 1.0 / L}), _var=vp, **xs[1])
     return {"heave": heave, "pitch": pitch}
