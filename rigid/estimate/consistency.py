@@ -34,6 +34,8 @@ numbers.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import numpy.typing as npt
 
@@ -83,29 +85,30 @@ def _fault(log: SweepLog, kind: str, channels: tuple[str, ...], detail: str, act
                      t_end_s=float(t[-1]), detail=detail, action=action, log=log.name, fix=fix)
 
 
-def _flow_signs(log: SweepLog, sig: dict, vel: dict) -> list[DataFault]:
+def _flow_signs(log: SweepLog, side: str, z: str, qa: str, qb: str, sig: dict, vel: FloatArray
+                ) -> list[DataFault]:
     out = []
-    for side, z, _pa, _pb, qa, qb, _c in _sides(log):
-        ca, cb = _corr(sig[qa], -vel[side]), _corr(sig[qb], vel[side])
-        if ca < -CORR_MIN and cb < -CORR_MIN:
-            out.append(_fault(log, "sign_flip", (qa, qb),
-                              f"both flows of the {side} cylinder run against its piston velocity (correlation of "
-                              f"{qa} with -A {z}' {ca:+.2f}, of {qb} with +A {z}' {cb:+.2f})",
-                              f"{qa} and {qb} were negated back for the analysis (a swap of the two looks alike); "
-                              "fix the flow meters' sign or wiring", "negate"))
-        else:
-            for q, c, want in ((qa, ca, f"-A {z}'"), (qb, cb, f"+A {z}'")):
-                if c < -CORR_MIN:
-                    out.append(_fault(log, "sign_flip", (q,), f"{q} runs against {want} (correlation {c:+.2f})",
-                                      f"{q} was negated back for the analysis; fix the flow meter's sign", "negate"))
+    ca, cb = _corr(sig[qa], -vel), _corr(sig[qb], vel)
+    if ca < -CORR_MIN and cb < -CORR_MIN:
+        out.append(_fault(log, "sign_flip", (qa, qb),
+                          f"both flows of the {side} cylinder run against its piston velocity (correlation of "
+                          f"{qa} with -A {z}' {ca:+.2f}, of {qb} with +A {z}' {cb:+.2f})",
+                          f"{qa} and {qb} were negated back for the analysis (a swap of the two looks alike); "
+                          "fix the flow meters' sign or wiring", "negate"))
+    else:
+        for q, c, want in ((qa, ca, f"-A {z}'"), (qb, cb, f"+A {z}'")):
+            if c < -CORR_MIN:
+                out.append(_fault(log, "sign_flip", (q,), f"{q} runs against {want} (correlation {c:+.2f})",
+                                  f"{q} was negated back for the analysis; fix the flow meter's sign", "negate"))
     return out
 
 
-def _z_swap(log: SweepLog, sig: dict, vel: dict, area: dict) -> list[DataFault]:
-    if log.dof != 2:
-        return []
-    vq = {s: (sig[f"q_{s}_b"] - sig[f"q_{s}_a"]) / (2.0 * area[s]) for s in ("left", "right")}
-    c = _corr(vq["left"] - vq["right"], vel["left"] - vel["right"])
+def _z_swap(vq: dict, vel: dict) -> float:
+    """The correlation of the left-right velocity differences (flows against displacements)."""
+    return _corr(vq["left"] - vq["right"], vel["left"] - vel["right"])
+
+
+def _z_swap_fault(log: SweepLog, c: float) -> list[DataFault]:
     if c >= -CORR_MIN:
         return []
     return [_fault(log, "swapped", ("z_left", "z_right"),
@@ -115,13 +118,16 @@ def _z_swap(log: SweepLog, sig: dict, vel: dict, area: dict) -> list[DataFault]:
                    "rig file) or the wiring", "swap")]
 
 
-def _p_swap(log: SweepLog, sig: dict, vel: dict, area: dict) -> list[DataFault]:
-    comp: dict[str, tuple[float, float]] = {}
-    for side, _z, pa, pb, qa, qb, _c in _sides(log):
-        rate = log.rate_hz
-        ca = _corr(np.gradient(sig[pa], 1.0 / rate), sig[qa] + area[side] * vel[side])
-        cb = _corr(np.gradient(sig[pb], 1.0 / rate), sig[qb] - area[side] * vel[side])
-        comp[side] = (ca, cb)
+def _compressibility(log: SweepLog, sig: dict, vel: FloatArray, area: float, pa: str, pb: str, qa: str, qb: str,
+                     lowpass: Callable[[str], FloatArray]) -> tuple[float, float]:
+    """Correlations of the chamber pressures' rates with their chambers' compressibility flows."""
+    rate = log.rate_hz
+    ca = _corr(np.gradient(lowpass(pa), 1.0 / rate), sig[qa] + area * vel)
+    cb = _corr(np.gradient(lowpass(pb), 1.0 / rate), sig[qb] - area * vel)
+    return ca, cb
+
+
+def _p_swap(log: SweepLog, comp: dict[str, tuple[float, float]]) -> list[DataFault]:
     out = []
     for side, _z, pa, pb, _qa, _qb, _c in _sides(log):
         others = [v for s, v in comp.items() if s != side]
@@ -149,9 +155,15 @@ def check_force_balance(log: SweepLog) -> None:
         return
     rate = log.rate_hz
     fc = _band_hz(log, log.channel("z_left"))
-    sig = {n: _lowpass(log.channel(n), rate, fc) for n in names}
-    cz = _corr(sig["z_left"], sig["z_right"])
-    cf = _corr(sig["p_left_b"] - sig["p_left_a"], sig["p_right_b"] - sig["p_right_a"])
+
+    def lp(n: str) -> FloatArray:
+        return _lowpass(log.channel(n), rate, fc)
+
+    # one low-passed channel at a time where possible (a long log: a few full-rate columns)
+    cz = _corr(lp("z_left"), lp("z_right"))
+    force = {s: lp(f"p_{s}_b") - lp(f"p_{s}_a") for s in ("left", "right")}
+    cf = _corr(force["left"], force["right"])
+    del force
     if abs(cz) > CORR_MIN and abs(cf) > CORR_MIN and np.sign(cz) != np.sign(cf):
         raise DataQualityError(
             log.source.path, f"the cylinder forces A (p_b - p_a) of the two sides are {'anti-' if cf < 0 else ''}"
@@ -186,17 +198,39 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
     rate = log.rate_hz
     zname = "z_left" if log.dof == 2 else "z"
     fc = _band_hz(log, log.channel(zname))
-    names = [n for s in _sides(log) for n in s[1:6]]
-    sig = {n: _lowpass(log.channel(n), rate, fc) for n in names}
-    vel = {s[0]: np.gradient(sig[s[1]], 1.0 / rate) for s in _sides(log)}
-    found = _flow_signs(log, sig, vel)
-    for f in found:  # test the rest on the flows as corrected
-        for c in f.channels:
-            sig[c] = -sig[c]
-    found += _z_swap(log, sig, vel, area)
+
+    def lowpass(n: str) -> FloatArray:
+        return _lowpass(log.channel(n), rate, fc)
+
+    # side by side, so that a long log holds a few full-rate columns, not all ten low-passed
+    # signals at once; every statistic is the same expression on the same arrays as when they
+    # were all held
+    found: list[DataFault] = []
+    vq: dict[str, FloatArray] = {}
+    vel: dict[str, FloatArray] = {}
+    comp: dict[str, tuple[float, float]] = {}
+    for side, z, pa, pb, qa, qb, _c in _sides(log):
+        v = np.gradient(lowpass(z), 1.0 / rate)
+        sig = {qa: lowpass(qa), qb: lowpass(qb)}
+        flips = _flow_signs(log, side, z, qa, qb, sig, v)
+        found += flips
+        # the pressure test is decided only on a log without any other fault (below), whose
+        # flows are then as measured
+        if not found:
+            comp[side] = _compressibility(log, sig, v, area[side], pa, pb, qa, qb, lowpass)
+        for f in flips:  # test the rest on the flows as corrected
+            for c in f.channels:
+                sig[c] = -sig[c]
+        if log.dof == 2:
+            vq[side] = (sig[qb] - sig[qa]) / (2.0 * area[side])
+            vel[side] = v
+        del sig, v
+    if log.dof == 2:
+        found += _z_swap_fault(log, _z_swap(vq, vel))
+    del vq, vel
     if found:
         return found  # a pressure test on a log with another fault is not trusted
-    found = _p_swap(log, sig, vel, area)
+    found = _p_swap(log, comp)
     if not found:
         check_force_balance(log)
     return found
