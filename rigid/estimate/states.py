@@ -159,16 +159,21 @@ def smooth_channel(
     q_n = npar.q * dt_s ** (2 * m - 1) / s**2
     raw, x = _smooth_scaled(y, dt_s, mu, s, m, r_n, q_n, fast)
     scale: FloatArray = np.asarray(s / dt_s ** np.arange(m), dtype=np.float64)
-    nu = raw.innov[m:] / np.sqrt(raw.S[m:])
-    wh = check_whiteness(nu, tol=whiteness_tol)
-    del nu
-    kept: dict = {"_x": x, "_innov": raw.innov, "_S": raw.S}
+    innov, S, Ps, Pf, n_tr, n_tail = raw.innov, raw.S, raw.Ps, raw.Pf, raw.n_transient, raw.n_tail
+    del raw
     if lazy:  # rebuilt on demand from the samples (bit for bit the same): nothing full-rate is held
-        kept = {"_lazy": Lazy(Resmooth(y, dt_s, mu, s, m, r_n, q_n, fast))}
+        del x
+        kept: dict = {"_lazy": Lazy(Resmooth(y, dt_s, mu, s, m, r_n, q_n, fast))}
+    else:
+        kept = {"_x": x, "_innov": innov, "_S": S}
+    nu = np.sqrt(S[m:])
+    np.divide(innov[m:], nu, out=nu)  # innov / sqrt(S), one full-rate temporary
+    wh = check_whiteness(nu, tol=whiteness_tol)
+    del nu, innov, S
     return ChannelEstimate(
         name=name, unit=unit, model=model, dt_s=float(dt_s), noise=npar, whiteness=wh,
-        path="fast" if fast else "reference", n_transient=raw.n_transient, n_tail=raw.n_tail,
-        _scale=scale, _Ps=raw.Ps, _Pf=raw.Pf, **kept,
+        path="fast" if fast else "reference", n_transient=n_tr, n_tail=n_tail,
+        _scale=scale, _Ps=Ps, _Pf=Pf, **kept,
     )
 
 

@@ -113,5 +113,6 @@ def check_whiteness(nu: FloatArray, *, n_lags: int = 20, tol: float = 0.1) -> Wh
     else:
         acf = sums[1:] / c0
     Q = float(n * (n + 2) * np.sum(acf**2 / (n - lags)))
+    del c
     return Whiteness(lags=lags, acf=acf, ljung_box=Q, p_value=float(chi2.sf(Q, L)), n=n,
                      normalised_variance=float(np.mean(nu**2)) if n else float("nan"), tol=float(tol))
