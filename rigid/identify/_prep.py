@@ -147,56 +147,28 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
 
     ``v_s`` None: Coulomb regressors for every value of :data:`V_S_GRID_M_S`.
     """
-    from rigid.identify._regress import Derivative, lowpass_decimate
+    from rigid.identify._regress import lowpass_decimate
 
     rate = log.rate_hz
     cmd = log.command("left") if log.dof == 2 else log.command()
-    zsig = (states["z_left"].value if log.dof == 2 else states["z"].value)
-    ref = cmd if cmd is not None and np.ptp(cmd) > 0 else zsig
+    zname = "z_left" if log.dof == 2 else "z"
+    ref = cmd if cmd is not None and np.ptp(cmd) > 0 else states[zname].value
     f_lo, f_hi = excitation_range_hz(ref, rate)
     steps_hz = _held_frequencies(ref, rate)
+    del ref
     fc = cutoff_hz or min(max(3.0 * f_hi, 5.0), 0.4 * rate)
     # columns are built lazily (one zero-argument function each) and filtered one at a time, so
-    # a long log never holds more than a couple of full-rate temporaries (1 h at 2 kHz: 7.2 M rows)
-    cols: dict[str, Callable[[], FloatArray]] = {}
+    # a long log never holds more than a couple of full-rate temporaries (1 h at 2 kHz: 7.2 M rows);
+    # the kinematic columns first, while the smoothed states are held (a long log's states are
+    # rebuilt on demand, rigid.estimate), then the rest without them
     grid = V_S_GRID_M_S if v_s is None else (float(v_s),)
-    if log.dof == 2:
-        l1, l2 = geo.arm_left_m, geo.arm_right_m
-        L = l1 + l2
-        sl, sr = states["z_left"], states["z_right"]
-        for k, (a, b) in {"z": (sl.value, sr.value), "v": (sl.d1, sr.d1), "a": (sl.d2, sr.d2)}.items():
-            cols[k] = (lambda a=a, b=b: (l2 * a + l1 * b) / L)
-            cols[{"z": "th", "v": "om", "a": "al"}[k]] = (lambda a=a, b=b: (b - a) / L)
-        vl, vr = _sign_velocity(sl.d1, rate, fc), _sign_velocity(sr.d1, rate, fc)
-        for i, vs in enumerate(grid):
-            cols[f"sL{i}"] = (lambda vs=vs: np.tanh(vl / vs))
-            cols[f"sR{i}"] = (lambda vs=vs: np.tanh(vr / vs))
-        cols["FL"] = lambda: geo.area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
-        cols["FR"] = lambda: geo.area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
-        if include_flows:
-            for side, st in (("left", sl), ("right", sr)):
-                cols[f"vp_{side}"] = Derivative(lambda n=f"z_{side}": log.channel(n))
-                for ch in ("a", "b"):
-                    cols[f"p_{side}_{ch}"] = (lambda n=f"p_{side}_{ch}": log.channel(n))
-                    cols[f"vdp_{side}_{ch}"] = _volume_rate(log, geo, side, ch, f"z_{side}", f"p_{side}_{ch}")
-                    cols[f"q_{side}_{ch}"] = (lambda n=f"q_{side}_{ch}": log.channel(n))
-    else:
-        s = states["z"]
-        cols["z"], cols["v"], cols["a"] = (lambda: s.value), (lambda: s.d1), (lambda: s.d2)
-        v1 = _sign_velocity(s.d1, rate, fc)
-        for i, vs in enumerate(grid):
-            cols[f"s{i}"] = (lambda vs=vs: np.tanh(v1 / vs))
-        if log.has("force"):
-            cols["F"] = lambda: log.channel("force")
-        else:
-            cols["F"] = lambda: geo.area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
-        if include_flows:
-            cols["vp_left"] = Derivative(lambda: log.channel("z"))
-            for ch in ("a", "b"):
-                cols[f"p_left_{ch}"] = (lambda n=f"p_{ch}": log.channel(n))
-                cols[f"vdp_left_{ch}"] = _volume_rate(log, geo, "left", ch, "z", f"p_{ch}")
-                cols[f"q_left_{ch}"] = (lambda n=f"q_{ch}": log.channel(n))
-    filt, rate_d, _ = lowpass_decimate(cols, rate, fc)
+    kin, sign = _kinematic_columns(log, states, geo, rate, fc)
+    filt, rate_d, _ = lowpass_decimate(kin, rate, fc)
+    del kin
+    vel = sign()  # the Coulomb regressors' velocities; the states are let go here
+    del sign
+    filt.update(lowpass_decimate(_other_columns(log, geo, grid, vel, include_flows), rate, fc)[0])
+    del vel
     noise_var: dict[str, float] = {}
     if include_flows:
         from rigid.identify._regress import derivative_noise_gain
@@ -210,6 +182,62 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
                 noise_var[f"vdp_{side}_{ch}"] = v0**2 * r * gain
     return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof,
                    v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz)
+
+
+def _kinematic_columns(log, states, geo: Geometry, rate: float, fc: float  # noqa: ANN001
+                       ) -> tuple[dict[str, Callable[[], FloatArray]], Callable[[], list[FloatArray]]]:
+    """The columns from the smoothed states (heave/pitch or z: value, velocity, acceleration) and
+    a function giving the Coulomb regressors' low-passed velocities (one per cylinder)."""
+    if log.dof == 2:
+        l1, l2 = geo.arm_left_m, geo.arm_right_m
+        L = l1 + l2
+        sl, sr = states["z_left"], states["z_right"]
+        xl, xr = sl.states, sr.states  # held while these columns are built
+        cols: dict[str, Callable[[], FloatArray]] = {}
+        for k, i in {"z": 0, "v": 1, "a": 2}.items():
+            cols[k] = (lambda i=i: (l2 * xl[:, i] + l1 * xr[:, i]) / L)
+            cols[{"z": "th", "v": "om", "a": "al"}[k]] = (lambda i=i: (xr[:, i] - xl[:, i]) / L)
+        return cols, lambda: [_sign_velocity(xl[:, 1], rate, fc), _sign_velocity(xr[:, 1], rate, fc)]
+    x = states["z"].states
+    return {"z": lambda: x[:, 0], "v": lambda: x[:, 1], "a": lambda: x[:, 2]}, \
+        lambda: [_sign_velocity(x[:, 1], rate, fc)]
+
+
+def _other_columns(log, geo: Geometry, grid: tuple[float, ...], vel: list[FloatArray],  # noqa: ANN001
+                   include_flows: bool) -> dict:
+    """Coulomb regressors, forces and (with ``include_flows``) the continuity fit's columns."""
+    from rigid.identify._regress import Derivative
+
+    cols: dict = {}
+    if log.dof == 2:
+        vl, vr = vel
+        for i, vs in enumerate(grid):
+            cols[f"sL{i}"] = (lambda vs=vs: np.tanh(vl / vs))
+            cols[f"sR{i}"] = (lambda vs=vs: np.tanh(vr / vs))
+        cols["FL"] = lambda: geo.area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
+        cols["FR"] = lambda: geo.area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
+        if include_flows:
+            for side in ("left", "right"):
+                cols[f"vp_{side}"] = Derivative(lambda n=f"z_{side}": log.channel(n))
+                for ch in ("a", "b"):
+                    cols[f"p_{side}_{ch}"] = (lambda n=f"p_{side}_{ch}": log.channel(n))
+                    cols[f"vdp_{side}_{ch}"] = _volume_rate(log, geo, side, ch, f"z_{side}", f"p_{side}_{ch}")
+                    cols[f"q_{side}_{ch}"] = (lambda n=f"q_{side}_{ch}": log.channel(n))
+        return cols
+    (v1,) = vel
+    for i, vs in enumerate(grid):
+        cols[f"s{i}"] = (lambda vs=vs: np.tanh(v1 / vs))
+    if log.has("force"):
+        cols["F"] = lambda: log.channel("force")
+    else:
+        cols["F"] = lambda: geo.area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
+    if include_flows:
+        cols["vp_left"] = Derivative(lambda: log.channel("z"))
+        for ch in ("a", "b"):
+            cols[f"p_left_{ch}"] = (lambda n=f"p_{ch}": log.channel(n))
+            cols[f"vdp_left_{ch}"] = _volume_rate(log, geo, "left", ch, "z", f"p_{ch}")
+            cols[f"q_left_{ch}"] = (lambda n=f"q_{ch}": log.channel(n))
+    return cols
 
 
 def _held_frequencies(x: FloatArray, rate_hz: float) -> tuple[float, ...]:
