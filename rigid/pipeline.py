@@ -161,6 +161,8 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
                 say(f"loading {it}")
                 loaded.append(load_sweep(it, rig=rig))
         timings["load"] = time.perf_counter() - t0
+        _release_loader_memory()
+        _trim_heap()
         from rigid.joint import refuse_duplicates
 
         refuse_duplicates(loaded)
@@ -181,6 +183,7 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
             fixed.append(repaired)
             analysed += pieces
         timings["faults"] = time.perf_counter() - t0
+        _trim_heap()
         problems = [p for lg in fixed for p in log_problems(lg)]
     if problems:  # implausible units or sampling: nothing to estimate, the problem is the verdict
         report = build_report(loaded, modes={}, parameters={}, fit={}, diagnosis=None, baseline=base,
@@ -196,6 +199,7 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
         say("estimating states (Kalman/RTS)")
         states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in analysed]
         timings["estimate"] = time.perf_counter() - t0
+        _trim_heap()
         t0 = time.perf_counter()
         say("identifying modes and parameters")
         idn = identify(analysed, states=states)
@@ -205,6 +209,7 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
         idn = with_spring_sides(idn, loaded[0].rig)
         joint = check_consistency(analysed, states, idn)
         timings["identify"] = time.perf_counter() - t0
+        _trim_heap()
         raw_params = idn.parameters_json()  # before the fault checks null what is implausible
         modes_json, params_json, more = check_results(
             idn.modes_json(), raw_params, rate_hz=min(lg.rate_hz for lg in loaded), dof=loaded[0].dof,
@@ -219,6 +224,7 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
             oe, fit = _output_error(analysed, states, idn)
             comparisons = _comparisons(analysed, states, oe)
             timings["output_error"] = time.perf_counter() - t0
+            _trim_heap()
         t0 = time.perf_counter()
         say("diagnosing bands")
         diags = [diagnose(lg, modes=modes_json, thresholds=th, exclude_s=masked_spans(faults, lg))
@@ -253,6 +259,43 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
     return Analysis(logs=tuple(fixed), states=tuple(states), identification=idn, diagnoses=tuple(diags),
                     report=report, timings=timings, output_error=oe, comparisons=tuple(comparisons),
                     loaded=tuple(loaded), pieces=tuple(analysed), faults=tuple(faults))
+
+
+def _trim_heap() -> None:
+    """Return the C heap's free pages to the system between stages (glibc ``malloc_trim``).
+
+    The stages of a long log free many mid-sized arrays (decimated columns, regression
+    matrices) that the allocator would otherwise keep: on a 1-h 2 kHz log several hundred MiB
+    between stages.  Numbers are not affected; elsewhere than glibc this does nothing.
+    """
+    global _LIBC
+    if _LIBC is None:
+        import ctypes
+        import ctypes.util
+
+        try:
+            lib = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+            _LIBC = lib if hasattr(lib, "malloc_trim") else False
+        except OSError:
+            _LIBC = False
+    if _LIBC:
+        _LIBC.malloc_trim(0)
+
+
+_LIBC: Any = None
+
+
+def _release_loader_memory() -> None:
+    """Give back what the Parquet reader's allocator keeps after loading (its free blocks: on a
+    1-h 2 kHz log ~150 MiB that nothing else could use).  Does nothing when pyarrow was not used."""
+    import sys
+
+    pa = sys.modules.get("pyarrow")
+    if pa is not None:
+        try:
+            pa.default_memory_pool().release_unused()
+        except Exception:  # noqa: BLE001, S110 - an allocator without it: nothing to give back
+            pass
 
 
 def _comparisons(logs, states, oe) -> list:  # noqa: ANN001

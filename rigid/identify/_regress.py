@@ -192,6 +192,7 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
     tol = s[0] * max(Xs.shape) * np.finfo(float).eps
     sinv = np.where(s > tol, 1.0 / np.where(s > tol, s, 1.0), 0.0)
     bs = Vt.T @ (sinv * (U.T @ yw))
+    del U  # (n, p): not needed again (a long log's regressions have ~1e6 rows)
     XtX_inv_s = (Vt.T * sinv**2) @ Vt          # (Xs^T Xs)^-1
     if noise_xtx is not None:
         A = Xs.T @ Xs - noise_xtx / np.outer(scale, scale)
