@@ -74,7 +74,14 @@ class BandLookup:
         bi = np.asarray(band_index)
         self._order = np.argsort(bi, kind="stable")
         sorted_bi = bi[self._order]
-        self._keys, self._first = np.unique(sorted_bi, return_index=True)
+        # np.unique(sorted_bi, return_index=True) without its own argsort and copy (the array
+        # is sorted already: the first occurrences are where the value changes)
+        change = np.empty(sorted_bi.size, dtype=bool)
+        change[:1] = True
+        np.not_equal(sorted_bi[1:], sorted_bi[:-1], out=change[1:])
+        self._first = np.flatnonzero(change)
+        self._keys = sorted_bi[self._first]
+        del change
         self._last = np.append(self._first[1:], sorted_bi.size)
         # runs of equal values: the longest per band (the first one on ties, as argmax)
         self._runs: dict[int, tuple[int, int]] = {}

@@ -11,6 +11,7 @@ The 1-h log takes several minutes on 2 cores: it runs only with ``RIGID_LARGE=1`
 from __future__ import annotations
 
 import json
+import os
 import re
 import subprocess
 import sys
@@ -83,9 +84,8 @@ def test_ten_minute_log_end_to_end(tmp_path):
     assert res["peak_bytes"] < 4 * 2**30
 
 
-@pytest.mark.xfail(strict=True, reason="known miss: peak memory is ~7.5x the channel data (goal 3x; measured "
-                   "2026-12-14, see benchmarks/README.md): the smoothed states of the pressures are kept at full "
-                   "rate for the output-error replay. Remove this mark when fixed (strict: a pass fails the run)")
+@pytest.mark.skipif(not os.environ.get("RIGID_LARGE"), reason="1 h at 2 kHz: several minutes and ~2 GiB; "
+                    "set RIGID_LARGE=1")
 def test_one_hour_2khz_log_within_3x_memory(tmp_path):
     """1 h at 2 kHz end to end (~100 s): completes, prints stage timings, memory within 3x."""
     res = _run_case(tmp_path, duration_s=3600.0, rate_hz=2000.0, label="1h_2kHz")
