@@ -60,6 +60,26 @@ def _excluded(f: FloatArray, f_exc_hz: float | tuple[float, float], n_harmonics:
     return mask
 
 
+def _welch_blocks(y: FloatArray, rate_hz: float, nperseg: int, noverlap: int,
+                  block: int = 1 << 20) -> tuple[FloatArray, FloatArray]:
+    """``scipy.signal.welch(y, rate_hz, "hann", nperseg, noverlap)`` over blocks of whole
+    segments: the same segments, their mean accumulated block by block (equal to rounding), so
+    that a long log never holds all its segments and their spectra at once."""
+    step = nperseg - noverlap
+    n_seg = 1 + (y.size - nperseg) // step
+    k = max(1, (block - nperseg) // step + 1)  # segments per block
+    if n_seg <= k:
+        return sp_signal.welch(y, fs=rate_hz, window="hann", nperseg=nperseg, noverlap=noverlap)
+    total = None
+    for j0 in range(0, n_seg, k):
+        kj = min(k, n_seg - j0)
+        a = j0 * step
+        f, p = sp_signal.welch(y[a:a + (kj - 1) * step + nperseg], fs=rate_hz, window="hann", nperseg=nperseg,
+                               noverlap=noverlap)
+        total = p * kj if total is None else total + p * kj
+    return f, total / n_seg
+
+
 def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[float, float] | None = None,
                    n_harmonics: int = 10, harmonic_tol_hz: float | None = None,
                    f_min_hz: float | None = None, f_max_hz: float | None = None,
@@ -106,7 +126,7 @@ def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[
         nperseg = int(min(n // 2, round(4.0 * rate_hz)))
     nperseg = int(min(max(nperseg, 32), n))
     noverlap = nperseg // 2
-    f, P = sp_signal.welch(yy, fs=rate_hz, window="hann", nperseg=nperseg, noverlap=noverlap)
+    f, P = _welch_blocks(yy, rate_hz, nperseg, noverlap)
     df = float(f[1] - f[0])
     n_seg = 1 + (n - nperseg) // (nperseg - noverlap)
     n_eff = 0.95 * n_seg  # Hann, 50 % overlap (see rigid.identify.spectra.frf)

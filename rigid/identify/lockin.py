@@ -44,12 +44,24 @@ def phase_frequency(phase_rad: FloatArray, rate_hz: float, half_window: npt.NDAr
     mean of the phase derivative over that window, computed from two phase samples.
     """
     n = phase_rad.size
-    idx = np.arange(n)
     h = np.clip(half_window, 1, max(n // 2, 1))
-    lo = np.clip(idx - h, 0, n - 1)
-    hi = np.clip(idx + h, 0, n - 1)
-    span = np.maximum(hi - lo, 1)
-    return (phase_rad[hi] - phase_rad[lo]) * rate_hz / (2.0 * np.pi * span)
+    # the same arithmetic in place: a long log holds a few full-rate arrays, not ten
+    lo = np.arange(n)
+    lo -= h
+    np.clip(lo, 0, n - 1, out=lo)
+    hi = np.arange(n)
+    hi += h
+    np.clip(hi, 0, n - 1, out=hi)
+    del h
+    out = phase_rad[hi]
+    out -= phase_rad[lo]
+    span = hi
+    span -= lo
+    del lo
+    np.maximum(span, 1, out=span)
+    out *= rate_hz
+    out /= (2.0 * np.pi) * span
+    return out
 
 
 def _window_sums(v: FloatArray, h: int) -> FloatArray:
