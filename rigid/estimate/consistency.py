@@ -149,6 +149,8 @@ def check_force_balance(log: SweepLog) -> None:
     """Refuse a 2-DoF log whose cylinder forces run against each other while the motions agree
     (or the other way round): one cylinder's chamber pressures are swapped, or its force has the
     wrong sign, and without flows the data cannot tell which (:class:`DataQualityError`)."""
+    from rigid.exceptions import DataQualityError
+
     if log.dof != 2 or not all(log.has(n) for n in _BALANCE):
         return
     rate = log.rate_hz

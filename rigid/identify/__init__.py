@@ -1,5 +1,7 @@
 """rigid.identify: modes and parameters from sweep logs (least squares, spectra, output error)."""
 
+from typing import TYPE_CHECKING
+
 from rigid._lazy import lazy_exports
 
 _EXPORTS = {
@@ -20,4 +22,12 @@ __all__ = [
 from rigid._verbs import callable_stage  # noqa: E402 - after the package's names
 
 callable_stage(__name__, verb="identify_log", func="identify")
-lazy_exports(__name__, _EXPORTS)  # names imported on first use (rigid._lazy)
+lazy_exports(__name__, _EXPORTS)
+
+if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
+    from rigid.identify.containers import Modes  # noqa: F401
+    from rigid.identify.identify import Identification, IntegratedPeak, identify  # noqa: F401
+    from rigid.identify.modal import IdentifiedMode  # noqa: F401
+    from rigid.identify.params import ParameterEstimate  # noqa: F401
+    from rigid.identify.spectra import FRF, FRFPoint, InstantaneousFrequency, Peak, PeakDrift, SweepAmplitudes, frf, instantaneous_frequency, peak_drift, spectral_peaks, sweep_amplitudes  # noqa: F401
+  # names imported on first use (rigid._lazy)

@@ -199,8 +199,8 @@ def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str |
     if not peaks:
         return None, "no clear integrated-mode peak in the pressure spectra"
     f_inst = _excitation_frequency(cmd, log.rate_hz)
-    why = []
-    kept = []
+    why: list[str] = []
+    kept: list = []
     for p in peaks[:3]:
         w = forced_line(y, f_inst, log.rate_hz, p.freq_hz, p.damping_ratio)
         (why if w else kept).append(w or p)
