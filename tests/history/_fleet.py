@@ -16,6 +16,8 @@ import dataclasses
 import datetime as dt
 import gzip
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +30,12 @@ STEP = 1.5
 LIMIT_B = 10.0
 DURATION_S = 10.0
 RATE_HZ = 500.0
+RUN = [sys.executable, "-m", "rigid.cli"]
+
+
+def rigid_cli(*args: str, timeout: float = 900) -> subprocess.CompletedProcess:
+    """``rigid ARGS`` in a subprocess (stdout, stderr as text)."""
+    return subprocess.run([*RUN, *args], capture_output=True, text=True, timeout=timeout)
 
 
 def truth(rig: str, week: int) -> dict[str, float]:

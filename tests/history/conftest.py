@@ -4,20 +4,12 @@ processes), one reference batch into SQLite, and the PostgreSQL server of ``.ci/
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 import uuid
 
 import pytest
 
 import _fleet
-
-RUN = [sys.executable, "-m", "rigid.cli"]
-
-
-def rigid_cli(*args: str, timeout: float = 900) -> subprocess.CompletedProcess:
-    """``rigid ARGS`` in a subprocess (stdout, stderr as text)."""
-    return subprocess.run([*RUN, *args], capture_output=True, text=True, timeout=timeout)
+from _fleet import rigid_cli
 
 
 @pytest.fixture(scope="session")
@@ -60,10 +52,12 @@ def pg_server_url() -> str:
 
 @pytest.fixture
 def pg_url(pg_server_url) -> str:
-    """A fresh, empty database on the PostgreSQL server (dropped afterwards)."""
+    """A fresh, empty database on the PostgreSQL server (dropped afterwards); its name carries
+    the pytest-xdist worker (``gw0``, ...) so that parallel workers never share one."""
     import sqlalchemy as sa
 
-    name = f"rigid_test_{uuid.uuid4().hex[:12]}"
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+    name = f"rigid_test_{worker}_{uuid.uuid4().hex[:12]}"
     admin = sa.create_engine(pg_server_url, isolation_level="AUTOCOMMIT")
     with admin.connect() as conn:
         conn.execute(sa.text(f'CREATE DATABASE "{name}"'))

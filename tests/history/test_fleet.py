@@ -19,7 +19,7 @@ import pytest
 import sqlalchemy as sa
 
 import _fleet
-from conftest import RUN, rigid_cli
+from _fleet import RUN, rigid_cli
 
 from rigid.history import open_history, trend
 

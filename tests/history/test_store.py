@@ -7,7 +7,7 @@ import math
 import pytest
 import sqlalchemy as sa
 
-from conftest import rigid_cli
+from _fleet import rigid_cli
 from rigid.history import HistoryError, LogOutcome, open_history
 from rigid.history.schema import SCHEMA_REVISION, metadata
 
