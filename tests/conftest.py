@@ -10,13 +10,20 @@ if os.environ.get("CI"):
     settings.load_profile("ci")
 
 # pytest-xdist: the README's test command runs the suite on every core (``-n auto``; pyproject's
-# addopts add ``--dist loadgroup --no-loadscope-reorder``).  Each test joins a group (its file, or
-# the test alone where a file's tests share no fixture); a group runs on one worker, so module- and
-# session-scoped fixtures (the fleet, the fault probes' clean log) are built once, and the groups
+# addopts add ``--dist loadgroup --no-loadscope-reorder``).  Each test joins a group, by default
+# its file; a group runs on one worker, so module- and session-scoped fixtures (the fleet, the
+# fault probes' clean log) are built once.  Files whose tests share no costly fixture are split:
+# "test" (each test alone) or "function" (a test function with all its parameters).  The groups
 # are handed out in collection order with the longest first, so that the workers finish together.
-_ALONE = ("tests/test_notebooks.py",)
+_SPLIT = {
+    "tests/test_notebooks.py": "test",
+    "tests/hardening/test_hard_large.py": "test",
+    "tests/hardening/test_hard_fuzz.py": "function",  # its module fixtures (a worker pool) are cheap
+}
 _LONGEST_FIRST = (
+    "tests/hardening/test_hard_large.py",
     "tests/history/test_fleet.py",
+    "tests/hardening/test_hard_fuzz.py",
 )
 
 
@@ -38,7 +45,9 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     items.sort(key=lambda item: rank.get(_file_of(item), len(rank)))  # stable: a file's order is kept
     for item in items:
         name = _file_of(item)
-        item.add_marker(pytest.mark.xdist_group(item.nodeid if name in _ALONE else name))
+        split = _SPLIT.get(name)
+        group = item.nodeid if split == "test" else f"{name}::{item.originalname}" if split == "function" else name
+        item.add_marker(pytest.mark.xdist_group(group))
 
 
 @pytest.fixture
