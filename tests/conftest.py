@@ -1,4 +1,6 @@
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -32,6 +34,34 @@ def pytest_xdist_auto_num_workers(config: pytest.Config) -> int:
     """``-n auto``: one worker per CPU this process may use (logical CPUs count: the tests wait on
     subprocesses and files as much as they compute)."""
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+# Under xdist the numba kernels (``cache=True``) are compiled once, by two processes the controller
+# starts (simulator; estimate, identify and replay kernels), before the workers run tests: with an
+# empty cache (a fresh clone) every worker and every subprocess that gets to a kernel first
+# would compile it at the same time.  The workers start and collect meanwhile.
+_WARM_UP = (
+    "from rigid.model import LinearChirp, SensorNoise, get_preset, simulate\n"
+    "simulate(get_preset('plant'), LinearChirp(f0_hz=1.0, f1_hz=7.0, duration_s=2.0, stroke_m=0.004),"
+    " mode='heave', rate_hz=500.0, noise=SensorNoise(), seed=0, flows=True)",
+    "from rigid.pipeline import analyze\nanalyze(['data_samples/plant_heave_2mm.csv.gz'])",
+)
+_warming: list[subprocess.Popen] = []
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionstart(session: pytest.Session) -> None:
+    if session.config.pluginmanager.hasplugin("dsession"):  # the xdist controller
+        _warming.extend(subprocess.Popen([sys.executable, "-c", code], cwd=session.config.rootpath,
+                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                        for code in _WARM_UP)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_node_collection_finished(node: object, ids: list[str]) -> None:
+    """Hold the first tests back until the kernels are compiled (a failure shows in the tests)."""
+    while _warming:
+        _warming.pop().wait()
 
 
 def _file_of(item: pytest.Item) -> str:
