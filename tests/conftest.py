@@ -22,10 +22,18 @@ _SPLIT = {
     "tests/hardening/test_hard_large.py": "test",
     "tests/hardening/test_hard_fuzz.py": "function",  # its module fixtures (a worker pool) are cheap
 }
-_LONGEST_FIRST = (
-    "tests/hardening/test_hard_large.py",
+_LONGEST_FIRST = (  # measured with --durations (under load, so only the order counts)
     "tests/history/test_fleet.py",
+    "tests/hardening/test_hard_large.py",
+    "tests/faults/test_fault_injection.py",
+    "tests/test_joint.py",
     "tests/hardening/test_hard_fuzz.py",
+    "tests/independent/test_acceptance.py",
+    "tests/test_calibrate.py",
+    "tests/test_calibrate_analysis.py",
+    "tests/identify/test_spring_sides.py",
+    "tests/identify/test_output_error.py",
+    "tests/test_notebooks.py",
 )
 
 
