@@ -8,8 +8,11 @@ import csv
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -43,9 +46,19 @@ def _run(*argv, env=None, cwd=None):
 
 
 @pytest.fixture(scope="module")
-def logs(tmp_path_factory) -> dict[str, Path]:
-    """Short simulated sweeps (plant preset: m = 12000 kg, heave 2.50 Hz, pitch 5.44 Hz) and reports."""
-    d = tmp_path_factory.mktemp("verdict")
+def logs() -> Iterator[dict[str, Path]]:
+    """Short simulated sweeps (plant preset: m = 12000 kg, heave 2.50 Hz, pitch 5.44 Hz) and reports.
+
+    In a short folder of their own: the summary prints the paths it wrote, which cannot be wrapped,
+    and the wrapping tests count characters (pytest-xdist's temporary paths are long)."""
+    d = Path(tempfile.mkdtemp(prefix="rv"))
+    try:
+        yield _simulated(d)
+    finally:
+        shutil.rmtree(d, ignore_errors=True)
+
+
+def _simulated(d: Path) -> dict[str, Path]:
     out = {"dir": d}
     for name, extra in (("heave", []), ("pitch", ["--excitation", "pitch", "--stroke", "4mm", "--seed", "6"])):
         p = d / f"{name}.csv.gz"
@@ -205,7 +218,8 @@ def test_a_baseline_of_another_rig_is_refused_with_the_reason(logs, heave_report
 
 
 # -- 3. the terminal summary is complete ---------------------------------------------------------
-def test_every_drift_is_in_the_summary_with_its_action_and_counted(logs, heave_report, tmp_path):
+def test_every_drift_is_in_the_summary_with_its_action_and_counted(logs, heave_report):
+    tmp_path = logs["dir"]  # short paths: the summary's "wrote <path>" line cannot be wrapped
     base = json.loads(heave_report["json"].read_text())
     p = base["parameters"]
     for n, f in (("leakage_internal_left_m5_per_Ns", 0.4), ("leakage_internal_right_m5_per_Ns", 0.5),
