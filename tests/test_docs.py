@@ -16,7 +16,7 @@ def test_api_reference_is_up_to_date():
 
 # the design lives in docs/design.md: nothing may point outside the repository or to a tracker
 _CITATION = re.compile("|".join([
-    r"DESIGN\.md", r"CONTRACT\.md", r"STYLE\.md", r"\.\./shared", r"\bissues?\s+#?[0-9]", r"issues/[0-9]",
+    r"DESIGN\.md", r"CONTRACT\.md", r"STYLE\.md", r"\.\./shared", r"(?i:\bissues?\s+#?[0-9])", r"(?i:issues/[0-9])",
     r"(?<![\w&])#[0-9]{2}\b",
 ]))
 _SCANNED = ("rigid", "tests", "docs", "benchmarks", "notebooks", "tools", "data_samples", "README.md")
@@ -42,7 +42,7 @@ def test_no_citation_outside_the_repository():
 
 def test_the_citation_rule_catches_what_it_must():
     # spelled apart so that this file passes the scan (and a plain grep for the same patterns)
-    for bad in ("see DES" "IGN.md section 2", "CON" "TRACT.md section 4", "(iss" "ue 6, item 3)", "fixes " "#" "16",
+    for bad in ("see DES" "IGN.md section 2", "CON" "TRACT.md section 4", "(iss" "ue 6, item 3)", "Iss" "ue 6, item 3.", "fixes " "#" "16",
                 "../" "shared/x", "STY" "LE.md"):
         assert _CITATION.search(bad), bad
     for ok in ("docs/design.md section 2.3", "color #fff", "&" "#" "39;", "item 3", "issues a warning"):

@@ -1,6 +1,6 @@
 """Band flags (docs/contract.md section 4 ``bands``), their thresholds, and mode regions.
 
-Issue 6, item 3.  A flag is raised per band from the band metrics, then neighbouring bands with
+A flag is raised per band from the band metrics, then neighbouring bands with
 the same kind, side and severity are merged into one flag over their joint frequency range.
 """
 
