@@ -517,46 +517,52 @@ def lag_products(c, n_lags):
 @njit(**_OPTS)
 def lstsq_householder(V, Y):
     """Least-squares ``coef`` (p, b) of ``V coef ~ Y`` for a full-column-rank ``V`` (L, p) by
-    Householder QR (backward stable, as LAPACK; no threaded BLAS)."""
-    L, p = V.shape
-    b = Y.shape[1]
-    R = V.copy()
-    Z = Y.copy()
+    Householder QR (backward stable, as LAPACK; no threaded BLAS); see :func:`householder_cm`."""
+    return householder_cm(np.ascontiguousarray(V.T), np.ascontiguousarray(Y.T))
+
+
+@njit(**_OPTS)
+def householder_cm(R, Z):
+    """:func:`lstsq_householder` on the transposed operands, overwritten: ``R`` (p, L) is
+    ``V.T`` and ``Z`` (b, L) is ``Y.T``, so that every inner loop runs over contiguous memory
+    (the noise fit builds its Vandermonde rows straight into this layout)."""
+    p, L = R.shape
+    b = Z.shape[0]
     for j in range(p):
         s = 0.0
         for i in range(j, L):
-            s += R[i, j] * R[i, j]
+            s += R[j, i] * R[j, i]
         nrm = np.sqrt(s)
         if nrm == 0.0:
             continue
         alpha = -nrm if R[j, j] >= 0.0 else nrm
         v0 = R[j, j] - alpha
-        # v = [v0, R[j+1:, j]], H = I - 2 v v' / (v' v)
+        # v = [v0, V[j+1:, j]], H = I - 2 v v' / (v' v)
         vtv = v0 * v0 + (s - R[j, j] * R[j, j])
         if vtv == 0.0:
             continue
         for c in range(j + 1, p):
-            t = v0 * R[j, c]
+            t = v0 * R[c, j]
             for i in range(j + 1, L):
-                t += R[i, j] * R[i, c]
+                t += R[j, i] * R[c, i]
             t *= 2.0 / vtv
-            R[j, c] -= t * v0
+            R[c, j] -= t * v0
             for i in range(j + 1, L):
-                R[i, c] -= t * R[i, j]
+                R[c, i] -= t * R[j, i]
         for c in range(b):
-            t = v0 * Z[j, c]
+            t = v0 * Z[c, j]
             for i in range(j + 1, L):
-                t += R[i, j] * Z[i, c]
+                t += R[j, i] * Z[c, i]
             t *= 2.0 / vtv
-            Z[j, c] -= t * v0
+            Z[c, j] -= t * v0
             for i in range(j + 1, L):
-                Z[i, c] -= t * R[i, j]
+                Z[c, i] -= t * R[j, i]
         R[j, j] = alpha
     coef = np.empty((p, b))
     for c in range(b):
         for j in range(p - 1, -1, -1):
-            t = Z[j, c]
+            t = Z[c, j]
             for k in range(j + 1, p):
-                t -= R[j, k] * coef[k, c]
+                t -= R[k, j] * coef[k, c]
             coef[j, c] = t / R[j, j]
     return coef

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from rigid.estimate._kernels import steady_mse
+from rigid.estimate._kernels import householder_cm, steady_mse
 
 __all__: list[str] = []
 
@@ -25,10 +25,10 @@ def _prior_coef(Y, L, p):
     """Least-squares coefficients (p, b) of ``sum_j c_j u^j ~ Y[:, :L]``, ``u = k / L``.
 
     :func:`rigid.estimate._kinematic.prior_mean_batch` without the ``(L, p)`` Vandermonde
-    matrix and the transposed copy of the samples: the same Householder QR
-    (:func:`rigid.estimate._kernels.lstsq_householder`), operation for operation, on the
-    Vandermonde rows built here and stored column-major (contiguous passes over ``L``), so
-    the coefficients are the same to the last bit.  The likelihood search fits windows of
+    matrix and the transposed copy of the samples: the Vandermonde rows are built here straight
+    into the transposed layout of :func:`rigid.estimate._kernels.householder_cm`, the QR that
+    :func:`~rigid.estimate._kernels.lstsq_householder` runs too, so the coefficients are the
+    same to the last bit.  The likelihood search fits windows of
     up to tens of thousands of samples (far below its optimum, where the filter is slow);
     there the numpy form took ~10 ms a window (measured).
     """
@@ -45,43 +45,7 @@ def _prior_coef(Y, L, p):
     for c in range(b):
         for i in range(L):
             Z[c, i] = Y[c, i]
-    for j in range(p):
-        s = 0.0
-        for i in range(j, L):
-            s += R[j, i] * R[j, i]
-        nrm = np.sqrt(s)
-        if nrm == 0.0:
-            continue
-        alpha = -nrm if R[j, j] >= 0.0 else nrm
-        v0 = R[j, j] - alpha
-        vtv = v0 * v0 + (s - R[j, j] * R[j, j])
-        if vtv == 0.0:
-            continue
-        for c in range(j + 1, p):
-            t = v0 * R[c, j]
-            for i in range(j + 1, L):
-                t += R[j, i] * R[c, i]
-            t *= 2.0 / vtv
-            R[c, j] -= t * v0
-            for i in range(j + 1, L):
-                R[c, i] -= t * R[j, i]
-        for c in range(b):
-            t = v0 * Z[c, j]
-            for i in range(j + 1, L):
-                t += R[j, i] * Z[c, i]
-            t *= 2.0 / vtv
-            Z[c, j] -= t * v0
-            for i in range(j + 1, L):
-                Z[c, i] -= t * R[j, i]
-        R[j, j] = alpha
-    coef = np.empty((p, b))
-    for c in range(b):
-        for j in range(p - 1, -1, -1):
-            t = Z[c, j]
-            for k in range(j + 1, p):
-                t -= R[k, j] * coef[k, c]
-            coef[j, c] = t / R[j, j]
-    return coef
+    return householder_cm(R, Z)
 
 
 @njit(cache=True, nogil=True)
