@@ -127,22 +127,18 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, dict
 
 
 # ------------------------------------------------------------------------ heave sweeps, no flows
-@pytest.mark.xfail(strict=True, reason="the integrated mode and bulk modulus come out null with the reason (once the "
-                                       "steps' harmonics are removed no resonance is left); the harmonics' envelope "
-                                       "over the friction regressor's peaks at 46.0-47.5 Hz (noise-free / noisy log, "
-                                       "truth 46.88), half-power 40-56 Hz: too wide and noise-dependent for 2 % / 5 %")
-def test_stepped_heave_sweep_without_flows(logs, tmp_path: Path) -> None:
-    path, truth = logs["stepped"]
-    _, rep = analyze(tmp_path, path)
-    f = mode(rep, "integrated", "heave")
-    assert f["freq_hz"] is not None and rel(f["freq_hz"], truth["modes"]["integrated"]["heave"]) <= 0.02
-    beta = param(rep, "bulk_modulus_Pa")
-    assert beta["value"] is not None and rel(beta["value"], truth["parameters"]["bulk_modulus_Pa"]) <= 0.05
-    assert not misses(rep, truth)
+_STEPPED_MISS = ("the integrated mode and bulk modulus come out null with the reason (once the "
+                  "steps' harmonics are removed no resonance is left); the harmonics' envelope "
+                  "over the friction regressor's peaks at 46.0-47.5 Hz (noise-free / noisy log, "
+                  "truth 46.88), half-power 40-56 Hz: too wide and noise-dependent for 2 % / 5 %")
 
 
-def test_chirp_heave_sweep_without_flows(logs, tmp_path: Path) -> None:
-    path, truth = logs["chirp"]
+@pytest.mark.parametrize("key", [pytest.param("stepped", marks=pytest.mark.xfail(strict=True, reason=_STEPPED_MISS)),
+                                 "chirp"])
+def test_heave_sweep_without_flows(logs, tmp_path: Path, key: str) -> None:
+    """Stepped-sine and chirp heave sweeps without flow channels: integrated mode <= 2 %, bulk
+    modulus <= 5 %, and no reported value off by more than its tolerance and 3 std."""
+    path, truth = logs[key]
     _, rep = analyze(tmp_path, path)
     f = mode(rep, "integrated", "heave")
     assert f["freq_hz"] is not None and rel(f["freq_hz"], truth["modes"]["integrated"]["heave"]) <= 0.02
