@@ -215,8 +215,13 @@ def _pressure_minimum(table: pd.DataFrame, th: Thresholds, modes: list[tuple[str
 
 
 def _window_caps(modes: list[tuple[str, float]], unknown: list[tuple[str, str]], f_anchor: float | None,
-                 th: Thresholds) -> tuple[float, str, list[str]]:
-    """Upper edge the window may reach [Hz] (inf: none), why, and the caveats."""
+                 th: Thresholds, swept: str | None = None) -> tuple[float, str, list[str]]:
+    """Upper edge the window may reach [Hz] (inf: none), why, and the caveats.
+
+    ``swept`` is the direction the log excites (``"heave"`` or ``"pitch"``): a mode of that
+    direction that is not determined was excited but not resolved (a sweep of it would not
+    help); a mode of the other direction was not excited (its sweep would).
+    """
     cap, why = float("inf"), ""
     below = f_anchor if f_anchor is not None else 0.0  # without an anchor: below every measured mode
     for n, fm in modes:
@@ -229,11 +234,16 @@ def _window_caps(modes: list[tuple[str, float]], unknown: list[tuple[str, str]],
         if not n.endswith("mechanical"):
             continue  # an oil-column mode lies far above the mechanical ones
         words = f"{n}{f' ({dof})' if dof else ''} mode"
-        if n == "1st mechanical":
+        edge = "lower" if n == "1st mechanical" else "upper"
+        if swept is not None and dof == swept:
+            caveats.append(f"{edge} edge not established: {words} not determined by this {swept} sweep")
+        elif n == "1st mechanical":
             other = "pitch" if dof == "heave" else "heave"
             caveats.append(f"lower edge not established: {words} not excited; run a {dof or other} sweep")
+        else:
+            caveats.append(f"upper edge not established: {words} not excited; run a {dof or 'pitch'} sweep")
+        if n == "1st mechanical":
             continue
-        caveats.append(f"upper edge not established: {words} not excited; run a {dof or 'pitch'} sweep")
         base = mech1 if mech1 is not None else f_anchor
         if base is not None and base * (1 + th.near_mode_rel) < cap:
             cap, why = base * (1 + th.near_mode_rel), (f"stops at the region of the mode that was measured "
@@ -242,8 +252,8 @@ def _window_caps(modes: list[tuple[str, float]], unknown: list[tuple[str, str]],
 
 
 def _operating_window(table: pd.DataFrame, flags: Sequence[BandFlag], modes: list[tuple[str, float]],
-                      th: Thresholds, f_anchor: float | None, unknown: list[tuple[str, str]] | None = None
-                      ) -> tuple[tuple[float, float] | None, str, str]:
+                      th: Thresholds, f_anchor: float | None, unknown: list[tuple[str, str]] | None = None,
+                      swept: str | None = None) -> tuple[tuple[float, float] | None, str, str]:
     """Contiguous run of the least-flagged bands, away from modes, around the anchor.
 
     Rule: (1) drop bands near a mode other than the 1st mechanical one, and bands above the
@@ -255,7 +265,7 @@ def _operating_window(table: pd.DataFrame, flags: Sequence[BandFlag], modes: lis
     known and swept, else the pressure minimum), else the run nearest to it, else the widest.
     Returns (window, reason, caveat).
     """
-    cap, cap_why, caveats = _window_caps(modes, list(unknown or []), f_anchor, th)
+    cap, cap_why, caveats = _window_caps(modes, list(unknown or []), f_anchor, th, swept)
     caveat = "; ".join(caveats)
     if table.empty:
         return None, "no band with enough steady samples", caveat
@@ -345,7 +355,8 @@ def _diagnose_test(table: pd.DataFrame, sides: tuple[str, ...], th: Thresholds, 
     mech1 = [fm for n, fm in ml if n == "1st mechanical"]
     if mech1 and not table.empty and table["f_lo_hz"].min() <= mech1[0] <= table["f_hi_hz"].max():
         anchor = mech1[0]
-    window, reason, caveat = _operating_window(table, flags, ml, th, anchor, unknown)
+    window, reason, caveat = _operating_window(table, flags, ml, th, anchor, unknown,
+                                               swept="pitch" if pitch else "heave")
     return _TestResult(flags=flags, window=window, reason=reason, caveat=caveat, notes=notes)
 
 

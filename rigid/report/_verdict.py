@@ -177,6 +177,7 @@ def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
     flag_counts: :func:`flag_counts`, which the headline counts)."""
     status = status_of(report)
     items = verdict_items(report)
+    caveat = str(report.get("operating_window_caveat") or "")
     points = [_point(it) for it in items]
     s = report.get("band_summary") or {}
     swept = (f" in the swept range {s['f_lo_hz']:.1f}–{s['f_hi_hz']:.1f} Hz"
@@ -192,6 +193,8 @@ def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
         headline = f"Healthy: no warning or danger{swept}" + (
             "; the baseline was not compared." if h.get("refused") else
             ", and no significant drift since the baseline." if h else ".")
+        if caveat:  # healthy within what was measured: not on what the log could not show
+            headline = headline.rstrip(".") + f"; the operating window is incomplete ({caveat})."
     elif status == "warning":
         parts = [x for x in (f"{n_warn} warning(s){swept}" if n_warn else "", drift) if x]
         headline = "Look at: " + " and ".join(parts)
@@ -200,6 +203,6 @@ def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
             + (f" and {drift}" if drift else "")
     w = report.get("operating_window_hz")
     window = (f"Recommended operating window: {w[0]:.1f}–{w[1]:.1f} Hz" if w
-              else "No recommended operating window")
+              else "No recommended operating window") + (f" ({caveat})" if caveat else "")
     return {"status": status, "headline": headline, "points": points, "items": items, "window": window,
             "window_reason": str(report.get("operating_window_reason", "")), "flag_counts": counts}

@@ -170,6 +170,28 @@ def test_paper_1dof_with_noise_is_analysed_without_internal_error(tmp_path):
     assert rep["source"]["rig"]["dof"] == 1 and not rep.get("data_problems")
     assert rep["parameters"]["mass_kg"]["value"] is None
     assert "cannot be told from zero" in rep["parameters"]["mass_kg"]["reason"]
+    # no mechanical mode came out of this heave sweep: the window says so, without asking for
+    # the heave sweep it just analysed, and a "Healthy" headline carries the same caveat
+    caveat = rep["operating_window_caveat"]
+    assert caveat == "lower edge not established: 1st mechanical (heave) mode not determined by this heave sweep"
+    out = " ".join(r.stdout.split())
+    if rep["operating_window_hz"] is not None:
+        assert f"Recommended operating window: {rep['operating_window_hz'][0]:.1f}" in out
+        assert f"Hz ({caveat})" in out
+    head = out.split("verdict: ", 1)[1].split(" mechanical modes")[0]
+    assert not head.startswith("Healthy") or caveat in head, head
+
+
+def test_heave_only_window_carries_its_caveat_in_the_summary(heave_report):
+    rep, out = heave_report["report"], " ".join(heave_report["run"].stdout.split())
+    caveat = rep["operating_window_caveat"]
+    assert caveat == "upper edge not established: 2nd mechanical (pitch) mode not excited; run a pitch sweep"
+    w = rep["operating_window_hz"]
+    if w is None:  # this short log's bands are all flagged
+        assert f"No recommended operating window ({caveat})" in out
+    else:
+        assert w[1] < 5.44 * 0.9  # the plant's pitch mode, not measured here
+        assert f"Recommended operating window: {w[0]:.1f}–{w[1]:.1f} Hz ({caveat})" in out
 
 
 def test_an_internal_error_exits_3(monkeypatch, logs, capsys, tmp_path):
@@ -200,7 +222,12 @@ def test_pitch_only_log_against_a_joint_baseline_matches_modes_by_dof(logs, tmp_
     assert not c["significant"]
     assert not any("mode moved" in f for f in h["flags"]), h["flags"]
     assert "mechanical_heave_hz" in h["not_compared"]
-    assert "1st mechanical" not in r.stdout and "mechanical modes [Hz]: pitch" in r.stdout
+    # the pitch mode is never called the 1st mechanical one; the window's caveat names the heave
+    # mode, which this pitch sweep did not excite, as what it is
+    out = " ".join(r.stdout.split())
+    assert "1st mechanical (heave) mode not excited; run a heave sweep" in out
+    assert "1st mechanical" not in out.replace("1st mechanical (heave) mode", "")
+    assert "mechanical modes [Hz]: pitch" in r.stdout
 
 
 def test_a_baseline_of_another_rig_is_refused_with_the_reason(logs, heave_report, tmp_path):
