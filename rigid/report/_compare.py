@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from rigid.report._plot import new_figure, style, to_png
+from rigid.report._plot import new_figure, style
 
 __all__ = ["Comparison", "compare_log", "fig_compare", "fit_json"]
 
@@ -78,7 +78,7 @@ def fit_json(c: Comparison) -> dict:
     return out
 
 
-def fig_compare(c: Comparison, *, n_show: int = 3) -> tuple[bytes, str]:
+def fig_compare(c: Comparison, *, n_show: int = 3) -> tuple[Any, str]:
     """Measured and model traces of a few segments, one panel per channel, fit % in the legend."""
     k = min(n_show, c.t.shape[0])
     pick = np.unique(np.linspace(0, c.t.shape[0] - 1, k).round().astype(int))
@@ -92,11 +92,11 @@ def fig_compare(c: Comparison, *, n_show: int = 3) -> tuple[bytes, str]:
                        label=f"model (fit {c.fit_pct[ch]:.1f} %)" if j == 0 else None)
         style(ax[i], ylabel=f"{ch} [{unit}]", legend=True,
               title=f"Measured against model — {c.log}" if i == 0 else None)
-    ax[-1].set_xlabel("time [s] (segments of the log)", fontsize=12)
+    ax[-1].xlabel = "time [s] (segments of the log)"
     worst = min(c.fit_pct, key=lambda ch: c.fit_pct[ch] - np.nan_to_num(c.fit_noise_pct[ch], nan=100.0))
     lim = c.fit_noise_pct[worst]
     lim_txt = f" (sensor noise alone would leave about {lim:.1f} %)" if np.isfinite(lim) else ""
-    return to_png(fig), (
+    return fig, (
         "The refined model replayed from the measured state at the start of short segments, driven by the "
         "logged " + ("flows" if any(ch.startswith("p") for ch in c.channels) else "cylinder forces")
         + ", against the measurement (as MATLAB's compare). Fit = 100 (1 − |measured − model| / |measured − mean|): "

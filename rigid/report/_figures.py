@@ -1,4 +1,7 @@
-"""The HTML report's figures, each a function ``(log, diagnosis, modes) -> (png bytes, caption)``.
+"""The HTML report's figures, each a function ``(log, diagnosis, modes) -> (chart, caption)``.
+
+A chart (:class:`rigid.report._svg.Chart`) is drawn as inline SVG in the HTML report, as an
+SVG or (with matplotlib) a PNG file by ``rigid analyze --figures``.
 
 Engineering units on the axes (mm, bar, Hz); SI inside.  A figure that the log cannot support
 (no command, no pressure, no band) raises :class:`FigureSkipped` with the reason in words.
@@ -9,9 +12,9 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy import signal as sp_signal
 
-from rigid.report._plot import MARGIN_IN, SIDE_COLOR, WIDTH_IN, log_axis, mode_lines, new_figure, off_plot, shade, style, to_png
+from rigid.report._plot import CYCLE, SIDE_COLOR, log_axis, mode_lines, new_figure, off_plot, shade, style
+from rigid.report._svg import Chart, viridis
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
@@ -77,6 +80,7 @@ def demodulated(t: np.ndarray, y: np.ndarray, rate_hz: float, *, f_cut_hz: float
     looks like beating), and unlike a Hilbert magnitude it does not ripple with an offset; a
     real beating shows as a wavy envelope.
     """
+    from scipy import signal as sp_signal
     from scipy.ndimage import uniform_filter1d
 
     y = np.asarray(y, dtype=float)
@@ -108,7 +112,7 @@ def _flag_spans_time(d: "Diagnosis | None") -> list[tuple[float, float, str]]:
     return spans
 
 
-def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
+def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
     sides = sides_of(log)
     if not sides:
         raise FigureSkipped("no displacement channel")
@@ -134,10 +138,10 @@ def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[byte
         idx = np.unique(np.linspace(0, t.size - 1, 2000).astype(int))
         ax[-1].plot(t[idx], np.where(seg.valid[idx], seg.f_exc_hz[idx], np.nan), color="#444444", lw=1.5)
         style(ax[-1], ylabel="excitation [Hz]")
-    ax[-1].set_xlabel("time [s]", fontsize=12)
+    ax[-1].xlabel = "time [s]"
     for a in ax:
         shade(a, spans)
-    return to_png(fig), ("Envelope of the measured displacement and load pressure (the maximum and minimum of "
+    return fig, ("Envelope of the measured displacement and load pressure (the maximum and minimum of "
                          "each cycle) against time: a real beating shows as a wavy envelope; the bottom panel maps "
                          "time to the excitation frequency. Shaded spans are flagged bands.")
 
@@ -148,7 +152,7 @@ def _table(d: "Diagnosis | None") -> Any:
     return d.table.sort_values("f_center_hz")
 
 
-def fig_stroke(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
+def fig_stroke(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
     tab = _table(d)
     sides = list(d.metrics.sides)
     two = sides == ["left", "right"] and "stroke_gap_pct" in tab
@@ -168,21 +172,21 @@ def fig_stroke(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[by
         ax[1].plot(f, gap, "s-", color="#444444", label="gap (left − right) / mean")
         w = 100 * d.thresholds.gap_warning
         for y in (w, -w):
-            ax[1].axhline(y, color="#ff9f1c", lw=1.2, ls="-.", label="warning level" if y > 0 else None)
+            ax[1].hline(y, color="#ff9f1c", lw=1.2, ls="-.", label="warning level" if y > 0 else None)
         style(ax[1], xlabel="excitation frequency [Hz]", ylabel="stroke gap L−R [%]", legend=True)
     else:
         for s in sides:
             ax[1].plot(f, tab[f"gain_{s}"], "o-", color=SIDE_COLOR[s], label=f"gain {s}")
-        ax[1].axhline(1.0, color="#888888", lw=1)
+        ax[1].hline(1.0, color="#888888", lw=1)
         style(ax[1], xlabel="excitation frequency [Hz]", ylabel="stroke / command [-]", legend=True)
     mode_lines(ax[1], modes, lo, hi, label=False)
     if two:
-        return to_png(fig), ("Stroke of each cylinder per band (dotted: the command) and the left−right stroke "
+        return fig, ("Stroke of each cylinder per band (dotted: the command) and the left−right stroke "
                              "gap; negative means the left strokes less. Dash-dotted: the warning level.")
-    return to_png(fig), "Stroke per band (dotted: the command) and the gain stroke / command (1 = as commanded)."
+    return fig, "Stroke per band (dotted: the command) and the gain stroke / command (1 = as commanded)."
 
 
-def fig_pressure(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
+def fig_pressure(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
     tab = _table(d)
     sides = list(d.metrics.sides)
     if not any(f"dp_{s}_Pa" in tab and tab[f"dp_{s}_Pa"].notna().any() for s in sides):
@@ -199,11 +203,11 @@ def fig_pressure(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[
     style(ax[0], ylabel="pressure variation [bar]", legend=True, title="Pressure variation against frequency"
           )
     style(ax[1], xlabel="excitation frequency [Hz]", ylabel="per stroke [bar/mm]", legend=True)
-    return to_png(fig), ("Amplitude of the load-pressure variation p_b − p_a per cylinder, and per mm of stroke. "
+    return fig, ("Amplitude of the load-pressure variation p_b − p_a per cylinder, and per mm of stroke. "
                          "Its minimum marks the 1st mechanical mode, the paper's safe operating region.")
 
 
-def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
+def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
     from rigid.identify.spectra import frf
 
     zc = swept_coordinate(log)
@@ -225,19 +229,19 @@ def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes
     fig, ax = new_figure(3, 7.2)
     ax[0].plot(fq, mag, color="#cccccc", lw=1)
     ax[0].fill_between(fq, np.where(good, np.maximum(mag - 2 * ms, 1e-12), np.nan), np.where(good, mag + 2 * ms, np.nan),
-                       color="#1f77b4", alpha=0.25, lw=0, label="95 % band (from the coherence)")
+                       color="#1f77b4", alpha=0.25, label="95 % band (from the coherence)")
     ax[0].plot(np.where(good, fq, np.nan), np.where(good, mag, np.nan), color="#1f77b4", lw=1.6,
                    label=f"|H| of the {coord.split(' ')[0]} (coherence ≥ 0.8)")
     ax[1].fill_between(fq, np.where(good, ph - 2 * ps, np.nan), np.where(good, ph + 2 * ps, np.nan),
-                       color="#1f77b4", alpha=0.25, lw=0)
+                       color="#1f77b4", alpha=0.25)
     ax[1].plot(fq, np.where(good, ph, np.nan), color="#1f77b4", lw=1.6)
     ax[2].plot(fq, coh, color="#444444", lw=1.2)
     lo_m, hi_m = float(m_good.min()), float(m_good.max())
     if hi_m > 20 * lo_m:
         log_axis(ax[0], "y")
-        ax[0].set_ylim(lo_m / 3.0, hi_m * 3.0)
+        ax[0].ylim = (lo_m / 3.0, hi_m * 3.0)
     else:
-        ax[0].set_ylim(max(0.0, lo_m - 0.5 * (hi_m - lo_m) - 0.05 * hi_m), hi_m + 0.5 * (hi_m - lo_m) + 0.05 * hi_m)
+        ax[0].ylim = (max(0.0, lo_m - 0.5 * (hi_m - lo_m) - 0.05 * hi_m), hi_m + 0.5 * (hi_m - lo_m) + 0.05 * hi_m)
     for a in ax:
         log_axis(a, "x")
     out = mode_lines(ax[0], modes, 0.5, hi)
@@ -246,18 +250,20 @@ def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes
     off_plot(ax[0], out)
     style(ax[0], ylabel="|H| [mm/mm]", legend=True, title=f"Frequency response of the {coord} to its command")
     style(ax[1], ylabel="phase [deg]")
-    ax[2].set_ylim(0, 1.05)
+    ax[2].ylim = (0.0, 1.05)
     style(ax[2], xlabel="frequency [Hz]", ylabel="coherence [-]")
-    return to_png(fig), (f"H1 estimate of the {coord} against its command, with coherence; only bins with "
+    return fig, (f"H1 estimate of the {coord} against its command, with coherence; only bins with "
                          "coherence ≥ 0.8 are drawn in colour, with their 95 % band (random error from the coherence "
                          "and the number of averages) — outside the swept range the FRF is not reliable.")
 
 
-def fig_spectrogram(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[bytes, str]:
+def fig_spectrogram(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
     sides = sides_of(log)
     s = next((x for x in sides if log.has(x[2]) and log.has(x[3])), None)
     if s is None:
         raise FigureSkipped("no chamber pressures")
+    from scipy import signal as sp_signal
+
     y = (log.channel(s[3]) - log.channel(s[2])) * BAR
     fs = log.rate_hz
     nper = int(min(2 ** int(np.round(np.log2(fs))), max(64, log.n_samples // 8)))
@@ -269,20 +275,18 @@ def fig_spectrogram(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tup
     step = max(1, t.size // 1200)
     db = 10 * np.log10(np.maximum(S[k][:, ::step], 1e-30))
     top = float(np.nanmax(db))
-    fig, ax = new_figure(1, 4.6)
+    fig, ax = new_figure(1, 4.6, right_px=130.0)
     tt, ff = t[::step] + log.t[0], f[k]
     dt, dfq = (tt[1] - tt[0]) if tt.size > 1 else 1.0, ff[1] - ff[0]
-    im = ax[0].imshow(db, aspect="auto", origin="lower", cmap="viridis", vmin=top - 70, vmax=top,
-                      interpolation="nearest",
-                      extent=(tt[0] - dt / 2, tt[-1] + dt / 2, ff[0] - dfq / 2, ff[-1] + dfq / 2))
-    cb = fig.colorbar(im, ax=ax[0], pad=0.01)
-    cb.set_label("power [dB re 1 bar²]", fontsize=12)
-    cb.ax.tick_params(labelsize=11)
+    ax[0].image(viridis((db - (top - 70.0)) / 70.0),
+                extent=(tt[0] - dt / 2, tt[-1] + dt / 2, ff[0] - dfq / 2, ff[-1] + dfq / 2))
+    ax[0].colorbar = {"vmin": top - 70.0, "vmax": top, "label": "power [dB re 1 bar²]"}
+    ax[0].grid = False
     integ = [(n, fm) for n, fm in modes if "integrated" in n]
     mode_lines(ax[0], integ, 0.0, hi, horizontal=True, color="#ff4d6d")
     style(ax[0], xlabel="time [s]", ylabel="frequency [Hz]", legend=True,
           title=f"Spectrogram of the {s[0]} load pressure {s[3]} − {s[2]}")
-    return to_png(fig), ("Power of the load pressure over time and frequency. The sweep is the rising line and its "
+    return fig, ("Power of the load pressure over time and frequency. The sweep is the rising line and its "
                          "harmonics; a horizontal band that does not follow the sweep (the paper's 43–49 Hz peak) "
                          "is the integrated (oil-column) mode being excited.")
 
@@ -299,7 +303,7 @@ FIGURES: tuple[tuple[str, str, str, Any], ...] = (
 )
 
 
-def fig_residual_acf(state: Any) -> tuple[bytes, str]:
+def fig_residual_acf(state: Any) -> tuple[Chart, str]:
     """Autocorrelation of the smoother's residuals (innovations) per channel with the band
     white noise would stay in (95 %), and the level above which rigid calls them coloured."""
     ests = {n: e for n, e in getattr(state, "estimates", {}).items() if getattr(e, "whiteness", None) is not None}
@@ -309,22 +313,20 @@ def fig_residual_acf(state: Any) -> tuple[bytes, str]:
     n_min = min(e.whiteness.n for e in ests.values())
     tol = max(e.whiteness.tol for e in ests.values())
     k = len(ests)
-    # one collection of vertical strokes per channel, as wide as a bar: the same picture as
-    # ax.bar, without a rectangle patch (and its limits update) per lag and channel
     n_lags = max(len(e.whiteness.lags) for e in ests.values())
-    lw = 0.8 / k * (WIDTH_IN - MARGIN_IN["left"] - MARGIN_IN["right"]) * 72 / (n_lags + 0.6)  # [pt]
     for j, (name, e) in enumerate(ests.items()):
         w = e.whiteness
-        ax[0].vlines(w.lags + (j - (k - 1) / 2) * 0.8 / k, 0.0, w.acf, lw=lw, color=f"C{j % 10}", label=name)
-    ax[0].set_xlim(0.2, n_lags + 0.8)
+        ax[0].bars(np.asarray(w.lags, float) + (j - (k - 1) / 2) * 0.8 / k, w.acf, width=0.8 / k,
+                   color=CYCLE[j % 10], label=name)
+    ax[0].xlim = (0.2, n_lags + 0.8)
     band = 1.96 / np.sqrt(max(n_min, 1))
-    ax[0].axhspan(-band, band, color="#2ca02c", alpha=0.25, lw=0, label="white-noise 95 % band")
+    ax[0].hspan(-band, band, color="#2ca02c", alpha=0.25, label="white-noise 95 % band")
     for y in (tol, -tol):
-        ax[0].axhline(y, color="#ff9f1c", ls="-.", lw=1.2, label="rigid's tolerance" if y > 0 else None)
+        ax[0].hline(y, color="#ff9f1c", ls="-.", lw=1.2, label="rigid's tolerance" if y > 0 else None)
     style(ax[0], xlabel="lag [samples]", ylabel="autocorrelation [-]", legend=True,
           title="Autocorrelation of the smoother's residuals")
     worst = max(ests.items(), key=lambda kv: kv[1].whiteness.max_abs_acf)
-    return to_png(fig), (
+    return fig, (
         "How much each residual of the state smoother (measurement minus prediction) resembles the previous ones. "
         "Bars inside the green band: noise-like residuals. Taller bars (here up to "
         f"{worst[1].whiteness.max_abs_acf:.2f} on {worst[0]}) mean the smoother's simple motion model does not "

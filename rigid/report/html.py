@@ -1,13 +1,13 @@
 """``render_html``: one self-contained HTML file a maintenance engineer can read on their own.
 
-Figures are PNG images embedded as base64 ``data:`` URIs; the style sheet is inline; there is
-no script and no external resource.  Order: verdict and operating window, modes, figures,
+Figures are inline SVG drawn by rigid itself (:mod:`rigid.report._svg`: no matplotlib), text
+searchable and zoomable, each with its accessible name; the spectrogram's raster is an embedded
+PNG ``data:`` URI; the style sheet is inline; there is no script and no external resource.  Order: verdict and operating window, modes, figures,
 parameters (with the change against the baseline), health, bands, fit, warnings, provenance.
 """
 
 from __future__ import annotations
 
-import base64
 import html as _html
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -26,7 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["render_html", "html_document", "eng_value", "ENG_UNITS", "states_by_log"]
 
-#: the page loads nothing: no script, no request; only its inline style and ``data:`` images
+#: the page loads nothing: no script, no request; only its inline style, inline SVG and ``data:`` images
 CONTENT_SECURITY_POLICY = "default-src 'none'; img-src data:; style-src 'unsafe-inline'; base-uri 'none'; form-action 'none'"
 CSP_META = f'<meta http-equiv="Content-Security-Policy" content="{CONTENT_SECURITY_POLICY}">'
 
@@ -40,7 +40,7 @@ h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;margin-top:1.6em;borde
 .window{font-size:1.15em;font-weight:600;margin-top:.6em}.reason{color:#555;font-size:.92em}
 table{border-collapse:collapse;margin:.6em 0;font-size:.93em}th,td{border:1px solid #ccc;padding:.25em .6em;
 text-align:left;vertical-align:top}th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
-tr.sig td{background:#fff0d9}figure{margin:1em 0}figure img{width:100%;height:auto;border:1px solid #eee}
+tr.sig td{background:#fff0d9}figure{margin:1em 0}figure img,figure svg{width:100%;height:auto;border:1px solid #eee}
 figcaption{color:#555;font-size:.92em}.sev-warning{color:#b36b00;font-weight:600}.sev-danger{color:#b00;font-weight:600}
 .skipped{color:#777;font-style:italic}
 """
@@ -186,13 +186,14 @@ def _fit_html(report: Mapping[str, Any]) -> str:
 
 
 def _figure_section(fid: str, title: str, alt: str, draw: Any) -> str:
+    """A figure's section: the chart as inline SVG (``id`` the figure id, accessible name ``alt``)
+    and its caption, or the sentence saying why the log cannot support it."""
     try:
-        png, caption = draw()
+        chart, caption = draw()
     except (_figures.FigureSkipped, RigidError) as exc:
         return f'<section id="{fid}-section"><h2>{_e(title)}</h2><p class="skipped">Not shown: {_e(exc)}.</p></section>'
-    b64 = base64.b64encode(png).decode("ascii")
-    return (f'<section id="{fid}-section"><h2>{_e(title)}</h2><figure><img id="{fid}" alt="{_e(alt)}" '
-            f'src="data:image/png;base64,{b64}"><figcaption>{_e(caption)}</figcaption></figure></section>')
+    return (f'<section id="{fid}-section"><h2>{_e(title)}</h2><figure>{chart.svg(fid, alt)}'
+            f'<figcaption>{_e(caption)}</figcaption></figure></section>')
 
 
 def _figures_html(log: "SweepLog", diagnosis: "Diagnosis | None", report: Mapping[str, Any], *,
