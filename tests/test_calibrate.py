@@ -88,7 +88,7 @@ def test_cli_calibrate_and_whatif(tmp_path, capsys):
                  "cylinder.chamber_volume_m3=0.8e-3:2e-3:3", "--html", str(html)]) == 0
     text = capsys.readouterr().out
     assert "operating window" in text
-    assert "data:image/png;base64," in html.read_text()
+    assert '<svg id="fig-vary"' in html.read_text()
     assert main(["whatif", str(out), "--set", "nope"]) == 2
     assert main(["whatif", str(out), "--set", "model.mass_kg=-1"]) == 1
 

@@ -12,9 +12,8 @@ from __future__ import annotations
 import csv
 import io
 from collections.abc import Mapping, Sequence
-from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Iterator
+from typing import TYPE_CHECKING, Any
 
 from rigid._atomic import write_atomic, write_bytes_atomic, write_text_atomic
 from rigid.exceptions import RigidError
@@ -135,27 +134,6 @@ def write_xlsx(report: Mapping[str, Any], path: str | Path) -> Path:
     return path
 
 
-@contextmanager
-def _svg_output() -> Iterator[None]:
-    """Make the report's figure functions render SVG instead of PNG for the duration."""
-    from rigid.report import _figures
-
-    def to_svg(fig: Any) -> bytes:
-        from matplotlib.backends.backend_svg import FigureCanvasSVG
-
-        buf = io.BytesIO()
-        FigureCanvasSVG(fig)
-        fig.savefig(buf, format="svg", metadata={"Date": None})
-        return buf.getvalue()
-
-    saved = _figures.to_png
-    _figures.to_png = to_svg
-    try:
-        yield
-    finally:
-        _figures.to_png = saved
-
-
 def write_figures(report: Mapping[str, Any], log: "SweepLog", diagnosis: "Diagnosis | None", folder: str | Path,
                   *, fmt: str = "png") -> tuple[list[Path], dict[str, str]]:
     """The HTML report's figures as files ``<folder>/<id>.<fmt>`` (``fmt``: ``"png"`` or ``"svg"``).
@@ -175,19 +153,19 @@ def write_figures(report: Mapping[str, Any], log: "SweepLog", diagnosis: "Diagno
     folder.mkdir(parents=True, exist_ok=True)
     modes = mode_list(report.get("modes"))
     written, skipped = [], {}
-    with _svg_output() if fmt == "svg" else _null():
-        for fid, _title, _alt, fn in _figures.FIGURES:
-            try:
-                data, _caption = fn(log, diagnosis, modes)
-            except (_figures.FigureSkipped, RigidError) as exc:
-                skipped[fid] = str(exc)
-                continue
-            p = folder / f"{fid.removeprefix('fig-')}.{fmt}"
-            write_bytes_atomic(p, data)
-            written.append(p)
+    for fid, _title, alt, fn in _figures.FIGURES:
+        try:
+            chart, _caption = fn(log, diagnosis, modes)
+        except (_figures.FigureSkipped, RigidError) as exc:
+            skipped[fid] = str(exc)
+            continue
+        if fmt == "svg":  # the report's own SVG, as a file
+            data = chart.svg(fid, alt, standalone=True).encode("utf-8")
+        else:             # a raster: the same chart drawn by matplotlib
+            from rigid.report._mpl import to_png
+
+            data = to_png(chart)
+        p = folder / f"{fid.removeprefix('fig-')}.{fmt}"
+        write_bytes_atomic(p, data)
+        written.append(p)
     return written, skipped
-
-
-@contextmanager
-def _null() -> Iterator[None]:
-    yield

@@ -1,13 +1,11 @@
 """A one-page HTML for ``rigid whatif``: the applied ``--set``, modes before/after (stand-in modes
 marked), with ``--vary`` the table (current value marked) and a figure of the natural
 frequencies against the varied parameter, and the provenance of the model's values
-(self-contained: inline style, figure embedded, no script, no external resource)."""
+(self-contained: inline style, the figure as inline SVG, no script, no external resource)."""
 
 from __future__ import annotations
 
-import base64
 import html
-import io
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +16,7 @@ __all__ = ["render_whatif_html"]
 _KINDS = [("mechanical", 1), ("mechanical", 2), ("integrated", 1), ("integrated", 2)]
 _CSS = ("body{font:15px/1.4 sans-serif;max-width:1100px;margin:2em auto}td,th{padding:3px 10px;"
         "border-bottom:1px solid #ddd;text-align:left}td.num{text-align:right}tr.current td{background:#fff0d9;"
-        "font-weight:600}.standin{color:#b36b00;font-weight:600}.meta{color:#666}")
+        "font-weight:600}.standin{color:#b36b00;font-weight:600}.meta{color:#666}svg{width:100%;height:auto}")
 
 
 def _e(x: Any) -> str:
@@ -55,29 +53,22 @@ def _vary_table(rows: list, varied: str) -> str:
 
 
 def _figure(rows: list, varied: str | None, current: float | None) -> str:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    """The natural frequencies against the varied parameter (log frequency axis), as inline SVG."""
+    import numpy as np
 
-    fig = Figure(figsize=(10, 5), dpi=100)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    xs = [r[0] for r in rows]
+    from rigid.report._plot import CYCLE, log_axis, new_figure, style
+
+    fig, ax = new_figure(1, 5.0)
+    xs = np.array([r[0] for r in rows], dtype=float)
     names = ["1st mechanical", "2nd mechanical", "1st integrated", "2nd integrated"]
     for j, name in enumerate(names):
-        ys = [r[1][j] if j < len(r[1]) else float("nan") for r in rows]
-        ax.plot(xs, ys, marker="o", label=name)
+        ys = np.array([r[1][j] if j < len(r[1]) else np.nan for r in rows], dtype=float)
+        ax[0].plot(xs, ys, "o-", color=CYCLE[j], label=name)
     if current is not None:
-        ax.axvline(current, color="#444444", ls="--", lw=1.2, label="current value")
-    ax.set_yscale("log")
-    ax.set_xlabel(f"{varied} [SI]", fontsize=12)
-    ax.set_ylabel("natural frequency [Hz]", fontsize=12)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=11)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    b64 = base64.b64encode(buf.getvalue()).decode("ascii")
-    return (f"<img id='fig-vary' alt='natural frequencies against {_e(varied or '')}' "
-            f"src='data:image/png;base64,{b64}' style='width:100%'>")
+        ax[0].vline(current, color="#444444", ls="--", lw=1.2, label="current value")
+    log_axis(ax[0], "y")
+    style(ax[0], xlabel=f"{varied} [SI]", ylabel="natural frequency [Hz]", legend=True)
+    return fig.svg("fig-vary", f"natural frequencies against {varied or ''}")
 
 
 def _provenance_table(source: dict, reason: dict) -> str:

@@ -39,7 +39,7 @@ def test_analyze_writes_a_valid_report(sweep, tmp_path):
     assert any(m["freq_hz"] is None and "pitch sweep" in m["reason"] for m in mech)  # heave sweep: no pitch mode
     np.testing.assert_allclose(rep["parameters"]["mass_kg"]["value"], 12000.0, rtol=0.02)
     assert rep["parameters"]["friction_viscous_left_Ns_per_m"]["value"] is None
-    assert "<img" in html.read_text()
+    assert '<svg id="fig-time" class="figure"' in html.read_text()
     assert "mechanical modes" in r.stdout
 
 

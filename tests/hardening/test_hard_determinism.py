@@ -47,4 +47,4 @@ def test_joint_analysis_with_baseline_is_byte_identical(logs, tmp_path):
     assert len(_STAMP.findall(j0)) == 1
     assert _without_stamp(j0) == _without_stamp(j1)
     assert _without_stamp(h0) == _without_stamp(h1)
-    assert b"<img" in h0
+    assert b'<svg id="fig-time" class="figure"' in h0

@@ -1,8 +1,7 @@
-"""render_html: self-contained, figures embedded, verdict first, atomic; summary_text."""
+"""render_html: self-contained, figures inline (SVG), verdict first, atomic; summary_text."""
 
 from __future__ import annotations
 
-import base64
 import os
 import re
 
@@ -12,7 +11,8 @@ from rigid.report import build_report, render_html, summary_text
 from rigid.report import _figures
 from tests.report.conftest import contract_modes
 
-IMG = re.compile(r'<img\s+id="([^"]+)"\s+alt="([^"]+)"\s+src="data:image/png;base64,([A-Za-z0-9+/=]+)"')
+SVG = re.compile(r'<svg id="([^"]+)" class="figure" role="img" aria-label="([^"]+)"[^>]*>\s*<title>([^<]+)</title>'
+                 r'(.*?)</svg>\s*<figcaption>', flags=re.S)
 
 
 @pytest.fixture(scope="module")
@@ -35,21 +35,20 @@ def test_self_contained(rendered):
     assert "<link" not in text and "<script" not in text and "@import" not in text and "url(" not in text
 
 
-def test_figures_embedded_png(rendered):
+def test_figures_inline_svg_with_their_accessible_names(rendered):
     _, text = rendered
-    imgs = IMG.findall(text)
-    assert [i for i, _, _ in imgs] == [f[0] for f in _figures.FIGURES]
-    assert text.count("<img") == len(_figures.FIGURES) == 5
-    for fid, alt, b64 in imgs:
-        png = base64.b64decode(b64, validate=True)
-        assert png[:8] == b"\x89PNG\r\n\x1a\n", fid
-        assert len(png) > 5000, fid
-        assert len(alt) > 10
+    figs = SVG.findall(text)
+    assert [f[0] for f in figs] == [f[0] for f in _figures.FIGURES]
+    assert text.count('class="figure"') == len(_figures.FIGURES) == 5 and "<img" not in text
+    for (fid, label, title, body), (_, _, alt, _) in zip(figs, _figures.FIGURES):
+        assert label == title == alt, fid                    # aria-label and <title>: the alt text
+        assert len(re.findall(r'<path d="M', body)) >= 4, fid  # data, grid and ticks drawn
+        assert body.count("<text") >= 6, fid                  # tick labels, axis labels, title
 
 
 def test_verdict_and_window_before_first_figure(rendered):
     rep, text = rendered
-    first_img = text.index("<img")
+    first_img = text.index('<svg id="fig-')
     assert text.index('id="verdict"') < first_img
     w = rep["operating_window_hz"]
     assert text.index(f"Recommended operating window: {w[0]:.1f}–{w[1]:.1f} Hz") < first_img
@@ -86,11 +85,11 @@ def test_one_dof_and_no_diagnosis(tmp_path, log_1dof):
     d = diagnose(log_1dof, modes=m)
     rep = build_report(log_1dof, modes=m, parameters={"mass_kg": 10.0}, fit={}, diagnosis=d)
     text = render_html(rep, log_1dof, d, path=tmp_path / "one.html").read_text()
-    assert text.count("<img") == 5
+    assert text.count('class="figure"') == 5
     assert "stroke gap" not in text  # no left/right panel on a single cylinder
     nodiag = build_report(log_1dof, modes=m, parameters={}, fit={}, diagnosis=None)
     text = render_html(nodiag, log_1dof, None, path=tmp_path / "nodiag.html").read_text()
-    assert text.count("<img") == 3 and text.count("Not shown: no diagnosed band") == 2
+    assert text.count('class="figure"') == 3 and text.count("Not shown: no diagnosed band") == 2
 
 
 def test_summary_text(rendered):
