@@ -1,15 +1,16 @@
 """The HTML report in a real browser: headless Chromium.
 
 ``rigid analyze --html`` on a short simulated log; the report opens in headless Chromium with no
-console errors and no network request, every figure has a non-zero natural and rendered size,
-and the screenshot is not blank.  Chromium is Debian's ``chromium`` (``.ci/run`` installs it);
-without it the tests skip and say so.
+console errors and no network request, every figure (inline SVG) has a non-zero rendered size
+and drawn content (paths with data, laid-out text), and the screenshot is not blank.  Chromium
+is Debian's ``chromium`` (``.ci/run`` installs it); without it the tests skip and say so.
 
 The report has no script of its own, so the checks run from a probe script inserted at the top
 of a *copy* of the report (the file rigid wrote is untouched): it records errors (``error``
 events in the capture phase catch broken images too, ``console.error`` is wrapped) and, on
-``load``, the images' sizes and every resource the page fetched (Resource Timing), and writes
-them as JSON into the DOM, which ``--dump-dom`` prints.
+``load``, the figures' sizes and drawn elements, the sizes of any ``<img>``, and every
+resource the page fetched (Resource Timing), and writes them as JSON into the DOM, which
+``--dump-dom`` prints.
 """
 
 from __future__ import annotations
@@ -45,10 +46,18 @@ window.addEventListener('load', function () {
     var r = i.getBoundingClientRect();
     return {id: i.id, natural: [i.naturalWidth, i.naturalHeight], rendered: [r.width, r.height], complete: i.complete};
   });
+  var figs = Array.prototype.map.call(document.querySelectorAll('svg.figure'), function (s) {
+    var r = s.getBoundingClientRect();
+    var paths = Array.prototype.filter.call(s.querySelectorAll('path'), function (p) {
+      return (p.getAttribute('d') || '').length > 8; }).length;
+    var texts = Array.prototype.filter.call(s.querySelectorAll('text'), function (t) {
+      var b = t.getBBox(); return b.width > 0 && b.height > 0; }).length;
+    return {id: s.id, rendered: [r.width, r.height], paths: paths, texts: texts, images: s.querySelectorAll('image').length};
+  });
   var res = performance.getEntriesByType('resource').map(function (r) { return r.name.slice(0, 200); });
   var pre = document.createElement('pre');
   pre.id = 'rigid-probe';
-  pre.textContent = JSON.stringify({images: imgs, resources: res, errors: window.__rigidErrors, url: location.href.slice(0, 200)});
+  pre.textContent = JSON.stringify({images: imgs, figures: figs, resources: res, errors: window.__rigidErrors, url: location.href.slice(0, 200)});
   document.body.appendChild(pre);
 });
 </script>"""
@@ -79,8 +88,15 @@ def browser_problems(report_html: Path, work: Path) -> list[str]:
     problems = [e for e in probe["errors"]]
     problems += [f"console: {ln}" for ln in r.stderr.splitlines() if "CONSOLE" in ln and ("ERROR" in ln or "Uncaught" in ln)]
     problems += [f"network request: {u}" for u in probe["resources"] if not u.startswith(("file:", "data:"))]
-    seen = {im["id"] for im in probe["images"]}
+    seen = {fg["id"] for fg in probe["figures"]}
     problems += [f"figure {f} missing" for f in FIGURES if f not in seen]
+    for fg in probe["figures"]:
+        if not (min(fg["rendered"]) > 50 and fg["paths"] >= 3 and fg["texts"] >= 4):
+            problems.append(f"figure {fg['id']} blank or not rendered: rendered {fg['rendered']}, "
+                            f"{fg['paths']} drawn paths, {fg['texts']} texts laid out")
+    spec = next((fg for fg in probe["figures"] if fg["id"] == "fig-spectrogram"), None)
+    if spec is not None and spec["images"] < 1:
+        problems.append("figure fig-spectrogram has no raster")
     for im in probe["images"]:
         if not (im["complete"] and min(im["natural"]) > 0 and min(im["rendered"]) > 0):
             problems.append(f"image {im['id'] or '?'} not rendered: natural {im['natural']}, rendered {im['rendered']}")
@@ -125,7 +141,7 @@ def test_the_probe_sees_a_broken_figure(report_html, tmp_path):
     """Negative control: the same report with one figure emptied must be caught."""
     broken = tmp_path / "broken.html"
     text = report_html.read_text(encoding="utf-8")
-    text, n = re.subn(r'(<img id="fig-frf"[^>]*?src=")[^"]*(")', r"\1\2", text)
+    text, n = re.subn(r'(<svg id="fig-frf"[^>]*>).*?(</svg>\s*<figcaption>)', r"\1\2", text, flags=re.S)
     assert n == 1
     broken.write_text(text, encoding="utf-8")
     problems = browser_problems(broken, tmp_path)

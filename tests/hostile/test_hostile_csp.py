@@ -48,4 +48,4 @@ def test_an_injected_script_does_not_run(report_page, tmp_path):
                         injected.as_uri()], capture_output=True, text=True, timeout=180)
     assert "<body" in r.stdout, r.stderr[-800:]
     assert 'data-ran="yes"' not in r.stdout and "<title>script ran</title>" not in r.stdout
-    assert len(re.findall(r"<img ", r.stdout)) >= 1
+    assert len(re.findall(r'<svg id="fig-[^"]*" class="figure"', r.stdout)) >= 1  # the figures are still there
