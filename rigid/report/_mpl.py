@@ -58,7 +58,8 @@ def _panel(fig: Any, chart: Chart, ax: Axes) -> None:
     _axis(a, "x", (sx.lo, sx.hi), ax.xlog, max(4, int(w / 80)), ax.show_xticklabels)
     _axis(a, "y", (sy.lo, sy.hi), ax.ylog, max(4, int(h / 30)), True)
     a.tick_params(labelsize=FONT_PX["tick"] / PT)
-    a.grid(ax.grid, color="#e1e1e1")
+    if ax.grid:  # (a.grid(False, color=...) would switch the grid on)
+        a.grid(True, color="#e1e1e1")
     a.set_axisbelow(True)
     if ax.title:
         a.set_title(ax.title, fontsize=FONT_PX["title"] / PT, loc="left", y=1.0, pad=5.0)

@@ -16,6 +16,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["draw_axes", "line_points"]
 
 _LIM = 1e5  # pixel coordinates are clipped here (far outside any figure; keeps the numbers short)
+_Pts = tuple[np.ndarray, np.ndarray, np.ndarray]  # pixel x, y and "a new run starts here"
 _LEGEND_LOCS = ("upper right", "upper left", "lower left", "lower right", "center right", "center left",
                 "upper center", "lower center")
 
@@ -48,11 +49,11 @@ def _markers(x: np.ndarray, y: np.ndarray, marker: str, color: str) -> str:
     return f'<path d="{d}" fill="{text(color)}" stroke="none"/>'
 
 
-def _fill(sx: "_Scale", sy: "_Scale", o: dict) -> tuple[str, np.ndarray, np.ndarray]:
+def _fill(sx: "_Scale", sy: "_Scale", o: dict) -> tuple[str, np.ndarray, np.ndarray, np.ndarray]:
     px, lo, hi = sx(o["x"]), sy(o["lo"]), sy(o["hi"])
     ok = np.isfinite(px) & np.isfinite(lo) & np.isfinite(hi)
     idx = np.flatnonzero(ok)
-    parts, xs, ys = [], [], []
+    parts, xs, ys, sts = [], [], [], []
     if idx.size:
         for run in np.split(idx, np.flatnonzero(np.diff(idx) > 1) + 1):
             x, a, b = px[run], lo[run], hi[run]
@@ -69,25 +70,28 @@ def _fill(sx: "_Scale", sy: "_Scale", o: dict) -> tuple[str, np.ndarray, np.ndar
             parts.append(_path(xx, yy, st) + "Z")
             xs.append(xx)
             ys.append(yy)
+            sts.append(st)
     el = (f'<path d="{"".join(parts)}" fill="{text(o["color"])}" fill-opacity="{o["alpha"]:.3g}" stroke="none"/>'
           if parts else "")
-    return el, (np.concatenate(xs) if xs else np.empty(0)), (np.concatenate(ys) if ys else np.empty(0))
+    if not xs:
+        return el, np.empty(0), np.empty(0), np.empty(0, dtype=bool)
+    return el, np.concatenate(xs), np.concatenate(ys), np.concatenate(sts)
 
 
 def _op(chart: "Chart", ax: "Axes", sx: "_Scale", sy: "_Scale", kind: str, o: dict,
-        pts: list[tuple[np.ndarray, np.ndarray]]) -> str:
+        pts: list[_Pts]) -> str:
     x0, y0, w, h = ax.box
     if kind == "line":
         x, y, st = line_points(sx, sy, o)
-        pts.append((x, y))
+        pts.append((x, y, st))
         el = (f'<path d="{_path(x, y, st)}" {_stroke(o["color"], o["lw"], o["ls"])}/>'
               if x.size and o["ls"] != "none" else "")
         if o["marker"] and x.size:
             el += _markers(x, y, o["marker"], o["color"])
         return el
     if kind == "fill":
-        el, x, y = _fill(sx, sy, o)
-        pts.append((x, y))
+        el, x, y, st = _fill(sx, sy, o)
+        pts.append((x, y, st))
         return el
     if kind in ("vline", "hline"):
         v = float((sx if kind == "vline" else sy)(np.array([o["v"]]))[0])
@@ -108,7 +112,8 @@ def _op(chart: "Chart", ax: "Axes", sx: "_Scale", sy: "_Scale", kind: str, o: di
         ok = np.isfinite(xa) & np.isfinite(xb) & np.isfinite(ya) & np.isfinite(yb)
         d = "".join(f"M{_f(a)} {_f(min(c, e))}H{_f(b)}V{_f(max(c, e))}H{_f(a)}Z"
                     for a, b, c, e in zip(xa[ok].tolist(), xb[ok].tolist(), ya[ok].tolist(), yb[ok].tolist()))
-        pts.append((0.5 * (xa[ok] + xb[ok]), yb[ok]))
+        xc = np.repeat(0.5 * (xa[ok] + xb[ok]), 2)
+        pts.append((xc, np.stack([ya[ok], yb[ok]], axis=1).ravel(), np.arange(xc.size) % 2 == 0))
         return f'<path d="{d}" fill="{text(o["color"])}"/>' if d else ""
     if kind == "image":
         e = o["extent"]
@@ -188,7 +193,26 @@ def _legend_entries(ax: "Axes") -> list[tuple[str, str, dict]]:
     return out
 
 
-def _legend(ax: "Axes", pts: list[tuple[np.ndarray, np.ndarray]], avoid: tuple | None) -> str:
+def _hits(box: tuple[float, float, float, float], pts: list[_Pts]) -> int:
+    """How many drawn points and line segments ``box`` (x, y, width, height) would cover."""
+    bx0, by0, bx1, by1 = box[0], box[1], box[0] + box[2], box[1] + box[3]
+    n = 0
+    for x, y, st in pts:
+        n += int(np.count_nonzero((x >= bx0) & (x <= bx1) & (y >= by0) & (y <= by1)))
+        if x.size < 2:
+            continue
+        seg = ~st[1:]
+        x1, y1, x2, y2 = x[:-1][seg], y[:-1][seg], x[1:][seg], y[1:][seg]
+        near = ((np.minimum(x1, x2) <= bx1) & (np.maximum(x1, x2) >= bx0) & (np.minimum(y1, y2) <= by1)
+                & (np.maximum(y1, y2) >= by0))
+        x1, y1, x2, y2 = x1[near], y1[near], x2[near], y2[near]
+        side = np.stack([(x2 - x1) * (cy - y1) - (y2 - y1) * (cx - x1)
+                         for cx, cy in ((bx0, by0), (bx1, by0), (bx0, by1), (bx1, by1))])
+        n += int(np.count_nonzero(~(np.all(side > 0, axis=0) | np.all(side < 0, axis=0))))
+    return n
+
+
+def _legend(ax: "Axes", pts: list[_Pts], avoid: tuple | None) -> str:
     entries = _legend_entries(ax)
     if not ax.legend or not entries:
         return ""
@@ -197,14 +221,12 @@ def _legend(ax: "Axes", pts: list[tuple[np.ndarray, np.ndarray]], avoid: tuple |
     row, pad, handle = fs * 1.3, 6.0, 2.2 * fs
     bw = pad * 2 + handle + 0.6 * fs + max(_text_w(lab, fs) for _, lab, _ in entries)
     bh = pad * 2 + row * len(entries)
-    px = np.concatenate([p[0] for p in pts]) if pts else np.empty(0)
-    py = np.concatenate([p[1] for p in pts]) if pts else np.empty(0)
     best, best_score = None, None
     for loc in _LEGEND_LOCS:
         vert, horiz = loc.split(" ") if " " in loc else ("center", loc)
         bx = {"left": x0 + 8, "right": x0 + w - 8 - bw, "center": x0 + (w - bw) / 2}[horiz]
         by = {"upper": y0 + 8, "lower": y0 + h - 8 - bh, "center": y0 + (h - bh) / 2}[vert]
-        score = int(np.count_nonzero((px >= bx) & (px <= bx + bw) & (py >= by) & (py <= by + bh)))
+        score = _hits((bx, by, bw, bh), pts)
         if avoid is not None and bx < avoid[0] + avoid[2] and avoid[0] < bx + bw and by < avoid[1] + avoid[3] \
                 and avoid[1] < by + bh:
             score += 10 ** 6
@@ -257,7 +279,7 @@ def draw_axes(chart: "Chart", ax: "Axes", prefix: str) -> str:
     """One panel as an SVG group: grid, ticks, data (clipped to the panel), frame, labels, legend."""
     sx, sy = chart.scales(ax)
     x0, y0, w, h = ax.box
-    pts: list[tuple[np.ndarray, np.ndarray]] = []
+    pts: list[_Pts] = []
     data = [_op(chart, ax, sx, sy, kind, o, pts) for kind, o in ax.ops]
     note, note_box = _note(ax)
     # a nested <svg> clips its content to its viewport: no clip path, no id, no url() reference

@@ -198,3 +198,23 @@ def test_rendering_the_report_does_not_import_matplotlib(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip() == "False"
     assert (tmp_path / "r.html").read_text().count('class="figure"') >= 3
+
+
+def test_the_legend_goes_where_it_covers_no_line():
+    """Lines count by their segments, not only their vertices: a vertical line whose two
+    vertices lie outside the panel still keeps the legend away."""
+    fig = Chart(1, 400)
+    ax = fig[0]
+    ax.plot([0.0, 10.0], [0.0, 10.0], color="#000", label="rising")  # corner to corner: upper right and lower left
+    ax.plot([1.0, 1.0], [-100.0, 100.0], color="#111", label="vertical")  # across upper and lower left
+    ax.xlim, ax.ylim, ax.legend = (0.0, 10.0), (0.0, 10.0), True
+    svg = fig.svg("f", "f")
+    bx, by, bw, bh = map(float, re.search(r'<g class="legend"><rect x="([\d.]+)" y="([\d.]+)" width="([\d.]+)" '
+                                          r'height="([\d.]+)"', svg).groups())
+    sx, sy = fig.scales(ax)
+
+    def inv(p: float, s) -> float:  # noqa: ANN001 - pixel back to data units
+        return s.lo + (p - s.p0) / (s.p1 - s.p0) * (s.hi - s.lo)
+
+    left, top = inv(bx, sx), inv(by, sy)
+    assert left > 1.0 and top < left, (left, top)  # lower right: clear of both lines
