@@ -257,26 +257,47 @@ def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart
                          "and the number of averages) — outside the swept range the FRF is not reliable.")
 
 
+def spectrogram_columns(y: np.ndarray, fs: float, nper: int, *, max_columns: int = 1200
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``scipy.signal.spectrogram(y, fs, nperseg=nper, noverlap=nper // 2, detrend="linear",
+    scaling="spectrum")`` at every ``max(1, n_segments // max_columns)``-th segment only.
+
+    The figure draws at most ``max_columns`` time columns: computing only those segments (one
+    vectorised detrend, window and FFT) is what scipy's whole spectrogram followed by a column
+    stride gives, without the segments that are not drawn (a segment-by-segment detrend loop,
+    and a spectrum of every segment in memory on a long log).
+    """
+    from scipy.signal import get_window
+
+    y = np.asarray(y, dtype=float)
+    step = nper - nper // 2
+    n_seg = (y.size - nper) // step + 1
+    pick = np.arange(0, n_seg, max(1, n_seg // max_columns))
+    frames = y[pick[:, None] * step + np.arange(nper)[None, :]]
+    tc = np.arange(nper) - (nper - 1) / 2.0
+    frames = frames - frames.mean(axis=1, keepdims=True) - np.outer(frames @ tc / (tc @ tc), tc)
+    win = get_window(("tukey", 0.25), nper)
+    X = np.fft.rfft(frames * win, axis=1)
+    S = (X.real ** 2 + X.imag ** 2) / win.sum() ** 2
+    S[:, 1:(-1 if nper % 2 == 0 else None)] *= 2.0              # one-sided
+    return np.fft.rfftfreq(nper, 1.0 / fs), (pick * step + nper / 2) / fs, S.T
+
+
 def fig_spectrogram(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
     sides = sides_of(log)
     s = next((x for x in sides if log.has(x[2]) and log.has(x[3])), None)
     if s is None:
         raise FigureSkipped("no chamber pressures")
-    from scipy import signal as sp_signal
-
     y = (log.channel(s[3]) - log.channel(s[2])) * BAR
     fs = log.rate_hz
     nper = int(min(2 ** int(np.round(np.log2(fs))), max(64, log.n_samples // 8)))
-    f, t, S = sp_signal.spectrogram(y, fs=fs, nperseg=nper, noverlap=nper // 2, detrend="linear",
-                                    scaling="spectrum")
     hi = min(0.5 * fs, 120.0)
+    f, t, S = spectrogram_columns(y, fs, nper, max_columns=1200)  # at most ~1200 time columns drawn
     k = f <= hi
-    # at most ~1200 time columns drawn
-    step = max(1, t.size // 1200)
-    db = 10 * np.log10(np.maximum(S[k][:, ::step], 1e-30))
+    db = 10 * np.log10(np.maximum(S[k], 1e-30))
     top = float(np.nanmax(db))
     fig, ax = new_figure(1, 4.6, right_px=130.0)
-    tt, ff = t[::step] + log.t[0], f[k]
+    tt, ff = t + log.t[0], f[k]
     dt, dfq = (tt[1] - tt[0]) if tt.size > 1 else 1.0, ff[1] - ff[0]
     ax[0].image(viridis((db - (top - 70.0)) / 70.0),
                 extent=(tt[0] - dt / 2, tt[-1] + dt / 2, ff[0] - dfq / 2, ff[-1] + dfq / 2))

@@ -4,6 +4,7 @@ hand-written SVG, no matplotlib), styling, flagged-band shading, mode lines, log
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from rigid.report._svg import Axes, Chart
 
@@ -52,9 +53,8 @@ def mode_lines(ax: Axes, modes: Sequence[tuple[str, float]], lo: float, hi: floa
             outside.append(f"{name} {f:.2f} Hz")
             continue
         c = color or ("#7b2cbf" if "mechanical" in name else "#008080")
-        kw = dict(color=c, ls="--" if name.startswith("1st") else (0, (1, 1.5)), lw=1.5,
-                  label=f"{name} {f:.2f} Hz" if label else None)
-        (ax.hline if horizontal else ax.vline)(f, **kw)
+        ls: Any = "--" if name.startswith("1st") else (0, (1, 1.5))
+        (ax.hline if horizontal else ax.vline)(f, color=c, ls=ls, lw=1.5, label=f"{name} {f:.2f} Hz" if label else None)
     return outside
 
 

@@ -117,10 +117,10 @@ def _op(chart: "Chart", ax: "Axes", sx: "_Scale", sy: "_Scale", kind: str, o: di
         return f'<path d="{d}" fill="{text(o["color"])}"/>' if d else ""
     if kind == "image":
         e = o["extent"]
-        xa, xb = (float(v) for v in sx(np.array(e[:2])))
-        ya, yb = (float(v) for v in sy(np.array(e[2:])))
-        return (f'<image x="{_f(min(xa, xb))}" y="{_f(min(ya, yb))}" width="{_f(abs(xb - xa))}" '
-                f'height="{_f(abs(yb - ya))}" preserveAspectRatio="none" style="image-rendering:pixelated" '
+        ix0, ix1 = (float(v) for v in sx(np.array(e[:2])))
+        iy0, iy1 = (float(v) for v in sy(np.array(e[2:])))
+        return (f'<image x="{_f(min(ix0, ix1))}" y="{_f(min(iy0, iy1))}" width="{_f(abs(ix1 - ix0))}" '
+                f'height="{_f(abs(iy1 - iy0))}" preserveAspectRatio="none" style="image-rendering:pixelated" '
                 f'href="{image_uri(o["rgb"][::-1])}"/>')
     raise ValueError(kind)  # pragma: no cover
 
@@ -221,7 +221,8 @@ def _legend(ax: "Axes", pts: list[_Pts], avoid: tuple | None) -> str:
     row, pad, handle = fs * 1.3, 6.0, 2.2 * fs
     bw = pad * 2 + handle + 0.6 * fs + max(_text_w(lab, fs) for _, lab, _ in entries)
     bh = pad * 2 + row * len(entries)
-    best, best_score = None, None
+    best: tuple[float, float] = (x0, y0)
+    best_score: int | None = None
     for loc in _LEGEND_LOCS:
         vert, horiz = loc.split(" ") if " " in loc else ("center", loc)
         bx = {"left": x0 + 8, "right": x0 + w - 8 - bw, "center": x0 + (w - bw) / 2}[horiz]

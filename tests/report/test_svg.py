@@ -218,3 +218,19 @@ def test_the_legend_goes_where_it_covers_no_line():
 
     left, top = inv(bx, sx), inv(by, sy)
     assert left > 1.0 and top < left, (left, top)  # lower right: clear of both lines
+
+
+@pytest.mark.parametrize("n, nper, cols", [(60_001, 1024, 1200), (30_000, 512, 20), (9_999, 255, 1200)])
+def test_spectrogram_columns_are_scipys_spectrogram_at_the_drawn_columns(n, nper, cols):
+    from scipy import signal
+
+    rng = np.random.default_rng(1)
+    t = np.arange(n) / 1000.0
+    y = np.sin(2 * np.pi * (3 * t + 2 * t ** 2)) + 0.3 * rng.normal(size=n) + 0.5 * t
+    f0, t0, s0 = signal.spectrogram(y, fs=1000.0, nperseg=nper, noverlap=nper // 2, detrend="linear",
+                                    scaling="spectrum")
+    f, tt, s = _figures.spectrogram_columns(y, 1000.0, nper, max_columns=cols)
+    step = max(1, t0.size // cols)
+    np.testing.assert_array_equal(f, f0)
+    np.testing.assert_allclose(tt, t0[::step], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(s, s0[:, ::step], rtol=1e-9, atol=1e-12 * s0.max())
