@@ -2,8 +2,9 @@
 
 Figures are inline SVG drawn by rigid itself (:mod:`rigid.report._svg`: no matplotlib), text
 searchable and zoomable, each with its accessible name; the spectrogram's raster is an embedded
-PNG ``data:`` URI; the style sheet is inline; there is no script and no external resource.  Order: verdict and operating window, modes, figures,
-parameters (with the change against the baseline), health, bands, fit, warnings, provenance.
+PNG ``data:`` URI; the style sheet is inline; there is no script and no external resource.
+Order: verdict and operating window, modes, figures, parameters (with the change against the
+baseline), health, bands, fit, warnings, provenance.
 """
 
 from __future__ import annotations
