@@ -41,7 +41,7 @@ h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;margin-top:1.6em;borde
 .window{font-size:1.15em;font-weight:600;margin-top:.6em}.reason{color:#555;font-size:.92em}
 table{border-collapse:collapse;margin:.6em 0;font-size:.93em}th,td{border:1px solid #ccc;padding:.25em .6em;
 text-align:left;vertical-align:top}th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
-tr.sig td{background:#fff0d9}figure{margin:1em 0}figure img,figure svg{width:100%;height:auto;border:1px solid #eee}
+tr.sig td{background:#fff0d9}figure{margin:1em 0}figure img,svg.figure{width:100%;height:auto;border:1px solid #eee}
 figcaption{color:#555;font-size:.92em}.sev-warning{color:#b36b00;font-weight:600}.sev-danger{color:#b00;font-weight:600}
 .skipped{color:#777;font-style:italic}
 """

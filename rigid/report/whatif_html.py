@@ -16,7 +16,7 @@ __all__ = ["render_whatif_html"]
 _KINDS = [("mechanical", 1), ("mechanical", 2), ("integrated", 1), ("integrated", 2)]
 _CSS = ("body{font:15px/1.4 sans-serif;max-width:1100px;margin:2em auto}td,th{padding:3px 10px;"
         "border-bottom:1px solid #ddd;text-align:left}td.num{text-align:right}tr.current td{background:#fff0d9;"
-        "font-weight:600}.standin{color:#b36b00;font-weight:600}.meta{color:#666}svg{width:100%;height:auto}")
+        "font-weight:600}.standin{color:#b36b00;font-weight:600}.meta{color:#666}svg.figure{width:100%;height:auto}")
 
 
 def _e(x: Any) -> str:
