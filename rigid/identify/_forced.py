@@ -58,7 +58,10 @@ def _runs(f: FloatArray, block: int) -> list[tuple[int, int, float]]:
     """Consecutive blocks whose median frequency stays within STEP_RTOL of the run's first."""
     n = f.size
     starts = list(range(0, n, block))
-    med = [float(np.median(f[a:min(a + block, n)])) for a in starts]
+    nb = n // block
+    med = np.median(f[: nb * block].reshape(nb, block), axis=1).tolist() if nb else []
+    if n > nb * block:
+        med.append(float(np.median(f[nb * block:])))
     runs: list[tuple[int, int, float]] = []
     a0, f0 = starts[0], med[0]
     for a, m in zip(starts[1:], med[1:]):

@@ -142,20 +142,25 @@ def _volume_rate(log, geo: Geometry, side: str, chamber: str, zname: str, pname:
 
 
 def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float | None,  # noqa: ANN001
-            include_flows: bool) -> LogData:
+            include_flows: bool, like: LogData | None = None) -> LogData:
     """Smoothed kinematics + raw forces (and flows), one common low-pass, decimated.
 
-    ``v_s`` None: Coulomb regressors for every value of :data:`V_S_GRID_M_S`.
+    ``v_s`` None: Coulomb regressors for every value of :data:`V_S_GRID_M_S`.  ``like``: an
+    earlier preparation of the same log whose excitation range and held frequencies are taken
+    (they do not depend on the cutoff or v_s) instead of analysing the command again.
     """
     from rigid.identify._regress import lowpass_decimate
 
     rate = log.rate_hz
-    cmd = log.command("left") if log.dof == 2 else log.command()
-    zname = "z_left" if log.dof == 2 else "z"
-    ref = cmd if cmd is not None and np.ptp(cmd) > 0 else states[zname].value
-    f_lo, f_hi = excitation_range_hz(ref, rate)
-    steps_hz = _held_frequencies(ref, rate)
-    del ref
+    if like is not None:
+        (f_lo, f_hi), steps_hz = like.f_exc_hz, like.steps_hz
+    else:
+        cmd = log.command("left") if log.dof == 2 else log.command()
+        zname = "z_left" if log.dof == 2 else "z"
+        ref = cmd if cmd is not None and np.ptp(cmd) > 0 else states[zname].value
+        f_lo, f_hi = excitation_range_hz(ref, rate)
+        steps_hz = _held_frequencies(ref, rate)
+        del ref
     fc = cutoff_hz or min(max(3.0 * f_hi, 5.0), 0.4 * rate)
     # columns are built lazily (one zero-argument function each) and filtered one at a time, so
     # a long log never holds more than a couple of full-rate temporaries (1 h at 2 kHz: 7.2 M rows);

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative", "N_BLOCKS"]
+__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative", "N_BLOCKS", "collinear_pairs"]
 
 #: contiguous blocks per log (group) of the block-jackknife spread that widens the Newey-West
 #: covariance where the model does not describe the log equally well throughout
@@ -124,8 +124,14 @@ def _bartlett(g: FloatArray, lag: int) -> FloatArray:
     c = np.zeros((g.shape[0] + 2 * L + 1, g.shape[1]))
     c[L + 1: L + 1 + g.shape[0]] = g
     np.cumsum(c, axis=0, out=c)
-    h = c[L + 1:] - c[: -L - 1]
-    return (h.T @ h) / (L + 1.0)
+    out = np.zeros((g.shape[1], g.shape[1]))
+    n_h = c.shape[0] - L - 1
+    step = 1 << 16  # the window sums in pieces: no second array of the scores' size
+    for a in range(0, n_h, step):
+        b = min(a + step, n_h)
+        h = c[a + L + 1: b + L + 1] - c[a:b]
+        out += h.T @ h
+    return out / (L + 1.0)
 
 
 def _require_finite(X: FloatArray, y: FloatArray, w: FloatArray, names: list[str] | tuple[str, ...]) -> None:
@@ -211,6 +217,12 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
         cov, inflation = _jackknife_widened(cov, Xw, yw, _block_ids(y.size, groups, time_index, blocks),
                                             noise_xtx)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+    return LSFit(names=tuple(names), values=b, cov=cov, cond=cond, rms_residual=float(np.sqrt(np.mean(e**2))),
+                 n_rows=int(y.size), lag=int(lag), collinear=collinear_pairs(names, cov), inflation=inflation)
+
+
+def collinear_pairs(names: list[str] | tuple[str, ...], cov: FloatArray) -> tuple[tuple[str, str, float], ...]:
+    """Parameter pairs whose estimate correlation exceeds 0.95 in magnitude."""
     sd = np.sqrt(np.clip(np.diag(cov), 0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sd, sd)
@@ -219,8 +231,7 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
         for j in range(i + 1, len(names)):
             if np.isfinite(corr[i, j]) and abs(corr[i, j]) > 0.95:
                 pairs.append((names[i], names[j], float(corr[i, j])))
-    return LSFit(names=tuple(names), values=b, cov=cov, cond=cond, rms_residual=float(np.sqrt(np.mean(e**2))),
-                 n_rows=int(y.size), lag=int(lag), collinear=tuple(pairs), inflation=inflation)
+    return tuple(pairs)
 
 
 def _block_ids(n: int, groups: npt.NDArray[np.intp] | None, time_index: npt.NDArray[np.intp] | None,

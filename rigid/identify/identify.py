@@ -336,8 +336,8 @@ def _split_at_speed(mech: MechanicsFit, logs: list, states: list, data: list[Log
         fcs = [min(factor * d.cutoff_hz, 0.4 * lg.rate_hz) for lg, d in zip(logs, data)]
         if all(fc <= 1.2 * d.cutoff_hz for fc, d in zip(fcs, data)):
             break
-        wide = [prepare(lg, st, geo, cutoff_hz=fc, v_s=v_s, include_flows=False)
-                for lg, st, fc in zip(logs, states, fcs)]
+        wide = [prepare(lg, st, geo, cutoff_hz=fc, v_s=v_s, include_flows=False, like=d)
+                for lg, st, fc, d in zip(logs, states, fcs, data)]
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             other = fit_mechanics(wide, geo, known=known, smoothing_m_s=v_s)
@@ -362,7 +362,7 @@ def _cutoff_sensitivity(mech: MechanicsFit, logs: list, states: list, data: list
         fc2 = min(2.0 * d.cutoff_hz, 0.4 * lg.rate_hz)
         if fc2 <= 1.2 * d.cutoff_hz:
             return mech
-        wide.append(prepare(lg, st, geo, cutoff_hz=fc2, v_s=mech.smoothing_m_s, include_flows=False))
+        wide.append(prepare(lg, st, geo, cutoff_hz=fc2, v_s=mech.smoothing_m_s, include_flows=False, like=d))
     at_speed = any(n.startswith(AT_SPEED_NOTE) for n in mech.notes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

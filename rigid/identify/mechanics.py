@@ -26,6 +26,7 @@ import numpy.typing as npt
 from rigid.exceptions import IdentifiabilityWarning, IdentificationError
 from rigid.identify._prep import Geometry, LogData
 from rigid.identify._regress import N_BLOCKS, LSFit, fit_wls
+from rigid.identify._stacked import Fallback, Stacked
 from rigid.parameters import known_columns
 
 __all__ = ["MechanicsFit", "fit_mechanics", "EXCITATION_THRESHOLD", "AT_SPEED_M_S", "AT_SPEED_NOTE",
@@ -196,6 +197,19 @@ class _System:
                  "FcL": -l1 * sL, "FcR": l2 * sR, f"M0_{i}": np.ones(n)}
         return (heave, c["FL"] + c["FR"]), (pitch, -l1 * c["FL"] + l2 * c["FR"])
 
+    def terms(self, i: int, k: int) -> tuple[tuple[dict[str, list[tuple[str, float]]], list[tuple[str, float]]], ...]:
+        """:meth:`equations` as linear combinations of log i's signals (``"1"``: a constant):
+        column -> [(signal, coefficient)], and the target's."""
+        if self.geo.dof == 1:
+            return (({"m": [("a", 1.0)], "k": [("z", 1.0)], "c": [("v", 1.0)], "Fc": [(f"s{k}", 1.0)],
+                      f"F0_{i}": [("1", 1.0)]}, [("F", 1.0)]),)
+        l1, l2 = self.geo.arm_left_m, self.geo.arm_right_m
+        heave = {"m": [("a", 1.0)], "kzz": [("z", 1.0)], "kzt": [("th", 1.0)], "czz": [("v", 1.0)],
+                 "czt": [("om", 1.0)], "FcL": [(f"sL{k}", 1.0)], "FcR": [(f"sR{k}", 1.0)], f"F0_{i}": [("1", 1.0)]}
+        pitch = {"J": [("al", 1.0)], "kzt": [("z", 1.0)], "ktt": [("th", 1.0)], "czt": [("v", 1.0)],
+                 "ctt": [("om", 1.0)], "FcL": [(f"sL{k}", -l1)], "FcR": [(f"sR{k}", l2)], f"M0_{i}": [("1", 1.0)]}
+        return (heave, [("FL", 1.0), ("FR", 1.0)]), (pitch, [("FL", -l1), ("FR", l2)])
+
     def build(self, k: int) -> tuple[FloatArray, FloatArray, np.ndarray, np.ndarray, np.ndarray]:
         """X, y, equation group, log index and time index of every row (v_s index k)."""
         X_rows, y_rows, groups, logs_of, tidx = [], [], [], [], []
@@ -271,12 +285,9 @@ def _friction_law_cov(fit: LSFit, system: _System, X: FloatArray, y: FloatArray,
     friction that varies with speed); the shift of every parameter (friction: the sum of both shapes, the friction
     at speed) is added as a correlated error.  With the right law the shift is at noise level.
     """
-    n_grid = len(system.data[0].v_grid)
-    kx = kbest + 4 if kbest + 4 < n_grid else kbest - 4
-    if not 0 <= kx < n_grid or kx == kbest:
-        kx = 0 if kbest != 0 else n_grid - 1
+    kx = _friction_law_index(kbest, len(system.data[0].v_grid))
     fric = [i for i, n in enumerate(fit.names) if n in ("Fc", "FcL", "FcR")]
-    if not fric or kx == kbest:
+    if not fric or kx is None:
         return fit
     Xx = system.build(kx)[0][:, fric]
     Xa = np.hstack([X, Xx]) * w[:, None]
@@ -284,19 +295,31 @@ def _friction_law_cov(fit: LSFit, system: _System, X: FloatArray, y: FloatArray,
     sc[sc == 0] = 1.0
     b = np.linalg.lstsq(Xa / sc, y * w, rcond=None)[0] / sc
     p = len(fit.names)
-    d = b[:p] - fit.values
-    d[fric] += b[p:]
+    return _widened(fit, b[:p] - fit.values, b[p:], fric)
+
+
+def _friction_law_index(kbest: int, n_grid: int) -> int | None:
+    """The grid index of the second Coulomb regressor of :func:`_friction_law_cov` (None: none)."""
+    kx = kbest + 4 if kbest + 4 < n_grid else kbest - 4
+    if not 0 <= kx < n_grid or kx == kbest:
+        kx = 0 if kbest != 0 else n_grid - 1
+    return None if kx == kbest else kx
+
+
+def _widened(fit: LSFit, shift: FloatArray, extra: FloatArray, fric: list[int]) -> LSFit:
+    """``fit`` widened by the shift of its parameters to the two-shape solution (``extra``: the
+    second shape's coefficients; friction at speed is the sum of both shapes)."""
+    d = shift.copy()
+    d[fric] += extra
     return replace(fit, cov=fit.cov + np.outer(d, d))
 
 
-def _speeds(system: _System) -> FloatArray:
-    """Per row of :meth:`_System.build`: the slowest cylinder's |velocity| at that instant and
-    the instants around it within the common low-pass's response (one period of its cutoff on
-    each side: the filter smears the stick and reversal forces that far) [m/s]."""
+def _log_speeds(system: _System) -> list[FloatArray]:
+    """Per log: the slowest cylinder's |velocity| around each instant (see :func:`_speeds`)."""
     from scipy.ndimage import minimum_filter1d
 
     out = []
-    for i, d in enumerate(system.data):
+    for d in system.data:
         c = d.cols
         if system.geo.dof == 1:
             sp = np.abs(c["v"])
@@ -304,9 +327,16 @@ def _speeds(system: _System) -> FloatArray:
             l1, l2 = system.geo.arm_left_m, system.geo.arm_right_m
             sp = np.minimum(np.abs(c["v"] - l1 * c["om"]), np.abs(c["v"] + l2 * c["om"]))
         guard = int(np.ceil(d.rate_hz / d.cutoff_hz))
-        sp = minimum_filter1d(sp, size=2 * guard + 1, mode="nearest")
-        out += [sp] * len(system.equations(i, 0))
-    return np.concatenate(out)
+        out.append(minimum_filter1d(sp, size=2 * guard + 1, mode="nearest"))
+    return out
+
+
+def _speeds(system: _System) -> FloatArray:
+    """Per row of :meth:`_System.build`: the slowest cylinder's |velocity| at that instant and
+    the instants around it within the common low-pass's response (one period of its cutoff on
+    each side: the filter smears the stick and reversal forces that far) [m/s]."""
+    n_eq = len(system.terms(0, 0))
+    return np.concatenate([sp for sp in _log_speeds(system) for _ in range(n_eq)])
 
 
 def split_uncertain(fit: LSFit) -> bool:
@@ -342,8 +372,12 @@ def _at_speed(fit: LSFit, system: _System, X: FloatArray, y: FloatArray, w: Floa
                    blocks=N_BLOCKS)
     if not np.all(np.isfinite(fast.values)):
         return fit, None
-    return fast, (f"{AT_SPEED_NOTE}; the equations are solved on the {100 * keep.mean():.0f} % of instants with every cylinder faster than "
-                  f"{AT_SPEED_M_S * 1e3:.0f} mm/s, where friction is its sliding value")
+    return fast, _at_speed_note(keep.mean())
+
+
+def _at_speed_note(share: float) -> str:
+    return (f"{AT_SPEED_NOTE}; the equations are solved on the {100 * share:.0f} % of instants with every cylinder "
+            f"faster than {AT_SPEED_M_S * 1e3:.0f} mm/s, where friction is its sliding value")
 
 
 def _fit_notes(fit: LSFit, undetermined: dict[str, str]) -> list[str]:
@@ -355,6 +389,78 @@ def _fit_notes(fit: LSFit, undetermined: dict[str, str]) -> list[str]:
             continue
         notes.append(f"{a} and {b} are strongly correlated (r = {r:+.2f}); their split is uncertain.")
     return notes
+
+
+def _solve_rows(system: _System, grid: tuple, k0: int, lag: int, at_speed: bool | None
+                ) -> tuple[LSFit, list[tuple[float, float]], int, tuple[LSFit, str | None]]:
+    """The fit on the explicit regressor matrix: (fit with the grid's and the friction law's
+    widening, the v_s profile, the best grid index, the at-speed result of :func:`_at_speed`)."""
+    X, y, g, lg_, ti = system.build(k0)
+    w = _equation_weights(X, y, g, system.names)
+    # profile the Coulomb velocity scale v_s: weighted residual sum of squares per grid value
+    profile, sols = _profile_vs(system, X, k0, y, w, grid)
+    kbest = int(np.argmin([r for _, r in profile]))
+    if kbest != k0:
+        X = system.build(kbest)[0]
+    # covariance: scores of the heave and pitch equations at one instant summed (one log = one group)
+    fit = fit_wls(X, y, system.names, weights=w, lag=lag, groups=lg_, time_index=ti, blocks=N_BLOCKS)
+    if len(grid) > 1:
+        fit = _grid_cov(fit, sols, kbest)
+        fit = _friction_law_cov(fit, system, X, y, w, kbest)
+    fast = _at_speed(fit, system, X, y, w, lg_, ti, lag, force=at_speed) if at_speed is not False else (fit, None)
+    return fit, profile, kbest, fast
+
+
+def _solve_stacked(system: _System, grid: tuple, k0: int, lag: int, at_speed: bool | None
+                   ) -> tuple[LSFit, list[tuple[float, float]], int, tuple[LSFit, str | None]]:
+    """:func:`_solve_rows` from the per-log signal Gram matrices (:mod:`rigid.identify._stacked`):
+    the same solution and covariance, rounding aside; :class:`Fallback` when too ill-conditioned."""
+    st = Stacked(system.data, system.terms, system.names, system.known_cols, N_BLOCKS)
+    grams = st.grams()
+    if not all(np.all(np.isfinite(G)) for gi in grams for G in gi):
+        raise Fallback  # the explicit path names the non-finite regressors
+    # row weights 1 / (residual RMS of the row's equation) from an unweighted first fit
+    ones = np.ones(len(system.data) * st.n_eq)
+    b0 = st.solve(st.normal(k0, ones, grams)).values
+    sd = st.equation_rms(k0, b0)
+    w = np.where(sd > 0, 1.0 / np.where(sd > 0, sd, 1.0), 1.0)
+    profile: list[tuple[float, float]] = []
+    for k in range(len(grid)):
+        A = st.normal(k, w, grams)
+        profile.append((float(grid[k]), st.rss(A, st.solve(A).values)))
+    kbest = int(np.argmin([r for _, r in profile]))
+    fit = st.fit(kbest, w, lag)
+    if len(grid) > 1:
+        # the neighbours' solutions as changes from this one (the grid widening is their difference)
+        sols = [st.change(k, w) if abs(k - kbest) == 1 else np.zeros(len(fit.names)) for k in range(len(grid))]
+        fit = _grid_cov(fit, sols, kbest)
+        kx = _friction_law_index(kbest, len(system.data[0].v_grid))
+        fric = [n for n in fit.names if n in ("Fc", "FcL", "FcR")]
+        if fric and kx is not None:
+            delta = st.change(kbest, w, {n: kx for n in fric})
+            p = len(fit.names)
+            fit = _widened(fit, delta[:p], delta[p:], [fit.names.index(n) for n in fric])
+    if at_speed is False or not (at_speed or split_uncertain(fit)):
+        return fit, profile, kbest, (fit, None)
+    return fit, profile, kbest, _at_speed_stacked(fit, system, st, w, kbest, lag)
+
+
+def _at_speed_stacked(fit: LSFit, system: _System, st: Stacked, w: FloatArray, kbest: int, lag: int
+                      ) -> tuple[LSFit, str | None]:
+    """:func:`_at_speed` (the split already found uncertain) from signal Gram matrices."""
+    sps = _log_speeds(system)
+    keep_i = [sp >= AT_SPEED_M_S for sp in sps]
+    sp = np.concatenate([x for x in sps for _ in range(st.n_eq)])
+    keep = sp >= AT_SPEED_M_S
+    if keep.mean() < AT_SPEED_MIN_SHARE or np.percentile(sp[keep], 90) < AT_SPEED_MIN_SPAN * AT_SPEED_M_S:
+        return fit, None
+    A = st.normal(kbest, w, st.grams(keep_i))
+    if np.any(np.diag(A)[:-1] <= 0):  # a regressor without a sample at speed: singular
+        return fit, None
+    fast = st.fit(kbest, w, lag, keep=keep_i)
+    if not np.all(np.isfinite(fast.values)):
+        return fit, None
+    return fast, _at_speed_note(keep.mean())
 
 
 def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float], smoothing_m_s: float | None,
@@ -382,23 +488,15 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
     system = _System(data=data, geo=geo, names=names, known_cols=known_cols)
     lag = _lag(data)
     k0 = int(np.argmin(np.abs(np.log(np.asarray(grid) / 1e-3))))
-    X, y, g, lg_, ti = system.build(k0)
-    w = _equation_weights(X, y, g, names)
-    # profile the Coulomb velocity scale v_s: weighted residual sum of squares per grid value
-    profile, sols = _profile_vs(system, X, k0, y, w, grid)
-    kbest = int(np.argmin([r for _, r in profile]))
-    if kbest != k0:
-        X = system.build(kbest)[0]
-    # covariance: scores of the heave and pitch equations at one instant summed (one log = one group)
-    fit = fit_wls(X, y, names, weights=w, lag=lag, groups=lg_, time_index=ti, blocks=N_BLOCKS)
+    try:
+        fit, profile, kbest, (fast, why) = _solve_stacked(system, grid, k0, lag, at_speed)
+    except Fallback:  # too ill-conditioned for the normal equations: the explicit regressors
+        fit, profile, kbest, (fast, why) = _solve_rows(system, grid, k0, lag, at_speed)
     if len(grid) > 1:
-        fit = _grid_cov(fit, sols, kbest)
-        fit = _friction_law_cov(fit, system, X, y, w, kbest)
         smoothing_m_s = float(grid[kbest])
         if kbest in (0, len(grid) - 1):
             notes.append(f"the Coulomb velocity scale v_s sits at the edge of the profiled grid "
                          f"({smoothing_m_s * 1e3:.2g} mm/s); friction may be poorly described by tanh(v / v_s)")
-    fast, why = _at_speed(fit, system, X, y, w, lg_, ti, lag, force=at_speed) if at_speed is not False else (fit, None)
     if why is not None:
         fit = fast
         notes = [n for n in notes if not n.startswith("the Coulomb velocity scale")] + [why]
