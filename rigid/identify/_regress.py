@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative", "N_BLOCKS", "collinear_pairs"]
+__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative", "N_BLOCKS", "collinear_pairs", "BartlettStream"]
 
 #: contiguous blocks per log (group) of the block-jackknife spread that widens the Newey-West
 #: covariance where the model does not describe the log equally well throughout
@@ -132,6 +132,47 @@ def _bartlett(g: FloatArray, lag: int) -> FloatArray:
         h = c[a + L + 1: b + L + 1] - c[a:b]
         out += h.T @ h
     return out / (L + 1.0)
+
+
+class BartlettStream:
+    """:func:`_bartlett` of scores fed in time order, a piece at a time (no array of all the
+    scores): the window sums h_t of the last ``lag + 1`` scores are formed per piece from the
+    previous piece's last ``lag`` rows.
+
+    Parameters
+    ----------
+    p : int
+        Columns of the scores.
+    lag : int
+    n : int
+        Rows that will be fed in total (the lag is capped at ``n - 1``, as in :func:`_bartlett`).
+    """
+
+    def __init__(self, p: int, lag: int, n: int) -> None:
+        self.L = int(max(0, min(lag, n - 1)))
+        self.carry = np.zeros((self.L, p))
+        self.S = np.zeros((p, p))
+
+    def feed(self, g: FloatArray) -> None:
+        """Add the next rows of scores (time order)."""
+        L = self.L
+        if L == 0:
+            self.S += g.T @ g
+            return
+        c = np.zeros((L + g.shape[0] + 1, g.shape[1]))
+        c[1: L + 1] = self.carry
+        c[L + 1:] = g
+        np.cumsum(c, axis=0, out=c)
+        h = c[L + 1:] - c[: g.shape[0]]
+        self.S += h.T @ h
+        self.carry = np.concatenate([self.carry, g])[-L:]
+
+    def result(self) -> FloatArray:
+        """The Bartlett-weighted sum (the windows running off the end included)."""
+        if self.L:
+            self.feed(np.zeros((self.L, self.S.shape[0])))
+            self.carry[:] = 0.0
+        return self.S / (self.L + 1.0)
 
 
 def _require_finite(X: FloatArray, y: FloatArray, w: FloatArray, names: list[str] | tuple[str, ...]) -> None:

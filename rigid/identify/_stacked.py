@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from rigid.identify._regress import LSFit, _bartlett, collinear_pairs
+from rigid.identify._regress import BartlettStream, LSFit, collinear_pairs
 
 __all__ = ["Fallback", "Stacked", "COND_MAX"]
 
@@ -229,20 +229,29 @@ class Stacked:
             h.append([])
             if not times:
                 continue
-            last = times[-1]
-            g = np.zeros((int(last.stop if isinstance(last, slice) else last[-1] + 1), p))
-            for tb in times:
+            # the scores of the equations at one instant summed, fed in time order (zero at the
+            # instants left out) to the Newey-West sum of this log
+            span = [(tb.start, tb.stop) if isinstance(tb, slice) else (int(tb[0]), int(tb[-1]) + 1) for tb in times]
+            nw = BartlettStream(p, lag, span[-1][1])
+            end = 0
+            for tb, (a, z) in zip(times, span):
                 Sb = self._signal_block(i, tb)
+                g = np.zeros((z - a, p))
+                at = slice(None) if isinstance(tb, slice) else tb - a
                 hb = []
                 for cj, Tj, wj in zip(c, Ts, wi):
                     e = wj * (Sb @ cj)  # weighted residual
                     sse += float(e @ e)
                     u = wj * e
-                    g[tb] += (Sb * u[:, None]) @ Tj
+                    g[at] += (Sb * u[:, None]) @ Tj
                     hb.append(Sb.T @ u)
                 h[i].append(hb)
                 nrow += len(Ms) * Sb.shape[0]
-            S_nw += _bartlett(g, lag)
+                if a > end:
+                    nw.feed(np.zeros((a - end, p)))
+                nw.feed(g)
+                end = z
+            S_nw += nw.result()
         self._h = h
         cov = (sol.inv_s @ S_nw @ sol.inv_s) / np.outer(scale, scale)
         # one step of iterative refinement: the normal equations' rounding (~cond^2 eps) down to

@@ -283,10 +283,10 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
     notes += [str(w.message) for w in caught]
     if cutoff_hz is None:
         first = mech
-        mech, wide_data = _split_at_speed(mech, logs, states, data, geo, known, smoothing_m_s)
+        mech, cutoffs = _split_at_speed(mech, logs, states, data, geo, known, smoothing_m_s)
         if mech is not first:
             notes = [n_ for n_ in notes if n_ not in first.notes] + list(mech.notes)
-        mech = _cutoff_sensitivity(mech, logs, states, wide_data, geo, known)
+        mech = _cutoff_sensitivity(mech, logs, states, data, cutoffs, geo, known)
     t0 = _lap(timings, "mechanics", t0)
     hyd: dict[str, SideHydraulics] = {}
     sides = ("left", "right") if geo.dof == 2 else ("left",)
@@ -320,18 +320,20 @@ SPLIT_CUTOFF_FACTORS = (2.0, 4.0, 8.0)
 
 
 def _split_at_speed(mech: MechanicsFit, logs: list, states: list, data: list[LogData], geo: Geometry,
-                    known: dict[str, float], v_s: float | None) -> tuple[MechanicsFit, list[LogData]]:
+                    known: dict[str, float], v_s: float | None) -> tuple[MechanicsFit, list[float]]:
     """Where viscous damping and Coulomb friction are strongly correlated and the default
     low-pass leaves too few instants at speed (the moves of a pulse log last a few samples of
     the decimated log), solve the equations again with a wider common low-pass (2x, 4x, 8x,
     up to 0.4x the sample rate) until the at-speed solution of :func:`fit_mechanics` applies.
 
-    Returns the mechanics and the prepared data they rest on (the input ones when unchanged).
+    Returns the mechanics and the common low-pass of each log they rest on (the input ones'
+    when unchanged); the wider preparations are let go here (long logs: they are large).
     """
     from rigid.identify.mechanics import split_uncertain
 
+    same = [d.cutoff_hz for d in data]
     if not split_uncertain(mech.fit) or any(n.startswith(AT_SPEED_NOTE) for n in mech.notes):
-        return mech, data
+        return mech, same
     for factor in SPLIT_CUTOFF_FACTORS:
         fcs = [min(factor * d.cutoff_hz, 0.4 * lg.rate_hz) for lg, d in zip(logs, data)]
         if all(fc <= 1.2 * d.cutoff_hz for fc, d in zip(fcs, data)):
@@ -341,32 +343,35 @@ def _split_at_speed(mech: MechanicsFit, logs: list, states: list, data: list[Log
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             other = fit_mechanics(wide, geo, known=known, smoothing_m_s=v_s)
+        del wide
         if any(n.startswith(AT_SPEED_NOTE) for n in other.notes) and other.fit.names == mech.fit.names:
-            return other, wide
-    return mech, data
+            return other, fcs
+    return mech, same
 
 
-def _cutoff_sensitivity(mech: MechanicsFit, logs: list, states: list, data: list[LogData], geo: Geometry,
-                        known: dict[str, float]) -> MechanicsFit:
+def _cutoff_sensitivity(mech: MechanicsFit, logs: list, states: list, data: list[LogData], cutoffs: list[float],
+                        geo: Geometry, known: dict[str, float]) -> MechanicsFit:
     """Widen the mechanics' covariance by the estimate's sensitivity to the common low-pass.
 
     With the right model the equation of motion holds at every frequency and the cutoff only
     trades noise for information; where the model misses something (valve or loop dynamics,
     a friction law) the estimate moves with the band it is fitted on.  The equations are
-    solved once more with twice the cutoff and the shift is added as a correlated error.
+    solved once more with twice the cutoff (``cutoffs``: the ones ``mech`` rests on) and the
+    shift is added as a correlated error.
     """
     from dataclasses import replace
 
     wide = []
-    for lg, st, d in zip(logs, states, data):
-        fc2 = min(2.0 * d.cutoff_hz, 0.4 * lg.rate_hz)
-        if fc2 <= 1.2 * d.cutoff_hz:
+    for lg, st, d, fc in zip(logs, states, data, cutoffs):
+        fc2 = min(2.0 * fc, 0.4 * lg.rate_hz)
+        if fc2 <= 1.2 * fc:
             return mech
         wide.append(prepare(lg, st, geo, cutoff_hz=fc2, v_s=mech.smoothing_m_s, include_flows=False, like=d))
     at_speed = any(n.startswith(AT_SPEED_NOTE) for n in mech.notes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         other = fit_mechanics(wide, geo, known=known, smoothing_m_s=mech.smoothing_m_s, at_speed=at_speed or False)
+    del wide
     if other.fit.names != mech.fit.names:
         return mech
     dv = other.fit.values - mech.fit.values
