@@ -109,8 +109,8 @@ class Stacked:
     def grams(self, keep: list | None = None) -> list[list[FloatArray]]:
         """Per log, per time block: S_b^T S_b (cached for ``keep`` None)."""
         key = None if keep is None else id(keep)
-        if key is None and None in self._grams:
-            return self._grams[None]
+        if key in self._grams and self._grams[key][0] is keep:
+            return self._grams[key][1]
         out = []
         for i in range(len(self.data)):
             gi = []
@@ -118,8 +118,7 @@ class Stacked:
                 S = self._signal_block(i, tb)
                 gi.append(S.T @ S)
             out.append(gi)
-        if key is None:
-            self._grams[None] = out
+        self._grams[key] = (keep, out)
         return out
 
     # -- linear maps -----------------------------------------------------------------------
@@ -234,19 +233,23 @@ class Stacked:
             span = [(tb.start, tb.stop) if isinstance(tb, slice) else (int(tb[0]), int(tb[-1]) + 1) for tb in times]
             nw = BartlettStream(p, lag, span[-1][1])
             end = 0
+            ne = len(Ms)
+            maps = np.column_stack(c + Ts)  # residuals, then each equation's scaled regressors
             for tb, (a, z) in zip(times, span):
                 Sb = self._signal_block(i, tb)
+                P = Sb @ maps
+                E = P[:, :ne] * np.asarray(wi)  # weighted residuals
+                sse += float(np.sum(E * E))
+                U = E * np.asarray(wi)
                 g = np.zeros((z - a, p))
                 at = slice(None) if isinstance(tb, slice) else tb - a
-                hb = []
-                for cj, Tj, wj in zip(c, Ts, wi):
-                    e = wj * (Sb @ cj)  # weighted residual
-                    sse += float(e @ e)
-                    u = wj * e
-                    g[at] += (Sb * u[:, None]) @ Tj
-                    hb.append(Sb.T @ u)
-                h[i].append(hb)
-                nrow += len(Ms) * Sb.shape[0]
+                sc = U[:, 0:1] * P[:, ne:ne + p]
+                for j in range(1, ne):
+                    sc += U[:, j:j + 1] * P[:, ne + j * p: ne + (j + 1) * p]
+                g[at] = sc
+                H = Sb.T @ U
+                h[i].append([H[:, j] for j in range(ne)])
+                nrow += ne * Sb.shape[0]
                 if a > end:
                     nw.feed(np.zeros((a - end, p)))
                 nw.feed(g)
