@@ -83,8 +83,8 @@ def _stack_scores(g: FloatArray, groups: npt.NDArray[np.intp], time_index: npt.N
     np.maximum.at(tmax, ginv, time_index)
     offs[1:] = np.cumsum(tmax + 1)
     key = offs[ginv] + time_index
-    out = np.zeros((int(offs[-1]), g.shape[1]))
-    np.add.at(out, key, g)
+    # one bincount per column: the same additions in the same (row) order as np.add.at
+    out = np.column_stack([np.bincount(key, weights=g[:, j], minlength=int(offs[-1])) for j in range(g.shape[1])])
     gid = np.repeat(np.arange(ug.size), tmax + 1)
     return out, gid
 
@@ -235,11 +235,20 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
     scale = np.sqrt(np.sum(Xw**2, axis=0))
     scale[scale == 0] = 1.0
     Xs = Xw / scale
-    U, s, Vt = np.linalg.svd(Xs, full_matrices=False)
+    # the SVD of the tall Xs through its R factor: Xs = Q R, R = U_r S V^T, so U^T yw is
+    # U_r^T (Q^T yw), the last column of the R factor of [Xs | yw] (no (n, p) U is formed)
+    p = Xs.shape[1]
+    if Xs.shape[0] > p:
+        R = np.linalg.qr(np.column_stack([Xs, yw]), mode="r")
+        Ur, s, Vt = np.linalg.svd(R[:p, :p])
+        uty = Ur.T @ R[:p, p]
+        del R
+    else:  # no more rows than columns: the SVD itself
+        U, s, Vt = np.linalg.svd(Xs, full_matrices=False)
+        uty = U.T @ yw
     tol = s[0] * max(Xs.shape) * np.finfo(float).eps
     sinv = np.where(s > tol, 1.0 / np.where(s > tol, s, 1.0), 0.0)
-    bs = Vt.T @ (sinv * (U.T @ yw))
-    del U  # (n, p): not needed again (a long log's regressions have ~1e6 rows)
+    bs = Vt.T @ (sinv * uty)
     XtX_inv_s = (Vt.T * sinv**2) @ Vt          # (Xs^T Xs)^-1
     if noise_xtx is not None:
         A = Xs.T @ Xs - noise_xtx / np.outer(scale, scale)
