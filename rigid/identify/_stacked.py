@@ -209,53 +209,25 @@ class Stacked:
         return np.array(out)
 
     def fit(self, k: int, w: FloatArray, lag: int, keep: list | None = None) -> LSFit:
-        """The weighted fit with the Newey-West covariance widened by the block jackknife."""
+        """The weighted fit with the Newey-West covariance widened by the block jackknife.
+
+        ``keep``: per log, the instants to use (None: all).  The fit's residuals are kept for
+        :meth:`xt_e` and :meth:`change`.
+        """
         grams = self.grams(keep)
-        A = self.normal(k, w, grams)
-        sol = self.solve(A)
+        sol = self.solve(self.normal(k, w, grams))
         b, scale = sol.values, sol.scale
         p = b.size
         S_nw = np.zeros((p, p))
         sse, nrow = 0.0, 0
-        # per log, equation and block: S^T (w^2 e), for X^T W^2 e of any design (see :meth:`xt_e`)
-        h: list[list[list[FloatArray]]] = []
+        # per log, block and equation: S^T (w^2 e), for X^T W^2 e of any design (see :meth:`xt_e`)
+        self._h = []
         for i in range(len(self.data)):
-            Ms = self.maps(i, k)
-            Ts = [M[:, :-1] / scale for M in Ms]
-            c = [M[:, -1] - M[:, :-1] @ b for M in Ms]
-            wi = [w[i * self.n_eq + j] for j in range(len(Ms))]
-            times = self._times(i, None if keep is None else keep[i])
-            h.append([])
-            if not times:
-                continue
-            # the scores of the equations at one instant summed, fed in time order (zero at the
-            # instants left out) to the Newey-West sum of this log
-            span = [(tb.start, tb.stop) if isinstance(tb, slice) else (int(tb[0]), int(tb[-1]) + 1) for tb in times]
-            nw = BartlettStream(p, lag, span[-1][1])
-            end = 0
-            ne = len(Ms)
-            maps = np.column_stack(c + Ts)  # residuals, then each equation's scaled regressors
-            for tb, (a, z) in zip(times, span):
-                Sb = self._signal_block(i, tb)
-                P = Sb @ maps
-                E = P[:, :ne] * np.asarray(wi)  # weighted residuals
-                sse += float(np.sum(E * E))
-                U = E * np.asarray(wi)
-                g = np.zeros((z - a, p))
-                at = slice(None) if isinstance(tb, slice) else tb - a
-                sc = U[:, 0:1] * P[:, ne:ne + p]
-                for j in range(1, ne):
-                    sc += U[:, j:j + 1] * P[:, ne + j * p: ne + (j + 1) * p]
-                g[at] = sc
-                H = Sb.T @ U
-                h[i].append([H[:, j] for j in range(ne)])
-                nrow += ne * Sb.shape[0]
-                if a > end:
-                    nw.feed(np.zeros((a - end, p)))
-                nw.feed(g)
-                end = z
-            S_nw += nw.result()
-        self._h = h
+            S_i, sse_i, n_i, h_i = self._scores(i, k, b, scale, w, lag, None if keep is None else keep[i])
+            S_nw += S_i
+            sse += sse_i
+            nrow += n_i
+            self._h.append(h_i)
         cov = (sol.inv_s @ S_nw @ sol.inv_s) / np.outer(scale, scale)
         # one step of iterative refinement: the normal equations' rounding (~cond^2 eps) down to
         # that of an orthogonal solve, from the residuals' X^T W^2 e just accumulated
@@ -266,6 +238,47 @@ class Stacked:
         return LSFit(names=tuple(self.names), values=b, cov=cov, cond=sol.cond,
                      rms_residual=float(np.sqrt(sse / nrow)), n_rows=int(nrow), lag=int(lag),
                      collinear=collinear_pairs(self.names, cov), inflation=infl)
+
+    def _scores(self, i: int, k: int, b: FloatArray, scale: FloatArray, w: FloatArray, lag: int,
+                keep: npt.NDArray[np.bool_] | None) -> tuple[FloatArray, float, int, list[list[FloatArray]]]:
+        """Log i's Newey-West sum of the scaled scores (the equations' scores at one instant
+        summed, fed in time order, zero at the instants left out), its weighted residual sum of
+        squares, its rows and, per block and equation, S^T (w^2 e)."""
+        p = b.size
+        Ms = self.maps(i, k)
+        ne = len(Ms)
+        wi = np.array([w[i * self.n_eq + j] for j in range(ne)])
+        # residuals, then each equation's scaled regressors, from the signals in one product
+        maps = np.column_stack([M[:, -1] - M[:, :-1] @ b for M in Ms] + [M[:, :-1] / scale for M in Ms])
+        times = self._times(i, keep)
+        h: list[list[FloatArray]] = []
+        if not times:
+            return np.zeros((p, p)), 0.0, 0, h
+        span = [(tb.start, tb.stop) if isinstance(tb, slice) else (int(tb[0]), int(tb[-1]) + 1) for tb in times]
+        nw = BartlettStream(p, lag, span[-1][1])
+        sse, nrow, end = 0.0, 0, 0
+        for tb, (a, z) in zip(times, span):
+            Sb = self._signal_block(i, tb)
+            P = Sb @ maps
+            E = P[:, :ne] * wi  # weighted residuals
+            sse += float(np.sum(E * E))
+            U = E * wi
+            sc = U[:, 0:1] * P[:, ne:ne + p]
+            for j in range(1, ne):
+                sc += U[:, j:j + 1] * P[:, ne + j * p: ne + (j + 1) * p]
+            H = Sb.T @ U
+            h.append([H[:, j] for j in range(ne)])
+            nrow += ne * Sb.shape[0]
+            if a > end:
+                nw.feed(np.zeros((a - end, p)))
+            if isinstance(tb, slice):
+                nw.feed(sc)
+            else:
+                g = np.zeros((z - a, p))
+                g[tb - a] = sc
+                nw.feed(g)
+            end = z
+        return nw.result(), sse, nrow, h
 
     def xt_e(self, k: int, extra: dict | None = None, block: tuple[int, int] | None = None) -> FloatArray:
         """X^T W^2 e of the design (with ``extra`` columns) for the residuals e of the last
