@@ -36,12 +36,13 @@ def _data(logs: list) -> tuple[list, object]:
     return out, geo
 
 
-def _system(data: list, geo) -> _System:  # noqa: ANN001
+def _system(data: list, geo, known: dict | None = None) -> _System:  # noqa: ANN001
     dof = geo.dof
     cols = ["m", "J", "kzz", "kzt", "ktt", "czz", "czt", "ctt", "FcL", "FcR"] if dof == 2 else ["m", "k", "c", "Fc"]
     n = len(data)
     offs = [f"F0_{i}" for i in range(n)] + ([f"M0_{i}" for i in range(n)] if dof == 2 else [])
-    return _System(data=data, geo=geo, names=cols + offs, known_cols={})
+    known = known or {}
+    return _System(data=data, geo=geo, names=[c for c in cols if c not in known] + offs, known_cols=known)
 
 
 @pytest.fixture(scope="module")
@@ -64,8 +65,8 @@ def one_dof_log() -> tuple[list, object]:
     return _data([make_log(plant_1dof(), exc, rate_hz=500.0, noise=SensorNoise(), seed=5, flows=False)])
 
 
-def _same(data: list, geo, at_speed: bool | None) -> str | None:  # noqa: ANN001
-    system = _system(data, geo)
+def _same(data: list, geo, at_speed: bool | None, known: dict | None = None) -> str | None:  # noqa: ANN001
+    system = _system(data, geo, known)
     grid = data[0].v_grid
     k0 = int(np.argmin(np.abs(np.log(np.asarray(grid) / 1e-3))))
     lag = _lag(data)
@@ -90,6 +91,11 @@ def _same(data: list, geo, at_speed: bool | None) -> str | None:  # noqa: ANN001
 def test_joint_heave_and_pitch_match_the_explicit_fit(plant_logs) -> None:  # noqa: ANN001
     data, geo = plant_logs
     _same(data, geo, None)
+
+
+def test_known_columns_match_the_explicit_fit(plant_logs) -> None:  # noqa: ANN001
+    data, geo = plant_logs
+    _same(data, geo, None, known={"m": 12000.0, "ctt": 5.0e4})
 
 
 def test_at_speed_subset_matches_the_explicit_fit(plant_logs) -> None:  # noqa: ANN001
