@@ -35,6 +35,8 @@ FloatArray = npt.NDArray[np.float64]
 #: largest column-scaled condition number solved through the normal equations (their rounding
 #: error grows as its square: 1e4 -> ~1e-8 relative in the worst-determined direction)
 COND_MAX = 1.0e4
+#: rows of signals handled at once (a log's jackknife blocks are cut into pieces of this size)
+PIECE_ROWS = 1 << 16
 
 
 class Fallback(Exception):
@@ -106,6 +108,13 @@ class Stacked:
             return [slice(int(p[0]), int(p[-1]) + 1) for p in parts]
         return parts
 
+    @staticmethod
+    def _pieces(tb: npt.NDArray[np.intp] | slice) -> list[npt.NDArray[np.intp] | slice]:
+        """A block's instants in pieces of at most :data:`PIECE_ROWS` (bounded temporaries)."""
+        if isinstance(tb, slice):
+            return [slice(a, min(a + PIECE_ROWS, tb.stop)) for a in range(tb.start, tb.stop, PIECE_ROWS)]
+        return [tb[a:a + PIECE_ROWS] for a in range(0, tb.size, PIECE_ROWS)]
+
     def grams(self, keep: list | None = None) -> list[list[FloatArray]]:
         """Per log, per time block: S_b^T S_b (cached for ``keep`` None)."""
         key = None if keep is None else id(keep)
@@ -115,8 +124,11 @@ class Stacked:
         for i in range(len(self.data)):
             gi = []
             for tb in self._times(i, None if keep is None else keep[i]):
-                S = self._signal_block(i, tb)
-                gi.append(S.T @ S)
+                G = np.zeros((len(self.signals), len(self.signals)))
+                for pc in self._pieces(tb):
+                    S = self._signal_block(i, pc)
+                    G += S.T @ S
+                gi.append(G)
             out.append(gi)
         self._grams[key] = (keep, out)
         return out
@@ -254,30 +266,33 @@ class Stacked:
         h: list[list[FloatArray]] = []
         if not times:
             return np.zeros((p, p)), 0.0, 0, h
-        span = [(tb.start, tb.stop) if isinstance(tb, slice) else (int(tb[0]), int(tb[-1]) + 1) for tb in times]
-        nw = BartlettStream(p, lag, span[-1][1])
+        last = times[-1]
+        nw = BartlettStream(p, lag, last.stop if isinstance(last, slice) else int(last[-1]) + 1)
         sse, nrow, end = 0.0, 0, 0
-        for tb, (a, z) in zip(times, span):
-            Sb = self._signal_block(i, tb)
-            P = Sb @ maps
-            E = P[:, :ne] * wi  # weighted residuals
-            sse += float(np.sum(E * E))
-            U = E * wi
-            sc = U[:, 0:1] * P[:, ne:ne + p]
-            for j in range(1, ne):
-                sc += U[:, j:j + 1] * P[:, ne + j * p: ne + (j + 1) * p]
-            H = Sb.T @ U
+        for tb in times:
+            H = np.zeros((len(self.signals), ne))
+            for pc in self._pieces(tb):
+                a, z = (pc.start, pc.stop) if isinstance(pc, slice) else (int(pc[0]), int(pc[-1]) + 1)
+                Sb = self._signal_block(i, pc)
+                P = Sb @ maps
+                E = P[:, :ne] * wi  # weighted residuals
+                sse += float(np.sum(E * E))
+                U = E * wi
+                sc = U[:, 0:1] * P[:, ne:ne + p]
+                for j in range(1, ne):
+                    sc += U[:, j:j + 1] * P[:, ne + j * p: ne + (j + 1) * p]
+                H += Sb.T @ U
+                nrow += ne * Sb.shape[0]
+                if a > end:
+                    nw.feed(np.zeros((a - end, p)))
+                if isinstance(pc, slice):
+                    nw.feed(sc)
+                else:
+                    g = np.zeros((z - a, p))
+                    g[pc - a] = sc
+                    nw.feed(g)
+                end = z
             h.append([H[:, j] for j in range(ne)])
-            nrow += ne * Sb.shape[0]
-            if a > end:
-                nw.feed(np.zeros((a - end, p)))
-            if isinstance(tb, slice):
-                nw.feed(sc)
-            else:
-                g = np.zeros((z - a, p))
-                g[tb - a] = sc
-                nw.feed(g)
-            end = z
         return nw.result(), sse, nrow, h
 
     def xt_e(self, k: int, extra: dict | None = None, block: tuple[int, int] | None = None) -> FloatArray:

@@ -108,6 +108,14 @@ def test_one_dof_matches_the_explicit_fit(one_dof_log) -> None:  # noqa: ANN001
     assert _same(data, geo, True) is not None
 
 
+def test_blocks_in_small_pieces_give_the_same_fit(plant_logs, monkeypatch) -> None:  # noqa: ANN001
+    from rigid.identify import _stacked
+
+    data, geo = plant_logs
+    monkeypatch.setattr(_stacked, "PIECE_ROWS", 37)  # several pieces per jackknife block
+    assert _same(data[:1], geo, True) is not None
+
+
 def test_ill_conditioned_normal_equations_fall_back() -> None:
     rng = np.random.default_rng(0)
     X = rng.standard_normal((500, 3))
