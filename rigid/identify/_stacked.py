@@ -36,7 +36,7 @@ FloatArray = npt.NDArray[np.float64]
 #: error grows as its square: 1e4 -> ~1e-8 relative in the worst-determined direction)
 COND_MAX = 1.0e4
 #: rows of signals handled at once (a log's jackknife blocks are cut into pieces of this size)
-PIECE_ROWS = 1 << 16
+PIECE_ROWS = 1 << 14
 
 
 class Fallback(Exception):
