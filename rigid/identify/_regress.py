@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative", "N_BLOCKS"]
+__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative", "N_BLOCKS", "collinear_pairs", "BartlettStream"]
 
 #: contiguous blocks per log (group) of the block-jackknife spread that widens the Newey-West
 #: covariance where the model does not describe the log equally well throughout
@@ -83,8 +83,8 @@ def _stack_scores(g: FloatArray, groups: npt.NDArray[np.intp], time_index: npt.N
     np.maximum.at(tmax, ginv, time_index)
     offs[1:] = np.cumsum(tmax + 1)
     key = offs[ginv] + time_index
-    out = np.zeros((int(offs[-1]), g.shape[1]))
-    np.add.at(out, key, g)
+    # one bincount per column: the same additions in the same (row) order as np.add.at
+    out = np.column_stack([np.bincount(key, weights=g[:, j], minlength=int(offs[-1])) for j in range(g.shape[1])])
     gid = np.repeat(np.arange(ug.size), tmax + 1)
     return out, gid
 
@@ -124,8 +124,55 @@ def _bartlett(g: FloatArray, lag: int) -> FloatArray:
     c = np.zeros((g.shape[0] + 2 * L + 1, g.shape[1]))
     c[L + 1: L + 1 + g.shape[0]] = g
     np.cumsum(c, axis=0, out=c)
-    h = c[L + 1:] - c[: -L - 1]
-    return (h.T @ h) / (L + 1.0)
+    out = np.zeros((g.shape[1], g.shape[1]))
+    n_h = c.shape[0] - L - 1
+    step = 1 << 16  # the window sums in pieces: no second array of the scores' size
+    for a in range(0, n_h, step):
+        b = min(a + step, n_h)
+        h = c[a + L + 1: b + L + 1] - c[a:b]
+        out += h.T @ h
+    return out / (L + 1.0)
+
+
+class BartlettStream:
+    """:func:`_bartlett` of scores fed in time order, a piece at a time (no array of all the
+    scores): the window sums h_t of the last ``lag + 1`` scores are formed per piece from the
+    previous piece's last ``lag`` rows.
+
+    Parameters
+    ----------
+    p : int
+        Columns of the scores.
+    lag : int
+    n : int
+        Rows that will be fed in total (the lag is capped at ``n - 1``, as in :func:`_bartlett`).
+    """
+
+    def __init__(self, p: int, lag: int, n: int) -> None:
+        self.L = int(max(0, min(lag, n - 1)))
+        self.carry = np.zeros((self.L, p))
+        self.S = np.zeros((p, p))
+
+    def feed(self, g: FloatArray) -> None:
+        """Add the next rows of scores (time order)."""
+        L = self.L
+        if L == 0:
+            self.S += g.T @ g
+            return
+        c = np.zeros((L + g.shape[0] + 1, g.shape[1]))
+        c[1: L + 1] = self.carry
+        c[L + 1:] = g
+        np.cumsum(c, axis=0, out=c)
+        h = c[L + 1:] - c[: g.shape[0]]
+        self.S += h.T @ h
+        self.carry = np.concatenate([self.carry, g])[-L:]
+
+    def result(self) -> FloatArray:
+        """The Bartlett-weighted sum (the windows running off the end included)."""
+        if self.L:
+            self.feed(np.zeros((self.L, self.S.shape[0])))
+            self.carry[:] = 0.0
+        return self.S / (self.L + 1.0)
 
 
 def _require_finite(X: FloatArray, y: FloatArray, w: FloatArray, names: list[str] | tuple[str, ...]) -> None:
@@ -188,11 +235,20 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
     scale = np.sqrt(np.sum(Xw**2, axis=0))
     scale[scale == 0] = 1.0
     Xs = Xw / scale
-    U, s, Vt = np.linalg.svd(Xs, full_matrices=False)
+    # the SVD of the tall Xs through its R factor: Xs = Q R, R = U_r S V^T, so U^T yw is
+    # U_r^T (Q^T yw), the last column of the R factor of [Xs | yw] (no (n, p) U is formed)
+    p = Xs.shape[1]
+    if Xs.shape[0] > p:
+        R = np.linalg.qr(np.column_stack([Xs, yw]), mode="r")
+        Ur, s, Vt = np.linalg.svd(R[:p, :p])
+        uty = Ur.T @ R[:p, p]
+        del R
+    else:  # no more rows than columns: the SVD itself
+        U, s, Vt = np.linalg.svd(Xs, full_matrices=False)
+        uty = U.T @ yw
     tol = s[0] * max(Xs.shape) * np.finfo(float).eps
     sinv = np.where(s > tol, 1.0 / np.where(s > tol, s, 1.0), 0.0)
-    bs = Vt.T @ (sinv * (U.T @ yw))
-    del U  # (n, p): not needed again (a long log's regressions have ~1e6 rows)
+    bs = Vt.T @ (sinv * uty)
     XtX_inv_s = (Vt.T * sinv**2) @ Vt          # (Xs^T Xs)^-1
     if noise_xtx is not None:
         A = Xs.T @ Xs - noise_xtx / np.outer(scale, scale)
@@ -211,6 +267,12 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
         cov, inflation = _jackknife_widened(cov, Xw, yw, _block_ids(y.size, groups, time_index, blocks),
                                             noise_xtx)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
+    return LSFit(names=tuple(names), values=b, cov=cov, cond=cond, rms_residual=float(np.sqrt(np.mean(e**2))),
+                 n_rows=int(y.size), lag=int(lag), collinear=collinear_pairs(names, cov), inflation=inflation)
+
+
+def collinear_pairs(names: list[str] | tuple[str, ...], cov: FloatArray) -> tuple[tuple[str, str, float], ...]:
+    """Parameter pairs whose estimate correlation exceeds 0.95 in magnitude."""
     sd = np.sqrt(np.clip(np.diag(cov), 0, None))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sd, sd)
@@ -219,8 +281,7 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
         for j in range(i + 1, len(names)):
             if np.isfinite(corr[i, j]) and abs(corr[i, j]) > 0.95:
                 pairs.append((names[i], names[j], float(corr[i, j])))
-    return LSFit(names=tuple(names), values=b, cov=cov, cond=cond, rms_residual=float(np.sqrt(np.mean(e**2))),
-                 n_rows=int(y.size), lag=int(lag), collinear=tuple(pairs), inflation=inflation)
+    return tuple(pairs)
 
 
 def _block_ids(n: int, groups: npt.NDArray[np.intp] | None, time_index: npt.NDArray[np.intp] | None,
