@@ -56,6 +56,9 @@ def _panel(fig: Any, chart: Chart, ax: Axes) -> None:
         _replay(a, kind, o)
     sx, sy = chart.scales(ax)
     _axis(a, "x", (sx.lo, sx.hi), ax.xlog, max(4, int(w / 80)), ax.show_xticklabels)
+    if ax.xticks is not None:  # a broken axis: its own ticks
+        a.xaxis.set_ticks([v for v, _ in ax.xticks],
+                          [lb for _, lb in ax.xticks] if ax.show_xticklabels else [""] * len(ax.xticks))
     _axis(a, "y", (sy.lo, sy.hi), ax.ylog, max(4, int(h / 30)), True)
     a.tick_params(labelsize=FONT_PX["tick"] / PT)
     if ax.grid:  # (a.grid(False, color=...) would switch the grid on)

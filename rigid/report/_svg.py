@@ -207,6 +207,8 @@ class Axes:
     grid: bool = True
     show_xticklabels: bool = True
     colorbar: dict | None = None
+    #: fixed x ticks ``((position, label), ...)`` in place of the automatic ones (a broken axis)
+    xticks: tuple[tuple[float, str], ...] | None = None
 
     # drawing ----------------------------------------------------------------
     def plot(self, x: Any, y: Any, fmt: str = "", *, color: str, lw: float = 1.5, ls: Any = None,

@@ -132,16 +132,17 @@ def _ticks(s: "_Scale", n: int) -> list[float]:
 def _axis_lines(ax: "Axes", sx: "_Scale", sy: "_Scale") -> list[str]:
     x0, y0, w, h = ax.box
     out, grid = [], []
-    xt = _ticks(sx, max(4, int(w / 80)))
+    xt = [v for v, _ in ax.xticks] if ax.xticks is not None else _ticks(sx, max(4, int(w / 80)))
+    xl = [lb for _, lb in ax.xticks] if ax.xticks is not None else [tick_label(v, xt, sx.log) for v in xt]
     yt = _ticks(sy, max(4, int(h / 30)))
     fs = FONT_PX["tick"]
     marks = []
-    for v, p in zip(xt, sx(np.array(xt, dtype=float)).tolist() if xt else []):
+    for lb, p in zip(xl, sx(np.array(xt, dtype=float)).tolist() if xt else []):
         grid.append(f"M{_f(p)} {_f(y0)}V{_f(y0 + h)}")
         marks.append(f"M{_f(p)} {_f(y0 + h)}v5")
         if ax.show_xticklabels:
             out.append(f'<text x="{_f(p)}" y="{_f(y0 + h + 7 + fs * 0.8)}" text-anchor="middle">'
-                       f"{text(tick_label(v, xt, sx.log))}</text>")
+                       f"{text(lb)}</text>")
     for v, p in zip(yt, sy(np.array(yt, dtype=float)).tolist() if yt else []):
         grid.append(f"M{_f(x0)} {_f(p)}H{_f(x0 + w)}")
         marks.append(f"M{_f(x0)} {_f(p)}h-5")

@@ -234,3 +234,28 @@ def test_spectrogram_columns_are_scipys_spectrogram_at_the_drawn_columns(n, nper
     np.testing.assert_array_equal(f, f0)
     np.testing.assert_allclose(tt, t0[::step], rtol=0, atol=1e-12)
     np.testing.assert_allclose(s, s0[:, ::step], rtol=1e-9, atol=1e-12 * s0.max())
+
+
+def test_replay_segments_side_by_side_on_a_broken_time_axis():
+    """Segments far apart in the log are drawn next to each other, in their own time order, with a
+    cut between them and ticks that read the log's time at each segment's ends."""
+    from rigid.report._compare import segment_axis
+
+    ts = [np.arange(500) * 1e-3 + 1.0, np.arange(500) * 1e-3 + 32.36, np.arange(500) * 1e-3 + 58.5]
+    xs, ticks, cuts = segment_axis(ts)
+    assert len(xs) == 3 and len(cuts) == 2 and len(ticks) == 6
+    for x, t in zip(xs, ts):
+        np.testing.assert_allclose(np.diff(x), np.diff(t))  # each segment keeps its own time scale
+    for a, cut, b in zip(xs[:-1], cuts, xs[1:]):
+        assert a[-1] < cut < b[0]  # in order, a visible gap with the cut inside it
+    assert [lb for _, lb in ticks] == ["1.00", "1.50", "32.36", "32.86", "58.50", "59.00"]
+    assert [v for v, _ in ticks] == [xs[0][0], xs[0][-1], xs[1][0], xs[1][-1], xs[2][0], xs[2][-1]]
+    # the drawn axis uses exactly those ticks
+    ch = Chart(1, 200.0)
+    for x in xs:
+        ch[0].plot(x, np.sin(x), color="#000")
+    ch[0].xticks = ticks
+    svg = ch.svg("f", "segments")
+    for _, lb in ticks:
+        assert f">{lb}</text>" in svg
+    assert ">10</text>" not in svg and ">20</text>" not in svg  # no automatic ticks across the cuts
