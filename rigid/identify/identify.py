@@ -36,13 +36,20 @@ __all__ = ["Identification", "identify", "IntegratedPeak"]
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class IntegratedPeak:
-    """The 1st integrated mode as a spectral peak of the summed pressure differences."""
+    """The 1st integrated mode as a spectral peak of the summed pressure differences, or as
+    their free ringing after the friction reversals of a stepped sine.
+
+    ``ringings``: for a ringing, the resolved ringings of each background model of the fit
+    (:mod:`rigid.identify.ringing`; ``freq_hz`` is then their damped frequency, ``prominence_db``
+    NaN); empty for a spectral peak.
+    """
 
     log: str
     freq_hz: float
     freq_std_hz: float
     prominence_db: float
     damping_ratio: float | None = None
+    ringings: tuple[tuple[Any, ...], ...] = ()
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -162,12 +169,37 @@ def _peak_of_steps(log, y: np.ndarray, steps: list, reference: np.ndarray, f_exc
     why = (f"the lines of the pressure spectrum above {f_min:.3g} Hz are harmonics of {what} (forced lines); "
            "once they are removed no resonance remains: log the entrance flows (continuity fit) or sweep "
            "as a chirp")
-    if r.size < 4 * nps:
-        return None, why
-    peaks = spectral_peaks(r, rate, f_exc_hz=f_exc, n_harmonics=1, f_min_hz=f_min, f_max_hz=f_max, nperseg=nps)
-    if not peaks:
-        return None, why
-    return _to_peak(log, peaks), None
+    peaks = (spectral_peaks(r, rate, f_exc_hz=f_exc, n_harmonics=1, f_min_hz=f_min, f_max_hz=f_max, nperseg=nps)
+             if r.size >= 4 * nps else [])
+    if peaks:
+        return _to_peak(log, peaks), None
+    ring = _ringing_peak(log, y, steps, reference, f_min, f_max)
+    if ring is not None:
+        return ring, None
+    return None, why.replace("no resonance remains", "no resonance remains and no free ringing after the "
+                             "reversals is resolved")
+
+
+def _ringing_peak(log, y: np.ndarray, steps: list, reference: np.ndarray, f_min: float,  # noqa: ANN001
+                  f_max: float) -> IntegratedPeak | None:
+    """The oil column's free ringing after the friction reversals of each step, with both
+    background models of the fit (:func:`rigid.identify.ringing.step_ringings`), or None when
+    either leaves too few agreeing ringings."""
+    from rigid.identify.ringing import pooled_ringing, step_ringings
+
+    z = 0.5 * (log.channel("z_left") + log.channel("z_right")) if log.dof == 2 else log.channel("z")
+    sets, pooled = [], []
+    for forced in (False, True):
+        rings = step_ringings(y, z, reference, steps, log.rate_hz, (f_min, f_max), forced=forced)
+        p = pooled_ringing(rings)
+        if p is None:
+            return None
+        sets.append(tuple(rings))
+        pooled.append(p)
+    f = float(np.mean([p[0] for p in pooled]))
+    std = math.hypot(max(p[1] for p in pooled), 0.5 * abs(pooled[0][0] - pooled[1][0]))
+    return IntegratedPeak(log=log.name, freq_hz=f, freq_std_hz=std, prominence_db=float("nan"),
+                          damping_ratio=float(np.mean([p[2] for p in pooled])), ringings=tuple(sets))
 
 
 def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str | None]:  # noqa: ANN001
@@ -536,6 +568,8 @@ def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, f
     the std (the one-element leak model is a simplification).  Without a resolved width, or
     when the inversion is not physical, the peak frequency is returned as it is.
     """
+    if peak.ringings:
+        return _ringing_column_hz(mv, peak)
     f_p, s_p = peak.freq_hz, peak.freq_std_hz
     zeta = peak.damping_ratio
     M, K = mv.model.mechanical(mv.p)
@@ -556,6 +590,51 @@ def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, f
         return f_p, s_p
     f_t = f_p * math.sqrt((k + kh) / (k + kh0))
     return f_t, math.hypot(s_p * f_t / f_p, 0.5 * (f_t - f_p))
+
+
+def _column_of_pole(mv: _MechVector, sp: complex) -> float | None:
+    """The undamped column frequency [Hz] ``sqrt((k + K_h) / m) / 2 pi`` of a damped integrated
+    pole ``sp`` [1/s]: the heave equation ``(m s^2 + c s + k)(s + a) + K_h s = 0`` solved for the
+    leak rate a and the column's stiffness K_h (see :func:`_undamped_column_hz`); None when they
+    are not physical (a < 0 or K_h <= 0)."""
+    M, K = mv.model.mechanical(mv.p)
+    m, k = float(M[0, 0]), float(K[0, 0])
+    c = float(mv.C[0, 0]) if np.all(np.isfinite(mv.C)) else 0.0
+    if not m > 0:
+        return None
+    P = m * sp * sp + c * sp + k
+    try:
+        a, kh = np.linalg.solve(np.array([[P.real, sp.real], [P.imag, sp.imag]]), -np.array([(P * sp).real, (P * sp).imag]))
+    except np.linalg.LinAlgError:
+        return None
+    if not (a >= 0 and kh > 0 and k + kh > 0):
+        return None
+    return math.sqrt((k + kh) / m) / (2 * math.pi)
+
+
+def _ringing_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float]:
+    """The undamped column frequency and its std from free ringings: each ringing's pole turned
+    into a column frequency (:func:`_column_of_pole`; the leak differs from step to step, the
+    column does not), the median per background model, the mean of the models.  The std holds
+    the robust spread over the ringings (over the square root of the number of steps), half the
+    models' difference and half the leak correction (the one-element leak model is a
+    simplification)."""
+    from rigid.identify.ringing import robust_std
+
+    meds, spreads, corrs = [], [], []
+    for rings in peak.ringings:
+        ft = [(_column_of_pole(mv, r.pole), r) for r in rings]
+        ok = [(f, r) for f, r in ft if f is not None]
+        if len(ok) < max(len(rings) // 2, 2):
+            return peak.freq_hz, peak.freq_std_hz
+        f = np.array([f for f, _ in ok])
+        n_steps = len({round(r.step_hz, 6) for _, r in ok})
+        meds.append(float(np.median(f)))
+        spreads.append(robust_std(f) / math.sqrt(n_steps))
+        corrs.append(float(np.median(f - np.array([r.fit.freq_hz for _, r in ok]))))
+    f_t = float(np.mean(meds))
+    std = math.sqrt(max(spreads) ** 2 + (0.5 * (max(meds) - min(meds))) ** 2 + (0.5 * float(np.mean(corrs))) ** 2)
+    return f_t, std
 
 
 def _beta_from_peak(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float] | None:
@@ -641,7 +720,8 @@ def _peak_beta(mv: _MechVector, peak: IntegratedPeak, sides: tuple[str, ...]
             f"the pressure peak at {peak.freq_hz:.2f} Hz would need a bulk modulus of {bp[0]:.3g} Pa, outside the "
             f"range of hydraulic oil columns ({lo:.0e}-{hi:.0e} Pa): it is not taken for the integrated mode; "
             "check chamber_volume_m3 and piston_area_m2, or log the flows")
-    method = f"spectral peak at {peak.freq_hz:.2f} Hz in the pressures of {peak.log}"
+    method = (f"free ringing at {peak.freq_hz:.2f} Hz after the friction reversals in the pressures of {peak.log}"
+              if peak.ringings else f"spectral peak at {peak.freq_hz:.2f} Hz in the pressures of {peak.log}")
     return ({s: bp for s in sides}, method,
             {"value": bp[0], "std": bp[1], "method": method + " (one beta for both sides)"}, None)
 
