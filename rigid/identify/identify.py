@@ -171,13 +171,27 @@ def _peak_of_steps(log, y: np.ndarray, steps: list, reference: np.ndarray, f_exc
            "as a chirp")
     peaks = (spectral_peaks(r, rate, f_exc_hz=f_exc, n_harmonics=1, f_min_hz=f_min, f_max_hz=f_max, nperseg=nps)
              if r.size >= 4 * nps else [])
-    if peaks:
-        return _to_peak(log, peaks), None
     ring = _ringing_peak(log, y, steps, reference, f_min, f_max)
-    if ring is not None:
-        return ring, None
+    if peaks and ring is not None:
+        return _better_of(_to_peak(log, peaks), ring), None
+    if peaks or ring is not None:
+        return (_to_peak(log, peaks) if peaks else ring), None
     return None, why.replace("no resonance remains", "no resonance remains and no free ringing after the "
                              "reversals is resolved")
+
+
+def _better_of(spectral: IntegratedPeak, ring: IntegratedPeak) -> IntegratedPeak:
+    """Of a stepped sine's two routes to the integrated mode (a peak of the harmonic-free
+    residual's spectrum, the free ringing of each step's average cycle) the one with the smaller
+    error; where they disagree beyond 3 combined standard errors, its error is widened by half
+    their difference."""
+    from dataclasses import replace
+
+    best, other = (ring, spectral) if ring.freq_std_hz <= spectral.freq_std_hz else (spectral, ring)
+    gap = abs(best.freq_hz - other.freq_hz)
+    if gap > 3.0 * math.hypot(best.freq_std_hz, other.freq_std_hz):
+        best = replace(best, freq_std_hz=math.hypot(best.freq_std_hz, 0.5 * gap))
+    return best
 
 
 def _ringing_peak(log, y: np.ndarray, steps: list, reference: np.ndarray, f_min: float,  # noqa: ANN001
@@ -188,18 +202,28 @@ def _ringing_peak(log, y: np.ndarray, steps: list, reference: np.ndarray, f_min:
     from rigid.identify.ringing import pooled_ringing, step_ringings
 
     z = 0.5 * (log.channel("z_left") + log.channel("z_right")) if log.dof == 2 else log.channel("z")
-    sets, pooled = [], []
+    sets = []
     for forced in (False, True):
-        rings = step_ringings(y, z, reference, steps, log.rate_hz, (f_min, f_max), forced=forced)
-        p = pooled_ringing(rings)
-        if p is None:
+        rings = tuple(step_ringings(y, z, reference, steps, log.rate_hz, (f_min, f_max), forced=forced))
+        if pooled_ringing(rings) is None:
             return None
-        sets.append(tuple(rings))
-        pooled.append(p)
-    f = float(np.mean([p[0] for p in pooled]))
-    std = math.hypot(max(p[1] for p in pooled), 0.5 * abs(pooled[0][0] - pooled[1][0]))
+        sets.append(rings)
+    f, std, zeta = _pooled_sets(tuple(sets))
     return IntegratedPeak(log=log.name, freq_hz=f, freq_std_hz=std, prominence_db=float("nan"),
-                          damping_ratio=float(np.mean([p[2] for p in pooled])), ringings=tuple(sets))
+                          damping_ratio=zeta, ringings=tuple(sets))
+
+
+def _pooled_sets(sets: tuple[tuple[Any, ...], ...]) -> tuple[float, float, float]:
+    """(damped frequency, std, damping ratio) of ringings fitted with several background
+    models: the mean of the models' pooled values, the largest pooled std and half the models'
+    spread combined."""
+    from rigid.identify.ringing import pooled_ringing
+
+    pooled = [pooled_ringing(r) for r in sets]
+    ok = [p for p in pooled if p is not None]
+    f = [p[0] for p in ok]
+    std = math.hypot(max(p[1] for p in ok), 0.5 * (max(f) - min(f)))
+    return float(np.mean(f)), std, float(np.mean([p[2] for p in ok]))
 
 
 def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str | None]:  # noqa: ANN001
@@ -634,7 +658,9 @@ def _ringing_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, fl
         corrs.append(float(np.median(f - np.array([r.fit.freq_hz for _, r in ok]))))
     f_t = float(np.mean(meds))
     std = math.sqrt(max(spreads) ** 2 + (0.5 * (max(meds) - min(meds))) ** 2 + (0.5 * float(np.mean(corrs))) ** 2)
-    return f_t, std
+    own = _pooled_sets(peak.ringings)[1]
+    widened = math.sqrt(max(peak.freq_std_hz**2 - own**2, 0.0))  # a disagreement with the spectral route
+    return f_t, math.hypot(std, widened * f_t / peak.freq_hz)
 
 
 def _beta_from_peak(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float] | None:

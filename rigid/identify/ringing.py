@@ -126,6 +126,27 @@ def _jacobian(t: FloatArray, c: FloatArray, sigma: float, w: float) -> FloatArra
     return np.column_stack([-t * e * osc, t * e * dosc])
 
 
+def _grid_start(t: FloatArray, y: FloatArray, Xb: FloatArray, freqs: FloatArray, decays: FloatArray
+                ) -> FloatArray:
+    """(sigma, w) of the grid point whose damped pair explains most of ``y`` beyond the
+    background (all points at once: the background projected out, a 2x2 solve each)."""
+    Q, _ = np.linalg.qr(Xb)
+    yb = y - Q @ (Q.T @ y)
+    S, W = np.meshgrid(decays, 2 * math.pi * freqs, indexing="ij")
+    S, W = S.ravel(), W.ravel()
+    e = np.exp(-np.outer(t, S))
+    C = np.stack([e * np.cos(np.outer(t, W)), e * np.sin(np.outer(t, W))], axis=2)  # n x G x 2
+    C = C - np.einsum("nk,kgj->ngj", Q, np.einsum("nk,ngj->kgj", Q, C))
+    G = np.einsum("ngi,ngj->gij", C, C)
+    b = np.einsum("ngi,n->gi", C, yb)
+    det = G[:, 0, 0] * G[:, 1, 1] - G[:, 0, 1] ** 2
+    ok = det > 1e-12 * np.maximum(G[:, 0, 0] * G[:, 1, 1], np.finfo(float).tiny)
+    gain = np.where(ok, (G[:, 1, 1] * b[:, 0] ** 2 - 2 * G[:, 0, 1] * b[:, 0] * b[:, 1] + G[:, 0, 0] * b[:, 1] ** 2)
+                    / np.where(ok, det, 1.0), -np.inf)
+    j = int(np.argmax(gain))
+    return np.array([S[j], W[j]])
+
+
 def fit_damped_ringing(t: npt.ArrayLike, y: npt.ArrayLike, band_hz: tuple[float, float], *,
                        phi: npt.ArrayLike | None = None, max_decay_1_s: float | None = None) -> DampedSine | None:
     """Fit ``background + exp(-sigma t) (A cos(w t) + B sin(w t))`` to a transient.
@@ -155,13 +176,7 @@ def fit_damped_ringing(t: npt.ArrayLike, y: npt.ArrayLike, band_hz: tuple[float,
     lo, hi = band_hz
     smax = max_decay_1_s if max_decay_1_s is not None else math.pi * hi
     n_df = int(np.clip(4 * (hi - lo) * (t[-1] - t[0]), 12, 200))
-    best = (math.inf, 0.0, 0.0)
-    for f in np.linspace(lo, hi, n_df):
-        for s in np.linspace(0.0, smax, 9)[1:]:
-            r = float(np.sum(_projected(y, Xb, t, s, 2 * math.pi * f)[0] ** 2))
-            if r < best[0]:
-                best = (r, s, 2 * math.pi * f)
-    theta = np.array(best[1:])
+    theta = _grid_start(t, y, Xb, np.linspace(lo, hi, n_df), np.linspace(0.0, smax, 9)[1:])
     for _ in range(50):  # Gauss-Newton with step halving on the separable problem
         r, c, X = _projected(y, Xb, t, *theta)
         J = _jacobian(t, c, *theta)

@@ -127,14 +127,7 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, dict
 
 
 # ------------------------------------------------------------------------ heave sweeps, no flows
-_STEPPED_MISS = ("the integrated mode and bulk modulus come out null with the reason (once the "
-                  "steps' harmonics are removed no resonance is left); the harmonics' envelope "
-                  "over the friction regressor's peaks at 46.0-47.5 Hz (noise-free / noisy log, "
-                  "truth 46.88), half-power 40-56 Hz: too wide and noise-dependent for 2 % / 5 %")
-
-
-@pytest.mark.parametrize("key", [pytest.param("stepped", marks=pytest.mark.xfail(strict=True, reason=_STEPPED_MISS)),
-                                 "chirp"])
+@pytest.mark.parametrize("key", ["stepped", "chirp"])
 def test_heave_sweep_without_flows(logs, tmp_path: Path, key: str) -> None:
     """Stepped-sine and chirp heave sweeps without flow channels: integrated mode <= 2 %, bulk
     modulus <= 5 %, and no reported value off by more than its tolerance and 3 std."""
