@@ -1,0 +1,131 @@
+"""The oil column's free ringing (:mod:`rigid.identify.ringing`) on closed forms: a damped
+sinusoid in noise, a stepped sine whose every reversal starts a known ringing, the pooling
+checks, and the inversion of a leaky column's damped pole."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from rigid.identify._forced import Step
+from rigid.identify.identify import _column_of_pole
+from rigid.identify.ringing import (
+    MAX_RING_SPREAD,
+    MIN_RINGINGS,
+    DampedSine,
+    Ringing,
+    fit_damped_ringing,
+    pooled_ringing,
+    robust_std,
+    step_ringings,
+)
+
+RATE = 500.0
+F_RING, SIGMA = 46.9, 30.0
+
+
+def _ringing(t: np.ndarray, rng: np.random.Generator, noise: float) -> np.ndarray:
+    bg = 3.0 + 20.0 * t - 80.0 * t * t
+    return bg + np.exp(-SIGMA * t) * (4.0 * np.cos(2 * np.pi * F_RING * t) - 2.5 * np.sin(2 * np.pi * F_RING * t)) \
+        + noise * rng.standard_normal(t.size)
+
+
+def test_damped_sine_in_noise_within_its_std_and_the_std_calibrated() -> None:
+    """Frequency and decay of a damped sinusoid on a quadratic background, 300 noise draws:
+    the errors over the reported std are standard normal (mean ~0, std ~1, 99 % within 3)."""
+    t = np.arange(2, 40) / RATE
+    zf, zs = [], []
+    for seed in range(300):
+        fit = fit_damped_ringing(t, _ringing(t, np.random.default_rng(seed), 0.3), (20.0, 120.0))
+        assert fit is not None
+        zf.append((fit.freq_hz - F_RING) / fit.freq_std_hz)
+        zs.append((fit.decay_1_s - SIGMA) / fit.decay_std_1_s)
+    for z in (np.array(zf), np.array(zs)):
+        assert abs(np.mean(z)) < 0.25 and 0.8 < np.std(z) < 1.25
+        assert np.mean(np.abs(z) < 3) >= 0.98
+
+
+def test_noise_free_ringing_is_exact_and_no_ringing_is_none() -> None:
+    t = np.arange(2, 40) / RATE
+    fit = fit_damped_ringing(t, _ringing(t, np.random.default_rng(0), 0.0), (20.0, 120.0))
+    assert fit is not None and fit.freq_hz == pytest.approx(F_RING, rel=1e-6)
+    assert fit.decay_1_s == pytest.approx(SIGMA, rel=1e-5)
+    assert fit.damping_ratio == pytest.approx(SIGMA / math.hypot(SIGMA, 2 * math.pi * F_RING), rel=1e-5)
+    assert fit.pole == pytest.approx(complex(-SIGMA, 2 * math.pi * F_RING), rel=1e-6)
+    # a ringing below the band has no interior optimum in it
+    assert fit_damped_ringing(t, _ringing(t, np.random.default_rng(0), 0.0), (60.0, 120.0)) is None
+
+
+def _stepped(freqs: list[float], dwell_s: float, rng: np.random.Generator, noise: float
+             ) -> tuple[np.ndarray, np.ndarray, list[Step]]:
+    """A stepped-sine command and the pressure a friction reversal makes ring: at every turning
+    point of the command a damped sinusoid (F_RING, SIGMA) starts, with alternating sign."""
+    n = int(dwell_s * RATE)
+    cmd, y, steps = [], [], []
+    for i, f in enumerate(freqs):
+        t = np.arange(n) / RATE
+        ph = 2 * np.pi * f * t + 0.3
+        c = 0.006 * np.sin(ph)
+        yy = 5e5 * np.sin(ph - 0.2)
+        turns = (np.arange(0, 2 * f * dwell_s + 2) * np.pi + np.pi / 2 - 0.3) / (2 * np.pi * f)
+        for j, tr in enumerate(turns):
+            d = t - tr
+            on = d >= 0
+            yy[on] += (-1) ** j * 2e5 * np.exp(-SIGMA * d[on]) * np.sin(2 * np.pi * F_RING * d[on])
+        cmd.append(c)
+        y.append(yy + noise * rng.standard_normal(n))
+        steps.append(Step(start=i * n, stop=(i + 1) * n, freq_hz=f))
+    return np.concatenate(cmd), np.concatenate(y), steps
+
+
+@pytest.mark.parametrize("forced", [False, True])
+def test_step_ringings_find_the_ringing_after_every_reversal(forced: bool) -> None:
+    cmd, y, steps = _stepped([1.5, 2.0, 2.5, 3.0, 3.5], 2.5, np.random.default_rng(1), 4e4)
+    rings = step_ringings(y, cmd, cmd, steps, RATE, (22.0, 225.0), forced=forced)
+    assert len(rings) == 10 and {r.reversal for r in rings} == {0, 1}
+    for r in rings:
+        assert r.fit.freq_hz == pytest.approx(F_RING, abs=max(3 * r.fit.freq_std_hz, 0.01 * F_RING))
+    pooled = pooled_ringing(rings)
+    assert pooled is not None
+    f, std, zeta = pooled
+    assert abs(f - F_RING) <= 3 * std + 0.005 * F_RING
+    assert zeta == pytest.approx(SIGMA / math.hypot(SIGMA, 2 * math.pi * F_RING), rel=0.2)
+
+
+def test_pressures_without_a_ringing_give_none() -> None:
+    """Pressures that only follow the command (and noise): no resolved ringing to pool."""
+    cmd, _, steps = _stepped([1.5, 2.0, 2.5, 3.0, 3.5], 2.5, np.random.default_rng(2), 0.0)
+    y = 5e5 * cmd / 0.006 + 4e4 * np.random.default_rng(3).standard_normal(cmd.size)
+    assert pooled_ringing(step_ringings(y, cmd, cmd, steps, RATE, (22.0, 225.0))) is None
+
+
+def _ring(step: float, f: float) -> Ringing:
+    return Ringing(step_hz=step, reversal=0, fit=DampedSine(freq_hz=f, decay_1_s=20.0, freq_std_hz=0.1,
+                                                            decay_std_1_s=1.0, amplitude=1.0, rms=0.01))
+
+
+def test_pooling_needs_enough_agreeing_ringings() -> None:
+    good = [_ring(1.0 + 0.5 * (i // 2), 46.9 + 0.05 * (-1) ** i) for i in range(MIN_RINGINGS)]
+    f, std, _ = pooled_ringing(good)
+    assert f == pytest.approx(46.9, abs=0.05) and 0 < std < 0.1
+    assert pooled_ringing(good[:-1]) is None  # too few
+    assert pooled_ringing([_ring(2.0 + 0.001 * i, 46.9) for i in range(MIN_RINGINGS)][:2] * 3) is None  # 2 steps
+    spread = [_ring(1.0 + 0.5 * i, 46.9 * (1 + 3 * MAX_RING_SPREAD * (-1) ** i)) for i in range(MIN_RINGINGS)]
+    assert pooled_ringing(spread) is None
+    assert robust_std([1.0, 2.0, 3.0, 100.0]) == pytest.approx(1.4826 * 1.0)
+
+
+def test_column_of_pole_inverts_the_leaky_column() -> None:
+    """A damped pole of (m s^2 + c s + k)(s + a) + K_h s = 0 gives back sqrt((k + K_h) / m)."""
+    m, c, k, a, kh = 12000.0, 9800.0, 2.98e6, 90.0, 1.04e9
+    roots = np.roots(np.polymul([m, c, k], [1.0, a]) + np.array([0.0, 0.0, kh, 0.0]))
+    sp = complex(roots[np.argmax(roots.imag)])
+    mv = SimpleNamespace(p=None, C=np.array([[c]]),
+                         model=SimpleNamespace(mechanical=lambda _p: (np.array([[m]]), np.array([[k]]))))
+    assert _column_of_pole(mv, sp) == pytest.approx(math.sqrt((k + kh) / m) / (2 * math.pi), rel=1e-9)
+    assert abs(sp.imag) / (2 * math.pi) < math.sqrt((k + kh) / m) / (2 * math.pi)  # the leak softens it
+    # an undamped ringing on damped mechanics would need a negative leak: not a column
+    assert _column_of_pole(mv, complex(0.0, sp.imag)) is None
