@@ -39,8 +39,9 @@ class IntegratedPeak:
     """The 1st integrated mode as a spectral peak of the summed pressure differences, or as
     their free ringing after the friction reversals of a stepped sine.
 
-    ``ringings``: for a ringing, the resolved ringings of each background model of the fit
-    (:mod:`rigid.identify.ringing`; ``freq_hz`` is then their damped frequency, ``prominence_db``
+    ``ringings``: for a ringing, the resolved ringings of each way of fitting them (background
+    model, window start;
+    :mod:`rigid.identify.ringing`; ``freq_hz`` is then their damped frequency, ``prominence_db``
     NaN); empty for a spectral peak.
     """
 
@@ -197,26 +198,28 @@ def _better_of(spectral: IntegratedPeak, ring: IntegratedPeak) -> IntegratedPeak
 def _ringing_peak(log, y: np.ndarray, steps: list, reference: np.ndarray, f_min: float,  # noqa: ANN001
                   f_max: float) -> IntegratedPeak | None:
     """The oil column's free ringing after the friction reversals of each step, with both
-    background models of the fit (:func:`rigid.identify.ringing.step_ringings`), or None when
-    either leaves too few agreeing ringings."""
-    from rigid.identify.ringing import pooled_ringing, step_ringings
+    background models of the fit and two window starts (:func:`rigid.identify.ringing.step_ringings`),
+    or None when one of them leaves too few agreeing ringings."""
+    from rigid.identify.ringing import RING_DELAY_LATE_S, RING_DELAY_S, pooled_ringing, step_ringings
 
     z = 0.5 * (log.channel("z_left") + log.channel("z_right")) if log.dof == 2 else log.channel("z")
     sets = []
     for forced in (False, True):
-        rings = tuple(step_ringings(y, z, reference, steps, log.rate_hz, (f_min, f_max), forced=forced))
-        if pooled_ringing(rings) is None:
-            return None
-        sets.append(rings)
+        for delay in (RING_DELAY_S, RING_DELAY_LATE_S):
+            rings = tuple(step_ringings(y, z, reference, steps, log.rate_hz, (f_min, f_max), forced=forced,
+                                        delay_s=delay))
+            if pooled_ringing(rings) is None:
+                return None
+            sets.append(rings)
     f, std, zeta = _pooled_sets(tuple(sets))
     return IntegratedPeak(log=log.name, freq_hz=f, freq_std_hz=std, prominence_db=float("nan"),
                           damping_ratio=zeta, ringings=tuple(sets))
 
 
 def _pooled_sets(sets: tuple[tuple[Any, ...], ...]) -> tuple[float, float, float]:
-    """(damped frequency, std, damping ratio) of ringings fitted with several background
-    models: the mean of the models' pooled values, the largest pooled std and half the models'
-    spread combined."""
+    """(damped frequency, std, damping ratio) of ringings fitted several ways (background
+    models, window starts): the mean of the pooled values, the largest pooled std and half
+    their spread combined."""
     from rigid.identify.ringing import pooled_ringing
 
     pooled = [pooled_ringing(r) for r in sets]
@@ -639,10 +642,10 @@ def _column_of_pole(mv: _MechVector, sp: complex) -> float | None:
 def _ringing_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float]:
     """The undamped column frequency and its std from free ringings: each ringing's pole turned
     into a column frequency (:func:`_column_of_pole`; the leak differs from step to step, the
-    column does not), the median per background model, the mean of the models.  The std holds
-    the robust spread over the ringings (over the square root of the number of steps), half the
-    models' difference and half the leak correction (the one-element leak model is a
-    simplification)."""
+    column does not), the median per way of fitting them (background model, window start), the
+    mean of those.  The std holds the robust spread over the ringings (over the square root of
+    the number of steps), half the spread of the ways and half the leak correction (the
+    one-element leak model is a simplification)."""
     from rigid.identify.ringing import robust_std
 
     meds, spreads, corrs = [], [], []
@@ -706,11 +709,18 @@ def _integrated_modes(mv: _MechVector, geo: Geometry, hyd: Mapping[str, SideHydr
     return modes
 
 
-def _cross_check(peak: IntegratedPeak | None, int_modes: list[IdentifiedMode], hyd: Mapping[str, SideHydraulics]
-                 ) -> tuple[dict, list[str]]:
-    """The 1st integrated (heave) mode from the continuity fit against the pressure peak."""
+def _cross_check(peak: IntegratedPeak | None, int_modes: list[IdentifiedMode], hyd: Mapping[str, SideHydraulics],
+                 mv: _MechVector | None = None) -> tuple[dict, list[str]]:
+    """The 1st integrated (heave) mode from the continuity fit against the pressure peak (a
+    free ringing as its undamped column frequency, with ``mv``: its damped frequency is lowered
+    by the valve's leak by more than its small error)."""
+    from dataclasses import replace
+
     notes: list[str] = []
     heave_int = [m for m in int_modes if m.dof == "heave" and m.freq_hz is not None]
+    if peak is not None and peak.ringings and mv is not None and mv.model.sel:
+        f_t, s_t = _ringing_column_hz(mv, peak)
+        peak = replace(peak, freq_hz=f_t, freq_std_hz=s_t)
     if peak is not None and heave_int and hyd:  # the peak is the 1st integrated (heave) mode
         f_c, s_c = heave_int[0].freq_hz, heave_int[0].freq_std_hz or 0.0
         z = (peak.freq_hz - f_c) / math.hypot(peak.freq_std_hz, s_c) if (peak.freq_std_hz or s_c) else 0.0
@@ -804,7 +814,7 @@ def _modes(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], peaks: tuple[I
         unexcited = {} if why == peak_why else dict(_missing_directions(mech, mv, dof))
         int_modes = [_null_mode("integrated", d, unexcited.get(d, why), mv.excited)
                      for d in (("heave", "pitch") if dof == 2 else ("heave",))]
-    cross, more = _cross_check(peak, int_modes, hyd)
+    cross, more = _cross_check(peak, int_modes, hyd, mv)
     notes += more
     if beta_peak is not None:
         cross["bulk_modulus_from_peak_Pa"] = beta_peak["value"]

@@ -37,7 +37,7 @@ import numpy.typing as npt
 
 __all__ = ["Ringing", "DampedSine", "fit_damped_ringing", "step_ringings", "pooled_ringing", "robust_std",
            "MAX_RING_DAMPING", "MIN_RING_CYCLES", "MIN_RING_SNR", "MIN_RINGINGS", "MIN_RING_STEPS",
-           "MAX_RING_SPREAD", "RING_DELAY_S", "RING_WINDOW_S"]
+           "MAX_RING_SPREAD", "RING_DELAY_S", "RING_DELAY_LATE_S", "RING_WINDOW_S"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -56,6 +56,8 @@ MIN_RING_STEPS = 3
 MAX_RING_SPREAD = 0.03
 #: the fit window starts this long after the reversal (the friction switch itself) [s]
 RING_DELAY_S = 0.004
+#: ... or this long (a second fit: what the switch's own transient does to the estimate) [s]
+RING_DELAY_LATE_S = 0.010
 #: ... and lasts at most this long, and at most 0.45 of the step's period [s]
 RING_WINDOW_S = 0.08
 
@@ -237,7 +239,8 @@ def _resolved(fit: DampedSine | None, window_s: float) -> bool:
 
 
 def step_ringings(y: FloatArray, z: FloatArray, reference: FloatArray, steps: Sequence, rate_hz: float,
-                  band_hz: tuple[float, float], *, forced: bool = True, trim_s: float = 0.25) -> list[Ringing]:
+                  band_hz: tuple[float, float], *, forced: bool = True, delay_s: float = RING_DELAY_S,
+                  trim_s: float = 0.25) -> list[Ringing]:
     """The resolved free ringings of ``y`` after the two reversals of every step.
 
     Parameters
@@ -256,6 +259,9 @@ def step_ringings(y: FloatArray, z: FloatArray, reference: FloatArray, steps: Se
     forced : bool
         Whether the background holds the step's fundamental (cos and sin of its phase) besides
         the quadratic; the two backgrounds bracket the forced motion's share of the window.
+    delay_s : float
+        The fit window starts this long after each reversal [s] (the friction switch itself,
+        and a Stribeck hump, are left out).
     trim_s : float
         Start and end of each step left out (the step change's transient) [s].
 
@@ -277,7 +283,7 @@ def step_ringings(y: FloatArray, z: FloatArray, reference: FloatArray, steps: Se
         ph = _step_phase(reference[a:b], rate_hz, s.freq_hz)
         cy, cz = _harmonics(y[a:b], ph, k_max), _harmonics(z[a:b], ph, 1)
         window = min(RING_WINDOW_S, 0.45 / s.freq_hz)
-        t = np.arange(max(int(math.ceil(RING_DELAY_S * rate_hz)), 2), int(window * rate_hz)) / rate_hz
+        t = np.arange(max(int(math.ceil(delay_s * rate_hz)), 2), int(window * rate_hz)) / rate_hz
         if t.size < 12:
             continue
         phase_z = math.atan2(-cz[2], cz[1])  # z ~ R cos(ph + phase_z): turning points at ph = -phase_z + n pi
