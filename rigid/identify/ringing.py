@@ -134,8 +134,8 @@ def _grid_start(t: FloatArray, y: FloatArray, Xb: FloatArray, freqs: FloatArray,
     background (all points at once: the background projected out, a 2x2 solve each)."""
     Q, _ = np.linalg.qr(Xb)
     yb = y - Q @ (Q.T @ y)
-    S, W = np.meshgrid(decays, 2 * math.pi * freqs, indexing="ij")
-    S, W = S.ravel(), W.ravel()
+    S2, W2 = np.meshgrid(decays, 2 * math.pi * freqs, indexing="ij")
+    S, W = S2.ravel(), W2.ravel()
     e = np.exp(-np.outer(t, S))
     C = np.stack([e * np.cos(np.outer(t, W)), e * np.sin(np.outer(t, W))], axis=2)  # n x G x 2
     C = C - np.einsum("nk,kgj->ngj", Q, np.einsum("nk,ngj->kgj", Q, C))
@@ -223,7 +223,7 @@ def _harmonics(seg: FloatArray, ph: FloatArray, k_max: int) -> FloatArray:
     cols = [np.ones_like(ph)]
     for k in range(1, k_max + 1):
         cols += [np.cos(k * ph), np.sin(k * ph)]
-    return np.linalg.lstsq(np.column_stack(cols), seg, rcond=None)[0]
+    return np.asarray(np.linalg.lstsq(np.column_stack(cols), seg, rcond=None)[0], dtype=float)
 
 
 def _synth(coef: FloatArray, ph: FloatArray) -> FloatArray:
@@ -290,7 +290,7 @@ def step_ringings(y: FloatArray, z: FloatArray, reference: FloatArray, steps: Se
         for rev in (0, 1):
             phi = -phase_z + rev * math.pi + 2 * math.pi * s.freq_hz * t
             fit = fit_damped_ringing(t, _synth(cy, phi), band_hz, phi=phi if forced else None)
-            if _resolved(fit, window):
+            if fit is not None and _resolved(fit, window):
                 out.append(Ringing(step_hz=float(s.freq_hz), reversal=rev, fit=fit))
     return out
 
