@@ -200,20 +200,16 @@ def _ringing_peak(log, y: np.ndarray, steps: list, reference: np.ndarray, f_min:
     """The oil column's free ringing after the friction reversals of each step, with both
     background models of the fit and two window starts (:func:`rigid.identify.ringing.step_ringings`),
     or None when one of them leaves too few agreeing ringings."""
-    from rigid.identify.ringing import RING_DELAY_LATE_S, RING_DELAY_S, pooled_ringing, step_ringings
+    from rigid.identify.ringing import RING_DELAY_LATE_S, RING_DELAY_S, pooled_ringing, ringings_by_way
 
     z = 0.5 * (log.channel("z_left") + log.channel("z_right")) if log.dof == 2 else log.channel("z")
-    sets = []
-    for forced in (False, True):
-        for delay in (RING_DELAY_S, RING_DELAY_LATE_S):
-            rings = tuple(step_ringings(y, z, reference, steps, log.rate_hz, (f_min, f_max), forced=forced,
-                                        delay_s=delay))
-            if pooled_ringing(rings) is None:
-                return None
-            sets.append(rings)
-    f, std, zeta = _pooled_sets(tuple(sets))
+    ways = [(forced, delay) for forced in (False, True) for delay in (RING_DELAY_S, RING_DELAY_LATE_S)]
+    sets = tuple(tuple(r) for r in ringings_by_way(y, z, reference, steps, log.rate_hz, (f_min, f_max), ways))
+    if any(pooled_ringing(r) is None for r in sets):
+        return None
+    f, std, zeta = _pooled_sets(sets)
     return IntegratedPeak(log=log.name, freq_hz=f, freq_std_hz=std, prominence_db=float("nan"),
-                          damping_ratio=zeta, ringings=tuple(sets))
+                          damping_ratio=zeta, ringings=sets)
 
 
 def _pooled_sets(sets: tuple[tuple[Any, ...], ...]) -> tuple[float, float, float]:

@@ -35,7 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Ringing", "DampedSine", "fit_damped_ringing", "step_ringings", "pooled_ringing", "robust_std",
+__all__ = ["Ringing", "DampedSine", "fit_damped_ringing", "step_ringings", "ringings_by_way", "pooled_ringing",
+           "robust_std",
            "MAX_RING_DAMPING", "MIN_RING_CYCLES", "MIN_RING_SNR", "MIN_RINGINGS", "MIN_RING_STEPS",
            "MAX_RING_SPREAD", "RING_DELAY_S", "RING_DELAY_LATE_S", "RING_WINDOW_S"]
 
@@ -255,7 +256,7 @@ def step_ringings(y: FloatArray, z: FloatArray, reference: FloatArray, steps: Se
     rate_hz : float
     band_hz : (float, float)
         The damped frequency's search band [Hz] (the harmonics of each step are fitted up to
-        its upper edge, at most 0.45 the sample rate).
+        twice its upper edge, at most 0.45 the sample rate).
     forced : bool
         Whether the background holds the step's fundamental (cos and sin of its phase) besides
         the quadratic; the two backgrounds bracket the forced motion's share of the window.
@@ -270,10 +271,18 @@ def step_ringings(y: FloatArray, z: FloatArray, reference: FloatArray, steps: Se
     list of Ringing
         Only those that pass the resolution checks (:func:`_resolved`).
     """
+    return ringings_by_way(y, z, reference, steps, rate_hz, band_hz, ((forced, delay_s),), trim_s=trim_s)[0]
+
+
+def ringings_by_way(y: FloatArray, z: FloatArray, reference: FloatArray, steps: Sequence, rate_hz: float,
+                    band_hz: tuple[float, float], ways: Sequence[tuple[bool, float]], *, trim_s: float = 0.25
+                    ) -> list[list[Ringing]]:
+    """:func:`step_ringings` for several ways of fitting, ``(forced, delay_s)`` each: one list of
+    resolved ringings per way (each step's average cycle is computed once)."""
     from rigid.identify._forced import _step_phase
 
     trim = int(round(trim_s * rate_hz))
-    out: list[Ringing] = []
+    out: list[list[Ringing]] = [[] for _ in ways]
     f_top = min(max(2.0 * band_hz[1], band_hz[1] + 10.0), 0.45 * rate_hz)
     for s in steps:
         a, b = s.start + trim, s.stop - trim
@@ -283,15 +292,16 @@ def step_ringings(y: FloatArray, z: FloatArray, reference: FloatArray, steps: Se
         ph = _step_phase(reference[a:b], rate_hz, s.freq_hz)
         cy, cz = _harmonics(y[a:b], ph, k_max), _harmonics(z[a:b], ph, 1)
         window = min(RING_WINDOW_S, 0.45 / s.freq_hz)
-        t = np.arange(max(int(math.ceil(delay_s * rate_hz)), 2), int(window * rate_hz)) / rate_hz
-        if t.size < 12:
-            continue
         phase_z = math.atan2(-cz[2], cz[1])  # z ~ R cos(ph + phase_z): turning points at ph = -phase_z + n pi
-        for rev in (0, 1):
-            phi = -phase_z + rev * math.pi + 2 * math.pi * s.freq_hz * t
-            fit = fit_damped_ringing(t, _synth(cy, phi), band_hz, phi=phi if forced else None)
-            if fit is not None and _resolved(fit, window):
-                out.append(Ringing(step_hz=float(s.freq_hz), reversal=rev, fit=fit))
+        for found, (forced, delay_s) in zip(out, ways):
+            t = np.arange(max(int(math.ceil(delay_s * rate_hz)), 2), int(window * rate_hz)) / rate_hz
+            if t.size < 12:
+                continue
+            for rev in (0, 1):
+                phi = -phase_z + rev * math.pi + 2 * math.pi * s.freq_hz * t
+                fit = fit_damped_ringing(t, _synth(cy, phi), band_hz, phi=phi if forced else None)
+                if fit is not None and _resolved(fit, window):
+                    found.append(Ringing(step_hz=float(s.freq_hz), reversal=rev, fit=fit))
     return out
 
 
