@@ -2,8 +2,8 @@
 independent simulator's logs, against its truth.
 
 Plant logs are short (30-40 s at 500 Hz) to keep the suite fast; each log is simulated once per
-module.  Tests that need the identification to handle these logs better than it does today are
-strict xfails naming what is still short.
+module.  A test that needs the identification to handle these logs better than it does is to be
+a strict xfail naming what is still short (none is, today).
 """
 
 from __future__ import annotations
