@@ -577,7 +577,7 @@ def _mechanical_modes(mech: MechanicsFit, mv: _MechVector, geo: Geometry) -> lis
     return out
 
 
-def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float]:
+def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float] | None:
     """The frequency the peak's oil columns would give without the valve's leak, and its std.
 
     A real valve's pressure-flow coefficient is a leak in series with the oil spring (a
@@ -589,7 +589,9 @@ def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, f
     gives the column's own stiffness K_h; the frequency returned is ``sqrt((k + K_h) / m)``
     scaled onto the peak (so the full model's brentq sees it).  Half the correction is added to
     the std (the one-element leak model is a simplification).  Without a resolved width, or
-    when the inversion is not physical, the peak frequency is returned as it is.
+    when the inversion is not physical, the peak frequency is returned as it is.  A free ringing
+    (``peak.ringings``) goes to :func:`_ringing_column_hz` (None when its poles are not a leaky
+    column's).
     """
     if peak.ringings:
         return _ringing_column_hz(mv, peak)
@@ -635,13 +637,14 @@ def _column_of_pole(mv: _MechVector, sp: complex) -> float | None:
     return math.sqrt((k + kh) / m) / (2 * math.pi)
 
 
-def _ringing_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float]:
+def _ringing_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float] | None:
     """The undamped column frequency and its std from free ringings: each ringing's pole turned
     into a column frequency (:func:`_column_of_pole`; the leak differs from step to step, the
     column does not), the median per way of fitting them (background model, window start), the
     mean of those.  The std holds the robust spread over the ringings (over the square root of
     the number of steps), half the spread of the ways and half the leak correction (the
-    one-element leak model is a simplification)."""
+    one-element leak model is a simplification).  None when most poles are not those of a
+    leaky column on the identified mechanics (:func:`_column_of_pole`)."""
     from rigid.identify.ringing import robust_std
 
     meds, spreads, corrs = [], [], []
@@ -649,7 +652,7 @@ def _ringing_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, fl
         ft = [(_column_of_pole(mv, r.pole), r) for r in rings]
         ok = [(f, r) for f, r in ft if f is not None]
         if len(ok) < max(len(rings) // 2, 2):
-            return peak.freq_hz, peak.freq_std_hz
+            return None
         f = np.array([f for f, _ in ok])
         n_steps = len({round(r.step_hz, 6) for _, r in ok})
         meds.append(float(np.median(f)))
@@ -668,7 +671,10 @@ def _beta_from_peak(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float
     the frequency's by the slope df/dbeta.  None if there is none."""
     from scipy.optimize import brentq
 
-    f_t, f_std = _undamped_column_hz(mv, peak)
+    column = _undamped_column_hz(mv, peak)
+    if column is None:
+        return None
+    f_t, f_std = column
 
     def gap(beta: float) -> float:
         return mv.model.first_integrated_hz(mv.p, beta) - f_t
@@ -715,8 +721,9 @@ def _cross_check(peak: IntegratedPeak | None, int_modes: list[IdentifiedMode], h
     notes: list[str] = []
     heave_int = [m for m in int_modes if m.dof == "heave" and m.freq_hz is not None]
     if peak is not None and peak.ringings and mv is not None and mv.model.sel:
-        f_t, s_t = _ringing_column_hz(mv, peak)
-        peak = replace(peak, freq_hz=f_t, freq_std_hz=s_t)
+        column = _ringing_column_hz(mv, peak)
+        if column is not None:
+            peak = replace(peak, freq_hz=column[0], freq_std_hz=column[1])
     if peak is not None and heave_int and hyd:  # the peak is the 1st integrated (heave) mode
         f_c, s_c = heave_int[0].freq_hz, heave_int[0].freq_std_hz or 0.0
         z = (peak.freq_hz - f_c) / math.hypot(peak.freq_std_hz, s_c) if (peak.freq_std_hz or s_c) else 0.0
@@ -744,12 +751,13 @@ def _peak_beta(mv: _MechVector, peak: IntegratedPeak, sides: tuple[str, ...]
     method, the cross-check entry, or the reason it is not determined)."""
     bp = _beta_from_peak(mv, peak)
     lo, hi = BETA_PLAUSIBLE_PA
+    what = "free ringing of the pressures" if peak.ringings else "pressure peak"
     if bp is None:
-        return {}, "", None, (f"the pressure peak at {peak.freq_hz:.2f} Hz cannot be an integrated mode of the "
+        return {}, "", None, (f"the {what} at {peak.freq_hz:.2f} Hz cannot be an integrated mode of the "
                               "identified mechanics; bulk modulus not determined")
     if not lo <= bp[0] <= hi:
         return {}, "", None, (
-            f"the pressure peak at {peak.freq_hz:.2f} Hz would need a bulk modulus of {bp[0]:.3g} Pa, outside the "
+            f"the {what} at {peak.freq_hz:.2f} Hz would need a bulk modulus of {bp[0]:.3g} Pa, outside the "
             f"range of hydraulic oil columns ({lo:.0e}-{hi:.0e} Pa): it is not taken for the integrated mode; "
             "check chamber_volume_m3 and piston_area_m2, or log the flows")
     method = (f"free ringing at {peak.freq_hz:.2f} Hz after the friction reversals in the pressures of {peak.log}"

@@ -129,3 +129,39 @@ def test_column_of_pole_inverts_the_leaky_column() -> None:
     assert abs(sp.imag) / (2 * math.pi) < math.sqrt((k + kh) / m) / (2 * math.pi)  # the leak softens it
     # an undamped ringing on damped mechanics would need a negative leak: not a column
     assert _column_of_pole(mv, complex(0.0, sp.imag)) is None
+
+
+def _leaky_poles(m: float, c: float, k: float, kh: float, leaks: list[float]) -> list[complex]:
+    out = []
+    for a in leaks:
+        roots = np.roots(np.polymul([m, c, k], [1.0, a]) + np.array([0.0, 0.0, kh, 0.0]))
+        out.append(complex(roots[np.argmax(roots.imag)]))
+    return out
+
+
+def test_ringings_with_leaks_that_differ_give_one_column_and_unphysical_ones_none() -> None:
+    """Ringings whose leak grows from step to step (the valve opens wider) all give the same
+    column frequency; poles no leaky column makes give no beta, with the reason."""
+    from rigid.identify.identify import IntegratedPeak, _peak_beta, _ringing_column_hz
+
+    m, c, k, kh = 12000.0, 9800.0, 2.98e6, 1.04e9
+    mv = SimpleNamespace(p=None, C=np.array([[c]]),
+                         model=SimpleNamespace(mechanical=lambda _p: (np.array([[m]]), np.array([[k]]))))
+
+    def peak(poles: list[complex]) -> IntegratedPeak:
+        rings = tuple(Ringing(step_hz=1.0 + 0.5 * i, reversal=0, fit=DampedSine(
+            freq_hz=p.imag / (2 * math.pi), decay_1_s=-p.real, freq_std_hz=0.1, decay_std_1_s=1.0, amplitude=1.0,
+            rms=0.01)) for i, p in enumerate(poles))
+        return IntegratedPeak(log="x", freq_hz=float(np.mean([r.fit.freq_hz for r in rings])), freq_std_hz=0.05,
+                              prominence_db=float("nan"), ringings=(rings, rings))
+
+    good = peak(_leaky_poles(m, c, k, kh, [20.0, 40.0, 60.0, 80.0, 100.0, 120.0]))
+    f_t, std = _ringing_column_hz(mv, good)
+    truth = math.sqrt((k + kh) / m) / (2 * math.pi)
+    assert f_t == pytest.approx(truth, rel=1e-9)
+    corrections = [truth - r.fit.freq_hz for r in good.ringings[0]]
+    assert std == pytest.approx(0.5 * float(np.median(corrections)), rel=1e-6)  # half the leak correction
+    bad = peak([complex(0.0, p.imag) for p in _leaky_poles(m, c, k, kh, [20.0] * 6)])
+    assert _ringing_column_hz(mv, bad) is None
+    betas, _, _, why = _peak_beta(mv, bad, ("left",))
+    assert betas == {} and "free ringing" in why and "cannot be an integrated mode" in why
