@@ -617,11 +617,29 @@ def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, f
     return f_t, math.hypot(s_p * f_t / f_p, 0.5 * (f_t - f_p))
 
 
-def _column_of_pole(mv: _MechVector, sp: complex) -> float | None:
+def _stroke_factor(geo: Geometry | None, z_m: float) -> float:
+    """K_h(0) / K_h(z): the heave columns' stiffness at mid-stroke over the one at displacement
+    ``z_m``, each side ``beta A^2 (1 / (V0 - A z) + 1 / (V0 + A z))`` (1 without the geometry)."""
+    if geo is None or z_m == 0.0:
+        return 1.0
+    sides = [(geo.area_left_m2, geo.volume_left_m3)] + ([(geo.area_right_m2, geo.volume_right_m3)] if geo.dof == 2
+                                                        else [])
+    known = [(float(a), float(v)) for a, v in sides if a is not None and v is not None and v > 0]
+    if len(known) < len(sides):
+        return 1.0
+    at0 = sum(a * a / v for a, v in known)
+    atz = sum(a * a / v / max(1.0 - (a * z_m / v) ** 2, 1e-3) for a, v in known)
+    return float(at0 / atz)
+
+
+def _column_of_pole(mv: _MechVector, sp: complex, position_m: float = 0.0) -> float | None:
     """The undamped column frequency [Hz] ``sqrt((k + K_h) / m) / 2 pi`` of a damped integrated
     pole ``sp`` [1/s]: the heave equation ``(m s^2 + c s + k)(s + a) + K_h s = 0`` solved for the
-    leak rate a and the column's stiffness K_h (see :func:`_undamped_column_hz`); None when they
-    are not physical (a < 0 or K_h <= 0)."""
+    leak rate a and the column's stiffness K_h (see :func:`_undamped_column_hz`), K_h taken back
+    to mid-stroke from the (rms) displacement ``position_m`` it rang at (:func:`_stroke_factor`).
+    A pole less damped than the mechanics' own damping allows (a < 0: a tight valve, the damping
+    within its error) is taken without a leak, ``K_h = m |sp|^2 - k``; None when no column fits
+    (K_h <= 0)."""
     M, K = mv.model.mechanical(mv.p)
     m, k = float(M[0, 0]), float(K[0, 0])
     c = float(mv.C[0, 0]) if np.all(np.isfinite(mv.C)) else 0.0
@@ -632,7 +650,10 @@ def _column_of_pole(mv: _MechVector, sp: complex) -> float | None:
         a, kh = np.linalg.solve(np.array([[P.real, sp.real], [P.imag, sp.imag]]), -np.array([(P * sp).real, (P * sp).imag]))
     except np.linalg.LinAlgError:
         return None
-    if not (a >= 0 and kh > 0 and k + kh > 0):
+    if a < 0:
+        kh = m * abs(sp) ** 2 - k
+    kh *= _stroke_factor(getattr(mv.model, "geo", None), position_m)
+    if not (kh > 0 and k + kh > 0):
         return None
     return math.sqrt((k + kh) / m) / (2 * math.pi)
 
@@ -649,7 +670,7 @@ def _ringing_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, fl
 
     meds, spreads, corrs = [], [], []
     for rings in peak.ringings:
-        ft = [(_column_of_pole(mv, r.pole), r) for r in rings]
+        ft = [(_column_of_pole(mv, r.pole, r.position_rms_m), r) for r in rings]
         ok = [(f, r) for f, r in ft if f is not None]
         if len(ok) < max(len(rings) // 2, 2):
             return None

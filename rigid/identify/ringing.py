@@ -93,11 +93,15 @@ class DampedSine:
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Ringing:
     """The free ringing after one reversal of one step: the step frequency, which reversal (0:
-    after the upper turning point of the displacement, 1: the lower one), the fitted sinusoid."""
+    after the upper turning point of the displacement, 1: the lower one), the fitted sinusoid
+    and where the piston was while it rang."""
 
     step_hz: float
     reversal: int
     fit: DampedSine
+    #: rms displacement over the ringing (weighted by its energy) [m]: the oil columns are stiffer
+    #: away from mid-stroke, and a ringing happens near a turning point
+    position_rms_m: float = 0.0
 
     @property
     def pole(self) -> complex:
@@ -301,7 +305,10 @@ def ringings_by_way(y: FloatArray, z: FloatArray, reference: FloatArray, steps: 
                 phi = -phase_z + rev * math.pi + 2 * math.pi * s.freq_hz * t
                 fit = fit_damped_ringing(t, _synth(cy, phi), band_hz, phi=phi if forced else None)
                 if fit is not None and _resolved(fit, window):
-                    found.append(Ringing(step_hz=float(s.freq_hz), reversal=rev, fit=fit))
+                    zt = cz[0] + (1 - 2 * rev) * math.hypot(cz[1], cz[2]) * np.cos(2 * math.pi * s.freq_hz * t)
+                    w = np.exp(-2.0 * fit.decay_1_s * (t - t[0]))
+                    found.append(Ringing(step_hz=float(s.freq_hz), reversal=rev, fit=fit,
+                                         position_rms_m=float(math.sqrt(np.sum(w * zt * zt) / np.sum(w)))))
     return out
 
 

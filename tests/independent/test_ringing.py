@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from rigid.identify._forced import Step
-from rigid.identify.identify import _column_of_pole
+from rigid.identify._prep import Geometry
+from rigid.identify.identify import _column_of_pole, _stroke_factor
 from rigid.identify.ringing import (
     MAX_RING_SPREAD,
     MIN_RINGINGS,
@@ -127,8 +128,10 @@ def test_column_of_pole_inverts_the_leaky_column() -> None:
                          model=SimpleNamespace(mechanical=lambda _p: (np.array([[m]]), np.array([[k]]))))
     assert _column_of_pole(mv, sp) == pytest.approx(math.sqrt((k + kh) / m) / (2 * math.pi), rel=1e-9)
     assert abs(sp.imag) / (2 * math.pi) < math.sqrt((k + kh) / m) / (2 * math.pi)  # the leak softens it
-    # an undamped ringing on damped mechanics would need a negative leak: not a column
-    assert _column_of_pole(mv, complex(0.0, sp.imag)) is None
+    # an undamped ringing on damped mechanics would need a negative leak: taken without one
+    assert _column_of_pole(mv, complex(0.0, sp.imag)) == pytest.approx(sp.imag / (2 * math.pi), rel=1e-12)
+    # a ringing below the mechanical mode is no column
+    assert _column_of_pole(mv, complex(-1.0, 2 * math.pi * 2.0)) is None
 
 
 def _leaky_poles(m: float, c: float, k: float, kh: float, leaks: list[float]) -> list[complex]:
@@ -161,7 +164,20 @@ def test_ringings_with_leaks_that_differ_give_one_column_and_unphysical_ones_non
     assert f_t == pytest.approx(truth, rel=1e-9)
     corrections = [truth - r.fit.freq_hz for r in good.ringings[0]]
     assert std == pytest.approx(0.5 * float(np.median(corrections)), rel=1e-6)  # half the leak correction
-    bad = peak([complex(0.0, p.imag) for p in _leaky_poles(m, c, k, kh, [20.0] * 6)])
+    bad = peak([complex(-1.0, 2 * math.pi * (2.0 + 0.01 * i)) for i in range(6)])  # below the mechanical mode
     assert _ringing_column_hz(mv, bad) is None
     betas, _, _, why = _peak_beta(mv, bad, ("left",))
     assert betas == {} and "free ringing" in why and "cannot be an integrated mode" in why
+
+
+def test_columns_are_taken_back_to_mid_stroke() -> None:
+    """A ringing near a turning point sees stiffer columns, beta A^2 (1/(V0 - A z) + 1/(V0 + A z)):
+    K_h(0) / K_h(z) = 1 - (A z / V0)^2 per side; without the geometry nothing changes."""
+    a, v = 0.0159, 1.2e-3
+    geo1 = Geometry(dof=1, arm_left_m=0.0, arm_right_m=0.0, area_left_m2=a, area_right_m2=None, volume_left_m3=v,
+                    volume_right_m3=None, arms_given=False)
+    assert _stroke_factor(geo1, 0.006) == pytest.approx(1 - (a * 0.006 / v) ** 2, rel=1e-12)
+    assert _stroke_factor(geo1, -0.006) == _stroke_factor(geo1, 0.006) and _stroke_factor(geo1, 0.0) == 1.0
+    geo2 = Geometry(dof=2, arm_left_m=1.25, arm_right_m=1.15, area_left_m2=a, area_right_m2=a, volume_left_m3=v,
+                    volume_right_m3=None, arms_given=True)
+    assert _stroke_factor(geo2, 0.006) == 1.0 and _stroke_factor(None, 0.006) == 1.0
