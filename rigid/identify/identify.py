@@ -663,9 +663,11 @@ def _ringing_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, fl
     into a column frequency (:func:`_column_of_pole`; the leak differs from step to step, the
     column does not), the median per way of fitting them (background model, window start), the
     mean of those.  The std holds the robust spread over the ringings (over the square root of
-    the number of steps), half the spread of the ways and half the leak correction (the
-    one-element leak model is a simplification).  None when most poles are not those of a
-    leaky column on the identified mechanics (:func:`_column_of_pole`)."""
+    the number of steps), half the spread of the ways and the whole leak correction (the
+    one-element leak model is a simplification, and more so here than for a spectral peak: the
+    leak grows while the column rings, as the spool opens after the reversal; the mid-stroke
+    correction is geometry and adds nothing).  None when most poles are not those of a leaky
+    column on the identified mechanics (:func:`_column_of_pole`)."""
     from rigid.identify.ringing import robust_std
 
     meds, spreads, corrs = [], [], []
@@ -678,9 +680,10 @@ def _ringing_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, fl
         n_steps = len({round(r.step_hz, 6) for _, r in ok})
         meds.append(float(np.median(f)))
         spreads.append(robust_std(f) / math.sqrt(n_steps))
-        corrs.append(float(np.median(f - np.array([r.fit.freq_hz for _, r in ok]))))
+        leak = [(_column_of_pole(mv, r.pole) or r.fit.freq_hz) - r.fit.freq_hz for _, r in ok]  # at the pole's place
+        corrs.append(float(np.median(leak)))
     f_t = float(np.mean(meds))
-    std = math.sqrt(max(spreads) ** 2 + (0.5 * (max(meds) - min(meds))) ** 2 + (0.5 * float(np.mean(corrs))) ** 2)
+    std = math.sqrt(max(spreads) ** 2 + (0.5 * (max(meds) - min(meds))) ** 2 + float(np.mean(corrs)) ** 2)
     own = _pooled_sets(peak.ringings)[1]
     widened = math.sqrt(max(peak.freq_std_hz**2 - own**2, 0.0))  # a disagreement with the spectral route
     return f_t, math.hypot(std, widened * f_t / peak.freq_hz)

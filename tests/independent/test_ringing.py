@@ -163,7 +163,7 @@ def test_ringings_with_leaks_that_differ_give_one_column_and_unphysical_ones_non
     truth = math.sqrt((k + kh) / m) / (2 * math.pi)
     assert f_t == pytest.approx(truth, rel=1e-9)
     corrections = [truth - r.fit.freq_hz for r in good.ringings[0]]
-    assert std == pytest.approx(0.5 * float(np.median(corrections)), rel=1e-6)  # half the leak correction
+    assert std == pytest.approx(float(np.median(corrections)), rel=1e-6)  # the leak correction
     bad = peak([complex(-1.0, 2 * math.pi * (2.0 + 0.01 * i)) for i in range(6)])  # below the mechanical mode
     assert _ringing_column_hz(mv, bad) is None
     betas, _, _, why = _peak_beta(mv, bad, ("left",))
