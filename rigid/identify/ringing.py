@@ -38,7 +38,8 @@ import numpy.typing as npt
 __all__ = ["Ringing", "DampedSine", "fit_damped_ringing", "step_ringings", "ringings_by_way", "pooled_ringing",
            "robust_std",
            "MAX_RING_DAMPING", "MIN_RING_CYCLES", "MIN_RING_SNR", "MIN_RINGINGS", "MIN_RING_STEPS",
-           "MAX_RING_SPREAD", "RING_DELAY_S", "RING_DELAY_LATE_S", "RING_WINDOW_S"]
+           "MAX_RING_SPREAD", "RING_DELAY_S", "RING_DELAY_LATE_S", "RING_WINDOW_S", "RING_MAX_STEP_S",
+           "RING_MAX_HARMONIC_HZ"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -61,6 +62,12 @@ RING_DELAY_S = 0.004
 RING_DELAY_LATE_S = 0.010
 #: ... and lasts at most this long, and at most 0.45 of the step's period [s]
 RING_WINDOW_S = 0.08
+#: each step's average cycle is taken from at most this much of it [s] ...
+RING_MAX_STEP_S = 4.0
+#: ... with its harmonics up to at most this frequency [Hz] (the cost of the harmonic fit grows
+#: with the samples times the square of the harmonics: a 1 Hz step of a 2 kHz log held 10 s
+#: would otherwise be a 20000 x 1800 least squares); ringings above it are not resolved
+RING_MAX_HARMONIC_HZ = 300.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -260,7 +267,8 @@ def step_ringings(y: FloatArray, z: FloatArray, reference: FloatArray, steps: Se
     rate_hz : float
     band_hz : (float, float)
         The damped frequency's search band [Hz] (the harmonics of each step are fitted up to
-        twice its upper edge, at most 0.45 the sample rate).
+        twice its upper edge, at most 0.45 the sample rate and :data:`RING_MAX_HARMONIC_HZ`,
+        which also caps the band; at most :data:`RING_MAX_STEP_S` of each step is used).
     forced : bool
         Whether the background holds the step's fundamental (cos and sin of its phase) besides
         the quadratic; the two backgrounds bracket the forced motion's share of the window.
@@ -287,9 +295,11 @@ def ringings_by_way(y: FloatArray, z: FloatArray, reference: FloatArray, steps: 
 
     trim = int(round(trim_s * rate_hz))
     out: list[list[Ringing]] = [[] for _ in ways]
-    f_top = min(max(2.0 * band_hz[1], band_hz[1] + 10.0), 0.45 * rate_hz)
+    f_top = min(max(2.0 * band_hz[1], band_hz[1] + 10.0), 0.45 * rate_hz, RING_MAX_HARMONIC_HZ)
+    band_hz = (band_hz[0], min(band_hz[1], f_top))
     for s in steps:
         a, b = s.start + trim, s.stop - trim
+        b = min(b, a + int(RING_MAX_STEP_S * rate_hz))
         k_max = max(int(f_top / s.freq_hz), 1)
         if b - a < 2 * (2 * k_max + 1):
             continue
