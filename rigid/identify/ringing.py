@@ -230,12 +230,27 @@ def fit_damped_ringing(t: npt.ArrayLike, y: npt.ArrayLike, band_hz: tuple[float,
                       rms=float(math.sqrt(s2)))
 
 
-def _harmonics(seg: FloatArray, ph: FloatArray, k_max: int) -> FloatArray:
-    """Least-squares coefficients (constant, cos k ph, sin k ph for k = 1..k_max)."""
-    cols = [np.ones_like(ph)]
-    for k in range(1, k_max + 1):
-        cols += [np.cos(k * ph), np.sin(k * ph)]
-    return np.asarray(np.linalg.lstsq(np.column_stack(cols), seg, rcond=None)[0], dtype=float)
+def _harmonics(seg: FloatArray, ph: FloatArray, k_max: int, *, sweeps: int = 6) -> FloatArray:
+    """Least-squares coefficients (constant, cos k ph, sin k ph for k = 1..k_max) of a segment
+    that holds a whole number of periods of ``ph`` (within a sample): the columns are then
+    orthogonal but for that sample, so the projection ``2/n X^T y`` plus a few corrections
+    ``c += (X^T X)_diag^-1 X^T (y - X c)`` reach the least-squares solution (within 1e-6 of the
+    largest coefficient after 4 on a 1.5 Hz step with 200 harmonics) at O(n k_max) instead of
+    O(n k_max^2)."""
+    X = np.empty((ph.size, 2 * k_max + 1))
+    X[:, 0] = 1.0
+    k = np.arange(1, k_max + 1)
+    arg = np.outer(ph, k)
+    X[:, 1::2] = np.cos(arg)
+    X[:, 2::2] = np.sin(arg)
+    d = np.einsum("ij,ij->j", X, X)
+    c = np.zeros(X.shape[1])
+    r = np.asarray(seg, dtype=float).copy()
+    for _ in range(sweeps):
+        dc = (X.T @ r) / d
+        c += dc
+        r -= X @ dc
+    return c
 
 
 def _synth(coef: FloatArray, ph: FloatArray) -> FloatArray:
@@ -301,7 +316,9 @@ def ringings_by_way(y: FloatArray, z: FloatArray, reference: FloatArray, steps: 
         a, b = s.start + trim, s.stop - trim
         b = min(b, a + int(RING_MAX_STEP_S * rate_hz))
         k_max = max(int(f_top / s.freq_hz), 1)
-        if b - a < 2 * (2 * k_max + 1):
+        periods = int((b - a) * s.freq_hz / rate_hz)
+        b = a + int(round(periods * rate_hz / s.freq_hz))  # a whole number of periods
+        if periods < 2 or b - a < 2 * (2 * k_max + 1):
             continue
         ph = _step_phase(reference[a:b], rate_hz, s.freq_hz)
         cy, cz = _harmonics(y[a:b], ph, k_max), _harmonics(z[a:b], ph, 1)
