@@ -181,3 +181,20 @@ def test_columns_are_taken_back_to_mid_stroke() -> None:
     geo2 = Geometry(dof=2, arm_left_m=1.25, arm_right_m=1.15, area_left_m2=a, area_right_m2=a, volume_left_m3=v,
                     volume_right_m3=None, arms_given=True)
     assert _stroke_factor(geo2, 0.006) == 1.0 and _stroke_factor(None, 0.006) == 1.0
+
+
+def test_average_cycle_harmonics_are_the_least_squares_ones() -> None:
+    """A periodic signal over whole periods (a non-integer number of samples each): its known
+    harmonics come back, and equal the full least-squares solution."""
+    from rigid.identify.ringing import _harmonics
+
+    f, k_max = 1.5001, 150
+    n = int(round(3 * RATE / f))
+    ph = 2 * np.pi * f * np.arange(n) / RATE + 0.4
+    rng = np.random.default_rng(4)
+    true = rng.standard_normal(2 * k_max + 1) / np.repeat(np.arange(k_max + 1), 2)[1:].clip(1)
+    X = np.column_stack([np.ones(n)] + [g(k * ph) for k in range(1, k_max + 1) for g in (np.cos, np.sin)])
+    y = X @ true + 0.01 * rng.standard_normal(n)
+    c = _harmonics(y, ph, k_max)
+    assert np.max(np.abs(c - np.linalg.lstsq(X, y, rcond=None)[0])) < 1e-6 * np.max(np.abs(true))
+    assert np.max(np.abs(c - true)) < 0.01
