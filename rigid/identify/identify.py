@@ -36,13 +36,21 @@ __all__ = ["Identification", "identify", "IntegratedPeak"]
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class IntegratedPeak:
-    """The 1st integrated mode as a spectral peak of the summed pressure differences."""
+    """The 1st integrated mode as a spectral peak of the summed pressure differences, or as
+    their free ringing after the friction reversals of a stepped sine.
+
+    ``ringings``: for a ringing, the resolved ringings of each way of fitting them (background
+    model, window start;
+    :mod:`rigid.identify.ringing`; ``freq_hz`` is then their damped frequency, ``prominence_db``
+    NaN); empty for a spectral peak.
+    """
 
     log: str
     freq_hz: float
     freq_std_hz: float
     prominence_db: float
     damping_ratio: float | None = None
+    ringings: tuple[tuple[Any, ...], ...] = ()
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -162,12 +170,59 @@ def _peak_of_steps(log, y: np.ndarray, steps: list, reference: np.ndarray, f_exc
     why = (f"the lines of the pressure spectrum above {f_min:.3g} Hz are harmonics of {what} (forced lines); "
            "once they are removed no resonance remains: log the entrance flows (continuity fit) or sweep "
            "as a chirp")
-    if r.size < 4 * nps:
-        return None, why
-    peaks = spectral_peaks(r, rate, f_exc_hz=f_exc, n_harmonics=1, f_min_hz=f_min, f_max_hz=f_max, nperseg=nps)
-    if not peaks:
-        return None, why
-    return _to_peak(log, peaks), None
+    peaks = (spectral_peaks(r, rate, f_exc_hz=f_exc, n_harmonics=1, f_min_hz=f_min, f_max_hz=f_max, nperseg=nps)
+             if r.size >= 4 * nps else [])
+    ring = _ringing_peak(log, y, steps, reference, f_min, f_max)
+    if peaks and ring is not None:
+        return _better_of(_to_peak(log, peaks), ring), None
+    if peaks or ring is not None:
+        return (_to_peak(log, peaks) if peaks else ring), None
+    return None, why.replace("no resonance remains", "no resonance remains and no free ringing after the "
+                             "reversals is resolved")
+
+
+def _better_of(spectral: IntegratedPeak, ring: IntegratedPeak) -> IntegratedPeak:
+    """Of a stepped sine's two routes to the integrated mode (a peak of the harmonic-free
+    residual's spectrum, the free ringing of each step's average cycle) the one with the smaller
+    error; where they disagree beyond 3 combined standard errors, its error is widened by half
+    their difference."""
+    from dataclasses import replace
+
+    best, other = (ring, spectral) if ring.freq_std_hz <= spectral.freq_std_hz else (spectral, ring)
+    gap = abs(best.freq_hz - other.freq_hz)
+    if gap > 3.0 * math.hypot(best.freq_std_hz, other.freq_std_hz):
+        best = replace(best, freq_std_hz=math.hypot(best.freq_std_hz, 0.5 * gap))
+    return best
+
+
+def _ringing_peak(log, y: np.ndarray, steps: list, reference: np.ndarray, f_min: float,  # noqa: ANN001
+                  f_max: float) -> IntegratedPeak | None:
+    """The oil column's free ringing after the friction reversals of each step, with both
+    background models of the fit and two window starts (:func:`rigid.identify.ringing.step_ringings`),
+    or None when one of them leaves too few agreeing ringings."""
+    from rigid.identify.ringing import RING_DELAY_LATE_S, RING_DELAY_S, pooled_ringing, ringings_by_way
+
+    z = 0.5 * (log.channel("z_left") + log.channel("z_right")) if log.dof == 2 else log.channel("z")
+    ways = [(forced, delay) for forced in (False, True) for delay in (RING_DELAY_S, RING_DELAY_LATE_S)]
+    sets = tuple(tuple(r) for r in ringings_by_way(y, z, reference, steps, log.rate_hz, (f_min, f_max), ways))
+    if any(pooled_ringing(r) is None for r in sets):
+        return None
+    f, std, zeta = _pooled_sets(sets)
+    return IntegratedPeak(log=log.name, freq_hz=f, freq_std_hz=std, prominence_db=float("nan"),
+                          damping_ratio=zeta, ringings=sets)
+
+
+def _pooled_sets(sets: tuple[tuple[Any, ...], ...]) -> tuple[float, float, float]:
+    """(damped frequency, std, damping ratio) of ringings fitted several ways (background
+    models, window starts): the mean of the pooled values, the largest pooled std and half
+    their spread combined."""
+    from rigid.identify.ringing import pooled_ringing
+
+    pooled = [pooled_ringing(r) for r in sets]
+    ok = [p for p in pooled if p is not None]
+    f = [p[0] for p in ok]
+    std = math.hypot(max(p[1] for p in ok), 0.5 * (max(f) - min(f)))
+    return float(np.mean(f)), std, float(np.mean([p[2] for p in ok]))
 
 
 def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str | None]:  # noqa: ANN001
@@ -527,7 +582,7 @@ def _mechanical_modes(mech: MechanicsFit, mv: _MechVector, geo: Geometry) -> lis
     return out
 
 
-def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float]:
+def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float] | None:
     """The frequency the peak's oil columns would give without the valve's leak, and its std.
 
     A real valve's pressure-flow coefficient is a leak in series with the oil spring (a
@@ -539,8 +594,12 @@ def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, f
     gives the column's own stiffness K_h; the frequency returned is ``sqrt((k + K_h) / m)``
     scaled onto the peak (so the full model's brentq sees it).  Half the correction is added to
     the std (the one-element leak model is a simplification).  Without a resolved width, or
-    when the inversion is not physical, the peak frequency is returned as it is.
+    when the inversion is not physical, the peak frequency is returned as it is.  A free ringing
+    (``peak.ringings``) goes to :func:`_ringing_column_hz` (None when its poles are not a leaky
+    column's).
     """
+    if peak.ringings:
+        return _ringing_column_hz(mv, peak)
     f_p, s_p = peak.freq_hz, peak.freq_std_hz
     zeta = peak.damping_ratio
     M, K = mv.model.mechanical(mv.p)
@@ -563,13 +622,88 @@ def _undamped_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, f
     return f_t, math.hypot(s_p * f_t / f_p, 0.5 * (f_t - f_p))
 
 
+def _stroke_factor(geo: Geometry | None, z_m: float) -> float:
+    """K_h(0) / K_h(z): the heave columns' stiffness at mid-stroke over the one at displacement
+    ``z_m``, each side ``beta A^2 (1 / (V0 - A z) + 1 / (V0 + A z))`` (1 without the geometry)."""
+    if geo is None or z_m == 0.0:
+        return 1.0
+    sides = [(geo.area_left_m2, geo.volume_left_m3)] + ([(geo.area_right_m2, geo.volume_right_m3)] if geo.dof == 2
+                                                        else [])
+    known = [(float(a), float(v)) for a, v in sides if a is not None and v is not None and v > 0]
+    if len(known) < len(sides):
+        return 1.0
+    at0 = sum(a * a / v for a, v in known)
+    atz = sum(a * a / v / max(1.0 - (a * z_m / v) ** 2, 1e-3) for a, v in known)
+    return float(at0 / atz)
+
+
+def _column_of_pole(mv: _MechVector, sp: complex, position_m: float = 0.0) -> float | None:
+    """The undamped column frequency [Hz] ``sqrt((k + K_h) / m) / 2 pi`` of a damped integrated
+    pole ``sp`` [1/s]: the heave equation ``(m s^2 + c s + k)(s + a) + K_h s = 0`` solved for the
+    leak rate a and the column's stiffness K_h (see :func:`_undamped_column_hz`), K_h taken back
+    to mid-stroke from the (rms) displacement ``position_m`` it rang at (:func:`_stroke_factor`).
+    A pole less damped than the mechanics' own damping allows (a < 0: a tight valve, the damping
+    within its error) is taken without a leak, ``K_h = m |sp|^2 - k``; None when no column fits
+    (K_h <= 0)."""
+    M, K = mv.model.mechanical(mv.p)
+    m, k = float(M[0, 0]), float(K[0, 0])
+    c = float(mv.C[0, 0]) if np.all(np.isfinite(mv.C)) else 0.0
+    if not m > 0:
+        return None
+    P = m * sp * sp + c * sp + k
+    try:
+        a, kh = np.linalg.solve(np.array([[P.real, sp.real], [P.imag, sp.imag]]), -np.array([(P * sp).real, (P * sp).imag]))
+    except np.linalg.LinAlgError:
+        return None
+    if a < 0:
+        kh = m * abs(sp) ** 2 - k
+    kh *= _stroke_factor(getattr(mv.model, "geo", None), position_m)
+    if not (kh > 0 and k + kh > 0):
+        return None
+    return math.sqrt((k + kh) / m) / (2 * math.pi)
+
+
+def _ringing_column_hz(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float] | None:
+    """The undamped column frequency and its std from free ringings: each ringing's pole turned
+    into a column frequency (:func:`_column_of_pole`; the leak differs from step to step, the
+    column does not), the median per way of fitting them (background model, window start), the
+    mean of those.  The std holds the robust spread over the ringings (over the square root of
+    the number of steps), half the spread of the ways and the whole leak correction (the
+    one-element leak model is a simplification, and more so here than for a spectral peak: the
+    leak grows while the column rings, as the spool opens after the reversal; the mid-stroke
+    correction is geometry and adds nothing).  None when most poles are not those of a leaky
+    column on the identified mechanics (:func:`_column_of_pole`)."""
+    from rigid.identify.ringing import robust_std
+
+    meds, spreads, corrs = [], [], []
+    for rings in peak.ringings:
+        ft = [(_column_of_pole(mv, r.pole, r.position_rms_m), r) for r in rings]
+        ok = [(f, r) for f, r in ft if f is not None]
+        if len(ok) < max(len(rings) // 2, 2):
+            return None
+        f = np.array([f for f, _ in ok])
+        n_steps = len({round(r.step_hz, 6) for _, r in ok})
+        meds.append(float(np.median(f)))
+        spreads.append(robust_std(f) / math.sqrt(n_steps))
+        leak = [(_column_of_pole(mv, r.pole) or r.fit.freq_hz) - r.fit.freq_hz for _, r in ok]  # at the pole's place
+        corrs.append(float(np.median(leak)))
+    f_t = float(np.mean(meds))
+    std = math.sqrt(max(spreads) ** 2 + (0.5 * (max(meds) - min(meds))) ** 2 + float(np.mean(corrs)) ** 2)
+    own = _pooled_sets(peak.ringings)[1]
+    widened = math.sqrt(max(peak.freq_std_hz**2 - own**2, 0.0))  # a disagreement with the spectral route
+    return f_t, math.hypot(std, widened * f_t / peak.freq_hz)
+
+
 def _beta_from_peak(mv: _MechVector, peak: IntegratedPeak) -> tuple[float, float] | None:
     """The bulk modulus whose 1st integrated (heave) frequency, with the identified mechanics,
     is the peak's (corrected for the valve's leak, :func:`_undamped_column_hz`); its error from
     the frequency's by the slope df/dbeta.  None if there is none."""
     from scipy.optimize import brentq
 
-    f_t, f_std = _undamped_column_hz(mv, peak)
+    column = _undamped_column_hz(mv, peak)
+    if column is None:
+        return None
+    f_t, f_std = column
 
     def gap(beta: float) -> float:
         return mv.model.first_integrated_hz(mv.p, beta) - f_t
@@ -606,11 +740,19 @@ def _integrated_modes(mv: _MechVector, geo: Geometry, hyd: Mapping[str, SideHydr
     return modes
 
 
-def _cross_check(peak: IntegratedPeak | None, int_modes: list[IdentifiedMode], hyd: Mapping[str, SideHydraulics]
-                 ) -> tuple[dict, list[str]]:
-    """The 1st integrated (heave) mode from the continuity fit against the pressure peak."""
+def _cross_check(peak: IntegratedPeak | None, int_modes: list[IdentifiedMode], hyd: Mapping[str, SideHydraulics],
+                 mv: _MechVector | None = None) -> tuple[dict, list[str]]:
+    """The 1st integrated (heave) mode from the continuity fit against the pressure peak (a
+    free ringing as its undamped column frequency, with ``mv``: its damped frequency is lowered
+    by the valve's leak by more than its small error)."""
+    from dataclasses import replace
+
     notes: list[str] = []
     heave_int = [m for m in int_modes if m.dof == "heave" and m.freq_hz is not None]
+    if peak is not None and peak.ringings and mv is not None and mv.model.sel:
+        column = _ringing_column_hz(mv, peak)
+        if column is not None:
+            peak = replace(peak, freq_hz=column[0], freq_std_hz=column[1])
     if peak is not None and heave_int and hyd:  # the peak is the 1st integrated (heave) mode
         f_c, s_c = heave_int[0].freq_hz, heave_int[0].freq_std_hz or 0.0
         z = (peak.freq_hz - f_c) / math.hypot(peak.freq_std_hz, s_c) if (peak.freq_std_hz or s_c) else 0.0
@@ -638,15 +780,17 @@ def _peak_beta(mv: _MechVector, peak: IntegratedPeak, sides: tuple[str, ...]
     method, the cross-check entry, or the reason it is not determined)."""
     bp = _beta_from_peak(mv, peak)
     lo, hi = BETA_PLAUSIBLE_PA
+    what = "free ringing of the pressures" if peak.ringings else "pressure peak"
     if bp is None:
-        return {}, "", None, (f"the pressure peak at {peak.freq_hz:.2f} Hz cannot be an integrated mode of the "
+        return {}, "", None, (f"the {what} at {peak.freq_hz:.2f} Hz cannot be an integrated mode of the "
                               "identified mechanics; bulk modulus not determined")
     if not lo <= bp[0] <= hi:
         return {}, "", None, (
-            f"the pressure peak at {peak.freq_hz:.2f} Hz would need a bulk modulus of {bp[0]:.3g} Pa, outside the "
+            f"the {what} at {peak.freq_hz:.2f} Hz would need a bulk modulus of {bp[0]:.3g} Pa, outside the "
             f"range of hydraulic oil columns ({lo:.0e}-{hi:.0e} Pa): it is not taken for the integrated mode; "
             "check chamber_volume_m3 and piston_area_m2, or log the flows")
-    method = f"spectral peak at {peak.freq_hz:.2f} Hz in the pressures of {peak.log}"
+    method = (f"free ringing at {peak.freq_hz:.2f} Hz after the friction reversals in the pressures of {peak.log}"
+              if peak.ringings else f"spectral peak at {peak.freq_hz:.2f} Hz in the pressures of {peak.log}")
     return ({s: bp for s in sides}, method,
             {"value": bp[0], "std": bp[1], "method": method + " (one beta for both sides)"}, None)
 
@@ -703,7 +847,7 @@ def _modes(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], peaks: tuple[I
         unexcited = {} if why == peak_why else dict(_missing_directions(mech, mv, dof))
         int_modes = [_null_mode("integrated", d, unexcited.get(d, why), mv.excited)
                      for d in (("heave", "pitch") if dof == 2 else ("heave",))]
-    cross, more = _cross_check(peak, int_modes, hyd)
+    cross, more = _cross_check(peak, int_modes, hyd, mv)
     notes += more
     if beta_peak is not None:
         cross["bulk_modulus_from_peak_Pa"] = beta_peak["value"]

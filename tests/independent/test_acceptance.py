@@ -2,8 +2,8 @@
 independent simulator's logs, against its truth.
 
 Plant logs are short (30-40 s at 500 Hz) to keep the suite fast; each log is simulated once per
-module.  Tests that need the identification to handle these logs better than it does today are
-strict xfails naming what is still short.
+module.  A test that needs the identification to handle these logs better than it does is to be
+a strict xfail naming what is still short (none is, today).
 """
 
 from __future__ import annotations
@@ -127,14 +127,7 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, dict
 
 
 # ------------------------------------------------------------------------ heave sweeps, no flows
-_STEPPED_MISS = ("the integrated mode and bulk modulus come out null with the reason (once the "
-                  "steps' harmonics are removed no resonance is left); the harmonics' envelope "
-                  "over the friction regressor's peaks at 46.0-47.5 Hz (noise-free / noisy log, "
-                  "truth 46.88), half-power 40-56 Hz: too wide and noise-dependent for 2 % / 5 %")
-
-
-@pytest.mark.parametrize("key", [pytest.param("stepped", marks=pytest.mark.xfail(strict=True, reason=_STEPPED_MISS)),
-                                 "chirp"])
+@pytest.mark.parametrize("key", ["stepped", "chirp"])
 def test_heave_sweep_without_flows(logs, tmp_path: Path, key: str) -> None:
     """Stepped-sine and chirp heave sweeps without flow channels: integrated mode <= 2 %, bulk
     modulus <= 5 %, and no reported value off by more than its tolerance and 3 std."""
