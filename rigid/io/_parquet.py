@@ -14,7 +14,7 @@ import pyarrow.parquet as pq
 from rigid.exceptions import SweepFormatError
 from rigid.io._table import RawTable, Selector, parse_headers
 
-__all__ = ["read_parquet", "write_parquet", "UNITS_KEY", "RIG_KEY"]
+__all__ = ["read_parquet", "write_parquet", "open_parquet", "schema_of", "UNITS_KEY", "RIG_KEY"]
 
 UNITS_KEY = b"units"
 RIG_KEY = b"rig"
@@ -24,19 +24,66 @@ def _bad(path: str, e: Exception) -> SweepFormatError:
     return SweepFormatError(path, f"corrupt or truncated Parquet file ({e})", "re-export the log")
 
 
-def read_parquet(path: str, select: Selector | None = None) -> RawTable:
-    """Read a Parquet log; only the selected columns are read from disk.
+def open_parquet(path: str, source: pa.Buffer | bytes | None = None) -> pq.ParquetFile:
+    """Open a Parquet file (its footer is parsed; no column is read yet).
+
+    ``source``: the file's bytes (e.g. a read-only memory map of it) to parse instead of reading
+    ``path``, which then only names the file in messages.
+    """
+    try:
+        return pq.ParquetFile(pa.BufferReader(source) if source is not None else path)
+    except (pa.ArrowException, OSError) as e:
+        raise _bad(path, e) from None
+
+
+def schema_of(path: str, pf: pq.ParquetFile) -> pa.Schema:
+    """The Arrow schema of an opened file; SweepFormatError when its footer is damaged."""
+    try:
+        return pf.schema_arrow
+    except (pa.ArrowException, OSError) as e:
+        raise _bad(path, e) from None
+
+
+def _to_numpy(arr: pa.ChunkedArray) -> np.ndarray:
+    """One column as numpy: float64 without a copy when it is one chunk without nulls (a file
+    of one row group), else one copy (the chunks concatenated, nulls as NaN)."""
+    if pa.types.is_floating(arr.type) or pa.types.is_integer(arr.type):
+        if arr.type != pa.float64():
+            arr = arr.cast(pa.float64())
+        if arr.num_chunks == 1:
+            return arr.chunk(0).to_numpy(zero_copy_only=False)
+        return arr.to_numpy()
+    if pa.types.is_timestamp(arr.type):  # Timestamp objects keep the time zone and the nanoseconds
+        return np.asarray(arr.to_pandas().array, dtype=object)
+    return arr.to_numpy().astype(object)
+
+
+def read_parquet(path: str, select: Selector | None = None, *,
+                 source: pq.ParquetFile | pa.Buffer | bytes | None = None) -> RawTable:
+    """Read a Parquet log; only the selected columns are decoded.
 
     Units: ``name [unit]`` column names, else the ``units`` metadata entry
     (``{"z_left": "mm"}``), else SI.  Columns are converted to float64 (bit-exact for
-    float64 files).
+    float64 files); a float64 column of a one-row-group file is handed over without a copy.
+
+    Parameters
+    ----------
+    path : str
+        The file (read from disk unless ``source`` is given; named in messages).
+    select : callable, optional
+        Column name (unit stripped) -> True to read it; default all.
+    source : pyarrow.parquet.ParquetFile, pyarrow.Buffer or bytes, optional
+        The file already opened (:func:`open_parquet`), or its bytes: :func:`rigid.io.load_sweep`
+        parses a read-only memory map of the file and hashes the same bytes, so the disk is
+        read once.
     """
-    if os.path.getsize(path) == 0:
-        raise SweepFormatError(path, "file is empty")
-    try:
-        schema = pq.read_schema(path)
-    except (pa.ArrowException, OSError) as e:
-        raise _bad(path, e) from None
+    if isinstance(source, pq.ParquetFile):
+        pf = source
+    else:
+        if (len(source) if source is not None else os.path.getsize(path)) == 0:
+            raise SweepFormatError(path, "file is empty")
+        pf = open_parquet(path, source)
+    schema = schema_of(path, pf)
     meta = schema.metadata or {}
     headers = list(schema.names)
     if "__index_level_0__" in headers and "t" not in headers:
@@ -57,24 +104,15 @@ def read_parquet(path: str, select: Selector | None = None) -> RawTable:
                    rig_text=meta[RIG_KEY].decode("utf-8") if RIG_KEY in meta else None)
     if not keep:
         return out
-    columns = [schema.names[i] for i in keep]
     try:
-        table = pq.read_table(path, columns=columns)
+        table = pf.read(columns=[schema.names[i] for i in keep])
     except (pa.ArrowException, OSError) as e:
         raise _bad(path, e) from None
     cols = [table.column(j) for j in range(table.num_columns)]
-    del table
+    del table, pf
     for j, i in enumerate(keep):
-        arr = cols[j]
-        cols[j] = None  # type: ignore[call-overload]
-        if pa.types.is_floating(arr.type) or pa.types.is_integer(arr.type):
-            arr = arr.cast(pa.float64()) if arr.type != pa.float64() else arr
-            np_arr = arr.chunk(0).to_numpy(zero_copy_only=False) if arr.num_chunks == 1 else arr.to_numpy()
-        elif pa.types.is_timestamp(arr.type):  # Timestamp objects keep the time zone and the nanoseconds
-            np_arr = np.asarray(arr.to_pandas().array, dtype=object)
-        else:
-            np_arr = arr.to_numpy().astype(object)
-        out.columns[names[i]] = np_arr
+        arr, cols[j] = cols[j], None  # type: ignore[call-overload]  # each chunked column freed once converted
+        out.columns[names[i]] = _to_numpy(arr)
         del arr
     return out
 

@@ -243,17 +243,24 @@ def _clipping(path: str, name: str, x: np.ndarray, hi: float, lo: float, notes: 
                          f"from row {int(starts[i]) + 1}; the sensor looks saturated (clipped)")
 
 
-def _check(data: pd.DataFrame, *, rig: RigDescription | None = None, source: Source | None = None, units: Mapping[str, str | None] | None = None,
+def _check(data: pd.DataFrame | Mapping[str, np.ndarray], *, rig: RigDescription | None = None,
+           source: Source | None = None, units: Mapping[str, str | None] | None = None,
            headers: Mapping[str, str] | None = None, required: Iterable[str] | None = None,
            prior: Iterable[str] = (), stacklevel: int = 3) -> SweepLog:
+    """Validate ``data`` (a DataFrame, or the loader's columns as arrays: no frame is built
+    before the checks) and build the log."""
     source = source or Source()
     path = source.path
     units = dict(units or {})
     headers = dict(headers or {})
     notes: list[str] = list(prior)
     n_prior = len(notes)
-    names = [str(c) for c in data.columns]
-    cols = {n: _numeric(path, n, data[n].to_numpy(), headers.get(n, n)) for n in names}
+    if isinstance(data, pd.DataFrame):
+        names = [str(c) for c in data.columns]
+        cols = {n: _numeric(path, n, data[n].to_numpy(), headers.get(n, n)) for n in names}
+    else:
+        names = list(data)
+        cols = {n: _numeric(path, n, np.asarray(data[n]), headers.get(n, n)) for n in names}
     if required is None:
         dof = rig.dof if rig is not None else (2 if ("z_left" in cols or "z_right" in cols) else 1)
         required = required_channels(dof)

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import hashlib
 import os
+import threading
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
-from typing import Callable, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
-import pandas as pd
 
 from rigid._atomic import write_atomic, write_text_atomic
 from rigid.exceptions import MissingChannelError, RigFileError, SweepFormatError
@@ -108,25 +111,20 @@ def _guard(fmt: str, path: str, fn):  # noqa: ANN001, ANN202
 _FINALIZERS = ("mdf", "tdms")
 
 
-def _read_guarded(fmt: str, path: str, select):  # noqa: ANN001, ANN202
+def _read_guarded(fmt: str, path: str, select, read=None):  # noqa: ANN001, ANN202
     from rigid.io._quiet import quiet_decoders
 
     with quiet_decoders(collect=fmt in _FINALIZERS):  # the decoders' own log lines stay off the terminal
-        return _guard(fmt, path, lambda: _reader(fmt)(path, select))
+        return _guard(fmt, path, read or (lambda: _reader(fmt)(path, select)))
 
 
-def _embedded_rig_text(fmt: str, path: str) -> str | None:
-    """A rig description stored inside the file (cheap: metadata only)."""
+def _embedded_rig_text(fmt: str, path: str, parquet: Any = None) -> str | None:
+    """A rig description stored inside the file (cheap: metadata only); ``parquet``: the file
+    already opened (:func:`rigid.io._parquet.open_parquet`)."""
     if fmt == "parquet":
-        import pyarrow as pa
-        import pyarrow.parquet as pq
+        from rigid.io._parquet import RIG_KEY, open_parquet, schema_of
 
-        from rigid.io._parquet import RIG_KEY
-
-        try:
-            meta = pq.read_schema(path).metadata or {}
-        except (pa.ArrowException, OSError) as e:
-            raise SweepFormatError(path, f"corrupt or truncated Parquet file ({e})", "re-export the log") from None
+        meta = schema_of(path, parquet if parquet is not None else open_parquet(path)).metadata or {}
         return meta[RIG_KEY].decode("utf-8") if RIG_KEY in meta else None
     return None  # MCAP/MDF/TDMS: found while reading
 
@@ -138,6 +136,54 @@ def file_sha256(path: str) -> str:
         while chunk := f.read(1 << 22):
             h.update(chunk)
     return h.hexdigest()
+
+
+_POOL: tuple[int, ThreadPoolExecutor] | None = None
+
+
+def _hash_pool() -> ThreadPoolExecutor:
+    """The thread that hashes logs while they are parsed: one per process, started on the first
+    load (starting a thread per load costs milliseconds on a busy machine); a forked worker
+    (``rigid batch``) starts its own."""
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid():
+        _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="rigid-sha256"))
+    return _POOL[1]
+
+
+#: bytes hashed per step: between steps the hash of a mapped file can be stopped
+_HASH_STEP = 1 << 23
+
+
+def _sha256_steps(data: memoryview, stop: threading.Event) -> str:
+    h = hashlib.sha256()
+    for a in range(0, len(data), _HASH_STEP):
+        if stop.is_set():
+            return ""
+        h.update(data[a : a + _HASH_STEP])
+    return h.hexdigest()
+
+
+def _map_and_hash(path: str, stack: contextlib.ExitStack) -> tuple[Future[str], Any] | None:
+    """Memory-map a Parquet file read-only and start hashing it in the hash thread.
+
+    The parser then reads the same mapping: the file's pages are read from disk once, by
+    whichever of the parser and the hash touches them first, nothing is copied into a read
+    buffer, and ``Source.sha256`` is the digest of exactly the bytes that were parsed (the
+    decoded columns are pyarrow's own memory, not views of the mapping).  ``stack`` stops the
+    hash (on an error), waits for it and unmaps the file.  None for an empty file.
+    """
+    import pyarrow as pa
+
+    if os.path.getsize(path) == 0:
+        return None  # the reader says "file is empty"
+    mapped = stack.enter_context(_guard("parquet", path, lambda: pa.memory_map(path, "r")))
+    data = mapped.read_buffer()
+    stop = threading.Event()
+    digest = _hash_pool().submit(_sha256_steps, memoryview(data), stop)
+    stack.callback(digest.result)  # runs second: the hash is done before the file is unmapped
+    stack.callback(stop.set)  # runs first: an error before the digest was taken stops the hash
+    return digest, data
 
 
 def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription | None = None, *,
@@ -176,6 +222,19 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
     if not os.path.isfile(p):
         raise SweepFormatError(p, "file not found")
     fmt = format_of(p)
+    with contextlib.ExitStack() as stack:
+        mapped = _map_and_hash(p, stack) if fmt == "parquet" else None
+        return _load(p, fmt, rig, channels, stack, mapped)
+
+
+def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, channels: Iterable[str] | None,
+          stack: contextlib.ExitStack, mapped: tuple[Future[str], Any] | None) -> SweepLog:
+    """:func:`load_sweep` once the file is known; ``mapped``: a Parquet file's (digest, mapping)."""
+    parquet = None
+    if mapped is not None:
+        from rigid.io._parquet import open_parquet
+
+        parquet = open_parquet(p, mapped[1])
     if isinstance(rig, (str, os.PathLike)):
         rig_obj: RigDescription | None = read_rig(rig)
     elif rig is None or isinstance(rig, RigDescription):
@@ -186,7 +245,7 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
         raise TypeError(f"rig must be a path, a RigDescription or None, not {type(rig).__name__}")
     embedded_used = False
     if rig_obj is None:
-        text = _guard(fmt, p, lambda: _embedded_rig_text(fmt, p))
+        text = _guard(fmt, p, lambda: _embedded_rig_text(fmt, p, parquet))
         if text is not None:
             rig_obj = rig_from_toml(text, f"{p} (embedded rig)")
             embedded_used = True
@@ -199,18 +258,21 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
     # a rig embedded in MCAP/MDF/TDMS is only known after reading: select afterwards then
     late = rig_obj is None and fmt in ("mcap", "mdf", "tdms")
     select = None if wanted is None or late else (lambda name: canonical(name) in wanted)
-    from concurrent.futures import ThreadPoolExecutor
-
     from rigid.io._budget import check_log_budget
-
     from rigid.io._quiet import quiet_decoders
 
     with quiet_decoders(collect=fmt in _FINALIZERS):
         check_log_budget(fmt, p, select)  # declared size against the memory budget, before reading
-    with ThreadPoolExecutor(max_workers=1) as pool:  # hashlib releases the GIL: hash while parsing
-        digest = pool.submit(file_sha256, p)
+    # hashlib releases the GIL: the file is hashed in a thread while it is parsed and validated
+    if mapped is not None:
+        from rigid.io._parquet import read_parquet
+
+        digest = mapped[0]
+        raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=parquet))
+    else:
+        digest = _hash_pool().submit(file_sha256, p)
+        stack.callback(digest.cancel)  # an error below: no hash needed (if not started yet)
         raw = _read_guarded(fmt, p, select)
-        sha = digest.result()
     if rig_obj is None and raw.rig_text is not None and not embedded_used:
         rig_obj = rig_from_toml(raw.rig_text, f"{p} (embedded rig)")
         mapping.update(rig_obj.channels)
@@ -223,14 +285,13 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
         missing = sorted(wanted - set(cols))
         if missing:
             raise MissingChannelError(p, missing, list(cols))
-    df = pd.DataFrame(cols, copy=False)
-    del cols
     start, start_from = start_time_of(p, fmt)
     if start_time and start_from != "metadata":  # a datetime time column beats the file's mtime
         start, start_from = start_time, "column"
-    source = Source(path=p, sha256=sha, format=fmt, start_time=start, start_time_from=start_from)
-    return _check(df, rig=rig_obj, source=source, units=units, headers=headers,
-                  required=None if wanted is None else sorted(wanted), stacklevel=3)
+    source = Source(path=p, format=fmt, start_time=start, start_time_from=start_from)
+    log = _check(cols, rig=rig_obj, source=source, units=units, headers=headers,
+                 required=None if wanted is None else sorted(wanted), stacklevel=4)
+    return dataclasses.replace(log, source=dataclasses.replace(source, sha256=digest.result()))
 
 
 def _apply_declared_units(path: str, raw: RawTable, rig: RigDescription | None,

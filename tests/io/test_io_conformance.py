@@ -1,6 +1,7 @@
 """The same synthetic SweepLog written in every format reads back identical."""
 
 import gzip
+import hashlib
 
 import numpy as np
 import pandas as pd
@@ -30,7 +31,7 @@ def test_round_trip_bit_exact(tmp_path, log, ext):
         np.testing.assert_array_equal(back.channel(c), log.channel(c), err_msg=c)  # bit-exact
     assert back.rig == log.rig
     assert back.source.format == ("mdf" if ext == "mf4" else ext)
-    assert len(back.source.sha256) == 64
+    assert back.source.sha256 == hashlib.sha256(p.read_bytes()).hexdigest()  # the file's identity
     assert back.warnings == ()
 
 
@@ -135,16 +136,17 @@ def test_parquet_reads_only_requested_columns(tmp_path, log, monkeypatch):
 
     p = tmp_path / "s.parquet"
     save_sweep(log, p)
-    seen = {}
-    real = pq.read_table
+    seen = []
+    real = pq.ParquetFile.read
 
-    def spy(path, columns=None, **kw):
-        seen["columns"] = columns
-        return real(path, columns=columns, **kw)
+    def spy(self, columns=None, **kw):
+        seen.append(columns)
+        return real(self, columns=columns, **kw)
 
-    monkeypatch.setattr(pq, "read_table", spy)
-    load_sweep(p, channels=["z_left"])
-    assert seen["columns"] == ["t", "z_left"]
+    monkeypatch.setattr(pq.ParquetFile, "read", spy)
+    back = load_sweep(p, channels=["z_left"])
+    assert seen == [["t", "z_left"]]  # one read, of the two columns only
+    assert back.channels == ("t", "z_left")
 
 
 def test_mcap_without_t_uses_log_time(tmp_path, rng):

@@ -192,3 +192,35 @@ def test_loaded_log_round_trips_in_every_fast_format(tmp_path, rng):
             warnings.simplefilter("error")
             back = load_sweep(p)
         pd.testing.assert_frame_equal(back.data, log.data, check_exact=True)
+
+
+def test_parquet_row_groups_types_and_nulls(tmp_path):
+    """Several row groups (the columns are concatenated), float32 and int64 columns (converted),
+    nulls (interpolated like NaN): the same values pyarrow gives; the loaded log is not a view of
+    the file (rewriting the file afterwards leaves it unchanged)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    n = 3000
+    t = np.arange(n) / 1000.0
+    z = (0.004 * np.sin(2 * np.pi * 3 * t)).astype(np.float32)
+    p_a = np.round(5e6 + 1e5 * np.sin(6 * t)).astype(np.int64)
+    p_b = 5e6 - 1e5 * np.sin(6 * t)
+    mask = np.zeros(n, bool)
+    mask[[100, 101, 2500]] = True
+    table = pa.table({"t": t, "z": z, "p_a": p_a, "p_b": pa.array(p_b, mask=mask)})
+    path = tmp_path / "rg.parquet"
+    pq.write_table(table, path, row_group_size=700)
+    assert pq.ParquetFile(path).num_row_groups == 5
+    with pytest.warns(Warning, match="2 gap"):
+        log = load_sweep(path)
+    np.testing.assert_array_equal(log.t, t)
+    np.testing.assert_array_equal(log.channel("z"), z.astype(np.float64))
+    np.testing.assert_array_equal(log.channel("p_a"), p_a.astype(np.float64))
+    want = p_b.copy()
+    want[[100, 101]] = np.interp(t[[100, 101]], t[[99, 102]], p_b[[99, 102]])
+    want[2500] = 0.5 * (p_b[2499] + p_b[2501])
+    np.testing.assert_allclose(log.channel("p_b"), want, rtol=1e-15)
+    before = log.data.copy()
+    pq.write_table(pa.table({"t": t, "z": z * 0, "p_a": p_a * 0, "p_b": p_b * 0}), path)
+    pd.testing.assert_frame_equal(log.data, before, check_exact=True)
