@@ -624,6 +624,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout, sys.stderr = out, err
         if main_thread:
             signal.signal(signal.SIGTERM, old_term)
+        if argv is None:  # the process's own command line (console script, python -m rigid.cli)
+            _no_collection_at_exit()
+
+
+def _no_collection_at_exit() -> None:
+    """At interpreter exit, skip the garbage collector's passes over every object the libraries
+    left (numba's typing tables, pandas, matplotlib, the analysis): they cost 1.5-2 s of a
+    process's exit under load (0.17 s without them), measured on ``rigid analyze``.
+
+    ``gc.freeze`` runs as the first exit handler: every output is written and closed by then,
+    the other exit handlers still run, the interpreter still flushes stdout and stderr, and
+    objects are still freed by reference counting; only unreachable cycles are left to the end
+    of the process.  Not called when ``main`` is given ``argv`` (tests, callers that go on).
+    """
+    import atexit
+    import gc
+
+    atexit.register(gc.freeze)
 
 
 def _main(argv: Sequence[str] | None) -> int:
