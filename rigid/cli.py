@@ -301,7 +301,7 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
                   outputs: "Outputs | None" = None, figures_log: str | None = None) -> int:
     from rigid._atomic import output_lock
     from rigid.pipeline import analyze
-    from rigid.report import dumps_report, render_html, summary_text, validate_report, write_json
+    from rigid.report import dumps_report, summary_text, validate_report, write_json
 
     out = outputs or Outputs()
     _check_outputs([json_out, html_out])
@@ -325,6 +325,8 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
             say(f"writing {json_out}")
             write_json(res.report, json_out)
         if html_out is not None:
+            from rigid.report import render_html  # matplotlib and the figures: only for an HTML report
+
             say(f"writing {html_out}")
             render_html(res.report, list(res.logs), list(res.diagnoses), path=html_out, states=list(res.states),
                         figures_log=figures_log, comparisons=list(res.comparisons), pieces=list(res.pieces))

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 import numpy.typing as npt
-from filterpy.kalman import KalmanFilter
 
 from rigid.estimate._kinematic import ChainModel
 from rigid.estimate._raw import CovSequence, RawSmooth
@@ -26,6 +25,8 @@ def smooth_reference(y: npt.NDArray[np.float64], model: ChainModel) -> RawSmooth
     model : ChainModel
         Normalised model and prior (prior = state at the first sample, before its update).
     """
+    from filterpy.kalman import KalmanFilter  # imported when used: the fast path needs no filterpy
+
     m = model.m
     n = int(y.size)
     kf = KalmanFilter(dim_x=m, dim_z=1)

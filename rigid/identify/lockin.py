@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import numpy.typing as npt
-from scipy import fft as sp_fft
-from scipy import signal as sp_signal
 
 __all__ = [
     "analytic_phase",
@@ -29,6 +27,9 @@ def analytic_phase(x: FloatArray) -> tuple[FloatArray, FloatArray]:
 
     The FFT length is padded to a fast size (zero padding, then truncated).
     """
+    from scipy import fft as sp_fft  # scipy.signal: imported when used (its import is heavy)
+    from scipy import signal as sp_signal
+
     x = np.asarray(x, dtype=np.float64)
     xc = x - np.mean(x)
     n = xc.size

@@ -15,8 +15,6 @@ from typing import Any
 
 import numpy as np
 
-from rigid.report._plot import new_figure, style, to_png
-
 __all__ = ["Comparison", "compare_log", "fig_compare", "fit_json"]
 
 MM, BAR = 1e3, 1e-5
@@ -80,6 +78,8 @@ def fit_json(c: Comparison) -> dict:
 
 def fig_compare(c: Comparison, *, n_show: int = 3) -> tuple[bytes, str]:
     """Measured and model traces of a few segments, one panel per channel, fit % in the legend."""
+    from rigid.report._plot import new_figure, style, to_png  # matplotlib: only when drawing
+
     k = min(n_show, c.t.shape[0])
     pick = np.unique(np.linspace(0, c.t.shape[0] - 1, k).round().astype(int))
     fig, ax = new_figure(len(c.channels), 1.9 * len(c.channels) + 0.8, sharex=False)
