@@ -29,7 +29,7 @@ __all__ = ["main"]
 CHANNELS = 12
 
 
-def _make(rows: int, d: str) -> dict[str, str]:
+def _make(rows: int, d: str, formats: tuple[str, ...] = ("csv", "parquet", "mcap", "mcap-json")) -> dict[str, str]:
     import numpy as np
     import pandas as pd
 
@@ -46,11 +46,12 @@ def _make(rows: int, d: str) -> dict[str, str]:
             cols[f"p_{s}_{c}"] = np.round(6e6 + sign * 4e5 * np.sin(ph) + 2e3 * rng.standard_normal(rows), 0)
             cols[f"q_{s}_{c}"] = np.round(sign * 1e-4 * np.cos(ph) + 1e-7 * rng.standard_normal(rows), 10)
     log = check_sweep(pd.DataFrame(cols))
-    paths = {f: os.path.join(d, f"bench.{f}") for f in ("csv", "parquet", "mcap")}
+    paths = {f: os.path.join(d, f"bench.{f}") for f in ("csv", "parquet", "mcap") if f in formats}
     for p in paths.values():
         save_sweep(log, p)
-    paths["mcap-json"] = os.path.join(d, "bench-json.mcap")
-    save_sweep(log, paths["mcap-json"], mcap_encoding="json")
+    if "mcap-json" in formats:
+        paths["mcap-json"] = os.path.join(d, "bench-json.mcap")
+        save_sweep(log, paths["mcap-json"], mcap_encoding="json")
     return paths
 
 
@@ -111,6 +112,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--dir", default=None)
     ap.add_argument("--rounds", type=int, default=2,
                     help="alternate baseline and rigid subprocesses this often, keep the best (noisy machines)")
+    ap.add_argument("--formats", default="csv,parquet,mcap,mcap-json",
+                    help="comma-separated formats to measure (default all: csv,parquet,mcap,mcap-json)")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
@@ -118,7 +121,7 @@ def main(argv: list[str] | None = None) -> None:
         return
     with tempfile.TemporaryDirectory(dir=a.dir) as d:
         t0 = time.perf_counter()
-        paths = _make(a.rows, d)
+        paths = _make(a.rows, d, tuple(a.formats.split(",")))
         mb = a.rows * CHANNELS * 8 / 1e6
         print(f"{a.rows} rows x {CHANNELS} channels = {mb:.0f} MB of float64 channel data "
               f"(files written in {time.perf_counter() - t0:.0f} s)")
@@ -128,6 +131,8 @@ def main(argv: list[str] | None = None) -> None:
               f"{'peak/data':>9s}")
         for fmt, base in (("csv", "pandas.read_csv"), ("parquet", "pyarrow.read_table"), ("mcap", None),
                           ("mcap-json", None)):
+            if fmt not in a.formats.split(","):
+                continue
             kinds = ([base] if base else []) + ["rigid"]
             best: dict[str, dict] = {}
             for _ in range(max(a.rounds, 1)):  # interleaved: both see the same load drift

@@ -77,11 +77,13 @@ for stage, stmt in json.loads(sys.argv[1]).items():
     t1 = time.perf_counter()
     exec(stmt)
     out[stage] = time.perf_counter() - t1
+probe = sys.argv[3]
+sys.argv = ["rigid", *json.loads(sys.argv[2])]  # main() reads the process's own command line, as the script does
 t1 = time.perf_counter()
-rc = rigid.cli.main(json.loads(sys.argv[2]))
+rc = rigid.cli.main()
 out["main"] = time.perf_counter() - t1
 out["inside"] = time.perf_counter() - t0
-with open(sys.argv[3], "w") as fh:
+with open(probe, "w") as fh:
     json.dump(out, fh)
 sys.exit(rc)
 """
