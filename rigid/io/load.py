@@ -234,7 +234,7 @@ def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, chan
     if mapped is not None:
         from rigid.io._parquet import open_parquet
 
-        parquet = open_parquet(p, mapped[1])
+        parquet = _guard(fmt, p, lambda: open_parquet(p, mapped[1]))  # the footer, parsed once
     if isinstance(rig, (str, os.PathLike)):
         rig_obj: RigDescription | None = read_rig(rig)
     elif rig is None or isinstance(rig, RigDescription):
