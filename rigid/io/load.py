@@ -227,22 +227,26 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
         return _load(p, fmt, rig, channels, stack, mapped)
 
 
+def _given_rig(p: str, rig: str | os.PathLike | RigDescription | None) -> RigDescription | None:
+    """The rig passed to :func:`load_sweep`, else the sidecar ``<stem>.rig.toml``, else None."""
+    if isinstance(rig, (str, os.PathLike)):
+        return read_rig(rig)
+    if rig is None:
+        return read_rig(sidecar_rig_path(p)) if os.path.isfile(sidecar_rig_path(p)) else None
+    if isinstance(rig, RigDescription):
+        return rig
+    raise TypeError(f"rig must be a path, a RigDescription or None, not {type(rig).__name__}")
+
+
 def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, channels: Iterable[str] | None,
           stack: contextlib.ExitStack, mapped: tuple[Future[str], Any] | None) -> SweepLog:
     """:func:`load_sweep` once the file is known; ``mapped``: a Parquet file's (digest, mapping)."""
+    rig_obj = _given_rig(p, rig)
     parquet = None
     if mapped is not None:
         from rigid.io._parquet import open_parquet
 
         parquet = _guard(fmt, p, lambda: open_parquet(p, mapped[1]))  # the footer, parsed once
-    if isinstance(rig, (str, os.PathLike)):
-        rig_obj: RigDescription | None = read_rig(rig)
-    elif rig is None or isinstance(rig, RigDescription):
-        rig_obj = rig
-        if rig is None and os.path.isfile(sidecar_rig_path(p)):
-            rig_obj = read_rig(sidecar_rig_path(p))
-    else:
-        raise TypeError(f"rig must be a path, a RigDescription or None, not {type(rig).__name__}")
     embedded_used = False
     if rig_obj is None:
         text = _guard(fmt, p, lambda: _embedded_rig_text(fmt, p, parquet))
