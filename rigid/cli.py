@@ -301,7 +301,7 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
                   outputs: "Outputs | None" = None, figures_log: str | None = None) -> int:
     from rigid._atomic import output_lock
     from rigid.pipeline import analyze
-    from rigid.report import dumps_report, render_html, summary_text, validate_report, write_json
+    from rigid.report import dumps_report, summary_text, validate_report, write_json
 
     out = outputs or Outputs()
     _check_outputs([json_out, html_out])
@@ -325,6 +325,8 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
             say(f"writing {json_out}")
             write_json(res.report, json_out)
         if html_out is not None:
+            from rigid.report import render_html  # matplotlib and the figures: only for an HTML report
+
             say(f"writing {html_out}")
             render_html(res.report, list(res.logs), list(res.diagnoses), path=html_out, states=list(res.states),
                         figures_log=figures_log, comparisons=list(res.comparisons), pieces=list(res.pieces))
@@ -624,6 +626,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout, sys.stderr = out, err
         if main_thread:
             signal.signal(signal.SIGTERM, old_term)
+        if argv is None:  # the process's own command line (console script, python -m rigid.cli)
+            _no_collection_at_exit()
+
+
+def _no_collection_at_exit() -> None:
+    """At interpreter exit, skip the garbage collector's passes over every object the libraries
+    left (numba's typing tables, pandas, matplotlib, the analysis): they cost 1.5-2 s of a
+    process's exit under load (0.17 s without them), measured on ``rigid analyze``.
+
+    ``gc.freeze`` runs as the first exit handler: every output is written and closed by then,
+    the other exit handlers still run, the interpreter still flushes stdout and stderr, and
+    objects are still freed by reference counting; only unreachable cycles are left to the end
+    of the process.  Not called when ``main`` is given ``argv`` (tests, callers that go on).
+    """
+    import atexit
+    import gc
+
+    atexit.register(gc.freeze)
 
 
 def _main(argv: Sequence[str] | None) -> int:
