@@ -279,13 +279,17 @@ def _tables(p: _Packed, out: np.ndarray, t: np.ndarray, osc: Oscillator, flows: 
             dp_left_a=out[:, ns + 4], dp_left_b=out[:, ns + 5], dp_right_a=out[:, ns + 6], dp_right_b=out[:, ns + 7],
             q_left_a=out[:, c + 1], q_left_b=out[:, c + 2], q_right_a=out[:, c + 4], q_right_b=out[:, c + 5],
         )
-    clean = pd.DataFrame(cols)
-    truth_df = pd.concat([clean, pd.DataFrame({k: v for k, v in truth.items() if k not in cols})], axis=1)
+    # one contiguous array per column, shared by both tables (no consolidation copy, and the
+    # recording buffer ``out`` can be let go once the tables exist)
+    cols = {k: np.ascontiguousarray(v) for k, v in cols.items()}
+    extra = {k: np.ascontiguousarray(v) for k, v in truth.items() if k not in cols}
+    clean = pd.DataFrame(cols, copy=False)
+    truth_df = pd.concat([clean, pd.DataFrame(extra, copy=False)], axis=1)  # copy-on-write views of clean
     return clean, truth_df
 
 
 def _add_noise(df: pd.DataFrame, noise: SensorNoise, rng: np.random.Generator) -> pd.DataFrame:
-    out = df.copy()
+    out = df.copy(deep=False)  # copy-on-write: the columns left noise-free are shared, not copied
     for name in df.columns:
         q = _QUANTITY_BY_PREFIX.get(name.split("_")[0])
         if q is None or name.startswith("z_ref"):
@@ -408,6 +412,7 @@ def simulate(
             "damp the oil-column mode)")
     t = np.arange(n_out) / rate_hz
     clean, truth = _tables(p, out, t, osc, flows, force)
+    del out  # the tables hold their own columns
     table = _add_noise(clean, noise, np.random.default_rng(seed)) if noise is not None else clean
     settings = dict(order=int(order), method=method, kernel=kernel,
                     dt_s=dt, rate_hz=float(rate_hz), mode=mode,

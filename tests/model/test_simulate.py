@@ -300,3 +300,26 @@ def test_position_trim_without_leakage_is_unstable():
     open_loop = replace(no_damp, servo=replace(no_damp.servo, feedback_gain_m2_s=0.0))
     res = simulate(open_loop, exc, rate_hz=500)
     assert res.table["z_left"].abs().max() < 0.005
+
+
+def test_the_two_tables_share_their_columns_but_not_their_changes():
+    """The noise-free table and the truth table hold one array per channel between them (no copy of
+    the log), and a change to one table (copy-on-write) leaves the other as it was."""
+    from rigid.model import LinearChirp, SensorNoise, simulate
+    from rigid.model.presets import get_preset
+
+    res = simulate(get_preset("plant"), LinearChirp(f0_hz=1, f1_hz=2, duration_s=0.5, stroke_m=0.002))
+    tab, truth = res.table, res.truth_table
+    assert list(truth.columns[:tab.shape[1]]) == list(tab.columns)
+    for c in tab.columns:
+        assert np.shares_memory(tab[c].to_numpy(), truth[c].to_numpy()), c
+        assert tab[c].to_numpy().flags.c_contiguous
+    before = truth["z_left"].to_numpy().copy()
+    tab.loc[0, "z_left"] = 123.0
+    np.testing.assert_array_equal(truth["z_left"].to_numpy(), before)
+    assert tab["z_left"].iloc[0] == 123.0
+    noisy = simulate(get_preset("plant"), LinearChirp(f0_hz=1, f1_hz=2, duration_s=0.5, stroke_m=0.002),
+                     noise=SensorNoise(), seed=3)
+    t_before = noisy.truth_table["t"].to_numpy().copy()
+    noisy.table.loc[0, "t"] = -1.0  # a column the noise left alone, shared with the truth table
+    np.testing.assert_array_equal(noisy.truth_table["t"].to_numpy(), t_before)
