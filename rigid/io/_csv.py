@@ -44,6 +44,7 @@ class _Layout:
     headers: list[str]
     units_row: list[str] | None    # the row under the header, when it holds units
     decimal: str                   # "." or ","
+    first: list[str]               # the cells of the first data row ([] when none was sniffed)
 
 
 def _head_lines(path: str) -> list[str]:
@@ -123,7 +124,8 @@ def _layout(path: str) -> _Layout:
         cells = [c.strip() for c in _split(rest[0], delim)]
         if any(re.fullmatch(r"[-+]?\d*,\d+([eE][-+]?\d+)?", c) for c in cells):
             decimal = ","
-    return _Layout(delim=delim, skip=skip, headers=headers, units_row=units_row, decimal=decimal)
+    first = _split(rest[0], delim) if rest else []
+    return _Layout(delim=delim, skip=skip, headers=headers, units_row=units_row, decimal=decimal, first=first)
 
 
 def _names_and_units(path: str, lay: _Layout) -> tuple[list[str], dict[str, str | None]]:
@@ -147,7 +149,18 @@ def _names_and_units(path: str, lay: _Layout) -> tuple[list[str], dict[str, str 
     return names, units
 
 
-def read_csv(path: str, select: Selector | None = None) -> RawTable:
+#: a plain decimal number (no ``nan``/``inf``/``1_000``, which Python's ``float`` also takes)
+_PLAIN_NUMBER = {d: re.compile(r"[-+]?(\d+\%s?\d*|\%s\d+)([eE][-+]?\d+)?" % (d, d)) for d in ".,"}
+
+
+def _numeric_time(lay: _Layout, i: int) -> bool:
+    """The time column (index ``i``) starts with a plain number: it is parsed as float64 at once
+    (no type inference; date-time text goes through :func:`_time_column`, and a later text
+    cell makes the parser fail over to the tolerant pandas path, which names its row)."""
+    return i < len(lay.first) and _PLAIN_NUMBER[lay.decimal].fullmatch(lay.first[i]) is not None
+
+
+def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | None = None) -> RawTable:
     """Read a CSV (or ``.csv.gz``) log; only the selected columns are parsed.
 
     Real-world shapes are recognised: ``#`` comment lines (and blank lines) before the header,
@@ -162,6 +175,10 @@ def read_csv(path: str, select: Selector | None = None) -> RawTable:
         The file.
     select : callable, optional
         Called with each column name (unit stripped); columns for which it is False are skipped.
+    source : pyarrow.Buffer, optional
+        The bytes of a plain CSV file (e.g. a read-only memory map of it) to parse instead of
+        reading ``path``, which then names the file in messages (:func:`rigid.io.load_sweep`
+        hashes the same bytes: the file is read once).
 
     Returns
     -------
@@ -180,35 +197,14 @@ def read_csv(path: str, select: Selector | None = None) -> RawTable:
                    headers={names[i]: headers[i].strip() for i in keep})
     if not include:
         return out
-    time_header = headers[names.index("t")] if "t" in names and names.index("t") in keep else None
+    it = names.index("t") if "t" in names and names.index("t") in keep else None
+    time_header = headers[it] if it is not None and not _numeric_time(lay, it) else None
     types = {h: pa.float64() for h in include if h != time_header}
-    # a .csv.gz that could exceed the memory budget is read through a stream that counts its
-    # lines and stops at the budget (one decompression: no separate counting pass)
-    from rigid.io._budget import gzip_csv_source
-
-    source = gzip_csv_source(path, len(include)) if _is_gz(path) else path
     try:
-        table = pacsv.read_csv(
-            source,
-            read_options=pacsv.ReadOptions(skip_rows=lay.skip,
-                                           skip_rows_after_names=1 if lay.units_row is not None else 0),
-            parse_options=pacsv.ParseOptions(delimiter=lay.delim),
-            convert_options=pacsv.ConvertOptions(include_columns=include, column_types=types,
-                                                 decimal_point=lay.decimal),
-            # the system allocator hands freed blocks back at once: lower peak memory
-            memory_pool=pa.system_memory_pool(),
-        )
+        table = _parse(path, lay, include, types, source)
     except pa.ArrowInvalid:
-        if not isinstance(source, str):
-            source.close()
-            source = gzip_csv_source(path, len(include))
-        _read_pandas(path, lay, keep, names, out, source=source)
+        _read_pandas(path, lay, keep, names, out, source=_budgeted(path, len(include)))
         return out
-    except OSError as e:
-        raise SweepFormatError(path, f"corrupt or truncated file ({e})", "re-export the log") from None
-    finally:
-        if not isinstance(source, str):
-            source.close()
     cols = {h: table.column(h) for h in include}
     del table
     for i in keep:
@@ -216,9 +212,45 @@ def read_csv(path: str, select: Selector | None = None) -> RawTable:
         if headers[i] == time_header and not pa.types.is_floating(arr.type):
             out.columns[names[i]] = _time_column(arr.to_pandas(), lay.decimal)
             continue
+        # one chunk (a file within one parse block): pyarrow's buffer, no copy; else one concatenation
         out.columns[names[i]] = arr.to_numpy() if arr.num_chunks != 1 else arr.chunk(0).to_numpy(zero_copy_only=False)
         del arr
     return out
+
+
+def _budgeted(path: str, n_cols: int) -> str | io.RawIOBase:
+    """What a file is parsed from: a .csv.gz that could exceed the memory budget through a stream
+    that counts its lines and stops at the budget (one decompression: no separate counting pass)."""
+    from rigid.io._budget import gzip_csv_source
+
+    return gzip_csv_source(path, n_cols) if _is_gz(path) else path
+
+
+#: bytes per parse block of pyarrow's CSV reader (its default; tests set it smaller)
+BLOCK_SIZE = 1 << 20
+
+
+def _parse(path: str, lay: _Layout, include: list[str], types: dict[str, pa.DataType],
+           source: pa.Buffer | None) -> pa.Table:
+    """pyarrow's multithreaded parse of the selected columns (float64 given, not inferred);
+    ArrowInvalid when a cell does not fit (the caller falls back to the tolerant reader)."""
+    src = pa.BufferReader(source) if source is not None else _budgeted(path, len(include))
+    try:
+        return pacsv.read_csv(
+            src,
+            read_options=pacsv.ReadOptions(skip_rows=lay.skip, block_size=BLOCK_SIZE, use_threads=True,
+                                           skip_rows_after_names=1 if lay.units_row is not None else 0),
+            parse_options=pacsv.ParseOptions(delimiter=lay.delim),
+            convert_options=pacsv.ConvertOptions(include_columns=include, column_types=types,
+                                                 decimal_point=lay.decimal),
+            # the system allocator hands freed blocks back at once: lower peak memory
+            memory_pool=pa.system_memory_pool(),
+        )
+    except OSError as e:
+        raise SweepFormatError(path, f"corrupt or truncated file ({e})", "re-export the log") from None
+    finally:
+        if not isinstance(src, str):
+            src.close()
 
 
 def _time_column(col: pd.Series, decimal: str) -> np.ndarray:

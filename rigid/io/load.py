@@ -164,8 +164,8 @@ def _sha256_steps(data: memoryview, stop: threading.Event) -> str:
     return h.hexdigest()
 
 
-def _map_and_hash(path: str, stack: contextlib.ExitStack) -> tuple[Future[str], Any] | None:
-    """Memory-map a Parquet file read-only and start hashing it in the hash thread.
+def _map_and_hash(path: str, stack: contextlib.ExitStack, fmt: str = "parquet") -> tuple[Future[str], Any] | None:
+    """Memory-map a Parquet (or plain CSV) file read-only and start hashing it in the hash thread.
 
     The parser then reads the same mapping: the file's pages are read from disk once, by
     whichever of the parser and the hash touches them first, nothing is copied into a read
@@ -177,13 +177,18 @@ def _map_and_hash(path: str, stack: contextlib.ExitStack) -> tuple[Future[str], 
 
     if os.path.getsize(path) == 0:
         return None  # the reader says "file is empty"
-    mapped = stack.enter_context(_guard("parquet", path, lambda: pa.memory_map(path, "r")))
+    mapped = stack.enter_context(_guard(fmt, path, lambda: pa.memory_map(path, "r")))
     data = mapped.read_buffer()
     stop = threading.Event()
     digest = _hash_pool().submit(_sha256_steps, memoryview(data), stop)
     stack.callback(digest.result)  # runs second: the hash is done before the file is unmapped
     stack.callback(stop.set)  # runs first: an error before the digest was taken stops the hash
     return digest, data
+
+
+#: formats parsed from a read-only memory map that the hash thread reads too (the disk read once);
+#: a ``.csv.gz`` is hashed from its compressed bytes while it is decompressed and parsed
+_MAPPED = ("parquet", "csv")
 
 
 def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription | None = None, *,
@@ -223,7 +228,7 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
         raise SweepFormatError(p, "file not found")
     fmt = format_of(p)
     with contextlib.ExitStack() as stack:
-        mapped = _map_and_hash(p, stack) if fmt == "parquet" else None
+        mapped = _map_and_hash(p, stack, fmt) if fmt in _MAPPED else None
         return _load(p, fmt, rig, channels, stack, mapped)
 
 
@@ -240,10 +245,10 @@ def _given_rig(p: str, rig: str | os.PathLike | RigDescription | None) -> RigDes
 
 def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, channels: Iterable[str] | None,
           stack: contextlib.ExitStack, mapped: tuple[Future[str], Any] | None) -> SweepLog:
-    """:func:`load_sweep` once the file is known; ``mapped``: a Parquet file's (digest, mapping)."""
+    """:func:`load_sweep` once the file is known; ``mapped``: a Parquet or CSV file's (digest, mapping)."""
     rig_obj = _given_rig(p, rig)
     parquet = None
-    if mapped is not None:
+    if mapped is not None and fmt == "parquet":
         from rigid.io._parquet import open_parquet
 
         parquet = _guard(fmt, p, lambda: open_parquet(p, mapped[1]))  # the footer, parsed once
@@ -268,11 +273,16 @@ def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, chan
     with quiet_decoders(collect=fmt in _FINALIZERS):
         check_log_budget(fmt, p, select)  # declared size against the memory budget, before reading
     # hashlib releases the GIL: the file is hashed in a thread while it is parsed and validated
-    if mapped is not None:
+    if mapped is not None and fmt == "parquet":
         from rigid.io._parquet import read_parquet
 
         digest = mapped[0]
         raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=parquet))
+    elif mapped is not None:
+        from rigid.io._csv import read_csv
+
+        digest = mapped[0]
+        raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, source=mapped[1]))
     else:
         digest = _hash_pool().submit(file_sha256, p)
         stack.callback(digest.cancel)  # an error below: no hash needed (if not started yet)
