@@ -224,3 +224,42 @@ def test_parquet_row_groups_types_and_nulls(tmp_path):
     before = log.data.copy()
     pq.write_table(pa.table({"t": t, "z": z * 0, "p_a": p_a * 0, "p_b": p_b * 0}), path)
     pd.testing.assert_frame_equal(log.data, before, check_exact=True)
+
+
+def test_csv_parse_blocks_and_typed_time(tmp_path, rng, monkeypatch):
+    """A CSV parsed in many small blocks (several chunks per column, concatenated) gives the
+    same arrays as one block; an integer time column parsed as float64 at once equals the
+    integers; the loaded log is not a view of the (memory-mapped) file: rewriting the file
+    afterwards leaves it unchanged; a text cell in a later block of the time column still
+    names its row."""
+    import hashlib
+
+    import pyarrow.csv as pacsv
+
+    import rigid.io._csv as C
+
+    log = check_sweep(synthetic_frame(rng, n=3000))
+    p = tmp_path / "b.csv"
+    save_sweep(log, p, units={"z_left": "mm"})
+    one = load_sweep(p)
+    monkeypatch.setattr(C, "BLOCK_SIZE", 4096)
+    assert pacsv.read_csv(p, read_options=pacsv.ReadOptions(block_size=C.BLOCK_SIZE)).column(1).num_chunks > 10
+    many = load_sweep(p)
+    pd.testing.assert_frame_equal(many.data, one.data, check_exact=True)
+    assert many.source.sha256 == hashlib.sha256(p.read_bytes()).hexdigest()
+    before = many.data.copy()
+    p.write_text(p.read_text().replace("1", "2"))
+    pd.testing.assert_frame_equal(many.data, before, check_exact=True)
+
+    ints = tmp_path / "i.csv"
+    z = np.round(1e-3 * np.sin(np.arange(3000) / 50.0), 9)
+    ints.write_text("t [ms],z_left\n" + "".join(f"{i},{float(v)!r}\n" for i, v in enumerate(z)))
+    raw = C.read_csv(str(ints))
+    assert raw.columns["t"].dtype == np.float64
+    np.testing.assert_array_equal(raw.columns["t"], np.arange(3000, dtype=np.float64))
+    np.testing.assert_array_equal(raw.columns["z_left"], z)
+    lines = ints.read_text().splitlines(keepends=True)
+    lines[2500] = "oops," + lines[2500].split(",", 1)[1]
+    ints.write_text("".join(lines))
+    with pytest.raises(SweepFormatError, match=r"channel t, row 2500: non-numeric value 'oops'"):
+        load_sweep(ints)  # data row 2500 (line 2501 of the file)
