@@ -185,6 +185,8 @@ class CappedGzip(io.RawIOBase):
         self._fed = False        # the current member has had input
         self._out = b""          # decompressed bytes not yet handed out
         self.total = self.lines = 0
+        self.used = 0            # compressed bytes consumed
+        self._sampled = False    # the decompression ratio of the first bytes was looked at
 
     def readable(self) -> bool:
         return True
@@ -202,6 +204,7 @@ class CappedGzip(io.RawIOBase):
                     if self._fed:
                         raise OSError("truncated gzip stream (the file ends inside a member)")
                     return  # the end
+            before = len(self._raw)
             try:
                 out = self._d.decompress(self._raw, self.chunk)
             except zlib.error as e:
@@ -211,13 +214,28 @@ class CappedGzip(io.RawIOBase):
                 self._raw, self._d, self._fed = self._d.unused_data, zlib.decompressobj(wbits=47), False
             else:
                 self._raw = self._d.unconsumed_tail
+            self.used += before - len(self._raw)
             self.total += len(out)
             self.lines += out.count(b"\n")
+            if not self._sampled and self.total >= _SAMPLE_OUT:
+                self._sampled = True
+                self._count_if_bomb()
             if self.lines > self.max_lines:
                 check_budget(self.path, self.lines * self.n_cols, limit=self.limit,
                              what=f"decompressed: more than {_gb(self.total)}, more than {self.lines:.3g} rows x "
                                   f"{self.n_cols} columns")
             self._out = out
+
+    def _count_if_bomb(self) -> None:
+        """A stream whose first bytes decompress like a "gzip bomb" (more than 50:1) is counted
+        to the budget in constant memory before the reader parses more of it."""
+        if self.total / max(self.used, 1) <= _BOMB_RATIO:
+            return
+        total, lines, complete = gzip_text_stats(self.path, self.max_lines)
+        if not complete:
+            check_budget(self.path, lines * self.n_cols, limit=self.limit,
+                         what=f"decompressed: more than {_gb(total)}, more than {lines:.3g} rows x "
+                              f"{self.n_cols} columns")
 
     def readinto(self, b) -> int:  # noqa: ANN001 - a writable buffer
         self._fill()
@@ -227,7 +245,7 @@ class CappedGzip(io.RawIOBase):
         return n
 
 
-#: a log whose first 8 MB decompress at more than this ratio is counted before it is read (a
+#: a log whose first 8 MB decompress at more than this ratio is counted before it is parsed further (a
 #: CSV of measured values compresses 2-10:1; a "gzip bomb" of repeated rows about 1000:1)
 _BOMB_RATIO = 50.0
 _SAMPLE_OUT = 8 << 20
@@ -244,39 +262,15 @@ def _gzip_trailer_size(path: str) -> int:
         return 0
 
 
-def _gzip_ratio(path: str, out_bytes: int = _SAMPLE_OUT) -> float:
-    """Decompressed / compressed bytes over the first ``out_bytes`` decompressed (constant memory)."""
-    total = used = 0
-    try:
-        with open(path, "rb") as f:
-            d = zlib.decompressobj(wbits=47)
-            while total < out_bytes:
-                raw = f.read(1 << 16)
-                if not raw:
-                    break
-                while raw and total < out_bytes:
-                    before = len(raw)
-                    total += len(d.decompress(raw, out_bytes - total))
-                    if d.eof:
-                        raw = d.unused_data
-                        d = zlib.decompressobj(wbits=47)
-                    else:
-                        raw = d.unconsumed_tail
-                    used += before - len(raw)
-    except (zlib.error, OSError):
-        return 0.0
-    return total / max(used, 1)
-
-
 def gzip_csv_source(path: str, n_cols: int) -> str | CappedGzip:
     """What the CSV reader reads a ``.csv.gz`` log from, after the budget's cheap checks.
 
     The path when even deflate's largest ratio keeps ``n_cols`` columns within the memory
     budget (or there is no budget).  Else: refused at once when the gzip trailer already
-    declares more than the budget; a file that decompresses like a "gzip bomb" (more than
-    50:1 over its first 8 MB) is counted first in constant memory; otherwise a
-    :class:`CappedGzip` counts the lines while the reader decompresses (one decompression) and
-    stops at the budget.  The memory limit is read once, here.
+    declares more than the budget; otherwise a :class:`CappedGzip` counts the lines while the
+    reader decompresses (one decompression) and stops at the budget; a file whose first 8 MB
+    decompress like a "gzip bomb" (more than 50:1) is counted to the budget in constant memory
+    then, before the reader parses more of it.  The memory limit is read once, here.
     """
     limit = memory_limit_bytes()
     if limit is None:
@@ -291,11 +285,6 @@ def gzip_csv_source(path: str, n_cols: int) -> str | CappedGzip:
                  what=f"the gzip trailer declares {_gb(declared)} decompressed, about {declared / per_row:.3g} rows "
                       f"x {n_cols} columns")
     max_lines = limit / (n_cols * 8.0 * ANALYSIS_FACTOR)
-    if _gzip_ratio(path) > _BOMB_RATIO:
-        total, lines, complete = gzip_text_stats(path, max_lines)
-        if not complete:
-            check_budget(path, lines * n_cols, limit=limit,
-                         what=f"decompressed: more than {_gb(total)}, more than {lines:.3g} rows x {n_cols} columns")
     return CappedGzip(path, max_lines, n_cols, limit)
 
 

@@ -263,3 +263,36 @@ def test_csv_parse_blocks_and_typed_time(tmp_path, rng, monkeypatch):
     ints.write_text("".join(lines))
     with pytest.raises(SweepFormatError, match=r"channel t, row 2500: non-numeric value 'oops'"):
         load_sweep(ints)  # data row 2500 (line 2501 of the file)
+
+
+def test_csv_gz_bomb_is_counted_from_the_reading_stream(tmp_path, monkeypatch):
+    """A .csv.gz whose first 8 MB decompress at more than 50:1 is counted to the budget (in
+    constant memory) once the reading stream has decompressed those 8 MB, not by a separate
+    sampling pass first; the refusal is the budget's one line."""
+    import zlib
+
+    import rigid.io._budget as budget
+    from rigid.exceptions import DataQualityError
+
+    block = b"0.5,1.25,50.5,49.5\n" * ((8 << 20) // 19)
+    c = zlib.compressobj(9, zlib.DEFLATED, 31)
+    member = c.compress(block) + c.flush()
+    p = tmp_path / "bomb.csv.gz"
+    c = zlib.compressobj(9, zlib.DEFLATED, 31)
+    p.write_bytes(c.compress(b"t,z [mm],p_a [bar],p_b [bar]\n") + c.flush() + member * 6)
+    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "256M")  # at most 1 048 576 rows x 4 columns (of 2.6 M)
+    counted = []
+    real = budget.gzip_text_stats
+
+    def spy(path, stop_at_lines, **k):
+        counted.append(stop_at_lines)
+        return real(path, stop_at_lines, **k)
+
+    monkeypatch.setattr(budget, "gzip_text_stats", spy)
+    streams = []
+    real_fill = budget.CappedGzip._fill
+    monkeypatch.setattr(budget.CappedGzip, "_fill", lambda self: streams.append(self) or real_fill(self))
+    with pytest.raises(DataQualityError, match=r"would need .*decompressed: more than"):
+        load_sweep(p)
+    assert len(counted) == 1 and counted[0] == pytest.approx(256 * 2**20 / (4 * 64))
+    assert budget._SAMPLE_OUT <= streams[-1].total <= budget._SAMPLE_OUT + (1 << 20)  # stopped at the sample
