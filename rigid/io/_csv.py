@@ -212,8 +212,11 @@ def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | N
         if headers[i] == time_header and not pa.types.is_floating(arr.type):
             out.columns[names[i]] = _time_column(arr.to_pandas(), lay.decimal)
             continue
-        # one chunk (a file within one parse block): pyarrow's buffer, no copy; else one concatenation
-        out.columns[names[i]] = arr.to_numpy() if arr.num_chunks != 1 else arr.chunk(0).to_numpy(zero_copy_only=False)
+        # one chunk (a file within one parse block): pyarrow's buffer, no copy; else the chunks
+        # concatenated once by pyarrow (into one buffer numpy then views)
+        one = arr.chunk(0) if arr.num_chunks == 1 else arr.combine_chunks()
+        out.columns[names[i]] = one.to_numpy(zero_copy_only=False)
+        del one
         del arr
     return out
 
