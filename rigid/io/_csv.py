@@ -296,7 +296,7 @@ def _read_pandas(path: str, lay: _Layout, keep: list[int], names: list[str], out
     skip = list(range(lay.skip)) + ([lay.skip + 1] if lay.units_row is not None else [])
     try:
         # no usecols: pandas then rejects rows with too many fields instead of ignoring them
-        src = path if source is None or isinstance(source, str) else io.BufferedReader(source, 1 << 20)  # type: ignore[arg-type]
+        src = path if source is None or isinstance(source, str) else io.BufferedReader(source, 1 << 20)  # type: ignore[arg-type, type-var]
         df = pd.read_csv(src, sep=lay.delim, encoding="utf-8-sig", low_memory=False, header=0, names=None,
                          skiprows=skip, decimal=lay.decimal, skip_blank_lines=False)
         df = df.iloc[:, keep]
