@@ -224,3 +224,75 @@ def test_parquet_row_groups_types_and_nulls(tmp_path):
     before = log.data.copy()
     pq.write_table(pa.table({"t": t, "z": z * 0, "p_a": p_a * 0, "p_b": p_b * 0}), path)
     pd.testing.assert_frame_equal(log.data, before, check_exact=True)
+
+
+def test_csv_parse_blocks_and_typed_time(tmp_path, rng, monkeypatch):
+    """A CSV parsed in many small blocks (several chunks per column, concatenated) gives the
+    same arrays as one block; an integer time column parsed as float64 at once equals the
+    integers; the loaded log is not a view of the (memory-mapped) file: rewriting the file
+    afterwards leaves it unchanged; a text cell in a later block of the time column still
+    names its row."""
+    import hashlib
+
+    import pyarrow.csv as pacsv
+
+    import rigid.io._csv as C
+
+    log = check_sweep(synthetic_frame(rng, n=3000))
+    p = tmp_path / "b.csv"
+    save_sweep(log, p, units={"z_left": "mm"})
+    one = load_sweep(p)
+    monkeypatch.setattr(C, "BLOCK_SIZE", 4096)
+    assert pacsv.read_csv(p, read_options=pacsv.ReadOptions(block_size=C.BLOCK_SIZE)).column(1).num_chunks > 10
+    many = load_sweep(p)
+    pd.testing.assert_frame_equal(many.data, one.data, check_exact=True)
+    assert many.source.sha256 == hashlib.sha256(p.read_bytes()).hexdigest()
+    before = many.data.copy()
+    p.write_text(p.read_text().replace("1", "2"))
+    pd.testing.assert_frame_equal(many.data, before, check_exact=True)
+
+    ints = tmp_path / "i.csv"
+    z = np.round(1e-3 * np.sin(np.arange(3000) / 50.0), 9)
+    ints.write_text("t [ms],z_left\n" + "".join(f"{i},{float(v)!r}\n" for i, v in enumerate(z)))
+    raw = C.read_csv(str(ints))
+    assert raw.columns["t"].dtype == np.float64
+    np.testing.assert_array_equal(raw.columns["t"], np.arange(3000, dtype=np.float64))
+    np.testing.assert_array_equal(raw.columns["z_left"], z)
+    lines = ints.read_text().splitlines(keepends=True)
+    lines[2500] = "oops," + lines[2500].split(",", 1)[1]
+    ints.write_text("".join(lines))
+    with pytest.raises(SweepFormatError, match=r"channel t, row 2500: non-numeric value 'oops'"):
+        load_sweep(ints)  # data row 2500 (line 2501 of the file)
+
+
+def test_csv_gz_bomb_is_counted_from_the_reading_stream(tmp_path, monkeypatch):
+    """A .csv.gz whose first 8 MB decompress at more than 50:1 is counted to the budget (in
+    constant memory) once the reading stream has decompressed those 8 MB, not by a separate
+    sampling pass first; the refusal is the budget's one line."""
+    import zlib
+
+    import rigid.io._budget as budget
+    from rigid.exceptions import DataQualityError
+
+    block = b"0.5,1.25,50.5,49.5\n" * ((8 << 20) // 19)
+    c = zlib.compressobj(9, zlib.DEFLATED, 31)
+    member = c.compress(block) + c.flush()
+    p = tmp_path / "bomb.csv.gz"
+    c = zlib.compressobj(9, zlib.DEFLATED, 31)
+    p.write_bytes(c.compress(b"t,z [mm],p_a [bar],p_b [bar]\n") + c.flush() + member * 6)
+    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "256M")  # at most 1 048 576 rows x 4 columns (of 2.6 M)
+    counted = []
+    real = budget.gzip_text_stats
+
+    def spy(path, stop_at_lines, **k):
+        counted.append(stop_at_lines)
+        return real(path, stop_at_lines, **k)
+
+    monkeypatch.setattr(budget, "gzip_text_stats", spy)
+    streams = []
+    real_fill = budget.CappedGzip._fill
+    monkeypatch.setattr(budget.CappedGzip, "_fill", lambda self: streams.append(self) or real_fill(self))
+    with pytest.raises(DataQualityError, match=r"would need .*decompressed: more than"):
+        load_sweep(p)
+    assert len(counted) == 1 and counted[0] == pytest.approx(256 * 2**20 / (4 * 64))
+    assert budget._SAMPLE_OUT <= streams[-1].total <= budget._SAMPLE_OUT + (1 << 20)  # stopped at the sample
