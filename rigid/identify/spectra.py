@@ -276,12 +276,21 @@ def instantaneous_frequency(x: npt.ArrayLike, rate_hz: float, *, smooth_periods:
     if not f_med > 0:
         raise DataQualityError("<array>", "the reference signal does not oscillate",
                                "check the command channel (z_ref)")
-    h0 = np.full(n, int(round(0.5 * smooth_periods * rate_hz / f_med)), dtype=np.int64)
-    f1 = phase_frequency(phase, rate_hz, h0)
+    # a long log holds few full-rate arrays at a time: the first window is one number, the
+    # second is built in place, the first estimate goes once it has given its 5th percentile
+    k0 = int(round(0.5 * smooth_periods * rate_hz / f_med))
+    f1 = phase_frequency(phase, rate_hz, np.asarray(k0, dtype=np.int64))
+    pos = f1 > 0
     with np.errstate(divide="ignore", invalid="ignore"):
-        h1 = np.where(f1 > 0, np.round(0.5 * smooth_periods * rate_hz / f1), h0).astype(np.int64)
+        w = np.divide(0.5 * smooth_periods * rate_hz, f1)
+        np.round(w, out=w)
+        np.copyto(w, float(k0), where=~pos)
+        h1 = w.astype(np.int64)
+    del w
+    f_low = float(np.percentile(f1[pos], 5)) if np.any(pos) else f_med
+    del f1, pos
     f2 = phase_frequency(phase, rate_hz, h1)
-    f_low = float(np.percentile(f1[f1 > 0], 5)) if np.any(f1 > 0) else f_med
+    del h1
     edge = int(round(rate_hz / f_low))
     valid = np.ones(n, dtype=bool)
     valid[:edge] = False
