@@ -245,10 +245,21 @@ def excitation_period(x: FloatArray, rate_hz: float) -> float | None:
     xx = x - np.mean(x)
     nfft = 1 << int(np.ceil(np.log2(2 * n)))
     X = np.fft.rfft(xx, nfft)
-    ac = np.fft.irfft(X * np.conj(X), nfft)[:hi + 1]
-    tail = np.cumsum(xx[::-1] ** 2)[::-1]  # energy of xx[L:]
-    head = np.cumsum(xx**2)  # energy of xx[:n - L] is head[n - 1 - L]
+    # X * conj(X) back into X, block by block: no full-size copies, the same bits (the blocks
+    # are a power of two long, so numpy's vector loop meets the same elements as in one call)
+    step = 1 << 16
+    for a in range(0, X.size, step):
+        blk = X[a:a + step]
+        blk[...] = blk * np.conj(blk)
+    ac = np.fft.irfft(X, nfft)
+    del X
+    ac = ac[:hi + 1].copy()  # not a view that keeps the whole transform alive
     lags = np.arange(lo, hi + 1)
-    r = ac[lags] / np.maximum(np.sqrt(tail[lags] * head[n - 1 - lags]), np.finfo(float).tiny)
+    sq = xx**2
+    del xx
+    e_tail = np.cumsum(sq[::-1])[::-1][lags]  # energy of xx[L:]
+    e_head = np.cumsum(sq)[n - 1 - lags]  # energy of xx[:n - L] is head[n - 1 - L]
+    del sq
+    r = ac[lags] / np.maximum(np.sqrt(e_tail * e_head), np.finfo(float).tiny)
     k = int(np.argmax(r))
     return float(lags[k] / rate_hz) if r[k] >= PERIOD_CORRELATION else None
