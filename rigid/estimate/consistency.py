@@ -34,8 +34,6 @@ numbers.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 import numpy.typing as npt
 
@@ -119,12 +117,13 @@ def _z_swap_fault(log: SweepLog, c: float) -> list[DataFault]:
                    "rig file) or the wiring", "swap")]
 
 
-def _compressibility(log: SweepLog, sig: dict, vel: FloatArray, area: float, pa: str, pb: str, qa: str, qb: str,
-                     lowpass: Callable[[str], FloatArray]) -> tuple[float, float]:
-    """Correlations of the chamber pressures' rates with their chambers' compressibility flows."""
+def _compressibility(log: SweepLog, sig: dict, vel: FloatArray, area: float, lpa: FloatArray, lpb: FloatArray,
+                     qa: str, qb: str) -> tuple[float, float]:
+    """Correlations of the chamber pressures' rates (``lpa``, ``lpb``: low-passed) with their
+    chambers' compressibility flows."""
     rate = log.rate_hz
-    ca = _corr(np.gradient(lowpass(pa), 1.0 / rate), sig[qa] + area * vel)
-    cb = _corr(np.gradient(lowpass(pb), 1.0 / rate), sig[qb] - area * vel)
+    ca = _corr(np.gradient(lpa, 1.0 / rate), sig[qa] + area * vel)
+    cb = _corr(np.gradient(lpb, 1.0 / rate), sig[qb] - area * vel)
     return ca, cb
 
 
@@ -149,8 +148,6 @@ def check_force_balance(log: SweepLog) -> None:
     """Refuse a 2-DoF log whose cylinder forces run against each other while the motions agree
     (or the other way round): one cylinder's chamber pressures are swapped, or its force has the
     wrong sign, and without flows the data cannot tell which (:class:`DataQualityError`)."""
-    from rigid.exceptions import DataQualityError
-
     if log.dof != 2 or not all(log.has(n) for n in _BALANCE):
         return
     rate = log.rate_hz
@@ -164,6 +161,14 @@ def check_force_balance(log: SweepLog) -> None:
     force = {s: lp(f"p_{s}_b") - lp(f"p_{s}_a") for s in ("left", "right")}
     cf = _corr(force["left"], force["right"])
     del force
+    _refuse_imbalance(log, cz, cf)
+
+
+def _refuse_imbalance(log: SweepLog, cz: float, cf: float) -> None:
+    """The verdict of :func:`check_force_balance` from the correlations of the two sides'
+    low-passed displacements (``cz``) and cylinder forces (``cf``)."""
+    from rigid.exceptions import DataQualityError
+
     if abs(cz) > CORR_MIN and abs(cf) > CORR_MIN and np.sign(cz) != np.sign(cf):
         raise DataQualityError(
             log.source.path, f"the cylinder forces A (p_b - p_a) of the two sides are {'anti-' if cf < 0 else ''}"
@@ -209,15 +214,31 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
     vq: dict[str, FloatArray] = {}
     vel: dict[str, FloatArray] = {}
     comp: dict[str, tuple[float, float]] = {}
+    # the force-balance check's statistics (the same low-passed arrays, fc from z_left too)
+    # are taken on the way instead of filtering six channels again at the end
+    balance = log.dof == 2 and all(log.has(n) for n in _BALANCE)
+    held: dict[str, FloatArray] = {}
+    corrs: dict[str, float] = {}
     for side, z, pa, pb, qa, qb, _c in _sides(log):
-        v = np.gradient(lowpass(z), 1.0 / rate)
+        lz = lowpass(z)
+        v = np.gradient(lz, 1.0 / rate)
         sig = {qa: lowpass(qa), qb: lowpass(qb)}
         flips = _flow_signs(log, side, z, qa, qb, sig, v)
         found += flips
         # the pressure test is decided only on a log without any other fault (below), whose
         # flows are then as measured
         if not found:
-            comp[side] = _compressibility(log, sig, v, area[side], pa, pb, qa, qb, lowpass)
+            lpa, lpb = lowpass(pa), lowpass(pb)
+            comp[side] = _compressibility(log, sig, v, area[side], lpa, lpb, qa, qb)
+            if balance:
+                force = lpb - lpa
+                if side == "left":
+                    held = {"z": lz, "force": force}
+                else:
+                    corrs = {"z": _corr(held["z"], lz), "force": _corr(held["force"], force)}
+                    held = {}
+            del lpa, lpb
+        del lz
         for f in flips:  # test the rest on the flows as corrected
             for c in f.channels:
                 sig[c] = -sig[c]
@@ -232,5 +253,8 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
         return found  # a pressure test on a log with another fault is not trusted
     found = _p_swap(log, comp)
     if not found:
-        check_force_balance(log)
+        if corrs:
+            _refuse_imbalance(log, corrs["z"], corrs["force"])
+        else:
+            check_force_balance(log)
     return found
