@@ -34,6 +34,8 @@ numbers.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import numpy.typing as npt
 
@@ -117,13 +119,22 @@ def _z_swap_fault(log: SweepLog, c: float) -> list[DataFault]:
                    "rig file) or the wiring", "swap")]
 
 
-def _compressibility(log: SweepLog, sig: dict, vel: FloatArray, area: float, lpa: FloatArray, lpb: FloatArray,
-                     qa: str, qb: str) -> tuple[float, float]:
-    """Correlations of the chamber pressures' rates (``lpa``, ``lpb``: low-passed) with their
-    chambers' compressibility flows."""
+def _compressibility(log: SweepLog, sig: dict, vel: FloatArray, area: float, pa: str, pb: str, qa: str, qb: str,
+                     lowpass: Callable[[str], FloatArray], keep_force: dict | None = None) -> tuple[float, float]:
+    """Correlations of the chamber pressures' rates with their chambers' compressibility flows.
+
+    ``keep_force``: a dict that receives the low-passed cylinder force ``p_b - p_a`` (SI, per
+    unit area) under ``"force_<side>"`` (the force-balance check uses it)."""
     rate = log.rate_hz
+    lpa = lowpass(pa)
     ca = _corr(np.gradient(lpa, 1.0 / rate), sig[qa] + area * vel)
+    if keep_force is None:
+        del lpa
+    lpb = lowpass(pb)
     cb = _corr(np.gradient(lpb, 1.0 / rate), sig[qb] - area * vel)
+    if keep_force is not None:
+        lpb -= lpa  # lp(p_b) - lp(p_a), in place: the same numbers
+        keep_force["force_" + pa.split("_")[1]] = lpb
     return ca, cb
 
 
@@ -222,23 +233,21 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
     for side, z, pa, pb, qa, qb, _c in _sides(log):
         lz = lowpass(z)
         v = np.gradient(lz, 1.0 / rate)
+        if balance and side == "left":
+            held["z"] = lz
+        elif balance:
+            corrs["z"] = _corr(held.pop("z"), lz)
+        del lz
         sig = {qa: lowpass(qa), qb: lowpass(qb)}
         flips = _flow_signs(log, side, z, qa, qb, sig, v)
         found += flips
         # the pressure test is decided only on a log without any other fault (below), whose
         # flows are then as measured
         if not found:
-            lpa, lpb = lowpass(pa), lowpass(pb)
-            comp[side] = _compressibility(log, sig, v, area[side], lpa, lpb, qa, qb)
-            if balance:
-                force = lpb - lpa
-                if side == "left":
-                    held = {"z": lz, "force": force}
-                else:
-                    corrs = {"z": _corr(held["z"], lz), "force": _corr(held["force"], force)}
-                    held = {}
-            del lpa, lpb
-        del lz
+            comp[side] = _compressibility(log, sig, v, area[side], pa, pb, qa, qb, lowpass,
+                                          keep_force=held if balance else None)
+            if balance and side == "right":
+                corrs["force"] = _corr(held.pop("force_left"), held.pop("force_right"))
         for f in flips:  # test the rest on the flows as corrected
             for c in f.channels:
                 sig[c] = -sig[c]
@@ -253,7 +262,7 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
         return found  # a pressure test on a log with another fault is not trusted
     found = _p_swap(log, comp)
     if not found:
-        if corrs:
+        if "force" in corrs:
             _refuse_imbalance(log, corrs["z"], corrs["force"])
         else:
             check_force_balance(log)
