@@ -65,7 +65,7 @@ def _gains(Pf: FloatArray, Pp_next: FloatArray, F: FloatArray) -> FloatArray:
     return np.ascontiguousarray(np.linalg.solve(Pp_next, F @ Pf).transpose(0, 2, 1))
 
 
-def smooth_fast(y: FloatArray, model: ChainModel, *, tol: float = DEFAULT_TOL) -> RawSmooth:
+def smooth_fast(y: FloatArray, model: ChainModel, *, tol: float = DEFAULT_TOL, states: bool = True) -> RawSmooth:
     """Filter and smooth normalised samples ``y``; same answer as the filterpy reference.
 
     Parameters
@@ -76,6 +76,11 @@ def smooth_fast(y: FloatArray, model: ChainModel, *, tol: float = DEFAULT_TOL) -
         Normalised model and prior.
     tol : float
         Convergence tolerance of the covariance recursions.
+    states : bool
+        False: no smoothed means (``xs`` has no rows), everything else the same, bit for bit
+        (innovations, their variances, covariances); a long log's channel held lazily needs
+        only those at first, and the (n, m) means would be four full-rate columns.  Short logs
+        (the exact path) get their means anyway.
     """
     y = np.ascontiguousarray(y, dtype=np.float64)
     n = int(y.size)
@@ -92,12 +97,17 @@ def smooth_fast(y: FloatArray, model: ChainModel, *, tol: float = DEFAULT_TOL) -
     if not (tr.converged and n > nc + nt + 1):
         return _finish_exact(y, model, tr)
     # filter mean: exact gains for the first nc samples, steady gain after (one pass)
-    xs = np.empty((n, m))
     innov = np.empty(n)
-    _k.filter_mean(y, F, np.ascontiguousarray(model.x0, dtype=np.float64), tr.K, K_ss, xs, innov)
-    # RTS mean in place: exact gains for the first nc samples, steady gain after
+    x0 = np.ascontiguousarray(model.x0, dtype=np.float64)
     G_head = _gains(tr.Pf, tr.Pp_next, F)
-    _k.smooth_mean(xs, F, G_head, G_ss)
+    if states:
+        xs = np.empty((n, m))
+        _k.filter_mean(y, F, x0, tr.K, K_ss, xs, innov)
+        # RTS mean in place: exact gains for the first nc samples, steady gain after
+        _k.smooth_mean(xs, F, G_head, G_ss)
+    else:
+        xs = np.empty((0, m))
+        _k.filter_innov(y, F, x0, tr.K, K_ss, innov)
     # smoothed covariance head
     Ps_ss = tail[-1]
     head = _k.smoothed_cov_head(tr.Pf, tr.Pp_next, G_head, Ps_ss)

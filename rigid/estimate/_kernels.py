@@ -7,7 +7,7 @@ Real-arithmetic, per-sample recursions that replace the Python loops and the com
   convergence, with its per-sample gains and covariances;
 * :func:`filter_mean` - the filter mean ``x_k = F x_{k-1} + K_k (y_k - H F x_{k-1})`` over the
   whole log (time-varying gains for the first samples, the steady gain after), innovations
-  included, one pass;
+  included, one pass (:func:`filter_innov`: the innovations alone);
 * :func:`smooth_mean` - the RTS mean ``x_s[k] = x_f[k] + G_k (x_s[k+1] - F x_f[k])`` backward,
   in place over the filtered means (one pass, no extra (n, m) array);
 * :func:`smoothed_cov_tail`, :func:`smoothed_cov_head` - the smoothed covariance recursion at
@@ -237,6 +237,66 @@ def filter_mean(y, F, x0, K_head, K_ss, xf, innov):
                 x[i] = x[i] + K_ss[i] * e
         for i in range(m):
             xf[k, i] = x[i]
+        for i in range(m):
+            s = 0.0
+            for j in range(i, m):
+                s += F[i, j] * x[j]
+            xp[i] = s
+        for i in range(m):
+            x[i] = xp[i]
+
+
+@njit(**_OPTS)
+def _filter_innov4(y, F, x0, K_head, K_ss, innov):
+    """:func:`_filter_mean4` without storing the means: the same arithmetic, innovations only."""
+    n = y.shape[0]
+    nh = K_head.shape[0]
+    f01, f02, f03 = F[0, 1], F[0, 2], F[0, 3]
+    f12, f13, f23 = F[1, 2], F[1, 3], F[2, 3]
+    f00, f11, f22, f33 = F[0, 0], F[1, 1], F[2, 2], F[3, 3]
+    a0, a1, a2, a3 = x0[0], x0[1], x0[2], x0[3]
+    k0, k1, k2, k3 = K_ss[0], K_ss[1], K_ss[2], K_ss[3]
+    for k in range(n):
+        e = y[k] - a0
+        innov[k] = e
+        if k < nh:
+            a0 += K_head[k, 0] * e
+            a1 += K_head[k, 1] * e
+            a2 += K_head[k, 2] * e
+            a3 += K_head[k, 3] * e
+        else:
+            a0 += k0 * e
+            a1 += k1 * e
+            a2 += k2 * e
+            a3 += k3 * e
+        p0 = (f00 * a0 + f01 * a1) + (f02 * a2 + f03 * a3)
+        p1 = f11 * a1 + (f12 * a2 + f13 * a3)
+        p2 = f22 * a2 + f23 * a3
+        a3 = f33 * a3
+        a0, a1, a2 = p0, p1, p2
+
+
+@njit(**_OPTS)
+def filter_innov(y, F, x0, K_head, K_ss, innov):
+    """The innovations of :func:`filter_mean`, bit for bit, without the (n, m) means (a pass
+    that needs only the innovations: a long log's first estimate of a channel held lazily)."""
+    if F.shape[0] == 4:
+        _filter_innov4(y, F, x0, K_head, K_ss, innov)
+        return
+    n = y.shape[0]
+    m = F.shape[0]
+    nh = K_head.shape[0]
+    x = x0.copy()
+    xp = np.empty(m)
+    for k in range(n):
+        e = y[k] - x[0]
+        innov[k] = e
+        if k < nh:
+            for i in range(m):
+                x[i] = x[i] + K_head[k, i] * e
+        else:
+            for i in range(m):
+                x[i] = x[i] + K_ss[i] * e
         for i in range(m):
             s = 0.0
             for j in range(i, m):

@@ -157,7 +157,8 @@ def smooth_channel(
         s = s if s > 0 else 1.0
     r_n = npar.r / s**2
     q_n = npar.q * dt_s ** (2 * m - 1) / s**2
-    raw, x = _smooth_scaled(y, dt_s, mu, s, m, r_n, q_n, fast)
+    # lazy: the smoothed states are rebuilt on access, this pass needs only the innovations
+    raw, x = _smooth_scaled(y, dt_s, mu, s, m, r_n, q_n, fast, states=not lazy)
     scale: FloatArray = np.asarray(s / dt_s ** np.arange(m), dtype=np.float64)
     innov, S, Ps, Pf, n_tr, n_tail = raw.innov, raw.S, raw.Ps, raw.Pf, raw.n_transient, raw.n_tail
     del raw
@@ -178,13 +179,16 @@ def smooth_channel(
 
 
 def _smooth_scaled(y: FloatArray, dt_s: float, mu: float, s: float, m: int, r_n: float, q_n: float,
-                   fast: bool) -> tuple[RawSmooth, FloatArray]:
+                   fast: bool, states: bool = True) -> tuple[RawSmooth, FloatArray | None]:
     """Filter and smooth ``(y - mu) / s`` with normalised noise levels ``r_n``, ``q_n``; the raw
-    output and its states in SI units (the same computation for a first pass and a rebuild)."""
+    output and its states in SI units (the same computation for a first pass and a rebuild).
+    ``states`` False (fast path): no smoothed states (None), the rest bit for bit the same."""
     yn = (y - mu) / s
     cm = make_model(m, r_n, q_n, yn)
-    raw = smooth_fast(yn, cm) if fast else smooth_reference(yn, cm)
+    raw = smooth_fast(yn, cm, states=states) if fast else smooth_reference(yn, cm)
     del yn
+    if raw.xs.shape[0] != raw.innov.shape[0]:
+        return raw, None
     scale: FloatArray = np.asarray(s / dt_s ** np.arange(m), dtype=np.float64)
     x = raw.xs  # private to this call: scaled in place (saves an (n, m) copy)
     x *= scale
