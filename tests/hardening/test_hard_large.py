@@ -86,12 +86,9 @@ def test_ten_minute_log_end_to_end(tmp_path):
 
 @pytest.mark.skipif(not os.environ.get("RIGID_LARGE"), reason="1 h at 2 kHz: several minutes and ~2 GiB; "
                     "set RIGID_LARGE=1")
-@pytest.mark.xfail(strict=True, reason="known miss: peak memory is 3.34x the channel data on 1 h at 2 kHz (2.2 GiB "
-                   "of 659 MiB; 3.00x on 2 h; goal 3x; measured 2026-12-15 under load, see benchmarks/README.md "
-                   "'Long logs'): the identify stage's full-rate Hilbert transforms and C-heap memory still held "
-                   "after it. Remove this mark when fixed (strict: a pass fails the run)")
 def test_one_hour_2khz_log_within_3x_memory(tmp_path):
-    """1 h at 2 kHz end to end (~100 s): completes, prints stage timings, memory within 3x."""
+    """1 h at 2 kHz end to end (~2-3 min under load): completes, prints stage timings, memory within 3x
+    (2.84x measured, 99 s)."""
     res = _run_case(tmp_path, duration_s=3600.0, rate_hz=2000.0, label="1h_2kHz")
     assert res["wall_s"] < 600
     assert res["ratio"] <= MEMORY_FACTOR, f"peak memory {res['ratio']:.2f}x the log's channel data"
