@@ -40,9 +40,9 @@ __all__ = ["memory_limit_bytes", "check_budget", "check_log_budget", "ANALYSIS_F
            "gzip_text_stats", "gzip_csv_source", "CappedGzip"]
 
 ENV_VAR = "RIGID_MEMORY_LIMIT"
-#: peak memory of an analysis / float64 size of the channels it reads (measured: 7.45 on a
-#: 1-h, 2 kHz, 2-DoF log; rounded up)
-ANALYSIS_FACTOR = 8.0
+#: peak memory of an analysis / float64 size of the channels it reads, with a margin (measured
+#: peak RSS of ``rigid analyze``: 2.84-2.87 on a 1-h, 2 kHz, 2-DoF log, 2.57 on 2 h, 2.44 on 4 h)
+ANALYSIS_FACTOR = 4.0
 #: fraction of the available memory an analysis may use when RIGID_MEMORY_LIMIT is not set
 DEFAULT_FRACTION = 0.5
 

@@ -78,7 +78,7 @@ def test_budget_is_overridable_and_names_the_numbers(tmp_path, monkeypatch):
     t = np.arange(rows) / 1000.0
     p = tmp_path / "s.csv"
     p.write_text("t,z [mm],p_a [bar],p_b [bar]\n" + "".join(f"{x:.3f},1.0,50.0,49.0\n" for x in t))
-    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "100k")  # 2000 x 4 values x 8 B x 8 = 0.5 MB > 100 KiB
+    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "100k")  # 2000 x 4 values x 8 B x 4 = 0.26 MB > 100 KiB
     with pytest.raises(DataQualityError, match=r"would need 512 kB .*limit 102 kB"):
         load_sweep(p)
     monkeypatch.setenv("RIGID_MEMORY_LIMIT", "1G")
