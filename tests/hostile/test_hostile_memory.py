@@ -78,8 +78,11 @@ def test_budget_is_overridable_and_names_the_numbers(tmp_path, monkeypatch):
     t = np.arange(rows) / 1000.0
     p = tmp_path / "s.csv"
     p.write_text("t,z [mm],p_a [bar],p_b [bar]\n" + "".join(f"{x:.3f},1.0,50.0,49.0\n" for x in t))
-    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "100k")  # 2000 x 4 values x 8 B x 4 = 0.26 MB > 100 KiB
-    with pytest.raises(DataQualityError, match=r"would need 512 kB .*limit 102 kB"):
+    from rigid.io._budget import ANALYSIS_FACTOR
+
+    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "100k")  # 2000 x 4 values x 8 B x 4 = 256 kB > 100 KiB
+    need_kb = rows * 4 * 8 * ANALYSIS_FACTOR / 1e3
+    with pytest.raises(DataQualityError, match=rf"would need {need_kb:.3g} kB .*limit 102 kB"):
         load_sweep(p)
     monkeypatch.setenv("RIGID_MEMORY_LIMIT", "1G")
     assert load_sweep(p).n_samples == rows
@@ -98,7 +101,7 @@ def test_parquet_footer_row_count_is_checked(tmp_path, monkeypatch):
     df = pd.DataFrame({"t": t, "z": 1e-3 * np.sin(t), "p_a": 5e6 + t, "p_b": 5e6 - t})
     p = tmp_path / "s.parquet"
     save_sweep(SweepLog(data=df), p)
-    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "1M")  # 5000 x 4 x 64 B = 1.28 MB
+    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "500k")  # 5000 x 4 x 8 B x 4 = 640 kB
     with pytest.raises(DataQualityError, match="Parquet footer: 5000 rows x 4 columns"):
         load_sweep(p)
 

@@ -184,7 +184,7 @@ def test_declared_size_of_binary_file_is_checked(tmp_path, monkeypatch):
     t = np.arange(20_000) / 1000.0
     p = tmp_path / "s.mcap"
     save_sweep(SweepLog(data=pd.DataFrame({"t": t, "z": 1e-3 * np.sin(t), "p_a": 5e6 + t, "p_b": 5e6 - t})), p)
-    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "4M")  # 80 000 values x 64 B = 5.1 MB (JSON's /20 would say 2 MB)
+    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "2M")  # 80 000 values x 32 B = 2.6 MB (JSON's /20 would say 1 MB)
     with pytest.raises(DataQualityError, match="MCAP summary"):
         load_sweep(p)
 

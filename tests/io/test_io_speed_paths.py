@@ -280,7 +280,7 @@ def test_csv_gz_bomb_is_counted_from_the_reading_stream(tmp_path, monkeypatch):
     p = tmp_path / "bomb.csv.gz"
     c = zlib.compressobj(9, zlib.DEFLATED, 31)
     p.write_bytes(c.compress(b"t,z [mm],p_a [bar],p_b [bar]\n") + c.flush() + member * 6)
-    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "256M")  # at most 1 048 576 rows x 4 columns (of 2.6 M)
+    monkeypatch.setenv("RIGID_MEMORY_LIMIT", "256M")  # at most 2 097 152 rows x 4 columns (of 2.6 M)
     counted = []
     real = budget.gzip_text_stats
 
@@ -294,5 +294,5 @@ def test_csv_gz_bomb_is_counted_from_the_reading_stream(tmp_path, monkeypatch):
     monkeypatch.setattr(budget.CappedGzip, "_fill", lambda self: streams.append(self) or real_fill(self))
     with pytest.raises(DataQualityError, match=r"would need .*decompressed: more than"):
         load_sweep(p)
-    assert len(counted) == 1 and counted[0] == pytest.approx(256 * 2**20 / (4 * 64))
+    assert len(counted) == 1 and counted[0] == pytest.approx(256 * 2**20 / (4 * 8 * budget.ANALYSIS_FACTOR))
     assert budget._SAMPLE_OUT <= streams[-1].total <= budget._SAMPLE_OUT + (1 << 20)  # stopped at the sample
