@@ -56,15 +56,10 @@ def _make(rows: int, d: str, formats: tuple[str, ...] = ("csv", "parquet", "mcap
 
 
 def _rss_kb(field: str) -> int:
-    """Current (VmRSS) or peak (VmHWM) resident memory [kB] from /proc (Linux)."""
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith(field + ":"):
-                    return int(line.split()[1])
-    except OSError:
-        pass
-    return 0
+    """Current (VmRSS) or peak (VmHWM) resident memory [kB] from /proc (Linux; 0 elsewhere)."""
+    from rigid.bench import _status_kib
+
+    return _status_kib(field) or 0
 
 
 def _child(kind: str, path: str) -> None:

@@ -149,8 +149,9 @@ def riccati_transient(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
 
 
 @njit(**_OPTS)
-def _filter_mean4(y, F, x0, K_head, K_ss, xf, innov):
-    """:func:`filter_mean` for 4 states, unrolled, pairwise sums (shorter dependency chain)."""
+def _filter_mean4(y, F, x0, K_head, K_ss, xf, innov, store):
+    """:func:`filter_mean` for 4 states, unrolled, pairwise sums (shorter dependency chain);
+    the means go to ``xf`` only when ``store`` (else ``xf`` is not touched)."""
     n = y.shape[0]
     nh = K_head.shape[0]
     f01, f02, f03 = F[0, 1], F[0, 2], F[0, 3]
@@ -171,10 +172,11 @@ def _filter_mean4(y, F, x0, K_head, K_ss, xf, innov):
             a1 += k1 * e
             a2 += k2 * e
             a3 += k3 * e
-        xf[k, 0] = a0
-        xf[k, 1] = a1
-        xf[k, 2] = a2
-        xf[k, 3] = a3
+        if store:
+            xf[k, 0] = a0
+            xf[k, 1] = a1
+            xf[k, 2] = a2
+            xf[k, 3] = a3
         p0 = (f00 * a0 + f01 * a1) + (f02 * a2 + f03 * a3)
         p1 = f11 * a1 + (f12 * a2 + f13 * a3)
         p2 = f22 * a2 + f23 * a3
@@ -211,6 +213,38 @@ def _smooth_mean4(xf, F, G_head, G_ss):
 
 
 @njit(**_OPTS)
+def _filter_means(y, F, x0, K_head, K_ss, xf, innov, store):
+    """:func:`filter_mean`, the means stored in ``xf`` only when ``store``."""
+    if F.shape[0] == 4:
+        _filter_mean4(y, F, x0, K_head, K_ss, xf, innov, store)
+        return
+    n = y.shape[0]
+    m = F.shape[0]
+    nh = K_head.shape[0]
+    x = x0.copy()
+    xp = np.empty(m)
+    for k in range(n):
+        e = y[k] - x[0]
+        innov[k] = e
+        if k < nh:
+            for i in range(m):
+                x[i] = x[i] + K_head[k, i] * e
+        else:
+            for i in range(m):
+                x[i] = x[i] + K_ss[i] * e
+        if store:
+            for i in range(m):
+                xf[k, i] = x[i]
+        for i in range(m):
+            s = 0.0
+            for j in range(i, m):
+                s += F[i, j] * x[j]
+            xp[i] = s
+        for i in range(m):
+            x[i] = xp[i]
+
+
+@njit(**_OPTS)
 def filter_mean(y, F, x0, K_head, K_ss, xf, innov):
     """Filter mean over the whole log into ``xf`` (n, m) and ``innov`` (n,).
 
@@ -218,92 +252,14 @@ def filter_mean(y, F, x0, K_head, K_ss, xf, innov):
     with ``K_k = K_head[k]`` for the first ``len(K_head)`` samples and ``K_ss`` after.
     ``F`` is upper triangular (Pascal).
     """
-    if F.shape[0] == 4:
-        _filter_mean4(y, F, x0, K_head, K_ss, xf, innov)
-        return
-    n = y.shape[0]
-    m = F.shape[0]
-    nh = K_head.shape[0]
-    x = x0.copy()
-    xp = np.empty(m)
-    for k in range(n):
-        e = y[k] - x[0]
-        innov[k] = e
-        if k < nh:
-            for i in range(m):
-                x[i] = x[i] + K_head[k, i] * e
-        else:
-            for i in range(m):
-                x[i] = x[i] + K_ss[i] * e
-        for i in range(m):
-            xf[k, i] = x[i]
-        for i in range(m):
-            s = 0.0
-            for j in range(i, m):
-                s += F[i, j] * x[j]
-            xp[i] = s
-        for i in range(m):
-            x[i] = xp[i]
-
-
-@njit(**_OPTS)
-def _filter_innov4(y, F, x0, K_head, K_ss, innov):
-    """:func:`_filter_mean4` without storing the means: the same arithmetic, innovations only."""
-    n = y.shape[0]
-    nh = K_head.shape[0]
-    f01, f02, f03 = F[0, 1], F[0, 2], F[0, 3]
-    f12, f13, f23 = F[1, 2], F[1, 3], F[2, 3]
-    f00, f11, f22, f33 = F[0, 0], F[1, 1], F[2, 2], F[3, 3]
-    a0, a1, a2, a3 = x0[0], x0[1], x0[2], x0[3]
-    k0, k1, k2, k3 = K_ss[0], K_ss[1], K_ss[2], K_ss[3]
-    for k in range(n):
-        e = y[k] - a0
-        innov[k] = e
-        if k < nh:
-            a0 += K_head[k, 0] * e
-            a1 += K_head[k, 1] * e
-            a2 += K_head[k, 2] * e
-            a3 += K_head[k, 3] * e
-        else:
-            a0 += k0 * e
-            a1 += k1 * e
-            a2 += k2 * e
-            a3 += k3 * e
-        p0 = (f00 * a0 + f01 * a1) + (f02 * a2 + f03 * a3)
-        p1 = f11 * a1 + (f12 * a2 + f13 * a3)
-        p2 = f22 * a2 + f23 * a3
-        a3 = f33 * a3
-        a0, a1, a2 = p0, p1, p2
+    _filter_means(y, F, x0, K_head, K_ss, xf, innov, True)
 
 
 @njit(**_OPTS)
 def filter_innov(y, F, x0, K_head, K_ss, innov):
     """The innovations of :func:`filter_mean`, bit for bit, without the (n, m) means (a pass
     that needs only the innovations: a long log's first estimate of a channel held lazily)."""
-    if F.shape[0] == 4:
-        _filter_innov4(y, F, x0, K_head, K_ss, innov)
-        return
-    n = y.shape[0]
-    m = F.shape[0]
-    nh = K_head.shape[0]
-    x = x0.copy()
-    xp = np.empty(m)
-    for k in range(n):
-        e = y[k] - x[0]
-        innov[k] = e
-        if k < nh:
-            for i in range(m):
-                x[i] = x[i] + K_head[k, i] * e
-        else:
-            for i in range(m):
-                x[i] = x[i] + K_ss[i] * e
-        for i in range(m):
-            s = 0.0
-            for j in range(i, m):
-                s += F[i, j] * x[j]
-            xp[i] = s
-        for i in range(m):
-            x[i] = xp[i]
+    _filter_means(y, F, x0, K_head, K_ss, np.empty((0, F.shape[0])), innov, False)
 
 
 @njit(**_OPTS)

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative", "N_BLOCKS", "collinear_pairs", "BartlettStream"]
+__all__ = ["LSFit", "fit_wls", "lowpass_decimate", "Derivative", "N_BLOCKS", "collinear_pairs", "BartlettStream",
+           "widen_by_jackknife"]
 
 #: contiguous blocks per log (group) of the block-jackknife spread that widens the Newey-West
 #: covariance where the model does not describe the log equally well throughout
@@ -327,10 +328,18 @@ def _jackknife_widened(cov: FloatArray, Xw: FloatArray, yw: FloatArray, block: n
         if noise_xtx is not None:  # the noise energy of the rows left out goes with them
             Aj = Aj + (m.sum() / n) * noise_xtx / np.outer(scale, scale)
         est[j] = np.linalg.lstsq(Aj, r - Xj.T @ yw[m], rcond=None)[0] / scale
+    return widen_by_jackknife(cov, est)
+
+
+def widen_by_jackknife(cov: FloatArray, est: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``cov`` plus the positive part of (jackknife covariance of the delete-one-block solutions
+    ``est`` (one row per block) - ``cov``), and the variance factors (>= 1) that makes.
+
+    Every linear combination of the parameters (a modal frequency, a sum of frictions) gets at
+    least its jackknife and its Newey-West variance."""
+    G = est.shape[0]
     d = est - est.mean(axis=0)
     cov_jk = (G - 1) / G * (d.T @ d)
-    # cov + the positive part of (cov_jk - cov): every linear combination of the parameters (a
-    # modal frequency, a sum of frictions) gets at least its jackknife and its Newey-West variance
     w, V = np.linalg.eigh(0.5 * ((cov_jk - cov) + (cov_jk - cov).T))
     wider = cov + (V * np.clip(w, 0.0, None)) @ V.T
     var = np.diag(cov)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from rigid.identify._regress import BartlettStream, LSFit, collinear_pairs
+from rigid.identify._regress import BartlettStream, LSFit, collinear_pairs, widen_by_jackknife
 
 __all__ = ["Fallback", "Stacked", "COND_MAX"]
 
@@ -362,12 +362,4 @@ class Stacked:
         for j, B in enumerate(blocks):
             Aj = (A[:p, :p] - B[:p, :p]) / ss
             est[j] = np.linalg.lstsq(Aj, (g - gb[j]) / scale, rcond=None)[0] / scale
-        G = len(blocks)
-        d = est - est.mean(axis=0)
-        cov_jk = (G - 1) / G * (d.T @ d)
-        lam, V = np.linalg.eigh(0.5 * ((cov_jk - cov) + (cov_jk - cov).T))
-        wider = cov + (V * np.clip(lam, 0.0, None)) @ V.T
-        var = np.diag(cov)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            infl = np.where(var > 0, np.diag(wider) / var, 1.0)
-        return wider, np.where(np.isfinite(infl), np.maximum(infl, 1.0), 1.0)
+        return widen_by_jackknife(cov, est)
