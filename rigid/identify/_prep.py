@@ -95,6 +95,10 @@ class LogData:
     #: the held excitation frequencies of a stepped-sine or fixed-frequency log [Hz] (empty for
     #: chirps, multisines, noise, pulses: any excitation that is not held at discrete frequencies)
     steps_hz: tuple[float, ...] = ()
+    #: the steps (:class:`rigid.identify._forced.Step`) of the log's command, as
+    #: :func:`rigid.identify._forced.excitation_steps` finds them, or None when the excitation was
+    #: read from the displacement (no command that moves): the pressure-peak search reuses them
+    command_steps: tuple | None = None
 
 
 def _sign_velocity(v: FloatArray, rate_hz: float, cutoff_hz: float) -> FloatArray:
@@ -153,13 +157,18 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
 
     rate = log.rate_hz
     if like is not None:
-        (f_lo, f_hi), steps_hz = like.f_exc_hz, like.steps_hz
+        (f_lo, f_hi), steps_hz, command_steps = like.f_exc_hz, like.steps_hz, like.command_steps
     else:
+        from rigid.identify._forced import excitation_steps
+
         cmd = log.command("left") if log.dof == 2 else log.command()
         zname = "z_left" if log.dof == 2 else "z"
-        ref = cmd if cmd is not None and np.ptp(cmd) > 0 else states[zname].value
+        moves = cmd is not None and np.ptp(cmd) > 0
+        ref = cmd if moves else states[zname].value
         f_lo, f_hi = excitation_range_hz(ref, rate)
-        steps_hz = _held_frequencies(ref, rate)
+        steps = tuple(excitation_steps(np.asarray(ref, dtype=np.float64), rate)[0])
+        steps_hz = _held_frequencies(steps)
+        command_steps = steps if moves else None
         del ref
     fc = cutoff_hz or min(max(3.0 * f_hi, 5.0), 0.4 * rate)
     # columns are built lazily (one zero-argument function each) and filtered one at a time, so
@@ -186,7 +195,7 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
                 r = _white_floor_var(log.channel(pname), rate)
                 noise_var[f"vdp_{side}_{ch}"] = v0**2 * r * gain
     return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof,
-                   v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz)
+                   v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz, command_steps=command_steps)
 
 
 def _kinematic_columns(log, states, geo: Geometry, rate: float, fc: float  # noqa: ANN001
@@ -245,11 +254,11 @@ def _other_columns(log, geo: Geometry, grid: tuple[float, ...], vel: list[FloatA
     return cols
 
 
-def _held_frequencies(x: FloatArray, rate_hz: float) -> tuple[float, ...]:
-    """The distinct held frequencies of a stepped-sine or fixed-frequency signal, else ()."""
-    from rigid.identify._forced import STEP_RTOL, excitation_steps
+def _held_frequencies(steps: tuple) -> tuple[float, ...]:
+    """The distinct held frequencies of a stepped-sine or fixed-frequency signal's ``steps``
+    (:func:`rigid.identify._forced.excitation_steps`), else ()."""
+    from rigid.identify._forced import STEP_RTOL
 
-    steps, _ = excitation_steps(np.asarray(x, dtype=np.float64), rate_hz)
     out: list[float] = []
     for f in sorted(s.freq_hz for s in steps):
         if not out or f > out[-1] * (1 + 2 * STEP_RTOL):

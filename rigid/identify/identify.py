@@ -225,8 +225,10 @@ def _pooled_sets(sets: tuple[tuple[Any, ...], ...]) -> tuple[float, float, float
     return float(np.mean(f)), std, float(np.mean([p[2] for p in ok]))
 
 
-def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str | None]:  # noqa: ANN001
-    """The 1st integrated mode as a pressure-spectrum peak that is not a forced line, or the reason."""
+def _peak(log, f_exc: tuple[float, float], command_steps: tuple | None = None  # noqa: ANN001
+          ) -> tuple[IntegratedPeak | None, str | None]:
+    """The 1st integrated mode as a pressure-spectrum peak that is not a forced line, or the reason
+    (``command_steps``: the command's steps when the preparation has found them already)."""
     from rigid.identify._forced import excitation_period, excitation_steps, forced_line
     from rigid.identify.spectra import spectral_peaks
 
@@ -238,7 +240,10 @@ def _peak(log, f_exc: tuple[float, float]) -> tuple[IntegratedPeak | None, str |
     lo, hi = f_exc
     f_min, f_max = max(3.2 * hi, 10.0), 0.45 * log.rate_hz
     cmd = log.command("left") if log.dof == 2 else log.command()
-    steps, _ = excitation_steps(cmd, log.rate_hz) if cmd is not None else ([], None)
+    if command_steps is not None:
+        steps = list(command_steps)
+    else:
+        steps, _ = excitation_steps(cmd, log.rate_hz) if cmd is not None else ([], None)
     if steps:
         return _peak_of_steps(log, y, steps, cmd, (lo, hi), f_min, f_max)
     period = excitation_period(cmd, log.rate_hz) if cmd is not None else None
@@ -349,7 +354,7 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
         for side in sides:
             hyd[side] = fit_hydraulics(flows, geo, side)
     t0 = _lap(timings, "hydraulics", t0)
-    found = [_peak(lg, d.f_exc_hz) for lg, d in zip(logs, data)]
+    found = [_peak(lg, d.f_exc_hz, d.command_steps) for lg, d in zip(logs, data)]
     peaks = tuple(p for p, _ in found if p is not None)
     peak_why = next((w for p, w in found if w is not None), None) if not peaks else None
     t0 = _lap(timings, "peaks", t0)
