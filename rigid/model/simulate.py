@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from functools import partial
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -98,16 +100,30 @@ class SimResult:
     truth_table : pandas.DataFrame
         The same channels without noise, plus true derivatives: ``v_*`` [m/s], ``a_*``
         [m/s^2], ``dp_*`` [Pa/s], and for 2-DoF heave ``z_heave``, pitch ``theta`` [rad].
+        Built on first access from the simulation's recording (then kept): a simulation
+        whose truth is never read costs about half the memory.
     oscillator, excitation : the model and the command used.
     settings : dict
         order, method, dt_s, rate_hz, excitation mode, seed, wall time.
     """
 
     table: pd.DataFrame
-    truth_table: pd.DataFrame
     oscillator: Oscillator
     excitation: Excitation | tuple[Excitation, Excitation]
     settings: dict = field(default_factory=dict)
+    _truth: _Truth | pd.DataFrame | None = field(default=None, repr=False, compare=False)
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def truth_table(self) -> pd.DataFrame:
+        """The noise-free channels and true derivatives (see the class notes)."""
+        tab = self._cache.get("truth")
+        if tab is None:
+            tab = self._truth.build() if isinstance(self._truth, _Truth) else self._truth
+            if tab is None:
+                raise AttributeError("this SimResult was made without a truth table")
+            self._cache["truth"] = tab
+        return tab
 
 
 def _side_vector(cyl: Cylinder, fric: Friction, *, osc: Oscillator, pm: float, pc: float, pk: float,
@@ -243,63 +259,130 @@ def pack(osc: Oscillator, exc: Excitation | tuple[Excitation, Excitation], *, mo
                    max(eL.duration_s, eR.duration_s), cmd)
 
 
-def _tables(p: _Packed, out: np.ndarray, t: np.ndarray, osc: Oscillator, flows: bool, force: bool
-            ) -> tuple[pd.DataFrame, pd.DataFrame]:
+def _recording_frame(p: _Packed, out: np.ndarray, t: np.ndarray) -> pd.DataFrame:
+    """The recorded quantities as named columns: views of the recording buffer ``out`` (Fortran
+    order, so every column is contiguous), not copies.  Tables made from this frame share its
+    columns under pandas' copy-on-write: a change to a table copies the column first, so the
+    recording (and the truth table built from it later) never sees it."""
     ns = p.x0.size
     c = 2 * ns
     cols: dict[str, np.ndarray] = {"t": t}
-    truth: dict[str, np.ndarray] = {}
-    if p.dof == 1:
+    if p.command_channels == ("z_ref",) or p.dof == 1:
         cols["z_ref"] = out[:, c]
-        cols["z"] = out[:, 0]
-        cols["p_a"], cols["p_b"] = out[:, 2], out[:, 3]
-        if flows:
-            cols["q_a"], cols["q_b"] = out[:, c + 1], out[:, c + 2]
-        if force and isinstance(osc, Oscillator1DoF):
-            cols["force"] = osc.cylinder.area_m2 * (out[:, 3] - out[:, 2])
-        truth.update(v=out[:, 1], a=out[:, ns + 1], dp_a=out[:, ns + 2], dp_b=out[:, ns + 3],
-                     q_a=out[:, c + 1], q_b=out[:, c + 2])
-    elif isinstance(osc, Oscillator2DoF):
-        l1, l2 = osc.arm_left_m, osc.arm_right_m
-        if p.command_channels == ("z_ref",):
-            cols["z_ref"] = out[:, c]
-        else:
-            cols["z_ref_left"], cols["z_ref_right"] = out[:, c], out[:, c + 3]
-        cols["z_left"] = out[:, 0] - l1 * out[:, 1]
-        cols["z_right"] = out[:, 0] + l2 * out[:, 1]
+    else:
+        cols["z_ref_left"], cols["z_ref_right"] = out[:, c], out[:, c + 3]
+    if p.dof == 1:
+        cols.update(z=out[:, 0], v=out[:, 1], p_a=out[:, 2], p_b=out[:, 3], a=out[:, ns + 1],
+                    dp_a=out[:, ns + 2], dp_b=out[:, ns + 3], q_a=out[:, c + 1], q_b=out[:, c + 2])
+    else:
+        cols.update(z_heave=out[:, 0], theta=out[:, 1], v_heave=out[:, 2], omega_pitch=out[:, 3])
         for i, name in enumerate(("p_left_a", "p_left_b", "p_right_a", "p_right_b")):
             cols[name] = out[:, 4 + i]
-        if flows:
-            cols["q_left_a"], cols["q_left_b"] = out[:, c + 1], out[:, c + 2]
-            cols["q_right_a"], cols["q_right_b"] = out[:, c + 4], out[:, c + 5]
-        truth.update(
-            z_heave=out[:, 0], theta=out[:, 1], v_heave=out[:, 2], omega_pitch=out[:, 3],
-            v_left=out[:, 2] - l1 * out[:, 3], v_right=out[:, 2] + l2 * out[:, 3],
-            a_left=out[:, ns + 2] - l1 * out[:, ns + 3], a_right=out[:, ns + 2] + l2 * out[:, ns + 3],
-            dp_left_a=out[:, ns + 4], dp_left_b=out[:, ns + 5], dp_right_a=out[:, ns + 6], dp_right_b=out[:, ns + 7],
-            q_left_a=out[:, c + 1], q_left_b=out[:, c + 2], q_right_a=out[:, c + 4], q_right_b=out[:, c + 5],
-        )
-    # one contiguous array per column, shared by both tables (no consolidation copy, and the
-    # recording buffer ``out`` can be let go once the tables exist)
-    cols = {k: np.ascontiguousarray(v) for k, v in cols.items()}
-    extra = {k: np.ascontiguousarray(v) for k, v in truth.items() if k not in cols}
-    clean = pd.DataFrame(cols, copy=False)
-    truth_df = pd.concat([clean, pd.DataFrame(extra, copy=False)], axis=1)  # copy-on-write views of clean
-    return clean, truth_df
+            cols["d" + name] = out[:, ns + 4 + i]
+        cols.update(_a_heave=out[:, ns + 2], _a_pitch=out[:, ns + 3],
+                    q_left_a=out[:, c + 1], q_left_b=out[:, c + 2], q_right_a=out[:, c + 4], q_right_b=out[:, c + 5])
+    return pd.DataFrame(cols, copy=False)
 
 
-def _add_noise(df: pd.DataFrame, noise: SensorNoise, rng: np.random.Generator) -> pd.DataFrame:
-    out = df.copy(deep=False)  # copy-on-write: the columns left noise-free are shared, not copied
-    for name in df.columns:
+class _Truth:
+    """Builds a simulation's truth table on first use, from its recording (private).
+
+    The truth table holds about twice as many columns as the log; building it only when it is
+    asked for keeps :func:`simulate`'s peak memory near the log and its recording."""
+
+    __slots__ = ("rec", "clean", "dof", "arms", "area_m2", "flows", "force")
+
+    def __init__(self, rec: pd.DataFrame, clean: pd.DataFrame | None, dof: int, arms: tuple[float, float],
+                 area_m2: float | None, flows: bool, force: bool) -> None:
+        self.rec, self.clean, self.dof, self.arms = rec, clean, dof, arms
+        self.area_m2, self.flows, self.force = area_m2, flows, force
+
+    def build(self) -> pd.DataFrame:
+        """The truth table: the noise-free log's channels, then the true derivatives."""
+        clean = self.clean
+        if clean is None:  # a noisy log: its noise-free channels from the recording (the same numbers)
+            clean = _log_frame(self.rec, self.dof, self.arms, self.area_m2, self.flows, self.force)
+        extras = _truth_extras(self.rec, self.dof, self.arms)
+        extra = {k: v for k, v in extras.items() if k not in clean.columns}
+        return pd.concat([clean, pd.DataFrame(extra, copy=False)], axis=1)  # copy-on-write views of clean
+
+
+def _arms(osc: Oscillator) -> tuple[float, float]:
+    """The 2-DoF sensor arms (l_h1, l_h2) [m]; (0, 0) for a 1-DoF model."""
+    return (osc.arm_left_m, osc.arm_right_m) if isinstance(osc, Oscillator2DoF) else (0.0, 0.0)
+
+
+def _log_columns(rec: pd.DataFrame, dof: int, arms: tuple[float, float], area_m2: float | None, flows: bool,
+                 force: bool) -> dict[str, Callable[[], Any]]:
+    """The log's channels, in their order: each a recorded column (a shared view) or how to
+    derive it (a new array)."""
+    def col(k: str) -> Callable[[], Any]:
+        return partial(rec.__getitem__, k)
+
+    def arr(k: str) -> np.ndarray:
+        return rec[k].to_numpy()
+
+    r: dict[str, Callable[[], Any]] = {k: col(k) for k in rec.columns if k == "t" or k.startswith("z_ref")}
+    if dof == 1:
+        names = ["z", "p_a", "p_b"] + (["q_a", "q_b"] if flows else [])
+        r.update({k: col(k) for k in names})
+        if force and area_m2 is not None:
+            r["force"] = lambda: area_m2 * (arr("p_b") - arr("p_a"))
+        return r
+    l1, l2 = arms
+    r["z_left"] = lambda: arr("z_heave") - l1 * arr("theta")
+    r["z_right"] = lambda: arr("z_heave") + l2 * arr("theta")
+    names = ["p_left_a", "p_left_b", "p_right_a", "p_right_b"]
+    names += ["q_left_a", "q_left_b", "q_right_a", "q_right_b"] if flows else []
+    r.update({k: col(k) for k in names})
+    return r
+
+
+def _log_frame(rec: pd.DataFrame, dof: int, arms: tuple[float, float], area_m2: float | None, flows: bool,
+               force: bool) -> pd.DataFrame:
+    """The noise-free log table: recorded columns shared, derived ones computed."""
+    cols = _log_columns(rec, dof, arms, area_m2, flows, force)
+    return pd.DataFrame({k: f() for k, f in cols.items()}, copy=False)
+
+
+def _truth_extras(rec: pd.DataFrame, dof: int, arms: tuple[float, float]) -> dict[str, Any]:
+    """The truth table's columns beyond the log's (true derivatives, heave and pitch, flows)."""
+    if dof == 1:
+        return {k: rec[k] for k in ("v", "a", "dp_a", "dp_b", "q_a", "q_b")}
+    l1, l2 = arms
+    a_h, a_p = rec["_a_heave"].to_numpy(), rec["_a_pitch"].to_numpy()
+    v_h, om = rec["v_heave"].to_numpy(), rec["omega_pitch"].to_numpy()
+    out: dict[str, Any] = {k: rec[k] for k in ("z_heave", "theta", "v_heave", "omega_pitch")}
+    out.update(v_left=v_h - l1 * om, v_right=v_h + l2 * om, a_left=a_h - l1 * a_p, a_right=a_h + l2 * a_p)
+    out.update({k: rec[k] for k in ("dp_left_a", "dp_left_b", "dp_right_a", "dp_right_b")})
+    out.update({k: rec[k] for k in ("q_left_a", "q_left_b", "q_right_a", "q_right_b")})
+    return out
+
+
+def _noisy_frame(cols: dict[str, Callable[[], Any]], noise: SensorNoise, rng: np.random.Generator, n: int
+                 ) -> pd.DataFrame:
+    """The log with seeded noise and quantisation on the measured channels (commands and time
+    exact, shared with the recording).  One channel at a time, in place: a channel's noisy
+    column is the only new array (the same operations, in the same order, as
+    ``round((x + std * w) / quantum) * quantum``)."""
+    out: dict[str, Any] = {}
+    for name, make in cols.items():
         q = _QUANTITY_BY_PREFIX.get(name.split("_")[0])
         if q is None or name.startswith("z_ref"):
+            out[name] = make()
             continue
         std, quantum = noise.for_quantity(q)
-        x = df[name].to_numpy() + std * rng.standard_normal(len(df))
+        x = make()
+        w = rng.standard_normal(n)
+        w *= std
+        np.add(np.asarray(x), w, out=w)
+        del x
         if quantum > 0:
-            x = np.round(x / quantum) * quantum
-        out[name] = x
-    return out
+            w /= quantum
+            np.round(w, out=w)
+            w *= quantum
+        out[name] = w
+    return pd.DataFrame(out, copy=False)
 
 
 def simulate(
@@ -392,7 +475,7 @@ def simulate(
     n_out = int(math.floor(p.duration_s * rate_hz + 1e-9)) + 1
     n_steps = (n_out - 1) * sub
     ns = p.x0.size
-    out = np.full((n_out, 2 * ns + 6), np.nan)
+    out = np.full((n_out, 2 * ns + 6), np.nan, order="F")  # a contiguous column per quantity
     t0 = time.perf_counter()
     if method == "taylor" and kernel == "fast":
         rows = K.run_fast(p.dof, p.x0, 0.0, dt, n_steps, sub, int(order),
@@ -411,13 +494,22 @@ def simulate(
             "or the model is unstable (e.g. the servo's position trim without leakage or damping to "
             "damp the oil-column mode)")
     t = np.arange(n_out) / rate_hz
-    clean, truth = _tables(p, out, t, osc, flows, force)
-    del out  # the tables hold their own columns
-    table = _add_noise(clean, noise, np.random.default_rng(seed)) if noise is not None else clean
+    rec = _recording_frame(p, out, t)
+    del out  # the recording frame holds its columns
+    area = osc.cylinder.area_m2 if isinstance(osc, Oscillator1DoF) else None
+    dof, arms = p.dof, _arms(osc)
+    if noise is None:
+        clean = _log_frame(rec, dof, arms, area, flows, force)
+        table = clean.copy(deep=False)  # a change to the table leaves the truth as it was
+    else:
+        clean = None
+        table = _noisy_frame(_log_columns(rec, dof, arms, area, flows, force), noise,
+                             np.random.default_rng(seed), n_out)
+    truth = _Truth(rec, clean, dof, arms, area, flows, force)
     settings = dict(order=int(order), method=method, kernel=kernel,
                     dt_s=dt, rate_hz=float(rate_hz), mode=mode,
                     seed=seed, noise=noise is not None, wall_s=wall)
-    return SimResult(table=table, truth_table=truth, oscillator=osc, excitation=excitation, settings=settings)
+    return SimResult(table=table, oscillator=osc, excitation=excitation, settings=settings, _truth=truth)
 
 
 def simulate_reference(
@@ -457,11 +549,15 @@ def simulate_reference(
     t0 = time.perf_counter()
     sol = solve_ivp(f, (0.0, t[-1]), p.x0, method=ivp_method, t_eval=t, rtol=rtol, atol=atol_v)
     wall = time.perf_counter() - t0
-    out = np.empty((n_out, 2 * ns + 6))
+    out = np.empty((n_out, 2 * ns + 6), order="F")
     for i in range(n_out):
         K._record(p.dof, t[i], np.ascontiguousarray(sol.y[:, i]), p.spL, p.spR, p.gp, p.kindL, p.epL,
                   p.kindR, p.epR, W, X, i, out)
-    clean, truth = _tables(p, out, t, osc, True, False)
+    rec = _recording_frame(p, out, t)
+    del out
+    arms = _arms(osc)
+    clean = _log_frame(rec, p.dof, arms, None, True, False)
     settings = dict(method=f"solve_ivp:{ivp_method}", rtol=rtol, rate_hz=float(rate_hz), mode=mode,
                     wall_s=wall, nfev=int(sol.nfev))
-    return SimResult(table=clean, truth_table=truth, oscillator=osc, excitation=excitation, settings=settings)
+    return SimResult(table=clean.copy(deep=False), oscillator=osc, excitation=excitation, settings=settings,
+                     _truth=_Truth(rec, clean, p.dof, arms, None, True, False))

@@ -7,6 +7,7 @@ Where the paper is qualitative the test measures the quantity the paper describe
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from rigid.exceptions import ParameterError
@@ -323,3 +324,23 @@ def test_the_two_tables_share_their_columns_but_not_their_changes():
     t_before = noisy.truth_table["t"].to_numpy().copy()
     noisy.table.loc[0, "t"] = -1.0  # a column the noise left alone, shared with the truth table
     np.testing.assert_array_equal(noisy.truth_table["t"].to_numpy(), t_before)
+
+
+def test_the_truth_table_is_built_on_first_use_and_never_sees_a_change_to_the_log():
+    """The truth table is made from the recording when first read: a change to the log made
+    before that stays out of it, and a noisy log's truth equals the noise-free log's truth."""
+    from rigid.model import LinearChirp, SensorNoise, simulate
+    from rigid.model.presets import get_preset
+
+    exc = LinearChirp(f0_hz=1, f1_hz=2, duration_s=0.5, stroke_m=0.002)
+    ref = simulate(get_preset("plant"), exc).truth_table
+    for noise in (None, SensorNoise()):
+        res = simulate(get_preset("plant"), exc, noise=noise, seed=3)
+        assert "truth" not in res._cache
+        res.table.loc[:, "z_left"] = 0.0  # every row, before the truth exists
+        res.table.loc[0, "p_left_a"] = -1.0
+        res.table["t"] *= 2.0
+        truth = res.truth_table
+        assert res.truth_table is truth  # built once
+        pd.testing.assert_frame_equal(truth, ref, check_exact=True)
+        assert truth["z_left"].abs().max() > 1e-3
