@@ -109,10 +109,11 @@ class ChannelEstimate(_Accessors):
 
     Notes
     -----
-    For a long log (``estimate_states(lazy=...)``) the full-rate states, innovations and their
-    variances are not held: each access recomputes them from the channel's samples with the
-    same recursions (the same numbers, bit for bit), and an array is shared between accesses
-    as long as a caller holds it.  Hold ``est.states`` (or ``value``) while reading several
+    The innovations and their variances are never held (their whiteness is measured in the
+    first pass), and for a long log (``estimate_states(lazy=...)``) neither are the full-rate
+    states: each access recomputes them from the channel's samples with the same recursions
+    (the same numbers, bit for bit), and an array is shared between accesses as long as a
+    caller holds it.  Hold ``est.states`` (or ``value``) while reading several
     derivatives of a long log's channel.
     """
 

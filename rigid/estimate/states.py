@@ -162,11 +162,13 @@ def smooth_channel(
     scale: FloatArray = np.asarray(s / dt_s ** np.arange(m), dtype=np.float64)
     innov, S, Ps, Pf, n_tr, n_tail = raw.innov, raw.S, raw.Ps, raw.Pf, raw.n_transient, raw.n_tail
     del raw
-    if lazy:  # rebuilt on demand from the samples (bit for bit the same): nothing full-rate is held
-        del x
-        kept: dict = {"_lazy": Lazy(Resmooth(y, dt_s, mu, s, m, r_n, q_n, fast))}
-    else:
-        kept = {"_x": x, "_innov": innov, "_S": S}
+    # the innovations and their variances are read by no later stage (their whiteness is taken
+    # here): they are rebuilt on demand from the samples (bit for bit the same), and so are the
+    # states of a lazy estimate; a short log's states are held
+    kept: dict = {"_lazy": Lazy(Resmooth(y, dt_s, mu, s, m, r_n, q_n, fast))}
+    if not lazy:
+        kept["_x"] = x
+    del x
     nu = np.sqrt(S[m:])
     np.divide(innov[m:], nu, out=nu)  # innov / sqrt(S), one full-rate temporary
     wh = check_whiteness(nu, tol=whiteness_tol)
@@ -242,8 +244,9 @@ def estimate_states(
         Largest innovation autocorrelation (lags 1..20) accepted as white; beyond it a
         :class:`~rigid.estimate.WhitenessWarning` is issued.
     lazy : bool, optional
-        True: the full-rate states, innovations and their variances are not held but rebuilt
-        from the log's samples on each access (the same numbers, bit for bit; an array is
+        True: the full-rate states are not held but rebuilt from the log's samples on each
+        access (as the innovations and their variances always are, and heave and pitch from
+        the two displacement estimates) (the same numbers, bit for bit; an array is
         shared between accesses while a caller holds it), so a long log's estimate takes
         little memory beyond the log.  Default: True for logs of at least
         ``LAZY_MIN_SAMPLES`` (2 M) samples.
@@ -326,7 +329,9 @@ def estimate_states(
             notes.append("no rig geometry (l_h_left_m, l_h_right_m): heave and pitch use "
                          "l_h1 = l_h2 = 1 m; heave is then the mean of left and right and "
                          "pitch is scaled by 1/(2 m)")
-        out.update(_heave_pitch(out["z_left"], out["z_right"], float(l1), float(l2), lazy=lazy))
+        # heave and pitch: one fused pass over the two displacement estimates, made on access
+        # (no later stage reads them; holding them would add 8 full-rate columns)
+        out.update(_heave_pitch(out["z_left"], out["z_right"], float(l1), float(l2), lazy=True))
     return StateEstimate(t=log.t, estimates=MappingProxyType(out), model=model, fast=fast,
                          l_h_left_m=l1, l_h_right_m=l2, notes=tuple(notes))
 

@@ -91,3 +91,20 @@ def test_long_logs_are_lazy_by_default(both, monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         assert not estimate_states(log, channels=["z_left"])["z_left"].lazy
+
+
+def test_an_eager_estimate_holds_its_states_only(both):
+    """A short log's estimate keeps each channel's states; the innovations (read by no later
+    stage) and heave/pitch are made on access, and the rebuilt innovations are those whose
+    whiteness the first pass measured."""
+    from rigid.estimate.whiteness import check_whiteness
+
+    log, eager, _ = both
+    for name in CHANNELS:
+        e = eager[name]
+        assert e._x is not None and e._x.shape == (log.n_samples, e.n_states)
+        assert e._innov is None and e._S is None
+        again = check_whiteness(e.standardized_innovations[e.n_states:], tol=e.whiteness.tol)
+        assert np.array_equal(again.acf, e.whiteness.acf), name
+    for name in ("heave", "pitch"):
+        assert eager[name]._x is None
