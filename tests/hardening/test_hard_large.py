@@ -49,7 +49,7 @@ def _make_log(path: Path, *, duration_s: float, rate_hz: float) -> int:
 
 
 def _analyze_measured(log: Path, out: Path) -> dict:
-    r = subprocess.run([sys.executable, "-c", _WRAPPER, "analyze", str(log), "--json", str(out)],
+    r = subprocess.run([sys.executable, "-c", _WRAPPER, "analyze", str(log), "--json", str(out), "-v"],
                        capture_output=True, text=True, timeout=3600)
     assert r.returncode == 0, r.stderr[-2000:]
     res = json.loads(r.stdout)
