@@ -8,7 +8,7 @@ Run::
 
 | stage | rigid | baseline |
 |---|---|---|
-| simulate | ``rigid.model.simulate`` (defaults) | ``simulate_reference`` (``solve_ivp`` RK45) at the loosest rtol as accurate as rigid on a window, scaled |
+| simulate | ``rigid.model.simulate`` (defaults; its truth table is built on first access, which this row does not make) | ``simulate_reference`` (``solve_ivp`` RK45) at the loosest rtol as accurate as rigid on a window, scaled |
 | load csv / parquet / mcap | ``rigid.io.load_sweep`` (validated, SI, hashed) | ``pandas.read_csv`` / ``pyarrow.parquet.read_table`` (mcap: none) |
 | estimate | ``rigid.estimate.estimate_states`` (the analysis channels; kernels loaded by a first call on the log's 5-s head, timed as its own row) | filterpy ``KalmanFilter.batch_filter`` + ``rts_smoother`` on a subset of one channel, scaled to the log and channels |
 | identify | ``rigid.identify.identify`` | finite differences + one ``numpy.linalg.lstsq`` of the heave force balance |
