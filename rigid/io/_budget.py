@@ -317,8 +317,9 @@ def _csv_rows(path: str) -> tuple[float, str]:
     return size / per_row, f"{_gb(size)} of text"
 
 
-def _declared(fmt: str, path: str, select, limit: float) -> tuple[float, str] | None:  # noqa: ANN001
-    """(values to read, where the count came from), or None when the file declares nothing cheap."""
+def _declared(fmt: str, path: str, select, limit: float, opened=None) -> tuple[float, str] | None:  # noqa: ANN001
+    """(values to read, where the count came from), or None when the file declares nothing cheap;
+    ``opened``: the Parquet file already opened (its footer is not read again)."""
     if fmt == "csv":
         n_cols = _csv_columns(path, select)
         rows, what = _csv_rows(path)
@@ -328,7 +329,7 @@ def _declared(fmt: str, path: str, select, limit: float) -> tuple[float, str] | 
 
         from rigid.units import split_unit
 
-        meta = pq.read_metadata(path)
+        meta = opened.metadata if opened is not None else pq.read_metadata(path)
         names = [split_unit(n)[0] for n in meta.schema.names]
         n_cols = max(sum(1 for n in names if select is None or select(n)), 1)
         return float(meta.num_rows) * n_cols, f"Parquet footer: {meta.num_rows} rows x {n_cols} columns"
@@ -356,8 +357,9 @@ def _declared(fmt: str, path: str, select, limit: float) -> tuple[float, str] | 
     return None
 
 
-def check_log_budget(fmt: str, path: str, select=None) -> None:  # noqa: ANN001
-    """Check a log's declared size against the memory budget before reading it.
+def check_log_budget(fmt: str, path: str, select=None, *, opened=None) -> None:  # noqa: ANN001
+    """Check a log's declared size against the memory budget before reading it (``opened``: a
+    Parquet file's :class:`pyarrow.parquet.ParquetFile`, already opened by the loader).
 
     Raises
     ------
@@ -370,7 +372,7 @@ def check_log_budget(fmt: str, path: str, select=None) -> None:  # noqa: ANN001
     if limit is None:
         return
     try:
-        found = _declared(fmt, path, select, limit)
+        found = _declared(fmt, path, select, limit, opened)
     except DataQualityError:
         raise
     except (ImportError, AttributeError, NameError):

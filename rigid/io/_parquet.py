@@ -6,6 +6,9 @@ from __future__ import annotations
 
 import json
 import os
+import threading
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Callable
 
 import numpy as np
 import pyarrow as pa
@@ -14,7 +17,16 @@ import pyarrow.parquet as pq
 from rigid.exceptions import SweepFormatError
 from rigid.io._table import RawTable, Selector, parse_headers
 
-__all__ = ["read_parquet", "write_parquet", "open_parquet", "schema_of", "UNITS_KEY", "RIG_KEY"]
+__all__ = ["read_parquet", "write_parquet", "open_parquet", "schema_of", "Inspect", "UNITS_KEY", "RIG_KEY",
+           "PARALLEL_MIN_VALUES"]
+
+#: called in the decoding thread with a float64 column (name, values) just after it is decoded;
+#: what it returns is kept in :attr:`RawTable.inspected` beside the values
+Inspect = Callable[[str, np.ndarray], object]
+
+#: columns are decoded in parallel, one column per task, when the selected columns hold at least
+#: this many values (below it, thread hand-offs cost more than they save: one pyarrow call)
+PARALLEL_MIN_VALUES = 1 << 21
 
 UNITS_KEY = b"units"
 RIG_KEY = b"rig"
@@ -45,8 +57,9 @@ def schema_of(path: str, pf: pq.ParquetFile) -> pa.Schema:
 
 
 def _to_numpy(arr: pa.ChunkedArray) -> np.ndarray:
-    """One column as numpy: float64 without a copy when it is one chunk without nulls (a file
-    of one row group), else one copy (the chunks concatenated, nulls as NaN)."""
+    """One column as numpy: float64 without a copy when it is one chunk without nulls (pyarrow
+    reads a column of several row groups as one chunk), else one copy (the chunks concatenated,
+    nulls as NaN)."""
     if pa.types.is_floating(arr.type) or pa.types.is_integer(arr.type):
         if arr.type != pa.float64():
             arr = arr.cast(pa.float64())
@@ -58,13 +71,88 @@ def _to_numpy(arr: pa.ChunkedArray) -> np.ndarray:
     return arr.to_numpy().astype(object)
 
 
+def _threads() -> int:
+    """Threads that decode a large file: pyarrow's own count (the cores, or ``OMP_NUM_THREADS``)."""
+    return pa.cpu_count()
+
+
+_POOL: tuple[int, ThreadPoolExecutor] | None = None
+
+
+def _decode_pool() -> ThreadPoolExecutor:
+    """The threads that decode columns beside the calling thread: started on the first large
+    read, one set per process (starting threads per read costs milliseconds on a busy machine;
+    a forked worker starts its own)."""
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid():
+        _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=max(_threads() - 1, 1),
+                                                 thread_name_prefix="rigid-parquet"))
+    return _POOL[1]
+
+
+def _sizes(pf: pq.ParquetFile, file_cols: list[str]) -> list[int]:
+    """Uncompressed bytes of each named column (all row groups, from the footer)."""
+    meta = pf.metadata
+    by_name: dict[str, int] = {}
+    for k in range(meta.num_columns):
+        top = meta.schema.column(k).path.split(".")[0]
+        by_name[top] = by_name.get(top, 0) + sum(meta.row_group(g).column(k).total_uncompressed_size
+                                                 for g in range(meta.num_row_groups))
+    return [by_name.get(c, 0) for c in file_cols]
+
+
+Convert = Callable[[int, pa.ChunkedArray], tuple[np.ndarray, object]]
+
+
+def _decode_parallel(pf: pq.ParquetFile, data: pa.Buffer | bytes, file_cols: list[str],
+                     convert: Convert) -> list[tuple[np.ndarray, object]]:
+    """Decode the columns ``file_cols`` of ``pf`` (opened on the bytes ``data``), one column per
+    task, largest first, in the calling thread and the decoding pool (pyarrow releases the GIL
+    while it decodes); each column is converted by ``convert`` in the thread that decoded it.
+    Returns the results in the order of ``file_cols``; every helper has finished (or was never
+    started) when this returns or raises, so the caller may then release ``data``."""
+    sizes = _sizes(pf, file_cols)
+    todo = iter(sorted(range(len(file_cols)), key=lambda j: -sizes[j]))  # largest first: a short tail
+    lock = threading.Lock()
+    failed = threading.Event()
+    out: list[tuple[np.ndarray, object] | None] = [None] * len(file_cols)
+
+    def work(reader: pq.ParquetFile | None) -> None:
+        if reader is None:  # a reader of its own per thread; the footer is not parsed again
+            reader = pq.ParquetFile(pa.BufferReader(data), metadata=pf.metadata)
+        while not failed.is_set():
+            with lock:
+                j = next(todo, None)
+            if j is None:
+                return
+            try:
+                out[j] = convert(j, reader.read(columns=[file_cols[j]], use_threads=False).column(0))
+            except BaseException:
+                failed.set()  # the other threads take no further column
+                raise
+
+    helpers: list[Future[None]] = [_decode_pool().submit(work, None)
+                                   for _ in range(min(_threads(), len(file_cols)) - 1)]
+    try:
+        work(pf)
+    finally:
+        for h in helpers:
+            if not h.cancel():  # not started (the pool busy elsewhere): nothing to wait for
+                h.exception()  # started: wait until it has finished with ``data``
+    for h in helpers:
+        if not h.cancelled() and h.exception() is not None:
+            raise h.exception()  # type: ignore[misc]
+    return out  # type: ignore[return-value]
+
+
 def read_parquet(path: str, select: Selector | None = None, *,
-                 source: pq.ParquetFile | pa.Buffer | bytes | None = None) -> RawTable:
+                 source: pq.ParquetFile | pa.Buffer | bytes | None = None,
+                 opened: pq.ParquetFile | None = None, inspect: Inspect | None = None) -> RawTable:
     """Read a Parquet log; only the selected columns are decoded.
 
     Units: ``name [unit]`` column names, else the ``units`` metadata entry
     (``{"z_left": "mm"}``), else SI.  Columns are converted to float64 (bit-exact for
-    float64 files); a float64 column of a one-row-group file is handed over without a copy.
+    float64 files); a float64 column without nulls is handed over without a copy.
 
     Parameters
     ----------
@@ -72,18 +160,74 @@ def read_parquet(path: str, select: Selector | None = None, *,
         The file (read from disk unless ``source`` is given; named in messages).
     select : callable, optional
         Column name (unit stripped) -> True to read it; default all.
-    source : pyarrow.parquet.ParquetFile, pyarrow.Buffer or bytes, optional
-        The file already opened (:func:`open_parquet`), or its bytes: :func:`rigid.io.load_sweep`
-        parses a read-only memory map of the file and hashes the same bytes, so the disk is
-        read once.
+    source : pyarrow.Buffer, bytes or pyarrow.parquet.ParquetFile, optional
+        The file's bytes: :func:`rigid.io.load_sweep` parses a read-only memory map of the file
+        and hashes the same bytes, so the disk is read once.  (Or the file already opened.)
+    opened : pyarrow.parquet.ParquetFile, optional
+        ``source`` already opened (:func:`open_parquet`): its footer is not parsed again.
+    inspect : callable, optional
+        ``inspect(name, values)`` for each float64 column of at least 2 values, called in the
+        thread that decoded the column, while it is still in the CPU cache; the results are in
+        :attr:`~rigid.io._table.RawTable.inspected`.
+
+    Notes
+    -----
+    With the file's bytes given and at least :data:`PARALLEL_MIN_VALUES` values selected, the
+    columns are decoded one per task by ``pyarrow.cpu_count()`` threads (the footer parsed
+    once), largest first; else in one pyarrow call.  The values are the same either way.
     """
     if isinstance(source, pq.ParquetFile):
-        pf = source
+        pf, data = source, None
     else:
-        if (len(source) if source is not None else os.path.getsize(path)) == 0:
+        data = source
+        if opened is None and (len(source) if source is not None else os.path.getsize(path)) == 0:
             raise SweepFormatError(path, "file is empty")
-        pf = open_parquet(path, source)
+        pf = opened if opened is not None else open_parquet(path, source)
     schema = schema_of(path, pf)
+    names, out = _layout(path, schema, select)
+    keep = [i for i, n in enumerate(names) if n in out.headers]
+    if not keep:
+        return out
+    file_cols = [schema.names[i] for i in keep]
+
+    def convert(j: int, arr: pa.ChunkedArray) -> tuple[np.ndarray, object]:
+        x = _to_numpy(arr)
+        found = inspect(names[keep[j]], x) if inspect is not None and x.dtype == np.float64 and x.size > 1 else None
+        return x, found
+
+    try:
+        if data is not None and pf.metadata.num_rows * len(file_cols) >= PARALLEL_MIN_VALUES and len(file_cols) > 1 \
+                and _threads() > 1:
+            done = _decode_parallel(pf, data, file_cols, convert)
+        else:
+            done = _decode_once(pf, file_cols, convert)
+    except (pa.ArrowException, OSError) as e:
+        raise _bad(path, e) from None
+    for j, i in enumerate(keep):
+        x, found = done[j]
+        out.columns[names[i]] = x
+        if found is not None:
+            out.inspected[names[i]] = (x, found)
+    return out
+
+
+def _decode_once(pf: pq.ParquetFile, file_cols: list[str], convert: Convert) -> list[tuple[np.ndarray, object]]:
+    """The columns in one pyarrow call (its own threads), converted one after the other; each
+    decoded column is released once converted."""
+    table = pf.read(columns=file_cols)
+    cols = [table.column(j) for j in range(table.num_columns)]
+    del table
+    out = []
+    for j in range(len(cols)):
+        arr, cols[j] = cols[j], None  # type: ignore[call-overload]
+        out.append(convert(j, arr))
+        del arr
+    return out
+
+
+def _layout(path: str, schema: pa.Schema, select: Selector | None) -> tuple[list[str], RawTable]:
+    """Column names (units stripped) and the table of the selected columns' units, headers and
+    the embedded rig, still without values."""
     meta = schema.metadata or {}
     headers = list(schema.names)
     if "__index_level_0__" in headers and "t" not in headers:
@@ -99,22 +243,9 @@ def read_parquet(path: str, select: Selector | None = None, *,
             if units[n] is None and mu.get(n):
                 units[n] = str(mu[n])
     keep = [i for i, n in enumerate(names) if select is None or select(n)]
-    out = RawTable(units={names[i]: units[names[i]] for i in keep},
-                   headers={names[i]: headers[i] for i in keep},
-                   rig_text=meta[RIG_KEY].decode("utf-8") if RIG_KEY in meta else None)
-    if not keep:
-        return out
-    try:
-        table = pf.read(columns=[schema.names[i] for i in keep])
-    except (pa.ArrowException, OSError) as e:
-        raise _bad(path, e) from None
-    cols = [table.column(j) for j in range(table.num_columns)]
-    del table, pf
-    for j, i in enumerate(keep):
-        arr, cols[j] = cols[j], None  # type: ignore[call-overload]  # each chunked column freed once converted
-        out.columns[names[i]] = _to_numpy(arr)
-        del arr
-    return out
+    return names, RawTable(units={names[i]: units[names[i]] for i in keep},
+                           headers={names[i]: headers[i] for i in keep},
+                           rig_text=meta[RIG_KEY].decode("utf-8") if RIG_KEY in meta else None)
 
 
 def write_parquet(path: str, columns: dict[str, np.ndarray], headers: dict[str, str],

@@ -77,10 +77,10 @@ def _csv(path: str) -> str:
     return ""
 
 
-def _parquet(path: str) -> str:
+def _parquet(path: str, opened=None) -> str:  # noqa: ANN001 - a pyarrow.parquet.ParquetFile
     import pyarrow.parquet as pq
 
-    meta = pq.read_schema(path).metadata or {}
+    meta = (opened.schema_arrow if opened is not None else pq.read_schema(path)).metadata or {}
     return parse_start_time(meta[b"start_time"]) if b"start_time" in meta else ""
 
 
@@ -126,7 +126,7 @@ def _tdms(path: str) -> str:
 _READERS = {"csv": _csv, "csv.gz": _csv, "parquet": _parquet, "mcap": _mcap, "mdf": _mdf, "tdms": _tdms}
 
 
-def start_time_of(path: str, fmt: str) -> tuple[str, str]:
+def start_time_of(path: str, fmt: str, *, parquet=None) -> tuple[str, str]:  # noqa: ANN001
     """The log's start time and where it came from.
 
     Parameters
@@ -135,6 +135,8 @@ def start_time_of(path: str, fmt: str) -> tuple[str, str]:
         The log file.
     fmt : str
         Its format (:func:`rigid.io.format_of`).
+    parquet : pyarrow.parquet.ParquetFile, optional
+        A Parquet log already opened (its footer is not read again).
 
     Returns
     -------
@@ -146,7 +148,7 @@ def start_time_of(path: str, fmt: str) -> tuple[str, str]:
     found = ""
     if reader is not None:
         try:
-            found = reader(path)
+            found = _parquet(path, parquet) if fmt == "parquet" else reader(path)
         except (KeyboardInterrupt, SystemExit):
             raise
         except Exception:  # noqa: BLE001 - a damaged or absent time field falls back to the mtime

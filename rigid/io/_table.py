@@ -32,12 +32,16 @@ class RawTable:
         Column name -> the header as written in the file (for messages).
     rig_text : str or None
         A rig description (TOML) embedded in the file.
+    inspected : dict of str to (ndarray, object)
+        Column name -> (its values, what the reader's ``inspect`` callback found in them while
+        they were decoded); valid for exactly that array (a converted column is a new one).
     """
 
     columns: dict[str, np.ndarray] = field(default_factory=dict)
     units: dict[str, str | None] = field(default_factory=dict)
     headers: dict[str, str] = field(default_factory=dict)
     rig_text: str | None = None
+    inspected: dict[str, tuple[np.ndarray, object]] = field(default_factory=dict)
 
 
 def parse_headers(path: str, headers: list[str]) -> tuple[list[str], dict[str, str | None]]:

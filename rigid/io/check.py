@@ -137,6 +137,27 @@ def _step_range(t: np.ndarray) -> tuple[float, float]:
     return lo, hi
 
 
+#: what :func:`inspect_column` found: ("steps", (min, max) of the time steps) for the time
+#: column, ("stats", :func:`channel_stats`) for another one
+Facts = tuple[str, tuple]
+
+
+def inspect_column(x: np.ndarray, is_time: bool) -> Facts:
+    """What validation needs of a float64 column, computed once, e.g. by a reader in the thread
+    that has just decoded the column (:func:`rigid.io.load_sweep` passes them to the checks)."""
+    return ("steps", _step_range(x)) if is_time else ("stats", channel_stats(x))
+
+
+def _known(inspected: Mapping[str, tuple[np.ndarray, Facts]] | None, name: str, x: np.ndarray,
+           kind: str) -> tuple | None:
+    """The facts a reader found for channel ``name``, when they are of ``kind`` and were found in
+    exactly the array ``x`` (not in the values before a unit conversion, a repair or a copy)."""
+    got = inspected.get(name) if inspected else None
+    if got is None or got[0] is not x or got[1][0] != kind:
+        return None
+    return got[1][1]
+
+
 def _fill_gaps(path: str, name: str, t: np.ndarray, x: np.ndarray, notes: list[str]) -> np.ndarray:
     nan = np.isnan(x)
     if not nan.any():
@@ -156,12 +177,14 @@ def _fill_gaps(path: str, name: str, t: np.ndarray, x: np.ndarray, notes: list[s
     return filled
 
 
-def _check_time(path: str, t: np.ndarray, notes: list[str]) -> tuple[bool, float]:
-    """Check ``t``; returns (needs resampling, dt: the median step, which the resampling uses)."""
+def _check_time(path: str, t: np.ndarray, notes: list[str],
+                steps: tuple[float, float] | None = None) -> tuple[bool, float]:
+    """Check ``t``; returns (needs resampling, dt: the median step, which the resampling uses).
+    ``steps``: ``_step_range(t)`` when already known."""
     if t.size > 1:
         # exact-spacing test first: NaN or a step <= 0 make dmin NaN or <= 0 (then the full checks
         # below name the row); steps within 0.5e-6 of each other are uniform whatever the median
-        dmin, dmax = _step_range(t)
+        dmin, dmax = steps if steps is not None else _step_range(t)
         if dmin > 0 and dmax - dmin <= 0.5 * UNIFORM_JITTER * dmin:
             return False, 0.5 * (dmin + dmax)  # within 0.5e-6 of the median; not used
     dt = np.diff(t)
@@ -246,9 +269,11 @@ def _clipping(path: str, name: str, x: np.ndarray, hi: float, lo: float, notes: 
 def _check(data: pd.DataFrame | Mapping[str, np.ndarray], *, rig: RigDescription | None = None,
            source: Source | None = None, units: Mapping[str, str | None] | None = None,
            headers: Mapping[str, str] | None = None, required: Iterable[str] | None = None,
-           prior: Iterable[str] = (), stacklevel: int = 3) -> SweepLog:
+           prior: Iterable[str] = (), stacklevel: int = 3,
+           inspected: Mapping[str, tuple[np.ndarray, Facts]] | None = None) -> SweepLog:
     """Validate ``data`` (a DataFrame, or the loader's columns as arrays: no frame is built
-    before the checks) and build the log."""
+    before the checks) and build the log.  ``inspected``: channel -> (array, its
+    :func:`inspect_column` facts) found by the reader; used only for that very array."""
     source = source or Source()
     path = source.path
     units = dict(units or {})
@@ -276,7 +301,7 @@ def _check(data: pd.DataFrame | Mapping[str, np.ndarray], *, rig: RigDescription
         what = "no data rows" if n == 0 else ("only one data row" if n == 1 else f"only {n} samples")
         raise DataQualityError(path, f"{what}; at least {MIN_SAMPLES} samples are needed", "record a longer sweep")
     t = cols["t"]
-    resample, dt = _check_time(path, t, notes)
+    resample, dt = _check_time(path, t, notes, _known(inspected, "t", t, "steps"))
     _check_rate(path, dt, units.get("t"))
     # one fused pass per channel: NaN?, max, min and how often each extreme occurs
     stats: dict[str, tuple] = {}
@@ -284,7 +309,7 @@ def _check(data: pd.DataFrame | Mapping[str, np.ndarray], *, rig: RigDescription
         if name == "t":
             continue
         x = cols[name]
-        st = channel_stats(x)
+        st = _known(inspected, name, x, "stats") or channel_stats(x)
         if not st[0]:
             stats[name] = st
             continue

@@ -17,7 +17,7 @@ from rigid._atomic import write_atomic, write_text_atomic
 from rigid.exceptions import MissingChannelError, RigFileError, SweepFormatError
 from rigid.io._start_time import start_time_of
 from rigid.io._table import RawTable, Selector, datetimes_to_seconds
-from rigid.io.check import _check, _numeric
+from rigid.io.check import Facts, _check, _numeric, inspect_column
 from rigid.io.rig import RigDescription, read_rig, rig_from_toml, rig_to_toml
 from rigid.io.sweeplog import CHANNEL_QUANTITY, Source, SweepLog
 from rigid.units import UNITS, from_si, join_unit, unit_factor
@@ -237,7 +237,8 @@ def _given_rig(p: str, rig: str | os.PathLike | RigDescription | None) -> RigDes
     if isinstance(rig, (str, os.PathLike)):
         return read_rig(rig)
     if rig is None:
-        return read_rig(sidecar_rig_path(p)) if os.path.isfile(sidecar_rig_path(p)) else None
+        side = sidecar_rig_path(p)
+        return read_rig(side) if os.path.isfile(side) else None
     if isinstance(rig, RigDescription):
         return rig
     raise TypeError(f"rig must be a path, a RigDescription or None, not {type(rig).__name__}")
@@ -271,13 +272,14 @@ def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, chan
     from rigid.io._quiet import quiet_decoders
 
     with quiet_decoders(collect=fmt in _FINALIZERS):
-        check_log_budget(fmt, p, select)  # declared size against the memory budget, before reading
+        check_log_budget(fmt, p, select, opened=parquet)  # declared size against the memory budget, before reading
     # hashlib releases the GIL: the file is hashed in a thread while it is parsed and validated
     if mapped is not None and fmt == "parquet":
         from rigid.io._parquet import read_parquet
 
         digest = mapped[0]
-        raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=parquet))
+        raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=mapped[1], opened=parquet,
+                                                                 inspect=_inspector(canonical)))
     elif mapped is not None:
         from rigid.io._csv import read_csv
 
@@ -294,17 +296,17 @@ def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, chan
         raw.columns = {k: v for k, v in raw.columns.items() if canonical(k) in wanted}
     start_time = datetimes_to_seconds(raw, lambda name: canonical(name) == "t")
     _apply_declared_units(p, raw, rig_obj, canonical)
-    cols, units, headers = _to_si(p, raw, canonical)
+    cols, units, headers, inspected = _to_si(p, raw, canonical)
     if wanted is not None:
         missing = sorted(wanted - set(cols))
         if missing:
             raise MissingChannelError(p, missing, list(cols))
-    start, start_from = start_time_of(p, fmt)
+    start, start_from = start_time_of(p, fmt, parquet=parquet)
     if start_time and start_from != "metadata":  # a datetime time column beats the file's mtime
         start, start_from = start_time, "column"
     source = Source(path=p, format=fmt, start_time=start, start_time_from=start_from)
     log = _check(cols, rig=rig_obj, source=source, units=units, headers=headers,
-                 required=None if wanted is None else sorted(wanted), stacklevel=4)
+                 required=None if wanted is None else sorted(wanted), stacklevel=4, inspected=inspected)
     return dataclasses.replace(log, source=dataclasses.replace(source, sha256=digest.result()))
 
 
@@ -333,11 +335,21 @@ def _apply_declared_units(path: str, raw: RawTable, rig: RigDescription | None,
                                    "remove the [units] entry or fix the file's header")
 
 
+def _inspector(canonical: Callable[[str], str]) -> Callable[[str, np.ndarray], Facts]:
+    """What the Parquet reader computes of each float64 column in the thread that decoded it
+    (while the column is in the CPU cache, beside the other columns' decoding): the facts the
+    checks need (:func:`rigid.io.check.inspect_column`), so that they read it only once."""
+    return lambda name, x: inspect_column(x, canonical(name) == "t")
+
+
 def _to_si(path: str, raw: RawTable, canonical: Callable[[str], str]
-           ) -> tuple[dict[str, np.ndarray], dict[str, str | None], dict[str, str]]:
+           ) -> tuple[dict[str, np.ndarray], dict[str, str | None], dict[str, str], dict[str, tuple[np.ndarray, Facts]]]:
+    """Canonical names and SI units: (columns, units as in the file, headers, the reader's facts
+    of the columns handed over unchanged, by canonical name)."""
     cols: dict[str, np.ndarray] = {}
     units: dict[str, str | None] = {}
     headers: dict[str, str] = {}
+    inspected: dict[str, tuple[np.ndarray, Facts]] = {}
     for name in list(raw.columns):
         arr = raw.columns.pop(name)
         cname = canonical(name)
@@ -356,8 +368,12 @@ def _to_si(path: str, raw: RawTable, canonical: Callable[[str], str]
         cols[cname] = arr * factor if factor != 1.0 else arr
         units[cname] = unit
         headers[cname] = header
-        del arr
-    return cols, units, headers
+        found = raw.inspected.pop(name, None)
+        if found is not None and found[0] is cols[cname]:  # facts of the values converted: not these
+            inspected[cname] = found  # type: ignore[assignment]
+        del arr, found
+    raw.inspected.clear()
+    return cols, units, headers, inspected
 
 
 _SAVE_FORMATS = ("csv", "csv.gz", "parquet", "mcap", "mdf", "tdms")
