@@ -10,7 +10,8 @@ bytes), the ratio to the plain baseline (``pandas.read_csv``, ``pyarrow.parquet.
 the peak memory growth of the load (max RSS minus RSS before the load) relative to the channel
 data size, and the CPU time of the load (all threads; less sensitive to a loaded machine than the
 wall time) with its ratio to the baseline's.  Each reader runs 3 times in a subprocess; baseline and rigid subprocesses alternate
-``--rounds`` times and the fastest time (and the highest peak) is reported.  A script, not a test.
+``--rounds`` times and the fastest time (and the highest peak) is reported, with the median and range of
+the per-round ratios (the figure to quote on a shared machine).  A script, not a test.
 """
 
 from __future__ import annotations
@@ -101,6 +102,15 @@ def _run(kind: str, path: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _spread(fmt: str, ratios: list[float]) -> str:
+    """The ratio of each round (each side's best of 3 in its subprocess): median and range, the
+    figure to quote on a shared machine."""
+    import statistics
+
+    return (f"{fmt:9s} ratio per round: median {statistics.median(ratios):.2f}, range {min(ratios):.2f}-"
+            f"{max(ratios):.2f} over {len(ratios)} rounds")
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rows", type=int, default=1_000_000)
@@ -130,9 +140,12 @@ def main(argv: list[str] | None = None) -> None:
                 continue
             kinds = ([base] if base else []) + ["rigid"]
             best: dict[str, dict] = {}
+            per_round: list[dict[str, float]] = []
             for _ in range(max(a.rounds, 1)):  # interleaved: both see the same load drift
+                per_round.append({})
                 for k in kinds:
                     r = _run(k, paths[fmt])
+                    per_round[-1][k] = r["seconds"]
                     if k not in best or r["seconds"] < best[k]["seconds"]:
                         best[k] = {**r, "peak_kb": max(r["peak_kb"], best.get(k, r)["peak_kb"]),
                                    "cpu": min(r["cpu"], best.get(k, r)["cpu"])}
@@ -148,6 +161,8 @@ def main(argv: list[str] | None = None) -> None:
                 cpu_ratio = f"{base_cpu / r['cpu']:9.2f}" if base else "      -  "
                 print(f"{fmt:9s} {name:22s} {r['seconds']:7.2f} {rate:7.0f} {ratio} {r['cpu']:7.2f} {cpu_ratio} "
                       f"{r['peak_kb'] * 1024 / 1e6 / mb:9.2f}")
+            if base and len(per_round) > 1:
+                print(_spread(fmt, [r[base] / r["rigid"] for r in per_round]))
 
 
 if __name__ == "__main__":
