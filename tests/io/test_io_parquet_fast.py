@@ -238,3 +238,23 @@ def test_selected_channels_and_sha(tmp_path, rng, path_kind):
     for c in part.channels:
         assert part.channel(c).tobytes() == log.channel(c).tobytes()
     assert part.source.sha256 == _sha(p)
+
+
+def test_concurrent_loads_share_the_decoding_threads(tmp_path, rng, monkeypatch):
+    """Several threads loading at once (the decoding pool busy with the others' columns): each
+    load finishes with its own file's values and hash."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    monkeypatch.setattr(P, "PARALLEL_MIN_VALUES", 0)
+    monkeypatch.setattr(P, "_threads", lambda: 3)
+    logs, paths = [], []
+    for i in range(4):
+        lg = check_sweep(synthetic_frame(np.random.default_rng(i), n=2000 + 500 * i))
+        paths.append(tmp_path / f"c{i}.parquet")
+        save_sweep(lg, paths[-1])
+        logs.append(lg)
+    with ThreadPoolExecutor(4) as ex:
+        got = list(ex.map(load_sweep, paths * 3))
+    for k, back in enumerate(got):
+        pd.testing.assert_frame_equal(back.data, logs[k % 4].data, check_exact=True)
+        assert back.source.sha256 == _sha(paths[k % 4])
