@@ -20,12 +20,12 @@ from rigid.io._table import RawTable, Selector, parse_headers
 __all__ = ["read_parquet", "write_parquet", "open_parquet", "schema_of", "Inspect", "UNITS_KEY", "RIG_KEY",
            "PARALLEL_MIN_VALUES"]
 
-#: called in the decoding thread with a float64 column (name, values) just after it is decoded;
-#: what it returns is kept in :attr:`RawTable.inspected` beside the values
+#: called with each decoded float64 column (name, values); what it returns is kept in
+#: :attr:`RawTable.inspected` beside the values
 Inspect = Callable[[str, np.ndarray], object]
 
-#: columns are decoded in parallel, one column per task, when the selected columns hold at least
-#: this many values (below it, thread hand-offs cost more than they save: one pyarrow call)
+#: the columns are inspected by several threads when the selected columns hold at least this
+#: many values (below it, thread hand-offs cost more than they save)
 PARALLEL_MIN_VALUES = 1 << 21
 
 UNITS_KEY = b"units"
@@ -72,15 +72,16 @@ def _to_numpy(arr: pa.ChunkedArray) -> np.ndarray:
 
 
 def _threads() -> int:
-    """Threads that decode a large file: pyarrow's own count (the cores, or ``OMP_NUM_THREADS``)."""
+    """Threads that inspect a large file's columns: pyarrow's own count (the cores, or
+    ``OMP_NUM_THREADS``)."""
     return pa.cpu_count()
 
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None
 
 
-def _decode_pool() -> ThreadPoolExecutor:
-    """The threads that decode columns beside the calling thread: started on the first large
+def _inspect_pool() -> ThreadPoolExecutor:
+    """The threads that inspect columns beside the calling thread: started on the first large
     read, one set per process (starting threads per read costs milliseconds on a busy machine;
     a forked worker starts its own)."""
     global _POOL
@@ -90,59 +91,40 @@ def _decode_pool() -> ThreadPoolExecutor:
     return _POOL[1]
 
 
-def _sizes(pf: pq.ParquetFile, file_cols: list[str]) -> list[int]:
-    """Uncompressed bytes of each named column (all row groups, from the footer)."""
-    meta = pf.metadata
-    by_name: dict[str, int] = {}
-    for k in range(meta.num_columns):
-        top = meta.schema.column(k).path.split(".")[0]
-        by_name[top] = by_name.get(top, 0) + sum(meta.row_group(g).column(k).total_uncompressed_size
-                                                 for g in range(meta.num_row_groups))
-    return [by_name.get(c, 0) for c in file_cols]
-
-
-Convert = Callable[[int, pa.ChunkedArray], tuple[np.ndarray, object]]
-
-
-def _decode_parallel(pf: pq.ParquetFile, data: pa.Buffer | bytes, file_cols: list[str],
-                     convert: Convert) -> list[tuple[np.ndarray, object]]:
-    """Decode the columns ``file_cols`` of ``pf`` (opened on the bytes ``data``), one column per
-    task, largest first, in the calling thread and the decoding pool (pyarrow releases the GIL
-    while it decodes); each column is converted by ``convert`` in the thread that decoded it.
-    Returns the results in the order of ``file_cols``; every helper has finished (or was never
-    started) when this returns or raises, so the caller may then release ``data``."""
-    sizes = _sizes(pf, file_cols)
-    todo = iter(sorted(range(len(file_cols)), key=lambda j: -sizes[j]))  # largest first: a short tail
+def _inspect_parallel(names: list[str], arrays: list[np.ndarray], inspect: Inspect) -> list[object]:
+    """``inspect(name, values)`` of every float64 column of at least 2 values (None for the
+    others), the columns shared out, largest first, between the calling thread and the pool
+    (numpy releases the GIL in its reductions); every helper has finished (or was never started)
+    when this returns or raises."""
+    found: list[object] = [None] * len(arrays)
+    todo = iter(sorted(range(len(arrays)), key=lambda j: -arrays[j].size))
     lock = threading.Lock()
     failed = threading.Event()
-    out: list[tuple[np.ndarray, object] | None] = [None] * len(file_cols)
 
-    def work(reader: pq.ParquetFile | None) -> None:
-        if reader is None:  # a reader of its own per thread; the footer is not parsed again
-            reader = pq.ParquetFile(pa.BufferReader(data), metadata=pf.metadata)
+    def work() -> None:
         while not failed.is_set():
             with lock:
                 j = next(todo, None)
             if j is None:
                 return
+            x = arrays[j]
             try:
-                out[j] = convert(j, reader.read(columns=[file_cols[j]], use_threads=False).column(0))
+                found[j] = inspect(names[j], x) if x.dtype == np.float64 and x.size > 1 else None
             except BaseException:
                 failed.set()  # the other threads take no further column
                 raise
 
-    helpers: list[Future[None]] = [_decode_pool().submit(work, None)
-                                   for _ in range(min(_threads(), len(file_cols)) - 1)]
+    helpers: list[Future[None]] = [_inspect_pool().submit(work) for _ in range(min(_threads(), len(arrays)) - 1)]
     try:
-        work(pf)
+        work()
     finally:
         for h in helpers:
             if not h.cancel():  # not started (the pool busy elsewhere): nothing to wait for
-                h.exception()  # started: wait until it has finished with ``data``
+                h.exception()  # started: wait until it has finished
     for h in helpers:
         if not h.cancelled() and h.exception() is not None:
             raise h.exception()  # type: ignore[misc]
-    return out  # type: ignore[return-value]
+    return found
 
 
 def read_parquet(path: str, select: Selector | None = None, *,
@@ -166,20 +148,18 @@ def read_parquet(path: str, select: Selector | None = None, *,
     opened : pyarrow.parquet.ParquetFile, optional
         ``source`` already opened (:func:`open_parquet`): its footer is not parsed again.
     inspect : callable, optional
-        ``inspect(name, values)`` for each float64 column of at least 2 values, called in the
-        thread that decoded the column, while it is still in the CPU cache; the results are in
-        :attr:`~rigid.io._table.RawTable.inspected`.
+        ``inspect(name, values)`` for each float64 column of at least 2 values, once the columns
+        are decoded; the results are in :attr:`~rigid.io._table.RawTable.inspected`.
 
     Notes
     -----
-    With the file's bytes given and at least :data:`PARALLEL_MIN_VALUES` values selected, the
-    columns are decoded one per task by ``pyarrow.cpu_count()`` threads (the footer parsed
-    once), largest first; else in one pyarrow call.  The values are the same either way.
+    The columns are decoded in one pyarrow call (its own threads).  With at least
+    :data:`PARALLEL_MIN_VALUES` values selected, ``inspect`` runs on ``pyarrow.cpu_count()``
+    threads, a column each, largest first; else in the calling thread.
     """
     if isinstance(source, pq.ParquetFile):
-        pf, data = source, None
+        pf = source
     else:
-        data = source
         if opened is None and (len(source) if source is not None else os.path.getsize(path)) == 0:
             raise SweepFormatError(path, "file is empty")
         pf = opened if opened is not None else open_parquet(path, source)
@@ -188,39 +168,34 @@ def read_parquet(path: str, select: Selector | None = None, *,
     keep = [i for i, n in enumerate(names) if n in out.headers]
     if not keep:
         return out
-    file_cols = [schema.names[i] for i in keep]
-
-    def convert(j: int, arr: pa.ChunkedArray) -> tuple[np.ndarray, object]:
-        x = _to_numpy(arr)
-        found = inspect(names[keep[j]], x) if inspect is not None and x.dtype == np.float64 and x.size > 1 else None
-        return x, found
-
     try:
-        if data is not None and pf.metadata.num_rows * len(file_cols) >= PARALLEL_MIN_VALUES and len(file_cols) > 1 \
-                and _threads() > 1:
-            done = _decode_parallel(pf, data, file_cols, convert)
-        else:
-            done = _decode_once(pf, file_cols, convert)
+        arrays = _decode(pf, [schema.names[i] for i in keep])
     except (pa.ArrowException, OSError) as e:
         raise _bad(path, e) from None
-    for j, i in enumerate(keep):
-        x, found = done[j]
-        out.columns[names[i]] = x
-        if found is not None:
-            out.inspected[names[i]] = (x, found)
+    kept = [names[i] for i in keep]
+    if inspect is None:
+        found: list[object] = [None] * len(kept)
+    elif pf.metadata.num_rows * len(kept) >= PARALLEL_MIN_VALUES and len(kept) > 1 and _threads() > 1:
+        found = _inspect_parallel(kept, arrays, inspect)
+    else:
+        found = [inspect(n, x) if x.dtype == np.float64 and x.size > 1 else None for n, x in zip(kept, arrays)]
+    for name, x, f in zip(kept, arrays, found):
+        out.columns[name] = x
+        if f is not None:
+            out.inspected[name] = (x, f)
     return out
 
 
-def _decode_once(pf: pq.ParquetFile, file_cols: list[str], convert: Convert) -> list[tuple[np.ndarray, object]]:
-    """The columns in one pyarrow call (its own threads), converted one after the other; each
-    decoded column is released once converted."""
+def _decode(pf: pq.ParquetFile, file_cols: list[str]) -> list[np.ndarray]:
+    """The columns in one pyarrow call (its own threads), as numpy; each decoded column is
+    released once converted."""
     table = pf.read(columns=file_cols)
     cols = [table.column(j) for j in range(table.num_columns)]
     del table
     out = []
     for j in range(len(cols)):
         arr, cols[j] = cols[j], None  # type: ignore[call-overload]
-        out.append(convert(j, arr))
+        out.append(_to_numpy(arr))
         del arr
     return out
 

@@ -33,8 +33,8 @@ class RawTable:
     rig_text : str or None
         A rig description (TOML) embedded in the file.
     inspected : dict of str to (ndarray, object)
-        Column name -> (its values, what the reader's ``inspect`` callback found in them while
-        they were decoded); valid for exactly that array (a converted column is a new one).
+        Column name -> (its values, what the reader's ``inspect`` callback found in them);
+        valid for exactly that array (a converted column is a new one).
     """
 
     columns: dict[str, np.ndarray] = field(default_factory=dict)

@@ -143,8 +143,9 @@ Facts = tuple[str, tuple]
 
 
 def inspect_column(x: np.ndarray, is_time: bool) -> Facts:
-    """What validation needs of a float64 column, computed once, e.g. by a reader in the thread
-    that has just decoded the column (:func:`rigid.io.load_sweep` passes them to the checks)."""
+    """What validation needs of a float64 column, computed once, e.g. by a reader that shares a
+    large file's columns out between threads (:func:`rigid.io.load_sweep` passes them to the
+    checks)."""
     return ("steps", _step_range(x)) if is_time else ("stats", channel_stats(x))
 
 

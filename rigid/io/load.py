@@ -336,9 +336,9 @@ def _apply_declared_units(path: str, raw: RawTable, rig: RigDescription | None,
 
 
 def _inspector(canonical: Callable[[str], str]) -> Callable[[str, np.ndarray], Facts]:
-    """What the Parquet reader computes of each float64 column in the thread that decoded it
-    (while the column is in the CPU cache, beside the other columns' decoding): the facts the
-    checks need (:func:`rigid.io.check.inspect_column`), so that they read it only once."""
+    """What the Parquet reader computes of each float64 column once it is decoded (a large file's
+    columns shared out between threads while the hash still runs): the facts the checks need
+    (:func:`rigid.io.check.inspect_column`), so that they read each column only once."""
     return lambda name, x: inspect_column(x, canonical(name) == "t")
 
 

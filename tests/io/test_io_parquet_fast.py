@@ -1,9 +1,9 @@
 """The fast Parquet path of :func:`rigid.io.load_sweep` gives exactly what the plain path gives.
 
-Columns are decoded one per task by several threads (forced here on small files), validation
-takes each column's facts from the thread that decoded it (one pass over the values): the values
-must be pyarrow's bit for bit, the hash the file's SHA-256, and every validation case must name
-the same channel and rows as :func:`rigid.io.check_sweep` on the same data.  Correctness only.
+The columns' validation facts are computed by several threads (forced here on small files) and
+used by the checks (one pass over the values): the values must be pyarrow's bit for bit, the
+hash the file's SHA-256, and every validation case must name the same channel and rows as
+:func:`rigid.io.check_sweep` on the same data.  Correctness only.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from conftest import synthetic_frame
 
 @pytest.fixture(params=["parallel", "once"])
 def path_kind(request, monkeypatch):
-    """Both decoding paths: several threads (forced on small files) and one pyarrow call."""
+    """Both inspection paths: several threads (forced on small files) and the calling thread."""
     if request.param == "parallel":
         monkeypatch.setattr(P, "PARALLEL_MIN_VALUES", 0)
         monkeypatch.setattr(P, "_threads", lambda: 3)
@@ -72,29 +72,44 @@ def test_values_bit_identical_to_read_table(tmp_path, rng, path_kind, compressio
     assert log.source.sha256 == _sha(p)
 
 
-def test_parallel_decode_uses_threads_and_keeps_order(tmp_path, rng, monkeypatch):
-    """The columns decoded by two threads at once (a barrier that only two threads pass) come
-    back in the file's order, each one the column of its name."""
+def test_parallel_inspection_uses_threads_and_keeps_order(monkeypatch):
+    """The columns inspected by two threads at once (a barrier that only two threads pass): each
+    result belongs to its own column, in the columns' order; non-float64 and 1-value columns
+    are not inspected."""
     monkeypatch.setattr(P, "_threads", lambda: 2)
-    df = pd.DataFrame({f"c{i}": np.arange(500) * (i + 1.0) for i in range(9)})
-    p = tmp_path / "o.parquet"
-    pq.write_table(pa.Table.from_pandas(df, preserve_index=False), p)
-    data = pa.memory_map(str(p), "r").read_buffer()
-    pf = P.open_parquet(str(p), data)
+    arrays = [np.arange(500 + 10 * i) * (i + 1.0) for i in range(9)]
+    arrays += [np.array(["a", "b"], dtype=object), np.array([1.0])]
+    names = [f"c{i}" for i in range(len(arrays))]
     gate = threading.Barrier(2, timeout=20)
     seen: set[int] = set()
 
-    def convert(j, arr):
+    def inspect(name, x):
         if threading.get_ident() not in seen:
             seen.add(threading.get_ident())
             gate.wait()  # the first column of each thread waits for the other thread
-        return P._to_numpy(arr), j
+        return name, float(x.sum())
 
-    out = P._decode_parallel(pf, data, list(df.columns), convert)
+    found = P._inspect_parallel(names, arrays, inspect)
     assert len(seen) == 2
-    assert [j for _, j in out] == list(range(9))
-    for i, (x, _) in enumerate(out):
-        np.testing.assert_array_equal(x, df[f"c{i}"].to_numpy())
+    assert found[:9] == [(f"c{i}", float(arrays[i].sum())) for i in range(9)] and found[9:] == [None, None]
+
+
+def test_failing_inspection_is_raised_after_every_thread_stopped(monkeypatch):
+    """An error in one column's inspection reaches the caller; the other thread takes no
+    further column after it."""
+    monkeypatch.setattr(P, "_threads", lambda: 2)
+    arrays = [np.arange(100.0) for _ in range(40)]
+    done: list[str] = []
+
+    def inspect(name, x):
+        if name == "c3":
+            raise ZeroDivisionError("boom")
+        done.append(name)
+        return 0
+
+    with pytest.raises(ZeroDivisionError):
+        P._inspect_parallel([f"c{i}" for i in range(40)], arrays, inspect)
+    assert len(done) < 39
 
 
 def test_decoded_columns_are_not_views_of_the_mapped_file(tmp_path, rng, path_kind):
@@ -112,7 +127,7 @@ def test_decoded_columns_are_not_views_of_the_mapped_file(tmp_path, rng, path_ki
 
 
 def test_validation_reads_each_column_once(tmp_path, rng, path_kind, monkeypatch):
-    """The facts found while decoding are the ones validation uses: channel_stats runs once per
+    """The facts the reader found are the ones validation uses: channel_stats runs once per
     channel and the time steps are scanned once (a regression to a second pass fails here)."""
     log = check_sweep(synthetic_frame(rng, n=3000))
     p = tmp_path / "once.parquet"
@@ -210,8 +225,8 @@ def test_every_case_names_the_same_channel_and_rows(tmp_path, path_kind, case):
 
 
 def test_damaged_column_is_one_line_in_both_paths(tmp_path, rng, path_kind):
-    """A column chunk damaged in the middle of the file: SweepFormatError, and the decoding
-    threads have let go of the file (it can be replaced and loaded again at once)."""
+    """A column chunk damaged in the middle of the file: SweepFormatError, and the file can be
+    replaced and loaded again at once."""
     log = check_sweep(synthetic_frame(rng, n=3000))
     p = tmp_path / "bad.parquet"
     save_sweep(log, p)
@@ -240,8 +255,8 @@ def test_selected_channels_and_sha(tmp_path, rng, path_kind):
     assert part.source.sha256 == _sha(p)
 
 
-def test_concurrent_loads_share_the_decoding_threads(tmp_path, rng, monkeypatch):
-    """Several threads loading at once (the decoding pool busy with the others' columns): each
+def test_concurrent_loads_share_the_inspecting_threads(tmp_path, rng, monkeypatch):
+    """Several threads loading at once (the inspecting pool busy with the others' columns): each
     load finishes with its own file's values and hash."""
     from concurrent.futures import ThreadPoolExecutor
 
