@@ -101,20 +101,14 @@ class LogData:
     command_steps: tuple | None = None
 
 
-def _sign_velocity(v: FloatArray, rate_hz: float, cutoff_hz: float) -> FloatArray:
-    """The velocity fed to the Coulomb regressor tanh(v / v_s): the smoothed velocity through
-    the common (zero-phase) low-pass first.
-
-    Near a reversal the smoothed velocity's noise (~1 mm/s for 2 um LVDT noise) is as large as
-    v_s, so tanh of it is a noisy regressor with a large coefficient; its errors are correlated
-    with the displacement (reversals happen at the stroke ends) and biased the stiffnesses and
-    mechanical frequencies by 0.03-0.1 %.  The low-pass removes the noise above the excitation
-    band and does not move the reversals (zero phase).
-    """
-    from scipy.signal import butter, sosfiltfilt
-
-    sos = butter(4, min(cutoff_hz / (0.5 * rate_hz), 0.95), output="sos")
-    return sosfiltfilt(sos, v)
+#: the kinematic columns that are the Coulomb regressors' velocities (one per cylinder), kept at the
+#: full rate: the velocity fed to tanh(v / v_s) is the smoothed velocity through the common
+#: (zero-phase) low-pass first.  Near a reversal the smoothed velocity's noise (~1 mm/s for
+#: 2 um LVDT noise) is as large as v_s, so tanh of it is a noisy regressor with a large
+#: coefficient; its errors are correlated with the displacement (reversals happen at the stroke
+#: ends) and biased the stiffnesses and mechanical frequencies by 0.03-0.1 %.  The low-pass
+#: removes the noise above the excitation band and does not move the reversals (zero phase).
+_SIGN_VELOCITIES = ("v_sign_left", "v_sign_right")
 
 
 def _white_floor_var(x: FloatArray, rate_hz: float) -> float:
@@ -176,11 +170,11 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
     # the kinematic columns first, while the smoothed states are held (a long log's states are
     # rebuilt on demand, rigid.estimate), then the rest without them
     grid = V_S_GRID_M_S if v_s is None else (float(v_s),)
-    kin, sign = _kinematic_columns(log, states, geo, rate, fc)
-    filt, rate_d, _ = lowpass_decimate(kin, rate, fc)
+    kin = _kinematic_columns(log, states, geo)
+    sign = tuple(k for k in kin if k in _SIGN_VELOCITIES)
+    filt, rate_d, _ = lowpass_decimate(kin, rate, fc, full=sign)
     del kin
-    vel = sign()  # the Coulomb regressors' velocities; the states are let go here
-    del sign
+    vel = [filt.pop(k) for k in sign]  # the Coulomb regressors' velocities; the states are let go here
     filt.update(lowpass_decimate(_other_columns(log, geo, grid, vel, include_flows), rate, fc)[0])
     del vel
     noise_var: dict[str, float] = {}
@@ -198,10 +192,9 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
                    v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz, command_steps=command_steps)
 
 
-def _kinematic_columns(log, states, geo: Geometry, rate: float, fc: float  # noqa: ANN001
-                       ) -> tuple[dict[str, Callable[[], FloatArray]], Callable[[], list[FloatArray]]]:
+def _kinematic_columns(log, states, geo: Geometry) -> dict[str, Callable[[], FloatArray]]:  # noqa: ANN001
     """The columns from the smoothed states (heave/pitch or z: value, velocity, acceleration) and
-    a function giving the Coulomb regressors' low-passed velocities (one per cylinder)."""
+    the Coulomb regressors' velocities (one per cylinder, :data:`_SIGN_VELOCITIES`)."""
     if log.dof == 2:
         l1, l2 = geo.arm_left_m, geo.arm_right_m
         L = l1 + l2
@@ -211,10 +204,11 @@ def _kinematic_columns(log, states, geo: Geometry, rate: float, fc: float  # noq
         for k, i in {"z": 0, "v": 1, "a": 2}.items():
             cols[k] = (lambda i=i: (l2 * xl[:, i] + l1 * xr[:, i]) / L)
             cols[{"z": "th", "v": "om", "a": "al"}[k]] = (lambda i=i: (xr[:, i] - xl[:, i]) / L)
-        return cols, lambda: [_sign_velocity(xl[:, 1], rate, fc), _sign_velocity(xr[:, 1], rate, fc)]
+        cols[_SIGN_VELOCITIES[0]] = lambda: xl[:, 1]
+        cols[_SIGN_VELOCITIES[1]] = lambda: xr[:, 1]
+        return cols
     x = states["z"].states
-    return {"z": lambda: x[:, 0], "v": lambda: x[:, 1], "a": lambda: x[:, 2]}, \
-        lambda: [_sign_velocity(x[:, 1], rate, fc)]
+    return {"z": lambda: x[:, 0], "v": lambda: x[:, 1], "a": lambda: x[:, 2], _SIGN_VELOCITIES[0]: lambda: x[:, 1]}
 
 
 def _other_columns(log, geo: Geometry, grid: tuple[float, ...], vel: list[FloatArray],  # noqa: ANN001

@@ -348,42 +348,78 @@ def widen_by_jackknife(cov: FloatArray, est: FloatArray) -> tuple[FloatArray, Fl
     return wider, np.where(np.isfinite(infl), np.maximum(infl, 1.0), 1.0)
 
 
-def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s: float = 0.5
-                     ) -> tuple[dict[str, FloatArray], float, np.ndarray]:
+def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s: float = 0.5,
+                     full: tuple[str, ...] = ()) -> tuple[dict[str, FloatArray], float, np.ndarray]:
     """Apply one zero-phase low-pass to every column, trim the ends, decimate.
 
     A column may be an array or a zero-argument function returning it: functions are called
-    one at a time, so only one full-rate column (and the filter's temporaries) is alive at once.
+    one at a time as a block of up to :data:`BLOCK_COLUMNS` columns is filled, so only one block
+    (and one full-rate column being built) is alive at once.  The columns named in ``full`` are
+    returned filtered at the full rate (not trimmed, not decimated).
 
     The same linear filter on both sides of a linear-in-parameters equation keeps it exact
     (L[sum b_i x_i] = sum b_i L[x_i]) while removing the noise above ``cutoff_hz``; this is
     how derivative noise stops biasing the regression (docs/design.md section 3, pitfalls).
+    The filter is ``scipy.signal.sosfiltfilt`` of a 4th-order Butterworth, column by column
+    bit for bit (:func:`rigid.identify._lowpass.sosfiltfilt_block`, several columns at once).
 
     Returns the filtered columns, the decimated rate and the kept sample indices.
     """
-    from scipy.signal import butter, sosfiltfilt
+    from scipy.signal import butter
+
+    from rigid.identify._lowpass import new_block, pad_length, sosfiltfilt_block
 
     nyq = 0.5 * rate_hz
     wn = min(cutoff_hz / nyq, 0.95)
     sos = butter(4, wn, output="sos")
+    pad = pad_length(sos)
     q = max(1, int(np.floor(rate_hz / (4.0 * cutoff_hz))))
     out: dict[str, FloatArray] = {}
-    idx = None
-    for k, v in columns.items():
-        deriv = isinstance(v, Derivative)
-        x = v.of() if deriv else (v() if callable(v) else v)
-        if idx is None:
-            n = x.size
-            trim = int(round(trim_s * rate_hz))
-            if n - 2 * trim < 50 * q:
-                trim = 0
-            idx = np.arange(trim, n - trim, q)
-        y = sosfiltfilt(sos, x)
-        if deriv:
-            y = _derivative(y, rate_hz)
-        out[k] = np.ascontiguousarray(y[idx])
-        del x, y
+    names = list(columns)
+    if not names:
+        raise ValueError("no column to filter")
+    first = _column(columns[names[0]])
+    n = first.size
+    trim = int(round(trim_s * rate_hz))
+    if n - 2 * trim < 50 * q:
+        trim = 0
+    idx = np.arange(trim, n - trim, q)
+    k = min(_block_width(n), len(names))
+    whole = new_block(n, k, pad)  # one block, reused (fresh pages cost as much as the copies)
+    for start in range(0, len(names), k):
+        chunk = names[start:start + k]
+        block = whole[:len(chunk)]
+        for j, name in enumerate(chunk):
+            x = first if start == j == 0 else _column(columns[name])
+            block[j, pad:pad + n] = x
+            del x
+        first = None
+        sosfiltfilt_block(sos, block, pad)
+        for j, name in enumerate(chunk):
+            y = block[j, pad:pad + n]
+            if isinstance(columns[name], Derivative):
+                out[name] = np.ascontiguousarray(_derivative(y, rate_hz)[idx])
+            elif name in full:
+                out[name] = y.copy()
+            else:
+                out[name] = y[idx]
+        del block, y
+    del whole
     return out, rate_hz / q, idx
+
+
+def _column(v) -> FloatArray:  # noqa: ANN001 - an array, a zero-argument function or a Derivative
+    return v.of() if isinstance(v, Derivative) else (v() if callable(v) else v)
+
+
+#: the most columns filtered together (the SIMD lanes of the zero-phase filter)
+BLOCK_COLUMNS = 8
+#: the largest block [bytes]: a long log filters fewer columns at once
+_BLOCK_BYTES = 256 * 2**20
+
+
+def _block_width(n: int) -> int:
+    return int(max(1, min(BLOCK_COLUMNS, _BLOCK_BYTES // max(8 * n, 1))))
 
 
 class Derivative:
