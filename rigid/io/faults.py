@@ -124,6 +124,10 @@ def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataFault]:
     """Runs of equal samples: a run of ``n`` equal diffs is ``n + 1`` equal samples."""
+    from rigid.io._faults_kernels import longest_equal_run
+
+    if longest_equal_run(x) < STUCK_RUN:
+        return []  # the common case, in one pass: only the runs of a quantised signal, none long
     starts, lengths = _runs(np.diff(x) == 0)
     if not lengths.size:
         return []
@@ -206,17 +210,32 @@ def _robust_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
     its own and the two neighbouring blocks' (a block never judges its own edge alone); floored
     by the global one / 10, by the smallest nonzero value (quantisation) and by
     :data:`REL_FLOOR` of the channel's robust range (a noise-free signal has no scatter)."""
+    return np.repeat(_block_scale(r, skip, span), _BLOCK)[:r.size]  # per block, then per sample
+
+
+def _block_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
+    """:func:`_robust_scale` once per block of :data:`_BLOCK` samples (the same values)."""
     ab = np.abs(r)
-    n = ab.size
-    nb = -(-n // _BLOCK)
+    nb = -(-ab.size // _BLOCK)
     med = _block_medians(ab, skip)
     good = ab[~skip] if skip.any() else ab
     glob = _median(good) if good.size else 0.0
     med = np.where(np.isnan(med), glob, med)
     med = np.maximum(med, np.maximum(np.roll(med, 1), np.roll(med, -1))) if nb > 2 else med
     nz_min = float(np.min(good, where=good > 0, initial=np.inf))  # the smallest nonzero value
-    floor = max(0.1 * glob, nz_min if np.isfinite(nz_min) else 0.0, REL_FLOOR * span, 1e-300)
-    return np.repeat(1.4826 * np.maximum(med, floor), _BLOCK)[:n]  # per block, then per sample
+    floor = max(0.1 * glob, float(nz_min) if np.isfinite(nz_min) else 0.0, REL_FLOOR * span, 1e-300)
+    return 1.4826 * np.maximum(med, floor)
+
+
+def _hits(r: FloatArray, skip: np.ndarray, span: float) -> tuple[np.ndarray, FloatArray | None]:
+    """The samples of ``r`` beyond :data:`OUTLIER_K` local robust scales (outside ``skip``) and,
+    when there are any, the scale per sample (:func:`_robust_scale`)."""
+    from rigid.io._faults_kernels import hits_beyond
+
+    skip = np.ascontiguousarray(skip)
+    per_block = _block_scale(r, skip, span)
+    idx = hits_beyond(r, skip, OUTLIER_K * per_block, _BLOCK)
+    return idx, (np.repeat(per_block, _BLOCK)[:r.size] if idx.size else None)
 
 
 def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
@@ -230,14 +249,12 @@ def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
     # residual against the mean of the neighbours two samples away (robust to a pair of spikes)
     r = np.zeros(n)
     r[2:-2] = x[2:-2] - 0.5 * (x[:-4] + x[4:])
-    scale = _robust_scale(r, skip, _span(x) if width is None else width)
-    hit = (np.abs(r) > OUTLIER_K * scale) & ~skip
-    if not hit.any():
+    idx, scale = _hits(r, skip, _span(x) if width is None else width)
+    if scale is None:
         return [], bad
     # a spike at i makes r large at i (full) and at i +- 2 (half): accept the candidates
     # largest first, each tested again with the ones already accepted replaced
     y = x.copy()
-    idx = np.flatnonzero(hit)
     for i in idx[np.argsort(-np.abs(r[idx]))]:
         if i < 2 or i > n - 3:
             continue
@@ -273,10 +290,11 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndar
     r = np.zeros_like(d)
     r[1:-1] = d[1:-1] - 0.5 * (d[:-2] + d[2:])  # the jump against the local slope
     sk = skip[1:] | skip[:-1]
-    scale = _robust_scale(r, sk, _span(x) if width is None else width)
-    hit = (np.abs(r) > OUTLIER_K * scale) & ~sk
+    hits, scale = _hits(r, sk, _span(x) if width is None else width)
     out: list[DataFault] = []
-    for j in np.flatnonzero(hit):
+    if scale is None:
+        return out
+    for j in hits:
         a, b = max(j - STEP_SETTLE, 0), min(j + 1 + STEP_SETTLE, n)
         before, after = float(np.median(x[a:j + 1])), float(np.median(x[j + 1:b]))
         jump = d[j] - 0.5 * (d[j - 1] + d[j + 1]) if 0 < j < d.size - 1 else d[j]

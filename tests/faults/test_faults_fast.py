@@ -78,3 +78,22 @@ def test_bracketed_median_equals_numpy_median(case: int) -> None:
         if case == 3:
             v = np.sort(v)  # ordered data: the strided sample sees a structured array
         assert _median(v) == float(np.median(v)), (case, n)
+
+
+@pytest.mark.parametrize("case", range(4))
+def test_compiled_scans_equal_the_numpy_expressions(case: int) -> None:
+    """The compiled hit list and longest run of equal samples are the numpy expressions they
+    replace, exactly."""
+    from rigid.io._faults_kernels import hits_beyond, longest_equal_run
+
+    rng = np.random.default_rng(10 + case)
+    for n in (5, 249, 250, 251, 1000, 2 * _BLOCK + 17, 12_345):
+        r, skip = _data(rng, n, case)
+        limit = rng.uniform(0.0, 2.0, -(-n // _BLOCK)) * np.median(np.abs(r))
+        want = np.flatnonzero((np.abs(r) > np.repeat(limit, _BLOCK)[:n]) & ~skip)
+        assert np.array_equal(hits_beyond(r, skip, limit, _BLOCK), want), (case, n)
+        x = np.round(np.cumsum(rng.standard_normal(n)), 0 if case == 1 else 6)
+        x[n // 3: n // 3 + case * 7] = x[n // 3]  # a run of equal samples
+        _, lengths = (lambda d: (None, np.flatnonzero(d == -1) - np.flatnonzero(d == 1)))(
+            np.diff(np.concatenate(([0], (np.diff(x) == 0).astype(np.int8), [0]))))
+        assert longest_equal_run(x) == (int(lengths.max()) + 1 if lengths.size else 1), (case, n)
