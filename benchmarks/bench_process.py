@@ -62,6 +62,9 @@ print(json.dumps({"imports": t1 - t0, "read": t2 - t1, "spectra": t3 - t2, "lsts
 #: what each stage imports, in pipeline order (timed one after the other in one process)
 _STAGE_IMPORTS = {
     "load": "import rigid.pipeline, rigid.io.load, rigid.io.check, rigid.io._parquet, pyarrow.parquet",
+    # the first call of any compiled kernel sets up numba's typing and target tables (~0.3-0.8 s,
+    # numba.np.arraymath, scipy.linalg for its BLAS): the fault scan's kernels are the first called
+    "faults": "import numpy, rigid.io.faults, rigid.io._faults_kernels as k; k.longest_equal_run(numpy.zeros(2))",
     "estimate": "import rigid.estimate.states",
     "identify": "import rigid.identify.identify, rigid.identify.refine",
     "diagnose": "import rigid.diagnose.diagnosis",

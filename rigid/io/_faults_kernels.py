@@ -11,11 +11,9 @@ from numba import njit
 
 __all__ = ["longest_equal_run", "hits_beyond"]
 
-_OPTS = dict(cache=True, nogil=True)
 
-
-@njit(**_OPTS)
-def longest_equal_run(x):  # noqa: ANN001, ANN201 - numba kernel
+@njit(cache=True, nogil=True)
+def longest_equal_run(x) -> int:  # noqa: ANN001 - numba kernel
     """The longest run of equal consecutive samples (1 when none are equal): ``max(lengths) + 1``
     of the runs of ``np.diff(x) == 0``."""
     best = 0
@@ -30,8 +28,8 @@ def longest_equal_run(x):  # noqa: ANN001, ANN201 - numba kernel
     return best + 1
 
 
-@njit(**_OPTS)
-def hits_beyond(r, skip, limit, block):  # noqa: ANN001, ANN201 - numba kernel
+@njit(cache=True, nogil=True)
+def hits_beyond(r, skip, limit, block) -> np.ndarray:  # noqa: ANN001 - numba kernel
     """``np.flatnonzero((np.abs(r) > np.repeat(limit, block)[:n]) & ~skip)``."""
     n = r.size
     count = 0
