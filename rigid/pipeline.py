@@ -193,7 +193,11 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
                               data_faults=[f.to_json() for f in faults])
         return Analysis(logs=tuple(fixed), states=(), identification=None, diagnoses=(), report=report,
                         timings=timings, loaded=tuple(loaded), faults=tuple(faults))
-    with warnings.catch_warnings(record=True) as caught:
+    from rigid.identify.spectra import reuse_instantaneous_frequency
+
+    # the command's instantaneous frequency is needed by the preparation, the pressure-peak
+    # search and the band segmentation: computed once (the same samples give the same result)
+    with warnings.catch_warnings(record=True) as caught, reuse_instantaneous_frequency():
         warnings.simplefilter("always", RigidWarning)
         t0 = time.perf_counter()
         say("estimating states (Kalman/RTS)")
