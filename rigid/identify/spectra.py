@@ -302,7 +302,7 @@ def instantaneous_frequency(x: npt.ArrayLike, rate_hz: float, *, smooth_periods:
                                         min_rel_amplitude=min_rel_amplitude)
     import hashlib
 
-    data = memoryview(np.ascontiguousarray(xx)).cast("B")
+    data = np.ascontiguousarray(xx).view(np.uint8)
     key = (hashlib.blake2b(data, digest_size=16).digest(), xx.size, float(rate_hz),
            float(smooth_periods), float(min_rel_amplitude))
     last = _REUSE["last"]
