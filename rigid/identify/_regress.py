@@ -378,7 +378,8 @@ def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s:
     names = list(columns)
     if not names:
         raise ValueError("no column to filter")
-    first = _column(columns[names[0]])
+    first: FloatArray | None = _column(columns[names[0]])
+    assert first is not None
     n = first.size
     trim = int(round(trim_s * rate_hz))
     if n - 2 * trim < 50 * q:
@@ -390,7 +391,7 @@ def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s:
         chunk = names[start:start + k]
         block = whole[:len(chunk)]
         for j, name in enumerate(chunk):
-            x = first if start == j == 0 else _column(columns[name])
+            x = first if start == j == 0 and first is not None else _column(columns[name])
             block[j, pad:pad + n] = x
             del x
         first = None

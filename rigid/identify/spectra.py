@@ -302,8 +302,8 @@ def instantaneous_frequency(x: npt.ArrayLike, rate_hz: float, *, smooth_periods:
                                         min_rel_amplitude=min_rel_amplitude)
     import hashlib
 
-    data = np.ascontiguousarray(xx).view(np.uint8)
-    key = (hashlib.blake2b(data, digest_size=16).digest(), xx.size, float(rate_hz),
+    digest = hashlib.blake2b(np.ascontiguousarray(xx).data, digest_size=16).digest()
+    key = (digest, xx.size, float(rate_hz),
            float(smooth_periods), float(min_rel_amplitude))
     last = _REUSE["last"]
     if last is not None and last[0] == key:
