@@ -58,10 +58,10 @@ def geometry_of(log) -> Geometry:  # noqa: ANN001 - SweepLog
 
 def excitation_range_hz(x: FloatArray, rate_hz: float, *, level_db: float = -20.0) -> tuple[float, float]:
     """Band where the PSD of ``x`` is within ``level_db`` of its peak (the swept range)."""
-    from scipy.signal import welch
+    from rigid.identify._welch import welch_density
 
     nper = int(min(x.size, max(256, 8 * rate_hz)))
-    f, p = welch(x - np.mean(x), fs=rate_hz, nperseg=nper)
+    f, p = welch_density(x - np.mean(x), rate_hz, nper)
     f, p = f[1:], p[1:]
     if not np.any(p > 0):
         raise IdentificationError("the log shows no motion (flat command and displacement)")
@@ -118,10 +118,10 @@ def _white_floor_var(x: FloatArray, rate_hz: float) -> float:
     integrated modes' strongest lines) times the bandwidth.  The Kalman smoother's own noise
     estimate is not used here: at low sample rates it absorbs the oil column's ringing.
     """
-    from scipy.signal import welch
+    from rigid.identify._welch import welch_density
 
     nper = int(min(x.size, 1024))
-    f, p = welch(x - np.mean(x), fs=rate_hz, nperseg=nper)
+    f, p = welch_density(x - np.mean(x), rate_hz, nper)
     band = f > 0.6 * 0.5 * rate_hz
     return float(np.median(p[band]) * 0.5 * rate_hz) if np.any(band) else 0.0
 

@@ -65,17 +65,18 @@ def _welch_blocks(y: FloatArray, rate_hz: float, nperseg: int, noverlap: int,
     """``scipy.signal.welch(y, rate_hz, "hann", nperseg, noverlap)`` over blocks of whole
     segments: the same segments, their mean accumulated block by block (equal to rounding), so
     that a long log never holds all its segments and their spectra at once."""
+    from rigid.identify._welch import welch_density  # scipy.signal.welch, bit for bit
+
     step = nperseg - noverlap
     n_seg = 1 + (y.size - nperseg) // step
     k = max(1, (block - nperseg) // step + 1)  # segments per block
     if n_seg <= k:
-        return sp_signal.welch(y, fs=rate_hz, window="hann", nperseg=nperseg, noverlap=noverlap)
+        return welch_density(y, rate_hz, nperseg, window="hann", noverlap=noverlap)
     total = None
     for j0 in range(0, n_seg, k):
         kj = min(k, n_seg - j0)
         a = j0 * step
-        f, p = sp_signal.welch(y[a:a + (kj - 1) * step + nperseg], fs=rate_hz, window="hann", nperseg=nperseg,
-                               noverlap=noverlap)
+        f, p = welch_density(y[a:a + (kj - 1) * step + nperseg], rate_hz, nperseg, window="hann", noverlap=noverlap)
         total = p * kj if total is None else total + p * kj
     return f, total / n_seg
 

@@ -198,8 +198,14 @@ def frf(x_ref: npt.ArrayLike, y: npt.ArrayLike, rate_hz: float, *, nperseg: int 
     if noverlap is None:
         noverlap = nperseg // 2
     kw = dict(fs=rate_hz, window=window, nperseg=nperseg, noverlap=noverlap, detrend=detrend)
-    f, Gxx = sp_signal.welch(x, **kw)
-    _, Gyy = sp_signal.welch(yy, **kw)
+    if detrend == "constant":  # scipy.signal.welch bit for bit, the segments at once
+        from rigid.identify._welch import welch_density
+
+        f, Gxx = welch_density(x, rate_hz, nperseg, window=window, noverlap=noverlap)
+        _, Gyy = welch_density(yy, rate_hz, nperseg, window=window, noverlap=noverlap)
+    else:
+        f, Gxx = sp_signal.welch(x, **kw)
+        _, Gyy = sp_signal.welch(yy, **kw)
     _, Gxy = sp_signal.csd(x, yy, **kw)
     step = nperseg - noverlap
     n_seg = 1 + (n - nperseg) // step
