@@ -54,7 +54,8 @@ def welch_density(x: FloatArray, fs: float, nperseg: int, *, window: str = "hann
         X = _rfft(s * w, sft.mfft)
         pxx[:, a:a + s.shape[0]] = (X.real**2 + X.imag**2).T
     pxx[1:-1 if sft.mfft % 2 == 0 else None] *= 2
-    return sft.f, pxx.mean(axis=-1) if p1 > 1 else pxx[:, 0]
+    psd = pxx.mean(axis=-1) if p1 > 1 else pxx[:, 0]
+    return sft.f, np.asarray(psd, dtype=np.float64)
 
 
 def _rfft(a: FloatArray, nfft: int) -> npt.NDArray[np.complex128]:
