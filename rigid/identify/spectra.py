@@ -8,6 +8,7 @@ command's analytic phase (Hilbert transform) as a lock-in reference; the peak fi
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -252,6 +253,7 @@ class InstantaneousFrequency:
 #: while :func:`reuse_instantaneous_frequency` is active (a count of the active blocks): the key
 #: and a private copy of the last :func:`instantaneous_frequency` result
 _REUSE: dict = {"active": 0, "last": None}
+_REUSE_LOCK = threading.Lock()
 #: signals longer than this [bytes] are not kept (a long log's result is several full-rate arrays)
 _REUSE_MAX_BYTES = 16 * 2**20
 
@@ -265,13 +267,15 @@ def reuse_instantaneous_frequency() -> Iterator[None]:
     The result is a function of those inputs alone, so it is the same bit for bit; the kept
     copy is let go when the outermost block ends.
     """
-    _REUSE["active"] += 1
+    with _REUSE_LOCK:  # analyses in threads (a Dask worker) share the count
+        _REUSE["active"] += 1
     try:
         yield
     finally:
-        _REUSE["active"] -= 1
-        if not _REUSE["active"]:
-            _REUSE["last"] = None
+        with _REUSE_LOCK:
+            _REUSE["active"] -= 1
+            if not _REUSE["active"]:
+                _REUSE["last"] = None
 
 
 def _copy(r: InstantaneousFrequency) -> InstantaneousFrequency:
