@@ -353,8 +353,8 @@ def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s:
     """Apply one zero-phase low-pass to every column, trim the ends, decimate.
 
     A column may be an array or a zero-argument function returning it: functions are called
-    one at a time as a block of up to :data:`BLOCK_COLUMNS` columns is filled, so only one block
-    (and one full-rate column being built) is alive at once.  The columns named in ``full`` are
+    one at a time as a block of up to :data:`BLOCK_COLUMNS` columns is filled, so only two blocks
+    (one filtered, one filled) and one full-rate column being built are alive at once.  The columns named in ``full`` are
     returned filtered at the full rate (not trimmed, not decimated).
 
     The same linear filter on both sides of a linear-in-parameters equation keeps it exact
@@ -386,16 +386,12 @@ def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s:
         trim = 0
     idx = np.arange(trim, n - trim, q)
     k = min(_block_width(n), len(names))
-    whole = new_block(n, k, pad)  # one block, reused (fresh pages cost as much as the copies)
-    for start in range(0, len(names), k):
-        chunk = names[start:start + k]
-        block = whole[:len(chunk)]
-        for j, name in enumerate(chunk):
-            x = first if start == j == 0 and first is not None else _column(columns[name])
-            block[j, pad:pad + n] = x
-            del x
-        first = None
-        sosfiltfilt_block(sos, block, pad)
+    chunks = [names[a:a + k] for a in range(0, len(names), k)]
+    # two blocks, reused (fresh pages cost as much as the copies): while one is filtered in a
+    # worker thread (the compiled filter runs without the GIL), the next one is filled
+    bufs = [new_block(n, k, pad) for _ in range(min(len(chunks), 2))]
+
+    def take(chunk: list[str], block: FloatArray) -> None:
         for j, name in enumerate(chunk):
             y = block[j, pad:pad + n]
             if isinstance(columns[name], Derivative):
@@ -404,8 +400,27 @@ def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s:
                 out[name] = y.copy()
             else:
                 out[name] = y[idx]
-        del block, y
-    del whole
+
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=1) as ex:
+        pending = None
+        for c, chunk in enumerate(chunks):
+            block = bufs[c % 2][:len(chunk)]
+            for j, name in enumerate(chunk):
+                x = first if c == j == 0 and first is not None else _column(columns[name])
+                block[j, pad:pad + n] = x
+                del x
+            first = None
+            job = ex.submit(sosfiltfilt_block, sos, block, pad)
+            if pending is not None:
+                pending[0].result()
+                take(pending[1], pending[2])
+            pending = (job, chunk, block)
+        if pending is not None:
+            pending[0].result()
+            take(pending[1], pending[2])
+    del bufs
     return out, rate_hz / q, idx
 
 
@@ -415,8 +430,8 @@ def _column(v) -> FloatArray:  # noqa: ANN001 - an array, a zero-argument functi
 
 #: the most columns filtered together (the SIMD lanes of the zero-phase filter)
 BLOCK_COLUMNS = 8
-#: the largest block [bytes]: a long log filters fewer columns at once
-_BLOCK_BYTES = 256 * 2**20
+#: the largest block [bytes] (two are alive): a long log filters fewer columns at once
+_BLOCK_BYTES = 192 * 2**20
 
 
 def _block_width(n: int) -> int:
