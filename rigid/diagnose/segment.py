@@ -13,6 +13,7 @@ a sweep gets no band and says why (:attr:`Segmentation.bands_reason`).
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -167,13 +168,39 @@ def _dwells(f: FloatArray, valid: npt.NDArray[np.bool_], rate_hz: float, tol_rel
     """Runs (start, stop) where the frequency stays within tolerance for at least ``min_dwell_s``."""
     stride = max(int(round(0.01 * rate_hz)), 1)
     idx = np.arange(0, f.size, stride)
-    from rigid.diagnose._dwell_kernel import dwell_runs
-
     fd = np.ascontiguousarray(f[idx], dtype=np.float64)
     vd = np.ascontiguousarray(valid[idx], dtype=np.bool_)
-    runs = [(int(a), int(b)) for a, b in dwell_runs(fd, vd, float(tol_abs_hz), float(tol_rel))]
+    if "numba" in sys.modules:  # compiled when the analysis has loaded numba (a standalone call does not)
+        from rigid.diagnose._dwell_kernel import dwell_runs
+
+        runs = [(int(a), int(b)) for a, b in dwell_runs(fd, vd, float(tol_abs_hz), float(tol_rel))]
+    else:
+        runs = _dwell_runs(fd, vd, tol_abs_hz, tol_rel)
     min_len = min_dwell_s * rate_hz / stride
     return [(int(idx[a]), int(idx[b - 1]) + stride) for a, b in runs if b - a >= min_len]
+
+
+def _dwell_runs(fd: FloatArray, vd: npt.NDArray[np.bool_], tol_abs_hz: float, tol_rel: float) -> list[tuple[int, int]]:
+    """Runs (start, stop) of ``fd`` within tolerance of their running mean (``vd`` valid): the
+    loop :func:`rigid.diagnose._dwell_kernel.dwell_runs` compiles."""
+    runs: list[tuple[int, int]] = []
+    start, acc, cnt = -1, 0.0, 0
+    for j in range(fd.size):
+        if not vd[j]:
+            if start >= 0:
+                runs.append((start, j))
+            start, acc, cnt = -1, 0.0, 0
+            continue
+        if start >= 0:
+            mean = acc / cnt
+            if abs(fd[j] - mean) <= max(tol_abs_hz, tol_rel * mean):
+                acc, cnt = acc + fd[j], cnt + 1
+                continue
+            runs.append((start, j))
+        start, acc, cnt = j, float(fd[j]), 1
+    if start >= 0:
+        runs.append((start, fd.size))
+    return runs
 
 
 def _chirp_kind(t: FloatArray, f: FloatArray) -> str:

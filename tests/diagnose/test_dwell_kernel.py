@@ -1,4 +1,5 @@
-"""The compiled dwell scan gives the runs of the plain Python loop it replaced, exactly."""
+"""The dwell scan (compiled, or the Python loop when numba is not loaded) gives the runs of the
+plain loop it replaced, exactly."""
 
 from __future__ import annotations
 
@@ -6,7 +7,8 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from rigid.diagnose.segment import _dwells
+from rigid.diagnose._dwell_kernel import dwell_runs
+from rigid.diagnose.segment import _dwell_runs, _dwells
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -51,5 +53,7 @@ def test_dwell_runs_equal_the_python_loop(seed: int) -> None:
     valid[n // 3: n // 3 + 700] = False
     for tol_rel, tol_abs, min_s in ((0.01, 0.02, 2.0), (0.002, 0.0, 0.5), (0.05, 0.1, 0.0)):
         assert _dwells(f, valid, fs, tol_rel, tol_abs, min_s) == _reference(f, valid, fs, tol_rel, tol_abs, min_s)
+        fd, vd = f[::5].copy(), valid[::5].copy()
+        assert [tuple(r) for r in dwell_runs(fd, vd, tol_abs, tol_rel).tolist()] == _dwell_runs(fd, vd, tol_abs, tol_rel)
     assert _dwells(f, np.zeros(n, bool), fs, 0.01, 0.02, 2.0) == []
     assert _dwells(np.full(n, 3.0), np.ones(n, bool), fs, 0.01, 0.02, 2.0) == [(0, n)]
