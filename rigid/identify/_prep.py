@@ -58,10 +58,10 @@ def geometry_of(log) -> Geometry:  # noqa: ANN001 - SweepLog
 
 def excitation_range_hz(x: FloatArray, rate_hz: float, *, level_db: float = -20.0) -> tuple[float, float]:
     """Band where the PSD of ``x`` is within ``level_db`` of its peak (the swept range)."""
-    from scipy.signal import welch
+    from rigid.identify._welch import welch_density
 
     nper = int(min(x.size, max(256, 8 * rate_hz)))
-    f, p = welch(x - np.mean(x), fs=rate_hz, nperseg=nper)
+    f, p = welch_density(x - np.mean(x), rate_hz, nper)
     f, p = f[1:], p[1:]
     if not np.any(p > 0):
         raise IdentificationError("the log shows no motion (flat command and displacement)")
@@ -101,20 +101,14 @@ class LogData:
     command_steps: tuple | None = None
 
 
-def _sign_velocity(v: FloatArray, rate_hz: float, cutoff_hz: float) -> FloatArray:
-    """The velocity fed to the Coulomb regressor tanh(v / v_s): the smoothed velocity through
-    the common (zero-phase) low-pass first.
-
-    Near a reversal the smoothed velocity's noise (~1 mm/s for 2 um LVDT noise) is as large as
-    v_s, so tanh of it is a noisy regressor with a large coefficient; its errors are correlated
-    with the displacement (reversals happen at the stroke ends) and biased the stiffnesses and
-    mechanical frequencies by 0.03-0.1 %.  The low-pass removes the noise above the excitation
-    band and does not move the reversals (zero phase).
-    """
-    from scipy.signal import butter, sosfiltfilt
-
-    sos = butter(4, min(cutoff_hz / (0.5 * rate_hz), 0.95), output="sos")
-    return sosfiltfilt(sos, v)
+#: the kinematic columns that are the Coulomb regressors' velocities (one per cylinder), kept at the
+#: full rate: the velocity fed to tanh(v / v_s) is the smoothed velocity through the common
+#: (zero-phase) low-pass first.  Near a reversal the smoothed velocity's noise (~1 mm/s for
+#: 2 um LVDT noise) is as large as v_s, so tanh of it is a noisy regressor with a large
+#: coefficient; its errors are correlated with the displacement (reversals happen at the stroke
+#: ends) and biased the stiffnesses and mechanical frequencies by 0.03-0.1 %.  The low-pass
+#: removes the noise above the excitation band and does not move the reversals (zero phase).
+_SIGN_VELOCITIES = ("v_sign_left", "v_sign_right")
 
 
 def _white_floor_var(x: FloatArray, rate_hz: float) -> float:
@@ -124,10 +118,10 @@ def _white_floor_var(x: FloatArray, rate_hz: float) -> float:
     integrated modes' strongest lines) times the bandwidth.  The Kalman smoother's own noise
     estimate is not used here: at low sample rates it absorbs the oil column's ringing.
     """
-    from scipy.signal import welch
+    from rigid.identify._welch import welch_density
 
     nper = int(min(x.size, 1024))
-    f, p = welch(x - np.mean(x), fs=rate_hz, nperseg=nper)
+    f, p = welch_density(x - np.mean(x), rate_hz, nper)
     band = f > 0.6 * 0.5 * rate_hz
     return float(np.median(p[band]) * 0.5 * rate_hz) if np.any(band) else 0.0
 
@@ -176,11 +170,11 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
     # the kinematic columns first, while the smoothed states are held (a long log's states are
     # rebuilt on demand, rigid.estimate), then the rest without them
     grid = V_S_GRID_M_S if v_s is None else (float(v_s),)
-    kin, sign = _kinematic_columns(log, states, geo, rate, fc)
-    filt, rate_d, _ = lowpass_decimate(kin, rate, fc)
+    kin = _kinematic_columns(log, states, geo)
+    sign = tuple(k for k in kin if k in _SIGN_VELOCITIES)
+    filt, rate_d, _ = lowpass_decimate(kin, rate, fc, full=sign)
     del kin
-    vel = sign()  # the Coulomb regressors' velocities; the states are let go here
-    del sign
+    vel = [filt.pop(k) for k in sign]  # the Coulomb regressors' velocities; the states are let go here
     filt.update(lowpass_decimate(_other_columns(log, geo, grid, vel, include_flows), rate, fc)[0])
     del vel
     noise_var: dict[str, float] = {}
@@ -198,10 +192,9 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
                    v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz, command_steps=command_steps)
 
 
-def _kinematic_columns(log, states, geo: Geometry, rate: float, fc: float  # noqa: ANN001
-                       ) -> tuple[dict[str, Callable[[], FloatArray]], Callable[[], list[FloatArray]]]:
+def _kinematic_columns(log, states, geo: Geometry) -> dict[str, Callable[[], FloatArray]]:  # noqa: ANN001
     """The columns from the smoothed states (heave/pitch or z: value, velocity, acceleration) and
-    a function giving the Coulomb regressors' low-passed velocities (one per cylinder)."""
+    the Coulomb regressors' velocities (one per cylinder, :data:`_SIGN_VELOCITIES`)."""
     if log.dof == 2:
         l1, l2 = geo.arm_left_m, geo.arm_right_m
         L = l1 + l2
@@ -211,10 +204,11 @@ def _kinematic_columns(log, states, geo: Geometry, rate: float, fc: float  # noq
         for k, i in {"z": 0, "v": 1, "a": 2}.items():
             cols[k] = (lambda i=i: (l2 * xl[:, i] + l1 * xr[:, i]) / L)
             cols[{"z": "th", "v": "om", "a": "al"}[k]] = (lambda i=i: (xr[:, i] - xl[:, i]) / L)
-        return cols, lambda: [_sign_velocity(xl[:, 1], rate, fc), _sign_velocity(xr[:, 1], rate, fc)]
+        cols[_SIGN_VELOCITIES[0]] = lambda: xl[:, 1]
+        cols[_SIGN_VELOCITIES[1]] = lambda: xr[:, 1]
+        return cols
     x = states["z"].states
-    return {"z": lambda: x[:, 0], "v": lambda: x[:, 1], "a": lambda: x[:, 2]}, \
-        lambda: [_sign_velocity(x[:, 1], rate, fc)]
+    return {"z": lambda: x[:, 0], "v": lambda: x[:, 1], "a": lambda: x[:, 2], _SIGN_VELOCITIES[0]: lambda: x[:, 1]}
 
 
 def _other_columns(log, geo: Geometry, grid: tuple[float, ...], vel: list[FloatArray],  # noqa: ANN001
