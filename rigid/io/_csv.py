@@ -6,6 +6,7 @@ Python's ``repr``), so a written-then-read log is bit-exact in the units it was 
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import gzip
 import io
@@ -13,6 +14,7 @@ import os
 import re
 import zlib
 from dataclasses import dataclass
+from typing import Any, Iterator
 
 import numpy as np
 import pandas as pd
@@ -20,6 +22,7 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 
 from rigid.exceptions import SweepFormatError
+from rigid.io._csv_blocks import BlockFormat, _Hash, _worker, drain, parse_blocks
 from rigid.io._table import RawTable, Selector, parse_headers
 
 __all__ = ["read_csv", "write_csv"]
@@ -45,11 +48,15 @@ class _Layout:
     units_row: list[str] | None    # the row under the header, when it holds units
     decimal: str                   # "." or ","
     first: list[str]               # the cells of the first data row ([] when none was sniffed)
+    offset: int = 0                # bytes before the first data row (preamble, header, units row)
+    row_bytes: float = 0.0         # mean bytes per data row of the rows sniffed (0: none)
 
 
-def _head_lines(path: str) -> list[str]:
+def _head_lines(path: str) -> tuple[list[str], list[int]]:
+    """The first lines (decoded, line ends stripped) and their lengths in bytes."""
     opener = gzip.open if _is_gz(path) else open
     out: list[str] = []
+    sizes: list[int] = []
     try:
         with opener(path, "rb") as f:
             for _ in range(_SNIFF_LINES):
@@ -61,9 +68,10 @@ def _head_lines(path: str) -> list[str]:
                 except UnicodeDecodeError:
                     text = raw.decode("latin-1")
                 out.append(text.rstrip("\r\n"))
+                sizes.append(len(raw))
     except (OSError, EOFError, zlib.error) as e:
         raise SweepFormatError(path, f"corrupt or truncated file ({e})", "re-export the log") from None
-    return out
+    return out, sizes
 
 
 def _looks_numeric(s: str, decimal: str = ".") -> bool:
@@ -98,7 +106,7 @@ def _is_units_row(cells: list[str], n: int) -> bool:
 
 
 def _layout(path: str) -> _Layout:
-    lines = _head_lines(path)
+    lines, sizes = _head_lines(path)
     skip = 0
     while skip < len(lines) and (not lines[skip].strip() or lines[skip].lstrip().startswith("#")):
         skip += 1
@@ -125,7 +133,10 @@ def _layout(path: str) -> _Layout:
         if any(re.fullmatch(r"[-+]?\d*,\d+([eE][-+]?\d+)?", c) for c in cells):
             decimal = ","
     first = _split(rest[0], delim) if rest else []
-    return _Layout(delim=delim, skip=skip, headers=headers, units_row=units_row, decimal=decimal, first=first)
+    data = len(lines) - len(rest)
+    tail = sizes[data:]
+    return _Layout(delim=delim, skip=skip, headers=headers, units_row=units_row, decimal=decimal, first=first,
+                   offset=sum(sizes[:data]), row_bytes=sum(tail) / len(tail) if tail else 0.0)
 
 
 def _names_and_units(path: str, lay: _Layout) -> tuple[list[str], dict[str, str | None]]:
@@ -160,7 +171,8 @@ def _numeric_time(lay: _Layout, i: int) -> bool:
     return i < len(lay.first) and _PLAIN_NUMBER[lay.decimal].fullmatch(lay.first[i]) is not None
 
 
-def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | None = None) -> RawTable:
+def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | None = None,
+             sha256: _Hash | None = None) -> RawTable:
     """Read a CSV (or ``.csv.gz``) log; only the selected columns are parsed.
 
     Real-world shapes are recognised: ``#`` comment lines (and blank lines) before the header,
@@ -169,6 +181,10 @@ def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | N
     text (ISO 8601 or ``dd.mm.yyyy hh:mm:ss``), which comes back as ``datetime64[ns]`` (UTC
     when the text carries an offset).
 
+    Numeric columns are parsed block by block (:mod:`rigid.io._csv_blocks`) into float64 arrays
+    allocated once: the peak memory is about the columns plus a few blocks of text, and the
+    file is read once (hashed as it is read).
+
     Parameters
     ----------
     path : str
@@ -176,9 +192,12 @@ def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | N
     select : callable, optional
         Called with each column name (unit stripped); columns for which it is False are skipped.
     source : pyarrow.Buffer, optional
-        The bytes of a plain CSV file (e.g. a read-only memory map of it) to parse instead of
-        reading ``path``, which then names the file in messages (:func:`rigid.io.load_sweep`
-        hashes the same bytes: the file is read once).
+        The bytes of a plain CSV file to parse instead of reading ``path``, which then names the
+        file in messages.
+    sha256 : hashlib object, optional
+        Updated with every byte of the plain CSV file (or ``source``), in order, as it is read:
+        :func:`rigid.io.load_sweep` takes ``Source.sha256`` from it (the file is read once).
+        Not for a ``.csv.gz`` (whose compressed bytes the caller hashes).
 
     Returns
     -------
@@ -186,6 +205,8 @@ def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | N
         Float64 columns; a column with a non-numeric cell comes back as an object column so
         that validation can name the row; a date-time time column as ``datetime64[ns]``.
     """
+    if sha256 is not None and _is_gz(path):
+        raise ValueError("sha256= hashes a plain CSV file; a .csv.gz is hashed by the caller")
     if os.path.getsize(path) == 0:
         raise SweepFormatError(path, "file is empty", "expected a header row such as t,z_left [mm],...")
     lay = _layout(path)
@@ -196,16 +217,34 @@ def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | N
     out = RawTable(units={names[i]: units[names[i]] for i in keep},
                    headers={names[i]: headers[i].strip() for i in keep})
     if not include:
+        if sha256 is not None:
+            with _text_stream(path, source, 0) as stream:
+                drain(stream, sha256)
         return out
     it = names.index("t") if "t" in names and names.index("t") in keep else None
     time_header = headers[it] if it is not None and not _numeric_time(lay, it) else None
-    types = {h: pa.float64() for h in include if h != time_header}
-    try:
-        table = _parse(path, lay, include, types, source)
-    except pa.ArrowInvalid:
-        _read_pandas(path, lay, keep, names, out, source=_budgeted(path, len(include)))
-        return out
-    cols = {h: table.column(h) for h in include}
+    if time_header is None:
+        cols = _read_blocks(path, lay, include, source, sha256)
+        if cols is not None:
+            for i in keep:
+                out.columns[names[i]] = cols.pop(headers[i])
+            return out
+    else:  # date-time text: the whole file at once (the time column's type is inferred)
+        types = {h: pa.float64() for h in include if h != time_header}
+        table = _parse_whole(path, lay, include, types, source, sha256)
+        if table is not None:
+            _from_table(table, lay, keep, names, time_header, out)
+            return out
+    _read_pandas(path, lay, keep, names, out, source=_budgeted(path, len(include)))
+    return out
+
+
+def _from_table(table: pa.Table, lay: _Layout, keep: list[int], names: list[str], time_header: str,
+                out: RawTable) -> None:
+    """The columns of a whole-file parse into ``out`` (the date-time text of the time column
+    converted)."""
+    headers = lay.headers
+    cols = {headers[i]: table.column(headers[i]) for i in keep}
     del table
     for i in keep:
         arr = cols.pop(headers[i])
@@ -218,7 +257,54 @@ def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | N
         out.columns[names[i]] = one.to_numpy(zero_copy_only=False)
         del one
         del arr
-    return out
+
+
+@contextlib.contextmanager
+def _text_stream(path: str, source: pa.Buffer | None, n_cols: int) -> Iterator[Any]:
+    """The file's text as a binary stream with ``readinto`` (a .csv.gz decompressed, through the
+    budget's line-counting stream when it could exceed the memory budget); read errors become
+    "corrupt or truncated file"."""
+    if source is not None:
+        stream: Any = pa.BufferReader(source)
+    elif _is_gz(path):
+        src = _budgeted(path, n_cols)
+        stream = gzip.open(src, "rb") if isinstance(src, str) else src
+    else:
+        stream = open(path, "rb", buffering=0)  # noqa: SIM115 - closed below
+    try:
+        yield stream
+    except (OSError, EOFError, zlib.error) as e:
+        raise SweepFormatError(path, f"corrupt or truncated file ({e})", "re-export the log") from None
+    finally:
+        stream.close()
+
+
+def _read_blocks(path: str, lay: _Layout, include: list[str], source: pa.Buffer | None,
+                 sha256: _Hash | None) -> dict[str, np.ndarray] | None:
+    """The selected columns as float64, parsed block by block (None: a cell or row the fast
+    parse refuses; the whole text has been hashed then too)."""
+    fmt = BlockFormat(lay.headers, include, lay.delim, lay.decimal, BLOCK_SIZE)
+    if source is not None:
+        size: int | None = len(source)
+    elif _is_gz(path):
+        size = _gzip_size_hint(path)
+    else:
+        size = os.path.getsize(path)
+    rows = (size - lay.offset) / lay.row_bytes if size and lay.row_bytes else 0.0
+    with _text_stream(path, source, len(include)) as stream:
+        return parse_blocks(stream, fmt, skip=lay.offset, rows_hint=max(rows, 0.0),
+                            size=None if _is_gz(path) else size, sha256=sha256)
+
+
+def _gzip_size_hint(path: str) -> int | None:
+    """The decompressed size the gzip trailer gives (modulo 4 GiB: None when implausible)."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(-4, os.SEEK_END)
+            isize = int.from_bytes(f.read(4), "little")
+    except OSError:
+        return None
+    return isize if isize >= os.path.getsize(path) else None
 
 
 def _budgeted(path: str, n_cols: int) -> str | io.RawIOBase:
@@ -254,6 +340,29 @@ def _parse(path: str, lay: _Layout, include: list[str], types: dict[str, pa.Data
     finally:
         if not isinstance(src, str):
             src.close()
+
+
+def _parse_whole(path: str, lay: _Layout, include: list[str], types: dict[str, pa.DataType],
+                 source: pa.Buffer | None, sha256: _Hash | None) -> pa.Table | None:
+    """The whole file parsed at once (None: a cell the fast parse refuses); a plain file is
+    memory-mapped and hashed from the same mapping in the worker thread while it is parsed."""
+    if sha256 is None or _is_gz(path):
+        return _parse_or_none(path, lay, include, types, source)
+    with contextlib.ExitStack() as stack:
+        if source is None:
+            source = stack.enter_context(pa.memory_map(path, "r")).read_buffer()
+        job = _worker().submit(sha256.update, memoryview(source))
+        stack.callback(job.result)
+        return _parse_or_none(path, lay, include, types, source)
+    return None  # not reached (for type checkers)
+
+
+def _parse_or_none(path: str, lay: _Layout, include: list[str], types: dict[str, pa.DataType],
+                   source: pa.Buffer | None) -> pa.Table | None:
+    try:
+        return _parse(path, lay, include, types, source)
+    except pa.ArrowInvalid:
+        return None
 
 
 def _time_column(col: pd.Series, decimal: str) -> np.ndarray:

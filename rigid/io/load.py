@@ -187,8 +187,9 @@ def _map_and_hash(path: str, stack: contextlib.ExitStack, fmt: str = "parquet") 
 
 
 #: formats parsed from a read-only memory map that the hash thread reads too (the disk read once);
-#: a ``.csv.gz`` is hashed from its compressed bytes while it is decompressed and parsed
-_MAPPED = ("parquet", "csv")
+#: a plain CSV is hashed block by block as its reader reads it, a ``.csv.gz`` from its compressed
+#: bytes while it is decompressed and parsed
+_MAPPED = ("parquet",)
 
 
 def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription | None = None, *,
@@ -278,11 +279,12 @@ def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, chan
 
         digest = mapped[0]
         raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=parquet))
-    elif mapped is not None:
+    elif fmt == "csv":  # read once in blocks, each hashed as it is read (bounded memory)
         from rigid.io._csv import read_csv
 
-        digest = mapped[0]
-        raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, source=mapped[1]))
+        sha, digest = hashlib.sha256(), Future()
+        raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, sha256=sha))
+        digest.set_result(sha.hexdigest())
     else:
         digest = _hash_pool().submit(file_sha256, p)
         stack.callback(digest.cancel)  # an error below: no hash needed (if not started yet)

@@ -1,0 +1,213 @@
+"""Block-wise parse of a CSV log's data lines into float64 columns, in bounded memory.
+
+The text is read in blocks of about :data:`_BLOCK_BYTES` by a worker thread that stays one
+block ahead of the parser and hashes each block as it reads it (the file is read once; the
+digest is of exactly its bytes).  A block ends after its last whole line that is not inside a
+quoted field; the rest is carried over to the next block.  Each block is parsed by pyarrow's
+multithreaded CSV reader with the column names and float64 types fixed, and its values are
+copied into float64 columns allocated once for the estimated row count (grown if the estimate
+was short, trimmed at the end).  At most two blocks of text and one block's parsed values exist
+beside the columns, and no page of the file stays in the process: the peak is about the
+columns plus a few blocks, whatever the file's size.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import Future, ThreadPoolExecutor
+from typing import Any, Iterator, Protocol
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pacsv
+
+__all__ = ["parse_blocks", "drain", "BlockFormat"]
+
+#: bytes of text per block (16 MiB: 10 % of a 30-min 1 kHz log's columns; tests set it smaller)
+_BLOCK_BYTES = 16 << 20
+
+
+class _Hash(Protocol):
+    def update(self, data: Any, /) -> None: ...  # noqa: D102 - hashlib's interface
+
+
+class _Stream(Protocol):
+    def readinto(self, b: Any, /) -> int | None: ...  # noqa: D102 - io's interface
+
+
+_POOL: tuple[int, ThreadPoolExecutor] | None = None
+
+
+def _worker() -> ThreadPoolExecutor:
+    """The thread that reads (and hashes) the next block while one is parsed: one per process,
+    started on first use; a forked worker starts its own."""
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid():
+        _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="rigid-csv-read"))
+    return _POOL[1]
+
+
+def _fill(stream: _Stream, buf: bytearray, carry: bytes, sha256: _Hash | None) -> tuple[bytearray, int, bool]:
+    """``carry`` and then up to :data:`_BLOCK_BYTES` bytes of ``stream`` into ``buf`` (a larger
+    buffer when the carry is long); the new bytes are hashed.  Returns (buffer, bytes, at end)."""
+    c = len(carry)
+    if c + _BLOCK_BYTES > len(buf):
+        buf = bytearray(c + _BLOCK_BYTES)
+    mv = memoryview(buf)
+    mv[:c] = carry
+    n, end = c, c + _BLOCK_BYTES
+    while n < end:
+        got = stream.readinto(mv[n:end])
+        if not got:
+            break
+        n += got
+    if sha256 is not None and n > c:
+        sha256.update(mv[c:n])
+    return buf, n, n < end
+
+
+def _line_end(buf: bytearray, n: int, lo: int) -> int:
+    """The end of the last whole line of ``buf[:n]`` that is not inside a quoted field (the
+    quotes counted from ``lo``, a line start outside quotes; ``""`` inside a field counts two);
+    0 when there is none."""
+    quoted = buf.find(b'"', lo, n) >= 0
+    end = n
+    while True:
+        k = buf.rfind(b"\n", lo, end)
+        if k < 0:
+            return 0
+        if not quoted or buf.count(b'"', lo, k) % 2 == 0:
+            return k + 1
+        end = k
+
+
+def _line_blocks(stream: _Stream, sha256: _Hash | None, skip: int) -> Iterator[memoryview]:
+    """The stream's text after its first ``skip`` bytes, as blocks of whole lines (views of two
+    reused buffers: a block is valid until the next one is asked for)."""
+    bufs = [bytearray(_BLOCK_BYTES), bytearray(_BLOCK_BYTES)]
+    pending: Future | None = _worker().submit(_fill, stream, bufs[0], b"", sha256)
+    i = 0
+    try:
+        while pending is not None:
+            buf, n, eof = pending.result()
+            pending = None
+            bufs[i % 2] = buf
+            lo = min(skip, n)  # preamble bytes in this buffer: dropped, not parsed
+            cut = n if eof else max(_line_end(buf, n, lo), lo)
+            if not eof:  # the next block is read (and hashed) while this one is parsed
+                carry = bytes(memoryview(buf)[cut:n])
+                pending = _worker().submit(_fill, stream, bufs[(i + 1) % 2], carry, sha256)
+            if cut > lo:
+                yield memoryview(buf)[lo:cut]
+            skip -= lo
+            i += 1
+    finally:
+        if pending is not None:  # stopped early (an error): let the read in flight finish
+            pending.exception()
+
+
+def drain(stream: _Stream, sha256: _Hash | None) -> None:
+    """Hash what is left of ``stream`` (after a parse that stopped early)."""
+    if sha256 is None:
+        return
+    buf = bytearray(1 << 22)
+    mv = memoryview(buf)
+    while got := stream.readinto(mv):
+        sha256.update(mv[:got])
+
+
+class _Columns:
+    """Float64 columns allocated once for the estimated rows, filled block by block."""
+
+    def __init__(self, names: list[str], capacity: int) -> None:
+        self.rows, self.capacity = 0, max(capacity, 1024)
+        # np.empty: pages of an over-estimate that are never written cost no memory
+        self.arrays = {h: np.empty(self.capacity) for h in names}
+
+    def reserve(self, rows: int) -> None:
+        """Room for ``rows`` rows in all (resize: realloc, which moves large blocks without copying)."""
+        if rows > self.capacity:
+            self.capacity = rows
+            for a in self.arrays.values():
+                a.resize(rows, refcheck=False)  # no view of the arrays exists while they are filled
+
+    def add(self, table: pa.Table) -> None:
+        """Append a parsed block's float64 columns (its chunks copied straight in)."""
+        for h, a in self.arrays.items():
+            r = self.rows
+            for chunk in table.column(h).chunks:
+                k = len(chunk)
+                a[r : r + k] = chunk.to_numpy(zero_copy_only=False)  # nulls (empty cells) -> NaN
+                r += k
+        self.rows += table.num_rows
+
+    def finish(self) -> dict[str, np.ndarray]:
+        """The columns, trimmed to the rows read."""
+        for a in self.arrays.values():
+            a.resize(self.rows, refcheck=False)
+        return self.arrays
+
+
+class BlockFormat:
+    """How the data lines are parsed: every column's name, the ones read, delimiter, decimal."""
+
+    def __init__(self, headers: list[str], include: list[str], delim: str, decimal: str, pa_block: int) -> None:
+        self.include = include
+        self.read = pacsv.ReadOptions(column_names=headers, block_size=pa_block, use_threads=True)
+        self.parse = pacsv.ParseOptions(delimiter=delim)
+        self.convert = pacsv.ConvertOptions(include_columns=include, decimal_point=decimal,
+                                            column_types={h: pa.float64() for h in include})
+
+    def table(self, block: memoryview) -> pa.Table:
+        """One block of whole data lines parsed (ArrowInvalid when a cell is not a number or a
+        row is ragged)."""
+        return pacsv.read_csv(pa.py_buffer(block), read_options=self.read, parse_options=self.parse,
+                              convert_options=self.convert,
+                              # the system allocator hands freed blocks back at once
+                              memory_pool=pa.system_memory_pool())
+
+
+def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: float, size: int | None,
+                 sha256: _Hash | None) -> dict[str, np.ndarray] | None:
+    """Parse the data lines of ``stream`` (after ``skip`` bytes of preamble, header and units
+    row) into float64 columns named as ``fmt.include``.
+
+    Parameters
+    ----------
+    stream : binary stream with ``readinto``
+        The whole text (a file, a decompressing stream, a buffer reader), read once.
+    fmt : BlockFormat
+        Column names and options.
+    skip : int
+        Bytes before the first data line.
+    rows_hint : float
+        Estimated data rows (0: unknown).
+    size : int or None
+        Bytes of text in all, when known (to project the rows when the hint was short).
+    sha256 : hashlib object, optional
+        Updated with every byte of the stream, in order (also when None is returned).
+
+    Returns
+    -------
+    dict of str to ndarray, or None
+        None when a block does not parse as numbers (a text cell, a ragged row): the caller
+        then reads the file with its tolerant reader, which names the row.
+    """
+    cols = _Columns(fmt.include, int(rows_hint * 1.1) + 1024)
+    done = skip
+    blocks = _line_blocks(stream, sha256, skip)
+    try:
+        for block in blocks:
+            table = fmt.table(block)
+            done += len(block)
+            need = cols.rows + table.num_rows
+            if need > cols.capacity:  # the hint was short: project from the bytes parsed so far
+                more = need * (size / done * 1.05 if size and done < size else 1.5)
+                cols.reserve(max(int(more), need))
+            cols.add(table)
+            del table
+    except pa.ArrowInvalid:
+        blocks.close()
+        drain(stream, sha256)
+        return None
+    return cols.finish()
