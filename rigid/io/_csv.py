@@ -284,16 +284,15 @@ def _read_blocks(path: str, lay: _Layout, include: list[str], source: pa.Buffer 
     """The selected columns as float64, parsed block by block (None: a cell or row the fast
     parse refuses; the whole text has been hashed then too)."""
     fmt = BlockFormat(lay.headers, include, lay.delim, lay.decimal, BLOCK_SIZE)
+    gz = source is None and _is_gz(path)
     if source is not None:
         size: int | None = len(source)
-    elif _is_gz(path):
-        size = _gzip_size_hint(path)
     else:
-        size = os.path.getsize(path)
+        size = _gzip_size_hint(path) if gz else os.path.getsize(path)
     rows = (size - lay.offset) / lay.row_bytes if size and lay.row_bytes else 0.0
     with _text_stream(path, source, len(include)) as stream:
-        return parse_blocks(stream, fmt, skip=lay.offset, rows_hint=max(rows, 0.0),
-                            size=None if _is_gz(path) else size, sha256=sha256)
+        return parse_blocks(stream, fmt, skip=lay.offset, rows_hint=max(rows, 0.0), size=size, exact=not gz,
+                            sha256=sha256)
 
 
 def _gzip_size_hint(path: str) -> int | None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 from concurrent.futures import Future, ThreadPoolExecutor
-from typing import Any, Iterator, Protocol
+from typing import Any, Generator, Protocol
 
 import numpy as np
 import pyarrow as pa
@@ -47,15 +47,17 @@ def _worker() -> ThreadPoolExecutor:
     return _POOL[1]
 
 
-def _fill(stream: _Stream, buf: bytearray, carry: bytes, sha256: _Hash | None) -> tuple[bytearray, int, bool]:
-    """``carry`` and then up to :data:`_BLOCK_BYTES` bytes of ``stream`` into ``buf`` (a larger
-    buffer when the carry is long); the new bytes are hashed.  Returns (buffer, bytes, at end)."""
+def _fill(stream: _Stream, buf: bytearray | None, carry: bytes, block: int,
+          sha256: _Hash | None) -> tuple[bytearray, int, bool]:
+    """``carry`` and then up to ``block`` bytes of ``stream`` into ``buf`` (a new buffer when
+    there is none or the carry is long); the new bytes are hashed.  Returns (buffer, bytes, at
+    end)."""
     c = len(carry)
-    if c + _BLOCK_BYTES > len(buf):
-        buf = bytearray(c + _BLOCK_BYTES)
+    if buf is None or c + block > len(buf):
+        buf = bytearray(c + block)
     mv = memoryview(buf)
     mv[:c] = carry
-    n, end = c, c + _BLOCK_BYTES
+    n, end = c, c + block
     while n < end:
         got = stream.readinto(mv[n:end])
         if not got:
@@ -81,11 +83,13 @@ def _line_end(buf: bytearray, n: int, lo: int) -> int:
         end = k
 
 
-def _line_blocks(stream: _Stream, sha256: _Hash | None, skip: int) -> Iterator[memoryview]:
-    """The stream's text after its first ``skip`` bytes, as blocks of whole lines (views of two
-    reused buffers: a block is valid until the next one is asked for)."""
-    bufs = [bytearray(_BLOCK_BYTES), bytearray(_BLOCK_BYTES)]
-    pending: Future | None = _worker().submit(_fill, stream, bufs[0], b"", sha256)
+def _line_blocks(stream: _Stream, sha256: _Hash | None, skip: int, block: int
+                 ) -> Generator[memoryview, None, None]:
+    """The stream's text after its first ``skip`` bytes, as blocks of whole lines of about
+    ``block`` bytes (views of two reused buffers: a block is valid until the next one is asked
+    for)."""
+    bufs: list[bytearray | None] = [None, None]  # the second one only for a text of more than a block
+    pending: Future | None = _worker().submit(_fill, stream, None, b"", block, sha256)
     i = 0
     try:
         while pending is not None:
@@ -96,7 +100,7 @@ def _line_blocks(stream: _Stream, sha256: _Hash | None, skip: int) -> Iterator[m
             cut = n if eof else max(_line_end(buf, n, lo), lo)
             if not eof:  # the next block is read (and hashed) while this one is parsed
                 carry = bytes(memoryview(buf)[cut:n])
-                pending = _worker().submit(_fill, stream, bufs[(i + 1) % 2], carry, sha256)
+                pending = _worker().submit(_fill, stream, bufs[(i + 1) % 2], carry, block, sha256)
             if cut > lo:
                 yield memoryview(buf)[lo:cut]
             skip -= lo
@@ -168,7 +172,7 @@ class BlockFormat:
 
 
 def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: float, size: int | None,
-                 sha256: _Hash | None) -> dict[str, np.ndarray] | None:
+                 exact: bool, sha256: _Hash | None) -> dict[str, np.ndarray] | None:
     """Parse the data lines of ``stream`` (after ``skip`` bytes of preamble, header and units
     row) into float64 columns named as ``fmt.include``.
 
@@ -183,7 +187,9 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
     rows_hint : float
         Estimated data rows (0: unknown).
     size : int or None
-        Bytes of text in all, when known (to project the rows when the hint was short).
+        Bytes of text in all, if known (a smaller text is read in one block).
+    exact : bool
+        Whether ``size`` is exact (then the rows are projected from it when the hint was short).
     sha256 : hashlib object, optional
         Updated with every byte of the stream, in order (also when None is returned).
 
@@ -193,16 +199,17 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
         None when a block does not parse as numbers (a text cell, a ragged row): the caller
         then reads the file with its tolerant reader, which names the row.
     """
+    block = min(_BLOCK_BYTES, max(size + 1, 1 << 20)) if size else _BLOCK_BYTES
     cols = _Columns(fmt.include, int(rows_hint * 1.1) + 1024)
     done = skip
-    blocks = _line_blocks(stream, sha256, skip)
+    blocks = _line_blocks(stream, sha256, skip, block)
     try:
-        for block in blocks:
-            table = fmt.table(block)
-            done += len(block)
+        for text in blocks:
+            table = fmt.table(text)
+            done += len(text)
             need = cols.rows + table.num_rows
             if need > cols.capacity:  # the hint was short: project from the bytes parsed so far
-                more = need * (size / done * 1.05 if size and done < size else 1.5)
+                more = need * (size / done * 1.05 if exact and size and done < size else 1.5)
                 cols.reserve(max(int(more), need))
             cols.add(table)
             del table
