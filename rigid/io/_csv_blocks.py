@@ -135,15 +135,14 @@ class _Columns:
             for a in self.arrays.values():
                 a.resize(rows, refcheck=False)  # no view of the arrays exists while they are filled
 
-    def add(self, table: pa.Table) -> None:
-        """Append a parsed block's float64 columns (its chunks copied straight in)."""
+    def put(self, table: pa.Table, at: int) -> None:
+        """Copy a parsed block's float64 columns (chunk by chunk) to rows ``at`` onwards."""
         for h, a in self.arrays.items():
-            r = self.rows
+            r = at
             for chunk in table.column(h).chunks:
                 k = len(chunk)
                 a[r : r + k] = chunk.to_numpy(zero_copy_only=False)  # nulls (empty cells) -> NaN
                 r += k
-        self.rows += table.num_rows
 
     def finish(self) -> dict[str, np.ndarray]:
         """The columns, trimmed to the rows read."""
@@ -203,18 +202,26 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
     cols = _Columns(fmt.include, int(rows_hint * 1.1) + 1024)
     done = skip
     blocks = _line_blocks(stream, sha256, skip, block)
+    copied: Future | None = None  # the last block's copy into the columns
     try:
         for text in blocks:
             table = fmt.table(text)
             done += len(text)
             need = cols.rows + table.num_rows
             if need > cols.capacity:  # the hint was short: project from the bytes parsed so far
+                if copied is not None:
+                    copied.result()
                 more = need * (size / done * 1.05 if exact and size and done < size else 1.5)
                 cols.reserve(max(int(more), need))
-            cols.add(table)
+            # copied by the worker (after it has read the next block) while that one is parsed
+            copied = _worker().submit(cols.put, table, cols.rows)
+            cols.rows = need
             del table
     except pa.ArrowInvalid:
         blocks.close()
         drain(stream, sha256)
         return None
+    finally:
+        if copied is not None:
+            copied.result()
     return cols.finish()
