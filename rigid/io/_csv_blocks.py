@@ -151,6 +151,22 @@ class _Columns:
         return self.arrays
 
 
+_POOLS: list[pa.MemoryPool] = []
+
+
+def _memory_pool() -> pa.MemoryPool:
+    """Where the blocks are parsed: jemalloc where pyarrow has it, which keeps a block's freed
+    memory for the next block (the system allocator hands it back to the kernel, which must then
+    zero it again for the next block: about 0.3 s of CPU on a 250 MiB file); what it keeps is
+    released at the end of the parse (:func:`parse_blocks`).  Else the system allocator."""
+    if not _POOLS:
+        try:
+            _POOLS.append(pa.jemalloc_memory_pool())
+        except NotImplementedError:  # a pyarrow built without jemalloc
+            _POOLS.append(pa.system_memory_pool())
+    return _POOLS[0]
+
+
 class BlockFormat:
     """How the data lines are parsed: every column's name, the ones read, delimiter, decimal."""
 
@@ -165,9 +181,7 @@ class BlockFormat:
         """One block of whole data lines parsed (ArrowInvalid when a cell is not a number or a
         row is ragged)."""
         return pacsv.read_csv(pa.py_buffer(block), read_options=self.read, parse_options=self.parse,
-                              convert_options=self.convert,
-                              # the system allocator hands freed blocks back at once
-                              memory_pool=pa.system_memory_pool())
+                              convert_options=self.convert, memory_pool=_memory_pool())
 
 
 def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: float, size: int | None,
@@ -224,4 +238,5 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
     finally:
         if copied is not None:
             copied.result()
+        _memory_pool().release_unused()  # the last block's memory, kept for a next block
     return cols.finish()
