@@ -200,7 +200,7 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
     rows_hint : float
         Estimated data rows (0: unknown).
     size : int or None
-        Bytes of text in all, if known (a smaller text is read in one block).
+        Bytes of text in all, if known (a text of less than 4 blocks is read in 4 smaller ones).
     exact : bool
         Whether ``size`` is exact (then the rows are projected from it when the hint was short).
     sha256 : hashlib object, optional
@@ -212,7 +212,8 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
         None when a block does not parse as numbers (a text cell, a ragged row): the caller
         then reads the file with its tolerant reader, which names the row.
     """
-    block = min(_BLOCK_BYTES, max(size + 1, 1 << 20)) if size else _BLOCK_BYTES
+    # a text of less than 4 blocks in 4 blocks of at least 1 MiB (its peak: a quarter of it per block)
+    block = min(_BLOCK_BYTES, max(size // 4 + 1, 1 << 20)) if size else _BLOCK_BYTES
     cols = _Columns(fmt.include, int(rows_hint * 1.1) + 1024)
     done = skip
     blocks = _line_blocks(stream, sha256, skip, block)
