@@ -10,6 +10,7 @@ import gzip
 import hashlib
 
 import numpy as np
+import pyarrow as pa
 import pytest
 
 import rigid.io._csv as C
@@ -185,16 +186,18 @@ def test_gzip_in_blocks_equals_plain(tmp_path, rng, blocks):
 
 
 def test_hash_of_every_path(tmp_path, rng):
-    """Source.sha256 is the file's SHA-256 on every CSV path: blocks, a date-time time column
-    (whole-file parse), no column selected."""
+    """Source.sha256 is the file's SHA-256 on every CSV path: blocks (from the file or from a
+    buffer of its bytes), a date-time time column (whole-file parse), no column selected."""
     x = _values(rng, 500, cols=2)
     x[:, 0] = np.arange(500) / 1000.0
     p = tmp_path / "a.csv"
     _write(p, x, header="t,z")
-    for kw in ({}, {"select": lambda name: False}):
+    for kw in ({}, {"select": lambda name: False}, {"source": pa.py_buffer(p.read_bytes())}):
         sha = hashlib.sha256()
-        C.read_csv(str(p), sha256=sha, **kw)
+        raw = C.read_csv(str(p), sha256=sha, **kw)
         assert sha.hexdigest() == _sha(p)
+        if "select" not in kw:
+            np.testing.assert_array_equal(raw.columns["z"], x[:, 1])
     d = tmp_path / "d.csv"
     d.write_text("Time,z\n" + "".join(f"2024-03-01 12:00:{i // 1000:02d}.{i % 1000:03d},{i}\n" for i in range(500)))
     sha = hashlib.sha256()
