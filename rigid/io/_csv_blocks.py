@@ -5,10 +5,10 @@ block ahead of the parser and hashes each block as it reads it (the file is read
 digest is of exactly its bytes).  A block ends after its last whole line that is not inside a
 quoted field; the rest is carried over to the next block.  Each block is parsed by pyarrow's
 multithreaded CSV reader with the column names and float64 types fixed, and its values are
-copied into float64 columns allocated once for the estimated row count (grown if the estimate
-was short, trimmed at the end).  At most two blocks of text and one block's parsed values exist
-beside the columns, and no page of the file stays in the process: the peak is about the
-columns plus a few blocks, whatever the file's size.
+copied (by the worker, while the next block is parsed) into float64 columns allocated once for
+the estimated row count (grown if the estimate was short, trimmed at the end).  At most two
+blocks of text and two blocks' parsed values exist beside the columns, and no page of the file
+stays in the process: the peak is about the columns plus a few blocks, whatever the file's size.
 """
 
 from __future__ import annotations
@@ -39,8 +39,9 @@ _POOL: tuple[int, ThreadPoolExecutor] | None = None
 
 
 def _worker() -> ThreadPoolExecutor:
-    """The thread that reads (and hashes) the next block while one is parsed: one per process,
-    started on first use; a forked worker starts its own."""
+    """The thread that reads (and hashes) the next block and copies the last parsed one while a
+    block is parsed: one per process, started on first use; a forked worker starts its own.
+    Its tasks run in the order given, which the block buffers' reuse relies on."""
     global _POOL
     if _POOL is None or _POOL[0] != os.getpid():
         _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="rigid-csv-read"))
