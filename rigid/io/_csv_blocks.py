@@ -41,7 +41,7 @@ _POOL: tuple[int, ThreadPoolExecutor] | None = None
 def _worker() -> ThreadPoolExecutor:
     """The thread that reads (and hashes) the next block and copies the last parsed one while a
     block is parsed: one per process, started on first use; a forked worker starts its own.
-    Its tasks run in the order given, which the block buffers' reuse relies on."""
+    Each read is asked for once the one before has ended: the text is hashed in order."""
     global _POOL
     if _POOL is None or _POOL[0] != os.getpid():
         _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="rigid-csv-read"))
