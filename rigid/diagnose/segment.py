@@ -170,25 +170,27 @@ def _dwells(f: FloatArray, valid: npt.NDArray[np.bool_], rate_hz: float, tol_rel
     idx = np.arange(0, f.size, stride)
     fd = np.ascontiguousarray(f[idx], dtype=np.float64)
     vd = np.ascontiguousarray(valid[idx], dtype=np.bool_)
+    scan = _dwell_runs
     if "numba" in sys.modules:  # compiled when the analysis has loaded numba (a standalone call does not)
-        from rigid.diagnose._dwell_kernel import dwell_runs
-
-        runs = [(int(a), int(b)) for a, b in dwell_runs(fd, vd, float(tol_abs_hz), float(tol_rel))]
-    else:
-        runs = _dwell_runs(fd, vd, tol_abs_hz, tol_rel)
+        from rigid.diagnose._dwell_kernel import dwell_runs as scan
+    runs = [(int(a), int(b)) for a, b in scan(fd, vd, float(tol_abs_hz), float(tol_rel))]
     min_len = min_dwell_s * rate_hz / stride
     return [(int(idx[a]), int(idx[b - 1]) + stride) for a, b in runs if b - a >= min_len]
 
 
-def _dwell_runs(fd: FloatArray, vd: npt.NDArray[np.bool_], tol_abs_hz: float, tol_rel: float) -> list[tuple[int, int]]:
-    """Runs (start, stop) of ``fd`` within tolerance of their running mean (``vd`` valid): the
-    loop :func:`rigid.diagnose._dwell_kernel.dwell_runs` compiles."""
-    runs: list[tuple[int, int]] = []
+def _dwell_runs(fd, vd, tol_abs_hz, tol_rel):  # noqa: ANN001, ANN202 - also compiled by numba
+    """Runs ``(start, stop)`` (rows of the result) of the decimated frequency ``fd`` where it
+    stays within ``max(tol_abs_hz, tol_rel * mean)`` of the run's running mean, ``vd`` valid.
+    The plain loop: :mod:`rigid.diagnose._dwell_kernel` compiles this very function."""
+    m = fd.size
+    out = np.empty((m + 1, 2), np.int64)
+    k = 0
     start, acc, cnt = -1, 0.0, 0
-    for j in range(fd.size):
+    for j in range(m):
         if not vd[j]:
             if start >= 0:
-                runs.append((start, j))
+                out[k, 0], out[k, 1] = start, j
+                k += 1
             start, acc, cnt = -1, 0.0, 0
             continue
         if start >= 0:
@@ -196,11 +198,13 @@ def _dwell_runs(fd: FloatArray, vd: npt.NDArray[np.bool_], tol_abs_hz: float, to
             if abs(fd[j] - mean) <= max(tol_abs_hz, tol_rel * mean):
                 acc, cnt = acc + fd[j], cnt + 1
                 continue
-            runs.append((start, j))
-        start, acc, cnt = j, float(fd[j]), 1
+            out[k, 0], out[k, 1] = start, j
+            k += 1
+        start, acc, cnt = j, fd[j], 1
     if start >= 0:
-        runs.append((start, fd.size))
-    return runs
+        out[k, 0], out[k, 1] = start, m
+        k += 1
+    return out[:k]
 
 
 def _chirp_kind(t: FloatArray, f: FloatArray) -> str:

@@ -54,6 +54,6 @@ def test_dwell_runs_equal_the_python_loop(seed: int) -> None:
     for tol_rel, tol_abs, min_s in ((0.01, 0.02, 2.0), (0.002, 0.0, 0.5), (0.05, 0.1, 0.0)):
         assert _dwells(f, valid, fs, tol_rel, tol_abs, min_s) == _reference(f, valid, fs, tol_rel, tol_abs, min_s)
         fd, vd = f[::5].copy(), valid[::5].copy()
-        assert [tuple(r) for r in dwell_runs(fd, vd, tol_abs, tol_rel).tolist()] == _dwell_runs(fd, vd, tol_abs, tol_rel)
+        assert dwell_runs(fd, vd, tol_abs, tol_rel).tolist() == _dwell_runs(fd, vd, tol_abs, tol_rel).tolist()
     assert _dwells(f, np.zeros(n, bool), fs, 0.01, 0.02, 2.0) == []
     assert _dwells(np.full(n, 3.0), np.ones(n, bool), fs, 0.01, 0.02, 2.0) == [(0, n)]
