@@ -1,0 +1,270 @@
+"""Compiled parse of a CSV block of plain decimal numbers into float64 (numba, private;
+:mod:`rigid.io._csv_blocks`).
+
+The kernel reads the lines of a block byte by byte and converts each kept cell straight into
+its float64, correctly rounded (the value Python's ``float`` and pyarrow give):
+
+- a cell of at most 19 significant digits whose value and power of ten are exact doubles
+  (significand <= 2**53, power within 1e±22) is one IEEE multiplication or division (Clinger's
+  fast path);
+- any other cell of at most 19 significant digits goes through the Eisel-Lemire algorithm: the
+  significand times a 128-bit approximation of the power of ten, which either proves the
+  rounded result or says it cannot (a halfway case, a wide error band, a subnormal or
+  out-of-range result);
+- what the two cannot settle (and a cell of more than 19 significant digits) is listed, and its
+  text is converted by Python's ``float`` after the kernel (:func:`parse_block`).
+
+Grammar of a cell: an optional sign, digits with at most one decimal mark (at least one digit),
+an optional exponent (``e``/``E``, an optional sign, at least one digit); an empty cell is NaN,
+as pyarrow's null.  Anything else in a block (a quote, a space, a letter, a blank or ragged
+line, a lone carriage return, a text cell) makes the kernel give the block up, and the caller
+parses it as before (pyarrow, then the tolerant reader that names the row): the kernel accepts
+a subset of what pyarrow accepts, and gives the same values for it
+(``tests/io/test_csv_kernel.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["MIN_EXP10", "POW10_HI", "POW10_LO", "OK", "GIVE_UP", "parse_lines", "parse_block"]
+
+#: the powers of ten of the Eisel-Lemire table: 10**MIN_EXP10 ... 10**MAX_EXP10 (beyond them a
+#: 19-digit significand is 0 or inf, which Python's ``float`` gives)
+MIN_EXP10, MAX_EXP10 = -348, 347
+
+#: the kernel's status: every line parsed / the block given up (the caller parses it otherwise)
+OK, GIVE_UP = 0, 1
+
+
+def _pow10_table() -> tuple[np.ndarray, np.ndarray]:
+    """The 128-bit mantissas of 10**e, e = MIN_EXP10 ... MAX_EXP10, normalised to [2**127,
+    2**128) and rounded down (exact integers: ``10**e`` for e >= 0, ``2**k // 10**-e`` below):
+    the high and low 64 bits."""
+    hi = np.empty(MAX_EXP10 - MIN_EXP10 + 1, np.uint64)
+    lo = np.empty_like(hi)
+    for i, e in enumerate(range(MIN_EXP10, MAX_EXP10 + 1)):
+        if e >= 0:
+            v = 10**e
+            m = v << (128 - v.bit_length()) if v.bit_length() <= 128 else v >> (v.bit_length() - 128)
+        else:
+            d = 10**-e
+            m = (1 << (d.bit_length() + 127)) // d  # in [2**127, 2**128): 2**(b-1) <= d < 2**b
+        hi[i], lo[i] = m >> 64, m & ((1 << 64) - 1)
+    return hi, lo
+
+
+POW10_HI, POW10_LO = _pow10_table()
+#: 1e0 ... 1e22: the powers of ten that are exact doubles
+_EXACT_POW10 = np.array([10.0**k for k in range(23)])
+
+_U32 = np.uint64(0xFFFFFFFF)
+_S32 = np.uint64(32)
+_TWO53 = np.uint64(1 << 53)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _mul128(a, b):  # noqa: ANN001, ANN202 - numba kernel
+    """The 128-bit product of two uint64: (high, low)."""
+    a0, a1 = a & _U32, a >> _S32
+    b0, b1 = b & _U32, b >> _S32
+    p00, p01, p10, p11 = a0 * b0, a0 * b1, a1 * b0, a1 * b1
+    mid = (p00 >> _S32) + (p01 & _U32) + (p10 & _U32)
+    return p11 + (p01 >> _S32) + (p10 >> _S32) + (mid >> _S32), (mid << _S32) | (p00 & _U32)
+
+
+@njit(cache=True, nogil=True)
+def _eisel_lemire(man, exp10, pow_hi, pow_lo):  # noqa: ANN001, ANN202 - numba kernel
+    """``man * 10**exp10`` (man > 0) correctly rounded to a normal double: (True, value), or
+    (False, 0.0) when the 128-bit product cannot prove the rounding or the result is subnormal
+    or out of range (then the exact conversion decides)."""
+    if exp10 < MIN_EXP10 or exp10 > MAX_EXP10:
+        return False, 0.0
+    clz = 0
+    for s in (32, 16, 8, 4, 2, 1):  # leading zeros; the significand normalised to bit 63
+        if man < (np.uint64(1) << np.uint64(64 - s)):
+            man = man << np.uint64(s)
+            clz += s
+    exp2 = ((217706 * exp10) >> 16) + 64 + 1023 - clz  # floor(exp10 * log2(10)) + ...
+    k = exp10 - MIN_EXP10
+    x_hi, x_lo = _mul128(man, pow_hi[k])
+    mask = np.uint64(0x1FF)
+    if (x_hi & mask) == mask and x_lo + man < man:  # the product's error could carry into x_hi
+        y_hi, y_lo = _mul128(man, pow_lo[k])
+        m_hi, m_lo = x_hi, x_lo + y_hi
+        if m_lo < x_lo:
+            m_hi += np.uint64(1)
+        if (m_hi & mask) == mask and m_lo + np.uint64(1) == np.uint64(0) and y_lo + man < man:
+            return False, 0.0
+        x_hi, x_lo = m_hi, m_lo
+    msb = x_hi >> np.uint64(63)
+    mant = x_hi >> (msb + np.uint64(9))  # 54 bits
+    exp2 -= 1 - np.int64(msb)
+    if x_lo == 0 and (x_hi & mask) == 0 and (mant & np.uint64(3)) == np.uint64(1):
+        return False, 0.0  # halfway between two doubles, as far as 128 bits can tell
+    mant = (mant + (mant & np.uint64(1))) >> np.uint64(1)  # to 53 bits, to nearest
+    if mant >> np.uint64(53):
+        mant = mant >> np.uint64(1)
+        exp2 += 1
+    if exp2 <= 0 or exp2 >= 0x7FF:
+        return False, 0.0
+    return True, np.ldexp(np.float64(mant), exp2 - 1075)
+
+
+@njit(cache=True, nogil=True)
+def parse_lines(buf, slot, delim, dec, out, slow, pow_hi, pow_lo):  # noqa: ANN001, ANN201 - numba kernel
+    """Parse every line of ``buf`` (uint8: whole lines, the last one with or without its end).
+
+    ``slot[f]`` is the row of ``out`` that field ``f`` of a line goes to (-1: not kept);
+    ``out[slot, row]`` receives the values.  A kept cell the kernel cannot convert exactly is
+    listed in ``slow`` (row, slot, start, end of its text).  Returns (status, lines, listed):
+    :data:`GIVE_UP` as soon as the block holds anything outside the kernel's grammar, or more
+    lines than ``out`` has columns, or more cells to list than ``slow`` has rows."""
+    n = buf.size
+    n_fields = slot.size
+    cap, cap_slow = out.shape[1], slow.shape[0]
+    ten = np.uint64(10)
+    i = 0
+    r = 0
+    n_slow = 0
+    while i < n:
+        if r >= cap or buf[i] == 10 or buf[i] == 13:  # no room, or a blank line
+            return GIVE_UP, r, n_slow
+        f = 0
+        while True:
+            j = slot[f]
+            start = i
+            if j < 0:  # a column not kept: skipped up to its end
+                while i < n:
+                    c = buf[i]
+                    if c == delim or c == 10 or c == 13:
+                        break
+                    if c == 34:  # a quoted field: pyarrow's
+                        return GIVE_UP, r, n_slow
+                    i += 1
+            else:
+                neg = False
+                if i < n and (buf[i] == 45 or buf[i] == 43):
+                    neg = buf[i] == 45
+                    i += 1
+                w = np.uint64(0)
+                digits = 0  # significant digits in w
+                q = 0  # the value is w * 10**q
+                seen = False  # any digit
+                exact = True  # no nonzero digit dropped
+                while i < n and 48 <= buf[i] <= 57:
+                    d = np.uint64(buf[i] - 48)
+                    seen = True
+                    if digits < 19:
+                        if w != 0 or d != 0:
+                            w = w * ten + d
+                            digits += 1
+                    else:
+                        q += 1
+                        if d != 0:
+                            exact = False
+                    i += 1
+                if i < n and buf[i] == dec:
+                    i += 1
+                    while i < n and 48 <= buf[i] <= 57:
+                        d = np.uint64(buf[i] - 48)
+                        seen = True
+                        if digits < 19:
+                            if w != 0 or d != 0:
+                                w = w * ten + d
+                                digits += 1
+                            q -= 1
+                        elif d != 0:
+                            exact = False
+                        i += 1
+                if seen and i < n and (buf[i] == 101 or buf[i] == 69):
+                    i += 1
+                    eneg = False
+                    if i < n and (buf[i] == 45 or buf[i] == 43):
+                        eneg = buf[i] == 45
+                        i += 1
+                    e = 0
+                    edigits = 0
+                    while i < n and 48 <= buf[i] <= 57:
+                        if e < 100_000:
+                            e = e * 10 + (buf[i] - 48)
+                        edigits += 1
+                        i += 1
+                    if edigits == 0:
+                        return GIVE_UP, r, n_slow
+                    q += -e if eneg else e
+                if i < n and buf[i] != delim and buf[i] != 10 and buf[i] != 13:
+                    return GIVE_UP, r, n_slow  # a character outside the grammar
+                if not seen:
+                    if i > start:  # a sign or a decimal mark alone
+                        return GIVE_UP, r, n_slow
+                    out[j, r] = np.nan  # an empty cell: pyarrow's null
+                else:
+                    ok = True
+                    v = 0.0
+                    if not exact:
+                        ok = False
+                    elif w == 0:
+                        v = 0.0
+                    elif w <= _TWO53 and -22 <= q <= 22:
+                        v = np.float64(w)
+                        v = v * _EXACT_POW10[q] if q >= 0 else v / _EXACT_POW10[-q]
+                    else:
+                        ok, v = _eisel_lemire(w, q, pow_hi, pow_lo)
+                    if ok:
+                        out[j, r] = -v if neg else v
+                    else:
+                        if n_slow >= cap_slow:
+                            return GIVE_UP, r, n_slow
+                        slow[n_slow, 0] = r
+                        slow[n_slow, 1] = j
+                        slow[n_slow, 2] = start
+                        slow[n_slow, 3] = i
+                        n_slow += 1
+            # the end of the field
+            if i < n and buf[i] == delim:
+                i += 1
+                f += 1
+                if f >= n_fields:
+                    return GIVE_UP, r, n_slow  # more fields than the header
+                continue
+            if f != n_fields - 1:
+                return GIVE_UP, r, n_slow  # fewer fields than the header
+            if i < n:
+                if buf[i] == 13:
+                    if i + 1 >= n or buf[i + 1] != 10:
+                        return GIVE_UP, r, n_slow  # a lone carriage return
+                    i += 1
+                i += 1
+            r += 1
+            break
+    return OK, r, n_slow
+
+
+def parse_block(text: memoryview, slot: np.ndarray, delim: str, dec: str, n_out: int,
+                out: np.ndarray | None = None) -> np.ndarray | None:
+    """The kept columns of a block of whole lines as an ``(n_out, lines)`` float64 array (the
+    first columns of ``out`` when it has room), or None when the kernel gives the block up."""
+    buf = np.frombuffer(text, np.uint8)
+    lines = _count_lines(buf) if buf.size else 0
+    if out is None or out.shape[0] != n_out or out.shape[1] < lines:
+        out = np.empty((n_out, lines))
+    slow = np.empty((min(lines, 1 << 16) + 1, 4), np.int64)
+    status, rows, n_slow = parse_lines(buf, slot, ord(delim), ord(dec), out, slow, POW10_HI, POW10_LO)
+    if status != OK:
+        return None
+    for r, j, s, e in slow[:n_slow].tolist():
+        cell = bytes(buf[s:e])
+        out[j, r] = float(cell if dec == "." else cell.replace(dec.encode(), b"."))  # a subset of float()'s grammar
+    return out[:, :rows]
+
+
+@njit(cache=True, nogil=True)
+def _count_lines(buf):  # noqa: ANN001, ANN202 - numba kernel
+    """Lines of a (non-empty) block: its line feeds, plus one for a last line without its end."""
+    k = 0
+    for c in buf:
+        if c == 10:
+            k += 1
+    return k + (buf[buf.size - 1] != 10)
