@@ -3,8 +3,11 @@
 The text is read in blocks of about :data:`_BLOCK_BYTES` by a worker thread that stays one
 block ahead of the parser and hashes each block as it reads it (the file is read once; the
 digest is of exactly its bytes).  A block ends after its last whole line that is not inside a
-quoted field; the rest is carried over to the next block.  Each block is parsed by pyarrow's
-multithreaded CSV reader with the column names and float64 types fixed, and its values are
+quoted field; the rest is carried over to the next block.  Each block is parsed by the
+compiled kernel of :mod:`rigid.io._csv_kernel` (plain decimal numbers, correctly rounded, straight
+into float64), or, when the kernel gives a block up (a quote, a space, a text cell...) or the
+text is small, by pyarrow's multithreaded CSV reader with the column names and float64 types
+fixed (the same values: the kernel's grammar is a subset of pyarrow's).  Its values are
 copied (by the worker, while the next block is parsed) into float64 columns allocated once for
 the estimated row count (grown if the estimate was short, trimmed at the end).  At most two
 blocks of text and two blocks' parsed values exist beside the columns, and no page of the file
@@ -25,6 +28,11 @@ __all__ = ["parse_blocks", "drain", "BlockFormat"]
 
 #: bytes of text per block (16 MiB: 10 % of a 30-min 1 kHz log's columns; tests set it smaller)
 _BLOCK_BYTES = 16 << 20
+#: a text of at least this many bytes (or of unknown size) is parsed by the compiled kernel
+#: (below it pyarrow's parse takes a few ms, less than loading the kernel; tests set it to 0)
+_KERNEL_MIN_BYTES = 8 << 20
+#: blocks the kernel may give up before the rest of the text goes straight to pyarrow
+_KERNEL_GIVE_UPS = 2
 
 
 class _Hash(Protocol):
@@ -46,6 +54,18 @@ def _worker() -> ThreadPoolExecutor:
     if _POOL is None or _POOL[0] != os.getpid():
         _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="rigid-csv-read"))
     return _POOL[1]
+
+
+_PARSER: tuple[int, ThreadPoolExecutor] | None = None
+
+
+def _parser() -> ThreadPoolExecutor:
+    """The thread that parses the second half of a block while the caller parses the first:
+    one per process, started on first use."""
+    global _PARSER
+    if _PARSER is None or _PARSER[0] != os.getpid():
+        _PARSER = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="rigid-csv-parse"))
+    return _PARSER[1]
 
 
 def _fill(stream: _Stream, buf: bytearray | None, carry: bytes, block: int,
@@ -88,7 +108,8 @@ def _line_blocks(stream: _Stream, sha256: _Hash | None, skip: int, block: int
                  ) -> Generator[memoryview, None, None]:
     """The stream's text after its first ``skip`` bytes, as blocks of whole lines of about
     ``block`` bytes (views of two reused buffers: a block is valid until the next one is asked
-    for)."""
+    for).  Every block ends in a line feed: one is added after a last line without one (in the
+    buffer, after the bytes hashed; a read that ends early leaves room for it)."""
     bufs: list[bytearray | None] = [None, None]  # the second one only for a text of more than a block
     pending: Future | None = _worker().submit(_fill, stream, None, b"", block, sha256)
     i = 0
@@ -99,6 +120,9 @@ def _line_blocks(stream: _Stream, sha256: _Hash | None, skip: int, block: int
             bufs[i % 2] = buf
             lo = min(skip, n)  # preamble bytes in this buffer: dropped, not parsed
             cut = n if eof else max(_line_end(buf, n, lo), lo)
+            if eof and cut > lo and buf[cut - 1] != 10:  # n < len(buf) at the end of the text
+                buf[cut] = 10
+                cut += 1
             if not eof:  # the next block is read (and hashed) while this one is parsed
                 carry = bytes(memoryview(buf)[cut:n])
                 pending = _worker().submit(_fill, stream, bufs[(i + 1) % 2], carry, block, sha256)
@@ -145,6 +169,11 @@ class _Columns:
                 a[r : r + k] = chunk.to_numpy(zero_copy_only=False)  # nulls (empty cells) -> NaN
                 r += k
 
+    def put_values(self, values: np.ndarray, at: int) -> None:
+        """Copy a block's ``(columns, lines)`` values (the kernel's) to rows ``at`` onwards."""
+        for a, v in zip(self.arrays.values(), values):
+            a[at : at + v.size] = v
+
     def finish(self) -> dict[str, np.ndarray]:
         """The columns, trimmed to the rows read."""
         for a in self.arrays.values():
@@ -173,6 +202,13 @@ class BlockFormat:
 
     def __init__(self, headers: list[str], include: list[str], delim: str, decimal: str, pa_block: int) -> None:
         self.include = include
+        self.delim, self.decimal = delim, decimal
+        where = {h: k for k, h in enumerate(include)}
+        #: each field's row in the kernel's values (-1: not kept); None: the kernel cannot say
+        #: which field a name is (a header twice) or read the delimiter (not one ASCII byte)
+        self.slot: np.ndarray | None = np.array([where.get(h, -1) for h in headers], np.int64)
+        if len(set(headers)) != len(headers) or not all(len(c.encode()) == 1 for c in (delim, decimal)):
+            self.slot = None
         self.read = pacsv.ReadOptions(column_names=headers, block_size=pa_block, use_threads=True)
         self.parse = pacsv.ParseOptions(delimiter=delim)
         self.convert = pacsv.ConvertOptions(include_columns=include, decimal_point=decimal,
@@ -183,6 +219,15 @@ class BlockFormat:
         row is ragged)."""
         return pacsv.read_csv(pa.py_buffer(block), read_options=self.read, parse_options=self.parse,
                               convert_options=self.convert, memory_pool=_memory_pool())
+
+    def values(self, block: memoryview, scratch: np.ndarray | None) -> np.ndarray | None:
+        """One block of whole data lines (the last one ending in a line feed) parsed by the
+        compiled kernel into ``(columns, lines)`` float64 (two halves at once, in ``scratch``
+        when it has room), or None when the kernel gives it up."""
+        from rigid.io._csv_kernel import parse_block
+
+        assert self.slot is not None
+        return parse_block(block, self.slot, self.delim, self.decimal, len(self.include), scratch, _parser())
 
 
 def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: float, size: int | None,
@@ -219,20 +264,35 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
     done = skip
     blocks = _line_blocks(stream, sha256, skip, block)
     copied: Future | None = None  # the last block's copy into the columns
+    give_ups = 0 if fmt.slot is not None and (size is None or size >= _KERNEL_MIN_BYTES) else _KERNEL_GIVE_UPS
+    # the kernel's values of the last two blocks (one is being copied while the next is parsed:
+    # the copy of block i ends before block i + 2 is read, both being the worker's, in order)
+    scratch: list[np.ndarray | None] = [None, None]
     try:
-        for text in blocks:
-            table = fmt.table(text)
+        for i, text in enumerate(blocks):
+            values = fmt.values(text, scratch[i % 2]) if give_ups < _KERNEL_GIVE_UPS else None
+            if values is None:
+                give_ups += 1
+                table = fmt.table(text)
+                lines = table.num_rows
+            else:
+                scratch[i % 2] = values.base
+                lines = values.shape[1]
             done += len(text)
-            need = cols.rows + table.num_rows
+            need = cols.rows + lines
             if need > cols.capacity:  # the hint was short: project from the bytes parsed so far
                 if copied is not None:
                     copied.result()
                 more = need * (size / done * 1.05 if exact and size and done < size else 1.5)
                 cols.reserve(max(int(more), need))
             # copied by the worker (after it has read the next block) while that one is parsed
-            copied = _worker().submit(cols.put, table, cols.rows)
+            if values is None:
+                copied = _worker().submit(cols.put, table, cols.rows)
+                del table
+            else:
+                copied = _worker().submit(cols.put_values, values, cols.rows)
             cols.rows = need
-            del table
+            del values
     except pa.ArrowInvalid:
         blocks.close()
         drain(stream, sha256)

@@ -25,6 +25,8 @@ a subset of what pyarrow accepts, and gives the same values for it
 
 from __future__ import annotations
 
+from concurrent.futures import Executor
+
 import numpy as np
 from numba import njit
 
@@ -113,30 +115,34 @@ def _eisel_lemire(man, exp10, pow_hi, pow_lo):  # noqa: ANN001, ANN202 - numba k
 
 
 @njit(cache=True, nogil=True)
-def parse_lines(buf, slot, delim, dec, out, slow, pow_hi, pow_lo):  # noqa: ANN001, ANN201 - numba kernel
-    """Parse every line of ``buf`` (uint8: whole lines, the last one with or without its end).
+def parse_lines(buf, slot, delim, dec, out, at, slow, pow_hi, pow_lo):  # noqa: ANN001, ANN201 - numba kernel
+    """Parse every line of ``buf`` (uint8: whole lines, the last one ending in a line feed,
+    which every inner loop stops at: no loop tests the end of the buffer).
 
-    ``slot[f]`` is the row of ``out`` that field ``f`` of a line goes to (-1: not kept);
-    ``out[slot, row]`` receives the values.  A kept cell the kernel cannot convert exactly is
-    listed in ``slow`` (row, slot, start, end of its text).  Returns (status, lines, listed):
+    ``slot[f]`` is the row of ``out`` that field ``f`` of a line goes to (-1: not kept); line
+    ``k`` goes to column ``at + k`` of ``out``.  A kept cell the kernel cannot convert exactly is
+    listed in ``slow`` (line, slot, start, end of its text).  Returns (status, lines, listed):
     :data:`GIVE_UP` as soon as the block holds anything outside the kernel's grammar, or more
-    lines than ``out`` has columns, or more cells to list than ``slow`` has rows."""
+    lines than ``out`` has room for, or more cells to list than ``slow`` has rows."""
     n = buf.size
     n_fields = slot.size
-    cap, cap_slow = out.shape[1], slow.shape[0]
-    ten = np.uint64(10)
+    room, cap_slow = out.shape[1] - at, slow.shape[0]
+    ten, nine = np.uint64(10), np.uint64(9)
+    if n > 0 and buf[n - 1] != 10:
+        return GIVE_UP, 0, 0
     i = 0
     r = 0
     n_slow = 0
     while i < n:
-        if r >= cap or buf[i] == 10 or buf[i] == 13:  # no room, or a blank line
+        c = buf[i]
+        if r >= room or c == 10 or c == 13:  # no room, or a blank line
             return GIVE_UP, r, n_slow
         f = 0
         while True:
             j = slot[f]
             start = i
             if j < 0:  # a column not kept: skipped up to its end
-                while i < n:
+                while True:
                     c = buf[i]
                     if c == delim or c == 10 or c == 13:
                         break
@@ -144,67 +150,80 @@ def parse_lines(buf, slot, delim, dec, out, slow, pow_hi, pow_lo):  # noqa: ANN0
                         return GIVE_UP, r, n_slow
                     i += 1
             else:
-                neg = False
-                if i < n and (buf[i] == 45 or buf[i] == 43):
-                    neg = buf[i] == 45
+                c = buf[i]
+                neg = c == 45
+                if neg or c == 43:
                     i += 1
                 w = np.uint64(0)
-                digits = 0  # significant digits in w
                 q = 0  # the value is w * 10**q
                 seen = False  # any digit
-                exact = True  # no nonzero digit dropped
-                while i < n and 48 <= buf[i] <= 57:
-                    d = np.uint64(buf[i] - 48)
-                    seen = True
-                    if digits < 19:
-                        if w != 0 or d != 0:
-                            w = w * ten + d
-                            digits += 1
+                point = False  # the decimal mark passed
+                while True:  # leading zeros (a decimal mark among them): not significant
+                    c = buf[i]
+                    if c == 48:
+                        seen = True
+                        if point:
+                            q -= 1
+                        i += 1
+                    elif c == dec and not point:
+                        point = True
+                        i += 1
                     else:
-                        q += 1
-                        if d != 0:
-                            exact = False
-                    i += 1
-                if i < n and buf[i] == dec:
-                    i += 1
-                    while i < n and 48 <= buf[i] <= 57:
-                        d = np.uint64(buf[i] - 48)
+                        break
+                digits = 0  # significant digits in w
+                exact = True  # no nonzero digit dropped
+                while True:
+                    c = buf[i]
+                    d = np.uint64(c - 48)
+                    if d <= nine:
                         seen = True
                         if digits < 19:
-                            if w != 0 or d != 0:
-                                w = w * ten + d
-                                digits += 1
-                            q -= 1
-                        elif d != 0:
-                            exact = False
+                            w = w * ten + d
+                            digits += 1
+                            if point:
+                                q -= 1
+                        else:
+                            if not point:
+                                q += 1
+                            if d != 0:
+                                exact = False
                         i += 1
-                if seen and i < n and (buf[i] == 101 or buf[i] == 69):
+                    elif c == dec and not point:
+                        point = True
+                        i += 1
+                    else:
+                        break
+                if seen and (c == 101 or c == 69):  # an exponent
                     i += 1
-                    eneg = False
-                    if i < n and (buf[i] == 45 or buf[i] == 43):
-                        eneg = buf[i] == 45
+                    c = buf[i]
+                    eneg = c == 45
+                    if eneg or c == 43:
                         i += 1
                     e = 0
                     edigits = 0
-                    while i < n and 48 <= buf[i] <= 57:
+                    while True:
+                        d = np.uint64(buf[i] - 48)
+                        if d > nine:
+                            break
                         if e < 100_000:
-                            e = e * 10 + (buf[i] - 48)
+                            e = e * 10 + np.int64(d)
                         edigits += 1
                         i += 1
                     if edigits == 0:
                         return GIVE_UP, r, n_slow
                     q += -e if eneg else e
-                if i < n and buf[i] != delim and buf[i] != 10 and buf[i] != 13:
+                    c = buf[i]
+                if c != delim and c != 10 and c != 13:
                     return GIVE_UP, r, n_slow  # a character outside the grammar
                 if not seen:
                     if i > start:  # a sign or a decimal mark alone
                         return GIVE_UP, r, n_slow
-                    out[j, r] = np.nan  # an empty cell: pyarrow's null
+                    out[j, at + r] = np.nan  # an empty cell: pyarrow's null
                 else:
-                    ok = True
+                    ok = exact
                     v = 0.0
                     if not exact:
-                        ok = False
+                        pass
                     elif w == 0:
                         v = 0.0
                     elif w <= _TWO53 and -22 <= q <= 22:
@@ -213,7 +232,7 @@ def parse_lines(buf, slot, delim, dec, out, slow, pow_hi, pow_lo):  # noqa: ANN0
                     else:
                         ok, v = _eisel_lemire(w, q, pow_hi, pow_lo)
                     if ok:
-                        out[j, r] = -v if neg else v
+                        out[j, at + r] = -v if neg else v
                     else:
                         if n_slow >= cap_slow:
                             return GIVE_UP, r, n_slow
@@ -223,7 +242,8 @@ def parse_lines(buf, slot, delim, dec, out, slow, pow_hi, pow_lo):  # noqa: ANN0
                         slow[n_slow, 3] = i
                         n_slow += 1
             # the end of the field
-            if i < n and buf[i] == delim:
+            c = buf[i]
+            if c == delim:
                 i += 1
                 f += 1
                 if f >= n_fields:
@@ -231,40 +251,67 @@ def parse_lines(buf, slot, delim, dec, out, slow, pow_hi, pow_lo):  # noqa: ANN0
                 continue
             if f != n_fields - 1:
                 return GIVE_UP, r, n_slow  # fewer fields than the header
-            if i < n:
-                if buf[i] == 13:
-                    if i + 1 >= n or buf[i + 1] != 10:
-                        return GIVE_UP, r, n_slow  # a lone carriage return
-                    i += 1
+            if c == 13:
+                if buf[i + 1] != 10:
+                    return GIVE_UP, r, n_slow  # a lone carriage return
                 i += 1
+            i += 1
             r += 1
             break
     return OK, r, n_slow
 
 
+#: a block of at least this many bytes is parsed in two halves at once (when given a pool)
+SPLIT_BYTES = 1 << 20
+
+
 def parse_block(text: memoryview, slot: np.ndarray, delim: str, dec: str, n_out: int,
-                out: np.ndarray | None = None) -> np.ndarray | None:
-    """The kept columns of a block of whole lines as an ``(n_out, lines)`` float64 array (the
-    first columns of ``out`` when it has room), or None when the kernel gives the block up."""
+                scratch: np.ndarray | None = None, pool: Executor | None = None) -> np.ndarray | None:
+    """The kept columns of a block of whole lines (the last one ending in a line feed) as an
+    ``(n_out, lines)`` float64 array (the first columns of ``scratch`` when it has room; row
+    ``slot[f]`` is field ``f``'s column), or None when the kernel gives the block up.  A large
+    block is parsed in two halves at once, the second one by ``pool``."""
     buf = np.frombuffer(text, np.uint8)
-    lines = _count_lines(buf) if buf.size else 0
-    if out is None or out.shape[0] != n_out or out.shape[1] < lines:
-        out = np.empty((n_out, lines))
-    slow = np.empty((min(lines, 1 << 16) + 1, 4), np.int64)
-    status, rows, n_slow = parse_lines(buf, slot, ord(delim), ord(dec), out, slow, POW10_HI, POW10_LO)
+    cut = _next_line(buf, buf.size // 2) if pool is not None and buf.size >= SPLIT_BYTES else buf.size
+    head, tail = buf[:cut], buf[cut:]
+    n_head, n_tail = _count_lines(head), _count_lines(tail)
+    out = scratch
+    if out is None or out.shape[0] != n_out or out.shape[1] < n_head + n_tail:
+        out = np.empty((n_out, n_head + n_tail))
+    later = pool.submit(_parse_part, tail, slot, delim, dec, out, n_head) if tail.size and pool else None
+    try:
+        done = _parse_part(head, slot, delim, dec, out, 0)
+    finally:
+        done_tail = later.result() if later is not None else True
+    return out[:, : n_head + n_tail] if done and done_tail else None
+
+
+def _parse_part(buf: np.ndarray, slot: np.ndarray, delim: str, dec: str, store: np.ndarray, at: int) -> bool:
+    """One part of :func:`parse_block`: the kernel, then Python's ``float`` for the cells it
+    listed; False when the kernel gives the part up."""
+    slow = np.empty((min(buf.size // 2, 1 << 16) + 1, 4), np.int64)
+    status, _, n_slow = parse_lines(buf, slot, ord(delim), ord(dec), store, at, slow, POW10_HI, POW10_LO)
     if status != OK:
-        return None
+        return False
     for r, j, s, e in slow[:n_slow].tolist():
         cell = bytes(buf[s:e])
-        out[j, r] = float(cell if dec == "." else cell.replace(dec.encode(), b"."))  # a subset of float()'s grammar
-    return out[:, :rows]
+        store[j, at + r] = float(cell if dec == "." else cell.replace(dec.encode(), b"."))  # a subset of float()'s grammar
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _next_line(buf, at):  # noqa: ANN001, ANN202 - numba kernel
+    """Where the line after position ``at`` starts (the size of ``buf`` when none does)."""
+    for i in range(at, buf.size):
+        if buf[i] == 10:
+            return i + 1
+    return buf.size
 
 
 @njit(cache=True, nogil=True)
 def _count_lines(buf):  # noqa: ANN001, ANN202 - numba kernel
-    """Lines of a (non-empty) block: its line feeds, plus one for a last line without its end."""
+    """The line feeds in ``buf``."""
     k = 0
     for c in buf:
-        if c == 10:
-            k += 1
-    return k + (buf[buf.size - 1] != 10)
+        k += c == 10
+    return k

@@ -20,22 +20,31 @@ from rigid.io import load_sweep, save_sweep
 from tests.io.conftest import synthetic_frame, synthetic_rig
 
 
-@pytest.fixture
-def blocks(monkeypatch):
-    """Small blocks, and a count of the blocks parsed; the tolerant whole-file reader is
-    forbidden (the fast path must do the file on its own)."""
+@pytest.fixture(params=["pyarrow", "kernel"])
+def blocks(request, monkeypatch):
+    """Small blocks parsed by pyarrow or by the compiled kernel (which hands what it gives up
+    to pyarrow), and the sizes of the blocks parsed, once each; the tolerant whole-file reader
+    is forbidden (the fast path must do the file on its own)."""
     seen: list[int] = []
-    real = B.BlockFormat.table
+    real, real_values = B.BlockFormat.table, B.BlockFormat.values
 
     def spy(self, text):
         seen.append(len(text))
         return real(self, text)
 
+    def spy_values(self, text, scratch):
+        got = real_values(self, text, scratch)
+        if got is not None:  # given up: pyarrow's parse counts it
+            seen.append(len(text))
+        return got
+
     def no_fallback(*a, **k):
         raise AssertionError("the tolerant reader was used")
 
     monkeypatch.setattr(B, "_BLOCK_BYTES", 4096)
+    monkeypatch.setattr(B, "_KERNEL_MIN_BYTES", 0 if request.param == "kernel" else 1 << 62)
     monkeypatch.setattr(B.BlockFormat, "table", spy)
+    monkeypatch.setattr(B.BlockFormat, "values", spy_values)
     monkeypatch.setattr(C, "_read_pandas", no_fallback)
     return seen
 
