@@ -28,7 +28,10 @@ from __future__ import annotations
 from concurrent.futures import Executor
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.cpython.unsafe.numbers import trailing_zeros
+from numba.extending import intrinsic
 
 __all__ = ["MIN_EXP10", "POW10_HI", "POW10_LO", "OK", "GIVE_UP", "parse_lines", "parse_block"]
 
@@ -114,6 +117,84 @@ def _eisel_lemire(man, exp10, pow_hi, pow_lo):  # noqa: ANN001, ANN202 - numba k
     return True, np.ldexp(np.float64(mant), exp2 - 1075)
 
 
+@intrinsic
+def _load8(typingctx, arr, idx):  # noqa: ANN001, ANN202 - numba intrinsic
+    """Bytes ``idx .. idx + 7`` of a uint8 array as one little-endian uint64 (unaligned load;
+    the caller keeps ``idx + 8 <= size``)."""
+    sig = types.uint64(arr, idx)
+
+    def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
+        data = context.make_array(signature.args[0])(context, builder, args[0]).data
+        ptr = builder.bitcast(builder.gep(data, [args[1]]), ir.IntType(64).as_pointer())
+        return builder.load(ptr, align=1)
+
+    return sig, codegen
+
+
+_HI4, _SIX = np.uint64(0xF0F0F0F0F0F0F0F0), np.uint64(0x0606060606060606)
+_THREES, _ZEROS = np.uint64(0x3333333333333333), np.uint64(0x3030303030303030)
+_SEVENS, _HIGH = np.uint64(0x7F7F7F7F7F7F7F7F), np.uint64(0x8080808080808080)
+_LO8, _LO16 = np.uint64(0x00FF00FF00FF00FF), np.uint64(0x0000FFFF0000FFFF)
+_POW10_INT = np.array([10**k for k in range(9)], np.uint64)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _digits(buf, i, w, digits, q, frac):  # noqa: ANN001, ANN202 - numba kernel
+    """Read the run of decimal digits at ``buf[i]`` into the significand ``w`` (``digits``
+    significant digits so far; leading zeros are not significant) and the exponent ``q`` (the
+    value is ``w * 10**q``; ``frac``: the digits follow the decimal mark).  At most 19
+    significant digits are kept; a nonzero digit dropped makes the value inexact.  Eight
+    bytes at a time where the buffer allows (SWAR: the digits found by bit masks, their value by
+    three multiplications), then byte by byte.  Returns (i, w, digits, q, exact, digits read)."""
+    exact = True
+    count = 0
+    u3, u8, u16, u32 = np.uint64(3), np.uint64(8), np.uint64(16), np.uint64(32)
+    while i + 8 <= buf.size:
+        x = _load8(buf, i)
+        not_digit = ((x & _HI4) ^ _THREES) | (((x + _SIX) & _HI4) ^ _THREES)  # a nonzero byte: not 0-9
+        k = 8 if not_digit == 0 else np.int64(trailing_zeros(not_digit) >> u3)  # digits in these 8 bytes
+        if k == 0:
+            break
+        y = (x - _ZEROS) << np.uint64(64 - 8 * k)  # the k digits' values, at the top: zeros before them
+        sig = k
+        if w == 0:  # leading zeros are not significant
+            nonzero = (y + _SEVENS) & _HIGH
+            sig = 0 if nonzero == 0 else 8 - np.int64(trailing_zeros(nonzero) >> u3)
+        if digits + sig > 19:
+            break  # the byte loop drops what does not fit
+        y = (y * np.uint64(10) + (y >> u8)) & _LO8
+        y = (y * np.uint64(100) + (y >> u16)) & _LO16
+        y = (y * np.uint64(10000) + (y >> u32)) & np.uint64(0xFFFFFFFF)
+        w = w * _POW10_INT[k] + y
+        digits += sig
+        if frac:
+            q -= k
+        i += k
+        count += k
+        if k < 8:
+            return i, w, digits, q, exact, count
+    while True:
+        d = np.uint64(buf[i] - 48)
+        if d > np.uint64(9):
+            break
+        count += 1
+        if w == 0 and d == 0:
+            if frac:
+                q -= 1
+        elif digits < 19:
+            w = w * np.uint64(10) + d
+            digits += 1
+            if frac:
+                q -= 1
+        else:
+            if not frac:
+                q += 1
+            if d != 0:
+                exact = False
+        i += 1
+    return i, w, digits, q, exact, count
+
+
 @njit(cache=True, nogil=True)
 def parse_lines(buf, slot, delim, dec, out, at, slow, pow_hi, pow_lo):  # noqa: ANN001, ANN201 - numba kernel
     """Parse every line of ``buf`` (uint8: whole lines, the last one ending in a line feed,
@@ -127,7 +208,7 @@ def parse_lines(buf, slot, delim, dec, out, at, slow, pow_hi, pow_lo):  # noqa: 
     n = buf.size
     n_fields = slot.size
     room, cap_slow = out.shape[1] - at, slow.shape[0]
-    ten, nine = np.uint64(10), np.uint64(9)
+    nine = np.uint64(9)
     if n > 0 and buf[n - 1] != 10:
         return GIVE_UP, 0, 0
     i = 0
@@ -154,45 +235,13 @@ def parse_lines(buf, slot, delim, dec, out, at, slow, pow_hi, pow_lo):  # noqa: 
                 neg = c == 45
                 if neg or c == 43:
                     i += 1
-                w = np.uint64(0)
-                q = 0  # the value is w * 10**q
-                seen = False  # any digit
-                point = False  # the decimal mark passed
-                while True:  # leading zeros (a decimal mark among them): not significant
-                    c = buf[i]
-                    if c == 48:
-                        seen = True
-                        if point:
-                            q -= 1
-                        i += 1
-                    elif c == dec and not point:
-                        point = True
-                        i += 1
-                    else:
-                        break
-                digits = 0  # significant digits in w
-                exact = True  # no nonzero digit dropped
-                while True:
-                    c = buf[i]
-                    d = np.uint64(c - 48)
-                    if d <= nine:
-                        seen = True
-                        if digits < 19:
-                            w = w * ten + d
-                            digits += 1
-                            if point:
-                                q -= 1
-                        else:
-                            if not point:
-                                q += 1
-                            if d != 0:
-                                exact = False
-                        i += 1
-                    elif c == dec and not point:
-                        point = True
-                        i += 1
-                    else:
-                        break
+                i, w, digits, q, exact, read = _digits(buf, i, np.uint64(0), 0, 0, False)
+                seen = read > 0  # any digit
+                if buf[i] == dec:
+                    i, w, digits, q, exact_frac, read = _digits(buf, i + 1, w, digits, q, True)
+                    exact = exact and exact_frac
+                    seen = seen or read > 0
+                c = buf[i]
                 if seen and (c == 101 or c == 69):  # an exponent
                     i += 1
                     c = buf[i]
@@ -211,6 +260,8 @@ def parse_lines(buf, slot, delim, dec, out, at, slow, pow_hi, pow_lo):  # noqa: 
                         i += 1
                     if edigits == 0:
                         return GIVE_UP, r, n_slow
+                    if e >= 100_000:  # cut short: only Python's float() can say (0, inf, or a
+                        exact = False  # number, when as many zeros stand beside the digits)
                     q += -e if eneg else e
                     c = buf[i]
                 if c != delim and c != 10 and c != 13:
@@ -274,7 +325,9 @@ def parse_block(text: memoryview, slot: np.ndarray, delim: str, dec: str, n_out:
     buf = np.frombuffer(text, np.uint8)
     cut = _next_line(buf, buf.size // 2) if pool is not None and buf.size >= SPLIT_BYTES else buf.size
     head, tail = buf[:cut], buf[cut:]
-    n_head, n_tail = _count_lines(head), _count_lines(tail)
+    counted = pool.submit(_count_lines, tail) if tail.size and pool else None
+    n_head = _count_lines(head)
+    n_tail = counted.result() if counted is not None else 0
     out = scratch
     if out is None or out.shape[0] != n_out or out.shape[1] < n_head + n_tail:
         out = np.empty((n_out, n_head + n_tail))
