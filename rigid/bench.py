@@ -266,6 +266,7 @@ def _load_rows(res, osc, d: str, rate_hz: float, repeat: int) -> tuple[Any, list
         p, warm = os.path.join(d, f"bench.{fmt}"), os.path.join(d, f"warm.{fmt}")
         save_sweep(SweepLog(data=res.table, rig=rig), p)
         save_sweep(SweepLog(data=head, rig=rig), warm)
+        os.sync()  # written back before the timing: the write-back of the file is no load's cost
         load_sweep(warm)  # the first load of a format imports its reader: not timed
         if base is not None:
             base(warm)

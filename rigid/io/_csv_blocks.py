@@ -17,7 +17,7 @@ stays in the process: the peak is about the columns plus a few blocks, whatever 
 from __future__ import annotations
 
 import os
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from typing import Any, Generator, Protocol
 
 import numpy as np
@@ -60,11 +60,13 @@ _PARSER: tuple[int, ThreadPoolExecutor] | None = None
 
 
 def _parser() -> ThreadPoolExecutor:
-    """The thread that parses the second half of a block while the caller parses the first:
-    one per process, started on first use."""
+    """The threads that parse the parts of a block (and hash it) for the compiled kernel while
+    the caller waits: as many as the machine has cores, at most 4; one pool per process,
+    started on first use."""
     global _PARSER
     if _PARSER is None or _PARSER[0] != os.getpid():
-        _PARSER = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="rigid-csv-parse"))
+        n = min(max(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 1), 4)
+        _PARSER = (os.getpid(), ThreadPoolExecutor(max_workers=n, thread_name_prefix="rigid-csv-parse"))
     return _PARSER[1]
 
 
@@ -104,35 +106,53 @@ def _line_end(buf: bytearray, n: int, lo: int) -> int:
         end = k
 
 
-def _line_blocks(stream: _Stream, sha256: _Hash | None, skip: int, block: int
-                 ) -> Generator[memoryview, None, None]:
+def _line_blocks(stream: _Stream, sha256: _Hash | None, skip: int, block: int,
+                 hasher: Executor | None = None) -> Generator[memoryview, None, None]:
     """The stream's text after its first ``skip`` bytes, as blocks of whole lines of about
     ``block`` bytes (views of two reused buffers: a block is valid until the next one is asked
     for).  Every block ends in a line feed: one is added after a last line without one (in the
-    buffer, after the bytes hashed; a read that ends early leaves room for it)."""
+    buffer, after the bytes hashed; a read that ends early leaves room for it).
+
+    The worker reads the next block while a block is parsed.  It hashes what it reads too,
+    unless ``hasher`` is given: then each block's bytes are hashed by a task of ``hasher``
+    (submitted before the block is handed over, so that it runs beside the parse), in order:
+    a block's hash ends before the next one starts and before its buffer is read into again.
+    When the parse stops early, every byte read is hashed before this returns."""
     bufs: list[bytearray | None] = [None, None]  # the second one only for a text of more than a block
-    pending: Future | None = _worker().submit(_fill, stream, None, b"", block, sha256)
+    read_sha = None if hasher is not None else sha256
+    pending: Future | None = _worker().submit(_fill, stream, None, b"", block, read_sha)
+    fresh = 0  # bytes at the start of the buffer read that are the last block's (hashed with it)
+    hashing: Future | None = None  # the last block's hash (with a hasher)
     i = 0
     try:
         while pending is not None:
             buf, n, eof = pending.result()
             pending = None
             bufs[i % 2] = buf
+            if hasher is not None and sha256 is not None:
+                if hashing is not None:
+                    hashing.result()  # in order; and the other buffer is free to be read into
+                hashing = hasher.submit(sha256.update, memoryview(buf)[fresh:n])
             lo = min(skip, n)  # preamble bytes in this buffer: dropped, not parsed
             cut = n if eof else max(_line_end(buf, n, lo), lo)
             if eof and cut > lo and buf[cut - 1] != 10:  # n < len(buf) at the end of the text
                 buf[cut] = 10
                 cut += 1
-            if not eof:  # the next block is read (and hashed) while this one is parsed
+            if not eof:  # the next block is read while this one is parsed
                 carry = bytes(memoryview(buf)[cut:n])
-                pending = _worker().submit(_fill, stream, bufs[(i + 1) % 2], carry, block, sha256)
+                fresh = len(carry)
+                pending = _worker().submit(_fill, stream, bufs[(i + 1) % 2], carry, block, read_sha)
             if cut > lo:
                 yield memoryview(buf)[lo:cut]
             skip -= lo
             i += 1
     finally:
+        if hashing is not None:
+            hashing.result()
         if pending is not None:  # stopped early (an error): let the read in flight finish
-            pending.exception()
+            if pending.exception() is None and hasher is not None and sha256 is not None:
+                buf, n, _ = pending.result()
+                sha256.update(memoryview(buf)[fresh:n])
 
 
 def drain(stream: _Stream, sha256: _Hash | None) -> None:
@@ -262,9 +282,10 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
     block = min(_BLOCK_BYTES, max(size // 4 + 1, 1 << 20)) if size else _BLOCK_BYTES
     cols = _Columns(fmt.include, int(rows_hint * 1.1) + 1024)
     done = skip
-    blocks = _line_blocks(stream, sha256, skip, block)
-    copied: Future | None = None  # the last block's copy into the columns
     give_ups = 0 if fmt.slot is not None and (size is None or size >= _KERNEL_MIN_BYTES) else _KERNEL_GIVE_UPS
+    # with the kernel, its threads hash the blocks too (pyarrow's parse has threads of its own)
+    blocks = _line_blocks(stream, sha256, skip, block, _parser() if give_ups < _KERNEL_GIVE_UPS else None)
+    copied: Future | None = None  # the last block's copy into the columns
     # the kernel's values of the last two blocks (one is being copied while the next is parsed:
     # the copy of block i ends before block i + 2 is read, both being the worker's, in order)
     scratch: list[np.ndarray | None] = [None, None]

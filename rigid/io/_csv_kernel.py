@@ -40,7 +40,10 @@ __all__ = ["MIN_EXP10", "POW10_HI", "POW10_LO", "OK", "GIVE_UP", "parse_lines", 
 MIN_EXP10, MAX_EXP10 = -348, 347
 
 #: the kernel's status: every line parsed / the block given up (the caller parses it otherwise)
-OK, GIVE_UP = 0, 1
+#: / more cells for Python's float than the list has room for (the caller may try a longer list)
+OK, GIVE_UP, FULL = 0, 1, 2
+#: cells for Python's float that a part's first list has room for, and at most in all
+SLOW_FIRST, SLOW_MAX = 1 << 10, 1 << 16
 
 
 def _pow10_table() -> tuple[np.ndarray, np.ndarray]:
@@ -196,7 +199,7 @@ def _digits(buf, i, w, digits, q, frac):  # noqa: ANN001, ANN202 - numba kernel
 
 
 @njit(cache=True, nogil=True)
-def parse_lines(buf, slot, delim, dec, out, at, slow, pow_hi, pow_lo):  # noqa: ANN001, ANN201 - numba kernel
+def parse_lines(buf, slot, delim, dec, out, at, slow, pow_hi, pow_lo):  # noqa: ANN001, ANN202 - numba kernel
     """Parse every line of ``buf`` (uint8: whole lines, the last one ending in a line feed,
     which every inner loop stops at: no loop tests the end of the buffer).
 
@@ -204,7 +207,8 @@ def parse_lines(buf, slot, delim, dec, out, at, slow, pow_hi, pow_lo):  # noqa: 
     ``k`` goes to column ``at + k`` of ``out``.  A kept cell the kernel cannot convert exactly is
     listed in ``slow`` (line, slot, start, end of its text).  Returns (status, lines, listed):
     :data:`GIVE_UP` as soon as the block holds anything outside the kernel's grammar, or more
-    lines than ``out`` has room for, or more cells to list than ``slow`` has rows."""
+    lines than ``out`` has room for; :data:`FULL` when there are more cells to list than
+    ``slow`` has rows."""
     n = buf.size
     n_fields = slot.size
     room, cap_slow = out.shape[1] - at, slow.shape[0]
@@ -286,7 +290,7 @@ def parse_lines(buf, slot, delim, dec, out, at, slow, pow_hi, pow_lo):  # noqa: 
                         out[j, at + r] = -v if neg else v
                     else:
                         if n_slow >= cap_slow:
-                            return GIVE_UP, r, n_slow
+                            return FULL, r, n_slow
                         slow[n_slow, 0] = r
                         slow[n_slow, 1] = j
                         slow[n_slow, 2] = start
@@ -312,38 +316,49 @@ def parse_lines(buf, slot, delim, dec, out, at, slow, pow_hi, pow_lo):  # noqa: 
     return OK, r, n_slow
 
 
-#: a block of at least this many bytes is parsed in two halves at once (when given a pool)
-SPLIT_BYTES = 1 << 20
+#: a block is parsed in parts of about this many bytes at once (when given a pool)
+PART_BYTES = 2 << 20
 
 
 def parse_block(text: memoryview, slot: np.ndarray, delim: str, dec: str, n_out: int,
                 scratch: np.ndarray | None = None, pool: Executor | None = None) -> np.ndarray | None:
     """The kept columns of a block of whole lines (the last one ending in a line feed) as an
     ``(n_out, lines)`` float64 array (the first columns of ``scratch`` when it has room; row
-    ``slot[f]`` is field ``f``'s column), or None when the kernel gives the block up.  A large
-    block is parsed in two halves at once, the second one by ``pool``."""
+    ``slot[f]`` is field ``f``'s column), or None when the kernel gives the block up.
+
+    With a ``pool``, a block of more than :data:`PART_BYTES` is cut at line ends into parts that
+    its threads parse at once (after counting each part's lines, which says where its rows go);
+    without one, the calling thread parses the whole block."""
     buf = np.frombuffer(text, np.uint8)
-    cut = _next_line(buf, buf.size // 2) if pool is not None and buf.size >= SPLIT_BYTES else buf.size
-    head, tail = buf[:cut], buf[cut:]
-    counted = pool.submit(_count_lines, tail) if tail.size and pool else None
-    n_head = _count_lines(head)
-    n_tail = counted.result() if counted is not None else 0
+    k = min(buf.size // PART_BYTES, 64) if pool is not None else 0
+    cuts = [0] + [_next_line(buf, buf.size * j // (k + 1)) for j in range(1, k + 1)] + [buf.size]
+    parts = [buf[a:b] for a, b in zip(cuts, cuts[1:]) if b > a]
+    if pool is None or len(parts) < 2:
+        lines = [_count_lines(p) for p in parts]
+    else:
+        lines = list(pool.map(_count_lines, parts))
+    starts = np.concatenate([[0], np.cumsum(lines, dtype=np.int64)])
     out = scratch
-    if out is None or out.shape[0] != n_out or out.shape[1] < n_head + n_tail:
-        out = np.empty((n_out, n_head + n_tail))
-    later = pool.submit(_parse_part, tail, slot, delim, dec, out, n_head) if tail.size and pool else None
-    try:
-        done = _parse_part(head, slot, delim, dec, out, 0)
-    finally:
-        done_tail = later.result() if later is not None else True
-    return out[:, : n_head + n_tail] if done and done_tail else None
+    if out is None or out.shape[0] != n_out or out.shape[1] < starts[-1]:
+        out = np.empty((n_out, int(starts[-1])))
+    if pool is None or len(parts) < 2:
+        done = all([_parse_part(p, slot, delim, dec, out, int(at)) for p, at in zip(parts, starts)])
+    else:
+        tasks = [pool.submit(_parse_part, p, slot, delim, dec, out, int(at)) for p, at in zip(parts, starts)]
+        done = all([t.result() for t in tasks])  # every task ended before the scratch is reused
+    return out[:, : int(starts[-1])] if done else None
 
 
 def _parse_part(buf: np.ndarray, slot: np.ndarray, delim: str, dec: str, store: np.ndarray, at: int) -> bool:
     """One part of :func:`parse_block`: the kernel, then Python's ``float`` for the cells it
     listed; False when the kernel gives the part up."""
-    slow = np.empty((min(buf.size // 2, 1 << 16) + 1, 4), np.int64)
-    status, _, n_slow = parse_lines(buf, slot, ord(delim), ord(dec), store, at, slow, POW10_HI, POW10_LO)
+    room = SLOW_FIRST
+    while True:  # a short list first (most parts list few cells, if any), then one long enough
+        slow = np.empty((min(buf.size // 2, room) + 1, 4), np.int64)
+        status, _, n_slow = parse_lines(buf, slot, ord(delim), ord(dec), store, at, slow, POW10_HI, POW10_LO)
+        if status != FULL or room >= SLOW_MAX:
+            break
+        room = SLOW_MAX
     if status != OK:
         return False
     for r, j, s, e in slow[:n_slow].tolist():

@@ -306,12 +306,14 @@ def test_kernel_status_no_final_line_feed_no_room_and_a_full_slow_list():
     slow3 = b"1e400,5e-324\n1e-330,2\n"  # three cells for Python's float
     status, lines, listed = _lines(slow3, 2, slow_rows=3)
     assert (status, lines, listed) == (K.OK, 2, 3)
-    assert _lines(slow3 + b"3,1e999\n", 2, slow_rows=3)[0] == K.GIVE_UP
+    assert _lines(slow3 + b"3,1e999\n", 2, slow_rows=3)[0] == K.FULL  # a fourth: no room
 
 
 def test_a_block_with_more_fallback_cells_than_the_slow_list_is_given_up():
-    """parse_block lists at most 65537 cells per half for Python's float (1e400: out of the
-    table's range); a block with more is given up, one with 65536 is converted."""
+    """parse_block lists at most SLOW_MAX + 1 cells per part for Python's float (1e400: out of
+    the table's range; the first list, of SLOW_FIRST + 1, overflows and a longer one is
+    tried); a block with more is given up, one with 65536 is converted."""
+    assert K.SLOW_MAX == 1 << 16 and K.SLOW_FIRST < 1 << 16 - 4
     ok = _kernel(b"1e400\n" * (1 << 16), 1)
     assert ok is not None and ok.shape == (1, 1 << 16) and np.all(ok == math.inf)
     assert _kernel(b"1e400\n" * ((1 << 16) + 2), 1) is None
@@ -328,14 +330,15 @@ def test_skipped_columns_are_not_parsed_but_quotes_give_up():
     assert _kernel(b"1.5,a,2.5\n", 4, slot=slot) is None  # still one field short
 
 
-# -- the two-halves split -------------------------------------------------------------------------
+# -- the parts parsed at once ---------------------------------------------------------------------
 
 
+@pytest.mark.parametrize("part", [32, 200])
 @pytest.mark.parametrize("lines", [1, 2, 3, 4, 5, 7, 12, 31, 200, 1001])
-def test_two_halves_give_the_array_of_one(rng, monkeypatch, lines):
-    """Lines of random lengths (so the middle falls anywhere, in a cell or at a line end), some
-    cells for Python's float in both halves; a block of one line is not split."""
-    monkeypatch.setattr(K, "SPLIT_BYTES", 32)
+def test_parts_parsed_at_once_give_the_array_of_one(rng, monkeypatch, lines, part):
+    """Lines of random lengths (so the cuts fall anywhere, in a cell or at a line end), some
+    cells for Python's float in every part; a block of one line is one part."""
+    monkeypatch.setattr(K, "PART_BYTES", part)
     cells = []
     for i in range(lines * 3):
         v = float(rng.standard_normal() * 10.0 ** rng.integers(-10, 10))
@@ -343,16 +346,16 @@ def test_two_halves_give_the_array_of_one(rng, monkeypatch, lines):
     text = _block(cells, 3, newline="\r\n" if lines % 2 else "\n")
     alone = _kernel(text, 3)
     assert alone is not None
-    with ThreadPoolExecutor(1) as pool:
+    with ThreadPoolExecutor(2) as pool:
         split = _kernel(text, 3, pool=pool)
         _assert_bits(split, alone)
         _assert_bits(split, _floats(cells, 3), cells, 3)
         if lines > 3:
             bad = bytearray(text)
-            bad[-3] = ord("x")  # in the second half's last line
+            bad[-3] = ord("x")  # in the last part's last line
             assert _kernel(bytes(bad), 3, pool=pool) is None
             bad = bytearray(text)
-            bad[0] = ord('"')  # in the first half
+            bad[0] = ord('"')  # in the first part
             assert _kernel(bytes(bad), 3, pool=pool) is None
 
 
