@@ -1,11 +1,12 @@
 """Block-wise parse of a CSV log's data lines into float64 columns, in bounded memory.
 
 The text is read in blocks of about :data:`_BLOCK_BYTES` by a worker thread that stays one
-block ahead of the parser and hashes each block as it reads it (the file is read once; the
-digest is of exactly its bytes).  A block ends after its last whole line that is not inside a
+block ahead of the parser; each block is hashed as it is read, or, for the compiled kernel,
+by one of the kernel's threads beside the block's parse (the file is read once; the digest is
+of exactly its bytes, in order).  A block ends after its last whole line that is not inside a
 quoted field; the rest is carried over to the next block.  Each block is parsed by the
 compiled kernel of :mod:`rigid.io._csv_kernel` (plain decimal numbers, correctly rounded, straight
-into float64), or, when the kernel gives a block up (a quote, a space, a text cell...) or the
+into float64; parts of the block at once, one thread per core), or, when the kernel gives a block up (a quote, a space, a text cell...) or the
 text is small, by pyarrow's multithreaded CSV reader with the column names and float64 types
 fixed (the same values: the kernel's grammar is a subset of pyarrow's).  Its values are
 copied (by the worker, while the next block is parsed) into float64 columns allocated once for
@@ -242,7 +243,7 @@ class BlockFormat:
 
     def values(self, block: memoryview, scratch: np.ndarray | None) -> np.ndarray | None:
         """One block of whole data lines (the last one ending in a line feed) parsed by the
-        compiled kernel into ``(columns, lines)`` float64 (two halves at once, in ``scratch``
+        compiled kernel into ``(columns, lines)`` float64 (its parts at once, in ``scratch``
         when it has room), or None when the kernel gives it up."""
         from rigid.io._csv_kernel import parse_block
 

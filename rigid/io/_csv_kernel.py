@@ -28,7 +28,6 @@ from __future__ import annotations
 from concurrent.futures import Executor
 
 import numpy as np
-from llvmlite import ir
 from numba import njit, types
 from numba.cpython.unsafe.numbers import trailing_zeros
 from numba.extending import intrinsic
@@ -128,7 +127,7 @@ def _load8(typingctx, arr, idx):  # noqa: ANN001, ANN202 - numba intrinsic
 
     def codegen(context, builder, signature, args):  # noqa: ANN001, ANN202
         data = context.make_array(signature.args[0])(context, builder, args[0]).data
-        ptr = builder.bitcast(builder.gep(data, [args[1]]), ir.IntType(64).as_pointer())
+        ptr = builder.bitcast(builder.gep(data, [args[1]]), context.get_value_type(types.uint64).as_pointer())
         return builder.load(ptr, align=1)
 
     return sig, codegen

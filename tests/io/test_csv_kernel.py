@@ -5,7 +5,7 @@ the row) parses it as before.  Both claims are checked differentially: against `
 hard inputs (random doubles and bit patterns, subnormals, the ends of the range, long digit
 strings, exact midpoints between doubles and their neighbours), against pyarrow on the same
 blocks and on a fuzz of short cells over the grammar's alphabet; the give-up cases one by one;
-skipped columns, the two-halves split, the Eisel-Lemire table (against exact integers) and
+skipped columns, the parts of a block parsed at once, the Eisel-Lemire table (against exact integers) and
 ``load_sweep`` with the kernel on and off."""
 
 from __future__ import annotations
