@@ -190,16 +190,28 @@ class _Columns:
                 a[r : r + k] = chunk.to_numpy(zero_copy_only=False)  # nulls (empty cells) -> NaN
                 r += k
 
-    def put_values(self, values: np.ndarray, at: int) -> None:
-        """Copy a block's ``(columns, lines)`` values (the kernel's) to rows ``at`` onwards."""
-        for a, v in zip(self.arrays.values(), values):
-            a[at : at + v.size] = v
-
     def finish(self) -> dict[str, np.ndarray]:
         """The columns, trimmed to the rows read."""
         for a in self.arrays.values():
             a.resize(self.rows, refcheck=False)
         return self.arrays
+
+
+def _copy(column: np.ndarray, at: int, values: np.ndarray) -> None:
+    """``values`` into ``column`` from row ``at`` on (numpy releases the GIL for the copy)."""
+    column[at : at + values.size] = values
+
+
+def _wait(*futures: list[Future]) -> None:
+    """Wait for (and empty) lists of futures; the first error is raised once all have ended."""
+    error: BaseException | None = None
+    for batch in futures:
+        for f in batch:
+            if f.exception() is not None and error is None:
+                error = f.exception()
+        batch.clear()
+    if error is not None:
+        raise error
 
 
 _POOLS: list[pa.MemoryPool] = []
@@ -286,12 +298,14 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
     give_ups = 0 if fmt.slot is not None and (size is None or size >= _KERNEL_MIN_BYTES) else _KERNEL_GIVE_UPS
     # with the kernel, its threads hash the blocks too (pyarrow's parse has threads of its own)
     blocks = _line_blocks(stream, sha256, skip, block, _parser() if give_ups < _KERNEL_GIVE_UPS else None)
-    copied: Future | None = None  # the last block's copy into the columns
-    # the kernel's values of the last two blocks (one is being copied while the next is parsed:
-    # the copy of block i ends before block i + 2 is read, both being the worker's, in order)
-    scratch: list[np.ndarray | None] = [None, None]
+    # the copies into the columns of the last two blocks: the worker's (after it has read the
+    # next block), or with the kernel one task per column on its threads (where the columns'
+    # fresh pages are zeroed too, in parallel); a block's copy ends before its scratch is reused
+    copies: list[list[Future]] = [[], []]
+    scratch: list[np.ndarray | None] = [None, None]  # the kernel's values of the last two blocks
     try:
         for i, text in enumerate(blocks):
+            _wait(copies[i % 2])  # block i - 2's: its scratch is this block's
             values = fmt.values(text, scratch[i % 2]) if give_ups < _KERNEL_GIVE_UPS else None
             if values is None:
                 give_ups += 1
@@ -303,16 +317,14 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
             done += len(text)
             need = cols.rows + lines
             if need > cols.capacity:  # the hint was short: project from the bytes parsed so far
-                if copied is not None:
-                    copied.result()
+                _wait(copies[0], copies[1])  # no copy runs while the columns move
                 more = need * (size / done * 1.05 if exact and size and done < size else 1.5)
                 cols.reserve(max(int(more), need))
-            # copied by the worker (after it has read the next block) while that one is parsed
             if values is None:
-                copied = _worker().submit(cols.put, table, cols.rows)
+                copies[i % 2].append(_worker().submit(cols.put, table, cols.rows))
                 del table
             else:
-                copied = _worker().submit(cols.put_values, values, cols.rows)
+                copies[i % 2].extend(_parser().submit(_copy, a, cols.rows, v) for a, v in zip(cols.arrays.values(), values))
             cols.rows = need
             del values
     except pa.ArrowInvalid:
@@ -320,7 +332,6 @@ def parse_blocks(stream: _Stream, fmt: BlockFormat, *, skip: int, rows_hint: flo
         drain(stream, sha256)
         return None
     finally:
-        if copied is not None:
-            copied.result()
+        _wait(copies[0], copies[1])
         _memory_pool().release_unused()  # the last block's memory, kept for a next block
     return cols.finish()
