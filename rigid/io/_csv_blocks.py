@@ -25,6 +25,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.csv as pacsv
 
+from rigid.io._pages import small_pages
+
 __all__ = ["parse_blocks", "drain", "BlockFormat"]
 
 #: bytes of text per block (16 MiB: 10 % of a 30-min 1 kHz log's columns; tests set it smaller)
@@ -171,8 +173,9 @@ class _Columns:
 
     def __init__(self, names: list[str], capacity: int) -> None:
         self.rows, self.capacity = 0, max(capacity, 1024)
-        # np.empty: pages of an over-estimate that are never written cost no memory
-        self.arrays = {h: np.empty(self.capacity) for h in names}
+        # np.empty: pages of an over-estimate that are never written cost no memory; small pages
+        # (written once, front to back: huge ones save nothing, and their zeroing is erratic in VMs)
+        self.arrays = {h: small_pages(np.empty(self.capacity)) for h in names}
 
     def reserve(self, rows: int) -> None:
         """Room for ``rows`` rows in all (resize: realloc, which moves large blocks without copying)."""

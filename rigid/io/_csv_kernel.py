@@ -32,6 +32,8 @@ from numba import njit, types
 from numba.cpython.unsafe.numbers import trailing_zeros
 from numba.extending import intrinsic
 
+from rigid.io._pages import small_pages
+
 __all__ = ["MIN_EXP10", "POW10_HI", "POW10_LO", "OK", "GIVE_UP", "parse_lines", "parse_block"]
 
 #: the powers of ten of the Eisel-Lemire table: 10**MIN_EXP10 ... 10**MAX_EXP10 (beyond them a
@@ -339,7 +341,7 @@ def parse_block(text: memoryview, slot: np.ndarray, delim: str, dec: str, n_out:
     starts = np.concatenate([[0], np.cumsum(lines, dtype=np.int64)])
     out = scratch
     if out is None or out.shape[0] != n_out or out.shape[1] < starts[-1]:
-        out = np.empty((n_out, int(starts[-1])))
+        out = small_pages(np.empty((n_out, int(starts[-1]))))
     if pool is None or len(parts) < 2:
         done = all([_parse_part(p, slot, delim, dec, out, int(at)) for p, at in zip(parts, starts)])
     else:
