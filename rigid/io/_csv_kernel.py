@@ -1,8 +1,9 @@
 """Compiled parse of a CSV block of plain decimal numbers into float64 (numba, private;
 :mod:`rigid.io._csv_blocks`).
 
-The kernel reads the lines of a block byte by byte and converts each kept cell straight into
-its float64, correctly rounded (the value Python's ``float`` and pyarrow give):
+The kernel reads the lines of a block (a cell's digits eight bytes at a time) and converts each
+kept cell straight into its float64, correctly rounded (the value Python's ``float`` and pyarrow
+give):
 
 - a cell of at most 19 significant digits whose value and power of ten are exact doubles
   (significand <= 2**53, power within 1e±22) is one IEEE multiplication or division (Clinger's
@@ -20,7 +21,8 @@ as pyarrow's null.  Anything else in a block (a quote, a space, a letter, a blan
 line, a lone carriage return, a text cell) makes the kernel give the block up, and the caller
 parses it as before (pyarrow, then the tolerant reader that names the row): the kernel accepts
 a subset of what pyarrow accepts, and gives the same values for it
-(``tests/io/test_csv_kernel.py``).
+(``tests/io/test_csv_kernel.py``).  :func:`parse_block` cuts a large block at line ends into
+parts that the threads of a pool parse at once.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from numba.extending import intrinsic
 
 from rigid.io._pages import small_pages
 
-__all__ = ["MIN_EXP10", "POW10_HI", "POW10_LO", "OK", "GIVE_UP", "parse_lines", "parse_block"]
+__all__ = ["MIN_EXP10", "POW10_HI", "POW10_LO", "OK", "GIVE_UP", "FULL", "parse_lines", "parse_block"]
 
 #: the powers of ten of the Eisel-Lemire table: 10**MIN_EXP10 ... 10**MAX_EXP10 (beyond them a
 #: 19-digit significand is 0 or inf, which Python's ``float`` gives)

@@ -49,6 +49,14 @@ def blocks(request, monkeypatch):
     return seen
 
 
+@pytest.fixture(params=["pyarrow", "kernel"])
+def either(request, monkeypatch):
+    """The block parse by pyarrow, or by the compiled kernel (which hashes on its own threads
+    and hands what it gives up to pyarrow), whatever the file's size."""
+    monkeypatch.setattr(B, "_KERNEL_MIN_BYTES", 0 if request.param == "kernel" else 1 << 62)
+    return request.param
+
+
 def _sha(p) -> str:
     return hashlib.sha256(p.read_bytes()).hexdigest()
 
@@ -82,7 +90,7 @@ def test_many_blocks_are_bit_identical_to_the_values_written(tmp_path, rng, bloc
     assert sha.hexdigest() == _sha(p)
 
 
-def test_a_saved_log_loads_the_same_in_blocks_as_in_one(tmp_path, rng, monkeypatch):
+def test_a_saved_log_loads_the_same_in_blocks_as_in_one(tmp_path, rng, monkeypatch, either):
     from rigid.io import check_sweep
 
     log = check_sweep(synthetic_frame(rng, n=4000), rig=synthetic_rig())
@@ -97,10 +105,11 @@ def test_a_saved_log_loads_the_same_in_blocks_as_in_one(tmp_path, rng, monkeypat
     assert many.source.sha256 == one.source.sha256 == _sha(p)
 
 
-def test_a_bad_cell_in_a_later_block_names_its_row(tmp_path, rng, monkeypatch):
+def test_a_bad_cell_in_a_later_block_names_its_row(tmp_path, rng, monkeypatch, either):
     """The message's row is the data row of the whole file (preamble, header and units row not
     counted), though the cell sits in the 5th block or later; the hash still covers the whole
-    file (the blocks after the bad one too)."""
+    file (the blocks after the bad one too, and, with the kernel, the blocks read ahead whose
+    hash was still to come when the parse stopped)."""
     monkeypatch.setattr(B, "_BLOCK_BYTES", 4096)
     x = _values(rng, 4000, cols=2)
     x[:, 0] = np.arange(4000) / 1000.0
@@ -194,9 +203,11 @@ def test_gzip_in_blocks_equals_plain(tmp_path, rng, blocks):
         C.read_csv(str(gz), sha256=hashlib.sha256())
 
 
-def test_hash_of_every_path(tmp_path, rng):
+def test_hash_of_every_path(tmp_path, rng, monkeypatch, either):
     """Source.sha256 is the file's SHA-256 on every CSV path: blocks (from the file or from a
-    buffer of its bytes), a date-time time column (whole-file parse), no column selected."""
+    buffer of its bytes; many of them), a date-time time column (whole-file parse), no column
+    selected."""
+    monkeypatch.setattr(B, "_BLOCK_BYTES", 2048)
     x = _values(rng, 500, cols=2)
     x[:, 0] = np.arange(500) / 1000.0
     p = tmp_path / "a.csv"
