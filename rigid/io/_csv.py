@@ -1,4 +1,5 @@
-"""CSV and gzip-compressed CSV logs (pyarrow's multithreaded CSV reader, pandas as fallback).
+"""CSV and gzip-compressed CSV logs (parsed in blocks by a compiled parser of decimal numbers or
+pyarrow's multithreaded CSV reader, pandas as the fallback that names a bad cell).
 
 Precision: floats are written by Arrow's shortest round-trip formatting (the same digits as
 Python's ``repr``), so a written-then-read log is bit-exact in the units it was written in.
