@@ -4,6 +4,7 @@ is, and the values written afterwards are unaffected."""
 
 from __future__ import annotations
 
+import os
 import sys
 
 import numpy as np
@@ -28,7 +29,11 @@ def _vm_flags(address: int) -> set[str]:
     return flags
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="madvise and smaps are Linux's")
+_THP = "/sys/kernel/mm/transparent_hugepage/enabled"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or not os.path.exists(_THP),
+                    reason="madvise, smaps and transparent huge pages are Linux's")
 def test_a_large_array_is_off_huge_pages_and_keeps_its_values():
     a = small_pages(np.empty(3_000_000))  # 24 MB: numpy would advise huge pages
     inner = a.ctypes.data + a.nbytes // 2
@@ -37,13 +42,14 @@ def test_a_large_array_is_off_huge_pages_and_keeps_its_values():
     np.testing.assert_array_equal(a[::100_000], np.arange(0, a.size, 100_000) * 0.5)
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="madvise and smaps are Linux's")
+@pytest.mark.skipif(not sys.platform.startswith("linux") or not os.path.exists(_THP),
+                    reason="madvise, smaps and transparent huge pages are Linux's")
 def test_numpy_alone_advises_huge_pages_so_the_advice_is_what_changes_it():
     """The control: without small_pages, numpy's own advice stands (where the kernel lets
     programs ask for huge pages at all), so the test above does not pass by default."""
     b = np.empty(3_000_000)
     flags = _vm_flags(b.ctypes.data + b.nbytes // 2)
-    with open("/sys/kernel/mm/transparent_hugepage/enabled") as fh:
+    with open(_THP) as fh:
         mode = fh.read()
     if "[never]" in mode:
         pytest.skip("transparent huge pages are off on this machine")
