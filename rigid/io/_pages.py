@@ -3,7 +3,7 @@
 numpy asks Linux to back every array of 4 MiB or more with transparent huge pages.  For the
 columns of a log being loaded (written once, front to back, then read a few times) huge pages
 save nothing measurable, and zeroing a fresh 2 MiB page on first touch is erratic in virtual
-machines: on the 2-core reference VM a 30-min CSV load took 0.69-0.87 s with its columns on small
+machines: on the 2-core reference VM a 30-min CSV load took 0.58-0.67 s with its columns on small
 pages against 0.72-2.0 s on huge pages, five loads each in a process holding a simulation
 (``benchmarks/README.md``).  :func:`small_pages` undoes numpy's advice for one array, before it
 is written; elsewhere than Linux it does nothing.
