@@ -64,11 +64,11 @@ _PARSER: tuple[int, ThreadPoolExecutor] | None = None
 
 def _parser() -> ThreadPoolExecutor:
     """The threads that parse the parts of a block (and hash it) for the compiled kernel while
-    the caller waits: as many as the machine has cores, at most 4; one pool per process,
-    started on first use."""
+    the caller waits: as many as pyarrow counts cores (or ``OMP_NUM_THREADS``), at most 4; one
+    pool per process, started on first use."""
     global _PARSER
     if _PARSER is None or _PARSER[0] != os.getpid():
-        n = min(max(len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1, 1), 4)
+        n = min(pa.cpu_count(), 4)  # pyarrow's count, as the Parquet loader's threads
         _PARSER = (os.getpid(), ThreadPoolExecutor(max_workers=n, thread_name_prefix="rigid-csv-parse"))
     return _PARSER[1]
 
