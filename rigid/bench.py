@@ -9,7 +9,7 @@ Run::
 | stage | rigid | baseline |
 |---|---|---|
 | simulate | ``rigid.model.simulate`` (defaults; its truth table is built on first access, which this row does not make) | ``simulate_reference`` (``solve_ivp`` RK45) at the loosest rtol as accurate as rigid on a window, scaled |
-| load csv / parquet / mcap | ``rigid.io.load_sweep`` (validated, SI, hashed) | ``pandas.read_csv`` / ``pyarrow.parquet.read_table`` (mcap: none) |
+| load csv / parquet / mcap | ``rigid.io.load_sweep`` (validated, SI, hashed; a Parquet file's SHA-256 is finished after the return, and the row ``load parquet + sha256`` times the load until it is known) | ``pandas.read_csv`` / ``pyarrow.parquet.read_table`` (mcap: none) |
 | estimate | ``rigid.estimate.estimate_states`` (the analysis channels; kernels loaded by a first call on the log's 5-s head, timed as its own row) | filterpy ``KalmanFilter.batch_filter`` + ``rts_smoother`` on a subset of one channel, scaled to the log and channels |
 | identify | ``rigid.identify.identify`` | finite differences + one ``numpy.linalg.lstsq`` of the heave force balance |
 | output-error, diagnose, report | ``refine_from_identification``, ``diagnose``, ``build_report`` + ``render_html`` | none |
@@ -145,6 +145,21 @@ def _timed(fn: Callable[[], Any]) -> tuple[Any, float, float]:
     return out, time.perf_counter() - t0, max(peak_mib() - before, 0.0)
 
 
+def _timed_load(path: str) -> tuple[Any, float, float, float]:
+    """``load_sweep(path)``: (log, wall until it returns [s], wall until its ``source.sha256`` is
+    known too [s], peak memory growth over both [MiB]).  The digest is waited for before the
+    next timing in every case: no hash runs on into another row's timing."""
+    from rigid.io import load_sweep
+
+    before = rss_mib()
+    reset_peak()
+    t0 = time.perf_counter()
+    log = load_sweep(path)
+    t1 = time.perf_counter()
+    _ = log.source.sha256
+    return log, t1 - t0, time.perf_counter() - t0, max(peak_mib() - before, 0.0)
+
+
 def _best(fn: Callable[[], Any], repeat: int) -> tuple[Any, float, float]:
     """Best wall of ``repeat`` calls; the peak growth is the largest seen."""
     out, best, peak = None, float("inf"), 0.0
@@ -270,16 +285,21 @@ def _load_rows(res, osc, d: str, rate_hz: float, repeat: int) -> tuple[Any, list
         load_sweep(warm)  # the first load of a format imports its reader: not timed
         if base is not None:
             base(warm)
-        lg, t_load, pk = _timed(partial(load_sweep, p))  # the peak: of the first timed load
+        lg, t_load, t_hashed, pk = _timed_load(p)  # the peak: of the first timed load
         t_base: float | None = None
         for i in range(max(repeat, 1)):  # interleaved: both see the same load drift
             if base is not None:
                 tb = _timed(partial(base, p))[1]
                 t_base = tb if t_base is None else min(t_base, tb)
             if i > 0:
-                t_load = min(t_load, _timed(partial(load_sweep, p))[1])
+                _, tl, th, _ = _timed_load(p)
+                t_load, t_hashed = min(t_load, tl), min(t_hashed, th)
         note = f"{os.path.getsize(p) / 2**20:.0f} MiB file" + (f"; baseline {names[fmt]}" if base else "; no baseline")
         rows.append(Row(f"load {fmt}", t_load, t_base, pk, note, goal=GOAL_LOADER))
+        if fmt == "parquet":  # its digest is finished after the return: the time until it is known too
+            rows.append(Row("load parquet + sha256", t_hashed, t_base, pk,
+                            "until Source.sha256 is known (no goal: the log is usable at the row above)",
+                            memory=False))
         log = lg if fmt == "parquet" else (log or lg)
         del lg
     return log, rows

@@ -17,7 +17,7 @@ import pytest
 
 from rigid.bench import FIXED_MIB, GOAL_ESTIMATE, GOAL_LOADER, GOAL_MCAP_MBS, GOAL_MEMORY, GOAL_SIMULATE, Row, verdicts
 
-STAGES = ("simulate", "load csv", "load parquet", "load mcap", "estimate", "estimate, first call", "identify",
+STAGES = ("simulate", "load csv", "load parquet", "load parquet + sha256", "load mcap", "estimate", "estimate, first call", "identify",
           "output-error", "diagnose", "report (JSON + HTML)")
 ROW = re.compile(r"^(?P<stage>.+?)\s+(?P<rigid>\d+\.\d+)\s+(?P<base>\d+\.\d+|-)\s+(?P<ratio>\d+\.\d+x|-)\s+"
                  r"(?P<peak>\d+)\s+(?P<mult>\d+\.\d+|-)(?:\s+(?P<note>.*))?$")
@@ -48,6 +48,17 @@ def test_every_stage_has_a_row(output):
     assert set(_table(output)) == set(STAGES)
 
 
+def test_the_parquet_digest_row_times_the_load_until_the_hash_is_known(output):
+    """The Parquet log is returned before its SHA-256 is finished; the row beside it times the
+    load until the digest is known too: never shorter, the same baseline, and no verdict."""
+    rows = _table(output)
+    hashed, load = rows["load parquet + sha256"], rows["load parquet"]
+    assert float(hashed["rigid"]) >= float(load["rigid"])
+    assert hashed["base"] == load["base"]
+    assert hashed["mult"] == "-"
+    assert not any(line.startswith("verdict") and "sha256" in line for line in output.splitlines())
+
+
 def test_every_goal_has_one_verdict_agreeing_with_the_table(output):
     rows = _table(output)
     data_mib = float(re.search(r"^channel data (\d+\.\d+) MiB", output, re.M)[1])
@@ -59,7 +70,7 @@ def test_every_goal_has_one_verdict_agreeing_with_the_table(output):
     memory = {v["goal"].split(" peak memory")[0]: v for v in found if "peak memory" in v["goal"]}
     assert len(speed) + len(memory) == len(found)  # one verdict per goal
     assert set(speed) == {"simulate", "load csv", "load parquet", "load mcap", "estimate"}
-    assert set(memory) == set(STAGES) - {"estimate, first call"}
+    assert set(memory) == set(STAGES) - {"estimate, first call", "load parquet + sha256"}
     goals = {"simulate": GOAL_SIMULATE, "estimate": GOAL_ESTIMATE, "load csv": GOAL_LOADER,
              "load parquet": GOAL_LOADER}
     for stage, goal in goals.items():

@@ -151,42 +151,102 @@ def _hash_pool() -> ThreadPoolExecutor:
     return _POOL[1]
 
 
-#: bytes hashed per step: between steps the hash of a mapped file can be stopped
-_HASH_STEP = 1 << 23
+#: bytes read and hashed per step (fits the core's cache; between steps the hash can be stopped)
+_HASH_STEP = 1 << 20
 
 
-def _sha256_steps(data: memoryview, stop: threading.Event) -> str:
-    h = hashlib.sha256()
-    for a in range(0, len(data), _HASH_STEP):
-        if stop.is_set():
-            return ""
-        h.update(data[a : a + _HASH_STEP])
-    return h.hexdigest()
+def _identity(st: os.stat_result) -> tuple[int, int]:
+    return st.st_dev, st.st_ino
 
 
-def _map_and_hash(path: str, stack: contextlib.ExitStack, fmt: str = "parquet") -> tuple[Future[str], Any] | None:
-    """Memory-map a Parquet (or plain CSV) file read-only and start hashing it in the hash thread.
+def _version(st: os.stat_result) -> tuple[int, int]:
+    return st.st_size, st.st_mtime_ns
 
-    The parser then reads the same mapping: the file's pages are read from disk once, by
-    whichever of the parser and the hash touches them first, nothing is copied into a read
-    buffer, and ``Source.sha256`` is the digest of exactly the bytes that were parsed (the
-    decoded columns are pyarrow's own memory, not views of the mapping).  ``stack`` stops the
-    hash (on an error), waits for it and unmaps the file.  None for an empty file.
+
+def _changed(path: str) -> SweepFormatError:
+    return SweepFormatError(path, "the file was written to while it was being read",
+                            "load it again once it has been written")
+
+
+class _Mapped:
+    """A Parquet file memory-mapped read-only for the parser, and hashed on the hash thread.
+
+    The hash starts when :meth:`hash` is first called: :func:`load_sweep` calls it once the
+    columns are decoded (it then does not compete with pyarrow's decoding threads for the
+    cores) and returns the log without waiting for it; ``Source.sha256`` waits when first read.
+
+    The hash reads the file through its own descriptor, opened before the mapping, in 1 MiB
+    steps: the pages the parser touched are read from the page cache, not from disk again, and
+    the mapping is released when the load returns (a file truncated afterwards cannot fault a
+    later read of it).  It is the digest of the bytes that were parsed: the descriptor is of the
+    mapped file (checked after mapping), and a file written to in place before the hash has
+    read it all (another size or modification time) makes the digest a SweepFormatError.  On an
+    error of the load, ``stack`` unmaps the file and stops the hash (waiting for it).
     """
-    import pyarrow as pa
 
-    if os.path.getsize(path) == 0:
-        return None  # the reader says "file is empty"
-    mapped = stack.enter_context(_guard(fmt, path, lambda: pa.memory_map(path, "r")))
-    data = mapped.read_buffer()
-    stop = threading.Event()
-    digest = _hash_pool().submit(_sha256_steps, memoryview(data), stop)
-    stack.callback(digest.result)  # runs second: the hash is done before the file is unmapped
-    stack.callback(stop.set)  # runs first: an error before the digest was taken stops the hash
-    return digest, data
+    def __init__(self, path: str, fmt: str, stack: contextlib.ExitStack) -> None:
+        import pyarrow as pa
+
+        self.path = path
+        self._file = _guard(fmt, path, lambda: open(path, "rb", buffering=0))  # noqa: SIM115 - owned by the hash
+        self._digest: Future[str] | None = None
+        self._stop = threading.Event()
+        stack.push(self._exit)  # pushed first, run last (after the unmapping)
+        try:
+            self._stat = os.fstat(self._file.fileno())
+            mapping = stack.enter_context(_guard(fmt, path, lambda: pa.memory_map(path, "r")))
+            if _identity(os.stat(path)) != _identity(self._stat):  # replaced between the two opens
+                raise _changed(path)
+        except BaseException:
+            self._file.close()
+            raise
+        self.data = mapping.read_buffer()
+
+    def hash(self) -> Future[str]:
+        """The digest of the file (started on the first call; the descriptor is the hash's from
+        then on, closed when it is done).  The task does not hold the mapping."""
+        if self._digest is None:
+            self._digest = _hash_pool().submit(_hash_file, self._file, self._stat, self._stop, self.path)
+        return self._digest
+
+    def _exit(self, exc_type: type[BaseException] | None, *_: object) -> bool:
+        """``stack``'s exit (pushed first, so run last): after an error, stop the hash and wait
+        for it, or close the descriptor if it was never started; after a load, nothing (the hash
+        runs on)."""
+        if exc_type is not None:
+            self._stop.set()
+            if self._digest is None:
+                self._file.close()
+            else:
+                self._digest.exception()  # waits; its outcome is not the load's error
+        return False
 
 
-#: formats parsed from a read-only memory map that the hash thread reads too (the disk read once);
+def _hash_file(file: Any, was: os.stat_result, stop: threading.Event, path: str) -> str:
+    """SHA-256 of an open file read to its end in steps ("" once ``stop`` is set), then closed;
+    a SweepFormatError if it is no longer the file ``was`` describes (size, modification time)."""
+    with file as f:
+        h, buf = hashlib.sha256(), memoryview(bytearray(_HASH_STEP))
+        read = 0
+        while not stop.is_set():
+            n = f.readinto(buf)
+            if not n:
+                break
+            h.update(buf[:n])
+            read += n
+        else:
+            return ""  # stopped: the load failed
+        if read != was.st_size or _version(os.fstat(f.fileno())) != _version(was):
+            raise _changed(path)
+        return h.hexdigest()
+
+
+def _map(path: str, stack: contextlib.ExitStack, fmt: str = "parquet") -> _Mapped | None:
+    """The file mapped (:class:`_Mapped`), None for an empty file (the reader says so)."""
+    return None if os.path.getsize(path) == 0 else _Mapped(path, fmt, stack)
+
+
+#: formats parsed from a read-only memory map and hashed after the return (:class:`_Mapped`);
 #: a plain CSV is hashed block by block as its reader reads it, a ``.csv.gz`` from its compressed
 #: bytes while it is decompressed and parsed
 _MAPPED = ("parquet",)
@@ -229,7 +289,7 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
         raise SweepFormatError(p, "file not found")
     fmt = format_of(p)
     with contextlib.ExitStack() as stack:
-        mapped = _map_and_hash(p, stack, fmt) if fmt in _MAPPED else None
+        mapped = _map(p, stack, fmt) if fmt in _MAPPED else None
         return _load(p, fmt, rig, channels, stack, mapped)
 
 
@@ -246,14 +306,14 @@ def _given_rig(p: str, rig: str | os.PathLike | RigDescription | None) -> RigDes
 
 
 def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, channels: Iterable[str] | None,
-          stack: contextlib.ExitStack, mapped: tuple[Future[str], Any] | None) -> SweepLog:
-    """:func:`load_sweep` once the file is known; ``mapped``: a Parquet or CSV file's (digest, mapping)."""
+          stack: contextlib.ExitStack, mapped: _Mapped | None) -> SweepLog:
+    """:func:`load_sweep` once the file is known; ``mapped``: a Parquet file's mapping."""
     rig_obj = _given_rig(p, rig)
     parquet = None
     if mapped is not None and fmt == "parquet":
         from rigid.io._parquet import open_parquet
 
-        parquet = _guard(fmt, p, lambda: open_parquet(p, mapped[1]))  # the footer, parsed once
+        parquet = _guard(fmt, p, lambda: open_parquet(p, mapped.data))  # the footer, parsed once
     embedded_used = False
     if rig_obj is None:
         text = _guard(fmt, p, lambda: _embedded_rig_text(fmt, p, parquet))
@@ -274,13 +334,13 @@ def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, chan
 
     with quiet_decoders(collect=fmt in _FINALIZERS):
         check_log_budget(fmt, p, select, opened=parquet)  # declared size against the memory budget, before reading
-    # hashlib releases the GIL: the file is hashed in a thread while it is parsed and validated
+    # hashlib releases the GIL: the file is hashed in a thread (Parquet: once decoded, on after the return)
     if mapped is not None and fmt == "parquet":
         from rigid.io._parquet import read_parquet
 
-        digest = mapped[0]
-        raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=mapped[1], opened=parquet,
+        raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=mapped.data, opened=parquet,
                                                                  inspect=_inspector(canonical)))
+        digest = mapped.hash()  # the columns decoded: the cores are free for the hash
     elif fmt == "csv":  # read once in blocks, each hashed as it is read (bounded memory)
         from rigid.io._csv import read_csv
 
@@ -306,10 +366,13 @@ def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, chan
     start, start_from = start_time_of(p, fmt, parquet=parquet)
     if start_time and start_from != "metadata":  # a datetime time column beats the file's mtime
         start, start_from = start_time, "column"
-    source = Source(path=p, format=fmt, start_time=start, start_time_from=start_from)
-    log = _check(cols, rig=rig_obj, source=source, units=units, headers=headers,
+    where = {"path": p, "format": fmt, "start_time": start, "start_time_from": start_from}
+    log = _check(cols, rig=rig_obj, source=Source(**where), units=units, headers=headers,
                  required=None if wanted is None else sorted(wanted), stacklevel=4, inspected=inspected)
-    return dataclasses.replace(log, source=dataclasses.replace(source, sha256=digest.result()))
+    # a mapped file's digest is of the very bytes parsed, and nothing else can fail it: the log
+    # is returned without waiting for it (Source.sha256 waits when first read)
+    source = Source._pending(digest, **where) if mapped is not None else Source(sha256=digest.result(), **where)
+    return dataclasses.replace(log, source=source)
 
 
 def _apply_declared_units(path: str, raw: RawTable, rig: RigDescription | None,

@@ -8,7 +8,9 @@ hash the file's SHA-256, and every validation case must name the same channel an
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
+import os
 import threading
 import warnings
 
@@ -273,3 +275,129 @@ def test_concurrent_loads_share_the_inspecting_threads(tmp_path, rng, monkeypatc
     for k, back in enumerate(got):
         pd.testing.assert_frame_equal(back.data, logs[k % 4].data, check_exact=True)
         assert back.source.sha256 == _sha(paths[k % 4])
+
+
+# -- the digest finished after the return ---------------------------------------------------------
+
+@contextlib.contextmanager
+def _hash_thread_held():
+    """The (one) hash thread kept busy until the block ends: a load's digest cannot start."""
+    import rigid.io.load as L
+
+    gate, started = threading.Event(), threading.Event()
+    held = L._hash_pool().submit(lambda: (started.set(), gate.wait(120)))
+    assert started.wait(30)
+    try:
+        yield
+    finally:
+        gate.set()
+        held.result()
+
+
+def _load_now(p):
+    """load_sweep(p) in a thread; the log if it returned within 60 s (else the test fails)."""
+    got: list = []
+    th = threading.Thread(target=lambda: got.append(load_sweep(p)))
+    th.start()
+    th.join(60)
+    assert got, "load_sweep waited for the hash thread"
+    return got[0]
+
+
+def _open_by_us(p) -> tuple[int, int]:
+    """(descriptors of this process open on p, mappings of p) - Linux /proc."""
+    target = os.path.realpath(p)
+    fds = 0
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            fds += os.readlink(f"/proc/self/fd/{fd}") == target
+        except OSError:
+            pass
+    with open("/proc/self/maps") as f:
+        maps = sum(line.rstrip().endswith(target) for line in f)
+    return fds, maps
+
+
+def _drain_hash_thread():
+    import rigid.io.load as L
+
+    L._hash_pool().submit(lambda: None).result()
+
+
+needs_proc = pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs Linux /proc")
+
+
+def test_log_is_returned_before_its_digest(tmp_path, rng):
+    """The columns are usable while the hash thread is busy; ``Source.sha256`` then waits for the
+    file's digest, and equality, pickling and dataclasses.replace see the digest, not a Future."""
+    import dataclasses
+    import pickle
+
+    log0 = check_sweep(synthetic_frame(rng, n=3000))
+    p = tmp_path / "late.parquet"
+    save_sweep(log0, p)
+    with _hash_thread_held():
+        log = _load_now(p)
+        pending = object.__getattribute__(log.source, "sha256")
+        assert not isinstance(pending, str) and not pending.done()
+        pd.testing.assert_frame_equal(log.data, log0.data, check_exact=True)
+    assert log.source.sha256 == _sha(p)
+    assert isinstance(object.__getattribute__(log.source, "sha256"), str)  # kept once known
+    back = pickle.loads(pickle.dumps(log.source))
+    assert back == log.source and hash(back) == hash(log.source) and back.sha256 == _sha(p)
+    assert dataclasses.replace(log.source, path="x").sha256 == _sha(p)
+
+
+@needs_proc
+def test_file_truncated_in_place_after_the_load(tmp_path, rng):
+    """The file rewritten in place (same inode, truncated) before its hash ran: no crash (the
+    mapping is released at the return, the hash reads its own descriptor), the log unchanged,
+    and the digest a one-line SweepFormatError naming the file, not the new file's hash."""
+    log0 = check_sweep(synthetic_frame(rng, n=4000))
+    p = tmp_path / "rewritten.parquet"
+    save_sweep(log0, p)
+    os.utime(p, ns=(10**18, 10**18))  # a modification time no rewrite can keep
+    ino = p.stat().st_ino
+    with _hash_thread_held():
+        log = _load_now(p)
+        assert _open_by_us(p)[1] == 0  # not mapped any more
+        pq.write_table(pa.table({"t": np.arange(10.0)}), p)  # truncates the same file
+        assert p.stat().st_ino == ino
+    with pytest.raises(SweepFormatError, match=r"rewritten\.parquet.*written to while it was being read"):
+        _ = log.source.sha256
+    pd.testing.assert_frame_equal(log.data, log0.data, check_exact=True)
+    _drain_hash_thread()
+    assert _open_by_us(p) == (0, 0)
+
+
+def test_file_replaced_after_the_load_keeps_the_parsed_files_digest(tmp_path, rng):
+    """Another log saved over the path (atomically: a new file) before the hash ran: the digest
+    is still the one of the file that was parsed."""
+    p = tmp_path / "replaced.parquet"
+    save_sweep(check_sweep(synthetic_frame(rng, n=3000)), p)
+    first = _sha(p)
+    with _hash_thread_held():
+        log = _load_now(p)
+        save_sweep(check_sweep(synthetic_frame(np.random.default_rng(99), n=2000)), p)
+    assert _sha(p) != first
+    assert log.source.sha256 == first
+
+
+@needs_proc
+def test_descriptor_and_mapping_released_after_a_load_and_after_a_failed_one(tmp_path, rng):
+    """A load: the mapping is gone at the return, the hash's descriptor once it is done.  A load
+    that fails after decoding (time going backwards): both gone when the error is raised."""
+    p = tmp_path / "fd.parquet"
+    save_sweep(check_sweep(synthetic_frame(rng, n=3000)), p)
+    log = load_sweep(p)
+    assert _open_by_us(p)[1] == 0
+    assert log.source.sha256 == _sha(p)
+    _drain_hash_thread()  # the descriptor is closed by the hash task itself
+    assert _open_by_us(p) == (0, 0)
+    df = synthetic_frame(rng, n=3000)
+    df.loc[900, "t"] = df.loc[899, "t"] - 1e-4
+    bad = tmp_path / "backwards.parquet"
+    pq.write_table(pa.Table.from_pandas(df, preserve_index=False), bad)
+    with pytest.raises(DataQualityError, match="backwards.parquet"):
+        load_sweep(bad)
+    assert _open_by_us(bad) == (0, 0)
