@@ -369,8 +369,8 @@ def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, chan
     where = {"path": p, "format": fmt, "start_time": start, "start_time_from": start_from}
     log = _check(cols, rig=rig_obj, source=Source(**where), units=units, headers=headers,
                  required=None if wanted is None else sorted(wanted), stacklevel=4, inspected=inspected)
-    # a mapped file's digest is of the very bytes parsed, and nothing else can fail it: the log
-    # is returned without waiting for it (Source.sha256 waits when first read)
+    # a Parquet log is returned without waiting for its digest: Source.sha256 waits when first
+    # read (and raises SweepFormatError if the file was written to in place meanwhile)
     source = Source._pending(digest, **where) if mapped is not None else Source(sha256=digest.result(), **where)
     return dataclasses.replace(log, source=source)
 
