@@ -151,6 +151,23 @@ def _hash_pool() -> ThreadPoolExecutor:
     return _POOL[1]
 
 
+def _finish_hashes_before_fork() -> None:
+    """Before ``os.fork``: wait until the hash thread has finished what it was given.  A forked
+    child has no hash thread, so a digest still pending in the parent would never complete in
+    the child (``Source.sha256`` would wait forever); finished first, the child inherits it."""
+    pool = _POOL
+    if pool is None or pool[0] != os.getpid():
+        return
+    try:
+        pool[1].submit(int).result()  # the one thread takes its tasks in order
+    except RuntimeError:  # the pool was shut down (interpreter exit): nothing pending
+        pass
+
+
+if hasattr(os, "register_at_fork"):  # POSIX; not run for subprocesses (they do not re-enter Python)
+    os.register_at_fork(before=_finish_hashes_before_fork)
+
+
 #: bytes read and hashed per step (fits the core's cache; between steps the hash can be stopped)
 _HASH_STEP = 1 << 20
 

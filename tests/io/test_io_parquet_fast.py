@@ -281,14 +281,15 @@ def test_concurrent_loads_share_the_inspecting_threads(tmp_path, rng, monkeypatc
 
 @contextlib.contextmanager
 def _hash_thread_held():
-    """The (one) hash thread kept busy until the block ends: a load's digest cannot start."""
+    """The (one) hash thread kept busy until the block ends (or the function it yields is
+    called): a load's digest cannot start."""
     import rigid.io.load as L
 
     gate, started = threading.Event(), threading.Event()
     held = L._hash_pool().submit(lambda: (started.set(), gate.wait(120)))
     assert started.wait(30)
     try:
-        yield
+        yield gate.set  # releases the thread early
     finally:
         gate.set()
         held.result()
@@ -401,3 +402,32 @@ def test_descriptor_and_mapping_released_after_a_load_and_after_a_failed_one(tmp
     with pytest.raises(DataQualityError, match="backwards.parquet"):
         load_sweep(bad)
     assert _open_by_us(bad) == (0, 0)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+def test_a_forked_child_has_the_digest(tmp_path, rng):
+    """A process forked while the digest is still pending (the hash thread held, released just
+    after the fork starts): the fork waits for the hash, so the child reads the file's digest
+    instead of waiting forever for a thread it does not have."""
+    import time
+
+    p = tmp_path / "fork.parquet"
+    save_sweep(check_sweep(synthetic_frame(rng, n=3000)), p)
+    want = _sha(p)
+    with _hash_thread_held() as release:
+        log = _load_now(p)
+        assert not object.__getattribute__(log.source, "sha256").done()
+        threading.Timer(0.3, release).start()
+        pid = os.fork()
+        if pid == 0:  # the child: exit at once, 0 if it has the digest
+            os._exit(0 if log.source.sha256 == want else 1)
+    for _ in range(600):
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(pid, 9)
+        os.waitpid(pid, 0)
+        pytest.fail("the forked child waited for a digest that could not come")
+    assert os.waitstatus_to_exitcode(status) == 0
