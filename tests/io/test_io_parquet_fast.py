@@ -298,10 +298,19 @@ def _hash_thread_held():
 def _load_now(p):
     """load_sweep(p) in a thread; the log if it returned within 60 s (else the test fails)."""
     got: list = []
-    th = threading.Thread(target=lambda: got.append(load_sweep(p)))
+
+    def run():
+        try:
+            got.append(load_sweep(p))
+        except BaseException as e:  # noqa: BLE001 - handed to the test's thread
+            got.append(e)
+
+    th = threading.Thread(target=run)
     th.start()
     th.join(60)
     assert got, "load_sweep waited for the hash thread"
+    if isinstance(got[0], BaseException):
+        raise got[0]
     return got[0]
 
 
