@@ -152,12 +152,10 @@ def _timed_load(path: str) -> tuple[Any, float, float, float]:
     from rigid.io import load_sweep
 
     before = rss_mib()
-    reset_peak()
+    log, t_load, _ = _timed(partial(load_sweep, path))
     t0 = time.perf_counter()
-    log = load_sweep(path)
-    t1 = time.perf_counter()
     _ = log.source.sha256
-    return log, t1 - t0, time.perf_counter() - t0, max(peak_mib() - before, 0.0)
+    return log, t_load, t_load + time.perf_counter() - t0, max(peak_mib() - before, 0.0)
 
 
 def _best(fn: Callable[[], Any], repeat: int) -> tuple[Any, float, float]:

@@ -130,12 +130,26 @@ def _embedded_rig_text(fmt: str, path: str, parquet: Any = None) -> str | None:
 
 
 def file_sha256(path: str) -> str:
-    """SHA-256 of a file's bytes, read in 4 MiB blocks (a log's identity: ``Source.sha256``)."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        while chunk := f.read(1 << 22):
-            h.update(chunk)
-    return h.hexdigest()
+    """SHA-256 of a file's bytes (a log's identity: ``Source.sha256``)."""
+    with open(path, "rb", buffering=0) as f:
+        return _sha256_of(f)[0]
+
+
+#: bytes read and hashed per step (fits the core's cache; between steps the hash can be stopped)
+_HASH_STEP = 1 << 20
+
+
+def _sha256_of(f: Any, stop: threading.Event | None = None) -> tuple[str, int]:
+    """(hex SHA-256, bytes read) of a binary file read from where it is to its end, in steps
+    into one buffer; ``("", bytes read)`` once ``stop`` is set."""
+    h, buf = hashlib.sha256(), memoryview(bytearray(_HASH_STEP))
+    read = 0
+    while n := f.readinto(buf):
+        h.update(buf[:n])
+        read += n
+        if stop is not None and stop.is_set():
+            return "", read
+    return h.hexdigest(), read
 
 
 _POOL: tuple[int, ThreadPoolExecutor] | None = None
@@ -166,10 +180,6 @@ def _finish_hashes_before_fork() -> None:
 
 if hasattr(os, "register_at_fork"):  # POSIX; not run for subprocesses (they do not re-enter Python)
     os.register_at_fork(before=_finish_hashes_before_fork)
-
-
-#: bytes read and hashed per step (fits the core's cache; between steps the hash can be stopped)
-_HASH_STEP = 1 << 20
 
 
 def _identity(st: os.stat_result) -> tuple[int, int]:
@@ -208,15 +218,11 @@ class _Mapped:
         self._file = _guard(fmt, path, lambda: open(path, "rb", buffering=0))  # noqa: SIM115 - owned by the hash
         self._digest: Future[str] | None = None
         self._stop = threading.Event()
-        stack.push(self._exit)  # pushed first, run last (after the unmapping)
-        try:
-            self._stat = os.fstat(self._file.fileno())
-            mapping = stack.enter_context(_guard(fmt, path, lambda: pa.memory_map(path, "r")))
-            if _identity(os.stat(path)) != _identity(self._stat):  # replaced between the two opens
-                raise _changed(path)
-        except BaseException:
-            self._file.close()
-            raise
+        stack.push(self._exit)  # pushed first, run last (after the unmapping); closes the file on an error
+        self._stat = os.fstat(self._file.fileno())
+        mapping = stack.enter_context(_guard(fmt, path, lambda: pa.memory_map(path, "r")))
+        if _identity(os.stat(path)) != _identity(self._stat):  # replaced between the two opens
+            raise _changed(path)
         self.data = mapping.read_buffer()
 
     def hash(self) -> Future[str]:
@@ -243,19 +249,12 @@ def _hash_file(file: Any, was: os.stat_result, stop: threading.Event, path: str)
     """SHA-256 of an open file read to its end in steps ("" once ``stop`` is set), then closed;
     a SweepFormatError if it is no longer the file ``was`` describes (size, modification time)."""
     with file as f:
-        h, buf = hashlib.sha256(), memoryview(bytearray(_HASH_STEP))
-        read = 0
-        while not stop.is_set():
-            n = f.readinto(buf)
-            if not n:
-                break
-            h.update(buf[:n])
-            read += n
-        else:
-            return ""  # stopped: the load failed
+        digest, read = _sha256_of(f, stop)
+        if stop.is_set():
+            return ""  # the load failed
         if read != was.st_size or _version(os.fstat(f.fileno())) != _version(was):
             raise _changed(path)
-        return h.hexdigest()
+        return digest
 
 
 def _map(path: str, stack: contextlib.ExitStack, fmt: str = "parquet") -> _Mapped | None:
