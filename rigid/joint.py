@@ -61,16 +61,16 @@ def refuse_duplicates(logs: Sequence[Any]) -> None:
                                        "every standard error by sqrt(2)", "pass each log once")
 
 
-def _per_log(logs: Sequence[Any], states: Sequence[Any]) -> list[dict]:
+def _per_log(logs: Sequence[Any], states: Sequence[Any], insts: Sequence[Any]) -> list[dict]:
     """Each log identified alone: parameter name -> (value, std), determined values only."""
     from rigid.identify import identify
 
     out = []
-    for lg, st in zip(logs, states):
+    for lg, st, inst in zip(logs, states, insts):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                idn = identify([lg], states=[st])
+                idn = identify([lg], states=[st], command_frequencies=[inst])
             except Exception:  # noqa: BLE001 - a log that cannot stand alone is simply not compared
                 out.append({})
                 continue
@@ -79,8 +79,10 @@ def _per_log(logs: Sequence[Any], states: Sequence[Any]) -> list[dict]:
     return out
 
 
-def check_consistency(logs: Sequence[Any], states: Sequence[Any], idn: Any = None) -> dict:
-    """Compare the logs' parameters identified one log at a time.
+def check_consistency(logs: Sequence[Any], states: Sequence[Any], idn: Any = None, *,
+                      command_frequencies: Sequence[Any] | None = None) -> dict:
+    """Compare the logs' parameters identified one log at a time (``command_frequencies``: each
+    log's :func:`rigid.identify.response.command_frequency` when the caller has it).
 
     A pair of logs is inconsistent on a parameter when the values differ by more than
     :data:`Z_INCONSISTENT` combined standard errors and by more than the parameter's relevance
@@ -98,7 +100,7 @@ def check_consistency(logs: Sequence[Any], states: Sequence[Any], idn: Any = Non
 
     if len(logs) < 2:
         return {}
-    per = _per_log(logs, states)
+    per = _per_log(logs, states, command_frequencies or [None] * len(logs))
     names = [lg.name for lg in logs]
     bad = []
     for j in range(1, len(logs)):

@@ -1,24 +1,43 @@
 """The whole job in one call: load -> estimate -> identify -> diagnose -> report.
 
 :func:`analyze` is what ``rigid analyze`` runs; notebooks and scripts call it too.  It keeps
-every stage's result so that a user can look inside.
+every stage's result so that a user can look inside.  Each stage is one named step below; what
+one stage hands the next (the clean pieces with their log, the command's instantaneous
+frequency, the state estimates) is passed as an argument, never kept in a module-level cache.
 """
 
 from __future__ import annotations
 
+import os
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-from rigid.exceptions import RigidWarning
-
-if TYPE_CHECKING:  # pragma: no cover
-    import os
-
-    from rigid.io import RigDescription, SweepLog
+from rigid.diagnose import Diagnosis, diagnose
+from rigid.diagnose.faults import check_results
+from rigid.diagnose.flags import Thresholds, thresholds_from_rig
+from rigid.estimate import WhitenessWarning, analysis_channels, estimate_states
+from rigid.estimate.consistency import find_consistency_faults
+from rigid.estimate.result import StateEstimate
+from rigid.exceptions import DataQualityError, RigidWarning
+from rigid.identify.identify import Identification, identify
+from rigid.identify.output_error import OutputErrorResult
+from rigid.identify.params import with_spring_sides
+from rigid.identify.refine import refine_from_identification
+from rigid.identify.response import (Comparison, Piece, SweptFRF, command_frequency, compare_pieces, pieces_of,
+                                     segmentation_frequency, swept_frf)
+from rigid.identify.spectra import InstantaneousFrequency
+from rigid.io import RigDescription, SweepLog, load_sweep
+from rigid.io.faults import MIN_PIECE_S, DataFault, find_signal_faults, masked_spans, repair, split
+from rigid.joint import check_consistency, refuse_duplicates, rig_record
+from rigid.report.build import (bands_of_logs, build_report, fit_by_log_json, output_error_json, thresholds_json,
+                                withhold_results)
+from rigid.report.health import load_report, refused_health
+from rigid.report.problems import log_problems, result_problems
 
 __all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS", "WHITENESS_TOL"]
 
@@ -31,8 +50,6 @@ WHITENESS_TOL = 0.2
 def ESTIMATE_CHANNELS(log: SweepLog) -> list[str]:  # noqa: N802 - a table of names
     """Channels whose smoothed derivatives identification needs (flows are used raw):
     :func:`rigid.estimate.analysis_channels`, the rule ``identify`` and ``calibrate`` use too."""
-    from rigid.estimate import analysis_channels
-
     return analysis_channels(log)
 
 
@@ -47,7 +64,8 @@ class Analysis:
         interpolated, swapped or sign-flipped channels put right; see ``faults``).
     states : tuple of StateEstimate
         One per entry of ``pieces``.
-    identification : Identification
+    identification : Identification or None
+        None when the logs have a data problem (nothing was identified).
     diagnoses : tuple of Diagnosis
         One per log (bands are a property of a sweep); bands over a span cut out for a sensor
         fault are left out.
@@ -55,26 +73,34 @@ class Analysis:
         The ``rigid.report/1`` document.
     timings : dict
         Wall time of each stage [s].
+    output_error : OutputErrorResult or None
+        The output-error refinement (on the first piece), None when not run or not possible.
+    comparisons : tuple of Comparison
+        The refined model replayed on every piece, measured against model (``fit_by_log``).
+    frfs : tuple of SweptFRF
+        One per log: the frequency response of its swept coordinate to its command.
     loaded : tuple of SweepLog
         The logs as loaded (validated, before the sensor-fault repairs and cuts).
-    pieces : tuple of SweepLog
+    pieces : tuple of Piece
         What estimation and identification used: each log cut into its clean pieces (itself when
-        no span is cut), the longest piece of each log first.
+        no span is cut), the longest piece of each log first; each names its log
+        (``log_index`` into ``logs``, ``log_name``).
     faults : tuple of DataFault
         The sensor faults found (the report's ``data_faults``).
     """
 
-    logs: tuple
-    states: tuple
-    identification: Any
-    diagnoses: tuple
-    report: dict
-    timings: dict = field(default_factory=dict)
-    output_error: Any = None
-    comparisons: tuple = ()
-    loaded: tuple = ()
-    pieces: tuple = ()
-    faults: tuple = ()
+    logs: tuple[SweepLog, ...]
+    states: tuple[StateEstimate, ...]
+    identification: Identification | None
+    diagnoses: tuple[Diagnosis, ...]
+    report: dict[str, Any]
+    timings: dict[str, float] = field(default_factory=dict)
+    output_error: OutputErrorResult | None = None
+    comparisons: tuple[Comparison, ...] = ()
+    frfs: tuple[SweptFRF, ...] = ()
+    loaded: tuple[SweepLog, ...] = ()
+    pieces: tuple[Piece, ...] = ()
+    faults: tuple[DataFault, ...] = ()
 
     def summary(self) -> str:
         from rigid.report import summary_text
@@ -82,42 +108,12 @@ class Analysis:
         return summary_text(self.report)
 
 
-def _bands_of_all(diagnoses: Sequence[Any], names: Sequence[str]) -> list[dict]:
-    out = []
-    for d, n in zip(diagnoses, names):
-        for b in d.bands_json():
-            b = dict(b)
-            if len(diagnoses) > 1:
-                b["log"] = n
-            out.append(b)
-    return out
+LogInput = str | os.PathLike[str] | SweepLog
 
 
-def _sensor_faults(log):  # noqa: ANN001, ANN202 - SweepLog -> (findings, repaired log, clean pieces)
-    """Sensor faults of one log (signal, then physics checks), the repaired log and its clean
-    pieces, longest first (see :mod:`rigid.io.faults`, :mod:`rigid.estimate.consistency`)."""
-    from rigid.estimate.consistency import find_consistency_faults
-    from rigid.exceptions import DataQualityError
-    from rigid.io.faults import MIN_PIECE_S, find_signal_faults, repair, split
-
-    found = find_signal_faults(log)
-    fixed = repair(log, found)
-    clean = split(fixed, found)
-    more = find_consistency_faults(max(clean, key=lambda p: p.n_samples)) if clean else []
-    found += more
-    fixed = repair(fixed, more)
-    pieces = split(fixed, found)
-    if not pieces:
-        raise DataQualityError(log.source.path, f"no clean stretch of at least {MIN_PIECE_S:g} s is left once the "
-                               "sensor faults are left out (" + "; ".join(f"{f.kind} in {f.channel}" for f in found) + ")",
-                               "repair the sensors and re-record")
-    return found, fixed, sorted(pieces, key=lambda p: -p.n_samples)
-
-
-def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | SweepLog], *,
-            rig: str | os.PathLike | RigDescription | None = None, baseline: str | Path | None = None,
-            output_error: bool = True, progress: Callable[[str], None] | None = None,
-            generated: Any = "now") -> Analysis:
+def analyze(logs: LogInput | Sequence[LogInput], *, rig: str | os.PathLike[str] | RigDescription | None = None,
+            baseline: str | Path | None = None, output_error: bool = True,
+            progress: Callable[[str], None] | None = None, generated: Any = "now") -> Analysis:
     """Analyse one or several sweep logs of one rig.
 
     Parameters
@@ -133,136 +129,195 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
         Run the output-error refinement for the fit quality (``fit``).
     progress : callable, optional
         Called with a short message as each stage starts.
+    generated : datetime, str, None or "now"
+        The report's ``generated`` stamp (:func:`rigid.report.build_report`).
     """
-    from rigid.diagnose import diagnose
-    from rigid.diagnose.flags import thresholds_from_rig
-    from rigid.diagnose.faults import check_results
-    from rigid.io.faults import masked_spans
-    from rigid.estimate import estimate_states
-    from rigid.identify import identify
-    from rigid.io import SweepLog, load_sweep
-    from rigid.report import build_report, load_report
-    from rigid.report.build import withhold_results
-    from rigid.report.problems import log_problems, result_problems
-
     say = progress or (lambda _m: None)
     timings: dict[str, float] = {}
-    items: list[Any] = list(logs) if isinstance(logs, (list, tuple)) else [logs]
-    with warnings.catch_warnings(record=True) as caught0:
+    items: list[LogInput] = list(logs) if isinstance(logs, (list, tuple)) else [logs]  # type: ignore[arg-type]
+    with warnings.catch_warnings(record=True) as caught:
         # every rigid warning goes into the report (the logs' own validation notes are in
-        # SweepLog.warnings and reach the report that way)
+        # SweepLog.warnings and reach the report that way: the load's warnings are left out)
         warnings.simplefilter("always", RigidWarning)
-        t0 = time.perf_counter()
-        loaded = []
-        for it in items:
-            if isinstance(it, SweepLog):
-                loaded.append(it)
-            else:
-                say(f"loading {it}")
-                loaded.append(load_sweep(it, rig=rig))
-        timings["load"] = time.perf_counter() - t0
+        with _stage(timings, "load", trim=False):
+            loaded = [it if isinstance(it, SweepLog) else _load(it, rig, say) for it in items]
         _release_loader_memory()
         _trim_heap()
-        from rigid.joint import refuse_duplicates
-
         refuse_duplicates(loaded)
-        n_load_warnings = len(caught0)
-        base = None
-        if baseline is not None:
-            base = load_report(baseline)
+        n_load = len(caught)
+        base = load_report(baseline) if baseline is not None else None
         ths = [thresholds_from_rig(lg.rig, lg.source.path) for lg in loaded]
         # sensor faults first: a single spike of 999 mm is an outlier to cut, not a stroke of metres
-        t0 = time.perf_counter()
         say("checking the sensors")
-        faults: list = []
-        fixed: list = []
-        analysed: list = []
-        for lg in loaded:
-            found, repaired, pieces = _sensor_faults(lg)
-            faults += found
-            fixed.append(repaired)
-            analysed += pieces
-        timings["faults"] = time.perf_counter() - t0
-        _trim_heap()
+        with _stage(timings, "faults"):
+            faults, fixed, pieces = _check_sensors(loaded)
         problems = [p for lg in fixed for p in log_problems(lg)]
+        if not problems:
+            found = _run_stages(loaded, fixed, pieces, faults, ths, output_error=output_error, say=say,
+                                timings=timings)
     if problems:  # implausible units or sampling: nothing to estimate, the problem is the verdict
         report = build_report(loaded, modes={}, parameters={}, fit={}, diagnosis=None, baseline=base,
                               baseline_path=str(baseline) if baseline else None,
-                              warnings=_messages(caught0[n_load_warnings:]),
-                              generated=generated, data_problems=problems, extra=_thresholds_extra(ths[0]),
-                              data_faults=[f.to_json() for f in faults])
+                              warnings=_messages(caught[n_load:]), generated=generated, data_problems=problems,
+                              extra=thresholds_json(ths[0]), data_faults=[f.to_json() for f in faults])
         return Analysis(logs=tuple(fixed), states=(), identification=None, diagnoses=(), report=report,
                         timings=timings, loaded=tuple(loaded), faults=tuple(faults))
-    from rigid.identify.spectra import reuse_instantaneous_frequency
-
-    # the command's instantaneous frequency is needed by the preparation, the pressure-peak
-    # search and the band segmentation: computed once (the same samples give the same result)
-    with warnings.catch_warnings(record=True) as caught, reuse_instantaneous_frequency():
-        warnings.simplefilter("always", RigidWarning)
-        t0 = time.perf_counter()
-        say("estimating states (Kalman/RTS)")
-        states = [estimate_states(lg, channels=ESTIMATE_CHANNELS(lg), whiteness_tol=WHITENESS_TOL) for lg in analysed]
-        timings["estimate"] = time.perf_counter() - t0
-        _trim_heap()
-        t0 = time.perf_counter()
-        say("identifying modes and parameters")
-        idn = identify(analysed, states=states)
-        from rigid.identify.params import with_spring_sides
-        from rigid.joint import check_consistency
-
-        idn = with_spring_sides(idn, loaded[0].rig)
-        joint = check_consistency(analysed, states, idn)
-        timings["identify"] = time.perf_counter() - t0
-        _trim_heap()
-        raw_params = idn.parameters_json()  # before the fault checks null what is implausible
-        modes_json, params_json, more = check_results(
-            idn.modes_json(), raw_params, rate_hz=min(lg.rate_hz for lg in loaded), dof=loaded[0].dof,
-            span=(float(loaded[0].t[0]), float(loaded[0].t[-1])), log=loaded[0].name, faults=faults)
-        faults += more
-        fit: dict = {}
-        oe = None
-        comparisons: list = []
-        if output_error:
-            t0 = time.perf_counter()
-            say("output-error refinement")
-            oe, fit = _output_error(analysed, states, idn)
-            comparisons = _comparisons(analysed, states, oe)
-            timings["output_error"] = time.perf_counter() - t0
-            _trim_heap()
-        t0 = time.perf_counter()
-        say("diagnosing bands")
-        diags = [diagnose(lg, modes=modes_json, thresholds=th, exclude_s=masked_spans(faults, lg))
-                 for lg, (th, _) in zip(fixed, ths)]
-        timings["diagnose"] = time.perf_counter() - t0
-    from rigid.estimate import WhitenessWarning
-
     # a WhitenessWarning is about the smoother's own error bars, which no reported number uses
     # (identified standard errors come from the regression residuals): the HTML shows the
     # residual autocorrelation figure instead of a warning nobody can act on
-    caught_all = _messages([w for w in (*caught0[n_load_warnings:], *caught)
-                            if not issubclass(w.category, WhitenessWarning)])
+    messages = _messages([w for w in caught[n_load:] if not issubclass(w.category, WhitenessWarning)])
+    with _stage(timings, "frf", trim=False):
+        frfs = tuple(swept_frf(lg) for lg in fixed)
+    with _stage(timings, "report", trim=False):
+        report = _report(loaded, found, ths, rig=rig, base=base, baseline=baseline, messages=messages,
+                         generated=generated)
+    return Analysis(logs=tuple(fixed), states=found.states, identification=found.identification,
+                    diagnoses=found.diagnoses, report=report, timings=timings, output_error=found.output_error,
+                    comparisons=found.comparisons, frfs=frfs, loaded=tuple(loaded), pieces=tuple(pieces),
+                    faults=found.faults)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _Found:
+    """What the estimation, identification, refinement and diagnosis found (see :func:`_run_stages`)."""
+
+    states: tuple[StateEstimate, ...]
+    identification: Identification
+    joint: dict[str, Any]
+    modes: dict[str, Any]
+    parameters: dict[str, Any]
+    raw_parameters: dict[str, Any]
+    output_error: OutputErrorResult | None
+    fit: dict[str, Any]
+    comparisons: tuple[Comparison, ...]
+    diagnoses: tuple[Diagnosis, ...]
+    faults: tuple[DataFault, ...]
+
+
+@contextmanager
+def _stage(timings: dict[str, float], name: str, *, trim: bool = True) -> Iterator[None]:
+    """Time the block as stage ``name``; then give the freed heap back (:func:`_trim_heap`)."""
     t0 = time.perf_counter()
-    report = build_report(loaded, modes=modes_json, parameters=params_json, fit=fit,
-                          diagnosis=diags[0], baseline=base, baseline_path=str(baseline) if baseline else None,
-                          warnings=caught_all, generated=generated,
-                          extra={**(_oe_extra(oe) or {}), **joint, **_rig_extra(loaded, rig),
-                                 **_fit_by_log(comparisons), **_thresholds_extra(ths[0])},
-                          data_faults=[f.to_json() for f in faults])
-    if len(diags) > 1:
-        report["bands"] = _bands_of_all(diags, [lg.name for lg in loaded])
+    yield
+    timings[name] = time.perf_counter() - t0
+    if trim:
+        _trim_heap()
+
+
+def _load(item: str | os.PathLike[str], rig: str | os.PathLike[str] | RigDescription | None,
+          say: Callable[[str], None]) -> SweepLog:
+    say(f"loading {item}")
+    return load_sweep(item, rig=rig)
+
+
+def _check_sensors(loaded: Sequence[SweepLog]) -> tuple[list[DataFault], list[SweepLog], list[Piece]]:
+    """The sensor faults of every log, the repaired logs and their clean pieces (each naming its log)."""
+    faults: list[DataFault] = []
+    fixed: list[SweepLog] = []
+    pieces: list[Piece] = []
+    for i, lg in enumerate(loaded):
+        found, repaired, spans = _sensor_faults(lg)
+        faults += found
+        fixed.append(repaired)
+        pieces += pieces_of(repaired, i, spans)
+    return faults, fixed, pieces
+
+
+def _sensor_faults(log: SweepLog) -> tuple[list[DataFault], SweepLog, list[SweepLog]]:
+    """Sensor faults of one log (signal, then physics checks), the repaired log and its clean
+    pieces, longest first (see :mod:`rigid.io.faults`, :mod:`rigid.estimate.consistency`)."""
+    found = find_signal_faults(log)
+    fixed = repair(log, found)
+    clean = split(fixed, found)
+    more = find_consistency_faults(max(clean, key=lambda p: p.n_samples)) if clean else []
+    found += more
+    fixed = repair(fixed, more)
+    pieces = split(fixed, found)
+    if not pieces:
+        raise DataQualityError(log.source.path, f"no clean stretch of at least {MIN_PIECE_S:g} s is left once the "
+                               "sensor faults are left out (" + "; ".join(f"{f.kind} in {f.channel}" for f in found) + ")",
+                               "repair the sensors and re-record")
+    return found, fixed, sorted(pieces, key=lambda p: -p.n_samples)
+
+
+def _run_stages(loaded: Sequence[SweepLog], fixed: Sequence[SweepLog], pieces: Sequence[Piece],
+                faults: Sequence[DataFault], ths: Sequence[tuple[Thresholds, tuple[str, ...]]], *,
+                output_error: bool, say: Callable[[str], None], timings: dict[str, float]) -> _Found:
+    """Estimate the states of every piece, identify, check and refine the results, diagnose every log."""
+    sweeps = [p.sweep for p in pieces]
+    say("estimating states (Kalman/RTS)")
+    with _stage(timings, "estimate"):
+        states = tuple(estimate_states(s, channels=ESTIMATE_CHANNELS(s), whiteness_tol=WHITENESS_TOL) for s in sweeps)
+    say("identifying modes and parameters")
+    with _stage(timings, "identify"):
+        # the command's instantaneous frequency is needed by the preparation, the pressure-peak
+        # search, the per-log check and the band segmentation: computed once per piece, handed on
+        insts = [command_frequency(s) for s in sweeps]
+        idn: Identification = with_spring_sides(identify(sweeps, states=states, command_frequencies=insts),
+                                                loaded[0].rig)
+        joint = check_consistency(sweeps, states, idn, command_frequencies=insts)
+    raw_params = idn.parameters_json()  # before the fault checks null what is implausible
+    first = loaded[0]
+    modes_json, params_json, more = check_results(
+        idn.modes_json(), raw_params, rate_hz=min(lg.rate_hz for lg in loaded), dof=first.dof,
+        span=(float(first.t[0]), float(first.t[-1])), log=first.name, faults=faults)
+    all_faults = [*faults, *more]
+    oe: OutputErrorResult | None = None
+    fit: dict[str, Any] = {}
+    comparisons: tuple[Comparison, ...] = ()
+    if output_error:
+        say("output-error refinement")
+        with _stage(timings, "output_error"):
+            oe = refine_from_identification(sweeps[0], states[0], idn)
+            fit = oe.fit_json() if oe is not None else {}
+            comparisons = compare_pieces(pieces, states, oe)
+    say("diagnosing bands")
+    with _stage(timings, "diagnose", trim=False):
+        diags = tuple(diagnose(lg, modes=modes_json, thresholds=th, exclude_s=masked_spans(all_faults, lg),
+                               reference_frequency=_reference_of(i, pieces, insts))
+                      for i, (lg, (th, _)) in enumerate(zip(fixed, ths)))
+    return _Found(states=states, identification=idn, joint=joint, modes=modes_json, parameters=params_json,
+                  raw_parameters=raw_params, output_error=oe, fit=fit, comparisons=comparisons, diagnoses=diags,
+                  faults=tuple(all_faults))
+
+
+def _reference_of(index: int, pieces: Sequence[Piece], insts: Sequence[InstantaneousFrequency | None]
+                  ) -> InstantaneousFrequency | None:
+    """The command frequency of log ``index`` for its band segmentation: its piece's when that
+    piece is the whole log (:func:`rigid.identify.response.segmentation_frequency`)."""
+    for pc, inst in zip(pieces, insts):
+        if pc.log_index == index:
+            return segmentation_frequency(pc, inst)
+    return None
+
+
+def _report(loaded: Sequence[SweepLog], found: _Found, ths: Sequence[tuple[Thresholds, tuple[str, ...]]], *,
+            rig: str | os.PathLike[str] | RigDescription | None, base: dict[str, Any] | None,
+            baseline: str | Path | None, messages: list[str], generated: Any) -> dict[str, Any]:
+    """The ``rigid.report/1`` document of the results; withheld when the physics is implausible."""
+    rec = rig_record(loaded, rig)
+    report = build_report(loaded, modes=found.modes, parameters=found.parameters, fit=found.fit,
+                          diagnosis=found.diagnoses[0], baseline=base,
+                          baseline_path=str(baseline) if baseline else None, warnings=messages, generated=generated,
+                          extra={**output_error_json(found.output_error), **found.joint,
+                                 **({"rig": rec} if rec is not None else {}),
+                                 **fit_by_log_json(found.comparisons), **thresholds_json(ths[0])},
+                          data_faults=[f.to_json() for f in found.faults])
+    if len(found.diagnoses) > 1:
+        report["bands"] = bands_of_logs(found.diagnoses, [lg.name for lg in loaded])
     # implausible physics is judged on the identified values (a negative mass is a data problem,
     # not only a null), the modes as reported (a mode above the rate is already null)
-    problems = result_problems(loaded, raw_params, report["modes"])
+    problems = result_problems(loaded, found.raw_parameters, report["modes"])
     if problems:  # implausible physics: the numbers are withheld, the problem is the verdict
         withhold_results(report, problems)
         if base is not None:
-            from rigid.report.health import refused_health
-
             report["health"] = refused_health(base, str(baseline), "this report has a data problem; nothing compared")
-    timings["report"] = time.perf_counter() - t0
-    return Analysis(logs=tuple(fixed), states=tuple(states), identification=idn, diagnoses=tuple(diags),
-                    report=report, timings=timings, output_error=oe, comparisons=tuple(comparisons),
-                    loaded=tuple(loaded), pieces=tuple(analysed), faults=tuple(faults))
+    return report
+
+
+def _messages(caught: Sequence[warnings.WarningMessage]) -> list[str]:
+    """The distinct messages of caught warnings, in order."""
+    return list(dict.fromkeys(str(w.message) for w in caught))
 
 
 def _trim_heap() -> None:
@@ -300,65 +355,3 @@ def _release_loader_memory() -> None:
             pa.default_memory_pool().release_unused()
         except Exception:  # noqa: BLE001, S110 - an allocator without it: nothing to give back
             pass
-
-
-def _comparisons(logs, states, oe) -> list:  # noqa: ANN001
-    """Measured against the refined model on every log (``rigid.report._compare``)."""
-    from rigid.report._compare import compare_log
-
-    if oe is None:
-        return []
-    out = []
-    for lg, st in zip(logs, states):
-        try:
-            out.append(compare_log(lg, st, oe))
-        except Exception as e:  # noqa: BLE001 - a log the replay cannot drive has no comparison, said why
-            warnings.warn(f"{lg.name}: no measured-against-model comparison ({e})", RigidWarning, stacklevel=2)
-    return out
-
-
-def _fit_by_log(comparisons) -> dict:  # noqa: ANN001
-    """Report extension ``fit_by_log``: NRMSE and fit % per channel of every log."""
-    from rigid.report._compare import fit_json
-
-    return {"fit_by_log": {c.log: fit_json(c) for c in comparisons}} if comparisons else {}
-
-
-def _rig_extra(loaded, rig) -> dict:  # noqa: ANN001
-    """Report extension ``rig``: the rig description used (values and hash)."""
-    from rigid.joint import rig_record
-
-    rec = rig_record(loaded, rig)
-    return {"rig": rec} if rec is not None else {}
-
-
-def _messages(caught: Sequence[Any]) -> list[str]:
-    """The distinct messages of caught warnings, in order."""
-    return list(dict.fromkeys(str(w.message) for w in caught))
-
-
-def _thresholds_extra(th: tuple[Any, tuple[str, ...]]) -> dict:
-    """Report extension ``thresholds``: the flag thresholds used and which the rig file set."""
-    from dataclasses import asdict
-
-    values, from_rig = th
-    return {"thresholds": {"values": asdict(values), "from_rig_file": sorted(from_rig)}}
-
-
-def _oe_extra(oe) -> dict | None:  # noqa: ANN001
-    """Report extension ``output_error``: the refined values beside the least-squares ones."""
-    if oe is None:
-        return None
-    return {"output_error": {
-        "drive": oe.drive, "success": bool(oe.success), "segments": int(oe.starts.size),
-        "parameters": {n: {"value": float(v), "std": float(s)} for n, v, s in zip(oe.names, oe.values, oe.std)},
-        "nrmse_initial": {k: float(v) for k, v in oe.nrmse_initial.items()},
-    }}
-
-
-def _output_error(logs, states, idn):  # noqa: ANN001, ANN202
-    """Fit quality from the output-error stage when it is available (NRMSE per channel)."""
-    from rigid.identify.refine import refine_from_identification
-
-    res = refine_from_identification(logs[0], states[0], idn)
-    return res, res.fit_json() if res is not None else {}

@@ -24,6 +24,7 @@ from rigid.diagnose.metrics import BandMetrics, band_metrics
 from rigid.diagnose.segment import Segmentation, segment_sweep
 
 if TYPE_CHECKING:  # pragma: no cover
+    from rigid.identify.spectra import InstantaneousFrequency
     from rigid.io.sweeplog import SweepLog
 
 __all__ = ["Diagnosis", "diagnose"]
@@ -368,7 +369,8 @@ def _no_window_reason(seg: Segmentation) -> str:
 
 def diagnose(log: "SweepLog", *, modes: Mapping[str, Sequence[Mapping[str, Any]]] | None = None,
              thresholds: Thresholds = Thresholds(), band_width_hz: float = 0.5, kind: str = "auto",
-             n_harmonics: int = 5, exclude_s: Sequence[tuple[float, float]] = ()) -> Diagnosis:
+             n_harmonics: int = 5, exclude_s: Sequence[tuple[float, float]] = (),
+             reference_frequency: "InstantaneousFrequency | None" = None) -> Diagnosis:
     """Split a log into its tests, measure every band, raise flags and recommend an operating window.
 
     Parameters
@@ -392,6 +394,9 @@ def diagnose(log: "SweepLog", *, modes: Mapping[str, Sequence[Mapping[str, Any]]
     exclude_s : sequence of (float, float)
         Time spans [s] a sensor fault corrupted (``rigid.io.faults.masked_spans``); the bands
         overlapping them are left out (:func:`rigid.diagnose.faults.exclude_spans`).
+    reference_frequency : InstantaneousFrequency, optional
+        The instantaneous frequency of the whole log's excitation reference
+        (:func:`rigid.diagnose.segment.excitation_reference`) when the caller has it already.
 
     Returns
     -------
@@ -406,7 +411,7 @@ def diagnose(log: "SweepLog", *, modes: Mapping[str, Sequence[Mapping[str, Any]]
     >>> d.bands_json()[0]["kind"], d.operating_window_hz      # doctest: +SKIP
     ('pressure_minimum', (2.0, 4.5))
     """
-    seg = segment_sweep(log, band_width_hz=band_width_hz, kind=kind)
+    seg = segment_sweep(log, band_width_hz=band_width_hz, kind=kind, reference_frequency=reference_frequency)
     if exclude_s:
         from rigid.diagnose.faults import exclude_spans
 

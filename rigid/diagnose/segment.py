@@ -22,7 +22,7 @@ import numpy.typing as npt
 import pandas as pd
 
 from rigid.exceptions import DataQualityError, ParameterError
-from rigid.identify.spectra import instantaneous_frequency
+from rigid.identify.spectra import InstantaneousFrequency, instantaneous_frequency
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.io.sweeplog import SweepLog
@@ -424,7 +424,8 @@ def _no_band_reason(kind: str, f_lo: float | None, f_hi: float | None) -> str:
 
 def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "auto",
                   settle_periods: float = 3.0, min_dwell_s: float = 2.0, step_tol_rel: float = 0.01,
-                  step_tol_hz: float = 0.02, min_band_periods: float = 4.0) -> Segmentation:
+                  step_tol_hz: float = 0.02, min_band_periods: float = 4.0,
+                  reference_frequency: InstantaneousFrequency | None = None) -> Segmentation:
     """Cut a log into its tests and each sweep test into excitation bands of steady-state samples.
 
     Parameters
@@ -445,6 +446,10 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
         ``max(step_tol_hz, step_tol_rel · f)``.
     min_band_periods : float
         Bands with fewer excitation periods of steady samples are dropped.
+    reference_frequency : InstantaneousFrequency, optional
+        :func:`~rigid.identify.spectra.instantaneous_frequency` of the whole reference
+        (:func:`excitation_reference`) when the caller has it already; used for a test that
+        spans the whole log.
 
     Returns
     -------
@@ -483,7 +488,8 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
             a, b = 0, n
         test_kind, reason = sk, ""
         if sk in ("sweep", "fixed"):
-            got = _span_bands(log, ref, t, fs, a, b, j, len(rows), opts, fixed=sk == "fixed")
+            got = _span_bands(log, ref, t, fs, a, b, j, len(rows), opts, fixed=sk == "fixed",
+                              inst=reference_frequency if (a, b) == (0, n) else None)
             if got is None:
                 test_kind = "fixed" if sk == "fixed" else "broadband"
                 reason = "too few samples with a measurable excitation frequency in this test"
@@ -521,13 +527,15 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
 
 
 def _span_bands(log: "SweepLog", ref: FloatArray, t: FloatArray, fs: float, a: int, b: int, test: int, band0: int,
-                opts: dict[str, Any], *, fixed: bool) -> tuple | None:
-    """Bands of one test: the instantaneous frequency of ``ref[a:b]`` and its dwells or chirp bands."""
+                opts: dict[str, Any], *, fixed: bool, inst: InstantaneousFrequency | None = None) -> tuple | None:
+    """Bands of one test: the instantaneous frequency of ``ref[a:b]`` (``inst`` when known) and its
+    dwells or chirp bands."""
     x = ref[a:b]
-    try:
-        inst = instantaneous_frequency(x, fs)
-    except (DataQualityError, ParameterError):
-        return None
+    if inst is None:
+        try:
+            inst = instantaneous_frequency(x, fs)
+        except (DataQualityError, ParameterError):
+            return None
     f, valid = inst.f_hz, inst.valid
     if valid.sum() < 2 * fs / max(np.median(f[valid]) if valid.any() else 1.0, 1e-3):
         return None

@@ -15,9 +15,13 @@ log cannot show one (the integrated mode is then not determined from the spectru
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.identify.spectra import InstantaneousFrequency
 
 __all__ = ["Step", "excitation_steps", "harmonic_free", "is_harmonic", "forced_line", "excitation_period",
            "MIN_STEP_S", "STEP_RTOL", "N_SEGMENTS", "MIN_PERIODS"]
@@ -72,22 +76,25 @@ def _runs(f: FloatArray, block: int) -> list[tuple[int, int, float]]:
     return runs
 
 
-def excitation_steps(x: FloatArray, rate_hz: float) -> tuple[list[Step], FloatArray | None]:
+def excitation_steps(x: FloatArray, rate_hz: float, *, inst: "InstantaneousFrequency | None" = None
+                     ) -> tuple[list[Step], FloatArray | None]:
     """The steps of a stepped-sine (or fixed-frequency) command, and its analytic phase.
 
     The steps are plateaus of the instantaneous frequency.  Returns ``([], None)`` when the command is not held at discrete frequencies (a chirp, a
     multisine, noise, pulses): steps must cover :data:`MIN_STEP_COVER` of the log and
-    neighbouring steps must differ by more than twice :data:`STEP_RTOL`.
+    neighbouring steps must differ by more than twice :data:`STEP_RTOL`.  ``inst``: the
+    :func:`~rigid.identify.spectra.instantaneous_frequency` of ``x`` when the caller has it already.
     """
     from rigid.exceptions import RigidError
     from rigid.identify.spectra import instantaneous_frequency
 
     if x.size < 4 * rate_hz or not np.ptp(x) > 0:
         return [], None
-    try:
-        inst = instantaneous_frequency(x, rate_hz)
-    except RigidError:
-        return [], None
+    if inst is None:
+        try:
+            inst = instantaneous_frequency(x, rate_hz)
+        except RigidError:
+            return [], None
     f = np.where(inst.valid, inst.f_hz, np.nan)
     f = np.where(np.isfinite(f), f, 0.0)
     runs = [r for r in _runs(f, max(int(0.1 * rate_hz), 1)) if r[2] > 0 and r[1] - r[0] >= MIN_STEP_S * rate_hz]

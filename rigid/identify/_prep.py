@@ -4,11 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from rigid.exceptions import IdentificationError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.identify.spectra import InstantaneousFrequency
 
 __all__ = ["Geometry", "geometry_of", "excitation_range_hz", "LogData", "prepare", "V_S_GRID_M_S"]
 
@@ -140,12 +144,15 @@ def _volume_rate(log, geo: Geometry, side: str, chamber: str, zname: str, pname:
 
 
 def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float | None,  # noqa: ANN001
-            include_flows: bool, like: LogData | None = None) -> LogData:
+            include_flows: bool, like: LogData | None = None,
+            command_frequency: InstantaneousFrequency | None = None) -> LogData:
     """Smoothed kinematics + raw forces (and flows), one common low-pass, decimated.
 
     ``v_s`` None: Coulomb regressors for every value of :data:`V_S_GRID_M_S`.  ``like``: an
     earlier preparation of the same log whose excitation range and held frequencies are taken
     (they do not depend on the cutoff or v_s) instead of analysing the command again.
+    ``command_frequency``: the command's instantaneous frequency when the caller has it
+    (:func:`rigid.identify.response.command_frequency`).
     """
     from rigid.identify._regress import lowpass_decimate
 
@@ -160,7 +167,8 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
         moves = cmd is not None and np.ptp(cmd) > 0
         ref = cmd if moves else states[zname].value
         f_lo, f_hi = excitation_range_hz(ref, rate)
-        steps = tuple(excitation_steps(np.asarray(ref, dtype=np.float64), rate)[0])
+        steps = tuple(excitation_steps(np.asarray(ref, dtype=np.float64), rate,
+                                       inst=command_frequency if moves else None)[0])
         steps_hz = _held_frequencies(steps)
         command_steps = steps if moves else None
         del ref

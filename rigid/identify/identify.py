@@ -29,6 +29,7 @@ from rigid.model import hydraulic_stiffness
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.estimate.result import StateEstimate
+    from rigid.identify.spectra import InstantaneousFrequency
     from rigid.io import SweepLog
 
 __all__ = ["Identification", "identify", "IntegratedPeak"]
@@ -225,10 +226,11 @@ def _pooled_sets(sets: tuple[tuple[Any, ...], ...]) -> tuple[float, float, float
     return float(np.mean(f)), std, float(np.mean([p[2] for p in ok]))
 
 
-def _peak(log, f_exc: tuple[float, float], command_steps: tuple | None = None  # noqa: ANN001
-          ) -> tuple[IntegratedPeak | None, str | None]:
+def _peak(log, f_exc: tuple[float, float], command_steps: tuple | None = None,  # noqa: ANN001
+          command_frequency: InstantaneousFrequency | None = None) -> tuple[IntegratedPeak | None, str | None]:
     """The 1st integrated mode as a pressure-spectrum peak that is not a forced line, or the reason
-    (``command_steps``: the command's steps when the preparation has found them already)."""
+    (``command_steps``: the command's steps when the preparation has found them already;
+    ``command_frequency``: the command's instantaneous frequency when the caller has it)."""
     from rigid.identify._forced import excitation_period, excitation_steps, forced_line
     from rigid.identify.spectra import spectral_peaks
 
@@ -243,7 +245,7 @@ def _peak(log, f_exc: tuple[float, float], command_steps: tuple | None = None  #
     if command_steps is not None:
         steps = list(command_steps)
     else:
-        steps, _ = excitation_steps(cmd, log.rate_hz) if cmd is not None else ([], None)
+        steps, _ = excitation_steps(cmd, log.rate_hz, inst=command_frequency) if cmd is not None else ([], None)
     if steps:
         return _peak_of_steps(log, y, steps, cmd, (lo, hi), f_min, f_max)
     period = excitation_period(cmd, log.rate_hz) if cmd is not None else None
@@ -258,7 +260,7 @@ def _peak(log, f_exc: tuple[float, float], command_steps: tuple | None = None  #
     peaks = spectral_peaks(y, log.rate_hz, f_exc_hz=(lo, hi), n_harmonics=3, f_min_hz=f_min, f_max_hz=f_max)
     if not peaks:
         return None, "no clear integrated-mode peak in the pressure spectra"
-    f_inst = _excitation_frequency(cmd, log.rate_hz)
+    f_inst = _excitation_frequency(cmd, log.rate_hz, command_frequency)
     why: list[str] = []
     kept: list = []
     for p in peaks[:3]:
@@ -269,22 +271,26 @@ def _peak(log, f_exc: tuple[float, float], command_steps: tuple | None = None  #
     return _to_peak(log, kept), None
 
 
-def _excitation_frequency(cmd: np.ndarray | None, rate_hz: float) -> np.ndarray | None:
-    """The command's instantaneous frequency per sample [Hz] (NaN where invalid), or None."""
+def _excitation_frequency(cmd: np.ndarray | None, rate_hz: float, inst: InstantaneousFrequency | None = None
+                          ) -> np.ndarray | None:
+    """The command's instantaneous frequency per sample [Hz] (NaN where invalid), or None
+    (``inst``: :func:`~rigid.identify.spectra.instantaneous_frequency` of ``cmd`` when known)."""
     from rigid.exceptions import RigidError
     from rigid.identify.spectra import instantaneous_frequency
 
     if cmd is None or not np.ptp(cmd) > 0:
         return None
-    try:
-        inst = instantaneous_frequency(cmd, rate_hz)
-    except RigidError:
-        return None
+    if inst is None:
+        try:
+            inst = instantaneous_frequency(cmd, rate_hz)
+        except RigidError:
+            return None
     return np.where(inst.valid, inst.f_hz, np.nan)
 
 
 def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Sequence[StateEstimate] | None = None,
-             cutoff_hz: float | None = None, smoothing_m_s: float | None = None) -> Identification:
+             cutoff_hz: float | None = None, smoothing_m_s: float | None = None,
+             command_frequencies: Sequence[InstantaneousFrequency | None] | None = None) -> Identification:
     """Identify modes and parameters from one or several logs of one rig.
 
     Parameters
@@ -300,6 +306,9 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
         Velocity scale v_s of the Coulomb regressor tanh(v / v_s) [m/s].  Default: profiled
         over :data:`rigid.identify._prep.V_S_GRID_M_S` (best weighted residual), the grid's
         resolution propagated into the standard errors.
+    command_frequencies : sequence, optional
+        The instantaneous frequency of each log's command when the caller has it already
+        (:func:`rigid.identify.response.command_frequency`, same order; None entries are computed).
 
     Returns
     -------
@@ -326,11 +335,13 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
                       for lg in logs]
     states = _as_list(states)
     t0 = _lap(timings, "states", t0)
+    insts = list(command_frequencies) if command_frequencies is not None else [None] * len(logs)
     data: list[LogData] = []
     flows: list[LogData] = []
-    for lg, st in zip(logs, states):
+    for lg, st, inst in zip(logs, states, insts):
         use_flows = lg.has_flows and volumes and pressures
-        d = prepare(lg, st, geo, cutoff_hz=cutoff_hz, v_s=smoothing_m_s, include_flows=use_flows)
+        d = prepare(lg, st, geo, cutoff_hz=cutoff_hz, v_s=smoothing_m_s, include_flows=use_flows,
+                    command_frequency=inst)
         _require_finite(d)
         data.append(d)
         if use_flows:
@@ -354,7 +365,7 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
         for side in sides:
             hyd[side] = fit_hydraulics(flows, geo, side)
     t0 = _lap(timings, "hydraulics", t0)
-    found = [_peak(lg, d.f_exc_hz, d.command_steps) for lg, d in zip(logs, data)]
+    found = [_peak(lg, d.f_exc_hz, d.command_steps, inst) for lg, d, inst in zip(logs, data, insts)]
     peaks = tuple(p for p, _ in found if p is not None)
     peak_why = next((w for p, w in found if w is not None), None) if not peaks else None
     t0 = _lap(timings, "peaks", t0)

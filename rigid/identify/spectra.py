@@ -8,9 +8,7 @@ command's analytic phase (Hilbert transform) as a lock-in reference; the peak fi
 
 from __future__ import annotations
 
-import threading
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -250,39 +248,6 @@ class InstantaneousFrequency:
     rate_hz: float
 
 
-#: while :func:`reuse_instantaneous_frequency` is active (a count of the active blocks): the key
-#: and a private copy of the last :func:`instantaneous_frequency` result
-_REUSE: dict = {"active": 0, "last": None}
-_REUSE_LOCK = threading.Lock()
-#: signals longer than this [bytes] are not kept (a long log's result is several full-rate arrays)
-_REUSE_MAX_BYTES = 16 * 2**20
-
-
-@contextmanager
-def reuse_instantaneous_frequency() -> Iterator[None]:
-    """Within this block, :func:`instantaneous_frequency` of the same samples (the same bytes,
-    rate and options: the command, analysed by the preparation, the pressure-peak search and
-    the band segmentation) is computed once; each call still gets arrays of its own.
-
-    The result is a function of those inputs alone, so it is the same bit for bit; the kept
-    copy is let go when the outermost block ends.
-    """
-    with _REUSE_LOCK:  # analyses in threads (a Dask worker) share the count
-        _REUSE["active"] += 1
-    try:
-        yield
-    finally:
-        with _REUSE_LOCK:
-            _REUSE["active"] -= 1
-            if not _REUSE["active"]:
-                _REUSE["last"] = None
-
-
-def _copy(r: InstantaneousFrequency) -> InstantaneousFrequency:
-    return InstantaneousFrequency(phase_rad=r.phase_rad.copy(), f_hz=r.f_hz.copy(), amplitude=r.amplitude.copy(),
-                                  valid=r.valid.copy(), rate_hz=r.rate_hz)
-
-
 def instantaneous_frequency(x: npt.ArrayLike, rate_hz: float, *, smooth_periods: float = 1.0,
                             min_rel_amplitude: float = 0.1) -> InstantaneousFrequency:
     """Instantaneous frequency of a (swept or stepped) sine from its Hilbert phase.
@@ -303,29 +268,7 @@ def instantaneous_frequency(x: npt.ArrayLike, rate_hz: float, *, smooth_periods:
     Returns
     -------
     InstantaneousFrequency
-
-    Within :func:`reuse_instantaneous_frequency`, the result of the same samples is reused.
     """
-    xx = np.asarray(x, dtype=np.float64)
-    if not _REUSE["active"] or xx.nbytes > _REUSE_MAX_BYTES or xx.ndim != 1:
-        return _instantaneous_frequency(xx, rate_hz, smooth_periods=smooth_periods,
-                                        min_rel_amplitude=min_rel_amplitude)
-    import hashlib
-
-    digest = hashlib.blake2b(np.ascontiguousarray(xx).data, digest_size=16).digest()
-    key = (digest, xx.size, float(rate_hz),
-           float(smooth_periods), float(min_rel_amplitude))
-    last = _REUSE["last"]
-    if last is not None and last[0] == key:
-        return _copy(last[1])
-    out = _instantaneous_frequency(xx, rate_hz, smooth_periods=smooth_periods, min_rel_amplitude=min_rel_amplitude)
-    _REUSE["last"] = (key, _copy(out))
-    return out
-
-
-def _instantaneous_frequency(x: npt.ArrayLike, rate_hz: float, *, smooth_periods: float = 1.0,
-                             min_rel_amplitude: float = 0.1) -> InstantaneousFrequency:
-    """:func:`instantaneous_frequency`, computed."""
     xx = np.asarray(x, dtype=np.float64)
     if xx.ndim != 1 or xx.size < 16:
         raise ParameterError("x", f"shape {xx.shape}", "a 1-D signal of at least 16 samples",

@@ -1,81 +1,26 @@
-"""Measured against model, as MATLAB's ``compare``: the refined plant replayed on short segments
-of a log (from the smoothed state at each segment's start, driven by the logged flows or
-forces) beside the measurement, with the fit percentage per channel
+"""The "measured against model" figure: the replayed segments of a log
+(:class:`rigid.identify.response.Comparison`, computed by the analysis) beside the measurement,
+with the fit percentage per channel
 
     fit = 100 (1 - ||y - y_model|| / ||y - mean(y)||)
 
-(100 % a perfect match, 0 % no better than the mean).  Works on any log of the rig, so every
-log of a joint analysis gets its own fit.
+(100 % a perfect match, 0 % no better than the mean).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rigid.report._plot import new_figure, style
 
-__all__ = ["Comparison", "compare_log", "fig_compare", "fit_json", "segment_axis"]
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.identify.response import Comparison
+
+__all__ = ["fig_compare", "segment_axis"]
 
 MM, BAR = 1e3, 1e-5
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class Comparison:
-    """Replayed segments of one log: ``t`` (n_seg, length) [s], ``measured`` and ``model``
-    (n_seg, length, n_channels) in SI, ``channels`` and ``fit_pct`` / ``nrmse`` per channel."""
-
-    log: str
-    channels: tuple[str, ...]
-    t: np.ndarray
-    measured: np.ndarray
-    model: np.ndarray
-    fit_pct: dict
-    nrmse: dict
-    fit_noise_pct: dict
-
-
-def compare_log(log: Any, states: Any, oe: Any, *, n_segments: int = 12, segment_s: float | None = None
-                ) -> Comparison:
-    """Replay the refined plant of ``oe`` (an ``OutputErrorResult``) on ``log``'s segments."""
-    from rigid.identify import output_error as O
-    from rigid.model.replay import replay_outputs, replay_segments
-
-    p, drive = oe.params, oe.drive
-    length = oe.segment_samples if segment_s is None else max(2, int(round(segment_s * log.rate_hz)))
-    starts = O._segment_starts(log.n_samples, log.rate_hz, length, n_segments, log.source.path)
-    x0s = O._initial_states(states, p, drive, starts)
-    inputs, seg_starts = O._compact(O._drive_inputs(log, states, p, drive), starts, length)
-    t_seg = np.arange(starts.size * length) * log.dt_s
-    sim = replay_segments(p, t_seg, inputs, x0s, seg_starts, length, drive=drive, dt_s=5e-4)
-    channels = tuple(replay_outputs(p.dof, drive))
-    idx = starts[:, None] + np.arange(length)[None, :]
-    meas = np.stack([log.channel(c)[idx] for c in channels], axis=-1)
-    fit, nrmse, limit = {}, {}, {}
-    for i, ch in enumerate(channels):
-        e = sim[:, :, i] - meas[:, :, i]
-        ref = meas[:, :, i] - meas[:, :, i].mean(axis=1, keepdims=True)
-        ne = float(np.sqrt(np.nansum(e * e)) / max(float(np.sqrt(np.sum(ref * ref))), 1e-300))
-        nrmse[ch] = ne
-        fit[ch] = 100.0 * (1.0 - ne)
-        sigma = getattr(getattr(states[ch], "noise", None), "sigma", None) if ch in states else None
-        rms = float(np.sqrt(np.mean(ref * ref)))
-        limit[ch] = 100.0 * (1.0 - float(sigma) / rms) if sigma and rms > 0 else float("nan")
-    return Comparison(log=log.name, channels=channels, t=log.t[idx], measured=meas, model=sim, fit_pct=fit,
-                      nrmse=nrmse, fit_noise_pct=limit)
-
-
-def fit_json(c: Comparison) -> dict:
-    """``{channel: {"nrmse", "fit_pct"}}`` of a comparison (finite values only)."""
-    out = {}
-    for ch in c.channels:
-        if np.isfinite(c.nrmse[ch]):
-            out[ch] = {"nrmse": float(c.nrmse[ch]), "fit_pct": float(c.fit_pct[ch])}
-            if np.isfinite(c.fit_noise_pct[ch]):
-                out[ch]["fit_noise_only_pct"] = float(c.fit_noise_pct[ch])
-    return out
 
 
 def segment_axis(ts: list[np.ndarray], gap: float = 0.06

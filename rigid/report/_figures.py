@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rigid.identify.response import SweptFRF, heave_and_command, sides_of, swept_coordinate, swept_frf
 from rigid.report._plot import CYCLE, SIDE_COLOR, log_axis, mode_lines, new_figure, off_plot, shade, style
 from rigid.report._svg import Chart, viridis
 
@@ -29,44 +30,6 @@ Modes = list[tuple[str, float]]
 
 class FigureSkipped(Exception):
     """A figure cannot be drawn from this log (message: why, in words)."""
-
-
-def sides_of(log: "SweepLog") -> list[tuple[str, str, str, str]]:
-    """``[(side, z, p_a, p_b), ...]`` for the channels present: left/right, or the single cylinder."""
-    cand = [("left", "z_left", "p_left_a", "p_left_b"), ("right", "z_right", "p_right_a", "p_right_b")]
-    out = [c for c in cand if log.has(c[1])]
-    if not out and log.has("z"):
-        out = [("single", "z", "p_a", "p_b")]
-    return out
-
-
-def heave_and_command(log: "SweepLog") -> tuple[np.ndarray, np.ndarray] | None:
-    """Mean displacement (heave) [m] and mean command [m], or None without a command."""
-    sides = sides_of(log)
-    if not sides:
-        return None
-    z = np.mean([log.channel(s[1]) for s in sides], axis=0)
-    cmds = [log.command(s[0] if s[0] != "single" else None) for s in sides]
-    if any(c is None for c in cmds):
-        return None
-    return z, np.mean(cmds, axis=0)
-
-
-def swept_coordinate(log: "SweepLog") -> tuple[np.ndarray, np.ndarray, str] | None:
-    """The coordinate the sweep drives, its command and its name: heave (the mean of both
-    cylinders) for a heave sweep, pitch (half the right-minus-left difference, in metres at the
-    cylinders) when the cylinders were driven in anti-phase; None without a command."""
-    sides = sides_of(log)
-    zc = heave_and_command(log)
-    if zc is None:
-        return None
-    if [s[0] for s in sides] == ["left", "right"]:
-        cl, cr = log.command("left"), log.command("right")
-        anti = 0.5 * (cr - cl)
-        if float(np.var(anti)) > float(np.var(zc[1])):
-            z = 0.5 * (log.channel("z_right") - log.channel("z_left"))
-            return z, anti, "pitch (z_right − z_left) / 2"
-    return zc[0], zc[1], "heave (mean of the cylinders)" if len(sides) == 2 else "displacement"
 
 
 def demodulated(t: np.ndarray, y: np.ndarray, rate_hz: float, *, f_cut_hz: float = 25.0
@@ -207,14 +170,14 @@ def fig_pressure(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[
                          "Its minimum marks the 1st mechanical mode, the paper's safe operating region.")
 
 
-def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
-    from rigid.identify.spectra import frf
-
-    zc = swept_coordinate(log)
-    if zc is None:
-        raise FigureSkipped("no command channel (z_ref): no FRF")
-    z, c, coord = zc
-    r = frf(c, z, log.rate_hz, nperseg=int(min(log.n_samples // 4, round(4 * log.rate_hz))))
+def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes, *, response: SweptFRF | None = None
+            ) -> tuple[Chart, str]:
+    """The FRF figure of ``response`` (the analysis's :func:`~rigid.identify.response.swept_frf`
+    of ``log``, computed here when not given)."""
+    sf = response if response is not None else swept_frf(log)
+    if sf.frf is None:
+        raise FigureSkipped(sf.reason)
+    r, coord = sf.frf, sf.coordinate
     ok = (r.coherence >= 0.8) & (r.freq_hz >= 0.5)
     if not ok.any():
         raise FigureSkipped(f"the {coord.split(' ')[0]} displacement is not coherent with its command at any "

@@ -24,9 +24,13 @@ from rigid.report.health import compare_health, refused_health
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
+    from rigid.diagnose.flags import Thresholds
+    from rigid.identify.output_error import OutputErrorResult
+    from rigid.identify.response import Comparison
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["build_report", "withhold_results", "rig_identity", "SCHEMA_ID", "CONTRACT_KEYS", "NOW"]
+__all__ = ["build_report", "withhold_results", "rig_identity", "SCHEMA_ID", "CONTRACT_KEYS", "NOW", "fit_json",
+           "fit_by_log_json", "output_error_json", "thresholds_json", "bands_of_logs"]
 
 #: top-level keys of docs/contract.md section 4 (``extra`` may not override them)
 CONTRACT_KEYS = ("schema", "source", "modes", "parameters", "fit", "bands", "operating_window_hz",
@@ -335,3 +339,53 @@ def withhold_results(report: dict[str, Any], problems: Sequence[Mapping[str, Any
     report["band_summary"] = None
     report["operating_window_hz"] = None
     report["operating_window_reason"] = WITHHELD
+
+
+# ------------------------------------------------- extensions from the analysis's results
+def fit_json(c: Comparison) -> dict[str, dict[str, float]]:
+    """``{channel: {"nrmse", "fit_pct", ["fit_noise_only_pct"]}}`` of a comparison (finite values only)."""
+    out: dict[str, dict[str, float]] = {}
+    for ch in c.channels:
+        if np.isfinite(c.nrmse[ch]):
+            out[ch] = {"nrmse": float(c.nrmse[ch]), "fit_pct": float(c.fit_pct[ch])}
+            if np.isfinite(c.fit_noise_pct[ch]):
+                out[ch]["fit_noise_only_pct"] = float(c.fit_noise_pct[ch])
+    return out
+
+
+def fit_by_log_json(comparisons: Sequence[Comparison]) -> dict[str, Any]:
+    """Report extension ``fit_by_log``: NRMSE and fit % per channel of every log (``{}`` without
+    a comparison)."""
+    return {"fit_by_log": {c.log: fit_json(c) for c in comparisons}} if comparisons else {}
+
+
+def output_error_json(oe: OutputErrorResult | None) -> dict[str, Any]:
+    """Report extension ``output_error``: the refined values beside the least-squares ones
+    (``{}`` without a refinement)."""
+    if oe is None:
+        return {}
+    return {"output_error": {
+        "drive": oe.drive, "success": bool(oe.success), "segments": int(oe.starts.size),
+        "parameters": {n: {"value": float(v), "std": float(s)} for n, v, s in zip(oe.names, oe.values, oe.std)},
+        "nrmse_initial": {k: float(v) for k, v in oe.nrmse_initial.items()},
+    }}
+
+
+def thresholds_json(th: tuple[Thresholds, tuple[str, ...]]) -> dict[str, Any]:
+    """Report extension ``thresholds``: the flag thresholds used and which the rig file set."""
+    from dataclasses import asdict
+
+    values, from_rig = th
+    return {"thresholds": {"values": asdict(values), "from_rig_file": sorted(from_rig)}}
+
+
+def bands_of_logs(diagnoses: Sequence[Diagnosis], names: Sequence[str]) -> list[dict[str, Any]]:
+    """The ``bands`` of every log's diagnosis, each labelled with its log when there are several."""
+    out = []
+    for d, n in zip(diagnoses, names):
+        for b in d.bands_json():
+            b = dict(b)
+            if len(diagnoses) > 1:
+                b["log"] = n
+            out.append(b)
+    return out

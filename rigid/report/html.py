@@ -23,6 +23,7 @@ from rigid.report._verdict import verdict
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
+    from rigid.identify.response import Comparison, Piece, SweptFRF
     from rigid.io.sweeplog import SweepLog
 
 __all__ = ["render_html", "html_document", "eng_value", "ENG_UNITS", "states_by_log"]
@@ -198,14 +199,18 @@ def _figure_section(fid: str, title: str, alt: str, draw: Any) -> str:
 
 
 def _figures_html(log: "SweepLog", diagnosis: "Diagnosis | None", report: Mapping[str, Any], *,
-                  suffix: str = "", label: str = "", states: Sequence[tuple[Any, str]] = ()) -> str:
+                  suffix: str = "", label: str = "", states: Sequence[tuple[Any, str]] = (),
+                  frf: "SweptFRF | None" = None) -> str:
     """The figures of one log; ``states``: ``(state, piece label)`` of the log's own clean pieces
-    (one smoother-residual figure each, labelled with the piece when the log was cut)."""
+    (one smoother-residual figure each, labelled with the piece when the log was cut); ``frf``:
+    the log's frequency response from the analysis (computed for the figure when None)."""
     from rigid.diagnose.flags import mode_list
 
     modes = mode_list(report.get("modes"))
     tag = f" — {label}" if label else ""
-    out = [_figure_section(f"{fid}{suffix}", title + tag, alt + tag, lambda fn=fn: fn(log, diagnosis, modes))
+    given = {"response": frf} if frf is not None else {}
+    out = [_figure_section(f"{fid}{suffix}", title + tag, alt + tag,
+                           lambda fn=fn, kw=(given if fid == "fig-frf" else {}): fn(log, diagnosis, modes, **kw))
            for fid, title, alt, fn in _figures.FIGURES]
     for k, (state, piece) in enumerate(states):
         ptag = ", ".join(x for x in (label, piece) if x)
@@ -217,33 +222,14 @@ def _figures_html(log: "SweepLog", diagnosis: "Diagnosis | None", report: Mappin
     return "\n".join(out)
 
 
-def _same_samples(piece: "SweepLog", log: "SweepLog") -> bool:
-    """Whether ``piece`` is ``log`` or a stretch of it cut out unchanged (same source, same time
-    stamps and the same first and last rows)."""
-    import numpy as np
-
-    if piece is log:
-        return True
-    if piece.source.path != log.source.path or list(piece.data.columns) != list(log.data.columns):
-        return False
-    t, tp = log.t, piece.t
-    n = tp.size
-    k = int(np.searchsorted(t, tp[0]))
-    if n == 0 or k + n > t.size or t[k] != tp[0] or t[k + n - 1] != tp[-1]:
-        return False
-    ends = piece.data.iloc[[0, n - 1]].to_numpy(dtype=float)
-    return bool(np.array_equal(ends, log.data.iloc[[k, k + n - 1]].to_numpy(dtype=float), equal_nan=True))
-
-
-def states_by_log(logs: Sequence["SweepLog"], states: Sequence[Any], pieces: Sequence["SweepLog"] | None
+def states_by_log(logs: Sequence["SweepLog"], states: Sequence[Any], pieces: Sequence["Piece"] | None
                   ) -> list[list[tuple[Any, str]]]:
     """Each log's own state estimates, as ``(state, piece label)`` pairs.
 
     ``states`` has one entry per clean piece (:attr:`rigid.pipeline.Analysis.states`), ``pieces``
-    the pieces themselves (:attr:`~rigid.pipeline.Analysis.pieces`, in the logs' order); a
-    piece belongs to the log it was cut from (the same source, time stamps and samples).
-    Without ``pieces`` the states must be one per log.  The label is empty for a piece that is
-    the whole log, else its time span.
+    the pieces themselves (:attr:`~rigid.pipeline.Analysis.pieces`): each names the log it was
+    cut from (:class:`rigid.identify.response.Piece`).  Without ``pieces`` the states must be one
+    per log.  The label is empty for a piece that is the whole log, else its time span.
     """
     from rigid.exceptions import ParameterError
 
@@ -259,22 +245,21 @@ def states_by_log(logs: Sequence["SweepLog"], states: Sequence[Any], pieces: Seq
     if len(pieces) != len(states):
         raise ParameterError("pieces", f"{len(pieces)} pieces for {len(states)} state estimates",
                              "one piece per state estimate (Analysis.pieces)", "render_html")
-    i = 0
     for st, pc in zip(states, pieces):
-        while i < len(logs) and not _same_samples(pc, logs[i]):
-            i += 1  # pieces come in the logs' order
-        if i == len(logs):
-            raise ParameterError("pieces", pc.name, "pieces cut from the given logs, in their order", "render_html")
-        whole = pc is logs[i] or pc.n_samples == logs[i].n_samples
-        out[i].append((st, "" if whole else f"piece {pc.t[0]:.1f}–{pc.t[-1]:.1f} s"))
+        i = getattr(pc, "log_index", None)
+        if i is None or not 0 <= i < len(logs) or logs[i].name != pc.log_name:
+            raise ParameterError("pieces", getattr(pc, "log_name", None) or getattr(pc, "name", repr(pc)),
+                                 "pieces cut from the given logs (Analysis.pieces with Analysis.logs)", "render_html")
+        out[i].append((st, pc.label))
     return out
 
 
 def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, states: list,
-                      figures_log: str | None, comparisons: Sequence[Any] = (),
-                      pieces: Sequence[Any] | None = None) -> str:
+                      figures_log: str | None, comparisons: Sequence["Comparison"] = (),
+                      pieces: Sequence["Piece"] | None = None, frfs: Sequence["SweptFRF"] | None = None) -> str:
     """Figures of every log (or of ``figures_log`` only), each section labelled with its log."""
     from rigid.exceptions import ParameterError
+    from rigid.identify.response import by_log
 
     names = [lg.name for lg in logs]
     pick = list(range(len(logs)))
@@ -283,16 +268,21 @@ def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, st
             raise ParameterError("figures_log", figures_log, f"one of the analysed logs: {', '.join(names)}",
                                  "render_html")
         pick = [names.index(figures_log)]
+    if frfs is not None and len(frfs) != len(logs):
+        raise ParameterError("frfs", f"{len(frfs)} frequency responses for {len(logs)} logs",
+                             "one per log (Analysis.frfs)", "render_html")
     several = len(logs) > 1
     own = states_by_log(logs, states, pieces)
+    shown = by_log(comparisons, len(logs))
     out = []
     for i in pick:
         d = diagnoses[i] if i < len(diagnoses) else None
         if several:
             out.append(f'<h2 class="log-heading" id="figures-{i + 1}">Figures — {_e(names[i])}</h2>')
         sfx = "" if i == pick[0] else f"-{i + 1}"
-        out.append(_figures_html(logs[i], d, report, suffix=sfx, label=names[i] if several else "", states=own[i]))
-        comp = next((c for c in comparisons if c.log == names[i]), None)
+        out.append(_figures_html(logs[i], d, report, suffix=sfx, label=names[i] if several else "", states=own[i],
+                                 frf=None if frfs is None else frfs[i]))
+        comp = shown[i]
         if comp is not None:
             from rigid.report._compare import fig_compare
 
@@ -355,7 +345,8 @@ def _thresholds_html(report: Mapping[str, Any]) -> str:
 def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
                   diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, title: str | None = None,
                   states: Sequence[Any] | None = None, figures_log: str | None = None,
-                  comparisons: Sequence[Any] = (), pieces: Sequence[Any] | None = None) -> str:
+                  comparisons: Sequence["Comparison"] = (), pieces: Sequence["Piece"] | None = None,
+                  frfs: Sequence["SweptFRF"] | None = None) -> str:
     """The HTML text of :func:`render_html` (nothing written)."""
     logs = [logs] if not isinstance(logs, Sequence) else list(logs)
     diagnoses = list(diagnosis) if isinstance(diagnosis, Sequence) else [diagnosis]
@@ -376,7 +367,7 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
         *((_verdict_html(report), _problems_html(report)) if report.get("status") == "data_problem" else
           (_verdict_html(report), _modes_html(report),
            _all_figures_html(report, logs, diagnoses, list(states or []), figures_log, comparisons,
-                             None if pieces is None else list(pieces)),
+                             None if pieces is None else list(pieces), None if frfs is None else list(frfs)),
            _parameters_html(report), _health_html(report), _bands_html(report), _fit_html(report))),
         _rig_html(report), _thresholds_html(report),
         f'<section id="warnings"><h2>Warnings</h2>{f"<ul>{warn}</ul>" if warn else "<p>None.</p>"}</section>',
@@ -390,7 +381,8 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
 def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
                 diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, path: str | Path, title: str | None = None,
                 states: Sequence[Any] | None = None, figures_log: str | None = None,
-                comparisons: Sequence[Any] = (), pieces: Sequence[Any] | None = None) -> Path:
+                comparisons: Sequence["Comparison"] = (), pieces: Sequence["Piece"] | None = None,
+                frfs: Sequence["SweptFRF"] | None = None) -> Path:
     """Write the self-contained HTML report to ``path`` (atomically).
 
     Parameters
@@ -405,13 +397,17 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
     states : sequence of StateEstimate, optional
         The state estimates: adds the smoother-residual autocorrelation figure of each, under
         the log it belongs to.  One per log, or one per clean piece with ``pieces``.
-    pieces : sequence of SweepLog, optional
-        ``Analysis.pieces``: the clean piece each entry of ``states`` was estimated on (a log
-        cut by a sensor fault has several; each figure is labelled with its piece's span).
+    pieces : sequence of Piece, optional
+        ``Analysis.pieces``: the clean piece each entry of ``states`` was estimated on, each
+        naming its log (a log cut by a sensor fault has several; each figure is labelled with
+        its piece's span).
     figures_log : str, optional
         Draw the figures of this log only (its file name).
     comparisons : sequence of Comparison, optional
         ``Analysis.comparisons``: the measured-against-model figure (fit %) of each log.
+    frfs : sequence of SweptFRF, optional
+        ``Analysis.frfs``: each log's frequency response (the FRF figure); without them the
+        figure computes each with the same function (:func:`rigid.identify.response.swept_frf`).
     path : str or Path
     title : str, optional
 
@@ -426,7 +422,7 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
     support (no command, no pressure) is replaced by a sentence saying why.
     """
     text = html_document(report, logs, diagnosis, title=title, states=states, figures_log=figures_log,
-                         comparisons=comparisons, pieces=pieces)
+                         comparisons=comparisons, pieces=pieces, frfs=frfs)
     path = Path(path)
     write_text_atomic(path, text)
     return path
