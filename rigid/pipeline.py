@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from rigid.diagnose import Diagnosis, diagnose
 from rigid.diagnose.faults import check_results
@@ -134,7 +134,7 @@ def analyze(logs: LogInput | Sequence[LogInput], *, rig: str | os.PathLike[str] 
     """
     say = progress or (lambda _m: None)
     timings: dict[str, float] = {}
-    items: list[LogInput] = list(logs) if isinstance(logs, (list, tuple)) else [logs]  # type: ignore[arg-type]
+    items: list[LogInput] = list(logs) if isinstance(logs, (list, tuple)) else [cast(LogInput, logs)]
     with warnings.catch_warnings(record=True) as caught:
         # every rigid warning goes into the report (the logs' own validation notes are in
         # SweepLog.warnings and reach the report that way: the load's warnings are left out)

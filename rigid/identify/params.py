@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,6 +13,10 @@ from rigid.identify._prep import Geometry
 from rigid.identify.mechanics import MechanicsFit
 from rigid.model import hydraulic_stiffness
 from rigid.parameters import PARAMETERS, ParameterSpec, report_name
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.identify.identify import Identification
+    from rigid.io import RigDescription
 
 __all__ = ["ParameterEstimate", "parameter_table", "spring_side_table", "with_spring_sides", "SPRING_SIDE_NAMES"]
 
@@ -235,7 +240,7 @@ def spring_side_table(mech: MechanicsFit, arms: tuple[float | None, float | None
             for n, v, s in zip(SPRING_SIDE_NAMES, k, std)}
 
 
-def with_spring_sides(idn, rig):  # noqa: ANN001, ANN201 - Identification, RigDescription
+def with_spring_sides(idn: Identification, rig: RigDescription | None) -> Identification:
     """``idn`` with :func:`spring_side_table` added to its parameters (2-DoF only)."""
     from dataclasses import replace
 

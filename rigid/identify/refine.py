@@ -10,10 +10,17 @@ from the refined model; the refined values go into ``output_error`` for comparis
 from __future__ import annotations
 
 import warnings
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rigid.exceptions import ConvergenceWarning, ParameterError, RigidError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.estimate.result import StateEstimate
+    from rigid.identify.identify import Identification
+    from rigid.identify.output_error import OutputErrorResult
+    from rigid.io.sweeplog import SweepLog
 
 __all__ = ["replay_params_from_identification", "refine_from_identification"]
 
@@ -73,7 +80,8 @@ def replay_params_from_identification(idn):  # noqa: ANN001, ANN201
         bulk_modulus_Pa=beta, **leak)
 
 
-def refine_from_identification(log, states, idn):  # noqa: ANN001, ANN201
+def refine_from_identification(log: SweepLog, states: StateEstimate, idn: Identification
+                                ) -> OutputErrorResult | None:
     """Output-error refinement of the well-excited parameters of ``idn`` on ``log``.
 
     Returns the :class:`~rigid.identify.output_error.OutputErrorResult`, or None when the log

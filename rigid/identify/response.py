@@ -21,7 +21,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -39,6 +39,8 @@ __all__ = ["Piece", "SweptFRF", "swept_frf", "Comparison", "compare_log", "compa
            "segmentation_frequency", "by_log"]
 
 FloatArray = npt.NDArray[np.float64]
+#: what drives the replay: the logged flows or the cylinder forces
+_DRIVES: dict[str, Literal["flows", "forces"]] = {"flows": "flows", "forces": "forces"}
 
 
 # --------------------------------------------------------------------------------- pieces
@@ -117,9 +119,10 @@ def heave_and_command(log: SweepLog) -> tuple[FloatArray, FloatArray] | None:
         return None
     z = np.mean([log.channel(s[1]) for s in sides], axis=0)
     cmds = [log.command(s[0] if s[0] != "single" else None) for s in sides]
-    if any(c is None for c in cmds):
+    given = [c for c in cmds if c is not None]
+    if len(given) < len(cmds):
         return None
-    return z, np.mean(cmds, axis=0)
+    return z, np.mean(given, axis=0)
 
 
 def swept_coordinate(log: SweepLog) -> tuple[FloatArray, FloatArray, str] | None:
@@ -194,7 +197,7 @@ def compare_log(log: SweepLog, states: StateEstimate, oe: OutputErrorResult, *, 
     from rigid.identify import output_error as O
     from rigid.model.replay import replay_outputs, replay_segments
 
-    p, drive = oe.params, oe.drive
+    p, drive = oe.params, _DRIVES[oe.drive]
     length = oe.segment_samples if segment_s is None else max(2, int(round(segment_s * log.rate_hz)))
     starts = O._segment_starts(log.n_samples, log.rate_hz, length, n_segments, log.source.path)
     x0s = O._initial_states(states, p, drive, starts)

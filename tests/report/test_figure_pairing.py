@@ -13,6 +13,7 @@ import pytest
 
 from tests.report.conftest import contract_modes
 from rigid.exceptions import ParameterError
+from rigid.identify.response import Piece
 from rigid.io.sweeplog import Source
 from rigid.report import _figures, build_report
 from rigid.report._svg import Chart
@@ -25,7 +26,9 @@ def two_logs_one_cut(plant_log):
     b = dataclasses.replace(plant_log, source=Source(path="sweep_b.csv", sha256="ef" * 32, format="csv"))
     cut = lambda lg, i0, i1: dataclasses.replace(lg, data=lg.data.iloc[i0:i1].reset_index(drop=True))  # noqa: E731
     n = a.n_samples
-    pieces = [cut(a, 12000, n), cut(a, 0, 9000), b]          # as analyze: longest piece of a first
+    pieces = [Piece(sweep=cut(a, 12000, n), log_index=0, log_name=a.name, whole=False),   # as analyze: longest
+              Piece(sweep=cut(a, 0, 9000), log_index=0, log_name=a.name, whole=False),     # piece of a first
+              Piece(sweep=b, log_index=1, log_name=b.name, whole=True)]
     states = [object(), object(), object()]
     names = {id(states[0]): "state-a-late", id(states[1]): "state-a-early", id(states[2]): "state-b"}
     return a, b, pieces, states, names
@@ -65,5 +68,7 @@ def test_states_of_pieces_without_the_pieces_are_refused(two_logs_one_cut):
     with pytest.raises(ParameterError, match="pieces="):
         states_by_log([a, b], states, None)
     with pytest.raises(ParameterError, match="pieces cut from the given logs"):
-        states_by_log([b, a], states, pieces)                 # not in the logs' order
+        states_by_log([b, a], states, pieces)                 # not the logs they were cut from
+    with pytest.raises(ParameterError, match="pieces cut from the given logs"):
+        states_by_log([a, b], states, [p.sweep for p in pieces])  # bare SweepLogs: no log named
     assert states_by_log([a, b], states[1:], None) == [[(states[1], "")], [(states[2], "")]]  # one per log
