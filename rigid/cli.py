@@ -300,7 +300,6 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
                   baseline: str | None, quiet: bool = False, verbose: bool = False,
                   outputs: "Outputs | None" = None, figures_log: str | None = None) -> int:
     from rigid._atomic import output_lock
-    from rigid.pipeline import analyze
     from rigid.report import dumps_report, summary_text, validate_report, write_json
 
     out = outputs or Outputs()
@@ -319,6 +318,8 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
             raise SweepFormatError(str(p), "no such file", "check the path")
     show = sys.stderr.isatty() and not quiet
     say = _progress(show)
+    from rigid.pipeline import analyze  # every stage: imported once the arguments are known good
+
     res = analyze([str(p) for p in logs], rig=rig, baseline=baseline, progress=say)
     with output_lock([json_out, html_out]):  # the pair comes from one run, even with two at once
         if json_out is not None:

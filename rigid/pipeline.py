@@ -38,6 +38,7 @@ from rigid.report.build import (bands_of_logs, build_report, fit_by_log_json, ou
                                 withhold_results)
 from rigid.report.health import load_report, refused_health
 from rigid.report.problems import log_problems, result_problems
+from rigid.report.summary import summary_text
 
 __all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS", "WHITENESS_TOL"]
 
@@ -103,15 +104,14 @@ class Analysis:
     faults: tuple[DataFault, ...] = ()
 
     def summary(self) -> str:
-        from rigid.report import summary_text
-
         return summary_text(self.report)
 
 
+#: one log for :func:`analyze`: a path, or a log in memory
 LogInput = str | os.PathLike[str] | SweepLog
 
 
-def analyze(logs: LogInput | Sequence[LogInput], *, rig: str | os.PathLike[str] | RigDescription | None = None,
+def analyze(logs: str | os.PathLike[str] | SweepLog | Sequence[str | os.PathLike[str] | SweepLog], *, rig: str | os.PathLike[str] | RigDescription | None = None,
             baseline: str | Path | None = None, output_error: bool = True,
             progress: Callable[[str], None] | None = None, generated: Any = "now") -> Analysis:
     """Analyse one or several sweep logs of one rig.
