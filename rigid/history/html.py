@@ -1,14 +1,14 @@
 """Self-contained HTML pages of the history: one rig's trends, and the fleet on one page.
 
-Inline SVG plots, inline CSS, no script and no external load (a Content-Security-Policy that
-forbids them); every string from a log, a rig file or the database is escaped.
+Inline SVG plots (matplotlib's SVG backend, :mod:`rigid.report._plot`), inline CSS, no script
+and no external load (a Content-Security-Policy that forbids them); every string from a log, a
+rig file or the database is escaped.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
 import html as _html
-import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -25,91 +25,56 @@ h1{font-size:1.4em}h2{font-size:1.15em;margin-top:1.4em}
 .badge{display:inline-block;padding:.1em .6em;border-radius:.8em;color:#fff;font-weight:600}
 table{border-collapse:collapse}td,th{padding:.3em .6em;border-bottom:1px solid #ddd;vertical-align:top;text-align:left}
 .plots{display:flex;flex-wrap:wrap;gap:.6em}.plot{border:1px solid #eee;padding:.2em}
-.muted{color:#777}.msg{margin:.2em 0}svg text{font-size:10px;fill:#444}"""
+.muted{color:#777}.msg{margin:.2em 0}"""
 
 
 def _e(x: Any) -> str:
     return _html.escape(str(x), quote=True)
 
 
-def _epoch(iso: str) -> float:
-    return _dt.datetime.fromisoformat(iso).timestamp()
+def _day(date: str) -> _dt.datetime:
+    return _dt.datetime.fromisoformat(date + "T00:00:00+00:00")
 
 
-def _fmt(v: float, span: float = 0.0) -> str:
-    """``v`` with enough digits to tell the two ends of an axis of ``span`` apart."""
-    if v is None or not math.isfinite(v):
-        return "?"
-    digits = 3
-    if span > 0 and v != 0:
-        digits = max(3, min(8, int(math.floor(math.log10(abs(v) / span))) + 3))
-    if v != 0 and 1e-3 <= abs(v) < 1e6:
-        return f"{v:.{max(0, digits - 1 - int(math.floor(math.log10(abs(v)))))}f}"
-    return f"{v:.{digits}g}"
-
-
-def svg_plot(s: SeriesTrend, *, width: int = 320, height: int = 150) -> str:
+def svg_plot(s: SeriesTrend, *, width: int = 320, height: int = 150, fig_id: str = "trend") -> str:
     """One series against time: values with +-1 std error bars, baseline level and control
-    limits, the limit, the step date, and the forecast crossing."""
+    limits, the limit, the step date, and the forecast interval (``fig_id``: unique on its page)."""
+    from matplotlib import dates as mdates
+
+    from rigid.report._plot import new_figure, style, svg
+
+    fig, (ax,) = new_figure(1, height / 100, width_in=width / 100,
+                            margins={"left": 44.0, "right": 8.0, "top": 18.0, "bottom": 20.0})
+    ax.tick_params(labelsize=7, length=2, pad=1.5)
+    style(ax, title=f"{s.label} [{s.unit}]", fontsize=7.5)
     if not s.values:
-        return f'<svg width="{width}" height="{height}" role="img"><title>{_e(s.label)}</title>' \
-               f'<text x="8" y="20">{_e(s.label)}: no values</text></svg>'
-    ts = [_epoch(t) for t in s.times]
-    lo = [v - sd for v, sd in zip(s.values, s.stds)]
-    hi = [v + sd for v, sd in zip(s.values, s.stds)]
-    ys = lo + hi
+        ax.text(0.5, 0.5, "no values", transform=ax.transAxes, ha="center", va="center", fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+        return svg(fig, fig_id, f"{s.label} [{s.unit}]: no values", sized=True)
+    ts = [_dt.datetime.fromisoformat(t) for t in s.times]
     b = s.baseline or {}
-    for k in ("ucl", "lcl"):
-        if b.get(k) is not None:
-            ys.append(b[k])
-    if s.limit and s.limit.get("value") is not None:
-        ys.append(s.limit["value"])
-    t_end = max(ts)
-    if s.forecast and s.forecast.get("date") and not s.forecast.get("crossed"):
-        t_end = max(t_end, _epoch(s.forecast["date"] + "T00:00:00+00:00"))
-    t0, t1 = min(ts), t_end if t_end > min(ts) else min(ts) + 1
-    y0, y1 = min(ys), max(ys)
-    if y1 <= y0:
-        y0, y1 = y0 - 1, y1 + 1
-    pad = 0.06 * (y1 - y0)
-    y0, y1 = y0 - pad, y1 + pad
-    L, R, T, B = 46, 6, 16, 18
-
-    def X(t: float) -> float:  # noqa: N802 - plot coordinates, as in the formulas
-        return L + (width - L - R) * (t - t0) / (t1 - t0)
-
-    def Y(v: float) -> float:  # noqa: N802 - plot coordinates, as in the formulas
-        return T + (height - T - B) * (1 - (v - y0) / (y1 - y0))
-
-    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" viewBox="0 0 {width} {height}" '
-           f'role="img"><title>{_e(s.label)} [{_e(s.unit)}]</title>',
-           f'<text x="{L}" y="11">{_e(s.label)} [{_e(s.unit)}]</text>',
-           f'<text x="2" y="{T + 8}">{_e(_fmt(y1, y1 - y0))}</text>'
-           f'<text x="2" y="{height - B}">{_e(_fmt(y0, y1 - y0))}</text>',
-           f'<text x="{L}" y="{height - 4}">{_e(s.times[0][:10])}</text>',
-           f'<text x="{width - R}" y="{height - 4}" text-anchor="end">{_e(_dt.datetime.fromtimestamp(t1, _dt.timezone.utc).date())}</text>']
     if b.get("level") is not None:
-        out.append(f'<line x1="{L}" x2="{width - R}" y1="{Y(b["level"]):.1f}" y2="{Y(b["level"]):.1f}" stroke="#999"/>')
+        ax.axhline(b["level"], color="#999999", lw=1)
         for k in ("ucl", "lcl"):
-            out.append(f'<line x1="{L}" x2="{width - R}" y1="{Y(b[k]):.1f}" y2="{Y(b[k]):.1f}" stroke="#bbb" '
-                       'stroke-dasharray="3,3"/>')
+            if b.get(k) is not None:
+                ax.axhline(b[k], color="#bbbbbb", lw=1, ls=(0, (3, 3)))
     if s.limit and s.limit.get("value") is not None:
-        y = Y(s.limit["value"])
-        out.append(f'<line x1="{L}" x2="{width - R}" y1="{y:.1f}" y2="{y:.1f}" stroke="#c62828"/>')
+        ax.axhline(s.limit["value"], color="#c62828", lw=1)
     if s.change:
-        x = X(_epoch(s.change["date"] + "T00:00:00+00:00"))
-        out.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="{T}" y2="{height - B}" stroke="#ef6c00"/>')
-    if s.forecast and s.forecast.get("lo") and s.forecast.get("hi"):
-        xa = X(_epoch(s.forecast["lo"] + "T00:00:00+00:00"))
-        xb = X(_epoch(s.forecast["hi"] + "T00:00:00+00:00"))
-        out.append(f'<rect x="{min(xa, xb):.1f}" y="{T}" width="{abs(xb - xa):.1f}" height="{height - T - B}" '
-                   'fill="#c62828" fill-opacity="0.12"/>')
-    for t, v, a, c in zip(ts, s.values, lo, hi):
-        x = X(t)
-        out.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="{Y(a):.1f}" y2="{Y(c):.1f}" stroke="#1565c0"/>'
-                   f'<circle cx="{x:.1f}" cy="{Y(v):.1f}" r="2" fill="#1565c0"/>')
-    out.append("</svg>")
-    return "".join(out)
+        ax.axvline(_day(s.change["date"]), color="#ef6c00", lw=1)
+    fc = s.forecast or {}
+    if fc.get("lo") and fc.get("hi"):
+        ax.axvspan(_day(fc["lo"]), _day(fc["hi"]), color="#c62828", alpha=0.12, lw=0)
+    ax.errorbar(ts, s.values, yerr=[float("nan") if v is None else v for v in s.stds], fmt="o", ms=3,
+                color="#1565c0", elinewidth=1, capsize=0)
+    if fc.get("date") and not fc.get("crossed"):          # the forecast crossing inside the plot
+        lo, hi = ax.get_xlim()
+        ax.set_xlim(lo, max(hi, float(mdates.date2num(_day(fc["date"])))))
+    loc = mdates.AutoDateLocator(minticks=2, maxticks=4)
+    ax.xaxis.set_major_locator(loc)
+    ax.xaxis.set_major_formatter(mdates.ConciseDateFormatter(loc))
+    return svg(fig, fig_id, f"{s.label} [{s.unit}]", sized=True)
 
 
 def _page(title: str, body: str) -> str:
@@ -137,7 +102,8 @@ def render_trend_html(t: RigTrend, path: str | os.PathLike) -> None:
             "standard error; grey: baseline level and control limits; red: limit and forecast interval; "
             "orange: the date of a step.</p>"]
     body += [f'<p class="msg">{_badge(s.status)} {_e(s.message)}</p>' for s in flagged]
-    body.append('<div class="plots">' + "".join(f'<div class="plot">{svg_plot(s)}</div>' for s in flagged + rest)
+    body.append('<div class="plots">' + "".join(f'<div class="plot">{svg_plot(s, fig_id=f"trend-{i + 1}")}</div>'
+                                                for i, s in enumerate(flagged + rest))
                 + "</div>")
     if t.failed:
         body.append("<h2>Logs that could not be analysed</h2><ul>"
@@ -162,13 +128,14 @@ def render_fleet_html(trends: Sequence[RigTrend], path: str | os.PathLike, *,
     page = Path(path).resolve()
     order = sorted(trends, key=lambda t: (-{"healthy": 0, "look at": 1, "act": 2}[t.status], t.rig))
     rows = []
-    for t in order:
+    for j, t in enumerate(order):
         flagged = t.flagged()
         what = "".join(f'<p class="msg">{_e(s.message)}</p>' for s in flagged) or '<p class="muted">nothing changed</p>'
         if t.problem:  # the rig could not be assessed: the rig file entry and what to do
             what = f'<p class="msg">look at: {_e(t.problem)}</p>'
         show = (flagged or [s for s in t.series if s.values])[:plots_per_rig]
-        plots = '<div class="plots">' + "".join(svg_plot(s, width=260, height=120) for s in show) + "</div>"
+        plots = '<div class="plots">' + "".join(svg_plot(s, width=260, height=120, fig_id=f"rig{j + 1}-{k + 1}")
+                                                for k, s in enumerate(show)) + "</div>"
         links = ""
         df = (latest or {}).get(t.rig)
         if df is not None and len(df):

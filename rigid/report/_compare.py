@@ -110,12 +110,12 @@ def fig_compare(c: Comparison, *, n_show: int = 3) -> tuple[Any, str]:
             ax[i].plot(x[j], c.model[s, :, i] * scale, color="#d62728", lw=1.2, ls="--",
                        label=f"model (fit {c.fit_pct[ch]:.1f} %)" if j == 0 else None)
         for cut in cuts:
-            ax[i].vline(cut, color="#999999", lw=1.0, ls=":")
+            ax[i].axvline(cut, color="#999999", lw=1.0, ls=":")
         style(ax[i], ylabel=f"{ch} [{unit}]", legend=True,
               title=f"Measured against model — {c.log}" if i == 0 else None)
-        ax[i].xticks = ticks
-        ax[i].xlim = (float(x[0][0]), float(x[-1][-1]))
-    ax[-1].xlabel = f"time of the log [s] ({len(pick)} segments side by side, dotted: a jump in time)"
+        ax[i].set_xticks([v for v, _ in ticks], [lb for _, lb in ticks])
+        ax[i].set_xlim(float(x[0][0]), float(x[-1][-1]))
+    style(ax[-1], xlabel=f"time of the log [s] ({len(pick)} segments side by side, dotted: a jump in time)")
     worst = min(c.fit_pct, key=lambda ch: c.fit_pct[ch] - np.nan_to_num(c.fit_noise_pct[ch], nan=100.0))
     lim = c.fit_noise_pct[worst]
     lim_txt = f" (sensor noise alone would leave about {lim:.1f} %)" if np.isfinite(lim) else ""

@@ -1,7 +1,8 @@
-"""The HTML report's figures, each a function ``(log, diagnosis, modes) -> (chart, caption)``.
+"""The HTML report's figures, each a function ``(log, diagnosis, modes) -> (figure, caption)``.
 
-A chart (:class:`rigid.report._svg.Chart`) is drawn as inline SVG in the HTML report, as an
-SVG or (with matplotlib) a PNG file by ``rigid analyze --figures``.
+A figure (:class:`matplotlib.figure.Figure`, made by :func:`rigid.report._plot.new_figure`) is
+drawn as inline SVG in the HTML report (:func:`rigid.report._plot.svg`), and as an SVG or PNG
+file by ``rigid analyze --figures``.
 
 Engineering units on the axes (mm, bar, Hz); SI inside.  A figure that the log cannot support
 (no command, no pressure, no band) raises :class:`FigureSkipped` with the reason in words.
@@ -13,10 +14,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rigid.report._plot import CYCLE, SIDE_COLOR, log_axis, mode_lines, new_figure, off_plot, shade, style
-from rigid.report._svg import Chart, viridis
+from rigid.report._plot import CYCLE, SIDE_COLOR, colorbar, log_axis, mode_lines, new_figure, off_plot, shade, style
 
 if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
+
     from rigid.diagnose import Diagnosis
     from rigid.io.sweeplog import SweepLog
 
@@ -112,7 +114,7 @@ def _flag_spans_time(d: "Diagnosis | None") -> list[tuple[float, float, str]]:
     return spans
 
 
-def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
+def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple["Figure", str]:
     sides = sides_of(log)
     if not sides:
         raise FigureSkipped("no displacement channel")
@@ -138,7 +140,7 @@ def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Char
         idx = np.unique(np.linspace(0, t.size - 1, 2000).astype(int))
         ax[-1].plot(t[idx], np.where(seg.valid[idx], seg.f_exc_hz[idx], np.nan), color="#444444", lw=1.5)
         style(ax[-1], ylabel="excitation [Hz]")
-    ax[-1].xlabel = "time [s]"
+    style(ax[-1], xlabel="time [s]")
     for a in ax:
         shade(a, spans)
     return fig, ("Envelope of the measured displacement and load pressure (the maximum and minimum of "
@@ -152,7 +154,7 @@ def _table(d: "Diagnosis | None") -> Any:
     return d.table.sort_values("f_center_hz")
 
 
-def fig_stroke(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
+def fig_stroke(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple["Figure", str]:
     tab = _table(d)
     sides = list(d.metrics.sides)
     two = sides == ["left", "right"] and "stroke_gap_pct" in tab
@@ -172,12 +174,12 @@ def fig_stroke(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Ch
         ax[1].plot(f, gap, "s-", color="#444444", label="gap (left − right) / mean")
         w = 100 * d.thresholds.gap_warning
         for y in (w, -w):
-            ax[1].hline(y, color="#ff9f1c", lw=1.2, ls="-.", label="warning level" if y > 0 else None)
+            ax[1].axhline(y, color="#ff9f1c", lw=1.2, ls="-.", label="warning level" if y > 0 else None)
         style(ax[1], xlabel="excitation frequency [Hz]", ylabel="stroke gap L−R [%]", legend=True)
     else:
         for s in sides:
             ax[1].plot(f, tab[f"gain_{s}"], "o-", color=SIDE_COLOR[s], label=f"gain {s}")
-        ax[1].hline(1.0, color="#888888", lw=1)
+        ax[1].axhline(1.0, color="#888888", lw=1)
         style(ax[1], xlabel="excitation frequency [Hz]", ylabel="stroke / command [-]", legend=True)
     mode_lines(ax[1], modes, lo, hi, label=False)
     if two:
@@ -186,7 +188,7 @@ def fig_stroke(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Ch
     return fig, "Stroke per band (dotted: the command) and the gain stroke / command (1 = as commanded)."
 
 
-def fig_pressure(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
+def fig_pressure(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple["Figure", str]:
     tab = _table(d)
     sides = list(d.metrics.sides)
     if not any(f"dp_{s}_Pa" in tab and tab[f"dp_{s}_Pa"].notna().any() for s in sides):
@@ -207,7 +209,7 @@ def fig_pressure(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[
                          "Its minimum marks the 1st mechanical mode, the paper's safe operating region.")
 
 
-def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
+def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple["Figure", str]:
     from rigid.identify.spectra import frf
 
     zc = swept_coordinate(log)
@@ -229,19 +231,19 @@ def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart
     fig, ax = new_figure(3, 7.2)
     ax[0].plot(fq, mag, color="#cccccc", lw=1)
     ax[0].fill_between(fq, np.where(good, np.maximum(mag - 2 * ms, 1e-12), np.nan), np.where(good, mag + 2 * ms, np.nan),
-                       color="#1f77b4", alpha=0.25, label="95 % band (from the coherence)")
+                       color="#1f77b4", alpha=0.25, lw=0, label="95 % band (from the coherence)")
     ax[0].plot(np.where(good, fq, np.nan), np.where(good, mag, np.nan), color="#1f77b4", lw=1.6,
                    label=f"|H| of the {coord.split(' ')[0]} (coherence ≥ 0.8)")
     ax[1].fill_between(fq, np.where(good, ph - 2 * ps, np.nan), np.where(good, ph + 2 * ps, np.nan),
-                       color="#1f77b4", alpha=0.25)
+                       color="#1f77b4", alpha=0.25, lw=0)
     ax[1].plot(fq, np.where(good, ph, np.nan), color="#1f77b4", lw=1.6)
     ax[2].plot(fq, coh, color="#444444", lw=1.2)
     lo_m, hi_m = float(m_good.min()), float(m_good.max())
     if hi_m > 20 * lo_m:
         log_axis(ax[0], "y")
-        ax[0].ylim = (lo_m / 3.0, hi_m * 3.0)
+        ax[0].set_ylim(lo_m / 3.0, hi_m * 3.0)
     else:
-        ax[0].ylim = (max(0.0, lo_m - 0.5 * (hi_m - lo_m) - 0.05 * hi_m), hi_m + 0.5 * (hi_m - lo_m) + 0.05 * hi_m)
+        ax[0].set_ylim(max(0.0, lo_m - 0.5 * (hi_m - lo_m) - 0.05 * hi_m), hi_m + 0.5 * (hi_m - lo_m) + 0.05 * hi_m)
     for a in ax:
         log_axis(a, "x")
     out = mode_lines(ax[0], modes, 0.5, hi)
@@ -250,7 +252,7 @@ def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart
     off_plot(ax[0], out)
     style(ax[0], ylabel="|H| [mm/mm]", legend=True, title=f"Frequency response of the {coord} to its command")
     style(ax[1], ylabel="phase [deg]")
-    ax[2].ylim = (0.0, 1.05)
+    ax[2].set_ylim(0.0, 1.05)
     style(ax[2], xlabel="frequency [Hz]", ylabel="coherence [-]")
     return fig, (f"H1 estimate of the {coord} against its command, with coherence; only bins with "
                          "coherence ≥ 0.8 are drawn in colour, with their 95 % band (random error from the coherence "
@@ -283,7 +285,7 @@ def spectrogram_columns(y: np.ndarray, fs: float, nper: int, *, max_columns: int
     return np.fft.rfftfreq(nper, 1.0 / fs), (pick * step + nper / 2) / fs, S.T
 
 
-def fig_spectrogram(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple[Chart, str]:
+def fig_spectrogram(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple["Figure", str]:
     sides = sides_of(log)
     s = next((x for x in sides if log.has(x[2]) and log.has(x[3])), None)
     if s is None:
@@ -299,10 +301,10 @@ def fig_spectrogram(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tup
     fig, ax = new_figure(1, 4.6, right_px=130.0)
     tt, ff = t + log.t[0], f[k]
     dt, dfq = (tt[1] - tt[0]) if tt.size > 1 else 1.0, ff[1] - ff[0]
-    ax[0].image(viridis((db - (top - 70.0)) / 70.0),
-                extent=(tt[0] - dt / 2, tt[-1] + dt / 2, ff[0] - dfq / 2, ff[-1] + dfq / 2))
-    ax[0].colorbar = {"vmin": top - 70.0, "vmax": top, "label": "power [dB re 1 bar²]"}
-    ax[0].grid = False
+    ax[0].imshow(db, cmap="viridis", vmin=top - 70.0, vmax=top, origin="lower", aspect="auto", interpolation="none",
+                 extent=(tt[0] - dt / 2, tt[-1] + dt / 2, ff[0] - dfq / 2, ff[-1] + dfq / 2))
+    colorbar(fig, ax[0], top - 70.0, top, "power [dB re 1 bar²]")
+    ax[0].grid(False)
     integ = [(n, fm) for n, fm in modes if "integrated" in n]
     mode_lines(ax[0], integ, 0.0, hi, horizontal=True, color="#ff4d6d")
     style(ax[0], xlabel="time [s]", ylabel="frequency [Hz]", legend=True,
@@ -324,7 +326,7 @@ FIGURES: tuple[tuple[str, str, str, Any], ...] = (
 )
 
 
-def fig_residual_acf(state: Any) -> tuple[Chart, str]:
+def fig_residual_acf(state: Any) -> tuple["Figure", str]:
     """Autocorrelation of the smoother's residuals (innovations) per channel with the band
     white noise would stay in (95 %), and the level above which rigid calls them coloured."""
     ests = {n: e for n, e in getattr(state, "estimates", {}).items() if getattr(e, "whiteness", None) is not None}
@@ -337,13 +339,13 @@ def fig_residual_acf(state: Any) -> tuple[Chart, str]:
     n_lags = max(len(e.whiteness.lags) for e in ests.values())
     for j, (name, e) in enumerate(ests.items()):
         w = e.whiteness
-        ax[0].bars(np.asarray(w.lags, float) + (j - (k - 1) / 2) * 0.8 / k, w.acf, width=0.8 / k,
-                   color=CYCLE[j % 10], label=name)
-    ax[0].xlim = (0.2, n_lags + 0.8)
+        ax[0].bar(np.asarray(w.lags, float) + (j - (k - 1) / 2) * 0.8 / k, w.acf, width=0.8 / k,
+                  color=CYCLE[j % 10], label=name)
+    ax[0].set_xlim(0.2, n_lags + 0.8)
     band = 1.96 / np.sqrt(max(n_min, 1))
-    ax[0].hspan(-band, band, color="#2ca02c", alpha=0.25, label="white-noise 95 % band")
+    ax[0].axhspan(-band, band, color="#2ca02c", alpha=0.25, lw=0, label="white-noise 95 % band")
     for y in (tol, -tol):
-        ax[0].hline(y, color="#ff9f1c", ls="-.", lw=1.2, label="rigid's tolerance" if y > 0 else None)
+        ax[0].axhline(y, color="#ff9f1c", ls="-.", lw=1.2, label="rigid's tolerance" if y > 0 else None)
     style(ax[0], xlabel="lag [samples]", ylabel="autocorrelation [-]", legend=True,
           title="Autocorrelation of the smoother's residuals")
     worst = max(ests.items(), key=lambda kv: kv[1].whiteness.max_abs_acf)

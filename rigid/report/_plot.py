@@ -1,47 +1,100 @@
-"""Plot helpers of the report's figures: the figure frame (:class:`rigid.report._svg.Chart`,
-hand-written SVG, no matplotlib), styling, flagged-band shading, mode lines, log axes."""
+"""The one plotter of rigid's figures: matplotlib drawn by its SVG backend, inline in HTML.
+
+Every figure (the per-log report, the what-if page, the trend and fleet pages) is a
+:class:`matplotlib.figure.Figure` on a :class:`~matplotlib.backends.backend_svg.FigureCanvasSVG`
+(no pyplot; rc settings only inside :func:`svg`'s ``rc_context``).  :func:`svg` gives one
+``<svg>`` element: text stays text (``svg.fonttype = "none"``: searchable), ids are fixed
+(``svg.hashsalt`` the figure's id, no date, the group counters dropped), so the same input gives
+the same bytes.  A line with more points than its axes is wide in pixels is first reduced to
+the minimum and the maximum per pixel column (:func:`reduce_minmax`): a long log's figure stays
+small and keeps its envelope.
+"""
 
 from __future__ import annotations
 
+import html
+import io
+import math
+import re
 from collections.abc import Sequence
 from typing import Any
 
-from rigid.report._svg import Axes, Chart
+import numpy as np
+from matplotlib import rc_context, ticker
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_svg import FigureCanvasSVG
+from matplotlib.figure import Figure
 
-__all__ = ["new_figure", "style", "shade", "mode_lines", "SEVERITY_COLOR", "SIDE_COLOR", "off_plot", "log_axis",
-           "DPI", "CYCLE"]
+__all__ = ["new_figure", "style", "shade", "mode_lines", "off_plot", "log_axis", "reduce_minmax", "svg", "text", "colorbar",
+           "SEVERITY_COLOR", "SIDE_COLOR", "CYCLE", "DPI"]
 
 SEVERITY_COLOR = {"info": "#2ca02c", "warning": "#ff9f1c", "danger": "#d62728"}
 SIDE_COLOR = {"left": "#1f77b4", "right": "#d62728", "single": "#1f77b4", "both": "#444444"}
 #: colours of series without a meaning of their own (matplotlib's default cycle)
 CYCLE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
          "#17becf")
-DPI = 100  # px per inch of the figure heights below (1100 px wide: legible at laptop width)
+DPI = 100  # px per inch: the report's figures are 1100 px wide (legible at laptop width)
+#: fixed margins [px]: left (tick labels + axis label), right, top (title), bottom (x label), gap
+_MARGIN = {"left": 100.0, "right": 25.0, "top": 42.0, "bottom": 62.0, "gap": 55.0}
+_RC: dict[Any, Any] = {"svg.fonttype": "none", "text.parse_math": False, "font.sans-serif": ["DejaVu Sans", "Arial", "Helvetica"]}
+_NO_METADATA = {"Date": None, "Creator": None, "Format": None, "Type": None}
+_GROUP_ID = re.compile(r' id="[A-Za-z][\w.]*_\d+"')  # matplotlib's per-renderer counters: never referenced
+_BETWEEN_TAGS = re.compile(r">\s+<")
+_NO_ROTATION = re.compile(r' transform="rotate\(-0 [^)]*\)"')
+_G_TAG = re.compile(r"(<g>|<g [^>]*>|</g>)")
+_BAD_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f\ud800-\udfff\ufffe\uffff]")
 
 
-def new_figure(n_rows: int, height_in: float, *, sharex: bool = True, right_px: float | None = None
-               ) -> tuple[Chart, list[Axes]]:
-    """A figure 1100 px wide with ``n_rows`` stacked axes, ``height_in`` x 100 px high."""
-    fig = Chart(n_rows, height_in * DPI, sharex=sharex, right_px=right_px)
-    return fig, fig.axes
+def text(x: Any) -> str:
+    """``x`` as text safe in HTML and XML: escaped, characters XML forbids replaced by U+FFFD."""
+    return _BAD_XML.sub("\ufffd", html.escape(str(x), quote=True))
+
+
+def _plain(s: str) -> str:
+    """A text for matplotlib: characters XML forbids replaced by U+FFFD (drawn with ``parse_math``
+    off, so a ``$`` from a log's name stays a dollar sign)."""
+    return _BAD_XML.sub("\ufffd", s)
+
+
+def new_figure(n_rows: int, height_in: float, *, sharex: bool = True, right_px: float | None = None,
+               width_in: float = 11.0, margins: dict[str, float] | None = None) -> tuple[Figure, list[Axes]]:
+    """A figure ``width_in`` x 100 px wide with ``n_rows`` stacked axes, ``height_in`` x 100 px high,
+    fixed margins (``right_px`` widens the right one, room for a colour bar)."""
+    m = dict(_MARGIN, **(margins or {}))
+    fig = Figure(figsize=(width_in, height_in), dpi=DPI)
+    FigureCanvasSVG(fig)
+    w, h = width_in * DPI, height_in * DPI
+    ax_h = max((h - m["top"] - m["bottom"] - (n_rows - 1) * m["gap"]) / n_rows, 30.0)
+    axes = fig.subplots(n_rows, 1, sharex=sharex, squeeze=False, gridspec_kw={
+        "left": m["left"] / w, "right": 1.0 - (m["right"] if right_px is None else right_px) / w,
+        "top": 1.0 - m["top"] / h, "bottom": m["bottom"] / h, "hspace": m["gap"] / ax_h})[:, 0]
+    for ax in axes:
+        ax.grid(True, color="#e1e1e1")
+        ax.set_axisbelow(True)
+        ax.tick_params(labelsize=11)
+        ax.ticklabel_format(useOffset=False)
+        ax.set_title("", y=1.0, pad=5.0)                 # a fixed place: no search for a free one
+    return fig, list(axes)
 
 
 def style(ax: Axes, *, xlabel: str | None = None, ylabel: str | None = None, title: str | None = None,
-          legend: bool = False) -> None:
-    """Labels with units, a left-aligned title, a legend (placed where it hides the fewest points)."""
+          legend: bool = False, fontsize: float = 12.0) -> None:
+    """Labels with units, a left-aligned title, a legend (placed by :func:`svg` where it hides the
+    least, with every labelled line drawn by then)."""
     if xlabel:
-        ax.xlabel = xlabel
+        ax.set_xlabel(_plain(xlabel), fontsize=fontsize, parse_math=False)
     if ylabel:
-        ax.ylabel = ylabel
+        ax.set_ylabel(_plain(ylabel), fontsize=fontsize, parse_math=False)
     if title:
-        ax.title = title
-    ax.legend = ax.legend or legend
+        ax.set_title(_plain(title), loc="left", fontsize=fontsize + 1, parse_math=False, y=1.0, pad=fontsize / 2.4)
+    if legend and ax.get_legend() is None:
+        ax.legend()
 
 
 def shade(ax: Axes, spans: Sequence[tuple[float, float, str]]) -> None:
     """Shade ``(x0, x1, severity)`` spans."""
     for x0, x1, sev in spans:
-        ax.vspan(x0, x1, color=SEVERITY_COLOR.get(sev, "#999999"), alpha=0.15)
+        ax.axvspan(x0, x1, color=SEVERITY_COLOR.get(sev, "#999999"), alpha=0.15, lw=0)
 
 
 def mode_lines(ax: Axes, modes: Sequence[tuple[str, float]], lo: float, hi: float, *, label: bool = True,
@@ -54,19 +107,124 @@ def mode_lines(ax: Axes, modes: Sequence[tuple[str, float]], lo: float, hi: floa
             continue
         c = color or ("#7b2cbf" if "mechanical" in name else "#008080")
         ls: Any = "--" if name.startswith("1st") else (0, (1, 1.5))
-        (ax.hline if horizontal else ax.vline)(f, color=c, ls=ls, lw=1.5, label=f"{name} {f:.2f} Hz" if label else None)
+        (ax.axhline if horizontal else ax.axvline)(f, color=c, ls=ls, lw=1.5,
+                                                   label=f"{name} {f:.2f} Hz" if label else None)
     return outside
 
 
 def off_plot(ax: Axes, names: Sequence[str]) -> None:
     """Note the modes outside the plotted range in the axes' lower right corner."""
     if names:
-        ax.note = "off the plot: " + ", ".join(names)
+        ax.text(0.995, 0.03, _plain("off the plot: " + ", ".join(names)), transform=ax.transAxes, ha="right",
+                va="bottom", color="#555555", fontsize=10, bbox={"facecolor": "white", "alpha": 0.8, "lw": 0},
+                parse_math=False)
+
+
+class _LogTicks(ticker.LogLocator):
+    """Ticks at the decades, and at 2 and 5 times each when fewer than four decades are shown."""
+
+    def tick_values(self, vmin: float, vmax: float) -> Any:
+        few = vmin > 0 and vmax > 0 and abs(math.log10(vmax / vmin)) < 4
+        self.set_params(subs=(1.0, 2.0, 5.0) if few else None)
+        return super().tick_values(vmin, vmax)
 
 
 def log_axis(ax: Axes, which: str = "x") -> None:
-    """A logarithmic axis (ticks at the decades, and at 2 and 5 when few decades are shown)."""
-    if which == "x":
-        ax.xlog = True
-    else:
-        ax.ylog = True
+    """A logarithmic axis labelled in plain numbers (0.5, 1, 2, 5, 10, ...)."""
+    (ax.set_xscale if which == "x" else ax.set_yscale)("log")
+    axis = ax.xaxis if which == "x" else ax.yaxis
+    axis.set_major_locator(_LogTicks())
+    axis.set_major_formatter(ticker.StrMethodFormatter("{x:g}"))
+    axis.set_minor_locator(ticker.NullLocator())
+
+
+def colorbar(fig: Figure, ax: Axes, vmin: float, vmax: float, label: str, cmap: str = "viridis") -> Axes:
+    """A colour bar of ``cmap`` over ``[vmin, vmax]`` right of ``ax``: a gradient image (not
+    matplotlib's colour bar, whose rasterised ramp would need a raster backend)."""
+    box = ax.get_position()
+    w = fig.get_figwidth() * DPI
+    cax = fig.add_axes((box.x1 + 12 / w, box.y0, 18 / w, box.height))
+    cax.imshow(np.linspace(vmin, vmax, 256)[:, None], cmap=cmap, vmin=vmin, vmax=vmax, origin="lower", aspect="auto",
+               interpolation="none", extent=(0.0, 1.0, vmin, vmax))
+    cax.set_xticks([])
+    cax.yaxis.tick_right()
+    cax.yaxis.set_label_position("right")
+    cax.set_ylabel(_plain(label), fontsize=12, parse_math=False)
+    cax.tick_params(labelsize=11)
+    return cax
+
+
+def reduce_minmax(px: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The indices of the points to draw of a line at pixel columns ``floor(px)``.
+
+    Consecutive points in one column and one unbroken run (a NaN breaks the line) are reduced to
+    the run's minimum and maximum of ``y``, in the order they occur (one point when they
+    coincide), so the drawn line still reaches every peak and trough; of a run of NaNs the first
+    is kept (the break).
+    """
+    px, y = np.asarray(px, dtype=float), np.asarray(y, dtype=float)
+    ok = np.isfinite(px) & np.isfinite(y)
+    if y.size == 0:
+        return np.arange(0)
+    col = np.floor(np.where(ok, px, 0.0))
+    new = np.r_[True, (col[1:] != col[:-1]) | ~ok[1:] | ~ok[:-1]]   # a bad point is a segment of its own
+    seg = np.cumsum(new) - 1
+    order = np.lexsort((np.arange(y.size), np.where(ok, y, 0.0), seg))  # by segment, value, position
+    first = np.flatnonzero(np.r_[True, np.diff(seg[order]) != 0])
+    last = np.r_[first[1:] - 1, y.size - 1]
+    keep = np.unique(np.r_[order[first], order[last]])
+    out: np.ndarray = keep[ok[keep] | np.r_[True, ok[:-1]][keep]]    # one NaN per gap
+    return out
+
+
+def _decimate(fig: Figure) -> None:
+    """Reduce every line longer than twice its axes' width in pixels (:func:`reduce_minmax`)."""
+    for ax in fig.axes:
+        ax.get_xlim()                                   # the limits from all the data, before reducing
+        width = ax.bbox.width
+        for line in ax.get_lines():
+            x, y = np.asarray(line.get_xydata(), dtype=float).T  # in the axes' units (dates as numbers)
+            if x.size > 2 * width + 2:
+                px = ax.get_xaxis_transform().transform(np.column_stack([x, np.zeros_like(x)]))[:, 0]
+                keep = reduce_minmax(px, y)
+                line.set_data(x[keep], y[keep])
+
+
+def _compact(body: str) -> str:
+    """matplotlib's SVG body without its line breaks, indentation, counter ids, zero rotations and
+    the groups left bare by dropping those ids (a bare ``<g>`` changes nothing)."""
+    body = _BETWEEN_TAGS.sub("><", _GROUP_ID.sub("", body.replace(" \n", " ").replace("\n", "")))
+    body = _NO_ROTATION.sub("", body)
+    out, bare = [], []
+    for part in _G_TAG.split(body):
+        if part == "<g>" or part.startswith("<g "):
+            bare.append(part == "<g>")
+            if part == "<g>":
+                continue
+        elif part == "</g>" and bare.pop():
+            continue
+        out.append(part)
+    return "".join(out)
+
+
+def svg(fig: Figure, fig_id: str, label: str, *, standalone: bool = False, sized: bool = False) -> str:
+    """The figure as one ``<svg>`` element with id ``fig_id`` (unique on its page) and accessible
+    name ``label`` (``<title>`` and ``aria-label``); ``standalone``: an SVG file (XML declaration,
+    size in pt, namespaces); ``sized``: its size in CSS pixels (else it takes the width the page
+    gives it).  Inline in HTML it needs no namespace: the HTML parser gives ``<svg>`` its own."""
+    _decimate(fig)
+    buf = io.StringIO()
+    with rc_context({**_RC, "svg.hashsalt": fig_id}):
+        for ax in fig.axes:
+            if ax.get_legend() is not None:              # every labelled artist, the least covered place
+                for t in ax.legend(fontsize=10, loc="best", framealpha=0.85).get_texts():
+                    t.set_text(_plain(t.get_text()))
+        fig.savefig(buf, format="svg", metadata=_NO_METADATA)
+    body = _compact(buf.getvalue().split("<svg ", 1)[1].split(">", 1)[1])
+    w, h = (round(v * 72) for v in fig.get_size_inches())
+    px = [round(v * DPI) for v in fig.get_size_inches()]
+    head = (f'<?xml version="1.0" encoding="utf-8"?>\n<svg width="{w}pt" height="{h}pt" ' if standalone else
+            f'<svg width="{px[0]}" height="{px[1]}" ' if sized else "<svg ")
+    ns = ' xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink"' if standalone else ""
+    return (f'{head}id="{text(fig_id)}" class="figure" role="img" aria-label="{text(label)}" viewBox="0 0 {w} {h}"'
+            f'{ns}>\n<title>{text(label)}</title>{body}')

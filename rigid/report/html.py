@@ -1,6 +1,6 @@
 """``render_html``: one self-contained HTML file a maintenance engineer can read on their own.
 
-Figures are inline SVG drawn by rigid itself (:mod:`rigid.report._svg`: no matplotlib), text
+Figures are inline SVG drawn by matplotlib's SVG backend (:func:`rigid.report._plot.svg`), text
 searchable and zoomable, each with its accessible name; the spectrogram's raster is an embedded
 PNG ``data:`` URI; the style sheet is inline; there is no script and no external resource.
 Order: verdict and operating window, modes, figures, parameters (with the change against the
@@ -193,7 +193,9 @@ def _figure_section(fid: str, title: str, alt: str, draw: Any) -> str:
         chart, caption = draw()
     except (_figures.FigureSkipped, RigidError) as exc:
         return f'<section id="{fid}-section"><h2>{_e(title)}</h2><p class="skipped">Not shown: {_e(exc)}.</p></section>'
-    return (f'<section id="{fid}-section"><h2>{_e(title)}</h2><figure>{chart.svg(fid, alt)}'
+    from rigid.report._plot import svg
+
+    return (f'<section id="{fid}-section"><h2>{_e(title)}</h2><figure>{svg(chart, fid, alt)}'
             f'<figcaption>{_e(caption)}</figcaption></figure></section>')
 
 

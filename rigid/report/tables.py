@@ -146,6 +146,7 @@ def write_figures(report: Mapping[str, Any], log: "SweepLog", diagnosis: "Diagno
     """
     from rigid.diagnose.flags import mode_list
     from rigid.report import _figures
+    from rigid.report._plot import svg
 
     if fmt not in ("png", "svg"):
         raise ValueError(f"fmt must be 'png' or 'svg', not {fmt!r}")
@@ -160,11 +161,11 @@ def write_figures(report: Mapping[str, Any], log: "SweepLog", diagnosis: "Diagno
             skipped[fid] = str(exc)
             continue
         if fmt == "svg":  # the report's own SVG, as a file
-            data = chart.svg(fid, alt, standalone=True).encode("utf-8")
-        else:             # a raster: the same chart drawn by matplotlib
-            from rigid.report._mpl import to_png
-
-            data = to_png(chart)
+            data = svg(chart, fid, alt, standalone=True).encode("utf-8")
+        else:             # the same figure drawn by matplotlib's raster backend
+            buf = io.BytesIO()
+            chart.savefig(buf, format="png", metadata={"Software": None})
+            data = buf.getvalue()
         p = folder / f"{fid.removeprefix('fig-')}.{fmt}"
         write_bytes_atomic(p, data)
         written.append(p)

@@ -56,7 +56,7 @@ def _figure(rows: list, varied: str | None, current: float | None) -> str:
     """The natural frequencies against the varied parameter (log frequency axis), as inline SVG."""
     import numpy as np
 
-    from rigid.report._plot import CYCLE, log_axis, new_figure, style
+    from rigid.report._plot import CYCLE, log_axis, new_figure, style, svg
 
     fig, ax = new_figure(1, 5.0)
     xs = np.array([r[0] for r in rows], dtype=float)
@@ -65,10 +65,10 @@ def _figure(rows: list, varied: str | None, current: float | None) -> str:
         ys = np.array([r[1][j] if j < len(r[1]) else np.nan for r in rows], dtype=float)
         ax[0].plot(xs, ys, "o-", color=CYCLE[j], label=name)
     if current is not None:
-        ax[0].vline(current, color="#444444", ls="--", lw=1.2, label="current value")
+        ax[0].axvline(current, color="#444444", ls="--", lw=1.2, label="current value")
     log_axis(ax[0], "y")
     style(ax[0], xlabel=f"{varied} [SI]", ylabel="natural frequency [Hz]", legend=True)
-    return fig.svg("fig-vary", f"natural frequencies against {varied or ''}")
+    return svg(fig, "fig-vary", f"natural frequencies against {varied or ''}")
 
 
 def _provenance_table(source: dict, reason: dict) -> str:

@@ -15,7 +15,7 @@ from tests.report.conftest import contract_modes
 from rigid.exceptions import ParameterError
 from rigid.io.sweeplog import Source
 from rigid.report import _figures, build_report
-from rigid.report._svg import Chart
+from rigid.report._plot import new_figure
 from rigid.report.html import html_document, states_by_log
 
 
@@ -35,7 +35,7 @@ def two_logs_one_cut(plant_log):
 def recorded(monkeypatch, two_logs_one_cut):
     *_, names = two_logs_one_cut
     monkeypatch.setattr(_figures, "fig_residual_acf",
-                        lambda st: (Chart(1, 300), f"drawn from {names[id(st)]}"))
+                        lambda st: (new_figure(1, 3.0)[0], f"drawn from {names[id(st)]}"))
     monkeypatch.setattr(_figures, "FIGURES", ())                # the residual figures only
 
 

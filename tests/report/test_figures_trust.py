@@ -64,7 +64,7 @@ def test_pitch_sweep_uses_the_pitch_coordinate_in_the_frf():
     assert name.startswith("pitch")
     np.testing.assert_allclose(np.std(z) / np.std(c), 0.985, rtol=0.01)
     chart, caption = fig_frf(log, None, [])     # was "not coherent" (it used the mean displacement)
-    assert "pitch" in chart[0].title and "pitch" in caption and "95 % band" in caption
+    assert "pitch" in chart.axes[0].get_title(loc="left") and "pitch" in caption and "95 % band" in caption
 
 
 def test_frf_without_command_is_skipped_with_a_reason():

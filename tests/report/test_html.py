@@ -32,7 +32,8 @@ def test_self_contained(rendered):
     _, text = rendered
     for attr in re.findall(r'(?:src|href)\s*=\s*"([^"]*)"', text):
         assert not attr.startswith(("http://", "https://", "//")), attr
-    assert "<link" not in text and "<script" not in text and "@import" not in text and "url(" not in text
+    assert "<link" not in text and "<script" not in text and "@import" not in text
+    assert all(u.startswith("#") for u in re.findall(r"url\(([^)]*)\)", text))  # clip paths of the page itself
 
 
 def test_figures_inline_svg_with_their_accessible_names(rendered):
