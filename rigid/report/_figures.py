@@ -10,13 +10,15 @@ Engineering units on the axes (mm, bar, Hz); SI inside.  A figure that the log c
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rigid.report._plot import CYCLE, SIDE_COLOR, colorbar, log_axis, mode_lines, new_figure, off_plot, shade, style
+from rigid.report._plot import CYCLE, log_axis, new_figure, plain, style
 
 if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
     from rigid.diagnose import Diagnosis
@@ -31,6 +33,55 @@ Modes = list[tuple[str, float]]
 
 class FigureSkipped(Exception):
     """A figure cannot be drawn from this log (message: why, in words)."""
+
+
+SEVERITY_COLOR = {"info": "#2ca02c", "warning": "#ff9f1c", "danger": "#d62728"}
+SIDE_COLOR = {"left": "#1f77b4", "right": "#d62728", "single": "#1f77b4", "both": "#444444"}
+
+
+def shade(ax: "Axes", spans: Sequence[tuple[float, float, str]]) -> None:
+    """Shade ``(x0, x1, severity)`` spans."""
+    for x0, x1, sev in spans:
+        ax.axvspan(x0, x1, color=SEVERITY_COLOR.get(sev, "#999999"), alpha=0.15, lw=0)
+
+
+def mode_lines(ax: "Axes", modes: Sequence[tuple[str, float]], lo: float, hi: float, *, label: bool = True,
+               horizontal: bool = False, color: str | None = None) -> list[str]:
+    """Dashed lines at the modes inside ``[lo, hi]``; returns the names of those outside."""
+    outside = []
+    for name, f in modes:
+        if not lo <= f <= hi:
+            outside.append(f"{name} {f:.2f} Hz")
+            continue
+        c = color or ("#7b2cbf" if "mechanical" in name else "#008080")
+        ls: Any = "--" if name.startswith("1st") else (0, (1, 1.5))
+        (ax.axhline if horizontal else ax.axvline)(f, color=c, ls=ls, lw=1.5,
+                                                   label=f"{name} {f:.2f} Hz" if label else None)
+    return outside
+
+
+def off_plot(ax: "Axes", names: Sequence[str]) -> None:
+    """Note the modes outside the plotted range in the axes' lower right corner."""
+    if names:
+        ax.text(0.995, 0.03, plain("off the plot: " + ", ".join(names)), transform=ax.transAxes, ha="right",
+                va="bottom", color="#555555", fontsize=10, bbox={"facecolor": "white", "alpha": 0.8, "lw": 0},
+                parse_math=False)
+
+
+def colorbar(fig: "Figure", ax: "Axes", vmin: float, vmax: float, label: str, cmap: str = "viridis") -> "Axes":
+    """A colour bar of ``cmap`` over ``[vmin, vmax]`` right of ``ax``: a gradient image (not
+    matplotlib's colour bar, whose rasterised ramp would need a raster backend)."""
+    box = ax.get_position()
+    w = fig.get_figwidth() * 100
+    cax = fig.add_axes((box.x1 + 12 / w, box.y0, 18 / w, box.height))
+    cax.imshow(np.linspace(vmin, vmax, 256)[:, None], cmap=cmap, vmin=vmin, vmax=vmax, origin="lower", aspect="auto",
+               interpolation="none", extent=(0.0, 1.0, vmin, vmax))
+    cax.set_xticks([])
+    cax.yaxis.tick_right()
+    cax.yaxis.set_label_position("right")
+    cax.set_ylabel(plain(label), fontsize=12, parse_math=False)
+    cax.tick_params(labelsize=11)
+    return cax
 
 
 def sides_of(log: "SweepLog") -> list[tuple[str, str, str, str]]:

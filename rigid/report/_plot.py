@@ -16,7 +16,6 @@ import html
 import io
 import math
 import re
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -25,18 +24,16 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 
-__all__ = ["new_figure", "style", "shade", "mode_lines", "off_plot", "log_axis", "reduce_minmax", "svg", "text", "colorbar",
-           "SEVERITY_COLOR", "SIDE_COLOR", "CYCLE", "DPI"]
+__all__ = ["new_figure", "style", "log_axis", "reduce_minmax", "svg", "text", "plain", "CYCLE", "DPI"]
 
-SEVERITY_COLOR = {"info": "#2ca02c", "warning": "#ff9f1c", "danger": "#d62728"}
-SIDE_COLOR = {"left": "#1f77b4", "right": "#d62728", "single": "#1f77b4", "both": "#444444"}
 #: colours of series without a meaning of their own (matplotlib's default cycle)
 CYCLE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
          "#17becf")
 DPI = 100  # px per inch: the report's figures are 1100 px wide (legible at laptop width)
 #: fixed margins [px]: left (tick labels + axis label), right, top (title), bottom (x label), gap
 _MARGIN = {"left": 100.0, "right": 25.0, "top": 42.0, "bottom": 62.0, "gap": 55.0}
-_RC: dict[Any, Any] = {"svg.fonttype": "none", "text.parse_math": False, "font.sans-serif": ["DejaVu Sans", "Arial", "Helvetica"]}
+_RC: dict[Any, Any] = {"svg.fonttype": "none", "text.parse_math": False,
+                       "font.sans-serif": ["DejaVu Sans", "Arial", "Helvetica"]}
 _NO_METADATA = {"Date": None, "Creator": None, "Format": None, "Type": None}
 _GROUP_ID = re.compile(r' id="[A-Za-z][\w.]*_\d+"')  # matplotlib's per-renderer counters: never referenced
 _BETWEEN_TAGS = re.compile(r">\s+<")
@@ -50,7 +47,7 @@ def text(x: Any) -> str:
     return _BAD_XML.sub("\ufffd", html.escape(str(x), quote=True))
 
 
-def _plain(s: str) -> str:
+def plain(s: str) -> str:
     """A text for matplotlib: characters XML forbids replaced by U+FFFD (drawn with ``parse_math``
     off, so a ``$`` from a log's name stays a dollar sign)."""
     return _BAD_XML.sub("\ufffd", s)
@@ -82,42 +79,13 @@ def style(ax: Axes, *, xlabel: str | None = None, ylabel: str | None = None, tit
     """Labels with units, a left-aligned title, a legend (placed by :func:`svg` where it hides the
     least, with every labelled line drawn by then)."""
     if xlabel:
-        ax.set_xlabel(_plain(xlabel), fontsize=fontsize, parse_math=False)
+        ax.set_xlabel(plain(xlabel), fontsize=fontsize, parse_math=False)
     if ylabel:
-        ax.set_ylabel(_plain(ylabel), fontsize=fontsize, parse_math=False)
+        ax.set_ylabel(plain(ylabel), fontsize=fontsize, parse_math=False)
     if title:
-        ax.set_title(_plain(title), loc="left", fontsize=fontsize + 1, parse_math=False, y=1.0, pad=fontsize / 2.4)
+        ax.set_title(plain(title), loc="left", fontsize=fontsize + 1, parse_math=False, y=1.0, pad=fontsize / 2.4)
     if legend and ax.get_legend() is None:
         ax.legend()
-
-
-def shade(ax: Axes, spans: Sequence[tuple[float, float, str]]) -> None:
-    """Shade ``(x0, x1, severity)`` spans."""
-    for x0, x1, sev in spans:
-        ax.axvspan(x0, x1, color=SEVERITY_COLOR.get(sev, "#999999"), alpha=0.15, lw=0)
-
-
-def mode_lines(ax: Axes, modes: Sequence[tuple[str, float]], lo: float, hi: float, *, label: bool = True,
-               horizontal: bool = False, color: str | None = None) -> list[str]:
-    """Dashed lines at the modes inside ``[lo, hi]``; returns the names of those outside."""
-    outside = []
-    for name, f in modes:
-        if not lo <= f <= hi:
-            outside.append(f"{name} {f:.2f} Hz")
-            continue
-        c = color or ("#7b2cbf" if "mechanical" in name else "#008080")
-        ls: Any = "--" if name.startswith("1st") else (0, (1, 1.5))
-        (ax.axhline if horizontal else ax.axvline)(f, color=c, ls=ls, lw=1.5,
-                                                   label=f"{name} {f:.2f} Hz" if label else None)
-    return outside
-
-
-def off_plot(ax: Axes, names: Sequence[str]) -> None:
-    """Note the modes outside the plotted range in the axes' lower right corner."""
-    if names:
-        ax.text(0.995, 0.03, _plain("off the plot: " + ", ".join(names)), transform=ax.transAxes, ha="right",
-                va="bottom", color="#555555", fontsize=10, bbox={"facecolor": "white", "alpha": 0.8, "lw": 0},
-                parse_math=False)
 
 
 class _LogTicks(ticker.LogLocator):
@@ -136,22 +104,6 @@ def log_axis(ax: Axes, which: str = "x") -> None:
     axis.set_major_locator(_LogTicks())
     axis.set_major_formatter(ticker.StrMethodFormatter("{x:g}"))
     axis.set_minor_locator(ticker.NullLocator())
-
-
-def colorbar(fig: Figure, ax: Axes, vmin: float, vmax: float, label: str, cmap: str = "viridis") -> Axes:
-    """A colour bar of ``cmap`` over ``[vmin, vmax]`` right of ``ax``: a gradient image (not
-    matplotlib's colour bar, whose rasterised ramp would need a raster backend)."""
-    box = ax.get_position()
-    w = fig.get_figwidth() * DPI
-    cax = fig.add_axes((box.x1 + 12 / w, box.y0, 18 / w, box.height))
-    cax.imshow(np.linspace(vmin, vmax, 256)[:, None], cmap=cmap, vmin=vmin, vmax=vmax, origin="lower", aspect="auto",
-               interpolation="none", extent=(0.0, 1.0, vmin, vmax))
-    cax.set_xticks([])
-    cax.yaxis.tick_right()
-    cax.yaxis.set_label_position("right")
-    cax.set_ylabel(_plain(label), fontsize=12, parse_math=False)
-    cax.tick_params(labelsize=11)
-    return cax
 
 
 def reduce_minmax(px: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -218,7 +170,7 @@ def svg(fig: Figure, fig_id: str, label: str, *, standalone: bool = False, sized
         for ax in fig.axes:
             if ax.get_legend() is not None:              # every labelled artist, the least covered place
                 for t in ax.legend(fontsize=10, loc="best", framealpha=0.85).get_texts():
-                    t.set_text(_plain(t.get_text()))
+                    t.set_text(plain(t.get_text()))
         fig.savefig(buf, format="svg", metadata=_NO_METADATA)
     body = _compact(buf.getvalue().split("<svg ", 1)[1].split(">", 1)[1])
     w, h = (round(v * 72) for v in fig.get_size_inches())

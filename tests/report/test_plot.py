@@ -152,7 +152,8 @@ def test_the_spectrogram_raster_is_a_png_of_the_spectrum(charts):
 
 
 def test_svg_is_deterministic_escaped_and_well_formed(charts):
-    from rigid.report._plot import off_plot, style
+    from rigid.report._figures import off_plot
+    from rigid.report._plot import style
 
     hostile = '<script>alert(1)</script> & "q" \x1b $x^2$'
     fig, ax = new_figure(2, 5.0)
