@@ -291,8 +291,11 @@ def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, work
         touched = _consume(history, todo, kw, summary, workers=workers, dask=dask, force=force, show=show,
                            on_outcome=on_outcome, t0=t0)
         summary.after = fleet_status(history, sorted(touched | set(summary.before)))
+        # worse: a rig now flagged (look at, act) that was not, or less so; a rig whose baseline is
+        # still being collected ("not assessed") has not turned worse
         summary.worse = sorted(r for r, s in summary.after.items()
-                               if STATUS_RANK[s] > STATUS_RANK.get(summary.before.get(r, "healthy"), 0))
+                               if STATUS_RANK[s] > max(STATUS_RANK["not assessed"],
+                                                       STATUS_RANK.get(summary.before.get(r, "healthy"), 0)))
     finally:
         history.close()
     summary.seconds = time.perf_counter() - t0

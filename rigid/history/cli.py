@@ -90,11 +90,8 @@ def _open(db: str):  # noqa: ANN202
     return open_history(db, create=False)
 
 
-def cmd_trend(args: argparse.Namespace) -> int:
-    from rigid.history.html import render_trend_html
-    from rigid.history.trend import trend
-
-    html_out, json_out = _check_out(args.html, "--html"), _check_out(args.json, "--json")
+def _baseline_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``--baseline-logs N`` / ``--baseline-until DATE`` (``rigid trend`` and ``rigid fleet``)."""
     n = None
     if args.baseline_logs is not None:
         try:
@@ -103,8 +100,17 @@ def cmd_trend(args: argparse.Namespace) -> int:
             raise _usage(f"--baseline-logs {args.baseline_logs!r}: expected a whole number of logs") from None
         if n < 4:
             raise _usage("--baseline-logs must be at least 4 (a baseline needs 4 values)")
+    return {"baseline_logs": n or None, "baseline_until": args.baseline_until}
+
+
+def cmd_trend(args: argparse.Namespace) -> int:
+    from rigid.history.html import render_trend_html
+    from rigid.history.trend import trend
+
+    html_out, json_out = _check_out(args.html, "--html"), _check_out(args.json, "--json")
+    kw = _baseline_options(args)
     with _open(args.db) as h:
-        t = trend(h, args.rig, baseline_logs=n or None, baseline_until=args.baseline_until)
+        t = trend(h, args.rig, **kw)
     print(t.summary())
     if json_out is not None:
         from rigid._atomic import write_text_atomic
@@ -123,8 +129,9 @@ def cmd_fleet(args: argparse.Namespace) -> int:
 
     out = _check_out(args.html, "--html")
     assert out is not None  # --html is required
+    kw = _baseline_options(args)
     with _open(args.db) as h:
-        trends = fleet_trends(h)  # a rig with a bad [limits] entry is "look at", the others go on
+        trends = fleet_trends(h, **kw)  # a rig with a bad [limits] entry is "look at", the others go on
         latest = {r: df[df["status"] == "ok"] for r, df in ((r, h.logs(r)) for r in h.rigs())}
         url = h.url
     render_fleet_html(trends, out, latest=latest, db=url)
@@ -132,7 +139,8 @@ def cmd_fleet(args: argparse.Namespace) -> int:
         if t.problem:
             print(f"{t.rig}: look at: {t.problem}")
         else:
-            print(f"{t.rig}: {t.status}" + (f" - {t.flagged()[0].message}" if t.flagged() else ""))
+            print(f"{t.rig}: {t.status}" + (f" - {t.flagged()[0].message}" if t.flagged()
+                                             else f" - {t.reason}" if t.reason else ""))
     print(f"wrote {out}")
     return 4 if any(t.status != "healthy" for t in trends) else 0
 
@@ -166,13 +174,19 @@ def add_commands(sub: Any, usage_error: type[Exception] | None = None) -> None:
     p.add_argument("--db", required=True, metavar="URL", help="history database (rigid batch --db)")
     p.add_argument("--html", metavar="OUT.html", help="write the trend page here")
     p.add_argument("--json", metavar="OUT.json", help="write the trend as JSON here")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--baseline-logs", metavar="N", help="the first N logs form the baseline (default 8)")
-    g.add_argument("--baseline-until", metavar="DATE", help="the logs up to DATE (ISO 8601) form the baseline")
+    _add_baseline_options(p)
     p.set_defaults(func=cmd_trend)
 
     p = sub.add_parser("fleet", help="one page with every rig: status, what changed, trends")
     p.add_argument("--db", required=True, metavar="URL", help="history database (rigid batch --db)")
     p.add_argument("--html", required=True, metavar="OUT.html", help="write the fleet page here")
+    _add_baseline_options(p)
     p.set_defaults(func=cmd_fleet)
+
+
+def _add_baseline_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--baseline-logs", metavar="N", help="the first N logs form the baseline (default 8); until "
+                   "there are N, a rig is 'not assessed' unless a limit or a growth already shows")
+    g.add_argument("--baseline-until", metavar="DATE", help="the logs up to DATE (ISO 8601) form the baseline")
 

@@ -14,12 +14,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from rigid.history.trend import RigTrend, SeriesTrend
+from rigid.history.trend import STATUS_RANK, RigTrend, SeriesTrend
 
 __all__ = ["render_trend_html", "render_fleet_html", "svg_plot"]
 
 _CSP = "default-src 'none'; style-src 'unsafe-inline'; img-src data:"
-_COLORS = {"healthy": "#2e7d32", "look at": "#ef6c00", "act": "#c62828"}
+_COLORS = {"healthy": "#2e7d32", "not assessed": "#546e7a", "look at": "#ef6c00", "act": "#c62828"}
 _CSS = """body{font-family:system-ui,sans-serif;margin:1.2em;color:#222;max-width:1400px}
 h1{font-size:1.4em}h2{font-size:1.15em;margin-top:1.4em}
 .badge{display:inline-block;padding:.1em .6em;border-radius:.8em;color:#fff;font-weight:600}
@@ -131,12 +131,14 @@ def _write(path: str | os.PathLike, text: str) -> None:
 def render_trend_html(t: RigTrend, path: str | os.PathLike) -> None:
     """Write one rig's trend page: the flagged series first, then every other series."""
     flagged = t.flagged()
-    rest = [s for s in t.series if s.status == "healthy"]
+    rest = [s for s in t.series if s not in flagged]
     body = [f"<h1>{_e(t.rig)} {_badge(t.status)}</h1>",
             f'<p class="muted">{t.n_logs} logs, {_e(t.first[:10])} .. {_e(t.last[:10])}; error bars are +-1 '
             "standard error; grey: baseline level and control limits; red: limit and forecast interval; "
             "orange: the date of a step.</p>"]
     body += [f'<p class="msg">{_badge(s.status)} {_e(s.message)}</p>' for s in flagged]
+    if t.reason:
+        body.append(f'<p class="msg">{_badge("not assessed")} {_e(t.reason)}</p>')
     body.append('<div class="plots">' + "".join(f'<div class="plot">{svg_plot(s)}</div>' for s in flagged + rest)
                 + "</div>")
     if t.failed:
@@ -160,13 +162,15 @@ def render_fleet_html(trends: Sequence[RigTrend], path: str | os.PathLike, *,
     """Write the fleet page: every rig with its status, what changed and since when, small
     trend plots (the flagged series, else the first few) and links to its latest reports."""
     page = Path(path).resolve()
-    order = sorted(trends, key=lambda t: (-{"healthy": 0, "look at": 1, "act": 2}[t.status], t.rig))
+    order = sorted(trends, key=lambda t: (-STATUS_RANK[t.status], t.rig))
     rows = []
     for t in order:
         flagged = t.flagged()
         what = "".join(f'<p class="msg">{_e(s.message)}</p>' for s in flagged) or '<p class="muted">nothing changed</p>'
         if t.problem:  # the rig could not be assessed: the rig file entry and what to do
             what = f'<p class="msg">look at: {_e(t.problem)}</p>'
+        elif t.reason and not flagged:
+            what = f'<p class="msg">not assessed: {_e(t.reason)}</p>'
         show = (flagged or [s for s in t.series if s.values])[:plots_per_rig]
         plots = '<div class="plots">' + "".join(svg_plot(s, width=260, height=120) for s in show) + "</div>"
         links = ""
@@ -180,7 +184,7 @@ def render_fleet_html(trends: Sequence[RigTrend], path: str | os.PathLike, *,
         rows.append(f"<tr><td><b>{_e(t.rig)}</b><br>{_badge(t.status)}<br><span class=\"muted\">{t.n_logs} logs<br>"
                     f"{_e(t.first[:10])} .. {_e(t.last[:10])}</span></td><td>{what}{failed}</td><td>{plots}</td>"
                     f"<td>{links}</td></tr>")
-    counts = {s: sum(t.status == s for t in trends) for s in ("act", "look at", "healthy")}
+    counts = {s: sum(t.status == s for t in trends) for s in ("act", "look at", "not assessed", "healthy")}
     body = (f"<h1>Fleet health</h1><p>{len(trends)} rigs: " + ", ".join(f"{_badge(k)} {v}" for k, v in counts.items())
             + (f' <span class="muted">({_e(db)})</span>' if db else "") + "</p>"
             "<table><tr><th>rig</th><th>what changed, since when</th><th>trends</th><th>latest report</th></tr>"

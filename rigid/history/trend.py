@@ -20,7 +20,11 @@ Method (``docs/history.md`` has the derivations and the false-alarm rates):
   confidence band does (the baseline's uncertainty included for an ``Nx baseline`` limit).
 - A change counts when it is also relevant (the thresholds of ``rigid.report``: 25 % for
   leakage, 20 % for friction, 2 % for a mode, ...).  Status per series and rig: ``act`` (a
-  limit crossed, or forecast within 90 days), ``look at`` (a relevant change), ``healthy``.
+  limit crossed, or forecast within 90 days), ``look at`` (a relevant change, a baseline that
+  drifts), ``not assessed`` (the baseline not complete yet, nothing flagged), ``healthy``.
+- The growth fit runs over every log, the baseline included; limits are checked from the
+  first log (against the logs before the latest while the baseline is incomplete, against the
+  growth line's as-new level when the values grow from the start).
 """
 
 from __future__ import annotations
@@ -49,7 +53,9 @@ DEFAULT_BASELINE_LOGS = 8
 MIN_BASELINE = 4
 DAYS_PER_MONTH = 30.436875
 Z95 = 1.959964
-STATUS_RANK = {"healthy": 0, "look at": 1, "act": 2}
+#: worst last; ``not assessed``: the baseline is not complete yet (or no log could be analysed) and
+#: nothing is flagged - never shown as ``healthy``
+STATUS_RANK = {"healthy": 0, "not assessed": 1, "look at": 2, "act": 3}
 
 FArr = npt.NDArray[np.float64]
 
@@ -79,7 +85,7 @@ class SeriesTrend:
     forecast : dict or None
         ``date``, ``lo``, ``hi`` (ISO dates; ``hi`` may be None: not bounded) or ``crossed``.
     status : str
-        ``healthy``, ``look at`` or ``act``.
+        ``healthy``, ``not assessed``, ``look at`` or ``act``.
     message : str
         One line in words ("" when healthy).
     reason : str
@@ -139,10 +145,13 @@ class RigTrend:
     failed: tuple[tuple[str, str], ...] = ()
     #: why the rig could not be assessed (``"<rig file>: <entry>: <what to do>"``), else ""
     problem: str = ""
+    #: why the status is ``not assessed`` (a baseline not complete yet, every log failed), else ""
+    reason: str = ""
 
     def flagged(self) -> list[SeriesTrend]:
-        """The series that are not healthy, worst first."""
-        return sorted((s for s in self.series if s.status != "healthy"), key=lambda s: -STATUS_RANK[s.status])
+        """The series that are flagged (``look at`` or ``act``), worst first."""
+        return sorted((s for s in self.series if STATUS_RANK[s.status] > STATUS_RANK["not assessed"]),
+                      key=lambda s: -STATUS_RANK[s.status])
 
     def get(self, name: str) -> SeriesTrend:
         """The series named ``name`` (KeyError when absent)."""
@@ -153,17 +162,21 @@ class RigTrend:
 
     def summary(self) -> str:
         """A few lines in words: status and what changed."""
-        lines = [f"{self.rig}: {self.status.upper()} ({self.n_logs} logs {self.first[:10]} .. {self.last[:10]}"
+        span = f" {self.first[:10]} .. {self.last[:10]}" if self.n_logs else ""
+        lines = [f"{self.rig}: {self.status.upper()} ({self.n_logs} logs{span}"
                  + (f", {self.n_failed} could not be analysed" if self.n_failed else "") + ")"]
         lines += [f"  {s.status}: {s.message}" for s in self.flagged()]
         if self.problem:
             lines.append(f"  look at: {self.problem}")
+        if self.reason:
+            lines.append(f"  not assessed: {self.reason}")
         if len(lines) == 1:
             lines.append("  nothing changed beyond its errors")
         return "\n".join(lines)
 
     def to_json(self) -> dict[str, Any]:
-        return {"rig": self.rig, "status": self.status, "problem": self.problem, "n_logs": self.n_logs,
+        return {"rig": self.rig, "status": self.status, "problem": self.problem, "reason": self.reason,
+                "n_logs": self.n_logs,
                 "n_failed": self.n_failed,
                 "first": self.first, "last": self.last,
                 "failed": [{"log": p, "error": e} for p, e in self.failed],
@@ -455,50 +468,86 @@ def _forecast(d: _Data, g: Mapping[str, Any], limit: float, base: Mapping[str, A
             "lo": to_date(lo) if lo is not None else None, "hi": to_date(hi) if hi is not None else None}
 
 
-def _analyse(d: _Data, nb: int, limit_spec: tuple[str, Any] | None, relevance: float, where: str
-             ) -> dict[str, Any]:
-    base = _baseline(d, nb)
-    seff = np.sqrt(d.s**2 + base["tau"] ** 2)
-    z = (d.x[nb:] - base["level"]) / seff[nb:]
-    alarm, _ = cusum(z)
+def _head(d: _Data, n: int) -> _Data:
+    return _Data(t=d.t[:n], x=d.x[:n], s=d.s[:n], times=d.times[:n], logs=d.logs[:n])
+
+
+def _relevant_growth(g: Mapping[str, Any] | None, relevance: float) -> bool:
+    return g is not None and bool(g["significant"]) and abs(g["span_change"]) > relevance
+
+
+def _analyse(d: _Data, nb: int, wanted: int, complete: bool, limit_spec: tuple[str, Any] | None, relevance: float,
+             where: str) -> dict[str, Any]:
+    """Baseline (provisional while ``complete`` is False), growth over every log, baseline
+    stability, CUSUM after a complete and stable baseline, the limit from the first log."""
+    base = _baseline(d, max(1, min(nb, d.x.size)))
+    base["complete"], base["wanted"] = complete, wanted
     g = _growth(d, base)
+    # a baseline that itself drifts: its mean is no as-new level, and its control limits mean nothing
+    drift = _growth(_head(d, nb), base) if complete and nb >= MIN_BASELINE else None
+    drift = drift if _relevant_growth(drift, relevance) else None
+    # the as-new level that relative limits and ratios refer to: the growth line at the first log
+    # when the values grow from the start, else the baseline's weighted mean
+    reference = dict(base)
+    grows_early = drift if drift is not None else (g if not complete and _relevant_growth(g, relevance) else None)
+    if grows_early is not None:
+        reference["level"] = math.exp(float(grows_early["_coef"][0]))
+        reference["level_std"] = reference["level"] * math.sqrt(float(grows_early["_cov"][0, 0]))
+        reference["from"] = "the growth line at the first log"
+        base["stable"] = drift is None
+        if g is not None:
+            g = dict(g, ratio_now=math.exp(float(g["_coef"][0]) + float(g["_coef"][1]) * (d.t[-1] - d.t[0]) / 86400.0)
+                     / reference["level"])
+    else:
+        base["stable"] = True if complete else None
+        if not complete and d.x.size >= 2:  # the latest log against the ones before it
+            reference["level"], reference["level_std"] = _wmean(d.x[:-1], d.s[:-1])
+            reference["from"] = "the logs before the latest"
     change = None
     kind = ""
-    if alarm is not None:
-        alarm += nb
-        kind = "growth" if g is not None and g["chi2"] <= _step_chi2(d, alarm) else "step"
-        if kind == "step":
-            change = _step(d, base, alarm, nb)
-            if not abs(change["ratio"] - 1.0) > relevance:
-                change, kind = None, ""
-    if kind != "step" and g is not None and g["significant"] and abs(g["span_change"]) > relevance:
+    if complete and drift is None and d.x.size > nb:
+        seff = np.sqrt(d.s**2 + base["tau"] ** 2)
+        alarm, _ = cusum((d.x[nb:] - base["level"]) / seff[nb:])
+        if alarm is not None:
+            alarm += nb
+            kind = "growth" if g is not None and g["chi2"] <= _step_chi2(d, alarm) else "step"
+            if kind == "step":
+                change = _step(d, base, alarm, nb)
+                if not abs(change["ratio"] - 1.0) > relevance:
+                    change, kind = None, ""
+    if kind != "step" and _relevant_growth(g, relevance):
         kind = "growth"
     elif kind == "growth":
         kind = ""
-    out: dict[str, Any] = {"baseline": base, "change": change, "growth": g, "kind": kind, "limit": None,
-                           "forecast": None}
+    out: dict[str, Any] = {"baseline": base, "reference": reference, "drift": drift, "change": change,
+                           "growth": g, "kind": kind, "limit": None, "forecast": None}
     if limit_spec is not None:
         key, text = limit_spec
-        value = parse_limit(text, base["level"], where=f"{where} [limits] {key}")
+        value = parse_limit(text, reference["level"], where=f"{where} [limits] {key}")
         out["limit"] = {"key": key, "text": str(text), "value": value,
-                        "ratio": value / base["level"] if base["level"] else None}
+                        "ratio": value / reference["level"] if reference["level"] else None}
         relative = isinstance(text, str)
         if g is not None and kind == "growth" and value > 0:
-            out["forecast"] = _forecast(d, g, value, base, relative)
+            out["forecast"] = _forecast(d, g, value, reference, relative)
     return out
 
 
 def _status_and_message(label: str, d: _Data, r: Mapping[str, Any]) -> tuple[str, str]:
     lim, fc, g, ch = r["limit"], r["forecast"], r["growth"], r["change"]
-    level = r["baseline"]["level"]
+    base, drift = r["baseline"], r["drift"]
+    level = r["reference"]["level"]
     last = float(d.x[-1])
     beyond = lim is not None and ((last > lim["value"]) if lim["value"] > level else (last < lim["value"]))
     parts: list[str] = []
+    if drift is not None:
+        parts.append(f"the baseline is not stable: {label} {'grew' if drift['rate_per_month'] > 0 else 'fell'} "
+                     f"{float(drift['span_change']) + 1.0:.2g}x over its {base['n']} logs")
     if r["kind"] == "growth" and g is not None:
         verb = "growing" if g["rate_per_month"] > 0 else "falling"
         rate, lo, hi = (100.0 * float(g[k]) for k in ("rate_per_month", "lo", "hi"))
         fmt = _digits(rate, hi - lo)
-        parts.append(f"{label}: {g['ratio_now']:.2g}x baseline, {verb} {abs(rate):{fmt}} %/month "
+        what = "the as-new level" if r["reference"].get("from", "").startswith("the growth") else "baseline"
+        parts.append(f"{label}: {g['ratio_now']:.2g}x {what}, {verb} {abs(rate):{fmt}} %/month "
                      f"({lo:{fmt}} to {hi:{fmt}})")
     elif r["kind"] == "step" and ch is not None:
         verb = "up" if ch["ratio"] > 1 else "down"
@@ -516,11 +565,14 @@ def _status_and_message(label: str, d: _Data, r: Mapping[str, Any]) -> tuple[str
     soon = fc is not None and not fc.get("crossed") and fc.get("days_from_last", math.inf) <= ACT_WITHIN_DAYS
     if beyond or (fc is not None and fc.get("crossed")) or soon:
         status = "act"
-    elif r["kind"]:
+    elif r["kind"] or drift is not None:
         status = "look at"
+    elif not base["complete"]:
+        status = "not assessed"
+        parts.append(f"{label}: not assessed yet ({d.x.size} of the {base['wanted']} logs its baseline needs)")
     else:
         status = "healthy"
-    if status != "healthy" and not parts:
+    if status not in ("healthy", "not assessed") and not parts:
         parts.append(f"{label}: beyond the {lim['text']} limit")
     return status, ", ".join(parts)
 
@@ -555,20 +607,24 @@ def series_trend(name: str, df: Any, *, baseline_logs: int | None = DEFAULT_BASE
               times=[ts.isoformat() for ts in sub["time"]], logs=[str(p) for p in sub["path"]])
     common: dict[str, Any] = dict(name=name, label=label, unit=unit, times=tuple(d.times),
                                   values=tuple(map(float, d.x)), stds=tuple(map(float, d.s)), logs=tuple(d.logs))
-    nb = _n_baseline(d, baseline_logs, baseline_until)
-    if nb < MIN_BASELINE or d.x.size < nb + 2:
-        why = (f"{d.x.size} values with a standard error: a trend needs a baseline of {MIN_BASELINE} and 2 more"
-               if d.x.size < MIN_BASELINE + 2 else f"the baseline holds {nb} values; it needs {MIN_BASELINE}")
-        return SeriesTrend(**common, reason=why)
+    nb, wanted, complete = _n_baseline(d, baseline_logs, baseline_until)
+    if d.x.size == 0:
+        why = "no analysed log gave this value with a standard error"
+        return SeriesTrend(**common, status="not assessed", message=f"{label}: not assessed ({why})", reason=why)
     spec = _limit_for(name, limits or {})
-    r = _analyse(d, nb, spec, relevance_of(name), f"rig {rig!r}")
+    r = _analyse(d, nb, wanted, complete, spec, relevance_of(name), f"rig {rig!r}")
     status, message = _status_and_message(label, d, r)
     g = None if r["growth"] is None else {k: v for k, v in r["growth"].items() if not k.startswith("_")}
+    why = "" if complete else (f"the baseline is not complete yet: {d.x.size} of the {wanted} logs it needs "
+                               "(--baseline-logs sets how many)")
     return SeriesTrend(**common, baseline=r["baseline"], change=r["change"], growth=g, limit=r["limit"],
-                       forecast=r["forecast"], status=status, message=message)
+                       forecast=r["forecast"], status=status, message=message, reason=why)
 
 
-def _n_baseline(d: _Data, n: int | None, until: str | None) -> int:
+def _n_baseline(d: _Data, n: int | None, until: str | None) -> tuple[int, int, bool]:
+    """``(nb, wanted, complete)``: the values that form the baseline so far, how many it needs,
+    and whether it is complete (the N logs are there, or the date has passed with at least
+    :data:`MIN_BASELINE` values before it)."""
     if until:
         try:
             end = _dt.datetime.fromisoformat(until)
@@ -578,8 +634,12 @@ def _n_baseline(d: _Data, n: int | None, until: str | None) -> int:
             end = end.replace(tzinfo=_dt.timezone.utc)
         if len(until) <= 10:  # a date: the whole day
             end += _dt.timedelta(days=1)
-        return int(np.sum(d.t < end.timestamp()))
-    return min(int(n or DEFAULT_BASELINE_LOGS), d.x.size)
+        nb = int(np.sum(d.t < end.timestamp()))
+        closed = nb < d.x.size or _dt.datetime.now(_dt.timezone.utc) >= end
+        complete = closed and nb >= MIN_BASELINE
+        return nb, max(nb, MIN_BASELINE), complete
+    wanted = max(MIN_BASELINE, int(n or DEFAULT_BASELINE_LOGS))
+    return min(wanted, d.x.size), wanted, d.x.size >= wanted
 
 
 def trend(history: Any, rig: str, *, baseline_logs: int | None = DEFAULT_BASELINE_LOGS,
@@ -615,11 +675,24 @@ def trend(history: Any, rig: str, *, baseline_logs: int | None = DEFAULT_BASELIN
     logs = history.logs(rig)
     failed = logs[logs["status"] == "error"]
     ok = logs[logs["status"] == "ok"]
-    status = max((s.status for s in series), key=STATUS_RANK.__getitem__, default="healthy")
+    status = max((s.status for s in series), key=STATUS_RANK.__getitem__, default="not assessed")
     return RigTrend(rig=rig, series=series, status=status, n_logs=int(len(ok)), n_failed=int(len(failed)),
+                    reason=_not_assessed_reason(series, int(len(ok)), int(len(failed))) if status == "not assessed"
+                    else "",
                     first=str(ok["start_time"].iloc[0]) if len(ok) else "",
                     last=str(ok["start_time"].iloc[-1]) if len(ok) else "",
                     failed=tuple(zip(failed["path"].astype(str), failed["error"].astype(str))))
+
+
+def _not_assessed_reason(series: Sequence[SeriesTrend], n_ok: int, n_failed: int) -> str:
+    if n_ok == 0:
+        return ({0: "no analysed log", 1: "its only log could not be analysed"}.get(n_failed)
+                or f"none of its {n_failed} logs could be analysed")
+    waiting = [s for s in series if s.status == "not assessed"]
+    if waiting and all(s.baseline for s in waiting):
+        have = max(len(s.values) for s in waiting)
+        return f"its baseline is not complete yet ({have} of {waiting[0].baseline['wanted']} logs)"
+    return "; ".join(dict.fromkeys(s.reason for s in waiting if s.reason)) or "nothing could be assessed"
 
 
 def fleet_trends(history: Any, rigs: Sequence[str] | None = None, **kw: Any) -> list[RigTrend]:
@@ -641,5 +714,5 @@ def fleet_trends(history: Any, rigs: Sequence[str] | None = None, **kw: Any) -> 
 
 
 def fleet_status(history: Any, rigs: Sequence[str] | None = None, **kw: Any) -> dict[str, str]:
-    """Status of every rig (or of ``rigs``): ``{rig: "healthy" | "look at" | "act"}``."""
+    """Status of every rig (or of ``rigs``): ``{rig: "healthy" | "not assessed" | "look at" | "act"}``."""
     return {t.rig: t.status for t in fleet_trends(history, rigs, **kw)}

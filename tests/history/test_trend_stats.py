@@ -86,9 +86,66 @@ def test_negative_values_get_no_growth_fit_but_a_step_still_shows():
     assert s.growth is None and s.change is not None and s.change["log"] == "w13.csv"
 
 
-def test_too_few_values_say_why():
+def test_too_few_values_are_not_assessed_and_say_why():
     s = series_trend("mass_kg", frame([1.0, 1.0, 1.0], [0.1, 0.1, 0.1]))
-    assert s.status == "healthy" and "a trend needs a baseline" in s.reason
+    assert s.status == "not assessed" and "3 of the 8 logs" in s.reason and "not assessed yet" in s.message
+
+
+def test_a_short_healthy_history_is_not_assessed_never_healthy_nor_flagged():
+    for n in range(1, 8):
+        for seed in range(10):
+            rng = np.random.default_rng(100 * n + seed)
+            x = 3e-12 * (1 + 0.02 * rng.standard_normal(n))
+            s = series_trend("leakage_internal_left_m5_per_Ns", frame(x, np.full(n, 0.02 * 3e-12)))
+            assert s.status == "not assessed", (n, seed, s.message)
+
+
+def test_a_30_percent_weekly_growth_is_flagged_within_4_logs_whatever_the_baseline():
+    # 6x in 7 weeks: flagged from the 4th log on, with the default baseline (8 logs), a long one
+    # (20 logs: never complete here) or one up to a date
+    rng = np.random.default_rng(11)
+    w = np.arange(10)
+    truth = 3e-12 * 1.30**w
+    x = truth * (1 + 0.02 * rng.standard_normal(w.size))
+    for kw in ({}, {"baseline_logs": 20}, {"baseline_until": "2026-01-20"}, {"baseline_logs": 4}):
+        first = next(k for k in range(1, w.size + 1)
+                     if series_trend("leakage_internal_left_m5_per_Ns", frame(x[:k], 0.02 * truth[:k]), **kw).status
+                     in ("look at", "act"))
+        assert first <= 4, (kw, first)
+
+
+def test_a_baseline_that_drifts_is_a_finding_and_limits_refer_to_the_as_new_level():
+    # 10 weekly logs growing 25 %/week, limit 3x baseline: the default baseline (8 logs) grows
+    # 4.8x itself; the limit is crossed (3x the as-new level) from the 6th log (1.25^5 = 3.05)
+    w = np.arange(10)
+    truth = 3e-12 * 1.25**w
+    limits = {"leakage_internal_left": "3x baseline"}
+    s = series_trend("leakage_internal_left_m5_per_Ns", frame(truth, 0.02 * truth), limits=limits)
+    assert s.status == "act" and "the baseline is not stable" in s.message and "grew 4.8x over its 8 logs" in s.message
+    assert s.limit["value"] == pytest.approx(9e-12, rel=0.05)
+    acts = [k for k in range(1, 11) if series_trend("leakage_internal_left_m5_per_Ns", frame(truth[:k], 0.02 * truth[:k]),
+                                                    limits=limits).status == "act"]
+    assert acts and acts[0] <= 6 and acts == list(range(acts[0], 11))
+
+
+def test_an_absolute_limit_is_checked_from_the_first_log():
+    s = series_trend("friction_coulomb_left_N", frame([1600.0, 5000.0], [20.0, 20.0]),
+                     limits={"friction_coulomb_left": 3000.0})
+    assert s.status == "act" and "beyond the 3000.0 limit" in s.message
+
+
+def test_healthy_rigs_raise_no_false_alarm_over_a_year_of_weekly_logs():
+    # 200 series x every prefix of a year of weekly logs (the status as each log arrives):
+    # a series is flagged at most in very few prefixes, and a short history never
+    flagged = 0
+    for seed in range(200):
+        rng = np.random.default_rng(5000 + seed)
+        x = 1600 * (1 + 0.02 * rng.standard_normal(52))
+        for k in (4, 6, 8, 12, 26, 52):
+            st = series_trend("friction_coulomb_left_N", frame(x[:k], np.full(k, 32.0))).status
+            assert st != "healthy" or k >= 8
+            flagged += st in ("look at", "act")
+    assert flagged <= 2
 
 
 def test_parse_limit():
