@@ -81,10 +81,11 @@ def test_trend_flags_growth_and_step_and_nothing_on_the_healthy_rig(sqlite_batch
 def test_forecast_brackets_the_true_crossing_week(sqlite_batch):
     b = _trends(sqlite_batch["db"])["rig B"].get(LEAK)
     limit = b.limit["value"]
-    # the limit is 10x the baseline level; the baseline level is that of the first 8 weeks
-    truth8 = [_fleet.truth("rig B", w)[LEAK] for w in range(8)]
-    assert min(truth8) * 10 < limit < max(truth8) * 10
+    # the first 8 weeks grow 1.08^7 = 1.7x: the baseline drifts, so the limit is 10x the as-new
+    # level (the growth line at the first log), not 10x the drifting baseline mean
     l0 = _fleet.truth("rig B", 0)[LEAK]
+    assert b.baseline["stable"] is False and "the baseline is not stable" in b.message
+    assert limit == pytest.approx(10 * l0, rel=0.05)
     week = math.log(limit / l0) / math.log(_fleet.GROWTH)  # when the true leakage reaches it
     true_date = (_fleet.START + week * _fleet.WEEK).date().isoformat()
     f = b.forecast

@@ -61,7 +61,8 @@ def test_fleet_goes_on_past_a_rig_with_bad_limits(db, tmp_path):
                  "not a limit; write e.g. \"3x baseline\", \"+50 %\" or a number in the parameter's SI unit")
     assert c.startswith(f"rig C: look at: {db['rig_files']['rig C']}: [limits] leakage_internl_left: "
                         "not a parameter of this rig; use a report parameter name")
-    assert lines["rig B"].startswith("rig B: healthy")       # assessed as usual
+    # assessed as usual: one log is no baseline yet, so "not assessed", never healthy
+    assert lines["rig B"].startswith("rig B: not assessed - its baseline is not complete yet (1 of 8 logs)")
     html = page.read_text()
     assert "rig A" in html and "rig B" in html and "rig C" in html and "not a limit" in html
     assert before == {p: p.read_bytes() for p in db["rig_files"].values()}   # the rig files: untouched
@@ -73,4 +74,5 @@ def test_trend_of_the_bad_rig_is_one_line_exit_1(db):
     err = r.stderr.strip().splitlines()
     assert len(err) == 1 and str(db["rig_files"]["rig A"]) in err[0] and "[limits] leakage_internal_left" in err[0]
     assert "Traceback" not in r.stderr
-    assert _cli("trend", "rig B", "--db", db["db"]).returncode == 0
+    r = _cli("trend", "rig B", "--db", db["db"])
+    assert r.returncode == 4 and r.stdout.startswith("rig B: NOT ASSESSED"), r.stdout + r.stderr

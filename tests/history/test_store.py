@@ -101,7 +101,8 @@ def test_cli_edges(tmp_path):
     with open_history(tmp_path / "h.db") as h:
         h.record(outcome(1))
     r = rigid_cli("trend", "rig X", "--db", str(tmp_path / "h.db"), "--json", str(tmp_path / "t.json"))
-    assert r.returncode == 0 and "rig X: HEALTHY" in r.stdout and (tmp_path / "t.json").exists()
+    # one log: no baseline yet, so not assessed (exit 4, as for any rig that is not healthy)
+    assert r.returncode == 4 and "rig X: NOT ASSESSED" in r.stdout and (tmp_path / "t.json").exists()
 
 
 def test_fleet_page_escapes_every_string(tmp_path):
