@@ -34,7 +34,7 @@ import warnings
 from typing import Any
 
 
-def _simulated(duration_s: float, rate_hz: float) -> Any:  # noqa: ANN401 - SweepLog
+def _simulated(duration_s: float, rate_hz: float) -> Any:
     from rigid.cli import rig_for
     from rigid.io import Source, SweepLog, rig_from_dict
     from rigid.model import LinearChirp, SensorNoise, get_preset, simulate
@@ -49,7 +49,7 @@ def _simulated(duration_s: float, rate_hz: float) -> Any:  # noqa: ANN401 - Swee
     return log
 
 
-def _loaded(path: str) -> tuple[Any, Any]:  # noqa: ANN401 - SweepLog, StateEstimate
+def _loaded(path: str) -> tuple[Any, Any]:
     from rigid.estimate import estimate_states
     from rigid.io import load_sweep
     from rigid.pipeline import ESTIMATE_CHANNELS, WHITENESS_TOL
@@ -64,11 +64,11 @@ def _loaded(path: str) -> tuple[Any, Any]:  # noqa: ANN401 - SweepLog, StateEsti
     return log, st
 
 
-def numbers(idn: Any) -> dict[str, float]:  # noqa: ANN401 - Identification
+def numbers(idn: Any) -> dict[str, float]:
     """Every identified number of ``idn``, flat (name -> value; None as NaN)."""
     out: dict[str, float] = {}
 
-    def put(k: str, v: Any) -> None:  # noqa: ANN401
+    def put(k: str, v: Any) -> None:
         out[k] = float("nan") if v is None else float(v)
 
     for k, p in idn.parameters.items():
@@ -115,7 +115,7 @@ def compare(now: dict[str, float], ref: dict[str, float]) -> tuple[float, str]:
     return worst, key
 
 
-def _profile(log: Any, st: Any, top: int) -> None:  # noqa: ANN401
+def _profile(log: Any, st: Any, top: int) -> None:
     import cProfile
     import pstats
 

@@ -69,9 +69,9 @@ def _child(kind: str, path: str) -> None:
     import pyarrow.parquet as pq
 
     import rigid.io
-    import rigid.io._csv  # noqa: F401
-    import rigid.io._mcap  # noqa: F401
-    import rigid.io._parquet  # noqa: F401
+    import rigid.io._csv
+    import rigid.io._mcap
+    import rigid.io._parquet
 
     best, best_cpu, peak = float("inf"), float("inf"), 0
     for _ in range(3):  # best of 3; the first run also pays one-off costs (lazy imports, page cache)

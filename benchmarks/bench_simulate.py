@@ -29,11 +29,11 @@ TAYLOR_DT = {3: (1e-4, 1.25e-4, 1 / 7000, 2e-4), 4: (1.25e-4, 1 / 7000, 1 / 6000
 RK4_DT = (1e-4, 2e-4, 2.5e-4, 1 / 3000)
 
 
-def _rel(a, b) -> float:  # noqa: ANN001
+def _rel(a, b) -> float:
     return max(float(np.sqrt(np.mean((a[c] - b[c]) ** 2)) / np.std(b[c])) for c in CHANNELS)
 
 
-def _cpu(fn, repeat: int) -> float:  # noqa: ANN001
+def _cpu(fn, repeat: int) -> float:
     best = float("inf")
     for _ in range(repeat):
         t0 = time.process_time()
@@ -42,7 +42,7 @@ def _cpu(fn, repeat: int) -> float:  # noqa: ANN001
     return best
 
 
-def _first_calls(osc) -> dict:  # noqa: ANN001
+def _first_calls(osc) -> dict:
     """CPU and wall time of the first call of each loop (compile or cache load)."""
     from rigid.model import LinearChirp, simulate
 
@@ -110,14 +110,14 @@ def _profile() -> dict:
     from numba import njit
 
     @njit(cache=False)
-    def _tanh(n):  # noqa: ANN001, ANN202
+    def _tanh(n):
         acc = 0.0
         for i in range(n):
             acc += np.tanh(1e-4 * i - 0.3)
         return acc
 
     @njit(cache=False)
-    def _sincos(n):  # noqa: ANN001, ANN202
+    def _sincos(n):
         acc = 0.0
         for i in range(n):
             x = 1e-4 * i
@@ -125,7 +125,7 @@ def _profile() -> dict:
         return acc
 
     @njit(cache=False)
-    def _div(n):  # noqa: ANN001, ANN202
+    def _div(n):
         acc = 1.0
         for i in range(n):
             acc += 1.0 / (acc + i)
@@ -139,7 +139,7 @@ def _profile() -> dict:
     return res
 
 
-def _step_costs(osc, dt: float, seconds: float = 10.0) -> dict:  # noqa: ANN001
+def _step_costs(osc, dt: float, seconds: float = 10.0) -> dict:
     """us per step of the order-3 specialised loop on its own (no tables), recording at the
     1 kHz output rate and at every step, and of the generic loop."""
     import math
@@ -157,9 +157,9 @@ def _step_costs(osc, dt: float, seconds: float = 10.0) -> dict:  # noqa: ANN001
     for label, every in (("fast, record at 1 kHz", sub), ("fast, record every step", 1), ("generic", sub)):
         out = np.full((n_steps // every + 1, 22), np.nan)
         if label == "generic":
-            fn = lambda: K.run(2, p.x0, 0.0, h, n_steps, every, 3, 0, *args, out)  # noqa: E731
+            fn = lambda: K.run(2, p.x0, 0.0, h, n_steps, every, 3, 0, *args, out)  # noqa: E731 - the timed call, rebound per configuration
         else:
-            fn = lambda: K.run_fast(2, p.x0, 0.0, h, n_steps, every, 3, *args, out)  # noqa: E731
+            fn = lambda: K.run_fast(2, p.x0, 0.0, h, n_steps, every, 3, *args, out)  # noqa: E731 - the timed call, rebound per configuration
         res[label] = 1e6 * _cpu(fn, 3) / n_steps
     return res
 

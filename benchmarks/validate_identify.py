@@ -27,9 +27,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "identify"))
 
-from _identify_truth import compare, make_log  # noqa: E402
+from _identify_truth import compare, make_log
 
-from rigid.model import Friction, LinearChirp, SensorNoise, get_preset  # noqa: E402
+from rigid.model import Friction, LinearChirp, SensorNoise, get_preset
 
 #: acceptance tolerances (relative) per quantity; None = reported but not in the acceptance
 TOL = {
@@ -47,11 +47,11 @@ def noise(scale: float) -> SensorNoise:
                        flow_std_m3_s=scale * n.flow_std_m3_s, force_std_N=scale * n.force_std_N)
 
 
-def _fric(f: Friction, **kw) -> Friction:  # noqa: ANN003
+def _fric(f: Friction, **kw) -> Friction:
     return replace(f, **kw)
 
 
-def plant_variant(name: str):  # noqa: ANN201
+def plant_variant(name: str):
     """(oscillator, log options) of a named condition."""
     osc = get_preset("plant")
     cl, cr = osc.cylinder_left, osc.cylinder_right

@@ -45,5 +45,5 @@ class EscapingStream:
         self._stream.write(escape_controls(text))
         return len(text)
 
-    def __getattr__(self, name: str):  # noqa: ANN204 - flush, isatty, fileno, encoding, ...
+    def __getattr__(self, name: str):
         return getattr(self._stream, name)

@@ -197,7 +197,7 @@ def _value_sources(idn: Any, stand_ins: dict[str, tuple[str, str]]) -> dict[str,
     return out
 
 
-def _spring_sources(idn, ok_k: tuple[bool, bool, bool], ok_c: tuple[bool, bool, bool],  # noqa: ANN001
+def _spring_sources(idn, ok_k: tuple[bool, bool, bool], ok_c: tuple[bool, bool, bool],
                     arm_note: str | None) -> dict[str, tuple[str, str]]:
     mech = idn.mechanics
     why = next((mech.undetermined[c] for c in ("kzz", "kzt", "ktt") if c in mech.undetermined), "")
@@ -324,7 +324,7 @@ def model_from_identification(idn: Any, *, servo: Any = None,
 _G = 9.81
 
 
-def _model_2dof(idn: Any, rp: Any, reg: dict[str, tuple[float, float | None]], m: float,  # noqa: PLR0913
+def _model_2dof(idn: Any, rp: Any, reg: dict[str, tuple[float, float | None]], m: float,
                 servo: Any, spring_arms: tuple[float | None, float | None], stderr: dict[str, float],
                 assumptions: list[str]) -> tuple[Any, dict[str, float], list[str], dict[str, tuple[str, str]]]:
     from rigid.model.params import Friction, Oscillator2DoF, SpringPack
@@ -363,7 +363,7 @@ def _model_2dof(idn: Any, rp: Any, reg: dict[str, tuple[float, float | None]], m
     return osc, stderr, assumptions, src
 
 
-def calibrate(logs, *, rig=None, identification=None, analysis=None) -> Calibration:  # noqa: ANN001
+def calibrate(logs, *, rig=None, identification=None, analysis=None) -> Calibration:
     """Analyse ``logs`` (paths or SweepLogs of one rig) as ``rigid analyze`` does and build the
     calibrated model.
 
@@ -411,7 +411,7 @@ def calibrate(logs, *, rig=None, identification=None, analysis=None) -> Calibrat
     return Calibration(model=osc, stderr=stderr, provenance=prov, identification=idn, warnings=warns)
 
 
-def _identified_modes(idn) -> dict:  # noqa: ANN001
+def _identified_modes(idn) -> dict:
     """The analysis's modes as ``{"mechanical_1": {freq_hz, std_hz, damping_ratio, dof}, ...}``."""
     out = {}
     for kind in ("mechanical", "integrated"):
@@ -460,7 +460,7 @@ def window_from_modes(ms, sweep_hz: tuple[float, float] = (1.0, 7.0), *, margin:
     return [round(w[0], 3), round(w[1], 3)], "the widest part of the sweep 10 % away from every mode"
 
 
-def set_parameter(osc, name: str, value: float):  # noqa: ANN001, ANN201
+def set_parameter(osc, name: str, value: float):  # noqa: ANN201 - returns a copy of ``osc``, whose type calibrate leaves open
     """A copy of ``osc`` with one parameter-file value changed.
 
     ``name`` is a dotted path of the parameter file: ``model.arm_left_m``,
@@ -502,7 +502,7 @@ def _numeric_paths(d: dict, prefix: str = "") -> dict[str, float]:
     return out
 
 
-def mode_provenance(osc, source: dict, reason: dict | None = None, *, threshold: float = 0.02  # noqa: ANN001
+def mode_provenance(osc, source: dict, reason: dict | None = None, *, threshold: float = 0.02
                     ) -> dict[str, str]:
     """The modes of ``osc`` that rest on stand-in values: ``{"mechanical_2": "model.inertia_kgm2 (why)"}``.
 
@@ -586,7 +586,7 @@ class WhatIf:
         return "\n".join(lines)
 
 
-def whatif(osc, changes: dict[str, float], *, sweep_hz: tuple[float, float] = (1.0, 7.0),  # noqa: ANN001
+def whatif(osc, changes: dict[str, float], *, sweep_hz: tuple[float, float] = (1.0, 7.0),
            source: dict | None = None, reason: dict | None = None) -> WhatIf:
     """Modes and operating window of ``osc`` before and after ``changes`` (see :func:`set_parameter`).
 

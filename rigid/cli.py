@@ -75,7 +75,7 @@ def _positive(text: str, what: str) -> float:
     return v
 
 
-def _model(args: argparse.Namespace):  # noqa: ANN202
+def _model(args: argparse.Namespace):  # noqa: ANN202 - an Oscillator; rigid.model is imported inside (CLI start-up)
     from rigid.model import get_preset
     from rigid.model.paramfile import read_params
 
@@ -194,7 +194,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _progress(enabled: bool):  # noqa: ANN202
+def _progress(enabled: bool):  # noqa: ANN202 - returns the ``say`` callback defined inside
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:
@@ -279,7 +279,7 @@ def _check_table_outputs(out: "Outputs", inputs: list[Path]) -> None:
             raise UsageError(f"{d} is a file, not a folder; choose a folder name")
 
 
-def _write_tables(res, out: "Outputs", say) -> list[str]:  # noqa: ANN001
+def _write_tables(res, out: "Outputs", say) -> list[str]:  # noqa: ANN001 - an Analysis and the progress callback; their modules are imported lazily
     from rigid.report.tables import write_csv_tables, write_figures, write_xlsx
 
     written: list[str] = []
@@ -407,7 +407,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _calibrated_modes(cal) -> str:  # noqa: ANN001
+def _calibrated_modes(cal) -> str:  # noqa: ANN001 - a Calibration; rigid.calibrate is imported inside (CLI start-up)
     """The model's modes beside the analysis's (value +- std), stand-in modes marked."""
     from rigid.calibrate import mode_provenance
     from rigid.model import modes
@@ -472,7 +472,7 @@ def cmd_whatif(args: argparse.Namespace) -> int:
     return 0
 
 
-def _vary(args: argparse.Namespace, res, sweep, source: dict, reason: dict) -> dict:  # noqa: ANN001
+def _vary(args: argparse.Namespace, res, sweep, source: dict, reason: dict) -> dict:  # noqa: ANN001 - an Analysis and a what-if sweep; their modules are imported lazily
     """The ``--vary`` table (printed); the row of the model's current value marked."""
     import numpy as np
 
@@ -632,8 +632,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _no_collection_at_exit() -> None:
     """At interpreter exit, skip the garbage collector's passes over every object the libraries
-    left (numba's typing tables, pandas, matplotlib, the analysis): they cost 1.5-2 s of a
-    process's exit under load (0.17 s without them), measured on ``rigid analyze``.
+    left (numba's typing tables, pandas, matplotlib, the analysis): on ``rigid analyze`` they
+    were most of the process's exit time (figures in benchmarks/README.md, "Loaders and start-up").
 
     ``gc.freeze`` runs as the first exit handler: every output is written and closed by then,
     the other exit handlers still run, the interpreter still flushes stdout and stderr, and
@@ -675,7 +675,7 @@ def _main(argv: Sequence[str] | None) -> int:
     except KeyboardInterrupt:
         print(f"rigid {args.command}: interrupted", file=sys.stderr)
         return 1
-    except Exception as e:  # noqa: BLE001 - never a traceback for the user
+    except Exception as e:
         if os.environ.get("RIGID_DEBUG"):
             raise
         print(f"rigid {args.command}: internal error ({type(e).__name__}: {e}); "

@@ -28,7 +28,7 @@ lazy_exports(__name__, _EXPORTS)  # names imported on first use (rigid._lazy)
 from typing import TYPE_CHECKING  # noqa: E402 - beside the lazy exports it types
 
 if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.diagnose.diagnosis import Diagnosis, diagnose  # noqa: F401
-    from rigid.diagnose.flags import BandFlag, Thresholds  # noqa: F401
-    from rigid.diagnose.metrics import BandMetrics, band_metrics  # noqa: F401
-    from rigid.diagnose.segment import Segmentation, segment_sweep  # noqa: F401
+    from rigid.diagnose.diagnosis import Diagnosis, diagnose
+    from rigid.diagnose.flags import BandFlag, Thresholds
+    from rigid.diagnose.metrics import BandMetrics, band_metrics
+    from rigid.diagnose.segment import Segmentation, segment_sweep

@@ -306,7 +306,7 @@ def _split_tonal(f: FloatArray, a: int, b: int) -> list[tuple[int, int, str]]:
     return out
 
 
-def _stretches(fr: FloatArray, tol) -> list[int]:  # noqa: ANN001
+def _stretches(fr: FloatArray, tol) -> list[int]:  # noqa: ANN001 - ``tol``: a callable frequency -> tolerance [Hz]
     """Lengths (in windows) of the runs whose frequency stays within ``tol`` of their span."""
     out: list[int] = []
     i = 0
@@ -324,7 +324,7 @@ def _stretches(fr: FloatArray, tol) -> list[int]:  # noqa: ANN001
     return out
 
 
-def _split_holds(f: FloatArray, a: int, b: int, tol) -> list[tuple[int, int, str]]:  # noqa: ANN001
+def _split_holds(f: FloatArray, a: int, b: int, tol) -> list[tuple[int, int, str]]:  # noqa: ANN001 - ``tol``: a callable frequency -> tolerance [Hz]
     """A constant-frequency stretch at the start or the end of a sweep, much longer than its dwells."""
     fr = f[a:b]
     st = _stretches(fr, tol)

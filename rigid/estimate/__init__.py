@@ -44,9 +44,9 @@ lazy_exports(__name__, _EXPORTS)  # names imported on first use (rigid._lazy)
 from typing import TYPE_CHECKING  # noqa: E402 - beside the lazy exports it types
 
 if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.estimate.errors import FlowsMissingError, WhitenessWarning  # noqa: F401
-    from rigid.estimate.leakage import LeakageChange, LeakageTrack, detect_leakage_change, track_leakage  # noqa: F401
-    from rigid.estimate.noise import NoiseParameters, estimate_noise  # noqa: F401
-    from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate  # noqa: F401
-    from rigid.estimate.states import analysis_channels, default_channels, estimate_states, smooth_channel  # noqa: F401
-    from rigid.estimate.whiteness import Whiteness, check_whiteness  # noqa: F401
+    from rigid.estimate.errors import FlowsMissingError, WhitenessWarning
+    from rigid.estimate.leakage import LeakageChange, LeakageTrack, detect_leakage_change, track_leakage
+    from rigid.estimate.noise import NoiseParameters, estimate_noise
+    from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate
+    from rigid.estimate.states import analysis_channels, default_channels, estimate_states, smooth_channel
+    from rigid.estimate.whiteness import Whiteness, check_whiteness

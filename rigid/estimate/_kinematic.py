@@ -98,16 +98,17 @@ def steady_prediction(F: FloatArray, Q: FloatArray, r: float) -> FloatArray:
 def steady_prediction_sda(F: FloatArray, Q: FloatArray, r: float, *, max_iter: int = 80) -> FloatArray:
     """The same solution by the structured doubling algorithm (small, compiled).
 
-    Used inside the likelihood search, where :func:`scipy.linalg.solve_discrete_are` costs
-    0.4-5 ms per call (measured, erratic with multi-threaded BLAS on tiny matrices), the
-    same iteration in numpy 0.2-1.7 ms and compiled (:func:`rigid.estimate._kernels.sda`)
-    ~10 us.  Writing the filter Riccati equation as ``P = A' P (I + G P)^-1 A + Q``
+    Used inside the likelihood search, called once per objective evaluation: the compiled
+    iteration (:func:`rigid.estimate._kernels.sda`) is far cheaper per call than
+    :func:`scipy.linalg.solve_discrete_are` (erratic with multi-threaded BLAS on tiny matrices)
+    or the same iteration in numpy (figures in benchmarks/README.md, "State estimation fixed
+    costs").  Writing the filter Riccati equation as ``P = A' P (I + G P)^-1 A + Q``
     with ``A = F'`` and ``G = H'H / r``, the doubling iteration (Chu, Fan, Lin 2005)
     ``W = (I + G_k H_k)^-1``, ``A_{k+1} = A_k W A_k``, ``G_{k+1} = G_k + A_k W G_k A_k'``,
     ``H_{k+1} = H_k + A_k' H_k W A_k`` converges quadratically to ``H_k -> P``.
     Tested against :func:`steady_prediction`.
     """
-    from rigid.estimate._kernels import sda  # compiled (numba); ~10 us per call
+    from rigid.estimate._kernels import sda  # compiled (numba): no Python per iteration
 
     return sda(np.ascontiguousarray(F, dtype=np.float64), np.ascontiguousarray(Q, dtype=np.float64),
                float(r), int(max_iter))
@@ -160,9 +161,8 @@ def make_model(m: int, r_n: float, q_n: float, y: FloatArray) -> ChainModel:
     F = transition(m)
     Q = process_noise(m, q_n)
     # compiled doubling, not scipy's Schur solver: same solution (Riccati residual as small or
-    # smaller, measured over q/r 1e-24..1e-2), and no threaded-BLAS call (scipy's triangular
-    # solves woke OpenBLAS threads: ~6 ms each on the loaded 2-core machine, and their spinning
-    # slowed the compiled passes after them)
+    # smaller, checked over q/r 1e-24..1e-2), and no threaded-BLAS call (scipy's triangular
+    # solves woke OpenBLAS threads, whose spinning slowed the compiled passes after them)
     Pp = steady_prediction_sda(F, Q, r_n)
     S = Pp[0, 0] + r_n
     K = Pp[:, 0] / S

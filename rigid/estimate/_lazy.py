@@ -94,7 +94,7 @@ class HeavePitch:
 
     __slots__ = ("zl", "zr", "wl", "wr", "L")
 
-    def __init__(self, zl: Any, zr: Any, wl: float, wr: float, L: float) -> None:  # noqa: N803
+    def __init__(self, zl: Any, zr: Any, wl: float, wr: float, L: float) -> None:
         self.zl, self.zr, self.wl, self.wr, self.L = zl, zr, wl, wr, L
 
     def __getstate__(self) -> tuple:

@@ -138,6 +138,6 @@ class CombinedVariance:
             return self.column(int(key[1]))
         return np.asarray(self)[key]
 
-    def __array__(self, dtype=None, copy=None):  # noqa: ANN001
+    def __array__(self, dtype=None, copy=None):  # noqa: ANN001 - numpy's ``__array__`` protocol (dtype, copy)
         out = np.column_stack([self.column(i) for i in range(self.shape[1])])
         return out if dtype is None else out.astype(dtype)

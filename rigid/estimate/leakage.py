@@ -299,7 +299,7 @@ def track_leakage(
         kf.update(np.array([yA[k], yB[k]]), R=np.diag([vA[k], vB[k]]), H=np.vstack([HA[k], HB[k]]))
         xf[k], Pf[k] = kf.x, kf.P
     xs, Ps, _, _ = kf.rts_smoother(xf, Pf)
-    sd = lambda P: np.sqrt(np.clip(np.diagonal(P, axis1=1, axis2=2), 0, None)) * _SCALE  # noqa: E731
+    sd = lambda P: np.sqrt(np.clip(np.diagonal(P, axis1=1, axis2=2), 0, None)) * _SCALE  # noqa: E731 - one expression, applied to each covariance below
     change = _detect(t, HA, HB, yA, yB, vA, vB, threshold) if detect else None
     return LeakageTrack(side=side, t=t, theta=xs * _SCALE, theta_std=sd(Ps),
                         theta_filtered=xf * _SCALE, theta_filtered_std=sd(Pf), drift=d,

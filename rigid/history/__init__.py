@@ -34,8 +34,8 @@ lazy_exports(__name__, _LAZY)
 from typing import TYPE_CHECKING  # noqa: E402 - beside the lazy exports it types
 
 if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.history.batch import BatchSummary, discover_logs, run_batch  # noqa: F401
-    from rigid.history.html import render_fleet_html, render_trend_html  # noqa: F401
-    from rigid.history.store import History, HistoryError, LogOutcome, open_history  # noqa: F401
-    from rigid.history.trend import RigTrend, SeriesTrend, fleet_status, trend  # noqa: F401
-    from rigid.history.worker import analyse_log  # noqa: F401
+    from rigid.history.batch import BatchSummary, discover_logs, run_batch
+    from rigid.history.html import render_fleet_html, render_trend_html
+    from rigid.history.store import History, HistoryError, LogOutcome, open_history
+    from rigid.history.trend import RigTrend, SeriesTrend, fleet_status, trend
+    from rigid.history.worker import analyse_log

@@ -51,7 +51,7 @@ def _check_out(path: str | None, what: str) -> Path | None:
 
 
 def _sigterm_as_interrupt() -> None:
-    def handler(signum: int, frame: Any) -> None:  # noqa: ARG001
+    def handler(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
     try:
@@ -84,7 +84,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
     return s.exit_status
 
 
-def _open(db: str):  # noqa: ANN202
+def _open(db: str):  # noqa: ANN202 - a History; rigid.history.store is imported inside (CLI start-up)
     from rigid.history.store import open_history
 
     return open_history(db, create=False)

@@ -450,7 +450,7 @@ def _forecast(d: _Data, g: Mapping[str, Any], limit: float, base: Mapping[str, A
         lo, hi = r1, r2
     elif disc >= 0 and qa < 0:  # the slope is not known well enough for an upper bound
         lo = max((-qb - math.sqrt(disc)) / (2 * qa), (-qb + math.sqrt(disc)) / (2 * qa))
-    to_date = lambda days: _iso_date(d.t[0] + days * 86400.0)  # noqa: E731
+    to_date = lambda days: _iso_date(d.t[0] + days * 86400.0)  # noqa: E731 - one expression, local to this table
     return {"crossed": False, "date": to_date(tstar), "days_from_last": tstar - days_last,
             "lo": to_date(lo) if lo is not None else None, "hi": to_date(hi) if hi is not None else None}
 

@@ -25,9 +25,9 @@ callable_stage(__name__, verb="identify_log", func="identify")
 lazy_exports(__name__, _EXPORTS)
 
 if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.identify.containers import Modes  # noqa: F401
-    from rigid.identify.identify import Identification, IntegratedPeak, identify  # noqa: F401
-    from rigid.identify.modal import IdentifiedMode  # noqa: F401
-    from rigid.identify.params import ParameterEstimate  # noqa: F401
-    from rigid.identify.spectra import FRF, FRFPoint, InstantaneousFrequency, Peak, PeakDrift, SweepAmplitudes, frf, instantaneous_frequency, peak_drift, spectral_peaks, sweep_amplitudes  # noqa: F401
+    from rigid.identify.containers import Modes
+    from rigid.identify.identify import Identification, IntegratedPeak, identify
+    from rigid.identify.modal import IdentifiedMode
+    from rigid.identify.params import ParameterEstimate
+    from rigid.identify.spectra import FRF, FRFPoint, InstantaneousFrequency, Peak, PeakDrift, SweepAmplitudes, frf, instantaneous_frequency, peak_drift, spectral_peaks, sweep_amplitudes
   # names imported on first use (rigid._lazy)

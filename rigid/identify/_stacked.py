@@ -68,7 +68,7 @@ class Stacked:
         Time blocks per log of the jackknife.
     """
 
-    def __init__(self, data: list, equations, names: list[str], known: dict[str, float], blocks: int  # noqa: ANN001
+    def __init__(self, data: list, equations, names: list[str], known: dict[str, float], blocks: int  # noqa: ANN001 - ``equations``: a callable, see the docstring
                  ) -> None:
         self.data = data
         self.equations = equations

@@ -91,7 +91,7 @@ def _damping(M: FloatArray, C: FloatArray, K: FloatArray, freqs: FloatArray) -> 
     return out
 
 
-def solve_modes(p: FloatArray, cov: FloatArray, build, *, kind: str, l_ref: float, single: str = "heave",  # noqa: ANN001
+def solve_modes(p: FloatArray, cov: FloatArray, build, *, kind: str, l_ref: float, single: str = "heave",  # noqa: ANN001 - ``build``: a callable p -> (M, K)
                 excited_by: dict[str, tuple[str, ...]], C: FloatArray | None = None) -> list[IdentifiedMode]:
     """Modes of M(p), K(p) = build(p) with frequency stds from the parameter covariance.
 

@@ -330,7 +330,7 @@ def _measured(log: "SweepLog", states: "StateEstimate", channels: Sequence[str],
     return meas, sigma, w / sigma
 
 
-def _outcome_notes(sol, sim1: FloatArray, n_seg: int, free: Sequence[str], u_hat: FloatArray,  # noqa: ANN001
+def _outcome_notes(sol, sim1: FloatArray, n_seg: int, free: Sequence[str], u_hat: FloatArray,  # noqa: ANN001 - ``sol``: scipy's least-squares result
                    lb: FloatArray) -> list[str]:
     """What the user should know about the refinement's outcome."""
     notes: list[str] = []

@@ -18,7 +18,7 @@ from rigid.exceptions import ConvergenceWarning, ParameterError, RigidError
 __all__ = ["replay_params_from_identification", "refine_from_identification"]
 
 
-def replay_params_from_identification(idn):  # noqa: ANN001, ANN201
+def replay_params_from_identification(idn):  # noqa: ANN001, ANN201 - an Identification in, ReplayParams out; imported inside
     """The replay model of an identification (nuisance estimates where a value is not determined)."""
     from rigid.model.replay import ReplayParams
 
@@ -73,7 +73,7 @@ def replay_params_from_identification(idn):  # noqa: ANN001, ANN201
         bulk_modulus_Pa=beta, **leak)
 
 
-def refine_from_identification(log, states, idn):  # noqa: ANN001, ANN201
+def refine_from_identification(log, states, idn):  # noqa: ANN001, ANN201 - SweepLog, StateEstimate, Identification; imported inside
     """Output-error refinement of the well-excited parameters of ``idn`` on ``log``.
 
     Returns the :class:`~rigid.identify.output_error.OutputErrorResult`, or None when the log

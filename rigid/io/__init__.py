@@ -42,7 +42,7 @@ lazy_exports(__name__, _EXPORTS)
 from typing import TYPE_CHECKING  # noqa: E402 - beside the lazy exports it types
 
 if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.io.check import check_sweep  # noqa: F401
-    from rigid.io.load import FORMATS, format_of, load_sweep, log_stem, save_sweep, sidecar_rig_path  # noqa: F401
-    from rigid.io.rig import CylinderSpec, RigDescription, read_rig, rig_from_dict, rig_from_toml, rig_to_dict, rig_to_toml, write_rig  # noqa: F401
-    from rigid.io.sweeplog import Source, SweepLog  # noqa: F401
+    from rigid.io.check import check_sweep
+    from rigid.io.load import FORMATS, format_of, load_sweep, log_stem, save_sweep, sidecar_rig_path
+    from rigid.io.rig import CylinderSpec, RigDescription, read_rig, rig_from_dict, rig_from_toml, rig_to_dict, rig_to_toml, write_rig
+    from rigid.io.sweeplog import Source, SweepLog

@@ -179,7 +179,7 @@ class CappedGzip(io.RawIOBase):
     def __init__(self, path: str, max_lines: float, n_cols: int, limit: float, *, chunk: int = 1 << 20) -> None:
         super().__init__()
         self.path, self.max_lines, self.n_cols, self.limit, self.chunk = path, max_lines, n_cols, limit, chunk
-        self._f = open(path, "rb")  # noqa: SIM115 - closed by close()
+        self._f = open(path, "rb")
         self._d = zlib.decompressobj(wbits=47)  # gzip or zlib header, auto-detected
         self._raw = b""          # compressed bytes the current member has not consumed yet
         self._fed = False        # the current member has had input
@@ -300,7 +300,7 @@ def _gzip_row_length(path: str) -> float:
     return max(len(head) / max(head.count(b"\n"), 1), 2.0)
 
 
-def _csv_columns(path: str, select) -> int:  # noqa: ANN001
+def _csv_columns(path: str, select) -> int:  # noqa: ANN001 - ``select``: the channel selection as load_sweep takes it
     from rigid.io._csv import _layout
     from rigid.units import split_unit
 
@@ -317,7 +317,7 @@ def _csv_rows(path: str) -> tuple[float, str]:
     return size / per_row, f"{_gb(size)} of text"
 
 
-def _declared(fmt: str, path: str, select, limit: float, opened=None) -> tuple[float, str] | None:  # noqa: ANN001
+def _declared(fmt: str, path: str, select, limit: float, opened=None) -> tuple[float, str] | None:  # noqa: ANN001 - ``select`` as load_sweep takes it; ``opened``: a pyarrow ParquetFile (lazy import)
     """(values to read, where the count came from), or None when the file declares nothing cheap;
     ``opened``: the Parquet file already opened (its footer is not read again)."""
     if fmt == "csv":
@@ -357,7 +357,7 @@ def _declared(fmt: str, path: str, select, limit: float, opened=None) -> tuple[f
     return None
 
 
-def check_log_budget(fmt: str, path: str, select=None, *, opened=None) -> None:  # noqa: ANN001
+def check_log_budget(fmt: str, path: str, select=None, *, opened=None) -> None:  # noqa: ANN001 - ``select`` as load_sweep takes it; ``opened``: a pyarrow ParquetFile (lazy import)
     """Check a log's declared size against the memory budget before reading it (``opened``: a
     Parquet file's :class:`pyarrow.parquet.ParquetFile`, already opened by the loader).
 

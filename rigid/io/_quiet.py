@@ -25,8 +25,8 @@ def quiet_decoders(*, collect: bool = True) -> Iterator[None]:
     """Silence the decoders' loggers and finalizer errors while the block runs.
 
     ``collect``: run the garbage collector at the end, so that half-built asammdf/npTDMS objects
-    are finalized under the hook (a full collection costs ~0.1-0.3 s in a process holding pandas
-    and pyarrow; the formats without such finalizers - CSV, Parquet, MCAP - pass False).
+    are finalized under the hook (a full collection is not free in a process holding pandas and
+    pyarrow, so the formats without such finalizers - CSV, Parquet, MCAP - pass False).
     """
     names = [n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in _LOGGERS]
     loggers = [logging.getLogger(name) for name in dict.fromkeys([*_LOGGERS, *names])]
@@ -35,7 +35,7 @@ def quiet_decoders(*, collect: bool = True) -> Iterator[None]:
         lg.setLevel(logging.CRITICAL)
     hook = sys.unraisablehook
 
-    def drop_library_finalizers(info) -> None:  # noqa: ANN001
+    def drop_library_finalizers(info) -> None:  # noqa: ANN001 - sys.unraisablehook's argument
         module = str(getattr(info.object, "__module__", "") or "").split(".")[0]
         if module in ("asammdf", "nptdms"):
             return

@@ -126,7 +126,7 @@ def _tdms(path: str) -> str:
 _READERS = {"csv": _csv, "csv.gz": _csv, "parquet": _parquet, "mcap": _mcap, "mdf": _mdf, "tdms": _tdms}
 
 
-def start_time_of(path: str, fmt: str, *, parquet=None) -> tuple[str, str]:  # noqa: ANN001
+def start_time_of(path: str, fmt: str, *, parquet=None) -> tuple[str, str]:  # noqa: ANN001 - ``parquet``: a pyarrow ParquetFile, imported lazily
     """The log's start time and where it came from.
 
     Parameters

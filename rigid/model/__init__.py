@@ -31,10 +31,10 @@ __all__ = [
 lazy_exports(__name__, _EXPORTS)
 
 if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.model.excitation import Excitation, FixedSine, LinearChirp, LogChirp, SteppedSine  # noqa: F401
-    from rigid.model.modes import Mode, ModeSet, hydraulic_stiffness_matrix, integrated_modes, linearize, mechanical_modes, modes, natural_frequencies_1dof  # noqa: F401
-    from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack, hydraulic_stiffness  # noqa: F401
-    from rigid.model.predictor import predict_flows  # noqa: F401
-    from rigid.model.presets import PRESETS, get_preset, list_presets  # noqa: F401
-    from rigid.model.simulate import LeakageStep, SensorNoise, SimResult, SimulationDiverged, simulate, simulate_reference  # noqa: F401
+    from rigid.model.excitation import Excitation, FixedSine, LinearChirp, LogChirp, SteppedSine
+    from rigid.model.modes import Mode, ModeSet, hydraulic_stiffness_matrix, integrated_modes, linearize, mechanical_modes, modes, natural_frequencies_1dof
+    from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack, hydraulic_stiffness
+    from rigid.model.predictor import predict_flows
+    from rigid.model.presets import PRESETS, get_preset, list_presets
+    from rigid.model.simulate import LeakageStep, SensorNoise, SimResult, SimulationDiverged, simulate, simulate_reference
 

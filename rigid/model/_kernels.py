@@ -483,7 +483,7 @@ def predictor_table(kind, ep, t, sp, n, out):
 # ===========================================================================================
 
 
-def run_fast(dof, x0, t0, dt, n_steps, sub, order, spL, spR, gp, kindL, epL, kindR, epR, out):  # noqa: ANN001, ANN201
+def run_fast(dof, x0, t0, dt, n_steps, sub, order, spL, spR, gp, kindL, epL, kindR, epR, out):
     """The specialised Taylor kernel: same arguments and output as ``run`` with method 0."""
     from rigid.model import _fast_kernels as F
 
@@ -491,7 +491,7 @@ def run_fast(dof, x0, t0, dt, n_steps, sub, order, spL, spR, gp, kindL, epL, kin
     return fn(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out)
 
 
-def run_fast_rk4(dof, x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):  # noqa: ANN001, ANN201
+def run_fast_rk4(dof, x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
     """Classical RK4 on the specialised right-hand side: same arguments (without ``order``) and
     output as ``run`` with method 1; the record at an output sample reuses the first stage."""
     from rigid.model import _fast_kernels as F

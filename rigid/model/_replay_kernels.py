@@ -167,7 +167,7 @@ def _replay_serial(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
         _one_segment(dof, drive, rp, u, sub, h, x0s[k], starts[k], length, out[k])
 
 
-def replay(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):  # noqa: ANN001, ANN201
+def replay(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
     """Integrate every segment ``k`` from ``x0s[k]`` at sample ``starts[k]`` for ``length`` samples.
 
     ``u`` (n_samples, n_inputs) are the logged inputs on the uniform time base of step

@@ -216,7 +216,7 @@ def hydraulic_state_matrices(M: np.ndarray, K: np.ndarray, C: np.ndarray, Bq: np
     return A, B
 
 
-def linearize(osc: Oscillator, *, kind: Literal["integrated", "mechanical"] = "integrated",  # noqa: ANN201
+def linearize(osc: Oscillator, *, kind: Literal["integrated", "mechanical"] = "integrated",  # noqa: ANN201 - control.StateSpace or a tuple of arrays; control is imported inside
               as_arrays: bool = False):  # control.StateSpace, or a tuple of arrays
     """The model linearised about mid-stroke, as a :class:`control.StateSpace`.
 

@@ -329,31 +329,31 @@ class Oscillator2DoF:
         return (self.cylinder_left, self.cylinder_right)
 
     @property
-    def B(self):  # noqa: N802, ANN201
+    def B(self):  # noqa: N802, ANN201 - the matrices' names in the equations of motion; numpy arrays
         """Input matrix mapping cylinder forces (left, right) to (heave force, pitch moment)."""
         import numpy as np
 
         return np.array([[1.0, 1.0], [-self.arm_left_m, self.arm_right_m]])
 
     @property
-    def M(self):  # noqa: N802, ANN201
+    def M(self):  # noqa: N802, ANN201 - the matrices' names in the equations of motion; numpy arrays
         import numpy as np
 
         return np.diag([self.mass_kg, self.inertia_kgm2])
 
-    def _spring_matrix(self, kl: float, kr: float):  # noqa: ANN202
+    def _spring_matrix(self, kl: float, kr: float):  # noqa: ANN202 - a numpy array; numpy is imported inside
         import numpy as np
 
         l1, l2 = self.spring_left.arm_m, self.spring_right.arm_m
         return np.array([[kl + kr, -kl * l1 + kr * l2], [-kl * l1 + kr * l2, kl * l1**2 + kr * l2**2]])
 
     @property
-    def K(self):  # noqa: N802, ANN201
+    def K(self):  # noqa: N802, ANN201 - the matrices' names in the equations of motion; numpy arrays
         """Spring stiffness matrix in (z, theta) [N/m, N, N m/rad]."""
         return self._spring_matrix(self.spring_left.stiffness_N_per_m, self.spring_right.stiffness_N_per_m)
 
     @property
-    def C(self):  # noqa: N802, ANN201
+    def C(self):  # noqa: N802, ANN201 - the matrices' names in the equations of motion; numpy arrays
         """Spring-pack damping matrix in (z, theta)."""
         return self._spring_matrix(self.spring_left.damping_Ns_per_m, self.spring_right.damping_Ns_per_m)
 

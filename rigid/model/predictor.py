@@ -25,7 +25,7 @@ from rigid.model.excitation import Excitation
 __all__ = ["predict_flows"]
 
 
-def predict_flows(osc, excitation: Excitation | tuple[Excitation, Excitation],  # noqa: ANN001
+def predict_flows(osc, excitation: Excitation | tuple[Excitation, Excitation],  # noqa: ANN001 - ``osc``: an Oscillator (any object with its fields)
                   t: npt.ArrayLike, *, mode: Literal["heave", "pitch"] = "heave",
                   side: Literal["left", "right"] = "left", derivatives: int = 2) -> pd.DataFrame:
     """Pre-defined displacement and pressures, entrance flows and their derivatives.

@@ -33,10 +33,10 @@ lazy_exports(__name__, _EXPORTS)  # names imported on first use (rigid._lazy)
 from typing import TYPE_CHECKING  # noqa: E402 - beside the lazy exports it types
 
 if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.report.build import SCHEMA_ID, band_summary, build_report  # noqa: F401
-    from rigid.report.errors import ReportError  # noqa: F401
-    from rigid.report.health import compare_health, load_report  # noqa: F401
-    from rigid.report.html import html_document, render_html  # noqa: F401
-    from rigid.report.output import dumps_report, write_json  # noqa: F401
-    from rigid.report.summary import summary_text  # noqa: F401
-    from rigid.report.validate import report_schema, validate_report  # noqa: F401
+    from rigid.report.build import SCHEMA_ID, band_summary, build_report
+    from rigid.report.errors import ReportError
+    from rigid.report.health import compare_health, load_report
+    from rigid.report.html import html_document, render_html
+    from rigid.report.output import dumps_report, write_json
+    from rigid.report.summary import summary_text
+    from rigid.report.validate import report_schema, validate_report

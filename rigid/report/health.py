@@ -314,7 +314,7 @@ def compare_health(report: Mapping[str, Any], baseline: Mapping[str, Any], *, ba
         drifts.append({"name": f.split(" ", 1)[0], "kind": "band", "words": f, "action": _band_action(f)})
     w0, w1 = baseline.get("operating_window_hz"), report.get("operating_window_hz")
     if (w0 is None) != (w1 is None) or (w0 is not None and max(abs(w0[0] - w1[0]), abs(w0[1] - w1[1])) > 0.1):
-        fmt = lambda w: "none" if w is None else f"{w[0]:.2f}-{w[1]:.2f} Hz"  # noqa: E731
+        fmt = lambda w: "none" if w is None else f"{w[0]:.2f}-{w[1]:.2f} Hz"  # noqa: E731 - one expression, local to this text
         flags.append(f"operating window moved from {fmt(w0)} to {fmt(w1)}")
         drifts.append({"name": "operating_window", "kind": "window", "words": flags[-1],
                        "action": _band_action("window")})

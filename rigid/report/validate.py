@@ -30,7 +30,7 @@ def _validator() -> Any:
     schema = report_schema()
     cls = jsonschema.validators.validator_for(schema)
     # the schema itself is checked against its metaschema by tests/report/test_schema.py (the
-    # file ships with the package); checking it again here cost ~0.05 s of every analysis
+    # file ships with the package); checking it again here would add to every analysis
     return cls(schema, format_checker=cls.FORMAT_CHECKER)
 
 

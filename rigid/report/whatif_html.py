@@ -81,7 +81,7 @@ def _provenance_table(source: dict, reason: dict) -> str:
             f"<th>source</th><th>how / why</th></tr>{rows}</table></section>")
 
 
-def render_whatif_html(res, rows, varied: str | None, *, path: Path, current: float | None = None,  # noqa: ANN001
+def render_whatif_html(res, rows, varied: str | None, *, path: Path, current: float | None = None,  # noqa: ANN001 - an Analysis and the what-if rows; their modules are imported lazily
                        source: dict | None = None, reason: dict | None = None, model_path: str = "") -> Path:
     """Write the what-if page.
 

@@ -10,7 +10,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from _estimate_helpers import RATE_HZ  # noqa: E402
+from _estimate_helpers import RATE_HZ
 
 
 @pytest.fixture

@@ -67,7 +67,7 @@ def run_analyze(log: Path, rig: Path, out: Path) -> Result:
     env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(Path(__file__).resolve().parents[2]),
                                                     env.get("PYTHONPATH", "")) if p)
-    proc = subprocess.run([sys.executable, "-m", "rigid.cli", "analyze", str(log), "--rig", str(rig),  # noqa: PLW1510 - the status is asserted
+    proc = subprocess.run([sys.executable, "-m", "rigid.cli", "analyze", str(log), "--rig", str(rig),
                            "--json", str(out)], capture_output=True, text=True, env=env, timeout=1800)
     report = json.loads(out.read_text(encoding="utf-8")) if out.exists() else None
     return Result(rc=proc.returncode, stdout=proc.stdout, stderr=proc.stderr, report=report)

@@ -52,7 +52,7 @@ def truth(rig: str, week: int) -> dict[str, float]:
     return {"leakage_internal_left_m5_per_Ns": leak, "friction_coulomb_left_N": fc}
 
 
-def _model(rig: str, week: int):  # noqa: ANN202
+def _model(rig: str, week: int):
     from rigid.model import get_preset
 
     osc = get_preset("plant")
@@ -63,7 +63,7 @@ def _model(rig: str, week: int):  # noqa: ANN202
         friction_left=dataclasses.replace(osc.friction_left, coulomb_N=t["friction_coulomb_left_N"]))
 
 
-def _rig(osc, name: str, limits: dict | None):  # noqa: ANN001, ANN202
+def _rig(osc, name: str, limits: dict | None):
     from rigid.cli import rig_for
     from rigid.io import rig_from_dict
 

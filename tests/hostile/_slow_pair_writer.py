@@ -11,7 +11,7 @@ import rigid.report as report
 _write_json = report.write_json
 
 
-def _paused_write_json(rep, path, **kw):  # noqa: ANN001, ANN202
+def _paused_write_json(rep, path, **kw):
     out = _write_json(rep, path, **kw)
     Path(sys.argv[1]).touch()
     t0 = time.monotonic()
@@ -22,6 +22,6 @@ def _paused_write_json(rep, path, **kw):  # noqa: ANN001, ANN202
 
 report.write_json = _paused_write_json
 
-from rigid.cli import main  # noqa: E402
+from rigid.cli import main  # noqa: E402 - after report.write_json is patched
 
 sys.exit(main(sys.argv[3:]))

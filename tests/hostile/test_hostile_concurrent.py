@@ -25,7 +25,7 @@ def _waiting_for_a_lock(pid: int) -> bool:
     return any("->" in ln and f" {pid} " in ln for ln in text.splitlines())
 
 
-def _wait_for(cond, timeout: float) -> bool:  # noqa: ANN001
+def _wait_for(cond, timeout: float) -> bool:
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
         if cond():

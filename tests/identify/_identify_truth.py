@@ -12,7 +12,7 @@ from rigid.model import modes as model_modes
 __all__ = ["truth_parameters", "truth_modes", "compare", "make_log", "rig_dict", "plant_1dof"]
 
 
-def truth_parameters(osc) -> dict[str, float]:  # noqa: ANN001
+def truth_parameters(osc) -> dict[str, float]:
     """Contract name -> true value (SI)."""
     if osc.dof == 1:
         c, f, s = osc.cylinder, osc.friction, osc.spring
@@ -41,7 +41,7 @@ def truth_parameters(osc) -> dict[str, float]:  # noqa: ANN001
     return t
 
 
-def truth_modes(osc) -> dict[str, dict[str, float]]:  # noqa: ANN001
+def truth_modes(osc) -> dict[str, dict[str, float]]:
     """{"mechanical": {"heave": f, "pitch": f}, "integrated": {...}} [Hz] (mechanical only with a spring)."""
     ms = model_modes(osc)
     out: dict[str, dict[str, float]] = {"mechanical": {}, "integrated": {}}
@@ -52,7 +52,7 @@ def truth_modes(osc) -> dict[str, dict[str, float]]:  # noqa: ANN001
     return out
 
 
-def rig_dict(osc, known: dict | None = None) -> dict:  # noqa: ANN001
+def rig_dict(osc, known: dict | None = None) -> dict:
     from rigid.cli import rig_for
 
     d = rig_for(osc)
@@ -61,7 +61,7 @@ def rig_dict(osc, known: dict | None = None) -> dict:  # noqa: ANN001
     return d
 
 
-def make_log(osc, exc, *, mode: str = "heave", rate_hz: float = 1000.0, noise=None, seed: int = 0,  # noqa: ANN001
+def make_log(osc, exc, *, mode: str = "heave", rate_hz: float = 1000.0, noise=None, seed: int = 0,
              flows: bool = True, force: bool = False, name: str | None = None, known: dict | None = None,
              drop: tuple[str, ...] = ()):
     from rigid.io import Source, SweepLog, rig_from_dict
@@ -73,7 +73,7 @@ def make_log(osc, exc, *, mode: str = "heave", rate_hz: float = 1000.0, noise=No
                     source=Source(path=name or f"{osc.name}-{mode}-{seed}.csv"))
 
 
-def compare(idn, osc, *, kinds=("mechanical", "integrated")) -> list[dict]:  # noqa: ANN001
+def compare(idn, osc, *, kinds=("mechanical", "integrated")) -> list[dict]:
     """One row per reported value (parameters and modes): truth, value, std, rel error, z."""
     rows = []
     tp = truth_parameters(osc)
@@ -98,7 +98,7 @@ def compare(idn, osc, *, kinds=("mechanical", "integrated")) -> list[dict]:  # n
     return rows
 
 
-def plant_1dof(*, spring: bool = True):  # noqa: ANN201
+def plant_1dof(*, spring: bool = True):
     """A single plant cylinder carrying half the mold (6 t) on leaf springs (2.5 Hz), or without springs."""
     import math
     from dataclasses import replace

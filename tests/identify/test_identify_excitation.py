@@ -27,13 +27,13 @@ RTOL = {"mechanical_heave_hz": 0.01, "integrated_heave_hz": 0.02, "mass_kg": 0.0
 STEPS = SteppedSine(freqs_hz=tuple(np.arange(1.0, 7.01, 0.5)), dwell_s=2.0, stroke_m=0.006)
 
 
-def _identify(logs):  # noqa: ANN001, ANN202
+def _identify(logs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return identify(logs)
 
 
-def _check(idn, osc, names):  # noqa: ANN001, ANN202
+def _check(idn, osc, names):
     rows = {r["name"]: r for r in compare(idn, osc)}
     for n in names:
         assert n in rows, f"{n} not reported: {sorted(rows)}"
@@ -43,13 +43,13 @@ def _check(idn, osc, names):  # noqa: ANN001, ANN202
     return rows
 
 
-def _plant_beta(beta: float = 1.2e9):  # noqa: ANN202
+def _plant_beta(beta: float = 1.2e9):
     osc = get_preset("plant")
     return replace(osc, cylinder_left=replace(osc.cylinder_left, bulk_modulus_Pa=beta),
                    cylinder_right=replace(osc.cylinder_right, bulk_modulus_Pa=beta))
 
 
-def _comb(log, exc: SteppedSine, band_hz: tuple[float, float], amp_pa: float) -> np.ndarray:  # noqa: ANN001
+def _comb(log, exc: SteppedSine, band_hz: tuple[float, float], amp_pa: float) -> np.ndarray:
     """Odd harmonics of each step frequency inside ``band_hz``: the lines Coulomb friction makes."""
     t = log.t
     ph = exc.phase(t)
@@ -63,7 +63,7 @@ def _comb(log, exc: SteppedSine, band_hz: tuple[float, float], amp_pa: float) ->
     return out
 
 
-def _with_channels(log, **channels):  # noqa: ANN001, ANN003, ANN202
+def _with_channels(log, **channels):
     from rigid.io import SweepLog
 
     data = log.data.copy()
@@ -73,7 +73,7 @@ def _with_channels(log, **channels):  # noqa: ANN001, ANN003, ANN202
 
 
 @pytest.fixture(scope="module")
-def stepped():  # noqa: ANN201
+def stepped():
     """A stepped-sine heave sweep without flows, 500 Hz, 0.5 Hz steps, with forced lines added
     at the odd harmonics of every step between 40 and 52 Hz (the resonance is at 46.9 Hz)."""
     osc = _plant_beta()
@@ -129,7 +129,7 @@ def test_steps_are_found_and_their_harmonics_removed() -> None:
     assert not is_harmonic(47.2, [5.0, 7.0], 0.1, intermod=False)
 
 
-def test_forced_lines_are_not_the_integrated_mode(stepped) -> None:  # noqa: ANN001
+def test_forced_lines_are_not_the_integrated_mode(stepped) -> None:
     """Odd harmonics of the steps (9 x 5 Hz, 7 x 6.5 Hz, ...) crowd the pressure spectrum near
     the oil column's resonance: the integrated mode and beta come out right, from the
     harmonic-free residual."""
@@ -140,7 +140,7 @@ def test_forced_lines_are_not_the_integrated_mode(stepped) -> None:  # noqa: ANN
     assert idn.peaks and abs(idn.peaks[0].freq_hz - truth_modes(osc)["integrated"]["heave"]) <= 3 * idn.peaks[0].freq_std_hz
 
 
-def test_only_forced_lines_give_no_integrated_mode(stepped) -> None:  # noqa: ANN001
+def test_only_forced_lines_give_no_integrated_mode(stepped) -> None:
     """Pressures made of forced lines alone (no resonance at all): null with the reason (the
     spectral peak finder alone takes one of the lines, at 115.4 +- 0.16 Hz, for a resonance)."""
     _, log = stepped

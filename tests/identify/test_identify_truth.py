@@ -27,20 +27,20 @@ RTOL = {"mechanical_heave_hz": 0.01, "mechanical_pitch_hz": 0.01, "integrated_he
 EXC = LinearChirp(f0_hz=1.0, f1_hz=7.0, duration_s=36.0, stroke_m=0.006)
 
 
-def _leaky_plant():  # noqa: ANN202
+def _leaky_plant():
     """The plant with internal leakage >= 2 % of the peak piston flow (C_int 3e-11, 2e-11)."""
     osc = get_preset("plant")
     return replace(osc, cylinder_left=replace(osc.cylinder_left, leakage_internal_m5_per_Ns=3e-11),
                    cylinder_right=replace(osc.cylinder_right, leakage_internal_m5_per_Ns=2e-11))
 
 
-def _identify(logs):  # noqa: ANN001, ANN202
+def _identify(logs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return identify(logs)
 
 
-def _check(idn, osc, names, *, k_std: float = K_STD, known_bias: dict | None = None):  # noqa: ANN001, ANN202
+def _check(idn, osc, names, *, k_std: float = K_STD, known_bias: dict | None = None):
     """Tolerance and k_std for every name; ``known_bias`` {name: k} widens k for a documented,
     not yet fixed systematic error (docs/identify.md, "Calibration")."""
     rows = {r["name"]: r for r in compare(idn, osc)}
@@ -53,7 +53,7 @@ def _check(idn, osc, names, *, k_std: float = K_STD, known_bias: dict | None = N
 
 
 @pytest.fixture(scope="module")
-def plant_logs():  # noqa: ANN201
+def plant_logs():
     osc = _leaky_plant()
     heave = make_log(osc, EXC, mode="heave", noise=SensorNoise(), seed=11, name="heave.csv")
     pitch = make_log(osc, EXC, mode="pitch", noise=SensorNoise(), seed=12, name="pitch.csv")
@@ -61,12 +61,12 @@ def plant_logs():  # noqa: ANN201
 
 
 @pytest.fixture(scope="module")
-def joint(plant_logs):  # noqa: ANN001, ANN201
+def joint(plant_logs):
     osc, heave, pitch = plant_logs
     return _identify([heave, pitch])
 
 
-def test_joint_gives_all_four_modes_mass_inertia_friction_hydraulics(plant_logs, joint) -> None:  # noqa: ANN001
+def test_joint_gives_all_four_modes_mass_inertia_friction_hydraulics(plant_logs, joint) -> None:
     osc = plant_logs[0]
     _check(joint, osc, ["mechanical_heave_hz", "mechanical_pitch_hz", "integrated_heave_hz", "integrated_pitch_hz",
                         "mass_kg", "inertia_kgm2", "friction_coulomb_left_N", "friction_coulomb_right_N",
@@ -79,7 +79,7 @@ def test_joint_gives_all_four_modes_mass_inertia_friction_hydraulics(plant_logs,
         assert joint.hydraulics[s].leak_fraction >= 0.01  # RMS leakage over RMS piston flow (>= 2 % of the peak)
 
 
-def test_heave_sweep_never_gives_a_confident_pitch_mode(plant_logs) -> None:  # noqa: ANN001
+def test_heave_sweep_never_gives_a_confident_pitch_mode(plant_logs) -> None:
     osc, heave, _ = plant_logs
     idn = _identify([heave])
     _check(idn, osc, ["mechanical_heave_hz", "integrated_heave_hz", "mass_kg", "friction_coulomb_left_N",
@@ -95,7 +95,7 @@ def test_heave_sweep_never_gives_a_confident_pitch_mode(plant_logs) -> None:  # 
     assert "pitch sweep" in idn.parameters_json()["inertia_kgm2"]["reason"]
 
 
-def test_pitch_sweep_gives_the_pitch_modes(plant_logs) -> None:  # noqa: ANN001
+def test_pitch_sweep_gives_the_pitch_modes(plant_logs) -> None:
     osc, _, pitch = plant_logs
     idn = _identify([pitch])
     # known: J and k_tt biased up together by ~0.15 %, integrated pitch low (docs/identify.md)
@@ -122,7 +122,7 @@ def test_without_flows_beta_from_the_peak_and_leakage_null() -> None:
 
 
 @pytest.mark.parametrize("rate_hz", [500.0, 2000.0])
-def test_sample_rate_does_not_change_the_answers(rate_hz: float, plant_logs, joint) -> None:  # noqa: ANN001
+def test_sample_rate_does_not_change_the_answers(rate_hz: float, plant_logs, joint) -> None:
     osc = plant_logs[0]
     exc = replace(EXC, duration_s=30.0)
     idn = _identify([make_log(osc, exc, mode="heave", noise=SensorNoise(), seed=31, rate_hz=rate_hz),

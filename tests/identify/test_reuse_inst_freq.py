@@ -24,7 +24,7 @@ def test_reused_within_the_block_only(monkeypatch: pytest.MonkeyPatch) -> None:
     calls: list[int] = []
     compute = sp._instantaneous_frequency
 
-    def counted(*a, **k):  # noqa: ANN002, ANN003, ANN202
+    def counted(*a, **k):
         calls.append(1)
         return compute(*a, **k)
 

@@ -36,7 +36,7 @@ def _data(logs: list) -> tuple[list, object]:
     return out, geo
 
 
-def _system(data: list, geo, known: dict | None = None) -> _System:  # noqa: ANN001
+def _system(data: list, geo, known: dict | None = None) -> _System:
     dof = geo.dof
     cols = ["m", "J", "kzz", "kzt", "ktt", "czz", "czt", "ctt", "FcL", "FcR"] if dof == 2 else ["m", "k", "c", "Fc"]
     n = len(data)
@@ -65,7 +65,7 @@ def one_dof_log() -> tuple[list, object]:
     return _data([make_log(plant_1dof(), exc, rate_hz=500.0, noise=SensorNoise(), seed=5, flows=False)])
 
 
-def _same(data: list, geo, at_speed: bool | None, known: dict | None = None) -> str | None:  # noqa: ANN001
+def _same(data: list, geo, at_speed: bool | None, known: dict | None = None) -> str | None:
     system = _system(data, geo, known)
     grid = data[0].v_grid
     k0 = int(np.argmin(np.abs(np.log(np.asarray(grid) / 1e-3))))
@@ -88,27 +88,27 @@ def _same(data: list, geo, at_speed: bool | None, known: dict | None = None) -> 
     return why1
 
 
-def test_joint_heave_and_pitch_match_the_explicit_fit(plant_logs) -> None:  # noqa: ANN001
+def test_joint_heave_and_pitch_match_the_explicit_fit(plant_logs) -> None:
     data, geo = plant_logs
     _same(data, geo, None)
 
 
-def test_known_columns_match_the_explicit_fit(plant_logs) -> None:  # noqa: ANN001
+def test_known_columns_match_the_explicit_fit(plant_logs) -> None:
     data, geo = plant_logs
     _same(data, geo, None, known={"m": 12000.0, "ctt": 5.0e4})
 
 
-def test_at_speed_subset_matches_the_explicit_fit(plant_logs) -> None:  # noqa: ANN001
+def test_at_speed_subset_matches_the_explicit_fit(plant_logs) -> None:
     data, geo = plant_logs
     assert _same(data[:1], geo, True) is not None  # the refit on the instants at speed ran
 
 
-def test_one_dof_matches_the_explicit_fit(one_dof_log) -> None:  # noqa: ANN001
+def test_one_dof_matches_the_explicit_fit(one_dof_log) -> None:
     data, geo = one_dof_log
     assert _same(data, geo, True) is not None
 
 
-def test_blocks_in_small_pieces_give_the_same_fit(plant_logs, monkeypatch) -> None:  # noqa: ANN001
+def test_blocks_in_small_pieces_give_the_same_fit(plant_logs, monkeypatch) -> None:
     from rigid.identify import _stacked
 
     data, geo = plant_logs
@@ -153,7 +153,7 @@ def test_step_runs_take_the_block_medians(n: int, block: int) -> None:
     assert _forced._runs(f, block) == runs
 
 
-def test_a_refit_preparation_reuses_the_excitation_analysis(one_dof_log) -> None:  # noqa: ANN001
+def test_a_refit_preparation_reuses_the_excitation_analysis(one_dof_log) -> None:
     from rigid.estimate import estimate_states
     from rigid.identify.identify import state_channels
     from rigid.model import LinearChirp, SensorNoise

@@ -8,8 +8,8 @@ import pytest
 
 model = pytest.importorskip("rigid.model")
 
-from rigid.diagnose import diagnose  # noqa: E402
-from rigid.io.sweeplog import Source, SweepLog  # noqa: E402
+from rigid.diagnose import diagnose  # noqa: E402 - after the importorskip of rigid.model
+from rigid.io.sweeplog import Source, SweepLog  # noqa: E402 - after the importorskip of rigid.model
 
 
 def contract_modes(preset: str = "plant") -> dict:

@@ -23,7 +23,7 @@ from rigid.report.html import html_document, states_by_log
 def two_logs_one_cut(plant_log):
     a = plant_log
     b = dataclasses.replace(plant_log, source=Source(path="sweep_b.csv", sha256="ef" * 32, format="csv"))
-    cut = lambda lg, i0, i1: dataclasses.replace(lg, data=lg.data.iloc[i0:i1].reset_index(drop=True))  # noqa: E731
+    cut = lambda lg, i0, i1: dataclasses.replace(lg, data=lg.data.iloc[i0:i1].reset_index(drop=True))  # noqa: E731 - a one-line test helper
     n = a.n_samples
     pieces = [cut(a, 12000, n), cut(a, 0, 9000), b]          # as analyze: longest piece of a first
     states = [object(), object(), object()]
