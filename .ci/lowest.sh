@@ -24,9 +24,11 @@ SUBSET=(
 # --- PENDING: left out until the lead merges the rewrites of rigid/identify/_welch.py and
 # rigid/identify/lockin.py; today they need scipy.signal.ShortTimeFFT (scipy >= 1.12), the
 # "hann_periodic" window name (a scipy newer than 1.11) and numpy.fft.ifft(out=) (numpy >= 2.0),
-# so identify, diagnose and `rigid analyze` fail at the floors. Empty this list then. ---
+# so identify, diagnose (and the report tests' fixture, which diagnoses) and `rigid analyze` fail
+# at the floors. With both modules calling scipy as at 1.11 these pass. Empty this list then. ---
 PENDING=(
     tests/identify/test_identify_truth.py tests/diagnose/test_diagnose_bands.py tests/cli/test_cli_analyze.py
+    tests/report/test_schema.py tests/report/test_output.py tests/report/test_build.py
 )
 RUN=()
 for f in "${SUBSET[@]}"; do
