@@ -25,7 +25,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["replay_params_from_identification", "refine_from_identification"]
 
 
-def replay_params_from_identification(idn):  # noqa: ANN001, ANN201
+def replay_params_from_identification(idn):  # noqa: ANN001, ANN201 - an Identification in, ReplayParams out; imported inside
     """The replay model of an identification (nuisance estimates where a value is not determined)."""
     from rigid.model.replay import ReplayParams
 

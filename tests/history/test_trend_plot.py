@@ -37,5 +37,7 @@ def test_a_series_without_values_says_so_and_strings_are_escaped():
     out = svg_plot(_series(label="<b>x</b>", values=(), times=(), stds=(), logs=()), fig_id="t")
     assert "no values" in out and "<b>" not in out and "&lt;b&gt;x&lt;/b&gt;" in out
     a, b = svg_plot(_series(), fig_id="rig1-1"), svg_plot(_series(), fig_id="rig1-2")
-    ids = lambda s: set(re.findall(r' id="([^"]+)"', s))  # noqa: E731
+    def ids(s: str) -> set[str]:
+        return set(re.findall(r' id="([^"]+)"', s))
+
     assert not ids(a) & ids(b)

@@ -69,7 +69,7 @@ def test_analyze_analyses_the_command_once(sweep, monkeypatch: pytest.MonkeyPatc
     n_full: list[int] = []
     compute = sp.instantaneous_frequency
 
-    def counted(x, *a, **k):  # noqa: ANN001, ANN002, ANN003, ANN202
+    def counted(x, *a, **k):
         if np.size(x) == sweep.n_samples:
             n_full.append(1)
         return compute(x, *a, **k)

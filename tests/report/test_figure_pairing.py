@@ -24,7 +24,7 @@ from rigid.report.html import html_document, states_by_log
 def two_logs_one_cut(plant_log):
     a = plant_log
     b = dataclasses.replace(plant_log, source=Source(path="sweep_b.csv", sha256="ef" * 32, format="csv"))
-    cut = lambda lg, i0, i1: dataclasses.replace(lg, data=lg.data.iloc[i0:i1].reset_index(drop=True))  # noqa: E731
+    cut = lambda lg, i0, i1: dataclasses.replace(lg, data=lg.data.iloc[i0:i1].reset_index(drop=True))  # noqa: E731 - a one-line test helper
     n = a.n_samples
     pieces = [Piece(sweep=cut(a, 12000, n), log_index=0, log_name=a.name, whole=False),   # as analyze: longest
               Piece(sweep=cut(a, 0, 9000), log_index=0, log_name=a.name, whole=False),     # piece of a first
