@@ -1,5 +1,5 @@
-"""CSV and gzip-compressed CSV logs (parsed in blocks by a compiled parser of decimal numbers or
-pyarrow's multithreaded CSV reader, pandas as the fallback that names a bad cell).
+"""CSV and gzip-compressed CSV logs (parsed by pyarrow's multithreaded CSV reader as the text is read
+and hashed; pandas as the fallback that names a bad cell).
 
 Precision: floats are written by Arrow's shortest round-trip formatting (the same digits as
 Python's ``repr``), so a written-then-read log is bit-exact in the units it was written in.
@@ -13,9 +13,10 @@ import gzip
 import io
 import os
 import re
+import threading
 import zlib
 from dataclasses import dataclass
-from typing import Any, Iterator
+from typing import Any, Iterator, Protocol
 
 import numpy as np
 import pandas as pd
@@ -23,7 +24,6 @@ import pyarrow as pa
 import pyarrow.csv as pacsv
 
 from rigid.exceptions import SweepFormatError
-from rigid.io._csv_blocks import BlockFormat, _Hash, _worker, drain, parse_blocks
 from rigid.io._table import RawTable, Selector, parse_headers
 
 __all__ = ["read_csv", "write_csv"]
@@ -50,7 +50,7 @@ class _Layout:
     decimal: str                   # "." or ","
     first: list[str]               # the cells of the first data row ([] when none was sniffed)
     offset: int = 0                # bytes before the first data row (preamble, header, units row)
-    row_bytes: float = 0.0         # mean bytes per data row of the rows sniffed (0: none)
+    quoted: bool = False           # a double quote in the lines sniffed (a cell may hold a line break)
 
 
 def _head_lines(path: str) -> tuple[list[str], list[int]]:
@@ -135,9 +135,8 @@ def _layout(path: str) -> _Layout:
             decimal = ","
     first = _split(rest[0], delim) if rest else []
     data = len(lines) - len(rest)
-    tail = sizes[data:]
     return _Layout(delim=delim, skip=skip, headers=headers, units_row=units_row, decimal=decimal, first=first,
-                   offset=sum(sizes[:data]), row_bytes=sum(tail) / len(tail) if tail else 0.0)
+                   offset=sum(sizes[:data]), quoted=any('"' in line for line in lines[skip:]))
 
 
 def _names_and_units(path: str, lay: _Layout) -> tuple[list[str], dict[str, str | None]]:
@@ -172,6 +171,55 @@ def _numeric_time(lay: _Layout, i: int) -> bool:
     return i < len(lay.first) and _PLAIN_NUMBER[lay.decimal].fullmatch(lay.first[i]) is not None
 
 
+class _Hash(Protocol):
+    def update(self, data: Any, /) -> None: ...  # noqa: D102 - hashlib's interface
+
+
+class _Reader:
+    """The text of a log as pyarrow reads it: the first ``skip`` bytes (preamble, header, units
+    row) are not handed out, and every byte, those included, updates ``sha256`` in order as it is
+    read (the file is read once).  A read returns ``n`` bytes unless the text ends; reads are
+    serialised (the order of the bytes hashed is the order of the reads)."""
+
+    closed = False
+
+    def __init__(self, raw: Any, skip: int, sha256: _Hash | None) -> None:
+        self._raw, self._skip, self._sha256 = raw, skip, sha256
+        self._lock = threading.Lock()
+
+    def _take(self, n: int) -> bytes:
+        parts, got = [], 0
+        while n < 0 or got < n:
+            b = self._raw.read(n - got if n >= 0 else -1)
+            if not b:
+                break
+            if self._sha256 is not None:
+                self._sha256.update(b)
+            parts.append(b)
+            got += len(b)
+            if n < 0:
+                break
+        return b"".join(parts)
+
+    def read(self, n: int = -1) -> bytes:
+        with self._lock:
+            if self._skip:
+                self._take(self._skip)
+                self._skip = 0
+            return self._take(n)
+
+    def drain(self) -> None:
+        """Read (and hash) what is left."""
+        while self.read(1 << 22):
+            pass
+
+    def readable(self) -> bool:
+        return True
+
+    def close(self) -> None:
+        self.closed = True
+
+
 def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | None = None,
              sha256: _Hash | None = None) -> RawTable:
     """Read a CSV (or ``.csv.gz``) log; only the selected columns are parsed.
@@ -182,9 +230,11 @@ def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | N
     text (ISO 8601 or ``dd.mm.yyyy hh:mm:ss``), which comes back as ``datetime64[ns]`` (UTC
     when the text carries an offset).
 
-    Numeric columns are parsed block by block (:mod:`rigid.io._csv_blocks`) into float64 arrays
-    allocated once: the peak memory is about the columns plus a few blocks of text, and the
-    file is read once (hashed as it is read).
+    The data rows are parsed by ``pyarrow.csv.read_csv`` (float64 given, not inferred, except
+    for a date-time time column) from a stream that hands the text over in blocks of
+    :data:`BLOCK_SIZE` and hashes it as it goes: the file is read once and its text is never
+    held whole.  A cell that is not a number makes the tolerant pandas reader read the file
+    again, so that validation can name the row.
 
     Parameters
     ----------
@@ -217,33 +267,23 @@ def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | N
     include = [headers[i] for i in keep]
     out = RawTable(units={names[i]: units[names[i]] for i in keep},
                    headers={names[i]: headers[i].strip() for i in keep})
-    if not include:
-        if sha256 is not None:
-            with _text_stream(path, source, 0) as stream:
-                drain(stream, sha256)
-        return out
     it = names.index("t") if "t" in names and names.index("t") in keep else None
     time_header = headers[it] if it is not None and not _numeric_time(lay, it) else None
-    if time_header is None:
-        cols = _read_blocks(path, lay, include, source, sha256)
-        if cols is not None:
-            for i in keep:
-                out.columns[names[i]] = cols.pop(headers[i])
-            return out
-    else:  # date-time text: the whole file at once (the time column's type is inferred)
-        types = {h: pa.float64() for h in include if h != time_header}
-        table = _parse_whole(path, lay, include, types, source, sha256)
-        if table is not None:
-            _from_table(table, lay, keep, names, time_header, out)
-            return out
-    _read_pandas(path, lay, keep, names, out, source=_budgeted(path, len(include)))
+    with _text_stream(path, source, len(include)) as raw:
+        stream = _Reader(raw, lay.offset, sha256)
+        table = _parse(path, lay, include, time_header, stream) if include else None
+        stream.drain()  # no column, or a cell pyarrow refused: the rest hashed too
+    if table is not None:
+        _from_table(table, lay, keep, names, time_header, out)
+    elif include:
+        _read_pandas(path, lay, keep, names, out, source=_budgeted(path, len(include)))
     return out
 
 
-def _from_table(table: pa.Table, lay: _Layout, keep: list[int], names: list[str], time_header: str,
+def _from_table(table: pa.Table, lay: _Layout, keep: list[int], names: list[str], time_header: str | None,
                 out: RawTable) -> None:
-    """The columns of a whole-file parse into ``out`` (the date-time text of the time column
-    converted)."""
+    """The columns of the parsed table into ``out`` (the date-time text of the time column
+    converted); each column's chunks are released once it is converted."""
     headers = lay.headers
     cols = {headers[i]: table.column(headers[i]) for i in keep}
     del table
@@ -251,19 +291,16 @@ def _from_table(table: pa.Table, lay: _Layout, keep: list[int], names: list[str]
         arr = cols.pop(headers[i])
         if headers[i] == time_header and not pa.types.is_floating(arr.type):
             out.columns[names[i]] = _time_column(arr.to_pandas(), lay.decimal)
-            continue
-        # one chunk (a file within one parse block): pyarrow's buffer, no copy; else the chunks
-        # concatenated once by pyarrow (into one buffer numpy then views)
-        one = arr.chunk(0) if arr.num_chunks == 1 else arr.combine_chunks()
-        out.columns[names[i]] = one.to_numpy(zero_copy_only=False)
-        del one
+        else:  # one chunk: pyarrow's buffer, no copy; else the chunks concatenated once (nulls: NaN)
+            out.columns[names[i]] = arr.chunk(0).to_numpy(zero_copy_only=False) if arr.num_chunks == 1 \
+                else arr.to_numpy()
         del arr
 
 
 @contextlib.contextmanager
 def _text_stream(path: str, source: pa.Buffer | None, n_cols: int) -> Iterator[Any]:
-    """The file's text as a binary stream with ``readinto`` (a .csv.gz decompressed, through the
-    budget's line-counting stream when it could exceed the memory budget); read errors become
+    """The file's text as a binary stream (a .csv.gz decompressed, through the budget's
+    line-counting stream when it could exceed the memory budget); read errors become
     "corrupt or truncated file"."""
     if source is not None:
         stream: Any = pa.BufferReader(source)
@@ -271,40 +308,13 @@ def _text_stream(path: str, source: pa.Buffer | None, n_cols: int) -> Iterator[A
         src = _budgeted(path, n_cols)
         stream = gzip.open(src, "rb") if isinstance(src, str) else src
     else:
-        stream = open(path, "rb", buffering=0)  # noqa: SIM115 - closed below
+        stream = open(path, "rb")  # noqa: SIM115 - closed below
     try:
         yield stream
     except (OSError, EOFError, zlib.error) as e:
         raise SweepFormatError(path, f"corrupt or truncated file ({e})", "re-export the log") from None
     finally:
         stream.close()
-
-
-def _read_blocks(path: str, lay: _Layout, include: list[str], source: pa.Buffer | None,
-                 sha256: _Hash | None) -> dict[str, np.ndarray] | None:
-    """The selected columns as float64, parsed block by block (None: a cell or row the fast
-    parse refuses; the whole text has been hashed then too)."""
-    fmt = BlockFormat(lay.headers, include, lay.delim, lay.decimal, BLOCK_SIZE)
-    gz = source is None and _is_gz(path)
-    if source is not None:
-        size: int | None = len(source)
-    else:
-        size = _gzip_size_hint(path) if gz else os.path.getsize(path)
-    rows = (size - lay.offset) / lay.row_bytes if size and lay.row_bytes else 0.0
-    with _text_stream(path, source, len(include)) as stream:
-        return parse_blocks(stream, fmt, skip=lay.offset, rows_hint=max(rows, 0.0), size=size, exact=not gz,
-                            sha256=sha256)
-
-
-def _gzip_size_hint(path: str) -> int | None:
-    """The decompressed size the gzip trailer gives (modulo 4 GiB: None when implausible)."""
-    try:
-        with open(path, "rb") as f:
-            f.seek(-4, os.SEEK_END)
-            isize = int.from_bytes(f.read(4), "little")
-    except OSError:
-        return None
-    return isize if isize >= os.path.getsize(path) else None
 
 
 def _budgeted(path: str, n_cols: int) -> str | io.RawIOBase:
@@ -319,48 +329,23 @@ def _budgeted(path: str, n_cols: int) -> str | io.RawIOBase:
 BLOCK_SIZE = 1 << 20
 
 
-def _parse(path: str, lay: _Layout, include: list[str], types: dict[str, pa.DataType],
-           source: pa.Buffer | None) -> pa.Table:
-    """pyarrow's multithreaded parse of the selected columns (float64 given, not inferred);
-    ArrowInvalid when a cell does not fit (the caller falls back to the tolerant reader)."""
-    src = pa.BufferReader(source) if source is not None else _budgeted(path, len(include))
+def _parse(path: str, lay: _Layout, include: list[str], time_header: str | None, stream: _Reader) -> pa.Table | None:
+    """pyarrow's multithreaded parse of the selected columns of the data rows (float64 given,
+    not inferred, except for a date-time time column); None when a cell or a row does not fit
+    (the caller falls back to the tolerant reader).  Quoted line breaks are looked for only
+    when the lines sniffed hold a quote (else a block may end inside a quoted cell: refused,
+    and read by the tolerant reader)."""
+    types = {h: pa.float64() for h in include if h != time_header}
     try:
         return pacsv.read_csv(
-            src,
-            read_options=pacsv.ReadOptions(skip_rows=lay.skip, block_size=BLOCK_SIZE, use_threads=True,
-                                           skip_rows_after_names=1 if lay.units_row is not None else 0),
-            parse_options=pacsv.ParseOptions(delimiter=lay.delim),
+            stream,
+            read_options=pacsv.ReadOptions(column_names=lay.headers, block_size=BLOCK_SIZE, use_threads=True),
+            parse_options=pacsv.ParseOptions(delimiter=lay.delim, newlines_in_values=lay.quoted),
             convert_options=pacsv.ConvertOptions(include_columns=include, column_types=types,
                                                  decimal_point=lay.decimal),
             # the system allocator hands freed blocks back at once: lower peak memory
             memory_pool=pa.system_memory_pool(),
         )
-    except OSError as e:
-        raise SweepFormatError(path, f"corrupt or truncated file ({e})", "re-export the log") from None
-    finally:
-        if not isinstance(src, str):
-            src.close()
-
-
-def _parse_whole(path: str, lay: _Layout, include: list[str], types: dict[str, pa.DataType],
-                 source: pa.Buffer | None, sha256: _Hash | None) -> pa.Table | None:
-    """The whole file parsed at once (None: a cell the fast parse refuses); a plain file is
-    memory-mapped and hashed from the same mapping in the worker thread while it is parsed."""
-    if sha256 is None or _is_gz(path):
-        return _parse_or_none(path, lay, include, types, source)
-    with contextlib.ExitStack() as stack:
-        if source is None:
-            source = stack.enter_context(pa.memory_map(path, "r")).read_buffer()
-        job = _worker().submit(sha256.update, memoryview(source))
-        stack.callback(job.result)
-        return _parse_or_none(path, lay, include, types, source)
-    return None  # not reached (for type checkers)
-
-
-def _parse_or_none(path: str, lay: _Layout, include: list[str], types: dict[str, pa.DataType],
-                   source: pa.Buffer | None) -> pa.Table | None:
-    try:
-        return _parse(path, lay, include, types, source)
     except pa.ArrowInvalid:
         return None
 

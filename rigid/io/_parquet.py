@@ -39,8 +39,8 @@ def _bad(path: str, e: Exception) -> SweepFormatError:
 def open_parquet(path: str, source: pa.Buffer | bytes | None = None) -> pq.ParquetFile:
     """Open a Parquet file (its footer is parsed; no column is read yet).
 
-    ``source``: the file's bytes (e.g. a read-only memory map of it) to parse instead of reading
-    ``path``, which then only names the file in messages.
+    ``source``: the file's bytes to parse instead of reading ``path``, which then only names the
+    file in messages.
     """
     try:
         return pq.ParquetFile(pa.BufferReader(source) if source is not None else path)
@@ -143,8 +143,8 @@ def read_parquet(path: str, select: Selector | None = None, *,
     select : callable, optional
         Column name (unit stripped) -> True to read it; default all.
     source : pyarrow.Buffer, bytes or pyarrow.parquet.ParquetFile, optional
-        The file's bytes: :func:`rigid.io.load_sweep` parses a read-only memory map of the file
-        and hashes the same bytes, so the disk is read once.  (Or the file already opened.)
+        The file's bytes: :func:`rigid.io.load_sweep` reads the file once, hashes the bytes and
+        parses them.  (Or the file already opened.)
     opened : pyarrow.parquet.ParquetFile, optional
         ``source`` already opened (:func:`open_parquet`): its footer is not parsed again.
     inspect : callable, optional

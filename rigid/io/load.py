@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-import contextlib
-import dataclasses
 import hashlib
 import os
-import threading
-from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
@@ -130,142 +126,18 @@ def _embedded_rig_text(fmt: str, path: str, parquet: Any = None) -> str | None:
 
 
 def file_sha256(path: str) -> str:
-    """SHA-256 of a file's bytes (a log's identity: ``Source.sha256``)."""
+    """SHA-256 of a file's bytes (a log's identity: ``Source.sha256``), read in 1 MiB steps."""
+    h, buf = hashlib.sha256(), memoryview(bytearray(1 << 20))
     with open(path, "rb", buffering=0) as f:
-        return _sha256_of(f)[0]
+        while n := f.readinto(buf):
+            h.update(buf[:n])
+    return h.hexdigest()
 
 
-#: bytes read and hashed per step (fits the core's cache; between steps the hash can be stopped)
-_HASH_STEP = 1 << 20
-
-
-def _sha256_of(f: Any, stop: threading.Event | None = None) -> tuple[str, int]:
-    """(hex SHA-256, bytes read) of a binary file read from where it is to its end, in steps
-    into one buffer; ``("", bytes read)`` once ``stop`` is set."""
-    h, buf = hashlib.sha256(), memoryview(bytearray(_HASH_STEP))
-    read = 0
-    while n := f.readinto(buf):
-        h.update(buf[:n])
-        read += n
-        if stop is not None and stop.is_set():
-            return "", read
-    return h.hexdigest(), read
-
-
-_POOL: tuple[int, ThreadPoolExecutor] | None = None
-
-
-def _hash_pool() -> ThreadPoolExecutor:
-    """The thread that hashes logs while they are parsed: one per process, started on the first
-    load (starting a thread per load costs milliseconds on a busy machine); a forked worker
-    (``rigid batch``) starts its own."""
-    global _POOL
-    if _POOL is None or _POOL[0] != os.getpid():
-        _POOL = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="rigid-sha256"))
-    return _POOL[1]
-
-
-def _finish_hashes_before_fork() -> None:
-    """Before ``os.fork``: wait until the hash thread has finished what it was given.  A forked
-    child has no hash thread, so a digest still pending in the parent would never complete in
-    the child (``Source.sha256`` would wait forever); finished first, the child inherits it."""
-    pool = _POOL
-    if pool is None or pool[0] != os.getpid():
-        return
-    try:
-        pool[1].submit(int).result()  # the one thread takes its tasks in order
-    except RuntimeError:  # the pool was shut down (interpreter exit): nothing pending
-        pass
-
-
-if hasattr(os, "register_at_fork"):  # POSIX; not run for subprocesses (they do not re-enter Python)
-    os.register_at_fork(before=_finish_hashes_before_fork)
-
-
-def _identity(st: os.stat_result) -> tuple[int, int]:
-    return st.st_dev, st.st_ino
-
-
-def _version(st: os.stat_result) -> tuple[int, int]:
-    return st.st_size, st.st_mtime_ns
-
-
-def _changed(path: str) -> SweepFormatError:
-    return SweepFormatError(path, "the file was written to while it was being read",
-                            "load it again once it has been written")
-
-
-class _Mapped:
-    """A Parquet file memory-mapped read-only for the parser, and hashed on the hash thread.
-
-    The hash starts when :meth:`hash` is first called: :func:`load_sweep` calls it once the
-    columns are decoded (it then does not compete with pyarrow's decoding threads for the
-    cores) and returns the log without waiting for it; ``Source.sha256`` waits when first read.
-
-    The hash reads the file through its own descriptor, opened before the mapping, in 1 MiB
-    steps: the pages the parser touched are read from the page cache, not from disk again, and
-    the mapping is released when the load returns (a file truncated afterwards cannot fault a
-    later read of it).  It is the digest of the bytes that were parsed: the descriptor is of the
-    mapped file (checked after mapping), and a file written to in place before the hash has
-    read it all (another size or modification time) makes the digest a SweepFormatError.  On an
-    error of the load, ``stack`` unmaps the file and stops the hash (waiting for it).
-    """
-
-    def __init__(self, path: str, fmt: str, stack: contextlib.ExitStack) -> None:
-        import pyarrow as pa
-
-        self.path = path
-        self._file = _guard(fmt, path, lambda: open(path, "rb", buffering=0))  # noqa: SIM115 - owned by the hash
-        self._digest: Future[str] | None = None
-        self._stop = threading.Event()
-        stack.push(self._exit)  # pushed first, run last (after the unmapping); closes the file on an error
-        self._stat = os.fstat(self._file.fileno())
-        mapping = stack.enter_context(_guard(fmt, path, lambda: pa.memory_map(path, "r")))
-        if _identity(os.stat(path)) != _identity(self._stat):  # replaced between the two opens
-            raise _changed(path)
-        self.data = mapping.read_buffer()
-
-    def hash(self) -> Future[str]:
-        """The digest of the file (started on the first call; the descriptor is the hash's from
-        then on, closed when it is done).  The task does not hold the mapping."""
-        if self._digest is None:
-            self._digest = _hash_pool().submit(_hash_file, self._file, self._stat, self._stop, self.path)
-        return self._digest
-
-    def _exit(self, exc_type: type[BaseException] | None, *_: object) -> bool:
-        """``stack``'s exit (pushed first, so run last): after an error, stop the hash and wait
-        for it, or close the descriptor if it was never started; after a load, nothing (the hash
-        runs on)."""
-        if exc_type is not None:
-            self._stop.set()
-            if self._digest is None:
-                self._file.close()
-            else:
-                self._digest.exception()  # waits; its outcome is not the load's error
-        return False
-
-
-def _hash_file(file: Any, was: os.stat_result, stop: threading.Event, path: str) -> str:
-    """SHA-256 of an open file read to its end in steps ("" once ``stop`` is set), then closed;
-    a SweepFormatError if it is no longer the file ``was`` describes (size, modification time)."""
-    with file as f:
-        digest, read = _sha256_of(f, stop)
-        if stop.is_set():
-            return ""  # the load failed
-        if read != was.st_size or _version(os.fstat(f.fileno())) != _version(was):
-            raise _changed(path)
-        return digest
-
-
-def _map(path: str, stack: contextlib.ExitStack, fmt: str = "parquet") -> _Mapped | None:
-    """The file mapped (:class:`_Mapped`), None for an empty file (the reader says so)."""
-    return None if os.path.getsize(path) == 0 else _Mapped(path, fmt, stack)
-
-
-#: formats parsed from a read-only memory map and hashed after the return (:class:`_Mapped`);
-#: a plain CSV is hashed block by block as its reader reads it, a ``.csv.gz`` from its compressed
-#: bytes while it is decompressed and parsed
-_MAPPED = ("parquet",)
+def _read_bytes(path: str) -> bytes:
+    """A file's bytes, read once (a Parquet log is parsed from them and hashed from them)."""
+    with open(path, "rb") as f:
+        return f.read()
 
 
 def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription | None = None, *,
@@ -303,10 +175,7 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
     p = os.fspath(path)
     if not os.path.isfile(p):
         raise SweepFormatError(p, "file not found")
-    fmt = format_of(p)
-    with contextlib.ExitStack() as stack:
-        mapped = _map(p, stack, fmt) if fmt in _MAPPED else None
-        return _load(p, fmt, rig, channels, stack, mapped)
+    return _load(p, format_of(p), rig, channels)
 
 
 def _given_rig(p: str, rig: str | os.PathLike | RigDescription | None) -> RigDescription | None:
@@ -321,15 +190,18 @@ def _given_rig(p: str, rig: str | os.PathLike | RigDescription | None) -> RigDes
     raise TypeError(f"rig must be a path, a RigDescription or None, not {type(rig).__name__}")
 
 
-def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, channels: Iterable[str] | None,
-          stack: contextlib.ExitStack, mapped: _Mapped | None) -> SweepLog:
-    """:func:`load_sweep` once the file is known; ``mapped``: a Parquet file's mapping."""
+def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None,
+          channels: Iterable[str] | None) -> SweepLog:
+    """:func:`load_sweep` once the file is known."""
     rig_obj = _given_rig(p, rig)
-    parquet = None
-    if mapped is not None and fmt == "parquet":
+    parquet = data = None
+    if fmt == "parquet":  # read once: parsed from these bytes and hashed from them
         from rigid.io._parquet import open_parquet
 
-        parquet = _guard(fmt, p, lambda: open_parquet(p, mapped.data))  # the footer, parsed once
+        data = _guard(fmt, p, lambda: _read_bytes(p))
+        if not data:
+            raise SweepFormatError(p, "file is empty")
+        parquet = _guard(fmt, p, lambda: open_parquet(p, data))  # the footer, parsed once
     embedded_used = False
     if rig_obj is None:
         text = _guard(fmt, p, lambda: _embedded_rig_text(fmt, p, parquet))
@@ -350,23 +222,23 @@ def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, chan
 
     with quiet_decoders(collect=fmt in _FINALIZERS):
         check_log_budget(fmt, p, select, opened=parquet)  # declared size against the memory budget, before reading
-    # hashlib releases the GIL: the file is hashed in a thread (Parquet: once decoded, on after the return)
-    if mapped is not None and fmt == "parquet":
+    if data is not None:  # Parquet
         from rigid.io._parquet import read_parquet
 
-        raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=mapped.data, opened=parquet,
+        sha256 = hashlib.sha256(data).hexdigest()
+        raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=data, opened=parquet,
                                                                  inspect=_inspector(canonical)))
-        digest = mapped.hash()  # the columns decoded: the cores are free for the hash
-    elif fmt == "csv":  # read once in blocks, each hashed as it is read (bounded memory)
+    elif fmt == "csv":  # read once, hashed as it is read
         from rigid.io._csv import read_csv
 
-        sha, digest = hashlib.sha256(), Future()
+        sha = hashlib.sha256()
         raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, sha256=sha))
-        digest.set_result(sha.hexdigest())
-    else:
-        digest = _hash_pool().submit(file_sha256, p)
-        stack.callback(digest.cancel)  # an error below: no hash needed (if not started yet)
+        sha256 = sha.hexdigest()
+    else:  # the decoder reads the file itself: hashed after it (from the page cache)
         raw = _read_guarded(fmt, p, select)
+        sha256 = file_sha256(p)
+    start, start_from = start_time_of(p, fmt, parquet=parquet)
+    data = parquet = None  # a Parquet file's bytes released (its columns are decoded)
     if rig_obj is None and raw.rig_text is not None and not embedded_used:
         rig_obj = rig_from_toml(raw.rig_text, f"{p} (embedded rig)")
         mapping.update(rig_obj.channels)
@@ -379,16 +251,11 @@ def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None, chan
         missing = sorted(wanted - set(cols))
         if missing:
             raise MissingChannelError(p, missing, list(cols))
-    start, start_from = start_time_of(p, fmt, parquet=parquet)
     if start_time and start_from != "metadata":  # a datetime time column beats the file's mtime
         start, start_from = start_time, "column"
-    where = {"path": p, "format": fmt, "start_time": start, "start_time_from": start_from}
-    log = _check(cols, rig=rig_obj, source=Source(**where), units=units, headers=headers,
-                 required=None if wanted is None else sorted(wanted), stacklevel=4, inspected=inspected)
-    # a Parquet log is returned without waiting for its digest: Source.sha256 waits when first
-    # read (and raises SweepFormatError if the file was written to in place meanwhile)
-    source = Source._pending(digest, **where) if mapped is not None else Source(sha256=digest.result(), **where)
-    return dataclasses.replace(log, source=source)
+    source = Source(path=p, format=fmt, sha256=sha256, start_time=start, start_time_from=start_from)
+    return _check(cols, rig=rig_obj, source=source, units=units, headers=headers,
+                  required=None if wanted is None else sorted(wanted), stacklevel=4, inspected=inspected)
 
 
 def _apply_declared_units(path: str, raw: RawTable, rig: RigDescription | None,
@@ -418,7 +285,7 @@ def _apply_declared_units(path: str, raw: RawTable, rig: RigDescription | None,
 
 def _inspector(canonical: Callable[[str], str]) -> Callable[[str, np.ndarray], Facts]:
     """What the Parquet reader computes of each float64 column once it is decoded (a large file's
-    columns shared out between threads while the hash still runs): the facts the checks need
+    columns shared out between threads): the facts the checks need
     (:func:`rigid.io.check.inspect_column`), so that they read each column only once."""
     return lambda name, x: inspect_column(x, canonical(name) == "t")
 

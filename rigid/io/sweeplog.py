@@ -7,15 +7,13 @@ knows nothing about physics; it holds the data, the rig description and where it
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 import pandas as pd
 
 if TYPE_CHECKING:  # pragma: no cover
-    from concurrent.futures import Future
-
     from rigid.io.rig import RigDescription
 
 __all__ = [
@@ -85,11 +83,8 @@ class Source:
     path : str
         The file as given by the user.
     sha256 : str
-        Hex digest of the file's bytes ("" for an in-memory log).  A Parquet log's digest may
-        still be computed on the load's hash thread when :func:`~rigid.io.load_sweep` returns
-        (the columns are ready first); reading the attribute waits for it, once, and raises
-        :class:`~rigid.exceptions.SweepFormatError` if the file was written to in place while
-        it was being read.
+        Hex SHA-256 of the file's bytes ("" for an in-memory log), computed by
+        :func:`~rigid.io.load_sweep` from the bytes it read.
     format : str
         ``"csv"``, ``"csv.gz"``, ``"parquet"``, ``"mcap"``, ``"mdf"``, ``"tdms"`` or ``"memory"``.
     start_time : str
@@ -104,22 +99,6 @@ class Source:
     format: str = "memory"
     start_time: str = ""
     start_time_from: str = ""
-
-    def __getattribute__(self, name: str) -> Any:
-        value = object.__getattribute__(self, name)
-        if name == "sha256" and not isinstance(value, str):  # a pending digest: wait for it, keep it
-            value = value.result()
-            object.__setattr__(self, "sha256", value)
-        return value
-
-    @classmethod
-    def _pending(cls, digest: "Future[str]", **fields: str) -> "Source":
-        """A source whose ``sha256`` is the result of ``digest`` (a file still being hashed),
-        waited for when the attribute is first read.  Equality, ``repr``, pickling and
-        :func:`dataclasses.replace` read the attribute, so they wait too."""
-        src = cls(**fields)
-        object.__setattr__(src, "sha256", digest)
-        return src
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

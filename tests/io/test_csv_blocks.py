@@ -1,7 +1,7 @@
-"""The block-wise CSV parse (rigid.io._csv_blocks): files cut into many small blocks must read
-to exactly the values written (bit for bit), name a bad cell's row wherever its block is,
-never cut a line inside a quoted field, take CRLF line ends cut anywhere, and hash exactly the
-file's bytes.  The blocks are made small by patching ``_BLOCK_BYTES`` (the parse is the same
+"""The CSV parse in blocks (pyarrow's reader fed by rigid.io._csv._Reader): files cut into many
+small blocks must read to exactly the values written (bit for bit), name a bad cell's row wherever
+its block is, take quoted cells with line breaks and CRLF line ends cut anywhere, and hash exactly
+the file's bytes.  The blocks are made small by patching ``BLOCK_SIZE`` (the parse is the same
 code at any block size)."""
 
 from __future__ import annotations
@@ -14,47 +14,32 @@ import pyarrow as pa
 import pytest
 
 import rigid.io._csv as C
-import rigid.io._csv_blocks as B
 from rigid.exceptions import SweepFormatError
 from rigid.io import load_sweep, save_sweep
 from tests.io.conftest import synthetic_frame, synthetic_rig
 
 
-@pytest.fixture(params=["pyarrow", "kernel"])
-def blocks(request, monkeypatch):
-    """Small blocks parsed by pyarrow or by the compiled kernel (which hands what it gives up
-    to pyarrow), and the sizes of the blocks parsed, once each; the tolerant whole-file reader
-    is forbidden (the fast path must do the file on its own)."""
+@pytest.fixture
+def blocks(monkeypatch):
+    """Small blocks (4096 bytes unless a test sets ``C.BLOCK_SIZE`` itself), and the sizes of
+    the reads pyarrow made, once each; the tolerant whole-file reader is forbidden (the fast path
+    must do the file on its own)."""
     seen: list[int] = []
-    real, real_values = B.BlockFormat.table, B.BlockFormat.values
+    real = C._Reader.read
 
-    def spy(self, text):
-        seen.append(len(text))
-        return real(self, text)
-
-    def spy_values(self, text, scratch):
-        got = real_values(self, text, scratch)
-        if got is not None:  # given up: pyarrow's parse counts it
-            seen.append(len(text))
+    def spy(self, n=-1):
+        got = real(self, n)
+        if got:
+            seen.append(len(got))
         return got
 
     def no_fallback(*a, **k):
         raise AssertionError("the tolerant reader was used")
 
-    monkeypatch.setattr(B, "_BLOCK_BYTES", 4096)
-    monkeypatch.setattr(B, "_KERNEL_MIN_BYTES", 0 if request.param == "kernel" else 1 << 62)
-    monkeypatch.setattr(B.BlockFormat, "table", spy)
-    monkeypatch.setattr(B.BlockFormat, "values", spy_values)
+    monkeypatch.setattr(C, "BLOCK_SIZE", 4096)
+    monkeypatch.setattr(C._Reader, "read", spy)
     monkeypatch.setattr(C, "_read_pandas", no_fallback)
     return seen
-
-
-@pytest.fixture(params=["pyarrow", "kernel"])
-def either(request, monkeypatch):
-    """The block parse by pyarrow, or by the compiled kernel (which hashes on its own threads
-    and hands what it gives up to pyarrow), whatever the file's size."""
-    monkeypatch.setattr(B, "_KERNEL_MIN_BYTES", 0 if request.param == "kernel" else 1 << 62)
-    return request.param
 
 
 def _sha(p) -> str:
@@ -75,7 +60,7 @@ def _write(p, x: np.ndarray, *, header="t,a,b,c", newline="\n", head="", fmt=rep
 
 
 def test_many_blocks_are_bit_identical_to_the_values_written(tmp_path, rng, blocks, monkeypatch):
-    """Many blocks, each parsed by pyarrow in several chunks of its own."""
+    """Many blocks of 1000 bytes, each a chunk of pyarrow's columns (concatenated once)."""
     monkeypatch.setattr(C, "BLOCK_SIZE", 1000)
     x = _values(rng, 3000)
     x[:, 0] = np.arange(3000) / 1000.0
@@ -83,21 +68,21 @@ def test_many_blocks_are_bit_identical_to_the_values_written(tmp_path, rng, bloc
     _write(p, x)
     sha = hashlib.sha256()
     raw = C.read_csv(str(p), sha256=sha)
-    assert len(blocks) > 20 and max(blocks) <= 4096 + 100  # a block and the line carried over
+    assert len(blocks) > 20 and max(blocks) <= 1000  # pyarrow read the text a block at a time
     for j, name in enumerate(["t", "a", "b", "c"]):
-        assert raw.columns[name].dtype == np.float64 and raw.columns[name].flags.owndata
+        assert raw.columns[name].dtype == np.float64 and raw.columns[name].shape == (3000,)
         np.testing.assert_array_equal(raw.columns[name], x[:, j], strict=True)  # bit for bit (no NaN)
     assert sha.hexdigest() == _sha(p)
 
 
-def test_a_saved_log_loads_the_same_in_blocks_as_in_one(tmp_path, rng, monkeypatch, either):
+def test_a_saved_log_loads_the_same_in_blocks_as_in_one(tmp_path, rng, monkeypatch):
     from rigid.io import check_sweep
 
     log = check_sweep(synthetic_frame(rng, n=4000), rig=synthetic_rig())
     p = tmp_path / "s.csv"
     save_sweep(log, p, units={"z_left": "mm", "p_left_a": "bar"})
     one = load_sweep(p)
-    monkeypatch.setattr(B, "_BLOCK_BYTES", 3000)
+    monkeypatch.setattr(C, "BLOCK_SIZE", 3000)
     many = load_sweep(p, channels=["z_left", "p_left_a"])
     for c in ("t", "z_left", "p_left_a"):
         np.testing.assert_array_equal(many.channel(c), one.channel(c))
@@ -105,12 +90,11 @@ def test_a_saved_log_loads_the_same_in_blocks_as_in_one(tmp_path, rng, monkeypat
     assert many.source.sha256 == one.source.sha256 == _sha(p)
 
 
-def test_a_bad_cell_in_a_later_block_names_its_row(tmp_path, rng, monkeypatch, either):
+def test_a_bad_cell_in_a_later_block_names_its_row(tmp_path, rng, monkeypatch):
     """The message's row is the data row of the whole file (preamble, header and units row not
     counted), though the cell sits in the 5th block or later; the hash still covers the whole
-    file (the blocks after the bad one too, and, with the kernel, the blocks read ahead whose
-    hash was still to come when the parse stopped)."""
-    monkeypatch.setattr(B, "_BLOCK_BYTES", 4096)
+    file (the blocks after the bad one too, read after pyarrow stopped)."""
+    monkeypatch.setattr(C, "BLOCK_SIZE", 4096)
     x = _values(rng, 4000, cols=2)
     x[:, 0] = np.arange(4000) / 1000.0
     p = tmp_path / "bad.csv"
@@ -126,22 +110,43 @@ def test_a_bad_cell_in_a_later_block_names_its_row(tmp_path, rng, monkeypatch, e
     assert raw.columns["z"][1499] == "12.5x" and sha.hexdigest() == _sha(p)
 
 
-@pytest.mark.parametrize("size", [61, 64, 97, 128, 211, 4096])
+def _quoted(p, x) -> None:
+    _write(p, x, header='"t";"a [mm]";"b"\r\n"s";"mm";"bar"', newline="\r\n", head='# a 5" stroke\r\n',
+           fmt=lambda v: '"' + repr(v).replace(".", ",") + '"', delim=";")
+
+
+@pytest.mark.parametrize("size", [97, 128, 211, 4096])
 def test_crlf_quoted_cells_and_an_odd_quote_in_the_preamble(tmp_path, rng, blocks, monkeypatch, size):
     """CRLF line ends (a block may end between CR and LF), every cell quoted with a decimal
-    comma, a preamble comment with one double quote; blocks smaller than a line too."""
-    monkeypatch.setattr(B, "_BLOCK_BYTES", size)
+    comma, a preamble comment with one double quote; blocks of little more than a line too."""
+    monkeypatch.setattr(C, "BLOCK_SIZE", size)
     x = _values(rng, 400, cols=3)
     x[:, 0] = np.arange(400) / 1000.0
     p = tmp_path / "q.csv"
-    _write(p, x, header='"t";"a [mm]";"b"\r\n"s";"mm";"bar"', newline="\r\n", head='# a 5" stroke\r\n',
-           fmt=lambda v: '"' + repr(v).replace(".", ",") + '"', delim=";")
+    _quoted(p, x)
     sha = hashlib.sha256()
     raw = C.read_csv(str(p), sha256=sha)
-    assert len(blocks) >= len(p.read_bytes()) // (2 * size + 200)  # the quotes did not stop the cuts
+    assert len(blocks) >= len(p.read_bytes()) // size  # the quotes did not stop the cuts
     assert raw.units == {"t": "s", "a": "mm", "b": "bar"}
     for j, name in enumerate(["t", "a", "b"]):
         np.testing.assert_array_equal(raw.columns[name], x[:, j], strict=True)
+    assert sha.hexdigest() == _sha(p)
+
+
+@pytest.mark.parametrize("size", [61, 64])
+def test_blocks_smaller_than_a_line(tmp_path, rng, monkeypatch, size):
+    """Blocks shorter than a line (73 bytes): pyarrow refuses them, and the tolerant reader reads
+    the same values; the hash is still the file's."""
+    monkeypatch.setattr(C, "BLOCK_SIZE", size)
+    x = _values(rng, 400, cols=3)
+    x[:, 0] = np.arange(400) / 1000.0
+    p = tmp_path / "q.csv"
+    _quoted(p, x)
+    sha = hashlib.sha256()
+    raw = C.read_csv(str(p), sha256=sha)
+    assert raw.units == {"t": "s", "a": "mm", "b": "bar"}
+    for j, name in enumerate(["t", "a", "b"]):
+        np.testing.assert_array_equal(raw.columns[name].astype(np.float64), x[:, j], strict=True)
     assert sha.hexdigest() == _sha(p)
 
 
@@ -158,19 +163,10 @@ def test_a_quoted_newline_is_never_a_block_end(tmp_path, blocks):
     np.testing.assert_array_equal(raw.columns["z"], np.arange(n) * 0.5)
 
 
-def test_line_end_keeps_quoted_fields_whole():
-    buf = bytearray(b'1,"a\nb"\n2,"c\nd')
-    assert B._line_end(buf, len(buf), 0) == 8  # not after "c" (inside quotes) nor after "a"
-    buf = bytearray(b'# 5" x\n1,2\n3,4')
-    assert B._line_end(buf, len(buf), 7) == 11  # quotes counted from the first data line
-    assert B._line_end(bytearray(b"1,2,3"), 5, 0) == 0
-
-
 @pytest.mark.parametrize("long_first", [True, False])
-def test_rows_beyond_or_below_the_estimate_and_empty_cells(tmp_path, blocks, long_first):
-    """The row count is estimated from the first rows: long first rows (then short ones) make
-    the columns grow while they are filled, short first rows over-allocate them (trimmed at the
-    end); empty cells anywhere are NaN at their own rows."""
+def test_rows_of_changing_length_and_empty_cells(tmp_path, blocks, long_first):
+    """Long first rows then short ones (and the other way round): every row in its place, the
+    columns exactly as long as the file; empty cells anywhere are NaN at their own rows."""
     n, k = 5000, 300
     z = np.array([np.pi * 10.0 ** (i % 9 - 4) for i in range(n)])
     z[:k] = z[:k] if long_first else 0.0
@@ -181,7 +177,7 @@ def test_rows_beyond_or_below_the_estimate_and_empty_cells(tmp_path, blocks, lon
     p.write_text("t,z\n" + "\n".join(lines) + "\n")
     raw = C.read_csv(str(p))
     got = raw.columns["z"]
-    assert got.shape == (n,) and got.flags.owndata
+    assert got.shape == (n,) and len(blocks) > 5
     np.testing.assert_array_equal(raw.columns["t"], np.arange(n, dtype=float))
     assert np.isnan(got[4300]) and np.count_nonzero(np.isnan(got)) == 1
     z[4300] = np.nan
@@ -203,11 +199,11 @@ def test_gzip_in_blocks_equals_plain(tmp_path, rng, blocks):
         C.read_csv(str(gz), sha256=hashlib.sha256())
 
 
-def test_hash_of_every_path(tmp_path, rng, monkeypatch, either):
+def test_hash_of_every_path(tmp_path, rng, monkeypatch):
     """Source.sha256 is the file's SHA-256 on every CSV path: blocks (from the file or from a
-    buffer of its bytes; many of them), a date-time time column (whole-file parse), no column
+    buffer of its bytes; many of them), a date-time time column (its type inferred), no column
     selected."""
-    monkeypatch.setattr(B, "_BLOCK_BYTES", 2048)
+    monkeypatch.setattr(C, "BLOCK_SIZE", 2048)
     x = _values(rng, 500, cols=2)
     x[:, 0] = np.arange(500) / 1000.0
     p = tmp_path / "a.csv"

@@ -8,7 +8,6 @@ hash the file's SHA-256, and every validation case must name the same channel an
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import os
 import threading
@@ -114,7 +113,7 @@ def test_failing_inspection_is_raised_after_every_thread_stopped(monkeypatch):
     assert len(done) < 39
 
 
-def test_decoded_columns_are_not_views_of_the_mapped_file(tmp_path, rng, path_kind):
+def test_decoded_columns_are_not_views_of_the_file(tmp_path, rng, path_kind):
     """Uncompressed PLAIN float64 pages could be handed out as slices of the file's bytes: they
     are not (the log is unchanged when the file is rewritten in place afterwards)."""
     df = synthetic_frame(rng, n=2000)
@@ -277,42 +276,7 @@ def test_concurrent_loads_share_the_inspecting_threads(tmp_path, rng, monkeypatc
         assert back.source.sha256 == _sha(paths[k % 4])
 
 
-# -- the digest finished after the return ---------------------------------------------------------
-
-@contextlib.contextmanager
-def _hash_thread_held():
-    """The (one) hash thread kept busy until the block ends (or the function it yields is
-    called): a load's digest cannot start."""
-    import rigid.io.load as L
-
-    gate, started = threading.Event(), threading.Event()
-    held = L._hash_pool().submit(lambda: (started.set(), gate.wait(120)))
-    assert started.wait(30)
-    try:
-        yield gate.set  # releases the thread early
-    finally:
-        gate.set()
-        held.result()
-
-
-def _load_now(p):
-    """load_sweep(p) in a thread; the log if it returned within 60 s (else the test fails)."""
-    got: list = []
-
-    def run():
-        try:
-            got.append(load_sweep(p))
-        except BaseException as e:  # noqa: BLE001 - handed to the test's thread
-            got.append(e)
-
-    th = threading.Thread(target=run)
-    th.start()
-    th.join(60)
-    assert got, "load_sweep waited for the hash thread"
-    if isinstance(got[0], BaseException):
-        raise got[0]
-    return got[0]
-
+# -- the digest: computed from the bytes parsed, known at the return -----------------------------
 
 def _open_by_us(p) -> tuple[int, int]:
     """(descriptors of this process open on p, mappings of p) - Linux /proc."""
@@ -328,82 +292,54 @@ def _open_by_us(p) -> tuple[int, int]:
     return fds, maps
 
 
-def _drain_hash_thread():
-    import rigid.io.load as L
-
-    L._hash_pool().submit(lambda: None).result()
-
-
 needs_proc = pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs Linux /proc")
 
 
-def test_log_is_returned_before_its_digest(tmp_path, rng):
-    """The columns are usable while the hash thread is busy; ``Source.sha256`` then waits for the
-    file's digest, and equality, pickling and dataclasses.replace see the digest, not a Future."""
+def test_digest_is_a_plain_string_at_the_return(tmp_path, rng):
+    """``Source.sha256`` is the file's digest as a str when load_sweep returns; equality,
+    pickling and dataclasses.replace keep it."""
     import dataclasses
     import pickle
 
     log0 = check_sweep(synthetic_frame(rng, n=3000))
-    p = tmp_path / "late.parquet"
+    p = tmp_path / "now.parquet"
     save_sweep(log0, p)
-    with _hash_thread_held():
-        log = _load_now(p)
-        pending = object.__getattribute__(log.source, "sha256")
-        assert not isinstance(pending, str) and not pending.done()
-        pd.testing.assert_frame_equal(log.data, log0.data, check_exact=True)
-    assert log.source.sha256 == _sha(p)
-    assert isinstance(object.__getattribute__(log.source, "sha256"), str)  # kept once known
+    log = load_sweep(p)
+    assert type(object.__getattribute__(log.source, "sha256")) is str and log.source.sha256 == _sha(p)
+    pd.testing.assert_frame_equal(log.data, log0.data, check_exact=True)
     back = pickle.loads(pickle.dumps(log.source))
     assert back == log.source and hash(back) == hash(log.source) and back.sha256 == _sha(p)
     assert dataclasses.replace(log.source, path="x").sha256 == _sha(p)
 
 
 @needs_proc
-def test_file_truncated_in_place_after_the_load(tmp_path, rng):
-    """The file rewritten in place (same inode, truncated) before its hash ran: no crash (the
-    mapping is released at the return, the hash reads its own descriptor), the log unchanged,
-    and the digest a one-line SweepFormatError naming the file, not the new file's hash."""
+def test_file_truncated_or_replaced_after_the_load(tmp_path, rng):
+    """The file rewritten in place (same inode, truncated) or replaced after the load: the log
+    and its digest are the ones of the file that was read (nothing of the file is held)."""
     log0 = check_sweep(synthetic_frame(rng, n=4000))
     p = tmp_path / "rewritten.parquet"
     save_sweep(log0, p)
-    os.utime(p, ns=(10**18, 10**18))  # a modification time no rewrite can keep
-    ino = p.stat().st_ino
-    with _hash_thread_held():
-        log = _load_now(p)
-        assert _open_by_us(p)[1] == 0  # not mapped any more
-        pq.write_table(pa.table({"t": np.arange(10.0)}), p)  # truncates the same file
-        assert p.stat().st_ino == ino
-    with pytest.raises(SweepFormatError, match=r"rewritten\.parquet.*written to while it was being read"):
-        _ = log.source.sha256
-    pd.testing.assert_frame_equal(log.data, log0.data, check_exact=True)
-    _drain_hash_thread()
-    assert _open_by_us(p) == (0, 0)
-
-
-def test_file_replaced_after_the_load_keeps_the_parsed_files_digest(tmp_path, rng):
-    """Another log saved over the path (atomically: a new file) before the hash ran: the digest
-    is still the one of the file that was parsed."""
-    p = tmp_path / "replaced.parquet"
-    save_sweep(check_sweep(synthetic_frame(rng, n=3000)), p)
     first = _sha(p)
-    with _hash_thread_held():
-        log = _load_now(p)
-        save_sweep(check_sweep(synthetic_frame(np.random.default_rng(99), n=2000)), p)
-    assert _sha(p) != first
+    log = load_sweep(p)
+    assert _open_by_us(p) == (0, 0)
+    ino = p.stat().st_ino
+    pq.write_table(pa.table({"t": np.arange(10.0)}), p)  # truncates the same file
+    assert p.stat().st_ino == ino and _sha(p) != first
+    assert log.source.sha256 == first
+    pd.testing.assert_frame_equal(log.data, log0.data, check_exact=True)
+    save_sweep(check_sweep(synthetic_frame(np.random.default_rng(99), n=2000)), p)  # a new file
     assert log.source.sha256 == first
 
 
 @needs_proc
-def test_descriptor_and_mapping_released_after_a_load_and_after_a_failed_one(tmp_path, rng):
-    """A load: the mapping is gone at the return, the hash's descriptor once it is done.  A load
-    that fails after decoding (time going backwards): both gone when the error is raised."""
+def test_descriptor_released_after_a_load_and_after_a_failed_one(tmp_path, rng):
+    """No descriptor or mapping of the file is left after a load, nor after a load that fails
+    after decoding (time going backwards)."""
     p = tmp_path / "fd.parquet"
     save_sweep(check_sweep(synthetic_frame(rng, n=3000)), p)
     log = load_sweep(p)
-    assert _open_by_us(p)[1] == 0
-    assert log.source.sha256 == _sha(p)
-    _drain_hash_thread()  # the descriptor is closed by the hash task itself
     assert _open_by_us(p) == (0, 0)
+    assert log.source.sha256 == _sha(p)
     df = synthetic_frame(rng, n=3000)
     df.loc[900, "t"] = df.loc[899, "t"] - 1e-4
     bad = tmp_path / "backwards.parquet"
@@ -411,32 +347,3 @@ def test_descriptor_and_mapping_released_after_a_load_and_after_a_failed_one(tmp
     with pytest.raises(DataQualityError, match="backwards.parquet"):
         load_sweep(bad)
     assert _open_by_us(bad) == (0, 0)
-
-
-@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
-def test_a_forked_child_has_the_digest(tmp_path, rng):
-    """A process forked while the digest is still pending (the hash thread held, released just
-    after the fork starts): the fork waits for the hash, so the child reads the file's digest
-    instead of waiting forever for a thread it does not have."""
-    import time
-
-    p = tmp_path / "fork.parquet"
-    save_sweep(check_sweep(synthetic_frame(rng, n=3000)), p)
-    want = _sha(p)
-    with _hash_thread_held() as release:
-        log = _load_now(p)
-        assert not object.__getattribute__(log.source, "sha256").done()
-        threading.Timer(0.3, release).start()
-        pid = os.fork()
-        if pid == 0:  # the child: exit at once, 0 if it has the digest
-            os._exit(0 if log.source.sha256 == want else 1)
-    for _ in range(600):
-        done, status = os.waitpid(pid, os.WNOHANG)
-        if done:
-            break
-        time.sleep(0.05)
-    else:
-        os.kill(pid, 9)
-        os.waitpid(pid, 0)
-        pytest.fail("the forked child waited for a digest that could not come")
-    assert os.waitstatus_to_exitcode(status) == 0

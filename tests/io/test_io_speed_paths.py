@@ -229,7 +229,7 @@ def test_parquet_row_groups_types_and_nulls(tmp_path):
 def test_csv_parse_blocks_and_typed_time(tmp_path, rng, monkeypatch):
     """A CSV parsed in many small blocks (several chunks per column, concatenated) gives the
     same arrays as one block; an integer time column parsed as float64 at once equals the
-    integers; the loaded log is not a view of the (memory-mapped) file: rewriting the file
+    integers; the loaded log is not a view of the file: rewriting the file
     afterwards leaves it unchanged; a text cell in a later block of the time column still
     names its row."""
     import hashlib
