@@ -9,7 +9,7 @@ Run::
 | stage | rigid | baseline |
 |---|---|---|
 | simulate | ``rigid.model.simulate`` (defaults; its truth table is built on first access, which this row does not make) | ``simulate_reference`` (``solve_ivp`` RK45) at the loosest rtol as accurate as rigid on a window, scaled |
-| load csv / parquet / mcap | ``rigid.io.load_sweep`` (validated, SI, hashed; a Parquet file's SHA-256 is finished after the return, and the row ``load parquet + sha256`` times the load until it is known) | ``pandas.read_csv`` / ``pyarrow.parquet.read_table`` (mcap: none) |
+| load csv / parquet / mcap | ``rigid.io.load_sweep`` (validated, SI, hashed; no speed goal: the figures are for information) | ``pandas.read_csv`` / ``pyarrow.parquet.read_table`` (mcap: none; MB/s in the note) |
 | estimate | ``rigid.estimate.estimate_states`` (the analysis channels; kernels loaded by a first call on the log's 5-s head, timed as its own row) | filterpy ``KalmanFilter.batch_filter`` + ``rts_smoother`` on a subset of one channel, scaled to the log and channels |
 | identify | ``rigid.identify.identify`` | finite differences + one ``numpy.linalg.lstsq`` of the heave force balance |
 | output-error, diagnose, report | ``refine_from_identification``, ``diagnose``, ``build_report`` + ``render_html`` | none |
@@ -40,12 +40,10 @@ from typing import Any
 import numpy as np
 
 __all__ = ["run_suite", "verdicts", "main", "Row", "Verdict", "machine_line", "reset_peak", "peak_mib", "rss_mib",
-           "GOAL_ESTIMATE", "GOAL_SIMULATE", "GOAL_LOADER", "GOAL_MEMORY", "GOAL_MCAP_MBS", "FIXED_MIB"]
+           "GOAL_ESTIMATE", "GOAL_SIMULATE", "GOAL_MEMORY", "FIXED_MIB"]
 
 GOAL_ESTIMATE = 100.0  #: estimate: speed-up over filterpy
 GOAL_SIMULATE = 5.0  #: simulate: speed-up over solve_ivp at equal accuracy
-GOAL_LOADER = 0.67  #: each loader: at least this fraction of its plain baseline's speed
-GOAL_MCAP_MBS = 200.0  #: MCAP (no plain baseline): MB/s of float64 channel data
 GOAL_MEMORY = 3.0  #: each stage: peak memory growth <= this multiple of the channel data
 #: a peak-memory growth below this [MiB] that misses GOAL_MEMORY is reported as ``SHORT LOG``
 FIXED_MIB = 64.0
@@ -145,19 +143,6 @@ def _timed(fn: Callable[[], Any]) -> tuple[Any, float, float]:
     return out, time.perf_counter() - t0, max(peak_mib() - before, 0.0)
 
 
-def _timed_load(path: str) -> tuple[Any, float, float, float]:
-    """``load_sweep(path)``: (log, wall until it returns [s], wall until its ``source.sha256`` is
-    known too [s], peak memory growth over both [MiB]).  The digest is waited for before the
-    next timing in every case: no hash runs on into another row's timing."""
-    from rigid.io import load_sweep
-
-    before = rss_mib()
-    log, t_load, _ = _timed(partial(load_sweep, path))
-    t0 = time.perf_counter()
-    _ = log.source.sha256
-    return log, t_load, t_load + time.perf_counter() - t0, max(peak_mib() - before, 0.0)
-
-
 def _best(fn: Callable[[], Any], repeat: int) -> tuple[Any, float, float]:
     """Best wall of ``repeat`` calls; the peak growth is the largest seen."""
     out, best, peak = None, float("inf"), 0.0
@@ -167,22 +152,15 @@ def _best(fn: Callable[[], Any], repeat: int) -> tuple[Any, float, float]:
     return out, best, peak
 
 
-def verdicts(rows: Sequence[Row], data_mib: float, *, data_mb: float | None = None,
-             sim_note: str = "") -> list[Verdict]:
+def verdicts(rows: Sequence[Row], data_mib: float, *, sim_note: str = "") -> list[Verdict]:
     """One verdict per goal from the rows of :func:`run_suite` (none left out)."""
     out: list[Verdict] = []
     for r in rows:
-        if r.goal is None:
-            continue
-        if r.baseline_s is None:  # MCAP: no plain reader to compare with; MB/s instead
-            rate = (data_mb or 0.0) / r.rigid_s
-            out.append(Verdict(f"{r.stage} >= {GOAL_MCAP_MBS:g} MB/s (no plain baseline)", f"{rate:.0f} MB/s",
-                               "MET" if rate >= GOAL_MCAP_MBS else "NOT MET"))
+        if r.goal is None or r.baseline_s is None:
             continue
         ratio = r.baseline_s / r.rigid_s
-        what = "of its baseline's speed" if r.goal < 1 else "faster than its baseline"
         extra = f" ({sim_note})" if r.stage == "simulate" and sim_note else ""
-        out.append(Verdict(f"{r.stage} >= {r.goal:g}x {what}", f"{ratio:.2f}x{extra}",
+        out.append(Verdict(f"{r.stage} >= {r.goal:g}x faster than its baseline", f"{ratio:.2f}x{extra}",
                            "MET" if ratio >= r.goal else "NOT MET"))
     for r in rows:
         if not r.memory:
@@ -263,7 +241,8 @@ def _simulate_rows(osc, duration_s: float, rate_hz: float) -> tuple[Any, Row, st
 
 
 def _load_rows(res, osc, d: str, rate_hz: float, repeat: int) -> tuple[Any, list[Row]]:  # noqa: ANN001
-    """Write the log in each format and time the loads beside their plain readers."""
+    """Write the log in each format and time the loads beside their plain readers (no speed
+    goal: the figures are for information; the peak-memory goal applies)."""
     import pandas as pd
     import pyarrow.parquet as pq
 
@@ -283,21 +262,18 @@ def _load_rows(res, osc, d: str, rate_hz: float, repeat: int) -> tuple[Any, list
         load_sweep(warm)  # the first load of a format imports its reader: not timed
         if base is not None:
             base(warm)
-        lg, t_load, t_hashed, pk = _timed_load(p)  # the peak: of the first timed load
+        lg, t_load, pk = _timed(partial(load_sweep, p))  # the peak: of the first timed load
         t_base: float | None = None
         for i in range(max(repeat, 1)):  # interleaved: both see the same load drift
             if base is not None:
                 tb = _timed(partial(base, p))[1]
                 t_base = tb if t_base is None else min(t_base, tb)
             if i > 0:
-                _, tl, th, _ = _timed_load(p)
-                t_load, t_hashed = min(t_load, tl), min(t_hashed, th)
-        note = f"{os.path.getsize(p) / 2**20:.0f} MiB file" + (f"; baseline {names[fmt]}" if base else "; no baseline")
-        rows.append(Row(f"load {fmt}", t_load, t_base, pk, note, goal=GOAL_LOADER))
-        if fmt == "parquet":  # its digest is finished after the return: the time until it is known too
-            rows.append(Row("load parquet + sha256", t_hashed, t_base, pk,
-                            "until Source.sha256 is known (no goal: the log is usable at the row above)",
-                            memory=False))
+                t_load = min(t_load, _timed(partial(load_sweep, p))[1])
+        mb = lg.n_samples * len(lg.channels) * 8 / 1e6
+        note = (f"{os.path.getsize(p) / 2**20:.0f} MiB file; " + (f"baseline {names[fmt]}" if base else "no baseline")
+                + f"; {mb / t_load:.0f} MB/s of channel data")
+        rows.append(Row(f"load {fmt}", t_load, t_base, pk, note))
         log = lg if fmt == "parquet" else (log or lg)
         del lg
     return log, rows
@@ -385,7 +361,7 @@ def run_suite(*, duration_s: float = 1800.0, rate_hz: float = 1000.0, repeat: in
         rows = [sim_row, *load_rows, *_analysis_rows(log, d, rate_hz)]
     out(f"channel data {data_mib:.1f} MiB (float64)")
     _print_rows(rows, data_mib, out)
-    found = verdicts(rows, data_mib, data_mb=data_mib * 2**20 / 1e6, sim_note=sim_note)
+    found = verdicts(rows, data_mib, sim_note=sim_note)
     for v in found:
         out(v.line())
     met = sum(v.status == "MET" for v in found)

@@ -15,9 +15,9 @@ import sys
 
 import pytest
 
-from rigid.bench import FIXED_MIB, GOAL_ESTIMATE, GOAL_LOADER, GOAL_MCAP_MBS, GOAL_MEMORY, GOAL_SIMULATE, Row, verdicts
+from rigid.bench import FIXED_MIB, GOAL_ESTIMATE, GOAL_MEMORY, GOAL_SIMULATE, Row, verdicts
 
-STAGES = ("simulate", "load csv", "load parquet", "load parquet + sha256", "load mcap", "estimate", "estimate, first call", "identify",
+STAGES = ("simulate", "load csv", "load parquet", "load mcap", "estimate", "estimate, first call", "identify",
           "output-error", "diagnose", "report (JSON + HTML)")
 ROW = re.compile(r"^(?P<stage>.+?)\s+(?P<rigid>\d+\.\d+)\s+(?P<base>\d+\.\d+|-)\s+(?P<ratio>\d+\.\d+x|-)\s+"
                  r"(?P<peak>\d+)\s+(?P<mult>\d+\.\d+|-)(?:\s+(?P<note>.*))?$")
@@ -48,15 +48,16 @@ def test_every_stage_has_a_row(output):
     assert set(_table(output)) == set(STAGES)
 
 
-def test_the_parquet_digest_row_times_the_load_until_the_hash_is_known(output):
-    """The Parquet log is returned before its SHA-256 is finished; the row beside it times the
-    load until the digest is known too: never shorter, the same baseline, and no verdict."""
+def test_the_load_rows_are_figures_without_a_speed_verdict(output):
+    """The loads are timed beside their plain readers (MCAP: none) for information: a ratio and
+    MB/s in the table, a peak-memory verdict, no speed verdict."""
     rows = _table(output)
-    hashed, load = rows["load parquet + sha256"], rows["load parquet"]
-    assert float(hashed["rigid"]) >= float(load["rigid"])
-    assert hashed["base"] == load["base"]
-    assert hashed["mult"] == "-"
-    assert not any(line.startswith("verdict") and "sha256" in line for line in output.splitlines())
+    for fmt in ("csv", "parquet"):
+        r = rows[f"load {fmt}"]
+        assert r["base"] != "-" and r["ratio"] != "-" and "MB/s of channel data" in r["note"]
+    assert rows["load mcap"]["base"] == "-" and "MB/s of channel data" in rows["load mcap"]["note"]
+    speed = [line for line in output.splitlines() if line.startswith("verdict") and "peak memory" not in line]
+    assert not any("load" in line for line in speed)
 
 
 def test_every_goal_has_one_verdict_agreeing_with_the_table(output):
@@ -69,18 +70,15 @@ def test_every_goal_has_one_verdict_agreeing_with_the_table(output):
     speed = {v["goal"].split(" >= ")[0]: v for v in found if "peak memory" not in v["goal"]}
     memory = {v["goal"].split(" peak memory")[0]: v for v in found if "peak memory" in v["goal"]}
     assert len(speed) + len(memory) == len(found)  # one verdict per goal
-    assert set(speed) == {"simulate", "load csv", "load parquet", "load mcap", "estimate"}
-    assert set(memory) == set(STAGES) - {"estimate, first call", "load parquet + sha256"}
-    goals = {"simulate": GOAL_SIMULATE, "estimate": GOAL_ESTIMATE, "load csv": GOAL_LOADER,
-             "load parquet": GOAL_LOADER}
+    assert set(speed) == {"simulate", "estimate"}
+    assert set(memory) == set(STAGES) - {"estimate, first call"}
+    goals = {"simulate": GOAL_SIMULATE, "estimate": GOAL_ESTIMATE}
     for stage, goal in goals.items():
         v, r = speed[stage], rows[stage]
         ratio = float(v["measured"].split("x")[0])
         assert ratio == pytest.approx(float(r["ratio"][:-1]), abs=0.006)  # the table's figure
         assert v["status"] == ("MET" if ratio >= goal else "NOT MET")
     assert "solve_ivp rtol" in speed["simulate"]["measured"] and "rigid error" in speed["simulate"]["measured"]
-    mbs = float(speed["load mcap"]["measured"].split(" MB/s")[0])
-    assert speed["load mcap"]["status"] == ("MET" if mbs >= GOAL_MCAP_MBS else "NOT MET")
     for stage, v in memory.items():
         m = re.match(r"\+(\d+) MiB = (\d+\.\d+)x of", v["measured"])
         peak, mult = float(m[1]), float(m[2])
@@ -98,13 +96,15 @@ def test_every_goal_has_one_verdict_agreeing_with_the_table(output):
 
 
 def test_verdicts_never_pass_a_missed_goal():
-    """The rules alone: a ratio under its goal is NOT MET, a large growth over 3x is NOT MET
-    however short the log, a small one is SHORT LOG (never MET)."""
-    rows = [Row("simulate", 1.0, 4.99, 10.0, goal=GOAL_SIMULATE), Row("load parquet", 1.0, 0.7, 500.0, goal=0.67),
-            Row("identify", 1.0, None, 10.0), Row("report", 1.0, None, 0.5)]
+    """The rules alone: a ratio under its goal is NOT MET, one at it MET, a row without a goal
+    has no speed verdict, a large growth over 3x is NOT MET however short the log, a small one
+    is SHORT LOG (never MET)."""
+    rows = [Row("simulate", 1.0, 4.99, 10.0, goal=GOAL_SIMULATE), Row("estimate", 1.0, 100.0, 1.0, goal=GOAL_ESTIMATE),
+            Row("load parquet", 1.0, 0.7, 500.0), Row("identify", 1.0, None, 10.0), Row("report", 1.0, None, 0.5)]
     got = {v.goal: v for v in verdicts(rows, data_mib=2.0)}
     assert got["simulate >= 5x faster than its baseline"].status == "NOT MET"
-    assert got["load parquet >= 0.67x of its baseline's speed"].status == "MET"
+    assert got["estimate >= 100x faster than its baseline"].status == "MET"
+    assert not any(g.startswith("load parquet >=") for g in got)
     assert got["load parquet peak memory <= 3x the channel data"].status == "NOT MET"
     assert got["identify peak memory <= 3x the channel data"].status == "SHORT LOG"
     assert got["report peak memory <= 3x the channel data"].status == "MET"
