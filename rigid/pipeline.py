@@ -161,7 +161,6 @@ def analyze(logs: str | os.PathLike | SweepLog | Sequence[str | os.PathLike | Sw
                 say(f"loading {it}")
                 loaded.append(load_sweep(it, rig=rig))
         timings["load"] = time.perf_counter() - t0
-        _release_loader_memory()
         _trim_heap()
         from rigid.joint import refuse_duplicates
 
@@ -287,19 +286,6 @@ def _trim_heap() -> None:
 
 
 _LIBC: Any = None
-
-
-def _release_loader_memory() -> None:
-    """Give back what the Parquet reader's allocator keeps after loading (its free blocks: on a
-    1-h 2 kHz log ~150 MiB that nothing else could use).  Does nothing when pyarrow was not used."""
-    import sys
-
-    pa = sys.modules.get("pyarrow")
-    if pa is not None:
-        try:
-            pa.default_memory_pool().release_unused()
-        except Exception:  # noqa: BLE001, S110 - an allocator without it: nothing to give back
-            pass
 
 
 def _comparisons(logs, states, oe) -> list:  # noqa: ANN001
