@@ -188,18 +188,18 @@ class _Reader:
         self._lock = threading.Lock()
 
     def _take(self, n: int) -> bytes:
-        parts, got = [], 0
+        """``n`` bytes (all that is left when ``n`` < 0; fewer at the end), hashed."""
+        parts: list[bytes] = []
+        got = 0
         while n < 0 or got < n:
-            b = self._raw.read(n - got if n >= 0 else -1)
+            b = bytes(self._raw.read() if n < 0 else self._raw.read(n - got))
             if not b:
                 break
             if self._sha256 is not None:
                 self._sha256.update(b)
             parts.append(b)
             got += len(b)
-            if n < 0:
-                break
-        return b"".join(parts)
+        return parts[0] if len(parts) == 1 else b"".join(parts)
 
     def read(self, n: int = -1) -> bytes:
         with self._lock:
@@ -271,22 +271,22 @@ def read_csv(path: str, select: Selector | None = None, *, source: pa.Buffer | N
     time_header = headers[it] if it is not None and not _numeric_time(lay, it) else None
     with _text_stream(path, source, len(include)) as raw:
         stream = _Reader(raw, lay.offset, sha256)
-        table = _parse(path, lay, include, time_header, stream) if include else None
+        table = _parse(lay, include, time_header, stream) if include else None
         stream.drain()  # no column, or a cell pyarrow refused: the rest hashed too
     if table is not None:
-        _from_table(table, lay, keep, names, time_header, out)
+        cols = {h: table.column(h) for h in include}
+        del table  # each column's chunks are released once it is converted
+        _from_columns(cols, lay, keep, names, time_header, out)
     elif include:
         _read_pandas(path, lay, keep, names, out, source=_budgeted(path, len(include)))
     return out
 
 
-def _from_table(table: pa.Table, lay: _Layout, keep: list[int], names: list[str], time_header: str | None,
-                out: RawTable) -> None:
-    """The columns of the parsed table into ``out`` (the date-time text of the time column
-    converted); each column's chunks are released once it is converted."""
+def _from_columns(cols: dict[str, pa.ChunkedArray], lay: _Layout, keep: list[int], names: list[str],
+                  time_header: str | None, out: RawTable) -> None:
+    """The parsed columns (by header, taken out of ``cols`` one by one) into ``out`` as numpy
+    (the date-time text of the time column converted)."""
     headers = lay.headers
-    cols = {headers[i]: table.column(headers[i]) for i in keep}
-    del table
     for i in keep:
         arr = cols.pop(headers[i])
         if headers[i] == time_header and not pa.types.is_floating(arr.type):
@@ -329,7 +329,7 @@ def _budgeted(path: str, n_cols: int) -> str | io.RawIOBase:
 BLOCK_SIZE = 1 << 20
 
 
-def _parse(path: str, lay: _Layout, include: list[str], time_header: str | None, stream: _Reader) -> pa.Table | None:
+def _parse(lay: _Layout, include: list[str], time_header: str | None, stream: _Reader) -> pa.Table | None:
     """pyarrow's multithreaded parse of the selected columns of the data rows (float64 given,
     not inferred, except for a date-time time column); None when a cell or a row does not fit
     (the caller falls back to the tolerant reader).  Quoted line breaks are looked for only
