@@ -141,7 +141,6 @@ def analyze(logs: str | os.PathLike[str] | SweepLog | Sequence[str | os.PathLike
         warnings.simplefilter("always", RigidWarning)
         with _stage(timings, "load", trim=False):
             loaded = [it if isinstance(it, SweepLog) else _load(it, rig, say) for it in items]
-        _release_loader_memory()
         _trim_heap()
         refuse_duplicates(loaded)
         n_load = len(caught)
@@ -342,16 +341,3 @@ def _trim_heap() -> None:
 
 
 _LIBC: Any = None
-
-
-def _release_loader_memory() -> None:
-    """Give back what the Parquet reader's allocator keeps after loading (its free blocks: on a
-    1-h 2 kHz log ~150 MiB that nothing else could use).  Does nothing when pyarrow was not used."""
-    import sys
-
-    pa = sys.modules.get("pyarrow")
-    if pa is not None:
-        try:
-            pa.default_memory_pool().release_unused()
-        except Exception:  # noqa: BLE001, S110 - an allocator without it: nothing to give back
-            pass

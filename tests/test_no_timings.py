@@ -42,13 +42,12 @@ SENTENCE_END = re.compile(r"(?<=[.;!?])\s+")
 # this set (the test then covers them too).  When the set was made, 5 sentences were flagged in
 # four of them: bench.py 1, estimate/_noise_kernels.py 2, io/_csv_blocks.py 1, io/_pages.py 1. ---
 PENDING_REWRITE: frozenset[str] = frozenset({
-    "identify/_welch.py", "identify/_lowpass.py", "identify/lockin.py", "io/_csv_kernel.py",
-    "io/_csv_blocks.py", "io/_pages.py", "estimate/_kernels.py", "estimate/_noise_kernels.py",
-    "report/_plot.py",
+    "identify/_welch.py", "identify/_lowpass.py", "identify/lockin.py",
+    "estimate/_kernels.py", "estimate/_noise_kernels.py",
     "identify/identify.py", "identify/params.py", "identify/spectra.py", "identify/_prep.py",
-    "identify/_spectra_peaks.py", "identify/_regress.py", "io/load.py", "io/_csv.py", "io/sweeplog.py",
-    "pipeline.py", "report/_figures.py", "report/html.py", "history/html.py", "__init__.py", "_lazy.py",
-    "_verbs.py", "_toml.py", "bench.py",
+    "identify/_spectra_peaks.py", "identify/_regress.py",
+    "__init__.py", "_lazy.py",
+    "_verbs.py", "_toml.py",
 })
 
 
