@@ -26,7 +26,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-__all__ = ["ParameterSpec", "PARAMETERS", "ALIASES", "spec_of", "report_name", "report_names", "known_columns"]
+__all__ = ["ParameterSpec", "PARAMETERS", "ALIASES", "spec_of", "report_name", "report_names", "known_columns",
+           "BULK_MODULUS_PLAUSIBLE_PA", "BULK_MODULUS_POSSIBLE_PA", "DRIFT_SPRINGS", "DRIFT_OIL", "DRIFT_OTHER"]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -66,6 +67,23 @@ class ParameterSpec:
         Part of the contract's parameter list (the others are extensions).
     reported : bool
         Reported by :func:`rigid.identify.identify` (False: accepted under ``[known]`` only).
+    non_negative : bool
+        Negative only through an error (a sign, a channel map): below zero beyond its standard
+        error it is a finding (:mod:`rigid.diagnose.faults`, :mod:`rigid.report.problems`).
+    plausible_range : (float, float) or None
+        SI range of a working rig's value; identification does not take a result outside it
+        (a pressure peak that would need a bulk modulus outside it is not the integrated mode).
+    possible_range : (float, float) or None
+        SI range outside which the value is a data problem (units, volumes), not a rig's.
+    hydraulic : bool
+        Rests on the oil columns (pressures, flows) rather than on the mechanics: left out
+        (null) where the sample rate does not resolve the integrated modes.
+    grows_with_wear : bool
+        Its growth is wear (leakage, friction, damping): the health words say "grew 2.1x".
+    drift_action : str
+        What to check when it drifted against a baseline (``{side}``: " of the left cylinder").
+    channel : str
+        The channel (2-DoF, left side) a finding on it points to.
     """
 
     name: str
@@ -82,6 +100,13 @@ class ParameterSpec:
     paramfile_key: Mapping[int, str] = field(default_factory=lambda: MappingProxyType({}))
     contract: bool = True
     reported: bool = True
+    non_negative: bool = False
+    plausible_range: tuple[float, float] | None = None
+    possible_range: tuple[float, float] | None = None
+    hydraulic: bool = False
+    grows_with_wear: bool = False
+    drift_action: str = ""
+    channel: str = ""
 
     def to_eng(self, value_si: float) -> float:
         """``value_si`` in :attr:`eng_unit`."""
@@ -96,10 +121,63 @@ def _p(name: str, unit: str, label: str, eng: tuple[str, float], relevance: floa
        side: str = "", dof: tuple[int, ...] = (1, 2), column: Mapping[int, str] | None = None,
        replay: str | None = None, paramfile: Mapping[int, str] | None = None, contract: bool = True,
        reported: bool = True) -> ParameterSpec:
+    family = _FAMILIES[quantity]
     return ParameterSpec(name=name, unit=unit, label=label, eng_unit=eng[0], eng_factor=eng[1], relevance=relevance,
                          quantity=quantity, side=side, dof=dof, regression_column=MappingProxyType(dict(column or {})),
                          replay_slot=replay, paramfile_key=MappingProxyType(dict(paramfile or {})),
-                         contract=contract, reported=reported)
+                         contract=contract, reported=reported, non_negative=family.non_negative,
+                         plausible_range=family.plausible_range, possible_range=family.possible_range,
+                         hydraulic=family.hydraulic, grows_with_wear=family.grows_with_wear,
+                         drift_action=family.drift_action, channel=family.channel)
+
+
+@dataclass(frozen=True, slots=True)
+class _Family:
+    """The properties every parameter of one quantity shares (both sides)."""
+
+    non_negative: bool = False
+    hydraulic: bool = False
+    grows_with_wear: bool = False
+    drift_action: str = ""
+    channel: str = ""
+    plausible_range: tuple[float, float] | None = None
+    possible_range: tuple[float, float] | None = None
+
+
+#: the effective bulk modulus of a working oil column [Pa]: mineral oils 1.4-1.8 GPa; hoses,
+#: entrained air and soft seals bring it down, rarely below a tenth of that
+BULK_MODULUS_PLAUSIBLE_PA = (1.0e8, 3.0e9)
+#: ... and of any hydraulic oil, aerated to stiff [Pa]: outside it the units or volumes are wrong
+BULK_MODULUS_POSSIBLE_PA = (1.0e7, 1.0e10)
+
+#: drift actions (what to check when a parameter or a mode frequency drifted against a baseline)
+DRIFT_SPRINGS = "check the spring pack (broken leaf, loose bolt) and the mold table for build-up (added mass)"
+DRIFT_OIL = "look for air in the oil (bleed the cylinders), the oil temperature and any changed hose"
+DRIFT_OTHER = "compare with the rig's maintenance log"
+_DRIFT_FRICTION = "check the guides, seals and lubrication{side}"
+_DRIFT_DAMPING = "check the spring-pack damping and the guides"
+
+_MECH = _Family(drift_action=DRIFT_SPRINGS, channel="z_left")
+_MECH_POSITIVE = _Family(non_negative=True, drift_action=DRIFT_SPRINGS, channel="z_left")
+_DAMPING = _Family(grows_with_wear=True, drift_action=_DRIFT_DAMPING)
+_BULK = _Family(non_negative=True, hydraulic=True, drift_action=DRIFT_OIL, channel="p_left_a",
+                plausible_range=BULK_MODULUS_PLAUSIBLE_PA, possible_range=BULK_MODULUS_POSSIBLE_PA)
+_FAMILIES: Mapping[str, _Family] = MappingProxyType({
+    "mass": _MECH_POSITIVE, "inertia": _MECH_POSITIVE,
+    "stiffness_heave": _MECH_POSITIVE, "stiffness_pitch": _MECH_POSITIVE,
+    "stiffness_coupling": _Family(drift_action=DRIFT_SPRINGS), "stiffness_spring": _Family(drift_action=DRIFT_SPRINGS),
+    "damping_heave": _DAMPING, "damping_pitch": _DAMPING, "damping_coupling": _DAMPING,
+    "friction_coulomb": _Family(non_negative=True, grows_with_wear=True, drift_action=_DRIFT_FRICTION,
+                                channel="p_left_a"),
+    "friction_viscous": _Family(grows_with_wear=True, drift_action=_DRIFT_FRICTION),
+    "bulk_modulus": _BULK, "bulk_modulus_side": _BULK,
+    "hydraulic_stiffness": _Family(non_negative=True, hydraulic=True, drift_action=DRIFT_OIL, channel="p_left_a"),
+    "leakage_internal": _Family(non_negative=True, hydraulic=True, grows_with_wear=True, channel="q_left_a",
+                                drift_action="check the piston seal{side}; internal leakage softens the oil column "
+                                "and lowers the integrated mode"),
+    "leakage_external": _Family(non_negative=True, hydraulic=True, grows_with_wear=True, channel="q_left_a",
+                                drift_action="look for oil escaping at the rod seal and the lines{side}"),
+})
 
 
 # relevance thresholds (docs/report.md section 5): leakage grows over months, +25 % is the first

@@ -27,6 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from rigid.io.faults import DataFault
+from rigid.parameters import PARAMETERS, spec_of
 
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -36,23 +37,19 @@ __all__ = ["check_results", "exclude_spans", "SAMPLES_PER_PERIOD", "NEG_STD", "H
 
 SAMPLES_PER_PERIOD = 5.0  #: fewest samples per period of an integrated mode for hydraulic numbers
 NEG_STD = 2.0  #: a non-negative parameter below -NEG_STD std is a finding, not a value
-#: parameters that come from the oil columns (widened to null at a too low sample rate)
-HYDRAULIC = ("bulk_modulus", "hydraulic_stiffness", "leakage_")
-#: parameters that cannot be negative, with the channels they are computed from
-NON_NEGATIVE = {"mass_kg": "z_left", "inertia_kgm2": "z_left", "stiffness_heave": "z_left", "stiffness_pitch": "z_left",
-                "bulk_modulus": "p_left_a",
-                "hydraulic_stiffness": "p_left_a", "leakage_": "q_left_a", "friction_coulomb": "p_left_a"}
+#: parameters that come from the oil columns (widened to null at a too low sample rate): the
+#: registry's ``hydraulic`` ones (report names, 2-DoF form)
+HYDRAULIC = tuple(n for n, s in PARAMETERS.items() if s.hydraulic)
+#: parameters that cannot be negative (the registry's ``non_negative``), with the channels they are computed from
+NON_NEGATIVE = {n: s.channel for n, s in PARAMETERS.items() if s.non_negative}
 
 
 def _channel_for(name: str, dof: int) -> str:
-    for prefix, ch in NON_NEGATIVE.items():
-        if name.startswith(prefix):
-            if "right" in name:
-                ch = ch.replace("left", "right")
-            if dof == 1:
-                ch = {"z_left": "z", "p_left_a": "p_a", "q_left_a": "q_a"}.get(ch, ch)
-            return ch
-    return ""
+    spec = spec_of(name)
+    if spec is None or not spec.non_negative:
+        return ""
+    ch = spec.channel.replace("left", "right") if spec.side == "right" else spec.channel
+    return {"z_left": "z", "p_left_a": "p_a", "q_left_a": "q_a"}.get(ch, ch) if dof == 1 else ch
 
 
 def _rate(modes: dict, params: dict, rate_hz: float, span: tuple[float, float], log: str
@@ -69,7 +66,8 @@ def _rate(modes: dict, params: dict, rate_hz: float, span: tuple[float, float], 
             if m.get("freq_hz") is not None:
                 m.update(freq_hz=None, freq_std_hz=None, damping_ratio=None, reason=why)
     for name, p in params.items():
-        if any(name.startswith(h) for h in HYDRAULIC) and isinstance(p, dict) and p.get("value") is not None:
+        spec = spec_of(name)
+        if spec is not None and spec.hydraulic and isinstance(p, dict) and p.get("value") is not None:
             p.update(value=None, std=None, reason=why)
     return [DataFault(kind="low_rate", channel="t", channels=("t",), t_start_s=span[0], t_end_s=span[1],
                       detail=why, action="the integrated modes and the hydraulic numbers are left out (null); "

@@ -11,11 +11,11 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
-from typing import Generic, TypeVar
+from typing import Any, Generic, TypeVar
 
 from rigid.identify.modal import IdentifiedMode
 
-__all__ = ["Modes", "ReadOnlyMap", "MODE_KINDS"]
+__all__ = ["Modes", "ReadOnlyMap", "CrossCheck", "MODE_KINDS"]
 
 #: the keys of :class:`Modes`, in report order
 MODE_KINDS = ("mechanical", "integrated")
@@ -45,7 +45,7 @@ class Modes(Mapping[str, tuple[IdentifiedMode, ...]]):
     def __len__(self) -> int:
         return len(MODE_KINDS)
 
-    def to_json(self) -> dict[str, list[dict]]:
+    def to_json(self) -> dict[str, list[dict[str, Any]]]:
         """``{"mechanical": [mode JSON, ...], "integrated": [...]}`` (the report's ``modes``)."""
         return {k: [m.to_json() for m in self[k]] for k in MODE_KINDS}
 
@@ -73,5 +73,48 @@ class ReadOnlyMap(Mapping[str, V], Generic[V]):
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self._data!r})"
 
-    def __reduce__(self) -> tuple:
+    def __reduce__(self) -> tuple[type[ReadOnlyMap[V]], tuple[dict[str, V]]]:
         return (type(self), (self._data,))
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CrossCheck:
+    """The 1st integrated (heave) mode from the continuity fit against the pressure peak.
+
+    ``peak_*``: the peak (a free ringing as its undamped column frequency), None without one;
+    ``continuity_*`` and ``z`` (the difference over the combined standard error): where the
+    flows are logged too; ``note``: the words when they disagree (``|z| >= 3``).
+    """
+
+    peak_hz: float | None = None
+    peak_std_hz: float | None = None
+    peak_log: str | None = None
+    continuity_hz: float | None = None
+    continuity_std_hz: float | None = None
+    z: float | None = None
+    note: str | None = None
+
+    @property
+    def difference_hz(self) -> float | None:
+        """Peak minus continuity [Hz]."""
+        if self.peak_hz is None or self.continuity_hz is None:
+            return None
+        return self.peak_hz - self.continuity_hz
+
+    @property
+    def agree(self) -> bool | None:
+        """Within 3 combined standard errors (None without both routes)."""
+        return None if self.z is None else abs(self.z) < 3
+
+    def to_json(self) -> dict[str, Any]:
+        """The determined entries by name (empty without a peak)."""
+        if self.peak_hz is None:
+            return {}
+        d: dict[str, Any] = {}
+        if self.continuity_hz is not None:
+            d.update(integrated_from_continuity_hz=self.continuity_hz,
+                     integrated_from_continuity_std_hz=self.continuity_std_hz)
+        d.update(integrated_peak_hz=self.peak_hz, integrated_peak_std_hz=self.peak_std_hz, peak_log=self.peak_log)
+        if self.continuity_hz is not None:
+            d.update(difference_hz=self.difference_hz, z=self.z, agree=self.agree)
+        return d

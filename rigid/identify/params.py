@@ -3,17 +3,23 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rigid.identify._prep import Geometry
 from rigid.identify.mechanics import MechanicsFit
 from rigid.model import hydraulic_stiffness
-from rigid.parameters import PARAMETERS, ParameterSpec, report_name
+from rigid.parameters import PARAMETERS, ParameterSpec, report_name, spec_of
 
-__all__ = ["ParameterEstimate", "parameter_table", "spring_side_table", "with_spring_sides", "SPRING_SIDE_NAMES"]
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.identify.hydraulics import SideHydraulics
+    from rigid.identify.oil_column import OilColumn
+
+__all__ = ["ParameterEstimate", "parameter_table", "physical_friction", "spring_side_table", "with_spring_sides",
+           "SPRING_SIDE_NAMES"]
 
 VISCOUS_REASON = ("not separable from the spring-pack damping: both are forces proportional to velocity, so the "
                   "equation of motion sees only their sum (damping_heave_Ns_per_m); give the spring damping "
@@ -33,11 +39,11 @@ class ParameterEstimate:
     reason: str | None = None
     method: str = ""
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         def clean(x: float | None) -> float | None:
             return None if x is None or not math.isfinite(x) else float(x)
 
-        d: dict = {"value": clean(self.value), "std": clean(self.std), "unit": self.unit}
+        d: dict[str, Any] = {"value": clean(self.value), "std": clean(self.std), "unit": self.unit}
         if d["value"] is None:
             d["std"] = None
             d["reason"] = self.reason or "not determined"
@@ -78,50 +84,46 @@ class _Inputs:
     """What the parameters are computed from (one identification)."""
 
     mech: MechanicsFit
-    hyd: dict
+    hyd: Mapping[str, SideHydraulics]
     geo: Geometry
-    modes: dict
-    cross: dict
+    column: OilColumn
     has_flows: bool
     volumes: bool
 
 
-def _viscous(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> ParameterEstimate:
-    return ParameterEstimate(name=name, value=None, std=None, unit=spec.unit, reason=VISCOUS_REASON)
+def _null(spec: ParameterSpec, name: str, reason: str) -> ParameterEstimate:
+    return ParameterEstimate(name=name, value=None, std=None, unit=spec.unit, reason=reason)
 
 
-def _bulk_modulus(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> ParameterEstimate:
-    """Continuity fit per side (inverse-variance mean), else from the spectral peak."""
-    beta_method = next((m.method for m in x.modes["integrated"] if m.freq_hz is not None), "")
-    if x.hyd:
-        vals = [(h.bulk_modulus_Pa, h.bulk_modulus_std_Pa) for h in x.hyd.values()]
-        w = np.array([1 / s**2 if s and s > 0 else 0.0 for _, s in vals])
-        if w.sum() > 0:
-            b = float(np.sum(w * np.array([v for v, _ in vals])) / w.sum())
-            bs = float(1 / np.sqrt(w.sum()))
-            spread = np.std([v for v, _ in vals]) if len(vals) > 1 else 0.0
-            bs = float(np.hypot(bs, spread / np.sqrt(len(vals))))  # sides that differ widen the error
-            return ParameterEstimate(name=name, value=b, std=bs, unit=spec.unit, method="continuity least squares")
-    elif "bulk_modulus_from_peak_Pa" in x.cross:
-        # the beta whose 1st integrated (heave) frequency, with the identified mechanics, is the
-        # pressure-spectrum peak (identify._modes); one beta for both sides
-        return ParameterEstimate(
-            name=name, value=float(x.cross["bulk_modulus_from_peak_Pa"]),
-            std=float(x.cross["bulk_modulus_from_peak_std_Pa"]), unit=spec.unit,
-            method=str(x.cross.get("bulk_modulus_from_peak_method", beta_method)))
-    return ParameterEstimate(
-        name=name, value=None, std=None, unit=spec.unit,
-        reason=("no flow channels and no integrated-mode peak in the pressure spectra" if x.volumes
-                else "the rig file gives no chamber volume (chamber_volume_m3)"))
+def _viscous(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict[str, ParameterEstimate]
+             ) -> ParameterEstimate:
+    return _null(spec, name, VISCOUS_REASON)
 
 
-def _hydraulic_stiffness(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> ParameterEstimate:
+def _bulk_modulus(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict[str, ParameterEstimate]
+                  ) -> ParameterEstimate:
+    """The oil column's (:class:`~rigid.identify.oil_column.OilColumn`): the continuity fit's
+    inverse-variance mean over the sides, else the pressure peak's (one beta for both sides)."""
+    c = x.column
+    if c.reason is not None:
+        return _null(spec, name, c.reason)
+    if c.bulk_modulus_Pa is not None and c.bulk_modulus_std_Pa is not None:
+        return ParameterEstimate(name=name, value=c.bulk_modulus_Pa, std=c.bulk_modulus_std_Pa, unit=spec.unit,
+                                 method=c.parameter_method)
+    return _null(spec, name, "no flow channels and no integrated-mode peak in the pressure spectra" if x.volumes
+                 else "the rig file gives no chamber volume (chamber_volume_m3)")
+
+
+def _hydraulic_stiffness(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict[str, ParameterEstimate]
+                         ) -> ParameterEstimate:
     """k_h = 2 beta A^2 / V0 of one side, beta from that side's continuity fit or the common one."""
+    if x.column.reason is not None:
+        return _null(spec, name, x.column.reason)
     geo = x.geo
     area = geo.area_left_m2 if side == "left" else geo.area_right_m2
     v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
     beta = P["bulk_modulus_Pa"]
-    if side in x.hyd and v0:
+    if side in x.hyd and v0 and area:
         h = x.hyd[side]
         k, ks = hydraulic_stiffness(h.bulk_modulus_Pa, area, v0), hydraulic_stiffness(h.bulk_modulus_std_Pa, area, v0)
         return ParameterEstimate(name=name, value=k, std=ks, unit=spec.unit, method="2 beta A^2 / V0")
@@ -133,7 +135,8 @@ def _hydraulic_stiffness(spec: ParameterSpec, name: str, side: str, x: _Inputs, 
                              reason=beta.reason or "bulk modulus from the spectral peak only")
 
 
-def _leakage(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> ParameterEstimate:
+def _leakage(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict[str, ParameterEstimate]
+             ) -> ParameterEstimate:
     col = {"leakage_internal": "c_int", "leakage_external": "c_ext"}[spec.quantity]
     if side not in x.hyd:
         return ParameterEstimate(name=name, value=None, std=None, unit=spec.unit,
@@ -147,27 +150,33 @@ def _leakage(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> 
     return ParameterEstimate(name=name, value=v, std=sd, unit=spec.unit, reason=note, method="continuity least squares")
 
 
-def _bulk_modulus_side(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict) -> ParameterEstimate | None:
+def _bulk_modulus_side(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict[str, ParameterEstimate]
+                       ) -> ParameterEstimate | None:
     if side not in x.hyd:
         return None  # an extension: absent rather than null
+    if x.column.reason is not None:
+        return _null(spec, name, x.column.reason)
     h = x.hyd[side]
     return ParameterEstimate(name=name, value=h.bulk_modulus_Pa, std=h.bulk_modulus_std_Pa, unit=spec.unit,
                              method="continuity least squares")
 
 
 #: quantity -> how a parameter without a regression column is computed
-_COMPUTED: dict[str, Callable[[ParameterSpec, str, str, _Inputs, dict], ParameterEstimate | None]] = {
+_COMPUTED: dict[str, Callable[[ParameterSpec, str, str, _Inputs, dict[str, ParameterEstimate]],
+                               ParameterEstimate | None]] = {
     "friction_viscous": _viscous, "bulk_modulus": _bulk_modulus, "hydraulic_stiffness": _hydraulic_stiffness,
     "leakage_internal": _leakage, "leakage_external": _leakage, "bulk_modulus_side": _bulk_modulus_side,
 }
 
 
-def parameter_table(mech: MechanicsFit, hyd: dict, geo: Geometry, modes: dict, cross: dict, *,
+def parameter_table(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], geo: Geometry, column: OilColumn, *,
                     has_flows: bool, volumes: bool) -> dict[str, ParameterEstimate]:
     """All parameters of the report, in the registry's order (:data:`rigid.parameters.PARAMETERS`:
     the contract's first, extensions after).  A parameter with a regression column is read from
-    the equation-of-motion fit; the others are computed by the function of their quantity."""
-    x = _Inputs(mech, hyd, geo, modes, cross, has_flows, volumes)
+    the equation-of-motion fit; the others are computed by the function of their quantity (the
+    bulk modulus and the hydraulic stiffnesses from ``column``, null with its reason where it is
+    not determined)."""
+    x = _Inputs(mech, hyd, geo, column, has_flows, volumes)
     P: dict[str, ParameterEstimate] = {}
     for spec in PARAMETERS.values():
         if geo.dof not in spec.dof or not spec.reported:
@@ -181,6 +190,23 @@ def parameter_table(mech: MechanicsFit, hyd: dict, geo: Geometry, modes: dict, c
         if est is not None:
             P[name] = est
     return P
+
+
+def physical_friction(params: Mapping[str, ParameterEstimate]) -> tuple[dict[str, ParameterEstimate], list[str]]:
+    """A Coulomb friction below zero by more than 3 standard errors is not a friction: null
+    with the reason (and a note), never a number."""
+    out, notes = dict(params), []
+    for name, p in params.items():
+        spec = spec_of(name)
+        if spec is None or spec.quantity != "friction_coulomb" or p.value is None or p.std is None:
+            continue
+        if p.value + 3.0 * p.std < 0.0:
+            why = (f"the fit gives a negative Coulomb friction ({p.value:.3g} +- {p.std:.2g} N): the log shows no "
+                   "friction of the tanh(v / v_s) kind (none at all, or force errors such as a nonlinear spring "
+                   "or a load-cell offset that moves with the stroke); not reported")
+            out[name] = replace(p, value=None, std=None, reason=why, method="")
+            notes.append(f"{name}: {why}")
+    return out, notes
 
 
 #: per-side spring-pack stiffness (2-DoF rigs whose rig file gives the spring arms)
@@ -237,8 +263,6 @@ def spring_side_table(mech: MechanicsFit, arms: tuple[float | None, float | None
 
 def with_spring_sides(idn, rig):  # noqa: ANN001, ANN201 - Identification, RigDescription
     """``idn`` with :func:`spring_side_table` added to its parameters (2-DoF only)."""
-    from dataclasses import replace
-
     if idn.dof != 2:
         return idn
     arms = (getattr(rig, "l_s_left_m", None), getattr(rig, "l_s_right_m", None)) if rig is not None else (None, None)

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from rigid.parameters import DRIFT_OIL, DRIFT_OTHER, DRIFT_SPRINGS, spec_of
 from rigid.report._ids import SCHEMA_ID
 from rigid.report._names import label_of, mode_names, relevance_of
 from rigid.report._sanitize import finite_or_none
@@ -24,7 +25,6 @@ __all__ = ["compare_health", "load_report", "refused_health", "same_rig", "drift
 
 #: |z| above which a change is statistically significant
 Z_SIGNIFICANT = 3.0
-_GROWS = ("leakage", "friction", "damping")  # quantities whose growth is wear
 
 
 def load_report(path: str | Path) -> dict[str, Any]:
@@ -99,7 +99,8 @@ def _words(name: str, c: Mapping[str, Any]) -> str:
         return f"{label} moved {100 * (ratio - 1):+.1f} % ({a:.3f} -> {b:.3f} Hz, {zs})"
     if ratio is None:
         return f"{label} changed from {a:.4g} to {b:.4g} {unit} ({zs})"
-    if name.startswith(_GROWS):
+    spec = spec_of(name)
+    if spec is not None and spec.grows_with_wear:
         if ratio >= 1.5:
             what = f"grew {ratio:.1f}x"
         elif ratio <= 1 / 1.5:
@@ -170,21 +171,17 @@ def _band_flags(rep: Mapping[str, Any], base: Mapping[str, Any]) -> list[str]:
 
 
 def drift_action(name: str) -> str:
-    """What to check when ``name`` (a parameter or mode name of the report) drifted."""
+    """What to check when ``name`` (a parameter or mode name of the report) drifted: the
+    registry's :attr:`~rigid.parameters.ParameterSpec.drift_action`; a mechanical mode's is the
+    springs', an integrated mode's the oil's."""
     side = next((f" of the {x} cylinder" for x in ("left", "right") if f"_{x}" in name), "")
-    if name.startswith("leakage_internal"):
-        return f"check the piston seal{side}; internal leakage softens the oil column and lowers the integrated mode"
-    if name.startswith("leakage_external"):
-        return f"look for oil escaping at the rod seal and the lines{side}"
-    if name.startswith("friction"):
-        return f"check the guides, seals and lubrication{side}"
-    if name.startswith(("mechanical_", "stiffness", "mass", "inertia")):
-        return ("check the spring pack (broken leaf, loose bolt) and the mold table for build-up (added mass)")
-    if name.startswith(("integrated_", "bulk_modulus", "hydraulic_stiffness")):
-        return "look for air in the oil (bleed the cylinders), the oil temperature and any changed hose"
-    if name.startswith("damping"):
-        return "check the spring-pack damping and the guides"
-    return "compare with the rig's maintenance log"
+    spec = spec_of(name)
+    if spec is not None and spec.drift_action:
+        return spec.drift_action.format(side=side)
+    family = name.split("_", 1)[0]
+    if family in ("mechanical", "integrated"):
+        return DRIFT_SPRINGS if family == "mechanical" else DRIFT_OIL
+    return DRIFT_OTHER
 
 
 def _band_action(text: str) -> str:

@@ -20,6 +20,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from rigid.parameters import BULK_MODULUS_POSSIBLE_PA, spec_of
+
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.io.sweeplog import SweepLog
 
@@ -41,15 +43,13 @@ FLOW_PEAK_MAX_M3_PER_S = 1.0
 SAMPLES_PER_CYCLE_MIN = 10.0
 #: a mold and its table weigh tonnes; below this the forces or the units are wrong [kg]
 MASS_MIN_KG = 1.0
-#: the effective bulk modulus of hydraulic oil, aerated to stiff [Pa]
-BULK_MODULUS_RANGE_PA = (1e7, 1e10)
+#: the effective bulk modulus of hydraulic oil, aerated to stiff [Pa] (the registry's possible range)
+BULK_MODULUS_RANGE_PA = BULK_MODULUS_POSSIBLE_PA
 #: an identified mode above this fraction of the sample rate cannot be trusted
 MODE_RATE_FRACTION_MAX = 0.25
 #: "beyond its error": this many standard errors
 Z_BEYOND = 3.0
 
-#: identified quantities that cannot be negative (the coupling stiffness can)
-_NON_NEGATIVE = ("leakage", "friction_coulomb", "stiffness_heave", "stiffness_pitch")
 _UNIT_FIX = "declare the channel's unit in the file's header (e.g. {ch} [{u}]) or in the rig file's [units] table"
 
 
@@ -148,18 +148,22 @@ def _param_problems(params: Mapping[str, Mapping[str, Any]], name: str) -> list[
         v, s = p.get("value"), p.get("std")
         if v is None:
             continue
+        spec = spec_of(n)
+        if spec is None:
+            continue
         shown = f"{label_of(n)} = {value_std_text(v, s)} {p.get('unit', '')}".rstrip()
-        if n.startswith(("mass", "inertia")) and v <= 0:
+        possible = spec.possible_range
+        if spec.quantity in ("mass", "inertia") and v <= 0:
             out.append(_problem("physics", name, None, f"{shown}: the mass matrix is not positive definite",
                                 "check the sign of the pressures (chambers A and B swapped?) and the piston areas"))
-        elif n.startswith("mass") and _beyond_below(p, MASS_MIN_KG):
+        elif spec.quantity == "mass" and _beyond_below(p, MASS_MIN_KG):
             out.append(_problem("physics", name, None, f"{shown}: a mass of grams, not a mold (pressures in bar read "
                                 "as pascal? displacements in mm read as metres?)", "check the units of every channel"))
-        elif n.startswith("bulk_modulus") and (_beyond_below(p, BULK_MODULUS_RANGE_PA[0])
-                                               or v - Z_BEYOND * (s or 0.0) > BULK_MODULUS_RANGE_PA[1]):
+        elif possible is not None and (_beyond_below(p, possible[0]) or v - Z_BEYOND * (s or 0.0) > possible[1]):
             out.append(_problem("physics", name, None, f"{shown}: no hydraulic oil has this bulk modulus "
                                 "(0.1 kbar to 100 kbar)", "check the pressure and flow units and the chamber volumes"))
-        elif n.startswith(_NON_NEGATIVE) and _beyond_below(p, 0.0):
+        elif spec.non_negative and spec.quantity != "hydraulic_stiffness" and _beyond_below(p, 0.0):
+            # (a hydraulic stiffness is its bulk modulus's: judged there)
             out.append(_problem("physics", name, None, f"{shown}: negative beyond its standard error",
                                 "check the chamber assignment (A/B), the sign of the flows and the piston areas"))
     return out

@@ -17,7 +17,8 @@ import pytest
 from _identify_truth import compare, make_log, plant_1dof, truth_modes
 from rigid.identify import ParameterEstimate, identify
 from rigid.identify._forced import excitation_steps, harmonic_free, is_harmonic
-from rigid.identify.identify import _peak, _physical_friction
+from rigid.identify.params import physical_friction
+from rigid.identify.pressure_peak import find_peak
 from rigid.model import FixedSine, Friction, LinearChirp, SensorNoise, SteppedSine, get_preset
 
 K_STD = 3.0
@@ -149,8 +150,9 @@ def test_only_forced_lines_give_no_integrated_mode(stepped) -> None:  # noqa: AN
     quiet = {n: float(np.mean(log.channel(n))) + 1e3 * rng.standard_normal(log.t.size)
              for n in ("p_left_a", "p_left_b", "p_right_a", "p_right_b")}
     quiet["p_left_b"] = quiet["p_left_b"] + comb
-    peak, why = _peak(_with_channels(log, **quiet), (1.0, 7.0))
-    assert peak is None and "harmonics" in why and "step frequencies" in why
+    found = find_peak(_with_channels(log, **quiet), (1.0, 7.0))
+    assert found.peak is None and found.why is not None
+    assert "harmonics" in found.why and "step frequencies" in found.why
 
 
 def test_one_frequency_gives_friction_not_stiffness_and_mass() -> None:
@@ -171,10 +173,10 @@ def test_one_frequency_gives_friction_not_stiffness_and_mass() -> None:
 def test_negative_coulomb_friction_is_a_finding_not_a_number() -> None:
     neg = ParameterEstimate(name="friction_coulomb_N", value=-3.2e-4, std=1e-5, unit="N")
     small = ParameterEstimate(name="friction_coulomb_N", value=-1e-5, std=1e-5, unit="N")
-    out, notes = _physical_friction({"friction_coulomb_N": neg, "x": small})
+    out, notes = physical_friction({"friction_coulomb_N": neg, "x": small})
     assert out["friction_coulomb_N"].value is None and "negative" in out["friction_coulomb_N"].reason
     assert out["x"] is small and len(notes) == 1
-    out, _ = _physical_friction({"friction_coulomb_N": small})
+    out, _ = physical_friction({"friction_coulomb_N": small})
     assert out["friction_coulomb_N"].value == -1e-5  # within its error of zero: kept
 
 

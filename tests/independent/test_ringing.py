@@ -12,7 +12,7 @@ import pytest
 
 from rigid.identify._forced import Step
 from rigid.identify._prep import Geometry
-from rigid.identify.identify import _column_of_pole, _stroke_factor
+from rigid.identify.oil_column import column_of_pole, stroke_factor
 from rigid.identify.ringing import (
     MAX_RING_SPREAD,
     MIN_RINGINGS,
@@ -126,12 +126,12 @@ def test_column_of_pole_inverts_the_leaky_column() -> None:
     sp = complex(roots[np.argmax(roots.imag)])
     mv = SimpleNamespace(p=None, C=np.array([[c]]),
                          model=SimpleNamespace(mechanical=lambda _p: (np.array([[m]]), np.array([[k]]))))
-    assert _column_of_pole(mv, sp) == pytest.approx(math.sqrt((k + kh) / m) / (2 * math.pi), rel=1e-9)
+    assert column_of_pole(mv, sp) == pytest.approx(math.sqrt((k + kh) / m) / (2 * math.pi), rel=1e-9)
     assert abs(sp.imag) / (2 * math.pi) < math.sqrt((k + kh) / m) / (2 * math.pi)  # the leak softens it
     # an undamped ringing on damped mechanics would need a negative leak: taken without one
-    assert _column_of_pole(mv, complex(0.0, sp.imag)) == pytest.approx(sp.imag / (2 * math.pi), rel=1e-12)
+    assert column_of_pole(mv, complex(0.0, sp.imag)) == pytest.approx(sp.imag / (2 * math.pi), rel=1e-12)
     # a ringing below the mechanical mode is no column
-    assert _column_of_pole(mv, complex(-1.0, 2 * math.pi * 2.0)) is None
+    assert column_of_pole(mv, complex(-1.0, 2 * math.pi * 2.0)) is None
 
 
 def _leaky_poles(m: float, c: float, k: float, kh: float, leaks: list[float]) -> list[complex]:
@@ -145,7 +145,8 @@ def _leaky_poles(m: float, c: float, k: float, kh: float, leaks: list[float]) ->
 def test_ringings_with_leaks_that_differ_give_one_column_and_unphysical_ones_none() -> None:
     """Ringings whose leak grows from step to step (the valve opens wider) all give the same
     column frequency; poles no leaky column makes give no beta, with the reason."""
-    from rigid.identify.identify import IntegratedPeak, _peak_beta, _ringing_column_hz
+    from rigid.identify.oil_column import peak_beta, ringing_column_hz
+    from rigid.identify.pressure_peak import IntegratedPeak
 
     m, c, k, kh = 12000.0, 9800.0, 2.98e6, 1.04e9
     mv = SimpleNamespace(p=None, C=np.array([[c]]),
@@ -159,15 +160,16 @@ def test_ringings_with_leaks_that_differ_give_one_column_and_unphysical_ones_non
                               prominence_db=float("nan"), ringings=(rings, rings))
 
     good = peak(_leaky_poles(m, c, k, kh, [20.0, 40.0, 60.0, 80.0, 100.0, 120.0]))
-    f_t, std = _ringing_column_hz(mv, good)
+    f_t, std = ringing_column_hz(mv, good)
     truth = math.sqrt((k + kh) / m) / (2 * math.pi)
     assert f_t == pytest.approx(truth, rel=1e-9)
     corrections = [truth - r.fit.freq_hz for r in good.ringings[0]]
     assert std == pytest.approx(float(np.median(corrections)), rel=1e-6)  # the leak correction
     bad = peak([complex(-1.0, 2 * math.pi * (2.0 + 0.01 * i)) for i in range(6)])  # below the mechanical mode
-    assert _ringing_column_hz(mv, bad) is None
-    betas, _, _, why = _peak_beta(mv, bad, ("left",))
-    assert betas == {} and "free ringing" in why and "cannot be an integrated mode" in why
+    assert ringing_column_hz(mv, bad) is None
+    pb = peak_beta(mv, bad)
+    assert pb.beta is None and pb.reason is not None
+    assert "free ringing" in pb.reason and "cannot be an integrated mode" in pb.reason
 
 
 def test_columns_are_taken_back_to_mid_stroke() -> None:
@@ -176,11 +178,11 @@ def test_columns_are_taken_back_to_mid_stroke() -> None:
     a, v = 0.0159, 1.2e-3
     geo1 = Geometry(dof=1, arm_left_m=0.0, arm_right_m=0.0, area_left_m2=a, area_right_m2=None, volume_left_m3=v,
                     volume_right_m3=None, arms_given=False)
-    assert _stroke_factor(geo1, 0.006) == pytest.approx(1 - (a * 0.006 / v) ** 2, rel=1e-12)
-    assert _stroke_factor(geo1, -0.006) == _stroke_factor(geo1, 0.006) and _stroke_factor(geo1, 0.0) == 1.0
+    assert stroke_factor(geo1, 0.006) == pytest.approx(1 - (a * 0.006 / v) ** 2, rel=1e-12)
+    assert stroke_factor(geo1, -0.006) == stroke_factor(geo1, 0.006) and stroke_factor(geo1, 0.0) == 1.0
     geo2 = Geometry(dof=2, arm_left_m=1.25, arm_right_m=1.15, area_left_m2=a, area_right_m2=a, volume_left_m3=v,
                     volume_right_m3=None, arms_given=True)
-    assert _stroke_factor(geo2, 0.006) == 1.0 and _stroke_factor(None, 0.006) == 1.0
+    assert stroke_factor(geo2, 0.006) == 1.0 and stroke_factor(None, 0.006) == 1.0
 
 
 def test_average_cycle_harmonics_are_the_least_squares_ones() -> None:

@@ -1,0 +1,215 @@
+"""The 1st integrated mode seen in the chamber pressures: a spectral peak of their summed
+differences that is not a forced line, or the oil column's free ringing after the friction
+reversals of a stepped sine (:func:`find_peak`).  Without flow channels it is the only route
+to the bulk modulus (:mod:`rigid.identify.oil_column`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from rigid.identify.ringing import Ringing
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.identify._forced import Step
+    from rigid.io import SweepLog
+
+__all__ = ["IntegratedPeak", "PeakSearch", "find_peak", "has_pressures", "pooled_sets", "PRESSURES", "NO_PRESSURES"]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: chamber pressure channels of a 2-DoF and of a 1-DoF log
+PRESSURES = {2: ("p_left_a", "p_left_b", "p_right_a", "p_right_b"), 1: ("p_a", "p_b")}
+NO_PRESSURES = ("no chamber pressures in the log ({}): without them there is no oil column to identify "
+                "(no bulk modulus, no hydraulic stiffness, no integrated mode)")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class IntegratedPeak:
+    """The 1st integrated mode as a spectral peak of the summed pressure differences, or as
+    their free ringing after the friction reversals of a stepped sine.
+
+    ``ringings``: for a ringing, the resolved ringings of each way of fitting them (background
+    model, window start; :mod:`rigid.identify.ringing`; ``freq_hz`` is then their damped
+    frequency, ``prominence_db`` NaN); empty for a spectral peak.
+    """
+
+    log: str
+    freq_hz: float
+    freq_std_hz: float
+    prominence_db: float
+    damping_ratio: float | None = None
+    ringings: tuple[tuple[Ringing, ...], ...] = ()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PeakSearch:
+    """What one log's pressures give: the peak, or why there is none (``no_pressures``: the log
+    has no chamber pressures at all)."""
+
+    peak: IntegratedPeak | None = None
+    why: str | None = None
+    no_pressures: bool = False
+
+
+class _Peak(Protocol):
+    freq_hz: float
+    freq_std_hz: float
+    prominence_db: float
+    damping_ratio: float | None
+
+
+def has_pressures(log: SweepLog) -> bool:
+    """Whether every chamber pressure of the log's kind is present."""
+    return all(log.has(n) for n in PRESSURES[log.dof])
+
+
+def _pressure_sum(log: SweepLog) -> FloatArray:
+    """The summed pressure differences P_B - P_A of the cylinders (the oil columns' signal)."""
+    if log.dof == 2:
+        return np.asarray(log.channel("p_left_b") - log.channel("p_left_a") + log.channel("p_right_b")
+                          - log.channel("p_right_a"), dtype=float)
+    return np.asarray(log.channel("p_b") - log.channel("p_a"), dtype=float)
+
+
+def _to_peak(log: SweepLog, peaks: list[_Peak]) -> IntegratedPeak:
+    p = min(peaks[:3], key=lambda p: p.freq_hz)  # the lowest prominent peak: the 1st integrated mode
+    return IntegratedPeak(log=log.name, freq_hz=p.freq_hz, freq_std_hz=p.freq_std_hz, prominence_db=p.prominence_db,
+                          damping_ratio=p.damping_ratio)
+
+
+def _peak_of_steps(log: SweepLog, y: FloatArray, steps: list[Step], reference: FloatArray,
+                   f_exc: tuple[float, float], f_min: float, f_max: float) -> PeakSearch:
+    """The resonance peak of a stepped-sine (or fixed-frequency) log: every harmonic of each
+    step removed first, so that no forced line can be taken for it."""
+    from rigid.identify._forced import STEP_TRIM_S, harmonic_free
+    from rigid.identify.spectra import spectral_peaks
+
+    rate = log.rate_hz
+    r = harmonic_free(y, reference, steps, rate, f_max)
+    kept = [s.stop - s.start - 2 * int(round(STEP_TRIM_S * rate)) for s in steps]
+    nps = int(min(2.0 * rate, max(min(k for k in kept if k > 0) if any(k > 0 for k in kept) else 0, 0.5 * rate)))
+    freqs = sorted({round(s.freq_hz, 3) for s in steps})
+    what = (f"{len(freqs)} step frequencies ({freqs[0]:g}-{freqs[-1]:g} Hz)" if len(freqs) > 1
+            else f"the excitation frequency {freqs[0]:g} Hz")
+    why = (f"the lines of the pressure spectrum above {f_min:.3g} Hz are harmonics of {what} (forced lines); "
+           "once they are removed no resonance remains: log the entrance flows (continuity fit) or sweep "
+           "as a chirp")
+    peaks = (spectral_peaks(r, rate, f_exc_hz=f_exc, n_harmonics=1, f_min_hz=f_min, f_max_hz=f_max, nperseg=nps)
+             if r.size >= 4 * nps else [])
+    ring = _ringing_peak(log, y, steps, reference, f_min, f_max)
+    if peaks and ring is not None:
+        return PeakSearch(peak=_better_of(_to_peak(log, peaks), ring))
+    if peaks or ring is not None:
+        return PeakSearch(peak=_to_peak(log, peaks) if peaks else ring)
+    return PeakSearch(why=why.replace("no resonance remains", "no resonance remains and no free ringing after the "
+                                      "reversals is resolved"))
+
+
+def _better_of(spectral: IntegratedPeak, ring: IntegratedPeak) -> IntegratedPeak:
+    """Of a stepped sine's two routes to the integrated mode (a peak of the harmonic-free
+    residual's spectrum, the free ringing of each step's average cycle) the one with the smaller
+    error; where they disagree beyond 3 combined standard errors, its error is widened by half
+    their difference."""
+    best, other = (ring, spectral) if ring.freq_std_hz <= spectral.freq_std_hz else (spectral, ring)
+    gap = abs(best.freq_hz - other.freq_hz)
+    if gap > 3.0 * math.hypot(best.freq_std_hz, other.freq_std_hz):
+        best = replace(best, freq_std_hz=math.hypot(best.freq_std_hz, 0.5 * gap))
+    return best
+
+
+def _ringing_peak(log: SweepLog, y: FloatArray, steps: list[Step], reference: FloatArray, f_min: float,
+                  f_max: float) -> IntegratedPeak | None:
+    """The oil column's free ringing after the friction reversals of each step, with both
+    background models of the fit and two window starts (:func:`rigid.identify.ringing.step_ringings`),
+    or None when one of them leaves too few agreeing ringings."""
+    from rigid.identify.ringing import RING_DELAY_LATE_S, RING_DELAY_S, pooled_ringing, ringings_by_way
+
+    z = 0.5 * (log.channel("z_left") + log.channel("z_right")) if log.dof == 2 else log.channel("z")
+    ways = [(forced, delay) for forced in (False, True) for delay in (RING_DELAY_S, RING_DELAY_LATE_S)]
+    sets = tuple(tuple(r) for r in ringings_by_way(y, z, reference, steps, log.rate_hz, (f_min, f_max), ways))
+    if any(pooled_ringing(r) is None for r in sets):
+        return None
+    f, std, zeta = pooled_sets(sets)
+    return IntegratedPeak(log=log.name, freq_hz=f, freq_std_hz=std, prominence_db=float("nan"),
+                          damping_ratio=zeta, ringings=sets)
+
+
+def pooled_sets(sets: tuple[tuple[Ringing, ...], ...]) -> tuple[float, float, float]:
+    """(damped frequency, std, damping ratio) of ringings fitted several ways (background
+    models, window starts): the mean of the pooled values, the largest pooled std and half
+    their spread combined."""
+    from rigid.identify.ringing import pooled_ringing
+
+    pooled = [pooled_ringing(r) for r in sets]
+    ok = [p for p in pooled if p is not None]
+    f = [p[0] for p in ok]
+    std = math.hypot(max(p[1] for p in ok), 0.5 * (max(f) - min(f)))
+    return float(np.mean(f)), std, float(np.mean([p[2] for p in ok]))
+
+
+def find_peak(log: SweepLog, f_exc: tuple[float, float], command_steps: tuple[Step, ...] | None = None
+              ) -> PeakSearch:
+    """The 1st integrated mode as a pressure-spectrum peak that is not a forced line, or the reason
+    (``command_steps``: the command's steps when the preparation has found them already)."""
+    from rigid.identify._forced import excitation_period, excitation_steps, forced_line
+    from rigid.identify.spectra import spectral_peaks
+
+    if not has_pressures(log):
+        return PeakSearch(why=NO_PRESSURES.format(", ".join(PRESSURES[log.dof])), no_pressures=True)
+    y = _pressure_sum(log)
+    if y.size < 4 * log.rate_hz:
+        return PeakSearch(why="the log is shorter than 4 s: too short for a pressure spectrum")
+    lo, hi = f_exc
+    f_min, f_max = max(3.2 * hi, 10.0), 0.45 * log.rate_hz
+    cmd = log.command("left") if log.dof == 2 else log.command()
+    if command_steps is not None:
+        steps = list(command_steps)
+    else:
+        steps = excitation_steps(cmd, log.rate_hz)[0] if cmd is not None else []
+    if steps and cmd is not None:
+        return _peak_of_steps(log, y, steps, cmd, (lo, hi), f_min, f_max)
+    period = excitation_period(cmd, log.rate_hz) if cmd is not None else None
+    if period is not None:
+        # a periodic excitation's response is periodic: its spectrum is lines on the 1/T grid
+        # (harmonics and intermodulation of every frequency it holds), finer than the spectral
+        # resolution; no peak can be told apart from a forced line
+        return PeakSearch(why=(
+            f"the excitation repeats every {period:.3g} s (a multisine): its pressure spectrum consists of "
+            f"forced lines on a {1 / period:.3g} Hz grid (harmonics and intermodulation of every frequency "
+            "it holds), and no peak can be told apart from them: log the entrance flows (continuity fit) "
+            "or sweep as a chirp"))
+    peaks = spectral_peaks(y, log.rate_hz, f_exc_hz=(lo, hi), n_harmonics=3, f_min_hz=f_min, f_max_hz=f_max)
+    if not peaks:
+        return PeakSearch(why="no clear integrated-mode peak in the pressure spectra")
+    f_inst = _excitation_frequency(cmd, log.rate_hz)
+    why: list[str] = []
+    kept: list[_Peak] = []
+    for p in peaks[:3]:
+        w = forced_line(y, f_inst, log.rate_hz, p.freq_hz, p.damping_ratio)
+        if w:
+            why.append(w)
+        else:
+            kept.append(p)
+    if not kept:
+        return PeakSearch(why="; ".join(why))
+    return PeakSearch(peak=_to_peak(log, kept))
+
+
+def _excitation_frequency(cmd: FloatArray | None, rate_hz: float) -> FloatArray | None:
+    """The command's instantaneous frequency per sample [Hz] (NaN where invalid), or None."""
+    from rigid.exceptions import RigidError
+    from rigid.identify.spectra import instantaneous_frequency
+
+    if cmd is None or not np.ptp(cmd) > 0:
+        return None
+    try:
+        inst = instantaneous_frequency(cmd, rate_hz)
+    except RigidError:
+        return None
+    return np.where(inst.valid, inst.f_hz, np.nan)
