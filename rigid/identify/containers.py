@@ -54,6 +54,7 @@ class ReadOnlyMap(Mapping[str, V], Generic[V]):
     """An immutable, picklable view of a dict (insertion order kept)."""
 
     __slots__ = ("_data",)
+    _data: dict[str, V]
 
     def __init__(self, data: Mapping[str, V] | None = None) -> None:
         object.__setattr__(self, "_data", dict(data or {}))

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.linalg
 
-from rigid.exceptions import ModalInputError, check_pencil
+from rigid.exceptions import IdentificationError, ModalInputError, check_pencil
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.identify._prep import Geometry
@@ -61,7 +61,8 @@ class IdentifiedMode:
 
 def hydraulic_matrix(kh_left: float, kh_right: float, l1: float, l2: float) -> FloatArray:
     B = np.array([[1.0, 1.0], [-l1, l2]])
-    return B @ np.diag([kh_left, kh_right]) @ B.T
+    out: FloatArray = B @ np.diag([kh_left, kh_right]) @ B.T
+    return out
 
 
 def _eig(M: FloatArray, K: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -157,7 +158,7 @@ def sides_of(dof: int) -> tuple[str, ...]:
 
 def _given(x: float | None, what: str) -> float:
     if x is None:
-        raise ModalInputError(f"the rig file gives no {what}: the oil columns' stiffness needs it")
+        raise IdentificationError(f"the rig file gives no {what}: the oil columns' stiffness needs it")
     return float(x)
 
 

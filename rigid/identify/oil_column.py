@@ -113,7 +113,8 @@ def oil_column(mech: MechanicsFit, mv: MechVector, hyd: Mapping[str, SideHydraul
     peak = min(usable, key=lambda pk: pk.freq_std_hz) if usable else None
     betas: dict[str, tuple[float, float]] = {}
     bulk: tuple[float, float] | None = None
-    method, source, reason = "", "", None
+    method, reason = "", None
+    source: Source = ""
     notes: list[str] = []
     if hyd:
         betas = {s: (hyd[s].bulk_modulus_Pa, hyd[s].bulk_modulus_std_Pa) for s in sides}

@@ -16,7 +16,9 @@ from rigid.parameters import PARAMETERS, ParameterSpec, report_name, spec_of
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.identify.hydraulics import SideHydraulics
+    from rigid.identify.identify import Identification
     from rigid.identify.oil_column import OilColumn
+    from rigid.io.rig import RigDescription
 
 __all__ = ["ParameterEstimate", "parameter_table", "physical_friction", "spring_side_table", "with_spring_sides",
            "SPRING_SIDE_NAMES"]
@@ -261,7 +263,7 @@ def spring_side_table(mech: MechanicsFit, arms: tuple[float | None, float | None
             for n, v, s in zip(SPRING_SIDE_NAMES, k, std)}
 
 
-def with_spring_sides(idn, rig):  # noqa: ANN001, ANN201 - Identification, RigDescription
+def with_spring_sides(idn: Identification, rig: RigDescription | None) -> Identification:
     """``idn`` with :func:`spring_side_table` added to its parameters (2-DoF only)."""
     if idn.dof != 2:
         return idn

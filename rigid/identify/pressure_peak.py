@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -17,6 +17,7 @@ from rigid.identify.ringing import Ringing
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.identify._forced import Step
+    from rigid.identify._spectra_peaks import Peak
     from rigid.io import SweepLog
 
 __all__ = ["IntegratedPeak", "PeakSearch", "find_peak", "has_pressures", "pooled_sets", "PRESSURES", "NO_PRESSURES"]
@@ -57,13 +58,6 @@ class PeakSearch:
     no_pressures: bool = False
 
 
-class _Peak(Protocol):
-    freq_hz: float
-    freq_std_hz: float
-    prominence_db: float
-    damping_ratio: float | None
-
-
 def has_pressures(log: SweepLog) -> bool:
     """Whether every chamber pressure of the log's kind is present."""
     return all(log.has(n) for n in PRESSURES[log.dof])
@@ -77,7 +71,7 @@ def _pressure_sum(log: SweepLog) -> FloatArray:
     return np.asarray(log.channel("p_b") - log.channel("p_a"), dtype=float)
 
 
-def _to_peak(log: SweepLog, peaks: list[_Peak]) -> IntegratedPeak:
+def _to_peak(log: SweepLog, peaks: list[Peak]) -> IntegratedPeak:
     p = min(peaks[:3], key=lambda p: p.freq_hz)  # the lowest prominent peak: the 1st integrated mode
     return IntegratedPeak(log=log.name, freq_hz=p.freq_hz, freq_std_hz=p.freq_std_hz, prominence_db=p.prominence_db,
                           damping_ratio=p.damping_ratio)
@@ -189,7 +183,7 @@ def find_peak(log: SweepLog, f_exc: tuple[float, float], command_steps: tuple[St
         return PeakSearch(why="no clear integrated-mode peak in the pressure spectra")
     f_inst = _excitation_frequency(cmd, log.rate_hz)
     why: list[str] = []
-    kept: list[_Peak] = []
+    kept: list[Peak] = []
     for p in peaks[:3]:
         w = forced_line(y, f_inst, log.rate_hz, p.freq_hz, p.damping_ratio)
         if w:
