@@ -24,7 +24,7 @@ from rigid.exceptions import IdentifiabilityWarning, IdentificationError
 from rigid.identify._prep import Geometry, LogData, geometry_of, prepare
 from rigid.identify.containers import CrossCheck, Modes, ReadOnlyMap
 from rigid.identify.hydraulics import SideHydraulics, fit_hydraulics
-from rigid.identify.mechanics import AT_SPEED_NOTE, MechanicsFit, fit_mechanics
+from rigid.identify.mechanics import MechanicsFit, fit_mechanics
 from rigid.identify.modal import mech_vector, mechanical_modes, sides_of, sorted_modes
 from rigid.identify.oil_column import BETA_PLAUSIBLE_PA, OilColumn, cross_check, oil_column
 from rigid.identify.params import ParameterEstimate, parameter_table, physical_friction
@@ -318,7 +318,7 @@ def _split_at_speed(mech: MechanicsFit, logs: list[SweepLog], states: list[State
     from rigid.identify.mechanics import split_uncertain
 
     same = [d.cutoff_hz for d in data]
-    if not split_uncertain(mech.fit) or any(n.startswith(AT_SPEED_NOTE) for n in mech.notes):
+    if not split_uncertain(mech.fit) or mech.at_speed:
         return _AtSpeed(mech=mech, cutoffs=same)
     for factor in SPLIT_CUTOFF_FACTORS:
         fcs = [min(factor * d.cutoff_hz, 0.4 * lg.rate_hz) for lg, d in zip(logs, data)]
@@ -330,7 +330,7 @@ def _split_at_speed(mech: MechanicsFit, logs: list[SweepLog], states: list[State
             warnings.simplefilter("ignore")
             other = fit_mechanics(wide, geo, known=known, smoothing_m_s=v_s)
         del wide
-        if any(n.startswith(AT_SPEED_NOTE) for n in other.notes) and other.fit.names == mech.fit.names:
+        if other.at_speed and other.fit.names == mech.fit.names:
             return _AtSpeed(mech=other, cutoffs=fcs)
     return _AtSpeed(mech=mech, cutoffs=same)
 
@@ -351,10 +351,9 @@ def _cutoff_sensitivity(mech: MechanicsFit, logs: list[SweepLog], states: list[S
         if fc2 <= 1.2 * fc:
             return mech
         wide.append(prepare(lg, st, geo, cutoff_hz=fc2, v_s=mech.smoothing_m_s, include_flows=False, like=d))
-    at_speed = any(n.startswith(AT_SPEED_NOTE) for n in mech.notes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        other = fit_mechanics(wide, geo, known=known, smoothing_m_s=mech.smoothing_m_s, at_speed=at_speed)
+        other = fit_mechanics(wide, geo, known=known, smoothing_m_s=mech.smoothing_m_s, at_speed=mech.at_speed)
     del wide
     if other.fit.names != mech.fit.names:
         return mech

@@ -89,6 +89,12 @@ class MechanicsFit:
     notes: tuple[str, ...] = field(default_factory=tuple)
     smoothing_profile: tuple[tuple[float, float], ...] = ()
 
+    @property
+    def at_speed(self) -> bool:
+        """Solved on the instants at speed (viscous damping and Coulomb friction were strongly
+        correlated over the whole log: its note says so)."""
+        return any(n.startswith(AT_SPEED_NOTE) for n in self.notes)
+
     def value(self, col: str) -> tuple[float | None, float | None]:
         """(value, std) of a column; (value, 0.0) if known; (None, None) if undetermined."""
         if col in self.known:
