@@ -208,14 +208,14 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
     found = _peaks(lgs, prep.data)
     t0 = _lap(timings, "peaks", t0)
     modal = _modal(mech.fit, hyd, found, geo)
-    params, friction_notes = physical_friction(parameter_table(mech.fit, hyd, geo, modal.column,
-                                                               has_flows=bool(prep.flows), volumes=rig.volumes))
-    notes = mech.notes + modal.notes + friction_notes
+    table = physical_friction(parameter_table(mech.fit, hyd, geo, modal.column, has_flows=bool(prep.flows),
+                                              volumes=rig.volumes))
+    notes = mech.notes + modal.notes + list(table.notes)
     _lap(timings, "modes", t0)
     for n_ in notes:
         warnings.warn(n_, IdentifiabilityWarning, stacklevel=2)
     return Identification(dof=geo.dof, logs=tuple(lg.name for lg in lgs), modes=modal.modes,
-                          parameters=ReadOnlyMap(params), mechanics=mech.fit, hydraulics=ReadOnlyMap(hyd),
+                          parameters=ReadOnlyMap(table.parameters), mechanics=mech.fit, hydraulics=ReadOnlyMap(hyd),
                           peaks=found.peaks, cross_check=modal.cross, oil_column=modal.column, geometry=geo,
                           notes=tuple(notes), timings_s=timings)
 

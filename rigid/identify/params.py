@@ -20,7 +20,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from rigid.identify.oil_column import OilColumn
     from rigid.io.rig import RigDescription
 
-__all__ = ["ParameterEstimate", "parameter_table", "physical_friction", "spring_side_table", "with_spring_sides",
+__all__ = ["ParameterEstimate", "parameter_table", "physical_friction", "CheckedTable", "spring_side_table", "with_spring_sides",
            "SPRING_SIDE_NAMES"]
 
 VISCOUS_REASON = ("not separable from the spring-pack damping: both are forces proportional to velocity, so the "
@@ -194,7 +194,15 @@ def parameter_table(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], geo: 
     return P
 
 
-def physical_friction(params: Mapping[str, ParameterEstimate]) -> tuple[dict[str, ParameterEstimate], list[str]]:
+@dataclass(frozen=True, slots=True)
+class CheckedTable:
+    """The parameter table after a physical check, and the notes of what it nulled."""
+
+    parameters: dict[str, ParameterEstimate]
+    notes: tuple[str, ...]
+
+
+def physical_friction(params: Mapping[str, ParameterEstimate]) -> CheckedTable:
     """A Coulomb friction below zero by more than 3 standard errors is not a friction: null
     with the reason (and a note), never a number."""
     out, notes = dict(params), []
@@ -208,7 +216,7 @@ def physical_friction(params: Mapping[str, ParameterEstimate]) -> tuple[dict[str
                    "or a load-cell offset that moves with the stroke); not reported")
             out[name] = replace(p, value=None, std=None, reason=why, method="")
             notes.append(f"{name}: {why}")
-    return out, notes
+    return CheckedTable(out, tuple(notes))
 
 
 #: per-side spring-pack stiffness (2-DoF rigs whose rig file gives the spring arms)

@@ -173,10 +173,11 @@ def test_one_frequency_gives_friction_not_stiffness_and_mass() -> None:
 def test_negative_coulomb_friction_is_a_finding_not_a_number() -> None:
     neg = ParameterEstimate(name="friction_coulomb_N", value=-3.2e-4, std=1e-5, unit="N")
     small = ParameterEstimate(name="friction_coulomb_N", value=-1e-5, std=1e-5, unit="N")
-    out, notes = physical_friction({"friction_coulomb_N": neg, "x": small})
+    checked = physical_friction({"friction_coulomb_N": neg, "x": small})
+    out, notes = checked.parameters, checked.notes
     assert out["friction_coulomb_N"].value is None and "negative" in out["friction_coulomb_N"].reason
     assert out["x"] is small and len(notes) == 1
-    out, _ = physical_friction({"friction_coulomb_N": small})
+    out = physical_friction({"friction_coulomb_N": small}).parameters
     assert out["friction_coulomb_N"].value == -1e-5  # within its error of zero: kept
 
 
