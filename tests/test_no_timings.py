@@ -44,7 +44,7 @@ SENTENCE_END = re.compile(r"(?<=[.;!?])\s+")
 PENDING_REWRITE: frozenset[str] = frozenset({
     "identify/_welch.py", "identify/_lowpass.py", "identify/lockin.py",
     "estimate/_kernels.py", "estimate/_noise_kernels.py",
-    "identify/identify.py", "identify/params.py", "identify/spectra.py", "identify/_prep.py",
+    "identify/spectra.py", "identify/_prep.py",
     "identify/_spectra_peaks.py", "identify/_regress.py",
     "__init__.py", "_lazy.py",
     "_verbs.py", "_toml.py",
