@@ -6,7 +6,7 @@ them all; ``rigid.calibrate.calibrate`` and :func:`whatif` serve a redesign.  Th
 functions whose names are their packages' are exported under names that do not collide:
 :func:`identify_log` (``rigid.identify.identify``), :func:`diagnose_log`
 (``rigid.diagnose.diagnose``) and :func:`calibrate_model` (``rigid.calibrate.calibrate``);
-``rigid.identify(...)`` itself says so.
+``rigid.identify`` itself names the package.
 
 Examples
 --------
@@ -81,7 +81,7 @@ def _matplotlib_config_dir() -> None:
 _numba_cache_dir()
 _matplotlib_config_dir()
 
-from rigid.exceptions import (  # noqa: E402 - after the cache folder is chosen
+from rigid.exceptions import (  # noqa: E402, F401 - after the cache folder is chosen; exports
     ConvergenceWarning, DataQualityError, DataQualityWarning, IdentifiabilityWarning, IdentificationError,
     MissingChannelError, OptionalDependencyError, ParameterError, RigFileError, RigidError, RigidWarning,
     SweepFormatError, UnitError,
@@ -89,43 +89,25 @@ from rigid.exceptions import (  # noqa: E402 - after the cache folder is chosen
 
 __version__ = "0.1.0"
 
-# the stages are imported on first use (PEP 562), so `import rigid` and the command line stay quick
-_LAZY = {
-    "whatif": "rigid.calibrate", "estimate_states": "rigid.estimate",
-    "SweepLog": "rigid.io", "check_sweep": "rigid.io", "load_sweep": "rigid.io", "save_sweep": "rigid.io",
-    "get_preset": "rigid.model", "list_presets": "rigid.model", "modes": "rigid.model", "simulate": "rigid.model",
-    "Analysis": "rigid.pipeline", "analyze": "rigid.pipeline",
-    "build_report": "rigid.report", "render_html": "rigid.report", "summary_text": "rigid.report",
-    "write_json": "rigid.report",
-    # the verbs whose names are their packages': exported under names that do not collide
-    "identify_log": "rigid.identify:identify", "diagnose_log": "rigid.diagnose:diagnose",
-    "calibrate_model": "rigid.calibrate:calibrate",
-}
+# the stages are imported on first use (PEP 562, rigid._exports), so `import rigid` and the command
+# line stay quick; the verbs whose names are their packages' are exported under names that do not
+# collide
+from typing import TYPE_CHECKING  # noqa: E402 - after the cache folder is chosen
 
+if TYPE_CHECKING:
+    from rigid.pipeline import analyze, Analysis  # noqa: F401 - an export
+    from rigid.calibrate import whatif  # noqa: F401 - an export
+    from rigid.io import load_sweep, save_sweep, check_sweep, SweepLog  # noqa: F401 - an export
+    from rigid.estimate import estimate_states  # noqa: F401 - an export
+    from rigid.identify.identify import identify as identify_log  # noqa: F401 - an export
+    from rigid.diagnose import diagnose as diagnose_log  # noqa: F401 - an export
+    from rigid.calibrate import calibrate as calibrate_model  # noqa: F401 - an export
+    from rigid.report import build_report, write_json, render_html, summary_text  # noqa: F401 - an export
+    from rigid.model import get_preset, list_presets  # noqa: F401 - an export
+    from rigid.model.modes import modes  # noqa: F401 - an export
+    from rigid.model.simulate import simulate  # noqa: F401 - an export
 
-def __getattr__(name: str):  # noqa: ANN202
-    if name in _LAZY:
-        import importlib
+from rigid import _exports  # noqa: E402 - after the cache folder is chosen
 
-        module, _, attr = _LAZY[name].partition(":")
-        value = getattr(importlib.import_module(module), attr or name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'rigid' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)
-
-
-__all__ = [
-    "__version__",
-    "analyze", "Analysis", "whatif",
-    "load_sweep", "save_sweep", "check_sweep", "SweepLog",
-    "estimate_states", "identify_log", "diagnose_log", "calibrate_model",
-    "build_report", "write_json", "render_html", "summary_text",
-    "get_preset", "list_presets", "modes", "simulate",
-    "RigidError", "ParameterError", "SweepFormatError", "MissingChannelError", "UnitError", "RigFileError",
-    "DataQualityError", "OptionalDependencyError", "IdentificationError",
-    "RigidWarning", "DataQualityWarning", "IdentifiabilityWarning", "ConvergenceWarning",
-]
+__all__, __getattr__, __dir__ = _exports.lazy_package(__name__)
+__all__.insert(0, "__version__")

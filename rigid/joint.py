@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import datetime
 import hashlib
 import math
 import os
@@ -121,11 +122,23 @@ def check_consistency(logs: Sequence[Any], states: Sequence[Any], idn: Any = Non
     return {"joint": {"logs": names, "consistent": not bad, "inconsistent": bad}}
 
 
+def _json_dates(value: Any) -> Any:
+    """``value`` with TOML's dates, times and datetimes as ISO 8601 text (JSON has none)."""
+    if isinstance(value, (datetime.date, datetime.time)):  # datetime is a date
+        return value.isoformat()
+    if isinstance(value, dict):
+        return {k: _json_dates(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_dates(v) for v in value]
+    return value
+
+
 def rig_record(logs: Sequence[Any], rig: Any = None) -> dict | None:
     """The rig description used: where it came from, its values and hashes.
 
     ``sha256`` is the file's hash when the rig came from a file; ``values_sha256`` hashes the
-    canonical TOML of the values (the same for the same rig however it was written).
+    canonical TOML of the values (the same for the same rig however it was written); in
+    ``values`` the rig file's dates and times are ISO 8601 text.
     """
     from rigid.io import rig_to_dict
     from rigid.io.load import sidecar_rig_path
@@ -145,4 +158,4 @@ def rig_record(logs: Sequence[Any], rig: Any = None) -> dict | None:
             sha = hashlib.sha256(f.read()).hexdigest()
     text = rig_to_toml(r)
     return {"path": path or ("embedded in the log" if rig is None else "given in memory"), "sha256": sha,
-            "values_sha256": hashlib.sha256(text.encode("utf-8")).hexdigest(), "values": rig_to_dict(r)}
+            "values_sha256": hashlib.sha256(text.encode("utf-8")).hexdigest(), "values": _json_dates(rig_to_dict(r))}

@@ -22,15 +22,6 @@ def test_stage_verbs_at_the_top_level():
     assert {"identify_log", "diagnose_log", "calibrate_model"} <= set(rigid.__all__)
 
 
-@pytest.mark.parametrize("package, verb", [("identify", "identify_log"), ("diagnose", "diagnose_log")])
-def test_calling_a_stage_package_says_what_to_call(package, verb):
-    import importlib
-
-    mod = importlib.import_module(f"rigid.{package}")
-    with pytest.raises(TypeError, match=rf"rigid\.{verb}\(\.\.\.\)"):
-        mod([])
-
-
 def _log(dof, flows):
     t = np.arange(300) / 500.0
     s = 1e-3 * np.sin(2 * np.pi * 3 * t)

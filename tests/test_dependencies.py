@@ -11,7 +11,7 @@ import rigid
 ROOT = Path(rigid.__file__).parent
 PYPROJECT = ROOT.parent / "pyproject.toml"
 #: import name -> distribution name where they differ
-DIST = {"control": "control", "pyarrow": "pyarrow", "mcap": "mcap", "jsonschema": "jsonschema"}
+DIST = {"control": "control", "pyarrow": "pyarrow", "mcap": "mcap", "jsonschema": "jsonschema", "tomli_w": "tomli-w"}
 #: optional at run time: imported lazily with a clear error (extras) or a fallback
 OPTIONAL = {"asammdf", "nptdms", "orjson", "zstandard", "openpyxl", "distributed", "dask"}
 

@@ -7,46 +7,12 @@ channel whose noise levels are learned from the data (:func:`estimate_noise`).
 with logged entrance flows, and :func:`detect_leakage_change` finds a step in the leakage.
 """
 
-from rigid._lazy import lazy_exports
+from rigid import _exports
+from rigid.estimate.errors import FlowsMissingError, WhitenessWarning  # noqa: F401 - an export
+from rigid.estimate.leakage import LeakageChange, LeakageTrack, detect_leakage_change, track_leakage  # noqa: F401 - an export
+from rigid.estimate.noise import NoiseParameters, estimate_noise  # noqa: F401 - an export
+from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate  # noqa: F401 - an export
+from rigid.estimate.states import analysis_channels, default_channels, estimate_states, smooth_channel  # noqa: F401 - an export
+from rigid.estimate.whiteness import Whiteness, check_whiteness  # noqa: F401 - an export
 
-_EXPORTS = {
-    **dict.fromkeys(("FlowsMissingError", "WhitenessWarning"), "rigid.estimate.errors"),
-    **dict.fromkeys(("LeakageChange", "LeakageTrack", "detect_leakage_change", "track_leakage"),
-                    "rigid.estimate.leakage"),
-    **dict.fromkeys(("NoiseParameters", "estimate_noise"), "rigid.estimate.noise"),
-    **dict.fromkeys(("ChannelEstimate", "DerivedEstimate", "StateEstimate"), "rigid.estimate.result"),
-    **dict.fromkeys(("analysis_channels", "default_channels", "estimate_states", "smooth_channel"),
-                    "rigid.estimate.states"),
-    **dict.fromkeys(("Whiteness", "check_whiteness"), "rigid.estimate.whiteness"),
-}
-
-__all__ = [
-    "estimate_states",
-    "smooth_channel",
-    "default_channels",
-    "analysis_channels",
-    "estimate_noise",
-    "check_whiteness",
-    "track_leakage",
-    "detect_leakage_change",
-    "LeakageTrack",
-    "LeakageChange",
-    "StateEstimate",
-    "ChannelEstimate",
-    "DerivedEstimate",
-    "NoiseParameters",
-    "Whiteness",
-    "WhitenessWarning",
-    "FlowsMissingError",
-]
-lazy_exports(__name__, _EXPORTS)  # names imported on first use (rigid._lazy)
-
-from typing import TYPE_CHECKING  # noqa: E402 - beside the lazy exports it types
-
-if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.estimate.errors import FlowsMissingError, WhitenessWarning  # noqa: F401
-    from rigid.estimate.leakage import LeakageChange, LeakageTrack, detect_leakage_change, track_leakage  # noqa: F401
-    from rigid.estimate.noise import NoiseParameters, estimate_noise  # noqa: F401
-    from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate  # noqa: F401
-    from rigid.estimate.states import analysis_channels, default_channels, estimate_states, smooth_channel  # noqa: F401
-    from rigid.estimate.whiteness import Whiteness, check_whiteness  # noqa: F401
+__all__ = _exports.public(globals())

@@ -13,29 +13,15 @@ Examples
 >>> print(t.summary())                                          # doctest: +SKIP
 """
 
-from __future__ import annotations
+from typing import TYPE_CHECKING
 
-__all__ = ["History", "HistoryError", "LogOutcome", "open_history", "run_batch", "BatchSummary",
-           "analyse_log", "discover_logs", "trend", "RigTrend", "SeriesTrend", "fleet_status",
-           "render_trend_html", "render_fleet_html"]
+if TYPE_CHECKING:  # the exports, imported on first use (rigid._exports)
+    from rigid.history.batch import BatchSummary, discover_logs, run_batch  # noqa: F401 - an export
+    from rigid.history.html import render_fleet_html, render_trend_html  # noqa: F401 - an export
+    from rigid.history.store import History, HistoryError, LogOutcome, open_history  # noqa: F401 - an export
+    from rigid.history.trend import RigTrend, SeriesTrend, fleet_status, trend  # noqa: F401 - an export
+    from rigid.history.worker import analyse_log  # noqa: F401 - an export
 
-_LAZY = {**dict.fromkeys(("History", "HistoryError", "LogOutcome", "open_history"), "rigid.history.store"),
-         "run_batch": "rigid.history.batch", "BatchSummary": "rigid.history.batch",
-         "discover_logs": "rigid.history.batch", "analyse_log": "rigid.history.worker",
-         "trend": "rigid.history.trend", "RigTrend": "rigid.history.trend", "SeriesTrend": "rigid.history.trend",
-         "fleet_status": "rigid.history.trend",
-         "render_trend_html": "rigid.history.html", "render_fleet_html": "rigid.history.html"}
+from rigid import _exports  # noqa: E402 - after the exports it reads
 
-
-from rigid._lazy import lazy_exports  # noqa: E402 - names imported on first use
-
-lazy_exports(__name__, _LAZY)
-
-from typing import TYPE_CHECKING  # noqa: E402 - beside the lazy exports it types
-
-if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.history.batch import BatchSummary, discover_logs, run_batch  # noqa: F401
-    from rigid.history.html import render_fleet_html, render_trend_html  # noqa: F401
-    from rigid.history.store import History, HistoryError, LogOutcome, open_history  # noqa: F401
-    from rigid.history.trend import RigTrend, SeriesTrend, fleet_status, trend  # noqa: F401
-    from rigid.history.worker import analyse_log  # noqa: F401
+__all__, __getattr__, __dir__ = _exports.lazy_package(__name__)

@@ -1,33 +1,17 @@
-"""rigid.identify: modes and parameters from sweep logs (least squares, spectra, output error)."""
+"""rigid.identify: modes and parameters from sweep logs (least squares, spectra, output error).
 
-from typing import TYPE_CHECKING
+``rigid.identify.identify`` is the function (imported after its module, so it wins); the module
+is ``sys.modules["rigid.identify.identify"]``.
+"""
 
-from rigid._lazy import lazy_exports
+from rigid import _exports
+from rigid.identify.containers import Modes  # noqa: F401 - an export
+from rigid.identify.identify import Identification, IntegratedPeak, identify  # noqa: F401 - an export
+from rigid.identify.modal import IdentifiedMode  # noqa: F401 - an export
+from rigid.identify.params import ParameterEstimate  # noqa: F401 - an export
+from rigid.identify.spectra import (  # noqa: F401 - an export
+    FRF, FRFPoint, InstantaneousFrequency, Peak, PeakDrift, SweepAmplitudes, frf, instantaneous_frequency,
+    peak_drift, spectral_peaks, sweep_amplitudes,
+)
 
-_EXPORTS = {
-    "Modes": "rigid.identify.containers",
-    **dict.fromkeys(("Identification", "IntegratedPeak", "identify"), "rigid.identify.identify"),
-    "IdentifiedMode": "rigid.identify.modal",
-    "ParameterEstimate": "rigid.identify.params",
-    **dict.fromkeys(("FRF", "FRFPoint", "InstantaneousFrequency", "Peak", "PeakDrift", "SweepAmplitudes", "frf",
-                     "instantaneous_frequency", "peak_drift", "spectral_peaks", "sweep_amplitudes"), "rigid.identify.spectra"),
-}
-
-__all__ = [
-    "identify", "Identification", "IdentifiedMode", "Modes", "ParameterEstimate", "IntegratedPeak",
-    "frf", "FRF", "FRFPoint", "instantaneous_frequency", "InstantaneousFrequency", "sweep_amplitudes",
-    "SweepAmplitudes", "spectral_peaks", "Peak", "peak_drift", "PeakDrift",
-]
-
-from rigid._verbs import callable_stage  # noqa: E402 - after the package's names
-
-callable_stage(__name__, verb="identify_log", func="identify")
-lazy_exports(__name__, _EXPORTS)
-
-if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.identify.containers import Modes  # noqa: F401
-    from rigid.identify.identify import Identification, IntegratedPeak, identify  # noqa: F401
-    from rigid.identify.modal import IdentifiedMode  # noqa: F401
-    from rigid.identify.params import ParameterEstimate  # noqa: F401
-    from rigid.identify.spectra import FRF, FRFPoint, InstantaneousFrequency, Peak, PeakDrift, SweepAmplitudes, frf, instantaneous_frequency, peak_drift, spectral_peaks, sweep_amplitudes  # noqa: F401
-  # names imported on first use (rigid._lazy)
+__all__ = _exports.public(globals())

@@ -339,17 +339,13 @@ def rig_to_dict(rig: RigDescription) -> dict[str, Any]:
 
 # -- TOML ------------------------------------------------------------------------------------
 def rig_to_toml(rig: RigDescription) -> str:
-    """The rig as TOML text (tables, scalars and flat arrays; floats exact via ``repr``)."""
+    """The rig as TOML text (every TOML value: dates, arrays of tables; floats exact)."""
     from rigid._toml import dumps_toml
 
-    d = rig_to_dict(rig)
-    for name, tab in d.items():
-        if not isinstance(tab, Mapping):
-            raise RigFileError(_HERE, f"top-level key {name!r} must be a table to be written")
     try:
-        return dumps_toml(d)
+        return dumps_toml(rig_to_dict(rig))
     except TypeError as e:
-        raise RigFileError(_HERE, f"{e} (simple tables only)") from None
+        raise RigFileError(_HERE, str(e), "give RigDescription.extra only values TOML holds") from None
 
 
 def rig_from_toml(text: str, path: str | os.PathLike = "<string>") -> RigDescription:

@@ -1,42 +1,20 @@
 """rigid.report: the JSON report ``rigid.report/1``, its schema, health against a baseline,
-the self-contained HTML report and the terminal summary.  See ``docs/report.md``."""
+the self-contained HTML report and the terminal summary.  See ``docs/report.md``.
 
-from rigid._lazy import lazy_exports
+The names are imported on first use (``rigid._exports``): the small helpers of the package
+(``rigid.report._format``, ``rigid.report._names``) do not import pandas."""
 
-_EXPORTS = {
-    **dict.fromkeys(("SCHEMA_ID", "band_summary", "build_report"), "rigid.report.build"),
-    "ReportError": "rigid.report.errors",
-    **dict.fromkeys(("compare_health", "load_report"), "rigid.report.health"),
-    **dict.fromkeys(("html_document", "render_html"), "rigid.report.html"),
-    **dict.fromkeys(("dumps_report", "write_json"), "rigid.report.output"),
-    "summary_text": "rigid.report.summary",
-    **dict.fromkeys(("report_schema", "validate_report"), "rigid.report.validate"),
-}
+from typing import TYPE_CHECKING
 
-__all__ = [
-    "SCHEMA_ID",
-    "build_report",
-    "band_summary",
-    "validate_report",
-    "report_schema",
-    "compare_health",
-    "load_report",
-    "write_json",
-    "dumps_report",
-    "render_html",
-    "html_document",
-    "summary_text",
-    "ReportError",
-]
-lazy_exports(__name__, _EXPORTS)  # names imported on first use (rigid._lazy)
+if TYPE_CHECKING:  # the exports, imported on first use
+    from rigid.report.build import SCHEMA_ID, band_summary, build_report  # noqa: F401 - an export
+    from rigid.report.errors import ReportError  # noqa: F401 - an export
+    from rigid.report.health import compare_health, load_report  # noqa: F401 - an export
+    from rigid.report.html import html_document, render_html  # noqa: F401 - an export
+    from rigid.report.output import dumps_report, write_json  # noqa: F401 - an export
+    from rigid.report.summary import summary_text  # noqa: F401 - an export
+    from rigid.report.validate import report_schema, validate_report  # noqa: F401 - an export
 
-from typing import TYPE_CHECKING  # noqa: E402 - beside the lazy exports it types
+from rigid import _exports  # noqa: E402 - after the exports it reads
 
-if TYPE_CHECKING:  # what a type checker sees; at run time the names are imported on first use
-    from rigid.report.build import SCHEMA_ID, band_summary, build_report  # noqa: F401
-    from rigid.report.errors import ReportError  # noqa: F401
-    from rigid.report.health import compare_health, load_report  # noqa: F401
-    from rigid.report.html import html_document, render_html  # noqa: F401
-    from rigid.report.output import dumps_report, write_json  # noqa: F401
-    from rigid.report.summary import summary_text  # noqa: F401
-    from rigid.report.validate import report_schema, validate_report  # noqa: F401
+__all__, __getattr__, __dir__ = _exports.lazy_package(__name__)
