@@ -82,9 +82,9 @@ _numba_cache_dir()
 _matplotlib_config_dir()
 
 from rigid.exceptions import (  # noqa: E402, F401 - after the cache folder is chosen; exports
-    ConvergenceWarning, DataQualityError, DataQualityWarning, IdentifiabilityWarning, IdentificationError,
-    MissingChannelError, OptionalDependencyError, ParameterError, RigFileError, RigidError, RigidWarning,
-    SweepFormatError, UnitError,
+    RigidError, ParameterError, SweepFormatError, MissingChannelError, UnitError, RigFileError, DataQualityError,
+    OptionalDependencyError, IdentificationError, RigidWarning, DataQualityWarning, IdentifiabilityWarning,
+    ConvergenceWarning,
 )
 
 __version__ = "0.1.0"

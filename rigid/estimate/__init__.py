@@ -8,11 +8,13 @@ with logged entrance flows, and :func:`detect_leakage_change` finds a step in th
 """
 
 from rigid import _exports
-from rigid.estimate.errors import FlowsMissingError, WhitenessWarning  # noqa: F401 - an export
-from rigid.estimate.leakage import LeakageChange, LeakageTrack, detect_leakage_change, track_leakage  # noqa: F401 - an export
-from rigid.estimate.noise import NoiseParameters, estimate_noise  # noqa: F401 - an export
-from rigid.estimate.result import ChannelEstimate, DerivedEstimate, StateEstimate  # noqa: F401 - an export
-from rigid.estimate.states import analysis_channels, default_channels, estimate_states, smooth_channel  # noqa: F401 - an export
-from rigid.estimate.whiteness import Whiteness, check_whiteness  # noqa: F401 - an export
+from rigid.estimate.states import estimate_states, smooth_channel, default_channels, analysis_channels  # noqa: F401 - an export
+from rigid.estimate.noise import estimate_noise  # noqa: F401 - an export
+from rigid.estimate.whiteness import check_whiteness  # noqa: F401 - an export
+from rigid.estimate.leakage import track_leakage, detect_leakage_change, LeakageTrack, LeakageChange  # noqa: F401 - an export
+from rigid.estimate.result import StateEstimate, ChannelEstimate, DerivedEstimate  # noqa: F401 - an export
+from rigid.estimate.noise import NoiseParameters  # noqa: F401 - an export
+from rigid.estimate.whiteness import Whiteness  # noqa: F401 - an export
+from rigid.estimate.errors import WhitenessWarning, FlowsMissingError  # noqa: F401 - an export
 
 __all__ = _exports.public(globals())

@@ -16,11 +16,12 @@ Examples
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the exports, imported on first use (rigid._exports)
-    from rigid.history.batch import BatchSummary, discover_logs, run_batch  # noqa: F401 - an export
-    from rigid.history.html import render_fleet_html, render_trend_html  # noqa: F401 - an export
     from rigid.history.store import History, HistoryError, LogOutcome, open_history  # noqa: F401 - an export
-    from rigid.history.trend import RigTrend, SeriesTrend, fleet_status, trend  # noqa: F401 - an export
+    from rigid.history.batch import run_batch, BatchSummary  # noqa: F401 - an export
     from rigid.history.worker import analyse_log  # noqa: F401 - an export
+    from rigid.history.batch import discover_logs  # noqa: F401 - an export
+    from rigid.history.trend import trend, RigTrend, SeriesTrend, fleet_status  # noqa: F401 - an export
+    from rigid.history.html import render_trend_html, render_fleet_html  # noqa: F401 - an export
 
 from rigid import _exports  # noqa: E402 - after the exports it reads
 

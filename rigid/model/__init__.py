@@ -6,18 +6,18 @@ import scipy or numba."""
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the exports, imported on first use
+    from rigid.model.params import (  # noqa: F401 - an export
+        Cylinder, Friction, SpringPack, Servo, Oscillator1DoF, Oscillator2DoF, hydraulic_stiffness,
+    )
     from rigid.model.excitation import Excitation, FixedSine, LinearChirp, LogChirp, SteppedSine  # noqa: F401 - an export
     from rigid.model.modes import (  # noqa: F401 - an export
-        Mode, ModeSet, hydraulic_stiffness_matrix, integrated_modes, linearize, mechanical_modes, modes,
-        natural_frequencies_1dof,
+        Mode, ModeSet, modes, mechanical_modes, integrated_modes, hydraulic_stiffness_matrix,
+        natural_frequencies_1dof, linearize,
     )
-    from rigid.model.params import (  # noqa: F401 - an export
-        Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack, hydraulic_stiffness,
-    )
-    from rigid.model.predictor import predict_flows  # noqa: F401 - an export
     from rigid.model.presets import PRESETS, get_preset, list_presets  # noqa: F401 - an export
+    from rigid.model.predictor import predict_flows  # noqa: F401 - an export
     from rigid.model.simulate import (  # noqa: F401 - an export
-        LeakageStep, SensorNoise, SimResult, SimulationDiverged, simulate, simulate_reference,
+        SensorNoise, LeakageStep, SimResult, SimulationDiverged, simulate, simulate_reference,
     )
 
 from rigid import _exports  # noqa: E402 - after the exports it reads

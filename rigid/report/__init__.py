@@ -7,13 +7,13 @@ The names are imported on first use (``rigid._exports``): the small helpers of t
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the exports, imported on first use
-    from rigid.report.build import SCHEMA_ID, band_summary, build_report  # noqa: F401 - an export
-    from rigid.report.errors import ReportError  # noqa: F401 - an export
+    from rigid.report.build import SCHEMA_ID, build_report, band_summary  # noqa: F401 - an export
+    from rigid.report.validate import validate_report, report_schema  # noqa: F401 - an export
     from rigid.report.health import compare_health, load_report  # noqa: F401 - an export
-    from rigid.report.html import html_document, render_html  # noqa: F401 - an export
-    from rigid.report.output import dumps_report, write_json  # noqa: F401 - an export
+    from rigid.report.output import write_json, dumps_report  # noqa: F401 - an export
+    from rigid.report.html import render_html, html_document  # noqa: F401 - an export
     from rigid.report.summary import summary_text  # noqa: F401 - an export
-    from rigid.report.validate import report_schema, validate_report  # noqa: F401 - an export
+    from rigid.report.errors import ReportError  # noqa: F401 - an export
 
 from rigid import _exports  # noqa: E402 - after the exports it reads
 
