@@ -15,9 +15,10 @@ imported on attribute access too (``rigid.model.paramfile`` after ``import rigid
 An export of a lazy package named as the submodule it comes from (``rigid.model.modes``,
 ``rigid.model.simulate``, ``rigid.history.trend``) would lose its name to the submodule once
 that is imported (``from rigid.model.modes import ModeSet``), since the import system binds a
-new submodule to its package.  Such a submodule is put in :data:`sys.modules` beforehand,
-loaded on first use (:class:`importlib.util.LazyLoader`); an import then finds it there and
-leaves the package's name to ``__getattr__``, which gives the function.
+newly loaded submodule to its package.  Such a submodule is put in :data:`sys.modules`
+beforehand, unexecuted, with a ``__getattr__`` of its own that executes it on first use; an
+import then finds it there and leaves the package's name to the package's ``__getattr__``,
+which gives the function.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import ast
 import importlib
 import importlib.util
 import sys
+import threading
 import types
 from collections.abc import Callable, Mapping
 
@@ -47,25 +49,46 @@ def _declared(package: str) -> dict[str, tuple[str, str]]:
         raise ImportError(f"{package}: its source is needed (its exports are read from it)", name=package)
     out: dict[str, tuple[str, str]] = {}
     for node in ast.parse(source).body:
-        test = node.test if isinstance(node, ast.If) else None
-        if not (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING"):
+        if not (isinstance(node, ast.If) and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING"):
             continue
-        for imp in node.body:  # type: ignore[attr-defined]
+        for imp in node.body:
             if isinstance(imp, ast.ImportFrom) and imp.module and imp.level == 0:
                 out.update({a.asname or a.name: (imp.module, a.name) for a in imp.names})
     return out
 
 
 def _defer(name: str) -> None:
-    """Put the module ``name`` in ``sys.modules``, to be executed on first attribute access."""
+    """Put the module ``name`` in ``sys.modules`` unexecuted; its first attribute access executes
+    it (a PEP 562 ``__getattr__`` of its own, removed once it has run; other threads wait)."""
     spec = importlib.util.find_spec(name)
     if spec is None or spec.loader is None:
         return
-    loader = importlib.util.LazyLoader(spec.loader)
-    spec.loader = loader
+    loader = spec.loader
     module = importlib.util.module_from_spec(spec)
+    lock = threading.RLock()
+    loading = threading.local()
+
+    def __getattr__(attr: str) -> object:
+        with lock:
+            if module.__dict__.get("__getattr__") is __getattr__ and not getattr(loading, "now", False):
+                loading.now = True
+                try:
+                    loader.exec_module(module)
+                except BaseException:
+                    sys.modules.pop(name, None)  # as a failed import: the next one starts afresh
+                    raise
+                finally:
+                    loading.now = False
+                if module.__dict__.get("__getattr__") is __getattr__:
+                    del module.__dict__["__getattr__"]
+        if attr in module.__dict__:
+            return module.__dict__[attr]
+        if getattr(loading, "now", False):  # asked while it runs (a circular import)
+            raise AttributeError(f"partially initialized module {name!r} has no attribute {attr!r}")
+        return getattr(module, attr)
+
+    module.__dict__["__getattr__"] = __getattr__
     sys.modules[name] = module
-    loader.exec_module(module)
 
 
 def lazy_package(package: str) -> tuple[list[str], Callable[[str], object], Callable[[], list[str]]]:

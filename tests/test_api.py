@@ -91,6 +91,27 @@ print("ok")
     assert _run("import sys" + code) == "ok"
 
 
+def test_a_deferred_module_is_loaded_once_by_concurrent_threads():
+    code = """
+import sys, threading
+import rigid.model
+assert "rigid.model.simulate" in sys.modules and "numba" not in sys.modules  # in place, not run
+barrier, out = threading.Barrier(8), []
+def use():
+    barrier.wait()
+    from rigid.model.simulate import SimResult, simulate
+    out.append((SimResult, simulate))
+threads = [threading.Thread(target=use) for _ in range(8)]
+for t in threads:
+    t.start()
+for t in threads:
+    t.join()
+assert len(out) == 8 and len(set(out)) == 1 and out[0][1] is rigid.model.simulate
+print("ok")
+"""
+    assert _run(code) == "ok"
+
+
 def test_no_class_swap_of_a_module():
     root = Path(__file__).resolve().parents[1] / "rigid"
     swaps = [f"{f.relative_to(root)}:{node.lineno}" for f in root.rglob("*.py")
