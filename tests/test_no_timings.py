@@ -46,8 +46,6 @@ PENDING_REWRITE: frozenset[str] = frozenset({
     "estimate/_kernels.py", "estimate/_noise_kernels.py",
     "identify/spectra.py", "identify/_prep.py",
     "identify/_spectra_peaks.py", "identify/_regress.py",
-    "__init__.py", "_lazy.py",
-    "_verbs.py", "_toml.py",
 })
 
 
