@@ -35,9 +35,9 @@ from rigid.io import RigDescription, SweepLog, load_sweep
 from rigid.io.faults import MIN_PIECE_S, DataFault, find_signal_faults, masked_spans, repair, split
 from rigid.joint import check_consistency, refuse_duplicates, rig_record
 from rigid.report.build import (bands_of_logs, build_report, fit_by_log_json, output_error_json, thresholds_json,
-                                withhold_results)
+                                withhold_results, withhold_values)
 from rigid.report.health import load_report, refused_health
-from rigid.report.problems import log_problems, result_problems
+from rigid.report.problems import log_problems, log_wide, result_problems
 from rigid.report.summary import summary_text
 
 __all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS", "WHITENESS_TOL"]
@@ -307,7 +307,11 @@ def _report(loaded: Sequence[SweepLog], found: _Found, ths: Sequence[tuple[Thres
     # implausible physics is judged on the identified values (a negative mass is a data problem,
     # not only a null), the modes as reported (a mode above the rate is already null)
     problems = result_problems(loaded, found.raw_parameters, report["modes"])
-    if problems:  # implausible physics: the numbers are withheld, the problem is the verdict
+    # a problem of one value (a stiffness negative beyond its error, a bulk modulus no oil has):
+    # that value and what is computed from it are null with the reason, the others stay
+    withhold_values(report, [p for p in problems if not log_wide(p)])
+    problems = [p for p in problems if log_wide(p)]
+    if problems:  # implausible physics of the whole log: the numbers are withheld, the problem is the verdict
         withhold_results(report, problems)
         if base is not None:
             report["health"] = refused_health(base, str(baseline), "this report has a data problem; nothing compared")

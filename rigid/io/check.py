@@ -338,7 +338,8 @@ def _check(data: pd.DataFrame | Mapping[str, np.ndarray], *, rig: RigDescription
     df = pd.DataFrame(cols, copy=False)
     for m in notes[n_prior:]:
         warnings.warn(m, DataQualityWarning, stacklevel=stacklevel)
-    return SweepLog(data=df, rig=rig, source=source, warnings=tuple(notes))
+    return SweepLog(data=df, rig=rig, source=source, warnings=tuple(notes),
+                    units={k: u for k, u in units.items() if u and k in df.columns})
 
 
 def check_sweep(data_or_log: SweepLog | pd.DataFrame, *, rig: RigDescription | None = None, path: str | None = None,
@@ -380,8 +381,8 @@ def check_sweep(data_or_log: SweepLog | pd.DataFrame, *, rig: RigDescription | N
     if isinstance(data_or_log, SweepLog):
         log = data_or_log
         source = log.source if path is None else Source(path=path, sha256=log.source.sha256, format=log.source.format)
-        return _check(log.data, rig=rig if rig is not None else log.rig, source=source, units=units,
-                      required=required, prior=log.warnings)
+        return _check(log.data, rig=rig if rig is not None else log.rig, source=source,
+                      units={**log.units, **(units or {})}, required=required, prior=log.warnings)
     if not isinstance(data_or_log, pd.DataFrame):
         raise TypeError(f"check_sweep needs a SweepLog or a pandas.DataFrame, not {type(data_or_log).__name__}")
     return _check(data_or_log, rig=rig, source=Source(path=path or "<memory>"), units=units, required=required)

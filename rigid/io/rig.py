@@ -58,14 +58,15 @@ _KNOWN_TABLES = ("rig", "cylinder", "geometry", "known", "channels")
 # The [known] names the identification consumes today, by degrees of freedom: the keys of
 # ``rigid.identify.mechanics.COLUMN_OF`` (io may not import identify, so the list is repeated
 # here; tests/hostile/test_hostile_rig.py keeps the two in step).  Each maps to the sign its
-# value must have: "+" positive, "0+" zero or positive, "" any finite number.  The parameter
+# value must have: "+" positive, "0+" zero or positive (a spring stiffness of 0: a rig without
+# springs), "" any finite number.  The parameter
 # registry (rigid/parameters.py) is meant to become the single source of these names.
 _KNOWN_NAMES: dict[int, dict[str, str]] = {
-    2: {"mass_kg": "+", "inertia_kgm2": "+", "stiffness_heave_N_per_m": "+", "stiffness_pitch_Nm_per_rad": "+",
+    2: {"mass_kg": "+", "inertia_kgm2": "+", "stiffness_heave_N_per_m": "0+", "stiffness_pitch_Nm_per_rad": "0+",
         "stiffness_coupling_N_per_rad": "", "damping_heave_Ns_per_m": "0+", "damping_pitch_Nms_per_rad": "0+",
         "damping_coupling_Ns_per_rad": "", "friction_coulomb_left_N": "0+", "friction_coulomb_right_N": "0+"},
-    1: {"mass_kg": "+", "stiffness_heave_N_per_m": "+", "damping_heave_Ns_per_m": "0+", "friction_coulomb_N": "0+",
-        "stiffness_N_per_m": "+", "damping_Ns_per_m": "0+"},  # the last two: older 1-DoF names
+    1: {"mass_kg": "+", "stiffness_heave_N_per_m": "0+", "damping_heave_Ns_per_m": "0+", "friction_coulomb_N": "0+",
+        "stiffness_N_per_m": "0+", "damping_Ns_per_m": "0+"},  # the last two: older 1-DoF names
 }
 
 

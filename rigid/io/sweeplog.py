@@ -6,6 +6,7 @@ knows nothing about physics; it holds the data, the rig description and where it
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -117,12 +118,17 @@ class SweepLog:
         Path, hash and format of the file.
     warnings : tuple of str
         What validation found and repaired (gaps interpolated, resampling, clipping, ...).
+    units : mapping of str to str
+        The unit each channel was declared in (the file's header or metadata, or the rig file's
+        ``[units]`` table), for the channels that declared one.  A declared unit is trusted: the
+        unit-error heuristics of the data-problem checks look only at the other channels.
     """
 
     data: pd.DataFrame
     rig: "RigDescription | None" = None
     source: Source = field(default_factory=Source)
     warnings: tuple[str, ...] = ()
+    units: Mapping[str, str] = field(default_factory=dict)
 
     # -- accessors -------------------------------------------------------------------------
     @property

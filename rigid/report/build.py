@@ -341,6 +341,50 @@ def withhold_results(report: dict[str, Any], problems: Sequence[Mapping[str, Any
     report["operating_window_reason"] = WITHHELD
 
 
+#: the quantities whose value the mechanical modes (and the operating window) are computed from
+_MODAL_QUANTITIES = ("mass", "inertia", "stiffness_heave", "stiffness_pitch", "stiffness_coupling")
+
+
+def withhold_values(report: dict[str, Any], problems: Sequence[Mapping[str, Any]]) -> None:
+    """Make the values that ``problems`` name ``null`` with the reason (in place), and what is
+    computed from them: a stiffness -> the mechanical modes and the operating window; a bulk
+    modulus -> the hydraulic stiffnesses and the integrated modes.  The other values stay; each
+    problem is also one line of the report's ``warnings``."""
+    from rigid.parameters import spec_of
+    from rigid.report.problems import problem_line
+
+    def null_modes(fam: str, why: str) -> None:
+        for m in report["modes"].get(fam) or []:
+            if m.get("freq_hz") is not None:
+                m.update(freq_hz=None, freq_std_hz=None, damping_ratio=None, reason=why)
+
+    for p in problems:
+        why = f"withheld: {p['message']}" + (f"; {p['fix']}" if p.get("fix") else "")
+        report.setdefault("warnings", []).append(problem_line(p))
+        name = p.get("parameter")
+        if name is not None:
+            if name in report["parameters"]:
+                report["parameters"][name].update(value=None, std=None, reason=why)
+            spec = spec_of(name)
+            if spec is not None and spec.quantity in _MODAL_QUANTITIES:
+                null_modes("mechanical", f"computed from a withheld value ({name}): {why}")
+                if report.get("operating_window_hz") is not None:
+                    report["operating_window_hz"] = None
+                    report["operating_window_reason"] = f"rests on the mechanical modes, withheld ({name})"
+            if spec is not None and spec.quantity in ("bulk_modulus", "bulk_modulus_side"):
+                for n, q in report["parameters"].items():
+                    s2 = spec_of(n)
+                    if s2 is not None and s2.quantity == "hydraulic_stiffness" and q.get("value") is not None:
+                        q.update(value=None, std=None, reason=f"computed from a withheld value ({name}): {why}")
+                null_modes("integrated", f"computed from a withheld value ({name}): {why}")
+        mode = p.get("mode")
+        if mode is not None:
+            fam, _, idx = str(mode).partition(" ")
+            ms = report["modes"].get(fam) or []
+            if idx.isdigit() and int(idx) < len(ms):
+                ms[int(idx)].update(freq_hz=None, freq_std_hz=None, damping_ratio=None, reason=why)
+
+
 # ------------------------------------------------- extensions from the analysis's results
 def fit_json(c: Comparison) -> dict[str, dict[str, float]]:
     """``{channel: {"nrmse", "fit_pct", ["fit_noise_only_pct"]}}`` of a comparison (finite values only)."""
