@@ -17,11 +17,10 @@ Real-arithmetic, per-sample recursions that replace the Python loops and the com
   the differenced samples (same direct-form-II-transposed arithmetic as ``lfilter``), summed
   squares only, independent blocks interleaved;
 * :func:`steady_mse` - one likelihood evaluation (start of each block + :func:`allpole_sse`);
-* :func:`heave_pitch` - the derived heave and pitch states in one pass;
-* :func:`lag_products`, :func:`lstsq_householder` - the innovation autocorrelation sums and
-  the prior's polynomial least squares without BLAS: OpenBLAS threads woken by a 600k-sample
-  ``dot`` or a tall ``lstsq`` spin on this 2-core machine and slowed every other step by up
-  to 6x (measured).
+* :func:`heave_pitch` - the derived heave and pitch states in one pass.
+
+The least squares of the polynomial prior mean and the innovation autocorrelation sums are
+numpy/scipy calls with BLAS held to one thread (:mod:`rigid.estimate._linalg`).
 
 The recursions are the textbook (filterpy) forms, not a re-parameterisation, so they agree
 with the reference to rounding; they are latency bound (4 states, ~30 flops per sample), so
@@ -515,70 +514,3 @@ def _allpole_sse4(d, den, zi):
         total += sp
         r_ += 1
     return total
-
-
-@njit(**_OPTS)
-def lag_products(c, n_lags):
-    """``[c @ c, c[:-1] @ c[1:], ..., c[:-L] @ c[L:]]`` in one pass (no threaded BLAS)."""
-    n = c.shape[0]
-    out = np.zeros(n_lags + 1)
-    for i in range(n):
-        ci = c[i]
-        top = min(n_lags, n - 1 - i)
-        for k in range(top + 1):
-            out[k] += ci * c[i + k]
-    return out
-
-
-@njit(**_OPTS)
-def lstsq_householder(V, Y):
-    """Least-squares ``coef`` (p, b) of ``V coef ~ Y`` for a full-column-rank ``V`` (L, p) by
-    Householder QR (backward stable, as LAPACK; no threaded BLAS); see :func:`householder_cm`."""
-    return householder_cm(np.ascontiguousarray(V.T), np.ascontiguousarray(Y.T))
-
-
-@njit(**_OPTS)
-def householder_cm(R, Z):
-    """:func:`lstsq_householder` on the transposed operands, overwritten: ``R`` (p, L) is
-    ``V.T`` and ``Z`` (b, L) is ``Y.T``, so that every inner loop runs over contiguous memory
-    (the noise fit builds its Vandermonde rows straight into this layout)."""
-    p, L = R.shape
-    b = Z.shape[0]
-    for j in range(p):
-        s = 0.0
-        for i in range(j, L):
-            s += R[j, i] * R[j, i]
-        nrm = np.sqrt(s)
-        if nrm == 0.0:
-            continue
-        alpha = -nrm if R[j, j] >= 0.0 else nrm
-        v0 = R[j, j] - alpha
-        # v = [v0, V[j+1:, j]], H = I - 2 v v' / (v' v)
-        vtv = v0 * v0 + (s - R[j, j] * R[j, j])
-        if vtv == 0.0:
-            continue
-        for c in range(j + 1, p):
-            t = v0 * R[c, j]
-            for i in range(j + 1, L):
-                t += R[j, i] * R[c, i]
-            t *= 2.0 / vtv
-            R[c, j] -= t * v0
-            for i in range(j + 1, L):
-                R[c, i] -= t * R[j, i]
-        for c in range(b):
-            t = v0 * Z[c, j]
-            for i in range(j + 1, L):
-                t += R[j, i] * Z[c, i]
-            t *= 2.0 / vtv
-            Z[c, j] -= t * v0
-            for i in range(j + 1, L):
-                Z[c, i] -= t * R[j, i]
-        R[j, j] = alpha
-    coef = np.empty((p, b))
-    for c in range(b):
-        for j in range(p - 1, -1, -1):
-            t = Z[c, j]
-            for k in range(j + 1, p):
-                t -= R[k, j] * coef[k, c]
-            coef[j, c] = t / R[j, j]
-    return coef

@@ -133,11 +133,12 @@ def prior_mean_batch(Y: FloatArray, m: int) -> FloatArray:
         out = np.zeros((Y.shape[0], m))
         out[:, 0] = Y[:, 0]
         return out
+    from rigid.estimate._linalg import lstsq_checked, one_blas_thread
+
     u = np.arange(L) / L  # time in units of the window, for conditioning
     V = np.vander(u, m, increasing=True)
-    from rigid.estimate._kernels import lstsq_householder  # compiled; no threaded BLAS
-
-    coef = lstsq_householder(V, np.ascontiguousarray(Y.T, dtype=np.float64))  # (m, b)
+    with one_blas_thread():  # a tall, thin least squares: no threads to wake
+        coef, _ = lstsq_checked(V, np.asarray(Y, dtype=np.float64).T, what="the polynomial prior mean")  # (m, b)
     scale = np.array([factorial(i) / L**i for i in range(m)])
     return (coef * scale[:, None]).T
 

@@ -15,10 +15,10 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize_scalar
 
-from rigid.estimate import _noise_kernels as _nk
 from rigid.estimate._fast import smooth_fast
+from rigid.estimate._kernels import steady_mse
 from rigid.estimate._kinematic import (
-    _PRIOR_WINDOW_TAU, MODELS, make_model, process_noise, steady_prediction_sda, transition,
+    _PRIOR_WINDOW_TAU, MODELS, make_model, prior_mean_batch, process_noise, steady_prediction_sda, transition,
 )
 from rigid.exceptions import ConvergenceWarning, DataQualityError, ParameterError
 
@@ -145,8 +145,9 @@ class _Objective:
     started from the first ``m`` innovations of the state-space filter initialised with the
     same polynomial prior mean as the smoother (a zero start would add a transient of order
     ``1/(1-rho)^m`` that measurably moves the optimum by decades).  Long logs are evaluated on
-    ``n_blocks`` evenly spread blocks, all in one compiled call
-    (:func:`rigid.estimate._noise_kernels.prior_mse`).  The gain depends on ``lam`` only
+    ``n_blocks`` evenly spread blocks: the prior means of all the blocks in one least squares
+    (:func:`rigid.estimate._kinematic.prior_mean_batch`), the recursions of all the blocks in one
+    compiled call (:func:`rigid.estimate._kernels.steady_mse`).  The gain depends on ``lam`` only
     (:func:`_steady_filter`, cached);
     with ``r`` profiled out, ``-2 log L / n = log(mean e²) + const``.
     """
@@ -182,10 +183,11 @@ class _Objective:
             return np.inf
         # polynomial prior mean per block (as the smoother's) over three time constants, the
         # first m innovations from the state-space steps, the DF2T state of the all-pole filter
-        # from them, then the recursion over the differenced samples: one compiled call
+        # from them, then the recursion over the differenced samples (compiled)
         n_fit = min(max(round(_PRIOR_WINDOW_TAU / max(1.0 - rho, 1e-12)), 2 * m + 2),
                     self.blocks.shape[1])
-        return _nk.prior_mse(self.blocks, self.d, K, self.F, den, int(n_fit), self.n)
+        x0 = np.ascontiguousarray(prior_mean_batch(self.blocks[:, :n_fit], m))
+        return steady_mse(self.blocks, self.d, x0, K, self.F, den, self.n)
 
     def _mse_exact(self, lam: float) -> float:
         raw = smooth_fast(self.y, make_model(self.m, 1.0, lam, self.y))

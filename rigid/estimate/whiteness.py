@@ -12,7 +12,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.stats import chi2
 
-from rigid.estimate._kernels import lag_products as _lag_products
+from rigid.estimate._linalg import one_blas_thread
 
 __all__ = ["Whiteness", "check_whiteness"]
 
@@ -103,9 +103,7 @@ def check_whiteness(nu: FloatArray, *, n_lags: int = 20, tol: float = 0.1) -> Wh
     n = int(nu.size)
     L = int(min(n_lags, max(n - 2, 1)))
     c = nu - nu.mean()
-    # c @ c and c[:-k] @ c[k:] for k = 1..L in one compiled pass (a threaded BLAS dot per lag
-    # was the slowest step of a long log on a loaded 2-core machine)
-    sums = _lag_products(np.ascontiguousarray(c), L) if n else np.zeros(L + 1)
+    sums = _lag_products(c, L)
     c0 = float(sums[0])
     lags = np.arange(1, L + 1)
     if c0 == 0.0 or n < 3:
@@ -116,3 +114,14 @@ def check_whiteness(nu: FloatArray, *, n_lags: int = 20, tol: float = 0.1) -> Wh
     del c
     return Whiteness(lags=lags, acf=acf, ljung_box=Q, p_value=float(chi2.sf(Q, L)), n=n,
                      normalised_variance=float(np.mean(nu**2)) if n else float("nan"), tol=float(tol))
+
+
+def _lag_products(c: FloatArray, n_lags: int) -> FloatArray:
+    """``[c @ c, c[:-1] @ c[1:], ..., c[:-L] @ c[L:]]`` (0 where the lag is not shorter than ``c``),
+    with one BLAS thread (a long log's ``dot`` would wake the threaded BLAS for a few ms of work)."""
+    n = c.size
+    out = np.zeros(n_lags + 1)
+    with one_blas_thread():
+        for k in range(min(n_lags, n - 1) + 1):
+            out[k] = np.dot(c[:n - k], c[k:])
+    return out

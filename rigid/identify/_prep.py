@@ -58,10 +58,10 @@ def geometry_of(log) -> Geometry:  # noqa: ANN001 - SweepLog
 
 def excitation_range_hz(x: FloatArray, rate_hz: float, *, level_db: float = -20.0) -> tuple[float, float]:
     """Band where the PSD of ``x`` is within ``level_db`` of its peak (the swept range)."""
-    from rigid.identify._welch import welch_density
+    from rigid.identify._spectra_peaks import welch_rows
 
     nper = int(min(x.size, max(256, 8 * rate_hz)))
-    f, p = welch_density(x - np.mean(x), rate_hz, nper)
+    f, p = welch_rows(x, rate_hz, nper)  # scipy.signal.welch (each segment's mean removed)
     f, p = f[1:], p[1:]
     if not np.any(p > 0):
         raise IdentificationError("the log shows no motion (flat command and displacement)")
@@ -111,19 +111,22 @@ class LogData:
 _SIGN_VELOCITIES = ("v_sign_left", "v_sign_right")
 
 
-def _white_floor_var(x: FloatArray, rate_hz: float) -> float:
-    """Variance of the white sensor noise in ``x`` from the floor of its spectrum.
+def _white_floor_vars(xs: list[FloatArray], rate_hz: float) -> list[float]:
+    """Variance of the white sensor noise in each of ``xs`` from the floor of its spectrum.
 
     The median PSD over the top 40 % of the band (above any excitation and, usually, the
-    integrated modes' strongest lines) times the bandwidth.  The Kalman smoother's own noise
-    estimate is not used here: at low sample rates it absorbs the oil column's ringing.
+    integrated modes' strongest lines) times the bandwidth; one Welch call for all the channels.
+    The Kalman smoother's own noise estimate is not used here: at low sample rates it absorbs
+    the oil column's ringing.
     """
-    from rigid.identify._welch import welch_density
+    from rigid.identify._spectra_peaks import welch_rows
 
-    nper = int(min(x.size, 1024))
-    f, p = welch_density(x - np.mean(x), rate_hz, nper)
+    nper = int(min(xs[0].size, 1024))
+    f, p = welch_rows(xs, rate_hz, nper)
     band = f > 0.6 * 0.5 * rate_hz
-    return float(np.median(p[band]) * 0.5 * rate_hz) if np.any(band) else 0.0
+    if not np.any(band):
+        return [0.0] * len(xs)
+    return [float(v) * 0.5 * rate_hz for v in np.median(p[:, band], axis=1)]
 
 
 def _volume_rate(log, geo: Geometry, side: str, chamber: str, zname: str, pname: str):  # noqa: ANN001, ANN202
@@ -182,12 +185,12 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
         from rigid.identify._regress import derivative_noise_gain
 
         gain = derivative_noise_gain(rate, fc)
-        for side in (("left", "right") if log.dof == 2 else ("left",)):
+        chambers = [(side, ch) for side in (("left", "right") if log.dof == 2 else ("left",)) for ch in ("a", "b")]
+        floors = _white_floor_vars([log.channel(f"p_{side}_{ch}" if log.dof == 2 else f"p_{ch}")
+                                    for side, ch in chambers], rate)
+        for (side, ch), r in zip(chambers, floors):
             v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
-            for ch in ("a", "b"):
-                pname = f"p_{side}_{ch}" if log.dof == 2 else f"p_{ch}"
-                r = _white_floor_var(log.channel(pname), rate)
-                noise_var[f"vdp_{side}_{ch}"] = v0**2 * r * gain
+            noise_var[f"vdp_{side}_{ch}"] = v0**2 * r * gain
     return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof,
                    v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz, command_steps=command_steps)
 

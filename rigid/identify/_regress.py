@@ -354,73 +354,72 @@ def lowpass_decimate(columns: dict, rate_hz: float, cutoff_hz: float, *, trim_s:
 
     A column may be an array or a zero-argument function returning it: functions are called
     one at a time as a block of up to :data:`BLOCK_COLUMNS` columns is filled, so only two blocks
-    (one filtered, one filled) and one full-rate column being built are alive at once.  The columns named in ``full`` are
-    returned filtered at the full rate (not trimmed, not decimated).
+    (one filtered, one filled) and one full-rate column being built are alive at once; a long log
+    (one column a block) filters each column as it is built, one at a time.  The columns named in
+    ``full`` are returned filtered at the full rate (not trimmed, not decimated).
 
     The same linear filter on both sides of a linear-in-parameters equation keeps it exact
     (L[sum b_i x_i] = sum b_i L[x_i]) while removing the noise above ``cutoff_hz``; this is
     how derivative noise stops biasing the regression (docs/design.md section 3, pitfalls).
-    The filter is ``scipy.signal.sosfiltfilt`` of a 4th-order Butterworth, column by column
-    bit for bit (:func:`rigid.identify._lowpass.sosfiltfilt_block`, several columns at once).
+    The filter is ``scipy.signal.sosfiltfilt`` of a 4th-order Butterworth, one call per block
+    of columns (``axis=-1``).
 
     Returns the filtered columns, the decimated rate and the kept sample indices.
     """
-    from scipy.signal import butter
+    from concurrent.futures import ThreadPoolExecutor
 
-    from rigid.identify._lowpass import new_block, pad_length, sosfiltfilt_block
+    from scipy.signal import butter, sosfiltfilt
 
     nyq = 0.5 * rate_hz
     wn = min(cutoff_hz / nyq, 0.95)
     sos = butter(4, wn, output="sos")
-    pad = pad_length(sos)
     q = max(1, int(np.floor(rate_hz / (4.0 * cutoff_hz))))
     out: dict[str, FloatArray] = {}
     names = list(columns)
     if not names:
         raise ValueError("no column to filter")
-    first: FloatArray | None = _column(columns[names[0]])
-    assert first is not None
-    n = first.size
+    pending_first: list[FloatArray] = [_column(columns[names[0]])]
+    n = pending_first[0].size
     trim = int(round(trim_s * rate_hz))
     if n - 2 * trim < 50 * q:
         trim = 0
     idx = np.arange(trim, n - trim, q)
     k = min(_block_width(n), len(names))
     chunks = [names[a:a + k] for a in range(0, len(names), k)]
-    # two blocks, reused (fresh pages cost as much as the copies): while one is filtered in a
-    # worker thread (the compiled filter runs without the GIL), the next one is filled
-    bufs = [new_block(n, k, pad) for _ in range(min(len(chunks), 2))]
 
-    def take(chunk: list[str], block: FloatArray) -> None:
+    def fill(chunk: list[str]) -> FloatArray:
+        if k == 1:  # one column a block: filtered as it is, no copy into a block
+            x = pending_first.pop() if pending_first else _column(columns[chunk[0]])
+            return np.asarray(x, dtype=np.float64)[None, :]
+        block = np.empty((len(chunk), n))
         for j, name in enumerate(chunk):
-            y = block[j, pad:pad + n]
+            block[j] = pending_first.pop() if pending_first else _column(columns[name])
+        return block
+
+    def take(chunk: list[str], y: FloatArray) -> None:
+        for j, name in enumerate(chunk):
             if isinstance(columns[name], Derivative):
-                out[name] = np.ascontiguousarray(_derivative(y, rate_hz)[idx])
+                out[name] = np.ascontiguousarray(_derivative(y[j], rate_hz)[idx])
             elif name in full:
-                out[name] = y.copy()
+                out[name] = y[j] if k == 1 else y[j].copy()
             else:
-                out[name] = y[idx]
+                out[name] = y[j][idx]
 
-    from concurrent.futures import ThreadPoolExecutor
-
+    if k == 1:
+        for chunk in chunks:
+            take(chunk, sosfiltfilt(sos, fill(chunk), axis=-1))
+        return out, rate_hz / q, idx
+    # while one block is filtered in a worker thread (scipy's filter releases the GIL), the next
+    # one is filled
     with ThreadPoolExecutor(max_workers=1) as ex:
         pending = None
-        for c, chunk in enumerate(chunks):
-            block = bufs[c % 2][:len(chunk)]
-            for j, name in enumerate(chunk):
-                x = first if c == j == 0 and first is not None else _column(columns[name])
-                block[j, pad:pad + n] = x
-                del x
-            first = None
-            job = ex.submit(sosfiltfilt_block, sos, block, pad)
+        for chunk in chunks:
+            job = ex.submit(sosfiltfilt, sos, fill(chunk), axis=-1)
             if pending is not None:
-                pending[0].result()
-                take(pending[1], pending[2])
-            pending = (job, chunk, block)
+                take(pending[1], pending[0].result())
+            pending = (job, chunk)
         if pending is not None:
-            pending[0].result()
-            take(pending[1], pending[2])
-    del bufs
+            take(pending[1], pending[0].result())
     return out, rate_hz / q, idx
 
 
@@ -428,7 +427,7 @@ def _column(v) -> FloatArray:  # noqa: ANN001 - an array, a zero-argument functi
     return v.of() if isinstance(v, Derivative) else (v() if callable(v) else v)
 
 
-#: the most columns filtered together (the SIMD lanes of the zero-phase filter)
+#: the most columns filtered together (one call of the zero-phase filter)
 BLOCK_COLUMNS = 8
 #: the largest block [bytes] (two are alive): a long log filters fewer columns at once (a 1-h
 #: 2 kHz log one at a time, so that its peak memory stays within 3x its channel data)

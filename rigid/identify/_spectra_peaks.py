@@ -6,6 +6,7 @@ peaks at 49 → 43 Hz while the excitation goes 1 → 7 Hz: the integrated (oil 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -60,25 +61,66 @@ def _excluded(f: FloatArray, f_exc_hz: float | tuple[float, float], n_harmonics:
     return mask
 
 
-def _welch_blocks(y: FloatArray, rate_hz: float, nperseg: int, noverlap: int,
-                  block: int = 1 << 20) -> tuple[FloatArray, FloatArray]:
-    """``scipy.signal.welch(y, rate_hz, "hann", nperseg, noverlap)`` over blocks of whole
-    segments: the same segments, their mean accumulated block by block (equal to rounding), so
-    that a long log never holds all its segments and their spectra at once."""
-    from rigid.identify._welch import welch_density  # scipy.signal.welch, bit for bit
+#: samples (all rows together) transformed in one call by :func:`welch_rows` (whole segments): a
+#: long log never holds all its segments and their spectra at once
+WELCH_BLOCK = 1 << 20
 
+
+def welch_rows(x: FloatArray | Sequence[FloatArray], rate_hz: float, nperseg: int, noverlap: int | None = None, *,
+               window: str = "hann", detrend: str = "constant", against: FloatArray | Sequence[FloatArray] | None = None,
+               block: int = WELCH_BLOCK) -> tuple[FloatArray, npt.NDArray[np.float64] | npt.NDArray[np.complex128]]:
+    """``scipy.signal.welch(x, rate_hz, window, nperseg, noverlap, detrend=detrend, axis=-1)`` of every row
+    of ``x`` (a 1-D signal, a 2-D array or a sequence of equally long 1-D signals), or with ``against`` the
+    cross-spectral density ``scipy.signal.csd(x, against, ...)`` row by row.
+
+    One call for all the rows per block of whole segments (about ``block`` samples in all), the
+    block means accumulated weighted by their segment counts: the same segments and the same mean (equal
+    to rounding) as one call over the whole signal, without a long log's segments and spectra held at
+    once.  Returns the frequencies [Hz] and the densities, ``(rows, bins)`` (``(bins,)`` for a 1-D ``x``).
+    """
+    one = isinstance(x, np.ndarray) and x.ndim == 1
+    rows = _as_rows(x)
+    other = None if against is None else _as_rows(against)
+    n = int(rows[0].shape[-1])
+    nperseg = int(nperseg)
+    noverlap = nperseg // 2 if noverlap is None else int(noverlap)
     step = nperseg - noverlap
-    n_seg = 1 + (y.size - nperseg) // step
-    k = max(1, (block - nperseg) // step + 1)  # segments per block
+    n_seg = 1 + (n - nperseg) // step
+    k = max(1, (block // len(rows) - nperseg) // step + 1)  # segments per block (``block`` samples in all)
+
+    def density(a: int, b: int) -> tuple[FloatArray, npt.NDArray[np.float64] | npt.NDArray[np.complex128]]:
+        xs = _block(rows, a, b)
+        if other is None:
+            return sp_signal.welch(xs, fs=rate_hz, window=window, nperseg=nperseg, noverlap=noverlap,
+                                   detrend=detrend, axis=-1)
+        return sp_signal.csd(xs, _block(other, a, b), fs=rate_hz, window=window, nperseg=nperseg,
+                             noverlap=noverlap, detrend=detrend, axis=-1)
+
     if n_seg <= k:
-        return welch_density(y, rate_hz, nperseg, window="hann", noverlap=noverlap)
-    total = None
-    for j0 in range(0, n_seg, k):
-        kj = min(k, n_seg - j0)
-        a = j0 * step
-        f, p = welch_density(y[a:a + (kj - 1) * step + nperseg], rate_hz, nperseg, window="hann", noverlap=noverlap)
-        total = p * kj if total is None else total + p * kj
-    return f, total / n_seg
+        f, p = density(0, n)
+    else:
+        p = None
+        for j0 in range(0, n_seg, k):
+            kj = min(k, n_seg - j0)
+            a = j0 * step
+            f, pj = density(a, a + (kj - 1) * step + nperseg)
+            p = pj * kj if p is None else p + pj * kj
+        p = p / n_seg
+    return np.asarray(f, dtype=np.float64), (p[0] if one else p)
+
+
+def _as_rows(x: FloatArray | Sequence[FloatArray]) -> FloatArray | list[FloatArray]:
+    """A 2-D array (a 1-D signal as one row, a view) or the list of the rows."""
+    if isinstance(x, np.ndarray):
+        return x[None, :] if x.ndim == 1 else x
+    return [np.asarray(r, dtype=np.float64) for r in x]
+
+
+def _block(rows: FloatArray | list[FloatArray], a: int, b: int) -> FloatArray:
+    """Samples ``a:b`` of every row as one 2-D array (a view of an array, a copy of a list's rows)."""
+    if isinstance(rows, np.ndarray):
+        return rows[:, a:b]
+    return rows[0][None, a:b] if len(rows) == 1 else np.stack([r[a:b] for r in rows])
 
 
 def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[float, float] | None = None,
@@ -127,7 +169,7 @@ def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[
         nperseg = int(min(n // 2, round(4.0 * rate_hz)))
     nperseg = int(min(max(nperseg, 32), n))
     noverlap = nperseg // 2
-    f, P = _welch_blocks(yy, rate_hz, nperseg, noverlap)
+    f, P = welch_rows(yy, rate_hz, nperseg, noverlap)
     df = float(f[1] - f[0])
     n_seg = 1 + (n - nperseg) // (nperseg - noverlap)
     n_eff = 0.95 * n_seg  # Hann, 50 % overlap (see rigid.identify.spectra.frf)

@@ -25,40 +25,17 @@ ComplexArray = npt.NDArray[np.complex128]
 def analytic_phase(x: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Unwrapped phase [rad] and magnitude of the analytic signal of ``x`` (mean removed).
 
-    The FFT length is padded to a fast size (zero padding, then truncated).
-
-    The same operations as ``scipy.signal.hilbert`` and ``numpy.unwrap``, bit for bit, in
-    about half the memory: the one-sided spectrum is built from the real FFT and transformed
-    back in place, the unwrapping works in place, and ``numpy.fft`` keeps no plan (twiddle
-    factors of two to three columns on a long log) once it returns.
+    :func:`scipy.signal.hilbert` with the FFT length padded to a fast size (zero padding, then
+    truncated), :func:`numpy.unwrap` of its angle.
     """
     from scipy import fft as sp_fft  # imported when used: diagnose imports this module
+    from scipy.signal import hilbert
 
     x = np.asarray(x, dtype=np.float64)
-    xc = x - np.mean(x)
-    n = xc.size
-    nfft = sp_fft.next_fast_len(n)
-    half = np.fft.rfft(xc, nfft)  # the first half of the full FFT, the same bits
-    del xc
-    z = np.zeros(nfft, dtype=np.complex128)
-    z[:half.size] = half
-    del half
-    z[1:(nfft + 1) // 2] *= 2.0  # hilbert's one-sided weights (Nyquist and DC once, rest 0)
-    z = np.fft.ifft(z, out=z)[:n]
+    n = x.size
+    z = hilbert(x - np.mean(x), N=sp_fft.next_fast_len(n))[:n]
     amp = np.abs(z)
-    phase = np.angle(z)
-    del z
-    # numpy.unwrap(phase) in place: period 2 pi, discontinuity pi
-    dd = np.diff(phase)
-    corr = dd + np.pi
-    np.mod(corr, 2.0 * np.pi, out=corr)
-    corr -= np.pi
-    np.copyto(corr, np.pi, where=(corr == -np.pi) & (dd > 0))
-    corr -= dd
-    np.copyto(corr, 0.0, where=np.abs(dd) < np.pi)
-    del dd
-    np.cumsum(corr, out=corr)
-    phase[1:] += corr
+    phase = np.unwrap(np.angle(z))
     return phase, amp
 
 

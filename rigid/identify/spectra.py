@@ -21,7 +21,7 @@ from scipy import signal as sp_signal
 
 from rigid.exceptions import DataQualityError, ParameterError
 from rigid.identify.lockin import analytic_phase, moving_sine_fit, phase_frequency
-from rigid.identify._spectra_peaks import Peak, PeakDrift, peak_drift, spectral_peaks
+from rigid.identify._spectra_peaks import Peak, PeakDrift, peak_drift, spectral_peaks, welch_rows
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.io.sweeplog import SweepLog
@@ -198,16 +198,9 @@ def frf(x_ref: npt.ArrayLike, y: npt.ArrayLike, rate_hz: float, *, nperseg: int 
         raise ParameterError("nperseg", nperseg, f"an integer between 8 and the signal length {n}", "frf")
     if noverlap is None:
         noverlap = nperseg // 2
-    kw = dict(fs=rate_hz, window=window, nperseg=nperseg, noverlap=noverlap, detrend=detrend)
-    if detrend == "constant":  # scipy.signal.welch bit for bit, the segments at once
-        from rigid.identify._welch import welch_density
-
-        f, Gxx = welch_density(x, rate_hz, nperseg, window=window, noverlap=noverlap)
-        _, Gyy = welch_density(yy, rate_hz, nperseg, window=window, noverlap=noverlap)
-    else:
-        f, Gxx = sp_signal.welch(x, **kw)
-        _, Gyy = sp_signal.welch(yy, **kw)
-    _, Gxy = sp_signal.csd(x, yy, **kw)
+    # G_xx, G_yy and G_xy: scipy.signal.csd of the rows (x, y, x) against (x, y, y), one call per block
+    f, G = welch_rows([x, yy, x], rate_hz, nperseg, noverlap, window=window, detrend=detrend, against=[x, yy, yy])
+    Gxx, Gyy, Gxy = G[0].real, G[1].real, G[2]
     step = nperseg - noverlap
     n_seg = 1 + (n - nperseg) // step
     w = sp_signal.get_window(window, nperseg)
