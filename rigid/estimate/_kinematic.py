@@ -15,6 +15,7 @@ well-conditioned for displacements (1e-3 m), pressures (1e7 Pa) and flows (1e-3 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from math import factorial
 
 import numpy as np
@@ -133,14 +134,31 @@ def prior_mean_batch(Y: FloatArray, m: int) -> FloatArray:
         out = np.zeros((Y.shape[0], m))
         out[:, 0] = Y[:, 0]
         return out
-    from rigid.estimate._linalg import lstsq_checked, one_blas_thread
+    from rigid.estimate._linalg import SMALL_WORK, one_blas_thread
 
-    u = np.arange(L) / L  # time in units of the window, for conditioning
-    V = np.vander(u, m, increasing=True)
-    with one_blas_thread():  # a tall, thin least squares: no threads to wake
-        coef, _ = lstsq_checked(V, np.asarray(Y, dtype=np.float64).T, what="the polynomial prior mean")  # (m, b)
+    P = _prior_operator(L, m)
+    Yt = np.asarray(Y, dtype=np.float64).T
+    if P.size * Yt.shape[1] < SMALL_WORK:
+        coef = P @ Yt  # (m, b)
+    else:
+        with one_blas_thread():  # a tall product: no threads to wake
+            coef = P @ Yt
     scale = np.array([factorial(i) / L**i for i in range(m)])
     return (coef * scale[:, None]).T
+
+
+@lru_cache(maxsize=16)
+def _prior_operator(L: int, m: int) -> FloatArray:
+    """The least-squares operator (m, L) of the degree ``m - 1`` polynomial over a window of ``L``
+    samples (time in units of the window, for conditioning): pivoted QR with a rank check
+    (:func:`rigid.estimate._linalg.lstsq_operator`), made once per window length."""
+    from rigid.estimate._linalg import lstsq_operator, one_blas_thread
+
+    V = np.vander(np.arange(L) / L, m, increasing=True)
+    with one_blas_thread():
+        P, _ = lstsq_operator(V, what="the polynomial prior mean")
+    P.flags.writeable = False
+    return P
 
 
 def make_model(m: int, r_n: float, q_n: float, y: FloatArray) -> ChainModel:

@@ -428,10 +428,11 @@ def _column(v) -> FloatArray:  # noqa: ANN001 - an array, a zero-argument functi
 
 
 #: the most columns filtered together (one call of the zero-phase filter)
-BLOCK_COLUMNS = 8
-#: the largest block [bytes] (two are alive): a long log filters fewer columns at once (a 1-h
-#: 2 kHz log one at a time, so that its peak memory stays within 3x its channel data)
-_BLOCK_BYTES = 64 * 2**20
+BLOCK_COLUMNS = 4
+#: the largest block [bytes] (two are alive, and the filter's three copies of one: the odd
+#: extension and the two passes): a long log filters fewer columns at once (a 1-h 2 kHz log one
+#: at a time, as each is built, so that its peak memory stays within 3x its channel data)
+_BLOCK_BYTES = 16 * 2**20
 
 
 def _block_width(n: int) -> int:

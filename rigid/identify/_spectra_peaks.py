@@ -61,22 +61,28 @@ def _excluded(f: FloatArray, f_exc_hz: float | tuple[float, float], n_harmonics:
     return mask
 
 
-#: samples (all rows together) transformed in one call by :func:`welch_rows` (whole segments): a
-#: long log never holds all its segments and their spectra at once
+#: samples (all rows together) transformed in one call by :func:`welch_rows`: a long log never
+#: holds all its segments and their spectra at once
 WELCH_BLOCK = 1 << 20
+#: segments per row of a call of :func:`welch_rows` (a long signal is cut into rows of this many
+#: whole segments: scipy >= 1.17 transforms a call's segments one at a time in a Python loop,
+#: each of them over all the rows at once)
+WELCH_GROUP = 32
 
 
 def welch_rows(x: FloatArray | Sequence[FloatArray], rate_hz: float, nperseg: int, noverlap: int | None = None, *,
                window: str = "hann", detrend: str = "constant", against: FloatArray | Sequence[FloatArray] | None = None,
                block: int = WELCH_BLOCK) -> tuple[FloatArray, npt.NDArray[np.float64] | npt.NDArray[np.complex128]]:
-    """``scipy.signal.welch(x, rate_hz, window, nperseg, noverlap, detrend=detrend, axis=-1)`` of every row
-    of ``x`` (a 1-D signal, a 2-D array or a sequence of equally long 1-D signals), or with ``against`` the
+    """``scipy.signal.welch(x, rate_hz, window, nperseg, noverlap, detrend=detrend)`` of a 1-D signal or of
+    every row of ``x`` (a 2-D array or a sequence of equally long 1-D signals), or with ``against`` the
     cross-spectral density ``scipy.signal.csd(x, against, ...)`` row by row.
 
-    One call for all the rows per block of whole segments (about ``block`` samples in all), the
-    block means accumulated weighted by their segment counts: the same segments and the same mean (equal
-    to rounding) as one call over the whole signal, without a long log's segments and spectra held at
-    once.  Returns the frequencies [Hz] and the densities, ``(rows, bins)`` (``(bins,)`` for a 1-D ``x``).
+    The same segments and their mean (equal to rounding) as one call over each whole signal: each
+    signal is cut into rows of :data:`WELCH_GROUP` whole segments (strided views, the segments they
+    share overlapping), and scipy transforms these rows of all the signals in one call (``axis=-1``)
+    per block of about ``block`` samples, the block means accumulated weighted by their segment
+    counts.  Returns the frequencies [Hz] and the densities, ``(rows, bins)`` (``(bins,)`` for a 1-D
+    ``x``).
     """
     one = isinstance(x, np.ndarray) and x.ndim == 1
     rows = _as_rows(x)
@@ -86,41 +92,51 @@ def welch_rows(x: FloatArray | Sequence[FloatArray], rate_hz: float, nperseg: in
     noverlap = nperseg // 2 if noverlap is None else int(noverlap)
     step = nperseg - noverlap
     n_seg = 1 + (n - nperseg) // step
-    k = max(1, (block // len(rows) - nperseg) // step + 1)  # segments per block (``block`` samples in all)
+    K = WELCH_GROUP
+    G = n_seg // K if n_seg > K else 0  # rows of K segments; the rest in one more call
+    glen = (K - 1) * step + nperseg
+    per_call = max(1, block // (len(rows) * glen))
 
-    def density(a: int, b: int) -> tuple[FloatArray, npt.NDArray[np.float64] | npt.NDArray[np.complex128]]:
-        xs = _block(rows, a, b)
-        if other is None:
-            return sp_signal.welch(xs, fs=rate_hz, window=window, nperseg=nperseg, noverlap=noverlap,
-                                   detrend=detrend, axis=-1)
-        return sp_signal.csd(xs, _block(other, a, b), fs=rate_hz, window=window, nperseg=nperseg,
-                             noverlap=noverlap, detrend=detrend, axis=-1)
+    def stack(parts: list[FloatArray]) -> FloatArray:
+        """``(signals, rows, samples)``: a view for one signal, a copy of this call's rows for several."""
+        return parts[0][None] if len(parts) == 1 else np.stack(parts)
 
-    if n_seg <= k:
-        f, p = density(0, n)
-    else:
-        p = None
-        for j0 in range(0, n_seg, k):
-            kj = min(k, n_seg - j0)
-            a = j0 * step
-            f, pj = density(a, a + (kj - 1) * step + nperseg)
-            p = pj * kj if p is None else p + pj * kj
-        p = p / n_seg
-    return np.asarray(f, dtype=np.float64), (p[0] if one else p)
+    def add(total: FloatArray | None, parts: list[FloatArray], others: list[FloatArray] | None, kseg: int
+            ) -> tuple[FloatArray, FloatArray]:
+        kw = dict(fs=rate_hz, window=window, nperseg=nperseg, noverlap=noverlap, detrend=detrend, axis=-1)
+        if others is None:
+            f, p = sp_signal.welch(stack(parts), **kw)  # type: ignore[arg-type]
+        else:
+            f, p = sp_signal.csd(stack(parts), stack(others), **kw)  # type: ignore[arg-type]
+        part = kseg * p.sum(axis=1)  # each row of the call is the mean of kseg segments
+        return f, (part if total is None else total + part)
+
+    def groups(r: FloatArray, g0: int, g1: int) -> FloatArray:
+        """Rows ``g0:g1`` of K segments of ``r`` (a strided view)."""
+        return np.lib.stride_tricks.sliding_window_view(r[g0 * K * step:(g1 - 1) * K * step + glen], glen)[::K * step]
+
+    f: FloatArray | None = None
+    total = None
+    for g0 in range(0, G, per_call):
+        g1 = min(G, g0 + per_call)
+        f, total = add(total, [groups(r, g0, g1) for r in rows],
+                       None if other is None else [groups(r, g0, g1) for r in other], K)
+    rest = n_seg - G * K
+    if rest:
+        a = G * K * step
+        b = a + (rest - 1) * step + nperseg if G else n
+        f, total = add(total, [r[None, a:b] for r in rows], None if other is None else [r[None, a:b] for r in other],
+                       rest)
+    assert f is not None and total is not None
+    out = total / n_seg
+    return np.asarray(f, dtype=np.float64), (out[0] if one else out)
 
 
-def _as_rows(x: FloatArray | Sequence[FloatArray]) -> FloatArray | list[FloatArray]:
-    """A 2-D array (a 1-D signal as one row, a view) or the list of the rows."""
-    if isinstance(x, np.ndarray):
-        return x[None, :] if x.ndim == 1 else x
+def _as_rows(x: FloatArray | Sequence[FloatArray]) -> list[FloatArray]:
+    """The signals of ``x`` (a 1-D signal, the rows of a 2-D array, or a sequence of 1-D signals)."""
+    if isinstance(x, np.ndarray) and x.ndim == 1:
+        return [x]
     return [np.asarray(r, dtype=np.float64) for r in x]
-
-
-def _block(rows: FloatArray | list[FloatArray], a: int, b: int) -> FloatArray:
-    """Samples ``a:b`` of every row as one 2-D array (a view of an array, a copy of a list's rows)."""
-    if isinstance(rows, np.ndarray):
-        return rows[:, a:b]
-    return rows[0][None, a:b] if len(rows) == 1 else np.stack([r[a:b] for r in rows])
 
 
 def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[float, float] | None = None,

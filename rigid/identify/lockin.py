@@ -26,7 +26,9 @@ def analytic_phase(x: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Unwrapped phase [rad] and magnitude of the analytic signal of ``x`` (mean removed).
 
     :func:`scipy.signal.hilbert` with the FFT length padded to a fast size (zero padding, then
-    truncated), :func:`numpy.unwrap` of its angle.
+    truncated), :func:`numpy.unwrap` of its angle block by block, in place (each block from the
+    last unwrapped sample before it: the same corrections, and a long log's unwrapping holds a
+    block's temporaries, not five full-length arrays).
     """
     from scipy import fft as sp_fft  # imported when used: diagnose imports this module
     from scipy.signal import hilbert
@@ -35,8 +37,16 @@ def analytic_phase(x: FloatArray) -> tuple[FloatArray, FloatArray]:
     n = x.size
     z = hilbert(x - np.mean(x), N=sp_fft.next_fast_len(n))[:n]
     amp = np.abs(z)
-    phase = np.unwrap(np.angle(z))
+    phase = np.angle(z)
+    del z
+    for a in range(0, n - 1, _UNWRAP_BLOCK):
+        b = min(a + _UNWRAP_BLOCK, n - 1)
+        phase[a + 1:b + 1] = np.unwrap(phase[a:b + 1])[1:]
     return phase, amp
+
+
+#: samples unwrapped per call of :func:`numpy.unwrap` in :func:`analytic_phase`
+_UNWRAP_BLOCK = 1 << 20
 
 
 def phase_frequency(phase_rad: FloatArray, rate_hz: float, half_window: npt.NDArray[np.int64]
