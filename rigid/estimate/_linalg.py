@@ -52,9 +52,9 @@ def _controller() -> Any:  # noqa: ANN401 - threadpoolctl's controller (untyped 
 def _release_control() -> None:
     """Let the next thread set the OpenBLAS limit (threadpoolctl >= 3.8 lets only one thread at a
     time set it; older versions have no such rule)."""
-    from threadpoolctl import OpenBLASController
+    import threadpoolctl
 
-    clear = getattr(OpenBLASController, "clear_controlling_thread", None)
+    clear = getattr(getattr(threadpoolctl, "OpenBLASController", None), "clear_controlling_thread", None)
     if clear is not None:
         clear(force=True)
 

@@ -65,8 +65,8 @@ def _excluded(f: FloatArray, f_exc_hz: float | tuple[float, float], n_harmonics:
 #: holds all its segments and their spectra at once
 WELCH_BLOCK = 1 << 20
 #: segments per row of a call of :func:`welch_rows` (a long signal is cut into rows of this many
-#: whole segments: scipy >= 1.17 transforms a call's segments one at a time in a Python loop,
-#: each of them over all the rows at once)
+#: whole segments: recent scipy (its welch built on ShortTimeFFT) transforms a call's segments
+#: one at a time in a Python loop, each of them over all the rows at once)
 WELCH_GROUP = 32
 
 
