@@ -6,6 +6,7 @@ peaks at 49 → 43 Hz while the excitation goes 1 → 7 Hz: the integrated (oil 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -60,25 +61,82 @@ def _excluded(f: FloatArray, f_exc_hz: float | tuple[float, float], n_harmonics:
     return mask
 
 
-def _welch_blocks(y: FloatArray, rate_hz: float, nperseg: int, noverlap: int,
-                  block: int = 1 << 20) -> tuple[FloatArray, FloatArray]:
-    """``scipy.signal.welch(y, rate_hz, "hann", nperseg, noverlap)`` over blocks of whole
-    segments: the same segments, their mean accumulated block by block (equal to rounding), so
-    that a long log never holds all its segments and their spectra at once."""
-    from rigid.identify._welch import welch_density  # scipy.signal.welch, bit for bit
+#: samples (all rows together) transformed in one call by :func:`welch_rows`: a long log never
+#: holds all its segments and their spectra at once
+WELCH_BLOCK = 1 << 20
+#: segments per row of a call of :func:`welch_rows` (a long signal is cut into rows of this many
+#: whole segments: recent scipy (its welch built on ShortTimeFFT) transforms a call's segments
+#: one at a time in a Python loop, each of them over all the rows at once)
+WELCH_GROUP = 32
 
+
+def welch_rows(x: FloatArray | Sequence[FloatArray], rate_hz: float, nperseg: int, noverlap: int | None = None, *,
+               window: str = "hann", detrend: str = "constant", against: FloatArray | Sequence[FloatArray] | None = None,
+               block: int = WELCH_BLOCK) -> tuple[FloatArray, npt.NDArray[np.float64] | npt.NDArray[np.complex128]]:
+    """``scipy.signal.welch(x, rate_hz, window, nperseg, noverlap, detrend=detrend)`` of a 1-D signal or of
+    every row of ``x`` (a 2-D array or a sequence of equally long 1-D signals), or with ``against`` the
+    cross-spectral density ``scipy.signal.csd(x, against, ...)`` row by row.
+
+    The same segments and their mean (equal to rounding) as one call over each whole signal: each
+    signal is cut into rows of :data:`WELCH_GROUP` whole segments (strided views, the segments they
+    share overlapping), and scipy transforms these rows of all the signals in one call (``axis=-1``)
+    per block of about ``block`` samples, the block means accumulated weighted by their segment
+    counts.  Returns the frequencies [Hz] and the densities, ``(rows, bins)`` (``(bins,)`` for a 1-D
+    ``x``).
+    """
+    one = isinstance(x, np.ndarray) and x.ndim == 1
+    rows = _as_rows(x)
+    other = None if against is None else _as_rows(against)
+    n = int(rows[0].shape[-1])
+    nperseg = int(nperseg)
+    noverlap = nperseg // 2 if noverlap is None else int(noverlap)
     step = nperseg - noverlap
-    n_seg = 1 + (y.size - nperseg) // step
-    k = max(1, (block - nperseg) // step + 1)  # segments per block
-    if n_seg <= k:
-        return welch_density(y, rate_hz, nperseg, window="hann", noverlap=noverlap)
+    n_seg = 1 + (n - nperseg) // step
+    K = WELCH_GROUP
+    G = n_seg // K if n_seg > K else 0  # rows of K segments; the rest in one more call
+    glen = (K - 1) * step + nperseg
+    per_call = max(1, block // (len(rows) * glen))
+
+    def stack(parts: list[FloatArray]) -> FloatArray:
+        """``(signals, rows, samples)``: a view for one signal, a copy of this call's rows for several."""
+        return parts[0][None] if len(parts) == 1 else np.stack(parts)
+
+    def add(total: FloatArray | None, parts: list[FloatArray], others: list[FloatArray] | None, kseg: int
+            ) -> tuple[FloatArray, FloatArray]:
+        kw = dict(fs=rate_hz, window=window, nperseg=nperseg, noverlap=noverlap, detrend=detrend, axis=-1)
+        if others is None:
+            f, p = sp_signal.welch(stack(parts), **kw)  # type: ignore[arg-type]
+        else:
+            f, p = sp_signal.csd(stack(parts), stack(others), **kw)  # type: ignore[arg-type]
+        part = kseg * p.sum(axis=1)  # each row of the call is the mean of kseg segments
+        return f, (part if total is None else total + part)
+
+    def groups(r: FloatArray, g0: int, g1: int) -> FloatArray:
+        """Rows ``g0:g1`` of K segments of ``r`` (a strided view)."""
+        return np.lib.stride_tricks.sliding_window_view(r[g0 * K * step:(g1 - 1) * K * step + glen], glen)[::K * step]
+
+    f: FloatArray | None = None
     total = None
-    for j0 in range(0, n_seg, k):
-        kj = min(k, n_seg - j0)
-        a = j0 * step
-        f, p = welch_density(y[a:a + (kj - 1) * step + nperseg], rate_hz, nperseg, window="hann", noverlap=noverlap)
-        total = p * kj if total is None else total + p * kj
-    return f, total / n_seg
+    for g0 in range(0, G, per_call):
+        g1 = min(G, g0 + per_call)
+        f, total = add(total, [groups(r, g0, g1) for r in rows],
+                       None if other is None else [groups(r, g0, g1) for r in other], K)
+    rest = n_seg - G * K
+    if rest:
+        a = G * K * step
+        b = a + (rest - 1) * step + nperseg if G else n
+        f, total = add(total, [r[None, a:b] for r in rows], None if other is None else [r[None, a:b] for r in other],
+                       rest)
+    assert f is not None and total is not None
+    out = total / n_seg
+    return np.asarray(f, dtype=np.float64), (out[0] if one else out)
+
+
+def _as_rows(x: FloatArray | Sequence[FloatArray]) -> list[FloatArray]:
+    """The signals of ``x`` (a 1-D signal, the rows of a 2-D array, or a sequence of 1-D signals)."""
+    if isinstance(x, np.ndarray) and x.ndim == 1:
+        return [x]
+    return [np.asarray(r, dtype=np.float64) for r in x]
 
 
 def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[float, float] | None = None,
@@ -127,7 +185,7 @@ def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[
         nperseg = int(min(n // 2, round(4.0 * rate_hz)))
     nperseg = int(min(max(nperseg, 32), n))
     noverlap = nperseg // 2
-    f, P = _welch_blocks(yy, rate_hz, nperseg, noverlap)
+    f, P = welch_rows(yy, rate_hz, nperseg, noverlap)
     df = float(f[1] - f[0])
     n_seg = 1 + (n - nperseg) // (nperseg - noverlap)
     n_eff = 0.95 * n_seg  # Hann, 50 % overlap (see rigid.identify.spectra.frf)
