@@ -41,12 +41,7 @@ SENTENCE_END = re.compile(r"(?<=[.;!?])\s+")
 # --- TEMPORARY: files others are rewriting; the lead cleans them after merging, then empties
 # this set (the test then covers them too).  When the set was made, 5 sentences were flagged in
 # four of them: bench.py 1, estimate/_noise_kernels.py 2, io/_csv_blocks.py 1, io/_pages.py 1. ---
-PENDING_REWRITE: frozenset[str] = frozenset({
-    "identify/_welch.py", "identify/_lowpass.py", "identify/lockin.py",
-    "estimate/_kernels.py", "estimate/_noise_kernels.py",
-    "identify/spectra.py", "identify/_prep.py",
-    "identify/_spectra_peaks.py", "identify/_regress.py",
-})
+PENDING_REWRITE: frozenset[str] = frozenset({})
 
 
 def _passages(source: str) -> list[tuple[int, str]]:

@@ -39,7 +39,7 @@ _LOCK = threading.Lock()
 _STATE: dict[str, Any] = {"depth": 0, "limiter": None, "controller": None}
 
 
-def _controller() -> Any:  # noqa: ANN401 - threadpoolctl's controller (untyped package)
+def _controller() -> Any:
     """One :class:`threadpoolctl.ThreadpoolController`, made on first use (inspecting the loaded
     libraries costs about a millisecond; its ``limit`` a few microseconds)."""
     if _STATE["controller"] is None:

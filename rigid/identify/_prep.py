@@ -12,7 +12,9 @@ import numpy.typing as npt
 from rigid.exceptions import IdentificationError
 
 if TYPE_CHECKING:  # pragma: no cover
+    from rigid.estimate.result import StateEstimate
     from rigid.identify.spectra import InstantaneousFrequency
+    from rigid.io import SweepLog
 
 __all__ = ["Geometry", "geometry_of", "excitation_range_hz", "LogData", "prepare", "V_S_GRID_M_S"]
 
@@ -37,7 +39,7 @@ class Geometry:
         return 0.5 * (self.arm_left_m + self.arm_right_m)
 
 
-def geometry_of(log) -> Geometry:  # noqa: ANN001 - SweepLog
+def geometry_of(log: SweepLog) -> Geometry:
     rig = log.rig
     dof = log.dof
     if rig is None:
@@ -133,7 +135,8 @@ def _white_floor_vars(xs: list[FloatArray], rate_hz: float) -> list[float]:
     return [float(v) * 0.5 * rate_hz for v in np.median(p[:, band], axis=1)]
 
 
-def _volume_rate(log, geo: Geometry, side: str, chamber: str, zname: str, pname: str):  # noqa: ANN001, ANN202
+def _volume_rate(log: SweepLog, geo: Geometry, side: str, chamber: str, zname: str, pname: str
+                 ) -> Callable[[], FloatArray]:
     """(V0 -+ A z) dP/dt at full rate (chamber A: minus), as a lazy column."""
     from rigid.identify._regress import _derivative
 
@@ -146,7 +149,7 @@ def _volume_rate(log, geo: Geometry, side: str, chamber: str, zname: str, pname:
     return col
 
 
-def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float | None,  # noqa: ANN001
+def prepare(log: SweepLog, states: StateEstimate, geo: Geometry, *, cutoff_hz: float | None, v_s: float | None,
             include_flows: bool, like: LogData | None = None,
             command_frequency: InstantaneousFrequency | None = None) -> LogData:
     """Smoothed kinematics + raw forces (and flows), one common low-pass, decimated.
@@ -203,7 +206,7 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
                    v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz, command_steps=command_steps)
 
 
-def _kinematic_columns(log, states, geo: Geometry) -> dict[str, Callable[[], FloatArray]]:  # noqa: ANN001
+def _kinematic_columns(log: SweepLog, states: StateEstimate, geo: Geometry) -> dict[str, Callable[[], FloatArray]]:
     """The columns from the smoothed states (heave/pitch or z: value, velocity, acceleration) and
     the Coulomb regressors' velocities (one per cylinder, :data:`_SIGN_VELOCITIES`)."""
     if log.dof == 2:
@@ -222,7 +225,7 @@ def _kinematic_columns(log, states, geo: Geometry) -> dict[str, Callable[[], Flo
     return {"z": lambda: x[:, 0], "v": lambda: x[:, 1], "a": lambda: x[:, 2], _SIGN_VELOCITIES[0]: lambda: x[:, 1]}
 
 
-def _other_columns(log, geo: Geometry, grid: tuple[float, ...], vel: list[FloatArray],  # noqa: ANN001
+def _other_columns(log: SweepLog, geo: Geometry, grid: tuple[float, ...], vel: list[FloatArray],
                    include_flows: bool) -> dict:
     """Coulomb regressors, forces and (with ``include_flows``) the continuity fit's columns."""
     from rigid.identify._regress import Derivative
