@@ -2,14 +2,19 @@
 
 Workers (processes, or Dask workers) analyse; the coordinating process alone writes the
 database, one transaction per log, as results arrive.  A log already recorded by this rigid
-version (same content hash) is skipped unless ``force``; a bad log is recorded with its
-one-line error and the batch goes on.  Killed at any moment, the database holds every log
-finished before; a re-run analyses the rest.
+version with the same rig file (same content hashes) is skipped unless ``force``; a bad log is
+recorded with its one-line error and the batch goes on.  A failure that is not the log's (the
+disk full, a file still being written, a worker process killed) is not recorded: the log is
+counted as not analysed and the next batch tries it again.  Killed at any moment, the database
+holds every log finished before; a re-run analyses the rest.  Only regular files are read: a
+FIFO, a device or a link to one is listed as skipped, never opened.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
 import os
+import stat
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -17,17 +22,24 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from rigid.exceptions import OptionalDependencyError, RigidError, SweepFormatError
-from rigid.history.store import History, LogOutcome, open_history
-from rigid.history.worker import analyse_log, sha256_of, worker_init
+from rigid.history._text import printable
+from rigid.history.store import History, LogOutcome, open_history, start_in_utc
+from rigid.history.worker import (NotRegularFile, analyse_log, file_kind, rig_sha256_of, run_task, sha256_of,
+                                  worker_init)
 
-__all__ = ["run_batch", "BatchSummary", "discover_logs", "EXIT_WORSE"]
+__all__ = ["run_batch", "BatchSummary", "discover_logs", "find_logs", "EXIT_WORSE", "EXIT_INCOMPLETE"]
 
 #: exit status of ``rigid batch`` / ``rigid trend`` when a rig turned worse
 EXIT_WORSE = 4
+#: exit status of ``rigid batch`` when some logs were not analysed (re-run to complete)
+EXIT_INCOMPLETE = 5
+#: a log's start time before this year is implausible (a logger's clock not set)
+PLAUSIBLE_FROM_YEAR = 1990
 
 
-def discover_logs(paths: Iterable[str | os.PathLike]) -> list[str]:
-    """Every log file (any format rigid reads) under ``paths``, recursively, sorted, once each.
+def find_logs(paths: Iterable[str | os.PathLike]) -> tuple[list[str], list[tuple[str, str]]]:
+    """Every log file (any format rigid reads) under ``paths``, recursively, sorted, once each,
+    and ``(path, why)`` of every log name that is not a regular file (skipped, never opened).
 
     Raises
     ------
@@ -44,20 +56,44 @@ def discover_logs(paths: Iterable[str | os.PathLike]) -> list[str]:
         return True
 
     found: dict[str, str] = {}
+    skipped: list[tuple[str, str]] = []
+
+    def add(full: str) -> None:
+        try:
+            mode = os.stat(full).st_mode  # follows a link; never opens the file
+        except OSError as e:
+            skipped.append((full, f"cannot be read ({e.strerror or e})"))
+            return
+        if stat.S_ISREG(mode):
+            found.setdefault(os.path.realpath(full), full)
+        else:
+            skipped.append((full, f"{file_kind(mode)}, not a regular file: skipped, never opened"))
+
     for p in map(os.fspath, paths):
-        if os.path.isfile(p):
-            found.setdefault(os.path.realpath(p), p)
-            continue
-        if not os.path.isdir(p):
-            raise SweepFormatError(p, "no such file or folder", "check the path")
-        for root, dirs, files in os.walk(p):
-            dirs.sort()
-            dirs[:] = [d for d in dirs if not d.startswith(".")]
-            for f in sorted(files):
-                if is_log(f) and not f.startswith("."):
-                    full = os.path.join(root, f)
-                    found.setdefault(os.path.realpath(full), full)
-    return sorted(found.values())
+        if os.path.isdir(p):
+            for root, dirs, files in os.walk(p):
+                dirs.sort()
+                dirs[:] = [d for d in dirs if not d.startswith(".")]
+                for f in sorted(files):
+                    if is_log(f) and not f.startswith("."):
+                        add(os.path.join(root, f))
+        elif os.path.lexists(p):
+            add(p)
+        else:
+            raise SweepFormatError(printable(p), "no such file or folder", "check the path")
+    return sorted(found.values()), skipped
+
+
+def discover_logs(paths: Iterable[str | os.PathLike]) -> list[str]:
+    """Every log file (any format rigid reads, regular files only) under ``paths``, recursively,
+    sorted, once each (:func:`find_logs` without the skipped list).
+
+    Raises
+    ------
+    SweepFormatError
+        A path does not exist.
+    """
+    return find_logs(paths)[0]
 
 
 @dataclass(slots=True)
@@ -73,6 +109,13 @@ class BatchSummary:
         the same content as another file of this batch).
     errors : list of (str, str)
         ``(path, one-line error)`` of every failed log.
+    retry : list of (str, str)
+        ``(path, why)`` of every log not analysed for a reason outside it (disk full, file
+        changing, worker killed, database away): not recorded, the next batch tries again.
+    not_files : list of (str, str)
+        ``(path, why)`` of every log name that is not a regular file (never opened).
+    notes : list of (str, str)
+        ``(path, finding)`` of analysed logs with something to check (an implausible start time).
     before, after : dict
         Status of each rig touched before and after the batch.
     worse : list of str
@@ -81,6 +124,8 @@ class BatchSummary:
         Wall time.
     interrupted : bool
         Stopped by Ctrl-C / SIGTERM (what finished is recorded).
+    not_run : int
+        Logs found and due but not analysed (``retry``, or the batch stopped early).
     """
 
     found: int = 0
@@ -94,11 +139,15 @@ class BatchSummary:
     seconds: float = 0.0
     interrupted: bool = False
     not_run: int = 0
+    retry: list[tuple[str, str]] = field(default_factory=list)
+    not_files: list[tuple[str, str]] = field(default_factory=list)
+    notes: list[tuple[str, str]] = field(default_factory=list)
 
     @property
     def exit_status(self) -> int:
-        """0, or :data:`EXIT_WORSE` when a rig turned worse."""
-        return EXIT_WORSE if self.worse else 0
+        """0; :data:`EXIT_WORSE` (4) when a rig turned worse; else :data:`EXIT_INCOMPLETE` (5)
+        when logs were not analysed (a re-run completes the batch)."""
+        return EXIT_WORSE if self.worse else EXIT_INCOMPLETE if self.not_run else 0
 
     def line(self) -> str:
         """The one-line summary."""
@@ -108,9 +157,11 @@ class BatchSummary:
                 f"in {self.seconds:.1f} s{per_min}")
         if self.not_run:
             text += f"; {self.not_run} not analysed (re-run to complete)"
+        if self.not_files:
+            text += f"; {len(self.not_files)} not regular files skipped"
         if self.worse:
             text += "; worse: " + ", ".join(f"{r} ({self.before.get(r, 'new')} -> {self.after[r]})" for r in self.worse)
-        return text
+        return printable(text)
 
 
 def _executor(workers: int, dask: str | None) -> tuple[Callable[..., Iterator[LogOutcome]], Callable[[], None]]:
@@ -119,29 +170,87 @@ def _executor(workers: int, dask: str | None) -> tuple[Callable[..., Iterator[Lo
         return _dask_executor(dask, workers)
     if workers <= 0:
         return (lambda tasks, kw: (analyse_log(p, s, **kw) for p, s in tasks)), (lambda: None)
+    return _pool_executor(workers)
+
+
+_KILLED = ("the worker process analysing it died (killed, or out of memory?); "
+           "it is tried again by the next batch")
+
+
+def _pool_executor(workers: int) -> tuple[Callable[..., Iterator[LogOutcome]], Callable[[], None]]:
+    """Worker processes that survive the death of one: when a worker is killed (the OOM killer,
+    an operator) the pool is started again; the logs that were being analysed then run one at a
+    time, and the one whose worker dies alone is not analysed (tried again by the next batch)."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
 
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"), initializer=worker_init)
+    ctx = mp.get_context("spawn")
+    current: list[ProcessPoolExecutor] = []
+
+    def close() -> None:
+        while current:
+            current.pop().shutdown(wait=False, cancel_futures=True)
 
     def run(tasks: Sequence[tuple[str, str]], kw: dict) -> Iterator[LogOutcome]:
-        futures = {pool.submit(analyse_log, p, s, **kw): (p, s) for p, s in tasks}
-        for f in as_completed(futures):
-            yield _result(f, *futures[f])
+        pending, alone, blind = list(tasks), list[tuple[str, str]](), 0
+        while pending or alone:
+            if alone:
+                batch = [alone.pop(0)]
+            else:
+                batch, pending = pending, []
+            started: set[str] = set()
+            queue = ctx.SimpleQueue()
+            close()
+            current.append(ProcessPoolExecutor(max_workers=min(workers, len(batch)), mp_context=ctx,
+                                               initializer=worker_init, initargs=(queue,)))
+            futures = {current[-1].submit(run_task, p, s, kw): (p, s) for p, s in batch}
+            done: set[tuple[str, str]] = set()
+            broken = False
+            for f in as_completed(futures):
+                while not queue.empty():
+                    started.add(queue.get())
+                try:
+                    out = f.result()
+                except BrokenProcessPool:
+                    broken = True
+                    break
+                except Exception as e:  # noqa: BLE001 - what analyse_log cannot raise: not the log's verdict
+                    out = LogOutcome(path=futures[f][0], sha256=futures[f][1], format="unknown", status="error",
+                                     error=f"the worker failed ({type(e).__name__}: {e})", transient=True)
+                done.add(futures[f])
+                yield out
+            if not broken:
+                continue
+            while not queue.empty():
+                started.add(queue.get())
+            unfinished = [t for t in batch if t not in done]
+            suspects = [t for t in unfinished if t[0] in started]
+            if len(batch) == 1 or len(suspects) == 1:
+                culprit = batch[0] if len(batch) == 1 else suspects[0]
+                yield LogOutcome(path=culprit[0], sha256=culprit[1], format="unknown", status="error",
+                                 error=_KILLED, transient=True)
+                pending = [t for t in unfinished if t != culprit] + pending
+            elif suspects:  # which one died is not known: each again on its own
+                alone += suspects
+                pending = [t for t in unfinished if t not in suspects] + pending
+            else:  # died before starting any log: once more, then give up
+                blind += 1
+                if blind >= 2:
+                    raise BrokenProcessPool("worker processes die before analysing any log")
+                pending = unfinished + pending
+        close()
 
-    return run, lambda: pool.shutdown(wait=False, cancel_futures=True)
+    return run, close
 
 
 def _result(f: Any, path: str, sha: str) -> LogOutcome:
-    from concurrent.futures.process import BrokenProcessPool
-
     try:
         return f.result()
-    except BrokenProcessPool:
-        raise
-    except Exception as e:  # noqa: BLE001 - a worker that died on one log: that log failed
-        return LogOutcome(path=path, sha256=sha, format="unknown", status="error",
-                          error=f"the worker died analysing this log ({type(e).__name__}: {e})")
+    except Exception as e:  # noqa: BLE001 - a worker that died (Dask's KilledWorker, ...): not the log's verdict
+        return LogOutcome(path=path, sha256=sha, format="unknown", status="error", transient=True,
+                          error=f"the worker died analysing this log ({type(e).__name__}: {e}); "
+                                "it is tried again by the next batch")
 
 
 def _dask_executor(address: str, workers: int) -> tuple[Callable[..., Iterator[LogOutcome]], Callable[[], None]]:
@@ -182,21 +291,45 @@ def _progress(total: int, show: bool) -> Any:
     return tqdm(total=total, unit="log", file=sys.stderr, disable=not show, dynamic_ncols=True, leave=False)
 
 
-def _plan(history: History, files: Sequence[str], force: bool) -> tuple[list[tuple[str, str]], int]:
-    """``[(path, sha256)]`` to analyse, and how many are skipped."""
-    done = set() if force else history.analysed()
-    todo, seen, skipped = [], set(), 0
+def _plan(history: History, files: Sequence[str], force: bool,
+          summary: BatchSummary) -> list[tuple[str, str]]:
+    """``[(path, sha256)]`` to analyse: not recorded yet by this rigid version with this rig
+    file; counts the skipped ones and lists the files that cannot be read now."""
+    done = set() if force else history.analysed_keys()
+    todo, seen = [], set()
     for p in files:
         try:
             sha = sha256_of(p)
-        except OSError:
-            sha = ""
-        if sha and (sha in done or sha in seen):
-            skipped += 1
+        except NotRegularFile as e:  # replaced since it was listed
+            summary.not_files.append((p, str(e.strerror)))
+            continue
+        except OSError as e:  # not readable now: not the log's verdict
+            summary.retry.append((p, f"cannot be read ({e.strerror or e}); it is tried again by the next batch"))
+            continue
+        try:
+            rig_sha = rig_sha256_of(p)
+        except (RigidError, OSError):
+            rig_sha = ""  # the analysis records what is wrong with it
+        if (sha, rig_sha) in done or sha in seen:
+            summary.skipped += 1
             continue
         seen.add(sha)
-        todo.append((p, sha))
-    return todo, skipped
+        todo.append((os.path.abspath(p), sha))
+    return todo
+
+
+def _implausible(start: str) -> str:
+    """Why a log's start time is implausible ("" when it is not)."""
+    utc, _, _ = start_in_utc(start)
+    year = int(utc[:4]) if utc[:4].isdigit() else 0
+    if not year:
+        return ""
+    last = _dt.datetime.now(_dt.timezone.utc).year + 1
+    if year < PLAUSIBLE_FROM_YEAR:
+        return f"its start time {start} is before {PLAUSIBLE_FROM_YEAR}: check the logger's clock"
+    if year > last:
+        return f"its start time {start} is after {last}: check the logger's clock"
+    return ""
 
 
 def _consume(history: History, todo: Sequence[tuple[str, str]], kw: dict, summary: BatchSummary, *,
@@ -205,33 +338,41 @@ def _consume(history: History, todo: Sequence[tuple[str, str]], kw: dict, summar
     """Run the analyses and record each outcome as it arrives; the rigs touched."""
     from concurrent.futures.process import BrokenProcessPool
 
+    from rigid.history.store import rig_name
+
     touched: set[str] = set()
     if not todo:
         return touched
     run, close = _executor(workers, dask)
     bar = _progress(len(todo), show)
+    retried = len(summary.retry)
     try:
         for outcome in run(todo, kw):
-            history.record(outcome, force=force)
-            if outcome.rig:
-                touched.add(outcome.rig)
-            if outcome.status == "ok":
-                summary.analysed += 1
+            if outcome.transient:
+                summary.retry.append((outcome.path, outcome.error))
             else:
-                summary.failed += 1
-                summary.errors.append((outcome.path, outcome.error))
+                history.record(outcome, force=force)
+                if outcome.rig:
+                    touched.add(rig_name(outcome.rig))
+                if outcome.status == "ok":
+                    summary.analysed += 1
+                    note = _implausible(outcome.start_time)
+                    if note:
+                        summary.notes.append((outcome.path, note))
+                else:
+                    summary.failed += 1
+                    summary.errors.append((outcome.path, outcome.error))
             bar.update(1)
             if on_outcome is not None:
                 on_outcome(outcome)
     except KeyboardInterrupt as e:
         summary.interrupted = True
-        summary.not_run = len(todo) - summary.analysed - summary.failed
+        summary.not_run = len(todo) + retried - summary.analysed - summary.failed
         summary.seconds = time.perf_counter() - t0
         e.summary = summary  # type: ignore[attr-defined]
         raise
     except BrokenProcessPool:
-        summary.not_run = len(todo) - summary.analysed - summary.failed
-        summary.errors.append(("<workers>", "a worker process died (out of memory?); re-run to complete"))
+        summary.retry.append(("<workers>", "the worker processes keep dying (out of memory?); re-run to complete"))
     finally:
         bar.close()
         close()
@@ -275,18 +416,19 @@ def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, work
     from rigid.history.trend import STATUS_RANK, fleet_status
 
     t0 = time.perf_counter()
-    files = discover_logs(paths)
+    files, not_files = find_logs(paths)
     if not files:
-        raise SweepFormatError(", ".join(map(os.fspath, paths)), "no log files found",
+        raise SweepFormatError(printable(", ".join(map(os.fspath, paths))), "no log files found",
                                "logs end in .csv, .csv.gz, .parquet, .mcap, .mf4 or .tdms")
-    summary = BatchSummary(found=len(files))
+    summary = BatchSummary(found=len(files), not_files=not_files)
     history = open_history(db)
     try:
-        todo, summary.skipped = _plan(history, files, force)
+        todo = _plan(history, files, force, summary)
+        due = len(todo) + len(summary.retry)
         summary.before = fleet_status(history)
         workers = (os.cpu_count() or 1) if workers is None else int(workers)
         workers = min(workers, len(todo)) if not dask else workers
-        kw = {"reports_dir": os.fspath(reports) if reports else None, "html": html_reports, "fit": fit}
+        kw = {"reports_dir": os.path.abspath(reports) if reports else None, "html": html_reports, "fit": fit}
         show = sys.stderr.isatty() if progress is None else progress
         touched = _consume(history, todo, kw, summary, workers=workers, dask=dask, force=force, show=show,
                            on_outcome=on_outcome, t0=t0)
@@ -298,5 +440,6 @@ def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, work
                                                        STATUS_RANK.get(summary.before.get(r, "healthy"), 0)))
     finally:
         history.close()
+    summary.not_run = due - summary.analysed - summary.failed
     summary.seconds = time.perf_counter() - t0
     return summary

@@ -1,6 +1,9 @@
 """The ``rigid batch``, ``rigid trend`` and ``rigid fleet`` commands (added to the parser by
 :func:`add_commands`; exit status 0, 1 data or database problem, 2 bad usage, 4 a rig turned
-worse / is not healthy)."""
+worse / is not healthy, 5 (batch) some logs were not analysed: re-run to complete).
+
+Names are data: every rig name, file name and message printed goes through
+:func:`rigid.history._text.printable`, so that none can forge a line of output."""
 
 from __future__ import annotations
 
@@ -50,6 +53,13 @@ def _check_out(path: str | None, what: str) -> Path | None:
     return p
 
 
+def _say(*parts: object) -> None:
+    """Print one line, every part on it escaped (no newline or control character of a name)."""
+    from rigid.history._text import printable
+
+    print("".join(printable(p) for p in parts))
+
+
 def _sigterm_as_interrupt() -> None:
     def handler(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
@@ -79,8 +89,14 @@ def cmd_batch(args: argparse.Namespace) -> int:
             print(f"rigid batch: interrupted; recorded so far: {so_far.line()}", file=sys.stderr)
         raise
     for path, err in s.errors:
-        print(f"  failed: {err}" if err.startswith(path) else f"  failed: {path}: {err}")
-    print(s.line())
+        _say("  failed: ", err) if err.startswith(path) else _say("  failed: ", path, ": ", err)
+    for path, why in s.retry:
+        _say("  not analysed: ", path, ": ", why)
+    for path, why in s.not_files:
+        _say("  skipped: ", path, ": ", why)
+    for path, note in s.notes:
+        _say("  note: ", path, ": ", note)
+    _say(s.line())
     return s.exit_status
 
 
@@ -88,6 +104,18 @@ def _open(db: str):  # noqa: ANN202 - a History; rigid.history.store is imported
     from rigid.history.store import open_history
 
     return open_history(db, create=False)
+
+
+def _escaped(t: Any) -> Any:
+    """A :class:`~rigid.history.trend.RigTrend` whose texts (rig name, problem, reason, series
+    labels and messages) are each on one line, for its multi-line :meth:`summary`."""
+    from dataclasses import replace
+
+    from rigid.history._text import printable
+
+    series = tuple(replace(s, label=printable(s.label), message=printable(s.message), reason=printable(s.reason))
+                   for s in t.series)
+    return replace(t, rig=printable(t.rig), problem=printable(t.problem), reason=printable(t.reason), series=series)
 
 
 def _baseline_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -111,15 +139,15 @@ def cmd_trend(args: argparse.Namespace) -> int:
     kw = _baseline_options(args)
     with _open(args.db) as h:
         t = trend(h, args.rig, **kw)
-    print(t.summary())
+    print(_escaped(t).summary())
     if json_out is not None:
         from rigid._atomic import write_text_atomic
 
         write_text_atomic(json_out, json.dumps(t.to_json(), indent=1, allow_nan=False) + "\n")
-        print(f"wrote {json_out}")
+        _say("wrote ", json_out)
     if html_out is not None:
         render_trend_html(t, html_out)
-        print(f"wrote {html_out}")
+        _say("wrote ", html_out)
     return 4 if t.status != "healthy" else 0
 
 
@@ -137,11 +165,11 @@ def cmd_fleet(args: argparse.Namespace) -> int:
     render_fleet_html(trends, out, latest=latest, db=url)
     for t in trends:
         if t.problem:
-            print(f"{t.rig}: look at: {t.problem}")
+            _say(t.rig, ": look at: ", t.problem)
         else:
-            print(f"{t.rig}: {t.status}" + (f" - {t.flagged()[0].message}" if t.flagged()
-                                             else f" - {t.reason}" if t.reason else ""))
-    print(f"wrote {out}")
+            _say(t.rig, ": ", t.status, f" - {t.flagged()[0].message}" if t.flagged()
+                 else f" - {t.reason}" if t.reason else "")
+    _say("wrote ", out)
     return 4 if any(t.status != "healthy" for t in trends) else 0
 
 

@@ -1,8 +1,10 @@
-"""The history database's tables (SQLAlchemy Core), revision ``0001`` of the migrations.
+"""The history database's tables (SQLAlchemy Core), revision ``0002`` of the migrations.
 
-One row per rig, per log file (by content hash), per analysis of a log by a rigid version,
-and per parameter, mode, band and flag of an analysis.  Times are stored as ISO 8601 text
-*and* as UTC seconds (``start_epoch_s``) so that ordering is the same on every database.
+One row per rig, per log file (by content hash), per analysis of a log by a rigid version
+(with the hash of the rig file it used), and per parameter, mode, band and flag of an
+analysis.  Start times are stored in UTC, as ISO 8601 text *and* as seconds
+(``start_epoch_s``) so that ordering is the same on every database, with the UTC offset the
+source gave (``start_utc_offset``).
 The migrations in :mod:`rigid.history.migrations` create exactly these tables
 (``tests/history/test_store.py`` compares them).
 """
@@ -14,7 +16,7 @@ import sqlalchemy as sa
 __all__ = ["metadata", "rigs", "logs", "analyses", "parameters", "modes", "bands", "flags", "SCHEMA_REVISION"]
 
 #: the Alembic revision these tables correspond to
-SCHEMA_REVISION = "0001"
+SCHEMA_REVISION = "0002"
 
 metadata = sa.MetaData()
 
@@ -32,11 +34,13 @@ logs = sa.Table(
     sa.Column("rig_id", sa.Integer, sa.ForeignKey("rigs.id"), nullable=True),
     sa.Column("path", sa.Text, nullable=False),
     sa.Column("format", sa.String(16), nullable=False),
-    sa.Column("start_time", sa.String(40), nullable=False),
+    sa.Column("start_time", sa.String(40), nullable=False),  # ISO 8601 in UTC ("" when unknown)
     sa.Column("start_epoch_s", sa.Double, nullable=True),
     sa.Column("start_time_from", sa.String(16), nullable=False),
     sa.Column("status", sa.String(16), nullable=False),  # "ok" | "error" (of the latest analysis)
     sa.Column("error", sa.Text, nullable=False, server_default=""),
+    # the offset from UTC the source gave its start time in ("+02:00"; "" when it gave none)
+    sa.Column("start_utc_offset", sa.String(6), nullable=False, server_default=""),
 )
 
 analyses = sa.Table(
@@ -52,6 +56,8 @@ analyses = sa.Table(
     sa.Column("timings", sa.Text, nullable=False, server_default="{}"),  # JSON: stage -> s
     sa.Column("report_json", sa.Text, nullable=False, server_default=""),
     sa.Column("report_html", sa.Text, nullable=False, server_default=""),
+    # SHA-256 of the rig file the analysis used ("" when the rig is embedded in the log)
+    sa.Column("rig_sha256", sa.String(64), nullable=False, server_default=""),
     sa.UniqueConstraint("log_id", "rigid_version", name="uq_analyses_log_version"),
 )
 

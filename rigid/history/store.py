@@ -2,10 +2,16 @@
 
 SQLite by default (``open_history("fleet.db")``), any SQLAlchemy URL otherwise
 (``postgresql+psycopg://user@host/db``).  The schema is versioned with Alembic; opening a
-database brings it to the newest revision this rigid knows.  Every :meth:`History.record`
-is one transaction, and unique constraints on the log's content hash and on
-``(log, rigid version)`` make a record idempotent: a crash loses at most the log being
-written, and re-recording the same analysis is a no-op.
+database brings it to the newest revision this rigid knows (under a lock: two first runs at
+once both succeed).  Every :meth:`History.record` is one transaction, and unique constraints
+on the log's content hash and on ``(log, rigid version)`` make a record idempotent: a crash
+loses at most the log being written, and re-recording the same analysis is a no-op.
+
+The database is an input like any other: every error of the database or its driver (read-only,
+disk full, server gone, locked) is a :class:`HistoryError`, one line naming the database
+(without its password) and what to do.  Every text is stored the same way on every database:
+NUL and undecodable characters escaped, names cut to their column's size
+(:mod:`rigid.history._text`).
 """
 
 from __future__ import annotations
@@ -14,18 +20,21 @@ import datetime as _dt
 import json
 import math
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
 import pandas as pd
 import sqlalchemy as sa
-from sqlalchemy.exc import IntegrityError, OperationalError, SQLAlchemyError
+from sqlalchemy.exc import DBAPIError, IntegrityError, SQLAlchemyError
 
 from rigid.exceptions import RigidError
 from rigid.history import schema as S
+from rigid.history._text import clip, db_text, printable
 
-__all__ = ["History", "HistoryError", "LogOutcome", "open_history", "database_url", "rigid_version"]
+__all__ = ["History", "HistoryError", "LogOutcome", "open_history", "database_url", "rigid_version", "database_error",
+           "rig_name", "start_in_utc"]
 
 
 class HistoryError(RigidError):
@@ -40,9 +49,39 @@ class HistoryError(RigidError):
     """
 
     def __init__(self, problem: str, remedy: str = "") -> None:
-        self.problem = problem
-        self.remedy = remedy
-        super().__init__(f"{problem}; {remedy}" if remedy else problem)
+        self.problem = printable(problem)
+        self.remedy = printable(remedy)
+        super().__init__(f"{self.problem}; {self.remedy}" if remedy else self.problem)
+
+
+#: (words in the driver's message, what it means, what to do) - the first that matches
+_DB_PROBLEMS: tuple[tuple[tuple[str, ...], str, str], ...] = (
+    (("readonly", "read-only", "read only"), "the database is read-only",
+     "make the database file and its folder writable, or give another --db"),
+    (("disk is full", "no space left", "disk full", "could not extend file"), "its disk is full",
+     "free space on the database's disk, then re-run (logs not recorded are analysed then)"),
+    (("database is locked", "lock timeout", "deadlock"), "the database is locked by another process",
+     "re-run when that process has finished"),
+    (("unable to open database file",), "the database file cannot be opened",
+     "check that its folder exists and is writable"),
+    (("connection", "server closed", "terminating", "could not connect", "timeout expired", "ssl",
+      "the database system is", "no route to host", "name or service"),
+     "the database server cannot be reached",
+     "check that the server is running and reachable, then re-run (logs not recorded are analysed then)"),
+)
+
+
+def database_error(url: str, e: BaseException, doing: str) -> HistoryError:
+    """The one-line :class:`HistoryError` of a database or driver error ``e`` met while ``doing``."""
+    orig = getattr(e, "orig", None) or e
+    lines = str(orig).strip().splitlines()
+    detail = clip(printable(lines[0] if lines else type(orig).__name__), 200)
+    low = str(orig).lower()
+    for words, problem, remedy in _DB_PROBLEMS:
+        if any(w in low for w in words) or (problem.endswith("reached") and isinstance(e, DBAPIError)
+                                            and e.connection_invalidated):
+            return HistoryError(f"{url}: cannot {doing}: {problem} ({detail})", remedy)
+    return HistoryError(f"{url}: cannot {doing} ({detail})", "check the database, then re-run")
 
 
 def rigid_version() -> str:
@@ -78,6 +117,12 @@ class LogOutcome:
         Wall time per stage [s].
     report_json, report_html : str
         Paths of the per-log reports written (``--reports DIR``), "" when none.
+    rig_sha256 : str
+        SHA-256 of the rig file the analysis used ("" when the rig is embedded in the log): a
+        corrected rig file re-analyses its logs.
+    transient : bool
+        The log could not be analysed for a reason outside it (disk full, a file still being
+        written, a worker killed): nothing is recorded, the next batch tries it again.
     """
 
     path: str
@@ -94,6 +139,8 @@ class LogOutcome:
     timings: Mapping[str, float] = field(default_factory=dict)
     report_json: str = ""
     report_html: str = ""
+    rig_sha256: str = ""
+    transient: bool = False
 
 
 def database_url(db: str | os.PathLike) -> str:
@@ -104,19 +151,67 @@ def database_url(db: str | os.PathLike) -> str:
     return "sqlite:///" + os.path.abspath(text)
 
 
-def _epoch(iso: str) -> float | None:
-    if not iso:
-        return None
+def start_in_utc(iso: str) -> tuple[str, str, float | None]:
+    """``(utc_iso, offset, epoch_s)`` of a start time: ISO 8601 in UTC, the offset the source gave
+    (``"+02:00"``; "" when it gave none: the time is taken as UTC) and UTC seconds.  A text that
+    is not a time: ``(text, "", None)``."""
     try:
-        return _dt.datetime.fromisoformat(iso).timestamp()
+        t = _dt.datetime.fromisoformat(iso) if iso else None
     except ValueError:
-        return None
+        t = None
+    if t is None:
+        return iso, "", None
+    offset = ""
+    if t.tzinfo is None:
+        t = t.replace(tzinfo=_dt.timezone.utc)
+    else:
+        minutes = int((t.utcoffset() or _dt.timedelta(0)).total_seconds() // 60)
+        offset = f"{'+' if minutes >= 0 else '-'}{abs(minutes) // 60:02d}:{abs(minutes) % 60:02d}"
+    try:
+        u = t.astimezone(_dt.timezone.utc)
+    except OverflowError:  # year 1 with a positive offset (or 9999 with a negative one)
+        return iso, offset, None
+    return u.isoformat(), offset, u.timestamp()
+
+
+def _fit(table: sa.Table, values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` with every text as every database stores it, cut to its column's size."""
+    out = {}
+    for k, v in values.items():
+        if isinstance(v, str):
+            length = getattr(table.c[k].type, "length", None)
+            v = db_text(v, length)
+        out[k] = v
+    return out
 
 
 def _num(x: Any) -> float | None:
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         return None
     return float(x) if math.isfinite(x) else None
+
+
+#: the key of the PostgreSQL advisory lock taken while migrating (any constant 64-bit number)
+_PG_MIGRATION_LOCK = 0x726967696468  # "rigidh"
+
+
+def _sqlite_transactions(engine: sa.Engine) -> None:
+    """SQLite transactions begun by SQLAlchemy, not by the driver: ``BEGIN`` (reads) or, when a
+    connection asks (``rigid_begin="BEGIN IMMEDIATE"``: migrations and records), a transaction
+    that takes the write lock at once, so that concurrent writers queue instead of failing."""
+
+    @sa.event.listens_for(engine, "connect")
+    def _connect(dbapi_conn: Any, record: Any) -> None:
+        dbapi_conn.isolation_level = None
+
+    @sa.event.listens_for(engine, "begin")
+    def _begin(conn: sa.Connection) -> None:
+        conn.exec_driver_sql(conn.get_execution_options().get("rigid_begin", "BEGIN"))
+
+
+def _write(engine: sa.Engine) -> sa.Connection:
+    """A connection whose transactions take the write lock at once (SQLite)."""
+    return engine.connect().execution_options(rigid_begin="BEGIN IMMEDIATE")
 
 
 def _upgrade(engine: sa.Engine, url: str) -> None:
@@ -127,7 +222,9 @@ def _upgrade(engine: sa.Engine, url: str) -> None:
     cfg = Config()
     cfg.set_main_option("script_location", "rigid.history:migrations")
     try:
-        with engine.begin() as conn:
+        with _write(engine) as conn, conn.begin():
+            if engine.dialect.name == "postgresql":  # two first runs at once: one migrates, one waits
+                conn.execute(sa.text("SELECT pg_advisory_xact_lock(:k)"), {"k": _PG_MIGRATION_LOCK})
             cfg.attributes["connection"] = conn
             command.upgrade(cfg, "head")
     except CommandError as e:
@@ -154,14 +251,28 @@ class History:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
+    @contextmanager
+    def _guard(self, doing: str) -> Iterator[None]:
+        """Every database or driver error inside as one :class:`HistoryError` naming the database."""
+        try:
+            yield
+        except (SQLAlchemyError, OSError) as e:
+            raise database_error(self.url, e, doing) from None
+
     # -- writing ---------------------------------------------------------------------------
     def analysed(self, sha256s: Iterable[str] | None = None) -> set[str]:
         """Content hashes already recorded (ok or error) by this rigid version."""
-        q = (sa.select(S.logs.c.sha256).join(S.analyses, S.analyses.c.log_id == S.logs.c.id)
-             .where(S.analyses.c.rigid_version == self.version))
-        with self.engine.connect() as conn:
-            done = {r[0] for r in conn.execute(q)}
+        done = {sha for sha, _ in self.analysed_keys()}
         return done if sha256s is None else done & set(sha256s)
+
+    def analysed_keys(self) -> set[tuple[str, str]]:
+        """``(log hash, rig file hash)`` of every log recorded (ok or error) by this rigid version:
+        the identity of an analysis, with the version."""
+        q = (sa.select(S.logs.c.sha256, S.analyses.c.rig_sha256)
+             .join(S.analyses, S.analyses.c.log_id == S.logs.c.id)
+             .where(S.analyses.c.rigid_version == self.version))
+        with self._guard("read the history database"), self.engine.connect() as conn:
+            return {(r[0], r[1]) for r in conn.execute(q)}
 
     def record(self, outcome: LogOutcome, *, force: bool = False) -> bool:
         """Write one log's outcome in one transaction.
@@ -176,20 +287,30 @@ class History:
         Returns
         -------
         bool
-            True when written, False when this log and version were already recorded.
+            True when written; False when this log, rig file and version were already recorded,
+            or the outcome is ``transient`` (nothing to record: the next batch tries again).
+
+        Raises
+        ------
+        HistoryError
+            The database cannot be written (read-only, disk full, server gone: one line).
         """
-        for attempt in range(3):  # a concurrent writer may insert the same rig or log first
-            try:
-                with self.engine.begin() as conn:
-                    return self._record(conn, outcome, force)
-            except IntegrityError:
-                if attempt == 2:
-                    raise
+        if outcome.transient:
+            return False
+        with self._guard("write to the history database"):
+            for attempt in range(3):  # a concurrent writer may insert the same rig or log first
+                try:
+                    with _write(self.engine) as conn, conn.begin():
+                        return self._record(conn, outcome, force)
+                except IntegrityError:
+                    if attempt == 2:
+                        raise
         return False  # pragma: no cover
 
     def _rig_id(self, conn: sa.Connection, name: str, limits: Mapping[str, Any]) -> int | None:
         if not name:
             return None
+        name = rig_name(name)
         row = conn.execute(sa.select(S.rigs.c.id, S.rigs.c.limits).where(S.rigs.c.name == name)).first()
         text = json.dumps(dict(limits), sort_keys=True, default=str)
         if row is None:
@@ -199,9 +320,10 @@ class History:
         return int(row.id)
 
     def _log_id(self, conn: sa.Connection, o: LogOutcome, rig_id: int | None) -> int:
-        values = dict(rig_id=rig_id, path=o.path, format=o.format, start_time=o.start_time,
-                      start_epoch_s=_epoch(o.start_time), start_time_from=o.start_time_from,
-                      status=o.status, error=o.error)
+        start, offset, epoch = start_in_utc(o.start_time)
+        values = _fit(S.logs, dict(rig_id=rig_id, path=_absolute(o.path), format=o.format, start_time=start,
+                                   start_epoch_s=epoch, start_utc_offset=offset,
+                                   start_time_from=o.start_time_from, status=o.status, error=o.error))
         row = conn.execute(sa.select(S.logs.c.id).where(S.logs.c.sha256 == o.sha256)).first()
         if row is None:
             return int(conn.execute(sa.insert(S.logs).values(sha256=o.sha256, **values)).inserted_primary_key[0])
@@ -209,22 +331,24 @@ class History:
         return int(row.id)
 
     def _record(self, conn: sa.Connection, o: LogOutcome, force: bool) -> bool:
-        old = conn.execute(sa.select(S.analyses.c.id).join(S.logs, S.logs.c.id == S.analyses.c.log_id)
+        old = conn.execute(sa.select(S.analyses.c.id, S.analyses.c.rig_sha256)
+                           .join(S.logs, S.logs.c.id == S.analyses.c.log_id)
                            .where(S.logs.c.sha256 == o.sha256, S.analyses.c.rigid_version == self.version)).first()
-        if old is not None and not force:
-            return False
+        if old is not None and not force and old.rig_sha256 == o.rig_sha256:
+            return False  # one analysis per (log, version): a corrected rig file replaces it
         rig_id = self._rig_id(conn, o.rig, o.limits)
         log_id = self._log_id(conn, o, rig_id)
         if old is not None:
             for t in (S.parameters, S.modes, S.bands, S.flags):
                 conn.execute(sa.delete(t).where(t.c.analysis_id == old.id))
             conn.execute(sa.delete(S.analyses).where(S.analyses.c.id == old.id))
-        aid = int(conn.execute(sa.insert(S.analyses).values(
+        aid = int(conn.execute(sa.insert(S.analyses).values(_fit(S.analyses, dict(
             log_id=log_id, rigid_version=self.version,
             analysed_at=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             status=o.status, error=o.error, verdict=_verdict(o.report), seconds=_num(o.seconds),
             timings=json.dumps({k: _num(v) for k, v in dict(o.timings).items()}),
-            report_json=o.report_json, report_html=o.report_html)).inserted_primary_key[0])
+            report_json=_absolute(o.report_json), report_html=_absolute(o.report_html),
+            rig_sha256=o.rig_sha256)))).inserted_primary_key[0])
         if o.report is not None:
             _insert_children(conn, aid, o.report)
         return True
@@ -232,12 +356,14 @@ class History:
     # -- reading ---------------------------------------------------------------------------
     def rigs(self) -> list[str]:
         """Names of the rigs with at least one log, sorted."""
-        with self.engine.connect() as conn:
-            return [r[0] for r in conn.execute(sa.select(S.rigs.c.name).order_by(S.rigs.c.name))]
+        q = (sa.select(S.rigs.c.name).where(sa.exists().where(S.logs.c.rig_id == S.rigs.c.id))
+             .order_by(S.rigs.c.name))
+        with self._guard("read the history database"), self.engine.connect() as conn:
+            return [r[0] for r in conn.execute(q)]
 
     def limits(self, rig: str) -> dict[str, Any]:
         """The ``[limits]`` table of the rig's latest recorded rig file."""
-        with self.engine.connect() as conn:
+        with self._guard("read the history database"), self.engine.connect() as conn:
             row = conn.execute(sa.select(S.rigs.c.limits).where(S.rigs.c.name == rig)).first()
         if row is None:
             raise HistoryError(f"{self.url}: no rig named {rig!r}", f"known rigs: {', '.join(self.rigs()) or 'none'}")
@@ -254,14 +380,14 @@ class History:
              .order_by(S.logs.c.start_epoch_s.nulls_last(), S.logs.c.path))
         if rig is not None:
             q = q.where(S.rigs.c.name == rig)
-        with self.engine.connect() as conn:
+        with self._guard("read the history database"), self.engine.connect() as conn:
             rows = conn.execute(q).mappings().all()
         return pd.DataFrame([dict(r) for r in rows], columns=list(q.selected_columns.keys()))
 
     def names(self, rig: str) -> list[str]:
         """Parameter and mode names with at least one value for ``rig`` (report names)."""
         base = self._ok_analyses(rig).subquery()
-        with self.engine.connect() as conn:
+        with self._guard("read the history database"), self.engine.connect() as conn:
             ps = conn.execute(sa.select(S.parameters.c.name).distinct()
                               .where(S.parameters.c.analysis_id.in_(sa.select(base.c.aid)),
                                      S.parameters.c.value.is_not(None))).scalars().all()
@@ -311,7 +437,7 @@ class History:
             q = (sa.select(base, p.c.value, p.c.std, p.c.unit, p.c.reason)
                  .join(p, p.c.analysis_id == base.c.aid).where(p.c.name == name))
         q = q.order_by(base.c.start_epoch_s.nulls_last(), base.c.path)
-        with self.engine.connect() as conn:
+        with self._guard("read the history database"), self.engine.connect() as conn:
             rows = [dict(r) for r in conn.execute(q).mappings()]
         cols = ["time", "value", "std", "unit", "reason", "path", "sha256", "start_time_from"]
         df = pd.DataFrame(rows)
@@ -351,7 +477,18 @@ def _insert_children(conn: sa.Connection, aid: int, report: Mapping[str, Any]) -
     frows = [dict(analysis_id=aid, seq=i, kind=k, message=m) for i, (k, m) in enumerate(messages)]
     for table, rows in ((S.parameters, prows), (S.modes, mrows), (S.bands, brows), (S.flags, frows)):
         if rows:
-            conn.execute(sa.insert(table), rows)
+            conn.execute(sa.insert(table), [_fit(table, r) for r in rows])
+
+
+def rig_name(name: str) -> str:
+    """A rig's name as the database stores it: on one line (control characters escaped), NUL
+    and undecodable characters escaped, cut to the column's 200 characters with a hash of the
+    whole (:func:`rigid.history._text.clip`)."""
+    return clip(db_text(printable(name)), getattr(S.rigs.c.name.type, "length", None))
+
+
+def _absolute(path: str) -> str:
+    return os.path.abspath(path) if path else ""
 
 
 def open_history(db: str | os.PathLike, *, create: bool = True) -> History:
@@ -380,19 +517,20 @@ def open_history(db: str | os.PathLike, *, create: bool = True) -> History:
         if not os.path.isfile(path):
             raise HistoryError(f"{path}: no such history database", "run rigid batch ... --db first")
     try:
-        kw: dict[str, Any] = {}
+        kw: dict[str, Any] = {"pool_pre_ping": True}  # a server restarted between two uses: reconnect
         if url.startswith("sqlite"):
             kw["connect_args"] = {"timeout": 60}
         engine = sa.create_engine(url, **kw)
+        if engine.dialect.name == "sqlite":
+            _sqlite_transactions(engine)
         _upgrade(engine, _safe(url))
     except HistoryError:
         raise
     except ModuleNotFoundError as e:
         raise HistoryError(f"{_safe(url)}: the database driver {e.name!r} is not installed",
                            "pip install 'rigid[postgres]' for PostgreSQL") from None
-    except (OperationalError, SQLAlchemyError, OSError) as e:
-        detail = str(getattr(e, "orig", e) or e).strip().splitlines()[0][:200]
-        raise HistoryError(f"{_safe(url)}: cannot open the history database ({detail})") from None
+    except (SQLAlchemyError, OSError, ValueError) as e:
+        raise database_error(_safe(url), e, "open the history database") from None
     return History(engine, _safe(url))
 
 

@@ -1,31 +1,76 @@
 """Analyse one log where a batch runs it (a worker process, a Dask worker or in-process).
 
 :func:`analyse_log` never raises for a bad log: it returns a :class:`LogOutcome` with
-``status="error"`` and the one-line error.  It never writes the database (the coordinating
-process does); it writes the per-log reports when asked to.
+``status="error"`` and the one-line error.  A failure that is not the log's (the disk full
+while writing a report, the file changing while it is read, a file that cannot be opened) is
+``transient``: not recorded, tried again by the next batch.  It never writes the database (the
+coordinating process does); it writes the per-log reports when asked to, always inside the
+reports folder (names are data: :func:`rigid.history._text.safe_filename`).
 """
 
 from __future__ import annotations
 
+import errno
+import hashlib
 import os
-import re
+import stat
 import time
 import warnings
 from pathlib import Path
 from typing import Any
 
 from rigid.exceptions import RigidError
+from rigid.history._text import printable, safe_filename
 from rigid.history.store import LogOutcome
 
-__all__ = ["analyse_log", "worker_init", "sha256_of"]
+__all__ = ["analyse_log", "worker_init", "sha256_of", "rig_sha256_of", "NotRegularFile", "file_kind"]
+
+
+class NotRegularFile(OSError):
+    """A path that is not a regular file (a FIFO, a device, a socket): never read."""
+
+
+def file_kind(mode: int) -> str:
+    """What a ``st_mode`` is, in words ("a FIFO", "a character device", ...)."""
+    for test, words in ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+                        (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"),
+                        (stat.S_ISDIR, "a folder")):
+        if test(mode):
+            return words
+    return "not a regular file"
 
 
 def sha256_of(path: str) -> str:
     """SHA-256 of the file's bytes (the log's identity in the history database): the same digest
-    as the log's ``Source.sha256``."""
-    from rigid.io.load import file_sha256
+    as the log's ``Source.sha256``.
 
-    return file_sha256(path)
+    The file is opened without blocking and hashed only when it is a regular file: a FIFO or a
+    symbolic link to a device raises :class:`NotRegularFile` at once instead of hanging.
+    """
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise NotRegularFile(errno.EINVAL, f"{file_kind(mode)}, not a regular file: never read", path)
+        with os.fdopen(fd, "rb", buffering=0, closefd=False) as f:
+            return hashlib.file_digest(f, "sha256").hexdigest()
+    finally:
+        os.close(fd)
+
+
+def rig_sha256_of(path: str) -> str:
+    """SHA-256 of the log's rig file (``<stem>.rig.toml`` beside it), "" when there is none (the
+    rig is embedded in the log, whose hash covers it)."""
+    from rigid.io import sidecar_rig_path
+
+    side = sidecar_rig_path(path)
+    try:
+        return sha256_of(side)
+    except FileNotFoundError:
+        return ""
+    except NotRegularFile as e:  # the reader would block on it: the log's own problem, recorded
+        raise RigidError(f"{printable(side)}: the rig file is {e.strerror}; "
+                         "put the rig file itself there") from None
 
 
 def _one_line(e: BaseException) -> str:
@@ -33,8 +78,8 @@ def _one_line(e: BaseException) -> str:
     return text[:500]
 
 
-def _slug(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9._-]+", "_", text).strip("_") or "rig"
+class _Transient(Exception):
+    """A failure that is not the log's: not recorded, the next batch tries again."""
 
 
 def _rig_hint(path: str) -> tuple[str, dict]:
@@ -42,11 +87,11 @@ def _rig_hint(path: str) -> tuple[str, dict]:
     from rigid.io import read_rig, sidecar_rig_path
 
     side = sidecar_rig_path(path)
-    if not os.path.isfile(side):
-        return "", {}
     try:
+        if not stat.S_ISREG(os.stat(side).st_mode):  # a FIFO would block the reader
+            return "", {}
         rig = read_rig(side)
-    except RigidError:
+    except (RigidError, OSError):
         return "", {}
     return rig.name, _limits_of(rig)
 
@@ -57,19 +102,34 @@ def _limits_of(rig: Any) -> dict:
     return {str(k): v for k, v in dict(lim).items()} if hasattr(lim, "items") else {}
 
 
-def _write_reports(res: Any, reports_dir: str, rig: str, path: str, sha: str, html: bool) -> tuple[str, str]:
+def report_paths(reports_dir: str, rig: str, path: str, sha: str) -> tuple[Path, Path]:
+    """``(json, html)`` report paths of a log: ``DIR/<rig>/<stem>.<hash8>.report.*``, the rig
+    name and the file stem made safe file names, so that no name leaves ``DIR``."""
     from rigid.io import log_stem
+
+    root = Path(reports_dir).resolve()
+    folder = root / safe_filename(rig or "rig")
+    stem = f"{safe_filename(log_stem(path))}.{sha[:8]}"
+    json_out, html_out = folder / f"{stem}.report.json", folder / f"{stem}.report.html"
+    if json_out.parent.parent != root:  # pragma: no cover - safe_filename gives one component
+        raise RigidError(f"{printable(rig)}: the rig name gives no file name inside --reports {root}")
+    return json_out, html_out
+
+
+def _write_reports(res: Any, reports_dir: str, rig: str, path: str, sha: str, html: bool) -> tuple[str, str]:
     from rigid.report import render_html, write_json
 
-    folder = Path(reports_dir) / _slug(rig)
-    folder.mkdir(parents=True, exist_ok=True)
-    stem = f"{log_stem(path)}.{sha[:8]}"
-    json_out = folder / f"{stem}.report.json"
-    write_json(res.report, json_out)
-    html_out = ""
-    if html:
-        html_out = str(folder / f"{stem}.report.html")
-        render_html(res.report, list(res.logs), res.diagnoses[0], path=html_out)
+    json_out, html_path = report_paths(reports_dir, rig, path, sha)
+    try:
+        json_out.parent.mkdir(parents=True, exist_ok=True)
+        write_json(res.report, json_out)
+        html_out = ""
+        if html:
+            html_out = str(html_path)
+            render_html(res.report, list(res.logs), res.diagnoses[0], path=html_out)
+    except OSError as e:  # the disk full, the folder gone: not the log's fault
+        raise _Transient(f"cannot write its report under {reports_dir} ({e.strerror or e}); "
+                         "free space or fix the folder, then re-run") from None
     return str(json_out), html_out
 
 
@@ -99,13 +159,17 @@ def analyse_log(path: str, sha256: str = "", *, reports_dir: str | None = None, 
     from rigid.pipeline import analyze
 
     t0 = time.perf_counter()
-    fmt = ""
+    fmt, sha, rig_sha = "", sha256, ""
     try:
         fmt = format_of(path)
-        sha = sha256 or sha256_of(path)
+        sha = sha or sha256_of(path)
+        rig_sha = rig_sha256_of(path)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # validation notes reach the report; nothing on stderr
             log = load_sweep(path)
+            if log.source.sha256 and log.source.sha256 != sha:
+                raise _Transient("the file changed while it was read (still being written?); "
+                                 "it is analysed by the next batch")
             rig = log.rig.name if log.rig is not None else ""
             if not rig:
                 raise RigidError(f"{path}: the rig file gives no [rig] name; add name = \"...\" under [rig] "
@@ -116,28 +180,43 @@ def analyse_log(path: str, sha256: str = "", *, reports_dir: str | None = None, 
         return LogOutcome(path=path, sha256=sha, format=fmt, rig=rig, limits=_limits_of(log.rig),
                           start_time=src.start_time, start_time_from=src.start_time_from, status="ok",
                           report=res.report, seconds=time.perf_counter() - t0, timings=dict(res.timings),
-                          report_json=rj, report_html=rh)
+                          report_json=rj, report_html=rh, rig_sha256=rig_sha)
     except (KeyboardInterrupt, SystemExit):
         raise
-    except Exception as e:  # noqa: BLE001 - one bad log never stops the batch (MemoryError included)
-        err = _one_line(e) if isinstance(e, (RigidError, OSError)) else f"internal error ({type(e).__name__}: {_one_line(e)})"
-        try:
-            sha = sha256 or sha256_of(path)
-        except OSError:
-            sha = ""
+    except (_Transient, OSError, MemoryError) as e:  # not the log's fault: not recorded, tried again
+        err = _one_line(e) if not isinstance(e, MemoryError) else "out of memory analysing it"
+        return LogOutcome(path=path, sha256=sha, format=fmt or "unknown", status="error", error=err,
+                          seconds=time.perf_counter() - t0, rig_sha256=rig_sha, transient=True)
+    except Exception as e:  # noqa: BLE001 - one bad log never stops the batch
+        err = _one_line(e) if isinstance(e, RigidError) else f"internal error ({type(e).__name__}: {_one_line(e)})"
         rig, limits = _rig_hint(path)
         start, start_from = start_time_of(path, fmt) if fmt else ("", "")
         return LogOutcome(path=path, sha256=sha, format=fmt or "unknown", rig=rig, limits=limits,
                           start_time=start, start_time_from=start_from, status="error", error=err,
-                          seconds=time.perf_counter() - t0)
+                          seconds=time.perf_counter() - t0, rig_sha256=rig_sha)
 
 
-def worker_init() -> None:
+#: where a worker process says which log it starts (set by :func:`worker_init`)
+_STARTED: Any = None
+
+
+def run_task(path: str, sha256: str, kw: dict[str, Any]) -> LogOutcome:
+    """:func:`analyse_log` in a batch worker process, saying first which log it starts (so that
+    the coordinator knows which log a killed worker was analysing)."""
+    if _STARTED is not None:
+        _STARTED.put(path)
+    return analyse_log(path, sha256, **kw)
+
+
+def worker_init(started: Any = None) -> None:
     """Initialiser of a batch worker process: Ctrl-C is the coordinator's to handle, and the
-    worker ends when the coordinator is gone (killed), instead of lingering."""
+    worker ends when the coordinator is gone (killed), instead of lingering.  ``started``: a
+    ``multiprocessing.SimpleQueue`` that :func:`run_task` tells each log it starts."""
     import signal
     import threading
 
+    global _STARTED
+    _STARTED = started
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = os.getppid()
 
