@@ -177,10 +177,12 @@ _KILLED = ("the worker process analysing it died (killed, or out of memory?); "
            "it is tried again by the next batch")
 
 
-def _pool_executor(workers: int) -> tuple[Callable[..., Iterator[LogOutcome]], Callable[[], None]]:
+def _pool_executor(workers: int, analyse: Callable[..., LogOutcome] = analyse_log,
+                   ) -> tuple[Callable[..., Iterator[LogOutcome]], Callable[[], None]]:
     """Worker processes that survive the death of one: when a worker is killed (the OOM killer,
     an operator) the pool is started again; the logs that were being analysed then run one at a
-    time, and the one whose worker dies alone is not analysed (tried again by the next batch)."""
+    time, and the one whose worker dies alone is not analysed (tried again by the next batch).
+    ``analyse(path, sha256, **kw)``: what a worker runs (a module-level function)."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
@@ -204,7 +206,7 @@ def _pool_executor(workers: int) -> tuple[Callable[..., Iterator[LogOutcome]], C
             close()
             current.append(ProcessPoolExecutor(max_workers=min(workers, len(batch)), mp_context=ctx,
                                                initializer=worker_init, initargs=(queue,)))
-            futures = {current[-1].submit(run_task, p, s, kw): (p, s) for p, s in batch}
+            futures = {current[-1].submit(run_task, analyse, p, s, kw): (p, s) for p, s in batch}
             done: set[tuple[str, str]] = set()
             broken = False
             for f in as_completed(futures):

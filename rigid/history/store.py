@@ -423,7 +423,8 @@ class History:
         pandas.DataFrame
             Columns ``time`` (UTC timestamps), ``value``, ``std``, ``unit``, ``reason``,
             ``path``, ``sha256``, ``start_time_from``; oldest first; a null value keeps its row
-            with the reason.
+            with the reason; a log without a start time that can be placed on a time axis
+            (none, or outside the years 1678-2261) is left out.
         """
         base = self._ok_analyses(rig).subquery()
         parts = name.split("_")
@@ -443,8 +444,16 @@ class History:
         df = pd.DataFrame(rows)
         if df.empty:
             return pd.DataFrame(columns=cols)
-        df["time"] = pd.to_datetime(df["start_epoch_s"], unit="s", utc=True)
-        return df[cols].reset_index(drop=True)
+        # a log without a start time, or one pandas cannot hold (before 1677, after 2262: a
+        # logger's clock not set - the batch says so), has no place on the time axis
+        epoch = pd.to_numeric(df["start_epoch_s"], errors="coerce")
+        epoch = epoch.where((epoch > _EPOCH_MIN) & (epoch < _EPOCH_MAX))
+        df["time"] = pd.to_datetime(epoch, unit="s", utc=True)
+        return df[cols][df["time"].notna()].reset_index(drop=True)
+
+
+#: the UTC seconds pandas timestamps can hold (a little inside, for the conversion's rounding)
+_EPOCH_MIN, _EPOCH_MAX = pd.Timestamp.min.timestamp() + 86400, pd.Timestamp.max.timestamp() - 86400
 
 
 def _verdict(report: Mapping[str, Any] | None) -> str:

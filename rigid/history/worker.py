@@ -16,6 +16,7 @@ import os
 import stat
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -200,12 +201,13 @@ def analyse_log(path: str, sha256: str = "", *, reports_dir: str | None = None, 
 _STARTED: Any = None
 
 
-def run_task(path: str, sha256: str, kw: dict[str, Any]) -> LogOutcome:
-    """:func:`analyse_log` in a batch worker process, saying first which log it starts (so that
-    the coordinator knows which log a killed worker was analysing)."""
+def run_task(analyse: Callable[..., LogOutcome], path: str, sha256: str, kw: dict[str, Any]) -> LogOutcome:
+    """``analyse(path, sha256, **kw)`` (:func:`analyse_log`) in a batch worker process, saying
+    first which log it starts (so that the coordinator knows which log a killed worker was
+    analysing)."""
     if _STARTED is not None:
         _STARTED.put(path)
-    return analyse_log(path, sha256, **kw)
+    return analyse(path, sha256, **kw)
 
 
 def worker_init(started: Any = None) -> None:
