@@ -529,9 +529,23 @@ def _add_model_args(p: argparse.ArgumentParser, *, report: bool = False) -> None
         g.add_argument("--from-report", metavar="REPORT.json", help="the modes of an analysis report")
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the installed distribution's version, looked up only when asked."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kw: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, help=str(kw.get("help", "")))
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        from rigid._distribution import installed_version
+
+        print(f"rigid {installed_version()}")
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="rigid", description="Hydraulic test-rig sweep logs to engineering answers.")
-    ap.add_argument("--version", action="version", version=f"rigid {__import__('rigid').__version__}")
+    ap.add_argument("--version", action=_VersionAction, help="show the installed version and exit")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("analyze", help="the main job: load, estimate, identify, diagnose, report")
@@ -543,7 +557,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--baseline", metavar="OLD.json",
                    help="an earlier report of the same rig to compare against (health)")
     p.add_argument("--csv", metavar="DIR", help="also write parameters, modes, bands and health as CSV files into DIR")
-    p.add_argument("--xlsx", metavar="FILE.xlsx", help="also write those tables as one workbook (needs rigid[xlsx])")
+    p.add_argument("--xlsx", metavar="FILE.xlsx", help="also write those tables as one workbook (needs openpyxl)")
     p.add_argument("--figures", metavar="DIR", help="also write the report's figures as files into DIR")
     p.add_argument("--figure-format", choices=("png", "svg"), default="png", help="format of --figures (default png)")
     v = p.add_mutually_exclusive_group()

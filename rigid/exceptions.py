@@ -159,7 +159,8 @@ class OptionalDependencyError(RigidError, ImportError):
     def __init__(self, what: str, extra: str, package: str) -> None:
         self.extra = extra
         super().__init__(
-            f"{what} needs the optional package {package}; install it with: pip install 'rigid[{extra}]'"
+            f"{what} needs the optional package {package}; install it with: pip install '{package}' "
+            f"(or, in rigid's source folder, pip install '.[{extra}]')"
         )
 
 

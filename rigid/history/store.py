@@ -389,7 +389,8 @@ def open_history(db: str | os.PathLike, *, create: bool = True) -> History:
         raise
     except ModuleNotFoundError as e:
         raise HistoryError(f"{_safe(url)}: the database driver {e.name!r} is not installed",
-                           "pip install 'rigid[postgres]' for PostgreSQL") from None
+                           "for PostgreSQL: pip install 'psycopg[binary]' (or, in rigid's source folder, "
+                           "pip install '.[postgres]')") from None
     except (OperationalError, SQLAlchemyError, OSError) as e:
         detail = str(getattr(e, "orig", e) or e).strip().splitlines()[0][:200]
         raise HistoryError(f"{_safe(url)}: cannot open the history database ({detail})") from None

@@ -209,14 +209,9 @@ def _generated(generated: Any) -> str | None:
 
 
 def _version() -> str:
-    try:
-        from importlib.metadata import version
+    from rigid._distribution import installed_version
 
-        return version("rigid")
-    except Exception:  # noqa: BLE001 - not installed as a distribution
-        import rigid
-
-        return str(getattr(rigid, "__version__", "unknown"))
+    return installed_version()
 
 
 def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, Any], parameters: Mapping[str, Any],

@@ -2,7 +2,7 @@
 
 ``report_tables(report)`` gives the four tables (parameters, modes, bands, health) as header and
 rows; :func:`write_csv_tables` writes one CSV file each, :func:`write_xlsx` one sheet each
-(openpyxl, the optional extra ``rigid[xlsx]``), :func:`write_figures` the report's figures as
+(openpyxl, the optional extra ``xlsx``), :func:`write_figures` the report's figures as
 PNG or SVG files.  Every file is written atomically.  A report with a data problem has no
 parameter, mode or band to write: its tables hold the data problems instead.
 """
@@ -115,13 +115,13 @@ def require_openpyxl() -> Any:
     try:
         import openpyxl
     except ImportError:
-        raise MissingExtraError("--xlsx needs openpyxl, which is not installed; pip install 'rigid[xlsx]' "
-                                "(or pip install openpyxl)") from None
+        raise MissingExtraError("--xlsx needs openpyxl, which is not installed; pip install openpyxl "
+                                "(or, in rigid's source folder, pip install '.[xlsx]')") from None
     return openpyxl
 
 
 def write_xlsx(report: Mapping[str, Any], path: str | Path) -> Path:
-    """One workbook, one sheet per table (needs openpyxl: ``pip install rigid[xlsx]``)."""
+    """One workbook, one sheet per table (needs openpyxl: ``pip install openpyxl``)."""
     wb = require_openpyxl().Workbook()
     wb.remove(wb.active)
     for name, (head, rows) in report_tables(report).items():

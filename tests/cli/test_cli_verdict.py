@@ -348,7 +348,7 @@ def test_xlsx_without_openpyxl_is_one_line_before_any_work(logs, tmp_path):
     (fake / "openpyxl.py").write_text("raise ImportError('no openpyxl here')\n")
     env = {"PYTHONPATH": os.pathsep.join([str(fake), os.environ.get("PYTHONPATH", "")])}
     r = _run("analyze", logs["heave"], "--json", tmp_path / "r.json", "--xlsx", tmp_path / "t.xlsx", env=env)
-    assert r.returncode == 1 and "pip install 'rigid[xlsx]'" in r.stderr
+    assert r.returncode == 1 and "pip install openpyxl" in r.stderr and "pip install '.[xlsx]'" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "r.json").exists()
 
 

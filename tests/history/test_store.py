@@ -125,7 +125,7 @@ def test_dask_missing_says_how_to_install(monkeypatch):
     from rigid.history.batch import _executor
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
-    with pytest.raises(OptionalDependencyError, match=r"pip install 'rigid\[dask\]'"):
+    with pytest.raises(OptionalDependencyError, match=r"pip install '\.\[dask\]'"):
         _executor(1, "local")
 
 

@@ -302,7 +302,7 @@ def test_optional_dependency_message(monkeypatch, tmp_path):
     monkeypatch.setattr(builtins, "__import__", fake)
     p = tmp_path / "x.mf4"
     p.write_bytes(b"MDF     ")
-    with pytest.raises(OptionalDependencyError, match=r"pip install 'rigid\[mdf\]'"):
+    with pytest.raises(OptionalDependencyError, match=r"pip install '\.\[mdf\]'"):
         load_sweep(p)
 
 
