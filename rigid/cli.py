@@ -2,18 +2,22 @@
 stages and turns every :class:`~rigid.exceptions.RigidError` into one line on stderr.
 
 Exit status: 0 success, 1 an input that cannot be analysed (or a data problem), 2 bad usage,
-3 an internal error (a bug in rigid: please report it).
+3 an internal error (a bug in rigid: please report it), 4 ``rigid analyze --fail-on LEVEL``: the
+verdict reached LEVEL (``rigid batch``/``trend``/``fleet``: a rig is not healthy).
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime as _dt
+import difflib
 import json
 import math
 import os
 import re
 import sys
 import time
+import typing
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -25,10 +29,12 @@ from rigid.exceptions import RigidError
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.model import Oscillator1DoF, Oscillator2DoF
 
-__all__ = ["main", "build_parser", "EXIT_OK", "EXIT_INPUT", "EXIT_USAGE", "EXIT_INTERNAL"]
+__all__ = ["main", "build_parser", "reached", "FAIL_ON", "EXIT_OK", "EXIT_INPUT", "EXIT_USAGE", "EXIT_INTERNAL",
+           "EXIT_REACHED"]
 
-#: exit status: success; input that cannot be analysed or a data problem; bad usage; internal error
-EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
+#: exit status: success; input that cannot be analysed or a data problem; bad usage; internal error;
+#: the verdict reached ``rigid analyze --fail-on`` (as ``rigid trend``'s "not healthy")
+EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_INTERNAL, EXIT_REACHED = 0, 1, 2, 3, 4
 
 
 class UsageError(RigidError):
@@ -150,6 +156,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from rigid.model import LinearChirp, LogChirp, SensorNoise, SteppedSine, modes, simulate
     from rigid.model.paramfile import write_params
 
+    _not_stdout(args.output, "-o")
     out = Path(args.output)
     try:
         fmt = format_of(out)
@@ -160,11 +167,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     truth_path = out.with_name(stem + ".truth.toml")
     _refuse_clobber({"-o": out, "the rig file written beside it": rig_path, "the truth file": truth_path},
                     {"the parameter file (--params)": args.params})
+    start = _start_time(args.start_time, out) if args.start_time is not None else None
+    rig_name = _rig_name(args.rig_name) if args.rig_name is not None else None
     osc = _model(args)
     f0, f1 = _range_hz(args.sweep)
     stroke = _length(args.stroke)
     duration = _positive(args.duration, "--duration")
     rate = _positive(args.rate, "--rate")
+    exc: LinearChirp | LogChirp | SteppedSine
     if args.sweep_type == "linear":
         exc = LinearChirp(f0_hz=f0, f1_hz=f1, duration_s=duration, stroke_m=stroke)
     elif args.sweep_type == "log":
@@ -178,8 +188,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     noise = SensorNoise() if args.noise else None
     res = simulate(osc, exc, mode=args.excitation, rate_hz=rate, order=args.order, noise=noise,
                    seed=args.seed, flows=not args.no_flows, force=args.force)
-    rig = rig_from_dict(rig_for(osc))
+    tables = rig_for(osc)
+    if rig_name is not None:
+        tables["rig"]["name"] = rig_name
+    rig = rig_from_dict(tables)
     save_sweep(SweepLog(data=res.table, rig=rig), out, format=fmt)
+    if start is not None:
+        from rigid._start_stamp import stamp_start_time
+
+        stamp_start_time(out, fmt, start)
     if not rig_path.exists() or fmt not in ("csv", "csv.gz"):
         write_rig(rig, rig_path)
     ms = modes(osc)
@@ -192,6 +209,27 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                  header=f"truth of {out.name}: the parameters and modes used (rigid simulate; SI units)")
     print(f"wrote {out} ({len(res.table)} samples, {exc.describe()}), {rig_path.name}, {truth_path.name}")
     return 0
+
+
+def _start_time(text: str, out: Path) -> _dt.datetime:
+    """``--start-time``: ISO 8601 (``2026-06-01T08:00:00+02:00``, ``...Z``; no offset: UTC)."""
+    from rigid._atomic import special_target
+    from rigid.io._start_time import parse_start_time
+
+    iso = parse_start_time(text)
+    if not iso:
+        raise UsageError(f"--start-time {text!r}: not an ISO 8601 time; write e.g. 2026-06-01T08:00:00+02:00")
+    if special_target(out):
+        raise UsageError(f"--start-time: -o {out} is not a regular file; the time is written into the file")
+    return _dt.datetime.fromisoformat(iso)
+
+
+def _rig_name(text: str) -> str:
+    """``--rig-name``: the ``[rig] name`` (what ``rigid batch`` and ``rigid trend`` group by)."""
+    name = text.strip()
+    if not name or any(not c.isprintable() for c in name):
+        raise UsageError(f"--rig-name {text!r}: give a non-empty name of printable characters")
+    return name
 
 
 def _progress(enabled: bool):  # noqa: ANN202 - returns the ``say`` callback defined inside
@@ -211,6 +249,12 @@ def _default_outputs(first_log: Path, args: argparse.Namespace) -> tuple[Path | 
         return json_out, (Path(args.html) if args.html else None)
     stem = log_stem(first_log)
     return Path(f"{stem}.report.json"), Path(f"{stem}.report.html")
+
+
+def _not_stdout(path: str | None, what: str) -> None:
+    """UsageError for ``-`` where stdout is not an output (it would make a file named "-")."""
+    if path == "-":
+        raise UsageError(f"{what} -: only --json writes to stdout; give a file name")
 
 
 def _inputs_of(logs: Sequence[Path], rig: str | None, **others: str | None) -> dict[str, str | None]:
@@ -298,7 +342,8 @@ def _write_tables(res, out: "Outputs", say) -> list[str]:  # noqa: ANN001 - an A
 
 def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, html_out: Path | None,
                   baseline: str | None, quiet: bool = False, verbose: bool = False,
-                  outputs: "Outputs | None" = None, figures_log: str | None = None) -> int:
+                  outputs: "Outputs | None" = None, figures_log: str | None = None,
+                  fail_on: str | None = None) -> int:
     from rigid._atomic import output_lock
     from rigid.report import dumps_report, summary_text, validate_report, write_json
 
@@ -347,11 +392,38 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
 
         one = "wrote " + ", ".join(written)
         print(one if len(one) <= terminal_width() else "wrote:\n" + "\n".join(f"  {w}" for w in written), file=text)
-    return EXIT_INPUT if res.report.get("status") == "data_problem" else EXIT_OK
+    if res.report.get("status") == "data_problem":
+        return EXIT_INPUT
+    return EXIT_REACHED if fail_on is not None and reached(res.report, fail_on) else EXIT_OK
+
+
+#: ``rigid analyze --fail-on`` levels, lowest first
+FAIL_ON = ("warning", "danger", "drift")
+
+
+def reached(report: dict, level: str) -> bool:
+    """Whether the verdict of ``report`` reaches ``level`` (``rigid analyze --fail-on``):
+    ``"warning"`` a "Look at" or "Action needed" verdict (a warning or danger flag, or a drift),
+    ``"danger"`` "Action needed" (a danger flag), ``"drift"`` a drift since the baseline, or a
+    baseline that was refused (no drift can be ruled out)."""
+    from rigid.report._verdict import verdict
+
+    v = verdict(report)
+    if level == "warning":
+        return v["status"] in ("warning", "danger")
+    if level == "danger":
+        return v["status"] == "danger"
+    if level == "drift":
+        return any(it["severity"] in ("drift", "baseline") for it in v["items"])
+    raise ValueError(f"`level` must be one of {', '.join(FAIL_ON)}, not {level!r}")
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     logs = [Path(p) for p in args.logs]
+    for opt in ("html", "csv", "xlsx", "figures"):
+        _not_stdout(getattr(args, opt), f"--{opt}")
+    if args.fail_on == "drift" and not args.baseline:
+        raise UsageError("--fail-on drift needs --baseline OLD.json (the report to compare with)")
     json_out, html_out = _default_outputs(logs[0], args)
     if args.figures_log is not None and args.figures_log not in [p.name for p in logs]:
         raise UsageError(f"--figures-log {args.figures_log!r}: not one of the logs "
@@ -360,7 +432,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
                   csv_dir=Path(args.csv) if args.csv else None, xlsx=Path(args.xlsx) if args.xlsx else None,
                   figures_dir=Path(args.figures) if args.figures else None, figure_format=args.figure_format)
     return _run_analysis(logs, rig=args.rig, json_out=json_out, html_out=html_out, baseline=args.baseline,
-                         quiet=args.quiet, verbose=args.verbose, outputs=out, figures_log=args.figures_log)
+                         quiet=args.quiet, verbose=args.verbose, outputs=out, figures_log=args.figures_log,
+                         fail_on=args.fail_on)
 
 
 def demo_sample() -> Path:
@@ -387,6 +460,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from rigid.calibrate import calibrate
 
+    _not_stdout(args.output, "-o")
     out = Path(args.output)
     logs = [Path(p) for p in args.logs]
     _refuse_clobber({"-o": out}, _inputs_of(logs, args.rig))
@@ -452,6 +526,7 @@ def cmd_whatif(args: argparse.Namespace) -> int:
     from rigid.calibrate import whatif
     from rigid.model.paramfile import read_params, read_provenance
 
+    _not_stdout(args.html, "--html")
     if args.html:
         _refuse_clobber({"--html": args.html}, {"the model file": args.model})
     osc = read_params(args.model)
@@ -529,6 +604,57 @@ def _add_model_args(p: argparse.ArgumentParser, *, report: bool = False) -> None
         g.add_argument("--from-report", metavar="REPORT.json", help="the modes of an analysis report")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with every usage error on one line and a "did you mean" for a mistyped command,
+    option or choice (the closest by :func:`difflib.get_close_matches`)."""
+
+    #: the sub-command parsers by name (aliases included); set by :func:`build_parser`
+    commands: dict[str, argparse.ArgumentParser] = {}
+
+    def parse_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                   namespace: argparse.Namespace | None = None) -> argparse.Namespace:
+        ns, extras = self.parse_known_args(args, namespace)
+        if extras:
+            where = self.commands.get(getattr(ns, "command", None) or "", self)
+            where.error(_unrecognized(extras, where))
+        return ns
+
+    def error(self, message: str) -> typing.NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: {_with_suggestion(message)}\n")
+
+
+#: sub-command aliases -> the command (a suggestion names the command)
+_ALIASES = {"analyse": "analyze"}
+
+
+def _closest(word: str, candidates: Sequence[str]) -> str | None:
+    found = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
+    return found[0] if found else None
+
+
+def _unrecognized(extras: Sequence[str], parser: argparse.ArgumentParser) -> str:
+    """The message for arguments no option took: the first unknown option and its closest
+    known option (``--basline`` -> ``did you mean --baseline?``)."""
+    unknown = next((e.split("=", 1)[0] for e in extras if e.startswith("-") and e != "-"), None)
+    if unknown is None:
+        return f"unrecognized arguments: {' '.join(extras)}"
+    options = [o for a in parser._actions for o in a.option_strings if o.startswith("--")]
+    near = _closest(unknown, options)
+    return f"unrecognized option {unknown}; " + (f"did you mean {near}?" if near else
+                                                 f"{parser.prog} --help lists the options")
+
+
+def _with_suggestion(message: str) -> str:
+    """argparse's "invalid choice: 'analys' (choose from ...)" with "did you mean analyze?"."""
+    m = re.search(r"invalid choice: (?P<v>'[^']*'|\"[^\"]*\") \(choose from (?P<c>.*)\)$", message)
+    if not m:
+        return message
+    choices = re.findall(r"'([^']*)'", m.group("c"))
+    near = _closest(m.group("v")[1:-1], choices)
+    near = _ALIASES.get(near or "", near)
+    return message + (f"; did you mean {near}?" if near else "")
+
+
 class _VersionAction(argparse.Action):
     """``--version``: the installed distribution's version, looked up only when asked."""
 
@@ -544,11 +670,11 @@ class _VersionAction(argparse.Action):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="rigid", description="Hydraulic test-rig sweep logs to engineering answers.")
+    ap = _Parser(prog="rigid", description="Hydraulic test-rig sweep logs to engineering answers.")
     ap.add_argument("--version", action=_VersionAction, help="show the installed version and exit")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
-    p = sub.add_parser("analyze", help="the main job: load, estimate, identify, diagnose, report")
+    p = sub.add_parser("analyze", aliases=[a for a, c in _ALIASES.items() if c == "analyze"], help="the main job: load, estimate, identify, diagnose, report")
     p.add_argument("logs", nargs="+", metavar="LOG", help="sweep logs of one rig (identified jointly)")
     p.add_argument("--rig", metavar="RIG", help="rig file (default: <log stem>.rig.toml beside each log)")
     p.add_argument("--json", metavar="OUT.json", help="write the JSON report here ('-': to stdout, the summary "
@@ -564,6 +690,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("-q", "--quiet", action="store_true", help="print only the verdict, its flags and drifts")
     v.add_argument("-v", "--verbose", action="store_true", help="print every parameter, note and stage time")
     p.add_argument("--figures-log", metavar="NAME", help="HTML: figures of this log only (default: every log)")
+    p.add_argument("--fail-on", choices=FAIL_ON, metavar="{warning,danger,drift}",
+                   help="exit 4 when the verdict reaches this level: warning (Look at or worse), danger "
+                   "(Action needed), drift (a drift since --baseline); default: exit 0 whatever the verdict")
     p.set_defaults(func=cmd_analyze)
 
     p = sub.add_parser("demo", help="analyse the bundled sample sweep and write ./rigid-demo/")
@@ -608,12 +737,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--no-flows", action="store_true", help="leave out the entrance-flow channels")
     p.add_argument("--force", action="store_true", help="1-DoF: add the cylinder force channel")
+    p.add_argument("--rig-name", metavar="NAME", help="the [rig] name of the rig file written (default: the "
+                   "model's name); rigid batch and rigid trend tell rigs apart by it")
+    p.add_argument("--start-time", metavar="ISO8601", help="the log's start time, stored in the file "
+                   "(e.g. 2026-06-01T08:00:00+02:00; no offset: UTC); default: none (the file's time)")
     p.add_argument("-o", "--output", required=True, metavar="LOG", help="output log (.csv, .csv.gz, .parquet, .mcap, ...)")
     p.set_defaults(func=cmd_simulate)
 
     from rigid.history.cli import add_commands  # batch, trend, fleet (rigid/history)
 
     add_commands(sub, UsageError)
+    ap.commands = dict(sub.choices)
     return ap
 
 

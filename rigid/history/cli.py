@@ -50,6 +50,13 @@ def _check_out(path: str | None, what: str) -> Path | None:
     return p
 
 
+def _not_stdout(path: str | None, what: str) -> str | None:
+    """``path``, refusing ``-`` where stdout is not an output (it would be a file named "-")."""
+    if path == "-":
+        raise _usage(f"{what} -: this output cannot go to stdout; give a file name")
+    return path
+
+
 def _sigterm_as_interrupt() -> None:
     def handler(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
@@ -107,19 +114,26 @@ def cmd_trend(args: argparse.Namespace) -> int:
     from rigid.history.html import render_trend_html
     from rigid.history.trend import trend
 
-    html_out, json_out = _check_out(args.html, "--html"), _check_out(args.json, "--json")
+    to_stdout = args.json == "-"  # --json -: stdout carries the JSON only, the summary goes to stderr
+    html_out = _check_out(_not_stdout(args.html, "--html"), "--html")
+    json_out = None if to_stdout else _check_out(args.json, "--json")
     kw = _baseline_options(args)
     with _open(args.db) as h:
         t = trend(h, args.rig, **kw)
-    print(t.summary())
+    text = sys.stderr if to_stdout else sys.stdout
+    print(t.summary(), file=text)
+    body = json.dumps(t.to_json(), indent=1, allow_nan=False) + "\n" if to_stdout or json_out else ""
     if json_out is not None:
         from rigid._atomic import write_text_atomic
 
-        write_text_atomic(json_out, json.dumps(t.to_json(), indent=1, allow_nan=False) + "\n")
-        print(f"wrote {json_out}")
+        write_text_atomic(json_out, body)
+        print(f"wrote {json_out}", file=text)
     if html_out is not None:
         render_trend_html(t, html_out)
-        print(f"wrote {html_out}")
+        print(f"wrote {html_out}", file=text)
+    if to_stdout:
+        sys.stdout.write(body)
+        sys.stdout.flush()
     return 4 if t.status != "healthy" else 0
 
 
@@ -127,7 +141,7 @@ def cmd_fleet(args: argparse.Namespace) -> int:
     from rigid.history.html import render_fleet_html
     from rigid.history.trend import fleet_trends
 
-    out = _check_out(args.html, "--html")
+    out = _check_out(_not_stdout(args.html, "--html"), "--html")
     assert out is not None  # --html is required
     kw = _baseline_options(args)
     with _open(args.db) as h:
@@ -173,7 +187,8 @@ def add_commands(sub: Any, usage_error: type[Exception] | None = None) -> None:
     p.add_argument("rig", metavar="RIG", help="the rig's name ([rig] name of its rig file)")
     p.add_argument("--db", required=True, metavar="URL", help="history database (rigid batch --db)")
     p.add_argument("--html", metavar="OUT.html", help="write the trend page here")
-    p.add_argument("--json", metavar="OUT.json", help="write the trend as JSON here")
+    p.add_argument("--json", metavar="OUT.json", help="write the trend as JSON here ('-': to stdout, the summary "
+                   "then goes to stderr)")
     _add_baseline_options(p)
     p.set_defaults(func=cmd_trend)
 

@@ -97,10 +97,14 @@ class LogOutcome:
 
 
 def database_url(db: str | os.PathLike) -> str:
-    """A SQLAlchemy URL for ``db``: a URL as is, a file path as ``sqlite:///path``."""
+    """A SQLAlchemy URL for ``db``: a URL as is, a file path as ``sqlite:///path``; the usual
+    PostgreSQL spellings ``postgres://`` and ``postgresql://`` as ``postgresql+psycopg://`` (the
+    driver of the extra ``postgres``; SQLAlchemy knows no ``postgres`` dialect and would take
+    ``postgresql://`` for psycopg2)."""
     text = os.fspath(db)
     if "://" in text:
-        return text
+        scheme, rest = text.split("://", 1)
+        return f"postgresql+psycopg://{rest}" if scheme.lower() in ("postgres", "postgresql") else text
     return "sqlite:///" + os.path.abspath(text)
 
 
