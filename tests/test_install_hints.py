@@ -42,7 +42,8 @@ def _hints(text: str) -> list[str]:
         i = 0
         while i < len(words):
             raw = words[i]
-            w = raw.replace("`", "").strip("'\"(),;")
+            w = raw.replace("`", "").strip("'\"(),;:")
+            w = w[:-1] if len(w) > 1 and w.endswith(".") else w  # the end of a sentence
             if w.lower() in _PROSE:
                 break
             if w in _OPTIONS_WITH_VALUE:
@@ -56,7 +57,7 @@ def _hints(text: str) -> list[str]:
                 break
             if "{" not in wm.group("req").split("[")[0]:  # a placeholder name: filled in elsewhere
                 found.append(wm.group("req"))
-            if raw.endswith(("`", '"', ")", ",", ";")):  # the end of a code span, a string, a clause
+            if raw.endswith(("`", '"', ")", ",", ";", ":")) or (raw.endswith(".") and len(w) > 1):  # span, clause
                 break
             i += 1
     return found
@@ -78,9 +79,10 @@ def test_the_distribution_name_is_ours():
 
 def test_the_hint_reader_sees_a_stranger():
     declared = _declared()
-    hints = _hints("pip install 'rigid[xlsx]' or `pip install rigid` or pip install -q '.[test]' openpyxl")
-    assert hints == ["rigid[xlsx]", "rigid", ".[test]", "openpyxl"]
-    assert [_not_ours(h, declared) for h in hints] == [True, True, False, False]
+    hints = _hints("pip install 'rigid[xlsx]' or `pip install rigid` or pip install -q '.[test]' openpyxl; "
+                   "then pip install rigid. Or pip install .")
+    assert hints == ["rigid[xlsx]", "rigid", ".[test]", "openpyxl", "rigid", "."]
+    assert [_not_ours(h, declared) for h in hints] == [True, True, False, False, True, False]
 
 
 def test_every_pip_install_hint_installs_rigid_or_a_declared_dependency():
