@@ -144,10 +144,14 @@ class LogOutcome:
 
 
 def database_url(db: str | os.PathLike) -> str:
-    """A SQLAlchemy URL for ``db``: a URL as is, a file path as ``sqlite:///path``."""
+    """A SQLAlchemy URL for ``db``: a URL as is, a file path as ``sqlite:///path``; the usual
+    PostgreSQL spellings ``postgres://`` and ``postgresql://`` as ``postgresql+psycopg://`` (the
+    driver of the extra ``postgres``; SQLAlchemy knows no ``postgres`` dialect and would take
+    ``postgresql://`` for psycopg2)."""
     text = os.fspath(db)
     if "://" in text:
-        return text
+        scheme, rest = text.split("://", 1)
+        return f"postgresql+psycopg://{rest}" if scheme.lower() in ("postgres", "postgresql") else text
     return "sqlite:///" + os.path.abspath(text)
 
 
@@ -537,7 +541,8 @@ def open_history(db: str | os.PathLike, *, create: bool = True) -> History:
         raise
     except ModuleNotFoundError as e:
         raise HistoryError(f"{_safe(url)}: the database driver {e.name!r} is not installed",
-                           "pip install 'rigid[postgres]' for PostgreSQL") from None
+                           "for PostgreSQL: pip install 'psycopg[binary]' (or, in rigid's source folder, "
+                           "pip install '.[postgres]')") from None
     except (SQLAlchemyError, OSError, ValueError) as e:
         raise database_error(_safe(url), e, "open the history database") from None
     return History(engine, _safe(url))
