@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from rigid.estimate import _kernels as _k
+import rigid.estimate._kernels as _k
 from rigid.estimate._kinematic import ChainModel
 from rigid.estimate._raw import CovSequence, RawSmooth
 
