@@ -45,8 +45,9 @@ def main() -> int:
     t_sim = time.perf_counter() - t0
     cl, cr = osc.cylinder_left, osc.cylinder_right
     rig = rig_from_dict({"rig": {"name": "plant", "dof": 2},
-                         "cylinder": {"left": {"piston_area_m2": cl.area_m2, "chamber_volume_m3": cl.chamber_volume_m3},
-                                      "right": {"piston_area_m2": cr.area_m2,
+                         "cylinder": {"left": {"piston_area_m2": cl.piston_area_m2,
+                                               "chamber_volume_m3": cl.chamber_volume_m3},
+                                      "right": {"piston_area_m2": cr.piston_area_m2,
                                                 "chamber_volume_m3": cr.chamber_volume_m3}},
                          "geometry": {"l_h_left_m": osc.arm_left_m, "l_h_right_m": osc.arm_right_m}})
     log = SweepLog(data=res.table, rig=rig)

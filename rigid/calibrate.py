@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from rigid.exceptions import DataQualityError, IdentificationError, ParameterError, RigFileError
+from rigid.parameters import current_name
 
 __all__ = ["Calibration", "calibrate", "model_from_identification", "identified_values", "WhatIf", "whatif", "window_from_modes",
            "set_parameter", "mode_provenance", "IDENTIFIED", "KNOWN", "STAND_IN"]
@@ -178,7 +179,7 @@ def _value_sources(idn: Any, stand_ins: dict[str, tuple[str, str]]) -> dict[str,
             out[f"model.arm_{s}_m"] = (KNOWN, "rig file [geometry]")
     for s in sides:
         cyl = f"cylinder.{s}" if s else "cylinder"
-        out[f"{cyl}.area_m2"] = (KNOWN, "rig file [cylinder]")
+        out[f"{cyl}.piston_area_m2"] = (KNOWN, "rig file [cylinder]")
         out[f"{cyl}.chamber_volume_m3"] = (KNOWN, "rig file [cylinder]")
         b = P["bulk_modulus_Pa"]
         out[f"{cyl}.bulk_modulus_Pa"] = (IDENTIFIED, b.method or "identified")
@@ -258,7 +259,7 @@ def _cylinder(reg: dict[str, tuple[float, float | None]], side: str, area: float
     beta = reg.get(pre + "bulk_modulus_Pa") or reg["cylinder.bulk_modulus_Pa"]
     leak = {k: max(reg.get(pre + k, (0.0, None))[0], 0.0)
             for k in ("leakage_internal_m5_per_Ns", "leakage_external_m5_per_Ns")}
-    return Cylinder(area_m2=area, chamber_volume_m3=volume, bulk_modulus_Pa=beta[0], **leak)
+    return Cylinder(piston_area_m2=area, chamber_volume_m3=volume, bulk_modulus_Pa=beta[0], **leak)
 
 
 def _stderr(reg: dict[str, tuple[float, float | None]], dof: int) -> dict[str, float]:
@@ -297,7 +298,7 @@ def model_from_identification(idn: Any, *, servo: Any = None,
     stderr = _stderr(reg, idn.dof)
     if servo is None:
         servo = Servo(knows_spring=True, knows_friction=False, knows_leakage=False, p_a_fix_Pa=7e6,
-                      pressure_split=0.5, feedback_gain_m2_s=2 * math.pi * 0.5 * geo.area_left_m2,
+                      pressure_split=0.5, feedback_gain_m2_s=2 * math.pi * 0.5 * geo.piston_area_left_m2,
                       mean_pressure_time_s=1.0)
     m = reg.get("model.mass_kg", (rp.mass_kg, None))[0]
     if idn.dof == 2:
@@ -306,7 +307,7 @@ def model_from_identification(idn: Any, *, servo: Any = None,
     c = max(reg.get("spring.damping_Ns_per_m", (rp.C[0], None))[0], 0.0)
     fc = max(reg.get("friction.coulomb_N", (rp.coulomb_left_N, None))[0], 0.0)
     osc = Oscillator1DoF(name="calibrated", mass_kg=m,
-                         cylinder=_cylinder(reg, "", geo.area_left_m2, geo.volume_left_m3),
+                         cylinder=_cylinder(reg, "", geo.piston_area_left_m2, geo.chamber_volume_left_m3),
                          friction=Friction(coulomb_N=fc),
                          spring=SpringPack(stiffness_N_per_m=k, damping_Ns_per_m=c,
                                            preload_N=m * _G + rp.offset_force_N),
@@ -350,8 +351,8 @@ def _model_2dof(idn: Any, rp: Any, reg: dict[str, tuple[float, float | None]], m
           for s in ("left", "right")}
     osc = Oscillator2DoF(
         name="calibrated", mass_kg=m, inertia_kgm2=J,
-        cylinder_left=_cylinder(reg, "left", geo.area_left_m2, geo.volume_left_m3),
-        cylinder_right=_cylinder(reg, "right", geo.area_right_m2, geo.volume_right_m3),
+        cylinder_left=_cylinder(reg, "left", geo.piston_area_left_m2, geo.chamber_volume_left_m3),
+        cylinder_right=_cylinder(reg, "right", geo.piston_area_right_m2, geo.chamber_volume_right_m3),
         arm_left_m=geo.arm_left_m, arm_right_m=geo.arm_right_m,
         friction_left=Friction(coulomb_N=fc["left"], viscous_Ns_per_m=v1),
         friction_right=Friction(coulomb_N=fc["right"], viscous_Ns_per_m=v2),
@@ -466,9 +467,11 @@ def set_parameter(osc, name: str, value: float):  # noqa: ANN201 - returns a cop
     ``name`` is a dotted path of the parameter file: ``model.arm_left_m``,
     ``spring.left.stiffness_N_per_m``, ``cylinder.right.chamber_volume_m3``; for a 2-DoF
     model ``cylinder.bulk_modulus_Pa`` (no side) changes both sides, likewise for springs.
+    An older name (``cylinder.area_m2``, :data:`rigid.parameters.OLDER_NAMES`) is read as the current one.
     """
     from rigid.model.paramfile import params_from_dict, params_to_dict
 
+    name = current_name(name)
     d = params_to_dict(osc)
     parts = name.split(".")
     targets = [parts]
@@ -596,10 +599,12 @@ def whatif(osc, changes: dict[str, float], *, sweep_hz: tuple[float, float] = (1
     """
     from rigid.model import modes
 
+    changes = {current_name(k): v for k, v in changes.items()}  # an older name: rigid.parameters.OLDER_NAMES
     after = osc
     for k, v in changes.items():
         after = set_parameter(after, k, v)
-    src = dict(source or {})
+    src = {current_name(k): v for k, v in (source or {}).items()}
+    reason = {current_name(k): v for k, v in (reason or {}).items()}
     src_after = dict(src)
     for k in changes:
         for key in list(src_after):

@@ -25,9 +25,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import TypeVar
 
-__all__ = ["ParameterSpec", "PARAMETERS", "ALIASES", "spec_of", "report_name", "report_names", "known_columns",
+__all__ = ["ParameterSpec", "PARAMETERS", "ALIASES", "OLDER_NAMES", "current_name", "with_current_names", "spec_of",
+           "report_name", "report_names", "known_columns",
            "BULK_MODULUS_PLAUSIBLE_PA", "BULK_MODULUS_POSSIBLE_PA", "DRIFT_SPRINGS", "DRIFT_OIL", "DRIFT_OTHER"]
+
+
+_V = TypeVar("_V")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -254,6 +259,46 @@ ALIASES: Mapping[str, str] = MappingProxyType({
     "stiffness_N_per_m": "stiffness_heave_N_per_m",
     "damping_Ns_per_m": "damping_heave_Ns_per_m",
 })
+
+
+#: older names of the cylinder geometry -> the current name.  The piston area is
+#: ``piston_area_m2`` (``piston_area_left_m2`` / ``piston_area_right_m2`` per side) and the
+#: chamber volume ``chamber_volume_m3`` (``chamber_volume_left_m3`` / ``..._right_m3``) in the
+#: rig file, the parameter file (keys, ``[stderr]`` and ``[provenance]`` paths), ``whatif --set``,
+#: the report and the code; a file or a call written with an older name is read as the current name.
+OLDER_NAMES: Mapping[str, str] = MappingProxyType({
+    "area_m2": "piston_area_m2",
+    "area_left_m2": "piston_area_left_m2",
+    "area_right_m2": "piston_area_right_m2",
+    "volume_m3": "chamber_volume_m3",
+    "volume_left_m3": "chamber_volume_left_m3",
+    "volume_right_m3": "chamber_volume_right_m3",
+})
+
+
+def current_name(name: str) -> str:
+    """``name`` with an older last part replaced by its current name (:data:`OLDER_NAMES`):
+    ``cylinder.left.area_m2`` -> ``cylinder.left.piston_area_m2``; any other name unchanged."""
+    head, dot, last = name.rpartition(".")
+    return head + dot + OLDER_NAMES.get(last, last)
+
+
+def with_current_names(table: Mapping[str, _V]) -> dict[str, _V]:
+    """A copy of ``table`` whose keys that are older names (:data:`OLDER_NAMES`, also as the last
+    part of a dotted path) carry the current name.
+
+    Raises
+    ------
+    ValueError
+        A key is given under both its older and its current name.
+    """
+    out: dict[str, _V] = {}
+    for k, v in table.items():
+        new = current_name(k)
+        if new in out or (new != k and new in table):
+            raise ValueError(f"{new} given twice ({k} is its older name): keep {new} only")
+        out[new] = v
+    return out
 
 
 def report_name(spec: ParameterSpec, dof: int) -> str:

@@ -31,7 +31,7 @@ dof = 1
 mass_kg = 6000.0
 gravity_m_s2 = 9.81
 [cylinder]
-area_m2 = 0.0159
+piston_area_m2 = 0.0159
 chamber_volume_m3 = 0.0012
 bulk_modulus_Pa = 1.1e9
 leakage_internal_m5_per_Ns = 3e-12

@@ -94,7 +94,7 @@ def test_replay_slots_and_paramfile_keys_exist(preset):
 def test_hydraulic_stiffness_is_one_formula():
     osc = rigid.get_preset("paper-1dof")
     c = osc.cylinder
-    k = rigid.model.hydraulic_stiffness(c.bulk_modulus_Pa, c.area_m2, c.chamber_volume_m3)
-    assert k == c.hydraulic_stiffness_N_per_m == 2.0 * c.bulk_modulus_Pa * c.area_m2**2 / c.chamber_volume_m3
+    k = rigid.model.hydraulic_stiffness(c.bulk_modulus_Pa, c.piston_area_m2, c.chamber_volume_m3)
+    assert k == c.hydraulic_stiffness_N_per_m == 2.0 * c.bulk_modulus_Pa * c.piston_area_m2**2 / c.chamber_volume_m3
     # paper section 4.1: omega_h = sqrt(k_h / m) = 22.9504 Hz
     assert math.sqrt(k / osc.mass_kg) / (2 * math.pi) == pytest.approx(22.9504, abs=1e-3)

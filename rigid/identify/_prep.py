@@ -26,10 +26,10 @@ class Geometry:
     dof: int
     arm_left_m: float
     arm_right_m: float
-    area_left_m2: float | None
-    area_right_m2: float | None
-    volume_left_m3: float | None
-    volume_right_m3: float | None
+    piston_area_left_m2: float | None
+    piston_area_right_m2: float | None
+    chamber_volume_left_m3: float | None
+    chamber_volume_right_m3: float | None
     arms_given: bool
 
     @property
@@ -55,8 +55,8 @@ def geometry_of(log) -> Geometry:  # noqa: ANN001 - SweepLog
         raise IdentificationError(f"{log.source.path}: the rig file gives no cylinder arms; add l_h_left_m and "
                                   "l_h_right_m under [geometry]")
     return Geometry(dof=dof, arm_left_m=float(rig.l_h_left_m or 1.0), arm_right_m=float(rig.l_h_right_m or 1.0),
-                    area_left_m2=cl.piston_area_m2, area_right_m2=cr.piston_area_m2 if dof == 2 else None,
-                    volume_left_m3=cl.chamber_volume_m3, volume_right_m3=cr.chamber_volume_m3 if dof == 2 else None,
+                    piston_area_left_m2=cl.piston_area_m2, piston_area_right_m2=cr.piston_area_m2 if dof == 2 else None,
+                    chamber_volume_left_m3=cl.chamber_volume_m3, chamber_volume_right_m3=cr.chamber_volume_m3 if dof == 2 else None,
                     arms_given=arms)
 
 
@@ -134,8 +134,8 @@ def _volume_rate(log, geo: Geometry, side: str, chamber: str, zname: str, pname:
     """(V0 -+ A z) dP/dt at full rate (chamber A: minus), as a lazy column."""
     from rigid.identify._regress import _derivative
 
-    area = geo.area_left_m2 if side == "left" else geo.area_right_m2
-    v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
+    area = geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2
+    v0 = geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3
     sign = -1.0 if chamber == "a" else 1.0
 
     def col() -> FloatArray:
@@ -191,7 +191,7 @@ def prepare(log, states, geo: Geometry, *, cutoff_hz: float | None, v_s: float |
 
         gain = derivative_noise_gain(rate, fc)
         for side in (("left", "right") if log.dof == 2 else ("left",)):
-            v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
+            v0 = geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3
             for ch in ("a", "b"):
                 pname = f"p_{side}_{ch}" if log.dof == 2 else f"p_{ch}"
                 r = _white_floor_var(log.channel(pname), rate)
@@ -230,8 +230,8 @@ def _other_columns(log, geo: Geometry, grid: tuple[float, ...], vel: list[FloatA
         for i, vs in enumerate(grid):
             cols[f"sL{i}"] = (lambda vs=vs: np.tanh(vl / vs))
             cols[f"sR{i}"] = (lambda vs=vs: np.tanh(vr / vs))
-        cols["FL"] = lambda: geo.area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
-        cols["FR"] = lambda: geo.area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
+        cols["FL"] = lambda: geo.piston_area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
+        cols["FR"] = lambda: geo.piston_area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
         if include_flows:
             for side in ("left", "right"):
                 cols[f"vp_{side}"] = Derivative(lambda n=f"z_{side}": log.channel(n))
@@ -246,7 +246,7 @@ def _other_columns(log, geo: Geometry, grid: tuple[float, ...], vel: list[FloatA
     if log.has("force"):
         cols["F"] = lambda: log.channel("force")
     else:
-        cols["F"] = lambda: geo.area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
+        cols["F"] = lambda: geo.piston_area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
     if include_flows:
         cols["vp_left"] = Derivative(lambda: log.channel("z"))
         for ch in ("a", "b"):

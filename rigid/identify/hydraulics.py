@@ -87,9 +87,9 @@ class SideHydraulics:
 
 def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraulics:
     """Fit 1/beta, C_int, C_ext of one side jointly over all logs."""
-    area = geo.area_left_m2 if side == "left" else geo.area_right_m2
+    area = geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2
     if geo.dof == 1:
-        area, side_key = geo.area_left_m2, "left"
+        area, side_key = geo.piston_area_left_m2, "left"
     else:
         side_key = side
     Xs, ys, gs, ts = [], [], [], []

@@ -195,16 +195,17 @@ class ModalModel:
     def hydraulic(self, beta_left: float, beta_right: float) -> FloatArray:
         """The oil columns' stiffness on the full coordinates (1x1 or 2x2)."""
         g = self.geo
-        kl = _kh(beta_left, g.area_left_m2, g.volume_left_m3)
+        kl = _kh(beta_left, g.piston_area_left_m2, g.chamber_volume_left_m3)
         if g.dof == 1:
             return np.array([[kl]])
-        return hydraulic_matrix(kl, _kh(beta_right, g.area_right_m2, g.volume_right_m3), g.arm_left_m, g.arm_right_m)
+        return hydraulic_matrix(kl, _kh(beta_right, g.piston_area_right_m2, g.chamber_volume_right_m3),
+                                g.arm_left_m, g.arm_right_m)
 
     def integrated(self, pv: FloatArray) -> tuple[FloatArray, FloatArray]:
         M, K = self.mechanical(pv[: self.n_mech])
         bl = float(pv[self.n_mech])
         if self.geo.dof == 1:
-            return M, K + _kh(bl, self.geo.area_left_m2, self.geo.volume_left_m3)
+            return M, K + _kh(bl, self.geo.piston_area_left_m2, self.geo.chamber_volume_left_m3)
         return M, K + self.reduce(self.hydraulic(bl, float(pv[self.n_mech + 1])))
 
     def first_integrated_hz(self, p: FloatArray, beta: float) -> float:
@@ -363,8 +364,8 @@ def _integrated_damping(M: FloatArray, C: FloatArray, geo: Geometry, sel: list[i
     Bq = np.array([[1.0, 1.0], [-geo.arm_left_m, geo.arm_right_m]])[sel, :] if geo.dof == 2 else np.array([[1.0]])
     cyl = []
     for s in sides_of(geo.dof):
-        a = geo.area_left_m2 if s == "left" else geo.area_right_m2
-        v0 = geo.volume_left_m3 if s == "left" else geo.volume_right_m3
+        a = geo.piston_area_left_m2 if s == "left" else geo.piston_area_right_m2
+        v0 = geo.chamber_volume_left_m3 if s == "left" else geo.chamber_volume_right_m3
         ci = ce = 0.0
         if s in hyd:
             ci = max(hyd[s].fit.get("c_int")[0], 0.0)

@@ -104,7 +104,7 @@ def oil_column(mech: MechanicsFit, mv: MechVector, hyd: Mapping[str, SideHydraul
     geo = mv.model.geo
     dof = geo.dof
     sides = sides_of(dof)
-    vols = {"left": geo.volume_left_m3, "right": geo.volume_right_m3}
+    vols = {"left": geo.chamber_volume_left_m3, "right": geo.chamber_volume_right_m3}
     have_v = all(vols[s] is not None for s in sides)
     # the peak stands for the 1st integrated (heave) mode: only logs that excite heave count (a
     # pitch sweep's summed pressure differences cancel the heave column and show other lines)
@@ -271,8 +271,9 @@ def stroke_factor(geo: Geometry | None, z_m: float) -> float:
     ``z_m``, each side ``beta A^2 (1 / (V0 - A z) + 1 / (V0 + A z))`` (1 without the geometry)."""
     if geo is None or z_m == 0.0:
         return 1.0
-    sides = [(geo.area_left_m2, geo.volume_left_m3)] + ([(geo.area_right_m2, geo.volume_right_m3)] if geo.dof == 2
-                                                        else [])
+    sides = [(geo.piston_area_left_m2, geo.chamber_volume_left_m3)]
+    if geo.dof == 2:
+        sides.append((geo.piston_area_right_m2, geo.chamber_volume_right_m3))
     known = [(float(a), float(v)) for a, v in sides if a is not None and v is not None and v > 0]
     if len(known) < len(sides):
         return 1.0

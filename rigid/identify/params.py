@@ -122,8 +122,8 @@ def _hydraulic_stiffness(spec: ParameterSpec, name: str, side: str, x: _Inputs, 
     if x.column.reason is not None:
         return _null(spec, name, x.column.reason)
     geo = x.geo
-    area = geo.area_left_m2 if side == "left" else geo.area_right_m2
-    v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
+    area = geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2
+    v0 = geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3
     beta = P["bulk_modulus_Pa"]
     if side in x.hyd and v0 and area:
         h = x.hyd[side]

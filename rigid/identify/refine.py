@@ -52,8 +52,8 @@ def replay_params_from_identification(idn):  # noqa: ANN001, ANN201 - an Identif
     if geo.dof == 1:
         return ReplayParams(dof=1, mass_kg=col("m", 1.0), K=(col("k", 0.0),), C=(col("c", 0.0),),
                             coulomb_left_N=max(col("Fc", 0.0), 0.0), smoothing_m_s=mech.smoothing_m_s,
-                            offset_force_N=-col("F0_0", 0.0), area_left_m2=geo.area_left_m2,
-                            volume_left_m3=geo.volume_left_m3 or 1.0, bulk_modulus_Pa=beta,
+                            offset_force_N=-col("F0_0", 0.0), piston_area_left_m2=geo.piston_area_left_m2,
+                            chamber_volume_left_m3=geo.chamber_volume_left_m3 or 1.0, bulk_modulus_Pa=beta,
                             leakage_internal_left_m5_per_Ns=leak["leakage_internal_left_m5_per_Ns"],
                             leakage_external_left_m5_per_Ns=leak["leakage_external_left_m5_per_Ns"])
     m, kzz, czz = col("m", 1.0), col("kzz", 0.0), col("czz", 0.0)
@@ -75,8 +75,9 @@ def replay_params_from_identification(idn):  # noqa: ANN001, ANN201 - an Identif
         C=(czz, col("czt", 0.0), ctt), coulomb_left_N=max(col("FcL", 0.0), 0.0),
         coulomb_right_N=max(col("FcR", 0.0), 0.0), smoothing_m_s=mech.smoothing_m_s,
         offset_force_N=-col("F0_0", 0.0), offset_moment_Nm=-col("M0_0", 0.0), arm_left_m=geo.arm_left_m,
-        arm_right_m=geo.arm_right_m, area_left_m2=geo.area_left_m2, area_right_m2=geo.area_right_m2,
-        volume_left_m3=geo.volume_left_m3 or 1.0, volume_right_m3=geo.volume_right_m3 or 1.0,
+        arm_right_m=geo.arm_right_m, piston_area_left_m2=geo.piston_area_left_m2,
+        piston_area_right_m2=geo.piston_area_right_m2, chamber_volume_left_m3=geo.chamber_volume_left_m3 or 1.0,
+        chamber_volume_right_m3=geo.chamber_volume_right_m3 or 1.0,
         bulk_modulus_Pa=beta, **leak)
 
 
@@ -90,7 +91,7 @@ def refine_from_identification(log: SweepLog, states: StateEstimate, idn: Identi
     from rigid.identify.output_error import refine_output_error
 
     mech = idn.mechanics
-    flows = bool(idn.hydraulics) and log.has_flows and idn.geometry.volume_left_m3 is not None
+    flows = bool(idn.hydraulics) and log.has_flows and idn.geometry.chamber_volume_left_m3 is not None
     heave = "m" not in mech.undetermined
     pitch = idn.dof == 2 and "J" not in mech.undetermined
     # the parameters the replay sees best; friction, damping and stiffness stay at their

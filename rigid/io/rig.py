@@ -25,6 +25,8 @@ file columns map to canonical channel names (``[channels]``)::
     "LVDT_L" = "z_left"
 
 Any other top-level table is kept verbatim in :attr:`RigDescription.extra` and written back.
+``area_m2`` and ``volume_m3`` under ``[cylinder]`` are older names of ``piston_area_m2`` and
+``chamber_volume_m3`` (:data:`rigid.parameters.OLDER_NAMES`), read as those.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from rigid.exceptions import RigFileError
+from rigid.parameters import with_current_names
 
 __all__ = [
     "CylinderSpec",
@@ -234,6 +237,10 @@ def _table(d: Mapping, key: str, path: str) -> dict:
 
 
 def _cylinder(tab: Mapping, where: str, path: str) -> dict:
+    try:
+        tab = with_current_names(tab)  # an earlier version's rig file: area_m2, volume_m3 (older names)
+    except ValueError as e:
+        raise RigFileError(path, f"{where} {e}") from None
     for k in tab:
         if k not in _CYL_KEYS:
             raise RigFileError(path, f"{where} unknown key {k!r}", f"expected one of: {', '.join(_CYL_KEYS)}")

@@ -242,7 +242,7 @@ def linearize(osc: Oscillator, *, kind: Literal["integrated", "mechanical"] = "i
         Cm = np.hstack([Bq.T, np.zeros((nc, n))])
         D = np.zeros((nc, nc))
     else:
-        cyl = [(c.area_m2, c.chamber_volume_m3, c.bulk_modulus_Pa, c.leakage_internal_m5_per_Ns,
+        cyl = [(c.piston_area_m2, c.chamber_volume_m3, c.bulk_modulus_Pa, c.leakage_internal_m5_per_Ns,
                 c.leakage_external_m5_per_Ns) for c in osc.cylinders]
         A, B = hydraulic_state_matrices(M, K, C, Bq, cyl)
         ns = A.shape[0]

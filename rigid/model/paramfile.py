@@ -5,7 +5,7 @@ Layout (SI units, names as the dataclass fields of :mod:`rigid.model.params`)::
 
     [model]                  # name, dof, mass_kg, (2-DoF) inertia_kgm2, arm_left_m, arm_right_m, gravity_m_s2
     [cylinder]               # 1-DoF; 2-DoF uses [cylinder.left] and [cylinder.right]
-    area_m2 = 0.0159
+    piston_area_m2 = 0.0159
     chamber_volume_m3 = 1.2e-3
     bulk_modulus_Pa = 1.1e9
     [friction] / [friction.left] / [friction.right]
@@ -13,6 +13,8 @@ Layout (SI units, names as the dataclass fields of :mod:`rigid.model.params`)::
     [servo]
 
 Other top-level tables (``[modes]``, ``[simulation]`` in a truth file) are ignored on reading.
+A file of an earlier version may use an older name (``area_m2`` for ``piston_area_m2``,
+:data:`rigid.parameters.OLDER_NAMES`): it is read as the current name, keys and provenance paths alike.
 A calibrated file (``rigid calibrate``) adds ``[stderr]`` (standard errors by path) and
 ``[provenance]`` with ``[provenance.source]`` (path -> ``identified`` | ``known`` | ``stand-in``)
 and ``[provenance.reason]`` (path -> how the value was obtained, or why it is a stand-in);
@@ -29,6 +31,7 @@ from typing import Any
 from rigid._toml import dumps_toml
 from rigid.exceptions import ParameterError, RigFileError
 from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack
+from rigid.parameters import current_name, with_current_names
 
 __all__ = ["params_to_dict", "params_from_dict", "params_text", "read_params", "write_params", "read_provenance"]
 
@@ -59,11 +62,20 @@ def params_to_dict(osc: Oscillator) -> dict[str, Any]:
     }
 
 
+def _current(table: dict[str, Any], where: str, path: str) -> dict[str, Any]:
+    """``table`` with older names (rigid.parameters.OLDER_NAMES) read as the current ones."""
+    try:
+        return with_current_names(table)
+    except ValueError as e:
+        raise RigFileError(path, f"[{where}] {e}") from None
+
+
 def _build(cls: type, table: Any, where: str, path: str) -> Any:
     if table is None:
         return cls() if cls is not Cylinder else None
     if not isinstance(table, dict):
         raise RigFileError(path, f"[{where}] must be a table")
+    table = _current(table, where, path)
     names = {f.name for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(table) - names)
     if unknown:
@@ -103,9 +115,10 @@ def params_from_dict(d: dict[str, Any], *, path: str = "<dict>") -> Oscillator:
             t = d.get(table, {})
             if not isinstance(t, dict):
                 raise RigFileError(path, f"[{table}] must be a table")
-            shared = {k: v for k, v in t.items() if not isinstance(v, dict)}
+            shared = _current({k: v for k, v in t.items() if not isinstance(v, dict)}, table, path)
             for side in ("left", "right"):
-                merged = {**shared, **t.get(side, {})}
+                sub = t.get(side, {})
+                merged = {**shared, **(_current(sub, f"{table}.{side}", path) if isinstance(sub, dict) else sub)}
                 parts[f"{table}_{side}"] = _build(cls, merged or None, f"{table}.{side}", path)
         if parts["cylinder_left"] is None or parts["cylinder_right"] is None:
             raise RigFileError(path, "no [cylinder] (or [cylinder.left] / [cylinder.right]) table")
@@ -149,7 +162,8 @@ def read_provenance(path: str | Path) -> tuple[dict[str, str], dict[str, str]]:
     src, why = prov.get("source", {}), prov.get("reason", {})
     if not isinstance(src, dict) or not isinstance(why, dict):
         raise RigFileError(str(p), "[provenance.source] and [provenance.reason] must be tables")
-    return {str(k): str(v) for k, v in src.items()}, {str(k): str(v) for k, v in why.items()}
+    return ({current_name(str(k)): str(v) for k, v in src.items()},
+            {current_name(str(k)): str(v) for k, v in why.items()})
 
 
 def params_text(osc: Oscillator, *, extra: dict[str, Any] | None = None, header: str = "") -> str:

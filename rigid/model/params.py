@@ -7,10 +7,15 @@ eqs. (1)-(2) and the 2-DoF equation of section 2.3.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
+import warnings
 from dataclasses import dataclass, field
+from typing import Any, Callable, TypeVar
 
 from rigid.exceptions import ParameterError
+from rigid.parameters import OLDER_NAMES
 
 __all__ = [
     "Cylinder",
@@ -25,8 +30,43 @@ __all__ = [
 
 GRAVITY_M_S2 = 9.81
 
+_Cls = TypeVar("_Cls", bound=type)
 
-def hydraulic_stiffness(bulk_modulus_Pa: float, area_m2: float, chamber_volume_m3: float) -> float:
+
+def _older_keywords(cls: _Cls) -> _Cls:
+    """Let ``cls(...)`` take the older names of its fields (:data:`rigid.parameters.OLDER_NAMES`) as
+    keywords and attributes, both with a DeprecationWarning (``Cylinder(area_m2=...)``: older name)."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    older = {old: new for old, new in OLDER_NAMES.items() if new in names}
+    init: Callable[..., None] = cls.__dict__["__init__"]  # the dataclass-made __init__
+
+    def _warn(old: str, new: str) -> None:
+        warnings.warn(f"{cls.__name__}.{old} is the older name of {new}: use {new}", DeprecationWarning,
+                      stacklevel=3)
+
+    @functools.wraps(init)
+    def __init__(self: object, *args: Any, **kw: Any) -> None:
+        for old in sorted(older.keys() & kw.keys()):
+            new = older[old]
+            if new in kw:
+                raise TypeError(f"{cls.__name__}() got {new} and its older name {old}: give {new} only")
+            _warn(old, new)
+            kw[new] = kw.pop(old)
+        init(self, *args, **kw)
+
+    def _older(old: str, new: str) -> property:
+        def get(self: object) -> Any:
+            _warn(old, new)
+            return getattr(self, new)
+        return property(get, doc=f"Older name of :attr:`{new}` (deprecated).")
+
+    setattr(cls, "__init__", __init__)
+    for old, new in older.items():
+        setattr(cls, old, _older(old, new))
+    return cls
+
+
+def hydraulic_stiffness(bulk_modulus_Pa: float, piston_area_m2: float, chamber_volume_m3: float) -> float:
     """Hydraulic stiffness of one cylinder at mid-stroke, k_h = 2 beta A^2 / V0 [N/m].
 
     The two oil columns (each V0 at mid-stroke) act as springs in parallel:
@@ -35,7 +75,7 @@ def hydraulic_stiffness(bulk_modulus_Pa: float, area_m2: float, chamber_volume_m
     found from an integrated-mode peak all call it.  Linear in beta, so it also maps a standard
     error of beta to one of k_h.
     """
-    return 2.0 * bulk_modulus_Pa * area_m2**2 / chamber_volume_m3
+    return 2.0 * bulk_modulus_Pa * piston_area_m2**2 / chamber_volume_m3
 
 
 def _finite(obj: object, name: str, value: float) -> None:
@@ -55,13 +95,14 @@ def _nonneg(obj: object, name: str, value: float) -> None:
         raise ParameterError(name, value, "zero or a positive number", type(obj).__name__)
 
 
+@_older_keywords
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Cylinder:
     """A symmetric double-acting hydraulic cylinder and its oil column.
 
     Attributes
     ----------
-    area_m2 : float
+    piston_area_m2 : float
         Piston area A [m^2] (the same on both sides of the piston, double-rod cylinder).
     chamber_volume_m3 : float
         V0 [m^3]: each chamber's oil volume at mid-stroke, lines included.
@@ -81,9 +122,11 @@ class Cylinder:
     -----
     Chamber volumes V_A = V0 - A z, V_B = V0 + A z (paper eq. 1).  Hydraulic stiffness at
     mid-stroke k_h = beta A^2 (1/V_A + 1/V_B) = 2 beta A^2 / V0 (= 4 beta A^2 / V_t, eq. 6).
+    ``Cylinder(area_m2=...)`` and ``cyl.area_m2`` (the older name of ``piston_area_m2``) still
+    work, with a DeprecationWarning.
     """
 
-    area_m2: float
+    piston_area_m2: float
     chamber_volume_m3: float
     bulk_modulus_Pa: float
     leakage_internal_m5_per_Ns: float = 0.0
@@ -92,7 +135,7 @@ class Cylinder:
     max_stroke_m: float | None = None
 
     def __post_init__(self) -> None:
-        _positive(self, "area_m2", self.area_m2)
+        _positive(self, "piston_area_m2", self.piston_area_m2)
         _positive(self, "chamber_volume_m3", self.chamber_volume_m3)
         _positive(self, "bulk_modulus_Pa", self.bulk_modulus_Pa)
         _nonneg(self, "leakage_internal_m5_per_Ns", self.leakage_internal_m5_per_Ns)
@@ -100,7 +143,7 @@ class Cylinder:
         _positive(self, "valve_gain", self.valve_gain)
         if self.max_stroke_m is not None:
             _positive(self, "max_stroke_m", self.max_stroke_m)
-            swept = self.area_m2 * self.max_stroke_m
+            swept = self.piston_area_m2 * self.max_stroke_m
             if self.chamber_volume_m3 <= swept:
                 raise ParameterError(
                     "chamber_volume_m3", self.chamber_volume_m3,
@@ -113,19 +156,19 @@ class Cylinder:
         _nonneg(cls, "rod_m", rod_m)
         if rod_m >= bore_m:
             raise ParameterError("rod_m", rod_m, f"smaller than bore_m = {bore_m}", "Cylinder")
-        return cls(area_m2=math.pi / 4.0 * (bore_m**2 - rod_m**2), **kw)  # type: ignore[arg-type]
+        return cls(piston_area_m2=math.pi / 4.0 * (bore_m**2 - rod_m**2), **kw)  # type: ignore[arg-type]
 
     @classmethod
     def from_radii(cls, *, r_outer_m: float, r_inner_m: float, **kw: float) -> "Cylinder":
         """Cylinder from piston and rod radii [m] (the paper's r_o, r_i): A = pi (r_o^2 - r_i^2)."""
         if not 0 <= r_inner_m < r_outer_m:
             raise ParameterError("r_inner_m", r_inner_m, f"in [0, r_outer_m = {r_outer_m})", "Cylinder")
-        return cls(area_m2=math.pi * (r_outer_m**2 - r_inner_m**2), **kw)  # type: ignore[arg-type]
+        return cls(piston_area_m2=math.pi * (r_outer_m**2 - r_inner_m**2), **kw)  # type: ignore[arg-type]
 
     @property
     def hydraulic_stiffness_N_per_m(self) -> float:
         """k_h = 2 beta A^2 / V0 [N/m] at mid-stroke (paper eq. 6)."""
-        return hydraulic_stiffness(self.bulk_modulus_Pa, self.area_m2, self.chamber_volume_m3)
+        return hydraulic_stiffness(self.bulk_modulus_Pa, self.piston_area_m2, self.chamber_volume_m3)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

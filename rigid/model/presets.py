@@ -24,7 +24,7 @@ PAPER_LENGTH_M = 5e4
 
 def _paper_cylinder() -> Cylinder:
     area = math.pi * (PAPER_R_OUTER_M**2 - PAPER_R_INNER_M**2)
-    return Cylinder(area_m2=area, chamber_volume_m3=area * PAPER_LENGTH_M, bulk_modulus_Pa=PAPER_BETA_PA)
+    return Cylinder(piston_area_m2=area, chamber_volume_m3=area * PAPER_LENGTH_M, bulk_modulus_Pa=PAPER_BETA_PA)
 
 
 def paper_1dof() -> Oscillator1DoF:
@@ -117,10 +117,10 @@ def plant() -> Oscillator2DoF:
     servo = Servo(knows_spring=True, knows_friction=False, knows_leakage=False, p_a_fix_Pa=7e6,
                   pressure_split=0.5, feedback_gain_m2_s=2 * math.pi * 0.5 * area,
                   mean_pressure_time_s=1.0)
-    left = Cylinder(area_m2=area, chamber_volume_m3=1.20e-3, bulk_modulus_Pa=1.1e9,
+    left = Cylinder(piston_area_m2=area, chamber_volume_m3=1.20e-3, bulk_modulus_Pa=1.1e9,
                     leakage_internal_m5_per_Ns=3e-12, leakage_external_m5_per_Ns=1e-13,
                     valve_gain=0.98, max_stroke_m=0.03)
-    right = Cylinder(area_m2=area, chamber_volume_m3=1.15e-3, bulk_modulus_Pa=1.1e9,
+    right = Cylinder(piston_area_m2=area, chamber_volume_m3=1.15e-3, bulk_modulus_Pa=1.1e9,
                      leakage_internal_m5_per_Ns=2e-12, leakage_external_m5_per_Ns=1e-13,
                      valve_gain=1.0, max_stroke_m=0.03)
     return Oscillator2DoF(

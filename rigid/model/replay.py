@@ -32,8 +32,8 @@ import numpy.typing as npt
 
 from rigid.exceptions import MissingChannelError, ParameterError
 from rigid.model import _replay_kernels as RK
-from rigid.model.params import Oscillator1DoF, Oscillator2DoF
-from rigid.parameters import PARAMETERS, report_name, spec_of
+from rigid.model.params import Oscillator1DoF, Oscillator2DoF, _older_keywords
+from rigid.parameters import PARAMETERS, current_name, report_name, spec_of
 
 __all__ = ["ReplayParams", "replay_segments", "replay_outputs", "replay_inputs", "replay_states",
            "MAX_STEP_S"]
@@ -48,11 +48,11 @@ _MATRIX_NAMES = {"k_zz": ("K", 0), "k_zt": ("K", 1), "k_tt": ("K", 2),
                  "c_zz": ("C", 0), "c_zt": ("C", 1), "c_tt": ("C", 2)}
 #: 1-DoF aliases: the single cylinder lives in the left-side fields
 _ALIASES_1DOF = {"k": "k_zz", "c": "c_zz", "coulomb_N": "coulomb_left_N", "arm_m": "arm_left_m",
-                 "area_m2": "area_left_m2", "volume_m3": "volume_left_m3",
+                 "piston_area_m2": "piston_area_left_m2", "chamber_volume_m3": "chamber_volume_left_m3",
                  "leakage_internal_m5_per_Ns": "leakage_internal_left_m5_per_Ns",
                  "leakage_external_m5_per_Ns": "leakage_external_left_m5_per_Ns"}
-_POSITIVE = ("mass_kg", "inertia_kgm2", "smoothing_m_s", "arm_left_m", "arm_right_m", "area_left_m2",
-             "area_right_m2", "volume_left_m3", "volume_right_m3", "bulk_modulus_Pa")
+_POSITIVE = ("mass_kg", "inertia_kgm2", "smoothing_m_s", "arm_left_m", "arm_right_m", "piston_area_left_m2",
+             "piston_area_right_m2", "chamber_volume_left_m3", "chamber_volume_right_m3", "bulk_modulus_Pa")
 _NONNEG = ("coulomb_left_N", "coulomb_right_N", "leakage_internal_left_m5_per_Ns",
            "leakage_internal_right_m5_per_Ns", "leakage_external_left_m5_per_Ns",
            "leakage_external_right_m5_per_Ns")
@@ -60,6 +60,7 @@ _NONNEG = ("coulomb_left_N", "coulomb_right_N", "leakage_internal_left_m5_per_Ns
 Drive = Literal["flows", "forces"]
 
 
+@_older_keywords
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ReplayParams:
     """Plant parameters of a replay, SI, in the form the equation of motion sees them.
@@ -68,8 +69,10 @@ class ReplayParams:
     ----------
     dof : int
         1 or 2.  A 1-DoF model keeps its single cylinder in the ``*_left*`` fields (names
-        such as ``coulomb_N``, ``area_m2``, ``k``, ``c`` are accepted as aliases by
-        :meth:`to_vector` / :meth:`with_vector`).
+        such as ``coulomb_N``, ``piston_area_m2``, ``k``, ``c`` are accepted as aliases by
+        :meth:`to_vector` / :meth:`with_vector`).  An older name of a field (:data:`rigid.parameters.OLDER_NAMES`:
+        ``area_left_m2`` is the older name of ``piston_area_left_m2``) is accepted by :meth:`to_vector` /
+        :meth:`with_vector`, and as a keyword and an attribute with a DeprecationWarning.
     mass_kg : float
         m [kg].
     inertia_kgm2 : float
@@ -89,9 +92,9 @@ class ReplayParams:
         Constant pitch moment M_0 [N m] (2-DoF).
     arm_left_m, arm_right_m : float
         Cylinder arms l_h1, l_h2 [m] (2-DoF).
-    area_left_m2, area_right_m2 : float
+    piston_area_left_m2, piston_area_right_m2 : float
         Piston areas A [m^2].
-    volume_left_m3, volume_right_m3 : float
+    chamber_volume_left_m3, chamber_volume_right_m3 : float
         Chamber volume V0 at mid-stroke [m^3], lines included.
     bulk_modulus_Pa : float
         Effective bulk modulus beta [Pa], shared by both cylinders.
@@ -113,10 +116,10 @@ class ReplayParams:
     offset_moment_Nm: float = 0.0
     arm_left_m: float = 1.0
     arm_right_m: float = 1.0
-    area_left_m2: float
-    area_right_m2: float = 1.0
-    volume_left_m3: float
-    volume_right_m3: float = 1.0
+    piston_area_left_m2: float
+    piston_area_right_m2: float = 1.0
+    chamber_volume_left_m3: float
+    chamber_volume_right_m3: float = 1.0
     bulk_modulus_Pa: float
     leakage_internal_left_m5_per_Ns: float = 0.0
     leakage_internal_right_m5_per_Ns: float = 0.0
@@ -157,7 +160,7 @@ class ReplayParams:
             return cls(dof=1, mass_kg=osc.mass_kg, K=(sp.stiffness_N_per_m,),
                        C=(sp.damping_Ns_per_m + fr.viscous_Ns_per_m,), coulomb_left_N=fr.coulomb_N,
                        smoothing_m_s=fr.smoothing_m_s, offset_force_N=-osc.static_load_N,
-                       area_left_m2=cyl.area_m2, volume_left_m3=cyl.chamber_volume_m3,
+                       piston_area_left_m2=cyl.piston_area_m2, chamber_volume_left_m3=cyl.chamber_volume_m3,
                        bulk_modulus_Pa=cyl.bulk_modulus_Pa,
                        leakage_internal_left_m5_per_Ns=cyl.leakage_internal_m5_per_Ns,
                        leakage_external_left_m5_per_Ns=cyl.leakage_external_m5_per_Ns)
@@ -182,8 +185,8 @@ class ReplayParams:
             offset_force_N=fs1 + fs2 - osc.mass_kg * osc.gravity_m_s2,
             offset_moment_Nm=-osc.spring_left.arm_m * fs1 + osc.spring_right.arm_m * fs2,
             arm_left_m=osc.arm_left_m, arm_right_m=osc.arm_right_m,
-            area_left_m2=cl.area_m2, area_right_m2=cr.area_m2,
-            volume_left_m3=cl.chamber_volume_m3, volume_right_m3=cr.chamber_volume_m3,
+            piston_area_left_m2=cl.piston_area_m2, piston_area_right_m2=cr.piston_area_m2,
+            chamber_volume_left_m3=cl.chamber_volume_m3, chamber_volume_right_m3=cr.chamber_volume_m3,
             bulk_modulus_Pa=cl.bulk_modulus_Pa,
             leakage_internal_left_m5_per_Ns=cl.leakage_internal_m5_per_Ns,
             leakage_internal_right_m5_per_Ns=cr.leakage_internal_m5_per_Ns,
@@ -198,6 +201,7 @@ class ReplayParams:
         return self.coulomb_left_N
 
     def _resolve(self, name: str) -> str:
+        name = current_name(name)  # an older name (rigid.parameters.OLDER_NAMES) -> the field's
         spec = spec_of(name)  # a report name (rigid.parameters) -> its replay slot
         if spec is not None and spec.replay_slot is not None and self.dof in spec.dof:
             name = spec.replay_slot
@@ -259,8 +263,8 @@ class ReplayParams:
             rp[RK.RP_K00], rp[RK.RP_C00] = self.K[0], self.C[0]
         rp[RK.RP_F0], rp[RK.RP_M0] = self.offset_force_N, self.offset_moment_Nm
         rp[RK.RP_FCL], rp[RK.RP_FCR], rp[RK.RP_VS] = self.coulomb_left_N, self.coulomb_right_N, self.smoothing_m_s
-        rp[RK.RP_AL], rp[RK.RP_AR] = self.area_left_m2, self.area_right_m2
-        rp[RK.RP_V0L], rp[RK.RP_V0R] = self.volume_left_m3, self.volume_right_m3
+        rp[RK.RP_AL], rp[RK.RP_AR] = self.piston_area_left_m2, self.piston_area_right_m2
+        rp[RK.RP_V0L], rp[RK.RP_V0R] = self.chamber_volume_left_m3, self.chamber_volume_right_m3
         rp[RK.RP_BETA] = self.bulk_modulus_Pa
         rp[RK.RP_CIL], rp[RK.RP_CIR] = self.leakage_internal_left_m5_per_Ns, self.leakage_internal_right_m5_per_Ns
         rp[RK.RP_CEL], rp[RK.RP_CER] = self.leakage_external_left_m5_per_Ns, self.leakage_external_right_m5_per_Ns
@@ -304,7 +308,7 @@ def _input_matrix(params: ReplayParams, inputs: Mapping[str, npt.ArrayLike], dri
     names = replay_inputs(params.dof, drive)
     cols = []
     sides = ("left", "right") if params.dof == 2 else ("",)
-    areas = (params.area_left_m2, params.area_right_m2)
+    areas = (params.piston_area_left_m2, params.piston_area_right_m2)
     for i, name in enumerate(names):
         if name in inputs:
             cols.append(np.asarray(inputs[name], dtype=float))

@@ -130,7 +130,7 @@ def _side_vector(cyl: Cylinder, fric: Friction, *, osc: Oscillator, pm: float, p
                  pf0: float, stroke: float, leak: LeakageStep | None, side: str) -> npt.NDArray[np.float64]:
     sv = osc.servo
     sp = np.zeros(K.NSP)
-    sp[K.S_A] = cyl.area_m2
+    sp[K.S_A] = cyl.piston_area_m2
     sp[K.S_V0] = cyl.chamber_volume_m3
     sp[K.S_BETA] = cyl.bulk_modulus_Pa
     sp[K.S_CI] = cyl.leakage_internal_m5_per_Ns
@@ -160,7 +160,7 @@ def _side_vector(cyl: Cylinder, fric: Friction, *, osc: Oscillator, pm: float, p
 
 
 def _check_stroke(cyl: Cylinder, stroke: float, side: str) -> None:
-    if cyl.area_m2 * abs(stroke) >= 0.9 * cyl.chamber_volume_m3:
+    if cyl.piston_area_m2 * abs(stroke) >= 0.9 * cyl.chamber_volume_m3:
         raise ParameterError("stroke_m", stroke, f"a stroke whose swept volume stays below 90 % of the {side} "
                              f"chamber volume V0 = {cyl.chamber_volume_m3:.6g} m^3", "simulate")
     if cyl.max_stroke_m is not None and abs(stroke) > cyl.max_stroke_m:
@@ -290,18 +290,18 @@ class _Truth:
     The truth table holds about twice as many columns as the log; building it only when it is
     asked for keeps :func:`simulate`'s peak memory near the log and its recording."""
 
-    __slots__ = ("rec", "clean", "dof", "arms", "area_m2", "flows", "force")
+    __slots__ = ("rec", "clean", "dof", "arms", "piston_area_m2", "flows", "force")
 
     def __init__(self, rec: pd.DataFrame, clean: pd.DataFrame | None, dof: int, arms: tuple[float, float],
-                 area_m2: float | None, flows: bool, force: bool) -> None:
+                 piston_area_m2: float | None, flows: bool, force: bool) -> None:
         self.rec, self.clean, self.dof, self.arms = rec, clean, dof, arms
-        self.area_m2, self.flows, self.force = area_m2, flows, force
+        self.piston_area_m2, self.flows, self.force = piston_area_m2, flows, force
 
     def build(self) -> pd.DataFrame:
         """The truth table: the noise-free log's channels, then the true derivatives."""
         clean = self.clean
         if clean is None:  # a noisy log: its noise-free channels from the recording (the same numbers)
-            clean = _log_frame(self.rec, self.dof, self.arms, self.area_m2, self.flows, self.force)
+            clean = _log_frame(self.rec, self.dof, self.arms, self.piston_area_m2, self.flows, self.force)
         extras = _truth_extras(self.rec, self.dof, self.arms)
         extra = {k: v for k, v in extras.items() if k not in clean.columns}
         return pd.concat([clean, pd.DataFrame(extra, copy=False)], axis=1)  # copy-on-write views of clean
@@ -312,7 +312,7 @@ def _arms(osc: Oscillator) -> tuple[float, float]:
     return (osc.arm_left_m, osc.arm_right_m) if isinstance(osc, Oscillator2DoF) else (0.0, 0.0)
 
 
-def _log_columns(rec: pd.DataFrame, dof: int, arms: tuple[float, float], area_m2: float | None, flows: bool,
+def _log_columns(rec: pd.DataFrame, dof: int, arms: tuple[float, float], piston_area_m2: float | None, flows: bool,
                  force: bool) -> dict[str, Callable[[], Any]]:
     """The log's channels, in their order: each a recorded column (a shared view) or how to
     derive it (a new array)."""
@@ -326,8 +326,8 @@ def _log_columns(rec: pd.DataFrame, dof: int, arms: tuple[float, float], area_m2
     if dof == 1:
         names = ["z", "p_a", "p_b"] + (["q_a", "q_b"] if flows else [])
         r.update({k: col(k) for k in names})
-        if force and area_m2 is not None:
-            r["force"] = lambda: area_m2 * (arr("p_b") - arr("p_a"))
+        if force and piston_area_m2 is not None:
+            r["force"] = lambda: piston_area_m2 * (arr("p_b") - arr("p_a"))
         return r
     l1, l2 = arms
     r["z_left"] = lambda: arr("z_heave") - l1 * arr("theta")
@@ -338,10 +338,10 @@ def _log_columns(rec: pd.DataFrame, dof: int, arms: tuple[float, float], area_m2
     return r
 
 
-def _log_frame(rec: pd.DataFrame, dof: int, arms: tuple[float, float], area_m2: float | None, flows: bool,
+def _log_frame(rec: pd.DataFrame, dof: int, arms: tuple[float, float], piston_area_m2: float | None, flows: bool,
                force: bool) -> pd.DataFrame:
     """The noise-free log table: recorded columns shared, derived ones computed."""
-    cols = _log_columns(rec, dof, arms, area_m2, flows, force)
+    cols = _log_columns(rec, dof, arms, piston_area_m2, flows, force)
     return pd.DataFrame({k: f() for k, f in cols.items()}, copy=False)
 
 
@@ -496,7 +496,7 @@ def simulate(
     t = np.arange(n_out) / rate_hz
     rec = _recording_frame(p, out, t)
     del out  # the recording frame holds its columns
-    area = osc.cylinder.area_m2 if isinstance(osc, Oscillator1DoF) else None
+    area = osc.cylinder.piston_area_m2 if isinstance(osc, Oscillator1DoF) else None
     dof, arms = p.dof, _arms(osc)
     if noise is None:
         clean = _log_frame(rec, dof, arms, area, flows, force)

@@ -27,13 +27,13 @@ def rig_tables(osc: Oscillator1DoF | Oscillator2DoF) -> dict[str, Any]:
     if isinstance(osc, Oscillator1DoF):
         c = osc.cylinder
         return {"rig": {"name": osc.name, "dof": 1},
-                "cylinder": {"piston_area_m2": c.area_m2, "chamber_volume_m3": c.chamber_volume_m3}}
+                "cylinder": {"piston_area_m2": c.piston_area_m2, "chamber_volume_m3": c.chamber_volume_m3}}
     return {
         "rig": {"name": osc.name, "dof": 2},
         "cylinder": {
-            "left": {"piston_area_m2": osc.cylinder_left.area_m2,
+            "left": {"piston_area_m2": osc.cylinder_left.piston_area_m2,
                      "chamber_volume_m3": osc.cylinder_left.chamber_volume_m3},
-            "right": {"piston_area_m2": osc.cylinder_right.area_m2,
+            "right": {"piston_area_m2": osc.cylinder_right.piston_area_m2,
                       "chamber_volume_m3": osc.cylinder_right.chamber_volume_m3},
         },
         "geometry": {"l_h_left_m": osc.arm_left_m, "l_h_right_m": osc.arm_right_m,

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from rigid.parameters import DRIFT_OIL, DRIFT_OTHER, DRIFT_SPRINGS, spec_of
+from rigid.parameters import DRIFT_OIL, DRIFT_OTHER, DRIFT_SPRINGS, current_name, spec_of
 from rigid.report._ids import SCHEMA_ID
 from rigid.report._names import label_of, mode_names, relevance_of
 from rigid.report._sanitize import finite_or_none
@@ -201,11 +201,19 @@ def _band_action(text: str) -> str:
 
 
 def _geometry_diff(a: Mapping[str, Any], b: Mapping[str, Any]) -> str:
+    a, b = _current_names(a), _current_names(b)
     for k in sorted(set(a) & set(b)):
         x, y = finite_or_none(a[k]), finite_or_none(b[k])
         if x is not None and y is not None and abs(x - y) > 1e-6 * max(abs(x), abs(y)):
             return f"{k} is {x:.6g} in the baseline and {y:.6g} now"
     return ""
+
+
+def _current_names(geometry: Mapping[str, Any]) -> dict[str, Any]:
+    """A report's ``source.rig.geometry`` with older names (rigid.parameters.OLDER_NAMES) read as
+    the current ones; a report holding both names keeps the current one's value."""
+    return {**{current_name(k): v for k, v in geometry.items()}, **{k: v for k, v in geometry.items()
+                                                                     if k == current_name(k)}}
 
 
 def _dof_of(rep: Mapping[str, Any]) -> int:

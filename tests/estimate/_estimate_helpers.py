@@ -60,6 +60,6 @@ def plant_rig(osc):
     cl, cr = osc.cylinder_left, osc.cylinder_right
     return RigDescription(
         name="plant", dof=2,
-        cylinder_left=CylinderSpec(piston_area_m2=cl.area_m2, chamber_volume_m3=cl.chamber_volume_m3),
-        cylinder_right=CylinderSpec(piston_area_m2=cr.area_m2, chamber_volume_m3=cr.chamber_volume_m3),
+        cylinder_left=CylinderSpec(piston_area_m2=cl.piston_area_m2, chamber_volume_m3=cl.chamber_volume_m3),
+        cylinder_right=CylinderSpec(piston_area_m2=cr.piston_area_m2, chamber_volume_m3=cr.chamber_volume_m3),
         l_h_left_m=osc.arm_left_m, l_h_right_m=osc.arm_right_m)

@@ -30,8 +30,9 @@ def _log(flows: bool, seed: int) -> tuple[SweepLog, ReplayParams]:
                    noise=SensorNoise(), seed=seed, flows=flows)
     cl, cr = osc.cylinder_left, osc.cylinder_right
     rig = rig_from_dict({"rig": {"name": "plant", "dof": 2},
-                         "cylinder": {"left": {"piston_area_m2": cl.area_m2, "chamber_volume_m3": cl.chamber_volume_m3},
-                                      "right": {"piston_area_m2": cr.area_m2,
+                         "cylinder": {"left": {"piston_area_m2": cl.piston_area_m2,
+                                               "chamber_volume_m3": cl.chamber_volume_m3},
+                                      "right": {"piston_area_m2": cr.piston_area_m2,
                                                 "chamber_volume_m3": cr.chamber_volume_m3}},
                          "geometry": {"l_h_left_m": osc.arm_left_m, "l_h_right_m": osc.arm_right_m}})
     return SweepLog(data=res.table, rig=rig), ReplayParams.from_oscillator(osc)
@@ -113,7 +114,7 @@ def test_bad_arguments(flow_case):
         refine_output_error(log, states, truth, free=[])
     with pytest.raises(ParameterError, match="weights"):
         refine_output_error(log, states, truth, free=["mass_kg"], weights={"q_left_a": 2.0})
-    one = ReplayParams(dof=1, mass_kg=1.0, K=(1.0,), C=(0.0,), area_left_m2=1.0, volume_left_m3=1.0,
+    one = ReplayParams(dof=1, mass_kg=1.0, K=(1.0,), C=(0.0,), piston_area_left_m2=1.0, chamber_volume_left_m3=1.0,
                        bulk_modulus_Pa=1e9)
     with pytest.raises(ParameterError, match="dof"):
         refine_output_error(log, states, one, free=["mass_kg"])

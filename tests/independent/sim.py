@@ -90,8 +90,8 @@ PLANT: dict[str, float] = {
     "spring_left_N_per_m": 1528981.3236878314, "spring_right_N_per_m": 1444908.2367848202,
     "spring_damping_left_Ns_per_m": 2000.0, "spring_damping_right_Ns_per_m": 2000.0,
     "preload_left_N": 47000.0, "preload_right_N": 47000.0, "gravity_m_s2": 9.81,
-    "area_left_m2": _AREA, "area_right_m2": _AREA,
-    "volume_left_m3": 1.20e-3, "volume_right_m3": 1.15e-3, "bulk_modulus_Pa": 1.2e9,
+    "piston_area_left_m2": _AREA, "piston_area_right_m2": _AREA,
+    "chamber_volume_left_m3": 1.20e-3, "chamber_volume_right_m3": 1.15e-3, "bulk_modulus_Pa": 1.2e9,
     "leakage_internal_left_m5_per_Ns": 3e-12, "leakage_internal_right_m5_per_Ns": 2e-12,
     "leakage_external_left_m5_per_Ns": 1e-13, "leakage_external_right_m5_per_Ns": 1e-13,
     "coulomb_left_N": 1600.0, "coulomb_right_N": 1300.0, "stribeck_left_N": 300.0, "stribeck_right_N": 250.0,
@@ -157,7 +157,7 @@ def static_state(r: dict[str, float]) -> dict[str, float]:
 
 
 def _hydraulic_k(r: dict[str, float], side: str, z_side: float = 0.0) -> float:
-    a, v0 = r[f"area_{side}_m2"], r[f"volume_{side}_m3"]
+    a, v0 = r[f"piston_area_{side}_m2"], r[f"chamber_volume_{side}_m3"]
     return r["bulk_modulus_Pa"] * a**2 * (1.0 / (v0 - a * z_side) + 1.0 / (v0 + a * z_side))
 
 
@@ -234,7 +234,7 @@ def _plant_vector(r: dict[str, float]) -> np.ndarray:
     p[K.C1], p[K.C2] = r["spring_damping_left_Ns_per_m"], r["spring_damping_right_Ns_per_m"]
     p[K.FS1], p[K.FS2], p[K.G] = r["preload_left_N"], r["preload_right_N"], r["gravity_m_s2"]
     for i, s in enumerate(("left", "right")):
-        p[K.A_L + i], p[K.V0_L + i] = r[f"area_{s}_m2"], r[f"volume_{s}_m3"]
+        p[K.A_L + i], p[K.V0_L + i] = r[f"piston_area_{s}_m2"], r[f"chamber_volume_{s}_m3"]
         p[K.BETA_L + i] = r["bulk_modulus_Pa"]
         p[K.CI_L + i] = r[f"leakage_internal_{s}_m5_per_Ns"]
         p[K.CE_L + i] = r[f"leakage_external_{s}_m5_per_Ns"]
@@ -245,7 +245,7 @@ def _plant_vector(r: dict[str, float]) -> np.ndarray:
     p[K.U0], p[K.PS], p[K.PT], p[K.DP0] = r["valve_underlap"], r["supply_Pa"], r["tank_Pa"], r["orifice_smoothing_Pa"]
     p[K.TAU_V], p[K.UMAX], p[K.KFF] = r["spool_time_s"], r["spool_max"], r["feedforward"]
     kq0 = r["valve_flow_right"] * math.sqrt(0.5 * (r["supply_Pa"] - r["tank_Pa"]))
-    p[K.KP] = 2 * math.pi * r["loop_crossover_hz"] * r["area_right_m2"] / kq0
+    p[K.KP] = 2 * math.pi * r["loop_crossover_hz"] * r["piston_area_right_m2"] / kq0
     p[K.KI] = p[K.KP] * 2 * math.pi * r["loop_integral_hz"]
     return p
 
@@ -268,7 +268,7 @@ def _run_plant(r: dict[str, float], refL: np.ndarray, drefL: np.ndarray, refR: n
     pm = 0.5 * (r["supply_Pa"] + r["tank_Pa"])
     x = np.zeros(10)
     for i, s in enumerate(("left", "right")):
-        dp = st[f"force_{s}_N"] / r[f"area_{s}_m2"]
+        dp = st[f"force_{s}_N"] / r[f"piston_area_{s}_m2"]
         x[4 + 2 * i], x[5 + 2 * i] = pm - 0.5 * dp, pm + 0.5 * dp
     kq0L = r["valve_flow_left"] * math.sqrt(0.5 * (r["supply_Pa"] - r["tank_Pa"]))
     kq0R = r["valve_flow_right"] * math.sqrt(0.5 * (r["supply_Pa"] - r["tank_Pa"]))
@@ -402,7 +402,8 @@ def _one_dof_log(r: dict[str, float], excitation: Any, params: dict[str, Any], f
 def plant_rig_dict(r: dict[str, float]) -> dict[str, Any]:
     """The rig file of the plant: areas, chamber volumes, arms (what a user knows)."""
     return {"rig": {"name": "independent-plant", "dof": 2},
-            "cylinder": {s: {"piston_area_m2": r[f"area_{s}_m2"], "chamber_volume_m3": r[f"volume_{s}_m3"]}
+            "cylinder": {s: {"piston_area_m2": r[f"piston_area_{s}_m2"],
+                             "chamber_volume_m3": r[f"chamber_volume_{s}_m3"]}
                          for s in ("left", "right")},
             "geometry": {"l_h_left_m": r["arm_left_m"], "l_h_right_m": r["arm_right_m"],
                          "l_s_left_m": r["spring_arm_left_m"], "l_s_right_m": r["spring_arm_right_m"]}}

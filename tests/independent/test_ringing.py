@@ -176,12 +176,12 @@ def test_columns_are_taken_back_to_mid_stroke() -> None:
     """A ringing near a turning point sees stiffer columns, beta A^2 (1/(V0 - A z) + 1/(V0 + A z)):
     K_h(0) / K_h(z) = 1 - (A z / V0)^2 per side; without the geometry nothing changes."""
     a, v = 0.0159, 1.2e-3
-    geo1 = Geometry(dof=1, arm_left_m=0.0, arm_right_m=0.0, area_left_m2=a, area_right_m2=None, volume_left_m3=v,
-                    volume_right_m3=None, arms_given=False)
+    geo1 = Geometry(dof=1, arm_left_m=0.0, arm_right_m=0.0, piston_area_left_m2=a, piston_area_right_m2=None,
+                    chamber_volume_left_m3=v, chamber_volume_right_m3=None, arms_given=False)
     assert stroke_factor(geo1, 0.006) == pytest.approx(1 - (a * 0.006 / v) ** 2, rel=1e-12)
     assert stroke_factor(geo1, -0.006) == stroke_factor(geo1, 0.006) and stroke_factor(geo1, 0.0) == 1.0
-    geo2 = Geometry(dof=2, arm_left_m=1.25, arm_right_m=1.15, area_left_m2=a, area_right_m2=a, volume_left_m3=v,
-                    volume_right_m3=None, arms_given=True)
+    geo2 = Geometry(dof=2, arm_left_m=1.25, arm_right_m=1.15, piston_area_left_m2=a, piston_area_right_m2=a,
+                    chamber_volume_left_m3=v, chamber_volume_right_m3=None, arms_given=True)
     assert stroke_factor(geo2, 0.006) == 1.0 and stroke_factor(None, 0.006) == 1.0
 
 

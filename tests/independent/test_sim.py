@@ -42,7 +42,7 @@ def test_integrated_modes_match_the_linearised_kernel() -> None:
     st = static_state(r)
     x0 = np.zeros(10)
     for i, s in enumerate(("left", "right")):
-        dp = st[f"force_{s}_N"] / r[f"area_{s}_m2"]
+        dp = st[f"force_{s}_N"] / r[f"piston_area_{s}_m2"]
         x0[4 + 2 * i], x0[5 + 2 * i] = 7e6 - dp / 2, 7e6 + dp / 2
     f0 = np.empty(10)
     K._rhs2(x0, 0.0, 0.0, p, f0)
@@ -69,7 +69,7 @@ def test_static_equilibrium_under_the_position_loop() -> None:
     log, tr = simulate_log("plant", "idle", fs_hz=500.0, duration_s=6.0, noise=False, flows=True)
     d = log.data.iloc[-500:]
     st = tr["static"]
-    a = PLANT["area_left_m2"]
+    a = PLANT["piston_area_left_m2"]
     for s in ("left", "right"):
         assert abs(d[f"z_{s}"].mean()) < 2e-6        # measured position at the set point
         true_z = tr["clean"][f"z_{s}"].iloc[-500:].mean()
@@ -96,7 +96,7 @@ def test_flow_balance_of_every_chamber() -> None:
     dt = 1e-3
     sl = slice(500, -500)
     for s in ("left", "right"):
-        a, v0, beta = PLANT[f"area_{s}_m2"], PLANT[f"volume_{s}_m3"], PLANT["bulk_modulus_Pa"]
+        a, v0, beta = PLANT[f"piston_area_{s}_m2"], PLANT[f"chamber_volume_{s}_m3"], PLANT["bulk_modulus_Pa"]
         z, v = c[f"z_{s}"].to_numpy(), c[f"v_{s}"].to_numpy()
         pa, pb = c[f"p_{s}_a"].to_numpy(), c[f"p_{s}_b"].to_numpy()
         qi = PLANT[f"leakage_internal_{s}_m5_per_Ns"] * (pa - pb)
@@ -131,7 +131,7 @@ def test_energy_balance_of_the_mechanics() -> None:
         fc, fs_, cv = r[f"coulomb_{s}_N"], r[f"stribeck_{s}_N"], r[f"viscous_{s}_Ns_per_m"]
         fr = (fc + fs_ * np.exp(-(vs / r["stribeck_velocity_m_s"]) ** 2)) * vs / np.sqrt(
             vs**2 + r["friction_smoothing_m_s"] ** 2) + cv * vs
-        pc = r[f"area_{s}_m2"] * (c[f"p_{s}_b"] - c[f"p_{s}_a"]).to_numpy() * vs
+        pc = r[f"piston_area_{s}_m2"] * (c[f"p_{s}_b"] - c[f"p_{s}_a"]).to_numpy() * vs
         power = power + pc - fr * vs
         gross += float(np.sum(np.abs(pc)) * dt)
     de = (ke[-1] + pe[-1]) - (ke[0] + pe[0])

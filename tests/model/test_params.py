@@ -15,22 +15,23 @@ from rigid.model.paramfile import params_from_dict, params_text, read_params, wr
 
 def test_paper_cylinder_area_from_radii():
     c = Cylinder.from_radii(r_outer_m=1.0, r_inner_m=0.2, chamber_volume_m3=1.0, bulk_modulus_Pa=1e9)
-    np.testing.assert_allclose(c.area_m2, math.pi * 0.96, rtol=1e-15)
+    np.testing.assert_allclose(c.piston_area_m2, math.pi * 0.96, rtol=1e-15)
 
 
 def test_area_from_bore_and_rod():
     c = Cylinder.from_bore_rod(bore_m=0.18, rod_m=0.11, chamber_volume_m3=1e-3, bulk_modulus_Pa=1e9)
-    np.testing.assert_allclose(c.area_m2, math.pi / 4 * (0.18**2 - 0.11**2), rtol=1e-15)
+    np.testing.assert_allclose(c.piston_area_m2, math.pi / 4 * (0.18**2 - 0.11**2), rtol=1e-15)
 
 
 @pytest.mark.parametrize(
     "build, name",
     [
         (lambda: Oscillator1DoF(mass_kg=-1.0, cylinder=get_preset("paper-1dof").cylinder), "mass_kg"),
-        (lambda: Cylinder(area_m2=0.016, chamber_volume_m3=1e-4, bulk_modulus_Pa=1e9, max_stroke_m=0.01),
+        (lambda: Cylinder(piston_area_m2=0.016, chamber_volume_m3=1e-4, bulk_modulus_Pa=1e9, max_stroke_m=0.01),
          "chamber_volume_m3"),
-        (lambda: Cylinder(area_m2=0.0, chamber_volume_m3=1e-3, bulk_modulus_Pa=1e9), "area_m2"),
-        (lambda: Cylinder(area_m2=0.01, chamber_volume_m3=1e-3, bulk_modulus_Pa=float("nan")), "bulk_modulus_Pa"),
+        (lambda: Cylinder(piston_area_m2=0.0, chamber_volume_m3=1e-3, bulk_modulus_Pa=1e9), "piston_area_m2"),
+        (lambda: Cylinder(piston_area_m2=0.01, chamber_volume_m3=1e-3, bulk_modulus_Pa=float("nan")),
+         "bulk_modulus_Pa"),
         (lambda: Cylinder.from_bore_rod(bore_m=0.1, rod_m=0.12, chamber_volume_m3=1e-3, bulk_modulus_Pa=1e9), "rod_m"),
         (lambda: Friction(coulomb_N=-5.0), "coulomb_N"),
         (lambda: SpringPack(stiffness_N_per_m=-1.0), "stiffness_N_per_m"),
@@ -58,7 +59,7 @@ def test_1dof_closed_forms(m, k, kh_scale):
     beta = 1e9
     kh = kh_scale * k
     v0 = 2 * beta * area**2 / kh
-    osc = Oscillator1DoF(mass_kg=m, cylinder=Cylinder(area_m2=area, chamber_volume_m3=v0, bulk_modulus_Pa=beta),
+    osc = Oscillator1DoF(mass_kg=m, cylinder=Cylinder(piston_area_m2=area, chamber_volume_m3=v0, bulk_modulus_Pa=beta),
                          spring=SpringPack(stiffness_N_per_m=k))
     ms = modes(osc)
     np.testing.assert_allclose(ms.mechanical[0].freq_hz, math.sqrt(k / m) / (2 * math.pi), rtol=1e-9)

@@ -23,7 +23,8 @@ def test_flows_satisfy_continuity_and_derivatives_are_exact(knows):
     v, dpa = np.gradient(z, h), np.gradient(pa, h)
     ci = cyl.leakage_internal_m5_per_Ns if knows else 0.0
     ce = cyl.leakage_external_m5_per_Ns if knows else 0.0
-    qa = -cyl.area_m2 * v + (cyl.chamber_volume_m3 - cyl.area_m2 * z) / cyl.bulk_modulus_Pa * dpa + ci * (pa - pb) + ce * pa
+    qa = (-cyl.piston_area_m2 * v + (cyl.chamber_volume_m3 - cyl.piston_area_m2 * z) / cyl.bulk_modulus_Pa * dpa
+          + ci * (pa - pb) + ce * pa)
     sl = slice(10, -10)
     np.testing.assert_allclose(df["q_a"].to_numpy()[sl], qa[sl], rtol=0, atol=1e-6 * np.abs(qa).max())
     # the force balance the predictor assumes (paper Table 2)
@@ -31,7 +32,7 @@ def test_flows_satisfy_continuity_and_derivatives_are_exact(knows):
     k = osc.spring.stiffness_N_per_m if knows else 0.0
     c = osc.spring.damping_Ns_per_m if knows else 0.0
     fric = osc.friction.force(v) if knows else 0.0
-    dp = (osc.mass_kg * a + c * v + k * z + osc.mass_kg * osc.gravity_m_s2 + fric) / cyl.area_m2
+    dp = (osc.mass_kg * a + c * v + k * z + osc.mass_kg * osc.gravity_m_s2 + fric) / cyl.piston_area_m2
     np.testing.assert_allclose((pb - pa)[sl], dp[sl], atol=1e-5 * np.abs(dp).max())
     for name in ("q_a", "q_b", "z_pre"):
         for order in (1, 2, 3):

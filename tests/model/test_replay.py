@@ -72,8 +72,8 @@ def test_plant_forces_given_directly_equal_pressures(plant_sim):
     p = ReplayParams.from_oscillator(osc)
     starts = np.array([1000, 4000])
     x0 = _x0(tt, 2, "forces", starts)
-    f = {"force_left": p.area_left_m2 * (tt["p_left_b"] - tt["p_left_a"]).to_numpy(),
-         "force_right": p.area_right_m2 * (tt["p_right_b"] - tt["p_right_a"]).to_numpy()}
+    f = {"force_left": p.piston_area_left_m2 * (tt["p_left_b"] - tt["p_left_a"]).to_numpy(),
+         "force_right": p.piston_area_right_m2 * (tt["p_right_b"] - tt["p_right_a"]).to_numpy()}
     a = replay_segments(p, tt["t"].to_numpy(), f, x0, starts, 300, drive="forces")
     b = replay_segments(p, tt["t"].to_numpy(), {k: tt[k].to_numpy() for k in
                         ("p_left_a", "p_left_b", "p_right_a", "p_right_b")}, x0, starts, 300, drive="forces")

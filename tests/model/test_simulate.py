@@ -259,8 +259,8 @@ def test_leakage_step_changes_the_leak_flow():
     tr = res.truth_table
     # continuity residual Q_A + A v - V/beta dP/dt = leak flow: grows 10x after the step
     c = osc.cylinder_left
-    leak = (tr["q_left_a"] + c.area_m2 * tr["v_left"]
-            - (c.chamber_volume_m3 - c.area_m2 * tr["z_left"]) / c.bulk_modulus_Pa * tr["dp_left_a"]).to_numpy()
+    leak = (tr["q_left_a"] + c.piston_area_m2 * tr["v_left"]
+            - (c.chamber_volume_m3 - c.piston_area_m2 * tr["z_left"]) / c.bulk_modulus_Pa * tr["dp_left_a"]).to_numpy()
     dp = (tr["p_left_a"] - tr["p_left_b"]).to_numpy()
     t = tr["t"].to_numpy()
     before, after = (t > 0.5) & (t < 1.9), (t > 2.1)
