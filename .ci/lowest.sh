@@ -21,27 +21,12 @@ SUBSET=(
     tests/report/test_schema.py tests/report/test_output.py tests/report/test_build.py
     tests/io/test_io_samples.py tests/io/test_io_conformance.py
 )
-# --- PENDING: left out until the lead merges the rewrites of rigid/identify/_welch.py and
-# rigid/identify/lockin.py; today they need scipy.signal.ShortTimeFFT (scipy >= 1.12), the
-# "hann_periodic" window name (a scipy newer than 1.11) and numpy.fft.ifft(out=) (numpy >= 2.0),
-# so identify, diagnose (and the report tests' fixture, which diagnoses) and `rigid analyze` fail
-# at the floors. With both modules calling scipy as at 1.11 these pass. Empty this list then. ---
-PENDING=(
-    tests/identify/test_identify_truth.py tests/diagnose/test_diagnose_bands.py tests/cli/test_cli_analyze.py
-    tests/report/test_schema.py tests/report/test_output.py tests/report/test_build.py
-)
-RUN=()
-for f in "${SUBSET[@]}"; do
-    [[ " ${PENDING[*]} " == *" $f "* ]] || RUN+=("$f")
-done
 # the numba kernels compiled by numba 0.59 go to their own cache (not the main venv's __pycache__)
 export NUMBA_CACHE_DIR="$PWD/.venv-lowest/numba-cache"
-.venv-lowest/bin/python -m pytest -q -p no:cacheprovider -n 2 "${RUN[@]}"
-# the CLI on a bundled sample, end to end (through both modules above: held back while PENDING is not empty)
-if ((${#PENDING[@]} == 0)); then
-    out=$(mktemp -d)
-    .venv-lowest/bin/rigid analyze data_samples/plant_heave_6mm.csv.gz --json "$out/report.json" --html "$out/report.html"
-    test -s "$out/report.json" && test -s "$out/report.html"
-    rm -rf "$out"
-fi
+.venv-lowest/bin/python -m pytest -q -p no:cacheprovider -n 2 "${SUBSET[@]}"
+# the CLI on a bundled sample, end to end
+out=$(mktemp -d)
+.venv-lowest/bin/rigid analyze data_samples/plant_heave_6mm.csv.gz --json "$out/report.json" --html "$out/report.html"
+test -s "$out/report.json" && test -s "$out/report.html"
+rm -rf "$out"
 echo "ci: lowest versions took $((SECONDS - start)) s" >&2

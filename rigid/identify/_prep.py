@@ -28,10 +28,10 @@ class Geometry:
     dof: int
     arm_left_m: float
     arm_right_m: float
-    area_left_m2: float | None
-    area_right_m2: float | None
-    volume_left_m3: float | None
-    volume_right_m3: float | None
+    piston_area_left_m2: float | None
+    piston_area_right_m2: float | None
+    chamber_volume_left_m3: float | None
+    chamber_volume_right_m3: float | None
     arms_given: bool
 
     @property
@@ -57,8 +57,8 @@ def geometry_of(log: SweepLog) -> Geometry:
         raise IdentificationError(f"{log.source.path}: the rig file gives no cylinder arms; add l_h_left_m and "
                                   "l_h_right_m under [geometry]")
     return Geometry(dof=dof, arm_left_m=float(rig.l_h_left_m or 1.0), arm_right_m=float(rig.l_h_right_m or 1.0),
-                    area_left_m2=cl.piston_area_m2, area_right_m2=cr.piston_area_m2 if dof == 2 else None,
-                    volume_left_m3=cl.chamber_volume_m3, volume_right_m3=cr.chamber_volume_m3 if dof == 2 else None,
+                    piston_area_left_m2=cl.piston_area_m2, piston_area_right_m2=cr.piston_area_m2 if dof == 2 else None,
+                    chamber_volume_left_m3=cl.chamber_volume_m3, chamber_volume_right_m3=cr.chamber_volume_m3 if dof == 2 else None,
                     arms_given=arms)
 
 
@@ -140,8 +140,8 @@ def _volume_rate(log: SweepLog, geo: Geometry, side: str, chamber: str, zname: s
     """(V0 -+ A z) dP/dt at full rate (chamber A: minus), as a lazy column."""
     from rigid.identify._regress import _derivative
 
-    area = geo.area_left_m2 if side == "left" else geo.area_right_m2
-    v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
+    area = geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2
+    v0 = geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3
     sign = -1.0 if chamber == "a" else 1.0
 
     def col() -> FloatArray:
@@ -200,7 +200,7 @@ def prepare(log: SweepLog, states: StateEstimate, geo: Geometry, *, cutoff_hz: f
         floors = _white_floor_vars([log.channel(f"p_{side}_{ch}" if log.dof == 2 else f"p_{ch}")
                                     for side, ch in chambers], rate)
         for (side, ch), r in zip(chambers, floors):
-            v0 = geo.volume_left_m3 if side == "left" else geo.volume_right_m3
+            v0 = geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3
             noise_var[f"vdp_{side}_{ch}"] = v0**2 * r * gain
     return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof,
                    v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz, command_steps=command_steps)
@@ -236,8 +236,8 @@ def _other_columns(log: SweepLog, geo: Geometry, grid: tuple[float, ...], vel: l
         for i, vs in enumerate(grid):
             cols[f"sL{i}"] = (lambda vs=vs: np.tanh(vl / vs))
             cols[f"sR{i}"] = (lambda vs=vs: np.tanh(vr / vs))
-        cols["FL"] = lambda: geo.area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
-        cols["FR"] = lambda: geo.area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
+        cols["FL"] = lambda: geo.piston_area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
+        cols["FR"] = lambda: geo.piston_area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
         if include_flows:
             for side in ("left", "right"):
                 cols[f"vp_{side}"] = Derivative(lambda n=f"z_{side}": log.channel(n))
@@ -252,7 +252,7 @@ def _other_columns(log: SweepLog, geo: Geometry, grid: tuple[float, ...], vel: l
     if log.has("force"):
         cols["F"] = lambda: log.channel("force")
     else:
-        cols["F"] = lambda: geo.area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
+        cols["F"] = lambda: geo.piston_area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
     if include_flows:
         cols["vp_left"] = Derivative(lambda: log.channel("z"))
         for ch in ("a", "b"):
