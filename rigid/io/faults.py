@@ -1,35 +1,61 @@
-"""Sensor faults seen in the signals alone: :func:`find_signal_faults`, :func:`repair`, :func:`split`.
+"""Sensor faults seen in the signals: :func:`find_signal_faults`, :func:`repair`, :func:`split`.
 
-Each case has one documented behaviour (see ``docs/formats.md``, "Sensor faults"); a finding is
-a :class:`DataFault` that the report lists under ``data_faults``:
+A finding is evidence that a *sensor* misreports, never that the signal is fast: every test
+asks the other channels and the command too.  Each case has one documented behaviour (see
+``docs/formats.md``, "Sensor faults"); a finding is a :class:`DataFault` that the report lists
+under ``data_faults`` with the number of samples the analysis changed (``samples_changed``):
 
 ==========================  ==========================================  =======================================
 kind                        found when                                  what the analysis does
 ==========================  ==========================================  =======================================
 ``stuck``                   >= :data:`STUCK_RUN` equal samples in a     the span is cut out of the analysis
-                            measured channel (anywhere, not only at
-                            its extremes), 5x the channel's longest
+                            measured channel, 5x the channel's longest
                             run elsewhere, the signal moving at an
-                            edge (:data:`EDGE_SLOPE`)
-``outlier``                 a sample (or up to :data:`OUTLIER_MAX`      the samples are replaced by linear
-                            in a row) off its neighbours by more than   interpolation (like a short gap)
-                            :data:`OUTLIER_K` robust (MAD) standard
-                            deviations of the local sample-to-sample
-                            scatter
+                            edge (:data:`EDGE_SLOPE`), while a command
+                            moves (equal samples while every command
+                            is constant are a standstill, not a fault)
+``outlier``                 1-:data:`OUTLIER_MAX` samples off the       the samples are replaced by the
+                            smooth trend of their :data:`SPIKE_REACH`   trend of their neighbours (certain:
+                            neighbours on each side by more than        an isolated spike that no coupled
+                            :data:`OUTLIER_K` robust standard           channel shows)
+                            deviations and by :data:`ISOLATION` times
+                            the neighbours' own misfit, off the
+                            one-sided extrapolation from both sides
+                            (the signal returns to its trend), while
+                            every other measured channel is quiet there
+                            (within :data:`SIBLING_K` of its own scale)
 ``offset_step``             one jump of the first difference beyond     the shorter side of the step (the later
                             :data:`OUTLIER_K` robust standard           one on a tie) is cut out of the analysis
                             deviations, not undone within
-                            :data:`STEP_SETTLE` samples
-``sign_flip`` (position)    a displacement anti-correlated with its     the channel is negated back and the
-                            command (correlation < -:data:`CORR_MIN`)   finding says so
+                            :data:`STEP_SETTLE` samples, that no other
+                            measured channel shows
+``sign_flip`` (position)    a displacement anti-correlated with its     the channel is negated back
+                            command (correlation < -:data:`CORR_MIN`)
+``sign_flip`` (pressure)    a chamber pressure whose median is below    the channel is negated back
+                            -:data:`PRESSURE_NEG_PA` (no oil column
+                            holds a vacuum deeper than -1 bar)
 ``swapped`` (positions)     with a command per side: each displacement  swapped back
                             against its own command and with the
                             other's
+``gain``                    left and right disagree in amplitude        reported, the data left as they are
+                            against their commands (the regression      (which sensor is right cannot be
+                            slopes of z on the command differ by more   certain); the physics checks that
+                            than :data:`GAIN_TOL`); named on the side   would read the wrong amplitude as a
+                            farther from 1                              swap are not made
+``drift``                   a displacement's tracking error (z minus    reported, the data left as they are;
+                            its command) trends over the log (Theil-Sen the physics checks that would read
+                            slope of :data:`DRIFT_WINDOWS` window       it as a swap are not made
+                            means) by more than :data:`DRIFT_FRAC` of
+                            the command's amplitude, beyond the other
+                            side's
+``dead``                    a command (``z_ref*``) constant while the   reported; a data problem: no result
+                            displacement it commands moves by more      is computed from a log whose command
+                            than :data:`DEAD_MOVE` of its own range     is lost (the bands need it)
 ==========================  ==========================================  =======================================
 
-Commands (``z_ref*``) and ``t`` are not examined: a digital command may be constant. The
-physics-based checks (flows against the piston velocity, chamber pressures against the flows,
-the sample rate against the modes) are in :mod:`rigid.estimate.consistency`.
+``t`` is not examined here.  The physics-based checks (flows against the piston velocity,
+chamber pressures against the flows, the sample rate against the modes) are in
+:mod:`rigid.estimate.consistency` and :mod:`rigid.diagnose.faults`.
 """
 
 from __future__ import annotations
@@ -42,26 +68,42 @@ import numpy.typing as npt
 
 from rigid.io.sweeplog import CHANNEL_QUANTITY, SweepLog
 
-__all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "STUCK_RUN", "OUTLIER_K", "REL_FLOOR",
-           "EDGE_SLOPE",
-           "OUTLIER_MAX", "STEP_SETTLE", "STEPS_MAX", "CORR_MIN", "MIN_PIECE_S", "MARGIN_S", "KINDS"]
+__all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "sensor_problems", "STUCK_RUN",
+           "OUTLIER_K", "REL_FLOOR", "EDGE_SLOPE", "OUTLIER_MAX", "SPIKE_REACH", "ISOLATION", "SIBLING_K",
+           "STEP_SETTLE", "STEPS_MAX", "CORR_MIN", "GAIN_TOL", "DRIFT_FRAC", "DRIFT_WINDOWS", "DEAD_MOVE",
+           "PRESSURE_NEG_PA", "MIN_PIECE_S", "MARGIN_S", "KINDS", "LEFT_IN_DATA"]
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 
 STUCK_RUN = 20  #: shortest run of equal samples reported as a stuck sensor
 OUTLIER_K = 12.0  #: robust standard deviations beyond which a sample (or a jump) is an outlier (a step)
-OUTLIER_MAX = 3  #: longest run of outlying samples treated as isolated outliers
+OUTLIER_MAX = 2  #: longest run of samples that is an isolated outlier (a spike returns within 1-2 samples)
+SPIKE_REACH = 5  #: neighbours on each side whose smooth trend (a cubic) a spike is judged against
+ISOLATION = 4.0  #: a spike stands this many times above its neighbours' misfit of that trend
+#: a coupled channel whose residual from its own smooth trend near the spike exceeds this many of
+#: its robust scales shows the event too: a physical transient, not a sensor fault
+SIBLING_K = 5.0
 STEP_SETTLE = 10  #: samples within which a jump undone is a spike, not a step
 #: more "steps" than this in one channel are the signal's own dynamics (a servo valve's flow
 #: kinks at every reversal), not a sensor's zero jumping: a zero jump is a rare, single event
 STEPS_MAX = 2
 CORR_MIN = 0.5  #: |correlation| a sign test needs before it decides
+GAIN_TOL = 0.10  #: relative left/right disagreement of the displacement-on-command slopes that is a gain fault
+DRIFT_FRAC = 0.02  #: trend of a tracking error over the log, as a fraction of the command amplitude, that is a drift
+DRIFT_WINDOWS = 20  #: windows whose mean tracking errors the drift's slope is fitted to
+DEAD_MOVE = 1e-5  #: a command is dead when it is constant while its displacement moves more than this [m]
+PRESSURE_NEG_PA = 1e5  #: a chamber pressure whose median is below minus this is sign-flipped [Pa]
 MIN_PIECE_S = 2.0  #: a clean piece shorter than this [s] is not analysed
 MARGIN_S = 0.02  #: added on each side of a cut span [s] (the smoother's reach)
 _BLOCK = 250  #: samples per block of the local robust scale
 REL_FLOOR = 1e-4  #: floor of the robust scale, relative to the channel's robust range
 EDGE_SLOPE = 0.25  #: a stuck run's edges move by at least this times the typical step
-KINDS = ("stuck", "outlier", "offset_step", "sign_flip", "swapped", "low_rate", "implausible_value")
+KINDS = ("stuck", "outlier", "offset_step", "sign_flip", "swapped", "gain", "drift", "dead", "low_rate",
+         "implausible_value")
+#: kinds whose data are left as they are: a physics check that reads the channels they concern is
+#: not trusted to decide a swap or a sign on them
+LEFT_IN_DATA = ("gain", "drift", "dead")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -88,6 +130,10 @@ class DataFault:
         Whether the span is cut out of the analysis.
     fix : str
         The repair applied to the data: ``""``, ``"interpolate"``, ``"negate"`` or ``"swap"``.
+    samples_changed : int
+        How many samples (over all its channels) the repair changes; 0 when the data are left.
+    extra : dict
+        Numbers the scan keeps for itself (not reported).
     """
 
     kind: str
@@ -100,7 +146,8 @@ class DataFault:
     log: str = ""
     cut: bool = False
     fix: str = ""
-    extra: dict = field(default_factory=dict)
+    samples_changed: int = 0
+    extra: dict[str, Any] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
         """The ``data_faults`` entry of the report."""
@@ -108,7 +155,7 @@ class DataFault:
             return None if v is None else round(float(v), 6)
         return {"kind": self.kind, "channel": self.channel, "channels": list(self.channels or (self.channel,)),
                 "t_start_s": t(self.t_start_s), "t_end_s": t(self.t_end_s), "detail": self.detail,
-                "action": self.action, "log": self.log}
+                "action": self.action, "log": self.log, "samples_changed": int(self.samples_changed)}
 
 
 def _measured(log: SweepLog) -> list[str]:
@@ -116,10 +163,20 @@ def _measured(log: SweepLog) -> list[str]:
             and not c.startswith("z_ref")]
 
 
-def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _commands(log: SweepLog) -> list[str]:
+    return [c for c in log.channels if c.startswith("z_ref")]
+
+
+def _runs(mask: npt.NDArray[np.bool_]) -> tuple[IntArray, IntArray]:
     d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
     starts = np.flatnonzero(d == 1)
     return starts, np.flatnonzero(d == -1) - starts
+
+
+def _standstill(log: SweepLog, a: int, b: int) -> bool:
+    """Whether every command of ``log`` holds one value over rows ``a..b`` (the drive stands still)."""
+    cmds = _commands(log)
+    return bool(cmds) and all(float(np.ptp(log.channel(c)[a:b + 1])) == 0.0 for c in cmds)
 
 
 def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataFault]:
@@ -144,6 +201,8 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
         if n < 5 * longest_else:
             continue
         a, b = int(s), int(s + n - 1)
+        if _standstill(log, a, b):
+            continue  # the drive stands still: a channel at rest reads one value, it is not stuck
         # a sensor that sticks cuts a moving signal: just before the run or just after it (a
         # jump back) the channel moves by a typical step; a value held smoothly (a regulated
         # pressure in a noise-free simulation) starts and ends without one
@@ -154,7 +213,8 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
                  " at the channel's minimum (saturated)" if x[a] <= x.min() else "")
         out.append(DataFault(
             kind="stuck", channel=name, channels=(name,), t_start_s=float(t[a]), t_end_s=float(t[b]), log=log.name,
-            detail=f"{n} equal samples ({float(x[a]):.6g}){where} from t = {t[a]:.3f} s to {t[b]:.3f} s (rows {a + 1}-{b + 1})",
+            detail=f"{n} equal samples ({float(x[a]):.6g}){where} from t = {t[a]:.3f} s to {t[b]:.3f} s (rows {a + 1}-{b + 1}) "
+                   "while the command moves",
             action="the span is left out of the analysis; check the sensor, its cable and the logger channel",
             cut=True))
     return out
@@ -227,73 +287,174 @@ def _block_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
     return 1.4826 * np.maximum(med, floor)
 
 
-def _hits(r: FloatArray, skip: np.ndarray, span: float) -> tuple[np.ndarray, FloatArray | None]:
-    """The samples of ``r`` beyond :data:`OUTLIER_K` local robust scales (outside ``skip``) and,
-    when there are any, the scale per sample (:func:`_robust_scale`)."""
+
+def _scale_of(x: FloatArray, skip: npt.NDArray[np.bool_], span: float) -> tuple[FloatArray, FloatArray]:
+    """The residual of every sample against the mean of its neighbours two samples away (a
+    pair of spikes does not hide itself) and its local robust scale per block
+    (:func:`_block_scale`)."""
+    r = np.zeros(x.size)
+    if x.size >= 5:
+        r[2:-2] = x[2:-2] - 0.5 * (x[:-4] + x[4:])
+    return r, _block_scale(r, np.ascontiguousarray(skip), span)
+
+
+def _hits(r: FloatArray, skip: npt.NDArray[np.bool_], per_block: FloatArray) -> IntArray:
+    """The samples of ``r`` beyond :data:`OUTLIER_K` local robust scales (outside ``skip``)."""
     from rigid.io._faults_kernels import hits_beyond
 
-    skip = np.ascontiguousarray(skip)
-    per_block = _block_scale(r, skip, span)
-    idx = hits_beyond(r, skip, OUTLIER_K * per_block, _BLOCK)
-    return idx, (np.repeat(per_block, _BLOCK)[:r.size] if idx.size else None)
+    return np.asarray(hits_beyond(r, np.ascontiguousarray(skip), OUTLIER_K * per_block, _BLOCK), dtype=np.int64)
 
 
-def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray,
-              skip: np.ndarray, width: float | None = None) -> tuple[list[DataFault], np.ndarray]:
-    """Samples far from the line through their neighbours; returns the findings and the mask
-    (``width``: :func:`_span` of ``x`` when the caller has it)."""
+@dataclass(frozen=True, slots=True)
+class _Trend:
+    """The linear maps of one window geometry: a run of ``k`` samples amid :data:`SPIKE_REACH`
+    neighbours on each side (``L = 2 W + k`` samples, the run at ``W .. W + k - 1``)."""
+
+    k: int
+    two_sided: FloatArray  #: (L, 2W): the cubic through the neighbours, at every position
+    left: FloatArray  #: (k, W): the line through the left neighbours, at the run
+    right: FloatArray  #: (k, W): the line through the right neighbours, at the run
+    full: FloatArray  #: (L, L): residual of the cubic through the whole window (a sibling's roughness)
+
+    @property
+    def offsets(self) -> IntArray:
+        return np.arange(-SPIKE_REACH, SPIKE_REACH + self.k, dtype=np.int64)
+
+
+def _trend(k: int) -> _Trend:
+    w = SPIKE_REACH
+    n = 2 * w + k
+    u = (np.arange(n) - (n - 1) / 2.0) / w
+    nb = np.r_[0:w, w + k:n]
+    run = np.arange(w, w + k)
+    cubic = np.vander(u, 4, increasing=True)
+    lin = np.vander(u, 2, increasing=True)
+    return _Trend(k=k, two_sided=cubic @ np.linalg.pinv(cubic[nb]),
+                  left=lin[run] @ np.linalg.pinv(lin[:w]), right=lin[run] @ np.linalg.pinv(lin[w + k:]),
+                  full=np.eye(n) - cubic @ np.linalg.pinv(cubic))
+
+
+_TRENDS = {k: _trend(k) for k in range(1, OUTLIER_MAX + 1)}
+
+
+def _windows(x: FloatArray, starts: IntArray, tr: _Trend) -> FloatArray:
+    """The windows of ``x`` whose run starts at each of ``starts`` (rows), as an (m, L) array."""
+    return np.asarray(x[starts[:, None] + tr.offsets[None, :]])
+
+
+def _roughness(y: FloatArray, per_block: FloatArray, starts: IntArray, tr: _Trend) -> FloatArray:
+    """How far ``y`` strays from its own smooth trend over each window, in its robust scales."""
+    res = np.abs(_windows(y, starts, tr) @ tr.full.T).max(axis=1)
+    return np.asarray(res / per_block[starts // _BLOCK])
+
+
+def _spike_runs(x: FloatArray, hits: IntArray, per_block: FloatArray) -> list[tuple[int, int, float]]:
+    """The isolated spikes among ``hits``: ``(first row, samples, size in robust scales)``.
+
+    A run of ``k`` samples is a spike when it stands off the cubic trend of its neighbours by
+    more than :data:`OUTLIER_K` scales and :data:`ISOLATION` times the neighbours' own misfit,
+    and off the straight line continued from each side alone, in the same direction (the signal
+    returns to where its trend puts it; a kink or a step is on one of those lines)."""
     n = x.size
-    bad = np.zeros(n, bool)
-    if n < 8:
-        return [], bad
-    # residual against the mean of the neighbours two samples away (robust to a pair of spikes)
-    r = np.zeros(n)
-    r[2:-2] = x[2:-2] - 0.5 * (x[:-4] + x[4:])
-    idx, scale = _hits(r, skip, _span(x) if width is None else width)
-    if scale is None:
-        return [], bad
-    # a spike at i makes r large at i (full) and at i +- 2 (half): accept the candidates
-    # largest first, each tested again with the ones already accepted replaced
-    y = x.copy()
-    for i in idx[np.argsort(-np.abs(r[idx]))]:
-        if i < 2 or i > n - 3:
+    found: dict[int, tuple[int, int, float]] = {}
+    taken = np.zeros(n, bool)
+    for k, tr in _TRENDS.items():
+        w = SPIKE_REACH
+        starts = np.unique(np.concatenate([hits - j for j in range(k)]))
+        starts = starts[(starts >= w) & (starts + k + w <= n)]
+        if not starts.size:
             continue
-        ri = y[i] - 0.5 * (y[i - 2] + y[i + 2])
-        if abs(ri) > OUTLIER_K * scale[i]:
-            bad[i] = True
-            y[i] = 0.5 * (y[i - 2] + y[i + 2])
-    starts, lengths = _runs(bad)
-    out = []
-    for s, k in zip(starts, lengths):
-        if k > OUTLIER_MAX:
-            bad[s:s + k] = False  # a longer excursion is not an isolated outlier (a step or a burst)
-            continue
-        a, b = int(s), int(s + k - 1)
-        peak = float(x[a:b + 1][np.argmax(np.abs(x[a:b + 1] - np.median(x)))])
-        out.append(DataFault(
-            kind="outlier", channel=name, channels=(name,), t_start_s=float(t[a]), t_end_s=float(t[b]), log=log.name,
-            detail=f"{k} sample(s) at t = {t[a]:.4f} s (row {a + 1}) = {peak:.6g}, "
-                   f"{abs(peak - float(np.median(x[max(a - 4, 0):b + 5]))) / scale[a]:.0f} robust std off the neighbours",
-            action="replaced by linear interpolation; check the sensor's cable and the logger (spikes)",
-            fix="interpolate"))
+        win = _windows(x, starts, tr)
+        nb = np.r_[0:w, w + k:2 * w + k]
+        resid = win - win[:, nb] @ tr.two_sided.T
+        dev = resid[:, w:w + k]
+        mis = np.abs(resid[:, nb]).max(axis=1)
+        sc = per_block[starts // _BLOCK]
+        one_l = win[:, w:w + k] - win[:, :w] @ tr.left.T
+        one_r = win[:, w:w + k] - win[:, w + k:] @ tr.right.T
+        ok = np.ones(starts.size, bool)
+        for j in range(k):  # every sample of the run is off, the same way, by every measure
+            d = dev[:, j]
+            ok &= (np.abs(d) > OUTLIER_K * sc) & (np.abs(d) > ISOLATION * mis)
+            ok &= (np.sign(one_l[:, j]) == np.sign(d)) & (np.sign(one_r[:, j]) == np.sign(d))
+            ok &= np.minimum(np.abs(one_l[:, j]), np.abs(one_r[:, j])) > 0.5 * OUTLIER_K * sc
+        for i in np.flatnonzero(ok):
+            s = int(starts[i])
+            if taken[max(s - 1, 0):s + k + 1].any():
+                continue  # a shorter run already explains it (or a neighbour's run)
+            taken[s:s + k] = True
+            found[s] = (s, k, float(np.abs(dev[i]).max() / sc[i]))
+    return [found[s] for s in sorted(found)]
+
+
+def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray, hits: IntArray, per_block: FloatArray,
+              siblings: dict[str, tuple[FloatArray, FloatArray]]) -> tuple[list[DataFault], npt.NDArray[np.bool_]]:
+    """Isolated spikes of ``x`` that no coupled channel shows; the findings and the mask of the
+    samples to repair (``siblings``: channel -> (samples, robust scale per block))."""
+    bad = np.zeros(x.size, bool)
+    runs = _spike_runs(x, hits, per_block) if hits.size else []
+    if not runs:
+        return [], bad
+    out: list[DataFault] = []
+    for k in sorted({r[1] for r in runs}):
+        mine = [r for r in runs if r[1] == k]
+        starts = np.array([r[0] for r in mine], dtype=np.int64)
+        quiet = np.ones(starts.size, bool)
+        loud: list[str] = ["" for _ in mine]
+        for sib, (y, pb) in siblings.items():
+            rough = _roughness(y, pb, starts, _TRENDS[k])
+            for i in np.flatnonzero((rough >= SIBLING_K) & quiet):
+                loud[i] = sib
+            quiet &= rough < SIBLING_K
+        for (s, n, size), q in zip(mine, quiet):
+            if not q:
+                continue  # a coupled channel moves too: a physical transient, not a sensor fault
+            a, b = s, s + n - 1
+            certain = bool(siblings)
+            if certain:
+                bad[a:b + 1] = True
+            peak = float(x[a:b + 1][np.argmax(np.abs(x[a:b + 1] - np.median(x[max(a - 4, 0):b + 5])))])
+            why = (f"{n} sample(s) at t = {t[a]:.4f} s (row {a + 1}) = {peak:.6g}, {size:.0f} robust std off the "
+                   f"smooth trend of its neighbours, back on it the next sample, and no other channel "
+                   f"({', '.join(siblings) or 'none logged'}) moves there")
+            out.append(DataFault(
+                kind="outlier", channel=name, channels=(name,), t_start_s=float(t[a]), t_end_s=float(t[b]),
+                log=log.name, detail=why,
+                action=("replaced by the trend of its neighbours; check the sensor's cable and the logger (spikes)"
+                        if certain else "left in the data (no coupled channel to confirm it); check the sensor's "
+                        "cable and the logger (spikes)"),
+                fix="interpolate" if certain else "", samples_changed=n if certain else 0))
     return out, bad
 
 
-def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndarray,
-           width: float | None = None) -> list[DataFault]:
-    """Single jumps of the level that stay (a spike comes back within :data:`STEP_SETTLE`;
-    ``width``: :func:`_span` of ``x`` when the caller has it)."""
+def _quiet_elsewhere(j: int, siblings: dict[str, tuple[FloatArray, FloatArray]]) -> bool:
+    """Whether every coupled channel is quiet around row ``j`` (a step only one channel makes)."""
+    tr = _TRENDS[1]
+    s = np.array([j], dtype=np.int64)
+    for y, pb in siblings.values():
+        if j - SPIKE_REACH < 0 or j + 1 + SPIKE_REACH > y.size:
+            return False
+        if float(_roughness(y, pb, s, tr)[0]) >= SIBLING_K:
+            return False
+    return True
+
+
+def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: npt.NDArray[np.bool_],
+           siblings: dict[str, tuple[FloatArray, FloatArray]], width: float | None = None) -> list[DataFault]:
+    """Single jumps of the level that stay (a spike comes back within :data:`STEP_SETTLE`) and
+    that no coupled channel shows (``width``: :func:`_span` of ``x`` when the caller has it)."""
+    from rigid.io._faults_kernels import hits_beyond
+
     n = x.size
     if n < 4 * STEP_SETTLE:
         return []
     d = np.diff(x)
     r = np.zeros_like(d)
     r[1:-1] = d[1:-1] - 0.5 * (d[:-2] + d[2:])  # the jump against the local slope
-    sk = skip[1:] | skip[:-1]
-    hits, scale = _hits(r, sk, _span(x) if width is None else width)
+    sk = np.ascontiguousarray(skip[1:] | skip[:-1])
+    per_block = _block_scale(r, sk, _span(x) if width is None else width)
+    hits = hits_beyond(r, sk, OUTLIER_K * per_block, _BLOCK)
     out: list[DataFault] = []
-    if scale is None:
-        return out
     for j in hits:
         a, b = max(j - STEP_SETTLE, 0), min(j + 1 + STEP_SETTLE, n)
         before, after = float(np.median(x[a:j + 1])), float(np.median(x[j + 1:b]))
@@ -305,13 +466,16 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: np.ndar
             continue
         if out and abs(out[-1].extra["t_step_s"] - t[j + 1]) < STEP_SETTLE / log.rate_hz:
             continue  # the same step seen twice
+        if not _quiet_elsewhere(int(j), siblings):
+            continue  # the other channels jump too: the machine moved
         ts = float(t[j + 1])
         late = ts >= 0.5 * (t[0] + t[-1])
         span = (ts, float(t[-1])) if late else (float(t[0]), ts)
         out.append(DataFault(
             kind="offset_step", channel=name, channels=(name,), t_start_s=span[0], t_end_s=span[1], log=log.name,
             detail=f"the level steps by {jump:+.4g} (SI) at t = {ts:.3f} s (row {j + 2}), "
-                   f"{abs(jump) / scale[j]:.0f} robust std of the sample-to-sample scatter, and stays",
+                   f"{abs(jump) / per_block[j // _BLOCK]:.0f} robust std of the sample-to-sample scatter, and stays; "
+                   "no other channel moves there",
             action=("the part after the step is left out of the analysis" if late else
                     "the part before the step is left out of the analysis")
             + "; check the sensor's zero (an offset jump) and re-record",
@@ -326,15 +490,22 @@ def _corr(a: FloatArray, b: FloatArray) -> float:
     return float(a @ b) / den if den > 0 else 0.0  # a constant channel: no sign to tell
 
 
+def _sides(log: SweepLog) -> list[tuple[str | None, str, str]]:
+    """(side, displacement, command channel) of every side that has both, the command moving."""
+    sides: tuple[tuple[str | None, str], ...] = (("left", "z_left"), ("right", "z_right")) if log.dof == 2 \
+        else ((None, "z"),)
+    out = []
+    for side, name in sides:
+        cmd = f"z_ref_{side}" if side is not None and log.has(f"z_ref_{side}") else "z_ref"
+        if log.has(cmd) and log.has(name) and np.ptp(log.channel(cmd)) > 0:
+            out.append((side, name, cmd))
+    return out
+
+
 def _sign_vs_command(log: SweepLog, t: FloatArray) -> list[DataFault]:
     """Displacements against their commands: anti-correlated is a sign flip; with a command per
     side (a pitch sweep), both sides against their own and with the other's is a swap."""
-    sides = (("left", "z_left"), ("right", "z_right")) if log.dof == 2 else ((None, "z"),)
-    cmds: dict[str, FloatArray] = {}
-    for side, name in sides:
-        cmd = log.command(side)
-        if cmd is not None and log.has(name) and np.ptp(cmd) > 0:
-            cmds[name] = cmd
+    cmds = {name: log.channel(cmd) for _s, name, cmd in _sides(log)}
     c = {n: _corr(log.channel(n), cmd) for n, cmd in cmds.items()}
     t0, t1 = float(t[0]), float(t[-1])
     if len(c) == 2 and all(v < -CORR_MIN for v in c.values()):
@@ -342,7 +513,7 @@ def _sign_vs_command(log: SweepLog, t: FloatArray) -> list[DataFault]:
         if min(cross) > CORR_MIN:
             return [DataFault(
                 kind="swapped", channel="z_left", channels=("z_left", "z_right"), log=log.name, t_start_s=t0,
-                t_end_s=t1,
+                t_end_s=t1, samples_changed=2 * t.size,
                 detail=f"z_left and z_right each follow the other side's command (correlations {cross[0]:+.2f}, "
                        f"{cross[1]:+.2f}) and run against their own",
                 action="z_left and z_right were swapped back for the analysis; fix the channel map ([channels] in "
@@ -350,12 +521,126 @@ def _sign_vs_command(log: SweepLog, t: FloatArray) -> list[DataFault]:
     return [DataFault(kind="sign_flip", channel=name, channels=(name,), log=log.name, t_start_s=t0, t_end_s=t1,
                       detail=f"{name} is anti-correlated with its command (correlation {v:+.2f})",
                       action=f"{name} was negated back for the analysis; fix the sensor's sign in the logger",
-                      fix="negate")
+                      fix="negate", samples_changed=t.size)
             for name, v in c.items() if v < -CORR_MIN]
 
 
+def _pressure_signs(log: SweepLog, t: FloatArray) -> list[DataFault]:
+    """Chamber pressures that sit below a vacuum: logged with the wrong sign."""
+    out = []
+    for name in log.channels:
+        if CHANNEL_QUANTITY.get(name) != "pressure":
+            continue
+        med = float(np.median(log.channel(name)))
+        if med < -PRESSURE_NEG_PA:
+            out.append(DataFault(
+                kind="sign_flip", channel=name, channels=(name,), log=log.name, t_start_s=float(t[0]),
+                t_end_s=float(t[-1]), fix="negate", samples_changed=t.size,
+                detail=f"{name} has a median of {med / 1e5:.4g} bar: no oil column holds a vacuum below "
+                       f"{-PRESSURE_NEG_PA / 1e5:.0f} bar, the sensor is logged with the wrong sign",
+                action=f"{name} was negated back for the analysis; fix the sensor's sign in the logger"))
+    return out
+
+
+def _theil_sen_drift(x: FloatArray, cmd: FloatArray, t: FloatArray) -> float:
+    """The change over the log of the slow trend of ``x``'s tracking error: the part of
+    ``x - cmd`` that the command and its rate (a gain, a lag) do not explain, as the Theil-Sen
+    slope of its means in :data:`DRIFT_WINDOWS` equal spans of time, times the duration (a
+    start-up transient in one or two of them does not move it)."""
+    if t.size < 4 * DRIFT_WINDOWS:
+        return 0.0
+    e = x - cmd
+    basis = np.column_stack([np.ones_like(cmd), cmd - cmd.mean(), np.gradient(cmd)])
+    e = e - basis @ np.linalg.lstsq(basis, e, rcond=None)[0]
+    edges = np.linspace(t[0], t[-1], DRIFT_WINDOWS + 1)
+    k = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, DRIFT_WINDOWS - 1)
+    cnt = np.bincount(k, minlength=DRIFT_WINDOWS)
+    use = cnt > 0
+    em = np.bincount(k, weights=e, minlength=DRIFT_WINDOWS)[use] / cnt[use]
+    tm = np.bincount(k, weights=t, minlength=DRIFT_WINDOWS)[use] / cnt[use]
+    if em.size < 3:
+        return 0.0
+    i, j = np.triu_indices(em.size, 1)
+    return float(np.median((em[j] - em[i]) / (tm[j] - tm[i]))) * float(t[-1] - t[0])
+
+
+def _gain(x: FloatArray, cmd: FloatArray) -> float:
+    c = cmd - cmd.mean()
+    return float((x - x.mean()) @ c / (c @ c))
+
+
+def _amplitude_faults(log: SweepLog, t: FloatArray, signs: list[DataFault],
+                      keep: npt.NDArray[np.bool_]) -> list[DataFault]:
+    """Displacements whose amplitude (gain) or slow level (drift) disagree with their commands
+    and the other side (the position loop holds each side on its command); judged on the
+    samples ``keep`` (not cut out) of the displacements with the sign flips and swaps ``signs``
+    put right."""
+    sides = _sides(log)
+    z = {name: log.channel(name)[keep] for _s, name, _c in sides}
+    for f in signs:
+        if f.fix == "negate":
+            z.update({c: -z[c] for c in f.channels if c in z})
+        elif f.fix == "swap" and all(c in z for c in f.channels):
+            a, b = f.channels
+            z[a], z[b] = z[b], z[a]
+    cmds = {name: log.channel(cmd)[keep] for _s, name, cmd in sides}
+    sides = [sd for sd in sides if np.ptp(cmds[sd[1]]) > 0]
+    out: list[DataFault] = []
+    t0, t1 = float(t[0]), float(t[-1])
+    tk = t[keep]
+    gains = {name: _gain(z[name], cmds[name]) for _s, name, _c in sides}
+    amp = {name: 0.5 * float(np.ptp(cmds[name])) for _s, name, _c in sides}
+    drift = {name: _theil_sen_drift(z[name], cmds[name], tk) for _s, name, _c in sides}
+    if len(sides) == 2 and all(g > 0 for g in gains.values()):
+        (na, ga), (nb, gb) = gains.items()
+        if abs(ga / gb - 1.0) > GAIN_TOL:
+            bad, good = (na, nb) if abs(np.log(ga)) >= abs(np.log(gb)) else (nb, na)
+            out.append(DataFault(
+                kind="gain", channel=bad, channels=(bad,), log=log.name, t_start_s=t0, t_end_s=t1,
+                detail=f"{bad} moves {gains[bad]:.3g} times its command, {good} {gains[good]:.3g} times its own "
+                       f"({100 * abs(ga / gb - 1):.0f} % apart; the position loop holds both on their commands): "
+                       f"the gain of {bad}'s sensor is wrong",
+                action=f"left in the data; the swap tests of the physics checks are not made; calibrate {bad} "
+                       "(its gain in the logger or [units] of the rig file) and re-record"))
+    for _s, name, _cmd in sides:
+        others = [drift[o] for o in drift if o != name]
+        rel = drift[name] - (others[0] if others else 0.0)
+        if abs(rel) > DRIFT_FRAC * amp[name] and all(abs(drift[name]) >= abs(o) for o in others):
+            out.append(DataFault(
+                kind="drift", channel=name, channels=(name,), log=log.name, t_start_s=t0, t_end_s=t1,
+                detail=f"{name} minus its command trends by {drift[name] * 1e3:+.3g} mm over the log"
+                       + (f" ({rel * 1e3:+.3g} mm beyond the other side)" if others else "")
+                       + f", {100 * abs(rel) / amp[name]:.0f} % of the command's amplitude: the sensor's zero drifts",
+                action=f"left in the data; the swap tests of the physics checks are not made; check {name}'s "
+                       "sensor (temperature, mounting) and re-record"))
+    return out
+
+
+def _dead_commands(log: SweepLog, t: FloatArray) -> list[DataFault]:
+    """Commands that hold one value while the displacements they command move."""
+    out = []
+    for cmd in _commands(log):
+        c = log.channel(cmd)
+        if np.ptp(c) > 0:
+            continue
+        side = cmd[len("z_ref_"):] if cmd.startswith("z_ref_") else None
+        zs = [f"z_{side}"] if side else (["z_left", "z_right"] if log.dof == 2 else ["z"])
+        zs = [z for z in zs if log.has(z) and not (side is None and log.has(f"z_ref_{z[2:]}"))]
+        moving = [z for z in zs if _span(log.channel(z)) > DEAD_MOVE]
+        if not moving:
+            continue
+        out.append(DataFault(
+            kind="dead", channel=cmd, channels=(cmd,), log=log.name, t_start_s=float(t[0]), t_end_s=float(t[-1]),
+            detail=f"{cmd} holds {float(c[0]):.6g} over the whole log while {', '.join(moving)} move(s) by "
+                   f"{max(_span(log.channel(z)) for z in moving) * 1e3:.3g} mm: the command channel is dead",
+            action=f"no result is computed (the bands and the excitation are read from the command); check "
+                   f"{cmd}'s logger channel and its wiring, and re-record"))
+    return out
+
+
 def find_signal_faults(log: SweepLog) -> list[DataFault]:
-    """Stuck segments, isolated outliers, offset steps and sign flips against the command.
+    """Stuck segments, isolated spikes, offset steps, signs, gains and drifts against the
+    commands, and dead commands.
 
     Parameters
     ----------
@@ -365,32 +650,59 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
     Returns
     -------
     list of DataFault
-        In channel order, then time.
+        In channel order, then time; then the whole-log findings.
     """
     t = log.t
     out: list[DataFault] = []
-    for name in _measured(log):
+    names = [n for n in _measured(log) if np.ptp(log.channel(n)) > 1e-7 * np.max(np.abs(log.channel(n)))]
+    # every channel's residual and scale first: each is a sibling of the others
+    chans: dict[str, tuple[FloatArray, FloatArray, IntArray, list[DataFault], float]] = {}
+    for name in names:
         x = log.channel(name)
-        if np.ptp(x) <= 1e-7 * np.max(np.abs(x)):
-            continue  # a constant channel (to float rounding): validation already says so
         stuck = _stuck(log, name, x, t)
         skip = np.zeros(x.size, bool)
         for a, b in masked_spans(stuck, log):
             skip[(t >= a) & (t <= b)] = True
-        width: float | None = _span(x)
-        spikes, bad = _outliers(log, name, x, t, skip, width)
+        width = _span(x)
+        r, per_block = _scale_of(x, skip, width)
+        chans[name] = (x, per_block, _hits(r, skip, per_block), stuck, width)
+        del r
+    for name, (x, per_block, hits, stuck, width) in chans.items():
+        skip = np.zeros(x.size, bool)
+        for a, b in masked_spans(stuck, log):
+            skip[(t >= a) & (t <= b)] = True
+        siblings = {o: (v[0], v[1]) for o, v in chans.items() if o != name}
+        spikes, bad = _outliers(log, name, x, t, hits, per_block, siblings)
         y = x
         if bad.any():
-            y = x.copy()
-            y[bad] = np.interp(t[bad], t[~bad], x[~bad])
-            width = None  # the repaired channel's own range
-        out += stuck + spikes + _steps(log, name, y, t, skip | bad, width)
-    return out + _sign_vs_command(log, t)
+            y = _interpolate(x, t, bad)
+        out += stuck + spikes + _steps(log, name, y, t, skip | bad, siblings, None if bad.any() else width)
+    signs = _sign_vs_command(log, t)
+    keep = np.ones(t.size, bool)
+    for a, b in masked_spans(out, log):
+        keep &= ~((t >= a) & (t <= b))
+    amplitude = _amplitude_faults(log, t, signs, keep) if keep.sum() >= 4 * DRIFT_WINDOWS else []
+    return out + _pressure_signs(log, t) + signs + amplitude + _dead_commands(log, t)
+
+
+def _interpolate(x: FloatArray, t: FloatArray, bad: npt.NDArray[np.bool_]) -> FloatArray:
+    """``x`` with the ``bad`` samples replaced by the line through the good ones around them."""
+    y = np.array(x, dtype=np.float64)
+    y[bad] = np.interp(t[bad], t[~bad], x[~bad])
+    return y
+
+
+def sensor_problems(faults: list[DataFault]) -> list[dict[str, Any]]:
+    """The data problems (``report["data_problems"]``) among ``faults``: a dead command leaves
+    nothing to analyse the bands against."""
+    return [{"kind": "sensor", "log": f.log, "channel": f.channel, "message": f.detail, "fix": f.action}
+            for f in faults if f.kind == "dead"]
 
 
 def repair(log: SweepLog, faults: list[DataFault]) -> SweepLog:
     """A copy of ``log`` with the outliers interpolated, flipped channels negated and swapped
-    pairs swapped back (the cut spans are left to :func:`split`)."""
+    pairs swapped back (the cut spans are left to :func:`split`; the findings left in the data
+    change nothing)."""
     todo = [f for f in faults if f.fix and f.log in ("", log.name)]
     if not todo:
         return log
@@ -398,17 +710,16 @@ def repair(log: SweepLog, faults: list[DataFault]) -> SweepLog:
     t = df["t"].to_numpy()
     for f in todo:
         if f.fix == "interpolate":
-            x = df[f.channel].to_numpy(dtype=np.float64).copy()
-            bad = (t >= f.t_start_s) & (t <= f.t_end_s)
-            x[bad] = np.interp(t[bad], t[~bad], x[~bad])
-            df[f.channel] = x
+            x = df[f.channel].to_numpy(dtype=np.float64)
+            df[f.channel] = _interpolate(x, t, (t >= f.t_start_s) & (t <= f.t_end_s))
         elif f.fix == "negate":
             for c in f.channels:
                 df[c] = -df[c].to_numpy(dtype=np.float64)
         elif f.fix == "swap":
             a, b = f.channels
             df[a], df[b] = df[b].to_numpy(), df[a].to_numpy()
-    notes = tuple(f"{log.source.path}: {f.kind} in {', '.join(f.channels)}: {f.action}" for f in todo)
+    notes = tuple(f"{log.source.path}: {f.kind} in {', '.join(f.channels)}: {f.action} ({f.samples_changed} "
+                  "samples changed)" for f in todo)
     return replace(log, data=df, warnings=log.warnings + notes)
 
 

@@ -140,8 +140,8 @@ def test_swapped_positions_of_a_pitch_sweep_are_a_swap_not_two_sign_flips():
     t = np.arange(6000) / 1000.0
     s = np.sin(2 * np.pi * 3 * t)
     df = pd.DataFrame({"t": t, "z_ref_left": -1e-3 * s, "z_ref_right": 1e-3 * s,
-                       "z_left": -1.1e-3 * s + 2e-6 * rng.standard_normal(t.size),
-                       "z_right": 0.9e-3 * s + 2e-6 * rng.standard_normal(t.size)})
+                       "z_left": -1.03e-3 * s + 2e-6 * rng.standard_normal(t.size),
+                       "z_right": 0.97e-3 * s + 2e-6 * rng.standard_normal(t.size)})
     for c in ("p_left_a", "p_left_b", "p_right_a", "p_right_b"):
         df[c] = 5e6 + 1e5 * s + 2e4 * rng.standard_normal(t.size)
     assert find_signal_faults(SweepLog(data=df)) == []
