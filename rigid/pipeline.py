@@ -32,7 +32,7 @@ from rigid.identify.response import (Comparison, Piece, SweptFRF, command_freque
                                      segmentation_frequency, swept_frf)
 from rigid.identify.spectra import InstantaneousFrequency
 from rigid.io import RigDescription, SweepLog, load_sweep
-from rigid.io.faults import MIN_PIECE_S, DataFault, find_signal_faults, masked_spans, repair, split
+from rigid.io.faults import MIN_PIECE_S, DataFault, find_signal_faults, masked_spans, repair, sensor_problems, split
 from rigid.joint import check_consistency, refuse_duplicates, rig_record
 from rigid.report.build import (bands_of_logs, build_report, fit_by_log_json, output_error_json, thresholds_json,
                                 withhold_results)
@@ -151,7 +151,7 @@ def analyze(logs: str | os.PathLike[str] | SweepLog | Sequence[str | os.PathLike
         say("checking the sensors")
         with _stage(timings, "faults"):
             faults, fixed, pieces = _check_sensors(loaded)
-        problems = [p for lg in fixed for p in log_problems(lg)]
+        problems = sensor_problems(faults) + [p for lg in fixed for p in log_problems(lg)]
         if not problems:
             found = _run_stages(loaded, fixed, pieces, faults, ths, output_error=output_error, say=say,
                                 timings=timings)
@@ -229,7 +229,7 @@ def _sensor_faults(log: SweepLog) -> tuple[list[DataFault], SweepLog, list[Sweep
     found = find_signal_faults(log)
     fixed = repair(log, found)
     clean = split(fixed, found)
-    more = find_consistency_faults(max(clean, key=lambda p: p.n_samples)) if clean else []
+    more = find_consistency_faults(max(clean, key=lambda p: p.n_samples), prior=found) if clean else []
     found += more
     fixed = repair(fixed, more)
     pieces = split(fixed, found)

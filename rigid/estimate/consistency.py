@@ -24,7 +24,9 @@ kind                                   found when                               
                                        above +:data:`COMP_MIN`
 =====================================  =================================================  ==========================
 
-Without flows none of these can be told from the data.  On every 2-DoF log (after the tests
+The swap tests read the displacements' amplitudes and rates: after a ``gain``, ``drift`` or
+``dead`` finding of :mod:`rigid.io.faults` (left in the data) they are not made.  Without flows
+none of these can be told from the data.  On every 2-DoF log (after the tests
 above) :func:`check_force_balance` compares the two cylinder forces with the two motions: forces
 anti-correlated while the motions agree (or the reverse) mean one cylinder's chamber pressures
 are swapped; without flows the side cannot be told, so the log is refused
@@ -34,12 +36,12 @@ numbers.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
 
-from rigid.io.faults import CORR_MIN, DataFault
+from rigid.io.faults import CORR_MIN, LEFT_IN_DATA, DataFault
 from rigid.io.sweeplog import SweepLog
 
 __all__ = ["find_consistency_faults", "check_force_balance", "COMP_MIN"]
@@ -189,7 +191,7 @@ def _refuse_imbalance(log: SweepLog, cz: float, cf: float) -> None:
             "tell which side", channel="p_left_a, p_left_b, p_right_a, p_right_b")
 
 
-def find_consistency_faults(log: SweepLog) -> list[DataFault]:
+def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> list[DataFault]:
     """Sign flips and swaps of flows, displacements and chamber pressures (needs the flows).
 
     Parameters
@@ -197,12 +199,18 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
     log : SweepLog
         A validated log, after :func:`rigid.io.faults.repair` of the signal faults (a
         displacement against its command is already negated back).
+    prior : sequence of DataFault
+        The signal faults found already.  A displacement whose gain or drift is wrong, or whose
+        command is dead, is left in the data: the swap tests read the displacements' amplitudes
+        and rates, so they are not made on such a log (a 0.5x gain on ``z_left`` would otherwise
+        look like swapped chamber pressures).
 
     Returns
     -------
     list of DataFault
         Empty without flow channels or piston areas.
     """
+    trusted = not any(f.kind in LEFT_IN_DATA for f in prior)
     rig = log.rig
     if not log.has_flows or rig is None:
         check_force_balance(log)
@@ -255,10 +263,10 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
             vq[side] = (sig[qb] - sig[qa]) / (2.0 * area[side])
             vel[side] = v
         del sig, v
-    if log.dof == 2:
+    if log.dof == 2 and trusted:
         found += _z_swap_fault(log, _z_swap(vq, vel))
     del vq, vel
-    if found:
+    if found or not trusted:
         return found  # a pressure test on a log with another fault is not trusted
     found = _p_swap(log, comp)
     if not found:

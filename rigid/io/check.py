@@ -27,7 +27,7 @@ sample rate outside 10 Hz - 100 kHz         DataQualityError (a wrong time unit)
 from __future__ import annotations
 
 import warnings
-from typing import Iterable, Mapping
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -249,18 +249,32 @@ def _plausibility(path: str, name: str, peak: float, unit: str | None, notes: li
                      f"looks like l/min; write the unit as {name} [l/min]")
 
 
+def _still(commands: Sequence[np.ndarray], start: int, n: int) -> bool:
+    """Whether every command holds one value over the first or the last half of the ``n``
+    samples from ``start`` (the drive stands still; the response lags the command)."""
+    h = max(n // 2, 1)
+    return any(all(np.ptp(c[a:a + h]) == 0 for c in commands) for a in (start, start + n - h))
+
+
 def _clipping(path: str, name: str, x: np.ndarray, hi: float, lo: float, notes: list[str],
-              n_hi: int, n_lo: int) -> None:
-    """Clipping warnings; ``n_hi``/``n_lo``: how many samples equal ``hi``/``lo``."""
+              n_hi: int, n_lo: int, commands: Sequence[np.ndarray] = ()) -> None:
+    """Clipping warnings; ``n_hi``/``n_lo``: how many samples equal ``hi``/``lo``.  A command
+    (``z_ref*``) holding its extreme is a hold, and a measured channel at its extreme while every
+    command holds one value (``commands``) is a drive standing still: neither is clipping."""
     if x.size < CLIP_RUN:
         return
     if hi == lo:
         notes.append(f"{path}: channel {name} is constant ({hi!r}); sensor disconnected or saturated?")
         return
+    if name.startswith("z_ref"):
+        return
     for what, v, count in (("maximum", hi, n_hi), ("minimum", lo, n_lo)):
         if count < CLIP_RUN:  # cheap test first: usually the extreme is unique
             continue
         starts, lengths = _runs(x == v)
+        if commands and lengths.size:  # a standstill: every command constant over half the run or more
+            still = np.array([_still(commands, int(s), int(n)) for s, n in zip(starts, lengths)])
+            lengths = np.where(still, 0, lengths)
         if lengths.size and lengths.max() >= CLIP_RUN:
             i = int(np.argmax(lengths))
             notes.append(f"{path}: channel {name}: {int(lengths[i])} equal samples at its {what} {v!r} "
@@ -327,12 +341,13 @@ def _check(data: pd.DataFrame | Mapping[str, np.ndarray], *, rig: RigDescription
                 cols[name] = np.interp(grid, t, cols[name])
         cols["t"] = grid
         stats.clear()
+    commands = [x for name, x in cols.items() if name.startswith("z_ref")]
     for name, x in cols.items():
         if name != "t":
             st = stats.get(name) or channel_stats(x)
             _, hi, lo, n_hi, n_lo = st
             _plausibility(path, name, max(abs(hi), abs(lo)), units.get(name), notes)
-            _clipping(path, name, x, hi, lo, notes, n_hi, n_lo)
+            _clipping(path, name, x, hi, lo, notes, n_hi, n_lo, commands)
     if "t" in cols and names[0] != "t":
         cols = {"t": cols.pop("t"), **cols}
     df = pd.DataFrame(cols, copy=False)

@@ -37,11 +37,11 @@ kind                        found when                                  what the
 ``swapped`` (positions)     with a command per side: each displacement  swapped back
                             against its own command and with the
                             other's
-``gain``                    left and right disagree in amplitude        reported, the data left as they are
-                            against their commands (the regression      (which sensor is right cannot be
-                            slopes of z on the command differ by more   certain); the physics checks that
-                            than :data:`GAIN_TOL`); named on the side   would read the wrong amplitude as a
-                            farther from 1                              swap are not made
+``gain``                    left and right disagree in amplitude        reported, the data left as they are;
+                            against their commands (the regression      a data problem: no result is computed
+                            slopes of z on the command differ by more   (every number and the left/right
+                            than :data:`GAIN_TOL`); named on the side   band metrics would carry the wrong
+                            farther from 1                              amplitude)
 ``drift``                   a displacement's tracking error (z minus    reported, the data left as they are;
                             its command) trends over the log (Theil-Sen the physics checks that would read
                             slope of :data:`DRIFT_WINDOWS` window       it as a swap are not made
@@ -174,9 +174,11 @@ def _runs(mask: npt.NDArray[np.bool_]) -> tuple[IntArray, IntArray]:
 
 
 def _standstill(log: SweepLog, a: int, b: int) -> bool:
-    """Whether every command of ``log`` holds one value over rows ``a..b`` (the drive stands still)."""
-    cmds = _commands(log)
-    return bool(cmds) and all(float(np.ptp(log.channel(c)[a:b + 1])) == 0.0 for c in cmds)
+    """Whether every command of ``log`` holds one value over the first or the last half of rows
+    ``a..b`` (the drive stands still; the response lags the command)."""
+    cmds = [log.channel(c) for c in _commands(log)]
+    h = max((b - a + 1) // 2, 1)
+    return bool(cmds) and any(all(float(np.ptp(c[s:s + h])) == 0.0 for c in cmds) for s in (a, b + 1 - h))
 
 
 def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataFault]:
@@ -420,7 +422,7 @@ def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray, hits: IntA
             out.append(DataFault(
                 kind="outlier", channel=name, channels=(name,), t_start_s=float(t[a]), t_end_s=float(t[b]),
                 log=log.name, detail=why,
-                action=("replaced by the trend of its neighbours; check the sensor's cable and the logger (spikes)"
+                action=("replaced by linear interpolation between its neighbours; check the sensor's cable and the logger (spikes)"
                         if certain else "left in the data (no coupled channel to confirm it); check the sensor's "
                         "cable and the logger (spikes)"),
                 fix="interpolate" if certain else "", samples_changed=n if certain else 0))
@@ -600,8 +602,8 @@ def _amplitude_faults(log: SweepLog, t: FloatArray, signs: list[DataFault],
                 detail=f"{bad} moves {gains[bad]:.3g} times its command, {good} {gains[good]:.3g} times its own "
                        f"({100 * abs(ga / gb - 1):.0f} % apart; the position loop holds both on their commands): "
                        f"the gain of {bad}'s sensor is wrong",
-                action=f"left in the data; the swap tests of the physics checks are not made; calibrate {bad} "
-                       "(its gain in the logger or [units] of the rig file) and re-record"))
+                action=f"no result is computed from a displacement with the wrong gain; calibrate {bad} (its gain "
+                       "in the logger or [units] of the rig file) and re-record"))
     for _s, name, _cmd in sides:
         others = [drift[o] for o in drift if o != name]
         rel = drift[name] - (others[0] if others else 0.0)
@@ -694,9 +696,10 @@ def _interpolate(x: FloatArray, t: FloatArray, bad: npt.NDArray[np.bool_]) -> Fl
 
 def sensor_problems(faults: list[DataFault]) -> list[dict[str, Any]]:
     """The data problems (``report["data_problems"]``) among ``faults``: a dead command leaves
-    nothing to analyse the bands against."""
+    nothing to analyse the bands against; a displacement with the wrong gain would carry its
+    error into every number and make a band blame the machine (one cylinder "stroking short")."""
     return [{"kind": "sensor", "log": f.log, "channel": f.channel, "message": f.detail, "fix": f.action}
-            for f in faults if f.kind == "dead"]
+            for f in faults if f.kind in ("dead", "gain")]
 
 
 def repair(log: SweepLog, faults: list[DataFault]) -> SweepLog:

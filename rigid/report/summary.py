@@ -92,7 +92,9 @@ def _tail_lines(report: Mapping[str, Any], v: Mapping[str, Any], verbose: bool, 
     for f in report.get("data_faults") or []:  # a sensor fault, not the machine: what was done
         span = "" if f.get("t_start_s") is None else f" {f['t_start_s']:.2f}-{f['t_end_s']:.2f} s"
         chans = ", ".join(f.get("channels") or [f["channel"]])
-        lines += _wrap(f"SENSOR FAULT: {f['kind']} in {chans}{span}: {f['action']}", width, "  ", "      ")
+        n = f.get("samples_changed")
+        changed = "" if n is None else f" ({n} sample{'' if n == 1 else 's'} changed)"
+        lines += _wrap(f"SENSOR FAULT: {f['kind']} in {chans}{span}: {f['action']}{changed}", width, "  ", "      ")
     warns = report.get("warnings") or []
     if verbose:
         for w in warns:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-__all__ = ["Probe", "PROBES", "REFUSED", "STUCK_LONG", "STUCK_SHORT", "SPIKE_T", "STEP_T"]
+__all__ = ["Probe", "PROBES", "REFUSED", "NAMED", "DRIFT_M", "GAIN", "SPIKE_M", "STUCK_LONG", "STUCK_SHORT", "SPIKE_T", "STEP_T"]
 
 STUCK_LONG = (8.0, 11.0)  #: z_left stuck for 3 s [s]
 STUCK_SHORT = (12.0, 12.5)  #: z_left stuck for 0.5 s [s]
@@ -91,3 +91,53 @@ REFUSED = {
     "swap_p_noflows": (lambda df: _swap(_no_flows(df), "p_left_a", "p_left_b"),
                        Probe("swap_p_noflows", "swapped", ("p_left_a", "p_left_b"), None)),
 }
+
+
+# ---- faults that are named and left in the data (or refused), each at a realistic size and 10x
+DRIFT_M = 1e-4  #: z_left drifts by 0.1 mm over the log (5 % of the 2 mm stroke)
+GAIN = 0.85  #: z_left reads 15 % short (its sensor's gain)
+SPIKE_M = 1e-4  #: a 0.1 mm spike on z_left (50 noise std)
+
+
+def _drift(df: pd.DataFrame, size: float, name: str = "z_left") -> pd.DataFrame:
+    out = df.copy()
+    t = out["t"].to_numpy()
+    out[name] = out[name].to_numpy() + size * (t - t[0]) / (t[-1] - t[0])
+    return out
+
+
+def _gain(df: pd.DataFrame, gain: float, name: str = "z_left") -> pd.DataFrame:
+    out = df.copy()
+    mean = float(out[name].mean())
+    out[name] = mean + gain * (out[name].to_numpy() - mean)
+    return out
+
+
+def _dead(df: pd.DataFrame) -> pd.DataFrame:
+    out = df.copy()
+    for c in [c for c in out.columns if c.startswith("z_ref")]:
+        out[c] = 0.0
+    return out
+
+
+def _spike_of(df: pd.DataFrame, size: float, name: str = "z_left", t_s: float = SPIKE_T) -> pd.DataFrame:
+    out = df.copy()
+    i = int(np.searchsorted(out["t"].to_numpy(), t_s))
+    out.loc[i, name] = out.loc[i, name] + size
+    return out
+
+
+#: name -> (injector, probe); the findings the scan must make, named right
+NAMED = {
+    "drift": (lambda df: _drift(df, DRIFT_M), Probe("drift", "drift", ("z_left",), None)),
+    "drift_10x": (lambda df: _drift(df, 10 * DRIFT_M), Probe("drift_10x", "drift", ("z_left",), None)),
+    "gain": (lambda df: _gain(df, GAIN), Probe("gain", "gain", ("z_left",), None)),
+    "gain_half": (lambda df: _gain(df, 0.5), Probe("gain_half", "gain", ("z_left",), None)),
+    "gain_10x": (lambda df: _gain(df, 1 + 10 * (1 - GAIN)), Probe("gain_10x", "gain", ("z_left",), None)),
+    "flip_p": (lambda df: _neg(df, "p_left_a"), Probe("flip_p", "sign_flip", ("p_left_a",), None)),
+    "dead_ref": (_dead, Probe("dead_ref", "dead", ("z_ref", "z_ref_left", "z_ref_right"), None)),
+    "spike_small": (lambda df: _spike_of(df, SPIKE_M), Probe("spike_small", "outlier", ("z_left",), (SPIKE_T, SPIKE_T))),
+    "spike_10x": (lambda df: _spike_of(df, 10 * SPIKE_M), Probe("spike_10x", "outlier", ("z_left",), (SPIKE_T, SPIKE_T))),
+    "spike_p": (lambda df: _spike_of(df, 20e5, "p_right_b"), Probe("spike_p", "outlier", ("p_right_b",), (SPIKE_T, SPIKE_T))),
+}
+
