@@ -46,8 +46,9 @@ kind                        found when                                  what the
                             its command) trends over the log (Theil-Sen the physics checks that would read
                             slope of :data:`DRIFT_WINDOWS` window       it as a swap are not made
                             means) by more than :data:`DRIFT_FRAC` of
-                            the command's amplitude, beyond the other
-                            side's
+                            the command's amplitude beyond the other
+                            side's (one cylinder: not tested, an open
+                            loop wanders by itself)
 ``dead``                    a command (``z_ref*``) constant while the   reported; a data problem: no result
                             displacement it commands moves by more      is computed from a log whose command
                             than :data:`DEAD_MOVE` of its own range     is lost (the bands need it)
@@ -604,15 +605,15 @@ def _amplitude_faults(log: SweepLog, t: FloatArray, signs: list[DataFault],
                        f"the gain of {bad}'s sensor is wrong",
                 action=f"no result is computed from a displacement with the wrong gain; calibrate {bad} (its gain "
                        "in the logger or [units] of the rig file) and re-record"))
-    for _s, name, _cmd in sides:
+    for _s, name, _cmd in sides if len(sides) == 2 else ():  # one side: an open loop wanders by itself
         others = [drift[o] for o in drift if o != name]
-        rel = drift[name] - (others[0] if others else 0.0)
+        rel = drift[name] - others[0]
         if abs(rel) > DRIFT_FRAC * amp[name] and all(abs(drift[name]) >= abs(o) for o in others):
             out.append(DataFault(
                 kind="drift", channel=name, channels=(name,), log=log.name, t_start_s=t0, t_end_s=t1,
-                detail=f"{name} minus its command trends by {drift[name] * 1e3:+.3g} mm over the log"
-                       + (f" ({rel * 1e3:+.3g} mm beyond the other side)" if others else "")
-                       + f", {100 * abs(rel) / amp[name]:.0f} % of the command's amplitude: the sensor's zero drifts",
+                detail=f"{name} minus its command trends by {drift[name] * 1e3:+.3g} mm over the log "
+                       f"({rel * 1e3:+.3g} mm beyond the other side, {100 * abs(rel) / amp[name]:.0f} % of the "
+                       "command's amplitude): the sensor's zero drifts",
                 action=f"left in the data; the swap tests of the physics checks are not made; check {name}'s "
                        "sensor (temperature, mounting) and re-record"))
     return out

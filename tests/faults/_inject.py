@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-__all__ = ["Probe", "PROBES", "REFUSED", "NAMED", "DRIFT_M", "GAIN", "SPIKE_M", "STUCK_LONG", "STUCK_SHORT", "SPIKE_T", "STEP_T"]
+__all__ = ["Probe", "PROBES", "REFUSED", "NAMED", "DRIFT", "GAIN", "SPIKE_M", "STUCK_LONG", "STUCK_SHORT", "SPIKE_T", "STEP_T"]
 
 STUCK_LONG = (8.0, 11.0)  #: z_left stuck for 3 s [s]
 STUCK_SHORT = (12.0, 12.5)  #: z_left stuck for 0.5 s [s]
@@ -94,14 +94,16 @@ REFUSED = {
 
 
 # ---- faults that are named and left in the data (or refused), each at a realistic size and 10x
-DRIFT_M = 1e-4  #: z_left drifts by 0.1 mm over the log (5 % of the 2 mm stroke)
+DRIFT = 0.05  #: z_left drifts by 5 % of its command's amplitude over the log (0.1 mm on a 2 mm stroke)
 GAIN = 0.85  #: z_left reads 15 % short (its sensor's gain)
 SPIKE_M = 1e-4  #: a 0.1 mm spike on z_left (50 noise std)
 
 
-def _drift(df: pd.DataFrame, size: float, name: str = "z_left") -> pd.DataFrame:
+def _drift(df: pd.DataFrame, rel: float, name: str = "z_left") -> pd.DataFrame:
     out = df.copy()
     t = out["t"].to_numpy()
+    ref = out["z_ref_left" if "z_ref_left" in out else "z_ref"].to_numpy()
+    size = rel * 0.5 * float(ref.max() - ref.min())
     out[name] = out[name].to_numpy() + size * (t - t[0]) / (t[-1] - t[0])
     return out
 
@@ -129,8 +131,8 @@ def _spike_of(df: pd.DataFrame, size: float, name: str = "z_left", t_s: float = 
 
 #: name -> (injector, probe); the findings the scan must make, named right
 NAMED = {
-    "drift": (lambda df: _drift(df, DRIFT_M), Probe("drift", "drift", ("z_left",), None)),
-    "drift_10x": (lambda df: _drift(df, 10 * DRIFT_M), Probe("drift_10x", "drift", ("z_left",), None)),
+    "drift": (lambda df: _drift(df, DRIFT), Probe("drift", "drift", ("z_left",), None)),
+    "drift_10x": (lambda df: _drift(df, 10 * DRIFT), Probe("drift_10x", "drift", ("z_left",), None)),
     "gain": (lambda df: _gain(df, GAIN), Probe("gain", "gain", ("z_left",), None)),
     "gain_half": (lambda df: _gain(df, 0.5), Probe("gain_half", "gain", ("z_left",), None)),
     "gain_10x": (lambda df: _gain(df, 1 + 10 * (1 - GAIN)), Probe("gain_10x", "gain", ("z_left",), None)),
