@@ -262,7 +262,7 @@ def _block_medians(a: FloatArray, skip: np.ndarray) -> FloatArray:
     rows = np.arange(nb)
     lo = blocks[rows, np.maximum((k - 1) // 2, 0)]
     hi = blocks[rows, k // 2]
-    med = (lo + hi) / 2.0
+    med: FloatArray = (lo + hi) / 2.0
     med[k == 0] = np.nan
     return med
 

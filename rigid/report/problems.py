@@ -8,7 +8,7 @@ a mass matrix that is not positive definite, a mass of grams, a bulk modulus tha
 leakage, friction or spring stiffness negative beyond its standard error, a mode above a quarter
 of the sample rate.
 
-Each problem is ``{"kind": "units" | "sampling" | "physics", "log": str, "channel": str | None,
+Each problem is ``{"kind": "units" | "sampling" | "physics" | "sensor", "log": str, "channel": str | None,
 "message": str, "fix": str}``; :func:`problem_line` turns it into the one line the terminal shows.
 The limits are module constants, documented in ``docs/report.md``.
 """

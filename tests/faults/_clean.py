@@ -9,7 +9,6 @@ dict (``None``: the log needs none).
 
 from __future__ import annotations
 
-import math
 import sys
 from collections.abc import Callable
 from dataclasses import replace
@@ -21,10 +20,10 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the independent simulator
 
-from independent.sim import simulate_log  # noqa: E402 - after its folder is on the path
+from independent.sim import simulate_log
 
-from rigid.cli import rig_for  # noqa: E402 - grouped with the import above
-from rigid.model import LinearChirp, SensorNoise, SteppedSine, get_preset, simulate  # noqa: E402 - as above
+from rigid.cli import rig_for
+from rigid.model import LinearChirp, SensorNoise, SteppedSine, get_preset, simulate
 
 __all__ = ["CLEAN", "Builder", "crossfade"]
 
@@ -169,4 +168,3 @@ RIGID: dict[str, Builder] = {
 CLEAN: dict[str, Builder] = {**{f"independent/{k}": v for k, v in INDEPENDENT.items()},
                              **{f"rigid/{k}": v for k, v in RIGID.items()}}
 
-_ = math  # (kept for builders that compute modes)
