@@ -392,8 +392,9 @@ def _spike_runs(x: FloatArray, hits: IntArray, per_block: FloatArray) -> list[tu
 
 def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray, hits: IntArray, per_block: FloatArray,
               siblings: dict[str, tuple[FloatArray, FloatArray]]) -> tuple[list[DataFault], npt.NDArray[np.bool_]]:
-    """Isolated spikes of ``x`` that no coupled channel shows; the findings and the mask of the
-    samples to repair (``siblings``: channel -> (samples, robust scale per block))."""
+    """Isolated spikes of ``x`` that no coupled channel shows; the findings and the mask of their
+    samples (``siblings``: channel -> (samples, robust scale per block); with none, a spike is
+    reported but not repaired)."""
     bad = np.zeros(x.size, bool)
     runs = _spike_runs(x, hits, per_block) if hits.size else []
     if not runs:
@@ -414,8 +415,7 @@ def _outliers(log: SweepLog, name: str, x: FloatArray, t: FloatArray, hits: IntA
                 continue  # a coupled channel moves too: a physical transient, not a sensor fault
             a, b = s, s + n - 1
             certain = bool(siblings)
-            if certain:
-                bad[a:b + 1] = True
+            bad[a:b + 1] = True
             peak = float(x[a:b + 1][np.argmax(np.abs(x[a:b + 1] - np.median(x[max(a - 4, 0):b + 5])))])
             why = (f"{n} sample(s) at t = {t[a]:.4f} s (row {a + 1}) = {peak:.6g}, {size:.0f} robust std off the "
                    f"smooth trend of its neighbours, back on it the next sample, and no other channel "
@@ -676,7 +676,7 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
             skip[(t >= a) & (t <= b)] = True
         siblings = {o: (v[0], v[1]) for o, v in chans.items() if o != name}
         spikes, bad = _outliers(log, name, x, t, hits, per_block, siblings)
-        y = x
+        y = x  # the step test sees past every spike, repaired or not
         if bad.any():
             y = _interpolate(x, t, bad)
         out += stuck + spikes + _steps(log, name, y, t, skip | bad, siblings, None if bad.any() else width)

@@ -106,7 +106,27 @@ def test_fault_on_independent_log_is_found_and_named(name: str) -> None:
     _named(found, probe)
 
 
-def test_an_uncertain_spike_is_left_and_a_certain_one_counted(clean_table) -> None:
+def test_a_spike_without_a_coupled_channel_is_reported_and_left() -> None:
+    """With no other measured channel to confirm it, a spike is not certain: reported, no sample
+    changed."""
+    import numpy as np
+
+    from rigid.io import SweepLog
+    from rigid.io.faults import find_signal_faults, repair
+
+    rng = np.random.default_rng(0)
+    t = np.arange(4000) / 1000.0
+    df = pd.DataFrame({"t": t, "z_ref": 1e-3 * np.sin(2 * np.pi * 3 * t),
+                       "z": 1e-3 * np.sin(2 * np.pi * 3 * t) + 2e-6 * rng.standard_normal(t.size)})
+    df.loc[2000, "z"] += 2e-4
+    log = SweepLog(data=df)
+    found = find_signal_faults(log)
+    assert [(f.kind, f.fix, f.samples_changed) for f in found] == [("outlier", "", 0)]
+    assert "left in the data" in found[0].action
+    assert (repair(log, found).channel("z") == log.channel("z")).all()
+
+
+def test_a_certain_spike_is_repaired_and_counted(clean_table) -> None:
     """A spike that no coupled channel shows is repaired and counted (1 sample); the report's
     entry carries the count."""
     table, folder = clean_table
