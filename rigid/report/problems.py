@@ -15,8 +15,9 @@ computed from it): such a problem names its ``parameter`` or ``mode`` and
 :func:`rigid.report.build.withhold_values` makes those values ``null`` with the reason; the
 other values stay.
 
-Each problem is ``{"kind": "units" | "sampling" | "physics", "log": str, "channel": str | None,
-"message": str, "fix": str}`` (plus ``"parameter"`` or ``"mode"`` for a problem of one value);
+Each problem is ``{"kind": "units" | "sampling" | "physics" | "sensor", "log": str, "channel": str
+| None, "message": str, "fix": str}`` (plus ``"parameter"`` or ``"mode"`` for a problem of one
+value; ``sensor``: a dead command or a displacement gain error, see ``data_faults``);
 :func:`problem_line` turns it into the one line the terminal shows.  The limits are module
 constants, documented in ``docs/report.md``; a rig file's ``[plausibility]`` table sets the
 ones that depend on the rig (:data:`PLAUSIBILITY_KEYS`).
