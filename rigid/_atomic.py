@@ -73,8 +73,8 @@ def _fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
-def write_atomic(path: Path, writer: Callable[[Path], None]) -> None:
-    """Call ``writer(tmp_path)`` then rename the temporary file onto ``path``.
+def write_atomic(path: Path, writer: Callable[[Path], object]) -> None:
+    """Call ``writer(tmp_path)`` (its return value is ignored) then rename the temporary file onto ``path``.
 
     A FIFO or character device at ``path`` is passed to ``writer`` itself (written in place);
     a symbolic link is followed.  See the module docstring.

@@ -62,11 +62,11 @@ def refuse_duplicates(logs: Sequence[Any]) -> None:
                                        "every standard error by sqrt(2)", "pass each log once")
 
 
-def _per_log(logs: Sequence[Any], states: Sequence[Any], insts: Sequence[Any]) -> list[dict]:
+def _per_log(logs: Sequence[Any], states: Sequence[Any], insts: Sequence[Any]) -> list[dict[str, tuple[float, float]]]:
     """Each log identified alone: parameter name -> (value, std), determined values only."""
     from rigid.identify import identify
 
-    out = []
+    out: list[dict[str, tuple[float, float]]] = []
     for lg, st, inst in zip(logs, states, insts):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -115,12 +115,11 @@ def check_consistency(logs: Sequence[Any], states: Sequence[Any], idn: Any = Non
                 if abs(z) > Z_INCONSISTENT and abs(ratio - 1) > relevance_of(k):
                     bad.append({"parameter": k, "logs": [names[i], names[j]], "values": [a, b], "stds": [sa, sb],
                                 "z": float(z), "ratio": float(ratio)})
-    for e in bad:
-        (a, b), (sa, sb) = e["values"], e["stds"]
-        warnings.warn(f"{e['logs'][0]} and {e['logs'][1]} disagree on {label_of(e['parameter'])}: {a:.4g} +- {sa:.2g} "
-                      f"against {b:.4g} +- {sb:.2g} (x{e['ratio']:.2f}, z = {e['z']:.1f}); they do not look like the "
-                      "same rig in the same state (another date?): the joint values blend both; analyse them "
-                      "separately (the older one as --baseline)", InconsistentLogsWarning, stacklevel=2)
+                    warnings.warn(
+                        f"{names[i]} and {names[j]} disagree on {label_of(k)}: {a:.4g} +- {sa:.2g} "
+                        f"against {b:.4g} +- {sb:.2g} (x{ratio:.2f}, z = {z:.1f}); they do not look like the "
+                        "same rig in the same state (another date?): the joint values blend both; analyse them "
+                        "separately (the older one as --baseline)", InconsistentLogsWarning, stacklevel=2)
     return {"joint": {"logs": names, "consistent": not bad, "inconsistent": bad}}
 
 

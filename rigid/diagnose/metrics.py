@@ -78,7 +78,14 @@ class BandMetrics:
     notes: tuple[str, ...] = field(default=())
 
 
-def _names(log: "SweepLog", side: str) -> dict[str, str | None]:
+def _float(row: dict[str, object], key: str) -> float:
+    """A numeric entry of a band's row (NaN when absent)."""
+    v = row.get(key, float("nan"))
+    assert isinstance(v, float)  # band_metrics writes its numeric entries as floats
+    return v
+
+
+def _names(log: "SweepLog", side: str) -> dict[str, str]:
     if side == "single":
         return {"z": "z", "pa": "p_a", "pb": "p_b", "cmd": "z_ref"}
     return {"z": f"z_{side}", "pa": f"p_{side}_a", "pb": f"p_{side}_b",
@@ -196,9 +203,9 @@ def band_metrics(log: "SweepLog", segmentation: Segmentation | None = None, *, n
             row[f"mod_depth_{s}"] = depth
             row[f"beat_freq_{s}_hz"] = fb if np.isfinite(depth) and depth >= beat_report_depth else nan
         if len(sides) == 2:
-            sl_, sr_ = row.get("stroke_left_m", nan), row.get("stroke_right_m", nan)
-            gap = float(sl_) - float(sr_)
-            mean = 0.5 * (float(sl_) + float(sr_))
+            sl_, sr_ = _float(row, "stroke_left_m"), _float(row, "stroke_right_m")
+            gap = sl_ - sr_
+            mean = 0.5 * (sl_ + sr_)
             row["stroke_gap_m"] = gap
             row["stroke_gap_pct"] = 100.0 * abs(gap) / mean if mean > 0 else nan
             row["short_side"] = ("left" if gap < 0 else "right") if np.isfinite(gap) else None
@@ -208,13 +215,13 @@ def band_metrics(log: "SweepLog", segmentation: Segmentation | None = None, *, n
                 row["lag_side"] = "left" if pg < 0 else "right"
             else:
                 row["phase_gap_deg"], row["lag_side"] = nan, None
-            dl, dr = float(row.get("dp_left_Pa", nan)), float(row.get("dp_right_Pa", nan))
+            dl, dr = _float(row, "dp_left_Pa"), _float(row, "dp_right_Pa")
             if np.isfinite(dl) and np.isfinite(dr) and dr > 0:
                 row["dp_ratio_left_right"] = dl / dr
                 row["dp_higher_side"] = "left" if dl > dr else "right"
             else:
                 row["dp_ratio_left_right"], row["dp_higher_side"] = nan, None
-        vals = [float(row.get(f"dp_per_stroke_{s}_Pa_per_m", nan)) for s in sides]
+        vals = [_float(row, f"dp_per_stroke_{s}_Pa_per_m") for s in sides]
         vals = [v for v in vals if np.isfinite(v)]
         row["dp_per_stroke_Pa_per_m"] = float(np.mean(vals)) if vals else nan
         rows.append(row)

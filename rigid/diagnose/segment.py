@@ -294,8 +294,9 @@ def _split_tonal(f: FloatArray, a: int, b: int) -> list[tuple[int, int, str]]:
         return [(a, b, "fixed")]
     d = np.diff(fr)
     direction = np.sign(np.median(d[np.abs(d) > 1e-9])) if np.any(np.abs(d) > 1e-9) else 1.0
-    cuts = [a + i + 1 for i in np.flatnonzero((np.sign(d) == -direction) & (np.abs(d) > 0.3 * span))]
-    pieces, lo = [], a
+    cuts = [a + int(i) + 1 for i in np.flatnonzero((np.sign(d) == -direction) & (np.abs(d) > 0.3 * span))]
+    pieces: list[tuple[int, int]] = []
+    lo = a
     for c in [*cuts, b]:
         if c - lo >= 1:
             pieces.append((lo, c))
@@ -357,7 +358,9 @@ def _tidy(pieces: list[tuple[str, int, int]]) -> list[tuple[str, int, int]]:
                 out[i] = (prev, a, b)
                 changed = True
             elif k in ("sweep", "fixed") and b - a < 6 and {prev, nxt} & {"broadband", "pulses"}:
-                out[i] = (prev if prev in ("broadband", "pulses") else nxt, a, b)
+                label = prev if prev in ("broadband", "pulses") else nxt
+                assert label is not None  # one of prev, nxt is "broadband" or "pulses"
+                out[i] = (label, a, b)
                 changed = True
             elif k in ("broadband", "pulses") and b - a < 3 and "idle" in (prev, nxt):
                 out[i] = ("idle", a, b)  # a window half idle, half moving: the edge of a test

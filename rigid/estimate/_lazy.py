@@ -86,6 +86,7 @@ class Resmooth:
         from rigid.estimate.states import _smooth_scaled
 
         raw, x = _smooth_scaled(*self.args)
+        assert x is not None  # _smooth_scaled returns the states unless asked not to (states=False)
         return x, raw.innov, raw.S
 
 

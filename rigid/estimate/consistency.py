@@ -207,10 +207,11 @@ def find_consistency_faults(log: SweepLog) -> list[DataFault]:
     if not log.has_flows or rig is None:
         check_force_balance(log)
         return []
-    area = {"left": rig.cylinder_left.piston_area_m2,
-            "right": rig.cylinder_right.piston_area_m2 if log.dof == 2 else None}
-    if area["left"] is None or (log.dof == 2 and area["right"] is None):
+    areas = {"left": rig.cylinder_left.piston_area_m2,
+             "right": rig.cylinder_right.piston_area_m2 if log.dof == 2 else None}
+    if areas["left"] is None or (log.dof == 2 and areas["right"] is None):
         return []
+    area = {side: a for side, a in areas.items() if a is not None}  # those of _sides(log)
     rate = log.rate_hz
     zname = "z_left" if log.dof == 2 else "z"
     fc = _band_hz(log, log.channel(zname))

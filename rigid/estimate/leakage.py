@@ -182,7 +182,7 @@ def _geometry(log: "SweepLog", side: str | None, area: float | None, vol: float 
     return float(area), float(vol)
 
 
-def _regression(log: SweepLog, states: StateEstimate, side: str, area: float, vol: float, update_rate_hz: float
+def _regression(log: SweepLog, states: StateEstimate, side: str | None, area: float, vol: float, update_rate_hz: float
                 ) -> tuple:
     nm = _names(log, side)
     missing = [nm[k] for k in ("qa", "qb") if not log.has(nm[k])]
@@ -214,7 +214,7 @@ def _regression(log: SweepLog, states: StateEstimate, side: str, area: float, vo
     inv_beta = max(th0[0] * _SCALE[0], 1e-12)
     rq = {}
     for key in ("qa", "qb"):
-        qn = states[nm[key]].noise.r if nm[key] in states else float(np.var(np.diff(log.channel(nm[key])))) / 2
+        qn = states.measured(nm[key]).noise.r if nm[key] in states else float(np.var(np.diff(log.channel(nm[key])))) / 2
         rq[key] = qn
     varA = rq["qa"] / stride + area**2 * ez.std(1) ** 2 + ((vol - area * z) * inv_beta) ** 2 * ea.std(1) ** 2
     varB = rq["qb"] / stride + area**2 * ez.std(1) ** 2 + ((vol + area * z) * inv_beta) ** 2 * eb.std(1) ** 2

@@ -291,6 +291,14 @@ class StateEstimate:
             raise MissingChannelError("state estimate", [name], list(self.estimates),
                                       fix="pass it in channels= to estimate_states") from None
 
+    def measured(self, name: str) -> ChannelEstimate:
+        """The estimate of the measured channel ``name`` (with its noise model and whiteness)."""
+        e = self[name]
+        if not isinstance(e, ChannelEstimate):
+            raise MissingChannelError("state estimate", [name], list(self.channels),
+                                      fix=f"{name} is derived from measured channels; name a measured one")
+        return e
+
     def __contains__(self, name: object) -> bool:
         return name in self.estimates
 

@@ -21,6 +21,7 @@ raised and the caller solves on the explicit regressor matrix.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,7 +95,7 @@ class Stacked:
             out[:, j] = 1.0 if s == "1" else c[s][t]
         return out
 
-    def _times(self, i: int, keep: npt.NDArray[np.bool_] | None) -> list[npt.NDArray[np.intp] | slice]:
+    def _times(self, i: int, keep: npt.NDArray[np.bool_] | None) -> Sequence[npt.NDArray[np.intp] | slice]:
         """The time indices of each jackknife block of log i (all instants, or those kept), as
         :func:`rigid.identify._regress._block_ids` cuts them."""
         n = self.data[i].cols["z"].size
@@ -134,7 +135,7 @@ class Stacked:
         return out
 
     # -- linear maps -----------------------------------------------------------------------
-    def maps(self, i: int, k: int, extra: dict[str, str] | None = None) -> list[FloatArray]:
+    def maps(self, i: int, k: int, extra: dict[str, int] | None = None) -> list[FloatArray]:
         """Per equation of log i: M = [T | t] (q, p + 1 [+ extra]) so that [X | y] = S M.
 
         ``extra``: column name -> the velocity-scale index whose Coulomb regressor enters as an
@@ -142,7 +143,7 @@ class Stacked:
         """
         names = self.names
         ex = list(extra or {})
-        out = []
+        out: list[FloatArray] = []
         for terms, target in self.equations(i, k):
             M = np.zeros((len(self.signals), len(names) + len(ex) + 1))
             for s, a in target:
@@ -154,7 +155,7 @@ class Stacked:
                 elif col in names:
                     for s, a in lst:
                         M[self.signals.index(s), names.index(col)] += a
-            if ex:
+            if extra:
                 alt = self.equations(i, int(extra[ex[0]]))[len(out)][0]
                 for j, col in enumerate(ex):
                     if col in alt and col in names:
@@ -163,7 +164,7 @@ class Stacked:
             out.append(M)
         return out
 
-    def normal(self, k: int, w: FloatArray, grams: list[list[FloatArray]], extra: dict | None = None,
+    def normal(self, k: int, w: FloatArray, grams: list[list[FloatArray]], extra: dict[str, int] | None = None,
                block: tuple[int, int] | None = None) -> FloatArray:
         """The weighted augmented normal matrix [Xw | yw]^T [Xw | yw] (or that of one block)."""
         out = None
@@ -179,6 +180,8 @@ class Stacked:
             for j, M in enumerate(self.maps(i, k, extra)):
                 term = (w[i * self.n_eq + j] ** 2) * (M.T @ G @ M)
                 out = term if out is None else out + term
+        if out is None:  # no rows at all: the explicit path reports it
+            raise Fallback
         return out
 
     # -- solves ----------------------------------------------------------------------------
@@ -295,7 +298,7 @@ class Stacked:
             h.append([H[:, j] for j in range(ne)])
         return nw.result(), sse, nrow, h
 
-    def xt_e(self, k: int, extra: dict | None = None, block: tuple[int, int] | None = None) -> FloatArray:
+    def xt_e(self, k: int, extra: dict[str, int] | None = None, block: tuple[int, int] | None = None) -> FloatArray:
         """X^T W^2 e of the design (with ``extra`` columns) for the residuals e of the last
         :meth:`fit` (before its refinement step), over all rows or one (log, block)'s."""
         out = None
@@ -307,6 +310,8 @@ class Stacked:
                 for M, hj in zip(Ms, hb):
                     term = M[:, :-1].T @ hj
                     out = term if out is None else out + term
+        if out is None:  # no rows at all: the explicit path reports it
+            raise Fallback
         return out
 
     def change(self, k: int, w: FloatArray, extra: dict[str, int] | None = None) -> FloatArray:

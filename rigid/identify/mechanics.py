@@ -480,8 +480,8 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
     notes: list[str] = []
     excitation, excited_by = _excitation(data, geo)
     undetermined = _undetermined(excitation, excited_by, dof)
-    for c, why in _single_frequency(data, dof).items():
-        undetermined.setdefault(c, why)
+    for c, reason in _single_frequency(data, dof).items():
+        undetermined.setdefault(c, reason)
     cols = ["m", "J", "kzz", "kzt", "ktt", "czz", "czt", "ctt", "FcL", "FcR"] if dof == 2 else ["m", "k", "c", "Fc"]
     known_cols = {COLUMN_OF[dof][k]: v for k, v in known.items() if k in COLUMN_OF[dof]}
     # undetermined columns stay in the regression as nuisance terms (dropping them would push
@@ -490,7 +490,9 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
     nlog = len(data)
     offs = [f"F0_{i}" for i in range(nlog)] + ([f"M0_{i}" for i in range(nlog)] if dof == 2 else [])
     names = free + offs
-    grid = data[0].v_grid or (smoothing_m_s,)
+    grid = data[0].v_grid or ((smoothing_m_s,) if smoothing_m_s is not None else ())
+    if not grid:
+        raise ValueError("fit_mechanics: the logs carry no Coulomb velocity scale and smoothing_m_s is None")
     system = _System(data=data, geo=geo, names=names, known_cols=known_cols)
     lag = _lag(data)
     k0 = int(np.argmin(np.abs(np.log(np.asarray(grid) / 1e-3))))
@@ -498,11 +500,10 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
         fit, profile, kbest, (fast, why) = _solve_stacked(system, grid, k0, lag, at_speed)
     except Fallback:  # too ill-conditioned for the normal equations: the explicit regressors
         fit, profile, kbest, (fast, why) = _solve_rows(system, grid, k0, lag, at_speed)
-    if len(grid) > 1:
-        smoothing_m_s = float(grid[kbest])
-        if kbest in (0, len(grid) - 1):
-            notes.append(f"the Coulomb velocity scale v_s sits at the edge of the profiled grid "
-                         f"({smoothing_m_s * 1e3:.2g} mm/s); friction may be poorly described by tanh(v / v_s)")
+    v_s = float(grid[kbest])  # the one scale given, or the profiled grid's best
+    if len(grid) > 1 and kbest in (0, len(grid) - 1):
+        notes.append(f"the Coulomb velocity scale v_s sits at the edge of the profiled grid "
+                     f"({v_s * 1e3:.2g} mm/s); friction may be poorly described by tanh(v / v_s)")
     if why is not None:
         fit = fast
         notes = [n for n in notes if not n.startswith("the Coulomb velocity scale")] + [why]
@@ -512,5 +513,5 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
     if not np.all(np.isfinite(fit.values)):
         raise IdentificationError("the equation-of-motion regression failed (non-finite result)")
     return MechanicsFit(dof=dof, fit=fit, known=known_cols, undetermined=undetermined, excitation=excitation,
-                        excited_by=excited_by, smoothing_m_s=smoothing_m_s, notes=tuple(notes),
+                        excited_by=excited_by, smoothing_m_s=v_s, notes=tuple(notes),
                         smoothing_profile=tuple(profile))

@@ -23,7 +23,7 @@ from scipy.stats import norm
 
 from rigid.exceptions import DataQualityError, MissingChannelError, ParameterError
 from rigid.io.sweeplog import PRESSURES_2DOF, pressure_channels
-from rigid.model.replay import ReplayParams, replay_inputs, replay_outputs, replay_segments
+from rigid.model.replay import Drive, ReplayParams, replay_inputs, replay_outputs, replay_segments
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.estimate.result import StateEstimate
@@ -255,16 +255,16 @@ def _nrmse(sim: FloatArray, meas: FloatArray, channels: Sequence[str]) -> dict[s
 
 
 def _checked_arguments(log: "SweepLog", states: "StateEstimate", initial: ReplayParams, free: Sequence[str],
-                       drive: str, segment_s: float, n_segments: int, weights: Mapping[str, float] | None
-                       ) -> tuple[str, tuple[str, ...], FloatArray, tuple[str, ...], dict[str, float]]:
+                       drive: Literal["auto", "flows", "forces"], segment_s: float, n_segments: int,
+                       weights: Mapping[str, float] | None
+                       ) -> tuple[Drive, tuple[str, ...], FloatArray, tuple[str, ...], dict[str, float]]:
     """Validate the arguments of :func:`refine_output_error`; (drive, free, p0, channels, weights)."""
     if drive not in ("auto", "flows", "forces"):
         raise ParameterError("drive", drive, "'auto', 'flows' or 'forces'", "refine_output_error")
     if log.dof != initial.dof:
         raise ParameterError("initial", f"dof={initial.dof}", f"a {log.dof}-DoF model like the log",
                              "refine_output_error")
-    if drive == "auto":
-        drive = "flows" if log.has_flows else "forces"
+    mode: Drive = ("flows" if log.has_flows else "forces") if drive == "auto" else drive
     free = tuple(free)
     if not free or len(set(free)) != len(free):
         raise ParameterError("free", free, "a non-empty list of distinct parameter names", "refine_output_error")
@@ -273,7 +273,7 @@ def _checked_arguments(log: "SweepLog", states: "StateEstimate", initial: Replay
         raise ParameterError("segment_s", segment_s, "a positive length [s]", "refine_output_error")
     if not (isinstance(n_segments, (int, np.integer)) and n_segments >= 1):
         raise ParameterError("n_segments", n_segments, "an integer >= 1", "refine_output_error")
-    channels = replay_outputs(initial.dof, drive)
+    channels = replay_outputs(initial.dof, mode)
     weights = dict(weights or {})
     unknown = sorted(set(weights) - set(channels))
     if unknown:
@@ -284,7 +284,7 @@ def _checked_arguments(log: "SweepLog", states: "StateEstimate", initial: Replay
         raise MissingChannelError(log.source.path, missing, list(log.channels),
                                   fix="estimate_states must include every fitted channel")
 
-    return drive, free, p0, tuple(channels), weights
+    return mode, free, p0, tuple(channels), weights
 
 
 def _covariance(J: FloatArray, r1: FloatArray, p_hat: FloatArray, logv: npt.NDArray[np.bool_],
@@ -322,7 +322,7 @@ def _measured(log: "SweepLog", states: "StateEstimate", channels: Sequence[str],
     residual scale (weight / noise std) of each channel."""
     idx = starts[:, None] + np.arange(length)[None, :]
     meas = np.stack([log.channel(c)[idx] for c in channels], axis=-1)
-    sigma = np.array([states[c].noise.sigma for c in channels])
+    sigma = np.array([states.measured(c).noise.sigma for c in channels])
     w = np.array([weights.get(c, 1.0) for c in channels])
     if not np.all(np.isfinite(sigma) & (sigma > 0)):
         raise DataQualityError(log.source.path, f"noise std of the fitted channels is {sigma.tolist()}",
@@ -370,7 +370,7 @@ def refine_output_error(
     states : StateEstimate
         :func:`rigid.estimate.estimate_states` of the same log: segment initial states
         (smoothed displacement, velocity and pressures), smoothed drive inputs, and the
-        measurement-noise std of each output channel (``states[ch].noise.sigma``).
+        measurement-noise std of each output channel (``states.measured(ch).noise.sigma``).
     initial : ReplayParams
         Starting plant (e.g. from the linear least squares of item 2); fixed parameters keep
         these values.

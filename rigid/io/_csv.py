@@ -353,14 +353,17 @@ def _parse(lay: _Layout, include: list[str], time_header: str | None, stream: _R
 def _time_column(col: pd.Series, decimal: str) -> np.ndarray:
     """A time column that is not plain floats: numbers -> float64, date-time text ->
     datetime64[ns] (UTC when offsets are given), anything else -> object (validation names the row)."""
+    out: np.ndarray  # pandas has no type information: the arrays' type is declared here
     if col.dtype.kind in "iuf":
-        return col.to_numpy(dtype=np.float64)
+        out = col.to_numpy(dtype=np.float64)
+        return out
     if col.dtype.kind == "M" or isinstance(col.dtype, pd.DatetimeTZDtype):
         return _naive_utc(col)
     text = col.astype(str).str.strip()
     num = pd.to_numeric(text.str.replace(",", ".", regex=False) if decimal == "," else text, errors="coerce")
     if num.notna().all():
-        return num.to_numpy(dtype=np.float64)
+        out = num.to_numpy(dtype=np.float64)
+        return out
     first = text.iloc[0] if len(text) else ""
     try:
         if re.match(r"\d{1,2}\.\d{1,2}\.\d{4}", first):      # 01.03.2024 12:00:00,001 (day first)
@@ -371,26 +374,29 @@ def _time_column(col: pd.Series, decimal: str) -> np.ndarray:
         else:
             dt = pd.to_datetime(text, format="ISO8601", utc=bool(re.search(r"(Z|[+-]\d\d:?\d\d)$", first)))
     except (ValueError, TypeError):
-        return col.to_numpy(dtype=object)
+        out = col.to_numpy(dtype=object)
+        return out
     if dt.isna().any():
-        return col.to_numpy(dtype=object)
+        out = col.to_numpy(dtype=object)
+        return out
     return _naive_utc(dt)
 
 
 def _naive_utc(col: pd.Series) -> np.ndarray:
     if isinstance(col.dtype, pd.DatetimeTZDtype):
         col = col.dt.tz_convert("UTC").dt.tz_localize(None)
-    return col.to_numpy(dtype="datetime64[ns]")
+    out: np.ndarray = col.to_numpy(dtype="datetime64[ns]")  # pandas has no type information
+    return out
 
 
 def _read_pandas(path: str, lay: _Layout, keep: list[int], names: list[str], out: RawTable,
-                 source: object = None) -> None:
+                 source: str | io.RawIOBase | None = None) -> None:
     """Slow path that tolerates text cells (so validation can say where they are); ``source``:
     the stream to read instead of ``path`` (a budget-capped .csv.gz)."""
     skip = list(range(lay.skip)) + ([lay.skip + 1] if lay.units_row is not None else [])
     try:
         # no usecols: pandas then rejects rows with too many fields instead of ignoring them
-        src = path if source is None or isinstance(source, str) else io.BufferedReader(source, 1 << 20)  # type: ignore[arg-type, type-var]
+        src = path if source is None or isinstance(source, str) else io.BufferedReader(source, 1 << 20)
         df = pd.read_csv(src, sep=lay.delim, encoding="utf-8-sig", low_memory=False, header=0, names=None,
                          skiprows=skip, decimal=lay.decimal, skip_blank_lines=False)
         df = df.iloc[:, keep]

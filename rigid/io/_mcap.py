@@ -35,7 +35,7 @@ import json
 import os
 import struct
 import zlib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, KeysView
 from typing import Any
 
 import numpy as np
@@ -163,7 +163,7 @@ class _Stream:
 
     def __init__(self, expect: int) -> None:
         self.ok = True
-        self.keys = None
+        self.keys: KeysView[str] | None = None
         self.block = False
         self.cols: dict[str, np.ndarray] = {}
         self.lists: dict[str, list] = {}

@@ -31,7 +31,7 @@ FORMATS: dict[str, tuple[str, ...]] = {
 }
 
 
-def format_of(path: str | os.PathLike) -> str:
+def format_of(path: str | os.PathLike[str]) -> str:
     """The format of ``path`` from its suffix; SweepFormatError for an unknown suffix."""
     low = os.fspath(path).lower()
     for fmt, suffixes in FORMATS.items():
@@ -41,7 +41,7 @@ def format_of(path: str | os.PathLike) -> str:
     raise SweepFormatError(os.fspath(path), "unknown log format", f"use one of the suffixes {allowed}")
 
 
-def log_stem(path: str | os.PathLike) -> str:
+def log_stem(path: str | os.PathLike[str]) -> str:
     """File name without the format suffix (``a.csv.gz`` -> ``a``)."""
     name = os.path.basename(os.fspath(path))
     low = name.lower()
@@ -52,7 +52,7 @@ def log_stem(path: str | os.PathLike) -> str:
     return os.path.splitext(name)[0]
 
 
-def sidecar_rig_path(path: str | os.PathLike) -> str:
+def sidecar_rig_path(path: str | os.PathLike[str]) -> str:
     """``<log stem>.rig.toml`` beside the log."""
     p = os.fspath(path)
     return os.path.join(os.path.dirname(p), log_stem(p) + ".rig.toml")
@@ -144,7 +144,7 @@ def _read_bytes(path: str) -> bytes:
         return f.read()
 
 
-def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription | None = None, *,
+def load_sweep(path: str | os.PathLike[str], rig: str | os.PathLike[str] | RigDescription | None = None, *,
                channels: Iterable[str] | None = None) -> SweepLog:
     """Load a sweep log in any supported format, in SI, validated.
 
@@ -182,7 +182,7 @@ def load_sweep(path: str | os.PathLike, rig: str | os.PathLike | RigDescription 
     return _load(p, format_of(p), rig, channels)
 
 
-def _given_rig(p: str, rig: str | os.PathLike | RigDescription | None) -> RigDescription | None:
+def _given_rig(p: str, rig: str | os.PathLike[str] | RigDescription | None) -> RigDescription | None:
     """The rig passed to :func:`load_sweep`, else the sidecar ``<stem>.rig.toml``, else None."""
     if isinstance(rig, (str, os.PathLike)):
         return read_rig(rig)
@@ -194,7 +194,7 @@ def _given_rig(p: str, rig: str | os.PathLike | RigDescription | None) -> RigDes
     raise TypeError(f"rig must be a path, a RigDescription or None, not {type(rig).__name__}")
 
 
-def _load(p: str, fmt: str, rig: str | os.PathLike | RigDescription | None,
+def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
           channels: Iterable[str] | None) -> SweepLog:
     """:func:`load_sweep` once the file is known."""
     rig_obj = _given_rig(p, rig)
@@ -331,7 +331,7 @@ def _to_si(path: str, raw: RawTable, canonical: Callable[[str], str]
 _SAVE_FORMATS = ("csv", "csv.gz", "parquet", "mcap", "mdf", "tdms")
 
 
-def save_sweep(log: SweepLog, path: str | os.PathLike, *, format: str | None = None,
+def save_sweep(log: SweepLog, path: str | os.PathLike[str], *, format: str | None = None,
                units: Mapping[str, str] | None = None, block_size: int = 1000,
                mcap_encoding: str = "binary") -> None:
     """Write a sweep log.

@@ -110,8 +110,8 @@ def _short(value: object) -> str:
 def _positive(key: str, value: object, *, allow_none: bool = True, allow_zero: bool = False) -> None:
     if value is None and allow_none:
         return
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and _finite(value)
-    ok = ok and (value >= 0 if allow_zero else value > 0)
+    ok = (isinstance(value, (int, float)) and not isinstance(value, bool) and _finite(value)
+          and (value >= 0 if allow_zero else value > 0))
     if not ok:
         what = "a finite number >= 0" if allow_zero else "a positive finite number"
         raise RigFileError(_HERE, f"{key} = {_short(value)} must be {what}")
@@ -206,11 +206,11 @@ class RigDescription:
                 raise RigFileError(_HERE, f"[known] {k} = {_short(v)} must be a finite number")
             known[str(k)] = float(v)
         _check_known(known, self.dof)
-        channels = {}
-        for k, v in dict(self.channels).items():
-            if not isinstance(v, str) or not v:
-                raise RigFileError(_HERE, f"[channels] {k!r} = {v!r} must be a channel name (string)")
-            channels[str(k)] = v
+        channels: dict[str, str] = {}
+        for k, name in dict(self.channels).items():
+            if not isinstance(name, str) or not name:
+                raise RigFileError(_HERE, f"[channels] {k!r} = {name!r} must be a channel name (string)")
+            channels[str(k)] = name
         targets = list(channels.values())
         dup = sorted({v for v in targets if targets.count(v) > 1})
         if dup:

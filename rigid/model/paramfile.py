@@ -145,7 +145,9 @@ def read_provenance(path: str | Path) -> tuple[dict[str, str], dict[str, str]]:
         d = tomllib.loads(p.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         return {}, {}
-    prov = d.get("provenance") if isinstance(d.get("provenance"), dict) else {}
+    prov = d.get("provenance")
+    if not isinstance(prov, dict):
+        prov = {}
     src, why = prov.get("source", {}), prov.get("reason", {})
     if not isinstance(src, dict) or not isinstance(why, dict):
         raise RigFileError(str(p), "[provenance.source] and [provenance.reason] must be tables")

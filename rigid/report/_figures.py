@@ -162,14 +162,15 @@ def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple["Fig
                          "time to the excitation frequency. Shaded spans are flagged bands.")
 
 
-def _table(d: "Diagnosis | None") -> Any:
+def _table(d: "Diagnosis | None") -> tuple["Diagnosis", Any]:
+    """The diagnosis and its band table by frequency; FigureSkipped without a diagnosed band."""
     if d is None or d.table.empty:
         raise FigureSkipped("no diagnosed band")
-    return d.table.sort_values("f_center_hz")
+    return d, d.table.sort_values("f_center_hz")
 
 
-def fig_stroke(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple["Figure", str]:
-    tab = _table(d)
+def fig_stroke(log: "SweepLog", diagnosis: "Diagnosis | None", modes: Modes) -> tuple["Figure", str]:
+    d, tab = _table(diagnosis)
     sides = list(d.metrics.sides)
     two = sides == ["left", "right"] and "stroke_gap_pct" in tab
     fig, ax = new_figure(2, 5.4)
@@ -202,8 +203,8 @@ def fig_stroke(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple["F
     return fig, "Stroke per band (dotted: the command) and the gain stroke / command (1 = as commanded)."
 
 
-def fig_pressure(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple["Figure", str]:
-    tab = _table(d)
+def fig_pressure(log: "SweepLog", diagnosis: "Diagnosis | None", modes: Modes) -> tuple["Figure", str]:
+    d, tab = _table(diagnosis)
     sides = list(d.metrics.sides)
     if not any(f"dp_{s}_Pa" in tab and tab[f"dp_{s}_Pa"].notna().any() for s in sides):
         raise FigureSkipped("no chamber pressures")

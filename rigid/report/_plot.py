@@ -168,10 +168,11 @@ def svg(fig: Figure, fig_id: str, label: str, *, standalone: bool = False, sized
     buf = io.StringIO()
     with rc_context({**_RC, "svg.hashsalt": fig_id}):
         for ax in fig.axes:
-            if ax.get_legend() is None:
+            legend = ax.get_legend()
+            if legend is None:
                 continue
             if not ax.get_legend_handles_labels()[0]:    # nothing labelled is left (e.g. every line off the plot)
-                ax.get_legend().remove()
+                legend.remove()
                 continue
             for t in ax.legend(fontsize=10, loc="best", framealpha=0.85).get_texts():  # the least covered place
                 t.set_text(plain(t.get_text()))

@@ -84,7 +84,7 @@ def flag_counts(report: Mapping[str, Any]) -> dict[str, int]:
 def _merged_bands(report: Mapping[str, Any]) -> list[dict[str, Any]]:
     """Warning/danger bands, one item per (severity, kind, metric, side, range), with the logs that raised it."""
     groups = _flag_groups(report, ("warning", "danger"))
-    items = []
+    items: list[dict[str, Any]] = []
     for (sev, *_), bs in groups.items():
         worst = max(bs, key=lambda b: abs((b.get("metric") or {}).get("value") or 0.0))
         text, action = _advice(worst, report)

@@ -122,7 +122,8 @@ def _band_words(b: Mapping[str, Any]) -> str:
         return f"{b['side']} strokes {v:.1f} % short"
     if name == "phase_gap_deg":
         return f"{b['side']} lags {v:.1f}°"
-    unit = {"mod_depth_pct": " % modulation", "thd_pct": " % THD", "gain_vs_command": "x the command"}.get(name, "")
+    units = {"mod_depth_pct": " % modulation", "thd_pct": " % THD", "gain_vs_command": "x the command"}
+    unit = units.get(name, "") if isinstance(name, str) else ""
     return f"{b['side']}: {v:.3g}{unit}" if v is not None else f"{b['side']}"
 
 
@@ -310,7 +311,7 @@ def compare_health(report: Mapping[str, Any], baseline: Mapping[str, Any], *, ba
         flags.append(f)
         drifts.append({"name": f.split(" ", 1)[0], "kind": "band", "words": f, "action": _band_action(f)})
     w0, w1 = baseline.get("operating_window_hz"), report.get("operating_window_hz")
-    if (w0 is None) != (w1 is None) or (w0 is not None and max(abs(w0[0] - w1[0]), abs(w0[1] - w1[1])) > 0.1):
+    if (w0 is None) != (w1 is None) or (w0 is not None and w1 is not None and max(abs(w0[0] - w1[0]), abs(w0[1] - w1[1])) > 0.1):
         fmt = lambda w: "none" if w is None else f"{w[0]:.2f}-{w[1]:.2f} Hz"  # noqa: E731 - one expression, local to this text
         flags.append(f"operating window moved from {fmt(w0)} to {fmt(w1)}")
         drifts.append({"name": "operating_window", "kind": "window", "words": flags[-1],
