@@ -29,12 +29,20 @@ no fast-math.  ``nogil=True`` throughout: channels can run in threads.
 
 from __future__ import annotations
 
+from typing import TypedDict
+
 import numpy as np
 from numba import njit
 
 __all__: list[str] = []
 
-_OPTS = dict(cache=True, nogil=True)
+
+class _JitOptions(TypedDict):
+    cache: bool
+    nogil: bool
+
+
+_OPTS: _JitOptions = {"cache": True, "nogil": True}
 
 
 @njit(**_OPTS)

@@ -69,7 +69,7 @@ def find_logs(paths: Iterable[str | os.PathLike]) -> tuple[list[str], list[tuple
         else:
             skipped.append((full, f"{file_kind(mode)}, not a regular file: skipped, never opened"))
 
-    for p in map(os.fspath, paths):
+    for p in (os.fspath(q) for q in paths):
         if os.path.isdir(p):
             for root, dirs, files in os.walk(p):
                 dirs.sort()
@@ -420,7 +420,7 @@ def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, work
     t0 = time.perf_counter()
     files, not_files = find_logs(paths)
     if not files:
-        raise SweepFormatError(printable(", ".join(map(os.fspath, paths))), "no log files found",
+        raise SweepFormatError(printable(", ".join(os.fspath(p) for p in paths)), "no log files found",
                                "logs end in .csv, .csv.gz, .parquet, .mcap, .mf4 or .tdms")
     summary = BatchSummary(found=len(files), not_files=not_files)
     history = open_history(db)

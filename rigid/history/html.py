@@ -61,13 +61,15 @@ def svg_plot(s: SeriesTrend, *, width: int = 320, height: int = 150, fig_id: str
                 ax.axhline(b[k], color="#bbbbbb", lw=1, ls=(0, (3, 3)))
     if s.limit and s.limit.get("value") is not None:
         ax.axhline(s.limit["value"], color="#c62828", lw=1)
+    # (matplotlib's stubs type the x of these calls as float; datetimes are converted by its
+    # registered date units, the same days as mdates.date2num)
     if s.change:
-        ax.axvline(_day(s.change["date"]), color="#ef6c00", lw=1)
+        ax.axvline(_day(s.change["date"]), color="#ef6c00", lw=1)  # type: ignore[arg-type]
     fc = s.forecast or {}
     if fc.get("lo") and fc.get("hi"):
-        ax.axvspan(_day(fc["lo"]), _day(fc["hi"]), color="#c62828", alpha=0.12, lw=0)
-    ax.errorbar(ts, s.values, yerr=[float("nan") if v is None else v for v in s.stds], fmt="o", ms=3,
-                color="#1565c0", elinewidth=1, capsize=0)
+        ax.axvspan(_day(fc["lo"]), _day(fc["hi"]), color="#c62828", alpha=0.12, lw=0)  # type: ignore[arg-type]
+    ax.errorbar(ts, s.values, yerr=[float("nan") if v is None else v for v in s.stds],  # type: ignore[arg-type]
+                fmt="o", ms=3, color="#1565c0", elinewidth=1, capsize=0)
     if fc.get("date") and not fc.get("crossed"):          # the forecast crossing inside the plot
         lo, hi = ax.get_xlim()
         ax.set_xlim(lo, max(hi, float(mdates.date2num(_day(fc["date"])))))

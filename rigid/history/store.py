@@ -318,7 +318,8 @@ class History:
         row = conn.execute(sa.select(S.rigs.c.id, S.rigs.c.limits).where(S.rigs.c.name == name)).first()
         text = json.dumps(dict(limits), sort_keys=True, default=str)
         if row is None:
-            return int(conn.execute(sa.insert(S.rigs).values(name=name, limits=text)).inserted_primary_key[0])
+            return int(conn.execute(sa.insert(S.rigs).values(name=name, limits=text))
+                       .inserted_primary_key[0])  # type: ignore[index]  # typed Optional; a row was inserted
         if limits and row.limits != text:
             conn.execute(sa.update(S.rigs).where(S.rigs.c.id == row.id).values(limits=text))
         return int(row.id)
@@ -330,7 +331,8 @@ class History:
                                    start_time_from=o.start_time_from, status=o.status, error=o.error))
         row = conn.execute(sa.select(S.logs.c.id).where(S.logs.c.sha256 == o.sha256)).first()
         if row is None:
-            return int(conn.execute(sa.insert(S.logs).values(sha256=o.sha256, **values)).inserted_primary_key[0])
+            return int(conn.execute(sa.insert(S.logs).values(sha256=o.sha256, **values))
+                       .inserted_primary_key[0])  # type: ignore[index]  # typed Optional; a row was inserted
         conn.execute(sa.update(S.logs).where(S.logs.c.id == row.id).values(**values))
         return int(row.id)
 
@@ -346,7 +348,8 @@ class History:
             for t in (S.parameters, S.modes, S.bands, S.flags):
                 conn.execute(sa.delete(t).where(t.c.analysis_id == old.id))
             conn.execute(sa.delete(S.analyses).where(S.analyses.c.id == old.id))
-        aid = int(conn.execute(sa.insert(S.analyses).values(_fit(S.analyses, dict(
+        # (inserted_primary_key: typed Optional; a row was inserted)
+        aid = int(conn.execute(sa.insert(S.analyses).values(_fit(S.analyses, dict(  # type: ignore[index]
             log_id=log_id, rigid_version=self.version,
             analysed_at=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
             status=o.status, error=o.error, verdict=_verdict(o.report), seconds=_num(o.seconds),

@@ -100,7 +100,7 @@ def _rig_hint(path: str) -> tuple[str, dict]:
 def _limits_of(rig: Any) -> dict:
     extra = getattr(rig, "extra", None) or {}
     lim = extra.get("limits") if hasattr(extra, "get") else None
-    return {str(k): v for k, v in dict(lim).items()} if hasattr(lim, "items") else {}
+    return {str(k): v for k, v in dict(lim).items()} if lim is not None and hasattr(lim, "items") else {}
 
 
 def report_paths(reports_dir: str, rig: str, path: str, sha: str) -> tuple[Path, Path]:

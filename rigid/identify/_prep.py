@@ -135,13 +135,31 @@ def _white_floor_vars(xs: list[FloatArray], rate_hz: float) -> list[float]:
     return [float(v) * 0.5 * rate_hz for v in np.median(p[:, band], axis=1)]
 
 
+def _piston_area(log: SweepLog, geo: Geometry, side: str) -> float:
+    """The piston area of ``side`` [m^2]; refuses a rig file without it."""
+    area = geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2
+    if area is None:
+        raise IdentificationError(f"{log.source.path}: the rig file gives no piston area ({side} cylinder); add "
+                                  "piston_area_m2 (or bore_m and rod_m) under [cylinder]")
+    return area
+
+
+def _chamber_volume(log: SweepLog, geo: Geometry, side: str) -> float:
+    """The chamber volume of ``side`` [m^3]; refuses a rig file without it."""
+    v0 = geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3
+    if v0 is None:
+        raise IdentificationError(f"{log.source.path}: the rig file gives no chamber volume ({side} cylinder); add "
+                                  "chamber_volume_m3 under [cylinder]")
+    return v0
+
+
 def _volume_rate(log: SweepLog, geo: Geometry, side: str, chamber: str, zname: str, pname: str
                  ) -> Callable[[], FloatArray]:
     """(V0 -+ A z) dP/dt at full rate (chamber A: minus), as a lazy column."""
     from rigid.identify._regress import _derivative
 
-    area = geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2
-    v0 = geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3
+    area = _piston_area(log, geo, side)
+    v0 = _chamber_volume(log, geo, side)
     sign = -1.0 if chamber == "a" else 1.0
 
     def col() -> FloatArray:
@@ -170,8 +188,8 @@ def prepare(log: SweepLog, states: StateEstimate, geo: Geometry, *, cutoff_hz: f
 
         cmd = log.command("left") if log.dof == 2 else log.command()
         zname = "z_left" if log.dof == 2 else "z"
-        moves = cmd is not None and np.ptp(cmd) > 0
-        ref = cmd if moves else states[zname].value
+        moves = cmd is not None and bool(np.ptp(cmd) > 0)
+        ref = cmd if cmd is not None and moves else states[zname].value
         f_lo, f_hi = excitation_range_hz(ref, rate)
         steps = tuple(excitation_steps(np.asarray(ref, dtype=np.float64), rate,
                                        inst=command_frequency if moves else None)[0])
@@ -200,8 +218,7 @@ def prepare(log: SweepLog, states: StateEstimate, geo: Geometry, *, cutoff_hz: f
         floors = _white_floor_vars([log.channel(f"p_{side}_{ch}" if log.dof == 2 else f"p_{ch}")
                                     for side, ch in chambers], rate)
         for (side, ch), r in zip(chambers, floors):
-            v0 = geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3
-            noise_var[f"vdp_{side}_{ch}"] = v0**2 * r * gain
+            noise_var[f"vdp_{side}_{ch}"] = _chamber_volume(log, geo, side)**2 * r * gain
     return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof,
                    v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz, command_steps=command_steps)
 
@@ -214,10 +231,17 @@ def _kinematic_columns(log: SweepLog, states: StateEstimate, geo: Geometry) -> d
         L = l1 + l2
         sl, sr = states["z_left"], states["z_right"]
         xl, xr = sl.states, sr.states  # held while these columns are built
+
+        def heave(i: int) -> Callable[[], FloatArray]:
+            return lambda: (l2 * xl[:, i] + l1 * xr[:, i]) / L
+
+        def pitch(i: int) -> Callable[[], FloatArray]:
+            return lambda: (xr[:, i] - xl[:, i]) / L
+
         cols: dict[str, Callable[[], FloatArray]] = {}
         for k, i in {"z": 0, "v": 1, "a": 2}.items():
-            cols[k] = (lambda i=i: (l2 * xl[:, i] + l1 * xr[:, i]) / L)
-            cols[{"z": "th", "v": "om", "a": "al"}[k]] = (lambda i=i: (xr[:, i] - xl[:, i]) / L)
+            cols[k] = heave(i)
+            cols[{"z": "th", "v": "om", "a": "al"}[k]] = pitch(i)
         cols[_SIGN_VELOCITIES[0]] = lambda: xl[:, 1]
         cols[_SIGN_VELOCITIES[1]] = lambda: xr[:, 1]
         return cols
@@ -236,8 +260,9 @@ def _other_columns(log: SweepLog, geo: Geometry, grid: tuple[float, ...], vel: l
         for i, vs in enumerate(grid):
             cols[f"sL{i}"] = (lambda vs=vs: np.tanh(vl / vs))
             cols[f"sR{i}"] = (lambda vs=vs: np.tanh(vr / vs))
-        cols["FL"] = lambda: geo.piston_area_left_m2 * (log.channel("p_left_b") - log.channel("p_left_a"))
-        cols["FR"] = lambda: geo.piston_area_right_m2 * (log.channel("p_right_b") - log.channel("p_right_a"))
+        area_l, area_r = _piston_area(log, geo, "left"), _piston_area(log, geo, "right")
+        cols["FL"] = lambda: area_l * (log.channel("p_left_b") - log.channel("p_left_a"))
+        cols["FR"] = lambda: area_r * (log.channel("p_right_b") - log.channel("p_right_a"))
         if include_flows:
             for side in ("left", "right"):
                 cols[f"vp_{side}"] = Derivative(lambda n=f"z_{side}": log.channel(n))
@@ -252,7 +277,8 @@ def _other_columns(log: SweepLog, geo: Geometry, grid: tuple[float, ...], vel: l
     if log.has("force"):
         cols["F"] = lambda: log.channel("force")
     else:
-        cols["F"] = lambda: geo.piston_area_left_m2 * (log.channel("p_b") - log.channel("p_a"))
+        area = _piston_area(log, geo, "left")
+        cols["F"] = lambda: area * (log.channel("p_b") - log.channel("p_a"))
     if include_flows:
         cols["vp_left"] = Derivative(lambda: log.channel("z"))
         for ch in ("a", "b"):

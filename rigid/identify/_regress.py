@@ -85,7 +85,8 @@ def _stack_scores(g: FloatArray, groups: npt.NDArray[np.intp], time_index: npt.N
     offs[1:] = np.cumsum(tmax + 1)
     key = offs[ginv] + time_index
     # one bincount per column: the same additions in the same (row) order as np.add.at
-    out = np.column_stack([np.bincount(key, weights=g[:, j], minlength=int(offs[-1])) for j in range(g.shape[1])])
+    out: FloatArray = np.column_stack(
+        [np.bincount(key, weights=g[:, j], minlength=int(offs[-1])) for j in range(g.shape[1])])
     gid = np.repeat(np.arange(ug.size), tmax + 1)
     return out, gid
 
@@ -240,7 +241,8 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
     # U_r^T (Q^T yw), the last column of the R factor of [Xs | yw] (no (n, p) U is formed)
     p = Xs.shape[1]
     if Xs.shape[0] > p:
-        R = np.linalg.qr(np.column_stack([Xs, yw]), mode="r")
+        # (numpy's stubs type every mode of qr as the (Q, R) pair; mode="r" returns R alone)
+        R: FloatArray = np.linalg.qr(np.column_stack([Xs, yw]), mode="r")  # type: ignore[assignment]
         Ur, s, Vt = np.linalg.svd(R[:p, :p])
         uty = Ur.T @ R[:p, p]
         del R

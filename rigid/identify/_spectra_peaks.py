@@ -52,9 +52,16 @@ class Peak:
     damping_ratio: float | None
 
 
+def _exc_range(f_exc_hz: float | tuple[float, float]) -> tuple[float, float]:
+    """The excitation band ``(lo, hi)`` [Hz] of one frequency or of a band."""
+    if isinstance(f_exc_hz, (int, float, np.number)):
+        return float(f_exc_hz), float(f_exc_hz)
+    return float(f_exc_hz[0]), float(f_exc_hz[1])
+
+
 def _excluded(f: FloatArray, f_exc_hz: float | tuple[float, float], n_harmonics: int, tol_hz: float
               ) -> npt.NDArray[np.bool_]:
-    lo, hi = (f_exc_hz, f_exc_hz) if np.isscalar(f_exc_hz) else (float(f_exc_hz[0]), float(f_exc_hz[1]))
+    lo, hi = _exc_range(f_exc_hz)
     mask = np.zeros(f.size, dtype=bool)
     for k in range(1, n_harmonics + 1):
         mask |= (f >= k * lo - tol_hz) & (f <= k * hi + tol_hz)
@@ -105,9 +112,9 @@ def welch_rows(x: FloatArray | Sequence[FloatArray], rate_hz: float, nperseg: in
             ) -> tuple[FloatArray, FloatArray]:
         kw = dict(fs=rate_hz, window=window, nperseg=nperseg, noverlap=noverlap, detrend=detrend, axis=-1)
         if others is None:
-            f, p = sp_signal.welch(stack(parts), **kw)  # type: ignore[arg-type]
+            f, p = sp_signal.welch(stack(parts), **kw)
         else:
-            f, p = sp_signal.csd(stack(parts), stack(others), **kw)  # type: ignore[arg-type]
+            f, p = sp_signal.csd(stack(parts), stack(others), **kw)
         part = kseg * p.sum(axis=1)  # each row of the call is the mean of kseg segments
         return f, (part if total is None else total + part)
 
@@ -193,8 +200,8 @@ def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[
         lo_bin = max(int(np.ceil(0.5 / df)), 1)
         f_exc_hz = float(f[lo_bin + int(np.argmax(P[lo_bin:]))])
     tol = 3.0 * df if harmonic_tol_hz is None else float(harmonic_tol_hz)
-    f_top = f_exc_hz if np.isscalar(f_exc_hz) else float(f_exc_hz[1])
-    f_lo = 1.5 * float(f_top) if f_min_hz is None else float(f_min_hz)
+    f_top = _exc_range(f_exc_hz)[1]
+    f_lo = 1.5 * f_top if f_min_hz is None else float(f_min_hz)
     f_hi = 0.45 * rate_hz if f_max_hz is None else float(f_max_hz)
     mask = _excluded(f, f_exc_hz, n_harmonics, tol)
     mask[0] = True

@@ -107,8 +107,7 @@ def plausibility(log: "SweepLog") -> dict[str, float]:
     """
     from rigid.exceptions import RigFileError
 
-    col = 1 if log.dof == 1 else 0
-    out = {k: v[1 + col] for k, v in PLAUSIBILITY_KEYS.items()}
+    out = {k: one_dof if log.dof == 1 else two_dof for k, (_, two_dof, one_dof) in PLAUSIBILITY_KEYS.items()}
     table = (log.rig.extra.get("plausibility") if log.rig is not None else None) or {}
     where = log.source.path if log.rig is None else "the rig file"
     if not isinstance(table, Mapping):

@@ -11,8 +11,12 @@ def _run() -> None:
     connection = context.config.attributes.get("connection")
     if connection is None:  # `alembic` command line with sqlalchemy.url set in the config
         import sqlalchemy as sa
+        from alembic.util.exc import CommandError
 
-        engine = sa.create_engine(context.config.get_main_option("sqlalchemy.url"))
+        url = context.config.get_main_option("sqlalchemy.url")
+        if url is None:
+            raise CommandError("no database to migrate: set sqlalchemy.url in the alembic config")
+        engine = sa.create_engine(url)
         with engine.begin() as conn:
             context.configure(connection=conn, target_metadata=metadata, render_as_batch=True)
             with context.begin_transaction():
