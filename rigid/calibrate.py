@@ -368,7 +368,10 @@ def calibrate(logs, *, rig=None, identification=None, analysis=None) -> Calibrat
     calibrated model.
 
     The identification is :func:`rigid.pipeline.analyze`'s (same stages, same checks of a joint
-    run), so the calibrated model reproduces the analysis's modes.  ``analysis`` (a
+    run), so the calibrated model reproduces the analysis's modes; logs with a data problem (the
+    analysis withholds its values: implausible units or physics, or the logs of a joint run
+    disagree beyond their errors) raise :class:`~rigid.exceptions.DataQualityError` and give no
+    model.  ``analysis`` (a
     :class:`~rigid.pipeline.Analysis`) or ``identification`` skips the analysis of logs that
     were analysed already.  The parameter file's ``[stderr]`` table holds the standard errors of
     the values the logs determine directly, by parameter-file path; ``[provenance.source]``
@@ -383,9 +386,13 @@ def calibrate(logs, *, rig=None, identification=None, analysis=None) -> Calibrat
         from rigid.pipeline import analyze
 
         analysis = analyze(items, rig=rig, output_error=False)
-    if analysis is not None and analysis.identification is None:
-        dp = (analysis.report.get("data_problems") or [{}])[0]
-        raise DataQualityError(str(dp.get("log", "the logs")), "data problem: " + str(dp.get("message", "see the report")),
+    if analysis is not None and (analysis.identification is None or analysis.report.get("status") == "data_problem"):
+        # nothing identified, or values withheld (implausible physics; logs of a joint run that
+        # disagree beyond their errors, whose blended values would describe neither rig state)
+        dps = analysis.report.get("data_problems") or [{}]
+        dp = dps[0]
+        raise DataQualityError(str(dp.get("log", "the logs")), "data problem: " + "; ".join(
+                               dict.fromkeys(str(p.get("message", "see the report")) for p in dps)),
                                str(dp.get("fix", "")) + "; a model is calibrated only from logs rigid analyze accepts",
                                channel=dp.get("channel"))
     if analysis is not None:

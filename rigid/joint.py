@@ -4,9 +4,10 @@
   another file) would count its information twice and shrink every standard error by
   sqrt(2): refused with one line.
 * :func:`check_consistency`: each log is identified alone (cheap: the state estimates are
-  reused) and the parameters that two logs determine are compared; values that disagree far
-  beyond their standard errors and beyond what matters (a log from another date: leakage x2)
-  are reported before the logs are blended into one rig.
+  reused) and the parameters and mode frequencies that two logs determine are compared; values
+  that disagree far beyond their standard errors and beyond what matters (a log from another
+  date: leakage x3) are a data problem of the joint run (the analysis withholds the blended
+  values and names the disagreement: analyse such logs separately).
 * :func:`rig_record`: the rig description used (values and hash) for the report.
 """
 
@@ -22,16 +23,12 @@ from typing import Any
 
 import numpy as np
 
-from rigid.exceptions import DataQualityWarning, SweepFormatError
+from rigid.exceptions import SweepFormatError
 
-__all__ = ["refuse_duplicates", "check_consistency", "InconsistentLogsWarning", "rig_record", "Z_INCONSISTENT"]
+__all__ = ["refuse_duplicates", "check_consistency", "rig_record", "Z_INCONSISTENT"]
 
 #: |difference| / combined standard error above which two logs disagree on a parameter
 Z_INCONSISTENT = 4.0
-
-
-class InconsistentLogsWarning(DataQualityWarning):
-    """Logs analysed jointly disagree on a parameter beyond their standard errors."""
 
 
 def _same_samples(a: Any, b: Any) -> bool:
@@ -62,11 +59,17 @@ def refuse_duplicates(logs: Sequence[Any]) -> None:
                                        "every standard error by sqrt(2)", "pass each log once")
 
 
-def _per_log(logs: Sequence[Any], states: Sequence[Any], insts: Sequence[Any]) -> list[dict]:
-    """Each log identified alone: parameter name -> (value, std), determined values only."""
-    from rigid.identify import identify
+def _determined(value: Any, std: Any) -> bool:
+    return value is not None and std is not None and std > 0 and math.isfinite(value) and math.isfinite(std)
 
-    out = []
+
+def _per_log(logs: Sequence[Any], states: Sequence[Any], insts: Sequence[Any]) -> list[dict[str, tuple[float, float]]]:
+    """Each log identified alone: parameter or mode-frequency name (``mechanical_heave_hz``) ->
+    (value, std), determined values only."""
+    from rigid.identify.identify import identify
+    from rigid.report._names import mode_names
+
+    out: list[dict[str, tuple[float, float]]] = []
     for lg, st, inst in zip(logs, states, insts):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -75,53 +78,65 @@ def _per_log(logs: Sequence[Any], states: Sequence[Any], insts: Sequence[Any]) -
             except Exception:  # noqa: BLE001 - a log that cannot stand alone is simply not compared
                 out.append({})
                 continue
-        out.append({k: (p.value, p.std) for k, p in idn.parameters.items()
-                    if p.value is not None and p.std is not None and p.std > 0 and math.isfinite(p.value)})
+        one = {k: (float(p.value), float(p.std)) for k, p in idn.parameters.items()
+               if p.value is not None and p.std is not None and _determined(p.value, p.std)}
+        for fam, ms in idn.modes_json().items():
+            for n, m in zip(mode_names(fam, ms), ms):
+                if _determined(m.get("freq_hz"), m.get("freq_std_hz")):
+                    one[n] = (float(m["freq_hz"]), float(m["freq_std_hz"]))
+        out.append(one)
     return out
 
 
 def check_consistency(logs: Sequence[Any], states: Sequence[Any], idn: Any = None, *,
-                      command_frequencies: Sequence[Any] | None = None) -> dict:
-    """Compare the logs' parameters identified one log at a time (``command_frequencies``: each
-    log's :func:`rigid.identify.response.command_frequency` when the caller has it).
+                      command_frequencies: Sequence[Any] | None = None,
+                      log_of: Sequence[int] | None = None) -> dict[str, Any]:
+    """Compare the logs' parameters and mode frequencies identified one log at a time.
 
-    A pair of logs is inconsistent on a parameter when the values differ by more than
-    :data:`Z_INCONSISTENT` combined standard errors and by more than the parameter's relevance
-    threshold (the health thresholds of ``docs/report.md``: 25 % leakage, 20 % friction, 5 %
-    stiffness ...).  Each such pair is warned about (:class:`InconsistentLogsWarning`: the
-    joint values blend two states of the rig).
+    ``command_frequencies``: each entry's :func:`rigid.identify.response.command_frequency` when
+    the caller has it; ``log_of``: the log each entry was cut from (the clean pieces of one log,
+    longest first): only its first entry stands for a log, and a log is never compared with
+    itself.  Default: every entry is a log of its own.
+
+    Two logs disagree on a value when the values differ by more than :data:`Z_INCONSISTENT`
+    combined standard errors *and* by more than the value's relevance threshold (the health
+    thresholds of ``docs/report.md`` section 5, from :mod:`rigid.parameters`: 25 % leakage, 20 %
+    friction, 5 % stiffness, 2 % a mode frequency ...): two states of the rig (another date,
+    another repair), not the scatter of two logs of one state.  The analysis makes each such
+    value a data problem (:func:`rigid.report.problems.joint_problems`): blended, it would
+    describe neither state.
 
     Returns
     -------
     dict
-        ``{}`` for a single log, else ``{"joint": {"logs": [...], "consistent": bool,
-        "inconsistent": [{"parameter", "logs", "values", "stds", "z", "ratio"}, ...]}}``.
+        ``{}`` for a single log, else ``{"joint": {"logs": [...], "start_times": [...],
+        "consistent": bool, "inconsistent": [{"parameter", "logs", "start_times", "values",
+        "stds", "z", "ratio"}, ...]}}`` (``start_times``: ISO 8601, "" when unknown).
     """
-    from rigid.report._names import label_of, relevance_of
+    from rigid.report._names import relevance_of
 
-    if len(logs) < 2:
+    idx = list(range(len(logs))) if log_of is None else list(log_of)
+    first = [idx.index(i) for i in dict.fromkeys(idx)]  # the first (longest) entry of each log
+    if len(first) < 2:
         return {}
-    per = _per_log(logs, states, command_frequencies or [None] * len(logs))
-    names = [lg.name for lg in logs]
+    chosen = [logs[k] for k in first]
+    insts = list(command_frequencies) if command_frequencies is not None else [None] * len(logs)
+    per = _per_log(chosen, [states[k] for k in first], [insts[k] for k in first])
+    names = [lg.name for lg in chosen]
+    starts = [str(getattr(lg.source, "start_time", "") or "") for lg in chosen]
     bad = []
-    for j in range(1, len(logs)):
+    for j in range(1, len(chosen)):
         for i in range(j):
             for k in sorted(set(per[i]) & set(per[j])):
                 (a, sa), (b, sb) = per[i][k], per[j][k]
-                z = (b - a) / math.hypot(sa, sb)
                 if a == 0:
                     continue
+                z = (b - a) / math.hypot(sa, sb)
                 ratio = b / a
                 if abs(z) > Z_INCONSISTENT and abs(ratio - 1) > relevance_of(k):
-                    bad.append({"parameter": k, "logs": [names[i], names[j]], "values": [a, b], "stds": [sa, sb],
-                                "z": float(z), "ratio": float(ratio)})
-    for e in bad:
-        (a, b), (sa, sb) = e["values"], e["stds"]
-        warnings.warn(f"{e['logs'][0]} and {e['logs'][1]} disagree on {label_of(e['parameter'])}: {a:.4g} +- {sa:.2g} "
-                      f"against {b:.4g} +- {sb:.2g} (x{e['ratio']:.2f}, z = {e['z']:.1f}); they do not look like the "
-                      "same rig in the same state (another date?): the joint values blend both; analyse them "
-                      "separately (the older one as --baseline)", InconsistentLogsWarning, stacklevel=2)
-    return {"joint": {"logs": names, "consistent": not bad, "inconsistent": bad}}
+                    bad.append({"parameter": k, "logs": [names[i], names[j]], "start_times": [starts[i], starts[j]],
+                                "values": [a, b], "stds": [sa, sb], "z": float(z), "ratio": float(ratio)})
+    return {"joint": {"logs": names, "start_times": starts, "consistent": not bad, "inconsistent": bad}}
 
 
 def _json_dates(value: Any) -> Any:
@@ -135,14 +150,14 @@ def _json_dates(value: Any) -> Any:
     return value
 
 
-def rig_record(logs: Sequence[Any], rig: Any = None) -> dict | None:
+def rig_record(logs: Sequence[Any], rig: Any = None) -> dict[str, Any] | None:
     """The rig description used: where it came from, its values and hashes.
 
     ``sha256`` is the file's hash when the rig came from a file; ``values_sha256`` hashes the
     canonical TOML of the values (the same for the same rig however it was written); in
     ``values`` the rig file's dates and times are ISO 8601 text.
     """
-    from rigid.io import rig_to_dict
+    from rigid.io.rig import rig_to_dict
     from rigid.io.load import sidecar_rig_path
     from rigid.io.rig import rig_to_toml
 

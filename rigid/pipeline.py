@@ -37,7 +37,7 @@ from rigid.joint import check_consistency, refuse_duplicates, rig_record
 from rigid.report.build import (bands_of_logs, build_report, fit_by_log_json, output_error_json, thresholds_json,
                                 withhold_results, withhold_values)
 from rigid.report.health import load_report, refused_health
-from rigid.report.problems import log_problems, log_wide, result_problems
+from rigid.report.problems import joint_problems, log_problems, log_wide, result_problems
 from rigid.report.summary import summary_text
 
 __all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS", "WHITENESS_TOL"]
@@ -254,7 +254,8 @@ def _run_stages(loaded: Sequence[SweepLog], fixed: Sequence[SweepLog], pieces: S
         insts = [command_frequency(s) for s in sweeps]
         idn: Identification = with_spring_sides(identify(sweeps, states=states, command_frequencies=insts),
                                                 loaded[0].rig)
-        joint = check_consistency(sweeps, states, idn, command_frequencies=insts)
+        joint = check_consistency(sweeps, states, idn, command_frequencies=insts,
+                                  log_of=[p.log_index for p in pieces])
     raw_params = idn.parameters_json()  # before the fault checks null what is implausible
     first = loaded[0]
     modes_json, params_json, more = check_results(
@@ -310,7 +311,8 @@ def _report(loaded: Sequence[SweepLog], found: _Found, ths: Sequence[tuple[Thres
     # a problem of one value (a stiffness negative beyond its error, a bulk modulus no oil has):
     # that value and what is computed from it are null with the reason, the others stay
     withhold_values(report, [p for p in problems if not log_wide(p)])
-    problems = [p for p in problems if log_wide(p)]
+    # logs of a joint run that disagree beyond their errors (another date): blended values describe neither
+    problems = [p for p in problems if log_wide(p)] + joint_problems(found.joint.get("joint"))
     if problems:  # implausible physics of the whole log: the numbers are withheld, the problem is the verdict
         withhold_results(report, problems)
         if base is not None:

@@ -321,7 +321,8 @@ def build_report(logs: "SweepLog | Sequence[SweepLog]", *, modes: Mapping[str, A
 
 def withhold_results(report: dict[str, Any], problems: Sequence[Mapping[str, Any]]) -> None:
     """Mark ``report`` as a data problem (in place): ``status``, ``data_problems``, and every mode,
-    parameter, band and the operating window withheld (``null`` with the reason)."""
+    parameter, band and the operating window withheld (``null`` with the reason); the fit and the
+    output-error refinement's values are left out."""
     report["status"] = "data_problem"
     report["data_problems"] = [jsonable(dict(p)) for p in problems]
     for fam in ("mechanical", "integrated"):
@@ -330,6 +331,8 @@ def withhold_results(report: dict[str, Any], problems: Sequence[Mapping[str, Any
     for p in report["parameters"].values():
         p.update(value=None, std=None, reason=WITHHELD)
     report["fit"] = {}
+    for k in ("output_error", "fit_by_log"):  # the refined values and the refined model's replay
+        report.pop(k, None)
     report["bands"] = []
     report["band_summary"] = None
     report["operating_window_hz"] = None

@@ -15,8 +15,15 @@ computed from it): such a problem names its ``parameter`` or ``mode`` and
 :func:`rigid.report.build.withhold_values` makes those values ``null`` with the reason; the
 other values stay.
 
-Each problem is ``{"kind": "units" | "sampling" | "physics", "log": str, "channel": str | None,
-"message": str, "fix": str}`` (plus ``"parameter"`` or ``"mode"`` for a problem of one value);
+:func:`joint_problems` looks at the logs of a joint run identified one at a time
+(:func:`rigid.joint.check_consistency`): logs that disagree on a parameter or a mode frequency
+beyond their standard errors and beyond its relevance threshold are two states of the rig (a
+log from another date, another rig state); blended, the numbers would describe neither, so the
+joint run gets no result, only the disagreement and the advice to analyse the logs separately.
+
+Each problem is ``{"kind": "units" | "sampling" | "physics" | "joint", "log": str, "channel": str | None,
+"message": str, "fix": str}`` (plus ``"parameter"`` or ``"mode"`` for a problem of one value,
+``"disagreement"``, the parameter or mode-frequency name, for a joint run's);
 :func:`problem_line` turns it into the one line the terminal shows.  The limits are module
 constants, documented in ``docs/report.md``; a rig file's ``[plausibility]`` table sets the
 ones that depend on the rig (:data:`PLAUSIBILITY_KEYS`).
@@ -34,7 +41,7 @@ from rigid.parameters import BULK_MODULUS_POSSIBLE_PA, spec_of
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["log_problems", "result_problems", "problem_line", "log_wide", "Z_AMPLITUDE_MAX_M", "Z_AMPLITUDE_MIN_M",
+__all__ = ["log_problems", "result_problems", "joint_problems", "problem_line", "log_wide", "Z_AMPLITUDE_MAX_M", "Z_AMPLITUDE_MIN_M",
            "Z_AMPLITUDE_MAX_1DOF_M", "PLAUSIBILITY_KEYS",
            "PRESSURE_PEAK_MIN_PA", "PRESSURE_PEAK_MAX_PA", "FLOW_PEAK_MAX_M3_PER_S", "SAMPLES_PER_CYCLE_MIN",
            "MASS_MIN_KG", "BULK_MODULUS_RANGE_PA", "MODE_RATE_FRACTION_MAX", "Z_BEYOND"]
@@ -259,3 +266,46 @@ def result_problems(logs: Sequence["SweepLog"], parameters: Mapping[str, Mapping
                                     f"a quarter of the sample rate ({rate:.3g} Hz)",
                                     f"record at {f / MODE_RATE_FRACTION_MAX:.0f} Hz or more", mode=f"{fam} {i}"))
     return out
+
+
+def _in_eng(name: str, value: float, std: float) -> str:
+    """``value ± std`` in the parameter's engineering unit (a mode frequency in Hz)."""
+    from rigid.report._format import value_std_text
+    from rigid.report._names import unit_of
+
+    spec = spec_of(name)
+    if spec is None:
+        return f"{value_std_text(value, std)} {unit_of(name)}".rstrip()
+    return f"{value_std_text(spec.to_eng(value), spec.to_eng(std))} {spec.eng_unit}"
+
+
+def joint_problems(joint: Mapping[str, Any] | None) -> list[dict[str, Any]]:
+    """The disagreements of a joint run as data problems of the whole run, one per parameter or
+    mode frequency, naming every log involved with its value ± standard error and start time.
+
+    ``joint`` is the ``"joint"`` record of :func:`rigid.joint.check_consistency` (``{}`` or None
+    for a single log: no problem).
+    """
+    from rigid.report._names import label_of, relevance_of
+
+    by_name: dict[str, list[Mapping[str, Any]]] = {}
+    for e in (joint or {}).get("inconsistent") or []:
+        by_name.setdefault(str(e["parameter"]), []).append(e)
+    out = []
+    for name, pairs in by_name.items():
+        seen: dict[str, tuple[float, float, str]] = {}
+        for e in pairs:
+            for lg, v, sd, t in zip(e["logs"], e["values"], e["stds"], e.get("start_times") or ("", "")):
+                seen.setdefault(str(lg), (float(v), float(sd), str(t or "")))
+        logs = ", ".join(f"{lg}{f' (started {t})' if t else ''} {_in_eng(name, v, sd)}"
+                         for lg, (v, sd, t) in seen.items())
+        worst = max(pairs, key=lambda e: abs(float(e["z"])))
+        out.append(_problem(
+            "joint", " and ".join(seen), None,
+            f"the logs disagree on {label_of(name)} beyond their errors: {logs} (x{float(worst['ratio']):.2f}, "
+            f"z = {float(worst['z']):.1f}); they are not one rig in one state (another date? a repair?), and "
+            "values blended from both would describe neither",
+            "analyse them separately (the older log first, then the newer one with --baseline OLD.json)",
+            disagreement=name))
+    return sorted(out, key=lambda p: -max(abs(float(e["ratio"]) - 1) / relevance_of(str(e["parameter"]))
+                                          for e in by_name[p["disagreement"]]))
