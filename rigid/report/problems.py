@@ -297,14 +297,16 @@ def joint_problems(joint: Mapping[str, Any] | None) -> list[dict[str, Any]]:
         for e in pairs:
             for lg, v, sd, t in zip(e["logs"], e["values"], e["stds"], e.get("start_times") or ("", "")):
                 seen.setdefault(str(lg), (float(v), float(sd), str(t or "")))
-        logs = ", ".join(f"{lg}{f' (started {t})' if t else ''} {_in_eng(name, v, sd)}"
-                         for lg, (v, sd, t) in seen.items())
+        order = [str(n) for n in (joint or {}).get("logs") or []]
+        names = sorted(seen, key=lambda n: order.index(n) if n in order else len(order))  # the analysis's order
+        logs = ", ".join(f"{lg}{f' (started {seen[lg][2]})' if seen[lg][2] else ''} {_in_eng(name, *seen[lg][:2])}"
+                         for lg in names)
         worst = max(pairs, key=lambda e: abs(float(e["z"])))
         out.append(_problem(
-            "joint", " and ".join(seen), None,
+            "joint", ", ".join(names[:-1]) + " and " + names[-1], None,
             f"the logs disagree on {label_of(name)} beyond their errors: {logs} (x{float(worst['ratio']):.2f}, "
             f"z = {float(worst['z']):.1f}); they are not one rig in one state (another date? a repair?), and "
-            "values blended from both would describe neither",
+            "values blended from " + ("both would describe neither" if len(names) == 2 else "them would describe none"),
             "analyse them separately (the older log first, then the newer one with --baseline OLD.json)",
             disagreement=name))
     return sorted(out, key=lambda p: -max(abs(float(e["ratio"]) - 1) / relevance_of(str(e["parameter"]))
