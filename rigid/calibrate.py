@@ -12,13 +12,16 @@ import math
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rigid.exceptions import DataQualityError, IdentificationError, ParameterError, RigFileError
 
-__all__ = ["Calibration", "calibrate", "model_from_identification", "identified_values", "WhatIf", "whatif", "window_from_modes",
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.diagnose.window import ModeWindow, WindowMode
+
+__all__ = ["Calibration", "calibrate", "model_from_identification", "identified_values", "WhatIf", "whatif", "window_from_modes", "window_of_modes",
            "set_parameter", "mode_provenance", "IDENTIFIED", "KNOWN", "STAND_IN"]
 
 
@@ -426,38 +429,49 @@ def _identified_modes(idn) -> dict:
 
 
 # ------------------------------------------------------------------------------ what-if
-def window_from_modes(ms, sweep_hz: tuple[float, float] = (1.0, 7.0), *, margin: float = 0.10
-                      ) -> tuple[list[float] | None, str]:
-    """Recommended operating window from a model's modes (no log needed).
+def window_modes(ms: Any, stand_in: dict[str, str] | None = None, *, measured_only: bool = False
+                 ) -> list[WindowMode]:
+    """A model's modes for the operating-window rule (:class:`rigid.diagnose.window.WindowMode`),
+    named as ``rigid analyze`` names them (``"2nd mechanical"``); ``stand_in``: what each mode
+    rests on (``{"mechanical_2": "model.inertia_kgm2 (...)"}``, :func:`mode_provenance`);
+    ``measured_only``: a mode resting on a stand-in is taken as not determined, as the analysis
+    of the logs that calibrated the model saw it."""
+    from rigid.diagnose.diagnosis import ordinal
+    from rigid.diagnose.window import WindowMode
 
-    Rule (paper section 5): the 1st mechanical mode is the safe region (lowest pressure for a
-    given stroke); every other mode (2nd mechanical, integrated) is a hazard with a +-10 %
-    keep-out band.  The window is the widest part of the swept range free of keep-out bands,
-    preferring the one that contains the 1st mechanical mode.
+    marks = stand_in or {}
+    out = []
+    for kind in ("mechanical", "integrated"):
+        for i, m in enumerate(getattr(ms, kind), 1):  # the order mode_provenance marks
+            mark = marks.get(f"{kind}_{i}", "")
+            out.append(WindowMode(name=f"{ordinal(i)} {kind}", dof=str(m.dof or ""),
+                                  freq_hz=None if (mark and measured_only) else float(m.freq_hz), stand_in=mark))
+    return out
+
+
+def window_of_modes(ms: Any, sweep_hz: tuple[float, float] = (1.0, 7.0), *, margin: float = 0.10,
+                    stand_in: dict[str, str] | None = None, measured_only: bool = False) -> ModeWindow:
+    """The operating window of a model's modes over ``sweep_hz`` by the rule ``rigid analyze``
+    applies to its bands (:func:`rigid.diagnose.window.mode_window`): the edges resting on
+    stand-in modes known (``stand_in``, see :func:`window_modes`)."""
+    from rigid.diagnose.window import mode_window
+
+    return mode_window(window_modes(ms, stand_in, measured_only=measured_only), sweep_hz, margin=margin)
+
+
+def window_from_modes(ms: Any, sweep_hz: tuple[float, float] = (1.0, 7.0), *, margin: float = 0.10
+                      ) -> tuple[list[float] | None, str]:
+    """Recommended operating window ``[lo, hi]`` [Hz] (3 decimals) from a model's modes (no log
+    needed) and the reason: :func:`window_of_modes`.
+
+    Rule (paper section 5, :mod:`rigid.diagnose.window`, the one ``rigid analyze`` applies): the
+    1st mechanical mode is the safe region (lowest pressure for a given stroke); every other mode
+    (2nd mechanical, integrated) is a hazard with a +-10 % keep-out band.  The window is the part
+    of the swept range free of keep-out bands that contains the 1st mechanical mode, else the
+    widest such part.
     """
-    lo, hi = sweep_hz
-    mech = [m.freq_hz for m in ms.mechanical]
-    hazards = sorted(mech[1:] + [m.freq_hz for m in ms.integrated])
-    cuts = [(f * (1 - margin), f * (1 + margin)) for f in hazards if f * (1 - margin) < hi and f * (1 + margin) > lo]
-    free = []
-    start = lo
-    for a, b in cuts:
-        if a > start:
-            free.append((start, min(a, hi)))
-        start = max(start, b)
-    if start < hi:
-        free.append((start, hi))
-    if not free:
-        return None, "every part of the swept range is within 10 % of a mode"
-    if mech:
-        f1 = mech[0]
-        inside = [w for w in free if w[0] <= f1 <= w[1]]
-        if inside:
-            w = inside[0]
-            return [round(w[0], 3), round(w[1], 3)], (f"contains the 1st mechanical mode {f1:.3f} Hz (the safe "
-                                                        "region) and keeps 10 % away from the other modes")
-    w = max(free, key=lambda x: x[1] - x[0])
-    return [round(w[0], 3), round(w[1], 3)], "the widest part of the sweep 10 % away from every mode"
+    w = window_of_modes(ms, sweep_hz, margin=margin)
+    return _rounded(w.window), w.reason
 
 
 def set_parameter(osc, name: str, value: float):  # noqa: ANN201 - returns a copy of ``osc``, whose type calibrate leaves open
@@ -552,6 +566,13 @@ class WhatIf:
     stand_in_before: dict = field(default_factory=dict)
     stand_in_after: dict = field(default_factory=dict)
     source: dict = field(default_factory=dict)
+    #: the windows as :class:`rigid.diagnose.window.ModeWindow` (the modes their edges rest on);
+    #: ``measured_*``: with the modes resting on stand-ins taken as not determined (what
+    #: ``rigid analyze`` of the calibrating logs gives); None where no mode rests on a stand-in
+    detail_before: Any = field(default=None, repr=False)
+    detail_after: Any = field(default=None, repr=False)
+    measured_before: Any = field(default=None, repr=False)
+    measured_after: Any = field(default=None, repr=False)
 
     def to_json(self) -> dict:
         def modes_json(ms: Any, marks: dict) -> dict:
@@ -566,6 +587,8 @@ class WhatIf:
         return {"changes": self.changes, "before": modes_json(self.before, self.stand_in_before),
                 "after": modes_json(self.after, self.stand_in_after), "operating_window_before_hz": self.window_before,
                 "operating_window_after_hz": self.window_after, "operating_window_reason": self.reason_after,
+                "operating_window_edges_on_stand_ins": sorted({m.words for d in (self.detail_before, self.detail_after)
+                                                              if d is not None for m in d.stand_in_edges}),
                 "changed_values_provenance": {k: self.source.get(k, "") for k in self.changes}}
 
     def summary(self) -> str:
@@ -582,8 +605,30 @@ class WhatIf:
                 mark = self.stand_in_after.get(f"{kind}_{i + 1}")
                 lines.append(f"  {kind:>10} {i + 1} ({dof}): {fb} -> {fa} Hz"
                              + (f"  [STAND-IN: rests on {mark}; not a measured number]" if mark else ""))
-        lines.append(f"  operating window: {self.window_before} -> {self.window_after} Hz ({self.reason_after})")
+        lines += self.window_lines()
         return "\n".join(lines)
+
+    def window_lines(self) -> list[str]:
+        """The operating window before and after, as ``rigid analyze`` prints one (``1.0–5.0 Hz``),
+        an edge resting on a stand-in mode marked ``*`` with a footnote naming the mode and what
+        it rests on, and the window without the stand-in modes."""
+        from rigid.diagnose.window import window_text
+
+        def text(detail: Any, window: list | None) -> str:
+            return detail.text() if detail is not None else window_text(window)
+
+        lines = [f"  operating window: {text(self.detail_before, self.window_before)} -> "
+                 f"{text(self.detail_after, self.window_after)} ({self.reason_after})"]
+        marked = {m.words: m.stand_in for d in (self.detail_before, self.detail_after) if d is not None
+                  for m in d.stand_in_edges}
+        for words, rests in marked.items():
+            lines.append(f"  * the edge rests on the {words}, a stand-in (rests on {rests}): not a measured number")
+        if marked and self.measured_after is not None:
+            mb, ma = self.measured_before, self.measured_after
+            lines.append(f"  without the stand-in modes (what rigid analyze of the calibrating logs gives): "
+                         f"{mb.text() if mb is not None else '?'} -> {ma.text()}"
+                         + (f" ({ma.caveat})" if ma.caveat else f" ({ma.reason})"))
+        return lines
 
 
 def whatif(osc, changes: dict[str, float], *, sweep_hz: tuple[float, float] = (1.0, 7.0),
@@ -607,8 +652,17 @@ def whatif(osc, changes: dict[str, float], *, sweep_hz: tuple[float, float] = (1
                             and len(k.split(".")) == 2):
                 src_after[key] = "set"
     mb, ma = modes(osc), modes(after)
-    wb, _ = window_from_modes(mb, sweep_hz)
-    wa, why = window_from_modes(ma, sweep_hz)
-    return WhatIf(changes=dict(changes), before=mb, after=ma, window_before=wb, window_after=wa, reason_after=why,
-                  model_after=after, stand_in_before=mode_provenance(osc, src, reason) if src else {},
-                  stand_in_after=mode_provenance(after, src_after, reason) if src else {}, source=src)
+    sb = mode_provenance(osc, src, reason) if src else {}
+    sa = mode_provenance(after, src_after, reason) if src else {}
+    db, da = window_of_modes(mb, sweep_hz, stand_in=sb), window_of_modes(ma, sweep_hz, stand_in=sa)
+    rests = bool(db.stand_in_edges or da.stand_in_edges)
+    return WhatIf(changes=dict(changes), before=mb, after=ma, window_before=_rounded(db.window),
+                  window_after=_rounded(da.window), reason_after=da.reason, model_after=after, stand_in_before=sb,
+                  stand_in_after=sa, source=src, detail_before=db, detail_after=da,
+                  measured_before=window_of_modes(mb, sweep_hz, stand_in=sb, measured_only=True) if rests else None,
+                  measured_after=window_of_modes(ma, sweep_hz, stand_in=sa, measured_only=True) if rests else None)
+
+
+def _rounded(w: tuple[float, float] | None) -> list[float] | None:
+    """A window as the JSON and the callers take it: ``[lo, hi]`` [Hz], 3 decimals."""
+    return None if w is None else [round(w[0], 3), round(w[1], 3)]

@@ -208,6 +208,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     write_params(osc, truth_path, extra={"modes": truth_modes, "simulation": sim},
                  header=f"truth of {out.name}: the parameters and modes used (rigid simulate; SI units)")
     print(f"wrote {out} ({len(res.table)} samples, {exc.describe()}), {rig_path.name}, {truth_path.name}")
+    if args.preset:
+        from rigid.model.presets import preset_note
+
+        note = preset_note(args.preset)
+        if note:
+            print(f"note: {args.preset} is {note}")
     return 0
 
 
@@ -333,10 +339,15 @@ def _write_tables(res, out: "Outputs", say) -> list[str]:  # noqa: ANN001 - an A
     if out.xlsx is not None:
         written.append(str(write_xlsx(res.report, out.xlsx)))
     if out.figures_dir is not None and res.report.get("status") != "data_problem":
+        from rigid.io import log_stem
+
         say(f"drawing figures into {out.figures_dir}")
-        files, _skipped = write_figures(res.report, res.logs[0], res.diagnoses[0] if res.diagnoses else None,
-                                        out.figures_dir, fmt=out.figure_format)
-        written += [str(p) for p in files]
+        joint = len(res.logs) > 1  # one set per log, each file named after its log
+        for i, lg in enumerate(res.logs):
+            diag = res.diagnoses[i] if i < len(res.diagnoses) else None
+            files, _skipped = write_figures(res.report, lg, diag, out.figures_dir, fmt=out.figure_format,
+                                            prefix=f"{log_stem(lg.name)}-" if joint else "")
+            written += [str(p) for p in files]
     return written
 
 
@@ -584,7 +595,8 @@ def _vary(args: argparse.Namespace, res, sweep, source: dict, reason: dict) -> d
         print(f"  {v:>34.6g}  " + "  ".join(f"{f:6.3f}" + ("*" if f"{kind}_{i}" in marks else " ")
                                            for f, (kind, i) in zip(fs, [(kd, j) for kd in ("mechanical", "integrated")
                                                                        for j in (1, 2)]))
-              + f"  {r.window_after}" + ("  <- current value" if is_current else ""))
+              + f"  {r.detail_after.text() if r.detail_after is not None else r.window_after}"
+              + ("  <- current value" if is_current else ""))
     if any(r[4] for r in rows):
         print("  * rests on a stand-in value (see the model's [provenance.reason]): not a measured number")
     if source.get(k) == STAND_IN or any(source.get(x) == STAND_IN for x in source if x.endswith("." + parts[-1])

@@ -22,6 +22,7 @@ import pandas as pd
 from rigid.diagnose.flags import SEVERITIES, BandFlag, Thresholds, classify_region, flag_bands
 from rigid.diagnose.metrics import BandMetrics, band_metrics
 from rigid.diagnose.segment import Segmentation, segment_sweep
+from rigid.diagnose.window import WindowMode, mode_limits
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.identify.spectra import InstantaneousFrequency
@@ -215,41 +216,10 @@ def _pressure_minimum(table: pd.DataFrame, th: Thresholds, modes: list[tuple[str
     return flag, (None if pitch or other else f_min), None
 
 
-def _window_caps(modes: list[tuple[str, float]], unknown: list[tuple[str, str]], f_anchor: float | None,
-                 th: Thresholds, swept: str | None = None) -> tuple[float, str, list[str]]:
-    """Upper edge the window may reach [Hz] (inf: none), why, and the caveats.
-
-    ``swept`` is the direction the log excites (``"heave"`` or ``"pitch"``): a mode of that
-    direction that is not determined was excited but not resolved (a sweep of it would not
-    help); a mode of the other direction was not excited (its sweep would).
-    """
-    cap, why = float("inf"), ""
-    below = f_anchor if f_anchor is not None else 0.0  # without an anchor: below every measured mode
-    for n, fm in modes:
-        if n != "1st mechanical" and fm > below and fm * (1 - th.near_mode_rel) < cap:
-            if f_anchor is not None or n.endswith("mechanical"):
-                cap, why = fm * (1 - th.near_mode_rel), f"stops below the {n} mode ({fm:.2f} Hz)"
-    caveats: list[str] = []
-    mech1 = next((fm for n, fm in modes if n == "1st mechanical"), None)
-    for n, dof in unknown:
-        if not n.endswith("mechanical"):
-            continue  # an oil-column mode lies far above the mechanical ones
-        words = f"{n}{f' ({dof})' if dof else ''} mode"
-        edge = "lower" if n == "1st mechanical" else "upper"
-        if swept is not None and dof == swept:
-            caveats.append(f"{edge} edge not established: {words} not determined by this {swept} sweep")
-        elif n == "1st mechanical":
-            other = "pitch" if dof == "heave" else "heave"
-            caveats.append(f"lower edge not established: {words} not excited; run a {dof or other} sweep")
-        else:
-            caveats.append(f"upper edge not established: {words} not excited; run a {dof or 'pitch'} sweep")
-        if n == "1st mechanical":
-            continue
-        base = mech1 if mech1 is not None else f_anchor
-        if base is not None and base * (1 + th.near_mode_rel) < cap:
-            cap, why = base * (1 + th.near_mode_rel), (f"stops at the region of the mode that was measured "
-                                                       f"({base:.2f} Hz): the {words} was not determined")
-    return cap, why, caveats
+def _window_modes(modes: list[tuple[str, float]], unknown: list[tuple[str, str]]) -> list[WindowMode]:
+    """The determined ``(name, freq)`` and undetermined ``(name, dof)`` modes for the window rule."""
+    return ([WindowMode(name=n, freq_hz=fm) for n, fm in modes]
+            + [WindowMode(name=n, dof=dof) for n, dof in unknown])
 
 
 def _operating_window(table: pd.DataFrame, flags: Sequence[BandFlag], modes: list[tuple[str, float]],
@@ -266,8 +236,9 @@ def _operating_window(table: pd.DataFrame, flags: Sequence[BandFlag], modes: lis
     known and swept, else the pressure minimum), else the run nearest to it, else the widest.
     Returns (window, reason, caveat).
     """
-    cap, cap_why, caveats = _window_caps(modes, list(unknown or []), f_anchor, th, swept)
-    caveat = "; ".join(caveats)
+    lim = mode_limits(_window_modes(modes, list(unknown or [])), f_anchor, margin=th.near_mode_rel, swept=swept)
+    cap, cap_why = lim.cap_hz, lim.cap_why
+    caveat = "; ".join(lim.caveats)
     if table.empty:
         return None, "no band with enough steady samples", caveat
     if unknown and any(n.endswith("mechanical") for n, _ in unknown) and f_anchor is None and not any(
@@ -285,8 +256,9 @@ def _operating_window(table: pd.DataFrame, flags: Sequence[BandFlag], modes: lis
                 why[pos[b]].add(f.kind)
     eligible = tab["f_lo_hz"].to_numpy() < cap
     avoid = [(n, fm) for n, fm in modes if n != "1st mechanical"]
-    for n, fm in avoid:
-        eligible &= ~(np.abs(tab["f_center_hz"].to_numpy() - fm) <= th.near_mode_rel * fm)
+    fc_all = tab["f_center_hz"].to_numpy()
+    for k_lo, k_hi, _m in lim.keep_out:  # the rule's keep-out bands: +-near_mode_rel around each hazard
+        eligible &= ~((fc_all >= k_lo) & (fc_all <= k_hi))
     if not eligible.any():
         return None, "every swept band lies near a natural frequency or above an unmeasured one", caveat
     best = int(rank[eligible].min())

@@ -526,6 +526,48 @@ def segment_sweep(log: "SweepLog", *, band_width_hz: float = 0.5, kind: str = "a
                         tests=tuple(tests), bands_reason=bands_reason)
 
 
+def _resolved_bands(f: FloatArray, steady: npt.NDArray[np.bool_], edges: FloatArray, fs: float,
+                    min_periods: float) -> list[tuple[float, float]]:
+    """The chirp's bands ``(lo, hi)`` [Hz]: neighbouring ``edges`` intervals joined until each holds
+    ``min_periods`` excitation periods of steady samples (counted at the band's centre).
+
+    A slow sweep keeps one band per interval.  A fast sweep (10 s over 1-7 Hz: 0.6 Hz/s) spends
+    less than 4 periods in a 0.5-Hz interval below about 5 Hz; its intervals are joined into
+    wider bands instead of dropped, so the bands cover the whole range the sweep resolves.  The
+    lowest interval, cut by the settling after the start, is dropped as before when the sweep
+    is slow enough that a whole interval would hold the periods (its few steady samples are the
+    sweep's first); an interval with no steady sample ends a band (no band spans a gap); a short
+    top piece joins the band below it.
+    """
+    fsteady = f[steady]
+    if not fsteady.size:
+        return []
+    counts = np.histogram(fsteady, bins=edges)[0]
+    out: list[tuple[float, float]] = []
+    start, cnt = None, 0
+    joinable = False  # whether the last band closed right below the current interval
+    first = int(np.flatnonzero(counts)[0]) if counts.any() else -1
+    for i, c in enumerate(counts):
+        lo, hi = float(edges[i]), float(edges[i + 1])
+        if c == 0:
+            start, cnt, joinable = None, 0, False
+            continue
+        if i == first and c * 0.5 * (lo + hi) / fs < min_periods:
+            inside = fsteady[(fsteady >= lo) & (fsteady < hi)]
+            span = float(inside.max() - inside.min()) if inside.size > 1 else 0.0
+            if span > 0 and c * (hi - lo) / span * 0.5 * (lo + hi) / fs >= min_periods:
+                continue  # a slow sweep's settling cut: the next interval starts the bands
+        if start is None:
+            start, cnt = lo, 0
+        cnt += int(c)
+        if cnt * 0.5 * (start + hi) / fs >= min_periods:
+            out.append((start, hi))
+            start, cnt, joinable = None, 0, True
+    if start is not None and out and joinable:
+        out[-1] = (out[-1][0], float(edges[int(np.flatnonzero(counts)[-1]) + 1]))  # the short top piece
+    return out
+
+
 def _span_bands(log: "SweepLog", ref: FloatArray, t: FloatArray, fs: float, a: int, b: int, test: int, band0: int,
                 opts: dict[str, Any], *, fixed: bool, inst: InstantaneousFrequency | None = None) -> tuple | None:
     """Bands of one test: the instantaneous frequency of ``ref[a:b]`` (``inst`` when known) and its
@@ -585,12 +627,9 @@ def _span_bands(log: "SweepLog", ref: FloatArray, t: FloatArray, fs: float, a: i
                                    "check the unit of the time column (t [s]) and the sample rate",
                                    channel=opts["ref_name"])
         edges = np.arange(lo0, fv.max() + bw, bw)
-        for lo, hi in zip(edges[:-1], edges[1:]):
+        for lo, hi in _resolved_bands(f, steady, edges, fs, opts["min_band_periods"]):
             msk = steady & (f >= lo) & (f < hi)
             cnt = int(msk.sum())
-            fc = 0.5 * (lo + hi)
-            if cnt * fc / fs < opts["min_band_periods"]:
-                continue
             k = band0 + len(rows)
             band_index[msk] = k
             wv = np.flatnonzero(msk)

@@ -155,6 +155,7 @@ class _Peaks:
 
     peaks: tuple[IntegratedPeak, ...]
     miss: PeakSearch | None
+    durations_s: Mapping[str, float] = field(default_factory=dict)  # each log's length by name
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -294,7 +295,7 @@ def _peaks(logs: list[SweepLog], data: list[LogData], insts: list[InstantaneousF
     found = [find_peak(lg, d.f_exc_hz, d.command_steps, inst) for lg, d, inst in zip(logs, data, insts)]
     peaks = tuple(f.peak for f in found if f.peak is not None)
     miss = next((f for f in found if f.why is not None), None) if not peaks else None
-    return _Peaks(peaks=peaks, miss=miss)
+    return _Peaks(peaks=peaks, miss=miss, durations_s={lg.name: lg.duration_s for lg in logs})
 
 
 def _modal(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], found: _Peaks, geo: Geometry) -> _Modal:
@@ -302,7 +303,7 @@ def _modal(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], found: _Peaks,
     of the continuity fit against the pressure peak."""
     mv = mech_vector(mech, geo)
     column = oil_column(mech, mv, hyd, found.peaks, found.miss)
-    cross = cross_check(column, hyd, mv)
+    cross = cross_check(column, hyd, mv, found.durations_s)
     modes = Modes(mechanical=sorted_modes(mechanical_modes(mech, mv)), integrated=column.integrated)
     return _Modal(modes=modes, column=column, cross=cross,
                   notes=list(column.notes) + ([cross.note] if cross.note is not None else []))

@@ -336,10 +336,26 @@ def ringing_column_hz(mv: MechVector, peak: IntegratedPeak) -> tuple[float, floa
     return f_t, math.hypot(std, widened * f_t / peak.freq_hz)
 
 
-def cross_check(column: OilColumn, hyd: Mapping[str, SideHydraulics], mv: MechVector) -> CrossCheck:
+#: a pressure peak fewer dB above its surroundings is weak: it may be a noise or forced line, not
+#: the oil column (the column's own peak stands 30-37 dB out on simulated 10-60 s plant sweeps)
+PEAK_WEAK_DB = 15.0
+#: the shortest log whose pressure peak is read as the oil column's when it disagrees with the
+#: continuity fit [s] (simulated 1-7 Hz plant sweeps: every 30-s and 60-s log agreed, a 10-s one
+#: did not)
+PEAK_LOG_MIN_S = 30.0
+
+
+def cross_check(column: OilColumn, hyd: Mapping[str, SideHydraulics], mv: MechVector,
+                durations_s: Mapping[str, float] | None = None) -> CrossCheck:
     """The 1st integrated (heave) mode from the continuity fit against the pressure peak (a
     free ringing as its undamped column frequency: its damped frequency is lowered by the
-    valve's leak by more than its small error)."""
+    valve's leak by more than its small error).
+
+    ``durations_s``: each log's length [s] by name.  A disagreement on a log shorter than
+    :data:`PEAK_LOG_MIN_S`, or with a peak weaker than :data:`PEAK_WEAK_DB`, says the log cannot
+    support the peak (and the length that would do); only a clear peak on a long log points at
+    the rig file's chamber volume.
+    """
     peak = column.peak
     if peak is None:
         return CrossCheck()
@@ -356,6 +372,24 @@ def cross_check(column: OilColumn, hyd: Mapping[str, SideHydraulics], mv: MechVe
     z = (peak.freq_hz - f_c) / math.hypot(peak.freq_std_hz, s_c) if (peak.freq_std_hz or s_c) else 0.0
     note = None
     if abs(z) >= 3:
-        note = (f"the 1st integrated mode from the continuity fit ({f_c:.2f} Hz) and the pressure peak "
-                f"({peak.freq_hz:.2f} Hz) disagree (z = {z:.1f}); check chamber_volume_m3 in the rig file")
+        note = _disagreement(f_c, peak, z, (durations_s or {}).get(peak.log))
     return replace(base, continuity_hz=f_c, continuity_std_hz=s_c, z=z, note=note)
+
+
+def _disagreement(f_c: float, peak: IntegratedPeak, z: float, duration_s: float | None) -> str:
+    """The note when the continuity fit and the pressure peak disagree: what the log cannot
+    support (too short, a weak peak), else the rig file's chamber volume."""
+    head = (f"the 1st integrated mode from the continuity fit ({f_c:.2f} Hz) and the pressure peak "
+            f"({peak.freq_hz:.2f} Hz in {peak.log}) disagree (z = {z:.1f})")
+    short = duration_s is not None and duration_s < PEAK_LOG_MIN_S
+    weak = math.isfinite(peak.prominence_db) and peak.prominence_db < PEAK_WEAK_DB
+    if short or weak:
+        why = []
+        if short:
+            why.append(f"the log is {duration_s:.0f} s long, too short for a pressure peak")
+        if weak:
+            why.append(f"the peak stands only {peak.prominence_db:.0f} dB above its surroundings "
+                       f"(the oil column's stands {PEAK_WEAK_DB:.0f} dB or more)")
+        return (head + ": " + ", and ".join(why) + "; the continuity fit (logged flows) stands, the rig file is "
+                f"not in question; a sweep of {PEAK_LOG_MIN_S:.0f} s or longer gives a peak that can confirm it")
+    return head + "; check chamber_volume_m3 in the rig file ([cylinder] or [cylinder.left] / [cylinder.right])"

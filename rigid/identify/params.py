@@ -24,8 +24,9 @@ __all__ = ["ParameterEstimate", "parameter_table", "physical_friction", "Checked
            "SPRING_SIDE_NAMES"]
 
 VISCOUS_REASON = ("not separable from the spring-pack damping: both are forces proportional to velocity, so the "
-                  "equation of motion sees only their sum (damping_heave_Ns_per_m); give the spring damping "
-                  "under [known] to split them")
+                  "equation of motion sees only their sum, reported as damping_heave_Ns_per_m; no log and no "
+                  "[known] value splits them (giving damping_heave_Ns_per_m under [known] fixes the sum, not "
+                  "the split)")
 NO_FLOWS = ("no flow channels (q_*) in the log: leakage needs the entrance flows; log them, or use the "
             "leakage tracking of rigid.estimate on a log that has them")
 

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from rigid.exceptions import ParameterError
 from rigid.model.params import Cylinder, Friction, Oscillator1DoF, Oscillator2DoF, Servo, SpringPack
 
-__all__ = ["PRESETS", "get_preset", "list_presets"]
+__all__ = ["PRESETS", "PRESET_NOTES", "get_preset", "list_presets", "preset_note"]
 
 #: paper Table 2
 PAPER_MASS_KG = 10.0
@@ -142,6 +142,25 @@ PRESETS: dict[str, Callable[[], Oscillator1DoF | Oscillator2DoF]] = {
     "paper-2dof": paper_2dof,
     "plant": plant,
 }
+
+
+_DIDACTIC = ("the paper's didactic {what}: {mass:g} kg on a piston of 1 m radius whose cylinder length is exaggerated to "
+             "5e4 m to bring the oil-column modes down to tens of Hz; no rig is built like this, and "
+             "`rigid analyze` of its log is not meant to give physical numbers (its thresholds, plausibility "
+             "limits and verdict are for mold oscillators); use --preset plant for a log to analyse")
+
+#: what a preset is for, where it is not a physical rig (``rigid simulate`` prints it); ``plant``
+#: is the one physical preset: a slab-caster mold oscillator whose logs ``rigid analyze`` is for
+PRESET_NOTES: dict[str, str] = {
+    "paper-1dof": _DIDACTIC.format(what="1-DoF example (section 4.1)", mass=PAPER_MASS_KG),
+    "paper-1dof-spring": _DIDACTIC.format(what="1-DoF example with a spring (section 4.1)", mass=PAPER_MASS_KG),
+    "paper-2dof": _DIDACTIC.format(what="2-DoF example (section 4.2)", mass=PAPER_MASS_KG),
+}
+
+
+def preset_note(name: str) -> str | None:
+    """What the preset ``name`` is for when it is not a physical rig (:data:`PRESET_NOTES`), else None."""
+    return PRESET_NOTES.get(name)
 
 
 def list_presets() -> list[tuple[str, str]]:

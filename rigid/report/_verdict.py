@@ -5,9 +5,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+from rigid.diagnose.window import window_text
 from rigid.report._names import label_of
 
-__all__ = ["verdict", "verdict_items", "status_of", "flag_counts", "FIT_POOR"]
+__all__ = ["verdict", "verdict_items", "status_of", "flag_counts", "inconclusive", "fits_by_log", "FIT_POOR"]
 
 #: NRMSE above which a channel is "not well explained by the model"
 FIT_POOR = 0.10
@@ -16,14 +17,43 @@ _RANK = {"info": 0, "warning": 1, "danger": 2}
 
 def status_of(report: Mapping[str, Any]) -> str:
     """``"data_problem"``, ``"danger"``, ``"warning"`` or ``"healthy"``: a data problem first, else
-    the worst band severity (and health drift)."""
+    the worst band severity (and health drift).  An analysis that is not conclusive
+    (:func:`inconclusive`) is at least ``"warning"``: never healthy."""
     if report.get("status") == "data_problem":
         return "data_problem"
     worst = max((_RANK.get(b.get("severity"), 0) for b in report.get("bands") or []), default=0)
     h = report.get("health") or {}
     if worst < 1 and any(c.get("significant") for c in (h.get("changes") or {}).values()):
         worst = 1
+    if worst < 1 and inconclusive(report):
+        worst = 1
     return ("healthy", "warning", "danger")[worst]
+
+
+#: the inertias a report may hold: a negative value is not physical
+_INERTIAS = ("mass_kg", "inertia_kgm2")
+
+
+def inconclusive(report: Mapping[str, Any]) -> str | None:
+    """Why the analysis cannot call the rig healthy, or None: it determined no natural frequency
+    at all, or an inertia (mass, pitch inertia) came out negative.  Flags only say what the
+    bands show; with no mode, or with a model whose inertia is not physical, nothing says the
+    machine is sound."""
+    params = report.get("parameters") or {}
+    negative = [(n, params[n]) for n in _INERTIAS if (params.get(n) or {}).get("value") is not None
+                and params[n]["value"] < 0]
+    if negative:
+        n, p = negative[0]
+        std = p.get("std")
+        return (f"the identified {label_of(n)} is negative ({p['value']:.3g}"
+                + (f" ± {std:.2g}" if std is not None else "") + f" {p.get('unit', '')}): the model does not "
+                "describe this log and its numbers cannot be trusted")
+    modes = report.get("modes") or {}
+    every = [m for fam in ("mechanical", "integrated") for m in modes.get(fam) or []]
+    if every and all(m.get("freq_hz") is None for m in every):
+        return ("no natural frequency was determined from this log (see what was not determined, below): the "
+                "flags cover only what the bands show, not the machine")
+    return None
 
 
 def _where(b: Mapping[str, Any], report: Mapping[str, Any]) -> str:
@@ -84,7 +114,7 @@ def flag_counts(report: Mapping[str, Any]) -> dict[str, int]:
 def _merged_bands(report: Mapping[str, Any]) -> list[dict[str, Any]]:
     """Warning/danger bands, one item per (severity, kind, metric, side, range), with the logs that raised it."""
     groups = _flag_groups(report, ("warning", "danger"))
-    items = []
+    items: list[dict[str, Any]] = []
     for (sev, *_), bs in groups.items():
         worst = max(bs, key=lambda b: abs((b.get("metric") or {}).get("value") or 0.0))
         text, action = _advice(worst, report)
@@ -93,6 +123,16 @@ def _merged_bands(report: Mapping[str, Any]) -> list[dict[str, Any]]:
                       "order": (-_RANK[sev], min(b["f_lo_hz"] for b in bs))})
     items.sort(key=lambda it: it.pop("order"))
     return items
+
+
+def fits_by_log(report: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
+    """``{log name: {channel: {"nrmse", ...}}}``: every log of a joint run (``fit_by_log``), else
+    the one log's ``fit`` under its name."""
+    by_log = report.get("fit_by_log") or {}
+    if len(by_log) > 1:
+        return {str(k): v or {} for k, v in by_log.items()}
+    fit = report.get("fit") or {}
+    return {str((report.get("source") or {}).get("path", "")): fit} if fit else {}
 
 
 def _undetermined(report: Mapping[str, Any]) -> str | None:
@@ -134,12 +174,17 @@ def verdict_items(report: Mapping[str, Any]) -> list[dict[str, Any]]:
     """Everything the verdict says, ranked: data problems, danger and warning flags (merged over
     logs), drifts since the baseline, a refused baseline, poorly fitted channels, what was not
     determined.  Each item is ``{"severity", "text", "action", "logs"}``; ``severity`` is one of
-    ``"data_problem"``, ``"danger"``, ``"warning"``, ``"drift"``, ``"baseline"``, ``"note"``."""
+    ``"data_problem"``, ``"danger"``, ``"warning"``, ``"inconclusive"`` (:func:`inconclusive`),
+    ``"drift"``, ``"baseline"``, ``"note"``."""
     from rigid.report.problems import problem_line
 
     if report.get("status") == "data_problem":
         return _problem_items(report.get("data_problems") or [], problem_line)
     items = _merged_bands(report)
+    why = inconclusive(report)
+    if why:
+        items.append({"severity": "inconclusive", "text": "Not conclusive: " + why,
+                      "action": "do not read this as healthy; analyse a log that determines the modes", "logs": []})
     h = report.get("health") or {}
     if h.get("refused"):
         items.append({"severity": "baseline", "text": f"Not compared with the baseline {h['baseline']}: {h['refused']}",
@@ -149,12 +194,15 @@ def verdict_items(report: Mapping[str, Any]) -> list[dict[str, Any]]:
         drifts = [{"words": f, "action": ""} for f in h.get("flags") or []]
     items += [{"severity": "drift", "text": d["words"], "action": d.get("action", ""),
                "logs": []} for d in drifts]
-    poor = [(ch, e["nrmse"]) for ch, e in (report.get("fit") or {}).items()
-            if e.get("nrmse") is not None and e["nrmse"] > FIT_POOR]
+    by_log = fits_by_log(report)
+    poor = {lg: [(ch, e["nrmse"]) for ch, e in fit.items() if e.get("nrmse") is not None and e["nrmse"] > FIT_POOR]
+            for lg, fit in by_log.items()}
+    poor = {lg: chans for lg, chans in poor.items() if chans}
     if poor:
-        items.append({"severity": "note", "text": "The model does not explain " + ", ".join(
-            f"{ch} (NRMSE {v:.2f})" for ch, v in poor) + " well", "action": "read the parameters with care",
-            "logs": []})
+        named = len(by_log) > 1  # a joint run: say which log each channel belongs to
+        items.append({"severity": "note", "text": "The model does not explain " + "; ".join(
+            (f"{lg}: " if named else "") + ", ".join(f"{ch} (NRMSE {v:.2f})" for ch, v in chans)
+            for lg, chans in poor.items()) + " well", "action": "read the parameters with care", "logs": []})
     und = _undetermined(report)
     if und:
         items.append({"severity": "note", "text": und, "action": "", "logs": []})
@@ -196,13 +244,16 @@ def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
         if caveat:  # healthy within what was measured: not on what the log could not show
             headline = headline.rstrip(".") + f"; the operating window is incomplete ({caveat})."
     elif status == "warning":
-        parts = [x for x in (f"{n_warn} warning(s){swept}" if n_warn else "", drift) if x]
+        parts = [x for x in (f"{n_warn} warning(s){swept}" if n_warn else "", drift,
+                             "the analysis is not conclusive" if inconclusive(report) else "") if x]
         headline = "Look at: " + " and ".join(parts)
     else:
         headline = f"Action needed: {n_danger} danger flag(s){swept}" + (f", {n_warn} warning(s)" if n_warn else "") \
             + (f" and {drift}" if drift else "")
     w = report.get("operating_window_hz")
-    window = (f"Recommended operating window: {w[0]:.1f}–{w[1]:.1f} Hz" if w
-              else "No recommended operating window") + (f" ({caveat})" if caveat else "")
+    why_none = str(report.get("operating_window_reason") or "")
+    window = (f"Recommended operating window: {window_text(w)}" if w
+              else "No recommended operating window" + (f": {why_none}" if why_none else "")) \
+        + (f" ({caveat})" if caveat else "")
     return {"status": status, "headline": headline, "points": points, "items": items, "window": window,
             "window_reason": str(report.get("operating_window_reason", "")), "flag_counts": counts}

@@ -13,7 +13,7 @@ from typing import Any
 
 from rigid.report._format import value_std_text
 from rigid.report._names import label_of, mode_names
-from rigid.report._verdict import _point, verdict
+from rigid.report._verdict import _point, fits_by_log, verdict
 
 __all__ = ["summary_text", "KEY_PARAMETERS", "terminal_width"]
 
@@ -80,10 +80,15 @@ def _parameter_lines(report: Mapping[str, Any], verbose: bool) -> list[str]:
 
 def _tail_lines(report: Mapping[str, Any], v: Mapping[str, Any], verbose: bool, width: int) -> list[str]:
     lines = [f"  {v['window']}"]
-    fit = [(ch, e.get("nrmse")) for ch, e in (report.get("fit") or {}).items()]
-    if fit:
+    by_log = fits_by_log(report)
+    parts = []
+    for lg, fit_of in by_log.items():  # every log of a joint run, each named
+        fit = [(ch, e.get("nrmse")) for ch, e in fit_of.items()]
         worst = max((x for x in fit if x[1] is not None), key=lambda x: x[1], default=None)
-        lines.append(f"  fit: {len(fit)} channels" + (f", worst NRMSE {worst[1]:.3f} ({worst[0]})" if worst else ""))
+        parts.append((f"{lg}: " if len(by_log) > 1 else "") + f"{len(fit)} channels"
+                     + (f", worst NRMSE {worst[1]:.3f} ({worst[0]})" if worst else ""))
+    if parts:
+        lines += _wrap("fit: " + "; ".join(parts), width, "  ", "    ")
     h = report.get("health")
     if h and not h.get("refused"):
         sig = sum(bool(c.get("significant")) for c in (h.get("changes") or {}).values())

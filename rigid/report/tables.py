@@ -135,8 +135,10 @@ def write_xlsx(report: Mapping[str, Any], path: str | Path) -> Path:
 
 
 def write_figures(report: Mapping[str, Any], log: "SweepLog", diagnosis: "Diagnosis | None", folder: str | Path,
-                  *, fmt: str = "png") -> tuple[list[Path], dict[str, str]]:
-    """The HTML report's figures as files ``<folder>/<id>.<fmt>`` (``fmt``: ``"png"`` or ``"svg"``).
+                  *, fmt: str = "png", prefix: str = "") -> tuple[list[Path], dict[str, str]]:
+    """The HTML report's figures of ``log`` as files ``<folder>/<prefix><id>.<fmt>`` (``fmt``:
+    ``"png"`` or ``"svg"``; ``prefix``: e.g. the log's stem and a dash, so that the figures of
+    every log of a joint run can share a folder).
 
     Returns
     -------
@@ -166,7 +168,7 @@ def write_figures(report: Mapping[str, Any], log: "SweepLog", diagnosis: "Diagno
             buf = io.BytesIO()
             chart.savefig(buf, format="png", metadata={"Software": None})
             data = buf.getvalue()
-        p = folder / f"{fid.removeprefix('fig-')}.{fmt}"
+        p = folder / f"{prefix}{fid.removeprefix('fig-')}.{fmt}"
         write_bytes_atomic(p, data)
         written.append(p)
     return written, skipped

@@ -101,8 +101,7 @@ def render_whatif_html(res, rows, varied: str | None, *, path: Path, current: fl
                                                             if source.get(k) == "stand-in" else "") + "</li>"
                                  for k, v in res.changes.items()) + "</ul>" if res.changes else "<p>None.</p>")
              + "</section>",
-             f"<p>Operating window {_e(res.window_before)} &rarr; <b>{_e(res.window_after)}</b> Hz: "
-             f"{_e(res.reason_after)}.</p>", _modes_table(res)]
+             "<p>" + "<br>".join(_e(line.strip()) for line in res.window_lines()) + "</p>", _modes_table(res)]
     if rows:
         parts += [f"<section id='vary-section'><h2>Varying {_e(varied)}</h2>", _vary_table(rows, varied or ""),
                   _figure(rows, varied, current), "</section>"]
