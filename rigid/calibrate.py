@@ -622,12 +622,12 @@ class WhatIf:
         marked = {m.words: m.stand_in for d in (self.detail_before, self.detail_after) if d is not None
                   for m in d.stand_in_edges}
         for words, rests in marked.items():
-            lines.append(f"  * the edge rests on the {words}, a stand-in (rests on {rests}): not a measured number")
+            lines.append(f"  * STAND-IN edge: it rests on the {words}, which rests on {rests}; not a measured number")
         if marked and self.measured_after is not None:
             mb, ma = self.measured_before, self.measured_after
-            lines.append(f"  without the stand-in modes (what rigid analyze of the calibrating logs gives): "
-                         f"{mb.text() if mb is not None else '?'} -> {ma.text()}"
-                         + (f" ({ma.caveat})" if ma.caveat else f" ({ma.reason})"))
+            lines.append(f"  without the STAND-IN modes (the window stops at the region of the measured modes, as "
+                         f"rigid analyze of the calibrating logs gives it): {mb.text() if mb is not None else '?'} -> "
+                         f"{ma.text()}")
         return lines
 
 

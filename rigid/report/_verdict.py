@@ -251,9 +251,7 @@ def verdict(report: Mapping[str, Any]) -> dict[str, Any]:
         headline = f"Action needed: {n_danger} danger flag(s){swept}" + (f", {n_warn} warning(s)" if n_warn else "") \
             + (f" and {drift}" if drift else "")
     w = report.get("operating_window_hz")
-    why_none = str(report.get("operating_window_reason") or "")
     window = (f"Recommended operating window: {window_text(w)}" if w
-              else "No recommended operating window" + (f": {why_none}" if why_none else "")) \
-        + (f" ({caveat})" if caveat else "")
+              else "No recommended operating window") + (f" ({caveat})" if caveat else "")
     return {"status": status, "headline": headline, "points": points, "items": items, "window": window,
             "window_reason": str(report.get("operating_window_reason", "")), "flag_counts": counts}

@@ -78,8 +78,16 @@ def _parameter_lines(report: Mapping[str, Any], verbose: bool) -> list[str]:
     return lines
 
 
+def _window_line(report: Mapping[str, Any], v: Mapping[str, Any]) -> str:
+    """The verdict's window; without a window, why there is none."""
+    why = str(report.get("operating_window_reason") or "")
+    if report.get("operating_window_hz") or not why:
+        return f"  {v['window']}"
+    return f"  No recommended operating window: {why}" + str(v["window"]).removeprefix("No recommended operating window")
+
+
 def _tail_lines(report: Mapping[str, Any], v: Mapping[str, Any], verbose: bool, width: int) -> list[str]:
-    lines = [f"  {v['window']}"]
+    lines = [_window_line(report, v)]
     by_log = fits_by_log(report)
     parts = []
     for lg, fit_of in by_log.items():  # every log of a joint run, each named
@@ -147,7 +155,7 @@ def summary_text(report: Mapping[str, Any], *, width: int | None = None, quiet: 
         lines.append("  flags: " + ", ".join(f"{c} {s}" for s, c in v["flag_counts"].items()))
     for i, p in enumerate(points, 1):
         lines += _wrap(p, width, f"    {i}. ", "       ")
-    lines += [f"  {v['window']}"] if quiet else _tail_lines(report, v, verbose, width)
+    lines += [_window_line(report, v)] if quiet else _tail_lines(report, v, verbose, width)
     return "\n".join(_fit_width(lines, width))
 
 
