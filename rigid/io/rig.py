@@ -92,6 +92,9 @@ def _check_known(known: Mapping[str, float], dof: int) -> None:
         sign = names[k]
         if (sign == "+" and not v > 0) or (sign == "0+" and not v >= 0):
             raise RigFileError(_HERE, f"[known] {k} = {v!r} must be {'positive' if sign == '+' else '>= 0'}")
+        why = _implausible(k, v)
+        if why:
+            raise RigFileError(_HERE, f"[known] {why}; check the value and its unit")
 
 
 def _finite(value: int | float) -> bool:
@@ -100,6 +103,28 @@ def _finite(value: int | float) -> bool:
         return math.isfinite(float(value))
     except OverflowError:
         return False
+
+
+#: the plausible magnitude of a non-zero rig value, by the unit its name ends in: far wider than any
+#: mold oscillator, but it keeps values at the edge of the float range (1e308, a denormal 5e-324)
+#: out of the arithmetic, where they would overflow or vanish into NaN
+_MAGNITUDE: tuple[tuple[str, float, float], ...] = (
+    ("_per_m", 1e-6, 1e15), ("_per_rad", 1e-6, 1e15),  # stiffness, damping (before "_m")
+    ("_kgm2", 1e-6, 1e12), ("_m2", 1e-10, 1e2), ("_m3", 1e-12, 1e2), ("_m", 1e-6, 1e3), ("_kg", 1e-3, 1e9),
+    ("_N", 1e-6, 1e9),
+)
+
+
+def _implausible(key: str, value: float) -> str:
+    """Why a rig value's magnitude is implausible for its quantity ("" when it is not)."""
+    if value == 0:
+        return ""
+    for suffix, lo, hi in _MAGNITUDE:
+        if key.endswith(suffix):
+            if not lo <= abs(value) <= hi:
+                return f"{key} = {_short(value)} is an implausible magnitude (allowed: {lo:g} to {hi:g})"
+            return ""
+    return ""
 
 
 def _short(value: object) -> str:
@@ -116,6 +141,9 @@ def _positive(key: str, value: object, *, allow_none: bool = True, allow_zero: b
     if not ok:
         what = "a finite number >= 0" if allow_zero else "a positive finite number"
         raise RigFileError(_HERE, f"{key} = {_short(value)} must be {what}")
+    why = _implausible(key, float(value)) if value is not None else ""  # type: ignore[arg-type]
+    if why:
+        raise RigFileError(_HERE, f"{why}; check the value and its unit")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
