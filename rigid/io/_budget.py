@@ -16,15 +16,21 @@ CSV            file size / length of the first rows x columns read
                exceeded; a file that decompresses more than 50:1 over its first 8 MB (a
                "gzip bomb") is counted first, in constant memory, and fails at once
 Parquet        row count of the footer x columns read
-MCAP           uncompressed bytes of the chunks (summary), else the file size
-TDMS           channel lengths of the segment index x channels read
-MDF4           record counts of the channel groups x channels read (block headers only:
-               :func:`rigid.io._mdf.read_mdf` checks them before it reads a sample)
+MCAP           uncompressed bytes of every chunk: the larger of what the summary and the chunk
+               records declare (and a compressed frame's own content size), the largest chunk
+               held while its messages are decoded; without chunks the file size
+TDMS           channel lengths of the segment index, summed over every group
+MDF4           record counts of the channel groups x channels read, and the original (declared
+               decompressed) size of every data block, a deflate block's included (block
+               headers only: :func:`rigid.io._mdf.read_mdf` checks them before it reads a sample)
 =============  ===================================================================
 
 The budget is :envvar:`RIGID_MEMORY_LIMIT` when set (bytes, or with a unit: ``8G``, ``512MB``;
-``0``, ``none`` or ``off`` turns the check off), else half of the memory available now
-(``MemAvailable`` of ``/proc/meminfo``, capped by a cgroup limit; without either: no check).
+``0``, ``none`` or ``off`` turns the check off), else half of the memory available now: the
+least of ``MemAvailable`` (``/proc/meminfo``), what the cgroup memory limit leaves
+(``memory.max`` - ``memory.current`` less its page cache) and what the address-space limit
+leaves (``ulimit -v``, RLIMIT_AS, less the process's virtual size now); without any of them: no
+check.  A file within the budget so does not fail at such a cap as "damaged".
 """
 
 from __future__ import annotations
@@ -64,25 +70,86 @@ def _parse_limit(text: str) -> float | None:
     return float(m.group(1)) * _UNITS[m.group(2)]
 
 
-def _available_bytes() -> float | None:
-    avail: float | None = None
+def _meminfo_available() -> float | None:
     try:
         with open("/proc/meminfo", encoding="ascii") as f:
             for line in f:
                 if line.startswith("MemAvailable:"):
-                    avail = float(line.split()[1]) * 1024
-                    break
+                    return float(line.split()[1]) * 1024
     except OSError:
         return None
-    for cg in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
-        try:
-            with open(cg, encoding="ascii") as f:
-                raw = f.read().strip()
-        except OSError:
-            continue
-        if raw.isdigit() and int(raw) < (1 << 60):
-            avail = min(avail, float(raw)) if avail is not None else float(raw)
-    return avail
+    return None
+
+
+def _read_number(path: str) -> float | None:
+    """A number of bytes from a cgroup file; None when absent, unreadable or ``max``."""
+    try:
+        with open(path, encoding="ascii") as f:
+            raw = f.read().strip()
+    except OSError:
+        return None
+    return float(raw) if raw.isdigit() and int(raw) < (1 << 60) else None
+
+
+#: (limit, usage, statistics, the page-cache entry of the statistics) of the cgroup memory
+#: controller: v2, then v1
+_CGROUP_FILES = (("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current", "/sys/fs/cgroup/memory.stat", "file"),
+                 ("/sys/fs/cgroup/memory/memory.limit_in_bytes", "/sys/fs/cgroup/memory/memory.usage_in_bytes",
+                  "/sys/fs/cgroup/memory/memory.stat", "total_cache"))
+
+
+def _stat_entry(path: str, key: str) -> float:
+    try:
+        with open(path, encoding="ascii") as f:
+            for line in f:
+                name, _, value = line.partition(" ")
+                if name == key and value.strip().isdigit():
+                    return float(value)
+    except OSError:
+        pass
+    return 0.0
+
+
+def _cgroup_room() -> float | None:
+    """What the cgroup memory limit leaves: the limit - the usage that is not page cache (the
+    kernel reclaims that); None without a limit."""
+    for limit_file, usage_file, stat_file, cache_key in _CGROUP_FILES:
+        limit = _read_number(limit_file)
+        if limit is not None:
+            usage = max((_read_number(usage_file) or 0.0) - _stat_entry(stat_file, cache_key), 0.0)
+            return max(limit - usage, 0.0)
+    return None
+
+
+def _address_space_room() -> float | None:
+    """What the address-space limit (``ulimit -v``, RLIMIT_AS) leaves this process: the soft
+    limit - the virtual size now (None without a limit)."""
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    except (ImportError, OSError, ValueError):  # not on this platform
+        return None
+    if soft == resource.RLIM_INFINITY or soft < 0:
+        return None
+    size = 0.0
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmSize:"):
+                    size = float(line.split()[1]) * 1024
+                    break
+    except OSError:
+        pass
+    return max(float(soft) - size, 0.0)
+
+
+def _available_bytes() -> float | None:
+    """The memory an analysis can get now: the smallest of MemAvailable, the room the cgroup
+    memory limit leaves and the room the address-space limit (``ulimit -v``) leaves; None when
+    none of them is known."""
+    found = [x for x in (_meminfo_available(), _cgroup_room(), _address_space_room()) if x is not None]
+    return min(found) if found else None
 
 
 def memory_limit_bytes() -> float | None:
@@ -317,8 +384,9 @@ def _csv_rows(path: str) -> tuple[float, str]:
     return size / per_row, f"{_gb(size)} of text"
 
 
-def _declared(fmt: str, path: str, select, limit: float, opened=None) -> tuple[float, str] | None:  # noqa: ANN001 - ``select`` as load_sweep takes it; ``opened``: a pyarrow ParquetFile (lazy import)
-    """(values to read, where the count came from), or None when the file declares nothing cheap;
+def _declared(fmt: str, path: str, select, limit: float, opened=None) -> tuple[float, str] | tuple[float, str, float] | None:  # noqa: ANN001 - ``select`` as load_sweep takes it; ``opened``: a pyarrow ParquetFile (lazy import)
+    """(values to read, where the count came from[, bytes held besides the values]), or None when
+    the file declares nothing cheap;
     ``opened``: the Parquet file already opened (its footer is not read again)."""
     if fmt == "csv":
         n_cols = _csv_columns(path, select)
@@ -334,27 +402,42 @@ def _declared(fmt: str, path: str, select, limit: float, opened=None) -> tuple[f
         n_cols = max(sum(1 for n in names if select is None or select(n)), 1)
         return float(meta.num_rows) * n_cols, f"Parquet footer: {meta.num_rows} rows x {n_cols} columns"
     if fmt == "mcap":
-        from mcap.reader import make_reader
-
-        with open(path, "rb") as f:
-            summary = make_reader(f).get_summary()
-        if summary is None or not summary.chunk_indexes:
-            return None
-        text = float(sum(c.uncompressed_size for c in summary.chunk_indexes))
-        from rigid.io._mcap import BINARY_ENCODING
-
-        if any(c.message_encoding.lower() == BINARY_ENCODING for c in summary.channels.values()):
-            return text / 8.0, f"MCAP summary: {_gb(text)} of messages"  # binary float64 blocks
-        return text / 20.0, f"MCAP summary: {_gb(text)} of messages"  # a JSON number: ~20 characters
+        return _mcap_declared(path)
     if fmt == "tdms":
         import nptdms
 
-        with nptdms.TdmsFile.open(path) as f:
-            groups = f.groups()
-            chans = [c for c in groups[0].channels()] if groups else []
+        with nptdms.TdmsFile.open(path) as f:  # every group: a small first one hides no other
+            chans = [c for g in f.groups() for c in g.channels()]
             n = float(sum(len(c) for c in chans))
         return n, f"TDMS index: {n:.3g} values in {len(chans)} channels"
     return None
+
+
+def _mcap_declared(path: str) -> tuple[float, str, float] | None:
+    """(values, where the count came from, bytes held besides them) of an MCAP log: the larger
+    of the chunk sizes the summary and the chunk records declare (a lying summary does not hide
+    a chunk), the largest chunk held decompressed while its messages are decoded."""
+    from mcap.reader import make_reader
+
+    from rigid.io._mcap import BINARY_ENCODING, declared_chunks
+
+    summary = None
+    with open(path, "rb") as f:
+        try:
+            summary = make_reader(f).get_summary()
+        except Exception:  # noqa: BLE001 - a damaged summary: the chunk records still declare their sizes
+            summary = None
+    indexed = [float(c.uncompressed_size) for c in summary.chunk_indexes] if summary is not None else []
+    walked = declared_chunks(path)
+    total = max(sum(indexed), walked[0] if walked else 0.0)
+    largest = max(max(indexed, default=0.0), walked[1] if walked else 0.0)
+    if total <= 0:
+        return None
+    binary = summary is not None and any(c.message_encoding.lower() == BINARY_ENCODING
+                                         for c in summary.channels.values())
+    per_value = 8.0 if binary else 20.0  # binary float64 blocks; a JSON number: ~20 characters
+    n = walked[2] if walked else len(indexed)
+    return total / per_value, f"MCAP summary and chunk records: {_gb(total)} of messages in {n} chunk" + ("s" if n != 1 else ""), largest
 
 
 def check_log_budget(fmt: str, path: str, select=None, *, opened=None) -> None:  # noqa: ANN001 - ``select`` as load_sweep takes it; ``opened``: a pyarrow ParquetFile (lazy import)
@@ -380,4 +463,5 @@ def check_log_budget(fmt: str, path: str, select=None, *, opened=None) -> None: 
     except Exception:  # noqa: BLE001 - a damaged header: the reader reports it in its own words
         return
     if found is not None:
-        check_budget(path, found[0], what=found[1], limit=limit)  # the same limit as the early stop
+        extra = found[2] if len(found) > 2 else 0.0  # type: ignore[misc]
+        check_budget(path, found[0], what=found[1], limit=limit, extra_bytes=extra)  # the same limit as the early stop

@@ -44,7 +44,7 @@ from rigid.exceptions import SweepFormatError
 from rigid.io._table import RawTable, Selector
 from rigid.units import split_unit
 
-__all__ = ["read_mcap", "write_mcap", "TOPIC", "BINARY_ENCODING", "ENCODINGS"]
+__all__ = ["read_mcap", "write_mcap", "TOPIC", "BINARY_ENCODING", "ENCODINGS", "declared_chunks"]
 
 TOPIC = "/sweep"
 #: the message encoding of binary blocks (little-endian float64, field after field)
@@ -74,6 +74,67 @@ def _mcap_errors() -> tuple[type[Exception], ...]:
     except ImportError:  # pragma: no cover
         pass
     return tuple(errs)
+
+
+_MAGIC = b"\x89MCAP0\r\n"
+_OP_FOOTER, _OP_CHUNK, _OP_DATA_END = 0x02, 0x06, 0x0F
+#: records walked before an unchunked file is left to the file-size bound
+_WALK_LIMIT = 100_000
+
+
+def _frame_content_size(compression: str, head: bytes) -> int:
+    """The decompressed size a zstd or LZ4 frame header declares (0 when it declares none)."""
+    try:
+        if compression == "zstd":
+            import zstandard
+
+            n = zstandard.frame_content_size(head)
+            return n if n > 0 else 0
+        if compression == "lz4":
+            import lz4.frame
+
+            return int(lz4.frame.get_frame_info(head).get("content_size") or 0)
+    except Exception:  # noqa: BLE001 - a damaged frame header: the reader reports it
+        return 0
+    return 0
+
+
+def declared_chunks(path: str) -> tuple[float, float, int] | None:
+    """``(total, largest, count)`` of the decompressed sizes the chunk records of an MCAP file
+    declare, read from the record headers alone (no chunk is decompressed): each chunk's
+    ``uncompressed_size``, or the larger size its zstd/LZ4 frame header declares.  None when the
+    file is not MCAP or has no chunk among its first records (its messages are in the file
+    itself: the file size bounds them)."""
+    total = largest = 0.0
+    count = walked = 0
+    with open(path, "rb") as f:
+        if f.read(len(_MAGIC)) != _MAGIC:
+            return None
+        size = os.fstat(f.fileno()).st_size
+        pos = len(_MAGIC)
+        while pos + 9 <= size and walked < (_WALK_LIMIT if not count else 1 << 62):
+            head = f.read(9)
+            if len(head) < 9:
+                break
+            op, length = struct.unpack("<BQ", head)
+            walked += 1
+            if op in (_OP_FOOTER, _OP_DATA_END):
+                break
+            if op == _OP_CHUNK:
+                body = f.read(min(length, 36 + 255 + 8 + 32))
+                if len(body) < 36:
+                    break
+                usize = struct.unpack_from("<Q", body, 16)[0]
+                n = struct.unpack_from("<I", body, 28)[0]
+                compression = body[32 : 32 + n].decode("ascii", "replace") if n < 256 else ""
+                frame = body[32 + n + 8 :] if n < 256 else b""
+                declared = float(max(usize, _frame_content_size(compression, frame)))
+                total += declared
+                largest = max(largest, declared)
+                count += 1
+            pos += 9 + length
+            f.seek(pos)
+    return (total, largest, count) if count else None
 
 
 def _to_array(values: object) -> np.ndarray:

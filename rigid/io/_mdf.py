@@ -4,8 +4,8 @@ Layout written: one channel group; the master channel holds ``t`` in seconds; ev
 channel is a float64 signal with its unit in the channel's unit field; the rig description is an
 embedded attachment named ``rig.toml``.  Reading takes every non-master channel (only the
 selected ones are loaded); channels of several groups must share the same time stamps.  Before
-a sample is read, the record counts the channel groups declare are checked against the memory
-budget (:mod:`rigid.io._budget`).
+a sample is read, the record counts the channel groups declare, and the decompressed sizes their
+data blocks declare, are checked against the memory budget (:mod:`rigid.io._budget`).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from types import ModuleType
 import numpy as np
 
 from rigid.exceptions import DataQualityError, OptionalDependencyError, SweepFormatError
+from rigid.io._budget import _gb
 from rigid.io._table import RawTable, Selector
 from rigid.units import split_unit, unit_factor
 
@@ -88,20 +89,33 @@ def read_mdf(path: str, select: Selector | None = None) -> RawTable:
 
 
 def _check_declared_size(path: str, mdf: object, select: Selector | None) -> None:
-    """The memory budget against the record counts of the channel groups x the channels to be
-    read (block headers only: nothing is read yet); DataQualityError when beyond it."""
+    """The memory budget against what the block headers declare (nothing is read yet): per
+    channel group, the larger of its record count and the records its data blocks hold once
+    decompressed (a deflate block's declared original size), x the channels to be read, and the
+    largest data block held decompressed; DataQualityError when beyond it."""
     from rigid.io._budget import check_budget
 
     n_values = 0.0
-    n_rows = 0
+    n_rows = 0.0
     n_ch = 0
+    block_bytes = largest = 0.0
     for group in getattr(mdf, "groups", []):
-        rows = int(getattr(group.channel_group, "cycles_nr", 0) or 0)
+        cg = group.channel_group
+        rows = float(int(getattr(cg, "cycles_nr", 0) or 0))
+        record = int(getattr(cg, "samples_byte_nr", 0) or 0) + int(getattr(cg, "invalidation_bytes_nr", 0) or 0)
+        sizes = [float(getattr(b, "original_size", 0) or 0) for b in getattr(group, "data_blocks", None) or []]
+        if sizes and record > 0:
+            rows = max(rows, sum(sizes) / record)
+        block_bytes += sum(sizes)
+        largest = max([largest, *sizes])
         names = [split_unit(str(getattr(c, "name", "")))[0] for c in getattr(group, "channels", [])]
         kept = sum(1 for n in names if select is None or select(n) or n in ("t", "time"))
-        n_values += float(rows) * kept
+        n_values += rows * kept
         n_rows, n_ch = max(n_rows, rows), n_ch + kept
-    check_budget(path, n_values, what=f"MDF4 channel groups: {n_rows:.3g} records x {n_ch} channels")
+    what = f"MDF4 channel groups: {n_rows:.3g} records x {n_ch} channels"
+    if block_bytes:
+        what += f", data blocks of {_gb(block_bytes)} decompressed"
+    check_budget(path, n_values, what=what, extra_bytes=largest)
 
 
 def write_mdf(path: str, columns: dict[str, np.ndarray], units: dict[str, str | None], rig_text: str | None) -> None:

@@ -1,52 +1,85 @@
 """Keep the decoding libraries quiet: a damaged file is one line from rigid, not their log lines.
 
-asammdf and npTDMS log ERROR/WARNING lines for damaged files, and asammdf's ``MDF4.__del__``
-raises on a half-built object (Python then prints "Exception ignored in ..." with a traceback).
-While a log is decoded, their loggers are raised to CRITICAL and such "unraisable" exceptions
-from the libraries' finalizers are dropped; the damage itself is reported by the reader as a
-:class:`~rigid.exceptions.SweepFormatError`.
+asammdf and npTDMS log ERROR/WARNING lines for damaged files (npTDMS through loggers of its own,
+each with its own level and console handler, created when a module is first imported - possibly
+inside the block), issue Python warnings, and asammdf's ``MDF4.__del__`` raises on a half-built
+object (Python then prints "Exception ignored in ..." with a traceback).  While a log is
+decoded, logging below CRITICAL is off, the libraries' warnings are caught, what they print on
+``sys.stdout``/``sys.stderr`` is swallowed, and such "unraisable" exceptions from their
+finalizers are dropped; the damage itself is reported by the reader as a
+:class:`~rigid.exceptions.SweepFormatError`.  What the libraries warned or printed is kept
+(first lines, cut) in the list the context manager yields, for a caller that wants it among a
+log's notes.
 """
 
 from __future__ import annotations
 
 import contextlib
 import gc
+import io
 import logging
 import sys
+import warnings
 from collections.abc import Iterator
+from typing import Any
 
-__all__ = ["quiet_decoders"]
+__all__ = ["quiet_decoders", "LIBRARIES"]
 
-_LOGGERS = ("asammdf", "nptdms", "mcap", "canmatrix")
+#: the decoding libraries (top-level module names) whose output is silenced
+LIBRARIES = ("asammdf", "nptdms", "mcap", "canmatrix")
+#: what is kept of the libraries' messages: this many, each cut to this many characters
+_KEEP, _WIDTH = 20, 200
+
+
+def _from_library(module_or_file: str) -> bool:
+    text = module_or_file.replace("\\", "/")
+    return any(text.split(".")[0] == lib or f"/{lib}/" in text for lib in LIBRARIES)
 
 
 @contextlib.contextmanager
-def quiet_decoders(*, collect: bool = True) -> Iterator[None]:
-    """Silence the decoders' loggers and finalizer errors while the block runs.
+def quiet_decoders(*, collect: bool = True) -> Iterator[list[str]]:
+    """Silence the decoders' logging, warnings, prints and finalizer errors while the block runs.
 
     ``collect``: run the garbage collector at the end, so that half-built asammdf/npTDMS objects
     are finalized under the hook (a full collection is not free in a process holding pandas and
     pyarrow, so the formats without such finalizers - CSV, Parquet, MCAP - pass False).
+
+    Yields a list that holds, once the block is left without an error, what the libraries
+    warned or printed (at most 20 first lines, 200 characters each).
     """
-    names = [n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in _LOGGERS]
-    loggers = [logging.getLogger(name) for name in dict.fromkeys([*_LOGGERS, *names])]
-    levels = [lg.level for lg in loggers]
-    for lg in loggers:
-        lg.setLevel(logging.CRITICAL)
+    said: list[str] = []
+    disabled = logging.root.manager.disable
+    logging.disable(logging.CRITICAL - 1)  # every logger, also those created inside the block
     hook = sys.unraisablehook
 
-    def drop_library_finalizers(info) -> None:  # noqa: ANN001 - sys.unraisablehook's argument
-        module = str(getattr(info.object, "__module__", "") or "").split(".")[0]
-        if module in ("asammdf", "nptdms"):
+    def drop_library_finalizers(info: Any) -> None:
+        module = str(getattr(info.object, "__module__", "") or "")
+        if _from_library(module):
             return
         hook(info)
 
     sys.unraisablehook = drop_library_finalizers
+    out, err = sys.stdout, sys.stderr
+    sink = io.StringIO()
     try:
-        yield
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            sys.stdout = sys.stderr = sink  # what a library prints (1 MB dumps of a damaged block)
+            try:
+                yield said
+            finally:
+                sys.stdout, sys.stderr = out, err
+        for w in caught:  # the libraries' warnings kept; any other warning goes on as usual
+            if _from_library(w.filename) or _from_library(getattr(w.category, "__module__", "")):
+                if len(said) < _KEEP:
+                    said.append(f"{w.category.__name__}: {str(w.message).strip()[:_WIDTH]}")
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
+        printed = sink.getvalue().strip()
+        if printed and len(said) < _KEEP:
+            said.append(f"printed: {printed.splitlines()[0][:_WIDTH]}")
     finally:
         if collect:
             gc.collect()  # finalize half-built reader objects now, under the hook
         sys.unraisablehook = hook
-        for lg, level in zip(loggers, levels):
-            lg.setLevel(level)
+        logging.disable(disabled)

@@ -50,3 +50,30 @@ def test_hostile_binary_logs_are_one_quiet_error(tmp_path, capfd, suffix, module
         assert err == "" or all("DataQualityWarning" in ln or ln.startswith("  ") for ln in err.splitlines()), \
             f"{what}: the decoder printed {err[:300]!r}"
     assert loaded < 0.8 * len(_variants(good.read_bytes(), seed=7))  # most variants were really damaged
+
+
+def test_library_log_lines_stay_off_the_terminal(tmp_path):
+    """npTDMS creates its module loggers (own level, own console handler) when first imported,
+    inside the quiet block: a TDMS whose channels declare more values than it holds makes it log
+    a WARNING; nothing of it reaches stdout or stderr, the error is rigid's one line."""
+    pytest.importorskip("nptdms")
+    import struct
+
+    from rigid.io import SweepLog, save_sweep
+    from tests.hostile.conftest import run_cli
+
+    t = np.arange(2000) / 1000.0
+    p = tmp_path / "short.tdms"
+    save_sweep(SweepLog(data=pd.DataFrame({"t": t, "z": 1e-3 * np.sin(7 * t), "p_a": 5e6 + t, "p_b": 5e6 - t})), p)
+    b = bytearray(p.read_bytes())
+    pat = struct.pack("<IIIQ", 20, 10, 1, 2000)  # raw data index: length, float64, dimension, count
+    i, k = b.find(pat), 0
+    while i >= 0:
+        struct.pack_into("<Q", b, i + 12, 3 * 10**8)
+        i, k = b.find(pat, i + 1), k + 1
+    assert k == 4
+    p.write_bytes(bytes(b))
+    r = run_cli("analyze", str(p), "--json", str(tmp_path / "r.json"))
+    assert r.returncode == 1, r.stderr
+    assert "nptdms" not in r.stderr and "WARNING" not in r.stderr and r.stdout == ""
+    assert r.stderr.count("\n") == 1 and str(p) in r.stderr
