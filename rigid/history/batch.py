@@ -347,13 +347,14 @@ def _consume(history: History, todo: Sequence[tuple[str, str]], kw: dict, summar
         return touched
     run, close = _executor(workers, dask)
     bar = _progress(len(todo), show)
-    retried = len(summary.retry)
+    retried, skipped = len(summary.retry), summary.skipped
     try:
         for outcome in run(todo, kw):
             if outcome.transient:
                 summary.retry.append((outcome.path, outcome.error))
+            elif not history.record(outcome, force=force):  # the same content recorded already (the
+                summary.skipped += 1                           # file changed into it since it was listed)
             else:
-                history.record(outcome, force=force)
                 if outcome.rig:
                     touched.add(rig_name(outcome.rig))
                 if outcome.status == "ok":
@@ -369,7 +370,7 @@ def _consume(history: History, todo: Sequence[tuple[str, str]], kw: dict, summar
                 on_outcome(outcome)
     except KeyboardInterrupt as e:
         summary.interrupted = True
-        summary.not_run = len(todo) + retried - summary.analysed - summary.failed
+        summary.not_run = len(todo) + retried - summary.analysed - summary.failed - (summary.skipped - skipped)
         summary.seconds = time.perf_counter() - t0
         e.summary = summary  # type: ignore[attr-defined]
         raise
@@ -426,7 +427,7 @@ def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, work
     history = open_history(db)
     try:
         todo = _plan(history, files, force, summary)
-        due = len(todo) + len(summary.retry)
+        due = len(todo) + len(summary.retry) + summary.skipped  # the skipped counted below again
         summary.before = fleet_status(history)
         workers = (os.cpu_count() or 1) if workers is None else int(workers)
         workers = min(workers, len(todo)) if not dask else workers
@@ -442,6 +443,6 @@ def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, work
                                                        STATUS_RANK.get(summary.before.get(r, "healthy"), 0)))
     finally:
         history.close()
-    summary.not_run = due - summary.analysed - summary.failed
+    summary.not_run = due - summary.analysed - summary.failed - summary.skipped
     summary.seconds = time.perf_counter() - t0
     return summary

@@ -134,16 +134,71 @@ def _write_reports(res: Any, reports_dir: str, rig: str, path: str, sha: str, ht
     return str(json_out), html_out
 
 
+def _fingerprint(path: str) -> tuple[int, int, int, int]:
+    """What changes when a file is rewritten: (size, modification time, inode, change time)."""
+    st = os.stat(path)
+    return st.st_size, st.st_mtime_ns, st.st_ino, st.st_ctime_ns
+
+
+#: reads of a log that changes while it is read, before it is left to the next batch
+READ_TRIES = 3
+#: seconds between two reads of a log that changed while it was read
+_SETTLE_S = 0.5
+
+
+def _hash_or_empty(path: str) -> str:
+    try:
+        return sha256_of(path)
+    except OSError:
+        return ""
+
+
+class _Changed(_Transient):
+    """The log (or its rig file) changed while it was read: what was read has no hash."""
+
+
+def _load_stable(path: str, planned: str, ident: dict[str, str]) -> Any:
+    """The log, read while neither it nor its rig file changed: size, times and content hash
+    taken before and after the read agree (else read again, up to :data:`READ_TRIES` times,
+    then :class:`_Changed`); ``ident`` gets the ``sha256`` and ``rig_sha256`` of what was read
+    (also when the read fails).  A load error of a file that changed while it was read is read
+    again too (the error may be the half-written file's)."""
+    from rigid.io import load_sweep
+
+    for attempt in range(READ_TRIES):
+        if attempt:
+            time.sleep(_SETTLE_S)
+        before = _fingerprint(path)
+        ident["sha256"] = sha = planned if attempt == 0 and planned else sha256_of(path)
+        ident["rig_sha256"] = rig_sha = rig_sha256_of(path)
+        try:
+            log = load_sweep(path)
+        except RigidError:
+            if _fingerprint(path) != before or sha256_of(path) != sha:
+                continue  # the error may be the change's: read again
+            raise
+        read = log.source.sha256 or sha256_of(path)  # the hash of the bytes the loader read
+        if _fingerprint(path) == before and read == sha and rig_sha256_of(path) == rig_sha:
+            return log
+    raise _Changed(f"the file changed while it was read, {READ_TRIES} times (still being written?); "
+                   "it is analysed by the next batch")
+
+
 def analyse_log(path: str, sha256: str = "", *, reports_dir: str | None = None, html: bool = True,
                 fit: bool = False) -> LogOutcome:
     """Load and analyse one log; never raises for a bad log.
+
+    The log is read while it does not change: size, times and content hash before and after
+    the read must agree (the hash recorded is the hash of the bytes analysed); a log that keeps
+    changing is a transient failure (the next batch tries it), never stored under a hash it does
+    not have.
 
     Parameters
     ----------
     path : str
         The log file; its rig file is ``<log stem>.rig.toml`` beside it (or embedded).
     sha256 : str, optional
-        The file's hash if already known (else computed).
+        The file's hash when it was listed (checked again; computed when not given).
     reports_dir : str, optional
         Write ``<rig>/<stem>.<hash8>.report.json`` (and ``.html``) under this folder.
     html : bool
@@ -155,22 +210,18 @@ def analyse_log(path: str, sha256: str = "", *, reports_dir: str | None = None, 
     -------
     LogOutcome
     """
-    from rigid.io import format_of, load_sweep
+    from rigid.io import format_of
     from rigid.io._start_time import start_time_of
     from rigid.pipeline import analyze
 
     t0 = time.perf_counter()
-    fmt, sha, rig_sha = "", sha256, ""
+    fmt, ident = "", {"sha256": sha256, "rig_sha256": ""}
     try:
         fmt = format_of(path)
-        sha = sha or sha256_of(path)
-        rig_sha = rig_sha256_of(path)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # validation notes reach the report; nothing on stderr
-            log = load_sweep(path)
-            if log.source.sha256 and log.source.sha256 != sha:
-                raise _Transient("the file changed while it was read (still being written?); "
-                                 "it is analysed by the next batch")
+            log = _load_stable(path, sha256, ident)
+            sha, rig_sha = ident["sha256"], ident["rig_sha256"]
             rig = log.rig.name if log.rig is not None else ""
             if not rig:
                 raise RigidError(f"{path}: the rig file gives no [rig] name; add name = \"...\" under [rig] "
@@ -186,15 +237,16 @@ def analyse_log(path: str, sha256: str = "", *, reports_dir: str | None = None, 
         raise
     except (_Transient, OSError, MemoryError) as e:  # not the log's fault: not recorded, tried again
         err = _one_line(e) if not isinstance(e, MemoryError) else "out of memory analysing it"
-        return LogOutcome(path=path, sha256=sha, format=fmt or "unknown", status="error", error=err,
-                          seconds=time.perf_counter() - t0, rig_sha256=rig_sha, transient=True)
+        return LogOutcome(path=path, sha256=ident["sha256"], format=fmt or "unknown", status="error", error=err,
+                          seconds=time.perf_counter() - t0, rig_sha256=ident["rig_sha256"], transient=True)
     except Exception as e:  # noqa: BLE001 - one bad log never stops the batch
         err = _one_line(e) if isinstance(e, RigidError) else f"internal error ({type(e).__name__}: {_one_line(e)})"
         rig, limits = _rig_hint(path)
         start, start_from = start_time_of(path, fmt) if fmt else ("", "")
-        return LogOutcome(path=path, sha256=sha, format=fmt or "unknown", rig=rig, limits=limits,
-                          start_time=start, start_time_from=start_from, status="error", error=err,
-                          seconds=time.perf_counter() - t0, rig_sha256=rig_sha)
+        # the hashes of the bytes that failed (the file may have changed since it was listed)
+        return LogOutcome(path=path, sha256=ident["sha256"] or _hash_or_empty(path), format=fmt or "unknown", rig=rig,
+                          limits=limits, start_time=start, start_time_from=start_from, status="error", error=err,
+                          seconds=time.perf_counter() - t0, rig_sha256=ident["rig_sha256"])
 
 
 #: where a worker process says which log it starts (set by :func:`worker_init`)
