@@ -372,8 +372,19 @@ def check_limits(limits: Mapping[str, Any], names: Sequence[str], file: str) -> 
 
 
 # -- one series ------------------------------------------------------------------------------
+#: the dates a forecast is told within (a crossing later than the last one: "9999-12-31")
+_FIRST_DAY, _LAST_DAY = _dt.date(1, 1, 2), _dt.date(9999, 12, 30)
+
+
 def _iso_date(epoch_s: float) -> str:
-    return _dt.datetime.fromtimestamp(epoch_s, tz=_dt.timezone.utc).date().isoformat()
+    """The UTC date of ``epoch_s``, held to the years 1-9999 (a forecast crossing in year 30000,
+    or a far-future start time, is not an error)."""
+    if not math.isfinite(epoch_s):
+        return (_LAST_DAY if epoch_s > 0 else _FIRST_DAY).isoformat()
+    try:
+        return _dt.datetime.fromtimestamp(epoch_s, tz=_dt.timezone.utc).date().isoformat()
+    except (OverflowError, OSError, ValueError):
+        return (_LAST_DAY if epoch_s > 0 else _FIRST_DAY).isoformat()
 
 
 @dataclass(slots=True)
