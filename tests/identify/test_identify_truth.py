@@ -163,6 +163,24 @@ def test_one_dof_force_channel_without_pressures() -> None:
     assert idn.parameters["leakage_internal_m5_per_Ns"].value is None
 
 
+def test_one_dof_force_channel_flows_without_piston_area_refused() -> None:
+    """A load cell makes the piston area unneeded for the equation of motion, not for the
+    continuity fit: with flows and chamber volumes but no area, a one-line refusal."""
+    from rigid.exceptions import IdentificationError
+    from rigid.io import Source, SweepLog, rig_from_dict
+    from rigid.model import simulate
+
+    from _identify_truth import rig_dict
+
+    osc = plant_1dof()
+    res = simulate(osc, EXC, mode="heave", rate_hz=1000.0, seed=43, flows=True, force=True)
+    rig = rig_dict(osc)
+    rig["cylinder"] = {"chamber_volume_m3": rig["cylinder"]["chamber_volume_m3"]}
+    log = SweepLog(data=res.table, rig=rig_from_dict(rig), source=Source(path="no_area.csv"))
+    with pytest.raises(IdentificationError, match=r"no_area\.csv: the rig file gives no piston area"):
+        identify(log)
+
+
 def test_known_mass_is_held() -> None:
     osc = plant_1dof()
     log = make_log(osc, EXC, noise=SensorNoise(), seed=44, known={"mass_kg": osc.mass_kg})
