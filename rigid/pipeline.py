@@ -308,13 +308,14 @@ def _report(loaded: Sequence[SweepLog], found: _Found, ths: Sequence[tuple[Thres
     # implausible physics is judged on the identified values (a negative mass is a data problem,
     # not only a null), the modes as reported (a mode above the rate is already null)
     problems = result_problems(loaded, found.raw_parameters, report["modes"])
-    # a problem of one value (a stiffness negative beyond its error, a bulk modulus no oil has):
-    # that value and what is computed from it are null with the reason, the others stay
-    withhold_values(report, [p for p in problems if not log_wide(p)])
     # logs of a joint run that disagree beyond their errors (another date): blended values describe neither
-    problems = [p for p in problems if log_wide(p)] + joint_problems(found.joint.get("joint"))
-    if problems:  # implausible physics of the whole log: the numbers are withheld, the problem is the verdict
-        withhold_results(report, problems)
+    wide = [p for p in problems if log_wide(p)] + joint_problems(found.joint.get("joint"))
+    if not wide:
+        # a problem of one value (a stiffness negative beyond its error, a bulk modulus no oil has):
+        # that value and what is computed from it are null with the reason, the others stay
+        withhold_values(report, problems)
+    else:  # a problem of the whole log: the numbers are withheld, every problem found is the verdict
+        withhold_results(report, wide + [p for p in problems if not log_wide(p)])
         if base is not None:
             report["health"] = refused_health(base, str(baseline), "this report has a data problem; nothing compared")
     return report

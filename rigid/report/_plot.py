@@ -84,7 +84,7 @@ def style(ax: Axes, *, xlabel: str | None = None, ylabel: str | None = None, tit
         ax.set_ylabel(plain(ylabel), fontsize=fontsize, parse_math=False)
     if title:
         ax.set_title(plain(title), loc="left", fontsize=fontsize + 1, parse_math=False, y=1.0, pad=fontsize / 2.4)
-    if legend and ax.get_legend() is None:
+    if legend and ax.get_legend() is None and ax.get_legend_handles_labels()[0]:  # nothing labelled: no legend
         ax.legend()
 
 

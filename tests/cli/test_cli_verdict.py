@@ -151,11 +151,19 @@ def test_chambers_swapped_is_a_data_problem_negative_mass_and_leakage(logs, tmp_
 
 
 def test_sample_rate_far_too_low_is_a_data_problem(tmp_path):
+    # 12 Hz cannot resolve a 1-7 Hz sweep (fewer than 2.5 samples per cycle of its top): refused
     p = tmp_path / "slow.csv.gz"
-    assert main(["simulate", "--preset", "plant", "--duration", "12", "--rate", "20", "-o", str(p)]) == 0
+    assert main(["simulate", "--preset", "plant", "--duration", "12", "--rate", "12", "-o", str(p)]) == 0
     r = _run("analyze", p, "--json", tmp_path / "r.json")
     assert r.returncode == 1 and r.stdout.startswith("Data problem:") and "sample rate" in " ".join(r.stdout.split())
     assert json.loads((tmp_path / "r.json").read_text())["data_problems"][0]["kind"] == "sampling"
+    # 20 Hz resolves the sweep: analysed, and what it cannot determine is said, never "Healthy"
+    p = tmp_path / "low.csv.gz"
+    assert main(["simulate", "--preset", "plant", "--duration", "12", "--rate", "20", "-o", str(p)]) == 0
+    r = _run("analyze", p, "--json", tmp_path / "r2.json")
+    rep = json.loads((tmp_path / "r2.json").read_text())
+    assert r.returncode == 0 and rep["status"] == "ok" and not r.stdout.startswith("Healthy")
+    assert "not conclusive" in " ".join(r.stdout.split())
 
 
 def test_paper_1dof_with_noise_is_analysed_without_internal_error(tmp_path):
