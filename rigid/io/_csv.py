@@ -1,4 +1,4 @@
-"""CSV and gzip-compressed CSV logs (parsed by pyarrow's multithreaded CSV reader as the text is read
+"""CSV and gzip-compressed CSV logs (parsed by pyarrow's CSV reader as the text is read
 and hashed; pandas as the fallback that names a bad cell).
 
 Precision: floats are written by Arrow's shortest round-trip formatting (the same digits as
@@ -330,7 +330,7 @@ BLOCK_SIZE = 1 << 20
 
 
 def _parse(lay: _Layout, include: list[str], time_header: str | None, stream: _Reader) -> pa.Table | None:
-    """pyarrow's multithreaded parse of the selected columns of the data rows (float64 given,
+    """pyarrow's parse of the selected columns of the data rows (float64 given,
     not inferred, except for a date-time time column); None when a cell or a row does not fit
     (the caller falls back to the tolerant reader).  Quoted line breaks are looked for only
     when the lines sniffed hold a quote (else a block may end inside a quoted cell: refused,
@@ -339,7 +339,9 @@ def _parse(lay: _Layout, include: list[str], time_header: str | None, stream: _R
     try:
         return pacsv.read_csv(
             stream,
-            read_options=pacsv.ReadOptions(column_names=lay.headers, block_size=BLOCK_SIZE, use_threads=True),
+            # one thread: pyarrow's threaded reader pulling from a Python stream failed now and then
+            # under load ("a chunk failed converting for an unknown reason")
+            read_options=pacsv.ReadOptions(column_names=lay.headers, block_size=BLOCK_SIZE, use_threads=False),
             parse_options=pacsv.ParseOptions(delimiter=lay.delim, newlines_in_values=lay.quoted),
             convert_options=pacsv.ConvertOptions(include_columns=include, column_types=types,
                                                  decimal_point=lay.decimal),
