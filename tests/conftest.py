@@ -24,9 +24,15 @@ _SPLIT = {
 }
 _LONGEST_FIRST = (  # measured with --durations (under load, so only the order counts)
     "tests/history/test_fleet.py",
+    "tests/history/test_soak.py",
     "tests/hardening/test_hard_large.py",
     "tests/faults/test_fault_injection.py",
+    "tests/history/test_trend_assessment.py",
+    "tests/cli/test_cli_joint.py",
+    "tests/faults/test_named_faults.py",
     "tests/test_joint.py",
+    "tests/history/test_robust.py",
+    "tests/cli/test_cli_advice.py",
     "tests/hardening/test_hard_fuzz.py",
     "tests/independent/test_acceptance.py",
     "tests/test_calibrate.py",
