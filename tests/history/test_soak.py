@@ -192,7 +192,12 @@ def test_soak_batch_under_faults(bases, tmp_path, reports_disk, soak_db):
             faults["added"] += 1
         if not at(60):
             return
-        pids = _workers()
+        pids: list[int] = []
+        for _ in range(100):            # a pool being started again has no workers for a moment
+            pids = _workers()
+            if pids or stop.is_set():
+                break
+            time.sleep(0.1)
         if pids:
             os.kill(pids[0], signal.SIGKILL)
             faults["worker killed"] += 1
