@@ -4,7 +4,8 @@ logs of one rig state are analysed jointly.
 The same rig a year apart (left internal leakage x3, left Coulomb friction x1.6) analysed as one
 run would blend two states into numbers that describe neither: ``rigid analyze`` exits 1 with a
 data problem naming the disagreement (each log's value ± std, name and start time, "analyse them
-separately") and withholds every value; ``rigid calibrate`` exits 1 and writes no model.  A heave
+separately") and withholds every value; ``rigid calibrate`` exits 1 and writes no model.  Softer
+spring packs shift the mechanical heave mode: named too.  A heave
 and a pitch sweep of one rig state, and two heave sweeps of different strokes, are one state:
 exit 0, no data problem (two noise seeds each).  Logs from rigid's simulator and from the
 independent one (tests/independent/sim.py, which shares no code with rigid's model).
@@ -51,12 +52,18 @@ def logs(tmp_path_factory) -> Path:
     worn = replace(plant, cylinder_left=replace(plant.cylinder_left, leakage_internal_m5_per_Ns=3 * plant
                                                 .cylinder_left.leakage_internal_m5_per_Ns),
                    friction_left=replace(plant.friction_left, coulomb_N=1.6 * plant.friction_left.coulomb_N))
+    soft = replace(plant, spring_left=replace(plant.spring_left, stiffness_N_per_m=0.85 * plant.spring_left
+                                              .stiffness_N_per_m),
+                   spring_right=replace(plant.spring_right, stiffness_N_per_m=0.85 * plant.spring_right
+                                        .stiffness_N_per_m))
     write_params(plant, d / "plant.toml")
     write_params(worn, d / "worn.toml")
+    write_params(soft, d / "soft.toml")
     for name, model, seed, stroke, exc, when in (
             ("r_y1", "plant", 1, "4mm", "heave", LAST_YEAR), ("r_y2", "worn", 2, "4mm", "heave", THIS_YEAR),
             ("r_pitch", "plant", 3, "4mm", "pitch", LAST_YEAR), ("r_heave8", "plant", 4, "8mm", "heave", LAST_YEAR),
-            ("r_heave_b", "plant", 5, "4mm", "heave", LAST_YEAR), ("r_pitch_b", "plant", 6, "4mm", "pitch", LAST_YEAR)):
+            ("r_heave_b", "plant", 5, "4mm", "heave", LAST_YEAR), ("r_pitch_b", "plant", 6, "4mm", "pitch", LAST_YEAR),
+            ("r_soft", "soft", 7, "4mm", "heave", THIS_YEAR)):
         r = _rigid("simulate", "--params", d / f"{model}.toml", "--stroke", stroke, "--duration", "20", "--rate",
                    "500", "--noise", "--seed", seed, "--excitation", exc, "--start-time", when,
                    "-o", d / f"{name}.csv.gz", cwd=d)
@@ -110,6 +117,18 @@ def test_a_year_apart_is_a_data_problem_naming_the_disagreement(logs, sim):
     assert lines[0].startswith("Data problem:") and "Coulomb friction left" in words
     assert "analyse them separately" in words and "withheld" in words
     assert not any(ln.lstrip().startswith(("mass", "mechanical heave", "verdict:")) for ln in lines)
+
+
+def test_a_shifted_mode_is_named(logs):
+    """Softer spring packs (x0.85, another rig state): the heave stiffness and the mechanical heave
+    mode (-8 %, beyond the 2 % of a mode frequency) disagree."""
+    r, rep = _analyze(logs, "r_y1", "r_soft")
+    assert r.returncode == 1, r.stdout + r.stderr
+    named = {p["disagreement"] for p in rep["data_problems"]}
+    assert {"stiffness_heave_N_per_m", "mechanical_heave_hz"} <= named
+    mode = next(p for p in rep["data_problems"] if p["disagreement"] == "mechanical_heave_hz")
+    assert "mechanical heave mode" in mode["message"] and " Hz" in mode["message"]
+    assert not named & {LEAK, FRIC}
 
 
 @pytest.mark.parametrize("sim", ["r", "i"])
