@@ -135,22 +135,24 @@ def _white_floor_vars(xs: list[FloatArray], rate_hz: float) -> list[float]:
     return [float(v) * 0.5 * rate_hz for v in np.median(p[:, band], axis=1)]
 
 
+def _required(log: SweepLog, value: float | None, side: str, what: str, key: str) -> float:
+    """``value`` (a rig-file quantity of ``side``); refuses a rig file without it."""
+    if value is None:
+        raise IdentificationError(f"{log.source.path}: the rig file gives no {what} ({side} cylinder); add "
+                                  f"{key} under [cylinder]")
+    return value
+
+
 def _piston_area(log: SweepLog, geo: Geometry, side: str) -> float:
-    """The piston area of ``side`` [m^2]; refuses a rig file without it."""
-    area = geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2
-    if area is None:
-        raise IdentificationError(f"{log.source.path}: the rig file gives no piston area ({side} cylinder); add "
-                                  "piston_area_m2 (or bore_m and rod_m) under [cylinder]")
-    return area
+    """The piston area of ``side`` [m^2]."""
+    return _required(log, geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2, side,
+                     "piston area", "piston_area_m2 (or bore_m and rod_m)")
 
 
 def _chamber_volume(log: SweepLog, geo: Geometry, side: str) -> float:
-    """The chamber volume of ``side`` [m^3]; refuses a rig file without it."""
-    v0 = geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3
-    if v0 is None:
-        raise IdentificationError(f"{log.source.path}: the rig file gives no chamber volume ({side} cylinder); add "
-                                  "chamber_volume_m3 under [cylinder]")
-    return v0
+    """The chamber volume of ``side`` [m^3]."""
+    return _required(log, geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3, side,
+                     "chamber volume", "chamber_volume_m3")
 
 
 def _volume_rate(log: SweepLog, geo: Geometry, side: str, chamber: str, zname: str, pname: str
