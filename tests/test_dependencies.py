@@ -15,8 +15,9 @@ PYPROJECT = ROOT.parent / "pyproject.toml"
 LOWEST = ROOT.parent / ".ci" / "lowest.txt"
 #: import name -> distribution name where they differ
 DIST = {"control": "control", "pyarrow": "pyarrow", "mcap": "mcap", "jsonschema": "jsonschema", "tomli_w": "tomli-w"}
-#: optional at run time: imported lazily with a clear error (extras) or a fallback
-OPTIONAL = {"asammdf", "nptdms", "orjson", "zstandard", "openpyxl", "distributed", "dask"}
+#: optional at run time: imported lazily with a clear error (extras) or a fallback (zstandard and
+#: lz4 come with mcap, for its chunk compressions; rigid reads their frame headers when present)
+OPTIONAL = {"asammdf", "nptdms", "orjson", "zstandard", "lz4", "openpyxl", "distributed", "dask"}
 
 
 def _third_party_imports() -> set[str]:

@@ -113,7 +113,8 @@ def _finite(value: int | float) -> bool:
 #: out of the arithmetic, where they would overflow or vanish into NaN
 _MAGNITUDE: tuple[tuple[str, float, float], ...] = (
     ("_per_m", 1e-6, 1e15), ("_per_rad", 1e-6, 1e15),  # stiffness, damping (before "_m")
-    ("_kgm2", 1e-6, 1e12), ("_m2", 1e-10, 1e2), ("_m3", 1e-12, 1e2), ("_m", 1e-6, 1e3), ("_kg", 1e-3, 1e9),
+    # (the paper's didactic 1-DoF example: a 3 m^2 piston on 1.5e5 m^3 of oil)
+    ("_kgm2", 1e-6, 1e12), ("_m2", 1e-12, 1e6), ("_m3", 1e-15, 1e9), ("_m", 1e-9, 1e6), ("_kg", 1e-3, 1e9),
     ("_N", 1e-6, 1e9),
 )
 
