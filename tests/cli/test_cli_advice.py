@@ -14,8 +14,6 @@ import argparse
 import ast
 import json
 import re
-import shutil
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -136,12 +134,8 @@ def _cli(capsys: pytest.CaptureFixture[str], *argv: object) -> tuple[int, str]:
 
 
 @pytest.fixture(scope="module")
-def folder() -> Iterator[Path]:
-    d = Path(tempfile.mkdtemp(prefix="adv"))
-    try:
-        yield d
-    finally:
-        shutil.rmtree(d, ignore_errors=True)
+def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("adv")
 
 
 def _simulate(folder: Path, name: str, *args: str) -> tuple[Path, str]:

@@ -4,11 +4,8 @@ statuses a cron job can alert on, and simulated fleets whose rigs have names and
 
 import json
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -31,12 +28,8 @@ def _one_line(r) -> str:
 
 
 @pytest.fixture(scope="module")
-def work() -> Iterator[Path]:
-    d = Path(tempfile.mkdtemp(prefix="rh"))
-    try:
-        yield d
-    finally:
-        shutil.rmtree(d, ignore_errors=True)
+def work(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("rh")
 
 
 @pytest.fixture(scope="module")
