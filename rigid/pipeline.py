@@ -13,7 +13,7 @@ import time
 import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, cast
 
@@ -23,6 +23,7 @@ from rigid.diagnose.flags import Thresholds, thresholds_from_rig
 from rigid.estimate import WhitenessWarning, analysis_channels, estimate_states
 from rigid.estimate.consistency import find_consistency_faults
 from rigid.estimate.result import StateEstimate
+from rigid.estimate.skew import AcquisitionOffsets, align, estimate_offsets
 from rigid.exceptions import DataQualityError, RigidWarning
 from rigid.identify.identify import Identification, identify
 from rigid.identify.output_error import OutputErrorResult
@@ -34,8 +35,8 @@ from rigid.identify.spectra import InstantaneousFrequency
 from rigid.io import RigDescription, SweepLog, load_sweep
 from rigid.io.faults import MIN_PIECE_S, DataFault, find_signal_faults, masked_spans, repair, sensor_problems, split
 from rigid.joint import check_consistency, refuse_duplicates, rig_record
-from rigid.report.build import (bands_of_logs, build_report, fit_by_log_json, output_error_json, thresholds_json,
-                                withhold_results, withhold_values)
+from rigid.report.build import (acquisition_json, bands_of_logs, build_report, fit_by_log_json, output_error_json,
+                                thresholds_json, withhold_results, withhold_values)
 from rigid.report.health import load_report, refused_health
 from rigid.report.problems import joint_problems, log_problems, log_wide, result_problems
 from rigid.report.summary import summary_text
@@ -85,7 +86,8 @@ class Analysis:
     pieces : tuple of Piece
         What estimation and identification used: each log cut into its clean pieces (itself when
         no span is cut), the longest piece of each log first; each names its log
-        (``log_index`` into ``logs``, ``log_name``).
+        (``log_index`` into ``logs``, ``log_name``).  A channel group whose time offset against
+        the displacements is significant is shifted onto them here (``report["acquisition"]``).
     faults : tuple of DataFault
         The sensor faults found (the report's ``data_faults``).
     """
@@ -172,7 +174,7 @@ def analyze(logs: str | os.PathLike[str] | SweepLog | Sequence[str | os.PathLike
                          generated=generated)
     return Analysis(logs=tuple(fixed), states=found.states, identification=found.identification,
                     diagnoses=found.diagnoses, report=report, timings=timings, output_error=found.output_error,
-                    comparisons=found.comparisons, frfs=frfs, loaded=tuple(loaded), pieces=tuple(pieces),
+                    comparisons=found.comparisons, frfs=frfs, loaded=tuple(loaded), pieces=found.pieces,
                     faults=found.faults)
 
 
@@ -191,6 +193,8 @@ class _Found:
     comparisons: tuple[Comparison, ...]
     diagnoses: tuple[Diagnosis, ...]
     faults: tuple[DataFault, ...]
+    pieces: tuple[Piece, ...]
+    offsets: tuple[AcquisitionOffsets, ...]
 
 
 @contextmanager
@@ -247,6 +251,10 @@ def _run_stages(loaded: Sequence[SweepLog], fixed: Sequence[SweepLog], pieces: S
     say("estimating states (Kalman/RTS)")
     with _stage(timings, "estimate"):
         states = tuple(estimate_states(s, channels=ESTIMATE_CHANNELS(s), whiteness_tol=WHITENESS_TOL) for s in sweeps)
+    say("aligning the channel groups on the displacements")
+    with _stage(timings, "align"):
+        pieces, states, offsets = _aligned(pieces, states)
+    sweeps = [p.sweep for p in pieces]
     say("identifying modes and parameters")
     with _stage(timings, "identify"):
         # the command's instantaneous frequency is needed by the preparation, the pressure-peak
@@ -278,7 +286,27 @@ def _run_stages(loaded: Sequence[SweepLog], fixed: Sequence[SweepLog], pieces: S
                       for i, (lg, (th, _)) in enumerate(zip(fixed, ths)))
     return _Found(states=states, identification=idn, joint=joint, modes=modes_json, parameters=params_json,
                   raw_parameters=raw_params, output_error=oe, fit=fit, comparisons=comparisons, diagnoses=diags,
-                  faults=tuple(all_faults))
+                  faults=tuple(all_faults), pieces=tuple(pieces), offsets=offsets)
+
+
+def _aligned(pieces: Sequence[Piece], states: tuple[StateEstimate, ...]
+             ) -> tuple[list[Piece], tuple[StateEstimate, ...], tuple[AcquisitionOffsets, ...]]:
+    """Each piece's channel groups (pressures or load cell, flows) put on its displacements' time
+    base where their offset is significant (:mod:`rigid.estimate.skew`), the states of a shifted
+    piece estimated again; the offsets found, one per piece."""
+    out_p: list[Piece] = []
+    out_s: list[StateEstimate] = []
+    offsets: list[AcquisitionOffsets] = []
+    for pc, st in zip(pieces, states):
+        off = estimate_offsets(pc.sweep, st)
+        offsets.append(off)
+        if off.any_applied:
+            sweep = align(pc.sweep, off)
+            pc = replace(pc, sweep=sweep)
+            st = estimate_states(sweep, channels=ESTIMATE_CHANNELS(sweep), whiteness_tol=WHITENESS_TOL)
+        out_p.append(pc)
+        out_s.append(st)
+    return out_p, tuple(out_s), tuple(offsets)
 
 
 def _reference_of(index: int, pieces: Sequence[Piece], insts: Sequence[InstantaneousFrequency | None]
@@ -301,7 +329,8 @@ def _report(loaded: Sequence[SweepLog], found: _Found, ths: Sequence[tuple[Thres
                           baseline_path=str(baseline) if baseline else None, warnings=messages, generated=generated,
                           extra={**output_error_json(found.output_error), **found.joint,
                                  **({"rig": rec} if rec is not None else {}),
-                                 **fit_by_log_json(found.comparisons), **thresholds_json(ths[0])},
+                                 **fit_by_log_json(found.comparisons), **thresholds_json(ths[0]),
+                                 **acquisition_json(found.offsets, found.pieces)},
                           data_faults=[f.to_json() for f in found.faults])
     if len(found.diagnoses) > 1:
         report["bands"] = bands_of_logs(found.diagnoses, [lg.name for lg in loaded])

@@ -24,6 +24,7 @@ from rigid.report.health import compare_health, refused_health
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
+    from rigid.estimate.skew import AcquisitionOffsets
     from rigid.diagnose.flags import Thresholds
     from rigid.identify.output_error import OutputErrorResult
     from rigid.identify.response import Comparison
@@ -419,6 +420,19 @@ def thresholds_json(th: tuple[Thresholds, tuple[str, ...]]) -> dict[str, Any]:
 
     values, from_rig = th
     return {"thresholds": {"values": asdict(values), "from_rig_file": sorted(from_rig)}}
+
+
+def acquisition_json(offsets: Sequence[AcquisitionOffsets], pieces: Sequence[Any]) -> dict[str, Any]:
+    """Report extension ``acquisition``: each channel group's time offset against the
+    displacements (:mod:`rigid.estimate.skew`), per analysed piece (``pieces``: the
+    :class:`rigid.identify.response.Piece` each offset was estimated on), and whether it was
+    corrected.  Empty when no offset was estimated."""
+    rows = [{"log": pc.log_name, "piece": pc.label or None, **g.to_json()}
+            for off, pc in zip(offsets, pieces) for g in off.groups]
+    if not rows:
+        return {}
+    return {"acquisition": {"reference": "displacement", "corrected": any(r["applied"] for r in rows),
+                            "offsets": rows}}
 
 
 def bands_of_logs(diagnoses: Sequence[Diagnosis], names: Sequence[str]) -> list[dict[str, Any]]:

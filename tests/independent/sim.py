@@ -56,6 +56,13 @@ one log, e.g. an idle head, a sweep, then a hold).  ``mode="pitch"`` commands th
 in anti-phase.  ``overrides`` replace entries of :data:`PLANT` / :data:`ONE_DOF` (e.g.
 ``bulk_modulus_Pa=1.5e9``, ``coulomb_left_N=0``).
 
+**Acquisition** (each a mapping from a channel group of :data:`ACQ_GROUPS` -- ``displacement``,
+``pressure``, ``flow``, ``force``, ``command`` -- to a value; none by default):
+``delays_s`` samples a group that much late (a second acquisition card; the position loop
+still reads the true position), ``transducer_hz`` passes it through a first-order transducer
+of that corner frequency, ``adc_bits`` quantises it to :data:`FULL_SCALE` / 2**bits instead of
+the rig's quantum.  Applied in the sensor stage, before gain, offset and noise.
+
 ``write_log(path, ...)`` writes the log (any rigid format, by suffix) and its rig file
 beside it and returns the truth.
 
@@ -79,7 +86,7 @@ from scipy.signal import resample_poly
 from independent import _kernels as K
 from independent.excitations import composite, signal
 
-__all__ = ["PLANT", "ONE_DOF", "simulate_log", "write_log", "plant_truth", "one_dof_truth"]
+__all__ = ["PLANT", "ONE_DOF", "ACQ_GROUPS", "FULL_SCALE", "simulate_log", "write_log", "plant_truth", "one_dof_truth"]
 
 _AREA = math.pi / 4 * (0.18**2 - 0.11**2)
 
@@ -297,6 +304,54 @@ def _sensor(x: np.ndarray, gain: float, offset: float, std: float, quantum: floa
     return y
 
 
+# --------------------------------------------------------------------------------------------
+# acquisition: per-group channel delays, first-order transducers, ADC resolution (all off by
+# default: the logs are then today's, bit for bit)
+# --------------------------------------------------------------------------------------------
+#: channel groups of the acquisition options (``delays_s``, ``transducer_hz``, ``adc_bits``)
+ACQ_GROUPS = ("displacement", "pressure", "flow", "force", "command")
+#: full-scale span of each group's converter [SI] for ``adc_bits`` (quantum = span / 2**bits)
+FULL_SCALE: dict[str, float] = {"displacement": 0.1, "pressure": 40e6, "flow": 2e-2, "force": 2e4, "command": 0.1}
+
+
+def _check_acquisition(**opts: dict[str, float] | None) -> dict[str, dict[str, float]]:
+    out: dict[str, dict[str, float]] = {}
+    for key, d in opts.items():
+        bad = sorted(set(d or {}) - set(ACQ_GROUPS))
+        if bad:
+            raise ValueError(f"{key}: unknown channel group(s) {bad}; known: {list(ACQ_GROUPS)}")
+        out[key] = {g: float(v) for g, v in (d or {}).items()}
+    return out
+
+
+def _acquire(x: np.ndarray, group: str, fs_hz: float, acq: dict[str, dict[str, float]]) -> np.ndarray:
+    """The channel as the acquisition sees it: through its transducer's first-order response
+    (corner ``transducer_hz``; steady at the first sample), sampled ``delays_s`` late (a cubic
+    spline of the band-limited clean channel; the rig is at rest before the log starts).
+    Unchanged (the same array) when neither applies to ``group``."""
+    from scipy.interpolate import CubicSpline
+    from scipy.signal import cont2discrete, lfilter, lfilter_zi
+
+    f_c = acq["transducer_hz"].get(group)
+    if f_c is not None:
+        b, a, _ = cont2discrete(([1.0], [1.0 / (2 * math.pi * f_c), 1.0]), 1.0 / fs_hz, method="foh")
+        b = np.ravel(b)
+        x = lfilter(b, a, x, zi=lfilter_zi(b, a) * x[0])[0]
+    d = acq["delays_s"].get(group, 0.0)
+    if d != 0.0:
+        t = np.arange(x.size) / fs_hz
+        x = CubicSpline(t, x)(np.clip(t - d, t[0], t[-1]))
+    return x
+
+
+def _quantum(group: str, quantum: float, acq: dict[str, dict[str, float]]) -> float:
+    bits = acq["adc_bits"].get(group)
+    return quantum if bits is None else FULL_SCALE[group] / 2.0**bits
+
+
+# ---------------------------------------------------------------------- end of the acquisition block
+
+
 def _rates(fs_hz: float) -> tuple[int, float, int]:
     q = 4
     dt_ctrl = 1.0 / (q * fs_hz)
@@ -305,8 +360,8 @@ def _rates(fs_hz: float) -> tuple[int, float, int]:
 
 
 def _plant_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_hz: float, duration_s: float,
-               flows: bool, mode: str, rng: np.random.Generator, noise: bool, errors: bool
-               ) -> tuple[pd.DataFrame, pd.DataFrame]:
+               flows: bool, mode: str, rng: np.random.Generator, noise: bool, errors: bool,
+               acq: dict[str, dict[str, float]]) -> tuple[pd.DataFrame, pd.DataFrame]:
     q, dt_ctrl, nsub = _rates(fs_hz)
     if not errors:  # the loop sees the same exact sensors as the log
         r = {**r, "z_offset_left_m": 0.0, "z_offset_right_m": 0.0, "z_gain_left": 1.0, "z_gain_right": 1.0}
@@ -323,27 +378,32 @@ def _plant_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_
                           "z_heave": dec[10], "theta": dec[11], "v_heave": dec[12], "omega_pitch": dec[13],
                           "spool_left": dec[14], "spool_right": dec[15], "v_left": dec[16], "v_right": dec[17]})
     cols: dict[str, np.ndarray] = {"t": t}
+    cmd = _acquire(ref[::q][:n_out], "command", fs_hz, acq)
     if mode == "pitch":
-        cols["z_ref_left"], cols["z_ref_right"] = -ref[::q][:n_out], ref[::q][:n_out]
+        cols["z_ref_left"], cols["z_ref_right"] = -cmd, cmd
     else:
-        cols["z_ref"] = ref[::q][:n_out]
+        cols["z_ref"] = cmd
     for s in ("left", "right"):
-        cols[f"z_{s}"] = _sensor(clean[f"z_{s}"].to_numpy(), r[f"z_gain_{s}"], r[f"z_offset_{s}_m"], r["z_noise_m"],
-                                 r["z_quantum_m"], rng, errors, noise)
+        cols[f"z_{s}"] = _sensor(_acquire(clean[f"z_{s}"].to_numpy(), "displacement", fs_hz, acq), r[f"z_gain_{s}"],
+                                 r[f"z_offset_{s}_m"], r["z_noise_m"], _quantum("displacement", r["z_quantum_m"], acq),
+                                 rng, errors, noise)
     for s in ("left", "right"):
         for c in ("a", "b"):
-            cols[f"p_{s}_{c}"] = _sensor(clean[f"p_{s}_{c}"].to_numpy(), r["p_gain"], r[f"p_offset_{s}_{c}_Pa"],
-                                         r["p_noise_Pa"], r["p_quantum_Pa"], rng, errors, noise)
+            cols[f"p_{s}_{c}"] = _sensor(_acquire(clean[f"p_{s}_{c}"].to_numpy(), "pressure", fs_hz, acq), r["p_gain"],
+                                         r[f"p_offset_{s}_{c}_Pa"], r["p_noise_Pa"],
+                                         _quantum("pressure", r["p_quantum_Pa"], acq), rng, errors, noise)
     if flows:
         for s in ("left", "right"):
             for c in ("a", "b"):
-                cols[f"q_{s}_{c}"] = _sensor(clean[f"q_{s}_{c}"].to_numpy(), r["q_gain"], r["q_offset_m3_s"],
-                                             r["q_noise_m3_s"], r["q_quantum_m3_s"], rng, errors, noise)
+                cols[f"q_{s}_{c}"] = _sensor(_acquire(clean[f"q_{s}_{c}"].to_numpy(), "flow", fs_hz, acq), r["q_gain"],
+                                             r["q_offset_m3_s"], r["q_noise_m3_s"],
+                                             _quantum("flow", r["q_quantum_m3_s"], acq), rng, errors, noise)
     return pd.DataFrame(cols), clean
 
 
 def _one_dof_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_hz: float, duration_s: float,
-                 rng: np.random.Generator, noise: bool, errors: bool) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+                 rng: np.random.Generator, noise: bool, errors: bool, acq: dict[str, dict[str, float]]
+                 ) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     q, dt_ctrl, nsub = _rates(fs_hz)
     if not errors:  # the loop sees the same exact sensor as the log
         r = {**r, "z_offset_m": 0.0, "z_gain": 1.0}
@@ -386,10 +446,11 @@ def _one_dof_log(r: dict[str, float], excitation: Any, params: dict[str, Any], f
     clean = pd.DataFrame({"t": t, "z": dec[0], "v": dec[1], "force": dec[2], "a": dec[3]})
     cols: dict[str, np.ndarray] = {"t": t}
     if closed:
-        cols["z_ref"] = ref[::q][:n_out]
-    cols["z"] = _sensor(dec[0], r["z_gain"], r["z_offset_m"], r["z_noise_m"], r["z_quantum_m"], rng, errors, noise)
-    cols["force"] = _sensor(dec[2], r["force_gain"], r["force_offset_N"], r["force_noise_N"], r["force_quantum_N"],
-                            rng, errors, noise)
+        cols["z_ref"] = _acquire(ref[::q][:n_out], "command", fs_hz, acq)
+    cols["z"] = _sensor(_acquire(dec[0], "displacement", fs_hz, acq), r["z_gain"], r["z_offset_m"], r["z_noise_m"],
+                        _quantum("displacement", r["z_quantum_m"], acq), rng, errors, noise)
+    cols["force"] = _sensor(_acquire(dec[2], "force", fs_hz, acq), r["force_gain"], r["force_offset_N"],
+                            r["force_noise_N"], _quantum("force", r["force_quantum_N"], acq), rng, errors, noise)
     extra: dict[str, Any] = {}
     if r["stiffness_cubic_N_per_m3"] != 0:
         # best linear approximation (Gaussian equivalent linearisation): k + 3 k3 E[x^2]
@@ -413,7 +474,8 @@ def simulate_log(rig: str = "plant", excitation: str | Sequence[tuple[str, float
                  fs_hz: float = 1000.0, duration_s: float = 30.0, flows: bool = True, seed: int = 0,
                  mode: str = "heave", noise: bool = True, sensor_errors: bool = True,
                  excitation_params: dict[str, Any] | None = None, name: str | None = None,
-                 **overrides: float) -> tuple[Any, dict[str, Any]]:
+                 delays_s: dict[str, float] | None = None, transducer_hz: dict[str, float] | None = None,
+                 adc_bits: dict[str, float] | None = None, **overrides: float) -> tuple[Any, dict[str, Any]]:
     """Simulate one log of ``rig``; see the module docstring.  Returns ``(SweepLog, truth)``."""
     from rigid.io import Source, SweepLog, rig_from_dict
 
@@ -424,19 +486,21 @@ def simulate_log(rig: str = "plant", excitation: str | Sequence[tuple[str, float
     params = {"seed": seed, **(excitation_params or {})}
     dur = _duration(excitation, duration_s)
     rng = np.random.default_rng(10_000 + seed)
+    acq = _check_acquisition(delays_s=delays_s, transducer_hz=transducer_hz, adc_bits=adc_bits)
     if rig == "plant":
         r = _check_overrides(PLANT, overrides)
-        table, clean = _plant_log(r, excitation, params, fs_hz, dur, flows, mode, rng, noise, sensor_errors)
+        table, clean = _plant_log(r, excitation, params, fs_hz, dur, flows, mode, rng, noise, sensor_errors, acq)
         truth = plant_truth(r)
         rig_d = plant_rig_dict(r)
     else:
         r = _check_overrides(ONE_DOF, overrides)
-        table, clean, extra = _one_dof_log(r, excitation, params, fs_hz, dur, rng, noise, sensor_errors)
+        table, clean, extra = _one_dof_log(r, excitation, params, fs_hz, dur, rng, noise, sensor_errors, acq)
         truth = {**one_dof_truth(r), **extra}
         rig_d = {"rig": {"name": "independent-1dof", "dof": 1}}
     truth.update(rig=rig_d, clean=clean, values=r,
                  settings={"rig": rig, "excitation": excitation, "fs_hz": fs_hz, "duration_s": dur, "flows": flows,
-                           "seed": seed, "mode": mode, "noise": noise, "sensor_errors": sensor_errors, **params})
+                           "seed": seed, "mode": mode, "noise": noise, "sensor_errors": sensor_errors, **params,
+                           **{k: v for k, v in acq.items() if v}})
     src = name or f"independent-{rig}-{mode}-{excitation if isinstance(excitation, str) else 'multi'}-{seed}.csv"
     log = SweepLog(data=table, rig=rig_from_dict(rig_d), source=Source(path=src))
     return log, truth

@@ -1,0 +1,346 @@
+"""Time offsets of channel groups against the displacements (acquisition skew).
+
+A plant often logs its pressures (or flows, or a load cell) on a second acquisition card whose
+clock or buffer runs a few milliseconds behind the displacement card, and every transducer
+has a bandwidth: a first-order transducer of corner ``f_c`` lags by ``1 / (2 pi f_c)`` at low
+frequency (1 ms at 150 Hz).  In the 1-7 Hz band the two are one and the same phase lag, and
+the equation of motion reads it as damping (``F(t - d) ~ F(t) - d dF/dt``: a damping error of
+``-d k``, 10 kN s/m at 3 ms on the plant) and Coulomb friction of the wrong sign.
+
+**Estimate.**  Each group's offset ``d`` is a coefficient of a linear regression on the
+common-low-passed, decimated log: the group's signal (per cylinder the piston force
+``A (p_b - p_a)``, or the load cell; per chamber its entrance flow) is regressed on the
+displacements' smoothed kinematics (value, velocity, acceleration of every cylinder), a
+Coulomb regressor ``tanh(v / v_s)`` per cylinder and a constant (for a flow: the side's
+velocity, the chamber pressures and their rates, the pressure rate times the displacement,
+a constant), plus its own time derivative, whose coefficient is ``-d``
+(``y(t) = y_true(t - d)``, so ``y_true = y + d dy/dt``).  What the delay adds, ``d m dF/dt``
+through the jerk, is in no other column, so ``d`` is determined however the nuisance columns
+are correlated (Frisch-Waugh: the derivative's residual after the other columns).  The shift
+is then applied (a fractional delay by FFT phase) and the regression repeated, so that the
+linearisation is exact at convergence.  The standard error is the Newey-West (Bartlett,
+a few lags of the decimated rate) one of that coefficient, combined with half the shift of
+the estimate when the band is doubled (model misfit moves it with the band).
+
+**Apply.**  An offset beyond 3 standard errors and beyond :data:`MIN_OFFSET_SAMPLES` of a sample
+is corrected: the group's channels are shifted onto the displacements' time base
+(:func:`align`).  An offset consistent with zero is reported and not applied.  A
+transducer's first-order lag is, in the band, the same phase as a delay and is corrected with
+it; its amplitude droop (at most ``1 - 1 / sqrt(1 + (2 pi f d)^2)`` if all of ``d`` were a lag)
+is reported as ``lag_gain_error`` at the top of the band.
+
+The command is not aligned: its lag against the displacements is the position loop's own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from rigid.estimate._linalg import RCOND, one_blas_thread
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rigid.estimate.result import StateEstimate
+    from rigid.io import SweepLog
+
+__all__ = ["GroupOffset", "AcquisitionOffsets", "estimate_offsets", "align", "shift_signal", "SIGNIFICANCE_Z",
+           "MIN_OFFSET_SAMPLES"]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: an offset is corrected when it is beyond this many standard errors of zero ...
+SIGNIFICANCE_Z = 3.0
+#: ... and beyond this fraction of a sample interval (a smaller shift moves nothing reported)
+MIN_OFFSET_SAMPLES = 0.05
+#: Coulomb regressor velocity scale of the nuisance model [m/s]
+_V_S = 2e-3
+#: Newey-West lags at the decimated rate (about 4 samples a cutoff period)
+_HAC_LAGS = 8
+#: regression passes: estimate, shift, estimate the rest
+_PASSES = 3
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class GroupOffset:
+    """The time offset of one channel group against the displacements.
+
+    ``offset_s`` > 0: the group's samples are late (they show what happened ``offset_s``
+    earlier).  ``applied``: the channels were shifted by it (beyond :data:`SIGNIFICANCE_Z`
+    standard errors and :data:`MIN_OFFSET_SAMPLES` of a sample); else it is consistent with
+    zero and left alone.  ``lag_gain_error``: the amplitude droop at the top of the band were
+    all of the offset a first-order transducer lag (1 - |H|).
+    """
+
+    group: str
+    channels: tuple[str, ...]
+    offset_s: float
+    std_s: float
+    applied: bool
+    band_hz: tuple[float, float]
+    lag_gain_error: float = 0.0
+
+    @property
+    def z(self) -> float:
+        return self.offset_s / self.std_s if self.std_s > 0 else math.inf
+
+    def to_json(self) -> dict[str, Any]:
+        return {"group": self.group, "channels": list(self.channels), "offset_s": self.offset_s,
+                "std_s": self.std_s, "applied": self.applied, "band_hz": list(self.band_hz),
+                "lag_gain_error": self.lag_gain_error}
+
+    def line(self) -> str:
+        what = "corrected" if self.applied else "consistent with zero, not applied"
+        return (f"{self.group} {1e3 * self.offset_s:+.2f} +- {1e3 * self.std_s:.2f} ms against the displacements "
+                f"({what})")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class AcquisitionOffsets:
+    """The offsets of one log's channel groups (pressure or force, flow)."""
+
+    log: str
+    groups: tuple[GroupOffset, ...] = ()
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def any_applied(self) -> bool:
+        return any(g.applied for g in self.groups)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"log": self.log, "reference": "displacement", "groups": [g.to_json() for g in self.groups]}
+
+
+# ------------------------------------------------------------------------------------------ shift
+def shift_signal(x: npt.ArrayLike, shift_s: float, rate_hz: float) -> FloatArray:
+    """``x`` advanced by ``shift_s`` (``y(t) = x(t + shift_s)``): a fractional delay by FFT phase.
+
+    The ends are padded by odd reflection (value and slope continuous) so that the circular
+    shift wraps no step into the log; the samples within the shift of either end are the
+    reflection's, as no sample was logged there.
+    """
+    from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
+
+    y = np.asarray(x, dtype=np.float64)
+    if shift_s == 0.0 or y.size < 4:
+        return y.copy()
+    pad = min(y.size - 1, int(math.ceil(abs(shift_s) * rate_hz)) + 64)
+    z = np.pad(y, pad, mode="reflect", reflect_type="odd")
+    n = next_fast_len(z.size, real=True)
+    spec = rfft(z, n)
+    spec *= np.exp(2j * np.pi * rfftfreq(n, 1.0 / rate_hz) * shift_s)
+    return np.asarray(irfft(spec, n)[pad:pad + y.size], dtype=np.float64)
+
+
+def align(log: SweepLog, offsets: AcquisitionOffsets) -> SweepLog:
+    """``log`` with every applied group's channels shifted onto the displacements' time base."""
+    from dataclasses import replace
+
+    todo = [g for g in offsets.groups if g.applied]
+    if not todo:
+        return log
+    data = log.data.copy()
+    for g in todo:
+        for c in g.channels:
+            data[c] = shift_signal(log.channel(c), g.offset_s, log.rate_hz)
+    return replace(log, data=data)
+
+
+# ------------------------------------------------------------------------------------------ estimate
+def _band(x: FloatArray, rate_hz: float) -> tuple[float, float]:
+    """Band where the displacement's PSD is within 20 dB of its peak (the excitation)."""
+    from scipy.signal import welch
+
+    nper = int(min(x.size, max(256, 8 * rate_hz)))
+    f, p = welch(x, rate_hz, nperseg=nper)
+    f, p = f[1:], p[1:]
+    keep = p >= p.max() * 0.01
+    return float(f[keep].min()), float(f[keep].max())
+
+
+class _Filter:
+    """Zero-phase 4th-order Butterworth low-pass to ``cutoff_hz``, ends trimmed, decimated to ~4x the cutoff."""
+
+    def __init__(self, rate_hz: float, cutoff_hz: float) -> None:
+        from scipy.signal import butter
+
+        self.sos = butter(4, min(cutoff_hz / (0.5 * rate_hz), 0.95), output="sos")
+        self.q = max(1, int(rate_hz // (4.0 * cutoff_hz)))
+        self.trim = int(0.5 * rate_hz)
+        self.rate_d = rate_hz / self.q
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        from scipy.signal import sosfiltfilt
+
+        trim = min(self.trim, x.size // 10)
+        return np.asarray(sosfiltfilt(self.sos, x)[trim:x.size - trim:self.q], dtype=np.float64)
+
+
+class _Projector:
+    """Residuals after least squares on the columns of ``X`` (pivoted QR, dependent columns dropped)."""
+
+    def __init__(self, X: FloatArray) -> None:
+        from scipy.linalg import qr
+
+        scale = np.maximum(np.sqrt(np.mean(X**2, axis=0)), 1e-300)
+        with one_blas_thread():
+            q, r, _ = qr(X / scale, mode="economic", pivoting=True)
+        d = np.abs(np.diag(r))
+        self.q = q[:, : int(np.sum(d > RCOND * d[0]))] if d.size and d[0] > 0 else q[:, :0]
+
+    def __call__(self, v: FloatArray) -> FloatArray:
+        with one_blas_thread():
+            return np.asarray(v - self.q @ (self.q.T @ v), dtype=np.float64)
+
+
+def _coefficient(y: FloatArray, P: _Projector, dy: FloatArray) -> tuple[float, float]:
+    """Coefficient of ``dy`` in ``y ~ X b + g dy`` (``P`` projects out ``X``) and its Newey-West
+    standard error."""
+    ry, rd = P(y), P(dy)
+    sdd = float(rd @ rd)
+    if not sdd > 0:
+        return 0.0, math.inf
+    g = float(rd @ ry) / sdd
+    e = ry - g * rd
+    u = rd * e
+    s = float(u @ u)
+    for lag in range(1, min(_HAC_LAGS, u.size - 1) + 1):
+        s += 2.0 * (1.0 - lag / (_HAC_LAGS + 1)) * float(u[lag:] @ u[:-lag])
+    return g, math.sqrt(max(s, 0.0)) / sdd
+
+
+def _derivative(x: FloatArray, rate_hz: float) -> FloatArray:
+    return np.asarray(np.gradient(x, 1.0 / rate_hz), dtype=np.float64)
+
+
+def _kinematics(log: SweepLog, states: StateEstimate) -> tuple[list[FloatArray], list[FloatArray]]:
+    """Per cylinder: [z, v, a] of the smoothed displacement, and its velocity."""
+    names = ["z_left", "z_right"] if log.dof == 2 else ["z"]
+    cols: list[FloatArray] = []
+    vel: list[FloatArray] = []
+    for n in names:
+        x = states[n].states  # type: ignore[union-attr]
+        cols += [np.asarray(x[:, i], dtype=np.float64) for i in range(3)]
+        vel.append(np.asarray(x[:, 1], dtype=np.float64))
+    return cols, vel
+
+
+def _group_offset(targets: Sequence[FloatArray], nuisance: Sequence[Sequence[FloatArray]], filt: _Filter,
+                  rate_hz: float) -> tuple[float, float]:
+    """The common offset of ``targets`` (each with its own nuisance columns), iterated to its fixed point."""
+    total = 0.0
+    std = math.inf
+    Ps = [_Projector(np.column_stack([filt(c) for c in cols] + [np.ones(filt(cols[0]).size)])) for cols in nuisance]
+    for _ in range(_PASSES):
+        num = 0.0
+        den = 0.0
+        for y, P in zip(targets, Ps):
+            ys = shift_signal(y, total, rate_hz) if total else y
+            g, s = _coefficient(filt(ys), P, filt(_derivative(ys, rate_hz)))
+            if math.isfinite(s) and s > 0:
+                num += -g / s**2
+                den += 1.0 / s**2
+        if den == 0:
+            return 0.0, math.inf
+        step = num / den
+        std = 1.0 / math.sqrt(den)
+        total += step
+        if abs(step) < 0.01 * std:
+            break
+    return total, std
+
+
+def _pressure_targets(log: SweepLog) -> tuple[str, list[tuple[str, ...]], list[FloatArray]] | None:
+    """The force group: its name, the channels of each target and each target's signal."""
+    if log.dof == 1 and log.has("force"):
+        return "force", [("force",)], [np.asarray(log.channel("force"))]
+    sides = [("left", "p_left_a", "p_left_b"), ("right", "p_right_a", "p_right_b")] if log.dof == 2 else \
+        [("left", "p_a", "p_b")]
+    if not all(log.has(a) and log.has(b) for _, a, b in sides):
+        return None
+    return "pressure", [(a, b) for _, a, b in sides], [log.channel(b) - log.channel(a) for _, a, b in sides]
+
+
+def _flow_targets(log: SweepLog, kin: list[FloatArray], vel: list[FloatArray]
+                  ) -> tuple[list[str], list[FloatArray], list[list[FloatArray]]] | None:
+    if not log.has_flows:
+        return None
+    rate = log.rate_hz
+    sides = ("left", "right") if log.dof == 2 else ("",)
+    names: list[str] = []
+    ys: list[FloatArray] = []
+    nuis: list[list[FloatArray]] = []
+    for i, s in enumerate(sides):
+        pre = f"_{s}" if s else ""
+        pa, pb = log.channel(f"p{pre}_a"), log.channel(f"p{pre}_b")
+        z = kin[3 * i]
+        for ch, p in (("a", pa), ("b", pb)):
+            dp = _derivative(p, rate)
+            names.append(f"q{pre}_{ch}")
+            ys.append(np.asarray(log.channel(f"q{pre}_{ch}")))
+            nuis.append([vel[i], dp, z * dp, pa, pb])
+    return names, ys, nuis
+
+
+def estimate_offsets(log: SweepLog, states: StateEstimate) -> AcquisitionOffsets:
+    """The time offsets of ``log``'s pressure (or load-cell) and flow groups against its
+    displacements, from the smoothed displacement states ``states``; see the module docstring.
+
+    A group the log lacks is left out; a log too short to low-pass gives no group.
+    """
+    rate = log.rate_hz
+    zname = "z_left" if log.dof == 2 else "z"
+    kin, vel = _kinematics(log, states)
+    f_lo, f_hi = _band(kin[0], rate)
+    fc = min(max(3.0 * f_hi, 5.0), 0.4 * rate)
+    if log.n_samples < 20 * rate / fc or not log.has(zname):
+        return AcquisitionOffsets(log=log.name)
+    groups: list[GroupOffset] = []
+    tanh = [np.tanh(v / _V_S) for v in vel]
+    found = _pressure_targets(log)
+    p_shift = 0.0
+    if found is not None:
+        group, chans, ys = found
+        nuis = [kin + tanh] * len(ys)
+        d, s = _offset_with_band(ys, nuis, rate, fc)
+        g = _judged(group, tuple(c for cs in chans for c in cs), d, s, rate, (f_lo, f_hi), fc)
+        groups.append(g)
+        if g.applied and group == "pressure":
+            p_shift = g.offset_s
+    flows = _flow_targets(_shifted_pressures(log, p_shift), kin, vel)
+    if flows is not None:
+        names, ys, nuis = flows
+        d, s = _offset_with_band(ys, nuis, rate, fc)
+        groups.append(_judged("flow", tuple(names), d, s, rate, (f_lo, f_hi), fc))
+    return AcquisitionOffsets(log=log.name, groups=tuple(groups))
+
+
+def _shifted_pressures(log: SweepLog, shift_s: float) -> SweepLog:
+    if shift_s == 0.0:
+        return log
+    chans = [c for c in ("p_left_a", "p_left_b", "p_right_a", "p_right_b", "p_a", "p_b") if log.has(c)]
+    return align(log, AcquisitionOffsets(log=log.name, groups=(GroupOffset(
+        group="pressure", channels=tuple(chans), offset_s=shift_s, std_s=0.0, applied=True, band_hz=(0.0, 0.0)),)))
+
+
+def _offset_with_band(ys: Sequence[FloatArray], nuis: Sequence[Sequence[FloatArray]], rate: float, fc: float
+                      ) -> tuple[float, float]:
+    """The offset on the band to ``fc`` and its std, widened by half its shift on twice the band."""
+    d, s = _group_offset(ys, nuis, _Filter(rate, fc), rate)
+    fc2 = min(2.0 * fc, 0.4 * rate)
+    if fc2 > 1.2 * fc and math.isfinite(s):
+        d2, _ = _group_offset(ys, nuis, _Filter(rate, fc2), rate)
+        s = math.hypot(s, 0.5 * (d2 - d))
+    return d, s
+
+
+def _judged(group: str, channels: tuple[str, ...], d: float, s: float, rate: float, band: tuple[float, float],
+            fc: float) -> GroupOffset:
+    applied = bool(math.isfinite(s) and abs(d) > SIGNIFICANCE_Z * s and abs(d) * rate > MIN_OFFSET_SAMPLES)
+    droop = 1.0 - 1.0 / math.sqrt(1.0 + (2 * math.pi * band[1] * d) ** 2) if applied else 0.0
+    return GroupOffset(group=group, channels=channels, offset_s=float(d), std_s=float(s), applied=applied,
+                       band_hz=(band[0], fc), lag_gain_error=float(droop))
