@@ -8,6 +8,7 @@ frequency, the state estimates) is passed as an argument, never kept in a module
 
 from __future__ import annotations
 
+import math
 import os
 import time
 import warnings
@@ -23,8 +24,9 @@ from rigid.diagnose.flags import Thresholds, thresholds_from_rig
 from rigid.estimate import WhitenessWarning, analysis_channels, estimate_states
 from rigid.estimate.consistency import find_consistency_faults
 from rigid.estimate.result import StateEstimate
-from rigid.estimate.skew import AcquisitionOffsets, align, estimate_offsets
-from rigid.exceptions import DataQualityError, RigidWarning
+from rigid.estimate.skew import AcquisitionOffsets, align, estimate_offsets, lag_bound
+from rigid.exceptions import DataQualityError, RigidError, RigidWarning
+from rigid.identify.containers import Modes, ReadOnlyMap
 from rigid.identify.identify import Identification, identify
 from rigid.identify.output_error import OutputErrorResult
 from rigid.identify.params import with_spring_sides
@@ -262,6 +264,7 @@ def _run_stages(loaded: Sequence[SweepLog], fixed: Sequence[SweepLog], pieces: S
         insts = [command_frequency(s) for s in sweeps]
         idn: Identification = with_spring_sides(identify(sweeps, states=states, command_frequencies=insts),
                                                 loaded[0].rig)
+        idn = _widened_for_lag(idn, sweeps, offsets, insts, loaded[0].rig)
         joint = check_consistency(sweeps, states, idn, command_frequencies=insts,
                                   log_of=[p.log_index for p in pieces])
     raw_params = idn.parameters_json()  # before the fault checks null what is implausible
@@ -287,6 +290,51 @@ def _run_stages(loaded: Sequence[SweepLog], fixed: Sequence[SweepLog], pieces: S
     return _Found(states=states, identification=idn, joint=joint, modes=modes_json, parameters=params_json,
                   raw_parameters=raw_params, output_error=oe, fit=fit, comparisons=comparisons, diagnoses=diags,
                   faults=tuple(all_faults), pieces=tuple(pieces), offsets=offsets)
+
+
+def _widened_for_lag(idn: Identification, sweeps: Sequence[SweepLog], offsets: Sequence[AcquisitionOffsets],
+                     insts: Sequence[InstantaneousFrequency | None], rig: RigDescription | None) -> Identification:
+    """Where an offset was corrected, the identification widened by what the correction leaves
+    uncertain (:mod:`rigid.estimate.skew`).
+
+    Two more identifications, each shift of a value added to its standard error in quadrature:
+    (a) the offset's own error: the groups shifted by one more standard error (the whole
+    shift); (b) a transducer lag: in the band a first-order transducer's lag and a delay are the
+    same phase, so the offset corrects both, but the lag also takes a little amplitude off the
+    top of the band; the logs are read as if all of each offset were a lag (the droop restored,
+    :func:`rigid.estimate.skew.lag_bound`) and half the shift is added, so that a lag anywhere
+    between none and the whole offset is covered within 2 std.  ``sweeps`` are the aligned
+    pieces.  A value or mode only one reading determines is left as it is.
+    """
+    if not any(o.any_applied for o in offsets):
+        return idn
+    readings = [([lag_bound(s, o) for s, o in zip(sweeps, offsets)], 0.5),
+                ([align(s, o, scale=0.0, extra_std=1.0) for s, o in zip(sweeps, offsets)], 1.0)]
+    params = dict(idn.parameters)
+    modes = {k: list(idn.modes[k]) for k in ("mechanical", "integrated")}
+    for alt_logs, weight in readings:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            alt_states = [estimate_states(s, channels=ESTIMATE_CHANNELS(s), whiteness_tol=WHITENESS_TOL)
+                          for s in alt_logs]
+            try:
+                alt = with_spring_sides(identify(alt_logs, states=alt_states, command_frequencies=list(insts)), rig)
+            except RigidError:
+                continue
+        for name, p in params.items():
+            q = alt.parameters.get(name)
+            o = idn.parameters[name]
+            if p.value is None or p.std is None or o.value is None or q is None or q.value is None:
+                continue
+            params[name] = replace(p, std=math.hypot(p.std, weight * (q.value - o.value)))
+        for kind, ms in modes.items():
+            other = {m.dof: m.freq_hz for m in alt.modes[kind] if m.freq_hz is not None}
+            ref = {m.dof: m.freq_hz for m in idn.modes[kind]}
+            modes[kind] = [m if m.freq_hz is None or m.freq_std_hz is None or other.get(m.dof) is None else
+                           replace(m, freq_std_hz=math.hypot(m.freq_std_hz, weight * (other[m.dof] - ref[m.dof])))
+                           for m in ms]
+    return replace(idn, parameters=ReadOnlyMap(params),
+                   modes=Modes(mechanical=tuple(modes["mechanical"]), integrated=tuple(modes["integrated"])))
 
 
 def _aligned(pieces: Sequence[Piece], states: tuple[StateEstimate, ...]

@@ -19,8 +19,9 @@ through the jerk, is in no other column, so ``d`` is determined however the nuis
 are correlated (Frisch-Waugh: the derivative's residual after the other columns).  The shift
 is then applied (a fractional delay by FFT phase) and the regression repeated, so that the
 linearisation is exact at convergence.  The standard error is the Newey-West (Bartlett,
-a few lags of the decimated rate) one of that coefficient, combined with half the shift of
-the estimate when the band is doubled (model misfit moves it with the band).
+a few lags of the decimated rate) one of that coefficient, combined with the shift of the
+estimate when the band is doubled and, for the force, when more friction shapes (several
+``v_s``, a Stribeck hump) are added (model misfit moves it with the band and the friction law).
 
 **Apply.**  An offset beyond 3 standard errors and beyond :data:`MIN_OFFSET_SAMPLES` of a sample
 is corrected: the group's channels are shifted onto the displacements' time base
@@ -35,7 +36,7 @@ The command is not aligned: its lag against the displacements is the position lo
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -48,7 +49,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from rigid.estimate.result import StateEstimate
     from rigid.io import SweepLog
 
-__all__ = ["GroupOffset", "AcquisitionOffsets", "estimate_offsets", "align", "shift_signal", "SIGNIFICANCE_Z",
+__all__ = ["GroupOffset", "AcquisitionOffsets", "estimate_offsets", "align", "lag_bound", "shift_signal",
+           "restore_lag_gain", "SIGNIFICANCE_Z",
            "MIN_OFFSET_SAMPLES"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -57,8 +59,10 @@ FloatArray = npt.NDArray[np.float64]
 SIGNIFICANCE_Z = 3.0
 #: ... and beyond this fraction of a sample interval (a smaller shift moves nothing reported)
 MIN_OFFSET_SAMPLES = 0.05
-#: Coulomb regressor velocity scale of the nuisance model [m/s]
-_V_S = 2e-3
+#: Coulomb regressor velocity scales of the nuisance model [m/s] (a seal's friction law is unknown:
+#: the shapes of several scales and a Stribeck hump, exp(-(v / v_st)^2) sign(v), span it)
+_V_S = (0.5e-3, 2e-3, 8e-3)
+_V_ST = (5e-3, 2e-2)
 #: Newey-West lags at the decimated rate (about 4 samples a cutoff period)
 _HAC_LAGS = 8
 #: regression passes: estimate, shift, estimate the rest
@@ -116,28 +120,44 @@ class AcquisitionOffsets:
 
 
 # ------------------------------------------------------------------------------------------ shift
-def shift_signal(x: npt.ArrayLike, shift_s: float, rate_hz: float) -> FloatArray:
-    """``x`` advanced by ``shift_s`` (``y(t) = x(t + shift_s)``): a fractional delay by FFT phase.
-
-    The ends are padded by odd reflection (value and slope continuous) so that the circular
-    shift wraps no step into the log; the samples within the shift of either end are the
-    reflection's, as no sample was logged there.
-    """
+def _spectral(x: npt.ArrayLike, rate_hz: float, pad_s: float, response: Callable[[FloatArray], Any]) -> FloatArray:
+    """``x`` through the frequency response ``response(f)`` (FFT), the ends padded by odd reflection
+    (value and slope continuous) so that no step is wrapped into the log."""
     from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
 
     y = np.asarray(x, dtype=np.float64)
-    if shift_s == 0.0 or y.size < 4:
-        return y.copy()
-    pad = min(y.size - 1, int(math.ceil(abs(shift_s) * rate_hz)) + 64)
+    pad = min(y.size - 1, int(math.ceil(pad_s * rate_hz)) + 64)
     z = np.pad(y, pad, mode="reflect", reflect_type="odd")
     n = next_fast_len(z.size, real=True)
-    spec = rfft(z, n)
-    spec *= np.exp(2j * np.pi * rfftfreq(n, 1.0 / rate_hz) * shift_s)
+    spec = rfft(z, n) * response(rfftfreq(n, 1.0 / rate_hz))
     return np.asarray(irfft(spec, n)[pad:pad + y.size], dtype=np.float64)
 
 
-def align(log: SweepLog, offsets: AcquisitionOffsets) -> SweepLog:
-    """``log`` with every applied group's channels shifted onto the displacements' time base."""
+def shift_signal(x: npt.ArrayLike, shift_s: float, rate_hz: float) -> FloatArray:
+    """``x`` advanced by ``shift_s`` (``y(t) = x(t + shift_s)``): a fractional delay by FFT phase.
+
+    The samples within the shift of either end are the padding's, as no sample was logged there.
+    """
+    y = np.asarray(x, dtype=np.float64)
+    if shift_s == 0.0 or y.size < 4:
+        return y.copy()
+    return _spectral(y, rate_hz, abs(shift_s), lambda f: np.exp(2j * np.pi * f * shift_s))
+
+
+def restore_lag_gain(x: npt.ArrayLike, lag_s: float, rate_hz: float, up_to_hz: float) -> FloatArray:
+    """``x`` with the amplitude droop of a first-order transducer of time constant ``lag_s`` put
+    back (zero phase: gain ``sqrt(1 + (2 pi f lag_s)^2)``, held at its ``up_to_hz`` value above)."""
+    y = np.asarray(x, dtype=np.float64)
+    if lag_s == 0.0 or y.size < 4:
+        return y.copy()
+    w = 2 * np.pi * lag_s
+    return _spectral(y, rate_hz, 0.0, lambda f: np.sqrt(1.0 + (w * np.minimum(f, up_to_hz)) ** 2))
+
+
+def lag_bound(log: SweepLog, offsets: AcquisitionOffsets) -> SweepLog:
+    """``log`` (already :func:`align`-ed) with each applied group read as if all of its offset were
+    a first-order transducer lag: the gain droop that lag would leave restored up to the
+    regression band's edge.  What moves between this and the pure delay bounds the lag's effect."""
     from dataclasses import replace
 
     todo = [g for g in offsets.groups if g.applied]
@@ -146,7 +166,23 @@ def align(log: SweepLog, offsets: AcquisitionOffsets) -> SweepLog:
     data = log.data.copy()
     for g in todo:
         for c in g.channels:
-            data[c] = shift_signal(log.channel(c), g.offset_s, log.rate_hz)
+            data[c] = restore_lag_gain(log.channel(c), abs(g.offset_s), log.rate_hz, g.band_hz[1])
+    return replace(log, data=data)
+
+
+def align(log: SweepLog, offsets: AcquisitionOffsets, *, scale: float = 1.0, extra_std: float = 0.0) -> SweepLog:
+    """``log`` with every applied group's channels shifted onto the displacements' time base:
+    advanced by ``scale * offset_s + extra_std * std_s`` (the defaults: by the offset; ``scale=0,
+    extra_std=1`` moves an aligned log by one standard error, a sensitivity to the offset's error)."""
+    from dataclasses import replace
+
+    todo = [g for g in offsets.groups if g.applied]
+    if not todo:
+        return log
+    data = log.data.copy()
+    for g in todo:
+        for c in g.channels:
+            data[c] = shift_signal(log.channel(c), scale * g.offset_s + extra_std * g.std_s, log.rate_hz)
     return replace(log, data=data)
 
 
@@ -300,13 +336,18 @@ def estimate_offsets(log: SweepLog, states: StateEstimate) -> AcquisitionOffsets
     if log.n_samples < 20 * rate / fc or not log.has(zname):
         return AcquisitionOffsets(log=log.name)
     groups: list[GroupOffset] = []
-    tanh = [np.tanh(v / _V_S) for v in vel]
+    tanh = [np.tanh(v / _V_S[1]) for v in vel]
+    shapes = [np.tanh(v / vs) for v in vel for vs in _V_S[::2]] + \
+        [np.tanh(v / _V_S[0]) * np.exp(-(v / vst) ** 2) for v in vel for vst in _V_ST]
     found = _pressure_targets(log)
     p_shift = 0.0
     if found is not None:
         group, chans, ys = found
-        nuis = [kin + tanh] * len(ys)
-        d, s = _offset_with_band(ys, nuis, rate, fc)
+        d, s = _offset_with_band(ys, [kin + tanh] * len(ys), rate, fc)
+        # a friction law the one tanh does not describe moves the estimate: solved again with more
+        # friction shapes (scales, a Stribeck hump), the whole shift added to the error
+        d_f, _ = _group_offset(ys, [kin + tanh + shapes] * len(ys), _Filter(rate, fc), rate)
+        s = math.hypot(s, d_f - d)
         g = _judged(group, tuple(c for cs in chans for c in cs), d, s, rate, (f_lo, f_hi), fc)
         groups.append(g)
         if g.applied and group == "pressure":
@@ -329,12 +370,12 @@ def _shifted_pressures(log: SweepLog, shift_s: float) -> SweepLog:
 
 def _offset_with_band(ys: Sequence[FloatArray], nuis: Sequence[Sequence[FloatArray]], rate: float, fc: float
                       ) -> tuple[float, float]:
-    """The offset on the band to ``fc`` and its std, widened by half its shift on twice the band."""
+    """The offset on the band to ``fc`` and its std, widened by its shift on twice the band."""
     d, s = _group_offset(ys, nuis, _Filter(rate, fc), rate)
     fc2 = min(2.0 * fc, 0.4 * rate)
     if fc2 > 1.2 * fc and math.isfinite(s):
         d2, _ = _group_offset(ys, nuis, _Filter(rate, fc2), rate)
-        s = math.hypot(s, 0.5 * (d2 - d))
+        s = math.hypot(s, d2 - d)
     return d, s
 
 

@@ -117,6 +117,19 @@ def _tail_lines(report: Mapping[str, Any], v: Mapping[str, Any], verbose: bool, 
     return lines
 
 
+def _acquisition_lines(report: Mapping[str, Any], width: int) -> list[str]:
+    """One line per corrected channel-group offset (``acquisition``); none when nothing was corrected."""
+    lines: list[str] = []
+    for o in (report.get("acquisition") or {}).get("offsets", []):
+        if o.get("applied"):
+            where = o["log"] + (f", {o['piece']}" if o.get("piece") else "")
+            late = "behind" if o["offset_s"] > 0 else "ahead of"
+            lines += _wrap(f"acquisition: {o['group']} channels {1e3 * abs(o['offset_s']):.2f} +- {1e3 * o['std_s']:.2f} "
+                           f"ms {late} the displacements ({where}); corrected, the errors widened for a transducer lag",
+                           width, "  ", "    ")
+    return lines
+
+
 def summary_text(report: Mapping[str, Any], *, width: int | None = None, quiet: bool = False,
                  verbose: bool = False) -> str:
     """A plain-text summary of ``report``.
@@ -152,7 +165,7 @@ def summary_text(report: Mapping[str, Any], *, width: int | None = None, quiet: 
     lines = [] if quiet else [_source_line(report)]
     lines += _wrap(f"verdict: {v['headline']}", width, "  ", "    ")
     if not quiet:
-        lines += _mode_lines(report) + _parameter_lines(report, verbose)
+        lines += _mode_lines(report) + _parameter_lines(report, verbose) + _acquisition_lines(report, width)
         # the headline's counts: a band raised by several logs of a joint run is one flag
         lines.append("  flags: " + ", ".join(f"{c} {s}" for s, c in v["flag_counts"].items()))
     for i, p in enumerate(points, 1):
