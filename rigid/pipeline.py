@@ -329,8 +329,8 @@ def _widened_for_lag(idn: Identification, sweeps: Sequence[SweepLog], offsets: S
             params[name] = replace(p, std=math.hypot(p.std, weight * (q.value - o.value)))
         for kind, ms in modes.items():
             other = {m.dof: m.freq_hz for m in alt.modes[kind] if m.freq_hz is not None}
-            ref = {m.dof: m.freq_hz for m in idn.modes[kind]}
-            modes[kind] = [m if m.freq_hz is None or m.freq_std_hz is None or other.get(m.dof) is None else
+            ref = {m.dof: m.freq_hz for m in idn.modes[kind] if m.freq_hz is not None}
+            modes[kind] = [m if m.freq_std_hz is None or m.dof not in other or m.dof not in ref else
                            replace(m, freq_std_hz=math.hypot(m.freq_std_hz, weight * (other[m.dof] - ref[m.dof])))
                            for m in ms]
     return replace(idn, parameters=ReadOnlyMap(params),

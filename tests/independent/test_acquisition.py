@@ -8,7 +8,6 @@ within 3 std of it, each offset reported within its error, none found where ther
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
 import pytest
