@@ -22,7 +22,7 @@ from rigid.estimate._kinematic import (
 )
 from rigid.exceptions import ConvergenceWarning, DataQualityError, ParameterError
 
-__all__ = ["NoiseParameters", "estimate_noise", "NOISE_METHODS"]
+__all__ = ["NoiseParameters", "estimate_noise", "NOISE_METHODS", "quantum_of", "quantisation_variance"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -255,6 +255,26 @@ def _walk_down(f: Callable[[int], float], j: int, size: int) -> int:
             j = best
         else:
             return j
+
+
+def quantum_of(y: npt.ArrayLike, *, max_samples: int = 200_000) -> float:
+    """The converter's step of a quantised channel (its distinct values on one grid), else 0.
+
+    The smallest difference between distinct values of the first ``max_samples`` samples, when
+    every distinct value lies on that grid (to 1e-3 of a step); 0 for an unquantised channel.
+    """
+    u = np.unique(np.asarray(y, dtype=np.float64)[:max_samples])
+    if u.size < 3:
+        return 0.0
+    q = float(np.min(np.diff(u)))
+    k = (u - u[0]) / q
+    return q if q > 0 and bool(np.all(np.abs(k - np.round(k)) <= 1e-3)) else 0.0
+
+
+def quantisation_variance(y: npt.ArrayLike) -> float:
+    """The variance a converter's rounding adds to a channel, ``q^2 / 12`` (:func:`quantum_of`):
+    the floor of its white measurement noise."""
+    return quantum_of(y) ** 2 / 12.0
 
 
 def estimate_noise(

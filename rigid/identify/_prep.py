@@ -123,16 +123,21 @@ def _white_floor_vars(xs: list[FloatArray], rate_hz: float) -> list[float]:
     The median PSD over the top 40 % of the band (above any excitation and, usually, the
     integrated modes' strongest lines) times the bandwidth; one Welch call for all the channels.
     The Kalman smoother's own noise estimate is not used here: at low sample rates it absorbs
-    the oil column's ringing.
+    the oil column's ringing.  Floored at the channel's quantisation variance ``q^2 / 12``
+    (:func:`rigid.estimate.noise.quantisation_variance`): a coarse converter's rounding is
+    white noise the spectrum's floor may not show where the signal is slow.
     """
     from rigid.identify._spectra_peaks import welch_rows
+
+    from rigid.estimate.noise import quantisation_variance
 
     nper = int(min(xs[0].size, 1024))
     f, p = welch_rows(xs, rate_hz, nper)
     band = f > 0.6 * 0.5 * rate_hz
+    floors = [quantisation_variance(x) for x in xs]  # a converter's rounding: q^2 / 12 at least
     if not np.any(band):
-        return [0.0] * len(xs)
-    return [float(v) * 0.5 * rate_hz for v in np.median(p[:, band], axis=1)]
+        return floors
+    return [max(float(v) * 0.5 * rate_hz, q) for v, q in zip(np.median(p[:, band], axis=1), floors)]
 
 
 def _required(log: SweepLog, value: float | None, side: str, what: str, key: str) -> float:

@@ -131,3 +131,16 @@ def test_the_simulators_acquisition_options_default_to_todays_logs_and_do_what_t
     assert steps.min() == pytest.approx(40e6 / 2**10, rel=1e-9)
     with pytest.raises(ValueError, match="unknown channel group"):
         simulate_log("plant", "linear_chirp", delays_s={"pressures": 1e-3}, **kw)
+
+
+def test_quantisation_floor_is_q_squared_over_12_of_the_converters_step() -> None:
+    import numpy as np
+
+    from rigid.estimate.noise import quantisation_variance, quantum_of
+
+    log, _ = simulate_log("plant", "linear_chirp", fs_hz=500.0, duration_s=3.0, adc_bits={"pressure": 12},
+                          excitation_params=SWEEP)
+    q = 40e6 / 2**12
+    assert quantum_of(log.channel("p_left_a")) == pytest.approx(q, rel=1e-9)
+    assert quantisation_variance(log.channel("p_left_a")) == pytest.approx(q**2 / 12, rel=1e-9)
+    assert quantum_of(np.random.default_rng(0).standard_normal(1000)) == 0.0  # not on a grid
