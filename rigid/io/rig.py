@@ -9,8 +9,8 @@ file columns map to canonical channel names (``[channels]``)::
     dof = 2
 
     [cylinder]                   # shared; [cylinder.left] / [cylinder.right] override
-    piston_area_m2 = 0.016       # or bore_m + rod_m
-    chamber_volume_m3 = 1.15e-3
+    piston_area_m2 = 0.016       # or bore_m + rod_m; a single-rod cylinder: piston_area_a_m2 and
+    chamber_volume_m3 = 1.15e-3  # piston_area_b_m2 (or bore_m + rod_a_m), chamber_volume_a/b_m3
 
     [geometry]
     l_h_left_m = 1.25
@@ -54,7 +54,11 @@ __all__ = [
 ]
 
 _HERE = "<RigDescription>"
-_CYL_KEYS = ("piston_area_m2", "chamber_volume_m3", "bore_m", "rod_m")
+_CYL_KEYS = ("piston_area_m2", "piston_area_a_m2", "piston_area_b_m2", "chamber_volume_m3", "chamber_volume_a_m3",
+             "chamber_volume_b_m3", "bore_m", "rod_m", "rod_a_m", "rod_b_m")
+#: an area given both as a number and by bore and rod is accepted when the two agree within this
+#: relative difference (an area written to three significant digits); beyond it they contradict
+_AREA_AGREE_RTOL = 5e-3
 _GEOM_KEYS = ("l_h_left_m", "l_h_right_m", "l_s_left_m", "l_s_right_m")
 _KNOWN_TABLES = ("rig", "cylinder", "geometry", "known", "channels")
 
@@ -152,31 +156,82 @@ def _positive(key: str, value: object, *, allow_none: bool = True, allow_zero: b
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CylinderSpec:
-    """Geometry of one hydraulic cylinder.
+    """Geometry of one hydraulic cylinder, per chamber.
+
+    Chamber B pushes the mass up (docs/design.md section 2): the cylinder's force is
+    ``p_b A_b - p_a A_a``.  A double-rod (symmetric) cylinder has ``A_a == A_b``; a single-rod
+    (differential) one has the rod in one chamber, whose annulus is the smaller area.
 
     Attributes
     ----------
     piston_area_m2 : float or None
-        Effective piston area A [m^2] (both chambers alike), None if unknown.
+        The piston area of both chambers when they are alike [m^2]; None if unknown or when the
+        chambers differ (then see ``piston_area_a_m2`` / ``piston_area_b_m2``).
     chamber_volume_m3 : float or None
-        V0, each chamber's volume at mid-stroke including lines [m^3], None if unknown.
+        V0, each chamber's volume at mid-stroke including lines, when both are alike [m^3].
+    piston_area_a_m2, piston_area_b_m2 : float or None
+        The piston area of chamber A / B [m^2] (both set from ``piston_area_m2`` when that is given).
+    chamber_volume_a_m3, chamber_volume_b_m3 : float or None
+        Chamber A's / B's volume at mid-stroke, lines included [m^3].
     """
 
     piston_area_m2: float | None = None
     chamber_volume_m3: float | None = None
+    piston_area_a_m2: float | None = None
+    piston_area_b_m2: float | None = None
+    chamber_volume_a_m3: float | None = None
+    chamber_volume_b_m3: float | None = None
 
     def __post_init__(self) -> None:
-        _positive("piston_area_m2", self.piston_area_m2)
-        _positive("chamber_volume_m3", self.chamber_volume_m3)
+        for both, one, other in (("piston_area_m2", "piston_area_a_m2", "piston_area_b_m2"),
+                                 ("chamber_volume_m3", "chamber_volume_a_m3", "chamber_volume_b_m3")):
+            for k in (both, one, other):
+                _positive(k, getattr(self, k))
+            v, a, b = getattr(self, both), getattr(self, one), getattr(self, other)
+            if v is not None:
+                for k, x in ((one, a), (other, b)):
+                    if x is not None and x != v:
+                        raise RigFileError(_HERE, f"{both} = {_short(v)} and {k} = {_short(x)} contradict; "
+                                           f"give {both} (both chambers alike) or {one} and {other}")
+                a = b = v
+            elif (a is None) != (b is None):
+                given, missing = (one, other) if a is not None else (other, one)
+                raise RigFileError(_HERE, f"{given} given without {missing}; give both chambers' values "
+                                   f"(or {both} when they are alike)")
+            object.__setattr__(self, one, a)
+            object.__setattr__(self, other, b)
+            object.__setattr__(self, both, a if a is not None and a == b else None)
+
+    @property
+    def areas_known(self) -> bool:
+        """Whether both chambers' piston areas are given."""
+        return self.piston_area_a_m2 is not None and self.piston_area_b_m2 is not None
+
+    @property
+    def single_rod(self) -> bool:
+        """Whether the chambers' piston areas differ (a single-rod, differential cylinder)."""
+        return self.areas_known and self.piston_area_a_m2 != self.piston_area_b_m2
 
     @classmethod
-    def from_bore(cls, bore_m: float, rod_m: float = 0.0, *, chamber_volume_m3: float | None = None) -> "CylinderSpec":
-        """Cylinder from bore and rod diameters: ``A = pi/4 (bore^2 - rod^2)``."""
-        _positive("bore_m", bore_m, allow_none=False)
-        _positive("rod_m", rod_m, allow_none=False, allow_zero=True)
-        if rod_m >= bore_m:
-            raise RigFileError(_HERE, f"rod_m = {rod_m!r} must be smaller than bore_m = {bore_m!r}")
-        return cls(piston_area_m2=math.pi / 4.0 * (bore_m**2 - rod_m**2), chamber_volume_m3=chamber_volume_m3)
+    def from_bore(cls, bore_m: float, rod_m: float = 0.0, *, chamber_volume_m3: float | None = None,
+                  rod_a_m: float | None = None, rod_b_m: float | None = None) -> "CylinderSpec":
+        """Cylinder from bore and rod diameters: ``A = pi/4 (bore^2 - rod^2)`` per chamber.
+
+        ``rod_m``: a rod through both chambers; ``rod_a_m`` / ``rod_b_m``: the rod of one chamber
+        (a single-rod cylinder: the other chamber's area is the full bore unless given)."""
+        a, b = _bore_areas(bore_m, rod_m if rod_a_m is None else rod_a_m, rod_m if rod_b_m is None else rod_b_m)
+        return cls(piston_area_a_m2=a, piston_area_b_m2=b, chamber_volume_m3=chamber_volume_m3)
+
+
+def _bore_areas(bore_m: float, rod_a_m: float, rod_b_m: float) -> tuple[float, float]:
+    """The piston areas of chambers A and B of a bore with rods ``rod_a_m`` / ``rod_b_m``."""
+    _positive("bore_m", bore_m, allow_none=False)
+    for key, rod in (("rod_a_m", rod_a_m), ("rod_b_m", rod_b_m)):
+        _positive(key, rod, allow_none=False, allow_zero=True)
+        if rod >= bore_m:
+            name = "rod_m" if rod_a_m == rod_b_m else key
+            raise RigFileError(_HERE, f"{name} = {rod!r} must be smaller than bore_m = {bore_m!r}")
+    return math.pi / 4.0 * (bore_m**2 - rod_a_m**2), math.pi / 4.0 * (bore_m**2 - rod_b_m**2)
 
 
 def _frozen(d: Mapping | None) -> MappingProxyType:
@@ -267,6 +322,7 @@ def _table(d: Mapping, key: str, path: str) -> dict:
 
 
 def _cylinder(tab: Mapping, where: str, path: str) -> dict:
+    """One [cylinder] table as per-chamber values (``piston_area_a_m2``, ..., only those it gives)."""
     try:
         tab = with_current_names(tab)  # an earlier version's rig file: area_m2, volume_m3 (older names)
     except ValueError as e:
@@ -274,22 +330,50 @@ def _cylinder(tab: Mapping, where: str, path: str) -> dict:
     for k in tab:
         if k not in _CYL_KEYS:
             raise RigFileError(path, f"{where} unknown key {k!r}", f"expected one of: {', '.join(_CYL_KEYS)}")
+    try:
+        return {**_chambers(tab, "piston_area", "m2", _areas_from_bore(tab)),
+                **_chambers(tab, "chamber_volume", "m3", {})}
+    except RigFileError as e:
+        raise RigFileError(path, f"{where} {e.problem}") from None
+
+
+def _chambers(tab: Mapping, stem: str, unit: str, derived: Mapping[str, float]) -> dict:
+    """The per-chamber values ``{stem}_a_{unit}`` / ``_b_`` a table gives (the both-chambers key
+    expanded), checked against ``derived`` (areas from bore and rod); a contradiction is refused."""
+    both, keys = f"{stem}_{unit}", (f"{stem}_a_{unit}", f"{stem}_b_{unit}")
     out: dict[str, Any] = {}
-    if "chamber_volume_m3" in tab:
-        out["chamber_volume_m3"] = tab["chamber_volume_m3"]
-    if "bore_m" in tab or "rod_m" in tab:
-        if "piston_area_m2" in tab:
-            raise RigFileError(path, f"{where} give either piston_area_m2 or bore_m + rod_m, not both")
-        if "bore_m" not in tab:
-            raise RigFileError(path, f"{where} rod_m given without bore_m")
-        try:
-            spec = CylinderSpec.from_bore(tab["bore_m"], tab.get("rod_m", 0.0))
-        except RigFileError as e:
-            raise RigFileError(path, f"{where} {e.problem}") from None
-        out["piston_area_m2"] = spec.piston_area_m2
-    elif "piston_area_m2" in tab:
-        out["piston_area_m2"] = tab["piston_area_m2"]
+    for k in (both, *keys):
+        if k in tab:
+            _positive(k, tab[k])
+    for k in keys:
+        if k in tab and both in tab:
+            raise RigFileError(_HERE, f"give either {both} (both chambers alike) or {keys[0]} and {keys[1]}, not both")
+        if k in tab or both in tab:
+            out[k] = tab[k] if k in tab else tab[both]
+    for k, v in derived.items():
+        if k in out:
+            if not math.isclose(out[k], v, rel_tol=_AREA_AGREE_RTOL):
+                given = both if both in tab else k
+                raise RigFileError(_HERE, f"{given} = {_short(out[k])} contradicts bore_m and rod: "
+                                   f"pi/4 (bore^2 - rod^2) = {v:.6g} m^2; give one of the two")
+        else:
+            out[k] = v
     return out
+
+
+def _areas_from_bore(tab: Mapping) -> dict[str, float]:
+    """The chambers' piston areas that ``bore_m`` and the rod diameters give (none without a bore)."""
+    rods = [k for k in ("rod_m", "rod_a_m", "rod_b_m") if k in tab]
+    if "bore_m" not in tab:
+        if rods:
+            raise RigFileError(_HERE, f"{rods[0]} given without bore_m")
+        return {}
+    if "rod_m" in tab and len(rods) > 1:
+        raise RigFileError(_HERE, "give either rod_m (a rod through both chambers) or rod_a_m / rod_b_m, not both")
+    ra = tab.get("rod_a_m", tab.get("rod_m", 0.0))
+    rb = tab.get("rod_b_m", tab.get("rod_m", 0.0))
+    a, b = _bore_areas(tab["bore_m"], ra, rb)
+    return {"piston_area_a_m2": a, "piston_area_b_m2": b}
 
 
 def rig_from_dict(d: Mapping[str, Any], path: str | os.PathLike = "<dict>") -> RigDescription:
@@ -356,7 +440,14 @@ def rig_to_dict(rig: RigDescription) -> dict[str, Any]:
     out: dict[str, Any] = {"rig": {"name": rig.name, "dof": rig.dof, **extra.pop("rig", {})}}
 
     def cyl(c: CylinderSpec) -> dict:
-        return {k: getattr(c, k) for k in ("piston_area_m2", "chamber_volume_m3") if getattr(c, k) is not None}
+        out = {}
+        for both, a, b in (("piston_area_m2", "piston_area_a_m2", "piston_area_b_m2"),
+                           ("chamber_volume_m3", "chamber_volume_a_m3", "chamber_volume_b_m3")):
+            if getattr(c, both) is not None:
+                out[both] = getattr(c, both)
+            elif getattr(c, a) is not None:
+                out[a], out[b] = getattr(c, a), getattr(c, b)
+        return out
 
     left, right = cyl(rig.cylinder_left), cyl(rig.cylinder_right)
     if left == right:

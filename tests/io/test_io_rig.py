@@ -93,3 +93,49 @@ def test_dataclass_validates_directly():
         CylinderSpec(piston_area_m2=float("nan"))
     with pytest.raises(RigFileError, match="dof"):
         RigDescription(dof=0)
+
+
+# -- single-rod (differential) cylinders: per-chamber areas and volumes ---------------------
+def test_single_rod_from_bore_and_rod_per_side():
+    rig = rig_from_dict({"rig": {"dof": 2}, "cylinder": {
+        "bore_m": 0.2, "rod_a_m": 0.14, "chamber_volume_a_m3": 1.0e-3, "chamber_volume_b_m3": 2.0e-3,
+        "right": {"piston_area_a_m2": 0.015, "piston_area_b_m2": 0.03}}})
+    left, right = rig.cylinder_left, rig.cylinder_right
+    assert math.isclose(left.piston_area_a_m2, math.pi / 4 * (0.04 - 0.0196), rel_tol=1e-15)
+    assert math.isclose(left.piston_area_b_m2, math.pi / 4 * 0.04, rel_tol=1e-15)
+    assert left.piston_area_m2 is None and left.chamber_volume_m3 is None and left.single_rod
+    assert (left.chamber_volume_a_m3, left.chamber_volume_b_m3) == (1.0e-3, 2.0e-3)
+    assert (right.piston_area_a_m2, right.piston_area_b_m2) == (0.015, 0.03)
+    assert right.chamber_volume_b_m3 == 2.0e-3  # the shared table's, not overridden
+    assert rig_from_dict(rig_to_dict(rig)) == rig
+    assert rig_to_dict(rig)["cylinder"]["right"]["piston_area_b_m2"] == 0.03
+
+
+def test_one_area_is_both_chambers():
+    one = CylinderSpec(piston_area_m2=0.016, chamber_volume_m3=1e-3)
+    assert (one.piston_area_a_m2, one.piston_area_b_m2, one.chamber_volume_a_m3, one.chamber_volume_b_m3) == \
+        (0.016, 0.016, 1e-3, 1e-3)
+    assert one == CylinderSpec(piston_area_a_m2=0.016, piston_area_b_m2=0.016, chamber_volume_m3=1e-3)
+    assert not one.single_rod
+    # an area written to three digits beside the bore and rod it comes from is no contradiction
+    rig = rig_from_dict({"rig": {"dof": 1}, "cylinder": {"bore_m": 0.18, "rod_m": 0.11, "piston_area_m2": 0.0159}})
+    assert rig.cylinder.piston_area_m2 == 0.0159
+
+
+@pytest.mark.parametrize("cyl, match", [
+    ({"bore_m": 0.2, "rod_a_m": 0.14, "piston_area_a_m2": 0.02, "piston_area_b_m2": 0.0314},
+     r"\[cylinder\] piston_area_a_m2 = 0.02 contradicts bore_m and rod"),
+    ({"bore_m": 0.2, "rod_a_m": 0.14, "piston_area_m2": 0.016},
+     r"\[cylinder\] piston_area_m2 = 0.016 contradicts bore_m and rod: pi/4 \(bore\^2 - rod\^2\) = 0.0314159"),
+    ({"piston_area_m2": 0.016, "piston_area_a_m2": 0.016}, r"give either piston_area_m2 .* not both"),
+    ({"piston_area_a_m2": 0.016}, r"piston_area_a_m2 given without piston_area_b_m2"),
+    ({"chamber_volume_b_m3": 1e-3}, r"chamber_volume_b_m3 given without chamber_volume_a_m3"),
+    ({"bore_m": 0.2, "rod_m": 0.1, "rod_a_m": 0.1}, r"give either rod_m .* or rod_a_m / rod_b_m, not both"),
+    ({"rod_a_m": 0.1}, r"rod_a_m given without bore_m"),
+    ({"bore_m": 0.2, "rod_b_m": 0.25}, r"rod_b_m = 0.25 must be smaller than bore_m"),
+    ({"left": {"piston_area_b_m2": -1.0}}, r"\[cylinder.left\] piston_area_b_m2 = -1.0 must be a positive"),
+])
+def test_contradictory_chamber_specs_one_line(cyl, match):
+    with pytest.raises(RigFileError, match=r"^my\.rig\.toml: .*" + match) as e:
+        rig_from_dict({"rig": {"dof": 2}, "cylinder": cyl}, "my.rig.toml")
+    assert "\n" not in str(e.value)
