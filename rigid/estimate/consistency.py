@@ -121,20 +121,26 @@ def _z_swap_fault(log: SweepLog, c: float) -> list[DataFault]:
                    "rig file) or the wiring", "swap")]
 
 
-def _compressibility(log: SweepLog, sig: dict, vel: FloatArray, area: float, pa: str, pb: str, qa: str, qb: str,
-                     lowpass: Callable[[str], FloatArray], keep_force: dict | None = None) -> tuple[float, float]:
-    """Correlations of the chamber pressures' rates with their chambers' compressibility flows.
+def _compressibility(log: SweepLog, sig: dict, vel: FloatArray, area: tuple[float, float], pa: str, pb: str, qa: str,
+                     qb: str, lowpass: Callable[[str], FloatArray], keep_force: dict | None = None
+                     ) -> tuple[float, float]:
+    """Correlations of the chamber pressures' rates with their chambers' compressibility flows
+    (``area``: chamber A's and B's piston areas).
 
     ``keep_force``: a dict that receives the low-passed cylinder force ``p_b - p_a`` (SI, per
-    unit area) under ``"force_<side>"`` (the force-balance check uses it)."""
+    unit area; a single-rod cylinder's ``p_b A_b / A_a - p_a``) under ``"force_<side>"`` (the
+    force-balance check uses it)."""
     rate = log.rate_hz
+    aa, ab = area
     lpa = lowpass(pa)
-    ca = _corr(np.gradient(lpa, 1.0 / rate), sig[qa] + area * vel)
+    ca = _corr(np.gradient(lpa, 1.0 / rate), sig[qa] + aa * vel)
     if keep_force is None:
         del lpa
     lpb = lowpass(pb)
-    cb = _corr(np.gradient(lpb, 1.0 / rate), sig[qb] - area * vel)
+    cb = _corr(np.gradient(lpb, 1.0 / rate), sig[qb] - ab * vel)
     if keep_force is not None:
+        if ab != aa:
+            lpb *= ab / aa
         lpb -= lpa  # lp(p_b) - lp(p_a), in place: the same numbers
         keep_force["force_" + pa.split("_")[1]] = lpb
     return ca, cb
@@ -171,10 +177,19 @@ def check_force_balance(log: SweepLog) -> None:
 
     # one low-passed channel at a time where possible (a long log: a few full-rate columns)
     cz = _corr(lp("z_left"), lp("z_right"))
-    force = {s: lp(f"p_{s}_b") - lp(f"p_{s}_a") for s in ("left", "right")}
+    ratio = {s: _area_ratio(log, s) for s in ("left", "right")}
+    force = {s: ratio[s] * lp(f"p_{s}_b") - lp(f"p_{s}_a") for s in ("left", "right")}
     cf = _corr(force["left"], force["right"])
     del force
     _refuse_imbalance(log, cz, cf)
+
+
+def _area_ratio(log: SweepLog, side: str) -> float:
+    """A_b / A_a of ``side``'s cylinder (1 for a symmetric one or without the areas)."""
+    cyl = getattr(log.rig, f"cylinder_{side}", None) if log.rig is not None else None
+    if cyl is None or not cyl.areas_known or not cyl.single_rod:
+        return 1.0
+    return float(cyl.piston_area_b_m2 / cyl.piston_area_a_m2)
 
 
 def _refuse_imbalance(log: SweepLog, cz: float, cf: float) -> None:
@@ -215,11 +230,11 @@ def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> l
     if not log.has_flows or rig is None:
         check_force_balance(log)
         return []
-    areas = {"left": rig.cylinder_left.piston_area_m2,
-             "right": rig.cylinder_right.piston_area_m2 if log.dof == 2 else None}
-    if areas["left"] is None or (log.dof == 2 and areas["right"] is None):
+    cyls = {"left": rig.cylinder_left, "right": rig.cylinder_right if log.dof == 2 else None}
+    if not rig.cylinder_left.areas_known or (log.dof == 2 and not rig.cylinder_right.areas_known):
         return []
-    area = {side: a for side, a in areas.items() if a is not None}  # those of _sides(log)
+    area = {side: (c.piston_area_a_m2 or 0.0, c.piston_area_b_m2 or 0.0)  # those of _sides(log)
+            for side, c in cyls.items() if c is not None and c.areas_known}
     rate = log.rate_hz
     zname = "z_left" if log.dof == 2 else "z"
     fc = _band_hz(log, log.channel(zname))
@@ -261,7 +276,8 @@ def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> l
             for c in f.channels:
                 sig[c] = -sig[c]
         if log.dof == 2:
-            vq[side] = (sig[qb] - sig[qa]) / (2.0 * area[side])
+            aa, ab = area[side]
+            vq[side] = (sig[qb] - sig[qa]) / (2.0 * aa if aa == ab else aa + ab)
             vel[side] = v
         del sig, v
     if log.dof == 2 and trusted:

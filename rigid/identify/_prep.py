@@ -14,16 +14,58 @@ from rigid.exceptions import IdentificationError
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.estimate.result import StateEstimate
     from rigid.identify.spectra import InstantaneousFrequency
-    from rigid.io import SweepLog
+    from rigid.io import CylinderSpec, SweepLog
 
-__all__ = ["Geometry", "geometry_of", "excitation_range_hz", "LogData", "prepare", "V_S_GRID_M_S"]
+__all__ = ["Chambers", "Geometry", "geometry_of", "excitation_range_hz", "LogData", "prepare", "V_S_GRID_M_S"]
 
 FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class Chambers:
+    """One cylinder's piston area and mid-stroke volume per chamber (None where unknown); chamber
+    B pushes the mass up: force ``p_b A_b - p_a A_a``, volumes ``V_a - A_a z``, ``V_b + A_b z``."""
+
+    area_a_m2: float | None
+    area_b_m2: float | None
+    volume_a_m3: float | None
+    volume_b_m3: float | None
+
+    @property
+    def areas(self) -> tuple[float, float] | None:
+        """``(A_a, A_b)`` when both are known."""
+        a, b = self.area_a_m2, self.area_b_m2
+        return (float(a), float(b)) if a is not None and b is not None else None
+
+    @property
+    def volumes(self) -> tuple[float, float] | None:
+        """``(V_a, V_b)`` when both are known."""
+        a, b = self.volume_a_m3, self.volume_b_m3
+        return (float(a), float(b)) if a is not None and b is not None else None
+
+    @property
+    def symmetric(self) -> bool:
+        """Both chambers alike (a double-rod cylinder, or no per-chamber values)."""
+        return self.area_a_m2 == self.area_b_m2 and self.volume_a_m3 == self.volume_b_m3
+
+    def hydraulic_stiffness(self, beta: float) -> float | None:
+        """beta (A_a^2 / V_a + A_b^2 / V_b) at mid-stroke [N/m] (None without areas and volumes)."""
+        from rigid.model import hydraulic_stiffness
+
+        if self.areas is None or self.volumes is None:
+            return None
+        (aa, ab), (va, vb) = self.areas, self.volumes
+        return hydraulic_stiffness(beta, aa, va, piston_area_b_m2=ab, chamber_volume_b_m3=vb)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class Geometry:
-    """What the rig file tells: arms, piston areas, chamber volumes (None where unknown)."""
+    """What the rig file tells: arms, piston areas, chamber volumes (None where unknown).
+
+    ``piston_area_<side>_m2`` / ``chamber_volume_<side>_m3``: the value both chambers share (None
+    for a single-rod cylinder whose chambers differ); ``chambers_<side>``: per chamber (None: both
+    as the shared value), see :meth:`chambers`.
+    """
 
     dof: int
     arm_left_m: float
@@ -33,10 +75,26 @@ class Geometry:
     chamber_volume_left_m3: float | None
     chamber_volume_right_m3: float | None
     arms_given: bool
+    chambers_left: Chambers | None = None
+    chambers_right: Chambers | None = None
 
     @property
     def l_ref_m(self) -> float:
         return 0.5 * (self.arm_left_m + self.arm_right_m)
+
+    def chambers(self, side: str) -> Chambers:
+        """The per-chamber areas and volumes of ``side`` ("left" is a 1-DoF rig's cylinder)."""
+        given = self.chambers_left if side == "left" else self.chambers_right
+        if given is not None:
+            return given
+        a = self.piston_area_left_m2 if side == "left" else self.piston_area_right_m2
+        v = self.chamber_volume_left_m3 if side == "left" else self.chamber_volume_right_m3
+        return Chambers(area_a_m2=a, area_b_m2=a, volume_a_m3=v, volume_b_m3=v)
+
+    @property
+    def volumes_known(self) -> bool:
+        """Whether every cylinder's chamber volumes are given."""
+        return all(self.chambers(s).volumes is not None for s in (("left", "right") if self.dof == 2 else ("left",)))
 
 
 def geometry_of(log: SweepLog) -> Geometry:
@@ -49,9 +107,10 @@ def geometry_of(log: SweepLog) -> Geometry:
     cl, cr = rig.cylinder_left, rig.cylinder_right
     # a 1-DoF log with a load cell (``force``) needs no piston area for the equation of motion
     force_logged = dof == 1 and log.has("force")
-    if (cl.piston_area_m2 is None and not force_logged) or (dof == 2 and cr.piston_area_m2 is None):
+    if (not cl.areas_known and not force_logged) or (dof == 2 and not cr.areas_known):
         raise IdentificationError(f"{log.source.path}: the rig file gives no piston area; add piston_area_m2 "
-                                  "(or bore_m and rod_m) under [cylinder]")
+                                  "(or bore_m and rod_m; per chamber piston_area_a_m2 and piston_area_b_m2) "
+                                  "under [cylinder]")
     arms = rig.l_h_left_m is not None and rig.l_h_right_m is not None
     if dof == 2 and not arms:
         raise IdentificationError(f"{log.source.path}: the rig file gives no cylinder arms; add l_h_left_m and "
@@ -59,7 +118,13 @@ def geometry_of(log: SweepLog) -> Geometry:
     return Geometry(dof=dof, arm_left_m=float(rig.l_h_left_m or 1.0), arm_right_m=float(rig.l_h_right_m or 1.0),
                     piston_area_left_m2=cl.piston_area_m2, piston_area_right_m2=cr.piston_area_m2 if dof == 2 else None,
                     chamber_volume_left_m3=cl.chamber_volume_m3, chamber_volume_right_m3=cr.chamber_volume_m3 if dof == 2 else None,
-                    arms_given=arms)
+                    arms_given=arms, chambers_left=_chambers_of(cl),
+                    chambers_right=_chambers_of(cr) if dof == 2 else None)
+
+
+def _chambers_of(cyl: CylinderSpec) -> Chambers:
+    return Chambers(area_a_m2=cyl.piston_area_a_m2, area_b_m2=cyl.piston_area_b_m2,
+                    volume_a_m3=cyl.chamber_volume_a_m3, volume_b_m3=cyl.chamber_volume_b_m3)
 
 
 def excitation_range_hz(x: FloatArray, rate_hz: float, *, level_db: float = -20.0) -> tuple[float, float]:
@@ -143,25 +208,37 @@ def _required(log: SweepLog, value: float | None, side: str, what: str, key: str
     return value
 
 
-def _piston_area(log: SweepLog, geo: Geometry, side: str) -> float:
-    """The piston area of ``side`` [m^2]."""
-    return _required(log, geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2, side,
-                     "piston area", "piston_area_m2 (or bore_m and rod_m)")
+def _piston_areas(log: SweepLog, geo: Geometry, side: str) -> tuple[float, float]:
+    """The piston areas ``(A_a, A_b)`` of ``side`` [m^2]."""
+    ch = geo.chambers(side)
+    a = _required(log, ch.area_a_m2, side, "piston area", "piston_area_m2 (or bore_m and rod_m)")
+    b = _required(log, ch.area_b_m2, side, "piston area", "piston_area_m2 (or bore_m and rod_m)")
+    return a, b
 
 
-def _chamber_volume(log: SweepLog, geo: Geometry, side: str) -> float:
-    """The chamber volume of ``side`` [m^3]."""
-    return _required(log, geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3, side,
-                     "chamber volume", "chamber_volume_m3")
+def _chamber_volumes(log: SweepLog, geo: Geometry, side: str) -> tuple[float, float]:
+    """The mid-stroke chamber volumes ``(V_a, V_b)`` of ``side`` [m^3]."""
+    ch = geo.chambers(side)
+    return (_required(log, ch.volume_a_m3, side, "chamber volume", "chamber_volume_m3"),
+            _required(log, ch.volume_b_m3, side, "chamber volume", "chamber_volume_m3"))
+
+
+def _cylinder_force(log: SweepLog, geo: Geometry, side: str, pa: str, pb: str) -> Callable[[], FloatArray]:
+    """The cylinder's force ``p_b A_b - p_a A_a`` at full rate, as a lazy column."""
+    aa, ab = _piston_areas(log, geo, side)
+    if aa == ab:
+        return lambda: aa * (log.channel(pb) - log.channel(pa))
+    return lambda: ab * log.channel(pb) - aa * log.channel(pa)
 
 
 def _volume_rate(log: SweepLog, geo: Geometry, side: str, chamber: str, zname: str, pname: str
                  ) -> Callable[[], FloatArray]:
-    """(V0 -+ A z) dP/dt at full rate (chamber A: minus), as a lazy column."""
+    """(V_a - A_a z) dP_a/dt or (V_b + A_b z) dP_b/dt at full rate, as a lazy column."""
     from rigid.identify._regress import _derivative
 
-    area = _piston_area(log, geo, side)
-    v0 = _chamber_volume(log, geo, side)
+    i = 0 if chamber == "a" else 1
+    area = _piston_areas(log, geo, side)[i]
+    v0 = _chamber_volumes(log, geo, side)[i]
     sign = -1.0 if chamber == "a" else 1.0
 
     def col() -> FloatArray:
@@ -220,7 +297,7 @@ def prepare(log: SweepLog, states: StateEstimate, geo: Geometry, *, cutoff_hz: f
         floors = _white_floor_vars([log.channel(f"p_{side}_{ch}" if log.dof == 2 else f"p_{ch}")
                                     for side, ch in chambers], rate)
         for (side, ch), r in zip(chambers, floors):
-            noise_var[f"vdp_{side}_{ch}"] = _chamber_volume(log, geo, side)**2 * r * gain
+            noise_var[f"vdp_{side}_{ch}"] = _chamber_volumes(log, geo, side)[0 if ch == "a" else 1]**2 * r * gain
     return LogData(name=log.name, rate_hz=rate_d, cutoff_hz=fc, f_exc_hz=(f_lo, f_hi), cols=filt, dof=log.dof,
                    v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz, command_steps=command_steps)
 
@@ -262,9 +339,8 @@ def _other_columns(log: SweepLog, geo: Geometry, grid: tuple[float, ...], vel: l
         for i, vs in enumerate(grid):
             cols[f"sL{i}"] = (lambda vs=vs: np.tanh(vl / vs))
             cols[f"sR{i}"] = (lambda vs=vs: np.tanh(vr / vs))
-        area_l, area_r = _piston_area(log, geo, "left"), _piston_area(log, geo, "right")
-        cols["FL"] = lambda: area_l * (log.channel("p_left_b") - log.channel("p_left_a"))
-        cols["FR"] = lambda: area_r * (log.channel("p_right_b") - log.channel("p_right_a"))
+        cols["FL"] = _cylinder_force(log, geo, "left", "p_left_a", "p_left_b")
+        cols["FR"] = _cylinder_force(log, geo, "right", "p_right_a", "p_right_b")
         if include_flows:
             for side in ("left", "right"):
                 cols[f"vp_{side}"] = Derivative(lambda n=f"z_{side}": log.channel(n))
@@ -279,8 +355,7 @@ def _other_columns(log: SweepLog, geo: Geometry, grid: tuple[float, ...], vel: l
     if log.has("force"):
         cols["F"] = lambda: log.channel("force")
     else:
-        area = _piston_area(log, geo, "left")
-        cols["F"] = lambda: area * (log.channel("p_b") - log.channel("p_a"))
+        cols["F"] = _cylinder_force(log, geo, "left", "p_a", "p_b")
     if include_flows:
         cols["vp_left"] = Derivative(lambda: log.channel("z"))
         for ch in ("a", "b"):

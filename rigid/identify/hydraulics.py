@@ -1,7 +1,9 @@
 """Continuity least squares (paper eq. 1), per cylinder, where entrance flows are logged:
 
-    Q_A + A z' = (V0 - A z) dP_A/dt * (1/beta) + (P_A - P_B) C_int + P_A C_ext
-    Q_B - A z' = (V0 + A z) dP_B/dt * (1/beta) + (P_B - P_A) C_int + P_B C_ext
+    Q_A + A_a z' = (V_a - A_a z) dP_A/dt * (1/beta) + (P_A - P_B) C_int + P_A C_ext
+    Q_B - A_b z' = (V_b + A_b z) dP_B/dt * (1/beta) + (P_B - P_A) C_int + P_B C_ext
+
+(each chamber with its own piston area and mid-stroke volume: a single-rod cylinder's differ)
 
 linear in (1/beta, C_int, C_ext) once the piston velocity and pressure rates are known.  They
 are the derivatives of the raw signals formed at full rate (d/dt commutes with the low-pass),
@@ -87,11 +89,12 @@ class SideHydraulics:
 
 def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraulics:
     """Fit 1/beta, C_int, C_ext of one side jointly over all logs."""
-    area = geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2
-    if geo.dof == 1:
-        area, side_key = geo.piston_area_left_m2, "left"
-    else:
-        side_key = side
+    side_key = "left" if geo.dof == 1 else side
+    areas = geo.chambers(side_key).areas
+    if areas is None:
+        raise ValueError(f"no piston areas for the {side_key} cylinder")  # geometry_of refuses such a rig
+    area_a, area_b = areas
+    area = 0.5 * (area_a + area_b)  # the piston flow's scale (leak_fraction)
     Xs, ys, gs, ts = [], [], [], []
     piston, leak_reg = [], []
     eiv = 0.0  # expected regressor-noise energy of the 1/beta column (errors in variables)
@@ -109,7 +112,7 @@ def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraul
         n = v.size
         eiv += n * (d.noise_var.get(f"vdp_{side_key}_a", 0.0) + d.noise_var.get(f"vdp_{side_key}_b", 0.0))
         Xs += [XA, XB]
-        ys += [qa + area * v, qb - area * v]
+        ys += [qa + area_a * v, qb - area_b * v]
         gs += [np.full(n, i), np.full(n, i)]
         ts += [np.arange(n), np.arange(n)]
         piston.append(area * v)

@@ -236,7 +236,7 @@ def _rig(logs: list[SweepLog]) -> _Rig:
         raise IdentificationError("the logs mix 1-DoF and 2-DoF rigs; analyse them separately")
     geo = geometry_of(logs[0])
     known = dict(logs[0].rig.known) if logs[0].rig is not None else {}
-    volumes = geo.chamber_volume_left_m3 is not None and (geo.dof == 1 or geo.chamber_volume_right_m3 is not None)
+    volumes = geo.volumes_known
     return _Rig(geo=geo, known=known, volumes=volumes, pressures=all(has_pressures(lg) for lg in logs))
 
 

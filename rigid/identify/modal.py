@@ -162,11 +162,12 @@ def _given(x: float | None, what: str) -> float:
     return float(x)
 
 
-def _kh(beta: float, area: float | None, v0: float | None) -> float:
-    from rigid.model import hydraulic_stiffness
-
-    return hydraulic_stiffness(beta, _given(area, "piston area (piston_area_m2)"),
-                               _given(v0, "chamber volume (chamber_volume_m3)"))
+def _kh(beta: float, geo: Geometry, side: str) -> float:
+    """The oil columns' stiffness of ``side`` at mid-stroke (per chamber: single-rod cylinders)."""
+    ch = geo.chambers(side)
+    _given(None if ch.areas is None else 1.0, "piston area (piston_area_m2)")
+    _given(None if ch.volumes is None else 1.0, "chamber volume (chamber_volume_m3)")
+    return float(ch.hydraulic_stiffness(beta))  # type: ignore[arg-type] # both known (checked above)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -195,17 +196,17 @@ class ModalModel:
     def hydraulic(self, beta_left: float, beta_right: float) -> FloatArray:
         """The oil columns' stiffness on the full coordinates (1x1 or 2x2)."""
         g = self.geo
-        kl = _kh(beta_left, g.piston_area_left_m2, g.chamber_volume_left_m3)
+        kl = _kh(beta_left, g, "left")
         if g.dof == 1:
             return np.array([[kl]])
-        return hydraulic_matrix(kl, _kh(beta_right, g.piston_area_right_m2, g.chamber_volume_right_m3),
+        return hydraulic_matrix(kl, _kh(beta_right, g, "right"),
                                 g.arm_left_m, g.arm_right_m)
 
     def integrated(self, pv: FloatArray) -> tuple[FloatArray, FloatArray]:
         M, K = self.mechanical(pv[: self.n_mech])
         bl = float(pv[self.n_mech])
         if self.geo.dof == 1:
-            return M, K + _kh(bl, self.geo.piston_area_left_m2, self.geo.chamber_volume_left_m3)
+            return M, K + _kh(bl, self.geo, "left")
         return M, K + self.reduce(self.hydraulic(bl, float(pv[self.n_mech + 1])))
 
     def first_integrated_hz(self, p: FloatArray, beta: float) -> float:
@@ -364,13 +365,14 @@ def _integrated_damping(M: FloatArray, C: FloatArray, geo: Geometry, sel: list[i
     Bq = np.array([[1.0, 1.0], [-geo.arm_left_m, geo.arm_right_m]])[sel, :] if geo.dof == 2 else np.array([[1.0]])
     cyl = []
     for s in sides_of(geo.dof):
-        a = geo.piston_area_left_m2 if s == "left" else geo.piston_area_right_m2
-        v0 = geo.chamber_volume_left_m3 if s == "left" else geo.chamber_volume_right_m3
+        ch = geo.chambers(s)
         ci = ce = 0.0
         if s in hyd:
             ci = max(hyd[s].fit.get("c_int")[0], 0.0)
             ce = max(hyd[s].fit.get("c_ext")[0], 0.0)
-        cyl.append((_given(a, "piston area"), _given(v0, "chamber volume"), betas[s][0], ci, ce))
+        cyl.append((_given(ch.area_a_m2, "piston area"), _given(ch.area_b_m2, "piston area"),
+                    _given(ch.volume_a_m3, "chamber volume"), _given(ch.volume_b_m3, "chamber volume"),
+                    betas[s][0], ci, ce))
     A, _ = hydraulic_state_matrices(M, K_red, C, Bq, cyl)
     lam = np.linalg.eigvals(A)
     lam = lam[lam.imag > 1e-6]

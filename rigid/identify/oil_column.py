@@ -104,8 +104,7 @@ def oil_column(mech: MechanicsFit, mv: MechVector, hyd: Mapping[str, SideHydraul
     geo = mv.model.geo
     dof = geo.dof
     sides = sides_of(dof)
-    vols = {"left": geo.chamber_volume_left_m3, "right": geo.chamber_volume_right_m3}
-    have_v = all(vols[s] is not None for s in sides)
+    have_v = geo.volumes_known
     # the peak stands for the 1st integrated (heave) mode: only logs that excite heave count (a
     # pitch sweep's summed pressure differences cancel the heave column and show other lines)
     heave_logs = set(mech.excited_by.get("heave", ())) if dof == 2 else {pk.log for pk in peaks}
@@ -268,17 +267,22 @@ def undamped_column_hz(mv: MechVector, peak: IntegratedPeak) -> tuple[float, flo
 
 def stroke_factor(geo: Geometry | None, z_m: float) -> float:
     """K_h(0) / K_h(z): the heave columns' stiffness at mid-stroke over the one at displacement
-    ``z_m``, each side ``beta A^2 (1 / (V0 - A z) + 1 / (V0 + A z))`` (1 without the geometry)."""
+    ``z_m``, each side ``beta A^2 (1 / (V0 - A z) + 1 / (V0 + A z))`` (a single-rod cylinder:
+    ``beta (A_a^2 / (V_a - A_a z) + A_b^2 / (V_b + A_b z))``; 1 without the geometry)."""
     if geo is None or z_m == 0.0:
         return 1.0
-    sides = [(geo.piston_area_left_m2, geo.chamber_volume_left_m3)]
-    if geo.dof == 2:
-        sides.append((geo.piston_area_right_m2, geo.chamber_volume_right_m3))
-    known = [(float(a), float(v)) for a, v in sides if a is not None and v is not None and v > 0]
-    if len(known) < len(sides):
+    chs = [geo.chambers(s) for s in (("left", "right") if geo.dof == 2 else ("left",))]
+    if not all(c.areas is not None and c.volumes is not None and min(c.volumes) > 0 for c in chs):
         return 1.0
-    at0 = sum(a * a / v for a, v in known)
-    atz = sum(a * a / v / max(1.0 - (a * z_m / v) ** 2, 1e-3) for a, v in known)
+    at0 = atz = 0.0
+    for c in chs:
+        (aa, ab), (va, vb) = c.areas or (0.0, 0.0), c.volumes or (1.0, 1.0)
+        if c.symmetric:
+            at0 += aa * aa / va
+            atz += aa * aa / va / max(1.0 - (aa * z_m / va) ** 2, 1e-3)
+        else:
+            at0 += 0.5 * (aa * aa / va + ab * ab / vb)
+            atz += 0.5 * (aa * aa / max(va - aa * z_m, 1e-3 * va) + ab * ab / max(vb + ab * z_m, 1e-3 * vb))
     return float(at0 / atz)
 
 

@@ -11,7 +11,6 @@ import numpy as np
 
 from rigid.identify._prep import Geometry
 from rigid.identify.mechanics import MechanicsFit
-from rigid.model import hydraulic_stiffness
 from rigid.parameters import PARAMETERS, ParameterSpec, report_name, spec_of
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -119,21 +118,22 @@ def _bulk_modulus(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict
 
 def _hydraulic_stiffness(spec: ParameterSpec, name: str, side: str, x: _Inputs, P: dict[str, ParameterEstimate]
                          ) -> ParameterEstimate:
-    """k_h = 2 beta A^2 / V0 of one side, beta from that side's continuity fit or the common one."""
+    """k_h = 2 beta A^2 / V0 of one side (a single-rod cylinder: beta (A_a^2 / V_a + A_b^2 / V_b)),
+    beta from that side's continuity fit or the common one."""
     if x.column.reason is not None:
         return _null(spec, name, x.column.reason)
-    geo = x.geo
-    area = geo.piston_area_left_m2 if side == "left" else geo.piston_area_right_m2
-    v0 = geo.chamber_volume_left_m3 if side == "left" else geo.chamber_volume_right_m3
+    ch = x.geo.chambers(side)
+    formula = "2 beta A^2 / V0" if ch.symmetric else "beta (A_a^2 / V_a + A_b^2 / V_b)"
     beta = P["bulk_modulus_Pa"]
-    if side in x.hyd and v0 and area:
+    known = ch.areas is not None and ch.volumes is not None
+    if side in x.hyd and known:
         h = x.hyd[side]
-        k, ks = hydraulic_stiffness(h.bulk_modulus_Pa, area, v0), hydraulic_stiffness(h.bulk_modulus_std_Pa, area, v0)
-        return ParameterEstimate(name=name, value=k, std=ks, unit=spec.unit, method="2 beta A^2 / V0")
-    if v0 and area and beta.value is not None:
-        return ParameterEstimate(name=name, value=hydraulic_stiffness(beta.value, area, v0),
-                                 std=hydraulic_stiffness(beta.std or 0.0, area, v0), unit=spec.unit,
-                                 method="2 beta A^2 / V0, beta from the integrated-mode peak")
+        k, ks = ch.hydraulic_stiffness(h.bulk_modulus_Pa), ch.hydraulic_stiffness(h.bulk_modulus_std_Pa)
+        return ParameterEstimate(name=name, value=k, std=ks, unit=spec.unit, method=formula)
+    if known and beta.value is not None:
+        return ParameterEstimate(name=name, value=ch.hydraulic_stiffness(beta.value),
+                                 std=ch.hydraulic_stiffness(beta.std or 0.0), unit=spec.unit,
+                                 method=f"{formula}, beta from the integrated-mode peak")
     return ParameterEstimate(name=name, value=None, std=None, unit=spec.unit,
                              reason=beta.reason or "bulk modulus from the spectral peak only")
 

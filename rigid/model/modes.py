@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Literal, Mapping
+from typing import Literal, Mapping, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -182,12 +182,13 @@ def modes(osc: Oscillator) -> ModeSet:
 
 
 def hydraulic_state_matrices(M: np.ndarray, K: np.ndarray, C: np.ndarray, Bq: np.ndarray,
-                             cylinders: list[tuple[float, float, float, float, float]]
+                             cylinders: Sequence[tuple[float, ...]]
                              ) -> tuple[np.ndarray, np.ndarray]:
     """State matrices (A, B) of mechanics + oil columns linearised at mid-stroke.
 
     States (q, q', P_A1, P_B1, P_A2, P_B2, ...), inputs (Q_A1, Q_B1, ...).  ``cylinders`` holds
-    (A, V0, beta, C_int, C_ext) per cylinder, in the columns' order of ``Bq``.
+    (A, V0, beta, C_int, C_ext) per cylinder, in the columns' order of ``Bq``, or per chamber
+    (A_a, A_b, V_a, V_b, beta, C_int, C_ext) (a single-rod cylinder).
     """
     n = M.shape[0]
     nc = Bq.shape[1]
@@ -198,21 +199,26 @@ def hydraulic_state_matrices(M: np.ndarray, K: np.ndarray, C: np.ndarray, Bq: np
     A[:n, n:2 * n] = np.eye(n)
     A[n:2 * n, :n] = -Minv @ K
     A[n:2 * n, n:2 * n] = -Minv @ C
-    for j, (a, v0, beta, ci, ce) in enumerate(cylinders):
+    for j, cyl in enumerate(cylinders):
+        if len(cyl) == 5:
+            a, v0, beta, ci, ce = cyl
+            a_b, v_b = a, v0
+        else:
+            a, a_b, v0, v_b, beta, ci, ce = cyl
         ia, ib = 2 * n + 2 * j, 2 * n + 2 * j + 1
-        # force of cylinder j: a (P_B - P_A), mapped by column j of Bq
+        # force of cylinder j: A_b P_B - A_a P_A, mapped by column j of Bq
         A[n:2 * n, ia] = -Minv @ Bq[:, j] * a
-        A[n:2 * n, ib] = Minv @ Bq[:, j] * a
-        g = beta / v0
+        A[n:2 * n, ib] = Minv @ Bq[:, j] * a_b
+        g, g_b = beta / v0, beta / v_b
         # piston velocity of cylinder j = Bq[:, j] . q'
         A[ia, n:2 * n] = g * a * Bq[:, j]
-        A[ib, n:2 * n] = -g * a * Bq[:, j]
+        A[ib, n:2 * n] = -g_b * a_b * Bq[:, j]
         A[ia, ia] = -g * (ci + ce)
         A[ia, ib] = g * ci
-        A[ib, ib] = -g * (ci + ce)
-        A[ib, ia] = g * ci
+        A[ib, ib] = -g_b * (ci + ce)
+        A[ib, ia] = g_b * ci
         B[ia, 2 * j] = g
-        B[ib, 2 * j + 1] = g
+        B[ib, 2 * j + 1] = g_b
     return A, B
 
 

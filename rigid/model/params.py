@@ -66,7 +66,8 @@ def _older_keywords(cls: _Cls) -> _Cls:
     return cls
 
 
-def hydraulic_stiffness(bulk_modulus_Pa: float, piston_area_m2: float, chamber_volume_m3: float) -> float:
+def hydraulic_stiffness(bulk_modulus_Pa: float, piston_area_m2: float, chamber_volume_m3: float, *,
+                        piston_area_b_m2: float | None = None, chamber_volume_b_m3: float | None = None) -> float:
     """Hydraulic stiffness of one cylinder at mid-stroke, k_h = 2 beta A^2 / V0 [N/m].
 
     The two oil columns (each V0 at mid-stroke) act as springs in parallel:
@@ -74,7 +75,15 @@ def hydraulic_stiffness(bulk_modulus_Pa: float, piston_area_m2: float, chamber_v
     place this formula is written: the model, the identified parameters and the bulk modulus
     found from an integrated-mode peak all call it.  Linear in beta, so it also maps a standard
     error of beta to one of k_h.
+
+    A single-rod cylinder: ``piston_area_m2`` and ``chamber_volume_m3`` are chamber A's,
+    ``piston_area_b_m2`` / ``chamber_volume_b_m3`` chamber B's (None: as chamber A's), and
+    k_h = beta (A_a^2 / V_a + A_b^2 / V_b).
     """
+    ab = piston_area_m2 if piston_area_b_m2 is None else piston_area_b_m2
+    vb = chamber_volume_m3 if chamber_volume_b_m3 is None else chamber_volume_b_m3
+    if ab != piston_area_m2 or vb != chamber_volume_m3:
+        return bulk_modulus_Pa * (piston_area_m2**2 / chamber_volume_m3 + ab**2 / vb)
     return 2.0 * bulk_modulus_Pa * piston_area_m2**2 / chamber_volume_m3
 
 

@@ -23,7 +23,10 @@ __all__: list[str] = []
  FC_L, FC_R, FST_L, FST_R, VST, VEPS, CV_L, CV_R,
  KV_L, KV_R, U0, PS, PT, DP0, TAU_V,
  KP, KI, KFF, UMAX, ZOFF_L, ZOFF_R, ZGAIN_L, ZGAIN_R) = range(46)
-NP2 = 46
+# -- single-rod cylinders: chamber B's own piston area and volume (A_L/V0_L above are chamber A's;
+#    equal values give the symmetric cylinder, bit for bit)
+AB_L, AB_R, V0B_L, V0B_R = range(46, 50)
+NP2 = 50
 #: recorded per tick (2-DoF)
 NREC2 = 18  # zL, zR, pLa, pLb, pRa, pRb, qLa, qLb, qRa, qRb, z, th, v, w, xvL, xvR, vL, vR
 
@@ -69,12 +72,14 @@ def _rhs2(x: np.ndarray, uL: float, uR: float, p: np.ndarray, dx: np.ndarray) ->
         a = p[A_L + s]
         pa, pb = x[4 + 2 * s], x[5 + 2 * s]
         qa, qb = valve_flows(x[8 + s], pa, pb, p[KV_L + s], p[U0], p[PS], p[PT], p[DP0])
-        va, vb = p[V0_L + s] - a * zs, p[V0_L + s] + a * zs
+        ab = p[AB_L + s]  # chamber B's area (single-rod: differs from chamber A's)
+        va, vb = p[V0_L + s] - a * zs, p[V0B_L + s] + ab * zs
         qi = p[CI_L + s] * (pa - pb)
         beta = p[BETA_L + s]
         dx[4 + 2 * s] = beta / va * (qa + a * vs - qi - p[CE_L + s] * pa)
-        dx[5 + 2 * s] = beta / vb * (qb - a * vs + qi - p[CE_L + s] * pb)
-        forces[s] = a * (pb - pa) - _friction(vs, p[FC_L + s], p[FST_L + s], p[VST], p[VEPS], p[CV_L + s])
+        dx[5 + 2 * s] = beta / vb * (qb - ab * vs + qi - p[CE_L + s] * pb)
+        # p_b A_b - p_a A_a, written so that equal areas give a (pb - pa) exactly
+        forces[s] = a * (pb - pa) + (ab - a) * pb - _friction(vs, p[FC_L + s], p[FST_L + s], p[VST], p[VEPS], p[CV_L + s])
         dx[8 + s] = ((uL if s == 0 else uR) - x[8 + s]) / p[TAU_V]
     # spring packs at -ls1 (left) and +ls2 (right)
     f1 = p[FS1] - p[K1] * (z - p[LS1] * th) - p[C1] * (v - p[LS1] * w)
@@ -121,7 +126,7 @@ def run2(x: np.ndarray, p: np.ndarray, refL: np.ndarray, drefL: np.ndarray, refR
             e = ref - meas
             integ[s] += e * dt_ctrl
             kq0 = kq0L if s == 0 else kq0R
-            u = p[KP] * e + p[KI] * integ[s] + p[KFF] * p[A_L + s] * dref / kq0
+            u = p[KP] * e + p[KI] * integ[s] + p[KFF] * (0.5 * (p[A_L + s] + p[AB_L + s])) * dref / kq0
             uu[s] = min(max(u, -p[UMAX]), p[UMAX])
         for i in range(NREC2):
             out[j, i] = 0.0

@@ -109,7 +109,22 @@ PLANT: dict[str, float] = {
     "p_offset_right_b_Pa": -2.5e4, "p_gain": 1.0, "q_offset_m3_s": 0.0, "q_gain": 1.0,
     "z_noise_m": 2e-6, "z_quantum_m": 0.5e-6, "p_noise_Pa": 2e4, "p_quantum_Pa": 1e3,
     "q_noise_m3_s": 2e-6, "q_quantum_m3_s": 1e-7,
+    # -- single-rod (differential) cylinders: each chamber's own piston area and mid-stroke volume;
+    #    0 = the side's piston_area_<side>_m2 / chamber_volume_<side>_m3 (a symmetric cylinder)
+    "piston_area_left_a_m2": 0.0, "piston_area_left_b_m2": 0.0,
+    "piston_area_right_a_m2": 0.0, "piston_area_right_b_m2": 0.0,
+    "chamber_volume_left_a_m3": 0.0, "chamber_volume_left_b_m3": 0.0,
+    "chamber_volume_right_a_m3": 0.0, "chamber_volume_right_b_m3": 0.0,
 }
+
+
+def chambers(r: dict[str, float], side: str) -> tuple[float, float, float, float]:
+    """Chamber A's and B's piston area and mid-stroke volume of ``side``: ``(A_a, A_b, V_a, V_b)``."""
+    def one(key: str, both: str) -> float:
+        return r[key] if r[key] > 0 else r[both]
+    a, v = f"piston_area_{side}_m2", f"chamber_volume_{side}_m3"
+    return (one(f"piston_area_{side}_a_m2", a), one(f"piston_area_{side}_b_m2", a),
+            one(f"chamber_volume_{side}_a_m3", v), one(f"chamber_volume_{side}_b_m3", v))
 
 #: the 1-DoF positioning drive (SI)
 ONE_DOF: dict[str, float] = {
@@ -157,8 +172,10 @@ def static_state(r: dict[str, float]) -> dict[str, float]:
 
 
 def _hydraulic_k(r: dict[str, float], side: str, z_side: float = 0.0) -> float:
-    a, v0 = r[f"piston_area_{side}_m2"], r[f"chamber_volume_{side}_m3"]
-    return r["bulk_modulus_Pa"] * a**2 * (1.0 / (v0 - a * z_side) + 1.0 / (v0 + a * z_side))
+    aa, ab, va, vb = chambers(r, side)
+    if aa == ab and va == vb:
+        return r["bulk_modulus_Pa"] * aa**2 * (1.0 / (va - aa * z_side) + 1.0 / (va + aa * z_side))
+    return r["bulk_modulus_Pa"] * (aa**2 / (va - aa * z_side) + ab**2 / (vb + ab * z_side))
 
 
 def _classify(Mm: np.ndarray, Km: np.ndarray) -> dict[str, float]:
@@ -234,7 +251,7 @@ def _plant_vector(r: dict[str, float]) -> np.ndarray:
     p[K.C1], p[K.C2] = r["spring_damping_left_Ns_per_m"], r["spring_damping_right_Ns_per_m"]
     p[K.FS1], p[K.FS2], p[K.G] = r["preload_left_N"], r["preload_right_N"], r["gravity_m_s2"]
     for i, s in enumerate(("left", "right")):
-        p[K.A_L + i], p[K.V0_L + i] = r[f"piston_area_{s}_m2"], r[f"chamber_volume_{s}_m3"]
+        p[K.A_L + i], p[K.AB_L + i], p[K.V0_L + i], p[K.V0B_L + i] = chambers(r, s)
         p[K.BETA_L + i] = r["bulk_modulus_Pa"]
         p[K.CI_L + i] = r[f"leakage_internal_{s}_m5_per_Ns"]
         p[K.CE_L + i] = r[f"leakage_external_{s}_m5_per_Ns"]
@@ -268,8 +285,13 @@ def _run_plant(r: dict[str, float], refL: np.ndarray, drefL: np.ndarray, refR: n
     pm = 0.5 * (r["supply_Pa"] + r["tank_Pa"])
     x = np.zeros(10)
     for i, s in enumerate(("left", "right")):
-        dp = st[f"force_{s}_N"] / r[f"piston_area_{s}_m2"]
-        x[4 + 2 * i], x[5 + 2 * i] = pm - 0.5 * dp, pm + 0.5 * dp
+        aa, ab, _, _ = chambers(r, s)
+        if aa == ab:
+            dp = st[f"force_{s}_N"] / r[f"piston_area_{s}_m2"]
+            x[4 + 2 * i], x[5 + 2 * i] = pm - 0.5 * dp, pm + 0.5 * dp
+        else:  # single-rod: p_b A_b - p_a A_a carries the static force, about the mean pressure
+            d = (st[f"force_{s}_N"] - (ab - aa) * pm) / (aa + ab)
+            x[4 + 2 * i], x[5 + 2 * i] = pm - d, pm + d
     kq0L = r["valve_flow_left"] * math.sqrt(0.5 * (r["supply_Pa"] - r["tank_Pa"]))
     kq0R = r["valve_flow_right"] * math.sqrt(0.5 * (r["supply_Pa"] - r["tank_Pa"]))
     integ = np.zeros(2)
@@ -400,11 +422,15 @@ def _one_dof_log(r: dict[str, float], excitation: Any, params: dict[str, Any], f
 
 
 def plant_rig_dict(r: dict[str, float]) -> dict[str, Any]:
-    """The rig file of the plant: areas, chamber volumes, arms (what a user knows)."""
+    """The rig file of the plant: areas, chamber volumes, arms (what a user knows); per chamber
+    where a cylinder's chambers differ (single-rod)."""
+    def cylinder(s: str) -> dict[str, float]:
+        aa, ab, va, vb = chambers(r, s)
+        area = {"piston_area_m2": aa} if aa == ab else {"piston_area_a_m2": aa, "piston_area_b_m2": ab}
+        vol = {"chamber_volume_m3": va} if va == vb else {"chamber_volume_a_m3": va, "chamber_volume_b_m3": vb}
+        return {**area, **vol}
     return {"rig": {"name": "independent-plant", "dof": 2},
-            "cylinder": {s: {"piston_area_m2": r[f"piston_area_{s}_m2"],
-                             "chamber_volume_m3": r[f"chamber_volume_{s}_m3"]}
-                         for s in ("left", "right")},
+            "cylinder": {s: cylinder(s) for s in ("left", "right")},
             "geometry": {"l_h_left_m": r["arm_left_m"], "l_h_right_m": r["arm_right_m"],
                          "l_s_left_m": r["spring_arm_left_m"], "l_s_right_m": r["spring_arm_right_m"]}}
 
