@@ -37,7 +37,7 @@ from rigid.joint import check_consistency, refuse_duplicates, rig_record
 from rigid.report.build import (bands_of_logs, build_report, fit_by_log_json, output_error_json, thresholds_json,
                                 withhold_results, withhold_values)
 from rigid.report.health import load_report, refused_health
-from rigid.report.problems import joint_problems, log_problems, log_wide, result_problems
+from rigid.report.problems import area_problems, joint_problems, log_problems, log_wide, result_problems
 from rigid.report.summary import summary_text
 
 __all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS", "WHITENESS_TOL"]
@@ -307,7 +307,8 @@ def _report(loaded: Sequence[SweepLog], found: _Found, ths: Sequence[tuple[Thres
         report["bands"] = bands_of_logs(found.diagnoses, [lg.name for lg in loaded])
     # implausible physics is judged on the identified values (a negative mass is a data problem,
     # not only a null), the modes as reported (a mode above the rate is already null)
-    problems = result_problems(loaded, found.raw_parameters, report["modes"])
+    problems = (area_problems(loaded, found.identification.area_checks)
+                + result_problems(loaded, found.raw_parameters, report["modes"]))
     # logs of a joint run that disagree beyond their errors (another date): blended values describe neither
     wide = [p for p in problems if log_wide(p)] + joint_problems(found.joint.get("joint"))
     if not wide:

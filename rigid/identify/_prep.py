@@ -231,6 +231,13 @@ def _cylinder_force(log: SweepLog, geo: Geometry, side: str, pa: str, pb: str) -
     return lambda: ab * log.channel(pb) - aa * log.channel(pa)
 
 
+def _sum_force(log: SweepLog, geo: Geometry, side: str, pa: str, pb: str) -> Callable[[], FloatArray]:
+    """The chambers' sum force ``(p_b A_b + p_a A_a) / 2`` (the area check's regressor,
+    :mod:`rigid.identify.areas`), as a lazy column."""
+    aa, ab = _piston_areas(log, geo, side)
+    return lambda: 0.5 * (ab * log.channel(pb) + aa * log.channel(pa))
+
+
 def _volume_rate(log: SweepLog, geo: Geometry, side: str, chamber: str, zname: str, pname: str
                  ) -> Callable[[], FloatArray]:
     """(V_a - A_a z) dP_a/dt or (V_b + A_b z) dP_b/dt at full rate, as a lazy column."""
@@ -341,6 +348,8 @@ def _other_columns(log: SweepLog, geo: Geometry, grid: tuple[float, ...], vel: l
             cols[f"sR{i}"] = (lambda vs=vs: np.tanh(vr / vs))
         cols["FL"] = _cylinder_force(log, geo, "left", "p_left_a", "p_left_b")
         cols["FR"] = _cylinder_force(log, geo, "right", "p_right_a", "p_right_b")
+        cols["GL"] = _sum_force(log, geo, "left", "p_left_a", "p_left_b")
+        cols["GR"] = _sum_force(log, geo, "right", "p_right_a", "p_right_b")
         if include_flows:
             for side in ("left", "right"):
                 cols[f"vp_{side}"] = Derivative(lambda n=f"z_{side}": log.channel(n))
@@ -356,6 +365,7 @@ def _other_columns(log: SweepLog, geo: Geometry, grid: tuple[float, ...], vel: l
         cols["F"] = lambda: log.channel("force")
     else:
         cols["F"] = _cylinder_force(log, geo, "left", "p_a", "p_b")
+        cols["GL"] = _sum_force(log, geo, "left", "p_a", "p_b")
     if include_flows:
         cols["vp_left"] = Derivative(lambda: log.channel("z"))
         for ch in ("a", "b"):

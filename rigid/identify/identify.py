@@ -22,6 +22,7 @@ import numpy as np
 
 from rigid.exceptions import IdentifiabilityWarning, IdentificationError
 from rigid.identify._prep import Geometry, LogData, geometry_of, prepare
+from rigid.identify.areas import AreaCheck, area_problems, check_areas
 from rigid.identify.containers import CrossCheck, Modes, ReadOnlyMap
 from rigid.identify.hydraulics import SideHydraulics, fit_hydraulics
 from rigid.identify.mechanics import MechanicsFit, fit_mechanics
@@ -68,6 +69,10 @@ class Identification:
     timings_s : dict
         Wall time of each stage [s]: ``states``, ``prepare``, ``mechanics``, ``hydraulics``,
         ``peaks``, ``modes``.
+    area_checks : tuple of AreaCheck
+        The dynamic force balance's verdict on each cylinder's piston areas
+        (:mod:`rigid.identify.areas`); one that ``contradicts`` is a data problem of the whole
+        log (:attr:`area_problems`): every force-derived number is wrong.
     """
 
     dof: int
@@ -82,6 +87,12 @@ class Identification:
     oil_column: OilColumn = field(default_factory=OilColumn)
     notes: tuple[str, ...] = field(default_factory=tuple)
     timings_s: dict[str, float] = field(default_factory=dict)
+    area_checks: tuple[AreaCheck, ...] = ()
+
+    @property
+    def area_problems(self) -> tuple[str, ...]:
+        """The messages of the area checks that found the rig file's piston areas contradicted."""
+        return area_problems(self.area_checks)
 
     def modes_json(self) -> dict[str, list[dict[str, Any]]]:
         return self.modes.to_json()
@@ -210,6 +221,7 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
     prep = _prepare(lgs, sts, rig, cutoff_hz, smoothing_m_s, insts)
     t0 = _lap(timings, "prepare", t0)
     mech = _mechanics(lgs, sts, prep.data, rig, cutoff_hz, smoothing_m_s)
+    areas = check_areas(prep.data, geo, mech.fit)
     t0 = _lap(timings, "mechanics", t0)
     hyd = _hydraulics(prep.flows, geo)
     t0 = _lap(timings, "hydraulics", t0)
@@ -218,14 +230,14 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
     modal = _modal(mech.fit, hyd, found, geo)
     table = physical_friction(parameter_table(mech.fit, hyd, geo, modal.column, has_flows=bool(prep.flows),
                                               volumes=rig.volumes))
-    notes = mech.notes + modal.notes + list(table.notes)
+    notes = list(area_problems(areas)) + mech.notes + modal.notes + list(table.notes)
     _lap(timings, "modes", t0)
     for n_ in notes:
         warnings.warn(n_, IdentifiabilityWarning, stacklevel=2)
     return Identification(dof=geo.dof, logs=tuple(lg.name for lg in lgs), modes=modal.modes,
                           parameters=ReadOnlyMap(table.parameters), mechanics=mech.fit, hydraulics=ReadOnlyMap(hyd),
                           peaks=found.peaks, cross_check=modal.cross, oil_column=modal.column, geometry=geo,
-                          notes=tuple(notes), timings_s=timings)
+                          notes=tuple(notes), timings_s=timings, area_checks=areas)
 
 
 def _rig(logs: list[SweepLog]) -> _Rig:

@@ -42,7 +42,7 @@ from rigid.parameters import BULK_MODULUS_POSSIBLE_PA, spec_of
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["log_problems", "result_problems", "joint_problems", "problem_line", "log_wide", "Z_AMPLITUDE_MAX_M", "Z_AMPLITUDE_MIN_M",
+__all__ = ["log_problems", "result_problems", "joint_problems", "area_problems", "problem_line", "log_wide", "Z_AMPLITUDE_MAX_M", "Z_AMPLITUDE_MIN_M",
            "Z_AMPLITUDE_MAX_1DOF_M", "PLAUSIBILITY_KEYS",
            "PRESSURE_PEAK_MIN_PA", "PRESSURE_PEAK_MAX_PA", "FLOW_PEAK_MAX_M3_PER_S", "SAMPLES_PER_CYCLE_MIN",
            "MASS_MIN_KG", "BULK_MODULUS_RANGE_PA", "MODE_RATE_FRACTION_MAX", "Z_BEYOND"]
@@ -277,6 +277,26 @@ def _in_eng(name: str, value: float, std: float) -> str:
     if spec is None:
         return f"{value_std_text(value, std)} {unit_of(name)}".rstrip()
     return f"{value_std_text(spec.to_eng(value), spec.to_eng(std))} {spec.eng_unit}"
+
+
+def area_problems(logs: Sequence["SweepLog"], checks: Sequence[Any]) -> list[dict[str, Any]]:
+    """The rig file's piston areas the dynamic force balance contradicts (the
+    :class:`rigid.identify.areas.AreaCheck` that ``contradicts``): a problem of the whole log,
+    naming the cylinder (every force, the mass and the friction rest on the areas)."""
+    name = logs[0].name if len(logs) == 1 else f"{logs[0].name} (+{len(logs) - 1} more)"
+    dof = logs[0].dof
+    out = []
+    for c in checks:
+        if not c.contradicts:
+            continue
+        sides = ("left", "right") if c.side == "both" else (c.side,)
+        table = " and ".join(f"[cylinder.{s}]" for s in sides) if dof == 2 else "[cylinder]"
+        channels = ", ".join(f"p_{s}_{ch}" if dof == 2 else f"p_{ch}" for s in sides for ch in ("a", "b"))
+        out.append(_problem("physics", name, channels, c.message,
+                            f"give each chamber's piston area under {table} (a single-rod cylinder: "
+                            "piston_area_a_m2 and piston_area_b_m2, or bore_m with rod_a_m or rod_b_m), "
+                            "or check that chambers A and B are logged as named"))
+    return out
 
 
 def joint_problems(joint: Mapping[str, Any] | None) -> list[dict[str, Any]]:
