@@ -10,7 +10,7 @@ from the refined model; the refined values go into ``output_error`` for comparis
 from __future__ import annotations
 
 import warnings
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from rigid.exceptions import ConvergenceWarning, ParameterError, RigidError
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.estimate.result import StateEstimate
+    from rigid.identify._prep import Geometry
     from rigid.identify.identify import Identification
     from rigid.identify.output_error import OutputErrorResult
     from rigid.io.sweeplog import SweepLog
@@ -52,8 +53,7 @@ def replay_params_from_identification(idn):  # noqa: ANN001, ANN201 - an Identif
     if geo.dof == 1:
         return ReplayParams(dof=1, mass_kg=col("m", 1.0), K=(col("k", 0.0),), C=(col("c", 0.0),),
                             coulomb_left_N=max(col("Fc", 0.0), 0.0), smoothing_m_s=mech.smoothing_m_s,
-                            offset_force_N=-col("F0_0", 0.0), piston_area_left_m2=geo.piston_area_left_m2,
-                            chamber_volume_left_m3=geo.chamber_volume_left_m3 or 1.0, bulk_modulus_Pa=beta,
+                            offset_force_N=-col("F0_0", 0.0), bulk_modulus_Pa=beta, **_chambers(geo, ("left",)),
                             leakage_internal_left_m5_per_Ns=leak["leakage_internal_left_m5_per_Ns"],
                             leakage_external_left_m5_per_Ns=leak["leakage_external_left_m5_per_Ns"])
     m, kzz, czz = col("m", 1.0), col("kzz", 0.0), col("czz", 0.0)
@@ -75,10 +75,21 @@ def replay_params_from_identification(idn):  # noqa: ANN001, ANN201 - an Identif
         C=(czz, col("czt", 0.0), ctt), coulomb_left_N=max(col("FcL", 0.0), 0.0),
         coulomb_right_N=max(col("FcR", 0.0), 0.0), smoothing_m_s=mech.smoothing_m_s,
         offset_force_N=-col("F0_0", 0.0), offset_moment_Nm=-col("M0_0", 0.0), arm_left_m=geo.arm_left_m,
-        arm_right_m=geo.arm_right_m, piston_area_left_m2=geo.piston_area_left_m2,
-        piston_area_right_m2=geo.piston_area_right_m2, chamber_volume_left_m3=geo.chamber_volume_left_m3 or 1.0,
-        chamber_volume_right_m3=geo.chamber_volume_right_m3 or 1.0,
+        arm_right_m=geo.arm_right_m, **_chambers(geo, ("left", "right")),
         bulk_modulus_Pa=beta, **leak)
+
+
+def _chambers(geo: Geometry, sides: tuple[str, ...]) -> dict[str, Any]:
+    """The replay's piston areas and chamber volumes (chamber B's apart where they differ)."""
+    out: dict[str, Any] = {}
+    for s in sides:
+        ch = geo.chambers(s)
+        out[f"piston_area_{s}_m2"] = ch.area_a_m2
+        out[f"chamber_volume_{s}_m3"] = ch.volume_a_m3 or 1.0
+        if not ch.symmetric:
+            out[f"piston_area_{s}_b_m2"] = ch.area_b_m2
+            out[f"chamber_volume_{s}_b_m3"] = ch.volume_b_m3 or 1.0
+    return out
 
 
 def refine_from_identification(log: SweepLog, states: StateEstimate, idn: Identification
@@ -91,7 +102,7 @@ def refine_from_identification(log: SweepLog, states: StateEstimate, idn: Identi
     from rigid.identify.output_error import refine_output_error
 
     mech = idn.mechanics
-    flows = bool(idn.hydraulics) and log.has_flows and idn.geometry.chamber_volume_left_m3 is not None
+    flows = bool(idn.hydraulics) and log.has_flows and idn.geometry.volumes_known
     heave = "m" not in mech.undetermined
     pitch = idn.dof == 2 and "J" not in mech.undetermined
     # the parameters the replay sees best; friction, damping and stiffness stay at their

@@ -25,17 +25,20 @@ __all__: list[str] = []
 (RP_M, RP_J, RP_L1, RP_L2, RP_K00, RP_K01, RP_K11, RP_C00, RP_C01, RP_C11, RP_F0, RP_M0,
  RP_FCL, RP_FCR, RP_VS, RP_AL, RP_AR, RP_V0L, RP_V0R, RP_BETA, RP_CIL, RP_CIR, RP_CEL,
  RP_CER) = range(24)
-NRP = 24
+# chamber B's piston area and volume (single-rod cylinders; equal to RP_AL.. for a symmetric one)
+RP_ABL, RP_ABR, RP_V0BL, RP_V0BR = range(24, 28)
+NRP = 28
 
 #: drive codes
 DRIVE_FLOWS, DRIVE_FORCES = 0, 1
 
 
 @njit(cache=True, fastmath=_FM)
-def _side_flows(z, v, pa, pb, qa, qb, A, V0, beta, ci, ce):
-    """Pressure rates (dP_A/dt, dP_B/dt) [Pa/s] of one cylinder (paper eq. 1 solved for dP/dt)."""
+def _side_flows(z, v, pa, pb, qa, qb, A, V0, beta, ci, ce, Ab, V0b):
+    """Pressure rates (dP_A/dt, dP_B/dt) [Pa/s] of one cylinder (paper eq. 1 solved for dP/dt;
+    chamber B with its own area ``Ab`` and volume ``V0b``)."""
     dpa = beta * (qa + A * v - ci * (pa - pb) - ce * pa) / (V0 - A * z)
-    dpb = beta * (qb - A * v - ci * (pb - pa) - ce * pb) / (V0 + A * z)
+    dpb = beta * (qb - Ab * v - ci * (pb - pa) - ce * pb) / (V0b + Ab * z)
     return dpa, dpb
 
 
@@ -55,11 +58,11 @@ def _rhs(dof, drive, rp, x, u, dx):
             AR = rp[RP_AR]
             beta = rp[RP_BETA]
             dx[4], dx[5] = _side_flows(zl, vl, x[4], x[5], u[0], u[1], AL, rp[RP_V0L], beta,
-                                       rp[RP_CIL], rp[RP_CEL])
+                                       rp[RP_CIL], rp[RP_CEL], rp[RP_ABL], rp[RP_V0BL])
             dx[6], dx[7] = _side_flows(zr, vr, x[6], x[7], u[2], u[3], AR, rp[RP_V0R], beta,
-                                       rp[RP_CIR], rp[RP_CER])
-            fl = AL * (x[5] - x[4])
-            fr = AR * (x[7] - x[6])
+                                       rp[RP_CIR], rp[RP_CER], rp[RP_ABR], rp[RP_V0BR])
+            fl = AL * (x[5] - x[4]) + (rp[RP_ABL] - AL) * x[5]
+            fr = AR * (x[7] - x[6]) + (rp[RP_ABR] - AR) * x[7]
         else:
             fl = u[0]
             fr = u[1]
@@ -77,8 +80,8 @@ def _rhs(dof, drive, rp, x, u, dx):
         if drive == DRIVE_FLOWS:
             A = rp[RP_AL]
             dx[2], dx[3] = _side_flows(x[0], x[1], x[2], x[3], u[0], u[1], A, rp[RP_V0L], rp[RP_BETA],
-                                       rp[RP_CIL], rp[RP_CEL])
-            f = A * (x[3] - x[2])
+                                       rp[RP_CIL], rp[RP_CEL], rp[RP_ABL], rp[RP_V0BL])
+            f = A * (x[3] - x[2]) + (rp[RP_ABL] - A) * x[3]
         else:
             f = u[0]
         f += -rp[RP_FCL] * math.tanh(x[1] / vs) - rp[RP_K00] * x[0] - rp[RP_C00] * x[1] + rp[RP_F0]

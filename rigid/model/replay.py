@@ -53,6 +53,8 @@ _ALIASES_1DOF = {"k": "k_zz", "c": "c_zz", "coulomb_N": "coulomb_left_N", "arm_m
                  "leakage_external_m5_per_Ns": "leakage_external_left_m5_per_Ns"}
 _POSITIVE = ("mass_kg", "inertia_kgm2", "smoothing_m_s", "arm_left_m", "arm_right_m", "piston_area_left_m2",
              "piston_area_right_m2", "chamber_volume_left_m3", "chamber_volume_right_m3", "bulk_modulus_Pa")
+#: chamber B's area and volume (single-rod cylinders): None = as chamber A's
+_CHAMBER_B = ("piston_area_left_b_m2", "piston_area_right_b_m2", "chamber_volume_left_b_m3", "chamber_volume_right_b_m3")
 _NONNEG = ("coulomb_left_N", "coulomb_right_N", "leakage_internal_left_m5_per_Ns",
            "leakage_internal_right_m5_per_Ns", "leakage_external_left_m5_per_Ns",
            "leakage_external_right_m5_per_Ns")
@@ -93,9 +95,11 @@ class ReplayParams:
     arm_left_m, arm_right_m : float
         Cylinder arms l_h1, l_h2 [m] (2-DoF).
     piston_area_left_m2, piston_area_right_m2 : float
-        Piston areas A [m^2].
+        Piston areas A [m^2] (of chamber A where the chambers differ).
     chamber_volume_left_m3, chamber_volume_right_m3 : float
-        Chamber volume V0 at mid-stroke [m^3], lines included.
+        Chamber volume V0 at mid-stroke [m^3], lines included (chamber A's where they differ).
+    piston_area_left_b_m2, piston_area_right_b_m2, chamber_volume_left_b_m3, chamber_volume_right_b_m3 : float or None
+        Chamber B's area and volume of a single-rod cylinder (None: as chamber A's).
     bulk_modulus_Pa : float
         Effective bulk modulus beta [Pa], shared by both cylinders.
     leakage_internal_left_m5_per_Ns, leakage_internal_right_m5_per_Ns : float
@@ -125,6 +129,10 @@ class ReplayParams:
     leakage_internal_right_m5_per_Ns: float = 0.0
     leakage_external_left_m5_per_Ns: float = 0.0
     leakage_external_right_m5_per_Ns: float = 0.0
+    piston_area_left_b_m2: float | None = None
+    piston_area_right_b_m2: float | None = None
+    chamber_volume_left_b_m3: float | None = None
+    chamber_volume_right_b_m3: float | None = None
 
     def __post_init__(self) -> None:
         where = "ReplayParams"
@@ -139,9 +147,11 @@ class ReplayParams:
             if f.name in ("dof", "K", "C"):
                 continue
             v = getattr(self, f.name)
+            if v is None and f.name in _CHAMBER_B:
+                continue
             if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)):
                 raise ParameterError(f.name, v, "a finite number", where)
-            if f.name in _POSITIVE and v <= 0:
+            if (f.name in _POSITIVE or f.name in _CHAMBER_B) and v <= 0:
                 raise ParameterError(f.name, v, "a positive number", where)
             if f.name in _NONNEG and v < 0:
                 raise ParameterError(f.name, v, "zero or a positive number", where)
@@ -251,6 +261,15 @@ class ReplayParams:
                 changes[r] = float(v)
         return replace(self, K=tuple(mats["K"]), C=tuple(mats["C"]), **changes)  # type: ignore[arg-type]
 
+    def chamber_b(self) -> tuple[float, float, float, float]:
+        """Chamber B's areas (left, right) and volumes (left, right); chamber A's where not given."""
+        def b(v: float | None, a: float) -> float:
+            return a if v is None else v
+        return (b(self.piston_area_left_b_m2, self.piston_area_left_m2),
+                b(self.piston_area_right_b_m2, self.piston_area_right_m2),
+                b(self.chamber_volume_left_b_m3, self.chamber_volume_left_m3),
+                b(self.chamber_volume_right_b_m3, self.chamber_volume_right_m3))
+
     def kernel_vector(self) -> FloatArray:
         """The compiled kernel's parameter vector (layout ``RP_*`` in ``_replay_kernels``)."""
         rp = np.zeros(RK.NRP)
@@ -265,6 +284,7 @@ class ReplayParams:
         rp[RK.RP_FCL], rp[RK.RP_FCR], rp[RK.RP_VS] = self.coulomb_left_N, self.coulomb_right_N, self.smoothing_m_s
         rp[RK.RP_AL], rp[RK.RP_AR] = self.piston_area_left_m2, self.piston_area_right_m2
         rp[RK.RP_V0L], rp[RK.RP_V0R] = self.chamber_volume_left_m3, self.chamber_volume_right_m3
+        rp[RK.RP_ABL], rp[RK.RP_ABR], rp[RK.RP_V0BL], rp[RK.RP_V0BR] = self.chamber_b()
         rp[RK.RP_BETA] = self.bulk_modulus_Pa
         rp[RK.RP_CIL], rp[RK.RP_CIR] = self.leakage_internal_left_m5_per_Ns, self.leakage_internal_right_m5_per_Ns
         rp[RK.RP_CEL], rp[RK.RP_CER] = self.leakage_external_left_m5_per_Ns, self.leakage_external_right_m5_per_Ns
@@ -309,6 +329,7 @@ def _input_matrix(params: ReplayParams, inputs: Mapping[str, npt.ArrayLike], dri
     cols = []
     sides = ("left", "right") if params.dof == 2 else ("",)
     areas = (params.piston_area_left_m2, params.piston_area_right_m2)
+    areas_b = params.chamber_b()[:2]
     for i, name in enumerate(names):
         if name in inputs:
             cols.append(np.asarray(inputs[name], dtype=float))
@@ -317,7 +338,8 @@ def _input_matrix(params: ReplayParams, inputs: Mapping[str, npt.ArrayLike], dri
             s = f"_{sides[i]}" if sides[i] else ""
             pa, pb = f"p{s}_a", f"p{s}_b"
             if pa in inputs and pb in inputs:
-                cols.append(areas[i] * (np.asarray(inputs[pb], dtype=float) - np.asarray(inputs[pa], dtype=float)))
+                p_a, p_b = np.asarray(inputs[pa], dtype=float), np.asarray(inputs[pb], dtype=float)
+                cols.append(areas[i] * (p_b - p_a) if areas_b[i] == areas[i] else areas_b[i] * p_b - areas[i] * p_a)
                 continue
             raise MissingChannelError("replay inputs", [f"{name} (or {pa} and {pb})"], list(inputs))
         raise MissingChannelError("replay inputs", [name], list(inputs))
