@@ -182,8 +182,13 @@ def _value_sources(idn: Any, stand_ins: dict[str, tuple[str, str]]) -> dict[str,
             out[f"model.arm_{s}_m"] = (KNOWN, "rig file [geometry]")
     for s in sides:
         cyl = f"cylinder.{s}" if s else "cylinder"
-        out[f"{cyl}.piston_area_m2"] = (KNOWN, "rig file [cylinder]")
-        out[f"{cyl}.chamber_volume_m3"] = (KNOWN, "rig file [cylinder]")
+        if idn.geometry.chambers(s or "left").symmetric:
+            out[f"{cyl}.piston_area_m2"] = (KNOWN, "rig file [cylinder]")
+            out[f"{cyl}.chamber_volume_m3"] = (KNOWN, "rig file [cylinder]")
+        else:
+            how = "rig file [cylinder], single-rod: the symmetric equivalent of its chambers"
+            out[f"{cyl}.piston_area_m2"] = (KNOWN, how + " (A_a + A_b) / 2")
+            out[f"{cyl}.chamber_volume_m3"] = (KNOWN, how + " 2 A^2 / (A_a^2 / V_a + A_b^2 / V_b)")
         b = P["bulk_modulus_Pa"]
         out[f"{cyl}.bulk_modulus_Pa"] = (IDENTIFIED, b.method or "identified")
         for kind in ("internal", "external"):
@@ -241,7 +246,12 @@ def identified_values(idn: Any) -> dict[str, tuple[float, float | None]]:
 
 def _stand_in_notes(idn: Any) -> list[str]:
     mech = idn.mechanics
-    notes = ["viscous friction is folded into the spring-pack damping (not separable)",
+    single = [s for s in (("left", "right") if idn.dof == 2 else ("left",)) if not idn.geometry.chambers(s).symmetric]
+    notes = [f"single-rod cylinder{'s' if len(single) > 1 else ''} ({', '.join(single)}) modelled as the symmetric "
+             "cylinder of the same mean piston area and oil-column stiffness (A = (A_a + A_b) / 2, V0 = 2 A^2 / "
+             "(A_a^2 / V_a + A_b^2 / V_b)): the modes are reproduced, the single chamber pressures are not"
+             ] if single else []
+    notes += ["viscous friction is folded into the spring-pack damping (not separable)",
              "servo (predictor knowledge, position trim, mean-pressure trim) assumed, not identified",
              "valve gain 1 (the logged flow is what the valve delivered)"]
     for c, what in (("m", "mass"), ("J", "pitch inertia"), ("ktt", "pitch stiffness"), ("kzz", "heave stiffness")):
@@ -251,11 +261,31 @@ def _stand_in_notes(idn: Any) -> list[str]:
     return notes
 
 
-def _cylinder(reg: dict[str, tuple[float, float | None]], side: str, area: float, volume: float | None) -> Any:
-    """The cylinder of one side (``side`` "" for a 1-DoF rig) from the registry's values."""
+def equivalent_cylinder(ch: Any) -> tuple[float | None, float | None]:
+    """The symmetric cylinder (A, V0) of a single-rod one (:class:`rigid.identify._prep.Chambers`)
+    with the same mean piston area and the same oil-column stiffness at mid-stroke:
+    ``A = (A_a + A_b) / 2``, ``V0 = 2 A^2 / (A_a^2 / V_a + A_b^2 / V_b)``; a symmetric cylinder's own
+    (A, V0).  rigid's model holds symmetric cylinders: with it the modes (mechanical and
+    integrated) are reproduced, the single chamber pressures are not."""
+    if ch.symmetric or ch.areas is None:
+        return ch.area_a_m2, ch.volume_a_m3
+    (aa, ab), vols = ch.areas, ch.volumes
+    area = 0.5 * (aa + ab)
+    if vols is None:
+        return area, None
+    return area, 2.0 * area**2 / (aa**2 / vols[0] + ab**2 / vols[1])
+
+
+def _cylinder(reg: dict[str, tuple[float, float | None]], side: str, ch: Any) -> Any:
+    """The cylinder of one side (``side`` "" for a 1-DoF rig) from the registry's values and the
+    rig file's chambers (a single-rod cylinder: :func:`equivalent_cylinder`)."""
     from rigid.model.params import Cylinder
 
+    area, volume = equivalent_cylinder(ch)
     pre = f"cylinder.{side}." if side else "cylinder."
+    if area is None:
+        raise IdentificationError(f"the rig file gives no piston area{' ' + side if side else ''}: a model "
+                                  "cannot be calibrated; add piston_area_m2 under [cylinder]")
     if volume is None:
         raise IdentificationError(f"the rig file gives no chamber volume{' ' + side if side else ''}: a model "
                                   "cannot be calibrated; add chamber_volume_m3 under [cylinder]")
@@ -301,7 +331,8 @@ def model_from_identification(idn: Any, *, servo: Any = None,
     stderr = _stderr(reg, idn.dof)
     if servo is None:
         servo = Servo(knows_spring=True, knows_friction=False, knows_leakage=False, p_a_fix_Pa=7e6,
-                      pressure_split=0.5, feedback_gain_m2_s=2 * math.pi * 0.5 * geo.piston_area_left_m2,
+                      pressure_split=0.5,
+                      feedback_gain_m2_s=2 * math.pi * 0.5 * float(equivalent_cylinder(geo.chambers("left"))[0] or 1.0),
                       mean_pressure_time_s=1.0)
     m = reg.get("model.mass_kg", (rp.mass_kg, None))[0]
     if idn.dof == 2:
@@ -310,7 +341,7 @@ def model_from_identification(idn: Any, *, servo: Any = None,
     c = max(reg.get("spring.damping_Ns_per_m", (rp.C[0], None))[0], 0.0)
     fc = max(reg.get("friction.coulomb_N", (rp.coulomb_left_N, None))[0], 0.0)
     osc = Oscillator1DoF(name="calibrated", mass_kg=m,
-                         cylinder=_cylinder(reg, "", geo.piston_area_left_m2, geo.chamber_volume_left_m3),
+                         cylinder=_cylinder(reg, "", geo.chambers("left")),
                          friction=Friction(coulomb_N=fc),
                          spring=SpringPack(stiffness_N_per_m=k, damping_Ns_per_m=c,
                                            preload_N=m * _G + rp.offset_force_N),
@@ -344,9 +375,10 @@ def _model_2dof(idn: Any, rp: Any, reg: dict[str, tuple[float, float | None]], m
                                                 (geo.arm_left_m, geo.arm_right_m), (k1, k2))
     assumptions += notes + cnotes
     if v1 or v2:
-        assumptions[0] = ("viscous friction and spring damping are one identified sum: a common viscous friction "
-                          f"of {v1:.4g} N s/m per cylinder completes the spring damping so that the damping matrix "
-                          "is reproduced")
+        at = next(i for i, a in enumerate(assumptions) if a.startswith("viscous friction is folded"))
+        assumptions[at] = ("viscous friction and spring damping are one identified sum: a common viscous friction "
+                           f"of {v1:.4g} N s/m per cylinder completes the spring damping so that the damping matrix "
+                           "is reproduced")
     # preloads from the offsets: F_s1 + F_s2 = m g + offset_force; -a1 F_s1 + a2 F_s2 = offset_moment
     Fs = np.linalg.solve(np.array([[1.0, 1.0], [-a1, a2]]),
                          np.array([m * _G + rp.offset_force_N, rp.offset_moment_Nm]))
@@ -354,8 +386,8 @@ def _model_2dof(idn: Any, rp: Any, reg: dict[str, tuple[float, float | None]], m
           for s in ("left", "right")}
     osc = Oscillator2DoF(
         name="calibrated", mass_kg=m, inertia_kgm2=J,
-        cylinder_left=_cylinder(reg, "left", geo.piston_area_left_m2, geo.chamber_volume_left_m3),
-        cylinder_right=_cylinder(reg, "right", geo.piston_area_right_m2, geo.chamber_volume_right_m3),
+        cylinder_left=_cylinder(reg, "left", geo.chambers("left")),
+        cylinder_right=_cylinder(reg, "right", geo.chambers("right")),
         arm_left_m=geo.arm_left_m, arm_right_m=geo.arm_right_m,
         friction_left=Friction(coulomb_N=fc["left"], viscous_Ns_per_m=v1),
         friction_right=Friction(coulomb_N=fc["right"], viscous_Ns_per_m=v2),

@@ -88,3 +88,21 @@ def test_one_area_rig_file_is_a_data_problem_naming_the_cylinders(single_rod: di
         assert any(f"piston areas of the {side} cylinder contradict the logged pressures" in m for m in msgs), msgs
     assert rep["parameters"]["mass_kg"]["value"] is None
     assert r.stdout.startswith("Data problem: ") or "Data problem: " in r.stderr + r.stdout
+
+
+def test_calibrated_model_reproduces_the_integrated_mode(single_rod: dict[str, Any]) -> None:
+    """rigid's model holds symmetric cylinders: the single-rod ones become the symmetric cylinder of
+    the same mean area and oil-column stiffness, which keeps the modes (said in the assumptions)."""
+    from rigid.calibrate import calibrate
+    from rigid.model import integrated_modes
+
+    cal = calibrate([str(single_rod["log"])], rig=str(single_rod["dir"] / "right.rig.toml"))
+    assert any(a.startswith("single-rod cylinders (left, right) modelled as the symmetric cylinder")
+               for a in cal.provenance["assumptions"])
+    heave = next(m for m in integrated_modes(cal.model) if m.dof == "heave")
+    ident = next(m for m in cal.identification.modes.integrated if m.dof == "heave")
+    truth = single_rod["truth"]["modes"]["integrated"]["heave"]
+    assert abs(heave.freq_hz - ident.freq_hz) <= 3 * ident.freq_std_hz
+    assert abs(ident.freq_hz - truth) <= 3 * ident.freq_std_hz
+    kh = cal.model.cylinder_left.hydraulic_stiffness_N_per_m
+    assert kh == pytest.approx(single_rod["truth"]["parameters"]["hydraulic_stiffness_left_N_per_m"], rel=1e-3)
