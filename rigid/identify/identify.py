@@ -210,6 +210,8 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
     prep = _prepare(lgs, sts, rig, cutoff_hz, smoothing_m_s, insts)
     t0 = _lap(timings, "prepare", t0)
     mech = _mechanics(lgs, sts, prep.data, rig, cutoff_hz, smoothing_m_s)
+    if geo.dof == 1:
+        mech = _one_dof_fit_quality(mech, lgs)
     t0 = _lap(timings, "mechanics", t0)
     hyd = _hydraulics(prep.flows, geo)
     t0 = _lap(timings, "hydraulics", t0)
@@ -327,7 +329,7 @@ def _split_at_speed(mech: MechanicsFit, logs: list[SweepLog], states: list[State
     from rigid.identify.mechanics import split_uncertain
 
     same = [d.cutoff_hz for d in data]
-    if not split_uncertain(mech.fit) or mech.at_speed:
+    if not split_uncertain(mech.fit) or mech.split_compared:
         return _AtSpeed(mech=mech, cutoffs=same)
     for factor in SPLIT_CUTOFF_FACTORS:
         fcs = [min(factor * d.cutoff_hz, 0.4 * lg.rate_hz) for lg, d in zip(logs, data)]
@@ -339,7 +341,7 @@ def _split_at_speed(mech: MechanicsFit, logs: list[SweepLog], states: list[State
             warnings.simplefilter("ignore")
             other = fit_mechanics(wide, geo, known=known, smoothing_m_s=v_s)
         del wide
-        if other.at_speed and other.fit.names == mech.fit.names:
+        if other.split_compared and other.fit.names == mech.fit.names:
             return _AtSpeed(mech=other, cutoffs=fcs)
     return _AtSpeed(mech=mech, cutoffs=same)
 
@@ -368,6 +370,55 @@ def _cutoff_sensitivity(mech: MechanicsFit, logs: list[SweepLog], states: list[S
         return mech
     dv = other.fit.values - mech.fit.values
     return replace(mech, fit=replace(mech.fit, cov=mech.fit.cov + np.outer(dv, dv)))
+
+
+#: the receptance peaks counted by :func:`_one_dof_fit_quality` stand out of their surroundings by
+#: this much (dB) where the force explains the displacement (coherence) at least this well
+MODE_PEAK_DB = 10.0
+MODE_COHERENCE = 0.3
+
+
+def _receptance_modes(log: SweepLog) -> int:
+    """Resonances of the receptance (displacement over force) in the band the force excites (its
+    spectrum within 20 dB of its peak): the peaks that stand :data:`MODE_PEAK_DB` out of the
+    receptance around them where the force explains the displacement (coherence; a sweep's
+    Welch coherence is low at a sharp resonance, hence the low floor)."""
+    from scipy.signal import coherence, csd, find_peaks, welch
+
+    if not (log.has("force") and log.has("z")):
+        return 0
+    f_, z_ = log.channel("force"), log.channel("z")
+    rate = log.rate_hz
+    nper = int(min(f_.size, max(256, 2 * rate)))
+    if f_.size < 256 or np.ptp(f_) <= 0 or np.ptp(z_) <= 0:
+        return 0
+    fr, pff = welch(f_, rate, nperseg=nper)
+    _, pfz = csd(f_, z_, rate, nperseg=nper)
+    _, coh = coherence(f_, z_, rate, nperseg=nper)
+    sel = (fr > 0) & (pff >= 0.01 * np.max(pff[1:]))
+    if np.count_nonzero(sel) < 5:
+        return 0
+    from scipy.ndimage import maximum_filter1d
+
+    mag = 20 * np.log10(np.abs(pfz[sel]) / pff[sel] + 1e-300)
+    ok = maximum_filter1d(coh[sel], size=5) >= MODE_COHERENCE
+    peaks, _ = find_peaks(mag, prominence=MODE_PEAK_DB, distance=3)
+    return int(np.count_nonzero(ok[peaks]))
+
+
+def _one_dof_fit_quality(mech: _Mechanics, logs: list[SweepLog]) -> _Mechanics:
+    """The 1-DoF model m z'' + k z + c z' = F has one resonance at most: a force log whose
+    receptance shows two or more in the excitation band (a structure of several masses) is not
+    described by it, and its mass, stiffness and mode are not reported (null with the reason)."""
+    n = max(_receptance_modes(lg) for lg in logs)
+    if n < 2:
+        return mech
+    reason = (f"the 1-DoF model does not fit this log ({n} modes in the band): the force-to-displacement response "
+              "has more resonances than one mass on a spring can have; a structure of several masses needs a "
+              "model of its own")
+    fit = mech.fit
+    und = {**fit.undetermined, **{c: reason for c in ("m", "k", "c", "Fc")}}
+    return _Mechanics(fit=replace(fit, undetermined=und, notes=(*fit.notes, reason)), notes=[*mech.notes, reason])
 
 
 def state_channels(log: SweepLog, *, flows: bool) -> list[str]:

@@ -49,6 +49,11 @@ AT_SPEED_MIN_SHARE = 0.05
 AT_SPEED_MIN_SPAN = 2.0
 #: the note that says the fit was taken from the instants at speed starts with this
 AT_SPEED_NOTE = "viscous damping and Coulomb friction were strongly correlated over the whole log"
+#: the note that says the whole-log fit was kept after the comparison with the at-speed one
+WHOLE_LOG_NOTE = "the whole-log fit is kept"
+#: the whole-log solution is refuted by the instants at speed when its distance to their own
+#: solution (chi-square in the at-speed covariance) is beyond this upper quantile
+SPLIT_REFUTED_P = 1e-3
 
 #: report parameter name -> regression column (2-DoF, 1-DoF), from the registry; these names
 #: (and the older 1-DoF ones, rigid.parameters.ALIASES) are the ones accepted under [known]
@@ -92,7 +97,14 @@ class MechanicsFit:
     @property
     def at_speed(self) -> bool:
         """Solved on the instants at speed (viscous damping and Coulomb friction were strongly
-        correlated over the whole log: its note says so)."""
+        correlated over the whole log, and the instants at speed refuted the whole-log fit or
+        determined the friction better: its note says so)."""
+        return any(n.startswith(AT_SPEED_NOTE) and WHOLE_LOG_NOTE not in n for n in self.notes)
+
+    @property
+    def split_compared(self) -> bool:
+        """The whole-log and the at-speed fits were both computed and one kept by evidence
+        (:func:`_choose_split`); ``at_speed`` says which."""
         return any(n.startswith(AT_SPEED_NOTE) for n in self.notes)
 
     def value(self, col: str) -> tuple[float | None, float | None]:
@@ -386,6 +398,43 @@ def _at_speed_note(share: float) -> str:
             f"faster than {AT_SPEED_M_S * 1e3:.0f} mm/s, where friction is its sliding value")
 
 
+def _choose_split(whole: LSFit, fast: LSFit, why: str) -> tuple[LSFit, str, bool]:
+    """Keep the whole-log or the at-speed fit by evidence; returns (fit, note, at speed).
+
+    Both solve the same equations; the at-speed one on the instants where the friction law is
+    exact, the whole-log one also on the reversals and holds, which separate viscous from
+    Coulomb friction when the friction law holds there too (a clean drive) and pull the two
+    apart when it does not (Stribeck rise, sticking).  The evidence: the whole-log solution's
+    distance to the at-speed one, a chi-square in the at-speed covariance over the physical
+    columns (how much worse the whole-log parameters fit the instants at speed than their own
+    solution, in its errors).  Beyond its :data:`SPLIT_REFUTED_P` quantile the instants at speed
+    refute the whole-log fit: the at-speed fit is kept (the whole log's difference is the
+    friction law's bias at low speed, not an uncertainty of it).  Otherwise the two agree and
+    the one that determines damping and Coulomb friction more precisely is kept, the other's
+    difference added to the covariance as a correlated error.
+    """
+    from scipy.stats import chi2
+
+    phys = [i for i, n in enumerate(whole.names) if not n.startswith(("F0_", "M0_"))]
+    d = fast.values - whole.values
+    dp = d[phys]
+    stat = float(dp @ np.linalg.pinv(fast.cov[np.ix_(phys, phys)]) @ dp)
+    limit = float(chi2.isf(SPLIT_REFUTED_P, len(phys)))
+    if stat > limit:
+        return fast, f"{why} (the whole-log fit is refuted there: chi-square {stat:.3g} > {limit:.3g})", True
+    fric = [i for i, n in enumerate(whole.names) if n in ("c", "czz", "ctt", "Fc", "FcL", "FcR")]
+    vw, vf = np.diag(whole.cov)[fric], np.diag(fast.cov)[fric]
+    ok = (vw > 0) & (vf > 0)
+    keep_whole = bool(np.sum(np.log(vw[ok] / vf[ok])) <= 0) if np.any(ok) else True
+    kept = whole if keep_whole else fast
+    kept = replace(kept, cov=kept.cov + np.outer(d, d))
+    if keep_whole:
+        return kept, (f"{AT_SPEED_NOTE}; the fit on the instants at speed agrees with it (chi-square {stat:.3g} "
+                      f"<= {limit:.3g}) and determines the friction less precisely: {WHOLE_LOG_NOTE} (the reversals "
+                      "separate viscous from Coulomb friction), their difference added to the errors"), False
+    return kept, f"{why} (it agrees with the whole-log fit, their difference added to the errors)", True
+
+
 def _fit_notes(fit: LSFit, undetermined: dict[str, str]) -> list[str]:
     notes: list[str] = []
     if fit.cond > 1e8:
@@ -505,8 +554,13 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
         notes.append(f"the Coulomb velocity scale v_s sits at the edge of the profiled grid "
                      f"({v_s * 1e3:.2g} mm/s); friction may be poorly described by tanh(v / v_s)")
     if why is not None:
-        fit = fast
-        notes = [n for n in notes if not n.startswith("the Coulomb velocity scale")] + [why]
+        if at_speed is None:  # both computed: keep one by evidence
+            fit, why, fast_kept = _choose_split(fit, fast, why)
+        else:
+            fit, fast_kept = fast, True
+        if fast_kept:
+            notes = [n for n in notes if not n.startswith("the Coulomb velocity scale")]
+        notes.append(why)
     notes += _fit_notes(fit, undetermined)
     for n_ in notes:
         warnings.warn(n_, IdentifiabilityWarning, stacklevel=3)

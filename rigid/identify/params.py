@@ -65,7 +65,7 @@ _INERTIA_COLUMNS = ("m", "J")
 #: an inertia whose estimate is not above zero by this many standard errors is not determined
 INERTIA_Z_MIN = 3.0
 INERTIA_NOT_RESOLVED = ("not determined by this log: {v:.3g} +- {s:.2g} {unit} cannot be told from zero (the "
-                        "inertial force is below what the pressures resolve; a larger stroke, higher "
+                        "inertial force is below what the logged forces resolve; a larger stroke, higher "
                         "frequencies or a longer log help)")
 
 
@@ -73,9 +73,10 @@ def _mech(mech: MechanicsFit, name: str, col: str, unit: str) -> ParameterEstima
     v, s = mech.value(col)
     if v is None:
         return ParameterEstimate(name=name, value=None, std=None, unit=unit, reason=mech.undetermined.get(col))
-    if col in _INERTIA_COLUMNS and col not in mech.known and s and v <= 0 < v + INERTIA_Z_MIN * s:
-        # negative but within its error of positive: unresolved, not a sign error (a sign error, e.g.
-        # chambers A and B swapped, lies beyond its error and is judged a data problem by the report)
+    if col in _INERTIA_COLUMNS and col not in mech.known and s and v < INERTIA_Z_MIN * s and v + INERTIA_Z_MIN * s > 0:
+        # within 3 std of zero: no evidence for an inertia (a damper between load cell and rod has no
+        # mass on its side), not a sign error either (a sign error, e.g. chambers A and B swapped, lies
+        # beyond its error and is judged a data problem by the report)
         return ParameterEstimate(name=name, value=None, std=None, unit=unit,
                                  reason=INERTIA_NOT_RESOLVED.format(v=v, s=s, unit=unit))
     method = "given in the rig file [known]" if col in mech.known else "equation-of-motion least squares"

@@ -208,8 +208,13 @@ def _beyond_below(p: Mapping[str, Any], limit: float) -> bool:
     return v is not None and v + Z_BEYOND * (s or 0.0) < limit
 
 
-def _param_problems(params: Mapping[str, Mapping[str, Any]], name: str, mass_min_kg: float = MASS_MIN_KG
-                    ) -> list[dict[str, Any]]:
+#: what to check when the mass matrix comes out negative: the channels the forces came from
+SIGN_CHECK_PRESSURES = "check the sign of the pressures (chambers A and B swapped?) and the piston areas"
+SIGN_CHECK_FORCE = "check the sign of the force channel (load cell) against the displacement's"
+
+
+def _param_problems(params: Mapping[str, Mapping[str, Any]], name: str, mass_min_kg: float = MASS_MIN_KG,
+                    *, load_cell: bool = False) -> list[dict[str, Any]]:
     from rigid.report._format import value_std_text
     from rigid.report._names import label_of
 
@@ -225,10 +230,11 @@ def _param_problems(params: Mapping[str, Mapping[str, Any]], name: str, mass_min
         possible = spec.possible_range
         if spec.quantity in ("mass", "inertia") and v <= 0:
             out.append(_problem("physics", name, None, f"{shown}: the mass matrix is not positive definite",
-                                "check the sign of the pressures (chambers A and B swapped?) and the piston areas"))
+                                SIGN_CHECK_FORCE if load_cell else SIGN_CHECK_PRESSURES))
         elif spec.quantity == "mass" and _beyond_below(p, mass_min_kg):
-            out.append(_problem("physics", name, None, f"{shown}: a mass of grams, not a mold (pressures in bar read "
-                                "as pascal? displacements in mm read as metres?)",
+            units = "the force in kN read as N?" if load_cell else "pressures in bar read as pascal?"
+            out.append(_problem("physics", name, None, f"{shown}: a mass of grams, not a mold ({units} "
+                                "displacements in mm read as metres?)",
                                 "check the units of every channel (or [plausibility] mass_min_kg for a light rig)"))
         elif possible is not None and (_beyond_below(p, possible[0]) or v - Z_BEYOND * (s or 0.0) > possible[1]):
             out.append(_problem("physics", name, None, f"{shown}: no hydraulic oil has this bulk modulus "
@@ -236,9 +242,10 @@ def _param_problems(params: Mapping[str, Mapping[str, Any]], name: str, mass_min
                                 parameter=n))
         elif spec.non_negative and spec.quantity != "hydraulic_stiffness" and _beyond_below(p, 0.0):
             # (a hydraulic stiffness is its bulk modulus's: judged there)
+            check = ("the sign of the force channel (load cell)" if load_cell else
+                     "the chamber assignment (A/B), the sign of the flows and the piston areas")
             out.append(_problem("physics", name, None, f"{shown}: negative beyond its standard error",
-                                "a direction the excitation barely moves, or check the chamber assignment (A/B), "
-                                "the sign of the flows and the piston areas", parameter=n))
+                                f"a direction the excitation barely moves, or check {check}", parameter=n))
     return out
 
 
@@ -256,7 +263,8 @@ def result_problems(logs: Sequence["SweepLog"], parameters: Mapping[str, Mapping
         ``{"mechanical": [mode, ...], "integrated": [...]}`` as in the report.
     """
     name = logs[0].name if len(logs) == 1 else f"{logs[0].name} (+{len(logs) - 1} more)"
-    out = _param_problems(parameters, name, min(plausibility(lg)["mass_min_kg"] for lg in logs))
+    load_cell = all(lg.dof == 1 and lg.has("force") and not (lg.has("p_a") and lg.has("p_b")) for lg in logs)
+    out = _param_problems(parameters, name, min(plausibility(lg)["mass_min_kg"] for lg in logs), load_cell=load_cell)
     rate = min(lg.rate_hz for lg in logs)
     for fam in ("mechanical", "integrated"):
         for i, m in enumerate(modes.get(fam) or []):

@@ -7,6 +7,7 @@ velocity feed-forward.  Amplitudes ramp in over ``ramp_s`` (a real test starts s
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -19,7 +20,7 @@ FloatArray = npt.NDArray[np.float64]
 
 #: excitation names accepted by :func:`signal`
 KINDS = ("linear_chirp", "log_chirp", "stepped", "multisine", "random", "prbs", "pulses", "steps", "fixed",
-         "idle")
+         "idle", "positioning")
 
 
 def _ramp(t: FloatArray, ramp_s: float, duration_s: float) -> tuple[FloatArray, FloatArray]:
@@ -89,7 +90,7 @@ def _smooth_steps(t: FloatArray, levels: FloatArray, hold_s: float, move_s: floa
 def signal(kind: str, t: FloatArray, *, stroke_m: float = 0.006, f0_hz: float = 1.0, f1_hz: float = 7.0,
            freq_hz: float = 3.2, step_hz: float = 0.5, dwell_s: float | None = None, ramp_s: float = 1.0,
            period_s: float = 10.0, clock_hz: float = 8.0, hold_s: float = 1.0, move_s: float = 0.15,
-           seed: int = 0, **_: Any) -> tuple[FloatArray, FloatArray]:
+           speed_m_s: float = 0.1, accel_m_s2: float = 1.0, seed: int = 0, **_: Any) -> tuple[FloatArray, FloatArray]:
     """The command ``kind`` on the time grid ``t`` (starting at 0), amplitude ``stroke_m``.
 
     Parameters
@@ -101,7 +102,9 @@ def signal(kind: str, t: FloatArray, *, stroke_m: float = 0.006, f0_hz: float = 
         ``random`` (band-limited Gaussian noise, f0-f1), ``prbs`` (a pseudo-random binary
         sequence at ``clock_hz``, smoothed), ``pulses``/``steps`` (moves between random or
         alternating levels with bang-bang acceleration, a move every ``hold_s``), ``fixed``
-        (one sine at ``freq_hz``), ``idle`` (zero).
+        (one sine at ``freq_hz``), ``idle`` (zero), ``positioning`` (a positioning drive's
+        point-to-point moves between random levels: trapezoidal velocity, cruise ``speed_m_s``,
+        acceleration ``accel_m_s2``, a hold of ``hold_s`` after each move).
     t : ndarray
         Times [s], ``t[0] == 0``.
     stroke_m : float
@@ -145,7 +148,39 @@ def signal(kind: str, t: FloatArray, *, stroke_m: float = 0.006, f0_hz: float = 
             levels = stroke_m * rng.uniform(-1.0, 1.0, n)
         levels[-1] = 0.0
         return _smooth_steps(t, levels, hold_s, move_s)
+    if kind == "positioning":
+        return _positioning(t, stroke_m, speed_m_s, accel_m_s2, hold_s, rng)
     raise ValueError(f"unknown excitation {kind!r}; one of {', '.join(KINDS)}")
+
+
+def _positioning(t: FloatArray, amp: float, vmax: float, amax: float, hold_s: float, rng: np.random.Generator
+                 ) -> tuple[FloatArray, FloatArray]:
+    """Point-to-point moves between random levels in +-amp (at least amp / 4 apart), each a
+    trapezoidal velocity profile (a triangle when too short to reach ``vmax``), then a hold."""
+    ref = np.zeros_like(t)
+    dref = np.zeros_like(t)
+    dur = float(t[-1]) if t.size else 0.0
+    start, level = 0.0, 0.0
+    while start < dur:
+        target = level
+        while abs(target - level) < 0.25 * amp:
+            target = float(rng.uniform(-amp, amp))
+        d = target - level
+        sgn, dist = np.sign(d), abs(d)
+        ta = min(vmax / amax, math.sqrt(dist / amax))   # acceleration time
+        vp = amax * ta                                   # peak speed
+        tc = max(dist - vp * ta, 0.0) / vp               # cruise time
+        tm = 2 * ta + tc
+        m = (t >= start) & (t < start + tm)
+        tau = t[m] - start
+        v = np.where(tau < ta, amax * tau, np.where(tau < ta + tc, vp, np.maximum(vp - amax * (tau - ta - tc), 0.0)))
+        x = np.where(tau < ta, 0.5 * amax * tau**2,
+                     np.where(tau < ta + tc, 0.5 * vp * ta + vp * (tau - ta),
+                              dist - 0.5 * np.maximum(tm - tau, 0.0) * v))
+        ref[m], dref[m] = level + sgn * x, sgn * v
+        ref[t >= start + tm] = target
+        level, start = target, start + tm + hold_s
+    return ref, dref
 
 
 def _random(kind: str, t: FloatArray, amp: float, f0: float, f1: float, clock_hz: float, rng: np.random.Generator,

@@ -25,6 +25,10 @@ their arms), with the mechanical numbers of rigid's ``plant`` preset written out
 numbers (:data:`PLANT`); bulk modulus 1.2 GPa.  ``"1dof"``: a mass on a spring driven by a
 force actuator (a positioning drive) with a load cell (``force`` channel), no pressures
 (:data:`ONE_DOF`); a PID position loop with mass feed-forward, or an open-loop force.
+Force logs the 1-DoF model does not describe: ``"1dof-damper"``, a damper between the load
+cell and a press's rod, no mass on the load-cell side (:data:`DAMPER`; the press's displacement
+loop follows the command); ``"1dof-2mass"``, a two-mass structure shaken by a force actuator
+(:data:`TWO_MASS`; an open-loop force, two modes; ``truth["mode_names"]`` holds both).
 
 Public API
 ----------
@@ -79,7 +83,7 @@ from scipy.signal import resample_poly
 from independent import _kernels as K
 from independent.excitations import composite, signal
 
-__all__ = ["PLANT", "ONE_DOF", "simulate_log", "write_log", "plant_truth", "one_dof_truth"]
+__all__ = ["PLANT", "ONE_DOF", "DAMPER", "TWO_MASS", "simulate_log", "write_log", "plant_truth", "one_dof_truth"]
 
 _AREA = math.pi / 4 * (0.18**2 - 0.11**2)
 
@@ -123,6 +127,103 @@ ONE_DOF: dict[str, float] = {
     "z_offset_m": 1e-4, "z_gain": 1.0, "force_offset_N": 0.8, "force_gain": 1.0,
     "z_noise_m": 1e-6, "z_quantum_m": 0.1e-6, "force_noise_N": 0.2, "force_quantum_N": 0.05,
 }
+
+
+# --------------------------------------------------------------------------------------------
+# 1-DoF force-log variants that the 1-DoF model does not describe (rig="1dof-damper", "1dof-2mass")
+# --------------------------------------------------------------------------------------------
+#: a damper between the load cell and a press's rod (no mass on the load-cell side, no spring):
+#: the press moves the rod (displacement loop, second order), the load cell reads
+#: c v + F_y tanh(v / v_0) (a Bingham magnetorheological damper at a fixed coil current)
+DAMPER: dict[str, float] = {
+    "damping_Ns_per_m": 1500.0, "yield_N": 800.0, "yield_velocity_m_s": 0.01,
+    "servo_hz": 40.0, "servo_damping": 0.7,
+    "z_offset_m": 5e-5, "force_offset_N": 3.0, "z_noise_m": 1e-6, "z_quantum_m": 0.1e-6,
+    "force_noise_N": 2.0, "force_quantum_N": 0.5,
+}
+#: a two-mass structure shaken by a force actuator with a load cell: the force acts on mass 1
+#: (displacement logged), tied to the ground by spring 1 and to mass 2 by spring 2; two modes
+TWO_MASS: dict[str, float] = {
+    "mass_1_kg": 20.0, "mass_2_kg": 10.0, "stiffness_1_N_per_m": 2.0e5, "stiffness_2_N_per_m": 1.0e5,
+    "damping_1_Ns_per_m": 40.0, "damping_2_Ns_per_m": 20.0, "force_amplitude_N": 200.0,
+    "z_offset_m": 5e-5, "force_offset_N": 0.5, "z_noise_m": 1e-6, "z_quantum_m": 0.1e-6,
+    "force_noise_N": 0.2, "force_quantum_N": 0.05,
+}
+
+
+def _lti_response(A: np.ndarray, B: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
+    """States of dx/dt = A x + B u under a zero-order hold of ``u`` (exact discretisation)."""
+    from scipy.linalg import expm
+
+    n = A.shape[0]
+    E = expm(np.block([[A, B[:, None]], [np.zeros((1, n + 1))]]) * dt)
+    Ad, Bd = E[:n, :n], E[:n, n]
+    x = np.zeros((u.size, n))
+    for j in range(1, u.size):
+        x[j] = Ad @ x[j - 1] + Bd * u[j - 1]
+    return x
+
+
+def _damper_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_hz: float, duration_s: float,
+                rng: np.random.Generator, noise: bool, errors: bool) -> tuple[pd.DataFrame, pd.DataFrame]:
+    q = 4
+    n_out = int(round(duration_s * fs_hz)) + 1
+    tc = np.arange(n_out * q) / (q * fs_hz)
+    ref, _ = _command(excitation, tc, params)
+    w, zeta = 2 * math.pi * r["servo_hz"], r["servo_damping"]
+    A = np.array([[0.0, 1.0], [-w * w, -2 * zeta * w]])
+    x = _lti_response(A, np.array([0.0, w * w]), ref, 1.0 / (q * fs_hz))
+    z, v = x[:, 0], x[:, 1]
+    force = r["damping_Ns_per_m"] * v + r["yield_N"] * np.tanh(v / r["yield_velocity_m_s"])
+    z_d, v_d, f_d = (_decimate(a, q)[:n_out] for a in (z, v, force))
+    t = np.arange(n_out) / fs_hz
+    clean = pd.DataFrame({"t": t, "z": z_d, "v": v_d, "force": f_d})
+    cols = {"t": t, "z_ref": ref[::q][:n_out],
+            "z": _sensor(z_d, 1.0, r["z_offset_m"], r["z_noise_m"], r["z_quantum_m"], rng, errors, noise),
+            "force": _sensor(f_d, 1.0, r["force_offset_N"], r["force_noise_N"], r["force_quantum_N"], rng, errors,
+                             noise)}
+    return pd.DataFrame(cols), clean
+
+
+def _two_mass_matrices(r: dict[str, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    m1, m2 = r["mass_1_kg"], r["mass_2_kg"]
+    k1, k2 = r["stiffness_1_N_per_m"], r["stiffness_2_N_per_m"]
+    c1, c2 = r["damping_1_Ns_per_m"], r["damping_2_Ns_per_m"]
+    return (np.diag([m1, m2]), np.array([[k1 + k2, -k2], [-k2, k2]]), np.array([[c1 + c2, -c2], [-c2, c2]]))
+
+
+def _two_mass_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_hz: float, duration_s: float,
+                  rng: np.random.Generator, noise: bool, errors: bool) -> tuple[pd.DataFrame, pd.DataFrame]:
+    q = 4
+    n_out = int(round(duration_s * fs_hz)) + 1
+    tc = np.arange(n_out * q) / (q * fs_hz)
+    f, _ = _command(excitation, tc, {**params, "stroke_m": r["force_amplitude_N"]})
+    Mm, Km, Cm = _two_mass_matrices(r)
+    Mi = np.linalg.inv(Mm)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Mi @ Km, -Mi @ Cm]])
+    x = _lti_response(A, np.concatenate([[0.0, 0.0], Mi @ np.array([1.0, 0.0])]), f, 1.0 / (q * fs_hz))
+    z_d, v_d, f_d = (_decimate(a, q)[:n_out] for a in (x[:, 0], x[:, 2], f))
+    t = np.arange(n_out) / fs_hz
+    clean = pd.DataFrame({"t": t, "z": z_d, "v": v_d, "force": f_d, "z_2": _decimate(x[:, 1], q)[:n_out]})
+    cols = {"t": t,
+            "z": _sensor(z_d, 1.0, r["z_offset_m"], r["z_noise_m"], r["z_quantum_m"], rng, errors, noise),
+            "force": _sensor(f_d, 1.0, r["force_offset_N"], r["force_noise_N"], r["force_quantum_N"], rng, errors,
+                             noise)}
+    return pd.DataFrame(cols), clean
+
+
+def _variant_truth(rig: str, r: dict[str, float]) -> dict[str, Any]:
+    """Truth of a 1-DoF variant: what a 1-DoF model cannot give is absent (no mass on a damper;
+    a two-mass structure's two modes, no single mass or stiffness)."""
+    from scipy.linalg import eigh
+
+    if rig == "1dof-damper":
+        return {"parameters": {"damping_heave_Ns_per_m": r["damping_Ns_per_m"], "friction_coulomb_N": r["yield_N"]},
+                "modes": {"mechanical": {}, "integrated": {}}, "mode_names": {}, "n_modes": 0}
+    Mm, Km, _ = _two_mass_matrices(r)
+    f = np.sqrt(np.clip(eigh(Km, Mm, eigvals_only=True), 0, None)) / (2 * math.pi)
+    names = {f"mechanical_{i}_hz": float(x) for i, x in enumerate(sorted(f), start=1)}
+    return {"parameters": {}, "modes": {"mechanical": {}, "integrated": {}}, "mode_names": names, "n_modes": 2}
 
 
 def _check_overrides(base: dict[str, float], overrides: dict[str, Any]) -> dict[str, float]:
@@ -417,8 +518,8 @@ def simulate_log(rig: str = "plant", excitation: str | Sequence[tuple[str, float
     """Simulate one log of ``rig``; see the module docstring.  Returns ``(SweepLog, truth)``."""
     from rigid.io import Source, SweepLog, rig_from_dict
 
-    if rig not in ("plant", "1dof"):
-        raise ValueError(f"rig must be 'plant' or '1dof', not {rig!r}")
+    if rig not in ("plant", "1dof", "1dof-damper", "1dof-2mass"):
+        raise ValueError(f"rig must be 'plant', '1dof', '1dof-damper' or '1dof-2mass', not {rig!r}")
     if mode not in ("heave", "pitch"):
         raise ValueError(f"mode must be 'heave' or 'pitch', not {mode!r}")
     params = {"seed": seed, **(excitation_params or {})}
@@ -429,6 +530,12 @@ def simulate_log(rig: str = "plant", excitation: str | Sequence[tuple[str, float
         table, clean = _plant_log(r, excitation, params, fs_hz, dur, flows, mode, rng, noise, sensor_errors)
         truth = plant_truth(r)
         rig_d = plant_rig_dict(r)
+    elif rig in ("1dof-damper", "1dof-2mass"):
+        r = _check_overrides(DAMPER if rig == "1dof-damper" else TWO_MASS, overrides)
+        make = _damper_log if rig == "1dof-damper" else _two_mass_log
+        table, clean = make(r, excitation, params, fs_hz, dur, rng, noise, sensor_errors)
+        truth = _variant_truth(rig, r)
+        rig_d = {"rig": {"name": f"independent-{rig}", "dof": 1}}
     else:
         r = _check_overrides(ONE_DOF, overrides)
         table, clean, extra = _one_dof_log(r, excitation, params, fs_hz, dur, rng, noise, sensor_errors)
