@@ -298,7 +298,19 @@ def _pressure_targets(log: SweepLog) -> tuple[str, list[tuple[str, ...]], list[F
         [("left", "p_a", "p_b")]
     if not all(log.has(a) and log.has(b) for _, a, b in sides):
         return None
-    return "pressure", [(a, b) for _, a, b in sides], [log.channel(b) - log.channel(a) for _, a, b in sides]
+    return "pressure", [(a, b) for _, a, b in sides], [_piston_force(log, side, a, b) for side, a, b in sides]
+
+
+def _piston_force(log: SweepLog, side: str, a: str, b: str) -> FloatArray:
+    """The chambers' force per unit of chamber A's area, ``p_b A_b / A_a - p_a``: ``p_b - p_a`` for a
+    symmetric cylinder; a single-rod one (areas per chamber in the rig file) weighs its chambers
+    by their areas, or the pressure difference is not the force the displacements answer."""
+    cyl = log.rig.cylinder_left if side == "left" else log.rig.cylinder_right
+    ratio = 1.0
+    if cyl.piston_area_a_m2 and cyl.piston_area_b_m2:
+        ratio = cyl.piston_area_b_m2 / cyl.piston_area_a_m2
+    pb = log.channel(b)
+    return (ratio * pb if ratio != 1.0 else pb) - log.channel(a)
 
 
 def _flow_targets(log: SweepLog, kin: list[FloatArray], vel: list[FloatArray]
