@@ -346,8 +346,9 @@ def _speeds(system: _System) -> FloatArray:
 
 
 def split_uncertain(fit: LSFit) -> bool:
-    """Whether a damping column and a Coulomb column of the fit are strongly correlated."""
-    r = fit.corr()
+    """Whether a damping column and a Coulomb column of the fit are strongly correlated (in the
+    Newey-West covariance: the regressors and the noise, not the block jackknife's coarse spread)."""
+    r = fit.corr_nw()
     damp = [i for i, n in enumerate(fit.names) if n in ("c", "czz", "ctt")]
     fric = [i for i, n in enumerate(fit.names) if n in ("Fc", "FcL", "FcR")]
     return any(abs(r[i, j]) >= SPLIT_CORRELATION for i in damp for j in fric)

@@ -56,6 +56,12 @@ one log, e.g. an idle head, a sweep, then a hold).  ``mode="pitch"`` commands th
 in anti-phase.  ``overrides`` replace entries of :data:`PLANT` / :data:`ONE_DOF` (e.g.
 ``bulk_modulus_Pa=1.5e9``, ``coulomb_left_N=0``).
 
+``bulk_modulus_drift=[(t_s, beta_Pa), ...]`` (plant only) lets the bulk modulus of both
+cylinders move with time (linear between the knots, held beyond; stepped every
+:data:`DRIFT_CHUNK_S`), e.g. oil warming over several tests in one log; ``truth`` then gives the
+whole log's values at its mean bulk modulus and ``truth["bulk_modulus_drift"]`` the knots
+(:func:`bulk_modulus_mean` the mean over a span).  Default: constant.
+
 ``write_log(path, ...)`` writes the log (any rigid format, by suffix) and its rig file
 beside it and returns the truth.
 
@@ -79,7 +85,7 @@ from scipy.signal import resample_poly
 from independent import _kernels as K
 from independent.excitations import composite, signal
 
-__all__ = ["PLANT", "ONE_DOF", "simulate_log", "write_log", "plant_truth", "one_dof_truth"]
+__all__ = ["PLANT", "ONE_DOF", "simulate_log", "write_log", "plant_truth", "one_dof_truth", "bulk_modulus_mean"]
 
 _AREA = math.pi / 4 * (0.18**2 - 0.11**2)
 
@@ -262,8 +268,10 @@ def _duration(excitation: str | Sequence[tuple[str, float, dict]], duration_s: f
 
 
 def _run_plant(r: dict[str, float], refL: np.ndarray, drefL: np.ndarray, refR: np.ndarray, drefR: np.ndarray,
-               dt_ctrl: float, nsub: int, preroll: int) -> np.ndarray:
+               dt_ctrl: float, nsub: int, preroll: int, beta: np.ndarray | None = None) -> np.ndarray:
     p = _plant_vector(r)
+    if beta is not None:
+        p[K.BETA_L] = p[K.BETA_R] = beta[0]
     st = static_state(r)
     pm = 0.5 * (r["supply_Pa"] + r["tank_Pa"])
     x = np.zeros(10)
@@ -277,10 +285,47 @@ def _run_plant(r: dict[str, float], refL: np.ndarray, drefL: np.ndarray, refR: n
     rl, dl = np.concatenate((zpad, refL)), np.concatenate((zpad, drefL))
     rr, dr = np.concatenate((zpad, refR)), np.concatenate((zpad, drefR))
     out = np.empty((rl.size, K.NREC2))
-    done = K.run2(x, p, rl, dl, rr, dr, kq0L, kq0R, dt_ctrl, nsub, integ, out)
+    if beta is None:
+        done = K.run2(x, p, rl, dl, rr, dr, kq0L, kq0R, dt_ctrl, nsub, integ, out)
+    else:
+        done = _run_drifting(x, p, (rl, dl, rr, dr), (kq0L, kq0R), dt_ctrl, nsub, integ, out,
+                             np.concatenate((np.full(preroll, beta[0]), beta)))
     if done < rl.size:
         raise ArithmeticError(f"independent simulation diverged at tick {done - preroll}")
     return out[preroll:]
+
+
+# ---- drifting bulk modulus (oil warming over a log; option ``bulk_modulus_drift``) -----------
+#: the bulk modulus is held over chunks of this length and stepped between them [s]
+DRIFT_CHUNK_S = 0.05
+
+
+def bulk_modulus_at(knots: Sequence[tuple[float, float]], t: np.ndarray) -> np.ndarray:
+    """The bulk modulus of the drift ``knots`` ((time s, Pa), linear between, held beyond) at ``t``."""
+    kt, kb = np.asarray([k[0] for k in knots], float), np.asarray([k[1] for k in knots], float)
+    return np.interp(t, kt, kb)
+
+
+def bulk_modulus_mean(knots: Sequence[tuple[float, float]], t0: float, t1: float) -> float:
+    """The time mean of the drifting bulk modulus over [t0, t1] [Pa]."""
+    t = np.linspace(t0, t1, 2001)
+    return float(np.mean(bulk_modulus_at(knots, t)))
+
+
+def _run_drifting(x: np.ndarray, p: np.ndarray, refs: tuple[np.ndarray, ...], kq0: tuple[float, float],
+                  dt_ctrl: float, nsub: int, integ: np.ndarray, out: np.ndarray, beta: np.ndarray) -> int:
+    """:func:`K.run2` in chunks of :data:`DRIFT_CHUNK_S`, each with the bulk modulus at its middle
+    (the states and the loop's integrators carry over from chunk to chunk)."""
+    n = refs[0].size
+    step = max(1, int(round(DRIFT_CHUNK_S / dt_ctrl)))
+    for j0 in range(0, n, step):
+        j1 = min(n, j0 + step)
+        p[K.BETA_L] = p[K.BETA_R] = beta[(j0 + j1 - 1) // 2]
+        done = K.run2(x, p, *(a[j0:j1] for a in refs), kq0[0], kq0[1], dt_ctrl, nsub, integ, out[j0:j1])
+        if done < j1 - j0:
+            return j0 + done
+    return n
+# ---- end of the drifting bulk modulus --------------------------------------------------------
 
 
 def _decimate(x: np.ndarray, q: int) -> np.ndarray:
@@ -305,8 +350,8 @@ def _rates(fs_hz: float) -> tuple[int, float, int]:
 
 
 def _plant_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_hz: float, duration_s: float,
-               flows: bool, mode: str, rng: np.random.Generator, noise: bool, errors: bool
-               ) -> tuple[pd.DataFrame, pd.DataFrame]:
+               flows: bool, mode: str, rng: np.random.Generator, noise: bool, errors: bool,
+               drift: Sequence[tuple[float, float]] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     q, dt_ctrl, nsub = _rates(fs_hz)
     if not errors:  # the loop sees the same exact sensors as the log
         r = {**r, "z_offset_left_m": 0.0, "z_offset_right_m": 0.0, "z_gain_left": 1.0, "z_gain_right": 1.0}
@@ -314,7 +359,8 @@ def _plant_log(r: dict[str, float], excitation: Any, params: dict[str, Any], fs_
     tc = np.arange(n_out * q) * dt_ctrl
     ref, dref = _command(excitation, tc, params)
     sgn = -1.0 if mode == "pitch" else 1.0
-    out = _run_plant(r, sgn * ref, sgn * dref, ref, dref, dt_ctrl, nsub, preroll=int(round(2.0 / dt_ctrl)))
+    beta = None if drift is None else bulk_modulus_at(drift, tc)
+    out = _run_plant(r, sgn * ref, sgn * dref, ref, dref, dt_ctrl, nsub, preroll=int(round(2.0 / dt_ctrl)), beta=beta)
     dec = {i: _decimate(out[:, i], q)[:n_out] for i in range(K.NREC2)}
     t = np.arange(n_out) / fs_hz
     names = ["z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b",
@@ -413,6 +459,7 @@ def simulate_log(rig: str = "plant", excitation: str | Sequence[tuple[str, float
                  fs_hz: float = 1000.0, duration_s: float = 30.0, flows: bool = True, seed: int = 0,
                  mode: str = "heave", noise: bool = True, sensor_errors: bool = True,
                  excitation_params: dict[str, Any] | None = None, name: str | None = None,
+                 bulk_modulus_drift: Sequence[tuple[float, float]] | None = None,
                  **overrides: float) -> tuple[Any, dict[str, Any]]:
     """Simulate one log of ``rig``; see the module docstring.  Returns ``(SweepLog, truth)``."""
     from rigid.io import Source, SweepLog, rig_from_dict
@@ -421,13 +468,20 @@ def simulate_log(rig: str = "plant", excitation: str | Sequence[tuple[str, float
         raise ValueError(f"rig must be 'plant' or '1dof', not {rig!r}")
     if mode not in ("heave", "pitch"):
         raise ValueError(f"mode must be 'heave' or 'pitch', not {mode!r}")
+    if bulk_modulus_drift is not None and rig != "plant":
+        raise ValueError("bulk_modulus_drift is an option of the plant rig")
     params = {"seed": seed, **(excitation_params or {})}
     dur = _duration(excitation, duration_s)
     rng = np.random.default_rng(10_000 + seed)
     if rig == "plant":
         r = _check_overrides(PLANT, overrides)
-        table, clean = _plant_log(r, excitation, params, fs_hz, dur, flows, mode, rng, noise, sensor_errors)
-        truth = plant_truth(r)
+        table, clean = _plant_log(r, excitation, params, fs_hz, dur, flows, mode, rng, noise, sensor_errors,
+                                  drift=bulk_modulus_drift)
+        if bulk_modulus_drift is None:
+            truth = plant_truth(r)
+        else:  # the truth of the whole log at its mean bulk modulus; each span's by bulk_modulus_mean
+            truth = plant_truth({**r, "bulk_modulus_Pa": bulk_modulus_mean(bulk_modulus_drift, 0.0, dur)})
+            truth["bulk_modulus_drift"] = [tuple(map(float, k)) for k in bulk_modulus_drift]
         rig_d = plant_rig_dict(r)
     else:
         r = _check_overrides(ONE_DOF, overrides)
