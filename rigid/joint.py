@@ -8,6 +8,9 @@
   that disagree far beyond their standard errors and beyond what matters (a log from another
   date: leakage x3) are a data problem of the joint run (the analysis withholds the blended
   values and names the disagreement: analyse such logs separately).
+* :func:`per_test`: the tests of one log (three sweeps while the oil warms) identified one at a
+  time; the values that differ between them beyond their errors are given per test, and the
+  whole log's value is marked as their average (:func:`mark_per_test`).
 * :func:`rig_record`: the rig description used (values and hash) for the report.
 """
 
@@ -18,14 +21,16 @@ import hashlib
 import math
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from rigid.exceptions import SweepFormatError
 
-__all__ = ["refuse_duplicates", "check_consistency", "rig_record", "Z_INCONSISTENT"]
+__all__ = ["refuse_duplicates", "check_consistency", "per_test", "mark_per_test", "rig_record", "Z_INCONSISTENT",
+           "TEST_MIN_S"]
 
 #: |difference| / combined standard error above which two logs disagree on a parameter
 Z_INCONSISTENT = 4.0
@@ -137,6 +142,87 @@ def check_consistency(logs: Sequence[Any], states: Sequence[Any], idn: Any = Non
                     bad.append({"parameter": k, "logs": [names[i], names[j]], "start_times": [starts[i], starts[j]],
                                 "values": [a, b], "stds": [sa, sb], "z": float(z), "ratio": float(ratio)})
     return {"joint": {"logs": names, "start_times": starts, "consistent": not bad, "inconsistent": bad}}
+
+
+#: a test of a log shorter than this is not identified alone [s]
+TEST_MIN_S = 8.0
+
+
+def _test_logs(log: Any, tests: Sequence[Any]) -> list[tuple[Any, Any]]:
+    """(test, the log cut to its span) for every test of at least :data:`TEST_MIN_S`."""
+    t = log.t
+    out = []
+    for ts in tests:
+        if ts.t_stop_s - ts.t_start_s < TEST_MIN_S:
+            continue
+        a, b = (int(np.searchsorted(t, x)) for x in (ts.t_start_s, ts.t_stop_s))
+        out.append((ts, replace(log, data=log.data.iloc[a:b].reset_index(drop=True))))
+    return out
+
+
+def per_test(logs: Sequence[Any], tests: Sequence[Sequence[Any]], states_of: Callable[[Any], Any]
+             ) -> dict[str, list[dict[str, Any]]]:
+    """The tests of each log that holds several, identified one at a time.
+
+    ``tests``: each log's :class:`rigid.diagnose.segment.TestSpan` list (its diagnosis'
+    segmentation); ``states_of``: the state estimate of a log (the analysis' own rule).  A
+    value is given per test when two tests of one log differ by more than
+    :data:`Z_INCONSISTENT` combined standard errors *and* by more than its relevance threshold
+    (the rule of :func:`check_consistency`): the rig changed between them (oil warming, a
+    valve drifting), and the value identified from the whole log is their average.
+
+    Returns
+    -------
+    dict
+        Parameter or mode-frequency name (``bulk_modulus_Pa``, ``integrated_heave_hz``) ->
+        ``[{"log", "test", "t_start_s", "t_stop_s", "value", "std"}, ...]`` (every test that
+        determines it, in time order), only for the values that differ; ``{}`` when none does
+        or no log holds two tests long enough.
+    """
+    from rigid.report._names import relevance_of
+
+    out: dict[str, list[dict[str, Any]]] = {}
+    for lg, ts in zip(logs, tests):
+        cut = _test_logs(lg, ts)
+        if len(cut) < 2:
+            continue
+        subs = [sub for _, sub in cut]
+        per = _per_log(subs, [states_of(sub) for sub in subs], [None] * len(subs))
+        for k in sorted({k for one in per for k in one}):
+            have = [(span, one[k]) for (span, _), one in zip(cut, per) if k in one]
+            differ = any(a != 0 and abs(b - a) > Z_INCONSISTENT * math.hypot(sa, sb)
+                         and abs(b / a - 1) > relevance_of(k)
+                         for j, (_, (b, sb)) in enumerate(have) for _, (a, sa) in have[:j])
+            if differ:
+                out.setdefault(k, []).extend(
+                    {"log": lg.name, "test": int(span.index), "t_start_s": float(span.t_start_s),
+                     "t_stop_s": float(span.t_stop_s), "value": v, "std": sd} for span, (v, sd) in have)
+    return out
+
+
+def mark_per_test(report: dict[str, Any], values: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """Put :func:`per_test`'s values into ``report`` (``per_test`` beside each parameter or mode
+    it concerns, whose whole-log value gets a note that it is an average) and return the notes."""
+    from rigid.report._names import label_of, mode_names
+
+    entries: dict[str, dict[str, Any]] = {k: p for k, p in report.get("parameters", {}).items()}
+    for fam, ms in report.get("modes", {}).items():
+        entries.update(zip(mode_names(fam, ms), ms))
+    notes = []
+    for k, tests in values.items():
+        e = entries.get(k)
+        if e is None or e.get("value", e.get("freq_hz")) is None:
+            continue
+        e["per_test"] = tests
+        logs = list(dict.fromkeys(x["log"] for x in tests))
+        spans = ", ".join(f"{x['t_start_s']:.0f}-{x['t_stop_s']:.0f} s: {x['value']:.4g} +- {x['std']:.2g}"
+                          for x in tests)
+        note = (f"an average over the {len(tests)} tests of {', '.join(logs)}, which differ beyond their errors "
+                f"({spans}); per_test gives each test's value")
+        e["note"] = f"{e['note']}; {note}" if e.get("note") else note
+        notes.append(f"{label_of(k)} differs between the tests of one log ({spans}): the whole log's value is "
+                     "their average; per_test gives each test's value")
+    return notes
 
 
 def _json_dates(value: Any) -> Any:

@@ -33,7 +33,7 @@ from rigid.identify.response import (Comparison, Piece, SweptFRF, command_freque
 from rigid.identify.spectra import InstantaneousFrequency
 from rigid.io import RigDescription, SweepLog, load_sweep
 from rigid.io.faults import MIN_PIECE_S, DataFault, find_signal_faults, masked_spans, repair, sensor_problems, split
-from rigid.joint import check_consistency, refuse_duplicates, rig_record
+from rigid.joint import check_consistency, mark_per_test, per_test, refuse_duplicates, rig_record
 from rigid.report.build import (bands_of_logs, build_report, fit_by_log_json, output_error_json, thresholds_json,
                                 withhold_results, withhold_values)
 from rigid.report.health import load_report, refused_health
@@ -191,6 +191,8 @@ class _Found:
     comparisons: tuple[Comparison, ...]
     diagnoses: tuple[Diagnosis, ...]
     faults: tuple[DataFault, ...]
+    #: values that differ between the tests of one log (:func:`rigid.joint.per_test`)
+    per_test: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
 
 
 @contextmanager
@@ -276,9 +278,23 @@ def _run_stages(loaded: Sequence[SweepLog], fixed: Sequence[SweepLog], pieces: S
         diags = tuple(diagnose(lg, modes=modes_json, thresholds=th, exclude_s=masked_spans(all_faults, lg),
                                reference_frequency=_reference_of(i, pieces, insts))
                       for i, (lg, (th, _)) in enumerate(zip(fixed, ths)))
+    tested = [(lg, d.segmentation.tests) for lg, d in zip(fixed, diags)
+              if len(d.segmentation.tests) > 1 and not masked_spans(all_faults, lg)]
+    by_test: dict[str, list[dict[str, Any]]] = {}
+    if tested:
+        say("identifying the tests of a log one at a time")
+        with _stage(timings, "tests"):
+            by_test = per_test([lg for lg, _ in tested], [ts for _, ts in tested], _states_of)
     return _Found(states=states, identification=idn, joint=joint, modes=modes_json, parameters=params_json,
                   raw_parameters=raw_params, output_error=oe, fit=fit, comparisons=comparisons, diagnoses=diags,
-                  faults=tuple(all_faults))
+                  faults=tuple(all_faults), per_test=by_test)
+
+
+def _states_of(log: SweepLog) -> StateEstimate:
+    """The state estimate of ``log`` by the analysis' own rule (channels, whiteness tolerance)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return estimate_states(log, channels=ESTIMATE_CHANNELS(log), whiteness_tol=WHITENESS_TOL)
 
 
 def _reference_of(index: int, pieces: Sequence[Piece], insts: Sequence[InstantaneousFrequency | None]
@@ -305,6 +321,7 @@ def _report(loaded: Sequence[SweepLog], found: _Found, ths: Sequence[tuple[Thres
                           data_faults=[f.to_json() for f in found.faults])
     if len(found.diagnoses) > 1:
         report["bands"] = bands_of_logs(found.diagnoses, [lg.name for lg in loaded])
+    report["warnings"] = list(report.get("warnings", [])) + mark_per_test(report, found.per_test)
     # implausible physics is judged on the identified values (a negative mass is a data problem,
     # not only a null), the modes as reported (a mode above the rate is already null)
     problems = result_problems(loaded, found.raw_parameters, report["modes"])

@@ -29,8 +29,11 @@ FloatArray = npt.NDArray[np.float64]
 #: allowed values of ``method``
 NOISE_METHODS = ("steady", "exact")
 _LOG10_BOUNDS = (-30.0, 8.0)
-#: longest stretch of samples used by the steady-state likelihood (blocks beyond)
-MAX_SAMPLES = 1 << 16
+#: longest stretch of samples used by the steady-state likelihood (blocks beyond): a 1-h log at
+#: 2 kHz whole.  Blocks of a sweep are not a sample of its likelihood: eight blocks of 8 192
+#: samples put q/r of a 1-7 Hz sweep's displacement 0.6 decades low (the smoother then too
+#: narrow: the mass of a 10-min log moved with the low-pass by twice its standard error)
+MAX_SAMPLES = 1 << 23
 #: samples of the scout likelihood that places the coarse grid's bracket on long series
 SCOUT_SAMPLES = 1 << 13
 #: series at least this long (samples of the likelihood) use the scout

@@ -338,12 +338,12 @@ def reduced(m: IdentifiedMode, K: FloatArray, l_ref: float) -> IdentifiedMode:
     above the coupled one (estimate 0.30 %), the integrated 0.029 % (estimate 0.021 %); the
     calibrated model, which couples, then agrees with the analysis within its error.
     """
-    if not np.all(np.isfinite([K[0, 0], K[0, 1]])) or m.freq_hz is None:
+    # each direction's shift needs the coupling and its own stiffness only (a pitch sweep leaves
+    # k_zz undetermined, NaN: the pitch mode was reported uncorrected, its error 13x too small)
+    own = K[0, 0] if m.dof == "heave" else K[1, 1]
+    if not np.all(np.isfinite([own, K[0, 1]])) or own == 0 or m.freq_hz is None:
         return m
-    if m.dof == "heave":
-        rel = (K[0, 1] / K[0, 0] / l_ref) ** 2 if K[0, 0] != 0 else 0.0
-    else:
-        rel = (K[0, 1] * l_ref / K[1, 1]) ** 2 if np.isfinite(K[1, 1]) and K[1, 1] != 0 else 0.0
+    rel = (K[0, 1] / own / l_ref) ** 2 if m.dof == "heave" else (K[0, 1] * l_ref / own) ** 2
     shift = 0.5 * rel * m.freq_hz
     freq = m.freq_hz - shift if m.dof == "heave" else m.freq_hz + shift
     std = float(np.hypot(m.freq_std_hz or 0.0, shift))
