@@ -62,7 +62,12 @@ class Condition:
                 f"{self.rate_hz:5.0f} Hz {self.simulator}")
 
 
-def conditions(quick: bool) -> list[Condition]:
+#: rows that wait for an effect of the independent simulator (filled when it has the option)
+PENDING = (("single-rod", "single-rod cylinders (bore 200 mm, rod 140 mm on one side)"),
+           ("skewed", "pressures from a second card: 2 ms behind, 150 Hz transducers, 16-bit"))
+
+
+def conditions(quick: bool, long: bool = False) -> list[Condition]:
     out = []
     for exc in ("linear_chirp", "stepped"):
         for flows in (True, False):
@@ -73,6 +78,20 @@ def conditions(quick: bool) -> list[Condition]:
     for exc in extras:
         for flows in ((True,) if quick else (True, False)):
             out.append(Condition(exc, flows, 500.0, "independent"))
+    # standard errors that hold (docs/identify.md): a pitch sweep alone (noisy and clean), a worn
+    # heave sweep whose left side lags (half the left valve, a lighter table), three sweeps in one
+    # log while the oil warms (per-test bulk moduli), and longer logs of rigid's own simulator
+    out.append(Condition("pitch_chirp", True, 500.0, "independent", extra={"mode": "pitch"}))
+    out.append(Condition("pitch_chirp", True, 500.0, "independent", rig="clean",
+                         extra={"mode": "pitch", "noise": False, "sensor_errors": False}))
+    out.append(Condition("linear_chirp", True, 500.0, "independent", rig="worn",
+                         extra={"inertia_kgm2": 2528.0, "valve_flow_left": 0.5 * 1e-2 / 3.5e6**0.5}))
+    for flows in ((True,) if quick else (True, False)):
+        out.append(Condition("warming", flows, 500.0, "independent",
+                             extra={"bulk_modulus_drift": [(0.0, 1.4e9), (1.0, 1.1e9)], "duration_s": 45.0}))
+    if long:
+        out.append(Condition("linear_chirp", True, 1000.0, "rigid", rig="10min", extra={"duration_s": 600.0}))
+        out.append(Condition("linear_chirp", True, 2000.0, "rigid", rig="1h", extra={"duration_s": 3600.0}))
     out.append(Condition("pulses", False, 1000.0, "independent", rig="1dof"))
     out.append(Condition("multisine", False, 1000.0, "independent", rig="1dof",
                          extra={"closed_loop": 0.0, "coulomb_N": 0.0, "stribeck_N": 0.0, "viscous_Ns_per_m": 0.0,
@@ -91,6 +110,19 @@ def _independent_logs(c: Condition, seed: int, duration: float) -> tuple[list, d
                                   excitation_params=params, **c.extra)
         return [log], truth
     params: dict[str, Any] = dict(SWEEP)
+    kw = dict(c.extra)
+    duration = float(kw.pop("duration_s", duration))
+    if c.excitation == "warming":  # three sweeps in one log, the drift's knots in fractions of it
+        third = duration / 3.0
+        drift = [(f * duration, b) for f, b in kw.pop("bulk_modulus_drift")]
+        log, truth = simulate_log("plant", [("linear_chirp", third, params)] * 3, fs_hz=c.rate_hz, flows=c.flows,
+                                  seed=seed, bulk_modulus_drift=drift, **kw)
+        return [log], truth
+    if c.excitation == "pitch_chirp":
+        params["stroke_m"] = 0.004
+        log, truth = simulate_log("plant", "linear_chirp", fs_hz=c.rate_hz, duration_s=duration, flows=c.flows,
+                                  seed=seed, excitation_params=params, **kw)
+        return [log], truth
     if c.excitation == "stepped":
         params.update(step_hz=0.5, dwell_s=duration / 13.0, ramp_s=0.5)
     if c.excitation == "fixed":
@@ -103,7 +135,7 @@ def _independent_logs(c: Condition, seed: int, duration: float) -> tuple[list, d
                             name=f"pitch-{seed}.csv")
         return [h, p], truth
     log, truth = simulate_log("plant", c.excitation, fs_hz=c.rate_hz, duration_s=duration, flows=c.flows, seed=seed,
-                              excitation_params=params)
+                              excitation_params=params, **kw)
     return [log], truth
 
 
@@ -113,6 +145,7 @@ def _rigid_logs(c: Condition, seed: int, duration: float) -> tuple[list, dict[st
     from rigid.model import LinearChirp, SensorNoise, SteppedSine, get_preset
 
     osc = get_preset("plant")
+    duration = float(c.extra.get("duration_s", duration))
     if c.excitation == "stepped":
         freqs = tuple(1.0 + 0.5 * i for i in range(13))
         exc = SteppedSine(freqs_hz=freqs, dwell_s=duration / len(freqs), stroke_m=SWEEP["stroke_m"])
@@ -122,12 +155,38 @@ def _rigid_logs(c: Condition, seed: int, duration: float) -> tuple[list, dict[st
     return [log], {"parameters": truth_parameters(osc), "modes": truth_modes(osc)}
 
 
+#: whole-log values that are an average where the bulk modulus drifts (compared per test instead)
+DRIFTING = ("bulk_modulus_Pa", "hydraulic_stiffness_left_N_per_m", "hydraulic_stiffness_right_N_per_m")
+
+
+def _per_test_rows(rep: dict[str, Any], drift: list) -> list[dict[str, Any]]:
+    """Each test's bulk modulus against the range the true one sweeps over in that test (z: the
+    distance outside it in reported std); rel against its middle; none given: a miss."""
+    from independent.sim import bulk_modulus_mean
+
+    p = rep["parameters"].get("bulk_modulus_Pa", {})
+    tests = p.get("per_test")
+    if not tests:
+        return [dict(name="bulk_modulus_Pa per test", rel=float("inf"), z=float("inf"), tol=TOL["bulk_modulus_Pa"])]
+    rows = []
+    for x in tests:
+        a, b = sorted(bulk_modulus_mean(drift, t, t) for t in (x["t_start_s"], x["t_stop_s"]))
+        out = max(a - x["value"], x["value"] - b, 0.0)
+        mid = 0.5 * (a + b)
+        rows.append(dict(name=f"bulk_modulus_Pa test {x['test'] + 1}", rel=(x["value"] - mid) / mid,
+                         z=out / x["std"] if x["std"] else float("inf"), tol=TOL["bulk_modulus_Pa"] + 0.5 * (b - a) / mid))
+    return rows
+
+
 def compare(rep: dict[str, Any], truth: dict[str, Any]) -> list[dict[str, Any]]:
     """One row per reported value with a truth: name, rel error, z, within tolerance."""
     rows = []
+    drift = truth.get("bulk_modulus_drift")
+    if drift:
+        rows += _per_test_rows(rep, drift)
     for name, p in rep["parameters"].items():
         t = truth["parameters"].get(name)
-        if name not in COMPARED or p.get("value") is None or t is None:
+        if name not in COMPARED or p.get("value") is None or t is None or (drift and name in DRIFTING):
             continue
         if t == 0:
             continue
@@ -137,7 +196,7 @@ def compare(rep: dict[str, Any], truth: dict[str, Any]) -> list[dict[str, Any]]:
     for fam in ("mechanical", "integrated"):
         for m in rep["modes"][fam]:
             t = truth["modes"][fam].get(m.get("dof"))
-            if m.get("freq_hz") is None or t is None:
+            if m.get("freq_hz") is None or t is None or (drift and fam == "integrated"):
                 continue
             t = truth.get("bla", {}).get("mode_hz", t) if fam == "mechanical" and "bla" in truth else t
             std = m.get("freq_std_hz")
@@ -195,6 +254,9 @@ def table(results: Sequence[dict[str, Any]]) -> list[str]:
         w = f"{100 * abs(worst['rel']):.2f} % ({worst['name']})" if worst else "–"
         lines.append(f"| {rig} | {exc} | {flows} | {rate} Hz | {sim} | {len(rows)} | {w} | "
                      f"{cov}/{len(rows)} ({100 * cov / max(len(rows), 1):.0f} %) | {'; '.join(bad) or 'none'}{extra} |")
+    for tag, what in PENDING:
+        lines.append(f"| {tag} | pending | – | – | independent | – | pending: {what} (an option of the independent "
+                     "simulator still to come) | – | – |")
     rows = [x for r in results for x in r["rows"]]
     for sim in ("independent", "rigid"):
         rr = [x for r in results if r["condition"].endswith(sim) for x in r["rows"]]
@@ -213,12 +275,16 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=30.0, help="log duration [s] (default 30)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--quick", action="store_true", help="500 Hz only, fewer excitations")
+    ap.add_argument("--long", action="store_true", help="also the 10-min (1 kHz) and 1-h (2 kHz) logs of rigid's "
+                    "simulator (minutes each)")
+    ap.add_argument("--only", default=None, help="only the conditions whose label contains this")
     ap.add_argument("--json", default=None, help="write every row here")
     ap.add_argument("--markdown", default=None, help="write the table here")
     ap.add_argument("--write-docs", action="store_true",
                     help="replace the table of docs/identify.md (between its validate_independent markers)")
     a = ap.parse_args()
-    cases = [(c, s, a.duration) for c in conditions(a.quick) for s in range(a.seeds)]
+    cases = [(c, s, a.duration) for c in conditions(a.quick, a.long) for s in range(a.seeds)
+             if a.only is None or a.only in c.label]
     t0 = time.perf_counter()
     results: list[dict[str, Any]] = []
     if a.jobs > 1:
