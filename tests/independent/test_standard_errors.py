@@ -88,6 +88,12 @@ def test_three_tests_while_the_oil_warms_get_per_test_bulk_moduli(warming) -> No
     assert tests[0]["value"] > tests[1]["value"] > tests[2]["value"]
     assert any("bulk modulus differs between the tests of one log" in w for w in rep["warnings"])
     assert "per_test" in _mode(rep, "integrated", "heave")
+    from rigid.report import validate_report
+
+    validate_report(rep)
+    bad = {**rep, "parameters": {**rep["parameters"], "bulk_modulus_Pa": {**p, "per_test": [{"test": 0}]}}}
+    with pytest.raises(Exception, match="per_test|required|log"):
+        validate_report(bad)
 
 
 def test_three_tests_at_one_bulk_modulus_get_no_per_test_value() -> None:
