@@ -56,10 +56,6 @@ class LSFit:
     #: variance factors >= 1 applied to the Newey-West covariance (block jackknife over the
     #: Newey-West variance, where larger); None when not computed
     inflation: FloatArray | None = field(default=None, repr=False)
-    #: the Newey-West covariance before the block jackknife widened it (None: not widened, ``cov``
-    #: itself).  Its correlations are those of the regressors and the noise; the jackknife's, from a
-    #: few blocks, are too coarse to judge a correlation by (:meth:`corr_nw`)
-    cov_nw: FloatArray | None = field(default=None, repr=False)
 
     @property
     def std(self) -> FloatArray:
@@ -73,20 +69,6 @@ class LSFit:
         s = self.std
         with np.errstate(invalid="ignore", divide="ignore"):
             c = self.cov / np.outer(s, s)
-        return np.nan_to_num(c)
-
-    def corr_nw(self) -> FloatArray:
-        """The correlations of the Newey-West covariance (:attr:`cov_nw`; :meth:`corr` without one).
-
-        The block jackknife adds the spread of a few (eight per log) delete-one-block solutions:
-        enough to widen a variance, not to estimate a correlation (a handful of degrees of
-        freedom; on long sweeps it made viscous damping and Coulomb friction look correlated
-        beyond 0.9 where the regressors are not)."""
-        if self.cov_nw is None:
-            return self.corr()
-        s = np.sqrt(np.clip(np.diag(self.cov_nw), 0.0, None))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            c = self.cov_nw / np.outer(s, s)
         return np.nan_to_num(c)
 
 
@@ -284,15 +266,12 @@ def fit_wls(X: FloatArray, y: FloatArray, names: list[str] | tuple[str, ...], *,
     cov_s = XtX_inv_s @ Sg @ XtX_inv_s
     cov = cov_s / np.outer(scale, scale)
     inflation = None
-    cov_nw = None
     if blocks >= 2:
-        cov_nw = cov
         cov, inflation = _jackknife_widened(cov, Xw, yw, _block_ids(y.size, groups, time_index, blocks),
                                             noise_xtx)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("inf")
     return LSFit(names=tuple(names), values=b, cov=cov, cond=cond, rms_residual=float(np.sqrt(np.mean(e**2))),
-                 n_rows=int(y.size), lag=int(lag), collinear=collinear_pairs(names, cov), inflation=inflation,
-                 cov_nw=cov_nw)
+                 n_rows=int(y.size), lag=int(lag), collinear=collinear_pairs(names, cov), inflation=inflation)
 
 
 def collinear_pairs(names: list[str] | tuple[str, ...], cov: FloatArray) -> tuple[tuple[str, str, float], ...]:

@@ -249,11 +249,10 @@ class Stacked:
         delta = (sol.inv_s @ (self.xt_e(k)[:p] / scale)) / scale
         b = b + delta
         self._last = (k, b, delta)
-        cov_nw = cov
         cov, infl = self._jackknife(cov, k, w, grams, delta)
         return LSFit(names=tuple(self.names), values=b, cov=cov, cond=sol.cond,
                      rms_residual=float(np.sqrt(sse / nrow)), n_rows=int(nrow), lag=int(lag),
-                     collinear=collinear_pairs(self.names, cov), inflation=infl, cov_nw=cov_nw)
+                     collinear=collinear_pairs(self.names, cov), inflation=infl)
 
     def _scores(self, i: int, k: int, b: FloatArray, scale: FloatArray, w: FloatArray, lag: int,
                 keep: npt.NDArray[np.bool_] | None) -> tuple[FloatArray, float, int, list[list[FloatArray]]]:

@@ -41,6 +41,8 @@ EXCITATION_THRESHOLD = 0.10
 #: when the fit's viscous and Coulomb terms are this correlated, the split is re-solved on the
 #: instants where every cylinder moves faster than :data:`AT_SPEED_M_S`
 SPLIT_CORRELATION = 0.9
+#: ... and only when a correlated damping column's standard error is above this share of it
+SPLIT_DAMPING_REL = 0.1
 #: "at speed": 4x the largest profiled Coulomb velocity scale; there the friction of a seal is
 #: its sliding value (tanh saturated, Stribeck rise gone) and c v + F_c sign(v) is exact [m/s]
 AT_SPEED_M_S = 0.032
@@ -346,12 +348,17 @@ def _speeds(system: _System) -> FloatArray:
 
 
 def split_uncertain(fit: LSFit) -> bool:
-    """Whether a damping column and a Coulomb column of the fit are strongly correlated (in the
-    Newey-West covariance: the regressors and the noise, not the block jackknife's coarse spread)."""
-    r = fit.corr_nw()
+    """Whether a damping column and a Coulomb column of the fit are strongly correlated *and*
+    that damping is uncertain (its standard error above :data:`SPLIT_DAMPING_REL` of it).
+
+    A long sweep's damping and friction can look correlated beyond 0.9 (the block jackknife's
+    few blocks) while the damping is known to 1 %: solving it again at speed then only threw
+    information away (a 240-s sweep's mass 12032 +- 14 kg against 12002 +- 3.1 from 60 s)."""
+    r = fit.corr()
     damp = [i for i, n in enumerate(fit.names) if n in ("c", "czz", "ctt")]
     fric = [i for i, n in enumerate(fit.names) if n in ("Fc", "FcL", "FcR")]
-    return any(abs(r[i, j]) >= SPLIT_CORRELATION for i in damp for j in fric)
+    loose = [i for i in damp if fit.std[i] > SPLIT_DAMPING_REL * abs(fit.values[i])]
+    return any(abs(r[i, j]) >= SPLIT_CORRELATION for i in loose for j in fric)
 
 
 def _at_speed(fit: LSFit, system: _System, X: FloatArray, y: FloatArray, w: FloatArray, lg_: np.ndarray,
