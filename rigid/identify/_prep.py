@@ -204,11 +204,7 @@ def prepare(log: SweepLog, states: StateEstimate, geo: Geometry, *, cutoff_hz: f
     # the kinematic columns first, while the smoothed states are held (a long log's states are
     # rebuilt on demand, rigid.estimate), then the rest without them
     grid = V_S_GRID_M_S if v_s is None else (float(v_s),)
-    kin = _kinematic_columns(log, states, geo)
-    sign = tuple(k for k in kin if k in _SIGN_VELOCITIES)
-    filt, rate_d, _ = lowpass_decimate(kin, rate, fc, full=sign)
-    del kin
-    vel = [filt.pop(k) for k in sign]  # the Coulomb regressors' velocities; the states are let go here
+    filt, vel, rate_d = _kinematics(log, states, geo, rate, fc)  # the states are let go here
     filt.update(lowpass_decimate(_other_columns(log, geo, grid, vel, include_flows), rate, fc)[0])
     del vel
     noise_var: dict[str, float] = {}
@@ -225,30 +221,38 @@ def prepare(log: SweepLog, states: StateEstimate, geo: Geometry, *, cutoff_hz: f
                    v_grid=tuple(grid), noise_var=noise_var, steps_hz=steps_hz, command_steps=command_steps)
 
 
-def _kinematic_columns(log: SweepLog, states: StateEstimate, geo: Geometry) -> dict[str, Callable[[], FloatArray]]:
-    """The columns from the smoothed states (heave/pitch or z: value, velocity, acceleration) and
-    the Coulomb regressors' velocities (one per cylinder, :data:`_SIGN_VELOCITIES`)."""
-    if log.dof == 2:
-        l1, l2 = geo.arm_left_m, geo.arm_right_m
-        L = l1 + l2
-        sl, sr = states["z_left"], states["z_right"]
-        xl, xr = sl.states, sr.states  # held while these columns are built
+def _kinematics(log: SweepLog, states: StateEstimate, geo: Geometry, rate: float, fc: float
+                ) -> tuple[dict[str, FloatArray], list[FloatArray], float]:
+    """The kinematic columns from the smoothed states, low-passed and decimated (heave/pitch or
+    z: value ``z``/``th``, velocity ``v``/``om``, acceleration ``a``/``al``), the Coulomb
+    regressors' velocities (one per cylinder, low-passed at the full rate) and the decimated rate.
 
-        def heave(i: int) -> Callable[[], FloatArray]:
-            return lambda: (l2 * xl[:, i] + l1 * xr[:, i]) / L
+    A two-cylinder rig's columns are filtered one cylinder at a time and combined afterwards
+    (heave = (l2 z_l + l1 z_r) / L, pitch = (z_r - z_l) / L): the filter is linear, so this is
+    the same low-pass of the same combination, and a long log, whose states are rebuilt on
+    demand (:mod:`rigid.estimate`), holds one cylinder's states at a time, not both.
+    """
+    from rigid.identify._regress import lowpass_decimate
 
-        def pitch(i: int) -> Callable[[], FloatArray]:
-            return lambda: (xr[:, i] - xl[:, i]) / L
+    def side(name: str, sign_name: str) -> tuple[dict[str, FloatArray], FloatArray, float]:
+        x = states[name].states
+        cols: dict[str, Callable[[], FloatArray]] = {"z": lambda: x[:, 0], "v": lambda: x[:, 1],
+                                                     "a": lambda: x[:, 2], sign_name: lambda: x[:, 1]}
+        filt, rate_d, _ = lowpass_decimate(cols, rate, fc, full=(sign_name,))
+        return filt, filt.pop(sign_name), rate_d
 
-        cols: dict[str, Callable[[], FloatArray]] = {}
-        for k, i in {"z": 0, "v": 1, "a": 2}.items():
-            cols[k] = heave(i)
-            cols[{"z": "th", "v": "om", "a": "al"}[k]] = pitch(i)
-        cols[_SIGN_VELOCITIES[0]] = lambda: xl[:, 1]
-        cols[_SIGN_VELOCITIES[1]] = lambda: xr[:, 1]
-        return cols
-    x = states["z"].states
-    return {"z": lambda: x[:, 0], "v": lambda: x[:, 1], "a": lambda: x[:, 2], _SIGN_VELOCITIES[0]: lambda: x[:, 1]}
+    if log.dof == 1:
+        filt, vel, rate_d = side("z", _SIGN_VELOCITIES[0])
+        return filt, [vel], rate_d
+    l1, l2 = geo.arm_left_m, geo.arm_right_m
+    L = l1 + l2
+    fl, vl, rate_d = side("z_left", _SIGN_VELOCITIES[0])
+    fr, vr, _ = side("z_right", _SIGN_VELOCITIES[1])
+    out: dict[str, FloatArray] = {}
+    for k, kp in (("z", "th"), ("v", "om"), ("a", "al")):
+        out[k] = (l2 * fl[k] + l1 * fr[k]) / L
+        out[kp] = (fr[k] - fl[k]) / L
+    return out, [vl, vr], rate_d
 
 
 def _other_columns(log: SweepLog, geo: Geometry, grid: tuple[float, ...], vel: list[FloatArray],
