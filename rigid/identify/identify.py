@@ -15,7 +15,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
@@ -23,7 +23,9 @@ import numpy as np
 from rigid.exceptions import IdentifiabilityWarning, IdentificationError
 from rigid.identify._prep import Geometry, LogData, geometry_of, prepare
 from rigid.identify.areas import AreaCheck, area_problems, check_areas
+from rigid.identify.bandwidth import cutoff_sensitivity, split_at_speed
 from rigid.identify.containers import CrossCheck, Modes, ReadOnlyMap
+from rigid.identify.fit_quality import misfit_mechanics, one_dof_misfit
 from rigid.identify.hydraulics import SideHydraulics, fit_hydraulics
 from rigid.identify.mechanics import MechanicsFit, fit_mechanics
 from rigid.identify.modal import mech_vector, mechanical_modes, sides_of, sorted_modes
@@ -153,14 +155,6 @@ class _Mechanics:
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
-class _AtSpeed:
-    """The mechanics and the common low-pass of each log they rest on."""
-
-    mech: MechanicsFit
-    cutoffs: list[float]
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
 class _Peaks:
     """The pressure peak of each log that has one; why none has, where none has."""
 
@@ -221,8 +215,9 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
     prep = _prepare(lgs, sts, rig, cutoff_hz, smoothing_m_s, insts)
     t0 = _lap(timings, "prepare", t0)
     mech = _mechanics(lgs, sts, prep.data, rig, cutoff_hz, smoothing_m_s)
-    if geo.dof == 1:
-        mech = _one_dof_fit_quality(mech, lgs)
+    misfit = one_dof_misfit(lgs) if geo.dof == 1 else None
+    if misfit is not None:
+        mech = _Mechanics(fit=misfit_mechanics(mech.fit, misfit), notes=[*mech.notes, misfit])
     areas = check_areas(prep.data, geo, mech.fit)
     t0 = _lap(timings, "mechanics", t0)
     hyd = _hydraulics(prep.flows, geo)
@@ -291,11 +286,11 @@ def _mechanics(logs: list[SweepLog], states: list[StateEstimate], data: list[Log
     notes = [str(w.message) for w in caught]
     if cutoff_hz is None:
         first = mech
-        split = _split_at_speed(mech, logs, states, data, rig.geo, rig.known, v_s)
+        split = split_at_speed(mech, logs, states, data, rig.geo, rig.known, v_s)
         mech = split.mech
         if mech is not first:
             notes = [n_ for n_ in notes if n_ not in first.notes] + list(mech.notes)
-        mech = _cutoff_sensitivity(mech, logs, states, data, split.cutoffs, rig.geo, rig.known)
+        mech = cutoff_sensitivity(mech, logs, states, data, split.cutoffs, rig.geo, rig.known)
     return _Mechanics(fit=mech, notes=notes)
 
 
@@ -321,116 +316,6 @@ def _modal(mech: MechanicsFit, hyd: Mapping[str, SideHydraulics], found: _Peaks,
     modes = Modes(mechanical=sorted_modes(mechanical_modes(mech, mv)), integrated=column.integrated)
     return _Modal(modes=modes, column=column, cross=cross,
                   notes=list(column.notes) + ([cross.note] if cross.note is not None else []))
-
-
-#: common low-pass cutoffs tried, as multiples of the default, when the viscous/Coulomb split
-#: needs the instants at speed resolved (short moves of a pulse or step log)
-SPLIT_CUTOFF_FACTORS = (2.0, 4.0, 8.0)
-
-
-def _split_at_speed(mech: MechanicsFit, logs: list[SweepLog], states: list[StateEstimate], data: list[LogData],
-                    geo: Geometry, known: dict[str, float], v_s: float | None) -> _AtSpeed:
-    """Where viscous damping and Coulomb friction are strongly correlated and the default
-    low-pass leaves too few instants at speed (the moves of a pulse log last a few samples of
-    the decimated log), solve the equations again with a wider common low-pass (2x, 4x, 8x,
-    up to 0.4x the sample rate) until the at-speed solution of :func:`fit_mechanics` applies.
-
-    Returns the mechanics and the common low-pass of each log they rest on (the input ones'
-    when unchanged); the wider preparations are let go here (long logs: they are large).
-    """
-    from rigid.identify.mechanics import split_uncertain
-
-    same = [d.cutoff_hz for d in data]
-    if not split_uncertain(mech.fit) or mech.split_compared:
-        return _AtSpeed(mech=mech, cutoffs=same)
-    for factor in SPLIT_CUTOFF_FACTORS:
-        fcs = [min(factor * d.cutoff_hz, 0.4 * lg.rate_hz) for lg, d in zip(logs, data)]
-        if all(fc <= 1.2 * d.cutoff_hz for fc, d in zip(fcs, data)):
-            break
-        wide = [prepare(lg, st, geo, cutoff_hz=fc, v_s=v_s, include_flows=False, like=d)
-                for lg, st, fc, d in zip(logs, states, fcs, data)]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            other = fit_mechanics(wide, geo, known=known, smoothing_m_s=v_s)
-        del wide
-        if other.split_compared and other.fit.names == mech.fit.names:
-            return _AtSpeed(mech=other, cutoffs=fcs)
-    return _AtSpeed(mech=mech, cutoffs=same)
-
-
-def _cutoff_sensitivity(mech: MechanicsFit, logs: list[SweepLog], states: list[StateEstimate], data: list[LogData],
-                        cutoffs: list[float], geo: Geometry, known: dict[str, float]) -> MechanicsFit:
-    """Widen the mechanics' covariance by the estimate's sensitivity to the common low-pass.
-
-    With the right model the equation of motion holds at every frequency and the cutoff only
-    trades noise for information; where the model misses something (valve or loop dynamics,
-    a friction law) the estimate moves with the band it is fitted on.  The equations are
-    solved once more with twice the cutoff (``cutoffs``: the ones ``mech`` rests on) and the
-    shift is added as a correlated error.
-    """
-    wide = []
-    for lg, st, d, fc in zip(logs, states, data, cutoffs):
-        fc2 = min(2.0 * fc, 0.4 * lg.rate_hz)
-        if fc2 <= 1.2 * fc:
-            return mech
-        wide.append(prepare(lg, st, geo, cutoff_hz=fc2, v_s=mech.smoothing_m_s, include_flows=False, like=d))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        other = fit_mechanics(wide, geo, known=known, smoothing_m_s=mech.smoothing_m_s, at_speed=mech.at_speed)
-    del wide
-    if other.fit.names != mech.fit.names:
-        return mech
-    dv = other.fit.values - mech.fit.values
-    return replace(mech, fit=replace(mech.fit, cov=mech.fit.cov + np.outer(dv, dv)))
-
-
-#: the receptance peaks counted by :func:`_one_dof_fit_quality` stand out of their surroundings by
-#: this much (dB) where the force explains the displacement (coherence) at least this well
-MODE_PEAK_DB = 10.0
-MODE_COHERENCE = 0.3
-
-
-def _receptance_modes(log: SweepLog) -> int:
-    """Resonances of the receptance (displacement over force) in the band the force excites (its
-    spectrum within 20 dB of its peak): the peaks that stand :data:`MODE_PEAK_DB` out of the
-    receptance around them where the force explains the displacement (coherence; a sweep's
-    Welch coherence is low at a sharp resonance, hence the low floor)."""
-    from scipy.signal import coherence, csd, find_peaks, welch
-
-    if not (log.has("force") and log.has("z")):
-        return 0
-    f_, z_ = log.channel("force"), log.channel("z")
-    rate = log.rate_hz
-    nper = int(min(f_.size, max(256, 2 * rate)))
-    if f_.size < 256 or np.ptp(f_) <= 0 or np.ptp(z_) <= 0:
-        return 0
-    fr, pff = welch(f_, rate, nperseg=nper)
-    _, pfz = csd(f_, z_, rate, nperseg=nper)
-    _, coh = coherence(f_, z_, rate, nperseg=nper)
-    sel = (fr > 0) & (pff >= 0.01 * np.max(pff[1:]))
-    if np.count_nonzero(sel) < 5:
-        return 0
-    from scipy.ndimage import maximum_filter1d
-
-    mag = 20 * np.log10(np.abs(pfz[sel]) / pff[sel] + 1e-300)
-    ok = maximum_filter1d(coh[sel], size=5) >= MODE_COHERENCE
-    peaks, _ = find_peaks(mag, prominence=MODE_PEAK_DB, distance=3)
-    return int(np.count_nonzero(ok[peaks]))
-
-
-def _one_dof_fit_quality(mech: _Mechanics, logs: list[SweepLog]) -> _Mechanics:
-    """The 1-DoF model m z'' + k z + c z' = F has one resonance at most: a force log whose
-    receptance shows two or more in the excitation band (a structure of several masses) is not
-    described by it, and its mass, stiffness and mode are not reported (null with the reason)."""
-    n = max(_receptance_modes(lg) for lg in logs)
-    if n < 2:
-        return mech
-    reason = (f"the 1-DoF model does not fit this log ({n} modes in the band): the force-to-displacement response "
-              "has more resonances than one mass on a spring can have; a structure of several masses needs a "
-              "model of its own")
-    fit = mech.fit
-    und = {**fit.undetermined, **{c: reason for c in ("m", "k", "c", "Fc")}}
-    return _Mechanics(fit=replace(fit, undetermined=und, notes=(*fit.notes, reason)), notes=[*mech.notes, reason])
 
 
 def state_channels(log: SweepLog, *, flows: bool) -> list[str]:
