@@ -289,7 +289,8 @@ def _run_stages(loaded: Sequence[SweepLog], fixed: Sequence[SweepLog], pieces: S
         diags = tuple(diagnose(lg, modes=modes_json, thresholds=th, exclude_s=masked_spans(all_faults, lg),
                                reference_frequency=_reference_of(i, pieces, insts))
                       for i, (lg, (th, _)) in enumerate(zip(fixed, ths)))
-    tested = [(lg, d.segmentation.tests) for lg, d in zip(fixed, diags)
+    # the tests of a log cut from it on its displacements' time base (its offsets corrected)
+    tested = [(_on_time_base(i, lg, pieces, offsets), d.segmentation.tests) for i, (lg, d) in enumerate(zip(fixed, diags))
               if len(d.segmentation.tests) > 1 and not masked_spans(all_faults, lg)]
     by_test: dict[str, list[dict[str, Any]]] = {}
     if tested:
@@ -365,6 +366,15 @@ def _aligned(pieces: Sequence[Piece], states: tuple[StateEstimate, ...]
         out_p.append(pc)
         out_s.append(st)
     return out_p, tuple(out_s), tuple(offsets)
+
+
+def _on_time_base(index: int, log: SweepLog, pieces: Sequence[Piece], offsets: Sequence[AcquisitionOffsets]
+                  ) -> SweepLog:
+    """Log ``index`` with the channel-group offsets its piece was corrected for (if any) applied."""
+    for pc, off in zip(pieces, offsets):
+        if pc.log_index == index and off.any_applied:
+            return align(log, off)
+    return log
 
 
 def _states_of(log: SweepLog) -> StateEstimate:

@@ -43,6 +43,11 @@ EXCITATION_THRESHOLD = 0.10
 SPLIT_CORRELATION = 0.9
 #: ... and only when a correlated damping column's standard error is above this share of it
 SPLIT_DAMPING_REL = 0.1
+#: ... or whatever that error, when they are this correlated: the split then rests on a few
+#: per cent of the information, and a damping error that looks small is conditional on a
+#: friction law the low-speed instants do not follow (a clean pitch sweep: r = -0.99, the pitch
+#: mode 0.66 % off at z = 3.7 from the whole log; a 240-s heave sweep: r = -0.92, kept whole)
+SPLIT_CORRELATION_ANYWAY = 0.97
 #: "at speed": 4x the largest profiled Coulomb velocity scale; there the friction of a seal is
 #: its sliding value (tanh saturated, Stribeck rise gone) and c v + F_c sign(v) is exact [m/s]
 AT_SPEED_M_S = 0.032
@@ -361,7 +366,8 @@ def _speeds(system: _System) -> FloatArray:
 
 def split_uncertain(fit: LSFit) -> bool:
     """Whether a damping column and a Coulomb column of the fit are strongly correlated *and*
-    that damping is uncertain (its standard error above :data:`SPLIT_DAMPING_REL` of it).
+    that damping is uncertain (its standard error above :data:`SPLIT_DAMPING_REL` of it), or
+    correlated beyond :data:`SPLIT_CORRELATION_ANYWAY` whatever its error.
 
     A long sweep's damping and friction can look correlated beyond 0.9 (the block jackknife's
     few blocks) while the damping is known to 1 %: solving it again at speed then only threw
@@ -370,7 +376,8 @@ def split_uncertain(fit: LSFit) -> bool:
     damp = [i for i, n in enumerate(fit.names) if n in ("c", "czz", "ctt")]
     fric = [i for i, n in enumerate(fit.names) if n in ("Fc", "FcL", "FcR")]
     loose = [i for i in damp if fit.std[i] > SPLIT_DAMPING_REL * abs(fit.values[i])]
-    return any(abs(r[i, j]) >= SPLIT_CORRELATION for i in loose for j in fric)
+    return (any(abs(r[i, j]) >= SPLIT_CORRELATION for i in loose for j in fric)
+            or any(abs(r[i, j]) >= SPLIT_CORRELATION_ANYWAY for i in damp for j in fric))
 
 
 def _at_speed(fit: LSFit, system: _System, X: FloatArray, y: FloatArray, w: FloatArray, lg_: np.ndarray,
