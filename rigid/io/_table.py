@@ -35,6 +35,12 @@ class RawTable:
     inspected : dict of str to (ndarray, object)
         Column name -> (its values, what the reader's ``inspect`` callback found in them);
         valid for exactly that array (a converted column is a new one).
+    notes : list of str
+        What the reader found and the loader passes on as the log's validation notes (a row
+        left out of a file cut mid-row, the decoding library's own messages).
+    time_start : str
+        The first time stamp of a date-time time column in ISO 8601 with the UTC offset the
+        file wrote ("" when the reader leaves it to :func:`datetimes_to_seconds`).
     """
 
     columns: dict[str, np.ndarray] = field(default_factory=dict)
@@ -42,6 +48,8 @@ class RawTable:
     headers: dict[str, str] = field(default_factory=dict)
     rig_text: str | None = None
     inspected: dict[str, tuple[np.ndarray, object]] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    time_start: str = ""
 
 
 def parse_headers(path: str, headers: list[str]) -> tuple[list[str], dict[str, str | None]]:

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import hashlib
 import os
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, TypeVar
 
 import numpy as np
 
 from rigid._atomic import write_atomic, write_text_atomic
-from rigid.exceptions import MissingChannelError, RigFileError, SweepFormatError
+from rigid.exceptions import DataQualityWarning, MissingChannelError, RigFileError, SweepFormatError
 from rigid.io._start_time import start_time_of
 from rigid.io._table import RawTable, Selector, datetimes_to_seconds
 from rigid.io.check import Facts, _check, _numeric, inspect_column
@@ -232,12 +233,19 @@ def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
         sha256 = hashlib.sha256(data).hexdigest()
         raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=data, opened=parquet,
                                                                  inspect=_inspector(canonical)))
-    elif fmt == "csv":  # read once, hashed as it is read
-        from rigid.io._csv import read_csv
+    elif fmt in ("csv", "csv.gz"):
+        from rigid.io._csv import known_names, read_csv
 
-        sha = hashlib.sha256()
-        raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, sha256=sha))
-        sha256 = sha.hexdigest()
+        date_order, _ = log_options(p, rig_obj)
+        known = known_names(mapping)
+        if fmt == "csv":  # read once, hashed as it is read
+            sha = hashlib.sha256()
+            raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, sha256=sha, known=known,
+                                                                 date_order=date_order))
+            sha256 = sha.hexdigest()
+        else:  # a .csv.gz: its compressed bytes hashed after it (from the page cache)
+            raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, known=known, date_order=date_order))
+            sha256 = file_sha256(p)
     else:  # the decoder reads the file itself: hashed after it (from the page cache)
         raw = _read_guarded(fmt, p, select)
         sha256 = file_sha256(p)
@@ -249,6 +257,8 @@ def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
     if wanted is not None and select is None:
         raw.columns = {k: v for k, v in raw.columns.items() if canonical(k) in wanted}
     start_time = datetimes_to_seconds(raw, lambda name: canonical(name) == "t")
+    if start_time and raw.time_start:  # the first stamp as written (with its own UTC offset)
+        start_time = raw.time_start
     _apply_declared_units(p, raw, rig_obj, canonical)
     cols, units, headers, inspected = _to_si(p, raw, canonical)
     if wanted is not None:
@@ -258,8 +268,39 @@ def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
     if start_time and start_from != "metadata":  # a datetime time column beats the file's mtime
         start, start_from = start_time, "column"
     source = Source(path=p, format=fmt, sha256=sha256, start_time=start, start_time_from=start_from)
+    for note in raw.notes:  # the reader's notes: warned here, kept among the log's warnings by the checks
+        warnings.warn(note, DataQualityWarning, stacklevel=3)
     return _check(cols, rig=rig_obj, source=source, units=units, headers=headers,
-                  required=None if wanted is None else sorted(wanted), stacklevel=4, inspected=inspected)
+                  required=None if wanted is None else sorted(wanted), stacklevel=4, inspected=inspected,
+                  prior=raw.notes)
+
+
+#: the keys of the rig file's ``[log]`` table: how to read the plant's log files
+LOG_KEYS = ("date_order", "sheet")
+
+
+def log_options(path: str, rig: RigDescription | None) -> tuple[str | None, str | None]:
+    """``(date_order, sheet)`` from the rig file's ``[log]`` table (None where not given).
+
+    ``date_order`` (``"day-first"`` or ``"month-first"``) reads time stamps such as
+    ``03/04/2026 08:15:02`` whose column does not tell; ``sheet`` names the sheet of an
+    ``.xlsx`` log that has several.  Other keys or values are a RigFileError.
+    """
+    from rigid.io._stamps import DATE_ORDERS
+
+    table = (rig.extra.get("log") if rig is not None else None) or {}
+    if not isinstance(table, Mapping):
+        raise RigFileError(path, "[log] must be a table", 'e.g. [log] date_order = "day-first"')
+    unknown = sorted(set(table) - set(LOG_KEYS))
+    if unknown:
+        raise RigFileError(path, f"[log] unknown key {unknown[0]!r}", f"valid keys: {', '.join(LOG_KEYS)}")
+    order, sheet = table.get("date_order"), table.get("sheet")
+    if order is not None and order not in DATE_ORDERS:
+        raise RigFileError(path, f"[log] date_order = {order!r} is not one of {', '.join(map(repr, DATE_ORDERS))}",
+                           'e.g. date_order = "day-first" for 03/04/2026 meaning 3 April')
+    if sheet is not None and (not isinstance(sheet, str) or not sheet):
+        raise RigFileError(path, f"[log] sheet = {sheet!r} must be the name of a sheet", 'e.g. sheet = "Data"')
+    return order, sheet
 
 
 def _apply_declared_units(path: str, raw: RawTable, rig: RigDescription | None,
