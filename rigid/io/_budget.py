@@ -402,7 +402,7 @@ def _declared(fmt: str, path: str, select, limit: float, opened=None) -> tuple[f
         n_cols = max(sum(1 for n in names if select is None or select(n)), 1)
         return float(meta.num_rows) * n_cols, f"Parquet footer: {meta.num_rows} rows x {n_cols} columns"
     if fmt == "mcap":
-        return _mcap_declared(path)
+        return _mcap_declared(path, limit)
     if fmt == "tdms":
         import nptdms
 
@@ -413,10 +413,11 @@ def _declared(fmt: str, path: str, select, limit: float, opened=None) -> tuple[f
     return None
 
 
-def _mcap_declared(path: str) -> tuple[float, str, float] | None:
+def _mcap_declared(path: str, limit: float | None = None) -> tuple[float, str, float] | None:
     """(values, where the count came from, bytes held besides them) of an MCAP log: the larger
     of the chunk sizes the summary and the chunk records declare (a lying summary does not hide
-    a chunk), the largest chunk held decompressed while its messages are decoded."""
+    a chunk; an LZ4 frame without a content size counted in bounded pieces, up to ``limit``), the
+    largest chunk held decompressed while its messages are decoded."""
     from mcap.reader import make_reader
 
     from rigid.io._mcap import BINARY_ENCODING, declared_chunks
@@ -428,7 +429,7 @@ def _mcap_declared(path: str) -> tuple[float, str, float] | None:
         except Exception:  # noqa: BLE001 - a damaged summary: the chunk records still declare their sizes
             summary = None
     indexed = [float(c.uncompressed_size) for c in summary.chunk_indexes] if summary is not None else []
-    walked = declared_chunks(path)
+    walked = declared_chunks(path, stop_at=limit)
     total = max(sum(indexed), walked[0] if walked else 0.0)
     largest = max(max(indexed, default=0.0), walked[1] if walked else 0.0)
     if total <= 0:

@@ -99,12 +99,38 @@ def _frame_content_size(compression: str, head: bytes) -> int:
     return 0
 
 
-def declared_chunks(path: str) -> tuple[float, float, int] | None:
+def _lz4_frame_size(f: Any, offset: int, length: int, stop_at: float | None) -> int:
+    """The decompressed size of the LZ4 frame of ``length`` bytes at ``offset`` of ``f``,
+    counted by decompressing it in pieces of at most 4 MiB (constant memory), stopping once
+    the count passes ``stop_at``: a frame header that declares no content size hides nothing."""
+    import lz4.frame
+
+    d = lz4.frame.LZ4FrameDecompressor()
+    f.seek(offset)
+    left, total = length, 0
+    while left > 0 and not d.eof:
+        data = f.read(min(left, 1 << 20))
+        if not data:
+            break
+        left -= len(data)
+        while True:
+            total += len(d.decompress(data, max_length=1 << 22))
+            if stop_at is not None and total > stop_at:
+                return total
+            if d.eof or d.needs_input:
+                break
+            data = b""
+    return total
+
+
+def declared_chunks(path: str, stop_at: float | None = None) -> tuple[float, float, int] | None:
     """``(total, largest, count)`` of the decompressed sizes the chunk records of an MCAP file
-    declare, read from the record headers alone (no chunk is decompressed): each chunk's
-    ``uncompressed_size``, or the larger size its zstd/LZ4 frame header declares.  None when the
-    file is not MCAP or has no chunk among its first records (its messages are in the file
-    itself: the file size bounds them)."""
+    declare, read from the record headers alone: each chunk's ``uncompressed_size``, or the
+    larger size its zstd/LZ4 frame header declares.  An LZ4 frame that declares no content size
+    is counted by decompressing it in bounded pieces (:func:`_lz4_frame_size`), up to
+    ``stop_at`` bytes in all (the memory budget: past it the count is enough to refuse).  None
+    when the file is not MCAP or has no chunk among its first records (its messages are in the
+    file itself: the file size bounds them)."""
     total = largest = 0.0
     count = walked = 0
     with open(path, "rb") as f:
@@ -129,9 +155,15 @@ def declared_chunks(path: str) -> tuple[float, float, int] | None:
                 compression = body[32 : 32 + n].decode("ascii", "replace") if n < 256 else ""
                 frame = body[32 + n + 8 :] if n < 256 else b""
                 declared = float(max(usize, _frame_content_size(compression, frame)))
+                if compression == "lz4" and not _frame_content_size(compression, frame) and len(body) >= 32 + n + 8:
+                    records = min(struct.unpack_from("<Q", body, 32 + n)[0], max(size - (pos + 9 + 32 + n + 8), 0))
+                    room = None if stop_at is None else max(stop_at - total, 0.0)
+                    declared = max(declared, float(_lz4_frame_size(f, pos + 9 + 32 + n + 8, records, room)))
                 total += declared
                 largest = max(largest, declared)
                 count += 1
+                if stop_at is not None and total > stop_at:
+                    break
             pos += 9 + length
             f.seek(pos)
     return (total, largest, count) if count else None

@@ -4,12 +4,13 @@ asammdf and npTDMS log ERROR/WARNING lines for damaged files (npTDMS through log
 each with its own level and console handler, created when a module is first imported - possibly
 inside the block), issue Python warnings, and asammdf's ``MDF4.__del__`` raises on a half-built
 object (Python then prints "Exception ignored in ..." with a traceback).  While a log is
-decoded, logging below CRITICAL is off, the libraries' warnings are caught, what they print on
-``sys.stdout``/``sys.stderr`` is swallowed, and such "unraisable" exceptions from their
-finalizers are dropped; the damage itself is reported by the reader as a
-:class:`~rigid.exceptions.SweepFormatError`.  What the libraries warned or printed is kept
-(first lines, cut) in the list the context manager yields, for a caller that wants it among a
-log's notes.
+decoded, the libraries' log records go to no handler (nor does any other record below
+CRITICAL), their warnings are caught, what they print on ``sys.stdout``/``sys.stderr`` is
+swallowed, and such "unraisable" exceptions from their finalizers are dropped; the damage itself
+is reported by the reader as a :class:`~rigid.exceptions.SweepFormatError`.  What the libraries
+logged, warned or printed is kept (first lines, cut) in the list the context manager yields:
+:func:`rigid.io.load_sweep` puts it among the log's validation notes (a TDMS file whose last
+segment is cut loads without it, and says so).
 """
 
 from __future__ import annotations
@@ -44,12 +45,25 @@ def quiet_decoders(*, collect: bool = True) -> Iterator[list[str]]:
     are finalized under the hook (a full collection is not free in a process holding pandas and
     pyarrow, so the formats without such finalizers - CSV, Parquet, MCAP - pass False).
 
-    Yields a list that holds, once the block is left without an error, what the libraries
-    warned or printed (at most 20 first lines, 200 characters each).
+    Yields a list that holds what the libraries logged (as it happens) and, once the block is
+    left without an error, what they warned or printed (at most 20 entries, 200 characters each).
     """
     said: list[str] = []
-    disabled = logging.root.manager.disable
-    logging.disable(logging.CRITICAL - 1)  # every logger, also those created inside the block
+    handle = logging.Logger.handle
+
+    def keep_library_records(self: logging.Logger, record: logging.LogRecord) -> None:
+        # every logger, also those a library creates inside the block (with handlers of its own)
+        if _from_library(record.name):
+            if len(said) < _KEEP:
+                try:
+                    text = record.getMessage()
+                except Exception:  # noqa: BLE001 - a library's malformed log call: its format string kept
+                    text = str(record.msg)
+                said.append(f"{record.levelname}: {text.strip()[:_WIDTH]}")
+        elif record.levelno >= logging.CRITICAL:
+            handle(self, record)
+
+    logging.Logger.handle = keep_library_records  # type: ignore[method-assign]
     hook = sys.unraisablehook
 
     def drop_library_finalizers(info: Any) -> None:
@@ -82,4 +96,4 @@ def quiet_decoders(*, collect: bool = True) -> Iterator[list[str]]:
         if collect:
             gc.collect()  # finalize half-built reader objects now, under the hook
         sys.unraisablehook = hook
-        logging.disable(disabled)
+        logging.Logger.handle = handle  # type: ignore[method-assign]

@@ -94,17 +94,22 @@ def _guard(fmt: str, path: str, fn: Callable[[], _T]) -> _T:
     a damaged length field's MemoryError - differ by library and version)."""
     from rigid.exceptions import RigidError
 
+    err: Exception
     try:
         return fn()
-    except RigidError:
-        raise
+    except RigidError as e:
+        err = e
     except (KeyboardInterrupt, SystemExit):
         raise
     except Exception as e:  # noqa: BLE001 - the file-format boundary: every decoder error is "damaged file"
         detail = str(e).splitlines()[0][:120] if str(e) else ""
-        raise SweepFormatError(path, f"damaged or not a {_NAMES.get(fmt, fmt)} file ({type(e).__name__}"
+        err = SweepFormatError(path, f"damaged or not a {_NAMES.get(fmt, fmt)} file ({type(e).__name__}"
                                + (f": {detail}" if detail else "") + ")",
-                               "re-export the log from the acquisition system") from None
+                               "re-export the log from the acquisition system")
+    # raised without the decoder's frames (its traceback, its context): a half-built decoder object
+    # is finalized here, inside the quiet block, not later on the terminal ("Exception ignored in ...")
+    err.__context__ = err.__cause__ = None
+    raise err.with_traceback(None)
 
 
 #: formats whose decoders leave half-built objects with noisy finalizers (collected while quiet)
@@ -112,11 +117,27 @@ _FINALIZERS = ("mdf", "tdms")
 
 
 def _read_guarded(fmt: str, path: str, select: Selector | None,
-                  read: Callable[[], RawTable] | None = None) -> RawTable:
+                  read: Callable[[], RawTable] | None = None, said: Iterable[str] = ()) -> RawTable:
+    """Read under :func:`~rigid.io._quiet.quiet_decoders`; what the decoding library logged,
+    warned or printed (and ``said`` before, e.g. while the budget was checked) becomes the
+    table's notes, one line each, naming the file."""
     from rigid.io._quiet import quiet_decoders
 
-    with quiet_decoders(collect=fmt in _FINALIZERS):  # the decoders' own log lines stay off the terminal
-        return _guard(fmt, path, read or (lambda: _reader(fmt)(path, select)))
+    with quiet_decoders(collect=fmt in _FINALIZERS) as heard:  # the decoders' own lines stay off the terminal
+        err = None
+        try:
+            raw = _guard(fmt, path, read or (lambda: _reader(fmt)(path, select)))
+        except SweepFormatError as e:
+            if not heard or type(e) is not SweepFormatError:
+                raise
+            # what the library said explains the refusal ("Cropping data ...": a file cut short)
+            err = SweepFormatError(e.path, f"{e.problem} (the {_NAMES.get(fmt, fmt)} decoder said: {heard[0]})",
+                                   e.fix, row=e.row, channel=e.channel)
+        if err is not None:
+            raise err
+    for line in dict.fromkeys([*said, *heard]):
+        raw.notes.append(f"{path}: the {_NAMES.get(fmt, fmt)} decoder said: {line}")
+    return raw
 
 
 def _embedded_rig_text(fmt: str, path: str, parquet: Any = None) -> str | None:
@@ -225,7 +246,7 @@ def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
     from rigid.io._budget import check_log_budget
     from rigid.io._quiet import quiet_decoders
 
-    with quiet_decoders(collect=fmt in _FINALIZERS):
+    with quiet_decoders(collect=fmt in _FINALIZERS) as said:
         check_log_budget(fmt, p, select, opened=parquet)  # declared size against the memory budget, before reading
     if data is not None:  # Parquet
         from rigid.io._parquet import read_parquet
@@ -247,7 +268,7 @@ def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
             raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, known=known, date_order=date_order))
             sha256 = file_sha256(p)
     else:  # the decoder reads the file itself: hashed after it (from the page cache)
-        raw = _read_guarded(fmt, p, select)
+        raw = _read_guarded(fmt, p, select, said=said)
         sha256 = file_sha256(p)
     start, start_from = start_time_of(p, fmt, parquet=parquet)
     data = parquet = None  # a Parquet file's bytes released (its columns are decoded)
