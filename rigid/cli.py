@@ -161,7 +161,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     try:
         fmt = format_of(out)
     except RigidError:
-        raise UsageError(f"-o {out}: unknown log format; use .csv, .csv.gz, .parquet, .mcap, .mf4 or .tdms") from None
+        fmt = ""
+    if fmt in ("", "xlsx"):  # an .xlsx workbook is read as a log, never written
+        raise UsageError(f"-o {out}: {'unknown log format' if not fmt else 'an .xlsx log is read, not written'}; "
+                         "use .csv, .csv.gz, .parquet, .mcap, .mf4 or .tdms")
     stem = log_stem(out)
     rig_path = out.with_name(stem + ".rig.toml")
     truth_path = out.with_name(stem + ".truth.toml")

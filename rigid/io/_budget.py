@@ -403,6 +403,10 @@ def _declared(fmt: str, path: str, select, limit: float, opened=None) -> tuple[f
         return float(meta.num_rows) * n_cols, f"Parquet footer: {meta.num_rows} rows x {n_cols} columns"
     if fmt == "mcap":
         return _mcap_declared(path, limit)
+    if fmt == "xlsx":
+        from rigid.io._xlsx import declared_values
+
+        return declared_values(path)
     if fmt == "tdms":
         import nptdms
 

@@ -29,6 +29,7 @@ FORMATS: dict[str, tuple[str, ...]] = {
     "mcap": (".mcap",),
     "mdf": (".mf4", ".mdf"),
     "tdms": (".tdms",),
+    "xlsx": (".xlsx",),
 }
 
 
@@ -76,13 +77,17 @@ def _reader(fmt: str) -> Callable[[str, Selector | None], RawTable]:
         from rigid.io._mdf import read_mdf
 
         return read_mdf
+    if fmt == "xlsx":
+        from rigid.io._xlsx import read_xlsx
+
+        return read_xlsx
     from rigid.io._tdms import read_tdms
 
     return read_tdms
 
 
 _NAMES = {"csv": "CSV", "csv.gz": "gzip-compressed CSV", "parquet": "Parquet", "mcap": "MCAP", "mdf": "MDF4",
-          "tdms": "TDMS"}
+          "tdms": "TDMS", "xlsx": "Excel .xlsx"}
 
 
 _T = TypeVar("_T")
@@ -173,7 +178,7 @@ def load_sweep(path: str | os.PathLike[str], rig: str | os.PathLike[str] | RigDe
     Parameters
     ----------
     path : str or PathLike
-        ``.csv``, ``.csv.gz``, ``.parquet``, ``.mcap``, ``.mf4`` or ``.tdms``.
+        ``.csv``, ``.csv.gz``, ``.parquet``, ``.mcap``, ``.mf4``, ``.tdms`` or ``.xlsx`` (read only).
     rig : str, PathLike, RigDescription or None
         The rig description.  None: ``<log stem>.rig.toml`` beside the log if it exists, else
         a rig embedded in the file (Parquet metadata, MCAP metadata record ``rig``), else none.
@@ -267,6 +272,15 @@ def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
         else:  # a .csv.gz: its compressed bytes hashed after it (from the page cache)
             raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, known=known, date_order=date_order))
             sha256 = file_sha256(p)
+    elif fmt == "xlsx":  # read by openpyxl, hashed after it (from the page cache)
+        from rigid.io._csv import known_names
+        from rigid.io._xlsx import read_xlsx
+
+        date_order, sheet = log_options(p, rig_obj)
+        known = known_names(mapping)
+        raw = _read_guarded(fmt, p, select, lambda: read_xlsx(p, select, known=known, date_order=date_order,
+                                                              sheet=sheet))
+        sha256 = file_sha256(p)
     else:  # the decoder reads the file itself: hashed after it (from the page cache)
         raw = _read_guarded(fmt, p, select, said=said)
         sha256 = file_sha256(p)
