@@ -143,27 +143,35 @@ def header_score(cells: Sequence[str], known: frozenset[str]) -> int:
     return sum(1 for c in cells if split_unit(c.strip())[0].strip().lower() in known)
 
 
-def find_header(rows: Sequence[Sequence[str] | None], known: frozenset[str]) -> int | None:
+def find_header(rows: Sequence[Sequence[str] | None], known: frozenset[str],
+                lines: Sequence[str] | None = None) -> int | None:
     """The index of the header among ``rows`` (cells; None for a comment or blank line), found by
     its channel names: the first row holding two names rigid knows (else one, in a row of three
-    columns or more) whose next row (after a units row) has as many cells; None when no row does."""
-    best: tuple[int, int] | None = None
+    columns or more) whose next row (after a units row) has as many cells; None when no row does.
+    ``lines``: the text of the rows, whose next rows are then split with the candidate header's
+    delimiter (a decimal comma in them is no delimiter)."""
+    best: int | None = None
     for k, cells in enumerate(rows):
         if cells is None or len(cells) < 2:
             continue
         score = header_score(cells, known)
         if score == 0 or (score == 1 and len(cells) < 3):
             continue
-        nxt = [r for r in rows[k + 1 : k + 3] if r is not None]
-        if nxt and _is_units_row(list(nxt[0]), len(cells)):
+        later = [j for j in range(k + 1, min(k + 3, len(rows))) if rows[j] is not None]
+        if lines is not None:
+            delim = _delimiter(lines[k])
+            nxt = [_split(lines[j], delim) for j in later]
+        else:
+            nxt = [list(rows[j] or ()) for j in later]
+        if nxt and _is_units_row(nxt[0], len(cells)):
             nxt = nxt[1:]
         if nxt and len(nxt[0]) != len(cells):
             continue
         if score >= 2:
             return k
         if best is None:
-            best = (k, score)
-    return best[0] if best is not None else None
+            best = k
+    return best
 
 
 def _layout(path: str, known: frozenset[str] | None = None) -> _Layout:
@@ -178,7 +186,7 @@ def _layout(path: str, known: frozenset[str] | None = None) -> _Layout:
     if header_score(_split(lines[skip], _delimiter(lines[skip])), known) == 0:
         # a preamble without "#" (a logger's "Device;ACME 3.1" lines): the header is the row of channel names
         rows = [None if _is_comment(line) else _split(line, _delimiter(line)) for line in lines[skip:]]
-        found = find_header(rows, known)
+        found = find_header(rows, known, lines[skip:])
         if found:
             skip += found
     preamble = tuple(line for line in lines[:skip] if not _is_comment(line))

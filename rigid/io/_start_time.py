@@ -2,8 +2,9 @@
 
 Where each format keeps it (``docs/formats.md``):
 
-- CSV / ``.csv.gz``: a comment line ``# start_time = 2026-06-01T08:00:00+02:00`` among the
-  lines before the header (read here; the table reader itself is not involved).
+- CSV / ``.csv.gz``: a line ``# start_time = 2026-06-01T08:00:00+02:00`` among the lines
+  before the header, a comment or a preamble line without ``#`` (``start_time;2026-06-01 ...``;
+  read here; the table reader itself is not involved).
 - Parquet: the schema metadata entry ``start_time``.
 - MCAP: a metadata record named ``start_time`` (key ``start_time``, or its only value).
 - MDF4: the header's start time (every MDF4 file has one; asammdf writes it).
@@ -25,6 +26,8 @@ __all__ = ["start_time_of", "parse_start_time"]
 #: how many leading lines of a CSV log may carry ``# key = value`` comments
 _CSV_HEAD_LINES = 50
 _CSV_RE = re.compile(r"^\s*#\s*start_time\s*[=:]\s*(.+?)\s*$")
+#: the same key in a preamble line without ``#``, as a logger writes it (``start_time;...``)
+_PREAMBLE_RE = re.compile(r"^\s*start_time\s*[=:;,\t]\s*(.+?)\s*[;,\t]*$")
 
 
 def parse_start_time(value: object) -> str:
@@ -67,14 +70,27 @@ def _csv(path: str) -> str:
             if not raw:
                 break
             line = raw.decode("utf-8-sig", "replace")
-            if not line.lstrip().startswith("#"):
-                if line.strip():  # the header (or data): comments come first
-                    break
-                continue
-            m = _CSV_RE.match(line)
+            m = _CSV_RE.match(line) or _PREAMBLE_RE.match(line)  # no header or data line matches
             if m:
-                return parse_start_time(m.group(1))
+                found = parse_start_time(m.group(1)) or _plant_stamp(path, m.group(1))
+                if found:
+                    return found
     return ""
+
+
+def _plant_stamp(path: str, text: str) -> str:
+    """A stamp as plants write it (``14.03.2026 08:15:02,123``: :mod:`rigid.io._stamps`) in
+    ISO 8601, "" when it is none or its day/month order cannot be told."""
+    import pyarrow as pa
+
+    from rigid.exceptions import SweepFormatError
+    from rigid.io._stamps import parse_stamps
+
+    try:
+        found = parse_stamps(path, pa.array([text.strip().strip("\"'")]))
+    except SweepFormatError:
+        return ""
+    return parse_start_time(found.start) if found is not None else ""
 
 
 def _parquet(path: str, opened=None) -> str:  # noqa: ANN001 - a pyarrow.parquet.ParquetFile

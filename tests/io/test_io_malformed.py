@@ -193,6 +193,13 @@ def make_negative_area(d):
 
 
 def make_unknown_suffix(d):
+    p = d / "log.xls"  # the binary Excel of before 2007 (.xlsx is read)
+    p.write_bytes(b"PK")
+    return p
+
+
+def make_garbage_xlsx(d):
+    pytest.importorskip("openpyxl")
     p = d / "log.xlsx"
     p.write_bytes(b"PK")
     return p
@@ -254,6 +261,7 @@ CORPUS = [
     (make_bad_rig_toml, RigFileError, r"not valid TOML"),
     (make_negative_area, RigFileError, r"\[cylinder\] piston_area_m2 = -0.016 must be a positive"),
     (make_unknown_suffix, SweepFormatError, r"unknown log format"),
+    (make_garbage_xlsx, SweepFormatError, r"damaged or not an Excel .xlsx workbook"),
     (make_nan_in_time, DataQualityError, r"channel t, row 78: time stamp missing"),
     (make_mapped_twice, SweepFormatError, r"channel z appears twice"),
     (make_mcap_not_json, SweepFormatError, r"message 1 is not JSON"),
