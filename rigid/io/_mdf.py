@@ -32,6 +32,9 @@ def _asammdf() -> ModuleType:
         import asammdf
     except ImportError:
         raise OptionalDependencyError("reading and writing MDF4 logs", "mdf", "asammdf") from None
+    from rigid.io._quiet import hear_library
+
+    hear_library("asammdf")  # its import set its logger to ERROR: its warnings reach the log's notes
     return asammdf
 
 

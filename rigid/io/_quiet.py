@@ -24,12 +24,28 @@ import warnings
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["quiet_decoders", "LIBRARIES"]
+__all__ = ["quiet_decoders", "hear_library", "LIBRARIES"]
 
 #: the decoding libraries (top-level module names) whose output is silenced
 LIBRARIES = ("asammdf", "nptdms", "mcap", "canmatrix")
 #: what is kept of the libraries' messages: this many, each cut to this many characters
 _KEEP, _WIDTH = 20, 200
+
+
+#: per open block (innermost last): logger name -> the level it had before the block lowered it
+_LOWERED: list[dict[str, int]] = []
+
+
+def hear_library(name: str) -> None:
+    """Let the open block hear library logger ``name``'s warnings: asammdf sets its logger to
+    ERROR when it is imported, which would drop its warnings about a damaged file before they
+    reach the block.  The level is put back when the block ends; outside a block, nothing."""
+    if not _LOWERED:
+        return
+    logger = logging.getLogger(name)
+    if logger.level > logging.WARNING or logger.level == logging.NOTSET:
+        _LOWERED[-1].setdefault(name, logger.level)
+        logger.setLevel(logging.WARNING)
 
 
 def _from_library(module_or_file: str) -> bool:
@@ -64,6 +80,10 @@ def quiet_decoders(*, collect: bool = True) -> Iterator[list[str]]:
             handle(self, record)
 
     logging.Logger.handle = keep_library_records  # type: ignore[method-assign]
+    _LOWERED.append({})
+    for lib in LIBRARIES:
+        if lib in sys.modules:
+            hear_library(lib)
     hook = sys.unraisablehook
 
     def drop_library_finalizers(info: Any) -> None:
@@ -97,3 +117,5 @@ def quiet_decoders(*, collect: bool = True) -> Iterator[list[str]]:
             gc.collect()  # finalize half-built reader objects now, under the hook
         sys.unraisablehook = hook
         logging.Logger.handle = handle  # type: ignore[method-assign]
+        for name, level in _LOWERED.pop().items():
+            logging.getLogger(name).setLevel(level)

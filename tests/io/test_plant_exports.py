@@ -307,6 +307,7 @@ def test_decoder_log_records_become_notes_not_output(capfd):
 
     from rigid.io._quiet import quiet_decoders
 
+    pytest.importorskip("asammdf")  # which sets its logger to ERROR on import: its warnings are heard all the same
     with quiet_decoders(collect=False) as said:
         logging.getLogger("asammdf").warning("Channel address %X is outside the file size", 4096)
         logging.getLogger("nptdms.reader").warning("Last segment metadata is incomplete")
@@ -315,6 +316,7 @@ def test_decoder_log_records_become_notes_not_output(capfd):
                     "WARNING: Last segment metadata is incomplete"]
     out, err = capfd.readouterr()
     assert out == "" and err == ""
+    assert logging.getLogger("asammdf").level == logging.ERROR  # put back
 
 
 def test_tdms_whose_last_segment_is_cut_says_so_in_the_notes(tmp_path):
