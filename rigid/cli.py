@@ -163,7 +163,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     except RigidError:
         fmt = ""
     if fmt in ("", "xlsx"):  # an .xlsx workbook is read as a log, never written
-        raise UsageError(f"-o {out}: {'unknown log format' if not fmt else 'an .xlsx log is read, not written'}; "
+        raise UsageError(f"-o {out}: {'unknown log format' if not fmt else '.xlsx is an input format only (read, never written)'}; "
                          "use .csv, .csv.gz, .parquet, .mcap, .mf4 or .tdms")
     stem = log_stem(out)
     rig_path = out.with_name(stem + ".rig.toml")
