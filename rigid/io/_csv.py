@@ -183,11 +183,13 @@ def _layout(path: str, known: frozenset[str] | None = None) -> _Layout:
         raise SweepFormatError(path, "no header row (only comment or blank lines)",
                                "expected a header row such as t,z_left [mm],...")
     known = known if known is not None else known_names()
-    if header_score(_split(lines[skip], _delimiter(lines[skip])), known) == 0:
-        # a preamble without "#" (a logger's "Device;ACME 3.1" lines): the header is the row of channel names
+    score = header_score(_split(lines[skip], _delimiter(lines[skip])), known)
+    if score < 2:
+        # a preamble without "#" (a logger's "Device;ACME 3.1" or "Time;08:15:02" lines): the header
+        # is the row of channel names (a first line with one name gives way only to a row with two)
         rows = [None if _is_comment(line) else _split(line, _delimiter(line)) for line in lines[skip:]]
         found = find_header(rows, known, lines[skip:])
-        if found:
+        if found and (score == 0 or header_score(rows[found] or [], known) >= 2):
             skip += found
     preamble = tuple(line for line in lines[:skip] if not _is_comment(line))
     header = lines[skip]

@@ -18,6 +18,7 @@ The text is taken apart and put together again as ISO 8601 by pyarrow's compute 
 from __future__ import annotations
 
 import datetime as _dt
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,6 +101,30 @@ def parse_stamps(path: str, text: pa.Array | pa.ChunkedArray, *, date_order: str
     first = text[0].as_py()
     if not isinstance(first, str):
         return None
+    if _ISO.match(first):  # year first: pyarrow's own ISO 8601 parse, ten times the speed of the pattern
+        fast = pc.replace_substring(text, ",", ".") if "," in first else text
+        for typ in (pa.timestamp("ns"), pa.timestamp("ns", tz="UTC")):
+            try:
+                stamps = pc.cast(fast, typ)
+            except (pa.ArrowInvalid, pa.ArrowNotImplementedError):
+                continue
+            head = _parse(path, text.slice(0, 1), date_order)  # the first stamp as written (its offset)
+            if head is None or stamps.null_count:
+                break
+            if typ.tz is not None:
+                stamps = pc.cast(stamps, pa.timestamp("ns"))  # UTC, naive
+            values: np.ndarray = stamps.to_numpy(zero_copy_only=False).astype("datetime64[ns]")
+            return Stamps(values=values, start=head.start)
+    return _parse(path, text, date_order)
+
+
+#: a cell that starts like a year-first ISO 8601 date-time
+_ISO = re.compile(r"^\s*\d{4}-\d{2}-\d{2}[T ]\d{2}:\d{2}")
+
+
+def _parse(path: str, text: pa.Array, date_order: str | None) -> Stamps | None:
+    """:func:`parse_stamps` by taking every cell apart with the patterns."""
+    first = str(text[0].as_py())
     for pattern, year_first in ((_YEAR_FIRST, True), (_DAY_FIRST, False)):
         parts = pc.extract_regex(text, pattern)
         if parts.null_count == 0 and bool(pc.all(parts.is_valid()).as_py()):

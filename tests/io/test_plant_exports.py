@@ -180,6 +180,13 @@ def test_preamble_without_hash_header_found_by_channel_names(tmp_path, reference
     assert log.source.start_time == "2026-03-14T08:15:02.123000+00:00" and log.source.start_time_from == "metadata"
 
 
+def test_preamble_whose_first_line_holds_a_time_name(tmp_path, reference):
+    p = tmp_path / "first.csv"
+    _write(p, ["Time;08:15:02", "Date;14.03.2026", "Time;z;p_a;p_b", "s;mm;bar;bar"],
+           _rows([repr(i / RATE).replace(".", ",") for i in range(N)], ","), ";")
+    _same(load_sweep(p), reference)
+
+
 def test_preamble_before_vendor_names_mapped_in_the_rig_file(tmp_path, reference):
     p = tmp_path / "vendor.csv"
     _write(p, PREAMBLE + ["Zeit [s];Position [mm];Druck A [bar];Druck B [bar]"],
