@@ -65,10 +65,39 @@ def read_tdms(path: str, select: Selector | None = None) -> RawTable:
     except _ERRORS as e:
         raise SweepFormatError(path, f"corrupt or truncated TDMS file ({type(e).__name__}: {e})",
                                "re-export the log") from None
+    cut = _cut_lead_in(path)
+    if cut:
+        out.notes.append(cut)
     lengths = {k: v.size for k, v in out.columns.items()}
     if len(set(lengths.values())) > 1:
         raise SweepFormatError(path, f"channels have different lengths ({lengths})", "export one raster per file")
     return out
+
+
+#: a TDMS segment's lead-in: tag, table-of-contents mask, version, next-segment and raw-data offsets
+_LEAD_IN = struct.Struct("<4sIIQQ")
+
+
+def _cut_lead_in(path: str) -> str:
+    """A note when the file ends inside a segment's lead-in (which npTDMS skips without a word:
+    the log would be silently shorter), else "".  The lead-ins are walked by their offsets;
+    a segment cut after its lead-in is npTDMS's to report."""
+    size = os.path.getsize(path)
+    pos = segments = 0
+    with open(path, "rb") as f:
+        while pos < size:
+            f.seek(pos)
+            head = f.read(_LEAD_IN.size)
+            if len(head) < _LEAD_IN.size:
+                return (f"{path}: the file ends {len(head)} bytes into the lead-in of segment {segments + 1} (cut "
+                        f"short by another program, or a copy interrupted?); the {segments} complete segment"
+                        f"{'s' if segments != 1 else ''} before it are read")
+            tag, _, _, following, _ = _LEAD_IN.unpack(head)
+            if tag != b"TDSm" or following == 0xFFFFFFFFFFFFFFFF:
+                return ""  # not a plain segment chain (or an unfinished last segment): npTDMS judges it
+            segments += 1
+            pos += _LEAD_IN.size + following
+    return ""
 
 
 def write_tdms(path: str, columns: dict[str, np.ndarray], units: dict[str, str | None], rig_text: str | None) -> None:

@@ -326,7 +326,11 @@ def test_decoder_log_records_become_notes_not_output(capfd):
     assert logging.getLogger("asammdf").level == logging.ERROR  # put back
 
 
-def test_tdms_whose_last_segment_is_cut_says_so_in_the_notes(tmp_path):
+@pytest.mark.parametrize("into,note", [
+    (60, "the TDMS decoder said: WARNING: Last segment metadata is incomplete"),     # into its metadata
+    (10, "the file ends 10 bytes into the lead-in of segment 2"),                    # npTDMS says nothing
+])
+def test_tdms_whose_last_segment_is_cut_says_so_in_the_notes(into, note, tmp_path):
     nptdms = pytest.importorskip("nptdms")
     t = np.arange(2 * N) / RATE
     cols = {"t": t, "z": 1e-3 * np.sin(7 * t), "p_a": 5e6 + 1e5 * np.cos(t), "p_b": 5e6 - 1e5 * np.cos(t)}
@@ -337,14 +341,14 @@ def test_tdms_whose_last_segment_is_cut_says_so_in_the_notes(tmp_path):
             w.write_segment([nptdms.RootObject(), nptdms.GroupObject("sweep"),
                              *(nptdms.ChannelObject("sweep", n, v[sl]) for n, v in cols.items())])
     data = p.read_bytes()
-    p.write_bytes(data[: len(data) // 2 + 60])   # into the second segment's metadata
+    p.write_bytes(data[: len(data) // 2 + into])   # into the second segment
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         log = load_sweep(p)
     assert log.n_samples == N                      # the first segment: no longer silently
-    note = f"{p}: the TDMS decoder said: WARNING: Last segment metadata is incomplete"
-    assert note in log.warnings
-    assert any(str(w.message) == note for w in caught)
+    said = [w for w in log.warnings if w.startswith(f"{p}: {note}")]
+    assert len(said) == 1, log.warnings
+    assert any(str(w.message) == said[0] for w in caught)
 
 
 def test_a_damaged_mdf4_prints_nothing_after_its_one_line(tmp_path):
