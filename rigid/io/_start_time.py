@@ -63,14 +63,21 @@ def parse_start_time(value: object) -> str:
 
 
 def _csv(path: str) -> str:
+    from rigid.exceptions import SweepFormatError
+    from rigid.io._csv import _layout
+
+    try:  # the lines before the header (found as the reader finds it); after it is data
+        before = _layout(path).skip
+    except SweepFormatError:
+        before = _CSV_HEAD_LINES
     opener = gzip.open if path.lower().endswith(".gz") else open
     with opener(path, "rb") as f:
-        for _ in range(_CSV_HEAD_LINES):
+        for _ in range(min(before, _CSV_HEAD_LINES)):
             raw = f.readline(1 << 16)
             if not raw:
                 break
             line = raw.decode("utf-8-sig", "replace")
-            m = _CSV_RE.match(line) or _PREAMBLE_RE.match(line)  # no header or data line matches
+            m = _CSV_RE.match(line) or _PREAMBLE_RE.match(line)
             if m:
                 found = parse_start_time(m.group(1)) or _plant_stamp(path, m.group(1))
                 if found:
