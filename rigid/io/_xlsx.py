@@ -46,15 +46,16 @@ def _openpyxl() -> ModuleType:
 
 
 def declared_values(path: str) -> tuple[float, str]:
-    """An upper bound of the values a workbook's sheets hold, from the decompressed sizes its
-    archive declares for them (zipfile reads no more than an entry declares), and where the
-    count came from."""
+    """An upper bound of the values a workbook's sheet holds, from the decompressed sizes its
+    archive declares for its largest sheet and its shared strings (zipfile hands out no more
+    than an entry declares), and where the count came from."""
     with zipfile.ZipFile(path) as z:
         sizes = [i.file_size for i in z.infolist() if i.filename.startswith("xl/worksheets/")
                  and i.filename.endswith(".xml")]
         shared = sum(i.file_size for i in z.infolist() if i.filename == "xl/sharedStrings.xml")
     largest = float(max(sizes, default=0))
-    return largest / MIN_CELL_BYTES, f"workbook sheet of {largest / 1e6:.3g} MB of XML" + (
+    # the shared strings (held whole by openpyxl) counted as cells too
+    return (largest + shared) / MIN_CELL_BYTES, f"workbook sheet of {largest / 1e6:.3g} MB of XML" + (
         f" and {shared / 1e6:.3g} MB of shared strings" if shared else "")
 
 
