@@ -275,6 +275,20 @@ def test_xlsx_round_trip_against_the_same_log_in_csv(tmp_path, reference):
     assert log.source.format == "xlsx" and log.source.sha256 == hashlib.sha256(p.read_bytes()).hexdigest()
 
 
+def test_xlsx_vendor_names_mapped_in_the_rig_file(tmp_path, reference):
+    p = tmp_path / "vendor.xlsx"
+    wb = openpyxl.Workbook()
+    ws = wb.active
+    ws.append(["Export", "DL-3000"])
+    ws.append(["Zeit [s]", "Position [mm]", "Druck A [bar]", "Druck B [bar]"])
+    for i in range(N):
+        ws.append([i / RATE, *(float(VALUES[k][i]) for k in VALUES)])
+    wb.save(str(p))
+    (tmp_path / "vendor.rig.toml").write_text('[rig]\nname = "x"\ndof = 1\n[channels]\n"Position" = "z"\n'
+                                              '"Druck A" = "p_a"\n"Druck B" = "p_b"\n')
+    _same(load_sweep(p), reference)
+
+
 def test_xlsx_datetime_cells_are_the_time(tmp_path, reference):
     p = tmp_path / "dates.xlsx"
     _workbook(p, datetimes=True, preamble=False, info=False)
