@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import hashlib
 import os
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, TypeVar
 
 import numpy as np
 
 from rigid._atomic import write_atomic, write_text_atomic
-from rigid.exceptions import MissingChannelError, RigFileError, SweepFormatError
+from rigid.exceptions import DataQualityWarning, MissingChannelError, RigFileError, SweepFormatError
 from rigid.io._start_time import start_time_of
 from rigid.io._table import RawTable, Selector, datetimes_to_seconds
 from rigid.io.check import Facts, _check, _numeric, inspect_column
@@ -28,6 +29,7 @@ FORMATS: dict[str, tuple[str, ...]] = {
     "mcap": (".mcap",),
     "mdf": (".mf4", ".mdf"),
     "tdms": (".tdms",),
+    "xlsx": (".xlsx",),
 }
 
 
@@ -75,13 +77,17 @@ def _reader(fmt: str) -> Callable[[str, Selector | None], RawTable]:
         from rigid.io._mdf import read_mdf
 
         return read_mdf
+    if fmt == "xlsx":
+        from rigid.io._xlsx import read_xlsx
+
+        return read_xlsx
     from rigid.io._tdms import read_tdms
 
     return read_tdms
 
 
 _NAMES = {"csv": "CSV", "csv.gz": "gzip-compressed CSV", "parquet": "Parquet", "mcap": "MCAP", "mdf": "MDF4",
-          "tdms": "TDMS"}
+          "tdms": "TDMS", "xlsx": "Excel .xlsx"}
 
 
 _T = TypeVar("_T")
@@ -93,17 +99,22 @@ def _guard(fmt: str, path: str, fn: Callable[[], _T]) -> _T:
     a damaged length field's MemoryError - differ by library and version)."""
     from rigid.exceptions import RigidError
 
+    err: Exception
     try:
         return fn()
-    except RigidError:
-        raise
+    except RigidError as e:
+        err = e
     except (KeyboardInterrupt, SystemExit):
         raise
     except Exception as e:  # noqa: BLE001 - the file-format boundary: every decoder error is "damaged file"
         detail = str(e).splitlines()[0][:120] if str(e) else ""
-        raise SweepFormatError(path, f"damaged or not a {_NAMES.get(fmt, fmt)} file ({type(e).__name__}"
+        err = SweepFormatError(path, f"damaged or not a {_NAMES.get(fmt, fmt)} file ({type(e).__name__}"
                                + (f": {detail}" if detail else "") + ")",
-                               "re-export the log from the acquisition system") from None
+                               "re-export the log from the acquisition system")
+    # raised without the decoder's frames (its traceback, its context): a half-built decoder object
+    # is finalized here, inside the quiet block, not later on the terminal ("Exception ignored in ...")
+    err.__context__ = err.__cause__ = None
+    raise err.with_traceback(None)
 
 
 #: formats whose decoders leave half-built objects with noisy finalizers (collected while quiet)
@@ -111,11 +122,27 @@ _FINALIZERS = ("mdf", "tdms")
 
 
 def _read_guarded(fmt: str, path: str, select: Selector | None,
-                  read: Callable[[], RawTable] | None = None) -> RawTable:
+                  read: Callable[[], RawTable] | None = None, said: Iterable[str] = ()) -> RawTable:
+    """Read under :func:`~rigid.io._quiet.quiet_decoders`; what the decoding library logged,
+    warned or printed (and ``said`` before, e.g. while the budget was checked) becomes the
+    table's notes, one line each, naming the file."""
     from rigid.io._quiet import quiet_decoders
 
-    with quiet_decoders(collect=fmt in _FINALIZERS):  # the decoders' own log lines stay off the terminal
-        return _guard(fmt, path, read or (lambda: _reader(fmt)(path, select)))
+    with quiet_decoders(collect=fmt in _FINALIZERS) as heard:  # the decoders' own lines stay off the terminal
+        err = None
+        try:
+            raw = _guard(fmt, path, read or (lambda: _reader(fmt)(path, select)))
+        except SweepFormatError as e:
+            if not heard or type(e) is not SweepFormatError:
+                raise
+            # what the library said explains the refusal ("Cropping data ...": a file cut short)
+            err = SweepFormatError(e.path, f"{e.problem} (the {_NAMES.get(fmt, fmt)} decoder said: {heard[0]})",
+                                   e.fix, row=e.row, channel=e.channel)
+        if err is not None:
+            raise err
+    for line in dict.fromkeys([*said, *heard]):
+        raw.notes.append(f"{path}: the {_NAMES.get(fmt, fmt)} decoder said: {line}")
+    return raw
 
 
 def _embedded_rig_text(fmt: str, path: str, parquet: Any = None) -> str | None:
@@ -151,7 +178,7 @@ def load_sweep(path: str | os.PathLike[str], rig: str | os.PathLike[str] | RigDe
     Parameters
     ----------
     path : str or PathLike
-        ``.csv``, ``.csv.gz``, ``.parquet``, ``.mcap``, ``.mf4`` or ``.tdms``.
+        ``.csv``, ``.csv.gz``, ``.parquet``, ``.mcap``, ``.mf4``, ``.tdms`` or ``.xlsx`` (read only).
     rig : str, PathLike, RigDescription or None
         The rig description.  None: ``<log stem>.rig.toml`` beside the log if it exists, else
         a rig embedded in the file (Parquet metadata, MCAP metadata record ``rig``), else none.
@@ -224,7 +251,7 @@ def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
     from rigid.io._budget import check_log_budget
     from rigid.io._quiet import quiet_decoders
 
-    with quiet_decoders(collect=fmt in _FINALIZERS):
+    with quiet_decoders(collect=fmt in _FINALIZERS) as said:
         check_log_budget(fmt, p, select, opened=parquet)  # declared size against the memory budget, before reading
     if data is not None:  # Parquet
         from rigid.io._parquet import read_parquet
@@ -232,14 +259,30 @@ def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
         sha256 = hashlib.sha256(data).hexdigest()
         raw = _read_guarded(fmt, p, select, lambda: read_parquet(p, select, source=data, opened=parquet,
                                                                  inspect=_inspector(canonical)))
-    elif fmt == "csv":  # read once, hashed as it is read
-        from rigid.io._csv import read_csv
+    elif fmt in ("csv", "csv.gz"):
+        from rigid.io._csv import known_names, read_csv
 
-        sha = hashlib.sha256()
-        raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, sha256=sha))
-        sha256 = sha.hexdigest()
+        date_order, _ = log_options(p, rig_obj)
+        known = known_names(mapping)
+        if fmt == "csv":  # read once, hashed as it is read
+            sha = hashlib.sha256()
+            raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, sha256=sha, known=known,
+                                                                 date_order=date_order))
+            sha256 = sha.hexdigest()
+        else:  # a .csv.gz: its compressed bytes hashed after it (from the page cache)
+            raw = _read_guarded(fmt, p, select, lambda: read_csv(p, select, known=known, date_order=date_order))
+            sha256 = file_sha256(p)
+    elif fmt == "xlsx":  # read by openpyxl, hashed after it (from the page cache)
+        from rigid.io._csv import known_names
+        from rigid.io._xlsx import read_xlsx
+
+        date_order, sheet = log_options(p, rig_obj)
+        known = known_names(mapping)
+        raw = _read_guarded(fmt, p, select, lambda: read_xlsx(p, select, known=known, date_order=date_order,
+                                                              sheet=sheet))
+        sha256 = file_sha256(p)
     else:  # the decoder reads the file itself: hashed after it (from the page cache)
-        raw = _read_guarded(fmt, p, select)
+        raw = _read_guarded(fmt, p, select, said=said)
         sha256 = file_sha256(p)
     start, start_from = start_time_of(p, fmt, parquet=parquet)
     data = parquet = None  # a Parquet file's bytes released (its columns are decoded)
@@ -249,6 +292,8 @@ def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
     if wanted is not None and select is None:
         raw.columns = {k: v for k, v in raw.columns.items() if canonical(k) in wanted}
     start_time = datetimes_to_seconds(raw, lambda name: canonical(name) == "t")
+    if start_time and raw.time_start:  # the first stamp as written (with its own UTC offset)
+        start_time = raw.time_start
     _apply_declared_units(p, raw, rig_obj, canonical)
     cols, units, headers, inspected = _to_si(p, raw, canonical)
     if wanted is not None:
@@ -258,8 +303,39 @@ def _load(p: str, fmt: str, rig: str | os.PathLike[str] | RigDescription | None,
     if start_time and start_from != "metadata":  # a datetime time column beats the file's mtime
         start, start_from = start_time, "column"
     source = Source(path=p, format=fmt, sha256=sha256, start_time=start, start_time_from=start_from)
+    for note in raw.notes:  # the reader's notes: warned here, kept among the log's warnings by the checks
+        warnings.warn(note, DataQualityWarning, stacklevel=3)
     return _check(cols, rig=rig_obj, source=source, units=units, headers=headers,
-                  required=None if wanted is None else sorted(wanted), stacklevel=4, inspected=inspected)
+                  required=None if wanted is None else sorted(wanted), stacklevel=4, inspected=inspected,
+                  prior=raw.notes)
+
+
+#: the keys of the rig file's ``[log]`` table: how to read the plant's log files
+LOG_KEYS = ("date_order", "sheet")
+
+
+def log_options(path: str, rig: RigDescription | None) -> tuple[str | None, str | None]:
+    """``(date_order, sheet)`` from the rig file's ``[log]`` table (None where not given).
+
+    ``date_order`` (``"day-first"`` or ``"month-first"``) reads time stamps such as
+    ``03/04/2026 08:15:02`` whose column does not tell; ``sheet`` names the sheet of an
+    ``.xlsx`` log that has several.  Other keys or values are a RigFileError.
+    """
+    from rigid.io._stamps import DATE_ORDERS
+
+    table = (rig.extra.get("log") if rig is not None else None) or {}
+    if not isinstance(table, Mapping):
+        raise RigFileError(path, "[log] must be a table", 'e.g. [log] date_order = "day-first"')
+    unknown = sorted(set(table) - set(LOG_KEYS))
+    if unknown:
+        raise RigFileError(path, f"[log] unknown key {unknown[0]!r}", f"valid keys: {', '.join(LOG_KEYS)}")
+    order, sheet = table.get("date_order"), table.get("sheet")
+    if order is not None and order not in DATE_ORDERS:
+        raise RigFileError(path, f"[log] date_order = {order!r} is not one of {', '.join(map(repr, DATE_ORDERS))}",
+                           'e.g. date_order = "day-first" for 03/04/2026 meaning 3 April')
+    if sheet is not None and (not isinstance(sheet, str) or not sheet):
+        raise RigFileError(path, f"[log] sheet = {sheet!r} must be the name of a sheet", 'e.g. sheet = "Data"')
+    return order, sheet
 
 
 def _apply_declared_units(path: str, raw: RawTable, rig: RigDescription | None,
