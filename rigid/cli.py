@@ -759,6 +759,9 @@ def build_parser() -> argparse.ArgumentParser:
     from rigid.history.cli import add_commands  # batch, trend, fleet (rigid/history)
 
     add_commands(sub, UsageError)
+    from rigid._export_cli import add_command  # export (rigid/model/linear.py)
+
+    add_command(sub, UsageError)
     ap.commands = dict(sub.choices)
     return ap
 

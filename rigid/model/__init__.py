@@ -14,6 +14,7 @@ if TYPE_CHECKING:  # the exports, imported on first use
         Mode, ModeSet, modes, mechanical_modes, integrated_modes, hydraulic_stiffness_matrix,
         natural_frequencies_1dof, linearize,
     )
+    from rigid.model.linear import LinearModel, linear_model  # noqa: F401 - an export
     from rigid.model.presets import PRESETS, get_preset, list_presets  # noqa: F401 - an export
     from rigid.model.predictor import predict_flows  # noqa: F401 - an export
     from rigid.model.simulate import (  # noqa: F401 - an export
