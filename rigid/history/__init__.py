@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the exports, imported on first use (rigid._exports)
     from rigid.history.store import History, HistoryError, LogOutcome, open_history  # noqa: F401 - an export
-    from rigid.history.batch import run_batch, BatchSummary  # noqa: F401 - an export
+    from rigid.history.batch import run_batch, BatchSummary, MainGuardMissing  # noqa: F401 - an export
     from rigid.history.worker import analyse_log  # noqa: F401 - an export
     from rigid.history.batch import discover_logs  # noqa: F401 - an export
     from rigid.history.trend import trend, RigTrend, SeriesTrend, fleet_status  # noqa: F401 - an export

@@ -12,6 +12,7 @@ FIFO, a device or a link to one is listed as skipped, never opened.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import os
 import stat
@@ -27,7 +28,8 @@ from rigid.history.store import History, LogOutcome, open_history, start_in_utc
 from rigid.history.worker import (NotRegularFile, analyse_log, file_kind, rig_sha256_of, run_task, sha256_of,
                                   worker_init)
 
-__all__ = ["run_batch", "BatchSummary", "discover_logs", "find_logs", "EXIT_WORSE", "EXIT_INCOMPLETE"]
+__all__ = ["run_batch", "BatchSummary", "discover_logs", "find_logs", "EXIT_WORSE", "EXIT_INCOMPLETE",
+           "MainGuardMissing", "SMALL_BATCH_BYTES"]
 
 #: exit status of ``rigid batch`` / ``rigid trend`` when a rig turned worse
 EXIT_WORSE = 4
@@ -35,6 +37,57 @@ EXIT_WORSE = 4
 EXIT_INCOMPLETE = 5
 #: a log's start time before this year is implausible (a logger's clock not set)
 PLAUSIBLE_FROM_YEAR = 1990
+#: with ``workers=None`` (the default) logs to analyse totalling less than this many bytes are
+#: analysed in the calling process: starting worker processes (each imports rigid and loads its
+#: compiled kernels) costs more than such a batch gains from them (benchmarks/README.md, "Batch")
+SMALL_BATCH_BYTES = 16 * 2**20
+
+#: the environment variable through which a worker process that found itself re-running an
+#: unguarded script (multiprocessing's spawn bootstrap) tells the batch so, and its exit status
+_GUARD_MARK_ENV = "RIGID_BATCH_MAIN_GUARD_MARK"
+_GUARD_EXIT = 78
+
+
+class MainGuardMissing(RigidError, RuntimeError):
+    """``run_batch`` with worker processes was called from a script without an
+    ``if __name__ == "__main__":`` guard: every worker process runs the script again when it
+    starts (multiprocessing's spawn method), so no worker can start.  A re-run fails the same way."""
+
+
+def _in_spawn_bootstrap() -> bool:
+    """True while a spawned process imports its parent's main script (multiprocessing's own test
+    of "the bootstrapping phase", ``multiprocessing.spawn._check_not_importing_main``)."""
+    import multiprocessing
+
+    return bool(getattr(multiprocessing.current_process(), "_inheriting", False))
+
+
+def _refuse_in_spawn_bootstrap() -> None:
+    """In a worker process re-running an unguarded script: tell the batch (the marker file) and
+    end the process quietly, before any work (no traceback: the batch says what is wrong)."""
+    if not _in_spawn_bootstrap():
+        return
+    mark = os.environ.get(_GUARD_MARK_ENV)
+    if mark:
+        try:
+            with open(mark, "a", encoding="utf-8") as f:
+                f.write("1")
+        except OSError:
+            pass
+    raise SystemExit(_GUARD_EXIT)
+
+
+def _main_script() -> str:
+    """The file of the ``__main__`` module (what spawned workers run again), or ``"the main script"``."""
+    main = sys.modules.get("__main__")
+    return printable(str(getattr(main, "__file__", "") or "the main script"))
+
+
+def _guard_missing_error() -> MainGuardMissing:
+    return MainGuardMissing(
+        f"run_batch with worker processes was called at the top level of {_main_script()}, which every worker "
+        "process runs again when it starts, so none can: put the call under `if __name__ == \"__main__\":` "
+        "(docs/history.md, Python), or pass workers=0 to analyse in this process")
 
 
 def find_logs(paths: Iterable[str | os.PathLike]) -> tuple[list[str], list[tuple[str, str]]]:
@@ -187,12 +240,34 @@ def _pool_executor(workers: int, analyse: Callable[..., LogOutcome] = analyse_lo
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
+    import tempfile
+
     ctx = mp.get_context("spawn")
     current: list[ProcessPoolExecutor] = []
+    fd, mark = tempfile.mkstemp(prefix="rigid-batch-guard-")  # a worker re-running an unguarded script writes here
+    os.close(fd)
+    env_before = os.environ.get(_GUARD_MARK_ENV)
+    os.environ[_GUARD_MARK_ENV] = mark  # inherited by the workers spawned below
 
-    def close() -> None:
+    def close_pools() -> None:
         while current:
             current.pop().shutdown(wait=False, cancel_futures=True)
+
+    def close() -> None:
+        close_pools()
+        if os.environ.get(_GUARD_MARK_ENV) == mark:
+            if env_before is None:
+                os.environ.pop(_GUARD_MARK_ENV, None)
+            else:
+                os.environ[_GUARD_MARK_ENV] = env_before
+        with contextlib.suppress(OSError):
+            os.unlink(mark)
+
+    def guard_missing() -> bool:
+        try:
+            return os.path.getsize(mark) > 0
+        except OSError:
+            return False
 
     def run(tasks: Sequence[tuple[str, str]], kw: dict) -> Iterator[LogOutcome]:
         pending, alone, blind = list(tasks), list[tuple[str, str]](), 0
@@ -203,7 +278,7 @@ def _pool_executor(workers: int, analyse: Callable[..., LogOutcome] = analyse_lo
                 batch, pending = pending, []
             started: set[str] = set()
             queue = ctx.SimpleQueue()
-            close()
+            close_pools()
             current.append(ProcessPoolExecutor(max_workers=min(workers, len(batch)), mp_context=ctx,
                                                initializer=worker_init, initargs=(queue,)))
             futures = {current[-1].submit(run_task, analyse, p, s, kw): (p, s) for p, s in batch}
@@ -224,6 +299,8 @@ def _pool_executor(workers: int, analyse: Callable[..., LogOutcome] = analyse_lo
                 yield out
             if not broken:
                 continue
+            if guard_missing():
+                raise _guard_missing_error()
             while not queue.empty():
                 started.add(queue.get())
             unfinished = [t for t in batch if t not in done]
@@ -241,7 +318,7 @@ def _pool_executor(workers: int, analyse: Callable[..., LogOutcome] = analyse_lo
                 if blind >= 2:
                     raise BrokenProcessPool("worker processes die before analysing any log")
                 pending = unfinished + pending
-        close()
+        close_pools()
 
     return run, close
 
@@ -320,6 +397,15 @@ def _plan(history: History, files: Sequence[str], force: bool,
     return todo
 
 
+def _total_bytes(todo: Sequence[tuple[str, str]]) -> int:
+    """The logs' total size in bytes (a file that cannot be looked at now counts 0)."""
+    total = 0
+    for p, _ in todo:
+        with contextlib.suppress(OSError):
+            total += os.stat(p).st_size
+    return total
+
+
 def _implausible(start: str) -> str:
     """Why a log's start time is implausible ("" when it is not)."""
     utc, _, _ = start_in_utc(start)
@@ -395,7 +481,11 @@ def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, work
     db : str or PathLike
         A SQLAlchemy URL or a SQLite file path.
     workers : int, optional
-        Worker processes (default: the CPU count); 0 analyses in this process.
+        Worker processes; 0 analyses in this process.  Default: in this process when the logs to
+        analyse total less than :data:`SMALL_BATCH_BYTES` (16 MiB), else the CPU count.  Worker
+        processes are started with the ``spawn`` method, which runs the calling script again in
+        each of them: a script calls ``run_batch`` under ``if __name__ == "__main__":``
+        (without it, :class:`MainGuardMissing`).
     force : bool
         Re-analyse logs already recorded by this rigid version.
     reports : path, optional
@@ -415,9 +505,15 @@ def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, work
     BatchSummary
         ``exit_status`` is 4 when a rig turned worse.  On Ctrl-C the summary so far is
         attached to the KeyboardInterrupt as ``exc.summary``.
+
+    Raises
+    ------
+    MainGuardMissing
+        Worker processes could not start: the calling script has no ``__main__`` guard.
     """
     from rigid.history.trend import STATUS_RANK, fleet_status
 
+    _refuse_in_spawn_bootstrap()
     t0 = time.perf_counter()
     files, not_files = find_logs(paths)
     if not files:
@@ -429,6 +525,8 @@ def run_batch(paths: Sequence[str | os.PathLike], db: str | os.PathLike, *, work
         todo = _plan(history, files, force, summary)
         due = len(todo) + len(summary.retry) + summary.skipped  # the skipped counted below again
         summary.before = fleet_status(history)
+        if workers is None and not dask and _total_bytes(todo) < SMALL_BATCH_BYTES:
+            workers = 0  # a small batch: in this process (SMALL_BATCH_BYTES)
         workers = (os.cpu_count() or 1) if workers is None else int(workers)
         workers = min(workers, len(todo)) if not dask else workers
         kw = {"reports_dir": os.path.abspath(reports) if reports else None, "html": html_reports, "fit": fit}

@@ -204,7 +204,8 @@ def add_commands(sub: Any, usage_error: type[Exception] | None = None) -> None:
     p = sub.add_parser("batch", help="analyse every log under some folders into a history database")
     p.add_argument("paths", nargs="+", metavar="PATH", help="log files and folders (searched recursively)")
     p.add_argument("--db", required=True, metavar="URL", help="history database: a SQLite file or a SQLAlchemy URL")
-    p.add_argument("--workers", metavar="N", help="worker processes (default: the CPU count; 0: in this process)")
+    p.add_argument("--workers", metavar="N", help="worker processes (0: in this process; default: in this process for logs totalling "
+                   "under 16 MiB, else the CPU count)")
     p.add_argument("--force", action="store_true", help="re-analyse logs already in the database")
     p.add_argument("--reports", metavar="DIR", help="write each log's JSON and HTML report under DIR")
     p.add_argument("--dask", metavar="ADDRESS", help="run on a Dask cluster (scheduler address, or 'local')")
