@@ -1,9 +1,10 @@
-"""Throughput of ``rigid batch``: logs per minute with 1 and 2 worker processes and on a Dask
-``LocalCluster`` (2 worker processes on 127.0.0.1), each into a fresh SQLite database.
+"""Throughput of ``rigid batch``: logs per minute in the calling process (``workers=0``, what a
+small batch gets by default), with 1 and 2 worker processes and on a Dask ``LocalCluster`` (2
+worker processes on 127.0.0.1), each into a fresh SQLite database.
 
 Usage::
 
-    python benchmarks/bench_batch.py [--logs N] [--duration S] [--dir DIR]
+    python benchmarks/bench_batch.py [--logs N] [--duration S] [--dir DIR] [--no-dask]
 
 Writes N short plant heave sweeps (default 16 logs of 10 s at 500 Hz with flows and noise, as
 Parquet), then runs :func:`rigid.history.run_batch` on them for each configuration and prints
@@ -43,11 +44,18 @@ def _write_logs(folder: Path, n: int, duration: float) -> list[Path]:
     return out
 
 
+def _cpu_s() -> float:
+    """CPU seconds of this process and of its finished children (the worker processes)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--logs", type=int, default=16)
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--dir", default=None)
+    ap.add_argument("--no-dask", action="store_true", help="leave out the Dask configuration")
     args = ap.parse_args(argv)
     from rigid.history import run_batch
 
@@ -55,18 +63,21 @@ def main(argv: list[str] | None = None) -> int:
     logs = _write_logs(root / "logs", args.logs, args.duration)
     print(f"{len(logs)} logs ({args.duration:g} s at 500 Hz, plant heave sweep with flows); "
           f"load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}; {os.cpu_count()} cores")
-    rows = []
-    for label, kw in (("1 worker process", {"workers": 1}), ("2 worker processes", {"workers": 2}),
-                      ("Dask LocalCluster, 2 workers", {"workers": 2, "dask": "local"})):
+    rows: list[tuple[str, float, float, float]] = []
+    configs: list[tuple[str, dict]] = [("1 worker process", {"workers": 1}), ("in this process", {"workers": 0}),
+                                       ("2 worker processes", {"workers": 2})]
+    if not args.no_dask:
+        configs.append(("Dask LocalCluster, 2 workers", {"workers": 2, "dask": "local"}))
+    for label, kw in configs:
         db = root / f"bench-{len(rows)}.db"
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu_s()
         s = run_batch([root / "logs"], db, progress=False, **kw)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, _cpu_s() - c0
         assert s.analysed == len(logs), s.line()
-        rows.append((label, wall, 60 * len(logs) / wall))
-    print(f"{'configuration':<30} {'wall [s]':>9} {'logs/min':>9} {'vs 1 worker':>12}")
-    for label, wall, rate in rows:
-        print(f"{label:<30} {wall:9.1f} {rate:9.1f} {rate / rows[0][2]:11.2f}x")
+        rows.append((label, wall, 60 * len(logs) / wall, cpu))
+    print(f"{'configuration':<30} {'wall [s]':>9} {'logs/min':>9} {'vs 1 worker':>12} {'CPU [s]':>8}")
+    for label, wall, rate, cpu in rows:
+        print(f"{label:<30} {wall:9.1f} {rate:9.1f} {rate / rows[0][2]:11.2f}x {cpu:8.1f}")
     print(f"load average after: {' '.join(f'{x:.1f}' for x in os.getloadavg())}")
     return 0
 

@@ -461,11 +461,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     sample = demo_sample()
     print(f"rigid demo: analysing the bundled sample {sample.name} (synthetic plant heave sweep, S = 6 mm, 1-7 Hz)")
-    from rigid._jit_notice import announce_compilation
-
-    with announce_compilation():  # one stderr line when numba's cache is cold (first run)
-        return _run_analysis([sample], rig=None, json_out=out / "report.json", html_out=out / "report.html",
-                             baseline=None)
+    return _run_analysis([sample], rig=None, json_out=out / "report.json", html_out=out / "report.html",
+                         baseline=None)
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
@@ -820,8 +817,11 @@ def _main(argv: Sequence[str] | None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    from rigid._jit_notice import notice_for
+
     try:
-        rc = int(args.func(args))
+        with notice_for(args.command):  # one stderr line when a compute command compiles (cold cache)
+            rc = int(args.func(args))
         sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's final flush
         return rc
     except BrokenPipeError:  # `rigid analyze ... | head -1`: the reader has gone; say nothing more

@@ -87,6 +87,33 @@ def _mmt(A, B):
     return C
 
 
+# Element loops instead of array-to-slice assignment (``a[k] = b``, ``a[:n] = b[:n]``): numba
+# compiles a shape-mismatch error message (string formatting) for each such assignment's
+# dimension, which was a sixth of the first run's compile time (benchmarks/README.md, "First run").
+@njit(**_OPTS)
+def _put_row(dst, k, src):
+    """``dst[k, :] = src``."""
+    for i in range(src.shape[0]):
+        dst[k, i] = src[i]
+
+
+@njit(**_OPTS)
+def _put_mat(dst, k, src):
+    """``dst[k, :, :] = src``."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            dst[k, i, j] = src[i, j]
+
+
+@njit(**_OPTS)
+def _grow3(a, n, cap):
+    """A ``(cap, m, m)`` array whose first ``n`` entries are ``a``'s."""
+    out = np.empty((cap, a.shape[1], a.shape[2]))
+    for k in range(n):
+        _put_mat(out, k, a[k])
+    return out
+
+
 @njit(**_OPTS)
 def riccati_transient(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
     """Exact covariance recursion from ``P0`` until the filtered covariance converges.
@@ -111,14 +138,11 @@ def riccati_transient(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
         if k == cap:
             cap = min(2 * cap, max_steps)
             K2 = np.empty((cap, m))
-            Pf2 = np.empty((cap, m, m))
-            Ppn2 = np.empty((cap, m, m))
             S2 = np.empty(cap)
-            K2[:k] = K_a[:k]
-            Pf2[:k] = Pf_a[:k]
-            Ppn2[:k] = Ppn_a[:k]
-            S2[:k] = S_a[:k]
-            K_a, Pf_a, Ppn_a, S_a = K2, Pf2, Ppn2, S2
+            for kk in range(k):
+                _put_row(K2, kk, K_a[kk])
+                S2[kk] = S_a[kk]
+            K_a, Pf_a, Ppn_a, S_a = K2, _grow3(Pf_a, k, cap), _grow3(Ppn_a, k, cap), S2
         S = Pp[0, 0] + r
         K = Pp[:, 0] / S
         for i in range(m):
@@ -133,9 +157,9 @@ def riccati_transient(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
         for i in range(m):
             for j in range(m):
                 Ppn[i, j] += Q[i, j]
-        K_a[k] = K
-        Pf_a[k] = Pf
-        Ppn_a[k] = Ppn
+        _put_row(K_a, k, K)
+        _put_mat(Pf_a, k, Pf)
+        _put_mat(Ppn_a, k, Ppn)
         S_a[k] = S
         n = k + 1
         if k > 0 and tol >= 0.0:
@@ -309,7 +333,7 @@ def smoothed_cov_tail(Pf_ss, Pp_ss, G_ss, max_steps, tol, stall_steps, stall_lev
     m = Pf_ss.shape[0]
     cap = 256
     out = np.empty((cap, m, m))
-    out[0] = Pf_ss
+    _put_mat(out, 0, Pf_ss)
     n = 1
     Ps = Pf_ss.copy()
     best = np.inf
@@ -326,10 +350,8 @@ def smoothed_cov_tail(Pf_ss, Pp_ss, G_ss, max_steps, tol, stall_steps, stall_lev
         ch = _rel_change(Pn, Ps)
         if n == cap:
             cap *= 2
-            o2 = np.empty((cap, m, m))
-            o2[:n] = out[:n]
-            out = o2
-        out[n] = Pn
+            out = _grow3(out, n, cap)
+        _put_mat(out, n, Pn)
         n += 1
         Ps = Pn
         if ch <= tol:
@@ -360,32 +382,91 @@ def smoothed_cov_head(Pf, Ppn, G, Ps_end):
         for i in range(m):
             for j in range(m):
                 Pn[i, j] += Pf[k, i, j]
-        out[k] = Pn
+        _put_mat(out, k, Pn)
         Ps = Pn
     return out
 
 
 @njit(**_OPTS)
+def _transpose(A):
+    m, n = A.shape[0], A.shape[1]
+    T = np.empty((n, m))
+    for i in range(m):
+        for j in range(n):
+            T[j, i] = A[i, j]
+    return T
+
+
+@njit(**_OPTS)
+def _inverse(M):
+    """Inverse of a small square matrix: Gauss-Jordan elimination with partial pivoting
+    (element loops: numba's ``np.linalg.inv`` compiles LAPACK wrappers that cost more than the
+    4 x 4 inversions of :func:`sda` ever take)."""
+    m = M.shape[0]
+    a = M.copy()
+    inv = np.zeros((m, m))
+    for i in range(m):
+        inv[i, i] = 1.0
+    for c in range(m):
+        p = c
+        for i in range(c + 1, m):
+            if abs(a[i, c]) > abs(a[p, c]):
+                p = i
+        if p != c:
+            for j in range(m):
+                a[c, j], a[p, j] = a[p, j], a[c, j]
+                inv[c, j], inv[p, j] = inv[p, j], inv[c, j]
+        d = a[c, c]
+        for j in range(m):
+            a[c, j] /= d
+            inv[c, j] /= d
+        for i in range(m):
+            if i != c:
+                f = a[i, c]
+                if f != 0.0:
+                    for j in range(m):
+                        a[i, j] -= f * a[c, j]
+                        inv[i, j] -= f * inv[c, j]
+    return inv
+
+
+@njit(**_OPTS)
 def sda(F, Q, r, max_iter):
     """Structured doubling for ``P = F P F' - F P H'(H P H' + r)^-1 H P F' + Q`` (see
-    :func:`rigid.estimate._kinematic.steady_prediction_sda`); returns the symmetrised ``P``."""
+    :func:`rigid.estimate._kinematic.steady_prediction_sda`); returns the symmetrised ``P``.
+    Element loops throughout (:func:`_mm`, :func:`_inverse`), no BLAS or LAPACK call."""
     m = F.shape[0]
-    A = F.T.copy()
+    A = _transpose(F)
     G = np.zeros((m, m))
     G[0, 0] = 1.0 / r
     Hk = Q.copy()
-    eye = np.eye(m)
     for _ in range(max_iter):
-        W = np.linalg.inv(eye + G @ Hk)
-        AW = A @ W
-        H_new = Hk + A.T @ Hk @ W @ A
-        G = G + AW @ G @ A.T
-        A = AW @ A
-        done = np.max(np.abs(H_new - Hk)) <= 1e-15 * np.max(np.abs(H_new))
+        IGH = _mm(G, Hk)
+        for i in range(m):
+            IGH[i, i] += 1.0
+        W = _inverse(IGH)
+        AW = _mm(A, W)
+        At = _transpose(A)
+        H_new = _mm(_mm(_mm(At, Hk), W), A)
+        G_new = _mmt(_mm(AW, G), A)
+        big = 0.0
+        change = 0.0
+        for i in range(m):
+            for j in range(m):
+                H_new[i, j] += Hk[i, j]
+                G_new[i, j] += G[i, j]
+                big = max(big, abs(H_new[i, j]))
+                change = max(change, abs(H_new[i, j] - Hk[i, j]))
+        A = _mm(AW, A)
+        G = G_new
         Hk = H_new
-        if done:
+        if change <= 1e-15 * big:
             break
-    return 0.5 * (Hk + Hk.T)
+    out = np.empty((m, m))
+    for i in range(m):
+        for j in range(m):
+            out[i, j] = 0.5 * (Hk[i, j] + Hk[j, i])
+    return out
 
 
 @njit(**_OPTS)
