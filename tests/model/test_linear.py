@@ -142,8 +142,10 @@ def test_frequency_response_is_the_python_control_one():
 
 @pytest.mark.parametrize("fmt,suffix", [("statespace-npz", ".npz"), ("mat", ".mat")])
 @pytest.mark.parametrize("name", ["paper-1dof", "plant"])
-def test_file_round_trip(tmp_path, fmt, suffix, name):
-    lm = linear_model(get_preset(name))
+@pytest.mark.parametrize("kind", ["integrated", "mechanical"])
+def test_file_round_trip(tmp_path, fmt, suffix, name, kind):
+    """Also the 1-DoF mechanical model: one input, one output (1 x 1 D, one-name cell arrays)."""
+    lm = linear_model(get_preset(name), kind=kind)
     path = tmp_path / f"m{suffix}"
     assert write_linear_model(lm, path, fmt) == [path]
     back = read_linear_model(path)
