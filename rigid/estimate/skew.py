@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from functools import partial
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -208,6 +209,7 @@ class _Filter:
         self.q = max(1, int(rate_hz // (4.0 * cutoff_hz)))
         self.trim = int(0.5 * rate_hz)
         self.rate_d = rate_hz / self.q
+        self.key = (float(rate_hz), float(cutoff_hz))
 
     def __call__(self, x: FloatArray) -> FloatArray:
         from scipy.signal import sosfiltfilt
@@ -249,28 +251,65 @@ def _coefficient(y: FloatArray, P: _Projector, dy: FloatArray) -> tuple[float, f
     return g, math.sqrt(max(s, 0.0)) / sdd
 
 
+def _friction_shape(v: FloatArray, v_s: float, v_st: float | None) -> FloatArray:
+    """tanh(v / v_s), times a Stribeck hump exp(-(v / v_st)^2) when ``v_st`` is given."""
+    out = np.tanh(v / v_s)
+    if v_st is not None:
+        out *= np.exp(-(v / v_st) ** 2)
+    return np.asarray(out, dtype=np.float64)
+
+
+def _times_rate(z: FloatArray, p: FloatArray, rate_hz: float) -> FloatArray:
+    """z dp/dt."""
+    return np.asarray(z * _derivative(p, rate_hz), dtype=np.float64)
+
+
 def _derivative(x: FloatArray, rate_hz: float) -> FloatArray:
     return np.asarray(np.gradient(x, 1.0 / rate_hz), dtype=np.float64)
 
 
-def _kinematics(log: SweepLog, states: StateEstimate) -> tuple[list[FloatArray], list[FloatArray]]:
-    """Per cylinder: [z, v, a] of the smoothed displacement, and its velocity."""
+class _Col:
+    """A nuisance column, low-passed and decimated once per filter (:class:`_Filter`): given
+    already filtered, or built by ``make`` when first asked (full rate, let go at once), so that
+    a long log never holds its nuisance columns at the full rate."""
+
+    __slots__ = ("make", "done")
+
+    def __init__(self, make: Callable[[], FloatArray] | None = None,
+                 done: dict[tuple[float, float], FloatArray] | None = None) -> None:
+        self.make, self.done = make, dict(done or {})
+
+    def by(self, filt: _Filter) -> FloatArray:
+        if filt.key not in self.done:
+            assert self.make is not None, "a column given filtered only is asked for another filter"
+            self.done[filt.key] = filt(self.make())
+        return self.done[filt.key]
+
+
+def _kinematics(log: SweepLog, states: StateEstimate, filters: Sequence[_Filter]
+                ) -> tuple[list[_Col], list[FloatArray], list[FloatArray]]:
+    """Per cylinder: [z, v, a] of the smoothed displacement filtered by each of ``filters``, and
+    its displacement and velocity at the full rate (one cylinder's states held at a time)."""
     names = ["z_left", "z_right"] if log.dof == 2 else ["z"]
-    cols: list[FloatArray] = []
+    cols: list[_Col] = []
+    zs: list[FloatArray] = []
     vel: list[FloatArray] = []
     for n in names:
         x = states[n].states  # type: ignore[union-attr]
-        cols += [np.asarray(x[:, i], dtype=np.float64) for i in range(3)]
-        vel.append(np.asarray(x[:, 1], dtype=np.float64))
-    return cols, vel
+        cols += [_Col(done={f.key: f(np.asarray(x[:, i], dtype=np.float64)) for f in filters}) for i in range(3)]
+        zs.append(np.array(x[:, 0], dtype=np.float64))
+        vel.append(np.array(x[:, 1], dtype=np.float64))
+        del x
+    return cols, zs, vel
 
 
-def _group_offset(targets: Sequence[FloatArray], nuisance: Sequence[Sequence[FloatArray]], filt: _Filter,
+def _group_offset(targets: Sequence[FloatArray], nuisance: Sequence[Sequence[_Col]], filt: _Filter,
                   rate_hz: float) -> tuple[float, float]:
     """The common offset of ``targets`` (each with its own nuisance columns), iterated to its fixed point."""
     total = 0.0
     std = math.inf
-    Ps = [_Projector(np.column_stack([filt(c) for c in cols] + [np.ones(filt(cols[0]).size)])) for cols in nuisance]
+    Ps = [_Projector(np.column_stack([c.by(filt) for c in cols] + [np.ones(cols[0].by(filt).size)]))
+          for cols in nuisance]
     for _ in range(_PASSES):
         num = 0.0
         den = 0.0
@@ -313,24 +352,24 @@ def _piston_force(log: SweepLog, side: str, a: str, b: str) -> FloatArray:
     return (ratio * pb if ratio != 1.0 else pb) - log.channel(a)
 
 
-def _flow_targets(log: SweepLog, kin: list[FloatArray], vel: list[FloatArray]
-                  ) -> tuple[list[str], list[FloatArray], list[list[FloatArray]]] | None:
+def _flow_targets(log: SweepLog, zs: list[FloatArray], vel: list[FloatArray]
+                  ) -> tuple[list[str], list[FloatArray], list[list[_Col]]] | None:
     if not log.has_flows:
         return None
     rate = log.rate_hz
     sides = ("left", "right") if log.dof == 2 else ("",)
     names: list[str] = []
     ys: list[FloatArray] = []
-    nuis: list[list[FloatArray]] = []
+    nuis: list[list[_Col]] = []
     for i, s in enumerate(sides):
         pre = f"_{s}" if s else ""
         pa, pb = log.channel(f"p{pre}_a"), log.channel(f"p{pre}_b")
-        z = kin[3 * i]
+        z, v = zs[i], vel[i]
+        cpa, cpb, cv = _Col(partial(np.asarray, pa)), _Col(partial(np.asarray, pb)), _Col(partial(np.asarray, v))
         for ch, p in (("a", pa), ("b", pb)):
-            dp = _derivative(p, rate)
             names.append(f"q{pre}_{ch}")
             ys.append(np.asarray(log.channel(f"q{pre}_{ch}")))
-            nuis.append([vel[i], dp, z * dp, pa, pb])
+            nuis.append([cv, _Col(partial(_derivative, p, rate)), _Col(partial(_times_rate, z, p, rate)), cpa, cpb])
     return names, ys, nuis
 
 
@@ -342,15 +381,17 @@ def estimate_offsets(log: SweepLog, states: StateEstimate) -> AcquisitionOffsets
     """
     rate = log.rate_hz
     zname = "z_left" if log.dof == 2 else "z"
-    kin, vel = _kinematics(log, states)
-    f_lo, f_hi = _band(kin[0], rate)
-    fc = min(max(3.0 * f_hi, 5.0), 0.4 * rate)
-    if log.n_samples < 20 * rate / fc or not log.has(zname):
+    if not log.has(zname):
         return AcquisitionOffsets(log=log.name)
+    f_lo, f_hi = _band(np.asarray(states[zname].value, dtype=np.float64), rate)  # type: ignore[union-attr]
+    fc = min(max(3.0 * f_hi, 5.0), 0.4 * rate)
+    if log.n_samples < 20 * rate / fc:
+        return AcquisitionOffsets(log=log.name)
+    kin, zs, vel = _kinematics(log, states, [_Filter(rate, fc), _Filter(rate, min(2.0 * fc, 0.4 * rate))])
     groups: list[GroupOffset] = []
-    tanh = [np.tanh(v / _V_S[1]) for v in vel]
-    shapes = [np.tanh(v / vs) for v in vel for vs in _V_S[::2]] + \
-        [np.tanh(v / _V_S[0]) * np.exp(-(v / vst) ** 2) for v in vel for vst in _V_ST]
+    tanh = [_Col(partial(_friction_shape, v, _V_S[1], None)) for v in vel]
+    shapes = [_Col(partial(_friction_shape, v, vs, None)) for v in vel for vs in _V_S[::2]] + \
+        [_Col(partial(_friction_shape, v, _V_S[0], vst)) for v in vel for vst in _V_ST]
     found = _pressure_targets(log)
     p_shift = 0.0
     if found is not None:
@@ -364,7 +405,7 @@ def estimate_offsets(log: SweepLog, states: StateEstimate) -> AcquisitionOffsets
         groups.append(g)
         if g.applied and group == "pressure":
             p_shift = g.offset_s
-    flows = _flow_targets(_shifted_pressures(log, p_shift), kin, vel)
+    flows = _flow_targets(_shifted_pressures(log, p_shift), zs, vel)
     if flows is not None:
         names, ys, nuis = flows
         d, s = _offset_with_band(ys, nuis, rate, fc)
@@ -380,7 +421,7 @@ def _shifted_pressures(log: SweepLog, shift_s: float) -> SweepLog:
         group="pressure", channels=tuple(chans), offset_s=shift_s, std_s=0.0, applied=True, band_hz=(0.0, 0.0)),)))
 
 
-def _offset_with_band(ys: Sequence[FloatArray], nuis: Sequence[Sequence[FloatArray]], rate: float, fc: float
+def _offset_with_band(ys: Sequence[FloatArray], nuis: Sequence[Sequence[_Col]], rate: float, fc: float
                       ) -> tuple[float, float]:
     """The offset on the band to ``fc`` and its std, widened by its shift on twice the band."""
     d, s = _group_offset(ys, nuis, _Filter(rate, fc), rate)
