@@ -149,6 +149,7 @@ def cmd_trend(args: argparse.Namespace) -> int:
     kw = _baseline_options(args)
     with _open(args.db) as h:
         t = trend(h, args.rig, **kw)
+        logs = h.logs(args.rig) if html_out is not None else None
     text = sys.stderr if to_stdout else sys.stdout
     print(_escaped(t).summary(), file=text)
     body = json.dumps(t.to_json(), indent=1, allow_nan=False) + "\n" if to_stdout or json_out else ""
@@ -158,7 +159,7 @@ def cmd_trend(args: argparse.Namespace) -> int:
         write_text_atomic(json_out, body)
         print("wrote " + printable(json_out), file=text)
     if html_out is not None:
-        render_trend_html(t, html_out)
+        render_trend_html(t, html_out, logs=logs)
         print("wrote " + printable(html_out), file=text)
     if to_stdout:
         sys.stdout.write(body)
@@ -167,7 +168,9 @@ def cmd_trend(args: argparse.Namespace) -> int:
 
 
 def cmd_fleet(args: argparse.Namespace) -> int:
-    from rigid.history.html import render_fleet_html
+    import os
+
+    from rigid.history.html import render_fleet_html, rig_status, verdict_status
     from rigid.history.trend import fleet_trends
 
     out = _check_out(_not_stdout(args.html, "--html"), "--html")
@@ -175,17 +178,23 @@ def cmd_fleet(args: argparse.Namespace) -> int:
     kw = _baseline_options(args)
     with _open(args.db) as h:
         trends = fleet_trends(h, **kw)  # a rig with a bad [limits] entry is "look at", the others go on
-        latest = {r: df[df["status"] == "ok"] for r, df in ((r, h.logs(r)) for r in h.rigs())}
+        latest = {t.rig: h.logs(t.rig) for t in trends}
         url = h.url
     render_fleet_html(trends, out, latest=latest, db=url)
+    shown = {t.rig: rig_status(t, latest[t.rig]) for t in trends}
     for t in trends:
+        ok = latest[t.rig][latest[t.rig]["status"] == "ok"]
+        last = ok.iloc[-1] if len(ok) else None
+        verdict = "" if last is None or verdict_status(str(last["verdict"] or "")) is None else (
+            f"; latest report: {verdict_status(str(last['verdict']))} ({os.path.basename(str(last['path']))})")
         if t.problem:
             _say(t.rig, ": look at: ", t.problem)
         else:
-            _say(t.rig, ": ", t.status, f" - {t.flagged()[0].message}" if t.flagged()
-                 else f" - {t.reason}" if t.reason else "")
+            _say(t.rig, ": ", shown[t.rig], f" - {t.flagged()[0].message}" if t.flagged()
+                 else f" - {t.reason}" if t.reason else "",
+                 f" (trend: {t.status}{verdict})" if shown[t.rig] != t.status else "")
     _say("wrote ", out)
-    return 4 if any(t.status != "healthy" for t in trends) else 0
+    return 4 if any(v != "healthy" for v in shown.values()) else 0
 
 
 def add_commands(sub: Any, usage_error: type[Exception] | None = None) -> None:
@@ -223,7 +232,8 @@ def add_commands(sub: Any, usage_error: type[Exception] | None = None) -> None:
 
     p = sub.add_parser("fleet", help="one page with every rig: status, what changed, trends")
     p.add_argument("--db", required=True, metavar="URL", help="history database (rigid batch --db)")
-    p.add_argument("--html", required=True, metavar="OUT.html", help="write the fleet page here")
+    p.add_argument("--html", required=True, metavar="OUT.html", help="write the fleet page here (and each rig's "
+                   "trend page in the folder OUT_trends beside it, linked both ways)")
     _add_baseline_options(p)
     p.set_defaults(func=cmd_fleet)
 

@@ -41,7 +41,7 @@ import numpy.typing as npt
 
 from rigid.exceptions import RigidError
 
-__all__ = ["trend", "RigTrend", "SeriesTrend", "fleet_status", "fleet_trends", "parse_limit", "check_limits",
+__all__ = ["trend", "RigTrend", "SeriesTrend", "growth_curve", "fleet_status", "fleet_trends", "parse_limit", "check_limits",
            "LimitsError", "rig_file_of", "cusum", "STATUS_RANK",
            "CUSUM_K", "CUSUM_H", "GROWTH_Z", "ACT_WITHIN_DAYS", "DEFAULT_BASELINE_LOGS"]
 
@@ -442,6 +442,9 @@ def _growth(d: _Data, base: Mapping[str, Any]) -> dict[str, Any] | None:
             "z": b / sb if sb > 0 else math.inf, "significant": bool(sb > 0 and abs(b) / sb > GROWTH_Z),
             "ratio_now": math.exp(coef[0] + b * days[-1]) / level if level > 0 else math.nan,
             "span_change": _per_month(b * days[-1] / DAYS_PER_MONTH), "chi2": chi2,
+            # the fitted line itself, for a page to draw (growth_curve): log(value) = a + b days since t0
+            "t0": d.times[0], "log_intercept": float(coef[0]), "log_slope_per_day": b,
+            "log_cov": [[float(cov[0, 0]), float(cov[0, 1])], [float(cov[1, 0]), float(cov[1, 1])]],
             "_coef": coef, "_cov": cov}
 
 
@@ -626,10 +629,40 @@ def series_trend(name: str, df: Any, *, baseline_logs: int | None = DEFAULT_BASE
     r = _analyse(d, nb, wanted, complete, spec, relevance_of(name), f"rig {rig!r}")
     status, message = _status_and_message(label, d, r)
     g = None if r["growth"] is None else {k: v for k, v in r["growth"].items() if not k.startswith("_")}
+    if g is not None:
+        g["finding"] = r["kind"] == "growth"   # the growth is what the status rests on (a page draws its line)
     why = "" if complete else (f"the baseline is not complete yet: {d.x.size} of the {wanted} logs it needs "
                                "(--baseline-logs sets how many)")
     return SeriesTrend(**common, baseline=r["baseline"], change=r["change"], growth=g, limit=r["limit"],
                        forecast=r["forecast"], status=status, message=message, reason=why)
+
+
+def growth_curve(s: SeriesTrend, until: str | None = None, n: int = 80) -> dict[str, list] | None:
+    """The fitted growth line of ``s`` and its 95 % confidence band, from the first log to
+    ``until`` (an ISO date or time; default the last log), as ``{"times": [datetime], "value",
+    "lo", "hi": [float, SI]}``; None when ``s`` has no growth fit.
+
+    The line is the one the trend fitted (``growth["log_intercept"]``, ``["log_slope_per_day"]``
+    and their covariance ``["log_cov"]``, Birge-scaled): nothing is fitted again here.  The band
+    is ``exp(a + b d +- 1.96 sqrt(var(a + b d)))``, the band whose crossing of a limit is the
+    forecast interval (without a relative limit's baseline uncertainty).
+    """
+    g = s.growth
+    if not g or "log_intercept" not in g:
+        return None
+    t0 = _dt.datetime.fromisoformat(str(g["t0"]))
+    end = _dt.datetime.fromisoformat(until) if until else _dt.datetime.fromisoformat(s.times[-1])
+    if end.tzinfo is None:
+        end = end.replace(tzinfo=_dt.timezone.utc)
+    span = max((end - t0).total_seconds() / 86400.0, 0.0)
+    days = np.linspace(0.0, span, n)
+    a, b = float(g["log_intercept"]), float(g["log_slope_per_day"])
+    cov = np.asarray(g["log_cov"], dtype=float)
+    mid = a + b * days
+    sd = np.sqrt(np.maximum(cov[0, 0] + 2 * days * cov[0, 1] + days**2 * cov[1, 1], 0.0))
+    with np.errstate(over="ignore"):
+        return {"times": [t0 + _dt.timedelta(days=float(x)) for x in days], "value": np.exp(mid).tolist(),
+                "lo": np.exp(mid - Z95 * sd).tolist(), "hi": np.exp(mid + Z95 * sd).tolist()}
 
 
 def _n_baseline(d: _Data, n: int | None, until: str | None) -> tuple[int, int, bool]:

@@ -10,6 +10,7 @@ baseline), health, bands, fit, warnings, provenance.
 from __future__ import annotations
 
 import html as _html
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -33,18 +34,37 @@ CONTENT_SECURITY_POLICY = "default-src 'none'; img-src data:; style-src 'unsafe-
 CSP_META = f'<meta http-equiv="Content-Security-Policy" content="{CONTENT_SECURITY_POLICY}">'
 
 _CSS = """
-body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,Arial,sans-serif;max-width:1180px;margin:0 auto;
+body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,Arial,sans-serif;max-width:1320px;margin:0 auto;
 padding:1em 1.5em;color:#222;line-height:1.45;font-size:16px}
 h1{font-size:1.6em;margin-bottom:.2em}h2{font-size:1.25em;margin-top:1.6em;border-bottom:1px solid #ddd}
-.meta{color:#666;font-size:.9em}.verdict{padding:.8em 1.1em;border-radius:6px;margin:1em 0;border-left:8px solid}
+.meta{color:#666;font-size:.9em;overflow-wrap:anywhere}.verdict{padding:.8em 1.1em;border-radius:6px;margin:1em 0;
+border-left:8px solid}
 .healthy{background:#eef8ee;border-color:#2ca02c}.warning{background:#fff6e6;border-color:#ff9f1c}
 .danger,.data_problem{background:#fdecec;border-color:#d62728}.headline{font-size:1.2em;font-weight:600}
 .window{font-size:1.15em;font-weight:600;margin-top:.6em}.reason{color:#555;font-size:.92em}
-table{border-collapse:collapse;margin:.6em 0;font-size:.93em}th,td{border:1px solid #ccc;padding:.25em .6em;
-text-align:left;vertical-align:top}th{background:#f3f3f3}td.num{text-align:right;font-variant-numeric:tabular-nums}
-tr.sig td{background:#fff0d9}figure{margin:1em 0}figure img,svg.figure{width:100%;height:auto;border:1px solid #eee}
+nav#contents{font-size:.92em;border:1px solid #ddd;border-radius:6px;padding:.3em 1em;margin:.8em 0}
+nav#contents h2{font-size:1em;margin:.3em 0;border:0}nav#contents ol{margin:.2em 0;padding-left:1.4em}
+nav#contents ol ol{display:flex;flex-wrap:wrap;gap:.1em 1.4em;list-style:none;padding-left:.4em}
+table{border-collapse:collapse;margin:.6em 0;font-size:.93em;max-width:100%}th,td{border:1px solid #ccc;
+padding:.25em .6em;text-align:left;vertical-align:top;overflow-wrap:break-word}th{background:#f3f3f3}
+td.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
+td code{font-size:.82em;color:#555;word-break:break-all}#parameters td:first-child{min-width:10em}#parameters td.num{white-space:normal}#parameters td:nth-child(3){white-space:nowrap}.nw{white-space:nowrap}tr.sig td{background:#fff0d9}figure{margin:.6em 0}
+figure img,svg.figure{width:100%;height:auto;border:1px solid #eee;box-sizing:border-box}
 figcaption{color:#555;font-size:.92em}.sev-warning{color:#b36b00;font-weight:600}.sev-danger{color:#b00;font-weight:600}
 .skipped{color:#777;font-style:italic}
+details.fig{border:1px solid #ddd;border-radius:6px;margin:.5em 0;padding:.1em .9em}
+details.fig>summary{cursor:pointer;font-weight:600;padding:.35em 0}details.fig[open]>summary{border-bottom:1px solid #eee}
+h3.log-heading{font-size:1.1em;margin:1em 0 .3em}
+@media print{
+@page{size:A4;margin:12mm 10mm}
+body{max-width:none;margin:0;padding:0;font-size:10pt}
+details.fig{border:0;padding:0}details.fig>summary{list-style:none;font-size:1.1em}
+details.fig>summary::-webkit-details-marker{display:none}
+details::details-content{content-visibility:visible;display:block}
+figure,tr,.verdict{break-inside:avoid}h2,summary{break-after:avoid}
+table{font-size:8.5pt}th,td{padding:.15em .35em}#parameters table{font-size:7.5pt}#parameters td:first-child{min-width:0}
+.verdict,tr.sig td,th{-webkit-print-color-adjust:exact;print-color-adjust:exact}
+}
 """
 
 
@@ -68,13 +88,21 @@ def _num_std(v: Any, s: Any) -> str:
     return format(v, f".{min(max(sig, 2), 10)}g")
 
 
+class _Cell(str):
+    """A table cell that is HTML already (its parts escaped by whoever made it)."""
+
+
+def _cell(c: Any) -> str:
+    return str(c) if isinstance(c, _Cell) else _e(c)
+
+
 def _table(head: Sequence[str], rows: Sequence[Sequence[Any]], *, num_cols: Sequence[int] = (),
            row_class: Sequence[str] | None = None) -> str:
     out = ["<table><thead><tr>" + "".join(f"<th>{_e(h)}</th>" for h in head) + "</tr></thead><tbody>"]
     for i, r in enumerate(rows):
         cls = f' class="{row_class[i]}"' if row_class and row_class[i] else ""
-        out.append(f"<tr{cls}>" + "".join(f'<td class="num">{_e(c)}</td>' if j in num_cols else f"<td>{_e(c)}</td>"
-                                          for j, c in enumerate(r)) + "</tr>")
+        out.append(f"<tr{cls}>" + "".join(f'<td class="num">{_cell(c)}</td>' if j in num_cols else
+                                          f"<td>{_cell(c)}</td>" for j, c in enumerate(r)) + "</tr>")
     return "\n".join(out) + "</tbody></table>"
 
 
@@ -127,28 +155,58 @@ def eng_value(v: Any, s: Any, unit: str) -> str:
     return txt
 
 
+def rel_std_text(v: Any, s: Any) -> str:
+    """The standard error relative to the value: two significant digits ("0.25 %", "1.2 %",
+    "12 %"), "< 0.1 %" below a thousandth (never "0.0 %"), "0 %" for a fixed value, "—" when
+    there is no value or no standard error."""
+    import math
+
+    if v is None or s is None or v == 0 or not (math.isfinite(v) and math.isfinite(s)):
+        return "—"
+    if s == 0:
+        return "0 %"
+    pct = 100.0 * abs(s) / abs(v)
+    if pct < 0.1:
+        return "< 0.1 %"
+    return f"{pct:.0f} %" if pct >= 10 else f"{pct:.2g} %"
+
+
+def _tied(text: str) -> "_Cell":
+    """``text`` escaped, a value never split from its ``±`` and its error (the cell wraps before
+    the unit when the page is narrow)."""
+    return _Cell(_e(text).replace(" ± ", "&nbsp;±&nbsp;"))
+
+
 def _parameters_html(report: Mapping[str, Any]) -> str:
+    """Seven columns at most (the value with its error and unit in one cell, the change with its
+    z and significance in one), so that the table fits a laptop screen and an A4 page."""
     params = report.get("parameters") or {}
     h = report.get("health") or {}
     ch = h.get("changes") or {}
-    head = ["parameter", "value", "std", "rel. std", "unit", "engineering units", "note"]
+    head = ["parameter", "value ± std (SI)", "rel. std", "engineering units"]
     if h:
-        head += ["baseline", "change", "z", "significant"]
+        head += ["baseline", "change (z)"]
+    head.append("note")
     rows, cls = [], []
     for n, p in params.items():
         v, s = p.get("value"), p.get("std")
-        rel = f"{100 * s / abs(v):.1f} %" if v and s is not None else "—"
-        r = [f"{label_of(n)} ({n})", _num_std(v, s), "—" if s is None else std_text(s), rel, p.get("unit", ""),
-             eng_value(v, s, p.get("unit", "")), p.get("reason", "")]
+        unit = p.get("unit", "")
+        val = "—" if v is None else _num_std(v, s) + ("" if s is None else f" ± {std_text(s)}") + (f" {unit}" if unit
+                                                                                               else "")
+        r: list[Any] = [_Cell(f"{_e(label_of(n))}<br><code>{_e(n)}</code>"), _tied(val), rel_std_text(v, s),
+                        _tied(eng_value(v, s, unit))]
         c = ch.get(n)
         if h:
-            r += ["—", "—", "—", ""] if c is None else [
-                _num(c["from"]), "—" if c["ratio"] is None else f"{100 * (c['ratio'] - 1):+.1f} %",
-                _num(c.get("z"), ".1f"), "yes" if c.get("significant") else "no"]
+            r += ["—", "—"] if c is None else [
+                _num_std(c["from"], s),
+                _Cell(("—" if c["ratio"] is None else f'<span class="nw">{100 * (c["ratio"] - 1):+.1f} %</span>')
+                      + ("" if c.get("z") is None else f' <span class="nw">(z {_num(c.get("z"), ".1f")})</span>')
+                      + (", significant" if c.get("significant") else ""))]
+        r.append(p.get("reason", ""))
         rows.append(r)
         cls.append("sig" if c is not None and c.get("significant") else "")
-    body = _table(head, rows, num_cols=(1, 2, 3, 7, 8, 9), row_class=cls) if rows else "<p>No parameter.</p>"
-    return f'<section id="parameters"><h2>Parameters (SI, ± one standard error)</h2>{body}</section>'
+    body = _table(head, rows, num_cols=(1, 2, 4, 5) if h else (1, 2), row_class=cls) if rows else "<p>No parameter.</p>"
+    return f'<section id="parameters"><h2>Parameters (± one standard error)</h2>{body}</section>'
 
 
 def _health_html(report: Mapping[str, Any]) -> str:
@@ -188,16 +246,17 @@ def _fit_html(report: Mapping[str, Any]) -> str:
 
 
 def _figure_section(fid: str, title: str, alt: str, draw: Any) -> str:
-    """A figure's section: the chart as inline SVG (``id`` the figure id, accessible name ``alt``)
-    and its caption, or the sentence saying why the log cannot support it."""
+    """A figure's collapsible section (``<details>``, closed on screen, open in print): the chart
+    as inline SVG (``id`` the figure id, accessible name ``alt``) and its caption, or the
+    sentence saying why the log cannot support it."""
     try:
         chart, caption = draw()
     except (_figures.FigureSkipped, RigidError) as exc:
-        return f'<section id="{fid}-section"><h2>{_e(title)}</h2><p class="skipped">Not shown: {_e(exc)}.</p></section>'
+        return f'<p class="skipped" id="{fid}-section"><b>{_e(title)}</b> — Not shown: {_e(exc)}.</p>'
     from rigid.report._plot import svg
 
-    return (f'<section id="{fid}-section"><h2>{_e(title)}</h2><figure>{svg(chart, fid, alt)}'
-            f'<figcaption>{_e(caption)}</figcaption></figure></section>')
+    return (f'<details class="fig" id="{fid}-section"><summary>{_e(title)}</summary><figure>{svg(chart, fid, alt)}'
+            f'<figcaption>{_e(caption)}</figcaption></figure></details>')
 
 
 def _figures_html(log: "SweepLog", diagnosis: "Diagnosis | None", report: Mapping[str, Any], *,
@@ -280,7 +339,7 @@ def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, st
     for i in pick:
         d = diagnoses[i] if i < len(diagnoses) else None
         if several:
-            out.append(f'<h2 class="log-heading" id="figures-{i + 1}">Figures — {_e(names[i])}</h2>')
+            out.append(f'<h3 class="log-heading" id="figures-{i + 1}">Figures — {_e(names[i])}</h3>')
         sfx = "" if i == pick[0] else f"-{i + 1}"
         out.append(_figures_html(logs[i], d, report, suffix=sfx, label=names[i] if several else "", states=own[i],
                                  frf=None if frfs is None else frfs[i]))
@@ -344,6 +403,25 @@ def _thresholds_html(report: Mapping[str, Any]) -> str:
             + _table(["threshold", "value", "from"], rows, num_cols=(1,)) + "</section>")
 
 
+#: a heading of the page: a section's ``<h2>``, a log's figure heading, a figure's ``<summary>``
+_HEADING = re.compile(r'<section id="([^"]+)"[^>]*><h2>([^<]*)</h2>|<details class="fig" id="([^"]+)"><summary>([^<]*)'
+                      r'</summary>|<h3 class="log-heading" id="([^"]+)">([^<]*)</h3>')
+
+
+def _contents(body: Sequence[str]) -> str:
+    """The table of contents: a link to each section of ``body`` (the page's own markup, so the
+    titles are escaped already), the figures nested under "Figures"."""
+    top: list[str] = []
+    figs: list[str] = []
+    for part in body:
+        for m in _HEADING.finditer(part):
+            k = next(i for i in (1, 3, 5) if m.group(i) is not None)
+            (top if k == 1 else figs).append(f'<li><a href="#{m.group(k)}">{m.group(k + 1)}</a></li>')
+    top = [t.replace("</a></li>", f"</a><ol>{''.join(figs)}</ol></li>") if figs and 'href="#figures"' in t else t
+           for t in top]
+    return f'<nav id="contents"><h2>Contents</h2><ol><li><a href="#verdict">Verdict</a></li>{"".join(top)}</ol></nav>'
+
+
 def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]",
                   diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, title: str | None = None,
                   states: Sequence[Any] | None = None, figures_log: str | None = None,
@@ -361,18 +439,25 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
             + (f" · {n_logs} logs analysed jointly; figures for each log below" if n_logs > 1 else "")
             + (f" · generated {_e(report['generated'])}" if report.get("generated") else ""))
     warn = "".join(f"<li>{_e(w)}</li>" for w in report.get("warnings") or [])
+    warnings = f'<section id="warnings"><h2>Warnings</h2>{f"<ul>{warn}</ul>" if warn else "<p>None.</p>"}</section>'
+    if report.get("status") == "data_problem":
+        body = [_verdict_html(report), _problems_html(report), warnings, _rig_html(report), _thresholds_html(report)]
+    else:
+        figures = _all_figures_html(report, logs, diagnoses, list(states or []), figures_log, comparisons,
+                                    None if pieces is None else list(pieces), None if frfs is None else list(frfs))
+        body = [_verdict_html(report), _modes_html(report), _parameters_html(report), _health_html(report),
+                _bands_html(report), _fit_html(report), warnings,
+                '<section id="figures"><h2>Figures</h2><p class="meta">Open a figure by its title; a printout '
+                f"shows them all.</p>{figures}</section>",
+                _rig_html(report), _thresholds_html(report)]
+    body = [b for b in body if b]
     parts = [
         "<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">', CSP_META,
         '<meta name="viewport" content="width=device-width, initial-scale=1">',
         f"<title>{_e(title)}</title><style>{_CSS}</style></head><body>",
         f"<h1>{_e(title)}</h1><p class=\"meta\">{meta}</p>",
-        *((_verdict_html(report), _problems_html(report)) if report.get("status") == "data_problem" else
-          (_verdict_html(report), _modes_html(report),
-           _all_figures_html(report, logs, diagnoses, list(states or []), figures_log, comparisons,
-                             None if pieces is None else list(pieces), None if frfs is None else list(frfs)),
-           _parameters_html(report), _health_html(report), _bands_html(report), _fit_html(report))),
-        _rig_html(report), _thresholds_html(report),
-        f'<section id="warnings"><h2>Warnings</h2>{f"<ul>{warn}</ul>" if warn else "<p>None.</p>"}</section>',
+        _contents(body),
+        *body,
         f'<footer class="meta"><p>{_e(report.get("schema"))} · {_e((report.get("generator") or {}).get("name", "rigid"))} '
         f'{_e((report.get("generator") or {}).get("version", ""))} · how to read this report: docs/report.md</p></footer>',
         "</body></html>",

@@ -43,7 +43,7 @@ def recorded(monkeypatch, two_logs_one_cut):
 
 
 def _sections(page: str) -> dict[str, str]:
-    return dict(re.findall(r'<section id="(fig-residual-acf[^"]*)-section">(.*?)</section>', page, flags=re.S))
+    return dict(re.findall(r'<details class="fig" id="(fig-residual-acf[^"]*)-section">(.*?)</details>', page, flags=re.S))
 
 
 def test_each_residual_figure_shows_its_own_pieces_state(two_logs_one_cut, recorded):
