@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rigid.report._plot import new_figure, style
+from rigid.report._plot import new_figure, plot_reduced, style
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.identify.response import Comparison
@@ -50,10 +50,10 @@ def fig_compare(c: Comparison, *, n_show: int = 3) -> tuple[Any, str]:
     for i, ch in enumerate(c.channels):
         scale, unit = (MM, "mm") if ch.startswith("z") else (BAR, "bar")
         for j, s in enumerate(pick):
-            ax[i].plot(x[j], c.measured[s, :, i] * scale, color="#444444", lw=1.4,
-                       label="measured" if j == 0 else None)
-            ax[i].plot(x[j], c.model[s, :, i] * scale, color="#d62728", lw=1.2, ls="--",
-                       label=f"model (fit {c.fit_pct[ch]:.1f} %)" if j == 0 else None)
+            plot_reduced(ax[i], x[j], c.measured[s, :, i] * scale, color="#444444", lw=1.4,
+                         label="measured" if j == 0 else None)
+            plot_reduced(ax[i], x[j], c.model[s, :, i] * scale, color="#d62728", lw=1.2, ls="--",
+                         label=f"model (fit {c.fit_pct[ch]:.1f} %)" if j == 0 else None)
         for cut in cuts:
             ax[i].axvline(cut, color="#999999", lw=1.0, ls=":")
         style(ax[i], ylabel=f"{ch} [{unit}]", legend=True,

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from rigid.identify.response import SweptFRF, heave_and_command, sides_of, swept_coordinate, swept_frf
-from rigid.report._plot import CYCLE, log_axis, new_figure, plain, style
+from rigid.report._plot import CYCLE, log_axis, new_figure, plain, plot_reduced, style
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -139,12 +139,12 @@ def fig_time(log: "SweepLog", d: "Diagnosis | None", modes: Modes) -> tuple["Fig
     spans = _flag_spans_time(d)
     for s, z, pa, pb in sides:
         tb, _, lo, hi = demodulated(t, log.channel(z) * MM, log.rate_hz)
-        ax[0].plot(tb, hi, color=SIDE_COLOR[s], lw=1.4, label=f"{z} (envelope)")
-        ax[0].plot(tb, lo, color=SIDE_COLOR[s], lw=1.4)
+        plot_reduced(ax[0], tb, hi, color=SIDE_COLOR[s], lw=1.4, label=f"{z} (envelope)")
+        plot_reduced(ax[0], tb, lo, color=SIDE_COLOR[s], lw=1.4)
         if has_p:
             tb, _, lo, hi = demodulated(t, (log.channel(pb) - log.channel(pa)) * BAR, log.rate_hz)
-            ax[1].plot(tb, hi, color=SIDE_COLOR[s], lw=1.4, label=f"{pb} − {pa} (envelope)")
-            ax[1].plot(tb, lo, color=SIDE_COLOR[s], lw=1.4)
+            plot_reduced(ax[1], tb, hi, color=SIDE_COLOR[s], lw=1.4, label=f"{pb} − {pa} (envelope)")
+            plot_reduced(ax[1], tb, lo, color=SIDE_COLOR[s], lw=1.4)
     style(ax[0], ylabel="displacement [mm]", legend=True,
           title="Time history (shaded: flagged bands — orange warning, red danger, green info)")
     if has_p:

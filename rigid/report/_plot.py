@@ -7,7 +7,8 @@ Every figure (the per-log report, the what-if page, the trend and fleet pages) i
 (``svg.hashsalt`` the figure's id, no date, the group counters dropped), so the same input gives
 the same bytes.  A line with more points than its axes is wide in pixels is first reduced to
 the minimum and the maximum per pixel column (:func:`reduce_minmax`): a long log's figure stays
-small and keeps its envelope.
+small and keeps its envelope.  The figures plot their long lines with :func:`plot_reduced`, which
+reduces them the same way (on a grid finer than the pixels) before matplotlib sees them.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 
-__all__ = ["new_figure", "style", "log_axis", "reduce_minmax", "svg", "text", "plain", "CYCLE", "DPI"]
+__all__ = ["new_figure", "style", "log_axis", "reduce_minmax", "plot_reduced", "svg", "text", "plain", "CYCLE", "DPI"]
 
 #: colours of series without a meaning of their own (matplotlib's default cycle)
 CYCLE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
@@ -127,6 +128,30 @@ def reduce_minmax(px: np.ndarray, y: np.ndarray) -> np.ndarray:
     keep = np.unique(np.r_[order[first], order[last]])
     out: np.ndarray = keep[ok[keep] | np.r_[True, ok[:-1]][keep]]    # one NaN per gap
     return out
+
+
+#: columns per pixel of the reduction before plotting: finer than the pixels, since the axes' final
+#: limits (margins, other artists) are not known yet; :func:`svg` reduces to the pixels after
+FINE = 8
+
+
+def plot_reduced(ax: Axes, x: Any, y: Any, *args: Any, **kw: Any) -> list[Any]:
+    """``ax.plot(x, y, ...)`` of a line reduced first (:func:`reduce_minmax`) to :data:`FINE`
+    columns per pixel of the axes' width over the span of ``x`` (in the axes' x scale, linear
+    or logarithmic): a long log's line is never handed to matplotlib whole.  A line no longer
+    than twice the axes' width is plotted as it is, as :func:`svg` would leave it."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    width = ax.bbox.width
+    if x.ndim == 1 and x.shape == y.shape and x.size > 2 * width + 2:
+        u = np.log10(np.where(x > 0, x, np.nan)) if ax.get_xscale() == "log" else x
+        fin = np.isfinite(u)
+        if fin.any():
+            lo, hi = float(np.min(u[fin])), float(np.max(u[fin]))
+            px = (u - lo) / (hi - lo or 1.0) * width * FINE
+            keep = reduce_minmax(px, y)
+            x, y = x[keep], y[keep]
+    lines: list[Any] = ax.plot(x, y, *args, **kw)
+    return lines
 
 
 def _decimate(fig: Figure) -> None:

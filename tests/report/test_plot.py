@@ -265,3 +265,50 @@ def test_replay_segments_side_by_side_on_a_broken_time_axis():
     for _, lb in ticks:
         assert f">{lb}</text>" in out
     assert ">10</text>" not in out and ">20</text>" not in out  # no automatic ticks across the cuts
+
+
+def _raster(xy: np.ndarray, xlim: tuple, ylim: tuple) -> np.ndarray:
+    """The line ``xy`` drawn 1 px wide, unsmoothed, on an 1100 x 300 px canvas: which pixels it covers."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11, 3), dpi=100)
+    FigureCanvasAgg(fig)
+    a = fig.add_axes((0, 0, 1, 1))
+    a.set_axis_off()
+    a.plot(xy[:, 0], xy[:, 1], lw=1, color="k", antialiased=False)
+    a.set_xlim(xlim)
+    a.set_ylim(ylim)
+    fig.canvas.draw()
+    return np.asarray(fig.canvas.buffer_rgba())[:, :, 0] < 128
+
+
+def test_a_long_line_is_reduced_before_matplotlib_sees_it_and_looks_the_same():
+    """A 10-min 1 kHz channel: :func:`plot_reduced` hands matplotlib at most FINE points pairs per
+    pixel column, and the drawn line (after svg's own reduction) covers the same pixels as the
+    line of all 600 000 samples reduced at write time only."""
+    from rigid.report._plot import FINE, plot_reduced
+
+    rng = np.random.default_rng(1)
+    t = np.arange(600_000) / 1000.0
+    y = np.sin(2 * np.pi * np.cumsum(1 + 6 * t / 600) / 1000.0) * (1 + 0.1 * np.sin(t / 30))
+    y += 0.01 * rng.standard_normal(t.size)
+    drawn = []
+    for reduced in (False, True):
+        fig, (ax,) = new_figure(1, 3.0)
+        if reduced:
+            plot_reduced(ax, t, y, lw=1)
+        else:
+            ax.plot(t, y, lw=1)
+        (line,) = ax.get_lines()
+        handed = len(line.get_xdata())
+        svg(fig, "f", "f")
+        drawn.append((handed, line.get_xydata(), ax.get_xlim(), ax.get_ylim()))
+    (n_old, old, xlim, ylim), (n_new, new, xlim2, ylim2) = drawn
+    width = fig.axes[0].bbox.width
+    assert n_old == 600_000 and n_new <= 2 * FINE * width + 2     # 15 601 points, not 600 000
+    assert (xlim, ylim) == (xlim2, ylim2)                          # the same axes
+    assert abs(len(new) - len(old)) <= 0.01 * len(old)             # the same number of points drawn
+    a, b = _raster(old, xlim, ylim), _raster(new, xlim, ylim)
+    assert a.sum() > 100_000 and (a != b).sum() <= 1e-4 * a.sum()  # pixel for pixel (1 px of 250 000 differs)
+    assert plot_reduced(new_figure(1, 3.0)[1][0], t[:500], y[:500])[0].get_xdata().size == 500  # short: as is
