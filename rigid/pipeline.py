@@ -79,7 +79,9 @@ class Analysis:
     comparisons : tuple of Comparison
         The refined model replayed on every piece, measured against model (``fit_by_log``).
     frfs : tuple of SweptFRF
-        One per log: the frequency response of its swept coordinate to its command.
+        One per log: the frequency response of its swept coordinate to its command (computed on
+        first use, by the HTML report's FRF figure: a JSON-only run never computes it; kept on
+        this analysis, and its time is the ``frf`` entry of ``timings``).
     loaded : tuple of SweepLog
         The logs as loaded (validated, before the sensor-fault repairs and cuts).
     pieces : tuple of Piece
@@ -98,10 +100,19 @@ class Analysis:
     timings: dict[str, float] = field(default_factory=dict)
     output_error: OutputErrorResult | None = None
     comparisons: tuple[Comparison, ...] = ()
-    frfs: tuple[SweptFRF, ...] = ()
     loaded: tuple[SweepLog, ...] = ()
     pieces: tuple[Piece, ...] = ()
     faults: tuple[DataFault, ...] = ()
+    #: what is computed on first use (this analysis's own, never shared between analyses)
+    _lazy: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def frfs(self) -> tuple[SweptFRF, ...]:
+        if "frfs" not in self._lazy:
+            with _stage(self.timings, "frf", trim=False):
+                self._lazy["frfs"] = tuple(swept_frf(lg) for lg in self.logs)
+        out: tuple[SweptFRF, ...] = self._lazy["frfs"]
+        return out
 
     def summary(self) -> str:
         return summary_text(self.report)
@@ -165,14 +176,12 @@ def analyze(logs: str | os.PathLike[str] | SweepLog | Sequence[str | os.PathLike
     # (identified standard errors come from the regression residuals): the HTML shows the
     # residual autocorrelation figure instead of a warning nobody can act on
     messages = _messages([w for w in caught[n_load:] if not issubclass(w.category, WhitenessWarning)])
-    with _stage(timings, "frf", trim=False):
-        frfs = tuple(swept_frf(lg) for lg in fixed)
     with _stage(timings, "report", trim=False):
         report = _report(loaded, found, ths, rig=rig, base=base, baseline=baseline, messages=messages,
                          generated=generated)
     return Analysis(logs=tuple(fixed), states=found.states, identification=found.identification,
                     diagnoses=found.diagnoses, report=report, timings=timings, output_error=found.output_error,
-                    comparisons=found.comparisons, frfs=frfs, loaded=tuple(loaded), pieces=tuple(pieces),
+                    comparisons=found.comparisons, loaded=tuple(loaded), pieces=tuple(pieces),
                     faults=found.faults)
 
 
