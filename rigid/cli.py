@@ -387,7 +387,7 @@ def _run_analysis(logs: list[Path], *, rig: str | None, json_out: Path | None, h
             say(f"writing {html_out}")
             render_html(res.report, list(res.logs), list(res.diagnoses), path=html_out, states=list(res.states),
                         figures_log=figures_log, comparisons=list(res.comparisons), pieces=list(res.pieces),
-                        frfs=list(res.frfs))
+                        frfs=list(res.frfs), model_frfs=list(res.model_frfs))
     written = [str(p) for p in (json_out, html_out) if p is not None] + _write_tables(res, out, say)
     text = sys.stderr if out.json_stdout else sys.stdout  # --json -: stdout carries the JSON only
     if out.json_stdout:

@@ -28,8 +28,8 @@ from rigid.identify.identify import Identification, identify
 from rigid.identify.output_error import OutputErrorResult
 from rigid.identify.params import with_spring_sides
 from rigid.identify.refine import refine_from_identification
-from rigid.identify.response import (Comparison, Piece, SweptFRF, command_frequency, compare_pieces, pieces_of,
-                                     segmentation_frequency, swept_frf)
+from rigid.identify.response import (Comparison, ModelFRF, Piece, SweptFRF, command_frequency, compare_pieces,
+                                     model_frf, pieces_of, segmentation_frequency, swept_frf)
 from rigid.identify.spectra import InstantaneousFrequency
 from rigid.io import RigDescription, SweepLog, load_sweep
 from rigid.io.faults import MIN_PIECE_S, DataFault, find_signal_faults, masked_spans, repair, sensor_problems, split
@@ -113,6 +113,35 @@ class Analysis:
                 self._lazy["frfs"] = tuple(swept_frf(lg) for lg in self.logs)
         out: tuple[SweptFRF, ...] = self._lazy["frfs"]
         return out
+
+    @property
+    def model_frfs(self) -> tuple[ModelFRF, ...]:
+        """One per log: MATLAB's ``bode(data, model)``, the measured response of the swept
+        coordinate to the net entrance flow against the identified model's, linearised about
+        mid-stroke (:func:`rigid.identify.response.model_frf`; computed on first use, kept on
+        this analysis; its time is the ``model_frf`` entry of ``timings``)."""
+        if "model_frfs" not in self._lazy:
+            with _stage(self.timings, "model_frf", trim=False):
+                osc, why = self._linear_model()
+                self._lazy["model_frfs"] = tuple(model_frf(lg, osc, why) for lg in self.logs)
+        out: tuple[ModelFRF, ...] = self._lazy["model_frfs"]
+        return out
+
+    def _linear_model(self) -> tuple[Any, str]:
+        """The model of the identified parameters (:func:`rigid.calibrate.model_from_identification`),
+        or None and why there is none."""
+        from rigid.calibrate import model_from_identification
+        from rigid.exceptions import RigidError
+
+        if self.identification is None or self.report.get("status") == "data_problem":
+            return None, "the analysis identified no model"
+        rig = self.logs[0].rig if self.logs else None
+        arms = ((float(rig.l_s_left_m), float(rig.l_s_right_m))
+                if rig is not None and rig.l_s_left_m is not None and rig.l_s_right_m is not None else (None, None))
+        try:
+            return model_from_identification(self.identification, spring_arms=arms)[0], ""
+        except (RigidError, ValueError) as exc:
+            return None, f"no model from these logs: {exc}"
 
     def summary(self) -> str:
         return summary_text(self.report)

@@ -34,7 +34,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from rigid.identify.output_error import OutputErrorResult
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["Piece", "SweptFRF", "swept_frf", "Comparison", "compare_log", "compare_pieces", "command_frequency",
+__all__ = ["Piece", "SweptFRF", "swept_frf", "ModelFRF", "model_frf", "flow_frf", "net_flow", "Comparison", "compare_log", "compare_pieces", "command_frequency",
            "sides_of", "heave_and_command", "swept_coordinate", "pieces_of",
            "segmentation_frequency", "by_log"]
 
@@ -170,6 +170,67 @@ def swept_frf(log: SweepLog) -> SweptFRF:
     except RigidError as exc:
         return SweptFRF(log=log.name, coordinate=coord, frf=None, reason=str(exc))
     return SweptFRF(log=log.name, coordinate=coord, frf=r)
+
+
+def net_flow(log: SweepLog, coordinate: str) -> FloatArray | None:
+    """The net entrance flow ``u = (Q_B - Q_A) / 2`` that drives the swept coordinate [m^3/s]:
+    the mean of the cylinders' for heave (or the single cylinder's), half the right-minus-left
+    difference for pitch; None without the flow channels."""
+    names = ([("q_left_a", "q_left_b"), ("q_right_a", "q_right_b")] if log.dof == 2 else [("q_a", "q_b")])
+    if not all(log.has(a) and log.has(b) for a, b in names):
+        return None
+    u = [0.5 * (log.channel(b) - log.channel(a)) for a, b in names]
+    if len(u) == 1:
+        return u[0]
+    return 0.5 * (u[1] - u[0]) if coordinate.startswith("pitch") else 0.5 * (u[0] + u[1])
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ModelFRF:
+    """MATLAB's ``bode(data, model)`` for one log: the measured response of the swept coordinate
+    to the net entrance flow (H1, with coherence: ``measured``) and the identified model's,
+    linearised about mid-stroke (:func:`rigid.model.modes.swept_flow_response`), at the same
+    frequencies (``model``, complex, m per m^3/s).  ``measured`` is None when the log cannot give
+    one, ``model`` None when the identification gives no model; ``reason`` then says why."""
+
+    log: str
+    coordinate: str
+    measured: FRF | None
+    model: npt.NDArray[np.complex128] | None = None
+    reason: str = ""
+
+
+def flow_frf(log: SweepLog) -> tuple[FRF | None, str, str]:
+    """``(H1, coordinate, reason)``: the swept coordinate (:func:`swept_coordinate`) against the
+    net entrance flow (:func:`net_flow`), 4-s Welch segments as :func:`swept_frf`."""
+    from rigid.identify.spectra import frf
+
+    zc = swept_coordinate(log)
+    if zc is None:
+        return None, "", "no command channel (z_ref): the swept coordinate is not known"
+    z, _, coord = zc
+    u = net_flow(log, coord)
+    if u is None:
+        return None, coord, "no entrance-flow channels (q_*_a, q_*_b): log the flows for the model's FRF"
+    try:
+        return frf(u, z, log.rate_hz, nperseg=int(min(log.n_samples // 4, round(4 * log.rate_hz)))), coord, ""
+    except RigidError as exc:
+        return None, coord, str(exc)
+
+
+def model_frf(log: SweepLog, osc: object | None, why_no_model: str = "") -> ModelFRF:
+    """:class:`ModelFRF` of ``log`` with the model ``osc`` (an oscillator of :mod:`rigid.model`
+    built from the identified parameters; None: ``why_no_model``)."""
+    from rigid.model.modes import swept_flow_response
+
+    measured, coord, reason = flow_frf(log)
+    if measured is None:
+        return ModelFRF(log=log.name, coordinate=coord, measured=None, reason=reason)
+    if osc is None:
+        return ModelFRF(log=log.name, coordinate=coord, measured=measured, reason=why_no_model)
+    model = swept_flow_response(osc, measured.freq_hz,  # type: ignore[arg-type]  # any oscillator of rigid.model
+                                "pitch" if coord.startswith("pitch") else "heave")
+    return ModelFRF(log=log.name, coordinate=coord, measured=measured, model=model)
 
 
 # ---------------------------------------------------------------------- measured vs model

@@ -32,6 +32,8 @@ __all__ = [
     "hydraulic_stiffness_matrix",
     "natural_frequencies_1dof",
     "linearize",
+    "frequency_response",
+    "swept_flow_response",
     "hydraulic_state_matrices",
 ]
 
@@ -255,3 +257,31 @@ def linearize(osc: Oscillator, *, kind: Literal["integrated", "mechanical"] = "i
     import control
 
     return control.ss(A, B, Cm, D)
+
+
+def frequency_response(osc: Oscillator, freq_hz: npt.ArrayLike, *,
+                       kind: Literal["integrated", "mechanical"] = "integrated") -> npt.NDArray[np.complex128]:
+    """``H(f) = C (j 2 pi f I - A)^-1 B + D`` of :func:`linearize` (the same states, inputs and
+    outputs), shape ``(n_freq, n_outputs, n_inputs)``: what MATLAB's ``freqresp`` gives."""
+    A, B, C, D = linearize(osc, kind=kind, as_arrays=True)
+    f = np.atleast_1d(np.asarray(freq_hz, dtype=float))
+    eye = np.eye(A.shape[0])
+    X = np.linalg.solve((1j * TWO_PI * f)[:, None, None] * eye[None] - A[None], np.broadcast_to(B, (f.size, *B.shape)))
+    out: npt.NDArray[np.complex128] = (C[None] @ X + D[None]).astype(np.complex128)
+    return out
+
+
+def swept_flow_response(osc: Oscillator, freq_hz: npt.ArrayLike, coordinate: Literal["heave", "pitch"] = "heave"
+                        ) -> npt.NDArray[np.complex128]:
+    """The swept coordinate per net entrance flow of the linearised model [m per m^3/s], shape
+    ``(n_freq,)``: heave (the mean piston displacement) when each cylinder takes the net flow
+    ``u`` (``Q_B = u``, ``Q_A = -u``), pitch (half the right-minus-left piston displacement)
+    when the left takes ``-u`` and the right ``+u``.  The measured counterpart is
+    :func:`rigid.identify.response.flow_frf`."""
+    H = frequency_response(osc, freq_hz, kind="integrated")
+    nc = H.shape[2] // 2
+    side = np.array([1.0] if nc == 1 else ([1.0, 1.0] if coordinate == "heave" else [-1.0, 1.0]))
+    u = np.ravel(np.column_stack([-side, side]))          # (Q_A1, Q_B1, Q_A2, Q_B2)
+    y = (side / (nc if coordinate == "heave" or nc == 1 else 2.0))  # heave: the mean; pitch: (z_R - z_L) / 2
+    out: npt.NDArray[np.complex128] = np.einsum("o,foi,i->f", y, H[:, :nc, :], u)
+    return out

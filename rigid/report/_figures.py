@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rigid.identify.response import SweptFRF, heave_and_command, sides_of, swept_coordinate, swept_frf
+from rigid.identify.response import ModelFRF, SweptFRF, heave_and_command, sides_of, swept_coordinate, swept_frf
 from rigid.report._plot import CYCLE, log_axis, new_figure, plain, plot_reduced, style
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -25,7 +25,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
     from rigid.io.sweeplog import SweepLog
 
-__all__ = ["FigureSkipped", "FIGURES", "sides_of", "heave_and_command", "swept_coordinate", "demodulated",
+__all__ = ["FigureSkipped", "FIGURES", "fig_model_frf", "sides_of", "heave_and_command", "swept_coordinate", "demodulated",
            "fig_residual_acf"]
 
 MM, BAR = 1e3, 1e-5
@@ -272,6 +272,63 @@ def fig_frf(log: "SweepLog", d: "Diagnosis | None", modes: Modes, *, response: S
     return fig, (f"H1 estimate of the {coord} against its command, with coherence; only bins with "
                          "coherence ≥ 0.8 are drawn in colour, with their 95 % band (random error from the coherence "
                          "and the number of averages) — outside the swept range the FRF is not reliable.")
+
+
+#: m per m^3/s -> mm per l/min
+MM_PER_L_MIN = 1e3 / 6e4
+
+
+def fig_model_frf(mf: ModelFRF) -> tuple["Figure", str]:
+    """MATLAB's ``bode(data, model)``: the measured response of the swept coordinate to the net
+    entrance flow (coherence >= 0.8 in colour, with its 95 % band) and the identified model's
+    (:class:`~rigid.identify.response.ModelFRF`, computed by the analysis), magnitude, phase and
+    the coherence."""
+    r = mf.measured
+    if r is None:
+        raise FigureSkipped(mf.reason)
+    if mf.model is None:
+        raise FigureSkipped(mf.reason or "no identified model")
+    ok = (r.coherence >= 0.8) & (r.freq_hz >= 0.5)
+    if not ok.any():
+        raise FigureSkipped("the displacement is not coherent with the entrance flow at any frequency")
+    hi = min(0.5 * r.rate_hz, max(2.0 * float(r.freq_hz[ok].max()), 10.0))
+    sel = (r.freq_hz >= 0.5) & (r.freq_hz <= hi)
+    fq, coh = r.freq_hz[sel], r.coherence[sel]
+    good = coh >= 0.8
+    mag, ms = r.mag[sel] * MM_PER_L_MIN, r.mag_std[sel] * MM_PER_L_MIN
+    model = mf.model[sel]
+    ph_model = np.degrees(np.unwrap(np.angle(model)))
+    ph = ph_model + np.degrees(np.angle(r.H[sel] / model))   # the measured phase on the model's branch
+    ps = np.degrees(r.phase_std_rad[sel])
+    fig, ax = new_figure(3, 7.2)
+    ax[0].fill_between(fq, np.where(good, np.maximum(mag - 2 * ms, 1e-12), np.nan), np.where(good, mag + 2 * ms, np.nan),
+                       color="#1f77b4", alpha=0.25, lw=0, label="95 % band of the measurement")
+    ax[0].plot(fq, mag, color="#cccccc", lw=1)
+    ax[0].plot(np.where(good, fq, np.nan), np.where(good, mag, np.nan), color="#1f77b4", lw=1.6,
+               label="measured (coherence ≥ 0.8)")
+    ax[0].plot(fq, np.abs(model) * MM_PER_L_MIN, color="#d62728", lw=1.4, ls="--", label="identified model, linearised")
+    ax[1].fill_between(fq, np.where(good, ph - 2 * ps, np.nan), np.where(good, ph + 2 * ps, np.nan),
+                       color="#1f77b4", alpha=0.25, lw=0)
+    ax[1].plot(fq, np.where(good, ph, np.nan), color="#1f77b4", lw=1.6)
+    ax[1].plot(fq, ph_model, color="#d62728", lw=1.4, ls="--")
+    ax[2].plot(fq, coh, color="#444444", lw=1.2)
+    for a in ax:
+        log_axis(a, "x")
+    log_axis(ax[0], "y")
+    shown = np.r_[mag[good], np.abs(model[good]) * MM_PER_L_MIN]
+    ax[0].set_ylim(float(np.min(shown)) / 2.0, float(np.max(shown)) * 2.0)
+    coord = mf.coordinate.split(" ")[0] or "displacement"
+    style(ax[0], ylabel="|H| [mm per l/min]", legend=True,
+          title=f"Model against measurement: {mf.coordinate} per net entrance flow (Q_B − Q_A) / 2")
+    style(ax[1], ylabel="phase [deg]")
+    ax[2].set_ylim(0.0, 1.05)
+    style(ax[2], xlabel="frequency [Hz]", ylabel="coherence [-]")
+    err = np.abs(model[good] / r.H[sel][good] - 1.0)
+    return fig, (f"As MATLAB's bode(data, model): the measured frequency response of the {coord} to the net "
+                 "entrance flow (H1 estimate, coloured where the coherence is at least 0.8, with its 95 % band) and "
+                 "the identified model's, linearised about mid-stroke (Coulomb friction has no linear form and is "
+                 f"left out). Over the coherent bins the model's magnitude is within {100 * float(np.median(err)):.1f} % "
+                 f"of the measurement at the median and {100 * float(np.max(err)):.0f} % at worst.")
 
 
 def spectrogram_columns(y: np.ndarray, fs: float, nper: int, *, max_columns: int = 1200

@@ -24,7 +24,7 @@ from rigid.report._verdict import verdict
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose import Diagnosis
-    from rigid.identify.response import Comparison, Piece, SweptFRF
+    from rigid.identify.response import Comparison, ModelFRF, Piece, SweptFRF
     from rigid.io.sweeplog import SweepLog
 
 __all__ = ["render_html", "html_document", "eng_value", "ENG_UNITS", "states_by_log"]
@@ -317,7 +317,8 @@ def states_by_log(logs: Sequence["SweepLog"], states: Sequence[Any], pieces: Seq
 
 def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, states: list,
                       figures_log: str | None, comparisons: Sequence["Comparison"] = (),
-                      pieces: Sequence["Piece"] | None = None, frfs: Sequence["SweptFRF"] | None = None) -> str:
+                      pieces: Sequence["Piece"] | None = None, frfs: Sequence["SweptFRF"] | None = None,
+                      model_frfs: Sequence["ModelFRF"] | None = None) -> str:
     """Figures of every log (or of ``figures_log`` only), each section labelled with its log."""
     from rigid.exceptions import ParameterError
     from rigid.identify.response import by_log
@@ -332,6 +333,9 @@ def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, st
     if frfs is not None and len(frfs) != len(logs):
         raise ParameterError("frfs", f"{len(frfs)} frequency responses for {len(logs)} logs",
                              "one per log (Analysis.frfs)", "render_html")
+    if model_frfs is not None and len(model_frfs) != len(logs):
+        raise ParameterError("model_frfs", f"{len(model_frfs)} model responses for {len(logs)} logs",
+                             "one per log (Analysis.model_frfs)", "render_html")
     several = len(logs) > 1
     own = states_by_log(logs, states, pieces)
     shown = by_log(comparisons, len(logs))
@@ -343,6 +347,12 @@ def _all_figures_html(report: Mapping[str, Any], logs: list, diagnoses: list, st
         sfx = "" if i == pick[0] else f"-{i + 1}"
         out.append(_figures_html(logs[i], d, report, suffix=sfx, label=names[i] if several else "", states=own[i],
                                  frf=None if frfs is None else frfs[i]))
+        mf = None if model_frfs is None else model_frfs[i]
+        if mf is not None:
+            out.append(_figure_section(f"fig-model-frf{sfx}", "Model against measured FRF" + (f" — {names[i]}" if several
+                                                                                              else ""),
+                                       "magnitude, phase and coherence of the measured response to the entrance flow "
+                                       "with the identified model's", lambda mf=mf: _figures.fig_model_frf(mf)))
         comp = shown[i]
         if comp is not None:
             from rigid.report._compare import fig_compare
@@ -426,7 +436,7 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
                   diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, title: str | None = None,
                   states: Sequence[Any] | None = None, figures_log: str | None = None,
                   comparisons: Sequence["Comparison"] = (), pieces: Sequence["Piece"] | None = None,
-                  frfs: Sequence["SweptFRF"] | None = None) -> str:
+                  frfs: Sequence["SweptFRF"] | None = None, model_frfs: Sequence["ModelFRF"] | None = None) -> str:
     """The HTML text of :func:`render_html` (nothing written)."""
     logs = [logs] if not isinstance(logs, Sequence) else list(logs)
     diagnoses = list(diagnosis) if isinstance(diagnosis, Sequence) else [diagnosis]
@@ -444,7 +454,8 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
         body = [_verdict_html(report), _problems_html(report), warnings, _rig_html(report), _thresholds_html(report)]
     else:
         figures = _all_figures_html(report, logs, diagnoses, list(states or []), figures_log, comparisons,
-                                    None if pieces is None else list(pieces), None if frfs is None else list(frfs))
+                                    None if pieces is None else list(pieces), None if frfs is None else list(frfs),
+                                    None if model_frfs is None else list(model_frfs))
         body = [_verdict_html(report), _modes_html(report), _parameters_html(report), _health_html(report),
                 _bands_html(report), _fit_html(report), warnings,
                 '<section id="figures"><h2>Figures</h2><p class="meta">Open a figure by its title; a printout '
@@ -469,7 +480,7 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
                 diagnosis: "Diagnosis | Sequence[Diagnosis] | None", *, path: str | Path, title: str | None = None,
                 states: Sequence[Any] | None = None, figures_log: str | None = None,
                 comparisons: Sequence["Comparison"] = (), pieces: Sequence["Piece"] | None = None,
-                frfs: Sequence["SweptFRF"] | None = None) -> Path:
+                frfs: Sequence["SweptFRF"] | None = None, model_frfs: Sequence["ModelFRF"] | None = None) -> Path:
     """Write the self-contained HTML report to ``path`` (atomically).
 
     Parameters
@@ -495,6 +506,9 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
     frfs : sequence of SweptFRF, optional
         ``Analysis.frfs``: each log's frequency response (the FRF figure); without them the
         figure computes each with the same function (:func:`rigid.identify.response.swept_frf`).
+    model_frfs : sequence of ModelFRF, optional
+        ``Analysis.model_frfs``: the "model against measured FRF" figure of each log (as
+        MATLAB's ``bode(data, model)``); without them the figure is left out.
     path : str or Path
     title : str, optional
 
@@ -509,7 +523,7 @@ def render_html(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog]"
     support (no command, no pressure) is replaced by a sentence saying why.
     """
     text = html_document(report, logs, diagnosis, title=title, states=states, figures_log=figures_log,
-                         comparisons=comparisons, pieces=pieces, frfs=frfs)
+                         comparisons=comparisons, pieces=pieces, frfs=frfs, model_frfs=model_frfs)
     path = Path(path)
     write_text_atomic(path, text)
     return path
