@@ -104,7 +104,7 @@ class Analysis:
     pieces: tuple[Piece, ...] = ()
     faults: tuple[DataFault, ...] = ()
     #: what is computed on first use (this analysis's own, never shared between analyses)
-    _lazy: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    _lazy: dict[str, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def frfs(self) -> tuple[SweptFRF, ...]:
