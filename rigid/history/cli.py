@@ -185,14 +185,16 @@ def cmd_fleet(args: argparse.Namespace) -> int:
     for t in trends:
         ok = latest[t.rig][latest[t.rig]["status"] == "ok"]
         last = ok.iloc[-1] if len(ok) else None
-        verdict = "" if last is None or verdict_status(str(last["verdict"] or "")) is None else (
-            f"; latest report: {verdict_status(str(last['verdict']))} ({os.path.basename(str(last['path']))})")
+        v = None if last is None else verdict_status(str(last["verdict"] or ""))
+        report = "" if v in (None, "healthy") else \
+            f"latest report: {v} ({os.path.basename(str(last['path']))})"  # type: ignore[index]
         if t.problem:
-            _say(t.rig, ": look at: ", t.problem)
-        else:
-            _say(t.rig, ": ", shown[t.rig], f" - {t.flagged()[0].message}" if t.flagged()
-                 else f" - {t.reason}" if t.reason else "",
-                 f" (trend: {t.status}{verdict})" if shown[t.rig] != t.status else "")
+            _say(t.rig, ": look at: ", t.problem)   # the rig file to fix: the one thing to say
+        elif t.flagged() or t.reason:  # the trend's finding first, the latest report's verdict after it
+            _say(t.rig, ": ", t.status, " - ", t.flagged()[0].message if t.flagged() else t.reason,
+                 f"; {report}" if report else "")
+        else:                          # nothing in the trend: the latest report's verdict is the news
+            _say(t.rig, ": ", shown[t.rig], f" - {report}; trend: {t.status}" if report else "")
     _say("wrote ", out)
     return 4 if any(v != "healthy" for v in shown.values()) else 0
 

@@ -76,7 +76,7 @@ def test_the_fleet_shows_the_latest_reports_verdict_beside_the_trend(recorded):
     r = recorded["run"]
     assert r.returncode == 4, r.stdout + r.stderr           # rig H's reports say "Look at": not healthy
     lines = {ln.split(":")[0]: ln for ln in r.stdout.splitlines() if ln.startswith("rig ")}
-    assert lines["rig H"] == "rig H: look at (trend: healthy; latest report: look at (w09.parquet))"
+    assert lines["rig H"] == "rig H: look at - latest report: look at (w09.parquet); trend: healthy"
     assert lines["rig G"].startswith("rig G: act - ") and "reaches the 5x baseline limit" in lines["rig G"]
     text = recorded["fleet"].read_text(encoding="utf-8")
     row = text[text.index(">rig H</a>"):]
