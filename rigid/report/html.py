@@ -3,8 +3,11 @@
 Figures are inline SVG drawn by matplotlib's SVG backend (:func:`rigid.report._plot.svg`), text
 searchable and zoomable, each with its accessible name; the spectrogram's raster is an embedded
 PNG ``data:`` URI; the style sheet is inline; there is no script and no external resource.
-Order: verdict and operating window, modes, figures, parameters (with the change against the
-baseline), health, bands, fit, warnings, provenance.
+Order: a table of contents, the verdict and operating window, then the tables (modes,
+parameters with the change against the baseline, health, bands, fit) and the warnings, then the
+figures, each in a collapsible ``<details>`` (closed on screen, opened by the print style), then
+the provenance (rig file, thresholds).  The print style (``@media print``, A4) fits every table
+and figure to the paper's width.
 """
 
 from __future__ import annotations
