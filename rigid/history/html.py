@@ -87,6 +87,16 @@ def _y_formatter(unit_known: bool, unit: str) -> Any:
     return f
 
 
+def _ahead(first: _dt.datetime, last: _dt.datetime) -> _dt.datetime:
+    """How far ahead of the last log a plot looks (a forecast beyond it is told in words only):
+    twice the logs' span, at least 90 days, within the calendar."""
+    try:
+        return min(last + max(2 * (last - first), _dt.timedelta(days=90)),
+                   _dt.datetime(9999, 1, 1, tzinfo=_dt.timezone.utc))
+    except OverflowError:
+        return last
+
+
 def svg_plot(s: SeriesTrend, *, width: int = 320, height: int = 150, fig_id: str = "trend") -> str:
     """One series against time in its engineering unit: values with +-1 std error bars, baseline
     level and control limits, the limit, the step date, the fitted growth line with its 95 % band
@@ -123,14 +133,15 @@ def svg_plot(s: SeriesTrend, *, width: int = 320, height: int = 150, fig_id: str
     lim = (s.limit or {}).get("value")
     # (matplotlib's stubs type the x of these calls as float; datetimes are converted by its
     # registered date units, the same days as mdates.date2num)
+    horizon = _ahead(ts[0], ts[-1])
     if s.change:
         ax.axvline(_day(s.change["date"]), color=STEP, lw=1)  # type: ignore[arg-type]
-    if fc.get("lo") and fc.get("hi"):
-        ax.axvspan(_day(fc["lo"]), _day(fc["hi"]), color=LIMIT, alpha=0.12, lw=0)  # type: ignore[arg-type]
+    if fc.get("lo") and fc.get("hi") and _day(fc["lo"][:10]) <= horizon:
+        ax.axvspan(_day(fc["lo"]), min(_day(fc["hi"]), horizon), color=LIMIT, alpha=0.12, lw=0)  # type: ignore[arg-type]
     end = s.times[-1]
     if fc.get("date") and not fc.get("crossed"):        # the line carried on to the forecast crossing
-        end = max(end, fc.get("hi") or fc["date"], key=lambda x: x[:10])
-        end = end if "T" in end else end + "T00:00:00+00:00"
+        to = _day((fc.get("hi") or fc["date"])[:10])
+        end = min(max(to, ts[-1]), horizon).isoformat()
     curve = growth_curve(s, until=end) if g.get("finding") else None
     if curve is not None:
         n_fit = sum(1 for t in curve["times"] if t <= ts[-1])
@@ -140,23 +151,25 @@ def svg_plot(s: SeriesTrend, *, width: int = 320, height: int = 150, fig_id: str
         ax.plot(curve["times"][:n_fit + 1], mid[:n_fit + 1], color=GROWTH, lw=1.3)
         if n_fit + 1 < len(mid):
             ax.plot(curve["times"][n_fit:], mid[n_fit:], color=GROWTH, lw=1.3, ls=(0, (4, 2)))
-        shown += mid
+        shown += [v for v in mid if math.isfinite(v)]
     if lim is not None:
         ax.axhline(lim * f, color=LIMIT, lw=1.2)
-        lo_s, hi_s = min(shown), max(shown)
+        lo_s, hi_s = min(v for v in shown if math.isfinite(v)), max(v for v in shown if math.isfinite(v))
         if fc or lo_s - (hi_s - lo_s) <= lim * f <= hi_s + (hi_s - lo_s):  # near enough to show
             shown.append(lim * f)
-        if fc.get("date"):
+        if fc.get("date") and _day(fc["date"][:10]) <= horizon:
             ax.plot([_day(fc["date"][:10])], [lim * f], marker="v", ms=5, color=LIMIT)  # type: ignore[arg-type]
     ax.errorbar(ts, ys, yerr=es, fmt="o", ms=3, color=POINTS, elinewidth=1, capsize=0)  # type: ignore[arg-type]
+    shown = [v for v in shown if math.isfinite(v)] or ys
     lo_y, hi_y = min(shown), max(shown)
     pad = 0.08 * (hi_y - lo_y) if hi_y > lo_y else 0.05 * abs(hi_y) or 1.0
     ax.set_ylim(lo_y - pad, hi_y + pad)
     ax.yaxis.set_major_locator(ticker.MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
     ax.yaxis.set_major_formatter(_y_formatter(known, unit))
-    if fc.get("date") and not fc.get("crossed"):          # the forecast crossing inside the plot
+    if fc.get("date") and not fc.get("crossed"):          # the forecast crossing inside the plot (within the horizon)
         x0, x1 = ax.get_xlim()
-        ax.set_xlim(x0, max(x1, float(mdates.date2num(_day((fc.get("hi") or fc["date"])[:10]))) + 3.0))
+        to = min(_day((fc.get("hi") or fc["date"])[:10]) - _dt.timedelta(days=3), horizon) + _dt.timedelta(days=3)
+        ax.set_xlim(x0, max(x1, float(mdates.date2num(to))))
     loc = mdates.AutoDateLocator(minticks=3, maxticks=5 if width < 300 else 6)
     ax.xaxis.set_major_locator(loc)
     ax.xaxis.set_major_formatter(mdates.ConciseDateFormatter(loc, show_offset=True))

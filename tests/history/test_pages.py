@@ -182,3 +182,22 @@ def test_fleet_and_trend_pages_in_chromium_at_1400_px_and_in_print(recorded, tmp
             figures[p.name] = {"height_px": h, "screenshot": [w, h], "print_screenshot": [pw, ph], "pdf_pages": n_pages}
     (out / "history-pages.json").write_text(json.dumps(figures, indent=1), encoding="utf-8")
     print(json.dumps(figures))
+
+
+def test_a_forecast_beyond_the_calendar_keeps_the_plot_on_the_logs():
+    """A crossing told as the calendar's last day (year 30000): the line goes as far as the plot
+    looks ahead (twice the logs' span), the axis stays near the logs, nothing fails."""
+    from rigid.history.trend import SeriesTrend
+
+    times = tuple(f"2026-0{m}-01T00:00:00+00:00" for m in range(1, 10))
+    vals = tuple(1e-12 * 1.001**k for k in range(9))
+    g = {"rate_per_month": 0.001, "lo": 0.0, "hi": 0.002, "z": 5, "significant": True, "finding": True, "t0": times[0],
+         "log_intercept": math.log(1e-12), "log_slope_per_day": 3e-5, "log_cov": [[1e-8, 0], [0, 1e-14]]}
+    s = SeriesTrend(name="leakage_internal_left_m5_per_Ns", label="internal leakage left", unit="m^5/(N s)",
+                    times=times, values=vals, stds=tuple(v * 0.01 for v in vals), logs=("a",) * 9, growth=g,
+                    limit={"value": 1e-9, "text": "1000x baseline"}, status="look at",
+                    forecast={"crossed": False, "date": "9999-12-30", "lo": "3000-01-01", "hi": None})
+    out = svg_plot(s, fig_id="far")
+    years = {x for x in _labels(out) if re.fullmatch(r"20[0-9]{2}", x)}
+    assert years and all(2026 <= int(y) <= 2028 for y in years), years   # not an 8000-year axis
+    assert GROWTH in out
