@@ -51,7 +51,7 @@ nav#contents ol ol{display:flex;flex-wrap:wrap;gap:.1em 1.4em;list-style:none;pa
 table{border-collapse:collapse;margin:.6em 0;font-size:.93em;max-width:100%}th,td{border:1px solid #ccc;
 padding:.25em .6em;text-align:left;vertical-align:top;overflow-wrap:break-word}th{background:#f3f3f3}
 td.num{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
-td code{font-size:.82em;color:#555;word-break:break-all}#parameters td:first-child{min-width:10em}#parameters td.num{white-space:normal}#parameters td:nth-child(3){white-space:nowrap}.nw{white-space:nowrap}tr.sig td{background:#fff0d9}figure{margin:.6em 0}
+td code{font-size:.82em;color:#555;word-break:break-all}#parameters td:first-child{min-width:10em}#parameters td:nth-child(4){white-space:nowrap}.nw{white-space:nowrap}tr.sig td{background:#fff0d9}figure{margin:.6em 0}
 figure img,svg.figure{width:100%;height:auto;border:1px solid #eee;box-sizing:border-box}
 figcaption{color:#555;font-size:.92em}.sev-warning{color:#b36b00;font-weight:600}.sev-danger{color:#b00;font-weight:600}
 .skipped{color:#777;font-style:italic}
@@ -66,6 +66,7 @@ details.fig>summary::-webkit-details-marker{display:none}
 details::details-content{content-visibility:visible;display:block}
 figure,tr,.verdict{break-inside:avoid}h2,summary{break-after:avoid}
 table{font-size:8.5pt}th,td{padding:.15em .35em}#parameters table{font-size:7.5pt}#parameters td:first-child{min-width:0}
+#parameters td.num,#parameters td:nth-child(4){white-space:normal}
 .verdict,tr.sig td,th{-webkit-print-color-adjust:exact;print-color-adjust:exact}
 }
 """
@@ -174,12 +175,6 @@ def rel_std_text(v: Any, s: Any) -> str:
     return f"{pct:.0f} %" if pct >= 10 else f"{pct:.2g} %"
 
 
-def _tied(text: str) -> "_Cell":
-    """``text`` escaped, a value never split from its ``±`` and its error (the cell wraps before
-    the unit when the page is narrow)."""
-    return _Cell(_e(text).replace(" ± ", "&nbsp;±&nbsp;"))
-
-
 def _parameters_html(report: Mapping[str, Any]) -> str:
     """Seven columns at most (the value with its error and unit in one cell, the change with its
     z and significance in one), so that the table fits a laptop screen and an A4 page."""
@@ -196,8 +191,8 @@ def _parameters_html(report: Mapping[str, Any]) -> str:
         unit = p.get("unit", "")
         val = "—" if v is None else _num_std(v, s) + ("" if s is None else f" ± {std_text(s)}") + (f" {unit}" if unit
                                                                                                else "")
-        r: list[Any] = [_Cell(f"{_e(label_of(n))}<br><code>{_e(n)}</code>"), _tied(val), rel_std_text(v, s),
-                        _tied(eng_value(v, s, unit))]
+        r: list[Any] = [_Cell(f"{_e(label_of(n))}<br><code>{_e(n)}</code>"), val, rel_std_text(v, s),
+                        eng_value(v, s, unit)]
         c = ch.get(n)
         if h:
             r += ["—", "—"] if c is None else [
@@ -429,7 +424,8 @@ def _contents(body: Sequence[str]) -> str:
     for part in body:
         for m in _HEADING.finditer(part):
             k = next(i for i in (1, 3, 5) if m.group(i) is not None)
-            (top if k == 1 else figs).append(f'<li><a href="#{m.group(k)}">{m.group(k + 1)}</a></li>')
+            title = m.group(k + 1).removeprefix("Figures — ")        # a log's figures: its name
+            (top if k == 1 else figs).append(f'<li><a href="#{m.group(k)}">{title}</a></li>')
     top = [t.replace("</a></li>", f"</a><ol>{''.join(figs)}</ol></li>") if figs and 'href="#figures"' in t else t
            for t in top]
     return f'<nav id="contents"><h2>Contents</h2><ol><li><a href="#verdict">Verdict</a></li>{"".join(top)}</ol></nav>'
