@@ -31,8 +31,8 @@ from rigid.identify.identify import Identification, identify
 from rigid.identify.output_error import OutputErrorResult
 from rigid.identify.params import with_spring_sides
 from rigid.identify.refine import refine_from_identification
-from rigid.identify.response import (Comparison, Piece, SweptFRF, command_frequency, compare_pieces, pieces_of,
-                                     segmentation_frequency, swept_frf)
+from rigid.identify.response import (Comparison, ModelFRF, Piece, SweptFRF, command_frequency, compare_pieces,
+                                     model_frf, pieces_of, segmentation_frequency, swept_frf)
 from rigid.identify.spectra import InstantaneousFrequency
 from rigid.io import RigDescription, SweepLog, load_sweep
 from rigid.io.faults import MIN_PIECE_S, DataFault, find_signal_faults, masked_spans, repair, sensor_problems, split
@@ -82,7 +82,9 @@ class Analysis:
     comparisons : tuple of Comparison
         The refined model replayed on every piece, measured against model (``fit_by_log``).
     frfs : tuple of SweptFRF
-        One per log: the frequency response of its swept coordinate to its command.
+        One per log: the frequency response of its swept coordinate to its command (computed on
+        first use, by the HTML report's FRF figure: a JSON-only run never computes it; kept on
+        this analysis, and its time is the ``frf`` entry of ``timings``).
     loaded : tuple of SweepLog
         The logs as loaded (validated, before the sensor-fault repairs and cuts).
     pieces : tuple of Piece
@@ -102,10 +104,48 @@ class Analysis:
     timings: dict[str, float] = field(default_factory=dict)
     output_error: OutputErrorResult | None = None
     comparisons: tuple[Comparison, ...] = ()
-    frfs: tuple[SweptFRF, ...] = ()
     loaded: tuple[SweepLog, ...] = ()
     pieces: tuple[Piece, ...] = ()
     faults: tuple[DataFault, ...] = ()
+    #: what is computed on first use (this analysis's own, never shared between analyses)
+    _lazy: dict[str, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    @property
+    def frfs(self) -> tuple[SweptFRF, ...]:
+        if "frfs" not in self._lazy:
+            with _stage(self.timings, "frf", trim=False):
+                self._lazy["frfs"] = tuple(swept_frf(lg) for lg in self.logs)
+        out: tuple[SweptFRF, ...] = self._lazy["frfs"]
+        return out
+
+    @property
+    def model_frfs(self) -> tuple[ModelFRF, ...]:
+        """One per log: MATLAB's ``bode(data, model)``, the measured response of the swept
+        coordinate to the net entrance flow against the identified model's, linearised about
+        mid-stroke (:func:`rigid.identify.response.model_frf`; computed on first use, kept on
+        this analysis; its time is the ``model_frf`` entry of ``timings``)."""
+        if "model_frfs" not in self._lazy:
+            with _stage(self.timings, "model_frf", trim=False):
+                osc, why = self._linear_model()
+                self._lazy["model_frfs"] = tuple(model_frf(lg, osc, why) for lg in self.logs)
+        out: tuple[ModelFRF, ...] = self._lazy["model_frfs"]
+        return out
+
+    def _linear_model(self) -> tuple[Any, str]:
+        """The model of the identified parameters (:func:`rigid.calibrate.model_from_identification`),
+        or None and why there is none."""
+        from rigid.calibrate import model_from_identification
+        from rigid.exceptions import RigidError
+
+        if self.identification is None or self.report.get("status") == "data_problem":
+            return None, "the analysis identified no model"
+        rig = self.logs[0].rig if self.logs else None
+        arms = ((float(rig.l_s_left_m), float(rig.l_s_right_m))
+                if rig is not None and rig.l_s_left_m is not None and rig.l_s_right_m is not None else (None, None))
+        try:
+            return model_from_identification(self.identification, spring_arms=arms)[0], ""
+        except (RigidError, ValueError) as exc:
+            return None, f"no model from these logs: {exc}"
 
     def summary(self) -> str:
         return summary_text(self.report)
@@ -169,14 +209,12 @@ def analyze(logs: str | os.PathLike[str] | SweepLog | Sequence[str | os.PathLike
     # (identified standard errors come from the regression residuals): the HTML shows the
     # residual autocorrelation figure instead of a warning nobody can act on
     messages = _messages([w for w in caught[n_load:] if not issubclass(w.category, WhitenessWarning)])
-    with _stage(timings, "frf", trim=False):
-        frfs = tuple(swept_frf(lg) for lg in fixed)
     with _stage(timings, "report", trim=False):
         report = _report(loaded, found, ths, rig=rig, base=base, baseline=baseline, messages=messages,
                          generated=generated)
     return Analysis(logs=tuple(fixed), states=found.states, identification=found.identification,
                     diagnoses=found.diagnoses, report=report, timings=timings, output_error=found.output_error,
-                    comparisons=found.comparisons, frfs=frfs, loaded=tuple(loaded), pieces=found.pieces,
+                    comparisons=found.comparisons, loaded=tuple(loaded), pieces=found.pieces,
                     faults=found.faults)
 
 
