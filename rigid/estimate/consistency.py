@@ -21,7 +21,8 @@ kind                                   found when                               
                                        compressibility flows (q_a + A z', q_b - A z') of
                                        their chambers, below -:data:`COMP_MIN` on both
                                        chambers of one side while the other side is
-                                       above +:data:`COMP_MIN`
+                                       above +:data:`COMP_MIN`, and the two cylinder
+                                       forces disagree with the motions (below)
 =====================================  =================================================  ==========================
 
 The swap tests read the displacements' amplitudes and rates: after a ``gain``, ``drift`` or
@@ -177,12 +178,18 @@ def check_force_balance(log: SweepLog) -> None:
     _refuse_imbalance(log, cz, cf)
 
 
+def _imbalanced(cz: float, cf: float) -> bool:
+    """Whether the two sides' forces (``cf``) and motions (``cz``) disagree: one anti-correlated,
+    the other correlated, both beyond :data:`~rigid.io.faults.CORR_MIN`."""
+    return bool(abs(cz) > CORR_MIN and abs(cf) > CORR_MIN and np.sign(cz) != np.sign(cf))
+
+
 def _refuse_imbalance(log: SweepLog, cz: float, cf: float) -> None:
     """The verdict of :func:`check_force_balance` from the correlations of the two sides'
     low-passed displacements (``cz``) and cylinder forces (``cf``)."""
     from rigid.exceptions import DataQualityError
 
-    if abs(cz) > CORR_MIN and abs(cf) > CORR_MIN and np.sign(cz) != np.sign(cf):
+    if _imbalanced(cz, cf):
         raise DataQualityError(
             log.source.path, f"the cylinder forces A (p_b - p_a) of the two sides are {'anti-' if cf < 0 else ''}"
             f"correlated ({cf:+.2f}) while the displacements are {'anti-' if cz < 0 else ''}correlated ({cz:+.2f}): "
@@ -269,7 +276,10 @@ def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> l
     del vq, vel
     if found or not trusted:
         return found  # a pressure test on a log with another fault is not trusted
-    found = _p_swap(log, comp)
+    # a pressure swap is decided only when the force balance shows it too: the compressibility
+    # flows are the small difference of two large flows, and a displacement gain error of a few
+    # percent (below the gain test's tolerance) turns their sign while the forces still agree
+    found = _p_swap(log, comp) if "force" in corrs and _imbalanced(corrs["z"], corrs["force"]) else []
     if not found:
         if "force" in corrs:
             _refuse_imbalance(log, corrs["z"], corrs["force"])

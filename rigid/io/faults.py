@@ -27,8 +27,10 @@ kind                        found when                                  what the
 ``offset_step``             one jump of the first difference beyond     the shorter side of the step (the later
                             :data:`OUTLIER_K` robust standard           one on a tie) is cut out of the analysis
                             deviations, not undone within
-                            :data:`STEP_SETTLE` samples, that no other
-                            measured channel shows
+                            :data:`STEP_SETTLE` samples (the levels
+                            about it compared less the local slope),
+                            that no other measured channel shows (by
+                            its trend, or by a jump of its own there)
 ``sign_flip`` (position)    a displacement anti-correlated with its     the channel is negated back
                             command (correlation < -:data:`CORR_MIN`)
 ``sign_flip`` (pressure)    a chamber pressure whose median is below    the channel is negated back
@@ -442,10 +444,62 @@ def _quiet_elsewhere(j: int, siblings: dict[str, tuple[FloatArray, FloatArray]])
     return True
 
 
+def _level_shift(x: FloatArray, d: FloatArray, j: int, gap: int, w: int) -> float:
+    """How far the level of ``x`` after the jump ``d[j]`` (between rows ``j`` and ``j + 1``)
+    stands from the level before it: the median of the ``w`` rows from ``j + 1 + gap`` minus
+    the median of the ``w`` rows up to ``j - gap``, less the local slope (the median first
+    difference over both, the jump and its neighbours left out) times the distance of the
+    windows' centres.  Symmetric windows cancel the signal's curvature; a spike, a kink or a
+    ramp give about 0, an offset that stays gives the offset."""
+    n = x.size
+    a0, a1 = max(j - gap - w + 1, 0), j - gap + 1
+    b0, b1 = j + 1 + gap, min(j + 1 + gap + w, n)
+    if a1 <= a0 or b1 <= b0:
+        return 0.0
+    lo, hi = max(a0, 0), min(b1 - 1, d.size)
+    near = np.r_[lo:max(j - 1, lo), min(j + 2, hi):hi]
+    slope = float(np.median(d[near])) if near.size else 0.0
+    centres = 0.5 * (b0 + b1 - 1) - 0.5 * (a0 + a1 - 1)
+    return float(np.median(x[b0:b1])) - float(np.median(x[a0:a1])) - slope * centres
+
+
+class _Jumps:
+    """Every channel's jump statistic (its first difference against the local slope, in robust
+    scales per block), computed on first use: a sibling that jumps at the same row as a
+    channel's step shows the event too (a servo valve's flows, both chambers, at a reversal)."""
+
+    def __init__(self, chans: dict[str, tuple[FloatArray, float]]) -> None:
+        self._chans = chans
+        self._done: dict[str, tuple[FloatArray, FloatArray]] = {}
+
+    def _of(self, name: str) -> tuple[FloatArray, FloatArray]:
+        if name not in self._done:
+            x, width = self._chans[name]
+            d = np.diff(x)
+            r = np.zeros_like(d)
+            r[1:-1] = d[1:-1] - 0.5 * (d[:-2] + d[2:])
+            self._done[name] = (r, _block_scale(r, np.zeros(r.size, bool), width))
+        return self._done[name]
+
+    def loud(self, j: int, siblings: dict[str, Any]) -> bool:
+        """Whether a sibling's jump statistic within a row of ``j`` exceeds :data:`SIBLING_K`."""
+        for name in siblings:
+            if name not in self._chans:
+                continue
+            r, pb = self._of(name)
+            a, b = max(j - 1, 0), min(j + 2, r.size)
+            if a < b and float(np.max(np.abs(r[a:b]))) >= SIBLING_K * float(pb[min(j // _BLOCK, pb.size - 1)]):
+                return True
+        return False
+
+
 def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: npt.NDArray[np.bool_],
-           siblings: dict[str, tuple[FloatArray, FloatArray]], width: float | None = None) -> list[DataFault]:
+           siblings: dict[str, tuple[FloatArray, FloatArray]], width: float | None = None,
+           jumps: _Jumps | None = None) -> list[DataFault]:
     """Single jumps of the level that stay (a spike comes back within :data:`STEP_SETTLE`) and
-    that no coupled channel shows (``width``: :func:`_span` of ``x`` when the caller has it)."""
+    that no coupled channel shows, by its trend or by a jump of its own at the same row
+    (``width``: :func:`_span` of ``x`` when the caller has it; ``jumps``: the siblings' jump
+    statistics)."""
     from rigid.io._faults_kernels import hits_beyond
 
     n = x.size
@@ -459,17 +513,18 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: npt.NDA
     hits = hits_beyond(r, sk, OUTLIER_K * per_block, _BLOCK)
     out: list[DataFault] = []
     for j in hits:
-        a, b = max(j - STEP_SETTLE, 0), min(j + 1 + STEP_SETTLE, n)
-        before, after = float(np.median(x[a:j + 1])), float(np.median(x[j + 1:b]))
         jump = d[j] - 0.5 * (d[j - 1] + d[j + 1]) if 0 < j < d.size - 1 else d[j]
-        level = after - before
-        # the level moved by about the jump, and stays moved a settling time later
-        later = float(np.median(x[min(j + 1 + STEP_SETTLE, n - 1):min(j + 1 + 3 * STEP_SETTLE, n)])) - before
+        # the level moved by about the jump, and stays moved a settling time later: the medians
+        # of windows placed symmetrically about the jump, less what the signal's own slope
+        # there moves them apart (on a fast ramp the plain difference of the medians is the
+        # ramp's rise, and a spike or a kink would pass for a step)
+        level = _level_shift(x, d, int(j), 0, STEP_SETTLE)
+        later = _level_shift(x, d, int(j), STEP_SETTLE, 2 * STEP_SETTLE)
         if abs(level) < 0.5 * abs(jump) or np.sign(later) != np.sign(jump) or abs(later) < 0.5 * abs(jump):
             continue
         if out and abs(out[-1].extra["t_step_s"] - t[j + 1]) < STEP_SETTLE / log.rate_hz:
             continue  # the same step seen twice
-        if not _quiet_elsewhere(int(j), siblings):
+        if not _quiet_elsewhere(int(j), siblings) or (jumps is not None and jumps.loud(int(j), siblings)):
             continue  # the other channels jump too: the machine moved
         ts = float(t[j + 1])
         late = ts >= 0.5 * (t[0] + t[-1])
@@ -670,6 +725,7 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
         r, per_block = _scale_of(x, skip, width)
         chans[name] = (x, per_block, _hits(r, skip, per_block), stuck, width)
         del r
+    jumps = _Jumps({o: (v[0], v[4]) for o, v in chans.items()})
     for name, (x, per_block, hits, stuck, width) in chans.items():
         skip = np.zeros(x.size, bool)
         for a, b in masked_spans(stuck, log):
@@ -679,7 +735,7 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
         y = x  # the step test sees past every spike, repaired or not
         if bad.any():
             y = _interpolate(x, t, bad)
-        out += stuck + spikes + _steps(log, name, y, t, skip | bad, siblings, None if bad.any() else width)
+        out += stuck + spikes + _steps(log, name, y, t, skip | bad, siblings, None if bad.any() else width, jumps)
     signs = _sign_vs_command(log, t)
     keep = np.ones(t.size, bool)
     for a, b in masked_spans(out, log):

@@ -19,7 +19,7 @@ FloatArray = npt.NDArray[np.float64]
 
 #: excitation names accepted by :func:`signal`
 KINDS = ("linear_chirp", "log_chirp", "stepped", "multisine", "random", "prbs", "pulses", "steps", "fixed",
-         "idle")
+         "idle", "production")
 
 
 def _ramp(t: FloatArray, ramp_s: float, duration_s: float) -> tuple[FloatArray, FloatArray]:
@@ -89,7 +89,8 @@ def _smooth_steps(t: FloatArray, levels: FloatArray, hold_s: float, move_s: floa
 def signal(kind: str, t: FloatArray, *, stroke_m: float = 0.006, f0_hz: float = 1.0, f1_hz: float = 7.0,
            freq_hz: float = 3.2, step_hz: float = 0.5, dwell_s: float | None = None, ramp_s: float = 1.0,
            period_s: float = 10.0, clock_hz: float = 8.0, hold_s: float = 1.0, move_s: float = 0.15,
-           seed: int = 0, **_: Any) -> tuple[FloatArray, FloatArray]:
+           seed: int = 0, speed_m_min: tuple[float, float] = (0.9, 1.6), hz_per_m_min: float = 2.0,
+           nonsinusoidal: float = 0.25, speed_change_s: float = 6.0, **_: Any) -> tuple[FloatArray, FloatArray]:
     """The command ``kind`` on the time grid ``t`` (starting at 0), amplitude ``stroke_m``.
 
     Parameters
@@ -101,7 +102,9 @@ def signal(kind: str, t: FloatArray, *, stroke_m: float = 0.006, f0_hz: float = 
         ``random`` (band-limited Gaussian noise, f0-f1), ``prbs`` (a pseudo-random binary
         sequence at ``clock_hz``, smoothed), ``pulses``/``steps`` (moves between random or
         alternating levels with bang-bang acceleration, a move every ``hold_s``), ``fixed``
-        (one sine at ``freq_hz``), ``idle`` (zero).
+        (one sine at ``freq_hz``), ``idle`` (zero), ``production`` (the oscillation of a caster
+        in production: a non-sinusoidal wave whose frequency follows the casting speed, see
+        :func:`_production`).
     t : ndarray
         Times [s], ``t[0] == 0``.
     stroke_m : float
@@ -145,7 +148,33 @@ def signal(kind: str, t: FloatArray, *, stroke_m: float = 0.006, f0_hz: float = 
             levels = stroke_m * rng.uniform(-1.0, 1.0, n)
         levels[-1] = 0.0
         return _smooth_steps(t, levels, hold_s, move_s)
+    if kind == "production":
+        return _production(t, stroke_m, speed_m_min, hz_per_m_min, nonsinusoidal, speed_change_s, rng, env, denv)
     raise ValueError(f"unknown excitation {kind!r}; one of {', '.join(KINDS)}")
+
+
+# ---- production: non-sinusoidal oscillation following the casting speed ----------------------
+def _production(t: FloatArray, amp: float, speed_m_min: tuple[float, float], hz_per_m_min: float, alpha: float,
+                change_s: float, rng: np.random.Generator, env: FloatArray, denv: FloatArray
+                ) -> tuple[FloatArray, FloatArray]:
+    """A mold oscillating as in production: the casting speed ``v`` wanders smoothly between
+    ``speed_m_min`` (a new random level every ``change_s``, raised-cosine blends), the frequency
+    is ``hz_per_m_min * v`` and the wave is non-sinusoidal, ``amp sin(phi - alpha sin phi)``
+    (``alpha``: the deviation from a sine; the downstroke faster than the upstroke)."""
+    from scipy.integrate import cumulative_trapezoid
+
+    if not 0.0 <= alpha < 1.0:
+        raise ValueError(f"nonsinusoidal must be in [0, 1), not {alpha}")
+    dur = float(t[-1]) if t.size else 0.0
+    n = int(np.ceil(dur / change_s)) + 2
+    knots = rng.uniform(speed_m_min[0], speed_m_min[1], n)
+    k = np.minimum((t // change_s).astype(int), n - 2)
+    w = 0.5 - 0.5 * np.cos(np.pi * (t - k * change_s) / change_s)
+    freq = hz_per_m_min * (knots[k] + (knots[k + 1] - knots[k]) * w)
+    phi = 2 * np.pi * cumulative_trapezoid(freq, t, initial=0.0)
+    psi = phi - alpha * np.sin(phi)
+    dpsi = (1.0 - alpha * np.cos(phi)) * 2 * np.pi * freq
+    return amp * env * np.sin(psi), amp * (denv * np.sin(psi) + env * np.cos(psi) * dpsi)
 
 
 def _random(kind: str, t: FloatArray, amp: float, f0: float, f1: float, clock_hz: float, rng: np.random.Generator,
