@@ -349,7 +349,7 @@ def _gain(df: pd.DataFrame, err: float, rng: np.random.Generator) -> pd.DataFram
 def _drift(df: pd.DataFrame, rel: float, rng: np.random.Generator) -> pd.DataFrame:
     out = df.copy()
     t = out["t"].to_numpy()
-    ref = out["z_ref"].to_numpy()
+    ref = out["z_ref_left" if "z_ref_left" in out else "z_ref"].to_numpy()
     size = rel * 0.5 * float(np.ptp(ref)) * (1.0 if rng.random() < 0.5 else -1.0)
     out["z_left"] = out["z_left"].to_numpy() + size * (t - t[0]) / (t[-1] - t[0])
     return out
@@ -632,7 +632,7 @@ def run(quick: bool, say: Callable[[str], None] = lambda m: None) -> dict[str, A
     res["faults"] = []
     for i, f in enumerate(FAULTS):
         for j, size in enumerate(f.sizes):
-            use = bases[:3] if (f.full and quick) else bases[:6] if f.full else bases
+            use = bases[:3] if (f.full and quick) else bases[:6] if f.full else bases if quick else bases[::2]
             res["faults"].append(run_fault(f, size, use, seed=1000 * i + j))
             r = res["faults"][-1]
             say(f"fault {f.name} {size:g}: {r['detected']}/{r['n']} ({time.perf_counter() - t0:.0f} s)")

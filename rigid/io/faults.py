@@ -513,6 +513,8 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: npt.NDA
     hits = hits_beyond(r, sk, OUTLIER_K * per_block, _BLOCK)
     out: list[DataFault] = []
     for j in hits:
+        if float(np.abs(r[max(j - 2, 0):j + 3]).max()) > abs(float(r[j])):
+            continue  # the edge of a larger jump next to it (a spike's return, a step's own neighbours)
         jump = d[j] - 0.5 * (d[j - 1] + d[j + 1]) if 0 < j < d.size - 1 else d[j]
         # the level moved by about the jump, and stays moved a settling time later: the medians
         # of windows placed symmetrically about the jump, less what the signal's own slope
