@@ -672,9 +672,12 @@ def table(res: dict[str, Any]) -> list[str]:
     tot = {k: sum(len(r["found"][k]) for r in clean) for k in ("sensor", "data", "bands")}
     lines.append(f"| **both** | {len(clean)} | {hours:.3f} | " + " | ".join(
         f"**{tot[k]}** ({tot[k] / hours:.0f}/h)" for k in ("sensor", "data", "bands")) + " |")
-    false = [f"{r['simulator']} {r['case']}: {x}" for r in clean for v in r["found"].values() for x in v]
+    twin = {c.name for c in corpus(False) if c.noiseless is not None}
+    false = [f"{r['simulator']} {r['case']}: {x}" + ("" if k != "bands" or r["case"] in twin else
+                                                       " (no noise-free twin: not told from the machine)")
+             for r in clean for k, v in r["found"].items() for x in v]
     if false:
-        lines += ["", "False findings:", *[f"- {x}" for x in false[:30]]]
+        lines += ["", "Findings:", *[f"- {x}" for x in false[:30]]]
     lines += ["", "| injected fault | size | found as | detected | misnamed |", "|---|---|---|---|---|"]
     for f in res["faults"]:
         rate = f["detected"] / f["n"] if f["n"] else float("nan")
@@ -694,7 +697,7 @@ def table(res: dict[str, Any]) -> list[str]:
               "|---|---|---|---|---|"]
     for h in res["trend"]["healthy"]:
         what = ("scatter as reported" if h["extra_scatter"] == 0 else
-                f"scatter {1 + h['extra_scatter']:.1f}x... unreported ({h['extra_scatter']:g} x the error on top)")
+                f"an unreported scatter of {h['extra_scatter']:g} x the reported error on top")
         lines.append(f"| {what} | {h['rig_years']} | {h['series']} | {h['alarms']} | "
                      f"{h['alarms'] / h['rig_years']:.2f} |")
     lines += ["", "| joint run (two logs) | simulator | pairs | disagreement found | leakage named |",
