@@ -20,7 +20,7 @@ FloatArray = npt.NDArray[np.float64]
 
 #: excitation names accepted by :func:`signal`
 KINDS = ("linear_chirp", "log_chirp", "stepped", "multisine", "random", "prbs", "pulses", "steps", "fixed",
-         "idle", "positioning")
+         "idle", "positioning", "production")
 
 
 def _ramp(t: FloatArray, ramp_s: float, duration_s: float) -> tuple[FloatArray, FloatArray]:
@@ -90,7 +90,9 @@ def _smooth_steps(t: FloatArray, levels: FloatArray, hold_s: float, move_s: floa
 def signal(kind: str, t: FloatArray, *, stroke_m: float = 0.006, f0_hz: float = 1.0, f1_hz: float = 7.0,
            freq_hz: float = 3.2, step_hz: float = 0.5, dwell_s: float | None = None, ramp_s: float = 1.0,
            period_s: float = 10.0, clock_hz: float = 8.0, hold_s: float = 1.0, move_s: float = 0.15,
-           speed_m_s: float = 0.1, accel_m_s2: float = 1.0, seed: int = 0, **_: Any) -> tuple[FloatArray, FloatArray]:
+           speed_m_s: float = 0.1, accel_m_s2: float = 1.0, seed: int = 0, speed_m_min: tuple[float, float] = (0.9, 1.6),
+           hz_per_m_min: float = 2.0, nonsinusoidal: float = 0.25, speed_change_s: float = 6.0,
+           **_: Any) -> tuple[FloatArray, FloatArray]:
     """The command ``kind`` on the time grid ``t`` (starting at 0), amplitude ``stroke_m``.
 
     Parameters
@@ -104,7 +106,9 @@ def signal(kind: str, t: FloatArray, *, stroke_m: float = 0.006, f0_hz: float = 
         alternating levels with bang-bang acceleration, a move every ``hold_s``), ``fixed``
         (one sine at ``freq_hz``), ``idle`` (zero), ``positioning`` (a positioning drive's
         point-to-point moves between random levels: trapezoidal velocity, cruise ``speed_m_s``,
-        acceleration ``accel_m_s2``, a hold of ``hold_s`` after each move).
+        acceleration ``accel_m_s2``, a hold of ``hold_s`` after each move), ``production`` (the
+        oscillation of a caster in production: a non-sinusoidal wave whose frequency follows the
+        casting speed, see :func:`_production`).
     t : ndarray
         Times [s], ``t[0] == 0``.
     stroke_m : float
@@ -150,6 +154,8 @@ def signal(kind: str, t: FloatArray, *, stroke_m: float = 0.006, f0_hz: float = 
         return _smooth_steps(t, levels, hold_s, move_s)
     if kind == "positioning":
         return _positioning(t, stroke_m, speed_m_s, accel_m_s2, hold_s, rng)
+    if kind == "production":
+        return _production(t, stroke_m, speed_m_min, hz_per_m_min, nonsinusoidal, speed_change_s, rng, env, denv)
     raise ValueError(f"unknown excitation {kind!r}; one of {', '.join(KINDS)}")
 
 
@@ -181,6 +187,30 @@ def _positioning(t: FloatArray, amp: float, vmax: float, amax: float, hold_s: fl
         ref[t >= start + tm] = target
         level, start = target, start + tm + hold_s
     return ref, dref
+
+
+# ---- production: non-sinusoidal oscillation following the casting speed ----------------------
+def _production(t: FloatArray, amp: float, speed_m_min: tuple[float, float], hz_per_m_min: float, alpha: float,
+                change_s: float, rng: np.random.Generator, env: FloatArray, denv: FloatArray
+                ) -> tuple[FloatArray, FloatArray]:
+    """A mold oscillating as in production: the casting speed ``v`` wanders smoothly between
+    ``speed_m_min`` (a new random level every ``change_s``, raised-cosine blends), the frequency
+    is ``hz_per_m_min * v`` and the wave is non-sinusoidal, ``amp sin(phi - alpha sin phi)``
+    (``alpha``: the deviation from a sine; the downstroke faster than the upstroke)."""
+    from scipy.integrate import cumulative_trapezoid
+
+    if not 0.0 <= alpha < 1.0:
+        raise ValueError(f"nonsinusoidal must be in [0, 1), not {alpha}")
+    dur = float(t[-1]) if t.size else 0.0
+    n = int(np.ceil(dur / change_s)) + 2
+    knots = rng.uniform(speed_m_min[0], speed_m_min[1], n)
+    k = np.minimum((t // change_s).astype(int), n - 2)
+    w = 0.5 - 0.5 * np.cos(np.pi * (t - k * change_s) / change_s)
+    freq = hz_per_m_min * (knots[k] + (knots[k + 1] - knots[k]) * w)
+    phi = 2 * np.pi * cumulative_trapezoid(freq, t, initial=0.0)
+    psi = phi - alpha * np.sin(phi)
+    dpsi = (1.0 - alpha * np.cos(phi)) * 2 * np.pi * freq
+    return amp * env * np.sin(psi), amp * (denv * np.sin(psi) + env * np.cos(psi) * dpsi)
 
 
 def _random(kind: str, t: FloatArray, amp: float, f0: float, f1: float, clock_hz: float, rng: np.random.Generator,
