@@ -428,6 +428,240 @@ def _pred4(s0, s1, s2, s3, s4, s5, s6, S, A, V0, beta, pm, pc, pk, dPc, pFc, pFs
     return zp0, zp1, zp2, zp3, PA0, PA1, PA2, PA3, PB0, PB1, PB2, PB3, QA0, QA1, QA2, QA3, QB0, QB1, QB2, QB3
 
 
+@njit(cache=True, fastmath=_FM, inline="always")
+def _pred1_rod(s0, s1, s2, s3, S, A, V0, Ab, V0b, rm1, beta, pm, pc, pk, dPc, pFc, pFs, pvst, pvs, pcv, pstrib, pfric, pci, pce, pafix, past, split):
+    zp0 = S * s0
+    zp1 = S * s1
+    zp2 = S * s2
+    zp3 = S * s3
+    zd0 = 1.0 * zp1
+    zd1 = 2.0 * zp2
+    zd2 = 3.0 * zp3
+    zdd0 = 2.0 * zp2
+    zdd1 = 6.0 * zp3
+    if pfric:
+        y0, w0, u0, g0, F0 = _fric0(zd0, pFc, pFs, pvst, pvs, pcv, pstrib)
+        y1, w1, u1, g1, F1 = _fric1(zd0, zd1, y0, w0, u0, g0, pFc, pFs, pvst, pvs, pcv, pstrib)
+    else:
+        F0 = 0.0
+        F1 = 0.0
+    dP0 = (pm * zdd0 + pc * zd0 + pk * zp0 + F0) / Ab + dPc
+    dP1 = (pm * zdd1 + pc * zd1 + pk * zp1 + F1) / Ab
+    PA0 = past * s0 - split * dP0
+    PB0 = PA0 + dP0
+    PA1 = past * s1 - split * dP1
+    PB1 = PA1 + dP1
+    PA0 += pafix + split * dPc
+    PB0 += pafix + split * dPc
+    PB0 += rm1 * PA0
+    PB1 += rm1 * PA1
+    VA0 = -A * zp0 + V0
+    VB0 = Ab * zp0 + V0b
+    PAd0 = 1.0 * PA1
+    PBd0 = 1.0 * PB1
+    QA0 = (-A * zd0 + (VA0 * PAd0) / beta + pci * (PA0 - PB0) + pce * PA0)
+    QB0 = (Ab * zd0 + (VB0 * PBd0) / beta + pci * (PB0 - PA0) + pce * PB0)
+    return zp0, PA0, PB0, QA0, QB0
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _pred2_rod(s0, s1, s2, s3, s4, S, A, V0, Ab, V0b, rm1, beta, pm, pc, pk, dPc, pFc, pFs, pvst, pvs, pcv, pstrib, pfric, pci, pce, pafix, past, split):
+    zp0 = S * s0
+    zp1 = S * s1
+    zp2 = S * s2
+    zp3 = S * s3
+    zp4 = S * s4
+    zd0 = 1.0 * zp1
+    zd1 = 2.0 * zp2
+    zd2 = 3.0 * zp3
+    zd3 = 4.0 * zp4
+    zdd0 = 2.0 * zp2
+    zdd1 = 6.0 * zp3
+    zdd2 = 12.0 * zp4
+    if pfric:
+        y0, w0, u0, g0, F0 = _fric0(zd0, pFc, pFs, pvst, pvs, pcv, pstrib)
+        y1, w1, u1, g1, F1 = _fric1(zd0, zd1, y0, w0, u0, g0, pFc, pFs, pvst, pvs, pcv, pstrib)
+        y2, w2, u2, g2, F2 = _fric2(zd0, zd1, zd2, y0, y1, w0, w1, u0, u1, g0, g1, pFc, pFs, pvst, pvs, pcv, pstrib)
+    else:
+        F0 = 0.0
+        F1 = 0.0
+        F2 = 0.0
+    dP0 = (pm * zdd0 + pc * zd0 + pk * zp0 + F0) / Ab + dPc
+    dP1 = (pm * zdd1 + pc * zd1 + pk * zp1 + F1) / Ab
+    dP2 = (pm * zdd2 + pc * zd2 + pk * zp2 + F2) / Ab
+    PA0 = past * s0 - split * dP0
+    PB0 = PA0 + dP0
+    PA1 = past * s1 - split * dP1
+    PB1 = PA1 + dP1
+    PA2 = past * s2 - split * dP2
+    PB2 = PA2 + dP2
+    PA0 += pafix + split * dPc
+    PB0 += pafix + split * dPc
+    PB0 += rm1 * PA0
+    PB1 += rm1 * PA1
+    PB2 += rm1 * PA2
+    VA0 = -A * zp0 + V0
+    VB0 = Ab * zp0 + V0b
+    PAd0 = 1.0 * PA1
+    PBd0 = 1.0 * PB1
+    VA1 = -A * zp1
+    VB1 = Ab * zp1
+    PAd1 = 2.0 * PA2
+    PBd1 = 2.0 * PB2
+    QA0 = (-A * zd0 + (VA0 * PAd0) / beta + pci * (PA0 - PB0) + pce * PA0)
+    QB0 = (Ab * zd0 + (VB0 * PBd0) / beta + pci * (PB0 - PA0) + pce * PB0)
+    QA1 = (-A * zd1 + (VA0 * PAd1 + VA1 * PAd0) / beta + pci * (PA1 - PB1) + pce * PA1)
+    QB1 = (Ab * zd1 + (VB0 * PBd1 + VB1 * PBd0) / beta + pci * (PB1 - PA1) + pce * PB1)
+    return zp0, zp1, PA0, PA1, PB0, PB1, QA0, QA1, QB0, QB1
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _pred3_rod(s0, s1, s2, s3, s4, s5, S, A, V0, Ab, V0b, rm1, beta, pm, pc, pk, dPc, pFc, pFs, pvst, pvs, pcv, pstrib, pfric, pci, pce, pafix, past, split):
+    zp0 = S * s0
+    zp1 = S * s1
+    zp2 = S * s2
+    zp3 = S * s3
+    zp4 = S * s4
+    zp5 = S * s5
+    zd0 = 1.0 * zp1
+    zd1 = 2.0 * zp2
+    zd2 = 3.0 * zp3
+    zd3 = 4.0 * zp4
+    zd4 = 5.0 * zp5
+    zdd0 = 2.0 * zp2
+    zdd1 = 6.0 * zp3
+    zdd2 = 12.0 * zp4
+    zdd3 = 20.0 * zp5
+    if pfric:
+        y0, w0, u0, g0, F0 = _fric0(zd0, pFc, pFs, pvst, pvs, pcv, pstrib)
+        y1, w1, u1, g1, F1 = _fric1(zd0, zd1, y0, w0, u0, g0, pFc, pFs, pvst, pvs, pcv, pstrib)
+        y2, w2, u2, g2, F2 = _fric2(zd0, zd1, zd2, y0, y1, w0, w1, u0, u1, g0, g1, pFc, pFs, pvst, pvs, pcv, pstrib)
+        y3, w3, u3, g3, F3 = _fric3(zd0, zd1, zd2, zd3, y0, y1, y2, w0, w1, w2, u0, u1, u2, g0, g1, g2, pFc, pFs, pvst, pvs, pcv, pstrib)
+    else:
+        F0 = 0.0
+        F1 = 0.0
+        F2 = 0.0
+        F3 = 0.0
+    dP0 = (pm * zdd0 + pc * zd0 + pk * zp0 + F0) / Ab + dPc
+    dP1 = (pm * zdd1 + pc * zd1 + pk * zp1 + F1) / Ab
+    dP2 = (pm * zdd2 + pc * zd2 + pk * zp2 + F2) / Ab
+    dP3 = (pm * zdd3 + pc * zd3 + pk * zp3 + F3) / Ab
+    PA0 = past * s0 - split * dP0
+    PB0 = PA0 + dP0
+    PA1 = past * s1 - split * dP1
+    PB1 = PA1 + dP1
+    PA2 = past * s2 - split * dP2
+    PB2 = PA2 + dP2
+    PA3 = past * s3 - split * dP3
+    PB3 = PA3 + dP3
+    PA0 += pafix + split * dPc
+    PB0 += pafix + split * dPc
+    PB0 += rm1 * PA0
+    PB1 += rm1 * PA1
+    PB2 += rm1 * PA2
+    PB3 += rm1 * PA3
+    VA0 = -A * zp0 + V0
+    VB0 = Ab * zp0 + V0b
+    PAd0 = 1.0 * PA1
+    PBd0 = 1.0 * PB1
+    VA1 = -A * zp1
+    VB1 = Ab * zp1
+    PAd1 = 2.0 * PA2
+    PBd1 = 2.0 * PB2
+    VA2 = -A * zp2
+    VB2 = Ab * zp2
+    PAd2 = 3.0 * PA3
+    PBd2 = 3.0 * PB3
+    QA0 = (-A * zd0 + (VA0 * PAd0) / beta + pci * (PA0 - PB0) + pce * PA0)
+    QB0 = (Ab * zd0 + (VB0 * PBd0) / beta + pci * (PB0 - PA0) + pce * PB0)
+    QA1 = (-A * zd1 + (VA0 * PAd1 + VA1 * PAd0) / beta + pci * (PA1 - PB1) + pce * PA1)
+    QB1 = (Ab * zd1 + (VB0 * PBd1 + VB1 * PBd0) / beta + pci * (PB1 - PA1) + pce * PB1)
+    QA2 = (-A * zd2 + (VA0 * PAd2 + VA1 * PAd1 + VA2 * PAd0) / beta + pci * (PA2 - PB2) + pce * PA2)
+    QB2 = (Ab * zd2 + (VB0 * PBd2 + VB1 * PBd1 + VB2 * PBd0) / beta + pci * (PB2 - PA2) + pce * PB2)
+    return zp0, zp1, zp2, PA0, PA1, PA2, PB0, PB1, PB2, QA0, QA1, QA2, QB0, QB1, QB2
+
+
+@njit(cache=True, fastmath=_FM, inline="always")
+def _pred4_rod(s0, s1, s2, s3, s4, s5, s6, S, A, V0, Ab, V0b, rm1, beta, pm, pc, pk, dPc, pFc, pFs, pvst, pvs, pcv, pstrib, pfric, pci, pce, pafix, past, split):
+    zp0 = S * s0
+    zp1 = S * s1
+    zp2 = S * s2
+    zp3 = S * s3
+    zp4 = S * s4
+    zp5 = S * s5
+    zp6 = S * s6
+    zd0 = 1.0 * zp1
+    zd1 = 2.0 * zp2
+    zd2 = 3.0 * zp3
+    zd3 = 4.0 * zp4
+    zd4 = 5.0 * zp5
+    zd5 = 6.0 * zp6
+    zdd0 = 2.0 * zp2
+    zdd1 = 6.0 * zp3
+    zdd2 = 12.0 * zp4
+    zdd3 = 20.0 * zp5
+    zdd4 = 30.0 * zp6
+    if pfric:
+        y0, w0, u0, g0, F0 = _fric0(zd0, pFc, pFs, pvst, pvs, pcv, pstrib)
+        y1, w1, u1, g1, F1 = _fric1(zd0, zd1, y0, w0, u0, g0, pFc, pFs, pvst, pvs, pcv, pstrib)
+        y2, w2, u2, g2, F2 = _fric2(zd0, zd1, zd2, y0, y1, w0, w1, u0, u1, g0, g1, pFc, pFs, pvst, pvs, pcv, pstrib)
+        y3, w3, u3, g3, F3 = _fric3(zd0, zd1, zd2, zd3, y0, y1, y2, w0, w1, w2, u0, u1, u2, g0, g1, g2, pFc, pFs, pvst, pvs, pcv, pstrib)
+        y4, w4, u4, g4, F4 = _fric4(zd0, zd1, zd2, zd3, zd4, y0, y1, y2, y3, w0, w1, w2, w3, u0, u1, u2, u3, g0, g1, g2, g3, pFc, pFs, pvst, pvs, pcv, pstrib)
+    else:
+        F0 = 0.0
+        F1 = 0.0
+        F2 = 0.0
+        F3 = 0.0
+        F4 = 0.0
+    dP0 = (pm * zdd0 + pc * zd0 + pk * zp0 + F0) / Ab + dPc
+    dP1 = (pm * zdd1 + pc * zd1 + pk * zp1 + F1) / Ab
+    dP2 = (pm * zdd2 + pc * zd2 + pk * zp2 + F2) / Ab
+    dP3 = (pm * zdd3 + pc * zd3 + pk * zp3 + F3) / Ab
+    dP4 = (pm * zdd4 + pc * zd4 + pk * zp4 + F4) / Ab
+    PA0 = past * s0 - split * dP0
+    PB0 = PA0 + dP0
+    PA1 = past * s1 - split * dP1
+    PB1 = PA1 + dP1
+    PA2 = past * s2 - split * dP2
+    PB2 = PA2 + dP2
+    PA3 = past * s3 - split * dP3
+    PB3 = PA3 + dP3
+    PA4 = past * s4 - split * dP4
+    PB4 = PA4 + dP4
+    PA0 += pafix + split * dPc
+    PB0 += pafix + split * dPc
+    PB0 += rm1 * PA0
+    PB1 += rm1 * PA1
+    PB2 += rm1 * PA2
+    PB3 += rm1 * PA3
+    PB4 += rm1 * PA4
+    VA0 = -A * zp0 + V0
+    VB0 = Ab * zp0 + V0b
+    PAd0 = 1.0 * PA1
+    PBd0 = 1.0 * PB1
+    VA1 = -A * zp1
+    VB1 = Ab * zp1
+    PAd1 = 2.0 * PA2
+    PBd1 = 2.0 * PB2
+    VA2 = -A * zp2
+    VB2 = Ab * zp2
+    PAd2 = 3.0 * PA3
+    PBd2 = 3.0 * PB3
+    VA3 = -A * zp3
+    VB3 = Ab * zp3
+    PAd3 = 4.0 * PA4
+    PBd3 = 4.0 * PB4
+    QA0 = (-A * zd0 + (VA0 * PAd0) / beta + pci * (PA0 - PB0) + pce * PA0)
+    QB0 = (Ab * zd0 + (VB0 * PBd0) / beta + pci * (PB0 - PA0) + pce * PB0)
+    QA1 = (-A * zd1 + (VA0 * PAd1 + VA1 * PAd0) / beta + pci * (PA1 - PB1) + pce * PA1)
+    QB1 = (Ab * zd1 + (VB0 * PBd1 + VB1 * PBd0) / beta + pci * (PB1 - PA1) + pce * PB1)
+    QA2 = (-A * zd2 + (VA0 * PAd2 + VA1 * PAd1 + VA2 * PAd0) / beta + pci * (PA2 - PB2) + pce * PA2)
+    QB2 = (Ab * zd2 + (VB0 * PBd2 + VB1 * PBd1 + VB2 * PBd0) / beta + pci * (PB2 - PA2) + pce * PB2)
+    QA3 = (-A * zd3 + (VA0 * PAd3 + VA1 * PAd2 + VA2 * PAd1 + VA3 * PAd0) / beta + pci * (PA3 - PB3) + pce * PA3)
+    QB3 = (Ab * zd3 + (VB0 * PBd3 + VB1 * PBd2 + VB2 * PBd1 + VB3 * PBd0) / beta + pci * (PB3 - PA3) + pce * PB3)
+    return zp0, zp1, zp2, zp3, PA0, PA1, PA2, PA3, PB0, PB1, PB2, PB3, QA0, QA1, QA2, QA3, QB0, QB1, QB2, QB3
+
+
 @njit(cache=True, fastmath=_FM)
 def run_taylor1_1(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
     """Taylor series of order 1, 1-DoF model."""
@@ -2658,5 +2892,2284 @@ def run_rk4_2(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, ou
         zl = x0 - l1 * x1
         zr = x0 + l2 * x1
         if not (math.isfinite(x0) and math.isfinite(x1) and math.isfinite(x2) and math.isfinite(x3) and math.isfinite(x4) and math.isfinite(x5) and math.isfinite(x6) and math.isfinite(x7) and abs(zl) * L_A < L_V0 and abs(zr) * R_A < R_V0):
+            break
+    return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_taylor1_1_rod(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Taylor series of order 1, 1-DoF model, single-rod cylinders."""
+    twopi = 2.0 * math.pi
+    L_A = spL[0]
+    L_V0 = spL[1]
+    L_beta = spL[2]
+    L_ci0 = spL[3]
+    L_ce = spL[4]
+    L_g = spL[5]
+    L_Fc = spL[6]
+    L_Fs = spL[7]
+    L_vst = spL[8]
+    L_vs = spL[9]
+    L_cv = spL[10]
+    L_pm = spL[11]
+    L_pc = spL[12]
+    L_pk = spL[13]
+    L_pf0 = spL[14]
+    L_pFc = spL[15]
+    L_pFs = spL[16]
+    L_pvst = spL[17]
+    L_pvs = spL[18]
+    L_pcv = spL[19]
+    L_pci = spL[20]
+    L_pce = spL[21]
+    L_pafix = spL[22]
+    L_past = spL[23]
+    L_split = spL[24]
+    L_kq = spL[25]
+    L_S = spL[26]
+    L_ciaft = spL[27]
+    L_tstep = spL[28]
+    L_kp = spL[29]
+    L_kind = kindL
+    L_e0 = epL[0]
+    L_e1 = epL[1]
+    L_e2 = epL[2] if epL.shape[0] > 2 else 1.0
+    L_rate = (L_e1 - L_e0) / L_e2
+    L_lb = math.log(L_e1 / L_e0) / L_e2 if L_kind == 2 else 1.0
+    L_nst = int(L_e1) if L_kind == 3 else 1
+    L_Ab = spL[30]
+    L_V0b = spL[31]
+    L_dPc = L_pf0 / L_Ab
+    L_rm1 = L_A / L_Ab - 1.0
+    L_pfric = L_pFc != 0.0 or L_pFs != 0.0 or L_pcv != 0.0
+    L_pstrib = L_pFs != 0.0
+    L_strib = L_Fs != 0.0
+    m = gp[0]
+    K1 = gp[1]
+    C1 = gp[2]
+    F0 = gp[3]
+    X0_0 = x0[0]
+    X1_0 = x0[1]
+    X2_0 = x0[2]
+    X3_0 = x0[3]
+    rows = 0
+    nrows = out.shape[0]
+    rec = 1
+    for i in range(n_steps + 1):
+        t = t0 + i * dt
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
+        L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1_rod(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        L_z0 = X0_0
+        L_v0 = X1_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X2_0 - X3_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X2_0 - X3_0) - L_ce * X2_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X3_0 - X2_0) - L_ce * X3_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X3_0 - L_A * X2_0 - L_fF0
+        fz = L_fs0 - K1 * X0_0 - C1 * X1_0 + F0
+        X0_1 = X1_0 / 1.0
+        X1_1 = fz / (m * 1.0)
+        X2_1 = L_dpa0 / 1.0
+        X3_1 = L_dpb0 / 1.0
+        rec -= 1
+        if rec == 0:
+            rec = sub
+            out[rows, 0] = X0_0
+            out[rows, 4] = X0_1
+            out[rows, 1] = X1_0
+            out[rows, 5] = X1_1
+            out[rows, 2] = X2_0
+            out[rows, 6] = X2_1
+            out[rows, 3] = X3_0
+            out[rows, 7] = X3_1
+            out[rows, 8] = L_zp0
+            out[rows, 9] = L_qa0
+            out[rows, 10] = L_qb0
+            rows += 1
+            if rows >= nrows:
+                break
+        X0_0 = X0_1 * dt + X0_0
+        X1_0 = X1_1 * dt + X1_0
+        X2_0 = X2_1 * dt + X2_0
+        X3_0 = X3_1 * dt + X3_0
+        if not (math.isfinite(X0_0) and math.isfinite(X1_0) and math.isfinite(X2_0) and math.isfinite(X3_0) and abs(X0_0) * L_A < L_V0 and abs(X0_0) * L_Ab < L_V0b):
+            break
+    return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_taylor2_1_rod(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Taylor series of order 2, 1-DoF model, single-rod cylinders."""
+    twopi = 2.0 * math.pi
+    L_A = spL[0]
+    L_V0 = spL[1]
+    L_beta = spL[2]
+    L_ci0 = spL[3]
+    L_ce = spL[4]
+    L_g = spL[5]
+    L_Fc = spL[6]
+    L_Fs = spL[7]
+    L_vst = spL[8]
+    L_vs = spL[9]
+    L_cv = spL[10]
+    L_pm = spL[11]
+    L_pc = spL[12]
+    L_pk = spL[13]
+    L_pf0 = spL[14]
+    L_pFc = spL[15]
+    L_pFs = spL[16]
+    L_pvst = spL[17]
+    L_pvs = spL[18]
+    L_pcv = spL[19]
+    L_pci = spL[20]
+    L_pce = spL[21]
+    L_pafix = spL[22]
+    L_past = spL[23]
+    L_split = spL[24]
+    L_kq = spL[25]
+    L_S = spL[26]
+    L_ciaft = spL[27]
+    L_tstep = spL[28]
+    L_kp = spL[29]
+    L_kind = kindL
+    L_e0 = epL[0]
+    L_e1 = epL[1]
+    L_e2 = epL[2] if epL.shape[0] > 2 else 1.0
+    L_rate = (L_e1 - L_e0) / L_e2
+    L_lb = math.log(L_e1 / L_e0) / L_e2 if L_kind == 2 else 1.0
+    L_nst = int(L_e1) if L_kind == 3 else 1
+    L_Ab = spL[30]
+    L_V0b = spL[31]
+    L_dPc = L_pf0 / L_Ab
+    L_rm1 = L_A / L_Ab - 1.0
+    L_pfric = L_pFc != 0.0 or L_pFs != 0.0 or L_pcv != 0.0
+    L_pstrib = L_pFs != 0.0
+    L_strib = L_Fs != 0.0
+    m = gp[0]
+    K1 = gp[1]
+    C1 = gp[2]
+    F0 = gp[3]
+    X0_0 = x0[0]
+    X1_0 = x0[1]
+    X2_0 = x0[2]
+    X3_0 = x0[3]
+    rows = 0
+    nrows = out.shape[0]
+    rec = 1
+    for i in range(n_steps + 1):
+        t = t0 + i * dt
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3, L_s4 = _sin4(L_p0, L_p1, L_p2, L_p3, L_p4)
+        L_zp0, L_zp1, L_PA0, L_PA1, L_PB0, L_PB1, L_QA0, L_QA1, L_QB0, L_QB1 = _pred2_rod(L_s0, L_s1, L_s2, L_s3, L_s4, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        L_z0 = X0_0
+        L_v0 = X1_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X2_0 - X3_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X2_0 - X3_0) - L_ce * X2_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X3_0 - X2_0) - L_ce * X3_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X3_0 - L_A * X2_0 - L_fF0
+        fz = L_fs0 - K1 * X0_0 - C1 * X1_0 + F0
+        X0_1 = X1_0 / 1.0
+        X1_1 = fz / (m * 1.0)
+        X2_1 = L_dpa0 / 1.0
+        X3_1 = L_dpb0 / 1.0
+        L_z1 = X0_1
+        L_v1 = X1_1
+        L_fy1, L_fw1, L_fu1, L_fg1, L_fF1 = _fric1(L_v0, L_v1, L_fy0, L_fw0, L_fu0, L_fg0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va1 = -L_A * L_z1
+        L_vb1 = L_Ab * L_z1
+        L_e = L_zp1 - L_z1
+        L_trim = 0.5 * L_kp * (L_PA1 + L_PB1 - X2_1 - X3_1)
+        L_qa1 = L_g * (L_QA1 - L_kq * L_e) + L_trim
+        L_qb1 = L_g * (L_QB1 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa1 + L_A * L_v1 - L_ci * (X2_1 - X3_1) - L_ce * X2_1)
+        L_nb = L_beta * (L_qb1 - L_Ab * L_v1 - L_ci * (X3_1 - X2_1) - L_ce * X3_1)
+        L_dpa1 = (L_na - L_va1 * L_dpa0) / L_va0
+        L_dpb1 = (L_nb - L_vb1 * L_dpb0) / L_vb0
+        L_fs1 = L_Ab * X3_1 - L_A * X2_1 - L_fF1
+        fz = L_fs1 - K1 * X0_1 - C1 * X1_1
+        X0_2 = X1_1 / 2.0
+        X1_2 = fz / (m * 2.0)
+        X2_2 = L_dpa1 / 2.0
+        X3_2 = L_dpb1 / 2.0
+        rec -= 1
+        if rec == 0:
+            rec = sub
+            out[rows, 0] = X0_0
+            out[rows, 4] = X0_1
+            out[rows, 1] = X1_0
+            out[rows, 5] = X1_1
+            out[rows, 2] = X2_0
+            out[rows, 6] = X2_1
+            out[rows, 3] = X3_0
+            out[rows, 7] = X3_1
+            out[rows, 8] = L_zp0
+            out[rows, 9] = L_qa0
+            out[rows, 10] = L_qb0
+            rows += 1
+            if rows >= nrows:
+                break
+        X0_0 = (X0_2 * dt + X0_1) * dt + X0_0
+        X1_0 = (X1_2 * dt + X1_1) * dt + X1_0
+        X2_0 = (X2_2 * dt + X2_1) * dt + X2_0
+        X3_0 = (X3_2 * dt + X3_1) * dt + X3_0
+        if not (math.isfinite(X0_0) and math.isfinite(X1_0) and math.isfinite(X2_0) and math.isfinite(X3_0) and abs(X0_0) * L_A < L_V0 and abs(X0_0) * L_Ab < L_V0b):
+            break
+    return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_taylor3_1_rod(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Taylor series of order 3, 1-DoF model, single-rod cylinders."""
+    twopi = 2.0 * math.pi
+    L_A = spL[0]
+    L_V0 = spL[1]
+    L_beta = spL[2]
+    L_ci0 = spL[3]
+    L_ce = spL[4]
+    L_g = spL[5]
+    L_Fc = spL[6]
+    L_Fs = spL[7]
+    L_vst = spL[8]
+    L_vs = spL[9]
+    L_cv = spL[10]
+    L_pm = spL[11]
+    L_pc = spL[12]
+    L_pk = spL[13]
+    L_pf0 = spL[14]
+    L_pFc = spL[15]
+    L_pFs = spL[16]
+    L_pvst = spL[17]
+    L_pvs = spL[18]
+    L_pcv = spL[19]
+    L_pci = spL[20]
+    L_pce = spL[21]
+    L_pafix = spL[22]
+    L_past = spL[23]
+    L_split = spL[24]
+    L_kq = spL[25]
+    L_S = spL[26]
+    L_ciaft = spL[27]
+    L_tstep = spL[28]
+    L_kp = spL[29]
+    L_kind = kindL
+    L_e0 = epL[0]
+    L_e1 = epL[1]
+    L_e2 = epL[2] if epL.shape[0] > 2 else 1.0
+    L_rate = (L_e1 - L_e0) / L_e2
+    L_lb = math.log(L_e1 / L_e0) / L_e2 if L_kind == 2 else 1.0
+    L_nst = int(L_e1) if L_kind == 3 else 1
+    L_Ab = spL[30]
+    L_V0b = spL[31]
+    L_dPc = L_pf0 / L_Ab
+    L_rm1 = L_A / L_Ab - 1.0
+    L_pfric = L_pFc != 0.0 or L_pFs != 0.0 or L_pcv != 0.0
+    L_pstrib = L_pFs != 0.0
+    L_strib = L_Fs != 0.0
+    m = gp[0]
+    K1 = gp[1]
+    C1 = gp[2]
+    F0 = gp[3]
+    X0_0 = x0[0]
+    X1_0 = x0[1]
+    X2_0 = x0[2]
+    X3_0 = x0[3]
+    rows = 0
+    nrows = out.shape[0]
+    rec = 1
+    for i in range(n_steps + 1):
+        t = t0 + i * dt
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5 = _sin5(L_p0, L_p1, L_p2, L_p3, L_p4, L_p5)
+        L_zp0, L_zp1, L_zp2, L_PA0, L_PA1, L_PA2, L_PB0, L_PB1, L_PB2, L_QA0, L_QA1, L_QA2, L_QB0, L_QB1, L_QB2 = _pred3_rod(L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        L_z0 = X0_0
+        L_v0 = X1_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X2_0 - X3_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X2_0 - X3_0) - L_ce * X2_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X3_0 - X2_0) - L_ce * X3_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X3_0 - L_A * X2_0 - L_fF0
+        fz = L_fs0 - K1 * X0_0 - C1 * X1_0 + F0
+        X0_1 = X1_0 / 1.0
+        X1_1 = fz / (m * 1.0)
+        X2_1 = L_dpa0 / 1.0
+        X3_1 = L_dpb0 / 1.0
+        L_z1 = X0_1
+        L_v1 = X1_1
+        L_fy1, L_fw1, L_fu1, L_fg1, L_fF1 = _fric1(L_v0, L_v1, L_fy0, L_fw0, L_fu0, L_fg0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va1 = -L_A * L_z1
+        L_vb1 = L_Ab * L_z1
+        L_e = L_zp1 - L_z1
+        L_trim = 0.5 * L_kp * (L_PA1 + L_PB1 - X2_1 - X3_1)
+        L_qa1 = L_g * (L_QA1 - L_kq * L_e) + L_trim
+        L_qb1 = L_g * (L_QB1 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa1 + L_A * L_v1 - L_ci * (X2_1 - X3_1) - L_ce * X2_1)
+        L_nb = L_beta * (L_qb1 - L_Ab * L_v1 - L_ci * (X3_1 - X2_1) - L_ce * X3_1)
+        L_dpa1 = (L_na - L_va1 * L_dpa0) / L_va0
+        L_dpb1 = (L_nb - L_vb1 * L_dpb0) / L_vb0
+        L_fs1 = L_Ab * X3_1 - L_A * X2_1 - L_fF1
+        fz = L_fs1 - K1 * X0_1 - C1 * X1_1
+        X0_2 = X1_1 / 2.0
+        X1_2 = fz / (m * 2.0)
+        X2_2 = L_dpa1 / 2.0
+        X3_2 = L_dpb1 / 2.0
+        L_z2 = X0_2
+        L_v2 = X1_2
+        L_fy2, L_fw2, L_fu2, L_fg2, L_fF2 = _fric2(L_v0, L_v1, L_v2, L_fy0, L_fy1, L_fw0, L_fw1, L_fu0, L_fu1, L_fg0, L_fg1, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va2 = -L_A * L_z2
+        L_vb2 = L_Ab * L_z2
+        L_e = L_zp2 - L_z2
+        L_trim = 0.5 * L_kp * (L_PA2 + L_PB2 - X2_2 - X3_2)
+        L_qa2 = L_g * (L_QA2 - L_kq * L_e) + L_trim
+        L_qb2 = L_g * (L_QB2 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa2 + L_A * L_v2 - L_ci * (X2_2 - X3_2) - L_ce * X2_2)
+        L_nb = L_beta * (L_qb2 - L_Ab * L_v2 - L_ci * (X3_2 - X2_2) - L_ce * X3_2)
+        L_dpa2 = (L_na - L_va1 * L_dpa1 - L_va2 * L_dpa0) / L_va0
+        L_dpb2 = (L_nb - L_vb1 * L_dpb1 - L_vb2 * L_dpb0) / L_vb0
+        L_fs2 = L_Ab * X3_2 - L_A * X2_2 - L_fF2
+        fz = L_fs2 - K1 * X0_2 - C1 * X1_2
+        X0_3 = X1_2 / 3.0
+        X1_3 = fz / (m * 3.0)
+        X2_3 = L_dpa2 / 3.0
+        X3_3 = L_dpb2 / 3.0
+        rec -= 1
+        if rec == 0:
+            rec = sub
+            out[rows, 0] = X0_0
+            out[rows, 4] = X0_1
+            out[rows, 1] = X1_0
+            out[rows, 5] = X1_1
+            out[rows, 2] = X2_0
+            out[rows, 6] = X2_1
+            out[rows, 3] = X3_0
+            out[rows, 7] = X3_1
+            out[rows, 8] = L_zp0
+            out[rows, 9] = L_qa0
+            out[rows, 10] = L_qb0
+            rows += 1
+            if rows >= nrows:
+                break
+        X0_0 = ((X0_3 * dt + X0_2) * dt + X0_1) * dt + X0_0
+        X1_0 = ((X1_3 * dt + X1_2) * dt + X1_1) * dt + X1_0
+        X2_0 = ((X2_3 * dt + X2_2) * dt + X2_1) * dt + X2_0
+        X3_0 = ((X3_3 * dt + X3_2) * dt + X3_1) * dt + X3_0
+        if not (math.isfinite(X0_0) and math.isfinite(X1_0) and math.isfinite(X2_0) and math.isfinite(X3_0) and abs(X0_0) * L_A < L_V0 and abs(X0_0) * L_Ab < L_V0b):
+            break
+    return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_taylor4_1_rod(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Taylor series of order 4, 1-DoF model, single-rod cylinders."""
+    twopi = 2.0 * math.pi
+    L_A = spL[0]
+    L_V0 = spL[1]
+    L_beta = spL[2]
+    L_ci0 = spL[3]
+    L_ce = spL[4]
+    L_g = spL[5]
+    L_Fc = spL[6]
+    L_Fs = spL[7]
+    L_vst = spL[8]
+    L_vs = spL[9]
+    L_cv = spL[10]
+    L_pm = spL[11]
+    L_pc = spL[12]
+    L_pk = spL[13]
+    L_pf0 = spL[14]
+    L_pFc = spL[15]
+    L_pFs = spL[16]
+    L_pvst = spL[17]
+    L_pvs = spL[18]
+    L_pcv = spL[19]
+    L_pci = spL[20]
+    L_pce = spL[21]
+    L_pafix = spL[22]
+    L_past = spL[23]
+    L_split = spL[24]
+    L_kq = spL[25]
+    L_S = spL[26]
+    L_ciaft = spL[27]
+    L_tstep = spL[28]
+    L_kp = spL[29]
+    L_kind = kindL
+    L_e0 = epL[0]
+    L_e1 = epL[1]
+    L_e2 = epL[2] if epL.shape[0] > 2 else 1.0
+    L_rate = (L_e1 - L_e0) / L_e2
+    L_lb = math.log(L_e1 / L_e0) / L_e2 if L_kind == 2 else 1.0
+    L_nst = int(L_e1) if L_kind == 3 else 1
+    L_Ab = spL[30]
+    L_V0b = spL[31]
+    L_dPc = L_pf0 / L_Ab
+    L_rm1 = L_A / L_Ab - 1.0
+    L_pfric = L_pFc != 0.0 or L_pFs != 0.0 or L_pcv != 0.0
+    L_pstrib = L_pFs != 0.0
+    L_strib = L_Fs != 0.0
+    m = gp[0]
+    K1 = gp[1]
+    C1 = gp[2]
+    F0 = gp[3]
+    X0_0 = x0[0]
+    X1_0 = x0[1]
+    X2_0 = x0[2]
+    X3_0 = x0[3]
+    rows = 0
+    nrows = out.shape[0]
+    rec = 1
+    for i in range(n_steps + 1):
+        t = t0 + i * dt
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6 = _sin6(L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6)
+        L_zp0, L_zp1, L_zp2, L_zp3, L_PA0, L_PA1, L_PA2, L_PA3, L_PB0, L_PB1, L_PB2, L_PB3, L_QA0, L_QA1, L_QA2, L_QA3, L_QB0, L_QB1, L_QB2, L_QB3 = _pred4_rod(L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        L_z0 = X0_0
+        L_v0 = X1_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X2_0 - X3_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X2_0 - X3_0) - L_ce * X2_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X3_0 - X2_0) - L_ce * X3_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X3_0 - L_A * X2_0 - L_fF0
+        fz = L_fs0 - K1 * X0_0 - C1 * X1_0 + F0
+        X0_1 = X1_0 / 1.0
+        X1_1 = fz / (m * 1.0)
+        X2_1 = L_dpa0 / 1.0
+        X3_1 = L_dpb0 / 1.0
+        L_z1 = X0_1
+        L_v1 = X1_1
+        L_fy1, L_fw1, L_fu1, L_fg1, L_fF1 = _fric1(L_v0, L_v1, L_fy0, L_fw0, L_fu0, L_fg0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va1 = -L_A * L_z1
+        L_vb1 = L_Ab * L_z1
+        L_e = L_zp1 - L_z1
+        L_trim = 0.5 * L_kp * (L_PA1 + L_PB1 - X2_1 - X3_1)
+        L_qa1 = L_g * (L_QA1 - L_kq * L_e) + L_trim
+        L_qb1 = L_g * (L_QB1 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa1 + L_A * L_v1 - L_ci * (X2_1 - X3_1) - L_ce * X2_1)
+        L_nb = L_beta * (L_qb1 - L_Ab * L_v1 - L_ci * (X3_1 - X2_1) - L_ce * X3_1)
+        L_dpa1 = (L_na - L_va1 * L_dpa0) / L_va0
+        L_dpb1 = (L_nb - L_vb1 * L_dpb0) / L_vb0
+        L_fs1 = L_Ab * X3_1 - L_A * X2_1 - L_fF1
+        fz = L_fs1 - K1 * X0_1 - C1 * X1_1
+        X0_2 = X1_1 / 2.0
+        X1_2 = fz / (m * 2.0)
+        X2_2 = L_dpa1 / 2.0
+        X3_2 = L_dpb1 / 2.0
+        L_z2 = X0_2
+        L_v2 = X1_2
+        L_fy2, L_fw2, L_fu2, L_fg2, L_fF2 = _fric2(L_v0, L_v1, L_v2, L_fy0, L_fy1, L_fw0, L_fw1, L_fu0, L_fu1, L_fg0, L_fg1, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va2 = -L_A * L_z2
+        L_vb2 = L_Ab * L_z2
+        L_e = L_zp2 - L_z2
+        L_trim = 0.5 * L_kp * (L_PA2 + L_PB2 - X2_2 - X3_2)
+        L_qa2 = L_g * (L_QA2 - L_kq * L_e) + L_trim
+        L_qb2 = L_g * (L_QB2 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa2 + L_A * L_v2 - L_ci * (X2_2 - X3_2) - L_ce * X2_2)
+        L_nb = L_beta * (L_qb2 - L_Ab * L_v2 - L_ci * (X3_2 - X2_2) - L_ce * X3_2)
+        L_dpa2 = (L_na - L_va1 * L_dpa1 - L_va2 * L_dpa0) / L_va0
+        L_dpb2 = (L_nb - L_vb1 * L_dpb1 - L_vb2 * L_dpb0) / L_vb0
+        L_fs2 = L_Ab * X3_2 - L_A * X2_2 - L_fF2
+        fz = L_fs2 - K1 * X0_2 - C1 * X1_2
+        X0_3 = X1_2 / 3.0
+        X1_3 = fz / (m * 3.0)
+        X2_3 = L_dpa2 / 3.0
+        X3_3 = L_dpb2 / 3.0
+        L_z3 = X0_3
+        L_v3 = X1_3
+        L_fy3, L_fw3, L_fu3, L_fg3, L_fF3 = _fric3(L_v0, L_v1, L_v2, L_v3, L_fy0, L_fy1, L_fy2, L_fw0, L_fw1, L_fw2, L_fu0, L_fu1, L_fu2, L_fg0, L_fg1, L_fg2, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va3 = -L_A * L_z3
+        L_vb3 = L_Ab * L_z3
+        L_e = L_zp3 - L_z3
+        L_trim = 0.5 * L_kp * (L_PA3 + L_PB3 - X2_3 - X3_3)
+        L_qa3 = L_g * (L_QA3 - L_kq * L_e) + L_trim
+        L_qb3 = L_g * (L_QB3 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa3 + L_A * L_v3 - L_ci * (X2_3 - X3_3) - L_ce * X2_3)
+        L_nb = L_beta * (L_qb3 - L_Ab * L_v3 - L_ci * (X3_3 - X2_3) - L_ce * X3_3)
+        L_dpa3 = (L_na - L_va1 * L_dpa2 - L_va2 * L_dpa1 - L_va3 * L_dpa0) / L_va0
+        L_dpb3 = (L_nb - L_vb1 * L_dpb2 - L_vb2 * L_dpb1 - L_vb3 * L_dpb0) / L_vb0
+        L_fs3 = L_Ab * X3_3 - L_A * X2_3 - L_fF3
+        fz = L_fs3 - K1 * X0_3 - C1 * X1_3
+        X0_4 = X1_3 / 4.0
+        X1_4 = fz / (m * 4.0)
+        X2_4 = L_dpa3 / 4.0
+        X3_4 = L_dpb3 / 4.0
+        rec -= 1
+        if rec == 0:
+            rec = sub
+            out[rows, 0] = X0_0
+            out[rows, 4] = X0_1
+            out[rows, 1] = X1_0
+            out[rows, 5] = X1_1
+            out[rows, 2] = X2_0
+            out[rows, 6] = X2_1
+            out[rows, 3] = X3_0
+            out[rows, 7] = X3_1
+            out[rows, 8] = L_zp0
+            out[rows, 9] = L_qa0
+            out[rows, 10] = L_qb0
+            rows += 1
+            if rows >= nrows:
+                break
+        X0_0 = (((X0_4 * dt + X0_3) * dt + X0_2) * dt + X0_1) * dt + X0_0
+        X1_0 = (((X1_4 * dt + X1_3) * dt + X1_2) * dt + X1_1) * dt + X1_0
+        X2_0 = (((X2_4 * dt + X2_3) * dt + X2_2) * dt + X2_1) * dt + X2_0
+        X3_0 = (((X3_4 * dt + X3_3) * dt + X3_2) * dt + X3_1) * dt + X3_0
+        if not (math.isfinite(X0_0) and math.isfinite(X1_0) and math.isfinite(X2_0) and math.isfinite(X3_0) and abs(X0_0) * L_A < L_V0 and abs(X0_0) * L_Ab < L_V0b):
+            break
+    return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_rk4_1_rod(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Classical RK4 on the order-1 jets, 1-DoF model, single-rod cylinders (the record reuses the first stage)."""
+    twopi = 2.0 * math.pi
+    L_A = spL[0]
+    L_V0 = spL[1]
+    L_beta = spL[2]
+    L_ci0 = spL[3]
+    L_ce = spL[4]
+    L_g = spL[5]
+    L_Fc = spL[6]
+    L_Fs = spL[7]
+    L_vst = spL[8]
+    L_vs = spL[9]
+    L_cv = spL[10]
+    L_pm = spL[11]
+    L_pc = spL[12]
+    L_pk = spL[13]
+    L_pf0 = spL[14]
+    L_pFc = spL[15]
+    L_pFs = spL[16]
+    L_pvst = spL[17]
+    L_pvs = spL[18]
+    L_pcv = spL[19]
+    L_pci = spL[20]
+    L_pce = spL[21]
+    L_pafix = spL[22]
+    L_past = spL[23]
+    L_split = spL[24]
+    L_kq = spL[25]
+    L_S = spL[26]
+    L_ciaft = spL[27]
+    L_tstep = spL[28]
+    L_kp = spL[29]
+    L_kind = kindL
+    L_e0 = epL[0]
+    L_e1 = epL[1]
+    L_e2 = epL[2] if epL.shape[0] > 2 else 1.0
+    L_rate = (L_e1 - L_e0) / L_e2
+    L_lb = math.log(L_e1 / L_e0) / L_e2 if L_kind == 2 else 1.0
+    L_nst = int(L_e1) if L_kind == 3 else 1
+    L_Ab = spL[30]
+    L_V0b = spL[31]
+    L_dPc = L_pf0 / L_Ab
+    L_rm1 = L_A / L_Ab - 1.0
+    L_pfric = L_pFc != 0.0 or L_pFs != 0.0 or L_pcv != 0.0
+    L_pstrib = L_pFs != 0.0
+    L_strib = L_Fs != 0.0
+    m = gp[0]
+    K1 = gp[1]
+    C1 = gp[2]
+    F0 = gp[3]
+    X0_0 = x0[0]
+    X1_0 = x0[1]
+    X2_0 = x0[2]
+    X3_0 = x0[3]
+    rows = 0
+    nrows = out.shape[0]
+    rec = 1
+    x0 = X0_0
+    x1 = X1_0
+    x2 = X2_0
+    x3 = X3_0
+    h = 0.5 * dt
+    for i in range(n_steps + 1):
+        t0s = t0 + i * dt
+        t = t0s
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
+        L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1_rod(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        L_z0 = X0_0
+        L_v0 = X1_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X2_0 - X3_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X2_0 - X3_0) - L_ce * X2_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X3_0 - X2_0) - L_ce * X3_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X3_0 - L_A * X2_0 - L_fF0
+        fz = L_fs0 - K1 * X0_0 - C1 * X1_0 + F0
+        X0_1 = X1_0 / 1.0
+        X1_1 = fz / (m * 1.0)
+        X2_1 = L_dpa0 / 1.0
+        X3_1 = L_dpb0 / 1.0
+        rec -= 1
+        if rec == 0:
+            rec = sub
+            out[rows, 0] = X0_0
+            out[rows, 4] = X0_1
+            out[rows, 1] = X1_0
+            out[rows, 5] = X1_1
+            out[rows, 2] = X2_0
+            out[rows, 6] = X2_1
+            out[rows, 3] = X3_0
+            out[rows, 7] = X3_1
+            out[rows, 8] = L_zp0
+            out[rows, 9] = L_qa0
+            out[rows, 10] = L_qb0
+            rows += 1
+            if rows >= nrows:
+                break
+        k1_0 = X0_1
+        k1_1 = X1_1
+        k1_2 = X2_1
+        k1_3 = X3_1
+        t = t0s + h
+        X0_0 = x0 + h * k1_0
+        X1_0 = x1 + h * k1_1
+        X2_0 = x2 + h * k1_2
+        X3_0 = x3 + h * k1_3
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
+        L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1_rod(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        L_z0 = X0_0
+        L_v0 = X1_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X2_0 - X3_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X2_0 - X3_0) - L_ce * X2_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X3_0 - X2_0) - L_ce * X3_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X3_0 - L_A * X2_0 - L_fF0
+        fz = L_fs0 - K1 * X0_0 - C1 * X1_0 + F0
+        X0_1 = X1_0 / 1.0
+        X1_1 = fz / (m * 1.0)
+        X2_1 = L_dpa0 / 1.0
+        X3_1 = L_dpb0 / 1.0
+        k2_0 = X0_1
+        k2_1 = X1_1
+        k2_2 = X2_1
+        k2_3 = X3_1
+        X0_0 = x0 + h * k2_0
+        X1_0 = x1 + h * k2_1
+        X2_0 = x2 + h * k2_2
+        X3_0 = x3 + h * k2_3
+        L_z0 = X0_0
+        L_v0 = X1_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X2_0 - X3_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X2_0 - X3_0) - L_ce * X2_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X3_0 - X2_0) - L_ce * X3_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X3_0 - L_A * X2_0 - L_fF0
+        fz = L_fs0 - K1 * X0_0 - C1 * X1_0 + F0
+        X0_1 = X1_0 / 1.0
+        X1_1 = fz / (m * 1.0)
+        X2_1 = L_dpa0 / 1.0
+        X3_1 = L_dpb0 / 1.0
+        k3_0 = X0_1
+        k3_1 = X1_1
+        k3_2 = X2_1
+        k3_3 = X3_1
+        t = t0s + dt
+        X0_0 = x0 + dt * k3_0
+        X1_0 = x1 + dt * k3_1
+        X2_0 = x2 + dt * k3_2
+        X3_0 = x3 + dt * k3_3
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
+        L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1_rod(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        L_z0 = X0_0
+        L_v0 = X1_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X2_0 - X3_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X2_0 - X3_0) - L_ce * X2_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X3_0 - X2_0) - L_ce * X3_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X3_0 - L_A * X2_0 - L_fF0
+        fz = L_fs0 - K1 * X0_0 - C1 * X1_0 + F0
+        X0_1 = X1_0 / 1.0
+        X1_1 = fz / (m * 1.0)
+        X2_1 = L_dpa0 / 1.0
+        X3_1 = L_dpb0 / 1.0
+        k4_0 = X0_1
+        k4_1 = X1_1
+        k4_2 = X2_1
+        k4_3 = X3_1
+        x0 = x0 + dt / 6.0 * (k1_0 + 2.0 * k2_0 + 2.0 * k3_0 + k4_0)
+        X0_0 = x0
+        x1 = x1 + dt / 6.0 * (k1_1 + 2.0 * k2_1 + 2.0 * k3_1 + k4_1)
+        X1_0 = x1
+        x2 = x2 + dt / 6.0 * (k1_2 + 2.0 * k2_2 + 2.0 * k3_2 + k4_2)
+        X2_0 = x2
+        x3 = x3 + dt / 6.0 * (k1_3 + 2.0 * k2_3 + 2.0 * k3_3 + k4_3)
+        X3_0 = x3
+        if not (math.isfinite(x0) and math.isfinite(x1) and math.isfinite(x2) and math.isfinite(x3) and abs(x0) * L_A < L_V0 and abs(x0) * L_Ab < L_V0b):
+            break
+    return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_taylor1_2_rod(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Taylor series of order 1, 2-DoF model, single-rod cylinders."""
+    twopi = 2.0 * math.pi
+    L_A = spL[0]
+    L_V0 = spL[1]
+    L_beta = spL[2]
+    L_ci0 = spL[3]
+    L_ce = spL[4]
+    L_g = spL[5]
+    L_Fc = spL[6]
+    L_Fs = spL[7]
+    L_vst = spL[8]
+    L_vs = spL[9]
+    L_cv = spL[10]
+    L_pm = spL[11]
+    L_pc = spL[12]
+    L_pk = spL[13]
+    L_pf0 = spL[14]
+    L_pFc = spL[15]
+    L_pFs = spL[16]
+    L_pvst = spL[17]
+    L_pvs = spL[18]
+    L_pcv = spL[19]
+    L_pci = spL[20]
+    L_pce = spL[21]
+    L_pafix = spL[22]
+    L_past = spL[23]
+    L_split = spL[24]
+    L_kq = spL[25]
+    L_S = spL[26]
+    L_ciaft = spL[27]
+    L_tstep = spL[28]
+    L_kp = spL[29]
+    L_kind = kindL
+    L_e0 = epL[0]
+    L_e1 = epL[1]
+    L_e2 = epL[2] if epL.shape[0] > 2 else 1.0
+    L_rate = (L_e1 - L_e0) / L_e2
+    L_lb = math.log(L_e1 / L_e0) / L_e2 if L_kind == 2 else 1.0
+    L_nst = int(L_e1) if L_kind == 3 else 1
+    L_Ab = spL[30]
+    L_V0b = spL[31]
+    L_dPc = L_pf0 / L_Ab
+    L_rm1 = L_A / L_Ab - 1.0
+    L_pfric = L_pFc != 0.0 or L_pFs != 0.0 or L_pcv != 0.0
+    L_pstrib = L_pFs != 0.0
+    L_strib = L_Fs != 0.0
+    R_A = spR[0]
+    R_V0 = spR[1]
+    R_beta = spR[2]
+    R_ci0 = spR[3]
+    R_ce = spR[4]
+    R_g = spR[5]
+    R_Fc = spR[6]
+    R_Fs = spR[7]
+    R_vst = spR[8]
+    R_vs = spR[9]
+    R_cv = spR[10]
+    R_pm = spR[11]
+    R_pc = spR[12]
+    R_pk = spR[13]
+    R_pf0 = spR[14]
+    R_pFc = spR[15]
+    R_pFs = spR[16]
+    R_pvst = spR[17]
+    R_pvs = spR[18]
+    R_pcv = spR[19]
+    R_pci = spR[20]
+    R_pce = spR[21]
+    R_pafix = spR[22]
+    R_past = spR[23]
+    R_split = spR[24]
+    R_kq = spR[25]
+    R_S = spR[26]
+    R_ciaft = spR[27]
+    R_tstep = spR[28]
+    R_kp = spR[29]
+    R_kind = kindR
+    R_e0 = epR[0]
+    R_e1 = epR[1]
+    R_e2 = epR[2] if epR.shape[0] > 2 else 1.0
+    R_rate = (R_e1 - R_e0) / R_e2
+    R_lb = math.log(R_e1 / R_e0) / R_e2 if R_kind == 2 else 1.0
+    R_nst = int(R_e1) if R_kind == 3 else 1
+    R_Ab = spR[30]
+    R_V0b = spR[31]
+    R_dPc = R_pf0 / R_Ab
+    R_rm1 = R_A / R_Ab - 1.0
+    R_pfric = R_pFc != 0.0 or R_pFs != 0.0 or R_pcv != 0.0
+    R_pstrib = R_pFs != 0.0
+    R_strib = R_Fs != 0.0
+    same = kindL == kindR and epL.shape[0] == epR.shape[0]
+    if same:
+        for q in range(epL.shape[0]):
+            if epL[q] != epR[q]:
+                same = False
+    m = gp[0]
+    Jm = gp[1]
+    l1 = gp[2]
+    l2 = gp[3]
+    K00 = gp[4]
+    K01 = gp[5]
+    K11 = gp[6]
+    C00 = gp[7]
+    C01 = gp[8]
+    C11 = gp[9]
+    F0Z = gp[10]
+    M0 = gp[11]
+    X0_0 = x0[0]
+    X1_0 = x0[1]
+    X2_0 = x0[2]
+    X3_0 = x0[3]
+    X4_0 = x0[4]
+    X5_0 = x0[5]
+    X6_0 = x0[6]
+    X7_0 = x0[7]
+    rows = 0
+    nrows = out.shape[0]
+    rec = 1
+    for i in range(n_steps + 1):
+        t = t0 + i * dt
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
+        L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1_rod(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        if same:
+            R_s0, R_s1, R_s2, R_s3 = L_s0, L_s1, L_s2, L_s3
+        else:
+            R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
+            R_s0, R_s1, R_s2, R_s3 = _sin3(R_p0, R_p1, R_p2, R_p3)
+        R_zp0, R_PA0, R_PB0, R_QA0, R_QB0 = _pred1_rod(R_s0, R_s1, R_s2, R_s3, R_S, R_A, R_V0, R_Ab, R_V0b, R_rm1, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
+        R_ci = R_ci0 if t < R_tstep else R_ciaft
+        L_z0 = X0_0 - l1 * X1_0
+        R_z0 = X0_0 + l2 * X1_0
+        L_v0 = X2_0 - l1 * X3_0
+        R_v0 = X2_0 + l2 * X3_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X4_0 - X5_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X4_0 - X5_0) - L_ce * X4_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X5_0 - X4_0) - L_ce * X5_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X5_0 - L_A * X4_0 - L_fF0
+        R_fy0, R_fw0, R_fu0, R_fg0, R_fF0 = _fric0(R_v0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va0 = -R_A * R_z0 + R_V0
+        R_vb0 = R_Ab * R_z0 + R_V0b
+        R_e = R_zp0 - R_z0
+        R_trim = 0.5 * R_kp * (R_PA0 + R_PB0 - X6_0 - X7_0)
+        R_qa0 = R_g * (R_QA0 - R_kq * R_e) + R_trim
+        R_qb0 = R_g * (R_QB0 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa0 + R_A * R_v0 - R_ci * (X6_0 - X7_0) - R_ce * X6_0)
+        R_nb = R_beta * (R_qb0 - R_Ab * R_v0 - R_ci * (X7_0 - X6_0) - R_ce * X7_0)
+        R_dpa0 = (R_na) / R_va0
+        R_dpb0 = (R_nb) / R_vb0
+        R_fs0 = R_Ab * X7_0 - R_A * X6_0 - R_fF0
+        fz = L_fs0 + R_fs0 - (K00 * X0_0 + K01 * X1_0) - (C00 * X2_0 + C01 * X3_0) + F0Z
+        mt = -l1 * L_fs0 + l2 * R_fs0 - (K01 * X0_0 + K11 * X1_0) - (C01 * X2_0 + C11 * X3_0) + M0
+        X0_1 = X2_0 / 1.0
+        X1_1 = X3_0 / 1.0
+        X2_1 = fz / (m * 1.0)
+        X3_1 = mt / (Jm * 1.0)
+        X4_1 = L_dpa0 / 1.0
+        X5_1 = L_dpb0 / 1.0
+        X6_1 = R_dpa0 / 1.0
+        X7_1 = R_dpb0 / 1.0
+        rec -= 1
+        if rec == 0:
+            rec = sub
+            out[rows, 0] = X0_0
+            out[rows, 8] = X0_1
+            out[rows, 1] = X1_0
+            out[rows, 9] = X1_1
+            out[rows, 2] = X2_0
+            out[rows, 10] = X2_1
+            out[rows, 3] = X3_0
+            out[rows, 11] = X3_1
+            out[rows, 4] = X4_0
+            out[rows, 12] = X4_1
+            out[rows, 5] = X5_0
+            out[rows, 13] = X5_1
+            out[rows, 6] = X6_0
+            out[rows, 14] = X6_1
+            out[rows, 7] = X7_0
+            out[rows, 15] = X7_1
+            out[rows, 16] = L_zp0
+            out[rows, 17] = L_qa0
+            out[rows, 18] = L_qb0
+            out[rows, 19] = R_zp0
+            out[rows, 20] = R_qa0
+            out[rows, 21] = R_qb0
+            rows += 1
+            if rows >= nrows:
+                break
+        X0_0 = X0_1 * dt + X0_0
+        X1_0 = X1_1 * dt + X1_0
+        X2_0 = X2_1 * dt + X2_0
+        X3_0 = X3_1 * dt + X3_0
+        X4_0 = X4_1 * dt + X4_0
+        X5_0 = X5_1 * dt + X5_0
+        X6_0 = X6_1 * dt + X6_0
+        X7_0 = X7_1 * dt + X7_0
+        zl = X0_0 - l1 * X1_0
+        zr = X0_0 + l2 * X1_0
+        if not (math.isfinite(X0_0) and math.isfinite(X1_0) and math.isfinite(X2_0) and math.isfinite(X3_0) and math.isfinite(X4_0) and math.isfinite(X5_0) and math.isfinite(X6_0) and math.isfinite(X7_0) and abs(zl) * L_A < L_V0 and abs(zr) * R_A < R_V0 and abs(zl) * L_Ab < L_V0b and abs(zr) * R_Ab < R_V0b):
+            break
+    return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_taylor2_2_rod(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Taylor series of order 2, 2-DoF model, single-rod cylinders."""
+    twopi = 2.0 * math.pi
+    L_A = spL[0]
+    L_V0 = spL[1]
+    L_beta = spL[2]
+    L_ci0 = spL[3]
+    L_ce = spL[4]
+    L_g = spL[5]
+    L_Fc = spL[6]
+    L_Fs = spL[7]
+    L_vst = spL[8]
+    L_vs = spL[9]
+    L_cv = spL[10]
+    L_pm = spL[11]
+    L_pc = spL[12]
+    L_pk = spL[13]
+    L_pf0 = spL[14]
+    L_pFc = spL[15]
+    L_pFs = spL[16]
+    L_pvst = spL[17]
+    L_pvs = spL[18]
+    L_pcv = spL[19]
+    L_pci = spL[20]
+    L_pce = spL[21]
+    L_pafix = spL[22]
+    L_past = spL[23]
+    L_split = spL[24]
+    L_kq = spL[25]
+    L_S = spL[26]
+    L_ciaft = spL[27]
+    L_tstep = spL[28]
+    L_kp = spL[29]
+    L_kind = kindL
+    L_e0 = epL[0]
+    L_e1 = epL[1]
+    L_e2 = epL[2] if epL.shape[0] > 2 else 1.0
+    L_rate = (L_e1 - L_e0) / L_e2
+    L_lb = math.log(L_e1 / L_e0) / L_e2 if L_kind == 2 else 1.0
+    L_nst = int(L_e1) if L_kind == 3 else 1
+    L_Ab = spL[30]
+    L_V0b = spL[31]
+    L_dPc = L_pf0 / L_Ab
+    L_rm1 = L_A / L_Ab - 1.0
+    L_pfric = L_pFc != 0.0 or L_pFs != 0.0 or L_pcv != 0.0
+    L_pstrib = L_pFs != 0.0
+    L_strib = L_Fs != 0.0
+    R_A = spR[0]
+    R_V0 = spR[1]
+    R_beta = spR[2]
+    R_ci0 = spR[3]
+    R_ce = spR[4]
+    R_g = spR[5]
+    R_Fc = spR[6]
+    R_Fs = spR[7]
+    R_vst = spR[8]
+    R_vs = spR[9]
+    R_cv = spR[10]
+    R_pm = spR[11]
+    R_pc = spR[12]
+    R_pk = spR[13]
+    R_pf0 = spR[14]
+    R_pFc = spR[15]
+    R_pFs = spR[16]
+    R_pvst = spR[17]
+    R_pvs = spR[18]
+    R_pcv = spR[19]
+    R_pci = spR[20]
+    R_pce = spR[21]
+    R_pafix = spR[22]
+    R_past = spR[23]
+    R_split = spR[24]
+    R_kq = spR[25]
+    R_S = spR[26]
+    R_ciaft = spR[27]
+    R_tstep = spR[28]
+    R_kp = spR[29]
+    R_kind = kindR
+    R_e0 = epR[0]
+    R_e1 = epR[1]
+    R_e2 = epR[2] if epR.shape[0] > 2 else 1.0
+    R_rate = (R_e1 - R_e0) / R_e2
+    R_lb = math.log(R_e1 / R_e0) / R_e2 if R_kind == 2 else 1.0
+    R_nst = int(R_e1) if R_kind == 3 else 1
+    R_Ab = spR[30]
+    R_V0b = spR[31]
+    R_dPc = R_pf0 / R_Ab
+    R_rm1 = R_A / R_Ab - 1.0
+    R_pfric = R_pFc != 0.0 or R_pFs != 0.0 or R_pcv != 0.0
+    R_pstrib = R_pFs != 0.0
+    R_strib = R_Fs != 0.0
+    same = kindL == kindR and epL.shape[0] == epR.shape[0]
+    if same:
+        for q in range(epL.shape[0]):
+            if epL[q] != epR[q]:
+                same = False
+    m = gp[0]
+    Jm = gp[1]
+    l1 = gp[2]
+    l2 = gp[3]
+    K00 = gp[4]
+    K01 = gp[5]
+    K11 = gp[6]
+    C00 = gp[7]
+    C01 = gp[8]
+    C11 = gp[9]
+    F0Z = gp[10]
+    M0 = gp[11]
+    X0_0 = x0[0]
+    X1_0 = x0[1]
+    X2_0 = x0[2]
+    X3_0 = x0[3]
+    X4_0 = x0[4]
+    X5_0 = x0[5]
+    X6_0 = x0[6]
+    X7_0 = x0[7]
+    rows = 0
+    nrows = out.shape[0]
+    rec = 1
+    for i in range(n_steps + 1):
+        t = t0 + i * dt
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3, L_s4 = _sin4(L_p0, L_p1, L_p2, L_p3, L_p4)
+        L_zp0, L_zp1, L_PA0, L_PA1, L_PB0, L_PB1, L_QA0, L_QA1, L_QB0, L_QB1 = _pred2_rod(L_s0, L_s1, L_s2, L_s3, L_s4, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        if same:
+            R_s0, R_s1, R_s2, R_s3, R_s4 = L_s0, L_s1, L_s2, L_s3, L_s4
+        else:
+            R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
+            R_s0, R_s1, R_s2, R_s3, R_s4 = _sin4(R_p0, R_p1, R_p2, R_p3, R_p4)
+        R_zp0, R_zp1, R_PA0, R_PA1, R_PB0, R_PB1, R_QA0, R_QA1, R_QB0, R_QB1 = _pred2_rod(R_s0, R_s1, R_s2, R_s3, R_s4, R_S, R_A, R_V0, R_Ab, R_V0b, R_rm1, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
+        R_ci = R_ci0 if t < R_tstep else R_ciaft
+        L_z0 = X0_0 - l1 * X1_0
+        R_z0 = X0_0 + l2 * X1_0
+        L_v0 = X2_0 - l1 * X3_0
+        R_v0 = X2_0 + l2 * X3_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X4_0 - X5_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X4_0 - X5_0) - L_ce * X4_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X5_0 - X4_0) - L_ce * X5_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X5_0 - L_A * X4_0 - L_fF0
+        R_fy0, R_fw0, R_fu0, R_fg0, R_fF0 = _fric0(R_v0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va0 = -R_A * R_z0 + R_V0
+        R_vb0 = R_Ab * R_z0 + R_V0b
+        R_e = R_zp0 - R_z0
+        R_trim = 0.5 * R_kp * (R_PA0 + R_PB0 - X6_0 - X7_0)
+        R_qa0 = R_g * (R_QA0 - R_kq * R_e) + R_trim
+        R_qb0 = R_g * (R_QB0 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa0 + R_A * R_v0 - R_ci * (X6_0 - X7_0) - R_ce * X6_0)
+        R_nb = R_beta * (R_qb0 - R_Ab * R_v0 - R_ci * (X7_0 - X6_0) - R_ce * X7_0)
+        R_dpa0 = (R_na) / R_va0
+        R_dpb0 = (R_nb) / R_vb0
+        R_fs0 = R_Ab * X7_0 - R_A * X6_0 - R_fF0
+        fz = L_fs0 + R_fs0 - (K00 * X0_0 + K01 * X1_0) - (C00 * X2_0 + C01 * X3_0) + F0Z
+        mt = -l1 * L_fs0 + l2 * R_fs0 - (K01 * X0_0 + K11 * X1_0) - (C01 * X2_0 + C11 * X3_0) + M0
+        X0_1 = X2_0 / 1.0
+        X1_1 = X3_0 / 1.0
+        X2_1 = fz / (m * 1.0)
+        X3_1 = mt / (Jm * 1.0)
+        X4_1 = L_dpa0 / 1.0
+        X5_1 = L_dpb0 / 1.0
+        X6_1 = R_dpa0 / 1.0
+        X7_1 = R_dpb0 / 1.0
+        L_z1 = X0_1 - l1 * X1_1
+        R_z1 = X0_1 + l2 * X1_1
+        L_v1 = X2_1 - l1 * X3_1
+        R_v1 = X2_1 + l2 * X3_1
+        L_fy1, L_fw1, L_fu1, L_fg1, L_fF1 = _fric1(L_v0, L_v1, L_fy0, L_fw0, L_fu0, L_fg0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va1 = -L_A * L_z1
+        L_vb1 = L_Ab * L_z1
+        L_e = L_zp1 - L_z1
+        L_trim = 0.5 * L_kp * (L_PA1 + L_PB1 - X4_1 - X5_1)
+        L_qa1 = L_g * (L_QA1 - L_kq * L_e) + L_trim
+        L_qb1 = L_g * (L_QB1 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa1 + L_A * L_v1 - L_ci * (X4_1 - X5_1) - L_ce * X4_1)
+        L_nb = L_beta * (L_qb1 - L_Ab * L_v1 - L_ci * (X5_1 - X4_1) - L_ce * X5_1)
+        L_dpa1 = (L_na - L_va1 * L_dpa0) / L_va0
+        L_dpb1 = (L_nb - L_vb1 * L_dpb0) / L_vb0
+        L_fs1 = L_Ab * X5_1 - L_A * X4_1 - L_fF1
+        R_fy1, R_fw1, R_fu1, R_fg1, R_fF1 = _fric1(R_v0, R_v1, R_fy0, R_fw0, R_fu0, R_fg0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va1 = -R_A * R_z1
+        R_vb1 = R_Ab * R_z1
+        R_e = R_zp1 - R_z1
+        R_trim = 0.5 * R_kp * (R_PA1 + R_PB1 - X6_1 - X7_1)
+        R_qa1 = R_g * (R_QA1 - R_kq * R_e) + R_trim
+        R_qb1 = R_g * (R_QB1 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa1 + R_A * R_v1 - R_ci * (X6_1 - X7_1) - R_ce * X6_1)
+        R_nb = R_beta * (R_qb1 - R_Ab * R_v1 - R_ci * (X7_1 - X6_1) - R_ce * X7_1)
+        R_dpa1 = (R_na - R_va1 * R_dpa0) / R_va0
+        R_dpb1 = (R_nb - R_vb1 * R_dpb0) / R_vb0
+        R_fs1 = R_Ab * X7_1 - R_A * X6_1 - R_fF1
+        fz = L_fs1 + R_fs1 - (K00 * X0_1 + K01 * X1_1) - (C00 * X2_1 + C01 * X3_1)
+        mt = -l1 * L_fs1 + l2 * R_fs1 - (K01 * X0_1 + K11 * X1_1) - (C01 * X2_1 + C11 * X3_1)
+        X0_2 = X2_1 / 2.0
+        X1_2 = X3_1 / 2.0
+        X2_2 = fz / (m * 2.0)
+        X3_2 = mt / (Jm * 2.0)
+        X4_2 = L_dpa1 / 2.0
+        X5_2 = L_dpb1 / 2.0
+        X6_2 = R_dpa1 / 2.0
+        X7_2 = R_dpb1 / 2.0
+        rec -= 1
+        if rec == 0:
+            rec = sub
+            out[rows, 0] = X0_0
+            out[rows, 8] = X0_1
+            out[rows, 1] = X1_0
+            out[rows, 9] = X1_1
+            out[rows, 2] = X2_0
+            out[rows, 10] = X2_1
+            out[rows, 3] = X3_0
+            out[rows, 11] = X3_1
+            out[rows, 4] = X4_0
+            out[rows, 12] = X4_1
+            out[rows, 5] = X5_0
+            out[rows, 13] = X5_1
+            out[rows, 6] = X6_0
+            out[rows, 14] = X6_1
+            out[rows, 7] = X7_0
+            out[rows, 15] = X7_1
+            out[rows, 16] = L_zp0
+            out[rows, 17] = L_qa0
+            out[rows, 18] = L_qb0
+            out[rows, 19] = R_zp0
+            out[rows, 20] = R_qa0
+            out[rows, 21] = R_qb0
+            rows += 1
+            if rows >= nrows:
+                break
+        X0_0 = (X0_2 * dt + X0_1) * dt + X0_0
+        X1_0 = (X1_2 * dt + X1_1) * dt + X1_0
+        X2_0 = (X2_2 * dt + X2_1) * dt + X2_0
+        X3_0 = (X3_2 * dt + X3_1) * dt + X3_0
+        X4_0 = (X4_2 * dt + X4_1) * dt + X4_0
+        X5_0 = (X5_2 * dt + X5_1) * dt + X5_0
+        X6_0 = (X6_2 * dt + X6_1) * dt + X6_0
+        X7_0 = (X7_2 * dt + X7_1) * dt + X7_0
+        zl = X0_0 - l1 * X1_0
+        zr = X0_0 + l2 * X1_0
+        if not (math.isfinite(X0_0) and math.isfinite(X1_0) and math.isfinite(X2_0) and math.isfinite(X3_0) and math.isfinite(X4_0) and math.isfinite(X5_0) and math.isfinite(X6_0) and math.isfinite(X7_0) and abs(zl) * L_A < L_V0 and abs(zr) * R_A < R_V0 and abs(zl) * L_Ab < L_V0b and abs(zr) * R_Ab < R_V0b):
+            break
+    return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_taylor3_2_rod(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Taylor series of order 3, 2-DoF model, single-rod cylinders."""
+    twopi = 2.0 * math.pi
+    L_A = spL[0]
+    L_V0 = spL[1]
+    L_beta = spL[2]
+    L_ci0 = spL[3]
+    L_ce = spL[4]
+    L_g = spL[5]
+    L_Fc = spL[6]
+    L_Fs = spL[7]
+    L_vst = spL[8]
+    L_vs = spL[9]
+    L_cv = spL[10]
+    L_pm = spL[11]
+    L_pc = spL[12]
+    L_pk = spL[13]
+    L_pf0 = spL[14]
+    L_pFc = spL[15]
+    L_pFs = spL[16]
+    L_pvst = spL[17]
+    L_pvs = spL[18]
+    L_pcv = spL[19]
+    L_pci = spL[20]
+    L_pce = spL[21]
+    L_pafix = spL[22]
+    L_past = spL[23]
+    L_split = spL[24]
+    L_kq = spL[25]
+    L_S = spL[26]
+    L_ciaft = spL[27]
+    L_tstep = spL[28]
+    L_kp = spL[29]
+    L_kind = kindL
+    L_e0 = epL[0]
+    L_e1 = epL[1]
+    L_e2 = epL[2] if epL.shape[0] > 2 else 1.0
+    L_rate = (L_e1 - L_e0) / L_e2
+    L_lb = math.log(L_e1 / L_e0) / L_e2 if L_kind == 2 else 1.0
+    L_nst = int(L_e1) if L_kind == 3 else 1
+    L_Ab = spL[30]
+    L_V0b = spL[31]
+    L_dPc = L_pf0 / L_Ab
+    L_rm1 = L_A / L_Ab - 1.0
+    L_pfric = L_pFc != 0.0 or L_pFs != 0.0 or L_pcv != 0.0
+    L_pstrib = L_pFs != 0.0
+    L_strib = L_Fs != 0.0
+    R_A = spR[0]
+    R_V0 = spR[1]
+    R_beta = spR[2]
+    R_ci0 = spR[3]
+    R_ce = spR[4]
+    R_g = spR[5]
+    R_Fc = spR[6]
+    R_Fs = spR[7]
+    R_vst = spR[8]
+    R_vs = spR[9]
+    R_cv = spR[10]
+    R_pm = spR[11]
+    R_pc = spR[12]
+    R_pk = spR[13]
+    R_pf0 = spR[14]
+    R_pFc = spR[15]
+    R_pFs = spR[16]
+    R_pvst = spR[17]
+    R_pvs = spR[18]
+    R_pcv = spR[19]
+    R_pci = spR[20]
+    R_pce = spR[21]
+    R_pafix = spR[22]
+    R_past = spR[23]
+    R_split = spR[24]
+    R_kq = spR[25]
+    R_S = spR[26]
+    R_ciaft = spR[27]
+    R_tstep = spR[28]
+    R_kp = spR[29]
+    R_kind = kindR
+    R_e0 = epR[0]
+    R_e1 = epR[1]
+    R_e2 = epR[2] if epR.shape[0] > 2 else 1.0
+    R_rate = (R_e1 - R_e0) / R_e2
+    R_lb = math.log(R_e1 / R_e0) / R_e2 if R_kind == 2 else 1.0
+    R_nst = int(R_e1) if R_kind == 3 else 1
+    R_Ab = spR[30]
+    R_V0b = spR[31]
+    R_dPc = R_pf0 / R_Ab
+    R_rm1 = R_A / R_Ab - 1.0
+    R_pfric = R_pFc != 0.0 or R_pFs != 0.0 or R_pcv != 0.0
+    R_pstrib = R_pFs != 0.0
+    R_strib = R_Fs != 0.0
+    same = kindL == kindR and epL.shape[0] == epR.shape[0]
+    if same:
+        for q in range(epL.shape[0]):
+            if epL[q] != epR[q]:
+                same = False
+    m = gp[0]
+    Jm = gp[1]
+    l1 = gp[2]
+    l2 = gp[3]
+    K00 = gp[4]
+    K01 = gp[5]
+    K11 = gp[6]
+    C00 = gp[7]
+    C01 = gp[8]
+    C11 = gp[9]
+    F0Z = gp[10]
+    M0 = gp[11]
+    X0_0 = x0[0]
+    X1_0 = x0[1]
+    X2_0 = x0[2]
+    X3_0 = x0[3]
+    X4_0 = x0[4]
+    X5_0 = x0[5]
+    X6_0 = x0[6]
+    X7_0 = x0[7]
+    rows = 0
+    nrows = out.shape[0]
+    rec = 1
+    for i in range(n_steps + 1):
+        t = t0 + i * dt
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5 = _sin5(L_p0, L_p1, L_p2, L_p3, L_p4, L_p5)
+        L_zp0, L_zp1, L_zp2, L_PA0, L_PA1, L_PA2, L_PB0, L_PB1, L_PB2, L_QA0, L_QA1, L_QA2, L_QB0, L_QB1, L_QB2 = _pred3_rod(L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        if same:
+            R_s0, R_s1, R_s2, R_s3, R_s4, R_s5 = L_s0, L_s1, L_s2, L_s3, L_s4, L_s5
+        else:
+            R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
+            R_s0, R_s1, R_s2, R_s3, R_s4, R_s5 = _sin5(R_p0, R_p1, R_p2, R_p3, R_p4, R_p5)
+        R_zp0, R_zp1, R_zp2, R_PA0, R_PA1, R_PA2, R_PB0, R_PB1, R_PB2, R_QA0, R_QA1, R_QA2, R_QB0, R_QB1, R_QB2 = _pred3_rod(R_s0, R_s1, R_s2, R_s3, R_s4, R_s5, R_S, R_A, R_V0, R_Ab, R_V0b, R_rm1, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
+        R_ci = R_ci0 if t < R_tstep else R_ciaft
+        L_z0 = X0_0 - l1 * X1_0
+        R_z0 = X0_0 + l2 * X1_0
+        L_v0 = X2_0 - l1 * X3_0
+        R_v0 = X2_0 + l2 * X3_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X4_0 - X5_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X4_0 - X5_0) - L_ce * X4_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X5_0 - X4_0) - L_ce * X5_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X5_0 - L_A * X4_0 - L_fF0
+        R_fy0, R_fw0, R_fu0, R_fg0, R_fF0 = _fric0(R_v0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va0 = -R_A * R_z0 + R_V0
+        R_vb0 = R_Ab * R_z0 + R_V0b
+        R_e = R_zp0 - R_z0
+        R_trim = 0.5 * R_kp * (R_PA0 + R_PB0 - X6_0 - X7_0)
+        R_qa0 = R_g * (R_QA0 - R_kq * R_e) + R_trim
+        R_qb0 = R_g * (R_QB0 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa0 + R_A * R_v0 - R_ci * (X6_0 - X7_0) - R_ce * X6_0)
+        R_nb = R_beta * (R_qb0 - R_Ab * R_v0 - R_ci * (X7_0 - X6_0) - R_ce * X7_0)
+        R_dpa0 = (R_na) / R_va0
+        R_dpb0 = (R_nb) / R_vb0
+        R_fs0 = R_Ab * X7_0 - R_A * X6_0 - R_fF0
+        fz = L_fs0 + R_fs0 - (K00 * X0_0 + K01 * X1_0) - (C00 * X2_0 + C01 * X3_0) + F0Z
+        mt = -l1 * L_fs0 + l2 * R_fs0 - (K01 * X0_0 + K11 * X1_0) - (C01 * X2_0 + C11 * X3_0) + M0
+        X0_1 = X2_0 / 1.0
+        X1_1 = X3_0 / 1.0
+        X2_1 = fz / (m * 1.0)
+        X3_1 = mt / (Jm * 1.0)
+        X4_1 = L_dpa0 / 1.0
+        X5_1 = L_dpb0 / 1.0
+        X6_1 = R_dpa0 / 1.0
+        X7_1 = R_dpb0 / 1.0
+        L_z1 = X0_1 - l1 * X1_1
+        R_z1 = X0_1 + l2 * X1_1
+        L_v1 = X2_1 - l1 * X3_1
+        R_v1 = X2_1 + l2 * X3_1
+        L_fy1, L_fw1, L_fu1, L_fg1, L_fF1 = _fric1(L_v0, L_v1, L_fy0, L_fw0, L_fu0, L_fg0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va1 = -L_A * L_z1
+        L_vb1 = L_Ab * L_z1
+        L_e = L_zp1 - L_z1
+        L_trim = 0.5 * L_kp * (L_PA1 + L_PB1 - X4_1 - X5_1)
+        L_qa1 = L_g * (L_QA1 - L_kq * L_e) + L_trim
+        L_qb1 = L_g * (L_QB1 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa1 + L_A * L_v1 - L_ci * (X4_1 - X5_1) - L_ce * X4_1)
+        L_nb = L_beta * (L_qb1 - L_Ab * L_v1 - L_ci * (X5_1 - X4_1) - L_ce * X5_1)
+        L_dpa1 = (L_na - L_va1 * L_dpa0) / L_va0
+        L_dpb1 = (L_nb - L_vb1 * L_dpb0) / L_vb0
+        L_fs1 = L_Ab * X5_1 - L_A * X4_1 - L_fF1
+        R_fy1, R_fw1, R_fu1, R_fg1, R_fF1 = _fric1(R_v0, R_v1, R_fy0, R_fw0, R_fu0, R_fg0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va1 = -R_A * R_z1
+        R_vb1 = R_Ab * R_z1
+        R_e = R_zp1 - R_z1
+        R_trim = 0.5 * R_kp * (R_PA1 + R_PB1 - X6_1 - X7_1)
+        R_qa1 = R_g * (R_QA1 - R_kq * R_e) + R_trim
+        R_qb1 = R_g * (R_QB1 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa1 + R_A * R_v1 - R_ci * (X6_1 - X7_1) - R_ce * X6_1)
+        R_nb = R_beta * (R_qb1 - R_Ab * R_v1 - R_ci * (X7_1 - X6_1) - R_ce * X7_1)
+        R_dpa1 = (R_na - R_va1 * R_dpa0) / R_va0
+        R_dpb1 = (R_nb - R_vb1 * R_dpb0) / R_vb0
+        R_fs1 = R_Ab * X7_1 - R_A * X6_1 - R_fF1
+        fz = L_fs1 + R_fs1 - (K00 * X0_1 + K01 * X1_1) - (C00 * X2_1 + C01 * X3_1)
+        mt = -l1 * L_fs1 + l2 * R_fs1 - (K01 * X0_1 + K11 * X1_1) - (C01 * X2_1 + C11 * X3_1)
+        X0_2 = X2_1 / 2.0
+        X1_2 = X3_1 / 2.0
+        X2_2 = fz / (m * 2.0)
+        X3_2 = mt / (Jm * 2.0)
+        X4_2 = L_dpa1 / 2.0
+        X5_2 = L_dpb1 / 2.0
+        X6_2 = R_dpa1 / 2.0
+        X7_2 = R_dpb1 / 2.0
+        L_z2 = X0_2 - l1 * X1_2
+        R_z2 = X0_2 + l2 * X1_2
+        L_v2 = X2_2 - l1 * X3_2
+        R_v2 = X2_2 + l2 * X3_2
+        L_fy2, L_fw2, L_fu2, L_fg2, L_fF2 = _fric2(L_v0, L_v1, L_v2, L_fy0, L_fy1, L_fw0, L_fw1, L_fu0, L_fu1, L_fg0, L_fg1, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va2 = -L_A * L_z2
+        L_vb2 = L_Ab * L_z2
+        L_e = L_zp2 - L_z2
+        L_trim = 0.5 * L_kp * (L_PA2 + L_PB2 - X4_2 - X5_2)
+        L_qa2 = L_g * (L_QA2 - L_kq * L_e) + L_trim
+        L_qb2 = L_g * (L_QB2 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa2 + L_A * L_v2 - L_ci * (X4_2 - X5_2) - L_ce * X4_2)
+        L_nb = L_beta * (L_qb2 - L_Ab * L_v2 - L_ci * (X5_2 - X4_2) - L_ce * X5_2)
+        L_dpa2 = (L_na - L_va1 * L_dpa1 - L_va2 * L_dpa0) / L_va0
+        L_dpb2 = (L_nb - L_vb1 * L_dpb1 - L_vb2 * L_dpb0) / L_vb0
+        L_fs2 = L_Ab * X5_2 - L_A * X4_2 - L_fF2
+        R_fy2, R_fw2, R_fu2, R_fg2, R_fF2 = _fric2(R_v0, R_v1, R_v2, R_fy0, R_fy1, R_fw0, R_fw1, R_fu0, R_fu1, R_fg0, R_fg1, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va2 = -R_A * R_z2
+        R_vb2 = R_Ab * R_z2
+        R_e = R_zp2 - R_z2
+        R_trim = 0.5 * R_kp * (R_PA2 + R_PB2 - X6_2 - X7_2)
+        R_qa2 = R_g * (R_QA2 - R_kq * R_e) + R_trim
+        R_qb2 = R_g * (R_QB2 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa2 + R_A * R_v2 - R_ci * (X6_2 - X7_2) - R_ce * X6_2)
+        R_nb = R_beta * (R_qb2 - R_Ab * R_v2 - R_ci * (X7_2 - X6_2) - R_ce * X7_2)
+        R_dpa2 = (R_na - R_va1 * R_dpa1 - R_va2 * R_dpa0) / R_va0
+        R_dpb2 = (R_nb - R_vb1 * R_dpb1 - R_vb2 * R_dpb0) / R_vb0
+        R_fs2 = R_Ab * X7_2 - R_A * X6_2 - R_fF2
+        fz = L_fs2 + R_fs2 - (K00 * X0_2 + K01 * X1_2) - (C00 * X2_2 + C01 * X3_2)
+        mt = -l1 * L_fs2 + l2 * R_fs2 - (K01 * X0_2 + K11 * X1_2) - (C01 * X2_2 + C11 * X3_2)
+        X0_3 = X2_2 / 3.0
+        X1_3 = X3_2 / 3.0
+        X2_3 = fz / (m * 3.0)
+        X3_3 = mt / (Jm * 3.0)
+        X4_3 = L_dpa2 / 3.0
+        X5_3 = L_dpb2 / 3.0
+        X6_3 = R_dpa2 / 3.0
+        X7_3 = R_dpb2 / 3.0
+        rec -= 1
+        if rec == 0:
+            rec = sub
+            out[rows, 0] = X0_0
+            out[rows, 8] = X0_1
+            out[rows, 1] = X1_0
+            out[rows, 9] = X1_1
+            out[rows, 2] = X2_0
+            out[rows, 10] = X2_1
+            out[rows, 3] = X3_0
+            out[rows, 11] = X3_1
+            out[rows, 4] = X4_0
+            out[rows, 12] = X4_1
+            out[rows, 5] = X5_0
+            out[rows, 13] = X5_1
+            out[rows, 6] = X6_0
+            out[rows, 14] = X6_1
+            out[rows, 7] = X7_0
+            out[rows, 15] = X7_1
+            out[rows, 16] = L_zp0
+            out[rows, 17] = L_qa0
+            out[rows, 18] = L_qb0
+            out[rows, 19] = R_zp0
+            out[rows, 20] = R_qa0
+            out[rows, 21] = R_qb0
+            rows += 1
+            if rows >= nrows:
+                break
+        X0_0 = ((X0_3 * dt + X0_2) * dt + X0_1) * dt + X0_0
+        X1_0 = ((X1_3 * dt + X1_2) * dt + X1_1) * dt + X1_0
+        X2_0 = ((X2_3 * dt + X2_2) * dt + X2_1) * dt + X2_0
+        X3_0 = ((X3_3 * dt + X3_2) * dt + X3_1) * dt + X3_0
+        X4_0 = ((X4_3 * dt + X4_2) * dt + X4_1) * dt + X4_0
+        X5_0 = ((X5_3 * dt + X5_2) * dt + X5_1) * dt + X5_0
+        X6_0 = ((X6_3 * dt + X6_2) * dt + X6_1) * dt + X6_0
+        X7_0 = ((X7_3 * dt + X7_2) * dt + X7_1) * dt + X7_0
+        zl = X0_0 - l1 * X1_0
+        zr = X0_0 + l2 * X1_0
+        if not (math.isfinite(X0_0) and math.isfinite(X1_0) and math.isfinite(X2_0) and math.isfinite(X3_0) and math.isfinite(X4_0) and math.isfinite(X5_0) and math.isfinite(X6_0) and math.isfinite(X7_0) and abs(zl) * L_A < L_V0 and abs(zr) * R_A < R_V0 and abs(zl) * L_Ab < L_V0b and abs(zr) * R_Ab < R_V0b):
+            break
+    return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_taylor4_2_rod(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Taylor series of order 4, 2-DoF model, single-rod cylinders."""
+    twopi = 2.0 * math.pi
+    L_A = spL[0]
+    L_V0 = spL[1]
+    L_beta = spL[2]
+    L_ci0 = spL[3]
+    L_ce = spL[4]
+    L_g = spL[5]
+    L_Fc = spL[6]
+    L_Fs = spL[7]
+    L_vst = spL[8]
+    L_vs = spL[9]
+    L_cv = spL[10]
+    L_pm = spL[11]
+    L_pc = spL[12]
+    L_pk = spL[13]
+    L_pf0 = spL[14]
+    L_pFc = spL[15]
+    L_pFs = spL[16]
+    L_pvst = spL[17]
+    L_pvs = spL[18]
+    L_pcv = spL[19]
+    L_pci = spL[20]
+    L_pce = spL[21]
+    L_pafix = spL[22]
+    L_past = spL[23]
+    L_split = spL[24]
+    L_kq = spL[25]
+    L_S = spL[26]
+    L_ciaft = spL[27]
+    L_tstep = spL[28]
+    L_kp = spL[29]
+    L_kind = kindL
+    L_e0 = epL[0]
+    L_e1 = epL[1]
+    L_e2 = epL[2] if epL.shape[0] > 2 else 1.0
+    L_rate = (L_e1 - L_e0) / L_e2
+    L_lb = math.log(L_e1 / L_e0) / L_e2 if L_kind == 2 else 1.0
+    L_nst = int(L_e1) if L_kind == 3 else 1
+    L_Ab = spL[30]
+    L_V0b = spL[31]
+    L_dPc = L_pf0 / L_Ab
+    L_rm1 = L_A / L_Ab - 1.0
+    L_pfric = L_pFc != 0.0 or L_pFs != 0.0 or L_pcv != 0.0
+    L_pstrib = L_pFs != 0.0
+    L_strib = L_Fs != 0.0
+    R_A = spR[0]
+    R_V0 = spR[1]
+    R_beta = spR[2]
+    R_ci0 = spR[3]
+    R_ce = spR[4]
+    R_g = spR[5]
+    R_Fc = spR[6]
+    R_Fs = spR[7]
+    R_vst = spR[8]
+    R_vs = spR[9]
+    R_cv = spR[10]
+    R_pm = spR[11]
+    R_pc = spR[12]
+    R_pk = spR[13]
+    R_pf0 = spR[14]
+    R_pFc = spR[15]
+    R_pFs = spR[16]
+    R_pvst = spR[17]
+    R_pvs = spR[18]
+    R_pcv = spR[19]
+    R_pci = spR[20]
+    R_pce = spR[21]
+    R_pafix = spR[22]
+    R_past = spR[23]
+    R_split = spR[24]
+    R_kq = spR[25]
+    R_S = spR[26]
+    R_ciaft = spR[27]
+    R_tstep = spR[28]
+    R_kp = spR[29]
+    R_kind = kindR
+    R_e0 = epR[0]
+    R_e1 = epR[1]
+    R_e2 = epR[2] if epR.shape[0] > 2 else 1.0
+    R_rate = (R_e1 - R_e0) / R_e2
+    R_lb = math.log(R_e1 / R_e0) / R_e2 if R_kind == 2 else 1.0
+    R_nst = int(R_e1) if R_kind == 3 else 1
+    R_Ab = spR[30]
+    R_V0b = spR[31]
+    R_dPc = R_pf0 / R_Ab
+    R_rm1 = R_A / R_Ab - 1.0
+    R_pfric = R_pFc != 0.0 or R_pFs != 0.0 or R_pcv != 0.0
+    R_pstrib = R_pFs != 0.0
+    R_strib = R_Fs != 0.0
+    same = kindL == kindR and epL.shape[0] == epR.shape[0]
+    if same:
+        for q in range(epL.shape[0]):
+            if epL[q] != epR[q]:
+                same = False
+    m = gp[0]
+    Jm = gp[1]
+    l1 = gp[2]
+    l2 = gp[3]
+    K00 = gp[4]
+    K01 = gp[5]
+    K11 = gp[6]
+    C00 = gp[7]
+    C01 = gp[8]
+    C11 = gp[9]
+    F0Z = gp[10]
+    M0 = gp[11]
+    X0_0 = x0[0]
+    X1_0 = x0[1]
+    X2_0 = x0[2]
+    X3_0 = x0[3]
+    X4_0 = x0[4]
+    X5_0 = x0[5]
+    X6_0 = x0[6]
+    X7_0 = x0[7]
+    rows = 0
+    nrows = out.shape[0]
+    rec = 1
+    for i in range(n_steps + 1):
+        t = t0 + i * dt
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6 = _sin6(L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6)
+        L_zp0, L_zp1, L_zp2, L_zp3, L_PA0, L_PA1, L_PA2, L_PA3, L_PB0, L_PB1, L_PB2, L_PB3, L_QA0, L_QA1, L_QA2, L_QA3, L_QB0, L_QB1, L_QB2, L_QB3 = _pred4_rod(L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        if same:
+            R_s0, R_s1, R_s2, R_s3, R_s4, R_s5, R_s6 = L_s0, L_s1, L_s2, L_s3, L_s4, L_s5, L_s6
+        else:
+            R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
+            R_s0, R_s1, R_s2, R_s3, R_s4, R_s5, R_s6 = _sin6(R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6)
+        R_zp0, R_zp1, R_zp2, R_zp3, R_PA0, R_PA1, R_PA2, R_PA3, R_PB0, R_PB1, R_PB2, R_PB3, R_QA0, R_QA1, R_QA2, R_QA3, R_QB0, R_QB1, R_QB2, R_QB3 = _pred4_rod(R_s0, R_s1, R_s2, R_s3, R_s4, R_s5, R_s6, R_S, R_A, R_V0, R_Ab, R_V0b, R_rm1, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
+        R_ci = R_ci0 if t < R_tstep else R_ciaft
+        L_z0 = X0_0 - l1 * X1_0
+        R_z0 = X0_0 + l2 * X1_0
+        L_v0 = X2_0 - l1 * X3_0
+        R_v0 = X2_0 + l2 * X3_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X4_0 - X5_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X4_0 - X5_0) - L_ce * X4_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X5_0 - X4_0) - L_ce * X5_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X5_0 - L_A * X4_0 - L_fF0
+        R_fy0, R_fw0, R_fu0, R_fg0, R_fF0 = _fric0(R_v0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va0 = -R_A * R_z0 + R_V0
+        R_vb0 = R_Ab * R_z0 + R_V0b
+        R_e = R_zp0 - R_z0
+        R_trim = 0.5 * R_kp * (R_PA0 + R_PB0 - X6_0 - X7_0)
+        R_qa0 = R_g * (R_QA0 - R_kq * R_e) + R_trim
+        R_qb0 = R_g * (R_QB0 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa0 + R_A * R_v0 - R_ci * (X6_0 - X7_0) - R_ce * X6_0)
+        R_nb = R_beta * (R_qb0 - R_Ab * R_v0 - R_ci * (X7_0 - X6_0) - R_ce * X7_0)
+        R_dpa0 = (R_na) / R_va0
+        R_dpb0 = (R_nb) / R_vb0
+        R_fs0 = R_Ab * X7_0 - R_A * X6_0 - R_fF0
+        fz = L_fs0 + R_fs0 - (K00 * X0_0 + K01 * X1_0) - (C00 * X2_0 + C01 * X3_0) + F0Z
+        mt = -l1 * L_fs0 + l2 * R_fs0 - (K01 * X0_0 + K11 * X1_0) - (C01 * X2_0 + C11 * X3_0) + M0
+        X0_1 = X2_0 / 1.0
+        X1_1 = X3_0 / 1.0
+        X2_1 = fz / (m * 1.0)
+        X3_1 = mt / (Jm * 1.0)
+        X4_1 = L_dpa0 / 1.0
+        X5_1 = L_dpb0 / 1.0
+        X6_1 = R_dpa0 / 1.0
+        X7_1 = R_dpb0 / 1.0
+        L_z1 = X0_1 - l1 * X1_1
+        R_z1 = X0_1 + l2 * X1_1
+        L_v1 = X2_1 - l1 * X3_1
+        R_v1 = X2_1 + l2 * X3_1
+        L_fy1, L_fw1, L_fu1, L_fg1, L_fF1 = _fric1(L_v0, L_v1, L_fy0, L_fw0, L_fu0, L_fg0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va1 = -L_A * L_z1
+        L_vb1 = L_Ab * L_z1
+        L_e = L_zp1 - L_z1
+        L_trim = 0.5 * L_kp * (L_PA1 + L_PB1 - X4_1 - X5_1)
+        L_qa1 = L_g * (L_QA1 - L_kq * L_e) + L_trim
+        L_qb1 = L_g * (L_QB1 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa1 + L_A * L_v1 - L_ci * (X4_1 - X5_1) - L_ce * X4_1)
+        L_nb = L_beta * (L_qb1 - L_Ab * L_v1 - L_ci * (X5_1 - X4_1) - L_ce * X5_1)
+        L_dpa1 = (L_na - L_va1 * L_dpa0) / L_va0
+        L_dpb1 = (L_nb - L_vb1 * L_dpb0) / L_vb0
+        L_fs1 = L_Ab * X5_1 - L_A * X4_1 - L_fF1
+        R_fy1, R_fw1, R_fu1, R_fg1, R_fF1 = _fric1(R_v0, R_v1, R_fy0, R_fw0, R_fu0, R_fg0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va1 = -R_A * R_z1
+        R_vb1 = R_Ab * R_z1
+        R_e = R_zp1 - R_z1
+        R_trim = 0.5 * R_kp * (R_PA1 + R_PB1 - X6_1 - X7_1)
+        R_qa1 = R_g * (R_QA1 - R_kq * R_e) + R_trim
+        R_qb1 = R_g * (R_QB1 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa1 + R_A * R_v1 - R_ci * (X6_1 - X7_1) - R_ce * X6_1)
+        R_nb = R_beta * (R_qb1 - R_Ab * R_v1 - R_ci * (X7_1 - X6_1) - R_ce * X7_1)
+        R_dpa1 = (R_na - R_va1 * R_dpa0) / R_va0
+        R_dpb1 = (R_nb - R_vb1 * R_dpb0) / R_vb0
+        R_fs1 = R_Ab * X7_1 - R_A * X6_1 - R_fF1
+        fz = L_fs1 + R_fs1 - (K00 * X0_1 + K01 * X1_1) - (C00 * X2_1 + C01 * X3_1)
+        mt = -l1 * L_fs1 + l2 * R_fs1 - (K01 * X0_1 + K11 * X1_1) - (C01 * X2_1 + C11 * X3_1)
+        X0_2 = X2_1 / 2.0
+        X1_2 = X3_1 / 2.0
+        X2_2 = fz / (m * 2.0)
+        X3_2 = mt / (Jm * 2.0)
+        X4_2 = L_dpa1 / 2.0
+        X5_2 = L_dpb1 / 2.0
+        X6_2 = R_dpa1 / 2.0
+        X7_2 = R_dpb1 / 2.0
+        L_z2 = X0_2 - l1 * X1_2
+        R_z2 = X0_2 + l2 * X1_2
+        L_v2 = X2_2 - l1 * X3_2
+        R_v2 = X2_2 + l2 * X3_2
+        L_fy2, L_fw2, L_fu2, L_fg2, L_fF2 = _fric2(L_v0, L_v1, L_v2, L_fy0, L_fy1, L_fw0, L_fw1, L_fu0, L_fu1, L_fg0, L_fg1, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va2 = -L_A * L_z2
+        L_vb2 = L_Ab * L_z2
+        L_e = L_zp2 - L_z2
+        L_trim = 0.5 * L_kp * (L_PA2 + L_PB2 - X4_2 - X5_2)
+        L_qa2 = L_g * (L_QA2 - L_kq * L_e) + L_trim
+        L_qb2 = L_g * (L_QB2 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa2 + L_A * L_v2 - L_ci * (X4_2 - X5_2) - L_ce * X4_2)
+        L_nb = L_beta * (L_qb2 - L_Ab * L_v2 - L_ci * (X5_2 - X4_2) - L_ce * X5_2)
+        L_dpa2 = (L_na - L_va1 * L_dpa1 - L_va2 * L_dpa0) / L_va0
+        L_dpb2 = (L_nb - L_vb1 * L_dpb1 - L_vb2 * L_dpb0) / L_vb0
+        L_fs2 = L_Ab * X5_2 - L_A * X4_2 - L_fF2
+        R_fy2, R_fw2, R_fu2, R_fg2, R_fF2 = _fric2(R_v0, R_v1, R_v2, R_fy0, R_fy1, R_fw0, R_fw1, R_fu0, R_fu1, R_fg0, R_fg1, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va2 = -R_A * R_z2
+        R_vb2 = R_Ab * R_z2
+        R_e = R_zp2 - R_z2
+        R_trim = 0.5 * R_kp * (R_PA2 + R_PB2 - X6_2 - X7_2)
+        R_qa2 = R_g * (R_QA2 - R_kq * R_e) + R_trim
+        R_qb2 = R_g * (R_QB2 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa2 + R_A * R_v2 - R_ci * (X6_2 - X7_2) - R_ce * X6_2)
+        R_nb = R_beta * (R_qb2 - R_Ab * R_v2 - R_ci * (X7_2 - X6_2) - R_ce * X7_2)
+        R_dpa2 = (R_na - R_va1 * R_dpa1 - R_va2 * R_dpa0) / R_va0
+        R_dpb2 = (R_nb - R_vb1 * R_dpb1 - R_vb2 * R_dpb0) / R_vb0
+        R_fs2 = R_Ab * X7_2 - R_A * X6_2 - R_fF2
+        fz = L_fs2 + R_fs2 - (K00 * X0_2 + K01 * X1_2) - (C00 * X2_2 + C01 * X3_2)
+        mt = -l1 * L_fs2 + l2 * R_fs2 - (K01 * X0_2 + K11 * X1_2) - (C01 * X2_2 + C11 * X3_2)
+        X0_3 = X2_2 / 3.0
+        X1_3 = X3_2 / 3.0
+        X2_3 = fz / (m * 3.0)
+        X3_3 = mt / (Jm * 3.0)
+        X4_3 = L_dpa2 / 3.0
+        X5_3 = L_dpb2 / 3.0
+        X6_3 = R_dpa2 / 3.0
+        X7_3 = R_dpb2 / 3.0
+        L_z3 = X0_3 - l1 * X1_3
+        R_z3 = X0_3 + l2 * X1_3
+        L_v3 = X2_3 - l1 * X3_3
+        R_v3 = X2_3 + l2 * X3_3
+        L_fy3, L_fw3, L_fu3, L_fg3, L_fF3 = _fric3(L_v0, L_v1, L_v2, L_v3, L_fy0, L_fy1, L_fy2, L_fw0, L_fw1, L_fw2, L_fu0, L_fu1, L_fu2, L_fg0, L_fg1, L_fg2, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va3 = -L_A * L_z3
+        L_vb3 = L_Ab * L_z3
+        L_e = L_zp3 - L_z3
+        L_trim = 0.5 * L_kp * (L_PA3 + L_PB3 - X4_3 - X5_3)
+        L_qa3 = L_g * (L_QA3 - L_kq * L_e) + L_trim
+        L_qb3 = L_g * (L_QB3 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa3 + L_A * L_v3 - L_ci * (X4_3 - X5_3) - L_ce * X4_3)
+        L_nb = L_beta * (L_qb3 - L_Ab * L_v3 - L_ci * (X5_3 - X4_3) - L_ce * X5_3)
+        L_dpa3 = (L_na - L_va1 * L_dpa2 - L_va2 * L_dpa1 - L_va3 * L_dpa0) / L_va0
+        L_dpb3 = (L_nb - L_vb1 * L_dpb2 - L_vb2 * L_dpb1 - L_vb3 * L_dpb0) / L_vb0
+        L_fs3 = L_Ab * X5_3 - L_A * X4_3 - L_fF3
+        R_fy3, R_fw3, R_fu3, R_fg3, R_fF3 = _fric3(R_v0, R_v1, R_v2, R_v3, R_fy0, R_fy1, R_fy2, R_fw0, R_fw1, R_fw2, R_fu0, R_fu1, R_fu2, R_fg0, R_fg1, R_fg2, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va3 = -R_A * R_z3
+        R_vb3 = R_Ab * R_z3
+        R_e = R_zp3 - R_z3
+        R_trim = 0.5 * R_kp * (R_PA3 + R_PB3 - X6_3 - X7_3)
+        R_qa3 = R_g * (R_QA3 - R_kq * R_e) + R_trim
+        R_qb3 = R_g * (R_QB3 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa3 + R_A * R_v3 - R_ci * (X6_3 - X7_3) - R_ce * X6_3)
+        R_nb = R_beta * (R_qb3 - R_Ab * R_v3 - R_ci * (X7_3 - X6_3) - R_ce * X7_3)
+        R_dpa3 = (R_na - R_va1 * R_dpa2 - R_va2 * R_dpa1 - R_va3 * R_dpa0) / R_va0
+        R_dpb3 = (R_nb - R_vb1 * R_dpb2 - R_vb2 * R_dpb1 - R_vb3 * R_dpb0) / R_vb0
+        R_fs3 = R_Ab * X7_3 - R_A * X6_3 - R_fF3
+        fz = L_fs3 + R_fs3 - (K00 * X0_3 + K01 * X1_3) - (C00 * X2_3 + C01 * X3_3)
+        mt = -l1 * L_fs3 + l2 * R_fs3 - (K01 * X0_3 + K11 * X1_3) - (C01 * X2_3 + C11 * X3_3)
+        X0_4 = X2_3 / 4.0
+        X1_4 = X3_3 / 4.0
+        X2_4 = fz / (m * 4.0)
+        X3_4 = mt / (Jm * 4.0)
+        X4_4 = L_dpa3 / 4.0
+        X5_4 = L_dpb3 / 4.0
+        X6_4 = R_dpa3 / 4.0
+        X7_4 = R_dpb3 / 4.0
+        rec -= 1
+        if rec == 0:
+            rec = sub
+            out[rows, 0] = X0_0
+            out[rows, 8] = X0_1
+            out[rows, 1] = X1_0
+            out[rows, 9] = X1_1
+            out[rows, 2] = X2_0
+            out[rows, 10] = X2_1
+            out[rows, 3] = X3_0
+            out[rows, 11] = X3_1
+            out[rows, 4] = X4_0
+            out[rows, 12] = X4_1
+            out[rows, 5] = X5_0
+            out[rows, 13] = X5_1
+            out[rows, 6] = X6_0
+            out[rows, 14] = X6_1
+            out[rows, 7] = X7_0
+            out[rows, 15] = X7_1
+            out[rows, 16] = L_zp0
+            out[rows, 17] = L_qa0
+            out[rows, 18] = L_qb0
+            out[rows, 19] = R_zp0
+            out[rows, 20] = R_qa0
+            out[rows, 21] = R_qb0
+            rows += 1
+            if rows >= nrows:
+                break
+        X0_0 = (((X0_4 * dt + X0_3) * dt + X0_2) * dt + X0_1) * dt + X0_0
+        X1_0 = (((X1_4 * dt + X1_3) * dt + X1_2) * dt + X1_1) * dt + X1_0
+        X2_0 = (((X2_4 * dt + X2_3) * dt + X2_2) * dt + X2_1) * dt + X2_0
+        X3_0 = (((X3_4 * dt + X3_3) * dt + X3_2) * dt + X3_1) * dt + X3_0
+        X4_0 = (((X4_4 * dt + X4_3) * dt + X4_2) * dt + X4_1) * dt + X4_0
+        X5_0 = (((X5_4 * dt + X5_3) * dt + X5_2) * dt + X5_1) * dt + X5_0
+        X6_0 = (((X6_4 * dt + X6_3) * dt + X6_2) * dt + X6_1) * dt + X6_0
+        X7_0 = (((X7_4 * dt + X7_3) * dt + X7_2) * dt + X7_1) * dt + X7_0
+        zl = X0_0 - l1 * X1_0
+        zr = X0_0 + l2 * X1_0
+        if not (math.isfinite(X0_0) and math.isfinite(X1_0) and math.isfinite(X2_0) and math.isfinite(X3_0) and math.isfinite(X4_0) and math.isfinite(X5_0) and math.isfinite(X6_0) and math.isfinite(X7_0) and abs(zl) * L_A < L_V0 and abs(zr) * R_A < R_V0 and abs(zl) * L_Ab < L_V0b and abs(zr) * R_Ab < R_V0b):
+            break
+    return rows
+
+
+@njit(cache=True, fastmath=_FM)
+def run_rk4_2_rod(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):
+    """Classical RK4 on the order-1 jets, 2-DoF model, single-rod cylinders (the record reuses the first stage)."""
+    twopi = 2.0 * math.pi
+    L_A = spL[0]
+    L_V0 = spL[1]
+    L_beta = spL[2]
+    L_ci0 = spL[3]
+    L_ce = spL[4]
+    L_g = spL[5]
+    L_Fc = spL[6]
+    L_Fs = spL[7]
+    L_vst = spL[8]
+    L_vs = spL[9]
+    L_cv = spL[10]
+    L_pm = spL[11]
+    L_pc = spL[12]
+    L_pk = spL[13]
+    L_pf0 = spL[14]
+    L_pFc = spL[15]
+    L_pFs = spL[16]
+    L_pvst = spL[17]
+    L_pvs = spL[18]
+    L_pcv = spL[19]
+    L_pci = spL[20]
+    L_pce = spL[21]
+    L_pafix = spL[22]
+    L_past = spL[23]
+    L_split = spL[24]
+    L_kq = spL[25]
+    L_S = spL[26]
+    L_ciaft = spL[27]
+    L_tstep = spL[28]
+    L_kp = spL[29]
+    L_kind = kindL
+    L_e0 = epL[0]
+    L_e1 = epL[1]
+    L_e2 = epL[2] if epL.shape[0] > 2 else 1.0
+    L_rate = (L_e1 - L_e0) / L_e2
+    L_lb = math.log(L_e1 / L_e0) / L_e2 if L_kind == 2 else 1.0
+    L_nst = int(L_e1) if L_kind == 3 else 1
+    L_Ab = spL[30]
+    L_V0b = spL[31]
+    L_dPc = L_pf0 / L_Ab
+    L_rm1 = L_A / L_Ab - 1.0
+    L_pfric = L_pFc != 0.0 or L_pFs != 0.0 or L_pcv != 0.0
+    L_pstrib = L_pFs != 0.0
+    L_strib = L_Fs != 0.0
+    R_A = spR[0]
+    R_V0 = spR[1]
+    R_beta = spR[2]
+    R_ci0 = spR[3]
+    R_ce = spR[4]
+    R_g = spR[5]
+    R_Fc = spR[6]
+    R_Fs = spR[7]
+    R_vst = spR[8]
+    R_vs = spR[9]
+    R_cv = spR[10]
+    R_pm = spR[11]
+    R_pc = spR[12]
+    R_pk = spR[13]
+    R_pf0 = spR[14]
+    R_pFc = spR[15]
+    R_pFs = spR[16]
+    R_pvst = spR[17]
+    R_pvs = spR[18]
+    R_pcv = spR[19]
+    R_pci = spR[20]
+    R_pce = spR[21]
+    R_pafix = spR[22]
+    R_past = spR[23]
+    R_split = spR[24]
+    R_kq = spR[25]
+    R_S = spR[26]
+    R_ciaft = spR[27]
+    R_tstep = spR[28]
+    R_kp = spR[29]
+    R_kind = kindR
+    R_e0 = epR[0]
+    R_e1 = epR[1]
+    R_e2 = epR[2] if epR.shape[0] > 2 else 1.0
+    R_rate = (R_e1 - R_e0) / R_e2
+    R_lb = math.log(R_e1 / R_e0) / R_e2 if R_kind == 2 else 1.0
+    R_nst = int(R_e1) if R_kind == 3 else 1
+    R_Ab = spR[30]
+    R_V0b = spR[31]
+    R_dPc = R_pf0 / R_Ab
+    R_rm1 = R_A / R_Ab - 1.0
+    R_pfric = R_pFc != 0.0 or R_pFs != 0.0 or R_pcv != 0.0
+    R_pstrib = R_pFs != 0.0
+    R_strib = R_Fs != 0.0
+    same = kindL == kindR and epL.shape[0] == epR.shape[0]
+    if same:
+        for q in range(epL.shape[0]):
+            if epL[q] != epR[q]:
+                same = False
+    m = gp[0]
+    Jm = gp[1]
+    l1 = gp[2]
+    l2 = gp[3]
+    K00 = gp[4]
+    K01 = gp[5]
+    K11 = gp[6]
+    C00 = gp[7]
+    C01 = gp[8]
+    C11 = gp[9]
+    F0Z = gp[10]
+    M0 = gp[11]
+    X0_0 = x0[0]
+    X1_0 = x0[1]
+    X2_0 = x0[2]
+    X3_0 = x0[3]
+    X4_0 = x0[4]
+    X5_0 = x0[5]
+    X6_0 = x0[6]
+    X7_0 = x0[7]
+    rows = 0
+    nrows = out.shape[0]
+    rec = 1
+    x0 = X0_0
+    x1 = X1_0
+    x2 = X2_0
+    x3 = X3_0
+    x4 = X4_0
+    x5 = X5_0
+    x6 = X6_0
+    x7 = X7_0
+    h = 0.5 * dt
+    for i in range(n_steps + 1):
+        t0s = t0 + i * dt
+        t = t0s
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
+        L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1_rod(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        if same:
+            R_s0, R_s1, R_s2, R_s3 = L_s0, L_s1, L_s2, L_s3
+        else:
+            R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
+            R_s0, R_s1, R_s2, R_s3 = _sin3(R_p0, R_p1, R_p2, R_p3)
+        R_zp0, R_PA0, R_PB0, R_QA0, R_QB0 = _pred1_rod(R_s0, R_s1, R_s2, R_s3, R_S, R_A, R_V0, R_Ab, R_V0b, R_rm1, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
+        R_ci = R_ci0 if t < R_tstep else R_ciaft
+        L_z0 = X0_0 - l1 * X1_0
+        R_z0 = X0_0 + l2 * X1_0
+        L_v0 = X2_0 - l1 * X3_0
+        R_v0 = X2_0 + l2 * X3_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X4_0 - X5_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X4_0 - X5_0) - L_ce * X4_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X5_0 - X4_0) - L_ce * X5_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X5_0 - L_A * X4_0 - L_fF0
+        R_fy0, R_fw0, R_fu0, R_fg0, R_fF0 = _fric0(R_v0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va0 = -R_A * R_z0 + R_V0
+        R_vb0 = R_Ab * R_z0 + R_V0b
+        R_e = R_zp0 - R_z0
+        R_trim = 0.5 * R_kp * (R_PA0 + R_PB0 - X6_0 - X7_0)
+        R_qa0 = R_g * (R_QA0 - R_kq * R_e) + R_trim
+        R_qb0 = R_g * (R_QB0 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa0 + R_A * R_v0 - R_ci * (X6_0 - X7_0) - R_ce * X6_0)
+        R_nb = R_beta * (R_qb0 - R_Ab * R_v0 - R_ci * (X7_0 - X6_0) - R_ce * X7_0)
+        R_dpa0 = (R_na) / R_va0
+        R_dpb0 = (R_nb) / R_vb0
+        R_fs0 = R_Ab * X7_0 - R_A * X6_0 - R_fF0
+        fz = L_fs0 + R_fs0 - (K00 * X0_0 + K01 * X1_0) - (C00 * X2_0 + C01 * X3_0) + F0Z
+        mt = -l1 * L_fs0 + l2 * R_fs0 - (K01 * X0_0 + K11 * X1_0) - (C01 * X2_0 + C11 * X3_0) + M0
+        X0_1 = X2_0 / 1.0
+        X1_1 = X3_0 / 1.0
+        X2_1 = fz / (m * 1.0)
+        X3_1 = mt / (Jm * 1.0)
+        X4_1 = L_dpa0 / 1.0
+        X5_1 = L_dpb0 / 1.0
+        X6_1 = R_dpa0 / 1.0
+        X7_1 = R_dpb0 / 1.0
+        rec -= 1
+        if rec == 0:
+            rec = sub
+            out[rows, 0] = X0_0
+            out[rows, 8] = X0_1
+            out[rows, 1] = X1_0
+            out[rows, 9] = X1_1
+            out[rows, 2] = X2_0
+            out[rows, 10] = X2_1
+            out[rows, 3] = X3_0
+            out[rows, 11] = X3_1
+            out[rows, 4] = X4_0
+            out[rows, 12] = X4_1
+            out[rows, 5] = X5_0
+            out[rows, 13] = X5_1
+            out[rows, 6] = X6_0
+            out[rows, 14] = X6_1
+            out[rows, 7] = X7_0
+            out[rows, 15] = X7_1
+            out[rows, 16] = L_zp0
+            out[rows, 17] = L_qa0
+            out[rows, 18] = L_qb0
+            out[rows, 19] = R_zp0
+            out[rows, 20] = R_qa0
+            out[rows, 21] = R_qb0
+            rows += 1
+            if rows >= nrows:
+                break
+        k1_0 = X0_1
+        k1_1 = X1_1
+        k1_2 = X2_1
+        k1_3 = X3_1
+        k1_4 = X4_1
+        k1_5 = X5_1
+        k1_6 = X6_1
+        k1_7 = X7_1
+        t = t0s + h
+        X0_0 = x0 + h * k1_0
+        X1_0 = x1 + h * k1_1
+        X2_0 = x2 + h * k1_2
+        X3_0 = x3 + h * k1_3
+        X4_0 = x4 + h * k1_4
+        X5_0 = x5 + h * k1_5
+        X6_0 = x6 + h * k1_6
+        X7_0 = x7 + h * k1_7
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
+        L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1_rod(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        if same:
+            R_s0, R_s1, R_s2, R_s3 = L_s0, L_s1, L_s2, L_s3
+        else:
+            R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
+            R_s0, R_s1, R_s2, R_s3 = _sin3(R_p0, R_p1, R_p2, R_p3)
+        R_zp0, R_PA0, R_PB0, R_QA0, R_QB0 = _pred1_rod(R_s0, R_s1, R_s2, R_s3, R_S, R_A, R_V0, R_Ab, R_V0b, R_rm1, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
+        R_ci = R_ci0 if t < R_tstep else R_ciaft
+        L_z0 = X0_0 - l1 * X1_0
+        R_z0 = X0_0 + l2 * X1_0
+        L_v0 = X2_0 - l1 * X3_0
+        R_v0 = X2_0 + l2 * X3_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X4_0 - X5_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X4_0 - X5_0) - L_ce * X4_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X5_0 - X4_0) - L_ce * X5_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X5_0 - L_A * X4_0 - L_fF0
+        R_fy0, R_fw0, R_fu0, R_fg0, R_fF0 = _fric0(R_v0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va0 = -R_A * R_z0 + R_V0
+        R_vb0 = R_Ab * R_z0 + R_V0b
+        R_e = R_zp0 - R_z0
+        R_trim = 0.5 * R_kp * (R_PA0 + R_PB0 - X6_0 - X7_0)
+        R_qa0 = R_g * (R_QA0 - R_kq * R_e) + R_trim
+        R_qb0 = R_g * (R_QB0 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa0 + R_A * R_v0 - R_ci * (X6_0 - X7_0) - R_ce * X6_0)
+        R_nb = R_beta * (R_qb0 - R_Ab * R_v0 - R_ci * (X7_0 - X6_0) - R_ce * X7_0)
+        R_dpa0 = (R_na) / R_va0
+        R_dpb0 = (R_nb) / R_vb0
+        R_fs0 = R_Ab * X7_0 - R_A * X6_0 - R_fF0
+        fz = L_fs0 + R_fs0 - (K00 * X0_0 + K01 * X1_0) - (C00 * X2_0 + C01 * X3_0) + F0Z
+        mt = -l1 * L_fs0 + l2 * R_fs0 - (K01 * X0_0 + K11 * X1_0) - (C01 * X2_0 + C11 * X3_0) + M0
+        X0_1 = X2_0 / 1.0
+        X1_1 = X3_0 / 1.0
+        X2_1 = fz / (m * 1.0)
+        X3_1 = mt / (Jm * 1.0)
+        X4_1 = L_dpa0 / 1.0
+        X5_1 = L_dpb0 / 1.0
+        X6_1 = R_dpa0 / 1.0
+        X7_1 = R_dpb0 / 1.0
+        k2_0 = X0_1
+        k2_1 = X1_1
+        k2_2 = X2_1
+        k2_3 = X3_1
+        k2_4 = X4_1
+        k2_5 = X5_1
+        k2_6 = X6_1
+        k2_7 = X7_1
+        X0_0 = x0 + h * k2_0
+        X1_0 = x1 + h * k2_1
+        X2_0 = x2 + h * k2_2
+        X3_0 = x3 + h * k2_3
+        X4_0 = x4 + h * k2_4
+        X5_0 = x5 + h * k2_5
+        X6_0 = x6 + h * k2_6
+        X7_0 = x7 + h * k2_7
+        L_z0 = X0_0 - l1 * X1_0
+        R_z0 = X0_0 + l2 * X1_0
+        L_v0 = X2_0 - l1 * X3_0
+        R_v0 = X2_0 + l2 * X3_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X4_0 - X5_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X4_0 - X5_0) - L_ce * X4_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X5_0 - X4_0) - L_ce * X5_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X5_0 - L_A * X4_0 - L_fF0
+        R_fy0, R_fw0, R_fu0, R_fg0, R_fF0 = _fric0(R_v0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va0 = -R_A * R_z0 + R_V0
+        R_vb0 = R_Ab * R_z0 + R_V0b
+        R_e = R_zp0 - R_z0
+        R_trim = 0.5 * R_kp * (R_PA0 + R_PB0 - X6_0 - X7_0)
+        R_qa0 = R_g * (R_QA0 - R_kq * R_e) + R_trim
+        R_qb0 = R_g * (R_QB0 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa0 + R_A * R_v0 - R_ci * (X6_0 - X7_0) - R_ce * X6_0)
+        R_nb = R_beta * (R_qb0 - R_Ab * R_v0 - R_ci * (X7_0 - X6_0) - R_ce * X7_0)
+        R_dpa0 = (R_na) / R_va0
+        R_dpb0 = (R_nb) / R_vb0
+        R_fs0 = R_Ab * X7_0 - R_A * X6_0 - R_fF0
+        fz = L_fs0 + R_fs0 - (K00 * X0_0 + K01 * X1_0) - (C00 * X2_0 + C01 * X3_0) + F0Z
+        mt = -l1 * L_fs0 + l2 * R_fs0 - (K01 * X0_0 + K11 * X1_0) - (C01 * X2_0 + C11 * X3_0) + M0
+        X0_1 = X2_0 / 1.0
+        X1_1 = X3_0 / 1.0
+        X2_1 = fz / (m * 1.0)
+        X3_1 = mt / (Jm * 1.0)
+        X4_1 = L_dpa0 / 1.0
+        X5_1 = L_dpb0 / 1.0
+        X6_1 = R_dpa0 / 1.0
+        X7_1 = R_dpb0 / 1.0
+        k3_0 = X0_1
+        k3_1 = X1_1
+        k3_2 = X2_1
+        k3_3 = X3_1
+        k3_4 = X4_1
+        k3_5 = X5_1
+        k3_6 = X6_1
+        k3_7 = X7_1
+        t = t0s + dt
+        X0_0 = x0 + dt * k3_0
+        X1_0 = x1 + dt * k3_1
+        X2_0 = x2 + dt * k3_2
+        X3_0 = x3 + dt * k3_3
+        X4_0 = x4 + dt * k3_4
+        X5_0 = x5 + dt * k3_5
+        X6_0 = x6 + dt * k3_6
+        X7_0 = x7 + dt * k3_7
+        L_p0, L_p1, L_p2, L_p3, L_p4, L_p5, L_p6 = _phase(L_kind, epL, t, L_e0, L_e1, L_e2, L_rate, L_lb, L_nst)
+        L_s0, L_s1, L_s2, L_s3 = _sin3(L_p0, L_p1, L_p2, L_p3)
+        L_zp0, L_PA0, L_PB0, L_QA0, L_QB0 = _pred1_rod(L_s0, L_s1, L_s2, L_s3, L_S, L_A, L_V0, L_Ab, L_V0b, L_rm1, L_beta, L_pm, L_pc, L_pk, L_dPc, L_pFc, L_pFs, L_pvst, L_pvs, L_pcv, L_pstrib, L_pfric, L_pci, L_pce, L_pafix, L_past, L_split)
+        L_ci = L_ci0 if t < L_tstep else L_ciaft
+        if same:
+            R_s0, R_s1, R_s2, R_s3 = L_s0, L_s1, L_s2, L_s3
+        else:
+            R_p0, R_p1, R_p2, R_p3, R_p4, R_p5, R_p6 = _phase(R_kind, epR, t, R_e0, R_e1, R_e2, R_rate, R_lb, R_nst)
+            R_s0, R_s1, R_s2, R_s3 = _sin3(R_p0, R_p1, R_p2, R_p3)
+        R_zp0, R_PA0, R_PB0, R_QA0, R_QB0 = _pred1_rod(R_s0, R_s1, R_s2, R_s3, R_S, R_A, R_V0, R_Ab, R_V0b, R_rm1, R_beta, R_pm, R_pc, R_pk, R_dPc, R_pFc, R_pFs, R_pvst, R_pvs, R_pcv, R_pstrib, R_pfric, R_pci, R_pce, R_pafix, R_past, R_split)
+        R_ci = R_ci0 if t < R_tstep else R_ciaft
+        L_z0 = X0_0 - l1 * X1_0
+        R_z0 = X0_0 + l2 * X1_0
+        L_v0 = X2_0 - l1 * X3_0
+        R_v0 = X2_0 + l2 * X3_0
+        L_fy0, L_fw0, L_fu0, L_fg0, L_fF0 = _fric0(L_v0, L_Fc, L_Fs, L_vst, L_vs, L_cv, L_strib)
+        L_va0 = -L_A * L_z0 + L_V0
+        L_vb0 = L_Ab * L_z0 + L_V0b
+        L_e = L_zp0 - L_z0
+        L_trim = 0.5 * L_kp * (L_PA0 + L_PB0 - X4_0 - X5_0)
+        L_qa0 = L_g * (L_QA0 - L_kq * L_e) + L_trim
+        L_qb0 = L_g * (L_QB0 + L_kq * L_e) + L_trim
+        L_na = L_beta * (L_qa0 + L_A * L_v0 - L_ci * (X4_0 - X5_0) - L_ce * X4_0)
+        L_nb = L_beta * (L_qb0 - L_Ab * L_v0 - L_ci * (X5_0 - X4_0) - L_ce * X5_0)
+        L_dpa0 = (L_na) / L_va0
+        L_dpb0 = (L_nb) / L_vb0
+        L_fs0 = L_Ab * X5_0 - L_A * X4_0 - L_fF0
+        R_fy0, R_fw0, R_fu0, R_fg0, R_fF0 = _fric0(R_v0, R_Fc, R_Fs, R_vst, R_vs, R_cv, R_strib)
+        R_va0 = -R_A * R_z0 + R_V0
+        R_vb0 = R_Ab * R_z0 + R_V0b
+        R_e = R_zp0 - R_z0
+        R_trim = 0.5 * R_kp * (R_PA0 + R_PB0 - X6_0 - X7_0)
+        R_qa0 = R_g * (R_QA0 - R_kq * R_e) + R_trim
+        R_qb0 = R_g * (R_QB0 + R_kq * R_e) + R_trim
+        R_na = R_beta * (R_qa0 + R_A * R_v0 - R_ci * (X6_0 - X7_0) - R_ce * X6_0)
+        R_nb = R_beta * (R_qb0 - R_Ab * R_v0 - R_ci * (X7_0 - X6_0) - R_ce * X7_0)
+        R_dpa0 = (R_na) / R_va0
+        R_dpb0 = (R_nb) / R_vb0
+        R_fs0 = R_Ab * X7_0 - R_A * X6_0 - R_fF0
+        fz = L_fs0 + R_fs0 - (K00 * X0_0 + K01 * X1_0) - (C00 * X2_0 + C01 * X3_0) + F0Z
+        mt = -l1 * L_fs0 + l2 * R_fs0 - (K01 * X0_0 + K11 * X1_0) - (C01 * X2_0 + C11 * X3_0) + M0
+        X0_1 = X2_0 / 1.0
+        X1_1 = X3_0 / 1.0
+        X2_1 = fz / (m * 1.0)
+        X3_1 = mt / (Jm * 1.0)
+        X4_1 = L_dpa0 / 1.0
+        X5_1 = L_dpb0 / 1.0
+        X6_1 = R_dpa0 / 1.0
+        X7_1 = R_dpb0 / 1.0
+        k4_0 = X0_1
+        k4_1 = X1_1
+        k4_2 = X2_1
+        k4_3 = X3_1
+        k4_4 = X4_1
+        k4_5 = X5_1
+        k4_6 = X6_1
+        k4_7 = X7_1
+        x0 = x0 + dt / 6.0 * (k1_0 + 2.0 * k2_0 + 2.0 * k3_0 + k4_0)
+        X0_0 = x0
+        x1 = x1 + dt / 6.0 * (k1_1 + 2.0 * k2_1 + 2.0 * k3_1 + k4_1)
+        X1_0 = x1
+        x2 = x2 + dt / 6.0 * (k1_2 + 2.0 * k2_2 + 2.0 * k3_2 + k4_2)
+        X2_0 = x2
+        x3 = x3 + dt / 6.0 * (k1_3 + 2.0 * k2_3 + 2.0 * k3_3 + k4_3)
+        X3_0 = x3
+        x4 = x4 + dt / 6.0 * (k1_4 + 2.0 * k2_4 + 2.0 * k3_4 + k4_4)
+        X4_0 = x4
+        x5 = x5 + dt / 6.0 * (k1_5 + 2.0 * k2_5 + 2.0 * k3_5 + k4_5)
+        X5_0 = x5
+        x6 = x6 + dt / 6.0 * (k1_6 + 2.0 * k2_6 + 2.0 * k3_6 + k4_6)
+        X6_0 = x6
+        x7 = x7 + dt / 6.0 * (k1_7 + 2.0 * k2_7 + 2.0 * k3_7 + k4_7)
+        X7_0 = x7
+        zl = x0 - l1 * x1
+        zr = x0 + l2 * x1
+        if not (math.isfinite(x0) and math.isfinite(x1) and math.isfinite(x2) and math.isfinite(x3) and math.isfinite(x4) and math.isfinite(x5) and math.isfinite(x6) and math.isfinite(x7) and abs(zl) * L_A < L_V0 and abs(zr) * R_A < R_V0 and abs(zl) * L_Ab < L_V0b and abs(zr) * R_Ab < R_V0b):
             break
     return rows

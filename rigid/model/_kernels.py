@@ -14,6 +14,13 @@ Parameter vectors (built in :mod:`rigid.model.simulate`):
 
 side vector ``sp`` (one per cylinder), indices ``S_*`` below; global vector ``gp`` for the
 2-DoF (``G_*``) or 1-DoF (``G1_*``) mechanics.
+
+Per chamber: ``S_A``, ``S_V0`` are chamber A's piston area and mid-stroke volume, ``S_AB``,
+``S_V0B`` chamber B's (equal for a symmetric cylinder).  The force is A_B P_B - A_A P_A; the
+predictor's pressures satisfy A_B P_B - A_A P_A = the force it wants,
+P_B = P_A + F / A_B + (A_A / A_B - 1) P_A.  A symmetric cylinder takes its own branch, the
+equations as they were written for it (A (P_B - P_A), P_B = P_A + F / A), so its numbers stay
+those of a symmetric model to the last bit (fast-math may reorder a shared expression).
 """
 
 from __future__ import annotations
@@ -37,7 +44,8 @@ P_M, P_C, P_K, P_F0 = 11, 12, 13, 14
 P_FC, P_FS, P_VST, P_VS, P_CV, P_CI, P_CE = 15, 16, 17, 18, 19, 20, 21
 P_PAFIX, P_PAST, P_SPLIT, P_KQ, P_S = 22, 23, 24, 25, 26
 S_CI_AFTER, S_T_STEP, P_KP = 27, 28, 29
-NSP = 30
+S_AB, S_V0B = 30, 31  # chamber B's piston area and mid-stroke volume (= S_A, S_V0: a symmetric cylinder)
+NSP = 32
 
 # --- 2-DoF global vector ----------------------------------------------------------------
 G_M, G_J, G_L1, G_L2, G_K00, G_K01, G_K11, G_C00, G_C01, G_C11, G_F0Z, G_M0 = range(12)
@@ -209,25 +217,31 @@ def predictor_jets(kind, ep, t, sp, n, W, b, share=-1):
     for k in range(N - 1):
         W[zdd, k] = (k + 1) * (k + 2) * W[zp, k + 2]
     A = sp[S_A]
+    Ab = sp[S_AB]
+    rod = Ab != A or sp[S_V0B] != sp[S_V0]
     fric = sp[P_FC] != 0.0 or sp[P_FS] != 0.0 or sp[P_CV] != 0.0
     for k in range(n + 1):
         f = 0.0
         if fric:
             _fric_k(k, W, zd, W, b + R_FY, sp[P_FC], sp[P_FS], sp[P_VST], sp[P_VS], sp[P_CV])
             f = W[b + R_FF, k]
-        W[dP, k] = (sp[P_M] * W[zdd, k] + sp[P_C] * W[zd, k] + sp[P_K] * W[zp, k] + f) / A
-    dP0 = sp[P_F0] / A
+        W[dP, k] = (sp[P_M] * W[zdd, k] + sp[P_C] * W[zd, k] + sp[P_K] * W[zp, k] + f) / Ab
+    dP0 = sp[P_F0] / Ab
     W[dP, 0] += dP0
     split = sp[P_SPLIT]
     for k in range(n + 1):
         W[PA, k] = sp[P_PAST] * W[b + R_S, k] - split * W[dP, k]
         W[PB, k] = W[PA, k] + W[dP, k]
         W[VA, k] = -A * W[zp, k]
-        W[VB, k] = A * W[zp, k]
+        W[VB, k] = Ab * W[zp, k]
     W[PA, 0] += sp[P_PAFIX] + split * dP0
     W[PB, 0] += sp[P_PAFIX] + split * dP0
+    if rod:  # A_B P_B - A_A P_A = the force: P_B = P_A + dP + (A_A / A_B - 1) P_A
+        rm1 = A / Ab - 1.0
+        for k in range(n + 1):
+            W[PB, k] += rm1 * W[PA, k]
     W[VA, 0] += sp[S_V0]
-    W[VB, 0] += sp[S_V0]
+    W[VB, 0] += sp[S_V0B]
     for k in range(n):
         W[PAd, k] = (k + 1) * W[PA, k + 1]
         W[PBd, k] = (k + 1) * W[PB, k + 1]
@@ -237,7 +251,7 @@ def predictor_jets(kind, ep, t, sp, n, W, b, share=-1):
     for k in range(n):
         W[b + R_QA, k] = (-A * W[zd, k] + _mul_k(k, W, VA, PAd) / beta + ci * (W[PA, k] - W[PB, k])
                           + ce * W[PA, k])
-        W[b + R_QB, k] = (A * W[zd, k] + _mul_k(k, W, VB, PBd) / beta + ci * (W[PB, k] - W[PA, k])
+        W[b + R_QB, k] = (Ab * W[zd, k] + _mul_k(k, W, VB, PBd) / beta + ci * (W[PB, k] - W[PA, k])
                           + ce * W[PB, k])
 
 
@@ -251,12 +265,13 @@ def _side_k(k, t, sp, W, pb, b, X, ra, rb):
     """
     _fric_k(k, W, b + Q_V, W, b + Q_FY, sp[S_FC], sp[S_FS], sp[S_VST], sp[S_VS], sp[S_CV])
     A = sp[S_A]
+    Ab = sp[S_AB]
     zk = W[b + Q_Z, k]
     W[b + Q_VA, k] = -A * zk
-    W[b + Q_VB, k] = A * zk
+    W[b + Q_VB, k] = Ab * zk
     if k == 0:
         W[b + Q_VA, 0] += sp[S_V0]
-        W[b + Q_VB, 0] += sp[S_V0]
+        W[b + Q_VB, 0] += sp[S_V0B]
     e = W[pb + R_ZP, k] - zk
     pa = X[ra, k]
     pbk = X[rb, k]
@@ -273,10 +288,13 @@ def _side_k(k, t, sp, W, pb, b, X, ra, rb):
     beta = sp[S_BETA]
     v = W[b + Q_V, k]
     W[b + Q_NA, k] = beta * (qa + A * v - ci * (pa - pbk) - ce * pa)
-    W[b + Q_NB, k] = beta * (qb - A * v - ci * (pbk - pa) - ce * pbk)
+    W[b + Q_NB, k] = beta * (qb - Ab * v - ci * (pbk - pa) - ce * pbk)
     _div_k(k, W, b + Q_NA, b + Q_VA, b + Q_DPA)
     _div_k(k, W, b + Q_NB, b + Q_VB, b + Q_DPB)
-    W[b + Q_FS, k] = A * (pbk - pa) - W[b + Q_F, k]
+    if Ab != A:
+        W[b + Q_FS, k] = Ab * pbk - A * pa - W[b + Q_F, k]
+    else:
+        W[b + Q_FS, k] = A * (pbk - pa) - W[b + Q_F, k]
 
 
 @njit(cache=True, fastmath=_FM)
@@ -387,8 +405,9 @@ def _inside(dof, x, spL, spR, gp):
     if dof == 2:
         zl = x[0] - gp[G_L1] * x[1]
         zr = x[0] + gp[G_L2] * x[1]
-        return abs(zl) * spL[S_A] < spL[S_V0] and abs(zr) * spR[S_A] < spR[S_V0]
-    return abs(x[0]) * spL[S_A] < spL[S_V0]
+        return (abs(zl) * spL[S_A] < spL[S_V0] and abs(zr) * spR[S_A] < spR[S_V0]
+                and abs(zl) * spL[S_AB] < spL[S_V0B] and abs(zr) * spR[S_AB] < spR[S_V0B])
+    return abs(x[0]) * spL[S_A] < spL[S_V0] and abs(x[0]) * spL[S_AB] < spL[S_V0B]
 
 
 @njit(cache=True, fastmath=_FM)
@@ -483,11 +502,18 @@ def predictor_table(kind, ep, t, sp, n, out):
 # ===========================================================================================
 
 
+def _rod_suffix(dof, spL, spR):
+    """``"_rod"`` when a cylinder's chambers differ (the single-rod loops), else ``""``."""
+    sides = (spL, spR) if int(dof) == 2 else (spL,)
+    rod = any(sp[S_AB] != sp[S_A] or sp[S_V0B] != sp[S_V0] for sp in sides)
+    return "_rod" if rod else ""
+
+
 def run_fast(dof, x0, t0, dt, n_steps, sub, order, spL, spR, gp, kindL, epL, kindR, epR, out):
     """The specialised Taylor kernel: same arguments and output as ``run`` with method 0."""
     from rigid.model import _fast_kernels as F
 
-    fn = getattr(F, f"run_taylor{int(order)}_{int(dof)}")
+    fn = getattr(F, f"run_taylor{int(order)}_{int(dof)}{_rod_suffix(dof, spL, spR)}")
     return fn(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out)
 
 
@@ -496,5 +522,5 @@ def run_fast_rk4(dof, x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR,
     output as ``run`` with method 1; the record at an output sample reuses the first stage."""
     from rigid.model import _fast_kernels as F
 
-    fn = getattr(F, f"run_rk4_{int(dof)}")
+    fn = getattr(F, f"run_rk4_{int(dof)}{_rod_suffix(dof, spL, spR)}")
     return fn(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out)

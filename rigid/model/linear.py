@@ -193,7 +193,9 @@ def linear_model(osc: Oscillator, *, kind: Kind = "integrated") -> LinearModel:
         u_op = np.zeros(2 * len(forces))
         pa0 = osc.servo.p_a_fix_Pa
         for j, (cyl, f0) in enumerate(zip(osc.cylinders, forces)):
-            pb0 = pa0 + f0 / cyl.piston_area_m2
+            ab = cyl.chamber_b[0]
+            # A_B P_B - A_A P_A = f0 (a symmetric cylinder: P_B = P_A + f0 / A)
+            pb0 = pa0 + f0 / ab if not cyl.single_rod else (cyl.piston_area_m2 * pa0 + f0) / ab
             x_op[2 * n + 2 * j:2 * n + 2 * j + 2] = (pa0, pb0)
             ci, ce = cyl.leakage_internal_m5_per_Ns, cyl.leakage_external_m5_per_Ns
             u_op[2 * j:2 * j + 2] = (ci * (pa0 - pb0) + ce * pa0, ci * (pb0 - pa0) + ce * pb0)

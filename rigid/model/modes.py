@@ -250,8 +250,10 @@ def linearize(osc: Oscillator, *, kind: Literal["integrated", "mechanical"] = "i
         Cm = np.hstack([Bq.T, np.zeros((nc, n))])
         D = np.zeros((nc, nc))
     else:
-        cyl = [(c.piston_area_m2, c.chamber_volume_m3, c.bulk_modulus_Pa, c.leakage_internal_m5_per_Ns,
-                c.leakage_external_m5_per_Ns) for c in osc.cylinders]
+        cyl = [(c.piston_area_m2, c.chamber_b[0], c.chamber_volume_m3, c.chamber_b[1], c.bulk_modulus_Pa,
+                c.leakage_internal_m5_per_Ns, c.leakage_external_m5_per_Ns) if c.single_rod
+               else (c.piston_area_m2, c.chamber_volume_m3, c.bulk_modulus_Pa, c.leakage_internal_m5_per_Ns,
+                     c.leakage_external_m5_per_Ns) for c in osc.cylinders]
         A, B = hydraulic_state_matrices(M, K, C, Bq, cyl)
         ns = A.shape[0]
         Cm = np.zeros((nc + 2 * nc, ns))

@@ -107,14 +107,15 @@ def _nonneg(obj: object, name: str, value: float) -> None:
 @_older_keywords
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Cylinder:
-    """A symmetric double-acting hydraulic cylinder and its oil column.
+    """A double-acting hydraulic cylinder and its oil column (symmetric or single-rod).
 
     Attributes
     ----------
     piston_area_m2 : float
-        Piston area A [m^2] (the same on both sides of the piston, double-rod cylinder).
+        Piston area A [m^2]: chamber A's (the area of both chambers of a double-rod cylinder).
     chamber_volume_m3 : float
-        V0 [m^3]: each chamber's oil volume at mid-stroke, lines included.
+        V0 [m^3]: chamber A's oil volume at mid-stroke, lines included (both chambers' of a
+        symmetric cylinder).
     bulk_modulus_Pa : float
         Effective bulk modulus beta [Pa] (oil, hoses, entrained air).
     leakage_internal_m5_per_Ns : float
@@ -124,15 +125,19 @@ class Cylinder:
     valve_gain : float
         Delivered / commanded flow (1 = healthy valve; 0.97 = a valve delivering 3 % short).
     max_stroke_m : float or None
-        Largest piston displacement from mid-stroke the cylinder allows; V0 must exceed the
-        swept volume A * max_stroke_m.
+        Largest piston displacement from mid-stroke the cylinder allows; each chamber's V0 must
+        exceed its swept volume A * max_stroke_m.
+    piston_area_b_m2, chamber_volume_b_m3 : float or None
+        Chamber B's piston area and mid-stroke volume of a single-rod (differential) cylinder;
+        None (default): as chamber A's (a symmetric, double-rod cylinder).
 
     Notes
     -----
-    Chamber volumes V_A = V0 - A z, V_B = V0 + A z (paper eq. 1).  Hydraulic stiffness at
-    mid-stroke k_h = beta A^2 (1/V_A + 1/V_B) = 2 beta A^2 / V0 (= 4 beta A^2 / V_t, eq. 6).
-    ``Cylinder(area_m2=...)`` and ``cyl.area_m2`` (the older name of ``piston_area_m2``) still
-    work, with a DeprecationWarning.
+    Chamber B pushes the mold up: the cylinder force is P_B A_B - P_A A_A, the chamber volumes
+    V_A = V0_A - A_A z, V_B = V0_B + A_B z (paper eq. 1 with per-chamber values).  Hydraulic
+    stiffness at mid-stroke k_h = beta (A_A^2 / V0_A + A_B^2 / V0_B), = 2 beta A^2 / V0 for a
+    symmetric cylinder (= 4 beta A^2 / V_t, eq. 6).  ``Cylinder(area_m2=...)`` and
+    ``cyl.area_m2`` (the older name of ``piston_area_m2``) still work, with a DeprecationWarning.
     """
 
     piston_area_m2: float
@@ -142,6 +147,8 @@ class Cylinder:
     leakage_external_m5_per_Ns: float = 0.0
     valve_gain: float = 1.0
     max_stroke_m: float | None = None
+    piston_area_b_m2: float | None = None
+    chamber_volume_b_m3: float | None = None
 
     def __post_init__(self) -> None:
         _positive(self, "piston_area_m2", self.piston_area_m2)
@@ -150,22 +157,49 @@ class Cylinder:
         _nonneg(self, "leakage_internal_m5_per_Ns", self.leakage_internal_m5_per_Ns)
         _nonneg(self, "leakage_external_m5_per_Ns", self.leakage_external_m5_per_Ns)
         _positive(self, "valve_gain", self.valve_gain)
+        if self.piston_area_b_m2 is not None:
+            _positive(self, "piston_area_b_m2", self.piston_area_b_m2)
+        if self.chamber_volume_b_m3 is not None:
+            _positive(self, "chamber_volume_b_m3", self.chamber_volume_b_m3)
         if self.max_stroke_m is not None:
             _positive(self, "max_stroke_m", self.max_stroke_m)
-            swept = self.piston_area_m2 * self.max_stroke_m
-            if self.chamber_volume_m3 <= swept:
-                raise ParameterError(
-                    "chamber_volume_m3", self.chamber_volume_m3,
-                    f"more than the swept volume A*max_stroke = {swept:.6g} m^3", "Cylinder")
+            for name, area, volume in (("chamber_volume_m3", self.piston_area_m2, self.chamber_volume_m3),
+                                       ("chamber_volume_b_m3", *self.chamber_b)):
+                swept = area * self.max_stroke_m
+                if volume <= swept:
+                    raise ParameterError(
+                        name, volume, f"more than the swept volume A*max_stroke = {swept:.6g} m^3", "Cylinder")
+
+    @property
+    def chamber_b(self) -> tuple[float, float]:
+        """Chamber B's (piston area [m^2], mid-stroke volume [m^3]): chamber A's unless given."""
+        a = self.piston_area_m2 if self.piston_area_b_m2 is None else self.piston_area_b_m2
+        v = self.chamber_volume_m3 if self.chamber_volume_b_m3 is None else self.chamber_volume_b_m3
+        return a, v
+
+    @property
+    def single_rod(self) -> bool:
+        """Whether the chambers differ (a single-rod, differential cylinder)."""
+        return self.chamber_b != (self.piston_area_m2, self.chamber_volume_m3)
 
     @classmethod
-    def from_bore_rod(cls, *, bore_m: float, rod_m: float, **kw: float) -> "Cylinder":
-        """Cylinder from bore and rod diameters [m]: A = pi/4 (bore^2 - rod^2)."""
+    def from_bore_rod(cls, *, bore_m: float, rod_m: float, rod_b_m: float | None = None, **kw: float) -> "Cylinder":
+        """Cylinder from bore and rod diameters [m]: A = pi/4 (bore^2 - rod^2).
+
+        ``rod_b_m``: chamber B's rod of a single-rod cylinder (0: no rod, the full bore; None:
+        ``rod_m`` through both chambers); ``rod_m`` is then chamber A's.  A single-rod cylinder
+        needs ``chamber_volume_b_m3`` only when its chamber volumes differ."""
         _positive(cls, "bore_m", bore_m)
-        _nonneg(cls, "rod_m", rod_m)
-        if rod_m >= bore_m:
-            raise ParameterError("rod_m", rod_m, f"smaller than bore_m = {bore_m}", "Cylinder")
-        return cls(piston_area_m2=math.pi / 4.0 * (bore_m**2 - rod_m**2), **kw)  # type: ignore[arg-type]
+        for name, rod in (("rod_m", rod_m), ("rod_b_m", rod_b_m)):
+            if rod is None:
+                continue
+            _nonneg(cls, name, rod)
+            if rod >= bore_m:
+                raise ParameterError(name, rod, f"smaller than bore_m = {bore_m}", "Cylinder")
+        area = math.pi / 4.0 * (bore_m**2 - rod_m**2)
+        if rod_b_m is not None and rod_b_m != rod_m:
+            kw = {**kw, "piston_area_b_m2": math.pi / 4.0 * (bore_m**2 - rod_b_m**2)}
+        return cls(piston_area_m2=area, **kw)  # type: ignore[arg-type]
 
     @classmethod
     def from_radii(cls, *, r_outer_m: float, r_inner_m: float, **kw: float) -> "Cylinder":
@@ -176,8 +210,10 @@ class Cylinder:
 
     @property
     def hydraulic_stiffness_N_per_m(self) -> float:
-        """k_h = 2 beta A^2 / V0 [N/m] at mid-stroke (paper eq. 6)."""
-        return hydraulic_stiffness(self.bulk_modulus_Pa, self.piston_area_m2, self.chamber_volume_m3)
+        """k_h = beta (A_A^2 / V0_A + A_B^2 / V0_B) [N/m] at mid-stroke (2 beta A^2 / V0, paper eq. 6)."""
+        ab, vb = self.chamber_b
+        return hydraulic_stiffness(self.bulk_modulus_Pa, self.piston_area_m2, self.chamber_volume_m3,
+                                   piston_area_b_m2=ab, chamber_volume_b_m3=vb)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -316,7 +352,7 @@ class Servo:
 class Oscillator1DoF:
     """One cylinder driving a mass on a spring/damper (paper section 2.2, eqs. 1-2, 6-7).
 
-    m z'' + c z' + k z = (P_B - P_A) A - (m g - F_preload) - F_fric(z')
+    m z'' + c z' + k z = P_B A_B - P_A A_A - (m g - F_preload) - F_fric(z')
     """
 
     name: str = "1dof"
@@ -348,7 +384,7 @@ class Oscillator2DoF:
     """Two cylinders (left at x = -l_h1, right at x = +l_h2) on a mold with heave z and pitch theta.
 
     M q'' + C q' + K q = B [F_L, F_R]^T + static terms, q = (z, theta), B = [[1, 1], [-l_h1, l_h2]],
-    F_side = A (P_B - P_A) - F_fric(piston velocity); piston displacements
+    F_side = A_B P_B - A_A P_A - F_fric(piston velocity); piston displacements
     z_L = z - l_h1 theta, z_R = z + l_h2 theta (docs/design.md section 2.3).
     Spring packs at -l_s1 (left) and +l_s2 (right).
     """

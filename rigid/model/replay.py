@@ -171,6 +171,7 @@ class ReplayParams:
                        C=(sp.damping_Ns_per_m + fr.viscous_Ns_per_m,), coulomb_left_N=fr.coulomb_N,
                        smoothing_m_s=fr.smoothing_m_s, offset_force_N=-osc.static_load_N,
                        piston_area_left_m2=cyl.piston_area_m2, chamber_volume_left_m3=cyl.chamber_volume_m3,
+                       piston_area_left_b_m2=cyl.piston_area_b_m2, chamber_volume_left_b_m3=cyl.chamber_volume_b_m3,
                        bulk_modulus_Pa=cyl.bulk_modulus_Pa,
                        leakage_internal_left_m5_per_Ns=cyl.leakage_internal_m5_per_Ns,
                        leakage_external_left_m5_per_Ns=cyl.leakage_external_m5_per_Ns)
@@ -197,6 +198,8 @@ class ReplayParams:
             arm_left_m=osc.arm_left_m, arm_right_m=osc.arm_right_m,
             piston_area_left_m2=cl.piston_area_m2, piston_area_right_m2=cr.piston_area_m2,
             chamber_volume_left_m3=cl.chamber_volume_m3, chamber_volume_right_m3=cr.chamber_volume_m3,
+            piston_area_left_b_m2=cl.piston_area_b_m2, piston_area_right_b_m2=cr.piston_area_b_m2,
+            chamber_volume_left_b_m3=cl.chamber_volume_b_m3, chamber_volume_right_b_m3=cr.chamber_volume_b_m3,
             bulk_modulus_Pa=cl.bulk_modulus_Pa,
             leakage_internal_left_m5_per_Ns=cl.leakage_internal_m5_per_Ns,
             leakage_internal_right_m5_per_Ns=cr.leakage_internal_m5_per_Ns,

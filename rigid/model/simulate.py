@@ -132,6 +132,7 @@ def _side_vector(cyl: Cylinder, fric: Friction, *, osc: Oscillator, pm: float, p
     sp = np.zeros(K.NSP)
     sp[K.S_A] = cyl.piston_area_m2
     sp[K.S_V0] = cyl.chamber_volume_m3
+    sp[K.S_AB], sp[K.S_V0B] = cyl.chamber_b
     sp[K.S_BETA] = cyl.bulk_modulus_Pa
     sp[K.S_CI] = cyl.leakage_internal_m5_per_Ns
     sp[K.S_CE] = cyl.leakage_external_m5_per_Ns
@@ -160,9 +161,11 @@ def _side_vector(cyl: Cylinder, fric: Friction, *, osc: Oscillator, pm: float, p
 
 
 def _check_stroke(cyl: Cylinder, stroke: float, side: str) -> None:
-    if cyl.piston_area_m2 * abs(stroke) >= 0.9 * cyl.chamber_volume_m3:
-        raise ParameterError("stroke_m", stroke, f"a stroke whose swept volume stays below 90 % of the {side} "
-                             f"chamber volume V0 = {cyl.chamber_volume_m3:.6g} m^3", "simulate")
+    for chamber, (area, volume) in (("", (cyl.piston_area_m2, cyl.chamber_volume_m3)), (" B", cyl.chamber_b)):
+        if area * abs(stroke) >= 0.9 * volume:
+            what = f"{side} chamber{chamber if cyl.single_rod else ''}".strip()
+            raise ParameterError("stroke_m", stroke, f"a stroke whose swept volume stays below 90 % of the {what} "
+                                 f"volume V0 = {volume:.6g} m^3", "simulate")
     if cyl.max_stroke_m is not None and abs(stroke) > cyl.max_stroke_m:
         raise ParameterError("stroke_m", stroke, f"at most the {side} cylinder's max_stroke_m = {cyl.max_stroke_m}",
                              "simulate")
@@ -293,7 +296,7 @@ class _Truth:
     __slots__ = ("rec", "clean", "dof", "arms", "piston_area_m2", "flows", "force")
 
     def __init__(self, rec: pd.DataFrame, clean: pd.DataFrame | None, dof: int, arms: tuple[float, float],
-                 piston_area_m2: float | None, flows: bool, force: bool) -> None:
+                 piston_area_m2: tuple[float, float] | None, flows: bool, force: bool) -> None:
         self.rec, self.clean, self.dof, self.arms = rec, clean, dof, arms
         self.piston_area_m2, self.flows, self.force = piston_area_m2, flows, force
 
@@ -312,10 +315,11 @@ def _arms(osc: Oscillator) -> tuple[float, float]:
     return (osc.arm_left_m, osc.arm_right_m) if isinstance(osc, Oscillator2DoF) else (0.0, 0.0)
 
 
-def _log_columns(rec: pd.DataFrame, dof: int, arms: tuple[float, float], piston_area_m2: float | None, flows: bool,
+def _log_columns(rec: pd.DataFrame, dof: int, arms: tuple[float, float], piston_area_m2: tuple[float, float] | None, flows: bool,
                  force: bool) -> dict[str, Callable[[], Any]]:
     """The log's channels, in their order: each a recorded column (a shared view) or how to
-    derive it (a new array)."""
+    derive it (a new array).  ``piston_area_m2``: the 1-DoF cylinder's (A_A, A_B), for the force
+    channel A_B P_B - A_A P_A."""
     def col(k: str) -> Callable[[], Any]:
         return partial(rec.__getitem__, k)
 
@@ -327,7 +331,11 @@ def _log_columns(rec: pd.DataFrame, dof: int, arms: tuple[float, float], piston_
         names = ["z", "p_a", "p_b"] + (["q_a", "q_b"] if flows else [])
         r.update({k: col(k) for k in names})
         if force and piston_area_m2 is not None:
-            r["force"] = lambda: piston_area_m2 * (arr("p_b") - arr("p_a"))
+            aa, ab = piston_area_m2
+            if aa == ab:
+                r["force"] = lambda: aa * (arr("p_b") - arr("p_a"))
+            else:
+                r["force"] = lambda: ab * arr("p_b") - aa * arr("p_a")
         return r
     l1, l2 = arms
     r["z_left"] = lambda: arr("z_heave") - l1 * arr("theta")
@@ -338,7 +346,7 @@ def _log_columns(rec: pd.DataFrame, dof: int, arms: tuple[float, float], piston_
     return r
 
 
-def _log_frame(rec: pd.DataFrame, dof: int, arms: tuple[float, float], piston_area_m2: float | None, flows: bool,
+def _log_frame(rec: pd.DataFrame, dof: int, arms: tuple[float, float], piston_area_m2: tuple[float, float] | None, flows: bool,
                force: bool) -> pd.DataFrame:
     """The noise-free log table: recorded columns shared, derived ones computed."""
     cols = _log_columns(rec, dof, arms, piston_area_m2, flows, force)
@@ -429,7 +437,7 @@ def simulate(
     flows : bool
         Include the entrance-flow channels ``q_*``.
     force : bool
-        1-DoF: include the cylinder force channel ``force`` [N] = A (P_B - P_A).
+        1-DoF: include the cylinder force channel ``force`` [N] = A_B P_B - A_A P_A.
     leakage_step : LeakageStep, optional
         Internal leakage of one side jumps at a given time.
     start : {"predicted", "rest"}
@@ -496,7 +504,7 @@ def simulate(
     t = np.arange(n_out) / rate_hz
     rec = _recording_frame(p, out, t)
     del out  # the recording frame holds its columns
-    area = osc.cylinder.piston_area_m2 if isinstance(osc, Oscillator1DoF) else None
+    area = (osc.cylinder.piston_area_m2, osc.cylinder.chamber_b[0]) if isinstance(osc, Oscillator1DoF) else None
     dof, arms = p.dof, _arms(osc)
     if noise is None:
         clean = _log_frame(rec, dof, arms, area, flows, force)
