@@ -182,13 +182,11 @@ def _value_sources(idn: Any, stand_ins: dict[str, tuple[str, str]]) -> dict[str,
             out[f"model.arm_{s}_m"] = (KNOWN, "rig file [geometry]")
     for s in sides:
         cyl = f"cylinder.{s}" if s else "cylinder"
-        if idn.geometry.chambers(s or "left").symmetric:
-            out[f"{cyl}.piston_area_m2"] = (KNOWN, "rig file [cylinder]")
-            out[f"{cyl}.chamber_volume_m3"] = (KNOWN, "rig file [cylinder]")
-        else:
-            how = "rig file [cylinder], single-rod: the symmetric equivalent of its chambers"
-            out[f"{cyl}.piston_area_m2"] = (KNOWN, how + " (A_a + A_b) / 2")
-            out[f"{cyl}.chamber_volume_m3"] = (KNOWN, how + " 2 A^2 / (A_a^2 / V_a + A_b^2 / V_b)")
+        out[f"{cyl}.piston_area_m2"] = (KNOWN, "rig file [cylinder]")
+        out[f"{cyl}.chamber_volume_m3"] = (KNOWN, "rig file [cylinder]")
+        if not idn.geometry.chambers(s or "left").symmetric:
+            out[f"{cyl}.piston_area_b_m2"] = (KNOWN, "rig file [cylinder], chamber B of a single-rod cylinder")
+            out[f"{cyl}.chamber_volume_b_m3"] = (KNOWN, "rig file [cylinder], chamber B of a single-rod cylinder")
         b = P["bulk_modulus_Pa"]
         out[f"{cyl}.bulk_modulus_Pa"] = (IDENTIFIED, b.method or "identified")
         for kind in ("internal", "external"):
@@ -246,12 +244,7 @@ def identified_values(idn: Any) -> dict[str, tuple[float, float | None]]:
 
 def _stand_in_notes(idn: Any) -> list[str]:
     mech = idn.mechanics
-    single = [s for s in (("left", "right") if idn.dof == 2 else ("left",)) if not idn.geometry.chambers(s).symmetric]
-    notes = [f"single-rod cylinder{'s' if len(single) > 1 else ''} ({', '.join(single)}) modelled as the symmetric "
-             "cylinder of the same mean piston area and oil-column stiffness (A = (A_a + A_b) / 2, V0 = 2 A^2 / "
-             "(A_a^2 / V_a + A_b^2 / V_b)): the modes are reproduced, the single chamber pressures are not"
-             ] if single else []
-    notes += ["viscous friction is folded into the spring-pack damping (not separable)",
+    notes = ["viscous friction is folded into the spring-pack damping (not separable)",
              "servo (predictor knowledge, position trim, mean-pressure trim) assumed, not identified",
              "valve gain 1 (the logged flow is what the valve delivered)"]
     for c, what in (("m", "mass"), ("J", "pitch inertia"), ("ktt", "pitch stiffness"), ("kzz", "heave stiffness")):
@@ -265,8 +258,9 @@ def equivalent_cylinder(ch: Any) -> tuple[float | None, float | None]:
     """The symmetric cylinder (A, V0) of a single-rod one (:class:`rigid.identify._prep.Chambers`)
     with the same mean piston area and the same oil-column stiffness at mid-stroke:
     ``A = (A_a + A_b) / 2``, ``V0 = 2 A^2 / (A_a^2 / V_a + A_b^2 / V_b)``; a symmetric cylinder's own
-    (A, V0).  rigid's model holds symmetric cylinders: with it the modes (mechanical and
-    integrated) are reproduced, the single chamber pressures are not."""
+    (A, V0).  rigid's model holds single-rod cylinders as they are (:class:`rigid.model.Cylinder`
+    ``piston_area_b_m2``, ``chamber_volume_b_m3``); this symmetric equivalent (the same modes, not
+    the single chamber pressures) is what a study without chamber B's values can compare with."""
     if ch.symmetric or ch.areas is None:
         return ch.area_a_m2, ch.volume_a_m3
     (aa, ab), vols = ch.areas, ch.volumes
@@ -278,10 +272,16 @@ def equivalent_cylinder(ch: Any) -> tuple[float | None, float | None]:
 
 def _cylinder(reg: dict[str, tuple[float, float | None]], side: str, ch: Any) -> Any:
     """The cylinder of one side (``side`` "" for a 1-DoF rig) from the registry's values and the
-    rig file's chambers (a single-rod cylinder: :func:`equivalent_cylinder`)."""
+    rig file's chambers (a single-rod cylinder keeps its chambers: chamber B's area and volume)."""
     from rigid.model.params import Cylinder
 
-    area, volume = equivalent_cylinder(ch)
+    area, volume = ch.area_a_m2, ch.volume_a_m3
+    chamber_b: dict[str, float] = {}
+    if not ch.symmetric:
+        if ch.areas is None or ch.volumes is None:  # a chamber unknown: the symmetric stand-in is no better
+            area, volume = equivalent_cylinder(ch)
+        else:
+            chamber_b = {"piston_area_b_m2": ch.areas[1], "chamber_volume_b_m3": ch.volumes[1]}
     pre = f"cylinder.{side}." if side else "cylinder."
     if area is None:
         raise IdentificationError(f"the rig file gives no piston area{' ' + side if side else ''}: a model "
@@ -292,7 +292,7 @@ def _cylinder(reg: dict[str, tuple[float, float | None]], side: str, ch: Any) ->
     beta = reg.get(pre + "bulk_modulus_Pa") or reg["cylinder.bulk_modulus_Pa"]
     leak = {k: max(reg.get(pre + k, (0.0, None))[0], 0.0)
             for k in ("leakage_internal_m5_per_Ns", "leakage_external_m5_per_Ns")}
-    return Cylinder(piston_area_m2=area, chamber_volume_m3=volume, bulk_modulus_Pa=beta[0], **leak)
+    return Cylinder(piston_area_m2=area, chamber_volume_m3=volume, bulk_modulus_Pa=beta[0], **leak, **chamber_b)
 
 
 def _stderr(reg: dict[str, tuple[float, float | None]], dof: int) -> dict[str, float]:

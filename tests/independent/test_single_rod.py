@@ -2,7 +2,8 @@
 
 Bore 200 mm, rod 140 mm in chamber A (A_a = 0.0160 m^2, A_b = 0.0314 m^2), chamber B larger too.
 With the rig file the simulator writes (per-chamber areas and volumes) the mass, the Coulomb
-friction and the bulk modulus are within 3 standard errors of the truth; with the one area a
+friction and the bulk modulus are within 3 standard errors of the truth (also on a log of rigid's
+own simulator with those cylinders); with the one area a
 symmetric cylinder would have, the log is a data problem naming the cylinders (exit 1), not a
 confident mass 37 % low with the verdict "Healthy".
 """
@@ -17,6 +18,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 from independent.sim import PLANT, chambers, write_log
@@ -90,15 +92,21 @@ def test_one_area_rig_file_is_a_data_problem_naming_the_cylinders(single_rod: di
     assert r.stdout.startswith("Data problem: ") or "Data problem: " in r.stderr + r.stdout
 
 
-def test_calibrated_model_reproduces_the_integrated_mode(single_rod: dict[str, Any]) -> None:
-    """rigid's model holds symmetric cylinders: the single-rod ones become the symmetric cylinder of
-    the same mean area and oil-column stiffness, which keeps the modes (said in the assumptions)."""
+def test_calibrated_model_keeps_the_chambers(single_rod: dict[str, Any]) -> None:
+    """rigid's model holds single-rod cylinders: calibration keeps each chamber's area and volume
+    (no symmetric stand-in, no assumption about it), and the model's integrated mode is the
+    identified one and the truth."""
     from rigid.calibrate import calibrate
     from rigid.model import integrated_modes
 
     cal = calibrate([str(single_rod["log"])], rig=str(single_rod["dir"] / "right.rig.toml"))
-    assert any(a.startswith("single-rod cylinders (left, right) modelled as the symmetric cylinder")
-               for a in cal.provenance["assumptions"])
+    assert not any("single-rod" in a for a in cal.provenance["assumptions"])
+    rig = single_rod["truth"]["rig"]["cylinder"]
+    for side, cyl in (("left", cal.model.cylinder_left), ("right", cal.model.cylinder_right)):
+        assert cyl.single_rod
+        assert (cyl.piston_area_m2, *cyl.chamber_b) == pytest.approx(
+            (AREA_A, AREA_B, rig[side]["chamber_volume_b_m3"]), rel=1e-12)
+        assert cyl.chamber_volume_m3 == pytest.approx(rig[side]["chamber_volume_a_m3"], rel=1e-12)
     heave = next(m for m in integrated_modes(cal.model) if m.dof == "heave")
     ident = next(m for m in cal.identification.modes.integrated if m.dof == "heave")
     truth = single_rod["truth"]["modes"]["integrated"]["heave"]
@@ -106,3 +114,79 @@ def test_calibrated_model_reproduces_the_integrated_mode(single_rod: dict[str, A
     assert abs(ident.freq_hz - truth) <= 3 * ident.freq_std_hz
     kh = cal.model.cylinder_left.hydraulic_stiffness_N_per_m
     assert kh == pytest.approx(single_rod["truth"]["parameters"]["hydraulic_stiffness_left_N_per_m"], rel=1e-3)
+
+
+# -- rigid's own simulator with single-rod cylinders --------------------------------------------
+
+
+def _rigid_single_rod_plant() -> Any:
+    """The bundled plant preset with the single-rod cylinders of the independent simulator's test."""
+    import dataclasses
+
+    from rigid.model import get_preset
+
+    osc = get_preset("plant")
+    cyl = {side: dataclasses.replace(getattr(osc, f"cylinder_{side}"), piston_area_m2=AREA_A, piston_area_b_m2=AREA_B,
+                                     chamber_volume_m3=SINGLE_ROD[f"chamber_volume_{side}_a_m3"],
+                                     chamber_volume_b_m3=SINGLE_ROD[f"chamber_volume_{side}_b_m3"])
+           for side in ("left", "right")}
+    return dataclasses.replace(osc, cylinder_left=cyl["left"], cylinder_right=cyl["right"])
+
+
+def test_rigid_model_integrated_mode_is_the_independent_truth() -> None:
+    """The independent simulator's single-rod plant, written as rigid's model: the linearised
+    model's (damped) heave and pitch integrated modes are the independent simulator's undamped
+    ones within their damping shift."""
+    import dataclasses
+
+    from independent.sim import plant_truth
+    from rigid.model import Cylinder, Oscillator2DoF, SpringPack, integrated_modes
+
+    r = {**PLANT, **SINGLE_ROD}
+    truth = plant_truth(r)["modes"]["integrated"]
+
+    def cyl(side: str) -> Cylinder:
+        aa, ab, va, vb = chambers(r, side)
+        return Cylinder(piston_area_m2=aa, piston_area_b_m2=ab, chamber_volume_m3=va, chamber_volume_b_m3=vb,
+                        bulk_modulus_Pa=r["bulk_modulus_Pa"])
+
+    def spring(side: str) -> SpringPack:
+        return SpringPack(stiffness_N_per_m=r[f"spring_{side}_N_per_m"], arm_m=r[f"spring_arm_{side}_m"])
+
+    osc = Oscillator2DoF(mass_kg=r["mass_kg"], inertia_kgm2=r["inertia_kgm2"], cylinder_left=cyl("left"),
+                         cylinder_right=cyl("right"), arm_left_m=r["arm_left_m"], arm_right_m=r["arm_right_m"],
+                         spring_left=spring("left"), spring_right=spring("right"))
+    got = {m.dof: m.freq_hz for m in integrated_modes(osc)}
+    for dof in ("heave", "pitch"):
+        assert got[dof] == pytest.approx(truth[dof], rel=1e-9), dof
+    # the simulator's own linearisation (the state matrix, per-chamber continuity) has the same poles
+    from rigid.model.modes import linearize
+
+    A = linearize(dataclasses.replace(osc, name="x"), as_arrays=True)[0]
+    f = sorted(lam.imag / (2 * math.pi) for lam in np.linalg.eigvals(A) if lam.imag > 2 * math.pi)
+    assert f == pytest.approx(sorted(truth[d] for d in ("heave", "pitch")), rel=1e-9)
+
+
+def test_rigid_simulator_single_rod_kernels_agree() -> None:
+    """The generated single-rod loops (Taylor and RK4) against the generic jet code, and the
+    force the pistons carry at rest: A_B P_B - A_A P_A is the static cylinder force."""
+    from rigid.model import FixedSine, simulate
+
+    osc = _rigid_single_rod_plant()
+    exc = FixedSine(freq_hz=4.0, stroke_m=0.003, duration_s=0.5)
+    fast = simulate(osc, exc).truth_table
+    gen = simulate(osc, exc, kernel="generic").truth_table
+    for c in ("z_left", "p_left_a", "p_left_b", "p_right_b", "q_right_a"):
+        span = float(np.ptp(gen[c]))
+        assert float(np.max(np.abs(fast[c] - gen[c]))) <= 1e-9 * span, c
+    rk4 = simulate(osc, exc, method="rk4").truth_table
+    assert float(np.max(np.abs(rk4["z_left"] - gen["z_left"]))) <= 1e-6 * 0.003
+    # at t = 0 on the predictor's trajectory (z = 0, a stroke too small for friction and damping to
+    # count): the chambers hold the static force, and
+    # a symmetric force formula A_A (P_B - P_A) would miss it by (A_B - A_A) P_B
+    fl, fr = osc.static_forces_N
+    row = simulate(osc, FixedSine(freq_hz=4.0, stroke_m=1e-7, duration_s=0.01)).truth_table.iloc[0]
+    pa, pb = row["p_left_a"], row["p_left_b"]
+    assert AREA_B * pb - AREA_A * pa == pytest.approx(fl, rel=1e-4)
+    assert AREA_B * row["p_right_b"] - AREA_A * row["p_right_a"] == pytest.approx(fr, rel=1e-4)
+    assert abs(AREA_A * (pb - pa) - fl) > 0.2 * fl
