@@ -190,3 +190,34 @@ def test_rigid_simulator_single_rod_kernels_agree() -> None:
     assert AREA_B * pb - AREA_A * pa == pytest.approx(fl, rel=1e-4)
     assert AREA_B * row["p_right_b"] - AREA_A * row["p_right_a"] == pytest.approx(fr, rel=1e-4)
     assert abs(AREA_A * (pb - pa) - fl) > 0.2 * fl
+
+
+def test_rigid_simulator_single_rod_round_trip(tmp_path: Path) -> None:
+    """``rigid simulate`` of a single-rod model writes a per-chamber rig file; ``rigid analyze``
+    with it gives mass, Coulomb friction, bulk modulus and k_h within 3 std, no data problem
+    (the area check finds no contradiction)."""
+    from rigid.model.paramfile import write_params
+
+    osc = _rigid_single_rod_plant()
+    write_params(osc, tmp_path / "sr.toml")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    sim = subprocess.run([sys.executable, "-m", "rigid.cli", "simulate", "--params", str(tmp_path / "sr.toml"),
+                          "--duration", "30", "--rate", "500", "--stroke", "6mm", "--noise", "-o",
+                          str(tmp_path / "rt.csv")], capture_output=True, text=True, timeout=900, env=env)
+    assert sim.returncode == 0, sim.stderr
+    import tomllib
+
+    rig = tomllib.loads((tmp_path / "rt.rig.toml").read_text())["cylinder"]
+    assert rig["left"]["piston_area_b_m2"] == AREA_B and rig["left"]["piston_area_a_m2"] == AREA_A
+    r, rep = _analyze(tmp_path / "rt.csv", tmp_path / "rt.rig.toml", tmp_path / "rt.json")
+    assert r.returncode == 0, r.stderr
+    assert rep["status"] == "ok" and not rep["data_problems"]
+    cl, cr = osc.cylinder_left, osc.cylinder_right
+    truth = {"mass_kg": osc.mass_kg, "friction_coulomb_left_N": osc.friction_left.coulomb_N,
+             "friction_coulomb_right_N": osc.friction_right.coulomb_N, "bulk_modulus_Pa": cl.bulk_modulus_Pa,
+             "hydraulic_stiffness_left_N_per_m": cl.hydraulic_stiffness_N_per_m,
+             "hydraulic_stiffness_right_N_per_m": cr.hydraulic_stiffness_N_per_m}
+    for name, value in truth.items():
+        p = rep["parameters"][name]
+        assert p["value"] is not None, (name, p.get("reason"))
+        assert abs(p["value"] - value) <= 3 * p["std"], (name, p["value"], p["std"], value)
