@@ -215,7 +215,8 @@ class _Filter:
         from scipy.signal import sosfiltfilt
 
         trim = min(self.trim, x.size // 10)
-        return np.asarray(sosfiltfilt(self.sos, x)[trim:x.size - trim:self.q], dtype=np.float64)
+        # a copy of the kept samples, not a view that keeps the whole full-rate output alive
+        return np.array(sosfiltfilt(self.sos, x)[trim:x.size - trim:self.q], dtype=np.float64)
 
 
 class _Projector:
