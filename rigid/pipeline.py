@@ -184,7 +184,7 @@ def analyze(logs: str | os.PathLike[str] | SweepLog | Sequence[str | os.PathLike
         # SweepLog.warnings and reach the report that way: the load's warnings are left out)
         warnings.simplefilter("always", RigidWarning)
         with _stage(timings, "load", trim=False):
-            loaded = [it if isinstance(it, SweepLog) else _load(it, rig, say) for it in items]
+            loaded = [_given(it) if isinstance(it, SweepLog) else _load(it, rig, say) for it in items]
         _trim_heap()
         refuse_duplicates(loaded)
         n_load = len(caught)
@@ -253,6 +253,30 @@ def _load(item: str | os.PathLike[str], rig: str | os.PathLike[str] | RigDescrip
           say: Callable[[str], None]) -> SweepLog:
     say(f"loading {item}")
     return load_sweep(item, rig=rig)
+
+
+def _given(log: SweepLog) -> SweepLog:
+    """A log handed in as a SweepLog (not read by :func:`rigid.io.load_sweep`, which checks these):
+    refused with the file, channel and row when a required channel is missing or a sample is not
+    finite, before any stage meets it (deep inside, such a log failed with an error naming an
+    internal table, e.g. "z_right missing in state estimate")."""
+    import numpy as np
+
+    from rigid.exceptions import MissingChannelError
+    from rigid.io.check import MAX_GAP, missing_channels
+
+    path = log.source.path
+    missing = missing_channels(log.channels, log.rig)
+    if missing:
+        raise MissingChannelError(path, missing, list(log.channels),
+                                  fix="map it under [channels] in the rig file, or analyse a log that has it")
+    for name in log.channels:
+        bad = np.flatnonzero(~np.isfinite(log.channel(name)))
+        if bad.size:
+            raise DataQualityError(path, f"{bad.size} non-finite sample(s)",
+                                   f"pass the log through rigid.check_sweep (it interpolates gaps of up to {MAX_GAP} "
+                                   "samples) or cut the span", channel=name, row=int(bad[0]) + 1)
+    return log
 
 
 def _check_sensors(loaded: Sequence[SweepLog]) -> tuple[list[DataFault], list[SweepLog], list[Piece]]:

@@ -37,7 +37,7 @@ from rigid.io.rig import RigDescription
 from rigid.io.sweeplog import CHANNEL_QUANTITY, PRESSURES_1DOF, REQUIRED_1DOF, REQUIRED_2DOF, Source, SweepLog
 
 __all__ = ["check_sweep", "MIN_SAMPLES", "MAX_GAP", "MAX_JITTER", "CLIP_RUN", "MIN_RATE_HZ", "MAX_RATE_HZ",
-           "required_channels"]
+           "required_channels", "missing_channels"]
 
 MIN_SAMPLES = 100  #: shortest analysable log
 MAX_GAP = 5  #: longest NaN run [samples] that is interpolated
@@ -52,6 +52,24 @@ def required_channels(dof: int) -> tuple[str, ...]:
     """The channels a ``dof``-degree-of-freedom log must have (a 1-DoF log with a ``force``
     channel needs no pressures)."""
     return REQUIRED_2DOF if dof == 2 else REQUIRED_1DOF
+
+
+def _required(names: Iterable[str], rig: RigDescription | None) -> list[str]:
+    """``t`` and :func:`required_channels` of a log with channels ``names``: the degrees of
+    freedom from ``rig``, else from the displacement names; a 1-DoF log with a ``force``
+    channel (a load cell) needs no chamber pressures."""
+    have = set(names)
+    dof = rig.dof if rig is not None else (2 if ("z_left" in have or "z_right" in have) else 1)
+    required = list(required_channels(dof))
+    if dof == 1 and "force" in have:
+        required = [c for c in required if c not in PRESSURES_1DOF]
+    return list(dict.fromkeys(["t", *required]))
+
+
+def missing_channels(names: Iterable[str], rig: RigDescription | None) -> list[str]:
+    """The required channels (see :func:`check_sweep`) not among ``names``, in their order."""
+    have = set(names)
+    return [c for c in _required(have, rig) if c not in have]
 
 
 def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -301,13 +319,7 @@ def _check(data: pd.DataFrame | Mapping[str, np.ndarray], *, rig: RigDescription
     else:
         names = list(data)
         cols = {n: _numeric(path, n, np.asarray(data[n]), headers.get(n, n)) for n in names}
-    if required is None:
-        dof = rig.dof if rig is not None else (2 if ("z_left" in cols or "z_right" in cols) else 1)
-        required = required_channels(dof)
-        if dof == 1 and "force" in cols:
-            # a 1-DoF rig with a load cell: the force replaces the two chamber pressures
-            required = [c for c in required if c not in PRESSURES_1DOF]
-    required = list(dict.fromkeys(["t", *required]))
+    required = _required(cols, rig) if required is None else list(dict.fromkeys(["t", *required]))
     missing = [c for c in required if c not in cols]
     if missing:
         raise MissingChannelError(path, missing, names)
