@@ -62,9 +62,17 @@ class Condition:
                 f"{self.rate_hz:5.0f} Hz {self.simulator}")
 
 
-#: rows that wait for an effect of the independent simulator (filled when it has the option)
-PENDING = (("single-rod", "single-rod cylinders (bore 200 mm, rod 140 mm on one side)"),
-           ("skewed", "pressures from a second card: 2 ms behind, 150 Hz transducers, 16-bit"))
+#: single-rod (differential) cylinders: bore 200 mm, rod 140 mm in chamber A, both sides
+_A_ROD, _A_BORE = 0.25 * 3.141592653589793 * (0.2**2 - 0.14**2), 0.25 * 3.141592653589793 * 0.2**2
+SINGLE_ROD = {"piston_area_left_a_m2": _A_ROD, "piston_area_left_b_m2": _A_BORE,
+              "piston_area_right_a_m2": _A_ROD, "piston_area_right_b_m2": _A_BORE,
+              "chamber_volume_left_a_m3": 1.2e-3, "chamber_volume_left_b_m3": 2.0e-3,
+              "chamber_volume_right_a_m3": 1.15e-3, "chamber_volume_right_b_m3": 1.9e-3}
+#: pressures from a second acquisition card: 2 ms behind the displacements, 150 Hz transducers, 16-bit
+SKEWED = {"delays_s": {"pressure": 2e-3}, "transducer_hz": {"pressure": 150.0}, "adc_bits": {"pressure": 16}}
+#: flows from a second card as well: 3 ms behind, 300 Hz flow meters
+SKEWED_FLOWS = {"delays_s": {"pressure": 2e-3, "flow": 3e-3}, "transducer_hz": {"pressure": 150.0, "flow": 300.0},
+                "adc_bits": {"pressure": 16, "flow": 16}}
 
 
 def conditions(quick: bool, long: bool = False) -> list[Condition]:
@@ -86,6 +94,13 @@ def conditions(quick: bool, long: bool = False) -> list[Condition]:
                          extra={"mode": "pitch", "noise": False, "sensor_errors": False}))
     out.append(Condition("linear_chirp", True, 500.0, "independent", rig="worn",
                          extra={"inertia_kgm2": 2528.0, "valve_flow_left": 0.5 * 1e-2 / 3.5e6**0.5}))
+    # rigs and acquisition set-ups outside rigid's simulator: single-rod cylinders (the rig file the
+    # simulator writes, per-chamber areas and volumes) and channel groups logged late
+    for flows in ((True,) if quick else (True, False)):
+        out.append(Condition("linear_chirp", flows, 500.0, "independent", rig="1rod", extra=SINGLE_ROD))
+    for flows in ((True,) if quick else (True, False)):
+        out.append(Condition("linear_chirp", flows, 500.0, "independent", rig="skew", extra=SKEWED))
+    out.append(Condition("linear_chirp", True, 500.0, "independent", rig="skewq", extra=SKEWED_FLOWS))
     for flows in ((True,) if quick else (True, False)):
         out.append(Condition("warming", flows, 500.0, "independent",
                              extra={"bulk_modulus_drift": [(0.0, 1.4e9), (1.0, 1.1e9)], "duration_s": 45.0}))
@@ -254,9 +269,6 @@ def table(results: Sequence[dict[str, Any]]) -> list[str]:
         w = f"{100 * abs(worst['rel']):.2f} % ({worst['name']})" if worst else "–"
         lines.append(f"| {rig} | {exc} | {flows} | {rate} Hz | {sim} | {len(rows)} | {w} | "
                      f"{cov}/{len(rows)} ({100 * cov / max(len(rows), 1):.0f} %) | {'; '.join(bad) or 'none'}{extra} |")
-    for tag, what in PENDING:
-        lines.append(f"| {tag} | pending | – | – | independent | – | pending: {what} (an option of the independent "
-                     "simulator still to come) | – | – |")
     rows = [x for r in results for x in r["rows"]]
     for sim in ("independent", "rigid"):
         rr = [x for r in results if r["condition"].endswith(sim) for x in r["rows"]]

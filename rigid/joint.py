@@ -21,7 +21,7 @@ import hashlib
 import math
 import os
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -146,22 +146,30 @@ def check_consistency(logs: Sequence[Any], states: Sequence[Any], idn: Any = Non
 
 #: a test of a log shorter than this is not identified alone [s]
 TEST_MIN_S = 8.0
+#: what a test's cut leaves out at each end [s]: the segmentation places a boundary between two
+#: tests to within its window hop (1 s), and a cut that kept the previous test's last half second
+#: (a chirp's top end, then the jump back to its start) holds harmonics of that end above the
+#: test's own band, where the pressure peak is searched (a beta 85 % low at z = -30)
+TEST_EDGE_S = 1.0
 
 
 def _test_logs(log: Any, tests: Sequence[Any]) -> list[tuple[Any, Any]]:
-    """(test, the log cut to its span) for every test of at least :data:`TEST_MIN_S`."""
+    """(test, the log cut to its span less :data:`TEST_EDGE_S` at each end) for every test that
+    leaves at least :data:`TEST_MIN_S`; the test's ``t_start_s`` / ``t_stop_s`` are those of the cut."""
     t = log.t
     out = []
     for ts in tests:
-        if ts.t_stop_s - ts.t_start_s < TEST_MIN_S:
+        t0, t1 = ts.t_start_s + TEST_EDGE_S, ts.t_stop_s - TEST_EDGE_S
+        if t1 - t0 < TEST_MIN_S:
             continue
-        a, b = (int(np.searchsorted(t, x)) for x in (ts.t_start_s, ts.t_stop_s))
-        out.append((ts, replace(log, data=log.data.iloc[a:b].reset_index(drop=True))))
+        a, b = (int(np.searchsorted(t, x)) for x in (t0, t1))
+        sub = replace(log, data=log.data.iloc[a:b].reset_index(drop=True))
+        out.append((replace(ts, t_start_s=float(t[a]), t_stop_s=float(t[b - 1])), sub))
     return out
 
 
-def per_test(logs: Sequence[Any], tests: Sequence[Sequence[Any]], states_of: Callable[[Any], Any]
-             ) -> dict[str, list[dict[str, Any]]]:
+def per_test(logs: Sequence[Any], tests: Sequence[Sequence[Any]], states_of: Callable[[Any], Any],
+             undetermined: Collection[str] = ()) -> dict[str, list[dict[str, Any]]]:
     """The tests of each log that holds several, identified one at a time.
 
     ``tests``: each log's :class:`rigid.diagnose.segment.TestSpan` list (its diagnosis'
@@ -169,7 +177,9 @@ def per_test(logs: Sequence[Any], tests: Sequence[Sequence[Any]], states_of: Cal
     value is given per test when two tests of one log differ by more than
     :data:`Z_INCONSISTENT` combined standard errors *and* by more than its relevance threshold
     (the rule of :func:`check_consistency`): the rig changed between them (oil warming, a
-    valve drifting), and the value identified from the whole log is their average.
+    valve drifting), and the value identified from the whole log is their average.  A value
+    named in ``undetermined`` (the whole log gives none: three identical sweeps are periodic,
+    their pressure spectrum forced lines only) is given per test wherever a test determines it.
 
     Returns
     -------
@@ -193,16 +203,19 @@ def per_test(logs: Sequence[Any], tests: Sequence[Sequence[Any]], states_of: Cal
             differ = any(a != 0 and abs(b - a) > Z_INCONSISTENT * math.hypot(sa, sb)
                          and abs(b / a - 1) > relevance_of(k)
                          for j, (_, (b, sb)) in enumerate(have) for _, (a, sa) in have[:j])
-            if differ:
+            if have and (differ or k in undetermined):
                 out.setdefault(k, []).extend(
                     {"log": lg.name, "test": int(span.index), "t_start_s": float(span.t_start_s),
                      "t_stop_s": float(span.t_stop_s), "value": v, "std": sd} for span, (v, sd) in have)
     return out
 
 
-def mark_per_test(report: dict[str, Any], values: dict[str, list[dict[str, Any]]]) -> list[str]:
+def mark_per_test(report: dict[str, Any], values: dict[str, list[dict[str, Any]]],
+                  undetermined: Collection[str] = ()) -> list[str]:
     """Put :func:`per_test`'s values into ``report`` (``per_test`` beside each parameter or mode
-    it concerns, whose whole-log value gets a note that it is an average) and return the notes."""
+    it concerns, whose whole-log value gets a note that it is an average, or, for a value of
+    ``undetermined`` (the whole log's identification gives none), a note that its tests do) and
+    return the notes.  A whole-log value the checks of the results withheld stays withheld."""
     from rigid.report._names import label_of, mode_names
 
     entries: dict[str, dict[str, Any]] = {k: p for k, p in report.get("parameters", {}).items()}
@@ -211,17 +224,26 @@ def mark_per_test(report: dict[str, Any], values: dict[str, list[dict[str, Any]]
     notes = []
     for k, tests in values.items():
         e = entries.get(k)
-        if e is None or e.get("value", e.get("freq_hz")) is None:
+        if e is None:
+            continue
+        whole = e.get("value", e.get("freq_hz"))
+        if whole is None and k not in undetermined:
             continue
         e["per_test"] = tests
         logs = list(dict.fromkeys(x["log"] for x in tests))
         spans = ", ".join(f"{x['t_start_s']:.0f}-{x['t_stop_s']:.0f} s: {x['value']:.4g} +- {x['std']:.2g}"
                           for x in tests)
-        note = (f"an average over the {len(tests)} tests of {', '.join(logs)}, which differ beyond their errors "
-                f"({spans}); per_test gives each test's value")
+        if whole is None:
+            note = (f"the whole log gives none, {len(tests)} of its tests ({', '.join(logs)}) do ({spans}); "
+                    "per_test gives each test's value")
+            notes.append(f"{label_of(k)}: none from the whole log ({e['reason']}); its tests give {spans} "
+                         "(per_test)")
+        else:
+            note = (f"an average over the {len(tests)} tests of {', '.join(logs)}, which differ beyond their errors "
+                    f"({spans}); per_test gives each test's value")
+            notes.append(f"{label_of(k)} differs between the tests of one log ({spans}): the whole log's value is "
+                         "their average; per_test gives each test's value")
         e["note"] = f"{e['note']}; {note}" if e.get("note") else note
-        notes.append(f"{label_of(k)} differs between the tests of one log ({spans}): the whole log's value is "
-                     "their average; per_test gives each test's value")
     return notes
 
 

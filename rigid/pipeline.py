@@ -41,7 +41,11 @@ from rigid.report.build import (acquisition_json, bands_of_logs, build_report, f
                                 thresholds_json, withhold_results, withhold_values)
 from rigid.report.health import load_report, refused_health
 from rigid.report.problems import area_problems, joint_problems, log_problems, log_wide, result_problems
+from rigid.report._names import mode_names
 from rigid.report.summary import summary_text
+
+#: the oil column's values (:data:`_Found.undetermined`): bulk modulus, hydraulic stiffnesses, integrated modes
+OIL_COLUMN = ("bulk_modulus", "hydraulic_stiffness", "integrated_")
 
 __all__ = ["Analysis", "analyze", "ESTIMATE_CHANNELS", "WHITENESS_TOL"]
 
@@ -237,6 +241,8 @@ class _Found:
     offsets: tuple[AcquisitionOffsets, ...]
     #: values that differ between the tests of one log (:func:`rigid.joint.per_test`)
     per_test: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    #: the oil column's values the whole log's identification leaves undetermined (its tests may give them)
+    undetermined: frozenset[str] = frozenset()
 
 
 @contextmanager
@@ -331,14 +337,21 @@ def _run_stages(loaded: Sequence[SweepLog], fixed: Sequence[SweepLog], pieces: S
     tested = [(_on_time_base(i, lg, pieces, offsets), d.segmentation.tests) for i, (lg, d) in enumerate(zip(fixed, diags))
               if len(d.segmentation.tests) > 1 and not masked_spans(all_faults, lg)]
     by_test: dict[str, list[dict[str, Any]]] = {}
+    # the oil column's values the whole log's identification leaves undetermined (before the
+    # checks of the results): without flows they come from the pressure peak, which the whole log
+    # of several identical sweeps does not give (periodic: forced lines only) and each test may
+    none = frozenset(k for k in ({k for k, p in raw_params.items() if p.get("value") is None}
+                                 | {n for fam, ms in idn.modes_json().items() for n, m in zip(mode_names(fam, ms), ms)
+                                    if m.get("freq_hz") is None})
+                     if k.startswith(OIL_COLUMN))
     if tested:
         say("identifying the tests of a log one at a time")
         with _stage(timings, "tests"):
-            by_test = per_test([lg for lg, _ in tested], [ts for _, ts in tested], _states_of)
+            by_test = per_test([lg for lg, _ in tested], [ts for _, ts in tested], _states_of, undetermined=none)
     return _Found(states=states, identification=idn, joint=joint, modes=modes_json, parameters=params_json,
                   raw_parameters=raw_params, output_error=oe, fit=fit, comparisons=comparisons, diagnoses=diags,
                   faults=tuple(all_faults), pieces=tuple(pieces), offsets=offsets,
-                  per_test=by_test)
+                  per_test=by_test, undetermined=none)
 
 
 def _widened_for_lag(idn: Identification, sweeps: Sequence[SweepLog], offsets: Sequence[AcquisitionOffsets],
@@ -447,7 +460,7 @@ def _report(loaded: Sequence[SweepLog], found: _Found, ths: Sequence[tuple[Thres
                           data_faults=[f.to_json() for f in found.faults])
     if len(found.diagnoses) > 1:
         report["bands"] = bands_of_logs(found.diagnoses, [lg.name for lg in loaded])
-    report["warnings"] = list(report.get("warnings", [])) + mark_per_test(report, found.per_test)
+    report["warnings"] = list(report.get("warnings", [])) + mark_per_test(report, found.per_test, found.undetermined)
     # implausible physics is judged on the identified values (a negative mass is a data problem,
     # not only a null), the modes as reported (a mode above the rate is already null)
     problems = (area_problems(loaded, found.identification.area_checks)

@@ -96,6 +96,32 @@ def test_three_tests_while_the_oil_warms_get_per_test_bulk_moduli(warming) -> No
         validate_report(bad)
 
 
+def test_three_tests_while_the_oil_warms_without_flows_get_per_test_bulk_moduli() -> None:
+    """No flow channels: the whole log of three identical sweeps is periodic (its pressure
+    spectrum forced lines only) and gives no bulk modulus; each test's pressure peak does, within
+    3 std of the range the true one sweeps over in it.  A test's cut must stay inside the test:
+    the segmentation's boundaries are 0.5 s early here, and the previous sweep's top end in the
+    cut had given tests 2 and 3 a beta 85 % low (0.17 +- 0.03 GPa against 1.2-1.3)."""
+    drift = [(0.0, 1.4e9), (45.0, 1.1e9)]
+    log, truth = simulate_log("plant", [("linear_chirp", 15.0, SWEEP)] * 3, fs_hz=500.0, flows=False, seed=0,
+                              bulk_modulus_drift=drift)
+    rep = _analyze(log)
+    p = rep["parameters"]["bulk_modulus_Pa"]
+    assert p["value"] is None and "repeats every 15 s" in p["reason"]
+    tests = p["per_test"]
+    assert [x["test"] for x in tests] == [0, 1, 2]
+    for x in tests:
+        assert x["t_stop_s"] - x["t_start_s"] >= 8.0
+        hi, lo = (bulk_modulus_mean(drift, t, t) for t in (x["t_start_s"], x["t_stop_s"]))
+        assert lo - 3 * x["std"] <= x["value"] <= hi + 3 * x["std"], (x, lo, hi)
+        assert x["std"] < 0.25 * x["value"]
+    assert "the whole log gives none, 3 of its tests" in p["note"]
+    assert any(w.startswith("bulk modulus: none from the whole log") for w in rep["warnings"]), rep["warnings"]
+    from rigid.report import validate_report
+
+    validate_report(rep)
+
+
 def test_three_tests_at_one_bulk_modulus_get_no_per_test_value() -> None:
     """The same three sweeps with constant oil: nothing is split per test (no false note)."""
     log, _ = simulate_log("plant", [("linear_chirp", 15.0, SWEEP)] * 3, fs_hz=500.0, seed=3)
