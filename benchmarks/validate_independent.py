@@ -12,7 +12,7 @@ rigid's own simulator runs the chirp/stepped conditions beside it as the referen
 Run:  python benchmarks/validate_independent.py [--quick] [--seeds N] [--duration S] [--jobs J]
                                                 [--json OUT] [--markdown OUT.md]
 
-Default: 1 seed, 30-s logs, 26 conditions, a few minutes on 2 cores.  docs/identify.md
+Default: 1 seed, 30-s logs, 38 conditions, ten minutes on 2 cores under load.  docs/identify.md
 ("Validation on logs rigid did not make") quotes its table.
 """
 
