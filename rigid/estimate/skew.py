@@ -374,12 +374,80 @@ def _flow_targets(log: SweepLog, zs: list[FloatArray], vel: list[FloatArray]
     return names, ys, nuis
 
 
+#: a log longer than this many windows of :data:`WINDOW_S` is estimated on that many windows
+#: spread over it (an acquisition offset is one for the whole log; a few minutes determine it
+#: to a small fraction of a sample, and every window costs full-rate filters and shifts)
+N_WINDOWS = 6
+WINDOW_S = 20.0
+
+
+@dataclass(frozen=True)
+class _Held:
+    """One channel's smoothed states over a window (what :func:`_estimate_offsets` reads)."""
+
+    states: FloatArray
+
+    @property
+    def value(self) -> FloatArray:
+        return self.states[:, 0]
+
+
+class _HeldStates:
+    """A window's displacement states (``states[name].states`` / ``.value``), copied out of the
+    log's once (a long log's states are rebuilt on demand: one rebuild per cylinder)."""
+
+    def __init__(self, states: dict[str, FloatArray]) -> None:
+        self._held = states
+
+    def __getitem__(self, name: str) -> _Held:
+        return _Held(self._held[name])
+
+
 def estimate_offsets(log: SweepLog, states: StateEstimate) -> AcquisitionOffsets:
     """The time offsets of ``log``'s pressure (or load-cell) and flow groups against its
     displacements, from the smoothed displacement states ``states``; see the module docstring.
 
-    A group the log lacks is left out; a log too short to low-pass gives no group.
+    A group the log lacks is left out; a log too short to low-pass gives no group.  A log
+    longer than :data:`N_WINDOWS` windows of :data:`WINDOW_S` is estimated on that many windows
+    spread evenly over it, each group's offset their inverse-variance mean, its standard error
+    the larger of the combined one and the windows' scatter (standard error of their mean).
     """
+    from dataclasses import replace
+
+    rate = log.rate_hz
+    w = int(WINDOW_S * rate)
+    if log.n_samples <= N_WINDOWS * w:
+        return _estimate_offsets(log, states)
+    names = [n for n in (("z_left", "z_right") if log.dof == 2 else ("z",)) if log.has(n)]
+    starts = np.linspace(0, log.n_samples - w, N_WINDOWS).astype(int)
+    held: list[dict[str, FloatArray]] = [{} for _ in starts]
+    for n in names:  # one cylinder's (rebuilt) states at a time
+        x = states[n].states  # type: ignore[union-attr]
+        for k, a in enumerate(starts):
+            held[k][n] = np.array(x[a:a + w], dtype=np.float64)
+        del x
+    found = [_estimate_offsets(replace(log, data=log.data.iloc[a:a + w].reset_index(drop=True)),
+                               _HeldStates(h))  # type: ignore[arg-type]
+             for a, h in zip(starts, held)]
+    groups: list[GroupOffset] = []
+    for g0 in found[0].groups:
+        same = [g for f in found for g in f.groups if g.group == g0.group and math.isfinite(g.std_s) and g.std_s > 0]
+        if not same:
+            groups.append(replace(g0, applied=False))
+            continue
+        wts = np.array([1.0 / g.std_s**2 for g in same])
+        ds = np.array([g.offset_s for g in same])
+        d = float(np.sum(wts * ds) / np.sum(wts))
+        sd = float(1.0 / math.sqrt(float(np.sum(wts))))
+        if len(same) > 1:
+            sd = max(sd, float(np.std(ds, ddof=1)) / math.sqrt(len(same)))
+        band = (min(g.band_hz[0] for g in same), max(g.band_hz[1] for g in same))
+        groups.append(_judged(g0.group, g0.channels, d, sd, rate, band, band[1]))
+    return AcquisitionOffsets(log=log.name, groups=tuple(groups))
+
+
+def _estimate_offsets(log: SweepLog, states: StateEstimate) -> AcquisitionOffsets:
+    """:func:`estimate_offsets` of one stretch of log."""
     rate = log.rate_hz
     zname = "z_left" if log.dof == 2 else "z"
     if not log.has(zname):

@@ -89,7 +89,10 @@ def test_pressures_from_a_second_card_are_aligned_and_every_value_within_3_std(r
     (dict(fs_hz=500.0, duration_s=30.0, flows=True, seed=2, delays_s={"flow": 3e-3},
           transducer_hz={"flow": 300.0}), "flow", 3e-3 + 1.0 / (2 * math.pi * 300.0)),
     (dict(rig="1dof", fs_hz=1000.0, duration_s=20.0, delays_s={"force": 3e-3}), "force", 3e-3),
-], ids=["pressures-5ms-no-flows", "flows-3ms-300Hz", "1dof-force-3ms"])
+    # longer than the windows of rigid.estimate.skew.N_WINDOWS x WINDOW_S: estimated on windows
+    (dict(fs_hz=500.0, duration_s=130.0, flows=True, seed=4, delays_s={"pressure": 2e-3},
+          transducer_hz={"pressure": 150.0}), "pressure", 2e-3 + 1.0 / (2 * math.pi * 150.0)),
+], ids=["pressures-5ms-no-flows", "flows-3ms-300Hz", "1dof-force-3ms", "long-log-in-windows"])
 def test_a_late_group_is_found_within_its_error_and_corrected(spec: dict[str, Any], group: str,
                                                                 truth_s: float) -> None:
     rep, truth = analyse(excitation_params=SWEEP if spec.get("rig", "plant") == "plant" else None, **spec)
@@ -102,7 +105,8 @@ def test_a_late_group_is_found_within_its_error_and_corrected(spec: dict[str, An
     dict(fs_hz=500.0, duration_s=30.0, flows=True, excitation_params=SWEEP),
     dict(fs_hz=1000.0, duration_s=30.0, flows=True, seed=3, excitation_params=SWEEP, mode="pitch"),
     dict(rig="1dof", fs_hz=1000.0, duration_s=20.0),
-], ids=["heave", "pitch-1kHz", "1dof-force"])
+    dict(fs_hz=500.0, duration_s=130.0, flows=True, seed=5, excitation_params=SWEEP),
+], ids=["heave", "pitch-1kHz", "1dof-force", "long-log-in-windows"])
 def test_no_offset_is_found_where_there_is_none(spec: dict[str, Any]) -> None:
     from rigid.estimate import estimate_states
     from rigid.estimate.skew import estimate_offsets
