@@ -9,10 +9,6 @@ the step, no calls, no loops over orders, the record only at output samples.  Th
 and their order are those of ``predictor_jets``, ``_side_k``, ``jets1`` and ``jets2``
 (tests/model/test_fast_kernel.py holds the two to rounding level).
 
-Each loop comes in two forms: for symmetric cylinders (``run_taylor{n}_{dof}``, the numbers of
-the generic kernel's symmetric branch) and for single-rod ones (``..._rod``: chamber B's area
-and volume, the force A_B P_B - A_A P_A).
-
 The output is committed (numba caches a function only when its source is a file) and a test
 checks it is up to date; regenerate it with::
 
@@ -37,8 +33,6 @@ _SIDE = [("A", K.S_A), ("V0", K.S_V0), ("beta", K.S_BETA), ("ci0", K.S_CI), ("ce
          ("pvst", K.P_VST), ("pvs", K.P_VS), ("pcv", K.P_CV), ("pci", K.P_CI), ("pce", K.P_CE),
          ("pafix", K.P_PAFIX), ("past", K.P_PAST), ("split", K.P_SPLIT), ("kq", K.P_KQ), ("S", K.P_S),
          ("ciaft", K.S_CI_AFTER), ("tstep", K.S_T_STEP), ("kp", K.P_KP)]
-#: chamber B's entries, loaded by the single-rod loops only
-_SIDE_ROD = [("Ab", K.S_AB), ("V0b", K.S_V0B)]
 
 
 class _Src:
@@ -194,23 +188,14 @@ def _fric(o: _Src, k: int, v: str, r: str, p: str) -> None:
 
 _PRED_PAR = ("S, A, V0, beta, pm, pc, pk, dPc, pFc, pFs, pvst, pvs, pcv, pstrib, pfric, pci, pce, "
              "pafix, past, split")
-_PRED_PAR_ROD = _PRED_PAR.replace("V0, ", "V0, Ab, V0b, rm1, ")
 
 
-def _rod(rod: bool) -> str:
-    """The name suffix of a single-rod function."""
-    return "_rod" if rod else ""
-
-
-def _pred_helper(n: int, rod: bool) -> list[str]:
+def _pred_helper(n: int) -> list[str]:
     """``_pred{n}``: pre-defined displacement, pressures and flows of one side from the sine
-    jet (as ``predictor_jets``): returns zp, PA, PB, QA, QB, each at orders 0..n-1.
-    ``_pred{n}_rod``: the same for a single-rod cylinder (chamber B's area ``Ab``, volume ``V0b``)."""
+    jet (as ``predictor_jets``): returns zp, PA, PB, QA, QB, each at orders 0..n-1."""
     N = n + 2
     o = _Src()
-    Ab, V0b = ("Ab", "V0b") if rod else ("A", "V0")
-    o.block(f"def _pred{n}{_rod(rod)}({', '.join(f's{k}' for k in range(N + 1))}, "
-            f"{_PRED_PAR_ROD if rod else _PRED_PAR}):")
+    o.block(f"def _pred{n}({', '.join(f's{k}' for k in range(N + 1))}, {_PRED_PAR}):")
     for k in range(N + 1):
         o(f"zp{k} = S * s{k}")
     for k in range(N):
@@ -227,32 +212,29 @@ def _pred_helper(n: int, rod: bool) -> list[str]:
     o.end()
     for k in range(n + 1):
         c = " + dPc" if k == 0 else ""
-        o(f"dP{k} = (pm * zdd{k} + pc * zd{k} + pk * zp{k} + F{k}) / {Ab}{c}")
+        o(f"dP{k} = (pm * zdd{k} + pc * zd{k} + pk * zp{k} + F{k}) / A{c}")
     for k in range(n + 1):
         o(f"PA{k} = past * s{k} - split * dP{k}")
         o(f"PB{k} = PA{k} + dP{k}")
     o("PA0 += pafix + split * dPc")
     o("PB0 += pafix + split * dPc")
-    if rod:  # A_B P_B - A_A P_A = the force: P_B = P_A + dP + (A_A / A_B - 1) P_A
-        for k in range(n + 1):
-            o(f"PB{k} += rm1 * PA{k}")
     for k in range(n):
-        v0, v0b = (" + V0", f" + {V0b}") if k == 0 else ("", "")
+        v0 = " + V0" if k == 0 else ""
         o(f"VA{k} = -A * zp{k}{v0}")
-        o(f"VB{k} = {Ab} * zp{k}{v0b}")
+        o(f"VB{k} = A * zp{k}{v0}")
         o(f"PAd{k} = {k + 1}.0 * PA{k + 1}")
         o(f"PBd{k} = {k + 1}.0 * PB{k + 1}")
     for k in range(n):
         ma = _sum([f"VA{j} * PAd{k - j}" for j in range(k + 1)])
         mb = _sum([f"VB{j} * PBd{k - j}" for j in range(k + 1)])
         o(f"QA{k} = (-A * zd{k} + ({ma}) / beta + pci * (PA{k} - PB{k}) + pce * PA{k})")
-        o(f"QB{k} = ({Ab} * zd{k} + ({mb}) / beta + pci * (PB{k} - PA{k}) + pce * PB{k})")
+        o(f"QB{k} = (A * zd{k} + ({mb}) / beta + pci * (PB{k} - PA{k}) + pce * PB{k})")
     o(f"return {', '.join(f'{q}{k}' for q in ('zp', 'PA', 'PB', 'QA', 'QB') for k in range(n))}")
     o.end()
     return o.lines
 
 
-def _predictor(o: _Src, s: str, n: int, share: str | None, rod: bool) -> None:
+def _predictor(o: _Src, s: str, n: int, share: str | None) -> None:
     """Pre-defined displacement, pressures and flows of side ``s`` (orders 0..n-1)."""
     N = n + 2
     sv = ", ".join(f"{s}s{k}" for k in range(N + 1))
@@ -267,41 +249,36 @@ def _predictor(o: _Src, s: str, n: int, share: str | None, rod: bool) -> None:
     if share is not None:
         o.end()
     outs = ", ".join(f"{s}{q}{k}" for q in ("zp", "PA", "PB", "QA", "QB") for k in range(n))
-    par = _PRED_PAR_ROD if rod else _PRED_PAR
-    o(f"{outs} = _pred{n}{_rod(rod)}({sv}, {', '.join(s + q for q in par.split(', '))})")
+    o(f"{outs} = _pred{n}({sv}, {', '.join(s + q for q in _PRED_PAR.split(', '))})")
 
 
-def _side(o: _Src, s: str, k: int, ra: int, rb: int, rod: bool) -> None:
+def _side(o: _Src, s: str, k: int, ra: int, rb: int) -> None:
     """Order-k friction, flows, pressure rates and force of one cylinder (as ``_side_k``)."""
     _fric(o, k, f"{s}v", f"{s}f", s)
-    Ab, V0b = (f"{s}Ab", f"{s}V0b") if rod else (f"{s}A", f"{s}V0")
-    v0, v0b = (f" + {s}V0", f" + {V0b}") if k == 0 else ("", "")
+    v0 = f" + {s}V0" if k == 0 else ""
     o(f"{s}va{k} = -{s}A * {s}z{k}{v0}")
-    o(f"{s}vb{k} = {Ab} * {s}z{k}{v0b}")
+    o(f"{s}vb{k} = {s}A * {s}z{k}{v0}")
     o(f"{s}e = {s}zp{k} - {s}z{k}")
     o(f"{s}trim = 0.5 * {s}kp * ({s}PA{k} + {s}PB{k} - X{ra}_{k} - X{rb}_{k})")
     o(f"{s}qa{k} = {s}g * ({s}QA{k} - {s}kq * {s}e) + {s}trim")
     o(f"{s}qb{k} = {s}g * ({s}QB{k} + {s}kq * {s}e) + {s}trim")
     o(f"{s}na = {s}beta * ({s}qa{k} + {s}A * {s}v{k} - {s}ci * (X{ra}_{k} - X{rb}_{k}) - {s}ce * X{ra}_{k})")
-    o(f"{s}nb = {s}beta * ({s}qb{k} - {Ab} * {s}v{k} - {s}ci * (X{rb}_{k} - X{ra}_{k}) - {s}ce * X{rb}_{k})")
+    o(f"{s}nb = {s}beta * ({s}qb{k} - {s}A * {s}v{k} - {s}ci * (X{rb}_{k} - X{ra}_{k}) - {s}ce * X{rb}_{k})")
     da = "".join(f" - {s}va{j} * {s}dpa{k - j}" for j in range(1, k + 1))
     db = "".join(f" - {s}vb{j} * {s}dpb{k - j}" for j in range(1, k + 1))
     o(f"{s}dpa{k} = ({s}na{da}) / {s}va0")
     o(f"{s}dpb{k} = ({s}nb{db}) / {s}vb0")
-    if rod:  # A_B P_B - A_A P_A
-        o(f"{s}fs{k} = {s}Ab * X{rb}_{k} - {s}A * X{ra}_{k} - {s}fF{k}")
-    else:
-        o(f"{s}fs{k} = {s}A * (X{rb}_{k} - X{ra}_{k}) - {s}fF{k}")
+    o(f"{s}fs{k} = {s}A * (X{rb}_{k} - X{ra}_{k}) - {s}fF{k}")
 
 
-def _jets(o: _Src, dof: int, n: int, rod: bool, predict: bool = True) -> None:
+def _jets(o: _Src, dof: int, n: int, predict: bool = True) -> None:
     """State jets X{i}_1..X{i}_n at t from X{i}_0 (as ``jets1``/``jets2``); without
     ``predict`` the predictor's values of the previous call are reused (same t)."""
     if predict:
-        _predictor(o, "L_", n, None, rod)
+        _predictor(o, "L_", n, None)
         o("L_ci = L_ci0 if t < L_tstep else L_ciaft")
         if dof == 2:
-            _predictor(o, "R_", n, "L_", rod)
+            _predictor(o, "R_", n, "L_")
             o("R_ci = R_ci0 if t < R_tstep else R_ciaft")
     for k in range(n):
         kk = f"{k + 1}.0"
@@ -310,8 +287,8 @@ def _jets(o: _Src, dof: int, n: int, rod: bool, predict: bool = True) -> None:
             o(f"R_z{k} = X0_{k} + l2 * X1_{k}")
             o(f"L_v{k} = X2_{k} - l1 * X3_{k}")
             o(f"R_v{k} = X2_{k} + l2 * X3_{k}")
-            _side(o, "L_", k, 4, 5, rod)
-            _side(o, "R_", k, 6, 7, rod)
+            _side(o, "L_", k, 4, 5)
+            _side(o, "R_", k, 6, 7)
             c0 = (" + F0Z", " + M0") if k == 0 else ("", "")
             o(f"fz = L_fs{k} + R_fs{k} - (K00 * X0_{k} + K01 * X1_{k}) - (C00 * X2_{k} + C01 * X3_{k}){c0[0]}")
             o(f"mt = -l1 * L_fs{k} + l2 * R_fs{k} - (K01 * X0_{k} + K11 * X1_{k}) - (C01 * X2_{k} + C11 * X3_{k}){c0[1]}")
@@ -324,7 +301,7 @@ def _jets(o: _Src, dof: int, n: int, rod: bool, predict: bool = True) -> None:
         else:
             o(f"L_z{k} = X0_{k}")
             o(f"L_v{k} = X1_{k}")
-            _side(o, "L_", k, 2, 3, rod)
+            _side(o, "L_", k, 2, 3)
             f0 = " + F0" if k == 0 else ""
             o(f"fz = L_fs{k} - K1 * X0_{k} - C1 * X1_{k}{f0}")
             o(f"X0_{k + 1} = X1_{k} / {kk}")
@@ -333,7 +310,7 @@ def _jets(o: _Src, dof: int, n: int, rod: bool, predict: bool = True) -> None:
             o(f"X3_{k + 1} = L_dpb{k} / {kk}")
 
 
-def _prologue(o: _Src, dof: int, ns: int, rod: bool) -> None:
+def _prologue(o: _Src, dof: int, ns: int) -> None:
     o("twopi = 2.0 * math.pi")
     sides = ("L_", "R_") if dof == 2 else ("L_",)
     for s in sides:
@@ -347,13 +324,7 @@ def _prologue(o: _Src, dof: int, ns: int, rod: bool) -> None:
         o(f"{s}rate = ({s}e1 - {s}e0) / {s}e2")
         o(f"{s}lb = math.log({s}e1 / {s}e0) / {s}e2 if {s}kind == 2 else 1.0")
         o(f"{s}nst = int({s}e1) if {s}kind == 3 else 1")
-        if rod:
-            for name, idx in _SIDE_ROD:
-                o(f"{s}{name} = {sp}[{idx}]")
-            o(f"{s}dPc = {s}pf0 / {s}Ab")
-            o(f"{s}rm1 = {s}A / {s}Ab - 1.0")
-        else:
-            o(f"{s}dPc = {s}pf0 / {s}A")
+        o(f"{s}dPc = {s}pf0 / {s}A")
         o(f"{s}pfric = {s}pFc != 0.0 or {s}pFs != 0.0 or {s}pcv != 0.0")
         o(f"{s}pstrib = {s}pFs != 0.0")
         o(f"{s}strib = {s}Fs != 0.0")
@@ -403,7 +374,7 @@ def _record(o: _Src, dof: int, ns: int) -> None:
     o.end()
 
 
-def _check(o: _Src, dof: int, ns: int, x: str, rod: bool) -> None:
+def _check(o: _Src, dof: int, ns: int, x: str) -> None:
     """Stop once the state is not finite or a piston has left its chamber (as ``_inside``).
 
     ``x`` formats the name of state i (``"X{}_0"`` or ``"x{}"``)."""
@@ -412,11 +383,9 @@ def _check(o: _Src, dof: int, ns: int, x: str, rod: bool) -> None:
     if dof == 2:
         o(f"zl = {x0} - l1 * {x1}")
         o(f"zr = {x0} + l2 * {x1}")
-        b = " and abs(zl) * L_Ab < L_V0b and abs(zr) * R_Ab < R_V0b" if rod else ""
-        o.block(f"if not ({fin} and abs(zl) * L_A < L_V0 and abs(zr) * R_A < R_V0{b}):")
+        o.block(f"if not ({fin} and abs(zl) * L_A < L_V0 and abs(zr) * R_A < R_V0):")
     else:
-        b = f" and abs({x0}) * L_Ab < L_V0b" if rod else ""
-        o.block(f"if not ({fin} and abs({x0}) * L_A < L_V0{b}):")
+        o.block(f"if not ({fin} and abs({x0}) * L_A < L_V0):")
     o("break")
     o.end()
 
@@ -442,41 +411,40 @@ __all__: list[str] = []
 _SIG = "(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out):"
 
 
-def _taylor(dof: int, n: int, rod: bool = False) -> str:
+def _taylor(dof: int, n: int) -> str:
     ns = 4 * dof
     o = _Src()
     o("")
     o("")
     o("@njit(cache=True, fastmath=_FM)")
-    o.block(f"def run_taylor{n}_{dof}{_rod(rod)}{_SIG}")
-    o(f'"""Taylor series of order {n}, {dof}-DoF model{", single-rod cylinders" if rod else ""}."""')
-    _prologue(o, dof, ns, rod)
+    o.block(f"def run_taylor{n}_{dof}{_SIG}")
+    o(f'"""Taylor series of order {n}, {dof}-DoF model."""')
+    _prologue(o, dof, ns)
     o.block("for i in range(n_steps + 1):")
     o("t = t0 + i * dt")
-    _jets(o, dof, n, rod)
+    _jets(o, dof, n)
     _record(o, dof, ns)
     for i in range(ns):
         acc = f"X{i}_{n}"
         for k in range(n - 1, -1, -1):
             acc = f"({acc}) * dt + X{i}_{k}" if k < n - 1 else f"{acc} * dt + X{i}_{k}"
         o(f"X{i}_0 = {acc}")
-    _check(o, dof, ns, "X{}_0", rod)
+    _check(o, dof, ns, "X{}_0")
     o.end()
     o("return rows")
     o.end()
     return "\n".join(o.lines) + "\n"
 
 
-def _rk4(dof: int, rod: bool = False) -> str:
+def _rk4(dof: int) -> str:
     ns = 4 * dof
     o = _Src()
     o("")
     o("")
     o("@njit(cache=True, fastmath=_FM)")
-    o.block(f"def run_rk4_{dof}{_rod(rod)}{_SIG}")
-    rods = ", single-rod cylinders" if rod else ""
-    o(f'"""Classical RK4 on the order-1 jets, {dof}-DoF model{rods} (the record reuses the first stage)."""')
-    _prologue(o, dof, ns, rod)
+    o.block(f"def run_rk4_{dof}{_SIG}")
+    o(f'"""Classical RK4 on the order-1 jets, {dof}-DoF model (the record reuses the first stage)."""')
+    _prologue(o, dof, ns)
     for i in range(ns):
         o(f"x{i} = X{i}_0")
     o("h = 0.5 * dt")
@@ -489,7 +457,7 @@ def _rk4(dof: int, rod: bool = False) -> str:
         if prev is not None:
             for i in range(ns):
                 o(f"X{i}_0 = x{i} + {mul} * {prev}{i}")
-        _jets(o, dof, 1, rod, predict=st != 2)  # stages 2 and 3 share t + h: one predictor
+        _jets(o, dof, 1, predict=st != 2)  # stages 2 and 3 share t + h: one predictor
         if st == 0:
             _record(o, dof, ns)
         for i in range(ns):
@@ -497,7 +465,7 @@ def _rk4(dof: int, rod: bool = False) -> str:
     for i in range(ns):
         o(f"x{i} = x{i} + dt / 6.0 * (k1_{i} + 2.0 * k2_{i} + 2.0 * k3_{i} + k4_{i})")
         o(f"X{i}_0 = x{i}")
-    _check(o, dof, ns, "x{}", rod)
+    _check(o, dof, ns, "x{}")
     o.end()
     o("return rows")
     o.end()
@@ -508,19 +476,17 @@ def generate() -> str:
     """The source of :mod:`rigid.model._fast_kernels`."""
     parts = [_HEAD]
     helpers = [_phase_helper()] + [_sincos_helper(N) for N in (3, 4, 5, 6)]
-    helpers += [_fric_helper(k) for k in range(5)] + [_pred_helper(n, rod) for rod in (False, True)
-                                                       for n in (1, 2, 3, 4)]
+    helpers += [_fric_helper(k) for k in range(5)] + [_pred_helper(n) for n in (1, 2, 3, 4)]
     for lines in helpers:
         # the predictor's helpers are too large for LLVM's inliner: a call with a 15-double
         # struct return and array reference counts costs more than its arithmetic, so numba
         # inlines them (each is called at most twice per loop); the friction ones LLVM inlines
         inline = ", inline=\"always\"" if lines[0].startswith(("def _phase", "def _sin", "def _pred")) else ""
         parts.append(f"\n\n@njit(cache=True, fastmath=_FM{inline})\n" + "\n".join(lines) + "\n")
-    for rod in (False, True):
-        for dof in (1, 2):
-            for n in (1, 2, 3, 4):
-                parts.append(_taylor(dof, n, rod))
-            parts.append(_rk4(dof, rod))
+    for dof in (1, 2):
+        for n in (1, 2, 3, 4):
+            parts.append(_taylor(dof, n))
+        parts.append(_rk4(dof))
     return "".join(parts)
 
 

@@ -502,18 +502,20 @@ def predictor_table(kind, ep, t, sp, n, out):
 # ===========================================================================================
 
 
-def _rod_suffix(dof, spL, spR):
-    """``"_rod"`` when a cylinder's chambers differ (the single-rod loops), else ``""``."""
+def single_rod(dof, spL, spR):
+    """Whether a cylinder's chambers differ (single-rod): the generated loops hold symmetric
+    cylinders only, so such a model runs on the generic kernel (:func:`run`), whose jets carry
+    chamber B's own area and volume (a fast path for ``rigid simulate`` of single-rod rigs would
+    not shorten an analysis)."""
     sides = (spL, spR) if int(dof) == 2 else (spL,)
-    rod = any(sp[S_AB] != sp[S_A] or sp[S_V0B] != sp[S_V0] for sp in sides)
-    return "_rod" if rod else ""
+    return any(sp[S_AB] != sp[S_A] or sp[S_V0B] != sp[S_V0] for sp in sides)
 
 
 def run_fast(dof, x0, t0, dt, n_steps, sub, order, spL, spR, gp, kindL, epL, kindR, epR, out):
     """The specialised Taylor kernel: same arguments and output as ``run`` with method 0."""
     from rigid.model import _fast_kernels as F
 
-    fn = getattr(F, f"run_taylor{int(order)}_{int(dof)}{_rod_suffix(dof, spL, spR)}")
+    fn = getattr(F, f"run_taylor{int(order)}_{int(dof)}")
     return fn(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out)
 
 
@@ -522,5 +524,5 @@ def run_fast_rk4(dof, x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR,
     output as ``run`` with method 1; the record at an output sample reuses the first stage."""
     from rigid.model import _fast_kernels as F
 
-    fn = getattr(F, f"run_rk4_{int(dof)}{_rod_suffix(dof, spL, spR)}")
+    fn = getattr(F, f"run_rk4_{int(dof)}")
     return fn(x0, t0, dt, n_steps, sub, spL, spR, gp, kindL, epL, kindR, epR, out)

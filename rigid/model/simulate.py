@@ -485,6 +485,8 @@ def simulate(
     ns = p.x0.size
     out = np.full((n_out, 2 * ns + 6), np.nan, order="F")  # a contiguous column per quantity
     t0 = time.perf_counter()
+    if kernel == "fast" and K.single_rod(p.dof, p.spL, p.spR):
+        kernel = "generic"  # the generated loops hold symmetric cylinders (rigid.model._kernels.single_rod)
     if method == "taylor" and kernel == "fast":
         rows = K.run_fast(p.dof, p.x0, 0.0, dt, n_steps, sub, int(order),
                           p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
