@@ -468,6 +468,9 @@ def run_fault(fault: Fault, size: float, bases: Sequence[tuple[str, Table]], see
         if not all(c in table.columns for c in fault.channels + fault.needs if c != "t"):
             continue
         bad = fault.inject(table, size, rng)
+        if len(bad) == len(table):  # how many samples the fault changed (a small clip cuts only a few peaks)
+            res.setdefault("changed", []).append(int(sum(
+                np.count_nonzero(bad[c].to_numpy() != table[c].to_numpy()) for c in fault.channels if c in bad)))
         hits, refusal = (_full if fault.full else _scan)(bad, rig)
         mine = [k for k, c in hits if c in fault.channels]
         ok = any(k in fault.kinds for k in mine) or (
@@ -678,10 +681,13 @@ def table(res: dict[str, Any]) -> list[str]:
              for r in clean for k, v in r["found"].items() for x in v]
     if false:
         lines += ["", "Findings:", *[f"- {x}" for x in false[:30]]]
-    lines += ["", "| injected fault | size | found as | detected | misnamed |", "|---|---|---|---|---|"]
+    lines += ["", "| injected fault | size | samples changed (median, fewest) | found as | detected | misnamed |",
+              "|---|---|---|---|---|---|"]
     for f in res["faults"]:
         rate = f["detected"] / f["n"] if f["n"] else float("nan")
-        lines.append(f"| {f['fault']} | {_size_text(f)} | {', '.join(_fault(f['fault']).kinds)} | "
+        ch = f.get("changed") or []
+        changed = f"{int(np.median(ch))}, {min(ch)}" if ch else "-"
+        lines.append(f"| {f['fault']} | {_size_text(f)} | {changed} | {', '.join(_fault(f['fault']).kinds)} | "
                      f"{f['detected']}/{f['n']} ({100 * rate:.0f} %) | {f['misnamed']} |")
     lines += ["", "| trend scenario | baseline | logs until flagged (median, worst) | flagged |", "|---|---|---|---|"]
     for d in res["trend"]["detect"]:

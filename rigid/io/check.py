@@ -19,6 +19,8 @@ NaN gap > 5 samples                         DataQualityError naming channel and 
 optional channel entirely empty             dropped, warning
 >= 20 equal samples at the channel's        warning (sensor saturation / clipping)
 maximum or minimum
+>= 6 samples at the maximum or minimum in   warning (a flat top: a saturating sensor on a
+>= 3 runs, 3x any value just inside it      fast or random signal)
 magnitude betraying a wrong unit            warning with the likely fix
 sample rate outside 10 Hz - 100 kHz         DataQualityError (a wrong time unit)
 ==========================================  ==============================================
@@ -36,14 +38,18 @@ from rigid.exceptions import DataQualityError, DataQualityWarning, MissingChanne
 from rigid.io.rig import RigDescription
 from rigid.io.sweeplog import CHANNEL_QUANTITY, PRESSURES_1DOF, REQUIRED_1DOF, REQUIRED_2DOF, Source, SweepLog
 
-__all__ = ["check_sweep", "MIN_SAMPLES", "MAX_GAP", "MAX_JITTER", "CLIP_RUN", "MIN_RATE_HZ", "MAX_RATE_HZ",
-           "required_channels"]
+__all__ = ["check_sweep", "MIN_SAMPLES", "MAX_GAP", "MAX_JITTER", "CLIP_RUN", "CLIP_FLAT", "CLIP_RUNS", "CLIP_PILE",
+           "CLIP_BELOW", "MIN_RATE_HZ", "MAX_RATE_HZ", "required_channels"]
 
 MIN_SAMPLES = 100  #: shortest analysable log
 MAX_GAP = 5  #: longest NaN run [samples] that is interpolated
 MAX_JITTER = 0.10  #: largest |dt - median(dt)| / median(dt) that is resampled
 UNIFORM_JITTER = 1e-6  #: below this the sampling counts as uniform
 CLIP_RUN = 20  #: run of equal extreme samples flagged as clipping
+CLIP_FLAT = 6  #: samples at one extreme value, over several runs, that can be a flat top (clipping)
+CLIP_RUNS = 3  #: separate runs at the extreme value a flat top needs (a signal cut at several peaks)
+CLIP_PILE = 3.0  #: a flat top holds this many times the samples of any value just inside it
+CLIP_BELOW = 5  #: distinct values just inside the extreme that it is compared with
 MIN_RATE_HZ = 10.0  #: slowest plausible sample rate of a test-rig log [Hz]
 MAX_RATE_HZ = 100_000.0  #: fastest plausible sample rate of a test-rig log [Hz]
 
@@ -269,7 +275,7 @@ def _clipping(path: str, name: str, x: np.ndarray, hi: float, lo: float, notes: 
     if name.startswith("z_ref"):
         return
     for what, v, count in (("maximum", hi, n_hi), ("minimum", lo, n_lo)):
-        if count < CLIP_RUN:  # cheap test first: usually the extreme is unique
+        if count < min(CLIP_RUN, CLIP_FLAT):  # cheap test first: usually the extreme is unique
             continue
         starts, lengths = _runs(x == v)
         if commands and lengths.size:  # a standstill: every command constant over half the run or more
@@ -279,6 +285,37 @@ def _clipping(path: str, name: str, x: np.ndarray, hi: float, lo: float, notes: 
             i = int(np.argmax(lengths))
             notes.append(f"{path}: channel {name}: {int(lengths[i])} equal samples at its {what} {v!r} "
                          f"from row {int(starts[i]) + 1}; the sensor looks saturated (clipped)")
+            continue
+        _flat_top(path, name, x, what, v, count, commands, notes)
+
+
+def _flat_top(path: str, name: str, x: np.ndarray, what: str, v: float, count: int,
+              commands: Sequence[np.ndarray], notes: list[str]) -> None:
+    """A sensor saturating on a fast or random signal: many short runs at one extreme value
+    (every peak above the sensor's full scale cut at it), :data:`CLIP_PILE` times more samples
+    than any of the :data:`CLIP_BELOW` distinct values just inside it hold (a signal that only
+    passes its extreme, quantised or not, holds it about as long as the values next to it)."""
+    if count < CLIP_FLAT:
+        return
+    starts, lengths = _runs(x == v)
+    if commands and lengths.size:  # a run at a standstill: every command constant about it
+        h = CLIP_RUN // 2
+        still = np.array([all(np.ptp(c[max(int(s) - h, 0):int(s) + int(n) + h]) == 0 for c in commands)
+                          for s, n in zip(starts, lengths)])
+        starts, lengths = starts[~still], lengths[~still]
+    n = int(lengths.sum())
+    if lengths.size < CLIP_RUNS or n < CLIP_FLAT:
+        return
+    y = x if what == "maximum" else -x
+    m = min(y.size, 50 * count + 100)  # the top values, few, without a full sort
+    top = y[y >= np.partition(y, y.size - m)[y.size - m]]
+    vals, cnt = np.unique(top, return_counts=True)
+    inside = cnt[:-1][-CLIP_BELOW:]
+    if inside.size and n < CLIP_PILE * int(inside.max()):
+        return
+    notes.append(f"{path}: channel {name}: {n} samples in {lengths.size} separate runs at its {what} {v!r} "
+                 f"(the first from row {int(starts[0]) + 1}), {n / max(int(inside.max()) if inside.size else 1, 1):.0f} "
+                 "times as many as any value just inside it holds: a flat top, the sensor looks saturated (clipped)")
 
 
 def _check(data: pd.DataFrame | Mapping[str, np.ndarray], *, rig: RigDescription | None = None,

@@ -73,7 +73,7 @@ from rigid.io.sweeplog import CHANNEL_QUANTITY, SweepLog
 
 __all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "sensor_problems", "STUCK_RUN",
            "OUTLIER_K", "REL_FLOOR", "EDGE_SLOPE", "OUTLIER_MAX", "SPIKE_REACH", "ISOLATION", "SIBLING_K",
-           "STEP_SETTLE", "STEPS_MAX", "CORR_MIN", "GAIN_TOL", "DRIFT_FRAC", "DRIFT_WINDOWS", "DEAD_MOVE",
+           "STEP_SETTLE", "STEPS_MAX", "CORR_MIN", "GAIN_TOL", "DRIFT_FRAC", "DRIFT_WINDOWS", "DEAD_MOVE", "DEAD_WHITE", "DEAD_SWING",
            "PRESSURE_NEG_PA", "MIN_PIECE_S", "MARGIN_S", "KINDS", "LEFT_IN_DATA"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -96,6 +96,12 @@ GAIN_TOL = 0.10  #: relative left/right disagreement of the displacement-on-comm
 DRIFT_FRAC = 0.02  #: trend of a tracking error over the log, as a fraction of the command amplitude, that is a drift
 DRIFT_WINDOWS = 20  #: windows whose mean tracking errors the drift's slope is fitted to
 DEAD_MOVE = 1e-5  #: a command is dead when it is constant while its displacement moves more than this [m]
+#: a chamber pressure is dead when at least this share of its variance is sample-to-sample
+#: noise (white noise: 1; a pressure that follows the machine: a few per cent at most) ...
+DEAD_WHITE = 0.5
+#: ... while the other chamber's part that is not noise swings by more than this many times the
+#: dead channel's noise (standard deviations)
+DEAD_SWING = 3.0
 PRESSURE_NEG_PA = 1e5  #: a chamber pressure whose median is below minus this is sign-flipped [Pa]
 MIN_PIECE_S = 2.0  #: a clean piece shorter than this [s] is not analysed
 MARGIN_S = 0.02  #: added on each side of a cut span [s] (the smoother's reach)
@@ -698,6 +704,49 @@ def _dead_commands(log: SweepLog, t: FloatArray) -> list[DataFault]:
     return out
 
 
+def _white_share(x: FloatArray) -> tuple[float, float]:
+    """(share of ``x``'s variance that is sample-to-sample noise, that noise's standard
+    deviation): ``var(diff x) / (2 var x)`` is about 1 for white noise and far below it for a
+    signal that moves with the machine (its variance sits at the motion's frequencies)."""
+    v = float(np.var(x))
+    noise = float(np.var(np.diff(x))) / 2.0
+    return (1.0 if v == 0.0 else noise / v), float(np.sqrt(noise))
+
+
+def _dead_pressures(log: SweepLog, t: FloatArray) -> list[DataFault]:
+    """Chamber pressures that read only noise about a constant while the other chamber of the
+    same cylinder swings with the motion and the cylinder's displacement moves: a double-acting
+    cylinder that moves changes the pressure of both its chambers (the oil column's
+    compression, the flow through the valve), so one that stays at its noise has a broken
+    sensor, cable or logger channel."""
+    cyl = (("p_left_a", "p_left_b", "z_left"), ("p_right_a", "p_right_b", "z_right")) if log.dof == 2 \
+        else (("p_a", "p_b", "z"),)
+    out = []
+    for a, b, z in cyl:
+        if not (log.has(a) and log.has(b) and log.has(z)) or _span(log.channel(z)) <= DEAD_MOVE:
+            continue
+        stats = {c: _white_share(log.channel(c)) for c in (a, b)}
+        for name, other in ((a, b), (b, a)):
+            share, noise = stats[name]
+            o_share = stats[other][0]
+            o = log.channel(other)
+            swing = float(np.std(o)) * float(np.sqrt(max(1.0 - o_share, 0.0)))  # its part that is not noise
+            if share < DEAD_WHITE or o_share >= DEAD_WHITE or swing <= DEAD_SWING * max(noise, 1e-300):
+                continue
+            x = log.channel(name)
+            out.append(DataFault(
+                kind="dead", channel=name, channels=(name,), log=log.name, t_start_s=float(t[0]),
+                t_end_s=float(t[-1]),
+                detail=f"{name} reads only noise about {float(np.median(x)) / 1e5:.4g} bar (standard deviation "
+                       f"{float(np.std(x)) / 1e5:.3g} bar, {100 * min(share, 1.0):.0f} % of it sample-to-sample "
+                       f"noise) while {other} swings by {swing / 1e5:.3g} bar (standard deviation) and {z} moves "
+                       f"by {_span(log.channel(z)) * 1e3:.3g} mm: a moving cylinder changes the pressure of both "
+                       f"chambers, the sensor of {name} is dead",
+                action=f"no result is computed (the force balance and the oil columns need {name}); check "
+                       f"{name}'s sensor, its cable and the logger channel, and re-record"))
+    return out
+
+
 def find_signal_faults(log: SweepLog) -> list[DataFault]:
     """Stuck segments, isolated spikes, offset steps, signs, gains and drifts against the
     commands, and dead commands.
@@ -743,7 +792,7 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
     for a, b in masked_spans(out, log):
         keep &= ~((t >= a) & (t <= b))
     amplitude = _amplitude_faults(log, t, signs, keep) if keep.sum() >= 4 * DRIFT_WINDOWS else []
-    return out + _pressure_signs(log, t) + signs + amplitude + _dead_commands(log, t)
+    return out + _pressure_signs(log, t) + signs + amplitude + _dead_commands(log, t) + _dead_pressures(log, t)
 
 
 def _interpolate(x: FloatArray, t: FloatArray, bad: npt.NDArray[np.bool_]) -> FloatArray:
