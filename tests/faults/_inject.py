@@ -122,6 +122,14 @@ def _dead(df: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
+def _dead_p(df: pd.DataFrame, name: str = "p_right_b") -> pd.DataFrame:
+    """``name`` reads its noise about 0 (a broken cable): 0.2 bar, logged to 0.01 bar."""
+    out = df.copy()
+    rng = np.random.default_rng(3)
+    out[name] = np.round(2e4 * rng.standard_normal(len(out)) / 1e3) * 1e3
+    return out
+
+
 def _spike_of(df: pd.DataFrame, size: float, name: str = "z_left", t_s: float = SPIKE_T) -> pd.DataFrame:
     out = df.copy()
     i = int(np.searchsorted(out["t"].to_numpy(), t_s))
@@ -138,6 +146,7 @@ NAMED = {
     "gain_10x": (lambda df: _gain(df, 1 + 10 * (1 - GAIN)), Probe("gain_10x", "gain", ("z_left",), None)),
     "flip_p": (lambda df: _neg(df, "p_left_a"), Probe("flip_p", "sign_flip", ("p_left_a",), None)),
     "dead_ref": (_dead, Probe("dead_ref", "dead", ("z_ref", "z_ref_left", "z_ref_right"), None)),
+    "dead_p": (_dead_p, Probe("dead_p", "dead", ("p_right_b",), None)),
     "spike_small": (lambda df: _spike_of(df, SPIKE_M), Probe("spike_small", "outlier", ("z_left",), (SPIKE_T, SPIKE_T))),
     "spike_10x": (lambda df: _spike_of(df, 10 * SPIKE_M), Probe("spike_10x", "outlier", ("z_left",), (SPIKE_T, SPIKE_T))),
     "spike_p": (lambda df: _spike_of(df, 20e5, "p_right_b"), Probe("spike_p", "outlier", ("p_right_b",), (SPIKE_T, SPIKE_T))),
