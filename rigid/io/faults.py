@@ -71,7 +71,7 @@ import numpy.typing as npt
 
 from rigid.io.sweeplog import CHANNEL_QUANTITY, SweepLog
 
-__all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "sensor_problems", "STUCK_RUN",
+__all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "sensor_problems", "STUCK_RUN", "STUCK_MOVE",
            "OUTLIER_K", "REL_FLOOR", "EDGE_SLOPE", "OUTLIER_MAX", "SPIKE_REACH", "ISOLATION", "SIBLING_K",
            "STEP_SETTLE", "STEPS_MAX", "CORR_MIN", "GAIN_TOL", "DRIFT_FRAC", "DRIFT_WINDOWS", "DEAD_MOVE", "DEAD_WHITE", "DEAD_SWING",
            "PRESSURE_NEG_PA", "MIN_PIECE_S", "MARGIN_S", "KINDS", "LEFT_IN_DATA"]
@@ -80,6 +80,9 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 STUCK_RUN = 20  #: shortest run of equal samples reported as a stuck sensor
+#: a run of equal samples whose both edges move this many quantisation steps per the run's
+#: length is a sensor stuck mid-motion, however long the channel's other runs are
+STUCK_MOVE = 200.0
 OUTLIER_K = 12.0  #: robust standard deviations beyond which a sample (or a jump) is an outlier (a step)
 OUTLIER_MAX = 2  #: longest run of samples that is an isolated outlier (a spike returns within 1-2 samples)
 SPIKE_REACH = 5  #: neighbours on each side whose smooth trend (a cubic) a spike is judged against
@@ -203,15 +206,22 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
     long_ = lengths >= STUCK_RUN
     if not long_.any():
         return []  # the common case: only the runs of a quantised signal, none long
-    order = np.sort(lengths)
-    typical = float(np.median(np.abs(np.diff(x))))
+    # the channel's own runs, the drive standing still left out (a channel at rest reads one
+    # value for as long as the rest lasts: that says nothing of how long a moving signal holds one)
+    at_rest = np.zeros(lengths.size, bool)
+    for i in np.flatnonzero(lengths * 5 >= STUCK_RUN):
+        at_rest[i] = _standstill(log, int(starts[i]), int(starts[i] + lengths[i] - 1))
+    order = np.sort(lengths[~at_rest])
+    steps = np.abs(np.diff(x))
+    typical = float(np.median(steps))
+    quantum = float(np.min(steps, where=steps > 0, initial=np.inf))
     out: list[DataFault] = []
     for s, n in zip(starts[long_], lengths[long_]):
-        others = order[order != n] if np.count_nonzero(order == n) == 1 else order
+        others = order[order != n] if np.count_nonzero(order == n) <= 1 else order
         longest_else = int(others[-1]) if others.size else 1
-        if n < 5 * longest_else:
-            continue
         a, b = int(s), int(s + n - 1)
+        if n < 5 * longest_else and not _cuts_motion(x, a, b, quantum):
+            continue
         if _standstill(log, a, b):
             continue  # the drive stands still: a channel at rest reads one value, it is not stuck
         # a sensor that sticks cuts a moving signal: just before the run or just after it (a
@@ -229,6 +239,18 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
             action="the span is left out of the analysis; check the sensor, its cable and the logger channel",
             cut=True))
     return out
+
+
+def _cuts_motion(x: FloatArray, a: int, b: int, quantum: float) -> bool:
+    """Whether the run ``a..b`` of equal samples cuts a moving signal: on *both* sides the
+    channel moves so fast that, at that speed, the run lasts :data:`STUCK_MOVE` times as long
+    as the signal needs to cross one quantisation step (a signal slowing to a turn, or sticking
+    by friction at a reversal, enters its rest slowly; a sensor that sticks mid-motion does not,
+    and the reading jumps back to the moving signal when it frees)."""
+    if a < 3 or b + 3 >= x.size or not np.isfinite(quantum):
+        return False
+    slow = min(abs(x[a] - x[a - 3]), abs(x[b + 3] - x[b])) / 3.0
+    return bool(slow * (b - a + 1) >= STUCK_MOVE * quantum)
 
 
 def _span(x: FloatArray) -> float:

@@ -94,3 +94,26 @@ def test_cli_dead_pressure_is_a_data_problem_not_healthy(clean_table, tmp_path) 
     assert ("dead", "p_right_b") in [(f["kind"], f["channel"]) for f in res.report["data_faults"]]
     assert res.report["status"] == "data_problem" and res.rc == 1
     assert "Healthy" not in res.stdout and "DATA PROBLEM" in res.stdout and "p_right_b" in res.stdout
+
+
+@pytest.mark.parametrize("sim", ["independent", "rigid"])
+def test_a_short_hold_mid_motion_on_a_log_with_standstills_is_stuck(sim: str) -> None:
+    """A displacement stuck for 0.1 s while it moves fast, on a log whose standstills hold one
+    value for seconds: the standstills say nothing of how long a moving signal holds one (it
+    was called an offset step when the stuck reading jumped back)."""
+    table, rig = CLEAN[f"{sim}/standstill_plant"]()
+    t = table["t"].to_numpy()
+    z = table["z_left"].to_numpy(dtype=float)
+    mid = np.flatnonzero((t > 0.3 * t[-1]) & (t < 0.6 * t[-1]))
+    i = int(mid[np.argmax(np.abs(np.gradient(z[mid])))])  # where it moves fastest
+    bad = table.copy()
+    held = z.copy()
+    held[(t >= t[i]) & (t < t[i] + 0.1)] = z[i]
+    bad["z_left"] = held
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        found, _fixed, _pieces = _sensor_faults(check_sweep(bad, rig=rig_from_dict(rig) if rig else None))
+    kinds = [(f.kind, f.channel) for f in found]
+    stuck = [f for f in found if f.kind == "stuck" and f.channel == "z_left"]
+    assert len(stuck) == 1 and stuck[0].t_start_s == pytest.approx(t[i], abs=2e-3), kinds
+    assert ("offset_step", "z_left") not in kinds, kinds
