@@ -322,12 +322,14 @@ def _block_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
 
 
 def _scale_of(x: FloatArray, skip: npt.NDArray[np.bool_], span: float) -> tuple[FloatArray, FloatArray]:
-    """The residual of every sample against the mean of its neighbours two samples away (a
-    pair of spikes does not hide itself) and its local robust scale per block
+    """The residual of every sample against the cubic through its neighbours two and four
+    samples away (``x - 2/3 (x[-2] + x[+2]) + 1/6 (x[-4] + x[+4])``: a pair of spikes does not
+    hide itself, and a signal's own curvature, which a fast or coarsely sampled motion puts in
+    a straight line's residual, cancels) and its local robust scale per block
     (:func:`_block_scale`)."""
     r = np.zeros(x.size)
-    if x.size >= 5:
-        r[2:-2] = x[2:-2] - 0.5 * (x[:-4] + x[4:])
+    if x.size >= 9:
+        r[4:-4] = x[4:-4] - (2.0 / 3.0) * (x[2:-6] + x[6:-2]) + (1.0 / 6.0) * (x[:-8] + x[8:])
     return r, _block_scale(r, np.ascontiguousarray(skip), span)
 
 
@@ -345,8 +347,8 @@ class _Trend:
 
     k: int
     two_sided: FloatArray  #: (L, 2W): the cubic through the neighbours, at every position
-    left: FloatArray  #: (k, W): the line through the left neighbours, at the run
-    right: FloatArray  #: (k, W): the line through the right neighbours, at the run
+    left: FloatArray  #: (k, W): the parabola through the left neighbours, at the run
+    right: FloatArray  #: (k, W): the parabola through the right neighbours, at the run
     full: FloatArray  #: (L, L): residual of the cubic through the whole window (a sibling's roughness)
 
     @property
@@ -361,7 +363,7 @@ def _trend(k: int) -> _Trend:
     nb = np.r_[0:w, w + k:n]
     run = np.arange(w, w + k)
     cubic = np.vander(u, 4, increasing=True)
-    lin = np.vander(u, 2, increasing=True)
+    lin = np.vander(u, 3, increasing=True)  # a parabola: a fast or coarsely sampled signal curves within 5 samples
     return _Trend(k=k, two_sided=cubic @ np.linalg.pinv(cubic[nb]),
                   left=lin[run] @ np.linalg.pinv(lin[:w]), right=lin[run] @ np.linalg.pinv(lin[w + k:]),
                   full=np.eye(n) - cubic @ np.linalg.pinv(cubic))
@@ -386,8 +388,8 @@ def _spike_runs(x: FloatArray, hits: IntArray, per_block: FloatArray) -> list[tu
 
     A run of ``k`` samples is a spike when it stands off the cubic trend of its neighbours by
     more than :data:`OUTLIER_K` scales and :data:`ISOLATION` times the neighbours' own misfit,
-    and off the straight line continued from each side alone, in the same direction (the signal
-    returns to where its trend puts it; a kink or a step is on one of those lines)."""
+    and off the parabola continued from each side alone, in the same direction (the signal
+    returns to where its trend puts it; a kink or a step is on one of those curves)."""
     n = x.size
     found: dict[int, tuple[int, int, float]] = {}
     taken = np.zeros(n, bool)
