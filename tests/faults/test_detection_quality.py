@@ -20,14 +20,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import validate_detection as V
 
 #: faults whose realistic size is found >= 95 % (docs/detection.md); the others at 10x
-MET = ("dropouts (reads 0)", "stuck displacement", "displacement drift", "displacement sign", "pressure sign",
-       "swapped chambers", "swapped displacements", "dead command", "displacement in mm", "pressure in bar",
-       "time in ms")
+MET = ("pressure spike", "displacement spike", "dropouts (reads 0)", "stuck displacement", "displacement drift",
+       "displacement sign", "pressure sign", "swapped chambers", "swapped displacements", "dead command",
+       "dead pressure", "displacement in mm", "pressure in bar", "time in ms")
 #: the share found at ten times the realistic size: the goal, except a pressure zero step, which
 #: is missed when it falls within a few samples of a servo valve's reversal (the flows kink there:
 #: docs/detection.md)
 AT_TEN_TIMES = {"pressure spike": V.GOAL_DETECTION, "displacement spike": V.GOAL_DETECTION,
-                "pressure zero step": 0.85, "displacement gain": V.GOAL_DETECTION}
+                "pressure zero step": 0.85, "stuck displacement": V.GOAL_DETECTION,
+                "clipped pressure": V.GOAL_DETECTION, "displacement gain": V.GOAL_DETECTION}
+#: the share found at the realistic size where the goal is not met (docs/detection.md): a
+#: pressure clipped over the top 2 % of its range changes only a few samples on many logs (the
+#: few highest peaks), too few to tell from a peak that repeats its value
+BELOW_GOAL = {"clipped pressure": 0.4}
 
 
 @pytest.fixture(scope="module")
@@ -70,6 +75,14 @@ def test_fault_found_at_ten_times_its_realistic_size(name: str, bases: list) -> 
     f = V._fault(name)
     r = V.run_fault(f, f.sizes[-1], bases, seed=17)
     assert r["detected"] >= AT_TEN_TIMES[name] * r["n"], r
+    assert r["misnamed"] == 0, r
+
+
+@pytest.mark.parametrize("name", list(BELOW_GOAL))
+def test_fault_below_the_goal_found_as_often_as_docs_say(name: str, bases: list) -> None:
+    f = V._fault(name)
+    r = V.run_fault(f, f.sizes[0], bases, seed=23)
+    assert r["detected"] >= BELOW_GOAL[name] * r["n"], r
     assert r["misnamed"] == 0, r
 
 
