@@ -10,7 +10,9 @@ kind                        found when                                  what the
 ==========================  ==========================================  =======================================
 ``stuck``                   >= :data:`STUCK_RUN` equal samples in a     the span is cut out of the analysis
                             measured channel, 5x the channel's longest
-                            run elsewhere, the signal moving at an
+                            run elsewhere (standstills left out) or
+                            cutting a fast motion (:data:`STUCK_MOVE`),
+                            the signal moving at an
                             edge (:data:`EDGE_SLOPE`), while a command
                             moves (equal samples while every command
                             is constant are a standstill, not a fault)
@@ -54,6 +56,10 @@ kind                        found when                                  what the
 ``dead``                    a command (``z_ref*``) constant while the   reported; a data problem: no result
                             displacement it commands moves by more      is computed from a log whose command
                             than :data:`DEAD_MOVE` of its own range     is lost (the bands need it)
+``dead`` (pressure)         a chamber pressure that is noise about a    reported, the data left as they are;
+                            constant (:data:`DEAD_WHITE`) while the     a data problem: no result is computed
+                            other chamber of its cylinder swings        (the force balance needs the channel)
+                            (:data:`DEAD_SWING`) and the cylinder moves
 ==========================  ==========================================  =======================================
 
 ``t`` is not examined here.  The physics-based checks (flows against the piston velocity,
