@@ -10,7 +10,9 @@ kind                        found when                                  what the
 ==========================  ==========================================  =======================================
 ``stuck``                   >= :data:`STUCK_RUN` equal samples in a     the span is cut out of the analysis
                             measured channel, 5x the channel's longest
-                            run elsewhere, the signal moving at an
+                            run elsewhere (standstills left out) or
+                            cutting a fast motion (:data:`STUCK_MOVE`),
+                            the signal moving at an
                             edge (:data:`EDGE_SLOPE`), while a command
                             moves (equal samples while every command
                             is constant are a standstill, not a fault)
@@ -54,6 +56,10 @@ kind                        found when                                  what the
 ``dead``                    a command (``z_ref*``) constant while the   reported; a data problem: no result
                             displacement it commands moves by more      is computed from a log whose command
                             than :data:`DEAD_MOVE` of its own range     is lost (the bands need it)
+``dead`` (pressure)         a chamber pressure that is noise about a    reported, the data left as they are;
+                            constant (:data:`DEAD_WHITE`) while the     a data problem: no result is computed
+                            other chamber of its cylinder swings        (the force balance needs the channel)
+                            (:data:`DEAD_SWING`) and the cylinder moves
 ==========================  ==========================================  =======================================
 
 ``t`` is not examined here.  The physics-based checks (flows against the piston velocity,
@@ -71,15 +77,18 @@ import numpy.typing as npt
 
 from rigid.io.sweeplog import CHANNEL_QUANTITY, SweepLog
 
-__all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "sensor_problems", "STUCK_RUN",
+__all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "sensor_problems", "STUCK_RUN", "STUCK_MOVE",
            "OUTLIER_K", "REL_FLOOR", "EDGE_SLOPE", "OUTLIER_MAX", "SPIKE_REACH", "ISOLATION", "SIBLING_K",
-           "STEP_SETTLE", "STEPS_MAX", "CORR_MIN", "GAIN_TOL", "DRIFT_FRAC", "DRIFT_WINDOWS", "DEAD_MOVE",
+           "STEP_SETTLE", "STEPS_MAX", "CORR_MIN", "GAIN_TOL", "DRIFT_FRAC", "DRIFT_WINDOWS", "DEAD_MOVE", "DEAD_WHITE", "DEAD_SWING",
            "PRESSURE_NEG_PA", "MIN_PIECE_S", "MARGIN_S", "KINDS", "LEFT_IN_DATA"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 STUCK_RUN = 20  #: shortest run of equal samples reported as a stuck sensor
+#: a run of equal samples whose both edges move this many quantisation steps per the run's
+#: length is a sensor stuck mid-motion, however long the channel's other runs are
+STUCK_MOVE = 200.0
 OUTLIER_K = 12.0  #: robust standard deviations beyond which a sample (or a jump) is an outlier (a step)
 OUTLIER_MAX = 2  #: longest run of samples that is an isolated outlier (a spike returns within 1-2 samples)
 SPIKE_REACH = 5  #: neighbours on each side whose smooth trend (a cubic) a spike is judged against
@@ -96,6 +105,12 @@ GAIN_TOL = 0.10  #: relative left/right disagreement of the displacement-on-comm
 DRIFT_FRAC = 0.02  #: trend of a tracking error over the log, as a fraction of the command amplitude, that is a drift
 DRIFT_WINDOWS = 20  #: windows whose mean tracking errors the drift's slope is fitted to
 DEAD_MOVE = 1e-5  #: a command is dead when it is constant while its displacement moves more than this [m]
+#: a chamber pressure is dead when at least this share of its variance is sample-to-sample
+#: noise (white noise: 1; a pressure that follows the machine: a few per cent at most) ...
+DEAD_WHITE = 0.5
+#: ... while the other chamber's part that is not noise swings by more than this many times the
+#: dead channel's noise (standard deviations)
+DEAD_SWING = 3.0
 PRESSURE_NEG_PA = 1e5  #: a chamber pressure whose median is below minus this is sign-flipped [Pa]
 MIN_PIECE_S = 2.0  #: a clean piece shorter than this [s] is not analysed
 MARGIN_S = 0.02  #: added on each side of a cut span [s] (the smoother's reach)
@@ -197,15 +212,22 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
     long_ = lengths >= STUCK_RUN
     if not long_.any():
         return []  # the common case: only the runs of a quantised signal, none long
-    order = np.sort(lengths)
-    typical = float(np.median(np.abs(np.diff(x))))
+    # the channel's own runs, the drive standing still left out (a channel at rest reads one
+    # value for as long as the rest lasts: that says nothing of how long a moving signal holds one)
+    at_rest = np.zeros(lengths.size, bool)
+    for i in np.flatnonzero(lengths * 5 >= STUCK_RUN):
+        at_rest[i] = _standstill(log, int(starts[i]), int(starts[i] + lengths[i] - 1))
+    order = np.sort(lengths[~at_rest])
+    steps = np.abs(np.diff(x))
+    typical = float(np.median(steps))
+    quantum = float(np.min(steps, where=steps > 0, initial=np.inf))
     out: list[DataFault] = []
     for s, n in zip(starts[long_], lengths[long_]):
-        others = order[order != n] if np.count_nonzero(order == n) == 1 else order
+        others = order[order != n] if np.count_nonzero(order == n) <= 1 else order
         longest_else = int(others[-1]) if others.size else 1
-        if n < 5 * longest_else:
-            continue
         a, b = int(s), int(s + n - 1)
+        if n < 5 * longest_else and not _cuts_motion(x, a, b, quantum):
+            continue
         if _standstill(log, a, b):
             continue  # the drive stands still: a channel at rest reads one value, it is not stuck
         # a sensor that sticks cuts a moving signal: just before the run or just after it (a
@@ -223,6 +245,18 @@ def _stuck(log: SweepLog, name: str, x: FloatArray, t: FloatArray) -> list[DataF
             action="the span is left out of the analysis; check the sensor, its cable and the logger channel",
             cut=True))
     return out
+
+
+def _cuts_motion(x: FloatArray, a: int, b: int, quantum: float) -> bool:
+    """Whether the run ``a..b`` of equal samples cuts a moving signal: on *both* sides the
+    channel moves so fast that, at that speed, the run lasts :data:`STUCK_MOVE` times as long
+    as the signal needs to cross one quantisation step (a signal slowing to a turn, or sticking
+    by friction at a reversal, enters its rest slowly; a sensor that sticks mid-motion does not,
+    and the reading jumps back to the moving signal when it frees)."""
+    if a < 3 or b + 3 >= x.size or not np.isfinite(quantum):
+        return False
+    slow = min(abs(x[a] - x[a - 3]), abs(x[b + 3] - x[b])) / 3.0
+    return bool(slow * (b - a + 1) >= STUCK_MOVE * quantum)
 
 
 def _span(x: FloatArray) -> float:
@@ -294,12 +328,14 @@ def _block_scale(r: FloatArray, skip: np.ndarray, span: float) -> FloatArray:
 
 
 def _scale_of(x: FloatArray, skip: npt.NDArray[np.bool_], span: float) -> tuple[FloatArray, FloatArray]:
-    """The residual of every sample against the mean of its neighbours two samples away (a
-    pair of spikes does not hide itself) and its local robust scale per block
+    """The residual of every sample against the cubic through its neighbours two and four
+    samples away (``x - 2/3 (x[-2] + x[+2]) + 1/6 (x[-4] + x[+4])``: a pair of spikes does not
+    hide itself, and a signal's own curvature, which a fast or coarsely sampled motion puts in
+    a straight line's residual, cancels) and its local robust scale per block
     (:func:`_block_scale`)."""
     r = np.zeros(x.size)
-    if x.size >= 5:
-        r[2:-2] = x[2:-2] - 0.5 * (x[:-4] + x[4:])
+    if x.size >= 9:
+        r[4:-4] = x[4:-4] - (2.0 / 3.0) * (x[2:-6] + x[6:-2]) + (1.0 / 6.0) * (x[:-8] + x[8:])
     return r, _block_scale(r, np.ascontiguousarray(skip), span)
 
 
@@ -317,8 +353,8 @@ class _Trend:
 
     k: int
     two_sided: FloatArray  #: (L, 2W): the cubic through the neighbours, at every position
-    left: FloatArray  #: (k, W): the line through the left neighbours, at the run
-    right: FloatArray  #: (k, W): the line through the right neighbours, at the run
+    left: FloatArray  #: (k, W): the parabola through the left neighbours, at the run
+    right: FloatArray  #: (k, W): the parabola through the right neighbours, at the run
     full: FloatArray  #: (L, L): residual of the cubic through the whole window (a sibling's roughness)
 
     @property
@@ -333,7 +369,7 @@ def _trend(k: int) -> _Trend:
     nb = np.r_[0:w, w + k:n]
     run = np.arange(w, w + k)
     cubic = np.vander(u, 4, increasing=True)
-    lin = np.vander(u, 2, increasing=True)
+    lin = np.vander(u, 3, increasing=True)  # a parabola: a fast or coarsely sampled signal curves within 5 samples
     return _Trend(k=k, two_sided=cubic @ np.linalg.pinv(cubic[nb]),
                   left=lin[run] @ np.linalg.pinv(lin[:w]), right=lin[run] @ np.linalg.pinv(lin[w + k:]),
                   full=np.eye(n) - cubic @ np.linalg.pinv(cubic))
@@ -358,8 +394,8 @@ def _spike_runs(x: FloatArray, hits: IntArray, per_block: FloatArray) -> list[tu
 
     A run of ``k`` samples is a spike when it stands off the cubic trend of its neighbours by
     more than :data:`OUTLIER_K` scales and :data:`ISOLATION` times the neighbours' own misfit,
-    and off the straight line continued from each side alone, in the same direction (the signal
-    returns to where its trend puts it; a kink or a step is on one of those lines)."""
+    and off the parabola continued from each side alone, in the same direction (the signal
+    returns to where its trend puts it; a kink or a step is on one of those curves)."""
     n = x.size
     found: dict[int, tuple[int, int, float]] = {}
     taken = np.zeros(n, bool)
@@ -698,6 +734,49 @@ def _dead_commands(log: SweepLog, t: FloatArray) -> list[DataFault]:
     return out
 
 
+def _white_share(x: FloatArray) -> tuple[float, float]:
+    """(share of ``x``'s variance that is sample-to-sample noise, that noise's standard
+    deviation): ``var(diff x) / (2 var x)`` is about 1 for white noise and far below it for a
+    signal that moves with the machine (its variance sits at the motion's frequencies)."""
+    v = float(np.var(x))
+    noise = float(np.var(np.diff(x))) / 2.0
+    return (1.0 if v == 0.0 else noise / v), float(np.sqrt(noise))
+
+
+def _dead_pressures(log: SweepLog, t: FloatArray) -> list[DataFault]:
+    """Chamber pressures that read only noise about a constant while the other chamber of the
+    same cylinder swings with the motion and the cylinder's displacement moves: a double-acting
+    cylinder that moves changes the pressure of both its chambers (the oil column's
+    compression, the flow through the valve), so one that stays at its noise has a broken
+    sensor, cable or logger channel."""
+    cyl = (("p_left_a", "p_left_b", "z_left"), ("p_right_a", "p_right_b", "z_right")) if log.dof == 2 \
+        else (("p_a", "p_b", "z"),)
+    out = []
+    for a, b, z in cyl:
+        if not (log.has(a) and log.has(b) and log.has(z)) or _span(log.channel(z)) <= DEAD_MOVE:
+            continue
+        stats = {c: _white_share(log.channel(c)) for c in (a, b)}
+        for name, other in ((a, b), (b, a)):
+            share, noise = stats[name]
+            o_share = stats[other][0]
+            o = log.channel(other)
+            swing = float(np.std(o)) * float(np.sqrt(max(1.0 - o_share, 0.0)))  # its part that is not noise
+            if share < DEAD_WHITE or o_share >= DEAD_WHITE or swing <= DEAD_SWING * max(noise, 1e-300):
+                continue
+            x = log.channel(name)
+            out.append(DataFault(
+                kind="dead", channel=name, channels=(name,), log=log.name, t_start_s=float(t[0]),
+                t_end_s=float(t[-1]),
+                detail=f"{name} reads only noise about {float(np.median(x)) / 1e5:.4g} bar (standard deviation "
+                       f"{float(np.std(x)) / 1e5:.3g} bar, {100 * min(share, 1.0):.0f} % of it sample-to-sample "
+                       f"noise) while {other} swings by {swing / 1e5:.3g} bar (standard deviation) and {z} moves "
+                       f"by {_span(log.channel(z)) * 1e3:.3g} mm: a moving cylinder changes the pressure of both "
+                       f"chambers, the sensor of {name} is dead",
+                action=f"no result is computed (the force balance and the oil columns need {name}); check "
+                       f"{name}'s sensor, its cable and the logger channel, and re-record"))
+    return out
+
+
 def find_signal_faults(log: SweepLog) -> list[DataFault]:
     """Stuck segments, isolated spikes, offset steps, signs, gains and drifts against the
     commands, and dead commands.
@@ -743,7 +822,7 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
     for a, b in masked_spans(out, log):
         keep &= ~((t >= a) & (t <= b))
     amplitude = _amplitude_faults(log, t, signs, keep) if keep.sum() >= 4 * DRIFT_WINDOWS else []
-    return out + _pressure_signs(log, t) + signs + amplitude + _dead_commands(log, t)
+    return out + _pressure_signs(log, t) + signs + amplitude + _dead_commands(log, t) + _dead_pressures(log, t)
 
 
 def _interpolate(x: FloatArray, t: FloatArray, bad: npt.NDArray[np.bool_]) -> FloatArray:
