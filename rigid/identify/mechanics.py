@@ -46,8 +46,9 @@ SPLIT_DAMPING_REL = 0.1
 #: ... or whatever that error, when they are this correlated: the split then rests on a few
 #: per cent of the information, and a damping error that looks small is conditional on a
 #: friction law the low-speed instants do not follow (a clean pitch sweep: r = -0.99, the pitch
-#: mode 0.66 % off at z = 3.7 from the whole log; a 240-s heave sweep: r = -0.92, kept whole)
-SPLIT_CORRELATION_ANYWAY = 0.97
+#: mode 0.66 % off at z = 3.7 from the whole log; a 240-s heave sweep, r = -0.92, and a fixed
+#: sine, r = -0.98, are kept whole: their at-speed solution is no better)
+SPLIT_CORRELATION_ANYWAY = 0.985
 #: "at speed": 4x the largest profiled Coulomb velocity scale; there the friction of a seal is
 #: its sliding value (tanh saturated, Stribeck rise gone) and c v + F_c sign(v) is exact [m/s]
 AT_SPEED_M_S = 0.032

@@ -337,7 +337,9 @@ def reduced(m: IdentifiedMode, K: FloatArray, l_ref: float) -> IdentifiedMode:
     same amount is added to the standard error (the estimate of the shift is uncertain by its own
     size).  Checked on the plant preset's heave log: the heave-alone mechanical mode is 0.27 %
     above the coupled one (estimate 0.30 %), the integrated 0.029 % (estimate 0.021 %); the
-    calibrated model, which couples, then agrees with the analysis within its error.
+    calibrated model, which couples, then agrees with the analysis within its error.  When the
+    heave stiffness is not determined at all (a pitch sweep alone), the coupling is barely
+    determined either: the pitch mode's shift is then only added to the error, not applied.
     """
     # each direction's shift needs the coupling and its own stiffness only (a pitch sweep leaves
     # k_zz undetermined, NaN: the pitch mode was reported uncorrected, its error 13x too small)
@@ -346,9 +348,16 @@ def reduced(m: IdentifiedMode, K: FloatArray, l_ref: float) -> IdentifiedMode:
         return m
     rel = (K[0, 1] / own / l_ref) ** 2 if m.dof == "heave" else (K[0, 1] * l_ref / own) ** 2
     shift = 0.5 * rel * m.freq_hz
-    freq = m.freq_hz - shift if m.dof == "heave" else m.freq_hz + shift
     std = float(np.hypot(m.freq_std_hz or 0.0, shift))
     other = "pitch" if m.dof == "heave" else "heave"
+    if m.dof == "pitch" and not np.isfinite(K[0, 0]):
+        # a pitch sweep alone (heave not determined at all): its coupling is barely determined
+        # either, so the shift is not applied, only added to the error (applied, it moved a
+        # rigid-simulator pitch sweep's mode +0.5-1 % off the joint analysis' value; on a heave
+        # sweep alone the applied shift matches the coupled model, see above)
+        return replace(m, freq_std_hz=std, method=(m.method + "; " if m.method else "")
+                       + f"{m.dof} alone ({other} not determined; the coupling's possible shift is in the error)")
+    freq = m.freq_hz - shift if m.dof == "heave" else m.freq_hz + shift
     return replace(m, freq_hz=float(freq), freq_std_hz=std, method=(m.method + "; " if m.method else "")
                    + f"{m.dof} alone ({other} not determined; corrected for the coupling, which widens the error)")
 

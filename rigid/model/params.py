@@ -136,8 +136,8 @@ class Cylinder:
     Chamber B pushes the mold up: the cylinder force is P_B A_B - P_A A_A, the chamber volumes
     V_A = V0_A - A_A z, V_B = V0_B + A_B z (paper eq. 1 with per-chamber values).  Hydraulic
     stiffness at mid-stroke k_h = beta (A_A^2 / V0_A + A_B^2 / V0_B), = 2 beta A^2 / V0 for a
-    symmetric cylinder (= 4 beta A^2 / V_t, eq. 6).  ``Cylinder(area_m2=...)`` and
-    ``cyl.area_m2`` (the older name of ``piston_area_m2``) still work, with a DeprecationWarning.
+    symmetric cylinder (= 4 beta A^2 / V_t, eq. 6).  The older field names of
+    :data:`rigid.parameters.OLDER_NAMES` still work, with a DeprecationWarning.
     """
 
     piston_area_m2: float

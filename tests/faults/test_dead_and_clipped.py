@@ -4,7 +4,10 @@ both simulators: found and named, the data left as they are; clean logs raise ne
 
 from __future__ import annotations
 
+import importlib.util
+import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -15,6 +18,15 @@ from _inject import NAMED
 from rigid.io import check_sweep, rig_from_dict, read_rig
 from rigid.io.check import CLIP_RUN
 from rigid.pipeline import _sensor_faults
+
+# this folder's conftest by its path: a bare ``from conftest import`` finds whichever conftest
+# module pytest imported last (another folder's)
+_spec = importlib.util.spec_from_file_location("faults_conftest", Path(__file__).with_name("conftest.py"))
+assert _spec is not None and _spec.loader is not None
+_conftest = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = _conftest  # its dataclass looks its module up
+_spec.loader.exec_module(_conftest)
+run_analyze = _conftest.run_analyze
 
 
 def _clip(df: pd.DataFrame, frac: float, name: str = "p_left_a") -> pd.DataFrame:
@@ -83,8 +95,6 @@ def test_a_pressure_at_rest_with_its_cylinder_is_not_dead(clean_table) -> None:
 
 
 def test_cli_dead_pressure_is_a_data_problem_not_healthy(clean_table, tmp_path) -> None:
-    from conftest import run_analyze
-
     table, folder = clean_table
     inject, _probe = NAMED["dead_p"]
     log = tmp_path / "dead_p.csv"
