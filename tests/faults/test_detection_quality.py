@@ -10,6 +10,7 @@ table in docs/detection.md): its goals asserted on a subset.
 from __future__ import annotations
 
 import sys
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -63,11 +64,16 @@ def test_no_false_finding_on_clean_logs(clean: list) -> None:
 
 @pytest.mark.parametrize("name", MET)
 def test_fault_found_at_its_realistic_size(name: str, bases: list) -> None:
+    """Three injections per clean log, at fixed places (the seed had been ``hash(name)``, which
+    Python draws anew in every process: one miss in seven, 4 % of places for a 10-bar spike,
+    failed the run at random)."""
     f = V._fault(name)
-    r = V.run_fault(f, f.sizes[0], bases, seed=hash(name) % 1000)
-    assert r["n"] >= 4, r
-    assert r["detected"] >= V.GOAL_DETECTION * r["n"], r
-    assert r["misnamed"] == 0, r
+    runs = [V.run_fault(f, f.sizes[0], bases, seed=zlib.crc32(f"{name} {k}".encode()) % 1000) for k in range(3)]
+    r = {key: sum(x[key] for x in runs) for key in ("n", "detected", "misnamed")}
+    missed = [m for x in runs for m in x["missed"]]
+    assert r["n"] >= 12, r
+    assert r["detected"] >= V.GOAL_DETECTION * r["n"], (r, missed)
+    assert r["misnamed"] == 0, (r, missed)
 
 
 @pytest.mark.parametrize("name", list(AT_TEN_TIMES))
