@@ -150,7 +150,7 @@ def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[
                    n_harmonics: int = 10, harmonic_tol_hz: float | None = None,
                    f_min_hz: float | None = None, f_max_hz: float | None = None,
                    nperseg: int | None = None, min_prominence_db: float = 6.0,
-                   max_peaks: int = 5, smooth_bins: int = 5) -> list[Peak]:
+                   max_peaks: int = 5, smooth_bins: int = 5, flatten_hz: Sequence[float] = ()) -> list[Peak]:
     """Spectral peaks of ``y`` that are not harmonics of the excitation.
 
     Parameters
@@ -178,6 +178,12 @@ def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[
         At most this many peaks, most prominent first.
     smooth_bins : int
         Moving-average length applied to the PSD before peak finding [bins].
+    flatten_hz : sequence of float
+        Frequencies of local maxima that are known not to be resonances (the top end of a
+        sweep's harmonic band, where the sweep stops and the spectrum steps down): each is cut
+        down to its lower foot (the lowest level within 10 % of its frequency) before peak
+        finding, so that it is not found and does not lower the prominence of a resonance beside
+        it (a peak's prominence is measured against the higher peak next to it).
 
     Returns
     -------
@@ -217,6 +223,9 @@ def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[
     if smooth_bins > 1:
         Plin = np.convolve(Plin, np.ones(smooth_bins) / smooth_bins, mode="same")
     L = 10.0 * np.log10(np.maximum(Plin, tiny))
+    if len(flatten_hz):
+        L = _flattened(L, f, flatten_hz)
+        Plin = 10.0 ** (L / 10.0)
     idx, props = sp_signal.find_peaks(L, prominence=min_prominence_db)
     inside = (f[idx] >= f_lo) & (f[idx] <= f_hi) & ~mask[idx]
     idx = idx[inside]
@@ -347,6 +356,31 @@ def peak_drift(y: npt.ArrayLike, rate_hz: float, f_exc_hz: npt.ArrayLike, *, ban
     s2 = float(np.sum(w * resid**2) / max(len(x) - 2, 1))
     return PeakDrift(table=table, slope_hz_per_hz=float(beta[1]),
                      slope_std=float(np.sqrt(cov[1, 1] * max(s2, 1.0))), notes=())
+
+
+def _flattened(L: FloatArray, f: FloatArray, at_hz: Sequence[float], rwin: float = 0.1) -> FloatArray:
+    """``L`` (a dB spectrum) with the local maximum nearest each of ``at_hz`` (within 3 bins)
+    cut down to its lower foot: the lowest level within ``rwin`` of its frequency on either
+    side; the run around it above that level is set to it (a step down leaves no maximum)."""
+    out = L.copy()
+    df = float(f[1] - f[0])
+    for fa in at_hz:
+        maxima, _ = sp_signal.find_peaks(out)
+        if maxima.size == 0:
+            break
+        i = int(maxima[np.argmin(np.abs(f[maxima] - fa))])
+        if abs(float(f[i]) - fa) > 3.0 * df:
+            continue
+        w = max(int(round(rwin * float(f[i]) / df)), 3)
+        level = float(np.min(out[max(i - w, 0):i + w + 1]))
+        j = i
+        while j > 0 and out[j - 1] > level:
+            j -= 1
+        k = i
+        while k < out.size - 1 and out[k + 1] > level:
+            k += 1
+        out[j:k + 1] = level
+    return out
 
 
 def _half_power_width(f: FloatArray, P: FloatArray, i: int, floor: float) -> float:

@@ -180,11 +180,22 @@ def find_peak(log: SweepLog, f_exc: tuple[float, float], command_steps: tuple[St
             f"forced lines on a {1 / period:.3g} Hz grid (harmonics and intermodulation of every frequency "
             "it holds), and no peak can be told apart from them: log the entrance flows (continuity fit) "
             "or sweep as a chirp"))
-    peaks = spectral_peaks(y, log.rate_hz, f_exc_hz=(lo, hi), n_harmonics=3, f_min_hz=f_min, f_max_hz=f_max)
-    if not peaks:
-        return PeakSearch(why="no clear integrated-mode peak in the pressure spectra")
     f_inst = _excitation_frequency(cmd, log.rate_hz, command_frequency)
+    # the top end of a harmonic's band (k x the sweep's top frequency, where the sweep stops and
+    # the spectrum steps down) is a local maximum that can stand out more than the column's own
+    # wide peak beside it: each one found is cut down and the spectrum searched again
+    edges: list[float] = []
     why: list[str] = []
+    for _ in range(3):
+        peaks = spectral_peaks(y, log.rate_hz, f_exc_hz=(lo, hi), n_harmonics=3, f_min_hz=f_min, f_max_hz=f_max,
+                               flatten_hz=edges)
+        tops = [(p, w) for p in peaks[:3] if (w := band_top(y, f_inst, log.rate_hz, (lo, hi), p, f_min, f_max))]
+        if not tops:
+            break
+        edges += [p.freq_hz for p, _ in tops]
+        why += [w for _, w in tops]
+    if not peaks:
+        return PeakSearch(why="; ".join(why) if why else "no clear integrated-mode peak in the pressure spectra")
     kept: list[Peak] = []
     for p in peaks[:3]:
         w = forced_line(y, f_inst, log.rate_hz, p.freq_hz, p.damping_ratio)
@@ -195,6 +206,71 @@ def find_peak(log: SweepLog, f_exc: tuple[float, float], command_steps: tuple[St
     if not kept:
         return PeakSearch(why="; ".join(why))
     return PeakSearch(peak=_to_peak(log, kept))
+
+
+#: a pressure peak this close below k times a sweep's top frequency (k >= 2; up to 1 % above it)
+#: may be the top end of the k-th harmonic's band rather than a resonance (:func:`band_top`; the
+#: independent simulator's 1-7 Hz plant chirps of 30-130 s: the 5th harmonic's band top, 35 Hz,
+#: peaked 1.0-1.9 Hz, 2.7-5.5 %, below it, the nearer the longer the log)
+EDGE_RTOL = 0.08
+#: the sweep's top end cut off for the test of :func:`band_top` [fraction of the band; at least
+#: 10 % of the top frequency, so that the band top moves clear of its window]
+EDGE_CUT = 0.15
+#: the prominence a peak of the cut log needs for that test [dB] (a band top moved below a
+#: resonance stands out less: 3.3-3.6 dB on those chirps)
+EDGE_PROMINENCE_DB = 3.0
+
+
+def band_top(y: FloatArray, f_inst: FloatArray | None, rate_hz: float, f_exc: tuple[float, float], peak: Peak,
+             f_min: float, f_max: float) -> str | None:
+    """Why the spectral peak ``peak`` of a continuous sweep is the top end of a harmonic's band,
+    or None.
+
+    The k-th harmonic of a sweep from ``lo`` to ``hi`` fills the band ``k lo``-``k hi`` and ends
+    where the sweep stops: the spectrum steps down at ``k hi``, and below a resonance, where it
+    rises towards it, the step is a local maximum (the 5th harmonic's band top of a 1-7 Hz
+    chirp stood 12-13 dB out at 33.6-34.0 Hz, more than the column's wide peak at 46.8 Hz beside
+    it, and was taken for the column: beta 48 % low).  A peak within :data:`EDGE_RTOL` below
+    ``k hi`` is tested by cutting the sweep's top end off (the longest stretch of the log whose
+    excitation stays below ``hi - delta``, :data:`EDGE_CUT`): a band top moves down with it to
+    ``k (hi - delta)``, a resonance stays where it is (looked for once more with the cut log's
+    band top cut down, :func:`~rigid.identify.spectra.spectral_peaks` ``flatten_hz``: a wide
+    resonance's peak is hidden beside it as well).  None (the peak kept) when the peak is not
+    near a band top, the excitation frequency is unknown, the cut log shows no band top, or the
+    peak stays.
+    """
+    from rigid.identify._spectra_peaks import _longest_run, spectral_peaks
+
+    lo, hi = f_exc
+    if f_inst is None or f_inst.size != y.size or not hi > lo > 0:
+        return None
+    k = int(round(peak.freq_hz / hi))
+    if k < 2 or not -EDGE_RTOL <= peak.freq_hz / (k * hi) - 1.0 <= 0.01:
+        return None
+    delta = max(EDGE_CUT * (hi - lo), 0.1 * hi)
+    cut = hi - delta
+    if cut < lo + 0.5 * (hi - lo):
+        return None
+    above = np.isfinite(f_inst) & (f_inst > cut)
+    run = _longest_run(~above)
+    if run is None or run[1] - run[0] < max(4 * rate_hz, 0.5 * y.size):
+        return None
+    part = y[run[0]:run[1]]
+    def search(flatten: list[float]) -> list[Peak]:
+        return spectral_peaks(part, rate_hz, f_exc_hz=(lo, cut), n_harmonics=3, f_min_hz=f_min, f_max_hz=f_max,
+                              min_prominence_db=EDGE_PROMINENCE_DB, flatten_hz=flatten)
+
+    found = search([])
+    moved = [q for q in found if -EDGE_RTOL <= q.freq_hz / (k * cut) - 1.0 <= 0.01]
+    if not moved:
+        return None
+    # the cut log's own band top of that harmonic may hide a resonance beside it as well
+    tol = max(3.0 * peak.freq_std_hz, 0.01 * peak.freq_hz)
+    if any(abs(q.freq_hz - peak.freq_hz) <= tol for q in found + search([q.freq_hz for q in moved])):
+        return None
+    return (f"the line at {peak.freq_hz:.2f} Hz is the top end of the sweep's {k}th harmonic ({k} x {hi:.3g} Hz, "
+            f"where the sweep stops): with the sweep cut at {cut:.3g} Hz it moves to {moved[0].freq_hz:.2f} Hz; "
+            "not a resonance")
 
 
 def _excitation_frequency(cmd: FloatArray | None, rate_hz: float, inst: InstantaneousFrequency | None = None
