@@ -181,6 +181,10 @@ def find_peak(log: SweepLog, f_exc: tuple[float, float], command_steps: tuple[St
             "it holds), and no peak can be told apart from them: log the entrance flows (continuity fit) "
             "or sweep as a chirp"))
     f_inst = _excitation_frequency(cmd, log.rate_hz, command_frequency)
+    top = sweep_top_hz(f_inst)
+    if top is not None and top > hi:
+        hi = top
+        f_min = max(3.2 * hi, 10.0)
     # the top end of a harmonic's band (k x the sweep's top frequency, where the sweep stops and
     # the spectrum steps down) is a local maximum that can stand out more than the column's own
     # wide peak beside it: each one found is cut down and the spectrum searched again
@@ -206,6 +210,28 @@ def find_peak(log: SweepLog, f_exc: tuple[float, float], command_steps: tuple[St
     if not kept:
         return PeakSearch(why="; ".join(why))
     return PeakSearch(peak=_to_peak(log, kept))
+
+
+def sweep_top_hz(f_inst: FloatArray | None) -> float | None:
+    """The top frequency [Hz] a sweep reaches (the 99.5th percentile of the command's valid
+    instantaneous frequency), or None when the excitation is not a sweep (its frequency does not
+    move monotonically with time: correlation below 0.95).
+
+    The excitation range of the preparation is read off the command's spectrum, whose window
+    weights a short log's ends down: a 10-s 1-7 Hz chirp gave 1.5-5.25 Hz, the search for the
+    integrated mode then began inside the 3rd harmonic's band (3-21 Hz) and took a peak at
+    18.1 Hz for the column (beta 85 % low at z = -74).
+    """
+    if f_inst is None:
+        return None
+    ok = np.isfinite(f_inst)
+    if ok.sum() < max(0.5 * f_inst.size, 64):
+        return None
+    t = np.flatnonzero(ok).astype(float)
+    fv = f_inst[ok]
+    if not np.ptp(fv) > 0 or abs(float(np.corrcoef(t, fv)[0, 1])) < 0.95:
+        return None
+    return float(np.percentile(fv, 99.5))
 
 
 #: a pressure peak this close below k times a sweep's top frequency (k >= 2; up to 1 % above it)
