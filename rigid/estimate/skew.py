@@ -124,13 +124,16 @@ class AcquisitionOffsets:
 def _spectral(x: npt.ArrayLike, rate_hz: float, pad_s: float, response: Callable[[FloatArray], Any]) -> FloatArray:
     """``x`` through the frequency response ``response(f)`` (FFT), the ends padded by odd reflection
     (value and slope continuous) so that no step is wrapped into the log."""
-    from scipy.fft import irfft, next_fast_len, rfft, rfftfreq
+    # numpy's FFT, not scipy.fft's: scipy's pocketfft keeps a plan for every length it has
+    # transformed (about 16 bytes per sample of a log's length, for the rest of the process)
+    from numpy.fft import irfft, rfft, rfftfreq
+    from scipy.fft import next_fast_len
 
     y = np.asarray(x, dtype=np.float64)
     pad = min(y.size - 1, int(math.ceil(pad_s * rate_hz)) + 64)
     z = np.pad(y, pad, mode="reflect", reflect_type="odd")
     n = next_fast_len(z.size, real=True)
-    spec = rfft(z, n) * response(rfftfreq(n, 1.0 / rate_hz))
+    spec = rfft(z, n) * response(np.asarray(rfftfreq(n, 1.0 / rate_hz), dtype=np.float64))
     return np.asarray(irfft(spec, n)[pad:pad + y.size], dtype=np.float64)
 
 

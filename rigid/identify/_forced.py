@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
+import scipy.fft as sp_fft
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.identify.spectra import InstantaneousFrequency
@@ -253,23 +254,26 @@ def excitation_period(x: FloatArray, rate_hz: float) -> float | None:
     if hi <= lo or not np.ptp(x) > 0:
         return None
     xx = x - np.mean(x)
-    nfft = 1 << int(np.ceil(np.log2(2 * n)))
-    X = np.fft.rfft(xx, nfft)
-    # X * conj(X) back into X, block by block: no full-size copies, the same bits (the blocks
-    # are a power of two long, so numpy's vector loop meets the same elements as in one call)
-    step = 1 << 16
-    for a in range(0, X.size, step):
-        blk = X[a:a + step]
-        blk[...] = blk * np.conj(blk)
-    ac = np.fft.irfft(X, nfft)
-    del X
-    ac = ac[:hi + 1].copy()  # not a view that keeps the whole transform alive
     lags = np.arange(lo, hi + 1)
-    sq = xx**2
+    c = np.square(xx)
+    np.cumsum(c, out=c)  # c[i]: energy of xx[:i + 1]
+    e_tail = c[-1] - c[lags - 1]  # energy of xx[L:]
+    e_head = c[n - 1 - lags]  # energy of xx[:n - L]
+    del c
+    # lags up to hi only: a transform of n + hi points (not the next power of two above 2n) keeps
+    # them free of the circular wrap; the power spectrum as real squares.  numpy's FFT, not
+    # scipy.fft's: scipy's pocketfft keeps a plan for every length it has transformed (on a 1-h
+    # 2 kHz log about 220 MiB for the rest of the analysis)
+    nfft = sp_fft.next_fast_len(n + hi, real=True)
+    X = np.fft.rfft(xx, nfft)
     del xx
-    e_tail = np.cumsum(sq[::-1])[::-1][lags]  # energy of xx[L:]
-    e_head = np.cumsum(sq)[n - 1 - lags]  # energy of xx[:n - L] is head[n - 1 - L]
-    del sq
+    power = np.square(X.real)
+    power += np.square(X.imag)
+    X.real = power
+    X.imag = 0.0
+    del power
+    ac = np.fft.irfft(X, nfft)[:hi + 1].copy()  # not a view that keeps the whole transform alive
+    del X
     r = ac[lags] / np.maximum(np.sqrt(e_tail * e_head), np.finfo(float).tiny)
     k = int(np.argmax(r))
     return float(lags[k] / rate_hz) if r[k] >= PERIOD_CORRELATION else None

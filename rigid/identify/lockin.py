@@ -8,6 +8,8 @@ against this one in ``tests/diagnose/test_fastfit.py``).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 
@@ -35,7 +37,8 @@ def analytic_phase(x: FloatArray) -> tuple[FloatArray, FloatArray]:
 
     x = np.asarray(x, dtype=np.float64)
     n = x.size
-    z = hilbert(x - np.mean(x), N=sp_fft.next_fast_len(n))[:n]
+    with sp_fft.set_backend(_NumpyFFT, only=True):
+        z = hilbert(x - np.mean(x), N=sp_fft.next_fast_len(n))[:n]
     amp = np.abs(z)
     phase = np.angle(z)
     del z
@@ -43,6 +46,22 @@ def analytic_phase(x: FloatArray) -> tuple[FloatArray, FloatArray]:
         b = min(a + _UNWRAP_BLOCK, n - 1)
         phase[a + 1:b + 1] = np.unwrap(phase[a:b + 1])[1:]
     return phase, amp
+
+
+class _NumpyFFT:
+    """:mod:`numpy.fft` behind scipy.fft's backend protocol (``scipy.fft.set_backend``), for
+    :func:`scipy.signal.hilbert` of a whole log: scipy's own pocketfft keeps a plan for every
+    length it has transformed, about 16 bytes per sample of the log for the rest of the process
+    (on a 1-h 2 kHz log 110-165 MiB); numpy's keeps none."""
+
+    __ua_domain__ = "numpy.scipy.fft"
+
+    @staticmethod
+    def __ua_function__(method: Any, args: Any, kwargs: dict[str, Any]) -> Any:
+        fn = getattr(np.fft, method.__name__, None)
+        if fn is None:
+            return NotImplemented
+        return fn(*args, **{k: v for k, v in kwargs.items() if k in ("n", "axis", "norm")})
 
 
 #: samples unwrapped per call of :func:`numpy.unwrap` in :func:`analytic_phase`
