@@ -88,7 +88,7 @@ def test_ten_minute_log_end_to_end(tmp_path):
                     "set RIGID_LARGE=1")
 def test_one_hour_2khz_log_within_3x_memory(tmp_path):
     """1 h at 2 kHz end to end (~2-3 min under load): completes, prints stage timings, memory within 3x
-    (2.82x measured, 86 s)."""
+    (2.87x measured, 85 s)."""
     res = _run_case(tmp_path, duration_s=3600.0, rate_hz=2000.0, label="1h_2kHz")
     assert res["wall_s"] < 600
     assert res["ratio"] <= MEMORY_FACTOR, f"peak memory {res['ratio']:.2f}x the log's channel data"
