@@ -162,22 +162,20 @@ def lag_bound(log: SweepLog, offsets: AcquisitionOffsets) -> SweepLog:
     """``log`` (already :func:`align`-ed) with each applied group read as if all of its offset were
     a first-order transducer lag: the gain droop that lag would leave restored up to the
     regression band's edge.  What moves between this and the pure delay bounds the lag's effect."""
-    from dataclasses import replace
-
-    todo = [g for g in offsets.groups if g.applied]
-    if not todo:
-        return log
-    data = log.data.copy()
-    for g in todo:
-        for c in g.channels:
-            data[c] = restore_lag_gain(log.channel(c), abs(g.offset_s), log.rate_hz, g.band_hz[1])
-    return replace(log, data=data)
+    return _each_applied(log, offsets, lambda x, g: restore_lag_gain(x, abs(g.offset_s), log.rate_hz, g.band_hz[1]))
 
 
 def align(log: SweepLog, offsets: AcquisitionOffsets, *, scale: float = 1.0, extra_std: float = 0.0) -> SweepLog:
     """``log`` with every applied group's channels shifted onto the displacements' time base:
     advanced by ``scale * offset_s + extra_std * std_s`` (the defaults: by the offset; ``scale=0,
     extra_std=1`` moves an aligned log by one standard error, a sensitivity to the offset's error)."""
+    return _each_applied(log, offsets,
+                         lambda x, g: shift_signal(x, scale * g.offset_s + extra_std * g.std_s, log.rate_hz))
+
+
+def _each_applied(log: SweepLog, offsets: AcquisitionOffsets,
+                  change: Callable[[FloatArray, GroupOffset], FloatArray]) -> SweepLog:
+    """``log`` with ``change(channel, group)`` applied to every channel of each applied group."""
     from dataclasses import replace
 
     todo = [g for g in offsets.groups if g.applied]
@@ -186,7 +184,7 @@ def align(log: SweepLog, offsets: AcquisitionOffsets, *, scale: float = 1.0, ext
     data = log.data.copy()
     for g in todo:
         for c in g.channels:
-            data[c] = shift_signal(log.channel(c), scale * g.offset_s + extra_std * g.std_s, log.rate_hz)
+            data[c] = change(log.channel(c), g)
     return replace(log, data=data)
 
 
