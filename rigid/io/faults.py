@@ -79,7 +79,8 @@ from rigid.io.sweeplog import CHANNEL_QUANTITY, SweepLog
 
 __all__ = ["DataFault", "find_signal_faults", "repair", "split", "masked_spans", "sensor_problems", "STUCK_RUN", "STUCK_MOVE",
            "OUTLIER_K", "REL_FLOOR", "EDGE_SLOPE", "OUTLIER_MAX", "SPIKE_REACH", "ISOLATION", "SIBLING_K",
-           "STEP_SETTLE", "STEPS_MAX", "CORR_MIN", "GAIN_TOL", "DRIFT_FRAC", "DRIFT_WINDOWS", "DEAD_MOVE", "DEAD_WHITE", "DEAD_SWING",
+           "STEP_SETTLE", "STEPS_MAX", "BALANCE_K", "BALANCE_HZ", "BALANCE_WINDOW_S", "BALANCE_RATIO", "BALANCE_SURE",
+           "BALANCE_AGREE", "CORR_MIN", "GAIN_TOL", "DRIFT_FRAC", "DRIFT_WINDOWS", "DEAD_MOVE", "DEAD_WHITE", "DEAD_SWING",
            "PRESSURE_NEG_PA", "MIN_PIECE_S", "MARGIN_S", "KINDS", "LEFT_IN_DATA"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -100,6 +101,17 @@ STEP_SETTLE = 10  #: samples within which a jump undone is a spike, not a step
 #: more "steps" than this in one channel are the signal's own dynamics (a servo valve's flow
 #: kinks at every reversal), not a sensor's zero jumping: a zero jump is a rare, single event
 STEPS_MAX = 2
+#: a chamber pressure's jump (against its local slope) beyond this many robust standard
+#: deviations is put to the force balance of its cylinder (:func:`_balance_steps`)
+BALANCE_K = 5.0
+BALANCE_HZ = 40.0  #: low-pass [Hz] of the force balance (its accelerations are the displacements' second derivative)
+BALANCE_WINDOW_S = 0.2  #: the windows [s] whose mean balance residuals, before and after a row, measure a step there
+#: the force balance steps by the chamber's jump at least this many times its largest step-like
+#: misfit anywhere else in the log (0.5 at most on the clean corpus, 2.2 or more for a 5-bar zero
+#: step): a sensor's zero jumped, reported ...
+BALANCE_RATIO = 1.5
+BALANCE_SURE = 3.0  #: ... and from this many times certain: the span is cut out of the analysis
+BALANCE_AGREE = 2.0  #: the balance's step and the chamber's own jump agree within this factor
 CORR_MIN = 0.5  #: |correlation| a sign test needs before it decides
 GAIN_TOL = 0.10  #: relative left/right disagreement of the displacement-on-command slopes that is a gain fault
 DRIFT_FRAC = 0.02  #: trend of a tracking error over the log, as a fraction of the command amplitude, that is a drift
@@ -579,6 +591,160 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: npt.NDA
     return out if len(out) <= STEPS_MAX else []
 
 
+def _cylinders(log: SweepLog) -> list[tuple[str, str, float]]:
+    """(chamber A's pressure, chamber B's, A_b / A_a) of every cylinder whose two chamber
+    pressures are logged (the ratio 1 for a symmetric cylinder or without the areas)."""
+    rig = log.rig
+    sides = (("p_left_a", "p_left_b", "left"), ("p_right_a", "p_right_b", "right")) if log.dof == 2 \
+        else (("p_a", "p_b", "left"),)
+    out = []
+    for a, b, side in sides:
+        if not (log.has(a) and log.has(b)):
+            continue
+        cyl = getattr(rig, f"cylinder_{side}", None) if rig is not None else None
+        ratio = (float(cyl.piston_area_b_m2 / cyl.piston_area_a_m2)
+                 if cyl is not None and cyl.areas_known and cyl.piston_area_a_m2 else 1.0)
+        out.append((a, b, ratio))
+    return out
+
+
+def _lowpass(x: FloatArray, rate: float, fc: float) -> FloatArray:
+    from scipy.signal import butter, sosfiltfilt
+
+    return np.asarray(sosfiltfilt(butter(4, min(fc / (0.5 * rate), 0.8), output="sos"), x), dtype=np.float64)
+
+
+def _motion_basis(log: SweepLog, zs: list[str], fc: float) -> FloatArray:
+    """The regressors of a cylinder's force balance: a constant and, of every displacement, its
+    position, velocity, acceleration and the sign of its velocity (Coulomb friction, smoothed
+    over 5 % of the velocity's spread), all low-passed at ``fc`` (both sides: the frame couples
+    them through its mass, inertia and springs)."""
+    rate = log.rate_hz
+    cols = [np.ones(log.n_samples)]
+    for name in zs:
+        z = _lowpass(log.channel(name), rate, fc)
+        v = np.gradient(z, 1.0 / rate)
+        sv = float(np.std(v))
+        cols += [z - z.mean(), v, np.gradient(v, 1.0 / rate),
+                 np.tanh(v / (0.05 * sv)) if sv > 0 else np.zeros_like(v)]
+    return np.column_stack(cols)
+
+
+def _window_steps(r: FloatArray, w: int) -> FloatArray:
+    """At every row ``j`` (a jump between rows ``j`` and ``j + 1``): the mean of ``r`` over the
+    ``w`` rows after it minus that over the ``w`` rows up to it; NaN within ``w`` of an end."""
+    n = r.size
+    c = np.concatenate(([0.0], np.cumsum(r)))
+    out = np.full(n - 1, np.nan)
+    j = np.arange(w - 1, n - w)
+    out[j] = (c[j + 1 + w] - 2.0 * c[j + 1] + c[j + 1 - w]) / w
+    return out
+
+
+def _balance_steps(log: SweepLog, t: FloatArray, seen: dict[str, tuple[FloatArray, npt.NDArray[np.bool_]]],
+                   jumps: _Jumps, found: list[DataFault]) -> list[DataFault]:
+    """Zero steps of one chamber's pressure transducer that the force balance of its cylinder
+    shows (``seen``: every scanned channel past its spikes and its masked rows; ``found``: the
+    findings so far, a step found already is not reported twice).
+
+    ``A_a p_a - A_b p_b`` equals the load the frame puts on the cylinder (its mass and inertia
+    accelerated, its damping, springs and friction: a least-squares fit on the motion of both
+    sides, :func:`_motion_basis`).  A zero step of one transducer is a step of that balance
+    which no motion explains, at the row where the chamber's reading jumps while the other
+    chamber, the other cylinder and the displacements show no jump there; a real load change
+    moves both chambers and the motion, so the balance stays.  The single-jump test
+    (:func:`_steps`) needs about 12 robust standard deviations of the sample-to-sample scatter
+    (4-5 bar at 0.2 bar of noise, more where the pressure moves fast); the balance averages
+    :data:`BALANCE_WINDOW_S` on each side of the row and tells a 5-bar step by more than ten times
+    its misfit on most logs."""
+    cyls = [c for c in _cylinders(log) if c[0] in seen and c[1] in seen]
+    zs = [z for z in (("z_left", "z_right") if log.dof == 2 else ("z",)) if log.has(z)]
+    rate = log.rate_hz
+    n = t.size
+    w = int(round(BALANCE_WINDOW_S * rate))
+    if not cyls or not zs or n < 8 * w or w < 5:
+        return []
+    pressures = [p for c in cyls for p in c[:2]]
+    cands: dict[str, list[tuple[int, float, float]]] = {}
+    for a, b, ratio in cyls:
+        for name, sign in ((a, 1.0), (b, -ratio)):
+            r, pb = jumps._of(name)
+            skip = seen[name][1]
+            limit = BALANCE_K * np.repeat(pb, _BLOCK)[:r.size]
+            rows = np.flatnonzero(np.abs(r) > limit)
+            rows = rows[(rows >= w) & (rows < n - 1 - w)]
+            siblings = [o for o in (*pressures, *zs) if o != name]
+            for j in rows:
+                j = int(j)
+                if skip[max(j - 2, 0):j + 3].any() or float(np.abs(r[j - 2:j + 3]).max()) > abs(float(r[j])):
+                    continue  # masked, or the edge of a larger jump next to it
+                if any(f.kind == "offset_step" and f.channel == name and
+                       abs(f.extra.get("t_step_s", np.inf) - t[j + 1]) < STEP_SETTLE / rate for f in found):
+                    continue  # the single-jump test found it
+                if jumps.loud(j, {o: None for o in siblings}):
+                    continue  # another chamber or a displacement jumps too: the machine moved
+                cands.setdefault(name, []).append((j, float(r[j]), sign))
+    if not cands:
+        return []
+    fc = min(BALANCE_HZ, 0.4 * rate)
+    basis = _motion_basis(log, zs, fc)
+    out: list[DataFault] = []
+    for a, b, ratio in cyls:
+        mine = {name: cands[name] for name in (a, b) if name in cands}
+        if not mine:
+            continue
+        y = _lowpass(seen[a][0] - ratio * seen[b][0], rate, fc)
+        coef = np.linalg.lstsq(basis, y, rcond=None)[0]
+        steps0 = _window_steps(y - basis @ coef, w)
+        for name, rows in mine.items():
+            other = b if name == a else a
+            hits: list[DataFault] = []
+            for j, jump, sign in rows:
+                want = sign * jump  # the step of the balance a zero step of ``jump`` makes
+                if not 1.0 / BALANCE_AGREE <= steps0[j] / want <= BALANCE_AGREE:
+                    continue  # the balance does not step there by the jump (a cheap look first)
+                h = np.zeros(n)
+                h[j + 1:] = 1.0
+                full = np.column_stack([basis, _lowpass(h, rate, fc)])
+                coef_s = np.linalg.lstsq(full, y, rcond=None)[0]
+                s_hat = float(coef_s[-1])
+                if not 1.0 / BALANCE_AGREE <= s_hat / want <= BALANCE_AGREE:
+                    continue
+                misfit = np.abs(_window_steps(y - full @ coef_s, w))
+                far = np.abs(np.arange(misfit.size) - j) > 2 * w
+                worst = float(np.nanmax(misfit[far])) if np.any(far & np.isfinite(misfit)) else np.inf
+                ratio_seen = abs(s_hat) / worst if worst > 0 else np.inf
+                if ratio_seen < BALANCE_RATIO:
+                    continue
+                hits.append(_balance_fault(log, t, name, other, j, jump, s_hat / sign,
+                                           abs(jump) / float(jumps._of(name)[1][j // _BLOCK]), ratio_seen))
+            out += hits if len(hits) <= STEPS_MAX else []  # more "steps" than that: the signal's own dynamics
+    return out
+
+
+def _balance_fault(log: SweepLog, t: FloatArray, name: str, other: str, j: int, jump: float, step: float,
+                   k: float, ratio: float) -> DataFault:
+    """The ``offset_step`` finding of :func:`_balance_steps` (``step``: the balance's step as a
+    step of ``name`` [Pa]; ``k``: the jump in robust standard deviations; ``ratio``: the step
+    over the balance's largest misfit elsewhere)."""
+    ts = float(t[j + 1])
+    late = ts >= 0.5 * (t[0] + t[-1])
+    span = (ts, float(t[-1])) if late else (float(t[0]), ts)
+    sure = ratio >= BALANCE_SURE
+    part = "after" if late else "before"
+    return DataFault(
+        kind="offset_step", channel=name, channels=(name,), t_start_s=span[0], t_end_s=span[1], log=log.name,
+        detail=f"the level of {name} steps by {jump / 1e5:+.3g} bar at t = {ts:.3f} s (row {j + 2}), {k:.0f} robust "
+               f"std of its sample-to-sample scatter, and the force balance of its cylinder (A_a p_a - A_b p_b "
+               f"against the motion of the frame, fitted to the log) steps by {step / 1e5:+.3g} bar of {name} there, "
+               f"{ratio:.1f} times its largest step-like misfit elsewhere, while {other}, the other chambers and the "
+               "displacements do not jump: the sensor's zero jumped",
+        action=(f"the part {part} the step is left out of the analysis; " if sure else
+                f"left in the data (the balance shows the step only {ratio:.1f} times its misfit elsewhere); ")
+        + "check the sensor's zero (an offset jump) and re-record",
+        cut=sure, extra={"t_step_s": ts, "jump": float(jump), "balance_ratio": float(ratio)})
+
+
 def _corr(a: FloatArray, b: FloatArray) -> float:
     a = a - np.mean(a)
     b = b - np.mean(b)
@@ -807,6 +973,7 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
         chans[name] = (x, per_block, _hits(r, skip, per_block), stuck, width)
         del r
     jumps = _Jumps({o: (v[0], v[4]) for o, v in chans.items()})
+    seen: dict[str, tuple[FloatArray, npt.NDArray[np.bool_]]] = {}  # each channel past its spikes, its masked rows
     for name, (x, per_block, hits, stuck, width) in chans.items():
         skip = np.zeros(x.size, bool)
         for a, b in masked_spans(stuck, log):
@@ -817,6 +984,8 @@ def find_signal_faults(log: SweepLog) -> list[DataFault]:
         if bad.any():
             y = _interpolate(x, t, bad)
         out += stuck + spikes + _steps(log, name, y, t, skip | bad, siblings, None if bad.any() else width, jumps)
+        seen[name] = (y, skip | bad)
+    out += _balance_steps(log, t, seen, jumps, out)
     signs = _sign_vs_command(log, t)
     keep = np.ones(t.size, bool)
     for a, b in masked_spans(out, log):
