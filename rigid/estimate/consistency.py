@@ -107,17 +107,40 @@ def _flow_signs(log: SweepLog, side: str, z: str, qa: str, qb: str, sig: dict, v
     return out
 
 
-def _z_swap(vq: dict, vel: dict) -> float:
-    """The correlation of the left-right velocity differences (flows against displacements)."""
-    return _corr(vq["left"] - vq["right"], vel["left"] - vel["right"])
+def _z_swap(vq: dict, vel: dict, leak: dict | None = None, step: int = 1) -> tuple[float, float]:
+    """The correlations of the left-right velocity differences (flows against displacements):
+    as they are, and with the leakage flows taken out (``leak``: per side the low-passed
+    chamber pressures, every ``step``-th sample).
+
+    A chamber's flow is its piston's displacement flow plus leakage flows proportional to the
+    chamber pressures (internal to ``p_a - p_b``, external to each): in a heave sweep the two
+    pistons move almost alike, and the small left-right difference of the velocities from the
+    flows can be mostly the leakage of a worn cylinder (5x leakage: correlation 0.45).  The
+    part of both differences that the four chamber pressures do not explain (a least-squares
+    fit on the log) is the motion alone (correlation 0.90 or more on the clean corpus)."""
+    dq = vq["left"] - vq["right"]
+    dz = vel["left"] - vel["right"]
+    plain = _corr(dq, dz)
+    if not leak:
+        return plain, plain
+    a, b = dq[::step], dz[::step]
+    basis = np.column_stack([np.ones(a.size), *leak["left"], *leak["right"]])
+    fit = np.linalg.lstsq(basis, np.column_stack([a, b]), rcond=None)[0]
+    res = np.column_stack([a, b]) - basis @ fit
+    return plain, _corr(res[:, 0], res[:, 1])
 
 
-def _z_swap_fault(log: SweepLog, c: float) -> list[DataFault]:
-    if c >= -CORR_MIN:
+def _z_swap_fault(log: SweepLog, c: tuple[float, float]) -> list[DataFault]:
+    """A swap of ``z_left`` and ``z_right`` when the velocity differences, the leakage flows
+    taken out, run against each other (below -:data:`~rigid.io.faults.CORR_MIN`) and the plain
+    ones do not agree (``c``: :func:`_z_swap`)."""
+    plain, part = c
+    if part >= -CORR_MIN or plain >= 0.0:
         return []
     return [_fault(log, "swapped", ("z_left", "z_right"),
                    f"the left-right difference of the piston velocities from the flows runs against that of z_left "
-                   f"and z_right (correlation {c:+.2f}): the displacement channels are swapped",
+                   f"and z_right (correlation {part:+.2f} once the leakage flows the chamber pressures explain are "
+                   f"taken out, {plain:+.2f} as they are): the displacement channels are swapped",
                    "z_left and z_right were swapped back for the analysis; fix the channel map ([channels] in the "
                    "rig file) or the wiring", "swap")]
 
@@ -259,6 +282,8 @@ def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> l
     balance = log.dof == 2 and all(log.has(n) for n in _BALANCE)
     held: dict[str, FloatArray] = {}
     corrs: dict[str, float] = {}
+    leak: dict[str, list[FloatArray]] = {}  # per side, the chamber pressures (the leakage flows' regressors)
+    step = max(1, int(rate // (10.0 * fc)))  # every step-th sample of signals low-passed at fc
     for side, z, pa, pb, qa, qb, _c in _sides(log):
         lz = lowpass(z)
         v = np.gradient(lz, 1.0 / rate)
@@ -270,13 +295,23 @@ def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> l
         sig = {qa: lowpass(qa), qb: lowpass(qb)}
         flips = _flow_signs(log, side, z, qa, qb, sig, v)
         found += flips
+        # the chamber pressures, low-passed once: the leakage flows' regressors of the
+        # displacement-swap test, then the compressibility test's own
+        lp_p: dict[str, FloatArray] = {}
+        if log.dof == 2 and log.has(pa) and log.has(pb):
+            lp_p = {pa: lowpass(pa), pb: lowpass(pb)}
+            leak[side] = [lp_p[pa][::step].copy(), lp_p[pb][::step].copy()]
+
+        def lowpass_p(n: str, _held: dict[str, FloatArray] = lp_p) -> FloatArray:
+            return _held.pop(n) if n in _held else lowpass(n)
         # the pressure test is decided only on a log without any other fault (below), whose
         # flows are then as measured
         if not found:
-            comp[side] = _compressibility(log, sig, v, area[side], pa, pb, qa, qb, lowpass,
+            comp[side] = _compressibility(log, sig, v, area[side], pa, pb, qa, qb, lowpass_p,
                                           keep_force=held if balance else None)
             if balance and side == "right":
                 corrs["force"] = _corr(held.pop("force_left"), held.pop("force_right"))
+        del lp_p
         for f in flips:  # test the rest on the flows as corrected
             for c in f.channels:
                 sig[c] = -sig[c]
@@ -286,7 +321,7 @@ def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> l
             vel[side] = v
         del sig, v
     if log.dof == 2 and trusted:
-        found += _z_swap_fault(log, _z_swap(vq, vel))
+        found += _z_swap_fault(log, _z_swap(vq, vel, leak if len(leak) == 2 else None, step))
     del vq, vel
     if found or not trusted:
         return found  # a pressure test on a log with another fault is not trusted
