@@ -341,7 +341,7 @@ def _run_stages(loaded: Sequence[SweepLog], fixed: Sequence[SweepLog], pieces: S
     first = loaded[0]
     modes_json, params_json, more = check_results(
         idn.modes_json(), raw_params, rate_hz=min(lg.rate_hz for lg in loaded), dof=first.dof,
-        span=(float(first.t[0]), float(first.t[-1])), log=first.name, faults=faults)
+        span=(float(first.t[0]), float(first.t[-1])), log=first.name, faults=faults, rig=first.rig)
     all_faults = [*faults, *more]
     oe: OutputErrorResult | None = None
     fit: dict[str, Any] = {}

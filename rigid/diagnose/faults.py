@@ -8,6 +8,10 @@ case                                        what the report does
 an identified integrated mode above         ``low_rate`` finding on ``t``; the integrated
 rate / :data:`SAMPLES_PER_PERIOD`           modes, bulk modulus, hydraulic stiffness and
                                             leakage are ``null`` with the reason
+no integrated mode identified, and the      the same (the oil columns' stiffness of the rig
+rig's oil columns at the softest plausible  file's piston areas and chamber volumes at
+bulk modulus on the identified mass above   ``BULK_MODULUS_PLAUSIBLE_PA[0]`` puts the heave
+rate / :data:`SAMPLES_PER_PERIOD`           mode no lower than that)
 a parameter that is physically >= 0         ``implausible_value`` finding; the value is
 (mass, inertia, heave/pitch stiffness,      ``null`` with the reason (a sensor fault, a sign
 leakage, bulk modulus, hydraulic            or a channel map is the likely cause)
@@ -27,13 +31,14 @@ from collections.abc import Sequence
 import numpy as np
 
 from rigid.io.faults import DataFault
-from rigid.parameters import PARAMETERS, spec_of
+from rigid.parameters import BULK_MODULUS_PLAUSIBLE_PA, PARAMETERS, spec_of
 
 
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.diagnose.segment import Segmentation
+    from rigid.io.rig import RigDescription
 
-__all__ = ["check_results", "exclude_spans", "SAMPLES_PER_PERIOD", "NEG_STD", "HYDRAULIC", "NON_NEGATIVE"]
+__all__ = ["check_results", "column_floor_hz", "exclude_spans", "SAMPLES_PER_PERIOD", "NEG_STD", "HYDRAULIC", "NON_NEGATIVE"]
 
 SAMPLES_PER_PERIOD = 5.0  #: fewest samples per period of an integrated mode for hydraulic numbers
 NEG_STD = 2.0  #: a non-negative parameter below -NEG_STD std is a finding, not a value
@@ -52,15 +57,46 @@ def _channel_for(name: str, dof: int) -> str:
     return {"z_left": "z", "p_left_a": "p_a", "q_left_a": "q_a"}.get(ch, ch) if dof == 1 else ch
 
 
-def _rate(modes: dict, params: dict, rate_hz: float, span: tuple[float, float], log: str
-          ) -> list[DataFault]:
+def column_floor_hz(rig: "RigDescription | None", params: dict, dof: int) -> float | None:
+    """The lowest frequency [Hz] the integrated heave mode can have: the oil columns' stiffness
+    ``beta (A_a^2 / V_a + A_b^2 / V_b)`` of every cylinder of ``rig`` at the softest plausible
+    bulk modulus (``BULK_MODULUS_PLAUSIBLE_PA[0]``: hoses, air and soft seals rarely bring an oil
+    column lower), over the identified mass; None without the areas, the chamber volumes or the
+    mass.  A log without flows whose rate is too low shows no integrated mode to identify, so
+    only the rig can tell that its rate cannot resolve one."""
+    mass = params.get("mass_kg", {}).get("value") if isinstance(params.get("mass_kg"), dict) else None
+    if rig is None or mass is None or not float(mass) > 0:
+        return None
+    k = 0.0
+    for c in (rig.cylinder_left, rig.cylinder_right) if dof == 2 else (rig.cylinder_left,):
+        va, vb = c.chamber_volume_a_m3, c.chamber_volume_b_m3
+        if not c.areas_known or not va or not vb:
+            return None
+        k += BULK_MODULUS_PLAUSIBLE_PA[0] * (float(c.piston_area_a_m2 or 0.0) ** 2 / va
+                                            + float(c.piston_area_b_m2 or 0.0) ** 2 / vb)
+    return float(np.sqrt(k / float(mass)) / (2.0 * np.pi))
+
+
+def _rate(modes: dict, params: dict, rate_hz: float, span: tuple[float, float], log: str,
+          floor_hz: float | None = None) -> list[DataFault]:
     freqs = [m["freq_hz"] for m in modes.get("integrated", []) if m.get("freq_hz") is not None]
-    if not freqs or max(freqs) <= rate_hz / SAMPLES_PER_PERIOD:
+    if freqs:
+        f = max(freqs)
+        if f <= rate_hz / SAMPLES_PER_PERIOD:
+            return []
+        why = (f"the sample rate {rate_hz:g} Hz gives {rate_hz / f:.1f} samples per period of the {f:.1f} Hz "
+               f"integrated mode (at least {SAMPLES_PER_PERIOD:g} are needed)")
+    elif floor_hz is not None and floor_hz > rate_hz / SAMPLES_PER_PERIOD:
+        f = floor_hz
+        why = (f"no integrated mode is seen, and the sample rate {rate_hz:g} Hz cannot show one: the rig's oil "
+               f"columns (piston areas and chamber volumes of the rig file) at the softest plausible bulk modulus "
+               f"({BULK_MODULUS_PLAUSIBLE_PA[0] / 1e9:g} GPa) on the identified mass put the integrated heave mode "
+               f"at {f:.1f} Hz or above, {rate_hz / f:.1f} samples per period at most (at least "
+               f"{SAMPLES_PER_PERIOD:g} are needed)")
+    else:
         return []
-    f = max(freqs)
     need = SAMPLES_PER_PERIOD * f
-    why = (f"the sample rate {rate_hz:g} Hz gives {rate_hz / f:.1f} samples per period of the {f:.1f} Hz integrated "
-           f"mode (at least {SAMPLES_PER_PERIOD:g} are needed); log at >= {need:.0f} Hz")
+    why += f"; log at >= {need:.0f} Hz"
     for fam in ("integrated",):
         for m in modes.get(fam, []):
             if m.get("freq_hz") is not None:
@@ -93,7 +129,8 @@ def _negatives(params: dict, dof: int, span: tuple[float, float], log: str) -> l
 
 
 def check_results(modes: dict, params: dict, *, rate_hz: float, dof: int, span: tuple[float, float],
-                  log: str = "", faults: Sequence[DataFault] = ()) -> tuple[dict, dict, list[DataFault]]:
+                  log: str = "", faults: Sequence[DataFault] = (), rig: "RigDescription | None" = None
+                  ) -> tuple[dict, dict, list[DataFault]]:
     """The identified modes and parameters checked against the sample rate and their signs.
 
     Parameters
@@ -110,6 +147,10 @@ def check_results(modes: dict, params: dict, *, rate_hz: float, dof: int, span: 
         Name of the log, for the findings.
     faults : sequence of DataFault
         Findings so far (a value already explained by a sensor fault still gets its own).
+    rig : RigDescription or None
+        The rig: with its piston areas and chamber volumes a log whose integrated mode is not
+        identified is still checked against the lowest frequency it can have
+        (:func:`column_floor_hz`).
 
     Returns
     -------
@@ -117,7 +158,7 @@ def check_results(modes: dict, params: dict, *, rate_hz: float, dof: int, span: 
         Copies with the affected numbers ``null`` and the reason; the new findings.
     """
     modes, params = copy.deepcopy(dict(modes)), copy.deepcopy(dict(params))
-    found = _rate(modes, params, rate_hz, span, log)
+    found = _rate(modes, params, rate_hz, span, log, column_floor_hz(rig, params, dof))
     found += _negatives(params, dof, span, log)
     return modes, params, found
 

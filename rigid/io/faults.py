@@ -671,11 +671,9 @@ def _balance_steps(log: SweepLog, t: FloatArray, seen: dict[str, tuple[FloatArra
             r, pb = jumps._of(name)
             skip = seen[name][1]
             limit = BALANCE_K * np.repeat(pb, _BLOCK)[:r.size]
-            rows = np.flatnonzero(np.abs(r) > limit)
-            rows = rows[(rows >= w) & (rows < n - 1 - w)]
+            over = np.flatnonzero(np.abs(r) > limit)
             siblings = [o for o in (*pressures, *zs) if o != name]
-            for j in rows:
-                j = int(j)
+            for j in over[(over >= w) & (over < n - 1 - w)].tolist():
                 if skip[max(j - 2, 0):j + 3].any() or float(np.abs(r[j - 2:j + 3]).max()) > abs(float(r[j])):
                     continue  # masked, or the edge of a larger jump next to it
                 if any(f.kind == "offset_step" and f.channel == name and

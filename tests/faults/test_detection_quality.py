@@ -20,14 +20,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 import validate_detection as V
 
 #: faults whose realistic size is found >= 95 % (docs/detection.md); the others at 10x
-MET = ("pressure spike", "displacement spike", "dropouts (reads 0)", "stuck displacement", "displacement drift",
+MET = ("pressure spike", "displacement spike", "dropouts (reads 0)", "pressure zero step", "stuck displacement",
+       "displacement drift",
        "displacement sign", "pressure sign", "swapped chambers", "swapped displacements", "dead command",
        "dead pressure", "displacement in mm", "pressure in bar", "time in ms")
-#: the share found at ten times the realistic size: the goal, except a pressure zero step, which
-#: is missed when it falls within a few samples of a servo valve's reversal (the flows kink there:
-#: docs/detection.md)
+#: the share found at ten times the realistic size: the goal
 AT_TEN_TIMES = {"pressure spike": V.GOAL_DETECTION, "displacement spike": V.GOAL_DETECTION,
-                "pressure zero step": 0.85, "stuck displacement": V.GOAL_DETECTION,
+                "pressure zero step": V.GOAL_DETECTION, "stuck displacement": V.GOAL_DETECTION,
                 "clipped pressure": V.GOAL_DETECTION, "displacement gain": V.GOAL_DETECTION}
 #: the share found at the realistic size where the goal is not met (docs/detection.md): a
 #: pressure clipped over the top 2 % of its range changes only a few samples on many logs (the
