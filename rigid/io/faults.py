@@ -33,6 +33,15 @@ kind                        found when                                  what the
                             about it compared less the local slope),
                             that no other measured channel shows (by
                             its trend, or by a jump of its own there)
+``offset_step`` (pressure)  a chamber pressure's jump beyond            as above when the balance steps by
+                            :data:`BALANCE_K` robust standard           :data:`BALANCE_SURE` times its misfit
+                            deviations, the other chambers and the      elsewhere; below that reported, the
+                            displacements not jumping there, that the   data left as they are
+                            cylinder's force balance (fitted on the
+                            motion of both sides, a step at that row)
+                            shows by the same amount and by
+                            :data:`BALANCE_RATIO` times its largest
+                            step-like misfit elsewhere
 ``sign_flip`` (position)    a displacement anti-correlated with its     the channel is negated back
                             command (correlation < -:data:`CORR_MIN`)
 ``sign_flip`` (pressure)    a chamber pressure whose median is below    the channel is negated back
@@ -614,19 +623,21 @@ def _lowpass(x: FloatArray, rate: float, fc: float) -> FloatArray:
     return np.asarray(sosfiltfilt(butter(4, min(fc / (0.5 * rate), 0.8), output="sos"), x), dtype=np.float64)
 
 
-def _motion_basis(log: SweepLog, zs: list[str], fc: float) -> FloatArray:
+def _motion_basis(log: SweepLog, zs: list[str], fc: float, step: int) -> FloatArray:
     """The regressors of a cylinder's force balance: a constant and, of every displacement, its
     position, velocity, acceleration and the sign of its velocity (Coulomb friction, smoothed
     over 5 % of the velocity's spread), all low-passed at ``fc`` (both sides: the frame couples
-    them through its mass, inertia and springs)."""
+    them through its mass, inertia and springs), at every ``step``-th row (the signals are
+    low-passed: a long log holds one full-rate column at a time)."""
     rate = log.rate_hz
-    cols = [np.ones(log.n_samples)]
+    cols = [np.ones(-(-log.n_samples // step))]
     for name in zs:
         z = _lowpass(log.channel(name), rate, fc)
         v = np.gradient(z, 1.0 / rate)
         sv = float(np.std(v))
-        cols += [z - z.mean(), v, np.gradient(v, 1.0 / rate),
-                 np.tanh(v / (0.05 * sv)) if sv > 0 else np.zeros_like(v)]
+        cols += [z[::step] - z.mean(), v[::step], np.gradient(v, 1.0 / rate)[::step],
+                 np.tanh(v[::step] / (0.05 * sv)) if sv > 0 else np.zeros(cols[0].size)]
+        del z, v
     return np.column_stack(cols)
 
 
@@ -685,31 +696,37 @@ def _balance_steps(log: SweepLog, t: FloatArray, seen: dict[str, tuple[FloatArra
     if not cands:
         return []
     fc = min(BALANCE_HZ, 0.4 * rate)
-    basis = _motion_basis(log, zs, fc)
+    step = max(1, int(rate // (5.0 * fc)))  # the low-passed signals at every step-th row
+    ws = max(w // step, 3)
+    basis = _motion_basis(log, zs, fc, step)
     out: list[DataFault] = []
     for a, b, ratio in cyls:
         mine = {name: cands[name] for name in (a, b) if name in cands}
         if not mine:
             continue
-        y = _lowpass(seen[a][0] - ratio * seen[b][0], rate, fc)
+        y = _lowpass(seen[a][0] - ratio * seen[b][0], rate, fc)[::step].copy()
         coef = np.linalg.lstsq(basis, y, rcond=None)[0]
-        steps0 = _window_steps(y - basis @ coef, w)
+        steps0 = _window_steps(y - basis @ coef, ws)
         for name, rows in mine.items():
             other = b if name == a else a
             hits: list[DataFault] = []
             for j, jump, sign in rows:
                 want = sign * jump  # the step of the balance a zero step of ``jump`` makes
-                if not 1.0 / BALANCE_AGREE <= steps0[j] / want <= BALANCE_AGREE:
+                k = min((j + 1) // step, steps0.size - 1)  # the decimated rows about the jump
+                near = steps0[max(k - 1, 0):k + 1]
+                if not np.any((near / want >= 1.0 / BALANCE_AGREE) & (near / want <= BALANCE_AGREE)):
                     continue  # the balance does not step there by the jump (a cheap look first)
                 h = np.zeros(n)
                 h[j + 1:] = 1.0
-                full = np.column_stack([basis, _lowpass(h, rate, fc)])
+                full = np.column_stack([basis, _lowpass(h, rate, fc)[::step]])
+                del h
                 coef_s = np.linalg.lstsq(full, y, rcond=None)[0]
                 s_hat = float(coef_s[-1])
                 if not 1.0 / BALANCE_AGREE <= s_hat / want <= BALANCE_AGREE:
                     continue
-                misfit = np.abs(_window_steps(y - full @ coef_s, w))
-                far = np.abs(np.arange(misfit.size) - j) > 2 * w
+                misfit = np.abs(_window_steps(y - full @ coef_s, ws))
+                del full
+                far = np.abs(np.arange(misfit.size) - k) > 2 * ws
                 worst = float(np.nanmax(misfit[far])) if np.any(far & np.isfinite(misfit)) else np.inf
                 ratio_seen = abs(s_hat) / worst if worst > 0 else np.inf
                 if ratio_seen < BALANCE_RATIO:
