@@ -116,7 +116,7 @@ BALANCE_K = 5.0
 BALANCE_HZ = 40.0  #: low-pass [Hz] of the force balance (its accelerations are the displacements' second derivative)
 BALANCE_WINDOW_S = 0.2  #: the windows [s] whose mean balance residuals, before and after a row, measure a step there
 #: the force balance steps by the chamber's jump at least this many times its largest step-like
-#: misfit anywhere else in the log (0.5 at most on the clean corpus, 2.2 or more for a 5-bar zero
+#: misfit anywhere else in the log (0.2 at most on the clean corpus, 2.2 or more for a 5-bar zero
 #: step): a sensor's zero jumped, reported ...
 BALANCE_RATIO = 1.5
 BALANCE_SURE = 3.0  #: ... and from this many times certain: the span is cut out of the analysis
