@@ -20,7 +20,7 @@ import numpy as np
 from rigid.identify._prep import Geometry, LogData
 from rigid.identify._regress import N_BLOCKS, LSFit, fit_wls
 
-__all__ = ["SideHydraulics", "fit_hydraulics", "EIV_MAX_SHARE", "OFFSET_CHI2_P"]
+__all__ = ["SideHydraulics", "fit_hydraulics", "EIV_MAX_SHARE", "OFFSET_CHI2_P", "PRESSURE_ZERO_STD_PA"]
 
 #: largest share of the 1/beta column's energy that regressor noise may have for the
 #: errors-in-variables correction to be applied
@@ -28,6 +28,9 @@ EIV_MAX_SHARE = 0.25
 #: constant flows per chamber and log count as present when their chi-square exceeds the
 #: quantile of this tail probability
 OFFSET_CHI2_P = 1e-3
+#: the standard deviation of a pressure sensor's zero offset the continuity fit's error allows
+#: for, each sensor on its own: 0.1 % of a 25-MPa transducer's span [Pa]
+PRESSURE_ZERO_STD_PA = 25e3
 
 
 def _offset_sensitivity(fit: LSFit, X: np.ndarray, y: np.ndarray, g: np.ndarray, t: np.ndarray, lag: int,
@@ -63,6 +66,32 @@ def _offset_sensitivity(fit: LSFit, X: np.ndarray, y: np.ndarray, g: np.ndarray,
         return fit
     d = other.values[:p] - fit.values
     return replace(fit, cov=fit.cov + np.outer(d, d))
+
+
+def _pressure_zero_sensitivity(fit: LSFit, X: np.ndarray, chamber: np.ndarray) -> LSFit:
+    """Widen the covariance by the zero offsets a pressure sensor may have (:data:`PRESSURE_ZERO_STD_PA`).
+
+    An offset o_A of chamber A's sensor shifts the leak columns by a constant (P_A - P_B and
+    P_A by o_A, P_B - P_A by -o_A), which the fit without constants answers with the flow
+    -(C_int + C_ext) o_A in chamber A's equation and C_int o_A in B's.  Where the pressure
+    difference hardly moves about its static load value (a small stroke, a short log), that
+    constant flow is indistinguishable from leakage: the constants of
+    :func:`_offset_sensitivity` are then too poorly determined to be significant while they
+    bias C_int by (o_A - o_B) / (P_A - P_B) all the same (+8.6 % at z = 6.6 on a 3.7-s plant
+    sweep with offsets of 30 and -20 kPa; z = 1.2 with this term).  Each sensor's first-order
+    shift of every parameter at that offset is added as a correlated error (one sensor per
+    chamber, common to every log of the side); the values are unchanged.
+    """
+    ci, ce = float(fit.get("c_int")[0]), float(fit.get("c_ext")[0])
+    a = chamber == 0.0
+    scale = np.sqrt(np.sum(X**2, axis=0))
+    scale[scale == 0] = 1.0
+    cov = fit.cov.copy()
+    for own in (a, ~a):  # the sensor of chamber A, then of chamber B
+        r = np.where(own, ci + ce, -ci) * PRESSURE_ZERO_STD_PA
+        shift = np.linalg.lstsq(X / scale, r, rcond=None)[0] / scale
+        cov += np.outer(shift, shift)
+    return replace(fit, cov=cov)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -133,8 +162,10 @@ def fit_hydraulics(data: list[LogData], geo: Geometry, side: str) -> SideHydraul
         cov = fit.cov.copy()
         cov[0, 0] += (share * fit.values[0]) ** 2
         fit = replace(fit, cov=cov)
+    chamber = np.concatenate([np.zeros(len(a)) if k % 2 == 0 else np.ones(len(a)) for k, a in enumerate(ys)])
     fit = _offset_sensitivity(fit, X, y, g, np.concatenate(ts), lag, noise_xtx if 0 < share <= EIV_MAX_SHARE else None,
-                              np.concatenate([np.zeros(len(a)) if k % 2 == 0 else np.ones(len(a)) for k, a in enumerate(ys)]))
+                              chamber)
+    fit = _pressure_zero_sensitivity(fit, X, chamber)
     inv_b, inv_b_std = fit.get("inv_beta")
     beta = 1.0 / inv_b if inv_b > 0 else float("nan")
     beta_std = inv_b_std * beta**2 if inv_b > 0 else float("nan")

@@ -283,10 +283,7 @@ def run_cli(case: Case, folder: Path) -> subprocess.CompletedProcess[str]:
 
 # ---- the tests --------------------------------------------------------------------------------
 #: (seed, what is beyond its truth) found by the fuzz and not yet fixed: reported, not asserted
-KNOWN_BEYOND: dict[int, tuple[str, ...]] = {
-    # a 3.9-s stepped + production log: internal leakage +9 % at z = 9 (its error too small on a short log)
-    16: ("leakage_internal_left",),
-}
+KNOWN_BEYOND: dict[int, tuple[str, ...]] = {}
 
 CI_SEEDS = list(range(FIRST_SEED, FIRST_SEED + CI_CASES))
 
