@@ -291,7 +291,7 @@ def _mechanics(logs: list[SweepLog], states: list[StateEstimate], data: list[Log
         if mech is not first:
             notes = [n_ for n_ in notes if n_ not in first.notes] + list(mech.notes)
         mech = cutoff_sensitivity(mech, logs, states, data, split.cutoffs, rig.geo, rig.known)
-    return _Mechanics(fit=mech, notes=notes)
+    return _Mechanics(fit=mech.with_rest(), notes=notes)
 
 
 def _hydraulics(flows: list[LogData], geo: Geometry) -> dict[str, SideHydraulics]:

@@ -63,6 +63,15 @@ WHOLE_LOG_NOTE = "the whole-log fit is kept"
 #: solution (chi-square in the at-speed covariance) is beyond this upper quantile
 SPLIT_REFUTED_P = 1e-3
 
+#: a cylinder is at rest where its speed stays below this for at least :data:`REST_MIN_S` [m/s]:
+#: there its friction is static, any force up to the breakaway one, not F_c tanh(v / v_s)
+REST_SPEED_M_S = 1e-3
+#: ... the shortest rest counted [s] (a sine's reversal passes below 1 mm/s in less time down to
+#: 1 Hz at a 0.5-mm stroke)
+REST_MIN_S = 0.1
+#: the note that says the errors carry the friction at rest starts with this
+REST_NOTE = "the drive is at rest"
+
 #: report parameter name -> regression column (2-DoF, 1-DoF), from the registry; these names
 #: (and the older 1-DoF ones, rigid.parameters.ALIASES) are the ones accepted under [known]
 COLUMN_OF = {2: known_columns(2), 1: known_columns(1)}
@@ -90,6 +99,9 @@ class MechanicsFit:
     notes : tuple of str
     smoothing_profile : tuple of (v_s, weighted RSS)
         The v_s profile (empty when v_s was given).
+    rest_var : array or None
+        Per column of ``fit``: the variance the static friction of the log's rests adds (see
+        :meth:`with_rest`); None when the log does not rest.
     """
 
     dof: int
@@ -101,6 +113,16 @@ class MechanicsFit:
     smoothing_m_s: float
     notes: tuple[str, ...] = field(default_factory=tuple)
     smoothing_profile: tuple[tuple[float, float], ...] = ()
+    rest_var: FloatArray | None = field(default=None, repr=False)
+
+    def with_rest(self) -> MechanicsFit:
+        """The fit with :attr:`rest_var` added to its covariance (once: the result has none).
+
+        Kept apart until then because the split of viscous damping and Coulomb friction is
+        chosen by the fit's correlations, which that diagonal term would hide."""
+        if self.rest_var is None:
+            return self
+        return replace(self, fit=replace(self.fit, cov=self.fit.cov + np.diag(self.rest_var)), rest_var=None)
 
     @property
     def at_speed(self) -> bool:
@@ -451,6 +473,96 @@ def _choose_split(whole: LSFit, fast: LSFit, why: str) -> tuple[LSFit, str, bool
     return kept, f"{why} (it agrees with the whole-log fit, their difference added to the errors)", True
 
 
+def _rests(system: _System) -> list[list[tuple[int, int, int]]]:
+    """Per log: the rests of every cylinder, (cylinder index, first row, end row), where its
+    speed stays below :data:`REST_SPEED_M_S` for at least :data:`REST_MIN_S`."""
+    out = []
+    for d in system.data:
+        c = d.cols
+        if system.geo.dof == 1:
+            speeds = [np.abs(c["v"])]
+        else:
+            l1, l2 = system.geo.arm_left_m, system.geo.arm_right_m
+            speeds = [np.abs(c["v"] - l1 * c["om"]), np.abs(c["v"] + l2 * c["om"])]
+        min_rows = max(2, int(math.ceil(REST_MIN_S * d.rate_hz)))
+        runs = []
+        for s, sp in enumerate(speeds):
+            slow = np.concatenate(([False], sp < REST_SPEED_M_S, [False]))
+            edges = np.flatnonzero(np.diff(slow.astype(np.int8)))
+            runs += [(s, int(a), int(b)) for a, b in zip(edges[::2], edges[1::2]) if b - a >= min_rows]
+        out.append(runs)
+    return out
+
+
+def _rest_friction_var(fit: LSFit, system: _System, k: int, w_eq: FloatArray) -> tuple[FloatArray | None, str | None]:
+    """The variance the friction of the rests adds to every parameter, and a note (None, None:
+    no rest).
+
+    At rest a seal's friction is static: any force up to the breakaway one holds the piston
+    wherever it stopped, while the regressor F_c tanh(v / v_s) says next to nothing there.  A
+    log that rests much of the time (holds between pulses or steps, a force drive that sticks)
+    then takes its stiffness from where the piston happened to stop: an open-loop force-step
+    log of a 25-kg drive with 25 N of Coulomb friction, 80 % at rest, gave its stiffness -12 %
+    at z = -35.  Each rest's friction is an unknown force within +-F_c (the fitted Coulomb
+    friction of its cylinder); the bound of every parameter's shift, the sum of the rests'
+    absolute shifts (the worst signs: in that log the friction held the drive beyond its
+    equilibrium at every high hold), squared, is that variance (z = -0.8).  It is kept apart from
+    the fit's covariance (:attr:`MechanicsFit.rest_var`) until the choices that read the fit's
+    correlations are made.
+    """
+    rests = _rests(system)
+    if not any(rests):
+        return None, None
+    names = list(fit.names)
+    p = len(names)
+    fric_cols = ("Fc",) if system.geo.dof == 1 else ("FcL", "FcR")
+    mags = []
+    for col in fric_cols:
+        if col in system.known_cols:
+            mags.append(abs(float(system.known_cols[col])))
+        else:
+            mags.append(abs(float(fit.values[names.index(col)])) if col in names else 0.0)
+    if system.geo.dof == 1:
+        coef = [[1.0]]  # equation j, cylinder s: the friction force's coefficient
+    else:
+        coef = [[1.0, 1.0], [-system.geo.arm_left_m, system.geo.arm_right_m]]
+    n_eq = len(coef)
+    A = np.zeros((p, p))
+    per_log = []
+    for i in range(len(system.data)):
+        Xs = []
+        for j, (terms, _) in enumerate(system.equations(i, k)):
+            n = system.data[i].cols["z"].size
+            X = np.zeros((n, p))
+            for col, x in terms.items():
+                if col in names:
+                    X[:, names.index(col)] = x
+            wij = float(w_eq[i * n_eq + j])
+            A += wij**2 * (X.T @ X)
+            Xs.append(wij**2 * X)
+        per_log.append(Xs)
+    try:
+        Ainv = np.linalg.pinv(A)
+    except np.linalg.LinAlgError:
+        return None, None
+    bound = np.zeros(p)
+    rows = 0
+    for i, runs in enumerate(rests):
+        for s, a, b in runs:
+            if mags[s] <= 0:
+                continue
+            u = sum(coef[j][s] * per_log[i][j][a:b].sum(axis=0) for j in range(n_eq))
+            bound += np.abs(Ainv @ u) * mags[s]
+            rows += b - a
+    if not np.any(bound > 0):
+        return None, None
+    share = rows / sum(d.cols["z"].size * len(coef[0]) for d in system.data)
+    note = (f"{REST_NOTE} (slower than {REST_SPEED_M_S * 1e3:g} mm/s for {REST_MIN_S:g} s or more) over "
+            f"{100 * share:.0f} % of the log: there its friction is static, any force up to the breakaway one, and the "
+            "errors carry that")
+    return bound**2, note
+
+
 def _fit_notes(fit: LSFit, undetermined: dict[str, str]) -> list[str]:
     notes: list[str] = []
     if fit.cond > 1e8:
@@ -463,9 +575,10 @@ def _fit_notes(fit: LSFit, undetermined: dict[str, str]) -> list[str]:
 
 
 def _solve_rows(system: _System, grid: tuple, k0: int, lag: int, at_speed: bool | None
-                ) -> tuple[LSFit, list[tuple[float, float]], int, tuple[LSFit, str | None]]:
+                ) -> tuple[LSFit, list[tuple[float, float]], int, tuple[LSFit, str | None], FloatArray]:
     """The fit on the explicit regressor matrix: (fit with the grid's and the friction law's
-    widening, the v_s profile, the best grid index, the at-speed result of :func:`_at_speed`)."""
+    widening, the v_s profile, the best grid index, the at-speed result of :func:`_at_speed`,
+    the weight of each log's equations, log by log)."""
     X, y, g, lg_, ti = system.build(k0)
     w = _equation_weights(X, y, g, system.names)
     # profile the Coulomb velocity scale v_s: weighted residual sum of squares per grid value
@@ -479,11 +592,14 @@ def _solve_rows(system: _System, grid: tuple, k0: int, lag: int, at_speed: bool 
         fit = _grid_cov(fit, sols, kbest)
         fit = _friction_law_cov(fit, system, X, y, w, kbest)
     fast = _at_speed(fit, system, X, y, w, lg_, ti, lag, force=at_speed) if at_speed is not False else (fit, None)
-    return fit, profile, kbest, fast
+    n_eq = len(system.terms(0, 0))
+    w_eq = np.array([float(w[np.flatnonzero(g == 2 * i + j)[0]]) if np.any(g == 2 * i + j) else 1.0
+                     for i in range(len(system.data)) for j in range(n_eq)])
+    return fit, profile, kbest, fast, w_eq
 
 
 def _solve_stacked(system: _System, grid: tuple, k0: int, lag: int, at_speed: bool | None
-                   ) -> tuple[LSFit, list[tuple[float, float]], int, tuple[LSFit, str | None]]:
+                   ) -> tuple[LSFit, list[tuple[float, float]], int, tuple[LSFit, str | None], FloatArray]:
     """:func:`_solve_rows` from the per-log signal Gram matrices (:mod:`rigid.identify._stacked`):
     the same solution and covariance, rounding aside; :class:`Fallback` when too ill-conditioned."""
     st = Stacked(system.data, system.terms, system.names, system.known_cols, N_BLOCKS)
@@ -512,8 +628,8 @@ def _solve_stacked(system: _System, grid: tuple, k0: int, lag: int, at_speed: bo
             p = len(fit.names)
             fit = _widened(fit, delta[:p], delta[p:], [fit.names.index(n) for n in fric])
     if at_speed is False or not (at_speed or split_uncertain(fit)):
-        return fit, profile, kbest, (fit, None)
-    return fit, profile, kbest, _at_speed_stacked(fit, system, st, w, kbest, lag)
+        return fit, profile, kbest, (fit, None), w
+    return fit, profile, kbest, _at_speed_stacked(fit, system, st, w, kbest, lag), w
 
 
 def _at_speed_stacked(fit: LSFit, system: _System, st: Stacked, w: FloatArray, kbest: int, lag: int
@@ -562,13 +678,14 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
     lag = _lag(data)
     k0 = int(np.argmin(np.abs(np.log(np.asarray(grid) / 1e-3))))
     try:
-        fit, profile, kbest, (fast, why) = _solve_stacked(system, grid, k0, lag, at_speed)
+        fit, profile, kbest, (fast, why), w_eq = _solve_stacked(system, grid, k0, lag, at_speed)
     except Fallback:  # too ill-conditioned for the normal equations: the explicit regressors
-        fit, profile, kbest, (fast, why) = _solve_rows(system, grid, k0, lag, at_speed)
+        fit, profile, kbest, (fast, why), w_eq = _solve_rows(system, grid, k0, lag, at_speed)
     v_s = float(grid[kbest])  # the one scale given, or the profiled grid's best
     if len(grid) > 1 and kbest in (0, len(grid) - 1):
         notes.append(f"the Coulomb velocity scale v_s sits at the edge of the profiled grid "
                      f"({v_s * 1e3:.2g} mm/s); friction may be poorly described by tanh(v / v_s)")
+    fast_kept = False
     if why is not None:
         if at_speed is None:  # both computed: keep one by evidence
             fit, why, fast_kept = _choose_split(fit, fast, why)
@@ -577,6 +694,9 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
         if fast_kept:
             notes = [n for n in notes if not n.startswith("the Coulomb velocity scale")]
         notes.append(why)
+    rest_var, rest_note = (None, None) if fast_kept else _rest_friction_var(fit, system, kbest, w_eq)
+    if rest_note is not None:  # (the instants at speed hold no rest)
+        notes.append(rest_note)
     notes += _fit_notes(fit, undetermined)
     for n_ in notes:
         warnings.warn(n_, IdentifiabilityWarning, stacklevel=3)
@@ -584,4 +704,4 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
         raise IdentificationError("the equation-of-motion regression failed (non-finite result)")
     return MechanicsFit(dof=dof, fit=fit, known=known_cols, undetermined=undetermined, excitation=excitation,
                         excited_by=excited_by, smoothing_m_s=v_s, notes=tuple(notes),
-                        smoothing_profile=tuple(profile))
+                        smoothing_profile=tuple(profile), rest_var=rest_var)

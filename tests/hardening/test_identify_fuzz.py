@@ -286,6 +286,11 @@ def run_cli(case: Case, folder: Path) -> subprocess.CompletedProcess[str]:
 KNOWN_BEYOND: dict[int, tuple[str, ...]] = {}
 
 CI_SEEDS = list(range(FIRST_SEED, FIRST_SEED + CI_CASES))
+#: long-run cases (drawn as the long run draws them) that were beyond their truth, the shortest of
+#: each group fixed: a force drive that sticks (3.3-s open-loop multisine: mass -24 % at z = -3.5,
+#: stiffness -15 % at z = -4.9, both from where friction held it) and a pitch step log that
+#: barely moves off its holds (5.1 s: pitch stiffness -63 % at z = -8.8)
+LONG_SEEDS = [10101, 10049]
 
 
 @pytest.mark.parametrize("seed", CI_SEEDS)
@@ -294,6 +299,13 @@ def test_analyze_raises_only_rigid_errors_and_stays_within_3_std(seed: int) -> N
     outcome, bad = run(case)
     bad = [b for b in bad if not any(b.startswith(k) for k in KNOWN_BEYOND.get(seed, ()))]
     assert not bad, f"{case.label()}: {outcome}; " + "; ".join(bad)
+
+
+@pytest.mark.parametrize("seed", LONG_SEEDS)
+def test_long_run_findings_stay_within_3_std(seed: int) -> None:
+    case = draw(seed, short=False)
+    outcome, bad = run(case)
+    assert outcome == "ok" and not bad, f"{case.label()}: {outcome}; " + "; ".join(bad)
 
 
 @pytest.mark.parametrize("seed", CI_SEEDS[:CLI_CASES])

@@ -70,9 +70,10 @@ def _same(data: list, geo, at_speed: bool | None, known: dict | None = None) -> 
     grid = data[0].v_grid
     k0 = int(np.argmin(np.abs(np.log(np.asarray(grid) / 1e-3))))
     lag = _lag(data)
-    f1, p1, k1, (a1, why1) = _solve_stacked(system, grid, k0, lag, at_speed)
-    f0, p0, k0_, (a0, why0) = _solve_rows(system, grid, k0, lag, at_speed)
+    f1, p1, k1, (a1, why1), w1 = _solve_stacked(system, grid, k0, lag, at_speed)
+    f0, p0, k0_, (a0, why0), w0 = _solve_rows(system, grid, k0, lag, at_speed)
     assert k1 == k0_
+    np.testing.assert_allclose(w1, w0, rtol=1e-9)  # the equations' weights (the rests' friction uses them)
     np.testing.assert_allclose([r for _, r in p1], [r for _, r in p0], rtol=1e-9)
     assert (why1 is None) == (why0 is None) and why1 == why0
     for new, old in ((f1, f0), (a1, a0)):
