@@ -184,13 +184,35 @@ def test_heave_analysis_gives_advice_that_exists(heave_run: dict):
     assert not cited_problems(text.replace("\n", " "), options, tables, names)
 
 
-def test_short_log_disagreement_blames_the_log_not_the_rig_file(heave_run: dict):
+def test_short_log_peak_agrees_with_the_continuity_fit(heave_run: dict):
+    """The 10-s sweep (seed 3) had a spurious pressure peak at 17.3 Hz against the continuity
+    fit's 44.9 Hz: its excitation range, read off the command's spectrum, ended at 5.25 Hz, so the
+    peak search began inside the 3rd harmonic's band.  The search now starts above the top the
+    sweep really reaches: no disagreement, no advice about the rig file."""
     text = " ".join(heave_run["text"].split())
     notes = " ".join(heave_run["report"]["warnings"])
-    assert "disagree" in notes, "the seed-3 log no longer shows the spurious peak: choose another seed"
+    assert "disagree" not in notes, notes
     assert "check chamber_volume_m3" not in text and "check chamber_volume_m3" not in notes
-    assert "too short" in notes and "30 s or longer" in notes
-    assert "the rig file is not in question" in notes
+
+
+@pytest.mark.parametrize(("duration_s", "prominence_db", "blames_log"),
+                         [(10.0, 20.0, True), (60.0, 8.0, True), (60.0, 20.0, False), (None, 20.0, False)])
+def test_a_disagreement_on_a_short_log_or_weak_peak_blames_the_log(duration_s, prominence_db, blames_log):
+    """A cross-check disagreement on a log too short for a pressure peak, or with a weak peak,
+    says so and that the rig file is not in question; only a clear peak on a long log points at
+    the chamber volume."""
+    from rigid.identify.oil_column import PEAK_LOG_MIN_S, _disagreement
+    from rigid.identify.pressure_peak import IntegratedPeak
+
+    peak = IntegratedPeak(log="s.csv", freq_hz=17.26, freq_std_hz=0.2, prominence_db=prominence_db)
+    note = _disagreement(44.91, peak, -12.0, duration_s)
+    assert "disagree" in note
+    if blames_log:
+        assert "the rig file is not in question" in note and "check chamber_volume_m3" not in note
+        assert f"{PEAK_LOG_MIN_S:.0f} s or longer" in note
+        assert ("too short" in note) == (duration_s is not None and duration_s < PEAK_LOG_MIN_S)
+    else:
+        assert "check chamber_volume_m3" in note and "not in question" not in note
 
 
 def test_short_sweep_gets_bands_over_what_it_resolves_and_a_window(heave_run: dict):
