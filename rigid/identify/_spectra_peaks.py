@@ -16,7 +16,7 @@ from scipy import signal as sp_signal
 
 from rigid.exceptions import ParameterError
 
-__all__ = ["Peak", "spectral_peaks", "PeakDrift", "peak_drift"]
+__all__ = ["Peak", "spectral_peaks", "noise_prominence_db", "PeakDrift", "peak_drift"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -249,6 +249,45 @@ def spectral_peaks(y: npt.ArrayLike, rate_hz: float, *, f_exc_hz: float | tuple[
                           width_hz=float(w), damping_ratio=zeta))
     peaks.sort(key=lambda pk: -pk.prominence_db)
     return peaks[:max_peaks]
+
+
+#: draws of white noise behind :func:`noise_prominence_db`
+NOISE_DRAWS = 40
+#: the most Welch segments :func:`noise_prominence_db` simulates (a longer log's scatter is
+#: smaller still: its threshold is taken from this many, which errs on the high side)
+NOISE_MAX_SEGMENTS = 32
+
+
+def noise_prominence_db(n: int, rate_hz: float, *, quantile: float = 0.95, nperseg: int | None = None,
+                        **kw: object) -> float:
+    """The prominence [dB] the most prominent peak of a noise spectrum stays below with
+    probability ``quantile``, for a signal of ``n`` samples searched by :func:`spectral_peaks`
+    with the same arguments (``kw``: ``f_exc_hz``, ``n_harmonics``, ``f_min_hz``, ``f_max_hz``,
+    ``smooth_bins``, ``flatten_hz``).
+
+    An averaged spectrum scatters about its mean (a chi-square of about 2 n_eff x smooth_bins
+    degrees of freedom per bin), and over a search range of hundreds of bins its largest local
+    maximum stands several dB out of its surroundings with no resonance at all: 7-11 dB (median
+    of the largest) on 5-10 s logs at 250 Hz-1.5 kHz, 3-4 Welch segments.  A peak that stands
+    out less than this is not told from the scatter.  Measured on seeded white noise (the same
+    draws on every call: the result is a function of the arguments), through the same spectral
+    path; the level of a noise floor does not change a prominence (a ratio), its colour little
+    (the prominence is local).  At most :data:`NOISE_MAX_SEGMENTS` segments are simulated.
+    """
+    n = int(n)
+    nps = int(min(n // 2, round(4.0 * rate_hz))) if nperseg is None else int(nperseg)
+    nps = int(min(max(nps, 32), n))
+    step = nps - nps // 2
+    n = min(n, (NOISE_MAX_SEGMENTS - 1) * step + nps)
+    if n < 64:
+        return 0.0
+    rng = np.random.default_rng(20240601)
+    top = []
+    for _ in range(NOISE_DRAWS):
+        pk = spectral_peaks(rng.standard_normal(n), rate_hz, nperseg=nps, min_prominence_db=0.0, max_peaks=1,
+                            **kw)  # type: ignore[arg-type]
+        top.append(pk[0].prominence_db if pk else 0.0)
+    return float(np.quantile(top, quantile))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -154,6 +154,7 @@ def find_peak(log: SweepLog, f_exc: tuple[float, float], command_steps: tuple[St
     (``command_steps``: the command's steps when the preparation has found them already;
     ``command_frequency``: the command's instantaneous frequency when the caller has it)."""
     from rigid.identify._forced import excitation_period, excitation_steps, forced_line
+    from rigid.identify._spectra_peaks import noise_prominence_db
     from rigid.identify.spectra import spectral_peaks
 
     if not has_pressures(log):
@@ -200,8 +201,14 @@ def find_peak(log: SweepLog, f_exc: tuple[float, float], command_steps: tuple[St
         why += [w for _, w in tops]
     if not peaks:
         return PeakSearch(why="; ".join(why) if why else "no clear integrated-mode peak in the pressure spectra")
+    scatter = noise_prominence_db(y.size, log.rate_hz, f_exc_hz=(lo, hi), n_harmonics=3, f_min_hz=f_min,
+                                  f_max_hz=f_max, flatten_hz=edges)
+    clear = [p for p in peaks if p.prominence_db > scatter]
+    if not clear:
+        why.append(_scatter_why(peaks[0], scatter, log.duration_s))
+        return PeakSearch(why="; ".join(why))
     kept: list[Peak] = []
-    for p in peaks[:3]:
+    for p in clear[:3]:
         w = forced_line(y, f_inst, log.rate_hz, p.freq_hz, p.damping_ratio)
         if w:
             why.append(w)
@@ -210,6 +217,15 @@ def find_peak(log: SweepLog, f_exc: tuple[float, float], command_steps: tuple[St
     if not kept:
         return PeakSearch(why="; ".join(why))
     return PeakSearch(peak=_to_peak(log, kept))
+
+
+def _scatter_why(strongest: Peak, scatter_db: float, duration_s: float) -> str:
+    """Why no peak of a pressure spectrum is taken for the oil column: none stands out of the
+    spectrum's own scatter (:func:`~rigid.identify._spectra_peaks.noise_prominence_db`)."""
+    return (f"no peak of the pressure spectrum stands out of its scatter: the strongest, at "
+            f"{strongest.freq_hz:.1f} Hz, stands {strongest.prominence_db:.1f} dB out, and on a log of "
+            f"{duration_s:.0f} s noise alone makes peaks of up to {scatter_db:.1f} dB; the oil column is not "
+            "resolved: log the entrance flows (continuity fit), or a longer sweep, or one with more stroke")
 
 
 def sweep_top_hz(f_inst: FloatArray | None) -> float | None:
