@@ -176,6 +176,11 @@ def peak_beta(mv: MechVector, peak: IntegratedPeak) -> PeakBeta:
     if bp is None:
         return PeakBeta(reason=(f"the {what} at {peak.freq_hz:.2f} Hz cannot be an integrated mode of the "
                                 "identified mechanics; bulk modulus not determined"))
+    if not bp[0] > 3.0 * bp[1]:
+        return PeakBeta(reason=(
+            f"the {what} at {peak.freq_hz:.2f} Hz gives a bulk modulus of {bp[0]:.3g} +- {bp[1]:.2g} Pa with the "
+            "identified mechanics, which cannot be told from zero: the mass and stiffness it rests on are too "
+            "uncertain (a larger stroke, higher frequencies or a longer log help), or log the entrance flows"))
     if not lo <= bp[0] <= hi:
         return PeakBeta(reason=(
             f"the {what} at {peak.freq_hz:.2f} Hz would need a bulk modulus of {bp[0]:.3g} Pa, outside the "
@@ -206,8 +211,21 @@ def beta_from_peak(mv: MechVector, peak: IntegratedPeak) -> tuple[float, float] 
         return None
     h = 1e-4 * b0
     dfdb = (mv.model.first_integrated_hz(mv.p, b0 + h) - mv.model.first_integrated_hz(mv.p, b0 - h)) / (2 * h)
-    bstd = abs(f_std / dfdb) if dfdb != 0 else float("inf")
-    return b0, float(bstd)
+    if dfdb == 0:
+        return b0, float("inf")
+    # the mechanics' own errors: beta is the column stiffness m w^2 - k over the geometry, so the
+    # mass's relative error enters it whole (a 0.5-mm random log: mass 1.04e4 +- 2.1e4 kg, the
+    # peak's beta had been given +-3.4 %, 10 % low at z = -3.1)
+    grad = np.zeros(mv.p.size)
+    for i in range(mv.p.size):
+        if not mv.cov[i, i] > 0:
+            continue
+        dp = np.zeros(mv.p.size)
+        dp[i] = 1e-4 * max(abs(float(mv.p[i])), math.sqrt(float(mv.cov[i, i])))
+        dfdp = (mv.model.first_integrated_hz(mv.p + dp, b0) - mv.model.first_integrated_hz(mv.p - dp, b0)) / (2 * dp[i])
+        grad[i] = -dfdp / dfdb
+    var_mech = float(grad @ mv.cov @ grad) if np.all(np.isfinite(mv.cov)) else float("inf")
+    return b0, float(math.sqrt((f_std / dfdb) ** 2 + max(var_mech, 0.0)))
 
 
 def _heave_mck(mv: MechVector) -> tuple[float, float, float]:
