@@ -289,8 +289,10 @@ CI_SEEDS = list(range(FIRST_SEED, FIRST_SEED + CI_CASES))
 #: long-run cases (drawn as the long run draws them) that were beyond their truth, the shortest of
 #: each group fixed: a force drive that sticks (3.3-s open-loop multisine: mass -24 % at z = -3.5,
 #: stiffness -15 % at z = -4.9, both from where friction held it) and a pitch step log that
-#: barely moves off its holds (5.1 s: pitch stiffness -63 % at z = -8.8)
-LONG_SEEDS = [10101, 10049]
+#: barely moves off its holds (5.1 s: pitch stiffness -63 % at z = -8.8); and a heave log without
+#: flows whose pressure spectrum holds a weaker peak below the oil column's (5.2-s pulses: 9.9 dB
+#: at 25.6 Hz beside the column's 25 dB at 44 Hz, taken as the lowest: beta 0.354 GPa at z = -16)
+LONG_SEEDS = [10101, 10049, 10069]
 
 
 @pytest.mark.parametrize("seed", CI_SEEDS)
@@ -306,6 +308,33 @@ def test_long_run_findings_stay_within_3_std(seed: int) -> None:
     case = draw(seed, short=False)
     outcome, bad = run(case)
     assert outcome == "ok" and not bad, f"{case.label()}: {outcome}; " + "; ".join(bad)
+
+
+def _bulk_modulus(seed: int) -> tuple[dict[str, Any], float]:
+    import rigid
+
+    log, truth = make(draw(seed, short=False))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        report = rigid.analyze(log, output_error=False, generated=None).report
+    return report["parameters"]["bulk_modulus_Pa"], truth["parameters"]["bulk_modulus_Pa"]
+
+
+def test_short_chirp_whose_column_drowns_in_the_pressure_noise_gives_no_bulk_modulus() -> None:
+    """paper-1dof-spring, 9.4-s chirp at 250 Hz, no flows: no peak stands out of the pressure
+    spectrum's scatter (noise alone makes 8-10 dB peaks on 3 Welch segments); a 6.8-dB peak at
+    31.1 Hz had been taken for the column (truth 25.0 Hz): beta 2.68 GPa at z = 15."""
+    beta, _ = _bulk_modulus(10065)
+    assert beta["value"] is None and "stands out of its scatter" in beta["reason"], beta
+
+
+def test_peak_beta_carries_the_error_of_the_mass_it_rests_on() -> None:
+    """10.3-s random log of 0.5 mm, no flows: the mass (1.04e4 +- 2.1e4 kg) is not told from
+    zero, and beta from the pressure peak (m w^2 - k over the geometry) with it; it had been given
+    as 1.085 +- 0.037 GPa (z = -3.1, truth 1.2; before the scatter test 0.415 GPa at z = -66)."""
+    beta, true = _bulk_modulus(10116)
+    assert beta["value"] is None or abs(beta["value"] - true) <= 3 * beta["std"], beta
+    assert beta["value"] is None and "cannot be told from zero" in beta["reason"], beta
 
 
 @pytest.mark.parametrize("seed", CI_SEEDS[:CLI_CASES])
