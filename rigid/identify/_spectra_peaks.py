@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -259,7 +260,7 @@ NOISE_MAX_SEGMENTS = 32
 
 
 def noise_prominence_db(n: int, rate_hz: float, *, quantile: float = 0.95, nperseg: int | None = None,
-                        **kw: object) -> float:
+                        **kw: Any) -> float:
     """The prominence [dB] the most prominent peak of a noise spectrum stays below with
     probability ``quantile``, for a signal of ``n`` samples searched by :func:`spectral_peaks`
     with the same arguments (``kw``: ``f_exc_hz``, ``n_harmonics``, ``f_min_hz``, ``f_max_hz``,
@@ -285,7 +286,7 @@ def noise_prominence_db(n: int, rate_hz: float, *, quantile: float = 0.95, npers
     top = []
     for _ in range(NOISE_DRAWS):
         pk = spectral_peaks(rng.standard_normal(n), rate_hz, nperseg=nps, min_prominence_db=0.0, max_peaks=1,
-                            **kw)  # type: ignore[arg-type]
+                            **kw)
         top.append(pk[0].prominence_db if pk else 0.0)
     return float(np.quantile(top, quantile))
 
