@@ -520,6 +520,12 @@ def _level_shift(x: FloatArray, d: FloatArray, j: int, gap: int, w: int) -> floa
     return float(np.median(x[b0:b1])) - float(np.median(x[a0:a1])) - slope * centres
 
 
+#: a jump whose neighbouring jump (both against the local slope) is opposite and at least this
+#: share of its size is one edge of a one-sample spike, not a step (a spike's edges: 1, a
+#: step's neighbours: 0.5)
+SPIKE_EDGE_RATIO = 0.75
+
+
 class _Jumps:
     """Every channel's jump statistic (its first difference against the local slope, in robust
     scales per block), computed on first use: a sibling that jumps at the same row as a
@@ -572,6 +578,13 @@ def _steps(log: SweepLog, name: str, x: FloatArray, t: FloatArray, skip: npt.NDA
     for j in hits:
         if float(np.abs(r[max(j - 2, 0):j + 3]).max()) > abs(float(r[j])):
             continue  # the edge of a larger jump next to it (a spike's return, a step's own neighbours)
+        if any(0 <= k < r.size and r[k] * r[j] < 0 and abs(float(r[k])) >= SPIKE_EDGE_RATIO * abs(float(r[j]))
+               for k in (j - 1, j + 1)):
+            # one edge of a one-sample spike: against the local slope a spike's rise and return
+            # are equal and opposite (a step's neighbours are half its size); on a fast
+            # transient the return can be the larger edge (a 10-bar spike on a stepped sine's
+            # 6-bar fall at 500 Hz was taken for an offset step and the log cut there)
+            continue
         jump = d[j] - 0.5 * (d[j - 1] + d[j + 1]) if 0 < j < d.size - 1 else d[j]
         # the level moved by about the jump, and stays moved a settling time later: the medians
         # of windows placed symmetrically about the jump, less what the signal's own slope

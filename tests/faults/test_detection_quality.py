@@ -112,6 +112,18 @@ def test_a_spike_is_not_called_an_offset_step(bases: list) -> None:
         assert ("offset_step", "z_left") not in hits, (name, hits)
 
 
+def test_a_pressure_spike_on_a_fast_fall_is_not_an_offset_step(bases: list) -> None:
+    """A 10-bar spike on the sample before a stepped sine's fast pressure fall (rigid's 500-Hz
+    stepped log, row 6747: 66 -> 59 bar over five samples) made the spike's return the larger
+    edge; the step test took it for an offset step and the log was cut there."""
+    table, rig = dict(bases)["rigid stepped no-q 500 Hz"]
+    bad = table.copy()
+    bad.loc[6747, "p_left_a"] += 10e5
+    hits, refusal = V._scan(bad, rig)
+    assert ("offset_step", "p_left_a") not in hits, hits
+    assert not refusal, refusal
+
+
 @pytest.fixture(scope="module")
 def trend() -> dict[str, Any]:
     return V.run_trend(quick=True)
