@@ -25,7 +25,7 @@ from rigid.identify._prep import Geometry, LogData, geometry_of, prepare
 from rigid.identify.areas import AreaCheck, area_problems, check_areas
 from rigid.identify.bandwidth import cutoff_sensitivity, split_at_speed
 from rigid.identify.containers import CrossCheck, Modes, ReadOnlyMap
-from rigid.identify.fit_quality import misfit_mechanics, one_dof_misfit
+from rigid.identify.fit_quality import misfit_mechanics, one_dof_misfit, unexcited_modes
 from rigid.identify.hydraulics import SideHydraulics, fit_hydraulics
 from rigid.identify.mechanics import MechanicsFit, fit_mechanics
 from rigid.identify.modal import mech_vector, mechanical_modes, sides_of, sorted_modes
@@ -225,6 +225,9 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
     found = _peaks(lgs, prep.data, insts)
     t0 = _lap(timings, "peaks", t0)
     modal = _modal(mech.fit, hyd, found, geo)
+    if geo.dof == 1:
+        modes, beyond = unexcited_modes(modal.modes, lgs)
+        modal = _Modal(modes=modes, column=modal.column, cross=modal.cross, notes=modal.notes + beyond)
     table = physical_friction(parameter_table(mech.fit, hyd, geo, modal.column, has_flows=bool(prep.flows),
                                               volumes=rig.volumes))
     notes = list(area_problems(areas)) + mech.notes + modal.notes + list(table.notes)

@@ -54,6 +54,31 @@ def test_two_mass_structure_is_not_fitted_by_the_one_dof_model(excitation: str, 
     assert mode.freq_hz is None and want in (mode.reason or "") and "without springs" not in mode.reason
 
 
+def test_two_mass_structure_driven_below_its_modes_gets_no_extrapolated_mode() -> None:
+    """Driven at 0.5-3.5 Hz, far below both modes (11.3 and 22.5 Hz): the 1-DoF fit is a
+    quasi-static one and its sqrt(k/m) (12.7 Hz, +-0.05) matches neither mode; the mode is null
+    with the reason, not a confident number."""
+    log, truth = simulate_log("1dof-2mass", "linear_chirp", fs_hz=1000.0, duration_s=20.0,
+                              excitation_params={"f0_hz": 0.5, "f1_hz": 3.5})
+    assert min(truth["mode_names"].values()) > 3 * 3.5
+    idn = _identify(log)
+    (mode,) = idn.modes.mechanical
+    assert mode.freq_hz is None and "not determined by this log" in (mode.reason or "")
+    assert "excite up to the mode" in mode.reason
+    assert any("lies beyond" in n for n in idn.notes)
+
+
+def test_drive_excited_through_its_mode_keeps_it() -> None:
+    """The positioning drive on a spring (mode 12.3 Hz) swept 2-30 Hz: the mode lies in the band
+    the force excites and is read from the log, within 3 std and 2 % of the truth."""
+    log, truth = simulate_log("1dof", "linear_chirp", fs_hz=1000.0, duration_s=20.0,
+                              excitation_params={"f0_hz": 2.0, "f1_hz": 30.0, "stroke_m": 0.002})
+    idn = _identify(log)
+    (mode,) = idn.modes.mechanical
+    t = truth["modes"]["mechanical"]["heave"]
+    assert mode.freq_hz is not None and abs(mode.freq_hz - t) <= 3 * (mode.freq_std_hz or 0.0) + 0.02 * t
+
+
 def test_force_log_sign_problem_names_the_load_cell_not_chamber_pressures() -> None:
     from rigid.report.problems import SIGN_CHECK_FORCE, _param_problems
 
