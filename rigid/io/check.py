@@ -21,6 +21,9 @@ optional channel entirely empty             dropped, warning
 maximum or minimum
 >= 6 samples at the maximum or minimum in   warning (a flat top: a saturating sensor on a
 >= 3 runs, 3x any value just inside it      fast or random signal)
+a chamber pressure: >= 4 samples at its     warning (a flat top: a pressure transducer
+maximum or minimum, 3x the mean of the      saturating over the top few per cent of its
+values just inside it                       range, which cuts only the highest peaks)
 magnitude betraying a wrong unit            warning with the likely fix
 sample rate outside 10 Hz - 100 kHz         DataQualityError (a wrong time unit)
 ==========================================  ==============================================
@@ -39,7 +42,7 @@ from rigid.io.rig import RigDescription
 from rigid.io.sweeplog import CHANNEL_QUANTITY, PRESSURES_1DOF, REQUIRED_1DOF, REQUIRED_2DOF, Source, SweepLog
 
 __all__ = ["check_sweep", "MIN_SAMPLES", "MAX_GAP", "MAX_JITTER", "CLIP_RUN", "CLIP_FLAT", "CLIP_RUNS", "CLIP_PILE",
-           "CLIP_BELOW", "MIN_RATE_HZ", "MAX_RATE_HZ", "required_channels", "missing_channels"]
+           "CLIP_BELOW", "CLIP_FLAT_PRESSURE", "MIN_RATE_HZ", "MAX_RATE_HZ", "required_channels", "missing_channels"]
 
 MIN_SAMPLES = 100  #: shortest analysable log
 MAX_GAP = 5  #: longest NaN run [samples] that is interpolated
@@ -50,6 +53,13 @@ CLIP_FLAT = 6  #: samples at one extreme value, over several runs, that can be a
 CLIP_RUNS = 3  #: separate runs at the extreme value a flat top needs (a signal cut at several peaks)
 CLIP_PILE = 3.0  #: a flat top holds this many times the samples of any value just inside it
 CLIP_BELOW = 5  #: distinct values just inside the extreme that it is compared with
+#: samples at one extreme value of a chamber pressure that are a flat top, in any number of
+#: runs, when they are :data:`CLIP_PILE` times the mean count of the values just inside it: an
+#: oil column's pressure moves with the flow at its peak and has no plateau, so its extreme is
+#: held by 1 sample (2 at most) on the clean corpus, 3 in 0.1 % of 0.1-s windows and 4 in one of
+#: 56000; a transducer saturating over the top 2 % of the range cuts 4 or more samples on 25
+#: of 35 plant logs (1 to 3 on the others: not told from a peak)
+CLIP_FLAT_PRESSURE = 4
 MIN_RATE_HZ = 10.0  #: slowest plausible sample rate of a test-rig log [Hz]
 MAX_RATE_HZ = 100_000.0  #: fastest plausible sample rate of a test-rig log [Hz]
 
@@ -293,7 +303,7 @@ def _clipping(path: str, name: str, x: np.ndarray, hi: float, lo: float, notes: 
     if name.startswith("z_ref"):
         return
     for what, v, count in (("maximum", hi, n_hi), ("minimum", lo, n_lo)):
-        if count < min(CLIP_RUN, CLIP_FLAT):  # cheap test first: usually the extreme is unique
+        if count < min(CLIP_RUN, CLIP_FLAT, CLIP_FLAT_PRESSURE):  # cheap test first: usually the extreme is unique
             continue
         starts, lengths = _runs(x == v)
         if commands and lengths.size:  # a standstill: every command constant over half the run or more
@@ -312,8 +322,12 @@ def _flat_top(path: str, name: str, x: np.ndarray, what: str, v: float, count: i
     """A sensor saturating on a fast or random signal: many short runs at one extreme value
     (every peak above the sensor's full scale cut at it), :data:`CLIP_PILE` times more samples
     than any of the :data:`CLIP_BELOW` distinct values just inside it hold (a signal that only
-    passes its extreme, quantised or not, holds it about as long as the values next to it)."""
-    if count < CLIP_FLAT:
+    passes its extreme, quantised or not, holds it about as long as the values next to it).  A
+    chamber pressure needs only :data:`CLIP_FLAT_PRESSURE` samples, in any number of runs, and
+    :data:`CLIP_PILE` times the *mean* count of the values just inside (no plateau at a
+    pressure's peak: a transducer cut a little below the highest peaks holds only a few)."""
+    pressure = CHANNEL_QUANTITY.get(name) == "pressure"
+    if count < (CLIP_FLAT_PRESSURE if pressure else CLIP_FLAT):
         return
     starts, lengths = _runs(x == v)
     if commands and lengths.size:  # a run at a standstill: every command constant about it
@@ -322,18 +336,23 @@ def _flat_top(path: str, name: str, x: np.ndarray, what: str, v: float, count: i
                           for s, n in zip(starts, lengths)])
         starts, lengths = starts[~still], lengths[~still]
     n = int(lengths.sum())
-    if lengths.size < CLIP_RUNS or n < CLIP_FLAT:
+    if pressure:
+        if n < CLIP_FLAT_PRESSURE:
+            return
+    elif lengths.size < CLIP_RUNS or n < CLIP_FLAT:
         return
     y = x if what == "maximum" else -x
     m = min(y.size, 50 * count + 100)  # the top values, few, without a full sort
     top = y[y >= np.partition(y, y.size - m)[y.size - m]]
     vals, cnt = np.unique(top, return_counts=True)
     inside = cnt[:-1][-CLIP_BELOW:]
-    if inside.size and n < CLIP_PILE * int(inside.max()):
+    near = (float(inside.mean()) if pressure else float(inside.max())) if inside.size else 1.0
+    if inside.size and n < CLIP_PILE * near:
         return
-    notes.append(f"{path}: channel {name}: {n} samples in {lengths.size} separate runs at its {what} {v!r} "
-                 f"(the first from row {int(starts[0]) + 1}), {n / max(int(inside.max()) if inside.size else 1, 1):.0f} "
-                 "times as many as any value just inside it holds: a flat top, the sensor looks saturated (clipped)")
+    notes.append(f"{path}: channel {name}: {n} samples in {lengths.size} separate run(s) at its {what} {v!r} "
+                 f"(the first from row {int(starts[0]) + 1}), {n / max(near, 1.0):.0f} times as many as "
+                 f"{'the values just inside it hold on average' if pressure else 'any value just inside it holds'}: "
+                 "a flat top, the sensor looks saturated (clipped)")
 
 
 def _check(data: pd.DataFrame | Mapping[str, np.ndarray], *, rig: RigDescription | None = None,
