@@ -23,7 +23,20 @@ kind                                   found when                               
                                        chambers of one side while the other side is
                                        above +:data:`COMP_MIN`, and the two cylinder
                                        forces disagree with the motions (below)
+``gain`` (``z_left`` or ``z_right``)   the displacement's piston velocity against the     reported, left in the
+                                       flows' (leakage flows the chamber pressures        data; a data problem (no
+                                       explain fitted out) differs left from right by     result is computed)
+                                       more than :data:`FLOW_GAIN_TOL`, and the           
+                                       displacements against their commands disagree the  
+                                       same way (named on the side the command tracking   
+                                       puts farther off)                                  
 =====================================  =================================================  ==========================
+
+The gain test tells a displacement sensor's gain error of a few per cent (below the command
+test's :data:`~rigid.io.faults.GAIN_TOL`) from a real stroke gap: a valve that delivers less
+makes its piston move less and its flows follow (rigid's ``plant`` preset strokes 2 % short on
+the left: the flows' ratio 1.000, the command's 0.981), while a sensor that reads 5 % short
+leaves the flows as they were (ratio 0.95).  Without flows the two cannot be told apart.
 
 The swap tests read the displacements' amplitudes and rates: after a ``gain``, ``drift`` or
 ``dead`` finding of :mod:`rigid.io.faults` (left in the data) they are not made.  Without flows
@@ -45,11 +58,15 @@ import numpy.typing as npt
 from rigid.io.faults import CORR_MIN, LEFT_IN_DATA, DataFault
 from rigid.io.sweeplog import SweepLog
 
-__all__ = ["find_consistency_faults", "check_force_balance", "COMP_MIN"]
+__all__ = ["find_consistency_faults", "check_force_balance", "COMP_MIN", "FLOW_GAIN_TOL"]
 
 FloatArray = npt.NDArray[np.float64]
 
 COMP_MIN = 0.25  #: |correlation| of a pressure rate with its compressibility flow that decides a swap
+#: relative left/right disagreement of the displacements' piston velocities against those of the
+#: flows that is a displacement gain error: at most 0.0024 on the 28 clean 2-DoF logs with flows
+#: of both simulators, 0.049 to 0.052 with one displacement read 5 % short
+FLOW_GAIN_TOL = 0.02
 _BALANCE = ("z_left", "z_right", "p_left_a", "p_left_b", "p_right_a", "p_right_b")  #: the force-balance channels
 
 
@@ -234,8 +251,68 @@ def _refuse_imbalance(log: SweepLog, cz: float, cf: float) -> None:
             "tell which side", channel="p_left_a, p_left_b, p_right_a, p_right_b")
 
 
+def _flow_gain(vq: FloatArray, vel: FloatArray, leak: Sequence[FloatArray], step: int,
+               compressibility: bool = False) -> float:
+    """How many times the piston velocity the flows give (``vq``; the leakage flows that the
+    chamber pressures ``leak`` explain, with a constant, fitted out on the log) the displacement's
+    velocity ``vel`` is: a least-squares slope on every ``step``-th sample.  ``compressibility``:
+    the pressures' rates are fitted out too (the oil's compression flows), which puts the slope
+    at 1 within 0.5 % on the clean logs of a sweep (about 1.01 without them, up to 1.06 on a soft
+    oil column, alike on both sides); on a fixed sine the rates and the pressures span every
+    sinusoid of its frequency, and the slope is not told."""
+    rates = [np.gradient(p) for p in leak] if compressibility else []
+    basis = np.column_stack([vq[::step], np.ones(leak[0].size), *leak, *rates])
+    return float(np.linalg.lstsq(basis, vel[::step], rcond=None)[0][0])
+
+
+def _command_gain(log: SweepLog, side: str) -> float | None:
+    """The slope of ``z_<side>`` on its command (``z_ref_<side>`` or ``z_ref``); None without a
+    moving command."""
+    cmd = f"z_ref_{side}" if log.has(f"z_ref_{side}") else "z_ref"
+    if not log.has(cmd) or not np.ptp(log.channel(cmd)) > 0:
+        return None
+    c = log.channel(cmd) - float(np.mean(log.channel(cmd)))
+    z = log.channel(f"z_{side}")
+    return float((z - z.mean()) @ c / (c @ c))
+
+
+def _gain_fault(log: SweepLog, vq: dict, vel: dict, leak: dict, step: int) -> list[DataFault]:
+    """A displacement gain error that the flows show (see the module's table): the left/right
+    ratio of the displacements' velocities over the flows' beyond :data:`FLOW_GAIN_TOL`, and the
+    command tracking's ratio off the same way by at least half as much.  A ratio does not say
+    which side is off: named on the side whose slope with the compression flows fitted out
+    (1 within 0.5 % on a clean log) is farther from 1, when that side carries at least half of
+    the ratio (else nothing is reported)."""
+    g = {s: _flow_gain(vq[s], vel[s], leak[s], step) for s in ("left", "right")}
+    c = {s: _command_gain(log, s) for s in ("left", "right")}
+    cl, cr = c["left"], c["right"]
+    if not all(v > 0 for v in g.values()) or cl is None or cr is None or not (cl > 0 and cr > 0):
+        return []
+    r = float(np.log(g["left"] / g["right"]))
+    rc = float(np.log(cl / cr))
+    if abs(r) <= np.log1p(FLOW_GAIN_TOL) or np.sign(rc) != np.sign(r) or abs(rc) < 0.5 * abs(r):
+        return []
+    g1 = {s: _flow_gain(vq[s], vel[s], leak[s], step, compressibility=True) for s in ("left", "right")}
+    if not all(v > 0 for v in g1.values()):
+        return []
+    bad = max(g1, key=lambda s: abs(np.log(g1[s])))
+    if abs(np.log(g1[bad])) < 0.5 * abs(r):
+        return []
+    good = "right" if bad == "left" else "left"
+    name = f"z_{bad}"
+    return [_fault(log, "gain", (name,),
+                   f"{name} moves {g1[bad]:.3g} times as fast as the flows of its cylinder say (z_{good}: "
+                   f"{g1[good]:.3g}; the velocities from the flows, the leakage and compression flows the chamber "
+                   f"pressures explain taken out), {g[bad] / g[good]:.3g} times z_{good}'s ratio, and "
+                   f"{c[bad]:.3g} times its command against {c[good]:.3g}: a real stroke gap moves the flows too, "
+                   f"so the gain of {name}'s sensor is wrong",
+                   f"no result is computed from a displacement with the wrong gain; calibrate {name} (its gain in "
+                   "the logger or [units] of the rig file) and re-record", "")]
+
+
 def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> list[DataFault]:
-    """Sign flips and swaps of flows, displacements and chamber pressures (needs the flows).
+    """Sign flips and swaps of flows, displacements and chamber pressures, and a displacement
+    gain error the flows show (needs the flows).
 
     Parameters
     ----------
@@ -320,6 +397,10 @@ def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> l
             vq[side] = (sig[qb] - sig[qa]) / (2.0 * aa if aa == ab else aa + ab)
             vel[side] = v
         del sig, v
+    if log.dof == 2 and trusted and len(leak) == 2:
+        gain = _gain_fault(log, vq, vel, leak, step)
+        if gain:  # the swap tests read the displacements' amplitudes: not made (as after io's gain)
+            return found + gain
     if log.dof == 2 and trusted:
         found += _z_swap_fault(log, _z_swap(vq, vel, leak if len(leak) == 2 else None, step))
     del vq, vel
