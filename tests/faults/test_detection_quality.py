@@ -30,9 +30,11 @@ AT_TEN_TIMES = {"pressure spike": V.GOAL_DETECTION, "displacement spike": V.GOAL
                 "pressure zero step": V.GOAL_DETECTION, "stuck displacement": V.GOAL_DETECTION,
                 "clipped pressure": V.GOAL_DETECTION, "displacement gain": V.GOAL_DETECTION}
 #: the share found at the realistic size where the goal is not met (docs/detection.md): a
-#: pressure clipped over the top 2 % of its range changes only a few samples on many logs (the
-#: few highest peaks), too few to tell from a peak that repeats its value
-BELOW_GOAL = {"clipped pressure": 0.4}
+#: pressure clipped over the top 2 % of its range changes only 1 to 3 samples on some logs (the
+#: few highest peaks), too few to tell from a peak that repeats its value (5 of the 7 quick plant
+#: logs, was 3); a displacement read 5 % short is told only by the flows (the 5 of the 7 that have
+#: them, was none): without them it is a real 5 % stroke gap
+BELOW_GOAL = {"clipped pressure": 0.6, "displacement gain": 0.6}
 
 
 @pytest.fixture(scope="module")
