@@ -397,12 +397,15 @@ def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> l
             vq[side] = (sig[qb] - sig[qa]) / (2.0 * aa if aa == ab else aa + ab)
             vel[side] = v
         del sig, v
-    if log.dof == 2 and trusted and len(leak) == 2:
-        gain = _gain_fault(log, vq, vel, leak, step)
-        if gain:  # the swap tests read the displacements' amplitudes: not made (as after io's gain)
-            return found + gain
     if log.dof == 2 and trusted:
-        found += _z_swap_fault(log, _z_swap(vq, vel, leak if len(leak) == 2 else None, step))
+        swapped = _z_swap_fault(log, _z_swap(vq, vel, leak if len(leak) == 2 else None, step))
+        found += swapped
+        # a gain only on displacements that are not swapped (a swap of a plant whose left
+        # strokes 2 % short reads as a 4 % gain); after a gain the pressure test, which reads
+        # the displacements' amplitudes, is not made (as after io's gain)
+        gain = _gain_fault(log, vq, vel, leak, step) if not swapped and len(leak) == 2 else []
+        if gain:
+            return found + gain
     del vq, vel
     if found or not trusted:
         return found  # a pressure test on a log with another fault is not trusted
