@@ -282,7 +282,7 @@ def _gain_fault(log: SweepLog, vq: dict, vel: dict, leak: dict, step: int) -> li
     command tracking's ratio off the same way by at least half as much.  A ratio does not say
     which side is off: named on the side whose slope with the compression flows fitted out
     (1 within 0.5 % on a clean log) is farther from 1, when that side carries at least half of
-    the ratio (else nothing is reported)."""
+    the ratio and the other side at most a quarter of it (else nothing is reported)."""
     g = {s: _flow_gain(vq[s], vel[s], leak[s], step) for s in ("left", "right")}
     c = {s: _command_gain(log, s) for s in ("left", "right")}
     cl, cr = c["left"], c["right"]
@@ -296,9 +296,9 @@ def _gain_fault(log: SweepLog, vq: dict, vel: dict, leak: dict, step: int) -> li
     if not all(v > 0 for v in g1.values()):
         return []
     bad = max(g1, key=lambda s: abs(np.log(g1[s])))
-    if abs(np.log(g1[bad])) < 0.5 * abs(r):
-        return []
     good = "right" if bad == "left" else "left"
+    if abs(np.log(g1[bad])) < 0.5 * abs(r) or abs(np.log(g1[good])) > 0.25 * abs(r):
+        return []  # both sides off (a swap of a plant whose sides stroke apart: 1.02 and 0.98)
     name = f"z_{bad}"
     return [_fault(log, "gain", (name,),
                    f"{name} moves {g1[bad]:.3g} times as fast as the flows of its cylinder say (z_{good}: "
@@ -398,14 +398,15 @@ def find_consistency_faults(log: SweepLog, prior: Sequence[DataFault] = ()) -> l
             vel[side] = v
         del sig, v
     if log.dof == 2 and trusted:
-        swapped = _z_swap_fault(log, _z_swap(vq, vel, leak if len(leak) == 2 else None, step))
-        found += swapped
-        # a gain only on displacements that are not swapped (a swap of a plant whose left
-        # strokes 2 % short reads as a 4 % gain); after a gain the pressure test, which reads
-        # the displacements' amplitudes, is not made (as after io's gain)
-        gain = _gain_fault(log, vq, vel, leak, step) if not swapped and len(leak) == 2 else []
+        # a gain error first: one side's displacement off its flows while the other's agrees
+        # (a swap puts both off, in opposite directions); z_left read 5 % long on rigid's plant,
+        # whose left strokes 2 % short, turns the sign of the left-right difference as a swap
+        # does.  After a gain the other tests, which read the displacements' amplitudes, are
+        # not made (as after io's gain)
+        gain = _gain_fault(log, vq, vel, leak, step) if len(leak) == 2 else []
         if gain:
             return found + gain
+        found += _z_swap_fault(log, _z_swap(vq, vel, leak if len(leak) == 2 else None, step))
     del vq, vel
     if found or not trusted:
         return found  # a pressure test on a log with another fault is not trusted
