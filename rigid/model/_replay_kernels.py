@@ -4,8 +4,8 @@ Classical RK4 with a fixed step on the plant's ODE (the right-hand side of
 :func:`rigid.model._kernels.jets2` / ``jets1`` at order 1, without the predictor): the
 chamber pressures follow the continuity equation (paper eq. 1) with the *logged* entrance
 flows, the mold follows the equation of motion (paper eq. 2, docs/design.md section 2.3).  The
-logged inputs are interpolated linearly between samples.  All segments of one call are
-integrated in one parallel loop (in a plain loop when numba has one thread).
+logged inputs are interpolated linearly between samples.  The segments of one call are
+shared out between threads (:func:`replay`).
 
 Parameter vector ``rp`` (indices ``RP_*`` below), one layout for both DoF: the 1-DoF
 model uses the left-side slots and ``K00``, ``C00``, ``F0``.
@@ -14,9 +14,11 @@ model uses the left-side slots and ``K00``, ``C00``, ``F0``.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from rigid.model._kernels import _FM
 
@@ -156,18 +158,24 @@ def _one_segment(dof, drive, rp, u, sub, h, x0, start, length, out):
             break
 
 
-@njit(cache=True, fastmath=_FM, parallel=True)
-def _replay_parallel(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
-    h = dt_log / sub
-    for k in prange(x0s.shape[0]):
-        _one_segment(dof, drive, rp, u, sub, h, x0s[k], starts[k], length, out[k])
-
-
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, nogil=True)
 def _replay_serial(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
     h = dt_log / sub
     for k in range(x0s.shape[0]):
         _one_segment(dof, drive, rp, u, sub, h, x0s[k], starts[k], length, out[k])
+
+
+_POOL: tuple[int, int, ThreadPoolExecutor] | None = None
+
+
+def _pool(workers: int) -> ThreadPoolExecutor:
+    """The threads that replay segments beside the calling thread: started on the first
+    replay that shares its segments, one set per process (a replay takes a few milliseconds,
+    starting threads for each would cost as much; a forked worker starts its own)."""
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid() or _POOL[1] < workers:
+        _POOL = (os.getpid(), workers, ThreadPoolExecutor(max_workers=workers, thread_name_prefix="rigid-replay"))
+    return _POOL[2]
 
 
 def replay(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
@@ -176,11 +184,28 @@ def replay(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
     ``u`` (n_samples, n_inputs) are the logged inputs on the uniform time base of step
     ``dt_log``; each sample interval is split into ``sub`` RK4 steps.  ``out`` (n_seg,
     length, n_out) receives the outputs at the samples (row 0 from the initial state); a
-    segment that blows up is filled with NaN from there on.  The segments run in numba's
-    parallel loop when it has more than one thread and there is more than one segment, else
-    in a plain loop (the same numbers, and no parallel loop to compile on a cold cache).
+    segment that blows up is filled with NaN from there on.
+
+    The segments are shared out in contiguous groups between the calling thread and
+    ``numba.get_num_threads() - 1`` pool threads (the kernel releases the GIL); with one numba
+    thread, or one segment, the calling thread runs them all.  Each segment is the same serial
+    integration wherever it runs, so the numbers do not depend on the split.  (A numba
+    ``prange`` loop did the same work, but its parallel lowering cost more on a cold cache than
+    the whole serial kernel, and its workers' spinning cost CPU: benchmarks/README.md, "First run".)
     """
     import numba
 
-    fn = _replay_parallel if numba.get_num_threads() > 1 and x0s.shape[0] > 1 else _replay_serial
-    fn(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out)
+    n_seg = x0s.shape[0]
+    workers = min(numba.get_num_threads(), n_seg)
+    if workers <= 1:
+        _replay_serial(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out)
+        return
+    bounds = [n_seg * i // workers for i in range(workers + 1)]
+    futures = [_pool(workers - 1).submit(_replay_serial, dof, drive, rp, u, dt_log, sub, x0s[a:b], starts[a:b],
+                                         length, out[a:b]) for a, b in zip(bounds[1:-1], bounds[2:])]
+    try:
+        _replay_serial(dof, drive, rp, u, dt_log, sub, x0s[:bounds[1]], starts[:bounds[1]], length,
+                       out[:bounds[1]])
+    finally:
+        for f in futures:
+            f.result()
