@@ -90,46 +90,32 @@ def _mmt(A, B):
 # Element loops instead of array-to-slice assignment (``a[k] = b``, ``a[:n] = b[:n]``): numba
 # compiles a shape-mismatch error message (string formatting) for each such assignment's
 # dimension, which was a sixth of the first run's compile time (benchmarks/README.md, "First run").
+# The growing buffers are 2-D (one row a step, the matrices flattened), so that one compiled
+# copy serves them all; the split into (n, m, m) stacks is numpy's, outside.
 @njit(**_OPTS)
-def _put_row(dst, k, src):
-    """``dst[k, :] = src``."""
-    for i in range(src.shape[0]):
-        dst[k, i] = src[i]
-
-
-@njit(**_OPTS)
-def _put_mat(dst, k, src):
-    """``dst[k, :, :] = src``."""
-    for i in range(src.shape[0]):
-        for j in range(src.shape[1]):
-            dst[k, i, j] = src[i, j]
-
-
-@njit(**_OPTS)
-def _grow3(a, n, cap):
-    """A ``(cap, m, m)`` array whose first ``n`` entries are ``a``'s."""
-    out = np.empty((cap, a.shape[1], a.shape[2]))
+def _grow(a, n, cap):
+    """A ``(cap, w)`` array whose first ``n`` rows are ``a``'s."""
+    w = a.shape[1]
+    out = np.empty((cap, w))
     for k in range(n):
-        _put_mat(out, k, a[k])
+        for i in range(w):
+            out[k, i] = a[k, i]
     return out
 
 
 @njit(**_OPTS)
-def riccati_transient(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
-    """Exact covariance recursion from ``P0`` until the filtered covariance converges.
-
-    Returns ``(K, Pf, Pp_next, S, converged)`` trimmed to the steps run: per sample ``k``
-    the gain, filtered covariance, next prediction covariance and innovation variance.
-    ``tol < 0`` never stops early.
-    """
+def _riccati_rows(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
+    """:func:`riccati_transient`, one row ``[K, Pf.ravel(), Pp_next.ravel(), S]`` a step:
+    ``(rows, converged)``."""
     m = F.shape[0]
+    mm = m * m
+    w = m + 2 * mm + 1
     cap = min(max_steps, 1024)
-    K_a = np.empty((cap, m))
-    Pf_a = np.empty((cap, m, m))
-    Ppn_a = np.empty((cap, m, m))
-    S_a = np.empty(cap)
+    rec = np.empty((cap, w))
     Pp = P0.copy()
+    Pf_prev = Pp
     IKH = np.empty((m, m))
+    K = np.empty(m)
     best = np.inf
     stall = 0
     converged = False
@@ -137,14 +123,10 @@ def riccati_transient(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
     for k in range(max_steps):
         if k == cap:
             cap = min(2 * cap, max_steps)
-            K2 = np.empty((cap, m))
-            S2 = np.empty(cap)
-            for kk in range(k):
-                _put_row(K2, kk, K_a[kk])
-                S2[kk] = S_a[kk]
-            K_a, Pf_a, Ppn_a, S_a = K2, _grow3(Pf_a, k, cap), _grow3(Ppn_a, k, cap), S2
+            rec = _grow(rec, k, cap)
         S = Pp[0, 0] + r
-        K = Pp[:, 0] / S
+        for i in range(m):
+            K[i] = Pp[i, 0] / S
         for i in range(m):
             for j in range(m):
                 IKH[i, j] = 1.0 if i == j else 0.0
@@ -157,13 +139,15 @@ def riccati_transient(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
         for i in range(m):
             for j in range(m):
                 Ppn[i, j] += Q[i, j]
-        _put_row(K_a, k, K)
-        _put_mat(Pf_a, k, Pf)
-        _put_mat(Ppn_a, k, Ppn)
-        S_a[k] = S
+        for i in range(m):
+            rec[k, i] = K[i]
+            for j in range(m):
+                rec[k, m + i * m + j] = Pf[i, j]
+                rec[k, m + mm + i * m + j] = Ppn[i, j]
+        rec[k, w - 1] = S
         n = k + 1
         if k > 0 and tol >= 0.0:
-            ch = _rel_change(Pf, Pf_a[k - 1])
+            ch = _rel_change(Pf, Pf_prev)
             if ch <= tol:
                 converged = True
                 break
@@ -175,8 +159,25 @@ def riccati_transient(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
                 if best < stall_level and stall >= stall_steps:
                     converged = True
                     break
+        Pf_prev = Pf
         Pp = Ppn
-    return K_a[:n].copy(), Pf_a[:n].copy(), Ppn_a[:n].copy(), S_a[:n].copy(), converged
+    return rec[:n], converged
+
+
+def riccati_transient(F, Q, r, P0, max_steps, tol, stall_steps, stall_level):
+    """Exact covariance recursion from ``P0`` until the filtered covariance converges.
+
+    Returns ``(K, Pf, Pp_next, S, converged)`` trimmed to the steps run: per sample ``k``
+    the gain, filtered covariance, next prediction covariance and innovation variance
+    (C-contiguous arrays).  ``tol < 0`` never stops early.
+    """
+    rows, converged = _riccati_rows(F, Q, r, P0, max_steps, tol, stall_steps, stall_level)
+    n, m = rows.shape[0], F.shape[0]
+    mm = m * m
+    K = np.ascontiguousarray(rows[:, :m])
+    Pf = np.ascontiguousarray(rows[:, m:m + mm]).reshape(n, m, m)
+    Ppn = np.ascontiguousarray(rows[:, m + mm:m + 2 * mm]).reshape(n, m, m)
+    return K, Pf, Ppn, np.ascontiguousarray(rows[:, -1]), converged
 
 
 @njit(**_OPTS)
@@ -245,10 +246,8 @@ def _smooth_mean4(xf, F, G_head, G_ss):
 
 @njit(**_OPTS)
 def _filter_means(y, F, x0, K_head, K_ss, xf, innov, store):
-    """:func:`filter_mean`, the means stored in ``xf`` only when ``store``."""
-    if F.shape[0] == 4:
-        _filter_mean4(y, F, x0, K_head, K_ss, xf, innov, store)
-        return
+    """:func:`filter_mean` for any number of states, the means stored in ``xf`` only when
+    ``store``."""
     n = y.shape[0]
     m = F.shape[0]
     nh = K_head.shape[0]
@@ -275,7 +274,10 @@ def _filter_means(y, F, x0, K_head, K_ss, xf, innov, store):
             x[i] = xp[i]
 
 
-@njit(**_OPTS)
+# The 4-state forms are chosen here, in Python, not by a branch inside one compiled function:
+# numba compiles every branch of a function, so the general loop would be compiled (and each
+# level of nesting optimised and emitted again) on every first run that only needs the 4-state
+# one (benchmarks/README.md, "First run").
 def filter_mean(y, F, x0, K_head, K_ss, xf, innov):
     """Filter mean over the whole log into ``xf`` (n, m) and ``innov`` (n,).
 
@@ -283,26 +285,19 @@ def filter_mean(y, F, x0, K_head, K_ss, xf, innov):
     with ``K_k = K_head[k]`` for the first ``len(K_head)`` samples and ``K_ss`` after.
     ``F`` is upper triangular (Pascal).
     """
-    _filter_means(y, F, x0, K_head, K_ss, xf, innov, True)
+    (_filter_mean4 if F.shape[0] == 4 else _filter_means)(y, F, x0, K_head, K_ss, xf, innov, True)
 
 
-@njit(**_OPTS)
 def filter_innov(y, F, x0, K_head, K_ss, innov):
     """The innovations of :func:`filter_mean`, bit for bit, without the (n, m) means (a pass
     that needs only the innovations: a long log's first estimate of a channel held lazily)."""
-    _filter_means(y, F, x0, K_head, K_ss, np.empty((0, F.shape[0])), innov, False)
+    (_filter_mean4 if F.shape[0] == 4 else _filter_means)(y, F, x0, K_head, K_ss, np.empty((0, F.shape[0])),
+                                                          innov, False)
 
 
 @njit(**_OPTS)
-def smooth_mean(xf, F, G_head, G_ss):
-    """RTS mean, in place: on return ``xf`` holds the smoothed means.
-
-    ``x_s[k] = x_f[k] + G_k (x_s[k+1] - F x_f[k])`` for ``k = n-2 .. 0``, ``G_k = G_head[k]``
-    for the first ``len(G_head)`` samples and ``G_ss`` after; ``x_s[n-1] = x_f[n-1]``.
-    """
-    if xf.shape[1] == 4:
-        _smooth_mean4(xf, F, G_head, G_ss)
-        return
+def _smooth_means(xf, F, G_head, G_ss):
+    """:func:`smooth_mean` for any number of states."""
     n, m = xf.shape
     nh = G_head.shape[0]
     d = np.empty(m)
@@ -326,20 +321,30 @@ def smooth_mean(xf, F, G_head, G_ss):
                 xf[k, i] += s
 
 
+def smooth_mean(xf, F, G_head, G_ss):
+    """RTS mean, in place: on return ``xf`` holds the smoothed means.
+
+    ``x_s[k] = x_f[k] + G_k (x_s[k+1] - F x_f[k])`` for ``k = n-2 .. 0``, ``G_k = G_head[k]``
+    for the first ``len(G_head)`` samples and ``G_ss`` after; ``x_s[n-1] = x_f[n-1]``.
+    """
+    (_smooth_mean4 if xf.shape[1] == 4 else _smooth_means)(xf, F, G_head, G_ss)
+
+
 @njit(**_OPTS)
-def smoothed_cov_tail(Pf_ss, Pp_ss, G_ss, max_steps, tol, stall_steps, stall_level):
-    """Smoothed covariances backward from the last sample with the steady gain, until
-    converged: ``(nt, m, m)``, first entry ``Pf_ss`` (the last sample), in backward order."""
+def _smoothed_cov_rows(Pf_ss, Pp_ss, G_ss, max_steps, tol, stall_steps, stall_level):
+    """:func:`smoothed_cov_tail`, one flattened matrix a row."""
     m = Pf_ss.shape[0]
     cap = 256
-    out = np.empty((cap, m, m))
-    _put_mat(out, 0, Pf_ss)
+    out = np.empty((cap, m * m))
+    for i in range(m):
+        for j in range(m):
+            out[0, i * m + j] = Pf_ss[i, j]
     n = 1
     Ps = Pf_ss.copy()
     best = np.inf
     stall = 0
     D = np.empty((m, m))
-    for _ in range(max_steps):
+    for step in range(max_steps):
         for i in range(m):
             for j in range(m):
                 D[i, j] = Ps[i, j] - Pp_ss[i, j]
@@ -348,11 +353,14 @@ def smoothed_cov_tail(Pf_ss, Pp_ss, G_ss, max_steps, tol, stall_steps, stall_lev
             for j in range(m):
                 Pn[i, j] += Pf_ss[i, j]
         ch = _rel_change(Pn, Ps)
-        if n == cap:
+        row = step + 1
+        if row == cap:
             cap *= 2
-            out = _grow3(out, n, cap)
-        _put_mat(out, n, Pn)
-        n += 1
+            out = _grow(out, row, cap)
+        for i in range(m):
+            for j in range(m):
+                out[row, i * m + j] = Pn[i, j]
+        n = row + 1
         Ps = Pn
         if ch <= tol:
             break
@@ -363,7 +371,15 @@ def smoothed_cov_tail(Pf_ss, Pp_ss, G_ss, max_steps, tol, stall_steps, stall_lev
             stall += 1
             if best < stall_level and stall >= stall_steps:
                 break
-    return out[:n].copy()
+    return out[:n]
+
+
+def smoothed_cov_tail(Pf_ss, Pp_ss, G_ss, max_steps, tol, stall_steps, stall_level):
+    """Smoothed covariances backward from the last sample with the steady gain, until
+    converged: ``(nt, m, m)``, first entry ``Pf_ss`` (the last sample), in backward order."""
+    rows = _smoothed_cov_rows(Pf_ss, Pp_ss, G_ss, max_steps, tol, stall_steps, stall_level)
+    m = Pf_ss.shape[0]
+    return rows.copy().reshape(rows.shape[0], m, m)
 
 
 @njit(**_OPTS)
@@ -382,7 +398,7 @@ def smoothed_cov_head(Pf, Ppn, G, Ps_end):
         for i in range(m):
             for j in range(m):
                 Pn[i, j] += Pf[k, i, j]
-        _put_mat(out, k, Pn)
+                out[k, i, j] = Pn[i, j]
         Ps = Pn
     return out
 
@@ -470,15 +486,8 @@ def sda(F, Q, r, max_iter):
 
 
 @njit(**_OPTS)
-def allpole_sse(d, den, zi):
-    """Sum of squares of ``e`` with ``den(z^-1) e = d`` per row (``den[0] = 1``), started
-    from the direct-form-II-transposed state ``zi`` (as ``lfilter([1], den, d, axis=1, zi=zi)``).
-
-    The rows (independent blocks) advance together, so their recursions overlap in the
-    pipeline instead of waiting on each other's latency.
-    """
-    if den.shape[0] == 5:
-        return _allpole_sse4(d, den, zi)
+def _allpole_sse(d, den, zi):
+    """:func:`allpole_sse` for any number of poles."""
     b, L = d.shape
     m = den.shape[0] - 1
     z = zi.copy()
@@ -493,15 +502,20 @@ def allpole_sse(d, den, zi):
     return acc.sum()
 
 
-@njit(**_OPTS)
-def steady_mse(blocks, d, x_prior, K, F, den, n_total):
-    """Mean squared innovation of the steady filter over independent blocks.
+def allpole_sse(d, den, zi):
+    """Sum of squares of ``e`` with ``den(z^-1) e = d`` per row (``den[0] = 1``), started
+    from the direct-form-II-transposed state ``zi`` (as ``lfilter([1], den, d, axis=1, zi=zi)``).
 
-    Per block: ``m`` state-space steps from the prior mean ``x_prior`` (innovations ``e0``),
-    the direct-form-II-transposed state of ``den(z^-1) e = d`` from those past outputs, then
-    :func:`allpole_sse` over the differenced samples ``d``.  Returns ``(sum e0² + sum e²) /
-    n_total``.
+    The rows (independent blocks) advance together, so their recursions overlap in the
+    pipeline instead of waiting on each other's latency.  (4 poles: :func:`_allpole_sse4`,
+    chosen here, as in :func:`filter_mean`.)
     """
+    return (_allpole_sse4 if den.shape[0] == 5 else _allpole_sse)(d, den, zi)
+
+
+@njit(**_OPTS)
+def _steady_start(blocks, x_prior, K, F, den):
+    """The start of each block for :func:`steady_mse`: ``(sum e0², zi)``."""
     b = blocks.shape[0]
     m = F.shape[0]
     e0 = np.empty((b, m))
@@ -527,6 +541,19 @@ def steady_mse(blocks, d, x_prior, K, F, den, n_total):
     for r_ in range(b):
         for k in range(m):
             s0 += e0[r_, k] * e0[r_, k]
+    return s0, zi
+
+
+def steady_mse(blocks, d, x_prior, K, F, den, n_total):
+    """Mean squared innovation of the steady filter over independent blocks.
+
+    Per block: ``m`` state-space steps from the prior mean ``x_prior`` (innovations ``e0``),
+    the direct-form-II-transposed state of ``den(z^-1) e = d`` from those past outputs, then
+    :func:`allpole_sse` over the differenced samples ``d``.  Returns ``(sum e0² + sum e²) /
+    n_total``.  Two compiled calls (:func:`_steady_start`, then the all-pole pass of the
+    model's order), so that only the order in use is compiled.
+    """
+    s0, zi = _steady_start(blocks, x_prior, K, F, den)
     return (s0 + allpole_sse(d, den, zi)) / n_total
 
 
