@@ -107,11 +107,15 @@ def _outputs(dof, drive, rp, x, out, row):
             out[row, 2] = x[3]
 
 
-@njit(cache=True, fastmath=_FM)
-def _one_segment(dof, drive, rp, u, sub, h, x0, start, length, out):
-    ns = x0.shape[0]
+@njit(cache=True, fastmath=_FM, nogil=True)
+def _replay_serial(dof, drive, rp, u, dt_log, sub, x0s, starts, length, outs):
+    """:func:`replay` of the segments given, one after the other (a segment's integration is
+    written out here, not a compiled function of its own: one level of compiled calls less on a
+    cold cache)."""
+    h = dt_log / sub
+    ns = x0s.shape[1]
     nu = u.shape[1]
-    x = x0.copy()
+    x = np.empty(ns)
     xt = np.empty(ns)
     k1 = np.empty(ns)
     k2 = np.empty(ns)
@@ -121,48 +125,46 @@ def _one_segment(dof, drive, rp, u, sub, h, x0, start, length, out):
     um = np.empty(nu)
     ub = np.empty(nu)
     inv = 1.0 / sub
-    for j in range(length):
-        _outputs(dof, drive, rp, x, out, j)
-        if j == length - 1:
-            break
-        i = start + j
-        for s in range(sub):
-            fa = s * inv
-            fm = (s + 0.5) * inv
-            fb = (s + 1.0) * inv
-            for c in range(nu):
-                d = u[i + 1, c] - u[i, c]
-                ua[c] = u[i, c] + fa * d
-                um[c] = u[i, c] + fm * d
-                ub[c] = u[i, c] + fb * d
-            _rhs(dof, drive, rp, x, ua, k1)
-            for q in range(ns):
-                xt[q] = x[q] + 0.5 * h * k1[q]
-            _rhs(dof, drive, rp, xt, um, k2)
-            for q in range(ns):
-                xt[q] = x[q] + 0.5 * h * k2[q]
-            _rhs(dof, drive, rp, xt, um, k3)
-            for q in range(ns):
-                xt[q] = x[q] + h * k3[q]
-            _rhs(dof, drive, rp, xt, ub, k4)
-            for q in range(ns):
-                x[q] += h / 6.0 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
-        finite = True
+    for seg in range(x0s.shape[0]):
+        out = outs[seg]
+        start = starts[seg]
         for q in range(ns):
-            if not math.isfinite(x[q]):
-                finite = False
-        if not finite:
-            for jj in range(j + 1, length):
-                for c in range(out.shape[1]):
-                    out[jj, c] = np.nan
-            break
-
-
-@njit(cache=True, fastmath=_FM, nogil=True)
-def _replay_serial(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
-    h = dt_log / sub
-    for k in range(x0s.shape[0]):
-        _one_segment(dof, drive, rp, u, sub, h, x0s[k], starts[k], length, out[k])
+            x[q] = x0s[seg, q]
+        for j in range(length):
+            _outputs(dof, drive, rp, x, out, j)
+            if j == length - 1:
+                break
+            i = start + j
+            for s in range(sub):
+                fa = s * inv
+                fm = (s + 0.5) * inv
+                fb = (s + 1.0) * inv
+                for c in range(nu):
+                    d = u[i + 1, c] - u[i, c]
+                    ua[c] = u[i, c] + fa * d
+                    um[c] = u[i, c] + fm * d
+                    ub[c] = u[i, c] + fb * d
+                _rhs(dof, drive, rp, x, ua, k1)
+                for q in range(ns):
+                    xt[q] = x[q] + 0.5 * h * k1[q]
+                _rhs(dof, drive, rp, xt, um, k2)
+                for q in range(ns):
+                    xt[q] = x[q] + 0.5 * h * k2[q]
+                _rhs(dof, drive, rp, xt, um, k3)
+                for q in range(ns):
+                    xt[q] = x[q] + h * k3[q]
+                _rhs(dof, drive, rp, xt, ub, k4)
+                for q in range(ns):
+                    x[q] += h / 6.0 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
+            finite = True
+            for q in range(ns):
+                if not math.isfinite(x[q]):
+                    finite = False
+            if not finite:
+                for jj in range(j + 1, length):
+                    for c in range(out.shape[1]):
+                        out[jj, c] = np.nan
+                break
 
 
 _POOL: tuple[int, int, ThreadPoolExecutor] | None = None
