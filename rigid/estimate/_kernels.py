@@ -403,7 +403,7 @@ def smoothed_cov_head(Pf, Ppn, G, Ps_end):
     return out
 
 
-@njit(**_OPTS)
+@njit(cache=True, nogil=True, inline="always")
 def _transpose(A):
     m, n = A.shape[0], A.shape[1]
     T = np.empty((n, m))
@@ -413,7 +413,7 @@ def _transpose(A):
     return T
 
 
-@njit(**_OPTS)
+@njit(cache=True, nogil=True, inline="always")
 def _inverse(M):
     """Inverse of a small square matrix: Gauss-Jordan elimination with partial pivoting
     (element loops: numba's ``np.linalg.inv`` compiles LAPACK wrappers that cost more than the
