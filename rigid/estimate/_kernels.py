@@ -29,7 +29,7 @@ no fast-math.  ``nogil=True`` throughout: channels can run in threads.
 
 from __future__ import annotations
 
-from typing import TypedDict
+from typing import Literal, TypedDict
 
 import numpy as np
 from numba import njit
@@ -43,6 +43,16 @@ class _JitOptions(TypedDict):
 
 
 _OPTS: _JitOptions = {"cache": True, "nogil": True}
+
+
+class _InlineOptions(_JitOptions):
+    inline: Literal["always"]
+
+
+#: small helpers of one compiled function only (:func:`sda`): their code is put into the
+#: caller's before it is typed, instead of being compiled on its own and then optimised and
+#: emitted again inside the caller (benchmarks/README.md, "First run"); the arithmetic is the same
+_INLINE: _InlineOptions = {"cache": True, "nogil": True, "inline": "always"}
 
 
 @njit(**_OPTS)
@@ -403,7 +413,7 @@ def smoothed_cov_head(Pf, Ppn, G, Ps_end):
     return out
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(**_INLINE)
 def _transpose(A):
     m, n = A.shape[0], A.shape[1]
     T = np.empty((n, m))
@@ -413,7 +423,7 @@ def _transpose(A):
     return T
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(**_INLINE)
 def _inverse(M):
     """Inverse of a small square matrix: Gauss-Jordan elimination with partial pivoting
     (element loops: numba's ``np.linalg.inv`` compiles LAPACK wrappers that cost more than the
