@@ -11,8 +11,9 @@ install and of each demo; the compile cost is the first demo's CPU less the seco
 ``--venv DIR`` reuses (or creates) that venv instead of a temporary one.  ``--profile`` runs
 ``rigid demo`` in this process with an empty ``NUMBA_CACHE_DIR`` and sums numba's
 ``numba:compile`` events per kernel (outermost compilations, nested ones inside them) and per
-module.  CPU seconds are the figure to compare on a shared machine: wall times there depend on
-the load.  A script, not a test.
+module, then lists every compilation (nested ones too: numba's own overloads, the helpers) with
+its own CPU and its signatures.  CPU seconds are the figure to compare on a shared machine: wall
+times there depend on the load.  A script, not a test.
 """
 
 from __future__ import annotations
@@ -77,19 +78,28 @@ def profile() -> int:
     os.environ["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="rigid-numba-cold-")
     from numba.core import event
 
-    open_: list[tuple[str, float]] = []
+    # [name, CPU at start, CPU of the compilations nested in it]
+    open_: list[list] = []
     per_kernel: collections.Counter[str] = collections.Counter()
+    own: collections.Counter[str] = collections.Counter()
     count: collections.Counter[str] = collections.Counter()
+    sigs: dict[str, list[str]] = collections.defaultdict(list)
 
     class Timer(event.Listener):
         def on_start(self, ev: event.Event) -> None:
             d = ev.data["dispatcher"]
-            open_.append((f"{d.py_func.__module__}.{d.py_func.__qualname__}", time.process_time()))
+            name = f"{d.py_func.__module__}.{d.py_func.__qualname__}"
+            sigs[name].append(", ".join(str(a) for a in ev.data["args"]))
+            open_.append([name, time.process_time(), 0.0])
 
         def on_end(self, ev: event.Event) -> None:
-            name, t0 = open_.pop()
-            if not open_:  # outermost: the kernel a caller asked for, with what it compiles inside
-                per_kernel[name] += time.process_time() - t0
+            name, t0, nested = open_.pop()
+            took = time.process_time() - t0
+            own[name] += took - nested
+            if open_:
+                open_[-1][2] += took
+            else:  # outermost: the kernel a caller asked for, with what it compiles inside
+                per_kernel[name] += took
                 count[name] += 1
 
     from rigid.cli import main as rigid_main
@@ -101,7 +111,7 @@ def profile() -> int:
     cpu, wall = time.process_time() - c0, time.perf_counter() - t0
     total = sum(per_kernel.values())
     print(f"rigid demo, cold cache: CPU {cpu:.1f} s (wall {wall:.1f} s), of it compiling {total:.1f} s CPU "
-          f"({sum(count.values())} kernels); exit {rc}")
+          f"({sum(count.values())} kernels, {sum(len(v) for v in sigs.values())} compilations); exit {rc}")
     modules: collections.Counter[str] = collections.Counter()
     for k, v in per_kernel.items():
         modules[k.rsplit(".", 1)[0]] += v
@@ -109,6 +119,11 @@ def profile() -> int:
         print(f"  {v:6.2f} s  {m}")
     for k, v in per_kernel.most_common():
         print(f"      {v:6.2f} s  {k}" + (f" (x{count[k]})" if count[k] > 1 else ""))
+    print("every compilation, its own CPU (without the compilations nested in it) and its signatures:")
+    for k, v in own.most_common():
+        print(f"  {v:6.2f} s  {k}")
+        for sig in sigs[k]:
+            print(f"              ({sig})")
     return 0
 
 

@@ -7,6 +7,11 @@ evaluation against the former ``lfilter`` formulation, threads against serial.
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -215,3 +220,26 @@ def test_reference_path_heave_pitch_and_fast_agree(rng):
         assert np.max(np.abs(f[k].states - r[k].states) / sc) < REL
         for i in range(4):
             assert np.max(np.abs(f[k].std(i) / r[k].std(i) - 1)) < REL
+
+
+_GENERAL_ORDER = r"""
+import numpy as np
+from rigid.estimate import _kernels as K
+from rigid.estimate.states import smooth_channel
+rng = np.random.default_rng(0)
+t = np.arange(3000) * 1e-3
+smooth_channel(0.01 * np.sin(2 * np.pi * 3 * t) + 1e-5 * rng.standard_normal(t.size), 1e-3)
+print([name for name in ("_filter_means", "_smooth_means", "_allpole_sse") if getattr(K, name).signatures])
+"""
+
+
+def test_constant_jerk_estimate_compiles_no_general_order_loop():
+    """A 4-state (constant-jerk) estimate loads or compiles the 4-state kernels only: the
+    general-order loops are chosen in Python, not by a branch inside one compiled function
+    (numba compiles every branch of a function on a cold cache)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(__file__).resolve().parents[2]),
+                                                       os.environ.get("PYTHONPATH", "")]))
+    r = subprocess.run([sys.executable, "-W", "ignore", "-c", _GENERAL_ORDER], capture_output=True, text=True,
+                       timeout=600, env=env)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"

@@ -67,6 +67,33 @@ def test_plant_replay_matches_simulation(plant_sim, drive):
         assert e < RTOL, (ch, e)
 
 
+
+@pytest.mark.parametrize("threads", [2, 3])
+def test_segments_shared_out_between_threads_give_the_one_thread_numbers(plant_sim, monkeypatch, threads):
+    """The segments are shared out between threads, not run in a numba ``prange`` loop (whose
+    parallel lowering cost more on a cold cache than the whole serial kernel): no replay kernel
+    is compiled parallel, and every split gives the one-thread numbers bit for bit, a blown-up
+    segment's NaN tail included."""
+    import numba
+
+    from rigid.model import _replay_kernels as RK
+
+    kernels = [v for v in vars(RK).values() if isinstance(v, numba.core.registry.CPUDispatcher)]
+    assert kernels and not [k for k in kernels if k.targetoptions.get("parallel")]
+    osc, tt = plant_sim
+    p = ReplayParams.from_oscillator(osc)
+    starts = np.arange(500, 8600, 1200)
+    inputs = {k: tt[k].to_numpy() for k in replay_inputs(2, "flows")}
+    x0 = _x0(tt, 2, "flows", starts)
+    x0[2, 4] = np.inf  # a segment whose integration is not finite: NaN from its first step on
+    monkeypatch.setattr(numba, "get_num_threads", lambda: 1)
+    one = replay_segments(p, tt["t"].to_numpy(), inputs, x0, starts, 400, drive="flows")
+    monkeypatch.setattr(numba, "get_num_threads", lambda: threads)
+    shared = replay_segments(p, tt["t"].to_numpy(), inputs, x0, starts, 400, drive="flows")
+    assert np.isnan(one[2]).any() and not np.isnan(one[[0, 1, 3]]).any()
+    np.testing.assert_array_equal(shared, one)
+
+
 def test_plant_forces_given_directly_equal_pressures(plant_sim):
     osc, tt = plant_sim
     p = ReplayParams.from_oscillator(osc)
