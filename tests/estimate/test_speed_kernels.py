@@ -229,7 +229,8 @@ from rigid.estimate.states import smooth_channel
 rng = np.random.default_rng(0)
 t = np.arange(3000) * 1e-3
 smooth_channel(0.01 * np.sin(2 * np.pi * 3 * t) + 1e-5 * rng.standard_normal(t.size), 1e-3)
-print([name for name in ("_filter_means", "_smooth_means", "_allpole_sse") if getattr(K, name).signatures])
+print([name for name in ("_filter_means", "_smooth_means", "_allpole_sse", "allpole_sse")
+       if getattr(getattr(K, name, None), "signatures", None)])
 """
 
 
