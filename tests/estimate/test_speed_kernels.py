@@ -224,23 +224,36 @@ def test_reference_path_heave_pitch_and_fast_agree(rng):
 
 _GENERAL_ORDER = r"""
 import numpy as np
+from numba.core import event
 from rigid.estimate import _kernels as K
-from rigid.estimate.states import smooth_channel
-rng = np.random.default_rng(0)
-t = np.arange(3000) * 1e-3
-smooth_channel(0.01 * np.sin(2 * np.pi * 3 * t) + 1e-5 * rng.standard_normal(t.size), 1e-3)
-print([name for name in ("_filter_means", "_smooth_means", "_allpole_sse", "allpole_sse")
-       if getattr(getattr(K, name, None), "signatures", None)])
+
+compiled = []
+
+
+class Names(event.Listener):
+    def on_start(self, ev):
+        compiled.append(ev.data["dispatcher"].py_func.__name__)
+
+    def on_end(self, ev):
+        pass
+
+
+F = np.triu(np.ones((4, 4)))
+with event.install_listener("numba:compile", Names()):
+    K.filter_mean(np.zeros(50), F, np.zeros(4), np.zeros((3, 4)), np.zeros(4), np.empty((50, 4)), np.empty(50))
+    K.smooth_mean(np.zeros((50, 4)), F, np.zeros((3, 4, 4)), np.zeros((4, 4)))
+    K.steady_mse(np.zeros((2, 8)), np.zeros((2, 20)), np.zeros((2, 4)), np.zeros(4), F, np.ones(5), 40)
+print(sorted(set(compiled) & {"_filter_means", "_smooth_means", "_allpole_sse"}), "_filter_mean4" in compiled)
 """
 
 
-def test_constant_jerk_estimate_compiles_no_general_order_loop():
-    """A 4-state (constant-jerk) estimate loads or compiles the 4-state kernels only: the
-    general-order loops are chosen in Python, not by a branch inside one compiled function
-    (numba compiles every branch of a function on a cold cache)."""
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(Path(__file__).resolve().parents[2]),
-                                                       os.environ.get("PYTHONPATH", "")]))
+def test_constant_jerk_estimate_compiles_no_general_order_loop(tmp_path):
+    """On a cold cache, the 4-state (constant-jerk) filter, smoother and likelihood compile
+    the 4-state loops only: the general-order loops are chosen in Python, not by a branch
+    inside one compiled function (numba compiles every branch of a function)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"),
+               PYTHONPATH=os.pathsep.join([str(Path(__file__).resolve().parents[2]), os.environ.get("PYTHONPATH", "")]))
     r = subprocess.run([sys.executable, "-W", "ignore", "-c", _GENERAL_ORDER], capture_output=True, text=True,
                        timeout=600, env=env)
     assert r.returncode == 0, r.stderr
-    assert r.stdout.strip() == "[]"
+    assert r.stdout.strip() == "[] True"
