@@ -4,8 +4,8 @@ Classical RK4 with a fixed step on the plant's ODE (the right-hand side of
 :func:`rigid.model._kernels.jets2` / ``jets1`` at order 1, without the predictor): the
 chamber pressures follow the continuity equation (paper eq. 1) with the *logged* entrance
 flows, the mold follows the equation of motion (paper eq. 2, docs/design.md section 2.3).  The
-logged inputs are interpolated linearly between samples.  All segments of one call are
-integrated in one parallel loop (in a plain loop when numba has one thread).
+logged inputs are interpolated linearly between samples.  The segments of one call are
+shared out between threads (:func:`replay`).
 
 Parameter vector ``rp`` (indices ``RP_*`` below), one layout for both DoF: the 1-DoF
 model uses the left-side slots and ``K00``, ``C00``, ``F0``.
@@ -14,9 +14,11 @@ model uses the left-side slots and ``K00``, ``C00``, ``F0``.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from rigid.model._kernels import _FM
 
@@ -105,11 +107,15 @@ def _outputs(dof, drive, rp, x, out, row):
             out[row, 2] = x[3]
 
 
-@njit(cache=True, fastmath=_FM)
-def _one_segment(dof, drive, rp, u, sub, h, x0, start, length, out):
-    ns = x0.shape[0]
+@njit(cache=True, fastmath=_FM, nogil=True)
+def _replay_serial(dof, drive, rp, u, dt_log, sub, x0s, starts, length, outs):
+    """:func:`replay` of the segments given, one after the other (a segment's integration is
+    written out here, not a compiled function of its own: one level of compiled calls less on a
+    cold cache)."""
+    h = dt_log / sub
+    ns = x0s.shape[1]
     nu = u.shape[1]
-    x = x0.copy()
+    x = np.empty(ns)
     xt = np.empty(ns)
     k1 = np.empty(ns)
     k2 = np.empty(ns)
@@ -119,55 +125,59 @@ def _one_segment(dof, drive, rp, u, sub, h, x0, start, length, out):
     um = np.empty(nu)
     ub = np.empty(nu)
     inv = 1.0 / sub
-    for j in range(length):
-        _outputs(dof, drive, rp, x, out, j)
-        if j == length - 1:
-            break
-        i = start + j
-        for s in range(sub):
-            fa = s * inv
-            fm = (s + 0.5) * inv
-            fb = (s + 1.0) * inv
-            for c in range(nu):
-                d = u[i + 1, c] - u[i, c]
-                ua[c] = u[i, c] + fa * d
-                um[c] = u[i, c] + fm * d
-                ub[c] = u[i, c] + fb * d
-            _rhs(dof, drive, rp, x, ua, k1)
-            for q in range(ns):
-                xt[q] = x[q] + 0.5 * h * k1[q]
-            _rhs(dof, drive, rp, xt, um, k2)
-            for q in range(ns):
-                xt[q] = x[q] + 0.5 * h * k2[q]
-            _rhs(dof, drive, rp, xt, um, k3)
-            for q in range(ns):
-                xt[q] = x[q] + h * k3[q]
-            _rhs(dof, drive, rp, xt, ub, k4)
-            for q in range(ns):
-                x[q] += h / 6.0 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
-        finite = True
+    for seg in range(x0s.shape[0]):
+        out = outs[seg]
+        start = starts[seg]
         for q in range(ns):
-            if not math.isfinite(x[q]):
-                finite = False
-        if not finite:
-            for jj in range(j + 1, length):
-                for c in range(out.shape[1]):
-                    out[jj, c] = np.nan
-            break
+            x[q] = x0s[seg, q]
+        for j in range(length):
+            _outputs(dof, drive, rp, x, out, j)
+            if j == length - 1:
+                break
+            i = start + j
+            for s in range(sub):
+                fa = s * inv
+                fm = (s + 0.5) * inv
+                fb = (s + 1.0) * inv
+                for c in range(nu):
+                    d = u[i + 1, c] - u[i, c]
+                    ua[c] = u[i, c] + fa * d
+                    um[c] = u[i, c] + fm * d
+                    ub[c] = u[i, c] + fb * d
+                _rhs(dof, drive, rp, x, ua, k1)
+                for q in range(ns):
+                    xt[q] = x[q] + 0.5 * h * k1[q]
+                _rhs(dof, drive, rp, xt, um, k2)
+                for q in range(ns):
+                    xt[q] = x[q] + 0.5 * h * k2[q]
+                _rhs(dof, drive, rp, xt, um, k3)
+                for q in range(ns):
+                    xt[q] = x[q] + h * k3[q]
+                _rhs(dof, drive, rp, xt, ub, k4)
+                for q in range(ns):
+                    x[q] += h / 6.0 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
+            finite = True
+            for q in range(ns):
+                if not math.isfinite(x[q]):
+                    finite = False
+            if not finite:
+                for jj in range(j + 1, length):
+                    for c in range(out.shape[1]):
+                        out[jj, c] = np.nan
+                break
 
 
-@njit(cache=True, fastmath=_FM, parallel=True)
-def _replay_parallel(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
-    h = dt_log / sub
-    for k in prange(x0s.shape[0]):
-        _one_segment(dof, drive, rp, u, sub, h, x0s[k], starts[k], length, out[k])
+_POOL: tuple[int, int, ThreadPoolExecutor] | None = None
 
 
-@njit(cache=True, fastmath=_FM)
-def _replay_serial(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
-    h = dt_log / sub
-    for k in range(x0s.shape[0]):
-        _one_segment(dof, drive, rp, u, sub, h, x0s[k], starts[k], length, out[k])
+def _pool(workers: int) -> ThreadPoolExecutor:
+    """The threads that replay segments beside the calling thread: started on the first
+    replay that shares its segments, one set per process (a replay takes a few milliseconds,
+    starting threads for each would cost as much; a forked worker starts its own)."""
+    global _POOL
+    if _POOL is None or _POOL[0] != os.getpid() or _POOL[1] < workers:
+        _POOL = (os.getpid(), workers, ThreadPoolExecutor(max_workers=workers, thread_name_prefix="rigid-replay"))
+    return _POOL[2]
 
 
 def replay(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
@@ -176,11 +186,28 @@ def replay(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out):
     ``u`` (n_samples, n_inputs) are the logged inputs on the uniform time base of step
     ``dt_log``; each sample interval is split into ``sub`` RK4 steps.  ``out`` (n_seg,
     length, n_out) receives the outputs at the samples (row 0 from the initial state); a
-    segment that blows up is filled with NaN from there on.  The segments run in numba's
-    parallel loop when it has more than one thread and there is more than one segment, else
-    in a plain loop (the same numbers, and no parallel loop to compile on a cold cache).
+    segment that blows up is filled with NaN from there on.
+
+    The segments are shared out in contiguous groups between the calling thread and
+    ``numba.get_num_threads() - 1`` pool threads (the kernel releases the GIL); with one numba
+    thread, or one segment, the calling thread runs them all.  Each segment is the same serial
+    integration wherever it runs, so the numbers do not depend on the split.  (A numba
+    ``prange`` loop did the same work, but its parallel lowering cost more on a cold cache than
+    the whole serial kernel, and its workers' spinning cost CPU: benchmarks/README.md, "First run".)
     """
     import numba
 
-    fn = _replay_parallel if numba.get_num_threads() > 1 and x0s.shape[0] > 1 else _replay_serial
-    fn(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out)
+    n_seg = x0s.shape[0]
+    workers = min(numba.get_num_threads(), n_seg)
+    if workers <= 1:
+        _replay_serial(dof, drive, rp, u, dt_log, sub, x0s, starts, length, out)
+        return
+    bounds = [n_seg * i // workers for i in range(workers + 1)]
+    futures = [_pool(workers - 1).submit(_replay_serial, dof, drive, rp, u, dt_log, sub, x0s[a:b], starts[a:b],
+                                         length, out[a:b]) for a, b in zip(bounds[1:-1], bounds[2:])]
+    try:
+        _replay_serial(dof, drive, rp, u, dt_log, sub, x0s[:bounds[1]], starts[:bounds[1]], length,
+                       out[:bounds[1]])
+    finally:
+        for f in futures:
+            f.result()
