@@ -13,10 +13,14 @@ reduces them the same way (on a grid finer than the pixels) before matplotlib se
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import html
 import io
 import math
 import re
+import weakref
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -25,7 +29,8 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_svg import FigureCanvasSVG
 from matplotlib.figure import Figure
 
-__all__ = ["new_figure", "style", "log_axis", "reduce_minmax", "plot_reduced", "svg", "text", "plain", "CYCLE", "DPI"]
+__all__ = ["new_figure", "style", "log_axis", "reduce_minmax", "plot_reduced", "finish", "svg", "paused_gc", "text",
+           "plain", "CYCLE", "DPI"]
 
 #: colours of series without a meaning of their own (matplotlib's default cycle)
 CYCLE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
@@ -41,6 +46,26 @@ _BETWEEN_TAGS = re.compile(r">\s+<")
 _NO_ROTATION = re.compile(r' transform="rotate\(-0 [^)]*\)"')
 _G_TAG = re.compile(r"(<g>|<g [^>]*>|</g>)")
 _BAD_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\x7f\ud800-\udfff\ufffe\uffff]")
+#: the axes :func:`style` was asked to give a legend: :func:`finish` makes it, once every line is drawn
+_WANTS_LEGEND: "weakref.WeakSet[Axes]" = weakref.WeakSet()
+
+
+@contextlib.contextmanager
+def paused_gc() -> Iterator[None]:
+    """Python's cycle collector paused while figures are made and drawn (reference counting
+    still frees what it can; the figures' own cycles are collected after).
+
+    A figure is thousands of small artists, transforms and dicts: their allocations set off the
+    collector, and each of its full passes walks every object alive - after an analysis, mostly
+    the analysis' own, none of them garbage.  A pass that is already paused stays paused.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def text(x: Any) -> str:
@@ -77,16 +102,16 @@ def new_figure(n_rows: int, height_in: float, *, sharex: bool = True, right_px: 
 
 def style(ax: Axes, *, xlabel: str | None = None, ylabel: str | None = None, title: str | None = None,
           legend: bool = False, fontsize: float = 12.0) -> None:
-    """Labels with units, a left-aligned title, a legend (placed by :func:`svg` where it hides the
-    least, with every labelled line drawn by then)."""
+    """Labels with units, a left-aligned title, a legend (made by :func:`finish`, with every
+    labelled line drawn by then, where it hides the least)."""
     if xlabel:
         ax.set_xlabel(plain(xlabel), fontsize=fontsize, parse_math=False)
     if ylabel:
         ax.set_ylabel(plain(ylabel), fontsize=fontsize, parse_math=False)
     if title:
         ax.set_title(plain(title), loc="left", fontsize=fontsize + 1, parse_math=False, y=1.0, pad=fontsize / 2.4)
-    if legend and ax.get_legend() is None and ax.get_legend_handles_labels()[0]:  # nothing labelled: no legend
-        ax.legend()
+    if legend:
+        _WANTS_LEGEND.add(ax)
 
 
 class _LogTicks(ticker.LogLocator):
@@ -184,23 +209,34 @@ def _compact(body: str) -> str:
     return "".join(out)
 
 
-def svg(fig: Figure, fig_id: str, label: str, *, standalone: bool = False, sized: bool = False) -> str:
-    """The figure as one ``<svg>`` element with id ``fig_id`` (unique on its page) and accessible
-    name ``label`` (``<title>`` and ``aria-label``); ``standalone``: an SVG file (XML declaration,
-    size in pt, namespaces); ``sized``: its size in CSS pixels (else it takes the width the page
-    gives it).  Inline in HTML it needs no namespace: the HTML parser gives ``<svg>`` its own."""
+def finish(fig: Figure) -> None:
+    """The figure made ready to draw: its long lines reduced to its pixels (:func:`reduce_minmax`)
+    and the legends :func:`style` asked for (or an axes already has) made from every labelled
+    line, where they cover the least; an axes with nothing labelled gets none."""
     _decimate(fig)
-    buf = io.StringIO()
-    with rc_context({**_RC, "svg.hashsalt": fig_id}):
+    with rc_context(_RC):
         for ax in fig.axes:
             legend = ax.get_legend()
-            if legend is None:
+            if legend is None and ax not in _WANTS_LEGEND:
                 continue
-            if not ax.get_legend_handles_labels()[0]:    # nothing labelled is left (e.g. every line off the plot)
-                legend.remove()
+            if not ax.get_legend_handles_labels()[0]:    # nothing labelled (e.g. every line off the plot)
+                if legend is not None:
+                    legend.remove()
                 continue
             for t in ax.legend(fontsize=10, loc="best", framealpha=0.85).get_texts():  # the least covered place
                 t.set_text(plain(t.get_text()))
+            _WANTS_LEGEND.discard(ax)
+
+
+def svg(fig: Figure, fig_id: str, label: str, *, standalone: bool = False, sized: bool = False) -> str:
+    """The figure (:func:`finish`-ed) as one ``<svg>`` element with id ``fig_id`` (unique on its
+    page) and accessible name ``label`` (``<title>`` and ``aria-label``); ``standalone``: an SVG
+    file (XML declaration, size in pt, namespaces); ``sized``: its size in CSS pixels (else it
+    takes the width the page gives it).  Inline in HTML it needs no namespace: the HTML parser
+    gives ``<svg>`` its own."""
+    finish(fig)
+    buf = io.StringIO()
+    with rc_context({**_RC, "svg.hashsalt": fig_id}):
         fig.savefig(buf, format="svg", metadata=_NO_METADATA)
     body = _compact(buf.getvalue().split("<svg ", 1)[1].split(">", 1)[1])
     w, h = (round(v * 72) for v in fig.get_size_inches())

@@ -22,6 +22,7 @@ from rigid._atomic import write_text_atomic
 from rigid.exceptions import RigidError
 from rigid.report import _figures
 from rigid.report._names import label_of, mode_names
+from rigid.report._plot import paused_gc
 from rigid.report._format import std_text, value_std_text
 from rigid.report._verdict import verdict
 
@@ -452,9 +453,10 @@ def html_document(report: Mapping[str, Any], logs: "SweepLog | Sequence[SweepLog
     if report.get("status") == "data_problem":
         body = [_verdict_html(report), _problems_html(report), warnings, _rig_html(report), _thresholds_html(report)]
     else:
-        figures = _all_figures_html(report, logs, diagnoses, list(states or []), figures_log, comparisons,
-                                    None if pieces is None else list(pieces), None if frfs is None else list(frfs),
-                                    None if model_frfs is None else list(model_frfs))
+        with paused_gc():
+            figures = _all_figures_html(report, logs, diagnoses, list(states or []), figures_log, comparisons,
+                                        None if pieces is None else list(pieces), None if frfs is None else list(frfs),
+                                        None if model_frfs is None else list(model_frfs))
         body = [_verdict_html(report), _modes_html(report), _parameters_html(report), _health_html(report),
                 _bands_html(report), _fit_html(report), warnings,
                 '<section id="figures"><h2>Figures</h2><p class="meta">Open a figure by its title; a printout '

@@ -148,7 +148,7 @@ def write_figures(report: Mapping[str, Any], log: "SweepLog", diagnosis: "Diagno
     """
     from rigid.diagnose.flags import mode_list
     from rigid.report import _figures
-    from rigid.report._plot import svg
+    from rigid.report._plot import finish, svg
 
     if fmt not in ("png", "svg"):
         raise ValueError(f"fmt must be 'png' or 'svg', not {fmt!r}")
@@ -166,6 +166,7 @@ def write_figures(report: Mapping[str, Any], log: "SweepLog", diagnosis: "Diagno
             data = svg(chart, fid, alt, standalone=True).encode("utf-8")
         else:             # the same figure drawn by matplotlib's raster backend
             buf = io.BytesIO()
+            finish(chart)
             chart.savefig(buf, format="png", metadata={"Software": None})
             data = buf.getvalue()
         p = folder / f"{prefix}{fid.removeprefix('fig-')}.{fmt}"

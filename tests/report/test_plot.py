@@ -175,6 +175,50 @@ def test_svg_is_deterministic_escaped_and_well_formed(charts):
     assert text("a\x00b<") == "a\ufffdb&lt;"
 
 
+def test_a_legend_asked_for_before_its_lines_lists_them_and_is_made_once():
+    """style(legend=True) asks for the legend; :func:`svg` makes it, once, from every labelled
+    line, also those drawn after the call; an axes with nothing labelled gets none."""
+    from matplotlib.legend import Legend
+
+    from rigid.report._plot import style
+
+    fig, ax = new_figure(2, 5.0)
+    style(ax[0], ylabel="y [m]", legend=True)
+    style(ax[1], ylabel="y [m]", legend=True)
+    ax[0].plot([0.0, 1.0], [0.0, 1.0], color="#1f77b4", label="drawn after style")
+    ax[1].plot([0.0, 1.0], [0.0, 1.0], color="#1f77b4")
+    made, init = [], Legend.__init__
+
+    def counted(self, *a, **k):
+        made.append(self)
+        init(self, *a, **k)
+
+    Legend.__init__ = counted
+    try:
+        out = svg(fig, "f", "f")
+    finally:
+        Legend.__init__ = init
+    assert ">drawn after style</text>" in out and len(made) == 1
+    assert ax[0].get_legend() is made[0] and ax[1].get_legend() is None
+
+
+def test_the_cycle_collector_is_paused_while_drawing_and_restored():
+    import gc
+
+    from rigid.report._plot import paused_gc
+
+    assert gc.isenabled()
+    with paused_gc():
+        assert not gc.isenabled()
+        with paused_gc():
+            pass
+        assert not gc.isenabled()      # an inner pause leaves the outer one paused
+    assert gc.isenabled()
+    with pytest.raises(ValueError), paused_gc():
+        raise ValueError
+    assert gc.isenabled()
+
+
 def test_two_figures_on_one_page_share_no_id(charts):
     """Clip paths and markers are named from the figure's id: one page's figures never refer to
     each other's definitions."""
