@@ -1,4 +1,4 @@
-"""Simulator speed at equal accuracy: 2-DoF plant sweep, rigid's compiled Taylor/RK4 kernel vs solve_ivp.
+"""Simulator speed at equal accuracy: 2-DoF plant sweep, specialised kernel vs generic vs solve_ivp.
 
 Accuracy is the largest relative RMS error over the displacement and pressure channels on a
 10-s window of the 1-7 Hz plant sweep, against a tight reference (``solve_ivp`` DOP853,
@@ -7,7 +7,8 @@ candidates that reach 1e-4; ``solve_ivp`` (RK45) gets the loosest rtol that reac
 accuracy.  All are timed in this process, side by side, best of N, CPU time
 (``time.process_time``): on a loaded machine compare the ratios, not the seconds.  The first
 calls (compile, or load from numba's disk cache; ``--cold`` points NUMBA_CACHE_DIR at an empty
-directory to force the compile) and a per-step profile of the loop's pieces are printed too.  Not a test.
+directory to force the compile) and a per-step profile of the specialised loop's pieces are
+printed too.  Not a test.
 
     python benchmarks/bench_simulate.py [--duration 60] [--repeat 3] [--cold]
 """
@@ -47,7 +48,9 @@ def _first_calls(osc) -> dict:
 
     tiny = LinearChirp(f0_hz=1, f1_hz=7, duration_s=0.01, stroke_m=0.006)
     res = {}
-    for label, kw in (("Taylor 3", {}), ("RK4", dict(method="rk4"))):
+    for label, kw in (("fast Taylor 3", dict(kernel="fast")), ("fast RK4", dict(method="rk4", kernel="fast")),
+                      ("generic Taylor 3", dict(kernel="generic")),
+                      ("generic RK4", dict(method="rk4", kernel="generic"))):
         c, w = time.process_time(), time.perf_counter()
         simulate(osc, tiny, **kw)
         res[label] = (time.process_time() - c, time.perf_counter() - w)
@@ -81,13 +84,15 @@ def run(duration_s: float = 60.0, *, repeat: int = 3, quiet: bool = False) -> di
     # side by side on the 10-s window at equal accuracy ...
     w = {}
     for order, dt in steps.items():
-        w[order] = _cpu(lambda: simulate(osc, short, order=order, dt_s=dt), repeat)
-    w["rk4"] = _cpu(lambda: simulate(osc, short, method="rk4", dt_s=rk_dt), repeat)
+        for kernel in ("fast", "generic"):
+            w[(order, kernel)] = _cpu(lambda: simulate(osc, short, order=order, dt_s=dt, kernel=kernel), repeat)
+    for kernel in ("fast", "generic"):
+        w[("rk4", kernel)] = _cpu(lambda: simulate(osc, short, method="rk4", dt_s=rk_dt, kernel=kernel), repeat)
     w["ivp"] = _cpu(lambda: simulate_reference(osc, short, rtol=rtol), max(1, repeat - 1))
     out["cpu_10s"] = w
     # ... and the full sweep with the fastest setting
-    cands = {("taylor", o): (w[o], dict(order=o, dt_s=steps[o])) for o in steps}
-    cands[("rk4", 4)] = (w["rk4"], dict(method="rk4", dt_s=rk_dt))
+    cands = {("taylor", o): (w[(o, "fast")], dict(order=o, dt_s=steps[o])) for o in steps}
+    cands[("rk4", 4)] = (w[("rk4", "fast")], dict(method="rk4", dt_s=rk_dt))
     best = min(cands, key=lambda k: cands[k][0])
     exc = LinearChirp(f0_hz=1, f1_hz=7, duration_s=duration_s, stroke_m=0.006)
     out["full_cpu_s"] = _cpu(lambda: simulate(osc, exc, **cands[best][1]), repeat)
@@ -135,8 +140,8 @@ def _profile() -> dict:
 
 
 def _step_costs(osc, dt: float, seconds: float = 10.0) -> dict:
-    """us per step of the order-3 loop on its own (no tables), recording at the 1 kHz output
-    rate and at every step."""
+    """us per step of the order-3 specialised loop on its own (no tables), recording at the
+    1 kHz output rate and at every step, and of the generic loop."""
     import math
 
     from rigid.model import LinearChirp
@@ -149,9 +154,12 @@ def _step_costs(osc, dt: float, seconds: float = 10.0) -> dict:
     n_steps = int(round(seconds * 1000)) * sub
     args = (p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR)
     res = {}
-    for label, every in (("record at 1 kHz", sub), ("record every step", 1)):
+    for label, every in (("fast, record at 1 kHz", sub), ("fast, record every step", 1), ("generic", sub)):
         out = np.full((n_steps // every + 1, 22), np.nan)
-        fn = lambda: K.run(2, p.x0, 0.0, h, n_steps, every, 3, 0, *args, out)  # noqa: E731 - the timed call, rebound per configuration
+        if label == "generic":
+            fn = lambda: K.run(2, p.x0, 0.0, h, n_steps, every, 3, 0, *args, out)  # noqa: E731 - the timed call, rebound per configuration
+        else:
+            fn = lambda: K.run_fast(2, p.x0, 0.0, h, n_steps, every, 3, *args, out)  # noqa: E731 - the timed call, rebound per configuration
         res[label] = 1e6 * _cpu(fn, 3) / n_steps
     return res
 
@@ -169,19 +177,21 @@ def _print(out: dict, w: dict, steps: dict, rk_dt: float, rtol: float) -> None:
     print(f"equal accuracy (<= {GOAL:.0e} against DOP853 rtol 1e-11), CPU s for 10 s simulated (best of N):")
     ivp = w["ivp"]
     for order, dt in steps.items():
-        f = w[order]
-        print(f"  Taylor {order} dt {dt * 1e3:.3g} ms: {f:.4f} s ({10 / f:.0f}x real time, "
-              f"{f / (10 / dt) * 1e6:.3f} us/step), vs solve_ivp {ivp / f:.1f}x")
-    f = w["rk4"]
-    print(f"  RK4 dt {rk_dt * 1e3:.3g} ms: {f:.4f} s ({10 / f:.0f}x real time, {f / (10 / rk_dt) * 1e6:.3f} "
-          f"us/step), vs solve_ivp {ivp / f:.1f}x")
+        f, g = w[(order, "fast")], w[(order, "generic")]
+        print(f"  Taylor {order} dt {dt * 1e3:.3g} ms: fast {f:.4f} s ({10 / f:.0f}x real time, "
+              f"{f / (10 / dt) * 1e6:.3f} us/step), generic {g:.3f} s ({g / (10 / dt) * 1e6:.3f} us/step); "
+              f"fast/generic {g / f:.1f}x, vs solve_ivp {ivp / f:.1f}x")
+    f, g = w[("rk4", "fast")], w[("rk4", "generic")]
+    print(f"  RK4 dt {rk_dt * 1e3:.3g} ms: fast {f:.4f} s ({10 / f:.0f}x real time, {f / (10 / rk_dt) * 1e6:.3f} "
+          f"us/step), generic {g:.3f} s ({g / (10 / rk_dt) * 1e6:.3f} us/step); fast/generic {g / f:.1f}x, "
+          f"vs solve_ivp {ivp / f:.1f}x")
     print(f"  solve_ivp RK45 rtol {rtol:.0e}: {ivp:.3f} s ({10 / ivp:.1f}x real time)")
     d = out["duration_s"]
     print(f"full sweep, fastest setting {out['full_setting']}: {d:g} s simulated in {out['full_cpu_s']:.3f} s "
           f"CPU -> {d / out['full_cpu_s']:.0f}x real time")
     print("order-3 loop alone, us per step: " + ", ".join(f"{k} {v:.3f}" for k, v in out["step_us"].items()))
     print("profile, ns per call: " + ", ".join(f"{k} {v:.1f}" for k, v in out["profile_ns"].items()))
-    print("goal: >= 5x solve_ivp at equal accuracy")
+    print("goal: >= 500x real time and >= 5x solve_ivp at equal accuracy")
 
 
 if __name__ == "__main__":

@@ -408,6 +408,7 @@ def simulate(
     force: bool = False,
     leakage_step: LeakageStep | None = None,
     start: Literal["predicted", "rest"] = "predicted",
+    kernel: Literal["fast", "generic"] = "fast",
 ) -> SimResult:
     """Simulate a sweep and return the canonical channel table.
 
@@ -443,6 +444,12 @@ def simulate(
         Initial state: on the predictor's trajectory (no start-up transient when the
         predictor knows the plant), or at rest (velocities zero: the sudden start rings the
         integrated modes, which is how the paper's FFTs show them).
+    kernel : {"fast", "generic"}
+        The specialised compiled loop of the model structure and order (default; both
+        methods) or the generic jet code of any order it is tested against (the same scheme
+        and numbers to rounding level, about 1e-12 of each channel's range; about ten times
+        slower per step).  Each loop compiles on first use, then loads from numba's cache.
+
     Returns
     -------
     SimResult
@@ -464,6 +471,8 @@ def simulate(
         raise ParameterError("dt_s", dt_s, "a positive step", "simulate")
     if start not in ("predicted", "rest"):
         raise ParameterError("start", start, "'predicted' or 'rest'", "simulate")
+    if kernel not in ("fast", "generic"):
+        raise ParameterError("kernel", kernel, "'fast' or 'generic'", "simulate")
     p = pack(osc, excitation, mode=mode, leakage_step=leakage_step)
     if start == "rest":
         n = p.dof
@@ -476,8 +485,17 @@ def simulate(
     ns = p.x0.size
     out = np.full((n_out, 2 * ns + 6), np.nan, order="F")  # a contiguous column per quantity
     t0 = time.perf_counter()
-    rows = K.run(p.dof, p.x0, 0.0, dt, n_steps, sub, int(order), 0 if method == "taylor" else 1,
-                 p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
+    if kernel == "fast" and K.single_rod(p.dof, p.spL, p.spR):
+        kernel = "generic"  # the generated loops hold symmetric cylinders (rigid.model._kernels.single_rod)
+    if method == "taylor" and kernel == "fast":
+        rows = K.run_fast(p.dof, p.x0, 0.0, dt, n_steps, sub, int(order),
+                          p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
+    elif kernel == "fast":
+        rows = K.run_fast_rk4(p.dof, p.x0, 0.0, dt, n_steps, sub,
+                              p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
+    else:
+        rows = K.run(p.dof, p.x0, 0.0, dt, n_steps, sub, int(order), 0 if method == "taylor" else 1,
+                     p.spL, p.spR, p.gp, p.kindL, p.epL, p.kindR, p.epR, out)
     wall = time.perf_counter() - t0
     if rows < n_out:
         raise SimulationDiverged(
@@ -498,7 +516,7 @@ def simulate(
         table = _noisy_frame(_log_columns(rec, dof, arms, area, flows, force), noise,
                              np.random.default_rng(seed), n_out)
     truth = _Truth(rec, clean, dof, arms, area, flows, force)
-    settings = dict(order=int(order), method=method,
+    settings = dict(order=int(order), method=method, kernel=kernel,
                     dt_s=dt, rate_hz=float(rate_hz), mode=mode,
                     seed=seed, noise=noise is not None, wall_s=wall)
     return SimResult(table=table, oscillator=osc, excitation=excitation, settings=settings, _truth=truth)

@@ -167,14 +167,19 @@ def test_rigid_model_integrated_mode_is_the_independent_truth() -> None:
     assert f == pytest.approx(sorted(truth[d] for d in ("heave", "pitch")), rel=1e-9)
 
 
-def test_rigid_simulator_single_rod_rk4_agrees_and_holds_the_static_force() -> None:
-    """A single-rod model: RK4 agrees with the Taylor series, and the pistons carry at rest the
+def test_rigid_simulator_single_rod_runs_on_the_generic_kernel() -> None:
+    """A single-rod model runs on the generic jet code (the generated loops hold symmetric
+    cylinders only), RK4 agrees with its Taylor series, and the pistons carry at rest the
     static cylinder force A_B P_B - A_A P_A."""
     from rigid.model import FixedSine, simulate
 
     osc = _rigid_single_rod_plant()
     exc = FixedSine(freq_hz=4.0, stroke_m=0.003, duration_s=0.5)
-    gen = simulate(osc, exc).truth_table
+    res = simulate(osc, exc)
+    fast, gen = res.truth_table, simulate(osc, exc, kernel="generic").truth_table
+    assert res.settings["kernel"] == "generic"
+    for c in ("z_left", "p_left_a", "p_left_b", "p_right_b", "q_right_a"):
+        assert np.array_equal(fast[c].to_numpy(), gen[c].to_numpy()), c
     rk4 = simulate(osc, exc, method="rk4").truth_table
     assert float(np.max(np.abs(rk4["z_left"] - gen["z_left"]))) <= 1e-6 * 0.003
     # at t = 0 on the predictor's trajectory (z = 0, a stroke too small for friction and damping to

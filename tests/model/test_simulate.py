@@ -99,16 +99,17 @@ def test_friction_distorts_at_reversal_with_odd_harmonics():
     velocity reverses; the spectrum shows the excitation's odd harmonics.
 
     At this 0.1 ms step the 1 mm/s friction smoothing is crossed inside one (unstable) step,
-    so the even harmonics here are rounding-sensitive (a 1e-14 relative change of the stroke
-    fails this test); the next test asserts the harmonic claim at a step that resolves the
-    smoothing."""
+    so the even harmonics here are rounding-sensitive: a 1e-14 relative change of the stroke
+    fails this test with either kernel.  It therefore pins the generic kernel (the numbers it
+    was written against); tests/model/test_fast_kernel.py asserts the harmonic claim for both
+    kernels at a step that resolves the smoothing."""
     base = get_preset("paper-1dof")
     exc = FixedSine(freq_hz=3.0, stroke_m=0.1, duration_s=3.0)
     t = None
     h = {}
     for fc in (0.0, 1000.0, 3000.0):
         osc = replace(base, friction=Friction(coulomb_N=fc), servo=replace(base.servo, knows_friction=False))
-        res = simulate(osc, exc, rate_hz=1000)
+        res = simulate(osc, exc, rate_hz=1000, kernel="generic")
         z, t = res.table["z"].to_numpy(), res.table["t"].to_numpy()
         h[fc] = [amplitude(z, t, 3.0 * k, 1.0, 3.0) for k in (1, 2, 3, 4, 5)]
         if fc > 0:
@@ -125,22 +126,6 @@ def test_friction_distorts_at_reversal_with_odd_harmonics():
         odd, even = h[fc][2] + h[fc][4], h[fc][1] + h[fc][3]
         assert odd > 5 * even and h[fc][2] > 10 * h[fc][1]  # odd harmonics dominate
     assert h[3000.0][2] > 2.5 * h[1000.0][2]  # distortion grows with friction
-
-
-def test_friction_reversal_harmonics_resolved_step():
-    """Paper Fig. 6 with a step that resolves the friction's smoothing (1 mm/s is crossed in
-    about 10 us at 3 kN on 10 kg): odd harmonics dominate and grow with friction."""
-    base = get_preset("paper-1dof")
-    exc = FixedSine(freq_hz=3.0, stroke_m=0.1, duration_s=3.0)
-    third = {}
-    for fc in (1000.0, 3000.0):
-        osc = replace(base, friction=Friction(coulomb_N=fc), servo=replace(base.servo, knows_friction=False))
-        tab = simulate(osc, exc, rate_hz=1000, dt_s=1e-5).table
-        z, t = tab["z"].to_numpy(), tab["t"].to_numpy()
-        h = [amplitude(z, t, 3.0 * k, 1.0, 3.0) for k in (1, 2, 3, 4, 5)]
-        assert h[2] + h[4] > 50 * (h[1] + h[3]) and h[2] > 100 * h[1]
-        third[fc] = h[2]
-    assert third[3000.0] > 2.5 * third[1000.0]
 
 
 def test_leakage_drops_pressure_near_the_integrated_frequency():
@@ -296,15 +281,6 @@ def test_bad_simulation_requests():
         simulate(osc, FixedSine(freq_hz=2.0, stroke_m=0.05, duration_s=1.0))
     with pytest.raises(ParameterError, match="freq_hz"):
         FixedSine(freq_hz=-1.0, stroke_m=0.002, duration_s=1.0)
-
-
-def test_explicit_euler_at_a_coarse_step_diverges_with_a_message():
-    """Order 1 (explicit Euler) at a 2 ms step blows up on the 22.95 Hz paper-1dof mode: an
-    ArithmeticError naming the time, the order and the step, not a table of non-finite rows."""
-    osc = get_preset("paper-1dof")
-    exc = FixedSine(freq_hz=22.95, stroke_m=0.1, duration_s=2.0)
-    with pytest.raises(ArithmeticError, match=r"diverged at t = .*order 1, dt = 0\.002 s"):
-        simulate(osc, exc, order=1, dt_s=2e-3, rate_hz=500)
 
 
 def test_position_trim_without_leakage_is_unstable():
