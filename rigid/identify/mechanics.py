@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from rigid.exceptions import IdentifiabilityWarning, IdentificationError
-from rigid.identify._prep import Geometry, LogData
+from rigid.identify._prep import V_S_GRID_M_S, Geometry, LogData
 from rigid.identify._regress import N_BLOCKS, LSFit, fit_wls
 from rigid.identify._stacked import Fallback, Stacked
 from rigid.parameters import known_columns
@@ -71,6 +71,16 @@ REST_SPEED_M_S = 1e-3
 REST_MIN_S = 0.1
 #: the note that says the errors carry the friction at rest starts with this
 REST_NOTE = "the drive is at rest"
+
+#: a Coulomb friction is told from viscous damping by its saturation: tanh(v / v_s) reaches its
+#: sliding value (96 %) at 2 v_s, so a log must move faster than twice the largest profiled
+#: velocity scale (:data:`rigid.identify._prep.V_S_GRID_M_S`) somewhere for the split to rest
+#: on the data rather than on the assumed friction shape [m/s]; see :func:`_below_sliding`
+SLIDING_SPEED_M_S = 2.0 * max(V_S_GRID_M_S)
+#: ... "somewhere": this percentile of every cylinder's speed (a few noise spikes are not motion)
+SLIDING_PERCENTILE = 99.0
+#: the reason a damping and a Coulomb friction below the sliding speed are not reported starts with this
+BELOW_SLIDING_NOTE = "viscous damping and Coulomb friction not told apart"
 
 #: report parameter name -> regression column (2-DoF, 1-DoF), from the registry; these names
 #: (and the older 1-DoF ones, rigid.parameters.ALIASES) are the ones accepted under [known]
@@ -473,6 +483,45 @@ def _choose_split(whole: LSFit, fast: LSFit, why: str) -> tuple[LSFit, str, bool
     return kept, f"{why} (it agrees with the whole-log fit, their difference added to the errors)", True
 
 
+def _below_sliding(fit: LSFit, system: _System) -> dict[str, str]:
+    """Column -> reason for the damping and Coulomb columns when the split is uncertain
+    (:func:`split_uncertain`) and no cylinder moves faster than :data:`SLIDING_SPEED_M_S`.
+
+    Below it a friction force of a velocity scale within or above the profiled grid has not
+    reached its sliding value: ``c v`` and ``F_c tanh(v / v_s)`` are then nearly the same slope,
+    and their split rests on the curvature of the assumed tanh (and on how the common low-pass
+    smooths it), not on the log.  A press's damper with a 10 mm/s yield velocity driven by
+    0.5-mm steps at up to 4.7 mm/s (99th percentile) gave damping 61773 +- 1.7e4 N s/m against
+    1500 and its yield force 82 +- 130 N against 800 (r = -1.00; their sum at low speed,
+    c + F_c / v_s, was right); with the true v_s given the damping's error is 2.9e5.  Only the
+    not-profiled case (a v_s given by the caller is the caller's friction law) is judged.
+    """
+    if not split_uncertain(fit):
+        return {}
+    speeds: list[list[FloatArray]] = []
+    for d in system.data:
+        c = d.cols
+        if system.geo.dof == 1:
+            speeds.append([np.abs(c["v"])])
+        else:
+            l1, l2 = system.geo.arm_left_m, system.geo.arm_right_m
+            speeds.append([np.abs(c["v"] - l1 * c["om"]), np.abs(c["v"] + l2 * c["om"])])
+    fastest = max(float(np.percentile(np.concatenate([sp[s] for sp in speeds]), SLIDING_PERCENTILE))
+                  for s in range(len(speeds[0])))
+    if fastest >= SLIDING_SPEED_M_S:
+        return {}
+    r = fit.corr()
+    damp = [i for i, n in enumerate(fit.names) if n in ("c", "czz", "ctt")]
+    fric = [i for i, n in enumerate(fit.names) if n in ("Fc", "FcL", "FcR")]
+    worst = max((float(r[i, j]) for i in damp for j in fric), key=abs, default=0.0)
+    reason = (f"{BELOW_SLIDING_NOTE}: the drive moves at {fastest * 1e3:.2g} mm/s at most "
+              f"({SLIDING_PERCENTILE:g}th percentile), below the {SLIDING_SPEED_M_S * 1e3:.0f} mm/s where a friction "
+              f"force of the velocity scales profiled (up to {max(V_S_GRID_M_S) * 1e3:g} mm/s) reaches its sliding "
+              f"value, so the two act as one slope (r = {worst:+.2f}); a faster move (a larger stroke or a higher "
+              "frequency) separates them")
+    return {n: reason for n in ("c", "czz", "czt", "ctt", "Fc", "FcL", "FcR") if n in fit.names}
+
+
 def _rests(system: _System) -> list[list[tuple[int, int, int]]]:
     """Per log: the rests of every cylinder, (cylinder index, first row, end row), where its
     speed stays below :data:`REST_SPEED_M_S` for at least :data:`REST_MIN_S`."""
@@ -694,6 +743,9 @@ def fit_mechanics(data: list[LogData], geo: Geometry, *, known: dict[str, float]
         if fast_kept:
             notes = [n for n in notes if not n.startswith("the Coulomb velocity scale")]
         notes.append(why)
+    if not fast_kept and len(grid) > 1:
+        for c, reason in _below_sliding(fit, system).items():
+            undetermined.setdefault(c, reason)
     rest_var, rest_note = (None, None) if fast_kept else _rest_friction_var(fit, system, kbest, w_eq)
     if rest_note is not None:  # (the instants at speed hold no rest)
         notes.append(rest_note)

@@ -39,6 +39,18 @@ def test_damper_force_log_reports_no_mass_and_its_damping() -> None:
     assert all(md.freq_hz is None for md in idn.modes.mechanical)
 
 
+def test_damper_moved_below_its_yield_velocity_reports_no_damping_nor_yield_force() -> None:
+    """0.5-mm steps move the damper at 8 mm/s at most, below its 10 mm/s yield velocity: its
+    yield force never saturates, viscous damping and it act as one slope.  Both null with the
+    reason (was damping 6.2e4 +- 1.9e4 against 1500 N s/m, yield force 80 +- 136 against 800 N)."""
+    steps = {"stroke_m": 0.0005, "hold_s": 1.25, "move_s": 0.39, "speed_m_s": 0.044, "accel_m_s2": 0.9}
+    log, _ = simulate_log("1dof-damper", "steps", fs_hz=1000.0, duration_s=8.0, seed=1, excitation_params=steps)
+    idn = _identify(log)
+    for name in ("damping_heave_Ns_per_m", "friction_coulomb_N"):
+        p = idn.parameters[name]
+        assert p.value is None and "not told apart" in (p.reason or "") and "mm/s at most" in p.reason, (name, p)
+
+
 @pytest.mark.parametrize("excitation, params", [("linear_chirp", {"f0_hz": 2.0, "f1_hz": 40.0}),
                                                 ("multisine", {"f0_hz": 2.0, "f1_hz": 40.0, "period_s": 5.0})])
 def test_two_mass_structure_is_not_fitted_by_the_one_dof_model(excitation: str, params: dict) -> None:
