@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rigid.exceptions import IdentifiabilityWarning
 from rigid.identify._prep import Geometry, LogData, prepare
 from rigid.identify.mechanics import MechanicsFit, fit_mechanics
 
@@ -60,8 +61,49 @@ def split_at_speed(mech: MechanicsFit, logs: list[SweepLog], states: list[StateE
             other = fit_mechanics(wide, geo, known=known, smoothing_m_s=v_s)
         del wide
         if other.split_compared and other.fit.names == mech.fit.names:
-            return AtSpeed(mech=other, cutoffs=fcs)
+            return _agreeing(mech, other, same, fcs)
     return AtSpeed(mech=mech, cutoffs=same)
+
+
+#: the wider band's fit disagrees with the default band's when the chi-square of their difference
+#: (physical columns, in the sum of their covariances) is beyond this upper quantile
+BAND_REFUTED_P = 1e-3
+#: the note that says the wider band's fit was not kept starts with this
+BAND_NOTE = "the fit on a wider common low-pass"
+
+
+def _agreeing(mech: MechanicsFit, other: MechanicsFit, same: list[float], fcs: list[float]) -> AtSpeed:
+    """``other`` (the fit on the wider band) where it agrees with ``mech`` (the default band's),
+    else ``mech`` with their difference added to its covariance as a correlated error.
+
+    The wider band is there to resolve short moves; it also admits the band the default one
+    leaves out, where a model error of the equation of motion (the estimator's acceleration near
+    the Nyquist frequency, an oil column's resonance) is not averaged by the excitation.  Both
+    fits estimate the same parameters: beyond the :data:`BAND_REFUTED_P` quantile their
+    difference is that error, not noise.  A 25.8-s 6.1-Hz sine at 200 Hz (the oil column near
+    45 Hz) gave heave damping -44718 +- 1.3e4 N s/m against 10000 and Coulomb friction 3434 and
+    3853 N against 1600 and 1300 at speed on a 75-Hz low-pass (the whole log on it: 2234 +- 1900,
+    1897 +- 70 N); the default 18.75-Hz one gives 11897 +- 2900, 1578 +- 140, 1228 +- 69.  The
+    20-s load-cell pulse log the wider band is for agrees (chi-square within its quantile).
+    """
+    from scipy.stats import chi2
+
+    base = mech.with_rest().fit
+    names = list(base.names)
+    phys = [i for i, n in enumerate(names) if not n.startswith(("F0_", "M0_"))
+            and n not in mech.undetermined and n not in other.undetermined]
+    d = other.fit.values - base.values
+    dp = d[phys]
+    stat = float(dp @ np.linalg.pinv((base.cov + other.with_rest().fit.cov)[np.ix_(phys, phys)]) @ dp)
+    limit = float(chi2.isf(BAND_REFUTED_P, max(len(phys), 1)))
+    if stat <= limit:
+        return AtSpeed(mech=other, cutoffs=fcs)
+    note = (f"{BAND_NOTE} (to {max(fcs):.3g} Hz, to resolve the instants at speed) disagrees with the default band's "
+            f"(chi-square {stat:.3g} > {limit:.3g}): the default band's fit is kept, their difference added to the "
+            "errors")
+    warnings.warn(note, IdentifiabilityWarning, stacklevel=3)
+    return AtSpeed(mech=replace(mech, fit=replace(mech.fit, cov=mech.fit.cov + np.outer(d, d)),
+                                notes=(*mech.notes, note)), cutoffs=same)
 
 
 def cutoff_sensitivity(mech: MechanicsFit, logs: list[SweepLog], states: list[StateEstimate], data: list[LogData],

@@ -51,3 +51,27 @@ def test_agreeing_fits_keep_the_more_precise_one() -> None:
     assert at_speed is True and "agrees" in note
     np.testing.assert_array_equal(kept.values, fast.values)
     assert kept.get("c")[1] == pytest.approx(np.hypot(1.3, 2.8))
+
+
+def test_one_frequency_log_keeps_its_default_band_when_the_wider_band_disagrees() -> None:
+    """A 6.1-Hz sine at 200 Hz: the instants at speed need a 4x wider low-pass (75 Hz), which
+    admits the waveform's harmonics up to the oil column (near 45 Hz); there the at-speed fit gave
+    heave damping -44718 +- 1.3e4 against 10000 N s/m and Coulomb friction 3434 and 3853 +- 560 N
+    against 1600 and 1300.  It disagrees with the default band's fit (right): that is kept, the
+    difference in its errors; every value within 3 std."""
+    import warnings
+
+    from independent.sim import simulate_log
+    from rigid.identify import identify
+    from rigid.identify.bandwidth import BAND_NOTE
+
+    sine = {"stroke_m": 0.002, "freq_hz": 6.102724361801377, "ramp_s": 0.9319113516184399}
+    log, truth = simulate_log("plant", "fixed", fs_hz=200.0, duration_s=25.8, seed=10057, excitation_params=sine,
+                              mode="heave", flows=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        idn = identify(log)
+    assert any(n.startswith(BAND_NOTE) for n in idn.notes)
+    for name in ("damping_heave_Ns_per_m", "friction_coulomb_left_N", "friction_coulomb_right_N"):
+        p, t = idn.parameters[name], truth["parameters"][name]
+        assert p.value is not None and abs(p.value - t) <= 3 * p.std, (name, p.value, p.std, t)
