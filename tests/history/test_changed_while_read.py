@@ -43,7 +43,7 @@ def quick(monkeypatch):
         return types.SimpleNamespace(report={"source": {"sha256": src.sha256}}, timings={}, logs=logs,
                                      diagnoses=[None])
     monkeypatch.setattr(rigid.pipeline, "analyze", fake)
-    monkeypatch.setattr(W, "_SETTLE_S", 0.01)
+    monkeypatch.setattr(W, "_SETTLE_S", 0.01, raising=False)  # only quicker: not what is probed
 
 
 def _rewriting_loader(monkeypatch, path: Path, new: Path, times: int) -> list[int]:

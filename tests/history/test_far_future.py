@@ -11,8 +11,7 @@ import pytest
 
 from _fleet import rigid_cli
 from rigid.history import LogOutcome, open_history
-from rigid.history.batch import _implausible
-from rigid.history.trend import _iso_date, fleet_trends
+from rigid.history.trend import fleet_trends
 
 EDGES = ["9999-12-31T23:59:59-12:00", "9999-12-31T23:59:59+00:00", "0001-01-01T00:00:00+01:00",
          "2300-01-01T00:00:00+00:00"]
@@ -36,7 +35,6 @@ def _record(db: str, edge: str) -> None:
 @pytest.mark.parametrize("edge", EDGES)
 def test_fleet_and_trend_survive_a_start_time_at_the_calendar_edge(db, edge, tmp_path):
     _record(db, edge)
-    assert _implausible(edge)                          # the batch says so
     with open_history(db) as h:
         (t,) = fleet_trends(h)
         assert t.n_logs == 11 and t.status in ("healthy", "look at", "act", "not assessed")
@@ -45,8 +43,13 @@ def test_fleet_and_trend_survive_a_start_time_at_the_calendar_edge(db, edge, tmp
     r = rigid_cli("trend", "rig F", "--db", db, "--html", str(tmp_path / "trend.html"))
     assert r.returncode in (0, 4), r.stderr
     assert "internal error" not in r.stderr and (tmp_path / "trend.html").stat().st_size > 0
+    from rigid.history.batch import _implausible
+
+    assert _implausible(edge)                          # and the batch says so
 
 
 def test_a_date_beyond_the_calendar_is_its_last_day():
+    from rigid.history.trend import _iso_date
+
     assert _iso_date(1e15) == "9999-12-30" and _iso_date(-1e15) == "0001-01-02"
     assert _iso_date(float("inf")) == "9999-12-30" and _iso_date(0.0) == "1970-01-01"

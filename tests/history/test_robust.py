@@ -9,6 +9,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -17,7 +18,6 @@ import sqlalchemy as sa
 import _fleet
 from _fleet import rigid_cli
 from rigid.history import HistoryError, LogOutcome, open_history, run_batch
-from rigid.history._text import printable, safe_filename
 
 
 @pytest.fixture(scope="module")
@@ -63,6 +63,8 @@ def db_url(request, tmp_path) -> str:
 
 @pytest.mark.parametrize("name", ["..", ".", "/", "a/../../b", "../x", "rig\nA", "x" * 400, "\udcff", ""])
 def test_a_safe_file_name_is_one_component_of_the_folder(name):
+    from rigid.history._text import safe_filename
+
     s = safe_filename(name)
     assert s not in ("", ".", "..") and "/" not in s and "\\" not in s and s.isprintable()
     assert not s.startswith(".") and len(s.encode()) <= 120
@@ -72,6 +74,8 @@ def test_a_safe_file_name_is_one_component_of_the_folder(name):
 
 
 def test_printable_escapes_every_line_break_and_control():
+    from rigid.history._text import printable
+
     assert printable("a\nb\rc\td\x1b[31m\u202ee\u2028f\x00") == "a\\nb\\rc\\td\\x1b[31m\\u202ee\\u2028f\\x00"
     assert printable("rig A (ok) é") == "rig A (ok) é"
 
@@ -140,6 +144,17 @@ def test_a_nul_in_a_csv_header_is_a_recorded_failure(one_log, db_url, tmp_path):
     assert "1 logs: 0 analysed, 1 failed" in r.stdout, r.stdout
 
 
+def test_a_rig_name_over_200_characters_is_recorded_on_every_backend(one_log, db_url, tmp_path):
+    """A rig named with 300 characters (the column holds 200) analyses and is stored cut to 200,
+    on SQLite and on PostgreSQL alike (not an internal error of the server's length check)."""
+    _copy(one_log, tmp_path / "logs", rig="r" * 300)
+    r = rigid_cli("batch", str(tmp_path / "logs"), "--db", db_url, "--workers", "0", "-q")
+    assert r.returncode in (0, 4) and "internal error" not in r.stderr + r.stdout, r.stderr
+    assert "1 logs: 1 analysed" in r.stdout, r.stdout
+    with open_history(db_url) as h:
+        assert h.rigs() == ["r" * 200]
+
+
 # -- 3. the database is an input like any other --------------------------------------------------
 
 def test_a_read_only_database_is_one_line_and_exit_1(one_log, tmp_path):
@@ -177,14 +192,17 @@ def test_an_unreachable_server_is_one_line_without_the_password(tmp_path):
 
 
 def test_a_restarted_server_is_reconnected(pg_url, pg_server_url):
+    def plain(i: int) -> LogOutcome:  # nothing to sanitise in it: only the restart is probed
+        return _evil(i, path=f"/logs/w{i}.csv", rig="rig K", status="ok", error="", report={})
+
     with open_history(pg_url) as h:
-        h.record(_evil(1))
+        h.record(plain(1))
         admin = sa.create_engine(pg_server_url, isolation_level="AUTOCOMMIT")
         with admin.connect() as c:  # what a server restart does to every open connection
             c.execute(sa.text("select pg_terminate_backend(pid) from pg_stat_activity "
                               "where datname = :d and pid <> pg_backend_pid()"), {"d": sa.engine.make_url(pg_url).database})
         admin.dispose()
-        assert h.record(_evil(2)) is True and len(h.logs()) == 2
+        assert h.record(plain(2)) is True and len(h.logs()) == 2
 
 
 def test_two_first_batches_at_once_both_succeed(one_log, tmp_path):
@@ -196,6 +214,21 @@ def test_two_first_batches_at_once_both_succeed(one_log, tmp_path):
     outs = [p.communicate(timeout=600) for p in procs]
     assert [p.returncode for p in procs] in ([0, 0], [0, 4], [4, 0], [4, 4]), outs
     assert _count(str(db), "analyses") == 2
+
+
+def test_first_opens_at_once_on_a_new_sqlite_file_all_succeed(tmp_path):
+    """4 processes that open one new SQLite file at the same instant, 5 times over: all succeed
+    (without the write lock at once, 14 of 32 such opens failed with "table rigs already
+    exists")."""
+    code = ("import sys, time; from rigid.history import open_history; "
+            "time.sleep(max(0.0, float(sys.argv[2]) - time.time())); open_history(sys.argv[1]).close()")
+    for k in range(5):
+        at = time.time() + 5.0  # after every process has imported rigid.history
+        db = tmp_path / f"new{k}.db"
+        procs = [subprocess.Popen([sys.executable, "-c", code, str(db), str(at)], stderr=subprocess.PIPE, text=True)
+                 for _ in range(4)]
+        errs = [p.communicate(timeout=120)[1] for p in procs]
+        assert [p.returncode for p in procs] == [0] * 4, errs
 
 
 def test_two_first_opens_at_once_on_postgres_both_succeed(pg_url):
@@ -328,8 +361,6 @@ def test_hashing_never_blocks_on_a_fifo(tmp_path):
 # -- 7. absolute paths, UTC start times, implausible dates ----------------------------------------
 
 def test_paths_are_absolute_and_start_times_utc_with_their_offset(tmp_path, monkeypatch):
-    import time
-
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("TZ", "America/New_York")
     time.tzset()
@@ -339,16 +370,17 @@ def test_paths_are_absolute_and_start_times_utc_with_their_offset(tmp_path, monk
                                 start_time="2026-06-01T08:30:00+02:00", start_time_from="metadata"))
             h.record(LogOutcome(path="logs/b.csv", sha256="2" * 64, format="csv", rig="r", report={},
                                 start_time="2026-06-01T06:30:00", start_time_from="metadata"))
-            logs = h.logs()
+            logs = h.logs().sort_values("path")
+            assert logs["path"].tolist() == [str(tmp_path / "logs" / "a.csv"), str(tmp_path / "logs" / "b.csv")]
+            utc = dt.datetime(2026, 6, 1, 6, 30, tzinfo=dt.timezone.utc)
+            assert logs["start_time"].tolist() == [utc.isoformat()] * 2   # not the local time
+            assert logs["start_epoch_s"].tolist() == [utc.timestamp()] * 2
             with h.engine.connect() as c:
                 offsets = c.execute(sa.text("select start_utc_offset from logs order by id")).scalars().all()
     finally:
         monkeypatch.delenv("TZ")
         time.tzset()
-    assert logs["path"].tolist() == [str(tmp_path / "logs" / "a.csv"), str(tmp_path / "logs" / "b.csv")]
-    utc = dt.datetime(2026, 6, 1, 6, 30, tzinfo=dt.timezone.utc)
-    assert logs["start_time"].tolist() == [utc.isoformat()] * 2 and offsets == ["+02:00", ""]
-    assert logs["start_epoch_s"].tolist() == [utc.timestamp()] * 2
+    assert offsets == ["+02:00", ""]
 
 
 def test_implausible_start_times_are_findings(one_log, tmp_path):

@@ -230,11 +230,12 @@ def test_soak_batch_under_faults(bases, tmp_path, reports_disk, soak_db):
     filler.unlink(missing_ok=True)
     second = run_batch([root], soak_db, workers=2, reports=reports_disk, html_reports=False, progress=False)
     wall = time.perf_counter() - t_start
+    # the worker killed costs its one log: the batch goes on to the disk-full fault after it
+    assert faults["worker killed"] == 1 and faults["disk filled"] == 1, (dict(faults), first.line())
     print(f"\nsoak: {N_LOGS} logs (+{len(added)} added), faults {dict(faults)}; first batch: {first.line()}; "
           f"retries {len(first.retry)} ({sorted({why.split(';')[0][:60] for _, why in first.retry})}); "
           f"second batch: {second.line()}; wall {wall:.0f} s")
 
-    assert faults["worker killed"] == 1 and faults["disk filled"] == 1, dict(faults)
     assert first.not_run == len(first.retry) > 0 and first.exit_status == (4 if first.worse else 5)
     assert second.not_run == 0 and not second.retry and second.exit_status in (0, 4), second.retry
 

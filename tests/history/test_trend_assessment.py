@@ -109,7 +109,7 @@ def test_a_relative_limit_fires_at_3x_the_as_new_level(plant):
     assert abs((crossed - truth).days) <= 7
 
 
-def test_a_rig_whose_every_log_failed_is_not_assessed(plant, tmp_path):
+def test_a_rig_whose_every_log_failed_is_not_assessed(tmp_path):
     folder = tmp_path / "bad"
     folder.mkdir()
     for i in range(3):
