@@ -169,6 +169,37 @@ def test_a_read_only_database_is_one_line_and_exit_1(one_log, tmp_path):
     assert "read-only" in r.stderr and "insert" not in r.stderr.lower() and "please report" not in r.stderr
 
 
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 2 MiB tmpfs (a disk that can fill up and be made read-only), or a skip saying why there is none."""
+    mnt = tmp_path / "disk"
+    mnt.mkdir()
+    if os.geteuid() != 0:
+        pytest.skip("a disk that fills needs a tmpfs mount (root); not root here")
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"a disk that fills needs a tmpfs mount: {r.stderr.strip() or 'mount failed'}")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
+@pytest.mark.parametrize("fault", ["disk full", "folder read-only"])
+def test_a_database_on_a_full_or_read_only_disk_is_one_line_and_exit_1(one_log, tmp_path, small_disk, fault):
+    db = small_disk / "h.db"
+    open_history(db).close()                           # the history exists; then its disk ...
+    if fault == "disk full":
+        with open(small_disk / "filler", "wb", buffering=0) as f, pytest.raises(OSError):
+            while True:
+                f.write(b"\0" * 4096)
+    else:
+        subprocess.run(["mount", "-o", "remount,ro", str(small_disk)], check=True)
+    _copy(one_log, tmp_path / "logs")
+    r = rigid_cli("batch", str(tmp_path / "logs"), "--db", str(db), "--workers", "0", "-q")
+    assert r.returncode == 1 and len(r.stderr.splitlines()) == 1, r.stderr
+    assert "internal error" not in r.stderr and str(db) in r.stderr
+    assert ("disk is full" if fault == "disk full" else "read-only") in r.stderr, r.stderr
+
+
 def test_driver_errors_are_named_and_say_what_to_do():
     from sqlalchemy.exc import DataError, OperationalError
 
