@@ -145,14 +145,16 @@ def test_a_nul_in_a_csv_header_is_a_recorded_failure(one_log, db_url, tmp_path):
 
 
 def test_a_rig_name_over_200_characters_is_recorded_on_every_backend(one_log, db_url, tmp_path):
-    """A rig named with 300 characters (the column holds 200) analyses and is stored cut to 200,
-    on SQLite and on PostgreSQL alike (not an internal error of the server's length check)."""
+    """A rig named with 300 characters (the column holds 200) analyses and is stored cut to 200
+    characters on SQLite and on PostgreSQL alike (not an internal error of the server's length
+    check, nor 300 characters on SQLite only)."""
     _copy(one_log, tmp_path / "logs", rig="r" * 300)
     r = rigid_cli("batch", str(tmp_path / "logs"), "--db", db_url, "--workers", "0", "-q")
     assert r.returncode in (0, 4) and "internal error" not in r.stderr + r.stdout, r.stderr
     assert "1 logs: 1 analysed" in r.stdout, r.stdout
     with open_history(db_url) as h:
-        assert h.rigs() == ["r" * 200]
+        (rig,) = h.rigs()
+    assert len(rig) == 200 and rig.startswith("r" * 150)  # cut, with a mark of the whole name
 
 
 # -- 3. the database is an input like any other --------------------------------------------------
