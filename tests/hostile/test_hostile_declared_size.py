@@ -128,13 +128,13 @@ def _mcap_bomb(path, n: int) -> None:
 
 
 def test_mcap_chunk_declaring_3_gb_without_summary_is_refused(tmp_path):
-    from rigid.io._mcap import declared_chunks
-
     p = tmp_path / "bomb.mcap"
     _mcap_bomb(p, 3_300_000_000)
     assert p.stat().st_size < 110_000
+    _refused(p, "2G", "3.3 GB of messages in 1 chunk")  # not decompressed (3.45 GB resident) and called corrupt
+    from rigid.io._mcap import declared_chunks
+
     assert declared_chunks(str(p)) == (3.3e9, 3.3e9, 1)
-    _refused(p, "2G", "3.3 GB of messages in 1 chunk")
 
 
 def test_mcap_frame_content_size_beyond_the_chunk_record_counts(tmp_path):
