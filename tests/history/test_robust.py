@@ -250,18 +250,16 @@ def test_two_first_batches_at_once_both_succeed(one_log, tmp_path):
 
 
 def test_first_opens_at_once_on_a_new_sqlite_file_all_succeed(tmp_path):
-    """4 processes that open one new SQLite file at the same instant, 5 times over: all succeed
-    (without the write lock at once, 14 of 32 such opens failed with "table rigs already
+    """4 processes that open one new SQLite file at the same instant, on 5 new files at once: all
+    succeed (without the write lock at once, 14 of 32 such opens failed with "table rigs already
     exists")."""
     code = ("import sys, time; from rigid.history import open_history; "
             "time.sleep(max(0.0, float(sys.argv[2]) - time.time())); open_history(sys.argv[1]).close()")
-    for k in range(5):
-        at = time.time() + 5.0  # after every process has imported rigid.history
-        db = tmp_path / f"new{k}.db"
-        procs = [subprocess.Popen([sys.executable, "-c", code, str(db), str(at)], stderr=subprocess.PIPE, text=True)
-                 for _ in range(4)]
-        errs = [p.communicate(timeout=120)[1] for p in procs]
-        assert [p.returncode for p in procs] == [0] * 4, errs
+    at = time.time() + 8.0  # after every process has imported rigid.history
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(tmp_path / f"new{k}.db"), str(at)],
+                              stderr=subprocess.PIPE, text=True) for k in range(5) for _ in range(4)]
+    errs = [p.communicate(timeout=120)[1] for p in procs]
+    assert [p.returncode for p in procs] == [0] * 20, errs
 
 
 def test_two_first_opens_at_once_on_postgres_both_succeed(pg_url):
