@@ -10,11 +10,8 @@ test (10 % tolerance) and the flat-top test (6 samples in 3 runs) missed.
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 import warnings
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -24,12 +21,7 @@ from rigid.io import check_sweep, rig_from_dict
 from rigid.model import LinearChirp, SensorNoise, get_preset, simulate
 from rigid.pipeline import _sensor_faults
 
-_spec = importlib.util.spec_from_file_location("faults_conftest_gain", Path(__file__).with_name("conftest.py"))
-assert _spec is not None and _spec.loader is not None
-_conftest = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = _conftest  # its dataclass looks its module up
-_spec.loader.exec_module(_conftest)
-run_analyze = _conftest.run_analyze
+from tests.faults.conftest import run_analyze
 
 
 def _gain(df: pd.DataFrame, gain: float, name: str = "z_left") -> pd.DataFrame:

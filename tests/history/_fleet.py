@@ -33,6 +33,22 @@ RATE_HZ = 500.0
 RUN = [sys.executable, "-m", "rigid.cli"]
 
 
+def tmpfs(mnt: Path, size: str, what: str):
+    """Mount a tmpfs of ``size`` at the new folder ``mnt`` (a disk that fills up or turns
+    read-only) and yield it, unmounted afterwards; or skip, saying why there is none (``what``
+    needs it)."""
+    import pytest
+
+    mnt.mkdir()
+    if os.geteuid() != 0:
+        pytest.skip(f"{what} needs a tmpfs mount (root); not root here")
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(mnt)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"{what} needs a tmpfs mount: {r.stderr.strip() or 'mount failed'}")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+
+
 def rigid_cli(*args: str, timeout: float = 900) -> subprocess.CompletedProcess:
     """``rigid ARGS`` in a subprocess (stdout, stderr as text)."""
     return subprocess.run([*RUN, *args], capture_output=True, text=True, timeout=timeout)

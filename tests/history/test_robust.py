@@ -174,15 +174,7 @@ def test_a_read_only_database_is_one_line_and_exit_1(one_log, tmp_path):
 @pytest.fixture
 def small_disk(tmp_path):
     """A 2 MiB tmpfs (a disk that can fill up and be made read-only), or a skip saying why there is none."""
-    mnt = tmp_path / "disk"
-    mnt.mkdir()
-    if os.geteuid() != 0:
-        pytest.skip("a disk that fills needs a tmpfs mount (root); not root here")
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)], capture_output=True, text=True)
-    if r.returncode != 0:
-        pytest.skip(f"a disk that fills needs a tmpfs mount: {r.stderr.strip() or 'mount failed'}")
-    yield mnt
-    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+    yield from _fleet.tmpfs(tmp_path / "disk", "2m", "a disk that fills")
 
 
 @pytest.mark.parametrize("fault", ["disk full", "folder read-only"])

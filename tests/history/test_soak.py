@@ -15,7 +15,6 @@ import hashlib
 import json
 import os
 import signal
-import subprocess
 import threading
 import time
 from collections import defaultdict
@@ -24,6 +23,7 @@ from pathlib import Path
 import pytest
 import sqlalchemy as sa
 
+import _fleet
 from rigid.history import open_history, run_batch
 
 pytestmark = pytest.mark.soak
@@ -123,15 +123,7 @@ def _workers() -> list[int]:
 @pytest.fixture
 def reports_disk(tmp_path):
     """A tiny tmpfs for ``--reports`` (the disk that fills), or a skip saying why there is none."""
-    mnt = tmp_path / "reports"
-    mnt.mkdir()
-    if os.geteuid() != 0:
-        pytest.skip("the disk-full fault needs a tmpfs mount (root); not root here")
-    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=48m", "tmpfs", str(mnt)], capture_output=True, text=True)
-    if r.returncode != 0:
-        pytest.skip(f"the disk-full fault needs a tmpfs mount: {r.stderr.strip() or 'mount failed'}")
-    yield mnt
-    subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
+    yield from _fleet.tmpfs(tmp_path / "reports", "48m", "the disk-full fault")
 
 
 @pytest.fixture(params=["sqlite", "postgres"])
