@@ -24,7 +24,6 @@ from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
-from matplotlib import axis as maxis
 from matplotlib import rc_context, ticker
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_svg import FigureCanvasSVG
@@ -124,50 +123,6 @@ class _LogTicks(ticker.LogLocator):
         return super().tick_values(vmin, vmax)
 
 
-class _InView(ticker.Locator):
-    """The ticks of ``inner`` that are drawn: those inside the view (matplotlib makes an artist
-    set for every tick its locator gives, the one beyond each end too, and draws only those
-    inside).  Only under a formatter whose labels do not depend on the ticks outside (see
-    :func:`_ticks_in_view`)."""
-
-    def __init__(self, inner: ticker.Locator) -> None:
-        self.inner = inner
-
-    def set_axis(self, axis: Any) -> None:
-        super().set_axis(axis)
-        self.inner.set_axis(axis)
-
-    def __call__(self) -> Any:
-        locs = np.asarray(self.inner(), dtype=float)
-        axis = self.axis
-        if not isinstance(axis, maxis.Axis) or locs.size == 0:
-            return locs
-        tr = axis.get_transform()
-        lo, hi = sorted(float(v) for v in tr.transform(np.asarray(axis.get_view_interval(), dtype=float)))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            u = np.asarray(tr.transform(locs), dtype=float)
-        tol = 1e-9 * (hi - lo)                          # wider than matplotlib's own test of a drawn tick
-        return locs[(u >= lo - tol) & (u <= hi + tol)]
-
-    def tick_values(self, vmin: float, vmax: float) -> Any:
-        return self.inner.tick_values(vmin, vmax)
-
-
-def _ticks_in_view(fig: Figure) -> None:
-    """Each axis of a computed locator (:class:`~matplotlib.ticker.MaxNLocator`, the log axis's)
-    and a formatter whose labels do not depend on the ticks outside the view (plain numbers,
-    ``"{x:g}"``) gets ticks only where they are drawn (:class:`_InView`): the same picture
-    from fewer artists."""
-    for ax in fig.axes:
-        for axis in (ax.xaxis, ax.yaxis):
-            loc, fmt = axis.get_major_locator(), axis.get_major_formatter()
-            if (isinstance(loc, (ticker.MaxNLocator, _LogTicks))
-                    and type(fmt) in (ticker.ScalarFormatter, ticker.StrMethodFormatter)):
-                wrapped = _InView(loc)
-                axis.major.locator = wrapped           # as set_major_locator, keeping the default flag
-                wrapped.set_axis(axis)
-
-
 def log_axis(ax: Axes, which: str = "x") -> None:
     """A logarithmic axis labelled in plain numbers (0.5, 1, 2, 5, 10, ...)."""
     (ax.set_xscale if which == "x" else ax.set_yscale)("log")
@@ -257,10 +212,8 @@ def _compact(body: str) -> str:
 def finish(fig: Figure) -> None:
     """The figure made ready to draw: its long lines reduced to its pixels (:func:`reduce_minmax`)
     and the legends :func:`style` asked for (or an axes already has) made from every labelled
-    line, where they cover the least; an axes with nothing labelled gets none; ticks only
-    where they are drawn (:func:`_ticks_in_view`)."""
+    line, where they cover the least; an axes with nothing labelled gets none."""
     _decimate(fig)
-    _ticks_in_view(fig)
     with rc_context(_RC):
         for ax in fig.axes:
             legend = ax.get_legend()

@@ -202,25 +202,6 @@ def test_a_legend_asked_for_before_its_lines_lists_them_and_is_made_once():
     assert ax[0].get_legend() is made[0] and ax[1].get_legend() is None
 
 
-def test_an_axis_makes_ticks_only_where_they_are_drawn_with_the_same_labels():
-    """The locator's ticks beyond the view are never drawn: none is made (each is five artists),
-    and the labels stay matplotlib's (plain numbers, the log axis's "{x:g}")."""
-    from rigid.report._plot import log_axis
-
-    fig, ax = new_figure(2, 5.0, sharex=False)
-    ax[0].plot([0.3, 9.7], [-0.123, 0.456], color="#000")
-    ax[1].plot([0.7, 130.0], [1.0, 2.0], color="#000")
-    log_axis(ax[1], "x")
-    out = svg(fig, "f", "f")
-    for a in ax:
-        for axis in (a.xaxis, a.yaxis):
-            lo, hi = sorted(axis.get_view_interval())
-            locs = axis.get_majorticklocs()
-            assert locs.size >= 2 and np.all((locs >= lo) & (locs <= hi)), (locs, lo, hi)
-    assert re.findall(r">([^<>]+)</text>", out) == ["0", "2", "4", "6", "8", "10", "0.0", "0.2", "0.4", "1", "2", "5",
-                                                     "10", "20", "50", "100", "1.00", "1.25", "1.50", "1.75", "2.00"]
-
-
 def test_the_cycle_collector_is_paused_while_drawing_and_restored():
     import gc
 
