@@ -498,14 +498,7 @@ def _below_sliding(fit: LSFit, system: _System) -> dict[str, str]:
     """
     if not split_uncertain(fit):
         return {}
-    speeds: list[list[FloatArray]] = []
-    for d in system.data:
-        c = d.cols
-        if system.geo.dof == 1:
-            speeds.append([np.abs(c["v"])])
-        else:
-            l1, l2 = system.geo.arm_left_m, system.geo.arm_right_m
-            speeds.append([np.abs(c["v"] - l1 * c["om"]), np.abs(c["v"] + l2 * c["om"])])
+    speeds = [_cylinder_speeds(system, d) for d in system.data]
     fastest = max(float(np.percentile(np.concatenate([sp[s] for sp in speeds]), SLIDING_PERCENTILE))
                   for s in range(len(speeds[0])))
     if fastest >= SLIDING_SPEED_M_S:
@@ -522,17 +515,22 @@ def _below_sliding(fit: LSFit, system: _System) -> dict[str, str]:
     return {n: reason for n in ("c", "czz", "czt", "ctt", "Fc", "FcL", "FcR") if n in fit.names}
 
 
+def _cylinder_speeds(system: _System, d: LogData) -> list[FloatArray]:
+    """Each cylinder's piston speed |v| (1-DoF: the one; 2-DoF: left and right, heave and pitch
+    combined at the arms) on one log's regression columns."""
+    c = d.cols
+    if system.geo.dof == 1:
+        return [np.abs(c["v"])]
+    l1, l2 = system.geo.arm_left_m, system.geo.arm_right_m
+    return [np.abs(c["v"] - l1 * c["om"]), np.abs(c["v"] + l2 * c["om"])]
+
+
 def _rests(system: _System) -> list[list[tuple[int, int, int]]]:
     """Per log: the rests of every cylinder, (cylinder index, first row, end row), where its
     speed stays below :data:`REST_SPEED_M_S` for at least :data:`REST_MIN_S`."""
     out = []
     for d in system.data:
-        c = d.cols
-        if system.geo.dof == 1:
-            speeds = [np.abs(c["v"])]
-        else:
-            l1, l2 = system.geo.arm_left_m, system.geo.arm_right_m
-            speeds = [np.abs(c["v"] - l1 * c["om"]), np.abs(c["v"] + l2 * c["om"])]
+        speeds = _cylinder_speeds(system, d)
         min_rows = max(2, int(math.ceil(REST_MIN_S * d.rate_hz)))
         runs = []
         for s, sp in enumerate(speeds):
