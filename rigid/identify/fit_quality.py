@@ -18,8 +18,13 @@ from rigid.identify.modal import null_mode, sorted_modes
 if TYPE_CHECKING:  # pragma: no cover
     from rigid.io import SweepLog
 
-__all__ = ["MODE_PEAK_DB", "MODE_COHERENCE", "MODE_BEYOND_BAND", "receptance_modes", "force_band_hz",
-           "one_dof_misfit", "misfit_mechanics", "unexcited_modes"]
+__all__ = ["MODE_PEAK_DB", "MODE_COHERENCE", "MODE_BEYOND_BAND", "ForceSpectra", "force_spectra", "receptance_modes",
+           "force_band_hz", "one_dof_misfit", "misfit_mechanics", "unexcited_modes"]
+
+#: Welch spectra of a force log: frequencies, the force's auto spectrum, the force-to-displacement
+#: cross spectrum, their coherence and the band the force excites (its spectrum within 20 dB of
+#: its peak), from :func:`force_spectra`
+ForceSpectra = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
 #: the receptance peaks counted by :func:`one_dof_misfit` stand out of their surroundings by
@@ -33,10 +38,9 @@ MODE_COHERENCE = 0.3
 MODE_BEYOND_BAND = 2.0
 
 
-def _spectra(log: SweepLog) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """Welch spectra of a force log: frequencies, the force's auto spectrum, the force-to-
-    displacement cross spectrum, their coherence and the band the force excites (its spectrum
-    within 20 dB of its peak); None without a usable force and displacement."""
+def force_spectra(log: SweepLog) -> ForceSpectra | None:
+    """The :data:`ForceSpectra` of a force log; None without a usable force and displacement.
+    Computed once per log by :func:`rigid.identify.identify` for the fit-quality steps."""
     from scipy.signal import coherence, csd, welch
 
     if not (log.has("force") and log.has("z")):
@@ -53,23 +57,23 @@ def _spectra(log: SweepLog) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     return fr, pff, pfz, coh, sel
 
 
-def force_band_hz(log: SweepLog) -> tuple[float, float] | None:
-    """The band a force log's force excites (its Welch spectrum within 20 dB of its peak) [Hz]."""
-    sp = _spectra(log)
+def force_band_hz(sp: ForceSpectra | None) -> tuple[float, float] | None:
+    """The band a force log's force excites (its Welch spectrum within 20 dB of its peak) [Hz],
+    from its :func:`force_spectra`."""
     if sp is None or not np.any(sp[4]):
         return None
     band = sp[0][sp[4]]
     return float(band[0]), float(band[-1])
 
 
-def receptance_modes(log: SweepLog) -> int:
+def receptance_modes(sp: ForceSpectra | None) -> int:
     """Resonances of the receptance (displacement over force) in the band the force excites (its
     spectrum within 20 dB of its peak): the peaks that stand :data:`MODE_PEAK_DB` out of the
     receptance around them where the force explains the displacement (coherence; a sweep's
-    Welch coherence is low at a sharp resonance, hence the low floor)."""
+    Welch coherence is low at a sharp resonance, hence the low floor); ``sp``: the log's
+    :func:`force_spectra`."""
     from scipy.signal import find_peaks
 
-    sp = _spectra(log)
     if sp is None:
         return 0
     _, pff, pfz, coh, sel = sp
@@ -83,11 +87,11 @@ def receptance_modes(log: SweepLog) -> int:
     return int(np.count_nonzero(ok[peaks]))
 
 
-def one_dof_misfit(logs: Sequence[SweepLog]) -> str | None:
+def one_dof_misfit(spectra: Sequence[ForceSpectra | None]) -> str | None:
     """The 1-DoF model m z'' + k z + c z' = F has one resonance at most: why it does not describe
     a force log whose receptance shows two or more in the excitation band (a structure of
     several masses), or None where it may."""
-    n = max((receptance_modes(lg) for lg in logs), default=0)
+    n = max((receptance_modes(sp) for sp in spectra), default=0)
     if n < 2:
         return None
     return (f"the 1-DoF model does not fit this log ({n} modes in the band): the force-to-displacement response "
@@ -101,7 +105,7 @@ def misfit_mechanics(fit: MechanicsFit, reason: str) -> MechanicsFit:
     return replace(fit, undetermined=und, notes=(*fit.notes, reason))
 
 
-def unexcited_modes(modes: Modes, logs: Sequence[SweepLog]) -> tuple[Modes, list[str]]:
+def unexcited_modes(modes: Modes, spectra: Sequence[ForceSpectra | None]) -> tuple[Modes, list[str]]:
     """``modes`` with each mechanical mode of a force log above :data:`MODE_BEYOND_BAND` times
     the top of the band the logs' force excites made null with the reason, and those reasons.
 
@@ -109,7 +113,7 @@ def unexcited_modes(modes: Modes, logs: Sequence[SweepLog]) -> tuple[Modes, list
     part of the spring force, and its mode sqrt(k/m) is the model's extrapolation: right for one
     mass on a spring, wrong for a structure whose modes the force never reached; the log cannot
     tell them apart.  Logs without a force channel are left as they are."""
-    bands = [b for b in (force_band_hz(lg) for lg in logs) if b is not None]
+    bands = [b for b in (force_band_hz(sp) for sp in spectra) if b is not None]
     if not bands:
         return modes, []
     top = max(b[1] for b in bands)

@@ -25,7 +25,7 @@ from rigid.identify._prep import Geometry, LogData, geometry_of, prepare
 from rigid.identify.areas import AreaCheck, area_problems, check_areas
 from rigid.identify.bandwidth import cutoff_sensitivity, split_at_speed
 from rigid.identify.containers import CrossCheck, Modes, ReadOnlyMap
-from rigid.identify.fit_quality import misfit_mechanics, one_dof_misfit, unexcited_modes
+from rigid.identify.fit_quality import force_spectra, misfit_mechanics, one_dof_misfit, unexcited_modes
 from rigid.identify.hydraulics import SideHydraulics, fit_hydraulics
 from rigid.identify.mechanics import MechanicsFit, fit_mechanics
 from rigid.identify.modal import mech_vector, mechanical_modes, sides_of, sorted_modes
@@ -215,7 +215,8 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
     prep = _prepare(lgs, sts, rig, cutoff_hz, smoothing_m_s, insts)
     t0 = _lap(timings, "prepare", t0)
     mech = _mechanics(lgs, sts, prep.data, rig, cutoff_hz, smoothing_m_s)
-    misfit = one_dof_misfit(lgs) if geo.dof == 1 else None
+    fspec = [force_spectra(lg) for lg in lgs] if geo.dof == 1 else []
+    misfit = one_dof_misfit(fspec) if geo.dof == 1 else None
     if misfit is not None:
         mech = _Mechanics(fit=misfit_mechanics(mech.fit, misfit), notes=[*mech.notes, misfit])
     areas = check_areas(prep.data, geo, mech.fit)
@@ -226,7 +227,7 @@ def identify(logs: SweepLog | Sequence[SweepLog], *, states: StateEstimate | Seq
     t0 = _lap(timings, "peaks", t0)
     modal = _modal(mech.fit, hyd, found, geo)
     if geo.dof == 1:
-        modes, beyond = unexcited_modes(modal.modes, lgs)
+        modes, beyond = unexcited_modes(modal.modes, fspec)
         modal = _Modal(modes=modes, column=modal.column, cross=modal.cross, notes=modal.notes + beyond)
     table = physical_friction(parameter_table(mech.fit, hyd, geo, modal.column, has_flows=bool(prep.flows),
                                               volumes=rig.volumes))
